@@ -1,0 +1,152 @@
+// Skeleton and Database: frame data are exposed as NumPy views into the C++
+// buffers (no copies); the view keeps its Database alive.
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include "bindings/registry.h"
+#include "common/error.h"
+#include "io/bvh.h"
+#include "io/bvh_files.h"
+#include "motion/database.h"
+
+namespace py = pybind11;
+using mp::Database;
+
+namespace {
+
+py::array view(py::object owner, double* data, std::vector<py::ssize_t> shape, std::vector<py::ssize_t> strides) {
+  return py::array(py::dtype::of<double>(), std::move(shape), std::move(strides), data, owner);
+}
+
+mp::PositionMode parse_mode(const std::string& s) {
+  if (s == "replace") return mp::PositionMode::Replace;
+  if (s == "add") return mp::PositionMode::Add;
+  throw mp::Error("position_mode must be 'replace' or 'add', not '" + s + "'");
+}
+
+}  // namespace
+
+MP_BINDINGS_ORDERED(motion, 10) {
+  py::class_<mp::Skeleton>(m, "Skeleton")
+      .def_property_readonly("joint_names", &mp::Skeleton::names)
+      .def_property_readonly("parents", [](const mp::Skeleton& s) {
+        auto p = s.parents();
+        return py::array_t<int>(static_cast<py::ssize_t>(p.size()), p.data());
+      })
+      .def_property_readonly("offsets", [](const mp::Skeleton& s) {
+        py::array_t<double> a({s.size(), 3});
+        auto r = a.mutable_unchecked<2>();
+        for (int j = 0; j < s.size(); ++j)
+          for (int k = 0; k < 3; ++k) r(j, k) = s.joints[j].offset[k];
+        return a;
+      })
+      .def_property_readonly("end_sites", [](const mp::Skeleton& s) {
+        // joints x 3, NaN where a joint has no End Site.
+        py::array_t<double> a({s.size(), 3});
+        auto r = a.mutable_unchecked<2>();
+        for (int j = 0; j < s.size(); ++j)
+          for (int k = 0; k < 3; ++k) r(j, k) = s.joints[j].has_end_site ? s.joints[j].end_site[k] : NAN;
+        return a;
+      })
+      .def_property_readonly("channels", [](const mp::Skeleton& s) {
+        std::vector<std::vector<std::string>> out;
+        for (const auto& j : s.joints) {
+          std::vector<std::string> c;
+          for (auto ch : j.channels) c.push_back(mp::channel_name(ch));
+          out.push_back(c);
+        }
+        return out;
+      })
+      .def_property_readonly("pelvis", &mp::Skeleton::pelvis)
+      .def("find", &mp::Skeleton::find)
+      .def("__len__", &mp::Skeleton::size);
+
+  py::class_<Database>(m, "Database")
+      .def_readonly("skeleton", &Database::skeleton)
+      .def_readonly("fps", &Database::fps)
+      .def_property_readonly("frame_count", &Database::frame_count)
+      .def_property_readonly("joint_count", &Database::joint_count)
+      .def_property_readonly("joint_names", [](const Database& d) { return d.skeleton.names(); })
+      .def_property_readonly("parents", [](const Database& d) {
+        auto p = d.skeleton.parents();
+        return py::array_t<int>(static_cast<py::ssize_t>(p.size()), p.data());
+      })
+      .def_property_readonly("position_mode", [](const Database& d) {
+        return d.position_mode == mp::PositionMode::Replace ? "replace" : "add";
+      })
+      .def_property_readonly("takes", [](const Database& d) {
+        py::list out;
+        for (const auto& t : d.takes) out.append(py::make_tuple(t.source, t.first_frame, t.frame_count));
+        return out;
+      }, "List of (source file, first frame, frame count).")
+      .def_property_readonly("local_rotations", [](py::object self) {
+        auto& d = self.cast<Database&>();
+        const py::ssize_t J = d.joint_count(), s = sizeof(double);
+        return view(self, d.rotations.data(), {d.frame_count(), J, 4}, {J * 4 * s, 4 * s, s});
+      }, "frames x joints x 4 (w, x, y, z) local rotations, a writable view.")
+      .def_property_readonly("local_translations", [](py::object self) {
+        auto& d = self.cast<Database&>();
+        const py::ssize_t J = d.joint_count(), s = sizeof(double);
+        return view(self, d.translations.data(), {d.frame_count(), J, 3}, {J * 3 * s, 3 * s, s});
+      }, "frames x joints x 3 local translations (file axes), a writable view.")
+      .def_property_readonly("root_positions", [](py::object self) {
+        auto& d = self.cast<Database&>();
+        const py::ssize_t J = d.joint_count(), s = sizeof(double);
+        return view(self, d.translations.data(), {d.frame_count(), 3}, {J * 3 * s, s});
+      }, "frames x 3 root joint translation (file axes), a view.")
+      .def("world_positions", [](const Database& d, bool z_up) {
+        py::array_t<double> a({d.frame_count(), d.joint_count(), 3});
+        {
+          py::gil_scoped_release release;
+          mp::forward_kinematics_all(d, z_up, a.mutable_data(), nullptr);
+        }
+        return a;
+      }, py::arg("z_up") = true,
+         "frames x joints x 3 joint positions; z_up=True gives Blender's axes as its BVH importer places the armature.")
+      .def("world_rotations", [](const Database& d, bool z_up) {
+        py::array_t<double> a({d.frame_count(), d.joint_count(), 4});
+        {
+          py::gil_scoped_release release;
+          mp::forward_kinematics_all(d, z_up, nullptr, a.mutable_data());
+        }
+        return a;
+      }, py::arg("z_up") = true)
+      .def("resample", [](const Database& d, double fps) { return mp::resample(d, fps); }, py::arg("fps"))
+      .def("scaled", [](const Database& d, double f) { Database c = d; c.scale(f); return c; }, py::arg("factor"))
+      .def("copy", [](const Database& d) { return Database(d); })
+      .def("append", &Database::append)
+      .def("validate", &Database::validate)
+      .def("write_bvh", [](const Database& d, const std::string& path, int take, double scale) {
+        mp::write_bvh(d, path, take, scale);
+      }, py::arg("path"), py::arg("take") = -1, py::arg("scale") = 1.0)
+      .def("to_bvh_text", [](const Database& d, int first, int count, double scale) {
+        return mp::format_bvh(d, first, count < 0 ? d.frame_count() - first : count, scale);
+      }, py::arg("first") = 0, py::arg("count") = -1, py::arg("scale") = 1.0);
+
+  m.def("read_bvh", [](const std::string& path, double scale, const std::string& mode, int threads) {
+    mp::BvhOptions o;
+    o.scale = scale;
+    o.position_mode = parse_mode(mode);
+    o.threads = threads;
+    py::gil_scoped_release release;
+    return mp::read_bvh(path, o);
+  }, py::arg("path"), py::arg("scale") = 1.0, py::arg("position_mode") = "replace", py::arg("threads") = 0);
+
+  m.def("parse_bvh", [](const std::string& text, const std::string& source, double scale, const std::string& mode) {
+    mp::BvhOptions o;
+    o.scale = scale;
+    o.position_mode = parse_mode(mode);
+    py::gil_scoped_release release;
+    return mp::parse_bvh(text, source, o);
+  }, py::arg("text"), py::arg("source") = "<string>", py::arg("scale") = 1.0, py::arg("position_mode") = "replace");
+
+  m.def("load_bvh_files", [](const std::vector<std::string>& paths, double scale, const std::string& mode,
+                             double target_fps) {
+    mp::LoadOptions o;
+    o.bvh.scale = scale;
+    o.bvh.position_mode = parse_mode(mode);
+    o.target_fps = target_fps;
+    py::gil_scoped_release release;
+    return mp::load_bvh_files(paths, o);
+  }, py::arg("paths"), py::arg("scale") = 1.0, py::arg("position_mode") = "replace", py::arg("target_fps") = 0.0);
+}

@@ -1,0 +1,346 @@
+// Strict, fast BVH reader. The HIERARCHY is read token by token; the MOTION
+// section is located line by line and then parsed in parallel with
+// std::from_chars (locale-independent, correctly rounded).
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <thread>
+
+#include "common/error.h"
+#include "common/file_io.h"
+#include "io/bvh.h"
+
+namespace mp {
+namespace {
+
+bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
+
+bool iequals(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (std::tolower(static_cast<unsigned char>(a[i])) != std::tolower(static_cast<unsigned char>(b[i]))) return false;
+  }
+  return true;
+}
+
+// Parse one number; accepts a leading '+', rejects anything from_chars does
+// not consume completely and anything non-finite.
+bool parse_number(std::string_view token, double& value) {
+  const char* b = token.data();
+  const char* e = b + token.size();
+  if (b != e && *b == '+') ++b;
+  auto [ptr, ec] = std::from_chars(b, e, value);
+  return ec == std::errc() && ptr == e && std::isfinite(value);
+}
+
+class Cursor {
+ public:
+  Cursor(std::string_view text, const std::string& source) : p_(text.data()), end_(text.data() + text.size()), source_(source) {}
+
+  long line() const { return line_; }
+  const char* position() const { return p_; }
+  bool at_end() {
+    skip_space();
+    return p_ >= end_;
+  }
+
+  [[noreturn]] void error(const std::string& message) const { fail_at(source_, line_, message); }
+
+  // Next whitespace-separated token, or empty at end of input.
+  std::string_view token() {
+    skip_space();
+    const char* b = p_;
+    while (p_ < end_ && !is_space(*p_) && *p_ != '\n') ++p_;
+    return std::string_view(b, static_cast<size_t>(p_ - b));
+  }
+
+  // The rest of the current line, trimmed (joint names may contain spaces).
+  std::string_view rest_of_line() {
+    while (p_ < end_ && is_space(*p_)) ++p_;
+    const char* b = p_;
+    while (p_ < end_ && *p_ != '\n') ++p_;
+    const char* e = p_;
+    while (e > b && is_space(e[-1])) --e;
+    return std::string_view(b, static_cast<size_t>(e - b));
+  }
+
+  std::string_view expect_token(const char* what) {
+    std::string_view t = token();
+    if (t.empty()) error(std::string("unexpected end of file, expected ") + what);
+    return t;
+  }
+
+  void expect_keyword(const char* keyword) {
+    std::string_view t = token();
+    if (!iequals(t, keyword)) {
+      error(std::string("expected '") + keyword + "', found " +
+            (t.empty() ? std::string("end of file") : "'" + std::string(t) + "'"));
+    }
+  }
+
+  double expect_number(const char* what) {
+    std::string_view t = expect_token(what);
+    double v;
+    if (!parse_number(t, v)) error(std::string("expected ") + what + " (a finite number), found '" + std::string(t) + "'");
+    return v;
+  }
+
+  void skip_space() {
+    while (p_ < end_) {
+      if (*p_ == '\n') {
+        ++line_;
+        ++p_;
+      } else if (is_space(*p_)) {
+        ++p_;
+      } else {
+        break;
+      }
+    }
+  }
+
+ private:
+  const char* p_;
+  const char* end_;
+  const std::string& source_;
+  long line_ = 1;
+};
+
+Channel parse_channel(Cursor& c) {
+  static const char* names[] = {"Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation"};
+  std::string_view t = c.expect_token("a channel name");
+  for (int i = 0; i < 6; ++i) {
+    if (iequals(t, names[i])) return static_cast<Channel>(i);
+  }
+  c.error("unknown channel '" + std::string(t) +
+          "', expected one of Xposition Yposition Zposition Xrotation Yrotation Zrotation");
+}
+
+Vec3 parse_offset(Cursor& c) {
+  c.expect_keyword("OFFSET");
+  Vec3 v;
+  v.x() = c.expect_number("OFFSET x");
+  v.y() = c.expect_number("OFFSET y");
+  v.z() = c.expect_number("OFFSET z");
+  return v;
+}
+
+// Reads "{ OFFSET ... CHANNELS ... (JOINT ...)* (End Site {...})? }" after a
+// joint's name. Recursion depth is bounded by the file's nesting.
+void parse_joint_body(Cursor& c, Skeleton& skel, int self, int depth) {
+  if (depth > 512) c.error("hierarchy nested deeper than 512 joints");
+  c.expect_keyword("{");
+  skel.joints[self].offset = parse_offset(c);
+  c.expect_keyword("CHANNELS");
+  const double count = c.expect_number("the channel count");
+  if (count < 0 || count > 6 || count != std::floor(count)) {
+    c.error("channel count must be an integer from 0 to 6, found " + std::to_string(count));
+  }
+  for (int i = 0; i < static_cast<int>(count); ++i) {
+    const Channel ch = parse_channel(c);
+    for (Channel seen : skel.joints[self].channels) {
+      if (seen == ch) c.error("channel " + std::string(channel_name(ch)) + " repeated in joint '" + skel.joints[self].name + "'");
+    }
+    skel.joints[self].channels.push_back(ch);
+  }
+  for (;;) {
+    std::string_view t = c.token();
+    if (t.empty()) c.error("unexpected end of file inside joint '" + skel.joints[self].name + "': missing '}'");
+    if (t == "}") return;
+    if (iequals(t, "JOINT")) {
+      const long line = c.line();
+      std::string name(c.rest_of_line());
+      if (name.empty()) fail_at("", line, "JOINT without a name");
+      if (skel.find(name) >= 0) c.error("duplicate joint name '" + name + "'");
+      Joint j;
+      j.name = name;
+      j.parent = self;
+      skel.joints.push_back(j);
+      parse_joint_body(c, skel, skel.size() - 1, depth + 1);
+    } else if (iequals(t, "End")) {
+      c.expect_keyword("Site");
+      c.expect_keyword("{");
+      if (skel.joints[self].has_end_site) c.error("joint '" + skel.joints[self].name + "' has two End Sites");
+      skel.joints[self].end_site = parse_offset(c);
+      skel.joints[self].has_end_site = true;
+      c.expect_keyword("}");
+    } else {
+      c.error("expected JOINT, End Site or '}' in joint '" + skel.joints[self].name + "', found '" + std::string(t) + "'");
+    }
+  }
+}
+
+struct ChannelSlot {
+  int joint;
+  Channel channel;
+};
+
+// Parse the values of frames [begin, end) whose lines start at line_starts.
+// Returns an empty string on success or the error message.
+std::string parse_frames(const std::vector<const char*>& starts, const std::vector<long>& line_numbers,
+                         const char* text_end, int begin, int end, const Skeleton& skel,
+                         const std::vector<ChannelSlot>& slots, const BvhOptions& opt, const std::string& source,
+                         Database& db) {
+  const int n = skel.size();
+  std::vector<double> values(slots.size());
+  std::vector<int> rot_axes(n * 3), rot_count(n);
+  for (int j = 0; j < n; ++j) rot_count[j] = skel.joints[j].rotation_order(&rot_axes[j * 3]);
+  std::vector<double> angles(n * 3, 0.0);
+  std::vector<int> seen(n, 0);
+  for (int f = begin; f < end; ++f) {
+    const char* p = starts[f];
+    size_t k = 0;
+    for (;;) {
+      while (p < text_end && is_space(*p)) ++p;
+      if (p >= text_end || *p == '\n') break;
+      const char* b = p;
+      while (p < text_end && !is_space(*p) && *p != '\n') ++p;
+      double v;
+      if (!parse_number(std::string_view(b, static_cast<size_t>(p - b)), v)) {
+        return located(source, line_numbers[f],
+                       "frame " + std::to_string(f) + ": expected a finite number, found '" + std::string(b, p) + "'");
+      }
+      if (k < values.size()) values[k] = v;
+      ++k;
+    }
+    if (k != slots.size()) {
+      return located(source, line_numbers[f],
+                     "frame " + std::to_string(f) + ": expected " + std::to_string(slots.size()) + " values (one per channel), found " + std::to_string(k));
+    }
+    // Rotations: compose in file order; translations: per the position rule.
+    for (int j = 0; j < n; ++j) {
+      store_vec3(skel.joints[j].offset, db.translation(f, j));
+      double* q = db.rotation(f, j);
+      q[0] = 1.0;
+      q[1] = q[2] = q[3] = 0.0;
+    }
+    std::fill(angles.begin(), angles.end(), 0.0);
+    std::fill(seen.begin(), seen.end(), 0);
+    for (size_t s = 0; s < slots.size(); ++s) {
+      const ChannelSlot& slot = slots[s];
+      if (is_position(slot.channel)) {
+        double* t = db.translation(f, slot.joint);
+        const int a = channel_axis(slot.channel);
+        const double v = values[s] * opt.scale;
+        t[a] = opt.position_mode == PositionMode::Replace ? v : t[a] + v;
+      } else {
+        angles[slot.joint * 3 + seen[slot.joint]++] = values[s] * (M_PI / 180.0);
+      }
+    }
+    for (int j = 0; j < n; ++j) {
+      if (rot_count[j] == 0) continue;
+      Quat q = Quat::Identity();
+      for (int r = 0; r < rot_count[j]; ++r) q = q * axis_rotation(rot_axes[j * 3 + r], angles[j * 3 + r]);
+      store_quat(q.normalized(), db.rotation(f, j));
+    }
+  }
+  return {};
+}
+
+}  // namespace
+
+Database parse_bvh(std::string_view text, const std::string& source, const BvhOptions& opt) {
+  if (!(opt.scale > 0.0) || !std::isfinite(opt.scale)) fail(source + ": scale must be a positive finite number");
+  // A UTF-8 byte-order mark is harmless; skip it.
+  if (text.size() >= 3 && std::memcmp(text.data(), "\xEF\xBB\xBF", 3) == 0) text.remove_prefix(3);
+  Cursor c(text, source);
+  c.expect_keyword("HIERARCHY");
+  Database db;
+  std::string_view t = c.token();
+  if (!iequals(t, "ROOT")) {
+    c.error(t.empty() ? "empty hierarchy: expected ROOT, found end of file"
+                      : "empty hierarchy: expected ROOT, found '" + std::string(t) + "'");
+  }
+  {
+    Joint root;
+    root.name = std::string(c.rest_of_line());
+    if (root.name.empty()) c.error("ROOT without a name");
+    db.skeleton.joints.push_back(root);
+    parse_joint_body(c, db.skeleton, 0, 0);
+  }
+  t = c.token();
+  if (iequals(t, "ROOT")) c.error("a second ROOT: files with several skeletons are not supported");
+  if (t == "}") c.error("unbalanced braces: '}' without a matching '{'");
+  if (!iequals(t, "MOTION")) {
+    c.error(t.empty() ? "truncated file: expected MOTION after the hierarchy"
+                      : "expected MOTION, found '" + std::string(t) + "'");
+  }
+  c.expect_keyword("Frames:");
+  const double frames_d = c.expect_number("the frame count after 'Frames:'");
+  if (frames_d < 0 || frames_d != std::floor(frames_d) || frames_d > 1e9) {
+    c.error("'Frames:' must be a non-negative integer, found " + std::to_string(frames_d));
+  }
+  const int frames = static_cast<int>(frames_d);
+  c.expect_keyword("Frame");
+  c.expect_keyword("Time:");
+  const double frame_time = c.expect_number("the frame time in seconds after 'Frame Time:'");
+  if (!(frame_time > 0.0)) c.error("frame time must be positive, found " + std::to_string(frame_time));
+  c.rest_of_line();  // nothing else on that line
+
+  // Locate frame lines (non-blank lines) sequentially: cheap compared to parsing.
+  std::vector<const char*> starts;
+  std::vector<long> line_numbers;
+  starts.reserve(frames);
+  line_numbers.reserve(frames);
+  const char* end = text.data() + text.size();
+  const char* p = c.position();
+  long line = c.line();
+  while (p < end) {
+    const char* nl = static_cast<const char*>(std::memchr(p, '\n', static_cast<size_t>(end - p)));
+    const char* le = nl ? nl : end;
+    const char* q = p;
+    while (q < le && is_space(*q)) ++q;
+    if (q < le) {
+      if (static_cast<int>(starts.size()) == frames) {
+        fail_at(source, line, "'Frames: " + std::to_string(frames) + "' but more motion data follows");
+      }
+      starts.push_back(p);
+      line_numbers.push_back(line);
+    }
+    if (!nl) break;
+    p = nl + 1;
+    ++line;
+  }
+  if (static_cast<int>(starts.size()) != frames) {
+    fail_at(source, line, "truncated MOTION section: 'Frames: " + std::to_string(frames) + "' but only " +
+                              std::to_string(starts.size()) + " frame lines found");
+  }
+  if (frames == 0) fail_at(source, line, "the file has no frames ('Frames: 0')");
+
+  std::vector<ChannelSlot> slots;
+  for (int j = 0; j < db.skeleton.size(); ++j) {
+    for (Channel ch : db.skeleton.joints[j].channels) slots.push_back({j, ch});
+  }
+  db.skeleton.scale(opt.scale);
+  db.fps = 1.0 / frame_time;
+  db.position_mode = opt.position_mode;
+  db.resize_frames(frames);
+  db.takes.push_back({source, 0, frames});
+
+  int threads = opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency());
+  threads = std::max(1, std::min(threads, frames / 512 + 1));
+  std::vector<std::string> errors(threads);
+  const int chunk = (frames + threads - 1) / threads;
+  auto run = [&](int t) {
+    const int b = t * chunk, e = std::min(frames, b + chunk);
+    if (b < e) errors[t] = parse_frames(starts, line_numbers, end, b, e, db.skeleton, slots, opt, source, db);
+  };
+  if (threads == 1) {
+    run(0);
+  } else {
+    std::vector<std::thread> pool;
+    for (int i = 0; i < threads; ++i) pool.emplace_back(run, i);
+    for (auto& th : pool) th.join();
+  }
+  for (const std::string& e : errors) {
+    if (!e.empty()) fail(e);  // the first chunk with an error has the earliest line
+  }
+  return db;
+}
+
+Database read_bvh(const std::string& path, const BvhOptions& options) {
+  const std::string text = read_file(path);
+  return parse_bvh(text, path, options);
+}
+
+}  // namespace mp

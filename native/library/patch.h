@@ -1,0 +1,110 @@
+#pragma once
+// The data that passes from the offline builder to the runtime: patches
+// (square tiles, prop boxes, extensible parts) with their entries, exits and
+// connections, and the compact motion that the connections play.
+//
+// Frames of reference (docs/conventions.md):
+//   * Ground frame = Blender axes: Z up, metres, yaw = heading angle about +Z,
+//     0 along +X, counter-clockwise positive, radians.
+//   * A patch's local frame has its origin at the patch's minimum corner; a
+//     tile covers [0, size] x [0, size] in X and Y.
+//
+// Owned by the build room (which fills it) and read by the runtime room
+// (which never sees raw mocap). The file format lives in library_file.h.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "motion/skeleton.h"
+
+namespace mp {
+
+enum class PatchKind : std::uint8_t {
+  Tile = 0,              // square floor tile (omni or with some sides closed)
+  Prop = 1,              // non-extensible 3D patch (seat, box, obstacle)
+  ExtensibleEnd = 2,     // lower/upper end of an extensible patch
+  ExtensibleMiddle = 3,  // repeatable middle part (a 3D tile with two faces)
+  Transition = 4,        // joins two motion types or two patch parts
+};
+
+// Sides of a square tile, counter-clockwise from the south side.
+enum class Side : std::uint8_t {
+  South = 0,  // y = 0, runs +X
+  East = 1,   // x = size, runs +Y
+  North = 2,  // y = size, runs -X
+  West = 3,   // x = 0, runs -Y
+  Face = 4,   // a face of a prop box (see Portal::face)
+};
+
+// The side a tile exit on `s` leads into on the neighbouring tile.
+inline Side opposite(Side s) { return static_cast<Side>((static_cast<int>(s) + 2) % 4); }
+
+// An entry or an exit: a point on the patch boundary, a travel direction and
+// the pose the character has when it crosses there.
+struct Portal {
+  Side side = Side::South;
+  std::int32_t face = -1;      // prop box face index when side == Face
+  float x = 0, y = 0;          // crossing point in the patch frame [m]
+  float heading = 0;           // travel direction at the crossing [rad]
+  std::int32_t pose_frame = -1;  // LibraryMotion frame nearest the crossing
+  std::int32_t partner = -1;   // tile exits: entry (on the opposite side) at the same boundary point; -1 none
+};
+
+// The edited pelvis ground pose of one played frame, in the patch frame.
+struct RootSample {
+  std::int32_t frame = -1;  // LibraryMotion frame played here
+  float x = 0, y = 0;       // pelvis projected on the ground [m]
+  float yaw = 0;            // pelvis heading [rad]
+};
+
+// One motion segment from an entry to an exit. Its samples cover the frames
+// from the entry crossing up to, not including, the exit crossing: the next
+// connection's first sample follows it directly. Wherever a sample's frame is
+// not the previous sample's frame + 1 the motion jumps (inside a connection,
+// or at the junction between two connections); the runtime smooths there.
+struct Connection {
+  std::int32_t entry = -1, exit = -1;
+  std::int32_t first_sample = 0, sample_count = 0;  // range in Patch::samples
+  std::int32_t jumps = 0;                           // discontinuities inside
+  float edit_dx = 0, edit_dy = 0, edit_dyaw = 0;    // end-point edit applied [m, m, rad]
+};
+
+struct Patch {
+  std::string name;
+  PatchKind kind = PatchKind::Tile;
+  std::string motion_type;             // "walk", "run", "sit", ...
+  float size_x = 0, size_y = 0, size_z = 0;  // box extent [m]
+  std::uint8_t open_sides = 0xF;       // tiles: bit s set = side s has entries/exits
+  std::vector<Portal> entries, exits;
+  std::vector<Connection> connections;
+  std::vector<RootSample> samples;
+};
+
+// The compact motion all patches play: only frames some connection uses,
+// in a canonical form the runtime can place directly.
+//   rotations: frames x joints x 4 (w, x, y, z). Joints other than the root
+//     are local, parent-relative, in the skeleton's own frames. Joint 0 holds
+//     the root's orientation relative to the pelvis ground frame (pelvis
+//     projected on the ground, heading turned to yaw 0), in Blender axes.
+//   root_offsets: frames x 3, the root joint's position in that same pelvis
+//     ground frame [m] (so z is the height above the floor).
+// Joints other than the root use the skeleton's rest offsets as their
+// translations (per-frame position channels are folded into root_offsets).
+struct LibraryMotion {
+  Skeleton skeleton;          // metres
+  double fps = 30.0;
+  std::vector<float> rotations;
+  std::vector<float> root_offsets;
+  std::vector<std::string> sources;  // source takes the frames came from
+  int frame_count() const {
+    return skeleton.size() ? static_cast<int>(rotations.size() / (4 * static_cast<size_t>(skeleton.size()))) : 0;
+  }
+};
+
+struct Library {
+  LibraryMotion motion;
+  std::vector<Patch> patches;
+  std::string build_info;  // free text: parameters and statistics of the build (JSON)
+};
+
+}  // namespace mp

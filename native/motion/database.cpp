@@ -1,0 +1,164 @@
+#include "motion/database.h"
+
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+#include "common/error.h"
+
+namespace mp {
+
+void Database::resize_frames(int frames) {
+  rotations.resize(static_cast<size_t>(frames) * joint_count() * 4);
+  translations.resize(static_cast<size_t>(frames) * joint_count() * 3);
+}
+
+int Database::take_of(int frame) const {
+  auto it = std::upper_bound(takes.begin(), takes.end(), frame,
+                             [](int f, const Take& t) { return f < t.first_frame; });
+  require(it != takes.begin() && frame < frame_count(), "frame " + std::to_string(frame) + " out of range");
+  return static_cast<int>(it - takes.begin()) - 1;
+}
+
+void Database::append(const Database& other) {
+  if (joint_count() == 0 && takes.empty()) {
+    *this = other;
+    return;
+  }
+  const std::string where = other.takes.empty() ? std::string("<database>") : other.takes.front().source;
+  if (!skeleton.same_topology(other.skeleton)) {
+    fail(where + ": skeleton differs from '" + (takes.empty() ? "" : takes.front().source) +
+         "' (joint names, hierarchy or channels); load different skeletons separately and retarget");
+  }
+  if (std::abs(fps - other.fps) > 1e-6 * fps) {
+    fail(where + ": frame rate " + std::to_string(other.fps) + " fps differs from " + std::to_string(fps) +
+         " fps of the database; resample first");
+  }
+  const int base = frame_count();
+  rotations.insert(rotations.end(), other.rotations.begin(), other.rotations.end());
+  translations.insert(translations.end(), other.translations.begin(), other.translations.end());
+  for (Take t : other.takes) {
+    t.first_frame += base;
+    takes.push_back(t);
+  }
+}
+
+void Database::scale(double factor) {
+  require(std::isfinite(factor) && factor > 0.0, "scale must be a positive finite number");
+  skeleton.scale(factor);
+  for (double& v : translations) v *= factor;
+}
+
+void Database::validate() const {
+  skeleton.validate();
+  require(fps > 0.0 && std::isfinite(fps), "frame rate must be positive");
+  const size_t frames = static_cast<size_t>(frame_count());
+  require(rotations.size() == frames * joint_count() * 4, "rotation buffer size mismatch");
+  require(translations.size() == frames * joint_count() * 3, "translation buffer size mismatch");
+  int next = 0;
+  for (const Take& t : takes) {
+    require(t.first_frame == next && t.frame_count > 0, "take frame ranges must be contiguous and non-empty");
+    next += t.frame_count;
+  }
+  require(next == frame_count(), "takes do not cover all frames");
+  for (double v : rotations) require(std::isfinite(v), "non-finite rotation value");
+  for (double v : translations) require(std::isfinite(v), "non-finite translation value");
+}
+
+void forward_kinematics(const Database& db, int frame, bool to_z_up, double* world_positions,
+                        double* world_rotations) {
+  const int n = db.joint_count();
+  const Quat base = to_z_up ? y_up_to_z_up() : Quat::Identity();
+  // Small skeletons fit on the stack; large ones fall back to the heap.
+  std::vector<Quat> rot(n);
+  std::vector<Vec3> pos(n);
+  for (int j = 0; j < n; ++j) {
+    const Quat local = load_quat(db.rotation(frame, j));
+    const Vec3 t = load_vec3(db.translation(frame, j));
+    const int p = db.skeleton.joints[j].parent;
+    if (p < 0) {
+      pos[j] = base * t;
+      rot[j] = base * local;
+    } else {
+      pos[j] = pos[p] + rot[p] * t;
+      rot[j] = rot[p] * local;
+    }
+    if (world_positions) store_vec3(pos[j], world_positions + 3 * j);
+    if (world_rotations) store_quat(rot[j].normalized(), world_rotations + 4 * j);
+  }
+}
+
+void forward_kinematics_all(const Database& db, bool to_z_up, double* world_positions,
+                            double* world_rotations) {
+  const int frames = db.frame_count();
+  const int n = db.joint_count();
+  const int threads = std::max(1, std::min<int>(static_cast<int>(std::thread::hardware_concurrency()),
+                                                frames / 256 + 1));
+  auto work = [&](int begin, int end) {
+    for (int f = begin; f < end; ++f) {
+      forward_kinematics(db, f, to_z_up, world_positions ? world_positions + static_cast<size_t>(f) * n * 3 : nullptr,
+                         world_rotations ? world_rotations + static_cast<size_t>(f) * n * 4 : nullptr);
+    }
+  };
+  if (threads == 1) {
+    work(0, frames);
+    return;
+  }
+  std::vector<std::thread> pool;
+  const int chunk = (frames + threads - 1) / threads;
+  for (int t = 0; t < threads; ++t) {
+    const int b = t * chunk, e = std::min(frames, b + chunk);
+    if (b < e) pool.emplace_back(work, b, e);
+  }
+  for (auto& th : pool) th.join();
+}
+
+Database resample(const Database& db, double target_fps) {
+  require(std::isfinite(target_fps) && target_fps > 0.0, "target frame rate must be positive");
+  Database out;
+  out.skeleton = db.skeleton;
+  out.fps = target_fps;
+  out.position_mode = db.position_mode;
+  const int n = db.joint_count();
+  const double ratio = db.fps / target_fps;  // source frames per output frame
+  std::vector<int> counts;
+  int total = 0;
+  for (const Take& t : db.takes) {
+    // Last output frame must not pass the take's last source frame (small
+    // epsilon so that 120 -> 30 with 4k+1 frames keeps its last frame).
+    const int c = static_cast<int>(std::floor((t.frame_count - 1) / ratio + 1e-9)) + 1;
+    counts.push_back(c);
+    total += c;
+  }
+  out.resize_frames(total);
+  int next = 0;
+  for (size_t ti = 0; ti < db.takes.size(); ++ti) {
+    const Take& t = db.takes[ti];
+    Take nt{t.source, next, counts[ti]};
+    for (int k = 0; k < counts[ti]; ++k) {
+      const double s = k * ratio;
+      int i0 = static_cast<int>(std::floor(s + 1e-9));
+      i0 = std::min(i0, t.frame_count - 1);
+      double a = s - i0;
+      if (a < 1e-9) a = 0.0;
+      const int i1 = std::min(i0 + 1, t.frame_count - 1);
+      const int f0 = t.first_frame + i0, f1 = t.first_frame + i1, fo = next + k;
+      for (int j = 0; j < n; ++j) {
+        if (a == 0.0) {
+          std::copy_n(db.rotation(f0, j), 4, out.rotation(fo, j));
+          std::copy_n(db.translation(f0, j), 3, out.translation(fo, j));
+        } else {
+          store_quat(slerp_shortest(load_quat(db.rotation(f0, j)), load_quat(db.rotation(f1, j)), a),
+                     out.rotation(fo, j));
+          const Vec3 p = (1.0 - a) * load_vec3(db.translation(f0, j)) + a * load_vec3(db.translation(f1, j));
+          store_vec3(p, out.translation(fo, j));
+        }
+      }
+    }
+    out.takes.push_back(nt);
+    next += counts[ti];
+  }
+  return out;
+}
+
+}  // namespace mp

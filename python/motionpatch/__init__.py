@@ -1,0 +1,25 @@
+"""MotionPatch: crowds from captured motion on tiled building blocks.
+
+The public Python API. The native core lives in ``motionpatch._core``; if it
+is missing the import fails loudly (a broken build must never fall back to a
+dummy module).
+"""
+from ._core import (  # noqa: F401  (re-exported API)
+    Cancelled,
+    Database,
+    MotionPatchError,
+    Skeleton,
+    __version__,
+)
+from .mocap import load_bvh, find_bvh_files, shared_mocap_dir  # noqa: F401
+
+__all__ = [
+    "Cancelled",
+    "Database",
+    "MotionPatchError",
+    "Skeleton",
+    "__version__",
+    "find_bvh_files",
+    "load_bvh",
+    "shared_mocap_dir",
+]

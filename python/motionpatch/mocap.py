@@ -1,0 +1,69 @@
+"""Loading motion capture: files, lists of files and folders."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Iterable, Union
+
+from . import _core
+
+PathLike = Union[str, os.PathLike]
+
+#: Environment variable naming the shared mocap folder (default: ../shared/mocap
+#: next to the repository root).
+MOCAP_ENV = "MOTIONPATCH_MOCAP"
+
+
+def shared_mocap_dir() -> Path:
+    """The shared mocap folder: $MOTIONPATCH_MOCAP, else ../shared/mocap
+    relative to the repository root (where this package was built from)."""
+    env = os.environ.get(MOCAP_ENV)
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        candidate = parent.parent / "shared" / "mocap"
+        if (parent / "pyproject.toml").exists() and candidate.is_dir():
+            return candidate
+    return Path.cwd().parent / "shared" / "mocap"
+
+
+def find_bvh_files(paths: Union[PathLike, Iterable[PathLike]]) -> list[str]:
+    """Expand files and folders (searched recursively, sorted) into BVH paths."""
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    out: list[str] = []
+    for p in paths:
+        p = Path(p)
+        if p.is_dir():
+            found = sorted(str(f) for f in p.rglob("*") if f.suffix.lower() == ".bvh" and f.is_file())
+            if not found:
+                raise _core.MotionPatchError(f"{p}: folder contains no .bvh files")
+            out.extend(found)
+        elif p.is_file():
+            out.append(str(p))
+        else:
+            raise _core.MotionPatchError(f"{p}: no such file or folder")
+    if not out:
+        raise _core.MotionPatchError("no BVH files given")
+    return out
+
+
+def load_bvh(
+    paths: Union[PathLike, Iterable[PathLike]],
+    scale: float = 1.0,
+    position_mode: str = "replace",
+    fps: float | None = None,
+) -> _core.Database:
+    """Load one BVH file, a list of files, or folders, as one database.
+
+    scale: multiplies every length. The default 1.0 keeps the file's own units,
+        as Blender's importer does; ``scale=0.01`` turns centimetres into metres.
+    position_mode: "replace" (Blender's rule: position channels replace OFFSET)
+        or "add" (channels added to OFFSET; iClone CC conversions need it).
+    fps: resample every take to this frame rate before joining (e.g. 30).
+    """
+    files = find_bvh_files(paths)
+    if len(files) == 1 and fps is None:
+        return _core.read_bvh(files[0], scale=scale, position_mode=position_mode)
+    return _core.load_bvh_files(files, scale=scale, position_mode=position_mode, target_fps=fps or 0.0)
