@@ -321,9 +321,9 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
   threads = std::max(1, std::min(threads, frames / 512 + 1));
   std::vector<std::string> errors(threads);
   const int chunk = (frames + threads - 1) / threads;
-  auto run = [&](int t) {
-    const int b = t * chunk, e = std::min(frames, b + chunk);
-    if (b < e) errors[t] = parse_frames(starts, line_numbers, end, b, e, db.skeleton, slots, opt, source, db);
+  auto run = [&](int part) {
+    const int b = part * chunk, e = std::min(frames, b + chunk);
+    if (b < e) errors[part] = parse_frames(starts, line_numbers, end, b, e, db.skeleton, slots, opt, source, db);
   };
   if (threads == 1) {
     run(0);

@@ -69,7 +69,6 @@ void forward_kinematics(const Database& db, int frame, bool to_z_up, double* wor
                         double* world_rotations) {
   const int n = db.joint_count();
   const Quat base = to_z_up ? y_up_to_z_up() : Quat::Identity();
-  // Small skeletons fit on the stack; large ones fall back to the heap.
   std::vector<Quat> rot(n);
   std::vector<Vec3> pos(n);
   for (int j = 0; j < n; ++j) {
