@@ -67,6 +67,9 @@ struct Connection {
   std::int32_t first_sample = 0, sample_count = 0;  // range in Patch::samples
   std::int32_t jumps = 0;                           // discontinuities inside
   float edit_dx = 0, edit_dy = 0, edit_dyaw = 0;    // end-point edit applied [m, m, rad]
+  // Tiles: bit m set = usable in a tile whose open_sides == m (so one omni
+  // tile serves straight, corner, T and dead-end cells without copies).
+  std::uint16_t valid_masks = 0xFFFF;
 };
 
 struct Patch {
@@ -75,6 +78,10 @@ struct Patch {
   std::string motion_type;             // "walk", "run", "sit", ...
   float size_x = 0, size_y = 0, size_z = 0;  // box extent [m]
   std::uint8_t open_sides = 0xF;       // tiles: bit s set = side s has entries/exits
+  // Tiles: bit m set = the connections valid for open-side mask m leave every
+  // entry on an open side at least one way out through an open side (no dead
+  // ends). Bit 15 is the omni tile. Masks without the bit cannot be laid out.
+  std::uint16_t complete_masks = 0;
   std::vector<Portal> entries, exits;
   std::vector<Connection> connections;
   std::vector<RootSample> samples;
