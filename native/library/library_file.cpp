@@ -1,0 +1,489 @@
+#include "library/library_file.h"
+
+#include <array>
+#include <cmath>
+#include <cstring>
+
+#include "common/error.h"
+#include "common/file_io.h"
+#include "library/library_binary.h"
+
+namespace mp {
+
+namespace libfile {
+
+std::uint32_t crc32(const void* data, size_t size, std::uint32_t crc) {
+  // IEEE 802.3 polynomial (as zlib), slicing by 4.
+  static const auto tables = [] {
+    std::array<std::array<std::uint32_t, 256>, 4> t{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[0][i] = c;
+    }
+    for (std::uint32_t i = 0; i < 256; ++i)
+      for (int s = 1; s < 4; ++s) t[s][i] = (t[s - 1][i] >> 8) ^ t[0][t[s - 1][i] & 0xFF];
+    return t;
+  }();
+  const auto* p = static_cast<const unsigned char*>(data);
+  crc = ~crc;
+  while (size >= 4) {
+    crc ^= static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8 |
+           static_cast<std::uint32_t>(p[2]) << 16 | static_cast<std::uint32_t>(p[3]) << 24;
+    crc = tables[3][crc & 0xFF] ^ tables[2][(crc >> 8) & 0xFF] ^ tables[1][(crc >> 16) & 0xFF] ^ tables[0][crc >> 24];
+    p += 4;
+    size -= 4;
+  }
+  while (size--) crc = tables[0][(crc ^ *p++) & 0xFF] ^ (crc >> 8);
+  return ~crc;
+}
+
+}  // namespace libfile
+
+namespace {
+
+using libfile::Reader;
+using libfile::Writer;
+
+constexpr char kMagic[8] = {'\x89', 'M', 'P', 'L', '\r', '\n', '\x1a', '\n'};
+constexpr size_t kHeaderSize = 32;
+constexpr size_t kChunkEntrySize = 24;
+constexpr std::uint32_t kChunkRequired = 1;  // a reader that does not know the tag must refuse the file
+constexpr int kMaxPatchKind = static_cast<int>(PatchKind::Transition);
+
+// Record sizes of format version 1. Later versions may append fields (and
+// store the larger size); readers take the fields they know.
+constexpr std::uint32_t kPatchFieldsSize = 16;
+constexpr std::uint32_t kPortalSize = 28;
+constexpr std::uint32_t kConnectionSize = 36;
+constexpr std::uint32_t kSampleSize = 16;
+
+using Tag = std::array<char, 4>;
+constexpr Tag kInfo{'I', 'N', 'F', 'O'}, kSkeleton{'S', 'K', 'E', 'L'}, kMotion{'M', 'O', 'T', 'N'},
+    kSources{'S', 'R', 'C', 'S'}, kPatch{'P', 'T', 'C', 'H'};
+
+std::string tag_name(const Tag& t) {
+  std::string s;
+  for (char c : t) s += (c >= 32 && c < 127) ? std::string(1, c) : "\\x" + std::to_string(static_cast<unsigned char>(c));
+  return s;
+}
+
+struct Chunk {
+  Tag tag;
+  std::uint32_t flags;
+  std::string bytes;
+};
+
+// ---- writing -------------------------------------------------------------
+
+std::string skeleton_chunk(const Skeleton& s) {
+  Writer w;
+  w.u32(static_cast<std::uint32_t>(s.size()));
+  for (const Joint& j : s.joints) {
+    w.str(j.name);
+    w.i32(j.parent);
+    for (int k = 0; k < 3; ++k) w.f64(j.offset[k]);
+    w.u8(static_cast<std::uint8_t>(j.channels.size()));
+    for (Channel c : j.channels) w.u8(static_cast<std::uint8_t>(c));
+    w.u8(j.has_end_site ? 1 : 0);
+    for (int k = 0; k < 3; ++k) w.f64(j.end_site[k]);
+  }
+  return std::move(w.bytes);
+}
+
+std::string motion_chunk(const LibraryMotion& m) {
+  Writer w;
+  w.f64(m.fps);
+  w.u32(static_cast<std::uint32_t>(m.frame_count()));
+  w.u32(static_cast<std::uint32_t>(m.skeleton.size()));
+  w.u32(0);  // flags, none in version 1
+  w.u32(0);  // reserved (keeps the arrays 8-byte aligned in the chunk)
+  w.f32_array(m.rotations.data(), m.rotations.size());
+  w.f32_array(m.root_offsets.data(), m.root_offsets.size());
+  return std::move(w.bytes);
+}
+
+std::string sources_chunk(const LibraryMotion& m) {
+  Writer w;
+  w.u32(static_cast<std::uint32_t>(m.sources.size()));
+  for (const std::string& s : m.sources) w.str(s);
+  return std::move(w.bytes);
+}
+
+void write_portals(Writer& w, const std::vector<Portal>& portals) {
+  w.u32(static_cast<std::uint32_t>(portals.size()));
+  w.u32(kPortalSize);
+  for (const Portal& p : portals) {
+    w.u8(static_cast<std::uint8_t>(p.side));
+    w.u8(0);
+    w.u8(0);
+    w.u8(0);
+    w.i32(p.face);
+    w.f32(p.x);
+    w.f32(p.y);
+    w.f32(p.heading);
+    w.i32(p.pose_frame);
+    w.i32(p.partner);
+  }
+}
+
+std::string patch_chunk(const Patch& p) {
+  Writer w;
+  w.str(p.name);
+  w.str(p.motion_type);
+  w.u32(kPatchFieldsSize);
+  w.u8(static_cast<std::uint8_t>(p.kind));
+  w.u8(p.open_sides);
+  w.u16(p.complete_masks);
+  w.f32(p.size_x);
+  w.f32(p.size_y);
+  w.f32(p.size_z);
+  write_portals(w, p.entries);
+  write_portals(w, p.exits);
+  w.u32(static_cast<std::uint32_t>(p.connections.size()));
+  w.u32(kConnectionSize);
+  for (const Connection& c : p.connections) {
+    w.i32(c.entry);
+    w.i32(c.exit);
+    w.i32(c.first_sample);
+    w.i32(c.sample_count);
+    w.i32(c.jumps);
+    w.f32(c.edit_dx);
+    w.f32(c.edit_dy);
+    w.f32(c.edit_dyaw);
+    w.u16(c.valid_masks);
+    w.u16(0);
+  }
+  w.u32(static_cast<std::uint32_t>(p.samples.size()));
+  w.u32(kSampleSize);
+  for (const RootSample& s : p.samples) {
+    w.i32(s.frame);
+    w.f32(s.x);
+    w.f32(s.y);
+    w.f32(s.yaw);
+  }
+  return std::move(w.bytes);
+}
+
+// ---- reading -------------------------------------------------------------
+
+Skeleton read_skeleton(Reader r) {
+  Skeleton s;
+  const std::uint32_t n = r.u32("joint count");
+  if (n > r.remaining() / 30) r.fail_here("joint count " + std::to_string(n) + " does not fit the chunk");
+  s.joints.resize(n);
+  for (Joint& j : s.joints) {
+    j.name = r.str("joint name");
+    j.parent = r.i32("joint parent");
+    for (int k = 0; k < 3; ++k) j.offset[k] = r.f64("joint offset");
+    const std::uint8_t channels = r.u8("channel count");
+    if (channels > 6) r.fail_here("joint '" + j.name + "' has " + std::to_string(channels) + " channels (at most 6)");
+    for (int c = 0; c < channels; ++c) {
+      const std::uint8_t v = r.u8("channel");
+      if (v > static_cast<int>(Channel::Zrotation)) r.fail_here("unknown channel code " + std::to_string(v));
+      j.channels.push_back(static_cast<Channel>(v));
+    }
+    j.has_end_site = r.u8("end site flag") != 0;
+    for (int k = 0; k < 3; ++k) j.end_site[k] = r.f64("end site");
+  }
+  if (!s.joints.empty()) {
+    try {
+      s.validate();
+    } catch (const Error& e) {
+      r.fail_here(std::string("bad skeleton: ") + e.what());
+    }
+  }
+  return s;
+}
+
+void read_motion(Reader r, LibraryMotion& m) {
+  m.fps = r.f64("fps");
+  const std::uint32_t frames = r.u32("frame count");
+  const std::uint32_t joints = r.u32("joint count");
+  r.u32("flags");
+  r.u32("reserved");
+  if (joints != static_cast<std::uint32_t>(m.skeleton.size()))
+    r.fail_here("motion has " + std::to_string(joints) + " joints, the skeleton " + std::to_string(m.skeleton.size()));
+  const std::uint64_t rot = static_cast<std::uint64_t>(frames) * joints * 4;
+  const std::uint64_t off = static_cast<std::uint64_t>(frames) * 3;
+  if ((rot + off) * 4 != r.remaining())
+    r.fail_here("motion arrays of " + std::to_string(frames) + " frames x " + std::to_string(joints) +
+                " joints need " + std::to_string((rot + off) * 4) + " bytes, the chunk has " +
+                std::to_string(r.remaining()));
+  r.f32_array(m.rotations, rot, "rotations");
+  r.f32_array(m.root_offsets, off, "root offsets");
+}
+
+void read_sources(Reader r, LibraryMotion& m) {
+  const std::uint32_t n = r.u32("source count");
+  if (n > r.remaining() / 4) r.fail_here("source count " + std::to_string(n) + " does not fit the chunk");
+  m.sources.resize(n);
+  for (auto& s : m.sources) s = r.str("source name");
+}
+
+// A record table: count, record size (>= the version 1 size), records.
+template <typename Fn>
+void read_table(Reader& r, std::uint32_t min_record, const char* what, Fn&& read_one) {
+  const std::uint32_t count = r.u32(what);
+  const std::uint32_t size = r.u32(what);
+  if (size < min_record)
+    r.fail_here(std::string(what) + " records of " + std::to_string(size) + " bytes (at least " +
+                std::to_string(min_record) + ")");
+  if (count > r.remaining() / size)
+    r.fail_here("truncated: " + std::to_string(count) + " " + what + " of " + std::to_string(size) + " bytes need " +
+                std::to_string(static_cast<std::uint64_t>(count) * size) + " bytes, " + std::to_string(r.remaining()) +
+                " left");
+  for (std::uint32_t i = 0; i < count; ++i) {
+    Reader rec = r.sub(size, r.where());
+    read_one(rec);
+  }
+}
+
+std::vector<Portal> read_portals(Reader& r, const char* what) {
+  std::vector<Portal> out;
+  read_table(r, kPortalSize, what, [&](Reader& rec) {
+    Portal p;
+    const std::uint8_t side = rec.u8("side");
+    if (side > static_cast<int>(Side::Face)) rec.fail_here(std::string(what) + ": unknown side " + std::to_string(side));
+    p.side = static_cast<Side>(side);
+    rec.skip(3, "padding");
+    p.face = rec.i32("face");
+    p.x = rec.f32("x");
+    p.y = rec.f32("y");
+    p.heading = rec.f32("heading");
+    p.pose_frame = rec.i32("pose frame");
+    p.partner = rec.i32("partner");
+    out.push_back(p);
+  });
+  return out;
+}
+
+Patch read_patch(Reader r) {
+  Patch p;
+  p.name = r.str("patch name");
+  p.motion_type = r.str("motion type");
+  const std::uint32_t fields = r.u32("patch field size");
+  if (fields < kPatchFieldsSize) r.fail_here("patch fields of " + std::to_string(fields) + " bytes");
+  Reader f = r.sub(fields, r.where());
+  const std::uint8_t kind = f.u8("kind");
+  if (kind > kMaxPatchKind) f.fail_here("unknown patch kind " + std::to_string(kind));
+  p.kind = static_cast<PatchKind>(kind);
+  p.open_sides = f.u8("open sides");
+  p.complete_masks = f.u16("complete masks");
+  p.size_x = f.f32("size x");
+  p.size_y = f.f32("size y");
+  p.size_z = f.f32("size z");
+  p.entries = read_portals(r, "entries");
+  p.exits = read_portals(r, "exits");
+  read_table(r, kConnectionSize, "connections", [&](Reader& rec) {
+    Connection c;
+    c.entry = rec.i32("entry");
+    c.exit = rec.i32("exit");
+    c.first_sample = rec.i32("first sample");
+    c.sample_count = rec.i32("sample count");
+    c.jumps = rec.i32("jumps");
+    c.edit_dx = rec.f32("edit dx");
+    c.edit_dy = rec.f32("edit dy");
+    c.edit_dyaw = rec.f32("edit dyaw");
+    c.valid_masks = rec.u16("valid masks");
+    p.connections.push_back(c);
+  });
+  read_table(r, kSampleSize, "samples", [&](Reader& rec) {
+    RootSample s;
+    s.frame = rec.i32("frame");
+    s.x = rec.f32("x");
+    s.y = rec.f32("y");
+    s.yaw = rec.f32("yaw");
+    p.samples.push_back(s);
+  });
+  // Bytes after the known tables belong to later format additions.
+  return p;
+}
+
+bool finite(float v) { return std::isfinite(v); }
+
+}  // namespace
+
+void validate_library(const Library& lib, const std::string& source) {
+  auto bad = [&](const std::string& what) { fail(source + ": " + what); };
+  const LibraryMotion& m = lib.motion;
+  const int J = m.skeleton.size();
+  if (J > 0) {
+    try {
+      m.skeleton.validate();
+    } catch (const Error& e) {
+      bad(std::string("bad skeleton: ") + e.what());
+    }
+  }
+  if (!(std::isfinite(m.fps) && m.fps > 0)) bad("motion fps " + std::to_string(m.fps) + " must be > 0");
+  if (J == 0 && !m.rotations.empty()) bad("motion has rotations but no skeleton");
+  if (J > 0 && m.rotations.size() % (4 * static_cast<size_t>(J)) != 0)
+    bad("motion rotations (" + std::to_string(m.rotations.size()) + " values) are not frames x " + std::to_string(J) +
+        " joints x 4");
+  const int F = m.frame_count();
+  if (m.root_offsets.size() != 3 * static_cast<size_t>(F))
+    bad("motion has " + std::to_string(F) + " frames but " + std::to_string(m.root_offsets.size()) +
+        " root offset values (want frames x 3)");
+  for (size_t i = 0; i < m.rotations.size(); ++i)
+    if (!finite(m.rotations[i])) bad("motion rotation value " + std::to_string(i) + " is not finite");
+  for (size_t i = 0; i < m.root_offsets.size(); ++i)
+    if (!finite(m.root_offsets[i])) bad("motion root offset value " + std::to_string(i) + " is not finite");
+
+  for (size_t pi = 0; pi < lib.patches.size(); ++pi) {
+    const Patch& p = lib.patches[pi];
+    const std::string where = "patch " + std::to_string(pi) + " '" + p.name + "'";
+    if (static_cast<int>(p.kind) > kMaxPatchKind) bad(where + ": unknown kind " + std::to_string(static_cast<int>(p.kind)));
+    if (!(finite(p.size_x) && finite(p.size_y) && finite(p.size_z) && p.size_x >= 0 && p.size_y >= 0 && p.size_z >= 0))
+      bad(where + ": size must be finite and >= 0");
+    const int E = static_cast<int>(p.entries.size()), X = static_cast<int>(p.exits.size());
+    const int S = static_cast<int>(p.samples.size());
+    auto check_portals = [&](const std::vector<Portal>& list, const char* what, int partners) {
+      for (size_t i = 0; i < list.size(); ++i) {
+        const Portal& q = list[i];
+        const std::string at = where + ": " + what + " " + std::to_string(i);
+        if (static_cast<int>(q.side) > static_cast<int>(Side::Face)) bad(at + ": unknown side");
+        if (!(finite(q.x) && finite(q.y) && finite(q.heading))) bad(at + ": position/heading not finite");
+        if (q.pose_frame < 0 || q.pose_frame >= F)
+          bad(at + ": pose frame " + std::to_string(q.pose_frame) + " outside the motion's " + std::to_string(F) +
+              " frames");
+        if (q.partner < -1 || q.partner >= partners)
+          bad(at + ": partner " + std::to_string(q.partner) + " outside -1.." + std::to_string(partners - 1));
+        if (q.side == Side::Face && q.face < 0) bad(at + ": face side needs a face index >= 0");
+      }
+    };
+    // Entries have no partner in version 1 (-1) but the range check is harmless.
+    check_portals(p.entries, "entry", X);
+    check_portals(p.exits, "exit", E);
+    for (size_t i = 0; i < p.connections.size(); ++i) {
+      const Connection& c = p.connections[i];
+      const std::string at = where + ": connection " + std::to_string(i);
+      if (c.entry < 0 || c.entry >= E) bad(at + ": entry " + std::to_string(c.entry) + " outside 0.." + std::to_string(E - 1));
+      if (c.exit < 0 || c.exit >= X) bad(at + ": exit " + std::to_string(c.exit) + " outside 0.." + std::to_string(X - 1));
+      if (c.first_sample < 0 || c.sample_count < 0 || c.first_sample > S - c.sample_count)
+        bad(at + ": samples " + std::to_string(c.first_sample) + "+" + std::to_string(c.sample_count) + " outside the " +
+            std::to_string(S) + " samples");
+      if (c.jumps < 0) bad(at + ": negative jump count");
+      if (!(finite(c.edit_dx) && finite(c.edit_dy) && finite(c.edit_dyaw))) bad(at + ": edit not finite");
+    }
+    for (size_t i = 0; i < p.samples.size(); ++i) {
+      const RootSample& s = p.samples[i];
+      if (s.frame < 0 || s.frame >= F)
+        bad(where + ": sample " + std::to_string(i) + ": frame " + std::to_string(s.frame) + " outside the motion's " +
+            std::to_string(F) + " frames");
+      if (!(finite(s.x) && finite(s.y) && finite(s.yaw))) bad(where + ": sample " + std::to_string(i) + " not finite");
+    }
+  }
+}
+
+std::string library_to_bytes(const Library& lib) {
+  validate_library(lib, "save_library");
+  std::vector<Chunk> chunks;
+  chunks.push_back({kInfo, 0, lib.build_info});
+  chunks.push_back({kSkeleton, kChunkRequired, skeleton_chunk(lib.motion.skeleton)});
+  chunks.push_back({kMotion, kChunkRequired, motion_chunk(lib.motion)});
+  chunks.push_back({kSources, 0, sources_chunk(lib.motion)});
+  for (const Patch& p : lib.patches) chunks.push_back({kPatch, 0, patch_chunk(p)});
+
+  Writer w;
+  w.bytes.append(kMagic, 8);
+  w.u32(kLibraryFormatVersion);
+  w.u32(static_cast<std::uint32_t>(chunks.size()));
+  w.u64(0);  // payload size, below
+  w.u32(0);  // crc, below
+  w.u32(0);
+  size_t offset = kHeaderSize + kChunkEntrySize * chunks.size();
+  for (const Chunk& c : chunks) {
+    offset = (offset + 7) / 8 * 8;
+    w.bytes.append(c.tag.data(), 4);
+    w.u32(c.flags);
+    w.u64(offset);
+    w.u64(c.bytes.size());
+    offset += c.bytes.size();
+  }
+  for (const Chunk& c : chunks) {
+    w.pad_to(8);
+    w.bytes += c.bytes;
+  }
+  std::string out = std::move(w.bytes);
+  const std::uint64_t payload = out.size() - kHeaderSize;
+  for (int i = 0; i < 8; ++i) out[16 + i] = static_cast<char>((payload >> (8 * i)) & 0xFF);
+  const std::uint32_t crc = libfile::crc32(out.data() + kHeaderSize, payload);
+  for (int i = 0; i < 4; ++i) out[24 + i] = static_cast<char>((crc >> (8 * i)) & 0xFF);
+  return out;
+}
+
+void save_library(const Library& lib, const std::string& path) {
+  write_file_atomically(path, library_to_bytes(lib));
+}
+
+Library library_from_bytes(const std::string& bytes, const std::string& source) {
+  Reader head(bytes.data(), bytes.size(), source);
+  if (bytes.size() < kHeaderSize)
+    fail(source + ": not a patch library: " + std::to_string(bytes.size()) + " bytes, shorter than the " +
+         std::to_string(kHeaderSize) + "-byte header (truncated?)");
+  if (std::memcmp(bytes.data(), kMagic, 8) != 0) fail(source + ": not a patch library (wrong magic number)");
+  head.skip(8, "magic");
+  const std::uint32_t version = head.u32("version");
+  if (version > kLibraryFormatVersion)
+    fail(source + ": patch library format version " + std::to_string(version) +
+         " is newer than this MotionPatch reads (up to version " + std::to_string(kLibraryFormatVersion) +
+         "); update MotionPatch or rebuild the library");
+  if (version == 0) fail(source + ": bad patch library format version 0");
+  const std::uint32_t chunk_count = head.u32("chunk count");
+  const std::uint64_t payload = head.u64("payload size");
+  const std::uint32_t crc = head.u32("checksum");
+  if (payload != bytes.size() - kHeaderSize) {
+    if (payload > bytes.size() - kHeaderSize)
+      fail(source + ": truncated: the header announces " + std::to_string(payload + kHeaderSize) + " bytes, the file has " +
+           std::to_string(bytes.size()));
+    fail(source + ": " + std::to_string(bytes.size() - kHeaderSize - payload) +
+         " unexpected bytes after the end announced in the header");
+  }
+  if (libfile::crc32(bytes.data() + kHeaderSize, payload) != crc)
+    fail(source + ": checksum mismatch: the file is corrupt");
+
+  Reader table(bytes.data(), bytes.size(), source + ": chunk table");
+  table.skip(kHeaderSize, "header");
+  if (chunk_count > (bytes.size() - kHeaderSize) / kChunkEntrySize)
+    fail(source + ": chunk count " + std::to_string(chunk_count) + " does not fit the file");
+  Library lib;
+  bool have_skeleton = false, have_motion = false;
+  std::vector<std::pair<Tag, Reader>> patches;
+  for (std::uint32_t i = 0; i < chunk_count; ++i) {
+    Tag tag;
+    for (char& c : tag) c = static_cast<char>(table.u8("chunk tag"));
+    const std::uint32_t flags = table.u32("chunk flags");
+    const std::uint64_t offset = table.u64("chunk offset");
+    const std::uint64_t size = table.u64("chunk size");
+    const std::string where = source + ": chunk " + std::to_string(i) + " '" + tag_name(tag) + "'";
+    if (offset < kHeaderSize + kChunkEntrySize * static_cast<std::uint64_t>(chunk_count) || offset > bytes.size() ||
+        size > bytes.size() - offset)
+      fail(where + ": bytes " + std::to_string(offset) + "+" + std::to_string(size) + " outside the file");
+    Reader r(bytes.data() + offset, size, where);
+    if (tag == kInfo) {
+      lib.build_info.assign(bytes.data() + offset, size);
+    } else if (tag == kSkeleton) {
+      if (have_skeleton) fail(where + ": a second skeleton chunk");
+      lib.motion.skeleton = read_skeleton(r);
+      have_skeleton = true;
+    } else if (tag == kMotion) {
+      if (!have_skeleton) fail(where + ": motion chunk before the skeleton chunk");
+      if (have_motion) fail(where + ": a second motion chunk");
+      read_motion(r, lib.motion);
+      have_motion = true;
+    } else if (tag == kSources) {
+      read_sources(r, lib.motion);
+    } else if (tag == kPatch) {
+      lib.patches.push_back(read_patch(r));
+    } else if (flags & kChunkRequired) {
+      fail(where + ": required chunk unknown to this MotionPatch (written by a newer version?)");
+    }  // else: an optional chunk from a later version, skipped
+  }
+  if (!have_skeleton || !have_motion) fail(source + ": the library has no " + std::string(have_skeleton ? "motion" : "skeleton") + " chunk");
+  validate_library(lib, source);
+  return lib;
+}
+
+Library load_library(const std::string& path) { return library_from_bytes(read_file(path), path); }
+
+}  // namespace mp

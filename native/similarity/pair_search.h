@@ -1,0 +1,34 @@
+#pragma once
+// The all-pairs search behind compute_similarity: every unordered pair of
+// frames within the threshold, found exactly. A cheap lower bound (an
+// orthogonal projection of a Euclidean embedding that never overestimates
+// the distance) prunes almost all pairs before the exact distance is taken.
+#include <cstdint>
+#include <vector>
+
+#include "common/progress.h"
+#include "similarity/pose_features.h"
+
+namespace mp {
+
+struct SimilarPair {
+  std::int32_t a, b;  // database frames, a != b
+  float distance;     // D(a, b) [weighted rad]
+};
+
+struct PairSearchInput {
+  const PoseFeatures* features;     // all database frames
+  const std::vector<int>* take_of;  // take of every frame
+  double threshold;                 // D <= threshold is similar
+  int exclude_window;               // same-take pairs with |a - b| <= this are skipped
+  int threads;
+};
+
+// One list of pairs per worker (each unordered pair once).
+std::vector<std::vector<SimilarPair>> find_similar_pairs(const PairSearchInput& input, Progress* progress);
+
+// Every pair compared exactly (the reference for tests and benchmarks).
+std::vector<std::vector<SimilarPair>> find_similar_pairs_brute_force(const PairSearchInput& input,
+                                                                     Progress* progress);
+
+}  // namespace mp
