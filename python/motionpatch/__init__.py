@@ -12,6 +12,21 @@ from ._core import (  # noqa: F401  (re-exported API)
     __version__,
 )
 from .mocap import load_bvh, find_bvh_files, shared_mocap_dir  # noqa: F401
+from ._core import (  # noqa: F401  (similarity and patch library: simlib)
+    CONNECTION_DTYPE,
+    LIBRARY_FORMAT_VERSION,
+    PORTAL_DTYPE,
+    SAMPLE_DTYPE,
+    Library,
+    LibraryMotion,
+    Patch,
+    SimilarityIndex,
+    default_joint_weights,
+    frame_distance,
+    load_library,
+    save_library,
+    similarity,
+)
 
 __all__ = [
     "Cancelled",
@@ -22,4 +37,17 @@ __all__ = [
     "find_bvh_files",
     "load_bvh",
     "shared_mocap_dir",
+    "CONNECTION_DTYPE",
+    "LIBRARY_FORMAT_VERSION",
+    "PORTAL_DTYPE",
+    "SAMPLE_DTYPE",
+    "Library",
+    "LibraryMotion",
+    "Patch",
+    "SimilarityIndex",
+    "default_joint_weights",
+    "frame_distance",
+    "load_library",
+    "save_library",
+    "similarity",
 ]
