@@ -2,6 +2,7 @@
 // section is located line by line and then parsed in parallel with
 // std::from_chars (locale-independent, correctly rounded).
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -39,6 +40,7 @@ class Cursor {
   Cursor(std::string_view text, const std::string& source) : p_(text.data()), end_(text.data() + text.size()), source_(source) {}
 
   long line() const { return line_; }
+  const std::string& source() const { return source_; }
   const char* position() const { return p_; }
   bool at_end() {
     skip_space();
@@ -147,10 +149,14 @@ void parse_joint_body(Cursor& c, Skeleton& skel, int self, int depth) {
     std::string_view t = c.token();
     if (t.empty()) c.error("unexpected end of file inside joint '" + skel.joints[self].name + "': missing '}'");
     if (t == "}") return;
+    if (iequals(t, "MOTION") || iequals(t, "ROOT")) {
+      c.error("unbalanced braces: found '" + std::string(t) + "' inside joint '" + skel.joints[self].name +
+              "' (a '}' is missing)");
+    }
     if (iequals(t, "JOINT")) {
       const long line = c.line();
       std::string name(c.rest_of_line());
-      if (name.empty()) fail_at("", line, "JOINT without a name");
+      if (name.empty()) fail_at(c.source(), line, "JOINT without a name");
       if (skel.find(name) >= 0) c.error("duplicate joint name '" + name + "'");
       Joint j;
       j.name = name;
@@ -223,6 +229,10 @@ std::string parse_frames(const std::vector<const char*>& starts, const std::vect
         const int a = channel_axis(slot.channel);
         const double v = values[s] * opt.scale;
         t[a] = opt.position_mode == PositionMode::Replace ? v : t[a] + v;
+        if (!std::isfinite(t[a])) {
+          return located(source, line_numbers[f], "frame " + std::to_string(f) + ": position of joint '" +
+                                                      skel.joints[slot.joint].name + "' overflows");
+        }
       } else {
         angles[slot.joint * 3 + seen[slot.joint]++] = values[s] * (M_PI / 180.0);
       }
@@ -271,17 +281,22 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
     c.error("'Frames:' must be a non-negative integer, found " + std::to_string(frames_d));
   }
   const int frames = static_cast<int>(frames_d);
+  if (frames == 0) c.error("the file has no frames ('Frames: 0')");
   c.expect_keyword("Frame");
   c.expect_keyword("Time:");
   const double frame_time = c.expect_number("the frame time in seconds after 'Frame Time:'");
   if (!(frame_time > 0.0)) c.error("frame time must be positive, found " + std::to_string(frame_time));
-  c.rest_of_line();  // nothing else on that line
+  if (!std::isfinite(1.0 / frame_time)) c.error("frame time is too small to give a finite frame rate");
+  if (!c.rest_of_line().empty()) c.error("unexpected text after the frame time (frame data must start on the next line)");
 
   // Locate frame lines (non-blank lines) sequentially: cheap compared to parsing.
   std::vector<const char*> starts;
   std::vector<long> line_numbers;
-  starts.reserve(frames);
-  line_numbers.reserve(frames);
+  // Reserve no more than the text can hold (a lying header must not allocate
+  // gigabytes): every frame line takes at least two bytes.
+  const size_t expected_lines = std::min<size_t>(static_cast<size_t>(frames), text.size() / 2 + 1);
+  starts.reserve(expected_lines);
+  line_numbers.reserve(expected_lines);
   const char* end = text.data() + text.size();
   const char* p = c.position();
   long line = c.line();
@@ -305,13 +320,15 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
     fail_at(source, line, "truncated MOTION section: 'Frames: " + std::to_string(frames) + "' but only " +
                               std::to_string(starts.size()) + " frame lines found");
   }
-  if (frames == 0) fail_at(source, line, "the file has no frames ('Frames: 0')");
 
   std::vector<ChannelSlot> slots;
   for (int j = 0; j < db.skeleton.size(); ++j) {
     for (Channel ch : db.skeleton.joints[j].channels) slots.push_back({j, ch});
   }
   db.skeleton.scale(opt.scale);
+  for (const Joint& j : db.skeleton.joints) {
+    if (!j.offset.allFinite() || !j.end_site.allFinite()) fail(source + ": OFFSET of joint '" + j.name + "' overflows at scale " + std::to_string(opt.scale));
+  }
   db.fps = 1.0 / frame_time;
   db.position_mode = opt.position_mode;
   db.resize_frames(frames);

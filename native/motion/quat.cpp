@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace mp {
 
@@ -11,8 +12,10 @@ Quat slerp_shortest(const Quat& a, const Quat& b, double t) {
 }
 
 double rotation_angle_between(const Quat& a, const Quat& b) {
-  const double d = std::min(1.0, std::abs(a.dot(b)));
-  return 2.0 * std::acos(d);
+  // atan2 of the relative rotation's vector and scalar parts: exact for tiny
+  // angles, where 2 acos(|a.b|) cannot resolve anything below ~3e-8 rad.
+  const Quat d = a.conjugate() * b;
+  return 2.0 * std::atan2(d.vec().norm(), std::abs(d.w()));
 }
 
 Quat y_up_to_z_up() { return axis_rotation(0, M_PI / 2.0); }
@@ -29,16 +32,15 @@ void euler_from_quat(const Quat& q, const int order[3], double angles[3]) {
   const int i = order[0], j = order[1], k = order[2];
   const double sign = ((j - i + 3) % 3 == 1) ? 1.0 : -1.0;
   const Eigen::Matrix3d m = q.normalized().toRotationMatrix();
-  const double sb = std::clamp(sign * m(i, k), -1.0, 1.0);
-  angles[1] = std::asin(sb);
-  if (std::abs(sb) < 1.0 - 1e-12) {
-    angles[0] = std::atan2(-sign * m(j, k), m(k, k));
-    angles[2] = std::atan2(-sign * m(i, j), m(i, i));
-  } else {
-    // Gimbal lock: only a[0] +/- a[2] is defined; put it all in a[0].
-    angles[2] = 0.0;
-    angles[0] = std::atan2(sign * m(k, j), m(j, j));
-  }
+  // a from the two entries sin a cos b, cos a cos b; b with |cos b| taken from
+  // entries that do not involve sin b (accurate right up to gimbal lock,
+  // where asin would lose half the digits); c from R_i(a)^T R = R_j(b) R_k(c),
+  // so that whatever a came out near the lock (only a +/- c is defined there),
+  // c completes it to the exact rotation (as Eigen's eulerAngles does).
+  angles[0] = std::atan2(-sign * m(j, k), m(k, k));
+  angles[1] = std::atan2(sign * m(i, k), std::hypot(m(i, i), m(i, j)));
+  const Eigen::Matrix3d rest = axis_rotation(i, angles[0]).toRotationMatrix().transpose() * m;
+  angles[2] = std::atan2(sign * rest(j, i), rest(j, j));
 }
 
 }  // namespace mp

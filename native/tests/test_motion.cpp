@@ -1,0 +1,279 @@
+// Unit tests of the motion room: quaternion/Euler conversions, forward
+// kinematics on a hand-made skeleton, resampling.
+#include <cmath>
+#include <random>
+
+#include "check.h"
+#include "motion/database.h"
+#include "motion/quat.h"
+
+using namespace mp;
+
+namespace {
+
+const int kOrders[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+
+// Rotation matrix of R_i(a) R_j(b) R_k(c) built from explicit matrices, an
+// oracle independent of the quaternion code under test.
+Eigen::Matrix3d axis_matrix(int axis, double a) {
+  const double c = std::cos(a), s = std::sin(a);
+  Eigen::Matrix3d m = Eigen::Matrix3d::Identity();
+  const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+  m(u, u) = c;
+  m(u, v) = -s;
+  m(v, u) = s;
+  m(v, v) = c;
+  return m;
+}
+
+double quat_distance(const Quat& a, const Quat& b) { return rotation_angle_between(a, b); }
+
+// A two-joint chain: root (6 channels) -> child (offset 0,1,0) -> End Site.
+Database two_joint_db(int frames, double fps) {
+  Database db;
+  Joint root;
+  root.name = "root";
+  root.channels = {Channel::Xposition, Channel::Yposition, Channel::Zposition, Channel::Zrotation,
+                   Channel::Xrotation, Channel::Yrotation};
+  Joint child;
+  child.name = "child";
+  child.parent = 0;
+  child.offset = Vec3(0, 1, 0);
+  child.channels = {Channel::Zrotation, Channel::Xrotation, Channel::Yrotation};
+  child.has_end_site = true;
+  child.end_site = Vec3(0, 0.5, 0);
+  db.skeleton.joints = {root, child};
+  db.fps = fps;
+  db.resize_frames(frames);
+  db.takes.push_back({"synthetic", 0, frames});
+  for (int f = 0; f < frames; ++f) {
+    store_vec3(Vec3(f * 0.1, 1.0, -f * 0.2), db.translation(f, 0));
+    store_vec3(Vec3(0, 1, 0), db.translation(f, 1));
+    store_quat(axis_rotation(1, 0.05 * f), db.rotation(f, 0));
+    store_quat(axis_rotation(0, 0.3 * std::sin(0.2 * f)) * axis_rotation(2, 0.01 * f), db.rotation(f, 1));
+  }
+  return db;
+}
+
+}  // namespace
+
+TEST(quat_storage_is_wxyz) {
+  const Quat q(0.5, 0.1, 0.2, 0.3);  // Eigen's constructor takes w first...
+  double s[4];
+  store_quat(q, s);
+  CHECK(s[0] == 0.5 && s[1] == 0.1 && s[2] == 0.2 && s[3] == 0.3);
+  CHECK(q.coeffs()[3] == 0.5);  // ...but coeffs() is x, y, z, w: the pitfall
+  const Quat r = load_quat(s);
+  CHECK(r.w() == 0.5 && r.x() == 0.1 && r.z() == 0.3);
+}
+
+TEST(euler_matches_matrix_oracle_all_orders) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-3.0, 3.0), mid(-1.5, 1.5);
+  for (const auto& order : kOrders) {
+    for (int n = 0; n < 200; ++n) {
+      const double a[3] = {u(rng), mid(rng), u(rng)};
+      const Quat q = quat_from_euler(order, a);
+      const Eigen::Matrix3d m = axis_matrix(order[0], a[0]) * axis_matrix(order[1], a[1]) * axis_matrix(order[2], a[2]);
+      CHECK((q.toRotationMatrix() - m).norm() < 1e-12);
+    }
+  }
+}
+
+TEST(euler_round_trip_all_orders) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-M_PI, M_PI), mid(-1.55, 1.55);
+  for (const auto& order : kOrders) {
+    double worst = 0.0, worst_angle = 0.0;
+    for (int n = 0; n < 500; ++n) {
+      const double a[3] = {u(rng), mid(rng), u(rng)};
+      const Quat q = quat_from_euler(order, a);
+      double b[3];
+      euler_from_quat(q, order, b);
+      worst = std::max(worst, quat_distance(q, quat_from_euler(order, b)));
+      // Away from gimbal lock the angles themselves come back (mod 2 pi).
+      for (int i = 0; i < 3; ++i) worst_angle = std::max(worst_angle, std::abs(std::remainder(a[i] - b[i], 2 * M_PI)));
+    }
+    CHECK(worst < 1e-9);
+    CHECK(worst_angle < 1e-7);
+  }
+}
+
+TEST(euler_round_trip_near_and_at_gimbal_lock) {
+  const double middles[] = {M_PI / 2, -M_PI / 2, M_PI / 2 - 1e-7, -M_PI / 2 + 1e-9, M_PI / 2 - 1e-4, M_PI / 2 + 1e-6};
+  for (const auto& order : kOrders) {
+    for (double b1 : middles) {
+      for (double a0 : {0.0, 0.7, -2.9}) {
+        for (double a2 : {0.0, 1.3, -0.4}) {
+          const double a[3] = {a0, b1, a2};
+          const Quat q = quat_from_euler(order, a);
+          double b[3];
+          euler_from_quat(q, order, b);
+          for (int i = 0; i < 3; ++i) CHECK(std::isfinite(b[i]));
+          // The angles are not unique here, the rotation must be.
+          CHECK(quat_distance(q, quat_from_euler(order, b)) < 1e-6);
+        }
+      }
+    }
+  }
+}
+
+TEST(y_up_to_z_up_maps_x_y_z_to_x_minus_z_y) {
+  const Vec3 v = y_up_to_z_up() * Vec3(1, 2, 3);
+  CHECK_NEAR(v.x(), 1, 1e-15);
+  CHECK_NEAR(v.y(), -3, 1e-15);
+  CHECK_NEAR(v.z(), 2, 1e-15);
+}
+
+TEST(slerp_shortest_takes_short_arc) {
+  const Quat a = axis_rotation(2, 0.0);
+  Quat b = axis_rotation(2, 1.0);
+  b.coeffs() *= -1.0;  // same rotation, opposite hemisphere
+  const Quat m = slerp_shortest(a, b, 0.5);
+  CHECK(quat_distance(m, axis_rotation(2, 0.5)) < 1e-12);
+  CHECK_NEAR(rotation_angle_between(a, b), 1.0, 1e-12);
+}
+
+TEST(fk_hand_made_chain) {
+  Database db = two_joint_db(1, 30);
+  store_vec3(Vec3(1, 2, 3), db.translation(0, 0));
+  store_quat(axis_rotation(2, M_PI / 2), db.rotation(0, 0));  // root 90 deg about Z
+  store_quat(axis_rotation(0, M_PI / 2), db.rotation(0, 1));  // child 90 deg about X
+  double pos[6], rot[8];
+  forward_kinematics(db, 0, false, pos, rot);
+  // child = root + Rz(90) (0, 1, 0) = (1, 2, 3) + (-1, 0, 0)
+  CHECK_NEAR(pos[0], 1, 1e-12);
+  CHECK_NEAR(pos[1], 2, 1e-12);
+  CHECK_NEAR(pos[2], 3, 1e-12);
+  CHECK_NEAR(pos[3], 0, 1e-12);
+  CHECK_NEAR(pos[4], 2, 1e-12);
+  CHECK_NEAR(pos[5], 3, 1e-12);
+  const Quat child_world = load_quat(rot + 4);
+  CHECK(quat_distance(child_world, axis_rotation(2, M_PI / 2) * axis_rotation(0, M_PI / 2)) < 1e-12);
+  // Blender axes: (x, y, z) -> (x, -z, y).
+  forward_kinematics(db, 0, true, pos, rot);
+  CHECK_NEAR(pos[3], 0, 1e-12);
+  CHECK_NEAR(pos[4], -3, 1e-12);
+  CHECK_NEAR(pos[5], 2, 1e-12);
+  CHECK(quat_distance(load_quat(rot), y_up_to_z_up() * axis_rotation(2, M_PI / 2)) < 1e-12);
+}
+
+TEST(fk_all_equals_per_frame_fk) {
+  const Database db = two_joint_db(1000, 120);  // enough frames for several threads
+  std::vector<double> all(static_cast<size_t>(db.frame_count()) * 2 * 3), rot(static_cast<size_t>(db.frame_count()) * 2 * 4);
+  forward_kinematics_all(db, true, all.data(), rot.data());
+  for (int f = 0; f < db.frame_count(); f += 37) {
+    double p[6], r[8];
+    forward_kinematics(db, f, true, p, r);
+    for (int i = 0; i < 6; ++i) CHECK(p[i] == all[static_cast<size_t>(f) * 6 + i]);
+    for (int i = 0; i < 8; ++i) CHECK(r[i] == rot[static_cast<size_t>(f) * 8 + i]);
+  }
+}
+
+TEST(resample_integer_ratio_picks_frames_exactly) {
+  const Database db = two_joint_db(9, 120);
+  const Database out = resample(db, 30);
+  CHECK(out.frame_count() == 3);
+  CHECK(out.fps == 30);
+  CHECK(out.takes.size() == 1 && out.takes[0].frame_count == 3);
+  for (int k = 0; k < 3; ++k) {
+    for (int j = 0; j < 2; ++j) {
+      for (int i = 0; i < 4; ++i) CHECK(out.rotation(k, j)[i] == db.rotation(4 * k, j)[i]);
+      for (int i = 0; i < 3; ++i) CHECK(out.translation(k, j)[i] == db.translation(4 * k, j)[i]);
+    }
+  }
+  // 4k+1 source frames keep the last one; 4k+3 drop the tail.
+  CHECK(resample(two_joint_db(11, 120), 30).frame_count() == 3);
+}
+
+TEST(resample_same_rate_is_exact_copy) {
+  const Database db = two_joint_db(25, 60);
+  const Database out = resample(db, 60);
+  CHECK(out.frame_count() == 25);
+  CHECK(out.rotations == db.rotations);
+  CHECK(out.translations == db.translations);
+}
+
+TEST(resample_non_integer_ratio_slerps) {
+  const Database db = two_joint_db(30, 120);
+  const Database out = resample(db, 50);  // 2.4 source frames per output frame
+  CHECK(out.frame_count() == static_cast<int>(std::floor(29 / 2.4)) + 1);
+  for (int k = 0; k < out.frame_count(); ++k) {
+    const double s = k * 2.4;
+    const int i0 = static_cast<int>(std::floor(s + 1e-9));
+    const double t = s - i0;
+    for (int j = 0; j < 2; ++j) {
+      // Independent slerp: q0 (q0^-1 q1)^t via axis-angle.
+      const Quat q0 = load_quat(db.rotation(i0, j));
+      const Quat q1 = load_quat(db.rotation(std::min(i0 + 1, 29), j));
+      Quat d = q0.conjugate() * q1;
+      if (d.w() < 0) d.coeffs() *= -1.0;
+      const Eigen::AngleAxisd aa(d);
+      const Quat expect = q0 * Quat(Eigen::AngleAxisd(aa.angle() * t, aa.axis()));
+      CHECK(quat_distance(load_quat(out.rotation(k, j)), expect) < 1e-9);
+      for (int i = 0; i < 3; ++i) {
+        const double a = db.translation(i0, j)[i], b = db.translation(std::min(i0 + 1, 29), j)[i];
+        CHECK_NEAR(out.translation(k, j)[i], a + t * (b - a), 1e-12);
+      }
+    }
+  }
+}
+
+TEST(resample_keeps_takes_separate) {
+  Database db = two_joint_db(9, 120);
+  db.append(two_joint_db(5, 120));
+  CHECK(db.takes.size() == 2 && db.takes[1].first_frame == 9);
+  const Database out = resample(db, 30);
+  CHECK(out.takes.size() == 2);
+  CHECK(out.takes[0].frame_count == 3 && out.takes[1].frame_count == 2 && out.takes[1].first_frame == 3);
+  // Second take's first output frame is the second take's first source frame.
+  for (int i = 0; i < 3; ++i) CHECK(out.translation(3, 0)[i] == db.translation(9, 0)[i]);
+  CHECK_THROWS(resample(db, 0.0), "positive");
+}
+
+TEST(append_rejects_other_skeleton_or_rate) {
+  Database a = two_joint_db(3, 30);
+  Database b = two_joint_db(3, 60);
+  CHECK_THROWS(a.append(b), "frame rate");
+  Database c = two_joint_db(3, 30);
+  c.skeleton.joints[1].name = "other";
+  CHECK_THROWS(a.append(c), "skeleton differs");
+  CHECK(a.frame_count() == 3);  // nothing changed
+}
+
+TEST(scale_and_validate) {
+  Database db = two_joint_db(4, 30);
+  db.scale(0.01);
+  CHECK_NEAR(db.skeleton.joints[1].offset.y(), 0.01, 1e-15);
+  CHECK_NEAR(db.translation(3, 0)[2], -0.006, 1e-15);
+  db.validate();
+  CHECK_THROWS(db.scale(-1.0), "positive");
+  db.rotation(2, 1)[0] = NAN;
+  CHECK_THROWS(db.validate(), "non-finite");
+}
+
+TEST(skeleton_pelvis_and_height) {
+  Skeleton s;
+  Joint root;
+  root.name = "root";
+  s.joints.push_back(root);
+  Joint hips;
+  hips.name = "hips";
+  hips.parent = 0;
+  hips.offset = Vec3(0, 90, 0);
+  s.joints.push_back(hips);
+  for (const char* n : {"spine", "leg_l", "leg_r"}) {
+    Joint j;
+    j.name = n;
+    j.parent = 1;
+    j.offset = std::string(n) == "spine" ? Vec3(0, 10, 0) : Vec3(0, -85, 0);
+    j.has_end_site = true;
+    j.end_site = std::string(n) == "spine" ? Vec3(0, 70, 0) : Vec3(0, -5, 0);
+    s.joints.push_back(j);
+  }
+  s.validate();
+  CHECK(s.pelvis() == 1);
+  CHECK_NEAR(s.rest_height(1), 170, 1e-12);  // from 0 (feet tips) to 170 (head tip)
+  s.joints.push_back(s.joints[2]);
+  CHECK_THROWS(s.validate(), "duplicate joint name");
+}
