@@ -1,0 +1,435 @@
+// Crowd construction, spawning and planning (phase 1 of step()).
+#include "runtime/crowd.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <thread>
+
+#include "common/error.h"
+
+namespace mp {
+
+namespace {
+std::string cell_name(const Layout& l, int c) {
+  return "(" + std::to_string(c % l.width) + ", " + std::to_string(c / l.width) + ")";
+}
+}  // namespace
+
+Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params)
+    : lib_(&lib), params_(params), world_(lib, layout) {
+  require(params.characters >= 1, "characters must be at least 1, got " + std::to_string(params.characters));
+  require(std::isfinite(params.avoidance_radius) && params.avoidance_radius >= 0,
+          "avoidance_radius must be >= 0 metres");
+  require(std::isfinite(params.blend_halflife) && params.blend_halflife >= 0, "blend_halflife must be >= 0 seconds");
+  require(params.avoid_stride >= 1, "avoid_stride must be >= 1");
+  require(params.goal_detour >= 0, "goal_detour must be >= 0");
+  require(params.threads >= 1, "threads must be >= 1");
+  if (params_.encounter_radius < 0) params_.encounter_radius = params.avoidance_radius > 0 ? params.avoidance_radius : 0.4;
+  const LibraryMotion& mo = lib.motion;
+  J_ = mo.skeleton.size();
+  require(J_ > 0 && mo.frame_count() > 0 && mo.fps > 0, "library has no motion (no skeleton, frames or frame rate)");
+  require(mo.root_offsets.size() == static_cast<size_t>(mo.frame_count()) * 3,
+          "library motion: root_offsets size does not match its frames");
+  // The runtime indexes samples and frames blindly in its hot loops: check them once.
+  for (const Patch& p : lib.patches) {
+    if (p.kind != PatchKind::Tile) continue;
+    for (const Connection& cn : p.connections)
+      require(cn.first_sample >= 0 && cn.sample_count >= 0 &&
+                  static_cast<size_t>(cn.first_sample) + static_cast<size_t>(cn.sample_count) <= p.samples.size(),
+              "library tile '" + p.name + "': a connection's samples lie outside the tile's sample list");
+    for (const RootSample& s : p.samples)
+      require(s.frame >= 0 && s.frame < mo.frame_count(),
+              "library tile '" + p.name + "': a root sample plays frame " + std::to_string(s.frame) +
+                  " but the motion has " + std::to_string(mo.frame_count()) + " frames");
+  }
+  for (const Cell& c : world_.layout().cells)
+    if (c.type != CellType::Empty) {
+      default_patch_ = c.patch;
+      break;
+    }
+  if (params.behaviour == Behaviour::Goal) {
+    require(params.goal_cell >= 0, "behaviour 'goal' needs a goal cell");
+    world_.set_goal(params.goal_cell);
+  } else if (params.goal_cell >= 0) {
+    world_.set_goal(params.goal_cell);
+  }
+  for (int c : params.spawn_cells)
+    require(c >= 0 && c < world_.cell_count() && world_.present(c),
+            "spawn cell index " + std::to_string(c) + " is outside the layout or empty");
+  const int n = world_.cell_count();
+  cell_chars_.assign(static_cast<size_t>(n), {});
+  entering_.assign(static_cast<size_t>(n), 0);
+  setup_ = make_measure_setup(mo, params.measure_params);
+  if (params.measure) source_ = measure_source(lib, setup_);
+  blend_.resize(static_cast<size_t>(params.characters));
+  for (auto& b : blend_) {
+    b.prev.assign(static_cast<size_t>(J_) * 4, 0);
+    b.prev2.assign(static_cast<size_t>(J_) * 4, 0);
+    b.off_x.assign(static_cast<size_t>(J_ + 1) * 3, 0);
+    b.off_v.assign(static_cast<size_t>(J_ + 1) * 3, 0);
+    b.meter = Meter(&setup_);
+  }
+  spawn();
+}
+
+void Crowd::reset_stats() {
+  stats_ = CrowdStats{};
+  close_prev_.clear();
+}
+
+const Connection& Crowd::conn_of(const Segment& s) const {
+  return lib_->patches[static_cast<size_t>(s.patch)].connections[static_cast<size_t>(s.conn)];
+}
+
+const RootSample& Crowd::sample_at(const Segment& s, std::int64_t t) const {
+  const Patch& p = lib_->patches[static_cast<size_t>(s.patch)];
+  const Connection& cn = p.connections[static_cast<size_t>(s.conn)];
+  return p.samples[static_cast<size_t>(cn.first_sample + (t - s.start))];
+}
+
+void Crowd::ground_position(int k, double* xy) const {
+  const Character& ch = chars_[static_cast<size_t>(k)];
+  const std::int64_t t = std::min<std::int64_t>(t_, ch.seg.start + conn_of(ch.seg).sample_count - 1);
+  const RootSample& s = sample_at(ch.seg, std::max<std::int64_t>(t, ch.seg.start));
+  xy[0] = world_.cell_x(ch.seg.cell) + s.x;
+  xy[1] = world_.cell_y(ch.seg.cell) + s.y;
+}
+
+void Crowd::spawn() {
+  const int N = params_.characters;
+  chars_.resize(static_cast<size_t>(N));
+  window_.assign(static_cast<size_t>(N), {});
+  const bool goal = world_.goal() >= 0 && params_.behaviour == Behaviour::Goal;
+  std::vector<std::int32_t> anywhere;  // safe states (that reach the goal)
+  for (int c = 0; c < world_.cell_count(); ++c) {
+    if (world_.effective(c) != CellType::Walkable) continue;
+    for (int e = 0; e < static_cast<int>(world_.patch(c).entries.size()); ++e) {
+      const int s = world_.state(c, e);
+      if (world_.live(c, e) && world_.safe(s) && (!goal || world_.dist_goal(s) != World::kFar)) anywhere.push_back(s);
+    }
+  }
+  require(!anywhere.empty(), "no entry to spawn at: no walkable route keeps walking (or reaches the goal)");
+  std::vector<std::pair<double, double>> starts;
+  const double r2 = params_.encounter_radius * params_.encounter_radius;
+  for (int k = 0; k < N; ++k) {
+    Character& ch = chars_[static_cast<size_t>(k)];
+    ch.rng = SplitMix64::stream(params_.seed, static_cast<std::uint64_t>(k));
+    std::vector<std::int32_t> local;
+    const std::vector<std::int32_t>* pool = &anywhere;
+    if (!params_.spawn_cells.empty()) {
+      const int c = params_.spawn_cells[static_cast<size_t>(k) % params_.spawn_cells.size()];
+      std::vector<std::int32_t> any_live;
+      for (int e = 0; e < static_cast<int>(world_.patch(c).entries.size()); ++e) {
+        if (!world_.live(c, e)) continue;
+        const int s = world_.state(c, e);
+        any_live.push_back(s);
+        if (world_.safe(s) && (!goal || world_.dist_goal(s) != World::kFar)) local.push_back(s);
+      }
+      require(!any_live.empty(), "spawn cell " + cell_name(world_.layout(), c) + " has no usable entry");
+      if (goal && local.empty())
+        fail("spawn cell " + cell_name(world_.layout(), c) + ": the goal cannot be reached from it on walkable cells");
+      if (local.empty()) local = any_live;  // e.g. a forbidden spawn cell: the character walks off it
+      pool = &local;
+    }
+    // A few draws to start away from characters already placed.
+    int state = -1;
+    double sx = 0, sy = 0;
+    for (int attempt = 0; attempt < 32; ++attempt) {
+      state = (*pool)[ch.rng.below(static_cast<std::uint32_t>(pool->size()))];
+      const int c = world_.state_cell(state);
+      const Portal& en = world_.patch(c).entries[static_cast<size_t>(state - world_.state(c, 0))];
+      sx = world_.cell_x(c) + en.x;
+      sy = world_.cell_y(c) + en.y;
+      bool clear = true;
+      for (const auto& p : starts)
+        if ((p.first - sx) * (p.first - sx) + (p.second - sy) * (p.second - sy) < r2) {
+          clear = false;
+          break;
+        }
+      if (clear) break;
+    }
+    starts.emplace_back(sx, sy);
+    const int c = world_.state_cell(state);
+    commit(k, choose(k, c, state - world_.state(c, 0), 0));
+  }
+  for (int k = 0; k < N; ++k) window_[static_cast<size_t>(k)].push_back(chars_[static_cast<size_t>(k)].seg);
+}
+
+void Crowd::commit(int k, Segment s) {
+  Character& ch = chars_[static_cast<size_t>(k)];
+  if (ch.seg.cell >= 0) {
+    auto& list = cell_chars_[static_cast<size_t>(ch.seg.cell)];
+    list.erase(std::find(list.begin(), list.end(), k));
+    const int nx = world_.layout().neighbour(
+        ch.seg.cell, lib_->patches[static_cast<size_t>(ch.seg.patch)]
+                         .exits[static_cast<size_t>(conn_of(ch.seg).exit)].side);
+    if (nx >= 0) --entering_[static_cast<size_t>(nx)];
+  }
+  ch.seg = s;
+  cell_chars_[static_cast<size_t>(s.cell)].push_back(k);
+  const int nx = world_.next_cell(s.cell, s.conn);
+  if (nx >= 0) ++entering_[static_cast<size_t>(nx)];
+  if (world_.goal() >= 0 && s.cell == world_.goal() && !ch.reached_goal) {
+    ch.reached_goal = true;
+    ++stats_.goal_reached;
+  }
+}
+
+bool Crowd::conflicts(int k, int cell, int conn, std::int64_t t, double* min_d) const {
+  const Patch& p = world_.patch(cell);
+  const Connection& cn = p.connections[static_cast<size_t>(conn)];
+  const double r = params_.avoidance_radius, r2 = r * r;
+  const double cx = world_.cell_x(cell), cy = world_.cell_y(cell);
+  const Layout& L = world_.layout();
+  const int ci = cell % L.width, cj = cell / L.width;
+  double best = 1e18;
+  const int stride = params_.avoid_stride;
+  for (int dj = -1; dj <= 1; ++dj)
+    for (int di = -1; di <= 1; ++di) {
+      if (!L.inside(ci + di, cj + dj)) continue;
+      const int oc = L.index(ci + di, cj + dj);
+      for (std::int32_t o : cell_chars_[static_cast<size_t>(oc)]) {
+        if (o == k) continue;
+        const Segment& os = chars_[static_cast<size_t>(o)].seg;
+        const Patch& op = lib_->patches[static_cast<size_t>(os.patch)];
+        const Connection& ocn = op.connections[static_cast<size_t>(os.conn)];
+        const std::int64_t lo = std::max(t, os.start), hi = std::min(t + cn.sample_count, os.start + ocn.sample_count);
+        const double ox = world_.cell_x(os.cell), oy = world_.cell_y(os.cell);
+        for (std::int64_t f = lo; f < hi; f += stride) {
+          const RootSample& a = p.samples[static_cast<size_t>(cn.first_sample + (f - t))];
+          const RootSample& b = op.samples[static_cast<size_t>(ocn.first_sample + (f - os.start))];
+          const double dx = (cx + a.x) - (ox + b.x), dy = (cy + a.y) - (oy + b.y);
+          const double d2 = dx * dx + dy * dy;
+          if (d2 < best) {
+            best = d2;
+            if (d2 < r2 && !min_d) return true;
+          }
+        }
+      }
+    }
+  if (min_d) *min_d = std::sqrt(best);
+  return best < r2;
+}
+
+Crowd::Segment Crowd::choose(int k, int c, int e, std::int64_t t) {
+  ++stats_.decisions;
+  Character& ch = chars_[static_cast<size_t>(k)];
+  require(world_.present(c) && world_.has_table(c),
+          "character " + std::to_string(k) + " reached cell " + cell_name(world_.layout(), c) + ", which has no tile");
+  const TileTable& tab = world_.table(c);
+  const int s = world_.state(c, e);
+  const bool safe = world_.safe(s);
+  const bool goal = params_.behaviour == Behaviour::Goal && world_.goal() >= 0 && safe &&
+                    world_.dist_goal(s) != World::kFar;
+  struct Option {
+    std::int64_t cost;
+    std::uint64_t key;
+    std::int32_t conn;
+  };
+  std::vector<Option> options;
+  options.reserve(static_cast<size_t>(tab.out_begin[static_cast<size_t>(e) + 1] - tab.out_begin[static_cast<size_t>(e)]));
+  for (std::int32_t q = tab.out_begin[static_cast<size_t>(e)]; q < tab.out_begin[static_cast<size_t>(e) + 1]; ++q) {
+    const int kc = tab.out_conn[static_cast<size_t>(q)];
+    const int c2 = world_.next_cell(c, kc);
+    if (!world_.present(c2)) continue;
+    const int s2 = world_.state(c2, world_.next_entry(c, kc));
+    std::int64_t cost;
+    if (safe) {
+      if (!world_.safe(s2)) continue;
+      cost = goal ? world_.dist_goal(s2) : 0;
+    } else {
+      cost = world_.dist_safe(s2);
+    }
+    options.push_back({cost, ch.rng.next(), kc});
+  }
+  if (options.empty()) {
+    ++stats_.dead_ends;
+    fail("dead end: character " + std::to_string(k) + " at entry " + std::to_string(e) + " of cell " +
+         cell_name(world_.layout(), c) + " has no connection (library or layout tables are inconsistent)");
+  }
+  std::int64_t best = options[0].cost;
+  for (const Option& o : options) best = std::min(best, o.cost);
+  const std::int64_t limit = goal ? best + params_.goal_detour : best;
+  options.erase(std::remove_if(options.begin(), options.end(), [&](const Option& o) { return o.cost > limit; }),
+                options.end());
+  std::sort(options.begin(), options.end(), [](const Option& a, const Option& b) {
+    return a.cost != b.cost ? a.cost < b.cost : a.key < b.key;
+  });
+  const int patch = world_.layout().cells[static_cast<size_t>(c)].patch;
+  if (params_.avoidance_radius > 0) {
+    for (const Option& o : options)
+      if (!conflicts(k, c, o.conn, t, nullptr)) return {c, patch, o.conn, t};
+    // Nobody is free: take the one that keeps the most distance.
+    ++stats_.avoidance_failures;
+    double best_d = -1;
+    std::int32_t pick = options[0].conn;
+    for (const Option& o : options) {
+      double d = 0;
+      conflicts(k, c, o.conn, t, &d);
+      if (d > best_d + 1e-9) {
+        best_d = d;
+        pick = o.conn;
+      }
+    }
+    return {c, patch, pick, t};
+  }
+  return {c, patch, options[0].conn, t};
+}
+
+void Crowd::refresh_pending_empty() {
+  bool vacated = false;
+  for (int c = 0; c < world_.cell_count() && !vacated; ++c)
+    if (world_.effective(c) != world_.requested(c) && cell_chars_[static_cast<size_t>(c)].empty() &&
+        entering_[static_cast<size_t>(c)] == 0)
+      vacated = true;
+  if (vacated) world_.set_cells(world_.layout().cells, occupied());
+}
+
+std::vector<std::uint8_t> Crowd::occupied() const {
+  std::vector<std::uint8_t> occ(static_cast<size_t>(world_.cell_count()), 0);
+  for (int c = 0; c < world_.cell_count(); ++c)
+    occ[static_cast<size_t>(c)] = !cell_chars_[static_cast<size_t>(c)].empty() || entering_[static_cast<size_t>(c)] > 0;
+  return occ;
+}
+
+void Crowd::repaint(int i, int j, CellType type, int patch) {
+  const Layout& L = world_.layout();
+  require(L.inside(i, j), "repaint: cell (" + std::to_string(i) + ", " + std::to_string(j) + ") is outside the " +
+                              std::to_string(L.width) + " x " + std::to_string(L.height) + " layout");
+  const int c = L.index(i, j);
+  std::vector<Cell> cells = L.cells;
+  Cell& cell = cells[static_cast<size_t>(c)];
+  const auto occ = occupied();
+  if (patch >= 0 && patch != cell.patch && world_.present(c))
+    require(!occ[static_cast<size_t>(c)], "repaint: cell " + cell_name(L, c) +
+                                              " is occupied; its tile cannot change until characters leave it");
+  if (patch >= 0) cell.patch = patch;
+  if (cell.patch < 0) cell.patch = default_patch_;
+  cell.type = type;
+  world_.set_cells(cells, occ);
+  ++stats_.repaints;
+}
+
+void Crowd::set_goal(int cell) { world_.set_goal(cell); }
+
+void Crowd::measure_distances(std::int64_t t) {
+  const Layout& L = world_.layout();
+  const double r2 = params_.encounter_radius * params_.encounter_radius;
+  close_now_.clear();
+  double best = stats_.min_distance * stats_.min_distance;
+  static const int fwd[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+  auto pos = [&](int k, double& x, double& y) {
+    const Segment& s = chars_[static_cast<size_t>(k)].seg;
+    const RootSample& rs = sample_at(s, t);
+    x = world_.cell_x(s.cell) + rs.x;
+    y = world_.cell_y(s.cell) + rs.y;
+  };
+  auto pair = [&](int a, int b) {
+    double ax, ay, bx, by;
+    pos(a, ax, ay);
+    pos(b, bx, by);
+    const double d2 = (ax - bx) * (ax - bx) + (ay - by) * (ay - by);
+    if (d2 < best) best = d2;
+    if (d2 < r2) {
+      ++stats_.close_pair_frames;
+      close_now_.push_back(static_cast<std::uint64_t>(std::min(a, b)) << 32 | static_cast<std::uint32_t>(std::max(a, b)));
+    }
+  };
+  for (int c = 0; c < world_.cell_count(); ++c) {
+    const auto& here = cell_chars_[static_cast<size_t>(c)];
+    if (here.empty()) continue;
+    if (world_.effective(c) == CellType::Forbidden) stats_.forbidden_character_frames += static_cast<std::int64_t>(here.size());
+    for (size_t a = 0; a < here.size(); ++a)
+      for (size_t b = a + 1; b < here.size(); ++b) pair(here[a], here[b]);
+    const int ci = c % L.width, cj = c / L.width;
+    for (const auto& d : fwd) {
+      if (!L.inside(ci + d[0], cj + d[1])) continue;
+      for (std::int32_t b : cell_chars_[static_cast<size_t>(L.index(ci + d[0], cj + d[1]))])
+        for (std::int32_t a : here) pair(a, b);
+    }
+  }
+  stats_.min_distance = std::sqrt(best);
+  std::sort(close_now_.begin(), close_now_.end());
+  size_t ip = 0;
+  for (std::uint64_t key : close_now_) {
+    while (ip < close_prev_.size() && close_prev_[ip] < key) ++ip;
+    if (ip >= close_prev_.size() || close_prev_[ip] != key) ++stats_.close_encounters;
+  }
+  std::swap(close_prev_, close_now_);
+}
+
+void Crowd::plan_frame(std::int64_t t) {
+  if (world_.has_pending_empty()) refresh_pending_empty();
+  for (int k = 0; k < characters(); ++k) {
+    Character& ch = chars_[static_cast<size_t>(k)];
+    if (t < ch.seg.start + conn_of(ch.seg).sample_count) continue;
+    const int c2 = world_.next_cell(ch.seg.cell, ch.seg.conn);
+    const int e2 = world_.next_entry(ch.seg.cell, ch.seg.conn);
+    const Segment next = choose(k, c2, e2, t);
+    if (world_.effective(c2) == CellType::Walkable) {
+      const int c3 = world_.next_cell(c2, next.conn);
+      if (c3 >= 0 && world_.effective(c3) == CellType::Forbidden) ++stats_.forbidden_entries;
+    }
+    commit(k, next);
+    window_[static_cast<size_t>(k)].push_back(next);
+  }
+  measure_distances(t);
+}
+
+void Crowd::step(int frames, float* rotations, float* root_positions) {
+  require(frames >= 0, "step: frames must be >= 0");
+  const auto t_begin = std::chrono::steady_clock::now();
+  const std::int64_t t0 = t_;
+  for (int k = 0; k < characters(); ++k) {
+    auto& w = window_[static_cast<size_t>(k)];
+    w.clear();
+    w.push_back(chars_[static_cast<size_t>(k)].seg);
+  }
+  for (int f = 0; f < frames; ++f) plan_frame(t0 + f);
+  const auto t_planned = std::chrono::steady_clock::now();
+  const bool synth = rotations || root_positions || params_.measure;
+  if (synth) {
+    const int T = std::min(params_.threads, characters());
+    std::vector<MotionStats> part(static_cast<size_t>(T));
+    std::vector<std::int64_t> jumps(static_cast<size_t>(T), 0);
+    auto run = [&](int w) {
+      const int k0 = characters() * w / T, k1 = characters() * (w + 1) / T;
+      synthesize(k0, k1, t0, frames, rotations, root_positions, part[static_cast<size_t>(w)], &jumps[static_cast<size_t>(w)]);
+    };
+    if (T == 1) {
+      run(0);
+    } else {
+      std::vector<std::thread> pool;
+      for (int w = 1; w < T; ++w) pool.emplace_back(run, w);
+      run(0);
+      for (auto& th : pool) th.join();
+    }
+    for (int w = 0; w < T; ++w) {
+      stats_.output.merge(part[static_cast<size_t>(w)]);
+      stats_.jumps += jumps[static_cast<size_t>(w)];
+    }
+  } else {
+    for (auto& b : blend_) {
+      b.out_count = 0;
+      b.active = false;
+      b.prev_frame = -2;
+      b.meter.reset();
+    }
+  }
+  for (int k = 0; k < characters(); ++k) {
+    const auto& w = window_[static_cast<size_t>(k)];
+    for (const Segment& s : w)
+      if (s.start >= t0 && s.start < t0 + frames) ++stats_.junctions;
+  }
+  t_ = t0 + frames;
+  const auto t_end = std::chrono::steady_clock::now();
+  stats_.frames += frames;
+  stats_.character_frames += static_cast<std::int64_t>(frames) * characters();
+  stats_.planning_seconds += std::chrono::duration<double>(t_planned - t_begin).count();
+  stats_.synthesis_seconds += std::chrono::duration<double>(t_end - t_planned).count();
+  stats_.seconds += std::chrono::duration<double>(t_end - t_begin).count();
+}
+
+}  // namespace mp

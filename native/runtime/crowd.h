@@ -1,0 +1,148 @@
+#pragma once
+// The crowd: characters walking a World on library connections only.
+//
+// Each character is always inside one segment: a connection of the tile in
+// one cell, started at a global frame. When the segment ends the character
+// is at the partner entry of the neighbouring cell and picks its next
+// connection there (planning), and every output frame is synthesised from the
+// segment's RootSample and the library motion (synthesis, crowd_synthesis.cpp).
+//
+// step(F) runs in two phases: planning advances all characters frame by
+// frame in index order (avoidance needs everybody's committed segments), then
+// synthesis fills the caller's arrays for each character independently, on
+// `threads` threads. Output is bit-identical for the same seed, whatever the
+// thread count.
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "library/patch.h"
+#include "runtime/layout.h"
+#include "runtime/measure.h"
+#include "runtime/random.h"
+#include "runtime/world.h"
+
+namespace mp {
+
+enum class Behaviour : std::uint8_t { Wander = 0, Goal = 1 };
+
+struct CrowdParams {
+  int characters = 1;              // [>= 1]
+  std::uint64_t seed = 0;
+  double avoidance_radius = 0.4;   // [m, >= 0] keep roots this far apart where an alternative exists; 0 = off
+  double encounter_radius = -1;    // [m] a "close encounter" in the stats; < 0 = avoidance_radius, or 0.4 when off
+  Behaviour behaviour = Behaviour::Wander;
+  int goal_cell = -1;              // cell index (j * width + i) for Behaviour::Goal
+  std::vector<int> spawn_cells;    // character k spawns in spawn_cells[k % size]; empty = anywhere
+  int goal_detour = 1;             // [connections, >= 0] longer routes allowed to avoid someone
+  int avoid_stride = 2;            // [frames, >= 1] check the avoidance radius every n-th frame
+  double blend_halflife = 0.07;    // [s, >= 0] half-life of the decaying offset at junctions/jumps; 0 = no smoothing
+  bool measure = true;             // junction and foot-sliding statistics (one FK per character-frame)
+  int threads = 1;                 // [>= 1] synthesis threads
+  MeasureParams measure_params;
+};
+
+struct CrowdStats {
+  std::int64_t frames = 0, character_frames = 0;
+  double seconds = 0;              // wall time inside step()
+  double planning_seconds = 0, synthesis_seconds = 0;
+  std::int64_t decisions = 0;
+  std::int64_t dead_ends = 0;      // a character found no connection at all (must stay 0)
+  std::int64_t avoidance_failures = 0;   // every allowed connection came within the radius of someone
+  std::int64_t close_encounters = 0;     // pairs coming within the radius (counted once per approach)
+  std::int64_t close_pair_frames = 0;
+  double min_distance = 1e9;       // closest two roots (pelvis ground points) ever were [m]
+  std::int64_t forbidden_entries = 0;    // planned segments from a walkable cell into a forbidden one
+  std::int64_t forbidden_character_frames = 0;
+  std::int64_t junctions = 0, jumps = 0;  // segment starts / source-frame jumps inside segments
+  std::int64_t goal_reached = 0;          // characters that reached the goal cell at least once
+  std::int64_t repaints = 0, replans = 0;
+  MotionStats output;              // junction step/accel, foot sliding of the output
+};
+
+class Crowd {
+ public:
+  // `lib` must outlive the crowd. Throws mp::Error for bad parameters,
+  // layouts the library cannot serve, unreachable goals or spawn cells.
+  Crowd(const Library& lib, const Layout& layout, const CrowdParams& params);
+
+  int characters() const { return static_cast<int>(chars_.size()); }
+  int joints() const { return J_; }
+  double fps() const { return lib_->motion.fps; }
+  std::int64_t frame() const { return t_; }
+  const World& world() const { return world_; }
+  const CrowdParams& params() const { return params_; }
+  const CrowdStats& stats() const { return stats_; }
+  const MotionStats& source_stats() const { return source_; }
+  const MeasureSetup& measure_setup() const { return setup_; }
+  void reset_stats();
+
+  // Repaint cell (i, j); patch -1 keeps the cell's tile (or the layout's
+  // default for a cell that had none). Characters inside a segment finish
+  // it and re-plan at the next entry. Throws and changes nothing if the new
+  // layout cannot be served.
+  void repaint(int i, int j, CellType type, int patch = -1);
+  void set_goal(int cell);
+
+  // Advance `frames` output frames. rotations: characters x frames x joints x 4
+  // (joint 0 = world orientation, others local), root_positions: characters x
+  // frames x 3, both caller-owned and row-major; either may be null (stats only).
+  void step(int frames, float* rotations, float* root_positions);
+
+  // Cell each character's current segment is in, and its ground position now.
+  int character_cell(int k) const { return chars_[static_cast<size_t>(k)].seg.cell; }
+  void ground_position(int k, double* xy) const;
+
+ private:
+  struct Segment {
+    std::int32_t cell = -1, patch = -1, conn = -1;
+    std::int64_t start = 0;  // global frame of its first sample
+  };
+  struct Character {
+    Segment seg;
+    SplitMix64 rng;
+    bool reached_goal = false;
+  };
+  // Per-character synthesis state (contiguous per character).
+  struct Blend {
+    std::int32_t prev_frame = -2;   // library frame played at the previous output frame
+    std::int32_t out_count = 0;     // output frames since the state was (re)started
+    bool active = false;
+    float age = 0;
+    std::vector<float> prev, prev2;       // J x 4 last two output rotations (joint 0 world)
+    float prev_pos[3] = {0, 0, 0}, prev2_pos[3] = {0, 0, 0};
+    std::vector<float> off_x, off_v;      // (J + 1) x 3: rotation offsets, then root position offset
+    Meter meter;
+  };
+
+  void spawn();
+  void plan_frame(std::int64_t t);
+  void commit(int k, Segment s);
+  Segment choose(int k, int cell, int entry, std::int64_t t);
+  bool conflicts(int k, int cell, int conn, std::int64_t t, double* min_d) const;
+  void measure_distances(std::int64_t t);
+  void refresh_pending_empty();
+  std::vector<std::uint8_t> occupied() const;
+  const Connection& conn_of(const Segment& s) const;
+  const RootSample& sample_at(const Segment& s, std::int64_t t) const;
+  void synthesize(int k0, int k1, std::int64_t t0, int frames, float* rotations, float* roots, MotionStats& out,
+                  std::int64_t* jumps) ;
+
+  const Library* lib_;
+  CrowdParams params_;
+  World world_;
+  int J_ = 0;
+  std::int64_t t_ = 0;
+  std::vector<Character> chars_;
+  std::vector<Blend> blend_;
+  std::vector<std::vector<std::int32_t>> cell_chars_;  // characters whose segment is in each cell
+  std::vector<std::int32_t> entering_;                 // characters committed to enter each cell
+  std::vector<std::vector<Segment>> window_;           // per character: segments of the current step window
+  std::vector<std::uint64_t> close_prev_, close_now_;
+  CrowdStats stats_;
+  MeasureSetup setup_;
+  MotionStats source_;
+  int default_patch_ = -1;
+};
+
+}  // namespace mp

@@ -1,0 +1,150 @@
+// Pose synthesis (phase 2 of Crowd::step): every output frame of every
+// character from its segments, with the discontinuities smoothed away.
+//
+// Root (joint 0): world transform = tile instance (cell origin) o RootSample
+// (pelvis ground pose: x, y, yaw) o LibraryMotion joint 0 (rotation and
+// offset relative to the pelvis ground frame). Other joints: the library's
+// local rotations of the played frame.
+//
+// Smoothing = inertialization by a decaying offset (after Bollo 2016 and
+// Holden's spring-based formulation): where the played source frame is not
+// the previous one + 1 (a junction between connections, or a jump inside
+// one), the output would pop. Instead, the offset between where the output
+// was heading (previous output extrapolated by its velocity) and the new
+// source pose is added to the new source, and decays to zero with a
+// critically damped spring of half-life `blend_halflife` (default 0.07 s:
+// ~94 % gone after 0.28 s). Offsets are rotation vectors per joint (joint 0
+// in world space) and a vector for the root position.
+#include <algorithm>
+#include <cmath>
+
+#include "runtime/crowd.h"
+
+namespace mp {
+
+using rt::Q4;
+using rt::V3;
+
+namespace {
+
+inline void decay(float* x, float* v, float y, float dt) {
+  // Critically damped spring towards 0, exact step of length dt.
+  const float eydt = std::exp(-y * dt);
+  for (int i = 0; i < 3; ++i) {
+    const float j1 = v[i] + x[i] * y;
+    x[i] = eydt * (x[i] + j1 * dt);
+    v[i] = eydt * (v[i] - j1 * y * dt);
+  }
+}
+
+}  // namespace
+
+void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_out, float* root_out,
+                       MotionStats& stats, std::int64_t* jumps) {
+  const LibraryMotion& mo = lib_->motion;
+  const int J = J_;
+  const float dt = static_cast<float>(1.0 / mo.fps);
+  const bool smooth = params_.blend_halflife > 0;
+  const float y = smooth ? static_cast<float>(2.0 * 0.69314718056 / params_.blend_halflife) : 0.f;
+  const float settle = static_cast<float>(10 * params_.blend_halflife);
+  std::vector<float> src(static_cast<size_t>(J) * 4), nxt(static_cast<size_t>(J) * 4), out(static_cast<size_t>(J) * 4);
+  std::vector<V3> pos(static_cast<size_t>(J));
+  std::vector<Q4> scratch(static_cast<size_t>(J));
+
+  // Source pose of one sample: joint rotations with joint 0 in world space, and root position.
+  auto source_pose = [&](const Segment& s, const RootSample& rs, float* q, V3& root) {
+    const size_t f = static_cast<size_t>(rs.frame);
+    const float* r = &mo.rotations[f * static_cast<size_t>(J) * 4];
+    std::copy(r, r + 4 * J, q);
+    const Q4 yaw = rt::yaw_q(rs.yaw);
+    rt::store_q(rt::mul(yaw, rt::load_q(q)), q);
+    const V3 ground{static_cast<float>(world_.cell_x(s.cell)) + rs.x, static_cast<float>(world_.cell_y(s.cell)) + rs.y, 0};
+    root = ground + rt::rotate(yaw, rt::load_v(&mo.root_offsets[f * 3]));
+  };
+
+  for (int k = k0; k < k1; ++k) {
+    Blend& b = blend_[static_cast<size_t>(k)];
+    const auto& win = window_[static_cast<size_t>(k)];
+    size_t wi = 0;
+    for (int f = 0; f < frames; ++f) {
+      const std::int64_t t = t0 + f;
+      while (wi + 1 < win.size() && win[wi + 1].start <= t) ++wi;
+      const Segment& seg = win[wi];
+      const Patch& patch = lib_->patches[static_cast<size_t>(seg.patch)];
+      const Connection& cn = patch.connections[static_cast<size_t>(seg.conn)];
+      const int i = static_cast<int>(t - seg.start);
+      const RootSample& rs = patch.samples[static_cast<size_t>(cn.first_sample + i)];
+      V3 root;
+      source_pose(seg, rs, src.data(), root);
+      const bool junction = i == 0;
+      const bool jump = !junction && rs.frame != b.prev_frame + 1;
+      if (jump) ++*jumps;
+      const bool discontinuous = junction || jump;
+
+      if (smooth && b.out_count >= 1 && discontinuous) {
+        // Velocity of the new source (next played frame if it follows in the
+        // capture; otherwise assume it matches the old one, i.e. no velocity offset).
+        bool have_next = false;
+        V3 root_next;
+        if (i + 1 < cn.sample_count) {
+          const RootSample& rn = patch.samples[static_cast<size_t>(cn.first_sample + i + 1)];
+          if (rn.frame == rs.frame + 1) {
+            source_pose(seg, rn, nxt.data(), root_next);
+            have_next = true;
+          }
+        }
+        const bool two = b.out_count >= 2;
+        for (int j = 0; j < J; ++j) {
+          const Q4 p1 = rt::load_q(&b.prev[static_cast<size_t>(4 * j)]);
+          const Q4 p2 = two ? rt::load_q(&b.prev2[static_cast<size_t>(4 * j)]) : p1;
+          const V3 w_old = rt::log_q(rt::mul(p1, rt::conj(p2)));  // per frame
+          const Q4 pred = rt::mul(rt::exp_q(w_old), p1);
+          const Q4 qs = rt::load_q(&src[static_cast<size_t>(4 * j)]);
+          const V3 x = rt::log_q(rt::mul(pred, rt::conj(qs)));
+          const V3 w_new = have_next ? rt::log_q(rt::mul(rt::load_q(&nxt[static_cast<size_t>(4 * j)]), rt::conj(qs))) : w_old;
+          rt::store_v(x, &b.off_x[static_cast<size_t>(3 * j)]);
+          rt::store_v((w_old - w_new) * (1.0f / dt), &b.off_v[static_cast<size_t>(3 * j)]);
+        }
+        const V3 r1 = rt::load_v(b.prev_pos), r2 = two ? rt::load_v(b.prev2_pos) : r1;
+        const V3 v_old = r1 - r2;
+        const V3 v_new = have_next ? root_next - root : v_old;
+        rt::store_v(r1 + v_old - root, &b.off_x[static_cast<size_t>(3 * J)]);
+        rt::store_v((v_old - v_new) * (1.0f / dt), &b.off_v[static_cast<size_t>(3 * J)]);
+        b.active = true;
+        b.age = 0;
+      } else if (b.active) {
+        for (int j = 0; j <= J; ++j) decay(&b.off_x[static_cast<size_t>(3 * j)], &b.off_v[static_cast<size_t>(3 * j)], y, dt);
+        b.age += dt;
+        if (b.age > settle) b.active = false;
+      }
+
+      // Output = source + offset, kept in the previous frame's hemisphere.
+      for (int j = 0; j < J; ++j) {
+        Q4 q = rt::load_q(&src[static_cast<size_t>(4 * j)]);
+        if (b.active) q = rt::normalized(rt::mul(rt::exp_q(rt::load_v(&b.off_x[static_cast<size_t>(3 * j)])), q));
+        if (b.out_count >= 1) {
+          const float* p = &b.prev[static_cast<size_t>(4 * j)];
+          if (q.w * p[0] + q.x * p[1] + q.y * p[2] + q.z * p[3] < 0) q = {-q.w, -q.x, -q.y, -q.z};
+        }
+        rt::store_q(q, &out[static_cast<size_t>(4 * j)]);
+      }
+      if (b.active) root = root + rt::load_v(&b.off_x[static_cast<size_t>(3 * J)]);
+
+      const size_t row = static_cast<size_t>(k) * static_cast<size_t>(frames) + static_cast<size_t>(f);
+      if (rot_out) std::copy(out.begin(), out.end(), rot_out + row * static_cast<size_t>(J) * 4);
+      if (root_out) rt::store_v(root, root_out + row * 3);
+      if (params_.measure) {
+        world_positions(setup_, root, out.data(), pos.data(), scratch.data());
+        b.meter.push(pos.data(), discontinuous && b.out_count >= 1, true, stats);
+      }
+      std::swap(b.prev, b.prev2);
+      std::copy(out.begin(), out.end(), b.prev.begin());
+      std::copy(b.prev_pos, b.prev_pos + 3, b.prev2_pos);
+      rt::store_v(root, b.prev_pos);
+      b.prev_frame = rs.frame;
+      ++b.out_count;
+    }
+  }
+}
+
+}  // namespace mp

@@ -1,0 +1,73 @@
+#include "runtime/layout.h"
+
+#include <cmath>
+
+#include "common/error.h"
+
+namespace mp {
+
+const char* cell_type_name(CellType t) {
+  switch (t) {
+    case CellType::Empty: return "empty";
+    case CellType::Walkable: return "walkable";
+    case CellType::Forbidden: return "forbidden";
+  }
+  return "?";
+}
+
+CellType parse_cell_type(const std::string& name, const std::string& what) {
+  if (name == "walkable") return CellType::Walkable;
+  if (name == "forbidden") return CellType::Forbidden;
+  if (name == "empty") return CellType::Empty;
+  fail(what + ": cell type must be 'walkable', 'forbidden' or 'empty', not '" + name + "'");
+}
+
+int Layout::neighbour(int c, Side s) const {
+  const int i = c % width, j = c / width;
+  int ni = i, nj = j;
+  switch (s) {
+    case Side::South: --nj; break;
+    case Side::East: ++ni; break;
+    case Side::North: ++nj; break;
+    case Side::West: --ni; break;
+    default: return -1;
+  }
+  return inside(ni, nj) ? index(ni, nj) : -1;
+}
+
+void Layout::validate(const Library& lib) const {
+  require(width > 0 && height > 0, "layout: width and height must be positive, got " + std::to_string(width) +
+                                       " x " + std::to_string(height));
+  require(cells.size() == static_cast<size_t>(width) * static_cast<size_t>(height),
+          "layout: " + std::to_string(width) + " x " + std::to_string(height) + " grid needs " +
+              std::to_string(width * height) + " cells, got " + std::to_string(cells.size()));
+  require(std::isfinite(origin_x) && std::isfinite(origin_y), "layout: origin must be finite");
+  double tile_size = -1;
+  int walkable = 0;
+  for (int c = 0; c < static_cast<int>(cells.size()); ++c) {
+    const Cell& cell = cells[static_cast<size_t>(c)];
+    const std::string where = "layout cell (" + std::to_string(c % width) + ", " + std::to_string(c / width) + ")";
+    const int t = static_cast<int>(cell.type);
+    require(t >= 0 && t <= 2, where + ": unknown cell type " + std::to_string(t));
+    if (cell.type == CellType::Empty) continue;
+    if (cell.type == CellType::Walkable) ++walkable;
+    require(cell.patch >= 0 && cell.patch < static_cast<int>(lib.patches.size()),
+            where + ": tile index " + std::to_string(cell.patch) + " is not in the library (it has " +
+                std::to_string(lib.patches.size()) + " patches)");
+    const Patch& p = lib.patches[static_cast<size_t>(cell.patch)];
+    require(p.kind == PatchKind::Tile, where + ": patch '" + p.name + "' is not a floor tile");
+    require(p.size_x > 0 && std::abs(p.size_x - p.size_y) < 1e-4f,
+            where + ": tile '" + p.name + "' is not square (" + std::to_string(p.size_x) + " x " +
+                std::to_string(p.size_y) + " m)");
+    if (tile_size < 0) tile_size = p.size_x;
+    require(std::abs(tile_size - p.size_x) < 1e-4,
+            where + ": tile '" + p.name + "' is " + std::to_string(p.size_x) + " m but other cells use " +
+                std::to_string(tile_size) + " m tiles");
+  }
+  require(walkable > 0, "layout: no walkable cell");
+  require(cell_size == 0 || std::abs(cell_size - tile_size) < 1e-4,
+          "layout: cell size " + std::to_string(cell_size) + " m differs from the tile size " +
+              std::to_string(tile_size) + " m");
+}
+
+}  // namespace mp

@@ -1,0 +1,52 @@
+#pragma once
+// The environment a crowd walks on: a rectangular grid of square cells, each
+// holding one tile of the library and a cell type. Ground frame = Blender
+// axes (Z up, metres); cell (i, j) covers
+//   [x0 + i * size, x0 + (i + 1) * size] x [y0 + j * size, y0 + (j + 1) * size]
+// with i the column along +X and j the row along +Y. Cells are stored row by
+// row: index = j * width + i. See docs/runtime.md for the JSON and image forms.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "library/patch.h"
+
+namespace mp {
+
+enum class CellType : std::uint8_t {
+  Empty = 0,      // outside the world: no tile, never entered
+  Walkable = 1,   // characters plan through it
+  Forbidden = 2,  // a tile is there ("keep off the grass"): never planned
+                  // through; characters standing on it leave as soon as they can
+};
+
+const char* cell_type_name(CellType t);
+// "walkable" / "forbidden" / "empty"; throws mp::Error naming `what` otherwise.
+CellType parse_cell_type(const std::string& name, const std::string& what);
+
+struct Cell {
+  CellType type = CellType::Empty;
+  std::int32_t patch = -1;  // index into Library::patches (a Tile); -1 = the layout default
+};
+
+struct Layout {
+  double origin_x = 0, origin_y = 0;  // minimum corner of cell (0, 0) [m]
+  double cell_size = 0;               // [m]; 0 = the tiles' size
+  int width = 0, height = 0;          // cells along X and along Y
+  std::vector<Cell> cells;            // width * height, row by row
+
+  int index(int i, int j) const { return j * width + i; }
+  bool inside(int i, int j) const { return i >= 0 && j >= 0 && i < width && j < height; }
+  const Cell& at(int i, int j) const { return cells[static_cast<size_t>(index(i, j))]; }
+  Cell& at(int i, int j) { return cells[static_cast<size_t>(index(i, j))]; }
+
+  // The neighbour of cell c across side s (South, East, North, West), or -1.
+  int neighbour(int c, Side s) const;
+
+  // Throws mp::Error when the grid is inconsistent: sizes, cell count, a
+  // patch index that is not a tile of `lib`, tiles of different sizes, a cell
+  // size that is not the tile size, no walkable cell.
+  void validate(const Library& lib) const;
+};
+
+}  // namespace mp
