@@ -1,0 +1,262 @@
+#include "build/build_tile.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "build/connection_search.h"
+#include "build/ground_path.h"
+#include "build/json_text.h"
+#include "build/library_motion.h"
+#include "build/portals.h"
+#include "build/pruning.h"
+#include "build/tile_kinds.h"
+#include "common/error.h"
+
+namespace mp {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+void check_range(bool ok, const char* name, const std::string& limit) {
+  if (!ok) fail(std::string("tile parameter ") + name + " must be " + limit);
+}
+
+}  // namespace
+
+void validate_tile_params(const TileParams& p) {
+  check_range(std::isfinite(p.size) && p.size > 0, "size", "> 0 m");
+  check_range(std::isfinite(p.fps) && p.fps > 0, "fps", "> 0");
+  check_range(p.grid_offsets >= 1 && p.grid_offsets <= 8, "grid_offsets", "in 1..8");
+  check_range(p.corner_margin >= 0 && p.corner_margin < p.size / 2, "corner_margin", ">= 0 and < size / 2");
+  check_range(p.max_position_edit >= 0 && std::isfinite(p.max_position_edit), "max_position_edit", ">= 0 m");
+  check_range(p.position_edit_per_metre >= 0 && std::isfinite(p.position_edit_per_metre), "position_edit_per_metre", ">= 0");
+  check_range(p.max_heading_edit >= 0 && std::isfinite(p.max_heading_edit), "max_heading_edit", ">= 0 rad");
+  check_range(p.heading_edit_per_metre >= 0 && std::isfinite(p.heading_edit_per_metre), "heading_edit_per_metre", ">= 0");
+  check_range(p.min_length >= 0 && std::isfinite(p.min_length), "min_length", ">= 0 m");
+  check_range(p.max_duration > 0 && std::isfinite(p.max_duration), "max_duration", "> 0 s");
+  check_range(p.inside_tolerance >= 0 && std::isfinite(p.inside_tolerance), "inside_tolerance", ">= 0 m");
+  check_range(p.max_jumps >= 0 && p.max_jumps <= 8, "max_jumps", "in 0..8");
+  check_range(p.jump_window >= 1, "jump_window", ">= 1 frame");
+  check_range(p.jump_fanout >= 1, "jump_fanout", ">= 1");
+  check_range(p.max_starts >= 0, "max_starts", ">= 0");
+  check_range(p.threads >= 0, "threads", ">= 0");
+}
+
+Library build_tile(const Database& input, const TileBuildOptions& options, Progress* progress) {
+  validate_tile_params(options.tile);
+  require(input.frame_count() > 1, "build tile: the database needs at least two frames");
+  const bool resample_needed = std::abs(input.fps - options.tile.fps) > 1e-4 * options.tile.fps;
+  Database resampled;
+  if (resample_needed) resampled = resample(input, options.tile.fps);
+  const Database& db = resample_needed ? resampled : input;
+  report_progress(progress, "similarity", 0.0);
+  const auto t0 = Clock::now();
+  const SimilarityIndex similar = compute_similarity(db, options.similarity, progress);
+  return build_tile_with_similarity(db, similar, options, progress, seconds_since(t0));
+}
+
+Library build_tile_with_similarity(const Database& db, const SimilarityIndex& similar,
+                                   const TileBuildOptions& options, Progress* progress,
+                                   double similarity_seconds) {
+  const TileParams& p = options.tile;
+  validate_tile_params(p);
+  db.validate();
+  require(std::abs(db.fps - p.fps) <= 1e-4 * p.fps,
+          "build tile: database is at " + std::to_string(db.fps) + " fps, the tile wants " + std::to_string(p.fps) +
+              " fps (resample first)");
+  require(similar.frame_count() == db.frame_count(), "build tile: similarity index does not match the database");
+  JsonObject times, counts;
+  times.add("similarity", similarity_seconds);
+  const auto total = Clock::now();
+
+  // Ground path: pelvis on the floor, heading.
+  auto t = Clock::now();
+  check_cancelled(progress);
+  report_progress(progress, "ground path", 0.0);
+  const GroundPath path = ground_path(db);
+  double mean_height = 0;
+  for (double h : path.height) mean_height += h;
+  mean_height /= path.frame_count();
+  require(mean_height > 0.2 && mean_height < 3.0,
+          "build tile: mean pelvis height is " + std::to_string(mean_height) +
+              " units; the database must be in metres (scale 0.01 for centimetre files)");
+  const double fold_err = fold_error(db);
+  times.add("ground_path", seconds_since(t));
+
+  // Entries and exits.
+  t = Clock::now();
+  report_progress(progress, "crossings", 0.0);
+  PortalSet portals = find_crossings(db, path, p);
+  const int crossings = portals.base_count;
+  if (p.symmetry) add_symmetric_copies(portals, p.size);
+  times.add("crossings", seconds_since(t));
+
+  // Connecting motions.
+  t = Clock::now();
+  SearchStats stats;
+  const int searched = p.symmetry ? portals.base_count : static_cast<int>(portals.entries.size());
+  std::vector<FoundConnection> found =
+      search_connections(path, db, similar, portals, searched, p, &stats, progress);
+  const size_t found_base = found.size();
+  if (p.symmetry) add_symmetric_connections(found, portals.base_count, p.size);
+  times.add("connections", seconds_since(t));
+
+  // Pruning.
+  t = Clock::now();
+  report_progress(progress, "pruning", 0.0);
+  check_cancelled(progress);
+  PruneInput prune;
+  prune.pairs = static_cast<int>(portals.entries.size());
+  for (const PortalSeed& x : portals.exits) prune.exit_side.push_back(x.side);
+  for (const FoundConnection& c : found) {
+    prune.conn_entry.push_back(c.entry);
+    prune.conn_exit.push_back(c.exit);
+  }
+  prune.require_omni = p.require_omni;
+  prune.keep_largest_scc = p.keep_largest_scc;
+  const PruneResult pruned = prune_for_completeness(prune);
+  times.add("pruning", seconds_since(t));
+
+  // Assembly: compact indices, samples, library motion of the used frames.
+  t = Clock::now();
+  report_progress(progress, "assembly", 0.0);
+  Library lib;
+  Patch tile;
+  tile.name = p.name;
+  tile.kind = PatchKind::Tile;
+  tile.motion_type = p.motion_type;
+  tile.size_x = tile.size_y = static_cast<float>(p.size);
+  tile.size_z = 0;
+  std::vector<int> new_index(portals.entries.size(), -1);
+  std::vector<int> source_frames;  // library frame -> source frame (built below)
+  std::vector<int> library_frame(static_cast<size_t>(db.frame_count()), -1);
+  auto use_frame = [&](int f) {
+    if (library_frame[f] < 0) {
+      library_frame[f] = static_cast<int>(source_frames.size());
+      source_frames.push_back(f);
+    }
+    return library_frame[f];
+  };
+  for (size_t i = 0; i < portals.entries.size(); ++i) {
+    if (!pruned.pair_alive[i]) continue;
+    new_index[i] = static_cast<int>(tile.entries.size());
+    for (int which = 0; which < 2; ++which) {
+      const PortalSeed& s = which == 0 ? portals.entries[i] : portals.exits[i];
+      Portal q;
+      q.side = s.side;
+      q.x = static_cast<float>(s.x);
+      q.y = static_cast<float>(s.y);
+      q.heading = static_cast<float>(s.heading);
+      q.pose_frame = s.frame;  // remapped below
+      q.partner = which == 1 ? new_index[i] : -1;
+      (which == 0 ? tile.entries : tile.exits).push_back(q);
+    }
+  }
+  std::vector<size_t> order;
+  for (size_t c = 0; c < found.size(); ++c)
+    if (pruned.connection_alive[c]) order.push_back(c);
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return new_index[found[a].entry] != new_index[found[b].entry] ? new_index[found[a].entry] < new_index[found[b].entry]
+                                                                  : new_index[found[a].exit] < new_index[found[b].exit];
+  });
+  int total_jumps = 0;
+  for (size_t c : order) {
+    const FoundConnection& f = found[c];
+    Connection k;
+    k.entry = new_index[f.entry];
+    k.exit = new_index[f.exit];
+    k.first_sample = static_cast<std::int32_t>(tile.samples.size());
+    connection_samples(f, path, tile.samples);
+    k.sample_count = static_cast<std::int32_t>(tile.samples.size()) - k.first_sample;
+    k.jumps = f.jumps();
+    total_jumps += k.jumps;
+    k.edit_dx = static_cast<float>(f.dx);
+    k.edit_dy = static_cast<float>(f.dy);
+    k.edit_dyaw = static_cast<float>(f.dyaw);
+    tile.connections.push_back(k);
+  }
+  // Library frames in source order (keeps takes contiguous in the file).
+  for (const RootSample& s : tile.samples) use_frame(s.frame);
+  for (const Portal& q : tile.entries) use_frame(q.pose_frame);
+  for (const Portal& q : tile.exits) use_frame(q.pose_frame);
+  std::vector<int> sorted = source_frames;
+  std::sort(sorted.begin(), sorted.end());
+  for (size_t i = 0; i < sorted.size(); ++i) library_frame[sorted[i]] = static_cast<int>(i);
+  for (RootSample& s : tile.samples) s.frame = library_frame[s.frame];
+  for (Portal& q : tile.entries) q.pose_frame = library_frame[q.pose_frame];
+  for (Portal& q : tile.exits) q.pose_frame = library_frame[q.pose_frame];
+  lib.motion = make_library_motion(db, path, sorted);
+  assign_tile_kinds(tile);
+  times.add("assembly", seconds_since(t));
+  times.add("build_total", seconds_since(total) + similarity_seconds);
+
+  // Report.
+  int per_side_entries[4] = {0, 0, 0, 0}, per_side_exits[4] = {0, 0, 0, 0};
+  for (const Portal& q : tile.entries) ++per_side_entries[static_cast<int>(q.side)];
+  for (const Portal& q : tile.exits) ++per_side_exits[static_cast<int>(q.side)];
+  std::vector<int> complete;
+  for (int m = 1; m < 16; ++m)
+    if ((tile.complete_masks >> m) & 1) complete.push_back(m);
+  counts.add("source_frames", db.frame_count())
+      .add("takes", static_cast<int>(db.takes.size()))
+      .add("frames_used", static_cast<int>(sorted.size()))
+      .add("similar_pairs", static_cast<long long>(similar.pair_count()))
+      .add("crossings", crossings)
+      .add("entries_before_pruning", static_cast<int>(portals.entries.size()))
+      .add("connections_searched", static_cast<long long>(found_base))
+      .add("connections_before_pruning", static_cast<long long>(found.size()))
+      .add("removed_by_omni", pruned.removed_by_omni)
+      .add("removed_by_scc", pruned.removed_by_scc)
+      .add("pruning_rounds", pruned.rounds)
+      .add("entries", static_cast<int>(tile.entries.size()))
+      .add("exits", static_cast<int>(tile.exits.size()))
+      .add("connections", static_cast<int>(tile.connections.size()))
+      .add("samples", static_cast<int>(tile.samples.size()))
+      .add("jumps", total_jumps)
+      .add("entries_per_side", std::vector<int>(per_side_entries, per_side_entries + 4))
+      .add("exits_per_side", std::vector<int>(per_side_exits, per_side_exits + 4))
+      .add("complete_masks", complete)
+      .add("start_frames", static_cast<long long>(stats.start_frames))
+      .add("steps", static_cast<long long>(stats.steps))
+      .add("exit_tests", static_cast<long long>(stats.exit_tests))
+      .add("candidates", static_cast<long long>(stats.candidates));
+  JsonObject params;
+  params.add("size", p.size)
+      .add("fps", p.fps)
+      .add("grid_offsets", p.grid_offsets)
+      .add("symmetry", p.symmetry)
+      .add("corner_margin", p.corner_margin)
+      .add("max_position_edit", p.max_position_edit)
+      .add("position_edit_per_metre", p.position_edit_per_metre)
+      .add("max_heading_edit", p.max_heading_edit)
+      .add("heading_edit_per_metre", p.heading_edit_per_metre)
+      .add("min_length", p.min_length)
+      .add("max_duration", p.max_duration)
+      .add("inside_tolerance", p.inside_tolerance)
+      .add("max_jumps", p.max_jumps)
+      .add("jump_window", p.jump_window)
+      .add("jump_fanout", p.jump_fanout)
+      .add("max_starts", p.max_starts)
+      .add("require_omni", p.require_omni)
+      .add("keep_largest_scc", p.keep_largest_scc)
+      .add("similarity_threshold", similar.params.threshold)
+      .add("similarity_velocity_weight", similar.params.velocity_weight)
+      .add("similarity_root_velocity_weight", similar.params.root_velocity_weight)
+      .add("similarity_top_k", similar.params.top_k);
+  JsonObject motion;
+  motion.add("fold_error_m", fold_err)
+      .raw("forward_axis", "[" + JsonObject::number(path.forward_axis.x()) + ", " +
+                               JsonObject::number(path.forward_axis.y()) + ", " +
+                               JsonObject::number(path.forward_axis.z()) + "]");
+  JsonObject info;
+  info.add("builder", "tile").add("params", params).add("counts", counts).add("seconds", times).add("motion", motion);
+  lib.build_info = info.str();
+  lib.patches.push_back(std::move(tile));
+  report_progress(progress, "done", 1.0);
+  return lib;
+}
+
+}  // namespace mp

@@ -1,0 +1,311 @@
+#include "build/connection_search.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <thread>
+
+#include "build/tile_geometry.h"
+#include "common/error.h"
+
+namespace mp {
+
+namespace {
+
+// Exits binned by their perimeter coordinate (tile_geometry.h).
+class ExitIndex {
+ public:
+  ExitIndex(const std::vector<PortalSeed>& exits, double size, double bin_width)
+      : size_(size), perimeter_(4 * size) {
+    bins_ = std::max(1, static_cast<int>(std::ceil(perimeter_ / bin_width)));
+    width_ = perimeter_ / bins_;
+    start_.assign(static_cast<size_t>(bins_) + 1, 0);
+    std::vector<int> bin_of(exits.size());
+    for (size_t i = 0; i < exits.size(); ++i) {
+      bin_of[i] = bin(perimeter_coordinate(exits[i].x, exits[i].y, size_));
+      ++start_[static_cast<size_t>(bin_of[i]) + 1];
+    }
+    for (int b = 0; b < bins_; ++b) start_[b + 1] += start_[b];
+    items_.resize(exits.size());
+    std::vector<int> fill(start_.begin(), start_.end() - 1);
+    for (size_t i = 0; i < exits.size(); ++i) items_[fill[bin_of[i]]++] = static_cast<int>(i);
+  }
+
+  // Calls f(exit index) for the exits whose perimeter coordinate lies within
+  // `radius` of `s` (with whole bins, so a few more).
+  template <class F>
+  void for_each_near(double s, double radius, F&& f) const {
+    const int lo = static_cast<int>(std::floor((s - radius) / width_));
+    const int hi = static_cast<int>(std::floor((s + radius) / width_));
+    const int count = std::min(hi - lo + 1, bins_);
+    for (int i = 0; i < count; ++i) {
+      const int b = ((lo + i) % bins_ + bins_) % bins_;
+      for (int k = start_[b]; k < start_[b + 1]; ++k) f(items_[k]);
+    }
+  }
+
+ private:
+  int bin(double s) const { return std::clamp(static_cast<int>(s / width_), 0, bins_ - 1); }
+  double size_, perimeter_, width_ = 1;
+  int bins_ = 1;
+  std::vector<int> start_, items_;
+};
+
+class Walker {
+ public:
+  Walker(const GroundPath& path, const SimilarityIndex& similar, const PortalSet& portals, const TileParams& p,
+         const ExitIndex& index, const std::vector<int>& take_end)
+      : path_(path), similar_(similar), portals_(portals), p_(p), index_(index), take_end_(take_end),
+        best_(portals.exits.size(), -1) {
+    max_frames_ = std::max(1, static_cast<int>(std::lround(p.max_duration * p.fps)));
+  }
+
+  // All connections of entry e (cheapest per exit), appended to `out`.
+  void search_entry(int e, std::vector<FoundConnection>& out) {
+    entry_ = e;
+    found_.clear();
+    const PortalSeed& en = portals_.entries[e];
+    starts_.clear();
+    starts_.push_back(en.frame);
+    const int n = similar_.neighbour_count(en.frame);
+    const std::int32_t* nb = similar_.neighbours_of(en.frame);
+    for (int i = 0; i < n; ++i) starts_.push_back(nb[i]);
+    if (p_.max_starts > 0 && static_cast<int>(starts_.size()) > p_.max_starts) starts_.resize(p_.max_starts);
+    for (int a : starts_) {
+      if (a + 1 >= take_end_[a]) continue;  // nothing to play after it
+      ++stats.start_frames;
+      const double theta = en.heading - path_.yaw[a];
+      const double c = std::cos(theta), s = std::sin(theta);
+      const double tx = en.x - (c * path_.x[a] - s * path_.y[a]);
+      const double ty = en.y - (s * path_.x[a] + c * path_.y[a]);
+      walk(a, theta, tx, ty, 0.0, 0);
+    }
+    for (auto& f : found_) {
+      best_[f.exit] = -1;
+      out.push_back(std::move(f));
+    }
+  }
+
+  SearchStats stats;
+
+ private:
+  void walk(int start, double theta, double tx, double ty, double s, int jumps) {
+    const size_t mark = xs_.size();
+    runs_.push_back({start, 0, theta, tx, ty});
+    const double c = std::cos(theta), sn = std::sin(theta);
+    const int end = take_end_[start];
+    const double size = p_.size;
+    for (int k = start; k < end; ++k) {
+      ++stats.steps;
+      const double qx = c * path_.x[k] - sn * path_.y[k] + tx;
+      const double qy = sn * path_.x[k] + c * path_.y[k] + ty;
+      if (!xs_.empty()) s += std::hypot(qx - xs_.back(), qy - ys_.back());
+      const double reach = std::min(p_.max_position_edit, p_.position_edit_per_metre * s);
+      if (!xs_.empty() && s >= p_.min_length && boundary_distance(qx, qy, size) <= reach)
+        test_exits(k, qx, qy, theta, s, reach);
+      if (outside_distance(qx, qy, size) > reach + 1e-9) break;
+      if (static_cast<int>(xs_.size()) >= max_frames_) break;
+      xs_.push_back(qx);
+      ys_.push_back(qy);
+      ss_.push_back(s);
+      ++runs_.back().count;
+      if (jumps < p_.max_jumps && end - k <= p_.jump_window) {
+        const int n = std::min(similar_.neighbour_count(k), p_.jump_fanout);
+        const std::int32_t* nb = similar_.neighbours_of(k);
+        for (int i = 0; i < n; ++i) {
+          const int j = nb[i];
+          if (j + 1 >= take_end_[j]) continue;
+          if (take_end_[j] == end && std::abs(j - k) < 10) continue;  // a stutter, not a transition
+          const double t2 = theta + path_.yaw[k] - path_.yaw[j];
+          const double c2 = std::cos(t2), s2 = std::sin(t2);
+          // Frame j placed where frame k is; play on from j + 1.
+          walk(j + 1, t2, qx - (c2 * path_.x[j] - s2 * path_.y[j]), qy - (s2 * path_.x[j] + c2 * path_.y[j]), s,
+               jumps + 1);
+        }
+      }
+    }
+    runs_.pop_back();
+    xs_.resize(mark);
+    ys_.resize(mark);
+    ss_.resize(mark);
+  }
+
+  // Frame k reaches the boundary near (qx, qy): try the exits around it.
+  void test_exits(int k, double qx, double qy, double theta, double s, double reach) {
+    const double yaw_reach = std::min(p_.max_heading_edit, p_.heading_edit_per_metre * s);
+    const double yaw = path_.yaw[k] + theta;
+    index_.for_each_near(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, [&](int xi) {
+      ++stats.exit_tests;
+      const PortalSeed& x = portals_.exits[xi];
+      const double dx = x.x - qx, dy = x.y - qy;
+      if (dx * dx + dy * dy > reach * reach) return;
+      const double dyaw = wrap_angle(x.heading - yaw);
+      if (std::abs(dyaw) > yaw_reach) return;
+      if (k != x.frame) {
+        const std::int32_t* nb = similar_.neighbours_of(x.frame);
+        if (!std::binary_search(nb, nb + similar_.neighbour_count(x.frame), k)) return;
+      }
+      const double cost = std::hypot(dx, dy) / std::max(p_.max_position_edit, 1e-9) +
+                          std::abs(dyaw) / std::max(p_.max_heading_edit, 1e-9) +
+                          0.5 * static_cast<double>(runs_.size() - 1);
+      const int prev = best_[xi];
+      if (prev >= 0 && found_[prev].cost <= cost) return;
+      if (!edited_path_inside(dx, dy, s)) return;
+      ++stats.candidates;
+      FoundConnection f;
+      f.entry = entry_;
+      f.exit = xi;
+      f.runs = runs_;
+      f.end_frame = k;
+      f.length = s;
+      f.dx = dx;
+      f.dy = dy;
+      f.dyaw = dyaw;
+      f.cost = cost;
+      if (prev >= 0) {
+        found_[prev] = std::move(f);
+      } else {
+        best_[xi] = static_cast<int>(found_.size());
+        found_.push_back(std::move(f));
+      }
+    });
+  }
+
+  bool edited_path_inside(double dx, double dy, double s) const {
+    const double lo = -p_.inside_tolerance, hi = p_.size + p_.inside_tolerance;
+    for (size_t i = 1; i < xs_.size(); ++i) {
+      const double u = s > 0 ? ss_[i] / s : 0.0;
+      const double x = xs_[i] + dx * u, y = ys_[i] + dy * u;
+      if (x < lo || x > hi || y < lo || y > hi) return false;
+    }
+    return true;
+  }
+
+  const GroundPath& path_;
+  const SimilarityIndex& similar_;
+  const PortalSet& portals_;
+  const TileParams& p_;
+  const ExitIndex& index_;
+  const std::vector<int>& take_end_;
+  std::vector<int> best_;  // exit -> index in found_, -1
+  std::vector<FoundConnection> found_;
+  std::vector<PlacedRun> runs_;
+  std::vector<double> xs_, ys_, ss_;  // played frames: placed position, arc length
+  std::vector<int> starts_;
+  int entry_ = -1, max_frames_ = 1;
+};
+
+}  // namespace
+
+std::vector<FoundConnection> search_connections(const GroundPath& path, const Database& db,
+                                                const SimilarityIndex& similar, const PortalSet& portals,
+                                                int entry_limit, const TileParams& params, SearchStats* stats,
+                                                Progress* progress) {
+  require(similar.frame_count() == db.frame_count(), "connection search: similarity index has " +
+                                                         std::to_string(similar.frame_count()) +
+                                                         " frames, the database " +
+                                                         std::to_string(db.frame_count()));
+  std::vector<int> take_end(static_cast<size_t>(db.frame_count()));
+  for (const Take& t : db.takes)
+    for (int f = t.first_frame; f < t.first_frame + t.frame_count; ++f) take_end[f] = t.first_frame + t.frame_count;
+  const ExitIndex index(portals.exits, params.size, std::max(0.05, params.max_position_edit));
+
+  int threads = params.threads > 0 ? params.threads : static_cast<int>(std::thread::hardware_concurrency());
+  threads = std::clamp(threads, 1, 64);
+  std::vector<std::vector<FoundConnection>> per_entry(static_cast<size_t>(entry_limit));
+  std::vector<SearchStats> per_thread(static_cast<size_t>(threads));
+  std::atomic<int> next{0};
+  std::atomic<bool> stop{false};
+  auto work = [&](int t) {
+    Walker w(path, similar, portals, params, index, take_end);
+    for (int e; !stop && (e = next.fetch_add(1)) < entry_limit;) w.search_entry(e, per_entry[e]);
+    per_thread[t] = w.stats;
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+  // The calling thread works too and reports (progress is only called here).
+  {
+    Walker w(path, similar, portals, params, index, take_end);
+    for (int e; !stop && (e = next.fetch_add(1)) < entry_limit;) {
+      w.search_entry(e, per_entry[e]);
+      if ((e & 15) == 0) {
+        report_progress(progress, "connections", std::min(1.0, static_cast<double>(e) / std::max(1, entry_limit)));
+        if (progress && progress->cancelled()) stop = true;
+      }
+    }
+    per_thread[0] = w.stats;
+  }
+  for (auto& th : pool) th.join();
+  check_cancelled(progress);
+  std::vector<FoundConnection> all;
+  for (auto& list : per_entry)
+    for (auto& c : list) all.push_back(std::move(c));
+  if (stats) {
+    *stats = {};
+    for (const auto& s : per_thread) {
+      stats->start_frames += s.start_frames;
+      stats->steps += s.steps;
+      stats->exit_tests += s.exit_tests;
+      stats->candidates += s.candidates;
+    }
+  }
+  return all;
+}
+
+void add_symmetric_connections(std::vector<FoundConnection>& connections, int base_count, double size) {
+  const size_t n = connections.size();
+  const double c0 = size / 2;
+  for (int r = 1; r < 4; ++r) {
+    const double a = r * M_PI / 2, c = std::cos(a), s = std::sin(a);
+    for (size_t i = 0; i < n; ++i) {
+      FoundConnection f = connections[i];
+      require(f.entry < base_count, "symmetric connections: entry is already a copy");
+      f.entry += r * base_count;
+      f.exit = ((f.exit / base_count + r) % 4) * base_count + f.exit % base_count;
+      for (PlacedRun& run : f.runs) {
+        run.theta += a;
+        const double x = run.tx - c0, y = run.ty - c0;
+        run.tx = c * x - s * y + c0;
+        run.ty = s * x + c * y + c0;
+      }
+      const double dx = f.dx, dy = f.dy;
+      f.dx = c * dx - s * dy;
+      f.dy = s * dx + c * dy;
+      connections.push_back(std::move(f));
+    }
+  }
+}
+
+void connection_samples(const FoundConnection& c, const GroundPath& path, std::vector<RootSample>& out) {
+  const size_t first = out.size();
+  std::vector<double> arc;
+  double s = 0, px = 0, py = 0;
+  bool any = false;
+  for (const PlacedRun& run : c.runs) {
+    const double cs = std::cos(run.theta), sn = std::sin(run.theta);
+    for (int f = run.first; f < run.first + run.count; ++f) {
+      const double x = cs * path.x[f] - sn * path.y[f] + run.tx;
+      const double y = sn * path.x[f] + cs * path.y[f] + run.ty;
+      if (any) s += std::hypot(x - px, y - py);
+      any = true;
+      px = x;
+      py = y;
+      RootSample r;
+      r.frame = f;
+      r.x = static_cast<float>(x);
+      r.y = static_cast<float>(y);
+      r.yaw = static_cast<float>(path.yaw[f] + run.theta);
+      out.push_back(r);
+      arc.push_back(s);
+    }
+  }
+  for (size_t i = 0; i < arc.size(); ++i) {
+    const double u = c.length > 0 ? arc[i] / c.length : 0.0;
+    RootSample& r = out[first + i];
+    r.x = static_cast<float>(r.x + c.dx * u);
+    r.y = static_cast<float>(r.y + c.dy * u);
+    r.yaw = static_cast<float>(wrap_angle(r.yaw + c.dyaw * u));
+  }
+}
+
+}  // namespace mp

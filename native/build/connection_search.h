@@ -1,0 +1,69 @@
+#pragma once
+// Connecting motions (TECHNIQUE.md step 2): for every entry, runs of source
+// frames that start at a frame similar to the entry's pose, are placed
+// rigidly at the entry, and reach the boundary at a frame similar to some
+// exit's pose close enough to that exit to be bent onto it by the linear
+// edit, staying inside the tile.
+//
+// Search, per entry (no scan of frame pairs): the start frames are the
+// entry's frame and its similar frames; from each start the run walks
+// forward through its take (and, near the take's end, jumps to similar
+// frames: a motion-graph transition), keeping the placed path; wherever the
+// path is within the allowed edit of the boundary, the exits in the
+// perimeter bins around that point are tested (position, heading, pose
+// similarity by binary search in the exit frame's neighbour list). The walk
+// stops when the path has left the tile by more than the allowed edit, or
+// at the duration limit. Per (entry, exit) pair the cheapest run is kept.
+#include <cstdint>
+#include <vector>
+
+#include "build/ground_path.h"
+#include "build/portals.h"
+#include "build/tile_params.h"
+#include "common/progress.h"
+#include "motion/database.h"
+#include "similarity/similarity.h"
+
+namespace mp {
+
+// A stretch of consecutive source frames placed by one rigid 2D transform:
+// tile pose = (R(theta) * (x, y) + (tx, ty), yaw + theta).
+struct PlacedRun {
+  int first = 0, count = 0;  // source frames first .. first + count - 1 are played
+  double theta = 0, tx = 0, ty = 0;
+};
+
+struct FoundConnection {
+  int entry = -1, exit = -1;
+  std::vector<PlacedRun> runs;  // played in order; a jump between consecutive runs
+  int end_frame = -1;           // source frame at the exit crossing (not played)
+  double length = 0;            // root arc length entry -> exit [m]
+  double dx = 0, dy = 0, dyaw = 0;  // edit at the exit [m, m, rad]
+  double cost = 0;              // edit size relative to the tolerances, + jumps
+  int jumps() const { return static_cast<int>(runs.size()) - 1; }
+};
+
+struct SearchStats {
+  std::int64_t start_frames = 0;   // (entry, start frame) walks begun
+  std::int64_t steps = 0;          // frames walked
+  std::int64_t exit_tests = 0;     // (frame, exit) pairs tested
+  std::int64_t candidates = 0;     // runs that met every test (before keeping one per pair)
+};
+
+// Connections of entries [0, entry_limit) to any exit of `portals`;
+// per (entry, exit) pair the lowest-cost run. Multi-threaded over entries.
+std::vector<FoundConnection> search_connections(const GroundPath& path, const Database& db,
+                                                const SimilarityIndex& similar, const PortalSet& portals,
+                                                int entry_limit, const TileParams& params,
+                                                SearchStats* stats = nullptr, Progress* progress = nullptr);
+
+// The copies of connections (found for the base entries) under the symmetric
+// portal copies: connection of entry i, exit j turned by r quarter turns
+// joins entry r * n + i and exit ((j / n + r) % 4) * n + j % n.
+void add_symmetric_connections(std::vector<FoundConnection>& connections, int base_count, double size);
+
+// Root samples of one connection (frames are source frames): the placed
+// path with the edit spread linearly in arc length, in the tile frame.
+void connection_samples(const FoundConnection& c, const GroundPath& path, std::vector<RootSample>& out);
+
+}  // namespace mp

@@ -1,0 +1,62 @@
+#pragma once
+// Parameters of the square-tile builder (TECHNIQUE.md "Square motion tiles").
+// Every tunable has its unit and its limits; build_tile() checks them.
+#include <cstdint>
+#include <string>
+
+namespace mp {
+
+struct TileParams {
+  // --- the tile -----------------------------------------------------------
+  double size = 1.6;               // side of the square tile [m] [> 0]
+  std::string name = "walk";       // Patch::name
+  std::string motion_type = "walk";  // Patch::motion_type
+  double fps = 30.0;               // library frame rate; the database is resampled to it [fps] [> 0]
+
+  // --- entries and exits --------------------------------------------------
+  // Extra grid placements: the grid is laid `grid_offsets` times over every
+  // take, shifted diagonally by k/grid_offsets of the tile size (k = 0..n-1),
+  // so one path yields more (different) crossings. [1 .. 8]
+  int grid_offsets = 1;
+  // Copy every entry, exit and connection rotated by 90, 180 and 270 degrees.
+  bool symmetry = true;
+  // Ignore crossings within this distance of a tile corner: there the side is
+  // ambiguous and a connection would leave through the neighbouring side at
+  // once. [m] [>= 0, < size / 2]
+  double corner_margin = 0.05;
+
+  // --- connecting motions -------------------------------------------------
+  // Linear editing model: at the end of a run of arc length L the root may be
+  // moved by at most min(max_position_edit, position_edit_per_metre * L) and
+  // turned by at most min(max_heading_edit, heading_edit_per_metre * L);
+  // the edit grows linearly (in arc length) from 0 at the entry.
+  double max_position_edit = 0.15;      // [m] [>= 0]
+  double position_edit_per_metre = 0.1; // [m / m] [>= 0]
+  double max_heading_edit = 0.35;       // [rad] [>= 0]  (~20 degrees)
+  double heading_edit_per_metre = 0.25; // [rad / m] [>= 0]
+  // Shortest and longest connection (root arc length, played time).
+  double min_length = 0.4;       // [m] [>= 0]
+  double max_duration = 6.0;     // [s] [> 0]
+  // Edited root samples may stray outside the tile by at most this (the
+  // entry itself lies on the boundary, so the first steps graze it). [m] [>= 0]
+  double inside_tolerance = 0.02;
+  // Jumps (motion-graph transitions at similar frames): a run may jump from
+  // frame k to a frame similar to k and play on from there, at most
+  // max_jumps times. Jumps are tried only within jump_window frames of the
+  // end of a take (so short takes still connect) and to at most jump_fanout
+  // of the similar frames (in list order), to bound the search. [>= 0]
+  int max_jumps = 1;
+  int jump_window = 4;         // [frames] [>= 1]
+  int jump_fanout = 8;         // [>= 1]
+  // Keep at most this many start frames per entry (the entry's own frame
+  // first, then similar frames in list order). 0 = all. [>= 0]
+  int max_starts = 0;
+  // Worker threads for the connection search; 0 = hardware concurrency.
+  int threads = 0;
+
+  // --- pruning ------------------------------------------------------------
+  bool require_omni = true;        // every entry needs a connection to each side
+  bool keep_largest_scc = true;    // keep the largest strongly connected component
+};
+
+}  // namespace mp
