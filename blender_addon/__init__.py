@@ -1,0 +1,31 @@
+"""Motion Patches: crowds from captured motion on tiled building blocks.
+
+Registration only; the work lives in the modules below and in the
+motionpatch package, imported lazily inside the operators.
+The version is pyproject.toml's, stamped here and in blender_manifest.toml
+(tests/test_addon_package.py checks that the three agree).
+"""
+
+bl_info = {
+    "name": "Motion Patches",
+    "author": "MotionPatch developers",
+    "version": (0, 1, 0),
+    "blender": (4, 2, 0),
+    "location": "View3D > Sidebar > Motion Patches",
+    "description": "Import mocap, build motion patch tiles, lay out a grid and bake crowds",
+    "category": "Animation",
+}
+
+from . import operators, overlay, panels, properties
+
+_modules = (properties, operators, panels, overlay)
+
+
+def register():
+    for m in _modules:
+        m.register()
+
+
+def unregister():
+    for m in reversed(_modules):
+        m.unregister()

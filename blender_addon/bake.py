@@ -1,0 +1,291 @@
+"""The only code that writes keyframes.
+
+Keys are written in bulk: one `keyframe_points.add(n)` per F-curve, then
+`foreach_set` for the coordinates and the interpolation (never per-key
+inserts: those cost ~20-50 us each and grow with the curve length). On
+Blender 4.4+ the curves go into the slotted-action API (slot, layer, keyframe
+strip, channelbag); older Blender gets the legacy `action.fcurves`.
+
+Size control for long shots (see docs/addon.md):
+  * `frame_step`: keep every k-th frame (and the last), LINEAR in between;
+  * channels that do not move (within `tolerance`) get a single key;
+  * non-root bones get no location curves at all in crowd bakes (the crowd
+    output plays rest offsets for them).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import bpy
+import numpy as np
+
+from . import armature as armature_mod
+from . import motion_math, tags
+
+LINEAR = 1  # Keyframe.interpolation enum value ('CONSTANT'=0, 'LINEAR'=1, 'BEZIER'=2)
+
+#: Name of the collection every crowd bake goes into (one per scene).
+CROWD_COLLECTION = "Motion Patches Crowd"
+
+
+def has_slotted_actions() -> bool:
+    props = bpy.types.Action.bl_rna.properties
+    return "slots" in props and "layers" in props
+
+
+@dataclass
+class Curve:
+    data_path: str
+    index: int
+    group: str
+    values: np.ndarray  # one value per frame in `frames`
+
+
+@dataclass
+class BakeOptions:
+    frame_start: int = 1       # Blender frame of sample 0 (importer convention: 1)
+    frame_step: int = 1        # keep every k-th sample [>= 1]
+    tolerance: float = 0.0     # curves whose values stay within this of their first get one key (0 = off)
+
+
+def sample_indices(count: int, step: int) -> np.ndarray:
+    step = max(1, int(step))
+    idx = np.arange(0, count, step)
+    if count and idx[-1] != count - 1:
+        idx = np.append(idx, count - 1)
+    return idx
+
+
+def _fill(fcurve, frames: np.ndarray, values: np.ndarray) -> int:
+    n = len(frames)
+    kp = fcurve.keyframe_points
+    kp.add(n)
+    co = np.empty(2 * n, dtype=np.float32)
+    co[0::2] = frames
+    co[1::2] = values
+    kp.foreach_set("co", co)
+    kp.foreach_set("interpolation", np.full(n, LINEAR, dtype=np.int8))
+    fcurve.update()
+    return n
+
+
+def _reduce(frames: np.ndarray, values: np.ndarray, tolerance: float):
+    if tolerance > 0 and len(values) > 1 and float(np.max(np.abs(values - values[0]))) <= tolerance:
+        return frames[:1], values[:1]
+    return frames, values
+
+
+def new_action(name: str, idblock, generated: bool):
+    """A new action with a slot for `idblock` (4.4+), assigned to it."""
+    action = bpy.data.actions.new(name)
+    if generated:
+        tags.tag(action)
+    slot = action.slots.new(id_type=idblock.id_type, name=idblock.name) if has_slotted_actions() else None
+    adt = idblock.animation_data or idblock.animation_data_create()
+    adt.action = action
+    if slot is not None:
+        # Assigning the action already picks the slot named after the ID;
+        # only set it when that did not happen.
+        if adt.action_slot_handle != slot.handle:
+            adt.action_slot = slot
+        if adt.action_slot_handle != slot.handle:
+            raise RuntimeError(f"could not assign action slot '{slot.identifier}' to '{idblock.name}'")
+    return action, slot
+
+
+def fcurve_container(action, slot):
+    """Where F-curves go: the slot's channelbag (4.4+) or the action (legacy)."""
+    if slot is None:
+        return action
+    layer = action.layers[0] if len(action.layers) else action.layers.new("Layer")
+    strip = layer.strips[0] if len(layer.strips) else layer.strips.new(type='KEYFRAME')
+    return strip.channelbag(slot, ensure=True)
+
+
+def write_curves(action, slot, curves: list[Curve], frames: np.ndarray, tolerance: float = 0.0) -> int:
+    """Write all curves; returns the number of keys written."""
+    bag = fcurve_container(action, slot)
+    groups = {}
+    total = 0
+    legacy = slot is None
+    for c in curves:
+        if legacy:
+            fc = bag.fcurves.new(c.data_path, index=c.index, action_group=c.group)
+        else:
+            fc = bag.fcurves.new(c.data_path, index=c.index)
+            g = groups.get(c.group)
+            if g is None:
+                g = groups[c.group] = bag.groups.new(c.group)
+            fc.group = g
+        f, v = _reduce(frames, np.asarray(c.values), tolerance)
+        total += _fill(fc, f, v)
+    return total
+
+
+def bone_path(bone_name: str, prop: str) -> str:
+    return 'pose.bones["%s"].%s' % (bpy.utils.escape_identifier(bone_name), prop)
+
+
+def pose_curves(names, quats=None, locs=None, eulers=None, loc_mask=None, rot_mask=None) -> list[Curve]:
+    """Curves for pose bones. quats (F, J, 4) / eulers (F, J, 3) / locs (F, J, 3)."""
+    curves = []
+    for j, name in enumerate(names):
+        if locs is not None and (loc_mask is None or loc_mask[j]):
+            for k in range(3):
+                curves.append(Curve(bone_path(name, "location"), k, name, locs[:, j, k]))
+        if rot_mask is not None and not rot_mask[j]:
+            continue
+        if quats is not None:
+            for k in range(4):
+                curves.append(Curve(bone_path(name, "rotation_quaternion"), k, name, quats[:, j, k]))
+        elif eulers is not None:
+            for k in range(3):
+                curves.append(Curve(bone_path(name, "rotation_euler"), k, name, eulers[:, j, k]))
+    return curves
+
+
+# --------------------------------------------------------------------------
+# Crowd bake
+
+
+@dataclass
+class CrowdMotion:
+    """The crowd runtime's output convention (see motionpatch.Crowd.simulate).
+
+    rotations: (C, F, J, 4) wxyz; joint 0 = root WORLD orientation in Blender
+        axes (= world_rotations(z_up=True)[..., 0, :]), others local in file axes.
+    root_positions: (C, F, 3) root joint world position, Blender axes [m].
+    """
+    rotations: np.ndarray
+    root_positions: np.ndarray
+    fps: float
+    joint_names: list = field(default_factory=list)
+
+
+def crowd_pose_channels(motion: CrowdMotion, data, names):
+    """Pose-bone quaternions (C, F, J, 4) and root locations (C, F, 3)."""
+    rest = armature_mod.rest_matrices_file_axes(data, names)
+    rot = np.array(motion.rotations, dtype=np.float64)
+    g_inv = motion_math.quat_from_matrix(motion_math.Y_UP_TO_Z_UP.T)
+    # Root: world orientation Q in Blender axes = G * R_file  ->  R_file = G^-1 * Q.
+    rot[..., 0, :] = motion_math.qmul(g_inv, rot[..., 0, :])
+    quats = motion_math.make_continuous(motion_math.pose_rotations(rot, rest), axis=1)
+    head = armature_mod.rest_heads(data, names)[0]
+    rest_z = np.array(data.bones[names[0]].matrix_local.to_3x3())
+    locs = (np.asarray(motion.root_positions, dtype=np.float64) - head) @ rest_z  # rest_z^T @ (p - head)
+    return quats, locs
+
+
+def clear_crowd(scene=None) -> int:
+    """Delete everything earlier crowd bakes made (tagged); returns the count."""
+    removed = 0
+    for ob in [o for o in bpy.data.objects if tags.is_generated(o, "bake")]:
+        bpy.data.objects.remove(ob)
+        removed += 1
+    for coll in (bpy.data.actions, bpy.data.armatures, bpy.data.meshes, bpy.data.materials):
+        for idb in [i for i in coll if tags.is_generated(i, "bake") and i.users == 0]:
+            coll.remove(idb)
+    for c in [c for c in bpy.data.collections if tags.is_generated(c, "bake")]:
+        if len(c.objects) == 0 and len(c.children) == 0:
+            bpy.data.collections.remove(c)
+    return removed
+
+
+def crowd_collection(scene):
+    coll = next((c for c in bpy.data.collections if tags.is_generated(c, "bake")), None)
+    if coll is None:
+        coll = bpy.data.collections.new(CROWD_COLLECTION)
+        tags.tag(coll)
+    if coll.name not in scene.collection.children:
+        scene.collection.children.link(coll)
+    return coll
+
+
+@dataclass
+class BakeStats:
+    objects: int = 0
+    keys: int = 0
+    curves: int = 0
+
+
+def rig_from_skeleton(context, names, parents, offsets, name="MP_Character_rig"):
+    """Armature data (tagged) with the importer's rest rules for a skeleton
+    given in metres, file axes (the crowd output's offsets)."""
+    offsets = np.asarray(offsets, dtype=np.float64)
+    bones = armature_mod.rest_bones(list(names), [int(p) for p in parents], offsets, None,
+                                    [j == 0 for j in range(len(names))], scale=1.0)
+    ob = armature_mod.build_armature(context, name, bones, context.scene.collection, generated=True)
+    data = ob.data
+    bpy.data.objects.remove(ob)
+    return data
+
+
+def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOptions(),
+               body=None, name: str = "MP_Character", user_meshes=()) -> BakeStats:
+    """One armature object per character, all sharing the armature data `rig`
+    (already tagged, or the user's: then a tagged copy is shared) and one body
+    mesh, each with its own action. Replaces the previous bake (tagged data only).
+
+    rig: armature data whose bone names include the crowd's joint names (the
+        library skeleton, an imported mocap armature, later any retargeted one).
+    body: (mesh, vertex groups) from body_mesh.build_body_mesh, or None.
+    user_meshes: mesh objects (the user's, parented to the character) whose
+        mesh data every character shares through a linked duplicate.
+    """
+    names = list(motion.joint_names)
+    missing = [n for n in names if n not in rig.bones]
+    if missing:
+        raise ValueError(f"armature '{rig.name}' lacks bones {missing[:5]} of the crowd skeleton")
+    rot = np.asarray(motion.rotations)
+    pos = np.asarray(motion.root_positions)
+    if rot.ndim != 4 or rot.shape[2] != len(names) or rot.shape[3] != 4:
+        raise ValueError(f"rotations must be C x F x {len(names)} x 4, got {rot.shape}")
+    if pos.shape != rot.shape[:2] + (3,):
+        raise ValueError(f"root_positions must be {rot.shape[:2] + (3,)}, got {pos.shape}")
+    if not tags.is_generated(rig):
+        rig = rig.copy()
+        rig.name = name + "_rig"
+        tags.tag(rig)
+    quats, locs = crowd_pose_channels(motion, rig, names)
+    idx = sample_indices(rot.shape[1], options.frame_step)
+    frames = (idx + options.frame_start).astype(np.float32)
+    quats = quats[:, idx].astype(np.float32)
+    locs = locs[:, idx].astype(np.float32)
+    coll = crowd_collection(context.scene)
+    stats = BakeStats()
+    groups_done = False
+    for c in range(rot.shape[0]):
+        ob = bpy.data.objects.new(f"{name}_{c:03d}", rig)
+        tags.tag(ob)
+        coll.objects.link(ob)
+        for pb in ob.pose.bones:
+            pb.rotation_mode = 'QUATERNION'
+        action, slot = new_action(ob.name, ob, generated=True)
+        curves = _crowd_curves(names, quats[c], locs[c])
+        stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
+        stats.curves += len(curves)
+        meshes = [(f"{name}_{c:03d}_body", body[0])] if body is not None else []
+        meshes += [(f"{name}_{c:03d}_{m.name}", m.data) for m in user_meshes]
+        for mesh_name, mesh in meshes:
+            mob = bpy.data.objects.new(mesh_name, mesh)
+            tags.tag(mob)
+            coll.objects.link(mob)
+            mob.parent = ob
+            if body is not None and mesh is body[0] and not groups_done:
+                from . import body_mesh
+                body_mesh.add_vertex_groups(mob, body[1])
+                groups_done = True
+            mod = mob.modifiers.new("Armature", 'ARMATURE')
+            mod.object = ob
+        stats.objects += 1
+    context.scene.frame_start = options.frame_start
+    context.scene.frame_end = max(context.scene.frame_end, int(frames[-1]))
+    return stats
+
+
+def _crowd_curves(names, quats, root_locs) -> list[Curve]:
+    curves = [Curve(bone_path(names[0], "location"), k, names[0], root_locs[:, k]) for k in range(3)]
+    for j, n in enumerate(names):
+        for k in range(4):
+            curves.append(Curve(bone_path(n, "rotation_quaternion"), k, n, quats[:, j, k]))
+    return curves

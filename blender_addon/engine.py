@@ -1,0 +1,69 @@
+"""The add-on's door to the motionpatch package (imported lazily, inside
+operators, so registering the add-on never loads the native module).
+
+Holds no bpy state of its own: functions take plain values or the scene
+settings and return motionpatch objects.
+"""
+from __future__ import annotations
+
+import bpy
+
+
+def api():
+    """The motionpatch package; a missing native build fails loudly here."""
+    import motionpatch
+    return motionpatch
+
+
+def used_sources(settings, motion_types=('WALK', 'TURN')):
+    return [s for s in settings.sources if s.use and s.motion_type in motion_types]
+
+
+def source_database(settings, motion_types=('WALK', 'TURN')):
+    """All used locomotion sources as one Database in metres."""
+    sources = used_sources(settings, motion_types)
+    if not sources:
+        raise ValueError("no motion sources: import Walk/Turn BVH takes in the Mocap panel first")
+    paths = [bpy.path.abspath(s.filepath) for s in sources]
+    return api().load_bvh(paths, scale=settings.unit_scale, position_mode=settings.position_mode)
+
+
+def library_abspath(settings) -> str:
+    path = settings.library_path or "//motion_patches.mpl"
+    if path.startswith("//") and not bpy.data.filepath:
+        # Unsaved file: '//' has no folder; use the working directory.
+        import os
+        return os.path.abspath(path[2:])
+    return bpy.path.abspath(path)
+
+
+def library_summary(library) -> str:
+    """'N entries, M connections, complete masks k/16' for the panel."""
+    entries = connections = 0
+    complete = []
+    patches = getattr(library, "patches", [])
+    for p in patches:
+        entries += len(getattr(p, "entries", []))
+        connections += len(getattr(p, "connections", []))
+        mask = int(getattr(p, "complete_masks", 0))
+        complete.append(bin(mask).count("1"))
+    comp = "/".join(str(c) for c in complete) or "0"
+    return f"{len(patches)} patch(es), {entries} entries, {connections} connections, complete tile kinds {comp}/16"
+
+
+def layout_from_cells(width, height, cell_types, origin, cell_size=None):
+    mp = api()
+    kwargs = {"origin": tuple(origin)}
+    return mp.Layout.grid(width, height, list(cell_types), **kwargs)
+
+
+def simulate(library, layout, settings, goal_cell=None):
+    mp = api()
+    kwargs = dict(characters=settings.characters, seed=settings.seed,
+                  avoidance_radius=settings.avoidance_radius, behaviour=settings.behaviour)
+    if settings.behaviour == 'goal':
+        if goal_cell is None:
+            raise ValueError("behaviour 'goal' needs a goal object over a walkable cell")
+        kwargs["goal"] = tuple(goal_cell)
+    crowd = mp.Crowd(library, layout, **kwargs)
+    return crowd.simulate(settings.duration)

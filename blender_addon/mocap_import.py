@@ -1,0 +1,106 @@
+"""BVH files -> armatures with actions, through the native reader.
+
+The result matches File > Import > Motion Capture (.bvh) with its defaults:
+same rest pose (see armature.py), bone names = joint names, object and
+action named after the file, keys at frames frame_start.., LINEAR, pose
+rotation = rest^-1 @ R_local @ rest, location = rest^-1 @ (t - OFFSET) with
+rest = Bone.matrix_local 3x3 in file axes, exactly as io_anim_bvh computes.
+"""
+from __future__ import annotations
+
+import os
+
+import bpy
+import numpy as np
+from mathutils import Euler, Matrix
+
+from . import armature, bake, motion_math
+
+ROTATE_MODES = (
+    ('NATIVE', "Native Euler", "Per-bone Euler order from the file's channel order (Blender's importer default)"),
+    ('QUATERNION', "Quaternion", "Quaternion rotation channels (no gimbal flips; what crowd bakes use)"),
+)
+
+
+def rotation_order(channels) -> str:
+    order = "".join(c[0].upper() for c in channels if c.lower().endswith("rotation"))
+    return order if len(order) == 3 else "XYZ"
+
+
+def display_name(path: str) -> str:
+    return bpy.path.display_name_from_filepath(path)
+
+
+def guess_motion_type(path: str) -> str:
+    base = os.path.basename(path).lower()
+    if "run" in base or "dash" in base:
+        return 'RUN'
+    if "turn" in base:
+        return 'TURN'
+    if "walk" in base:
+        return 'WALK'
+    if "jump" in base or "hop" in base or "obstacle" in base or "sit" in base:
+        return 'PROP'
+    return 'OTHER'
+
+
+def _eulers(mats: np.ndarray, order: str) -> np.ndarray:
+    """(F, 3, 3) -> (F, 3) Euler angles continuous over frames (Blender's
+    to_euler with the previous frame as the compatible value)."""
+    out = np.empty((len(mats), 3))
+    prev = Euler((0.0, 0.0, 0.0))
+    for f, m in enumerate(mats):
+        prev = Matrix(m.tolist()).to_euler(order, prev)
+        out[f] = prev
+    return out
+
+
+def import_database(context, db, name: str, scale: float = 1.0, rotate_mode: str = 'NATIVE',
+                    frame_start: int = 1, collection=None):
+    """One armature object (and action) for a single-take Database whose
+    lengths were already multiplied by `scale`."""
+    sk = db.skeleton
+    names = list(db.joint_names)
+    parents = [int(p) for p in db.parents]
+    channels = sk.channels
+    has_loc = [any(c.lower().endswith("position") for c in ch) for ch in channels]
+    has_rot = [any(c.lower().endswith("rotation") for c in ch) for ch in channels]
+    offsets = np.asarray(sk.offsets)
+    bones = armature.rest_bones(names, parents, offsets, np.asarray(sk.end_sites), has_loc, scale)
+    ob = armature.build_armature(context, name, bones, collection)
+    rest = armature.rest_matrices_file_axes(ob.data, names)
+    rot = np.asarray(db.local_rotations)
+    quats = motion_math.make_continuous(motion_math.pose_rotations(rot, rest), axis=0)
+    locs = motion_math.pose_locations(np.asarray(db.local_translations) - offsets, rest)
+    eulers = None
+    if rotate_mode == 'NATIVE':
+        mats = motion_math.matrix_from_quat(quats)
+        eulers = np.zeros(quats.shape[:2] + (3,))
+        for j, pb_name in enumerate(names):
+            order = rotation_order(channels[j])
+            ob.pose.bones[pb_name].rotation_mode = order
+            if has_rot[j]:
+                eulers[:, j] = _eulers(mats[:, j], order)
+        quats = None
+    else:
+        for pb in ob.pose.bones:
+            pb.rotation_mode = 'QUATERNION'
+    action, slot = bake.new_action(name, ob, generated=False)
+    curves = bake.pose_curves(names, quats=quats, locs=locs, eulers=eulers, loc_mask=has_loc, rot_mask=has_rot)
+    frames = (np.arange(db.frame_count) + frame_start).astype(np.float32)
+    bake.write_curves(action, slot, curves, frames)
+    return ob
+
+
+def import_files(context, paths, scale=1.0, position_mode="replace", rotate_mode='NATIVE', frame_start=1):
+    """Import each BVH file into its own armature; returns [(path, object, db)].
+    Reads every file first, so a bad file changes nothing in the scene."""
+    import motionpatch
+
+    files = motionpatch.find_bvh_files(paths)
+    dbs = [(f, motionpatch.load_bvh(f, scale=scale, position_mode=position_mode)) for f in files]
+    out = []
+    for f, db in dbs:
+        ob = import_database(context, db, display_name(f), scale, rotate_mode, frame_start)
+        out.append((f, ob, db))
+    return out

@@ -1,0 +1,18 @@
+"""Operators, one module per sidebar panel."""
+from . import crowd, layout, mocap, patches
+
+modules = (mocap, patches, layout, crowd)
+
+
+def register():
+    import bpy
+    for m in modules:
+        for c in m.classes:
+            bpy.utils.register_class(c)
+
+
+def unregister():
+    import bpy
+    for m in reversed(modules):
+        for c in reversed(m.classes):
+            bpy.utils.unregister_class(c)

@@ -1,0 +1,91 @@
+"""Crowd panel: simulate with the native runtime and bake the characters."""
+from __future__ import annotations
+
+import bpy
+
+
+def crowd_motion(result):
+    from ..bake import CrowdMotion
+    return CrowdMotion(result.rotations, result.root_positions, float(result.fps), list(result.joint_names))
+
+
+def user_meshes(armature_ob):
+    """Meshes the user parented to the character armature (deformed by it)."""
+    if armature_ob is None:
+        return []
+    return [c for c in armature_ob.children if c.type == 'MESH']
+
+
+class MP_OT_bake_crowd(bpy.types.Operator):
+    """Simulate the crowd on the tile grid and bake one animated armature per character"""
+    bl_idname = "motion_patches.bake_crowd"
+    bl_label = "Bake Crowd"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def simulate(self, context):
+        from .. import engine, layout_grid
+        s = context.scene.motion_patches
+        mp = engine.api()
+        path = engine.library_abspath(s)
+        import os
+        if not os.path.isfile(path):
+            raise ValueError(f"no library at {path}: build it in the Patches panel first")
+        if not layout_grid.is_grid(s.grid_object):
+            raise ValueError("no tile grid: create one in the Layout panel")
+        w, h, size, origin, kinds = layout_grid.read_grid(s.grid_object)
+        if "walkable" not in kinds:
+            raise ValueError("the tile grid has no walkable cell")
+        library = mp.load_library(path)
+        layout = engine.layout_from_cells(w, h, kinds, origin)
+        goal = None
+        if s.behaviour == 'goal':
+            if s.goal_object is None:
+                raise ValueError("behaviour 'Go to goal' needs a goal object")
+            goal = layout_grid.cell_of(s.grid_object, s.goal_object.matrix_world.translation)
+        return engine.simulate(library, layout, s, goal)
+
+    def execute(self, context):
+        from .. import bake, body_mesh
+        s = context.scene.motion_patches
+        try:
+            result = self.simulate(context)
+            motion = crowd_motion(result)
+            if s.character is not None and s.character.type != 'ARMATURE':
+                raise ValueError(f"'{s.character.name}' is not an armature")
+        except Exception as e:
+            self.report({'ERROR'}, f"Crowd bake failed: {e}")
+            return {'CANCELLED'}
+        bake.clear_crowd(context.scene)
+        try:
+            if s.character is not None:
+                rig = s.character.data
+                meshes = user_meshes(s.character)
+            else:
+                rig = bake.rig_from_skeleton(context, result.joint_names, result.parents, result.offsets)
+                meshes = []
+            body = body_mesh.build_body_mesh(rig) if (s.body_mesh and not meshes) else None
+            stats = bake.bake_crowd(context, motion, rig,
+                                    bake.BakeOptions(frame_step=s.frame_step, tolerance=s.tolerance),
+                                    body=body, user_meshes=meshes)
+        except Exception as e:
+            self.report({'ERROR'}, f"Crowd bake failed: {e}")
+            return {'CANCELLED'}
+        context.scene.render.fps = max(1, int(round(motion.fps)))
+        self.report({'INFO'}, f"Baked {stats.objects} characters, {stats.keys} keys")
+        return {'FINISHED'}
+
+
+class MP_OT_clear_crowd(bpy.types.Operator):
+    """Delete everything the crowd bake made (nothing else)"""
+    bl_idname = "motion_patches.clear_crowd"
+    bl_label = "Clear Crowd"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        from .. import bake
+        n = bake.clear_crowd(context.scene)
+        self.report({'INFO'}, f"Removed {n} baked objects")
+        return {'FINISHED'}
+
+
+classes = (MP_OT_bake_crowd, MP_OT_clear_crowd)

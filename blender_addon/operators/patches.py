@@ -1,0 +1,180 @@
+"""Patches panel: mark prop boxes, build the patch library.
+
+Build runs motionpatch.build_tile on a worker thread watched by a modal
+operator with a timer (FLIP Fluids' pattern), so the UI stays alive; the
+progress callback carries the cancel request to the core. In background
+mode (blender -b, the bpy wheel) it runs synchronously.
+"""
+from __future__ import annotations
+
+import os
+import threading
+
+import bpy
+from mathutils import Vector
+
+from .. import tags
+
+
+class MP_OT_mark_patch_box(bpy.types.Operator):
+    """Put a wire box (tagged as a patch region) around the selected meshes"""
+    bl_idname = "motion_patches.mark_patch_box"
+    bl_label = "Mark Patch Box"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        meshes = [o for o in context.selected_objects if o.type == 'MESH' and tags.PATCH_BOX not in o]
+        if not meshes:
+            self.report({'ERROR'}, "Select the prop meshes to put a patch box around")
+            return {'CANCELLED'}
+        lo = Vector((float("inf"),) * 3)
+        hi = Vector((float("-inf"),) * 3)
+        for o in meshes:
+            for c in o.bound_box:
+                w = o.matrix_world @ Vector(c)
+                lo = Vector(map(min, lo, w))
+                hi = Vector(map(max, hi, w))
+        box = bpy.data.objects.new("MP Patch Box", None)
+        box.empty_display_type = 'CUBE'
+        box.empty_display_size = 1.0
+        box.location = (lo + hi) / 2
+        box.scale = [max((h - l) / 2, 1e-3) for l, h in zip(lo, hi)]
+        box[tags.PATCH_BOX] = "prop"
+        box["motion_patches_props"] = ",".join(o.name for o in meshes)
+        context.collection.objects.link(box)
+        for o in context.selected_objects:
+            o.select_set(False)
+        box.select_set(True)
+        context.view_layer.objects.active = box
+        return {'FINISHED'}
+
+
+#: The build the modal operator is watching (one at a time), for the Cancel button.
+_RUNNING = {"job": None}
+
+
+class _BuildJob:
+    """State shared between the worker thread and the modal operator."""
+
+    def __init__(self):
+        self.stage = "starting"
+        self.fraction = 0.0
+        self.cancel = False
+        self.library = None
+        self.error = None
+        self.done = False
+
+    def progress(self, stage, fraction):  # called from the core, worker thread
+        self.stage, self.fraction = stage, float(fraction)
+        return self.cancel
+
+
+def run_build(db, settings_values, path, job: _BuildJob):
+    from .. import engine
+    try:
+        mp = engine.api()
+        lib = mp.build_tile(db, size=settings_values["tile_size"], progress=job.progress)
+        os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+        lib.save(path)
+        job.library = lib
+    except Exception as e:  # Cancelled, MotionPatchError
+        job.error = e
+    finally:
+        job.done = True
+
+
+class MP_OT_build(bpy.types.Operator):
+    """Build the tile library from the tagged Walk/Turn sources into the library file next to the .blend"""
+    bl_idname = "motion_patches.build"
+    bl_label = "Build Library"
+    bl_options = {'REGISTER'}
+
+    _timer = None
+    _thread = None
+    _job = None
+
+    def prepare(self, context):
+        from .. import engine
+        settings = context.scene.motion_patches
+        mp = engine.api()
+        if not hasattr(mp, "build_tile"):
+            raise RuntimeError("this motionpatch build has no build_tile (tile builder missing)")
+        db = engine.source_database(settings)
+        return db, {"tile_size": settings.tile_size}, engine.library_abspath(settings)
+
+    def finish(self, context, job):
+        from .. import engine
+        settings = context.scene.motion_patches
+        settings.building = False
+        _RUNNING["job"] = None
+        if job.error is not None:
+            name = type(job.error).__name__
+            settings.build_stage = "cancelled" if name == "Cancelled" else "failed"
+            self.report({'WARNING'} if name == "Cancelled" else {'ERROR'}, f"Build {settings.build_stage}: {job.error}")
+            return {'CANCELLED'}
+        settings.summary = engine.library_summary(job.library)
+        settings.build_progress = 1.0
+        settings.build_stage = "done"
+        self.report({'INFO'}, f"Library written: {settings.summary}")
+        return {'FINISHED'}
+
+    def execute(self, context):
+        if _RUNNING["job"] is not None:
+            self.report({'ERROR'}, "A build is already running")
+            return {'CANCELLED'}
+        try:
+            db, values, path = self.prepare(context)
+        except Exception as e:
+            self.report({'ERROR'}, str(e))
+            return {'CANCELLED'}
+        job = _BuildJob()
+        if bpy.app.background:
+            run_build(db, values, path, job)
+            return self.finish(context, job)
+        settings = context.scene.motion_patches
+        settings.building = True
+        settings.build_progress = 0.0
+        self._job = job
+        _RUNNING["job"] = job
+        self._thread = threading.Thread(target=run_build, args=(db, values, path, job), daemon=True)
+        self._thread.start()
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.progress_begin(0, 100)
+        wm.modal_handler_add(self)
+        return {'RUNNING_MODAL'}
+
+    def modal(self, context, event):
+        job = self._job
+        settings = context.scene.motion_patches
+        if event.type == 'ESC':
+            job.cancel = True
+        if event.type != 'TIMER':
+            return {'PASS_THROUGH'}
+        settings.build_progress = job.fraction
+        settings.build_stage = job.stage
+        context.window_manager.progress_update(int(job.fraction * 100))
+        for area in context.screen.areas if context.screen else ():
+            area.tag_redraw()
+        if not job.done:
+            return {'PASS_THROUGH'}
+        self._thread.join()
+        context.window_manager.event_timer_remove(self._timer)
+        context.window_manager.progress_end()
+        return self.finish(context, job)
+
+
+class MP_OT_build_cancel(bpy.types.Operator):
+    """Ask the running build to stop"""
+    bl_idname = "motion_patches.build_cancel"
+    bl_label = "Cancel Build"
+
+    def execute(self, context):
+        job = _RUNNING["job"]
+        if job is None:
+            return {'CANCELLED'}
+        job.cancel = True
+        return {'FINISHED'}
+
+
+classes = (MP_OT_mark_patch_box, MP_OT_build, MP_OT_build_cancel)

@@ -1,0 +1,113 @@
+"""The "Motion Patches" sidebar tab of the 3D viewport."""
+from __future__ import annotations
+
+import bpy
+
+
+class MP_UL_sources(bpy.types.UIList):
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
+        row = layout.row(align=True)
+        row.prop(item, "use", text="")
+        row.label(text=item.name, icon='ARMATURE_DATA')
+        row.prop(item, "motion_type", text="")
+        row.label(text=f"{item.frame_count} f")
+
+
+class _Panel:
+    bl_space_type = 'VIEW_3D'
+    bl_region_type = 'UI'
+    bl_category = "Motion Patches"
+
+
+class MP_PT_mocap(_Panel, bpy.types.Panel):
+    bl_label = "Mocap"
+    bl_idname = "MP_PT_mocap"
+
+    def draw(self, context):
+        s = context.scene.motion_patches
+        col = self.layout.column()
+        row = col.row(align=True)
+        row.prop(s, "import_scale")
+        row.prop(s, "rotate_mode", text="")
+        col.prop(s, "position_mode")
+        col.operator("motion_patches.import_bvh", icon='IMPORT')
+        row = col.row()
+        row.template_list("MP_UL_sources", "", s, "sources", s, "active_source", rows=4)
+        row.operator("motion_patches.source_remove", text="", icon='X')
+
+
+class MP_PT_patches(_Panel, bpy.types.Panel):
+    bl_label = "Patches"
+    bl_idname = "MP_PT_patches"
+
+    def draw(self, context):
+        s = context.scene.motion_patches
+        col = self.layout.column()
+        col.operator("motion_patches.mark_patch_box", icon='MESH_CUBE')
+        col.prop(s, "unit_scale")
+        col.prop(s, "tile_size")
+        col.prop(s, "library_path")
+        if s.building:
+            if hasattr(col, "progress"):
+                col.progress(factor=s.build_progress, type='BAR', text=s.build_stage)
+            else:
+                col.label(text=f"{s.build_stage}: {s.build_progress * 100:.0f}%")
+            col.operator("motion_patches.build_cancel", icon='CANCEL')
+        else:
+            col.operator("motion_patches.build", icon='PLAY')
+        if s.summary:
+            for part in s.summary.split(", "):
+                col.label(text=part)
+
+
+class MP_PT_layout(_Panel, bpy.types.Panel):
+    bl_label = "Layout"
+    bl_idname = "MP_PT_layout"
+
+    def draw(self, context):
+        s = context.scene.motion_patches
+        col = self.layout.column()
+        row = col.row(align=True)
+        row.prop(s, "grid_width")
+        row.prop(s, "grid_height")
+        col.operator("motion_patches.grid_create", icon='MESH_GRID')
+        col.prop(s, "grid_object")
+        row = col.row(align=True)
+        for kind in ("walkable", "forbidden", "empty"):
+            row.operator("motion_patches.grid_paint", text=kind.capitalize()).kind = kind
+        col.prop(s, "show_overlay")
+
+
+class MP_PT_crowd(_Panel, bpy.types.Panel):
+    bl_label = "Crowd"
+    bl_idname = "MP_PT_crowd"
+
+    def draw(self, context):
+        s = context.scene.motion_patches
+        col = self.layout.column()
+        for name in ("characters", "seed", "duration", "behaviour"):
+            col.prop(s, name)
+        if s.behaviour == 'goal':
+            col.prop(s, "goal_object")
+        col.prop(s, "avoidance_radius")
+        col.prop(s, "character")
+        col.prop(s, "body_mesh")
+        row = col.row(align=True)
+        row.prop(s, "frame_step")
+        row.prop(s, "tolerance")
+        row = col.row(align=True)
+        row.operator("motion_patches.bake_crowd", icon='RENDER_ANIMATION')
+        row.operator("motion_patches.clear_crowd", text="", icon='TRASH')
+
+
+classes = (MP_UL_sources, MP_PT_mocap, MP_PT_patches, MP_PT_layout, MP_PT_crowd)
+
+
+def register():
+    for c in classes:
+        bpy.utils.register_class(c)
+
+
+def unregister():
+    for c in reversed(classes):
+        bpy.utils.unregister_class(c)

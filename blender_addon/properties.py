@@ -1,0 +1,118 @@
+"""Scene settings of the add-on (bpy.types.Scene.motion_patches).
+
+Every tunable carries its unit and limits in its description.
+"""
+from __future__ import annotations
+
+import bpy
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty,
+                       PointerProperty, StringProperty)
+
+MOTION_TYPES = (
+    ('WALK', "Walk", "Straight walking"),
+    ('TURN', "Turn", "Walking turns"),
+    ('RUN', "Run", "Running"),
+    ('PROP', "Prop", "Interaction with a prop (jump over, sit, climb)"),
+    ('OTHER', "Other", "Not used for locomotion tiles"),
+)
+
+POSITION_MODES = (
+    ('replace', "Replace", "Position channels replace the OFFSET (Blender's importer; Bandai, CMU cgspeed, SFU)"),
+    ('add', "Add", "Position channels are added to the OFFSET (iClone CC conversions)"),
+)
+
+BEHAVIOURS = (
+    ('wander', "Wander", "Characters roam the walkable cells"),
+    ('goal', "Go to goal", "Characters walk to the goal object's cell"),
+)
+
+
+class MotionSource(bpy.types.PropertyGroup):
+    """One imported take: its file, tag and the armature it became."""
+    filepath: StringProperty(name="File", subtype='FILE_PATH')
+    motion_type: EnumProperty(name="Type", items=MOTION_TYPES, default='WALK',
+                              description="What the take shows; tiles are built from Walk and Turn takes")
+    frame_count: IntProperty(name="Frames", min=0)
+    fps: FloatProperty(name="FPS", min=0.0)
+    use: BoolProperty(name="Use", default=True, description="Use this take when building")
+    armature: PointerProperty(name="Armature", type=bpy.types.Object)
+
+
+def _overlay_changed(settings, context):
+    from . import overlay
+    overlay.sync(settings)
+
+
+def _poll_armature(self, ob):
+    return ob.type == 'ARMATURE'
+
+
+class SceneSettings(bpy.types.PropertyGroup):
+    # Mocap
+    sources: CollectionProperty(type=MotionSource)
+    active_source: IntProperty(default=0)
+    import_scale: FloatProperty(
+        name="Scale", default=1.0, min=1e-6, max=1e6, soft_min=0.001, soft_max=10.0,
+        description="Multiplies every length on import, as Blender's importer Scale (1.0 keeps file units; "
+                    "0.01 turns centimetres into metres)")
+    position_mode: EnumProperty(name="Positions", items=POSITION_MODES, default='replace')
+    rotate_mode: EnumProperty(
+        name="Rotation", default='NATIVE',
+        items=(('NATIVE', "Native Euler", "Per-bone Euler order from the file (Blender's importer default)"),
+               ('QUATERNION', "Quaternion", "Quaternion rotation channels")))
+    # Patches
+    unit_scale: FloatProperty(
+        name="Metres per unit", default=0.01, min=1e-6, max=1000.0,
+        description="Length of one file unit in metres when building (0.01 centimetres, 0.0254 inches)")
+    tile_size: FloatProperty(name="Tile size", default=1.6, min=0.5, max=10.0, unit='LENGTH',
+                             description="Side of a square floor tile [m]")
+    library_path: StringProperty(name="Library", subtype='FILE_PATH', default="//motion_patches.mpl",
+                                 description="Library file; '//' = next to the .blend")
+    summary: StringProperty(name="Summary", default="",
+                            description="Last build: entries, connections, completeness")
+    build_progress: FloatProperty(name="Progress", min=0.0, max=1.0, subtype='FACTOR')
+    build_stage: StringProperty(name="Stage")
+    building: BoolProperty(default=False)
+    # Layout
+    grid_width: IntProperty(name="Cells X", default=6, min=1, max=256)
+    grid_height: IntProperty(name="Cells Y", default=6, min=1, max=256)
+    grid_object: PointerProperty(name="Grid", type=bpy.types.Object)
+    # Crowd
+    characters: IntProperty(name="Characters", default=10, min=1, max=10000)
+    seed: IntProperty(name="Seed", default=1, min=0)
+    duration: FloatProperty(name="Duration", default=10.0, min=0.1, max=3600.0, unit='TIME_ABSOLUTE',
+                            description="Simulated time [s]")
+    behaviour: EnumProperty(name="Behaviour", items=BEHAVIOURS, default='wander')
+    goal_object: PointerProperty(name="Goal", type=bpy.types.Object,
+                                 description="Object whose position is the goal cell")
+    avoidance_radius: FloatProperty(name="Radius", default=0.4, min=0.0, max=5.0, unit='LENGTH',
+                                    description="Characters keep this far apart [m]")
+    character: PointerProperty(name="Character", type=bpy.types.Object, poll=_poll_armature,
+                               description="Armature to animate (bone names = library joints); "
+                                           "empty = an armature built from the library skeleton")
+    body_mesh: BoolProperty(name="Generate body", default=True,
+                            description="Skin a simple generated body to every character "
+                                        "(a user mesh parented to the character is used instead)")
+    frame_step: IntProperty(name="Frame step", default=1, min=1, max=100,
+                            description="Bake every k-th frame (linear in between); shrinks long shots")
+    tolerance: FloatProperty(name="Still tolerance", default=1e-5, min=0.0, max=0.1,
+                             description="Curves that move less than this get one key (0 = keep all)")
+    # Overlay
+    show_overlay: BoolProperty(name="Overlay", default=False,
+                               description="Draw tile grid, entries/exits and connections in the viewport",
+                               update=lambda self, context: _overlay_changed(self, context))
+
+
+classes = (MotionSource, SceneSettings)
+
+
+def register():
+    for c in classes:
+        bpy.utils.register_class(c)
+    bpy.types.Scene.motion_patches = PointerProperty(type=SceneSettings)
+
+
+def unregister():
+    del bpy.types.Scene.motion_patches
+    for c in reversed(classes):
+        bpy.utils.unregister_class(c)

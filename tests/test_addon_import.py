@@ -1,0 +1,104 @@
+"""The add-on's BVH import matches Blender's own importer (io_anim_bvh)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from addon_fixtures import addon, blank, bone_heads, bpy  # noqa: F401
+
+# io_anim_bvh never closes the file it reads (a ResourceWarning at collection).
+pytestmark = [pytest.mark.filterwarnings("ignore::ResourceWarning"),
+              pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")]
+
+FILES = [
+    "bandai_namco/dataset-2/walk/dataset-2_walk_normal_001.bvh",  # 6 channels on every joint, ZXY
+    "cmu_3dsmax_bvh11/131_01.bvh",                               # mixed ZYX / ZXY orders
+    "sfu_motionviewer/HopOverObstacle001.bvh",                   # XYZ, CRLF, inches
+    "cmu_daz_creativeinquiry/05_20-daz.bvh",                     # 43 joints, 14 End Sites
+]
+
+
+def _reference(path, scale):
+    bpy.ops.import_anim.bvh(filepath=str(path), global_scale=scale)
+    ref = bpy.context.view_layer.objects.active
+    for idb in (ref, ref.data, ref.animation_data.action):
+        idb.name = idb.name + "_blender"
+    return ref
+
+
+@pytest.mark.parametrize("rel", FILES)
+@pytest.mark.parametrize("rotate_mode", ["NATIVE", "QUATERNION"])
+def test_import_matches_blender_importer(blank, mocap_dir, rel, rotate_mode):
+    path = mocap_dir / rel
+    scale = 0.01 if "bandai" in rel else 1.0
+    ref = _reference(path, scale)
+    s = blank.scene.motion_patches
+    s.import_scale = scale
+    s.rotate_mode = rotate_mode
+    assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}
+    src = s.sources[-1]
+    ob = src.armature
+    assert ob.name == path.stem and ob.data.name == path.stem
+    assert ob.animation_data.action.name == path.stem
+    assert [b.name for b in ob.data.bones] == [b.name for b in ref.data.bones]
+    assert np.allclose(np.array(ob.matrix_world), np.array(ref.matrix_world))
+    size = max(b.head_local.length for b in ref.data.bones)
+    tol = 1e-5 * size + 1e-6
+    for b in ob.data.bones:
+        r = ref.data.bones[b.name]
+        assert (b.head_local - r.head_local).length < tol, b.name
+        assert (b.tail_local - r.tail_local).length < tol, b.name
+        assert np.allclose(np.array(b.matrix_local), np.array(r.matrix_local), atol=1e-4), b.name
+        assert b.parent is None if r.parent is None else b.parent.name == r.parent.name
+        assert b.use_connect == r.use_connect
+    frames = src.frame_count
+    assert frames > 100
+    for f in (1, 2, 17, frames // 2, frames):
+        blank.scene.frame_set(f)
+        ours, theirs = bone_heads(ob), bone_heads(ref)
+        worst = max((ours[n] - theirs[n]).length for n in ours)
+        assert worst < 2e-5 * size + 1e-5, (f, worst)
+    fc = ob.animation_data.action.fcurves if not hasattr(ob.animation_data, "action_slot") else \
+        ob.animation_data.action.layers[0].strips[0].channelbag(ob.animation_data.action_slot).fcurves
+    assert all(k.interpolation == 'LINEAR' for k in fc[0].keyframe_points)
+    assert fc[0].keyframe_points[0].co.x == 1.0
+    assert len(fc[0].keyframe_points) == frames
+
+
+def test_import_folder_fills_source_list(blank, mocap_dir):
+    folder = mocap_dir / "cmu_3dsmax_bvh11"
+    assert bpy.ops.motion_patches.import_bvh(directory=str(folder)) == {'FINISHED'}
+    s = blank.scene.motion_patches
+    assert [x.name for x in s.sources] == ["131_01", "131_02", "131_03"]
+    assert [x.frame_count for x in s.sources] == [994, 1247, 1102]
+    assert all(x.armature and x.armature.type == 'ARMATURE' for x in s.sources)
+
+
+def test_motion_type_guess(blank, mocap_dir):
+    folder = mocap_dir / "bandai_namco/dataset-1"
+    files = sorted(folder.glob("dataset-1_*_normal_001.bvh"))[:3]
+    for f in files:
+        bpy.ops.motion_patches.import_bvh(filepath=str(f))
+    got = {x.name: x.motion_type for x in blank.scene.motion_patches.sources}
+    for name, kind in got.items():
+        if "run" in name or "dash" in name:
+            assert kind == 'RUN'
+        elif "walk" in name:
+            assert kind == 'WALK'
+
+
+def test_unreadable_bvh_reports_error_and_changes_nothing(blank, tmp_path, mocap_dir):
+    import shutil
+    bad = tmp_path / "b_broken.bvh"
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n")
+    shutil.copy(mocap_dir / FILES[1], tmp_path / "a_good.bvh")  # read first, imported never
+    before = (len(bpy.data.objects), len(bpy.data.actions), len(bpy.data.armatures))
+    with pytest.raises(RuntimeError, match="b_broken.bvh"):
+        bpy.ops.motion_patches.import_bvh(directory=str(tmp_path))
+    with pytest.raises(RuntimeError, match="b_broken.bvh"):
+        bpy.ops.motion_patches.import_bvh(directory=str(tmp_path),
+                                          files=[{"name": "a_good.bvh"}, {"name": "b_broken.bvh"}])
+    with pytest.raises(RuntimeError, match="no such file"):
+        bpy.ops.motion_patches.import_bvh(filepath=str(tmp_path / "missing.bvh"))
+    assert (len(bpy.data.objects), len(bpy.data.actions), len(bpy.data.armatures)) == before
+    assert len(blank.scene.motion_patches.sources) == 0
