@@ -257,9 +257,7 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
     for c in range(rot.shape[0]):
         ob = bpy.data.objects.new(f"{name}_{c:03d}", rig)
         tags.tag(ob)
-        coll.objects.link(ob)
-        for pb in ob.pose.bones:
-            pb.rotation_mode = 'QUATERNION'
+        coll.objects.link(ob)  # pose bones default to rotation_mode 'QUATERNION'
         action, slot = new_action(ob.name, ob, generated=True)
         curves = _crowd_curves(names, quats[c], locs[c])
         stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
