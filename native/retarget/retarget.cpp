@@ -1,0 +1,511 @@
+#include "retarget/retarget.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <thread>
+
+#include "common/error.h"
+
+namespace mp {
+
+namespace {
+
+using Mat3 = Eigen::Matrix3d;
+
+bool is_ancestor(const Skeleton& s, int a, int j) {
+  for (int k = j; k >= 0; k = s.joints[k].parent) {
+    if (k == a) return true;
+  }
+  return false;
+}
+
+// Orthonormal frame with columns (primary, secondary, primary x secondary);
+// `ref` is made orthogonal to `primary`, `alt` is used when they are nearly parallel.
+Quat bone_frame(const Vec3& primary, const Vec3& ref, const Vec3& alt) {
+  const Vec3 p = primary.normalized();
+  Vec3 s = ref - p * p.dot(ref);
+  if (s.norm() < 0.2 * ref.norm()) s = alt - p * p.dot(alt);
+  s.normalize();
+  Mat3 m;
+  m.col(0) = p;
+  m.col(1) = s;
+  m.col(2) = p.cross(s);
+  return Quat(m).normalized();
+}
+
+// Rest geometry and bone frames of the humanoid roles of one skeleton.
+struct RoleFrames {
+  std::vector<Vec3> pos;
+  Vec3 up, left, forward;
+  double eps = 1e-9;
+  std::vector<int> axial;        // pelvis, spine..., chest, neck..., head
+  std::vector<double> arc;       // cumulative rest length along `axial`
+  std::vector<Quat> axial_frame; // bone frame of each axial joint (pelvis: bone towards the spine)
+  Quat pelvis_frame, head_frame;
+  std::array<std::array<Quat, kLimbRoleCount>, 2> limb_frame;
+  std::array<std::array<Vec3, kLimbRoleCount>, 2> limb_dir;
+};
+
+Vec3 tip_direction(const Skeleton& s, const std::vector<Vec3>& P, int j, double eps, bool* ok) {
+  const Joint& joint = s.joints[j];
+  if (joint.has_end_site && joint.end_site.norm() > eps) {
+    *ok = true;
+    return joint.end_site.normalized();
+  }
+  Vec3 sum = Vec3::Zero();
+  int n = 0;
+  for (int k = j + 1; k < s.size(); ++k) {
+    if (is_ancestor(s, j, k)) {
+      sum += P[k];
+      ++n;
+    }
+  }
+  if (n > 0 && (sum / n - P[j]).norm() > eps) {
+    *ok = true;
+    return (sum / n - P[j]).normalized();
+  }
+  *ok = false;
+  return Vec3::UnitY();
+}
+
+RoleFrames make_frames(const Skeleton& s, const HumanoidMap& m) {
+  RoleFrames r;
+  r.pos = rest_positions(s);
+  const auto& P = r.pos;
+  r.eps = 1e-6 * std::max(1e-9, leg_length(s, m));
+  const auto& L = m.limb[Left];
+  const auto& R = m.limb[Right];
+  r.up = (P[m.head] - P[m.pelvis]).normalized();
+  Vec3 left = P[L[Thigh]] - P[R[Thigh]];
+  if (L[UpperArm] >= 0 && R[UpperArm] >= 0) left += P[L[UpperArm]] - P[R[UpperArm]];
+  left -= r.up * r.up.dot(left);
+  require(left.norm() > r.eps, "skeleton '" + s.joints[0].name + "': left and right legs coincide in the rest pose");
+  r.left = left.normalized();
+  r.forward = r.left.cross(r.up);
+
+  r.axial.push_back(m.pelvis);
+  r.axial.insert(r.axial.end(), m.spine.begin(), m.spine.end());
+  if (m.chest >= 0) r.axial.push_back(m.chest);
+  r.axial.insert(r.axial.end(), m.neck.begin(), m.neck.end());
+  r.axial.push_back(m.head);
+  r.arc.assign(r.axial.size(), 0.0);
+  for (size_t i = 1; i < r.axial.size(); ++i) r.arc[i] = r.arc[i - 1] + (P[r.axial[i]] - P[r.axial[i - 1]]).norm();
+  for (size_t i = 0; i < r.axial.size(); ++i) {
+    Vec3 dir = r.up;
+    for (size_t k = i + 1; k < r.axial.size(); ++k) {
+      const Vec3 d = P[r.axial[k]] - P[r.axial[i]];
+      if (d.norm() > r.eps) {
+        dir = d.normalized();
+        break;
+      }
+    }
+    r.axial_frame.push_back(bone_frame(dir, r.forward, r.up));
+  }
+  r.pelvis_frame = bone_frame(r.up, r.forward, r.left);
+  r.head_frame = r.pelvis_frame;
+
+  for (int side : {Left, Right}) {
+    const auto& S = m.limb[side];
+    auto next_dir = [&](int role, std::initializer_list<int> next_roles, Vec3 fallback) {
+      const int j = S[role];
+      for (int n : next_roles) {
+        if (S[n] >= 0 && (P[S[n]] - P[j]).norm() > r.eps) return Vec3((P[S[n]] - P[j]).normalized());
+      }
+      bool ok = false;
+      Vec3 t = tip_direction(s, P, j, r.eps, &ok);
+      return ok ? t : fallback;
+    };
+    auto& D = r.limb_dir[side];
+    const Vec3 out = side == Left ? r.left : Vec3(-r.left);
+    if (S[Clavicle] >= 0) D[Clavicle] = next_dir(Clavicle, {UpperArm, Forearm}, out);
+    if (S[UpperArm] >= 0) D[UpperArm] = next_dir(UpperArm, {Forearm, Hand}, out);
+    if (S[Forearm] >= 0) D[Forearm] = next_dir(Forearm, {Hand}, S[UpperArm] >= 0 ? D[UpperArm] : out);
+    if (S[Hand] >= 0) D[Hand] = next_dir(Hand, {}, S[Forearm] >= 0 ? D[Forearm] : out);
+    D[Thigh] = next_dir(Thigh, {Shin, Foot}, -r.up);
+    D[Shin] = next_dir(Shin, {Foot}, D[Thigh]);
+    D[Foot] = next_dir(Foot, {Toe}, r.forward);
+    if (S[Toe] >= 0) D[Toe] = next_dir(Toe, {}, D[Foot]);
+    for (int role = 0; role < kLimbRoleCount; ++role) {
+      if (S[role] < 0) continue;
+      const bool foot = role == Foot || role == Toe;
+      r.limb_frame[side][role] = foot ? bone_frame(D[role], r.left, r.up) : bone_frame(D[role], r.forward, r.up);
+    }
+  }
+  return r;
+}
+
+// Knee/elbow flexion axis from the motion: replaces the rest-forward
+// secondary axis of the two bones when the motion bends the joint clearly.
+void apply_hinge_twist(const Database& db, const HumanoidMap& m, RoleFrames& r, std::vector<std::string>& notes) {
+  const int frames = db.frame_count();
+  if (frames <= 0) return;
+  const int J = db.joint_count();
+  const int step = std::max(1, frames / 1500);
+  struct Pair { int upper, lower; double k; const char* what; };
+  const Pair pairs[] = {{Thigh, Shin, -1.0, "knee"}, {UpperArm, Forearm, 1.0, "elbow"}};
+  std::vector<double> rot(static_cast<size_t>(J) * 4);
+  for (int side : {Left, Right}) {
+    for (const Pair& pr : pairs) {
+      const int ju = m.limb[side][pr.upper], jl = m.limb[side][pr.lower];
+      if (ju < 0 || jl < 0) continue;
+      const Vec3 pu = r.limb_dir[side][pr.upper], pl = r.limb_dir[side][pr.lower];
+      Vec3 hu = Vec3::Zero(), hl = Vec3::Zero();
+      double weight = 0.0;
+      int n = 0;
+      for (int f = 0; f < frames; f += step) {
+        forward_kinematics(db, f, false, nullptr, rot.data());
+        const Quat ru = load_quat(&rot[static_cast<size_t>(ju) * 4]), rl = load_quat(&rot[static_cast<size_t>(jl) * 4]);
+        const Vec3 c = (ru * pu).cross(rl * pl);
+        hu += ru.conjugate() * c;
+        hl += rl.conjugate() * c;
+        weight += c.norm();
+        ++n;
+      }
+      const std::string name = std::string(side_name(side)) + " " + pr.what;
+      if (n == 0 || weight / n < 0.1 || hu.norm() < 0.7 * weight || hl.norm() < 0.7 * weight) {
+        notes.push_back(name + " twist: the motion bends it too little or inconsistently; rest forward axis used");
+        continue;
+      }
+      const Vec3 fu = (hu / pr.k).cross(pu), fl = (hl / pr.k).cross(pl);
+      if (fu.norm() < 1e-9 || fl.norm() < 1e-9) continue;
+      r.limb_frame[side][pr.upper] = bone_frame(pu, fu, r.up);
+      r.limb_frame[side][pr.lower] = bone_frame(pl, fl, r.up);
+    }
+  }
+}
+
+// How one target joint gets its world rotation.
+struct JointPlan {
+  enum Kind { Rest, Copy, Direct, Blend } kind = Rest;
+  int a = -1, b = -1;      // source joints
+  double alpha = 0.0;      // blend weight of b
+  Quat fa, fb;             // source bone frames (Direct: fa = F_s * F_t^T)
+  Quat ft_inv;             // F_t^T (Blend)
+};
+
+void plan_axial(const RoleFrames& src, const RoleFrames& tgt, const HumanoidMap& sm, const HumanoidMap& tm,
+                std::vector<JointPlan>& plan, std::vector<std::string>& pairs, const Skeleton& ss, const Skeleton& ts) {
+  // Anchors shared by both: pelvis, chest (when both have one), head.
+  auto anchors_of = [](const HumanoidMap& m, const RoleFrames& r, bool with_chest) {
+    std::vector<size_t> idx{0};
+    if (with_chest && m.chest >= 0) {
+      for (size_t i = 0; i < r.axial.size(); ++i) {
+        if (r.axial[i] == m.chest) idx.push_back(i);
+      }
+    }
+    idx.push_back(r.axial.size() - 1);
+    return idx;
+  };
+  const bool chest = sm.chest >= 0 && tm.chest >= 0;
+  const auto sa = anchors_of(sm, src, chest), ta = anchors_of(tm, tgt, chest);
+  for (size_t seg = 0; seg + 1 < ta.size(); ++seg) {
+    const size_t s0 = sa[seg], s1 = sa[seg + 1], t0 = ta[seg], t1 = ta[seg + 1];
+    const double sl = src.arc[s1] - src.arc[s0], tl = tgt.arc[t1] - tgt.arc[t0];
+    // Source nodes s0 .. s1-1 at the middle of their arc interval (fraction of the segment).
+    std::vector<double> mids;
+    for (size_t i = s0; i < s1; ++i) {
+      mids.push_back(sl > 0 ? (0.5 * (src.arc[i] + src.arc[i + 1]) - src.arc[s0]) / sl : 0.5);
+    }
+    for (size_t i = t0 + 1; i < t1; ++i) {
+      const double u = tl > 0 ? (0.5 * (tgt.arc[i] + tgt.arc[i + 1]) - tgt.arc[t0]) / tl : 0.5;
+      size_t k = 0;
+      while (k + 1 < mids.size() && mids[k + 1] <= u) ++k;
+      double alpha = 0.0;
+      if (k + 1 < mids.size() && u > mids[k]) alpha = (u - mids[k]) / std::max(1e-12, mids[k + 1] - mids[k]);
+      const size_t ka = s0 + k, kb = std::min(s0 + k + 1, s1 - 1);
+      JointPlan& p = plan[tgt.axial[i]];
+      p.kind = JointPlan::Blend;
+      p.a = src.axial[ka];
+      p.b = src.axial[kb];
+      p.alpha = std::clamp(alpha, 0.0, 1.0);
+      p.fa = src.axial_frame[ka];
+      p.fb = src.axial_frame[kb];
+      p.ft_inv = tgt.axial_frame[i].conjugate();
+      pairs.push_back(ts.joints[tgt.axial[i]].name + " <- " + ss.joints[p.a].name +
+                      (p.a != p.b ? "/" + ss.joints[p.b].name + " " + std::to_string(p.alpha).substr(0, 4) : "") +
+                      " (spine chain)");
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<Vec3> rest_positions(const Skeleton& s) {
+  std::vector<Vec3> pos(s.joints.size());
+  for (int j = 0; j < s.size(); ++j) {
+    const int p = s.joints[j].parent;
+    pos[j] = s.joints[j].offset + (p >= 0 ? pos[p] : Vec3::Zero());
+  }
+  return pos;
+}
+
+double leg_length(const Skeleton& s, const HumanoidMap& m) {
+  const auto P = rest_positions(s);
+  double sum = 0.0;
+  int n = 0;
+  for (const auto& S : m.limb) {
+    if (S[Thigh] < 0 || S[Shin] < 0 || S[Foot] < 0) continue;
+    sum += (P[S[Shin]] - P[S[Thigh]]).norm() + (P[S[Foot]] - P[S[Shin]]).norm();
+    ++n;
+  }
+  require(n > 0 && sum > 0.0, "skeleton '" + s.joints[0].name + "' has legs of zero length");
+  return sum / n;
+}
+
+double guess_unit_scale(const Skeleton& s, const HumanoidMap& m) {
+  const double leg = leg_length(s, m);
+  const double candidates[] = {1.0, 0.01, 0.001, 0.0254, 0.0254 / 0.45};
+  double best = 1.0, best_err = INFINITY;
+  for (double c : candidates) {
+    const double err = std::abs(std::log(leg * c / 0.85));
+    if (err < best_err) {
+      best_err = err;
+      best = c;
+    }
+  }
+  return best;
+}
+
+Database retarget(const Database& source, const HumanoidMap& sm, const RetargetTarget& target,
+                  const RetargetOptions& options, RetargetInfo* info_out) {
+  source.validate();
+  const Skeleton& ss = source.skeleton;
+  const Skeleton& ts = target.skeleton;
+  ts.validate();
+  validate_humanoid(ss, sm);
+  const HumanoidMap& tm = target.map;
+  validate_humanoid(ts, tm);
+  RetargetInfo info;
+  info.doubtful = sm.doubtful;
+  for (const auto& d : tm.doubtful) info.doubtful.push_back("target: " + d);
+
+  RoleFrames src = make_frames(ss, sm);
+  RoleFrames tgt = make_frames(ts, tm);
+  if (options.hinge_twist) {
+    std::vector<std::string> notes;
+    apply_hinge_twist(source, sm, src, notes);
+    for (auto& n : notes) info.doubtful.push_back("source " + n);
+    if (target.motion && target.motion->skeleton.same_topology(ts)) {
+      notes.clear();
+      apply_hinge_twist(*target.motion, tm, tgt, notes);
+      for (auto& n : notes) info.doubtful.push_back("target " + n);
+    }
+  }
+  const double src_leg = leg_length(ss, sm), tgt_leg = leg_length(ts, tm);
+  const double ratio = tgt_leg / src_leg;
+  info.leg_ratio = ratio;
+
+  // Plan every target joint.
+  const int TJ = ts.size(), SJ = ss.size();
+  std::vector<JointPlan> plan(TJ);
+  auto direct = [&](int t, int s, const Quat& fs, const Quat& ft, const std::string& role) {
+    if (t < 0 || s < 0) return;
+    plan[t].kind = JointPlan::Direct;
+    plan[t].a = s;
+    plan[t].fa = (fs * ft.conjugate()).normalized();
+    info.pairs.push_back(ts.joints[t].name + " <- " + ss.joints[s].name + " (" + role + ")");
+  };
+  direct(tm.pelvis, sm.pelvis, src.pelvis_frame, tgt.pelvis_frame, "pelvis");
+  if (tm.chest >= 0 && sm.chest >= 0) {
+    const size_t si = std::find(src.axial.begin(), src.axial.end(), sm.chest) - src.axial.begin();
+    const size_t ti = std::find(tgt.axial.begin(), tgt.axial.end(), tm.chest) - tgt.axial.begin();
+    direct(tm.chest, sm.chest, src.axial_frame[si], tgt.axial_frame[ti], "chest");
+  }
+  direct(tm.head, sm.head, src.head_frame, tgt.head_frame, "head");
+  for (int side : {Left, Right}) {
+    for (int role = 0; role < kLimbRoleCount; ++role) {
+      direct(tm.limb[side][role], sm.limb[side][role], src.limb_frame[side][role], tgt.limb_frame[side][role],
+             std::string(side_name(side)) + " " + limb_role_name(role));
+    }
+  }
+  plan_axial(src, tgt, sm, tm, plan, info.pairs, ss, ts);
+  std::set<int> src_used;
+  for (const auto& p : plan) {
+    if (p.a >= 0) src_used.insert(p.a);
+    if (p.b >= 0) src_used.insert(p.b);
+  }
+  const auto src_roles = sm.mapped_joints();
+  const std::set<int> src_role_set(src_roles.begin(), src_roles.end());
+  for (int t = 0; t < TJ; ++t) {
+    if (plan[t].kind != JointPlan::Rest) continue;
+    const int s = ss.find(ts.joints[t].name);
+    if (s >= 0 && !src_role_set.count(s)) {
+      plan[t].kind = JointPlan::Copy;
+      plan[t].a = s;
+      src_used.insert(s);
+      info.unmapped_target.push_back(ts.joints[t].name + " (copies the same-named source joint)");
+    } else {
+      info.unmapped_target.push_back(ts.joints[t].name);
+    }
+  }
+  for (int s = 0; s < SJ; ++s) {
+    if (!src_used.count(s)) info.unmapped_source.push_back(ss.joints[s].name);
+  }
+
+  // Output database.
+  Database out;
+  out.skeleton = ts;
+  out.fps = source.fps;
+  out.position_mode = target.position_mode;
+  out.takes = source.takes;
+  const int frames = source.frame_count();
+  out.resize_frames(frames);
+  std::vector<double> tpos(static_cast<size_t>(frames) * TJ * 3), spos(static_cast<size_t>(frames) * SJ * 3);
+  std::vector<double> trot(static_cast<size_t>(frames) * TJ * 4);
+  const int tpelvis = tm.pelvis, spelvis = sm.pelvis;
+
+  auto work = [&](int begin, int end) {
+    std::vector<double> sr(static_cast<size_t>(SJ) * 4);
+    std::vector<Quat> Rs(SJ), Rt(TJ);
+    std::vector<Vec3> Pt(TJ);
+    for (int f = begin; f < end; ++f) {
+      double* sp = &spos[static_cast<size_t>(f) * SJ * 3];
+      forward_kinematics(source, f, false, sp, sr.data());
+      for (int j = 0; j < SJ; ++j) Rs[j] = load_quat(&sr[static_cast<size_t>(j) * 4]);
+      for (int t = 0; t < TJ; ++t) {
+        const JointPlan& p = plan[t];
+        const int parent = ts.joints[t].parent;
+        const Quat pr = parent >= 0 ? Rt[parent] : Quat::Identity();
+        Quat local = Quat::Identity();
+        switch (p.kind) {
+          case JointPlan::Rest: local = Quat::Identity(); Rt[t] = pr; break;
+          case JointPlan::Copy:
+            local = load_quat(source.rotation(f, p.a));
+            Rt[t] = (pr * local).normalized();
+            break;
+          case JointPlan::Direct:
+            Rt[t] = (Rs[p.a] * p.fa).normalized();
+            local = pr.conjugate() * Rt[t];
+            break;
+          case JointPlan::Blend:
+            Rt[t] = (slerp_shortest(Rs[p.a] * p.fa, Rs[p.b] * p.fb, p.alpha) * p.ft_inv).normalized();
+            local = pr.conjugate() * Rt[t];
+            break;
+        }
+        store_quat(local.normalized(), out.rotation(f, t));
+        Vec3 tr = ts.joints[t].offset;
+        if (t == tpelvis) {
+          const Vec3 want = ratio * load_vec3(sp + 3 * spelvis);
+          tr = parent >= 0 ? Vec3(pr.conjugate() * (want - Pt[parent])) : want;
+        }
+        store_vec3(tr, out.translation(f, t));
+        Pt[t] = parent >= 0 ? Vec3(Pt[parent] + pr * tr) : tr;
+        store_vec3(Pt[t], &tpos[(static_cast<size_t>(f) * TJ + t) * 3]);
+        store_quat(Rt[t], &trot[(static_cast<size_t>(f) * TJ + t) * 4]);
+      }
+    }
+  };
+  const int hw = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
+  const int threads = std::max(1, std::min(hw, frames / 256 + 1));
+  if (threads == 1) {
+    work(0, frames);
+  } else {
+    std::vector<std::thread> pool;
+    const int chunk = (frames + threads - 1) / threads;
+    for (int k = 0; k < threads; ++k) {
+      const int b = k * chunk, e = std::min(frames, b + chunk);
+      if (b < e) pool.emplace_back(work, b, e);
+    }
+    for (auto& th : pool) th.join();
+  }
+
+  // Floors, per take.
+  std::vector<int> sfeet, tfeet;
+  for (int side : {Left, Right}) {
+    for (int role : {Foot, Toe}) {
+      if (sm.limb[side][role] >= 0) sfeet.push_back(sm.limb[side][role]);
+      if (tm.limb[side][role] >= 0) tfeet.push_back(tm.limb[side][role]);
+    }
+  }
+  std::vector<char> below_pelvis(TJ, 0);
+  for (int t = 0; t < TJ; ++t) below_pelvis[t] = is_ancestor(ts, tpelvis, t);
+  const int pelvis_parent = ts.joints[tpelvis].parent;
+  for (const Take& take : out.takes) {
+    const double* sp = &spos[static_cast<size_t>(take.first_frame) * SJ * 3];
+    info.source_floor.push_back(detect_floor(sp, take.frame_count, SJ, sfeet, source.fps, src_leg));
+    double shift = 0.0;
+    if (options.place_on_floor) {
+      const double* tp = &tpos[static_cast<size_t>(take.first_frame) * TJ * 3];
+      shift = -detect_floor(tp, take.frame_count, TJ, tfeet, source.fps, tgt_leg);
+    }
+    info.floor_shift.push_back(shift);
+    if (shift == 0.0) continue;
+    for (int f = take.first_frame; f < take.first_frame + take.frame_count; ++f) {
+      const Quat pr = pelvis_parent >= 0 ? load_quat(&trot[(static_cast<size_t>(f) * TJ + pelvis_parent) * 4])
+                                         : Quat::Identity();
+      double* tr = out.translation(f, tpelvis);
+      store_vec3(load_vec3(tr) + pr.conjugate() * Vec3(0.0, shift, 0.0), tr);
+      for (int t = 0; t < TJ; ++t) {
+        if (below_pelvis[t]) tpos[(static_cast<size_t>(f) * TJ + t) * 3 + 1] += shift;
+      }
+    }
+  }
+
+  // Leg IK holding the target ankle still while the source foot is planted.
+  if (options.foot_ik) {
+    const int blend = static_cast<int>(std::lround(options.contacts.blend_time * source.fps));
+    for (int side : {Left, Right}) {
+      const int T = tm.limb[side][Thigh], S = tm.limb[side][Shin], Fo = tm.limb[side][Foot];
+      if (ts.joints[S].parent != T || ts.joints[Fo].parent != S) {
+        info.doubtful.push_back(std::string("target ") + side_name(side) +
+                                " leg: joints between thigh, shin and foot; foot IK skipped");
+        continue;
+      }
+      const Vec3 hinge_local = tgt.limb_frame[side][Thigh] * Vec3::UnitZ();
+      for (size_t ti = 0; ti < out.takes.size(); ++ti) {
+        const Take& take = out.takes[ti];
+        const double* sp = &spos[static_cast<size_t>(take.first_frame) * SJ * 3];
+        const auto flags = foot_contacts(sp, take.frame_count, SJ, sm.limb[side][Foot], info.source_floor[ti],
+                                         source.fps, src_leg, options.contacts);
+        const auto intervals = contact_intervals(flags);
+        std::vector<Vec3> plant;
+        for (const auto& [a, b] : intervals) {
+          Vec3 sum = Vec3::Zero();
+          for (int f = a; f <= b; ++f) sum += load_vec3(&tpos[(static_cast<size_t>(take.first_frame + f) * TJ + Fo) * 3]);
+          plant.push_back(sum / (b - a + 1));
+        }
+        for (int f = 0; f < take.frame_count; ++f) {
+          double w = 0.0;
+          Vec3 goal;
+          for (size_t k = 0; k < intervals.size(); ++k) {
+            const auto [a, b] = intervals[k];
+            double wk = 0.0;
+            if (f >= a && f <= b) {
+              wk = 1.0;
+            } else {
+              const int d = f < a ? a - f : f - b;
+              if (d <= blend) {
+                const double x = 1.0 - static_cast<double>(d) / (blend + 1);
+                wk = x * x * (3.0 - 2.0 * x);
+              }
+            }
+            if (wk > w) {
+              w = wk;
+              goal = plant[k];
+            }
+          }
+          if (w <= 0.0) continue;
+          const size_t g = static_cast<size_t>(take.first_frame + f);
+          auto P = [&](int j) { return load_vec3(&tpos[(g * TJ + j) * 3]); };
+          auto Rw = [&](int j) { return load_quat(&trot[(g * TJ + j) * 4]); };
+          const Vec3 ankle = P(Fo);
+          const Vec3 want = ankle + w * (goal - ankle);
+          Quat du, dl;
+          two_bone_ik(P(T), P(S), ankle, want, Rw(T) * hinge_local, &du, &dl);
+          const int tp = ts.joints[T].parent;
+          const Quat parent = tp >= 0 ? Rw(tp) : Quat::Identity();
+          const Quat rt = (du * Rw(T)).normalized(), rs = (dl * Rw(S)).normalized();
+          store_quat((parent.conjugate() * rt).normalized(), out.rotation(take.first_frame + f, T));
+          store_quat((rt.conjugate() * rs).normalized(), out.rotation(take.first_frame + f, S));
+          store_quat((rs.conjugate() * Rw(Fo)).normalized(), out.rotation(take.first_frame + f, Fo));
+          ++info.ik_frames;
+        }
+      }
+    }
+  }
+  if (info_out) *info_out = std::move(info);
+  return out;
+}
+
+}  // namespace mp

@@ -1,0 +1,488 @@
+"""Retargeting motion onto one character skeleton (see docs/retargeting.md).
+
+    target = target_from_bvh("character.bvh")          # or target_from_armature(...)
+    db = retarget(load_bvh("walk.bvh"), target)         # Database on the target skeleton
+    mixed, records = load_retargeted([...], target)     # many skeletons -> one database
+
+Humanoid roles (pelvis, spine chain, chest, neck chain, head, and per side
+clavicle, upper_arm, forearm, hand, thigh, shin, foot, toe) are found from
+joint names and the hierarchy in the C++ core; a :class:`Mapping` holds the
+roles of a source and a target skeleton and is saved/loaded as JSON, so the
+user can correct it.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _core
+from .mocap import find_bvh_files
+
+PathLike = Union[str, os.PathLike]
+
+MAPPING_FORMAT = "motionpatch-retarget-mapping"
+MAPPING_VERSION = 1
+
+#: Y-up (BVH) -> Z-up (Blender): (x, y, z) -> (x, -z, y), as a 3x3 matrix.
+Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+ROLE_KEYS = ["pelvis", "spine", "chest", "neck", "head"] + [
+    f"{side}_{role}"
+    for side in ("left", "right")
+    for role in ("clavicle", "upper_arm", "forearm", "hand", "thigh", "shin", "foot", "toe")
+]
+
+
+# --------------------------------------------------------------------------- roles and mappings
+
+def find_roles(skeleton: _core.Skeleton) -> tuple[dict, list[str]]:
+    """Humanoid roles of a skeleton from its joint names: (roles, doubtful notes).
+    Raises MotionPatchError listing what is missing when it is not humanoid."""
+    roles, doubtful = _core.find_humanoid(skeleton)
+    return dict(roles), list(doubtful)
+
+
+def _skeleton_id(skeleton: _core.Skeleton) -> str:
+    names = skeleton.joint_names
+    return f"{names[0]} ({len(names)} joints)"
+
+
+def _merge_roles(skeleton: _core.Skeleton, given: Optional[dict], which: str) -> tuple[dict, list[str]]:
+    """Automatic roles overridden by `given` (a partial role dict is fine)."""
+    if given is not None and any(k not in ROLE_KEYS for k in given):
+        bad = ", ".join(repr(k) for k in given if k not in ROLE_KEYS)
+        raise _core.MotionPatchError(f"{which} mapping has unknown roles: {bad}; known roles: {', '.join(ROLE_KEYS)}")
+    if given is not None and all(k in given for k in ("pelvis", "head", "left_thigh", "right_thigh")):
+        roles = {k: None for k in ROLE_KEYS}
+        roles.update({"spine": [], "neck": []})
+        notes: list[str] = []
+    else:
+        try:
+            roles, notes = find_roles(skeleton)
+        except _core.MotionPatchError:
+            if not given:
+                raise
+            roles, notes = {k: None for k in ROLE_KEYS}, []
+            roles.update({"spine": [], "neck": []})
+    if given:
+        missing = sorted({n for v in given.values() for n in ([v] if isinstance(v, str) else (v or []))}
+                         - set(skeleton.joint_names))
+        if missing:
+            raise _core.MotionPatchError(
+                f"{which} mapping names joints that skeleton {_skeleton_id(skeleton)} does not have: "
+                f"{', '.join(repr(m) for m in missing)}. Its joints: {', '.join(skeleton.joint_names)}")
+        roles.update(given)
+    _core.validate_roles(skeleton, roles)
+    return roles, notes
+
+
+@dataclass
+class Mapping:
+    """Roles of one source skeleton and one target skeleton.
+
+    ``source_roles`` / ``target_roles``: {role: joint name, or list of names for
+    "spine" and "neck", or None}. ``notes``: doubtful findings (by joint name)."""
+
+    source_roles: dict
+    target_roles: dict
+    notes: list = field(default_factory=list)
+    source_skeleton: str = ""
+    target_skeleton: str = ""
+
+    def to_json(self) -> str:
+        return json.dumps({
+            "format": MAPPING_FORMAT,
+            "version": MAPPING_VERSION,
+            "source": {"skeleton": self.source_skeleton, "roles": self.source_roles},
+            "target": {"skeleton": self.target_skeleton, "roles": self.target_roles},
+            "notes": self.notes,
+        }, indent=2)
+
+    @classmethod
+    def from_json(cls, text: str, where: str = "<mapping>") -> "Mapping":
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise _core.MotionPatchError(f"{where}:{e.lineno}: not valid JSON: {e.msg}") from None
+        if not isinstance(data, dict) or data.get("format", MAPPING_FORMAT) != MAPPING_FORMAT:
+            raise _core.MotionPatchError(f"{where}: not a {MAPPING_FORMAT} file")
+        if int(data.get("version", MAPPING_VERSION)) > MAPPING_VERSION:
+            raise _core.MotionPatchError(f"{where}: mapping version {data['version']} is newer than {MAPPING_VERSION}")
+        src = (data.get("source") or {}).get("roles") or {}
+        tgt = (data.get("target") or {}).get("roles") or {}
+        for which, roles in (("source", src), ("target", tgt)):
+            if not isinstance(roles, dict):
+                raise _core.MotionPatchError(f"{where}: {which}.roles must be an object of role: joint name")
+        return cls(dict(src), dict(tgt), list(data.get("notes", [])),
+                   (data.get("source") or {}).get("skeleton", ""), (data.get("target") or {}).get("skeleton", ""))
+
+    def save(self, path: PathLike) -> None:
+        _write_atomically(Path(path), self.to_json() + "\n")
+
+    @classmethod
+    def load(cls, path: PathLike) -> "Mapping":
+        p = Path(path)
+        try:
+            text = p.read_text()
+        except OSError as e:
+            raise _core.MotionPatchError(f"{p}: cannot read mapping: {e.strerror}") from None
+        return cls.from_json(text, str(p))
+
+    def pairs(self) -> list[tuple[str, str, str]]:
+        """(role, target joint, source joint) for single-joint roles both sides have."""
+        out = []
+        for k in ROLE_KEYS:
+            s, t = self.source_roles.get(k), self.target_roles.get(k)
+            if isinstance(s, str) and isinstance(t, str):
+                out.append((k, t, s))
+        return out
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise _core.MotionPatchError(f"{path}: cannot write: {e.strerror}") from None
+
+
+# --------------------------------------------------------------------------- targets
+
+@dataclass
+class Target:
+    """The character skeleton everything is retargeted onto.
+
+    skeleton: rest offsets in metres, BVH axes (Y up), world-aligned rest.
+    roles: its humanoid roles. position_mode: how written BVH treats position
+    channels. motion: its own Database when it came from a BVH file (used only to
+    measure its knee/elbow twist convention). unit_scale: metres per file unit of
+    the original. rest_matrices: J x 4 x 4 armature-space bone rest matrices
+    (Blender's bone.matrix_local) when it came from an armature, in skeleton order.
+    bone_names: the armature's bone names in skeleton order."""
+
+    skeleton: _core.Skeleton
+    roles: dict
+    notes: list
+    position_mode: str = "replace"
+    motion: Optional[_core.Database] = None
+    unit_scale: float = 1.0
+    rest_matrices: Optional[np.ndarray] = None
+    name: str = ""
+
+    @property
+    def joint_names(self) -> list[str]:
+        return self.skeleton.joint_names
+
+    def rest_database(self, fps: float = 30.0) -> _core.Database:
+        return _core.rest_database(self.skeleton, fps)
+
+    def pose_bone_basis(self, database: _core.Database) -> tuple[np.ndarray, np.ndarray]:
+        """rotation_quaternion and location of every pose bone (see :func:`pose_bone_basis`)."""
+        if self.rest_matrices is None:
+            raise _core.MotionPatchError("target has no armature rest matrices (it was not made from an armature)")
+        return pose_bone_basis(database, self.rest_matrices)
+
+
+def target_from_bvh(path: PathLike, scale: Optional[float] = None, position_mode: str = "replace",
+                    roles: Optional[dict] = None) -> Target:
+    """Target from a BVH file. scale: metres per file unit; None guesses it from
+    the leg length (metre, cm, mm, inch or CMU ASF unit)."""
+    db = _core.read_bvh(str(path), scale=1.0, position_mode=position_mode)
+    roles_, notes = _merge_roles(db.skeleton, roles, "target")
+    if scale is None:
+        scale = _core.guess_unit_scale(db.skeleton, roles_)
+    db = db.scaled(scale) if scale != 1.0 else db
+    return Target(db.skeleton, roles_, notes, position_mode, db, float(scale), None, str(path))
+
+
+def target_from_database(db: _core.Database, roles: Optional[dict] = None, name: str = "") -> Target:
+    """Target from a loaded Database (its lengths are used as they are)."""
+    roles_, notes = _merge_roles(db.skeleton, roles, "target")
+    return Target(db.skeleton, roles_, notes, db.position_mode, db, 1.0, None, name)
+
+
+def target_from_armature(names: Sequence[str], parents: Sequence[int], heads, tails,
+                         matrices=None, roles: Optional[dict] = None, name: str = "armature") -> Target:
+    """Target from a Blender armature's edit bones, all in armature space (Z up,
+    armature units, normally metres):
+
+    names: bone names; parents: index of each bone's parent in `names` (-1 for
+    the one root bone); heads, tails: N x 3 bone head/tail positions
+    (``bone.head_local``, ``bone.tail_local``); matrices: N x 4 x 4 (or 3 x 3)
+    ``bone.matrix_local`` (needed to turn retargeted rotations into pose-bone
+    rotations; with rolls only, build them with ``bone.matrix_local`` instead).
+
+    Rest pose = the edit bones. Joints sit at bone heads; a bone with no
+    children gets an End Site at its tail. Bones may come in any order (they are
+    sorted parents first; Target.joint_names gives the order used)."""
+    names = list(names)
+    parents = [int(p) for p in parents]
+    heads = np.asarray(heads, dtype=float).reshape(-1, 3)
+    tails = np.asarray(tails, dtype=float).reshape(-1, 3)
+    n = len(names)
+    if not (len(parents) == n == len(heads) == len(tails)):
+        raise _core.MotionPatchError("target_from_armature: names, parents, heads and tails need one entry per bone")
+    roots = [names[i] for i in range(n) if parents[i] < 0]
+    if len(roots) != 1:
+        raise _core.MotionPatchError(
+            f"target_from_armature: the armature needs exactly one root bone, found {len(roots)}: {', '.join(roots)}")
+    # Parents-first order.
+    order, placed = [], set()
+    children = {i: [] for i in range(-1, n)}
+    for i, p in enumerate(parents):
+        if p >= n or p < -1:
+            raise _core.MotionPatchError(f"target_from_armature: bone '{names[i]}' has parent index {p} out of range")
+        children[p].append(i)
+    stack = list(reversed(children[-1]))
+    while stack:
+        i = stack.pop()
+        order.append(i)
+        placed.add(i)
+        stack.extend(reversed(children[i]))
+    if len(order) != n:
+        raise _core.MotionPatchError("target_from_armature: the bone parents form a cycle")
+    index = {old: new for new, old in enumerate(order)}
+    inv = Y_UP_TO_Z_UP.T  # Z-up -> Y-up
+    offsets = np.zeros((n, 3))
+    end_sites = np.full((n, 3), np.nan)
+    for new, old in enumerate(order):
+        p = parents[old]
+        offsets[new] = inv @ (heads[old] - (heads[p] if p >= 0 else 0.0))
+        if not children[old]:
+            end_sites[new] = inv @ (tails[old] - heads[old])
+    sk = _core.make_skeleton([names[i] for i in order], [index[parents[i]] if parents[i] >= 0 else -1 for i in order],
+                             offsets, end_sites)
+    roles_, notes = _merge_roles(sk, roles, "target")
+    rest = None
+    if matrices is not None:
+        m = np.asarray(matrices, dtype=float)
+        if m.shape == (n, 3, 3):
+            full = np.tile(np.eye(4), (n, 1, 1))
+            full[:, :3, :3] = m
+            full[:, :3, 3] = heads
+            m = full
+        if m.shape != (n, 4, 4):
+            raise _core.MotionPatchError(f"target_from_armature: matrices must be N x 4 x 4 or N x 3 x 3, got {m.shape}")
+        rest = m[order]
+    return Target(sk, roles_, notes, "replace", None, 1.0, rest, name)
+
+
+def as_target(target) -> Target:
+    if isinstance(target, Target):
+        return target
+    if isinstance(target, (str, os.PathLike)):
+        return target_from_bvh(target)
+    if isinstance(target, _core.Database):
+        return target_from_database(target)
+    raise _core.MotionPatchError(f"retarget target must be a Target, a BVH path or a Database, not {type(target).__name__}")
+
+
+def auto_mapping(source_skeleton: _core.Skeleton, target, mapping: Optional[Mapping] = None) -> Mapping:
+    """Mapping from names (overridden by any roles `mapping` gives)."""
+    t = as_target(target)
+    src_roles, src_notes = _merge_roles(source_skeleton, mapping.source_roles if mapping else None, "source")
+    tgt_roles = t.roles
+    notes = [f"source: {n}" for n in src_notes] + [f"target: {n}" for n in t.notes]
+    if mapping and mapping.target_roles:
+        tgt_roles, tnotes = _merge_roles(t.skeleton, mapping.target_roles, "target")
+    return Mapping(src_roles, tgt_roles, notes, _skeleton_id(source_skeleton), _skeleton_id(t.skeleton))
+
+
+# --------------------------------------------------------------------------- retargeting
+
+@dataclass
+class ContactParams:
+    """Foot contacts (used by foot IK): an ankle is planted while it is at most
+    height_tolerance leg lengths above its standing height and moves slower than
+    speed_threshold leg lengths per second, for at least min_duration seconds;
+    the IK fades in/out over blend_time seconds."""
+
+    height_tolerance: float = 0.06
+    speed_threshold: float = 0.5
+    min_duration: float = 0.05
+    blend_time: float = 0.1
+
+
+@dataclass
+class RetargetReport:
+    source: str
+    mapping: Mapping
+    leg_ratio: float
+    source_floor: list
+    floor_shift: list
+    pairs: list
+    unmapped_target: list
+    unmapped_source: list
+    doubtful: list
+    ik_frames: int
+
+    def to_json(self) -> str:
+        """Small JSON record for a library's build_info."""
+        return json.dumps({
+            "source": self.source,
+            "leg_ratio": self.leg_ratio,
+            "mapping": json.loads(self.mapping.to_json()),
+            "unmapped_target": self.unmapped_target,
+            "doubtful": self.doubtful,
+        })
+
+
+def retarget(database: _core.Database, target, mapping: Optional[Mapping] = None, *,
+             foot_ik: bool = False, place_on_floor: bool = True, hinge_twist: bool = True,
+             contacts: ContactParams = ContactParams(), return_report: bool = False):
+    """Retarget every take of `database` onto `target` (a Target, a BVH path or
+    a Database). mapping: a Mapping (or a path to its JSON) overriding the
+    automatic roles. Returns the Database on the target skeleton, or
+    (Database, RetargetReport) with return_report=True. Lengths come out in the
+    target's units (metres for targets made here); frame rate and takes are the
+    source's."""
+    t = as_target(target)
+    if isinstance(mapping, (str, os.PathLike)):
+        mapping = Mapping.load(mapping)
+    m = auto_mapping(database.skeleton, t, mapping)
+    out, info = _core.retarget_core(
+        database, m.source_roles, t.skeleton, m.target_roles, t.position_mode, t.motion, hinge_twist,
+        place_on_floor, foot_ik, contacts.height_tolerance, contacts.speed_threshold, contacts.min_duration,
+        contacts.blend_time)
+    if not return_report:
+        return out
+    src = database.takes[0][0] if database.takes else "<database>"
+    report = RetargetReport(src, m, info["leg_ratio"], info["source_floor"], info["floor_shift"], info["pairs"],
+                            info["unmapped_target"], info["unmapped_source"], m.notes + info["doubtful"],
+                            info["ik_frames"])
+    return out, report
+
+
+def _guess_position_mode(path: str) -> str:
+    """'add' when replace semantics would put the standing pelvis near the floor
+    (iClone CC conversions: root OFFSET ~105, Yposition ~7)."""
+    db = _core.read_bvh(path, position_mode="replace")
+    try:
+        roles, _ = find_roles(db.skeleton)
+    except _core.MotionPatchError:
+        return "replace"
+    if not db.skeleton.joint_names or db.frame_count == 0:
+        return "replace"
+    root = db.skeleton.offsets[0]
+    if np.linalg.norm(root) == 0.0:
+        return "replace"
+    leg = _core.leg_length(db.skeleton, roles)
+    pos = db.world_positions(z_up=False)
+    names = db.joint_names
+    pelvis = names.index(roles["pelvis"])
+    feet = [names.index(roles[k]) for k in ("left_foot", "right_foot")]
+    height = np.median(pos[:, pelvis, 1] - pos[:, feet, 1].min(axis=1))
+    return "add" if height < 0.3 * leg else "replace"
+
+
+def load_retargeted(paths: Union[PathLike, Iterable[PathLike]], target, mapping: Optional[Mapping] = None, *,
+                    fps: Optional[float] = None, position_mode: str = "auto", foot_ik: bool = False,
+                    place_on_floor: bool = True, contacts: ContactParams = ContactParams()):
+    """Load BVH files of any skeletons (files, lists, folders), retarget each onto
+    `target` and join them in one Database (resampled to `fps`, default the first
+    file's rate). Files sharing a skeleton are loaded and retargeted together.
+    Returns (Database, [RetargetReport per skeleton group]); each report's
+    to_json() is the per-source record for a library's build_info.
+    position_mode: "replace", "add" or "auto" (per file, see _guess_position_mode)."""
+    t = as_target(target)
+    files = find_bvh_files(paths)
+    groups: dict = {}
+    for f in files:
+        mode = _guess_position_mode(f) if position_mode == "auto" else position_mode
+        db = _core.read_bvh(f, position_mode=mode)
+        key = (tuple(db.joint_names), tuple(int(p) for p in db.parents), tuple(map(tuple, db.skeleton.channels)),
+               round(db.fps, 6), mode)
+        groups.setdefault(key, []).append(f)
+    out = None
+    reports = []
+    for key, group in groups.items():
+        mode = key[-1]
+        src = _core.read_bvh(group[0], position_mode=mode) if len(group) == 1 else \
+            _core.load_bvh_files(group, position_mode=mode)
+        db, rep = retarget(src, t, mapping, foot_ik=foot_ik, place_on_floor=place_on_floor, contacts=contacts,
+                           return_report=True)
+        rep.source = ", ".join(group) if len(group) <= 3 else f"{group[0]} and {len(group) - 1} more"
+        reports.append(rep)
+        rate = fps or (out.fps if out is not None else db.fps)
+        if abs(db.fps - rate) > 1e-6 * rate:
+            db = db.resample(rate)
+        if out is None:
+            out = db
+        else:
+            out.append(db)
+    return out, reports
+
+
+# --------------------------------------------------------------------------- Blender pose bones
+
+def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def _matrix_to_quat(m: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) wxyz, w >= 0."""
+    m = np.asarray(m)
+    t = np.trace(m, axis1=-2, axis2=-1)
+    cands = np.stack([
+        np.stack([1 + t, m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], -1),
+        np.stack([m[..., 2, 1] - m[..., 1, 2], 1 + m[..., 0, 0] - m[..., 1, 1] - m[..., 2, 2],
+                  m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0]], -1),
+        np.stack([m[..., 0, 2] - m[..., 2, 0], m[..., 0, 1] + m[..., 1, 0],
+                  1 - m[..., 0, 0] + m[..., 1, 1] - m[..., 2, 2], m[..., 1, 2] + m[..., 2, 1]], -1),
+        np.stack([m[..., 1, 0] - m[..., 0, 1], m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1],
+                  1 - m[..., 0, 0] - m[..., 1, 1] + m[..., 2, 2]], -1),
+    ], -2)
+    diag = np.stack([t, m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]], -1)
+    k = np.argmax(diag, axis=-1)
+    q = np.take_along_axis(cands, k[..., None, None], axis=-2)[..., 0, :]
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    return q * np.where(q[..., :1] < 0, -1.0, 1.0)
+
+
+def pose_bone_basis(database: _core.Database, rest_matrices) -> tuple[np.ndarray, np.ndarray]:
+    """Blender pose-bone rotation_quaternion (F x J x 4, wxyz) and location
+    (F x J x 3) that make an armature whose bones have the armature-space rest
+    matrices `rest_matrices` (J x 4 x 4 ``bone.matrix_local``, in the database's
+    joint order) take the database's poses (the database's skeleton must be that
+    armature's, e.g. a Target from target_from_armature, or the BVH the armature
+    was imported from, unscaled and with the importer's default axes).
+
+    Per bone b with parent p: pose matrix (armature space) P_b = [C W_b C^-1 R_b | C x_b],
+    W_b the world rotation relative to the world-aligned rest, x_b the world head
+    (Y-up), C = Y_UP_TO_Z_UP, R_b the rest rotation; basis_b = (M_p^-1 M_b)^-1 P_p^-1 P_b."""
+    rest = np.asarray(rest_matrices, dtype=float)
+    J = database.joint_count
+    if rest.shape != (J, 4, 4):
+        raise _core.MotionPatchError(f"rest_matrices must be {J} x 4 x 4 (one per joint), got {rest.shape}")
+    parents = np.asarray(database.parents)
+    wr = database.world_rotations(z_up=True)          # C * W_b
+    wp = database.world_positions(z_up=True)          # C * x_b
+    F = wr.shape[0]
+    rot = _quat_to_matrix(wr) @ Y_UP_TO_Z_UP.T @ rest[None, :, :3, :3]
+    pose = np.zeros((F, J, 4, 4))
+    pose[..., :3, :3] = rot
+    pose[..., :3, 3] = wp
+    pose[..., 3, 3] = 1.0
+    rel_rest = np.empty_like(rest)
+    parent_pose = np.empty_like(pose)
+    for j in range(J):
+        p = parents[j]
+        rel_rest[j] = np.linalg.inv(rest[p]) @ rest[j] if p >= 0 else rest[j]
+        parent_pose[:, j] = pose[:, p] if p >= 0 else np.eye(4)
+    basis = np.linalg.inv(rel_rest)[None] @ np.linalg.inv(parent_pose) @ pose
+    return _matrix_to_quat(basis[..., :3, :3]), basis[..., :3, 3]
