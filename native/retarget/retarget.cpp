@@ -229,6 +229,35 @@ void plan_axial(const RoleFrames& src, const RoleFrames& tgt, const HumanoidMap&
   }
 }
 
+
+// World positions (frames x K x 3) of the foot/toe joints and of their End
+// Sites, the points a floor is detected from.
+std::vector<double> foot_points_from(const Skeleton& s, const std::vector<int>& joints, const double* pos,
+                                     const double* rot, int frames) {
+  const int J = s.size();
+  std::vector<std::pair<int, bool>> points;
+  for (int j : joints) {
+    points.emplace_back(j, false);
+    if (s.joints[j].has_end_site) points.emplace_back(j, true);
+  }
+  std::vector<double> out(static_cast<size_t>(frames) * points.size() * 3);
+  for (int f = 0; f < frames; ++f) {
+    for (size_t k = 0; k < points.size(); ++k) {
+      const auto [j, tip] = points[k];
+      Vec3 p = load_vec3(pos + (static_cast<size_t>(f) * J + j) * 3);
+      if (tip) p += load_quat(rot + (static_cast<size_t>(f) * J + j) * 4) * s.joints[j].end_site;
+      store_vec3(p, &out[(static_cast<size_t>(f) * points.size() + k) * 3]);
+    }
+  }
+  return out;
+}
+
+std::vector<int> all_points(const std::vector<double>& points, const Take& take) {
+  std::vector<int> idx(points.size() / (3 * static_cast<size_t>(std::max(1, take.frame_count))));
+  for (size_t k = 0; k < idx.size(); ++k) idx[k] = static_cast<int>(k);
+  return idx;
+}
+
 }  // namespace
 
 std::vector<Vec3> rest_positions(const Skeleton& s) {
@@ -352,17 +381,17 @@ Database retarget(const Database& source, const HumanoidMap& sm, const RetargetT
   const int frames = source.frame_count();
   out.resize_frames(frames);
   std::vector<double> tpos(static_cast<size_t>(frames) * TJ * 3), spos(static_cast<size_t>(frames) * SJ * 3);
-  std::vector<double> trot(static_cast<size_t>(frames) * TJ * 4);
+  std::vector<double> trot(static_cast<size_t>(frames) * TJ * 4), srot(static_cast<size_t>(frames) * SJ * 4);
   const int tpelvis = tm.pelvis, spelvis = sm.pelvis;
 
   auto work = [&](int begin, int end) {
-    std::vector<double> sr(static_cast<size_t>(SJ) * 4);
     std::vector<Quat> Rs(SJ), Rt(TJ);
     std::vector<Vec3> Pt(TJ);
     for (int f = begin; f < end; ++f) {
       double* sp = &spos[static_cast<size_t>(f) * SJ * 3];
-      forward_kinematics(source, f, false, sp, sr.data());
-      for (int j = 0; j < SJ; ++j) Rs[j] = load_quat(&sr[static_cast<size_t>(j) * 4]);
+      double* sr = &srot[static_cast<size_t>(f) * SJ * 4];
+      forward_kinematics(source, f, false, sp, sr);
+      for (int j = 0; j < SJ; ++j) Rs[j] = load_quat(sr + static_cast<size_t>(j) * 4);
       for (int t = 0; t < TJ; ++t) {
         const JointPlan& p = plan[t];
         const int parent = ts.joints[t].parent;
@@ -423,11 +452,17 @@ Database retarget(const Database& source, const HumanoidMap& sm, const RetargetT
   const int pelvis_parent = ts.joints[tpelvis].parent;
   for (const Take& take : out.takes) {
     const double* sp = &spos[static_cast<size_t>(take.first_frame) * SJ * 3];
-    info.source_floor.push_back(detect_floor(sp, take.frame_count, SJ, sfeet, source.fps, src_leg));
+    const std::vector<double> sfoot = foot_points_from(ss, sfeet, sp, &srot[static_cast<size_t>(take.first_frame) * SJ * 4],
+                                                       take.frame_count);
+    info.source_floor.push_back(detect_floor(sfoot.data(), take.frame_count, static_cast<int>(sfoot.size()) / (3 * take.frame_count),
+                                             all_points(sfoot, take), source.fps, src_leg));
     double shift = 0.0;
     if (options.place_on_floor) {
       const double* tp = &tpos[static_cast<size_t>(take.first_frame) * TJ * 3];
-      shift = -detect_floor(tp, take.frame_count, TJ, tfeet, source.fps, tgt_leg);
+      const double* tq = &trot[static_cast<size_t>(take.first_frame) * TJ * 4];
+      const std::vector<double> tfoot = foot_points_from(ts, tfeet, tp, tq, take.frame_count);
+      shift = -detect_floor(tfoot.data(), take.frame_count, static_cast<int>(tfoot.size()) / (3 * take.frame_count),
+                            all_points(tfoot, take), source.fps, tgt_leg);
     }
     info.floor_shift.push_back(shift);
     if (shift == 0.0) continue;
