@@ -8,6 +8,27 @@
 
 namespace mp {
 
+namespace {
+
+// BVH files write the frame time with 5-7 digits (0.0083333, 0.008333 and
+// 0.016667 all mean 1/120 or 1/60 s), so their frame rates are off the
+// nominal ones by up to ~5e-5. Ratios within this relative tolerance of an
+// integer n (or 1/n) are taken as exactly n (1/n): 120 -> 30 then picks
+// every 4th source frame instead of drifting by a frame per ~6 minutes.
+constexpr double kRateTolerance = 1e-4;
+
+double snapped_rate_ratio(double ratio) {
+  const double n = std::round(ratio);
+  if (n >= 1.0 && std::abs(ratio - n) <= kRateTolerance * ratio) return n;
+  const double inv = std::round(1.0 / ratio);
+  if (inv >= 1.0 && std::abs(1.0 / ratio - inv) <= kRateTolerance / ratio) return 1.0 / inv;
+  return ratio;
+}
+
+}  // namespace
+
+bool same_frame_rate(double a, double b) { return std::abs(a - b) <= kRateTolerance * std::max(a, b); }
+
 void Database::resize_frames(int frames) {
   rotations.resize(static_cast<size_t>(frames) * joint_count() * 4);
   translations.resize(static_cast<size_t>(frames) * joint_count() * 3);
@@ -30,7 +51,7 @@ void Database::append(const Database& other) {
     fail(where + ": skeleton differs from '" + (takes.empty() ? "" : takes.front().source) +
          "' (joint names, hierarchy or channels); load different skeletons separately and retarget");
   }
-  if (std::abs(fps - other.fps) > 1e-6 * fps) {
+  if (!same_frame_rate(fps, other.fps)) {
     fail(where + ": frame rate " + std::to_string(other.fps) + " fps differs from " + std::to_string(fps) +
          " fps of the database; resample first");
   }
@@ -119,7 +140,7 @@ Database resample(const Database& db, double target_fps) {
   out.fps = target_fps;
   out.position_mode = db.position_mode;
   const int n = db.joint_count();
-  const double ratio = db.fps / target_fps;  // source frames per output frame
+  const double ratio = snapped_rate_ratio(db.fps / target_fps);  // source frames per output frame
   std::vector<int> counts;
   int total = 0;
   for (const Take& t : db.takes) {

@@ -73,6 +73,10 @@ class Database {
   void validate() const;
 };
 
+// True when two frame rates agree within the precision BVH frame times are
+// written with (relative 1e-4: 0.0083333 s and 0.008333 s are both 120 fps).
+bool same_frame_rate(double a, double b);
+
 // Forward kinematics of one frame. Outputs (joints x 3 / joints x 4) are in
 // Blender's world axes (Z-up) when `to_z_up`, else in the file's axes.
 void forward_kinematics(const Database& db, int frame, bool to_z_up, double* world_positions,
@@ -87,7 +91,8 @@ void forward_kinematics_all(const Database& db, bool to_z_up, double* world_posi
 // translations linearly. Output frame k of a take sits at time k / target_fps
 // from the take's start; takes keep at least one frame. Resampling to the same
 // rate returns an exact copy, and an integer ratio (120 -> 30) picks source
-// frames exactly.
+// frames exactly; rates within 1e-4 of such a ratio count as exact (a file's
+// 0.0083333 s frame time is 120 fps).
 Database resample(const Database& db, double target_fps);
 
 }  // namespace mp

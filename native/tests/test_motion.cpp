@@ -186,6 +186,21 @@ TEST(resample_integer_ratio_picks_frames_exactly) {
   CHECK(resample(two_joint_db(11, 120), 30).frame_count() == 3);
 }
 
+TEST(resample_snaps_rates_written_with_few_digits) {
+  // 0.0083333 s is how BVH files write 1/120 s: 120.0005 fps.
+  const Database db = two_joint_db(13, 1.0 / 0.0083333);
+  const Database out = resample(db, 30);
+  CHECK(out.frame_count() == 4);
+  for (int k = 0; k < 4; ++k) CHECK(out.rotation(k, 1)[1] == db.rotation(4 * k, 1)[1]);
+  const Database same = resample(db, 120);
+  CHECK(same.rotations == db.rotations);
+  const Database up = resample(two_joint_db(4, 1.0 / 0.033333), 60);  // 30 -> 60
+  CHECK(up.frame_count() == 7);
+  CHECK(up.rotation(2, 1)[1] == two_joint_db(4, 1.0 / 0.033333).rotation(1, 1)[1]);
+  CHECK(same_frame_rate(1.0 / 0.008333, 1.0 / 0.0083333));
+  CHECK(!same_frame_rate(120, 119.9));
+}
+
 TEST(resample_same_rate_is_exact_copy) {
   const Database db = two_joint_db(25, 60);
   const Database out = resample(db, 60);
