@@ -77,6 +77,25 @@ def _merge_roles(skeleton: _core.Skeleton, given: Optional[dict], which: str) ->
                 f"{which} mapping names joints that skeleton {_skeleton_id(skeleton)} does not have: "
                 f"{', '.join(repr(m) for m in missing)}. Its joints: {', '.join(skeleton.joint_names)}")
         roles.update(given)
+        # Moving pelvis, chest or head re-derives the chains between them
+        # unless the mapping lists them too.
+        names, parents = skeleton.joint_names, list(skeleton.parents)
+
+        def path(a, b):
+            if a is None or b is None or a not in names or b not in names:
+                return []
+            out, k = [], parents[names.index(b)]
+            while k >= 0 and names[k] != a:
+                out.append(names[k])
+                k = parents[k]
+            return list(reversed(out)) if k >= 0 else []
+
+        if any(k in given for k in ("pelvis", "chest", "head")):
+            upper = roles["chest"] if roles.get("chest") else roles["pelvis"]
+            if "spine" not in given:
+                roles["spine"] = path(roles["pelvis"], roles["chest"]) if roles.get("chest") else []
+            if "neck" not in given:
+                roles["neck"] = path(upper, roles["head"])
     _core.validate_roles(skeleton, roles)
     return roles, notes
 

@@ -1,0 +1,101 @@
+"""Identity, round trip, floor and foot IK on real takes."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import motionpatch
+from motionpatch import retarget as rt
+from retarget_fixtures import BANDAI_WALK, MB_01_01, MB_05_20, DAZ_05_20, ankle_sliding, load, source_contacts
+
+
+def quat_angle_deg(a, b):
+    return np.degrees(2.0 * np.arccos(np.clip(np.abs((a * b).sum(-1)), 0.0, 1.0)))
+
+
+@pytest.mark.parametrize("rel", [MB_05_20, DAZ_05_20, "bandai_namco/dataset-1/dataset-1_walk_normal_001.bvh",
+                                 "sfu_motionviewer/JumpOverObstacle001.bvh"])
+def test_identity_reproduces_input(mocap_dir, rel):
+    src = load(mocap_dir, rel)
+    out = rt.retarget(src, rt.target_from_database(src), place_on_floor=False)
+    assert out.joint_names == src.joint_names and out.frame_count == src.frame_count
+    height = src.skeleton.offsets[:, 1].clip(min=0).sum()
+    # Float precision (Bandai's per-joint position channels repeat OFFSET to 6 digits).
+    assert np.abs(out.world_positions() - src.world_positions()).max() <= 1e-6 * height + 2e-5
+    assert quat_angle_deg(out.world_rotations(), src.world_rotations()).max() < 1e-4
+
+
+def test_identity_with_floor_only_shifts_vertically(mocap_dir):
+    src = load(mocap_dir, "sfu_motionviewer/HopOverObstacle001.bvh")
+    out, rep = rt.retarget(src, rt.target_from_database(src), return_report=True)
+    d = out.world_positions(z_up=True) - src.world_positions(z_up=True)
+    assert np.abs(d[..., :2]).max() < 1e-9
+    assert np.ptp(d[..., 2]) < 1e-9
+    # SFU's floor is 1.5-3 inches above zero (README): found and removed.
+    assert 1.5 <= rep.source_floor[0] <= 3.0
+    assert d[0, 0, 2] == pytest.approx(rep.floor_shift[0]) and -3.0 <= rep.floor_shift[0] <= -1.5
+
+
+def test_bandai_onto_cmu_and_back(mocap_dir):
+    ban = load(mocap_dir, BANDAI_WALK, scale=0.01)
+    cmu = rt.target_from_bvh(mocap_dir / MB_01_01)
+    on_cmu = rt.retarget(ban, cmu)
+    assert on_cmu.joint_names == cmu.joint_names
+    back = rt.retarget(on_cmu, rt.target_from_database(ban))
+    # joint_Root is a static root above the pelvis: it stays where it is.
+    p0, p1 = ban.world_positions(z_up=True)[:, 1:], back.world_positions(z_up=True)[:, 1:]
+    offset = np.median(p1[..., 2] - p0[..., 2])  # floors are placed at 0: one constant
+    p1[..., 2] -= offset
+    assert abs(offset) < 0.08
+    err = np.linalg.norm(p1 - p0, axis=-1)
+    assert np.median(err) < 0.002 and err.max() < 0.03, (np.median(err), err.max())
+    # Limbs map 1:1 both ways: rotations come back exactly; the spine chain
+    # (Bandai 2 joints, CMU 3) is resampled by arc length twice: positions come
+    # back (checked above), the Spine joint's own twist by about 12 degrees
+    # (14 % of the pelvis node is blended in on the way back).
+    ang = quat_angle_deg(back.world_rotations(), ban.world_rotations())
+    names = ban.joint_names
+    limbs = [names.index(n) for n in ("UpperLeg_L", "LowerLeg_L", "Foot_L", "UpperArm_R", "LowerArm_R", "Hips")]
+    assert ang[:, limbs].max() < 1e-3
+    assert np.median(ang[:, names.index("Spine")]) < 15.0
+
+
+def test_units_and_leg_ratio(mocap_dir):
+    cmu = rt.target_from_bvh(mocap_dir / MB_01_01)
+    assert cmu.unit_scale == pytest.approx(0.0254 / 0.45)
+    ban = load(mocap_dir, BANDAI_WALK)  # centimetres, unscaled
+    out, rep = rt.retarget(ban, cmu, return_report=True)
+    pelvis_height = np.median(out.world_positions(z_up=True)[:, 0, 2])
+    assert 0.75 < pelvis_height < 1.05  # metres on the CMU body
+    assert rep.leg_ratio == pytest.approx(motionpatch._core.leg_length(cmu.skeleton, cmu.roles) /
+                                          motionpatch._core.leg_length(ban.skeleton, rt.find_roles(ban.skeleton)[0]))
+
+
+@pytest.mark.parametrize("rel", [BANDAI_WALK, "sfu_motionviewer/HopOverObstacle001.bvh"])
+def test_foot_ik_sliding_no_worse_than_source(mocap_dir, rel):
+    src = load(mocap_dir, rel)
+    roles, _ = rt.find_roles(src.skeleton)
+    src = src.scaled(motionpatch._core.guess_unit_scale(src.skeleton, roles))
+    contacts = source_contacts(src, roles)
+    assert contacts["left"].sum() > 20 and contacts["right"].sum() > 20
+    target = rt.target_from_bvh(mocap_dir / DAZ_05_20)
+    off, r_off = rt.retarget(src, target, return_report=True)
+    on, r_on = rt.retarget(src, target, foot_ik=True, return_report=True)
+    s_src = ankle_sliding(src, roles, contacts)
+    s_off = ankle_sliding(off, target.roles, contacts)
+    s_on = ankle_sliding(on, target.roles, contacts)
+    ratio = r_on.leg_ratio
+    print(f"\n{rel}: ankle sliding during contacts [m/s]: source {s_src:.4f}, retargeted IK off {s_off:.4f}, "
+          f"IK on {s_on:.4f} (leg ratio {ratio:.3f}, IK frames {r_on.ik_frames})")
+    assert r_on.ik_frames > 0
+    assert s_on <= s_src * ratio
+    # IK only touches legs: arms and spine are unchanged.
+    names = on.joint_names
+    for n in ("lShldr", "rForeArm", "chest", "head", "hip"):
+        j = names.index(n)
+        assert np.abs(on.local_rotations[:, j] - off.local_rotations[:, j]).max() < 1e-12
+    # Bone lengths are kept (IK rotates, never stretches).
+    p = on.world_positions()
+    knee, ankle = names.index("lShin"), names.index("lFoot")
+    lengths = np.linalg.norm(p[:, ankle] - p[:, knee], axis=1)
+    assert np.ptp(lengths) < 1e-9
