@@ -1,0 +1,158 @@
+// Prop patches (native/props): boxes, box suggestions, building prop and
+// extensible patches, foot checks and placement into the tiled floor.
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include "bindings/registry.h"
+#include "common/error.h"
+#include "props/body_tracks.h"
+#include "props/box_suggest.h"
+#include "props/prop_box.h"
+#include "props/prop_patch.h"
+
+namespace py = pybind11;
+namespace pp = mp::props;
+
+namespace {
+
+template <typename T>
+py::array_t<T> to_array(const std::vector<T>& v, std::vector<py::ssize_t> shape) {
+  py::array_t<T> a(shape);
+  std::copy(v.begin(), v.end(), a.mutable_data());
+  return a;
+}
+
+pp::PropParams prop_params(const py::dict& kw) {
+  pp::PropParams p;
+  for (auto item : kw) {
+    const std::string k = item.first.cast<std::string>();
+    py::handle v = item.second;
+    if (k == "name") p.name = v.cast<std::string>();
+    else if (k == "motion_type") p.motion_type = v.cast<std::string>();
+    else if (k == "margin") p.margin = v.cast<double>();
+    else if (k == "min_inside_frames") p.min_inside_frames = v.cast<int>();
+    else if (k == "merge_distance") p.merge_distance = v.cast<double>();
+    else if (k == "merge_heading") p.merge_heading = v.cast<double>();
+    else if (k == "merge_pose") p.merge_pose = v.cast<double>();
+    else if (k == "contact_band") p.contact_band = v.cast<double>();
+    else if (k == "footprint_margin") p.footprint_margin = v.cast<double>();
+    else if (k == "similarity_threshold") p.similarity.threshold = v.cast<double>();
+    else throw mp::Error("prop parameters: unknown parameter '" + k + "'");
+  }
+  return p;
+}
+
+py::dict report_dict(const mp::Database& db, const pp::PropBuildReport& r) {
+  py::dict d;
+  d["crossings"] = r.crossings;
+  d["stays"] = r.stays;
+  d["merged_entries"] = r.merged_entries;
+  d["merged_exits"] = r.merged_exits;
+  py::list removed;
+  for (const auto& x : r.removed) {
+    const auto& t = db.takes[static_cast<size_t>(x.take)];
+    removed.append(py::make_tuple(t.source, x.first - t.first_frame, x.last - t.first_frame, x.reason));
+  }
+  d["removed"] = removed;
+  d["json"] = r.json;
+  return d;
+}
+
+}  // namespace
+
+MP_BINDINGS(props) {
+  auto m_props = m.def_submodule("props", "prop patches (native/props)");
+  py::class_<pp::PropBox>(m_props, "PropBox")
+      .def(py::init([](double cx, double cy, double cz, double sx, double sy, double sz, double yaw) {
+             pp::PropBox b{cx, cy, cz, sx, sy, sz, yaw};
+             b.validate();
+             return b;
+           }),
+           py::arg("cx"), py::arg("cy"), py::arg("cz"), py::arg("sx"), py::arg("sy"), py::arg("sz"),
+           py::arg("yaw") = 0.0, "Centre [m], size [m] and yaw [rad] in the take's ground frame (Z up).")
+      .def_readwrite("cx", &pp::PropBox::cx)
+      .def_readwrite("cy", &pp::PropBox::cy)
+      .def_readwrite("cz", &pp::PropBox::cz)
+      .def_readwrite("sx", &pp::PropBox::sx)
+      .def_readwrite("sy", &pp::PropBox::sy)
+      .def_readwrite("sz", &pp::PropBox::sz)
+      .def_readwrite("yaw", &pp::PropBox::yaw)
+      .def("validate", &pp::PropBox::validate, py::arg("what") = "box")
+      .def("to_box", [](const pp::PropBox& b, double x, double y) {
+        auto g = pp::to_box(b, x, y);
+        return py::make_tuple(g.x, g.y);
+      })
+      .def("from_box", [](const pp::PropBox& b, double x, double y) {
+        auto g = pp::from_box(b, x, y);
+        return py::make_tuple(g.x, g.y);
+      })
+      .def("__repr__", [](const pp::PropBox& b) { return "PropBox(" + pp::format_box(b) + ")"; })
+      .def("format", &pp::format_box, "CX,CY,CZ,SX,SY,SZ,YAW_DEGREES");
+  m_props.def("parse_box", &pp::parse_box, py::arg("text"));
+
+  m_props.def("locomotion_joint", &pp::locomotion_joint, py::arg("skeleton"));
+  m_props.def("body_tracks", [](const mp::Database& db) {
+    pp::BodyTracks t;
+    {
+      py::gil_scoped_release release;
+      t = pp::body_tracks(db);
+    }
+    py::dict d;
+    const py::ssize_t F = t.frames;
+    d["pelvis"] = t.pelvis;
+    d["foot_joints"] = py::make_tuple(t.foot_joints[0], t.foot_joints[1]);
+    d["pelvis_pos"] = to_array(t.pelvis_pos, {F, 3});
+    d["facing"] = to_array(t.facing, {F});
+    d["travel"] = to_array(t.travel, {F});
+    d["speed"] = to_array(t.speed, {F});
+    d["foot_low"] = to_array(t.foot_low, {F, 2, 3});
+    d["still"] = to_array(t.still, {F, 2});
+    d["take_of"] = to_array(t.take_of, {F});
+    return d;
+  }, py::arg("database"), "Per-frame pelvis path, headings and feet (dict of NumPy arrays).");
+
+  m_props.def("build_prop_patch", [](const mp::Database& db, const std::vector<std::pair<int, pp::PropBox>>& sources,
+                                     const py::kwargs& kw) {
+    std::vector<pp::PropSource> src;
+    for (const auto& [take, box] : sources) src.push_back({take, box});
+    const pp::PropParams p = prop_params(kw);
+    pp::PropBuild b;
+    {
+      py::gil_scoped_release release;
+      b = pp::build_prop_patch(db, src, p);
+    }
+    return py::make_tuple(b.library, report_dict(db, b.report));
+  }, py::arg("database"), py::arg("sources"),
+     "Build one prop patch from [(take index, PropBox)]; returns (Library, report dict). Parameters as keywords "
+     "(name, motion_type, min_inside_frames, merge_distance, merge_heading, merge_pose, contact_band, "
+     "footprint_margin, similarity_threshold).");
+
+  m_props.def("suggest_box", [](const mp::Database& db, int take, const std::string& kind) {
+    pp::SuggestParams p;
+    p.kind = kind;
+    pp::BoxSuggestion s;
+    {
+      py::gil_scoped_release release;
+      s = pp::suggest_box(db, take, p);
+    }
+    py::dict d;
+    d["kind"] = s.kind;
+    d["box"] = s.box;
+    d["floor_z"] = s.floor_z;
+    d["notes"] = s.notes;
+    py::list ev;
+    for (const auto& e : s.evidence) {
+      py::dict x;
+      x["what"] = e.what;
+      x["first"] = e.first;
+      x["last"] = e.last;
+      x["x"] = e.x;
+      x["y"] = e.y;
+      x["height"] = e.height;
+      ev.append(x);
+    }
+    d["evidence"] = ev;
+    return d;
+  }, py::arg("database"), py::arg("take") = 0, py::arg("kind") = "auto",
+     "A proposed box from the motion with its evidence (dict); for the artist to check, never used silently.");
+}

@@ -1,0 +1,134 @@
+#include "props/patch_assembly.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "build/library_motion.h"
+#include "common/error.h"
+
+namespace mp::props {
+
+namespace {
+
+template <typename F>
+void for_each_placed(const ConnSpec& c, const GroundPath& path, F&& visit) {
+  for (const PlacedRun& run : c.runs) {
+    const double cs = std::cos(run.theta), sn = std::sin(run.theta);
+    for (int f = run.first; f < run.first + run.count; ++f)
+      visit(f, cs * path.x[f] - sn * path.y[f] + run.tx, sn * path.x[f] + cs * path.y[f] + run.ty,
+            path.yaw[f] + run.theta);
+  }
+}
+
+}  // namespace
+
+double placed_length(const ConnSpec& c, const GroundPath& path) {
+  double s = 0, px = 0, py = 0;
+  bool any = false;
+  for_each_placed(c, path, [&](int, double x, double y, double) {
+    if (any) s += std::hypot(x - px, y - py);
+    any = true;
+    px = x;
+    py = y;
+  });
+  return s;
+}
+
+void append_samples(const ConnSpec& c, const GroundPath& path, std::vector<RootSample>& out) {
+  const size_t first = out.size();
+  std::vector<double> arc;
+  double s = 0, px = 0, py = 0;
+  bool any = false;
+  for_each_placed(c, path, [&](int f, double x, double y, double yaw) {
+    if (any) s += std::hypot(x - px, y - py);
+    any = true;
+    px = x;
+    py = y;
+    RootSample r;
+    r.frame = f;
+    r.x = static_cast<float>(x);
+    r.y = static_cast<float>(y);
+    r.yaw = static_cast<float>(yaw);
+    out.push_back(r);
+    arc.push_back(s);
+  });
+  // Arc-length parameter; time when the root does not move (a seat).
+  const size_t n = arc.size();
+  for (size_t i = 0; i < n; ++i) {
+    const double u = s > 1e-6 ? arc[i] / s : (n > 1 ? static_cast<double>(i) / static_cast<double>(n - 1) : 0.0);
+    RootSample& r = out[first + i];
+    r.x = static_cast<float>(r.x + (1 - u) * c.start_dx + u * c.end_dx);
+    r.y = static_cast<float>(r.y + (1 - u) * c.start_dy + u * c.end_dy);
+    r.yaw = static_cast<float>(mp::wrap_angle(r.yaw + (1 - u) * c.start_dyaw + u * c.end_dyaw));
+  }
+}
+
+Patch make_patch(const std::string& name, PatchKind kind, const std::string& motion_type, double sx, double sy,
+                 double sz, const std::vector<PortalSpec>& entries, const std::vector<PortalSpec>& exits,
+                 const std::vector<ConnSpec>& connections, const GroundPath& path) {
+  Patch p;
+  p.name = name;
+  p.kind = kind;
+  p.motion_type = motion_type;
+  p.size_x = static_cast<float>(sx);
+  p.size_y = static_cast<float>(sy);
+  p.size_z = static_cast<float>(sz);
+  p.open_sides = 0;
+  auto portal = [&](const PortalSpec& s) {
+    Portal q;
+    q.side = Side::Face;
+    q.face = s.face;
+    q.x = static_cast<float>(s.x);
+    q.y = static_cast<float>(s.y);
+    q.heading = static_cast<float>(mp::wrap_angle(s.heading));
+    q.pose_frame = s.frame;
+    q.partner = s.partner;
+    p.open_sides = static_cast<std::uint8_t>(p.open_sides | (1u << s.face));
+    return q;
+  };
+  for (const PortalSpec& s : entries) p.entries.push_back(portal(s));
+  for (const PortalSpec& s : exits) p.exits.push_back(portal(s));
+  for (const ConnSpec& c : connections) {
+    require(c.entry >= 0 && c.entry < static_cast<int>(entries.size()) && c.exit >= 0 &&
+                c.exit < static_cast<int>(exits.size()),
+            "prop patch assembly: connection portal out of range");
+    Connection k;
+    k.entry = c.entry;
+    k.exit = c.exit;
+    k.first_sample = static_cast<std::int32_t>(p.samples.size());
+    append_samples(c, path, p.samples);
+    k.sample_count = static_cast<std::int32_t>(p.samples.size()) - k.first_sample;
+    k.jumps = static_cast<std::int32_t>(c.runs.size()) - 1;
+    k.edit_dx = static_cast<float>(c.end_dx);
+    k.edit_dy = static_cast<float>(c.end_dy);
+    k.edit_dyaw = static_cast<float>(c.end_dyaw);
+    p.connections.push_back(k);
+  }
+  return p;
+}
+
+Library assemble_library(const Database& db, const GroundPath& path, std::vector<Patch> patches) {
+  std::vector<char> used(static_cast<size_t>(db.frame_count()), 0);
+  for (const Patch& p : patches) {
+    for (const RootSample& s : p.samples) used[s.frame] = 1;
+    for (const Portal& q : p.entries) used[q.pose_frame] = 1;
+    for (const Portal& q : p.exits) used[q.pose_frame] = 1;
+  }
+  std::vector<int> frames, library_frame(used.size(), -1);
+  for (size_t f = 0; f < used.size(); ++f)
+    if (used[f]) {
+      library_frame[f] = static_cast<int>(frames.size());
+      frames.push_back(static_cast<int>(f));
+    }
+  for (Patch& p : patches) {
+    for (RootSample& s : p.samples) s.frame = library_frame[s.frame];
+    for (Portal& q : p.entries) q.pose_frame = library_frame[q.pose_frame];
+    for (Portal& q : p.exits) q.pose_frame = library_frame[q.pose_frame];
+  }
+  Library lib;
+  lib.motion = make_library_motion(db, path, frames);
+  lib.patches = std::move(patches);
+  return lib;
+}
+
+}  // namespace mp::props

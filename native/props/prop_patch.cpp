@@ -1,0 +1,218 @@
+#include "props/prop_patch.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "build/json_text.h"
+#include "common/error.h"
+#include "props/patch_assembly.h"
+#include "props/prop_path.h"
+#include "similarity/similarity.h"
+
+namespace mp::props {
+
+namespace {
+
+// Closest approach of a take's path to the box footprint, for the error
+// message of a box that is never crossed.
+std::string closest_approach(const Database& db, const GroundPath& path, const PropSource& s) {
+  const Take& t = db.takes[s.take];
+  double best = std::numeric_limits<double>::infinity();
+  int at = t.first_frame;
+  for (int f = t.first_frame; f < t.first_frame + t.frame_count; ++f) {
+    const Ground2 b = to_box(s.box, path.x[f], path.y[f]);
+    const double dx = std::max({-b.x, b.x - s.box.sx, 0.0}), dy = std::max({-b.y, b.y - s.box.sy, 0.0});
+    const double d = std::hypot(dx, dy);
+    if (d < best) {
+      best = d;
+      at = f;
+    }
+  }
+  char buf[160];
+  if (best == 0.0)
+    std::snprintf(buf, sizeof buf, "the pelvis stays inside the box for the whole take");
+  else
+    std::snprintf(buf, sizeof buf, "the pelvis path comes no closer than %.2f m (frame %d)", best,
+                  at - t.first_frame);
+  return buf;
+}
+
+struct Found {
+  Segment seg;
+  PropSource src;
+};
+
+// Greedy merge of portals: each joins the first kept portal it is similar
+// to, else becomes a kept one. Returns kept index per portal.
+std::vector<int> merge_portals(const Database& db, const std::vector<PortalSpec>& portals, const PropParams& p,
+                               std::vector<int>& kept) {
+  std::vector<int> into(portals.size(), -1);
+  const bool on = p.merge_distance > 0 && p.merge_heading > 0 && p.merge_pose > 0;
+  for (size_t i = 0; i < portals.size(); ++i) {
+    const PortalSpec& a = portals[i];
+    if (on)
+      for (int k : kept) {
+        const PortalSpec& b = portals[k];
+        if (a.face != b.face) continue;
+        if (std::hypot(a.x - b.x, a.y - b.y) >= p.merge_distance) continue;
+        if (std::abs(mp::wrap_angle(a.heading - b.heading)) >= p.merge_heading) continue;
+        if (frame_distance(db, a.frame, b.frame, p.similarity) >= p.merge_pose) continue;
+        into[i] = k;
+        break;
+      }
+    if (into[i] < 0) {
+      into[i] = static_cast<int>(i);
+      kept.push_back(static_cast<int>(i));
+    }
+  }
+  return into;
+}
+
+}  // namespace
+
+PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& sources, const PropParams& params) {
+  validate_prop_params(params);
+  require(!sources.empty(), "prop patch: no source takes given");
+  require(db.fps > 0 && db.frame_count() > 1, "prop patch: the database has no motion");
+  for (size_t i = 0; i < sources.size(); ++i) {
+    const PropSource& s = sources[i];
+    require(s.take >= 0 && s.take < static_cast<int>(db.takes.size()),
+            "prop patch: source " + std::to_string(i) + " names take " + std::to_string(s.take) + ", but there are " +
+                std::to_string(db.takes.size()));
+    s.box.validate("prop patch: box of " + db.takes[s.take].source);
+    const PropBox& b0 = sources[0].box;
+    require(std::abs(s.box.sx - b0.sx) < 0.01 && std::abs(s.box.sy - b0.sy) < 0.01 && std::abs(s.box.sz - b0.sz) < 0.01,
+            "prop patch: the boxes of one patch must have one size (" + format_box(b0) + " vs " + format_box(s.box) +
+                " for " + db.takes[s.take].source + ")");
+  }
+  const GroundPath path = prop_ground_path(db);
+
+  PropBuild out;
+  std::vector<Found> stays;
+  for (const PropSource& prop : sources) {
+    const PropSource s{prop.take, prop.box.grown(params.margin)};
+    const auto crossings = find_box_crossings(db, path, s.take, s.box);
+    if (crossings.empty())
+      fail("prop patch: the box " + format_box(s.box) + " is never crossed in " + db.takes[s.take].source + ": " +
+           closest_approach(db, path, s) + ". Move the box onto the take's path (ground frame, metres).");
+    out.report.crossings += static_cast<int>(crossings.size());
+    for (const Segment& g : stays_inside(db, crossings, s.take, params.min_inside_frames, out.report.removed))
+      stays.push_back({g, s});
+  }
+  if (stays.empty()) {
+    std::string why;
+    for (const auto& r : out.report.removed)
+      why += "\n  " + db.takes[r.take].source + " frames " + std::to_string(r.first - db.takes[r.take].first_frame) +
+             "-" + std::to_string(r.last - db.takes[r.take].first_frame) + ": " + r.reason;
+    fail("prop patch: no complete stay (entry to exit) inside the box; removed:" + why);
+  }
+  out.report.stays = static_cast<int>(stays.size());
+
+  // Portals of every stay, then merged.
+  std::vector<PortalSpec> entries, exits;
+  for (const Found& f : stays) {
+    const Crossing& e = f.seg.entry;
+    const Crossing& x = f.seg.exit;
+    entries.push_back({e.face, e.x, e.y, e.heading, e.frame, -1});
+    exits.push_back({x.face, x.x, x.y, x.heading, x.frame, -1});
+  }
+  std::vector<int> kept_entries, kept_exits;
+  const std::vector<int> entry_into = merge_portals(db, entries, params, kept_entries);
+  const std::vector<int> exit_into = merge_portals(db, exits, params, kept_exits);
+  out.report.merged_entries = static_cast<int>(entries.size() - kept_entries.size());
+  out.report.merged_exits = static_cast<int>(exits.size() - kept_exits.size());
+  std::vector<int> entry_index(entries.size(), -1), exit_index(exits.size(), -1);
+  std::vector<PortalSpec> final_entries, final_exits;
+  for (int k : kept_entries) {
+    entry_index[k] = static_cast<int>(final_entries.size());
+    final_entries.push_back(entries[k]);
+  }
+  for (int k : kept_exits) {
+    exit_index[k] = static_cast<int>(final_exits.size());
+    final_exits.push_back(exits[k]);
+  }
+
+  std::vector<ConnSpec> conns;
+  for (size_t i = 0; i < stays.size(); ++i) {
+    const Found& f = stays[i];
+    const PropBox& b = f.src.box;
+    // Rigid placement take ground frame -> box frame: theta = -yaw and the
+    // translation that puts the box centre at (sx/2, sy/2).
+    PlacedRun run;
+    run.first = f.seg.first;
+    run.count = f.seg.end - f.seg.first;
+    run.theta = -b.yaw;
+    const double c = std::cos(run.theta), s = std::sin(run.theta);
+    run.tx = -(c * b.cx - s * b.cy) + 0.5 * b.sx;
+    run.ty = -(s * b.cx + c * b.cy) + 0.5 * b.sy;
+    ConnSpec k;
+    k.entry = entry_index[entry_into[i]];
+    k.exit = exit_index[exit_into[i]];
+    k.runs.push_back(run);
+    const PortalSpec& ke = final_entries[k.entry];
+    const PortalSpec& kx = final_exits[k.exit];
+    k.start_dx = ke.x - entries[i].x;
+    k.start_dy = ke.y - entries[i].y;
+    k.start_dyaw = mp::wrap_angle(ke.heading - entries[i].heading);
+    k.end_dx = kx.x - exits[i].x;
+    k.end_dy = kx.y - exits[i].y;
+    k.end_dyaw = mp::wrap_angle(kx.heading - exits[i].heading);
+    conns.push_back(k);
+  }
+
+  const PropBox b0 = sources[0].box.grown(params.margin);
+  std::vector<Patch> patches;
+  patches.push_back(make_patch(params.name, PatchKind::Prop, params.motion_type, b0.sx, b0.sy, b0.sz, final_entries,
+                               final_exits, conns, path));
+  out.library = assemble_library(db, path, std::move(patches));
+
+  JsonObject removed_json;
+  std::string removed_list = "[";
+  for (size_t i = 0; i < out.report.removed.size(); ++i) {
+    const auto& r = out.report.removed[i];
+    JsonObject o;
+    o.add("take", db.takes[r.take].source)
+        .add("first", r.first - db.takes[r.take].first_frame)
+        .add("last", r.last - db.takes[r.take].first_frame)
+        .add("reason", r.reason);
+    removed_list += (i ? ", " : "") + o.str();
+  }
+  removed_list += "]";
+  std::string boxes = "[";
+  for (size_t i = 0; i < sources.size(); ++i)
+    boxes += (i ? ", " : "") + JsonObject::quote(db.takes[sources[i].take].source + " " + format_box(sources[i].box));
+  boxes += "]";
+  JsonObject j;
+  j.add("builder", "props")
+      .add("patch", params.name)
+      .add("kind", "prop")
+      .add("motion_type", params.motion_type)
+      .raw("boxes", boxes)
+      .add("frames_in_sources", [&] {
+        int n = 0;
+        for (const PropSource& s : sources) n += db.takes[s.take].frame_count;
+        return n;
+      }())
+      .add("crossings", out.report.crossings)
+      .add("stays", out.report.stays)
+      .add("entries", static_cast<int>(final_entries.size()))
+      .add("exits", static_cast<int>(final_exits.size()))
+      .add("connections", static_cast<int>(conns.size()))
+      .add("merged_entries", out.report.merged_entries)
+      .add("merged_exits", out.report.merged_exits)
+      .raw("removed", removed_list)
+      .add("margin", params.margin)
+      .raw("prop_in_patch", "[" + JsonObject::number(params.margin) + ", " + JsonObject::number(params.margin) + ", 0, " +
+                                JsonObject::number(params.margin + sources[0].box.sx) + ", " +
+                                JsonObject::number(params.margin + sources[0].box.sy) + ", " +
+                                JsonObject::number(sources[0].box.sz) + "]")
+      .add("merge_distance", params.merge_distance)
+      .add("merge_heading", params.merge_heading)
+      .add("merge_pose", params.merge_pose);
+  out.report.json = j.str();
+  out.library.build_info = out.report.json;
+  return out;
+}
+
+}  // namespace mp::props

@@ -1,0 +1,49 @@
+#pragma once
+// Non-extensible prop patches (seat, box, obstacle): TECHNIQUE.md "3D motion
+// patches". Entries and exits where the pelvis ground path crosses the
+// box's side faces; every stay inside the box (an entry to the next exit)
+// is one connection. Several takes (each with the box where the prop stood
+// in that take) build one patch; similar entries and exits are merged.
+//
+// Completeness: every entry leads to an exit and every exit is reached by
+// construction of the stays; stays that cannot be completed are removed
+// and reported (take starts/ends inside, grazes). The patch frame is the
+// box frame (prop_box.h); RootSample yaw and Portal heading are the pelvis
+// heading of build/ground_path.h's definition.
+#include <string>
+#include <vector>
+
+#include "library/patch.h"
+#include "motion/database.h"
+#include "props/crossings.h"
+#include "props/prop_box.h"
+#include "props/prop_params.h"
+
+namespace mp::props {
+
+// One take of the prop with the box where the prop stood in it.
+struct PropSource {
+  int take = 0;  // Database::takes index
+  PropBox box;
+};
+
+struct PropBuildReport {
+  int crossings = 0;             // side-face crossings found (all sources)
+  int stays = 0;                 // complete stays (= connections before merging)
+  int merged_entries = 0, merged_exits = 0;  // portals folded into others
+  std::vector<RemovedSegment> removed;
+  std::string json;              // the same, and parameters, as JSON (Library::build_info)
+};
+
+struct PropBuild {
+  Library library;  // one Patch (kind Prop) and the frames it plays
+  PropBuildReport report;
+};
+
+// `db` in metres at the library frame rate (30 fps for the tile libraries).
+// Throws mp::Error when a box is invalid, the boxes of the sources differ
+// in size, a box is never crossed (naming the path's closest approach), or
+// no complete stay remains (with the reasons).
+PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& sources, const PropParams& params);
+
+}  // namespace mp::props
