@@ -19,8 +19,9 @@ py::array view_of(py::object owner, const std::vector<T>& v) {
 
 mp::SimilarityParams make_params(double threshold, std::vector<double> weights, std::vector<std::string> ignored,
                                  double velocity_weight, double root_velocity_weight, int top_k, int exclude_window,
-                                 int threads) {
+                                 int threads, bool brute_force = false) {
   mp::SimilarityParams p;
+  p.brute_force = brute_force;
   p.threshold = threshold;
   p.joint_weights = std::move(weights);
   p.ignored_joints = std::move(ignored);
@@ -46,6 +47,18 @@ MP_BINDINGS(similarity) {
       .def_property_readonly("pair_count", &mp::SimilarityIndex::pair_count)
       .def_property_readonly("threshold", [](const mp::SimilarityIndex& s) { return s.params.threshold; })
       .def_property_readonly("joint_weights", [](const mp::SimilarityIndex& s) { return s.params.joint_weights; })
+      .def_property_readonly("stats", [](const mp::SimilarityIndex& s) {
+        py::dict d;
+        d["window_pairs"] = s.stats.window_pairs;
+        d["projected_survivors"] = s.stats.projected_survivors;
+        d["embedded_survivors"] = s.stats.embedded_survivors;
+        d["joints_using_abs"] = s.stats.joints_using_abs;
+        d["seconds_features"] = s.stats.seconds_features;
+        d["seconds_bounds"] = s.stats.seconds_bounds;
+        d["seconds_pairs"] = s.stats.seconds_pairs;
+        d["seconds_lists"] = s.stats.seconds_lists;
+        return d;
+      }, "What the search did: candidate counts per pruning stage and seconds per stage.")
       .def("neighbours_of", [](py::object self, int f) {
         auto& s = self.cast<mp::SimilarityIndex&>();
         if (f < 0 || f >= s.frame_count()) throw py::index_error("frame out of range");
@@ -60,15 +73,16 @@ MP_BINDINGS(similarity) {
 
   m.def("similarity", [](const mp::Database& db, double threshold, std::vector<double> weights,
                          std::vector<std::string> ignored, double vw, double rvw, int top_k, int exclude_window,
-                         int threads, py::object progress) {
-    const auto p = make_params(threshold, std::move(weights), std::move(ignored), vw, rvw, top_k, exclude_window, threads);
+                         int threads, bool brute_force, py::object progress) {
+    const auto p = make_params(threshold, std::move(weights), std::move(ignored), vw, rvw, top_k, exclude_window, threads,
+                               brute_force);
     mp::py::PyProgress prog(progress);
     py::gil_scoped_release release;
     return mp::compute_similarity(db, p, &prog);
   }, py::arg("db"), py::arg("threshold") = d.threshold, py::arg("joint_weights") = std::vector<double>{},
      py::arg("ignored_joints") = std::vector<std::string>{}, py::arg("velocity_weight") = d.velocity_weight,
      py::arg("root_velocity_weight") = d.root_velocity_weight, py::arg("top_k") = d.top_k,
-     py::arg("exclude_window") = d.exclude_window, py::arg("threads") = d.threads, py::arg("progress") = py::none(),
+     py::arg("exclude_window") = d.exclude_window, py::arg("threads") = d.threads, py::arg("brute_force") = false, py::arg("progress") = py::none(),
      "All similar frame pairs of the database (docs/similarity.md), exactly.");
 
   m.def("frame_distance", [](const mp::Database& db, int a, int b, std::vector<double> weights,

@@ -1,11 +1,14 @@
 #include "similarity/pair_search.h"
 
 #include <algorithm>
+#include <chrono>
 #include <atomic>
 #include <cmath>
 #include <exception>
 #include <functional>
 #include <thread>
+
+#include "similarity/bound_embedding.h"
 
 namespace mp {
 
@@ -68,8 +71,84 @@ std::vector<std::vector<SimilarPair>> find_similar_pairs_brute_force(const PairS
   return parts;
 }
 
-std::vector<std::vector<SimilarPair>> find_similar_pairs(const PairSearchInput& in, Progress* progress) {
-  return find_similar_pairs_brute_force(in, progress);
+std::vector<std::vector<SimilarPair>> find_similar_pairs(const PairSearchInput& in, Progress* progress,
+                                                         SimilarityStats* stats) {
+  const PoseFeatures& features = *in.features;
+  const int frames = features.frames;
+  const int threads = std::max(1, in.threads);
+  std::vector<std::vector<SimilarPair>> parts(static_cast<size_t>(threads));
+  if (frames < 2) return parts;
+  report_progress(progress, "similarity: bounds", 0.0);
+  const auto t0 = std::chrono::steady_clock::now();
+  const BoundEmbedding bounds = build_bound_embedding(features, threads);
+  const auto t1 = std::chrono::steady_clock::now();
+  check_cancelled(progress);
+
+  const double limit2 = in.threshold * in.threshold;
+  // The bounds are computed from the same features; the small margins keep
+  // rounding from ever pruning a pair that the exact distance would accept.
+  const double bound_limit2 = limit2 * (1.0 + 1e-9) + 1e-12;
+  const double proj_limit = (std::sqrt(bound_limit2) + bounds.float_error) * (1.0 + 1e-5);
+  const float proj_limit_f = static_cast<float>(proj_limit);
+  const float proj_limit2_f = static_cast<float>(proj_limit * proj_limit);
+  const int M = BoundEmbedding::kProjected;
+  const int E = bounds.dims;
+  const float* axis0 = bounds.projected_axis(0);
+  std::atomic<long long> window_pairs{0}, projected_pairs{0}, embedded_pairs{0};
+  parallel_chunks(threads, frames, 32, progress, "similarity: pairs", [&](int worker, int begin, int end) {
+    auto& out = parts[worker];
+    constexpr int kBlock = 256;
+    float acc[kBlock];
+    long long n_window = 0, n_projected = 0, n_embedded = 0;
+    for (int i = begin; i < end; ++i) {
+      // Candidates: later rows whose first coordinate is within the limit.
+      const int j_end = static_cast<int>(std::upper_bound(axis0 + i + 1, axis0 + frames, axis0[i] + proj_limit_f) - axis0);
+      n_window += j_end - i - 1;
+      const double* xi = bounds.embedded_row(i);
+      const int a = bounds.order[i];
+      for (int j0 = i + 1; j0 < j_end; j0 += kBlock) {
+        const int n = std::min(kBlock, j_end - j0);
+        for (int t = 0; t < n; ++t) acc[t] = 0.0f;
+        for (int d = 0; d < M; ++d) {
+          const float* col = bounds.projected_axis(d) + j0;
+          const float c = bounds.projected_axis(d)[i];
+          for (int t = 0; t < n; ++t) {
+            const float u = col[t] - c;
+            acc[t] += u * u;
+          }
+        }
+        for (int t = 0; t < n; ++t) {
+          if (acc[t] > proj_limit2_f) continue;
+          ++n_projected;
+          const int j = j0 + t;
+          const double* xj = bounds.embedded_row(j);
+          double full = 0;
+          for (int d = 0; d < E; ++d) {
+            const double u = xj[d] - xi[d];
+            full += u * u;
+          }
+          if (full > bound_limit2) continue;
+          ++n_embedded;
+          const int b = bounds.order[j];
+          if (excluded(in, a, b)) continue;
+          const double d2 = feature_distance2(features, a, b, limit2);
+          if (d2 <= limit2) out.push_back({std::min(a, b), std::max(a, b), static_cast<float>(std::sqrt(d2))});
+        }
+      }
+    }
+    window_pairs += n_window;
+    projected_pairs += n_projected;
+    embedded_pairs += n_embedded;
+  });
+  if (stats) {
+    stats->window_pairs = window_pairs;
+    stats->projected_survivors = projected_pairs;
+    stats->embedded_survivors = embedded_pairs;
+    stats->joints_using_abs = bounds.joints_using_abs;
+    stats->seconds_bounds = std::chrono::duration<double>(t1 - t0).count();
+    stats->seconds_pairs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  }
+  return parts;
 }
 
 }  // namespace mp

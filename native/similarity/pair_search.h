@@ -8,6 +8,7 @@
 
 #include "common/progress.h"
 #include "similarity/pose_features.h"
+#include "similarity/similarity.h"
 
 namespace mp {
 
@@ -25,7 +26,8 @@ struct PairSearchInput {
 };
 
 // One list of pairs per worker (each unordered pair once).
-std::vector<std::vector<SimilarPair>> find_similar_pairs(const PairSearchInput& input, Progress* progress);
+std::vector<std::vector<SimilarPair>> find_similar_pairs(const PairSearchInput& input, Progress* progress,
+                                                         SimilarityStats* stats = nullptr);
 
 // Every pair compared exactly (the reference for tests and benchmarks).
 std::vector<std::vector<SimilarPair>> find_similar_pairs_brute_force(const PairSearchInput& input,

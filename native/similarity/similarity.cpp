@@ -1,6 +1,7 @@
 #include "similarity/similarity.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <thread>
 
@@ -25,72 +26,89 @@ int thread_count(int requested) {
   return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
-// Turn unordered pairs (a < b in any order) into the CSR rows of both ends,
-// sorted by neighbour, keeping the top_k nearest when asked.
-SimilarityIndex to_csr(int frames, const std::vector<std::vector<SimilarPair>>& parts, const SimilarityParams& params) {
+template <typename Fn>
+void parallel_rows(int threads, int rows, Fn&& body) {
+  threads = std::max(1, std::min(threads, rows / 2048 + 1));
+  std::vector<std::thread> pool;
+  const int chunk = (rows + threads - 1) / threads;
+  for (int t = 1; t < threads; ++t) pool.emplace_back([&, t] { body(t * chunk, std::min(rows, (t + 1) * chunk)); });
+  body(0, std::min(rows, chunk));
+  for (auto& th : pool) th.join();
+}
+
+// Turn unordered pairs into the CSR rows of both ends, sorted by neighbour,
+// keeping the top_k nearest when asked.
+SimilarityIndex to_csr(int frames, const std::vector<std::vector<SimilarPair>>& parts, const SimilarityParams& params,
+                       int threads) {
+  std::vector<std::int64_t> offsets(static_cast<size_t>(frames) + 1, 0);
+  for (const auto& part : parts) {
+    for (const SimilarPair& p : part) {
+      ++offsets[p.a + 1];
+      ++offsets[p.b + 1];
+    }
+  }
+  for (int f = 0; f < frames; ++f) offsets[f + 1] += offsets[f];
+  std::vector<std::int64_t> fill(offsets.begin(), offsets.end() - 1);
+  std::vector<std::pair<std::int32_t, float>> all(static_cast<size_t>(offsets.back()));
+  for (const auto& part : parts) {
+    for (const SimilarPair& p : part) {
+      all[fill[p.a]++] = {p.b, p.distance};
+      all[fill[p.b]++] = {p.a, p.distance};
+    }
+  }
   SimilarityIndex index;
   index.params = params;
   index.offsets.assign(static_cast<size_t>(frames) + 1, 0);
-  for (const auto& part : parts) {
-    for (const SimilarPair& p : part) {
-      ++index.offsets[p.a + 1];
-      ++index.offsets[p.b + 1];
-    }
+  const auto nearer = [](const auto& x, const auto& y) {
+    return x.second != y.second ? x.second < y.second : x.first < y.first;
+  };
+  for (int f = 0; f < frames; ++f) {
+    std::int64_t n = offsets[f + 1] - offsets[f];
+    if (params.top_k > 0) n = std::min<std::int64_t>(n, params.top_k);
+    index.offsets[f + 1] = index.offsets[f] + n;
   }
-  for (int f = 0; f < frames; ++f) index.offsets[f + 1] += index.offsets[f];
-  std::vector<std::int64_t> fill(index.offsets.begin(), index.offsets.end() - 1);
   index.neighbours.resize(static_cast<size_t>(index.offsets.back()));
   index.distances.resize(index.neighbours.size());
-  for (const auto& part : parts) {
-    for (const SimilarPair& p : part) {
-      index.neighbours[fill[p.a]] = p.b;
-      index.distances[fill[p.a]++] = p.distance;
-      index.neighbours[fill[p.b]] = p.a;
-      index.distances[fill[p.b]++] = p.distance;
+  parallel_rows(threads, frames, [&](int begin, int end) {
+    for (int f = begin; f < end; ++f) {
+      auto first = all.begin() + offsets[f], last = all.begin() + offsets[f + 1];
+      const std::int64_t keep = index.offsets[f + 1] - index.offsets[f];
+      if (keep < last - first) std::nth_element(first, first + (keep - 1), last, nearer);
+      std::sort(first, first + keep);
+      std::int64_t out = index.offsets[f];
+      for (auto it = first; it != first + keep; ++it, ++out) {
+        index.neighbours[out] = it->first;
+        index.distances[out] = it->second;
+      }
     }
-  }
-  std::vector<std::pair<std::int32_t, float>> row;
-  std::int64_t out = 0;
-  for (int f = 0; f < frames; ++f) {
-    const std::int64_t begin = index.offsets[f], end = index.offsets[f + 1];
-    row.clear();
-    for (std::int64_t i = begin; i < end; ++i) row.emplace_back(index.neighbours[i], index.distances[i]);
-    if (params.top_k > 0 && static_cast<int>(row.size()) > params.top_k) {
-      std::nth_element(row.begin(), row.begin() + (params.top_k - 1), row.end(), [](const auto& x, const auto& y) {
-        return x.second != y.second ? x.second < y.second : x.first < y.first;
-      });
-      row.resize(static_cast<size_t>(params.top_k));
-    }
-    std::sort(row.begin(), row.end());
-    index.offsets[f] = out;
-    for (const auto& [n, d] : row) {
-      index.neighbours[out] = n;
-      index.distances[out++] = d;
-    }
-  }
-  index.offsets[frames] = out;
-  index.neighbours.resize(static_cast<size_t>(out));
-  index.distances.resize(static_cast<size_t>(out));
-  index.neighbours.shrink_to_fit();
-  index.distances.shrink_to_fit();
+  });
   return index;
 }
 
 }  // namespace
 
 SimilarityIndex compute_similarity(const Database& db, const SimilarityParams& params, Progress* progress) {
+  using Clock = std::chrono::steady_clock;
   const SimilarityParams p = resolved_params(db, params);
   const int threads = thread_count(p.threads);
+  SimilarityStats stats;
   report_progress(progress, "similarity: features", 0.0);
+  auto t0 = Clock::now();
   const PoseFeatures features = compute_pose_features(db, p, nullptr, threads);
+  stats.seconds_features = std::chrono::duration<double>(Clock::now() - t0).count();
   check_cancelled(progress);
   std::vector<int> take_of(static_cast<size_t>(db.frame_count()));
   for (size_t t = 0; t < db.takes.size(); ++t)
     for (int i = 0; i < db.takes[t].frame_count; ++i) take_of[db.takes[t].first_frame + i] = static_cast<int>(t);
   PairSearchInput input{&features, &take_of, p.threshold, p.exclude_window, threads};
-  const auto parts = find_similar_pairs(input, progress);
+  const auto parts = p.brute_force ? find_similar_pairs_brute_force(input, progress)
+                                   : find_similar_pairs(input, progress, &stats);
   report_progress(progress, "similarity: lists", 1.0);
-  return to_csr(db.frame_count(), parts, p);
+  t0 = Clock::now();
+  SimilarityIndex index = to_csr(db.frame_count(), parts, p, threads);
+  stats.seconds_lists = std::chrono::duration<double>(Clock::now() - t0).count();
+  index.stats = stats;
+  return index;
 }
 
 double frame_distance(const Database& db, int a, int b, const SimilarityParams& params) {

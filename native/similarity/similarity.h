@@ -62,6 +62,18 @@ struct SimilarityParams {
   int exclude_window = 0;
   // Worker threads; 0 = std::thread::hardware_concurrency(). [Limit: >= 0]
   int threads = 0;
+  // Compare every pair exactly instead of pruning with lower bounds (same
+  // result, much slower; the reference for tests and benchmarks).
+  bool brute_force = false;
+};
+
+// What the search did (for benchmarks and build reports).
+struct SimilarityStats {
+  std::int64_t window_pairs = 0;        // pairs inside the sorted first-axis window
+  std::int64_t projected_survivors = 0; // pairs passing the projected lower bound
+  std::int64_t embedded_survivors = 0;  // pairs passing the full embedding bound (exact distance taken)
+  int joints_using_abs = 0;             // joints with the weaker sign-free bound
+  double seconds_features = 0, seconds_bounds = 0, seconds_pairs = 0, seconds_lists = 0;
 };
 
 // Neighbour lists in CSR form. The neighbours of frame f are
@@ -73,6 +85,7 @@ struct SimilarityIndex {
   std::vector<std::int32_t> neighbours;  // database frame indices
   std::vector<float> distances;          // same length as neighbours
   SimilarityParams params;               // the parameters used (weights filled in)
+  SimilarityStats stats;
 
   int frame_count() const { return offsets.empty() ? 0 : static_cast<int>(offsets.size()) - 1; }
   std::int64_t pair_count() const { return offsets.empty() ? 0 : offsets.back(); }
