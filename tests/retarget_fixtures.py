@@ -7,7 +7,7 @@ import numpy as np
 
 import motionpatch
 from motionpatch import _core
-from motionpatch import retarget as rt
+from motionpatch import retargeting as rt
 
 MB_05_20 = "cmu_motionbuilder_creativeinquiry/05_20-mb.bvh"
 DAZ_05_20 = "cmu_daz_creativeinquiry/05_20-daz.bvh"

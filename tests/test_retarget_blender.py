@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import motionpatch
-from motionpatch import retarget as rt
+from motionpatch import retargeting as rt
 from retarget_fixtures import BANDAI_WALK, DAZ_05_20, MB_01_01
 
 ORACLE = Path(__file__).resolve().parent / "retarget_blender_oracle.py"

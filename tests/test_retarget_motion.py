@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import motionpatch
-from motionpatch import retarget as rt
+from motionpatch import retargeting as rt
 from retarget_fixtures import BANDAI_WALK, MB_01_01, MB_05_20, DAZ_05_20, ankle_sliding, load, source_contacts
 
 

@@ -24,7 +24,7 @@ def test_cmu_05_20_motionbuilder_vs_daz(mocap_dir):
 def test_wrong_rest_alignment_would_show(mocap_dir):
     """The oracle can fail: copying world rotations without rest alignment
     (Daz rotations on the MotionBuilder skeleton) is off by tens of degrees."""
-    from motionpatch import retarget as rt
+    from motionpatch import retargeting as rt
     from retarget_fixtures import angles_deg, limb_directions
 
     mb, daz = load(mocap_dir, MB_05_20), load(mocap_dir, DAZ_05_20)

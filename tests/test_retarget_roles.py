@@ -9,7 +9,7 @@ import pytest
 
 import motionpatch
 from motionpatch import _core
-from motionpatch import retarget as rt
+from motionpatch import retargeting as rt
 from retarget_fixtures import DAZ_05_20, MB_05_20, load
 
 EXPECTED = {

@@ -28,7 +28,32 @@ from ._core import (  # noqa: F401  (similarity and patch library: simlib)
     similarity,
 )
 
+from .retargeting import (  # noqa: F401  (retargeting onto one character skeleton)
+    ContactParams,
+    Mapping,
+    Target,
+    auto_mapping,
+    find_roles,
+    load_retargeted,
+    pose_bone_basis,
+    retarget,
+    target_from_armature,
+    target_from_bvh,
+    target_from_database,
+)
+
 __all__ = [
+    "ContactParams",
+    "Mapping",
+    "Target",
+    "auto_mapping",
+    "find_roles",
+    "load_retargeted",
+    "pose_bone_basis",
+    "retarget",
+    "target_from_armature",
+    "target_from_bvh",
+    "target_from_database",
     "Cancelled",
     "Database",
     "MotionPatchError",
