@@ -1,6 +1,8 @@
 """Identity, round trip, floor and foot IK on real takes."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -99,3 +101,42 @@ def test_foot_ik_sliding_no_worse_than_source(mocap_dir, rel):
     knee, ankle = names.index("lShin"), names.index("lFoot")
     lengths = np.linalg.norm(p[:, ankle] - p[:, knee], axis=1)
     assert np.ptp(lengths) < 1e-9
+
+
+def _rotate(q, v):
+    w, u = q[..., :1], q[..., 1:]
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def test_knee_twist_from_motion(mocap_dir):
+    """Bandai's right leg rest frame is turned 180 degrees about the bone: with
+    the flexion-axis estimate the CMU thighs keep their forward axis to the front
+    (within the swing of walking); from the rest pose alone the right one faces back."""
+    ban = load(mocap_dir, BANDAI_WALK)
+    cmu = rt.target_from_bvh(mocap_dir / MB_01_01)
+    res = {}
+    for hinge in (True, False):
+        out = rt.retarget(ban, cmu, hinge_twist=hinge)
+        rot = out.world_rotations(z_up=False)
+        names = out.joint_names
+        fwd = _rotate(rot[:, names.index("Hips")], np.array([0.0, 0.0, 1.0]))
+        for j in ("LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg"):
+            a = _rotate(rot[:, names.index(j)], np.array([0.0, 0.0, 1.0]))
+            res[hinge, j] = np.median(np.degrees(np.arccos(np.clip((a * fwd).sum(1), -1, 1))))
+    assert all(res[True, j] < 60.0 for j in ("LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg")), res
+    assert res[False, "RightUpLeg"] > 120.0, res
+
+
+def test_load_retargeted_mixes_skeletons(mocap_dir):
+    cmu = rt.target_from_bvh(mocap_dir / MB_01_01)
+    files = [mocap_dir / BANDAI_WALK, mocap_dir / "sfu_motionviewer/HopOverObstacle001.bvh",
+             mocap_dir / "cmu_iclone_dragonforged/007_12.bvh"]
+    db, reports = rt.load_retargeted(files, cmu, fps=30.0)
+    assert db.joint_names == cmu.joint_names and db.fps == 30.0 and len(db.takes) == 3
+    assert len(reports) == 3
+    rec = json.loads(reports[2].to_json())
+    assert rec["mapping"]["source"]["roles"]["left_thigh"] == "CC_Base_L_Thigh"
+    # iClone's position channels add to OFFSET (found automatically): the hips stand at hip height.
+    first, count = db.takes[2][1], db.takes[2][2]
+    z = db.world_positions(z_up=True)[first:first + count, 0, 2]
+    assert 0.7 < np.median(z) < 1.1
