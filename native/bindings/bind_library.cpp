@@ -4,6 +4,7 @@
 // (PORTAL_DTYPE, CONNECTION_DTYPE, SAMPLE_DTYPE); patches cross by value
 // (lib.patches is a snapshot; change a patch and put it back with
 // lib.set_patch(i, p) or lib.add_patch(p)).
+#include <cmath>
 #include <functional>
 
 #include <pybind11/numpy.h>
@@ -100,7 +101,9 @@ py::object to_structured(const std::vector<T>& items, const std::vector<Field<T>
 // missing fields keep the C++ defaults.
 template <typename T>
 std::vector<T> from_structured(py::object obj, const std::vector<Field<T>>& fields, const char* what) {
-  std::vector<py::array_t<double, py::array::c_style | py::array::forcecast>> cols(fields.size());
+  using Column = py::array_t<double, py::array::c_style | py::array::forcecast>;
+  std::vector<Column> cols(fields.size());
+  std::vector<bool> present(fields.size(), false);
   py::ssize_t n = -1;
   for (size_t k = 0; k < fields.size(); ++k) {
     py::object col;
@@ -109,18 +112,24 @@ std::vector<T> from_structured(py::object obj, const std::vector<Field<T>>& fiel
     } catch (py::error_already_set&) {
       continue;  // missing field
     }
-    cols[k] = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(col);
-    if (!cols[k]) throw mp::Error(std::string(what) + ": field '" + fields[k].name + "' is not numeric");
-    cols[k] = cols[k].attr("ravel")();
-    if (n >= 0 && cols[k].size() != n) throw mp::Error(std::string(what) + ": fields have different lengths");
-    n = cols[k].size();
+    Column c = Column::ensure(col);
+    if (!c) throw mp::Error(std::string(what) + ": field '" + fields[k].name + "' is not numeric");
+    c = c.attr("ravel")();
+    if (n >= 0 && c.size() != n) throw mp::Error(std::string(what) + ": fields have different lengths");
+    n = c.size();
+    cols[k] = c;
+    present[k] = true;
   }
-  if (n < 0) n = py::len(obj);  // e.g. an empty list
+  if (n < 0) n = static_cast<py::ssize_t>(py::len(obj));  // e.g. an empty list
   std::vector<T> out(static_cast<size_t>(n));
   for (size_t k = 0; k < fields.size(); ++k) {
-    if (!cols[k]) continue;
+    if (!present[k]) continue;
     const double* d = cols[k].data();
-    for (py::ssize_t i = 0; i < n; ++i) fields[k].set(out[i], d[i]);
+    for (py::ssize_t i = 0; i < n; ++i) {
+      if (!std::isfinite(d[i]) && fields[k].dtype[0] != 'f')
+        throw mp::Error(std::string(what) + ": field '" + fields[k].name + "' must hold integers");
+      fields[k].set(out[static_cast<size_t>(i)], d[i]);
+    }
   }
   return out;
 }

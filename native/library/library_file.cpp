@@ -74,6 +74,32 @@ struct Chunk {
   std::string bytes;
 };
 
+// Names end up in Python strings and messages: only valid UTF-8 is accepted
+// (the rules of Python's strict decoder: no overlongs, no surrogates).
+bool valid_utf8(const std::string& s) {
+  const size_t n = s.size();
+  size_t i = 0;
+  while (i < n) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    size_t extra;
+    if (c < 0x80) extra = 0;
+    else if (c >= 0xC2 && c <= 0xDF) extra = 1;
+    else if (c >= 0xE0 && c <= 0xEF) extra = 2;
+    else if (c >= 0xF0 && c <= 0xF4) extra = 3;
+    else return false;
+    if (extra > n - i - 1) return false;
+    for (size_t k = 1; k <= extra; ++k)
+      if ((static_cast<unsigned char>(s[i + k]) & 0xC0) != 0x80) return false;
+    if (extra > 0) {
+      const auto d = static_cast<unsigned char>(s[i + 1]);
+      if ((c == 0xE0 && d < 0xA0) || (c == 0xED && d > 0x9F) || (c == 0xF0 && d < 0x90) || (c == 0xF4 && d > 0x8F))
+        return false;
+    }
+    i += extra + 1;
+  }
+  return true;
+}
+
 // ---- writing -------------------------------------------------------------
 
 std::string skeleton_chunk(const Skeleton& s) {
@@ -174,10 +200,11 @@ Skeleton read_skeleton(Reader r) {
   s.joints.resize(n);
   for (Joint& j : s.joints) {
     j.name = r.str("joint name");
+    if (!valid_utf8(j.name)) r.fail_here("joint " + std::to_string(&j - s.joints.data()) + ": name is not valid UTF-8");
     j.parent = r.i32("joint parent");
     for (int k = 0; k < 3; ++k) j.offset[k] = r.f64("joint offset");
     const std::uint8_t channels = r.u8("channel count");
-    if (channels > 6) r.fail_here("joint '" + j.name + "' has " + std::to_string(channels) + " channels (at most 6)");
+    if (channels > 6) r.fail_here("joint " + std::to_string(&j - s.joints.data()) + " has " + std::to_string(channels) + " channels (at most 6)");
     for (int c = 0; c < channels; ++c) {
       const std::uint8_t v = r.u8("channel");
       if (v > static_cast<int>(Channel::Zrotation)) r.fail_here("unknown channel code " + std::to_string(v));
@@ -302,12 +329,16 @@ Patch read_patch(Reader r) {
 
 bool finite(float v) { return std::isfinite(v); }
 
+
 }  // namespace
 
 void validate_library(const Library& lib, const std::string& source) {
   auto bad = [&](const std::string& what) { fail(source + ": " + what); };
   const LibraryMotion& m = lib.motion;
   const int J = m.skeleton.size();
+  if (!valid_utf8(lib.build_info)) bad("build info is not valid UTF-8 text");
+  for (int j = 0; j < J; ++j)
+    if (!valid_utf8(m.skeleton.joints[j].name)) bad("joint " + std::to_string(j) + ": name is not valid UTF-8");
   if (J > 0) {
     try {
       m.skeleton.validate();
@@ -315,6 +346,8 @@ void validate_library(const Library& lib, const std::string& source) {
       bad(std::string("bad skeleton: ") + e.what());
     }
   }
+  for (size_t i = 0; i < m.sources.size(); ++i)
+    if (!valid_utf8(m.sources[i])) bad("source " + std::to_string(i) + ": name is not valid UTF-8");
   if (!(std::isfinite(m.fps) && m.fps > 0)) bad("motion fps " + std::to_string(m.fps) + " must be > 0");
   if (J == 0 && !m.rotations.empty()) bad("motion has rotations but no skeleton");
   if (J > 0 && m.rotations.size() % (4 * static_cast<size_t>(J)) != 0)
@@ -331,6 +364,8 @@ void validate_library(const Library& lib, const std::string& source) {
 
   for (size_t pi = 0; pi < lib.patches.size(); ++pi) {
     const Patch& p = lib.patches[pi];
+    if (!valid_utf8(p.name) || !valid_utf8(p.motion_type))
+      bad("patch " + std::to_string(pi) + ": name or motion type is not valid UTF-8");
     const std::string where = "patch " + std::to_string(pi) + " '" + p.name + "'";
     if (static_cast<int>(p.kind) > kMaxPatchKind) bad(where + ": unknown kind " + std::to_string(static_cast<int>(p.kind)));
     if (!(finite(p.size_x) && finite(p.size_y) && finite(p.size_z) && p.size_x >= 0 && p.size_y >= 0 && p.size_z >= 0))
