@@ -87,9 +87,16 @@ bool Skeleton::same_topology(const Skeleton& other) const {
 }
 
 int Skeleton::pelvis() const {
+  // Subtree depth in joints (1 for a leaf); parents come first, so one
+  // backward pass suffices.
   const auto kids = children();
+  std::vector<int> depth(joints.size(), 1);
+  for (int j = size() - 1; j > 0; --j) depth[joints[j].parent] = std::max(depth[joints[j].parent], depth[j] + 1);
+  constexpr int kLimbDepth = 3;  // thigh-calf-foot, or a spine of three joints
   for (int j = 0; j < size(); ++j) {
-    if (kids[j].size() >= 3) return j;
+    int limbs = 0;
+    for (int k : kids[j]) limbs += depth[k] >= kLimbDepth ? 1 : 0;
+    if (limbs >= 2) return j;
   }
   return 0;
 }

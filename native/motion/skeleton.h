@@ -49,10 +49,13 @@ class Skeleton {
   // Same joint names, parents and channel layouts (offsets may differ).
   bool same_topology(const Skeleton& other) const;
 
-  // The pelvis: the first joint (in order) that has three or more children
-  // (legs and spine branch there). Falls back to joint 0. Some exporters put
-  // a static "root" above the pelvis (Bandai Namco joint_Root, iClone
-  // RL_BoneRoot); the locomotion trajectory lives on the pelvis.
+  // The pelvis: the first joint (in order) where two or more limbs branch,
+  // a limb being a child whose subtree is at least 3 joints deep (legs and
+  // spine branch there; twist and share bones, fingers do not count).
+  // Falls back to joint 0. Some exporters put a static "root" above the
+  // pelvis (Bandai Namco joint_Root, iClone RL_BoneRoot); the locomotion
+  // trajectory lives on the pelvis. Gives Hips (Bandai, CMU, PyMO, SFU), hip
+  // (Daz) and CC_Base_Hip (iClone: CC_Base_Hip -> Pelvis + Waist).
   int pelvis() const;
 
   // Largest distance between rest joint positions along the vertical axis

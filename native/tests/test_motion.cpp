@@ -287,7 +287,41 @@ TEST(skeleton_pelvis_and_height) {
     s.joints.push_back(j);
   }
   s.validate();
-  CHECK(s.pelvis() == 1);
+  CHECK(s.pelvis() == 0);  // three children, but too shallow to be limbs: fall back to 0
+  // With three-joint legs and spine the hips are the pelvis.
+  Skeleton deep = s;
+  for (int leg : {3, 4}) {
+    for (const char* part : {"calf", "foot"}) {
+      Joint j;
+      j.name = deep.joints[leg].name + part;
+      j.parent = part[0] == 'c' ? leg : deep.size() - 1;
+      deep.joints.push_back(j);
+    }
+  }
+  Joint chest;
+  chest.name = "chest";
+  chest.parent = 2;
+  deep.joints.push_back(chest);
+  Joint neck = chest;
+  neck.name = "neck";
+  neck.parent = deep.size() - 1;
+  deep.joints.push_back(neck);
+  deep.validate();
+  CHECK(deep.pelvis() == 1);
+  // A knee with three shallow children (twist and share bones, iClone CC)
+  // under a hip that splits into pelvis + waist: the hip is the pelvis.
+  Skeleton cc;
+  const char* names[] = {"hip", "pelvis", "thigh_l", "calf_l", "foot_l", "twist", "share", "toe", "thigh_r", "calf_r",
+                         "foot_r", "waist", "spine1", "spine2"};
+  const int parents[] = {-1, 0, 1, 2, 3, 3, 3, 4, 1, 8, 9, 0, 11, 12};
+  for (int i = 0; i < 14; ++i) {
+    Joint j;
+    j.name = names[i];
+    j.parent = parents[i];
+    cc.joints.push_back(j);
+  }
+  cc.validate();
+  CHECK(cc.pelvis() == 0);
   CHECK_NEAR(s.rest_height(1), 170, 1e-12);  // from 0 (feet tips) to 170 (head tip)
   s.joints.push_back(s.joints[2]);
   CHECK_THROWS(s.validate(), "duplicate joint name");
