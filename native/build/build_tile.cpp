@@ -240,6 +240,7 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
       .add("jump_window", p.jump_window)
       .add("jump_fanout", p.jump_fanout)
       .add("max_starts", p.max_starts)
+      .add("local_minima_only", p.local_minima_only)
       .add("require_omni", p.require_omni)
       .add("keep_largest_scc", p.keep_largest_scc)
       .add("similarity_threshold", similar.params.threshold)

@@ -12,50 +12,157 @@ namespace mp {
 
 namespace {
 
-// Exits binned by their perimeter coordinate (tile_geometry.h).
+// Exits binned by perimeter coordinate (tile_geometry.h) and heading, so a
+// query touches only exits near the crossing point that also face about the
+// same way.
 class ExitIndex {
  public:
-  ExitIndex(const std::vector<PortalSeed>& exits, double size, double bin_width)
-      : size_(size), perimeter_(4 * size) {
+  ExitIndex(const std::vector<PortalSeed>& exits, double size, double bin_width, double heading_width)
+      : perimeter_(4 * size) {
     bins_ = std::max(1, static_cast<int>(std::ceil(perimeter_ / bin_width)));
     width_ = perimeter_ / bins_;
-    start_.assign(static_cast<size_t>(bins_) + 1, 0);
+    headings_ = std::max(1, static_cast<int>(std::floor(2 * M_PI / heading_width)));
+    heading_width_ = 2 * M_PI / headings_;
+    start_.assign(static_cast<size_t>(bins_) * headings_ + 1, 0);
     std::vector<int> bin_of(exits.size());
     for (size_t i = 0; i < exits.size(); ++i) {
-      bin_of[i] = bin(perimeter_coordinate(exits[i].x, exits[i].y, size_));
+      const int pb = std::clamp(static_cast<int>(perimeter_coordinate(exits[i].x, exits[i].y, size) / width_), 0, bins_ - 1);
+      bin_of[i] = pb * headings_ + heading_bin(exits[i].heading);
       ++start_[static_cast<size_t>(bin_of[i]) + 1];
     }
-    for (int b = 0; b < bins_; ++b) start_[b + 1] += start_[b];
+    for (size_t b = 0; b + 1 < start_.size(); ++b) start_[b + 1] += start_[b];
     items_.resize(exits.size());
     std::vector<int> fill(start_.begin(), start_.end() - 1);
     for (size_t i = 0; i < exits.size(); ++i) items_[fill[bin_of[i]]++] = static_cast<int>(i);
   }
 
   // Calls f(exit index) for the exits whose perimeter coordinate lies within
-  // `radius` of `s` (with whole bins, so a few more).
+  // `radius` of `s` and whose heading lies within `yaw_radius` of `yaw`
+  // (whole bins, so a few more).
   template <class F>
-  void for_each_near(double s, double radius, F&& f) const {
+  void for_each_near(double s, double radius, double yaw, double yaw_radius, F&& f) const {
     const int lo = static_cast<int>(std::floor((s - radius) / width_));
     const int hi = static_cast<int>(std::floor((s + radius) / width_));
     const int count = std::min(hi - lo + 1, bins_);
+    const double a = yaw - yaw_radius + M_PI;
+    const int hlo = static_cast<int>(std::floor(a / heading_width_));
+    const int hhi = static_cast<int>(std::floor((yaw + yaw_radius + M_PI) / heading_width_));
+    const int hcount = std::min(hhi - hlo + 1, headings_);
     for (int i = 0; i < count; ++i) {
       const int b = ((lo + i) % bins_ + bins_) % bins_;
-      for (int k = start_[b]; k < start_[b + 1]; ++k) f(items_[k]);
+      for (int j = 0; j < hcount; ++j) {
+        const int h = ((hlo + j) % headings_ + headings_) % headings_;
+        const size_t cell = static_cast<size_t>(b) * headings_ + h;
+        for (int k = start_[cell]; k < start_[cell + 1]; ++k) f(items_[k]);
+      }
     }
   }
 
  private:
-  int bin(double s) const { return std::clamp(static_cast<int>(s / width_), 0, bins_ - 1); }
-  double size_, perimeter_, width_ = 1;
-  int bins_ = 1;
+  int heading_bin(double yaw) const {
+    const double a = wrap_angle(yaw) + M_PI;  // [0, 2 pi]
+    return std::clamp(static_cast<int>(a / heading_width_), 0, headings_ - 1);
+  }
+  double perimeter_, width_ = 1, heading_width_ = 1;
+  int bins_ = 1, headings_ = 1;
   std::vector<int> start_, items_;
+};
+
+// "Frame k is similar to exit x's frame" as one bit per (distinct exit
+// frame, database frame): O(1) in the innermost loop.
+class ExitSimilarity {
+ public:
+  ExitSimilarity(const std::vector<PortalSeed>& exits, const SimilarityIndex& similar, int frames)
+      : words_((static_cast<size_t>(frames) + 63) / 64), row_(exits.size(), -1) {
+    std::vector<int> row_of_frame(static_cast<size_t>(frames), -1);
+    int rows = 0;
+    for (size_t i = 0; i < exits.size(); ++i) {
+      int& r = row_of_frame[exits[i].frame];
+      if (r < 0) r = rows++;
+      row_[i] = r;
+    }
+    bits_.assign(static_cast<size_t>(rows) * words_, 0);
+    for (int f = 0; f < frames; ++f) {
+      const int r = row_of_frame[f];
+      if (r < 0) continue;
+      std::uint64_t* row = &bits_[static_cast<size_t>(r) * words_];
+      row[f / 64] |= std::uint64_t{1} << (f % 64);
+      const std::int32_t* nb = similar.neighbours_of(f);
+      for (int i = 0; i < similar.neighbour_count(f); ++i) row[nb[i] / 64] |= std::uint64_t{1} << (nb[i] % 64);
+    }
+  }
+  bool similar(int exit, int frame) const {
+    return (bits_[static_cast<size_t>(row_[exit]) * words_ + frame / 64] >> (frame % 64)) & 1;
+  }
+
+ private:
+  size_t words_;
+  std::vector<int> row_;
+  std::vector<std::uint64_t> bits_;
+};
+
+// The neighbours of f that are local minima of the distance along their
+// take (a run of consecutive similar frames keeps only its closest frame, as
+// motion graphs keep transitions at local minima), nearest first when
+// `by_distance`, else in frame order.
+void local_minima(const SimilarityIndex& similar, int f, bool by_distance, std::vector<int>& out) {
+  out.clear();
+  const int n = similar.neighbour_count(f);
+  const std::int32_t* nb = similar.neighbours_of(f);
+  const float* d = similar.distances_of(f);
+  for (int i = 0; i < n; ++i) {
+    const bool left = i > 0 && nb[i - 1] == nb[i] - 1 && d[i - 1] < d[i];
+    const bool right = i + 1 < n && nb[i + 1] == nb[i] + 1 && d[i + 1] <= d[i];
+    if (!left && !right) out.push_back(i);
+  }
+  if (by_distance)
+    std::stable_sort(out.begin(), out.end(), [&](int a, int b) { return d[a] < d[b]; });
+  for (int& i : out) i = nb[i];
+}
+
+// Jump targets of the frames near take ends (the only frames that jump),
+// computed once: local minima, nearest first, at most `fanout`, each with a
+// frame after it to play, none a stutter within the same take.
+class JumpTable {
+ public:
+  JumpTable(const SimilarityIndex& similar, const std::vector<int>& take_end, const TileParams& p) {
+    const int frames = static_cast<int>(take_end.size());
+    slot_.assign(static_cast<size_t>(frames), -1);
+    if (p.max_jumps == 0) return;
+    std::vector<int> candidates;
+    for (int k = 0; k < frames; ++k) {
+      if (take_end[k] - k > p.jump_window) continue;
+      if (p.local_minima_only) {
+        local_minima(similar, k, true, candidates);
+      } else {
+        candidates.assign(similar.neighbours_of(k), similar.neighbours_of(k) + similar.neighbour_count(k));
+      }
+      std::vector<int> kept;
+      for (const int j : candidates) {
+        if (static_cast<int>(kept.size()) >= p.jump_fanout) break;
+        if (j + 1 >= take_end[j]) continue;
+        if (take_end[j] == take_end[k] && std::abs(j - k) < 10) continue;  // a stutter, not a transition
+        kept.push_back(j);
+      }
+      slot_[k] = static_cast<int>(lists_.size());
+      lists_.push_back(std::move(kept));
+    }
+  }
+  const std::vector<int>& targets(int k) const { return slot_[k] < 0 ? empty_ : lists_[slot_[k]]; }
+
+ private:
+  std::vector<int> slot_;
+  std::vector<std::vector<int>> lists_;
+  std::vector<int> empty_;
 };
 
 class Walker {
  public:
   Walker(const GroundPath& path, const SimilarityIndex& similar, const PortalSet& portals, const TileParams& p,
-         const ExitIndex& index, const std::vector<int>& take_end)
-      : path_(path), similar_(similar), portals_(portals), p_(p), index_(index), take_end_(take_end),
+         const ExitIndex& index, const ExitSimilarity& exit_similar, const JumpTable& jumps,
+         const std::vector<int>& take_end)
+      : path_(path), similar_(similar), portals_(portals), p_(p), index_(index), exit_similar_(exit_similar),
+        jumps_(jumps), take_end_(take_end),
         best_(portals.exits.size(), -1) {
     max_frames_ = std::max(1, static_cast<int>(std::lround(p.max_duration * p.fps)));
   }
@@ -67,9 +174,14 @@ class Walker {
     const PortalSeed& en = portals_.entries[e];
     starts_.clear();
     starts_.push_back(en.frame);
-    const int n = similar_.neighbour_count(en.frame);
-    const std::int32_t* nb = similar_.neighbours_of(en.frame);
-    for (int i = 0; i < n; ++i) starts_.push_back(nb[i]);
+    if (p_.local_minima_only) {
+      local_minima(similar_, en.frame, true, scratch_);
+      starts_.insert(starts_.end(), scratch_.begin(), scratch_.end());
+    } else {
+      const int n = similar_.neighbour_count(en.frame);
+      const std::int32_t* nb = similar_.neighbours_of(en.frame);
+      starts_.insert(starts_.end(), nb, nb + n);
+    }
     if (p_.max_starts > 0 && static_cast<int>(starts_.size()) > p_.max_starts) starts_.resize(p_.max_starts);
     for (int a : starts_) {
       if (a + 1 >= take_end_[a]) continue;  // nothing to play after it
@@ -99,7 +211,10 @@ class Walker {
       ++stats.steps;
       const double qx = c * path_.x[k] - sn * path_.y[k] + tx;
       const double qy = sn * path_.x[k] + c * path_.y[k] + ty;
-      if (!xs_.empty()) s += std::hypot(qx - xs_.back(), qy - ys_.back());
+      if (!xs_.empty()) {
+        const double ex = qx - xs_.back(), ey = qy - ys_.back();
+        s += std::sqrt(ex * ex + ey * ey);
+      }
       const double reach = std::min(p_.max_position_edit, p_.position_edit_per_metre * s);
       if (!xs_.empty() && s >= p_.min_length && boundary_distance(qx, qy, size) <= reach)
         test_exits(k, qx, qy, theta, s, reach);
@@ -110,12 +225,8 @@ class Walker {
       ss_.push_back(s);
       ++runs_.back().count;
       if (jumps < p_.max_jumps && end - k <= p_.jump_window) {
-        const int n = std::min(similar_.neighbour_count(k), p_.jump_fanout);
-        const std::int32_t* nb = similar_.neighbours_of(k);
-        for (int i = 0; i < n; ++i) {
-          const int j = nb[i];
-          if (j + 1 >= take_end_[j]) continue;
-          if (take_end_[j] == end && std::abs(j - k) < 10) continue;  // a stutter, not a transition
+        const std::vector<int>& targets = jumps_.targets(k);
+        for (const int j : targets) {
           const double t2 = theta + path_.yaw[k] - path_.yaw[j];
           const double c2 = std::cos(t2), s2 = std::sin(t2);
           // Frame j placed where frame k is; play on from j + 1.
@@ -133,18 +244,17 @@ class Walker {
   // Frame k reaches the boundary near (qx, qy): try the exits around it.
   void test_exits(int k, double qx, double qy, double theta, double s, double reach) {
     const double yaw_reach = std::min(p_.max_heading_edit, p_.heading_edit_per_metre * s);
-    const double yaw = path_.yaw[k] + theta;
-    index_.for_each_near(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, [&](int xi) {
+    const double yaw = wrap_angle(path_.yaw[k] + theta);
+    index_.for_each_near(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach, [&](int xi) {
       ++stats.exit_tests;
       const PortalSeed& x = portals_.exits[xi];
       const double dx = x.x - qx, dy = x.y - qy;
       if (dx * dx + dy * dy > reach * reach) return;
-      const double dyaw = wrap_angle(x.heading - yaw);
+      double dyaw = x.heading - yaw;  // both in (-pi, pi]
+      if (dyaw > M_PI) dyaw -= 2 * M_PI;
+      if (dyaw <= -M_PI) dyaw += 2 * M_PI;
       if (std::abs(dyaw) > yaw_reach) return;
-      if (k != x.frame) {
-        const std::int32_t* nb = similar_.neighbours_of(x.frame);
-        if (!std::binary_search(nb, nb + similar_.neighbour_count(x.frame), k)) return;
-      }
+      if (!exit_similar_.similar(xi, k)) return;
       const double cost = std::hypot(dx, dy) / std::max(p_.max_position_edit, 1e-9) +
                           std::abs(dyaw) / std::max(p_.max_heading_edit, 1e-9) +
                           0.5 * static_cast<double>(runs_.size() - 1);
@@ -186,12 +296,14 @@ class Walker {
   const PortalSet& portals_;
   const TileParams& p_;
   const ExitIndex& index_;
+  const ExitSimilarity& exit_similar_;
+  const JumpTable& jumps_;
   const std::vector<int>& take_end_;
   std::vector<int> best_;  // exit -> index in found_, -1
   std::vector<FoundConnection> found_;
   std::vector<PlacedRun> runs_;
   std::vector<double> xs_, ys_, ss_;  // played frames: placed position, arc length
-  std::vector<int> starts_;
+  std::vector<int> starts_, scratch_;
   int entry_ = -1, max_frames_ = 1;
 };
 
@@ -208,7 +320,10 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
   std::vector<int> take_end(static_cast<size_t>(db.frame_count()));
   for (const Take& t : db.takes)
     for (int f = t.first_frame; f < t.first_frame + t.frame_count; ++f) take_end[f] = t.first_frame + t.frame_count;
-  const ExitIndex index(portals.exits, params.size, std::max(0.05, params.max_position_edit));
+  const ExitIndex index(portals.exits, params.size, std::max(0.05, params.max_position_edit),
+                        std::max(0.05, params.max_heading_edit));
+  const ExitSimilarity exit_similar(portals.exits, similar, db.frame_count());
+  const JumpTable jumps(similar, take_end, params);
 
   int threads = params.threads > 0 ? params.threads : static_cast<int>(std::thread::hardware_concurrency());
   threads = std::clamp(threads, 1, 64);
@@ -217,7 +332,7 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
   std::atomic<int> next{0};
   std::atomic<bool> stop{false};
   auto work = [&](int t) {
-    Walker w(path, similar, portals, params, index, take_end);
+    Walker w(path, similar, portals, params, index, exit_similar, jumps, take_end);
     for (int e; !stop && (e = next.fetch_add(1)) < entry_limit;) w.search_entry(e, per_entry[e]);
     per_thread[t] = w.stats;
   };
@@ -225,7 +340,7 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
   for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
   // The calling thread works too and reports (progress is only called here).
   {
-    Walker w(path, similar, portals, params, index, take_end);
+    Walker w(path, similar, portals, params, index, exit_similar, jumps, take_end);
     for (int e; !stop && (e = next.fetch_add(1)) < entry_limit;) {
       w.search_entry(e, per_entry[e]);
       if ((e & 15) == 0) {

@@ -8,7 +8,7 @@ namespace mp {
 // Distance from a point to the tile square when outside, 0 inside [m].
 inline double outside_distance(double x, double y, double size) {
   const double dx = std::max({-x, x - size, 0.0}), dy = std::max({-y, y - size, 0.0});
-  return std::hypot(dx, dy);
+  return std::sqrt(dx * dx + dy * dy);
 }
 
 // Distance from a point to the tile boundary (inside or outside) [m].

@@ -44,12 +44,16 @@ struct TileParams {
   // frame k to a frame similar to k and play on from there, at most
   // max_jumps times. Jumps are tried only within jump_window frames of the
   // end of a take (so short takes still connect) and to at most jump_fanout
-  // of the similar frames (in list order), to bound the search. [>= 0]
+  // of the similar frames (nearest first), to bound the search. [>= 0]
   int max_jumps = 1;
-  int jump_window = 4;         // [frames] [>= 1]
-  int jump_fanout = 8;         // [>= 1]
+  int jump_window = 2;         // [frames] [>= 1]
+  int jump_fanout = 6;         // [>= 1]
+  // Start frames and jump targets only at local minima of the distance
+  // along each similar stretch of a take (the closest frame of a run of
+  // consecutive similar frames); false = every similar frame.
+  bool local_minima_only = true;
   // Keep at most this many start frames per entry (the entry's own frame
-  // first, then similar frames in list order). 0 = all. [>= 0]
+  // first, then similar frames nearest first). 0 = all. [>= 0]
   int max_starts = 0;
   // Worker threads for the connection search; 0 = hardware concurrency.
   int threads = 0;

@@ -41,8 +41,20 @@ from .retargeting import (  # noqa: F401  (retargeting onto one character skelet
     target_from_bvh,
     target_from_database,
 )
+from .tiles import (  # noqa: F401  (square motion tiles: tiles)
+    build_report,
+    build_tile,
+    check_library,
+    tile_summary,
+)
+from .tile_plot import plot_tile  # noqa: F401
 
 __all__ = [
+    "build_report",
+    "build_tile",
+    "check_library",
+    "plot_tile",
+    "tile_summary",
     "ContactParams",
     "Mapping",
     "Target",

@@ -1,0 +1,84 @@
+"""motionpatch build-tile MOCAP... --size 1.6 --out walk.mpl [--plot tile.png] [--json]"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from .. import _core
+from ..mocap import find_bvh_files
+
+
+def register(sub) -> None:
+    p = sub.add_parser("build-tile", help="build a square motion tile from mocap into a patch library (.mpl)")
+    p.add_argument("paths", nargs="+", metavar="MOCAP", help="BVH files or folders (searched recursively)")
+    p.add_argument("--size", type=float, default=1.6, help="tile side [m] (default 1.6)")
+    p.add_argument("--out", required=True, help="library file to write (.mpl)")
+    p.add_argument("--plot", help="also draw the tile (PNG/SVG/PDF) like the paper's Figure 2")
+    p.add_argument("--json", action="store_true", help="print the build report as JSON instead of a table")
+    p.add_argument("--scale", type=float, default=None,
+                   help="metres per file unit (default: guessed from the pelvis height; 0.01 for Bandai/CMU)")
+    p.add_argument("--name", default="walk", help="tile name and motion type (default walk)")
+    p.add_argument("--threshold", type=float, default=None, help="frame similarity threshold [weighted rad]")
+    p.add_argument("--max-jumps", type=int, default=None, help="jumps allowed inside one connection")
+    p.add_argument("--grid-offsets", type=int, default=None, help="grid placements per take (1..8)")
+    p.add_argument("--no-symmetry", action="store_true", help="do not add the 90/180/270 degree copies")
+    p.add_argument("--max-position-edit", type=float, default=None, help="largest end-point move [m]")
+    p.add_argument("--max-heading-edit", type=float, default=None, help="largest end-point turn [rad]")
+    p.add_argument("--max-duration", type=float, default=None, help="longest connection [s]")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+class _Bar:
+    def __init__(self, quiet: bool):
+        self.quiet = quiet or not sys.stderr.isatty()
+        self.last = ""
+
+    def __call__(self, stage: str, fraction: float):
+        if self.quiet:
+            return None
+        width = 30
+        done = int(width * max(0.0, min(1.0, fraction)))
+        sys.stderr.write(f"\r{stage:<12} [{'#' * done}{'.' * (width - done)}] {100 * fraction:5.1f}%")
+        sys.stderr.flush()
+        if stage == "done":
+            sys.stderr.write("\n")
+        return None
+
+
+def run(args) -> int:
+    from ..tiles import build_report, build_tile, format_table, tile_summary
+
+    params = {}
+    if args.threshold is not None:
+        params["similarity_threshold"] = args.threshold
+    if args.max_jumps is not None:
+        params["max_jumps"] = args.max_jumps
+    if args.grid_offsets is not None:
+        params["grid_offsets"] = args.grid_offsets
+    if args.no_symmetry:
+        params["symmetry"] = False
+    if args.max_position_edit is not None:
+        params["max_position_edit"] = args.max_position_edit
+    if args.max_heading_edit is not None:
+        params["max_heading_edit"] = args.max_heading_edit
+    if args.max_duration is not None:
+        params["max_duration"] = args.max_duration
+    files = find_bvh_files(args.paths)
+    started = time.perf_counter()
+    lib = build_tile(files, size=args.size, scale=args.scale, name=args.name, motion_type=args.name,
+                     progress=_Bar(args.quiet or args.json), **params)
+    lib.save(args.out)
+    if args.plot:
+        from ..tile_plot import plot_tile
+
+        plot_tile(lib, args.plot)
+    seconds = time.perf_counter() - started
+    if args.json:
+        print(json.dumps({"library": args.out, "files": len(files), "summary": tile_summary(lib),
+                          "report": build_report(lib), "seconds_with_loading": seconds}, indent=2))
+    else:
+        print(format_table(lib))
+        print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else "") + f" ({seconds:.1f} s with loading)")
+    return 0

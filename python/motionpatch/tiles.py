@@ -1,0 +1,167 @@
+"""Square motion tiles (TECHNIQUE.md, "Square motion tiles"): build, report, check.
+
+The work is done by the C++ core (native/build/); this module chooses units,
+loads files, and turns the build report (``Library.build_info``, JSON) into
+tables. Parameters are documented with units and limits in
+native/build/tile_params.h and docs/tiles.md.
+"""
+from __future__ import annotations
+
+import json
+import os
+from typing import Callable, Iterable, Optional, Union
+
+import numpy as np
+
+from . import _core
+from .mocap import load_bvh
+
+PathLike = Union[str, os.PathLike]
+Progress = Optional[Callable[[str, float], Optional[bool]]]
+
+SIDE_NAMES = ("south", "east", "north", "west")
+
+#: Open-side masks of the usual tile kinds (bit s = side s open, sides as in patch.h).
+TILE_KINDS = {
+    "omni": 0b1111,
+    "straight south-north": 0b0101,
+    "straight east-west": 0b1010,
+    "corner south-east": 0b0011,
+    "corner east-north": 0b0110,
+    "corner north-west": 0b1100,
+    "corner west-south": 0b1001,
+    "T without west": 0b0111,
+    "T without south": 0b1110,
+    "T without east": 0b1101,
+    "T without north": 0b1011,
+    "dead end south": 0b0001,
+    "dead end east": 0b0010,
+    "dead end north": 0b0100,
+    "dead end west": 0b1000,
+}
+
+
+def guess_scale(db: _core.Database) -> float:
+    """Metres per file unit from the mean pelvis height (Y-up BVH): about 0.9
+    in metres, 90 in centimetres (Bandai, CMU), 35 in inches (SFU)."""
+    height = float(np.mean(db.world_positions(True)[:, db.skeleton.pelvis, 2]))
+    if height > 20:
+        return 0.01
+    if height > 3:
+        return 0.0254
+    return 1.0
+
+
+def load_database(db_or_paths, scale: Optional[float] = None, fps: float = 30.0) -> _core.Database:
+    """A Database in metres at `fps` from a Database (already in metres) or BVH paths/folders.
+    scale=None guesses the unit (guess_scale)."""
+    if isinstance(db_or_paths, _core.Database):
+        db = db_or_paths
+        if scale not in (None, 1.0):
+            db = db.scaled(scale)
+    else:
+        db = load_bvh(db_or_paths, scale=1.0)
+        db = db.scaled(scale if scale is not None else guess_scale(db))
+    if abs(db.fps - fps) > 1e-4 * fps:
+        db = db.resample(fps)
+    return db
+
+
+def build_tile(
+    db_or_paths: Union[_core.Database, PathLike, Iterable[PathLike]],
+    size: float = 1.6,
+    *,
+    scale: Optional[float] = None,
+    fps: float = 30.0,
+    similarity: Optional[_core.SimilarityIndex] = None,
+    progress: Progress = None,
+    **params,
+) -> _core.Library:
+    """Build one square walk tile and return a Library holding it.
+
+    db_or_paths: a Database in metres, or BVH files/folders (units guessed
+        unless `scale` is given; 0.01 for the Bandai/CMU centimetre files).
+    size: tile side [m].
+    similarity: a precomputed motionpatch.similarity(db) of the same database
+        (else computed with `similarity_threshold`, `velocity_weight`, ...).
+    progress: callable(stage, fraction) -> True to cancel.
+    params: any parameter of native/build/tile_params.h by name (max_jumps,
+        grid_offsets, symmetry, max_position_edit, ...).
+    """
+    db = load_database(db_or_paths, scale=scale, fps=fps)
+    return _core.build_tile(db, size=size, fps=fps, similarity=similarity, progress=progress, **params)
+
+
+def build_report(library: _core.Library) -> dict:
+    """The builder's report (parameters, counts, seconds per stage) as a dict."""
+    try:
+        return json.loads(library.build_info)
+    except (ValueError, TypeError):
+        return {}
+
+
+def tile_summary(library: _core.Library, patch: int = 0) -> dict:
+    """Counts read from the tile itself (what the runtime sees)."""
+    t = library.patch(patch)
+    entries, exits, conns = t.entries, t.exits, t.connections
+    side_of_exit = exits["side"][conns["exit"]] if len(conns) else np.zeros(0, int)
+    return {
+        "name": t.name,
+        "motion_type": t.motion_type,
+        "size": float(t.size[0]),
+        "frames": int(library.motion.frame_count),
+        "entries": int(len(entries)),
+        "exits": int(len(exits)),
+        "connections": int(len(conns)),
+        "entries_per_side": [int(np.sum(entries["side"] == s)) for s in range(4)],
+        "connections_to_side": [int(np.sum(side_of_exit == s)) for s in range(4)],
+        "jumps": int(conns["jumps"].sum()) if len(conns) else 0,
+        "mean_connection_seconds": float(conns["sample_count"].mean() / library.motion.fps) if len(conns) else 0.0,
+        "complete_kinds": [k for k, m in TILE_KINDS.items() if (t.complete_masks >> m) & 1],
+        "incomplete_kinds": [k for k, m in TILE_KINDS.items() if not (t.complete_masks >> m) & 1],
+    }
+
+
+def check_library(library: _core.Library, random_walk: int = 0, seed: int = 1, patch: int = 0,
+                  tolerance: float = 0.1) -> dict:
+    """Completeness checks (every entry reaches every side, partners match,
+    one strongly connected component, samples start at the entry and end at
+    the exit) and optionally a random walk of `random_walk` transitions over
+    an unbounded plane of the tile (dead ends must be 0)."""
+    result = {"check": _core.check_tile(library, patch, tolerance)}
+    if random_walk > 0:
+        result["random_walk"] = _core.random_walk(library, random_walk, patch=patch, seed=seed)
+    result["ok"] = bool(result["check"]["ok"] and result.get("random_walk", {}).get("dead_ends", 0) == 0)
+    return result
+
+
+def format_table(library: _core.Library, patch: int = 0) -> str:
+    """A table like Table 1 of the paper, plus the pruning and timing detail."""
+    s = tile_summary(library, patch)
+    r = build_report(library)
+    c, sec = r.get("counts", {}), r.get("seconds", {})
+    lines = [
+        f"{'block':<12} {'size (m)':>10} {'frames':>8} {'entries (= exits)':>18} {'connections':>12}",
+        f"{s['name'] + ' tile':<12} {s['size']:>4.2f} x {s['size']:<4.2f} {s['frames']:>8} {s['entries']:>18} "
+        f"{s['connections']:>12}",
+        "",
+        "per side              " + "  ".join(f"{n:>6}" for n in SIDE_NAMES),
+        "  entries             " + "  ".join(f"{v:>6}" for v in s["entries_per_side"]),
+        "  connections to      " + "  ".join(f"{v:>6}" for v in s["connections_to_side"]),
+    ]
+    if c:
+        lines += [
+            "",
+            f"source frames {c.get('source_frames')} in {c.get('takes')} takes; crossings {c.get('crossings')}; "
+            f"entries before pruning {c.get('entries_before_pruning')}; connections before pruning "
+            f"{c.get('connections_before_pruning')}",
+            f"pruning: removed by the omni rule {c.get('removed_by_omni')}, outside the largest strongly "
+            f"connected component {c.get('removed_by_scc')} ({c.get('pruning_rounds')} rounds)",
+            f"jumps inside connections {c.get('jumps')}; mean connection {s['mean_connection_seconds']:.2f} s",
+        ]
+    lines.append("complete kinds: " + (", ".join(s["complete_kinds"]) or "none"))
+    if s["incomplete_kinds"]:
+        lines.append("incomplete kinds: " + ", ".join(s["incomplete_kinds"]))
+    if sec:
+        lines.append("seconds: " + ", ".join(f"{k} {v:.3f}" for k, v in sec.items()))
+    return "\n".join(lines)
