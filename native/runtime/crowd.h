@@ -109,8 +109,9 @@ class Crowd {
     std::int32_t out_count = 0;     // output frames since the state was (re)started
     bool active = false;
     float age = 0;
-    std::vector<float> prev, prev2;       // J x 4 last two output rotations (joint 0 world)
-    float prev_pos[3] = {0, 0, 0}, prev2_pos[3] = {0, 0, 0};
+    std::vector<float> prev, prev2;       // J x 4 last two output rotations (slot 0: pelvis world)
+    float prev_pos[3] = {0, 0, 0}, prev2_pos[3] = {0, 0, 0};  // pelvis world position
+    float prev_root[4] = {1, 0, 0, 0};    // joint 0 world rotation output last frame
     std::vector<float> off_x, off_v;      // (J + 1) x 3: rotation offsets, then root position offset
     Meter meter;
   };

@@ -6,6 +6,12 @@
 // offset relative to the pelvis ground frame). Other joints: the library's
 // local rotations of the played frame.
 //
+// The body is blended at the pelvis (Skeleton::pelvis()), not at joint 0:
+// some skeletons put joint 0 far from the body (Bandai Namco joint_Root sits
+// metres away), and offsets on a long lever would swing the body. The chain
+// from joint 0 down to the pelvis plays its source rotations; joint 0's
+// world transform is recovered from the blended pelvis pose.
+//
 // Smoothing = inertialization by a decaying offset (after Bollo 2016 and
 // Holden's spring-based formulation): where the played source frame is not
 // the previous one + 1 (a junction between connections, or a jump inside
@@ -50,6 +56,30 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
   std::vector<float> src(static_cast<size_t>(J) * 4), nxt(static_cast<size_t>(J) * 4), out(static_cast<size_t>(J) * 4);
   std::vector<V3> pos(static_cast<size_t>(J));
   std::vector<Q4> scratch(static_cast<size_t>(J));
+  // Joints from joint 0 (exclusive) down to the pelvis (inclusive), top-down.
+  const int pelvis = mo.skeleton.pelvis();
+  std::vector<int> chain;
+  for (int j = pelvis; j > 0; j = mo.skeleton.joints[static_cast<size_t>(j)].parent) chain.insert(chain.begin(), j);
+  std::vector<std::uint8_t> on_chain(static_cast<size_t>(J), 0);
+  for (int j : chain) on_chain[static_cast<size_t>(j)] = 1;
+  // Chain rotation C and pelvis position d in joint 0's frame, from local rotations q.
+  auto chain_of = [&](const float* q, Q4& C, V3& d) {
+    C = Q4{};
+    d = V3{};
+    for (int j : chain) {
+      d = d + rt::rotate(C, setup_.offsets[static_cast<size_t>(j)]);
+      C = rt::mul(C, rt::load_q(q + 4 * j));
+    }
+  };
+  // Source pose as blended: slot 0 = pelvis world rotation, position = pelvis world position.
+  auto to_pelvis = [&](float* q, V3& root) {
+    Q4 C;
+    V3 d;
+    chain_of(q, C, d);
+    const Q4 r0 = rt::load_q(q);
+    root = root + rt::rotate(r0, d);
+    rt::store_q(rt::mul(r0, C), q);
+  };
 
   // Source pose of one sample: joint rotations with joint 0 in world space, and root position.
   auto source_pose = [&](const Segment& s, const RootSample& rs, float* q, V3& root) {
@@ -76,6 +106,7 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
       const RootSample& rs = patch.samples[static_cast<size_t>(cn.first_sample + i)];
       V3 root;
       source_pose(seg, rs, src.data(), root);
+      to_pelvis(src.data(), root);
       const bool junction = i == 0;
       const bool jump = !junction && rs.frame != b.prev_frame + 1;
       if (jump) ++*jumps;
@@ -90,11 +121,13 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
           const RootSample& rn = patch.samples[static_cast<size_t>(cn.first_sample + i + 1)];
           if (rn.frame == rs.frame + 1) {
             source_pose(seg, rn, nxt.data(), root_next);
+            to_pelvis(nxt.data(), root_next);
             have_next = true;
           }
         }
         const bool two = b.out_count >= 2;
         for (int j = 0; j < J; ++j) {
+          if (on_chain[static_cast<size_t>(j)]) continue;  // plays its source rotation
           const Q4 p1 = rt::load_q(&b.prev[static_cast<size_t>(4 * j)]);
           const Q4 p2 = two ? rt::load_q(&b.prev2[static_cast<size_t>(4 * j)]) : p1;
           const V3 w_old = rt::log_q(rt::mul(p1, rt::conj(p2)));  // per frame
@@ -118,10 +151,12 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
         if (b.age > settle) b.active = false;
       }
 
-      // Output = source + offset, kept in the previous frame's hemisphere.
+      // Output = source + offset, kept in the previous frame's hemisphere
+      // (out[0] holds the pelvis world rotation until joint 0 is recovered).
       for (int j = 0; j < J; ++j) {
         Q4 q = rt::load_q(&src[static_cast<size_t>(4 * j)]);
-        if (b.active) q = rt::normalized(rt::mul(rt::exp_q(rt::load_v(&b.off_x[static_cast<size_t>(3 * j)])), q));
+        if (b.active && !on_chain[static_cast<size_t>(j)])
+          q = rt::normalized(rt::mul(rt::exp_q(rt::load_v(&b.off_x[static_cast<size_t>(3 * j)])), q));
         if (b.out_count >= 1) {
           const float* p = &b.prev[static_cast<size_t>(4 * j)];
           if (q.w * p[0] + q.x * p[1] + q.y * p[2] + q.z * p[3] < 0) q = {-q.w, -q.x, -q.y, -q.z};
@@ -129,6 +164,20 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
         rt::store_q(q, &out[static_cast<size_t>(4 * j)]);
       }
       if (b.active) root = root + rt::load_v(&b.off_x[static_cast<size_t>(3 * J)]);
+      // Keep the blended pelvis pose for the next frame's prediction, then
+      // recover joint 0: R0 = Rp * C^-1, P0 = Pp - R0 d.
+      const Q4 pelvis_rot = rt::load_q(out.data());
+      const V3 pelvis_pos = root;
+      {
+        Q4 C;
+        V3 d;
+        chain_of(out.data(), C, d);
+        Q4 r0 = rt::normalized(rt::mul(pelvis_rot, rt::conj(C)));
+        if (b.out_count >= 1 && r0.w * b.prev_root[0] + r0.x * b.prev_root[1] + r0.y * b.prev_root[2] + r0.z * b.prev_root[3] < 0)
+          r0 = {-r0.w, -r0.x, -r0.y, -r0.z};
+        rt::store_q(r0, out.data());
+        root = pelvis_pos - rt::rotate(r0, d);
+      }
 
       const size_t row = static_cast<size_t>(k) * static_cast<size_t>(frames) + static_cast<size_t>(f);
       if (rot_out) std::copy(out.begin(), out.end(), rot_out + row * static_cast<size_t>(J) * 4);
@@ -139,8 +188,10 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
       }
       std::swap(b.prev, b.prev2);
       std::copy(out.begin(), out.end(), b.prev.begin());
+      rt::store_q(pelvis_rot, b.prev.data());
+      std::copy(out.begin(), out.begin() + 4, b.prev_root);
       std::copy(b.prev_pos, b.prev_pos + 3, b.prev2_pos);
-      rt::store_v(root, b.prev_pos);
+      rt::store_v(pelvis_pos, b.prev_pos);
       b.prev_frame = rs.frame;
       ++b.out_count;
     }

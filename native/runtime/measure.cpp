@@ -64,6 +64,14 @@ MeasureSetup make_measure_setup(const LibraryMotion& motion, const MeasureParams
   const Skeleton& sk = motion.skeleton;
   const int J = sk.size();
   m.parents = sk.parents();
+  m.pelvis = sk.pelvis();
+  {
+    std::vector<std::uint8_t> in(static_cast<size_t>(J), 0);
+    for (int j = 0; j < J; ++j) {
+      in[static_cast<size_t>(j)] = j == m.pelvis || (m.parents[static_cast<size_t>(j)] >= 0 && in[static_cast<size_t>(m.parents[static_cast<size_t>(j)])]);
+      if (in[static_cast<size_t>(j)]) m.body.push_back(j);
+    }
+  }
   for (const Joint& j : sk.joints)
     m.offsets.push_back({static_cast<float>(j.offset.x()), static_cast<float>(j.offset.y()), static_cast<float>(j.offset.z())});
   const int F = motion.frame_count();
@@ -108,19 +116,20 @@ void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s
   }
   if (pending_ && have_ >= 2) {
     double a = 0;
-    for (size_t j = 0; j < J; ++j) a = std::max(a, static_cast<double>(rt::length(p[j] - p1_[j] * 2.0f + p2_[j])));
+    for (int j : m_->body) a = std::max(a, static_cast<double>(rt::length(p[j] - p1_[static_cast<size_t>(j)] * 2.0f + p2_[static_cast<size_t>(j)])));
     s.accel.add(std::max(a, pending_accel_));
   }
   pending_ = false;
   const bool record = junctions_only ? junction : !junction;
   if (have_ >= 1 && record) {
     double d = 0;
-    for (size_t j = 1; j < J; ++j)
-      d = std::max(d, static_cast<double>(rt::length((p[j] - p[0]) - (p1_[j] - p1_[0]))));
+    const size_t k = static_cast<size_t>(m_->pelvis);
+    for (int j : m_->body)
+      d = std::max(d, static_cast<double>(rt::length((p[j] - p[k]) - (p1_[static_cast<size_t>(j)] - p1_[k]))));
     s.step.add(d);
     if (have_ >= 2) {
       double a = 0;
-      for (size_t j = 0; j < J; ++j) a = std::max(a, static_cast<double>(rt::length(p[j] - p1_[j] * 2.0f + p2_[j])));
+      for (int j : m_->body) a = std::max(a, static_cast<double>(rt::length(p[j] - p1_[static_cast<size_t>(j)] * 2.0f + p2_[static_cast<size_t>(j)])));
       if (junctions_only) {
         pending_ = true;
         pending_accel_ = a;

@@ -2,9 +2,9 @@
 // Motion quality measures, computed the same way on the crowd's output and on
 // the library motion itself so the two can be compared (docs/runtime.md):
 //   * step: max over joints of the frame-to-frame change of the joint's
-//     position relative to the root joint [m] (the pose change; the
+//     position relative to the pelvis [m] (the pose change; the
 //     character's travel is taken out so a pop is not hidden by walking speed).
-//   * accel: max over joints of |p(t) - 2 p(t-1) + p(t-2)| of world positions
+//   * accel: max over body joints of |p(t) - 2 p(t-1) + p(t-2)| of world positions
 //     [m per frame^2] (a pop of the whole body, root included, shows here).
 //   * foot sliding: horizontal speed [m/s] of the foot joints while in contact
 //     (height below the joint's floor level + contact_height and speed below
@@ -46,6 +46,8 @@ struct MeasureParams {
 struct MeasureSetup {
   double fps = 30;
   std::vector<int> parents;
+  int pelvis = 0;                  // Skeleton::pelvis(): poses are measured relative to it
+  std::vector<int> body;           // the pelvis and its descendants (joints above it carry no body)
   std::vector<rt::V3> offsets;     // rest offsets, metres, skeleton frames
   std::vector<int> feet;           // joints measured for sliding
   std::vector<float> foot_floor;   // their floor level [m]

@@ -1,0 +1,100 @@
+"""motionpatch simulate --library L --layout LAYOUT --characters N --seconds T --seed S --out crowd.npz
+[--exr DIR] [--plot paths.png] [--json]"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="run a crowd on a tile layout and export its animation")
+    p.add_argument("--library", required=True, help="patch library file (.mpl)")
+    p.add_argument("--layout", required=True, help="layout: JSON file, or a PNG/EXR map (one pixel per cell)")
+    p.add_argument("--characters", type=int, default=10)
+    p.add_argument("--seconds", type=float, default=10.0)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", help="write the poses as .npz")
+    p.add_argument("--exr", metavar="DIR", help="write bone-animation textures (EXR) and crowd.json into DIR")
+    p.add_argument("--plot", metavar="PNG", help="draw the layout and the paths from above")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--behaviour", choices=["wander", "goal"], default="wander")
+    p.add_argument("--goal", type=int, nargs=2, metavar=("I", "J"), help="goal cell for --behaviour goal")
+    p.add_argument("--avoidance-radius", type=float, default=0.4, help="metres; 0 = off (default 0.4)")
+    p.add_argument("--blend-halflife", type=float, default=0.07, help="seconds; 0 = no smoothing (default 0.07)")
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--origin", type=float, nargs=2, default=None, metavar=("X0", "Y0"),
+                   help="origin of an image layout [m] (JSON layouts carry their own)")
+    p.set_defaults(run=run)
+
+
+def load_layout(path: str, origin=None):
+    from ..crowd_layout import Layout
+    suffix = Path(path).suffix.lower()
+    if suffix in (".png", ".exr"):
+        return Layout.from_image(path, origin=origin or (0.0, 0.0))
+    layout = Layout.from_json(path)
+    if origin is not None:
+        layout.origin = (float(origin[0]), float(origin[1]))
+    return layout
+
+
+def summary_rows(stats: dict) -> list:
+    m = stats.get("motion", {})
+    rows = [
+        ("characters", stats["characters"]),
+        ("frames", stats["frames"]),
+        ("character-frames per second", f"{stats['character_frames_per_second']:.0f}"),
+        ("ms per output frame", f"{stats['ms_per_frame']:.3f}"),
+        ("dead ends", stats["dead_ends"]),
+        ("close encounters (< %.2f m)" % stats["encounter_radius"], stats["close_encounters"]),
+        ("min distance [m]", "n/a" if stats["min_distance"] is None else f"{stats['min_distance']:.3f}"),
+        ("avoidance failures", stats["avoidance_failures"]),
+        ("planned entries into forbidden cells", stats["forbidden_entries"]),
+        ("junctions / jumps", f"{stats['junctions']} / {stats['jumps']}"),
+    ]
+    if m:
+        rows += [
+            ("junction pose step p95 [m] (source p95)",
+             f"{m['junction_step']['p95']:.4f} ({m['source_step']['p95']:.4f}), x{m['junction_step_p95_ratio']:.2f}"),
+            ("junction accel p95 [m/f^2] (source p95)",
+             f"{m['junction_accel']['p95']:.4f} ({m['source_accel']['p95']:.4f}), x{m['junction_accel_p95_ratio']:.2f}"),
+            ("foot sliding mean [m/s] (source)",
+             f"{m['foot_sliding']['mean']:.4f} ({m['source_foot_sliding']['mean']:.4f}), x{m['foot_sliding_ratio']:.2f}"),
+        ]
+    return rows
+
+
+def run(args) -> int:
+    import motionpatch as mp
+    from ..crowd import Crowd
+    library = mp.load_library(args.library)
+    layout = load_layout(args.layout, args.origin)
+    crowd = Crowd(library, layout, characters=args.characters, seed=args.seed,
+                  avoidance_radius=args.avoidance_radius, behaviour=args.behaviour,
+                  goal=tuple(args.goal) if args.goal else None, blend_halflife=args.blend_halflife,
+                  threads=args.threads)
+    want_poses = bool(args.out or args.exr or args.plot)
+    result = crowd.simulate(args.seconds, poses=want_poses)
+    outputs = {}
+    if args.out:
+        result.save_npz(args.out)
+        outputs["npz"] = args.out
+    if args.exr:
+        from ..crowd_export import write_textures
+        write_textures(result, args.exr)
+        outputs["exr"] = args.exr
+    if args.plot:
+        from ..crowd_plot import plot_paths
+        plot_paths(layout, crowd._core.cell_size, result.root_positions, args.plot,
+                   title=f"{args.characters} characters, {args.seconds:g} s, seed {args.seed}",
+                   goal=tuple(args.goal) if args.goal else None)
+        outputs["plot"] = args.plot
+    stats = result.stats
+    if args.json:
+        print(json.dumps({"stats": stats, "outputs": outputs}, indent=2))
+    else:
+        for name, value in summary_rows(stats):
+            print(f"{name:<44} {value}")
+        for kind, path in outputs.items():
+            print(f"{'wrote ' + kind:<44} {path}")
+    return 0

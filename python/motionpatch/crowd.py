@@ -1,0 +1,175 @@
+"""The crowd runtime: many characters walking a tiled layout on library
+connections only (native core: native/runtime/, docs/runtime.md).
+
+    crowd = motionpatch.Crowd(library, layout, characters=100, seed=1)
+    result = crowd.simulate(10.0)          # CrowdResult
+    result.rotations      # (characters, frames, joints, 4) float32 w, x, y, z
+    result.root_positions # (characters, frames, 3) float32, Blender axes, metres
+
+Joint 0's rotation is its WORLD orientation (Blender axes, Z up); every other
+joint is local, parent-relative, in the skeleton's own frames exactly as in
+LibraryMotion. root_positions is joint 0's world position.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import _core
+from ._core import MotionPatchError
+from .crowd_layout import Layout
+
+BEHAVIOURS = ("wander", "goal")
+
+
+@dataclass
+class CrowdResult:
+    """Output of Crowd.step / Crowd.simulate (arrays may be None when poses=False)."""
+    rotations: Optional[np.ndarray]       # (characters, frames, joints, 4) float32 wxyz
+    root_positions: Optional[np.ndarray]  # (characters, frames, 3) float32
+    fps: float
+    joint_names: list
+    parents: np.ndarray                   # (joints,) int32, -1 for the root
+    offsets: np.ndarray                   # (joints, 3) float32 rest offsets [m], skeleton frames
+    stats: dict
+    start_frame: int = 0                  # crowd frame of the first output frame
+    frames: int = 0
+
+    @property
+    def characters(self) -> int:
+        return int(self.stats.get("characters", 0))
+
+    def save_npz(self, path) -> None:
+        from .crowd_export import save_npz
+        save_npz(self, path)
+
+
+class Crowd:
+    """A crowd on a layout. Same seed -> bit-identical output (whatever `threads`).
+
+    library: motionpatch.Library. layout: motionpatch.Layout.
+    characters: >= 1. seed: any non-negative integer.
+    avoidance_radius: [m] keep roots (pelvis ground points) this far apart
+      wherever another connection allows it; 0 switches avoidance off.
+    behaviour: "wander" or "goal" (goal=(i, j), a walkable cell).
+    spawn_cells: list of (i, j); character k starts in spawn_cells[k % len].
+    blend_halflife: [s] half-life of the offset that smooths junctions and
+      jumps (0 = no smoothing). measure: junction/foot-sliding statistics.
+    threads: synthesis threads (planning is sequential).
+    """
+
+    def __init__(self, library, layout: Layout, characters: int = 10, seed: int = 0, avoidance_radius: float = 0.4,
+                 behaviour: str = "wander", goal: Optional[Tuple[int, int]] = None,
+                 spawn_cells: Optional[Sequence[Tuple[int, int]]] = None, *, blend_halflife: float = 0.07,
+                 measure: bool = True, threads: int = 1, goal_detour: int = 1, avoid_stride: int = 2,
+                 encounter_radius: Optional[float] = None, contact_height: float = 0.03, contact_speed: float = 1.0):
+        if not isinstance(layout, Layout):
+            raise MotionPatchError("layout must be a motionpatch.Layout")
+        if behaviour not in BEHAVIOURS:
+            raise MotionPatchError(f"behaviour must be 'wander' or 'goal', not {behaviour!r}")
+        if behaviour == "goal" and goal is None:
+            raise MotionPatchError("behaviour 'goal' needs goal=(i, j)")
+        if int(seed) < 0:
+            raise MotionPatchError("seed must be >= 0")
+        self.library = library
+        self.layout = layout
+        patches = layout.resolve_tiles(library)
+        used = sorted({int(p) for p in patches.ravel() if p >= 0})
+        if layout.cell_size is not None:
+            for p in used:
+                size = library.patch(p).size[0]
+                if abs(size - float(layout.cell_size)) > 1e-4:
+                    raise MotionPatchError(f"layout: cell size {layout.cell_size} m differs from tile "
+                                           f"'{library.patch(p).name}' ({size} m)")
+        w = layout.width
+
+        def cell_index(c, what: str) -> int:
+            if len(c) != 2:
+                raise MotionPatchError(f"{what} must be a cell (i, j)")
+            i, j = int(c[0]), int(c[1])
+            if not (0 <= i < w and 0 <= j < layout.height):
+                raise MotionPatchError(f"{what} ({i}, {j}) is outside the {w} x {layout.height} layout: goal unreachable"
+                                       if what == "goal" else f"{what} ({i}, {j}) is outside the {w} x {layout.height} layout")
+            return j * w + i
+
+        goal_cell = cell_index(goal, "goal") if goal is not None else -1
+        spawn = [cell_index(c, "spawn cell") for c in (spawn_cells or [])]
+        self._core = _core.CrowdCore(
+            library, layout.types, patches, layout.origin[0], layout.origin[1], int(characters), int(seed),
+            float(avoidance_radius), -1.0 if encounter_radius is None else float(encounter_radius), behaviour,
+            goal_cell, spawn, int(goal_detour), int(avoid_stride), float(blend_halflife), bool(measure), int(threads),
+            float(contact_height), float(contact_speed))
+        motion = library.motion
+        self.fps = float(motion.fps)
+        self.joint_names = list(motion.joint_names)
+        self.parents = np.asarray(motion.parents, np.int32)
+        self.offsets = np.asarray(motion.skeleton.offsets, np.float32)
+        self.characters = int(characters)
+        self.joints = len(self.joint_names)
+
+    # ---- control ---------------------------------------------------------
+    def repaint(self, i: int, j: int, cell_type: str, tile: Optional[str] = None) -> None:
+        """Repaint cell (i, j) while the crowd runs. Characters inside a segment
+        finish it and re-plan; a cell emptied under a character stays as
+        forbidden until vacated. Raises (and changes nothing) if the new layout
+        needs a tile kind the library cannot serve or the goal gets cut off."""
+        patch = -1
+        if tile is not None:
+            probe = Layout.grid(1, 1, "walkable", tile=tile)
+            patch = int(probe.resolve_tiles(self.library)[0, 0])
+        self._core.repaint(int(i), int(j), cell_type, patch)
+        self.layout.set_cell(int(i), int(j), cell_type, tile)
+
+    def set_goal(self, goal: Tuple[int, int]) -> None:
+        self._core.set_goal(int(goal[1]) * self.layout.width + int(goal[0]))
+
+    @property
+    def frame(self) -> int:
+        return int(self._core.frame)
+
+    @property
+    def stats(self) -> dict:
+        """Cumulative statistics since construction (see docs/runtime.md)."""
+        s = self._core.stats()
+        s["bytes_per_character"] = int(self._core.bytes_per_character)
+        return s
+
+    def character_cells(self) -> np.ndarray:
+        """(characters, 2) cell (i, j) each character's current segment is in."""
+        c = self._core.character_cells()
+        return np.stack([c % self.layout.width, c // self.layout.width], axis=1)
+
+    def cell_state(self) -> np.ndarray:
+        """(height, width, 3) int32: requested type, effective type, open-side mask (bit 0 S, 1 E, 2 N, 3 W)."""
+        return self._core.cell_state()
+
+    # ---- stepping --------------------------------------------------------
+    def step(self, frames: int, *, poses: bool = True, rotations: Optional[np.ndarray] = None,
+             root_positions: Optional[np.ndarray] = None) -> CrowdResult:
+        """Advance `frames` output frames. Pass caller-owned float32 C-contiguous
+        buffers to reuse memory, or poses=False for statistics only."""
+        frames = int(frames)
+        if frames < 0:
+            raise MotionPatchError("frames must be >= 0")
+        n, J = self.characters, self.joints
+        if poses:
+            if rotations is None:
+                rotations = np.empty((n, frames, J, 4), np.float32)
+            if root_positions is None:
+                root_positions = np.empty((n, frames, 3), np.float32)
+        start = self.frame
+        self._core.step(frames, rotations, root_positions)
+        return CrowdResult(rotations, root_positions, self.fps, self.joint_names, self.parents, self.offsets,
+                           self.stats, start_frame=start, frames=frames)
+
+    def simulate(self, seconds: float, *, poses: bool = True) -> CrowdResult:
+        """step() for round(seconds * fps) frames."""
+        if not (seconds >= 0 and math.isfinite(seconds)):
+            raise MotionPatchError("seconds must be a finite number >= 0")
+        return self.step(int(round(seconds * self.fps)), poses=poses)
+
+    def __repr__(self) -> str:
+        return f"<Crowd {self.characters} characters on {self.layout!r}, frame {self.frame}>"
