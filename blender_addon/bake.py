@@ -24,6 +24,11 @@ from . import motion_math, tags
 
 LINEAR = 1  # Keyframe.interpolation enum value ('CONSTANT'=0, 'LINEAR'=1, 'BEZIER'=2)
 
+#: FCurve.update() after filling: sorts keys and recomputes Bezier handles.
+#: Our keys arrive sorted and LINEAR (handles never evaluated), so it is
+#: skipped; the Graph Editor recomputes handles when a key is edited.
+UPDATE_HANDLES = False
+
 #: Name of the collection every crowd bake goes into (one per scene).
 CROWD_COLLECTION = "Motion Patches Crowd"
 
@@ -56,23 +61,20 @@ def sample_indices(count: int, step: int) -> np.ndarray:
     return idx
 
 
-def _fill(fcurve, frames: np.ndarray, values: np.ndarray) -> int:
-    n = len(frames)
+def _fill(fcurve, co: np.ndarray, interpolation: np.ndarray, update: bool) -> int:
+    """co: (n, 2) float32 C-contiguous (frame, value) pairs."""
+    n = len(co)
     kp = fcurve.keyframe_points
     kp.add(n)
-    co = np.empty(2 * n, dtype=np.float32)
-    co[0::2] = frames
-    co[1::2] = values
-    kp.foreach_set("co", co)
-    kp.foreach_set("interpolation", np.full(n, LINEAR, dtype=np.int8))
-    fcurve.update()
+    kp.foreach_set("co", co.ravel())
+    kp.foreach_set("interpolation", interpolation[:n])
+    if update:
+        fcurve.update()
     return n
 
 
-def _reduce(frames: np.ndarray, values: np.ndarray, tolerance: float):
-    if tolerance > 0 and len(values) > 1 and float(np.max(np.abs(values - values[0]))) <= tolerance:
-        return frames[:1], values[:1]
-    return frames, values
+def _still(values: np.ndarray, tolerance: float) -> bool:
+    return tolerance > 0 and len(values) > 1 and float(np.max(np.abs(values - values[0]))) <= tolerance
 
 
 def new_action(name: str, idblock, generated: bool):
@@ -102,13 +104,22 @@ def fcurve_container(action, slot):
     return strip.channelbag(slot, ensure=True)
 
 
-def write_curves(action, slot, curves: list[Curve], frames: np.ndarray, tolerance: float = 0.0) -> int:
+def write_curves(action, slot, curves: list[Curve], frames: np.ndarray, tolerance: float = 0.0,
+                 update_handles: bool = UPDATE_HANDLES) -> int:
     """Write all curves; returns the number of keys written."""
     bag = fcurve_container(action, slot)
+    n = len(frames)
+    # One (curves, frames, 2) buffer for every curve: interleaving is one
+    # NumPy assignment instead of one per curve.
+    co = np.empty((len(curves), n, 2), dtype=np.float32)
+    co[:, :, 0] = frames
+    if curves:
+        co[:, :, 1] = np.stack([np.asarray(c.values, dtype=np.float32) for c in curves])
+    interpolation = np.full(n, LINEAR, dtype=np.int8)
     groups = {}
     total = 0
     legacy = slot is None
-    for c in curves:
+    for k, c in enumerate(curves):
         if legacy:
             fc = bag.fcurves.new(c.data_path, index=c.index, action_group=c.group)
         else:
@@ -117,8 +128,8 @@ def write_curves(action, slot, curves: list[Curve], frames: np.ndarray, toleranc
             if g is None:
                 g = groups[c.group] = bag.groups.new(c.group)
             fc.group = g
-        f, v = _reduce(frames, np.asarray(c.values), tolerance)
-        total += _fill(fc, f, v)
+        keys = co[k, :1] if _still(co[k, :, 1], tolerance) else co[k]
+        total += _fill(fc, keys, interpolation, update_handles)
     return total
 
 

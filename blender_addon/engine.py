@@ -51,19 +51,38 @@ def library_summary(library) -> str:
     return f"{len(patches)} patch(es), {entries} entries, {connections} connections, complete tile kinds {comp}/16"
 
 
-def layout_from_cells(width, height, cell_types, origin, cell_size=None):
+def public(name: str):
+    """A public API name, also while it is only in the native module or its
+    own submodule (other rooms add names to motionpatch/__init__.py as they land)."""
     mp = api()
-    kwargs = {"origin": tuple(origin)}
-    return mp.Layout.grid(width, height, list(cell_types), **kwargs)
+    obj = getattr(mp, name, None)
+    if obj is None:
+        obj = getattr(mp._core, name, None)
+    if obj is None and name == "Crowd":
+        from motionpatch.crowd import Crowd as obj
+    if obj is None and name == "Layout":
+        from motionpatch.crowd_layout import Layout as obj
+    if obj is None:
+        raise RuntimeError(f"this motionpatch build has no {name}")
+    return obj
+
+
+def build_tile(db, size, progress=None):
+    return public("build_tile")(db, size=size, progress=progress)
+
+
+def layout_from_cells(width, height, cell_types, origin):
+    """cell_types row by row (index j * width + i, j = 0 south)."""
+    rows = [list(cell_types[j * width:(j + 1) * width]) for j in range(height)]
+    return public("Layout").grid(width, height, rows, origin=tuple(origin))
 
 
 def simulate(library, layout, settings, goal_cell=None):
-    mp = api()
     kwargs = dict(characters=settings.characters, seed=settings.seed,
                   avoidance_radius=settings.avoidance_radius, behaviour=settings.behaviour)
     if settings.behaviour == 'goal':
         if goal_cell is None:
             raise ValueError("behaviour 'goal' needs a goal object over a walkable cell")
         kwargs["goal"] = tuple(goal_cell)
-    crowd = mp.Crowd(library, layout, **kwargs)
+    crowd = public("Crowd")(library, layout, **kwargs)
     return crowd.simulate(settings.duration)

@@ -21,10 +21,11 @@ def _library_lines(settings, origin, w, h, size):
         return [], []
     try:
         lib = engine.api().load_library(path)
-        tile = lib.patches[0]
-        samples = [(s.x, s.y) for s in tile.samples]
-        conns = [(c.first_sample, c.sample_count) for c in tile.connections]
-        portals = [(p.x, p.y) for p in list(tile.entries) + list(tile.exits)]
+        tile = lib.patch(0)
+        smp = tile.samples
+        samples = list(zip(smp["x"].tolist(), smp["y"].tolist()))
+        conns = list(zip(tile.connections["first_sample"].tolist(), tile.connections["sample_count"].tolist()))
+        portals = [(float(p["x"]), float(p["y"])) for arr in (tile.entries, tile.exits) for p in arr]
     except Exception:
         return [], []
     paths, marks = [], []

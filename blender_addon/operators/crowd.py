@@ -25,7 +25,6 @@ class MP_OT_bake_crowd(bpy.types.Operator):
     def simulate(self, context):
         from .. import engine, layout_grid
         s = context.scene.motion_patches
-        mp = engine.api()
         path = engine.library_abspath(s)
         import os
         if not os.path.isfile(path):
@@ -35,7 +34,7 @@ class MP_OT_bake_crowd(bpy.types.Operator):
         w, h, size, origin, kinds = layout_grid.read_grid(s.grid_object)
         if "walkable" not in kinds:
             raise ValueError("the tile grid has no walkable cell")
-        library = mp.load_library(path)
+        library = engine.public("load_library")(path)
         layout = engine.layout_from_cells(w, h, kinds, origin)
         goal = None
         if s.behaviour == 'goal':

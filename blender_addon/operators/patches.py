@@ -72,8 +72,7 @@ class _BuildJob:
 def run_build(db, settings_values, path, job: _BuildJob):
     from .. import engine
     try:
-        mp = engine.api()
-        lib = mp.build_tile(db, size=settings_values["tile_size"], progress=job.progress)
+        lib = engine.build_tile(db, settings_values["tile_size"], progress=job.progress)
         os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
         lib.save(path)
         job.library = lib
@@ -96,9 +95,7 @@ class MP_OT_build(bpy.types.Operator):
     def prepare(self, context):
         from .. import engine
         settings = context.scene.motion_patches
-        mp = engine.api()
-        if not hasattr(mp, "build_tile"):
-            raise RuntimeError("this motionpatch build has no build_tile (tile builder missing)")
+        engine.public("build_tile")  # fails clearly on a build without the tile builder
         db = engine.source_database(settings)
         return db, {"tile_size": settings.tile_size}, engine.library_abspath(settings)
 
