@@ -53,7 +53,7 @@ struct SimilarityParams {
   // 0 disables it. [Limit: >= 0]
   double root_velocity_weight = 0.1;
   // Frames closer than this are similar [weighted rad]. [Limit: > 0]
-  double threshold = 0.15;
+  double threshold = 0.08;
   // Keep at most this many nearest neighbours per frame (ties broken by the
   // lower frame index); 0 = all below the threshold. [Limit: >= 0]
   int top_k = 0;
