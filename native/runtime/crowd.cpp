@@ -24,6 +24,7 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
           "avoidance_radius must be >= 0 metres");
   require(std::isfinite(params.blend_halflife) && params.blend_halflife >= 0, "blend_halflife must be >= 0 seconds");
   require(params.avoid_stride >= 1, "avoid_stride must be >= 1");
+  require(params.avoid_horizon >= 0, "avoid_horizon must be >= 0 frames");
   require(params.goal_detour >= 0, "goal_detour must be >= 0");
   require(params.threads >= 1, "threads must be >= 1");
   if (params_.encounter_radius < 0) params_.encounter_radius = params.avoidance_radius > 0 ? params.avoidance_radius : 0.4;
@@ -177,13 +178,41 @@ void Crowd::commit(int k, Segment s) {
   }
 }
 
+namespace {
+
+// Ground position of a connection played from `start`, at frame f. Past its
+// end it is extrapolated along the last sample velocity: the character is
+// committed to keep going through the exit, so that space is as good as reserved.
+struct Track {
+  const RootSample* samples;
+  std::int64_t start, n;
+  double ox, oy;
+  void at(std::int64_t f, double& x, double& y) const {
+    const std::int64_t i = f - start;
+    if (i < n) {
+      x = ox + samples[i].x;
+      y = oy + samples[i].y;
+      return;
+    }
+    const RootSample& a = samples[n - 1];
+    const RootSample& b = n >= 2 ? samples[n - 2] : a;
+    const double k = static_cast<double>(i - n + 1);
+    x = ox + a.x + (a.x - b.x) * k;
+    y = oy + a.y + (a.y - b.y) * k;
+  }
+};
+
+}  // namespace
+
 bool Crowd::conflicts(int k, int cell, int conn, std::int64_t t, double* min_d) const {
   const Patch& p = world_.patch(cell);
   const Connection& cn = p.connections[static_cast<size_t>(conn)];
   const double r = params_.avoidance_radius, r2 = r * r;
-  const double cx = world_.cell_x(cell), cy = world_.cell_y(cell);
+  const Track mine{&p.samples[static_cast<size_t>(cn.first_sample)], t, cn.sample_count, world_.cell_x(cell),
+                   world_.cell_y(cell)};
   const Layout& L = world_.layout();
   const int ci = cell % L.width, cj = cell / L.width;
+  const std::int64_t H = params_.avoid_horizon;
   double best = 1e18;
   const int stride = params_.avoid_stride;
   for (int dj = -1; dj <= 1; ++dj)
@@ -195,13 +224,17 @@ bool Crowd::conflicts(int k, int cell, int conn, std::int64_t t, double* min_d) 
         const Segment& os = chars_[static_cast<size_t>(o)].seg;
         const Patch& op = lib_->patches[static_cast<size_t>(os.patch)];
         const Connection& ocn = op.connections[static_cast<size_t>(os.conn)];
-        const std::int64_t lo = std::max(t, os.start), hi = std::min(t + cn.sample_count, os.start + ocn.sample_count);
-        const double ox = world_.cell_x(os.cell), oy = world_.cell_y(os.cell);
+        const Track other{&op.samples[static_cast<size_t>(ocn.first_sample)], os.start, ocn.sample_count,
+                          world_.cell_x(os.cell), world_.cell_y(os.cell)};
+        // Both committed (plus the extrapolated horizon past either end).
+        const std::int64_t lo = std::max(t, os.start);
+        const std::int64_t hi = std::min(t + cn.sample_count + H, os.start + ocn.sample_count + H);
         for (std::int64_t f = lo; f < hi; f += stride) {
-          const RootSample& a = p.samples[static_cast<size_t>(cn.first_sample + (f - t))];
-          const RootSample& b = op.samples[static_cast<size_t>(ocn.first_sample + (f - os.start))];
-          const double dx = (cx + a.x) - (ox + b.x), dy = (cy + a.y) - (oy + b.y);
-          const double d2 = dx * dx + dy * dy;
+          if (f >= t + cn.sample_count && f >= os.start + ocn.sample_count) break;  // both extrapolated: unknown
+          double ax, ay, bx, by;
+          mine.at(f, ax, ay);
+          other.at(f, bx, by);
+          const double d2 = (ax - bx) * (ax - bx) + (ay - by) * (ay - by);
           if (d2 < best) {
             best = d2;
             if (d2 < r2 && !min_d) return true;

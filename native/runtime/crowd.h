@@ -36,6 +36,7 @@ struct CrowdParams {
   std::vector<int> spawn_cells;    // character k spawns in spawn_cells[k % size]; empty = anywhere
   int goal_detour = 1;             // [connections, >= 0] longer routes allowed to avoid someone
   int avoid_stride = 2;            // [frames, >= 1] check the avoidance radius every n-th frame
+  int avoid_horizon = 12;          // [frames, >= 0] look past a committed segment's end (extrapolated)
   double blend_halflife = 0.07;    // [s, >= 0] half-life of the decaying offset at junctions/jumps; 0 = no smoothing
   bool measure = true;             // junction and foot-sliding statistics (one FK per character-frame)
   int threads = 1;                 // [>= 1] synthesis threads

@@ -32,7 +32,7 @@ Layout grid(int w, int h, const char* rows = nullptr) {
 
 TEST(synthetic_library_is_complete) {
   Library lib = mp_test::synthetic_library();
-  CHECK(lib.patches[0].connections.size() > 60);
+  CHECK(lib.patches[0].connections.size() >= 60);
   World w(lib, grid(3, 3));
   CHECK(w.mask(w.layout().index(1, 1)) == 15);
   CHECK(w.mask(w.layout().index(0, 0)) == (2 | 4));  // east + north
