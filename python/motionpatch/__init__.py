@@ -48,8 +48,13 @@ from .tiles import (  # noqa: F401  (square motion tiles: tiles)
     tile_summary,
 )
 from .tile_plot import plot_tile  # noqa: F401
+from .crowd import Crowd, CrowdResult  # noqa: F401  (crowd runtime: crowd)
+from .crowd_layout import Layout  # noqa: F401
 
 __all__ = [
+    "Crowd",
+    "CrowdResult",
+    "Layout",
     "build_report",
     "build_tile",
     "check_library",
