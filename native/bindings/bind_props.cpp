@@ -9,6 +9,7 @@
 #include "props/box_suggest.h"
 #include "props/prop_box.h"
 #include "props/prop_patch.h"
+#include "props/extensible_row.h"
 
 namespace py = pybind11;
 namespace pp = mp::props;
@@ -155,4 +156,54 @@ MP_BINDINGS(props) {
     return d;
   }, py::arg("database"), py::arg("take") = 0, py::arg("kind") = "auto",
      "A proposed box from the motion with its evidence (dict); for the artist to check, never used silently.");
+
+  m_props.def("build_extensible_row", [](const mp::Database& db, const std::vector<std::pair<int, pp::PropBox>>& sources,
+                                         double spacing, double width, int start_window, double max_position_edit,
+                                         double max_heading_edit, double pose_threshold, double over_tolerance,
+                                         const py::kwargs& kw) {
+    std::vector<pp::PropSource> src;
+    for (const auto& [take, box] : sources) src.push_back({take, box});
+    pp::RowParams p;
+    p.prop = prop_params(kw);
+    p.spacing = spacing;
+    p.width = width;
+    p.start_window = start_window;
+    p.pose_threshold = pose_threshold;
+    p.over_tolerance = over_tolerance;
+    p.edit.max_position_edit = max_position_edit;
+    p.edit.max_heading_edit = max_heading_edit;
+    pp::RowBuild b;
+    {
+      py::gil_scoped_release release;
+      b = pp::build_extensible_row(db, src, p);
+    }
+    py::dict d;
+    d["through"] = py::make_tuple(b.report.through[0], b.report.through[1]);
+    d["searched_starts"] = b.report.searched_starts;
+    d["found_connections"] = b.report.found_connections;
+    d["pruned_pairs"] = py::make_tuple(b.report.pruned_pairs[0], b.report.pruned_pairs[1]);
+    d["period_measured"] = b.report.period_measured;
+    py::list removed;
+    for (const auto& x : b.report.removed) {
+      const auto& t = db.takes[static_cast<size_t>(x.take)];
+      removed.append(py::make_tuple(t.source, x.first - t.first_frame, x.last - t.first_frame, x.reason));
+    }
+    d["removed"] = removed;
+    d["json"] = b.report.json;
+    return py::make_tuple(b.library, d);
+  }, py::arg("database"), py::arg("sources"), py::arg("spacing") = 2.0, py::arg("width") = 1.2,
+     py::arg("start_window") = 12, py::arg("max_position_edit") = 0.15, py::arg("max_heading_edit") = 0.35,
+     py::arg("pose_threshold") = 0.5, py::arg("over_tolerance") = 0.12,
+     "Lower end, middle and upper end of a row of obstacles; returns (Library with 3 patches, report dict).");
+  m_props.def("check_row", [](const mp::Library& lib, int k) {
+    const pp::RowCheck c = pp::check_row(lib, k);
+    py::dict d;
+    d["dead_end_free"] = c.dead_end_free;
+    d["crosses_forward"] = c.crosses_forward;
+    d["crosses_backward"] = c.crosses_backward;
+    d["nodes"] = c.nodes;
+    d["edges"] = c.edges;
+    d["problem"] = c.problem;
+    return d;
+  }, py::arg("library"), py::arg("k"));
 }

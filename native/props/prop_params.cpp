@@ -23,6 +23,9 @@ void validate_row_params(const RowParams& p) {
   validate_prop_params(p.prop);
   require(std::isfinite(p.spacing) && p.spacing > 0 && p.spacing <= 20, "row params: spacing must be in (0, 20] m");
   require(std::isfinite(p.width) && p.width > 0 && p.width <= 20, "row params: width must be in (0, 20] m");
+  require(std::isfinite(p.pose_threshold) && p.pose_threshold > 0, "row params: pose_threshold must be > 0");
+  require(std::isfinite(p.over_tolerance) && p.over_tolerance > 0, "row params: over_tolerance must be > 0 m");
+  require(std::isfinite(p.jump_threshold) && p.jump_threshold > 0, "row params: jump_threshold must be > 0");
   require(p.start_window >= 0, "row params: start_window must be >= 0 frames");
   TileParams t = p.edit;
   t.size = p.spacing;  // only the edit tolerances are used

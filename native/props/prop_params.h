@@ -53,6 +53,20 @@ struct RowParams {
   TileParams edit;
   // Start frames tried around each crossing's entry frame [frames] [>= 0].
   int start_window = 12;
+  // Pose threshold for a partner entry's start frame and for the end frame
+  // against the exit it is bent onto [weighted rad, similarity.h] [> 0].
+  // Looser than the tile default (0.15): a row has a handful of captured
+  // crossings, and the walk after one hop must match the walk before the
+  // next; with the two SFU takes 0.35 finds one chainable crossing at 2 m
+  // spacing, 0.5 finds two per direction (see docs/props.md).
+  double pose_threshold = 0.5;
+  // The placed, edited pelvis must pass the obstacle's centre line within
+  // this distance of the cell centre, so the take-off and landing stay where
+  // they were captured relative to the obstacle [m] [> 0].
+  double over_tolerance = 0.12;
+  // Transitions (motion-graph jumps) from the walk after an exit into a
+  // captured approach need frames closer than this [weighted rad] [> 0].
+  double jump_threshold = 0.3;
 };
 
 void validate_prop_params(const PropParams& p);

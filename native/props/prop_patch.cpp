@@ -166,6 +166,10 @@ PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& so
   patches.push_back(make_patch(params.name, PatchKind::Prop, params.motion_type, b0.sx, b0.sy, b0.sz, final_entries,
                                final_exits, conns, path));
   out.library = assemble_library(db, path, std::move(patches));
+  const PropBox& prop = sources[0].box;
+  out.report.feet = check_feet(db, path, conns,
+                               {params.margin, params.margin, params.margin + prop.sx, params.margin + prop.sy, prop.sz},
+                               params);
 
   JsonObject removed_json;
   std::string removed_list = "[";
@@ -202,6 +206,7 @@ PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& so
       .add("merged_entries", out.report.merged_entries)
       .add("merged_exits", out.report.merged_exits)
       .raw("removed", removed_list)
+      .raw("feet", out.report.feet.json())
       .add("margin", params.margin)
       .raw("prop_in_patch", "[" + JsonObject::number(params.margin) + ", " + JsonObject::number(params.margin) + ", 0, " +
                                 JsonObject::number(params.margin + sources[0].box.sx) + ", " +

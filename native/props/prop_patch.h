@@ -16,6 +16,7 @@
 #include "library/patch.h"
 #include "motion/database.h"
 #include "props/crossings.h"
+#include "props/feet_check.h"
 #include "props/prop_box.h"
 #include "props/prop_params.h"
 
@@ -32,6 +33,7 @@ struct PropBuildReport {
   int stays = 0;                 // complete stays (= connections before merging)
   int merged_entries = 0, merged_exits = 0;  // portals folded into others
   std::vector<RemovedSegment> removed;
+  FootReport feet;               // feet against the floor and the prop (feet_check.h)
   std::string json;              // the same, and parameters, as JSON (Library::build_info)
 };
 

@@ -1,0 +1,128 @@
+#include "props/feet_check.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "build/json_text.h"
+#include "props/body_tracks.h"
+
+namespace mp::props {
+
+namespace {
+
+double pct(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size() - 1) + 0.5))];
+}
+
+}  // namespace
+
+std::string FootReport::json() const {
+  JsonObject j;
+  j.add("floor_contacts", floor_contacts)
+      .add("top_contacts", top_contacts)
+      .add("still_in_air", air_still)
+      .add("floor_error_cm_median", floor_median_cm)
+      .add("floor_error_cm_p95", floor_p95_cm)
+      .add("floor_error_cm_max", floor_max_cm)
+      .add("top_error_cm_median", top_median_cm)
+      .add("top_error_cm_p95", top_p95_cm)
+      .add("top_error_cm_max", top_max_cm)
+      .add("penetrating_joint_frames", penetrating)
+      .add("max_penetration_cm", max_penetration_cm)
+      .add("min_clearance_cm", min_clearance_cm);
+  return j.str();
+}
+
+std::vector<double> floor_levels(const Database& db) {
+  const BodyTracks t = body_tracks(db);
+  std::vector<double> out;
+  for (const Take& tk : db.takes) {
+    std::vector<double> h;
+    for (int f = tk.first_frame; f < tk.first_frame + tk.frame_count; ++f)
+      for (int s = 0; s < 2; ++s)
+        if (t.is_still(f, s)) h.push_back(t.foot_at(f, s)[2]);
+    const double low = pct(h, 0.05);
+    std::vector<double> near;
+    for (double z : h)
+      if (z < low + 0.08) near.push_back(z);
+    out.push_back(near.empty() ? 0.0 : pct(near, 0.5));
+  }
+  return out;
+}
+
+FootReport check_feet(const Database& db, const GroundPath& path, const std::vector<ConnSpec>& connections,
+                      const Solid& solid, const PropParams& params) {
+  const BodyTracks t = body_tracks(db);
+  const std::vector<double> floor = floor_levels(db);
+  const int J = db.joint_count();
+  std::vector<double> world(static_cast<size_t>(db.frame_count()) * J * 3);
+  forward_kinematics_all(db, true, world.data(), nullptr);
+  std::vector<int> foot_joints = t.foot_joints[0];
+  foot_joints.insert(foot_joints.end(), t.foot_joints[1].begin(), t.foot_joints[1].end());
+  const double m = params.footprint_margin;
+  FootReport r;
+  std::vector<double> floor_err, top_err;
+  double min_clear = 1e9;
+  for (const ConnSpec& c : connections) {
+    std::vector<RootSample> samples;
+    append_samples(c, path, samples);
+    size_t i = 0;
+    for (const PlacedRun& run : c.runs) {
+      const double cs = std::cos(run.theta), sn = std::sin(run.theta);
+      for (int f = run.first; f < run.first + run.count; ++f, ++i) {
+        // Edit offset of this frame = edited pelvis - rigidly placed pelvis.
+        const double px = cs * path.x[f] - sn * path.y[f] + run.tx, py = sn * path.x[f] + cs * path.y[f] + run.ty;
+        const double ox = samples[i].x - px, oy = samples[i].y - py;
+        const double z0 = floor[t.take_of[f]];
+        auto placed = [&](const double* w, double& X, double& Y) {
+          X = cs * w[0] - sn * w[1] + run.tx + ox;
+          Y = sn * w[0] + cs * w[1] + run.ty + oy;
+        };
+        for (int s = 0; s < 2; ++s) {
+          if (!t.is_still(f, s)) continue;
+          double X, Y;
+          placed(t.foot_at(f, s), X, Y);
+          const double h = t.foot_at(f, s)[2] - z0;
+          const bool over = X >= solid.x0 - m && X <= solid.x1 + m && Y >= solid.y0 - m && Y <= solid.y1 + m;
+          if (over && h > 0.5 * solid.height) {
+            if (std::abs(h - solid.height) < params.contact_band) {
+              ++r.top_contacts;
+              top_err.push_back(std::abs(h - solid.height) * 100);
+            } else {
+              ++r.air_still;
+            }
+          } else if (h < params.contact_band) {
+            ++r.floor_contacts;
+            floor_err.push_back(std::abs(h) * 100);
+          } else {
+            ++r.air_still;
+          }
+        }
+        for (int j : foot_joints) {
+          const double* w = &world[(static_cast<size_t>(f) * J + j) * 3];
+          double X, Y;
+          placed(w, X, Y);
+          if (X < solid.x0 || X > solid.x1 || Y < solid.y0 || Y > solid.y1) continue;
+          const double above = w[2] - z0 - solid.height;
+          min_clear = std::min(min_clear, above);
+          if (above < -0.02) {
+            ++r.penetrating;
+            r.max_penetration_cm = std::max(r.max_penetration_cm, -above * 100);
+          }
+        }
+      }
+    }
+  }
+  r.floor_median_cm = pct(floor_err, 0.5);
+  r.floor_p95_cm = pct(floor_err, 0.95);
+  r.floor_max_cm = pct(floor_err, 1.0);
+  r.top_median_cm = pct(top_err, 0.5);
+  r.top_p95_cm = pct(top_err, 0.95);
+  r.top_max_cm = pct(top_err, 1.0);
+  r.min_clearance_cm = min_clear < 1e8 ? min_clear * 100 : 0.0;
+  return r;
+}
+
+}  // namespace mp::props
