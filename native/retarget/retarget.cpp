@@ -298,7 +298,14 @@ double guess_unit_scale(const Skeleton& s, const HumanoidMap& m) {
 
 Database retarget(const Database& source, const HumanoidMap& sm, const RetargetTarget& target,
                   const RetargetOptions& options, RetargetInfo* info_out) {
-  source.validate();
+  // Structure checks only: Database::validate() also scans every value and
+  // costs more than the retargeting itself.
+  source.skeleton.validate();
+  require(source.fps > 0.0 && !source.takes.empty() && source.frame_count() > 0,
+          "retarget: the source database has no frames");
+  require(source.rotations.size() == static_cast<size_t>(source.frame_count()) * source.joint_count() * 4 &&
+              source.translations.size() == static_cast<size_t>(source.frame_count()) * source.joint_count() * 3,
+          "retarget: source frame buffers do not match its skeleton");
   const Skeleton& ss = source.skeleton;
   const Skeleton& ts = target.skeleton;
   ts.validate();
