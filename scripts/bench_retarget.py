@@ -106,21 +106,21 @@ def main() -> int:
     cmu = rt.target_from_bvh(mocap / "cmu_motionbuilder_fairmotion/01_01.bvh")
 
     folder = mocap / "bandai_namco" / ("dataset-1" if args.quick else "")
-    t0 = time.perf_counter()
-    ban = motionpatch.load_bvh(folder)
-    t_load = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    out = rt.retarget(ban, cmu)
-    t_rt = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    rt.retarget(ban, cmu, foot_ik=True)
-    t_ik = time.perf_counter() - t0
+    def timed(fn):
+        w, c = time.perf_counter(), time.process_time()
+        r = fn()
+        return r, time.perf_counter() - w, time.process_time() - c
+
+    ban, w_load, c_load = timed(lambda: motionpatch.load_bvh(folder))
+    out, w_rt, c_rt = timed(lambda: rt.retarget(ban, cmu))
+    _, w_ik, c_ik = timed(lambda: rt.retarget(ban, cmu, foot_ik=True))
     F = ban.frame_count
-    print(f"Speed ({F} frames in {len(ban.takes)} Bandai takes, 22 -> 31 joints, {out.joint_count} output joints)")
-    print(f"{'step':34s} {'seconds':>8s} {'frames/s':>10s}")
-    print(f"{'load BVH (parallel parse)':34s} {t_load:8.2f} {F / t_load:10.0f}")
-    print(f"{'retarget onto CMU':34s} {t_rt:8.2f} {F / t_rt:10.0f}")
-    print(f"{'retarget onto CMU + foot IK':34s} {t_ik:8.2f} {F / t_ik:10.0f}")
+    print(f"Speed ({F} frames in {len(ban.takes)} Bandai takes, 22 -> {out.joint_count} joints; wall clock on a "
+          f"shared machine, CPU = all threads)")
+    print(f"{'step':34s} {'wall s':>7s} {'frames/s':>10s} {'CPU s':>7s} {'frames/CPU s':>13s}")
+    for label, w, c in (("load BVH (parallel parse)", w_load, c_load), ("retarget onto CMU", w_rt, c_rt),
+                        ("retarget onto CMU + foot IK", w_ik, c_ik)):
+        print(f"{label:34s} {w:7.2f} {F / w:10.0f} {c:7.2f} {F / c:13.0f}")
 
     oracle("CMU 05_20: A = MotionBuilder (31 joints), B = Daz (43 joints)",
            load(mocap / "cmu_motionbuilder_creativeinquiry/05_20-mb.bvh"),
