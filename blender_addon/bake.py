@@ -288,7 +288,7 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
             mod.object = ob
         stats.objects += 1
     context.scene.frame_start = options.frame_start
-    context.scene.frame_end = max(context.scene.frame_end, int(frames[-1]))
+    context.scene.frame_end = int(frames[-1])
     return stats
 
 

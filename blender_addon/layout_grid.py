@@ -16,7 +16,7 @@ from . import tags
 
 #: Cell types, the material each one is painted with, and its viewport colour.
 CELL_TYPES = (
-    ("walkable", "MP Walkable", (0.55, 0.55, 0.52, 1.0)),
+    ("walkable", "MP Walkable", (0.32, 0.31, 0.29, 1.0)),
     ("forbidden", "MP Grass", (0.15, 0.45, 0.12, 1.0)),
     ("empty", "MP Empty", (0.02, 0.02, 0.02, 1.0)),
 )

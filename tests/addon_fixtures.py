@@ -6,8 +6,10 @@ every test starts from an empty factory scene.
 """
 from __future__ import annotations
 
+import atexit
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -18,16 +20,27 @@ ADDON_DIR = REPO / "blender_addon"
 bpy = pytest.importorskip("bpy")
 
 
-@pytest.fixture(scope="session")
-def addon(tmp_path_factory):
-    root = tmp_path_factory.mktemp("addon_path")
-    os.symlink(ADDON_DIR, root / "motion_patches")
-    sys.path.insert(0, str(root))
-    import motion_patches
-    motion_patches.register()
-    yield motion_patches
-    motion_patches.unregister()
-    sys.path.remove(str(root))
+_STATE = {"module": None}
+
+
+def registered_addon():
+    """Import and register the add-on once per process (test modules share it)."""
+    if _STATE["module"] is None:
+        root = tempfile.mkdtemp(prefix="mp_addon_path_")
+        os.symlink(ADDON_DIR, os.path.join(root, "motion_patches"))
+        sys.path.insert(0, root)
+        import motion_patches
+        motion_patches.register()
+        # The bpy wheel hangs in its exit handlers when a process ends with
+        # the add-on still registered; Python's atexit runs before them.
+        atexit.register(motion_patches.unregister)
+        _STATE["module"] = motion_patches
+    return _STATE["module"]
+
+
+@pytest.fixture
+def addon():
+    return registered_addon()
 
 
 @pytest.fixture
