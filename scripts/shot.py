@@ -189,7 +189,8 @@ def main(argv):
 
     stage_scene(bpy, scene, s.grid_object, args)
     scene.frame_set(args.frame or scene.frame_end)
-    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    # Compressed: the imported mocap sources' actions dominate the file.
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), compress=True)
     step(f"saved {blend} ({blend.stat().st_size / 1e6:.1f} MB)")
     scene.render.filepath = str(out / "shot.png")
     bpy.ops.render.render(write_still=True)

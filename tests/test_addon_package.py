@@ -1,0 +1,105 @@
+"""Packaging: one version everywhere; the extension zip installs into a clean
+Blender user folder (bpy wheel) and runs on its own bundled wheel; the legacy
+zip installs as a legacy add-on."""
+from __future__ import annotations
+
+import ast
+import os
+import subprocess
+import sys
+import textwrap
+import tomllib
+import zipfile
+from pathlib import Path
+
+import pytest
+
+import motionpatch
+
+pytest.importorskip("bpy")
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "scripts"))
+import build_extension  # noqa: E402
+
+
+def _bl_info(text):
+    tree = ast.parse(text)
+    node = next(n for n in tree.body if isinstance(n, ast.Assign) and n.targets[0].id == "bl_info")
+    return ast.literal_eval(node.value)
+
+
+def test_version_from_one_place():
+    version = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["version"]
+    manifest = tomllib.loads((REPO / "blender_addon" / "blender_manifest.toml").read_text())
+    info = _bl_info((REPO / "blender_addon" / "__init__.py").read_text())
+    assert manifest["version"] == version
+    assert info["version"] == tuple(int(v) for v in version.split("."))
+    assert motionpatch.__version__ == version
+
+
+@pytest.fixture(scope="module")
+def packages(tmp_path_factory):
+    out = tmp_path_factory.mktemp("dist")
+    pkg = Path(motionpatch.__file__).resolve().parent if not Path(motionpatch.__file__).is_symlink() \
+        else Path(motionpatch.__file__).parent
+    return build_extension.build(out, package_dir=pkg, legacy=True)
+
+
+def test_extension_zip_layout(packages):
+    with zipfile.ZipFile(packages["extension"]) as z:
+        names = z.namelist()
+        manifest = tomllib.loads(z.read("blender_manifest.toml").decode())
+    assert "__init__.py" in names and "bake.py" in names and "operators/crowd.py" in names
+    for key in ("schema_version", "id", "name", "tagline", "version", "type", "maintainer", "license",
+                "blender_version_min"):
+        assert key in manifest, key
+    assert manifest["id"] == "motion_patches" and len(manifest["tagline"]) <= 64
+    assert manifest["platforms"] == [packages["platform"]]
+    (wheel,) = manifest["wheels"]
+    assert wheel.lstrip("./") in names
+    with zipfile.ZipFile(packages["legacy"]) as z:
+        assert "motion_patches/__init__.py" in z.namelist()
+        assert not any(n.startswith("motion_patches/wheels/") for n in z.namelist())
+
+
+def _run_clean(script, tmp_path, keep_pythonpath):
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH" or keep_pythonpath}
+    env["BLENDER_USER_RESOURCES"] = str(tmp_path / "blender_user")
+    code = textwrap.dedent(script) + "\nimport sys, os; sys.stdout.flush(); os._exit(0)\n"
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300,
+                       cwd=tmp_path)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    return r.stdout
+
+
+def test_extension_installs_into_clean_user_folder(packages, tmp_path, mocap_dir):
+    """No PYTHONPATH: motionpatch must come from the zip's own wheel."""
+    out = _run_clean(f"""
+        import bpy
+        r = bpy.ops.extensions.package_install_files(filepath={str(packages['extension'])!r},
+                                                     repo='user_default', enable_on_install=True)
+        print("INSTALL", r)
+        print("ENABLED", 'bl_ext.user_default.motion_patches' in bpy.context.preferences.addons)
+        import motionpatch
+        print("MODULE", motionpatch.__file__)
+        r = bpy.ops.motion_patches.import_bvh(filepath={str(mocap_dir / 'cmu_3dsmax_bvh11/131_01.bvh')!r})
+        print("IMPORT", r, bpy.context.scene.motion_patches.sources[0].frame_count)
+        """, tmp_path, keep_pythonpath=False)
+    assert "INSTALL {'FINISHED'}" in out
+    assert "ENABLED True" in out
+    module = next(line for line in out.splitlines() if line.startswith("MODULE"))
+    assert str(tmp_path / "blender_user" / "extensions") in module
+    assert "IMPORT {'FINISHED'} 994" in out
+
+
+def test_legacy_addon_installs(packages, tmp_path):
+    out = _run_clean(f"""
+        import bpy, addon_utils
+        print("INSTALL", bpy.ops.preferences.addon_install(filepath={str(packages['legacy'])!r}))
+        m = addon_utils.enable("motion_patches", default_set=True)
+        print("ENABLED", m is not None and hasattr(bpy.types, "MOTION_PATCHES_OT_bake_crowd"))
+        addon_utils.disable("motion_patches")
+        print("DISABLED", not hasattr(bpy.types, "MOTION_PATCHES_OT_bake_crowd"))
+        """, tmp_path, keep_pythonpath=True)
+    assert "INSTALL {'FINISHED'}" in out and "ENABLED True" in out and "DISABLED True" in out
