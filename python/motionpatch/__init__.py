@@ -50,6 +50,7 @@ from .tiles import (  # noqa: F401  (square motion tiles: tiles)
 from .tile_plot import plot_tile  # noqa: F401
 from .crowd import Crowd, CrowdResult  # noqa: F401  (crowd runtime: crowd)
 from .crowd_layout import Layout  # noqa: F401
+from . import props  # noqa: F401  (prop patches: props; motionpatch.props.build_patch, suggest_box)
 
 __all__ = [
     "Crowd",
