@@ -140,3 +140,27 @@ def test_load_retargeted_mixes_skeletons(mocap_dir):
     first, count = db.takes[2][1], db.takes[2][2]
     z = db.world_positions(z_up=True)[first:first + count, 0, 2]
     assert 0.7 < np.median(z) < 1.1
+
+
+def _flexion_axis(db, upper, lower, end):
+    """Mean knee/elbow flexion axis in the upper bone's own frame (NumPy)."""
+    p = db.world_positions(z_up=False)
+    r = db.world_rotations(z_up=False)
+    n = db.joint_names
+    a = p[:, n.index(lower)] - p[:, n.index(upper)]
+    b = p[:, n.index(end)] - p[:, n.index(lower)]
+    c = np.cross(a / np.linalg.norm(a, axis=1, keepdims=True), b / np.linalg.norm(b, axis=1, keepdims=True))
+    q = r[:, n.index(upper)] * np.array([1.0, -1.0, -1.0, -1.0])  # inverse rotation
+    h = _rotate(q, c).sum(axis=0)
+    return h / np.linalg.norm(h)
+
+
+def test_flexion_axes_match_the_targets_own(mocap_dir):
+    """Twist oracle: Bandai walking on the CMU skeleton bends knees and elbows
+    about the same bone-local axes as CMU's own capture does."""
+    cmu = load(mocap_dir, MB_01_01)
+    out = rt.retarget(load(mocap_dir, BANDAI_WALK), rt.target_from_database(cmu))
+    for side in ("Left", "Right"):
+        for chain in ((f"{side}Arm", f"{side}ForeArm", f"{side}Hand"), (f"{side}UpLeg", f"{side}Leg", f"{side}Foot")):
+            own, ours = _flexion_axis(cmu, *chain), _flexion_axis(out, *chain)
+            assert np.degrees(np.arccos(np.clip(own @ ours, -1, 1))) < 5.0, (chain, own, ours)
