@@ -6,7 +6,8 @@ IN.npz: path (BVH), frames (core frame indices), and optionally quats
 (len(frames) x bones x 4) / locs (len(frames) x bones x 3) in the armature's
 bone order. The script imports the BVH with Blender's importer
 (rotate_mode='QUATERNION', other options default) and records, in armature
-space: bone names, parent indices, head_local, tail_local, matrix_local, and
+space: bone names, parent indices, head_local, tail_local, matrix_local, edit-bone
+rolls, and
 at Blender frame core_frame + 1 every pose bone's rotation_quaternion and
 location. With quats/locs given it then clears the animation, sets those pose
 values frame by frame and records the resulting pose-bone heads (armature
@@ -38,6 +39,11 @@ def main() -> int:
         "tails": np.array([tuple(b.tail_local) for b in bones]),
         "matrices": np.array([[list(r) for r in b.matrix_local] for b in bones]),
     }
+    bpy.context.view_layer.objects.active = ob
+    bpy.ops.object.mode_set(mode="EDIT")
+    rolls = {b.name: b.roll for b in ob.data.edit_bones}
+    bpy.ops.object.mode_set(mode="OBJECT")
+    out["rolls"] = np.array([rolls[n] for n in names])
     frames = [int(f) for f in src["frames"]]
     scene = bpy.context.scene
     pbs = [ob.pose.bones[n] for n in names]

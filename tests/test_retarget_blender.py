@@ -48,6 +48,10 @@ def test_armature_target_plays_in_blender(mocap_dir, tmp_path):
     names = [str(n) for n in z["names"]]
     target = rt.target_from_armature(names, z["parents"], z["heads"], z["tails"], z["matrices"])
     assert target.roles["left_thigh"] == "lThigh"
+    # Rolls instead of matrices: Blender's own bone matrices are rebuilt.
+    from_rolls = rt.target_from_armature(names, z["parents"], z["heads"], z["tails"], rolls=z["rolls"])
+    assert np.abs(from_rolls.rest_matrices[:, :3, :3] - target.rest_matrices[:, :3, :3]).max() < 1e-5
+    assert np.abs(from_rolls.rest_matrices[:, :3, 3] - target.rest_matrices[:, :3, 3]).max() < 1e-4
     src = motionpatch.load_bvh(mocap_dir / BANDAI_WALK)
     out = rt.retarget(src, target, foot_ik=True)
     frames = [0, 40, 120]

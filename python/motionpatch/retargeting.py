@@ -230,8 +230,38 @@ def target_from_database(db: _core.Database, roles: Optional[dict] = None, name:
     return Target(db.skeleton, roles_, notes, db.position_mode, db, 1.0, None, name)
 
 
+def bone_matrix_from_roll(head, tail, roll) -> np.ndarray:
+    """Blender's armature-space rest matrix (``bone.matrix_local``) of an edit
+    bone from head, tail and roll [radians], as Blender's vec_roll_to_mat3
+    computes it (the bone's Y axis runs head -> tail)."""
+    head, tail = np.asarray(head, float), np.asarray(tail, float)
+    nor = tail - head
+    length = np.linalg.norm(nor)
+    if length == 0.0:
+        raise _core.MotionPatchError("bone of zero length: cannot build its matrix from a roll")
+    x, y, z = nor / length
+    theta, theta_alt = 1.0 + y, x * x + z * z
+    safe, critical = 6.1e-3, 2.5e-4
+    if theta > safe or theta_alt > critical * critical:
+        if theta <= safe:
+            theta = theta_alt * 0.5 + theta_alt * theta_alt * 0.125
+        b = np.array([[1 - x * x / theta, x, -x * z / theta],
+                      [-x, y, -z],
+                      [-x * z / theta, z, 1 - z * z / theta]])
+    else:
+        b = np.diag([-1.0, -1.0, 1.0])
+    axis = np.array([x, y, z])
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    r = np.eye(3) + np.sin(roll) * k + (1 - np.cos(roll)) * (k @ k)
+    m = np.eye(4)
+    m[:3, :3] = r @ b
+    m[:3, 3] = head
+    return m
+
+
 def target_from_armature(names: Sequence[str], parents: Sequence[int], heads, tails,
-                         matrices=None, roles: Optional[dict] = None, name: str = "armature") -> Target:
+                         matrices=None, roles: Optional[dict] = None, name: str = "armature",
+                         rolls=None) -> Target:
     """Target from a Blender armature's edit bones, all in armature space (Z up,
     armature units, normally metres):
 
@@ -239,7 +269,8 @@ def target_from_armature(names: Sequence[str], parents: Sequence[int], heads, ta
     the one root bone); heads, tails: N x 3 bone head/tail positions
     (``bone.head_local``, ``bone.tail_local``); matrices: N x 4 x 4 (or 3 x 3)
     ``bone.matrix_local`` (needed to turn retargeted rotations into pose-bone
-    rotations; with rolls only, build them with ``bone.matrix_local`` instead).
+    rotations); or rolls: N edit-bone rolls [radians], from which the matrices
+    are built as Blender does (bone_matrix_from_roll).
 
     Rest pose = the edit bones. Joints sit at bone heads; a bone with no
     children gets an End Site at its tail. Bones may come in any order (they are
@@ -283,6 +314,8 @@ def target_from_armature(names: Sequence[str], parents: Sequence[int], heads, ta
                              offsets, end_sites)
     roles_, notes = _merge_roles(sk, roles, "target")
     rest = None
+    if matrices is None and rolls is not None:
+        matrices = np.stack([bone_matrix_from_roll(h, t, r) for h, t, r in zip(heads, tails, rolls)])
     if matrices is not None:
         m = np.asarray(matrices, dtype=float)
         if m.shape == (n, 3, 3):
