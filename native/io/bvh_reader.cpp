@@ -5,6 +5,7 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <thread>
 
@@ -25,12 +26,50 @@ bool iequals(std::string_view a, std::string_view b) {
   return true;
 }
 
+// Exact powers of ten up to 1e22 (the largest exactly representable).
+constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                             1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
 // Parse one number; accepts a leading '+', rejects anything from_chars does
 // not consume completely and anything non-finite.
+// Fast path for the plain decimals mocap files are made of ("-12.345678"):
+// with at most 15 significant digits the digits form an integer m < 2^53 and
+// m / 10^k (k <= 22) is one correctly rounded IEEE division of two exact
+// values (Clinger's fast path), i.e. bit-identical to from_chars. Everything
+// else (exponents, long mantissas, inf/nan, junk) goes to from_chars.
 bool parse_number(std::string_view token, double& value) {
   const char* b = token.data();
   const char* e = b + token.size();
-  if (b != e && *b == '+') ++b;
+  if (b != e && *b == '+') {
+    ++b;
+    if (b != e && *b == '-') return false;  // "+-1"
+  }
+  {
+    const char* p = b;
+    const bool negative = p != e && *p == '-';
+    if (negative) ++p;
+    std::uint64_t m = 0;
+    int digits = 0, fraction = 0;
+    while (p != e && static_cast<unsigned>(*p - '0') < 10u) {
+      m = m * 10 + static_cast<unsigned>(*p - '0');
+      ++p;
+      ++digits;
+    }
+    if (p != e && *p == '.') {
+      ++p;
+      while (p != e && static_cast<unsigned>(*p - '0') < 10u) {
+        m = m * 10 + static_cast<unsigned>(*p - '0');
+        ++p;
+        ++fraction;
+      }
+      digits += fraction;
+    }
+    if (p == e && digits > 0 && digits <= 15) {
+      const double v = static_cast<double>(m) / kPow10[fraction];
+      value = negative ? -v : v;
+      return true;
+    }
+  }
   auto [ptr, ec] = std::from_chars(b, e, value);
   return ec == std::errc() && ptr == e && std::isfinite(value);
 }
@@ -181,67 +220,137 @@ struct ChannelSlot {
   Channel channel;
 };
 
-// Parse the values of frames [begin, end) whose lines start at line_starts.
+bool is_digit(char c) { return static_cast<unsigned>(c - '0') < 10u; }
+bool ends_token(const char* p, const char* end) { return p >= end || is_space(*p) || *p == '\n'; }
+
+// Parse the number starting at p (not at a space) and move p past it.
+// Same fast path and the same results as parse_number, without scanning the
+// token twice; returns false (p at the token's end) for a bad token.
+bool scan_number(const char*& p, const char* end, double& value) {
+  const char* b = p;
+  const bool negative = *p == '-';
+  if (negative) ++p;
+  std::uint64_t m = 0;
+  int digits = 0, fraction = 0;
+  while (p < end && is_digit(*p)) {
+    m = m * 10 + static_cast<unsigned>(*p - '0');
+    ++p;
+    ++digits;
+  }
+  if (p < end && *p == '.') {
+    ++p;
+    while (p < end && is_digit(*p)) {
+      m = m * 10 + static_cast<unsigned>(*p - '0');
+      ++p;
+      ++fraction;
+    }
+    digits += fraction;
+  }
+  if (digits > 0 && digits <= 15 && ends_token(p, end)) {
+    const double v = static_cast<double>(m) / kPow10[fraction];
+    value = negative ? -v : v;
+    return true;
+  }
+  while (!ends_token(p, end)) ++p;
+  return parse_number(std::string_view(b, static_cast<size_t>(p - b)), value);
+}
+
+// What to do with each value of a frame line, precomputed from the channels.
+struct FramePlan {
+  struct Slot {
+    std::int32_t target;  // index into the frame's translations (position) or angles (rotation)
+    bool position;
+    double base;          // added to a position value (OFFSET under the Add rule, else 0)
+  };
+  std::vector<Slot> slots;
+  std::vector<double> rest_translations;  // joints x 3: OFFSETs
+  std::vector<int> rotated;               // joints with rotation channels
+  std::vector<int> rot_axes;              // joints x 3 axis indices, file order
+  std::vector<int> rot_count;             // joints
+};
+
+FramePlan make_plan(const Skeleton& skel, const std::vector<ChannelSlot>& slots, const BvhOptions& opt) {
+  FramePlan plan;
+  const int n = skel.size();
+  plan.rest_translations.resize(static_cast<size_t>(n) * 3);
+  plan.rot_axes.assign(static_cast<size_t>(n) * 3, 0);
+  plan.rot_count.assign(n, 0);
+  for (int j = 0; j < n; ++j) {
+    store_vec3(skel.joints[j].offset, &plan.rest_translations[static_cast<size_t>(j) * 3]);
+    plan.rot_count[j] = skel.joints[j].rotation_order(&plan.rot_axes[static_cast<size_t>(j) * 3]);
+    if (plan.rot_count[j] > 0) plan.rotated.push_back(j);
+  }
+  std::vector<int> seen(n, 0);
+  for (const ChannelSlot& s : slots) {
+    FramePlan::Slot slot;
+    slot.position = is_position(s.channel);
+    if (slot.position) {
+      const int a = channel_axis(s.channel);
+      slot.target = s.joint * 3 + a;
+      slot.base = opt.position_mode == PositionMode::Add ? skel.joints[s.joint].offset[a] : 0.0;
+    } else {
+      slot.target = s.joint * 3 + seen[s.joint]++;
+      slot.base = 0.0;
+    }
+    plan.slots.push_back(slot);
+  }
+  return plan;
+}
+
+// Parse the values of frames [begin, end) whose lines start at starts[].
 // Returns an empty string on success or the error message.
 std::string parse_frames(const std::vector<const char*>& starts, const std::vector<long>& line_numbers,
-                         const char* text_end, int begin, int end, const Skeleton& skel,
-                         const std::vector<ChannelSlot>& slots, const BvhOptions& opt, const std::string& source,
-                         Database& db) {
+                         const char* text_end, int begin, int end, const Skeleton& skel, const FramePlan& plan,
+                         const BvhOptions& opt, const std::string& source, Database& db) {
   const int n = skel.size();
-  std::vector<double> values(slots.size());
-  std::vector<int> rot_axes(n * 3), rot_count(n);
-  for (int j = 0; j < n; ++j) rot_count[j] = skel.joints[j].rotation_order(&rot_axes[j * 3]);
-  std::vector<double> angles(n * 3, 0.0);
-  std::vector<int> seen(n, 0);
+  const size_t expected = plan.slots.size();
+  const double scale = opt.scale, to_radians = M_PI / 180.0;
+  const bool add = opt.position_mode == PositionMode::Add;
+  std::vector<double> angles(static_cast<size_t>(n) * 3, 0.0);
   for (int f = begin; f < end; ++f) {
+    double* trans = db.translation(f, 0);
+    std::copy(plan.rest_translations.begin(), plan.rest_translations.end(), trans);
     const char* p = starts[f];
     size_t k = 0;
     for (;;) {
       while (p < text_end && is_space(*p)) ++p;
       if (p >= text_end || *p == '\n') break;
-      const char* b = p;
-      while (p < text_end && !is_space(*p) && *p != '\n') ++p;
+      const char* token = p;
       double v;
-      if (!parse_number(std::string_view(b, static_cast<size_t>(p - b)), v)) {
+      if (!scan_number(p, text_end, v)) {
         return located(source, line_numbers[f],
-                       "frame " + std::to_string(f) + ": expected a finite number, found '" + std::string(b, p) + "'");
+                       "frame " + std::to_string(f) + ": expected a finite number, found '" + std::string(token, p) + "'");
       }
-      if (k < values.size()) values[k] = v;
+      if (k < expected) {
+        const FramePlan::Slot& slot = plan.slots[k];
+        if (slot.position) {
+          const double t = add ? slot.base + v * scale : v * scale;  // (no 0 + -0 = +0)
+          if (!std::isfinite(t)) {
+            return located(source, line_numbers[f], "frame " + std::to_string(f) + ": position of joint '" +
+                                                        skel.joints[slot.target / 3].name + "' overflows");
+          }
+          trans[slot.target] = t;
+        } else {
+          angles[slot.target] = v * to_radians;
+        }
+      }
       ++k;
     }
-    if (k != slots.size()) {
+    if (k != expected) {
       return located(source, line_numbers[f],
-                     "frame " + std::to_string(f) + ": expected " + std::to_string(slots.size()) + " values (one per channel), found " + std::to_string(k));
+                     "frame " + std::to_string(f) + ": expected " + std::to_string(expected) +
+                         " values (one per channel), found " + std::to_string(k));
     }
-    // Rotations: compose in file order; translations: per the position rule.
+    // Rotations compose in file order: R = R(axis0, a0) R(axis1, a1) R(axis2, a2).
+    double* rot = db.rotation(f, 0);
     for (int j = 0; j < n; ++j) {
-      store_vec3(skel.joints[j].offset, db.translation(f, j));
-      double* q = db.rotation(f, j);
-      q[0] = 1.0;
-      q[1] = q[2] = q[3] = 0.0;
+      rot[4 * j] = 1.0;
+      rot[4 * j + 1] = rot[4 * j + 2] = rot[4 * j + 3] = 0.0;
     }
-    std::fill(angles.begin(), angles.end(), 0.0);
-    std::fill(seen.begin(), seen.end(), 0);
-    for (size_t s = 0; s < slots.size(); ++s) {
-      const ChannelSlot& slot = slots[s];
-      if (is_position(slot.channel)) {
-        double* t = db.translation(f, slot.joint);
-        const int a = channel_axis(slot.channel);
-        const double v = values[s] * opt.scale;
-        t[a] = opt.position_mode == PositionMode::Replace ? v : t[a] + v;
-        if (!std::isfinite(t[a])) {
-          return located(source, line_numbers[f], "frame " + std::to_string(f) + ": position of joint '" +
-                                                      skel.joints[slot.joint].name + "' overflows");
-        }
-      } else {
-        angles[slot.joint * 3 + seen[slot.joint]++] = values[s] * (M_PI / 180.0);
-      }
-    }
-    for (int j = 0; j < n; ++j) {
-      if (rot_count[j] == 0) continue;
-      Quat q = Quat::Identity();
-      for (int r = 0; r < rot_count[j]; ++r) q = q * axis_rotation(rot_axes[j * 3 + r], angles[j * 3 + r]);
-      store_quat(q.normalized(), db.rotation(f, j));
+    for (int j : plan.rotated) {
+      Quat q = axis_rotation(plan.rot_axes[3 * j], angles[3 * j]);
+      for (int r = 1; r < plan.rot_count[j]; ++r) q = q * axis_rotation(plan.rot_axes[3 * j + r], angles[3 * j + r]);
+      store_quat(q.normalized(), rot + 4 * j);
     }
   }
   return {};
@@ -332,6 +441,7 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
   db.fps = 1.0 / frame_time;
   db.position_mode = opt.position_mode;
   db.resize_frames(frames);
+  const FramePlan plan = make_plan(db.skeleton, slots, opt);
   db.takes.push_back({source, 0, frames});
 
   int threads = opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency());
@@ -340,7 +450,7 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
   const int chunk = (frames + threads - 1) / threads;
   auto run = [&](int part) {
     const int b = part * chunk, e = std::min(frames, b + chunk);
-    if (b < e) errors[part] = parse_frames(starts, line_numbers, end, b, e, db.skeleton, slots, opt, source, db);
+    if (b < e) errors[part] = parse_frames(starts, line_numbers, end, b, e, db.skeleton, plan, opt, source, db);
   };
   if (threads == 1) {
     run(0);

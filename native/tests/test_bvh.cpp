@@ -1,7 +1,11 @@
 // Unit tests of the BVH reader and writer: one test per malformed-input case
 // (each asserting that the message names the source and the line), the
 // lenient-but-valid syntax real exporters produce, and write -> read round trips.
+#include <charconv>
 #include <cmath>
+#include <cstring>
+#include <random>
+#include <vector>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -200,6 +204,48 @@ TEST(no_huge_allocation_from_frames_header) {
 }
 
 // ---- valid syntax variants -------------------------------------------------
+
+TEST(numbers_are_bit_identical_to_from_chars) {
+  // The reader's fast decimal path must give exactly what from_chars gives,
+  // for every spelling: short and long mantissas, exponents, signs, zeros.
+  std::mt19937_64 rng(3);
+  std::vector<std::string> words;
+  const char* fixed[] = {"0", "-0", "+0", "0.0", "-0.000", "5.", ".5", "-.25", "123456789012345", "1234567890123456",
+                         "0.1", "0.30000000000000004", "-105.214226", "9007199254740993", "1e-320", "4.9e-324",
+                         "1.7976931348623157e308", "000012.50", "0.000000000000000000001", "99999999999999.9"};
+  for (const char* w : fixed) words.push_back(w);
+  for (int i = 0; i < 3000; ++i) {
+    const int digits = 1 + static_cast<int>(rng() % 19), point = static_cast<int>(rng() % (digits + 1));
+    std::string w = rng() % 2 ? "-" : "";
+    for (int d = 0; d < digits; ++d) {
+      if (d == point) w += '.';
+      w += static_cast<char>('0' + rng() % 10);
+    }
+    if (rng() % 8 == 0) w += "e" + std::to_string(static_cast<int>(rng() % 40) - 20);
+    words.push_back(w);
+  }
+  while (words.size() % 3) words.push_back("1");
+  std::string t = "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n}\nMOTION\nFrames: " +
+                  std::to_string(words.size() / 3) + "\nFrame Time: 0.1\n";
+  for (size_t i = 0; i < words.size(); i += 3) t += words[i] + " " + words[i + 1] + " " + words[i + 2] + "\n";
+  const Database db = parse(t);
+  int mismatches = 0;
+  for (size_t i = 0; i < words.size(); ++i) {
+    const std::string& w = words[i];
+    const char* b = w.data() + (w[0] == '+' ? 1 : 0);
+    double expect = 0;
+    std::from_chars(b, w.data() + w.size(), expect);
+    const double got = db.translation(static_cast<int>(i / 3), 0)[i % 3];
+    if (std::memcmp(&got, &expect, sizeof got) != 0 && ++mismatches < 5) {
+      mp_test::report(__FILE__, __LINE__, "'" + w + "' read as " + std::to_string(got));
+    }
+  }
+  CHECK(mismatches == 0);
+  EXPECT_ERROR(replace(kGood, "1.5 2.5", "1.5 +-2.5"), 20, "'+-2.5'");
+  EXPECT_ERROR(replace(kGood, "1.5 2.5", "1.5 -"), 20, "'-'");
+  EXPECT_ERROR(replace(kGood, "1.5 2.5", "1.5 ."), 20, "'.'");
+  EXPECT_ERROR(replace(kGood, "1.5 2.5", "1.5 1.2.3"), 20, "'1.2.3'");
+}
 
 TEST(crlf_tabs_blank_lines_exponents) {
   std::string t;

@@ -1,0 +1,99 @@
+#!/usr/bin/env python3
+"""BVH reader benchmark: our reader vs Blender's own importer, same files,
+same run. Not a test (no timing asserts); prints a table.
+
+    PYTHONPATH=build-dev/NAME/pkg python3 scripts/bench_bvh.py [--files N] [--repeat R] [paths...]
+
+Default: the N (=5) largest BVH files of the shared mocap. Our reader is
+timed with motionpatch._core.read_bvh (file read + parse, best of R, all
+threads); "cpu MB/s" divides by the process CPU time instead of wall time, a
+rough figure for a loaded machine. Blender is timed around
+bpy.ops.import_anim.bvh with default options (one import per file, in a
+separate process, after read_factory_settings). Goal (issue #2): >= 500 MB/s
+and >= 100x Blender.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import motionpatch
+from motionpatch import _core
+
+ROOT = Path(__file__).resolve().parent.parent
+ORACLE = ROOT / "tests" / "foundation_blender_oracle.py"
+
+
+def time_ours(path: str, repeat: int, threads: int) -> tuple[float, float, int]:
+    best_wall, best_cpu, frames = float("inf"), float("inf"), 0
+    for _ in range(repeat):
+        w0, c0 = time.perf_counter(), time.process_time()
+        db = _core.read_bvh(path, threads=threads)
+        best_wall = min(best_wall, time.perf_counter() - w0)
+        best_cpu = min(best_cpu, time.process_time() - c0)
+        frames = db.frame_count
+    return best_wall, best_cpu, frames
+
+
+def time_blender(paths: list[str]) -> list[float]:
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "t.npz"
+        spec = json.dumps([{"path": p, "frames": [0]} for p in paths])
+        proc = subprocess.run([sys.executable, str(ORACLE), str(out)], input=spec, text=True,
+                              capture_output=True)
+        if proc.returncode != 0:
+            raise SystemExit(f"Blender run failed:\n{proc.stderr[-3000:]}")
+        z = np.load(out)
+        return [float(z[f"seconds_{i}"]) for i in range(len(paths))]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("paths", nargs="*", help="BVH files (default: the largest shared mocap files)")
+    ap.add_argument("--files", type=int, default=5, help="how many of the largest files [default 5]")
+    ap.add_argument("--repeat", type=int, default=5, help="best of R runs of our reader [default 5]")
+    ap.add_argument("--threads", type=int, default=0, help="reader threads, 0 = all cores [default 0]")
+    ap.add_argument("--no-blender", action="store_true", help="skip Blender's importer")
+    args = ap.parse_args()
+    if args.paths:
+        files = motionpatch.find_bvh_files(args.paths)
+    else:
+        files = sorted(motionpatch.find_bvh_files(motionpatch.shared_mocap_dir()), key=os.path.getsize)
+        files = files[::-1][: args.files]
+    blender = [float("nan")] * len(files) if args.no_blender else time_blender(files)
+    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.1f}")
+    head = (f"{'file':<44} {'MB':>6} {'frames':>7} {'ours MB/s':>10} {'cpu MB/s':>9} {'ours fr/s':>10}"
+            f" {'Blender MB/s':>12} {'Blender fr/s':>12} {'ratio':>7}")
+    print(head)
+    print("-" * len(head))
+    tot = {"mb": 0.0, "frames": 0, "ours": 0.0, "cpu": 0.0, "blender": 0.0}
+    for path, tb in zip(files, blender):
+        mb = os.path.getsize(path) / 1e6
+        wall, cpu, frames = time_ours(path, args.repeat, args.threads)
+        name = os.path.relpath(path, motionpatch.shared_mocap_dir())
+        name = name if len(name) <= 44 else "..." + name[-41:]
+        print(f"{name:<44} {mb:>6.2f} {frames:>7} {mb / wall:>10.0f} {mb / max(cpu, 1e-9):>9.0f} {frames / wall:>10.0f}"
+              f" {mb / tb:>12.2f} {frames / tb:>12.0f} {tb / wall:>7.0f}x")
+        tot["mb"] += mb
+        tot["frames"] += frames
+        tot["ours"] += wall
+        tot["cpu"] += cpu
+        tot["blender"] += tb
+    print("-" * len(head))
+    print(f"{'total':<44} {tot['mb']:>6.2f} {tot['frames']:>7} {tot['mb'] / tot['ours']:>10.0f}"
+          f" {tot['mb'] / max(tot['cpu'], 1e-9):>9.0f} {tot['frames'] / tot['ours']:>10.0f}"
+          f" {tot['mb'] / tot['blender']:>12.2f} {tot['frames'] / tot['blender']:>12.0f}"
+          f" {tot['blender'] / tot['ours']:>7.0f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
