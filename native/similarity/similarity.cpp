@@ -31,7 +31,8 @@ void parallel_rows(int threads, int rows, Fn&& body) {
   threads = std::max(1, std::min(threads, rows / 2048 + 1));
   std::vector<std::thread> pool;
   const int chunk = (rows + threads - 1) / threads;
-  for (int t = 1; t < threads; ++t) pool.emplace_back([&, t] { body(t * chunk, std::min(rows, (t + 1) * chunk)); });
+  for (int t = 1; t < threads && t * chunk < rows; ++t)
+    pool.emplace_back([&, t] { body(t * chunk, std::min(rows, (t + 1) * chunk)); });
   body(0, std::min(rows, chunk));
   for (auto& th : pool) th.join();
 }
@@ -40,22 +41,29 @@ void parallel_rows(int threads, int rows, Fn&& body) {
 // keeping the top_k nearest when asked.
 SimilarityIndex to_csr(int frames, const std::vector<std::vector<SimilarPair>>& parts, const SimilarityParams& params,
                        int threads) {
+  // Each worker owns a range of rows and reads every pair, keeping the ends
+  // that fall in its rows: no locks, and each worker's writes stay in its
+  // own part of the arrays.
   std::vector<std::int64_t> offsets(static_cast<size_t>(frames) + 1, 0);
-  for (const auto& part : parts) {
-    for (const SimilarPair& p : part) {
-      ++offsets[p.a + 1];
-      ++offsets[p.b + 1];
+  parallel_rows(threads, frames, [&](int begin, int end) {
+    for (const auto& part : parts) {
+      for (const SimilarPair& p : part) {
+        if (p.a >= begin && p.a < end) ++offsets[p.a + 1];
+        if (p.b >= begin && p.b < end) ++offsets[p.b + 1];
+      }
     }
-  }
+  });
   for (int f = 0; f < frames; ++f) offsets[f + 1] += offsets[f];
-  std::vector<std::int64_t> fill(offsets.begin(), offsets.end() - 1);
   std::vector<std::pair<std::int32_t, float>> all(static_cast<size_t>(offsets.back()));
-  for (const auto& part : parts) {
-    for (const SimilarPair& p : part) {
-      all[fill[p.a]++] = {p.b, p.distance};
-      all[fill[p.b]++] = {p.a, p.distance};
+  parallel_rows(threads, frames, [&](int begin, int end) {
+    std::vector<std::int64_t> fill(offsets.begin() + begin, offsets.begin() + end);
+    for (const auto& part : parts) {
+      for (const SimilarPair& p : part) {
+        if (p.a >= begin && p.a < end) all[fill[p.a - begin]++] = {p.b, p.distance};
+        if (p.b >= begin && p.b < end) all[fill[p.b - begin]++] = {p.a, p.distance};
+      }
     }
-  }
+  });
   SimilarityIndex index;
   index.params = params;
   index.offsets.assign(static_cast<size_t>(frames) + 1, 0);
