@@ -233,8 +233,7 @@ void plan_axial(const RoleFrames& src, const RoleFrames& tgt, const HumanoidMap&
 // World positions (frames x K x 3) of the foot/toe joints and of their End
 // Sites, the points a floor is detected from.
 std::vector<double> foot_points_from(const Skeleton& s, const std::vector<int>& joints, const double* pos,
-                                     const double* rot, int frames) {
-  const int J = s.size();
+                                     const double* rot, int frames, const std::vector<int>& col, int J) {
   std::vector<std::pair<int, bool>> points;
   for (int j : joints) {
     points.emplace_back(j, false);
@@ -244,8 +243,8 @@ std::vector<double> foot_points_from(const Skeleton& s, const std::vector<int>& 
   for (int f = 0; f < frames; ++f) {
     for (size_t k = 0; k < points.size(); ++k) {
       const auto [j, tip] = points[k];
-      Vec3 p = load_vec3(pos + (static_cast<size_t>(f) * J + j) * 3);
-      if (tip) p += load_quat(rot + (static_cast<size_t>(f) * J + j) * 4) * s.joints[j].end_site;
+      Vec3 p = load_vec3(pos + (static_cast<size_t>(f) * J + col[j]) * 3);
+      if (tip) p += load_quat(rot + (static_cast<size_t>(f) * J + col[j]) * 4) * s.joints[j].end_site;
       store_vec3(p, &out[(static_cast<size_t>(f) * points.size() + k) * 3]);
     }
   }
@@ -387,18 +386,46 @@ Database retarget(const Database& source, const HumanoidMap& sm, const RetargetT
   out.takes = source.takes;
   const int frames = source.frame_count();
   out.resize_frames(frames);
-  std::vector<double> tpos(static_cast<size_t>(frames) * TJ * 3), spos(static_cast<size_t>(frames) * SJ * 3);
-  std::vector<double> trot(static_cast<size_t>(frames) * TJ * 4), srot(static_cast<size_t>(frames) * SJ * 4);
   const int tpelvis = tm.pelvis, spelvis = sm.pelvis;
+  // World positions/rotations are kept per frame only for the joints the
+  // floor, contacts and leg IK need (columns), not for the whole skeleton.
+  std::vector<int> sfeet, tfeet;
+  for (int side : {Left, Right}) {
+    for (int role : {Foot, Toe}) {
+      if (sm.limb[side][role] >= 0) sfeet.push_back(sm.limb[side][role]);
+      if (tm.limb[side][role] >= 0) tfeet.push_back(tm.limb[side][role]);
+    }
+  }
+  std::vector<int> scol(SJ, -1), tcol(TJ, -1), sjoints, tjoints;
+  auto keep = [](std::vector<int>& col, std::vector<int>& list, int j) {
+    if (j >= 0 && col[j] < 0) {
+      col[j] = static_cast<int>(list.size());
+      list.push_back(j);
+    }
+  };
+  for (int j : sfeet) keep(scol, sjoints, j);
+  for (int j : tfeet) keep(tcol, tjoints, j);
+  keep(tcol, tjoints, ts.joints[tpelvis].parent);
+  for (int side : {Left, Right}) {
+    for (int role : {Thigh, Shin, Foot}) keep(tcol, tjoints, tm.limb[side][role]);
+    keep(tcol, tjoints, ts.joints[tm.limb[side][Thigh]].parent);
+  }
+  const int SC = static_cast<int>(sjoints.size()), TC = static_cast<int>(tjoints.size());
+  std::vector<double> tpos(static_cast<size_t>(frames) * TC * 3), spos(static_cast<size_t>(frames) * SC * 3);
+  std::vector<double> trot(static_cast<size_t>(frames) * TC * 4), srot(static_cast<size_t>(frames) * SC * 4);
 
   auto work = [&](int begin, int end) {
     std::vector<Quat> Rs(SJ), Rt(TJ);
+    std::vector<double> sp_all(static_cast<size_t>(SJ) * 3), sr_all(static_cast<size_t>(SJ) * 4);
     std::vector<Vec3> Pt(TJ);
     for (int f = begin; f < end; ++f) {
-      double* sp = &spos[static_cast<size_t>(f) * SJ * 3];
-      double* sr = &srot[static_cast<size_t>(f) * SJ * 4];
-      forward_kinematics(source, f, false, sp, sr);
-      for (int j = 0; j < SJ; ++j) Rs[j] = load_quat(sr + static_cast<size_t>(j) * 4);
+      const double* sp = sp_all.data();
+      forward_kinematics(source, f, false, sp_all.data(), sr_all.data());
+      for (int j = 0; j < SJ; ++j) Rs[j] = load_quat(&sr_all[static_cast<size_t>(j) * 4]);
+      for (int c = 0; c < SC; ++c) {
+        std::copy_n(&sp_all[static_cast<size_t>(sjoints[c]) * 3], 3, &spos[(static_cast<size_t>(f) * SC + c) * 3]);
+        std::copy_n(&sr_all[static_cast<size_t>(sjoints[c]) * 4], 4, &srot[(static_cast<size_t>(f) * SC + c) * 4]);
+      }
       for (int t = 0; t < TJ; ++t) {
         const JointPlan& p = plan[t];
         const int parent = ts.joints[t].parent;
@@ -427,8 +454,10 @@ Database retarget(const Database& source, const HumanoidMap& sm, const RetargetT
         }
         store_vec3(tr, out.translation(f, t));
         Pt[t] = parent >= 0 ? Vec3(Pt[parent] + pr * tr) : tr;
-        store_vec3(Pt[t], &tpos[(static_cast<size_t>(f) * TJ + t) * 3]);
-        store_quat(Rt[t], &trot[(static_cast<size_t>(f) * TJ + t) * 4]);
+        if (tcol[t] >= 0) {
+          store_vec3(Pt[t], &tpos[(static_cast<size_t>(f) * TC + tcol[t]) * 3]);
+          store_quat(Rt[t], &trot[(static_cast<size_t>(f) * TC + tcol[t]) * 4]);
+        }
       }
     }
   };
@@ -447,39 +476,32 @@ Database retarget(const Database& source, const HumanoidMap& sm, const RetargetT
   }
 
   // Floors, per take.
-  std::vector<int> sfeet, tfeet;
-  for (int side : {Left, Right}) {
-    for (int role : {Foot, Toe}) {
-      if (sm.limb[side][role] >= 0) sfeet.push_back(sm.limb[side][role]);
-      if (tm.limb[side][role] >= 0) tfeet.push_back(tm.limb[side][role]);
-    }
-  }
   std::vector<char> below_pelvis(TJ, 0);
   for (int t = 0; t < TJ; ++t) below_pelvis[t] = is_ancestor(ts, tpelvis, t);
   const int pelvis_parent = ts.joints[tpelvis].parent;
   for (const Take& take : out.takes) {
-    const double* sp = &spos[static_cast<size_t>(take.first_frame) * SJ * 3];
-    const std::vector<double> sfoot = foot_points_from(ss, sfeet, sp, &srot[static_cast<size_t>(take.first_frame) * SJ * 4],
-                                                       take.frame_count);
+    const double* sp = &spos[static_cast<size_t>(take.first_frame) * SC * 3];
+    const std::vector<double> sfoot = foot_points_from(ss, sfeet, sp, &srot[static_cast<size_t>(take.first_frame) * SC * 4],
+                                                       take.frame_count, scol, SC);
     info.source_floor.push_back(detect_floor(sfoot.data(), take.frame_count, static_cast<int>(sfoot.size()) / (3 * take.frame_count),
                                              all_points(sfoot, take), source.fps, src_leg));
     double shift = 0.0;
     if (options.place_on_floor) {
-      const double* tp = &tpos[static_cast<size_t>(take.first_frame) * TJ * 3];
-      const double* tq = &trot[static_cast<size_t>(take.first_frame) * TJ * 4];
-      const std::vector<double> tfoot = foot_points_from(ts, tfeet, tp, tq, take.frame_count);
+      const double* tp = &tpos[static_cast<size_t>(take.first_frame) * TC * 3];
+      const double* tq = &trot[static_cast<size_t>(take.first_frame) * TC * 4];
+      const std::vector<double> tfoot = foot_points_from(ts, tfeet, tp, tq, take.frame_count, tcol, TC);
       shift = -detect_floor(tfoot.data(), take.frame_count, static_cast<int>(tfoot.size()) / (3 * take.frame_count),
                             all_points(tfoot, take), source.fps, tgt_leg);
     }
     info.floor_shift.push_back(shift);
     if (shift == 0.0) continue;
     for (int f = take.first_frame; f < take.first_frame + take.frame_count; ++f) {
-      const Quat pr = pelvis_parent >= 0 ? load_quat(&trot[(static_cast<size_t>(f) * TJ + pelvis_parent) * 4])
+      const Quat pr = pelvis_parent >= 0 ? load_quat(&trot[(static_cast<size_t>(f) * TC + tcol[pelvis_parent]) * 4])
                                          : Quat::Identity();
       double* tr = out.translation(f, tpelvis);
       store_vec3(load_vec3(tr) + pr.conjugate() * Vec3(0.0, shift, 0.0), tr);
-      for (int t = 0; t < TJ; ++t) {
-        if (below_pelvis[t]) tpos[(static_cast<size_t>(f) * TJ + t) * 3 + 1] += shift;
+      for (int c = 0; c < TC; ++c) {
+        if (below_pelvis[tjoints[c]]) tpos[(static_cast<size_t>(f) * TC + c) * 3 + 1] += shift;
       }
     }
   }
@@ -497,14 +519,14 @@ Database retarget(const Database& source, const HumanoidMap& sm, const RetargetT
       const Vec3 hinge_local = tgt.limb_frame[side][Thigh] * Vec3::UnitZ();
       for (size_t ti = 0; ti < out.takes.size(); ++ti) {
         const Take& take = out.takes[ti];
-        const double* sp = &spos[static_cast<size_t>(take.first_frame) * SJ * 3];
-        const auto flags = foot_contacts(sp, take.frame_count, SJ, sm.limb[side][Foot], info.source_floor[ti],
+        const double* sp = &spos[static_cast<size_t>(take.first_frame) * SC * 3];
+        const auto flags = foot_contacts(sp, take.frame_count, SC, scol[sm.limb[side][Foot]], info.source_floor[ti],
                                          source.fps, src_leg, options.contacts);
         const auto intervals = contact_intervals(flags);
         std::vector<Vec3> plant;
         for (const auto& [a, b] : intervals) {
           Vec3 sum = Vec3::Zero();
-          for (int f = a; f <= b; ++f) sum += load_vec3(&tpos[(static_cast<size_t>(take.first_frame + f) * TJ + Fo) * 3]);
+          for (int f = a; f <= b; ++f) sum += load_vec3(&tpos[(static_cast<size_t>(take.first_frame + f) * TC + tcol[Fo]) * 3]);
           plant.push_back(sum / (b - a + 1));
         }
         for (int f = 0; f < take.frame_count; ++f) {
@@ -529,8 +551,8 @@ Database retarget(const Database& source, const HumanoidMap& sm, const RetargetT
           }
           if (w <= 0.0) continue;
           const size_t g = static_cast<size_t>(take.first_frame + f);
-          auto P = [&](int j) { return load_vec3(&tpos[(g * TJ + j) * 3]); };
-          auto Rw = [&](int j) { return load_quat(&trot[(g * TJ + j) * 4]); };
+          auto P = [&](int j) { return load_vec3(&tpos[(g * TC + tcol[j]) * 3]); };
+          auto Rw = [&](int j) { return load_quat(&trot[(g * TC + tcol[j]) * 4]); };
           const Vec3 ankle = P(Fo);
           const Vec3 want = ankle + w * (goal - ankle);
           Quat du, dl;
