@@ -37,13 +37,13 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   for (const Patch& p : lib.patches) {
     if (p.kind != PatchKind::Tile) continue;
     for (const Connection& cn : p.connections)
-      require(cn.first_sample >= 0 && cn.sample_count >= 0 &&
-                  static_cast<size_t>(cn.first_sample) + static_cast<size_t>(cn.sample_count) <= p.samples.size(),
-              "library tile '" + p.name + "': a connection's samples lie outside the tile's sample list");
+      if (!(cn.first_sample >= 0 && cn.sample_count >= 0 &&
+            static_cast<size_t>(cn.first_sample) + static_cast<size_t>(cn.sample_count) <= p.samples.size()))
+        fail("library tile '" + p.name + "': a connection's samples lie outside the tile's sample list");
     for (const RootSample& s : p.samples)
-      require(s.frame >= 0 && s.frame < mo.frame_count(),
-              "library tile '" + p.name + "': a root sample plays frame " + std::to_string(s.frame) +
-                  " but the motion has " + std::to_string(mo.frame_count()) + " frames");
+      if (!(s.frame >= 0 && s.frame < mo.frame_count()))
+        fail("library tile '" + p.name + "': a root sample plays frame " + std::to_string(s.frame) +
+             " but the motion has " + std::to_string(mo.frame_count()) + " frames");
   }
   for (const Cell& c : world_.layout().cells)
     if (c.type != CellType::Empty) {
@@ -249,8 +249,8 @@ bool Crowd::conflicts(int k, int cell, int conn, std::int64_t t, double* min_d) 
 Crowd::Segment Crowd::choose(int k, int c, int e, std::int64_t t) {
   ++stats_.decisions;
   Character& ch = chars_[static_cast<size_t>(k)];
-  require(world_.present(c) && world_.has_table(c),
-          "character " + std::to_string(k) + " reached cell " + cell_name(world_.layout(), c) + ", which has no tile");
+  if (!(world_.present(c) && world_.has_table(c)))
+    fail("character " + std::to_string(k) + " reached cell " + cell_name(world_.layout(), c) + ", which has no tile");
   const TileTable& tab = world_.table(c);
   const int s = world_.state(c, e);
   const bool safe = world_.safe(s);

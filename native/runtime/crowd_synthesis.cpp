@@ -33,9 +33,8 @@ using rt::V3;
 
 namespace {
 
-inline void decay(float* x, float* v, float y, float dt) {
-  // Critically damped spring towards 0, exact step of length dt.
-  const float eydt = std::exp(-y * dt);
+inline void decay(float* x, float* v, float y, float dt, float eydt) {
+  // Critically damped spring towards 0, exact step of length dt (eydt = exp(-y dt)).
   for (int i = 0; i < 3; ++i) {
     const float j1 = v[i] + x[i] * y;
     x[i] = eydt * (x[i] + j1 * dt);
@@ -53,6 +52,7 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
   const bool smooth = params_.blend_halflife > 0;
   const float y = smooth ? static_cast<float>(2.0 * 0.69314718056 / params_.blend_halflife) : 0.f;
   const float settle = static_cast<float>(10 * params_.blend_halflife);
+  const float eydt = std::exp(-y * dt);
   std::vector<float> src(static_cast<size_t>(J) * 4), nxt(static_cast<size_t>(J) * 4), out(static_cast<size_t>(J) * 4);
   std::vector<V3> pos(static_cast<size_t>(J));
   std::vector<Q4> scratch(static_cast<size_t>(J));
@@ -146,7 +146,7 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
         b.active = true;
         b.age = 0;
       } else if (b.active) {
-        for (int j = 0; j <= J; ++j) decay(&b.off_x[static_cast<size_t>(3 * j)], &b.off_v[static_cast<size_t>(3 * j)], y, dt);
+        for (int j = 0; j <= J; ++j) decay(&b.off_x[static_cast<size_t>(3 * j)], &b.off_v[static_cast<size_t>(3 * j)], y, dt, eydt);
         b.age += dt;
         if (b.age > settle) b.active = false;
       }

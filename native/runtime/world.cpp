@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <deque>
+#include <vector>
 #include <string>
 
 #include "common/error.h"
@@ -87,8 +88,10 @@ std::shared_ptr<const TileTable> World::table_for(int patch_index, int m) {
   t->out_conn.resize(usable.size());
   t->in_conn.resize(usable.size());
   std::vector<std::int32_t> fo(t->out_begin.begin(), t->out_begin.end() - 1), fi(t->in_begin.begin(), t->in_begin.end() - 1);
+  t->side_count.assign(static_cast<size_t>(entries) * 4, 0);
   for (int k : usable) {
     const Connection& cn = p.connections[static_cast<size_t>(k)];
+    ++t->side_count[static_cast<size_t>(cn.entry) * 4 + static_cast<size_t>(p.exits[static_cast<size_t>(cn.exit)].side)];
     t->out_conn[static_cast<size_t>(fo[static_cast<size_t>(cn.entry)]++)] = k;
     t->in_conn[static_cast<size_t>(fi[static_cast<size_t>(cn.exit)]++)] = k;
   }
@@ -119,6 +122,9 @@ int World::next_entry(int c, int k) const {
 void World::rebuild() {
   const int n = cell_count();
   masks_.assign(static_cast<size_t>(n), 0);
+  nb_.resize(static_cast<size_t>(n) * 4);
+  for (int c = 0; c < n; ++c)
+    for (int sd = 0; sd < 4; ++sd) nb_[static_cast<size_t>(c) * 4 + static_cast<size_t>(sd)] = layout_.neighbour(c, static_cast<Side>(sd));
   tables_.assign(static_cast<size_t>(n), nullptr);
   std::vector<std::string> problems;
   int walkable = 0;
@@ -207,13 +213,17 @@ void World::compute_safe() {
     if (effective(c) != CellType::Walkable) continue;
     const TileTable& t = table(c);
     const Patch& p = patch(c);
+    int walk_side[4];
+    for (int sd = 0; sd < 4; ++sd) {
+      const int nc = nb_[static_cast<size_t>(c) * 4 + static_cast<size_t>(sd)];
+      walk_side[sd] = nc >= 0 && effective(nc) == CellType::Walkable &&
+                      layout_.cells[static_cast<size_t>(nc)].patch == layout_.cells[static_cast<size_t>(c)].patch;
+    }
     for (int e = 0; e < static_cast<int>(p.entries.size()); ++e) {
       if (!live(c, e)) continue;
       int n = 0;
-      for (std::int32_t q = t.out_begin[static_cast<size_t>(e)]; q < t.out_begin[static_cast<size_t>(e) + 1]; ++q) {
-        const int c2 = next_cell(c, t.out_conn[static_cast<size_t>(q)]);
-        if (c2 >= 0 && effective(c2) == CellType::Walkable) ++n;
-      }
+      for (int sd = 0; sd < 4; ++sd)
+        if (walk_side[sd]) n += t.side_count[static_cast<size_t>(e) * 4 + static_cast<size_t>(sd)];
       const int s = state(c, e);
       count[static_cast<size_t>(s)] = n;
       safe_[static_cast<size_t>(s)] = 1;
@@ -239,27 +249,39 @@ void World::compute_safe() {
 }
 
 void World::compute_dist_safe() {
-  // Breadth-first search backwards from the safe states over every present
-  // cell: how many connections a character needs to get back onto safe ground.
+  // How many connections a character needs to get back onto safe ground:
+  // 0 on safe states; for the (usually few) others, relax
+  // d(s) = 1 + min over successors until nothing changes (each pass settles
+  // at least one more ring, so passes <= the largest distance).
   const int S = state_count();
   dist_safe_.assign(static_cast<size_t>(S), kFar);
-  std::deque<std::int32_t> queue;
-  for (int s = 0; s < S; ++s)
-    if (safe_[static_cast<size_t>(s)]) {
-      dist_safe_[static_cast<size_t>(s)] = 0;
-      queue.push_back(s);
+  std::vector<std::int32_t> unsafe;
+  for (int c = 0; c < cell_count(); ++c) {
+    if (!present(c)) continue;
+    for (int e = 0; e < static_cast<int>(patch(c).entries.size()); ++e) {
+      const int s = state(c, e);
+      if (safe_[static_cast<size_t>(s)]) dist_safe_[static_cast<size_t>(s)] = 0;
+      else if (live(c, e)) unsafe.push_back(s);
     }
-  while (!queue.empty()) {
-    const int s = queue.front();
-    queue.pop_front();
-    const int c2 = state_cell(s);
-    const std::int32_t d = dist_safe_[static_cast<size_t>(s)] + 1;
-    for_each_predecessor(c2, s - state_base_[static_cast<size_t>(c2)], [&](int c, int e) {
-      const int sp = state(c, e);
-      if (dist_safe_[static_cast<size_t>(sp)] != kFar) return;
-      dist_safe_[static_cast<size_t>(sp)] = d;
-      queue.push_back(sp);
-    });
+  }
+  for (bool changed = !unsafe.empty(); changed;) {
+    changed = false;
+    for (int s : unsafe) {
+      const int c = state_cell(s), e = s - state_base_[static_cast<size_t>(c)];
+      const TileTable& t = table(c);
+      std::int32_t best = dist_safe_[static_cast<size_t>(s)];
+      for (std::int32_t q = t.out_begin[static_cast<size_t>(e)]; q < t.out_begin[static_cast<size_t>(e) + 1]; ++q) {
+        const int k = t.out_conn[static_cast<size_t>(q)];
+        const int c2 = next_cell(c, k);
+        if (!present(c2)) continue;
+        const std::int32_t d2 = dist_safe_[static_cast<size_t>(state(c2, next_entry(c, k)))];
+        if (d2 != kFar && d2 + 1 < best) best = d2 + 1;
+      }
+      if (best < dist_safe_[static_cast<size_t>(s)]) {
+        dist_safe_[static_cast<size_t>(s)] = best;
+        changed = true;
+      }
+    }
   }
 }
 

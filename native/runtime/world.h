@@ -27,6 +27,7 @@ struct TileTable {
   int patch = -1, mask = 0;
   std::vector<std::int32_t> out_begin, out_conn;  // entries + 1 offsets; connection indices
   std::vector<std::int32_t> in_begin, in_conn;    // exits + 1 offsets
+  std::vector<std::int32_t> side_count;           // entries x 4: connections per entry leaving through each side
 };
 
 class World {
@@ -105,6 +106,7 @@ class World {
   // per patch: for every entry the exits whose partner it is
   std::vector<std::vector<std::int32_t>> partner_begin_, partner_exits_;
   std::vector<std::int32_t> state_base_;
+  std::vector<std::int32_t> nb_;  // cells x 4 neighbour across each side, -1 outside
   std::vector<std::uint8_t> safe_;
   std::vector<std::int32_t> dist_safe_, dist_goal_;
   int safe_count_ = 0;
