@@ -134,6 +134,9 @@ def walk_tile_library(tmp_path_factory):
         return mp.load_library(cached)
     files = [str(p) for sub in WALK_FOLDERS for p in sorted((root / sub).glob("*.bvh"))]
     db = mp.load_bvh(files, scale=0.01)
-    build = getattr(mp, "build_tile", None) or mp._core.build_tile
-    lib = build(db, threads=2)
+    lib = mp.build_tile(db, threads=2)
+    tile = lib.patch(0)
+    if not len(tile.entries) or not (tile.complete_masks >> 15) & 1:
+        pytest.fail(f"the tile builder made no usable walking tile from {len(files)} Bandai takes ({tile}); "
+                    "the crowd tests need a real omni tile")
     return lib
