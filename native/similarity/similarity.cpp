@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <climits>
 #include <cmath>
 #include <thread>
 
@@ -38,12 +39,13 @@ void parallel_rows(int threads, int rows, Fn&& body) {
 }
 
 // Turn unordered pairs into the CSR rows of both ends, sorted by neighbour,
-// keeping the top_k nearest when asked.
+// keeping the top_k nearest when asked. No per-row sort: the pairs are first
+// grouped by one end (unsorted rows), then that grouping is transposed by
+// reading its rows in increasing frame order, which appends to every output
+// row in increasing neighbour order. Each pass runs in parallel over ranges
+// of destination rows (every worker reads everything, writes only its rows).
 SimilarityIndex to_csr(int frames, const std::vector<std::vector<SimilarPair>>& parts, const SimilarityParams& params,
                        int threads) {
-  // Each worker owns a range of rows and reads every pair, keeping the ends
-  // that fall in its rows: no locks, and each worker's writes stay in its
-  // own part of the arrays.
   std::vector<std::int64_t> offsets(static_cast<size_t>(frames) + 1, 0);
   parallel_rows(threads, frames, [&](int begin, int end) {
     for (const auto& part : parts) {
@@ -54,39 +56,65 @@ SimilarityIndex to_csr(int frames, const std::vector<std::vector<SimilarPair>>& 
     }
   });
   for (int f = 0; f < frames; ++f) offsets[f + 1] += offsets[f];
-  std::vector<std::pair<std::int32_t, float>> all(static_cast<size_t>(offsets.back()));
+  std::vector<std::pair<std::int32_t, float>> grouped(static_cast<size_t>(offsets.back()));
   parallel_rows(threads, frames, [&](int begin, int end) {
     std::vector<std::int64_t> fill(offsets.begin() + begin, offsets.begin() + end);
     for (const auto& part : parts) {
       for (const SimilarPair& p : part) {
-        if (p.a >= begin && p.a < end) all[fill[p.a - begin]++] = {p.b, p.distance};
-        if (p.b >= begin && p.b < end) all[fill[p.b - begin]++] = {p.a, p.distance};
+        if (p.a >= begin && p.a < end) grouped[fill[p.a - begin]++] = {p.b, p.distance};
+        if (p.b >= begin && p.b < end) grouped[fill[p.b - begin]++] = {p.a, p.distance};
       }
     }
   });
+  // Transpose: row n of `grouped` holds the frames r similar to n; the
+  // relation is symmetric, so row r of the result gets n, in increasing n.
+  std::vector<std::int32_t> neighbours(grouped.size());
+  std::vector<float> distances(grouped.size());
+  parallel_rows(threads, frames, [&](int begin, int end) {
+    std::vector<std::int64_t> fill(offsets.begin() + begin, offsets.begin() + end);
+    for (int n = 0; n < frames; ++n) {
+      for (std::int64_t i = offsets[n]; i < offsets[n + 1]; ++i) {
+        const std::int32_t r = grouped[i].first;
+        if (r < begin || r >= end) continue;
+        const std::int64_t at = fill[r - begin]++;
+        neighbours[at] = n;
+        distances[at] = grouped[i].second;
+      }
+    }
+  });
+  grouped = {};
+
   SimilarityIndex index;
   index.params = params;
-  index.offsets.assign(static_cast<size_t>(frames) + 1, 0);
-  const auto nearer = [](const auto& x, const auto& y) {
-    return x.second != y.second ? x.second < y.second : x.first < y.first;
-  };
-  for (int f = 0; f < frames; ++f) {
-    std::int64_t n = offsets[f + 1] - offsets[f];
-    if (params.top_k > 0) n = std::min<std::int64_t>(n, params.top_k);
-    index.offsets[f + 1] = index.offsets[f] + n;
+  if (params.top_k <= 0) {
+    index.offsets = std::move(offsets);
+    index.neighbours = std::move(neighbours);
+    index.distances = std::move(distances);
+    return index;
   }
+  // Keep the top_k nearest (distance, then lower frame index) of each row,
+  // still in neighbour order.
+  index.offsets.assign(static_cast<size_t>(frames) + 1, 0);
+  for (int f = 0; f < frames; ++f)
+    index.offsets[f + 1] = index.offsets[f] + std::min<std::int64_t>(offsets[f + 1] - offsets[f], params.top_k);
   index.neighbours.resize(static_cast<size_t>(index.offsets.back()));
   index.distances.resize(index.neighbours.size());
   parallel_rows(threads, frames, [&](int begin, int end) {
+    std::vector<std::pair<float, std::int32_t>> keys;
     for (int f = begin; f < end; ++f) {
-      auto first = all.begin() + offsets[f], last = all.begin() + offsets[f + 1];
-      const std::int64_t keep = index.offsets[f + 1] - index.offsets[f];
-      if (keep < last - first) std::nth_element(first, first + (keep - 1), last, nearer);
-      std::sort(first, first + keep);
+      const std::int64_t first = offsets[f], count = offsets[f + 1] - offsets[f];
       std::int64_t out = index.offsets[f];
-      for (auto it = first; it != first + keep; ++it, ++out) {
-        index.neighbours[out] = it->first;
-        index.distances[out] = it->second;
+      std::pair<float, std::int32_t> kth{INFINITY, INT32_MAX};
+      if (count > params.top_k) {
+        keys.clear();
+        for (std::int64_t i = first; i < first + count; ++i) keys.emplace_back(distances[i], neighbours[i]);
+        std::nth_element(keys.begin(), keys.begin() + (params.top_k - 1), keys.end());
+        kth = keys[static_cast<size_t>(params.top_k - 1)];
+      }
+      for (std::int64_t i = first; i < first + count; ++i) {
+        if (std::make_pair(distances[i], neighbours[i]) > kth) continue;
+        index.neighbours[out] = neighbours[i];
+        index.distances[out++] = distances[i];
       }
     }
   });
