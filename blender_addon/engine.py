@@ -19,13 +19,12 @@ def used_sources(settings, motion_types=('WALK', 'TURN')):
     return [s for s in settings.sources if s.use and s.motion_type in motion_types]
 
 
-def source_database(settings, motion_types=('WALK', 'TURN')):
-    """All used locomotion sources as one Database in metres."""
+def source_paths(settings, motion_types=('WALK', 'TURN')):
+    """Files of the used locomotion sources (the tile builder reads them itself)."""
     sources = used_sources(settings, motion_types)
     if not sources:
         raise ValueError("no motion sources: import Walk/Turn BVH takes in the Mocap panel first")
-    paths = [bpy.path.abspath(s.filepath) for s in sources]
-    return api().load_bvh(paths, scale=settings.unit_scale, position_mode=settings.position_mode)
+    return [bpy.path.abspath(s.filepath) for s in sources]
 
 
 def library_abspath(settings) -> str:
@@ -38,17 +37,14 @@ def library_abspath(settings) -> str:
 
 
 def library_summary(library) -> str:
-    """'N entries, M connections, complete masks k/16' for the panel."""
-    entries = connections = 0
-    complete = []
-    patches = getattr(library, "patches", [])
-    for p in patches:
-        entries += len(getattr(p, "entries", []))
-        connections += len(getattr(p, "connections", []))
-        mask = int(getattr(p, "complete_masks", 0))
-        complete.append(bin(mask).count("1"))
-    comp = "/".join(str(c) for c in complete) or "0"
-    return f"{len(patches)} patch(es), {entries} entries, {connections} connections, complete tile kinds {comp}/16"
+    """'N entries, M connections, complete kinds k/16' of the first tile, for the panel."""
+    if not library.patch_count:
+        return "empty library"
+    t = api().tile_summary(library)
+    complete = len(t["complete_kinds"])
+    total = complete + len(t["incomplete_kinds"])
+    return (f"{t['entries']} entries, {t['exits']} exits, {t['connections']} connections, "
+            f"complete tile kinds {complete}/{total}")
 
 
 def public(name: str):
@@ -67,8 +63,10 @@ def public(name: str):
     return obj
 
 
-def build_tile(db, size, progress=None):
-    return public("build_tile")(db, size=size, progress=progress)
+def build_tile(paths, size, unit_scale, progress=None):
+    """The same call as `motionpatch build-tile FILES --scale S --size D`."""
+    return public("build_tile")(paths, size=size, scale=unit_scale, name="walk", motion_type="walk",
+                                progress=progress)
 
 
 def layout_from_cells(width, height, cell_types, origin):

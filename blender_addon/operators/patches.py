@@ -69,10 +69,11 @@ class _BuildJob:
         return self.cancel
 
 
-def run_build(db, settings_values, path, job: _BuildJob):
+def run_build(paths, settings_values, path, job: _BuildJob):
     from .. import engine
     try:
-        lib = engine.build_tile(db, settings_values["tile_size"], progress=job.progress)
+        lib = engine.build_tile(paths, settings_values["tile_size"], settings_values["unit_scale"],
+                                progress=job.progress)
         os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
         lib.save(path)
         job.library = lib
@@ -96,8 +97,9 @@ class MP_OT_build(bpy.types.Operator):
         from .. import engine
         settings = context.scene.motion_patches
         engine.public("build_tile")  # fails clearly on a build without the tile builder
-        db = engine.source_database(settings)
-        return db, {"tile_size": settings.tile_size}, engine.library_abspath(settings)
+        paths = engine.source_paths(settings)
+        values = {"tile_size": settings.tile_size, "unit_scale": settings.unit_scale}
+        return paths, values, engine.library_abspath(settings)
 
     def finish(self, context, job):
         from .. import engine
@@ -120,20 +122,20 @@ class MP_OT_build(bpy.types.Operator):
             self.report({'ERROR'}, "A build is already running")
             return {'CANCELLED'}
         try:
-            db, values, path = self.prepare(context)
+            paths, values, path = self.prepare(context)
         except Exception as e:
             self.report({'ERROR'}, str(e))
             return {'CANCELLED'}
         job = _BuildJob()
         if bpy.app.background:
-            run_build(db, values, path, job)
+            run_build(paths, values, path, job)
             return self.finish(context, job)
         settings = context.scene.motion_patches
         settings.building = True
         settings.build_progress = 0.0
         self._job = job
         _RUNNING["job"] = job
-        self._thread = threading.Thread(target=run_build, args=(db, values, path, job), daemon=True)
+        self._thread = threading.Thread(target=run_build, args=(paths, values, path, job), daemon=True)
         self._thread.start()
         wm = context.window_manager
         self._timer = wm.event_timer_add(0.1, window=context.window)
