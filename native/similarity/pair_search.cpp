@@ -47,6 +47,18 @@ void parallel_chunks(int threads, int items, int chunk, Progress* progress, cons
     if (e) std::rethrow_exception(e);
 }
 
+PoseFeatures permuted_rows(const PoseFeatures& f, const std::vector<int>& order) {
+  PoseFeatures out = f;
+  const size_t K = f.joints.size();
+  for (size_t i = 0; i < order.size(); ++i) {
+    const int r = order[i];
+    std::copy_n(f.rotation(r), 4 * K, out.rotations.data() + i * 4 * K);
+    std::copy_n(f.angular_velocity(r), 3 * K, out.angular_velocities.data() + i * 3 * K);
+    std::copy_n(f.root_velocity(r), 3, out.root_velocities.data() + i * 3);
+  }
+  return out;
+}
+
 bool excluded(const PairSearchInput& in, int a, int b) {
   if (a == b) return true;
   return in.exclude_window > 0 && (*in.take_of)[a] == (*in.take_of)[b] && std::abs(a - b) <= in.exclude_window;
@@ -81,6 +93,10 @@ std::vector<std::vector<SimilarPair>> find_similar_pairs(const PairSearchInput& 
   report_progress(progress, "similarity: bounds", 0.0);
   const auto t0 = std::chrono::steady_clock::now();
   const BoundEmbedding bounds = build_bound_embedding(features, threads);
+  // The features in the sorted row order: the exact distances of a row's
+  // candidates then read neighbouring memory (same values, same arithmetic
+  // as the brute force, so the same results bit for bit).
+  const PoseFeatures sorted = permuted_rows(features, bounds.order);
   const auto t1 = std::chrono::steady_clock::now();
   check_cancelled(progress);
 
@@ -131,7 +147,7 @@ std::vector<std::vector<SimilarPair>> find_similar_pairs(const PairSearchInput& 
           ++n_embedded;
           const int b = bounds.order[j];
           if (excluded(in, a, b)) continue;
-          const double d2 = feature_distance2(features, a, b, limit2);
+          const double d2 = feature_distance2(sorted, i, j, limit2);
           if (d2 <= limit2) out.push_back({std::min(a, b), std::max(a, b), static_cast<float>(std::sqrt(d2))});
         }
       }
