@@ -10,6 +10,7 @@
 #include "props/prop_box.h"
 #include "props/prop_patch.h"
 #include "props/extensible_row.h"
+#include "props/placement.h"
 
 namespace py = pybind11;
 namespace pp = mp::props;
@@ -206,4 +207,23 @@ MP_BINDINGS(props) {
     d["problem"] = c.problem;
     return d;
   }, py::arg("library"), py::arg("k"));
+
+  m_props.def("place_prop", [](const mp::Patch& tile, const mp::Patch& prop, double x, double y, double yaw,
+                               double size, double ox, double oy, int cols, int rows, double reach) {
+    pp::PlacementResult r;
+    {
+      py::gil_scoped_release release;
+      r = pp::place_prop(tile, prop, {x, y, yaw}, {size, ox, oy, cols, rows}, {reach, 1.5708});
+    }
+    py::dict d;
+    py::list pairs;
+    for (const auto& q : r.pairs)
+      pairs.append(py::make_tuple(q.cell, q.into_patch, q.tile_portal, q.patch_portal, q.distance, q.turn));
+    d["pairs"] = pairs;
+    d["blocked"] = py::make_tuple(r.blocked_cell, r.blocked_connection);
+    d["cells_touched"] = r.cells_touched;
+    return d;
+  }, py::arg("tile"), py::arg("prop"), py::arg("x"), py::arg("y"), py::arg("yaw"), py::arg("size"),
+     py::arg("ox") = 0.0, py::arg("oy") = 0.0, py::arg("cols") = 8, py::arg("rows") = 8, py::arg("reach") = 3.2,
+     "Facing portal pairs and blocked tile connections for a prop patch placed on a tile grid.");
 }
