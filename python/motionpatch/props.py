@@ -86,7 +86,7 @@ def load_prop_takes(paths: Union[str, Iterable[str]], scale: float | None = None
 
 def suggest_box(db: _core.Database, take: int = 0, kind: str = "auto") -> BoxProposal:
     """A proposed box for one take (kind "auto", "seat", "box" or "obstacle")."""
-    d = _core.props.suggest_box(db, take, "auto" if kind == "extensible" else kind if kind != "extensible" else "obstacle")
+    d = _core.props.suggest_box(db, take, "obstacle" if kind == "extensible" else kind)
     return BoxProposal(db.takes[take][0], d["kind"], d["box"], d["floor_z"], d["notes"], list(d["evidence"]))
 
 
