@@ -169,6 +169,7 @@ void Crowd::commit(int k, Segment s) {
     if (nx >= 0) --entering_[static_cast<size_t>(nx)];
   }
   ch.seg = s;
+  ch.seg_end = s.start + conn_of(s).sample_count;
   cell_chars_[static_cast<size_t>(s.cell)].push_back(k);
   const int nx = world_.next_cell(s.cell, s.conn);
   if (nx >= 0) ++entering_[static_cast<size_t>(nx)];
@@ -397,7 +398,7 @@ void Crowd::plan_frame(std::int64_t t) {
   if (world_.has_pending_empty()) refresh_pending_empty();
   for (int k = 0; k < characters(); ++k) {
     Character& ch = chars_[static_cast<size_t>(k)];
-    if (t < ch.seg.start + conn_of(ch.seg).sample_count) continue;
+    if (t < ch.seg_end) continue;
     const int c2 = world_.next_cell(ch.seg.cell, ch.seg.conn);
     const int e2 = world_.next_entry(ch.seg.cell, ch.seg.conn);
     const Segment next = choose(k, c2, e2, t);

@@ -101,6 +101,7 @@ class Crowd {
   };
   struct Character {
     Segment seg;
+    std::int64_t seg_end = 0;  // frame after the segment's last sample (cached: no pointer chase per frame)
     SplitMix64 rng;
     bool reached_goal = false;
   };
