@@ -29,13 +29,13 @@ py::array_t<double> to_array(const std::vector<double>& v) {
 
 MP_BINDINGS(build) {
   const mp::TileParams d;
-  const mp::SimilarityParams ds;
+  const mp::SimilarityParams ds = mp::TileBuildOptions::tile_similarity_defaults();
   m.def("build_tile",
         [](const mp::Database& db, double size, const std::string& name, const std::string& motion_type, double fps,
            int grid_offsets, bool symmetry, double corner_margin, double max_position_edit,
            double position_edit_per_metre, double max_heading_edit, double heading_edit_per_metre, double min_length,
            double max_duration, double inside_tolerance, int max_jumps, int jump_window, int jump_fanout,
-           int max_starts, bool local_minima_only, bool require_omni, bool keep_largest_scc, double similarity_threshold,
+           int max_starts, bool local_minima_only, int max_connections_per_side, bool require_omni, bool keep_largest_scc, double similarity_threshold,
            double velocity_weight, double root_velocity_weight, int top_k, int threads,
            const mp::SimilarityIndex* similar, py::object progress) {
           mp::TileBuildOptions o;
@@ -59,6 +59,7 @@ MP_BINDINGS(build) {
           p.jump_fanout = jump_fanout;
           p.max_starts = max_starts;
           p.local_minima_only = local_minima_only;
+          p.max_connections_per_side = max_connections_per_side;
           p.require_omni = require_omni;
           p.keep_largest_scc = keep_largest_scc;
           p.threads = threads;
@@ -80,7 +81,8 @@ MP_BINDINGS(build) {
         py::arg("min_length") = d.min_length, py::arg("max_duration") = d.max_duration,
         py::arg("inside_tolerance") = d.inside_tolerance, py::arg("max_jumps") = d.max_jumps,
         py::arg("jump_window") = d.jump_window, py::arg("jump_fanout") = d.jump_fanout,
-        py::arg("max_starts") = d.max_starts, py::arg("local_minima_only") = d.local_minima_only, py::arg("require_omni") = d.require_omni,
+        py::arg("max_starts") = d.max_starts, py::arg("local_minima_only") = d.local_minima_only,
+        py::arg("max_connections_per_side") = d.max_connections_per_side, py::arg("require_omni") = d.require_omni,
         py::arg("keep_largest_scc") = d.keep_largest_scc, py::arg("similarity_threshold") = ds.threshold,
         py::arg("velocity_weight") = ds.velocity_weight, py::arg("root_velocity_weight") = ds.root_velocity_weight,
         py::arg("top_k") = ds.top_k, py::arg("threads") = 0, py::arg("similarity") = nullptr,

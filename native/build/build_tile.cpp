@@ -42,6 +42,7 @@ void validate_tile_params(const TileParams& p) {
   check_range(p.jump_window >= 1, "jump_window", ">= 1 frame");
   check_range(p.jump_fanout >= 1, "jump_fanout", ">= 1");
   check_range(p.max_starts >= 0, "max_starts", ">= 0");
+  check_range(p.max_connections_per_side >= 0, "max_connections_per_side", ">= 0");
   check_range(p.threads >= 0, "threads", ">= 0");
 }
 
@@ -117,7 +118,39 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
   }
   prune.require_omni = p.require_omni;
   prune.keep_largest_scc = p.keep_largest_scc;
-  const PruneResult pruned = prune_for_completeness(prune);
+  PruneResult pruned = prune_for_completeness(prune);
+  int removed_by_thinning = 0;
+  if (p.max_connections_per_side > 0) {
+    // Thin after pruning (thinning first can starve an entry of its only
+    // surviving way to a side): per entry and exit side keep the cheapest
+    // few alive connections, then prune again so the result stays complete.
+    std::vector<size_t> alive;
+    for (size_t c = 0; c < found.size(); ++c)
+      if (pruned.connection_alive[c]) alive.push_back(c);
+    std::stable_sort(alive.begin(), alive.end(), [&](size_t a, size_t b) {
+      return found[a].entry != found[b].entry ? found[a].entry < found[b].entry : found[a].cost < found[b].cost;
+    });
+    std::vector<int> kept(portals.entries.size() * 4, 0);
+    PruneInput thin = prune;
+    thin.conn_entry.clear();
+    thin.conn_exit.clear();
+    std::vector<size_t> index_of;
+    for (size_t c : alive) {
+      int& k = kept[static_cast<size_t>(found[c].entry) * 4 + static_cast<int>(portals.exits[found[c].exit].side) % 4];
+      if (k++ >= p.max_connections_per_side) continue;
+      thin.conn_entry.push_back(found[c].entry);
+      thin.conn_exit.push_back(found[c].exit);
+      index_of.push_back(c);
+    }
+    const PruneResult again = prune_for_completeness(thin);
+    std::vector<char> connection_alive(found.size(), 0);
+    for (size_t i = 0; i < index_of.size(); ++i) connection_alive[index_of[i]] = again.connection_alive[i];
+    for (size_t e = 0; e < pruned.pair_alive.size(); ++e)
+      if (pruned.pair_alive[e] && !again.pair_alive[e]) ++removed_by_thinning;
+    for (size_t e = 0; e < pruned.pair_alive.size(); ++e) pruned.pair_alive[e] = pruned.pair_alive[e] && again.pair_alive[e];
+    pruned.connection_alive = std::move(connection_alive);
+    pruned.rounds += again.rounds;
+  }
   times.add("pruning", seconds_since(t));
 
   // Assembly: compact indices, samples, library motion of the used frames.
@@ -210,6 +243,7 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
       .add("connections_before_pruning", static_cast<long long>(found.size()))
       .add("removed_by_omni", pruned.removed_by_omni)
       .add("removed_by_scc", pruned.removed_by_scc)
+      .add("removed_by_thinning", removed_by_thinning)
       .add("pruning_rounds", pruned.rounds)
       .add("entries", static_cast<int>(tile.entries.size()))
       .add("exits", static_cast<int>(tile.exits.size()))
@@ -241,6 +275,7 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
       .add("jump_fanout", p.jump_fanout)
       .add("max_starts", p.max_starts)
       .add("local_minima_only", p.local_minima_only)
+      .add("max_connections_per_side", p.max_connections_per_side)
       .add("require_omni", p.require_omni)
       .add("keep_largest_scc", p.keep_largest_scc)
       .add("similarity_threshold", similar.params.threshold)

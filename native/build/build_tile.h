@@ -13,7 +13,18 @@ namespace mp {
 
 struct TileBuildOptions {
   TileParams tile;
-  SimilarityParams similarity;
+  // Frame similarity for entry/exit pose matching and jumps. The tile
+  // default threshold is looser than the similarity room's (0.15 instead of
+  // 0.08 weighted rad): on the Bandai data 0.08 leaves ~110 similar frames
+  // per frame and the omni rule then prunes the whole tile away; 0.15 leaves
+  // ~1000 and a dense complete tile (docs/tiles.md).
+  SimilarityParams similarity = tile_similarity_defaults();
+
+  static SimilarityParams tile_similarity_defaults() {
+    SimilarityParams s;
+    s.threshold = 0.15;
+    return s;
+  }
 };
 
 // `db` in metres (scale 0.01 for the centimetre files); resampled to

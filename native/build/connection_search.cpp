@@ -192,10 +192,8 @@ class Walker {
       const double ty = en.y - (s * path_.x[a] + c * path_.y[a]);
       walk(a, theta, tx, ty, 0.0, 0);
     }
-    for (auto& f : found_) {
-      best_[f.exit] = -1;
-      out.push_back(std::move(f));
-    }
+    for (const auto& f : found_) best_[f.exit] = -1;
+    for (auto& f : found_) out.push_back(std::move(f));
   }
 
   SearchStats stats;

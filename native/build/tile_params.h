@@ -17,8 +17,11 @@ struct TileParams {
   // Extra grid placements: the grid is laid `grid_offsets` times over every
   // take, shifted diagonally by k/grid_offsets of the tile size (k = 0..n-1),
   // so one path yields more (different) crossings. [1 .. 8]
-  int grid_offsets = 1;
+  // Measured on Bandai normal walk + turns (17k frames, 1.6 m): 1 offset
+  // keeps 328 entries, 2 offsets 1588 (the default).
+  int grid_offsets = 2;
   // Copy every entry, exit and connection rotated by 90, 180 and 270 degrees.
+  // Without it the Bandai tile prunes to nothing (walks mostly run one way).
   bool symmetry = true;
   // Ignore crossings within this distance of a tile corner: there the side is
   // ambiguous and a connection would leave through the neighbouring side at
@@ -55,6 +58,11 @@ struct TileParams {
   // Keep at most this many start frames per entry (the entry's own frame
   // first, then similar frames nearest first). 0 = all. [>= 0]
   int max_starts = 0;
+  // After pruning, per entry keep at most this many connections to each
+  // side, the cheapest edits first, and prune again (0 = keep all). Bounds
+  // the file: every connection stores one root sample per played frame
+  // (uncapped, the Bandai normal tile holds 626k connections, 570 MB). [>= 0]
+  int max_connections_per_side = 8;
   // Worker threads for the connection search; 0 = hardware concurrency.
   int threads = 0;
 
