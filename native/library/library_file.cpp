@@ -260,9 +260,12 @@ void read_table(Reader& r, std::uint32_t min_record, const char* what, Fn&& read
     r.fail_here("truncated: " + std::to_string(count) + " " + what + " of " + std::to_string(size) + " bytes need " +
                 std::to_string(static_cast<std::uint64_t>(count) * size) + " bytes, " + std::to_string(r.remaining()) +
                 " left");
+  // Fields are read in place (the record size is >= the fields read, and
+  // count * size fits the chunk); bytes of later fields are skipped.
   for (std::uint32_t i = 0; i < count; ++i) {
-    Reader rec = r.sub(size, r.where());
-    read_one(rec);
+    const size_t start = r.position();
+    read_one(r);
+    r.skip(start + size - r.position(), what);
   }
 }
 
