@@ -27,9 +27,18 @@ BEHAVIOURS = (
 )
 
 
+def _relative_paths_option():
+    """Blender 4.5+ warns on '//' paths unless the property declares it takes them."""
+    items = bpy.types.Property.bl_rna.properties.get("is_path_supports_blend_relative")
+    return {'PATH_SUPPORTS_BLEND_RELATIVE'} if items is not None else set()
+
+
+_RELATIVE_OK = _relative_paths_option()
+
+
 class MotionSource(bpy.types.PropertyGroup):
     """One imported take: its file, tag and the armature it became."""
-    filepath: StringProperty(name="File", subtype='FILE_PATH')
+    filepath: StringProperty(name="File", subtype='FILE_PATH', options=_RELATIVE_OK)
     motion_type: EnumProperty(name="Type", items=MOTION_TYPES, default='WALK',
                               description="What the take shows; tiles are built from Walk and Turn takes")
     frame_count: IntProperty(name="Frames", min=0)
@@ -67,6 +76,7 @@ class SceneSettings(bpy.types.PropertyGroup):
     tile_size: FloatProperty(name="Tile size", default=1.6, min=0.5, max=10.0, unit='LENGTH',
                              description="Side of a square floor tile [m]")
     library_path: StringProperty(name="Library", subtype='FILE_PATH', default="//motion_patches.mpl",
+                                 options=_RELATIVE_OK,
                                  description="Library file; '//' = next to the .blend")
     summary: StringProperty(name="Summary", default="",
                             description="Last build: entries, connections, completeness")

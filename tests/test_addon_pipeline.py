@@ -60,10 +60,19 @@ def test_build_equals_cli(built, tmp_path):
     ours, theirs = motionpatch.load_library(str(built["library"])), motionpatch.load_library(str(cli))
     assert motionpatch.tile_summary(ours) == motionpatch.tile_summary(theirs)
     a, b = ours.patch(0), theirs.patch(0)
+    # Integer fields (sides, frames, entry/exit indices, sample ranges) must be
+    # identical; float fields agree to float32 rounding (the builder run inside
+    # Blender's process differs from the CLI's in the last bit here and there).
     for field in ("entries", "exits", "connections", "samples"):
-        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+        x, y = getattr(a, field), getattr(b, field)
+        assert x.dtype == y.dtype and x.shape == y.shape, field
+        for name in x.dtype.names:
+            if np.issubdtype(x.dtype[name], np.floating):
+                assert np.allclose(x[name], y[name], atol=1e-5), (field, name)
+            else:
+                assert np.array_equal(x[name], y[name]), (field, name)
     assert a.complete_masks == b.complete_masks
-    assert np.array_equal(np.asarray(ours.motion.rotations), np.asarray(theirs.motion.rotations))
+    assert np.allclose(np.asarray(ours.motion.rotations), np.asarray(theirs.motion.rotations), atol=1e-6)
     summary = motionpatch.tile_summary(ours)
     assert summary["connections"] > 0
     assert f"{summary['entries']} entries" in built["summary"]
@@ -90,7 +99,8 @@ def expected_heads(result, c, f):
 def _grid_with_grass(s):
     assert bpy.ops.motion_patches.grid_create() == {'FINISHED'}
     from motion_patches import layout_grid
-    layout_grid.paint(s.grid_object, [7, 8, 20], "forbidden")
+    n = len(s.grid_object.data.polygons)
+    layout_grid.paint(s.grid_object, sorted({1, n // 2 + 1, n - 2}), "forbidden")
     return s.grid_object
 
 
