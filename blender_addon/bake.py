@@ -273,13 +273,16 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
         curves = _crowd_curves(names, quats[c], locs[c])
         stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
         stats.curves += len(curves)
-        meshes = [(f"{name}_{c:03d}_body", body[0])] if body is not None else []
-        meshes += [(f"{name}_{c:03d}_{m.name}", m.data) for m in user_meshes]
-        for mesh_name, mesh in meshes:
+        meshes = [(f"{name}_{c:03d}_body", body[0], None)] if body is not None else []
+        meshes += [(f"{name}_{c:03d}_{m.name}", m.data, m) for m in user_meshes]
+        for mesh_name, mesh, original in meshes:
             mob = bpy.data.objects.new(mesh_name, mesh)
             tags.tag(mob)
             coll.objects.link(mob)
             mob.parent = ob
+            if original is not None:  # keep the user's placement relative to the armature
+                mob.matrix_parent_inverse = original.matrix_parent_inverse.copy()
+                mob.matrix_basis = original.matrix_basis.copy()
             if body is not None and mesh is body[0] and not groups_done:
                 from . import body_mesh
                 body_mesh.add_vertex_groups(mob, body[1])

@@ -157,3 +157,24 @@ def test_bad_arrays_raise_and_change_nothing(blank, sfu):
     with pytest.raises(ValueError, match="lacks bones"):
         bake_mod.bake_crowd(blank, motion, rig)
     assert len(bpy.data.objects) == n_obj
+
+
+def test_user_mesh_is_shared_by_every_character(blank, sfu, mocap_dir):
+    from motion_patches import bake as bake_mod
+    blank.scene.motion_patches.import_scale = 0.0254
+    bpy.ops.motion_patches.import_bvh(filepath=str(mocap_dir / SFU))
+    user = blank.scene.motion_patches.sources[0].armature
+    mesh = bpy.data.meshes.new("UserBody")
+    mesh.from_pydata([(0, 0, 0), (0.1, 0, 0), (0, 0.1, 0)], [], [(0, 1, 2)])
+    body = bpy.data.objects.new("UserBody", mesh)
+    blank.scene.collection.objects.link(body)
+    body.parent = user
+    body.location = (0.0, 0.0, 0.5)
+    rot, pos, _ = crowd_from_database(sfu, 3, 30)
+    motion = bake_mod.CrowdMotion(rot, pos, sfu.fps, list(sfu.joint_names))
+    bake_mod.bake_crowd(blank, motion, user.data, user_meshes=[body])
+    chars = characters()
+    kids = [c for ob in chars for c in ob.children]
+    assert len(kids) == 3 and all(k.data == mesh for k in kids)
+    assert all(tuple(k.location) == (0.0, 0.0, 0.5) and k.modifiers[0].object == k.parent for k in kids)
+    assert body.parent == user and len(body.modifiers) == 0  # the user's object untouched
