@@ -10,6 +10,8 @@ Cases (goals from the crowd issue):
   * 10,000 characters on 2 threads: goal real time (< 33.3 ms per frame).
   * memory: native state per character, plus the pose output per frame.
 Layouts are square grids of walkable cells at ~0.4 characters per cell.
+"ms/frame" is wall time; "cpu ms" is this process's CPU time per frame (all
+threads), the fairer number on a shared, oversubscribed machine.
 """
 from __future__ import annotations
 
@@ -34,6 +36,7 @@ def run_case(lib, characters, seconds, threads, poses, measure, chunk=30, seed=1
     rot = np.empty((characters, chunk, J, 4), np.float32) if poses else None
     pos = np.empty((characters, chunk, 3), np.float32) if poses else None
     t0 = time.perf_counter()
+    c0 = time.process_time()
     done = 0
     while done < frames:
         n = min(chunk, frames - done)
@@ -43,10 +46,11 @@ def run_case(lib, characters, seconds, threads, poses, measure, chunk=30, seed=1
         crowd.step(n, poses=poses, rotations=rot, root_positions=pos)
         done += n
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     s = crowd.stats
     return {
         "characters": characters, "seconds": seconds, "threads": threads, "poses": poses, "measure": measure,
-        "grid": f"{side}x{side}", "setup_s": setup, "wall_s": wall, "ms_per_frame": 1e3 * wall / frames,
+        "grid": f"{side}x{side}", "setup_s": setup, "wall_s": wall, "ms_per_frame": 1e3 * wall / frames, "cpu_ms_per_frame": 1e3 * cpu / frames,
         "planning_ms": 1e3 * s["planning_seconds"] / frames, "synthesis_ms": 1e3 * s["synthesis_seconds"] / frames,
         "cfps": characters * frames / wall, "realtime_x": (frames / crowd.fps) / wall,
         "bytes_per_character": s["bytes_per_character"],
@@ -77,14 +81,14 @@ def main() -> int:
     rows = []
     print(f"library: {lib}  tile: {lib.patch(0)}")
     hdr = (f"{'chars':>6} {'sim s':>6} {'thr':>3} {'poses':>5} {'stats':>5} {'grid':>8} {'setup s':>8} "
-           f"{'ms/frame':>9} {'plan ms':>8} {'synth ms':>8} {'char-frames/s':>14} {'x realtime':>10} "
+           f"{'ms/frame':>9} {'cpu ms':>7} {'plan ms':>8} {'synth ms':>8} {'char-frames/s':>14} {'x realtime':>10} "
            f"{'dead':>4} {'close':>6}")
     print(hdr)
     for c in cases:
         r = run_case(lib, *c)
         rows.append(r)
         print(f"{r['characters']:>6} {r['seconds']:>6.0f} {r['threads']:>3} {str(r['poses']):>5} "
-              f"{str(r['measure']):>5} {r['grid']:>8} {r['setup_s']:>8.2f} {r['ms_per_frame']:>9.3f} "
+              f"{str(r['measure']):>5} {r['grid']:>8} {r['setup_s']:>8.2f} {r['ms_per_frame']:>9.3f} {r['cpu_ms_per_frame']:>7.3f} "
               f"{r['planning_ms']:>8.3f} {r['synthesis_ms']:>8.3f} {r['cfps']:>14,.0f} {r['realtime_x']:>10.1f} "
               f"{r['dead_ends']:>4} {r['close_encounters']:>6}", flush=True)
     r0 = rows[0]

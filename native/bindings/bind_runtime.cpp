@@ -8,6 +8,7 @@
 
 #include "bindings/registry.h"
 #include "common/error.h"
+#include "io/exr_image.h"
 #include "runtime/crowd.h"
 
 namespace py = pybind11;
@@ -198,8 +199,6 @@ MP_BINDINGS_ORDERED(runtime, 60) {
         return 96 + sizeof(float) * (J * 4 * 2 + (J + 1) * 3 * 2) + sizeof(float) * 3 * J * 3 + 64;
       });
 }
-
-#include "io/exr_image.h"
 
 MP_BINDINGS_ORDERED(runtime_exr, 61) {
   m.def("write_exr", [](const std::string& path, py::array_t<float, py::array::c_style | py::array::forcecast> pixels,
