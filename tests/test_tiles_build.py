@@ -117,49 +117,60 @@ def test_tarjan_matches_networkx_on_the_unpruned_graph(unpruned_tile):
     assert sorted(map(sorted, ours.values())) == sorted(map(sorted, theirs))
 
 
-def test_pruning_matches_an_independent_networkx_pruning(real_tile, unpruned_tile):
-    """Alternate the omni rule and the largest-SCC rule on the unpruned graph in
-    Python (networkx) and compare with the builder's result."""
+def networkx_pruning(n, exit_side, conn_entry, conn_exit):
+    """Alternate the omni rule and the largest-SCC rule in Python (networkx);
+    exit i's partner is entry i. Returns the alive pairs."""
     import networkx as nx
 
-    t = tile_of(unpruned_tile)
-    n = len(t.entries)
     alive = np.ones(n, bool)
-    conns = t.connections
-    exit_side = t.exits["side"]
     while True:
-        live_c = alive[conns["entry"]] & alive[conns["exit"]]
         changed = False
+        live_c = alive[conn_entry] & alive[conn_exit]
         sides = np.zeros(n, int)
-        np.bitwise_or.at(sides, conns["entry"][live_c], 1 << exit_side[conns["exit"][live_c]].astype(int))
+        np.bitwise_or.at(sides, conn_entry[live_c], 1 << exit_side[conn_exit[live_c]].astype(int))
         bad = alive & (sides != 15)
         if bad.any():
             alive &= ~bad
             changed = True
-        live_c = alive[conns["entry"]] & alive[conns["exit"]]
+        live_c = alive[conn_entry] & alive[conn_exit]
         g = nx.DiGraph()
-        g.add_nodes_from(("n", i) for i in np.flatnonzero(alive))
-        g.add_nodes_from(("x", i) for i in np.flatnonzero(alive))
-        g.add_edges_from((("n", int(a)), ("x", int(b))) for a, b in zip(conns["entry"][live_c], conns["exit"][live_c]))
-        g.add_edges_from((("x", int(i)), ("n", int(i))) for i in np.flatnonzero(alive))  # partner of exit i is entry i
+        g.add_nodes_from(("n", int(i)) for i in np.flatnonzero(alive))
+        g.add_nodes_from(("x", int(i)) for i in np.flatnonzero(alive))
+        g.add_edges_from((("n", int(a)), ("x", int(b))) for a, b in zip(conn_entry[live_c], conn_exit[live_c]))
+        g.add_edges_from((("x", int(i)), ("n", int(i))) for i in np.flatnonzero(alive))
         if g.number_of_nodes():
             biggest = max(nx.strongly_connected_components(g), key=len)
-            keep = np.zeros(n, bool)
-            for kind, i in biggest:
-                keep[i] = True
-            keep &= np.array([("n", i) in biggest and ("x", i) in biggest for i in range(n)])
+            keep = np.array([("n", i) in biggest and ("x", i) in biggest for i in range(n)])
             if (alive & ~keep).any():
                 alive &= keep
                 changed = True
         if not changed:
-            break
+            return alive
+
+
+def test_pruning_matches_an_independent_networkx_pruning(real_tile):
+    """The final tile with random connections deleted (so pruning has work to
+    do): the builder's pruning and a networkx one keep the same pairs."""
     lib, _ = real_tile
-    final = tile_of(lib)
-    assert int(alive.sum()) == len(final.entries)
-    assert np.bincount(t.entries["side"][alive], minlength=4).tolist() == \
-        np.bincount(final.entries["side"], minlength=4).tolist()
-    report = motionpatch.build_report(lib)["counts"]
-    assert report["removed_by_omni"] + report["removed_by_scc"] + len(final.entries) == n
+    t = tile_of(lib)
+    n = len(t.entries)
+    assert len(t.exits["partner"]) == n and sorted(t.exits["partner"].tolist()) == list(range(n))
+    # Re-index so exit i's partner is entry i, as the builder's graph has it.
+    exit_of_pair = np.argsort(t.exits["partner"])
+    pair_of_exit = np.empty(n, int)
+    pair_of_exit[exit_of_pair] = np.arange(n)
+    exit_side = t.exits["side"][exit_of_pair].astype(int)
+    rng = np.random.default_rng(11)
+    outcomes = set()
+    for keep_fraction in (0.9, 0.6, 0.4, 0.25):
+        mask = rng.random(len(t.connections)) < keep_fraction
+        ce = t.connections["entry"][mask].astype(int)
+        cx = pair_of_exit[t.connections["exit"][mask]]
+        ours = _core.prune_for_completeness(n, exit_side.tolist(), ce.tolist(), cx.tolist())
+        theirs = networkx_pruning(n, exit_side, ce, cx)
+        assert (ours["pair_alive"] == theirs).all(), keep_fraction
+        outcomes.add(int(theirs.sum()))
+    assert len(outcomes) > 1  # the cases differ: some prune a little, some a lot
 
 
 def test_unpruned_partners_are_index_aligned(unpruned_tile):

@@ -8,6 +8,7 @@
 #include "build/build_tile.h"
 #include "build/ground_path.h"
 #include "build/library_motion.h"
+#include "build/pruning.h"
 #include "build/strong_components.h"
 #include "build/tile_check.h"
 #include "common/error.h"
@@ -153,6 +154,37 @@ MP_BINDINGS(build) {
     auto comp = mp::strong_components(offsets, targets, &count);
     return py::make_tuple(py::array_t<int>(static_cast<py::ssize_t>(comp.size()), comp.data()), count);
   }, py::arg("offsets"), py::arg("targets"), "Tarjan's SCC over a CSR graph: (component per node, count).");
+
+  m.def("prune_for_completeness", [](int pairs, std::vector<int> exit_side, std::vector<int> conn_entry,
+                                     std::vector<int> conn_exit, bool require_omni, bool keep_largest_scc) {
+    mp::PruneInput in;
+    in.pairs = pairs;
+    mp::require(static_cast<int>(exit_side.size()) == pairs && conn_entry.size() == conn_exit.size(),
+                "prune_for_completeness: inconsistent sizes");
+    for (int s : exit_side) {
+      mp::require(s >= 0 && s < 4, "prune_for_completeness: side must be 0..3");
+      in.exit_side.push_back(static_cast<mp::Side>(s));
+    }
+    for (size_t i = 0; i < conn_entry.size(); ++i)
+      mp::require(conn_entry[i] >= 0 && conn_entry[i] < pairs && conn_exit[i] >= 0 && conn_exit[i] < pairs,
+                  "prune_for_completeness: connection end out of range");
+    in.conn_entry = std::move(conn_entry);
+    in.conn_exit = std::move(conn_exit);
+    in.require_omni = require_omni;
+    in.keep_largest_scc = keep_largest_scc;
+    const mp::PruneResult r = mp::prune_for_completeness(in);
+    py::dict out;
+    out["pair_alive"] = py::array_t<bool>(static_cast<py::ssize_t>(r.pair_alive.size()),
+                                          reinterpret_cast<const bool*>(r.pair_alive.data()));
+    out["connection_alive"] = py::array_t<bool>(static_cast<py::ssize_t>(r.connection_alive.size()),
+                                                reinterpret_cast<const bool*>(r.connection_alive.data()));
+    out["removed_by_omni"] = r.removed_by_omni;
+    out["removed_by_scc"] = r.removed_by_scc;
+    out["rounds"] = r.rounds;
+    return out;
+  }, py::arg("pairs"), py::arg("exit_side"), py::arg("conn_entry"), py::arg("conn_exit"),
+     py::arg("require_omni") = true, py::arg("keep_largest_scc") = true,
+     "The builder's pruning on a bare graph (exit i's partner is entry i).");
 
   m.def("ground_path", [](const mp::Database& db) {
     mp::GroundPath g;

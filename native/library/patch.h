@@ -39,13 +39,17 @@ enum class Side : std::uint8_t {
 // The side a tile exit on `s` leads into on the neighbouring tile.
 inline Side opposite(Side s) { return static_cast<Side>((static_cast<int>(s) + 2) % 4); }
 
-// An entry or an exit: a point on the patch boundary, a travel direction and
-// the pose the character has when it crosses there.
+// An entry or an exit: a point on the patch boundary, a heading and the pose
+// the character has when it crosses there. Tiles (native/build, docs/tiles.md):
+// `heading` is the pelvis heading at the crossing (a fixed pelvis body axis
+// projected on the ground, see build/ground_path.h), not the velocity
+// direction; exit i and its partner entry share position (seen from the
+// neighbouring tile) and heading exactly.
 struct Portal {
   Side side = Side::South;
   std::int32_t face = -1;      // prop box face index when side == Face
   float x = 0, y = 0;          // crossing point in the patch frame [m]
-  float heading = 0;           // travel direction at the crossing [rad]
+  float heading = 0;           // pelvis heading at the crossing [rad], in (-pi, pi]
   std::int32_t pose_frame = -1;  // LibraryMotion frame nearest the crossing
   std::int32_t partner = -1;   // tile exits: entry (on the opposite side) at the same boundary point; -1 none
 };
@@ -81,6 +85,7 @@ struct Patch {
   // Tiles: bit m set = the connections valid for open-side mask m leave every
   // entry on an open side at least one way out through an open side (no dead
   // ends). Bit 15 is the omni tile. Masks without the bit cannot be laid out.
+  // Bit 0 (all sides closed) is never set by the tile builder.
   std::uint16_t complete_masks = 0;
   std::vector<Portal> entries, exits;
   std::vector<Connection> connections;

@@ -1,0 +1,84 @@
+// Unit tests of the tile builder's small parts: tile geometry, Tarjan,
+// crossings of a synthetic path, symmetric copies, pruning rules.
+#include <cmath>
+
+#include "build/portals.h"
+#include "build/pruning.h"
+#include "build/strong_components.h"
+#include "build/tile_geometry.h"
+#include "check.h"
+
+using namespace mp;
+
+TEST(perimeter_coordinate_runs_counter_clockwise) {
+  CHECK_NEAR(perimeter_coordinate(0.4, 0.0, 1.6), 0.4, 1e-12);
+  CHECK_NEAR(perimeter_coordinate(1.6, 0.4, 1.6), 2.0, 1e-12);
+  CHECK_NEAR(perimeter_coordinate(0.4, 1.6, 1.6), 2 * 1.6 + 1.2, 1e-12);
+  CHECK_NEAR(perimeter_coordinate(0.0, 0.4, 1.6), 3 * 1.6 + 1.2, 1e-12);
+  CHECK_NEAR(outside_distance(1.9, 0.5, 1.6), 0.3, 1e-12);
+  CHECK_NEAR(boundary_distance(0.5, 0.7, 1.6), 0.5, 1e-12);
+}
+
+TEST(tarjan_finds_two_cycles_and_a_tail) {
+  // 0 -> 1 -> 2 -> 0, 2 -> 3, 3 -> 4 -> 3, 5 alone.
+  std::vector<std::int64_t> offsets = {0, 1, 2, 4, 5, 6, 6};
+  std::vector<int> targets = {1, 2, 0, 3, 4, 3};
+  int count = 0;
+  auto c = strong_components(offsets, targets, &count);
+  CHECK(count == 3);
+  CHECK(c[0] == c[1] && c[1] == c[2]);
+  CHECK(c[3] == c[4] && c[3] != c[0]);
+  CHECK(c[5] != c[0] && c[5] != c[3]);
+}
+
+TEST(crossings_of_a_straight_path) {
+  Database db;
+  Joint j;
+  j.name = "Hips";
+  db.skeleton.joints.push_back(j);
+  db.fps = 30;
+  db.takes.push_back({"synthetic", 0, 100});
+  GroundPath g;
+  for (int f = 0; f < 100; ++f) {  // 0.05 m per frame along +X at y = 0.5: 5 m
+    g.x.push_back(0.05 * f + 0.01);
+    g.y.push_back(0.5);
+    g.yaw.push_back(0.0);
+    g.height.push_back(0.9);
+  }
+  TileParams p;
+  p.grid_offsets = 1;
+  PortalSet s = find_crossings(db, g, p);
+  CHECK(s.base_count == 3);  // lines x = 1.6, 3.2, 4.8
+  for (int i = 0; i < s.base_count; ++i) {
+    CHECK(s.exits[i].side == Side::East && s.entries[i].side == Side::West);
+    CHECK_NEAR(s.exits[i].x, 1.6, 1e-12);
+    CHECK_NEAR(s.entries[i].x, 0.0, 1e-12);
+    CHECK_NEAR(s.entries[i].y, 0.5, 1e-9);
+  }
+  CHECK_NEAR(s.entries[0].time, (1.6 - 0.01) / 0.05, 1e-9);
+  add_symmetric_copies(s, p.size);
+  CHECK(s.entries.size() == 12);
+  // A quarter turn takes the west entry (0, 0.5) heading 0 to the south side (1.1, 0) heading pi/2.
+  const PortalSeed& r = s.entries[3];
+  CHECK(r.side == Side::South);
+  CHECK_NEAR(r.x, 1.1, 1e-9);
+  CHECK_NEAR(r.y, 0.0, 1e-9);
+  CHECK_NEAR(r.heading, M_PI / 2, 1e-9);
+}
+
+TEST(omni_rule_removes_entries_missing_a_side) {
+  // Two pairs; entry 0 reaches all four exits' sides, entry 1 only one.
+  PruneInput in;
+  in.pairs = 4;
+  in.exit_side = {Side::South, Side::East, Side::North, Side::West};
+  in.conn_entry = {0, 0, 0, 0, 1};
+  in.conn_exit = {0, 1, 2, 3, 0};
+  in.keep_largest_scc = false;
+  PruneResult r = prune_for_completeness(in);
+  // Round 1 removes pairs 1..3 (their entries have no connection); entry 0
+  // thereby loses three sides and goes in round 2.
+  CHECK(!r.pair_alive[0] && !r.pair_alive[1] && !r.pair_alive[2] && !r.pair_alive[3]);
+  CHECK(r.removed_by_omni == 4);
+  CHECK(r.rounds == 3);
+  for (char c : r.connection_alive) CHECK(!c);
+}

@@ -1,0 +1,105 @@
+#!/usr/bin/env python3
+"""Benchmark of the walk tile build (issue #3 goals) on the Bandai Namco
+dataset-2 walk + walk-turn-left + walk-turn-right takes at 1.6 m.
+
+Prints one table row per data set (normal style only; all three styles):
+similarity seconds, build seconds per stage, entries, connections, frames
+used, library file size, random-walk dead ends; and the paper's Table 1 row
+for comparison (516 entries, 18,988 connections from 21,084 frames).
+Goals: similarity < 1.5 s, whole build < 5 s on 2 cores.
+
+    scripts/bench_tiles.py [--styles normal all] [--size 1.6] [--threads 0]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import motionpatch
+from motionpatch import _core
+
+FOLDERS = ["walk", "walk-turn-left", "walk-turn-right"]
+
+
+def paths_for(style: str) -> list[str]:
+    base = motionpatch.shared_mocap_dir() / "bandai_namco" / "dataset-2"
+    pattern = "*.bvh" if style == "all" else f"*_{style}_*.bvh"
+    out = []
+    for folder in FOLDERS:
+        out += sorted(str(p) for p in (base / folder).glob(pattern))
+    return out
+
+
+def bench(style: str, size: float, threads: int) -> dict:
+    paths = paths_for(style)
+    t = time.perf_counter()
+    db = motionpatch.load_bvh(paths, scale=0.01)
+    load_s = time.perf_counter() - t
+    threshold = 0.15
+    t, c = time.perf_counter(), time.process_time()
+    sim = motionpatch.similarity(db, threshold=threshold, threads=threads)
+    sim_s, sim_cpu = time.perf_counter() - t, time.process_time() - c
+    t, c = time.perf_counter(), time.process_time()
+    lib = motionpatch.build_tile(db, size, similarity=sim, threads=threads)
+    build_s, build_cpu = time.perf_counter() - t, time.process_time() - c
+    report = motionpatch.build_report(lib)
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "walk.mpl")
+        lib.save(path)
+        file_mb = os.path.getsize(path) / 1e6
+        t = time.perf_counter()
+        motionpatch.load_library(path)
+        load_lib_s = time.perf_counter() - t
+    t = time.perf_counter()
+    walk = _core.random_walk(lib, 1_000_000)
+    walk_s = time.perf_counter() - t
+    counts = report["counts"]
+    return {
+        "data": f"{style} ({len(paths)} takes)", "frames": db.frame_count, "load_s": load_s,
+        "similarity_s": sim_s, "similarity_cpu_s": sim_cpu, "similar_per_frame": sim.pair_count / db.frame_count,
+        "build_s": build_s, "build_cpu_s": build_cpu, "stages": report["seconds"], "counts": counts,
+        "file_mb": file_mb, "library_load_s": load_lib_s, "walk_1e6_s": walk_s, "dead_ends": walk["dead_ends"],
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--styles", nargs="+", default=["normal", "all"])
+    ap.add_argument("--size", type=float, default=1.6)
+    ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    rows = [bench(s, args.size, args.threads) for s in args.styles]
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (wall times inflate under load; "
+          "cpu = process CPU seconds)")
+    head = (f"{'data':<20} {'frames':>7} {'sim s':>6} {'sim cpu':>7} {'build s':>7} {'cpu':>6} {'entries':>7} "
+            f"{'conns':>7} {'used':>6} {'MB':>6} {'dead':>4}")
+    print(head)
+    for r in rows:
+        c = r["counts"]
+        print(f"{r['data']:<20} {r['frames']:>7} {r['similarity_s']:>6.2f} {r['similarity_cpu_s']:>7.2f} "
+              f"{r['build_s']:>7.2f} {r['build_cpu_s']:>6.2f} {c['entries']:>7} {c['connections']:>7} "
+              f"{c['frames_used']:>6} {r['file_mb']:>6.1f} {r['dead_ends']:>4}")
+    print(f"{'paper (Table 1)':<20} {21084:>7} {'':>6} {'':>7} {'':>7} {'':>6} {516:>7} {18988:>7} {21084:>6}")
+    for r in rows:
+        st = ", ".join(f"{k} {v:.2f}" for k, v in r["stages"].items() if k != "similarity")
+        c = r["counts"]
+        print(f"\n{r['data']}: stages (s): {st}")
+        print(f"  crossings {c['crossings']}, entries before pruning {c['entries_before_pruning']}, connections "
+              f"found {c['connections_before_pruning']}, removed by omni {c['removed_by_omni']}, by SCC "
+              f"{c['removed_by_scc']}, by thinning {c.get('removed_by_thinning', 0)}; similar frames per frame "
+              f"{r['similar_per_frame']:.0f}; walks {c['start_frames']}, steps {c['steps']}, exit tests "
+              f"{c['exit_tests']}")
+        print(f"  library load {r['library_load_s']:.2f} s, 10^6-transition random walk {r['walk_1e6_s']:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
