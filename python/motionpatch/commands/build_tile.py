@@ -26,6 +26,9 @@ def register(sub) -> None:
     p.add_argument("--max-position-edit", type=float, default=None, help="largest end-point move [m]")
     p.add_argument("--max-heading-edit", type=float, default=None, help="largest end-point turn [rad]")
     p.add_argument("--max-duration", type=float, default=None, help="longest connection [s]")
+    p.add_argument("--to", metavar="TARGET.bvh",
+                   help="retarget every take onto this character skeleton first (units guessed)")
+    p.add_argument("--map", metavar="MAP.json", help="joint mapping file for --to (default: from joint names)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
@@ -67,8 +70,26 @@ def run(args) -> int:
         params["max_duration"] = args.max_duration
     files = find_bvh_files(args.paths)
     started = time.perf_counter()
-    lib = build_tile(files, size=args.size, scale=args.scale, name=args.name, motion_type=args.name,
-                     progress=_Bar(args.quiet or args.json), **params)
+    source = files
+    retarget_record = None
+    if args.to:
+        # Retargeted data are in metres on the target skeleton; the library
+        # records the target and, per source skeleton, the mapping used.
+        from ..retargeting import Mapping, load_retargeted, target_from_bvh
+
+        target = target_from_bvh(args.to)
+        mapping = Mapping.load(args.map) if args.map else None
+        source, reports = load_retargeted(files, target, mapping, fps=30.0)
+        retarget_record = {"target": args.to, "target_joints": list(target.joint_names),
+                           "sources": [json.loads(r.to_json()) for r in reports]}
+    elif args.map:
+        raise _core.MotionPatchError("--map needs --to TARGET.bvh")
+    lib = build_tile(source, size=args.size, scale=1.0 if args.to else args.scale, name=args.name,
+                     motion_type=args.name, progress=_Bar(args.quiet or args.json), **params)
+    if retarget_record is not None:
+        info = build_report(lib)
+        info["retarget"] = retarget_record
+        lib.build_info = json.dumps(info)
     lib.save(args.out)
     if args.plot:
         from ..tile_plot import plot_tile
