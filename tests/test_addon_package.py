@@ -81,6 +81,17 @@ def test_extension_installs_into_clean_user_folder(packages, tmp_path, mocap_dir
                                                      repo='user_default', enable_on_install=True)
         print("INSTALL", r)
         print("ENABLED", 'bl_ext.user_default.motion_patches' in bpy.context.preferences.addons)
+        # A real Blender has no motionpatch of its own; the bpy wheel's Python
+        # may (scripts/test installs one into site-packages), and Blender
+        # appends the extension's site-packages after it. Put the extension's
+        # copy first, as it is the only one in a real Blender.
+        import os, sys
+        ext_site = [d for d, _, files in os.walk({str(tmp_path / "blender_user" / "extensions")!r})
+                    if os.path.basename(os.path.dirname(d)) == "site-packages" and os.path.basename(d) == "motionpatch"
+                    and "__init__.py" in files]
+        sys.path[:0] = [os.path.dirname(d) for d in ext_site]
+        for name in [m for m in sys.modules if m == "motionpatch" or m.startswith("motionpatch.")]:
+            del sys.modules[name]
         import motionpatch
         print("MODULE", motionpatch.__file__)
         r = bpy.ops.motion_patches.import_bvh(filepath={str(mocap_dir / 'cmu_3dsmax_bvh11/131_01.bvh')!r})
