@@ -82,8 +82,13 @@ void Database::validate() const {
     next += t.frame_count;
   }
   require(next == frame_count(), "takes do not cover all frames");
-  for (double v : rotations) require(std::isfinite(v), "non-finite rotation value");
-  for (double v : translations) require(std::isfinite(v), "non-finite translation value");
+  // Plain loops: require() would build a message string per value.
+  for (double v : rotations) {
+    if (!std::isfinite(v)) fail("non-finite rotation value");
+  }
+  for (double v : translations) {
+    if (!std::isfinite(v)) fail("non-finite translation value");
+  }
 }
 
 void forward_kinematics(const Database& db, int frame, bool to_z_up, double* world_positions,
