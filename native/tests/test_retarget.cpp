@@ -22,6 +22,7 @@ TEST(split_names) {
 }
 
 TEST(roles_and_identity_on_cmu) {
+  if (!have_mocap_file("cmu_motionbuilder_creativeinquiry/05_20-mb.bvh")) return;
   BvhOptions o;
   Database db = read_bvh(mocap_dir() + "/cmu_motionbuilder_creativeinquiry/05_20-mb.bvh", o);
   HumanoidMap m = find_humanoid(db.skeleton);
