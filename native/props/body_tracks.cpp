@@ -7,13 +7,6 @@
 
 namespace mp::props {
 
-int locomotion_joint(const Skeleton& skeleton) {
-  const auto kids = skeleton.children();
-  for (int j = 0; j < skeleton.size(); ++j)
-    if (kids[j].size() >= 2) return j;
-  return 0;
-}
-
 namespace {
 
 std::vector<int> ancestors(const Skeleton& s, int j) {

@@ -40,11 +40,9 @@ struct BodyTracks {
   bool is_still(int f, int side) const { return still[2 * static_cast<size_t>(f) + side] != 0; }
 };
 
-// The joint carrying the trajectory: the first joint with two or more
-// children (Bandai Hips, SFU/CMU Hips, iClone CC_Base_Hip). Differs from
-// Skeleton::pelvis() (three children) on iClone CC skeletons, where that
-// rule lands on a calf with twist bones.
-int locomotion_joint(const Skeleton& skeleton);
+// The joint carrying the trajectory: Skeleton::pelvis(), the definition the
+// tile builder uses, so prop portals and tile portals compare directly.
+inline int locomotion_joint(const Skeleton& skeleton) { return skeleton.pelvis(); }
 
 // World positions (frames x joints x 3, Z up) must come from
 // forward_kinematics_all(db, true, ...); pass them when the caller has them.

@@ -10,7 +10,7 @@
 #include "build/pruning.h"
 #include "common/error.h"
 #include "props/patch_assembly.h"
-#include "props/prop_path.h"
+#include "build/ground_path.h"
 #include "similarity/similarity.h"
 
 namespace mp::props {
@@ -56,7 +56,7 @@ RowBuild build_extensible_row(const Database& db, const std::vector<PropSource>&
   validate_row_params(params);
   require(!sources.empty(), "extensible row: no source takes given");
   const double L = params.spacing, W = params.width;
-  const GroundPath path = prop_ground_path(db);
+  const GroundPath path = ground_path(db);
   const TileParams& ed = params.edit;
   const double threshold = params.pose_threshold;
 
@@ -318,6 +318,14 @@ RowBuild build_extensible_row(const Database& db, const std::vector<PropSource>&
                                exits, middle, path));
   patches.push_back(make_patch(nm + ".upper", PatchKind::ExtensibleEnd, params.prop.motion_type, L, W, H, hi_e, hi_x,
                                hi_c, path));
+  {
+    // The obstacle stands at the centre of every cell (it may be wider than the row).
+    const PropBox& ob = sources[0].box;
+    const Patch::Solid solid{static_cast<float>(0.5 * (L - ob.sx)), static_cast<float>(0.5 * (W - ob.sy)), 0.0f,
+                             static_cast<float>(0.5 * (L + ob.sx)), static_cast<float>(0.5 * (W + ob.sy)),
+                             static_cast<float>(ob.sz)};
+    for (Patch& p : patches) p.solid = solid;
+  }
   out.library = assemble_library(db, path, std::move(patches));
   {
     std::vector<ConnSpec> all = lo_c;

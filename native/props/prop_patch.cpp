@@ -7,7 +7,7 @@
 #include "build/json_text.h"
 #include "common/error.h"
 #include "props/patch_assembly.h"
-#include "props/prop_path.h"
+#include "build/ground_path.h"
 #include "similarity/similarity.h"
 
 namespace mp::props {
@@ -86,7 +86,7 @@ PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& so
             "prop patch: the boxes of one patch must have one size (" + format_box(b0) + " vs " + format_box(s.box) +
                 " for " + db.takes[s.take].source + ")");
   }
-  const GroundPath path = prop_ground_path(db);
+  const GroundPath path = ground_path(db);
 
   PropBuild out;
   std::vector<Found> stays;
@@ -165,6 +165,12 @@ PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& so
   std::vector<Patch> patches;
   patches.push_back(make_patch(params.name, PatchKind::Prop, params.motion_type, b0.sx, b0.sy, b0.sz, final_entries,
                                final_exits, conns, path));
+  {
+    const PropBox& b = sources[0].box;  // the prop, centred in the patch box
+    const auto m = static_cast<float>(params.margin);
+    patches.back().solid = {m, m, 0.0f, m + static_cast<float>(b.sx), m + static_cast<float>(b.sy),
+                            static_cast<float>(b.sz)};
+  }
   out.library = assemble_library(db, path, std::move(patches));
   const PropBox& prop = sources[0].box;
   out.report.feet = check_feet(db, path, conns,

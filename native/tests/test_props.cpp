@@ -7,7 +7,7 @@
 #include "mocap_dir.h"
 #include "props/crossings.h"
 #include "props/prop_box.h"
-#include "props/prop_path.h"
+#include "build/ground_path.h"
 
 using namespace mp::props;
 
@@ -49,7 +49,7 @@ TEST(crossings_of_the_sfu_obstacle) {
   mp::BvhOptions o;
   o.scale = 0.0254;
   const mp::Database db = mp::resample(mp::read_bvh(path, o), 30.0);
-  const mp::GroundPath g = prop_ground_path(db);
+  const mp::GroundPath g = ground_path(db);
   // A 1.2 m deep box around the obstacle near x = 0: the take crosses it three times.
   const PropBox box{0.0, 0.0, 0.2, 1.2, 2.0, 0.4, 0.0};
   const auto crossings = find_box_crossings(db, g, 0, box);
