@@ -28,6 +28,10 @@ void find_feet(const Skeleton& s, const std::vector<double>& pos, int frames, in
     std::nth_element(buf.begin(), buf.begin() + frames / 2, buf.end());
     depth[j] = buf[frames / 2];
   }
+  // A joint above the pelvis in the hierarchy is never a foot, even when it
+  // hangs low: Bandai's joint_Root stays on the floor at the origin while
+  // Hips walks away (and a retarget onto that skeleton keeps it there).
+  for (int j : ancestors(s, pelvis)) depth[j] = 0.0;
   const double deepest = *std::max_element(depth.begin(), depth.end());
   require(deepest > 0.2, "body tracks: no joint hangs below the pelvis by more than 0.2 m: cannot find the feet");
   std::vector<int> low;
