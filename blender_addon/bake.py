@@ -253,24 +253,52 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
         raise ValueError(f"rotations must be C x F x {len(names)} x 4, got {rot.shape}")
     if pos.shape != rot.shape[:2] + (3,):
         raise ValueError(f"root_positions must be {rot.shape[:2] + (3,)}, got {pos.shape}")
-    if not tags.is_generated(rig):
-        rig = rig.copy()
-        rig.name = name + "_rig"
-        tags.tag(rig)
-    quats, locs = crowd_pose_channels(motion, rig, names)
-    idx = sample_indices(rot.shape[1], options.frame_step)
+    rig = own_rig(rig, name)
+    quats, root_locs = crowd_pose_channels(motion, rig, names)
+    # Only the root gets location curves: (C, F, 1, 3) stands for every bone.
+    return bake_channels(context, rig, names, quats, root_locs[:, :, None, :], options, body, name, user_meshes,
+                         loc_mask=[j == 0 for j in range(len(names))])
+
+
+def own_rig(rig, name: str = "MP_Character"):
+    """The armature data the characters share: `rig` if a bake made it, else
+    a tagged copy of the user's (their armature is never animated or changed)."""
+    if tags.is_generated(rig):
+        return rig
+    copy = rig.copy()
+    copy.name = name + "_rig"
+    tags.tag(copy)
+    return copy
+
+
+def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeOptions(), body=None,
+                  name: str = "MP_Character", user_meshes=(), loc_mask=None, rot_mask=None,
+                  object_matrix=None) -> BakeStats:
+    """Objects, actions and meshes of a crowd bake from pose channels.
+
+    quats (C, F, J, 4) rotation_quaternion and locs (C, F, J, 3) location of
+    the pose bones `names` of `rig` (armature data; the user's is copied);
+    locs may hold only the first bones loc_mask selects. loc_mask /
+    rot_mask: per bone, whether it gets location / rotation curves (default:
+    all). object_matrix: 4 x 4 matrix_world of every character (default identity)."""
+    rig = own_rig(rig, name)
+    C = quats.shape[0]
+    idx = sample_indices(quats.shape[1], options.frame_step)
     frames = (idx + options.frame_start).astype(np.float32)
     quats = quats[:, idx].astype(np.float32)
     locs = locs[:, idx].astype(np.float32)
     coll = crowd_collection(context.scene)
     stats = BakeStats()
     groups_done = False
-    for c in range(rot.shape[0]):
+    for c in range(C):
         ob = bpy.data.objects.new(f"{name}_{c:03d}", rig)
         tags.tag(ob)
         coll.objects.link(ob)  # pose bones default to rotation_mode 'QUATERNION'
+        if object_matrix is not None:
+            from mathutils import Matrix
+            ob.matrix_world = Matrix(np.asarray(object_matrix, dtype=np.float64).tolist())
         action, slot = new_action(ob.name, ob, generated=True)
-        curves = _crowd_curves(names, quats[c], locs[c])
+        curves = pose_curves(names, quats=quats[c], locs=locs[c], loc_mask=loc_mask, rot_mask=rot_mask)
         stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
         stats.curves += len(curves)
         meshes = [(f"{name}_{c:03d}_body", body[0], None)] if body is not None else []
@@ -294,10 +322,3 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
     context.scene.frame_end = int(frames[-1])
     return stats
 
-
-def _crowd_curves(names, quats, root_locs) -> list[Curve]:
-    curves = [Curve(bone_path(names[0], "location"), k, names[0], root_locs[:, k]) for k in range(3)]
-    for j, n in enumerate(names):
-        for k in range(4):
-            curves.append(Curve(bone_path(n, "rotation_quaternion"), k, n, quats[:, j, k]))
-    return curves
