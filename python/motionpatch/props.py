@@ -132,7 +132,7 @@ def merge_into(existing: _core.Library | None, new: _core.Library) -> _core.Libr
         raise _core.MotionPatchError(
             "the library plays another skeleton than these prop takes: retarget the prop takes onto the library's "
             f"character first (library {len(a.joint_names)} joints, takes {len(b.joint_names)} joints)")
-    if abs(a.fps - b.fps) > 1e-6:
+    if abs(a.fps - b.fps) > 1e-4 * a.fps:  # 30 vs 30.00003 (a 0.033333 s frame time) is the same rate
         raise _core.MotionPatchError(f"frame rates differ: library {a.fps} fps, prop patch {b.fps} fps")
     shift = a.frame_count
     added = []
@@ -174,3 +174,175 @@ def summary(lib: _core.Library, report: dict) -> str:
             f"min clearance over the prop {feet['min_clearance_cm']:.1f} cm, max penetration "
             f"{feet['max_penetration_cm']:.1f} cm")
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- into a tile library
+
+def _euler_zxy(m: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) -> BVH "Zrotation Xrotation Yrotation"
+    angles in degrees (R = Rz(a) Rx(b) Ry(c))."""
+    x = np.arcsin(np.clip(m[..., 2, 1], -1.0, 1.0))
+    z = np.arctan2(-m[..., 0, 1], m[..., 1, 1])
+    y = np.arctan2(-m[..., 2, 0], m[..., 2, 2])
+    return np.degrees(np.stack([z, x, y], -1))
+
+
+def library_database(library: _core.Library, name: str = "<library>") -> _core.Database:
+    """The frames a library plays as a Database on its skeleton (metres, BVH
+    axes): joint 0 gets the library's root pose turned from Blender axes back
+    to file axes, other joints their local rotations. Used as the retarget
+    target's own motion (its knee/elbow twist convention is measured there)."""
+    from .retargeting import Y_UP_TO_Z_UP, _quat_to_matrix
+
+    m = library.motion
+    sk = m.skeleton
+    names, parents = list(m.joint_names), [int(p) for p in m.parents]
+    offsets, ends = np.asarray(sk.offsets, float), np.asarray(sk.end_sites, float)
+    children = {j: [k for k in range(len(names)) if parents[k] == j] for j in range(-1, len(names))}
+    order: list[int] = []
+    lines = ["HIERARCHY"]
+
+    def joint(j: int, depth: int) -> None:
+        pad = "  " * depth
+        order.append(j)
+        head = "ROOT" if parents[j] < 0 else "JOINT"
+        lines.append(f"{pad}{head} {names[j]}")
+        lines.append(f"{pad}{{")
+        o = offsets[j]
+        lines.append(f"{pad}  OFFSET {o[0]:.9g} {o[1]:.9g} {o[2]:.9g}")
+        chans = "6 Xposition Yposition Zposition" if parents[j] < 0 else "3"
+        lines.append(f"{pad}  CHANNELS {chans} Zrotation Xrotation Yrotation")
+        for c in children[j]:
+            joint(c, depth + 1)
+        if not children[j]:
+            e = ends[j] if np.all(np.isfinite(ends[j])) else np.array([0.0, 0.05, 0.0])
+            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {e[0]:.9g} {e[1]:.9g} {e[2]:.9g}",
+                          f"{pad}  }}"])
+        lines.append(f"{pad}}}")
+
+    roots = children[-1]
+    if len(roots) != 1:
+        raise _core.MotionPatchError(f"library skeleton has {len(roots)} root joints")
+    joint(roots[0], 0)
+    if order != list(range(len(names))):
+        # Not in nesting order: a rest pose is all we can hand over.
+        return _core.rest_database(sk, m.fps)
+    rot = _quat_to_matrix(np.asarray(m.rotations, float))        # F x J x 3 x 3
+    rot[:, 0] = Y_UP_TO_Z_UP.T @ rot[:, 0]                          # root: Blender axes -> file axes
+    root = np.asarray(m.root_offsets, float) @ Y_UP_TO_Z_UP         # C^T p per frame
+    eul = _euler_zxy(rot)
+    frames = np.concatenate([root, eul.reshape(len(eul), -1)], axis=1)
+    lines += ["MOTION", f"Frames: {len(frames)}", f"Frame Time: {1.0 / m.fps:.9g}"]
+    lines += [" ".join(f"{v:.6f}" for v in row) for row in frames]
+    return _core.parse_bvh("\n".join(lines) + "\n", name, 1.0, "replace")
+
+
+def library_target(library: _core.Library):
+    """The retarget Target for a library's character (its skeleton in metres,
+    its own frames for the twist convention)."""
+    from .retargeting import target_from_database
+
+    if library.motion.frame_count == 0 or not library.motion.joint_names:
+        raise _core.MotionPatchError("the library has no motion to take a skeleton from")
+    return target_from_database(library_database(library), name="library skeleton")
+
+
+def same_skeleton(a, b) -> bool:
+    """True when two skeletons (Database, LibraryMotion) have the same joint names and parents."""
+    return list(a.joint_names) == list(b.joint_names) and [int(p) for p in a.parents] == [int(p) for p in b.parents]
+
+
+def _moved_box(box, k: float, dz: float):
+    """A box in the source take's ground frame carried to the retargeted take:
+    the retargeted pelvis path is the source's scaled by the leg-length ratio k
+    about the origin, then lifted by dz (floor placement); yaw is unchanged."""
+    return PropBox(box.cx * k, box.cy * k, box.cz * k + dz, box.sx * k, box.sy * k, box.sz * k, box.yaw)
+
+
+def retarget_prop_takes(db: _core.Database, boxes: Sequence, target, mapping=None):
+    """Retarget prop takes onto `target` and carry their boxes along.
+    Returns (database on the target skeleton, one box per take, record for build_info)."""
+    from .retargeting import Mapping, retarget
+
+    if isinstance(mapping, (str, os.PathLike)):
+        mapping = Mapping.load(mapping)
+    sources = _sources(db, boxes)
+    out, rep = retarget(db, target, mapping, return_report=True)
+    k = float(rep.leg_ratio)
+    shifts = list(rep.floor_shift) or [0.0]
+    moved = [_moved_box(b, k, float(shifts[min(t, len(shifts) - 1)])) for t, b in sources]
+    record = {"leg_ratio": k, "floor_shift": [float(s) for s in shifts],
+              "mapping": json.loads(rep.mapping.to_json()), "unmapped_target": rep.unmapped_target,
+              "boxes_source": [b.format() for _, b in sources], "boxes_retargeted": [b.format() for b in moved]}
+    return out, moved, record
+
+
+def patch_summaries(lib: _core.Library, report: dict) -> list[dict]:
+    """Per patch: name, kind, entries, exits, connections, removed (stays of
+    the takes dropped as incomplete: take starts/ends inside, grazes; a row's
+    three parts share its build's list)."""
+    removed = len(report.get("removed", []))
+    return [{"name": p.name, "kind": p.kind, "entries": len(p.entries), "exits": len(p.exits),
+             "connections": len(p.connections), "removed": removed} for p in lib.patches]
+
+
+@dataclass
+class PatchBuild:
+    """What build_patch_into made: the merged library (not yet written unless
+    `out` was given), the prop patches alone, per-patch summaries, the build
+    report and how the takes were retargeted (None when they already played
+    the library's skeleton)."""
+    library: _core.Library
+    patches: _core.Library
+    summaries: list
+    report: dict
+    retargeted: dict | None
+
+
+def build_patch_into(takes, kind: str, boxes: Sequence, library=None, *, out: str | None = None,
+                     to=None, mapping=None, name: str | None = None, margin: float | None = None,
+                     spacing: float = 2.0, width: float = 1.2, scale: float | None = None,
+                     position_mode: str | None = None, **params) -> PatchBuild:
+    """Build a prop patch from `takes` (paths or a Database in metres) and add
+    it to `library` (a Library, a path, or None for a new library).
+
+    Boxes are in the source takes' own ground frames (as --box). When the
+    library plays another skeleton than the takes, or `to` (a retarget target:
+    BVH path, Target, Database) is given, the takes are retargeted onto the
+    library's character (`to`, else the library's own skeleton) with the
+    automatic mapping (`mapping` overrides roles), the boxes carried along,
+    then the patch is built and merged (props.merge_into). With `out` the
+    merged library is written atomically; any error before leaves it as it was."""
+    existing = library
+    if isinstance(library, (str, os.PathLike)):
+        existing = _core.load_library(str(library)) if os.path.exists(library) else None
+    if existing is not None and existing.patch_count == 0:
+        existing = None
+    fps = existing.motion.fps if existing is not None else 30.0
+    db = takes if isinstance(takes, _core.Database) else load_prop_takes(takes, scale=scale,
+                                                                          position_mode=position_mode, fps=fps)
+    if abs(db.fps - fps) > 1e-4 * fps:
+        db = db.resample(fps)
+    retargeted = None
+    if to is not None or (existing is not None and not same_skeleton(db, existing.motion)):
+        target = to if to is not None else library_target(existing)
+        db, boxes, retargeted = retarget_prop_takes(db, boxes, target, mapping)
+        retargeted["target"] = str(to) if isinstance(to, (str, os.PathLike)) else "library skeleton"
+    elif mapping is not None:
+        raise _core.MotionPatchError("a mapping needs a retarget: the takes already play the library's skeleton "
+                                     "(give --to TARGET.bvh to retarget anyway)")
+    lib, report = build_patch(db, kind, boxes, name=name, margin=margin, spacing=spacing, width=width, **params)
+    if retargeted is not None:
+        info = json.loads(lib.build_info) if lib.build_info else {}
+        info["retarget"] = retargeted
+        lib.build_info = json.dumps(info)
+    merged = merge_into(existing, lib)
+    merged.validate()
+    if out is not None:
+        merged.save(str(out))  # atomic: a temporary file renamed over the old one
+    return PatchBuild(merged, lib, patch_summaries(lib, report), report, retargeted)
+
+
+def format_summaries(summaries: list) -> str:
+    return "\n".join(f"{s['name']:<22} {s['kind']:<18} entries {s['entries']:>3}  exits {s['exits']:>3}  "
+                     f"connections {s['connections']:>3}  removed {s['removed']:>2}" for s in summaries)

@@ -1,4 +1,8 @@
-"""motionpatch build-patch MOCAP... --kind seat|box|obstacle|extensible --box CX,CY,CZ,SX,SY,SZ,YAW --out LIB [--suggest]"""
+"""motionpatch build-patch MOCAP... --kind seat|box|obstacle|extensible --box CX,CY,CZ,SX,SY,SZ,YAW --out LIB
+[--to TARGET.bvh [--map MAP.json]] [--suggest]
+
+An existing LIB gets the patch added; when it plays another skeleton the
+takes are retargeted onto it first (boxes carried along), see docs/props.md."""
 from __future__ import annotations
 
 import json
@@ -22,13 +26,17 @@ def register(sub) -> None:
     p.add_argument("--scale", type=float, help="metres per file unit (default: guessed per file)")
     p.add_argument("--position-mode", choices=["replace", "add"], help="BVH position channels (default: guessed)")
     p.add_argument("--fps", type=float, default=30.0, help="library frame rate (default 30)")
+    p.add_argument("--to", metavar="TARGET.bvh",
+                   help="retarget the takes onto this character first (default: onto the skeleton of an existing "
+                        "--out library when it differs from the takes')")
+    p.add_argument("--map", metavar="MAP.json", help="joint mapping file for the retarget (default: from joint names)")
     p.add_argument("--json", action="store_true", help="print the build report as JSON")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     from .. import _core
-    from ..props import build_patch, load_prop_takes, merge_into, suggest_box, summary
+    from ..props import build_patch_into, format_summaries, load_prop_takes, suggest_box, summary
 
     db = load_prop_takes(args.paths, scale=args.scale, position_mode=args.position_mode, fps=args.fps)
     if args.suggest:
@@ -41,14 +49,21 @@ def run(args) -> int:
         raise _core.MotionPatchError("give the prop box with --box CX,CY,CZ,SX,SY,SZ,YAW (or run with --suggest)")
     if not args.out:
         raise _core.MotionPatchError("give the library file to write with --out")
-    lib, report = build_patch(db, args.kind, args.box, name=args.name, margin=args.margin, spacing=args.spacing,
-                              width=args.width)
-    existing = _core.load_library(args.out) if os.path.exists(args.out) else None
-    merged = merge_into(existing, lib)
-    merged.save(args.out)  # atomic; nothing is written before this point
+    if args.map and not args.to and not os.path.exists(args.out):
+        raise _core.MotionPatchError("--map needs a retarget: give --to TARGET.bvh or an existing --out library")
+    # Everything is built and merged in memory; the file is replaced (atomically)
+    # only at the very end, so an error leaves it byte-identical.
+    b = build_patch_into(db, args.kind, args.box, args.out, out=args.out, to=args.to, mapping=args.map,
+                         name=args.name, margin=args.margin, spacing=args.spacing, width=args.width)
     if args.json:
-        print(json.dumps(report["build"], indent=2))
+        print(json.dumps({"patches": b.summaries, "build": b.report["build"], "retarget": b.retargeted,
+                          "library": {"file": args.out, "patches": b.library.patch_count,
+                                      "frames": b.library.motion.frame_count}}, indent=2))
     else:
-        print(summary(lib, report))
-        print(f"wrote {args.out}: {merged.patch_count} patches, {merged.motion.frame_count} frames")
+        if b.retargeted is not None:
+            print(f"retargeted onto {b.retargeted['target']} (leg ratio {b.retargeted['leg_ratio']:.3f}); boxes: "
+                  + "; ".join(b.retargeted["boxes_retargeted"]))
+        print(format_summaries(b.summaries))
+        print(summary(b.patches, b.report))
+        print(f"wrote {args.out}: {b.library.patch_count} patches, {b.library.motion.frame_count} frames")
     return 0
