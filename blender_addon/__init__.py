@@ -16,9 +16,9 @@ bl_info = {
     "category": "Animation",
 }
 
-from . import operators, overlay, panels, properties
+from . import operators, overlay, panels, panels_retarget, properties, retarget_mapping
 
-_modules = (properties, operators, panels, overlay)
+_modules = (properties, retarget_mapping, operators, panels, panels_retarget, overlay)
 
 
 def register():

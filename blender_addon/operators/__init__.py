@@ -1,7 +1,7 @@
 """Operators, one module per sidebar panel."""
-from . import crowd, layout, mocap, patches
+from . import crowd, layout, mocap, patches, retarget
 
-modules = (mocap, patches, layout, crowd)
+modules = (mocap, patches, layout, crowd, retarget)
 
 
 def register():

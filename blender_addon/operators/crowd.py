@@ -44,13 +44,16 @@ class MP_OT_bake_crowd(bpy.types.Operator):
         return engine.simulate(library, layout, s, goal)
 
     def execute(self, context):
-        from .. import bake, body_mesh
+        from .. import bake, body_mesh, retarget_rig
         s = context.scene.motion_patches
         try:
             result = self.simulate(context)
             motion = crowd_motion(result)
             if s.character is not None and s.character.type != 'ARMATURE':
                 raise ValueError(f"'{s.character.name}' is not an armature")
+            channels = None  # retargeted pose channels when the rig's bones are not the library's
+            if s.character is not None and retarget_rig.needs_retarget(s.character, motion.joint_names):
+                channels = retarget_rig.channels_for_character(context, motion, result, s.character)
         except Exception as e:
             self.report({'ERROR'}, f"Crowd bake failed: {e}")
             return {'CANCELLED'}
@@ -63,9 +66,14 @@ class MP_OT_bake_crowd(bpy.types.Operator):
                 rig = bake.rig_from_skeleton(context, result.joint_names, result.parents, result.offsets)
                 meshes = []
             body = body_mesh.build_body_mesh(rig) if (s.body_mesh and not meshes) else None
-            stats = bake.bake_crowd(context, motion, rig,
-                                    bake.BakeOptions(frame_step=s.frame_step, tolerance=s.tolerance),
-                                    body=body, user_meshes=meshes)
+            options = bake.BakeOptions(frame_step=s.frame_step, tolerance=s.tolerance)
+            if channels is None:
+                stats = bake.bake_crowd(context, motion, rig, options, body=body, user_meshes=meshes)
+            else:
+                c = channels
+                stats = bake.bake_channels(context, rig, c.names, c.quats, c.locs, options, body=body,
+                                           user_meshes=meshes, loc_mask=c.loc_mask, rot_mask=c.rot_mask,
+                                           object_matrix=c.object_matrix)
         except Exception as e:
             self.report({'ERROR'}, f"Crowd bake failed: {e}")
             return {'CANCELLED'}

@@ -1,0 +1,205 @@
+"""The crowd onto any armature: the user's rig (other bone names, rest pose,
+rolls and proportions) plays the crowd through the core's retargeting.
+
+Flow (docs/addon.md, "Retargeting onto your rig"):
+  crowd output (library skeleton, joint 0 = world orientation, root world
+  positions) -> one Database take per character (motionpatch.database_from_arrays)
+  -> motionpatch.retarget onto a Target made from the armature's rest bones
+  (motionpatch.target_from_armature) with the panel's Mapping
+  -> Target.pose_bone_basis -> pose-bone quaternions / locations, baked by
+  bake.bake_channels. No retargeting arithmetic lives here: only the frame
+  conventions (Blender axes <-> file axes, object rotation and scale) and the
+  root-path rule.
+
+Root path (RetargetOptions.root_path):
+  'PATH'   the pelvis ground track is the crowd's (characters stay on the
+           layout cells and keep the avoidance distances); pelvis height is
+           scaled by the leg ratio. Feet slide by |1 - 1/k| of the stride when
+           the rig's legs are k times the library's (foot IK fixes most of it).
+  'STRIDE' every character's pelvis displacement from its first frame is scaled
+           by the leg ratio (no extra sliding; characters drift off the layout
+           by (k - 1) x the distance walked).
+The leg ratio k = rig (thigh + shin) / library (thigh + shin), world lengths.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import motion_math
+
+#: Rotation and scale of the armature object must be a uniform scale times a
+#: rotation within this relative tolerance (non-uniform scale is refused).
+UNIFORM_SCALE_TOLERANCE = 1e-4
+#: Bones whose retargeted location never leaves this distance from rest
+#: [armature units x leg length] get no location curves.
+STILL_LOCATION = 1e-6
+
+
+@dataclass
+class RetargetOptions:
+    root_path: str = 'PATH'      # 'PATH' or 'STRIDE' (see the module doc)
+    foot_ik: bool = False        # core two-bone leg IK during the library motion's foot contacts
+    place_on_floor: bool = True  # shift each character so the rig's feet stand on z = 0
+
+
+@dataclass
+class RigChannels:
+    """What bake.bake_channels writes, on the rig's bone names."""
+    names: list          # bone names (the target's joint order)
+    quats: np.ndarray    # (C, F, J, 4) rotation_quaternion
+    locs: np.ndarray     # (C, F, J, 3) location
+    rot_mask: np.ndarray  # (J,) bool: bones that get rotation curves
+    loc_mask: np.ndarray  # (J,) bool: bones that get location curves
+    object_matrix: np.ndarray  # (4, 4) matrix_world of every baked character
+    leg_ratio: float     # world rig leg / library leg
+    report: object       # motionpatch RetargetReport
+
+
+def needs_retarget(armature_ob, joint_names) -> bool:
+    """True unless the armature has a bone for every library joint (then the
+    direct bake plays the crowd on it, as before retargeting existed)."""
+    bones = armature_ob.data.bones
+    return any(n not in bones for n in joint_names)
+
+
+def object_frame(armature_ob):
+    """(R, s): the object's world rotation (3 x 3) and uniform scale.
+    Raises ValueError for a non-uniform or mirrored scale."""
+    m = np.array(armature_ob.matrix_world.to_3x3(), dtype=np.float64)
+    s = np.cbrt(np.linalg.det(m))
+    if s <= 0:
+        raise ValueError(f"armature '{armature_ob.name}' is mirrored (negative scale): apply its scale first")
+    r = m / s
+    if np.abs(r.T @ r - np.eye(3)).max() > UNIFORM_SCALE_TOLERANCE:
+        raise ValueError(f"armature '{armature_ob.name}' has a non-uniform scale {tuple(armature_ob.scale)}: "
+                         "apply its scale (Ctrl+A > Scale) first")
+    return r, float(s)
+
+
+def armature_target(armature_ob, roles=None):
+    """motionpatch Target from the armature's rest bones, expressed in world
+    axes (the object's rotation applied) and armature units. roles: target
+    roles overriding the automatic ones (a partial dict is fine)."""
+    import motionpatch
+    r, _ = object_frame(armature_ob)
+    bones = armature_ob.data.bones
+    names = [b.name for b in bones]
+    index = {n: i for i, n in enumerate(names)}
+    parents = [index[b.parent.name] if b.parent else -1 for b in bones]
+    heads = np.array([tuple(b.head_local) for b in bones]) @ r.T
+    tails = np.array([tuple(b.tail_local) for b in bones]) @ r.T
+    mats = np.array([np.array(b.matrix_local) for b in bones])
+    mats[:, :3, :3] = r @ mats[:, :3, :3]
+    mats[:, :3, 3] = heads
+    return motionpatch.target_from_armature(names, parents, heads, tails, mats, roles=roles, name=armature_ob.name)
+
+
+def source_skeleton(names, parents, offsets, end_sites=None):
+    """The library skeleton as a core Skeleton (offsets in metres, file axes)."""
+    import motionpatch
+    offsets = np.asarray(offsets, dtype=np.float64)
+    ends = np.full_like(offsets, np.nan) if end_sites is None else np.asarray(end_sites, dtype=np.float64)
+    return motionpatch._core.make_skeleton(list(names), [int(p) for p in parents], offsets, ends)
+
+
+def crowd_database(motion, skeleton, world_roots=None):
+    """The crowd output as a Database, one take per character (file axes:
+    root rotation G^-1 Q, root translation G^-1 p, other joints at their rest
+    offsets). world_roots: (C, F, 3) replacement root positions in Blender axes."""
+    import motionpatch
+    rot = np.array(motion.rotations, dtype=np.float64)
+    C, F, J, _ = rot.shape
+    g_inv = motion_math.quat_from_matrix(motion_math.Y_UP_TO_Z_UP.T)
+    rot[..., 0, :] = motion_math.qmul(g_inv, rot[..., 0, :])
+    roots = np.asarray(motion.root_positions if world_roots is None else world_roots, dtype=np.float64)
+    trans = np.broadcast_to(np.asarray(skeleton.offsets, dtype=np.float64), (C, F, J, 3)).copy()
+    trans[..., 0, :] = roots @ motion_math.Y_UP_TO_Z_UP  # G^-1 p = G^T p
+    takes = [(f"character {c}", F) for c in range(C)]
+    return motionpatch._core.database_from_arrays(skeleton, rot.reshape(C * F, J, 4), trans.reshape(C * F, J, 3),
+                                                  float(motion.fps), takes)
+
+
+def _leg(skeleton, roles):
+    import motionpatch
+    return float(motionpatch._core.leg_length(skeleton, roles))
+
+
+def retarget_crowd(motion, skeleton, armature_ob, mapping=None,
+                   options: RetargetOptions = RetargetOptions()) -> RigChannels:
+    """Pose channels that make `armature_ob`'s bones play the crowd.
+
+    motion: bake.CrowdMotion on the library skeleton `skeleton` (core Skeleton).
+    mapping: motionpatch Mapping (library roles -> rig roles) or None (automatic).
+    Raises motionpatch.MotionPatchError / ValueError (nothing changed) on bad input."""
+    import motionpatch
+    if options.root_path not in ('PATH', 'STRIDE'):
+        raise ValueError(f"root path must be 'PATH' or 'STRIDE', not {options.root_path!r}")
+    r, s = object_frame(armature_ob)
+    target = armature_target(armature_ob, mapping.target_roles if mapping else None)
+    m = motionpatch.auto_mapping(skeleton, target, mapping)
+    ratio = _leg(target.skeleton, m.target_roles) / _leg(skeleton, m.source_roles)  # armature units per metre
+    k = s * ratio  # world leg ratio
+    # Root rule: the core moves the rig's pelvis to ratio x the library pelvis
+    # (target units). Move the library root first so that this lands the
+    # pelvis ground track where the root-path rule wants it.
+    first = crowd_database(motion, skeleton)
+    C, F = np.asarray(motion.rotations).shape[:2]
+    pelvis = skeleton.joint_names.index(m.source_roles["pelvis"])
+    src_pelvis = np.asarray(first.world_positions(True))[:, pelvis].reshape(C, F, 3)
+    want = src_pelvis.copy()
+    if options.root_path == 'STRIDE':
+        want[..., :2] = src_pelvis[:, :1, :2] + k * (src_pelvis[..., :2] - src_pelvis[:, :1, :2])
+    roots = np.array(motion.root_positions, dtype=np.float64)
+    # Rig space = world axes in armature units: world = s x rig; rig pelvis = ratio x library pelvis.
+    roots[..., :2] += want[..., :2] / k - src_pelvis[..., :2]
+    db = crowd_database(motion, skeleton, roots)
+    out, report = motionpatch.retarget(db, target, m, foot_ik=options.foot_ik, place_on_floor=options.place_on_floor,
+                                       return_report=True)
+    quats, locs = target.pose_bone_basis(out)
+    J = len(target.joint_names)
+    quats = motion_math.make_continuous(quats.reshape(C, F, J, 4), axis=1)
+    locs = locs.reshape(C, F, J, 3)
+    names = list(target.joint_names)
+    mapped = set()
+    for v in m.target_roles.values():
+        mapped.update([v] if isinstance(v, str) else (v or []))
+    ident = np.array([1.0, 0.0, 0.0, 0.0])
+    moving = np.abs(np.abs(np.einsum("cfjk,k->cfj", quats, ident)) - 1.0).max(axis=(0, 1)) > 1e-9
+    rot_mask = np.array([n in mapped for n in names]) | moving
+    leg = _leg(target.skeleton, m.target_roles)
+    loc_mask = np.abs(locs).max(axis=(0, 1, 3)) > STILL_LOCATION * leg
+    loc_mask[0] = True
+    matrix = np.eye(4)
+    matrix[:3, :3] = s * r
+    return RigChannels(names, quats, locs, rot_mask, loc_mask, matrix, k, report)
+
+
+def auto_mapping(skeleton, armature_ob, mapping=None):
+    """motionpatch Mapping library skeleton -> armature (names and hierarchy;
+    `mapping` overrides). Raises MotionPatchError listing names on bad input."""
+    import motionpatch
+    target = armature_target(armature_ob, mapping.target_roles if mapping and mapping.target_roles else None)
+    return motionpatch.auto_mapping(skeleton, target, mapping)
+
+
+def load_mapping(path):
+    import motionpatch
+    return motionpatch.Mapping.load(path)
+
+
+def channels_for_character(context, motion, result, armature_ob) -> RigChannels:
+    """The Bake Crowd operator's retarget step (before anything is deleted):
+    the crowd result on the library skeleton onto `armature_ob`, with the
+    object's mapping rows (automatic when it has none) and the scene's
+    Retarget settings. Raises ValueError / MotionPatchError naming what is wrong."""
+    from . import retarget_mapping
+    mapping = None
+    if retarget_mapping.has_rows(armature_ob):
+        retarget_mapping.check_rows(armature_ob)
+        mapping = retarget_mapping.read_rows(armature_ob)
+    settings = context.scene.motion_patches_retarget
+    options = RetargetOptions(settings.root_path, settings.foot_ik, settings.place_on_floor)
+    skeleton = source_skeleton(result.joint_names, result.parents, result.offsets)
+    return retarget_crowd(motion, skeleton, armature_ob, mapping, options)
