@@ -3,6 +3,7 @@
 // arrays with the GIL released; no per-frame Python.
 #include <pybind11/numpy.h>
 #include <map>
+#include <tuple>
 
 #include <pybind11/stl.h>
 
@@ -10,6 +11,7 @@
 #include "common/error.h"
 #include "io/exr_image.h"
 #include "runtime/crowd.h"
+#include "runtime/random_walk.h"
 
 namespace py = pybind11;
 
@@ -17,9 +19,23 @@ namespace {
 
 using FloatArray = py::array_t<float, py::array::c_style>;
 
+// Props cross as tuples (name, patch index, x, y, yaw [rad], periods,
+// capacity, use_probability), resolved by python/motionpatch/crowd_layout.py.
+using PropTuple = std::tuple<std::string, int, double, double, double, int, int, double>;
+
+std::vector<mp::PropInstance> make_props(const std::vector<PropTuple>& props) {
+  std::vector<mp::PropInstance> out;
+  for (const auto& t : props) {
+    mp::PropInstance p;
+    std::tie(p.name, p.patch, p.x, p.y, p.yaw, p.periods, p.capacity, p.use_probability) = t;
+    out.push_back(p);
+  }
+  return out;
+}
+
 mp::Layout make_layout(py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
                        py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches, double x0,
-                       double y0) {
+                       double y0, const std::vector<PropTuple>& props = {}) {
   if (types.ndim() != 2) throw mp::Error("layout: cell types must be a 2-D array (height x width)");
   if (patches.ndim() != 2 || patches.shape(0) != types.shape(0) || patches.shape(1) != types.shape(1))
     throw mp::Error("layout: tile indices must have the shape of the cell types");
@@ -35,7 +51,88 @@ mp::Layout make_layout(py::array_t<std::uint8_t, py::array::c_style | py::array:
     l.cells[c].type = static_cast<mp::CellType>(t);
     l.cells[c].patch = patches.data()[c];
   }
+  l.props = make_props(props);
   return l;
+}
+
+py::list prop_stats_list(const mp::Crowd& c) {
+  const mp::CrowdStats& s = c.stats();
+  const mp::World& w = c.world();
+  py::list out;
+  for (int i = 0; i < w.prop_count(); ++i) {
+    const mp::PropInstance& inst = w.layout().props[static_cast<size_t>(i)];
+    const mp::PropUseStats& u = s.props[static_cast<size_t>(i)];
+    const mp::PropSlot& sl = w.slot(w.active_slot(i));
+    py::dict d;
+    d["name"] = inst.name;
+    d["patch"] = w.library().patches[static_cast<size_t>(inst.patch)].name;
+    d["capacity"] = inst.capacity;
+    d["uses"] = u.uses;
+    d["patch_connections"] = u.patch_connections;
+    d["crossings_forward"] = u.crossings[0];
+    d["crossings_backward"] = u.crossings[1];
+    d["full"] = u.full;
+    d["max_inside"] = u.max_inside;
+    d["inside"] = c.prop_inside(i);
+    int in = 0, outb = 0;
+    for (const mp::Bridge& b : sl.links.bridges) (b.into_patch ? in : outb)++;
+    d["bridges_in"] = in;
+    d["bridges_out"] = outb;
+    d["blocked"] = static_cast<int>(sl.links.blocked_cell.size());
+    out.append(d);
+  }
+  return out;
+}
+
+py::dict walk_dict(const mp::World& w, const mp::RandomWalkStats& st) {
+  py::dict d;
+  d["transitions"] = st.transitions;
+  d["dead_ends"] = st.dead_ends;
+  d["frames"] = st.frames;
+  d["distinct_states"] = st.distinct_states;
+  d["seconds"] = st.seconds;
+  d["tile_states"] = st.tile_states;
+  d["safe_floor_states"] = st.safe_floor_states;
+  d["unsafe_floor_states"] = st.unsafe_floor_states;
+  d["prop_states"] = st.prop_states;
+  d["safe_prop_states"] = st.safe_prop_states;
+  d["blocked_connections"] = st.blocked_connections;
+  d["idle_bridges"] = st.idle_bridges;
+  py::dict moves;
+  for (int k = 0; k < 4; ++k) moves[mp::seg_kind_name(static_cast<mp::SegKind>(k))] = st.moves[k];
+  d["moves"] = moves;
+  py::list patches;
+  const mp::Library& lib = w.library();
+  for (size_t p = 0; p < lib.patches.size(); ++p) {
+    py::dict e;
+    e["index"] = p;
+    e["name"] = lib.patches[p].name;
+    e["transitions"] = st.per_patch[p];
+    patches.append(e);
+  }
+  d["patches"] = patches;
+  py::list props;
+  for (int i = 0; i < w.prop_count(); ++i) {
+    const mp::PropInstance& inst = w.layout().props[static_cast<size_t>(i)];
+    const mp::PropSlot& sl = w.slot(w.active_slot(i));
+    py::dict e;
+    e["name"] = inst.name;
+    e["patch"] = lib.patches[static_cast<size_t>(inst.patch)].name;
+    e["parts"] = static_cast<int>(sl.links.parts.size());
+    int in = 0, outb = 0;
+    for (const mp::Bridge& b : sl.links.bridges) (b.into_patch ? in : outb)++;
+    e["bridges_in"] = in;
+    e["bridges_out"] = outb;
+    e["blocked"] = static_cast<int>(sl.links.blocked_cell.size());
+    e["uses"] = st.bridges_in[static_cast<size_t>(i)];
+    e["exits"] = st.bridges_out[static_cast<size_t>(i)];
+    e["patch_transitions"] = st.patch_moves[static_cast<size_t>(i)];
+    e["crossings_forward"] = st.crossings_forward[static_cast<size_t>(i)];
+    e["crossings_backward"] = st.crossings_backward[static_cast<size_t>(i)];
+    props.append(e);
+  }
+  d["props"] = props;
+  return d;
 }
 
 py::dict histogram_dict(const mp::Histogram& h) {
@@ -76,6 +173,14 @@ py::dict stats_dict(const mp::Crowd& c) {
   d["jumps"] = s.jumps;
   d["goal_reached"] = s.goal_reached;
   d["repaints"] = s.repaints;
+  d["capacity_exceeded"] = s.capacity_exceeded;
+  d["prop_moves"] = s.prop_moves;
+  {
+    py::dict seg;
+    for (int k = 0; k < 4; ++k) seg[mp::seg_kind_name(static_cast<mp::SegKind>(k))] = s.segments[k];
+    d["segments"] = seg;
+  }
+  d["props"] = prop_stats_list(c);
   if (c.params().measure) {
     py::dict m;
     m["junction_step"] = histogram_dict(s.output.step);
@@ -122,7 +227,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
                        int characters, std::uint64_t seed, double avoidance_radius, double encounter_radius,
                        const std::string& behaviour, int goal_cell, std::vector<int> spawn_cells, int goal_detour,
                        int avoid_stride, double blend_halflife, bool measure, int threads, double contact_height,
-                       double contact_speed) {
+                       double contact_speed, const std::vector<PropTuple>& props, double stay_seconds) {
              mp::CrowdParams p;
              p.characters = characters;
              p.seed = seed;
@@ -140,7 +245,8 @@ MP_BINDINGS_ORDERED(runtime, 60) {
              p.threads = threads;
              p.measure_params.contact_height = contact_height;
              p.measure_params.contact_speed = contact_speed;
-             mp::Layout layout = make_layout(types, patches, x0, y0);
+             p.stay_seconds = stay_seconds;
+             mp::Layout layout = make_layout(types, patches, x0, y0, props);
              py::gil_scoped_release release;
              return std::make_unique<mp::Crowd>(lib, layout, p);
            }),
@@ -148,7 +254,8 @@ MP_BINDINGS_ORDERED(runtime, 60) {
            py::arg("y0"), py::arg("characters"), py::arg("seed"), py::arg("avoidance_radius"),
            py::arg("encounter_radius"), py::arg("behaviour"), py::arg("goal_cell"), py::arg("spawn_cells"),
            py::arg("goal_detour"), py::arg("avoid_stride"), py::arg("blend_halflife"), py::arg("measure"),
-           py::arg("threads"), py::arg("contact_height"), py::arg("contact_speed"))
+           py::arg("threads"), py::arg("contact_height"), py::arg("contact_speed"),
+           py::arg("props") = std::vector<PropTuple>{}, py::arg("stay_seconds") = 3.0)
       .def_property_readonly("characters", &mp::Crowd::characters)
       .def_property_readonly("joints", &mp::Crowd::joints)
       .def_property_readonly("fps", &mp::Crowd::fps)
@@ -165,6 +272,17 @@ MP_BINDINGS_ORDERED(runtime, 60) {
         c.repaint(i, j, mp::parse_cell_type(type, "repaint"), patch);
       }, py::arg("i"), py::arg("j"), py::arg("cell_type"), py::arg("patch") = -1)
       .def("set_goal", &mp::Crowd::set_goal)
+      .def("move_prop", [](mp::Crowd& c, int i, double x, double y, double yaw) {
+        py::gil_scoped_release release;
+        c.move_prop(i, x, y, yaw);
+      }, py::arg("index"), py::arg("x"), py::arg("y"), py::arg("yaw"))
+      .def("prop_stats", &prop_stats_list)
+      .def("segment_kinds", [](const mp::Crowd& c) {
+        // per character: 0 tile, 1 bridge in, 2 patch connection, 3 bridge out
+        py::array_t<std::int32_t> a(c.characters());
+        for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = static_cast<int>(c.character_segment_kind(k));
+        return a;
+      })
       .def("stats", &stats_dict)
       .def("reset_stats", &mp::Crowd::reset_stats)
       .def("character_cells", [](const mp::Crowd& c) {
@@ -198,6 +316,21 @@ MP_BINDINGS_ORDERED(runtime, 60) {
         const size_t J = static_cast<size_t>(c.joints());
         return 96 + sizeof(float) * (J * 4 * 2 + (J + 1) * 3 * 2) + sizeof(float) * 3 * J * 3 + 64;
       });
+}
+
+MP_BINDINGS_ORDERED(runtime_walk, 62) {
+  m.def("layout_random_walk", [](const mp::Library& lib, py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
+                                 py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches, double x0,
+                                 double y0, const std::vector<PropTuple>& props, std::int64_t transitions, std::uint64_t seed) {
+    mp::Layout layout = make_layout(types, patches, x0, y0, props);
+    py::gil_scoped_release release;
+    mp::World world(lib, layout);
+    mp::RandomWalkStats st = mp::random_walk(world, transitions, seed);
+    py::gil_scoped_acquire acquire;
+    return walk_dict(world, st);
+  }, py::arg("library"), py::arg("types"), py::arg("patches"), py::arg("x0"), py::arg("y0"), py::arg("props"),
+     py::arg("transitions"), py::arg("seed") = 1,
+     "Random walk over a layout's graph (tiles, bridges, prop patches) without synthesis: counts per patch and prop.");
 }
 
 MP_BINDINGS_ORDERED(runtime_exr, 61) {

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <thread>
 
@@ -17,8 +18,11 @@ std::string cell_name(const Layout& l, int c) {
 }
 }  // namespace
 
-Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params)
-    : lib_(&lib), params_(params), world_(lib, layout) {
+Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params, PropConnector connect)
+    : lib_(&lib),
+      params_(params),
+      world_(lib, layout, connect ? connect : default_prop_connector()),
+      connect_(connect ? std::move(connect) : default_prop_connector()) {
   require(params.characters >= 1, "characters must be at least 1, got " + std::to_string(params.characters));
   require(std::isfinite(params.avoidance_radius) && params.avoidance_radius >= 0,
           "avoidance_radius must be >= 0 metres");
@@ -27,6 +31,7 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   require(params.avoid_horizon >= 0, "avoid_horizon must be >= 0 frames");
   require(params.goal_detour >= 0, "goal_detour must be >= 0");
   require(params.threads >= 1, "threads must be >= 1");
+  require(std::isfinite(params.stay_seconds) && params.stay_seconds >= 0, "stay_seconds must be >= 0 seconds");
   if (params_.encounter_radius < 0) params_.encounter_radius = params.avoidance_radius > 0 ? params.avoidance_radius : 0.4;
   const LibraryMotion& mo = lib.motion;
   J_ = mo.skeleton.size();
@@ -62,6 +67,9 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   const int n = world_.cell_count();
   cell_chars_.assign(static_cast<size_t>(n), {});
   entering_.assign(static_cast<size_t>(n), 0);
+  inside_.assign(static_cast<size_t>(world_.prop_count()), 0);
+  slot_inside_.assign(static_cast<size_t>(world_.slot_count()), 0);
+  stats_.props.assign(static_cast<size_t>(world_.prop_count()), PropUseStats{});
   setup_ = make_measure_setup(mo, params.measure_params);
   if (params.measure) source_ = measure_source(lib, setup_);
   blend_.resize(static_cast<size_t>(params.characters));
@@ -77,25 +85,18 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
 
 void Crowd::reset_stats() {
   stats_ = CrowdStats{};
+  stats_.props.assign(static_cast<size_t>(world_.prop_count()), PropUseStats{});
   close_prev_.clear();
 }
 
-const Connection& Crowd::conn_of(const Segment& s) const {
-  return lib_->patches[static_cast<size_t>(s.patch)].connections[static_cast<size_t>(s.conn)];
-}
-
-const RootSample& Crowd::sample_at(const Segment& s, std::int64_t t) const {
-  const Patch& p = lib_->patches[static_cast<size_t>(s.patch)];
-  const Connection& cn = p.connections[static_cast<size_t>(s.conn)];
-  return p.samples[static_cast<size_t>(cn.first_sample + (t - s.start))];
+void Crowd::world_xy(const Segment& s, std::int64_t t, double& x, double& y) const {
+  const SampleSpan sp = world_.span(s.move);
+  const std::int64_t i = std::max<std::int64_t>(0, std::min<std::int64_t>(t - s.start, sp.count - 1));
+  sp.world(sp.samples[i], x, y);
 }
 
 void Crowd::ground_position(int k, double* xy) const {
-  const Character& ch = chars_[static_cast<size_t>(k)];
-  const std::int64_t t = std::min<std::int64_t>(t_, ch.seg.start + conn_of(ch.seg).sample_count - 1);
-  const RootSample& s = sample_at(ch.seg, std::max<std::int64_t>(t, ch.seg.start));
-  xy[0] = world_.cell_x(ch.seg.cell) + s.x;
-  xy[1] = world_.cell_y(ch.seg.cell) + s.y;
+  world_xy(chars_[static_cast<size_t>(k)].seg, t_, xy[0], xy[1]);
 }
 
 void Crowd::spawn() {
@@ -152,31 +153,63 @@ void Crowd::spawn() {
       if (clear) break;
     }
     starts.emplace_back(sx, sy);
-    const int c = world_.state_cell(state);
-    commit(k, choose(k, c, state - world_.state(c, 0), 0));
+    commit(k, choose(k, state, 0));
   }
   for (int k = 0; k < N; ++k) window_[static_cast<size_t>(k)].push_back(chars_[static_cast<size_t>(k)].seg);
 }
 
 void Crowd::commit(int k, Segment s) {
   Character& ch = chars_[static_cast<size_t>(k)];
-  if (ch.seg.cell >= 0) {
-    auto& list = cell_chars_[static_cast<size_t>(ch.seg.cell)];
+  const Move& old = ch.seg.move;
+  if (old.cell >= 0) {
+    auto& list = cell_chars_[static_cast<size_t>(old.cell)];
     list.erase(std::find(list.begin(), list.end(), k));
-    const int nx = world_.layout().neighbour(
-        ch.seg.cell, lib_->patches[static_cast<size_t>(ch.seg.patch)]
-                         .exits[static_cast<size_t>(conn_of(ch.seg).exit)].side);
-    if (nx >= 0) --entering_[static_cast<size_t>(nx)];
+    if (ch.entering >= 0) --entering_[static_cast<size_t>(ch.entering)];
+    if (old.kind == SegKind::BridgeOut) {
+      // Out of the prop: it has room again; a row crossed end to end counts.
+      const PropSlot& sl = world_.slot(old.slot);
+      --slot_inside_[static_cast<size_t>(old.slot)];
+      --inside_[static_cast<size_t>(sl.instance)];
+      const int parts = static_cast<int>(sl.links.parts.size());
+      PropUseStats& ps = stats_.props[static_cast<size_t>(sl.instance)];
+      if (parts > 1 && ch.entered_part == 0 && old.part == parts - 1) ++ps.crossings[0];
+      if (parts > 1 && ch.entered_part == parts - 1 && old.part == 0) ++ps.crossings[1];
+      ch.entered_part = -1;
+    }
   }
   ch.seg = s;
-  ch.seg_end = s.start + conn_of(s).sample_count;
-  cell_chars_[static_cast<size_t>(s.cell)].push_back(k);
-  const int nx = world_.next_cell(s.cell, s.conn);
-  if (nx >= 0) ++entering_[static_cast<size_t>(nx)];
-  if (world_.goal() >= 0 && s.cell == world_.goal() && !ch.reached_goal) {
+  ch.seg_end = s.start + world_.move_frames(s.move);
+  ++stats_.segments[static_cast<int>(s.move.kind)];
+  cell_chars_[static_cast<size_t>(s.move.cell)].push_back(k);
+  ch.entering = -1;
+  if (s.move.kind == SegKind::Tile || s.move.kind == SegKind::BridgeOut) {
+    const int to = world_.destination(s.move);
+    if (to >= 0) ch.entering = world_.state_cell(to);
+  }
+  if (ch.entering >= 0) ++entering_[static_cast<size_t>(ch.entering)];
+  if (s.move.kind == SegKind::BridgeIn) {
+    const int inst = world_.slot(s.move.slot).instance;
+    ++slot_inside_[static_cast<size_t>(s.move.slot)];
+    const int now = ++inside_[static_cast<size_t>(inst)];
+    PropUseStats& ps = stats_.props[static_cast<size_t>(inst)];
+    ++ps.uses;
+    ps.max_inside = std::max(ps.max_inside, now);
+    const int cap = world_.layout().props[static_cast<size_t>(inst)].capacity;
+    if (cap > 0 && now > cap) ++stats_.capacity_exceeded;
+    ch.entered_part = s.move.part;
+  } else if (s.move.kind == SegKind::Patch) {
+    ++stats_.props[static_cast<size_t>(world_.slot(s.move.slot).instance)].patch_connections;
+  }
+  if (world_.goal() >= 0 && s.move.kind == SegKind::Tile && s.move.cell == world_.goal() && !ch.reached_goal) {
     ch.reached_goal = true;
     ++stats_.goal_reached;
   }
+}
+
+bool Crowd::has_room(int slot) const {
+  const int inst = world_.slot(slot).instance;
+  const int cap = world_.layout().props[static_cast<size_t>(inst)].capacity;
+  return cap == 0 || inside_[static_cast<size_t>(inst)] < cap;
 }
 
 namespace {
@@ -185,34 +218,31 @@ namespace {
 // end it is extrapolated along the last sample velocity: the character is
 // committed to keep going through the exit, so that space is as good as reserved.
 struct Track {
-  const RootSample* samples;
-  std::int64_t start, n;
-  double ox, oy;
+  SampleSpan sp;
+  std::int64_t start;
   void at(std::int64_t f, double& x, double& y) const {
-    const std::int64_t i = f - start;
+    const std::int64_t i = f - start, n = sp.count;
     if (i < n) {
-      x = ox + samples[i].x;
-      y = oy + samples[i].y;
+      sp.world(sp.samples[i], x, y);
       return;
     }
-    const RootSample& a = samples[n - 1];
-    const RootSample& b = n >= 2 ? samples[n - 2] : a;
+    double ax, ay, bx, by;
+    sp.world(sp.samples[n - 1], ax, ay);
+    sp.world(sp.samples[n >= 2 ? n - 2 : n - 1], bx, by);
     const double k = static_cast<double>(i - n + 1);
-    x = ox + a.x + (a.x - b.x) * k;
-    y = oy + a.y + (a.y - b.y) * k;
+    x = ax + (ax - bx) * k;
+    y = ay + (ay - by) * k;
   }
 };
 
 }  // namespace
 
-bool Crowd::conflicts(int k, int cell, int conn, std::int64_t t, double* min_d) const {
-  const Patch& p = world_.patch(cell);
-  const Connection& cn = p.connections[static_cast<size_t>(conn)];
+bool Crowd::conflicts(int k, const Move& m, std::int64_t t, double* min_d) const {
   const double r = params_.avoidance_radius, r2 = r * r;
-  const Track mine{&p.samples[static_cast<size_t>(cn.first_sample)], t, cn.sample_count, world_.cell_x(cell),
-                   world_.cell_y(cell)};
+  const Track mine{world_.span(m), t};
+  const std::int64_t n_mine = mine.sp.count;
   const Layout& L = world_.layout();
-  const int ci = cell % L.width, cj = cell / L.width;
+  const int ci = m.cell % L.width, cj = m.cell / L.width;
   const std::int64_t H = params_.avoid_horizon;
   double best = 1e18;
   const int stride = params_.avoid_stride;
@@ -223,15 +253,13 @@ bool Crowd::conflicts(int k, int cell, int conn, std::int64_t t, double* min_d) 
       for (std::int32_t o : cell_chars_[static_cast<size_t>(oc)]) {
         if (o == k) continue;
         const Segment& os = chars_[static_cast<size_t>(o)].seg;
-        const Patch& op = lib_->patches[static_cast<size_t>(os.patch)];
-        const Connection& ocn = op.connections[static_cast<size_t>(os.conn)];
-        const Track other{&op.samples[static_cast<size_t>(ocn.first_sample)], os.start, ocn.sample_count,
-                          world_.cell_x(os.cell), world_.cell_y(os.cell)};
+        const Track other{world_.span(os.move), os.start};
+        const std::int64_t n_other = other.sp.count;
         // Both committed (plus the extrapolated horizon past either end).
         const std::int64_t lo = std::max(t, os.start);
-        const std::int64_t hi = std::min(t + cn.sample_count + H, os.start + ocn.sample_count + H);
+        const std::int64_t hi = std::min(t + n_mine + H, os.start + n_other + H);
         for (std::int64_t f = lo; f < hi; f += stride) {
-          if (f >= t + cn.sample_count && f >= os.start + ocn.sample_count) break;  // both extrapolated: unknown
+          if (f >= t + n_mine && f >= os.start + n_other) break;  // both extrapolated: unknown
           double ax, ay, bx, by;
           mine.at(f, ax, ay);
           other.at(f, bx, by);
@@ -247,69 +275,118 @@ bool Crowd::conflicts(int k, int cell, int conn, std::int64_t t, double* min_d) 
   return best < r2;
 }
 
-Crowd::Segment Crowd::choose(int k, int c, int e, std::int64_t t) {
+Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
   ++stats_.decisions;
   Character& ch = chars_[static_cast<size_t>(k)];
-  if (!(world_.present(c) && world_.has_table(c)))
-    fail("character " + std::to_string(k) + " reached cell " + cell_name(world_.layout(), c) + ", which has no tile");
-  const TileTable& tab = world_.table(c);
-  const int s = world_.state(c, e);
+  const bool prop_state = world_.is_prop_state(s);
+  if (!prop_state) {
+    const int c = world_.state_cell(s);
+    if (!(world_.present(c) && world_.has_table(c)))
+      fail("character " + std::to_string(k) + " reached cell " + cell_name(world_.layout(), c) + ", which has no tile");
+  }
   const bool safe = world_.safe(s);
   const bool goal = params_.behaviour == Behaviour::Goal && world_.goal() >= 0 && safe &&
                     world_.dist_goal(s) != World::kFar;
   struct Option {
     std::int64_t cost;
     std::uint64_t key;
-    std::int32_t conn;
+    Move move;
   };
-  std::vector<Option> options;
-  options.reserve(static_cast<size_t>(tab.out_begin[static_cast<size_t>(e) + 1] - tab.out_begin[static_cast<size_t>(e)]));
-  for (std::int32_t q = tab.out_begin[static_cast<size_t>(e)]; q < tab.out_begin[static_cast<size_t>(e) + 1]; ++q) {
-    const int kc = tab.out_conn[static_cast<size_t>(q)];
-    const int c2 = world_.next_cell(c, kc);
-    if (!world_.present(c2)) continue;
-    const int s2 = world_.state(c2, world_.next_entry(c, kc));
+  std::vector<Option> options, bridges;
+  // What kind of place this is decides the preference among its moves.
+  PatchKind here = PatchKind::Tile;
+  int entry_face = -1;
+  double stay_target = -1;  // [frames]
+  if (prop_state && !world_.prop_state_is_exit(s)) {
+    const PropSlot& sl = world_.slot(world_.prop_state_slot(s));
+    const Patch& pp = lib_->patches[static_cast<size_t>(sl.links.parts[static_cast<size_t>(world_.prop_state_part(s))].patch)];
+    here = pp.kind;
+    entry_face = pp.entries[static_cast<size_t>(world_.prop_state_portal(s))].face;
+    if (here == PatchKind::Prop && params_.stay_seconds > 0)
+      stay_target = params_.stay_seconds * fps() * (0.5 + ch.rng.uniform());
+  }
+  world_.for_each_move(s, [&](const Move& m, int to) {
+    if (to < 0) return;
+    if (m.kind == SegKind::BridgeIn) {
+      // Offered only into a safe prop entry, from safe ground, when there is room.
+      if (!safe || !world_.safe(to)) return;
+      if (!has_room(m.slot)) {
+        ++stats_.props[static_cast<size_t>(world_.slot(m.slot).instance)].full;
+        return;
+      }
+      bridges.push_back({goal ? world_.dist_goal(to) : 0, ch.rng.next(), m});
+      return;
+    }
     std::int64_t cost;
     if (safe) {
-      if (!world_.safe(s2)) continue;
-      cost = goal ? world_.dist_goal(s2) : 0;
+      if (!world_.safe(to)) return;
+      cost = goal ? world_.dist_goal(to) : 0;
     } else {
-      cost = world_.dist_safe(s2);
+      cost = world_.dist_safe(to);
     }
-    options.push_back({cost, ch.rng.next(), kc});
+    if (safe && m.kind == SegKind::Patch) {
+      if (stay_target >= 0) {
+        cost = std::llround(std::abs(world_.move_frames(m) - stay_target));
+      } else if (here == PatchKind::ExtensibleEnd || here == PatchKind::ExtensibleMiddle) {
+        // Rows are crossed: prefer leaving through the face opposite the entry.
+        const Patch& pp = lib_->patches[static_cast<size_t>(m.patch)];
+        const int exit_face = pp.exits[static_cast<size_t>(pp.connections[static_cast<size_t>(m.conn)].exit)].face;
+        cost = cost * 2 + (exit_face == entry_face ? 1 : 0);
+      }
+    }
+    options.push_back({cost, ch.rng.next(), m});
+  });
+  auto by_cost = [](const Option& a, const Option& b) { return a.cost != b.cost ? a.cost < b.cost : a.key < b.key; };
+  // Wandering past a free prop: take it with the prop's use_probability.
+  if (!bridges.empty() && !goal) {
+    std::sort(bridges.begin(), bridges.end(),
+              [](const Option& a, const Option& b) { return a.move.slot != b.move.slot ? a.move.slot < b.move.slot : a.key < b.key; });
+    for (size_t i = 0; i < bridges.size();) {
+      size_t j = i;
+      while (j < bridges.size() && bridges[j].move.slot == bridges[i].move.slot) ++j;
+      const double p = world_.layout().props[static_cast<size_t>(world_.slot(bridges[i].move.slot).instance)].use_probability;
+      if (ch.rng.uniform() < p)
+        for (size_t q = i; q < j; ++q)
+          if (params_.avoidance_radius <= 0 || !conflicts(k, bridges[q].move, t, nullptr)) return {bridges[q].move, t};
+      i = j;
+    }
+  } else if (goal) {
+    options.insert(options.end(), bridges.begin(), bridges.end());  // a prop on the way is a route like any other
   }
   if (options.empty()) {
     ++stats_.dead_ends;
-    fail("dead end: character " + std::to_string(k) + " at entry " + std::to_string(e) + " of cell " +
-         cell_name(world_.layout(), c) + " has no connection (library or layout tables are inconsistent)");
+    fail("dead end: character " + std::to_string(k) + " at state " + std::to_string(s) +
+         (prop_state ? " (in prop '" + world_.slot(world_.prop_state_slot(s)).inst.name + "')"
+                     : " (cell " + cell_name(world_.layout(), world_.state_cell(s)) + ")") +
+         " has no move (library, links or layout tables are inconsistent)");
   }
   std::int64_t best = options[0].cost;
   for (const Option& o : options) best = std::min(best, o.cost);
-  const std::int64_t limit = goal ? best + params_.goal_detour : best;
+  const bool ranked = stay_target >= 0;  // stays: nearest duration first, no cut
+  const std::int64_t limit = ranked ? std::numeric_limits<std::int64_t>::max()
+                             : goal  ? best + params_.goal_detour * (here == PatchKind::Tile || here == PatchKind::Prop ? 1 : 2)
+                                     : best;
   options.erase(std::remove_if(options.begin(), options.end(), [&](const Option& o) { return o.cost > limit; }),
                 options.end());
-  std::sort(options.begin(), options.end(), [](const Option& a, const Option& b) {
-    return a.cost != b.cost ? a.cost < b.cost : a.key < b.key;
-  });
-  const int patch = world_.layout().cells[static_cast<size_t>(c)].patch;
+  std::sort(options.begin(), options.end(), by_cost);
   if (params_.avoidance_radius > 0) {
     for (const Option& o : options)
-      if (!conflicts(k, c, o.conn, t, nullptr)) return {c, patch, o.conn, t};
+      if (!conflicts(k, o.move, t, nullptr)) return {o.move, t};
     // Nobody is free: take the one that keeps the most distance.
     ++stats_.avoidance_failures;
     double best_d = -1;
-    std::int32_t pick = options[0].conn;
+    Move pick = options[0].move;
     for (const Option& o : options) {
       double d = 0;
-      conflicts(k, c, o.conn, t, &d);
+      conflicts(k, o.move, t, &d);
       if (d > best_d + 1e-9) {
         best_d = d;
-        pick = o.conn;
+        pick = o.move;
       }
     }
-    return {c, patch, pick, t};
+    return {pick, t};
   }
-  return {c, patch, options[0].conn, t};
+  return {options[0].move, t};
 }
 
 void Crowd::refresh_pending_empty() {
@@ -325,7 +402,45 @@ std::vector<std::uint8_t> Crowd::occupied() const {
   std::vector<std::uint8_t> occ(static_cast<size_t>(world_.cell_count()), 0);
   for (int c = 0; c < world_.cell_count(); ++c)
     occ[static_cast<size_t>(c)] = !cell_chars_[static_cast<size_t>(c)].empty() || entering_[static_cast<size_t>(c)] > 0;
+  // Somebody inside a prop still needs the cells its bridges out lead onto.
+  for (int si = 0; si < world_.slot_count(); ++si) {
+    if (slot_inside_[static_cast<size_t>(si)] == 0) continue;
+    const PropSlot& sl = world_.slot(si);
+    for (size_t b = 0; b < sl.links.bridges.size(); ++b) {
+      const Bridge& br = sl.links.bridges[b];
+      if (br.into_patch) continue;
+      occ[static_cast<size_t>(br.cell)] = 1;
+      Move m;
+      m.kind = SegKind::BridgeOut;
+      m.slot = si;
+      m.conn = static_cast<std::int32_t>(b);
+      const int to = world_.destination(m);
+      if (to >= 0) occ[static_cast<size_t>(world_.state_cell(to))] = 1;
+    }
+  }
   return occ;
+}
+
+void Crowd::drop_vacated_slots() {
+  for (int si = 0; si < world_.slot_count(); ++si) {
+    const PropSlot& sl = world_.slot(si);
+    if (sl.retired && !sl.dead && slot_inside_[static_cast<size_t>(si)] == 0) world_.drop_slot(si);
+  }
+}
+
+void Crowd::move_prop(int i, double x, double y, double yaw) {
+  require(i >= 0 && i < world_.prop_count(), "move_prop: prop index " + std::to_string(i) + " out of range (the layout has " +
+                                                 std::to_string(world_.prop_count()) + " props)");
+  PropInstance inst = world_.layout().props[static_cast<size_t>(i)];
+  inst.x = x;
+  inst.y = y;
+  inst.yaw = yaw;
+  validate_prop(*lib_, inst);
+  PropLinks links = connect_(*lib_, world_.layout(), inst);
+  const int old = world_.active_slot(i);
+  world_.replace_prop(i, inst, std::move(links), slot_inside_[static_cast<size_t>(old)] > 0);
+  slot_inside_.resize(static_cast<size_t>(world_.slot_count()), 0);
+  ++stats_.prop_moves;
 }
 
 void Crowd::repaint(int i, int j, CellType type, int patch) {
@@ -354,12 +469,7 @@ void Crowd::measure_distances(std::int64_t t) {
   close_now_.clear();
   double best = stats_.min_distance * stats_.min_distance;
   static const int fwd[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
-  auto pos = [&](int k, double& x, double& y) {
-    const Segment& s = chars_[static_cast<size_t>(k)].seg;
-    const RootSample& rs = sample_at(s, t);
-    x = world_.cell_x(s.cell) + rs.x;
-    y = world_.cell_y(s.cell) + rs.y;
-  };
+  auto pos = [&](int k, double& x, double& y) { world_xy(chars_[static_cast<size_t>(k)].seg, t, x, y); };
   auto pair = [&](int a, int b) {
     double ax, ay, bx, by;
     pos(a, ax, ay);
@@ -396,14 +506,17 @@ void Crowd::measure_distances(std::int64_t t) {
 
 void Crowd::plan_frame(std::int64_t t) {
   if (world_.has_pending_empty()) refresh_pending_empty();
+  drop_vacated_slots();
   for (int k = 0; k < characters(); ++k) {
     Character& ch = chars_[static_cast<size_t>(k)];
     if (t < ch.seg_end) continue;
-    const int c2 = world_.next_cell(ch.seg.cell, ch.seg.conn);
-    const int e2 = world_.next_entry(ch.seg.cell, ch.seg.conn);
-    const Segment next = choose(k, c2, e2, t);
-    if (world_.effective(c2) == CellType::Walkable) {
-      const int c3 = world_.next_cell(c2, next.conn);
+    const int s2 = world_.destination(ch.seg.move);
+    if (s2 < 0)
+      fail("character " + std::to_string(k) + ": its " + seg_kind_name(ch.seg.move.kind) + " segment leads nowhere");
+    const Segment next = choose(k, s2, t);
+    if (!world_.is_prop_state(s2) && world_.effective(world_.state_cell(s2)) == CellType::Walkable &&
+        next.move.kind == SegKind::Tile) {
+      const int c3 = world_.next_cell(next.move.cell, next.move.conn);
       if (c3 >= 0 && world_.effective(c3) == CellType::Forbidden) ++stats_.forbidden_entries;
     }
     commit(k, next);

@@ -1,11 +1,13 @@
 #pragma once
 // The crowd: characters walking a World on library connections only.
 //
-// Each character is always inside one segment: a connection of the tile in
-// one cell, started at a global frame. When the segment ends the character
-// is at the partner entry of the neighbouring cell and picks its next
-// connection there (planning), and every output frame is synthesised from the
-// segment's RootSample and the library motion (synthesis, crowd_synthesis.cpp).
+// Each character is always inside one segment, started at a global frame: a
+// tile connection of one cell, a bridge into or out of a prop, or a
+// connection of a prop patch (World::Move). When the segment ends the
+// character is in the state it leads to (World::destination) and picks its
+// next move there (planning); every output frame is synthesised from the
+// segment's RootSample placed in the world (World::span) and the library
+// motion (synthesis, crowd_synthesis.cpp). All kinds are played alike.
 //
 // step(F) runs in two phases: planning advances all characters frame by
 // frame in index order (avoidance needs everybody's committed segments), then
@@ -40,7 +42,20 @@ struct CrowdParams {
   double blend_halflife = 0.07;    // [s, >= 0] half-life of the decaying offset at junctions/jumps; 0 = no smoothing
   bool measure = true;             // junction and foot-sliding statistics (one FK per character-frame)
   int threads = 1;                 // [>= 1] synthesis threads
+  // Props: in a seat/box (Prop) patch a character picks, among the allowed
+  // connections, the one whose duration is closest to stay_seconds x a
+  // random factor in [0.5, 1.5) (so stays vary); 0 = uniform choice.
+  double stay_seconds = 3.0;       // [s, >= 0]
   MeasureParams measure_params;
+};
+
+// Use of one layout prop (index = Layout::props).
+struct PropUseStats {
+  std::int64_t uses = 0;                 // bridges in taken
+  std::int64_t patch_connections = 0;    // patch connections played inside
+  std::int64_t crossings[2] = {0, 0};    // rows: entered at the lower end and left at the upper, and back
+  std::int64_t full = 0;                 // a bridge in was on offer but the prop was full
+  std::int32_t max_inside = 0;           // most characters inside at once
 };
 
 struct CrowdStats {
@@ -58,6 +73,10 @@ struct CrowdStats {
   std::int64_t junctions = 0, jumps = 0;  // segment starts / source-frame jumps inside segments
   std::int64_t goal_reached = 0;          // characters that reached the goal cell at least once
   std::int64_t repaints = 0, replans = 0;
+  std::int64_t capacity_exceeded = 0;     // a character entered a full prop (must stay 0)
+  std::int64_t prop_moves = 0;            // move_prop calls that took effect
+  std::int64_t segments[4] = {0, 0, 0, 0};  // committed segments per SegKind
+  std::vector<PropUseStats> props;
   MotionStats output;              // junction step/accel, foot sliding of the output
 };
 
@@ -65,7 +84,9 @@ class Crowd {
  public:
   // `lib` must outlive the crowd. Throws mp::Error for bad parameters,
   // layouts the library cannot serve, unreachable goals or spawn cells.
-  Crowd(const Library& lib, const Layout& layout, const CrowdParams& params);
+  // Layout props are joined to the floor by `connect` (default
+  // props::connect_prop), also on move_prop.
+  Crowd(const Library& lib, const Layout& layout, const CrowdParams& params, PropConnector connect = nullptr);
 
   int characters() const { return static_cast<int>(chars_.size()); }
   int joints() const { return J_; }
@@ -84,6 +105,13 @@ class Crowd {
   // layout cannot be served.
   void repaint(int i, int j, CellType type, int patch = -1);
   void set_goal(int cell);
+  // Move layout prop i (new links from the connector). Characters inside
+  // the old placement finish there (it stays until they have left); nobody
+  // enters it any more. Throws and changes nothing when the prop cannot be
+  // connected there or the world would have no safe state.
+  void move_prop(int i, double x, double y, double yaw);
+  // Characters inside prop i now (bridge in committed .. bridge out ended).
+  int prop_inside(int i) const { return inside_[static_cast<size_t>(i)]; }
 
   // Advance `frames` output frames. rotations: characters x frames x joints x 4
   // (joint 0 = world orientation, others local), root_positions: characters x
@@ -91,17 +119,20 @@ class Crowd {
   void step(int frames, float* rotations, float* root_positions);
 
   // Cell each character's current segment is in, and its ground position now.
-  int character_cell(int k) const { return chars_[static_cast<size_t>(k)].seg.cell; }
+  int character_cell(int k) const { return chars_[static_cast<size_t>(k)].seg.move.cell; }
+  SegKind character_segment_kind(int k) const { return chars_[static_cast<size_t>(k)].seg.move.kind; }
   void ground_position(int k, double* xy) const;
 
  private:
   struct Segment {
-    std::int32_t cell = -1, patch = -1, conn = -1;
+    Move move;
     std::int64_t start = 0;  // global frame of its first sample
   };
   struct Character {
     Segment seg;
     std::int64_t seg_end = 0;  // frame after the segment's last sample (cached: no pointer chase per frame)
+    std::int32_t entering = -1;      // cell counted in entering_ for this segment
+    std::int32_t entered_part = -1;  // inside a prop: the part its bridge in led to
     SplitMix64 rng;
     bool reached_goal = false;
   };
@@ -121,13 +152,14 @@ class Crowd {
   void spawn();
   void plan_frame(std::int64_t t);
   void commit(int k, Segment s);
-  Segment choose(int k, int cell, int entry, std::int64_t t);
-  bool conflicts(int k, int cell, int conn, std::int64_t t, double* min_d) const;
+  Segment choose(int k, int state, std::int64_t t);
+  bool conflicts(int k, const Move& m, std::int64_t t, double* min_d) const;
+  bool has_room(int slot) const;
+  void drop_vacated_slots();
+  void world_xy(const Segment& s, std::int64_t t, double& x, double& y) const;
   void measure_distances(std::int64_t t);
   void refresh_pending_empty();
   std::vector<std::uint8_t> occupied() const;
-  const Connection& conn_of(const Segment& s) const;
-  const RootSample& sample_at(const Segment& s, std::int64_t t) const;
   void synthesize(int k0, int k1, std::int64_t t0, int frames, float* rotations, float* roots, MotionStats& out,
                   std::int64_t* jumps) ;
 
@@ -146,6 +178,9 @@ class Crowd {
   MeasureSetup setup_;
   MotionStats source_;
   int default_patch_ = -1;
+  PropConnector connect_;
+  std::vector<std::int32_t> inside_;       // per layout prop
+  std::vector<std::int32_t> slot_inside_;  // per World slot
 };
 
 }  // namespace mp

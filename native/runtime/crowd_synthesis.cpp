@@ -82,13 +82,17 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
   };
 
   // Source pose of one sample: joint rotations with joint 0 in world space, and root position.
-  auto source_pose = [&](const Segment& s, const RootSample& rs, float* q, V3& root) {
+  // (tile connections: offset by the cell; patch connections: placed by the
+  // part's PlacedPart; bridges: already in the world frame).
+  auto source_pose = [&](const SampleSpan& sp, const RootSample& rs, float* q, V3& root) {
     const size_t f = static_cast<size_t>(rs.frame);
     const float* r = &mo.rotations[f * static_cast<size_t>(J) * 4];
     std::copy(r, r + 4 * J, q);
-    const Q4 yaw = rt::yaw_q(rs.yaw);
+    const Q4 yaw = rt::yaw_q(rs.yaw + sp.rot);
     rt::store_q(rt::mul(yaw, rt::load_q(q)), q);
-    const V3 ground{static_cast<float>(world_.cell_x(s.cell)) + rs.x, static_cast<float>(world_.cell_y(s.cell)) + rs.y, 0};
+    double gx, gy;
+    sp.world(rs, gx, gy);
+    const V3 ground{static_cast<float>(gx), static_cast<float>(gy), 0};
     root = ground + rt::rotate(yaw, rt::load_v(&mo.root_offsets[f * 3]));
   };
 
@@ -96,16 +100,20 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
     Blend& b = blend_[static_cast<size_t>(k)];
     const auto& win = window_[static_cast<size_t>(k)];
     size_t wi = 0;
+    SampleSpan sp = world_.span(win[0].move);
     for (int f = 0; f < frames; ++f) {
       const std::int64_t t = t0 + f;
-      while (wi + 1 < win.size() && win[wi + 1].start <= t) ++wi;
+      bool moved = false;
+      while (wi + 1 < win.size() && win[wi + 1].start <= t) {
+        ++wi;
+        moved = true;
+      }
+      if (moved) sp = world_.span(win[wi].move);
       const Segment& seg = win[wi];
-      const Patch& patch = lib_->patches[static_cast<size_t>(seg.patch)];
-      const Connection& cn = patch.connections[static_cast<size_t>(seg.conn)];
       const int i = static_cast<int>(t - seg.start);
-      const RootSample& rs = patch.samples[static_cast<size_t>(cn.first_sample + i)];
+      const RootSample& rs = sp.samples[i];
       V3 root;
-      source_pose(seg, rs, src.data(), root);
+      source_pose(sp, rs, src.data(), root);
       to_pelvis(src.data(), root);
       const bool junction = i == 0;
       const bool jump = !junction && rs.frame != b.prev_frame + 1;
@@ -117,10 +125,10 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
         // capture; otherwise assume it matches the old one, i.e. no velocity offset).
         bool have_next = false;
         V3 root_next;
-        if (i + 1 < cn.sample_count) {
-          const RootSample& rn = patch.samples[static_cast<size_t>(cn.first_sample + i + 1)];
+        if (i + 1 < sp.count) {
+          const RootSample& rn = sp.samples[i + 1];
           if (rn.frame == rs.frame + 1) {
-            source_pose(seg, rn, nxt.data(), root_next);
+            source_pose(sp, rn, nxt.data(), root_next);
             to_pelvis(nxt.data(), root_next);
             have_next = true;
           }

@@ -1,6 +1,7 @@
 #include "runtime/layout.h"
 
 #include <cmath>
+#include <set>
 
 #include "common/error.h"
 
@@ -68,6 +69,51 @@ void Layout::validate(const Library& lib) const {
   require(cell_size == 0 || std::abs(cell_size - tile_size) < 1e-4,
           "layout: cell size " + std::to_string(cell_size) + " m differs from the tile size " +
               std::to_string(tile_size) + " m");
+  std::set<std::string> names;
+  for (const PropInstance& prop : props) {
+    validate_prop(lib, prop);
+    require(names.insert(prop.name).second, "layout: two props are named '" + prop.name + "'");
+  }
+}
+
+namespace {
+bool is_row_lower_end(const Library& lib, int p) {
+  const auto n = static_cast<int>(lib.patches.size());
+  return p >= 0 && p + 2 < n && lib.patches[static_cast<size_t>(p)].kind == PatchKind::ExtensibleEnd &&
+         lib.patches[static_cast<size_t>(p) + 1].kind == PatchKind::ExtensibleMiddle &&
+         lib.patches[static_cast<size_t>(p) + 2].kind == PatchKind::ExtensibleEnd;
+}
+}  // namespace
+
+void validate_prop(const Library& lib, const PropInstance& prop) {
+  require(!prop.name.empty(), "layout prop: every prop needs a name");
+  const std::string where = "layout prop '" + prop.name + "'";
+  const int n = static_cast<int>(lib.patches.size());
+  require(prop.patch >= 0 && prop.patch < n, where + ": patch index " + std::to_string(prop.patch) +
+                                                 " is not in the library (it has " + std::to_string(n) + " patches)");
+  const Patch& p = lib.patches[static_cast<size_t>(prop.patch)];
+  const bool row = is_row_lower_end(lib, prop.patch);
+  require(p.kind == PatchKind::Prop || row,
+          where + ": patch '" + p.name + "' is not a prop patch (a seat, box or obstacle patch, or the lower end of a "
+                  "row: lower end, middle, upper end consecutive in the library)");
+  require(std::isfinite(prop.x) && std::isfinite(prop.y) && std::isfinite(prop.yaw),
+          where + ": x, y and yaw must be finite numbers");
+  require(prop.periods >= 0 && prop.periods <= 1000,
+          where + ": periods must be in [0, 1000], got " + std::to_string(prop.periods));
+  require(row || prop.periods == 0, where + ": periods is for rows; patch '" + p.name + "' is a single prop, use 0");
+  require(prop.capacity >= 0, where + ": capacity must be >= 0 (0 = unlimited), got " + std::to_string(prop.capacity));
+  require(prop.use_probability >= 0 && prop.use_probability <= 1,
+          where + ": use_probability must be in [0, 1], got " + std::to_string(prop.use_probability));
+}
+
+int prop_part_count(const Library& lib, const PropInstance& prop) {
+  return lib.patches[static_cast<size_t>(prop.patch)].kind == PatchKind::Prop ? 1 : prop.periods + 2;
+}
+
+int prop_part_patch(const Library& lib, const PropInstance& prop, int part) {
+  if (lib.patches[static_cast<size_t>(prop.patch)].kind == PatchKind::Prop) return prop.patch;
+  if (part == 0) return prop.patch;
+  return part == prop.periods + 1 ? prop.patch + 2 : prop.patch + 1;
 }
 
 }  // namespace mp

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "library/patch.h"
+#include "runtime/prop_links.h"
 
 namespace mp {
 
@@ -34,6 +35,9 @@ struct Layout {
   double cell_size = 0;               // [m]; 0 = the tiles' size
   int width = 0, height = 0;          // cells along X and along Y
   std::vector<Cell> cells;            // width * height, row by row
+  // Props on the floor (seats, boxes, rows of obstacles), joined to the tiles
+  // by World (prop_links.h). Names are unique and non-empty.
+  std::vector<PropInstance> props;
 
   int index(int i, int j) const { return j * width + i; }
   bool inside(int i, int j) const { return i >= 0 && j >= 0 && i < width && j < height; }
@@ -45,8 +49,22 @@ struct Layout {
 
   // Throws mp::Error when the grid is inconsistent: sizes, cell count, a
   // patch index that is not a tile of `lib`, tiles of different sizes, a cell
-  // size that is not the tile size, no walkable cell.
+  // size that is not the tile size, no walkable cell, a bad prop (see
+  // validate_prop) or two props with the same name.
   void validate(const Library& lib) const;
+
 };
+
+// Throws mp::Error naming the prop when it cannot be placed: patch index not
+// a Prop patch or a row's lower end (lower end, middle, upper end
+// consecutive in the library), non-finite x / y / yaw, periods outside
+// [0, 1000] (and not 0 for a Prop patch), capacity < 0, use_probability
+// outside [0, 1], empty name.
+void validate_prop(const Library& lib, const PropInstance& prop);
+
+// Parts a prop has: 1 for a Prop patch, periods + 2 for a row.
+int prop_part_count(const Library& lib, const PropInstance& prop);
+// Patch index of part p (row: lower end, middle x periods, upper end).
+int prop_part_patch(const Library& lib, const PropInstance& prop, int part);
 
 }  // namespace mp

@@ -1,0 +1,114 @@
+#include "runtime/random_walk.h"
+
+#include <chrono>
+
+#include "common/error.h"
+#include "runtime/random.h"
+
+namespace mp {
+
+RandomWalkStats random_walk(const World& w, std::int64_t transitions, std::uint64_t seed) {
+  require(transitions >= 0, "random walk: transitions must be >= 0");
+  const auto t0 = std::chrono::steady_clock::now();
+  RandomWalkStats st;
+  const Library& lib = w.library();
+  const int P = w.prop_count();
+  st.per_patch.assign(lib.patches.size(), 0);
+  st.bridges_in.assign(static_cast<size_t>(P), 0);
+  st.bridges_out.assign(static_cast<size_t>(P), 0);
+  st.patch_moves.assign(static_cast<size_t>(P), 0);
+  st.crossings_forward.assign(static_cast<size_t>(P), 0);
+  st.crossings_backward.assign(static_cast<size_t>(P), 0);
+  st.tile_states = w.tile_state_count();
+  st.prop_states = w.state_count() - w.tile_state_count();
+  st.safe_floor_states = w.safe_floor_state_count();
+  st.safe_prop_states = w.safe_state_count() - w.safe_floor_state_count();
+  st.blocked_connections = w.blocked_connections();
+  st.idle_bridges = w.idle_bridges();
+  std::vector<std::int32_t> starts;
+  for (int c = 0; c < w.cell_count(); ++c) {
+    if (w.effective(c) != CellType::Walkable) continue;
+    for (int e = 0; e < static_cast<int>(w.patch(c).entries.size()); ++e) {
+      if (!w.live(c, e)) continue;
+      if (w.safe(w.state(c, e))) starts.push_back(w.state(c, e));
+      else ++st.unsafe_floor_states;
+    }
+  }
+  require(!starts.empty(), "random walk: the layout has no safe state to start from");
+  SplitMix64 rng(seed);
+  std::vector<std::uint8_t> seen(static_cast<size_t>(w.state_count()), 0);
+  std::vector<Move> plain, bridges;
+  std::vector<std::int32_t> plain_to, bridges_to;
+  int s = starts[rng.below(static_cast<std::uint32_t>(starts.size()))];
+  int entered_part = -1;
+  for (std::int64_t n = 0; n < transitions; ++n) {
+    if (!seen[static_cast<size_t>(s)]) {
+      seen[static_cast<size_t>(s)] = 1;
+      ++st.distinct_states;
+    }
+    plain.clear();
+    bridges.clear();
+    plain_to.clear();
+    bridges_to.clear();
+    w.for_each_move(s, [&](const Move& m, int to) {
+      if (to < 0 || !w.safe(to)) return;
+      if (m.kind == SegKind::BridgeIn) {
+        bridges.push_back(m);
+        bridges_to.push_back(to);
+      } else {
+        plain.push_back(m);
+        plain_to.push_back(to);
+      }
+    });
+    const Move* pick = nullptr;
+    int to = -1;
+    // A free prop is taken with its use_probability (per prop, in slot order).
+    for (size_t i = 0; i < bridges.size() && !pick;) {
+      size_t j = i;
+      while (j < bridges.size() && bridges[j].slot == bridges[i].slot) ++j;
+      const double p = w.layout().props[static_cast<size_t>(w.slot(bridges[i].slot).instance)].use_probability;
+      if (rng.uniform() < p || plain.empty()) {
+        const size_t q = i + rng.below(static_cast<std::uint32_t>(j - i));
+        pick = &bridges[q];
+        to = bridges_to[q];
+      }
+      i = j;
+    }
+    if (!pick && !plain.empty()) {
+      const size_t q = rng.below(static_cast<std::uint32_t>(plain.size()));
+      pick = &plain[q];
+      to = plain_to[q];
+    }
+    if (!pick) {
+      ++st.dead_ends;
+      s = starts[rng.below(static_cast<std::uint32_t>(starts.size()))];
+      entered_part = -1;
+      continue;
+    }
+    const Move& m = *pick;
+    ++st.transitions;
+    ++st.moves[static_cast<int>(m.kind)];
+    st.frames += w.move_frames(m);
+    if (m.kind == SegKind::Tile || m.kind == SegKind::Patch) ++st.per_patch[static_cast<size_t>(m.patch)];
+    if (m.kind != SegKind::Tile) {
+      const int inst = w.slot(m.slot).instance;
+      if (m.kind == SegKind::BridgeIn) {
+        ++st.bridges_in[static_cast<size_t>(inst)];
+        entered_part = m.part;
+      } else if (m.kind == SegKind::Patch) {
+        ++st.patch_moves[static_cast<size_t>(inst)];
+      } else {
+        ++st.bridges_out[static_cast<size_t>(inst)];
+        const int parts = w.part_count(m.slot);
+        if (parts > 1 && entered_part == 0 && m.part == parts - 1) ++st.crossings_forward[static_cast<size_t>(inst)];
+        if (parts > 1 && entered_part == parts - 1 && m.part == 0) ++st.crossings_backward[static_cast<size_t>(inst)];
+        entered_part = -1;
+      }
+    }
+    s = to;
+  }
+  st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return st;
+}
+
+}  // namespace mp
