@@ -13,7 +13,6 @@ Presets: <Blender user scripts>/presets/motion_patches/retarget/<name>.json
 (bpy.utils.user_resource('SCRIPTS', ...)), so a rig's mapping is reusable in
 every .blend; Save/Load As take any path, e.g. '//my_rig.json' next to the .blend.
 """
-from __future__ import annotations
 
 import os
 import re
@@ -33,6 +32,12 @@ STATUS = (
     ('MISSING', "Missing", "Names a bone the armature does not have"),
 )
 STATUS_ICON = {'OK': 'CHECKMARK', 'UNMAPPED': 'REMOVE', 'DOUBTFUL': 'QUESTION', 'MISSING': 'ERROR'}
+
+
+def _row_changed(row, context):
+    ob = row.id_data
+    if ob is not None and getattr(ob, "type", None) == 'ARMATURE':
+        set_row_status(row, ob.data, notes_of(ob))
 
 
 class MP_MappingRow(bpy.types.PropertyGroup):
@@ -80,12 +85,6 @@ class MP_RetargetSettings(bpy.types.PropertyGroup):
     preset_name: StringProperty(name="Preset", default="my_rig",
                                 description="Name of the mapping preset to save (user presets folder)")
     preset: EnumProperty(name="Presets", items=_preset_names, description="Mapping presets in the user presets folder")
-
-
-def _row_changed(row, context):
-    ob = row.id_data
-    if ob is not None and getattr(ob, "type", None) == 'ARMATURE':
-        set_row_status(row, ob.data, notes_of(ob))
 
 
 def notes_of(ob) -> list:
