@@ -1,5 +1,6 @@
 #include "library/library_file.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -54,6 +55,8 @@ constexpr int kMaxPatchKind = static_cast<int>(PatchKind::Transition);
 // Record sizes of format version 1. Later versions may append fields (and
 // store the larger size); readers take the fields they know.
 constexpr std::uint32_t kPatchFieldsSize = 16;
+// Version 2 appends the prop solid (6 x f32) to the patch fields.
+constexpr std::uint32_t kPatchFieldsSizeV2 = kPatchFieldsSize + 24;
 constexpr std::uint32_t kPortalSize = 28;
 constexpr std::uint32_t kConnectionSize = 36;
 constexpr std::uint32_t kSampleSize = 16;
@@ -157,13 +160,14 @@ std::string patch_chunk(const Patch& p) {
   Writer w;
   w.str(p.name);
   w.str(p.motion_type);
-  w.u32(kPatchFieldsSize);
+  w.u32(kPatchFieldsSizeV2);
   w.u8(static_cast<std::uint8_t>(p.kind));
   w.u8(p.open_sides);
   w.u16(p.complete_masks);
   w.f32(p.size_x);
   w.f32(p.size_y);
   w.f32(p.size_z);
+  for (float v : {p.solid.min_x, p.solid.min_y, p.solid.min_z, p.solid.max_x, p.solid.max_y, p.solid.max_z}) w.f32(v);
   write_portals(w, p.entries);
   write_portals(w, p.exits);
   w.u32(static_cast<std::uint32_t>(p.connections.size()));
@@ -288,6 +292,23 @@ std::vector<Portal> read_portals(Reader& r, const char* what) {
   return out;
 }
 
+// Version 1 stored no solid. Tiles have none; for props and row parts the
+// builders' rule is used: the prop is centred in its patch box, which is the
+// prop grown by the default margin (0.4 m) on every side face, and fills the
+// patch's height. (A rebuilt library stores the exact solid.)
+Patch::Solid version1_solid(const Patch& p) {
+  Patch::Solid s;
+  if (p.kind == PatchKind::Tile || p.kind == PatchKind::Transition) return s;
+  const float margin = 0.4f;
+  const float mx = std::min(margin, 0.25f * p.size_x), my = std::min(margin, 0.25f * p.size_y);
+  s.min_x = mx;
+  s.min_y = my;
+  s.max_x = p.size_x - mx;
+  s.max_y = p.size_y - my;
+  s.max_z = p.size_z;
+  return s;
+}
+
 Patch read_patch(Reader r) {
   Patch p;
   p.name = r.str("patch name");
@@ -303,6 +324,16 @@ Patch read_patch(Reader r) {
   p.size_x = f.f32("size x");
   p.size_y = f.f32("size y");
   p.size_z = f.f32("size z");
+  if (fields >= kPatchFieldsSizeV2) {
+    p.solid.min_x = f.f32("solid min x");
+    p.solid.min_y = f.f32("solid min y");
+    p.solid.min_z = f.f32("solid min z");
+    p.solid.max_x = f.f32("solid max x");
+    p.solid.max_y = f.f32("solid max y");
+    p.solid.max_z = f.f32("solid max z");
+  } else {
+    p.solid = version1_solid(p);
+  }
   p.entries = read_portals(r, "entries");
   p.exits = read_portals(r, "exits");
   read_table(r, kConnectionSize, "connections", [&](Reader& rec) {
@@ -373,6 +404,12 @@ void validate_library(const Library& lib, const std::string& source) {
     if (static_cast<int>(p.kind) > kMaxPatchKind) bad(where + ": unknown kind " + std::to_string(static_cast<int>(p.kind)));
     if (!(finite(p.size_x) && finite(p.size_y) && finite(p.size_z) && p.size_x >= 0 && p.size_y >= 0 && p.size_z >= 0))
       bad(where + ": size must be finite and >= 0");
+    {
+      const Patch::Solid& b = p.solid;
+      if (!(finite(b.min_x) && finite(b.min_y) && finite(b.min_z) && finite(b.max_x) && finite(b.max_y) &&
+            finite(b.max_z) && b.min_x <= b.max_x && b.min_y <= b.max_y && b.min_z <= b.max_z))
+        bad(where + ": solid must be finite with min <= max on every axis");
+    }
     const int E = static_cast<int>(p.entries.size()), X = static_cast<int>(p.exits.size());
     const int S = static_cast<int>(p.samples.size());
     auto check_portals = [&](const std::vector<Portal>& list, const char* what, int partners) {

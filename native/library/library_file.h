@@ -28,7 +28,9 @@
 
 namespace mp {
 
-constexpr std::uint32_t kLibraryFormatVersion = 1;
+// 1: first format. 2: patch fields carry the prop solid (Patch::solid);
+// version 1 files still load (the solid is derived, library_file.cpp).
+constexpr std::uint32_t kLibraryFormatVersion = 2;
 
 // Serialise `library` (validated first) and write it atomically.
 void save_library(const Library& library, const std::string& path);

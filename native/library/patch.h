@@ -87,6 +87,18 @@ struct Patch {
   // ends). Bit 15 is the omni tile. Masks without the bit cannot be laid out.
   // Bit 0 (all sides closed) is never set by the tile builder.
   std::uint16_t complete_masks = 0;
+  // Props and row parts: the prop's solid (the box the prop itself fills,
+  // without the room around it that the patch box adds), in the patch frame
+  // [m]: a pelvis path must keep out of it, so floor connections through it
+  // are dropped when the prop is placed (props/connect.h). Zero size for
+  // tiles (and for patches that have no solid). Library files before format
+  // version 2 do not store it: library_file.cpp derives it on load.
+  struct Solid {
+    float min_x = 0, min_y = 0, min_z = 0;
+    float max_x = 0, max_y = 0, max_z = 0;
+    bool empty() const { return !(max_x > min_x && max_y > min_y); }
+  };
+  Solid solid;
   std::vector<Portal> entries, exits;
   std::vector<Connection> connections;
   std::vector<RootSample> samples;

@@ -1,0 +1,520 @@
+#include "props/connect.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <tuple>
+
+#include "build/ground_path.h"
+#include "common/error.h"
+#include "motion/quat.h"
+#include "props/connect_index.h"
+#include "similarity/similarity.h"
+
+namespace mp::props {
+
+namespace {
+
+std::string prop_name(const PropInstance& inst) {
+  return "prop '" + (inst.name.empty() ? std::string("(unnamed)") : inst.name) + "'";
+}
+
+// A part's patch frame in the world: p -> (x, y) + R(yaw) p.
+struct Frame2 {
+  double x = 0, y = 0, c = 1, s = 0, yaw = 0;
+  void to_world(double u, double v, double& X, double& Y) const {
+    X = x + c * u - s * v;
+    Y = y + s * u + c * v;
+  }
+  void to_local(double X, double Y, double& u, double& v) const {
+    const double dx = X - x, dy = Y - y;
+    u = c * dx + s * dy;
+    v = -s * dx + c * dy;
+  }
+};
+
+// One part's solid footprint, grown by the clearance when tested.
+struct PlacedSolid {
+  Frame2 frame;
+  double x0, y0, x1, y1;  // patch frame [m]
+  // World axis-aligned bounds grown by g.
+  void bounds(double g, double& lx, double& ly, double& hx, double& hy) const {
+    lx = ly = 1e300;
+    hx = hy = -1e300;
+    for (double u : {x0 - g, x1 + g})
+      for (double v : {y0 - g, y1 + g}) {
+        double X, Y;
+        frame.to_world(u, v, X, Y);
+        lx = std::min(lx, X);
+        hx = std::max(hx, X);
+        ly = std::min(ly, Y);
+        hy = std::max(hy, Y);
+      }
+  }
+  double distance2(double X, double Y) const {
+    double u, v;
+    frame.to_local(X, Y, u, v);
+    const double du = std::max({x0 - u, 0.0, u - x1}), dv = std::max({y0 - v, 0.0, v - y1});
+    return du * du + dv * dv;
+  }
+};
+
+// A patch portal on an outer face, in the world.
+struct WorldPortal {
+  int part = -1, index = -1;
+  double x = 0, y = 0, heading = 0;
+  int pose_frame = -1;
+};
+
+// Similarity.h's joint-rotation distance between two LibraryMotion frames
+// (local rotations below the pelvis; the pelvis' orientation in its ground
+// frame with any remaining heading twist removed).
+class PoseDistance {
+ public:
+  PoseDistance(const LibraryMotion& m, const std::vector<double>& weights) : m_(&m) {
+    const Skeleton& sk = m.skeleton;
+    const int J = sk.size();
+    std::vector<double> w = weights.empty() ? default_joint_weights(sk) : weights;
+    require(static_cast<int>(w.size()) == J, "connect: joint_weights has " + std::to_string(w.size()) +
+                                                 " values, the library skeleton " + std::to_string(J) + " joints");
+    pelvis_ = sk.pelvis();
+    for (int j = pelvis_; j >= 0; j = sk.joints[static_cast<size_t>(j)].parent) chain_.push_back(j);
+    std::reverse(chain_.begin(), chain_.end());
+    std::vector<bool> above(static_cast<size_t>(J), false);
+    for (int j : chain_)
+      if (j != pelvis_) above[static_cast<size_t>(j)] = true;
+    double sum = 0;
+    for (int j = 0; j < J; ++j) {
+      const double v = w[static_cast<size_t>(j)];
+      require(std::isfinite(v) && v >= 0, "connect: joint weights must be finite and >= 0");
+      if (v > 0 && !above[static_cast<size_t>(j)]) {
+        joints_.push_back(j);
+        weights_.push_back(v);
+        sum += v;
+      }
+    }
+    require(sum > 0, "connect: at least one joint weight at or below the pelvis must be > 0");
+  }
+
+  double operator()(int a, int b) const {
+    if (a == b) return 0;
+    double d2 = 0;
+    for (size_t k = 0; k < joints_.size(); ++k) {
+      const int j = joints_[k];
+      const Quat qa = rotation(a, j), qb = rotation(b, j);
+      const Quat r = qa.conjugate() * qb;
+      const double angle = 2.0 * std::atan2(r.vec().norm(), std::abs(r.w()));
+      d2 += weights_[k] * angle * angle;
+    }
+    return std::sqrt(d2);
+  }
+
+ private:
+  Quat local(int f, int j) const {
+    const float* q = m_->rotations.data() + (static_cast<size_t>(f) * static_cast<size_t>(m_->skeleton.size()) +
+                                             static_cast<size_t>(j)) * 4;
+    return Quat(q[0], q[1], q[2], q[3]).normalized();
+  }
+  Quat rotation(int f, int j) const {
+    if (j != pelvis_) return local(f, j);
+    Quat r = Quat::Identity();
+    for (int c : chain_) r = r * local(f, c);
+    Quat t(r.w(), 0.0, 0.0, r.z());
+    const double n = t.norm();
+    t = n > 1e-12 ? Quat(t.w() / n, 0.0, 0.0, t.z() / n) : Quat::Identity();
+    return (t.conjugate() * r).normalized();
+  }
+  const LibraryMotion* m_;
+  int pelvis_ = 0;
+  std::vector<int> chain_;
+  std::vector<int> joints_;
+  std::vector<double> weights_;
+};
+
+// Connections of a tile usable in a cell with open-side mask m (World's rule).
+std::vector<char> usable_connections(const Patch& p, int m) {
+  auto bit = [](Side s) { return s == Side::Face ? 0 : 1 << static_cast<int>(s); };
+  const int E = static_cast<int>(p.entries.size()), X = static_cast<int>(p.exits.size());
+  std::vector<char> ok(p.connections.size(), 0);
+  for (size_t k = 0; k < p.connections.size(); ++k) {
+    const Connection& cn = p.connections[k];
+    if (!((cn.valid_masks >> m) & 1)) continue;
+    if (cn.entry < 0 || cn.entry >= E || cn.exit < 0 || cn.exit >= X || cn.sample_count <= 0) continue;
+    const Portal& x = p.exits[static_cast<size_t>(cn.exit)];
+    if (x.partner < 0 || x.partner >= E) continue;
+    if (!(bit(x.side) & m) || !(bit(p.entries[static_cast<size_t>(cn.entry)].side) & m)) continue;
+    ok[k] = 1;
+  }
+  return ok;
+}
+
+struct Candidate {
+  // key
+  int cell, part, portal, group;  // group: tile entry (in) or connection (out)
+  double cost;
+  int conn, sample;               // cut sample index in Patch::samples
+  double dx, dy, dyaw, arc, pose;
+  bool operator<(const Candidate& o) const {
+    return std::tie(cell, part, portal, group, cost, conn, sample) <
+           std::tie(o.cell, o.part, o.portal, o.group, o.cost, o.conn, o.sample);
+  }
+  bool same_key(const Candidate& o) const {
+    return cell == o.cell && part == o.part && portal == o.portal && group == o.group;
+  }
+};
+
+}  // namespace
+
+void validate_connect_params(const ConnectParams& p) {
+  auto nonneg = [](double v) { return std::isfinite(v) && v >= 0; };
+  require(nonneg(p.max_position_edit) && nonneg(p.position_edit_per_metre) && nonneg(p.max_heading_edit) &&
+              nonneg(p.heading_edit_per_metre),
+          "connect: edit tolerances must be finite and >= 0");
+  require(std::isfinite(p.pose_threshold) && p.pose_threshold > 0, "connect: pose_threshold must be > 0");
+  require(nonneg(p.clearance), "connect: clearance must be finite and >= 0");
+  require(nonneg(p.min_length), "connect: min_length must be finite and >= 0");
+  require(p.max_bridges_per_portal >= 0, "connect: max_bridges_per_portal must be >= 0");
+}
+
+std::vector<PlacedPart> place_parts(const Library& lib, const PropInstance& inst) {
+  const std::string who = prop_name(inst);
+  const int n = static_cast<int>(lib.patches.size());
+  require(inst.patch >= 0 && inst.patch < n,
+          who + ": patch index " + std::to_string(inst.patch) + " is not in the library (it has " + std::to_string(n) +
+              " patches)");
+  require(std::isfinite(inst.x) && std::isfinite(inst.y) && std::isfinite(inst.yaw),
+          who + ": position and yaw must be finite");
+  require(inst.periods >= 0, who + ": periods must be >= 0, got " + std::to_string(inst.periods));
+  require(inst.capacity >= 0, who + ": capacity must be >= 0 (0 = unlimited), got " + std::to_string(inst.capacity));
+  require(std::isfinite(inst.use_probability) && inst.use_probability >= 0 && inst.use_probability <= 1,
+          who + ": use_probability must be in [0, 1]");
+  const Patch& first = lib.patches[static_cast<size_t>(inst.patch)];
+  const std::string pname = "patch " + std::to_string(inst.patch) + " '" + first.name + "'";
+  std::vector<int> patches;
+  if (first.kind == PatchKind::Prop) {
+    require(inst.periods == 0, who + ": " + pname + " is a single prop, not a row: periods must be 0, got " +
+                                   std::to_string(inst.periods));
+    patches.push_back(inst.patch);
+  } else if (first.kind == PatchKind::ExtensibleEnd) {
+    const bool row = inst.patch + 2 < n && lib.patches[static_cast<size_t>(inst.patch) + 1].kind == PatchKind::ExtensibleMiddle &&
+                     lib.patches[static_cast<size_t>(inst.patch) + 2].kind == PatchKind::ExtensibleEnd;
+    if (!row) {
+      const bool upper = inst.patch >= 2 && lib.patches[static_cast<size_t>(inst.patch) - 1].kind == PatchKind::ExtensibleMiddle;
+      fail(who + ": " + pname +
+           (upper ? " is the upper end of a row: place the row by its lower end (patch " +
+                        std::to_string(inst.patch - 2) + ")"
+                  : " is a row end but is not followed by the row's middle and upper end in the library"));
+    }
+    patches.push_back(inst.patch);
+    for (int i = 0; i < inst.periods; ++i) patches.push_back(inst.patch + 1);
+    patches.push_back(inst.patch + 2);
+  } else {
+    fail(who + ": " + pname + " is a " +
+         (first.kind == PatchKind::Tile ? std::string("floor tile")
+                                        : first.kind == PatchKind::ExtensibleMiddle ? std::string("row middle")
+                                                                                    : std::string("transition")) +
+         ", not a prop patch or a row's lower end");
+  }
+  const int F = lib.motion.frame_count();
+  for (int pi : {patches.front(), patches.size() > 1 ? patches[1] : patches.front(), patches.back()}) {
+    const Patch& p = lib.patches[static_cast<size_t>(pi)];
+    require(p.size_x > 0 && p.size_y > 0, who + ": patch '" + p.name + "' has no size");
+    for (const auto* list : {&p.entries, &p.exits})
+      for (const Portal& q : *list)
+        require(q.pose_frame >= 0 && q.pose_frame < F,
+                who + ": patch '" + p.name + "' has a portal pose frame " + std::to_string(q.pose_frame) +
+                    " outside the library motion's " + std::to_string(F) +
+                    " frames (a patch built for another skeleton or library: merge it into this library first)");
+  }
+  const double c = std::cos(inst.yaw), s = std::sin(inst.yaw);
+  std::vector<PlacedPart> parts;
+  double along = 0;
+  for (size_t i = 0; i < patches.size(); ++i) {
+    const Patch& p = lib.patches[static_cast<size_t>(patches[i])];
+    // Centre of this part, then its min corner.
+    const double cx = inst.x + along * c, cy = inst.y + along * s;
+    const double hx = 0.5 * p.size_x, hy = 0.5 * p.size_y;
+    PlacedPart part;
+    part.patch = patches[i];
+    part.x = cx - (c * hx - s * hy);
+    part.y = cy - (s * hx + c * hy);
+    part.yaw = inst.yaw;
+    parts.push_back(part);
+    if (i + 1 < patches.size()) along += 0.5 * p.size_x + 0.5 * lib.patches[static_cast<size_t>(patches[i + 1])].size_x;
+  }
+  return parts;
+}
+
+std::vector<int> cell_masks(const Layout& l) {
+  const int n = static_cast<int>(l.cells.size());
+  std::vector<int> m(static_cast<size_t>(n), 0);
+  for (int c = 0; c < n; ++c) {
+    if (l.cells[static_cast<size_t>(c)].type == CellType::Empty) continue;
+    for (int s = 0; s < 4; ++s) {
+      const int nb = l.neighbour(c, static_cast<Side>(s));
+      if (nb >= 0 && l.cells[static_cast<size_t>(nb)].type != CellType::Empty &&
+          l.cells[static_cast<size_t>(nb)].patch == l.cells[static_cast<size_t>(c)].patch)
+        m[static_cast<size_t>(c)] |= 1 << s;
+    }
+  }
+  return m;
+}
+
+PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInstance& inst,
+                       const ConnectParams& params) {
+  validate_connect_params(params);
+  layout.validate(lib);
+  const std::string who = prop_name(inst);
+  PropLinks out;
+  out.parts = place_parts(lib, inst);
+
+  // Cell size and which cells hold a tile.
+  double size = layout.cell_size;
+  for (const Cell& cell : layout.cells)
+    if (cell.type != CellType::Empty) {
+      size = lib.patches[static_cast<size_t>(cell.patch)].size_x;
+      break;
+    }
+  auto cell_at = [&](double X, double Y) {
+    const int i = static_cast<int>(std::floor((X - layout.origin_x) / size));
+    const int j = static_cast<int>(std::floor((Y - layout.origin_y) / size));
+    return layout.inside(i, j) ? layout.index(i, j) : -1;
+  };
+  auto present = [&](int c) { return c >= 0 && layout.cells[static_cast<size_t>(c)].type != CellType::Empty; };
+
+  // Parts in the world: frames, solids, outer portals; each part on the floor.
+  std::vector<Frame2> frames;
+  std::vector<PlacedSolid> solids;
+  std::vector<WorldPortal> entries, exits;
+  const int last = static_cast<int>(out.parts.size()) - 1;
+  const bool row = lib.patches[static_cast<size_t>(inst.patch)].kind == PatchKind::ExtensibleEnd;
+  for (int pi = 0; pi <= last; ++pi) {
+    const PlacedPart& part = out.parts[static_cast<size_t>(pi)];
+    const Patch& p = lib.patches[static_cast<size_t>(part.patch)];
+    Frame2 f{part.x, part.y, std::cos(part.yaw), std::sin(part.yaw), part.yaw};
+    frames.push_back(f);
+    double cx, cy;
+    f.to_world(0.5 * p.size_x, 0.5 * p.size_y, cx, cy);
+    require(present(cell_at(cx, cy)),
+            who + ": " + (last > 0 ? "part " + std::to_string(pi) + " ('" + p.name + "') " : std::string()) +
+                "centred at (" + std::to_string(cx) + ", " + std::to_string(cy) +
+                ") is off the floor (no tile there in the layout)");
+    if (!p.solid.empty()) solids.push_back({f, p.solid.min_x, p.solid.min_y, p.solid.max_x, p.solid.max_y});
+    // Outer faces: all of a single prop; the row's joins (face 1 of a part
+    // followed by another, face 3 of a part preceded by one) are inner.
+    auto outer = [&](const Portal& q) {
+      if (!row) return true;
+      const int face = q.side == Side::Face ? q.face : static_cast<int>(q.side);
+      if (face == 1 && pi < last) return false;
+      if (face == 3 && pi > 0) return false;
+      return true;
+    };
+    auto add = [&](const std::vector<Portal>& list, std::vector<WorldPortal>& to) {
+      for (size_t i = 0; i < list.size(); ++i) {
+        const Portal& q = list[i];
+        if (!outer(q)) continue;
+        WorldPortal w;
+        w.part = pi;
+        w.index = static_cast<int>(i);
+        f.to_world(q.x, q.y, w.x, w.y);
+        w.heading = wrap_angle(q.heading + part.yaw);
+        w.pose_frame = q.pose_frame;
+        to.push_back(w);
+      }
+    };
+    add(p.entries, entries);
+    add(p.exits, exits);
+  }
+
+  const std::vector<int> masks = cell_masks(layout);
+  TileIndexCache indexes(lib);
+  std::map<std::pair<int, int>, std::vector<char>> usable_cache;
+  auto usable = [&](int cell) -> const std::vector<char>& {
+    const int patch = layout.cells[static_cast<size_t>(cell)].patch;
+    const int m = masks[static_cast<size_t>(cell)];
+    auto key = std::make_pair(patch, m);
+    auto it = usable_cache.find(key);
+    if (it == usable_cache.end())
+      it = usable_cache.emplace(key, usable_connections(lib.patches[static_cast<size_t>(patch)], m)).first;
+    return it->second;
+  };
+  const double clear2 = params.clearance * params.clearance;
+
+  // ---- blocked tile connections --------------------------------------------
+  {
+    std::vector<std::pair<int, int>> blocked;
+    for (const PlacedSolid& sol : solids) {
+      double lx, ly, hx, hy;
+      sol.bounds(params.clearance, lx, ly, hx, hy);
+      const double stray = TileIndex::kMargin;
+      const int i0 = std::max(0, static_cast<int>(std::floor((lx - stray - layout.origin_x) / size)));
+      const int i1 = std::min(layout.width - 1, static_cast<int>(std::floor((hx + stray - layout.origin_x) / size)));
+      const int j0 = std::max(0, static_cast<int>(std::floor((ly - stray - layout.origin_y) / size)));
+      const int j1 = std::min(layout.height - 1, static_cast<int>(std::floor((hy + stray - layout.origin_y) / size)));
+      for (int j = j0; j <= j1; ++j)
+        for (int i = i0; i <= i1; ++i) {
+          const int cell = layout.index(i, j);
+          if (!present(cell)) continue;
+          const int patch = layout.cells[static_cast<size_t>(cell)].patch;
+          const Patch& tile = lib.patches[static_cast<size_t>(patch)];
+          const TileIndex& ix = indexes.get(patch);
+          const double ox = layout.origin_x + i * size, oy = layout.origin_y + j * size;
+          ix.for_each_in(lx - ox, ly - oy, hx - ox, hy - oy, [&](const TileIndex::Rec& r) {
+            const RootSample& rs = tile.samples[static_cast<size_t>(r.sample)];
+            if (sol.distance2(ox + rs.x, oy + rs.y) <= clear2) blocked.emplace_back(cell, r.conn);
+          });
+        }
+    }
+    std::sort(blocked.begin(), blocked.end());
+    blocked.erase(std::unique(blocked.begin(), blocked.end()), blocked.end());
+    for (const auto& [cell, k] : blocked) {
+      out.blocked_cell.push_back(cell);
+      out.blocked_conn.push_back(k);
+    }
+  }
+
+  // ---- bridge candidates ---------------------------------------------------
+  const PoseDistance pose(lib.motion, params.joint_weights);
+  const int F = lib.motion.frame_count();
+  const double r = params.max_position_edit;
+  auto tolerances = [&](double arc, double& tp, double& th) {
+    tp = std::min(params.max_position_edit, params.position_edit_per_metre * arc);
+    th = std::min(params.max_heading_edit, params.heading_edit_per_metre * arc);
+  };
+  auto search = [&](const std::vector<WorldPortal>& portals, bool into, std::vector<Candidate>& cands) {
+    for (size_t pi = 0; pi < portals.size(); ++pi) {
+      const WorldPortal& q = portals[pi];
+      // Cells whose samples can lie within reach of the portal.
+      const double g = r + TileIndex::kMargin;
+      const int i0 = std::max(0, static_cast<int>(std::floor((q.x - g - layout.origin_x) / size)));
+      const int i1 = std::min(layout.width - 1, static_cast<int>(std::floor((q.x + g - layout.origin_x) / size)));
+      const int j0 = std::max(0, static_cast<int>(std::floor((q.y - g - layout.origin_y) / size)));
+      const int j1 = std::min(layout.height - 1, static_cast<int>(std::floor((q.y + g - layout.origin_y) / size)));
+      for (int j = j0; j <= j1; ++j)
+        for (int i = i0; i <= i1; ++i) {
+          const int cell = layout.index(i, j);
+          if (!present(cell) || masks[static_cast<size_t>(cell)] == 0) continue;
+          const int patch = layout.cells[static_cast<size_t>(cell)].patch;
+          const Patch& tile = lib.patches[static_cast<size_t>(patch)];
+          const TileIndex& ix = indexes.get(patch);
+          const std::vector<char>& ok = usable(cell);
+          const double ox = layout.origin_x + i * size, oy = layout.origin_y + j * size;
+          const double lx = q.x - ox, ly = q.y - oy;
+          ix.for_each_in(lx - r, ly - r, lx + r, ly + r, [&](const TileIndex::Rec& rec) {
+            if (!ok[static_cast<size_t>(rec.conn)]) return;
+            const RootSample& rs = tile.samples[static_cast<size_t>(rec.sample)];
+            const double dx = lx - rs.x, dy = ly - rs.y;
+            const double d = std::hypot(dx, dy);
+            if (d > r) return;
+            const double dyaw = wrap_angle(q.heading - rs.yaw);
+            if (std::abs(dyaw) > params.max_heading_edit) return;
+            const double arc = into ? rec.arc : ix.arc_to_end(rec);
+            if (arc < params.min_length) return;
+            double tp, th;
+            tolerances(arc, tp, th);
+            if (d > tp || std::abs(dyaw) > th) return;
+            require(rs.frame >= 0 && rs.frame < F, "connect: tile '" + tile.name + "' sample frame " +
+                                                       std::to_string(rs.frame) + " outside the library motion");
+            const double pd = pose(rs.frame, q.pose_frame);
+            if (pd >= params.pose_threshold) return;
+            Candidate c;
+            c.cell = cell;
+            c.part = q.part;
+            c.portal = q.index;
+            c.group = into ? tile.connections[static_cast<size_t>(rec.conn)].entry : rec.conn;
+            c.cost = (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) + pd / params.pose_threshold;
+            c.conn = rec.conn;
+            c.sample = rec.sample;
+            c.dx = dx;
+            c.dy = dy;
+            c.dyaw = dyaw;
+            c.arc = arc;
+            c.pose = pd;
+            cands.push_back(c);
+          });
+        }
+    }
+  };
+
+  // Edited world samples of a candidate; false when one enters a solid.
+  auto make_bridge = [&](const Candidate& c, bool into, Bridge& b) {
+    const int i = c.cell % layout.width, j = c.cell / layout.width;
+    const double ox = layout.origin_x + i * size, oy = layout.origin_y + j * size;
+    const int patch = layout.cells[static_cast<size_t>(c.cell)].patch;
+    const Patch& tile = lib.patches[static_cast<size_t>(patch)];
+    const TileIndex& ix = indexes.get(patch);
+    const Connection& cn = tile.connections[static_cast<size_t>(c.conn)];
+    const int first = into ? cn.first_sample : c.sample;
+    const int end = into ? c.sample : cn.first_sample + cn.sample_count;
+    b.samples.clear();
+    b.samples.reserve(static_cast<size_t>(end - first));
+    for (int s = first; s < end; ++s) {
+      const double arc = into ? ix.arc_at(c.conn, s) : ix.arc_to_end(c.conn, s);
+      const double w = c.arc > 0 ? arc / c.arc : 1.0;
+      const RootSample& rs = tile.samples[static_cast<size_t>(s)];
+      RootSample o;
+      o.frame = rs.frame;
+      const double X = ox + rs.x + c.dx * w, Y = oy + rs.y + c.dy * w;
+      for (const PlacedSolid& sol : solids)
+        if (sol.distance2(X, Y) < clear2) return false;
+      o.x = static_cast<float>(X);
+      o.y = static_cast<float>(Y);
+      o.yaw = static_cast<float>(wrap_angle(rs.yaw + c.dyaw * w));
+      b.samples.push_back(o);
+    }
+    b.into_patch = into;
+    b.cell = c.cell;
+    b.tile_conn = c.conn;
+    b.tile_entry = cn.entry;
+    b.part = c.part;
+    b.portal = c.portal;
+    b.edit_dx = static_cast<float>(c.dx);
+    b.edit_dy = static_cast<float>(c.dy);
+    b.edit_dyaw = static_cast<float>(c.dyaw);
+    b.pose_distance = static_cast<float>(c.pose);
+    return true;
+  };
+
+  for (bool into : {true, false}) {
+    std::vector<Candidate> cands;
+    search(into ? entries : exits, into, cands);
+    std::sort(cands.begin(), cands.end());
+    struct Kept {
+      double cost;
+      Bridge bridge;
+    };
+    std::vector<Kept> kept;
+    for (size_t a = 0; a < cands.size();) {
+      size_t b = a;
+      while (b < cands.size() && cands[b].same_key(cands[a])) ++b;
+      for (size_t k = a; k < b; ++k) {
+        Bridge br;
+        if (make_bridge(cands[k], into, br)) {
+          kept.push_back({cands[k].cost, std::move(br)});
+          break;
+        }
+      }
+      a = b;
+    }
+    if (params.max_bridges_per_portal > 0) {
+      std::stable_sort(kept.begin(), kept.end(), [](const Kept& x, const Kept& y) {
+        return std::tie(x.bridge.part, x.bridge.portal, x.cost) < std::tie(y.bridge.part, y.bridge.portal, y.cost);
+      });
+      std::vector<Kept> capped;
+      int count = 0;
+      for (size_t k = 0; k < kept.size(); ++k) {
+        const bool same = k > 0 && kept[k - 1].bridge.part == kept[k].bridge.part &&
+                          kept[k - 1].bridge.portal == kept[k].bridge.portal;
+        count = same ? count + 1 : 1;
+        if (count <= params.max_bridges_per_portal) capped.push_back(std::move(kept[k]));
+      }
+      kept = std::move(capped);
+    }
+    for (Kept& k : kept) out.bridges.push_back(std::move(k.bridge));
+  }
+  return out;
+}
+
+}  // namespace mp::props

@@ -1,0 +1,81 @@
+#pragma once
+// Connecting a placed prop into the tiled floor (TECHNIQUE.md "Connecting
+// patches to tiles", docs/props.md "Connecting a placed patch"): the step
+// that runs every time the artist places or moves a prop. Produces the
+// runtime's hand-over (runtime/prop_links.h):
+//   * parts: where the patch (or each part of a row) lies in the world;
+//   * blocked: floor tile connections whose root path comes within
+//     `clearance` of the prop's solid (Patch::solid), per cell;
+//   * bridges in: a prefix of a floor tile connection, from its tile entry
+//     up to a sample near a patch entry whose pose is similar to the entry's
+//     pose, bent by the tile builder's linear edit so it ends exactly on the
+//     entry (edit 0 at the tile entry, full at the cut);
+//   * bridges out: the mirror, a suffix of a tile connection from a sample
+//     near a patch exit (full edit there, exactly on the exit) to its tile
+//     exit (edit 0).
+// Only portals on the outer faces of a row (all faces of a single prop)
+// meet the floor. Bridge samples keep out of every part's solid grown by
+// `clearance`. Per (cell, tile entry or connection end, part, portal) the
+// cheapest bridge is kept (cost = edit relative to its tolerance + pose
+// distance relative to the threshold).
+//
+// Pure function of its inputs; no state kept between calls (fast enough to
+// run on every move: docs/props.md gives the measured times).
+#include <vector>
+
+#include "library/patch.h"
+#include "runtime/layout.h"
+#include "runtime/prop_links.h"
+
+namespace mp::props {
+
+struct ConnectParams {
+  // Linear edit model of the tile builder (build/tile_params.h): a bridge of
+  // root arc length L may move its end by at most
+  // min(max_position_edit, position_edit_per_metre * L) and turn it by at most
+  // min(max_heading_edit, heading_edit_per_metre * L).
+  double max_position_edit = 0.15;       // [m] [>= 0]
+  double position_edit_per_metre = 0.1;  // [m / m] [>= 0]
+  double max_heading_edit = 0.35;        // [rad] [>= 0]
+  double heading_edit_per_metre = 0.25;  // [rad / m] [>= 0]
+  // Pose threshold at the cut: the weighted joint-rotation distance of
+  // similarity.h (no velocity terms: library frames are not consecutive)
+  // between the bridge's frame at the cut and the portal's pose_frame must be
+  // below this [weighted rad] [> 0]. The tile builder's default similarity is
+  // 0.15 on one capture; prop takes retargeted from other skeletons meet the
+  // floor's walk less closely (docs/props.md gives the measured distances).
+  double pose_threshold = 0.3;
+  // Per-joint weights of that distance, one per skeleton joint [1] [>= 0];
+  // empty = similarity.h's defaults (default_joint_weights).
+  std::vector<double> joint_weights;
+  // Root samples (the pelvis on the ground) of floor connections closer
+  // than this to a solid's footprint block those connections, and bridge
+  // samples must stay at least this far from it [m] [>= 0].
+  double clearance = 0.1;
+  // Bridges shorter than this (root arc length) are not made [m] [>= 0].
+  double min_length = 0.3;
+  // Keep at most this many bridges per patch portal (cheapest first);
+  // 0 = all (one per (cell, tile entry or connection) pair). [>= 0]
+  int max_bridges_per_portal = 0;
+};
+
+// Throws mp::Error naming the instance when it is bad: patch index not a
+// Prop patch or a row's lower end (followed by its middle and upper end),
+// periods < 0, a non-finite pose, a patch that does not play the library's
+// skeleton (portal pose frames outside the motion), a prop that does not
+// lie on the layout's floor; and for bad parameters. The layout is
+// validated (Layout::validate).
+PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInstance& inst,
+                       const ConnectParams& params = {});
+
+// The parts of an instance alone (no search): what connect_prop returns in
+// PropLinks::parts. Same checks on the instance.
+std::vector<PlacedPart> place_parts(const Library& lib, const PropInstance& inst);
+
+// The open-side mask of every cell as World computes it (bit s set when the
+// neighbour across side s is present and holds the same tile); 0 for empty cells.
+std::vector<int> cell_masks(const Layout& layout);
+
+void validate_connect_params(const ConnectParams& p);
+
+}  // namespace mp::props
