@@ -59,13 +59,18 @@ class Crowd:
     blend_halflife: [s] half-life of the offset that smooths junctions and
       jumps (0 = no smoothing). measure: junction/foot-sliding statistics.
     threads: synthesis threads (planning is sequential).
+    stay_seconds: [s] in a seat/box patch a character picks the connection
+      whose duration is closest to this x a random factor in [0.5, 1.5)
+      (0 = any). The layout's props are joined to the floor on construction
+      (props connect) and played like tiles; see prop_stats().
     """
 
     def __init__(self, library, layout: Layout, characters: int = 10, seed: int = 0, avoidance_radius: float = 0.4,
                  behaviour: str = "wander", goal: Optional[Tuple[int, int]] = None,
                  spawn_cells: Optional[Sequence[Tuple[int, int]]] = None, *, blend_halflife: float = 0.07,
                  measure: bool = True, threads: int = 1, goal_detour: int = 1, avoid_stride: int = 2,
-                 encounter_radius: Optional[float] = None, contact_height: float = 0.03, contact_speed: float = 1.0):
+                 encounter_radius: Optional[float] = None, contact_height: float = 0.03, contact_speed: float = 1.0,
+                 stay_seconds: float = 3.0):
         if not isinstance(layout, Layout):
             raise MotionPatchError("layout must be a motionpatch.Layout")
         if behaviour not in BEHAVIOURS:
@@ -101,7 +106,7 @@ class Crowd:
             library, layout.types, patches, layout.origin[0], layout.origin[1], int(characters), int(seed),
             float(avoidance_radius), -1.0 if encounter_radius is None else float(encounter_radius), behaviour,
             goal_cell, spawn, int(goal_detour), int(avoid_stride), float(blend_halflife), bool(measure), int(threads),
-            float(contact_height), float(contact_speed))
+            float(contact_height), float(contact_speed), layout.resolve_props(library), float(stay_seconds))
         motion = library.motion
         self.fps = float(motion.fps)
         self.joint_names = list(motion.joint_names)
@@ -122,6 +127,34 @@ class Crowd:
             patch = int(probe.resolve_tiles(self.library)[0, 0])
         self._core.repaint(int(i), int(j), cell_type, patch)
         self.layout.set_cell(int(i), int(j), cell_type, tile)
+
+    def move_prop(self, prop, x: float, y: float, yaw: Optional[float] = None) -> None:
+        """Move a layout prop (its name or index) to (x, y) [m], yaw [rad]
+        (None keeps it) and re-connect it. Characters inside finish there;
+        raises (and changes nothing) if it cannot be connected there."""
+        names = [p.name for p in self.layout.props]
+        if isinstance(prop, str):
+            if prop not in names:
+                raise MotionPatchError(f"move_prop: no prop named {prop!r} (the layout has {names})")
+            index = names.index(prop)
+        else:
+            index = int(prop)
+            if not 0 <= index < len(names):
+                raise MotionPatchError(f"move_prop: prop index {index} out of range (the layout has {len(names)})")
+        entry = self.layout.props[index]
+        new_yaw = entry.yaw if yaw is None else float(yaw)
+        self._core.move_prop(index, float(x), float(y), new_yaw)
+        entry.x, entry.y, entry.yaw = float(x), float(y), new_yaw
+
+    def prop_stats(self) -> list:
+        """Per layout prop: uses (bridges in taken), patch_connections,
+        crossings_forward/backward (rows), full (a bridge was on offer but the
+        prop was full), max_inside, inside now, bridges_in/out, blocked."""
+        return self._core.prop_stats()
+
+    def segment_kinds(self) -> np.ndarray:
+        """(characters,) what each plays now: 0 tile, 1 bridge in, 2 prop patch, 3 bridge out."""
+        return self._core.segment_kinds()
 
     def set_goal(self, goal: Tuple[int, int]) -> None:
         self._core.set_goal(int(goal[1]) * self.layout.width + int(goal[0]))

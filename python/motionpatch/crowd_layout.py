@@ -7,11 +7,17 @@ Indexing: ``types[j, i]`` is cell (i, j): i = column along +X, j = row along +Y
 [x0 + i*size, x0 + (i+1)*size] x [y0 + j*size, y0 + (j+1)*size] (Blender axes,
 metres), size = the tile's size. JSON ``rows`` and image maps are drawn as
 seen from above: their first row is the northmost one (j = height - 1).
+
+Props (seats, boxes, rows of obstacles) sit on the floor at any position and
+yaw: ``layout.props`` is a list of LayoutProp (JSON ``"props"``, see
+docs/runtime.md). Their patch is named; the library resolves it.
 """
 from __future__ import annotations
 
 import json
+import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Optional, Sequence, Union
 
@@ -25,6 +31,102 @@ TYPE_CODES = {name: code for code, name in enumerate(TYPE_NAMES)}
 DEFAULT_LEGEND = {".": "walkable", "#": "walkable", "x": "forbidden", "g": "forbidden", " ": "empty", "-": "empty"}
 LAYOUT_FORMAT = "motionpatch-layout"
 LAYOUT_VERSION = 1
+
+
+PROP_KEYS = ("name", "patch", "x", "y", "yaw", "periods", "capacity", "use_probability")
+
+
+@dataclass
+class LayoutProp:
+    """One prop on the floor. (x, y): centre of the prop (of a row's lower
+    end) [m]; yaw: direction of the patch's +X axis [rad, CCW from +X];
+    periods: middle parts of a row [0..1000]; capacity: characters inside at
+    once (0 = unlimited; default 1 for a seat/box/obstacle, 0 for a row);
+    use_probability: chance to take the prop when passing it free [0, 1]."""
+    name: str
+    patch: str
+    x: float
+    y: float
+    yaw: float = 0.0
+    periods: int = 0
+    capacity: Optional[int] = None
+    use_probability: float = 0.5
+
+    def to_json(self) -> dict:
+        d = {"name": self.name, "patch": self.patch, "x": self.x, "y": self.y, "yaw": self.yaw}
+        if self.periods:
+            d["periods"] = self.periods
+        if self.capacity is not None:
+            d["capacity"] = self.capacity
+        d["use_probability"] = self.use_probability
+        return d
+
+
+def _number(value: Any, where: str, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not math.isfinite(value):
+        raise MotionPatchError(f"{where}: '{key}' must be a finite number, not {value!r}")
+    return float(value)
+
+
+def _integer(value: Any, where: str, key: str, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= int(value) <= hi:
+        raise MotionPatchError(f"{where}: '{key}' must be an integer in [{lo}, {hi}], not {value!r}")
+    return int(value)
+
+
+def parse_prop(item: Any, where: str) -> LayoutProp:
+    """A LayoutProp from its JSON object; MotionPatchError naming `where` and the key."""
+    if isinstance(item, LayoutProp):
+        item = item.to_json()
+    if not isinstance(item, Mapping):
+        raise MotionPatchError(f"{where}: a prop is an object with {', '.join(PROP_KEYS)}")
+    unknown = sorted(set(item) - set(PROP_KEYS))
+    if unknown:
+        raise MotionPatchError(f"{where}: unknown key(s) {unknown} (a prop has {', '.join(PROP_KEYS)}; yaw is in radians)")
+    name = item.get("name")
+    if not isinstance(name, str) or not name:
+        raise MotionPatchError(f"{where}: 'name' must be a non-empty string")
+    where = f"{where} '{name}'"
+    patch = item.get("patch")
+    if not isinstance(patch, str) or not patch:
+        raise MotionPatchError(f"{where}: 'patch' must be the name of a prop patch in the library")
+    for key in ("x", "y"):
+        if key not in item:
+            raise MotionPatchError(f"{where}: '{key}' is missing (prop centre in metres)")
+    capacity = item.get("capacity")
+    prob = _number(item.get("use_probability", 0.5), where, "use_probability")
+    if not 0.0 <= prob <= 1.0:
+        raise MotionPatchError(f"{where}: 'use_probability' must be in [0, 1], not {prob}")
+    return LayoutProp(name=name, patch=patch, x=_number(item["x"], where, "x"), y=_number(item["y"], where, "y"),
+                      yaw=_number(item.get("yaw", 0.0), where, "yaw"),
+                      periods=_integer(item.get("periods", 0), where, "periods", 0, 1000),
+                      capacity=None if capacity is None else _integer(capacity, where, "capacity", 0, 1 << 30),
+                      use_probability=prob)
+
+
+def parse_props(items: Any, where: str) -> list:
+    """A list of LayoutProp from a JSON list (or {"props": [...]}); names must be unique."""
+    if isinstance(items, Mapping) and "props" in items:
+        items = items["props"]
+    if not isinstance(items, list):
+        raise MotionPatchError(f"{where}: 'props' must be a list of prop objects")
+    out = [parse_prop(item, f"{where}: prop {k}") for k, item in enumerate(items)]
+    names = [p.name for p in out]
+    for n in names:
+        if names.count(n) > 1:
+            raise MotionPatchError(f"{where}: two props are named {n!r}")
+    return out
+
+
+def load_props(path: Union[str, os.PathLike]) -> list:
+    """Props from a side JSON file: {"props": [...]} or a bare list (for image layouts)."""
+    try:
+        doc = json.loads(Path(path).read_text())
+    except OSError as e:
+        raise MotionPatchError(f"{path}: cannot read props: {e.strerror}") from None
+    except json.JSONDecodeError as e:
+        raise MotionPatchError(f"{path}:{e.lineno}: not valid JSON: {e.msg}") from None
+    return parse_props(doc, str(path))
 
 
 def _type_code(value: Any, where: str) -> int:
@@ -63,6 +165,7 @@ class Layout:
         self.cell_size = cell_size
         if not np.any(self.types == WALKABLE):
             raise MotionPatchError("layout: no walkable cell")
+        self.props: list = []
 
     # ---- construction ----------------------------------------------------
     @classmethod
@@ -145,8 +248,11 @@ class Layout:
         types.reverse()
         tiles.reverse()
         origin = doc.get("origin", [0.0, 0.0])
-        return cls(np.array(types, np.uint8), origin=origin, tile=doc.get("tile"), tiles=tiles,
-                   cell_size=doc.get("cell_size"))
+        layout = cls(np.array(types, np.uint8), origin=origin, tile=doc.get("tile"), tiles=tiles,
+                     cell_size=doc.get("cell_size"))
+        if doc.get("props") is not None:
+            layout.props = parse_props(doc["props"], where)
+        return layout
 
     @classmethod
     def from_image(cls, path: Union[str, os.PathLike], origin: Sequence[float] = (0.0, 0.0),
@@ -209,6 +315,48 @@ class Layout:
         if tile is not None:
             self.tiles[j][i] = tile
 
+    def add_prop(self, name: str, patch: str, x: float, y: float, yaw: float = 0.0, periods: int = 0,
+                 capacity: Optional[int] = None, use_probability: float = 0.5) -> LayoutProp:
+        """Place a prop (validated; patch names are resolved against the library later)."""
+        prop = parse_prop({"name": name, "patch": patch, "x": x, "y": y, "yaw": yaw, "periods": periods,
+                           "capacity": capacity, "use_probability": use_probability}, "layout prop")
+        if any(p.name == prop.name for p in self.props):
+            raise MotionPatchError(f"layout: two props are named {prop.name!r}")
+        self.props.append(prop)
+        return prop
+
+    def resolve_props(self, library) -> list:
+        """Props as the core takes them: (name, patch index, x, y, yaw, periods,
+        capacity, use_probability). A prop's patch is a Patch.name of a prop
+        patch (kind "prop") or of a row's lower end; a row may also be named
+        by its base name ("hurdles" for "hurdles.lower")."""
+        patches = library.patches
+        by_name = {p.name: k for k, p in enumerate(patches)}
+
+        def lower_end(k: int) -> bool:
+            return (k + 2 < len(patches) and patches[k].kind == "extensible_end"
+                    and patches[k + 1].kind == "extensible_middle" and patches[k + 2].kind == "extensible_end")
+
+        usable = sorted([p.name for k, p in enumerate(patches) if p.kind == "prop" or lower_end(k)])
+        out = []
+        for prop in self.props:
+            where = f"layout prop '{prop.name}'"
+            k = by_name.get(prop.patch)
+            if k is None and prop.patch + ".lower" in by_name:
+                k = by_name[prop.patch + ".lower"]
+            if k is None:
+                raise MotionPatchError(f"{where}: unknown patch {prop.patch!r}; the library's prop patches are {usable}")
+            kind = patches[k].kind
+            if kind != "prop" and not lower_end(k):
+                raise MotionPatchError(f"{where}: patch {prop.patch!r} is a {kind} patch, not a prop patch "
+                                       f"(the library's prop patches are {usable})")
+            row = kind != "prop"
+            if not row and prop.periods:
+                raise MotionPatchError(f"{where}: periods is for rows; {prop.patch!r} is a single prop, use 0")
+            capacity = prop.capacity if prop.capacity is not None else (0 if row else 1)
+            out.append((prop.name, k, prop.x, prop.y, prop.yaw, prop.periods, capacity, prop.use_probability))
+        return out
+
     def to_json(self) -> dict:
         """The JSON form (a dict; json.dumps it to save)."""
         inverse = {"walkable": ".", "forbidden": "x", "empty": " "}
@@ -223,6 +371,8 @@ class Layout:
         else:
             doc["cells"] = [[{"type": TYPE_NAMES[v], "tile": t} if t else TYPE_NAMES[v] for v, t in zip(row, trow)]
                             for row, trow in zip(self.types[::-1], self.tiles[::-1])]
+        if self.props:
+            doc["props"] = [p.to_json() for p in self.props]
         return doc
 
     def resolve_tiles(self, library) -> np.ndarray:
@@ -256,4 +406,5 @@ class Layout:
 
     def __repr__(self) -> str:
         counts = {name: int(np.sum(self.types == code)) for code, name in enumerate(TYPE_NAMES)}
-        return f"<Layout {self.width} x {self.height} at {self.origin}: {counts}>"
+        extra = f", {len(self.props)} props" if self.props else ""
+        return f"<Layout {self.width} x {self.height} at {self.origin}: {counts}{extra}>"

@@ -1,4 +1,5 @@
-"""motionpatch check LIBRARY [--random-walk N] [--json]"""
+"""motionpatch check LIBRARY [--random-walk N] [--json]
+motionpatch check LIBRARY --layout LAYOUT [--props PROPS.json] --random-walk N [--json]"""
 from __future__ import annotations
 
 import json
@@ -14,10 +15,59 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=1, help="random seed of the walk")
     p.add_argument("--tolerance", type=float, default=0.1, help="allowed sample/portal gap [m]")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--layout", metavar="LAYOUT",
+                   help="walk this layout (JSON with props, or a PNG/EXR map) instead of a plane of each tile: "
+                        "tile connections, bridges and prop patches, as the crowd plays them")
+    p.add_argument("--props", metavar="JSON", help="props for the layout from a side JSON file (image layouts)")
     p.set_defaults(run=run)
 
 
+def run_layout(args) -> int:
+    from .simulate import load_layout
+    lib = _core.load_library(args.library)
+    layout = load_layout(args.layout, None, args.props)
+    n = args.random_walk or 100000
+    walk = _core.layout_random_walk(lib, layout.types, layout.resolve_tiles(lib), layout.origin[0], layout.origin[1],
+                                    layout.resolve_props(lib), int(n), int(args.seed))
+    used = {p["index"] for p in walk["patches"] if p["transitions"] > 0}
+    # patches the layout plays: its tiles, each prop's patch (rows: both ends, the middle when periods > 0)
+    in_play = {int(x) for x in layout.resolve_tiles(lib).ravel() if x >= 0}
+    for _, k, _, _, _, periods, _, _ in layout.resolve_props(lib):
+        in_play.add(k)
+        if lib.patch(k).kind != "prop":
+            in_play.add(k + 2)
+            if periods > 0:
+                in_play.add(k + 1)
+    played = [p for p in walk["patches"] if p["index"] in in_play]
+    unused = [p["name"] for p in played if p["index"] not in used]
+    ok = walk["dead_ends"] == 0 and not unused
+    walk["unused_patches"] = unused
+    if args.json:
+        print(json.dumps({"library": args.library, "layout": args.layout, "ok": ok, "random_walk": walk}, indent=2))
+        return 0 if ok else 1
+    print(f"layout {args.layout}: {layout.width} x {layout.height} cells, {len(layout.props)} props")
+    print(f"  states: {walk['tile_states']} tile ({walk['safe_floor_states']} safe, {walk['unsafe_floor_states']} cut "
+          f"off by props), {walk['prop_states']} prop ({walk['safe_prop_states']} safe); "
+          f"{walk['blocked_connections']} tile connections blocked, {walk['idle_bridges']} idle bridges")
+    m = walk["moves"]
+    print(f"  random walk: {walk['transitions']} transitions in {walk['seconds']:.3f} s, {walk['dead_ends']} dead ends, "
+          f"{walk['distinct_states']} distinct states, {walk['frames']} frames played")
+    print(f"  moves: {m['tile']} tile, {m['bridge in']} bridges in, {m['patch']} prop patch, {m['bridge out']} bridges out")
+    for p in played:
+        print(f"  patch '{p['name']}': {p['transitions']} transitions")
+    for p in walk["props"]:
+        row = f", row crossed {p['crossings_forward']} forward / {p['crossings_backward']} backward" if p["parts"] > 1 else ""
+        print(f"  prop '{p['name']}' ({p['patch']}, {p['parts']} parts; {p['bridges_in']} bridges in, {p['bridges_out']} "
+              f"out, {p['blocked']} blocked): used {p['uses']} times, {p['patch_transitions']} patch transitions{row}")
+    if unused:
+        print("  never used: " + ", ".join(unused))
+    print("  " + ("OK" if ok else "FAILED"))
+    return 0 if ok else 1
+
+
 def run(args) -> int:
+    if args.layout:
+        return run_layout(args)
     from ..tiles import check_library, tile_summary
 
     lib = _core.load_library(args.library)

@@ -1,5 +1,5 @@
 """motionpatch simulate --library L --layout LAYOUT --characters N --seconds T --seed S --out crowd.npz
-[--exr DIR] [--plot paths.png] [--json]"""
+[--props PROPS.json] [--exr DIR] [--plot paths.png] [--json]"""
 from __future__ import annotations
 
 import json
@@ -9,7 +9,9 @@ from pathlib import Path
 def register(sub) -> None:
     p = sub.add_parser("simulate", help="run a crowd on a tile layout and export its animation")
     p.add_argument("--library", required=True, help="patch library file (.mpl)")
-    p.add_argument("--layout", required=True, help="layout: JSON file, or a PNG/EXR map (one pixel per cell)")
+    p.add_argument("--layout", required=True, help="layout: JSON file (may list props), or a PNG/EXR map (one pixel per cell)")
+    p.add_argument("--props", metavar="JSON", help="props from a side JSON file ({\"props\": [...]}), e.g. for an image layout")
+    p.add_argument("--stay-seconds", type=float, default=3.0, help="preferred stay in a seat/box [s] (default 3; 0 = any)")
     p.add_argument("--characters", type=int, default=10)
     p.add_argument("--seconds", type=float, default=10.0)
     p.add_argument("--seed", type=int, default=0)
@@ -27,14 +29,19 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
-def load_layout(path: str, origin=None):
-    from ..crowd_layout import Layout
+def load_layout(path: str, origin=None, props=None):
+    """A layout from JSON or an image; `props` = a side JSON file of props (added to the layout's)."""
+    from ..crowd_layout import Layout, load_props
     suffix = Path(path).suffix.lower()
     if suffix in (".png", ".exr"):
-        return Layout.from_image(path, origin=origin or (0.0, 0.0))
-    layout = Layout.from_json(path)
-    if origin is not None:
-        layout.origin = (float(origin[0]), float(origin[1]))
+        layout = Layout.from_image(path, origin=origin or (0.0, 0.0))
+    else:
+        layout = Layout.from_json(path)
+        if origin is not None:
+            layout.origin = (float(origin[0]), float(origin[1]))
+    if props:
+        for p in load_props(props):
+            layout.add_prop(p.name, p.patch, p.x, p.y, p.yaw, p.periods, p.capacity, p.use_probability)
     return layout
 
 
@@ -52,6 +59,12 @@ def summary_rows(stats: dict) -> list:
         ("planned entries into forbidden cells", stats["forbidden_entries"]),
         ("junctions / jumps", f"{stats['junctions']} / {stats['jumps']}"),
     ]
+    for p in stats.get("props", []):
+        row = f", crossed {p['crossings_forward']}/{p['crossings_backward']}" if p["crossings_forward"] or p["crossings_backward"] else ""
+        rows.append((f"prop '{p['name']}' uses (max inside / capacity)",
+                     f"{p['uses']} ({p['max_inside']} / {p['capacity'] or 'unlimited'}){row}"))
+    if stats.get("props"):
+        rows.append(("capacity exceeded", stats["capacity_exceeded"]))
     if m:
         rows += [
             ("junction pose step p95 [m] (source p95)",
@@ -68,11 +81,11 @@ def run(args) -> int:
     import motionpatch as mp
     from ..crowd import Crowd
     library = mp.load_library(args.library)
-    layout = load_layout(args.layout, args.origin)
+    layout = load_layout(args.layout, args.origin, args.props)
     crowd = Crowd(library, layout, characters=args.characters, seed=args.seed,
                   avoidance_radius=args.avoidance_radius, behaviour=args.behaviour,
                   goal=tuple(args.goal) if args.goal else None, blend_halflife=args.blend_halflife,
-                  threads=args.threads)
+                  threads=args.threads, stay_seconds=args.stay_seconds)
     want_poses = bool(args.out or args.exr or args.plot)
     result = crowd.simulate(args.seconds, poses=want_poses)
     outputs = {}
