@@ -49,13 +49,14 @@ from .tiles import (  # noqa: F401  (square motion tiles: tiles)
 )
 from .tile_plot import plot_tile  # noqa: F401
 from .crowd import Crowd, CrowdResult  # noqa: F401  (crowd runtime: crowd)
-from .crowd_layout import Layout  # noqa: F401
+from .crowd_layout import Layout, LayoutProp  # noqa: F401
 from . import props  # noqa: F401  (prop patches: props; motionpatch.props.build_patch, suggest_box)
 
 __all__ = [
     "Crowd",
     "CrowdResult",
     "Layout",
+    "LayoutProp",
     "build_report",
     "build_tile",
     "check_library",
