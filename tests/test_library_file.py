@@ -54,7 +54,7 @@ def test_header_is_as_documented():
     data = make_small_library().to_bytes()
     assert data[:8] == b"\x89MPL\r\n\x1a\n"
     version, count, payload, crc = struct.unpack_from("<IIQI", data, 8)
-    assert version == motionpatch.LIBRARY_FORMAT_VERSION == 1
+    assert version == motionpatch.LIBRARY_FORMAT_VERSION == 2
     assert payload == len(data) - HEADER
     assert crc == zlib.crc32(data[HEADER:]) & 0xFFFFFFFF
     tags = [c[0] for c in chunks(data)]
@@ -71,6 +71,26 @@ def test_committed_v1_fixture_keeps_loading(data_dir):
         assert make_small_library().to_bytes() == path.read_bytes()
 
 
+def test_v1_fixture_gets_a_derived_solid_and_v2_keeps_it(data_dir, tmp_path):
+    # Version 1 stored no solid: tiles get none, props the builders' default
+    # rule (centred, patch box shrunk by 0.4 m, at most a quarter per side).
+    lib = motionpatch.load_library(str(data_dir / "library_v1.mpl"))
+    assert lib.patches[0].solid == (0, 0, 0, 0, 0, 0)
+    np.testing.assert_allclose(lib.patches[1].solid, (0.25, 0.125, 0, 0.75, 0.375, 0.45), atol=1e-6)
+    # Version 2 stores it exactly.
+    lib = make_small_library()
+    prop = lib.patches[1]
+    prop.solid = (0.1, 0.05, 0.0, 0.9, 0.45, 0.4)
+    lib.set_patch(1, prop)
+    back = motionpatch.Library.from_bytes(lib.to_bytes(), "v2")
+    assert back.patches[1].solid == pytest.approx((0.1, 0.05, 0.0, 0.9, 0.45, 0.4))
+    bad = back.patches[1]
+    bad.solid = (0.9, 0.0, 0.0, 0.1, 0.4, 0.4)
+    back.set_patch(1, bad)
+    with pytest.raises(Error, match="solid must be finite with min <= max"):
+        back.to_bytes()
+
+
 def test_wrong_magic_and_short_files():
     data = make_small_library().to_bytes()
     with pytest.raises(Error, match="wrong magic"):
@@ -83,8 +103,8 @@ def test_wrong_magic_and_short_files():
 
 def test_newer_version_is_refused_clearly():
     data = bytearray(make_small_library().to_bytes())
-    data[8:12] = struct.pack("<I", 2)
-    with pytest.raises(Error, match=r"new.mpl: patch library format version 2 is newer.*up to version 1"):
+    data[8:12] = struct.pack("<I", 3)
+    with pytest.raises(Error, match=r"new.mpl: patch library format version 3 is newer.*up to version 2"):
         motionpatch.Library.from_bytes(bytes(data), "new.mpl")
 
 

@@ -239,6 +239,17 @@ MP_BINDINGS_ORDERED(library, 20) {
                       p.size_y = s[1];
                       p.size_z = s.size() > 2 ? s[2] : 0.0f;
                     })
+      .def_property("solid",
+                    [](const Patch& p) {
+                      const Patch::Solid& b = p.solid;
+                      return py::make_tuple(b.min_x, b.min_y, b.min_z, b.max_x, b.max_y, b.max_z);
+                    },
+                    [](Patch& p, std::vector<float> v) {
+                      if (v.size() != 6) throw mp::Error("patch solid must be (min x, min y, min z, max x, max y, max z)");
+                      p.solid = {v[0], v[1], v[2], v[3], v[4], v[5]};
+                    },
+                    "Props: the prop's solid in the patch frame (min x, min y, min z, max x, max y, max z) [m]; "
+                    "zeros for tiles.")
       .def_readwrite("open_sides", &Patch::open_sides)
       .def_readwrite("complete_masks", &Patch::complete_masks)
       .def_property("entries", [](const Patch& p) { return to_structured(p.entries, portal_fields()); },
