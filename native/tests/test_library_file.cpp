@@ -76,8 +76,8 @@ TEST(every_truncation_is_an_error) {
 
 TEST(newer_version_and_bad_indices) {
   std::string bytes = library_to_bytes(small_library());
-  bytes[8] = 2;
-  CHECK_THROWS(library_from_bytes(bytes, "v2.mpl"), "newer");
+  bytes[8] = static_cast<char>(kLibraryFormatVersion + 1);
+  CHECK_THROWS(library_from_bytes(bytes, "v3.mpl"), "newer");
   Library lib = small_library();
   lib.patches[0].connections[0].sample_count = 6;
   CHECK_THROWS(library_to_bytes(lib), "outside the 5 samples");
