@@ -149,11 +149,15 @@ def merge_into(existing: _core.Library | None, new: _core.Library) -> _core.Libr
     kept = [p for p in existing.patches if p.name not in names]
     info = {"library": existing.build_info, "added": new.build_info}
     sk = a.skeleton
-    return _core.Library.from_arrays(
+    out = _core.Library.from_arrays(
         list(a.joint_names), list(a.parents), np.asarray(sk.offsets), a.fps,
         np.concatenate([np.asarray(a.rotations), np.asarray(b.rotations)]),
         np.concatenate([np.asarray(a.root_offsets), np.asarray(b.root_offsets)]),
         kept + added, json.dumps(info), list(a.sources) + list(b.sources))
+    # from_arrays makes a bare skeleton (no End Sites, default channels): keep
+    # the library's own, or the next retarget onto it sees other hand/toe bones.
+    out.motion.skeleton = sk
+    return out
 
 
 def summary(lib: _core.Library, report: dict) -> str:
@@ -187,7 +191,7 @@ def _euler_zxy(m: np.ndarray) -> np.ndarray:
     return np.degrees(np.stack([z, x, y], -1))
 
 
-def library_database(library: _core.Library, name: str = "<library>") -> _core.Database:
+def library_database(library: _core.Library, name: str = "<library>", frames=None) -> _core.Database:
     """The frames a library plays as a Database on its skeleton (metres, BVH
     axes): joint 0 gets the library's root pose turned from Blender axes back
     to file axes, other joints their local rotations. Used as the retarget
@@ -227,9 +231,10 @@ def library_database(library: _core.Library, name: str = "<library>") -> _core.D
     if order != list(range(len(names))):
         # Not in nesting order: a rest pose is all we can hand over.
         return _core.rest_database(sk, m.fps)
-    rot = _quat_to_matrix(np.asarray(m.rotations, float))        # F x J x 3 x 3
-    rot[:, 0] = Y_UP_TO_Z_UP.T @ rot[:, 0]                          # root: Blender axes -> file axes
-    root = np.asarray(m.root_offsets, float) @ Y_UP_TO_Z_UP         # C^T p per frame
+    pick = slice(None) if frames is None else np.asarray(frames, np.int64)
+    rot = _quat_to_matrix(np.asarray(m.rotations, float)[pick])        # F x J x 3 x 3
+    rot[:, 0] = Y_UP_TO_Z_UP.T @ rot[:, 0]                              # root: Blender axes -> file axes
+    root = np.asarray(m.root_offsets, float)[pick] @ Y_UP_TO_Z_UP       # C^T p per frame
     eul = _euler_zxy(rot)
     frames = np.concatenate([root, eul.reshape(len(eul), -1)], axis=1)
     lines += ["MOTION", f"Frames: {len(frames)}", f"Frame Time: {1.0 / m.fps:.9g}"]
@@ -238,13 +243,17 @@ def library_database(library: _core.Library, name: str = "<library>") -> _core.D
 
 
 def library_target(library: _core.Library):
-    """The retarget Target for a library's character (its skeleton in metres,
-    its own frames for the twist convention)."""
+    """The retarget Target for a library's character: its skeleton in metres,
+    and for the knee/elbow twist convention the frames its floor tiles play
+    (all frames when it has no tile), so adding prop patches never changes how
+    the next prop takes are retargeted."""
     from .retargeting import target_from_database
 
     if library.motion.frame_count == 0 or not library.motion.joint_names:
         raise _core.MotionPatchError("the library has no motion to take a skeleton from")
-    return target_from_database(library_database(library), name="library skeleton")
+    tiles = [p.samples["frame"] for p in library.patches if p.kind == "tile" and len(p.samples)]
+    frames = np.unique(np.concatenate(tiles)) if tiles else None
+    return target_from_database(library_database(library, frames=frames), name="library skeleton")
 
 
 def same_skeleton(a, b) -> bool:
@@ -302,9 +311,10 @@ class PatchBuild:
 def build_patch_into(takes, kind: str, boxes: Sequence, library=None, *, out: str | None = None,
                      to=None, mapping=None, name: str | None = None, margin: float | None = None,
                      spacing: float = 2.0, width: float = 1.2, scale: float | None = None,
-                     position_mode: str | None = None, **params) -> PatchBuild:
+                     position_mode: str | None = None, fps: float | None = None, **params) -> PatchBuild:
     """Build a prop patch from `takes` (paths or a Database in metres) and add
-    it to `library` (a Library, a path, or None for a new library).
+    it to `library` (a Library, a path, or None for a new library). Takes
+    given as paths are loaded at `fps` (default: the library's frame rate).
 
     Boxes are in the source takes' own ground frames (as --box). When the
     library plays another skeleton than the takes, or `to` (a retarget target:
@@ -318,7 +328,8 @@ def build_patch_into(takes, kind: str, boxes: Sequence, library=None, *, out: st
         existing = _core.load_library(str(library)) if os.path.exists(library) else None
     if existing is not None and existing.patch_count == 0:
         existing = None
-    fps = existing.motion.fps if existing is not None else 30.0
+    if fps is None:  # the library's own rate, so merged frames need no resampling
+        fps = existing.motion.fps if existing is not None else 30.0
     db = takes if isinstance(takes, _core.Database) else load_prop_takes(takes, scale=scale,
                                                                           position_mode=position_mode, fps=fps)
     if abs(db.fps - fps) > 1e-4 * fps:
@@ -331,7 +342,15 @@ def build_patch_into(takes, kind: str, boxes: Sequence, library=None, *, out: st
     elif mapping is not None:
         raise _core.MotionPatchError("a mapping needs a retarget: the takes already play the library's skeleton "
                                      "(give --to TARGET.bvh to retarget anyway)")
-    lib, report = build_patch(db, kind, boxes, name=name, margin=margin, spacing=spacing, width=width, **params)
+    try:
+        lib, report = build_patch(db, kind, boxes, name=name, margin=margin, spacing=spacing, width=width, **params)
+    except _core.MotionPatchError as e:
+        if retargeted is None:
+            raise
+        raise _core.MotionPatchError(
+            f"{e} [the takes were retargeted onto {retargeted['target']}: boxes scaled by the leg ratio "
+            f"{retargeted['leg_ratio']:.3f} and lifted with the floor; given "
+            f"{'; '.join(retargeted['boxes_source'])} -> {'; '.join(retargeted['boxes_retargeted'])}]") from None
     if retargeted is not None:
         info = json.loads(lib.build_info) if lib.build_info else {}
         info["retarget"] = retargeted

@@ -25,7 +25,8 @@ def register(sub) -> None:
     p.add_argument("--width", type=float, default=1.2, help="extensible: row width [m]")
     p.add_argument("--scale", type=float, help="metres per file unit (default: guessed per file)")
     p.add_argument("--position-mode", choices=["replace", "add"], help="BVH position channels (default: guessed)")
-    p.add_argument("--fps", type=float, default=30.0, help="library frame rate (default 30)")
+    p.add_argument("--fps", type=float, help="frame rate the takes are resampled to (default: an existing "
+                                              "library's, else 30)")
     p.add_argument("--to", metavar="TARGET.bvh",
                    help="retarget the takes onto this character first (default: onto the skeleton of an existing "
                         "--out library when it differs from the takes')")
@@ -38,8 +39,8 @@ def run(args) -> int:
     from .. import _core
     from ..props import build_patch_into, format_summaries, load_prop_takes, suggest_box, summary
 
-    db = load_prop_takes(args.paths, scale=args.scale, position_mode=args.position_mode, fps=args.fps)
     if args.suggest:
+        db = load_prop_takes(args.paths, scale=args.scale, position_mode=args.position_mode, fps=args.fps or 30.0)
         kind = "obstacle" if args.kind == "extensible" else args.kind
         for t in range(len(db.takes)):
             print(suggest_box(db, t, kind).describe())
@@ -53,8 +54,9 @@ def run(args) -> int:
         raise _core.MotionPatchError("--map needs a retarget: give --to TARGET.bvh or an existing --out library")
     # Everything is built and merged in memory; the file is replaced (atomically)
     # only at the very end, so an error leaves it byte-identical.
-    b = build_patch_into(db, args.kind, args.box, args.out, out=args.out, to=args.to, mapping=args.map,
-                         name=args.name, margin=args.margin, spacing=args.spacing, width=args.width)
+    b = build_patch_into(args.paths, args.kind, args.box, args.out, out=args.out, to=args.to, mapping=args.map,
+                         name=args.name, margin=args.margin, spacing=args.spacing, width=args.width,
+                         scale=args.scale, position_mode=args.position_mode, fps=args.fps)
     if args.json:
         print(json.dumps({"patches": b.summaries, "build": b.report["build"], "retarget": b.retargeted,
                           "library": {"file": args.out, "patches": b.library.patch_count,

@@ -1,0 +1,69 @@
+"""Fixtures for the prop-patch CLI and add-on tests: a real (small) Bandai
+Namco walking tile library, built once per session, and the prop takes.
+
+The tile: 20 normal-style takes per walk folder (the smallest subset that
+still gives a non-empty tile with default parameters, ~30 s on 2 cores).
+MOTIONPATCH_PROPS_TEST_TILE may name a tile library file to use instead.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+import motionpatch
+
+TAKES_PER_FOLDER = 20
+BOX_TAKE = "cmu_iclone_dragonforged/001_14.bvh"            # climb onto equipment, jump down
+OBSTACLE_TAKES = ("sfu_motionviewer/HopOverObstacle001.bvh", "sfu_motionviewer/JumpOverObstacle001.bvh")
+
+_cache: dict = {}
+
+
+def mocap_file(rel: str) -> Path:
+    p = motionpatch.shared_mocap_dir() / rel
+    if not p.is_file():
+        pytest.skip(f"shared mocap file {rel} is missing")
+    return p
+
+
+def tile_files() -> list[str]:
+    base = motionpatch.shared_mocap_dir() / "bandai_namco" / "dataset-2"
+    files = []
+    for folder in ("walk", "walk-turn-left", "walk-turn-right"):
+        files += sorted(str(p) for p in (base / folder).glob("*_normal_*.bvh"))[:TAKES_PER_FOLDER]
+    if len(files) < 3 * TAKES_PER_FOLDER:
+        pytest.skip("Bandai Namco walk takes missing")
+    return files
+
+
+def tile_library_bytes() -> bytes:
+    """The tile library file's bytes (built once per process)."""
+    if "tile" not in _cache:
+        cached = os.environ.get("MOTIONPATCH_PROPS_TEST_TILE")
+        if cached and Path(cached).is_file():
+            _cache["tile"] = Path(cached).read_bytes()
+        else:
+            lib = motionpatch.build_tile(tile_files(), size=1.6, scale=0.01, name="walk", motion_type="walk")
+            if lib.motion.frame_count == 0 or not len(lib.patch(0).connections):
+                pytest.fail(f"the tile builder made an empty tile from {TAKES_PER_FOLDER} takes per folder")
+            _cache["tile"] = lib.to_bytes()
+    return _cache["tile"]
+
+
+@pytest.fixture
+def tile_library(tmp_path) -> Path:
+    """A fresh copy of the tile library file in the test's folder."""
+    path = tmp_path / "library.mpl"
+    path.write_bytes(tile_library_bytes())
+    return path
+
+
+def suggested(db, kind: str):
+    """Suggested boxes, one per take, with the first take's size and height
+    (one prop, one size), as scripts/bench_props.py does."""
+    from motionpatch import props
+    boxes = [props.suggest_box(db, t, kind).box for t in range(len(db.takes))]
+    a = boxes[0]
+    return [a] + [props.PropBox(b.cx, b.cy, a.cz, a.sx, a.sy, a.sz, b.yaw) for b in boxes[1:]]
