@@ -16,9 +16,9 @@ bl_info = {
     "category": "Animation",
 }
 
-from . import operators, overlay, panels, panels_retarget, properties, retarget_mapping
+from . import operators, overlay, panels, panels_props, panels_retarget, prop_instances, properties, retarget_mapping
 
-_modules = (properties, retarget_mapping, operators, panels, panels_retarget, overlay)
+_modules = (properties, retarget_mapping, prop_instances, operators, panels, panels_retarget, panels_props, overlay)
 
 
 def register():

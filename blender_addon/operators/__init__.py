@@ -1,7 +1,7 @@
 """Operators, one module per sidebar panel."""
-from . import crowd, layout, mocap, patches, retarget
+from . import crowd, layout, mocap, patches, props, retarget
 
-modules = (mocap, patches, layout, crowd, retarget)
+modules = (mocap, patches, layout, crowd, retarget, props)
 
 
 def register():

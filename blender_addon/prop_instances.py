@@ -1,0 +1,156 @@
+"""Prop settings on objects, and the prop instances a crowd layout gets.
+
+Two PropertyGroups live on objects:
+  * `Object.motion_patches_box`: a patch box's build settings (the take it
+    was lined up with, kind, patch name, margin, row spacing and width);
+  * `Object.motion_patches_prop`: a placed prop linked to a library patch
+    (patch name, periods for rows, capacity, use probability). An object is
+    linked when its patch name is not empty.
+A placed instance's pose is the object's: the patch box centre at the
+object's world location (x, y), yaw = the heading of the object's X axis
+(its Z rotation), as native/runtime/prop_links.h's PropInstance.
+"""
+from __future__ import annotations
+
+import math
+
+import bpy
+from bpy.props import EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+
+PATCH_KINDS = (
+    ('seat', "Seat", "Sit down and get up again (1 character at a time)"),
+    ('box', "Box", "Climb onto it and jump or step down"),
+    ('obstacle', "Obstacle", "Hop, step or jump over it"),
+    ('extensible', "Row", "A row of obstacles at a fixed spacing (lower end, repeatable middle, upper end)"),
+)
+
+#: Patch kinds a placed object may link to: a prop patch, or a row's lower end.
+LINKABLE = ("prop", "extensible_end")
+
+
+def _poll_armature(self, ob):
+    return ob.type == 'ARMATURE'
+
+
+class MP_BoxSettings(bpy.types.PropertyGroup):
+    take: PointerProperty(name="Take", type=bpy.types.Object, poll=_poll_armature,
+                          description="The imported prop take (armature) this box was lined up with")
+    kind: EnumProperty(name="Kind", items=PATCH_KINDS, default='box')
+    patch_name: StringProperty(name="Patch", default="",
+                               description="Patch name in the library (boxes with one name build one patch from "
+                                           "their takes; empty = the kind)")
+    margin: FloatProperty(name="Margin", default=0.0, min=0.0, max=3.0, unit='LENGTH',
+                          description="Room around the prop inside the patch box [m] (0 = the kind's default: "
+                                      "seat/box 0.4, obstacle 0.5)")
+    spacing: FloatProperty(name="Spacing", default=2.0, min=0.5, max=10.0, unit='LENGTH',
+                           description="Rows: obstacle spacing along the row [m]")
+    width: FloatProperty(name="Width", default=1.2, min=0.3, max=10.0, unit='LENGTH',
+                         description="Rows: row width [m]")
+
+    def patch(self) -> str:
+        return self.patch_name or self.kind
+
+
+class MP_PropLink(bpy.types.PropertyGroup):
+    patch: StringProperty(name="Patch", default="",
+                          description="Library patch this object places (a prop patch, or a row's lower end); "
+                                      "empty = not linked")
+    periods: IntProperty(name="Periods", default=0, min=0, max=1000,
+                         description="Rows: middle parts between the two ends")
+    capacity: IntProperty(name="Capacity", default=1, min=0, max=1000,
+                          description="Characters using the prop at once (0 = unlimited; a seat holds 1)")
+    use_probability: FloatProperty(name="Use probability", default=0.5, min=0.0, max=1.0, subtype='FACTOR',
+                                   description="Chance that a character passing by takes the free prop")
+
+
+class MP_PropScene(bpy.types.PropertyGroup):
+    summary: StringProperty(name="Prop summary", default="",
+                            description="Last prop build, one patch per line: entries, connections, removed")
+    link_patch: StringProperty(name="Patch", default="",
+                               description="Patch that Link to Patch assigns to the selected objects")
+    show_paths: bpy.props.BoolProperty(name="Take paths", default=True,
+                                       description="Overlay: draw patch boxes with their takes' root path and feet")
+
+
+def is_linked(ob) -> bool:
+    link = getattr(ob, "motion_patches_prop", None)
+    return link is not None and bool(link.patch)
+
+
+def object_pose(ob):
+    """(x, y, yaw) of a placed object in the world [m, m, rad]."""
+    m = ob.matrix_world
+    x_axis = m.to_3x3().col[0]
+    return float(m.translation.x), float(m.translation.y), math.atan2(x_axis.y, x_axis.x)
+
+
+def patch_index(library, name: str, where: str) -> int:
+    """Index of the linkable patch `name` in `library` (errors name the object)."""
+    names = []
+    for k, p in enumerate(library.patches):
+        if p.kind in LINKABLE and (p.kind == "prop" or _is_row_start(library, k)):
+            names.append(p.name)
+            if p.name == name:
+                return k
+    raise ValueError(f"{where}: the library has no prop patch '{name}'"
+                     + (f" (prop patches: {', '.join(names)})" if names else " (build prop patches first)"))
+
+
+def _is_row_start(library, k: int) -> bool:
+    return (k + 2 < library.patch_count and library.patch(k + 1).kind == "extensible_middle"
+            and library.patch(k + 2).kind == "extensible_end")
+
+
+def linkable_patches(library) -> list:
+    return [p.name for k, p in enumerate(library.patches)
+            if p.kind == "prop" or (p.kind == "extensible_end" and _is_row_start(library, k))]
+
+
+def instances(scene, library) -> list[dict]:
+    """Every linked object of the scene as a layout prop (JSON form: name,
+    patch index and name, x, y [m], yaw [rad], periods, capacity,
+    use_probability). Raises ValueError naming the object for a bad link."""
+    out = []
+    for ob in sorted((o for o in scene.objects if is_linked(o)), key=lambda o: o.name):
+        link = ob.motion_patches_prop
+        k = patch_index(library, link.patch, f"object '{ob.name}'")
+        if library.patch(k).kind == "prop" and link.periods:
+            raise ValueError(f"object '{ob.name}': periods are for rows; patch '{link.patch}' is not a row")
+        x, y, yaw = object_pose(ob)
+        out.append({"name": ob.name, "patch": k, "patch_name": link.patch, "x": x, "y": y, "yaw": yaw,
+                    "periods": int(link.periods), "capacity": int(link.capacity),
+                    "use_probability": float(link.use_probability)})
+    return out
+
+
+def with_props(layout, props: list[dict]):
+    """Hand the instances to the crowd's layout (motionpatch.Layout.props
+    when the runtime has it; the list is kept on the layout either way)."""
+    if not props:
+        return layout
+    add = getattr(layout, "add_prop", None)
+    if callable(add):
+        for p in props:
+            add(**{k: v for k, v in p.items() if k != "patch_name"})
+    else:
+        layout.props = list(props)
+    return layout
+
+
+classes = (MP_BoxSettings, MP_PropLink, MP_PropScene)
+
+
+def register():
+    for c in classes:
+        bpy.utils.register_class(c)
+    bpy.types.Object.motion_patches_box = PointerProperty(type=MP_BoxSettings)
+    bpy.types.Object.motion_patches_prop = PointerProperty(type=MP_PropLink)
+    bpy.types.Scene.motion_patches_props = PointerProperty(type=MP_PropScene)
+
+
+def unregister():
+    del bpy.types.Scene.motion_patches_props
+    del bpy.types.Object.motion_patches_prop
+    del bpy.types.Object.motion_patches_box
+    for c in reversed(classes):
+        bpy.utils.unregister_class(c)
