@@ -12,185 +12,28 @@ own bones."""
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 import pytest
 
 import motionpatch
 from addon_fixtures import addon, blank, bpy, registered_addon  # noqa: F401
+from addon_retarget_fixtures import (BANDAI, LIMBS, MIXAMO_UNUSED, RIGS, SPINE, _leg, angle, bake_onto, characters,
+                                     cmu_rig, crowd_from_takes, evaluated_heads, library_leg, mixamo_rig, snapshot)
 
-BANDAI = ["bandai_namco/dataset-2/walk/dataset-2_walk_normal_001.bvh",
-          "bandai_namco/dataset-2/walk-turn-left/dataset-2_walk-turn-left_normal_001.bvh",
-          "bandai_namco/dataset-2/walk-turn-right/dataset-2_walk-turn-right_normal_002.bvh"]
-CMU_MB = "cmu_motionbuilder_creativeinquiry/05_20-mb.bvh"
-CMU_SCALE = 0.06  # Blender importer Scale: the CMU rig's legs come out ~1.1 x Bandai's
 FRAMES = 100
 CHECK = [0, 33, 71, 99]
-LIMBS = [("left_thigh", "left_shin"), ("right_thigh", "right_shin"), ("left_shin", "left_foot"),
-         ("right_shin", "right_foot"), ("left_upper_arm", "left_forearm"), ("right_upper_arm", "right_forearm"),
-         ("left_forearm", "left_hand"), ("right_forearm", "right_hand")]
-SPINE = ("pelvis", "head")
 # Blender's own BVH importer (io_anim_bvh) leaves the file open; its
 # ResourceWarning surfaces at garbage collection.
 pytestmark = pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning",
                                         "ignore::ResourceWarning")
 
 
-# --------------------------------------------------------------------------- the crowd (library skeleton)
-
-def _qmat(q):
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-                     np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-                     np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
-
-
-def crowd_fk(rot, root, offsets, parents):
-    """NumPy oracle: joint world positions (Blender axes) of crowd arrays
-    (joint 0 = world orientation in Blender axes, others local in file axes)."""
-    C, F, J, _ = rot.shape
-    m = _qmat(rot.astype(np.float64))
-    world = np.empty_like(m)
-    pos = np.empty((C, F, J, 3))
-    for j, p in enumerate(parents):
-        if p < 0:
-            world[:, :, j], pos[:, :, j] = m[:, :, j], root
-        else:
-            world[:, :, j] = world[:, :, p] @ m[:, :, j]
-            pos[:, :, j] = pos[:, :, p] + np.einsum("cfab,b->cfa", world[:, :, p], offsets[j])
-    return pos
-
-
 @pytest.fixture(scope="module")
 def crowd(mocap_dir):
-    """3 characters (walk, turn left, turn right), 100 frames, 2.5 m apart,
-    with per-frame joint translations folded into the root as the library does."""
+    """3 characters (walk, turn left, turn right), 100 frames, 2.5 m apart."""
     registered_addon()
-    from motion_patches import bake as bake_mod
-    dbs = [motionpatch.load_bvh(mocap_dir / p, scale=0.01) for p in BANDAI]
-    sk = dbs[0].skeleton
-    names = list(sk.joint_names)
-    pelvis = names.index("Hips")
-    rot = np.empty((len(dbs), FRAMES, len(names), 4))
-    root = np.empty((len(dbs), FRAMES, 3))
-    for c, db in enumerate(dbs):
-        wr = np.asarray(db.world_rotations(True))[:FRAMES]
-        wp = np.asarray(db.world_positions(True))[:FRAMES]
-        rot[c] = np.asarray(db.local_rotations)[:FRAMES]
-        rot[c, :, 0] = wr[:, 0]
-        # Root placed so that the pelvis lands where the take has it with rest offsets.
-        root[c] = wp[:, pelvis] - np.einsum("fab,b->fa", _qmat(wr[:, 0]), sk.offsets[pelvis]) + [2.5 * c, 0, 0]
-    motion = bake_mod.CrowdMotion(rot.astype(np.float32), root.astype(np.float32), dbs[0].fps, names)
-    pos = crowd_fk(np.asarray(motion.rotations), np.asarray(motion.root_positions, np.float64),
-                   np.asarray(sk.offsets), list(sk.parents))
-    return {"motion": motion, "skeleton": sk, "names": names, "positions": pos, "db": dbs[0]}
-
-
-def library_leg(crowd):
-    sk, names = crowd["skeleton"], crowd["names"]
-    roles, _ = motionpatch.find_roles(sk)
-    heads = crowd_fk(np.tile([1.0, 0, 0, 0], (1, 1, len(names), 1)), np.zeros((1, 1, 3)),
-                     np.asarray(sk.offsets), list(sk.parents))[0, 0]
-    return _leg(lambda r: heads[names.index(roles[r])])
-
-
-def _leg(head):
-    return 0.5 * sum(np.linalg.norm(head(f"{s}_shin") - head(f"{s}_thigh")) +
-                     np.linalg.norm(head(f"{s}_foot") - head(f"{s}_shin")) for s in ("left", "right"))
-
-
-# --------------------------------------------------------------------------- user rigs
-
-def cmu_rig(context, mocap_dir):
-    """The CMU MotionBuilder skeleton as Blender's own importer builds it."""
-    assert bpy.ops.import_anim.bvh(filepath=str(mocap_dir / CMU_MB), global_scale=CMU_SCALE) == {'FINISHED'}
-    return next(o for o in bpy.data.objects if o.type == 'ARMATURE')
-
-
-MIXAMO = [  # name, parent, head (cm, Y up, facing +Z), tail
-    ("Hips", None, (0, 100, 0), (0, 110, 0)),
-    ("Spine", "Hips", (0, 110, 0), (0, 122, 1)),
-    ("Spine1", "Spine", (0, 122, 1), (0, 134, 1)),
-    ("Spine2", "Spine1", (0, 134, 1), (0, 148, 0)),
-    ("Neck", "Spine2", (0, 148, 0), (0, 158, 1)),
-    ("Head", "Neck", (0, 158, 1), (0, 175, 2)),
-    ("HeadTop_End", "Head", (0, 175, 2), (0, 185, 2)),
-]
-for side, sx in (("Left", 1), ("Right", -1)):
-    MIXAMO += [
-        (f"{side}Shoulder", "Spine2", (sx * 3, 144, 0), (sx * 15, 145, -1)),
-        (f"{side}Arm", f"{side}Shoulder", (sx * 15, 145, -1), (sx * 44, 145, -2)),
-        (f"{side}ForeArm", f"{side}Arm", (sx * 44, 145, -2), (sx * 70, 145, 0)),
-        (f"{side}Hand", f"{side}ForeArm", (sx * 70, 145, 0), (sx * 79, 145, 1)),
-        (f"{side}HandIndex1", f"{side}Hand", (sx * 79, 145, 2), (sx * 83, 145, 2)),
-        (f"{side}UpLeg", "Hips", (sx * 10, 96, 0), (sx * 11, 51, 1)),
-        (f"{side}Leg", f"{side}UpLeg", (sx * 11, 51, 1), (sx * 11, 8, -2)),
-        (f"{side}Foot", f"{side}Leg", (sx * 11, 8, -2), (sx * 11, 1, 12)),
-        (f"{side}ToeBase", f"{side}Foot", (sx * 11, 1, 12), (sx * 11, 1, 20)),
-    ]
-MIXAMO_UNUSED = ["mixamorig:HeadTop_End", "mixamorig:LeftHandIndex1", "mixamorig:RightHandIndex1"]
-
-
-def mixamo_rig(context):
-    """A Mixamo-style rig as an FBX import leaves it: bones in cm, Y up,
-    object rotated +90 deg about X and scaled 0.01; rolls turned per bone."""
-    data = bpy.data.armatures.new("MixamoRig")
-    ob = bpy.data.objects.new("MixamoRig", data)
-    context.scene.collection.objects.link(ob)
-    context.view_layer.objects.active = ob
-    bpy.ops.object.mode_set(mode='EDIT')
-    made = {}
-    for k, (name, parent, head, tail) in enumerate(MIXAMO):
-        eb = data.edit_bones.new("mixamorig:" + name)
-        eb.head, eb.tail = head, tail
-        eb.roll = 0.37 * k - 1.5  # local axes unlike the library's
-        if parent:
-            eb.parent = made[parent]
-            eb.use_connect = tuple(made[parent].tail) == tuple(head)
-        made[name] = eb
-    bpy.ops.object.mode_set(mode='OBJECT')
-    ob.rotation_euler = (math.pi / 2, 0.0, 0.0)
-    ob.scale = (0.01, 0.01, 0.01)
-    context.view_layer.update()
-    return ob
-
-
-RIGS = {"cmu": lambda ctx, mocap: cmu_rig(ctx, mocap), "mixamo": lambda ctx, mocap: mixamo_rig(ctx)}
-
-
-# --------------------------------------------------------------------------- helpers
-
-def characters():
-    return sorted((o for o in bpy.data.objects if o.type == 'ARMATURE' and o.get("motion_patches_generated")),
-                  key=lambda o: o.name)
-
-
-def bake_onto(context, crowd, rig, **options):
-    from motion_patches import bake as bake_mod, retarget_rig
-    ch = retarget_rig.retarget_crowd(crowd["motion"], crowd["skeleton"], rig,
-                                     options=retarget_rig.RetargetOptions(**options))
-    bake_mod.clear_crowd(context.scene)
-    stats = bake_mod.bake_channels(context, rig.data, ch.names, ch.quats, ch.locs, loc_mask=ch.loc_mask,
-                                   rot_mask=ch.rot_mask, object_matrix=ch.object_matrix)
-    return ch, stats
-
-
-def evaluated_heads(context, ob):
-    """{bone: world head} from the depsgraph's evaluated pose."""
-    ev = ob.evaluated_get(context.evaluated_depsgraph_get())
-    mw = np.array(ev.matrix_world)
-    return {pb.name: (mw @ np.append(np.array(pb.matrix)[:3, 3], 1.0))[:3] for pb in ev.pose.bones}
-
-
-def angle(a, b):
-    c = np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b))
-    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
-
-
-def snapshot():
-    return tuple(len(c) for c in (bpy.data.objects, bpy.data.actions, bpy.data.armatures, bpy.data.meshes,
-                                  bpy.data.collections))
+    return crowd_from_takes([motionpatch.load_bvh(mocap_dir / p, scale=0.01) for p in BANDAI], FRAMES)
 
 
 # --------------------------------------------------------------------------- tests
@@ -233,23 +76,18 @@ def test_limbs_and_root_follow_the_crowd(blank, crowd, mocap_dir, which):
     assert not rig.get("motion_patches_generated")
 
 
-def test_stride_root_path_scales_displacement(blank, crowd, mocap_dir):
+def test_stride_root_path_scales_displacement(blank, crowd):
     rig = mixamo_rig(blank)
     ch, _ = bake_onto(blank, crowd, rig, root_path='STRIDE', place_on_floor=False)
     m, k = ch.report.mapping, ch.leg_ratio
     p = crowd["names"].index(m.source_roles["pelvis"])
     pos = crowd["positions"]
-    starts = {}
-    for f in [0] + CHECK[1:]:
+    for f in CHECK:
         blank.scene.frame_set(f + 1)
         for c, ob in enumerate(characters()):
             got = evaluated_heads(blank, ob)[m.target_roles["pelvis"]]
-            if f == 0:
-                starts[c] = got
-                assert np.abs(got[:2] - pos[c, 0, p, :2]).max() < 1e-3
-            else:
-                want = pos[c, 0, p, :2] + k * (pos[c, f, p, :2] - pos[c, 0, p, :2])
-                assert np.abs(got[:2] - want).max() < 1e-3, (ob.name, f)
+            want = pos[c, 0, p, :2] + k * (pos[c, f, p, :2] - pos[c, 0, p, :2])
+            assert np.abs(got[:2] - want).max() < 1e-3, (ob.name, f, got, want)
 
 
 def test_unmapped_bones_keep_rest_and_feet_on_floor(blank, crowd):
