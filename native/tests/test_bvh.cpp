@@ -363,10 +363,7 @@ TEST(writer_atomic_file_and_take_selection) {
 TEST(real_files_read_and_round_trip) {
   namespace fs = std::filesystem;
   const std::string root = mocap_dir();
-  if (!fs::is_directory(root)) {
-    std::fprintf(stderr, "  (skipped: no mocap at %s)\n", root.c_str());
-    return;
-  }
+  if (!have_mocap_file("bandai_namco/dataset-1/dataset-1_walk_normal_002.bvh")) return;
   const char* files[] = {
       "bandai_namco/dataset-1/dataset-1_walk_normal_002.bvh", "cmu_iclone_dragonforged/002_03.bvh",
       "cmu_3dsmax_bvh11/131_01.bvh", "sfu_motionviewer/HopOverObstacle001.bvh",

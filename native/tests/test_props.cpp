@@ -41,11 +41,8 @@ TEST(parse_box_strict) {
 }
 
 TEST(crossings_of_the_sfu_obstacle) {
+  if (!have_mocap_file("sfu_motionviewer/HopOverObstacle001.bvh")) return;
   const std::string path = mocap_dir() + "/sfu_motionviewer/HopOverObstacle001.bvh";
-  if (!std::ifstream(path)) {
-    std::fprintf(stderr, "skipped: %s missing\n", path.c_str());
-    return;
-  }
   mp::BvhOptions o;
   o.scale = 0.0254;
   const mp::Database db = mp::resample(mp::read_bvh(path, o), 30.0);

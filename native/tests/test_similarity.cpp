@@ -25,7 +25,8 @@ Database bandai_sample() {
   return db;
 }
 
-bool have_mocap() { return std::ifstream(mocap_dir() + "/README.md").good(); }
+// Every real-data test here reads bandai_sample().
+bool have_mocap() { return have_mocap_file("bandai_namco/dataset-2/walk/dataset-2_walk_normal_002.bvh"); }
 
 void check_same(const SimilarityIndex& a, const SimilarityIndex& b) {
   CHECK(a.offsets == b.offsets);
