@@ -2,7 +2,7 @@
 """A walk tile from Bandai walking on its own skeleton beside the same takes
 retargeted onto the CMU MotionBuilder skeleton (entries, connections).
 
-    PYTHONPATH=build-dev/NAME/pkg python3 scripts/retarget_tile_report.py [--takes N] [--size 1.6]
+    PYTHONPATH=build-dev/NAME/pkg python3 scripts/retarget_tile_report.py [--takes N] [--style normal|all|...] [--size 1.6]
 
 Uses the tile builder's public call (motionpatch.tiles.build_tile) on a Database
 in metres; the retargeted one comes from motionpatch.load_retargeted, so this is
@@ -20,8 +20,10 @@ from motionpatch import tiles
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--takes", type=int, default=15,
+    ap.add_argument("--takes", type=int, default=1000,
                     help="takes per Bandai dataset-2 folder (walk, walk-turn-left, walk-turn-right), sorted by name")
+    ap.add_argument("--style", default="normal",
+                    help="Bandai style in the file names (the tile tests' set is 'normal'); 'all' = every style")
     ap.add_argument("--size", type=float, default=1.6, help="tile side [m]")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                     help="tile builder parameter (native/build/tile_params.h), e.g. require_omni=false")
@@ -35,7 +37,10 @@ def main() -> int:
     mocap = motionpatch.shared_mocap_dir()
     files = []
     for folder in ("walk", "walk-turn-left", "walk-turn-right"):
-        files += motionpatch.find_bvh_files(mocap / "bandai_namco/dataset-2" / folder)[: args.takes]
+        found = motionpatch.find_bvh_files(mocap / "bandai_namco/dataset-2" / folder)
+        if args.style != "all":
+            found = [f for f in found if f"_{args.style}_" in f.rsplit("/", 1)[-1]]
+        files += found[: args.takes]
     native = motionpatch.load_bvh(files, scale=0.01, fps=30.0)
     cmu = rt.target_from_bvh(mocap / "cmu_motionbuilder_fairmotion/01_01.bvh")
     retargeted, _ = rt.load_retargeted(files, cmu, fps=30.0)
