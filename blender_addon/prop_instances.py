@@ -90,7 +90,7 @@ def patch_index(library, name: str, where: str) -> int:
     for k, p in enumerate(library.patches):
         if p.kind in LINKABLE and (p.kind == "prop" or _is_row_start(library, k)):
             names.append(p.name)
-            if p.name == name:
+            if p.name == name or (p.kind != "prop" and p.name == name + ".lower"):  # a row by its base name
                 return k
     raise ValueError(f"{where}: the library has no prop patch '{name}'"
                      + (f" (prop patches: {', '.join(names)})" if names else " (build prop patches first)"))
@@ -106,34 +106,30 @@ def linkable_patches(library) -> list:
             if p.kind == "prop" or (p.kind == "extensible_end" and _is_row_start(library, k))]
 
 
-def instances(scene, library) -> list[dict]:
-    """Every linked object of the scene as a layout prop (JSON form: name,
-    patch index and name, x, y [m], yaw [rad], periods, capacity,
-    use_probability). Raises ValueError naming the object for a bad link."""
+def instances(scene, library=None) -> list[dict]:
+    """Every linked object of the scene as a layout prop, in the runtime's
+    JSON form (motionpatch.crowd_layout.LayoutProp: name, patch name, x, y
+    [m], yaw [rad], periods, capacity, use_probability). With a library the
+    patch names are checked (ValueError naming the object)."""
     out = []
     for ob in sorted((o for o in scene.objects if is_linked(o)), key=lambda o: o.name):
         link = ob.motion_patches_prop
-        k = patch_index(library, link.patch, f"object '{ob.name}'")
-        if library.patch(k).kind == "prop" and link.periods:
-            raise ValueError(f"object '{ob.name}': periods are for rows; patch '{link.patch}' is not a row")
+        if library is not None:
+            k = patch_index(library, link.patch, f"object '{ob.name}'")
+            if library.patch(k).kind == "prop" and link.periods:
+                raise ValueError(f"object '{ob.name}': periods are for rows; patch '{link.patch}' is not a row")
         x, y, yaw = object_pose(ob)
-        out.append({"name": ob.name, "patch": k, "patch_name": link.patch, "x": x, "y": y, "yaw": yaw,
+        out.append({"name": ob.name, "patch": link.patch, "x": x, "y": y, "yaw": yaw,
                     "periods": int(link.periods), "capacity": int(link.capacity),
                     "use_probability": float(link.use_probability)})
     return out
 
 
 def with_props(layout, props: list[dict]):
-    """Hand the instances to the crowd's layout (motionpatch.Layout.props
-    when the runtime has it; the list is kept on the layout either way)."""
-    if not props:
-        return layout
-    add = getattr(layout, "add_prop", None)
-    if callable(add):
-        for p in props:
-            add(**{k: v for k, v in p.items() if k != "patch_name"})
-    else:
-        layout.props = list(props)
+    """The instances handed to the crowd's layout (motionpatch.Layout.add_prop;
+    the Crowd joins them to the floor when it is built)."""
+    for p in props:
+        layout.add_prop(**p)
     return layout
 
 

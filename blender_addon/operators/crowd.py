@@ -36,6 +36,8 @@ class MP_OT_bake_crowd(bpy.types.Operator):
             raise ValueError("the tile grid has no walkable cell")
         library = engine.public("load_library")(path)
         layout = engine.layout_from_cells(w, h, kinds, origin)
+        from .. import prop_instances  # placed props linked to library patches (Props panel)
+        layout = prop_instances.with_props(layout, prop_instances.instances(context.scene, library))
         goal = None
         if s.behaviour == 'goal':
             if s.goal_object is None:

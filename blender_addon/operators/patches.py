@@ -41,6 +41,12 @@ class MP_OT_mark_patch_box(bpy.types.Operator):
         box.scale = [max((h - l) / 2, 1e-3) for l, h in zip(lo, hi)]
         box[tags.PATCH_BOX] = "prop"
         box["motion_patches_props"] = ",".join(o.name for o in meshes)
+        # The take it is lined up with: the active motion source when it is a prop take.
+        settings = context.scene.motion_patches
+        if 0 <= settings.active_source < len(settings.sources):
+            src = settings.sources[settings.active_source]
+            if src.motion_type == 'PROP' and src.armature is not None:
+                box.motion_patches_box.take = src.armature
         context.collection.objects.link(box)
         for o in context.selected_objects:
             o.select_set(False)
@@ -63,6 +69,7 @@ class _BuildJob:
         self.library = None
         self.error = None
         self.done = False
+        self.prop_summaries = []  # one dict per prop patch built (prop_build.build)
 
     def progress(self, stage, fraction):  # called from the core, worker thread
         self.stage, self.fraction = stage, float(fraction)
@@ -72,8 +79,15 @@ class _BuildJob:
 def run_build(paths, settings_values, path, job: _BuildJob):
     from .. import engine
     try:
-        lib = engine.build_tile(paths, settings_values["tile_size"], settings_values["unit_scale"],
-                                progress=job.progress)
+        if paths:
+            lib = engine.build_tile(paths, settings_values["tile_size"], settings_values["unit_scale"],
+                                    progress=job.progress)
+        else:  # prop patches only: into the library that is there
+            lib = engine.api().load_library(path) if os.path.isfile(path) else None
+        groups = settings_values.get("prop_groups") or []
+        if groups:  # the scene's patch boxes, into the same library (blender_addon/prop_build.py)
+            from .. import prop_build
+            lib, job.prop_summaries = prop_build.build(groups, lib, progress=job.progress)
         os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
         lib.save(path)
         job.library = lib
@@ -84,7 +98,8 @@ def run_build(paths, settings_values, path, job: _BuildJob):
 
 
 class MP_OT_build(bpy.types.Operator):
-    """Build the tile library from the tagged Walk/Turn sources into the library file next to the .blend"""
+    """Build the tile library from the tagged Walk/Turn sources, and a prop patch from every group of patch
+    boxes, into the library file next to the .blend"""
     bl_idname = "motion_patches.build"
     bl_label = "Build Library"
     bl_options = {'REGISTER'}
@@ -96,9 +111,16 @@ class MP_OT_build(bpy.types.Operator):
     def prepare(self, context):
         from .. import engine
         settings = context.scene.motion_patches
+        from .. import prop_build
         engine.public("build_tile")  # fails clearly on a build without the tile builder
-        paths = engine.source_paths(settings)
-        values = {"tile_size": settings.tile_size, "unit_scale": settings.unit_scale}
+        groups = prop_build.gather(context)
+        try:
+            paths = engine.source_paths(settings)
+        except ValueError:
+            if not groups:
+                raise
+            paths = []
+        values = {"tile_size": settings.tile_size, "unit_scale": settings.unit_scale, "prop_groups": groups}
         return paths, values, engine.library_abspath(settings)
 
     def finish(self, context, job):
@@ -111,10 +133,18 @@ class MP_OT_build(bpy.types.Operator):
             settings.build_stage = "cancelled" if name == "Cancelled" else "failed"
             self.report({'WARNING'} if name == "Cancelled" else {'ERROR'}, f"Build {settings.build_stage}: {job.error}")
             return {'CANCELLED'}
-        settings.summary = engine.library_summary(job.library)
+        try:
+            settings.summary = engine.library_summary(job.library)
+        except Exception:  # no floor tile in the library (prop patches only)
+            settings.summary = f"{job.library.patch_count} patches"
         settings.build_progress = 1.0
         settings.build_stage = "done"
-        self.report({'INFO'}, f"Library written: {settings.summary}")
+        props_text = ""
+        if job.prop_summaries:
+            from .. import prop_build
+            context.scene.motion_patches_props.summary = prop_build.summary_text(job.prop_summaries)
+            props_text = "; props: " + context.scene.motion_patches_props.summary.replace(";", "; ")
+        self.report({'INFO'}, f"Library written: {settings.summary}{props_text}")
         return {'FINISHED'}
 
     def execute(self, context):

@@ -1,0 +1,135 @@
+"""Viewport overlay for placed props: each linked object's patch box outline
+and its entries (green) and exits (red) as arrows at the portals, in the
+world through the instance pose (patch box centre at the object's location,
+yaw = its Z rotation; rows: lower end, middle x periods, upper end along the
+yaw, as native/runtime/prop_links.h places the parts).
+
+The geometry functions are plain Python/NumPy (tested headless); the `gpu`
+drawing runs only with a window, behind the Overlay toggle of the Layout
+panel and the Props panel's "boxes and take paths" switch.
+"""
+from __future__ import annotations
+
+import math
+
+import bpy
+
+_state = {"handle": None, "key": None, "lines": None}
+
+ENTRY_COLOUR = (0.2, 0.9, 0.3, 0.9)
+EXIT_COLOUR = (1.0, 0.25, 0.2, 0.9)
+BOX_COLOUR = (1.0, 0.8, 0.2, 0.8)
+ARROW_LENGTH = 0.3  # [m]
+
+
+def placed_parts(library, patch: int, x: float, y: float, yaw: float, periods: int = 0):
+    """[(patch index, ox, oy, yaw)]: world pose of each part's patch frame
+    origin (its min corner). A prop patch is one part centred at (x, y); a
+    row's lower end is centred there, middle i at (i + 1) x size_x along the
+    yaw, the upper end at (periods + 1) x size_x."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    first = library.patch(patch)
+    if first.kind == "prop":
+        ids = [patch]
+    else:
+        ids = [patch] + [patch + 1] * int(periods) + [patch + 2]
+    out = []
+    step = first.size[0]
+    for n, k in enumerate(ids):
+        sx, sy = library.patch(k).size[:2]
+        cx, cy = x + n * step * c, y + n * step * s
+        out.append((k, cx - (c * sx / 2 - s * sy / 2), cy - (s * sx / 2 + c * sy / 2), yaw))
+    return out
+
+
+def _to_world(pose, px, py):
+    _, ox, oy, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    return ox + c * px - s * py, oy + s * px + c * py
+
+
+def portal_arrows(patch, pose, length: float = ARROW_LENGTH):
+    """(entries, exits): lists of ((x0, y0), (x1, y1)) world segments, a shaft
+    from each portal along its heading and two barbs at the tip."""
+    yaw = pose[3]
+    out = []
+    for arr in (patch.entries, patch.exits):
+        segs = []
+        for p in arr:
+            x0, y0 = _to_world(pose, float(p["x"]), float(p["y"]))
+            h = yaw + float(p["heading"])
+            x1, y1 = x0 + length * math.cos(h), y0 + length * math.sin(h)
+            segs.append(((x0, y0), (x1, y1)))
+            for barb in (2.6, -2.6):
+                segs.append(((x1, y1), (x1 + 0.3 * length * math.cos(h + barb), y1 + 0.3 * length * math.sin(h + barb))))
+        out.append(segs)
+    return out[0], out[1]
+
+
+def box_outline(patch, pose):
+    sx, sy = patch.size[:2]
+    c = [_to_world(pose, px, py) for px, py in ((0, 0), (sx, 0), (sx, sy), (0, sy))]
+    return [(c[i], c[(i + 1) % 4]) for i in range(4)]
+
+
+def instance_lines(library, instances):
+    """{colour: [segments]} for the layout props `instances` (prop_instances.instances)."""
+    from . import prop_instances
+    lines = {ENTRY_COLOUR: [], EXIT_COLOUR: [], BOX_COLOUR: []}
+    for inst in instances:
+        k = prop_instances.patch_index(library, inst["patch"], f"object '{inst['name']}'")
+        for pose in placed_parts(library, k, inst["x"], inst["y"], inst["yaw"], inst["periods"]):
+            patch = library.patch(pose[0])
+            entries, exits = portal_arrows(patch, pose)
+            lines[ENTRY_COLOUR] += entries
+            lines[EXIT_COLOUR] += exits
+            lines[BOX_COLOUR] += box_outline(patch, pose)
+    return lines
+
+
+def _draw():
+    import os
+
+    import gpu
+    from gpu_extras.batch import batch_for_shader
+
+    from . import engine, prop_instances
+    scene = bpy.context.scene
+    settings = getattr(scene, "motion_patches", None)
+    ps = getattr(scene, "motion_patches_props", None)
+    if settings is None or ps is None or not settings.show_overlay or not ps.show_paths:
+        return
+    path = engine.library_abspath(settings)
+    if not os.path.isfile(path):
+        return
+    try:
+        insts = prop_instances.instances(scene)
+        key = (path, os.path.getmtime(path), tuple(tuple(sorted(i.items())) for i in insts))
+        if _state["key"] != key:
+            _state["key"] = key
+            _state["lines"] = instance_lines(engine.api().load_library(path), insts)
+    except Exception:
+        _state["lines"] = None
+    if not _state["lines"]:
+        return
+    shader = gpu.shader.from_builtin('UNIFORM_COLOR')
+    gpu.state.blend_set('ALPHA')
+    gpu.state.line_width_set(2.0)
+    z = 0.02
+    for colour, segs in _state["lines"].items():
+        if segs:
+            coords = [(x, y, z) for seg in segs for (x, y) in seg]
+            shader.uniform_float("color", colour)
+            batch_for_shader(shader, 'LINES', {"pos": coords}).draw(shader)
+    gpu.state.blend_set('NONE')
+
+
+def register():
+    if not bpy.app.background and _state["handle"] is None:
+        _state["handle"] = bpy.types.SpaceView3D.draw_handler_add(_draw, (), 'WINDOW', 'POST_VIEW')
+
+
+def unregister():
+    if _state["handle"] is not None:
+        bpy.types.SpaceView3D.draw_handler_remove(_state["handle"], 'WINDOW')
+        _state["handle"] = None
