@@ -98,8 +98,9 @@ class SceneSettings(bpy.types.PropertyGroup):
     avoidance_radius: FloatProperty(name="Radius", default=0.4, min=0.0, max=5.0, unit='LENGTH',
                                     description="Characters keep this far apart [m]")
     character: PointerProperty(name="Character", type=bpy.types.Object, poll=_poll_armature,
-                               description="Armature to animate (bone names = library joints); "
-                                           "empty = an armature built from the library skeleton")
+                               description="Armature to animate: any armature in the scene (bone names = library "
+                                           "joints: played directly; any other rig: retargeted through the "
+                                           "Retarget mapping); empty = an armature built from the library skeleton")
     body_mesh: BoolProperty(name="Generate body", default=True,
                             description="Skin a simple generated body to every character "
                                         "(a user mesh parented to the character is used instead)")
