@@ -13,21 +13,19 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
-import numpy as np
 
 import motionpatch
 from motionpatch import _core
 from motionpatch import retargeting as rt
 
-LIMBS = [
-    ("left thigh", "left_thigh", "left_shin"), ("right thigh", "right_thigh", "right_shin"),
-    ("left shin", "left_shin", "left_foot"), ("right shin", "right_shin", "right_foot"),
-    ("left upper arm", "left_upper_arm", "left_forearm"), ("right upper arm", "right_upper_arm", "right_forearm"),
-    ("left forearm", "left_forearm", "left_hand"), ("right forearm", "right_forearm", "right_hand"),
-    ("spine", "pelvis", "head"),
-]
+# The measurements are the retarget tests' own NumPy oracles.
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from retarget_fixtures import ankle_sliding, format_table, oracle_table, source_contacts  # noqa: E402
+
 
 
 def load(path, **kw):
@@ -35,67 +33,9 @@ def load(path, **kw):
     return motionpatch.load_bvh(path, position_mode=mode, **kw)
 
 
-def directions(db, roles):
-    pos = db.world_positions(z_up=False)
-    n = db.joint_names
-    out = {}
-    for label, a, b in LIMBS:
-        d = pos[:, n.index(roles[b])] - pos[:, n.index(roles[a])]
-        out[label] = d / np.linalg.norm(d, axis=1, keepdims=True)
-    return out
-
-
-def angles(a, b):
-    return np.degrees(np.arccos(np.clip((a * b).sum(1), -1, 1)))
-
-
 def oracle(title, a, b):
-    ra, _ = rt.find_roles(a.skeleton)
-    rb, _ = rt.find_roles(b.skeleton)
-    ab = rt.retarget(a, rt.target_from_database(b))
-    ba = rt.retarget(b, rt.target_from_database(a))
-    da, db_, dab, dba = directions(a, ra), directions(b, rb), directions(ab, rb), directions(ba, ra)
-    n = min(a.frame_count, b.frame_count)
-    print(f"\n{title}  (degrees; 'files' = A vs B as exported; A->B = A retargeted onto B's skeleton vs B)")
-    print(f"{'limb':16s} {'files med':>9s} {'p95':>6s} | {'A->B med':>8s} {'p95':>6s} | {'B->A med':>8s} {'p95':>6s}")
-    for label, _, _ in LIMBS:
-        f, x, y = (angles(da[label][:n], db_[label][:n]), angles(dab[label][:n], db_[label][:n]),
-                   angles(dba[label][:n], da[label][:n]))
-        print(f"{label:16s} {np.median(f):9.2f} {np.percentile(f, 95):6.2f} | {np.median(x):8.2f} "
-              f"{np.percentile(x, 95):6.2f} | {np.median(y):8.2f} {np.percentile(y, 95):6.2f}")
-
-
-def sliding(db, roles, contacts):
-    pos = db.world_positions(z_up=False)
-    n = db.joint_names
-    v = []
-    for side in ("left", "right"):
-        a = pos[:, n.index(roles[f"{side}_foot"])]
-        d = a[2:] - a[:-2]
-        s = np.full(len(a), np.nan)
-        s[1:-1] = np.hypot(d[:, 0], d[:, 2]) * db.fps / 2
-        for _, first, count in db.takes:  # no differences across take boundaries
-            s[first] = s[first + count - 1] = np.nan
-        sel = s[contacts[side]]
-        v.append(sel[np.isfinite(sel)])
-    v = np.concatenate(v)
-    return float(v.mean()), int(len(v))
-
-
-def contacts_of(db, roles):
-    pos = db.world_positions(z_up=False)
-    n = db.joint_names
-    leg = _core.leg_length(db.skeleton, roles)
-    feet = [n.index(roles[k]) for k in ("left_foot", "right_foot", "left_toe", "right_toe") if roles.get(k)]
-    out = {}
-    for side in ("left", "right"):
-        flags = np.zeros(db.frame_count, bool)
-        for _, first, count in db.takes:
-            p = pos[first:first + count]
-            floor = _core.detect_floor(p, feet, db.fps, leg)
-            flags[first:first + count] = _core.foot_contacts(p, n.index(roles[f"{side}_foot"]), floor, db.fps, leg)
-        out[side] = flags
-    return out
+    print("\n" + format_table(f"{title}  (degrees; 'files' = A vs B as exported; A->B = A retargeted onto B's "
+                                f"skeleton vs B)", oracle_table(a, b)))
 
 
 def main() -> int:
@@ -142,15 +82,15 @@ def main() -> int:
         src = load(path)
         roles, _ = rt.find_roles(src.skeleton)
         src = src.scaled(_core.guess_unit_scale(src.skeleton, roles))
-        c = contacts_of(src, roles)
-        s0, n = sliding(src, roles, c)
+        c = source_contacts(src, roles)
+        s0, n = ankle_sliding(src, roles, c, with_count=True)
         for tname, target in (("CMU MotionBuilder", cmu), ("Daz", daz)):
             if tname == "CMU MotionBuilder" and "01_01" in str(path):
                 continue
             off, rep = rt.retarget(src, target, return_report=True)
             on = rt.retarget(src, target, foot_ik=True)
-            s1, _ = sliding(off, target.roles, c)
-            s2, _ = sliding(on, target.roles, c)
+            s1 = ankle_sliding(off, target.roles, c)
+            s2 = ankle_sliding(on, target.roles, c)
             print(f"{label + ' -> ' + tname:52s} {n:10d} {s0:8.4f} {s1:8.4f} {s2:8.4f} {rep.leg_ratio:6.3f}")
     return 0
 

@@ -73,25 +73,39 @@ def format_table(title, table) -> str:
 
 
 def source_contacts(db, roles):
-    """Contacts of the source's ankles (the definition the foot IK uses)."""
+    """Contacts of the source's ankles per frame (the definition the foot IK
+    uses), the floor detected per take: {"left": bool array, "right": ...}."""
     pos = db.world_positions(z_up=False)
     names = db.joint_names
     leg = _core.leg_length(db.skeleton, roles)
     feet = [names.index(roles[k]) for k in ("left_foot", "right_foot", "left_toe", "right_toe") if roles.get(k)]
-    floor = _core.detect_floor(pos, feet, db.fps, leg)
-    return {s: _core.foot_contacts(pos, names.index(roles[f"{s}_foot"]), floor, db.fps, leg)
-            for s in ("left", "right")}
+    out = {}
+    for side in ("left", "right"):
+        flags = np.zeros(db.frame_count, bool)
+        for _, first, count in db.takes:
+            p = pos[first:first + count]
+            floor = _core.detect_floor(p, feet, db.fps, leg)
+            flags[first:first + count] = _core.foot_contacts(p, names.index(roles[f"{side}_foot"]), floor, db.fps, leg)
+        out[side] = flags
+    return out
 
 
-def ankle_sliding(db, roles, contacts) -> float:
-    """Mean horizontal ankle speed over the contact frames [units per second]."""
+def ankle_sliding(db, roles, contacts, with_count: bool = False):
+    """Mean horizontal ankle speed over the contact frames [units per second]
+    (central differences inside each take; a take's first and last frames
+    have none and are left out). with_count: (mean, contact frames used)."""
     pos = db.world_positions(z_up=False)
     names = db.joint_names
     speeds = []
     for side in ("left", "right"):
         a = pos[:, names.index(roles[f"{side}_foot"])]
         d = a[2:] - a[:-2]
-        v = np.zeros(len(a))
+        v = np.full(len(a), np.nan)
         v[1:-1] = np.hypot(d[:, 0], d[:, 2]) * db.fps / 2.0
-        speeds.append(v[contacts[side]])
-    return float(np.concatenate(speeds).mean())
+        for _, first, count in db.takes:  # no differences across take boundaries
+            v[first] = v[first + count - 1] = np.nan
+        sel = v[contacts[side]]
+        speeds.append(sel[np.isfinite(sel)])
+    speeds = np.concatenate(speeds)
+    mean = float(speeds.mean())
+    return (mean, int(len(speeds))) if with_count else mean
