@@ -2,7 +2,6 @@
 
 Every tunable carries its unit and limits in its description.
 """
-from __future__ import annotations
 
 import bpy
 from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty,
@@ -56,6 +55,11 @@ def _poll_armature(self, ob):
     return ob.type == 'ARMATURE'
 
 
+def _character_changed(settings, context):
+    from . import retarget_rig  # fills the Retarget mapping of a rig that needs one
+    retarget_rig.autofill(context, settings.character)
+
+
 class SceneSettings(bpy.types.PropertyGroup):
     # Mocap
     sources: CollectionProperty(type=MotionSource)
@@ -100,7 +104,8 @@ class SceneSettings(bpy.types.PropertyGroup):
     character: PointerProperty(name="Character", type=bpy.types.Object, poll=_poll_armature,
                                description="Armature to animate: any armature in the scene (bone names = library "
                                            "joints: played directly; any other rig: retargeted through the "
-                                           "Retarget mapping); empty = an armature built from the library skeleton")
+                                           "Retarget mapping); empty = an armature built from the library skeleton",
+                               update=lambda self, context: _character_changed(self, context))
     body_mesh: BoolProperty(name="Generate body", default=True,
                             description="Skin a simple generated body to every character "
                                         "(a user mesh parented to the character is used instead)")

@@ -202,4 +202,35 @@ def channels_for_character(context, motion, result, armature_ob) -> RigChannels:
     settings = context.scene.motion_patches_retarget
     options = RetargetOptions(settings.root_path, settings.foot_ik, settings.place_on_floor)
     skeleton = source_skeleton(result.joint_names, result.parents, result.offsets)
-    return retarget_crowd(motion, skeleton, armature_ob, mapping, options)
+    channels = retarget_crowd(motion, skeleton, armature_ob, mapping, options)
+    if mapping is None:  # show the user what the automatic mapping did
+        retarget_mapping.write_rows(armature_ob, channels.report.mapping)
+    return channels
+
+
+def library_skeleton(context):
+    """The library's skeleton (what the crowd plays), from the Patches panel's library file."""
+    import os
+    from . import engine
+    path = engine.library_abspath(context.scene.motion_patches)
+    if not os.path.isfile(path):
+        raise ValueError(f"no library at {path}: build it in the Patches panel first")
+    return engine.public("load_library")(path).motion.skeleton
+
+
+def autofill(context, armature_ob) -> bool:
+    """Fill the mapping rows of a freshly picked character that needs
+    retargeting and has none (quietly does nothing when there is no library
+    yet or the automatic mapping fails: Auto Map then reports why)."""
+    from . import retarget_mapping
+    if armature_ob is None or armature_ob.type != 'ARMATURE' or retarget_mapping.has_rows(armature_ob):
+        return False
+    import motionpatch
+    try:
+        skeleton = library_skeleton(context)
+        if not needs_retarget(armature_ob, skeleton.joint_names):
+            return False
+        retarget_mapping.write_rows(armature_ob, auto_mapping(skeleton, armature_ob))
+    except (ValueError, OSError, motionpatch.MotionPatchError):
+        return False
+    return True

@@ -118,9 +118,10 @@ for side, sx in (("Left", 1), ("Right", -1)):
 MIXAMO_UNUSED = ["mixamorig:HeadTop_End", "mixamorig:LeftHandIndex1", "mixamorig:RightHandIndex1"]
 
 
-def mixamo_rig(context):
+def mixamo_rig(context, root_bone=False):
     """A Mixamo-style rig as an FBX import leaves it: bones in cm, Y up,
-    object rotated +90 deg about X and scaled 0.01; rolls turned per bone."""
+    object rotated +90 deg about X and scaled 0.01; rolls turned per bone.
+    root_bone: a game-rig 'root' bone on the floor above the hips."""
     data = bpy.data.armatures.new("MixamoRig")
     ob = bpy.data.objects.new("MixamoRig", data)
     context.scene.collection.objects.link(ob)
@@ -135,6 +136,10 @@ def mixamo_rig(context):
             eb.parent = made[parent]
             eb.use_connect = tuple(made[parent].tail) == tuple(head)
         made[name] = eb
+    if root_bone:
+        root = data.edit_bones.new("root")
+        root.head, root.tail, root.roll = (0, 0, 0), (0, 0, 20), 0.4
+        made["Hips"].parent = root
     bpy.ops.object.mode_set(mode='OBJECT')
     ob.rotation_euler = (math.pi / 2, 0.0, 0.0)
     ob.scale = (0.01, 0.01, 0.01)
@@ -142,7 +147,8 @@ def mixamo_rig(context):
     return ob
 
 
-RIGS = {"cmu": lambda ctx, mocap: cmu_rig(ctx, mocap), "mixamo": lambda ctx, mocap: mixamo_rig(ctx)}
+RIGS = {"cmu": lambda ctx, mocap: cmu_rig(ctx, mocap), "mixamo": lambda ctx, mocap: mixamo_rig(ctx),
+        "mixamo_root": lambda ctx, mocap: mixamo_rig(ctx, root_bone=True)}
 
 
 # --------------------------------------------------------------------------- helpers

@@ -38,7 +38,7 @@ def crowd(mocap_dir):
 
 # --------------------------------------------------------------------------- tests
 
-@pytest.mark.parametrize("which", ["cmu", "mixamo"])
+@pytest.mark.parametrize("which", ["cmu", "mixamo", "mixamo_root"])
 def test_limbs_and_root_follow_the_crowd(blank, crowd, mocap_dir, which):
     rig = RIGS[which](blank, mocap_dir)
     user_action = rig.animation_data.action if rig.animation_data else None
@@ -68,6 +68,9 @@ def test_limbs_and_root_follow_the_crowd(blank, crowd, mocap_dir, which):
             want = pos[c, f, src["pelvis"]]
             assert np.abs(pelvis[:2] - want[:2]).max() < 1e-3, (ob.name, f, pelvis, want)
             assert pelvis[2] == pytest.approx(k * want[2], abs=2e-3), (ob.name, f)
+            if which == "mixamo_root":  # a bone above the pelvis stays in rest at the object origin
+                assert np.abs(heads["root"]).max() < 1e-6
+                assert np.allclose(np.array(ob.pose.bones["root"].matrix_basis), np.eye(4), atol=1e-6)
     for limb, e in errs.items():
         assert max(e) < (4.0 if limb == "pelvis" else 1.0), (which, limb, np.round(e, 2))
     # The user's armature and action are untouched.
@@ -159,6 +162,17 @@ def mapped(blank, library_file):
 
 def rows(ob):
     return {r.role: (r.library, r.bone, r.status) for r in ob.motion_patches_mapping.rows}
+
+
+def test_picking_a_rig_fills_its_mapping(blank, library_file):
+    s = blank.scene.motion_patches
+    rig = mixamo_rig(blank)
+    s.character = rig  # no library yet: nothing filled, no error
+    assert len(rig.motion_patches_mapping.rows) == 0
+    s.character = None
+    s.library_path = str(library_file)
+    s.character = rig
+    assert rows(rig)["left_thigh"] == ("UpperLeg_L", "mixamorig:LeftUpLeg", 'OK')
 
 
 def test_auto_map_fills_and_flags_rows(mapped):

@@ -17,12 +17,8 @@ def character(context):
 
 
 def library_skeleton(context):
-    """The library's skeleton (what the crowd plays), from the Patches panel's library file."""
-    from .. import engine
-    path = engine.library_abspath(context.scene.motion_patches)
-    if not os.path.isfile(path):
-        raise ValueError(f"no library at {path}: build it in the Patches panel first")
-    return engine.public("load_library")(path).motion.skeleton
+    from .. import retarget_rig
+    return retarget_rig.library_skeleton(context)
 
 
 class _MappingOperator:
