@@ -84,7 +84,50 @@ def main() -> int:
     t3 = time.perf_counter()
     print(f"retarget step (Mixamo-style): crowd -> Database {t1 - t0:.2f} s, core retarget {t2 - t1:.2f} s "
           f"({C * F / (t2 - t1):.0f} frames/s), pose_bone_basis {t3 - t2:.2f} s")
+    foot_sliding(ctx, fx, crowd, bake_mod, retarget_rig, characters=min(C, 6), frames=min(F, 200))
     return 0
+
+
+def foot_sliding(ctx, fx, crowd, bake_mod, retarget_rig, characters, frames):
+    """Mean horizontal ankle speed [m/s] during the library motion's foot
+    contacts, measured on Blender's evaluated pose of the baked rig."""
+    import motionpatch
+    import bpy
+    names, pos, fps = crowd["names"], crowd["positions"], crowd["motion"].fps
+    sub = bake_mod.CrowdMotion(np.asarray(crowd["motion"].rotations)[:characters, :frames],
+                               np.asarray(crowd["motion"].root_positions)[:characters, :frames], fps, names)
+    roles, _ = motionpatch.find_roles(crowd["skeleton"])
+    leg = fx.library_leg(crowd)
+    ankles = [names.index(roles[f"{s}_foot"]) for s in ("left", "right")]
+    contacts = [[motionpatch._core.foot_contacts(pos[c, :frames], a, 0.0, fps, leg, 2, 0.06, 0.5, 0.05)
+                 for a in ankles] for c in range(characters)]
+
+    def speed(track, c, side):  # track: frames x 3 world positions
+        v = np.linalg.norm(np.diff(track[:, :2], axis=0), axis=1) * fps
+        flags = contacts[c][side][1:] & contacts[c][side][:-1]
+        return v[flags].sum(), int(flags.sum())
+
+    src = [speed(pos[c, :frames, ankles[s]], c, s) for c in range(characters) for s in (0, 1)]
+    print(f"\nfoot sliding during the library motion's contacts ({characters} characters x {frames} frames, "
+          f"{sum(n for _, n in src)} contact frames); source ankle {sum(v for v, _ in src) / sum(n for _, n in src):.4f} m/s")
+    print(f"{'rig, root path, foot IK':44s} {'leg ratio':>9s} {'ankle m/s':>9s}")
+    for label, opts in (("PATH, IK off", dict(root_path='PATH')), ("PATH, IK on", dict(root_path='PATH', foot_ik=True)),
+                        ("STRIDE, IK off", dict(root_path='STRIDE')),
+                        ("STRIDE, IK on", dict(root_path='STRIDE', foot_ik=True))):
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        rig = fx.mixamo_rig(ctx)
+        ch, _ = fx.bake_onto(ctx, {"motion": sub, "skeleton": crowd["skeleton"]}, rig, **opts)
+        m = ch.report.mapping
+        bones = [m.target_roles[f"{s}_foot"] for s in ("left", "right")]
+        chars = fx.characters()
+        tracks = np.empty((characters, 2, frames, 3))
+        for f in range(frames):
+            ctx.scene.frame_set(f + 1)
+            for c, ob in enumerate(chars):
+                heads = fx.evaluated_heads(ctx, ob)
+                tracks[c, :, f] = [heads[b] for b in bones]
+        got = [speed(tracks[c, s], c, s) for c in range(characters) for s in (0, 1)]
+        print(f"{'Mixamo-style, ' + label:44s} {ch.leg_ratio:9.3f} {sum(v for v, _ in got) / sum(n for _, n in got):9.4f}")
 
 
 if __name__ == "__main__":

@@ -265,3 +265,33 @@ def test_mapping_operators_undo(mapped):
     assert rows(bpy.data.objects[name]) == saved
     bpy.ops.ed.redo()
     assert len(bpy.data.objects[name].motion_patches_mapping.rows) == 0
+
+
+def test_foot_ik_keeps_planted_feet_on_the_layout_path(blank, crowd):
+    """Layout path + legs 1.1 x the library's: without IK the rig's ankles
+    slide during the library's foot contacts; with IK they stay put (ankle
+    speed measured on Blender's evaluated pose)."""
+    names, pos, fps = crowd["names"], crowd["positions"], crowd["motion"].fps
+    roles, _ = motionpatch.find_roles(crowd["skeleton"])
+    ankles = [names.index(roles[f"{s}_foot"]) for s in ("left", "right")]
+    leg = library_leg(crowd)
+    flags = [[motionpatch._core.foot_contacts(pos[c], a, 0.0, fps, leg, 2, 0.06, 0.5, 0.05) for a in ankles]
+             for c in range(pos.shape[0])]
+    speeds = {}
+    for ik in (False, True):
+        rig = mixamo_rig(blank)
+        ch, _ = bake_onto(blank, crowd, rig, foot_ik=ik)
+        bones = [ch.report.mapping.target_roles[f"{s}_foot"] for s in ("left", "right")]
+        tracks = np.empty((pos.shape[0], 2, FRAMES, 3))
+        for f in range(FRAMES):
+            blank.scene.frame_set(f + 1)
+            for c, ob in enumerate(characters()):
+                heads = evaluated_heads(blank, ob)
+                tracks[c, :, f] = [heads[b] for b in bones]
+        v = np.linalg.norm(np.diff(tracks[..., :2], axis=2), axis=-1) * fps
+        planted = np.array([[fl[1:] & fl[:-1] for fl in per_char] for per_char in flags])
+        assert planted.sum() > 50
+        speeds[ik] = float(v[planted].mean())
+        bpy.data.objects.remove(rig)
+    assert speeds[True] < 0.2 * speeds[False], speeds
+    assert speeds[False] > 0.03, speeds  # the proportions really make the feet slide without IK
