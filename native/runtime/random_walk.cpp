@@ -37,8 +37,8 @@ RandomWalkStats random_walk(const World& w, std::int64_t transitions, std::uint6
   require(!starts.empty(), "random walk: the layout has no safe state to start from");
   SplitMix64 rng(seed);
   std::vector<std::uint8_t> seen(static_cast<size_t>(w.state_count()), 0);
-  std::vector<Move> plain, bridges;
-  std::vector<std::int32_t> plain_to, bridges_to;
+  std::vector<Move> bridges;
+  std::vector<std::int32_t> bridges_to;
   int s = starts[rng.below(static_cast<std::uint32_t>(starts.size()))];
   int entered_part = -1;
   for (std::int64_t n = 0; n < transitions; ++n) {
@@ -46,46 +46,51 @@ RandomWalkStats random_walk(const World& w, std::int64_t transitions, std::uint6
       seen[static_cast<size_t>(s)] = 1;
       ++st.distinct_states;
     }
-    plain.clear();
+    // Pass 1: count the safe moves (bridges in kept aside: they are rare).
     bridges.clear();
-    plain_to.clear();
     bridges_to.clear();
+    std::uint32_t n_plain = 0;
     w.for_each_move(s, [&](const Move& m, int to) {
       if (to < 0 || !w.safe(to)) return;
       if (m.kind == SegKind::BridgeIn) {
         bridges.push_back(m);
         bridges_to.push_back(to);
       } else {
-        plain.push_back(m);
-        plain_to.push_back(to);
+        ++n_plain;
       }
     });
-    const Move* pick = nullptr;
+    Move chosen;
     int to = -1;
     // A free prop is taken with its use_probability (per prop, in slot order).
-    for (size_t i = 0; i < bridges.size() && !pick;) {
+    for (size_t i = 0; i < bridges.size() && to < 0;) {
       size_t j = i;
       while (j < bridges.size() && bridges[j].slot == bridges[i].slot) ++j;
       const double p = w.layout().props[static_cast<size_t>(w.slot(bridges[i].slot).instance)].use_probability;
-      if (rng.uniform() < p || plain.empty()) {
+      if (rng.uniform() < p || n_plain == 0) {
         const size_t q = i + rng.below(static_cast<std::uint32_t>(j - i));
-        pick = &bridges[q];
+        chosen = bridges[q];
         to = bridges_to[q];
       }
       i = j;
     }
-    if (!pick && !plain.empty()) {
-      const size_t q = rng.below(static_cast<std::uint32_t>(plain.size()));
-      pick = &plain[q];
-      to = plain_to[q];
+    if (to < 0 && n_plain > 0) {
+      // Pass 2: the r-th safe move.
+      std::uint32_t r = rng.below(n_plain);
+      w.for_each_move(s, [&](const Move& m, int t2) {
+        if (to >= 0 || t2 < 0 || !w.safe(t2) || m.kind == SegKind::BridgeIn) return;
+        if (r-- == 0) {
+          chosen = m;
+          to = t2;
+        }
+      });
     }
-    if (!pick) {
+    if (to < 0) {
       ++st.dead_ends;
       s = starts[rng.below(static_cast<std::uint32_t>(starts.size()))];
       entered_part = -1;
       continue;
     }
-    const Move& m = *pick;
+    const Move& m = chosen;
     ++st.transitions;
     ++st.moves[static_cast<int>(m.kind)];
     st.frames += w.move_frames(m);

@@ -240,10 +240,16 @@ std::shared_ptr<const TileTable> World::make_table(int patch_index, int m, const
   t->in_conn.resize(usable.size());
   std::vector<std::int32_t> fo(t->out_begin.begin(), t->out_begin.end() - 1), fi(t->in_begin.begin(), t->in_begin.end() - 1);
   t->side_count.assign(static_cast<size_t>(entries) * 4, 0);
+  t->out_side.resize(usable.size());
+  t->out_partner.resize(usable.size());
   for (int k : usable) {
     const Connection& cn = p.connections[static_cast<size_t>(k)];
-    ++t->side_count[static_cast<size_t>(cn.entry) * 4 + static_cast<size_t>(p.exits[static_cast<size_t>(cn.exit)].side)];
-    t->out_conn[static_cast<size_t>(fo[static_cast<size_t>(cn.entry)]++)] = k;
+    const Portal& x = p.exits[static_cast<size_t>(cn.exit)];
+    ++t->side_count[static_cast<size_t>(cn.entry) * 4 + static_cast<size_t>(x.side)];
+    const size_t q = static_cast<size_t>(fo[static_cast<size_t>(cn.entry)]++);
+    t->out_conn[q] = k;
+    t->out_side[q] = static_cast<std::uint8_t>(x.side);
+    t->out_partner[q] = x.partner;
     t->in_conn[static_cast<size_t>(fi[static_cast<size_t>(cn.exit)]++)] = k;
   }
   return t;

@@ -47,6 +47,10 @@ struct TileTable {
   std::vector<std::int32_t> out_begin, out_conn;  // entries + 1 offsets; connection indices
   std::vector<std::int32_t> in_begin, in_conn;    // exits + 1 offsets
   std::vector<std::int32_t> side_count;           // entries x 4: connections per entry leaving through each side
+  // Parallel to out_conn: the exit's side and its partner entry (where the
+  // connection leads, without chasing connection -> exit per move).
+  std::vector<std::uint8_t> out_side;
+  std::vector<std::int32_t> out_partner;
 };
 
 // What a character plays next.
@@ -247,15 +251,15 @@ void World::for_each_move(int s, F&& f) const {
     if (has_table(c)) {
       const int e = s - state_base_[static_cast<size_t>(c)];
       const TileTable& t = table(c);
-      const int patch = layout_.cells[static_cast<size_t>(c)].patch;
+      Move m;
+      m.kind = SegKind::Tile;
+      m.cell = c;
+      m.patch = layout_.cells[static_cast<size_t>(c)].patch;
+      const std::int32_t* nb = &nb_[static_cast<size_t>(c) * 4];
       for (std::int32_t q = t.out_begin[static_cast<size_t>(e)]; q < t.out_begin[static_cast<size_t>(e) + 1]; ++q) {
-        Move m;
-        m.kind = SegKind::Tile;
-        m.cell = c;
-        m.patch = patch;
         m.conn = t.out_conn[static_cast<size_t>(q)];
-        const int c2 = next_cell(c, m.conn);
-        f(static_cast<const Move&>(m), present(c2) ? state(c2, next_entry(c, m.conn)) : -1);
+        const int c2 = nb[t.out_side[static_cast<size_t>(q)]];
+        f(static_cast<const Move&>(m), present(c2) ? state(c2, t.out_partner[static_cast<size_t>(q)]) : -1);
       }
     }
   }
