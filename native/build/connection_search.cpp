@@ -14,7 +14,9 @@ namespace {
 
 // Exits binned by perimeter coordinate (tile_geometry.h) and heading, so a
 // query touches only exits near the crossing point that also face about the
-// same way.
+// same way. Exits are numbered by their place in the bins ("slots": the
+// exits of one bin are consecutive), so a bit set over slots can skip whole
+// runs of dissimilar exits (FrameExitBits).
 class ExitIndex {
  public:
   ExitIndex(const std::vector<PortalSeed>& exits, double size, double bin_width, double heading_width)
@@ -32,15 +34,24 @@ class ExitIndex {
     }
     for (size_t b = 0; b + 1 < start_.size(); ++b) start_[b + 1] += start_[b];
     items_.resize(exits.size());
+    slot_of_.resize(exits.size());
     std::vector<int> fill(start_.begin(), start_.end() - 1);
-    for (size_t i = 0; i < exits.size(); ++i) items_[fill[bin_of[i]]++] = static_cast<int>(i);
+    for (size_t i = 0; i < exits.size(); ++i) {
+      slot_of_[i] = fill[bin_of[i]]++;
+      items_[slot_of_[i]] = static_cast<int>(i);
+    }
   }
 
+  int slot_of(int exit) const { return slot_of_[exit]; }
+  int size() const { return static_cast<int>(items_.size()); }
+
   // Calls f(exit index) for the exits whose perimeter coordinate lies within
-  // `radius` of `s` and whose heading lies within `yaw_radius` of `yaw`
-  // (whole bins, so a few more).
+  // `radius` of `s`, whose heading lies within `yaw_radius` of `yaw` (whole
+  // bins, so a few more) and whose slot bit is set in `slot_bits`, in slot
+  // order within each bin.
   template <class F>
-  void for_each_near(double s, double radius, double yaw, double yaw_radius, F&& f) const {
+  void for_each_near(double s, double radius, double yaw, double yaw_radius, const std::uint64_t* slot_bits,
+                     F&& f) const {
     const int lo = static_cast<int>(std::floor((s - radius) / width_));
     const int hi = static_cast<int>(std::floor((s + radius) / width_));
     const int count = std::min(hi - lo + 1, bins_);
@@ -53,51 +64,60 @@ class ExitIndex {
       for (int j = 0; j < hcount; ++j) {
         const int h = ((hlo + j) % headings_ + headings_) % headings_;
         const size_t cell = static_cast<size_t>(b) * headings_ + h;
-        for (int k = start_[cell]; k < start_[cell + 1]; ++k) f(items_[k]);
+        for_each_set_bit(slot_bits, start_[cell], start_[cell + 1], [&](int slot) { f(items_[slot]); });
       }
     }
   }
 
  private:
+  // Set bits of `bits` in [begin, end), ascending, a word at a time.
+  template <class F>
+  static void for_each_set_bit(const std::uint64_t* bits, int begin, int end, F&& f) {
+    for (int w = begin / 64; w * 64 < end; ++w) {
+      std::uint64_t word = bits[w];
+      if (w == begin / 64) word &= ~std::uint64_t{0} << (begin % 64);
+      if ((w + 1) * 64 > end) word &= ~std::uint64_t{0} >> (64 - end % 64);
+      while (word) {
+        f(w * 64 + __builtin_ctzll(word));
+        word &= word - 1;
+      }
+    }
+  }
   int heading_bin(double yaw) const {
     const double a = wrap_angle(yaw) + M_PI;  // [0, 2 pi]
     return std::clamp(static_cast<int>(a / heading_width_), 0, headings_ - 1);
   }
   double perimeter_, width_ = 1, heading_width_ = 1;
   int bins_ = 1, headings_ = 1;
-  std::vector<int> start_, items_;
+  std::vector<int> start_, items_, slot_of_;
 };
 
-// "Frame k is similar to exit x's frame" as one bit per (distinct exit
-// frame, database frame): O(1) in the innermost loop.
-class ExitSimilarity {
+// "Frame k is similar to exit x's frame", one row of bits per database frame
+// over the exits' slots (ExitIndex): the search tests every exit near the
+// path at the frame it reaches the boundary, so the row of that frame is read
+// contiguously and dissimilar exits are skipped a word at a time. (Measured
+// on the 93-take Bandai tile: 1.26e9 position/heading tests before, one per
+// exit in the bins; about 6 % of the pairs are similar.)
+class FrameExitBits {
  public:
-  ExitSimilarity(const std::vector<PortalSeed>& exits, const SimilarityIndex& similar, int frames)
-      : words_((static_cast<size_t>(frames) + 63) / 64), row_(exits.size(), -1) {
-    std::vector<int> row_of_frame(static_cast<size_t>(frames), -1);
-    int rows = 0;
+  FrameExitBits(const std::vector<PortalSeed>& exits, const ExitIndex& index, const SimilarityIndex& similar,
+                int frames)
+      : words_((static_cast<size_t>(index.size()) + 63) / 64) {
+    bits_.assign(static_cast<size_t>(frames) * words_, 0);
     for (size_t i = 0; i < exits.size(); ++i) {
-      int& r = row_of_frame[exits[i].frame];
-      if (r < 0) r = rows++;
-      row_[i] = r;
-    }
-    bits_.assign(static_cast<size_t>(rows) * words_, 0);
-    for (int f = 0; f < frames; ++f) {
-      const int r = row_of_frame[f];
-      if (r < 0) continue;
-      std::uint64_t* row = &bits_[static_cast<size_t>(r) * words_];
-      row[f / 64] |= std::uint64_t{1} << (f % 64);
+      const int slot = index.slot_of(static_cast<int>(i));
+      const std::uint64_t bit = std::uint64_t{1} << (slot % 64);
+      const int f = exits[i].frame;
+      bits_[static_cast<size_t>(f) * words_ + slot / 64] |= bit;
       const std::int32_t* nb = similar.neighbours_of(f);
-      for (int i = 0; i < similar.neighbour_count(f); ++i) row[nb[i] / 64] |= std::uint64_t{1} << (nb[i] % 64);
+      for (int k = 0; k < similar.neighbour_count(f); ++k)
+        bits_[static_cast<size_t>(nb[k]) * words_ + slot / 64] |= bit;
     }
   }
-  bool similar(int exit, int frame) const {
-    return (bits_[static_cast<size_t>(row_[exit]) * words_ + frame / 64] >> (frame % 64)) & 1;
-  }
+  const std::uint64_t* row(int frame) const { return &bits_[static_cast<size_t>(frame) * words_]; }
 
  private:
   size_t words_;
-  std::vector<int> row_;
   std::vector<std::uint64_t> bits_;
 };
 
@@ -159,7 +179,7 @@ class JumpTable {
 class Walker {
  public:
   Walker(const GroundPath& path, const SimilarityIndex& similar, const PortalSet& portals, const TileParams& p,
-         const ExitIndex& index, const ExitSimilarity& exit_similar, const JumpTable& jumps,
+         const ExitIndex& index, const FrameExitBits& exit_similar, const JumpTable& jumps,
          const std::vector<int>& take_end)
       : path_(path), similar_(similar), portals_(portals), p_(p), index_(index), exit_similar_(exit_similar),
         jumps_(jumps), take_end_(take_end),
@@ -243,7 +263,8 @@ class Walker {
   void test_exits(int k, double qx, double qy, double theta, double s, double reach) {
     const double yaw_reach = std::min(p_.max_heading_edit, p_.heading_edit_per_metre * s);
     const double yaw = wrap_angle(path_.yaw[k] + theta);
-    index_.for_each_near(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach, [&](int xi) {
+    index_.for_each_near(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach,
+                         exit_similar_.row(k), [&](int xi) {
       ++stats.exit_tests;
       const PortalSeed& x = portals_.exits[xi];
       const double dx = x.x - qx, dy = x.y - qy;
@@ -252,7 +273,6 @@ class Walker {
       if (dyaw > M_PI) dyaw -= 2 * M_PI;
       if (dyaw <= -M_PI) dyaw += 2 * M_PI;
       if (std::abs(dyaw) > yaw_reach) return;
-      if (!exit_similar_.similar(xi, k)) return;
       const double cost = std::hypot(dx, dy) / std::max(p_.max_position_edit, 1e-9) +
                           std::abs(dyaw) / std::max(p_.max_heading_edit, 1e-9) +
                           0.5 * static_cast<double>(runs_.size() - 1);
@@ -294,7 +314,7 @@ class Walker {
   const PortalSet& portals_;
   const TileParams& p_;
   const ExitIndex& index_;
-  const ExitSimilarity& exit_similar_;
+  const FrameExitBits& exit_similar_;
   const JumpTable& jumps_;
   const std::vector<int>& take_end_;
   std::vector<int> best_;  // exit -> index in found_, -1
@@ -320,7 +340,7 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
     for (int f = t.first_frame; f < t.first_frame + t.frame_count; ++f) take_end[f] = t.first_frame + t.frame_count;
   const ExitIndex index(portals.exits, params.size, std::max(0.05, params.max_position_edit),
                         std::max(0.05, params.max_heading_edit));
-  const ExitSimilarity exit_similar(portals.exits, similar, db.frame_count());
+  const FrameExitBits exit_similar(portals.exits, index, similar, db.frame_count());
   const JumpTable jumps(similar, take_end, params);
 
   int threads = params.threads > 0 ? params.threads : static_cast<int>(std::thread::hardware_concurrency());

@@ -46,7 +46,7 @@ struct FoundConnection {
 struct SearchStats {
   std::int64_t start_frames = 0;   // (entry, start frame) walks begun
   std::int64_t steps = 0;          // frames walked
-  std::int64_t exit_tests = 0;     // (frame, exit) pairs tested
+  std::int64_t exit_tests = 0;     // (frame, exit) pairs tested (exits near the path with a similar pose)
   std::int64_t candidates = 0;     // runs that met every test (before keeping one per pair)
 };
 
