@@ -11,6 +11,7 @@
 #include "props/prop_patch.h"
 #include "props/extensible_row.h"
 #include "props/placement.h"
+#include "props/connect.h"
 
 namespace py = pybind11;
 namespace pp = mp::props;
@@ -57,6 +58,131 @@ py::dict report_dict(const mp::Database& db, const pp::PropBuildReport& r) {
   }
   d["removed"] = removed;
   d["json"] = r.json;
+  return d;
+}
+
+pp::ConnectParams connect_params(const py::kwargs& kw) {
+  pp::ConnectParams p;
+  for (auto item : kw) {
+    const std::string k = item.first.cast<std::string>();
+    py::handle v = item.second;
+    if (k == "max_position_edit") p.max_position_edit = v.cast<double>();
+    else if (k == "position_edit_per_metre") p.position_edit_per_metre = v.cast<double>();
+    else if (k == "max_heading_edit") p.max_heading_edit = v.cast<double>();
+    else if (k == "heading_edit_per_metre") p.heading_edit_per_metre = v.cast<double>();
+    else if (k == "pose_threshold") p.pose_threshold = v.cast<double>();
+    else if (k == "joint_weights") p.joint_weights = v.cast<std::vector<double>>();
+    else if (k == "clearance") p.clearance = v.cast<double>();
+    else if (k == "min_length") p.min_length = v.cast<double>();
+    else if (k == "max_bridges_per_portal") p.max_bridges_per_portal = v.cast<int>();
+    else throw mp::Error("connect parameters: unknown parameter '" + k + "'");
+  }
+  return p;
+}
+
+// A grid given as arrays (as the crowd binding takes it): cell types
+// height x width (0 empty, 1 walkable, 2 forbidden), tile patch indices of
+// the same shape, origin of cell (0, 0).
+mp::Layout layout_from_arrays(py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
+                              py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches,
+                              std::pair<double, double> origin) {
+  if (types.ndim() != 2) throw mp::Error("layout: cell types must be a 2-D array (height x width)");
+  if (patches.ndim() != 2 || patches.shape(0) != types.shape(0) || patches.shape(1) != types.shape(1))
+    throw mp::Error("layout: tile indices must have the shape of the cell types");
+  mp::Layout l;
+  l.height = static_cast<int>(types.shape(0));
+  l.width = static_cast<int>(types.shape(1));
+  l.origin_x = origin.first;
+  l.origin_y = origin.second;
+  l.cells.resize(static_cast<size_t>(l.width) * static_cast<size_t>(l.height));
+  for (size_t c = 0; c < l.cells.size(); ++c) {
+    const std::uint8_t t = types.data()[c];
+    if (t > 2) throw mp::Error("layout: cell type " + std::to_string(t) + " (0 empty, 1 walkable, 2 forbidden)");
+    l.cells[c].type = static_cast<mp::CellType>(t);
+    l.cells[c].patch = patches.data()[c];
+  }
+  return l;
+}
+
+// (name, patch, x, y, yaw [, periods [, capacity [, use_probability]]]).
+mp::PropInstance instance_from_tuple(const py::sequence& t) {
+  if (t.size() < 5 || t.size() > 8)
+    throw mp::Error("prop instance must be (name, patch, x, y, yaw[, periods[, capacity[, use_probability]]])");
+  mp::PropInstance p;
+  p.name = t[0].cast<std::string>();
+  p.patch = t[1].cast<int>();
+  p.x = t[2].cast<double>();
+  p.y = t[3].cast<double>();
+  p.yaw = t[4].cast<double>();
+  if (t.size() > 5) p.periods = t[5].cast<int>();
+  if (t.size() > 6) p.capacity = t[6].cast<int>();
+  if (t.size() > 7) p.use_probability = t[7].cast<double>();
+  return p;
+}
+
+py::dict links_dict(const mp::PropLinks& L) {
+  py::dict d;
+  const auto P = static_cast<py::ssize_t>(L.parts.size());
+  py::array_t<std::int32_t> part_patch(P);
+  py::array_t<double> part_pose({P, py::ssize_t{3}});
+  for (py::ssize_t i = 0; i < P; ++i) {
+    const mp::PlacedPart& q = L.parts[static_cast<size_t>(i)];
+    part_patch.mutable_at(i) = q.patch;
+    part_pose.mutable_at(i, 0) = q.x;
+    part_pose.mutable_at(i, 1) = q.y;
+    part_pose.mutable_at(i, 2) = q.yaw;
+  }
+  d["part_patch"] = part_patch;
+  d["part_pose"] = part_pose;
+  const auto B = static_cast<py::ssize_t>(L.bridges.size());
+  size_t N = 0;
+  for (const auto& b : L.bridges) N += b.samples.size();
+  py::array_t<bool> into(B);
+  py::array_t<std::int32_t> cell(B), conn(B), entry(B), part(B), portal(B), offsets(B + 1);
+  py::array_t<float> edit({B, py::ssize_t{3}}), pose(B);
+  py::array_t<std::int32_t> frame(static_cast<py::ssize_t>(N));
+  py::array_t<float> samples({static_cast<py::ssize_t>(N), py::ssize_t{3}});
+  py::ssize_t n = 0;
+  offsets.mutable_at(0) = 0;
+  for (py::ssize_t i = 0; i < B; ++i) {
+    const mp::Bridge& b = L.bridges[static_cast<size_t>(i)];
+    into.mutable_at(i) = b.into_patch;
+    cell.mutable_at(i) = b.cell;
+    conn.mutable_at(i) = b.tile_conn;
+    entry.mutable_at(i) = b.tile_entry;
+    part.mutable_at(i) = b.part;
+    portal.mutable_at(i) = b.portal;
+    edit.mutable_at(i, 0) = b.edit_dx;
+    edit.mutable_at(i, 1) = b.edit_dy;
+    edit.mutable_at(i, 2) = b.edit_dyaw;
+    pose.mutable_at(i) = b.pose_distance;
+    for (const mp::RootSample& r : b.samples) {
+      frame.mutable_at(n) = r.frame;
+      samples.mutable_at(n, 0) = r.x;
+      samples.mutable_at(n, 1) = r.y;
+      samples.mutable_at(n, 2) = r.yaw;
+      ++n;
+    }
+    offsets.mutable_at(i + 1) = static_cast<std::int32_t>(n);
+  }
+  d["bridge_into"] = into;
+  d["bridge_cell"] = cell;
+  d["bridge_tile_conn"] = conn;
+  d["bridge_tile_entry"] = entry;
+  d["bridge_part"] = part;
+  d["bridge_portal"] = portal;
+  d["bridge_edit"] = edit;
+  d["bridge_pose_distance"] = pose;
+  d["bridge_offsets"] = offsets;
+  d["sample_frame"] = frame;
+  d["sample_pose"] = samples;
+  const auto M = static_cast<py::ssize_t>(L.blocked_cell.size());
+  py::array_t<std::int32_t> blocked({M, py::ssize_t{2}});
+  for (py::ssize_t i = 0; i < M; ++i) {
+    blocked.mutable_at(i, 0) = L.blocked_cell[static_cast<size_t>(i)];
+    blocked.mutable_at(i, 1) = L.blocked_conn[static_cast<size_t>(i)];
+  }
+  d["blocked"] = blocked;
   return d;
 }
 
@@ -226,4 +352,32 @@ MP_BINDINGS(props) {
   }, py::arg("tile"), py::arg("prop"), py::arg("x"), py::arg("y"), py::arg("yaw"), py::arg("size"),
      py::arg("ox") = 0.0, py::arg("oy") = 0.0, py::arg("cols") = 8, py::arg("rows") = 8, py::arg("reach") = 3.2,
      "Facing portal pairs and blocked tile connections for a prop patch placed on a tile grid.");
+
+  m_props.def("connect_prop", [](const mp::Library& lib,
+                                 py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
+                                 py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches,
+                                 std::pair<double, double> origin, const py::sequence& instance, const py::kwargs& kw) {
+    const mp::Layout layout = layout_from_arrays(types, patches, origin);
+    const mp::PropInstance inst = instance_from_tuple(instance);
+    const pp::ConnectParams p = connect_params(kw);
+    mp::PropLinks links;
+    {
+      py::gil_scoped_release release;
+      links = pp::connect_prop(lib, layout, inst, p);
+    }
+    return links_dict(links);
+  }, py::arg("library"), py::arg("cell_types"), py::arg("cell_patches"), py::arg("origin"), py::arg("instance"),
+     "Join a placed prop to the tiled floor (native/props/connect.h). cell_types / cell_patches: height x width "
+     "(0 empty, 1 walkable, 2 forbidden; tile patch index), origin: (x0, y0) of cell (0, 0); instance: (name, patch, "
+     "x, y, yaw[, periods[, capacity[, use_probability]]]). Parameters as keywords (max_position_edit, "
+     "position_edit_per_metre, max_heading_edit, heading_edit_per_metre, pose_threshold, joint_weights, clearance, "
+     "min_length, max_bridges_per_portal). Returns a dict of NumPy arrays: part_patch (P), part_pose (P x 3: x, y, "
+     "yaw of each part's patch frame origin), bridge_* (B: into, cell, tile_conn, tile_entry, part, portal, edit B x 3, "
+     "pose_distance, offsets B + 1 into the samples), sample_frame (N), sample_pose (N x 3 world x, y, yaw), "
+     "blocked (M x 2: cell, connection).");
+  m_props.def("cell_masks", [](py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
+                               py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches) {
+    const mp::Layout layout = layout_from_arrays(types, patches, {0.0, 0.0});
+    return pp::cell_masks(layout);
+  }, py::arg("cell_types"), py::arg("cell_patches"), "Open-side mask of every cell (World's rule), row by row.");
 }

@@ -1,0 +1,466 @@
+// connect_prop (native/props/connect.h) on a hand-made straight-walk tile and
+// a tiny prop patch: bridge ends land exactly on the portals after the edit,
+// edits stay within the linear-edit tolerance, no bridge sample comes near
+// the solid, the blocked set equals a brute-force check, rows connect only
+// through their outer faces, bad instances fail naming the problem.
+
+#include <cmath>
+#include <set>
+#include <string>
+#include <tuple>
+#include <utility>
+
+#include "check.h"
+#include "common/error.h"
+#include "library/library_file.h"
+#include "props/connect.h"
+
+using namespace mp;
+namespace pp = mp::props;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kFrames = 64, kPeriod = 32;
+
+double wrap(double a) { return std::remainder(a, 2 * kPi); }
+
+// A 10-joint stick figure with a looping 32-frame gait (rotations about Y).
+LibraryMotion gait_motion() {
+  LibraryMotion mo;
+  mo.fps = 30;
+  auto joint = [&](const char* name, int parent, double x, double y, double z) {
+    Joint j;
+    j.name = name;
+    j.parent = parent;
+    j.offset = Vec3(x, y, z);
+    mo.skeleton.joints.push_back(j);
+  };
+  joint("root", -1, 0, 0, 0);
+  joint("pelvis", 0, 0, 0, 0);
+  joint("hip_l", 1, 0, 0.1, -0.05);
+  joint("knee_l", 2, 0, 0, -0.42);
+  joint("toe_l", 3, 0.1, 0, -0.42);
+  joint("hip_r", 1, 0, -0.1, -0.05);
+  joint("knee_r", 5, 0, 0, -0.42);
+  joint("toe_r", 6, 0.1, 0, -0.42);
+  joint("spine", 1, 0, 0, 0.25);
+  joint("head", 8, 0, 0, 0.45);
+  const int J = mo.skeleton.size();
+  auto qy = [](double a, float* q) {
+    q[0] = static_cast<float>(std::cos(a / 2));
+    q[1] = 0;
+    q[2] = static_cast<float>(std::sin(a / 2));
+    q[3] = 0;
+  };
+  mo.rotations.assign(static_cast<size_t>(kFrames) * J * 4, 0.f);
+  mo.root_offsets.assign(static_cast<size_t>(kFrames) * 3, 0.f);
+  for (int f = 0; f < kFrames; ++f) {
+    const double ph = 2 * kPi * f / kPeriod;
+    float* r = &mo.rotations[static_cast<size_t>(f) * J * 4];
+    for (int j = 0; j < J; ++j) r[4 * j] = 1;
+    qy(0.05 * std::sin(2 * ph), r + 4);
+    qy(0.4 * std::sin(ph), r + 4 * 2);
+    qy(0.3 + 0.3 * std::cos(ph), r + 4 * 3);
+    qy(-0.4 * std::sin(ph), r + 4 * 5);
+    qy(0.3 - 0.3 * std::cos(ph), r + 4 * 6);
+    qy(0.1 * std::sin(ph), r + 4 * 8);
+    mo.root_offsets[static_cast<size_t>(f) * 3 + 2] = 0.9f;
+  }
+  return mo;
+}
+
+// Straight walks across a 1.6 m tile: entries at 0.4, 0.8, 1.2 on every side,
+// the connection to the opposite side in 4 copies starting at gait frames
+// 0, 8, 16, 24; one sample every 5 cm.
+Patch straight_tile() {
+  Patch p;
+  p.name = "straight";
+  p.kind = PatchKind::Tile;
+  p.motion_type = "walk";
+  p.size_x = p.size_y = 1.6f;
+  p.complete_masks = 0xFFFE;
+  const float at[3] = {0.4f, 0.8f, 1.2f};
+  const float inward[4] = {static_cast<float>(kPi / 2), static_cast<float>(kPi), static_cast<float>(-kPi / 2), 0.f};
+  auto place = [&](int s, float a, float& x, float& y) {
+    switch (s) {
+      case 0: x = a; y = 0; break;
+      case 1: x = 1.6f; y = a; break;
+      case 2: x = 1.6f - a; y = 1.6f; break;
+      default: x = 0; y = 1.6f - a; break;
+    }
+  };
+  for (int s = 0; s < 4; ++s)
+    for (int a = 0; a < 3; ++a) {
+      Portal e;
+      e.side = static_cast<Side>(s);
+      place(s, at[a], e.x, e.y);
+      e.heading = inward[s];
+      e.pose_frame = 0;
+      p.entries.push_back(e);
+    }
+  for (int s = 0; s < 4; ++s)
+    for (int a = 0; a < 3; ++a) {
+      Portal x;
+      x.side = static_cast<Side>(s);
+      place(s, at[a], x.x, x.y);
+      x.heading = static_cast<float>(wrap(inward[s] + kPi));
+      x.pose_frame = 0;
+      x.partner = ((s + 2) % 4) * 3 + (2 - a);
+      p.exits.push_back(x);
+    }
+  for (int e = 0; e < 12; ++e) {
+    const int s = e / 3, a = e % 3;
+    const int x = ((s + 2) % 4) * 3 + (2 - a);  // the exit straight across
+    for (int copy = 0; copy < 4; ++copy) {
+      Connection cn;
+      cn.entry = e;
+      cn.exit = x;
+      cn.first_sample = static_cast<int>(p.samples.size());
+      const Portal& en = p.entries[static_cast<size_t>(e)];
+      for (int i = 0; i < 32; ++i) {
+        RootSample r;
+        r.frame = (copy * 8 + i) % kFrames;
+        r.x = static_cast<float>(en.x + std::cos(en.heading) * 0.05 * i);
+        r.y = static_cast<float>(en.y + std::sin(en.heading) * 0.05 * i);
+        r.yaw = en.heading;
+        p.samples.push_back(r);
+      }
+      cn.sample_count = 32;
+      p.connections.push_back(cn);
+    }
+  }
+  return p;
+}
+
+// A 1.0 x 0.6 m patch with a 0.3 x 0.2 m solid in the middle; entries and
+// exits on faces 3 (west) and 1 (east) walking +X, one connection each way.
+Patch tiny_prop(const char* name, PatchKind kind, int pose_in, int pose_out) {
+  Patch p;
+  p.name = name;
+  p.kind = kind;
+  p.motion_type = "hop";
+  p.size_x = 1.0f;
+  p.size_y = 0.6f;
+  p.size_z = 0.5f;
+  p.open_sides = 0;
+  p.solid = {0.35f, 0.2f, 0.f, 0.65f, 0.4f, 0.5f};
+  auto portal = [](int face, float x, float y, float heading, int frame, int partner) {
+    Portal q;
+    q.side = Side::Face;
+    q.face = face;
+    q.x = x;
+    q.y = y;
+    q.heading = heading;
+    q.pose_frame = frame;
+    q.partner = partner;
+    return q;
+  };
+  p.entries.push_back(portal(3, 0.f, 0.3f, 0.f, pose_in, -1));
+  p.entries.push_back(portal(1, 1.f, 0.3f, static_cast<float>(kPi), pose_in, -1));
+  p.exits.push_back(portal(1, 1.f, 0.3f, 0.f, pose_out, 0));
+  p.exits.push_back(portal(3, 0.f, 0.3f, static_cast<float>(kPi), pose_out, 1));
+  for (int k = 0; k < 2; ++k) {
+    Connection cn;
+    cn.entry = k;
+    cn.exit = k;
+    cn.first_sample = static_cast<int>(p.samples.size());
+    for (int i = 0; i < 20; ++i) {
+      RootSample r;
+      r.frame = (pose_in + i) % kFrames;
+      r.x = k == 0 ? 0.05f * static_cast<float>(i) : 1.f - 0.05f * static_cast<float>(i);
+      r.y = 0.3f;
+      r.yaw = k == 0 ? 0.f : static_cast<float>(kPi);
+      p.samples.push_back(r);
+    }
+    cn.sample_count = 20;
+    p.connections.push_back(cn);
+  }
+  return p;
+}
+
+Library test_library() {
+  Library lib;
+  lib.motion = gait_motion();
+  lib.patches.push_back(straight_tile());
+  lib.patches.push_back(tiny_prop("hurdle", PatchKind::Prop, 8, 12));
+  lib.patches.push_back(tiny_prop("row.lower", PatchKind::ExtensibleEnd, 8, 12));
+  lib.patches.push_back(tiny_prop("row.middle", PatchKind::ExtensibleMiddle, 8, 12));
+  lib.patches.push_back(tiny_prop("row.upper", PatchKind::ExtensibleEnd, 8, 12));
+  return lib;
+}
+
+Layout test_layout(int w = 4, int h = 4) {
+  Layout l;
+  l.width = w;
+  l.height = h;
+  l.cell_size = 1.6;
+  l.cells.assign(static_cast<size_t>(w * h), Cell{CellType::Walkable, 0});
+  return l;
+}
+
+// Distance from a world point to a placed solid's footprint.
+double solid_distance(const Patch& p, const PlacedPart& part, double X, double Y) {
+  const double c = std::cos(part.yaw), s = std::sin(part.yaw);
+  const double dx = X - part.x, dy = Y - part.y;
+  const double u = c * dx + s * dy, v = -s * dx + c * dy;
+  const double du = std::max({p.solid.min_x - u, 0.0, u - p.solid.max_x});
+  const double dv = std::max({p.solid.min_y - v, 0.0, v - p.solid.max_y});
+  return std::hypot(du, dv);
+}
+
+void portal_world(const Portal& q, const PlacedPart& part, double& X, double& Y, double& H) {
+  const double c = std::cos(part.yaw), s = std::sin(part.yaw);
+  X = part.x + c * q.x - s * q.y;
+  Y = part.y + s * q.x + c * q.y;
+  H = q.heading + part.yaw;
+}
+
+// Every property of the links the runtime relies on.
+void check_links(const Library& lib, const Layout& layout, const PropLinks& L, const pp::ConnectParams& prm) {
+  const Patch& tile = lib.patches[0];
+  for (const Bridge& b : L.bridges) {
+    const Connection& cn = tile.connections[static_cast<size_t>(b.tile_conn)];
+    const PlacedPart& part = L.parts[static_cast<size_t>(b.part)];
+    const Patch& pp_ = lib.patches[static_cast<size_t>(part.patch)];
+    const Portal& q = (b.into_patch ? pp_.entries : pp_.exits)[static_cast<size_t>(b.portal)];
+    double QX, QY, QH;
+    portal_world(q, part, QX, QY, QH);
+    const double ox = layout.origin_x + (b.cell % layout.width) * 1.6, oy = layout.origin_y + (b.cell / layout.width) * 1.6;
+    CHECK(!b.samples.empty());
+    const int n = static_cast<int>(b.samples.size());
+    // The cut sample of the tile connection (in: the one after the last
+    // played; out: the first played) moved by the edit = the portal.
+    const int cut = b.into_patch ? cn.first_sample + n : cn.first_sample + cn.sample_count - n;
+    CHECK(cut >= cn.first_sample && cut < cn.first_sample + cn.sample_count);
+    const RootSample& rc = tile.samples[static_cast<size_t>(cut)];
+    CHECK_NEAR(ox + rc.x + b.edit_dx, QX, 1e-5);
+    CHECK_NEAR(oy + rc.y + b.edit_dy, QY, 1e-5);
+    CHECK_NEAR(wrap(rc.yaw + b.edit_dyaw - QH), 0.0, 1e-5);
+    if (!b.into_patch) {
+      CHECK_NEAR(b.samples.front().x, QX, 1e-5);
+      CHECK_NEAR(b.samples.front().y, QY, 1e-5);
+      CHECK_NEAR(wrap(b.samples.front().yaw - QH), 0.0, 1e-5);
+    }
+    // The tile end is untouched: the tile connection's own first (in) or last (out) sample.
+    const RootSample& t0 = tile.samples[static_cast<size_t>(b.into_patch ? cn.first_sample : cn.first_sample + cn.sample_count - 1)];
+    const RootSample& s0 = b.into_patch ? b.samples.front() : b.samples.back();
+    CHECK_NEAR(s0.x, ox + t0.x, 1e-5);
+    CHECK_NEAR(s0.y, oy + t0.y, 1e-5);
+    CHECK(s0.frame == t0.frame);
+    // Edit within the linear-edit tolerance of the bridge's arc length.
+    double arc = 0;
+    const int a = b.into_patch ? cn.first_sample : cut, z = b.into_patch ? cut : cn.first_sample + cn.sample_count - 1;
+    for (int i = a; i < z; ++i)
+      arc += std::hypot(tile.samples[static_cast<size_t>(i) + 1].x - tile.samples[static_cast<size_t>(i)].x,
+                        tile.samples[static_cast<size_t>(i) + 1].y - tile.samples[static_cast<size_t>(i)].y);
+    CHECK(arc >= prm.min_length - 1e-6);
+    CHECK(std::hypot(b.edit_dx, b.edit_dy) <= std::min(prm.max_position_edit, prm.position_edit_per_metre * arc) + 1e-6);
+    CHECK(std::abs(b.edit_dyaw) <= std::min(prm.max_heading_edit, prm.heading_edit_per_metre * arc) + 1e-6);
+    CHECK(b.pose_distance < prm.pose_threshold);
+    // Frames played are the tile's own.
+    for (int i = 0; i < n; ++i)
+      CHECK(b.samples[static_cast<size_t>(i)].frame ==
+            tile.samples[static_cast<size_t>((b.into_patch ? cn.first_sample : cut) + i)].frame);
+    // No sample near any solid.
+    for (const RootSample& r : b.samples)
+      for (const PlacedPart& pt : L.parts)
+        CHECK(solid_distance(lib.patches[static_cast<size_t>(pt.patch)], pt, r.x, r.y) >= prm.clearance - 1e-6);
+  }
+  // Blocked = brute force over every cell and connection.
+  std::set<std::pair<int, int>> want, got;
+  for (int c = 0; c < static_cast<int>(layout.cells.size()); ++c) {
+    const double ox = layout.origin_x + (c % layout.width) * 1.6, oy = layout.origin_y + (c / layout.width) * 1.6;
+    for (int k = 0; k < static_cast<int>(tile.connections.size()); ++k) {
+      const Connection& cn = tile.connections[static_cast<size_t>(k)];
+      bool hit = false;
+      for (int i = cn.first_sample; i < cn.first_sample + cn.sample_count && !hit; ++i)
+        for (const PlacedPart& pt : L.parts)
+          if (solid_distance(lib.patches[static_cast<size_t>(pt.patch)], pt, ox + tile.samples[static_cast<size_t>(i)].x,
+                             oy + tile.samples[static_cast<size_t>(i)].y) <= prm.clearance)
+            hit = true;
+      if (hit) want.insert({c, k});
+    }
+  }
+  for (size_t i = 0; i < L.blocked_cell.size(); ++i) got.insert({L.blocked_cell[i], L.blocked_conn[i]});
+  CHECK(got.size() == L.blocked_cell.size());  // no duplicates
+  CHECK(want == got);
+}
+
+}  // namespace
+
+TEST(single_prop_bridges_land_on_the_portals) {
+  const Library lib = test_library();
+  const Layout layout = test_layout();
+  PropInstance inst;
+  inst.name = "hurdle A";
+  inst.patch = 1;
+  inst.x = 2.12;
+  inst.y = 2.43;
+  inst.yaw = 0.03;
+  pp::ConnectParams prm;
+  const PropLinks L = pp::connect_prop(lib, layout, inst, prm);
+  CHECK(L.parts.size() == 1);
+  // The patch box centre is the instance position.
+  const double c = std::cos(inst.yaw), s = std::sin(inst.yaw);
+  CHECK_NEAR(L.parts[0].x + c * 0.5 - s * 0.3, inst.x, 1e-6);
+  CHECK_NEAR(L.parts[0].y + s * 0.5 + c * 0.3, inst.y, 1e-6);
+  int in = 0, out = 0;
+  for (const Bridge& b : L.bridges) (b.into_patch ? in : out) += 1;
+  CHECK(in > 0);
+  CHECK(out > 0);
+  CHECK(!L.blocked_cell.empty());
+  check_links(lib, layout, L, prm);
+  // One bridge per (cell, tile entry, portal) into the patch at most.
+  std::set<std::tuple<int, int, int, int>> keys;
+  for (const Bridge& b : L.bridges)
+    if (b.into_patch) CHECK(keys.insert({b.cell, b.tile_entry, b.part, b.portal}).second);
+}
+
+TEST(many_placements_keep_every_property) {
+  const Library lib = test_library();
+  Layout layout = test_layout(5, 4);
+  layout.origin_x = -1.0;
+  layout.origin_y = 0.5;
+  std::uint32_t h = 99;
+  auto rnd = [&]() {
+    h = h * 1664525u + 1013904223u;
+    return static_cast<double>(h >> 8) / static_cast<double>(1u << 24);
+  };
+  pp::ConnectParams prm;
+  prm.clearance = 0.05;
+  int bridges = 0;
+  for (int t = 0; t < 40; ++t) {
+    PropInstance inst;
+    inst.name = "p" + std::to_string(t);
+    inst.patch = t % 3 == 0 ? 2 : 1;
+    inst.periods = t % 3 == 0 ? t % 4 : 0;
+    inst.x = -1.0 + 1.0 + rnd() * 5.0;
+    inst.y = 0.5 + 1.0 + rnd() * 4.0;
+    inst.yaw = t % 2 ? (rnd() - 0.5) * 0.4 : kPi / 2 * static_cast<double>(t % 4) + (rnd() - 0.5) * 0.2;
+    PropLinks L;
+    try {
+      L = pp::connect_prop(lib, layout, inst, prm);
+    } catch (const Error& e) {
+      CHECK(std::string(e.what()).find("off the floor") != std::string::npos);
+      continue;
+    }
+    bridges += static_cast<int>(L.bridges.size());
+    check_links(lib, layout, L, prm);
+  }
+  CHECK(bridges > 20);
+}
+
+TEST(rows_place_parts_and_connect_only_outer_faces) {
+  const Library lib = test_library();
+  const Layout layout = test_layout(6, 3);
+  PropInstance inst;
+  inst.name = "hurdles";
+  inst.patch = 2;
+  inst.periods = 2;
+  inst.x = 3.6;
+  inst.y = 2.4;
+  inst.yaw = 0.0;
+  pp::ConnectParams prm;
+  const PropLinks L = pp::connect_prop(lib, layout, inst, prm);
+  CHECK(L.parts.size() == 4);
+  const int want_patch[4] = {2, 3, 3, 4};
+  for (int i = 0; i < 4; ++i) {
+    CHECK(L.parts[static_cast<size_t>(i)].patch == want_patch[i]);
+    CHECK_NEAR(L.parts[static_cast<size_t>(i)].x + 0.5, 3.6 + 1.0 * i, 1e-6);
+    CHECK_NEAR(L.parts[static_cast<size_t>(i)].y + 0.3, 2.4, 1e-6);
+  }
+  bool lower_in = false, upper_out = false;
+  for (const Bridge& b : L.bridges) {
+    const Patch& p = lib.patches[static_cast<size_t>(L.parts[static_cast<size_t>(b.part)].patch)];
+    const Portal& q = (b.into_patch ? p.entries : p.exits)[static_cast<size_t>(b.portal)];
+    // Outer faces only: face 3 of the lower end, face 1 of the upper end.
+    CHECK((b.part == 0 && q.face == 3) || (b.part == 3 && q.face == 1));
+    lower_in |= b.into_patch && b.part == 0;
+    upper_out |= !b.into_patch && b.part == 3;
+  }
+  CHECK(lower_in);
+  CHECK(upper_out);
+  check_links(lib, layout, L, prm);
+}
+
+TEST(pose_threshold_and_open_sides_are_respected) {
+  const Library lib = test_library();
+  PropInstance inst;
+  inst.name = "h";
+  inst.patch = 1;
+  inst.x = 2.12;
+  inst.y = 2.43;
+  pp::ConnectParams strict;
+  strict.pose_threshold = 1e-6;  // only exactly the entry's pose (gait frames 8 and 40)
+  const PropLinks L = pp::connect_prop(lib, test_layout(), inst, strict);
+  for (const Bridge& b : L.bridges) {
+    const Patch& tile = lib.patches[0];
+    const Connection& cn = tile.connections[static_cast<size_t>(b.tile_conn)];
+    const int n = static_cast<int>(b.samples.size());
+    const int cut = b.into_patch ? cn.first_sample + n : cn.first_sample + cn.sample_count - n;
+    const int f = tile.samples[static_cast<size_t>(cut)].frame;
+    CHECK(f % kPeriod == (b.into_patch ? 8 : 12));
+  }
+  // A cell whose west neighbour is empty cannot take walks from the west.
+  Layout l = test_layout();
+  for (int j = 0; j < 4; ++j) l.at(0, j).type = CellType::Empty;
+  const PropLinks M = pp::connect_prop(lib, l, inst);
+  for (const Bridge& b : M.bridges) {
+    CHECK(b.cell % 4 != 0);
+    const Patch& tile = lib.patches[0];
+    const Connection& cn = tile.connections[static_cast<size_t>(b.tile_conn)];
+    if (b.cell % 4 == 1) CHECK(tile.entries[static_cast<size_t>(cn.entry)].side != Side::West);
+  }
+  CHECK(pp::cell_masks(l)[static_cast<size_t>(l.index(1, 1))] == 0b0111);
+}
+
+TEST(bad_instances_fail_naming_the_problem) {
+  const Library lib = test_library();
+  const Layout layout = test_layout();
+  const std::string before = library_to_bytes(lib);
+  PropInstance inst;
+  inst.name = "chair 3";
+  inst.patch = 1;
+  inst.x = 2.4;
+  inst.y = 2.4;
+  auto with = [&](auto change) {
+    PropInstance i = inst;
+    change(i);
+    return i;
+  };
+  CHECK_THROWS(pp::connect_prop(lib, layout, with([](PropInstance& i) { i.patch = 9; })),
+               "prop 'chair 3': patch index 9 is not in the library");
+  CHECK_THROWS(pp::connect_prop(lib, layout, with([](PropInstance& i) { i.patch = 0; })), "is a floor tile");
+  CHECK_THROWS(pp::connect_prop(lib, layout, with([](PropInstance& i) { i.patch = 3; })), "row middle");
+  CHECK_THROWS(pp::connect_prop(lib, layout, with([](PropInstance& i) { i.patch = 4; })),
+               "is the upper end of a row: place the row by its lower end (patch 2)");
+  CHECK_THROWS(pp::connect_prop(lib, layout, with([](PropInstance& i) {
+                 i.patch = 2;
+                 i.periods = -1;
+               })),
+               "periods must be >= 0");
+  CHECK_THROWS(pp::connect_prop(lib, layout, with([](PropInstance& i) { i.periods = 2; })), "not a row");
+  CHECK_THROWS(pp::connect_prop(lib, layout, with([](PropInstance& i) { i.x = std::nan(""); })), "finite");
+  CHECK_THROWS(pp::connect_prop(lib, layout, with([](PropInstance& i) { i.x = 40; })), "off the floor");
+  Layout holes = layout;
+  holes.at(1, 1).type = CellType::Empty;
+  CHECK_THROWS(pp::connect_prop(lib, holes, inst), "off the floor");
+  Library other = lib;
+  other.patches[1].entries[0].pose_frame = 500;
+  CHECK_THROWS(pp::connect_prop(other, layout, inst), "pose frame 500 outside the library motion");
+  pp::ConnectParams bad;
+  bad.pose_threshold = 0;
+  CHECK_THROWS(pp::connect_prop(lib, layout, inst, bad), "pose_threshold");
+  bad = {};
+  bad.joint_weights = {1.0, 2.0};
+  CHECK_THROWS(pp::connect_prop(lib, layout, inst, bad), "joint_weights has 2 values");
+  CHECK(library_to_bytes(lib) == before);
+}
+
+TEST(solid_survives_the_file) {
+  Library lib = test_library();
+  const Library back = library_from_bytes(library_to_bytes(lib), "mem");
+  CHECK(back.patches[1].solid.min_x == 0.35f && back.patches[1].solid.max_y == 0.4f);
+  CHECK(back.patches[0].solid.empty());
+}
