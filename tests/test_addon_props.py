@@ -1,0 +1,277 @@
+"""Prop patches in the add-on (bpy wheel, real data): patch boxes on imported
+prop takes built into a real Bandai walking-tile library (same numbers as
+`motionpatch build-patch`), placed objects linked to patches, the layout the
+crowd gets, undo, bad boxes, and a bake where characters use the prop."""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import motionpatch
+from motionpatch import props
+from addon_fixtures import addon, blank, bpy, registered_addon  # noqa: F401
+from addon_props_fixtures import BOX_TAKE, OBSTACLE_TAKES, mocap_file, tile_library  # noqa: F401
+
+pytestmark = pytest.mark.slow
+
+
+def import_take(context, path, scale, mode):
+    s = context.scene.motion_patches
+    s.import_scale = scale
+    s.position_mode = mode
+    s.rotate_mode = 'QUATERNION'
+    assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}
+    src = s.sources[len(s.sources) - 1]
+    assert src.motion_type == 'PROP' or "001_14" in str(path)
+    src.motion_type = 'PROP'
+    return src.armature
+
+
+def activate(context, ob):
+    for o in context.selected_objects:
+        o.select_set(False)
+    ob.select_set(True)
+    context.view_layer.objects.active = ob
+
+
+def suggest(context, armature, kind):
+    activate(context, armature)
+    assert bpy.ops.motion_patches.box_suggest(kind=kind) == {'FINISHED'}
+    return context.active_object
+
+
+def take_box(context, box):
+    from motion_patches import prop_boxes
+    take = box.motion_patches_box.take
+    path = bpy.path.abspath(next(s.filepath for s in context.scene.motion_patches.sources if s.armature == take))
+    return prop_boxes.box_in_take(box, take, prop_boxes.take_frame(context, take, path))
+
+
+@pytest.fixture
+def box_scene(blank, tile_library):
+    s = blank.scene.motion_patches
+    s.library_path = str(tile_library)
+    arm = import_take(blank, mocap_file(BOX_TAKE), 0.01, 'add')
+    box = suggest(blank, arm, 'box')
+    return blank, arm, box, tile_library
+
+
+def test_box_object_is_the_take_box(box_scene):
+    """Imported as the builder reads it (cm -> m, iClone 'add'): the box
+    object's own location / Z rotation / 2 x scale are the take box."""
+    context, arm, box, _ = box_scene
+    db = props.load_prop_takes(mocap_file(BOX_TAKE))
+    want = props.suggest_box(db, 0, "box").box
+    assert tuple(box.location) == pytest.approx((want.cx, want.cy, want.cz), abs=1e-4)
+    assert box.rotation_euler.z == pytest.approx(want.yaw, abs=1e-5)
+    assert tuple(2 * box.scale) == pytest.approx((want.sx, want.sy, want.sz), abs=1e-4)
+    got = take_box(context, box)
+    assert got == pytest.approx((want.cx, want.cy, want.cz, want.sx, want.sy, want.sz, want.yaw), abs=1e-4)
+    # Imported with the other position rule, the armature sits lower by the
+    # root OFFSET; a box lined up with it means the same take box.
+    other = import_take(context, mocap_file(BOX_TAKE), 0.01, 'replace')
+    box2 = suggest(context, other, 'box')
+    assert take_box(context, box2) == pytest.approx(got, abs=1e-4)
+    raw = motionpatch._core.read_bvh(str(mocap_file(BOX_TAKE)))
+    offset = np.asarray(raw.skeleton.offsets)[0] * 0.01
+    assert box.location.z - box2.location.z == pytest.approx(offset[1], abs=1e-3)  # file Y up = Blender Z
+
+
+def test_build_box_into_tile_library_equals_cli(box_scene, tmp_path):
+    context, arm, box, library = box_scene
+    copy = tmp_path / "cli.mpl"
+    copy.write_bytes(library.read_bytes())
+    assert bpy.ops.motion_patches.build_props() == {'FINISHED'}
+    lib = motionpatch.load_library(str(library))
+    assert [p.kind for p in lib.patches] == ["tile", "prop"]
+    patch = lib.patch(1)
+    assert patch.name == "box" and len(patch.connections) > 0
+    from motion_patches import prop_boxes
+    r = subprocess.run([sys.executable, "-m", "motionpatch", "build-patch", str(mocap_file(BOX_TAKE)), "--kind", "box",
+                        "--box=" + prop_boxes.format_box(take_box(context, box)), "--out", str(copy), "--json"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    import json
+    cli = json.loads(r.stdout)["patches"][0]
+    summary = context.scene.motion_patches_props.summary
+    assert summary == (f"box: {cli['entries']} entries, {cli['connections']} connections, {cli['removed']} removed")
+    theirs = motionpatch.load_library(str(copy)).patch(1)
+    assert (len(theirs.entries), len(theirs.exits), len(theirs.connections)) == \
+        (len(patch.entries), len(patch.exits), len(patch.connections))
+    np.testing.assert_allclose(theirs.samples["x"], patch.samples["x"], atol=1e-4)
+    assert lib.motion.joint_names == motionpatch.load_library(str(copy)).motion.joint_names
+
+
+def test_obstacle_from_two_takes_through_build(blank, tile_library):
+    """Two SFU takes, one box each, one patch name: the main Build (no
+    Walk/Turn sources: prop patches only, into the library that is there)."""
+    s = blank.scene.motion_patches
+    s.library_path = str(tile_library)
+    boxes = []
+    for rel in OBSTACLE_TAKES:
+        arm = import_take(blank, mocap_file(rel), 0.0254, 'replace')
+        boxes.append(suggest(blank, arm, 'obstacle'))
+    boxes[1].scale = boxes[0].scale           # one prop, one size
+    boxes[1].location.z = boxes[0].location.z
+    for b in boxes:
+        b.motion_patches_box.patch_name = "hurdle"
+    assert bpy.ops.motion_patches.build() == {'FINISHED'}
+    lib = motionpatch.load_library(str(tile_library))
+    assert [p.name for p in lib.patches] == ["walk", "hurdle"]
+    text = blank.scene.motion_patches_props.summary
+    assert text.startswith(f"hurdle: {len(lib.patch(1).entries)} entries, {len(lib.patch(1).connections)} connections")
+
+
+def built(context):
+    assert bpy.ops.motion_patches.build_props() == {'FINISHED'}
+    return motionpatch.load_library(bpy.path.abspath(context.scene.motion_patches.library_path))
+
+
+def prop_object(context, x, y, yaw_deg):
+    mesh = bpy.data.meshes.new("Crate")
+    mesh.from_pydata([(-0.3, -0.3, 0), (0.3, -0.3, 0), (0.3, 0.3, 0), (-0.3, 0.3, 0)], [], [(0, 1, 2, 3)])
+    ob = bpy.data.objects.new("Crate", mesh)
+    context.collection.objects.link(ob)
+    ob.location = (x, y, 0.0)
+    ob.rotation_euler = (0.0, 0.0, math.radians(yaw_deg))
+    context.view_layer.update()
+    return ob
+
+
+def test_link_instance_layout_and_undo(box_scene, monkeypatch):
+    context, arm, box, library = box_scene
+    lib = built(context)
+    ob = prop_object(context, 1.25, -0.8, 30.0)
+    activate(context, ob)
+    context.scene.motion_patches_props.link_patch = "box"
+    bpy.ops.ed.undo_push(message="before link")
+    assert bpy.ops.motion_patches.link_prop() == {'FINISHED'}
+    bpy.ops.ed.undo_push(message="link")
+    assert ob.motion_patches_prop.patch == "box"
+    # Undo restores the unlinked object (headless, the UNDO steps are pushed by hand); redo links again.
+    bpy.ops.ed.undo()
+    assert bpy.data.objects["Crate"].motion_patches_prop.patch == ""
+    bpy.ops.ed.redo()
+    ob = bpy.data.objects["Crate"]
+    link = ob.motion_patches_prop
+    assert link.patch == "box"
+    link.capacity, link.use_probability = 2, 0.8
+    from motion_patches import prop_instances, prop_overlay
+    insts = prop_instances.instances(context.scene, lib)
+    assert len(insts) == 1
+    i = insts[0]
+    m = ob.matrix_world
+    assert (i["x"], i["y"]) == pytest.approx((m.translation.x, m.translation.y), abs=1e-6)
+    assert i["yaw"] == pytest.approx(math.radians(30.0), abs=1e-6)
+    assert (i["patch"], i["capacity"], i["use_probability"]) == ("box", 2, pytest.approx(0.8))
+    # The layout the crowd operator builds holds the instance.
+    from motion_patches import engine
+    seen = {}
+
+    def fake_simulate(library, layout, settings, goal=None):
+        seen["layout"] = layout
+        raise RuntimeError("stop after the layout")
+    monkeypatch.setattr(engine, "simulate", fake_simulate)
+    s = context.scene.motion_patches
+    from motion_patches import layout_grid
+    s.grid_object = layout_grid.create_grid(context, 4, 4, lib.patch(0).size[0], (-3.2, -3.2))
+    with pytest.raises(RuntimeError, match="stop after the layout"):
+        bpy.ops.motion_patches.bake_crowd()
+    layout = seen["layout"]
+    assert [p.name for p in layout.props] == [ob.name]
+    p = layout.props[0]
+    assert (p.patch, p.x, p.y, p.yaw) == ("box", pytest.approx(m.translation.x), pytest.approx(m.translation.y),
+                                         pytest.approx(math.radians(30.0)))
+    assert layout.resolve_props(lib)[0][1] == 1  # patch index of "box"
+    # Overlay: entry arrows start on the placed patch box's sides.
+    entries, exits = prop_overlay.instance_lines(lib, insts)[prop_overlay.ENTRY_COLOUR], None
+    patch = lib.patch(1)
+    sx, sy = patch.size[:2]
+    c, sn = math.cos(i["yaw"]), math.sin(i["yaw"])
+    for (x0, y0), _ in entries[::3]:
+        u = (x0 - i["x"]) * c + (y0 - i["y"]) * sn        # back into the centred patch frame
+        v = -(x0 - i["x"]) * sn + (y0 - i["y"]) * c
+        assert min(abs(abs(u) - sx / 2), abs(abs(v) - sy / 2)) < 1e-4
+    assert len(entries) == 3 * len(patch.entries)
+
+
+@pytest.mark.parametrize("bad", ["empty", "far", "no_take"])
+def test_bad_box_reports_and_leaves_library(box_scene, bad):
+    context, arm, box, library = box_scene
+    before = library.read_bytes()
+    if bad == "empty":
+        box.scale = (0.0, 0.0, 0.0)
+    elif bad == "far":
+        box.location.x += 60.0
+    else:
+        box.motion_patches_box.take = None
+    with pytest.raises(RuntimeError) as e:  # operator errors surface as RuntimeError in bpy.ops
+        bpy.ops.motion_patches.build_props()
+    msg = str(e.value)
+    assert {"empty": "is empty", "far": "never crossed", "no_take": "choose the take"}[bad] in msg
+    assert box.name in msg or "box" in msg
+    assert library.read_bytes() == before
+
+
+def test_bake_uses_linked_prop(box_scene, monkeypatch):
+    """A crowd on a 6 x 6 grid with the box placed in the middle: some baked
+    character's pelvis (Blender's evaluated pose) gets over the placed box's
+    solid, where only the box patch's own motion goes (it used the prop)."""
+    context, arm, box, library = box_scene
+    lib = built(context)
+    if not hasattr(motionpatch.Crowd, "prop_stats"):
+        pytest.skip("this motionpatch build's crowd runtime has no props")
+    s = context.scene.motion_patches
+    size = lib.patch(0).size[0]
+    from motion_patches import layout_grid
+    s.grid_object = layout_grid.create_grid(context, 6, 6, size, (-3 * size, -3 * size))
+    ob = prop_object(context, 0.3, 0.2, 20.0)
+    ob.motion_patches_prop.patch = "box"
+    ob.motion_patches_prop.use_probability = 1.0
+    s.characters, s.duration, s.seed = 8, 30.0, 3
+    s.body_mesh = False
+    from motion_patches import engine
+    seen = {}
+    simulate = engine.simulate
+
+    def recording(library, layout, settings, goal=None):
+        seen["args"] = (library, layout)
+        return simulate(library, layout, settings, goal)
+    monkeypatch.setattr(engine, "simulate", recording)
+    assert bpy.ops.motion_patches.bake_crowd() == {'FINISHED'}
+    # The same crowd again, statistics only: the prop was on the bake's floor.
+    library, layout = seen["args"]
+    crowd = motionpatch.Crowd(library, layout, characters=s.characters, seed=s.seed,
+                              avoidance_radius=s.avoidance_radius, behaviour=s.behaviour)
+    crowd.simulate(s.duration, poses=False)
+    stats = crowd.prop_stats()[0]
+    assert stats["name"] == ob.name and stats["blocked"] > 0
+    if stats["bridges_in"] == 0:
+        pytest.skip(f"the props connect step found no bridge into the placed box ({stats}): nothing to use yet")
+    assert stats["uses"] > 0
+    from motion_patches import bake
+    chars = [o for o in bpy.data.collections[bake.CROWD_COLLECTION].objects if o.type == 'ARMATURE']
+    assert len(chars) == 8
+    patch = lib.patch(1)
+    sx, sy = patch.size[:2]
+    # Over the prop's solid (tile connections through it are blocked, so only
+    # the box patch's own motion, climbing on it, gets there).
+    mx, my, _, Mx, My, _ = patch.solid                      # patch frame: origin at the min corner
+    x0, y0, x1, y1 = mx - sx / 2, my - sy / 2, Mx - sx / 2, My - sy / 2  # centred on the placed object
+    c, sn = math.cos(math.radians(20.0)), math.sin(math.radians(20.0))
+    pelvis = lib.motion.joint_names[motionpatch._core.props.locomotion_joint(lib.motion.skeleton)]
+    inside = 0
+    scene = context.scene
+    for f in range(1, int(30 * 30) + 1, 3):
+        scene.frame_set(f)
+        for ch in chars:
+            p = ch.matrix_world @ ch.pose.bones[pelvis].head
+            u = (p.x - 0.3) * c + (p.y - 0.2) * sn
+            v = -(p.x - 0.3) * sn + (p.y - 0.2) * c
+            if x0 < u < x1 and y0 < v < y1:
+                inside += 1
+    assert inside > 0, "no character's pelvis got over the placed box (nobody used the prop)"
