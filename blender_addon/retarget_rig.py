@@ -84,7 +84,7 @@ def armature_target(armature_ob, roles=None):
     roles overriding the automatic ones (a partial dict is fine)."""
     import motionpatch
     r, _ = object_frame(armature_ob)
-    bones = armature_ob.data.bones
+    bones = main_hierarchy(armature_ob.data)
     names = [b.name for b in bones]
     index = {n: i for i, n in enumerate(names)}
     parents = [index[b.parent.name] if b.parent else -1 for b in bones]
@@ -94,6 +94,22 @@ def armature_target(armature_ob, roles=None):
     mats[:, :3, :3] = r @ mats[:, :3, :3]
     mats[:, :3, 3] = heads
     return motionpatch.target_from_armature(names, parents, heads, tails, mats, roles=roles, name=armature_ob.name)
+
+
+def main_hierarchy(armature_data) -> list:
+    """The bones under the root with the most descendants, parents first.
+    Other root-level bones (IK targets, props, control bones of game rigs)
+    are left out of the retargeting and keep their rest pose."""
+    roots = [b for b in armature_data.bones if b.parent is None]
+    if not roots:
+        raise ValueError(f"armature '{armature_data.name}' has no bones")
+    root = max(roots, key=lambda b: len(b.children_recursive))
+    out, stack = [], [root]
+    while stack:
+        b = stack.pop()
+        out.append(b)
+        stack.extend(reversed(b.children))
+    return out
 
 
 def source_skeleton(names, parents, offsets, end_sites=None):

@@ -121,7 +121,8 @@ MIXAMO_UNUSED = ["mixamorig:HeadTop_End", "mixamorig:LeftHandIndex1", "mixamorig
 def mixamo_rig(context, root_bone=False):
     """A Mixamo-style rig as an FBX import leaves it: bones in cm, Y up,
     object rotated +90 deg about X and scaled 0.01; rolls turned per bone.
-    root_bone: a game-rig 'root' bone on the floor above the hips."""
+    root_bone: a game-rig 'root' bone on the floor above the hips, and a
+    second root-level bone (an IK target no role uses)."""
     data = bpy.data.armatures.new("MixamoRig")
     ob = bpy.data.objects.new("MixamoRig", data)
     context.scene.collection.objects.link(ob)
@@ -140,6 +141,8 @@ def mixamo_rig(context, root_bone=False):
         root = data.edit_bones.new("root")
         root.head, root.tail, root.roll = (0, 0, 0), (0, 0, 20), 0.4
         made["Hips"].parent = root
+        ik = data.edit_bones.new("ik_hand_target")
+        ik.head, ik.tail = (60, 100, 30), (60, 110, 30)
     bpy.ops.object.mode_set(mode='OBJECT')
     ob.rotation_euler = (math.pi / 2, 0.0, 0.0)
     ob.scale = (0.01, 0.01, 0.01)
