@@ -10,6 +10,7 @@
 #include "bindings/registry.h"
 #include "common/error.h"
 #include "io/exr_image.h"
+#include "props/connect.h"
 #include "runtime/crowd.h"
 #include "runtime/random_walk.h"
 
@@ -31,6 +32,33 @@ std::vector<mp::PropInstance> make_props(const std::vector<PropTuple>& props) {
     out.push_back(p);
   }
   return out;
+}
+
+// Connect parameters (props/connect.h) from a dict of the ConnectParams field
+// names; an unknown key is an error. Empty dict = the defaults.
+mp::PropConnector make_connector(const py::dict& options) {
+  mp::props::ConnectParams p;
+  for (auto item : options) {
+    const std::string key = py::str(item.first);
+    const py::handle v = item.second;
+    if (key == "max_position_edit") p.max_position_edit = v.cast<double>();
+    else if (key == "position_edit_per_metre") p.position_edit_per_metre = v.cast<double>();
+    else if (key == "max_heading_edit") p.max_heading_edit = v.cast<double>();
+    else if (key == "heading_edit_per_metre") p.heading_edit_per_metre = v.cast<double>();
+    else if (key == "pose_threshold") p.pose_threshold = v.cast<double>();
+    else if (key == "joint_weights") p.joint_weights = v.cast<std::vector<double>>();
+    else if (key == "clearance") p.clearance = v.cast<double>();
+    else if (key == "min_length") p.min_length = v.cast<double>();
+    else if (key == "max_bridges_per_portal") p.max_bridges_per_portal = v.cast<int>();
+    else
+      throw mp::Error("connect option '" + key + "' is unknown (max_position_edit, position_edit_per_metre, "
+                      "max_heading_edit, heading_edit_per_metre, pose_threshold, joint_weights, clearance, min_length, "
+                      "max_bridges_per_portal)");
+  }
+  mp::props::validate_connect_params(p);
+  return [p](const mp::Library& lib, const mp::Layout& layout, const mp::PropInstance& inst) {
+    return mp::props::connect_prop(lib, layout, inst, p);
+  };
 }
 
 mp::Layout make_layout(py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
@@ -227,7 +255,8 @@ MP_BINDINGS_ORDERED(runtime, 60) {
                        int characters, std::uint64_t seed, double avoidance_radius, double encounter_radius,
                        const std::string& behaviour, int goal_cell, std::vector<int> spawn_cells, int goal_detour,
                        int avoid_stride, double blend_halflife, bool measure, int threads, double contact_height,
-                       double contact_speed, const std::vector<PropTuple>& props, double stay_seconds) {
+                       double contact_speed, const std::vector<PropTuple>& props, double stay_seconds,
+                       const py::dict& connect) {
              mp::CrowdParams p;
              p.characters = characters;
              p.seed = seed;
@@ -247,15 +276,16 @@ MP_BINDINGS_ORDERED(runtime, 60) {
              p.measure_params.contact_speed = contact_speed;
              p.stay_seconds = stay_seconds;
              mp::Layout layout = make_layout(types, patches, x0, y0, props);
+             mp::PropConnector con = make_connector(connect);
              py::gil_scoped_release release;
-             return std::make_unique<mp::Crowd>(lib, layout, p);
+             return std::make_unique<mp::Crowd>(lib, layout, p, con);
            }),
            py::keep_alive<1, 2>(), py::arg("library"), py::arg("types"), py::arg("patches"), py::arg("x0"),
            py::arg("y0"), py::arg("characters"), py::arg("seed"), py::arg("avoidance_radius"),
            py::arg("encounter_radius"), py::arg("behaviour"), py::arg("goal_cell"), py::arg("spawn_cells"),
            py::arg("goal_detour"), py::arg("avoid_stride"), py::arg("blend_halflife"), py::arg("measure"),
            py::arg("threads"), py::arg("contact_height"), py::arg("contact_speed"),
-           py::arg("props") = std::vector<PropTuple>{}, py::arg("stay_seconds") = 3.0)
+           py::arg("props") = std::vector<PropTuple>{}, py::arg("stay_seconds") = 3.0, py::arg("connect") = py::dict())
       .def_property_readonly("characters", &mp::Crowd::characters)
       .def_property_readonly("joints", &mp::Crowd::joints)
       .def_property_readonly("fps", &mp::Crowd::fps)
@@ -321,15 +351,17 @@ MP_BINDINGS_ORDERED(runtime, 60) {
 MP_BINDINGS_ORDERED(runtime_walk, 62) {
   m.def("layout_random_walk", [](const mp::Library& lib, py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
                                  py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches, double x0,
-                                 double y0, const std::vector<PropTuple>& props, std::int64_t transitions, std::uint64_t seed) {
+                                 double y0, const std::vector<PropTuple>& props, std::int64_t transitions, std::uint64_t seed,
+                                 const py::dict& connect) {
     mp::Layout layout = make_layout(types, patches, x0, y0, props);
+    mp::PropConnector con = make_connector(connect);
     py::gil_scoped_release release;
-    mp::World world(lib, layout);
+    mp::World world(lib, layout, con);
     mp::RandomWalkStats st = mp::random_walk(world, transitions, seed);
     py::gil_scoped_acquire acquire;
     return walk_dict(world, st);
   }, py::arg("library"), py::arg("types"), py::arg("patches"), py::arg("x0"), py::arg("y0"), py::arg("props"),
-     py::arg("transitions"), py::arg("seed") = 1,
+     py::arg("transitions"), py::arg("seed") = 1, py::arg("connect") = py::dict(),
      "Random walk over a layout's graph (tiles, bridges, prop patches) without synthesis: counts per patch and prop.");
 }
 

@@ -62,7 +62,8 @@ class Crowd:
     stay_seconds: [s] in a seat/box patch a character picks the connection
       whose duration is closest to this x a random factor in [0.5, 1.5)
       (0 = any). The layout's props are joined to the floor on construction
-      (props connect) and played like tiles; see prop_stats().
+      (props connect; `connect` = ConnectParams fields such as
+      pose_threshold, docs/props.md) and played like tiles; see prop_stats().
     """
 
     def __init__(self, library, layout: Layout, characters: int = 10, seed: int = 0, avoidance_radius: float = 0.4,
@@ -70,7 +71,7 @@ class Crowd:
                  spawn_cells: Optional[Sequence[Tuple[int, int]]] = None, *, blend_halflife: float = 0.07,
                  measure: bool = True, threads: int = 1, goal_detour: int = 1, avoid_stride: int = 2,
                  encounter_radius: Optional[float] = None, contact_height: float = 0.03, contact_speed: float = 1.0,
-                 stay_seconds: float = 3.0):
+                 stay_seconds: float = 3.0, connect: Optional[dict] = None):
         if not isinstance(layout, Layout):
             raise MotionPatchError("layout must be a motionpatch.Layout")
         if behaviour not in BEHAVIOURS:
@@ -106,7 +107,8 @@ class Crowd:
             library, layout.types, patches, layout.origin[0], layout.origin[1], int(characters), int(seed),
             float(avoidance_radius), -1.0 if encounter_radius is None else float(encounter_radius), behaviour,
             goal_cell, spawn, int(goal_detour), int(avoid_stride), float(blend_halflife), bool(measure), int(threads),
-            float(contact_height), float(contact_speed), layout.resolve_props(library), float(stay_seconds))
+            float(contact_height), float(contact_speed), layout.resolve_props(library), float(stay_seconds),
+            dict(connect or {}))
         motion = library.motion
         self.fps = float(motion.fps)
         self.joint_names = list(motion.joint_names)
@@ -206,3 +208,32 @@ class Crowd:
 
     def __repr__(self) -> str:
         return f"<Crowd {self.characters} characters on {self.layout!r}, frame {self.frame}>"
+
+
+def layout_random_walk(library, layout: Layout, transitions: int = 1000000, seed: int = 1,
+                       connect: Optional[dict] = None) -> dict:
+    """Random walk over a layout's whole graph (tile connections, bridges,
+    prop patches) without synthesis: counts of dead ends (must be 0), moves
+    per kind, transitions per patch and per prop, row crossings per direction
+    (docs/runtime.md "Layout random walk")."""
+    if not isinstance(layout, Layout):
+        raise MotionPatchError("layout must be a motionpatch.Layout")
+    if int(transitions) < 0:
+        raise MotionPatchError("transitions must be >= 0")
+    return _core.layout_random_walk(library, layout.types, layout.resolve_tiles(library), layout.origin[0],
+                                    layout.origin[1], layout.resolve_props(library), int(transitions), int(seed),
+                                    dict(connect or {}))
+
+
+def parse_connect_options(items) -> dict:
+    """["pose_threshold=0.5", ...] (CLI --connect KEY=VALUE) -> {"pose_threshold": 0.5, ...}."""
+    out: dict = {}
+    for item in items or []:
+        key, sep, value = str(item).partition("=")
+        if not sep or not key:
+            raise MotionPatchError(f"--connect takes KEY=VALUE (a ConnectParams field), not {item!r}")
+        try:
+            out[key] = int(value) if key == "max_bridges_per_portal" else float(value)
+        except ValueError:
+            raise MotionPatchError(f"--connect {key}: {value!r} is not a number") from None
+    return out

@@ -19,16 +19,18 @@ def register(sub) -> None:
                    help="walk this layout (JSON with props, or a PNG/EXR map) instead of a plane of each tile: "
                         "tile connections, bridges and prop patches, as the crowd plays them")
     p.add_argument("--props", metavar="JSON", help="props for the layout from a side JSON file (image layouts)")
+    p.add_argument("--connect", action="append", metavar="KEY=VALUE",
+                   help="prop connect parameter (ConnectParams field, e.g. pose_threshold=0.5); repeatable")
     p.set_defaults(run=run)
 
 
 def run_layout(args) -> int:
+    from ..crowd import layout_random_walk, parse_connect_options
     from .simulate import load_layout
     lib = _core.load_library(args.library)
     layout = load_layout(args.layout, None, args.props)
     n = args.random_walk or 100000
-    walk = _core.layout_random_walk(lib, layout.types, layout.resolve_tiles(lib), layout.origin[0], layout.origin[1],
-                                    layout.resolve_props(lib), int(n), int(args.seed))
+    walk = layout_random_walk(lib, layout, n, args.seed, parse_connect_options(args.connect))
     used = {p["index"] for p in walk["patches"] if p["transitions"] > 0}
     # patches the layout plays: its tiles, each prop's patch (rows: both ends, the middle when periods > 0)
     in_play = {int(x) for x in layout.resolve_tiles(lib).ravel() if x >= 0}

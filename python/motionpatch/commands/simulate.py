@@ -11,6 +11,8 @@ def register(sub) -> None:
     p.add_argument("--library", required=True, help="patch library file (.mpl)")
     p.add_argument("--layout", required=True, help="layout: JSON file (may list props), or a PNG/EXR map (one pixel per cell)")
     p.add_argument("--props", metavar="JSON", help="props from a side JSON file ({\"props\": [...]}), e.g. for an image layout")
+    p.add_argument("--connect", action="append", metavar="KEY=VALUE",
+                   help="prop connect parameter (ConnectParams field, e.g. pose_threshold=0.5); repeatable")
     p.add_argument("--stay-seconds", type=float, default=3.0, help="preferred stay in a seat/box [s] (default 3; 0 = any)")
     p.add_argument("--characters", type=int, default=10)
     p.add_argument("--seconds", type=float, default=10.0)
@@ -79,13 +81,13 @@ def summary_rows(stats: dict) -> list:
 
 def run(args) -> int:
     import motionpatch as mp
-    from ..crowd import Crowd
+    from ..crowd import Crowd, parse_connect_options
     library = mp.load_library(args.library)
     layout = load_layout(args.layout, args.origin, args.props)
     crowd = Crowd(library, layout, characters=args.characters, seed=args.seed,
                   avoidance_radius=args.avoidance_radius, behaviour=args.behaviour,
                   goal=tuple(args.goal) if args.goal else None, blend_halflife=args.blend_halflife,
-                  threads=args.threads, stay_seconds=args.stay_seconds)
+                  threads=args.threads, stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect))
     want_poses = bool(args.out or args.exr or args.plot)
     result = crowd.simulate(args.seconds, poses=want_poses)
     outputs = {}
