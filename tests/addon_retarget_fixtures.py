@@ -17,6 +17,8 @@ BANDAI = ["bandai_namco/dataset-2/walk/dataset-2_walk_normal_001.bvh",
           "bandai_namco/dataset-2/walk-turn-right/dataset-2_walk-turn-right_normal_002.bvh"]
 CMU_MB = "cmu_motionbuilder_creativeinquiry/05_20-mb.bvh"
 CMU_SCALE = 0.06  # Blender importer Scale: the CMU rig's legs come out ~1.1 x Bandai's
+DAZ = "cmu_daz_creativeinquiry/05_20-daz.bvh"  # the same capture on the Daz skeleton (43 joints)
+DAZ_SCALE = 0.0085  # legs ~0.87 x Bandai's (a shorter character)
 LIMBS = [("left_thigh", "left_shin"), ("right_thigh", "right_shin"), ("left_shin", "left_foot"),
          ("right_shin", "right_foot"), ("left_upper_arm", "left_forearm"), ("right_upper_arm", "right_forearm"),
          ("left_forearm", "left_hand"), ("right_forearm", "right_hand")]
@@ -88,10 +90,11 @@ def _leg(head):
 
 # --------------------------------------------------------------------------- user rigs
 
-def cmu_rig(context, mocap_dir):
-    """The CMU MotionBuilder skeleton as Blender's own importer builds it."""
-    assert bpy.ops.import_anim.bvh(filepath=str(mocap_dir / CMU_MB), global_scale=CMU_SCALE) == {'FINISHED'}
-    return next(o for o in bpy.data.objects if o.type == 'ARMATURE')
+def cmu_rig(context, mocap_dir, path=CMU_MB, scale=CMU_SCALE):
+    """The CMU MotionBuilder skeleton (or another BVH's) as Blender's own importer builds it."""
+    before = set(bpy.data.objects)
+    assert bpy.ops.import_anim.bvh(filepath=str(mocap_dir / path), global_scale=scale) == {'FINISHED'}
+    return next(o for o in bpy.data.objects if o.type == 'ARMATURE' and o not in before)
 
 
 MIXAMO = [  # name, parent, head (cm, Y up, facing +Z), tail
@@ -151,6 +154,7 @@ def mixamo_rig(context, root_bone=False):
 
 
 RIGS = {"cmu": lambda ctx, mocap: cmu_rig(ctx, mocap), "mixamo": lambda ctx, mocap: mixamo_rig(ctx),
+        "daz": lambda ctx, mocap: cmu_rig(ctx, mocap, DAZ, DAZ_SCALE),
         "mixamo_root": lambda ctx, mocap: mixamo_rig(ctx, root_bone=True)}
 
 

@@ -38,7 +38,7 @@ def crowd(mocap_dir):
 
 # --------------------------------------------------------------------------- tests
 
-@pytest.mark.parametrize("which", ["cmu", "mixamo", "mixamo_root"])
+@pytest.mark.parametrize("which", ["cmu", "daz", "mixamo", "mixamo_root"])
 def test_limbs_and_root_follow_the_crowd(blank, crowd, mocap_dir, which):
     rig = RIGS[which](blank, mocap_dir)
     user_action = rig.animation_data.action if rig.animation_data else None
