@@ -6,8 +6,9 @@ Flow (docs/addon.md, "Retargeting onto your rig"):
   positions) -> one Database take per character (motionpatch.database_from_arrays)
   -> motionpatch.retarget onto a Target made from the armature's rest bones
   (motionpatch.target_from_armature) with the panel's Mapping
-  -> Target.pose_bone_basis -> pose-bone quaternions / locations, baked by
-  bake.bake_channels. No retargeting arithmetic lives here: only the frame
+  -> pose-bone quaternions / locations (pose_channels: the same numbers as
+  Target.pose_bone_basis, by the io_anim_bvh rule the add-on's import uses),
+  baked by bake.bake_channels. No retargeting arithmetic lives here: only the frame
   conventions (Blender axes <-> file axes, object rotation and scale) and the
   root-path rule.
 
@@ -137,6 +138,23 @@ def crowd_database(motion, skeleton, world_roots=None):
                                                   float(motion.fps), takes)
 
 
+def pose_channels(database, target):
+    """rotation_quaternion (F x J x 4) and location (F x J x 3) of every pose
+    bone of the armature `target` was made from (armature_target), playing
+    `database` (on target's skeleton).
+
+    Equals Target.pose_bone_basis (tests check it) but with quaternions:
+    target's skeleton has its joints at the bone heads and a world-aligned
+    rest, so Blender's basis is io_anim_bvh's rest^-1 L rest with rest =
+    matrix_local in file axes, and location rest^-1 (t - OFFSET); no 4 x 4
+    inverses per frame (those made the bake onto a rig ~5x slower)."""
+    rest_file = motion_math.Y_UP_TO_Z_UP.T @ np.asarray(target.rest_matrices, dtype=np.float64)[:, :3, :3]
+    quats = motion_math.pose_rotations(np.asarray(database.local_rotations), rest_file)
+    offsets = np.asarray(target.skeleton.offsets, dtype=np.float64)
+    locs = motion_math.pose_locations(np.asarray(database.local_translations) - offsets, rest_file)
+    return quats, locs
+
+
 def _leg(skeleton, roles):
     import motionpatch
     return float(motionpatch._core.leg_length(skeleton, roles))
@@ -173,7 +191,7 @@ def retarget_crowd(motion, skeleton, armature_ob, mapping=None,
     db = crowd_database(motion, skeleton, roots)
     out, report = motionpatch.retarget(db, target, m, foot_ik=options.foot_ik, place_on_floor=options.place_on_floor,
                                        return_report=True)
-    quats, locs = target.pose_bone_basis(out)
+    quats, locs = pose_channels(out, target)
     J = len(target.joint_names)
     quats = motion_math.make_continuous(quats.reshape(C, F, J, 4), axis=1)
     locs = locs.reshape(C, F, J, 3)

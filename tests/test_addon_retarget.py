@@ -297,3 +297,16 @@ def test_foot_ik_keeps_planted_feet_on_the_layout_path(blank, crowd):
         bpy.data.objects.remove(rig)
     assert speeds[True] < 0.2 * speeds[False], speeds
     assert speeds[False] > 0.03, speeds  # the proportions really make the feet slide without IK
+
+
+@pytest.mark.parametrize("which", ["cmu", "mixamo_root"])
+def test_pose_channels_equal_core_pose_bone_basis(blank, crowd, mocap_dir, which):
+    """The add-on's quaternion conversion gives the core's pose_bone_basis numbers."""
+    from motion_patches import retarget_rig
+    rig = RIGS[which](blank, mocap_dir)
+    target = retarget_rig.armature_target(rig)
+    db = motionpatch.retarget(retarget_rig.crowd_database(crowd["motion"], crowd["skeleton"]), target)
+    q, loc = retarget_rig.pose_channels(db, target)
+    q_core, loc_core = target.pose_bone_basis(db)
+    assert np.abs(np.abs((q * q_core).sum(-1)) - 1).max() < 1e-7
+    assert np.abs(loc - loc_core).max() < 1e-6 * np.abs(loc_core).max()  # float32 bone matrices
