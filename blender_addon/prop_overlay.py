@@ -60,8 +60,9 @@ def portal_arrows(patch, pose, length: float = ARROW_LENGTH):
             h = yaw + float(p["heading"])
             x1, y1 = x0 + length * math.cos(h), y0 + length * math.sin(h)
             segs.append(((x0, y0), (x1, y1)))
-            for barb in (2.6, -2.6):
-                segs.append(((x1, y1), (x1 + 0.3 * length * math.cos(h + barb), y1 + 0.3 * length * math.sin(h + barb))))
+            tip = 0.3 * length
+            for barb in (2.6, -2.6):  # [rad] from the heading: the two strokes of the arrowhead
+                segs.append(((x1, y1), (x1 + tip * math.cos(h + barb), y1 + tip * math.sin(h + barb))))
         out.append(segs)
     return out[0], out[1]
 

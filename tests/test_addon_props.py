@@ -81,6 +81,20 @@ def test_box_object_is_the_take_box(box_scene):
     assert box.location.z - box2.location.z == pytest.approx(offset[1], abs=1e-3)  # file Y up = Blender Z
 
 
+def test_take_path_lines_up_with_the_take(box_scene):
+    """Show Take Path: the pelvis ground path of the take (body_tracks, the
+    builder's own) in the armature's world, edges along it."""
+    context, arm, box, _ = box_scene
+    activate(context, box)  # the box's take
+    assert bpy.ops.motion_patches.take_path() == {'FINISHED'}
+    ob = bpy.data.objects[f"MP Path {arm.name}"]
+    tracks = motionpatch._core.props.body_tracks(props.load_prop_takes(mocap_file(BOX_TAKE)))
+    pelvis = np.asarray(tracks["pelvis_pos"])
+    verts = np.array([ob.matrix_world @ v.co for v in ob.data.vertices])
+    np.testing.assert_allclose(verts[:len(pelvis), :2], pelvis[:, :2], atol=1e-4)  # imported as the builder reads it
+    assert len(ob.data.edges) == len(pelvis) - 1 and ob.parent == arm
+
+
 def test_build_box_into_tile_library_equals_cli(box_scene, tmp_path):
     context, arm, box, library = box_scene
     copy = tmp_path / "cli.mpl"
@@ -188,7 +202,7 @@ def test_link_instance_layout_and_undo(box_scene, monkeypatch):
                                          pytest.approx(math.radians(30.0)))
     assert layout.resolve_props(lib)[0][1] == 1  # patch index of "box"
     # Overlay: entry arrows start on the placed patch box's sides.
-    entries, exits = prop_overlay.instance_lines(lib, insts)[prop_overlay.ENTRY_COLOUR], None
+    entries = prop_overlay.instance_lines(lib, insts)[prop_overlay.ENTRY_COLOUR]
     patch = lib.patch(1)
     sx, sy = patch.size[:2]
     c, sn = math.cos(i["yaw"]), math.sin(i["yaw"])
