@@ -80,10 +80,13 @@ def main() -> int:
     t1 = time.perf_counter()
     out = motionpatch.retarget(db, target, m)
     t2 = time.perf_counter()
-    target.pose_bone_basis(out)
+    retarget_rig.pose_channels(out, target)
     t3 = time.perf_counter()
+    target.pose_bone_basis(out)
+    t4 = time.perf_counter()
     print(f"retarget step (Mixamo-style): crowd -> Database {t1 - t0:.2f} s, core retarget {t2 - t1:.2f} s "
-          f"({C * F / (t2 - t1):.0f} frames/s), pose_bone_basis {t3 - t2:.2f} s")
+          f"({C * F / (t2 - t1):.0f} frames/s), pose channels {t3 - t2:.2f} s "
+          f"(Target.pose_bone_basis, same numbers: {t4 - t3:.2f} s)")
     foot_sliding(ctx, fx, crowd, bake_mod, retarget_rig, characters=min(C, 6), frames=min(F, 200))
     return 0
 
