@@ -310,3 +310,22 @@ def test_pose_channels_equal_core_pose_bone_basis(blank, crowd, mocap_dir, which
     q_core, loc_core = target.pose_bone_basis(db)
     assert np.abs(np.abs((q * q_core).sum(-1)) - 1).max() < 1e-7
     assert np.abs(loc - loc_core).max() < 1e-6 * np.abs(loc_core).max()  # float32 bone matrices
+
+
+def test_doubtful_joint_is_flagged(blank, library_file):
+    """A second thigh-named bone under the thigh: the automatic mapping takes
+    the shallower one and the row says which other bone also matched."""
+    rig = mixamo_rig(blank)
+    blank.view_layer.objects.active = rig
+    bpy.ops.object.mode_set(mode='EDIT')
+    eb = rig.data.edit_bones
+    twist = eb.new("mixamorig:LeftUpLeg2")
+    twist.head, twist.tail, twist.parent = eb["mixamorig:LeftUpLeg"].head, (10, 80, 0), eb["mixamorig:LeftUpLeg"]
+    bpy.ops.object.mode_set(mode='OBJECT')
+    s = blank.scene.motion_patches
+    s.library_path = str(library_file)
+    s.character = rig
+    row = next(x for x in rig.motion_patches_mapping.rows if x.role == "left_thigh")
+    assert (row.bone, row.status) == ("mixamorig:LeftUpLeg", 'DOUBTFUL')
+    assert "mixamorig:LeftUpLeg2" in row.note
+    assert sum(x.status != 'OK' for x in rig.motion_patches_mapping.rows) == 1
