@@ -329,3 +329,20 @@ def test_doubtful_joint_is_flagged(blank, library_file):
     assert (row.bone, row.status) == ("mixamorig:LeftUpLeg", 'DOUBTFUL')
     assert "mixamorig:LeftUpLeg2" in row.note
     assert sum(x.status != 'OK' for x in rig.motion_patches_mapping.rows) == 1
+
+
+def test_save_reopen_keeps_mapping_and_retargeted_bake(mapped, crowd, tmp_path):
+    bake_onto(bpy.context, crowd, mapped)
+    bpy.context.scene.frame_set(40)
+    before = {ob.name: evaluated_heads(bpy.context, ob) for ob in characters()}
+    saved = rows(mapped)
+    path = tmp_path / "rig.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    assert rows(bpy.data.objects["MixamoRig"]) == saved
+    bpy.context.scene.frame_set(40)
+    for ob in characters():
+        heads = evaluated_heads(bpy.context, ob)
+        assert max(np.abs(heads[n] - before[ob.name][n]).max() for n in heads) < 1e-5
+    assert len(before) == len(characters()) == 3
