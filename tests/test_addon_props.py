@@ -289,3 +289,28 @@ def test_bake_uses_linked_prop(box_scene, monkeypatch):
             if x0 < u < x1 and y0 < v < y1:
                 inside += 1
     assert inside > 0, "no character's pelvis got over the placed box (nobody used the prop)"
+
+
+def test_overlay_places_parts_as_the_core_does(blank, tile_library):
+    """The overlay's part poses (prop and row) equal the props connect step's
+    (native/props/connect.h, the runtime's placement)."""
+    core = motionpatch._core.props
+    if not hasattr(core, "connect_prop"):
+        pytest.skip("this build has no props connect step")
+    from motion_patches import prop_overlay
+    files = [str(mocap_file(t)) for t in OBSTACLE_TAKES]
+    from addon_props_fixtures import suggested
+    boxes = suggested(props.load_prop_takes(files), "obstacle")
+    lib = props.build_patch_into(files, "extensible", boxes, str(tile_library), name="hurdles").library
+    lib = props.build_patch_into(files, "obstacle", boxes, lib, name="hurdle").library
+    size = lib.patch(0).size[0]
+    types = np.ones((8, 8), np.uint8)
+    cells = np.zeros((8, 8), np.int32)
+    names = [p.name for p in lib.patches]
+    for name, x, y, yaw, periods in (("hurdle", 0.3, 0.2, 0.4, 0), ("hurdles.lower", -1.5, 0.2, 0.4, 1),
+                                     ("hurdles.lower", -2.0, -1.0, -2.8, 0)):
+        k = names.index(name)
+        want = core.connect_prop(lib, types, cells, (-4 * size, -4 * size), ("p", k, x, y, yaw, periods))
+        got = prop_overlay.placed_parts(lib, k, x, y, yaw, periods)
+        assert [g[0] for g in got] == list(want["part_patch"])
+        np.testing.assert_allclose([g[1:] for g in got], want["part_pose"], atol=1e-6)
