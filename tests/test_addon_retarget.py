@@ -70,8 +70,9 @@ def test_limbs_and_root_follow_the_crowd(blank, crowd, mocap_dir, which):
             assert pelvis[2] == pytest.approx(k * want[2], abs=2e-3), (ob.name, f)
             if which == "mixamo_root":  # a bone above the pelvis stays in rest at the object origin
                 assert np.abs(heads["root"]).max() < 1e-6
-                for n in ("root", "ik_hand_target"):  # as does a second root-level bone
+                for n in ("root", "ik_hand_target"):  # as does a second root-level bone; no curves
                     assert np.allclose(np.array(ob.pose.bones[n].matrix_basis), np.eye(4), atol=1e-6)
+                    assert not [fc for fc in _fcurves(ob) if f'"{n}"' in fc.data_path]
                 assert np.allclose(heads["ik_hand_target"], [0.6, -0.3, 1.0], atol=1e-6)
     for limb, e in errs.items():
         assert max(e) < (4.0 if limb == "pelvis" else 1.0), (which, limb, np.round(e, 2))
