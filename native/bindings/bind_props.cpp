@@ -71,6 +71,12 @@ pp::ConnectParams connect_params(const py::kwargs& kw) {
     else if (k == "max_heading_edit") p.max_heading_edit = v.cast<double>();
     else if (k == "heading_edit_per_metre") p.heading_edit_per_metre = v.cast<double>();
     else if (k == "pose_threshold") p.pose_threshold = v.cast<double>();
+    else if (k == "pose_metric") {
+      const std::string m = v.cast<std::string>();
+      if (m == "rotations") p.pose_metric = pp::ConnectParams::PoseMetric::Rotations;
+      else if (m == "positions") p.pose_metric = pp::ConnectParams::PoseMetric::Positions;
+      else throw mp::Error("connect parameters: pose_metric must be 'rotations' or 'positions', not '" + m + "'");
+    }
     else if (k == "joint_weights") p.joint_weights = v.cast<std::vector<double>>();
     else if (k == "clearance") p.clearance = v.cast<double>();
     else if (k == "min_length") p.min_length = v.cast<double>();
@@ -370,11 +376,14 @@ MP_BINDINGS(props) {
      "Join a placed prop to the tiled floor (native/props/connect.h). cell_types / cell_patches: height x width "
      "(0 empty, 1 walkable, 2 forbidden; tile patch index), origin: (x0, y0) of cell (0, 0); instance: (name, patch, "
      "x, y, yaw[, periods[, capacity[, use_probability]]]). Parameters as keywords (max_position_edit, "
-     "position_edit_per_metre, max_heading_edit, heading_edit_per_metre, pose_threshold, joint_weights, clearance, "
+     "position_edit_per_metre, max_heading_edit, heading_edit_per_metre, pose_metric (rotations | positions), "
+     "pose_threshold, joint_weights, clearance, "
      "min_length, max_bridges_per_portal). Returns a dict of NumPy arrays: part_patch (P), part_pose (P x 3: x, y, "
      "yaw of each part's patch frame origin), bridge_* (B: into, cell, tile_conn, tile_entry, part, portal, edit B x 3, "
      "pose_distance, offsets B + 1 into the samples), sample_frame (N), sample_pose (N x 3 world x, y, yaw), "
      "blocked (M x 2: cell, connection).");
+  m_props.def("clear_connect_cache", &pp::clear_connect_cache,
+              "Forget the cached floor-tile indexes of connect_prop (after editing a tile's samples in place).");
   m_props.def("cell_masks", [](py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
                                py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches) {
     const mp::Layout layout = layout_from_arrays(types, patches, {0.0, 0.0});

@@ -73,7 +73,8 @@ struct WorldPortal {
 // frame with any remaining heading twist removed).
 class PoseDistance {
  public:
-  PoseDistance(const LibraryMotion& m, const std::vector<double>& weights) : m_(&m) {
+  PoseDistance(const LibraryMotion& m, const std::vector<double>& weights, ConnectParams::PoseMetric metric)
+      : m_(&m), positions_(metric == ConnectParams::PoseMetric::Positions) {
     const Skeleton& sk = m.skeleton;
     const int J = sk.size();
     std::vector<double> w = weights.empty() ? default_joint_weights(sk) : weights;
@@ -100,6 +101,7 @@ class PoseDistance {
 
   double operator()(int a, int b) const {
     if (a == b) return 0;
+    if (positions_) return position_distance(a, b);
     double d2 = 0;
     for (size_t k = 0; k < joints_.size(); ++k) {
       const int j = joints_[k];
@@ -126,7 +128,41 @@ class PoseDistance {
     t = n > 1e-12 ? Quat(t.w() / n, 0.0, 0.0, t.z() / n) : Quat::Identity();
     return (t.conjugate() * r).normalized();
   }
+  // Joint positions of frame f in the pelvis ground frame (forward
+  // kinematics from the root offset with the rest offsets).
+  void positions(int f, std::vector<Vec3>& out) const {
+    const Skeleton& sk = m_->skeleton;
+    const size_t J = static_cast<size_t>(sk.size());
+    out.resize(J);
+    rot_.resize(J);
+    for (size_t j = 0; j < J; ++j) {
+      const int parent = sk.joints[j].parent;
+      if (parent < 0) {
+        const float* o = m_->root_offsets.data() + static_cast<size_t>(f) * 3;
+        out[j] = Vec3(o[0], o[1], o[2]);
+        rot_[j] = local(f, static_cast<int>(j));
+      } else {
+        const size_t p = static_cast<size_t>(parent);
+        out[j] = out[p] + rot_[p] * sk.joints[j].offset;
+        rot_[j] = rot_[p] * local(f, static_cast<int>(j));
+      }
+    }
+  }
+  double position_distance(int a, int b) const {
+    positions(a, pa_);
+    positions(b, pb_);
+    double d2 = 0, wsum = 0;
+    for (size_t k = 0; k < joints_.size(); ++k) {
+      const size_t j = static_cast<size_t>(joints_[k]);
+      d2 += weights_[k] * (pa_[j] - pb_[j]).squaredNorm();
+      wsum += weights_[k];
+    }
+    return std::sqrt(d2 / wsum);
+  }
   const LibraryMotion* m_;
+  bool positions_ = false;
+  mutable std::vector<Vec3> pa_, pb_;
+  mutable std::vector<Quat> rot_;
   int pelvis_ = 0;
   std::vector<int> chain_;
   std::vector<int> joints_;
@@ -177,6 +213,8 @@ void validate_connect_params(const ConnectParams& p) {
   require(nonneg(p.min_length), "connect: min_length must be finite and >= 0");
   require(p.max_bridges_per_portal >= 0, "connect: max_bridges_per_portal must be >= 0");
 }
+
+void clear_connect_cache() { clear_tile_index_cache(); }
 
 std::vector<PlacedPart> place_parts(const Library& lib, const PropInstance& inst) {
   const std::string who = prop_name(inst);
@@ -345,6 +383,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
   // ---- blocked tile connections --------------------------------------------
   {
     std::vector<std::pair<int, int>> blocked;
+    std::vector<char> hit;
     for (const PlacedSolid& sol : solids) {
       double lx, ly, hx, hy;
       sol.bounds(params.clearance, lx, ly, hx, hy);
@@ -361,9 +400,13 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
           const Patch& tile = lib.patches[static_cast<size_t>(patch)];
           const TileIndex& ix = indexes.get(patch);
           const double ox = layout.origin_x + i * size, oy = layout.origin_y + j * size;
+          hit.assign(tile.connections.size(), 0);
           ix.for_each_in(lx - ox, ly - oy, hx - ox, hy - oy, [&](const TileIndex::Rec& r) {
-            const RootSample& rs = tile.samples[static_cast<size_t>(r.sample)];
-            if (sol.distance2(ox + rs.x, oy + rs.y) <= clear2) blocked.emplace_back(cell, r.conn);
+            if (hit[static_cast<size_t>(r.conn)]) return;
+            if (sol.distance2(ox + r.x, oy + r.y) <= clear2) {
+              hit[static_cast<size_t>(r.conn)] = 1;
+              blocked.emplace_back(cell, r.conn);
+            }
           });
         }
     }
@@ -376,7 +419,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
   }
 
   // ---- bridge candidates ---------------------------------------------------
-  const PoseDistance pose(lib.motion, params.joint_weights);
+  const PoseDistance pose(lib.motion, params.joint_weights, params.pose_metric);
   const int F = lib.motion.frame_count();
   const double r = params.max_position_edit;
   auto tolerances = [&](double arc, double& tp, double& th) {
@@ -403,14 +446,14 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
           const double ox = layout.origin_x + i * size, oy = layout.origin_y + j * size;
           const double lx = q.x - ox, ly = q.y - oy;
           ix.for_each_in(lx - r, ly - r, lx + r, ly + r, [&](const TileIndex::Rec& rec) {
-            if (!ok[static_cast<size_t>(rec.conn)]) return;
+            const double dx = lx - rec.x, dy = ly - rec.y;
+            const double d2 = dx * dx + dy * dy;
+            if (d2 > r * r || !ok[static_cast<size_t>(rec.conn)]) return;
+            const double d = std::sqrt(d2);
             const RootSample& rs = tile.samples[static_cast<size_t>(rec.sample)];
-            const double dx = lx - rs.x, dy = ly - rs.y;
-            const double d = std::hypot(dx, dy);
-            if (d > r) return;
             const double dyaw = wrap_angle(q.heading - rs.yaw);
             if (std::abs(dyaw) > params.max_heading_edit) return;
-            const double arc = into ? rec.arc : ix.arc_to_end(rec);
+            const double arc = into ? ix.arc_at(rec) : ix.arc_to_end(rec);
             if (arc < params.min_length) return;
             double tp, th;
             tolerances(arc, tp, th);

@@ -19,8 +19,9 @@
 // cheapest bridge is kept (cost = edit relative to its tolerance + pose
 // distance relative to the threshold).
 //
-// Pure function of its inputs; no state kept between calls (fast enough to
-// run on every move: docs/props.md gives the measured times).
+// A function of its inputs (fast enough to run on every move:
+// docs/props.md gives the measured times); the only state kept between
+// calls is a cache of each floor tile's spatial index (clear_connect_cache).
 #include <vector>
 
 #include "library/patch.h"
@@ -38,15 +39,22 @@ struct ConnectParams {
   double position_edit_per_metre = 0.1;  // [m / m] [>= 0]
   double max_heading_edit = 0.35;        // [rad] [>= 0]
   double heading_edit_per_metre = 0.25;  // [rad / m] [>= 0]
-  // Pose threshold at the cut: the weighted joint-rotation distance of
-  // similarity.h (no velocity terms: library frames are not consecutive)
-  // between the bridge's frame at the cut and the portal's pose_frame must be
-  // below this [weighted rad] [> 0]. The tile builder's default similarity is
-  // 0.15 on one capture; prop takes retargeted from other skeletons meet the
-  // floor's walk less closely (docs/props.md gives the measured distances).
-  double pose_threshold = 0.3;
-  // Per-joint weights of that distance, one per skeleton joint [1] [>= 0];
-  // empty = similarity.h's defaults (default_joint_weights).
+  // Pose test at the cut: the distance between the bridge's frame there and
+  // the portal's pose_frame (LibraryMotion frames) must be below
+  // pose_threshold, in the unit of pose_metric:
+  //   Rotations: similarity.h's weighted joint-rotation distance without the
+  //     velocity terms (library frames are not consecutive) [weighted rad];
+  //     the tile builder's similarity default is 0.15.
+  //   Positions: weighted RMS distance of the joint positions in the pelvis
+  //     ground frame (root height included) [m]; blind to the twist of a
+  //     bone about itself, which retargeting does not carry over (docs/props.md
+  //     gives measured distances between retargeted prop poses and the walk).
+  enum class PoseMetric { Rotations, Positions };
+  PoseMetric pose_metric = PoseMetric::Rotations;
+  double pose_threshold = 0.3;  // [weighted rad or m] [> 0]
+  // Per-joint weights of either distance, one per skeleton joint [1] [>= 0];
+  // empty = similarity.h's defaults (default_joint_weights; joints above the
+  // pelvis never count).
   std::vector<double> joint_weights;
   // Root samples (the pelvis on the ground) of floor connections closer
   // than this to a solid's footprint block those connections, and bridge
@@ -77,5 +85,12 @@ std::vector<PlacedPart> place_parts(const Library& lib, const PropInstance& inst
 std::vector<int> cell_masks(const Layout& layout);
 
 void validate_connect_params(const ConnectParams& p);
+
+// connect_prop keeps a spatial index of each floor tile's samples between
+// calls (props/connect_index.h: building it reads every sample, ~100 ms for
+// the Bandai walk tile; searching it per placement a few ms). The cache
+// recognises a tile by its arrays and a fingerprint of their contents; call
+// this after editing a tile's samples in place.
+void clear_connect_cache();
 
 }  // namespace mp::props

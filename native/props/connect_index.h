@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <vector>
 
 #include "library/patch.h"
@@ -22,7 +23,7 @@ class TileIndex {
   struct Rec {
     std::int32_t sample;  // Patch::samples index
     std::int32_t conn;    // connection index
-    float arc;            // root arc length from the connection's first sample [m]
+    float x, y;           // the sample's position (tile frame) [m]
   };
 
   explicit TileIndex(const Patch& tile);
@@ -44,7 +45,9 @@ class TileIndex {
   }
   // Arc length from sample s to the connection's last sample.
   double arc_to_end(int conn, int s) const { return total_[static_cast<size_t>(conn)] - arc_at(conn, s); }
-  double arc_to_end(const Rec& r) const { return total_[static_cast<size_t>(r.conn)] - r.arc; }
+  double arc_at(const Rec& r) const { return arc_at(r.conn, r.sample); }
+  double arc_to_end(const Rec& r) const { return arc_to_end(r.conn, r.sample); }
+  size_t bytes() const;
 
  private:
   int bin(double x) const {
@@ -58,19 +61,29 @@ class TileIndex {
   std::vector<float> arc_, total_;
 };
 
-// Indexes built on first use, per tile patch, for one call.
+// The index of a tile, shared between calls: building it reads every
+// sample of the tile (3.2 M for the Bandai walk tile, ~100 ms), searching it
+// for one placement a few percent of them. Kept in a small process-wide
+// cache keyed by the tile's identity and a fingerprint of its contents
+// (addresses and sizes of its arrays, a strided hash of its samples and
+// connections), so moving a prop re-uses it; a tile edited in place under
+// the same arrays and sizes must call clear_tile_index_cache(). Thread-safe.
+std::shared_ptr<const TileIndex> tile_index(const Patch& tile);
+void clear_tile_index_cache();
+
+// Indexes for one call (each looked up once).
 class TileIndexCache {
  public:
   explicit TileIndexCache(const Library& lib) : lib_(&lib) {}
   const TileIndex& get(int patch) {
     auto it = map_.find(patch);
-    if (it == map_.end()) it = map_.emplace(patch, TileIndex(lib_->patches[static_cast<size_t>(patch)])).first;
-    return it->second;
+    if (it == map_.end()) it = map_.emplace(patch, tile_index(lib_->patches[static_cast<size_t>(patch)])).first;
+    return *it->second;
   }
 
  private:
   const Library* lib_;
-  std::map<int, TileIndex> map_;
+  std::map<int, std::shared_ptr<const TileIndex>> map_;
 };
 
 }  // namespace mp::props
