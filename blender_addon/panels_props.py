@@ -49,7 +49,7 @@ class MP_PT_props(bpy.types.Panel):
             box.prop(link, "periods")
             box.prop(link, "capacity")
             box.prop(link, "use_probability")
-        box.prop(ps, "show_paths", text="Overlay: boxes and take paths")
+        box.prop(ps, "show_paths", text="Overlay: take paths and placed props")
 
 
 classes = (MP_PT_props,)

@@ -69,7 +69,8 @@ class MP_PropScene(bpy.types.PropertyGroup):
     link_patch: StringProperty(name="Patch", default="",
                                description="Patch that Link to Patch assigns to the selected objects")
     show_paths: bpy.props.BoolProperty(name="Take paths", default=True,
-                                       description="Overlay: draw patch boxes with their takes' root path and feet")
+                                       description="Overlay (Layout panel toggle): draw each patch box's take path and the placed "
+                                                   "props' patch boxes, entries and exits")
 
 
 def is_linked(ob) -> bool:

@@ -1,4 +1,5 @@
-"""Viewport overlay for placed props: each linked object's patch box outline
+"""Viewport overlay for props: each patch box's take as its pelvis ground
+path (blue, to line the box up), and each linked object's patch box outline
 and its entries (green) and exits (red) as arrows at the portals, in the
 world through the instance pose (patch box centre at the object's location,
 yaw = its Z rotation; rows: lower end, middle x periods, upper end along the
@@ -13,12 +14,14 @@ from __future__ import annotations
 import math
 
 import bpy
+from mathutils import Vector
 
-_state = {"handle": None, "key": None, "lines": None}
+_state = {"handle": None, "cache": {}}
 
 ENTRY_COLOUR = (0.2, 0.9, 0.3, 0.9)
 EXIT_COLOUR = (1.0, 0.25, 0.2, 0.9)
 BOX_COLOUR = (1.0, 0.8, 0.2, 0.8)
+PATH_COLOUR = (0.3, 0.7, 1.0, 0.8)   # a patch box's take: pelvis ground path
 ARROW_LENGTH = 0.3  # [m]
 
 
@@ -88,38 +91,82 @@ def instance_lines(library, instances):
     return lines
 
 
-def _draw():
+def take_path_points(context, armature_ob, path: str):
+    """The take's pelvis ground path in the armature's space (as Show Take
+    Path makes it), for drawing next to its patch boxes."""
+    import numpy as np
+
+    from motionpatch import _core, props
+
+    from . import prop_boxes
+    frame = prop_boxes.take_frame(context, armature_ob, path)
+    tracks = _core.props.body_tracks(props.load_prop_takes(path))
+    pelvis = np.asarray(tracks["pelvis_pos"], float).copy()
+    feet = np.asarray(tracks["foot_low"], float).reshape(-1, 3)
+    still = np.asarray(tracks["still"], bool).reshape(-1)
+    pelvis[:, 2] = float(np.percentile(feet[still][:, 2], 5)) if still.any() else 0.0
+    return [tuple(frame.to_armature(p)) for p in pelvis]
+
+
+def _cached(key, make):
+    cache = _state.setdefault("cache", {})
+    if key not in cache:
+        if len(cache) > 32:
+            cache.clear()
+        try:
+            cache[key] = make()
+        except Exception:  # a bad link or take: draw nothing for it (the operators report why)
+            cache[key] = None
+    return cache[key]
+
+
+def batches(context) -> list:
+    """[(colour, [xyz, xyz, ...] line pairs)] the overlay draws for the scene."""
     import os
 
-    import gpu
-    from gpu_extras.batch import batch_for_shader
-
-    from . import engine, prop_instances
-    scene = bpy.context.scene
+    from . import engine, prop_boxes, prop_instances
+    scene = context.scene
     settings = getattr(scene, "motion_patches", None)
     ps = getattr(scene, "motion_patches_props", None)
     if settings is None or ps is None or not settings.show_overlay or not ps.show_paths:
-        return
+        return []
+    batches = []
     path = engine.library_abspath(settings)
-    if not os.path.isfile(path):
-        return
-    try:
+    if os.path.isfile(path):
+        lib_key = (path, os.path.getmtime(path))
+        library = _cached(lib_key, lambda: engine.api().load_library(path))
         insts = prop_instances.instances(scene)
-        key = (path, os.path.getmtime(path), tuple(tuple(sorted(i.items())) for i in insts))
-        if _state["key"] != key:
-            _state["key"] = key
-            _state["lines"] = instance_lines(engine.api().load_library(path), insts)
-    except Exception:
-        _state["lines"] = None
-    if not _state["lines"]:
+        if library is not None and insts:
+            key = lib_key + tuple(tuple(sorted(i.items())) for i in insts)
+            lines = _cached(key, lambda: instance_lines(library, insts))
+            for colour, segs in (lines or {}).items():
+                batches.append((colour, [(x, y, 0.02) for seg in segs for (x, y) in seg]))
+    for box in prop_boxes.scene_boxes(scene):
+        take = box.motion_patches_box.take
+        src = prop_boxes.source_of(settings, take) if take is not None else None
+        if src is None:
+            continue
+        take_file = bpy.path.abspath(src.filepath)
+        pts = _cached(("path", take.name, take_file), lambda: take_path_points(context, take, take_file))
+        if pts:
+            m = take.matrix_world
+            world = [tuple(m @ Vector(p)) for p in pts]
+            batches.append((PATH_COLOUR, [q for a, b in zip(world, world[1:]) for q in (a, b)]))
+    return batches
+
+
+def _draw():
+    import gpu
+    from gpu_extras.batch import batch_for_shader
+
+    lines = batches(bpy.context)
+    if not lines:
         return
     shader = gpu.shader.from_builtin('UNIFORM_COLOR')
     gpu.state.blend_set('ALPHA')
     gpu.state.line_width_set(2.0)
-    z = 0.02
-    for colour, segs in _state["lines"].items():
-        if segs:
-            coords = [(x, y, z) for seg in segs for (x, y) in seg]
+    for colour, coords in lines:
+        if coords:
             shader.uniform_float("color", colour)
             batch_for_shader(shader, 'LINES', {"pos": coords}).draw(shader)
     gpu.state.blend_set('NONE')

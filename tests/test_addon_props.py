@@ -93,6 +93,10 @@ def test_take_path_lines_up_with_the_take(box_scene):
     verts = np.array([ob.matrix_world @ v.co for v in ob.data.vertices])
     np.testing.assert_allclose(verts[:len(pelvis), :2], pelvis[:, :2], atol=1e-4)  # imported as the builder reads it
     assert len(ob.data.edges) == len(pelvis) - 1 and ob.parent == arm
+    # The overlay draws the same path next to the box.
+    from motion_patches import prop_overlay
+    pts = prop_overlay.take_path_points(context, arm, str(mocap_file(BOX_TAKE)))
+    np.testing.assert_allclose(np.array(pts), np.array([v.co for v in ob.data.vertices][:len(pelvis)]), atol=1e-5)
 
 
 def test_build_box_into_tile_library_equals_cli(box_scene, tmp_path):
@@ -211,6 +215,11 @@ def test_link_instance_layout_and_undo(box_scene, monkeypatch):
         v = -(x0 - i["x"]) * sn + (y0 - i["y"]) * c
         assert min(abs(abs(u) - sx / 2), abs(abs(v) - sy / 2)) < 1e-4
     assert len(entries) == 3 * len(patch.entries)
+    # What the overlay would draw: the box's take path and the placed patch.
+    s.show_overlay = True
+    drawn = dict(prop_overlay.batches(context))
+    assert len(drawn[prop_overlay.ENTRY_COLOUR]) == 2 * len(entries)
+    assert len(drawn[prop_overlay.PATH_COLOUR]) > 0
 
 
 @pytest.mark.parametrize("bad", ["empty", "far", "no_take"])
