@@ -66,6 +66,7 @@ def run(args) -> int:
             print(f"retargeted onto {b.retargeted['target']} (leg ratio {b.retargeted['leg_ratio']:.3f}); boxes: "
                   + "; ".join(b.retargeted["boxes_retargeted"]))
         print(format_summaries(b.summaries))
-        print(summary(b.patches, b.report))
+        # summary(): one line per patch (with sizes), then removed stays and feet.
+        print("\n".join(summary(b.patches, b.report).splitlines()[b.patches.patch_count:]))
         print(f"wrote {args.out}: {b.library.patch_count} patches, {b.library.motion.frame_count} frames")
     return 0
