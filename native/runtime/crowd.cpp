@@ -32,6 +32,8 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   require(params.goal_detour >= 0, "goal_detour must be >= 0");
   require(params.threads >= 1, "threads must be >= 1");
   require(std::isfinite(params.stay_seconds) && params.stay_seconds >= 0, "stay_seconds must be >= 0 seconds");
+  require(params.prop_attraction >= 0 && params.prop_attraction <= World::kPropReach,
+          "prop_attraction must be in [0, " + std::to_string(World::kPropReach) + "] connections");
   if (params_.encounter_radius < 0) params_.encounter_radius = params.avoidance_radius > 0 ? params.avoidance_radius : 0.4;
   const LibraryMotion& mo = lib.motion;
   J_ = mo.skeleton.size();
@@ -118,6 +120,7 @@ void Crowd::spawn() {
   for (int k = 0; k < N; ++k) {
     Character& ch = chars_[static_cast<size_t>(k)];
     ch.rng = SplitMix64::stream(params_.seed, static_cast<std::uint64_t>(k));
+    ch.asked.assign(static_cast<size_t>(world_.prop_count()), 0);
     std::vector<std::int32_t> local;
     const std::vector<std::int32_t>* pool = &anywhere;
     if (!params_.spawn_cells.empty()) {
@@ -197,6 +200,8 @@ void Crowd::commit(int k, Segment s) {
     const int cap = world_.layout().props[static_cast<size_t>(inst)].capacity;
     if (cap > 0 && now > cap) ++stats_.capacity_exceeded;
     ch.entered_part = s.move.part;
+    ch.seeking = -1;
+    ch.asked[static_cast<size_t>(inst)] = 1;  // used: not again before it has walked away
   } else if (s.move.kind == SegKind::Patch) {
     ++stats_.props[static_cast<size_t>(world_.slot(s.move.slot).instance)].patch_connections;
   }
@@ -206,8 +211,9 @@ void Crowd::commit(int k, Segment s) {
   }
 }
 
-bool Crowd::has_room(int slot) const {
-  const int inst = world_.slot(slot).instance;
+bool Crowd::has_room(int slot) const { return has_room_instance(world_.slot(slot).instance); }
+
+bool Crowd::has_room_instance(int inst) const {
   const int cap = world_.layout().props[static_cast<size_t>(inst)].capacity;
   return cap == 0 || inside_[static_cast<size_t>(inst)] < cap;
 }
@@ -305,6 +311,25 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
     if (here == PatchKind::Prop && params_.stay_seconds > 0)
       stay_target = params_.stay_seconds * fps() * (0.5 + ch.rng.uniform());
   }
+  // Wandering near a free prop: decide once per approach whether to use it.
+  int seek = -1;
+  if (!prop_state && safe && !goal && world_.prop_count() > 0) {
+    if (ch.seeking >= 0 && (!has_room_instance(ch.seeking) || world_.prop_distance(ch.seeking, s) == World::kPropFar)) {
+      ch.asked[static_cast<size_t>(ch.seeking)] = 0;  // somebody was quicker: ask again when it is free
+      ch.seeking = -1;
+    }
+    for (int i = 0; i < world_.prop_count(); ++i) {
+      const int d = world_.prop_distance(i, s);
+      if (d > params_.prop_attraction) {
+        ch.asked[static_cast<size_t>(i)] = 0;  // out of its radius: may ask again next time
+        continue;
+      }
+      if (ch.seeking >= 0 || ch.asked[static_cast<size_t>(i)] || !has_room_instance(i)) continue;
+      ch.asked[static_cast<size_t>(i)] = 1;
+      if (ch.rng.uniform() < world_.layout().props[static_cast<size_t>(i)].use_probability) ch.seeking = i;
+    }
+    seek = ch.seeking;
+  }
   world_.for_each_move(s, [&](const Move& m, int to) {
     if (to < 0) return;
     if (m.kind == SegKind::BridgeIn) {
@@ -320,7 +345,7 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
     std::int64_t cost;
     if (safe) {
       if (!world_.safe(to)) return;
-      cost = goal ? world_.dist_goal(to) : 0;
+      cost = goal ? world_.dist_goal(to) : seek >= 0 ? world_.prop_distance(seek, to) : 0;
     } else {
       cost = world_.dist_safe(to);
     }
@@ -337,18 +362,28 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
     options.push_back({cost, ch.rng.next(), m});
   });
   auto by_cost = [](const Option& a, const Option& b) { return a.cost != b.cost ? a.cost < b.cost : a.key < b.key; };
-  // Wandering past a free prop: take it with the prop's use_probability.
-  if (!bridges.empty() && !goal) {
-    std::sort(bridges.begin(), bridges.end(),
-              [](const Option& a, const Option& b) { return a.move.slot != b.move.slot ? a.move.slot < b.move.slot : a.key < b.key; });
-    for (size_t i = 0; i < bridges.size();) {
-      size_t j = i;
-      while (j < bridges.size() && bridges[j].move.slot == bridges[i].move.slot) ++j;
-      const double p = world_.layout().props[static_cast<size_t>(world_.slot(bridges[i].move.slot).instance)].use_probability;
-      if (ch.rng.uniform() < p)
-        for (size_t q = i; q < j; ++q)
-          if (params_.avoidance_radius <= 0 || !conflicts(k, bridges[q].move, t, nullptr)) return {bridges[q].move, t};
-      i = j;
+  // Heading for a prop and at one of its bridges: take it (the first that
+  // keeps the avoidance radius; otherwise walk on and come round again).
+  // Heading for a prop and at one of its bridges: take it, the first that
+  // keeps the avoidance radius, else the one with the most clearance (people
+  // crowding round a seat must not keep each other out of it for ever).
+  if (seek >= 0 && !bridges.empty()) {
+    std::sort(bridges.begin(), bridges.end(), by_cost);
+    const Option* pick = nullptr;
+    double best_d = -1;
+    for (const Option& b : bridges) {
+      if (world_.slot(b.move.slot).instance != seek) continue;
+      if (params_.avoidance_radius <= 0) return {b.move, t};
+      double d = 0;
+      if (!conflicts(k, b.move, t, &d)) return {b.move, t};
+      if (d > best_d + 1e-9) {
+        best_d = d;
+        pick = &b;
+      }
+    }
+    if (pick) {
+      ++stats_.avoidance_failures;
+      return {pick->move, t};
     }
   } else if (goal) {
     options.insert(options.end(), bridges.begin(), bridges.end());  // a prop on the way is a route like any other
@@ -365,6 +400,7 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
   const bool ranked = stay_target >= 0;  // stays: nearest duration first, no cut
   const std::int64_t limit = ranked ? std::numeric_limits<std::int64_t>::max()
                              : goal  ? best + params_.goal_detour * (here == PatchKind::Tile || here == PatchKind::Prop ? 1 : 2)
+                             : seek >= 0 ? best + 1  // heading for a prop: one connection of slack to avoid someone
                                      : best;
   options.erase(std::remove_if(options.begin(), options.end(), [&](const Option& o) { return o.cost > limit; }),
                 options.end());

@@ -46,6 +46,13 @@ struct CrowdParams {
   // connections, the one whose duration is closest to stay_seconds x a
   // random factor in [0.5, 1.5) (so stays vary); 0 = uniform choice.
   double stay_seconds = 3.0;       // [s, >= 0]
+  // A wandering character coming within this many tile connections of a
+  // free prop's bridge in (World::prop_distance) decides once, with the
+  // prop's use_probability, whether to use it; if so it heads for it (the
+  // connections that bring it closer) and takes the bridge; if not, it does
+  // not ask again before it has left that radius. 0 = only where a bridge
+  // starts. [connections, 0 .. World::kPropReach]
+  int prop_attraction = 4;
   MeasureParams measure_params;
 };
 
@@ -133,6 +140,8 @@ class Crowd {
     std::int64_t seg_end = 0;  // frame after the segment's last sample (cached: no pointer chase per frame)
     std::int32_t entering = -1;      // cell counted in entering_ for this segment
     std::int32_t entered_part = -1;  // inside a prop: the part its bridge in led to
+    std::int32_t seeking = -1;       // layout prop it heads for, -1 none
+    std::vector<std::uint8_t> asked; // per layout prop: decided already within its radius
     SplitMix64 rng;
     bool reached_goal = false;
   };
@@ -155,6 +164,7 @@ class Crowd {
   Segment choose(int k, int state, std::int64_t t);
   bool conflicts(int k, const Move& m, std::int64_t t, double* min_d) const;
   bool has_room(int slot) const;
+  bool has_room_instance(int instance) const;
   void drop_vacated_slots();
   void world_xy(const Segment& s, std::int64_t t, double& x, double& y) const;
   void measure_distances(std::int64_t t);

@@ -354,7 +354,46 @@ void World::rebuild() {
   require(safe_floor_count_ > 0,
           "layout: no walkable region where characters can keep walking (every route leaves the walkable cells)");
   compute_dist_safe();
+  compute_prop_distances();
   if (goal_ >= 0) compute_dist_goal();
+}
+
+void World::compute_prop_distances() {
+  // Per prop: BFS backwards over safe tile states from the states where a
+  // usable bridge into it starts (into a safe prop entry), kPropReach deep.
+  const int T = tile_state_count();
+  prop_dist_.assign(static_cast<size_t>(prop_count()), {});
+  std::vector<std::int32_t> frontier, next;
+  for (int i = 0; i < prop_count(); ++i) {
+    auto& d = prop_dist_[static_cast<size_t>(i)];
+    d.assign(static_cast<size_t>(T), kPropFar);
+    frontier.clear();
+    const int si = active_[static_cast<size_t>(i)];
+    for (int s = 0; s < T; ++s) {
+      if (!safe_[static_cast<size_t>(s)]) continue;
+      for (std::int32_t q = xout_begin_[static_cast<size_t>(s)]; q < xout_begin_[static_cast<size_t>(s) + 1]; ++q) {
+        const PropEdge& e = xout_[static_cast<size_t>(q)];
+        if (e.move.kind == SegKind::BridgeIn && e.move.slot == si && safe_[static_cast<size_t>(e.to)]) {
+          d[static_cast<size_t>(s)] = 0;
+          frontier.push_back(s);
+          break;
+        }
+      }
+    }
+    for (int depth = 1; depth <= kPropReach && !frontier.empty(); ++depth) {
+      next.clear();
+      for (int s : frontier) {
+        const int c2 = state_cell(s);
+        for_each_predecessor(c2, s - state_base_[static_cast<size_t>(c2)], [&](int c, int e) {
+          const int sp = state(c, e);
+          if (!safe_[static_cast<size_t>(sp)] || d[static_cast<size_t>(sp)] != kPropFar) return;
+          d[static_cast<size_t>(sp)] = static_cast<std::uint8_t>(depth);
+          next.push_back(sp);
+        });
+      }
+      std::swap(frontier, next);
+    }
+  }
 }
 
 template <class F>

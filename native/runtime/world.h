@@ -179,6 +179,14 @@ class World {
   std::int32_t dist_goal(int s) const { return dist_goal_.empty() ? kFar : dist_goal_[static_cast<size_t>(s)]; }
   int safe_state_count() const { return safe_count_; }
   int safe_floor_state_count() const { return safe_floor_count_; }
+  // Tile connections from safe tile state s to the nearest start of a bridge
+  // into layout prop i over safe tile states (0 = a bridge in starts here),
+  // up to kPropReach; kPropFar beyond. What draws wandering characters to a prop.
+  static constexpr int kPropReach = 8;
+  static constexpr std::uint8_t kPropFar = 255;
+  int prop_distance(int i, int s) const {
+    return s < tile_state_count() ? prop_dist_[static_cast<size_t>(i)][static_cast<size_t>(s)] : kPropFar;
+  }
 
   // Where connection k of cell c leads: the neighbouring cell and the partner
   // entry there (the state a character is in after playing k).
@@ -214,6 +222,7 @@ class World {
   void compute_safe();
   void compute_dist_safe();
   void compute_dist_goal();
+  void compute_prop_distances();
   template <class F> void for_each_predecessor(int c2, int e2, F&& f) const;
 
   const Library* lib_;
@@ -242,6 +251,7 @@ class World {
   std::vector<PropEdge> xout_;
   std::vector<std::int32_t> xin_begin_, xin_;         // sources of the prop edges into each state
   int blocked_count_ = 0, idle_bridges_ = 0;
+  std::vector<std::vector<std::uint8_t>> prop_dist_;  // per layout prop, per tile state
 };
 
 template <class F>
