@@ -323,9 +323,12 @@ def build_patch_into(takes, kind: str, boxes: Sequence, library=None, *, out: st
     automatic mapping (`mapping` overrides roles), the boxes carried along,
     then the patch is built and merged (props.merge_into). With `out` the
     merged library is written atomically; any error before leaves it as it was."""
-    existing = library
+    existing, load_error = library, None
     if isinstance(library, (str, os.PathLike)):
-        existing = _core.load_library(str(library)) if os.path.exists(library) else None
+        try:
+            existing = _core.load_library(str(library)) if os.path.exists(library) else None
+        except _core.MotionPatchError as e:  # reported after the boxes (see below)
+            existing, load_error = None, e
     if existing is not None and existing.patch_count == 0:
         existing = None
     if fps is None:  # the library's own rate, so merged frames need no resampling
@@ -335,7 +338,14 @@ def build_patch_into(takes, kind: str, boxes: Sequence, library=None, *, out: st
     if abs(db.fps - fps) > 1e-4 * fps:
         db = db.resample(fps)
     retargeted = None
-    if to is not None or (existing is not None and not same_skeleton(db, existing.motion)):
+    needs_retarget = to is not None or (existing is not None and not same_skeleton(db, existing.motion))
+    if needs_retarget or load_error is not None:
+        # Bad boxes are reported first and in the takes' own frame (what was
+        # given): a build on the source skeleton costs milliseconds.
+        build_patch(db, kind, boxes, name=name, margin=margin, spacing=spacing, width=width, **dict(params))
+    if load_error is not None:
+        raise load_error
+    if needs_retarget:
         target = to if to is not None else library_target(existing)
         db, boxes, retargeted = retarget_prop_takes(db, boxes, target, mapping)
         retargeted["target"] = str(to) if isinstance(to, (str, os.PathLike)) else "library skeleton"
