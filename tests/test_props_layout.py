@@ -177,3 +177,25 @@ def test_layout_props_json_and_errors(props_library):
             mp.Layout.from_json({"rows": ["...."] * 3, "props": [prop]})
     with pytest.raises(Error, match="two props are named"):
         mp.Layout.from_json({"rows": ["...."] * 3, "props": [{"name": "a", "patch": "sit_box", "x": 1, "y": 1}] * 2})
+
+
+def test_check_cli_random_walk_with_props(props_library, tmp_path, capsys):
+    import json
+
+    from motionpatch import cli
+    lib, _ = props_library
+    path = tmp_path / "props.mpl"
+    mp.save_library(lib, str(path))
+    layout = props_layout(lib)
+    (tmp_path / "layout.json").write_text(json.dumps(layout.to_json()))
+    rc = cli.main(["check", str(path), "--layout", str(tmp_path / "layout.json"), "--random-walk", "200000",
+                   "--connect", f"pose_threshold={CONNECT['pose_threshold']}", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    walk = out["random_walk"]
+    assert rc == 0 and out["ok"], walk
+    assert walk["transitions"] == 200000 and walk["dead_ends"] == 0 and not walk["unused_patches"]
+    # an image layout takes its props from a side file; a bad prop is a clear error
+    (tmp_path / "props.json").write_text(json.dumps({"props": [{"name": "s", "patch": "sofa", "x": 4, "y": 4}]}))
+    rc = cli.main(["check", str(path), "--layout", str(tmp_path / "layout.json"), "--props",
+                   str(tmp_path / "props.json"), "--random-walk", "10"])
+    assert rc == 2 and "unknown patch 'sofa'" in capsys.readouterr().err

@@ -256,7 +256,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
                        const std::string& behaviour, int goal_cell, std::vector<int> spawn_cells, int goal_detour,
                        int avoid_stride, double blend_halflife, bool measure, int threads, double contact_height,
                        double contact_speed, const std::vector<PropTuple>& props, double stay_seconds,
-                       const py::dict& connect) {
+                       const py::dict& connect, int prop_attraction) {
              mp::CrowdParams p;
              p.characters = characters;
              p.seed = seed;
@@ -275,6 +275,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
              p.measure_params.contact_height = contact_height;
              p.measure_params.contact_speed = contact_speed;
              p.stay_seconds = stay_seconds;
+             p.prop_attraction = prop_attraction;
              mp::Layout layout = make_layout(types, patches, x0, y0, props);
              mp::PropConnector con = make_connector(connect);
              py::gil_scoped_release release;
@@ -285,7 +286,8 @@ MP_BINDINGS_ORDERED(runtime, 60) {
            py::arg("encounter_radius"), py::arg("behaviour"), py::arg("goal_cell"), py::arg("spawn_cells"),
            py::arg("goal_detour"), py::arg("avoid_stride"), py::arg("blend_halflife"), py::arg("measure"),
            py::arg("threads"), py::arg("contact_height"), py::arg("contact_speed"),
-           py::arg("props") = std::vector<PropTuple>{}, py::arg("stay_seconds") = 3.0, py::arg("connect") = py::dict())
+           py::arg("props") = std::vector<PropTuple>{}, py::arg("stay_seconds") = 3.0, py::arg("connect") = py::dict(),
+           py::arg("prop_attraction") = 4)
       .def_property_readonly("characters", &mp::Crowd::characters)
       .def_property_readonly("joints", &mp::Crowd::joints)
       .def_property_readonly("fps", &mp::Crowd::fps)

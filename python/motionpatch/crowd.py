@@ -61,7 +61,9 @@ class Crowd:
     threads: synthesis threads (planning is sequential).
     stay_seconds: [s] in a seat/box patch a character picks the connection
       whose duration is closest to this x a random factor in [0.5, 1.5)
-      (0 = any). The layout's props are joined to the floor on construction
+      (0 = any). prop_attraction: [tile connections, 0..8] how near a free
+      prop a wandering character decides (with the prop's use_probability)
+      whether to head for it. The layout's props are joined to the floor on construction
       (props connect; `connect` = ConnectParams fields such as
       pose_threshold, docs/props.md) and played like tiles; see prop_stats().
     """
@@ -71,7 +73,7 @@ class Crowd:
                  spawn_cells: Optional[Sequence[Tuple[int, int]]] = None, *, blend_halflife: float = 0.07,
                  measure: bool = True, threads: int = 1, goal_detour: int = 1, avoid_stride: int = 2,
                  encounter_radius: Optional[float] = None, contact_height: float = 0.03, contact_speed: float = 1.0,
-                 stay_seconds: float = 3.0, connect: Optional[dict] = None):
+                 stay_seconds: float = 3.0, prop_attraction: int = 4, connect: Optional[dict] = None):
         if not isinstance(layout, Layout):
             raise MotionPatchError("layout must be a motionpatch.Layout")
         if behaviour not in BEHAVIOURS:
@@ -108,7 +110,7 @@ class Crowd:
             float(avoidance_radius), -1.0 if encounter_radius is None else float(encounter_radius), behaviour,
             goal_cell, spawn, int(goal_detour), int(avoid_stride), float(blend_halflife), bool(measure), int(threads),
             float(contact_height), float(contact_speed), layout.resolve_props(library), float(stay_seconds),
-            dict(connect or {}))
+            dict(connect or {}), int(prop_attraction))
         motion = library.motion
         self.fps = float(motion.fps)
         self.joint_names = list(motion.joint_names)
