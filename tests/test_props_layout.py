@@ -199,3 +199,17 @@ def test_check_cli_random_walk_with_props(props_library, tmp_path, capsys):
     rc = cli.main(["check", str(path), "--layout", str(tmp_path / "layout.json"), "--props",
                    str(tmp_path / "props.json"), "--random-walk", "10"])
     assert rc == 2 and "unknown patch 'sofa'" in capsys.readouterr().err
+
+
+def test_crowd_with_props_is_deterministic(props_library):
+    lib, _ = props_library
+
+    def run(seed, threads):
+        layout = props_layout(lib, width=10, height=8, use_probability=1.0)
+        return mp.Crowd(lib, layout, characters=10, seed=seed, threads=threads, connect=CONNECT).simulate(8.0)
+
+    a, b, c = run(7, 1), run(7, 2), run(8, 1)
+    assert a.rotations.tobytes() == b.rotations.tobytes()
+    assert a.root_positions.tobytes() == b.root_positions.tobytes()
+    assert a.stats["props"] == b.stats["props"] and a.stats["segments"] == b.stats["segments"]
+    assert a.root_positions.tobytes() != c.root_positions.tobytes()

@@ -346,3 +346,39 @@ TEST(full_seat_never_strands_anybody) {
   CHECK(s.props[0].max_inside == 1 && s.props[0].uses > 1);
   CHECK(s.props[0].full > 0);
 }
+
+TEST(repaint_and_goal_with_props) {
+  int seat, row;
+  Library lib = mp_test::props_library(&seat, &row);
+  Layout L = plain_grid(6, 4);
+  PropInstance r;
+  r.name = "hurdles";
+  r.patch = row;
+  r.periods = 1;
+  r.x = 2.5;
+  r.y = 2.4;
+  r.capacity = 0;
+  L.props.push_back(r);
+  CrowdParams p;
+  p.characters = 6;
+  p.seed = 1;
+  p.measure = false;
+  p.behaviour = Behaviour::Goal;
+  p.goal_cell = L.index(5, 1);
+  p.spawn_cells = {L.index(0, 1)};
+  PropConnector con = [](const Library& l, const Layout& lay, const PropInstance& inst) { return row_links(l, lay, inst); };
+  Crowd crowd(lib, L, p, con);
+  // the row is a route to the goal like any other
+  const World& w = crowd.world();
+  const int lower_entry = w.prop_entry_state(w.active_slot(0), 0, 0);
+  CHECK(w.safe(lower_entry) && w.dist_goal(lower_entry) != World::kFar);
+  crowd.step(30 * 40, nullptr, nullptr);
+  CHECK(crowd.stats().goal_reached == 6);
+  CHECK(crowd.stats().dead_ends == 0);
+  // repaint the cell where the row's west bridges start: they go idle, nobody gets stuck
+  crowd.repaint(1, 1, CellType::Forbidden);
+  crowd.repaint(0, 1, CellType::Empty);
+  crowd.step(30 * 30, nullptr, nullptr);
+  CHECK(crowd.stats().dead_ends == 0);
+  CHECK(crowd.world().idle_bridges() >= 1);
+}
