@@ -242,6 +242,11 @@ def library_database(library: _core.Library, name: str = "<library>", frames=Non
     return _core.parse_bvh("\n".join(lines) + "\n", name, 1.0, "replace")
 
 
+#: Frames of the library's tiles handed to the retarget target (its knee/elbow
+#: twist is measured on them) [>= 1]; more only costs time (~0.1 ms a frame).
+TARGET_FRAMES = 1500
+
+
 def library_target(library: _core.Library):
     """The retarget Target for a library's character: its skeleton in metres,
     and for the knee/elbow twist convention the frames its floor tiles play
@@ -252,7 +257,9 @@ def library_target(library: _core.Library):
     if library.motion.frame_count == 0 or not library.motion.joint_names:
         raise _core.MotionPatchError("the library has no motion to take a skeleton from")
     tiles = [p.samples["frame"] for p in library.patches if p.kind == "tile" and len(p.samples)]
-    frames = np.unique(np.concatenate(tiles)) if tiles else None
+    frames = np.unique(np.concatenate(tiles)) if tiles else np.arange(library.motion.frame_count)
+    if len(frames) > TARGET_FRAMES:  # evenly spaced: plenty for a flexion axis, and fast
+        frames = frames[np.linspace(0, len(frames) - 1, TARGET_FRAMES).round().astype(np.int64)]
     return target_from_database(library_database(library, frames=frames), name="library skeleton")
 
 
