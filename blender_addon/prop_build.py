@@ -77,7 +77,12 @@ def build(groups: list[PropGroup], library, progress=None):
             made = props.build_patch_into(g.paths, g.kind, boxes, lib, name=g.name, margin=g.margin,
                                           spacing=g.spacing, width=g.width)
         except Exception as e:
-            raise type(e)(f"patch '{g.name}' (boxes {', '.join(g.objects)}): {e}") from None
+            msg = f"patch '{g.name}' (boxes {', '.join(g.objects)}): {e}"
+            try:
+                wrapped = type(e)(msg)  # keep the type (Cancelled, MotionPatchError, ValueError)
+            except Exception:
+                wrapped = RuntimeError(msg)
+            raise wrapped from None
         lib = made.library
         summaries += made.summaries
     return lib, summaries
