@@ -229,6 +229,19 @@ py::dict stats_dict(const mp::Crowd& c) {
     m["feet"] = feet;
     m["contact_height"] = c.measure_setup().params.contact_height;
     m["contact_speed"] = c.measure_setup().params.contact_speed;
+    {
+      // The same measures over the frames played in bridges and prop patches only.
+      const mp::MotionStats& o = s.output_props;
+      py::dict pm;
+      pm["junction_step"] = histogram_dict(o.step);
+      pm["junction_accel"] = histogram_dict(o.accel);
+      pm["foot_sliding"] = histogram_dict(o.slide);
+      pm["junction_step_p95_ratio"] = ratio(o.step.percentile(0.95), src.step.percentile(0.95));
+      pm["junction_accel_p95_ratio"] = ratio(o.accel.percentile(0.95), src.accel.percentile(0.95));
+      pm["foot_sliding_ratio"] = ratio(o.slide.mean(), src.slide.mean());
+      pm["contact_frames"] = o.contact_frames;
+      m["props"] = pm;
+    }
     d["motion"] = m;
   }
   return d;

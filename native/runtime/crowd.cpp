@@ -575,11 +575,12 @@ void Crowd::step(int frames, float* rotations, float* root_positions) {
   const bool synth = rotations || root_positions || params_.measure;
   if (synth) {
     const int T = std::min(params_.threads, characters());
-    std::vector<MotionStats> part(static_cast<size_t>(T));
+    std::vector<MotionStats> part(static_cast<size_t>(T)), part_props(static_cast<size_t>(T));
     std::vector<std::int64_t> jumps(static_cast<size_t>(T), 0);
     auto run = [&](int w) {
       const int k0 = characters() * w / T, k1 = characters() * (w + 1) / T;
-      synthesize(k0, k1, t0, frames, rotations, root_positions, part[static_cast<size_t>(w)], &jumps[static_cast<size_t>(w)]);
+      synthesize(k0, k1, t0, frames, rotations, root_positions, part[static_cast<size_t>(w)],
+                 part_props[static_cast<size_t>(w)], &jumps[static_cast<size_t>(w)]);
     };
     if (T == 1) {
       run(0);
@@ -591,6 +592,7 @@ void Crowd::step(int frames, float* rotations, float* root_positions) {
     }
     for (int w = 0; w < T; ++w) {
       stats_.output.merge(part[static_cast<size_t>(w)]);
+      stats_.output_props.merge(part_props[static_cast<size_t>(w)]);
       stats_.jumps += jumps[static_cast<size_t>(w)];
     }
   } else {

@@ -85,6 +85,7 @@ struct CrowdStats {
   std::int64_t segments[4] = {0, 0, 0, 0};  // committed segments per SegKind
   std::vector<PropUseStats> props;
   MotionStats output;              // junction step/accel, foot sliding of the output
+  MotionStats output_props;        // the same over frames played in bridges and prop patch connections only
 };
 
 class Crowd {
@@ -171,6 +172,7 @@ class Crowd {
   void refresh_pending_empty();
   std::vector<std::uint8_t> occupied() const;
   void synthesize(int k0, int k1, std::int64_t t0, int frames, float* rotations, float* roots, MotionStats& out,
+                  MotionStats& out_props,
                   std::int64_t* jumps) ;
 
   const Library* lib_;

@@ -45,7 +45,7 @@ inline void decay(float* x, float* v, float y, float dt, float eydt) {
 }  // namespace
 
 void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_out, float* root_out,
-                       MotionStats& stats, std::int64_t* jumps) {
+                       MotionStats& stats, MotionStats& prop_stats, std::int64_t* jumps) {
   const LibraryMotion& mo = lib_->motion;
   const int J = J_;
   const float dt = static_cast<float>(1.0 / mo.fps);
@@ -192,7 +192,10 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
       if (root_out) rt::store_v(root, root_out + row * 3);
       if (params_.measure) {
         world_positions(setup_, root, out.data(), pos.data(), scratch.data());
-        b.meter.push(pos.data(), discontinuous && b.out_count >= 1, true, stats);
+        // Frames played in bridges and prop patches are measured apart as well
+        // (the meter's pending acceleration lands in the frame after, either way).
+        b.meter.push(pos.data(), discontinuous && b.out_count >= 1, true, stats,
+                     seg.move.kind != SegKind::Tile ? &prop_stats : nullptr);
       }
       std::swap(b.prev, b.prev2);
       std::copy(out.begin(), out.end(), b.prev.begin());

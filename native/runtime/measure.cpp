@@ -108,7 +108,7 @@ MeasureSetup make_measure_setup(const LibraryMotion& motion, const MeasureParams
   return m;
 }
 
-void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s) {
+void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s, MotionStats* also) {
   const size_t J = m_->parents.size();
   if (p1_.size() != J) {
     p1_.resize(J);
@@ -118,6 +118,7 @@ void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s
     double a = 0;
     for (int j : m_->body) a = std::max(a, static_cast<double>(rt::length(p[j] - p1_[static_cast<size_t>(j)] * 2.0f + p2_[static_cast<size_t>(j)])));
     s.accel.add(std::max(a, pending_accel_));
+    if (also) also->accel.add(std::max(a, pending_accel_));
   }
   pending_ = false;
   const bool record = junctions_only ? junction : !junction;
@@ -127,6 +128,7 @@ void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s
     for (int j : m_->body)
       d = std::max(d, static_cast<double>(rt::length((p[j] - p[k]) - (p1_[static_cast<size_t>(j)] - p1_[k]))));
     s.step.add(d);
+    if (also) also->step.add(d);
     if (have_ >= 2) {
       double a = 0;
       for (int j : m_->body) a = std::max(a, static_cast<double>(rt::length(p[j] - p1_[static_cast<size_t>(j)] * 2.0f + p2_[static_cast<size_t>(j)])));
@@ -135,6 +137,7 @@ void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s
         pending_accel_ = a;
       } else {
         s.accel.add(a);
+        if (also) also->accel.add(a);
       }
     }
   }
@@ -146,6 +149,10 @@ void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s
       if (p[j].z < m_->foot_floor[f] + m_->params.contact_height && speed < m_->params.contact_speed) {
         s.slide.add(speed);
         ++s.contact_frames;
+        if (also) {
+          also->slide.add(speed);
+          ++also->contact_frames;
+        }
       }
     }
   }

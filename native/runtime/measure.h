@@ -77,7 +77,8 @@ class Meter {
   void reset() { have_ = 0; pending_ = false; }
   // `junction` = this frame starts a connection or follows a jump; the
   // output records step/accel only there, the source everywhere except there.
-  void push(const rt::V3* positions, bool junction, bool junctions_only, MotionStats& stats);
+  // `also` (may be null) receives the same samples (e.g. prop frames apart).
+  void push(const rt::V3* positions, bool junction, bool junctions_only, MotionStats& stats, MotionStats* also = nullptr);
   std::vector<rt::V3>& buffer() { return cur_; }
 
  private:
