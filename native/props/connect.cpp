@@ -17,6 +17,8 @@ namespace mp::props {
 
 namespace {
 
+constexpr double kPi = 3.14159265358979323846;
+
 std::string prop_name(const PropInstance& inst) {
   return "prop '" + (inst.name.empty() ? std::string("(unnamed)") : inst.name) + "'";
 }
@@ -99,6 +101,38 @@ class PoseDistance {
     require(sum > 0, "connect: at least one joint weight at or below the pelvis must be > 0");
   }
 
+  // The frame the next distances are measured to.
+  void prepare(int target) {
+    target_ = target;
+    if (positions_) {
+      positions(target, pt_);
+    } else {
+      rt_.resize(joints_.size());
+      for (size_t k = 0; k < joints_.size(); ++k) rt_[k] = rotation(target, joints_[k]);
+    }
+  }
+  // Distance of frame a to the prepared frame.
+  double to_target(int a) const {
+    if (a == target_) return 0;
+    if (positions_) {
+      positions(a, pa_);
+      double d2 = 0, wsum = 0;
+      for (size_t k = 0; k < joints_.size(); ++k) {
+        const size_t j = static_cast<size_t>(joints_[k]);
+        d2 += weights_[k] * (pa_[j] - pt_[j]).squaredNorm();
+        wsum += weights_[k];
+      }
+      return std::sqrt(d2 / wsum);
+    }
+    double d2 = 0;
+    for (size_t k = 0; k < joints_.size(); ++k) {
+      const Quat r = rotation(a, joints_[k]).conjugate() * rt_[k];
+      const double angle = 2.0 * std::atan2(r.vec().norm(), std::abs(r.w()));
+      d2 += weights_[k] * angle * angle;
+    }
+    return std::sqrt(d2);
+  }
+
   double operator()(int a, int b) const {
     if (a == b) return 0;
     if (positions_) return position_distance(a, b);
@@ -162,6 +196,9 @@ class PoseDistance {
   const LibraryMotion* m_;
   bool positions_ = false;
   mutable std::vector<Vec3> pa_, pb_;
+  std::vector<Vec3> pt_;
+  std::vector<Quat> rt_;
+  int target_ = -1;
   mutable std::vector<Quat> rot_;
   int pelvis_ = 0;
   std::vector<int> chain_;
@@ -401,12 +438,33 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
           const TileIndex& ix = indexes.get(patch);
           const double ox = layout.origin_x + i * size, oy = layout.origin_y + j * size;
           hit.assign(tile.connections.size(), 0);
-          ix.for_each_in(lx - ox, ly - oy, hx - ox, hy - oy, [&](const TileIndex::Rec& r) {
-            if (hit[static_cast<size_t>(r.conn)]) return;
-            if (sol.distance2(ox + r.x, oy + r.y) <= clear2) {
-              hit[static_cast<size_t>(r.conn)] = 1;
-              blocked.emplace_back(cell, r.conn);
+          // Per bin: wholly inside the grown solid (convex, so its four
+          // corners inside suffice) -> every sample blocks; wholly outside
+          // (centre farther than clearance + half diagonal) -> none; else test.
+          const double half = 0.5 * TileIndex::kBin, reach = params.clearance + half * std::sqrt(2.0);
+          ix.for_each_bin(lx - ox, ly - oy, hx - ox, hy - oy, [&](const TileIndex::Bin& bin) {
+            int mode = 0;  // 0 test, 1 all, 2 none
+            if (!bin.border) {
+              const double cx = ox + bin.x0 + half, cy = oy + bin.y0 + half;
+              if (sol.distance2(cx, cy) > reach * reach) mode = 2;
+              else if (sol.distance2(cx - half, cy - half) <= clear2 && sol.distance2(cx + half, cy - half) <= clear2 &&
+                       sol.distance2(cx - half, cy + half) <= clear2 && sol.distance2(cx + half, cy + half) <= clear2)
+                mode = 1;
             }
+            if (mode == 2) return;
+            auto block = [&](std::int32_t k) {
+              if (hit[static_cast<size_t>(k)]) return;
+              hit[static_cast<size_t>(k)] = 1;
+              blocked.emplace_back(cell, k);
+            };
+            if (mode == 1) {
+              for (std::int32_t i2 = 0; i2 < bin.conn_count; ++i2) block(bin.conns[i2]);
+              return;
+            }
+            for (std::int32_t i2 = 0; i2 < bin.count; ++i2)
+              if (!hit[static_cast<size_t>(bin.recs[i2].conn)] &&
+                  sol.distance2(ox + bin.xy[2 * i2], oy + bin.xy[2 * i2 + 1]) <= clear2)
+                block(bin.recs[i2].conn);
           });
         }
     }
@@ -419,7 +477,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
   }
 
   // ---- bridge candidates ---------------------------------------------------
-  const PoseDistance pose(lib.motion, params.joint_weights, params.pose_metric);
+  PoseDistance pose(lib.motion, params.joint_weights, params.pose_metric);
   const int F = lib.motion.frame_count();
   const double r = params.max_position_edit;
   auto tolerances = [&](double arc, double& tp, double& th) {
@@ -427,8 +485,11 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
     th = std::min(params.max_heading_edit, params.heading_edit_per_metre * arc);
   };
   auto search = [&](const std::vector<WorldPortal>& portals, bool into, std::vector<Candidate>& cands) {
+    std::vector<float> pose_memo;
     for (size_t pi = 0; pi < portals.size(); ++pi) {
       const WorldPortal& q = portals[pi];
+      pose_memo.assign(static_cast<size_t>(F), -1.0f);  // pose distance of each frame to this portal's
+      pose.prepare(q.pose_frame);
       // Cells whose samples can lie within reach of the portal.
       const double g = r + TileIndex::kMargin;
       const int i0 = std::max(0, static_cast<int>(std::floor((q.x - g - layout.origin_x) / size)));
@@ -445,22 +506,23 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
           const std::vector<char>& ok = usable(cell);
           const double ox = layout.origin_x + i * size, oy = layout.origin_y + j * size;
           const double lx = q.x - ox, ly = q.y - oy;
-          ix.for_each_in(lx - r, ly - r, lx + r, ly + r, [&](const TileIndex::Rec& rec) {
-            const double dx = lx - rec.x, dy = ly - rec.y;
-            const double d2 = dx * dx + dy * dy;
-            if (d2 > r * r || !ok[static_cast<size_t>(rec.conn)]) return;
+          ix.for_each_near(lx, ly, r, [&](const TileIndex::Rec& rec, double d2) {
+            if (!ok[static_cast<size_t>(rec.conn)]) return;
             const double d = std::sqrt(d2);
-            const RootSample& rs = tile.samples[static_cast<size_t>(rec.sample)];
-            const double dyaw = wrap_angle(q.heading - rs.yaw);
+            double dyaw = q.heading - rec.yaw;
+            if (dyaw > kPi || dyaw <= -kPi) dyaw = wrap_angle(dyaw);
             if (std::abs(dyaw) > params.max_heading_edit) return;
-            const double arc = into ? ix.arc_at(rec) : ix.arc_to_end(rec);
+            const double arc = into ? rec.arc : ix.arc_to_end(rec);
             if (arc < params.min_length) return;
             double tp, th;
             tolerances(arc, tp, th);
             if (d > tp || std::abs(dyaw) > th) return;
+            const RootSample& rs = tile.samples[static_cast<size_t>(rec.sample)];
             require(rs.frame >= 0 && rs.frame < F, "connect: tile '" + tile.name + "' sample frame " +
                                                        std::to_string(rs.frame) + " outside the library motion");
-            const double pd = pose(rs.frame, q.pose_frame);
+            float& memo = pose_memo[static_cast<size_t>(rs.frame)];
+            if (memo < 0) memo = static_cast<float>(pose.to_target(rs.frame));
+            const double pd = memo;
             if (pd >= params.pose_threshold) return;
             Candidate c;
             c.cell = cell;
@@ -470,8 +532,8 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
             c.cost = (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) + pd / params.pose_threshold;
             c.conn = rec.conn;
             c.sample = rec.sample;
-            c.dx = dx;
-            c.dy = dy;
+            c.dx = lx - rs.x;
+            c.dy = ly - rs.y;
             c.dyaw = dyaw;
             c.arc = arc;
             c.pose = pd;
@@ -482,20 +544,36 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
   };
 
   // Edited world samples of a candidate; false when one enters a solid.
+  std::vector<double> arcs;
   auto make_bridge = [&](const Candidate& c, bool into, Bridge& b) {
     const int i = c.cell % layout.width, j = c.cell / layout.width;
     const double ox = layout.origin_x + i * size, oy = layout.origin_y + j * size;
     const int patch = layout.cells[static_cast<size_t>(c.cell)].patch;
     const Patch& tile = lib.patches[static_cast<size_t>(patch)];
-    const TileIndex& ix = indexes.get(patch);
     const Connection& cn = tile.connections[static_cast<size_t>(c.conn)];
     const int first = into ? cn.first_sample : c.sample;
     const int end = into ? c.sample : cn.first_sample + cn.sample_count;
+    // Arc length of every played sample from the tile end (in: from the
+    // first sample; out: to the last), and of the cut: the edit's weights.
+    arcs.assign(static_cast<size_t>(end - first) + 1, 0.0);
+    auto step = [&](int s) {
+      const RootSample& a = tile.samples[static_cast<size_t>(s)];
+      const RootSample& z = tile.samples[static_cast<size_t>(s) + 1];
+      const double dx = z.x - a.x, dy = z.y - a.y;
+      return std::sqrt(dx * dx + dy * dy);
+    };
+    double full;
+    if (into) {
+      for (int s = first + 1; s <= end; ++s) arcs[static_cast<size_t>(s - first)] = arcs[static_cast<size_t>(s - first - 1)] + step(s - 1);
+      full = arcs[static_cast<size_t>(end - first)];
+    } else {
+      for (int s = end - 2; s >= first; --s) arcs[static_cast<size_t>(s - first)] = arcs[static_cast<size_t>(s - first + 1)] + step(s);
+      full = arcs[0];
+    }
     b.samples.clear();
     b.samples.reserve(static_cast<size_t>(end - first));
     for (int s = first; s < end; ++s) {
-      const double arc = into ? ix.arc_at(c.conn, s) : ix.arc_to_end(c.conn, s);
-      const double w = c.arc > 0 ? arc / c.arc : 1.0;
+      const double w = full > 0 ? arcs[static_cast<size_t>(s - first)] / full : 1.0;
       const RootSample& rs = tile.samples[static_cast<size_t>(s)];
       RootSample o;
       o.frame = rs.frame;
@@ -504,7 +582,9 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
         if (sol.distance2(X, Y) < clear2) return false;
       o.x = static_cast<float>(X);
       o.y = static_cast<float>(Y);
-      o.yaw = static_cast<float>(wrap_angle(rs.yaw + c.dyaw * w));
+      double yaw = rs.yaw + c.dyaw * w;
+      if (yaw > kPi || yaw <= -kPi) yaw = wrap_angle(yaw);
+      o.yaw = static_cast<float>(yaw);
       b.samples.push_back(o);
     }
     b.into_patch = into;

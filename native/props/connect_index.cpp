@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <mutex>
 
 #include "common/error.h"
@@ -14,34 +15,30 @@ TileIndex::TileIndex(const Patch& tile) {
   const size_t bins = static_cast<size_t>(n_) * static_cast<size_t>(n_);
   const size_t K = tile.connections.size();
   const auto S = static_cast<std::int64_t>(tile.samples.size());
-  base_.resize(K);
-  first_.resize(K);
-  total_.resize(K);
   std::int64_t count = 0;
   for (size_t k = 0; k < K; ++k) {
     const Connection& c = tile.connections[k];
     require(c.first_sample >= 0 && c.sample_count >= 0 && c.first_sample + static_cast<std::int64_t>(c.sample_count) <= S,
             "connect: tile '" + tile.name + "' connection " + std::to_string(k) + " has samples outside the patch");
-    base_[k] = static_cast<std::int32_t>(count);
-    first_[k] = c.first_sample;
     count += c.sample_count;
   }
   require(count < (std::int64_t{1} << 31), "connect: tile '" + tile.name + "' has too many samples");
-  arc_.resize(static_cast<size_t>(count));
+  total_.resize(K);
   std::vector<std::int32_t> bin_of(static_cast<size_t>(count));
+  std::vector<float> arc(static_cast<size_t>(count));
   begin_.assign(bins + 1, 0);
+  size_t at = 0;
   for (size_t k = 0; k < K; ++k) {
     const Connection& c = tile.connections[k];
     double s = 0;
-    for (int i = 0; i < c.sample_count; ++i) {
+    for (int i = 0; i < c.sample_count; ++i, ++at) {
       const RootSample& r = tile.samples[static_cast<size_t>(c.first_sample + i)];
       if (i > 0) {
         const RootSample& p = tile.samples[static_cast<size_t>(c.first_sample + i - 1)];
         const double dx = r.x - p.x, dy = r.y - p.y;
         s += std::sqrt(dx * dx + dy * dy);
       }
-      const size_t at = static_cast<size_t>(base_[k] + i);
-      arc_[at] = static_cast<float>(s);
+      arc[at] = static_cast<float>(s);
       const int b = bin(r.y) * n_ + bin(r.x);
       bin_of[at] = b;
       ++begin_[static_cast<size_t>(b) + 1];
@@ -51,19 +48,34 @@ TileIndex::TileIndex(const Patch& tile) {
   for (size_t b = 0; b < bins; ++b) begin_[b + 1] += begin_[b];
   std::vector<std::int32_t> fill(begin_.begin(), begin_.end() - 1);
   recs_.resize(static_cast<size_t>(count));
+  xy_.resize(2 * static_cast<size_t>(count));
+  at = 0;
   for (size_t k = 0; k < K; ++k) {
     const Connection& c = tile.connections[k];
-    for (int i = 0; i < c.sample_count; ++i) {
-      const size_t at = static_cast<size_t>(base_[k] + i);
+    for (int i = 0; i < c.sample_count; ++i, ++at) {
       const RootSample& r = tile.samples[static_cast<size_t>(c.first_sample + i)];
-      recs_[static_cast<size_t>(fill[static_cast<size_t>(bin_of[at])]++)] = {c.first_sample + i,
-                                                                               static_cast<std::int32_t>(k), r.x, r.y};
+      const auto to = static_cast<size_t>(fill[static_cast<size_t>(bin_of[at])]++);
+      recs_[to] = {c.first_sample + i, static_cast<std::int32_t>(k), r.yaw, arc[at]};
+      xy_[2 * to] = r.x;
+      xy_[2 * to + 1] = r.y;
     }
+  }
+  // Distinct connections per bin (records of one bin are in connection order).
+  conn_begin_.assign(bins + 1, 0);
+  for (size_t b = 0; b < bins; ++b) {
+    std::int32_t last = -1;
+    for (std::int32_t i = begin_[b]; i < begin_[b + 1]; ++i)
+      if (recs_[static_cast<size_t>(i)].conn != last) {
+        last = recs_[static_cast<size_t>(i)].conn;
+        conns_.push_back(last);
+      }
+    conn_begin_[b + 1] = static_cast<std::int32_t>(conns_.size());
   }
 }
 
 size_t TileIndex::bytes() const {
-  return begin_.size() * 4 + recs_.size() * sizeof(Rec) + (base_.size() + first_.size()) * 4 + (arc_.size() + total_.size()) * 4;
+  return (begin_.size() + conn_begin_.size() + conns_.size()) * 4 + recs_.size() * sizeof(Rec) + xy_.size() * 4 +
+         total_.size() * 4;
 }
 
 namespace {
@@ -80,24 +92,32 @@ struct Key {
   }
 };
 
-// FNV-1a over a stride of the samples and connections (and their sizes).
+// A 64-bit mix over a stride of the samples and connections (and the sizes).
 std::uint64_t fingerprint(const Patch& t) {
-  std::uint64_t h = 1469598103934665603ull;
-  auto mix = [&](const void* p, size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  std::uint64_t h = 0x9E3779B97F4A7C15ull;
+  auto mix = [&](std::uint64_t v) {
+    h ^= v + 0x9E3779B97F4A7C15ull + (h << 6) + (h >> 2);
+    h *= 0xBF58476D1CE4E5B9ull;
+  };
+  auto bits = [](float f) {
+    std::uint32_t u;
+    std::memcpy(&u, &f, 4);
+    return static_cast<std::uint64_t>(u);
   };
   const size_t S = t.samples.size(), K = t.connections.size();
-  mix(&S, sizeof S);
-  mix(&K, sizeof K);
-  mix(&t.size_x, sizeof t.size_x);
-  for (size_t i = 0; i < S; i += 61) mix(&t.samples[i], sizeof(RootSample));
-  if (S) mix(&t.samples[S - 1], sizeof(RootSample));
-  for (size_t k = 0; k < K; k += 7) {
-    const Connection& c = t.connections[k];
-    mix(&c.first_sample, sizeof c.first_sample);
-    mix(&c.sample_count, sizeof c.sample_count);
-  }
+  mix(S);
+  mix(K);
+  mix(bits(t.size_x));
+  auto sample = [&](size_t i) {
+    const RootSample& r = t.samples[i];
+    mix(static_cast<std::uint64_t>(static_cast<std::uint32_t>(r.frame)) << 32 | bits(r.x));
+    mix(bits(r.y) << 32 | bits(r.yaw));
+  };
+  for (size_t i = 0; i < S; i += 61) sample(i);
+  if (S) sample(S - 1);
+  for (size_t k = 0; k < K; k += 7)
+    mix(static_cast<std::uint64_t>(static_cast<std::uint32_t>(t.connections[k].first_sample)) << 32 |
+        static_cast<std::uint32_t>(t.connections[k].sample_count));
   return h;
 }
 

@@ -18,35 +18,60 @@ class TileIndex {
  public:
   // Samples are searched up to this far outside their tile [m].
   static constexpr double kMargin = 0.3;
-  static constexpr double kBin = 0.1;  // bin side [m]
+  static constexpr double kBin = 0.05;  // bin side [m]
 
   struct Rec {
     std::int32_t sample;  // Patch::samples index
     std::int32_t conn;    // connection index
-    float x, y;           // the sample's position (tile frame) [m]
+    float yaw;            // the sample's heading [rad]
+    float arc;            // root arc length from the connection's first sample [m]
   };
 
   explicit TileIndex(const Patch& tile);
 
-  // f(rec) for every sample whose bin meets [x0, x1] x [y0, y1] (tile frame):
-  // a superset of the samples inside; the caller tests exactly.
+  // f(rec, squared distance) for every sample within r of (x, y) (tile frame).
   template <class F>
-  void for_each_in(double x0, double y0, double x1, double y1, F&& f) const {
+  void for_each_near(double x, double y, double r, F&& f) const {
+    const int b0 = bin(x - r), b1 = bin(x + r), c0 = bin(y - r), c1 = bin(y + r);
+    const double r2 = r * r;
+    for (int v = c0; v <= c1; ++v)
+      for (int u = b0; u <= b1; ++u) {
+        const size_t b = static_cast<size_t>(v) * static_cast<size_t>(n_) + static_cast<size_t>(u);
+        for (std::int32_t i = begin_[b]; i < begin_[b + 1]; ++i) {
+          const double dx = x - xy_[2 * static_cast<size_t>(i)], dy = y - xy_[2 * static_cast<size_t>(i) + 1];
+          const double d2 = dx * dx + dy * dy;
+          if (d2 <= r2) f(recs_[static_cast<size_t>(i)], d2);
+        }
+      }
+  }
+
+  // One bin: its minimum corner (tile frame), whether it is a border bin
+  // (which also holds the samples beyond the grid), its samples' positions
+  // and records, and the distinct connections with a sample in it.
+  struct Bin {
+    double x0, y0;
+    bool border;
+    const float* xy;  // 2 per record
+    const Rec* recs;
+    std::int32_t count;
+    const std::int32_t* conns;
+    std::int32_t conn_count;
+  };
+  // f(bin) for every non-empty bin meeting [x0, x1] x [y0, y1].
+  template <class F>
+  void for_each_bin(double x0, double y0, double x1, double y1, F&& f) const {
     const int b0 = bin(x0), b1 = bin(x1), c0 = bin(y0), c1 = bin(y1);
     for (int v = c0; v <= c1; ++v)
       for (int u = b0; u <= b1; ++u) {
         const size_t b = static_cast<size_t>(v) * static_cast<size_t>(n_) + static_cast<size_t>(u);
-        for (std::int32_t i = begin_[b]; i < begin_[b + 1]; ++i) f(recs_[static_cast<size_t>(i)]);
+        if (begin_[b] == begin_[b + 1]) continue;
+        f(Bin{u * kBin - kMargin, v * kBin - kMargin, u == 0 || v == 0 || u == n_ - 1 || v == n_ - 1,
+              xy_.data() + 2 * static_cast<size_t>(begin_[b]), recs_.data() + begin_[b], begin_[b + 1] - begin_[b],
+              conns_.data() + conn_begin_[b], conn_begin_[b + 1] - conn_begin_[b]});
       }
   }
-  // Arc length from the connection's first sample to sample s of it.
-  double arc_at(int conn, int s) const {
-    return arc_[static_cast<size_t>(base_[static_cast<size_t>(conn)] + (s - first_[static_cast<size_t>(conn)]))];
-  }
-  // Arc length from sample s to the connection's last sample.
-  double arc_to_end(int conn, int s) const { return total_[static_cast<size_t>(conn)] - arc_at(conn, s); }
-  double arc_at(const Rec& r) const { return arc_at(r.conn, r.sample); }
-  double arc_to_end(const Rec& r) const { return arc_to_end(r.conn, r.sample); }
+  // Arc length from a record's sample to its connection's last sample.
+  double arc_to_end(const Rec& r) const { return total_[static_cast<size_t>(r.conn)] - r.arc; }
   size_t bytes() const;
 
  private:
@@ -55,10 +80,12 @@ class TileIndex {
     return b < 0 ? 0 : b >= n_ ? n_ - 1 : b;
   }
   int n_ = 1;  // bins per axis
-  std::vector<std::int32_t> begin_;
+  std::vector<std::int32_t> begin_;       // per bin: first record
+  std::vector<float> xy_;                 // per record: x, y (searched first, apart from the rest)
   std::vector<Rec> recs_;
-  std::vector<std::int32_t> base_, first_;  // per connection: offset into arc_, first sample
-  std::vector<float> arc_, total_;
+  std::vector<std::int32_t> conn_begin_;  // per bin: first of its distinct connections in conns_
+  std::vector<std::int32_t> conns_;
+  std::vector<float> total_;              // per connection: arc length first -> last sample
 };
 
 // The index of a tile, shared between calls: building it reads every
