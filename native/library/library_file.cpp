@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 
 #include "common/error.h"
@@ -292,13 +293,48 @@ std::vector<Portal> read_portals(Reader& r, const char* what) {
   return out;
 }
 
-// Version 1 stored no solid. Tiles have none; for props and row parts the
-// builders' rule is used: the prop is centred in its patch box, which is the
-// prop grown by the default margin (0.4 m) on every side face, and fills the
-// patch's height. (A rebuilt library stores the exact solid.)
-Patch::Solid version1_solid(const Patch& p) {
+// Version 1 stored no solid. Tiles have none; a prop takes the solid its
+// builder recorded in build_info; otherwise (row parts, hand-made patches)
+// the builders' rule is used: the prop is centred in its patch box, which is
+// the prop grown by the default margin (0.4 m, at most a quarter of the side)
+// on every side face, and fills the patch's height. (A rebuilt library
+// stores the exact solid.)
+// The prop builder's build_info records the solid as "prop_in_patch":
+// [min x, min y, 0, max x, max y, height] next to "patch": NAME (merged
+// libraries nest earlier build_info as escaped JSON strings, so the
+// backslashes are dropped before searching).
+bool solid_from_build_info(const std::string& info, const std::string& name, Patch::Solid& out) {
+  std::string flat;
+  flat.reserve(info.size());
+  for (char c : info)
+    if (c != '\\') flat += c;
+  const std::string key = "\"patch\": \"" + name + "\"";
+  for (size_t at = flat.find(key); at != std::string::npos; at = flat.find(key, at + 1)) {
+    // The record ends where the next builder's record starts.
+    const size_t end = flat.find("\"builder\"", at);
+    const size_t v = flat.find("\"prop_in_patch\": [", at);
+    if (v == std::string::npos || (end != std::string::npos && v > end)) continue;
+    float f[6];
+    const char* c = flat.c_str() + v + 18;
+    int n = 0;
+    for (; n < 6; ++n) {
+      char* stop = nullptr;
+      f[n] = std::strtof(c, &stop);
+      if (stop == c || !std::isfinite(f[n])) break;
+      c = stop;
+      while (*c == ',' || *c == ' ') ++c;
+    }
+    if (n < 6 || !(f[0] <= f[3] && f[1] <= f[4] && f[2] <= f[5])) continue;
+    out = {f[0], f[1], f[2], f[3], f[4], f[5]};
+    return true;
+  }
+  return false;
+}
+
+Patch::Solid version1_solid(const Patch& p, const std::string& build_info) {
   Patch::Solid s;
   if (p.kind == PatchKind::Tile || p.kind == PatchKind::Transition) return s;
+  if (p.kind == PatchKind::Prop && solid_from_build_info(build_info, p.name, s)) return s;
   const float margin = 0.4f;
   const float mx = std::min(margin, 0.25f * p.size_x), my = std::min(margin, 0.25f * p.size_y);
   s.min_x = mx;
@@ -309,7 +345,7 @@ Patch::Solid version1_solid(const Patch& p) {
   return s;
 }
 
-Patch read_patch(Reader r) {
+Patch read_patch(Reader r, bool& needs_solid) {
   Patch p;
   p.name = r.str("patch name");
   p.motion_type = r.str("motion type");
@@ -332,7 +368,7 @@ Patch read_patch(Reader r) {
     p.solid.max_y = f.f32("solid max y");
     p.solid.max_z = f.f32("solid max z");
   } else {
-    p.solid = version1_solid(p);
+    needs_solid = true;  // derived once build_info is known (library_from_bytes)
   }
   p.entries = read_portals(r, "entries");
   p.exits = read_portals(r, "exits");
@@ -524,6 +560,7 @@ Library library_from_bytes(const std::string& bytes, const std::string& source) 
   Library lib;
   bool have_skeleton = false, have_motion = false;
   std::vector<std::pair<Tag, Reader>> patches;
+  std::vector<size_t> without_solid;  // version-1 patch records
   for (std::uint32_t i = 0; i < chunk_count; ++i) {
     Tag tag;
     for (char& c : tag) c = static_cast<char>(table.u8("chunk tag"));
@@ -549,12 +586,15 @@ Library library_from_bytes(const std::string& bytes, const std::string& source) 
     } else if (tag == kSources) {
       read_sources(r, lib.motion);
     } else if (tag == kPatch) {
-      lib.patches.push_back(read_patch(r));
+      bool needs_solid = false;
+      lib.patches.push_back(read_patch(r, needs_solid));
+      if (needs_solid) without_solid.push_back(lib.patches.size() - 1);
     } else if (flags & kChunkRequired) {
       fail(where + ": required chunk unknown to this MotionPatch (written by a newer version?)");
     }  // else: an optional chunk from a later version, skipped
   }
   if (!have_skeleton || !have_motion) fail(source + ": the library has no " + std::string(have_skeleton ? "motion" : "skeleton") + " chunk");
+  for (size_t i : without_solid) lib.patches[i].solid = version1_solid(lib.patches[i], lib.build_info);
   validate_library(lib, source);
   return lib;
 }
