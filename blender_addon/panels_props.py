@@ -39,7 +39,10 @@ class MP_PT_props(bpy.types.Panel):
             box.label(text=line)
         box = col.box()
         box.label(text="Placed props", icon='LINKED')
-        box.prop(ps, "link_patch")
+        if len(ps.patches):
+            box.prop_search(ps, "link_patch", ps, "patches", icon='MESH_CUBE')
+        else:
+            box.prop(ps, "link_patch")
         row = box.row(align=True)
         row.operator("motion_patches.link_prop", icon='LINKED')
         row.operator("motion_patches.unlink_prop", icon='UNLINKED')

@@ -63,7 +63,13 @@ class MP_PropLink(bpy.types.PropertyGroup):
                                    description="Chance that a character passing by takes the free prop")
 
 
+class MP_PatchName(bpy.types.PropertyGroup):
+    """One linkable patch of the library (for the Link to Patch search field)."""
+
+
 class MP_PropScene(bpy.types.PropertyGroup):
+    patches: bpy.props.CollectionProperty(type=MP_PatchName,
+                                          description="Linkable patches of the library at the last build")
     summary: StringProperty(name="Prop summary", default="",
                             description="Last prop build, one patch per line: entries, connections, removed")
     link_patch: StringProperty(name="Patch", default="",
@@ -134,7 +140,17 @@ def with_props(layout, props: list[dict]):
     return layout
 
 
-classes = (MP_BoxSettings, MP_PropLink, MP_PropScene)
+def remember_patches(scene, library) -> None:
+    """Keep the library's linkable patch names on the scene (the panel's search list)."""
+    ps = scene.motion_patches_props
+    ps.patches.clear()
+    for name in linkable_patches(library):
+        ps.patches.add().name = name
+    if not ps.link_patch and len(ps.patches):
+        ps.link_patch = ps.patches[0].name
+
+
+classes = (MP_BoxSettings, MP_PropLink, MP_PatchName, MP_PropScene)
 
 
 def register():

@@ -163,6 +163,7 @@ def prop_object(context, x, y, yaw_deg):
 def test_link_instance_layout_and_undo(box_scene, monkeypatch):
     context, arm, box, library = box_scene
     lib = built(context)
+    assert [p.name for p in context.scene.motion_patches_props.patches] == ["box"]
     ob = prop_object(context, 1.25, -0.8, 30.0)
     activate(context, ob)
     context.scene.motion_patches_props.link_patch = "box"

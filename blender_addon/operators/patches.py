@@ -143,6 +143,8 @@ class MP_OT_build(bpy.types.Operator):
         if job.prop_summaries:
             from .. import prop_build
             context.scene.motion_patches_props.summary = prop_build.summary_text(job.prop_summaries)
+            from .. import prop_instances
+            prop_instances.remember_patches(context.scene, job.library)
             props_text = "; props: " + context.scene.motion_patches_props.summary.replace(";", "; ")
         self.report({'INFO'}, f"Library written: {settings.summary}{props_text}")
         return {'FINISHED'}

@@ -140,6 +140,7 @@ class MP_OT_build_props(bpy.types.Operator):
             self.report({'ERROR'}, f"Prop build failed: {e}")
             return {'CANCELLED'}
         context.scene.motion_patches_props.summary = prop_build.summary_text(summaries)
+        prop_instances.remember_patches(context.scene, lib)
         self.report({'INFO'}, "Prop patches written: " + "; ".join(
             f"{s['name']} {s['entries']} entries, {s['connections']} connections, {s['removed']} removed"
             for s in summaries))
