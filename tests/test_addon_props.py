@@ -324,3 +324,23 @@ def test_overlay_places_parts_as_the_core_does(blank, tile_library):
         got = prop_overlay.placed_parts(lib, k, x, y, yaw, periods)
         assert [g[0] for g in got] == list(want["part_patch"])
         np.testing.assert_allclose([g[1:] for g in got], want["part_pose"], atol=1e-6)
+
+
+def test_mark_box_takes_the_active_prop_take_and_suggest_undoes(blank):
+    arm = import_take(blank, mocap_file(BOX_TAKE), 0.01, 'add')
+    mesh = bpy.data.meshes.new("Equipment")
+    mesh.from_pydata([(-1.5, -2.8, 0), (-0.9, -2.8, 0), (-0.9, -2.2, 1.6)], [], [(0, 1, 2)])
+    prop = bpy.data.objects.new("Equipment", mesh)
+    blank.collection.objects.link(prop)
+    activate(blank, prop)
+    assert bpy.ops.motion_patches.mark_patch_box() == {'FINISHED'}
+    box = blank.active_object
+    assert box.motion_patches_box.take == arm  # the active source is the prop take
+    assert tuple(2 * box.scale) == pytest.approx((0.6, 0.6, 1.6), abs=1e-6)
+    bpy.ops.ed.undo_push(message="marked")
+    activate(blank, arm)
+    assert bpy.ops.motion_patches.box_suggest(kind='box') == {'FINISHED'}
+    bpy.ops.ed.undo_push(message="Suggest Box")
+    assert len([o for o in bpy.data.objects if "motion_patches_box" in o]) == 2
+    bpy.ops.ed.undo()
+    assert len([o for o in bpy.data.objects if "motion_patches_box" in o]) == 1
