@@ -216,3 +216,30 @@ def test_bad_input_leaves_library_unchanged(tile_library, tmp_path, case):
     assert "Traceback" not in r.stderr
     assert tile_library.read_bytes() == before
     assert not list(tile_library.parent.glob("*.tmp*"))
+
+
+def test_rebuilding_a_patch_replaces_it_in_place(tile_library):
+    """Building a patch of the same name again: same place in the library,
+    its old frames dropped, the others' frames and poses unchanged."""
+    box_file, files = str(mocap_file(BOX_TAKE)), [str(mocap_file(t)) for t in OBSTACLE_TAKES]
+    box = as_given(props.suggest_box(props.load_prop_takes(box_file), 0, "box").box)
+    obstacle = suggested(props.load_prop_takes(files), "obstacle")
+    once = props.build_patch_into([box_file], "box", [box], str(tile_library)).library
+    both = props.build_patch_into(files, "obstacle", obstacle, once).library
+    again = props.build_patch_into([box_file], "box", [box], both, margin=0.3).library
+    assert [p.name for p in again.patches] == ["walk", "box", "obstacle"]
+    def frames_of(p):
+        return set(p.samples["frame"].tolist()) | set(p.entries["pose_frame"].tolist()) | \
+            set(p.exits["pose_frame"].tolist())
+    assert again.motion.frame_count == len(set().union(*map(frames_of, again.patches)))  # no frame left unused
+    assert again.motion.frame_count == both.motion.frame_count - len(frames_of(both.patch(1))) \
+        + len(frames_of(again.patch(1)))
+    for k in (0, 2):  # untouched patches play the same frames
+        a, b = both.patch(k), again.patch(k)
+        assert same_rotations(np.asarray(both.motion.rotations)[a.samples["frame"]],
+                              np.asarray(again.motion.rotations)[b.samples["frame"]], atol=0)
+        assert same_rotations(np.asarray(both.motion.rotations)[a.entries["pose_frame"]],
+                              np.asarray(again.motion.rotations)[b.entries["pose_frame"]], atol=0)
+    np.testing.assert_array_equal(again.patch(0).samples["frame"], both.patch(0).samples["frame"])
+    assert again.patch(1).size[0] == pytest.approx(both.patch(1).size[0] - 0.2, abs=1e-5)  # margin 0.4 -> 0.3
+    again.validate()

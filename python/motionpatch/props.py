@@ -121,10 +121,30 @@ def build_patch(db: _core.Database, kind: str, boxes: Sequence, name: str | None
     return lib, report
 
 
+def _frames_used(patches) -> np.ndarray:
+    used = [p.samples["frame"] for p in patches] + [q["pose_frame"] for p in patches for q in (p.entries, p.exits)]
+    return np.unique(np.concatenate(used)) if used else np.zeros(0, np.int64)
+
+
+def _reindex(p, old_to_new: np.ndarray):
+    s = p.samples
+    s["frame"] = old_to_new[s["frame"]]
+    p.samples = s
+    for attr in ("entries", "exits"):
+        q = getattr(p, attr)
+        q["pose_frame"] = old_to_new[q["pose_frame"]]
+        setattr(p, attr, q)
+    return p
+
+
 def merge_into(existing: _core.Library | None, new: _core.Library) -> _core.Library:
-    """`new`'s patches added to `existing` (patches of the same name replaced).
-    The two must play one skeleton (retarget prop takes onto the tiles'
-    character first); frames are appended and re-indexed."""
+    """`new`'s patches added to `existing`. A patch of the same name is
+    replaced in its place (a rebuilt prop keeps its index), and the frames
+    only it played are dropped (the others keep their order, so untouched
+    patches keep their frame indices when the dropped frames come after
+    theirs, as prop frames do). The two must play one skeleton (retarget prop
+    takes onto the tiles' character first); new frames are appended and
+    re-indexed."""
     if existing is None or existing.patch_count == 0:
         return new
     a, b = existing.motion, new.motion
@@ -145,15 +165,22 @@ def merge_into(existing: _core.Library | None, new: _core.Library) -> _core.Libr
             q["pose_frame"] += shift
             setattr(p, attr, q)
         added.append(p)
-    names = {p.name for p in added}
-    kept = [p for p in existing.patches if p.name not in names]
+    by_name = {p.name: p for p in added}
+    patches = [by_name.pop(p.name, p) for p in existing.patches] + [p for p in added if p.name in by_name]
+    rotations = np.concatenate([np.asarray(a.rotations), np.asarray(b.rotations)])
+    root_offsets = np.concatenate([np.asarray(a.root_offsets), np.asarray(b.root_offsets)])
+    if len(patches) < existing.patch_count + new.patch_count:  # something replaced: drop its frames
+        used = _frames_used(patches)
+        if len(used) < len(rotations):
+            old_to_new = np.full(len(rotations), -1, np.int64)
+            old_to_new[used] = np.arange(len(used))
+            patches = [_reindex(p, old_to_new) for p in patches]
+            rotations, root_offsets = rotations[used], root_offsets[used]
     info = {"library": existing.build_info, "added": new.build_info}
     sk = a.skeleton
     out = _core.Library.from_arrays(
-        list(a.joint_names), list(a.parents), np.asarray(sk.offsets), a.fps,
-        np.concatenate([np.asarray(a.rotations), np.asarray(b.rotations)]),
-        np.concatenate([np.asarray(a.root_offsets), np.asarray(b.root_offsets)]),
-        kept + added, json.dumps(info), list(a.sources) + list(b.sources))
+        list(a.joint_names), list(a.parents), np.asarray(sk.offsets), a.fps, rotations, root_offsets,
+        patches, json.dumps(info), list(a.sources) + list(b.sources))
     # from_arrays makes a bare skeleton (no End Sites, default channels): keep
     # the library's own, or the next retarget onto it sees other hand/toe bones.
     out.motion.skeleton = sk
