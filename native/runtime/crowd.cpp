@@ -226,12 +226,23 @@ namespace {
 struct Track {
   SampleSpan sp;
   std::int64_t start;
-  void at(std::int64_t f, double& x, double& y) const {
-    const std::int64_t i = f - start, n = sp.count;
-    if (i < n) {
-      sp.world(sp.samples[i], x, y);
+  // Hot (every avoidance check, every few frames): kept small so it inlines.
+  inline void at(std::int64_t f, double& x, double& y) const {
+    const std::int64_t i = f - start;
+    if (i < sp.count) {
+      const RootSample& s = sp.samples[i];
+      if (sp.rot == 0.f) {  // tile connections and bridges: a shift only
+        x = sp.ox + s.x;
+        y = sp.oy + s.y;
+      } else {
+        sp.world(s, x, y);
+      }
       return;
     }
+    beyond(i, x, y);
+  }
+  void beyond(std::int64_t i, double& x, double& y) const {
+    const std::int64_t n = sp.count;
     double ax, ay, bx, by;
     sp.world(sp.samples[n - 1], ax, ay);
     sp.world(sp.samples[n >= 2 ? n - 2 : n - 1], bx, by);
@@ -505,7 +516,14 @@ void Crowd::measure_distances(std::int64_t t) {
   close_now_.clear();
   double best = stats_.min_distance * stats_.min_distance;
   static const int fwd[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
-  auto pos = [&](int k, double& x, double& y) { world_xy(chars_[static_cast<size_t>(k)].seg, t, x, y); };
+  // Everybody's ground position once per frame (pairs look them up).
+  pos_now_.resize(static_cast<size_t>(characters()) * 2);
+  for (int k = 0; k < characters(); ++k)
+    world_xy(chars_[static_cast<size_t>(k)].seg, t, pos_now_[static_cast<size_t>(2 * k)], pos_now_[static_cast<size_t>(2 * k + 1)]);
+  auto pos = [&](int k, double& x, double& y) {
+    x = pos_now_[static_cast<size_t>(2 * k)];
+    y = pos_now_[static_cast<size_t>(2 * k + 1)];
+  };
   auto pair = [&](int a, int b) {
     double ax, ay, bx, by;
     pos(a, ax, ay);

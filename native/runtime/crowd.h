@@ -186,6 +186,7 @@ class Crowd {
   std::vector<std::int32_t> entering_;                 // characters committed to enter each cell
   std::vector<std::vector<Segment>> window_;           // per character: segments of the current step window
   std::vector<std::uint64_t> close_prev_, close_now_;
+  std::vector<double> pos_now_;  // characters x 2: ground positions of the frame being measured
   CrowdStats stats_;
   MeasureSetup setup_;
   MotionStats source_;

@@ -471,32 +471,6 @@ int World::destination(const Move& m) const {
   return -1;
 }
 
-SampleSpan World::span(const Move& m) const {
-  SampleSpan sp;
-  if (m.kind == SegKind::Tile || m.kind == SegKind::Patch) {
-    const Patch& p = lib_->patches[static_cast<size_t>(m.patch)];
-    const Connection& cn = p.connections[static_cast<size_t>(m.conn)];
-    sp.samples = p.samples.data() + cn.first_sample;
-    sp.count = cn.sample_count;
-    if (m.kind == SegKind::Tile) {
-      sp.ox = cell_x(m.cell);
-      sp.oy = cell_y(m.cell);
-    } else {
-      const PlacedPart& pp = slots_[static_cast<size_t>(m.slot)].links.parts[static_cast<size_t>(m.part)];
-      sp.ox = pp.x;
-      sp.oy = pp.y;
-      sp.rot = static_cast<float>(pp.yaw);
-      sp.cos_rot = static_cast<float>(std::cos(pp.yaw));
-      sp.sin_rot = static_cast<float>(std::sin(pp.yaw));
-    }
-  } else {
-    const Bridge& b = slots_[static_cast<size_t>(m.slot)].links.bridges[static_cast<size_t>(m.conn)];
-    sp.samples = b.samples.data();
-    sp.count = static_cast<std::int32_t>(b.samples.size());
-  }
-  return sp;
-}
-
 void World::build_prop_graph() {
   // Prop states after the tile states: per live slot and part, entries then exits.
   const int T = tile_state_count();
