@@ -322,6 +322,20 @@ MP_BINDINGS_ORDERED(runtime, 60) {
         c.move_prop(i, x, y, yaw);
       }, py::arg("index"), py::arg("x"), py::arg("y"), py::arg("yaw"))
       .def("prop_stats", &prop_stats_list)
+      .def("prop_parts", [](const mp::Crowd& c) {
+        // per layout prop: its placed parts (patch name, x, y, yaw of the patch frame origin, size x, size y)
+        const mp::World& w = c.world();
+        py::list out;
+        for (int i = 0; i < w.prop_count(); ++i) {
+          py::list parts;
+          for (const mp::PlacedPart& pp : w.slot(w.active_slot(i)).links.parts) {
+            const mp::Patch& p = w.library().patches[static_cast<size_t>(pp.patch)];
+            parts.append(py::make_tuple(p.name, pp.x, pp.y, pp.yaw, p.size_x, p.size_y));
+          }
+          out.append(parts);
+        }
+        return out;
+      })
       .def("segment_kinds", [](const mp::Crowd& c) {
         // per character: 0 tile, 1 bridge in, 2 patch connection, 3 bridge out
         py::array_t<std::int32_t> a(c.characters());

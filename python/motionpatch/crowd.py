@@ -156,6 +156,11 @@ class Crowd:
         prop was full), max_inside, inside now, bridges_in/out, blocked."""
         return self._core.prop_stats()
 
+    def prop_parts(self) -> list:
+        """Per layout prop: its placed parts (patch name, x, y, yaw of the patch
+        frame's origin = min corner [m, m, rad], size x, size y [m])."""
+        return self._core.prop_parts()
+
     def segment_kinds(self) -> np.ndarray:
         """(characters,) what each plays now: 0 tile, 1 bridge in, 2 prop patch, 3 bridge out."""
         return self._core.segment_kinds()

@@ -11,11 +11,20 @@ from .crowd_layout import EMPTY, FORBIDDEN, WALKABLE
 CELL_COLOURS = {EMPTY: (1.0, 1.0, 1.0), WALKABLE: (0.86, 0.86, 0.86), FORBIDDEN: (0.55, 0.78, 0.45)}
 
 
-def plot_paths(layout, cell_size: float, root_positions, path, title: str = "", goal=None, max_characters: int = 200) -> None:
+def part_corners(x: float, y: float, yaw: float, sx: float, sy: float) -> np.ndarray:
+    """(4, 2) world corners of a placed patch part (origin = its min corner, +X along yaw)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    local = np.array([[0, 0], [sx, 0], [sx, sy], [0, sy]], float)
+    return np.array([x, y]) + local @ np.array([[c, s], [-s, c]])
+
+
+def plot_paths(layout, cell_size: float, root_positions, path, title: str = "", goal=None, max_characters: int = 200,
+               prop_parts=None) -> None:
+    """prop_parts: per prop a list of (patch name, x, y, yaw, size x, size y) (Crowd.prop_parts())."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Rectangle
+    from matplotlib.patches import Polygon, Rectangle
 
     x0, y0 = layout.origin
     fig, ax = plt.subplots(figsize=(8, 8 * layout.height / max(layout.width, 1) + 0.5))
@@ -28,6 +37,10 @@ def plot_paths(layout, cell_size: float, root_positions, path, title: str = "", 
         gi, gj = goal
         ax.add_patch(Rectangle((x0 + gi * cell_size, y0 + gj * cell_size), cell_size, cell_size, fill=False,
                                edgecolor="red", linewidth=2))
+    for parts in prop_parts or []:
+        for _, px, py, pyaw, sx, sy in parts:
+            ax.add_patch(Polygon(part_corners(px, py, pyaw, sx, sy), closed=True, facecolor=(0.95, 0.75, 0.45),
+                                 edgecolor=(0.55, 0.35, 0.1), linewidth=1.0, alpha=0.8))
     if root_positions is not None:
         n = min(len(root_positions), max_characters)
         cmap = plt.get_cmap("tab20")

@@ -102,7 +102,7 @@ def run(args) -> int:
         from ..crowd_plot import plot_paths
         plot_paths(layout, crowd._core.cell_size, result.root_positions, args.plot,
                    title=f"{args.characters} characters, {args.seconds:g} s, seed {args.seed}",
-                   goal=tuple(args.goal) if args.goal else None)
+                   goal=tuple(args.goal) if args.goal else None, prop_parts=crowd.prop_parts())
         outputs["plot"] = args.plot
     stats = result.stats
     if args.json:
