@@ -82,5 +82,8 @@ def simulate(library, layout, settings, goal_cell=None):
         if goal_cell is None:
             raise ValueError("behaviour 'goal' needs a goal object over a walkable cell")
         kwargs["goal"] = tuple(goal_cell)
+    if getattr(layout, "props", None):  # placed props: how they join the floor (Props panel)
+        from . import prop_instances
+        kwargs.update(prop_instances.crowd_options(settings.id_data))
     crowd = public("Crowd")(library, layout, **kwargs)
     return crowd.simulate(settings.duration)

@@ -52,6 +52,8 @@ class MP_PT_props(bpy.types.Panel):
             box.prop(link, "periods")
             box.prop(link, "capacity")
             box.prop(link, "use_probability")
+        box.prop(ps, "connect_threshold")
+        box.prop(ps, "stay_seconds")
         box.prop(ps, "show_paths", text="Overlay: take paths and placed props")
 
 

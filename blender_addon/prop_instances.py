@@ -74,6 +74,15 @@ class MP_PropScene(bpy.types.PropertyGroup):
                             description="Last prop build, one patch per line: entries, connections, removed")
     link_patch: StringProperty(name="Patch", default="",
                                description="Patch that Link to Patch assigns to the selected objects")
+    connect_threshold: FloatProperty(
+        name="Pose threshold", default=0.0, min=0.0, max=10.0,
+        description="Largest pose distance where a bridge from the floor meets the patch portal, in the "
+                    "props connect step's unit (weighted rad; 0 = its default, 0.3); retargeted prop takes "
+                    "often need more (the runtime's real-data tests use 2.5)")
+    stay_seconds: FloatProperty(
+        name="Stay", default=3.0, min=0.0, max=600.0, unit='TIME_ABSOLUTE',
+        description="In a seat or box patch a character picks the connection whose duration is closest to this "
+                    "(x a random factor 0.5..1.5) [s]; 0 = any")
     show_paths: bpy.props.BoolProperty(name="Take paths", default=True,
                                        description="Overlay (Layout panel toggle): draw each patch box's take path and the placed "
                                                    "props' patch boxes, entries and exits")
@@ -129,6 +138,17 @@ def instances(scene, library=None) -> list[dict]:
         out.append({"name": ob.name, "patch": link.patch, "x": x, "y": y, "yaw": yaw,
                     "periods": int(link.periods), "capacity": int(link.capacity),
                     "use_probability": float(link.use_probability)})
+    return out
+
+
+def crowd_options(scene) -> dict:
+    """motionpatch.Crowd keywords for placed props from the Props panel."""
+    ps = getattr(scene, "motion_patches_props", None)
+    if ps is None:
+        return {}
+    out = {"stay_seconds": float(ps.stay_seconds)}
+    if ps.connect_threshold > 0:
+        out["connect"] = {"pose_threshold": float(ps.connect_threshold)}
     return out
 
 

@@ -242,9 +242,10 @@ def test_bad_box_reports_and_leaves_library(box_scene, bad):
 
 
 def test_bake_uses_linked_prop(box_scene, monkeypatch):
-    """A crowd on a 6 x 6 grid with the box placed in the middle: some baked
-    character's pelvis (Blender's evaluated pose) gets over the placed box's
-    solid, where only the box patch's own motion goes (it used the prop)."""
+    """A crowd on a 6 x 6 grid with the box placed in the middle: the runtime
+    plays the box patch, and on Blender's evaluated baked poses the
+    characters playing it are inside the placed patch box (the instance pose
+    reached the bake)."""
     context, arm, box, library = box_scene
     lib = built(context)
     if not hasattr(motionpatch.Crowd, "prop_stats"):
@@ -258,7 +259,8 @@ def test_bake_uses_linked_prop(box_scene, monkeypatch):
     ob.motion_patches_prop.use_probability = 1.0
     s.characters, s.duration, s.seed = 8, 30.0, 3
     s.body_mesh = False
-    from motion_patches import engine
+    context.scene.motion_patches_props.connect_threshold = 2.5  # as the runtime's real-data props tests
+    from motion_patches import engine, prop_instances
     seen = {}
     simulate = engine.simulate
 
@@ -267,38 +269,48 @@ def test_bake_uses_linked_prop(box_scene, monkeypatch):
         return simulate(library, layout, settings, goal)
     monkeypatch.setattr(engine, "simulate", recording)
     assert bpy.ops.motion_patches.bake_crowd() == {'FINISHED'}
-    # The same crowd again, statistics only: the prop was on the bake's floor.
+    # The same crowd again (same seed: the same motion), frame by frame, to
+    # know who plays the prop patch when.
     library, layout = seen["args"]
     crowd = motionpatch.Crowd(library, layout, characters=s.characters, seed=s.seed,
-                              avoidance_radius=s.avoidance_radius, behaviour=s.behaviour)
-    crowd.simulate(s.duration, poses=False)
+                              avoidance_radius=s.avoidance_radius, behaviour=s.behaviour,
+                              **prop_instances.crowd_options(context.scene))
+    frames = int(round(s.duration * crowd.fps))
+    kinds, roots = [], []
+    for _ in range(frames):
+        r = crowd.step(1)
+        roots.append(r.root_positions[:, 0].copy())
+        kinds.append(crowd.segment_kinds().copy())
     stats = crowd.prop_stats()[0]
     assert stats["name"] == ob.name and stats["blocked"] > 0
     if stats["bridges_in"] == 0:
         pytest.skip(f"the props connect step found no bridge into the placed box ({stats}): nothing to use yet")
-    assert stats["uses"] > 0
+    assert stats["uses"] > 0 and stats["patch_connections"] > 0
+    kinds, roots = np.array(kinds), np.array(roots)       # (frames, characters)
+    playing = np.argwhere(kinds == 2)                       # (frame, character) inside the box patch
+    assert len(playing)
     from motion_patches import bake
-    chars = [o for o in bpy.data.collections[bake.CROWD_COLLECTION].objects if o.type == 'ARMATURE']
+    chars = sorted((o for o in bpy.data.collections[bake.CROWD_COLLECTION].objects if o.type == 'ARMATURE'),
+                   key=lambda o: o.name)
     assert len(chars) == 8
     patch = lib.patch(1)
     sx, sy = patch.size[:2]
-    # Over the prop's solid (tile connections through it are blocked, so only
-    # the box patch's own motion, climbing on it, gets there).
-    mx, my, _, Mx, My, _ = patch.solid                      # patch frame: origin at the min corner
-    x0, y0, x1, y1 = mx - sx / 2, my - sy / 2, Mx - sx / 2, My - sy / 2  # centred on the placed object
     c, sn = math.cos(math.radians(20.0)), math.sin(math.radians(20.0))
+    root = lib.motion.joint_names[0]
     pelvis = lib.motion.joint_names[motionpatch._core.props.locomotion_joint(lib.motion.skeleton)]
-    inside = 0
     scene = context.scene
-    for f in range(1, int(30 * 30) + 1, 3):
-        scene.frame_set(f)
-        for ch in chars:
-            p = ch.matrix_world @ ch.pose.bones[pelvis].head
-            u = (p.x - 0.3) * c + (p.y - 0.2) * sn
-            v = -(p.x - 0.3) * sn + (p.y - 0.2) * c
-            if x0 < u < x1 and y0 < v < y1:
-                inside += 1
-    assert inside > 0, "no character's pelvis got over the placed box (nobody used the prop)"
+    checked = 0
+    for f, k in playing[:: max(1, len(playing) // 60)]:
+        scene.frame_set(int(f) + 1)                          # Blender frame = crowd frame + 1
+        ch = chars[k]
+        head = ch.matrix_world @ ch.pose.bones[root].head
+        assert tuple(head) == pytest.approx(tuple(roots[f, k]), abs=2e-3)  # the baked character is that one
+        p = ch.matrix_world @ ch.pose.bones[pelvis].head
+        u = (p.x - 0.3) * c + (p.y - 0.2) * sn
+        v = -(p.x - 0.3) * sn + (p.y - 0.2) * c
+        assert abs(u) < sx / 2 + 0.05 and abs(v) < sy / 2 + 0.05, (f, ch.name, u, v)
+        checked += 1
+    assert checked > 0
 
 
 def test_overlay_places_parts_as_the_core_does(blank, tile_library):
