@@ -6,6 +6,12 @@ operators, exactly as an artist would click them.
     python scripts/shot.py --out DIR            # the bpy wheel (pip install bpy==4.5.*)
     blender -b --factory-startup --python-exit-code 1 --python scripts/shot.py -- --out DIR
 
+Props (issue #7): a climbing box (CMU playground 001_14) and a hurdle (SFU
+hop over an obstacle) are imported as prop takes, their patch boxes suggested
+from the motion, built into the same library (retargeted onto the walking
+character), and placed on the floor as meshes linked to their patches; the
+crowd climbs and hops over them. `--no-props` leaves them out.
+
 Writes DIR/shot.blend, DIR/shot.mpl (the library, next to the .blend) and
 DIR/shot.png. Exits non-zero on any failure. The motionpatch package must be
 importable (installed, or PYTHONPATH=build-dev/<name>/pkg).
@@ -38,6 +44,7 @@ def parse(argv):
     ap.add_argument("--frame", type=int, default=0, help="frame to render (0 = the last)")
     ap.add_argument("--resolution", type=int, nargs=2, default=(800, 450), metavar=("W", "H"))
     ap.add_argument("--samples", type=int, default=16, help="Cycles samples")
+    ap.add_argument("--no-props", dest="props", action="store_false", help="no props on the floor")
     return ap.parse_args(argv)
 
 
@@ -78,6 +85,90 @@ def mocap_files(takes):
             raise RuntimeError(f"no Bandai Namco takes in {base / folder}")
         files += found
     return files
+
+
+# Prop takes: (patch name, kind, take in the shared mocap, metres per file unit,
+# where the prop stands as (x, y) in cell units of the grid, yaw [rad]).
+PROPS = (
+    ("climb_box", "box", "cmu_iclone_dragonforged/001_14.bvh", 0.01, (2.5, 3.5), 0.5),
+    ("hurdle", "obstacle", "sfu_motionviewer/HopOverObstacle001.bvh", 0.0254, (3.0, 2.0), 1.5708),
+)
+
+
+def import_prop_takes(bpy, scene):
+    """Prop takes imported as motion sources (kept out of the render), each
+    with the patch box the add-on suggests from its motion."""
+    import motionpatch
+    s = scene.motion_patches
+    coll = bpy.data.collections.new("Prop sources")
+    scene.collection.children.link(coll)
+    layer = bpy.context.view_layer.layer_collection.children[coll.name]
+    bpy.context.view_layer.active_layer_collection = layer
+    boxes = []
+    for name, kind, take, unit, _, _ in PROPS:
+        path = motionpatch.shared_mocap_dir() / take
+        s.import_scale = unit
+        run(bpy, bpy.ops.motion_patches.import_bvh, filepath=str(path))
+        armature = s.sources[-1].armature
+        for o in bpy.context.selected_objects:
+            o.select_set(False)
+        armature.select_set(True)
+        bpy.context.view_layer.objects.active = armature
+        run(bpy, bpy.ops.motion_patches.box_suggest, kind=kind)
+        box = bpy.context.view_layer.objects.active
+        box.motion_patches_box.patch_name = name
+        boxes.append(box)
+    layer.exclude = True
+    coll.hide_render = True
+    bpy.context.view_layer.active_layer_collection = bpy.context.view_layer.layer_collection
+    return boxes
+
+
+def place_props(bpy, scene, library_path, grid_ob):
+    """A mesh per prop, the size of the prop's solid in its patch, placed on
+    the floor and linked to the patch (Props panel > Link to Patch)."""
+    import motionpatch
+    lib = motionpatch.load_library(library_path)
+    size = grid_ob["motion_patches_grid"]["size"]
+    origin = grid_ob.matrix_world.translation
+    material = bpy.data.materials.new("Prop wood")
+    material.diffuse_color = (0.45, 0.3, 0.18, 1.0)
+    material.use_nodes = True
+    material.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (0.45, 0.3, 0.18, 1.0)
+    placed = []
+    for name, _, _, _, (ci, cj), yaw in PROPS:
+        patch = next(p for p in lib.patches if p.name == name)
+        lo, hi = patch.solid[:3], patch.solid[3:]
+        half = [patch.size[0] / 2, patch.size[1] / 2]
+        x0, y0, x1, y1 = lo[0] - half[0], lo[1] - half[1], hi[0] - half[0], hi[1] - half[1]
+        verts = [(x, y, z) for z in (lo[2], hi[2]) for y in (y0, y1) for x in (x0, x1)]
+        faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+        mesh = bpy.data.meshes.new(f"Prop {name}")
+        mesh.from_pydata(verts, [], faces)
+        mesh.materials.append(material)
+        ob = bpy.data.objects.new(f"Prop {name}", mesh)
+        scene.collection.objects.link(ob)
+        ob.location = (origin.x + ci * size, origin.y + cj * size, 0.0)
+        ob.rotation_euler = (0.0, 0.0, yaw)
+        for o in bpy.context.selected_objects:
+            o.select_set(False)
+        ob.select_set(True)
+        bpy.context.view_layer.objects.active = ob
+        run(bpy, bpy.ops.motion_patches.link_prop, patch=name)
+        placed.append(ob)
+    return placed
+
+
+def prop_uses(bpy, scene):
+    """The crowd the bake played, simulated again (deterministic) for its
+    statistics: uses per prop."""
+    from motion_patches import engine, layout_grid, prop_instances
+    s = scene.motion_patches
+    library = engine.public("load_library")(bpy.path.abspath(s.library_path))
+    w, h, size, origin, kinds = layout_grid.read_grid(s.grid_object)
+    layout = prop_instances.with_props(engine.layout_from_cells(w, h, kinds, origin),
+                                       prop_instances.instances(scene, library))
+    return engine.simulate(library, layout, s).stats
 
 
 def paint_cells(grid_ob, width, height):
@@ -162,7 +253,14 @@ def main(argv):
     bpy.context.view_layer.active_layer_collection = bpy.context.view_layer.layer_collection
     step(f"imported {len(s.sources)} takes ({sum(x.frame_count for x in s.sources)} frames)")
 
-    # Patches panel: build the tile library next to the .blend.
+    # Props panel: prop takes with their suggested patch boxes.
+    if args.props:
+        boxes = import_prop_takes(bpy, scene)
+        step(f"prop takes imported, boxes suggested: {', '.join(b.name for b in boxes)}")
+
+    # Patches panel: build the tile library next to the .blend (from the
+    # walk/turn sources) and the prop patches (from the patch boxes) into the
+    # same file.
     s.unit_scale = 0.01
     s.tile_size = 1.6
     if args.library:
@@ -171,12 +269,17 @@ def main(argv):
         s.library_path = "//shot.mpl"
         run(bpy, bpy.ops.motion_patches.build)
     step(f"library: {s.summary or s.library_path}")
+    if args.props:
+        step(f"prop patches: {scene.motion_patches_props.summary}")
 
     # Layout panel: a grid with some grass and a hole.
     s.grid_width, s.grid_height = args.grid
     run(bpy, bpy.ops.motion_patches.grid_create)
     paint_cells(s.grid_object, *args.grid)
     step("layout painted")
+    if args.props:
+        placed = place_props(bpy, scene, bpy.path.abspath(s.library_path), s.grid_object)
+        step(f"props placed and linked: {', '.join(o.name for o in placed)}")
 
     # Crowd panel: simulate and bake.
     s.characters, s.seed, s.duration = args.characters, args.seed, args.seconds
@@ -186,6 +289,9 @@ def main(argv):
     if len(chars) != args.characters:
         raise RuntimeError(f"{len(chars)} characters baked, expected {args.characters}")
     step(f"baked {len(chars)} characters, frames {scene.frame_start}-{scene.frame_end}")
+    if args.props:
+        stats = prop_uses(bpy, scene)
+        step("prop uses: " + ", ".join(f"{p['name']} {p['uses']}" for p in stats["props"]))
 
     stage_scene(bpy, scene, s.grid_object, args)
     scene.frame_set(args.frame or scene.frame_end)
