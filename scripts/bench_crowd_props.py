@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Props in the crowd runtime, benchmark (not a test): prints a table.
 
-    python scripts/bench_crowd_props.py --library props.mpl [--pose-threshold 2.5] [--quick]
+    python scripts/bench_crowd_props.py --library props.mpl [--pose-metric positions --pose-threshold 0.3] [--quick]
 
 The library holds the walk tile and the prop patches (sit_box, climb_box,
 hurdle, hurdles.* as tests/props_fixtures.py builds them). Cases:
@@ -26,7 +26,7 @@ def layout_with_props(lib, props=True):
     if props:
         layout.add_prop("seat", "sit_box", 4.0, 4.0, 0.0)
         layout.add_prop("box", "climb_box", 12.0, 4.0, 0.0)
-        layout.add_prop("hurdle", "hurdle", 15.2, 9.6, 0.0)
+        layout.add_prop("hurdle", "hurdle", 16.0, 8.8, 0.0)
         layout.add_prop("row", "hurdles", 4.0, 9.6, 0.0, periods=1)
     return layout
 
@@ -40,11 +40,12 @@ def timed(fn):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--library", required=True)
-    ap.add_argument("--pose-threshold", type=float, default=2.5, help="props connect pose threshold")
+    ap.add_argument("--pose-metric", choices=["rotations", "positions"], default="positions", help="props connect pose metric")
+    ap.add_argument("--pose-threshold", type=float, default=0.3, help="props connect pose threshold (metric's unit)")
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
     lib = mp.load_library(args.library)
-    connect = {"pose_threshold": args.pose_threshold}
+    connect = {"pose_metric": args.pose_metric, "pose_threshold": args.pose_threshold}
     rows = []
     walk, ms, cpu = timed(lambda: layout_random_walk(lib, layout_with_props(lib), 1, 1, connect))
     rows.append(("world build, 4 props (connect + tables)", ms, cpu, f"{walk['blocked_connections']} blocked, "

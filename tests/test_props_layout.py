@@ -22,18 +22,17 @@ from props_fixtures import props_library, real_tile  # noqa: F401  (fixtures)
 Error = mp.MotionPatchError
 
 # Bridges need a pose match at the patch portal. The prop takes come from
-# other skeletons (retargeted), so their poses meet the floor's walk less
-# closely than the connect default admits; these tests are about the
-# runtime playing whatever bridges it gets, so they loosen the threshold
-# (docs/props.md has the measured distances).
-CONNECT = {"pose_threshold": 2.5}
+# other skeletons (retargeted), whose bones' twist retargeting does not carry
+# over: props connect's positions metric (joint positions in the pelvis
+# ground frame, metres) is the one meant for them (docs/props.md).
+CONNECT = {"pose_metric": "positions", "pose_threshold": 0.3}
 
 
 def props_layout(lib, width=12, height=8, use_probability=0.5):
     layout = mp.Layout.grid(width, height)
     layout.add_prop("seat", "sit_box", 4.0, 4.0, 0.0, use_probability=use_probability)
     layout.add_prop("box", "climb_box", 12.0, 4.0, 0.0, use_probability=use_probability)
-    layout.add_prop("hurdle", "hurdle", 15.2, 9.6, 0.0, use_probability=use_probability)
+    layout.add_prop("hurdle", "hurdle", 16.0, 8.8, 0.0, use_probability=use_probability)
     layout.add_prop("row", "hurdles", 4.0, 9.6, 0.0, periods=1, use_probability=use_probability)
     return layout
 
@@ -189,7 +188,8 @@ def test_check_cli_random_walk_with_props(props_library, tmp_path, capsys):
     layout = props_layout(lib)
     (tmp_path / "layout.json").write_text(json.dumps(layout.to_json()))
     rc = cli.main(["check", str(path), "--layout", str(tmp_path / "layout.json"), "--random-walk", "200000",
-                   "--connect", f"pose_threshold={CONNECT['pose_threshold']}", "--json"])
+                   "--connect", f"pose_threshold={CONNECT['pose_threshold']}", "--connect",
+                   f"pose_metric={CONNECT['pose_metric']}", "--json"])
     out = json.loads(capsys.readouterr().out)
     walk = out["random_walk"]
     assert rc == 0 and out["ok"], walk

@@ -239,6 +239,9 @@ def parse_connect_options(items) -> dict:
         key, sep, value = str(item).partition("=")
         if not sep or not key:
             raise MotionPatchError(f"--connect takes KEY=VALUE (a ConnectParams field), not {item!r}")
+        if key == "pose_metric":
+            out[key] = value
+            continue
         try:
             out[key] = int(value) if key == "max_bridges_per_portal" else float(value)
         except ValueError:
