@@ -171,12 +171,15 @@ class MP_OT_link_prop(bpy.types.Operator):
             if not os.path.isfile(path):
                 raise ValueError(f"no library at {path}: build the prop patches first")
             lib = engine.api().load_library(path)
-            prop_instances.patch_index(lib, name, "Link to Patch")
+            row = lib.patch(prop_instances.patch_index(lib, name, "Link to Patch")).kind != "prop"
         except Exception as e:
             self.report({'ERROR'}, str(e))
             return {'CANCELLED'}
         for o in obs:
-            o.motion_patches_prop.patch = name
+            link = o.motion_patches_prop
+            if link.patch != name:  # newly linked: the patch kind's capacity (a row holds anyone, a seat one)
+                link.capacity = 0 if row else 1
+            link.patch = name
         self.report({'INFO'}, f"Linked {len(obs)} object(s) to patch '{name}'")
         return {'FINISHED'}
 
