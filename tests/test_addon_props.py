@@ -336,6 +336,22 @@ def test_overlay_places_parts_as_the_core_does(blank, tile_library):
         got = prop_overlay.placed_parts(lib, k, x, y, yaw, periods)
         assert [g[0] for g in got] == list(want["part_patch"])
         np.testing.assert_allclose([g[1:] for g in got], want["part_pose"], atol=1e-6)
+    # Linked objects: a row by its base name with periods, a single prop must have none.
+    from motion_patches import prop_instances
+    row = prop_object(blank, -1.5, 0.2, math.degrees(0.4))
+    row.motion_patches_prop.patch, row.motion_patches_prop.periods = "hurdles", 2
+    insts = prop_instances.instances(blank.scene, lib)
+    layout = prop_instances.with_props(motionpatch.Layout.grid(8, 8, origin=(-4 * size, -4 * size)), insts)
+    (name, k, x, y, yaw, periods, capacity, _), = layout.resolve_props(lib)
+    assert (name, k, periods, capacity) == (row.name, names.index("hurdles.lower"), 2, 1)
+    assert (x, y, yaw) == pytest.approx((-1.5, 0.2, 0.4), abs=1e-6)
+    single = prop_object(blank, 0.3, 0.2, 0.0)
+    single.motion_patches_prop.patch, single.motion_patches_prop.periods = "hurdle", 1
+    with pytest.raises(ValueError, match="periods are for rows"):
+        prop_instances.instances(blank.scene, lib)
+    single.motion_patches_prop.patch = "no_such_patch"
+    with pytest.raises(ValueError, match="no prop patch 'no_such_patch'"):
+        prop_instances.instances(blank.scene, lib)
 
 
 def test_mark_box_takes_the_active_prop_take_and_suggest_undoes(blank):
@@ -356,19 +372,3 @@ def test_mark_box_takes_the_active_prop_take_and_suggest_undoes(blank):
     assert len([o for o in bpy.data.objects if "motion_patches_box" in o]) == 2
     bpy.ops.ed.undo()
     assert len([o for o in bpy.data.objects if "motion_patches_box" in o]) == 1
-    # Linked objects: a row by its base name with periods, a single prop must have none.
-    from motion_patches import prop_instances
-    row = prop_object(blank, -1.5, 0.2, math.degrees(0.4))
-    row.motion_patches_prop.patch, row.motion_patches_prop.periods = "hurdles", 2
-    insts = prop_instances.instances(blank.scene, lib)
-    layout = prop_instances.with_props(motionpatch.Layout.grid(8, 8, origin=(-4 * size, -4 * size)), insts)
-    (name, k, x, y, yaw, periods, capacity, _), = layout.resolve_props(lib)
-    assert (name, k, periods, capacity) == (row.name, names.index("hurdles.lower"), 2, 1)
-    assert (x, y, yaw) == pytest.approx((-1.5, 0.2, 0.4), abs=1e-6)
-    single = prop_object(blank, 0.3, 0.2, 0.0)
-    single.motion_patches_prop.patch, single.motion_patches_prop.periods = "hurdle", 1
-    with pytest.raises(ValueError, match="periods are for rows"):
-        prop_instances.instances(blank.scene, lib)
-    single.motion_patches_prop.patch = "no_such_patch"
-    with pytest.raises(ValueError, match="no prop patch 'no_such_patch'"):
-        prop_instances.instances(blank.scene, lib)
