@@ -225,7 +225,7 @@ std::vector<char> usable_connections(const Patch& p, int m) {
 
 struct Candidate {
   // key
-  int cell, part, portal, group;  // group: tile entry (in) or connection (out)
+  int cell, part, portal, group;  // group: the tile entry (in) or tile exit (out) the bridge starts or ends at
   double cost;
   int conn, sample;               // cut sample index in Patch::samples
   double dx, dy, dyaw, arc, pose;
@@ -528,7 +528,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
             c.cell = cell;
             c.part = q.part;
             c.portal = q.index;
-            c.group = into ? tile.connections[static_cast<size_t>(rec.conn)].entry : rec.conn;
+            c.group = into ? tile.connections[static_cast<size_t>(rec.conn)].entry : tile.connections[static_cast<size_t>(rec.conn)].exit;
             c.cost = (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) + pd / params.pose_threshold;
             c.conn = rec.conn;
             c.sample = rec.sample;

@@ -15,8 +15,8 @@
 //     exit (edit 0).
 // Only portals on the outer faces of a row (all faces of a single prop)
 // meet the floor. Bridge samples keep out of every part's solid grown by
-// `clearance`. Per (cell, tile entry or connection end, part, portal) the
-// cheapest bridge is kept (cost = edit relative to its tolerance + pose
+// `clearance`. Per (cell, tile entry (in) or tile exit (out), part, portal)
+// the cheapest bridge is kept (cost = edit relative to its tolerance + pose
 // distance relative to the threshold).
 //
 // A function of its inputs (fast enough to run on every move:
@@ -63,7 +63,7 @@ struct ConnectParams {
   // Bridges shorter than this (root arc length) are not made [m] [>= 0].
   double min_length = 0.3;
   // Keep at most this many bridges per patch portal (cheapest first);
-  // 0 = all (one per (cell, tile entry or connection) pair). [>= 0]
+  // 0 = all (one per (cell, tile entry or tile exit) pair). [>= 0]
   int max_bridges_per_portal = 0;
 };
 

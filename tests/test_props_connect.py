@@ -1,0 +1,349 @@
+"""Connecting placed props into the tiled floor on real data
+(native/props/connect.h): the merged library of tests/props_fixtures.py (the
+Bandai walk tile + sit/climb boxes, a hurdle and a row of hurdles retargeted
+onto the Bandai skeleton). Every bridge is checked against independent NumPy
+oracles (its ends land exactly on the tile's samples and on the patch
+portal, the edit is within the linear-edit tolerance, the pose distance is
+recomputed by forward kinematics, no sample comes near the solid), the
+blocked set against a brute-force sweep of every tile sample, and the floor
+with the prop stays one strongly connected graph (networkx)."""
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+import pytest
+
+import motionpatch
+from motionpatch import _core
+from props_fixtures import patch_index, props_library, real_tile  # noqa: F401
+
+# The retargeted prop takes meet the Bandai walk ~0.9-1.4 weighted rad apart
+# in joint rotations (the retarget does not carry bone twist over) but within
+# 0.07-0.2 m in joint positions, so the real-data placements use the
+# positions metric (docs/props.md).
+PARAMS = dict(pose_metric="positions", pose_threshold=0.2, clearance=0.1)
+EDIT = dict(max_position_edit=0.15, position_edit_per_metre=0.1, max_heading_edit=0.35, heading_edit_per_metre=0.25,
+            min_length=0.3)
+W = H = 6
+SIZE = 1.6
+
+
+_patches: dict = {}
+
+
+def patches(lib) -> list:
+    """lib.patches (a copy of every patch, samples included) taken once per library."""
+    if id(lib) not in _patches:
+        _patches[id(lib)] = (lib, lib.patches)
+    return _patches[id(lib)][1]
+
+
+_tile_arrays: dict = {}
+
+
+def tile_arrays(lib):
+    """(entries, exits, connections, samples) of the tile, copied once."""
+    if id(lib) not in _tile_arrays:
+        t = patches(lib)[0]
+        _tile_arrays[id(lib)] = (lib, (t.entries, t.exits, t.connections, t.samples))
+    return _tile_arrays[id(lib)][1]
+
+
+def layout_arrays(width=W, height=H):
+    return np.ones((height, width), np.uint8), np.zeros((height, width), np.int32)
+
+
+def wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+# ---- oracles ---------------------------------------------------------------
+
+def qmul(a, b):
+    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
+    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
+    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
+
+
+def qrot(q, v):
+    w, u = q[..., :1], q[..., 1:]
+    t = 2 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+class PositionPose:
+    """Weighted RMS joint-position distance in the pelvis ground frame, by
+    forward kinematics of the LibraryMotion frames (NumPy)."""
+
+    def __init__(self, lib):
+        m = lib.motion
+        rot = np.asarray(m.rotations, np.float64)
+        rot = rot / np.linalg.norm(rot, axis=-1, keepdims=True)
+        parents = list(m.parents)
+        offsets = np.asarray(m.skeleton.offsets, np.float64)
+        F, J = rot.shape[:2]
+        pos = np.zeros((F, J, 3))
+        glob = np.zeros((F, J, 4))
+        for j in range(J):
+            if parents[j] < 0:
+                pos[:, j] = np.asarray(m.root_offsets, np.float64)
+                glob[:, j] = rot[:, j]
+            else:
+                p = parents[j]
+                pos[:, j] = pos[:, p] + qrot(glob[:, p], np.broadcast_to(offsets[j], (F, 3)))
+                glob[:, j] = qmul(glob[:, p], rot[:, j])
+        w = np.asarray(motionpatch.default_joint_weights(m.skeleton, []), np.float64)
+        j = parents[m.skeleton.pelvis]
+        while j >= 0:  # joints above the pelvis never count
+            w[j] = 0
+            j = parents[j]
+        self.pos, self.w = pos, w / w.sum()
+
+    def __call__(self, a, b):
+        d = self.pos[a] - self.pos[b]
+        return float(np.sqrt(np.sum(self.w * np.sum(d * d, -1))))
+
+
+def part_frame(pose):
+    x, y, yaw = pose
+    return x, y, np.cos(yaw), np.sin(yaw)
+
+
+def to_world(pose, u, v):
+    x, y, c, s = part_frame(pose)
+    return x + c * u - s * v, y + s * u + c * v
+
+
+def solid_distance(lib, links, X, Y):
+    """Distance of world points to the nearest part's solid footprint."""
+    X, Y = np.asarray(X, np.float64), np.asarray(Y, np.float64)
+    best = np.full(X.shape, np.inf)
+    for patch, pose in zip(links["part_patch"], links["part_pose"]):
+        x0, y0, _, x1, y1, _ = patches(lib)[int(patch)].solid
+        x, y, c, s = part_frame(pose)
+        u = c * (X - x) + s * (Y - y)
+        v = -s * (X - x) + c * (Y - y)
+        du = np.maximum(np.maximum(x0 - u, 0), u - x1)
+        dv = np.maximum(np.maximum(y0 - v, 0), v - y1)
+        best = np.minimum(best, np.hypot(du, dv))
+    return best
+
+
+def check_bridges(lib, links, pose_oracle):
+    _, _, conns, samples = tile_arrays(lib)
+    off = links["bridge_offsets"]
+    for b in range(len(links["bridge_into"])):
+        into = bool(links["bridge_into"][b])
+        cell = int(links["bridge_cell"][b])
+        k = int(links["bridge_tile_conn"][b])
+        part = int(links["bridge_part"][b])
+        patch = patches(lib)[int(links["part_patch"][part])]
+        q = (patch.entries if into else patch.exits)[int(links["bridge_portal"][b])]
+        QX, QY = to_world(links["part_pose"][part], float(q["x"]), float(q["y"]))
+        QH = float(q["heading"]) + links["part_pose"][part][2]
+        ox, oy = (cell % W) * SIZE, (cell // W) * SIZE
+        first, count = int(conns["first_sample"][k]), int(conns["sample_count"][k])
+        mine = links["sample_pose"][off[b]:off[b + 1]]
+        frames = links["sample_frame"][off[b]:off[b + 1]]
+        n = len(mine)
+        assert n > 0
+        played = np.arange(first, first + n) if into else np.arange(first + count - n, first + count)
+        cut = first + n if into else first + count - n
+        assert np.array_equal(frames, samples["frame"][played])
+        dx, dy, dyaw = links["bridge_edit"][b]
+        # The cut sample moved by the edit is the portal, exactly.
+        assert ox + samples["x"][cut] + dx == pytest.approx(QX, abs=2e-5)
+        assert oy + samples["y"][cut] + dy == pytest.approx(QY, abs=2e-5)
+        assert abs(wrap(samples["yaw"][cut] + dyaw - QH)) < 2e-5
+        if not into:
+            assert mine[0][0] == pytest.approx(QX, abs=2e-5) and mine[0][1] == pytest.approx(QY, abs=2e-5)
+        # The tile end is the tile's own sample.
+        t = played[0] if into else played[-1]
+        e = mine[0] if into else mine[-1]
+        assert e[0] == pytest.approx(ox + samples["x"][t], abs=1e-5)
+        assert e[1] == pytest.approx(oy + samples["y"][t], abs=1e-5)
+        # Edit within the tolerance of the bridge's root arc length.
+        path = np.arange(first, cut + 1) if into else np.arange(cut, first + count)
+        arc = float(np.sum(np.hypot(np.diff(samples["x"][path]), np.diff(samples["y"][path]))))
+        assert arc >= EDIT["min_length"] - 1e-4
+        assert np.hypot(dx, dy) <= min(EDIT["max_position_edit"], EDIT["position_edit_per_metre"] * arc) + 1e-4
+        assert abs(dyaw) <= min(EDIT["max_heading_edit"], EDIT["heading_edit_per_metre"] * arc) + 1e-4
+        # Pose at the cut: recomputed, below the threshold.
+        d = pose_oracle(int(samples["frame"][cut]), int(q["pose_frame"]))
+        assert d == pytest.approx(float(links["bridge_pose_distance"][b]), abs=2e-4)
+        assert d < PARAMS["pose_threshold"]
+    # Nothing through (or near) the solid.
+    if len(links["sample_pose"]):
+        dist = solid_distance(lib, links, links["sample_pose"][:, 0], links["sample_pose"][:, 1])
+        assert dist.min() >= PARAMS["clearance"] - 1e-5
+
+
+def brute_force_blocked(lib, links):
+    """Every (cell, connection) with a tile sample within the clearance of a solid."""
+    _, _, conns, s = tile_arrays(lib)
+    conn_of = np.repeat(np.arange(len(conns)), conns["sample_count"])
+    order = np.concatenate([np.arange(f, f + n) for f, n in zip(conns["first_sample"], conns["sample_count"])])
+    x, y = s["x"][order].astype(np.float64), s["y"][order].astype(np.float64)
+    found = set()
+    for cell in range(W * H):
+        ox, oy = (cell % W) * SIZE, (cell // W) * SIZE
+        near = solid_distance(lib, links, ox + x, oy + y) <= PARAMS["clearance"]
+        for k in np.unique(conn_of[near]):
+            found.add((cell, int(k)))
+    return found
+
+
+# ---- tests -----------------------------------------------------------------
+
+PLACEMENTS = [(4.1, 4.3, 0.0), (4.9, 4.6, 0.7), (4.4, 5.2, 2.1), (5.3, 4.2, -2.6)]
+PROPS = [("sit_box", 0), ("climb_box", 0), ("hurdle", 0), ("hurdles.lower", 1)]
+
+
+@pytest.fixture(scope="module")
+def lib(props_library):
+    return props_library[0]
+
+
+@pytest.fixture(scope="module")
+def pose_oracle(lib):
+    return PositionPose(lib)
+
+
+@pytest.mark.parametrize("name,periods", PROPS)
+def test_moving_a_prop_reconnects_it(lib, pose_oracle, name, periods):
+    types, tiles = layout_arrays()
+    k = patch_index(lib, name)
+    connected = 0
+    previous = None
+    for x, y, yaw in PLACEMENTS:
+        links = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), (name, k, x, y, yaw, periods), **PARAMS)
+        # Parts: the first part's patch box is centred on the instance.
+        p0 = patches(lib)[k]
+        cx, cy = to_world(links["part_pose"][0], p0.size[0] / 2, p0.size[1] / 2)
+        assert (cx, cy) == (pytest.approx(x, abs=1e-6), pytest.approx(y, abs=1e-6))
+        assert len(links["part_patch"]) == (1 if p0.kind == "prop" else periods + 2)
+        check_bridges(lib, links, pose_oracle)
+        into = links["bridge_into"]
+        if into.any() and (~into).any():
+            connected += 1
+        if previous is not None:  # moved: parts moved, other tile connections blocked
+            assert not np.allclose(previous["part_pose"], links["part_pose"])
+        previous = links
+        print(f"{name} at ({x}, {y}, {yaw}): {int(into.sum())} bridges in, {int((~into).sum())} out, "
+              f"{len(links['blocked'])} tile connections blocked")
+    assert connected >= len(PLACEMENTS) - 1, f"{name}: bridges both ways at only {connected} placements"
+
+
+@pytest.mark.parametrize("name,periods", [("sit_box", 0), ("hurdles.lower", 1)])
+def test_blocked_set_matches_brute_force(lib, name, periods):
+    types, tiles = layout_arrays()
+    k = patch_index(lib, name)
+    links = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), (name, k, 4.5, 4.7, 0.4, periods), **PARAMS)
+    got = {(int(c), int(n)) for c, n in links["blocked"]}
+    assert len(got) == len(links["blocked"])
+    assert got == brute_force_blocked(lib, links)
+
+
+def tile_graph(lib, links, types):
+    """networkx graph of the floor with the prop: tile states (cell, entry),
+    prop portals ('in'/'out', part, index); tile connections valid for each
+    cell's mask minus the blocked ones, bridges, patch connections, row joins."""
+    ent, ext, conns, _ = tile_arrays(lib)
+    masks = _core.props.cell_masks(types, np.zeros_like(types, np.int32))
+    blocked = {(int(c), int(n)) for c, n in links["blocked"]}
+    g = nx.DiGraph()
+    bit = lambda side: 0 if side == 4 else 1 << int(side)  # noqa: E731
+    step = [(0, -1), (1, 0), (0, 1), (-1, 0)]
+    for cell in range(W * H):
+        m = masks[cell]
+        i, j = cell % W, cell // W
+        ok = ((conns["valid_masks"] >> m) & 1).astype(bool)
+        ok &= (np.vectorize(bit)(ent["side"][conns["entry"]]) & m) != 0
+        ok &= (np.vectorize(bit)(ext["side"][conns["exit"]]) & m) != 0
+        for kk in np.nonzero(ok)[0]:
+            if (cell, int(kk)) in blocked:
+                continue
+            x = int(conns["exit"][kk])
+            di, dj = step[int(ext["side"][x])]
+            g.add_edge((cell, int(conns["entry"][kk])), ((j + dj) * W + i + di, int(ext["partner"][x])))
+    parts = links["part_patch"]
+    for b in range(len(links["bridge_into"])):
+        cell, kk = int(links["bridge_cell"][b]), int(links["bridge_tile_conn"][b])
+        part, portal = int(links["bridge_part"][b]), int(links["bridge_portal"][b])
+        if links["bridge_into"][b]:
+            g.add_edge((cell, int(conns["entry"][kk])), ("in", part, portal))
+        else:
+            x = int(conns["exit"][kk])
+            di, dj = step[int(ext["side"][x])]
+            i, j = cell % W, cell // W
+            g.add_edge(("out", part, portal), ((j + dj) * W + i + di, int(ext["partner"][x])))
+    for part, patch in enumerate(parts):
+        p = patches(lib)[int(patch)]
+        for e, x in zip(p.connections["entry"], p.connections["exit"]):
+            g.add_edge(("in", part, int(e)), ("out", part, int(x)))
+        for x, q in enumerate(p.exits):
+            face, partner = int(q["face"]), int(q["partner"])
+            nxt = part + 1 if face == 1 else part - 1 if face == 3 else -1
+            if partner >= 0 and 0 <= nxt < len(parts) and len(parts) > 1:
+                g.add_edge(("out", part, x), ("in", nxt, partner))
+    return g
+
+
+@pytest.mark.parametrize("name,periods,x", [("sit_box", 0, 4.6), ("hurdles.lower", 1, 3.6)])
+def test_floor_stays_complete(lib, name, periods, x):
+    types, tiles = layout_arrays()
+    k = patch_index(lib, name)
+    links = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), (name, k, x, 4.5, 0.3, periods), **PARAMS)
+    g = tile_graph(lib, links, types)
+    # Peel dead ends (no way on), as the runtime does; what stays live must
+    # be one strongly connected component.
+    live = g.copy()
+    while True:
+        dead = [v for v in live if live.out_degree(v) == 0 or live.in_degree(v) == 0]
+        if not dead:
+            break
+        live.remove_nodes_from(dead)
+    sccs = sorted(nx.strongly_connected_components(live), key=len, reverse=True)
+    assert sccs and len(sccs[0]) == live.number_of_nodes(), \
+        f"{len(sccs)} components, sizes {[len(c) for c in sccs[:5]]}"
+    big = sccs[0]
+    assert any(v[0] == "in" for v in big) and any(v[0] == "out" for v in big), "the prop is not on the floor's graph"
+    # Entries that keep a way out to all four sides (interior cells only).
+    n_entries = len(tile_arrays(lib)[0])
+    keep = total = 0
+    for cell in range(W * H):
+        i, j = cell % W, cell // W
+        if not (0 < i < W - 1 and 0 < j < H - 1):
+            continue
+        for e in range(n_entries):
+            if (cell, e) not in big:
+                continue
+            total += 1
+            sides = set()
+            for _, nxt in g.out_edges((cell, e)):
+                if isinstance(nxt[0], int):
+                    ni, nj = nxt[0] % W, nxt[0] // W
+                    sides.add((ni - i, nj - j))
+            keep += len(sides) == 4
+    print(f"{name}: {live.number_of_nodes()} live states in one component of {g.number_of_nodes()}; "
+          f"{keep} of {total} interior entries keep all four sides")
+    assert keep > 0.5 * total
+
+
+def test_bad_instances_name_the_problem(lib):
+    types, tiles = layout_arrays()
+    k = patch_index(lib, "sit_box")
+    Error = motionpatch.MotionPatchError
+    with pytest.raises(Error, match="prop 'seat 1': patch index 99 is not in the library"):
+        _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("seat 1", 99, 4.0, 4.0, 0.0))
+    with pytest.raises(Error, match="prop 'seat 1': patch 0 'walk' is a floor tile"):
+        _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("seat 1", 0, 4.0, 4.0, 0.0))
+    with pytest.raises(Error, match="off the floor"):
+        _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("seat 1", k, 40.0, 4.0, 0.0))
+    with pytest.raises(Error, match="periods must be >= 0"):
+        _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("row", patch_index(lib, "hurdles.lower"), 4, 4, 0, -1))
+    with pytest.raises(Error, match="upper end of a row"):
+        _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("row", patch_index(lib, "hurdles.upper"), 4, 4, 0))
+    with pytest.raises(Error, match="unknown parameter 'threshold'"):
+        _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("seat 1", k, 4.0, 4.0, 0.0), threshold=0.1)
