@@ -60,7 +60,9 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys as _sys
+    if "--only-connect" not in _sys.argv:
+        main()
 
 
 def synthetic_tile(size=1.6, per_side=130, seed=1):
@@ -116,5 +118,66 @@ def bench_placement() -> None:
           f"facing pairs median {int(np.median(pairs))}, blocked tile connections median {int(np.median(blocked))}")
 
 
+def connect_library(path: str | None):
+    """The merged real library (walk tile + prop patches on its skeleton):
+    from `path` (a saved .mpl) or built as tests/props_fixtures.py builds it."""
+    if path:
+        return mp.load_library(path)
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import props_fixtures
+    import tiles_fixtures
+    m = mp.shared_mocap_dir()
+    db = tiles_fixtures.real_database(m)
+    tile = mp.build_tile(db, 1.6, similarity=tiles_fixtures.real_similarity(m))
+    return props_fixtures.build_props_library(tile, db, m)[0]
+
+
+def bench_connect(path: str | None = None, placements: int = 40) -> None:
+    """connect_prop per random placement (position in the middle of an 8 x 8
+    floor, any yaw) of the seat, box, hurdle and a row of 2 middles: median
+    and max, after the first call (which builds the tile's index, cached)."""
+    import numpy as np
+    from motionpatch import _core
+    lib = connect_library(path)
+    names = [p.name for p in lib.patches]
+    tile = lib.patch(0)
+    types, tiles = np.ones((8, 8), np.uint8), np.zeros((8, 8), np.int32)
+    params = dict(pose_metric="positions", pose_threshold=0.2)
+    t = time.perf_counter()
+    _core.props.clear_connect_cache()
+    _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("warm", names.index("sit_box"), 6.4, 6.4, 0.0), **params)
+    first = time.perf_counter() - t
+    print(f"\nconnect_prop on the real merged library: tile {len(tile.entries)} entries, {len(tile.connections)} "
+          f"connections, {len(tile.samples)} samples; first call (builds the tile index) {1000 * first:.0f} ms")
+    print("prop | placements | median ms | max ms | bridges in (median) | bridges out (median) | blocked (median)")
+    rng = np.random.default_rng(3)
+    for label, name, periods in [("seat (sit_box)", "sit_box", 0), ("box (climb_box)", "climb_box", 0),
+                                 ("obstacle (hurdle)", "hurdle", 0), ("row, 2 middles", "hurdles.lower", 2)]:
+        k = names.index(name)
+        times, n_in, n_out, n_blocked = [], [], [], []
+        for _ in range(placements):
+            yaw = rng.uniform(-np.pi, np.pi)
+            x, y = rng.uniform(4.5, 8.3), rng.uniform(4.5, 8.3)
+            if periods:  # keep the row on the floor
+                x, y = 6.4 - 3.0 * np.cos(yaw), 6.4 - 3.0 * np.sin(yaw)
+            t = time.perf_counter()
+            d = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), (name, k, x, y, yaw, periods), **params)
+            times.append(time.perf_counter() - t)
+            n_in.append(int(d["bridge_into"].sum()))
+            n_out.append(int((~d["bridge_into"]).sum()))
+            n_blocked.append(len(d["blocked"]))
+        print(f"{label} | {placements} | {1000 * np.median(times):.1f} | {1000 * max(times):.1f} | "
+              f"{int(np.median(n_in))} | {int(np.median(n_out))} | {int(np.median(n_blocked))}")
+
+
 if __name__ == "__main__":
-    bench_placement()
+    import argparse
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--library", help="a saved merged library for the connect timing (default: build it, ~100 s)")
+    ap.add_argument("--only-connect", action="store_true", help="only the connect timing")
+    args = ap.parse_args()
+    if not args.only_connect:
+        bench_placement()
+    bench_connect(args.library)
