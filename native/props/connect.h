@@ -42,16 +42,20 @@ struct ConnectParams {
   // Pose test at the cut: the distance between the bridge's frame there and
   // the portal's pose_frame (LibraryMotion frames) must be below
   // pose_threshold, in the unit of pose_metric:
+  //   Positions (default): weighted RMS distance of the joint positions in
+  //     the pelvis ground frame (root height included) [m]; blind to the
+  //     twist of a bone about itself, which retargeting does not carry over.
   //   Rotations: similarity.h's weighted joint-rotation distance without the
   //     velocity terms (library frames are not consecutive) [weighted rad];
-  //     the tile builder's similarity default is 0.15.
-  //   Positions: weighted RMS distance of the joint positions in the pelvis
-  //     ground frame (root height included) [m]; blind to the twist of a
-  //     bone about itself, which retargeting does not carry over (docs/props.md
-  //     gives measured distances between retargeted prop poses and the walk).
+  //     the tile builder's similarity default is 0.15. For props captured on
+  //     the tiles' own skeleton.
+  // Measured on the real merged library (docs/props.md): retargeted prop
+  // portals lie 0.93-1.4 weighted rad from every walk frame in rotations but
+  // 0.07-0.2 m in positions (neighbouring walk frames: 0.02 m), hence the
+  // default 0.2 m; with Rotations use ~0.3.
   enum class PoseMetric { Rotations, Positions };
-  PoseMetric pose_metric = PoseMetric::Rotations;
-  double pose_threshold = 0.3;  // [weighted rad or m] [> 0]
+  PoseMetric pose_metric = PoseMetric::Positions;
+  double pose_threshold = 0.2;  // [m, or weighted rad with Rotations] [> 0]
   // Per-joint weights of either distance, one per skeleton joint [1] [>= 0];
   // empty = similarity.h's defaults (default_joint_weights; joints above the
   // pelvis never count).
