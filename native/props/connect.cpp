@@ -99,6 +99,7 @@ class PoseDistance {
       }
     }
     require(sum > 0, "connect: at least one joint weight at or below the pelvis must be > 0");
+    weight_sum_ = sum;
   }
 
   // The frame the next distances are measured to.
@@ -115,14 +116,20 @@ class PoseDistance {
   double to_target(int a) const {
     if (a == target_) return 0;
     if (positions_) {
-      positions(a, pa_);
-      double d2 = 0, wsum = 0;
-      for (size_t k = 0; k < joints_.size(); ++k) {
-        const size_t j = static_cast<size_t>(joints_[k]);
-        d2 += weights_[k] * (pa_[j] - pt_[j]).squaredNorm();
-        wsum += weights_[k];
+      // Weighted joint positions of a frame, computed once per call and
+      // shared by every portal that tests the frame.
+      if (slot_.empty()) slot_.assign(static_cast<size_t>(m_->frame_count()), -1);
+      std::int32_t& at = slot_[static_cast<size_t>(a)];
+      if (at < 0) {
+        positions(a, pa_);
+        at = static_cast<std::int32_t>(store_.size() / joints_.size());
+        for (int j : joints_) store_.push_back(pa_[static_cast<size_t>(j)]);
       }
-      return std::sqrt(d2 / wsum);
+      const Vec3* pa = store_.data() + static_cast<size_t>(at) * joints_.size();
+      double d2 = 0;
+      for (size_t k = 0; k < joints_.size(); ++k)
+        d2 += weights_[k] * (pa[k] - pt_[static_cast<size_t>(joints_[k])]).squaredNorm();
+      return std::sqrt(d2 / weight_sum_);
     }
     double d2 = 0;
     for (size_t k = 0; k < joints_.size(); ++k) {
@@ -196,6 +203,9 @@ class PoseDistance {
   const LibraryMotion* m_;
   bool positions_ = false;
   mutable std::vector<Vec3> pa_, pb_;
+  mutable std::vector<std::int32_t> slot_;  // frame -> its block in store_, -1 = not computed
+  mutable std::vector<Vec3> store_;         // weighted joints' positions of computed frames
+  double weight_sum_ = 0;
   std::vector<Vec3> pt_;
   std::vector<Quat> rt_;
   int target_ = -1;
@@ -418,61 +428,65 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
   const double clear2 = params.clearance * params.clearance;
 
   // ---- blocked tile connections --------------------------------------------
+  // Cell by cell (in index order, so the output comes sorted), every solid
+  // whose grown bounds meet the cell marks the connections it blocks.
   {
-    std::vector<std::pair<int, int>> blocked;
-    std::vector<char> hit;
-    for (const PlacedSolid& sol : solids) {
+    struct Bounds {
       double lx, ly, hx, hy;
-      sol.bounds(params.clearance, lx, ly, hx, hy);
+    };
+    std::vector<Bounds> bounds(solids.size());
+    std::vector<char> near(layout.cells.size(), 0);
+    for (size_t k = 0; k < solids.size(); ++k) {
+      Bounds& b = bounds[k];
+      solids[k].bounds(params.clearance, b.lx, b.ly, b.hx, b.hy);
       const double stray = TileIndex::kMargin;
-      const int i0 = std::max(0, static_cast<int>(std::floor((lx - stray - layout.origin_x) / size)));
-      const int i1 = std::min(layout.width - 1, static_cast<int>(std::floor((hx + stray - layout.origin_x) / size)));
-      const int j0 = std::max(0, static_cast<int>(std::floor((ly - stray - layout.origin_y) / size)));
-      const int j1 = std::min(layout.height - 1, static_cast<int>(std::floor((hy + stray - layout.origin_y) / size)));
+      const int i0 = std::max(0, static_cast<int>(std::floor((b.lx - stray - layout.origin_x) / size)));
+      const int i1 = std::min(layout.width - 1, static_cast<int>(std::floor((b.hx + stray - layout.origin_x) / size)));
+      const int j0 = std::max(0, static_cast<int>(std::floor((b.ly - stray - layout.origin_y) / size)));
+      const int j1 = std::min(layout.height - 1, static_cast<int>(std::floor((b.hy + stray - layout.origin_y) / size)));
       for (int j = j0; j <= j1; ++j)
-        for (int i = i0; i <= i1; ++i) {
-          const int cell = layout.index(i, j);
-          if (!present(cell)) continue;
-          const int patch = layout.cells[static_cast<size_t>(cell)].patch;
-          const Patch& tile = lib.patches[static_cast<size_t>(patch)];
-          const TileIndex& ix = indexes.get(patch);
-          const double ox = layout.origin_x + i * size, oy = layout.origin_y + j * size;
-          hit.assign(tile.connections.size(), 0);
-          // Per bin: wholly inside the grown solid (convex, so its four
-          // corners inside suffice) -> every sample blocks; wholly outside
-          // (centre farther than clearance + half diagonal) -> none; else test.
-          const double half = 0.5 * TileIndex::kBin, reach = params.clearance + half * std::sqrt(2.0);
-          ix.for_each_bin(lx - ox, ly - oy, hx - ox, hy - oy, [&](const TileIndex::Bin& bin) {
-            int mode = 0;  // 0 test, 1 all, 2 none
-            if (!bin.border) {
-              const double cx = ox + bin.x0 + half, cy = oy + bin.y0 + half;
-              if (sol.distance2(cx, cy) > reach * reach) mode = 2;
-              else if (sol.distance2(cx - half, cy - half) <= clear2 && sol.distance2(cx + half, cy - half) <= clear2 &&
-                       sol.distance2(cx - half, cy + half) <= clear2 && sol.distance2(cx + half, cy + half) <= clear2)
-                mode = 1;
-            }
-            if (mode == 2) return;
-            auto block = [&](std::int32_t k) {
-              if (hit[static_cast<size_t>(k)]) return;
-              hit[static_cast<size_t>(k)] = 1;
-              blocked.emplace_back(cell, k);
-            };
-            if (mode == 1) {
-              for (std::int32_t i2 = 0; i2 < bin.conn_count; ++i2) block(bin.conns[i2]);
-              return;
-            }
-            for (std::int32_t i2 = 0; i2 < bin.count; ++i2)
-              if (!hit[static_cast<size_t>(bin.recs[i2].conn)] &&
-                  sol.distance2(ox + bin.xy[2 * i2], oy + bin.xy[2 * i2 + 1]) <= clear2)
-                block(bin.recs[i2].conn);
-          });
-        }
+        for (int i = i0; i <= i1; ++i) near[static_cast<size_t>(layout.index(i, j))] = 1;
     }
-    std::sort(blocked.begin(), blocked.end());
-    blocked.erase(std::unique(blocked.begin(), blocked.end()), blocked.end());
-    for (const auto& [cell, k] : blocked) {
-      out.blocked_cell.push_back(cell);
-      out.blocked_conn.push_back(k);
+    std::vector<char> hit;
+    const double half = 0.5 * TileIndex::kBin, reach = params.clearance + half * std::sqrt(2.0);
+    for (int cell = 0; cell < static_cast<int>(layout.cells.size()); ++cell) {
+      if (!near[static_cast<size_t>(cell)] || !present(cell)) continue;
+      const int patch = layout.cells[static_cast<size_t>(cell)].patch;
+      const Patch& tile = lib.patches[static_cast<size_t>(patch)];
+      const TileIndex& ix = indexes.get(patch);
+      const double ox = layout.origin_x + (cell % layout.width) * size, oy = layout.origin_y + (cell / layout.width) * size;
+      hit.assign(tile.connections.size(), 0);
+      for (size_t k = 0; k < solids.size(); ++k) {
+        const PlacedSolid& sol = solids[k];
+        const Bounds& b = bounds[k];
+        // Per bin: wholly inside the grown solid (convex, so its four
+        // corners inside suffice) -> every sample blocks; wholly outside
+        // (centre farther than clearance + half diagonal) -> none; else test.
+        ix.for_each_bin(b.lx - ox, b.ly - oy, b.hx - ox, b.hy - oy, [&](const TileIndex::Bin& bin) {
+          int mode = 0;  // 0 test, 1 all, 2 none
+          if (!bin.border) {
+            const double cx = ox + bin.x0 + half, cy = oy + bin.y0 + half;
+            if (sol.distance2(cx, cy) > reach * reach) mode = 2;
+            else if (sol.distance2(cx - half, cy - half) <= clear2 && sol.distance2(cx + half, cy - half) <= clear2 &&
+                     sol.distance2(cx - half, cy + half) <= clear2 && sol.distance2(cx + half, cy + half) <= clear2)
+              mode = 1;
+          }
+          if (mode == 2) return;
+          if (mode == 1) {
+            for (std::int32_t i2 = 0; i2 < bin.conn_count; ++i2) hit[static_cast<size_t>(bin.conns[i2])] = 1;
+            return;
+          }
+          for (std::int32_t i2 = 0; i2 < bin.count; ++i2)
+            if (!hit[static_cast<size_t>(bin.recs[i2].conn)] &&
+                sol.distance2(ox + bin.xy[2 * i2], oy + bin.xy[2 * i2 + 1]) <= clear2)
+              hit[static_cast<size_t>(bin.recs[i2].conn)] = 1;
+        });
+      }
+      for (size_t k = 0; k < hit.size(); ++k)
+        if (hit[k]) {
+          out.blocked_cell.push_back(cell);
+          out.blocked_conn.push_back(static_cast<std::int32_t>(k));
+        }
     }
   }
 
@@ -510,7 +524,9 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
             if (!ok[static_cast<size_t>(rec.conn)]) return;
             const double d = std::sqrt(d2);
             double dyaw = q.heading - rec.yaw;
-            if (dyaw > kPi || dyaw <= -kPi) dyaw = wrap_angle(dyaw);
+            if (dyaw > kPi) dyaw -= 2 * kPi;
+            else if (dyaw <= -kPi) dyaw += 2 * kPi;
+            if (dyaw > kPi || dyaw <= -kPi) dyaw = wrap_angle(dyaw);  // yaws outside (-pi, pi]
             if (std::abs(dyaw) > params.max_heading_edit) return;
             const double arc = into ? rec.arc : ix.arc_to_end(rec);
             if (arc < params.min_length) return;
@@ -583,6 +599,8 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
       o.x = static_cast<float>(X);
       o.y = static_cast<float>(Y);
       double yaw = rs.yaw + c.dyaw * w;
+      if (yaw > kPi) yaw -= 2 * kPi;
+      else if (yaw <= -kPi) yaw += 2 * kPi;
       if (yaw > kPi || yaw <= -kPi) yaw = wrap_angle(yaw);
       o.yaw = static_cast<float>(yaw);
       b.samples.push_back(o);
