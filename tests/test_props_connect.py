@@ -347,3 +347,23 @@ def test_bad_instances_name_the_problem(lib):
         _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("row", patch_index(lib, "hurdles.upper"), 4, 4, 0))
     with pytest.raises(Error, match="unknown parameter 'threshold'"):
         _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("seat 1", k, 4.0, 4.0, 0.0), threshold=0.1)
+
+
+def test_layout_wrapper_matches_the_core(lib):
+    from motionpatch import props_connect
+    layout = motionpatch.Layout.grid(W, H)
+    layout.add_prop("seat", "sit_box", 4.5, 4.4, 0.3)
+    layout.add_prop("row", "hurdles", 3.6, 5.0, 0.1, periods=1)
+    types, tiles = layout_arrays()
+    for i, (name, patch, periods) in enumerate([("seat", "sit_box", 0), ("row", "hurdles.lower", 1)]):
+        got = props_connect.connect_prop(lib, layout, name, **PARAMS)
+        inst = layout.resolve_props(lib)[i]
+        want = _core.props.connect_prop(lib, types, tiles, tuple(layout.origin), inst, **PARAMS)
+        assert inst[1] == patch_index(lib, patch) and inst[5] == periods
+        for key, value in want.items():
+            np.testing.assert_array_equal(got[key], value)
+        assert len(got["bridges"]) == len(want["bridge_into"])
+        b = got["bridges"][0]
+        assert len(b["frames"]) == len(b["samples"]) > 0
+    with pytest.raises(motionpatch.MotionPatchError, match="no prop named 'chair'"):
+        props_connect.connect_prop(lib, layout, "chair")
