@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <string>
 #include <tuple>
 
@@ -11,6 +12,7 @@
 #include "common/error.h"
 #include "motion/quat.h"
 #include "props/connect_index.h"
+#include "props/frame_positions.h"
 #include "similarity/similarity.h"
 
 namespace mp::props {
@@ -106,7 +108,10 @@ class PoseDistance {
   void prepare(int target) {
     target_ = target;
     if (positions_) {
-      positions(target, pt_);
+      if (!table_) table_ = frame_positions(*m_);
+      const float* p = table_->frame(target);
+      pt_.resize(static_cast<size_t>(table_->joints));
+      for (size_t j = 0; j < pt_.size(); ++j) pt_[j] = Vec3(p[3 * j], p[3 * j + 1], p[3 * j + 2]);
     } else {
       rt_.resize(joints_.size());
       for (size_t k = 0; k < joints_.size(); ++k) rt_[k] = rotation(target, joints_[k]);
@@ -116,19 +121,16 @@ class PoseDistance {
   double to_target(int a) const {
     if (a == target_) return 0;
     if (positions_) {
-      // Weighted joint positions of a frame, computed once per call and
-      // shared by every portal that tests the frame.
-      if (slot_.empty()) slot_.assign(static_cast<size_t>(m_->frame_count()), -1);
-      std::int32_t& at = slot_[static_cast<size_t>(a)];
-      if (at < 0) {
-        positions(a, pa_);
-        at = static_cast<std::int32_t>(store_.size() / joints_.size());
-        for (int j : joints_) store_.push_back(pa_[static_cast<size_t>(j)]);
-      }
-      const Vec3* pa = store_.data() + static_cast<size_t>(at) * joints_.size();
+      // Joint positions of every frame, computed once per library motion
+      // (frame_positions.h) and shared between calls.
+      if (!table_) table_ = frame_positions(*m_);
+      const float* pa = table_->frame(a);
       double d2 = 0;
-      for (size_t k = 0; k < joints_.size(); ++k)
-        d2 += weights_[k] * (pa[k] - pt_[static_cast<size_t>(joints_[k])]).squaredNorm();
+      for (size_t k = 0; k < joints_.size(); ++k) {
+        const size_t j = static_cast<size_t>(joints_[k]);
+        const Vec3 d(pa[3 * j] - pt_[j].x(), pa[3 * j + 1] - pt_[j].y(), pa[3 * j + 2] - pt_[j].z());
+        d2 += weights_[k] * d.squaredNorm();
+      }
       return std::sqrt(d2 / weight_sum_);
     }
     double d2 = 0;
@@ -203,8 +205,7 @@ class PoseDistance {
   const LibraryMotion* m_;
   bool positions_ = false;
   mutable std::vector<Vec3> pa_, pb_;
-  mutable std::vector<std::int32_t> slot_;  // frame -> its block in store_, -1 = not computed
-  mutable std::vector<Vec3> store_;         // weighted joints' positions of computed frames
+  mutable std::shared_ptr<const FramePositions> table_;
   double weight_sum_ = 0;
   std::vector<Vec3> pt_;
   std::vector<Quat> rt_;
@@ -261,7 +262,10 @@ void validate_connect_params(const ConnectParams& p) {
   require(p.max_bridges_per_portal >= 0, "connect: max_bridges_per_portal must be >= 0");
 }
 
-void clear_connect_cache() { clear_tile_index_cache(); }
+void clear_connect_cache() {
+  clear_tile_index_cache();
+  clear_frame_positions_cache();
+}
 
 std::vector<PlacedPart> place_parts(const Library& lib, const PropInstance& inst) {
   const std::string who = prop_name(inst);

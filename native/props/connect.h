@@ -21,7 +21,8 @@
 //
 // A function of its inputs (fast enough to run on every move:
 // docs/props.md gives the measured times); the only state kept between
-// calls is a cache of each floor tile's spatial index (clear_connect_cache).
+// calls is a cache of each floor tile's spatial index and of the library
+// motion's joint positions (clear_connect_cache).
 #include <vector>
 
 #include "library/patch.h"
@@ -90,11 +91,12 @@ std::vector<int> cell_masks(const Layout& layout);
 
 void validate_connect_params(const ConnectParams& p);
 
-// connect_prop keeps a spatial index of each floor tile's samples between
-// calls (props/connect_index.h: building it reads every sample, ~100 ms for
-// the Bandai walk tile; searching it per placement a few ms). The cache
-// recognises a tile by its arrays and a fingerprint of their contents; call
-// this after editing a tile's samples in place.
+// connect_prop keeps a spatial index of each floor tile's samples
+// (props/connect_index.h: building it reads every sample, ~150 ms for the
+// Bandai walk tile; searching it per placement a few ms) and the joint
+// positions of every library frame (props/frame_positions.h) between calls.
+// The caches recognise a tile or motion by its arrays and a fingerprint of
+// their contents; call this after editing one in place.
 void clear_connect_cache();
 
 }  // namespace mp::props

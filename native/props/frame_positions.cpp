@@ -1,0 +1,101 @@
+#include "props/frame_positions.h"
+
+#include <cstdint>
+#include <cstring>
+#include <mutex>
+
+#include "motion/quat.h"
+
+namespace mp::props {
+
+FramePositions compute_frame_positions(const LibraryMotion& m) {
+  FramePositions out;
+  const Skeleton& sk = m.skeleton;
+  out.frames = m.frame_count();
+  out.joints = sk.size();
+  const size_t J = static_cast<size_t>(out.joints);
+  out.xyz.resize(static_cast<size_t>(out.frames) * J * 3);
+  std::vector<Quat> rot(J);
+  std::vector<Vec3> pos(J);
+  for (int f = 0; f < out.frames; ++f) {
+    const float* q = m.rotations.data() + static_cast<size_t>(f) * J * 4;
+    for (size_t j = 0; j < J; ++j) {
+      const Quat local = Quat(q[4 * j], q[4 * j + 1], q[4 * j + 2], q[4 * j + 3]).normalized();
+      const int parent = sk.joints[j].parent;
+      if (parent < 0) {
+        const float* o = m.root_offsets.data() + static_cast<size_t>(f) * 3;
+        pos[j] = Vec3(o[0], o[1], o[2]);
+        rot[j] = local;
+      } else {
+        const size_t p = static_cast<size_t>(parent);
+        pos[j] = pos[p] + rot[p] * sk.joints[j].offset;
+        rot[j] = rot[p] * local;
+      }
+      float* x = out.xyz.data() + (static_cast<size_t>(f) * J + j) * 3;
+      x[0] = static_cast<float>(pos[j].x());
+      x[1] = static_cast<float>(pos[j].y());
+      x[2] = static_cast<float>(pos[j].z());
+    }
+  }
+  return out;
+}
+
+namespace {
+
+struct Key {
+  const void* rotations;
+  const void* roots;
+  size_t rotation_count, root_count;
+  std::uint64_t hash;
+  bool operator==(const Key& o) const {
+    return rotations == o.rotations && roots == o.roots && rotation_count == o.rotation_count &&
+           root_count == o.root_count && hash == o.hash;
+  }
+};
+
+std::uint64_t fingerprint(const LibraryMotion& m) {
+  std::uint64_t h = 0x9E3779B97F4A7C15ull;
+  auto mix = [&](std::uint64_t v) {
+    h ^= v + 0x9E3779B97F4A7C15ull + (h << 6) + (h >> 2);
+    h *= 0xBF58476D1CE4E5B9ull;
+  };
+  auto bits = [](float f) {
+    std::uint32_t u;
+    std::memcpy(&u, &f, 4);
+    return static_cast<std::uint64_t>(u);
+  };
+  mix(static_cast<std::uint64_t>(m.skeleton.size()));
+  for (const Joint& j : m.skeleton.joints) {
+    mix(static_cast<std::uint64_t>(static_cast<std::uint32_t>(j.parent)));
+    for (int k = 0; k < 3; ++k) mix(bits(static_cast<float>(j.offset[k])));
+  }
+  for (size_t i = 0; i < m.rotations.size(); i += 97) mix(bits(m.rotations[i]));
+  for (size_t i = 0; i < m.root_offsets.size(); i += 31) mix(bits(m.root_offsets[i]));
+  return h;
+}
+
+std::mutex cache_mutex;
+Key cached_key{nullptr, nullptr, 0, 0, 0};
+std::shared_ptr<const FramePositions> cached;
+
+}  // namespace
+
+std::shared_ptr<const FramePositions> frame_positions(const LibraryMotion& m) {
+  const Key key{m.rotations.data(), m.root_offsets.data(), m.rotations.size(), m.root_offsets.size(), fingerprint(m)};
+  {
+    std::lock_guard<std::mutex> lock(cache_mutex);
+    if (cached && cached_key == key) return cached;
+  }
+  auto built = std::make_shared<const FramePositions>(compute_frame_positions(m));
+  std::lock_guard<std::mutex> lock(cache_mutex);
+  cached_key = key;
+  cached = built;
+  return built;
+}
+
+void clear_frame_positions_cache() {
+  std::lock_guard<std::mutex> lock(cache_mutex);
+  cached.reset();
+}
+
+}  // namespace mp::props
