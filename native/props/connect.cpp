@@ -524,7 +524,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
           const std::vector<char>& ok = usable(cell);
           const double ox = layout.origin_x + i * size, oy = layout.origin_y + j * size;
           const double lx = q.x - ox, ly = q.y - oy;
-          ix.for_each_near(lx, ly, r, [&](const TileIndex::Rec& rec, double d2) {
+          ix.for_each_near(lx, ly, r, q.heading, params.max_heading_edit, [&](const TileIndex::Rec& rec, double d2) {
             if (!ok[static_cast<size_t>(rec.conn)]) return;
             const double d = std::sqrt(d2);
             double dyaw = q.heading - rec.yaw;

@@ -55,12 +55,17 @@ TileIndex::TileIndex(const Patch& tile) {
     for (int i = 0; i < c.sample_count; ++i, ++at) {
       const RootSample& r = tile.samples[static_cast<size_t>(c.first_sample + i)];
       const auto to = static_cast<size_t>(fill[static_cast<size_t>(bin_of[at])]++);
-      recs_[to] = {c.first_sample + i, static_cast<std::int32_t>(k), r.yaw, arc[at]};
+      constexpr double kPi = 3.14159265358979323846;
+      double yaw = r.yaw;
+      if (yaw > kPi || yaw <= -kPi) yaw = std::remainder(yaw, 2 * kPi);
+      if (yaw <= -kPi) yaw += 2 * kPi;
+      recs_[to] = {c.first_sample + i, static_cast<std::int32_t>(k), static_cast<float>(yaw), arc[at]};
       xy_[2 * to] = r.x;
       xy_[2 * to + 1] = r.y;
     }
   }
-  // Distinct connections per bin (records of one bin are in connection order).
+  // Distinct connections per bin (records of one bin are in connection
+  // order here), then each bin's records sorted by yaw.
   conn_begin_.assign(bins + 1, 0);
   for (size_t b = 0; b < bins; ++b) {
     std::int32_t last = -1;
@@ -70,6 +75,28 @@ TileIndex::TileIndex(const Patch& tile) {
         conns_.push_back(last);
       }
     conn_begin_[b + 1] = static_cast<std::int32_t>(conns_.size());
+  }
+  std::vector<std::int32_t> order;
+  std::vector<Rec> recs;
+  std::vector<float> xy;
+  for (size_t b = 0; b < bins; ++b) {
+    const std::int32_t a = begin_[b], z = begin_[b + 1];
+    if (z - a < 2) continue;
+    order.resize(static_cast<size_t>(z - a));
+    for (std::int32_t i = 0; i < z - a; ++i) order[static_cast<size_t>(i)] = a + i;
+    std::stable_sort(order.begin(), order.end(), [&](std::int32_t p, std::int32_t q) {
+      return recs_[static_cast<size_t>(p)].yaw < recs_[static_cast<size_t>(q)].yaw;
+    });
+    recs.resize(order.size());
+    xy.resize(2 * order.size());
+    for (size_t i = 0; i < order.size(); ++i) {
+      const size_t from = static_cast<size_t>(order[i]);
+      recs[i] = recs_[from];
+      xy[2 * i] = xy_[2 * from];
+      xy[2 * i + 1] = xy_[2 * from + 1];
+    }
+    std::copy(recs.begin(), recs.end(), recs_.begin() + a);
+    std::copy(xy.begin(), xy.end(), xy_.begin() + 2 * a);
   }
 }
 

@@ -4,6 +4,7 @@
 // over the tile (samples that stray outside it land in the border bins), with
 // the root arc length from the connection's first sample. Built once per
 // tile per call in one pass over the samples.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <map>
@@ -23,24 +24,52 @@ class TileIndex {
   struct Rec {
     std::int32_t sample;  // Patch::samples index
     std::int32_t conn;    // connection index
-    float yaw;            // the sample's heading [rad]
+    float yaw;            // the sample's heading, wrapped into (-pi, pi] [rad]
     float arc;            // root arc length from the connection's first sample [m]
   };
 
   explicit TileIndex(const Patch& tile);
 
-  // f(rec, squared distance) for every sample within r of (x, y) (tile frame).
+  // f(rec, squared distance) for every sample within r of (x, y) (tile
+  // frame) whose yaw is within max_turn of `heading` (records are sorted by
+  // yaw inside each bin, so only that window is read) [m, rad].
   template <class F>
-  void for_each_near(double x, double y, double r, F&& f) const {
+  void for_each_near(double x, double y, double r, double heading, double max_turn, F&& f) const {
     const int b0 = bin(x - r), b1 = bin(x + r), c0 = bin(y - r), c1 = bin(y + r);
     const double r2 = r * r;
+    // The yaw window as up to two intervals inside (-pi, pi].
+    constexpr double kPi = 3.14159265358979323846;
+    double lo[2], hi[2];
+    int windows = 1;
+    if (max_turn >= kPi) {
+      lo[0] = -kPi - 1;
+      hi[0] = kPi + 1;
+    } else {
+      double a = heading - max_turn, b = heading + max_turn;
+      while (a <= -kPi) { a += 2 * kPi; b += 2 * kPi; }
+      while (a > kPi) { a -= 2 * kPi; b -= 2 * kPi; }
+      lo[0] = a;
+      hi[0] = std::min(b, kPi);
+      if (b > kPi) {
+        windows = 2;
+        lo[1] = -kPi - 1;
+        hi[1] = b - 2 * kPi;
+      }
+    }
     for (int v = c0; v <= c1; ++v)
       for (int u = b0; u <= b1; ++u) {
         const size_t b = static_cast<size_t>(v) * static_cast<size_t>(n_) + static_cast<size_t>(u);
-        for (std::int32_t i = begin_[b]; i < begin_[b + 1]; ++i) {
-          const double dx = x - xy_[2 * static_cast<size_t>(i)], dy = y - xy_[2 * static_cast<size_t>(i) + 1];
-          const double d2 = dx * dx + dy * dy;
-          if (d2 <= r2) f(recs_[static_cast<size_t>(i)], d2);
+        const Rec* first = recs_.data() + begin_[b];
+        const Rec* last = recs_.data() + begin_[b + 1];
+        if (first == last) continue;
+        for (int w = 0; w < windows; ++w) {
+          const Rec* a = std::lower_bound(first, last, lo[w], [](const Rec& rec, double t) { return rec.yaw < t; });
+          for (const Rec* rec = a; rec != last && rec->yaw <= hi[w]; ++rec) {
+            const size_t i = static_cast<size_t>(rec - recs_.data());
+            const double dx = x - xy_[2 * i], dy = y - xy_[2 * i + 1];
+            const double d2 = dx * dx + dy * dy;
+            if (d2 <= r2) f(*rec, d2);
+          }
         }
       }
   }
