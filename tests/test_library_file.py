@@ -91,6 +91,56 @@ def test_v1_fixture_gets_a_derived_solid_and_v2_keeps_it(data_dir, tmp_path):
         back.to_bytes()
 
 
+def as_version_1(data: bytes) -> bytes:
+    """The same library as format version 1 wrote it: patch field records of
+    16 bytes (no solid), version 1 in the header."""
+    out = []
+    for tag, flags, offset, size, _ in chunks(data):
+        body = data[offset:offset + size]
+        if tag == b"PTCH":
+            pos = 0
+            for _ in range(2):  # name, motion type
+                n = struct.unpack_from("<I", body, pos)[0]
+                pos += 4 + n
+            assert struct.unpack_from("<I", body, pos)[0] == 40
+            body = body[:pos] + struct.pack("<I", 16) + body[pos + 4:pos + 4 + 16] + body[pos + 4 + 40:]
+        out.append((tag, flags, body))
+    table_end = HEADER + CHUNK_ENTRY * len(out)
+    blob, entries, at = b"", b"", table_end
+    for tag, flags, body in out:
+        pad = (-at) % 8
+        blob += b"\0" * pad
+        at += pad
+        entries += struct.pack("<4sIQQ", tag, flags, at, len(body))
+        blob += body
+        at += len(body)
+    payload = entries + blob
+    head = data[:8] + struct.pack("<IIQII", 1, len(out), len(payload), zlib.crc32(payload) & 0xFFFFFFFF, 0)
+    return head + payload
+
+
+def test_version_1_props_take_their_solid_from_build_info():
+    # A merged library's build_info nests the prop builder's record (with
+    # "prop_in_patch") as escaped JSON; version-1 files find it there.
+    import json
+    lib = make_small_library()
+    prop = lib.patches[1]
+    prop.solid = (0.2, 0.1, 0.0, 0.8, 0.4, 0.45)
+    lib.set_patch(1, prop)
+    inner = json.dumps({"builder": "props", "patch": "bench", "kind": "prop",
+                        "prop_in_patch": [0.2, 0.1, 0, 0.8, 0.4, 0.45]})
+    lib.build_info = json.dumps({"library": json.dumps({"builder": "tile"}), "added": inner})
+    v1 = as_version_1(lib.to_bytes())
+    back = motionpatch.Library.from_bytes(v1, "old.mpl")
+    assert struct.unpack_from("<I", v1, 8)[0] == 1
+    assert back.patches[1].solid == pytest.approx((0.2, 0.1, 0.0, 0.8, 0.4, 0.45))
+    assert back.patches[0].solid == (0, 0, 0, 0, 0, 0)
+    # Without the record: the builders' default rule.
+    lib.build_info = "{}"
+    back = motionpatch.Library.from_bytes(as_version_1(lib.to_bytes()), "old.mpl")
+    assert back.patches[1].solid == pytest.approx((0.25, 0.125, 0.0, 0.75, 0.375, 0.45))
+
+
 def test_wrong_magic_and_short_files():
     data = make_small_library().to_bytes()
     with pytest.raises(Error, match="wrong magic"):

@@ -92,7 +92,7 @@ std::vector<int> cell_masks(const Layout& layout);
 void validate_connect_params(const ConnectParams& p);
 
 // connect_prop keeps a spatial index of each floor tile's samples
-// (props/connect_index.h: building it reads every sample, ~150 ms for the
+// (props/connect_index.h: building it reads and sorts every sample, ~0.4 s for the
 // Bandai walk tile; searching it per placement a few ms) and the joint
 // positions of every library frame (props/frame_positions.h) between calls.
 // The caches recognise a tile or motion by its arrays and a fingerprint of

@@ -118,7 +118,7 @@ class TileIndex {
 };
 
 // The index of a tile, shared between calls: building it reads every
-// sample of the tile (3.2 M for the Bandai walk tile, ~100 ms), searching it
+// sample of the tile (3.2 M for the Bandai walk tile, ~0.4 s), searching it
 // for one placement a few percent of them. Kept in a small process-wide
 // cache keyed by the tile's identity and a fingerprint of its contents
 // (addresses and sizes of its arrays, a strided hash of its samples and
