@@ -306,6 +306,8 @@ std::vector<PlacedPart> place_parts(const Library& lib, const PropInstance& inst
                                                                                     : std::string("transition")) +
          ", not a prop patch or a row's lower end");
   }
+  require(lib.motion.skeleton.size() > 0 && lib.motion.frame_count() > 0,
+          who + ": the library has no motion (skeleton and frames) to measure poses with");
   const int F = lib.motion.frame_count();
   for (int pi : {patches.front(), patches.size() > 1 ? patches[1] : patches.front(), patches.back()}) {
     const Patch& p = lib.patches[static_cast<size_t>(pi)];

@@ -449,6 +449,9 @@ TEST(bad_instances_fail_naming_the_problem) {
   Library other = lib;
   other.patches[1].entries[0].pose_frame = 500;
   CHECK_THROWS(pp::connect_prop(other, layout, inst), "pose frame 500 outside the library motion");
+  Library no_motion = lib;
+  no_motion.motion = LibraryMotion{};
+  CHECK_THROWS(pp::connect_prop(no_motion, layout, inst), "prop 'chair 3': the library has no motion");
   pp::ConnectParams bad;
   bad.pose_threshold = 0;
   CHECK_THROWS(pp::connect_prop(lib, layout, inst, bad), "pose_threshold");
