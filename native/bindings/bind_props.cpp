@@ -148,28 +148,33 @@ py::dict links_dict(const mp::PropLinks& L) {
   py::array_t<float> edit({B, py::ssize_t{3}}), pose(B);
   py::array_t<std::int32_t> frame(static_cast<py::ssize_t>(N));
   py::array_t<float> samples({static_cast<py::ssize_t>(N), py::ssize_t{3}});
-  py::ssize_t n = 0;
-  offsets.mutable_at(0) = 0;
-  for (py::ssize_t i = 0; i < B; ++i) {
-    const mp::Bridge& b = L.bridges[static_cast<size_t>(i)];
-    into.mutable_at(i) = b.into_patch;
-    cell.mutable_at(i) = b.cell;
-    conn.mutable_at(i) = b.tile_conn;
-    entry.mutable_at(i) = b.tile_entry;
-    part.mutable_at(i) = b.part;
-    portal.mutable_at(i) = b.portal;
-    edit.mutable_at(i, 0) = b.edit_dx;
-    edit.mutable_at(i, 1) = b.edit_dy;
-    edit.mutable_at(i, 2) = b.edit_dyaw;
-    pose.mutable_at(i) = b.pose_distance;
+  bool* into_p = into.mutable_data();
+  std::int32_t *cell_p = cell.mutable_data(), *conn_p = conn.mutable_data(), *entry_p = entry.mutable_data(),
+               *part_p = part.mutable_data(), *portal_p = portal.mutable_data(), *off_p = offsets.mutable_data(),
+               *frame_p = frame.mutable_data();
+  float *edit_p = edit.mutable_data(), *pose_p = pose.mutable_data(), *sample_p = samples.mutable_data();
+  size_t n = 0;
+  off_p[0] = 0;
+  for (size_t i = 0; i < static_cast<size_t>(B); ++i) {
+    const mp::Bridge& b = L.bridges[i];
+    into_p[i] = b.into_patch;
+    cell_p[i] = b.cell;
+    conn_p[i] = b.tile_conn;
+    entry_p[i] = b.tile_entry;
+    part_p[i] = b.part;
+    portal_p[i] = b.portal;
+    edit_p[3 * i] = b.edit_dx;
+    edit_p[3 * i + 1] = b.edit_dy;
+    edit_p[3 * i + 2] = b.edit_dyaw;
+    pose_p[i] = b.pose_distance;
     for (const mp::RootSample& r : b.samples) {
-      frame.mutable_at(n) = r.frame;
-      samples.mutable_at(n, 0) = r.x;
-      samples.mutable_at(n, 1) = r.y;
-      samples.mutable_at(n, 2) = r.yaw;
+      frame_p[n] = r.frame;
+      sample_p[3 * n] = r.x;
+      sample_p[3 * n + 1] = r.y;
+      sample_p[3 * n + 2] = r.yaw;
       ++n;
     }
-    offsets.mutable_at(i + 1) = static_cast<std::int32_t>(n);
+    off_p[i + 1] = static_cast<std::int32_t>(n);
   }
   d["bridge_into"] = into;
   d["bridge_cell"] = cell;
