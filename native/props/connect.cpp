@@ -506,6 +506,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
   };
   auto search = [&](const std::vector<WorldPortal>& portals, bool into, std::vector<Candidate>& cands) {
     std::vector<float> pose_memo;
+    std::vector<std::int32_t> best_of, touched;  // per connection: its candidate for this (portal, cell), -1 none
     for (size_t pi = 0; pi < portals.size(); ++pi) {
       const WorldPortal& q = portals[pi];
       pose_memo.assign(static_cast<size_t>(F), -1.0f);  // pose distance of each frame to this portal's
@@ -524,6 +525,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
           const Patch& tile = lib.patches[static_cast<size_t>(patch)];
           const TileIndex& ix = indexes.get(patch);
           const std::vector<char>& ok = usable(cell);
+          if (best_of.size() < tile.connections.size()) best_of.resize(tile.connections.size(), -1);
           const double ox = layout.origin_x + i * size, oy = layout.origin_y + j * size;
           const double lx = q.x - ox, ly = q.y - oy;
           ix.for_each_near(lx, ly, r, q.heading, params.max_heading_edit, [&](const TileIndex::Rec& rec, double d2) {
@@ -546,12 +548,24 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
             if (memo < 0) memo = static_cast<float>(pose.to_target(rs.frame));
             const double pd = memo;
             if (pd >= params.pose_threshold) return;
-            Candidate c;
+            const double cost = (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) + pd / params.pose_threshold;
+            // One cut per connection and portal: the cheapest of its samples
+            // near the portal (neighbouring cuts of one connection differ by
+            // a few centimetres; keeping them all only multiplies the work).
+            std::int32_t& slot = best_of[static_cast<size_t>(rec.conn)];
+            if (slot >= 0) {
+              if (cands[static_cast<size_t>(slot)].cost <= cost) return;
+            } else {
+              slot = static_cast<std::int32_t>(cands.size());
+              touched.push_back(rec.conn);
+              cands.emplace_back();
+            }
+            Candidate& c = cands[static_cast<size_t>(slot)];
             c.cell = cell;
             c.part = q.part;
             c.portal = q.index;
             c.group = into ? tile.connections[static_cast<size_t>(rec.conn)].entry : tile.connections[static_cast<size_t>(rec.conn)].exit;
-            c.cost = (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) + pd / params.pose_threshold;
+            c.cost = cost;
             c.conn = rec.conn;
             c.sample = rec.sample;
             c.dx = lx - rs.x;
@@ -559,8 +573,9 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
             c.dyaw = dyaw;
             c.arc = arc;
             c.pose = pd;
-            cands.push_back(c);
           });
+          for (std::int32_t k : touched) best_of[static_cast<size_t>(k)] = -1;
+          touched.clear();
         }
     }
   };
