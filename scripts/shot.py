@@ -89,9 +89,11 @@ def mocap_files(takes):
 
 # Prop takes: (patch name, kind, take in the shared mocap, metres per file unit,
 # where the prop stands as (x, y) in cell units of the grid, yaw [rad]).
+# Places where the connect step finds bridges both ways (`motionpatch check
+# LIB --layout L --random-walk N` lists bridges and uses per prop).
 PROPS = (
     ("climb_box", "box", "cmu_iclone_dragonforged/001_14.bvh", 0.01, (2.5, 3.5), 0.5),
-    ("hurdle", "obstacle", "sfu_motionviewer/HopOverObstacle001.bvh", 0.0254, (3.0, 2.0), 1.5708),
+    ("hurdle", "obstacle", "sfu_motionviewer/HopOverObstacle001.bvh", 0.0254, (2.5, 1.5), 0.7),
 )
 
 
