@@ -75,10 +75,11 @@ class MP_PropScene(bpy.types.PropertyGroup):
     link_patch: StringProperty(name="Patch", default="",
                                description="Patch that Link to Patch assigns to the selected objects")
     connect_threshold: FloatProperty(
-        name="Pose threshold", default=0.0, min=0.0, max=10.0,
-        description="Largest pose distance where a bridge from the floor meets the patch portal, in the "
-                    "props connect step's unit (weighted rad; 0 = its default, 0.3); retargeted prop takes "
-                    "often need more (the runtime's real-data tests use 2.5)")
+        name="Pose threshold", default=0.0, min=0.0, max=2.0, unit='LENGTH',
+        description="Largest pose difference where a bridge from the floor meets a patch entry or exit: weighted "
+                    "RMS distance of the joint positions in the pelvis ground frame [m] (the props connect "
+                    "step's pose metric); 0 = its default, 0.2 m. Larger finds more bridges with a bigger "
+                    "pose jump at the join")
     stay_seconds: FloatProperty(
         name="Stay", default=3.0, min=0.0, max=600.0, unit='TIME_ABSOLUTE',
         description="In a seat or box patch a character picks the connection whose duration is closest to this "

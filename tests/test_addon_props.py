@@ -259,7 +259,6 @@ def test_bake_uses_linked_prop(box_scene, monkeypatch):
     ob.motion_patches_prop.use_probability = 1.0
     s.characters, s.duration, s.seed = 8, 30.0, 3
     s.body_mesh = False
-    context.scene.motion_patches_props.connect_threshold = 2.5  # as the runtime's real-data props tests
     from motion_patches import engine, prop_instances
     seen = {}
     simulate = engine.simulate
