@@ -13,8 +13,6 @@ import motionpatch
 from addon_fixtures import addon, blank, bone_heads, bpy, registered_addon  # noqa: F401
 
 TAKES = 20  # per Bandai folder; fewer takes give an empty tile with default parameters
-pytestmark = pytest.mark.slow
-
 
 def bandai_files(mocap_dir):
     base = mocap_dir / "bandai_namco" / "dataset-2"

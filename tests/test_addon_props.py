@@ -16,8 +16,6 @@ from motionpatch import props
 from addon_fixtures import addon, blank, bpy, registered_addon  # noqa: F401
 from addon_props_fixtures import BOX_TAKE, OBSTACLE_TAKES, mocap_file, tile_library  # noqa: F401
 
-pytestmark = pytest.mark.slow
-
 
 def import_take(context, path, scale, mode):
     s = context.scene.motion_patches

@@ -14,8 +14,6 @@ from addon_fixtures import addon, blank, bpy, registered_addon  # noqa: F401
 from addon_retarget_fixtures import LIMBS, SPINE, angle, characters, crowd_fk, evaluated_heads, mixamo_rig, snapshot
 
 TAKES = 20  # per Bandai folder (fewer give an empty tile with default parameters)
-pytestmark = pytest.mark.slow
-
 
 @pytest.fixture(scope="module")
 def library_path(mocap_dir, tmp_path_factory):

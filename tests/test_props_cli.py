@@ -18,8 +18,6 @@ import motionpatch
 from motionpatch import _core, props
 from addon_props_fixtures import BOX_TAKE, OBSTACLE_TAKES, mocap_file, suggested, tile_library  # noqa: F401
 
-pytestmark = pytest.mark.slow
-
 
 def cli(*args):
     return subprocess.run([sys.executable, "-m", "motionpatch", *map(str, args)], capture_output=True, text=True,
