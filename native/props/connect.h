@@ -15,8 +15,9 @@
 //     exit (edit 0).
 // Only portals on the outer faces of a row (all faces of a single prop)
 // meet the floor. Bridge samples keep out of every part's solid grown by
-// `clearance`. Per (cell, tile entry (in) or tile exit (out), part, portal)
-// the cheapest bridge is kept (cost = edit relative to its tolerance + pose
+// `clearance`. Each tile connection offers one cut per portal (its cheapest
+// sample near it); per (cell, tile entry (in) or tile exit (out), part,
+// portal) the cheapest bridge is kept (cost = edit relative to its tolerance + pose
 // distance relative to the threshold).
 //
 // A function of its inputs (fast enough to run on every move:
