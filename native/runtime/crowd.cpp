@@ -70,6 +70,7 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   cell_chars_.assign(static_cast<size_t>(n), {});
   entering_.assign(static_cast<size_t>(n), 0);
   inside_.assign(static_cast<size_t>(world_.prop_count()), 0);
+  seekers_.assign(static_cast<size_t>(world_.prop_count()), 0);
   slot_inside_.assign(static_cast<size_t>(world_.slot_count()), 0);
   stats_.props.assign(static_cast<size_t>(world_.prop_count()), PropUseStats{});
   setup_ = make_measure_setup(mo, params.measure_params);
@@ -180,8 +181,14 @@ void Crowd::commit(int k, Segment s) {
       ch.entered_part = -1;
     }
   }
+  const bool was_prop = old.cell >= 0 && old.kind != SegKind::Tile, is_prop = s.move.kind != SegKind::Tile;
+  if (was_prop != is_prop) {
+    if (is_prop) prop_chars_.insert(std::lower_bound(prop_chars_.begin(), prop_chars_.end(), k), k);
+    else prop_chars_.erase(std::lower_bound(prop_chars_.begin(), prop_chars_.end(), k));
+  }
   ch.seg = s;
   ch.seg_end = s.start + world_.move_frames(s.move);
+  segment_box(s.move, ch.box);
   ++stats_.segments[static_cast<int>(s.move.kind)];
   cell_chars_[static_cast<size_t>(s.move.cell)].push_back(k);
   ch.entering = -1;
@@ -200,7 +207,7 @@ void Crowd::commit(int k, Segment s) {
     const int cap = world_.layout().props[static_cast<size_t>(inst)].capacity;
     if (cap > 0 && now > cap) ++stats_.capacity_exceeded;
     ch.entered_part = s.move.part;
-    ch.seeking = -1;
+    set_seeking(ch, -1);
     ch.asked[static_cast<size_t>(inst)] = 1;  // used: not again before it has walked away
   } else if (s.move.kind == SegKind::Patch) {
     ++stats_.props[static_cast<size_t>(world_.slot(s.move.slot).instance)].patch_connections;
@@ -216,6 +223,17 @@ bool Crowd::has_room(int slot) const { return has_room_instance(world_.slot(slot
 bool Crowd::has_room_instance(int inst) const {
   const int cap = world_.layout().props[static_cast<size_t>(inst)].capacity;
   return cap == 0 || inside_[static_cast<size_t>(inst)] < cap;
+}
+
+bool Crowd::has_room_to_seek(int inst) const {
+  const int cap = world_.layout().props[static_cast<size_t>(inst)].capacity;
+  return cap == 0 || inside_[static_cast<size_t>(inst)] + seekers_[static_cast<size_t>(inst)] < cap;
+}
+
+void Crowd::set_seeking(Character& ch, int inst) {
+  if (ch.seeking >= 0) --seekers_[static_cast<size_t>(ch.seeking)];
+  ch.seeking = inst;
+  if (inst >= 0) ++seekers_[static_cast<size_t>(inst)];
 }
 
 namespace {
@@ -254,40 +272,97 @@ struct Track {
 
 }  // namespace
 
+void Crowd::segment_box(const Move& m, double* box) const {
+  // Every ground point Track::at can return for this move: its samples and
+  // the straight extrapolation avoid_horizon frames past its end.
+  const SampleSpan sp = world_.span(m);
+  box[0] = box[1] = std::numeric_limits<double>::max();
+  box[2] = box[3] = std::numeric_limits<double>::lowest();
+  auto add = [&](double x, double y) {
+    box[0] = std::min(box[0], x);
+    box[1] = std::min(box[1], y);
+    box[2] = std::max(box[2], x);
+    box[3] = std::max(box[3], y);
+  };
+  double x = 0, y = 0;
+  for (std::int32_t i = 0; i < sp.count; ++i) {
+    sp.world(sp.samples[i], x, y);
+    add(x, y);
+  }
+  if (sp.count > 0) {
+    double px, py;
+    sp.world(sp.samples[sp.count >= 2 ? sp.count - 2 : 0], px, py);
+    const double h = static_cast<double>(params_.avoid_horizon);
+    add(x + (x - px) * h, y + (y - py) * h);
+  }
+  // float samples placed in double: a hair of slack so the box test never cuts a pair Track would see
+  box[0] -= 1e-4;
+  box[1] -= 1e-4;
+  box[2] += 1e-4;
+  box[3] += 1e-4;
+}
+
 bool Crowd::conflicts(int k, const Move& m, std::int64_t t, double* min_d) const {
   const double r = params_.avoidance_radius, r2 = r * r;
   const Track mine{world_.span(m), t};
   const std::int64_t n_mine = mine.sp.count;
   const Layout& L = world_.layout();
-  const int ci = m.cell % L.width, cj = m.cell / L.width;
   const std::int64_t H = params_.avoid_horizon;
   double best = 1e18;
   const int stride = params_.avoid_stride;
-  for (int dj = -1; dj <= 1; ++dj)
-    for (int di = -1; di <= 1; ++di) {
-      if (!L.inside(ci + di, cj + dj)) continue;
-      const int oc = L.index(ci + di, cj + dj);
-      for (std::int32_t o : cell_chars_[static_cast<size_t>(oc)]) {
-        if (o == k) continue;
-        const Segment& os = chars_[static_cast<size_t>(o)].seg;
-        const Track other{world_.span(os.move), os.start};
-        const std::int64_t n_other = other.sp.count;
-        // Both committed (plus the extrapolated horizon past either end).
-        const std::int64_t lo = std::max(t, os.start);
-        const std::int64_t hi = std::min(t + n_mine + H, os.start + n_other + H);
-        for (std::int64_t f = lo; f < hi; f += stride) {
-          if (f >= t + n_mine && f >= os.start + n_other) break;  // both extrapolated: unknown
-          double ax, ay, bx, by;
-          mine.at(f, ax, ay);
-          other.at(f, bx, by);
-          const double d2 = (ax - bx) * (ax - bx) + (ay - by) * (ay - by);
-          if (d2 < best) {
-            best = d2;
-            if (d2 < r2 && !min_d) return true;
-          }
-        }
+  double mb[4];
+  segment_box(m, mb);
+  // Others are listed in the cell of their segment (a tile connection stays
+  // in its cell, its extrapolation spills into the next): look at the cells
+  // under this move's box grown by the radius, and one ring more. Bridges
+  // and prop patches can reach further than one cell from the cell they are
+  // listed in: those (few) characters are checked wherever they are listed.
+  const double cs = world_.cell_size();
+  auto cell_i = [&](double x) {
+    const double f = std::floor((x - L.origin_x) / cs);
+    return static_cast<int>(std::max(-1.0, std::min(f, static_cast<double>(L.width))));
+  };
+  auto cell_j = [&](double y) {
+    const double f = std::floor((y - L.origin_y) / cs);
+    return static_cast<int>(std::max(-1.0, std::min(f, static_cast<double>(L.height))));
+  };
+  const int ci = m.cell % L.width, cj = m.cell / L.width;
+  const int i0 = std::max(0, std::min(ci, cell_i(mb[0] - r)) - 1), i1 = std::min(L.width - 1, std::max(ci, cell_i(mb[2] + r)) + 1);
+  const int j0 = std::max(0, std::min(cj, cell_j(mb[1] - r)) - 1), j1 = std::min(L.height - 1, std::max(cj, cell_j(mb[3] + r)) + 1);
+  // true: within the radius (and the caller only wants to know that)
+  auto check = [&](std::int32_t o) {
+    if (o == k) return false;
+    const Character& oc = chars_[static_cast<size_t>(o)];
+    if (oc.box[0] > mb[2] + r || oc.box[2] < mb[0] - r || oc.box[1] > mb[3] + r || oc.box[3] < mb[1] - r) return false;
+    const Segment& os = oc.seg;
+    const Track other{world_.span(os.move), os.start};
+    const std::int64_t n_other = other.sp.count;
+    // Both committed (plus the extrapolated horizon past either end).
+    const std::int64_t lo = std::max(t, os.start);
+    const std::int64_t hi = std::min(t + n_mine + H, os.start + n_other + H);
+    for (std::int64_t f = lo; f < hi; f += stride) {
+      if (f >= t + n_mine && f >= os.start + n_other) break;  // both extrapolated: unknown
+      double ax, ay, bx, by;
+      mine.at(f, ax, ay);
+      other.at(f, bx, by);
+      const double d2 = (ax - bx) * (ax - bx) + (ay - by) * (ay - by);
+      if (d2 < best) {
+        best = d2;
+        if (d2 < r2 && !min_d) return true;
       }
     }
+    return false;
+  };
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i)
+      for (std::int32_t o : cell_chars_[static_cast<size_t>(L.index(i, j))])
+        if (check(o)) return true;
+  for (std::int32_t o : prop_chars_) {
+    const int oc = chars_[static_cast<size_t>(o)].seg.move.cell;
+    const int oi = oc % L.width, oj = oc / L.width;
+    if (oi >= i0 && oi <= i1 && oj >= j0 && oj <= j1) continue;  // seen above
+    if (check(o)) return true;
+  }
   if (min_d) *min_d = std::sqrt(best);
   return best < r2;
 }
@@ -325,9 +400,12 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
   // Wandering near a free prop: decide once per approach whether to use it.
   int seek = -1;
   if (!prop_state && safe && !goal && world_.prop_count() > 0) {
-    if (ch.seeking >= 0 && (!has_room_instance(ch.seeking) || world_.prop_distance(ch.seeking, s) == World::kPropFar)) {
-      ch.asked[static_cast<size_t>(ch.seeking)] = 0;  // somebody was quicker: ask again when it is free
-      ch.seeking = -1;
+    // Give up when somebody was quicker (ask again when it is free) or when
+    // avoidance has taken it out of the radius (plus the one connection of slack).
+    if (ch.seeking >= 0 && (!has_room_instance(ch.seeking) ||
+                            world_.prop_distance(ch.seeking, s) > params_.prop_attraction + 1)) {
+      ch.asked[static_cast<size_t>(ch.seeking)] = 0;
+      set_seeking(ch, -1);
     }
     for (int i = 0; i < world_.prop_count(); ++i) {
       const int d = world_.prop_distance(i, s);
@@ -335,9 +413,15 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
         ch.asked[static_cast<size_t>(i)] = 0;  // out of its radius: may ask again next time
         continue;
       }
-      if (ch.seeking >= 0 || ch.asked[static_cast<size_t>(i)] || !has_room_instance(i)) continue;
+      // A full prop, or one enough others are already heading for (inside +
+      // heading <= capacity), draws nobody from afar: a crowd would only
+      // converge on it and stand round it. Asked again once it has room.
+      // Where a bridge in starts (d = 0) a free prop may be taken anyway
+      // (nobody has to walk anywhere for that); the one heading for it gives up.
+      if (ch.seeking >= 0 || ch.asked[static_cast<size_t>(i)]) continue;
+      if (!(has_room_to_seek(i) || (d == 0 && has_room_instance(i)))) continue;
       ch.asked[static_cast<size_t>(i)] = 1;
-      if (ch.rng.uniform() < world_.layout().props[static_cast<size_t>(i)].use_probability) ch.seeking = i;
+      if (ch.rng.uniform() < world_.layout().props[static_cast<size_t>(i)].use_probability) set_seeking(ch, i);
     }
     seek = ch.seeking;
   }
@@ -373,32 +457,28 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
     options.push_back({cost, ch.rng.next(), m});
   });
   auto by_cost = [](const Option& a, const Option& b) { return a.cost != b.cost ? a.cost < b.cost : a.key < b.key; };
-  // Heading for a prop and at one of its bridges: take it (the first that
-  // keeps the avoidance radius; otherwise walk on and come round again).
-  // Heading for a prop and at one of its bridges: take it, the first that
-  // keeps the avoidance radius, else the one with the most clearance (people
-  // crowding round a seat must not keep each other out of it for ever).
+  // Heading for a prop and at one of its bridges: take the first that keeps
+  // the avoidance radius. If none does, walk on like anybody else (the
+  // options below, still heading for it); a bridge that comes too close is
+  // taken only when every other move comes closer still.
+  const Option* bridge_pick = nullptr;
+  double bridge_d = -1;
   if (seek >= 0 && !bridges.empty()) {
     std::sort(bridges.begin(), bridges.end(), by_cost);
-    const Option* pick = nullptr;
-    double best_d = -1;
     for (const Option& b : bridges) {
       if (world_.slot(b.move.slot).instance != seek) continue;
       if (params_.avoidance_radius <= 0) return {b.move, t};
       double d = 0;
       if (!conflicts(k, b.move, t, &d)) return {b.move, t};
-      if (d > best_d + 1e-9) {
-        best_d = d;
-        pick = &b;
+      if (d > bridge_d + 1e-9) {
+        bridge_d = d;
+        bridge_pick = &b;
       }
-    }
-    if (pick) {
-      ++stats_.avoidance_failures;
-      return {pick->move, t};
     }
   } else if (goal) {
     options.insert(options.end(), bridges.begin(), bridges.end());  // a prop on the way is a route like any other
   }
+  if (options.empty() && bridge_pick) return {bridge_pick->move, t};
   if (options.empty()) {
     ++stats_.dead_ends;
     fail("dead end: character " + std::to_string(k) + " at state " + std::to_string(s) +
@@ -413,8 +493,16 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
                              : goal  ? best + params_.goal_detour * (here == PatchKind::Tile || here == PatchKind::Prop ? 1 : 2)
                              : seek >= 0 ? best + 1  // heading for a prop: one connection of slack to avoid someone
                                      : best;
-  options.erase(std::remove_if(options.begin(), options.end(), [&](const Option& o) { return o.cost > limit; }),
-                options.end());
+  // Heading for a prop, the moves past the slack stay as a second choice:
+  // the radius matters more than the prop (a seeker blocked on every way
+  // closer steps aside instead of walking into somebody).
+  const bool second_tier = seek >= 0 && params_.avoidance_radius > 0;
+  if (second_tier) {
+    for (Option& o : options) o.cost = o.cost > limit ? std::numeric_limits<std::int64_t>::max() / 2 + o.cost : o.cost;
+  } else {
+    options.erase(std::remove_if(options.begin(), options.end(), [&](const Option& o) { return o.cost > limit; }),
+                  options.end());
+  }
   std::sort(options.begin(), options.end(), by_cost);
   if (params_.avoidance_radius > 0) {
     for (const Option& o : options)
@@ -431,6 +519,7 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
         pick = o.move;
       }
     }
+    if (bridge_pick && bridge_d > best_d + 1e-9) pick = bridge_pick->move;
     return {pick, t};
   }
   return {options[0].move, t};
@@ -535,17 +624,41 @@ void Crowd::measure_distances(std::int64_t t) {
       close_now_.push_back(static_cast<std::uint64_t>(std::min(a, b)) << 32 | static_cast<std::uint32_t>(std::max(a, b)));
     }
   };
-  for (int c = 0; c < world_.cell_count(); ++c) {
-    const auto& here = cell_chars_[static_cast<size_t>(c)];
-    if (here.empty()) continue;
-    if (world_.effective(c) == CellType::Forbidden) stats_.forbidden_character_frames += static_cast<std::int64_t>(here.size());
-    for (size_t a = 0; a < here.size(); ++a)
-      for (size_t b = a + 1; b < here.size(); ++b) pair(here[a], here[b]);
+  // Pairs are found by where characters stand, not by the cell their
+  // segment is listed in (a bridge or a prop patch reaches past that cell):
+  // characters bucketed by the cell under them (clamped onto the grid), each
+  // cell against itself and its forward neighbours. Exact for radii up to
+  // the cell size. Buckets list characters in index order (counting sort).
+  const int n = world_.cell_count();
+  bucket_begin_.assign(static_cast<size_t>(n) + 1, 0);
+  bucket_.resize(static_cast<size_t>(characters()));
+  auto cell_of = [&](int k) {
+    const double fi = std::floor((pos_now_[static_cast<size_t>(2 * k)] - L.origin_x) / world_.cell_size());
+    const double fj = std::floor((pos_now_[static_cast<size_t>(2 * k + 1)] - L.origin_y) / world_.cell_size());
+    const int i = static_cast<int>(std::max(0.0, std::min(fi, L.width - 1.0)));
+    const int j = static_cast<int>(std::max(0.0, std::min(fj, L.height - 1.0)));
+    return L.index(i, j);
+  };
+  for (int k = 0; k < characters(); ++k) ++bucket_begin_[static_cast<size_t>(cell_of(k)) + 1];
+  for (int c = 0; c < n; ++c) bucket_begin_[static_cast<size_t>(c) + 1] += bucket_begin_[static_cast<size_t>(c)];
+  {
+    std::vector<std::int32_t> fill(bucket_begin_.begin(), bucket_begin_.end() - 1);
+    for (int k = 0; k < characters(); ++k) bucket_[static_cast<size_t>(fill[static_cast<size_t>(cell_of(k))]++)] = k;
+  }
+  for (int c = 0; c < n; ++c) {
+    const auto& segs = cell_chars_[static_cast<size_t>(c)];
+    if (!segs.empty() && world_.effective(c) == CellType::Forbidden)
+      stats_.forbidden_character_frames += static_cast<std::int64_t>(segs.size());
+    const std::int32_t b0 = bucket_begin_[static_cast<size_t>(c)], b1 = bucket_begin_[static_cast<size_t>(c) + 1];
+    if (b0 == b1) continue;
+    for (std::int32_t a = b0; a < b1; ++a)
+      for (std::int32_t b = a + 1; b < b1; ++b) pair(bucket_[static_cast<size_t>(a)], bucket_[static_cast<size_t>(b)]);
     const int ci = c % L.width, cj = c / L.width;
     for (const auto& d : fwd) {
       if (!L.inside(ci + d[0], cj + d[1])) continue;
-      for (std::int32_t b : cell_chars_[static_cast<size_t>(L.index(ci + d[0], cj + d[1]))])
-        for (std::int32_t a : here) pair(a, b);
+      const int c2 = L.index(ci + d[0], cj + d[1]);
+      for (std::int32_t q = bucket_begin_[static_cast<size_t>(c2)]; q < bucket_begin_[static_cast<size_t>(c2) + 1]; ++q)
+        for (std::int32_t a = b0; a < b1; ++a) pair(bucket_[static_cast<size_t>(a)], bucket_[static_cast<size_t>(q)]);
     }
   }
   stats_.min_distance = std::sqrt(best);

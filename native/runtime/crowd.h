@@ -141,7 +141,10 @@ class Crowd {
     std::int64_t seg_end = 0;  // frame after the segment's last sample (cached: no pointer chase per frame)
     std::int32_t entering = -1;      // cell counted in entering_ for this segment
     std::int32_t entered_part = -1;  // inside a prop: the part its bridge in led to
-    std::int32_t seeking = -1;       // layout prop it heads for, -1 none
+    std::int32_t seeking = -1;       // layout prop it heads for, -1 none (counted in seekers_)
+    // Ground box of the committed segment, extrapolated avoid_horizon frames
+    // past its end as avoidance does [m]: min x, min y, max x, max y.
+    double box[4] = {0, 0, 0, 0};
     std::vector<std::uint8_t> asked; // per layout prop: decided already within its radius
     SplitMix64 rng;
     bool reached_goal = false;
@@ -166,6 +169,11 @@ class Crowd {
   bool conflicts(int k, const Move& m, std::int64_t t, double* min_d) const;
   bool has_room(int slot) const;
   bool has_room_instance(int instance) const;
+  // Room for one more character heading for the prop: those inside plus
+  // those already heading for it stay within its capacity.
+  bool has_room_to_seek(int instance) const;
+  void set_seeking(Character& ch, int instance);
+  void segment_box(const Move& m, double* box) const;
   void drop_vacated_slots();
   void world_xy(const Segment& s, std::int64_t t, double& x, double& y) const;
   void measure_distances(std::int64_t t);
@@ -194,6 +202,9 @@ class Crowd {
   PropConnector connect_;
   std::vector<std::int32_t> inside_;       // per layout prop
   std::vector<std::int32_t> slot_inside_;  // per World slot
+  std::vector<std::int32_t> seekers_;      // per layout prop: characters heading for it
+  std::vector<std::int32_t> prop_chars_;   // characters on a bridge or prop patch segment, ascending
+  std::vector<std::int32_t> bucket_begin_, bucket_;  // measure_distances: characters by the cell they stand in
 };
 
 }  // namespace mp

@@ -382,3 +382,68 @@ TEST(repaint_and_goal_with_props) {
   CHECK(crowd.stats().dead_ends == 0);
   CHECK(crowd.world().idle_bridges() >= 1);
 }
+
+namespace {
+
+// Close pair-frames and approaches (pairs coming within r, once per
+// approach) of the output root paths, over all pairs: an oracle that does
+// not share the crowd's cell bookkeeping.
+struct Closeness {
+  long long pair_frames = 0, approaches = 0;
+  double min_d = 1e9;
+};
+
+Closeness brute_closeness(const std::vector<float>& roots, int n, int frames, double r) {
+  Closeness c;
+  std::vector<std::uint8_t> was(static_cast<size_t>(n) * static_cast<size_t>(n), 0);
+  for (int f = 0; f < frames; ++f)
+    for (int a = 0; a < n; ++a)
+      for (int b = a + 1; b < n; ++b) {
+        const float* pa = &roots[static_cast<size_t>((a * frames + f) * 3)];
+        const float* pb = &roots[static_cast<size_t>((b * frames + f) * 3)];
+        const double d = std::hypot(double(pa[0] - pb[0]), double(pa[1] - pb[1]));
+        c.min_d = std::min(c.min_d, d);
+        std::uint8_t& w = was[static_cast<size_t>(a * n + b)];
+        if (d < r) {
+          ++c.pair_frames;
+          if (!w) ++c.approaches;
+        }
+        w = d < r;
+      }
+  return c;
+}
+
+}  // namespace
+
+TEST(crowd_keeps_its_distance_round_a_busy_seat) {
+  // Everybody wants the one seat (use_probability 1, capacity 1, the whole
+  // grid within prop_attraction): characters near it must keep the
+  // avoidance radius as well as on the same floor without the seat, not
+  // converge on it and stand in each other round it.
+  int seat, row;
+  Library lib = mp_test::props_library(&seat, &row);
+  Layout bare = plain_grid(4, 4);
+  Layout with = bare;
+  with.props.push_back(seat_at(seat, 2.4, 2.4));
+  const int N = 10, F = 30 * 60;
+  long long bare_frames = 0, with_frames = 0, with_uses = 0;
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const PropCrowdRun a = run_prop_crowd(lib, bare, N, F, 1, seed);
+    const PropCrowdRun b = run_prop_crowd(lib, with, N, F, 1, seed);
+    const Closeness ca = brute_closeness(a.roots, N, F, 0.4), cb = brute_closeness(b.roots, N, F, 0.4);
+    std::fprintf(stderr,
+                 "seed %llu: no seat %lld close pair-frames (%lld approaches, min %.3f m; stats %lld, %.3f m); "
+                 "seat %lld (%lld, min %.3f m; stats %lld, %.3f m), %lld uses, %lld full\n",
+                 (unsigned long long)seed, ca.pair_frames, ca.approaches, ca.min_d, (long long)a.stats.close_encounters,
+                 a.stats.min_distance, cb.pair_frames, cb.approaches, cb.min_d, (long long)b.stats.close_encounters,
+                 b.stats.min_distance, (long long)b.stats.props[0].uses, (long long)b.stats.props[0].full);
+    bare_frames += ca.pair_frames;
+    with_frames += cb.pair_frames;
+    with_uses += b.stats.props[0].uses;
+    CHECK(b.stats.capacity_exceeded == 0 && b.stats.dead_ends == 0);
+  }
+  std::fprintf(stderr, "close pair-frames over 3 seeds: no seat %lld, seat %lld; seat uses %lld\n", bare_frames,
+               with_frames, with_uses);
+  CHECK(with_uses >= 3);  // the seat is still used
+  CHECK(with_frames <= 2 * bare_frames + 60);
+}
