@@ -213,3 +213,51 @@ def test_crowd_with_props_is_deterministic(props_library):
     assert a.root_positions.tobytes() == b.root_positions.tobytes()
     assert a.stats["props"] == b.stats["props"] and a.stats["segments"] == b.stats["segments"]
     assert a.root_positions.tobytes() != c.root_positions.tobytes()
+
+
+def close_pairs(ground, radius):
+    """All-pairs oracle over ground points (characters, frames, 2): close
+    pair-frames, approaches (pairs coming within `radius`, once per approach)
+    and the smallest distance."""
+    d = np.linalg.norm(ground[:, None] - ground[None, :], axis=-1)  # (n, n, F)
+    iu = np.triu_indices(ground.shape[0], 1)
+    close = d[iu] < radius  # (pairs, F)
+    onsets = close[:, 0].sum() + (close[:, 1:] & ~close[:, :-1]).sum()
+    return int(close.sum()), int(onsets), float(d[iu].min())
+
+
+def test_crowd_keeps_its_distance_round_busy_props(props_library):
+    # The lead's shot: 16 characters, a climbing box and a hurdle everybody
+    # wants (use_probability 1, capacity 1). Characters near a full or busy
+    # prop must keep their distance as on the same floor without props (they
+    # used to converge on the box and stand in each other round it).
+    lib, _ = props_library
+    rows = ["......", "....x.", "......", "......", ".x..x.", "..... "]
+
+    def pelvis_ground(with_props, seed):
+        layout = mp.Layout.from_json({"rows": rows})
+        if with_props:
+            layout.add_prop("climb", "climb_box", 4.0, 5.6, 0.5, use_probability=1.0)
+            layout.add_prop("hurdle", "hurdle", 4.0, 2.4, 0.7, use_probability=1.0)
+        crowd = mp.Crowd(lib, layout, characters=16, seed=seed, connect=CONNECT, measure=False)
+        res = crowd.simulate(20.0)
+        return pelvis_positions(res.rotations, res.root_positions, crowd.parents, crowd.offsets)[..., :2], crowd.stats
+
+    totals = {False: [0, 0], True: [0, 0]}
+    uses = 0
+    for seed in (3, 4):
+        for with_props in (False, True):
+            ground, s = pelvis_ground(with_props, seed)
+            frames, onsets, dmin = close_pairs(ground, 0.4)
+            print(f"seed {seed} props {with_props}: {frames} close pair-frames, {onsets} approaches, min {dmin:.3f} m; "
+                  f"stats {s['close_encounters']} encounters, min {s['min_distance']:.3f} m, "
+                  f"uses {[(p['name'], p['uses']) for p in s['props']]}")
+            totals[with_props][0] += frames
+            totals[with_props][1] += onsets
+            if with_props:
+                uses += sum(p["uses"] for p in s["props"])
+                assert s["capacity_exceeded"] == 0 and s["dead_ends"] == 0
+    print("totals (pair-frames, approaches): without props", totals[False], "with", totals[True])
+    assert uses >= 2  # the props are still used
+    assert totals[True][0] <= 2 * totals[False][0] + 100, totals
+    assert totals[True][1] <= 2 * totals[False][1] + 10, totals
