@@ -51,15 +51,19 @@ def test_bandai_onto_cmu_and_back(mocap_dir):
     assert abs(offset) < 0.08
     err = np.linalg.norm(p1 - p0, axis=-1)
     assert np.median(err) < 0.002 and err.max() < 0.03, (np.median(err), err.max())
-    # Limbs map 1:1 both ways: rotations come back exactly; the spine chain
-    # (Bandai 2 joints, CMU 3) is resampled by arc length twice: positions come
-    # back (checked above), the Spine joint's own twist by about 12 degrees
-    # (14 % of the pelvis node is blended in on the way back).
+    # Thighs, shins, upper arms and forearms (twist from the knee/elbow
+    # flexion axis) come back exactly. The other bones take their twist from
+    # each side's motion (body forward seen in the joint's frame, averaged):
+    # measured on the CMU side's slightly different hips and shoulders, it
+    # comes back within a degree or two, one constant per bone. The spine
+    # chain (Bandai 2 joints, CMU 3) is resampled by arc length twice.
     ang = quat_angle_deg(back.world_rotations(), ban.world_rotations())
     names = ban.joint_names
-    limbs = [names.index(n) for n in ("UpperLeg_L", "LowerLeg_L", "Foot_L", "UpperArm_R", "LowerArm_R", "Hips")]
-    assert ang[:, limbs].max() < 1e-3
-    assert np.median(ang[:, names.index("Spine")]) < 15.0
+    hinged = [names.index(n) for n in ("UpperLeg_L", "LowerLeg_L", "UpperArm_R", "LowerArm_R")]
+    assert ang[:, hinged].max() < 1e-3
+    twisted = [names.index(n) for n in ("Hips", "Chest", "Head", "Hand_L", "Foot_L", "Foot_R", "Toes_R")]
+    assert ang[:, twisted].max() < 2.0, ang[:, twisted].max(axis=0)
+    assert np.median(ang[:, names.index("Spine")]) < 3.0
 
 
 def test_units_and_leg_ratio(mocap_dir):

@@ -175,6 +175,71 @@ void apply_hinge_twist(const Database& db, const HumanoidMap& m, RoleFrames& r, 
   }
 }
 
+// Twist of the bones the hinge rule does not cover (pelvis, spine chain,
+// head, clavicles, hands, feet, toes), measured in the motion: the rest
+// frame's secondary axis (body forward; left for feet) is replaced by the
+// mean, over the motion, of the body's actual forward (left) direction seen
+// in the joint's own frame. Skeletons whose captured motion holds a joint
+// twisted against its rest pose (Bandai Namco's spine and shoulders by about
+// 90 degrees, its feet by about 160) then retarget with the twist their own
+// motion has, so retargeted frames compare with native ones in rotation
+// (similarity, pose tests at the joins of prop patches), not only in
+// direction. Applied to both sides or neither (retarget() decides).
+void apply_motion_twist(const Database& db, const HumanoidMap& m, RoleFrames& r, std::vector<std::string>& notes) {
+  const int frames = db.frame_count();
+  if (frames <= 0) return;
+  const int J = db.joint_count();
+  const int step = std::max(1, frames / 1500);
+  const auto& L = m.limb[Left];
+  const auto& R = m.limb[Right];
+  struct Item {
+    Quat* frame;
+    int joint;
+    bool use_left;  // feet and toes: the secondary axis is the body's left
+    Vec3 sum = Vec3::Zero();
+    std::string name;
+  };
+  std::vector<Item> items;
+  items.push_back({&r.pelvis_frame, m.pelvis, false, Vec3::Zero(), "pelvis"});
+  items.push_back({&r.head_frame, m.head, false, Vec3::Zero(), "head"});
+  for (size_t i = 0; i + 1 < r.axial.size(); ++i)  // the pelvis's bone towards the spine, the spine and neck
+    items.push_back({&r.axial_frame[i], r.axial[i], false, Vec3::Zero(), "spine/neck"});
+  for (int side : {Left, Right})
+    for (int role : {Clavicle, Hand, Foot, Toe})
+      if (m.limb[side][role] >= 0)
+        items.push_back({&r.limb_frame[side][role], m.limb[side][role], role == Foot || role == Toe, Vec3::Zero(),
+                         std::string(side_name(side)) + " " + limb_role_name(role)});
+  std::vector<double> pos(static_cast<size_t>(J) * 3), rot(static_cast<size_t>(J) * 4);
+  int n = 0;
+  for (int f = 0; f < frames; f += step) {
+    forward_kinematics(db, f, false, pos.data(), rot.data());
+    auto P = [&](int j) { return load_vec3(&pos[static_cast<size_t>(j) * 3]); };
+    const Vec3 up = (P(m.head) - P(m.pelvis)).normalized();
+    Vec3 left = P(L[Thigh]) - P(R[Thigh]);
+    if (L[UpperArm] >= 0 && R[UpperArm] >= 0) left += P(L[UpperArm]) - P(R[UpperArm]);
+    left -= up * up.dot(left);
+    if (left.norm() < r.eps) continue;
+    left.normalize();
+    const Vec3 forward = left.cross(up);
+    for (Item& it : items) {
+      const Quat q = load_quat(&rot[static_cast<size_t>(it.joint) * 4]);
+      it.sum += q.conjugate() * (it.use_left ? left : forward);
+    }
+    ++n;
+  }
+  if (n == 0) return;
+  for (Item& it : items) {
+    const Vec3 primary = *it.frame * Vec3::UnitX();
+    const Vec3 s = it.sum - primary * primary.dot(it.sum);
+    // A consistent direction over the motion (not a joint that spins).
+    if (s.norm() < 0.5 * n) {
+      notes.push_back(it.name + " twist: inconsistent over the motion; rest axis kept");
+      continue;
+    }
+    *it.frame = bone_frame(primary, s, *it.frame * Vec3::UnitZ());
+  }
+}
+
 // How one target joint gets its world rotation.
 struct JointPlan {
   enum Kind { Rest, Copy, Direct, Blend } kind = Rest;
@@ -317,15 +382,25 @@ Database retarget(const Database& source, const HumanoidMap& sm, const RetargetT
 
   RoleFrames src = make_frames(ss, sm);
   RoleFrames tgt = make_frames(ts, tm);
+  const bool target_motion = target.motion && target.motion->skeleton.same_topology(ts) &&
+                             target.motion->frame_count() > 0;
   if (options.hinge_twist) {
     std::vector<std::string> notes;
     apply_hinge_twist(source, sm, src, notes);
     for (auto& n : notes) info.doubtful.push_back("source " + n);
-    if (target.motion && target.motion->skeleton.same_topology(ts)) {
+    if (target_motion) {
       notes.clear();
       apply_hinge_twist(*target.motion, tm, tgt, notes);
       for (auto& n : notes) info.doubtful.push_back("target " + n);
     }
+  }
+  if (options.motion_twist && target_motion) {  // both sides or neither: a one-sided twist would turn bones
+    std::vector<std::string> notes;
+    apply_motion_twist(source, sm, src, notes);
+    for (auto& n : notes) info.doubtful.push_back("source " + n);
+    notes.clear();
+    apply_motion_twist(*target.motion, tm, tgt, notes);
+    for (auto& n : notes) info.doubtful.push_back("target " + n);
   }
   const double src_leg = leg_length(ss, sm), tgt_leg = leg_length(ts, tm);
   const double ratio = tgt_leg / src_leg;

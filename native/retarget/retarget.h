@@ -30,6 +30,10 @@ namespace mp {
 
 struct RetargetOptions {
   bool hinge_twist = true;     // knee/elbow twist from the motion's flexion axis (else rest forward)
+  // Twist of the other bones (pelvis, spine, neck, head, clavicles, hands,
+  // feet) from each side's motion (body forward seen in the joint's frame),
+  // when the target has a motion; else from the rest poses.
+  bool motion_twist = true;
   bool place_on_floor = true;  // shift each take so that the target's detected floor is at height 0
   bool foot_ik = false;        // two-bone leg IK holding planted feet (contacts from the source)
   ContactOptions contacts;
