@@ -168,3 +168,29 @@ def test_flexion_axes_match_the_targets_own(mocap_dir):
         for chain in ((f"{side}Arm", f"{side}ForeArm", f"{side}Hand"), (f"{side}UpLeg", f"{side}Leg", f"{side}Foot")):
             own, ours = _flexion_axis(cmu, *chain), _flexion_axis(out, *chain)
             assert np.degrees(np.arccos(np.clip(own @ ours, -1, 1))) < 5.0, (chain, own, ours)
+
+
+def _local_twist_deg(db, joint):
+    """Twist of a joint's local rotation about its bone (towards its first child), degrees per frame."""
+    names, parents = db.joint_names, list(db.parents)
+    j = names.index(joint)
+    axis = np.asarray(db.skeleton.offsets)[parents.index(j)]
+    axis = axis / np.linalg.norm(axis)
+    q = np.asarray(db.local_rotations, float)[:, j]
+    q = q * np.where(q[:, :1] < 0, -1.0, 1.0)
+    return np.degrees(2 * np.arctan2(q[:, 1:] @ axis, q[:, 0]))
+
+
+@pytest.mark.parametrize("source", ["sfu_motionviewer/HopOverObstacle001.bvh", MB_01_01])
+def test_twist_follows_the_targets_own_motion(mocap_dir, source):
+    # Bandai Namco's captured frames hold the spine twisted by about 90 degrees
+    # against its rest pose (and the shoulders by about -70): motion retargeted
+    # onto that skeleton must carry the same twist, or its frames are a
+    # quarter turn from native ones in rotation (similarity, pose tests).
+    ban = load(mocap_dir, BANDAI_WALK, scale=0.01)
+    out, _ = rt.load_retargeted([str(mocap_dir / source)], rt.target_from_database(ban), fps=30.0)
+    for joint, tolerance in (("Spine", 10.0), ("Chest", 10.0), ("Neck", 10.0), ("Shoulder_L", 25.0),
+                             ("Shoulder_R", 25.0), ("Foot_L", 20.0), ("Foot_R", 20.0)):
+        native = np.median(_local_twist_deg(ban, joint))
+        ours = np.median(_local_twist_deg(out, joint))
+        assert abs(ours - native) < tolerance, (joint, native, ours)
