@@ -3,6 +3,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include "bindings/connect_params.h"
 #include "bindings/registry.h"
 #include "common/error.h"
 #include "props/body_tracks.h"
@@ -61,30 +62,7 @@ py::dict report_dict(const mp::Database& db, const pp::PropBuildReport& r) {
   return d;
 }
 
-pp::ConnectParams connect_params(const py::kwargs& kw) {
-  pp::ConnectParams p;
-  for (auto item : kw) {
-    const std::string k = item.first.cast<std::string>();
-    py::handle v = item.second;
-    if (k == "max_position_edit") p.max_position_edit = v.cast<double>();
-    else if (k == "position_edit_per_metre") p.position_edit_per_metre = v.cast<double>();
-    else if (k == "max_heading_edit") p.max_heading_edit = v.cast<double>();
-    else if (k == "heading_edit_per_metre") p.heading_edit_per_metre = v.cast<double>();
-    else if (k == "pose_threshold") p.pose_threshold = v.cast<double>();
-    else if (k == "pose_metric") {
-      const std::string m = v.cast<std::string>();
-      if (m == "rotations") p.pose_metric = pp::ConnectParams::PoseMetric::Rotations;
-      else if (m == "positions") p.pose_metric = pp::ConnectParams::PoseMetric::Positions;
-      else throw mp::Error("connect parameters: pose_metric must be 'rotations' or 'positions', not '" + m + "'");
-    }
-    else if (k == "joint_weights") p.joint_weights = v.cast<std::vector<double>>();
-    else if (k == "clearance") p.clearance = v.cast<double>();
-    else if (k == "min_length") p.min_length = v.cast<double>();
-    else if (k == "max_bridges_per_portal") p.max_bridges_per_portal = v.cast<int>();
-    else throw mp::Error("connect parameters: unknown parameter '" + k + "'");
-  }
-  return p;
-}
+pp::ConnectParams connect_params(const py::kwargs& kw) { return mp::bindings::connect_params_from(kw); }
 
 // A grid given as arrays (as the crowd binding takes it): cell types
 // height x width (0 empty, 1 walkable, 2 forbidden), tile patch indices of

@@ -7,6 +7,7 @@
 
 #include <pybind11/stl.h>
 
+#include "bindings/connect_params.h"
 #include "bindings/registry.h"
 #include "common/error.h"
 #include "io/exr_image.h"
@@ -37,31 +38,7 @@ std::vector<mp::PropInstance> make_props(const std::vector<PropTuple>& props) {
 // Connect parameters (props/connect.h) from a dict of the ConnectParams field
 // names; an unknown key is an error. Empty dict = the defaults.
 mp::PropConnector make_connector(const py::dict& options) {
-  mp::props::ConnectParams p;
-  for (auto item : options) {
-    const std::string key = py::str(item.first);
-    const py::handle v = item.second;
-    if (key == "max_position_edit") p.max_position_edit = v.cast<double>();
-    else if (key == "position_edit_per_metre") p.position_edit_per_metre = v.cast<double>();
-    else if (key == "max_heading_edit") p.max_heading_edit = v.cast<double>();
-    else if (key == "heading_edit_per_metre") p.heading_edit_per_metre = v.cast<double>();
-    else if (key == "pose_threshold") p.pose_threshold = v.cast<double>();
-    else if (key == "pose_metric") {
-      const std::string m = py::str(v);
-      if (m == "rotations") p.pose_metric = mp::props::ConnectParams::PoseMetric::Rotations;
-      else if (m == "positions") p.pose_metric = mp::props::ConnectParams::PoseMetric::Positions;
-      else throw mp::Error("connect option pose_metric must be 'rotations' or 'positions', not '" + m + "'");
-    }
-    else if (key == "joint_weights") p.joint_weights = v.cast<std::vector<double>>();
-    else if (key == "clearance") p.clearance = v.cast<double>();
-    else if (key == "min_length") p.min_length = v.cast<double>();
-    else if (key == "max_bridges_per_portal") p.max_bridges_per_portal = v.cast<int>();
-    else
-      throw mp::Error("connect option '" + key + "' is unknown (max_position_edit, position_edit_per_metre, "
-                      "max_heading_edit, heading_edit_per_metre, pose_threshold, pose_metric, joint_weights, clearance, min_length, "
-                      "max_bridges_per_portal)");
-  }
-  mp::props::validate_connect_params(p);
+  const mp::props::ConnectParams p = mp::bindings::connect_params_from(options);
   return [p](const mp::Library& lib, const mp::Layout& layout, const mp::PropInstance& inst) {
     return mp::props::connect_prop(lib, layout, inst, p);
   };
