@@ -59,9 +59,10 @@ def main() -> None:
         crowd = mp.Crowd(lib, layout_with_props(lib, props), characters=chars, seed=1, measure=False, connect=connect)
         res, ms, cpu = timed(lambda: crowd.simulate(seconds, poses=False))
         frames = res.stats["frames"]
-        extra = ""
+        st = res.stats
+        extra = f"{st['close_encounters']} close encounters, min {st['min_distance']:.3f} m"
         if props:
-            extra = ", ".join(f"{p['name']} {p['uses']}" for p in res.stats["props"]) + " uses"
+            extra += "; " + ", ".join(f"{p['name']} {p['uses']}" for p in st["props"]) + " uses"
         rows.append((f"crowd {chars} x {seconds} s stats only, {'with' if props else 'no'} props, per frame",
                      ms / frames, cpu / frames, extra))
     crowd = mp.Crowd(lib, layout_with_props(lib), characters=chars, seed=1, measure=False, connect=connect)

@@ -220,6 +220,20 @@ void Crowd::commit(int k, Segment s) {
 
 bool Crowd::has_room(int slot) const { return has_room_instance(world_.slot(slot).instance); }
 
+bool Crowd::oncoming(const Move& bridge_in) const {
+  // A row is one lane: entering at one end while somebody who came in at
+  // another part is still inside would meet them head-on in the middle,
+  // past what the avoidance horizon sees when the bridge is chosen.
+  if (world_.part_count(bridge_in.slot) <= 1) return false;
+  for (std::int32_t o : prop_chars_) {
+    const Character& oc = chars_[static_cast<size_t>(o)];
+    if (oc.seg.move.slot == bridge_in.slot && oc.entered_part >= 0 && oc.entered_part != bridge_in.part &&
+        oc.seg.move.kind != SegKind::BridgeOut)
+      return true;
+  }
+  return false;
+}
+
 bool Crowd::has_room_instance(int inst) const {
   const int cap = world_.layout().props[static_cast<size_t>(inst)].capacity;
   return cap == 0 || inside_[static_cast<size_t>(inst)] < cap;
@@ -467,6 +481,7 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
     std::sort(bridges.begin(), bridges.end(), by_cost);
     for (const Option& b : bridges) {
       if (world_.slot(b.move.slot).instance != seek) continue;
+      if (oncoming(b.move)) continue;
       if (params_.avoidance_radius <= 0) return {b.move, t};
       double d = 0;
       if (!conflicts(k, b.move, t, &d)) return {b.move, t};
@@ -476,7 +491,8 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
       }
     }
   } else if (goal) {
-    options.insert(options.end(), bridges.begin(), bridges.end());  // a prop on the way is a route like any other
+    for (const Option& b : bridges)  // a prop on the way is a route like any other
+      if (!oncoming(b.move)) options.push_back(b);
   }
   if (options.empty() && bridge_pick) return {bridge_pick->move, t};
   if (options.empty()) {

@@ -169,6 +169,8 @@ class Crowd {
   bool conflicts(int k, const Move& m, std::int64_t t, double* min_d) const;
   bool has_room(int slot) const;
   bool has_room_instance(int instance) const;
+  // A bridge into a row at one end while somebody who entered elsewhere is still crossing it.
+  bool oncoming(const Move& bridge_in) const;
   // Room for one more character heading for the prop: those inside plus
   // those already heading for it stay within its capacity.
   bool has_room_to_seek(int instance) const;
