@@ -9,50 +9,16 @@
 #include <cstdint>
 
 #include "library/patch.h"
+#include "stick_figure.h"
 
 namespace mp_test {
 
 inline mp::Library synthetic_library(float size = 1.6f, bool pops = true) {
   using namespace mp;
   Library lib;
-  LibraryMotion& mo = lib.motion;
-  mo.fps = 30;
-  auto joint = [&](const char* name, int parent, double x, double y, double z) {
-    Joint j;
-    j.name = name;
-    j.parent = parent;
-    j.offset = Vec3(x, y, z);
-    mo.skeleton.joints.push_back(j);
-  };
-  joint("root", -1, 0, 0, 0);
-  joint("pelvis", 0, 0, 0, 0);
-  joint("hip_l", 1, 0, 0.1, -0.05);
-  joint("knee_l", 2, 0, 0, -0.42);
-  joint("toe_l", 3, 0.1, 0, -0.42);
-  joint("hip_r", 1, 0, -0.1, -0.05);
-  joint("knee_r", 5, 0, 0, -0.42);
-  joint("toe_r", 6, 0.1, 0, -0.42);
-  joint("spine", 1, 0, 0, 0.25);
-  joint("head", 8, 0, 0, 0.45);
-  const int J = mo.skeleton.size(), F = 64, period = 32;
+  const int F = 64, period = 32;
+  lib.motion = stick_figure_gait(F, period, 0, 0.02);
   const double pi = 3.14159265358979;
-  auto qy = [](double a, float* q) {  // rotation about Y
-    q[0] = static_cast<float>(std::cos(a / 2)); q[1] = 0; q[2] = static_cast<float>(std::sin(a / 2)); q[3] = 0;
-  };
-  mo.rotations.assign(static_cast<size_t>(F) * J * 4, 0.f);
-  mo.root_offsets.assign(static_cast<size_t>(F) * 3, 0.f);
-  for (int f = 0; f < F; ++f) {
-    const double ph = 2 * pi * f / period;
-    float* r = &mo.rotations[static_cast<size_t>(f) * J * 4];
-    for (int j = 0; j < J; ++j) r[4 * j] = 1;
-    qy(0.05 * std::sin(2 * ph), r + 0);            // pelvis pitch bob
-    qy(0.4 * std::sin(ph), r + 4 * 2);              // hips swing
-    qy(0.3 + 0.3 * std::cos(ph), r + 4 * 3);
-    qy(-0.4 * std::sin(ph), r + 4 * 5);
-    qy(0.3 - 0.3 * std::cos(ph), r + 4 * 6);
-    qy(0.1 * std::sin(ph), r + 4 * 8);
-    mo.root_offsets[static_cast<size_t>(f) * 3 + 2] = static_cast<float>(0.9 + 0.02 * std::cos(2 * ph));
-  }
 
   Patch p;
   p.name = "synthetic_walk";

@@ -14,6 +14,7 @@
 #include "common/error.h"
 #include "library/library_file.h"
 #include "props/connect.h"
+#include "stick_figure.h"
 
 using namespace mp;
 namespace pp = mp::props;
@@ -25,50 +26,8 @@ constexpr int kFrames = 64, kPeriod = 32;
 
 double wrap(double a) { return std::remainder(a, 2 * kPi); }
 
-// A 10-joint stick figure with a looping 32-frame gait (rotations about Y).
-LibraryMotion gait_motion() {
-  LibraryMotion mo;
-  mo.fps = 30;
-  auto joint = [&](const char* name, int parent, double x, double y, double z) {
-    Joint j;
-    j.name = name;
-    j.parent = parent;
-    j.offset = Vec3(x, y, z);
-    mo.skeleton.joints.push_back(j);
-  };
-  joint("root", -1, 0, 0, 0);
-  joint("pelvis", 0, 0, 0, 0);
-  joint("hip_l", 1, 0, 0.1, -0.05);
-  joint("knee_l", 2, 0, 0, -0.42);
-  joint("toe_l", 3, 0.1, 0, -0.42);
-  joint("hip_r", 1, 0, -0.1, -0.05);
-  joint("knee_r", 5, 0, 0, -0.42);
-  joint("toe_r", 6, 0.1, 0, -0.42);
-  joint("spine", 1, 0, 0, 0.25);
-  joint("head", 8, 0, 0, 0.45);
-  const int J = mo.skeleton.size();
-  auto qy = [](double a, float* q) {
-    q[0] = static_cast<float>(std::cos(a / 2));
-    q[1] = 0;
-    q[2] = static_cast<float>(std::sin(a / 2));
-    q[3] = 0;
-  };
-  mo.rotations.assign(static_cast<size_t>(kFrames) * J * 4, 0.f);
-  mo.root_offsets.assign(static_cast<size_t>(kFrames) * 3, 0.f);
-  for (int f = 0; f < kFrames; ++f) {
-    const double ph = 2 * kPi * f / kPeriod;
-    float* r = &mo.rotations[static_cast<size_t>(f) * J * 4];
-    for (int j = 0; j < J; ++j) r[4 * j] = 1;
-    qy(0.05 * std::sin(2 * ph), r + 4);
-    qy(0.4 * std::sin(ph), r + 4 * 2);
-    qy(0.3 + 0.3 * std::cos(ph), r + 4 * 3);
-    qy(-0.4 * std::sin(ph), r + 4 * 5);
-    qy(0.3 - 0.3 * std::cos(ph), r + 4 * 6);
-    qy(0.1 * std::sin(ph), r + 4 * 8);
-    mo.root_offsets[static_cast<size_t>(f) * 3 + 2] = 0.9f;
-  }
-  return mo;
-}
+// The stick figure (stick_figure.h) with a looping 32-frame gait.
+LibraryMotion gait_motion() { return mp_test::stick_figure_gait(kFrames, kPeriod, 1, 0.0); }
 
 // Straight walks across a 1.6 m tile: entries at 0.4, 0.8, 1.2 on every side,
 // the connection to the opposite side in 4 copies starting at gait frames
