@@ -5,6 +5,8 @@
 #include <cstring>
 #include <mutex>
 
+#include "props/fingerprint.h"
+
 #include "common/error.h"
 
 namespace mp::props {
@@ -121,16 +123,9 @@ struct Key {
 
 // A 64-bit mix over a stride of the samples and connections (and the sizes).
 std::uint64_t fingerprint(const Patch& t) {
-  std::uint64_t h = 0x9E3779B97F4A7C15ull;
-  auto mix = [&](std::uint64_t v) {
-    h ^= v + 0x9E3779B97F4A7C15ull + (h << 6) + (h >> 2);
-    h *= 0xBF58476D1CE4E5B9ull;
-  };
-  auto bits = [](float f) {
-    std::uint32_t u;
-    std::memcpy(&u, &f, 4);
-    return static_cast<std::uint64_t>(u);
-  };
+  Fingerprint fp;
+  auto mix = [&](std::uint64_t v) { fp.mix(v); };
+  auto bits = &Fingerprint::bits;
   const size_t S = t.samples.size(), K = t.connections.size();
   mix(S);
   mix(K);
@@ -145,7 +140,7 @@ std::uint64_t fingerprint(const Patch& t) {
   for (size_t k = 0; k < K; k += 7)
     mix(static_cast<std::uint64_t>(static_cast<std::uint32_t>(t.connections[k].first_sample)) << 32 |
         static_cast<std::uint32_t>(t.connections[k].sample_count));
-  return h;
+  return fp.value();
 }
 
 std::mutex cache_mutex;

@@ -4,6 +4,8 @@
 #include <cstring>
 #include <mutex>
 
+#include "props/fingerprint.h"
+
 #include "motion/quat.h"
 
 namespace mp::props {
@@ -54,16 +56,9 @@ struct Key {
 };
 
 std::uint64_t fingerprint(const LibraryMotion& m) {
-  std::uint64_t h = 0x9E3779B97F4A7C15ull;
-  auto mix = [&](std::uint64_t v) {
-    h ^= v + 0x9E3779B97F4A7C15ull + (h << 6) + (h >> 2);
-    h *= 0xBF58476D1CE4E5B9ull;
-  };
-  auto bits = [](float f) {
-    std::uint32_t u;
-    std::memcpy(&u, &f, 4);
-    return static_cast<std::uint64_t>(u);
-  };
+  Fingerprint fp;
+  auto mix = [&](std::uint64_t v) { fp.mix(v); };
+  auto bits = &Fingerprint::bits;
   mix(static_cast<std::uint64_t>(m.skeleton.size()));
   for (const Joint& j : m.skeleton.joints) {
     mix(static_cast<std::uint64_t>(static_cast<std::uint32_t>(j.parent)));
@@ -71,7 +66,7 @@ std::uint64_t fingerprint(const LibraryMotion& m) {
   }
   for (size_t i = 0; i < m.rotations.size(); i += 97) mix(bits(m.rotations[i]));
   for (size_t i = 0; i < m.root_offsets.size(); i += 31) mix(bits(m.root_offsets[i]));
-  return h;
+  return fp.value();
 }
 
 std::mutex cache_mutex;
