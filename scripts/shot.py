@@ -40,7 +40,7 @@ def parse(argv):
     ap.add_argument("--grid", type=int, nargs=2, default=(6, 6), metavar=("X", "Y"), help="cells")
     ap.add_argument("--characters", type=int, default=16)
     ap.add_argument("--seed", type=int, default=3)
-    ap.add_argument("--seconds", type=float, default=6.0, help="simulated time [s]")
+    ap.add_argument("--seconds", type=float, default=10.0, help="simulated time [s] (long enough for the props to be used)")
     ap.add_argument("--frame", type=int, default=0, help="frame to render (0 = the last)")
     ap.add_argument("--resolution", type=int, nargs=2, default=(800, 450), metavar=("W", "H"))
     ap.add_argument("--samples", type=int, default=16, help="Cycles samples")
