@@ -234,6 +234,8 @@ def main(argv):
     step("start")
     module = load_addon()
     bpy.ops.wm.read_factory_settings(use_empty=True)
+    # The .blend is saved twice (first so '//' paths mean DIR): no .blend1 backup beside it.
+    bpy.context.preferences.filepaths.save_version = 0
     scene = bpy.context.scene
     s = scene.motion_patches
     blend = out / "shot.blend"
