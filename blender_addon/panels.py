@@ -103,11 +103,4 @@ class MP_PT_crowd(_Panel, bpy.types.Panel):
 classes = (MP_UL_sources, MP_PT_mocap, MP_PT_patches, MP_PT_layout, MP_PT_crowd)
 
 
-def register():
-    for c in classes:
-        bpy.utils.register_class(c)
-
-
-def unregister():
-    for c in reversed(classes):
-        bpy.utils.unregister_class(c)
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -60,11 +60,4 @@ class MP_PT_props(bpy.types.Panel):
 classes = (MP_PT_props,)
 
 
-def register():
-    for c in classes:
-        bpy.utils.register_class(c)
-
-
-def unregister():
-    for c in reversed(classes):
-        bpy.utils.unregister_class(c)
+register, unregister = bpy.utils.register_classes_factory(classes)

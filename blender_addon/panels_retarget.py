@@ -73,11 +73,4 @@ class MP_PT_crowd_retarget(bpy.types.Panel):
 classes = (MP_UL_mapping, MP_PT_crowd_retarget)
 
 
-def register():
-    for c in classes:
-        bpy.utils.register_class(c)
-
-
-def unregister():
-    for c in reversed(classes):
-        bpy.utils.unregister_class(c)
+register, unregister = bpy.utils.register_classes_factory(classes)
