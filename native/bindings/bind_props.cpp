@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include "bindings/connect_params.h"
+#include "bindings/layout_arrays.h"
 #include "bindings/registry.h"
 #include "common/error.h"
 #include "props/body_tracks.h"
@@ -64,28 +65,10 @@ py::dict report_dict(const mp::Database& db, const pp::PropBuildReport& r) {
 
 pp::ConnectParams connect_params(const py::kwargs& kw) { return mp::bindings::connect_params_from(kw); }
 
-// A grid given as arrays (as the crowd binding takes it): cell types
-// height x width (0 empty, 1 walkable, 2 forbidden), tile patch indices of
-// the same shape, origin of cell (0, 0).
 mp::Layout layout_from_arrays(py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
                               py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches,
                               std::pair<double, double> origin) {
-  if (types.ndim() != 2) throw mp::Error("layout: cell types must be a 2-D array (height x width)");
-  if (patches.ndim() != 2 || patches.shape(0) != types.shape(0) || patches.shape(1) != types.shape(1))
-    throw mp::Error("layout: tile indices must have the shape of the cell types");
-  mp::Layout l;
-  l.height = static_cast<int>(types.shape(0));
-  l.width = static_cast<int>(types.shape(1));
-  l.origin_x = origin.first;
-  l.origin_y = origin.second;
-  l.cells.resize(static_cast<size_t>(l.width) * static_cast<size_t>(l.height));
-  for (size_t c = 0; c < l.cells.size(); ++c) {
-    const std::uint8_t t = types.data()[c];
-    if (t > 2) throw mp::Error("layout: cell type " + std::to_string(t) + " (0 empty, 1 walkable, 2 forbidden)");
-    l.cells[c].type = static_cast<mp::CellType>(t);
-    l.cells[c].patch = patches.data()[c];
-  }
-  return l;
+  return mp::bindings::layout_from_arrays(types, patches, origin.first, origin.second);
 }
 
 // (name, patch, x, y, yaw [, periods [, capacity [, use_probability]]]).

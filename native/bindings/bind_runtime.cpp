@@ -8,6 +8,7 @@
 #include <pybind11/stl.h>
 
 #include "bindings/connect_params.h"
+#include "bindings/layout_arrays.h"
 #include "bindings/registry.h"
 #include "common/error.h"
 #include "io/exr_image.h"
@@ -47,21 +48,7 @@ mp::PropConnector make_connector(const py::dict& options) {
 mp::Layout make_layout(py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
                        py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches, double x0,
                        double y0, const std::vector<PropTuple>& props = {}) {
-  if (types.ndim() != 2) throw mp::Error("layout: cell types must be a 2-D array (height x width)");
-  if (patches.ndim() != 2 || patches.shape(0) != types.shape(0) || patches.shape(1) != types.shape(1))
-    throw mp::Error("layout: tile indices must have the shape of the cell types");
-  mp::Layout l;
-  l.height = static_cast<int>(types.shape(0));
-  l.width = static_cast<int>(types.shape(1));
-  l.origin_x = x0;
-  l.origin_y = y0;
-  l.cells.resize(static_cast<size_t>(l.width) * static_cast<size_t>(l.height));
-  for (size_t c = 0; c < l.cells.size(); ++c) {
-    const std::uint8_t t = types.data()[c];
-    if (t > 2) throw mp::Error("layout: cell type " + std::to_string(t) + " (0 empty, 1 walkable, 2 forbidden)");
-    l.cells[c].type = static_cast<mp::CellType>(t);
-    l.cells[c].patch = patches.data()[c];
-  }
+  mp::Layout l = mp::bindings::layout_from_arrays(types, patches, x0, y0);
   l.props = make_props(props);
   return l;
 }
