@@ -290,13 +290,7 @@ RowBuild build_extensible_row(const Database& db, const std::vector<PropSource>&
       const Through& t = through[dir[k].stays[i]];
       const Crossing& en = t.seg.entry;
       const PropBox& b = t.cell;
-      PlacedRun run;
-      run.first = t.seg.first;
-      run.count = t.seg.end - t.seg.first;
-      run.theta = -b.yaw;
-      const double c = std::cos(run.theta), s = std::sin(run.theta);
-      run.tx = -(c * b.cx - s * b.cy) + 0.5 * b.sx;
-      run.ty = -(s * b.cx + c * b.cy) + 0.5 * b.sy;
+      const PlacedRun run = box_frame_run(b, t.seg.first, t.seg.end);
       ConnSpec cs;
       cs.entry = static_cast<int>(e_out.size());
       cs.exit = index[k][i];

@@ -22,6 +22,17 @@ void for_each_placed(const ConnSpec& c, const GroundPath& path, F&& visit) {
 
 }  // namespace
 
+PlacedRun box_frame_run(const PropBox& box, int first, int end) {
+  PlacedRun run;
+  run.first = first;
+  run.count = end - first;
+  run.theta = -box.yaw;
+  const double c = std::cos(run.theta), s = std::sin(run.theta);
+  run.tx = -(c * box.cx - s * box.cy) + 0.5 * box.sx;
+  run.ty = -(s * box.cx + c * box.cy) + 0.5 * box.sy;
+  return run;
+}
+
 double placed_length(const ConnSpec& c, const GroundPath& path) {
   double s = 0, px = 0, py = 0;
   bool any = false;

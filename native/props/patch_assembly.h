@@ -7,6 +7,7 @@
 #include "build/ground_path.h"
 #include "library/patch.h"
 #include "motion/database.h"
+#include "props/prop_box.h"
 
 namespace mp::props {
 
@@ -28,6 +29,10 @@ struct ConnSpec {
   double start_dx = 0, start_dy = 0, start_dyaw = 0;
   double end_dx = 0, end_dy = 0, end_dyaw = 0;
 };
+
+// Source frames [first, end) of a take placed rigidly from the take's ground
+// frame into `box`'s frame (theta = -yaw, the box centre at (sx/2, sy/2)).
+PlacedRun box_frame_run(const PropBox& box, int first, int end);
 
 // Root arc length of the placed runs [m].
 double placed_length(const ConnSpec& c, const GroundPath& path);

@@ -137,15 +137,7 @@ PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& so
   for (size_t i = 0; i < stays.size(); ++i) {
     const Found& f = stays[i];
     const PropBox& b = f.src.box;
-    // Rigid placement take ground frame -> box frame: theta = -yaw and the
-    // translation that puts the box centre at (sx/2, sy/2).
-    PlacedRun run;
-    run.first = f.seg.first;
-    run.count = f.seg.end - f.seg.first;
-    run.theta = -b.yaw;
-    const double c = std::cos(run.theta), s = std::sin(run.theta);
-    run.tx = -(c * b.cx - s * b.cy) + 0.5 * b.sx;
-    run.ty = -(s * b.cx + c * b.cy) + 0.5 * b.sy;
+    const PlacedRun run = box_frame_run(b, f.seg.first, f.seg.end);
     ConnSpec k;
     k.entry = entry_index[entry_into[i]];
     k.exit = exit_index[exit_into[i]];
