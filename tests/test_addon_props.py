@@ -280,8 +280,7 @@ def test_bake_uses_linked_prop(box_scene, monkeypatch):
         kinds.append(crowd.segment_kinds().copy())
     stats = crowd.prop_stats()[0]
     assert stats["name"] == ob.name and stats["blocked"] > 0
-    if stats["bridges_in"] == 0:
-        pytest.skip(f"the props connect step found no bridge into the placed box ({stats}): nothing to use yet")
+    assert stats["bridges_in"] > 0, f"the props connect step found no bridge into the placed box ({stats})"
     assert stats["uses"] > 0 and stats["patch_connections"] > 0
     kinds, roots = np.array(kinds), np.array(roots)       # (frames, characters)
     playing = np.argwhere(kinds == 2)                       # (frame, character) inside the box patch
