@@ -99,10 +99,23 @@ struct Patch {
     bool empty() const { return !(max_x > min_x && max_y > min_y); }
   };
   Solid solid;
+  // The prop's solid as one or more boxes in the patch frame (a two-level
+  // step is two boxes; the top of each is a support level feet may stand on).
+  // `solid` is their bounding box. Empty: the one box `solid` (tiles, and
+  // libraries written before solids were stored). Read through solid_boxes().
+  std::vector<Solid> solids;
   std::vector<Portal> entries, exits;
   std::vector<Connection> connections;
   std::vector<RootSample> samples;
 };
+
+// The boxes a patch's prop fills: `solids` when stored, else `solid` alone
+// (nothing for tiles). Every check against the prop goes through this.
+inline std::vector<Patch::Solid> solid_boxes(const Patch& p) {
+  if (!p.solids.empty()) return p.solids;
+  if (p.solid.empty()) return {};
+  return {p.solid};
+}
 
 // The compact motion all patches play: only frames some connection uses,
 // in a canonical form the runtime can place directly.
