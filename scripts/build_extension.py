@@ -66,13 +66,26 @@ def stamp_manifest(text: str, version: str, platform: str | None, wheel: str | N
 def build_wheel(tmp: Path) -> Path:
     out = tmp / "wheel"
     cmd = [sys.executable, "-m", "pip", "wheel", str(REPO), "--no-deps", "--no-build-isolation", "-w", str(out),
-           "-C", f"build-dir={tmp / 'build'}"]
+           "-C", f"build-dir={tmp / 'build'}", "-C", "cmake.define.MP_RECORD_SOURCE_ROOT=OFF"]
     print("+", " ".join(cmd), flush=True)
     subprocess.run(cmd, check=True)
     wheels = list(out.glob("motionpatch-*.whl"))
     if len(wheels) != 1:
         raise SystemExit(f"pip wheel produced {wheels}")
     return wheels[0]
+
+
+#: Mode bits of every zip member and of the zips themselves (rw-r--r--):
+#: ZipFile.writestr with a bare name would store 0600, and mkstemp makes 0600 files.
+FILE_MODE = 0o644
+
+
+def zip_member(arc: str) -> zipfile.ZipInfo:
+    """A regular-file zip entry with FILE_MODE permissions and a fixed date."""
+    info = zipfile.ZipInfo(arc, date_time=(2020, 1, 1, 0, 0, 0))
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = (0o100000 | FILE_MODE) << 16
+    return info
 
 
 def _record_line(name: str, data: bytes) -> str:
@@ -93,17 +106,17 @@ def pack_wheel(package_dir: Path, version: str, tmp: Path) -> Path:
             if f.is_file() and "__pycache__" not in f.parts:
                 arc = "motionpatch/" + f.relative_to(package_dir).as_posix()
                 data = f.read_bytes()  # follows the dev build's symlinks
-                z.writestr(arc, data)
+                z.writestr(zip_member(arc), data)
                 records.append(_record_line(arc, data))
         meta = {f"{dist}/METADATA": f"Metadata-Version: 2.1\nName: motionpatch\nVersion: {version}\n"
                                     "Requires-Dist: numpy>=1.24\n",
                 f"{dist}/WHEEL": f"Wheel-Version: 1.0\nGenerator: build_extension.py\nRoot-Is-Purelib: false\n"
                                  f"Tag: {tag}-{tag}-{plat}\n"}
         for arc, text in meta.items():
-            z.writestr(arc, text)
+            z.writestr(zip_member(arc), text)
             records.append(_record_line(arc, text.encode()))
         records.append(f"{dist}/RECORD,,")
-        z.writestr(f"{dist}/RECORD", "\n".join(records) + "\n")
+        z.writestr(zip_member(f"{dist}/RECORD"), "\n".join(records) + "\n")
     return path
 
 
@@ -123,7 +136,10 @@ def write_zip(path: Path, entries: dict) -> None:
     try:
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
             for arc, data in entries.items():
-                z.writestr(arc, data)
+                z.writestr(zip_member(arc), data)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.chmod(tmp, FILE_MODE)
         os.replace(tmp, path)
     except BaseException:
         os.unlink(tmp)

@@ -12,9 +12,16 @@ from the motion, built into the same library (retargeted onto the walking
 character), and placed on the floor as meshes linked to their patches; the
 crowd climbs and hops over them. `--no-props` leaves them out.
 
+Mocap: the full set ($MOTIONPATCH_MOCAP, else ../shared/mocap beside the
+repository) when present, else the repository's embedded sample
+(data/sample/: a complete walk tile and both props, fewer takes); the output
+says which. `--check-data` only reports that choice (no bpy, no motionpatch
+needed) and exits 2 with what to do when neither exists.
+
 Writes DIR/shot.blend, DIR/shot.mpl (the library, next to the .blend) and
-DIR/shot.png. Exits non-zero on any failure. The motionpatch package must be
-importable (installed, or PYTHONPATH=build-dev/<name>/pkg).
+DIR/shot.png, each whole: a failed run leaves no partial .blend or .png.
+Exits non-zero on any failure. The motionpatch package must be importable
+(installed, or PYTHONPATH=build-dev/<name>/pkg).
 """
 from __future__ import annotations
 
@@ -33,9 +40,12 @@ def parse(argv):
     if "--" in argv:  # blender -b --python shot.py -- args
         argv = argv[argv.index("--") + 1:]
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", required=True, type=Path, help="output folder")
+    ap.add_argument("--out", type=Path, help="output folder (required unless --check-data)")
+    ap.add_argument("--check-data", action="store_true",
+                    help="say which mocap the shot would use and stop (exit 2 when none is found)")
     ap.add_argument("--takes", type=int, default=20,
-                    help="Bandai dataset-2 'normal' takes per folder (walk, turn left, turn right) [>= 1]")
+                    help="Bandai dataset-2 'normal' takes per folder (walk, turn left, turn right) [>= 1]; "
+                         "at most what the mocap has (the embedded sample has 15)")
     ap.add_argument("--library", type=Path, help="use this library instead of building one")
     ap.add_argument("--grid", type=int, nargs=2, default=(6, 6), metavar=("X", "Y"), help="cells")
     ap.add_argument("--characters", type=int, default=16)
@@ -45,7 +55,37 @@ def parse(argv):
     ap.add_argument("--resolution", type=int, nargs=2, default=(800, 450), metavar=("W", "H"))
     ap.add_argument("--samples", type=int, default=16, help="Cycles samples")
     ap.add_argument("--no-props", dest="props", action="store_false", help="no props on the floor")
-    return ap.parse_args(argv)
+    args = ap.parse_args(argv)
+    if args.out is None and not args.check_data:
+        ap.error("--out is required")
+    if args.takes < 1:
+        ap.error("--takes must be >= 1")
+    return args
+
+
+def load_mocap_paths():
+    """python/motionpatch/mocap_paths.py by file: stdlib only, so the choice
+    can be made before motionpatch is built or bpy installed."""
+    path = REPO / "python" / "motionpatch" / "mocap_paths.py"
+    spec = importlib.util.spec_from_file_location("motionpatch_mocap_paths", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def choose_mocap():
+    """(folder, "full"|"sample", text for the log), or SystemExit(2) with what to do."""
+    paths = load_mocap_paths()
+    found = paths.choose_mocap(REPO)
+    if found is None:
+        print(f"shot: {paths.missing_mocap_message(REPO)}", file=sys.stderr, flush=True)
+        raise SystemExit(2)
+    folder, kind = found
+    if kind == "full":
+        return folder, kind, f"full mocap set at {folder}"
+    full = paths.shared_mocap_dir(REPO)
+    return folder, kind, (f"embedded sample at {folder} (no full set at {full}; set {paths.MOCAP_ENV} "
+                          "or run scripts/get_mocap for the full shot)")
 
 
 def load_addon():
@@ -75,14 +115,14 @@ def run(bpy, op, **kwargs):
         raise RuntimeError(f"{op.idname_py()} returned {result}")
 
 
-def mocap_files(takes):
-    import motionpatch
-    base = motionpatch.shared_mocap_dir() / "bandai_namco" / "dataset-2"
+def mocap_files(mocap, takes):
+    base = mocap / "bandai_namco" / "dataset-2"
     files = []
     for folder in FOLDERS:
         found = sorted((base / folder).glob("*_normal_*.bvh"))[:takes]
         if not found:
-            raise RuntimeError(f"no Bandai Namco takes in {base / folder}")
+            raise RuntimeError(f"no Bandai Namco dataset-2 'normal' takes in {base / folder} "
+                               "(the walk tile needs walk, walk-turn-left and walk-turn-right takes)")
         files += found
     return files
 
@@ -97,10 +137,9 @@ PROPS = (
 )
 
 
-def import_prop_takes(bpy, scene):
+def import_prop_takes(bpy, scene, mocap):
     """Prop takes imported as motion sources (kept out of the render), each
     with the patch box the add-on suggests from its motion."""
-    import motionpatch
     s = scene.motion_patches
     coll = bpy.data.collections.new("Prop sources")
     scene.collection.children.link(coll)
@@ -108,7 +147,9 @@ def import_prop_takes(bpy, scene):
     bpy.context.view_layer.active_layer_collection = layer
     boxes = []
     for name, kind, take, unit, _, _ in PROPS:
-        path = motionpatch.shared_mocap_dir() / take
+        path = mocap / take
+        if not path.is_file():
+            raise RuntimeError(f"prop take {path} is missing (--no-props leaves the props out)")
         s.import_scale = unit
         run(bpy, bpy.ops.motion_patches.import_bvh, filepath=str(path))
         armature = s.sources[-1].armature
@@ -226,40 +267,86 @@ def stage_scene(bpy, scene, grid_ob, args):
     scene.render.film_transparent = False
 
 
+class WholeOutputs:
+    """Every output is written under a temporary name in the output folder
+    and renamed into place only when the whole shot succeeded; a failure
+    removes the temporary files, so no partial .blend or .png is left.
+    The temporary .blend is in the same folder, so '//' paths mean DIR."""
+
+    def __init__(self, out: Path):
+        self.out = out
+        self.pending = {}  # final path -> temporary path
+
+    def temp(self, name: str) -> Path:
+        final = self.out / name
+        tmp = self.out / f".{final.stem}.partial-{os.getpid()}{final.suffix}"
+        self.pending[final] = tmp
+        return tmp
+
+    def commit(self):
+        for final, tmp in self.pending.items():
+            if not tmp.is_file() or tmp.stat().st_size == 0:
+                raise RuntimeError(f"{final.name} was not written")
+        for final, tmp in self.pending.items():
+            os.replace(tmp, final)
+        self.pending.clear()
+
+    def discard(self):
+        for tmp in self.pending.values():
+            for leftover in (tmp, tmp.with_name(tmp.name + "1")):  # and a .blend1 backup
+                leftover.unlink(missing_ok=True)
+        self.pending.clear()
+
+
 def main(argv):
     args = parse(argv)
+    mocap, kind, where = choose_mocap()
+    if args.check_data:
+        print(f"shot: would use the {where}", flush=True)
+        return
     out = args.out.resolve()
     out.mkdir(parents=True, exist_ok=True)
+    outputs = WholeOutputs(out)
+    try:
+        shoot(args, mocap, where, outputs)
+        outputs.commit()
+    finally:
+        outputs.discard()
+    step(f"wrote {out / 'shot.blend'}, {out / 'shot.png'}")
+
+
+def shoot(args, mocap, where, outputs):
     import bpy
     step("start")
+    step(f"mocap: {where}")
     module = load_addon()
     bpy.ops.wm.read_factory_settings(use_empty=True)
     # The .blend is saved twice (first so '//' paths mean DIR): no .blend1 backup beside it.
     bpy.context.preferences.filepaths.save_version = 0
     scene = bpy.context.scene
     s = scene.motion_patches
-    blend = out / "shot.blend"
+    blend = outputs.temp("shot.blend")
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))  # '//' now means DIR
     scene = bpy.context.scene
     s = scene.motion_patches
 
     # Mocap panel: import the takes (armatures kept out of the shot).
-    files = mocap_files(args.takes)
-    mocap = bpy.data.collections.new("Mocap sources")
-    scene.collection.children.link(mocap)
-    bpy.context.view_layer.active_layer_collection = bpy.context.view_layer.layer_collection.children[mocap.name]
+    files = mocap_files(mocap, args.takes)
+    sources = bpy.data.collections.new("Mocap sources")
+    scene.collection.children.link(sources)
+    bpy.context.view_layer.active_layer_collection = bpy.context.view_layer.layer_collection.children[sources.name]
     s.import_scale = 0.01
     s.rotate_mode = 'QUATERNION'
     run(bpy, bpy.ops.motion_patches.import_bvh, directory=str(files[0].parent.parent),
         files=[{"name": str(f.relative_to(files[0].parent.parent))} for f in files])
-    bpy.context.view_layer.layer_collection.children[mocap.name].exclude = True
-    mocap.hide_render = True
+    bpy.context.view_layer.layer_collection.children[sources.name].exclude = True
+    sources.hide_render = True
     bpy.context.view_layer.active_layer_collection = bpy.context.view_layer.layer_collection
     step(f"imported {len(s.sources)} takes ({sum(x.frame_count for x in s.sources)} frames)")
 
     # Props panel: prop takes with their suggested patch boxes.
     if args.props:
-        boxes = import_prop_takes(bpy, scene)
+        boxes = import_prop_takes(bpy, scene, mocap)
         step(f"prop takes imported, boxes suggested: {', '.join(b.name for b in boxes)}")
 
     # Patches panel: build the tile library next to the .blend (from the
@@ -301,32 +388,40 @@ def main(argv):
     scene.frame_set(args.frame or scene.frame_end)
     # Compressed: the imported mocap sources' actions dominate the file.
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), compress=True)
-    step(f"saved {blend} ({blend.stat().st_size / 1e6:.1f} MB)")
-    scene.render.filepath = str(out / "shot.png")
+    step(f"saved shot.blend ({blend.stat().st_size / 1e6:.1f} MB)")
+    png = outputs.temp("shot.png")
+    scene.render.use_file_extension = False
+    scene.render.filepath = str(png)
     bpy.ops.render.render(write_still=True)
-    png = out / "shot.png"
     if not png.is_file() or png.stat().st_size == 0:
         raise RuntimeError("render wrote no image")
-    step(f"rendered {png}")
+    step("rendered")
     if module is not None:
         module.unregister()  # the bpy wheel hangs at exit with add-ons still registered
 
 
+def in_bpy_wheel() -> bool:
+    """Running on the bpy module (not a Blender executable), already imported."""
+    bpy = sys.modules.get("bpy")
+    return bpy is not None and not bpy.app.binary_path
+
+
 if __name__ == "__main__":
-    import bpy
-    in_wheel = not bpy.app.binary_path  # the bpy module, not a Blender executable
     code = 0
     try:
         main(sys.argv[1:])
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
     except BaseException:
-        if not in_wheel:
+        if "bpy" in sys.modules and not in_bpy_wheel():
             raise  # blender --python-exit-code 1 turns it into the exit code
         import traceback
         traceback.print_exc()
         code = 1
-    if in_wheel:
+    if in_bpy_wheel():
         # The bpy wheel can hang in its exit handlers (after errors, or with
         # add-ons registered): flush and leave directly with the code.
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)
+    sys.exit(code)

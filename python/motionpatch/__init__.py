@@ -11,7 +11,7 @@ from ._core import (  # noqa: F401  (re-exported API)
     Skeleton,
     __version__,
 )
-from .mocap import load_bvh, find_bvh_files, shared_mocap_dir  # noqa: F401
+from .mocap import load_bvh, find_bvh_files, shared_mocap_dir, sample_mocap_dir, mocap_dir_or_sample  # noqa: F401
 from ._core import (  # noqa: F401  (similarity and patch library: simlib)
     CONNECTION_DTYPE,
     LIBRARY_FORMAT_VERSION,
@@ -81,6 +81,8 @@ __all__ = [
     "find_bvh_files",
     "load_bvh",
     "shared_mocap_dir",
+    "sample_mocap_dir",
+    "mocap_dir_or_sample",
     "CONNECTION_DTYPE",
     "LIBRARY_FORMAT_VERSION",
     "PORTAL_DTYPE",

@@ -5,27 +5,39 @@ import os
 from pathlib import Path
 from typing import Iterable, Union
 
-from . import _core
+from . import _core, mocap_paths
 
 PathLike = Union[str, os.PathLike]
 
-#: Environment variable naming the shared mocap folder (default: ../shared/mocap
-#: next to the repository root).
-MOCAP_ENV = "MOTIONPATCH_MOCAP"
+MOCAP_ENV = mocap_paths.MOCAP_ENV
 
 
 def shared_mocap_dir() -> Path:
-    """The shared mocap folder: $MOTIONPATCH_MOCAP, else ../shared/mocap
-    relative to the repository root (where this package was built from)."""
-    env = os.environ.get(MOCAP_ENV)
-    if env:
-        return Path(env)
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        candidate = parent.parent / "shared" / "mocap"
-        if (parent / "pyproject.toml").exists() and candidate.is_dir():
-            return candidate
-    return Path.cwd().parent / "shared" / "mocap"
+    """The full mocap folder: $MOTIONPATCH_MOCAP, else ../shared/mocap beside
+    the repository root (never the current directory; see mocap_paths). The
+    folder may be missing: check ``is_dir()``. Raises MotionPatchError when
+    no folder can be named (an installed package with no source checkout and
+    the variable unset)."""
+    found = mocap_paths.shared_mocap_dir()
+    if found is None:
+        raise _core.MotionPatchError(f"no mocap folder configured: set {MOCAP_ENV} to the full mocap set "
+                                     "(scripts/get_mocap fetches it)")
+    return found
+
+
+def sample_mocap_dir() -> Path | None:
+    """The repository's embedded sample (data/sample), or None without a checkout."""
+    return mocap_paths.sample_mocap_dir()
+
+
+def mocap_dir_or_sample() -> tuple[Path, str]:
+    """(folder, "full" or "sample"): the full set when present, else the
+    embedded sample (same layout). Raises MotionPatchError saying what to do
+    when neither exists."""
+    found = mocap_paths.choose_mocap()
+    if found is None:
+        raise _core.MotionPatchError(mocap_paths.missing_mocap_message())
+    return found
 
 
 def find_bvh_files(paths: Union[PathLike, Iterable[PathLike]]) -> list[str]:
