@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 import motionpatch
+from mocap_fixtures import mocap_root
 
 TAKES_PER_FOLDER = 20
 BOX_TAKE = "cmu_iclone_dragonforged/001_14.bvh"            # climb onto equipment, jump down
@@ -22,19 +23,20 @@ _cache: dict = {}
 
 
 def mocap_file(rel: str) -> Path:
-    p = motionpatch.shared_mocap_dir() / rel
+    p = mocap_root() / rel  # the full set, else the embedded sample
     if not p.is_file():
-        pytest.skip(f"shared mocap file {rel} is missing")
+        pytest.skip(f"mocap file {rel} is missing")
     return p
 
 
 def tile_files() -> list[str]:
-    base = motionpatch.shared_mocap_dir() / "bandai_namco" / "dataset-2"
+    base = mocap_root() / "bandai_namco" / "dataset-2"
     files = []
     for folder in ("walk", "walk-turn-left", "walk-turn-right"):
-        files += sorted(str(p) for p in (base / folder).glob("*_normal_*.bvh"))[:TAKES_PER_FOLDER]
-    if len(files) < 3 * TAKES_PER_FOLDER:
-        pytest.skip("Bandai Namco walk takes missing")
+        found = sorted(str(p) for p in (base / folder).glob("*_normal_*.bvh"))[:TAKES_PER_FOLDER]
+        if not found:
+            pytest.skip(f"no Bandai Namco {folder} takes")
+        files += found  # the embedded sample has 15 per folder
     return files
 
 

@@ -1,7 +1,11 @@
 """Shared pytest fixtures (owned by the foundation room; rooms put their own
 fixtures in tests/<room>_fixtures.py).
 
-- mocap_dir: the shared mocap folder (skips the test cleanly if missing)
+- mocap_dir: the full shared mocap set, or when it is missing the repository's
+  embedded sample (data/sample, same layout); a path the sample lacks skips
+  the test, and tests marked `full_mocap` (numbers of the full set's files)
+  skip on the sample. The header says which is used; the summary counts skips
+  by reason.
 - data_dir: tests/data, tiny hand-written BVH fixtures
 - exporter_samples: one small real file per exporter folder
 - blender_oracle: runs Blender's own BVH importer (bpy wheel) in a subprocess
@@ -12,12 +16,14 @@ import json
 import os
 import subprocess
 import sys
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import motionpatch
+from mocap_fixtures import mocap_root, mocap_source
 
 TESTS_DIR = Path(__file__).resolve().parent
 DATA_DIR = TESTS_DIR / "data"
@@ -39,12 +45,42 @@ EXPORTER_SAMPLES = [
 ]
 
 
+def pytest_report_header(config):
+    found = mocap_source()
+    if found is None:
+        return "mocap: none found (tests that need it skip)"
+    folder, kind = found
+    return f"mocap: {'full set' if kind == 'full' else 'embedded sample (the full set is missing)'} at {folder}"
+
+
 @pytest.fixture(scope="session")
 def mocap_dir() -> Path:
-    d = motionpatch.shared_mocap_dir()
-    if not d.is_dir():
-        pytest.skip(f"shared mocap folder {d} is missing")
-    return d
+    return mocap_root()
+
+
+@pytest.fixture(autouse=True)
+def _full_mocap_only(request):
+    """Tests marked full_mocap compare with numbers of the full set's files."""
+    if request.node.get_closest_marker("full_mocap"):
+        found = mocap_source()
+        if found is None or found[1] != "full":
+            pytest.skip("needs the full mocap set (set MOTIONPATCH_MOCAP or run scripts/get_mocap)")
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    """The number of skipped tests and why, so a pass that skipped half the
+    tests cannot look green."""
+    skipped = terminalreporter.stats.get("skipped", [])
+    found = mocap_source()
+    where = "none" if found is None else f"{found[1]} ({found[0]})"
+    terminalreporter.section(f"{len(skipped)} skipped; mocap: {where}")
+    reasons = Counter()
+    for report in skipped:
+        longrepr = report.longrepr
+        reason = longrepr[2] if isinstance(longrepr, tuple) else str(longrepr)
+        reasons[reason.removeprefix("Skipped: ")] += 1
+    for reason, n in reasons.most_common():
+        terminalreporter.write_line(f"{n:5d}  {reason}")
 
 
 @pytest.fixture(scope="session")

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import motionpatch as mp
+from mocap_fixtures import mocap_root
 
 JOINTS = [("root", -1, (0, 0, 0)), ("pelvis", 0, (0, 0, 0)), ("hip_l", 1, (0, 0.1, -0.05)),
           ("knee_l", 2, (0, 0, -0.42)), ("toe_l", 3, (0.1, 0, -0.42)), ("hip_r", 1, (0, -0.1, -0.05)),
@@ -126,9 +127,7 @@ WALK_FOLDERS = ("walk", "walk-turn-left", "walk-turn-right")
 @pytest.fixture(scope="session")
 def walk_tile_library(tmp_path_factory):
     """A real 1.6 m walking tile from the Bandai Namco walk and turn takes."""
-    root = mp.shared_mocap_dir() / "bandai_namco" / "dataset-2"
-    if not root.is_dir():
-        pytest.skip(f"shared mocap folder {root} is missing")
+    root = mocap_root() / "bandai_namco" / "dataset-2"  # the full set, else the embedded sample
     cached = os.environ.get("MOTIONPATCH_CROWD_TEST_LIBRARY")
     if cached and Path(cached).is_file():
         return mp.load_library(cached)

@@ -12,6 +12,8 @@ import pytest
 
 from foundation_reference import forward_kinematics, read_bvh
 
+pytestmark = pytest.mark.full_mocap  # compares with the numbers the full set's README publishes
+
 # (file, joint whose ground path the README measured, README path length)
 README_PATHS = [
     ("sfu_motionviewer/HopOverObstacle001.bvh", "Hips", 565),
