@@ -7,7 +7,8 @@ The sample keeps the shared folder's layout (same relative paths), so code
 and tests address a take the same way in both. It is small enough to live in
 the repository (< 10 MB) and holds what the main job needs: enough Bandai
 Namco walk and turn takes for a complete omni walk tile, one climbing take
-and one obstacle take for two prop patches. To fit, takes are changed in two
+and two obstacle takes for the prop patches, and 6 s of a CMU take on
+the common 31-joint CMU skeleton (a retargeting target). To fit, takes are changed in two
 documented ways (data/sample/README.md): MOTION values are rounded to 3
 decimals (1e-3 degrees, 1e-3 file units), and the CMU climbing take is cut
 to its first 16 s and thinned from 60 to 30 fps. The HIERARCHY is untouched.
@@ -29,6 +30,8 @@ BANDAI_TAKES = 15  # per folder: the first 13 already give a complete tile (2 sp
 PROP_TAKES = (
     ("cmu_iclone_dragonforged/001_14.bvh", 0, 960, 2),  # climb + jump down; the dangling after 16 s is cut
     ("sfu_motionviewer/HopOverObstacle001.bvh", 0, None, 1),  # three hops over the obstacle, whole take
+    ("sfu_motionviewer/JumpOverObstacle001.bvh", 0, None, 1),  # the same obstacle, stepped and jumped over
+    ("cmu_motionbuilder_fairmotion/01_01.bvh", 0, 720, 1),  # a CMU 31-joint character (retarget target), 6 s
 )
 LIMIT_BYTES = 10_000_000
 

@@ -17,6 +17,7 @@ import pytest
 import motionpatch
 from motionpatch import _core, props
 from addon_props_fixtures import BOX_TAKE, OBSTACLE_TAKES, mocap_file, suggested, tile_library  # noqa: F401
+from mocap_fixtures import mocap_root
 
 
 def cli(*args):
@@ -173,7 +174,7 @@ def test_api_equals_cli_and_to_target(tile_library, tmp_path):
     cli_lib = motionpatch.load_library(str(copy))
     assert len(cli_lib.patch(1).connections) == len(made.library.patch(1).connections)
     tile = motionpatch.load_library(str(tile_library))
-    bandai = sorted((motionpatch.shared_mocap_dir() / "bandai_namco" / "dataset-2" / "walk").glob("*_normal_*.bvh"))[0]
+    bandai = sorted((mocap_root() / "bandai_namco" / "dataset-2" / "walk").glob("*_normal_*.bvh"))[0]
     to = props.build_patch_into([str(box_file)], "box", [box], tile, to=str(bandai))
     assert to.retargeted["target"] == str(bandai)
     assert to.library.motion.joint_names == tile.motion.joint_names
@@ -201,7 +202,7 @@ def test_bad_input_leaves_library_unchanged(tile_library, tmp_path, case):
         args += [box_arg(good), "--map", bad]
     else:
         # Takes already on the library's skeleton (the tile's own Bandai walk) with a mapping.
-        bandai = sorted((motionpatch.shared_mocap_dir() / "bandai_namco" / "dataset-2" / "walk")
+        bandai = sorted((mocap_root() / "bandai_namco" / "dataset-2" / "walk")
                         .glob("*_normal_*.bvh"))[0]
         args[1] = bandai
         bad = tmp_path / "map.json"

@@ -20,7 +20,7 @@ def test_sample_is_small_and_every_source_has_its_licence():
     assert sum(p.stat().st_size for p in files) <= 10_000_000
     bvh = [p for p in files if p.suffix == ".bvh"]
     sources = {p.relative_to(SAMPLE).parts[0] for p in bvh}
-    assert sources == {"bandai_namco", "cmu_iclone_dragonforged", "sfu_motionviewer"}
+    assert sources == {"bandai_namco", "cmu_iclone_dragonforged", "cmu_motionbuilder_fairmotion", "sfu_motionviewer"}
     for source in sources:
         text = (SAMPLE / source / "LICENCE.md").read_text()
         assert "Source" in text or "Data" in text
