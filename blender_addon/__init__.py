@@ -16,11 +16,11 @@ bl_info = {
     "category": "Animation",
 }
 
-from . import (operators, overlay, panels, panels_props, panels_retarget, prop_instances, prop_overlay, properties,
-               retarget_mapping)
+from . import (crowd_record, operators, overlay, panels, panels_props, panels_retarget, prop_instances, prop_overlay,
+               properties, retarget_mapping)
 
-_modules = (properties, retarget_mapping, prop_instances, operators, panels, panels_retarget, panels_props, overlay,
-            prop_overlay)
+_modules = (properties, crowd_record, retarget_mapping, prop_instances, operators, panels, panels_retarget, panels_props,
+            overlay, prop_overlay)
 
 
 def register():

@@ -91,21 +91,68 @@ def rest_bones(names, parents, offsets, end_sites, has_loc, scale: float = 1.0) 
     return bones
 
 
-def build_armature(context, name: str, bones: list[RestBone], collection=None, generated: bool = False):
-    """A new armature object named `name` (object and data) in `collection`.
-    Leaves the object active and in object mode."""
+def build_armature(context, name: str, bones: list[RestBone], collection=None, generated: bool = False,
+                   make_active: bool = True):
+    """A new armature object named `name` (object and data) in `collection`
+    (default: the context's). The bones are made in a private scene, so the
+    user's scene, selection, active object and modes are never touched and
+    no active object is needed; `make_active` then makes the new object the
+    active one where the view layer shows it (the importer's habit)."""
     data = bpy.data.armatures.new(name)
     ob = bpy.data.objects.new(name, data)
-    (collection or context.collection).objects.link(ob)
     if generated:
         tags.tag(data)
         tags.tag(ob)
+    try:
+        add_edit_bones(ob, bones)
+        (collection or context.collection or context.scene.collection).objects.link(ob)
+    except BaseException:
+        bpy.data.objects.remove(ob)
+        bpy.data.armatures.remove(data)
+        raise
     view_layer = context.view_layer
-    previous_active = view_layer.objects.active
-    if previous_active is not None and previous_active.mode != 'OBJECT':
-        bpy.ops.object.mode_set(mode='OBJECT')
-    view_layer.objects.active = ob
-    bpy.ops.object.mode_set(mode='EDIT')
+    if make_active and view_layer is not None and ob.name in view_layer.objects:
+        view_layer.objects.active = ob
+    return ob
+
+
+def build_armature_data(name: str, bones: list[RestBone], generated: bool = False):
+    """New armature data with `bones` (no object uses it)."""
+    data = bpy.data.armatures.new(name)
+    ob = bpy.data.objects.new(name, data)
+    try:
+        add_edit_bones(ob, bones)
+    finally:
+        bpy.data.objects.remove(ob)
+    if generated:
+        tags.tag(data)
+    return data
+
+
+def add_edit_bones(ob, bones: list[RestBone]) -> None:
+    """Create `bones` (file axes) in armature object `ob` (not linked to any
+    scene yet), then rotate the data Y-up -> Z-up. Edit bones need Edit
+    Mode, which needs the object in a view layer: a temporary scene of our
+    own, removed afterwards whatever happens. Leaving Edit Mode builds the
+    object's pose."""
+    scene = bpy.data.scenes.new("MP_edit_bones")
+    try:
+        scene.collection.objects.link(ob)
+        view_layer = scene.view_layers[0]
+        view_layer.objects.active = ob
+        with bpy.context.temp_override(scene=scene, view_layer=view_layer, active_object=ob, object=ob,
+                                       edit_object=None, selected_objects=[ob], selected_editable_objects=[ob]):
+            bpy.ops.object.mode_set(mode='EDIT')
+            try:
+                _fill_edit_bones(ob.data, bones)
+            finally:
+                bpy.ops.object.mode_set(mode='OBJECT')
+    finally:
+        bpy.data.scenes.remove(scene)  # unlinks `ob`, which stays
+    ob.data.transform(Matrix(motion_math.Y_UP_TO_Z_UP.tolist()).to_4x4())
+
+
+def _fill_edit_bones(data, bones: list[RestBone]) -> None:
     edit = []
     for b in bones:
         eb = data.edit_bones.new(b.name)
@@ -116,9 +163,6 @@ def build_armature(context, name: str, bones: list[RestBone], collection=None, g
         if b.parent >= 0:
             eb.parent = edit[b.parent]
             eb.use_connect = b.connect
-    bpy.ops.object.mode_set(mode='OBJECT')
-    data.transform(Matrix(motion_math.Y_UP_TO_Z_UP.tolist()).to_4x4())
-    return ob
 
 
 def rest_matrices_file_axes(data, names) -> np.ndarray:

@@ -20,7 +20,7 @@ import bpy
 import numpy as np
 
 from . import armature as armature_mod
-from . import motion_math, tags
+from . import crowd_record, motion_math, tags
 
 LINEAR = 1  # Keyframe.interpolation enum value ('CONSTANT'=0, 'LINEAR'=1, 'BEZIER'=2)
 
@@ -188,27 +188,66 @@ def crowd_pose_channels(motion: CrowdMotion, data, names):
 
 
 def clear_crowd(scene=None) -> int:
-    """Delete everything earlier crowd bakes made (tagged); returns the count."""
-    removed = 0
-    for ob in [o for o in bpy.data.objects if tags.is_generated(o, "bake")]:
-        bpy.data.objects.remove(ob)
-        removed += 1
-    for coll in (bpy.data.actions, bpy.data.armatures, bpy.data.meshes, bpy.data.materials):
-        for idb in [i for i in coll if tags.is_generated(i, "bake") and i.users == 0]:
-            coll.remove(idb)
-    for c in [c for c in bpy.data.collections if tags.is_generated(c, "bake")]:
-        if len(c.objects) == 0 and len(c.children) == 0:
-            bpy.data.collections.remove(c)
-    return removed
+    """Delete this scene's crowd (crowd_record's rule: what its last bake
+    made, minus what the user renamed or still uses); returns the objects
+    removed. Other scenes' crowds and the user's copies stay."""
+    scene = scene or bpy.context.scene
+    return crowd_record.remove(crowd_record.forget(scene))
 
 
-def crowd_collection(scene):
-    coll = next((c for c in bpy.data.collections if tags.is_generated(c, "bake")), None)
+class NewCrowd:
+    """Everything one bake makes, so it replaces the scene's crowd whole
+    (`swap_in`) or leaves no trace (`discard`) when the bake fails."""
+
+    def __init__(self, scene):
+        self.scene = scene
+        self.made = []  # (ID, the name it was asked for)
+
+    def add(self, idblock, name: str | None = None):
+        """Own `idblock`, which asked for `name` (default: the name it got)."""
+        tags.tag(idblock)
+        self.made.append((idblock, name or idblock.name))
+        return idblock
+
+    def add_fresh(self, idblock):
+        """A tagged ID made for this bake before it started (rig, body mesh)."""
+        if idblock is not None and is_fresh(idblock) and all(i != idblock for i, _ in self.made):
+            self.made.append((idblock, idblock.name))
+
+    def ids(self) -> list:
+        return [i for i, _ in self.made]
+
+    def discard(self) -> None:
+        crowd_record.remove(self.ids())
+
+    def swap_in(self) -> None:
+        """Remove the scene's old crowd, give the new one the names it asked
+        for (taken by the old one while both existed) and record it."""
+        crowd_record.remove(crowd_record.forget(self.scene), keep=self.ids())
+        for idblock, name in self.made:
+            if idblock.name != name:
+                idblock.name = name
+        crowd_record.write(self.scene, self.ids())
+
+
+def discard_fresh(*ids) -> None:
+    """Remove the IDs made for a bake that failed before using them."""
+    crowd_record.remove([i for i in ids if i is not None and is_fresh(i)])
+
+
+def is_fresh(idblock) -> bool:
+    """Made by the add-on and used by nothing yet (no object, no crowd
+    record: record pointers count as users): free for this bake to own."""
+    return tags.is_generated(idblock) and idblock.users == 0
+
+
+def crowd_collection(new: NewCrowd):
+    """The scene's crowd collection (a new one if it has none), linked to it."""
+    coll = crowd_record.owned_collection(new.scene)
     if coll is None:
-        coll = bpy.data.collections.new(CROWD_COLLECTION)
-        tags.tag(coll)
-    if coll.name not in scene.collection.children:
-        scene.collection.children.link(coll)
+        coll = new.add(bpy.data.collections.new(CROWD_COLLECTION))
+    if coll.name not in new.scene.collection.children:
+        new.scene.collection.children.link(coll)
     return coll
 
 
@@ -225,10 +264,7 @@ def rig_from_skeleton(context, names, parents, offsets, name="MP_Character_rig")
     offsets = np.asarray(offsets, dtype=np.float64)
     bones = armature_mod.rest_bones(list(names), [int(p) for p in parents], offsets, None,
                                     [j == 0 for j in range(len(names))], scale=1.0)
-    ob = armature_mod.build_armature(context, name, bones, context.scene.collection, generated=True)
-    data = ob.data
-    bpy.data.objects.remove(ob)
-    return data
+    return armature_mod.build_armature_data(name, bones, generated=True)
 
 
 def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOptions(),
@@ -253,17 +289,17 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
         raise ValueError(f"rotations must be C x F x {len(names)} x 4, got {rot.shape}")
     if pos.shape != rot.shape[:2] + (3,):
         raise ValueError(f"root_positions must be {rot.shape[:2] + (3,)}, got {pos.shape}")
-    rig = own_rig(rig, name)
-    quats, root_locs = crowd_pose_channels(motion, rig, names)
+    quats, root_locs = crowd_pose_channels(motion, rig, names)  # the rest pose of `rig` or of its copy
     # Only the root gets location curves: (C, F, 1, 3) stands for every bone.
     return bake_channels(context, rig, names, quats, root_locs[:, :, None, :], options, body, name, user_meshes,
                          loc_mask=[j == 0 for j in range(len(names))])
 
 
 def own_rig(rig, name: str = "MP_Character"):
-    """The armature data the characters share: `rig` if a bake made it, else
-    a tagged copy of the user's (their armature is never animated or changed)."""
-    if tags.is_generated(rig):
+    """The armature data the characters share: `rig` if it was made for this
+    bake (`is_fresh`), else a tagged copy (the user's armature, or one a
+    crowd already uses, is never animated or changed)."""
+    if is_fresh(rig):
         return rig
     copy = rig.copy()
     copy.name = name + "_rig"
@@ -274,51 +310,68 @@ def own_rig(rig, name: str = "MP_Character"):
 def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeOptions(), body=None,
                   name: str = "MP_Character", user_meshes=(), loc_mask=None, rot_mask=None,
                   object_matrix=None) -> BakeStats:
-    """Objects, actions and meshes of a crowd bake from pose channels.
+    """Objects, actions and meshes of a crowd bake from pose channels; they
+    replace the crowd of `context.scene` only once all are made (a failure
+    removes what this bake made and leaves the old crowd as it was).
 
     quats (C, F, J, 4) rotation_quaternion and locs (C, F, J, 3) location of
     the pose bones `names` of `rig` (armature data; the user's is copied);
     locs may hold only the first bones loc_mask selects. loc_mask /
     rot_mask: per bone, whether it gets location / rotation curves (default:
     all). object_matrix: 4 x 4 matrix_world of every character (default identity)."""
-    rig = own_rig(rig, name)
-    C = quats.shape[0]
-    idx = sample_indices(quats.shape[1], options.frame_step)
-    frames = (idx + options.frame_start).astype(np.float32)
-    quats = quats[:, idx].astype(np.float32)
-    locs = locs[:, idx].astype(np.float32)
-    coll = crowd_collection(context.scene)
-    stats = BakeStats()
-    groups_done = False
-    for c in range(C):
-        ob = bpy.data.objects.new(f"{name}_{c:03d}", rig)
-        tags.tag(ob)
-        coll.objects.link(ob)  # pose bones default to rotation_mode 'QUATERNION'
-        if object_matrix is not None:
-            from mathutils import Matrix
-            ob.matrix_world = Matrix(np.asarray(object_matrix, dtype=np.float64).tolist())
-        action, slot = new_action(ob.name, ob, generated=True)
-        curves = pose_curves(names, quats=quats[c], locs=locs[c], loc_mask=loc_mask, rot_mask=rot_mask)
-        stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
-        stats.curves += len(curves)
-        meshes = [(f"{name}_{c:03d}_body", body[0], None)] if body is not None else []
-        meshes += [(f"{name}_{c:03d}_{m.name}", m.data, m) for m in user_meshes]
-        for mesh_name, mesh, original in meshes:
-            mob = bpy.data.objects.new(mesh_name, mesh)
-            tags.tag(mob)
-            coll.objects.link(mob)
-            mob.parent = ob
-            if original is not None:  # keep the user's placement relative to the armature
-                mob.matrix_parent_inverse = original.matrix_parent_inverse.copy()
-                mob.matrix_basis = original.matrix_basis.copy()
-            if body is not None and mesh is body[0] and not groups_done:
-                from . import body_mesh
-                body_mesh.add_vertex_groups(mob, body[1])
-                groups_done = True
-            mod = mob.modifiers.new("Armature", 'ARMATURE')
-            mod.object = ob
-        stats.objects += 1
+    new = NewCrowd(context.scene)
+    try:
+        rig = own_rig(rig, name)
+        new.add_fresh(rig)
+        new.add_fresh(body[0] if body is not None else None)
+        idx = sample_indices(quats.shape[1], options.frame_step)
+        frames = (idx + options.frame_start).astype(np.float32)
+        quats = quats[:, idx].astype(np.float32)
+        locs = locs[:, idx].astype(np.float32)
+        coll = crowd_collection(new)
+        stats = BakeStats()
+        for c in range(quats.shape[0]):
+            ob_name = f"{name}_{c:03d}"
+            ob = _character(new, coll, rig, ob_name, object_matrix)
+            action, slot = new_action(ob_name, ob, generated=True)
+            new.add(action, ob_name)
+            curves = pose_curves(names, quats=quats[c], locs=locs[c], loc_mask=loc_mask, rot_mask=rot_mask)
+            stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
+            stats.curves += len(curves)
+            _character_meshes(new, coll, ob, ob_name, body, user_meshes, vertex_groups=(c == 0))
+            stats.objects += 1
+    except BaseException:
+        new.discard()
+        raise
+    new.swap_in()
     context.scene.frame_start = options.frame_start
     context.scene.frame_end = int(frames[-1])
     return stats
 
+
+def _character(new: NewCrowd, coll, rig, name: str, object_matrix):
+    ob = new.add(bpy.data.objects.new(name, rig), name)
+    coll.objects.link(ob)  # pose bones default to rotation_mode 'QUATERNION'
+    if object_matrix is not None:
+        from mathutils import Matrix
+        ob.matrix_world = Matrix(np.asarray(object_matrix, dtype=np.float64).tolist())
+    return ob
+
+
+def _character_meshes(new: NewCrowd, coll, ob, ob_name: str, body, user_meshes, vertex_groups: bool):
+    """The body (generated) and the user's meshes, parented to and deformed by `ob`.
+    Vertex group names live on the shared mesh: added once."""
+    meshes = [(f"{ob_name}_body", body[0], None)] if body is not None else []
+    meshes += [(f"{ob_name}_{m.name}", m.data, m) for m in user_meshes]
+    for mesh_name, mesh, original in meshes:
+        mob = new.add(bpy.data.objects.new(mesh_name, mesh), mesh_name)
+        coll.objects.link(mob)
+        mob.parent = ob
+        if original is not None:  # keep the user's placement relative to the armature
+            mob.matrix_parent_inverse = original.matrix_parent_inverse.copy()
+            mob.matrix_basis = original.matrix_basis.copy()
+        if body is not None and mesh is body[0] and vertex_groups:
+            from . import body_mesh
+            body_mesh.add_vertex_groups(mob, body[1])
+        mod = mob.modifiers.new("Armature", 'ARMATURE')
+        mod.object = ob

@@ -46,46 +46,51 @@ class MP_OT_bake_crowd(bpy.types.Operator):
         return engine.simulate(library, layout, s, goal)
 
     def execute(self, context):
-        from .. import bake, body_mesh, retarget_rig
+        from .. import bake
         s = context.scene.motion_patches
+        made = []  # rig and body made for this bake: removed if it fails before using them
         try:
             result = self.simulate(context)
             motion = crowd_motion(result)
-            if s.character is not None and s.character.type != 'ARMATURE':
-                raise ValueError(f"'{s.character.name}' is not an armature")
-            channels = None  # retargeted pose channels when the rig's bones are not the library's
-            if s.character is not None and retarget_rig.needs_retarget(s.character, motion.joint_names):
-                channels = retarget_rig.channels_for_character(context, motion, result, s.character)
+            stats = self.bake(context, s, result, motion, made)
         except Exception as e:
-            self.report({'ERROR'}, f"Crowd bake failed: {e}")
-            return {'CANCELLED'}
-        bake.clear_crowd(context.scene)
-        try:
-            if s.character is not None:
-                rig = s.character.data
-                meshes = user_meshes(s.character)
-            else:
-                rig = bake.rig_from_skeleton(context, result.joint_names, result.parents, result.offsets)
-                meshes = []
-            body = body_mesh.build_body_mesh(rig) if (s.body_mesh and not meshes) else None
-            options = bake.BakeOptions(frame_step=s.frame_step, tolerance=s.tolerance)
-            if channels is None:
-                stats = bake.bake_crowd(context, motion, rig, options, body=body, user_meshes=meshes)
-            else:
-                c = channels
-                stats = bake.bake_channels(context, rig, c.names, c.quats, c.locs, options, body=body,
-                                           user_meshes=meshes, loc_mask=c.loc_mask, rot_mask=c.rot_mask,
-                                           object_matrix=c.object_matrix)
-        except Exception as e:
+            bake.discard_fresh(*made)
             self.report({'ERROR'}, f"Crowd bake failed: {e}")
             return {'CANCELLED'}
         context.scene.render.fps = max(1, int(round(motion.fps)))
         self.report({'INFO'}, f"Baked {stats.objects} characters, {stats.keys} keys")
         return {'FINISHED'}
 
+    def bake(self, context, s, result, motion, made):
+        """Bake onto the scene's character (retargeted if its bones are not the
+        library's) or onto a rig built from the library skeleton. The scene's
+        old crowd is replaced only when the new one is complete."""
+        from .. import bake, body_mesh, retarget_rig
+        if s.character is not None and s.character.type != 'ARMATURE':
+            raise ValueError(f"'{s.character.name}' is not an armature")
+        channels = None  # retargeted pose channels when the rig's bones are not the library's
+        if s.character is not None and retarget_rig.needs_retarget(s.character, motion.joint_names):
+            channels = retarget_rig.channels_for_character(context, motion, result, s.character)
+        if s.character is not None:
+            rig = s.character.data
+            meshes = user_meshes(s.character)
+        else:
+            rig = bake.rig_from_skeleton(context, result.joint_names, result.parents, result.offsets)
+            made.append(rig)
+            meshes = []
+        body = body_mesh.build_body_mesh(rig) if (s.body_mesh and not meshes) else None
+        made.append(body[0] if body is not None else None)
+        options = bake.BakeOptions(frame_step=s.frame_step, tolerance=s.tolerance)
+        if channels is None:
+            return bake.bake_crowd(context, motion, rig, options, body=body, user_meshes=meshes)
+        c = channels
+        return bake.bake_channels(context, rig, c.names, c.quats, c.locs, options, body=body,
+                                  user_meshes=meshes, loc_mask=c.loc_mask, rot_mask=c.rot_mask,
+                                  object_matrix=c.object_matrix)
+
 
 class MP_OT_clear_crowd(bpy.types.Operator):
-    """Delete everything the crowd bake made (nothing else)"""
+    """Delete this scene's baked crowd (not other scenes', not copies or renamed characters you kept)"""
     bl_idname = "motion_patches.clear_crowd"
     bl_label = "Clear Crowd"
     bl_options = {'REGISTER', 'UNDO'}
