@@ -232,7 +232,7 @@ class NewCrowd:
 
 def discard_fresh(*ids) -> None:
     """Remove the IDs made for a bake that failed before using them."""
-    crowd_record.remove([i for i in ids if i is not None and is_fresh(i)])
+    crowd_record.remove([i for i in ids if crowd_record.exists(i) and is_fresh(i)])
 
 
 def is_fresh(idblock) -> bool:

@@ -57,6 +57,17 @@ def owned_collection(scene):
     return next((i for i in owned(scene) if isinstance(i, bpy.types.Collection)), None)
 
 
+def exists(idblock) -> bool:
+    """False for None and for an ID already removed (its Python object stays)."""
+    if idblock is None:
+        return False
+    try:
+        idblock.name
+    except ReferenceError:
+        return False
+    return True
+
+
 def forget(scene) -> list:
     """Empty the record; returns what it owned (the pointers no longer count
     as users, so `remove` can judge user counts)."""
