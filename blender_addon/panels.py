@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import bpy
 
+from . import native
+
 
 class MP_UL_sources(bpy.types.UIList):
     def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
@@ -24,6 +26,8 @@ class MP_PT_mocap(_Panel, bpy.types.Panel):
     bl_idname = "MP_PT_mocap"
 
     def draw(self, context):
+        if native.draw_failure(self.layout):  # the native module did not load: say why, nothing else
+            return
         s = context.scene.motion_patches
         col = self.layout.column()
         row = col.row(align=True)
@@ -41,6 +45,8 @@ class MP_PT_patches(_Panel, bpy.types.Panel):
     bl_idname = "MP_PT_patches"
 
     def draw(self, context):
+        if native.draw_failure(self.layout):  # the native module did not load: say why, nothing else
+            return
         s = context.scene.motion_patches
         col = self.layout.column()
         col.operator("motion_patches.mark_patch_box", icon='MESH_CUBE')
@@ -65,6 +71,8 @@ class MP_PT_layout(_Panel, bpy.types.Panel):
     bl_idname = "MP_PT_layout"
 
     def draw(self, context):
+        if native.draw_failure(self.layout):  # the native module did not load: say why, nothing else
+            return
         s = context.scene.motion_patches
         col = self.layout.column()
         row = col.row(align=True)
@@ -83,6 +91,8 @@ class MP_PT_crowd(_Panel, bpy.types.Panel):
     bl_idname = "MP_PT_crowd"
 
     def draw(self, context):
+        if native.draw_failure(self.layout):  # the native module did not load: say why, nothing else
+            return
         s = context.scene.motion_patches
         col = self.layout.column()
         for name in ("characters", "seed", "duration", "behaviour"):

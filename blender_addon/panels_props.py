@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import bpy
 
-from . import prop_boxes, prop_instances
+from . import native, prop_boxes, prop_instances
 
 
 class MP_PT_props(bpy.types.Panel):
@@ -15,6 +15,8 @@ class MP_PT_props(bpy.types.Panel):
     bl_idname = "MP_PT_props"
 
     def draw(self, context):
+        if native.draw_failure(self.layout):  # the native module did not load: say why, nothing else
+            return
         ps = context.scene.motion_patches_props
         ob = context.active_object
         col = self.layout.column()

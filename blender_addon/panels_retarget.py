@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import bpy
 
-from . import retarget_mapping
+from . import native, retarget_mapping
 
 
 class MP_UL_mapping(bpy.types.UIList):
@@ -31,6 +31,8 @@ class MP_PT_crowd_retarget(bpy.types.Panel):
     bl_options = {'DEFAULT_CLOSED'}
 
     def draw(self, context):
+        if native.draw_failure(self.layout):  # the native module did not load: say why, nothing else
+            return
         layout = self.layout
         ob = context.scene.motion_patches.character
         rt = context.scene.motion_patches_retarget

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import bpy
 
+from ..native import NeedsNative
+
 
 def crowd_motion(result):
     from ..bake import CrowdMotion
@@ -16,7 +18,7 @@ def user_meshes(armature_ob):
     return [c for c in armature_ob.children if c.type == 'MESH']
 
 
-class MP_OT_bake_crowd(bpy.types.Operator):
+class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
     """Simulate the crowd on the tile grid and bake one animated armature per character"""
     bl_idname = "motion_patches.bake_crowd"
     bl_label = "Bake Crowd"

@@ -7,8 +7,10 @@ import bpy
 from bpy.props import CollectionProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
+from ..native import NeedsNative
 
-class MP_OT_import_bvh(bpy.types.Operator, ImportHelper):
+
+class MP_OT_import_bvh(NeedsNative, bpy.types.Operator, ImportHelper):
     """Import BVH files (or every BVH in a folder) through the native reader,
     as Blender's importer would, and add them to the motion sources"""
     bl_idname = "motion_patches.import_bvh"

@@ -14,6 +14,7 @@ import bpy
 from mathutils import Vector
 
 from .. import tags
+from ..native import NeedsNative
 
 
 class MP_OT_mark_patch_box(bpy.types.Operator):
@@ -97,7 +98,7 @@ def run_build(paths, settings_values, path, job: _BuildJob):
         job.done = True
 
 
-class MP_OT_build(bpy.types.Operator):
+class MP_OT_build(NeedsNative, bpy.types.Operator):
     """Build the tile library from the tagged Walk/Turn sources, and a prop patch from every group of patch
     boxes, into the library file next to the .blend"""
     bl_idname = "motion_patches.build"

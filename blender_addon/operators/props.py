@@ -9,6 +9,7 @@ import numpy as np
 from bpy.props import EnumProperty, StringProperty
 
 from .. import prop_boxes, prop_instances, tags
+from ..native import NeedsNative
 
 
 def _active_take(context):
@@ -28,7 +29,7 @@ def _take_path(context, armature_ob):
     return bpy.path.abspath(src.filepath)
 
 
-class MP_OT_box_suggest(bpy.types.Operator):
+class MP_OT_box_suggest(NeedsNative, bpy.types.Operator):
     """Propose a patch box from the active prop take's motion (where the feet rise onto a box, the pelvis drops
     to sit, the feet lift over an obstacle): an editable box, never used until you build"""
     bl_idname = "motion_patches.box_suggest"
@@ -68,7 +69,7 @@ class MP_OT_box_suggest(bpy.types.Operator):
         return {'FINISHED'}
 
 
-class MP_OT_take_path(bpy.types.Operator):
+class MP_OT_take_path(NeedsNative, bpy.types.Operator):
     """Show the take's pelvis ground path and foot lows as a mesh (vertices, edges) to line the box up by eye"""
     bl_idname = "motion_patches.take_path"
     bl_label = "Show Take Path"
@@ -116,7 +117,7 @@ class MP_OT_take_path(bpy.types.Operator):
         return {'FINISHED'}
 
 
-class MP_OT_build_props(bpy.types.Operator):
+class MP_OT_build_props(NeedsNative, bpy.types.Operator):
     """Build a prop patch from every group of patch boxes (one patch per name) into the library file, next to
     the tiles (takes retargeted onto the library's skeleton when they play another)"""
     bl_idname = "motion_patches.build_props"
@@ -147,7 +148,7 @@ class MP_OT_build_props(bpy.types.Operator):
         return {'FINISHED'}
 
 
-class MP_OT_link_prop(bpy.types.Operator):
+class MP_OT_link_prop(NeedsNative, bpy.types.Operator):
     """Link the selected objects to a library prop patch: each becomes a prop instance at its location and
     Z rotation (the patch box centre at the object's origin)"""
     bl_idname = "motion_patches.link_prop"

@@ -8,6 +8,8 @@ import os
 import bpy
 from bpy.props import StringProperty
 
+from ..native import NeedsNative
+
 
 def character(context):
     ob = context.scene.motion_patches.character
@@ -34,7 +36,7 @@ class _MappingOperator:
         return {'FINISHED'}
 
 
-class MP_OT_mapping_auto(_MappingOperator, bpy.types.Operator):
+class MP_OT_mapping_auto(NeedsNative, _MappingOperator, bpy.types.Operator):
     """Map the library skeleton onto the character armature from joint names and the hierarchy"""
     bl_idname = "motion_patches.mapping_auto"
     bl_label = "Auto Map"
@@ -57,7 +59,7 @@ def _resolve(path: str, name: str) -> str:
     return retarget_mapping.preset_path(name)
 
 
-class MP_OT_mapping_save(_MappingOperator, bpy.types.Operator):
+class MP_OT_mapping_save(NeedsNative, _MappingOperator, bpy.types.Operator):
     """Save the character's mapping as JSON (a preset in the user presets folder, or the chosen file)"""
     bl_idname = "motion_patches.mapping_save"
     bl_label = "Save Mapping"
@@ -85,7 +87,7 @@ class MP_OT_mapping_save(_MappingOperator, bpy.types.Operator):
         return f"Saved mapping of '{ob.name}' to {path}"
 
 
-class MP_OT_mapping_load(_MappingOperator, bpy.types.Operator):
+class MP_OT_mapping_load(NeedsNative, _MappingOperator, bpy.types.Operator):
     """Load a mapping JSON onto the character (checked against the library skeleton and the armature first)"""
     bl_idname = "motion_patches.mapping_load"
     bl_label = "Load Mapping"
