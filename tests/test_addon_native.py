@@ -116,7 +116,8 @@ try:
 except RuntimeError as e:
     out["bake"] = str(e)
 motion_patches.unregister()
-print("RESULT " + json.dumps(out))
+print("RESULT " + json.dumps(out), flush=True)
+os._exit(0)  # the bpy 4.2 wheel can crash in its own exit handlers; the result is out
 """
 
 
