@@ -19,12 +19,12 @@ bl_info = {
 from . import (crowd_record, native, operators, overlay, panels, panels_props, panels_retarget, prop_instances,
                prop_overlay, properties, retarget_mapping)
 
-_modules = (properties, crowd_record, retarget_mapping, prop_instances, operators, panels, panels_retarget, panels_props,
-            overlay, prop_overlay)
+_modules = (properties, crowd_record, retarget_mapping, prop_instances, operators, panels, panels_retarget,
+            panels_props, overlay, prop_overlay)
 
 
 def register():
-    native.retry()  # enabled again (e.g. the extension reinstalled): try the native module again
+    native.retry()  # enabled again (e.g. the extension reinstalled): try its native module again
     for m in _modules:
         m.register()
 

@@ -82,8 +82,8 @@ def remove(ids, keep=()) -> int:
     """Remove the objects in `ids`, then its actions, armatures and meshes
     nothing else uses, then its collections left empty. `keep`: IDs never
     removed (the new crowd, during a swap). Returns the objects removed."""
-    keep_ptrs = {k.as_pointer() for k in keep}
-    ids = [i for i in ids if i.as_pointer() not in keep_ptrs]
+    keep_ptrs = {k.as_pointer() for k in keep if exists(k)}
+    ids = [i for i in ids if exists(i) and i.as_pointer() not in keep_ptrs]
     objects = [i for i in ids if isinstance(i, bpy.types.Object)]
     for ob in objects:
         bpy.data.objects.remove(ob)

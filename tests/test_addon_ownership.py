@@ -204,3 +204,23 @@ def test_crowd_survives_save_and_reopen(scene_a, tmp_path):
     assert all(bpy.data.objects.get(n) for n in names)
     assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
     assert not [n for n in names if bpy.data.objects.get(n)]
+
+
+def test_undo_of_a_rebake_brings_back_the_old_crowd_and_its_record(scene_a):
+    """Undo restores the old crowd and the record listing it: Clear after
+    the undo removes exactly the old crowd. (Headless, the steps an UNDO
+    operator gets in the UI are pushed by hand.)"""
+    names = [o.name for o in scene_a[1]]
+    bpy.ops.ed.undo_push(message="first bake")
+    new = [o.name for o in bake_op()]
+    assert new == names  # same names, new objects
+    bpy.ops.ed.undo_push(message="Bake Crowd")
+    bpy.ops.ed.undo()
+    from motion_patches import crowd_record
+    scene = bpy.context.scene
+    owned = sorted(i.name for i in crowd_record.owned(scene)
+                   if isinstance(i, bpy.types.Object) and i.type == 'ARMATURE')
+    assert owned == names
+    assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
+    assert not [n for n in names if bpy.data.objects.get(n)]
+    assert not [o for o in bpy.data.objects if o.get("motion_patches_generated")]
