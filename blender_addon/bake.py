@@ -14,6 +14,7 @@ Size control for long shots (see docs/addon.md):
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import bpy
@@ -210,9 +211,10 @@ class NewCrowd:
         return idblock
 
     def add_fresh(self, idblock):
-        """A tagged ID made for this bake before it started (rig, body mesh)."""
+        """A tagged ID made for this bake before it started (rig, body mesh):
+        owned under its name without the `.001` the old crowd's forced on it."""
         if idblock is not None and is_fresh(idblock) and all(i != idblock for i, _ in self.made):
-            self.made.append((idblock, idblock.name))
+            self.made.append((idblock, re.sub(r"\.\d{3}$", "", idblock.name)))
 
     def ids(self) -> list:
         return [i for i, _ in self.made]
@@ -271,7 +273,8 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
                body=None, name: str = "MP_Character", user_meshes=()) -> BakeStats:
     """One armature object per character, all sharing the armature data `rig`
     (already tagged, or the user's: then a tagged copy is shared) and one body
-    mesh, each with its own action. Replaces the previous bake (tagged data only).
+    mesh, each with its own action. Replaces the crowd of `context.scene`
+    once the new one is complete (see bake_channels and crowd_record).
 
     rig: armature data whose bone names include the crowd's joint names (the
         library skeleton, an imported mocap armature, later any retargeted one).
