@@ -50,6 +50,16 @@ def characters():
                   key=lambda o: o.name)
 
 
+def action_keys(ob) -> int:
+    """Keys of the object's action: its slot's channelbag (4.4+; 5.0 has no
+    action.fcurves) or the legacy curves."""
+    ad = ob.animation_data
+    if getattr(ad, "action_slot", None) is not None:
+        bag = ad.action.layers[0].strips[0].channelbag(ad.action_slot)
+        return sum(len(fc.keyframe_points) for fc in bag.fcurves)
+    return sum(len(fc.keyframe_points) for fc in ad.action.fcurves)
+
+
 def check_poses(context, expect, frames_to_check, names, tol=2e-4):
     chars = characters()
     assert len(chars) == expect.shape[0]
@@ -91,14 +101,14 @@ def test_bake_with_imported_armature_as_character(blank, sfu, mocap_dir):
     bpy.ops.motion_patches.import_bvh(filepath=str(mocap_dir / SFU))
     user = blank.scene.motion_patches.sources[0].armature
     user_action = user.animation_data.action
-    keys_before = sum(len(fc.keyframe_points) for fc in user_action.fcurves)
+    keys_before = action_keys(user)
     rest_before = [tuple(b.tail_local) for b in user.data.bones]
     rot, pos, expect = crowd_from_database(sfu, 2, 120)
     bake(blank, sfu, rot, pos, rig=user.data)
     check_poses(blank, expect, [0, 60, 119], list(sfu.joint_names))
     assert all(o.data != user.data for o in characters())
     assert user.animation_data.action == user_action
-    assert sum(len(fc.keyframe_points) for fc in user_action.fcurves) == keys_before
+    assert action_keys(user) == keys_before
     assert [tuple(b.tail_local) for b in user.data.bones] == rest_before
     assert not user.get("motion_patches_generated")
 
