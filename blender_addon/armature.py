@@ -97,7 +97,8 @@ def build_armature(context, name: str, bones: list[RestBone], collection=None, g
     (default: the context's). The bones are made in a private scene, so the
     user's scene, selection, active object and modes are never touched and
     no active object is needed; `make_active` then makes the new object the
-    active one where the view layer shows it (the importer's habit)."""
+    active one where the view layer shows it (the importer's habit), unless
+    the active object is in another mode than Object."""
     data = bpy.data.armatures.new(name)
     ob = bpy.data.objects.new(name, data)
     if generated:
@@ -111,7 +112,10 @@ def build_armature(context, name: str, bones: list[RestBone], collection=None, g
         bpy.data.armatures.remove(data)
         raise
     view_layer = context.view_layer
-    if make_active and view_layer is not None and ob.name in view_layer.objects:
+    current = view_layer.objects.active if view_layer is not None else None
+    # Never while the user edits or poses another object: that mode stays theirs.
+    if make_active and view_layer is not None and ob.name in view_layer.objects and (
+            current is None or current.mode == 'OBJECT'):
         view_layer.objects.active = ob
     return ob
 

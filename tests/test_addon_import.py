@@ -74,6 +74,22 @@ def test_import_folder_fills_source_list(blank, mocap_dir):
     assert all(x.armature and x.armature.type == 'ARMATURE' for x in s.sources)
 
 
+def test_import_while_the_user_edits_a_mesh(blank, mocap_dir):
+    """Import needs no active object and leaves the user's Edit Mode alone
+    (old code switched the user's mesh to Object Mode to build the bones)."""
+    mesh = bpy.data.meshes.new("UserMesh")
+    mesh.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [], [(0, 1, 2)])
+    user = bpy.data.objects.new("UserMesh", mesh)
+    blank.scene.collection.objects.link(user)
+    blank.view_layer.objects.active = user
+    assert bpy.ops.object.mode_set(mode='EDIT') == {'FINISHED'}
+    assert bpy.ops.motion_patches.import_bvh(filepath=str(mocap_dir / FILES[2])) == {'FINISHED'}
+    ob = blank.scene.motion_patches.sources[0].armature
+    assert ob is not None and len(ob.data.bones) > 10 and ob.pose is not None and ob.animation_data.action
+    assert user.mode == 'EDIT' and blank.view_layer.objects.active == user
+    bpy.ops.object.mode_set(mode='OBJECT')
+
+
 def test_motion_type_guess(blank, mocap_dir):
     folder = mocap_dir / "bandai_namco/dataset-1"
     files = sorted(folder.glob("dataset-1_*_normal_001.bvh"))[:3]

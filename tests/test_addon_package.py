@@ -38,6 +38,23 @@ def test_version_from_one_place():
     assert motionpatch.__version__ == version
 
 
+def test_minimum_blender_is_the_oldest_tested():
+    """blender_manifest.toml's blender_version_min and bl_info's "blender" are
+    the oldest Blender scripts/test runs (its bpy venvs, and the installed bpy)."""
+    import re
+    import bpy
+    text = (REPO / "scripts" / "test").read_text()
+    default = re.search(r"\$\{MP_BPY_VERSIONS-([0-9. ]+)\}", text)
+    assert default, "scripts/test: no default MP_BPY_VERSIONS list"
+    tested = [tuple(int(x) for x in v.split(".")) for v in default.group(1).split()]
+    tested.append(tuple(bpy.app.version[:2]))
+    oldest = min(tested)
+    manifest = tomllib.loads((REPO / "blender_addon" / "blender_manifest.toml").read_text())
+    assert tuple(int(x) for x in manifest["blender_version_min"].split("."))[:2] == oldest
+    info = _bl_info((REPO / "blender_addon" / "__init__.py").read_text())
+    assert tuple(info["blender"][:2]) == oldest
+
+
 @pytest.fixture(scope="module")
 def packages(tmp_path_factory):
     out = tmp_path_factory.mktemp("dist")
