@@ -224,3 +224,22 @@ def test_undo_of_a_rebake_brings_back_the_old_crowd_and_its_record(scene_a):
     assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
     assert not [n for n in names if bpy.data.objects.get(n)]
     assert not [o for o in bpy.data.objects if o.get("motion_patches_generated")]
+
+
+def test_full_copy_of_a_scene_holds_the_users_copy_of_the_crowd(scene_a):
+    """Scene > New > Full Copy copies the crowd (and the record, pointing to
+    the copies under other names): the copies are the user's; baking or
+    clearing either scene leaves the other's characters alone."""
+    a, a_chars = scene_a
+    assert bpy.ops.scene.new(type='FULL_COPY') == {'FINISHED'}
+    b = bpy.context.window.scene
+    assert b != a
+    copies = sorted((o for o in b.objects if o.type == 'ARMATURE' and o not in a_chars), key=lambda o: o.name)
+    assert len(copies) == 2
+    b_chars = bake_op()
+    assert len(b_chars) == 2 and all(map(alive, copies)) and all(map(alive, a_chars))
+    assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
+    assert not any(map(alive, b_chars)) and all(map(alive, copies)) and all(map(alive, a_chars))
+    bpy.context.window.scene = a
+    assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
+    assert not any(map(alive, a_chars)) and all(map(alive, copies))
