@@ -31,7 +31,7 @@ LINEAR = 1  # Keyframe.interpolation enum value ('CONSTANT'=0, 'LINEAR'=1, 'BEZI
 UPDATE_HANDLES = False
 
 #: Name of the collection every crowd bake goes into (one per scene).
-CROWD_COLLECTION = "Motion Patches Crowd"
+CROWD_COLLECTION = crowd_record.CROWD_COLLECTION
 
 
 def has_slotted_actions() -> bool:

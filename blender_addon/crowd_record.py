@@ -18,9 +18,17 @@ copies, whose names differ: the copy's crowd is the user's.
 """
 from __future__ import annotations
 
+import re
 import uuid
 
 import bpy
+
+from . import tags
+
+#: Name of the collection every crowd bake goes into (one per scene).
+CROWD_COLLECTION = "Motion Patches Crowd"
+#: Names the bake gives characters and their meshes (legacy adoption only).
+_BAKED_NAME = re.compile(r"^MP_Character_\d{3}(_.+)?$")
 
 #: The crowd's non-object IDs by type, and where they live (removed in this order).
 _DATA = ((bpy.types.Action, "actions"), (bpy.types.Armature, "armatures"), (bpy.types.Mesh, "meshes"))
@@ -34,7 +42,8 @@ class MP_CrowdItem(bpy.types.PropertyGroup):
 
 
 class MP_CrowdRecord(bpy.types.PropertyGroup):
-    bake_id: bpy.props.StringProperty(description="Id of the bake that made this scene's crowd")
+    bake_id: bpy.props.StringProperty(
+        description="Id of the last bake in this scene ('' = never baked with a record: see legacy_crowd)")
     items: bpy.props.CollectionProperty(type=MP_CrowdItem)
 
 
@@ -71,11 +80,28 @@ def exists(idblock) -> bool:
 def forget(scene) -> list:
     """Empty the record; returns what it owned (the pointers no longer count
     as users, so `remove` can judge user counts)."""
-    ids = owned(scene)
-    record = record_of(scene)
-    record.items.clear()
-    record.bake_id = ""
+    ids = owned(scene) if record_of(scene).bake_id else legacy_crowd(scene)
+    record_of(scene).items.clear()  # bake_id stays: this scene is managed by its record from now on
     return ids
+
+
+def legacy_crowd(scene) -> list:
+    """The crowd of a scene baked before records existed (only tags): the
+    tagged collection linked to this scene, its tagged objects that are in
+    no other scene and still have a baked name (a Shift+D copy is `.001`, a
+    renamed one has the user's name), and their tagged data."""
+    out = []
+    for coll in scene.collection.children:
+        if not (tags.is_generated(coll, "bake") and coll.name.startswith(CROWD_COLLECTION)):
+            continue
+        out.append(coll)
+        for ob in coll.objects:
+            if tags.is_generated(ob, "bake") and tuple(ob.users_scene) == (scene,) and _BAKED_NAME.match(ob.name):
+                out.append(ob)
+                action = ob.animation_data.action if ob.animation_data else None
+                out += [d for d in (ob.data, action) if d is not None and tags.is_generated(d, "bake")]
+    unique = {i.as_pointer(): i for i in out}
+    return list(unique.values())
 
 
 def remove(ids, keep=()) -> int:

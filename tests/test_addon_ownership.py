@@ -243,3 +243,21 @@ def test_full_copy_of_a_scene_holds_the_users_copy_of_the_crowd(scene_a):
     bpy.context.window.scene = a
     assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
     assert not any(map(alive, a_chars)) and all(map(alive, copies))
+
+
+def test_crowd_baked_before_records_is_adopted_but_not_the_users_copy(scene_a):
+    """A .blend baked by the tag-only add-on has no record: Clear still
+    removes that crowd (tagged, in this scene only, baked names) and keeps
+    the user's Shift+D copy."""
+    a, (first, second) = scene_a
+    for o in a.objects:
+        o.select_set(o == first)
+    bpy.context.view_layer.objects.active = first
+    assert bpy.ops.object.duplicate() == {'FINISHED'}
+    dup = bpy.context.view_layer.objects.active
+    record = a.motion_patches_crowd
+    record.items.clear()
+    record.bake_id = ""  # what a file from before the record looks like
+    assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
+    assert not alive(first) and not alive(second) and alive(dup) and dup.animation_data.action
+    assert not [o for o in bpy.data.objects if o.get("motion_patches_generated") and o != dup]
