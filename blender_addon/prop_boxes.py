@@ -133,6 +133,48 @@ def set_box_from_take(box_ob, armature_ob, frame: TakeFrame, box) -> None:
     box_ob.scale = [max(h, 1e-6) for h in half]
 
 
+# ---------------------------------------------------------------- solids
+# A suggested box may carry several solids (a step's support levels), kept
+# on the box object as fractions of its size (box frame: origin at its min
+# corner, z from its bottom), so they follow the box when it is scaled.
+SOLIDS_KEY = "motion_patches_solids"
+
+
+def set_solids(box_ob, solids, size) -> None:
+    """Store `solids` [(min x, min y, min z, max x, max y, max z)] in metres
+    for a box of `size` (sx, sy, sz); no solids removes the property."""
+    if not solids:
+        if SOLIDS_KEY in box_ob:
+            del box_ob[SOLIDS_KEY]
+        return
+    sx, sy, sz = size
+    box_ob[SOLIDS_KEY] = [float(v) / d for s in solids for v, d in zip(s, (sx, sy, sz, sx, sy, sz))]
+
+
+def solids_of(box_ob, size) -> list:
+    """The box's solids in metres for its current `size` (see set_solids)."""
+    flat = list(box_ob.get(SOLIDS_KEY, []))
+    sx, sy, sz = size
+    return [tuple(flat[i + k] * d for k, d in enumerate((sx, sy, sz, sx, sy, sz))) for i in range(0, len(flat) - 5, 6)]
+
+
+def solid_edges_local(box_ob) -> list:
+    """Line pairs (the 12 edges of each solid) in the box object's local
+    space: a CUBE empty spans -display_size..display_size on each axis."""
+    flat = list(box_ob.get(SOLIDS_KEY, []))
+    d = box_ob.empty_display_size
+    out = []
+    for i in range(0, len(flat) - 5, 6):
+        lo = [(2 * f - 1) * d for f in flat[i:i + 3]]
+        hi = [(2 * f - 1) * d for f in flat[i + 3:i + 6]]
+        corner = [(x, y, z) for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+        for a in range(8):
+            for b in range(a + 1, 8):
+                if bin(a ^ b).count("1") == 1:  # corners differing on one axis share an edge
+                    out += [corner[a], corner[b]]
+    return out
+
+
 def new_box_object(context, name: str = "MP Patch Box"):
     box = bpy.data.objects.new(name, None)
     box.empty_display_type = 'CUBE'

@@ -22,7 +22,7 @@ class PropGroup:
     name: str
     kind: str
     paths: list = field(default_factory=list)
-    boxes: list = field(default_factory=list)   # (cx, cy, cz, sx, sy, sz, yaw) per take [m, rad]
+    boxes: list = field(default_factory=list)   # ((cx, cy, cz, sx, sy, sz, yaw), solids) per take [m, rad]
     margin: float | None = None
     spacing: float = 2.0
     width: float = 1.2
@@ -57,7 +57,7 @@ def gather(context) -> list[PropGroup]:
             raise ValueError(f"patch '{name}': two boxes ('{g.objects[g.paths.index(path)]}', '{box.name}') "
                              f"on one take ({bpy.path.basename(path)}); one box per take")
         g.paths.append(path)
-        g.boxes.append(values)
+        g.boxes.append((values, prop_boxes.solids_of(box, values[3:6])))
         g.objects.append(box.name)
     return list(groups.values())
 
@@ -72,7 +72,7 @@ def build(groups: list[PropGroup], library, progress=None):
         if progress is not None and progress(f"prop {g.name}", n / max(1, len(groups))):
             from motionpatch import Cancelled
             raise Cancelled("prop build cancelled")
-        boxes = [props.PropBox(*b) for b in g.boxes]
+        boxes = [(props.PropBox(*b), solids) for b, solids in g.boxes]
         try:
             made = props.build_patch_into(g.paths, g.kind, boxes, lib, name=g.name, margin=g.margin,
                                           spacing=g.spacing, width=g.width)

@@ -1,5 +1,6 @@
 """Viewport overlay for props: each patch box's take as its pelvis ground
-path (blue, to line the box up), and each linked object's patch box outline
+path (blue, to line the box up), its suggested solids (orange: a step's
+support levels, prop_boxes.set_solids), and each linked object's patch box outline
 and its entries (green) and exits (red) as arrows at the portals, in the
 world through the instance pose (patch box centre at the object's location,
 yaw = its Z rotation; rows: lower end, middle x periods, upper end along the
@@ -22,6 +23,7 @@ ENTRY_COLOUR = (0.2, 0.9, 0.3, 0.9)
 EXIT_COLOUR = (1.0, 0.25, 0.2, 0.9)
 BOX_COLOUR = (1.0, 0.8, 0.2, 0.8)
 PATH_COLOUR = (0.3, 0.7, 1.0, 0.8)   # a patch box's take: pelvis ground path
+SOLID_COLOUR = (1.0, 0.5, 0.1, 0.9)  # a suggested box's solids (a step's levels)
 ARROW_LENGTH = 0.3  # [m]
 
 
@@ -142,6 +144,10 @@ def batches(context) -> list:
             for colour, segs in (lines or {}).items():
                 batches.append((colour, [(x, y, 0.02) for seg in segs for (x, y) in seg]))
     for box in prop_boxes.scene_boxes(scene):
+        edges = prop_boxes.solid_edges_local(box)
+        if edges:
+            m = box.matrix_world
+            batches.append((SOLID_COLOUR, [tuple(m @ Vector(p)) for p in edges]))
         take = box.motion_patches_box.take
         src = prop_boxes.source_of(settings, take) if take is not None else None
         if src is None:

@@ -54,7 +54,7 @@ def test_header_is_as_documented():
     data = make_small_library().to_bytes()
     assert data[:8] == b"\x89MPL\r\n\x1a\n"
     version, count, payload, crc = struct.unpack_from("<IIQI", data, 8)
-    assert version == motionpatch.LIBRARY_FORMAT_VERSION == 2
+    assert version == motionpatch.LIBRARY_FORMAT_VERSION == 3
     assert payload == len(data) - HEADER
     assert crc == zlib.crc32(data[HEADER:]) & 0xFFFFFFFF
     tags = [c[0] for c in chunks(data)]
@@ -153,8 +153,8 @@ def test_wrong_magic_and_short_files():
 
 def test_newer_version_is_refused_clearly():
     data = bytearray(make_small_library().to_bytes())
-    data[8:12] = struct.pack("<I", 3)
-    with pytest.raises(Error, match=r"new.mpl: patch library format version 3 is newer.*up to version 2"):
+    data[8:12] = struct.pack("<I", 4)
+    with pytest.raises(Error, match=r"new.mpl: patch library format version 4 is newer.*up to version 3"):
         motionpatch.Library.from_bytes(bytes(data), "new.mpl")
 
 

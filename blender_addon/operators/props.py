@@ -60,6 +60,7 @@ class MP_OT_box_suggest(bpy.types.Operator):
         settings.take = take
         settings.kind = self.kind
         box["motion_patches_suggestion"] = s.notes
+        prop_boxes.set_solids(box, s.solids, (b.sx, b.sy, b.sz))  # a step's levels, drawn by the overlay
         for o in context.selected_objects:
             o.select_set(False)
         box.select_set(True)

@@ -196,6 +196,22 @@ py::array float_view(py::object owner, const std::vector<float>& v, std::vector<
   return a;
 }
 
+py::list solids_to_list(const std::vector<Patch::Solid>& solids) {
+  py::list out;
+  for (const Patch::Solid& b : solids) out.append(py::make_tuple(b.min_x, b.min_y, b.min_z, b.max_x, b.max_y, b.max_z));
+  return out;
+}
+
+std::vector<Patch::Solid> solids_from_list(const std::vector<std::vector<float>>& v) {
+  std::vector<Patch::Solid> out;
+  for (size_t i = 0; i < v.size(); ++i) {
+    if (v[i].size() != 6)
+      throw mp::Error("patch solids[" + std::to_string(i) + "] must be (min x, min y, min z, max x, max y, max z)");
+    out.push_back({v[i][0], v[i][1], v[i][2], v[i][3], v[i][4], v[i][5]});
+  }
+  return out;
+}
+
 }  // namespace
 
 MP_BINDINGS_ORDERED(library, 20) {
@@ -250,6 +266,12 @@ MP_BINDINGS_ORDERED(library, 20) {
                     },
                     "Props: the prop's solid in the patch frame (min x, min y, min z, max x, max y, max z) [m]; "
                     "zeros for tiles.")
+      .def_property("solids", [](const Patch& p) { return solids_to_list(p.solids); },
+                    [](Patch& p, const std::vector<std::vector<float>>& v) { p.solids = solids_from_list(v); },
+                    "Props: the prop's solid as boxes in the patch frame, each (min x, min y, min z, max x, max y, "
+                    "max z) [m] (a two-level step is two boxes); empty = the one box `solid`.")
+      .def("solid_boxes", [](const Patch& p) { return solids_to_list(mp::solid_boxes(p)); },
+           "The boxes every check against the prop uses: `solids`, else `solid` alone, nothing for tiles.")
       .def_readwrite("open_sides", &Patch::open_sides)
       .def_readwrite("complete_masks", &Patch::complete_masks)
       .def_property("entries", [](const Patch& p) { return to_structured(p.entries, portal_fields()); },

@@ -63,6 +63,25 @@ py::dict report_dict(const mp::Database& db, const pp::PropBuildReport& r) {
   return d;
 }
 
+// [(take, PropBox[, solids])], solids as 6-sequences in the box frame.
+std::vector<pp::PropSource> sources_from(const py::sequence& sources) {
+  std::vector<pp::PropSource> out;
+  for (size_t i = 0; i < sources.size(); ++i) {
+    const py::sequence t = sources[i].cast<py::sequence>();
+    if (t.size() < 2 || t.size() > 3)
+      throw mp::Error("prop sources[" + std::to_string(i) + "] must be (take, box) or (take, box, solids)");
+    pp::PropSource s{t[0].cast<int>(), t[1].cast<pp::PropBox>(), {}};
+    if (t.size() == 3 && !t[2].is_none())
+      for (const auto& v : t[2].cast<std::vector<std::vector<float>>>()) {
+        if (v.size() != 6)
+          throw mp::Error("prop sources[" + std::to_string(i) + "]: a solid is (min x, min y, min z, max x, max y, max z)");
+        s.solids.push_back({v[0], v[1], v[2], v[3], v[4], v[5]});
+      }
+    out.push_back(s);
+  }
+  return out;
+}
+
 pp::ConnectParams connect_params(const py::kwargs& kw) { return mp::bindings::connect_params_from(kw); }
 
 mp::Layout layout_from_arrays(py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
@@ -211,10 +230,8 @@ MP_BINDINGS(props) {
     return d;
   }, py::arg("database"), "Per-frame pelvis path, headings and feet (dict of NumPy arrays).");
 
-  m_props.def("build_prop_patch", [](const mp::Database& db, const std::vector<std::pair<int, pp::PropBox>>& sources,
-                                     const py::kwargs& kw) {
-    std::vector<pp::PropSource> src;
-    for (const auto& [take, box] : sources) src.push_back({take, box});
+  m_props.def("build_prop_patch", [](const mp::Database& db, const py::sequence& sources, const py::kwargs& kw) {
+    const std::vector<pp::PropSource> src = sources_from(sources);
     const pp::PropParams p = prop_params(kw);
     pp::PropBuild b;
     {
@@ -223,7 +240,8 @@ MP_BINDINGS(props) {
     }
     return py::make_tuple(b.library, report_dict(db, b.report));
   }, py::arg("database"), py::arg("sources"),
-     "Build one prop patch from [(take index, PropBox)]; returns (Library, report dict). Parameters as keywords "
+     "Build one prop patch from [(take index, PropBox[, solids])] (solids: [(min x, min y, min z, max x, max y, "
+     "max z)] in the box frame, e.g. a suggestion's; none = the box is the solid); returns (Library, report dict). Parameters as keywords "
      "(name, motion_type, min_inside_frames, merge_distance, merge_heading, merge_pose, contact_band, "
      "footprint_margin, similarity_threshold).");
 
@@ -240,6 +258,11 @@ MP_BINDINGS(props) {
     d["box"] = s.box;
     d["floor_z"] = s.floor_z;
     d["notes"] = s.notes;
+    py::list solids;
+    for (const mp::Patch::Solid& b : s.solids) solids.append(py::make_tuple(b.min_x, b.min_y, b.min_z, b.max_x, b.max_y, b.max_z));
+    d["solids"] = solids;
+    d["levels"] = s.levels;
+    d["worst_depth"] = s.worst_depth;
     py::list ev;
     for (const auto& e : s.evidence) {
       py::dict x;
@@ -261,7 +284,7 @@ MP_BINDINGS(props) {
                                          double max_heading_edit, double pose_threshold, double over_tolerance,
                                          const py::kwargs& kw) {
     std::vector<pp::PropSource> src;
-    for (const auto& [take, box] : sources) src.push_back({take, box});
+    for (const auto& [take, box] : sources) src.push_back({take, box, {}});
     pp::RowParams p;
     p.prop = prop_params(kw);
     p.spacing = spacing;

@@ -61,6 +61,8 @@ constexpr std::uint32_t kPatchFieldsSizeV2 = kPatchFieldsSize + 24;
 constexpr std::uint32_t kPortalSize = 28;
 constexpr std::uint32_t kConnectionSize = 36;
 constexpr std::uint32_t kSampleSize = 16;
+// Version 3 appends a fifth table to PTCH: Patch::solids, 6 x f32 each.
+constexpr std::uint32_t kSolidSize = 24;
 
 using Tag = std::array<char, 4>;
 constexpr Tag kInfo{'I', 'N', 'F', 'O'}, kSkeleton{'S', 'K', 'E', 'L'}, kMotion{'M', 'O', 'T', 'N'},
@@ -157,6 +159,14 @@ void write_portals(Writer& w, const std::vector<Portal>& portals) {
   }
 }
 
+// Version 3: the prop's solids (Patch::solids), the fifth PTCH table.
+void write_solids(Writer& w, const std::vector<Patch::Solid>& solids) {
+  w.u32(static_cast<std::uint32_t>(solids.size()));
+  w.u32(kSolidSize);
+  for (const Patch::Solid& b : solids)
+    for (float v : {b.min_x, b.min_y, b.min_z, b.max_x, b.max_y, b.max_z}) w.f32(v);
+}
+
 std::string patch_chunk(const Patch& p) {
   Writer w;
   w.str(p.name);
@@ -193,6 +203,7 @@ std::string patch_chunk(const Patch& p) {
     w.f32(s.y);
     w.f32(s.yaw);
   }
+  write_solids(w, p.solids);
   return std::move(w.bytes);
 }
 
@@ -345,6 +356,21 @@ Patch::Solid version1_solid(const Patch& p, const std::string& build_info) {
   return s;
 }
 
+std::vector<Patch::Solid> read_solids(Reader& r) {
+  std::vector<Patch::Solid> out;
+  read_table(r, kSolidSize, "solids", [&](Reader& rec) {
+    Patch::Solid b;
+    b.min_x = rec.f32("solid min x");
+    b.min_y = rec.f32("solid min y");
+    b.min_z = rec.f32("solid min z");
+    b.max_x = rec.f32("solid max x");
+    b.max_y = rec.f32("solid max y");
+    b.max_z = rec.f32("solid max z");
+    out.push_back(b);
+  });
+  return out;
+}
+
 Patch read_patch(Reader r, bool& needs_solid) {
   Patch p;
   p.name = r.str("patch name");
@@ -393,11 +419,17 @@ Patch read_patch(Reader r, bool& needs_solid) {
     s.yaw = rec.f32("yaw");
     p.samples.push_back(s);
   });
+  if (r.remaining() > 0) p.solids = read_solids(r);  // version 3; older patches end here
   // Bytes after the known tables belong to later format additions.
   return p;
 }
 
 bool finite(float v) { return std::isfinite(v); }
+
+bool valid_solid(const Patch::Solid& b) {
+  return finite(b.min_x) && finite(b.min_y) && finite(b.min_z) && finite(b.max_x) && finite(b.max_y) &&
+         finite(b.max_z) && b.min_x <= b.max_x && b.min_y <= b.max_y && b.min_z <= b.max_z;
+}
 
 
 }  // namespace
@@ -440,12 +472,10 @@ void validate_library(const Library& lib, const std::string& source) {
     if (static_cast<int>(p.kind) > kMaxPatchKind) bad(where + ": unknown kind " + std::to_string(static_cast<int>(p.kind)));
     if (!(finite(p.size_x) && finite(p.size_y) && finite(p.size_z) && p.size_x >= 0 && p.size_y >= 0 && p.size_z >= 0))
       bad(where + ": size must be finite and >= 0");
-    {
-      const Patch::Solid& b = p.solid;
-      if (!(finite(b.min_x) && finite(b.min_y) && finite(b.min_z) && finite(b.max_x) && finite(b.max_y) &&
-            finite(b.max_z) && b.min_x <= b.max_x && b.min_y <= b.max_y && b.min_z <= b.max_z))
-        bad(where + ": solid must be finite with min <= max on every axis");
-    }
+    if (!valid_solid(p.solid)) bad(where + ": solid must be finite with min <= max on every axis");
+    for (size_t i = 0; i < p.solids.size(); ++i)
+      if (!valid_solid(p.solids[i]) || p.solids[i].empty())
+        bad(where + ": solids " + std::to_string(i) + " must be finite with min < max in x and y, min <= max in z");
     const int E = static_cast<int>(p.entries.size()), X = static_cast<int>(p.exits.size());
     const int S = static_cast<int>(p.samples.size());
     auto check_portals = [&](const std::vector<Portal>& list, const char* what, int partners) {

@@ -30,7 +30,9 @@ namespace mp {
 
 // 1: first format. 2: patch fields carry the prop solid (Patch::solid);
 // version 1 files still load (the solid is derived, library_file.cpp).
-constexpr std::uint32_t kLibraryFormatVersion = 2;
+// 3: a fifth PTCH table holds Patch::solids (several boxes; older files
+// load with none, so solid_boxes() falls back to the one solid).
+constexpr std::uint32_t kLibraryFormatVersion = 3;
 
 // Serialise `library` (validated first) and write it atomically.
 void save_library(const Library& library, const std::string& path);

@@ -7,6 +7,7 @@
 #include "build/ground_path.h"
 #include "common/error.h"
 #include "props/body_tracks.h"
+#include "props/support_levels.h"
 
 namespace mp::props {
 
@@ -17,6 +18,17 @@ double percentile(std::vector<double> v, double q) {
   const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size() - 1) + 0.5));
   std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
   return v[k];
+}
+
+// The floor: the lowest height at which `min_count` still-foot frames lie
+// within 3 cm of each other (a few feet sunk below the floor by noise do not
+// make one; a take mostly spent on a box still has its floor).
+double lowest_level(std::vector<double> h, int min_count) {
+  std::sort(h.begin(), h.end());
+  const size_t m = std::min(h.size(), static_cast<size_t>(min_count));
+  for (size_t i = 0; i + m <= h.size(); ++i)
+    if (h[i + m - 1] - h[i] <= 0.03) return h[i + m / 2];
+  return h[h.size() / 20];
 }
 
 struct Interval {
@@ -62,24 +74,6 @@ PropBox fit_box(const std::vector<Ground2>& pts, double yaw, double margin, doub
   return b;
 }
 
-// Principal direction of points (yaw of the major axis).
-double principal_yaw(const std::vector<Ground2>& pts) {
-  double mx = 0, my = 0;
-  for (const Ground2& p : pts) {
-    mx += p.x;
-    my += p.y;
-  }
-  mx /= static_cast<double>(pts.size());
-  my /= static_cast<double>(pts.size());
-  double sxx = 0, syy = 0, sxy = 0;
-  for (const Ground2& p : pts) {
-    sxx += (p.x - mx) * (p.x - mx);
-    syy += (p.y - my) * (p.y - my);
-    sxy += (p.x - mx) * (p.y - my);
-  }
-  return 0.5 * std::atan2(2 * sxy, sxx - syy);
-}
-
 std::string fmt(const char* f, double a, double b = 0, double c = 0) {
   char buf[256];
   std::snprintf(buf, sizeof buf, f, a, b, c);
@@ -95,7 +89,9 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
   require(p.raised_min > 0 && p.lift_min > 0 && p.sit_ratio > 0 && p.sit_ratio < 1 && p.sit_time > 0 &&
               p.seat_below_pelvis >= 0,
           "suggest box: parameters out of range");
-  const BodyTracks t = body_tracks(db);
+  std::vector<double> world(static_cast<size_t>(db.frame_count()) * db.joint_count() * 3);
+  forward_kinematics_all(db, true, world.data(), nullptr);
+  const BodyTracks t = body_tracks(db, {}, &world);
   const Take& tk = db.takes[take];
   const int a = tk.first_frame, n = tk.frame_count;
   const std::string& src = tk.source;
@@ -107,7 +103,7 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
       if (t.is_still(f, s)) still_h.push_back(t.foot_at(f, s)[2]);
   require(!still_h.empty(), "suggest box: " + src + ": the feet are never still; no floor to measure from");
   BoxSuggestion out;
-  out.floor_z = percentile(still_h, 0.05);
+  out.floor_z = lowest_level(still_h, std::max(3, static_cast<int>(0.3 * db.fps)));
   const double floor = out.floor_z;
   auto lower_foot = [&](int f) { return std::min(t.foot_at(f, 0)[2], t.foot_at(f, 1)[2]) - floor; };
   auto higher_foot = [&](int f) { return std::max(t.foot_at(f, 0)[2], t.foot_at(f, 1)[2]) - floor; };
@@ -116,8 +112,7 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
   const double walk_height = leg.empty() ? 0.9 : percentile(leg, 0.5);
 
   // Raised supports.
-  std::vector<Ground2> support_pts;
-  std::vector<double> support_h;
+  std::vector<SupportFrame> supports;
   const int min_support = std::max(2, static_cast<int>(0.2 * db.fps));
   for (int s = 0; s < 2; ++s)
     for (const Interval& r : runs(a, n, min_support, [&](int f) {
@@ -126,10 +121,8 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
       const int m = (r.first + r.last) / 2;
       const double* q = t.foot_at(m, s);
       out.evidence.push_back({"raised support", r.first - a, r.last - a, q[0], q[1], q[2] - floor});
-      for (int f = r.first; f <= r.last; ++f) {
-        support_pts.push_back({t.foot_at(f, s)[0], t.foot_at(f, s)[1]});
-        support_h.push_back(t.foot_at(f, s)[2] - floor);
-      }
+      for (int f = r.first; f <= r.last; ++f)
+        supports.push_back({f, s, t.foot_at(f, s)[0], t.foot_at(f, s)[1], t.foot_at(f, s)[2] - floor});
     }
   // Sitting.
   std::vector<Ground2> sit_pts;
@@ -152,6 +145,7 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
     double lower, higher, dir;
   };
   std::vector<Cross> crossings;
+  double supported_lift = 0;  // highest lift that stepped onto or off a raised support
   for (const Interval& r : runs(a, n, 1, [&](int f) {
          return higher_foot(f) > p.lift_min && t.speed[f] > 0.4 && !t.is_still(f, 0) + !t.is_still(f, 1) >= 1;
        })) {
@@ -159,7 +153,10 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
     for (int f = std::max(a, r.first - static_cast<int>(db.fps)); f <= std::min(a + n - 1, r.last + static_cast<int>(db.fps)); ++f)
       for (int s = 0; s < 2; ++s)
         if (t.is_still(f, s) && t.foot_at(f, s)[2] - floor > p.raised_min) raised = true;
-    if (raised) continue;
+    if (raised) {
+      for (int f = r.first; f <= r.last; ++f) supported_lift = std::max(supported_lift, higher_foot(f));
+      continue;
+    }
     int peak = r.first;
     for (int f = r.first; f <= r.last; ++f)
       if (lower_foot(f) + higher_foot(f) > lower_foot(peak) + higher_foot(peak)) peak = f;
@@ -176,7 +173,7 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
   }
 
   std::string kind = p.kind;
-  if (kind == "auto") kind = !sit_pts.empty() ? "seat" : !support_pts.empty() ? "box" : !crossings.empty() ? "obstacle" : "";
+  if (kind == "auto") kind = !sit_pts.empty() ? "seat" : !supports.empty() ? "box" : !crossings.empty() ? "obstacle" : "";
   require(!kind.empty(), "suggest box: " + src +
                              ": no evidence of a prop (no raised still feet, no sitting, no feet lifted over an "
                              "obstacle); give the box by hand");
@@ -195,50 +192,22 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
                     "footprint = sitting pelvis positions grown by 0.25 m, yaw = facing while seated",
                     static_cast<double>(sit_h.size()), seat, p.seat_below_pelvis);
   } else if (kind == "box") {
-    require(!support_pts.empty(), "suggest box: " + src + ": no still foot more than " + fmt("%.2f m", p.raised_min) +
-                                      " above the floor");
-    // The top: the most common support height (5 cm bins), then the supports at it.
-    std::vector<int> bins(200, 0);
-    for (double h : support_h) ++bins[std::min<size_t>(199, static_cast<size_t>(h / 0.05))];
-    const size_t mode = static_cast<size_t>(std::max_element(bins.begin(), bins.end()) - bins.begin());
-    std::vector<Ground2> top_pts;
-    std::vector<double> top_h;
-    for (size_t i = 0; i < support_h.size(); ++i)
-      if (std::abs(support_h[i] - (static_cast<double>(mode) + 0.5) * 0.05) <= 0.1) {
-        top_pts.push_back(support_pts[i]);
-        top_h.push_back(support_h[i]);
-      }
-    // Keep the densest place: supports at the same height elsewhere in the
-    // take belong to another part of the equipment.
-    size_t seed = 0, best = 0;
-    for (size_t i = 0; i < top_pts.size(); ++i) {
-      size_t c = 0;
-      for (const Ground2& q : top_pts) c += std::hypot(q.x - top_pts[i].x, q.y - top_pts[i].y) < 0.75;
-      if (c > best) {
-        best = c;
-        seed = i;
-      }
-    }
-    std::vector<Ground2> near_pts;
-    std::vector<double> near_h;
-    for (size_t i = 0; i < top_pts.size(); ++i)
-      if (std::hypot(top_pts[i].x - top_pts[seed].x, top_pts[i].y - top_pts[seed].y) < 1.0) {
-        near_pts.push_back(top_pts[i]);
-        near_h.push_back(top_h[i]);
-      }
-    const size_t elsewhere = top_pts.size() - near_pts.size();
-    top_pts.swap(near_pts);
-    top_h.swap(near_h);
-    const double top = percentile(top_h, 0.5);
-    out.box = fit_box(top_pts, principal_yaw(top_pts), 0.15, floor, top);
-    out.notes = fmt("box: top %.2f m above the floor (median of %.0f still-foot frames at the most common raised "
-                    "height); footprint = those feet grown by 0.15 m along their principal axis",
-                    top, static_cast<double>(top_h.size()));
-    if (elsewhere)
-      out.notes += "; " + std::to_string(elsewhere) + " support frames at that height more than 1 m away were left out";
+    require(!supports.empty(), "suggest box: " + src + ": no still foot more than " + fmt("%.2f m", p.raised_min) +
+                                   " above the floor");
+    const LevelSolids L = solids_from_supports(db, t, world, a, n, floor, supports);
+    out.box = L.box;
+    out.solids = L.solids;
+    out.levels = L.levels;
+    out.worst_depth = L.worst_depth;
+    out.notes = L.notes;
   } else {
+    if (crossings.empty() && supported_lift > 0)
+      fail("suggest box: " + src + fmt(": the feet rose up to %.2f m above the floor while travelling, but every such "
+                                       "lift stepped onto or off a raised support (still feet more than %.2f m up "
+                                       "within 1 s): the take shows a box or step, not an obstacle; use --kind box",
+                                       supported_lift, p.raised_min));
     require(!crossings.empty(), "suggest box: " + src + ": no feet lifted more than " + fmt("%.2f m", p.lift_min) +
-                                    " while travelling");
+                                    " above the floor while travelling");
     // Axis: mean crossing direction (axial mean, so back-and-forth agree).
     double c2 = 0, s2 = 0;
     for (const Cross& c : crossings) {

@@ -2,7 +2,8 @@
 // A patch box suggested from the motion alone (the prop is not in the
 // BVH), for the artist to check and edit: never used silently. Evidence:
 //   * raised supports: still feet well above the take's floor (a box top,
-//     a step, playground equipment);
+//     a step, playground equipment), clustered into support levels (a step
+//     is two levels, each a solid; support_levels.h);
 //   * sitting: the pelvis still and low above the feet for a while;
 //   * obstacle crossings: feet lifted high while the pelvis travels
 //     (hops, jumps, step-overs), with no raised support nearby.
@@ -10,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "library/patch.h"
 #include "motion/database.h"
 #include "props/prop_box.h"
 
@@ -33,7 +35,13 @@ struct Evidence {
 
 struct BoxSuggestion {
   std::string kind;          // what the evidence says
-  PropBox box;
+  PropBox box;               // the prop's bounding box (kind box: of the solids)
+  // Kind box: one solid per support level in the box frame (prop_box.h; z
+  // from the box bottom, lowest level first), shrunk so the take's joints
+  // stay out of them; empty for the other kinds (the box is the solid).
+  std::vector<Patch::Solid> solids;
+  std::vector<double> levels;  // support level heights above the floor [m]
+  double worst_depth = 0;      // deepest joint of the take inside the solids [m]
   double floor_z = 0;        // estimated floor height of the take [m]
   std::vector<Evidence> evidence;
   std::string notes;         // how the box was derived, in words

@@ -320,14 +320,12 @@ RowBuild build_extensible_row(const Database& db, const std::vector<PropSource>&
                              static_cast<float>(ob.sz)};
     for (Patch& p : patches) p.solid = solid;
   }
+  const std::vector<Patch::Solid> solids = solid_boxes(patches.front());  // one for every part
   out.library = assemble_library(db, path, std::move(patches));
   {
     std::vector<ConnSpec> all = lo_c;
     all.insert(all.end(), hi_c.begin() + static_cast<long>(middle.size()), hi_c.end());
-    const PropBox& ob = sources[0].box;
-    out.report.feet = check_feet(db, path, all,
-                                 {0.5 * (L - ob.sx), 0.5 * (W - ob.sy), 0.5 * (L + ob.sx), 0.5 * (W + ob.sy), ob.sz},
-                                 params.prop);
+    out.report.feet = check_feet(db, path, all, solids, params.prop);
   }
 
   // Period from the data: obstacle centres of one take along the row axis.

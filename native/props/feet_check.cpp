@@ -5,6 +5,7 @@
 
 #include "build/json_text.h"
 #include "props/body_tracks.h"
+#include "props/support_levels.h"
 
 namespace mp::props {
 
@@ -31,7 +32,10 @@ std::string FootReport::json() const {
       .add("top_error_cm_max", top_max_cm)
       .add("penetrating_joint_frames", penetrating)
       .add("max_penetration_cm", max_penetration_cm)
-      .add("min_clearance_cm", min_clearance_cm);
+      .add("min_clearance_cm", min_clearance_cm)
+      .add("joints_inside", joints_inside)
+      .add("worst_joint_depth_cm", worst_joint_depth_cm)
+      .add("worst_joint", worst_joint);
   return j.str();
 }
 
@@ -52,19 +56,49 @@ std::vector<double> floor_levels(const Database& db) {
   return out;
 }
 
+namespace {
+
+// The top nearest `h` among the solids whose footprint (grown by m) holds
+// (x, y); returns false when no solid is under the point.
+bool nearest_top(const std::vector<Patch::Solid>& solids, double x, double y, double h, double m, double& top) {
+  bool any = false;
+  for (const Patch::Solid& b : solids)
+    if (x >= b.min_x - m && x <= b.max_x + m && y >= b.min_y - m && y <= b.max_y + m &&
+        (!any || std::abs(h - b.max_z) < std::abs(h - top))) {
+      top = b.max_z;
+      any = true;
+    }
+  return any;
+}
+
+// Depth inside the union of the solids (deepest box), <= 0 outside; and
+// the clearance above the highest top whose footprint holds the point.
+double union_depth(const std::vector<Patch::Solid>& solids, double x, double y, double z, double& clearance) {
+  double d = -1e9;
+  clearance = 1e9;
+  for (const Patch::Solid& b : solids) {
+    d = std::max(d, depth_in(b, x, y, z));
+    if (x >= b.min_x && x <= b.max_x && y >= b.min_y && y <= b.max_y) clearance = std::min(clearance, z - b.max_z);
+  }
+  return d;
+}
+
+}  // namespace
+
 FootReport check_feet(const Database& db, const GroundPath& path, const std::vector<ConnSpec>& connections,
-                      const Solid& solid, const PropParams& params) {
-  const BodyTracks t = body_tracks(db);
-  const std::vector<double> floor = floor_levels(db);
+                      const std::vector<Patch::Solid>& solids, const PropParams& params) {
   const int J = db.joint_count();
   std::vector<double> world(static_cast<size_t>(db.frame_count()) * J * 3);
   forward_kinematics_all(db, true, world.data(), nullptr);
-  std::vector<int> foot_joints = t.foot_joints[0];
-  foot_joints.insert(foot_joints.end(), t.foot_joints[1].begin(), t.foot_joints[1].end());
-  const double m = params.footprint_margin;
+  const BodyTracks t = body_tracks(db, {}, &world);
+  const std::vector<double> floor = floor_levels(db);
+  std::vector<char> is_foot(J, 0);
+  for (int s = 0; s < 2; ++s)
+    for (int j : t.foot_joints[s]) is_foot[j] = 1;
+  const double m = params.footprint_margin, deep = 0.02;
   FootReport r;
   std::vector<double> floor_err, top_err;
-  double min_clear = 1e9;
+  double min_clear = 1e9, worst = 0;
   for (const ConnSpec& c : connections) {
     std::vector<RootSample> samples;
     append_samples(c, path, samples);
@@ -82,17 +116,13 @@ FootReport check_feet(const Database& db, const GroundPath& path, const std::vec
         };
         for (int s = 0; s < 2; ++s) {
           if (!t.is_still(f, s)) continue;
-          double X, Y;
+          double X, Y, top = 0;
           placed(t.foot_at(f, s), X, Y);
           const double h = t.foot_at(f, s)[2] - z0;
-          const bool over = X >= solid.x0 - m && X <= solid.x1 + m && Y >= solid.y0 - m && Y <= solid.y1 + m;
-          if (over && h > 0.5 * solid.height) {
-            if (std::abs(h - solid.height) < params.contact_band) {
-              ++r.top_contacts;
-              top_err.push_back(std::abs(h - solid.height) * 100);
-            } else {
-              ++r.air_still;
-            }
+          if (nearest_top(solids, X, Y, h, m, top) && top > 0.5 * params.contact_band &&
+              std::abs(h - top) < params.contact_band) {
+            ++r.top_contacts;
+            top_err.push_back(std::abs(h - top) * 100);
           } else if (h < params.contact_band) {
             ++r.floor_contacts;
             floor_err.push_back(std::abs(h) * 100);
@@ -100,21 +130,26 @@ FootReport check_feet(const Database& db, const GroundPath& path, const std::vec
             ++r.air_still;
           }
         }
-        for (int j : foot_joints) {
+        for (int j = 0; j < J; ++j) {
           const double* w = &world[(static_cast<size_t>(f) * J + j) * 3];
-          double X, Y;
+          double X, Y, clear;
           placed(w, X, Y);
-          if (X < solid.x0 || X > solid.x1 || Y < solid.y0 || Y > solid.y1) continue;
-          const double above = w[2] - z0 - solid.height;
-          min_clear = std::min(min_clear, above);
-          if (above < -0.02) {
-            ++r.penetrating;
-            r.max_penetration_cm = std::max(r.max_penetration_cm, -above * 100);
+          const double d = union_depth(solids, X, Y, w[2] - z0, clear);
+          if (d > worst) {
+            worst = d;
+            r.worst_joint = db.skeleton.joints[j].name;
           }
+          if (d > deep) ++r.joints_inside;
+          if (!is_foot[j]) continue;
+          min_clear = std::min(min_clear, clear);
+          if (d <= deep) continue;
+          ++r.penetrating;
+          r.max_penetration_cm = std::max(r.max_penetration_cm, d * 100);
         }
       }
     }
   }
+  r.worst_joint_depth_cm = worst * 100;
   r.floor_median_cm = pct(floor_err, 0.5);
   r.floor_p95_cm = pct(floor_err, 0.95);
   r.floor_max_cm = pct(floor_err, 1.0);

@@ -9,37 +9,40 @@
 // cm above the sole, and some captures' floors are not at z = 0), so a foot
 // on the floor has error 0 by definition of that level and the numbers
 // below show its spread. Yaw edits are not applied to the feet (they turn
-// the body by at most the edit about the pelvis).
+// the body by at most the edit about the pelvis). A prop may have several
+// solids (a step): a still foot over them stands on the top nearest its
+// height; depths are against the union (the deepest box a point is in).
 #include <string>
 #include <vector>
 
 #include "build/ground_path.h"
+#include "library/patch.h"
 #include "motion/database.h"
 #include "props/patch_assembly.h"
 #include "props/prop_params.h"
 
 namespace mp::props {
 
-// The prop's solid box in the patch frame.
-struct Solid {
-  double x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // footprint [m]
-  double height = 0;                      // top above the floor [m]
-};
-
 struct FootReport {
   int floor_contacts = 0, top_contacts = 0, air_still = 0;  // frames x feet
   double floor_median_cm = 0, floor_p95_cm = 0, floor_max_cm = 0;  // |height - floor|
   double top_median_cm = 0, top_p95_cm = 0, top_max_cm = 0;        // |height - prop top|
-  int penetrating = 0;            // frames x foot joints inside the solid
-  double max_penetration_cm = 0;  // deepest foot joint inside the solid (0 = none)
-  double min_clearance_cm = 0;    // lowest foot joint over the footprint, above the top (negative = inside)
+  int penetrating = 0;            // frames x foot joints inside a solid by more than 2 cm
+  double max_penetration_cm = 0;  // deepest foot joint inside a solid (0 = none deeper than 2 cm)
+  double min_clearance_cm = 0;    // lowest foot joint over a footprint, above that solid's top (negative = inside)
+  // Every joint (forward kinematics of the played frames) against the solids:
+  int joints_inside = 0;          // frames x joints deeper than 2 cm inside a solid
+  double worst_joint_depth_cm = 0;  // deepest joint inside a solid (0 = none)
+  std::string worst_joint;        // its name
   std::string json() const;
 };
 
 // Floor level per take (see the header comment) [m].
 std::vector<double> floor_levels(const Database& db);
 
+// `solids`: the prop's boxes in the patch frame, heights above the floor
+// (solid_boxes() of the patch being built).
 FootReport check_feet(const Database& db, const GroundPath& path, const std::vector<ConnSpec>& connections,
-                      const Solid& solid, const PropParams& params);
+                      const std::vector<Patch::Solid>& solids, const PropParams& params);
 
 }  // namespace mp::props

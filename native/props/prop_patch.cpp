@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "build/json_text.h"
@@ -69,7 +70,63 @@ std::vector<int> merge_portals(const Database& db, const std::vector<PortalSpec>
   return into;
 }
 
+// The prop, centred in the patch box: `solid` is the box (or the bounding
+// box of the given solids), `solids` the given solids moved into the patch frame.
+void set_solids(Patch& patch, const PropSource& src, double margin) {
+  const auto m = static_cast<float>(margin);
+  const PropBox& b = src.box;
+  patch.solid = {m, m, 0.0f, m + static_cast<float>(b.sx), m + static_cast<float>(b.sy), static_cast<float>(b.sz)};
+  if (src.solids.empty()) return;
+  Patch::Solid all{1e30f, 1e30f, 1e30f, -1e30f, -1e30f, -1e30f};
+  for (Patch::Solid s : src.solids) {
+    s.min_x += m, s.max_x += m, s.min_y += m, s.max_y += m;
+    patch.solids.push_back(s);
+    all = {std::min(all.min_x, s.min_x), std::min(all.min_y, s.min_y), std::min(all.min_z, s.min_z),
+           std::max(all.max_x, s.max_x), std::max(all.max_y, s.max_y), std::max(all.max_z, s.max_z)};
+  }
+  patch.solid = all;
+}
+
+bool same_solids(const std::vector<Patch::Solid>& a, const std::vector<Patch::Solid>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i)
+    for (auto m : {&Patch::Solid::min_x, &Patch::Solid::min_y, &Patch::Solid::min_z, &Patch::Solid::max_x,
+                   &Patch::Solid::max_y, &Patch::Solid::max_z})
+      if (std::abs(a[i].*m - b[i].*m) > 0.01f) return false;
+  return true;
+}
+
+std::string solids_json(const Patch& p) {
+  std::string out = "[";
+  for (size_t i = 0; i < p.solids.size(); ++i) {
+    const Patch::Solid& b = p.solids[i];
+    out += std::string(i ? ", " : "") + "[";
+    int k = 0;
+    for (float v : {b.min_x, b.min_y, b.min_z, b.max_x, b.max_y, b.max_z}) out += (k++ ? ", " : "") + JsonObject::number(v);
+    out += "]";
+  }
+  return out + "]";
+}
+
 }  // namespace
+
+void validate_solids(const std::vector<Patch::Solid>& solids, const PropBox& box, const std::string& what) {
+  const double tol = 0.01;
+  for (size_t i = 0; i < solids.size(); ++i) {
+    const Patch::Solid& s = solids[i];
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "solid %zu (%.3f,%.3f,%.3f,%.3f,%.3f,%.3f)", i, s.min_x, s.min_y, s.min_z, s.max_x,
+                  s.max_y, s.max_z);
+    const bool finite = std::isfinite(s.min_x) && std::isfinite(s.min_y) && std::isfinite(s.min_z) &&
+                        std::isfinite(s.max_x) && std::isfinite(s.max_y) && std::isfinite(s.max_z);
+    require(finite && s.max_x > s.min_x && s.max_y > s.min_y && s.max_z > s.min_z,
+            what + ": " + buf + " must be finite with min < max on every axis (MINX,MINY,MINZ,MAXX,MAXY,MAXZ)");
+    require(s.min_x >= -tol && s.min_y >= -tol && s.min_z >= -tol && s.max_x <= box.sx + tol &&
+                s.max_y <= box.sy + tol && s.max_z <= box.sz + tol,
+            what + ": " + buf + " is not inside the box " + format_box(box) +
+                " (solids are in the box frame: origin at its minimum corner, z from its bottom)");
+  }
+}
 
 PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& sources, const PropParams& params) {
   validate_prop_params(params);
@@ -81,6 +138,10 @@ PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& so
             "prop patch: source " + std::to_string(i) + " names take " + std::to_string(s.take) + ", but there are " +
                 std::to_string(db.takes.size()));
     s.box.validate("prop patch: box of " + db.takes[s.take].source);
+    validate_solids(s.solids, s.box, "prop patch: " + db.takes[s.take].source);
+    require(same_solids(s.solids, sources[0].solids),
+            "prop patch: the takes of one patch must have one prop: the solids given for " + db.takes[s.take].source +
+                " differ from those of " + db.takes[sources[0].take].source);
     const PropBox& b0 = sources[0].box;
     require(std::abs(s.box.sx - b0.sx) < 0.01 && std::abs(s.box.sy - b0.sy) < 0.01 && std::abs(s.box.sz - b0.sz) < 0.01,
             "prop patch: the boxes of one patch must have one size (" + format_box(b0) + " vs " + format_box(s.box) +
@@ -91,7 +152,7 @@ PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& so
   PropBuild out;
   std::vector<Found> stays;
   for (const PropSource& prop : sources) {
-    const PropSource s{prop.take, prop.box.grown(params.margin)};
+    const PropSource s{prop.take, prop.box.grown(params.margin), {}};
     const auto crossings = find_box_crossings(db, path, s.take, s.box);
     if (crossings.empty())
       fail("prop patch: the box " + format_box(s.box) + " is never crossed in " + db.takes[s.take].source + ": " +
@@ -157,17 +218,10 @@ PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& so
   std::vector<Patch> patches;
   patches.push_back(make_patch(params.name, PatchKind::Prop, params.motion_type, b0.sx, b0.sy, b0.sz, final_entries,
                                final_exits, conns, path));
-  {
-    const PropBox& b = sources[0].box;  // the prop, centred in the patch box
-    const auto m = static_cast<float>(params.margin);
-    patches.back().solid = {m, m, 0.0f, m + static_cast<float>(b.sx), m + static_cast<float>(b.sy),
-                            static_cast<float>(b.sz)};
-  }
+  set_solids(patches.back(), sources[0], params.margin);
+  const std::string solids = solids_json(patches.back());
+  out.report.feet = check_feet(db, path, conns, solid_boxes(patches.back()), params);
   out.library = assemble_library(db, path, std::move(patches));
-  const PropBox& prop = sources[0].box;
-  out.report.feet = check_feet(db, path, conns,
-                               {params.margin, params.margin, params.margin + prop.sx, params.margin + prop.sy, prop.sz},
-                               params);
 
   JsonObject removed_json;
   std::string removed_list = "[";
@@ -210,6 +264,7 @@ PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& so
                                 JsonObject::number(params.margin + sources[0].box.sx) + ", " +
                                 JsonObject::number(params.margin + sources[0].box.sy) + ", " +
                                 JsonObject::number(sources[0].box.sz) + "]")
+      .raw("solids_in_patch", solids)
       .add("merge_distance", params.merge_distance)
       .add("merge_heading", params.merge_heading)
       .add("merge_pose", params.merge_pose);

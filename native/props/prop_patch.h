@@ -26,7 +26,15 @@ namespace mp::props {
 struct PropSource {
   int take = 0;  // Database::takes index
   PropBox box;
+  // The prop's solids in the box frame (prop_box.h: origin at the box's
+  // minimum corner, z from its bottom), e.g. a step's two levels from
+  // suggest_box; each inside the box. Empty: the box itself is the solid.
+  std::vector<Patch::Solid> solids;
 };
+
+// Throws mp::Error naming `what` when a solid is not finite, empty or not
+// inside a box of size (sx, sy, sz) (1 cm tolerance).
+void validate_solids(const std::vector<Patch::Solid>& solids, const PropBox& box, const std::string& what);
 
 struct PropBuildReport {
   int crossings = 0;             // side-face crossings found (all sources)

@@ -31,23 +31,54 @@ KINDS = ("seat", "box", "obstacle", "extensible")
 
 @dataclass
 class BoxProposal:
-    """A suggested box with the evidence it came from."""
+    """A suggested box with the evidence it came from. Kind box: `solids`
+    holds one box per support level (a step is two) in the box frame (origin
+    at the box's minimum corner, z from its bottom), shrunk so the take's
+    joints stay out; `worst_depth` is the deepest joint left inside [m]."""
     source: str
     kind: str
     box: "PropBox"
     floor_z: float
     notes: str
     evidence: list = field(default_factory=list)
+    solids: list = field(default_factory=list)
+    levels: list = field(default_factory=list)
+    worst_depth: float = 0.0
 
     def describe(self) -> str:
         lines = [f"{os.path.basename(self.source)}: suggested {self.kind} box {self.box.format()} "
                  f"(CX,CY,CZ,SX,SY,SZ,YAW_DEG; floor at z = {self.floor_z:.3f} m)", f"  {self.notes}"]
+        for i, s in enumerate(self.solids):
+            lines.append(f"  solid {i}: top {s[5]:.2f} m, --solid {format_solid(s)} (box frame: MINX,MINY,MINZ,"
+                         f"MAXX,MAXY,MAXZ)")
+        if self.solids:
+            lines.append(f"  deepest joint of the take inside the solids: {100 * self.worst_depth:.1f} cm")
         for e in self.evidence[:12]:
             lines.append(f"  {e['what']:<18} frames {e['first']:>5}-{e['last']:<5} at ({e['x']:.2f}, {e['y']:.2f}) "
                          f"height {e['height']:.2f} m")
         if len(self.evidence) > 12:
             lines.append(f"  ... {len(self.evidence) - 12} more")
         return "\n".join(lines)
+
+    def arguments(self) -> str:
+        """The build-patch options that pass this proposal back."""
+        return " ".join([f"--box {self.box.format()}"] + [f"--solid {format_solid(s)}" for s in self.solids])
+
+
+def format_solid(s) -> str:
+    return ",".join(f"{v:.3f}" for v in s)
+
+
+def parse_solid(text: str) -> tuple:
+    """"MINX,MINY,MINZ,MAXX,MAXY,MAXZ" in metres, box frame (strict)."""
+    try:
+        v = [float(x) for x in text.split(",")]
+    except ValueError:
+        v = []
+    if len(v) != 6 or not all(math.isfinite(x) for x in v):
+        raise _core.MotionPatchError(f"solid '{text}': expected MINX,MINY,MINZ,MAXX,MAXY,MAXZ (six numbers in metres, "
+                                     "in the box frame: origin at the box's minimum corner, z from its bottom)")
+    return tuple(v)
 
 
 def guess_units(path: str) -> tuple[float, str]:
@@ -87,17 +118,30 @@ def load_prop_takes(paths: Union[str, Iterable[str]], scale: float | None = None
 def suggest_box(db: _core.Database, take: int = 0, kind: str = "auto") -> BoxProposal:
     """A proposed box for one take (kind "auto", "seat", "box" or "obstacle")."""
     d = _core.props.suggest_box(db, take, "obstacle" if kind == "extensible" else kind)
-    return BoxProposal(db.takes[take][0], d["kind"], d["box"], d["floor_z"], d["notes"], list(d["evidence"]))
+    return BoxProposal(db.takes[take][0], d["kind"], d["box"], d["floor_z"], d["notes"], list(d["evidence"]),
+                       [tuple(s) for s in d["solids"]], list(d["levels"]), float(d["worst_depth"]))
+
+
+def _box_and_solids(b):
+    """A box given as a PropBox, "CX,..." text, a BoxProposal or (box, solids)."""
+    if isinstance(b, BoxProposal):
+        return b.box, list(b.solids)
+    if isinstance(b, tuple) and len(b) == 2:
+        box, solids = b
+        return (parse_box(box) if isinstance(box, str) else box), [
+            parse_solid(x) if isinstance(x, str) else tuple(x) for x in solids]
+    return (parse_box(b) if isinstance(b, str) else b), []
 
 
 def _sources(db, boxes: Sequence) -> list:
-    boxes = [parse_box(b) if isinstance(b, str) else b for b in boxes]
+    """[(take, box, solids)] for every take: one box for all or one per take."""
+    boxes = [_box_and_solids(b) for b in boxes]
     n = len(db.takes)
     if len(boxes) == 1:
         boxes = boxes * n
     if len(boxes) != n:
         raise _core.MotionPatchError(f"give one box for all takes or one per take: {len(boxes)} boxes for {n} takes")
-    return list(enumerate(boxes))
+    return [(t, box, solids) for t, (box, solids) in enumerate(boxes)]
 
 
 def build_patch(db: _core.Database, kind: str, boxes: Sequence, name: str | None = None,
@@ -110,7 +154,10 @@ def build_patch(db: _core.Database, kind: str, boxes: Sequence, name: str | None
     sources = _sources(db, boxes)
     name = name or kind
     if kind == "extensible":
-        lib, report = _core.props.build_extensible_row(db, sources, spacing=spacing, width=width, name=name,
+        if any(solids for _, _, solids in sources):
+            raise _core.MotionPatchError("a row's obstacle is its box: solids are for seat, box and obstacle patches")
+        boxes_only = [(t, b) for t, b, _ in sources]
+        lib, report = _core.props.build_extensible_row(db, boxes_only, spacing=spacing, width=width, name=name,
                                                        motion_type=params.pop("motion_type", "obstacle"), **params)
     else:
         lib, report = _core.props.build_prop_patch(db, sources, name=name,
@@ -302,6 +349,11 @@ def _moved_box(box, k: float, dz: float):
     return PropBox(box.cx * k, box.cy * k, box.cz * k + dz, box.sx * k, box.sy * k, box.sz * k, box.yaw)
 
 
+def _moved_solids(solids, k: float) -> list:
+    """Solids in the box frame scale with their box (its corner and bottom are the origin)."""
+    return [tuple(k * v for v in s) for s in solids]
+
+
 def retarget_prop_takes(db: _core.Database, boxes: Sequence, target, mapping=None):
     """Retarget prop takes onto `target` and carry their boxes along.
     Returns (database on the target skeleton, one box per take, record for build_info)."""
@@ -313,10 +365,13 @@ def retarget_prop_takes(db: _core.Database, boxes: Sequence, target, mapping=Non
     out, rep = retarget(db, target, mapping, return_report=True)
     k = float(rep.leg_ratio)
     shifts = list(rep.floor_shift) or [0.0]
-    moved = [_moved_box(b, k, float(shifts[min(t, len(shifts) - 1)])) for t, b in sources]
+    moved = [(_moved_box(b, k, float(shifts[min(t, len(shifts) - 1)])), _moved_solids(solids, k))
+             for t, b, solids in sources]
     record = {"leg_ratio": k, "floor_shift": [float(s) for s in shifts],
               "mapping": json.loads(rep.mapping.to_json()), "unmapped_target": rep.unmapped_target,
-              "boxes_source": [b.format() for _, b in sources], "boxes_retargeted": [b.format() for b in moved]}
+              "boxes_source": [b.format() for _, b, _ in sources], "boxes_retargeted": [b.format() for b, _ in moved]}
+    if any(solids for _, _, solids in sources):
+        record["solids_retargeted"] = [[list(s) for s in solids] for _, solids in moved]
     return out, moved, record
 
 

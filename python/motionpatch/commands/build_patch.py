@@ -1,5 +1,5 @@
-"""motionpatch build-patch MOCAP... --kind seat|box|obstacle|extensible --box CX,CY,CZ,SX,SY,SZ,YAW --out LIB
-[--to TARGET.bvh [--map MAP.json]] [--suggest]
+"""motionpatch build-patch MOCAP... --kind seat|box|obstacle|extensible --box CX,CY,CZ,SX,SY,SZ,YAW
+[--solid MINX,MINY,MINZ,MAXX,MAXY,MAXZ ...] --out LIB [--to TARGET.bvh [--map MAP.json]] [--suggest]
 
 An existing LIB gets the patch added; when it plays another skeleton the
 takes are retargeted onto it first (boxes carried along), see docs/props.md."""
@@ -16,6 +16,9 @@ def register(sub) -> None:
     p.add_argument("--box", action="append", default=[], metavar="CX,CY,CZ,SX,SY,SZ,YAW",
                    help="prop box in the take's ground frame: centre and size [m], yaw [degrees]; once for all "
                         "takes or once per take in order")
+    p.add_argument("--solid", action="append", default=[], metavar="MINX,MINY,MINZ,MAXX,MAXY,MAXZ",
+                   help="one of the prop's solids in the box frame [m] (origin at the box's minimum corner, z from "
+                        "its bottom; a step is two), as --suggest prints them; repeat for each; default: the box")
     p.add_argument("--out", help="library file (.mpl); an existing library gets the patch added (same skeleton)")
     p.add_argument("--suggest", action="store_true",
                    help="print a box suggested from the motion for every take, with its evidence, and stop")
@@ -43,8 +46,10 @@ def run(args) -> int:
         db = load_prop_takes(args.paths, scale=args.scale, position_mode=args.position_mode, fps=args.fps or 30.0)
         kind = "obstacle" if args.kind == "extensible" else args.kind
         for t in range(len(db.takes)):
-            print(suggest_box(db, t, kind).describe())
-        print("check the boxes against the take's path and feet, then pass them with --box")
+            proposal = suggest_box(db, t, kind)
+            print(proposal.describe())
+            print(f"  options: {proposal.arguments()}")
+        print("check the boxes against the take's path and feet, then pass them with --box (and --solid)")
         return 0
     if not args.box:
         raise _core.MotionPatchError("give the prop box with --box CX,CY,CZ,SX,SY,SZ,YAW (or run with --suggest)")
@@ -54,7 +59,12 @@ def run(args) -> int:
         raise _core.MotionPatchError("--map needs a retarget: give --to TARGET.bvh or an existing --out library")
     # Everything is built and merged in memory; the file is replaced (atomically)
     # only at the very end, so an error leaves it byte-identical.
-    b = build_patch_into(args.paths, args.kind, args.box, args.out, out=args.out, to=args.to, mapping=args.map,
+    boxes = args.box
+    if args.solid:
+        from ..props import parse_solid
+        solids = [parse_solid(x) for x in args.solid]
+        boxes = [(box, solids) for box in args.box]
+    b = build_patch_into(args.paths, args.kind, boxes, args.out, out=args.out, to=args.to, mapping=args.map,
                          name=args.name, margin=args.margin, spacing=args.spacing, width=args.width,
                          scale=args.scale, position_mode=args.position_mode, fps=args.fps)
     if args.json:
