@@ -254,10 +254,11 @@ def test_longer_records_from_a_later_version_are_read():
     samples = lib.patches[0].samples
     tail = struct.pack("<II", len(samples), 16) + b"".join(
         struct.pack("<ifff", s["frame"], s["x"], s["y"], s["yaw"]) for s in samples)
-    assert body.endswith(tail)
+    solids = struct.pack("<II", 0, 24)  # version 3: the (empty) solids table follows the samples
+    assert body.endswith(tail + solids)
     longer = struct.pack("<II", len(samples), 20) + b"".join(
         struct.pack("<ifffI", s["frame"], s["x"], s["y"], s["yaw"], 0xABCD) for s in samples)
-    new_body = body[:-len(tail)] + longer
+    new_body = body[:-len(tail + solids)] + longer + solids
     # Re-assemble: same chunks, the tile chunk replaced (offsets recomputed).
     parts = []
     for i, (tag, flags, offset, size, _) in enumerate(chunks(data)):

@@ -7,6 +7,7 @@ moved and turned in the plane to check the suggestion moves with it."""
 from __future__ import annotations
 
 import math
+import struct
 import subprocess
 import sys
 
@@ -81,7 +82,7 @@ def test_two_support_levels_along_the_travel(placed):
     # Travel over the block is along the take's X (both crossings within ~6 deg of it), turned with the take.
     off = (p.box.yaw - placed.placement[0]) % math.pi
     assert min(off, math.pi - off) < math.radians(6), p.describe()
-    assert p.box.bottom() == pytest.approx(0.0, abs=0.02)  # the floor of the take
+    assert p.box.cz - 0.5 * p.box.sz == pytest.approx(0.0, abs=0.02)  # stands on the floor of the take
     # Evidence from both crossings (the walker stood on each level twice).
     frames = sorted(e["first"] for e in p.evidence if e["what"] == "raised support")
     assert frames[-1] - frames[0] > 4 * props.DEFAULT_MARGIN["box"] * 30  # seconds apart, not one crossing
@@ -103,7 +104,7 @@ def test_take_keeps_out_of_its_solids_and_stands_on_their_tops(placed):
     q = to_box_frame(p.box, placed.world)
     worst = max(float(depth(s, q).max()) for s in p.solids)
     assert worst <= 0.02, f"a joint goes {100 * worst:.1f} cm into the solids"
-    assert worst == pytest.approx(p.worst_depth, abs=0.005)
+    assert worst == pytest.approx(p.worst_depth, abs=0.01)  # (the suggestion saw the take at 30 fps, this at 60)
     # Still feet above the floor stand on a top within 3 cm: each foot's lowest joint.
     feet = [placed.names.index(n) for n in FEET]
     lowest = np.stack([q[np.arange(len(q)), np.array(feet[:2])[np.argmin(q[:, feet[:2], 2], axis=1)]],
@@ -185,16 +186,13 @@ def test_library_file_keeps_solids(canonical, tmp_path, data_dir):
     for p in old.patches:
         assert p.solids == []
         assert p.solid_boxes() == ([] if p.kind == "tile" else [p.solid])
-    # A bad solid is refused before anything is written.
+    # A bad solid is refused (libraries are validated when made and before they are written).
     bad = back.patch(0)
     bad.solids = [(0.0, 0.0, 0.0, -1.0, 1.0, 1.0)]
-    lib2 = mp.Library.from_arrays(list(back.motion.joint_names), list(back.motion.parents),
-                                  np.asarray(back.motion.skeleton.offsets), back.motion.fps,
-                                  np.asarray(back.motion.rotations), np.asarray(back.motion.root_offsets), [bad], "",
-                                  list(back.motion.sources))
-    with pytest.raises(mp.MotionPatchError, match="solids 0 must be finite"):
-        lib2.save(str(tmp_path / "bad.mpl"))
-    assert not (tmp_path / "bad.mpl").exists()
+    m = back.motion
+    with pytest.raises(mp.MotionPatchError, match="patch 0 'box': solids 0 must be finite"):
+        mp.Library.from_arrays(list(m.joint_names), list(m.parents), np.asarray(m.skeleton.offsets), m.fps,
+                               np.asarray(m.rotations), np.asarray(m.root_offsets), [bad], "", list(m.sources))
 
 
 def test_solids_outside_the_box_are_refused(canonical):
@@ -224,3 +222,14 @@ def test_obstacle_on_a_step_says_what_the_feet_did(canonical):
     highest_foot = max(canonical.world[:, feet[:2], 2].min(axis=1).max(),
                        canonical.world[:, feet[2:], 2].min(axis=1).max())
     assert said == pytest.approx(highest_foot, abs=0.05)
+
+
+def test_truncated_solids_table_is_named(canonical):
+    from test_library_file import reseal
+    lib, _ = props.build_patch(canonical.db, "box", [canonical.proposal])
+    data = bytearray(lib.to_bytes())
+    table = struct.pack("<II", 2, 24)  # two solids of 24 bytes, the last table of the prop's PTCH chunk
+    at = data.rindex(table)
+    struct.pack_into("<I", data, at, 3)
+    with pytest.raises(mp.MotionPatchError, match="cut.mpl.*truncated: 3 solids of 24 bytes"):
+        mp.Library.from_bytes(reseal(bytes(data)), "cut.mpl")

@@ -130,6 +130,27 @@ Ground2 to_uv(double yaw, double x, double y) {
   return {c * x + s * y, -s * x + c * y};
 }
 
+// Where the feet stood on one level (their lowest joints) and its height:
+// shrinking never cuts into it, as that would take the level away from
+// the feet it was made for.
+struct Core {
+  double min_u = 1e30, max_u = -1e30, min_v = 1e30, max_v = -1e30, top = 0;
+};
+
+std::vector<Core> level_cores(const std::vector<SupportFrame>& s, const std::vector<int>& level,
+                              const std::vector<double>& tops, double yaw) {
+  std::vector<Core> out(tops.size());
+  for (size_t k = 0; k < tops.size(); ++k) out[k].top = tops[k] - 0.03;  // feet sink a little into a top
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (level[i] < 0) continue;
+    Core& c = out[static_cast<size_t>(level[i])];
+    const Ground2 p = to_uv(yaw, s[i].x, s[i].y);
+    c.min_u = std::min(c.min_u, p.x), c.max_u = std::max(c.max_u, p.x);
+    c.min_v = std::min(c.min_v, p.y), c.max_v = std::max(c.max_v, p.y);
+  }
+  return out;
+}
+
 // One box per level, from the floor to the level's top, over every joint
 // of the still feet on that level and every higher one (a higher level
 // stands on the lower ones).
@@ -159,12 +180,17 @@ std::vector<Patch::Solid> level_boxes(const Database& db, const BodyTracks& t, c
 // The face of `b` to move onto a point inside it so that the box loses the
 // least volume (0..3 = -u, +u, -v, +v, 4 = top): a foot sunk a little into
 // a top lowers the top a little; a knee passing a corner trims a side
-// rather than the whole level.
-int cheapest_face(const Patch::Solid& b, double u, double v, double z) {
+// rather than the whole level. Faces may not cut into the level's core;
+// -1 when every face would (the point stays inside and is reported).
+int cheapest_face(const Patch::Solid& b, const Core& core, double u, double v, double z) {
   const double su = b.max_x - b.min_x, sv = b.max_y - b.min_y, sz = b.max_z - b.min_z;
   const double lost[5] = {(u - b.min_x) * sv * sz, (b.max_x - u) * sv * sz, (v - b.min_y) * su * sz,
                           (b.max_y - v) * su * sz, (b.max_z - z) * su * sv};
-  return static_cast<int>(std::min_element(lost, lost + 5) - lost);
+  const bool allowed[5] = {u <= core.min_u, u >= core.max_u, v <= core.min_v, v >= core.max_v, z >= core.top};
+  int best = -1;
+  for (int k = 0; k < 5; ++k)
+    if (allowed[k] && (best < 0 || lost[k] < lost[best])) best = k;
+  return best;
 }
 
 // Moves face k of `b` onto the point.
@@ -194,28 +220,40 @@ std::vector<double> take_points(const Database& db, const std::vector<double>& w
 }
 
 // Shrink the boxes until no point is deeper than `keep_out` inside one:
-// repeatedly the deepest point moves the face that costs the least volume. Boxes
-// thinner than 5 cm are dropped. Returns the faces moved.
-int shrink_to_motion(std::vector<Patch::Solid>& boxes, const std::vector<double>& pts, double keep_out) {
+// repeatedly the deepest point moves the face that costs the least volume
+// without cutting into the level's core (points that cannot be moved out
+// stay: non-solid equipment, legs through its rungs). Boxes thinner than
+// 5 cm are dropped. Returns the faces moved.
+int shrink_to_motion(std::vector<Patch::Solid>& boxes, std::vector<Core> cores, const std::vector<double>& pts,
+                     double keep_out) {
   int steps = 0;
-  for (int iter = 0; iter < 2000; ++iter) {
+  std::vector<std::vector<char>> stuck(boxes.size(), std::vector<char>(pts.size() / 3, 0));
+  for (int iter = 0; iter < 5000; ++iter) {
     double worst = keep_out;
     size_t wb = 0, wp = 0;
     for (size_t b = 0; b < boxes.size(); ++b)
       for (size_t i = 0; i < pts.size(); i += 3) {
         const double d = depth_in(boxes[b], pts[i], pts[i + 1], pts[i + 2]);
-        if (d > worst) {
+        if (d > worst && !stuck[b][i / 3]) {
           worst = d;
           wb = b;
           wp = i;
         }
       }
     if (worst <= keep_out) break;
-    move_face(boxes[wb], cheapest_face(boxes[wb], pts[wp], pts[wp + 1], pts[wp + 2]), pts[wp], pts[wp + 1], pts[wp + 2]);
+    const int face = cheapest_face(boxes[wb], cores[wb], pts[wp], pts[wp + 1], pts[wp + 2]);
+    if (face < 0) {
+      stuck[wb][wp / 3] = 1;
+      continue;
+    }
+    move_face(boxes[wb], face, pts[wp], pts[wp + 1], pts[wp + 2]);
     ++steps;
     const Patch::Solid& s = boxes[wb];
-    if (s.max_x - s.min_x < 0.05f || s.max_y - s.min_y < 0.05f || s.max_z < 0.05f)
+    if (s.max_x - s.min_x < 0.05f || s.max_y - s.min_y < 0.05f || s.max_z < 0.05f) {
       boxes.erase(boxes.begin() + static_cast<long>(wb));
+      cores.erase(cores.begin() + static_cast<long>(wb));
+      stuck.erase(stuck.begin() + static_cast<long>(wb));
+    }
   }
   return steps;
 }
@@ -230,8 +268,16 @@ std::string describe(const LevelSolids& r, double yaw_deg, double keep_out) {
   std::snprintf(buf, sizeof buf,
                 " m (still feet above the floor, clustered by height), one solid each from the floor to its top over "
                 "the feet on it and on higher levels, grown by the foot margin; yaw %.1f deg = direction of travel "
-                "averaged over %d crossing(s); %d face move(s) keep every joint within %.1f cm of the solids",
-                yaw_deg, r.crossings, r.shrink_steps, 100 * keep_out);
+                "averaged over %d crossing(s); %d face move(s) to keep the take's joints out",
+                yaw_deg, r.crossings, r.shrink_steps);
+  s += buf;
+  if (r.worst_depth > keep_out)
+    std::snprintf(buf, sizeof buf,
+                  "; WARNING: joints still go %.1f cm into the solids where the feet stood (legs through the "
+                  "prop: it is not a solid box; check or give the box by hand)",
+                  100 * r.worst_depth);
+  else
+    std::snprintf(buf, sizeof buf, ", every joint within %.1f cm", 100 * keep_out);
   s += buf;
   if (r.left_out) s += "; " + std::to_string(r.left_out) + " support frames more than 1 m from the prop were left out";
   return s;
@@ -259,7 +305,7 @@ LevelSolids solids_from_supports(const Database& db, const BodyTracks& t, const 
   const double yaw = travel_yaw(t, s, first, count, p.visit_gap, out.crossings);
   std::vector<Patch::Solid> boxes = level_boxes(db, t, world, s, level, out.levels, yaw, p.foot_margin);
   const std::vector<double> pts = take_points(db, world, first, count, yaw, floor);
-  out.shrink_steps = shrink_to_motion(boxes, pts, p.keep_out);
+  out.shrink_steps = shrink_to_motion(boxes, level_cores(s, level, out.levels, yaw), pts, p.keep_out);
   require(!boxes.empty(), "suggest box: the motion passes through every box the feet suggest; give the box by hand");
   // Bounding box, and the solids in its frame (origin at its min corner).
   Patch::Solid all = boxes.front();
