@@ -28,7 +28,7 @@ CLIMB = "cmu_iclone_dragonforged/001_14.bvh"   # climb, jump down
 # name -> (takes, kind, build options). One prop per entry; the two SFU
 # takes cross obstacles of one size (the lower one's box, moved per take).
 PROP_PATCHES = {
-    "sit_box": ([SIT], "box", {"margin": 0.3}),
+    "sit_box": ([SIT], "box", {"margin": 0.15}),
     "climb_box": ([CLIMB], "box", {}),
     "hurdle": ([HOP, JUMP], "obstacle", {}),
     "hurdles": ([HOP, JUMP], "extensible", {"spacing": 2.0}),

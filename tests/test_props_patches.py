@@ -141,8 +141,12 @@ def test_climb_box_patch_from_cmu():
     db = props.load_prop_takes([CLIMB])
     proposal = props.suggest_box(db, 0, "box")
     assert any(e["what"] == "raised support" for e in proposal.evidence)
-    assert 0.7 < proposal.box.sz < 1.1  # the climbing platform's top (feet stand ~0.9 m up)
-    lib, report = props.build_patch(db, "box", [proposal.box], margin=0.3)
+    # The climbing platform's top (feet stand ~0.9 m up) is one of the support levels.
+    assert any(0.7 < h < 1.1 for h in proposal.levels), proposal.describe()
+    assert proposal.box.sz == pytest.approx(max(proposal.levels))
+    # The legs dangle through the equipment (no solid box): the proposal says so.
+    assert proposal.worst_depth > 0.02 and "WARNING" in proposal.notes
+    lib, report = props.build_patch(db, "box", [proposal], margin=0.2)
     patch = lib.patch(0)
     completeness(patch)
     # The take ends next to the box: that last entry has no exit and is reported.

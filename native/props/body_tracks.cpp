@@ -69,6 +69,15 @@ void find_feet(const Skeleton& s, const std::vector<double>& pos, int frames, in
 
 }  // namespace
 
+std::vector<char> body_joints(const Skeleton& s) {
+  const int pelvis = locomotion_joint(s);
+  std::vector<char> out(static_cast<size_t>(s.size()), 0);
+  for (int j = 0; j < s.size(); ++j)
+    for (int a = j; a >= 0; a = s.joints[a].parent)
+      if (a == pelvis) out[static_cast<size_t>(j)] = 1;
+  return out;
+}
+
 BodyTracks body_tracks(const Database& db, const TrackOptions& o, const std::vector<double>* world_positions) {
   require(o.still_speed > 0 && o.travel_min_speed >= 0 && o.velocity_window > 0,
           "body tracks: still_speed and velocity_window must be > 0, travel_min_speed >= 0");

@@ -44,6 +44,12 @@ struct BodyTracks {
 // tile builder uses, so prop portals and tile portals compare directly.
 inline int locomotion_joint(const Skeleton& skeleton) { return skeleton.pelvis(); }
 
+// 1 for the joints of the body: the locomotion joint and everything below
+// it. Joints above it are no body part (Bandai's joint_Root stays on the
+// floor at the origin while Hips walks away), so checks against a prop's
+// solids skip them.
+std::vector<char> body_joints(const Skeleton& skeleton);
+
 // World positions (frames x joints x 3, Z up) must come from
 // forward_kinematics_all(db, true, ...); pass them when the caller has them.
 BodyTracks body_tracks(const Database& db, const TrackOptions& options = {},

@@ -92,6 +92,7 @@ FootReport check_feet(const Database& db, const GroundPath& path, const std::vec
   forward_kinematics_all(db, true, world.data(), nullptr);
   const BodyTracks t = body_tracks(db, {}, &world);
   const std::vector<double> floor = floor_levels(db);
+  const std::vector<char> body = body_joints(db.skeleton);
   std::vector<char> is_foot(J, 0);
   for (int s = 0; s < 2; ++s)
     for (int j : t.foot_joints[s]) is_foot[j] = 1;
@@ -131,6 +132,7 @@ FootReport check_feet(const Database& db, const GroundPath& path, const std::vec
           }
         }
         for (int j = 0; j < J; ++j) {
+          if (!body[j]) continue;
           const double* w = &world[(static_cast<size_t>(f) * J + j) * 3];
           double X, Y, clear;
           placed(w, X, Y);

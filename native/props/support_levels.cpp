@@ -202,19 +202,20 @@ void move_face(Patch::Solid& b, int k, double u, double v, double z) {
   if (k == 4) b.max_z = static_cast<float>(z);
 }
 
-// Every joint of every frame of the take in (u, v, height above the floor).
+// Every body joint (body_joints) of every frame of the take in (u, v,
+// height above the floor).
 std::vector<double> take_points(const Database& db, const std::vector<double>& world, int first, int count,
                                 double yaw, double floor) {
   const int J = db.joint_count();
-  std::vector<double> out(static_cast<size_t>(count) * J * 3);
+  const std::vector<char> body = body_joints(db.skeleton);
+  std::vector<double> out;
+  out.reserve(static_cast<size_t>(count) * J * 3);
   for (int f = 0; f < count; ++f)
     for (int j = 0; j < J; ++j) {
+      if (!body[j]) continue;
       const double* w = &world[(static_cast<size_t>(first + f) * J + j) * 3];
       const Ground2 p = to_uv(yaw, w[0], w[1]);
-      double* o = &out[(static_cast<size_t>(f) * J + j) * 3];
-      o[0] = p.x;
-      o[1] = p.y;
-      o[2] = w[2] - floor;
+      out.insert(out.end(), {p.x, p.y, w[2] - floor});
     }
   return out;
 }
