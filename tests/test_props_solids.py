@@ -156,7 +156,7 @@ def test_patch_motion_keeps_out_of_solid_boxes(canonical):
     lib, report = props.build_patch(canonical.db, "box", [canonical.proposal])
     patch = lib.patch(0)
     boxes = patch.solid_boxes()
-    assert len(boxes) == 2 and boxes == patch.solids
+    assert len(boxes) == 2 and boxes == patch.solids  # solids stored: solid_boxes() reads them
     # `solid` is their bounding box.
     lo, hi = np.min(np.array(boxes)[:, :3], axis=0), np.max(np.array(boxes)[:, 3:], axis=0)
     assert patch.solid == pytest.approx((*lo, *hi), abs=1e-6)
@@ -179,7 +179,7 @@ def test_library_file_keeps_solids(canonical, tmp_path, data_dir):
     path = tmp_path / "step.mpl"
     lib.save(str(path))
     back = mp.load_library(str(path))
-    assert back.patch(0).solids == pytest.approx(lib.patch(0).solids)
+    np.testing.assert_array_equal(back.patch(0).solids, lib.patch(0).solids)
     assert back.patch(0).solid == pytest.approx(lib.patch(0).solid)
     # Older files have no solids table: the one solid stands for the prop.
     old = mp.load_library(str(data_dir / "library_v1.mpl"))
