@@ -233,3 +233,26 @@ def test_truncated_solids_table_is_named(canonical):
     struct.pack_into("<I", data, at, 3)
     with pytest.raises(mp.MotionPatchError, match="cut.mpl.*truncated: 3 solids of 24 bytes"):
         mp.Library.from_bytes(reseal(bytes(data)), "cut.mpl")
+
+
+@pytest.mark.parametrize("take", ["HopOverObstacle001.bvh", "JumpOverObstacle001.bvh"])
+def test_obstacle_lifts_on_the_sfu_hops_match_forward_kinematics(take):
+    path = mp.shared_mocap_dir() / "sfu_motionviewer" / take
+    if not path.is_file():
+        pytest.skip("shared mocap missing")
+    db = props.load_prop_takes(str(path))
+    crossings = [e for e in props.suggest_box(db, 0, "obstacle").evidence if e["what"] == "obstacle crossing"]
+    assert len(crossings) == 3  # the takes cross the obstacle three times
+    ref = read_bvh(path)
+    w = forward_kinematics(ref) * props.guess_units(str(path))[0]
+    names = [j.name for j in ref.joints]
+    feet = [[names.index(n) for n in names if n.startswith(side) and ("Foot" in n or "Toe" in n)]
+            for side in ("Left", "Right")]
+    low = np.stack([w[:, f, 2].min(axis=1) for f in feet], axis=1)  # each foot's lowest joint
+    floor = np.percentile(low, 5)
+    ratio = (1.0 / ref.frame_time) / db.fps
+    for e in crossings:
+        a, b = int(e["first"] * ratio) - 2, int((e["last"] + 1) * ratio) + 2
+        highest = float(low[a:b].max() - floor)
+        assert highest > 0.4  # hops clear the obstacle by far more than the 0.25 m threshold
+        assert 0.6 * highest - 0.02 <= e["height"] <= highest + 0.02, (e, highest)
