@@ -227,33 +227,40 @@ std::vector<double> take_points(const Database& db, const std::vector<double>& w
 // 5 cm are dropped. Returns the faces moved.
 int shrink_to_motion(std::vector<Patch::Solid>& boxes, std::vector<Core> cores, const std::vector<double>& pts,
                      double keep_out) {
+  struct Inside {
+    double depth;
+    size_t box, point;
+  };
   int steps = 0;
   std::vector<std::vector<char>> stuck(boxes.size(), std::vector<char>(pts.size() / 3, 0));
-  for (int iter = 0; iter < 5000; ++iter) {
-    double worst = keep_out;
-    size_t wb = 0, wp = 0;
+  for (bool moved = true; moved && steps < 2000;) {
+    // Every point too deep, deepest first; the first that can be moved out
+    // moves a face (points no face may move for are marked and skipped).
+    std::vector<Inside> inside;
     for (size_t b = 0; b < boxes.size(); ++b)
       for (size_t i = 0; i < pts.size(); i += 3) {
         const double d = depth_in(boxes[b], pts[i], pts[i + 1], pts[i + 2]);
-        if (d > worst && !stuck[b][i / 3]) {
-          worst = d;
-          wb = b;
-          wp = i;
-        }
+        if (d > keep_out && !stuck[b][i / 3]) inside.push_back({d, b, i});
       }
-    if (worst <= keep_out) break;
-    const int face = cheapest_face(boxes[wb], cores[wb], pts[wp], pts[wp + 1], pts[wp + 2]);
-    if (face < 0) {
-      stuck[wb][wp / 3] = 1;
-      continue;
-    }
-    move_face(boxes[wb], face, pts[wp], pts[wp + 1], pts[wp + 2]);
-    ++steps;
-    const Patch::Solid& s = boxes[wb];
-    if (s.max_x - s.min_x < 0.05f || s.max_y - s.min_y < 0.05f || s.max_z < 0.05f) {
-      boxes.erase(boxes.begin() + static_cast<long>(wb));
-      cores.erase(cores.begin() + static_cast<long>(wb));
-      stuck.erase(stuck.begin() + static_cast<long>(wb));
+    std::sort(inside.begin(), inside.end(), [](const Inside& x, const Inside& y) { return x.depth > y.depth; });
+    moved = false;
+    for (const Inside& q : inside) {
+      const double* pt = &pts[q.point];
+      const int face = cheapest_face(boxes[q.box], cores[q.box], pt[0], pt[1], pt[2]);
+      if (face < 0) {
+        stuck[q.box][q.point / 3] = 1;
+        continue;
+      }
+      move_face(boxes[q.box], face, pt[0], pt[1], pt[2]);
+      ++steps;
+      moved = true;
+      const Patch::Solid& s = boxes[q.box];
+      if (s.max_x - s.min_x < 0.05f || s.max_y - s.min_y < 0.05f || s.max_z < 0.05f) {
+        boxes.erase(boxes.begin() + static_cast<long>(q.box));
+        cores.erase(cores.begin() + static_cast<long>(q.box));
+        stuck.erase(stuck.begin() + static_cast<long>(q.box));
+      }
+      break;
     }
   }
   return steps;
