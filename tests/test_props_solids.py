@@ -256,3 +256,17 @@ def test_obstacle_lifts_on_the_sfu_hops_match_forward_kinematics(take):
         highest = float(low[a:b].max() - floor)
         assert highest > 0.4  # hops clear the obstacle by far more than the 0.25 m threshold
         assert 0.6 * highest - 0.02 <= e["height"] <= highest + 0.02, (e, highest)
+
+
+def test_floor_of_a_take_mostly_on_the_block(tmp_path):
+    """Cut from the step take: 1.8 s, nearly all of it on the block, the
+    feet on the floor only for a moment at the end; the floor is still the
+    floor (not the lower level) and both levels are found."""
+    head, motion = step.step_take_text().split("MOTION\n")
+    lines = motion.splitlines()
+    frames = lines[2:][270:380]  # 60 fps frames: lower level, upper level, down
+    path = tmp_path / "cut.bvh"
+    path.write_text(head + "MOTION\n" + f"Frames: {len(frames)}\n" + lines[1] + "\n" + "\n".join(frames) + "\n")
+    p = props.suggest_box(props.load_prop_takes(str(path)), 0, "box")
+    assert p.floor_z == pytest.approx(0.0, abs=0.02), p.describe()
+    assert sorted(s[5] for s in p.solids) == pytest.approx([step.LOWER[4], step.UPPER[4]], abs=0.03), p.describe()

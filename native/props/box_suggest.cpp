@@ -103,7 +103,9 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
       if (t.is_still(f, s)) still_h.push_back(t.foot_at(f, s)[2]);
   require(!still_h.empty(), "suggest box: " + src + ": the feet are never still; no floor to measure from");
   BoxSuggestion out;
-  out.floor_z = lowest_level(still_h, std::max(3, static_cast<int>(0.3 * db.fps)));
+  // 0.3 s of still feet, or 5 % of them in a take mostly spent on the prop.
+  const int floor_frames = std::min(static_cast<int>(0.3 * db.fps), static_cast<int>(0.05 * static_cast<double>(still_h.size())));
+  out.floor_z = lowest_level(still_h, std::max(3, floor_frames));
   const double floor = out.floor_z;
   auto lower_foot = [&](int f) { return std::min(t.foot_at(f, 0)[2], t.foot_at(f, 1)[2]) - floor; };
   auto higher_foot = [&](int f) { return std::max(t.foot_at(f, 0)[2], t.foot_at(f, 1)[2]) - floor; };
