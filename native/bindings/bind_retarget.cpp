@@ -139,10 +139,6 @@ MP_BINDINGS_ORDERED(retarget, 60) {
     return mp::leg_length(s, roles_from_dict(s, roles, "the"));
   }, py::arg("skeleton"), py::arg("roles"));
 
-  m.def("guess_unit_scale", [](const mp::Skeleton& s, const py::dict& roles) {
-    return mp::guess_unit_scale(s, roles_from_dict(s, roles, "the"));
-  }, py::arg("skeleton"), py::arg("roles"));
-
   m.def("retarget_core", [](const mp::Database& source, const py::dict& source_roles, const mp::Skeleton& target,
                             const py::dict& target_roles, const std::string& position_mode,
                             const mp::Database* target_motion, bool hinge_twist, bool place_on_floor, bool foot_ik,

@@ -346,20 +346,6 @@ double leg_length(const Skeleton& s, const HumanoidMap& m) {
   return sum / n;
 }
 
-double guess_unit_scale(const Skeleton& s, const HumanoidMap& m) {
-  const double leg = leg_length(s, m);
-  const double candidates[] = {1.0, 0.01, 0.001, 0.0254, 0.0254 / 0.45};
-  double best = 1.0, best_err = INFINITY;
-  for (double c : candidates) {
-    const double err = std::abs(std::log(leg * c / 0.85));
-    if (err < best_err) {
-      best_err = err;
-      best = c;
-    }
-  }
-  return best;
-}
-
 Database retarget(const Database& source, const HumanoidMap& sm, const RetargetTarget& target,
                   const RetargetOptions& options, RetargetInfo* info_out) {
   // Structure checks only: Database::validate() also scans every value and

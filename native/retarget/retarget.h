@@ -74,9 +74,4 @@ std::vector<Vec3> rest_positions(const Skeleton& skeleton);
 // Mean thigh + shin rest length of the two legs.
 double leg_length(const Skeleton& skeleton, const HumanoidMap& map);
 
-// Guess of the metres per file unit from the leg length: the candidate among
-// metre, centimetre, millimetre, inch and CMU ASF unit (1/0.45 inch) that
-// makes the leg closest to 0.85 m.
-double guess_unit_scale(const Skeleton& skeleton, const HumanoidMap& map);
-
 }  // namespace mp

@@ -30,7 +30,6 @@ TEST(roles_and_identity_on_cmu) {
   CHECK(db.skeleton.joints[m.chest].name == "Spine1");
   CHECK(db.skeleton.joints[m.limb[Left][Thigh]].name == "LeftUpLeg");
   CHECK(db.skeleton.joints[m.limb[Right][UpperArm]].name == "RightArm");
-  CHECK(std::abs(guess_unit_scale(db.skeleton, m) - 0.0254 / 0.45) < 1e-12);
   RetargetTarget t{db.skeleton, m, PositionMode::Replace, &db};
   RetargetOptions opt;
   opt.place_on_floor = false;

@@ -1,0 +1,108 @@
+// read_bvh_units: reading takes with their units, up axis and position rule
+// guessed (io/unit_guess.h).
+#include <algorithm>
+#include <atomic>
+#include <thread>
+
+#include "common/error.h"
+#include "io/bvh.h"
+#include "io/unit_guess.h"
+
+namespace mp {
+namespace {
+
+bool same_skeleton(const Skeleton& a, const Skeleton& b) {
+  if (!a.same_topology(b)) return false;
+  for (int j = 0; j < a.size(); ++j) {
+    if (a.joints[j].offset != b.joints[j].offset || a.joints[j].end_site != b.joints[j].end_site) return false;
+  }
+  return true;
+}
+
+UnitGuess given_guess(const Database& raw, const UnitOptions& o) {
+  UnitGuess g;
+  g.source = raw.takes.empty() ? "<database>" : raw.takes[0].source;
+  g.scale = g.estimate = o.scale;
+  g.unit = "given";
+  g.position_mode = o.guess_position_mode ? PositionMode::Replace : o.position_mode;
+  g.position_note = o.guess_position_mode ? "position channels replace OFFSET (Blender's rule; not guessed)"
+                                          : "position rule given";
+  return g;
+}
+
+UnitGuess guess_one(const Database& raw, const UnitOptions& o) {
+  if (o.scale > 0.0 && !o.guess_position_mode) return given_guess(raw, o);
+  if (o.scale <= 0.0) return guess_units(raw);
+  try {
+    UnitGuess g = guess_units(raw);  // for the up axis and the position rule
+    g.body_height_m *= o.scale / g.scale;
+    g.scale = o.scale;
+    g.unit = "given";
+    return g;
+  } catch (const Error&) {
+    return given_guess(raw, o);
+  }
+}
+
+void read_all(const std::vector<std::string>& paths, const UnitOptions& o, std::vector<UnitRead>& out) {
+  std::vector<std::string> errors(paths.size());
+  std::atomic<size_t> next{0};
+  BvhOptions per_file;
+  const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int workers = std::min<int>(hw, static_cast<int>(paths.size()));
+  if (workers > 1) per_file.threads = 1;  // parallel across files instead of inside one
+  auto work = [&]() {
+    for (size_t i = next++; i < paths.size(); i = next++) {
+      try {
+        out[i].db = read_bvh(paths[i], per_file);
+        out[i].guess = guess_one(out[i].db, o);
+      } catch (const std::exception& e) {
+        errors[i] = e.what();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 0; t < workers; ++t) pool.emplace_back(work);
+  for (auto& th : pool) th.join();
+  for (const std::string& e : errors) {
+    if (!e.empty()) fail(e);
+  }
+}
+
+// Files of one skeleton get the median of their scales.
+void share_scales(std::vector<UnitRead>& reads) {
+  std::vector<bool> done(reads.size(), false);
+  for (size_t i = 0; i < reads.size(); ++i) {
+    if (done[i]) continue;
+    std::vector<size_t> group;
+    for (size_t k = i; k < reads.size(); ++k) {
+      if (!done[k] && same_skeleton(reads[i].db.skeleton, reads[k].db.skeleton)) group.push_back(k), done[k] = true;
+    }
+    std::vector<double> scales;
+    for (size_t k : group) scales.push_back(reads[k].guess.scale);
+    std::nth_element(scales.begin(), scales.begin() + static_cast<long>(scales.size() / 2), scales.end());
+    const double shared = scales[scales.size() / 2];
+    for (size_t k : group) {
+      UnitGuess& g = reads[k].guess;
+      g.body_height_m *= shared / g.scale;
+      g.scale = shared;
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<UnitRead> read_bvh_units(const std::vector<std::string>& paths, const UnitOptions& options) {
+  require(!paths.empty(), "no BVH files given");
+  std::vector<UnitRead> reads(paths.size());
+  read_all(paths, options, reads);
+  share_scales(reads);
+  for (UnitRead& r : reads) {
+    set_position_mode(r.db, r.guess.position_mode);
+    make_y_up(r.db, r.guess.up_axis, r.guess.up_sign);
+    r.db.scale(r.guess.scale);
+  }
+  return reads;
+}
+
+}  // namespace mp
