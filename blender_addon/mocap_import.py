@@ -92,6 +92,16 @@ def import_database(context, db, name: str, scale: float = 1.0, rotate_mode: str
     return ob
 
 
+def unit_guess(path) -> dict:
+    """The core's unit guess for one file (scale, unit, evidence), or {"error": why}."""
+    import motionpatch
+
+    try:
+        return motionpatch.guess_units(path)
+    except motionpatch.MotionPatchError as e:
+        return {"error": str(e)}
+
+
 def import_files(context, paths, scale=1.0, position_mode="replace", rotate_mode='NATIVE', frame_start=1):
     """Import each BVH file into its own armature; returns [(path, object, db)].
     Reads every file first, so a bad file changes nothing in the scene."""

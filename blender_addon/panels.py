@@ -34,6 +34,10 @@ class MP_PT_mocap(_Panel, bpy.types.Panel):
         row = col.row()
         row.template_list("MP_UL_sources", "", s, "sources", s, "active_source", rows=4)
         row.operator("motion_patches.source_remove", text="", icon='X')
+        if 0 <= s.active_source < len(s.sources):
+            src = s.sources[s.active_source]
+            guessed = f"{src.guessed_scale:.4g} m per unit" if src.guessed_scale > 0 else "not guessed"
+            col.label(text=f"Units: {guessed}; imported at scale {src.import_scale:.4g}")
 
 
 class MP_PT_patches(_Panel, bpy.types.Panel):
@@ -44,7 +48,10 @@ class MP_PT_patches(_Panel, bpy.types.Panel):
         s = context.scene.motion_patches
         col = self.layout.column()
         col.operator("motion_patches.mark_patch_box", icon='MESH_CUBE')
-        col.prop(s, "unit_scale")
+        col.prop(s, "guess_units")
+        sub = col.row()
+        sub.enabled = not s.guess_units
+        sub.prop(s, "unit_scale")
         col.prop(s, "tile_size")
         col.prop(s, "library_path")
         if s.building:

@@ -83,8 +83,9 @@ def take_frame(context, armature_ob, path: str) -> TakeFrame:
     """The TakeFrame of the take `path` imported as `armature_ob`."""
     from . import engine
     mp = engine.api()
-    from motionpatch import props
-    m, mode = props.guess_units(path)
+    from motionpatch import mocap
+    guess = mocap.guess_units(path)
+    m, mode = guess["scale"], guess["position_mode"]
     raw = mp._core.read_bvh(path, scale=1.0, position_mode=mode)
     u = _bone_scale(armature_ob, raw)
     scene = context.scene

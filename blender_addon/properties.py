@@ -44,6 +44,12 @@ class MotionSource(bpy.types.PropertyGroup):
     fps: FloatProperty(name="FPS", min=0.0)
     use: BoolProperty(name="Use", default=True, description="Use this take when building")
     armature: PointerProperty(name="Armature", type=bpy.types.Object)
+    import_scale: FloatProperty(name="Import scale", min=0.0, description="Scale the take was imported with")
+    guessed_scale: FloatProperty(name="Guessed m/unit", min=0.0,
+                                 description="Metres per file unit the core guessed from the take's proportions "
+                                             "(0 = could not be guessed)")
+    units: StringProperty(name="Units", description="The unit guess and its evidence (leg length, pelvis height, "
+                                                    "walking speed)")
 
 
 def _overlay_changed(settings, context):
@@ -74,9 +80,14 @@ class SceneSettings(bpy.types.PropertyGroup):
         items=(('NATIVE', "Native Euler", "Per-bone Euler order from the file (Blender's importer default)"),
                ('QUATERNION', "Quaternion", "Quaternion rotation channels")))
     # Patches
+    guess_units: BoolProperty(
+        name="Guess units", default=True,
+        description="Guess the metres per file unit of every take from its proportions when building (the Mocap "
+                    "panel shows each guess); off: use Metres per unit")
     unit_scale: FloatProperty(
         name="Metres per unit", default=0.01, min=1e-6, max=1000.0,
-        description="Length of one file unit in metres when building (0.01 centimetres, 0.0254 inches)")
+        description="Length of one file unit in metres when building without Guess units (0.01 centimetres, "
+                    "0.0254 inches)")
     tile_size: FloatProperty(name="Tile size", default=1.6, min=0.5, max=10.0, unit='LENGTH',
                              description="Side of a square floor tile [m]")
     library_path: StringProperty(name="Library", subtype='FILE_PATH', default="//motion_patches.mpl",

@@ -29,7 +29,7 @@ from retarget_fixtures import ankle_sliding, format_table, oracle_table, source_
 
 
 def load(path, **kw):
-    mode = rt._guess_position_mode(str(path)) if path.is_file() else "replace"
+    mode = motionpatch.mocap.guess_units(path)["position_mode"] if path.is_file() else "replace"
     return motionpatch.load_bvh(path, position_mode=mode, **kw)
 
 
@@ -81,7 +81,7 @@ def main() -> int:
     for label, path in sources:
         src = load(path)
         roles, _ = rt.find_roles(src.skeleton)
-        src = src.scaled(_core.guess_unit_scale(src.skeleton, roles))
+        src = src.scaled(motionpatch.mocap.guess_units(path)["scale"])
         c = source_contacts(src, roles)
         s0, n = ankle_sliding(src, roles, c, with_count=True)
         for tname, target in (("CMU MotionBuilder", cmu), ("Daz", daz)):

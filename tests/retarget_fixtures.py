@@ -27,7 +27,7 @@ LIMBS = [
 
 def load(mocap_dir, rel, **kw):
     path = str(mocap_dir / rel)
-    return motionpatch.load_bvh(path, position_mode=rt._guess_position_mode(path), **kw)
+    return motionpatch.load_bvh(path, position_mode=motionpatch.mocap.guess_units(path)["position_mode"], **kw)
 
 
 def limb_directions(db, roles) -> dict:

@@ -43,8 +43,9 @@ def completeness(patch):
 
 
 def test_units_guess():
-    assert props.guess_units(str(HOP)) == (0.0254, "replace")
-    assert props.guess_units(str(CLIMB)) == (0.01, "add")
+    hop, climb = mp.guess_units(HOP), mp.guess_units(CLIMB)
+    assert (hop["scale"], hop["unit"], hop["position_mode"]) == (0.0254, "inch", "replace")
+    assert (climb["scale"], climb["unit"], climb["position_mode"]) == (0.01, "cm", "add")
 
 
 def test_obstacle_suggestion_lies_on_the_crossings(sfu, sfu_boxes):

@@ -81,7 +81,7 @@ def test_units_and_leg_ratio(mocap_dir):
 def test_foot_ik_sliding_no_worse_than_source(mocap_dir, rel):
     src = load(mocap_dir, rel)
     roles, _ = rt.find_roles(src.skeleton)
-    src = src.scaled(motionpatch._core.guess_unit_scale(src.skeleton, roles))
+    src = src.scaled(motionpatch.mocap.guess_units(str(mocap_dir / rel))["scale"])
     contacts = source_contacts(src, roles)
     assert contacts["left"].sum() > 20 and contacts["right"].sum() > 20
     target = rt.target_from_bvh(mocap_dir / DAZ_05_20)

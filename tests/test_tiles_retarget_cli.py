@@ -25,12 +25,15 @@ def test_build_tile_to_target_records_skeleton_and_mapping(tmp_path):
     assert len(record["sources"]) == 1  # one source skeleton (Bandai)
 
 
-def test_map_without_to_is_an_error(tmp_path, capsys):
+def test_map_without_a_retarget_is_an_error(tmp_path, capsys):
+    """--map applies to a retarget (--to, or takes of several skeletons); one
+    skeleton without --to has nothing to map."""
     walk = mp.shared_mocap_dir() / "bandai_namco" / "dataset-2" / "walk"
     if not walk.is_dir():
         pytest.skip("shared mocap not available")
     out = tmp_path / "x.mpl"
     f = sorted(walk.glob("*.bvh"))[0]
     assert main(["build-tile", str(f), "--map", "m.json", "--out", str(out), "--quiet"]) == 2
-    assert "--map needs --to" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "mapping needs a retarget" in err and "--to" in err
     assert not out.exists()

@@ -46,7 +46,11 @@ class MP_OT_import_bvh(bpy.types.Operator, ImportHelper):
             self.report({'ERROR'}, f"BVH import failed: {e}")
             return {'CANCELLED'}
         for path, ob, db in imported:
+            guess = mocap_import.unit_guess(path)
             src = settings.sources.add()
+            src.import_scale = settings.import_scale
+            src.guessed_scale = guess.get("scale") or 0.0
+            src.units = guess.get("description", guess.get("error", ""))
             src.name = ob.name
             src.filepath = path
             src.motion_type = mocap_import.guess_motion_type(path)
@@ -54,7 +58,9 @@ class MP_OT_import_bvh(bpy.types.Operator, ImportHelper):
             src.fps = db.fps
             src.armature = ob
         settings.active_source = len(settings.sources) - 1
-        self.report({'INFO'}, f"Imported {len(imported)} BVH file(s)")
+        last = settings.sources[-1] if imported else None
+        units = f"; units of {last.name}: {last.units}" if last is not None and last.units else ""
+        self.report({'INFO'}, f"Imported {len(imported)} BVH file(s) at scale {settings.import_scale:.4g}{units}")
         return {'FINISHED'}
 
 

@@ -120,7 +120,8 @@ class MP_OT_build(bpy.types.Operator):
             if not groups:
                 raise
             paths = []
-        values = {"tile_size": settings.tile_size, "unit_scale": settings.unit_scale, "prop_groups": groups}
+        values = {"tile_size": settings.tile_size, "prop_groups": groups,
+                  "unit_scale": None if settings.guess_units else settings.unit_scale}
         return paths, values, engine.library_abspath(settings)
 
     def finish(self, context, job):

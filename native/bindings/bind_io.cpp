@@ -16,7 +16,7 @@ py::dict guess_dict(const mp::UnitGuess& g) {
     py::dict d;
     d["measure"] = m.name;
     d["file_units"] = m.file_units;
-    d["reference_m"] = m.reference;
+    d["reference"] = m.reference;
     d["metres_per_unit"] = m.metres_per_unit;
     d["weight"] = m.weight;
     d["note"] = m.note;

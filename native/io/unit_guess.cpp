@@ -33,7 +33,7 @@ struct StandardUnit {
 };
 constexpr StandardUnit kUnits[] = {{"m", 1.0},          {"cm", 0.01},          {"mm", 0.001},
                                    {"inch", 0.0254},    {"foot", 0.3048},
-                                   {"CMU ASF unit (inch/0.45)", 0.0254 / 0.45}};
+                                   {"CMU ASF unit", 0.0254 / 0.45}};
 
 std::string num(double v) {
   char b[32];

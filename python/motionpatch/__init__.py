@@ -11,7 +11,7 @@ from ._core import (  # noqa: F401  (re-exported API)
     Skeleton,
     __version__,
 )
-from .mocap import load_bvh, find_bvh_files, shared_mocap_dir  # noqa: F401
+from .mocap import load_bvh, find_bvh_files, guess_units, read_takes, shared_mocap_dir  # noqa: F401
 from ._core import (  # noqa: F401  (similarity and patch library: simlib)
     CONNECTION_DTYPE,
     LIBRARY_FORMAT_VERSION,
@@ -79,7 +79,9 @@ __all__ = [
     "Skeleton",
     "__version__",
     "find_bvh_files",
+    "guess_units",
     "load_bvh",
+    "read_takes",
     "shared_mocap_dir",
     "CONNECTION_DTYPE",
     "LIBRARY_FORMAT_VERSION",

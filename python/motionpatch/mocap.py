@@ -67,3 +67,41 @@ def load_bvh(
     if len(files) == 1 and fps is None:
         return _core.read_bvh(files[0], scale=scale, position_mode=position_mode)
     return _core.load_bvh_files(files, scale=scale, position_mode=position_mode, target_fps=fps or 0.0)
+
+
+def read_takes(paths: Union[PathLike, Iterable[PathLike]], scale: float | None = None,
+               position_mode: str | None = None) -> list:
+    """[(Database, guess)] per BVH file, each in metres, +Y up, with its
+    position rule: the core's one guesser (docs/conventions.md, "Guessing
+    units") decides what is not given. An explicit `scale` (metres per file
+    unit) always wins; guess["scale"] is the one used, guess["evidence"] why."""
+    mode = position_mode or "auto"
+    return [(db, dict(g)) for db, g in _core.read_bvh_units(find_bvh_files(paths), scale or 0.0, mode)]
+
+
+def guess_units(path: PathLike) -> dict:
+    """The guess for one BVH file (scale, unit, up, position_mode, evidence)."""
+    return read_takes(path)[0][1]
+
+
+def unit_record(guesses: Iterable[dict]) -> list:
+    """Per file: the scale used, how it was found and the evidence (for build reports)."""
+    return [{"file": g["source"], "scale": g["scale"], "unit": g["unit"], "estimate": g["estimate"],
+             "up": g["up"], "position_mode": g["position_mode"], "description": g["description"],
+             "evidence": g["evidence"]} for g in guesses]
+
+
+def describe_units(records: Iterable[dict]) -> str:
+    """One line per distinct guess in a unit_record list: "units of walk.bvh
+    and 12 more: 0.01 m per unit (cm) from leg length ..."."""
+    records = list(records)
+    key = lambda r: (r["scale"], r["unit"], r["position_mode"], r["up"])  # noqa: E731
+    lines, seen = [], set()
+    for r in records:
+        if key(r) in seen:
+            continue
+        seen.add(key(r))
+        same = sum(1 for o in records if key(o) == key(r))
+        where = os.path.basename(r["file"]) + (f" and {same - 1} more" if same > 1 else "")
+        lines.append(f"units of {where}: {r['description']}")
+    return "\n".join(lines)

@@ -17,7 +17,7 @@ from typing import Iterable, Sequence, Union
 import numpy as np
 
 from . import _core
-from .mocap import find_bvh_files
+from .library_takes import load_library_takes
 
 PropBox = _core.props.PropBox
 parse_box = _core.props.parse_box
@@ -50,38 +50,12 @@ class BoxProposal:
         return "\n".join(lines)
 
 
-def guess_units(path: str) -> tuple[float, str]:
-    """(scale, position_mode) for a BVH file from its own numbers: the standing
-    pelvis height says centimetres (> 50 units), inches (> 20) or metres; a
-    root with position channels and a non-zero OFFSET is an iClone CC export
-    whose channels add to OFFSET."""
-    db = _core.read_bvh(path)
-    root = db.skeleton
-    add = bool(np.linalg.norm(root.offsets[0]) > 1e-3 and any(c.endswith("position") for c in root.channels[0]))
-    mode = "add" if add else "replace"
-    if add:
-        db = _core.read_bvh(path, position_mode="add")
-    pelvis = _core.props.locomotion_joint(db.skeleton)
-    world = db.world_positions(True)
-    height = float(np.median(world[:, pelvis, 2] - world[:, :, 2].min(axis=1)))
-    scale = 0.01 if height > 50 else 0.0254 if height > 20 else 1.0
-    return scale, mode
-
-
 def load_prop_takes(paths: Union[str, Iterable[str]], scale: float | None = None,
                     position_mode: str | None = None, fps: float = 30.0) -> _core.Database:
-    """Prop takes as one database in metres at `fps` (units guessed per file
-    when not given; all files must share one skeleton topology)."""
-    files = find_bvh_files(paths)
-    db = None
-    for f in files:
-        s, m = guess_units(f)
-        one = _core.read_bvh(f, scale=scale or s, position_mode=position_mode or m).resample(fps)
-        if db is None:
-            db = one
-        else:
-            db.append(one)
-    return db
+    """Prop takes as one database in metres at `fps`: units, up axis and
+    position rule guessed per file when not given (mocap.read_takes); takes
+    of another skeleton than the first are retargeted onto it."""
+    return load_library_takes(paths, scale=scale, position_mode=position_mode, fps=fps).database
 
 
 def suggest_box(db: _core.Database, take: int = 0, kind: str = "auto") -> BoxProposal:
@@ -367,8 +341,12 @@ def build_patch_into(takes, kind: str, boxes: Sequence, library=None, *, out: st
         existing = None
     if fps is None:  # the library's own rate, so merged frames need no resampling
         fps = existing.motion.fps if existing is not None else 30.0
-    db = takes if isinstance(takes, _core.Database) else load_prop_takes(takes, scale=scale,
-                                                                          position_mode=position_mode, fps=fps)
+    units = None
+    if isinstance(takes, _core.Database):
+        db = takes
+    else:
+        loaded = load_library_takes(takes, scale=scale, position_mode=position_mode, fps=fps)
+        db, units = loaded.database, loaded.report()["units"]
     if abs(db.fps - fps) > 1e-4 * fps:
         db = db.resample(fps)
     retargeted = None
@@ -395,9 +373,12 @@ def build_patch_into(takes, kind: str, boxes: Sequence, library=None, *, out: st
             f"{e} [the takes were retargeted onto {retargeted['target']}: boxes scaled by the leg ratio "
             f"{retargeted['leg_ratio']:.3f} and lifted with the floor; given "
             f"{'; '.join(retargeted['boxes_source'])} -> {'; '.join(retargeted['boxes_retargeted'])}]") from None
-    if retargeted is not None:
+    if retargeted is not None or units is not None:
         info = json.loads(lib.build_info) if lib.build_info else {}
-        info["retarget"] = retargeted
+        if units is not None:
+            info["units"] = units
+        if retargeted is not None:
+            info["retarget"] = retargeted
         lib.build_info = json.dumps(info)
     merged = merge_into(existing, lib)
     merged.validate()

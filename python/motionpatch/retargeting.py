@@ -21,7 +21,7 @@ from typing import Iterable, Optional, Sequence, Union
 import numpy as np
 
 from . import _core
-from .mocap import find_bvh_files
+from .mocap import read_takes
 
 PathLike = Union[str, os.PathLike]
 
@@ -212,16 +212,14 @@ class Target:
         return pose_bone_basis(database, self.rest_matrices)
 
 
-def target_from_bvh(path: PathLike, scale: Optional[float] = None, position_mode: str = "replace",
+def target_from_bvh(path: PathLike, scale: Optional[float] = None, position_mode: Optional[str] = None,
                     roles: Optional[dict] = None) -> Target:
-    """Target from a BVH file. scale: metres per file unit; None guesses it from
-    the leg length (metre, cm, mm, inch or CMU ASF unit)."""
-    db = _core.read_bvh(str(path), scale=1.0, position_mode=position_mode)
+    """Target from a BVH file. scale: metres per file unit; None guesses it
+    (with the up axis and, unless `position_mode` is given, the position rule)
+    from human proportions (mocap.read_takes)."""
+    db, guess = read_takes(path, scale=scale, position_mode=position_mode)[0]
     roles_, notes = _merge_roles(db.skeleton, roles, "target")
-    if scale is None:
-        scale = _core.guess_unit_scale(db.skeleton, roles_)
-    db = db.scaled(scale) if scale != 1.0 else db
-    return Target(db.skeleton, roles_, notes, position_mode, db, float(scale), None, str(path))
+    return Target(db.skeleton, roles_, notes, db.position_mode, db, float(guess["scale"]), None, str(path))
 
 
 def target_from_database(db: _core.Database, roles: Optional[dict] = None, name: str = "") -> Target:
@@ -415,28 +413,6 @@ def retarget(database: _core.Database, target, mapping: Optional[Mapping] = None
     return out, report
 
 
-def _guess_position_mode(path: str) -> str:
-    """'add' when replace semantics would put the standing pelvis near the floor
-    (iClone CC conversions: root OFFSET ~105, Yposition ~7)."""
-    db = _core.read_bvh(path, position_mode="replace")
-    try:
-        roles, _ = find_roles(db.skeleton)
-    except _core.MotionPatchError:
-        return "replace"
-    if not db.skeleton.joint_names or db.frame_count == 0:
-        return "replace"
-    root = db.skeleton.offsets[0]
-    if np.linalg.norm(root) == 0.0:
-        return "replace"
-    leg = _core.leg_length(db.skeleton, roles)
-    pos = db.world_positions(z_up=False)
-    names = db.joint_names
-    pelvis = names.index(roles["pelvis"])
-    feet = [names.index(roles[k]) for k in ("left_foot", "right_foot")]
-    height = np.median(pos[:, pelvis, 1] - pos[:, feet, 1].min(axis=1))
-    return "add" if height < 0.3 * leg else "replace"
-
-
 def load_retargeted(paths: Union[PathLike, Iterable[PathLike]], target, mapping: Optional[Mapping] = None, *,
                     fps: Optional[float] = None, position_mode: str = "auto", foot_ik: bool = False,
                     place_on_floor: bool = True, contacts: ContactParams = ContactParams()):
@@ -445,22 +421,36 @@ def load_retargeted(paths: Union[PathLike, Iterable[PathLike]], target, mapping:
     file's rate). Files sharing a skeleton are loaded and retargeted together.
     Returns (Database, [RetargetReport per skeleton group]); each report's
     to_json() is the per-source record for a library's build_info.
-    position_mode: "replace", "add" or "auto" (per file, see _guess_position_mode)."""
-    t = as_target(target)
-    files = find_bvh_files(paths)
+    position_mode: "replace", "add" or "auto" (guessed per file with the units,
+    mocap.read_takes)."""
+    reads = read_takes(paths, position_mode=None if position_mode == "auto" else position_mode)
+    return retarget_groups(skeleton_groups(reads), target, mapping, fps=fps, foot_ik=foot_ik,
+                           place_on_floor=place_on_floor, contacts=contacts)
+
+
+def skeleton_groups(reads) -> list:
+    """[(Database, [files])]: takes of one skeleton layout, rate and position
+    rule joined in order of first appearance (each group's rate is its own)."""
     groups: dict = {}
-    for f in files:
-        mode = _guess_position_mode(f) if position_mode == "auto" else position_mode
-        db = _core.read_bvh(f, position_mode=mode)
+    for db, guess in reads:
         key = (tuple(db.joint_names), tuple(int(p) for p in db.parents), tuple(map(tuple, db.skeleton.channels)),
-               round(db.fps, 6), mode)
-        groups.setdefault(key, []).append(f)
+               round(db.fps, 6), db.position_mode)
+        if key in groups:
+            groups[key][0].append(db)
+            groups[key][1].append(guess["source"])
+        else:
+            groups[key] = (db, [guess["source"]])
+    return list(groups.values())
+
+
+def retarget_groups(groups, target, mapping: Optional[Mapping] = None, *, fps: Optional[float] = None,
+                    foot_ik: bool = False, place_on_floor: bool = True, contacts: ContactParams = ContactParams()):
+    """Retarget each (Database, files) group onto `target`, resample to `fps`
+    (default the first group's rate) and join: (Database, [RetargetReport])."""
+    t = as_target(target)
     out = None
     reports = []
-    for key, group in groups.items():
-        mode = key[-1]
-        src = _core.read_bvh(group[0], position_mode=mode) if len(group) == 1 else \
-            _core.load_bvh_files(group, position_mode=mode)
+    for src, group in groups:
         db, rep = retarget(src, t, mapping, foot_ik=foot_ik, place_on_floor=place_on_floor, contacts=contacts,
                            return_report=True)
         rep.source = ", ".join(group) if len(group) <= 3 else f"{group[0]} and {len(group) - 1} more"

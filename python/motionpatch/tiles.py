@@ -14,7 +14,8 @@ from typing import Callable, Iterable, Optional, Union
 import numpy as np
 
 from . import _core
-from .mocap import load_bvh
+from .library_takes import load_library_takes
+from .mocap import describe_units
 
 PathLike = Union[str, os.PathLike]
 Progress = Optional[Callable[[str, float], Optional[bool]]]
@@ -41,55 +42,50 @@ TILE_KINDS = {
 }
 
 
-def guess_scale(db: _core.Database) -> float:
-    """Metres per file unit from the mean pelvis height (Y-up BVH): about 0.9
-    in metres, 90 in centimetres (Bandai, CMU), 35 in inches (SFU)."""
-    height = float(np.mean(db.world_positions(True)[:, db.skeleton.pelvis, 2]))
-    if height > 20:
-        return 0.01
-    if height > 3:
-        return 0.0254
-    return 1.0
-
-
-def load_database(db_or_paths, scale: Optional[float] = None, fps: float = 30.0) -> _core.Database:
-    """A Database in metres at `fps` from a Database (already in metres) or BVH paths/folders.
-    scale=None guesses the unit (guess_scale)."""
-    if isinstance(db_or_paths, _core.Database):
-        db = db_or_paths
-        if scale not in (None, 1.0):
-            db = db.scaled(scale)
-    else:
-        db = load_bvh(db_or_paths, scale=1.0)
-        db = db.scaled(scale if scale is not None else guess_scale(db))
-    if abs(db.fps - fps) > 1e-4 * fps:
-        db = db.resample(fps)
-    return db
-
-
 def build_tile(
     db_or_paths: Union[_core.Database, PathLike, Iterable[PathLike]],
     size: float = 1.6,
     *,
     scale: Optional[float] = None,
     fps: float = 30.0,
+    to=None,
+    mapping=None,
     similarity: Optional[_core.SimilarityIndex] = None,
     progress: Progress = None,
     **params,
 ) -> _core.Library:
     """Build one square walk tile and return a Library holding it.
 
-    db_or_paths: a Database in metres, or BVH files/folders (units guessed
-        unless `scale` is given; 0.01 for the Bandai/CMU centimetre files).
-    size: tile side [m].
+    db_or_paths: a Database in metres, or BVH files/folders (units, up axis
+        and position rule guessed per file unless `scale` is given; takes of
+        another skeleton than the first are retargeted onto it, or every take
+        onto `to`; library_takes.load_library_takes). The build report
+        (build_info) records the units used per file and any retarget.
+    size: tile side [m]. fps: the library's frame rate (takes are resampled).
     similarity: a precomputed motionpatch.similarity(db) of the same database
         (else computed with `similarity_threshold`, `velocity_weight`, ...).
     progress: callable(stage, fraction) -> True to cancel.
     params: any parameter of native/build/tile_params.h by name (max_jumps,
         grid_offsets, symmetry, max_position_edit, ...).
     """
-    db = load_database(db_or_paths, scale=scale, fps=fps)
-    return _core.build_tile(db, size=size, fps=fps, similarity=similarity, progress=progress, **params)
+    extra = {}
+    if isinstance(db_or_paths, _core.Database):
+        db = db_or_paths if scale in (None, 1.0) else db_or_paths.scaled(scale)
+        if to is not None:
+            from .retargeting import retarget
+
+            db = retarget(db, to, mapping)
+        if abs(db.fps - fps) > 1e-4 * fps:
+            db = db.resample(fps)
+    else:
+        takes = load_library_takes(db_or_paths, scale=scale, fps=fps, to=to, mapping=mapping)
+        db, extra = takes.database, takes.report()
+    lib = _core.build_tile(db, size=size, fps=fps, similarity=similarity, progress=progress, **params)
+    if extra:
+        info = build_report(lib)
+        info.update(extra)
+        lib.build_info = json.dumps(info)
+    return lib
 
 
 def build_report(library: _core.Library) -> dict:
@@ -162,6 +158,8 @@ def format_table(library: _core.Library, patch: int = 0) -> str:
     lines.append("complete kinds: " + (", ".join(s["complete_kinds"]) or "none"))
     if s["incomplete_kinds"]:
         lines.append("incomplete kinds: " + ", ".join(s["incomplete_kinds"]))
+    if r.get("units"):
+        lines.append(describe_units(r["units"]))
     if sec:
         lines.append("seconds: " + ", ".join(f"{k} {v:.3f}" for k, v in sec.items()))
     return "\n".join(lines)

@@ -23,7 +23,8 @@ def register(sub) -> None:
     p.add_argument("--margin", type=float, help="room around the prop inside the patch box [m]")
     p.add_argument("--spacing", type=float, default=2.0, help="extensible: obstacle spacing along the row [m]")
     p.add_argument("--width", type=float, default=1.2, help="extensible: row width [m]")
-    p.add_argument("--scale", type=float, help="metres per file unit (default: guessed per file)")
+    p.add_argument("--scale", type=float, help="metres per file unit (default: guessed per file from human "
+                                                "proportions; printed with its evidence)")
     p.add_argument("--position-mode", choices=["replace", "add"], help="BVH position channels (default: guessed)")
     p.add_argument("--fps", type=float, help="frame rate the takes are resampled to (default: an existing "
                                               "library's, else 30)")
@@ -37,6 +38,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from .. import _core
+    from ..mocap import describe_units
     from ..props import build_patch_into, format_summaries, load_prop_takes, suggest_box, summary
 
     if args.suggest:
@@ -57,11 +59,14 @@ def run(args) -> int:
     b = build_patch_into(args.paths, args.kind, args.box, args.out, out=args.out, to=args.to, mapping=args.map,
                          name=args.name, margin=args.margin, spacing=args.spacing, width=args.width,
                          scale=args.scale, position_mode=args.position_mode, fps=args.fps)
+    units = json.loads(b.patches.build_info or "{}").get("units", [])
     if args.json:
-        print(json.dumps({"patches": b.summaries, "build": b.report["build"], "retarget": b.retargeted,
+        print(json.dumps({"patches": b.summaries, "build": b.report["build"], "retarget": b.retargeted, "units": units,
                           "library": {"file": args.out, "patches": b.library.patch_count,
                                       "frames": b.library.motion.frame_count}}, indent=2))
     else:
+        if units:
+            print(describe_units(units))
         if b.retargeted is not None:
             print(f"retargeted onto {b.retargeted['target']} (leg ratio {b.retargeted['leg_ratio']:.3f}); boxes: "
                   + "; ".join(b.retargeted["boxes_retargeted"]))

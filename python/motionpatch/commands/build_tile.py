@@ -17,7 +17,9 @@ def register(sub) -> None:
     p.add_argument("--plot", help="also draw the tile (PNG/SVG/PDF) like the paper's Figure 2")
     p.add_argument("--json", action="store_true", help="print the build report as JSON instead of a table")
     p.add_argument("--scale", type=float, default=None,
-                   help="metres per file unit (default: guessed from the pelvis height; 0.01 for Bandai/CMU)")
+                   help="metres per file unit (default: guessed per file from leg length, pelvis height and walking "
+                        "speed; the report shows the guess and its evidence)")
+    p.add_argument("--fps", type=float, default=30.0, help="library frame rate; takes are resampled (default 30)")
     p.add_argument("--name", default="walk", help="tile name and motion type (default walk)")
     p.add_argument("--threshold", type=float, default=None, help="frame similarity threshold [weighted rad]")
     p.add_argument("--max-jumps", type=int, default=None, help="jumps allowed inside one connection")
@@ -27,8 +29,9 @@ def register(sub) -> None:
     p.add_argument("--max-heading-edit", type=float, default=None, help="largest end-point turn [rad]")
     p.add_argument("--max-duration", type=float, default=None, help="longest connection [s]")
     p.add_argument("--to", metavar="TARGET.bvh",
-                   help="retarget every take onto this character skeleton first (units guessed)")
-    p.add_argument("--map", metavar="MAP.json", help="joint mapping file for --to (default: from joint names)")
+                   help="retarget every take onto this character skeleton first (default: takes of other skeletons "
+                        "than the first take's are retargeted onto it)")
+    p.add_argument("--map", metavar="MAP.json", help="joint mapping file for the retarget (default: from joint names)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
@@ -68,28 +71,17 @@ def run(args) -> int:
         params["max_heading_edit"] = args.max_heading_edit
     if args.max_duration is not None:
         params["max_duration"] = args.max_duration
+    if args.plot:
+        from ..extras import require
+
+        require("matplotlib", "build-tile --plot")
     files = find_bvh_files(args.paths)
     started = time.perf_counter()
-    source = files
-    retarget_record = None
-    if args.to:
-        # Retargeted data are in metres on the target skeleton; the library
-        # records the target and, per source skeleton, the mapping used.
-        from ..retargeting import Mapping, load_retargeted, target_from_bvh
-
-        target = target_from_bvh(args.to)
-        mapping = Mapping.load(args.map) if args.map else None
-        source, reports = load_retargeted(files, target, mapping, fps=30.0)
-        retarget_record = {"target": args.to, "target_joints": list(target.joint_names),
-                           "sources": [json.loads(r.to_json()) for r in reports]}
-    elif args.map:
-        raise _core.MotionPatchError("--map needs --to TARGET.bvh")
-    lib = build_tile(source, size=args.size, scale=1.0 if args.to else args.scale, name=args.name,
-                     motion_type=args.name, progress=_Bar(args.quiet or args.json), **params)
-    if retarget_record is not None:
-        info = build_report(lib)
-        info["retarget"] = retarget_record
-        lib.build_info = json.dumps(info)
+    # Units are guessed per file (an explicit --scale wins); takes of other
+    # skeletons are retargeted onto the first take's (or --to); the report
+    # records both.
+    lib = build_tile(files, size=args.size, scale=args.scale, fps=args.fps, to=args.to, mapping=args.map,
+                     name=args.name, motion_type=args.name, progress=_Bar(args.quiet or args.json), **params)
     lib.save(args.out)
     if args.plot:
         from ..tile_plot import plot_tile

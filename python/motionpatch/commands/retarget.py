@@ -9,7 +9,7 @@ import json
 from pathlib import Path
 
 from .. import _core
-from ..mocap import find_bvh_files
+from ..mocap import find_bvh_files, read_takes
 from .. import retargeting as rt
 
 
@@ -23,14 +23,18 @@ def register(sub) -> None:
     p.add_argument("--foot-ik", action="store_true", help="two-bone leg IK keeping planted feet in place")
     p.add_argument("--no-floor", action="store_true", help="do not move the feet onto the floor (height 0)")
     p.add_argument("--target-scale", type=float, default=None,
-                   help="metres per unit of TARGET.bvh (default: guessed from its leg length)")
+                   help="metres per unit of TARGET.bvh (default: guessed from human proportions)")
     p.add_argument("--position-mode", choices=["auto", "replace", "add"], default="auto",
                    help="how the SOURCES' position channels relate to OFFSET (default: guessed per file)")
+    p.add_argument("--fps", type=float, default=None, help="resample the output to this frame rate "
+                                                            "(default: keep each source's)")
     p.add_argument("--json", action="store_true", help="print a JSON report instead of text")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
+    if args.fps is not None and not args.fps > 0:
+        raise _core.MotionPatchError(f"--fps must be > 0, not {args.fps}")
     target = rt.target_from_bvh(args.to, scale=args.target_scale)
     mapping = rt.Mapping.load(args.map) if args.map else None
     files = find_bvh_files(args.sources)
@@ -42,28 +46,33 @@ def run(args) -> int:
     # Retarget everything first: a bad source stops the run before any file is written.
     results = []
     names = set()
+    mode = None if args.position_mode == "auto" else args.position_mode
     for f in files:
-        mode = rt._guess_position_mode(f) if args.position_mode == "auto" else args.position_mode
-        src = _core.read_bvh(f, position_mode=mode)
+        src, units = read_takes(f, position_mode=mode)[0]  # units, up axis and position rule guessed
         db, rep = rt.retarget(src, target, mapping, foot_ik=args.foot_ik, place_on_floor=not args.no_floor,
                               return_report=True)
+        if args.fps is not None and abs(db.fps - args.fps) > 1e-4 * args.fps:
+            db = db.resample(args.fps)
         name = Path(f).stem + ".bvh"
         if name in names:
             raise _core.MotionPatchError(f"{f}: two sources would write {out_dir / name}; retarget them separately")
         names.add(name)
-        results.append((f, out_dir / name, db, rep))
+        results.append((f, out_dir / name, db, rep, units))
     if args.save_map and results:
         results[0][3].mapping.save(args.save_map)
-    for f, path, db, rep in results:
+    for f, path, db, rep, units in results:
         db.write_bvh(str(path), scale=target.unit_scale)
-    report = [{"source": f, "output": str(path), "frames": db.frame_count, "leg_ratio": round(rep.leg_ratio, 4),
+    report = [{"source": f, "output": str(path), "frames": db.frame_count, "fps": db.fps,
+               "source_scale": units["scale"], "source_units": units["description"],
+               "target_scale": target.unit_scale, "leg_ratio": round(rep.leg_ratio, 4),
                "floor_shift_m": [round(x, 4) for x in rep.floor_shift], "unmapped_target": rep.unmapped_target,
-               "doubtful": rep.doubtful, "ik_frames": rep.ik_frames} for f, path, db, rep in results]
+               "doubtful": rep.doubtful, "ik_frames": rep.ik_frames} for f, path, db, rep, units in results]
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
+    print(f"target {args.to}: {target.unit_scale:.4g} m per unit")
     for r in report:
-        print(f"{r['source']} -> {r['output']}: {r['frames']} frames, leg ratio {r['leg_ratio']}, "
+        print(f"{r['source']} ({r['source_scale']:.4g} m per unit) -> {r['output']}: {r['frames']} frames, leg ratio {r['leg_ratio']}, "
               f"floor shift {r['floor_shift_m']} m" + (f", IK frames {r['ik_frames']}" if args.foot_ik else ""))
         for d in r["doubtful"]:
             print(f"  doubtful: {d}")

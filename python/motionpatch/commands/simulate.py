@@ -82,6 +82,11 @@ def summary_rows(stats: dict) -> list:
 def run(args) -> int:
     import motionpatch as mp
     from ..crowd import Crowd, parse_connect_options
+    from ..extras import require
+    if args.plot:
+        require("matplotlib", "simulate --plot")
+    if Path(args.layout).suffix.lower() == ".png":
+        require("matplotlib", "a PNG layout")
     library = mp.load_library(args.library)
     layout = load_layout(args.layout, args.origin, args.props)
     crowd = Crowd(library, layout, characters=args.characters, seed=args.seed,

@@ -1,0 +1,28 @@
+"""Optional Python packages a feature needs, checked before any work starts.
+
+`pip install .` installs every package the CLI uses (pyproject.toml
+dependencies); an install made without them (``--no-deps``, a copied
+package inside Blender's Python) learns at once which one to add, instead
+of crashing after minutes of work."""
+from __future__ import annotations
+
+import importlib.util
+
+from . import _core
+
+#: feature module -> the pip package that provides it
+PACKAGES = {"matplotlib": "matplotlib>=3.7"}
+
+
+def require(module: str, feature: str) -> None:
+    """Raise MotionPatchError naming `feature` and the pip command when
+    `module` cannot be imported."""
+    try:
+        found = importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):  # a None entry in sys.modules, or a broken package
+        found = False
+    if not found:
+        package = PACKAGES.get(module, module)
+        raise _core.MotionPatchError(f"{feature} needs the Python package '{module}', which is not installed: "
+                                     f"run  python3 -m pip install '{package}'  (or reinstall motionpatch "
+                                     f"without --no-deps), then try again")
