@@ -31,10 +31,10 @@ UnitGuess given_guess(const Database& raw, const UnitOptions& o) {
 }
 
 UnitGuess guess_one(const Database& raw, const UnitOptions& o) {
-  if (o.scale > 0.0 && !o.guess_position_mode) return given_guess(raw, o);
-  if (o.scale <= 0.0) return guess_units(raw);
+  const auto rule = o.guess_position_mode ? std::nullopt : std::optional<PositionMode>(o.position_mode);
+  if (o.scale <= 0.0) return guess_units(raw, rule);
   try {
-    UnitGuess g = guess_units(raw);  // for the up axis and the position rule
+    UnitGuess g = guess_units(raw, rule);  // for the up axis (and the position rule)
     g.body_height_m *= o.scale / g.scale;
     g.scale = o.scale;
     g.unit = "given";

@@ -348,7 +348,7 @@ void make_y_up(Database& db, int up_axis, int up_sign) {
   }
 }
 
-UnitGuess guess_units(const Database& raw) {
+UnitGuess guess_units(const Database& raw, std::optional<PositionMode> rule) {
   UnitGuess g;
   g.source = raw.takes.empty() ? "<database>" : raw.takes[0].source;
   require(raw.position_mode == PositionMode::Replace, g.source + ": guess_units needs the take read with replace");
@@ -358,7 +358,13 @@ UnitGuess guess_units(const Database& raw) {
   double leg = 0.0;
   for (const LegChain& c : legs) leg += thigh_and_shin(c) / static_cast<double>(legs.size());
   const int pelvis = s.pelvis();
-  g.position_mode = choose_position_mode(raw, pelvis, legs, leg, g.position_note);
+  if (rule) {
+    g.position_mode = *rule;
+    g.position_note = *rule == PositionMode::Add ? "position channels added to OFFSET (given)"
+                                                 : "position channels replace OFFSET (given)";
+  } else {
+    g.position_mode = choose_position_mode(raw, pelvis, legs, leg, g.position_note);
+  }
   const Samples samples = sample_positions(raw, g.position_mode);
   const Body body = measure_body(samples, pelvis, legs);
   g.up_axis = body.up_axis;

@@ -3,6 +3,7 @@
 // from human proportions (docs/conventions.md, "Guessing units"). Every path
 // that loads mocap without an explicit scale (CLI, Python API, add-on) asks
 // this, so they all agree and can show the same evidence.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,8 +41,9 @@ struct UnitGuess {
 // own numbers). Throws mp::Error naming the file when the skeleton has no
 // legs or its proportions are implausible for a human (the measures disagree
 // by more than a factor 1.6, or the body would be under 0.3 m or over 4 m
-// tall), saying to pass an explicit scale.
-UnitGuess guess_units(const Database& raw);
+// tall), saying to pass an explicit scale. `rule`: the position rule when it
+// is known (then not guessed).
+UnitGuess guess_units(const Database& raw, std::optional<PositionMode> rule = std::nullopt);
 
 // Switch a database read with PositionMode::Replace to PositionMode::Add
 // (position channels added to OFFSET) in place; no-op for Replace.
