@@ -102,3 +102,17 @@ def test_unreadable_bvh_reports_error_and_changes_nothing(blank, tmp_path, mocap
         bpy.ops.motion_patches.import_bvh(filepath=str(tmp_path / "missing.bvh"))
     assert (len(bpy.data.objects), len(bpy.data.actions), len(bpy.data.armatures)) == before
     assert len(blank.scene.motion_patches.sources) == 0
+
+
+def test_import_shows_the_guessed_scale(blank, mocap_dir):
+    """The Mocap panel shows per source the core's unit guess and the scale
+    it was imported with (SFU: inches, imported in file units)."""
+    s = blank.scene.motion_patches
+    s.import_scale = 1.0
+    path = mocap_dir / "sfu_motionviewer/HopOverObstacle001.bvh"
+    assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}
+    src = s.sources[-1]
+    assert src.guessed_scale == pytest.approx(0.0254)
+    assert src.import_scale == pytest.approx(1.0)
+    assert "(inch)" in src.units and "leg length" in src.units
+    assert s.guess_units  # building guesses too unless switched off
