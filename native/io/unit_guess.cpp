@@ -60,35 +60,6 @@ std::vector<int> subtree_sizes(const Skeleton& s) {
   return size;
 }
 
-// Leg roots: the pelvis's limbs (subtrees >= 3 deep) except the biggest (the
-// torso with arms and head); a limb that itself splits into two limbs (iClone
-// CC_Base_Pelvis -> both thighs) gives its limbs instead.
-std::vector<int> leg_roots(const Skeleton& s) {
-  const auto kids = s.children();
-  const auto depth = subtree_depths(s), size = subtree_sizes(s);
-  auto limbs_of = [&](int j) {
-    std::vector<int> out;
-    for (int k : kids[j]) {
-      if (depth[k] >= 3) out.push_back(k);
-    }
-    return out;
-  };
-  std::vector<int> limbs = limbs_of(s.pelvis());
-  if (limbs.size() < 2) return {};
-  auto torso = std::max_element(limbs.begin(), limbs.end(), [&](int a, int b) { return size[a] < size[b]; });
-  limbs.erase(torso);
-  std::vector<int> roots;
-  for (int l : limbs) {
-    const auto sub = limbs_of(l);
-    if (sub.size() >= 2) {
-      roots.insert(roots.end(), sub.begin(), sub.end());
-    } else {
-      roots.push_back(l);
-    }
-  }
-  return roots;
-}
-
 // The leg's chain from its root to the leaf farthest along the bones, and
 // its bone lengths (each joint's OFFSET after the root, then the End Site).
 struct LegChain {
@@ -116,6 +87,45 @@ LegChain leg_chain(const Skeleton& s, int root) {
       next.joints.push_back(k);
       next.bones.push_back(s.joints[k].offset.norm());
       stack.emplace_back(k, std::move(next));
+    }
+  }
+  return best;
+}
+
+// Leg roots. Of the pelvis's limbs (subtrees >= 3 deep), with three or more
+// the legs are the two most alike in length (left and right; the torso's
+// chain runs on into an arm). With two, the torso is the bigger one and the
+// other holds the legs (iClone CC_Base_Pelvis -> both thighs).
+std::vector<int> leg_roots(const Skeleton& s) {
+  const auto kids = s.children();
+  const auto depth = subtree_depths(s), size = subtree_sizes(s);
+  auto limbs_of = [&](int j) {
+    std::vector<int> out;
+    for (int k : kids[j]) {
+      if (depth[k] >= 3) out.push_back(k);
+    }
+    return out;
+  };
+  const std::vector<int> limbs = limbs_of(s.pelvis());
+  if (limbs.size() < 2) return {};
+  if (limbs.size() == 2) {
+    const int legs = size[limbs[0]] < size[limbs[1]] ? limbs[0] : limbs[1];
+    const auto sub = limbs_of(legs);
+    return sub.size() >= 2 ? sub : std::vector<int>{legs};
+  }
+  auto length = [&](int root) {
+    double sum = 0.0;
+    for (double b : leg_chain(s, root).bones) sum += b;
+    return sum;
+  };
+  std::vector<double> len;
+  for (int l : limbs) len.push_back(length(l));
+  std::vector<int> best;
+  double best_diff = INFINITY;
+  for (size_t i = 0; i < limbs.size(); ++i) {
+    for (size_t k = i + 1; k < limbs.size(); ++k) {
+      const double diff = std::abs(len[i] - len[k]) / std::max({len[i], len[k], 1e-12});
+      if (diff < best_diff) best_diff = diff, best = {limbs[i], limbs[k]};
     }
   }
   return best;
