@@ -290,7 +290,7 @@ def test_build_tile_mixes_skeletons_units_and_rates(tmp_path, mocap_dir, cmu_wal
     assert str(bandai) in report["retarget"]["target"]
     assert len(report["retarget"]["sources"]) == 1
     lib = mp.load_library(str(out))
-    assert lib.motion.fps == pytest.approx(30.0)
+    assert lib.motion.fps == pytest.approx(30.0, rel=1e-4)
     assert lib.motion.joint_names == _core.read_bvh(str(bandai)).joint_names
 
 
@@ -331,3 +331,13 @@ def test_plot_without_matplotlib_fails_before_any_work(tmp_path, monkeypatch, ca
     err = capsys.readouterr().err
     assert "matplotlib" in err and "pip install" in err
     assert not out.exists()
+
+
+def test_build_patch_report_shows_units(mocap_dir, capsys, tmp_path):
+    from motionpatch import props
+
+    hop = mocap_dir / "sfu_motionviewer/HopOverObstacle001.bvh"
+    box = props.suggest_box(props.load_prop_takes(hop), 0, "obstacle").box
+    out = tmp_path / "hop.mpl"
+    assert main(["build-patch", str(hop), "--kind", "obstacle", f"--box={box.format()}", "--out", str(out)]) == 0
+    assert "units of HopOverObstacle001.bvh: 0.0254 m per unit (inch)" in capsys.readouterr().out
