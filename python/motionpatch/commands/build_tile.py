@@ -5,7 +5,6 @@ import json
 import sys
 import time
 
-from .. import _core
 from ..mocap import find_bvh_files
 
 
