@@ -25,6 +25,7 @@ constexpr double kMaxDisagree = 1.6;   // larger factors between measures are no
 // of one is that unit (adult legs span about that: thigh + shin 0.7-1.0 m;
 // the shared captures measure 0.79-0.98 m); anything else stays as estimated.
 constexpr double kSnap = 1.2;
+constexpr double kOtherUp = 0.9;       // share of the pelvis-over-feet direction an axis other than Y needs
 constexpr int kMaxSamples = 400;       // frames used (evenly spread): enough for percentiles
 
 struct StandardUnit {
@@ -184,6 +185,9 @@ Body measure_body(const Samples& s, int pelvis, const std::vector<LegChain>& leg
     for (const LegChain& c : legs) mean += (s.at(i, pelvis) - s.at(i, c.joints.back())) / static_cast<double>(legs.size());
   }
   mean.cwiseAbs().maxCoeff(&b.up_axis);
+  // BVH is Y-up by convention: another axis only on clear evidence (an
+  // upright body gives ~0.99; a take lying down part of the time less).
+  if (b.up_axis != 1 && std::abs(mean[b.up_axis]) < kOtherUp * mean.norm()) b.up_axis = 1;
   b.up_sign = mean[b.up_axis] < 0.0 ? -1 : 1;
   std::vector<double> pelvis_h, top_h, floors;
   for (size_t i = 0; i < s.frames.size(); ++i) {
