@@ -316,7 +316,8 @@ def test_retarget_fps_resamples_the_output(tmp_path, mocap_dir, capsys):
 
 def test_pyproject_installs_what_the_cli_needs():
     import pathlib
-    import tomllib
+
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
 
     project = tomllib.loads((pathlib.Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())
     deps = [d.split(">")[0].split("=")[0].strip() for d in project["project"]["dependencies"]]
