@@ -19,6 +19,7 @@ inline Layout layout_from_arrays(pybind11::array_t<std::uint8_t, pybind11::array
   if (types.ndim() != 2) throw Error("layout: cell types must be a 2-D array (height x width)");
   if (patches.ndim() != 2 || patches.shape(0) != types.shape(0) || patches.shape(1) != types.shape(1))
     throw Error("layout: tile indices must have the shape of the cell types");
+  check_grid_size(types.shape(1), types.shape(0));  // before the int casts and the allocation
   Layout l;
   l.height = static_cast<int>(types.shape(0));
   l.width = static_cast<int>(types.shape(1));

@@ -1,15 +1,21 @@
 # libFuzzer targets (clang only). Configure a separate build with
 #   CC=clang-14 CXX=clang++-14 cmake -DMP_BUILD_FUZZ=ON -DMP_SANITIZE=ON ...
 # and run e.g.  fuzz_parse_bvh -max_total_time=30 corpus/ seeds/
-# (scripts/test does exactly this with tests/data as the seed corpus).
+# (scripts/test runs every target for a share of $MP_FUZZ_SECONDS, seeded
+# with native/fuzz/corpus/<target>/ and tests/data; docs/limits.md has the
+# longer run).
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "MP_BUILD_FUZZ needs clang (libFuzzer); set CMAKE_CXX_COMPILER=clang++")
 endif()
 
-add_executable(fuzz_parse_bvh fuzz_parse_bvh.cpp)
-target_link_libraries(fuzz_parse_bvh PRIVATE mp_core)
-# -fsanitize=fuzzer links libFuzzer's main; the core itself is instrumented
-# for coverage through fuzzer-no-link (below) so the fuzzer sees its branches.
-target_compile_options(fuzz_parse_bvh PRIVATE -fsanitize=fuzzer)
-target_link_options(fuzz_parse_bvh PRIVATE -fsanitize=fuzzer)
+foreach(target fuzz_parse_bvh fuzz_library fuzz_exr fuzz_layout)
+  add_executable(${target} ${target}.cpp)
+  target_link_libraries(${target} PRIVATE mp_core)
+  # -fsanitize=fuzzer links libFuzzer's main; the core itself is instrumented
+  # for coverage through fuzzer-no-link (below) so the fuzzer sees its branches.
+  target_compile_options(${target} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+endforeach()
+# The layout target borrows the runtime tests' synthetic library.
+target_include_directories(fuzz_layout PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../tests)
 target_compile_options(mp_core PRIVATE -fsanitize=fuzzer-no-link)

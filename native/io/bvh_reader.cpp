@@ -6,15 +6,26 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <thread>
+#include <unordered_set>
 
 #include "common/error.h"
 #include "common/file_io.h"
+#include "common/limits.h"
+#include "common/utf8.h"
 #include "io/bvh.h"
 
 namespace mp {
 namespace {
+
+// "%g" of a number for messages (std::to_string writes 1e300 with 301 digits).
+std::string short_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
 
 bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
 
@@ -116,14 +127,14 @@ class Cursor {
     std::string_view t = token();
     if (!iequals(t, keyword)) {
       error(std::string("expected '") + keyword + "', found " +
-            (t.empty() ? std::string("end of file") : "'" + std::string(t) + "'"));
+            (t.empty() ? std::string("end of file") : "'" + printable(t) + "'"));
     }
   }
 
   double expect_number(const char* what) {
     std::string_view t = expect_token(what);
     double v;
-    if (!parse_number(t, v)) error(std::string("expected ") + what + " (a finite number), found '" + std::string(t) + "'");
+    if (!parse_number(t, v)) error(std::string("expected ") + what + " (a finite number), found '" + printable(t) + "'");
     return v;
   }
 
@@ -153,7 +164,7 @@ Channel parse_channel(Cursor& c) {
   for (int i = 0; i < 6; ++i) {
     if (iequals(t, names[i])) return static_cast<Channel>(i);
   }
-  c.error("unknown channel '" + std::string(t) +
+  c.error("unknown channel '" + printable(t) +
           "', expected one of Xposition Yposition Zposition Xrotation Yrotation Zrotation");
 }
 
@@ -166,9 +177,23 @@ Vec3 parse_offset(Cursor& c) {
   return v;
 }
 
+// A joint name as read from the file: non-empty, valid UTF-8 (it becomes a
+// Python string) and not seen before (`names`: a set, so that a file with
+// many siblings stays linear).
+std::string joint_name(Cursor& c, const char* keyword, std::unordered_set<std::string>& names) {
+  const long line = c.line();
+  std::string name(c.rest_of_line());
+  if (name.empty()) fail_at(c.source(), line, std::string(keyword) + " without a name");
+  if (!valid_utf8(name))
+    fail_at(c.source(), line, "joint name '" + printable(name) +
+                                  "' is not UTF-8 text (Latin-1 or another code page?): save the file as UTF-8 or ASCII");
+  if (!names.insert(name).second) fail_at(c.source(), line, "duplicate joint name '" + name + "'");
+  return name;
+}
+
 // Reads "{ OFFSET ... CHANNELS ... (JOINT ...)* (End Site {...})? }" after a
 // joint's name. Recursion depth is bounded by the file's nesting.
-void parse_joint_body(Cursor& c, Skeleton& skel, int self, int depth) {
+void parse_joint_body(Cursor& c, Skeleton& skel, int self, int depth, std::unordered_set<std::string>& names) {
   if (depth > 512) c.error("hierarchy nested deeper than 512 joints");
   c.expect_keyword("{");
   skel.joints[self].offset = parse_offset(c);
@@ -189,19 +214,17 @@ void parse_joint_body(Cursor& c, Skeleton& skel, int self, int depth) {
     if (t.empty()) c.error("unexpected end of file inside joint '" + skel.joints[self].name + "': missing '}'");
     if (t == "}") return;
     if (iequals(t, "MOTION") || iequals(t, "ROOT")) {
-      c.error("unbalanced braces: found '" + std::string(t) + "' inside joint '" + skel.joints[self].name +
+      c.error("unbalanced braces: found '" + printable(t) + "' inside joint '" + skel.joints[self].name +
               "' (a '}' is missing)");
     }
     if (iequals(t, "JOINT")) {
-      const long line = c.line();
-      std::string name(c.rest_of_line());
-      if (name.empty()) fail_at(c.source(), line, "JOINT without a name");
-      if (skel.find(name) >= 0) c.error("duplicate joint name '" + name + "'");
+      if (static_cast<std::int64_t>(skel.joints.size()) >= limits::kMaxJoints)
+        c.error("more than " + std::to_string(limits::kMaxJoints) + " joints (the limit of one skeleton)");
       Joint j;
-      j.name = name;
+      j.name = joint_name(c, "JOINT", names);
       j.parent = self;
-      skel.joints.push_back(j);
-      parse_joint_body(c, skel, skel.size() - 1, depth + 1);
+      skel.joints.push_back(std::move(j));
+      parse_joint_body(c, skel, skel.size() - 1, depth + 1, names);
     } else if (iequals(t, "End")) {
       c.expect_keyword("Site");
       c.expect_keyword("{");
@@ -210,7 +233,7 @@ void parse_joint_body(Cursor& c, Skeleton& skel, int self, int depth) {
       skel.joints[self].has_end_site = true;
       c.expect_keyword("}");
     } else {
-      c.error("expected JOINT, End Site or '}' in joint '" + skel.joints[self].name + "', found '" + std::string(t) + "'");
+      c.error("expected JOINT, End Site or '}' in joint '" + skel.joints[self].name + "', found '" + printable(t) + "'");
     }
   }
 }
@@ -319,7 +342,8 @@ std::string parse_frames(const std::vector<const char*>& starts, const std::vect
       double v;
       if (!scan_number(p, text_end, v)) {
         return located(source, line_numbers[f],
-                       "frame " + std::to_string(f) + ": expected a finite number, found '" + std::string(token, p) + "'");
+                       "frame " + std::to_string(f) + ": expected a finite number, found '" +
+                           printable(std::string_view(token, static_cast<size_t>(p - token))) + "'");
       }
       if (k < expected) {
         const FramePlan::Slot& slot = plan.slots[k];
@@ -356,46 +380,83 @@ std::string parse_frames(const std::vector<const char*>& starts, const std::vect
   return {};
 }
 
+// Old Mac files end lines with a lone CR. Such text gets a copy in which a
+// CR not followed by LF is a LF (CRLF stays: '\r' is whitespace), so line
+// numbers and joint names come out as for any other file.
+bool has_lone_cr(std::string_view text) {
+  for (size_t at = text.find('\r'); at != std::string_view::npos; at = text.find('\r', at + 1))
+    if (at + 1 == text.size() || text[at + 1] != '\n') return true;
+  return false;
+}
+
+std::string lone_cr_to_lf(std::string_view text) {
+  std::string out(text);
+  for (size_t i = 0; i < out.size(); ++i)
+    if (out[i] == '\r' && (i + 1 == out.size() || out[i + 1] != '\n')) out[i] = '\n';
+  return out;
+}
+
+// UTF-16 text (a byte-order mark) cannot be read byte by byte: say so.
+// NUL bytes near the start: UTF-16 without a mark, or not text at all.
+void refuse_utf16(std::string_view text, const std::string& source) {
+  if (text.size() >= 2 && ((text[0] == '\xFF' && text[1] == '\xFE') || (text[0] == '\xFE' && text[1] == '\xFF')))
+    fail_at(source, 1, "the file is UTF-16 text (it starts with a UTF-16 byte-order mark); save it as UTF-8 or ASCII");
+  if (text.substr(0, 64).find('\0') != std::string_view::npos)
+    fail_at(source, 1, "the file contains NUL bytes: UTF-16 or binary data, not BVH text (save it as UTF-8 or ASCII)");
+}
+
 }  // namespace
 
 Database parse_bvh(std::string_view text, const std::string& source, const BvhOptions& opt) {
   if (!(opt.scale > 0.0) || !std::isfinite(opt.scale)) fail(source + ": scale must be a positive finite number");
   // A UTF-8 byte-order mark is harmless; skip it.
   if (text.size() >= 3 && std::memcmp(text.data(), "\xEF\xBB\xBF", 3) == 0) text.remove_prefix(3);
+  refuse_utf16(text, source);
+  std::string normalized;
+  if (has_lone_cr(text)) {
+    normalized = lone_cr_to_lf(text);
+    text = normalized;
+  }
   Cursor c(text, source);
   c.expect_keyword("HIERARCHY");
   Database db;
   std::string_view t = c.token();
   if (!iequals(t, "ROOT")) {
     c.error(t.empty() ? "empty hierarchy: expected ROOT, found end of file"
-                      : "empty hierarchy: expected ROOT, found '" + std::string(t) + "'");
+                      : "empty hierarchy: expected ROOT, found '" + printable(t) + "'");
   }
   {
+    std::unordered_set<std::string> names;
     Joint root;
-    root.name = std::string(c.rest_of_line());
-    if (root.name.empty()) c.error("ROOT without a name");
+    root.name = joint_name(c, "ROOT", names);
     db.skeleton.joints.push_back(root);
-    parse_joint_body(c, db.skeleton, 0, 0);
+    parse_joint_body(c, db.skeleton, 0, 0, names);
   }
   t = c.token();
   if (iequals(t, "ROOT")) c.error("a second ROOT: files with several skeletons are not supported");
   if (t == "}") c.error("unbalanced braces: '}' without a matching '{'");
   if (!iequals(t, "MOTION")) {
     c.error(t.empty() ? "truncated file: expected MOTION after the hierarchy"
-                      : "expected MOTION, found '" + std::string(t) + "'");
+                      : "expected MOTION, found '" + printable(t) + "'");
   }
   c.expect_keyword("Frames:");
   const double frames_d = c.expect_number("the frame count after 'Frames:'");
-  if (frames_d < 0 || frames_d != std::floor(frames_d) || frames_d > 1e9) {
+  if (frames_d < 0 || frames_d != std::floor(frames_d)) {
     c.error("'Frames:' must be a non-negative integer, found " + std::to_string(frames_d));
   }
+  if (frames_d > static_cast<double>(limits::kMaxFrames))
+    c.error("'Frames: " + short_number(frames_d) + "' is more than the limit of " + std::to_string(limits::kMaxFrames) +
+            " frames per file; split the take");
   const int frames = static_cast<int>(frames_d);
   if (frames == 0) c.error("the file has no frames ('Frames: 0')");
   c.expect_keyword("Frame");
   c.expect_keyword("Time:");
   const double frame_time = c.expect_number("the frame time in seconds after 'Frame Time:'");
-  if (!(frame_time > 0.0)) c.error("frame time must be positive, found " + std::to_string(frame_time));
-  if (!std::isfinite(1.0 / frame_time)) c.error("frame time is too small to give a finite frame rate");
+  if (!(frame_time > 0.0)) c.error("frame time must be positive, found " + short_number(frame_time));
+  if (!(frame_time >= limits::kMinFrameTime && frame_time <= limits::kMaxFrameTime))
+    c.error("frame time " + short_number(frame_time) + " s is outside " + short_number(limits::kMinFrameTime) + " .. " +
+            short_number(limits::kMaxFrameTime) + " s (" + short_number(1.0 / limits::kMinFrameTime) + " to " +
+            short_number(1.0 / limits::kMaxFrameTime) + " frames per second)");
   if (!c.rest_of_line().empty()) c.error("unexpected text after the frame time (frame data must start on the next line)");
 
   // Locate frame lines (non-blank lines) sequentially: cheap compared to parsing.
@@ -438,6 +499,7 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
   for (const Joint& j : db.skeleton.joints) {
     if (!j.offset.allFinite() || !j.end_site.allFinite()) fail(source + ": OFFSET of joint '" + j.name + "' overflows at scale " + std::to_string(opt.scale));
   }
+  check_database_size(static_cast<std::int64_t>(frames), db.skeleton.size(), source);
   db.fps = 1.0 / frame_time;
   db.position_mode = opt.position_mode;
   db.resize_frames(frames);

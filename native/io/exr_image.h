@@ -18,7 +18,11 @@ struct ExrImage {
 void write_exr(const std::string& path, const ExrImage& image,
                const std::vector<std::pair<std::string, std::string>>& attributes = {});
 
-// Every channel converted to float; throws mp::Error naming the file.
+// Every channel converted to float; throws mp::Error naming the file. The
+// data window is bounded (docs/limits.md) and checked against the file's
+// size before pixels are allocated; NaN or infinite pixel values are refused.
 ExrImage read_exr(const std::string& path);
+// The same for a file's bytes; `source` names them in messages.
+ExrImage read_exr_bytes(const std::string& bytes, const std::string& source);
 
 }  // namespace mp

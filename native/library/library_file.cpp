@@ -8,6 +8,8 @@
 
 #include "common/error.h"
 #include "common/file_io.h"
+#include "common/limits.h"
+#include "common/utf8.h"
 #include "library/library_binary.h"
 
 namespace mp {
@@ -77,32 +79,6 @@ struct Chunk {
   std::uint32_t flags;
   std::string bytes;
 };
-
-// Names end up in Python strings and messages: only valid UTF-8 is accepted
-// (the rules of Python's strict decoder: no overlongs, no surrogates).
-bool valid_utf8(const std::string& s) {
-  const size_t n = s.size();
-  size_t i = 0;
-  while (i < n) {
-    const auto c = static_cast<unsigned char>(s[i]);
-    size_t extra;
-    if (c < 0x80) extra = 0;
-    else if (c >= 0xC2 && c <= 0xDF) extra = 1;
-    else if (c >= 0xE0 && c <= 0xEF) extra = 2;
-    else if (c >= 0xF0 && c <= 0xF4) extra = 3;
-    else return false;
-    if (extra > n - i - 1) return false;
-    for (size_t k = 1; k <= extra; ++k)
-      if ((static_cast<unsigned char>(s[i + k]) & 0xC0) != 0x80) return false;
-    if (extra > 0) {
-      const auto d = static_cast<unsigned char>(s[i + 1]);
-      if ((c == 0xE0 && d < 0xA0) || (c == 0xED && d > 0x9F) || (c == 0xF0 && d < 0x90) || (c == 0xF4 && d > 0x8F))
-        return false;
-    }
-    i += extra + 1;
-  }
-  return true;
-}
 
 // ---- writing -------------------------------------------------------------
 
@@ -399,6 +375,98 @@ Patch read_patch(Reader r, bool& needs_solid) {
 
 bool finite(float v) { return std::isfinite(v); }
 
+// Offsets and End Sites must be finite: a NaN here reaches every pose.
+template <class Bad> void check_finite_skeleton(const Skeleton& s, Bad&& bad) {
+  for (int j = 0; j < s.size(); ++j) {
+    const Joint& joint = s.joints[static_cast<size_t>(j)];
+    if (!joint.offset.allFinite() || !joint.end_site.allFinite())
+      bad("joint " + std::to_string(j) + " '" + joint.name + "': offset or End Site is not finite");
+  }
+}
+
+// Every stored rotation is a unit quaternion (w, x, y, z). Stored as float,
+// a normalised quaternion has |q|^2 within ~1e-6 of 1; 1e-3 leaves room for
+// any writer's rounding and still refuses zeros and unnormalised data.
+constexpr double kUnitTolerance = 1e-3;
+
+template <class Bad> void check_unit_rotations(const LibraryMotion& m, Bad&& bad) {
+  const std::vector<float>& r = m.rotations;
+  for (size_t q = 0; q + 3 < r.size(); q += 4) {
+    const double w = r[q], x = r[q + 1], y = r[q + 2], z = r[q + 3];
+    const double n2 = w * w + x * x + y * y + z * z;
+    if (!(std::abs(n2 - 1.0) <= kUnitTolerance)) {  // (NaN fails too)
+      const size_t J = std::max<size_t>(1, static_cast<size_t>(m.skeleton.size()));
+      bad("motion rotation of frame " + std::to_string(q / 4 / J) + ", joint " + std::to_string(q / 4 % J) +
+          " is not a unit quaternion (|q|^2 = " + std::to_string(n2) + ")");
+    }
+  }
+}
+
+// ---- header seal and chunk layout (format version 3) ------------------------
+
+// Version 3 covers the header itself: its last u32 (reserved, 0, before) is
+// the CRC-32 of header bytes 0..27, so a flipped chunk count, payload size or
+// payload CRC is caught. Version 1 and 2 files keep 0 there.
+std::uint32_t header_crc(const std::string& bytes) { return libfile::crc32(bytes.data(), kHeaderSize - 4); }
+
+void seal_header(std::string& bytes) {
+  const std::uint32_t crc = header_crc(bytes);
+  for (int i = 0; i < 4; ++i) bytes[28 + i] = static_cast<char>((crc >> (8 * i)) & 0xFF);
+}
+
+void check_header_seal(const std::string& bytes, std::uint32_t version, const std::string& source) {
+  std::uint32_t stored = 0;
+  for (int i = 0; i < 4; ++i) stored |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[28 + i])) << (8 * i);
+  if (version >= 3 && stored != header_crc(bytes))
+    fail(source + ": header checksum mismatch: the file's header is corrupt");
+  // (A v3 file whose version bits flipped to 1 or 2 still has its seal here.)
+  if (version < 3 && stored != 0)
+    fail(source + ": corrupt header: format version " + std::to_string(version) +
+         " keeps bytes 28..31 zero (a damaged version 3 file?)");
+}
+
+struct ChunkEntry {
+  Tag tag;
+  std::uint32_t flags = 0;
+  std::uint64_t offset = 0, size = 0;
+};
+
+// The chunk table, bounded by the file before anything is allocated, and
+// its layout as the writer makes it: chunks in table order, each at the
+// first 8-byte aligned offset after the previous one (the first after the
+// table), the last ending at the end of the file. So no chunk overlaps or
+// repeats another, no bytes hide between chunks, and a table that lost an
+// entry does not load as a library without it.
+std::vector<ChunkEntry> read_chunk_table(const std::string& bytes, std::uint32_t count, const std::string& source) {
+  if (count > (bytes.size() - kHeaderSize) / kChunkEntrySize || count > limits::kMaxLibraryChunks)
+    fail(source + ": chunk count " + std::to_string(count) + " does not fit the file's " + std::to_string(bytes.size()) +
+         " bytes");
+  Reader table(bytes.data(), bytes.size(), source + ": chunk table");
+  table.skip(kHeaderSize, "header");
+  std::vector<ChunkEntry> entries(count);
+  std::uint64_t expected = kHeaderSize + kChunkEntrySize * static_cast<std::uint64_t>(count);
+  for (std::uint32_t i = 0; i < count; ++i) {
+    ChunkEntry& e = entries[i];
+    for (char& c : e.tag) c = static_cast<char>(table.u8("chunk tag"));
+    e.flags = table.u32("chunk flags");
+    e.offset = table.u64("chunk offset");
+    e.size = table.u64("chunk size");
+    expected = (expected + 7) / 8 * 8;
+    const std::string where = source + ": chunk " + std::to_string(i) + " '" + tag_name(e.tag) + "'";
+    if (e.offset != expected)
+      fail(where + ": starts at byte " + std::to_string(e.offset) + ", expected " + std::to_string(expected) +
+           " (chunks follow each other in table order; the table is corrupt)");
+    if (e.size > bytes.size() - e.offset)
+      fail(where + ": bytes " + std::to_string(e.offset) + "+" + std::to_string(e.size) + " outside the file's " +
+           std::to_string(bytes.size()) + " bytes");
+    expected = e.offset + e.size;
+  }
+  if (expected != bytes.size())
+    fail(source + ": the chunks end at byte " + std::to_string(expected) + " but the file has " +
+         std::to_string(bytes.size()) + " bytes (a chunk is missing from the table; the table is corrupt)");
+  return entries;
+}
+
 
 }  // namespace
 
@@ -416,6 +484,7 @@ void validate_library(const Library& lib, const std::string& source) {
       bad(std::string("bad skeleton: ") + e.what());
     }
   }
+  check_finite_skeleton(m.skeleton, bad);
   for (size_t i = 0; i < m.sources.size(); ++i)
     if (!valid_utf8(m.sources[i])) bad("source " + std::to_string(i) + ": name is not valid UTF-8");
   if (!(std::isfinite(m.fps) && m.fps > 0)) bad("motion fps " + std::to_string(m.fps) + " must be > 0");
@@ -427,8 +496,7 @@ void validate_library(const Library& lib, const std::string& source) {
   if (m.root_offsets.size() != 3 * static_cast<size_t>(F))
     bad("motion has " + std::to_string(F) + " frames but " + std::to_string(m.root_offsets.size()) +
         " root offset values (want frames x 3)");
-  for (size_t i = 0; i < m.rotations.size(); ++i)
-    if (!finite(m.rotations[i])) bad("motion rotation value " + std::to_string(i) + " is not finite");
+  check_unit_rotations(m, bad);
   for (size_t i = 0; i < m.root_offsets.size(); ++i)
     if (!finite(m.root_offsets[i])) bad("motion root offset value " + std::to_string(i) + " is not finite");
 
@@ -520,6 +588,7 @@ std::string library_to_bytes(const Library& lib) {
   for (int i = 0; i < 8; ++i) out[16 + i] = static_cast<char>((payload >> (8 * i)) & 0xFF);
   const std::uint32_t crc = libfile::crc32(out.data() + kHeaderSize, payload);
   for (int i = 0; i < 4; ++i) out[24 + i] = static_cast<char>((crc >> (8 * i)) & 0xFF);
+  seal_header(out);
   return out;
 }
 
@@ -552,25 +621,17 @@ Library library_from_bytes(const std::string& bytes, const std::string& source) 
   }
   if (libfile::crc32(bytes.data() + kHeaderSize, payload) != crc)
     fail(source + ": checksum mismatch: the file is corrupt");
-
-  Reader table(bytes.data(), bytes.size(), source + ": chunk table");
-  table.skip(kHeaderSize, "header");
-  if (chunk_count > (bytes.size() - kHeaderSize) / kChunkEntrySize)
-    fail(source + ": chunk count " + std::to_string(chunk_count) + " does not fit the file");
+  check_header_seal(bytes, version, source);
+  const std::vector<ChunkEntry> entries = read_chunk_table(bytes, chunk_count, source);
   Library lib;
   bool have_skeleton = false, have_motion = false;
-  std::vector<std::pair<Tag, Reader>> patches;
   std::vector<size_t> without_solid;  // version-1 patch records
-  for (std::uint32_t i = 0; i < chunk_count; ++i) {
-    Tag tag;
-    for (char& c : tag) c = static_cast<char>(table.u8("chunk tag"));
-    const std::uint32_t flags = table.u32("chunk flags");
-    const std::uint64_t offset = table.u64("chunk offset");
-    const std::uint64_t size = table.u64("chunk size");
+  for (size_t i = 0; i < entries.size(); ++i) {
+    const Tag& tag = entries[i].tag;
+    const std::uint32_t flags = entries[i].flags;
+    const std::uint64_t offset = entries[i].offset;
+    const std::uint64_t size = entries[i].size;
     const std::string where = source + ": chunk " + std::to_string(i) + " '" + tag_name(tag) + "'";
-    if (offset < kHeaderSize + kChunkEntrySize * static_cast<std::uint64_t>(chunk_count) || offset > bytes.size() ||
-        size > bytes.size() - offset)
-      fail(where + ": bytes " + std::to_string(offset) + "+" + std::to_string(size) + " outside the file");
     Reader r(bytes.data() + offset, size, where);
     if (tag == kInfo) {
       lib.build_info.assign(bytes.data() + offset, size);

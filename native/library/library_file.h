@@ -4,7 +4,8 @@
 //
 //   header (32 bytes)  magic "\x89MPL\r\n\x1a\n", u32 format version,
 //                      u32 chunk count, u64 payload size, u32 CRC-32 of the
-//                      payload (everything after the header), u32 reserved 0
+//                      payload (everything after the header), u32 CRC-32 of
+//                      header bytes 0..27 (version 3; 0 before)
 //   chunk table        per chunk: 4-byte tag, u32 flags, u64 offset (from the
 //                      file start), u64 size
 //   chunk data         each chunk 8-byte aligned
@@ -30,7 +31,8 @@ namespace mp {
 
 // 1: first format. 2: patch fields carry the prop solid (Patch::solid);
 // version 1 files still load (the solid is derived, library_file.cpp).
-constexpr std::uint32_t kLibraryFormatVersion = 2;
+// 3: the header's last u32 is the CRC-32 of the header (bytes 0..27).
+constexpr std::uint32_t kLibraryFormatVersion = 3;
 
 // Serialise `library` (validated first) and write it atomically.
 void save_library(const Library& library, const std::string& path);

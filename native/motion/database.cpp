@@ -5,6 +5,7 @@
 #include <thread>
 
 #include "common/error.h"
+#include "common/limits.h"
 
 namespace mp {
 
@@ -138,8 +139,18 @@ void forward_kinematics_all(const Database& db, bool to_z_up, double* world_posi
   for (auto& th : pool) th.join();
 }
 
+void check_database_size(std::int64_t frames, std::int64_t joints, const std::string& source) {
+  // Both factors are bounded first, so the product cannot overflow.
+  if (frames > limits::kMaxFrames || joints > limits::kMaxJoints || frames * joints > limits::kMaxJointFrames)
+    fail(source + ": " + std::to_string(frames) + " frames x " + std::to_string(joints) + " joints = " +
+         std::to_string(frames * joints) + " joint poses, more than the limit of " +
+         std::to_string(limits::kMaxJointFrames) + " in one database; load fewer or shorter takes or a lower frame rate");
+}
+
 Database resample(const Database& db, double target_fps) {
-  require(std::isfinite(target_fps) && target_fps > 0.0, "target frame rate must be positive");
+  if (!(std::isfinite(target_fps) && target_fps > 0.0 && target_fps <= limits::kMaxFps))
+    fail("resample: target frame rate " + std::to_string(target_fps) + " must be a number above 0 and at most " +
+         std::to_string(limits::kMaxFps) + " fps");
   Database out;
   out.skeleton = db.skeleton;
   out.fps = target_fps;
@@ -147,15 +158,21 @@ Database resample(const Database& db, double target_fps) {
   const int n = db.joint_count();
   const double ratio = snapped_rate_ratio(db.fps / target_fps);  // source frames per output frame
   std::vector<int> counts;
-  int total = 0;
+  std::int64_t total = 0;
   for (const Take& t : db.takes) {
     // Last output frame must not pass the take's last source frame (small
     // epsilon so that 120 -> 30 with 4k+1 frames keeps its last frame).
-    const int c = static_cast<int>(std::floor((t.frame_count - 1) / ratio + 1e-9)) + 1;
-    counts.push_back(c);
-    total += c;
+    const double c = std::floor((t.frame_count - 1) / ratio + 1e-9) + 1;
+    // Bounded in floating point before any integer conversion or allocation.
+    if (!(c <= static_cast<double>(limits::kMaxFrames)) || total + static_cast<std::int64_t>(c) > limits::kMaxFrames)
+      fail(t.source + ": resampling to " + std::to_string(target_fps) + " fps gives more than the limit of " +
+           std::to_string(limits::kMaxFrames) + " frames; choose a lower frame rate");
+    counts.push_back(static_cast<int>(c));
+    total += counts.back();
   }
-  out.resize_frames(total);
+  check_database_size(total, n, (db.takes.empty() ? std::string("database") : db.takes.front().source) +
+                                    " resampled to " + std::to_string(target_fps) + " fps");
+  out.resize_frames(static_cast<int>(total));
   int next = 0;
   for (size_t ti = 0; ti < db.takes.size(); ++ti) {
     const Take& t = db.takes[ti];

@@ -95,4 +95,8 @@ void forward_kinematics_all(const Database& db, bool to_z_up, double* world_posi
 // 0.0083333 s frame time is 120 fps).
 Database resample(const Database& db, double target_fps);
 
+// Throws mp::Error naming `source` when a database of `frames` x `joints`
+// would pass limits::kMaxJointFrames (common/limits.h); call before allocating.
+void check_database_size(std::int64_t frames, std::int64_t joints, const std::string& source);
+
 }  // namespace mp

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "common/error.h"
+#include "common/limits.h"
 
 namespace mp {
 
@@ -23,7 +24,9 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
       params_(params),
       world_(lib, layout, connect ? connect : default_prop_connector()),
       connect_(connect ? std::move(connect) : default_prop_connector()) {
-  require(params.characters >= 1, "characters must be at least 1, got " + std::to_string(params.characters));
+  require(params.characters >= 1 && params.characters <= limits::kMaxCharacters,
+          "characters must be from 1 to " + std::to_string(limits::kMaxCharacters) + ", got " +
+              std::to_string(params.characters));
   require(std::isfinite(params.avoidance_radius) && params.avoidance_radius >= 0,
           "avoidance_radius must be >= 0 metres");
   require(std::isfinite(params.blend_halflife) && params.blend_halflife >= 0, "blend_halflife must be >= 0 seconds");

@@ -4,6 +4,7 @@
 #include <set>
 
 #include "common/error.h"
+#include "common/limits.h"
 
 namespace mp {
 
@@ -36,9 +37,37 @@ int Layout::neighbour(int c, Side s) const {
   return inside(ni, nj) ? index(ni, nj) : -1;
 }
 
-void Layout::validate(const Library& lib) const {
+void check_grid_size(std::int64_t width, std::int64_t height) {
   require(width > 0 && height > 0, "layout: width and height must be positive, got " + std::to_string(width) +
                                        " x " + std::to_string(height));
+  // Each side is bounded first, so the product cannot overflow.
+  if (width > limits::kMaxLayoutCells || height > limits::kMaxLayoutCells || width * height > limits::kMaxLayoutCells)
+    fail("layout: " + std::to_string(width) + " x " + std::to_string(height) + " cells is more than the limit of " +
+         std::to_string(limits::kMaxLayoutCells) + " cells; use a smaller grid (or larger tiles)");
+}
+
+void check_state_count(const Library& lib, const Layout& layout) {
+  std::int64_t tile_states = 0, prop_states = 0;
+  const auto patches = static_cast<std::int64_t>(lib.patches.size());  // (cells are checked before this)
+  for (const Cell& cell : layout.cells)
+    if (cell.type != CellType::Empty && cell.patch >= 0 && cell.patch < patches)
+      tile_states += static_cast<std::int64_t>(lib.patches[static_cast<size_t>(cell.patch)].entries.size());
+  for (const PropInstance& prop : layout.props) {  // (validated props: call after validate_prop)
+    for (int part = 0; part < prop_part_count(lib, prop); ++part) {
+      const Patch& p = lib.patches[static_cast<size_t>(prop_part_patch(lib, prop, part))];
+      prop_states += static_cast<std::int64_t>(p.entries.size() + p.exits.size());
+    }
+  }
+  const std::int64_t total = tile_states + prop_states;
+  if (total > limits::kMaxWorldStates)
+    fail("layout: " + std::to_string(layout.cells.size()) + " cells with " + std::to_string(tile_states) +
+         " tile entries in all (cells x entries of their tiles) and " + std::to_string(prop_states) +
+         " prop portals = " + std::to_string(total) + " planning states; the limit is " +
+         std::to_string(limits::kMaxWorldStates) + ". Use a smaller grid or a library with fewer entries per tile");
+}
+
+void Layout::validate(const Library& lib) const {
+  check_grid_size(width, height);
   require(cells.size() == static_cast<size_t>(width) * static_cast<size_t>(height),
           "layout: " + std::to_string(width) + " x " + std::to_string(height) + " grid needs " +
               std::to_string(width * height) + " cells, got " + std::to_string(cells.size()));
@@ -74,6 +103,7 @@ void Layout::validate(const Library& lib) const {
     validate_prop(lib, prop);
     require(names.insert(prop.name).second, "layout: two props are named '" + prop.name + "'");
   }
+  check_state_count(lib, *this);
 }
 
 namespace {

@@ -50,10 +50,20 @@ struct Layout {
   // Throws mp::Error when the grid is inconsistent: sizes, cell count, a
   // patch index that is not a tile of `lib`, tiles of different sizes, a cell
   // size that is not the tile size, no walkable cell, a bad prop (see
-  // validate_prop) or two props with the same name.
+  // validate_prop), two props with the same name, or a grid or state count
+  // above the limits (check_grid_size, check_state_count).
   void validate(const Library& lib) const;
 
 };
+
+// Throws mp::Error when a width x height grid has more cells than
+// limits::kMaxLayoutCells (common/limits.h), before anything is allocated.
+void check_grid_size(std::int64_t width, std::int64_t height);
+// Throws mp::Error when the planning states a World would build for
+// `layout` (cells x tile entries + prop parts x portals, counted in 64 bits)
+// pass limits::kMaxWorldStates: the runtime's state ids are 32-bit. The
+// props must be valid (validate_prop).
+void check_state_count(const Library& lib, const Layout& layout);
 
 // Throws mp::Error naming the prop when it cannot be placed: patch index not
 // a Prop patch or a row's lower end (lower end, middle, upper end

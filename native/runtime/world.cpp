@@ -186,6 +186,7 @@ void World::replace_prop(int instance, const PropInstance& inst, PropLinks links
   if (keep_old) old.retired = true;
   else old.dead = true;
   next.add_slot(instance, inst, std::move(links));
+  check_state_count(*lib_, next.layout_);  // before rebuild allocates the state tables
   next.rebuild();
   if (goal_ >= 0) {
     next.goal_ = -1;
@@ -759,6 +760,7 @@ void World::set_cells(const std::vector<Cell>& cells, const std::vector<std::uin
               "repaint: cell " + cell_name(layout_, static_cast<int>(c)) + " has no tile");
     }
   }
+  check_state_count(*lib_, next.layout_);  // before rebuild allocates the state tables
   next.rebuild();
   if (goal_ >= 0) {
     next.goal_ = -1;

@@ -1,0 +1,33 @@
+#pragma once
+// Size limits on input, checked before anything is allocated (docs/limits.md
+// lists them with the reasons). They keep a lying header or an oversized
+// request from exhausting memory and keep every count inside the 32-bit
+// indices the runtime tables use; errors state the limit and the size asked.
+#include <cstdint>
+
+namespace mp::limits {
+
+// BVH (io/bvh_reader.cpp) and databases (motion/database.cpp).
+inline constexpr std::int64_t kMaxJoints = 65'536;                // joints of one skeleton
+inline constexpr std::int64_t kMaxFrames = 100'000'000;           // frames of one take
+inline constexpr std::int64_t kMaxJointFrames = 64'000'000;       // frames x joints of one database (~3.6 GB)
+inline constexpr double kMinFrameTime = 1e-4;                     // [s] 'Frame Time:' (10,000 fps)
+inline constexpr double kMaxFrameTime = 10.0;                     // [s]
+inline constexpr double kMaxFps = 10'000.0;                       // resampling target [fps]
+
+// Patch library file (library/library_file.cpp).
+inline constexpr std::int64_t kMaxLibraryChunks = 1'000'000;
+
+// EXR images (io/exr_image.cpp).
+inline constexpr std::int64_t kMaxExrSide = 65'536;               // width or height [pixels]
+inline constexpr std::int64_t kMaxExrValues = 268'435'456;        // width x height x channels (1 GiB of floats)
+// Decoded pixel bytes per byte of file a compressed EXR may claim (deflate's
+// ceiling is ~1032:1); an uncompressed file must hold every pixel byte.
+inline constexpr std::int64_t kMaxExrCompressionRatio = 1100;
+
+// Layouts and crowds (runtime/).
+inline constexpr std::int64_t kMaxLayoutCells = 16'777'216;       // width x height (4096 x 4096)
+inline constexpr std::int64_t kMaxWorldStates = 50'000'000;       // tile states (cells x entries) + prop states
+inline constexpr std::int64_t kMaxCharacters = 1'000'000;
+
+}  // namespace mp::limits

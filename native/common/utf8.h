@@ -1,0 +1,18 @@
+#pragma once
+// UTF-8 checks for text that reaches Python strings or error messages: a
+// name with bytes Python's strict decoder refuses must become a clear
+// mp::Error, never a UnicodeDecodeError without the file's name.
+#include <string>
+#include <string_view>
+
+namespace mp {
+
+// The rules of Python's strict UTF-8 decoder (no overlongs, no surrogates).
+bool valid_utf8(std::string_view s);
+
+// `s` with every byte that is not part of valid UTF-8, and every control
+// character, written as \xNN (safe to put into a message); at most
+// `max_bytes` of `s` are shown, "..." marks the cut.
+std::string printable(std::string_view s, size_t max_bytes = 80);
+
+}  // namespace mp
