@@ -9,7 +9,7 @@ namespace mp::limits {
 
 // BVH (io/bvh_reader.cpp) and databases (motion/database.cpp).
 inline constexpr std::int64_t kMaxJoints = 65'536;                // joints of one skeleton
-inline constexpr std::int64_t kMaxFrames = 100'000'000;           // frames of one take
+inline constexpr std::int64_t kMaxFrames = 1'000'000'000;         // frames of one take (and never more than its lines)
 inline constexpr std::int64_t kMaxJointFrames = 64'000'000;       // frames x joints of one database (~3.6 GB)
 inline constexpr double kMinFrameTime = 1e-4;                     // [s] 'Frame Time:' (10,000 fps)
 inline constexpr double kMaxFrameTime = 10.0;                     // [s]

@@ -6,6 +6,7 @@
 
 #include "common/error.h"
 #include "common/limits.h"
+#include "common/text.h"
 
 namespace mp {
 
@@ -14,8 +15,8 @@ Database load_bvh_files(const std::vector<std::string>& paths, const LoadOptions
   // 0 = keep the files' rate; anything else must be a usable rate (NaN or
   // -1 must not silently mean "no resampling").
   if (options.target_fps != 0.0 && !(options.target_fps > 0.0 && options.target_fps <= limits::kMaxFps))
-    fail("target frame rate " + std::to_string(options.target_fps) + " must be above 0 and at most " +
-         std::to_string(limits::kMaxFps) + " fps (or 0 to keep the files' rate)");
+    fail("target frame rate " + short_number(options.target_fps) + " must be positive and at most " +
+         short_number(limits::kMaxFps) + " fps (or 0 to keep the files' rate)");
   std::vector<Database> parts(paths.size());
   std::vector<std::string> errors(paths.size());
   std::atomic<size_t> next{0};

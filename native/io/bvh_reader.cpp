@@ -6,7 +6,6 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <cstring>
 #include <thread>
 #include <unordered_set>
@@ -14,18 +13,11 @@
 #include "common/error.h"
 #include "common/file_io.h"
 #include "common/limits.h"
-#include "common/utf8.h"
+#include "common/text.h"
 #include "io/bvh.h"
 
 namespace mp {
 namespace {
-
-// "%g" of a number for messages (std::to_string writes 1e300 with 301 digits).
-std::string short_number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
 
 bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
 

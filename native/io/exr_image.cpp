@@ -3,7 +3,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <iterator>
 #include <exception>
 
 #include <ImfChannelList.h>
@@ -17,6 +16,7 @@
 #include "common/error.h"
 #include "common/file_io.h"
 #include "common/limits.h"
+#include "common/text.h"
 
 namespace mp {
 
@@ -103,7 +103,8 @@ std::int64_t pixel_bytes(const Imf::ChannelList& channels) {
 // file's size before a pixel is allocated (a 600-byte file must not claim a
 // gigapixel image).
 void check_exr_size(const Imf::Header& header, std::int64_t width, std::int64_t height, size_t file_bytes) {
-  const std::int64_t C = static_cast<std::int64_t>(std::distance(header.channels().begin(), header.channels().end()));
+  std::int64_t C = 0;
+  for (auto it = header.channels().begin(); it != header.channels().end(); ++it) ++C;
   require(C > 0 && width > 0 && height > 0, "no channels or empty data window");
   if (width > limits::kMaxExrSide || height > limits::kMaxExrSide || width * height * C > limits::kMaxExrValues)
     fail("data window " + std::to_string(width) + " x " + std::to_string(height) + " pixels x " + std::to_string(C) +
@@ -159,8 +160,10 @@ ExrImage read_exr_bytes(const std::string& bytes, const std::string& source) {
     check_exr_size(file.header(), width, height, bytes.size());
     im.width = static_cast<int>(width);
     im.height = static_cast<int>(height);
-    for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it)
+    for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it) {
+      if (!valid_utf8(it.name())) fail("channel name '" + printable(it.name()) + "' is not UTF-8 text");
       im.channels.push_back(it.name());
+    }
     read_pixels(file, im);
     check_finite_pixels(im);
   } catch (const mp::Error& e) {

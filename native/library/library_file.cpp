@@ -9,7 +9,7 @@
 #include "common/error.h"
 #include "common/file_io.h"
 #include "common/limits.h"
-#include "common/utf8.h"
+#include "common/text.h"
 #include "library/library_binary.h"
 
 namespace mp {

@@ -6,6 +6,7 @@
 
 #include "common/error.h"
 #include "common/limits.h"
+#include "common/text.h"
 
 namespace mp {
 
@@ -149,8 +150,8 @@ void check_database_size(std::int64_t frames, std::int64_t joints, const std::st
 
 Database resample(const Database& db, double target_fps) {
   if (!(std::isfinite(target_fps) && target_fps > 0.0 && target_fps <= limits::kMaxFps))
-    fail("resample: target frame rate " + std::to_string(target_fps) + " must be a number above 0 and at most " +
-         std::to_string(limits::kMaxFps) + " fps");
+    fail("resample: target frame rate " + short_number(target_fps) + " must be positive and at most " +
+         short_number(limits::kMaxFps) + " fps");
   Database out;
   out.skeleton = db.skeleton;
   out.fps = target_fps;
@@ -165,13 +166,13 @@ Database resample(const Database& db, double target_fps) {
     const double c = std::floor((t.frame_count - 1) / ratio + 1e-9) + 1;
     // Bounded in floating point before any integer conversion or allocation.
     if (!(c <= static_cast<double>(limits::kMaxFrames)) || total + static_cast<std::int64_t>(c) > limits::kMaxFrames)
-      fail(t.source + ": resampling to " + std::to_string(target_fps) + " fps gives more than the limit of " +
+      fail(t.source + ": resampling to " + short_number(target_fps) + " fps gives more than the limit of " +
            std::to_string(limits::kMaxFrames) + " frames; choose a lower frame rate");
     counts.push_back(static_cast<int>(c));
     total += counts.back();
   }
   check_database_size(total, n, (db.takes.empty() ? std::string("database") : db.takes.front().source) +
-                                    " resampled to " + std::to_string(target_fps) + " fps");
+                                    " resampled to " + short_number(target_fps) + " fps");
   out.resize_frames(static_cast<int>(total));
   int next = 0;
   for (size_t ti = 0; ti < db.takes.size(); ++ti) {

@@ -66,8 +66,8 @@ TEST(frame_time_range) {
 TEST(resample_rate_is_checked_and_bounded) {
   const Database db = parse_bvh(kTwoFrames, "t.bvh");
   CHECK_THROWS(resample(db, 1e9), "at most 10000 fps");
-  CHECK_THROWS(resample(db, -1), "must be a number above 0");
-  CHECK_THROWS(resample(db, std::nan("")), "must be a number above 0");
+  CHECK_THROWS(resample(db, -1), "must be positive and at most");
+  CHECK_THROWS(resample(db, std::nan("")), "must be positive and at most");
   CHECK(resample(db, 10000).frame_count() == 401);
   // 2,000 frames of 100 joints at 25 fps -> 10,000 fps: 80 M joint poses,
   // refused before allocating.

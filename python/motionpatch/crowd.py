@@ -89,7 +89,7 @@ class Crowd:
         if layout.cell_size is not None:
             for p in used:
                 size = library.patch(p).size[0]
-                if abs(size - float(layout.cell_size)) > 1e-4:
+                if not abs(size - float(layout.cell_size)) <= 1e-4:  # (NaN is refused too)
                     raise MotionPatchError(f"layout: cell size {layout.cell_size} m differs from tile "
                                            f"'{library.patch(p).name}' ({size} m)")
         w = layout.width

@@ -1,7 +1,7 @@
 #pragma once
-// UTF-8 checks for text that reaches Python strings or error messages: a
-// name with bytes Python's strict decoder refuses must become a clear
-// mp::Error, never a UnicodeDecodeError without the file's name.
+// Text for names and messages: UTF-8 checks (a name with bytes Python's
+// strict decoder refuses must become a clear mp::Error, never a
+// UnicodeDecodeError without the file's name) and numbers for messages.
 #include <string>
 #include <string_view>
 
@@ -14,5 +14,8 @@ bool valid_utf8(std::string_view s);
 // character, written as \xNN (safe to put into a message); at most
 // `max_bytes` of `s` are shown, "..." marks the cut.
 std::string printable(std::string_view s, size_t max_bytes = 80);
+
+// "%g" with 6 digits (std::to_string writes 10000.000000, and 1e300 with 301 digits).
+std::string short_number(double value);
 
 }  // namespace mp

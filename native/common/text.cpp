@@ -1,4 +1,4 @@
-#include "common/utf8.h"
+#include "common/text.h"
 
 #include <cstdio>
 
@@ -53,6 +53,12 @@ std::string printable(std::string_view s, size_t max_bytes) {
   }
   if (i < s.size()) out += "...";
   return out;
+}
+
+std::string short_number(double value) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", value);
+  return buf;
 }
 
 }  // namespace mp
