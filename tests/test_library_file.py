@@ -18,10 +18,13 @@ CHUNK_ENTRY = 24
 
 
 def reseal(data: bytes | bytearray) -> bytes:
-    """Recompute the payload checksum (standard CRC-32, as zlib) so a test
-    edit reaches the parser instead of the checksum check."""
+    """Recompute the payload checksum (standard CRC-32, as zlib) and, from
+    format version 3, the header seal (CRC-32 of header bytes 0..27 in bytes
+    28..31) so a test edit reaches the parser instead of the checksum check."""
     data = bytearray(data)
     data[24:28] = struct.pack("<I", zlib.crc32(bytes(data[HEADER:])) & 0xFFFFFFFF)
+    if struct.unpack_from("<I", data, 8)[0] >= 3:
+        data[28:32] = struct.pack("<I", zlib.crc32(bytes(data[:28])) & 0xFFFFFFFF)
     return bytes(data)
 
 
@@ -53,10 +56,11 @@ def test_round_trip_file(tmp_path):
 def test_header_is_as_documented():
     data = make_small_library().to_bytes()
     assert data[:8] == b"\x89MPL\r\n\x1a\n"
-    version, count, payload, crc = struct.unpack_from("<IIQI", data, 8)
-    assert version == motionpatch.LIBRARY_FORMAT_VERSION == 2
+    version, count, payload, crc, seal = struct.unpack_from("<IIQII", data, 8)
+    assert version == motionpatch.LIBRARY_FORMAT_VERSION == 3
     assert payload == len(data) - HEADER
     assert crc == zlib.crc32(data[HEADER:]) & 0xFFFFFFFF
+    assert seal == zlib.crc32(data[:28]) & 0xFFFFFFFF
     tags = [c[0] for c in chunks(data)]
     assert tags[:4] == [b"INFO", b"SKEL", b"MOTN", b"SRCS"] and tags[4:] == [b"PTCH", b"PTCH"]
     for _, _, offset, size, _ in chunks(data):
@@ -153,8 +157,8 @@ def test_wrong_magic_and_short_files():
 
 def test_newer_version_is_refused_clearly():
     data = bytearray(make_small_library().to_bytes())
-    data[8:12] = struct.pack("<I", 3)
-    with pytest.raises(Error, match=r"new.mpl: patch library format version 3 is newer.*up to version 2"):
+    data[8:12] = struct.pack("<I", 4)
+    with pytest.raises(Error, match=r"new.mpl: patch library format version 4 is newer.*up to version 3"):
         motionpatch.Library.from_bytes(bytes(data), "new.mpl")
 
 
