@@ -114,3 +114,29 @@ def test_nan_cell_size_is_refused():
     layout.cell_size = float("nan")
     with pytest.raises(MotionPatchError, match="cell size nan m differs"):
         motionpatch.Crowd(lib, layout, characters=1, seed=1)
+
+
+def test_no_bit_flip_of_an_exr_map_changes_its_size_or_escapes(tmp_path):
+    """Every single-bit flip of a 4 x 4 map (569 bytes): either the same
+    shape, or a MotionPatchError (never a map of another size, as 20 x 4 was,
+    never UnicodeDecodeError from OpenEXR's message quoting the bytes).
+    Pixel bytes carry no checksum in EXR, so values may change."""
+    from motionpatch import _core
+    src = tmp_path / "map.exr"
+    _core.write_exr(str(src), np.full((4, 4, 3), 0.5, np.float32), ["B", "G", "R"])
+    good = src.read_bytes()
+    flipped = tmp_path / "flip.exr"
+    shapes, errors = set(), 0
+    for i in range(len(good)):
+        for bit in range(8):
+            data = bytearray(good)
+            data[i] ^= 1 << bit
+            flipped.write_bytes(bytes(data))
+            try:
+                pixels, _ = _core.read_exr(str(flipped))
+                shapes.add(pixels.shape[:2])
+            except MotionPatchError as e:
+                assert str(e).startswith(str(flipped)), str(e)
+                errors += 1
+    assert shapes == {(4, 4)}
+    assert errors > 0

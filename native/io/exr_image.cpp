@@ -102,7 +102,12 @@ std::int64_t pixel_bytes(const Imf::ChannelList& channels) {
 // The data window checked against limits::kMaxExrSide, kMaxExrValues and the
 // file's size before a pixel is allocated (a 600-byte file must not claim a
 // gigapixel image).
-void check_exr_size(const Imf::Header& header, std::int64_t width, std::int64_t height, size_t file_bytes) {
+// `table_end`: where the scanline offset table ends (the stream's position
+// once the header and table are read). An uncompressed scanline file is
+// exactly that plus one (y, size) pair and one line of pixels per row, so a
+// flipped bit in the data window (4 x 4 read as 8 x 4 or 4 x 3) is caught.
+void check_exr_size(const Imf::Header& header, std::int64_t width, std::int64_t height, size_t file_bytes,
+                    std::int64_t table_end) {
   std::int64_t C = 0;
   for (auto it = header.channels().begin(); it != header.channels().end(); ++it) ++C;
   require(C > 0 && width > 0 && height > 0, "no channels or empty data window");
@@ -112,6 +117,10 @@ void check_exr_size(const Imf::Header& header, std::int64_t width, std::int64_t 
          std::to_string(limits::kMaxExrValues) + " values");
   const std::int64_t data = width * height * pixel_bytes(header.channels());
   const bool raw = header.compression() == Imf::NO_COMPRESSION;
+  if (raw && !header.hasTileDescription() && file_bytes != static_cast<size_t>(table_end + height * 8 + data))
+    fail("the header describes " + std::to_string(width) + " x " + std::to_string(height) +
+         " uncompressed pixels, which take " + std::to_string(table_end + height * 8 + data) +
+         " bytes, but the file has " + std::to_string(file_bytes) + ": corrupt header or truncated file");
   const std::int64_t room = static_cast<std::int64_t>(file_bytes) * (raw ? 1 : limits::kMaxExrCompressionRatio);
   if (data > room)
     fail("the header claims " + std::to_string(width) + " x " + std::to_string(height) + " pixels (" +
@@ -157,7 +166,7 @@ ExrImage read_exr_bytes(const std::string& bytes, const std::string& source) {
     // 64-bit: max - min + 1 of two ints overflows an int.
     const std::int64_t width = static_cast<std::int64_t>(dw.max.x) - dw.min.x + 1;
     const std::int64_t height = static_cast<std::int64_t>(dw.max.y) - dw.min.y + 1;
-    check_exr_size(file.header(), width, height, bytes.size());
+    check_exr_size(file.header(), width, height, bytes.size(), static_cast<std::int64_t>(stream.tellg()));
     im.width = static_cast<int>(width);
     im.height = static_cast<int>(height);
     for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it) {
@@ -169,7 +178,7 @@ ExrImage read_exr_bytes(const std::string& bytes, const std::string& source) {
   } catch (const mp::Error& e) {
     fail(source + ": " + e.what());
   } catch (const std::exception& e) {
-    fail(source + ": cannot read EXR: " + e.what());
+    fail(source + ": cannot read EXR: " + printable(e.what(), 400));  // (OpenEXR quotes file bytes)
   }
   return im;
 }

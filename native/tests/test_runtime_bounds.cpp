@@ -115,9 +115,13 @@ TEST(exr_data_window_is_bounded_by_the_file) {
   CHECK(read_exr_bytes(with_xmax(3), "ok.exr").width == 4);
   // A header claiming 134 M pixels in a file of a few hundred bytes.
   CHECK_THROWS(read_exr_bytes(with_xmax(33554431), "big.exr"), "big.exr: data window 33554432 x 4");
-  CHECK_THROWS(read_exr_bytes(with_xmax(60000), "big.exr"), "but the file has only");
-  // One flipped bit: 4 x 4 became 20 x 4.
-  CHECK_THROWS(read_exr_bytes(with_xmax(3 ^ 16), "flip.exr"), "flip.exr");
+  CHECK_THROWS(read_exr_bytes(with_xmax(60000), "big.exr"), "but the file has");
+  // One flipped bit: 4 x 4 became 20 x 4, 8 x 4, or 4 x 3 (a cut image).
+  CHECK_THROWS(read_exr_bytes(with_xmax(3 ^ 16), "flip.exr"), "flip.exr: the header describes 20 x 4");
+  CHECK_THROWS(read_exr_bytes(with_xmax(3 ^ 4), "flip.exr"), "the header describes 8 x 4 uncompressed pixels");
+  std::string lower = good;
+  lower[xmax + 4] = static_cast<char>(3 ^ 1);  // ymax 3 -> 2
+  CHECK_THROWS(read_exr_bytes(lower, "cut.exr"), "cut.exr: the header describes 4 x 3");
   // xmax - xmin + 1 overflowing an int.
   std::string wide = with_xmax(2147483647);
   for (int i = 0; i < 4; ++i) wide[at + 21 + static_cast<size_t>(i)] = static_cast<char>(i == 3 ? 0x80 : 0);  // xmin = INT_MIN
