@@ -48,13 +48,16 @@ void check_grid_size(std::int64_t width, std::int64_t height) {
 
 void check_state_count(const Library& lib, const Layout& layout) {
   std::int64_t tile_states = 0, prop_states = 0;
-  const auto patches = static_cast<std::int64_t>(lib.patches.size());  // (cells are checked before this)
+  const auto patches = static_cast<std::int64_t>(lib.patches.size());
   for (const Cell& cell : layout.cells)
     if (cell.type != CellType::Empty && cell.patch >= 0 && cell.patch < patches)
       tile_states += static_cast<std::int64_t>(lib.patches[static_cast<size_t>(cell.patch)].entries.size());
-  for (const PropInstance& prop : layout.props) {  // (validated props: call after validate_prop)
+  for (const PropInstance& prop : layout.props) {
+    if (prop.patch < 0 || prop.patch >= patches || prop.periods < 0 || prop.periods > 1000) continue;  // validate_prop's job
     for (int part = 0; part < prop_part_count(lib, prop); ++part) {
-      const Patch& p = lib.patches[static_cast<size_t>(prop_part_patch(lib, prop, part))];
+      const int at = prop_part_patch(lib, prop, part);
+      if (at >= patches) break;
+      const Patch& p = lib.patches[static_cast<size_t>(at)];
       prop_states += static_cast<std::int64_t>(p.entries.size() + p.exits.size());
     }
   }
@@ -68,6 +71,7 @@ void check_state_count(const Library& lib, const Layout& layout) {
 
 void Layout::validate(const Library& lib) const {
   check_grid_size(width, height);
+  check_state_count(lib, *this);  // first: a huge layout is refused before the per-cell checks
   require(cells.size() == static_cast<size_t>(width) * static_cast<size_t>(height),
           "layout: " + std::to_string(width) + " x " + std::to_string(height) + " grid needs " +
               std::to_string(width * height) + " cells, got " + std::to_string(cells.size()));
@@ -76,22 +80,23 @@ void Layout::validate(const Library& lib) const {
   int walkable = 0;
   for (int c = 0; c < static_cast<int>(cells.size()); ++c) {
     const Cell& cell = cells[static_cast<size_t>(c)];
-    const std::string where = "layout cell (" + std::to_string(c % width) + ", " + std::to_string(c / width) + ")";
+    // (named only on failure: a layout may have millions of cells)
+    auto where = [&] { return "layout cell (" + std::to_string(c % width) + ", " + std::to_string(c / width) + ")"; };
     const int t = static_cast<int>(cell.type);
-    require(t >= 0 && t <= 2, where + ": unknown cell type " + std::to_string(t));
+    if (t < 0 || t > 2) fail(where() + ": unknown cell type " + std::to_string(t));
     if (cell.type == CellType::Empty) continue;
     if (cell.type == CellType::Walkable) ++walkable;
-    require(cell.patch >= 0 && cell.patch < static_cast<int>(lib.patches.size()),
-            where + ": tile index " + std::to_string(cell.patch) + " is not in the library (it has " +
+    if (!(cell.patch >= 0 && cell.patch < static_cast<int>(lib.patches.size())))
+      fail(where() + ": tile index " + std::to_string(cell.patch) + " is not in the library (it has " +
                 std::to_string(lib.patches.size()) + " patches)");
     const Patch& p = lib.patches[static_cast<size_t>(cell.patch)];
-    require(p.kind == PatchKind::Tile, where + ": patch '" + p.name + "' is not a floor tile");
-    require(p.size_x > 0 && std::abs(p.size_x - p.size_y) < 1e-4f,
-            where + ": tile '" + p.name + "' is not square (" + std::to_string(p.size_x) + " x " +
+    if (p.kind != PatchKind::Tile) fail(where() + ": patch '" + p.name + "' is not a floor tile");
+    if (!(p.size_x > 0 && std::abs(p.size_x - p.size_y) < 1e-4f))
+      fail(where() + ": tile '" + p.name + "' is not square (" + std::to_string(p.size_x) + " x " +
                 std::to_string(p.size_y) + " m)");
     if (tile_size < 0) tile_size = p.size_x;
-    require(std::abs(tile_size - p.size_x) < 1e-4,
-            where + ": tile '" + p.name + "' is " + std::to_string(p.size_x) + " m but other cells use " +
+    if (!(std::abs(tile_size - p.size_x) < 1e-4))
+      fail(where() + ": tile '" + p.name + "' is " + std::to_string(p.size_x) + " m but other cells use " +
                 std::to_string(tile_size) + " m tiles");
   }
   require(walkable > 0, "layout: no walkable cell");
@@ -103,7 +108,6 @@ void Layout::validate(const Library& lib) const {
     validate_prop(lib, prop);
     require(names.insert(prop.name).second, "layout: two props are named '" + prop.name + "'");
   }
-  check_state_count(lib, *this);
 }
 
 namespace {

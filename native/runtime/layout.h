@@ -61,8 +61,8 @@ struct Layout {
 void check_grid_size(std::int64_t width, std::int64_t height);
 // Throws mp::Error when the planning states a World would build for
 // `layout` (cells x tile entries + prop parts x portals, counted in 64 bits)
-// pass limits::kMaxWorldStates: the runtime's state ids are 32-bit. The
-// props must be valid (validate_prop).
+// pass limits::kMaxWorldStates: the runtime's state ids are 32-bit. Cells
+// and props with bad patch indices are skipped (validate reports them).
 void check_state_count(const Library& lib, const Layout& layout);
 
 // Throws mp::Error naming the prop when it cannot be placed: patch index not

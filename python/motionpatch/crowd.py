@@ -85,7 +85,7 @@ class Crowd:
         self.library = library
         self.layout = layout
         patches = layout.resolve_tiles(library)
-        used = sorted({int(p) for p in patches.ravel() if p >= 0})
+        used = [int(p) for p in np.unique(patches[patches >= 0])]  # (vectorised: millions of cells)
         if layout.cell_size is not None:
             for p in used:
                 size = library.patch(p).size[0]
