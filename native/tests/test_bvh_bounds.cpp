@@ -36,7 +36,8 @@ std::string with_frame_time(const std::string& value) {
 
 TEST(many_sibling_joints_parse) {
   // 60,000 siblings: the duplicate-name check was a linear scan per joint
-  // (quadratic, ~50 s here); with a set it takes well under a second.
+  // (quadratic: 40,000 siblings took 26 s in the issue); with a set the
+  // whole parse is linear.
   const Database db = parse_bvh(flat_skeleton(60000, 2), "wide.bvh");
   CHECK(db.joint_count() == 60001);
   CHECK(db.skeleton.joints[60000].name == "J59999");
