@@ -85,11 +85,11 @@ class Crowd:
         self.library = library
         self.layout = layout
         patches = layout.resolve_tiles(library)
-        used = sorted({int(p) for p in patches.ravel() if p >= 0})
+        used = [int(p) for p in np.unique(patches[patches >= 0])]  # (vectorised: millions of cells)
         if layout.cell_size is not None:
             for p in used:
                 size = library.patch(p).size[0]
-                if abs(size - float(layout.cell_size)) > 1e-4:
+                if not abs(size - float(layout.cell_size)) <= 1e-4:  # (NaN is refused too)
                     raise MotionPatchError(f"layout: cell size {layout.cell_size} m differs from tile "
                                            f"'{library.patch(p).name}' ({size} m)")
         w = layout.width
