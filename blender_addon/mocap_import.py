@@ -102,15 +102,34 @@ def unit_guess(path) -> dict:
         return {"error": str(e)}
 
 
-def import_files(context, paths, scale=1.0, position_mode="replace", rotate_mode='NATIVE', frame_start=1):
-    """Import each BVH file into its own armature; returns [(path, object, db)].
-    Reads every file first, so a bad file changes nothing in the scene."""
+GUESS_HINT = "in Blender: switch off Guess units in the Mocap panel and set Scale"
+
+
+def read_files(paths, scale=None, position_mode="replace"):
+    """[(path, db, guess)] for every BVH file, nothing imported yet.
+    scale None: the core's one guesser decides scale, up axis and position
+    rule (db in metres, +Y up); a guess that fails raises, naming the file.
+    A given scale wins and reads exactly as Blender's importer with that Scale
+    (the guess is only shown, or {"error": why})."""
     import motionpatch
 
     files = motionpatch.find_bvh_files(paths)
-    dbs = [(f, motionpatch.load_bvh(f, scale=scale, position_mode=position_mode)) for f in files]
+    if scale is not None:
+        return [(f, motionpatch.load_bvh(f, scale=scale, position_mode=position_mode), unit_guess(f))
+                for f in files]
+    try:
+        takes = motionpatch.read_takes(files)
+    except motionpatch.MotionPatchError as e:
+        raise motionpatch.MotionPatchError(f"{e} ({GUESS_HINT})") from None
+    return [(f, db, guess) for f, (db, guess) in zip(files, takes)]
+
+
+def import_files(context, paths, scale=None, position_mode="replace", rotate_mode='NATIVE', frame_start=1):
+    """Import each BVH file into its own armature; returns [(path, object, db,
+    guess)] with guess["scale"] the metres per unit used (see read_files).
+    Reads every file first, so a bad file changes nothing in the scene."""
     out = []
-    for f, db in dbs:
-        ob = import_database(context, db, display_name(f), scale, rotate_mode, frame_start)
-        out.append((f, ob, db))
+    for f, db, guess in read_files(paths, scale, position_mode):
+        used = guess["scale"] if scale is None else scale
+        out.append((f, import_database(context, db, display_name(f), used, rotate_mode, frame_start), db, guess))
     return out

@@ -27,9 +27,12 @@ class MP_PT_mocap(_Panel, bpy.types.Panel):
         s = context.scene.motion_patches
         col = self.layout.column()
         row = col.row(align=True)
-        row.prop(s, "import_scale")
+        row.prop(s, "import_guess_units")
         row.prop(s, "rotate_mode", text="")
-        col.prop(s, "position_mode")
+        sub = col.column(align=True)
+        sub.enabled = not s.import_guess_units
+        sub.prop(s, "import_scale")
+        sub.prop(s, "position_mode")
         col.operator("motion_patches.import_bvh", icon='IMPORT')
         row = col.row()
         row.template_list("MP_UL_sources", "", s, "sources", s, "active_source", rows=4)

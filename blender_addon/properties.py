@@ -44,7 +44,8 @@ class MotionSource(bpy.types.PropertyGroup):
     fps: FloatProperty(name="FPS", min=0.0)
     use: BoolProperty(name="Use", default=True, description="Use this take when building")
     armature: PointerProperty(name="Armature", type=bpy.types.Object)
-    import_scale: FloatProperty(name="Import scale", min=0.0, description="Scale the take was imported with")
+    import_scale: FloatProperty(name="Import scale", min=0.0,
+                                description="Scale the take was imported with (metres per file unit when guessed)")
     guessed_scale: FloatProperty(name="Guessed m/unit", min=0.0,
                                  description="Metres per file unit the core guessed from the take's proportions "
                                              "(0 = could not be guessed)")
@@ -70,11 +71,16 @@ class SceneSettings(bpy.types.PropertyGroup):
     # Mocap
     sources: CollectionProperty(type=MotionSource)
     active_source: IntProperty(default=0)
+    import_guess_units: BoolProperty(
+        name="Guess units", default=True,
+        description="Import every take in metres, Z up, with the scale, up axis and position rule the core "
+                    "guesses from its proportions (shown per source); off: use Scale and Positions")
     import_scale: FloatProperty(
         name="Scale", default=1.0, min=1e-6, max=1e6, soft_min=0.001, soft_max=10.0,
-        description="Multiplies every length on import, as Blender's importer Scale (1.0 keeps file units; "
-                    "0.01 turns centimetres into metres)")
-    position_mode: EnumProperty(name="Positions", items=POSITION_MODES, default='replace')
+        description="Without Guess units: multiplies every length on import, as Blender's importer Scale "
+                    "(1.0 keeps file units; 0.01 turns centimetres into metres)")
+    position_mode: EnumProperty(name="Positions", items=POSITION_MODES, default='replace',
+                                description="Without Guess units: how position channels combine with OFFSET")
     rotate_mode: EnumProperty(
         name="Rotation", default='NATIVE',
         items=(('NATIVE', "Native Euler", "Per-bone Euler order from the file (Blender's importer default)"),

@@ -33,6 +33,7 @@ def test_import_matches_blender_importer(blank, mocap_dir, rel, rotate_mode):
     scale = 0.01 if "bandai" in rel else 1.0
     ref = _reference(path, scale)
     s = blank.scene.motion_patches
+    s.import_guess_units = False  # the given Scale wins
     s.import_scale = scale
     s.rotate_mode = rotate_mode
     assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}
@@ -105,9 +106,10 @@ def test_unreadable_bvh_reports_error_and_changes_nothing(blank, tmp_path, mocap
 
 
 def test_import_shows_the_guessed_scale(blank, mocap_dir):
-    """The Mocap panel shows per source the core's unit guess and the scale
-    it was imported with (SFU: inches, imported in file units)."""
+    """Without Guess units the take is imported at the given scale and the
+    Mocap panel still shows the core's guess (SFU: inches)."""
     s = blank.scene.motion_patches
+    s.import_guess_units = False
     s.import_scale = 1.0
     path = mocap_dir / "sfu_motionviewer/HopOverObstacle001.bvh"
     assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}
@@ -116,3 +118,70 @@ def test_import_shows_the_guessed_scale(blank, mocap_dir):
     assert src.import_scale == pytest.approx(1.0)
     assert "(inch)" in src.units and "leg length" in src.units
     assert s.guess_units  # building guesses too unless switched off
+
+
+CMU_UNIT = 0.0254 / 0.45  # the CMU ASF length unit the cgspeed conversions keep
+GUESSED = [("sfu_motionviewer/HopOverObstacle001.bvh", 0.0254),  # inches
+           ("cmu_3dsmax_bvh11/131_01.bvh", CMU_UNIT)]           # CMU units: the pelvis ~17 units up
+
+
+def _pelvis_height(context, ob, frames) -> float:
+    """Median world height of the evaluated Hips head over frames [m]."""
+    heights = []
+    for f in frames:
+        context.scene.frame_set(f)
+        heights.append(bone_heads(ob)["Hips"].z)
+    return float(np.median(heights))
+
+
+@pytest.mark.parametrize("rel,unit", GUESSED)
+def test_default_import_applies_the_guessed_units(blank, mocap_dir, rel, unit):
+    """Default settings: the core's guess is applied, so a take in inches or
+    CMU units stands a human height in metres (pelvis 0.8-1.1 m) and matches
+    Blender's importer at the unit its source documents; the report says
+    the scale. (The old import used Scale 1.0: pelvis at 17-35 m.)"""
+    path = mocap_dir / rel
+    ref = _reference(path, unit)
+    s = blank.scene.motion_patches
+    assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}  # default settings
+    src = s.sources[-1]
+    frames = range(1, src.frame_count + 1, max(1, src.frame_count // 20))
+    assert 0.8 < _pelvis_height(blank, src.armature, frames) < 1.1
+    assert src.import_scale == pytest.approx(unit) and src.guessed_scale == pytest.approx(unit)
+    assert s.import_guess_units and s.import_scale == 1.0  # the defaults did it
+    for f in (1, src.frame_count // 2):
+        blank.scene.frame_set(f)
+        ours, theirs = bone_heads(src.armature), bone_heads(ref)
+        assert max((ours[n] - theirs[n]).length for n in ours) < 1e-4, f
+
+
+def test_manual_scale_wins_when_guessing_is_off(blank, mocap_dir):
+    path = mocap_dir / GUESSED[1][0]
+    s = blank.scene.motion_patches
+    s.import_guess_units = False
+    s.import_scale = 0.5
+    assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}
+    src = s.sources[-1]
+    assert src.import_scale == 0.5 and src.guessed_scale == pytest.approx(CMU_UNIT)
+    frames = range(1, src.frame_count + 1, max(1, src.frame_count // 20))
+    ratio = _pelvis_height(blank, src.armature, frames) / 0.5
+    s.import_guess_units = True
+    assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}
+    assert ratio * CMU_UNIT == pytest.approx(_pelvis_height(blank, s.sources[-1].armature, frames), rel=1e-4)
+
+
+def test_failed_guess_refuses_naming_the_file(blank, tmp_path):
+    """Implausible proportions and no manual scale: an error naming the file
+    and saying what to switch; the scene is unchanged. A manual scale imports it."""
+    from test_units_guess import stick_figure
+    bad = stick_figure(tmp_path, hip=100.0)  # the pelvis 2.2 leg lengths over the feet
+    s = blank.scene.motion_patches
+    before = (len(bpy.data.objects), len(bpy.data.actions), len(bpy.data.armatures))
+    with pytest.raises(RuntimeError, match=r"figure\.bvh.*implausible.*Guess units"):
+        bpy.ops.motion_patches.import_bvh(filepath=str(bad))
+    assert (len(bpy.data.objects), len(bpy.data.actions), len(bpy.data.armatures)) == before
+    assert len(s.sources) == 0
+    s.import_guess_units = False
+    s.import_scale = 0.01
+    assert bpy.ops.motion_patches.import_bvh(filepath=str(bad)) == {'FINISHED'}
+    assert s.sources[-1].import_scale == pytest.approx(0.01) and s.sources[-1].guessed_scale == 0.0

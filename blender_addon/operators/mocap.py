@@ -39,16 +39,16 @@ class MP_OT_import_bvh(bpy.types.Operator, ImportHelper):
             return {'CANCELLED'}
         try:
             engine.api()  # a missing native build fails here, loudly
-            imported = mocap_import.import_files(context, paths, scale=settings.import_scale,
+            scale = None if settings.import_guess_units else settings.import_scale
+            imported = mocap_import.import_files(context, paths, scale=scale,
                                                  position_mode=settings.position_mode,
                                                  rotate_mode=settings.rotate_mode)
         except Exception as e:  # MotionPatchError (file, line, expectation) or I/O errors
             self.report({'ERROR'}, f"BVH import failed: {e}")
             return {'CANCELLED'}
-        for path, ob, db in imported:
-            guess = mocap_import.unit_guess(path)
+        for path, ob, db, guess in imported:
             src = settings.sources.add()
-            src.import_scale = settings.import_scale
+            src.import_scale = guess["scale"] if scale is None else scale
             src.guessed_scale = guess.get("scale") or 0.0
             src.units = guess.get("description", guess.get("error", ""))
             src.name = ob.name
@@ -58,10 +58,18 @@ class MP_OT_import_bvh(bpy.types.Operator, ImportHelper):
             src.fps = db.fps
             src.armature = ob
         settings.active_source = len(settings.sources) - 1
-        last = settings.sources[-1] if imported else None
-        units = f"; units of {last.name}: {last.units}" if last is not None and last.units else ""
-        self.report({'INFO'}, f"Imported {len(imported)} BVH file(s) at scale {settings.import_scale:.4g}{units}")
+        self.report({'INFO'}, _import_summary(settings.sources[len(settings.sources) - len(imported):],
+                                              guessed=scale is None))
         return {'FINISHED'}
+
+
+def _import_summary(sources, guessed: bool) -> str:
+    """"Imported 3 BVH file(s) at scale 0.0254 (guessed); units of X: ..."."""
+    scales = sorted({round(src.import_scale, 12) for src in sources})
+    how = "guessed" if guessed else "given"
+    text = f"Imported {len(sources)} BVH file(s) at scale {', '.join(f'{x:.4g}' for x in scales)} ({how})"
+    last = sources[-1] if len(sources) else None
+    return text + (f"; units of {last.name}: {last.units}" if last is not None and last.units else "")
 
 
 class MP_OT_source_remove(bpy.types.Operator):
