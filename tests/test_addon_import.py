@@ -155,6 +155,26 @@ def test_default_import_applies_the_guessed_units(blank, mocap_dir, rel, unit):
         assert max((ours[n] - theirs[n]).length for n in ours) < 1e-4, f
 
 
+def test_default_import_turns_a_z_up_file_up(blank, mocap_dir, tmp_path):
+    """The guessed up axis is applied: the SFU take rewritten Z up (inches)
+    stands exactly where the original Y-up take does."""
+    import motionpatch
+    from test_units_guess import write_z_up
+    path = mocap_dir / GUESSED[0][0]
+    z_path = tmp_path / "z_up.bvh"
+    write_z_up(motionpatch.read_takes(path)[0][0], z_path, 0.0254)
+    s = blank.scene.motion_patches
+    assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}
+    assert bpy.ops.motion_patches.import_bvh(filepath=str(z_path)) == {'FINISHED'}
+    y_src, z_src = s.sources[0], s.sources[1]
+    assert "+Z up" in z_src.units and z_src.import_scale == pytest.approx(0.0254)
+    for f in (1, 300, y_src.frame_count):
+        blank.scene.frame_set(f)
+        ours, theirs = bone_heads(z_src.armature), bone_heads(y_src.armature)
+        assert max((ours[n] - theirs[n]).length for n in ours) < 1e-4, f
+    assert 0.8 < _pelvis_height(blank, z_src.armature, range(1, z_src.frame_count, 50)) < 1.1
+
+
 def test_manual_scale_wins_when_guessing_is_off(blank, mocap_dir):
     path = mocap_dir / GUESSED[1][0]
     s = blank.scene.motion_patches

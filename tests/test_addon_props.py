@@ -19,6 +19,7 @@ from addon_props_fixtures import BOX_TAKE, OBSTACLE_TAKES, mocap_file, tile_libr
 
 def import_take(context, path, scale, mode):
     s = context.scene.motion_patches
+    s.import_guess_units = False  # this scale and rule, not the guess
     s.import_scale = scale
     s.position_mode = mode
     s.rotate_mode = 'QUATERNION'

@@ -116,13 +116,12 @@ def test_odd_units_are_estimated_not_snapped(tmp_path, cmu_walk, factor):
     assert g["scale"] == pytest.approx(factor, rel=0.05), g["description"]
 
 
-def test_z_up_file_is_turned_to_y_up(tmp_path, mocap_dir):
-    db, _ = mp.read_takes(mocap_dir / FAMILIES[9][0])[0]  # SFU: root joint is the Hips, OFFSET 0
-    ref = db.world_positions(z_up=False)
+def write_z_up(db: _core.Database, path, scale: float) -> None:
+    """db (root joint at the Hips, OFFSET 0) written as a Z-up BVH: the root
+    turned +90 degrees about X, so file Y (up) becomes Z."""
     z_up = db.copy()
     rot = z_up.local_rotations  # NumPy views of the buffers
     trans = z_up.local_translations
-    # +90 degrees about X: file Y (up) becomes Z.
     q = np.array([np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0])
     w1, x1, y1, z1 = q
     w2, x2, y2, z2 = np.moveaxis(rot[:, 0].copy(), -1, 0)
@@ -130,8 +129,14 @@ def test_z_up_file_is_turned_to_y_up(tmp_path, mocap_dir):
                           w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
     t = trans[:, 0].copy()
     trans[:, 0] = np.stack([t[:, 0], -t[:, 2], t[:, 1]], -1)
+    z_up.write_bvh(str(path), scale=scale)
+
+
+def test_z_up_file_is_turned_to_y_up(tmp_path, mocap_dir):
+    db, _ = mp.read_takes(mocap_dir / FAMILIES[9][0])[0]  # SFU: root joint is the Hips, OFFSET 0
+    ref = db.world_positions(z_up=False)
     path = tmp_path / "z_up.bvh"
-    z_up.write_bvh(str(path), scale=INCH)
+    write_z_up(db, path, INCH)
     back, g = mp.read_takes(path)[0]
     assert g["up"] == "+Z" and g["unit"] == "inch"
     assert np.abs(back.world_positions(z_up=False) - ref).max() < 1e-4  # metres, back to Y up
