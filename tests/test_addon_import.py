@@ -135,7 +135,7 @@ def _pelvis_height(context, ob, frames) -> float:
 
 
 @pytest.mark.parametrize("rel,unit", GUESSED)
-def test_default_import_applies_the_guessed_units(blank, mocap_dir, rel, unit):
+def test_default_import_applies_the_guessed_units(blank, mocap_dir, rel, unit, capfd):
     """Default settings: the core's guess is applied, so a take in inches or
     CMU units stands a human height in metres (pelvis 0.8-1.1 m) and matches
     Blender's importer at the unit its source documents; the report says
@@ -149,6 +149,7 @@ def test_default_import_applies_the_guessed_units(blank, mocap_dir, rel, unit):
     assert 0.8 < _pelvis_height(blank, src.armature, frames) < 1.1
     assert src.import_scale == pytest.approx(unit) and src.guessed_scale == pytest.approx(unit)
     assert s.import_guess_units and s.import_scale == 1.0  # the defaults did it
+    assert f"at scale {unit:.4g} (guessed)" in capfd.readouterr().out  # the INFO report
     for f in (1, src.frame_count // 2):
         blank.scene.frame_set(f)
         ours, theirs = bone_heads(src.armature), bone_heads(ref)
