@@ -12,6 +12,7 @@
 #include "build/strong_components.h"
 #include "build/tile_check.h"
 #include "common/error.h"
+#include "library/tile_words.h"
 
 namespace py = pybind11;
 
@@ -205,4 +206,13 @@ MP_BINDINGS(build) {
     py::gil_scoped_release release;
     return mp::fold_error(db);
   }, py::arg("db"), "Largest joint position error [m] from folding per-frame translations into the root.");
+
+  m.def("tile_kind_words", [](int mask) { return mp::kind_words(mask); }, py::arg("mask"),
+        "The tile kind of a cell with these open sides (bit s = side s, S E N W), in words.");
+  m.def("sides_words", [](int mask) { return mp::sides_words(mask); }, py::arg("mask"),
+        "Open sides (bit s = side s, S E N W) in words: 'the south and north sides'.");
+  m.def("missing_ways", [](const mp::Library& lib, int patch, int mask) {
+    return mp::missing_ways(tile_of(lib, patch), mask);
+  }, py::arg("library"), py::arg("patch"), py::arg("mask"),
+     "Why the tile cannot serve a cell with open sides `mask`, in words ('' when it can).");
 }

@@ -10,6 +10,7 @@
 #include "build/library_motion.h"
 #include "build/portals.h"
 #include "build/pruning.h"
+#include "build/source_report.h"
 #include "build/tile_kinds.h"
 #include "common/error.h"
 
@@ -152,6 +153,9 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
     pruned.rounds += again.rounds;
   }
   times.add("pruning", seconds_since(t));
+  const TurnCoverage turns = count_turns(portals, found);
+  const std::vector<SourceUsage> usage =
+      count_source_usage(db, similar, portals, found, BuildOutcome{&pruned.pair_alive, &pruned.connection_alive});
 
   // Assembly: compact indices, samples, library motion of the used frames.
   t = Clock::now();
@@ -289,6 +293,7 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
                                JsonObject::number(path.forward_axis.z()) + "]");
   JsonObject info;
   info.add("builder", "tile").add("params", params).add("counts", counts).add("seconds", times).add("motion", motion);
+  info.raw("sources", source_usage_json(usage)).raw("turns", turn_coverage_json(turns));
   lib.build_info = info.str();
   lib.patches.push_back(std::move(tile));
   report_progress(progress, "done", 1.0);

@@ -74,6 +74,7 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   slot_inside_.assign(static_cast<size_t>(world_.slot_count()), 0);
   stats_.props.assign(static_cast<size_t>(world_.prop_count()), PropUseStats{});
   setup_ = make_measure_setup(mo, params.measure_params);
+  floor_root_ = detect_floor_root(mo, setup_.offsets);
   if (params.measure) source_ = measure_source(lib, setup_);
   blend_.resize(static_cast<size_t>(params.characters));
   for (auto& b : blend_) {

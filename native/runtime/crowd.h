@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "library/patch.h"
+#include "runtime/floor_root.h"
 #include "runtime/layout.h"
 #include "runtime/measure.h"
 #include "runtime/random.h"
@@ -199,6 +200,7 @@ class Crowd {
   std::vector<double> pos_now_;  // characters x 2: ground positions of the frame being measured
   CrowdStats stats_;
   MeasureSetup setup_;
+  FloorRoot floor_root_;  // joint 0 follows the character when it is a floor reference
   MotionStats source_;
   int default_patch_ = -1;
   PropConnector connect_;

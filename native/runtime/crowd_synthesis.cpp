@@ -10,7 +10,8 @@
 // some skeletons put joint 0 far from the body (Bandai Namco joint_Root sits
 // metres away), and offsets on a long lever would swing the body. The chain
 // from joint 0 down to the pelvis plays its source rotations; joint 0's
-// world transform is recovered from the blended pelvis pose.
+// world transform is recovered from the blended pelvis pose; a floor-reference
+// root (floor_root.h) is instead put under the pelvis, turned with the heading.
 //
 // Smoothing = inertialization by a decaying offset (after Bollo 2016 and
 // Holden's spring-based formulation): where the played source frame is not
@@ -25,6 +26,7 @@
 #include <cmath>
 
 #include "runtime/crowd.h"
+#include "runtime/floor_root.h"
 
 namespace mp {
 
@@ -32,6 +34,12 @@ using rt::Q4;
 using rt::V3;
 
 namespace {
+
+// q and -q are the same rotation: keep q on the side of `prev` (if any).
+inline void keep_hemisphere(float* q, const float* prev) {
+  if (prev && q[0] * prev[0] + q[1] * prev[1] + q[2] * prev[2] + q[3] * prev[3] < 0)
+    for (int i = 0; i < 4; ++i) q[i] = -q[i];
+}
 
 inline void decay(float* x, float* v, float y, float dt, float eydt) {
   // Critically damped spring towards 0, exact step of length dt (eydt = exp(-y dt)).
@@ -176,7 +184,13 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
       // recover joint 0: R0 = Rp * C^-1, P0 = Pp - R0 d.
       const Q4 pelvis_rot = rt::load_q(out.data());
       const V3 pelvis_pos = root;
-      {
+      if (floor_root_.active) {
+        // A floor-reference root follows the character (floor_root.h).
+        root = place_floor_root(floor_root_, setup_.offsets, pelvis_rot, pelvis_pos, out.data());
+        keep_hemisphere(&out[0], b.out_count >= 1 ? b.prev_root : nullptr);
+        const size_t first = static_cast<size_t>(4 * floor_root_.chain.front());
+        keep_hemisphere(&out[first], b.out_count >= 1 ? &b.prev[first] : nullptr);
+      } else {
         Q4 C;
         V3 d;
         chain_of(out.data(), C, d);

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "common/error.h"
+#include "library/tile_words.h"
 
 namespace mp {
 
@@ -16,12 +17,10 @@ std::string cell_name(const Layout& l, int c) {
   return "(" + std::to_string(c % l.width) + ", " + std::to_string(c / l.width) + ")";
 }
 
-std::string mask_name(int m) {
-  static const char* names[4] = {"S", "E", "N", "W"};
-  std::string s;
-  for (int b = 0; b < 4; ++b)
-    if (m & (1 << b)) s += names[b];
-  return s.empty() ? "none" : s;
+// "cell (3, 2) [column 3, row 2 from the south-west]": i along +X, j along +Y.
+std::string cell_words(const Layout& l, int c) {
+  return "cell " + cell_name(l, c) + " [column " + std::to_string(c % l.width) + ", row " + std::to_string(c / l.width) +
+         " from the south-west]";
 }
 
 inline int side_bit(Side s) { return s == Side::Face ? 0 : 1 << static_cast<int>(s); }
@@ -297,14 +296,14 @@ void World::rebuild() {
     }
     masks_[static_cast<size_t>(c)] = static_cast<std::uint8_t>(m);
     const Patch& p = patch(c);
-    const std::string where = "cell " + cell_name(layout_, c) + " (tile '" + p.name + "', open sides " + mask_name(m) + ")";
+    const std::string where = cell_words(layout_, c) + ", tile '" + p.name + "', open to " + sides_words(m) + " (" +
+                              kind_words(m) + ")";
     if (m == 0) {
       problems.push_back(where + ": no present neighbour with the same tile, a character could never leave it");
       continue;
     }
     if (!((p.complete_masks >> m) & 1)) {
-      problems.push_back(where + ": the tile is not complete for this kind (Patch::complete_masks lacks bit " +
-                         std::to_string(m) + ")");
+      problems.push_back(where + ": the tile has no motion for this kind of cell: " + missing_ways(p, m));
       continue;
     }
     auto t = table_for(layout_.cells[static_cast<size_t>(c)].patch, m);
@@ -322,6 +321,8 @@ void World::rebuild() {
     std::string msg = "layout needs tile kinds the library cannot serve (" + std::to_string(problems.size()) + " cells):";
     for (size_t i = 0; i < problems.size() && i < 12; ++i) msg += "\n  " + problems[i];
     if (problems.size() > 12) msg += "\n  ...";
+    msg += "\nPaint those cells so their open sides match kinds the tile has (motionpatch build-tile lists them), "
+           "or build the tile from takes that make the missing turns.";
     fail(msg);
   }
   require(walkable > 0, "layout: no walkable cell");

@@ -90,6 +90,9 @@ def run(args) -> int:
         info = build_report(lib)
         info["retarget"] = retarget_record
         lib.build_info = json.dumps(info)
+    problem, warnings = _judge(lib, args)
+    if problem:
+        raise _core.MotionPatchError(problem + f" Nothing was written to {args.out}.")
     lib.save(args.out)
     if args.plot:
         from ..tile_plot import plot_tile
@@ -97,9 +100,38 @@ def run(args) -> int:
         plot_tile(lib, args.plot)
     seconds = time.perf_counter() - started
     if args.json:
-        print(json.dumps({"library": args.out, "files": len(files), "summary": tile_summary(lib),
-                          "report": build_report(lib), "seconds_with_loading": seconds}, indent=2))
+        report = build_report(lib)
+        print(json.dumps({"library": args.out, "files": len(files), "ok": True, "summary": tile_summary(lib),
+                          "sources": report.get("sources", []), "warnings": warnings, "report": report,
+                          "seconds_with_loading": seconds}, indent=2))
     else:
         print(format_table(lib))
+        _print_words(lib, warnings)
         print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else "") + f" ({seconds:.1f} s with loading)")
     return 0
+
+
+def _judge(lib, args):
+    """(problem, warnings) in words: a problem (no layout can use the tile)
+    fails the command; warnings name sources that contribute nothing."""
+    from ..tile_report import kinds_problem, source_warnings
+    from ..tiles import build_report
+
+    problem, warnings = kinds_problem(lib), source_warnings(lib)
+    if problem and args.json:
+        print(json.dumps({"library": None, "ok": False, "error": problem, "warnings": warnings,
+                          "sources": build_report(lib).get("sources", []), "report": build_report(lib)}, indent=2))
+    elif problem:
+        _print_words(lib, warnings, kinds=False)
+    return problem, warnings
+
+
+def _print_words(lib, warnings, kinds: bool = True) -> None:
+    from ..tile_report import kinds_words, sources_table
+
+    print("")
+    print("\n".join(sources_table(lib)))
+    if kinds:
+        print(f"tile kinds made: {kinds_words(lib)}")
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
