@@ -28,29 +28,52 @@ def quat_rotate(q, v):
     return quat_mul(quat_mul(q, qv), conj)[..., 1:]
 
 
+def pelvis_chain(lib):
+    """Joints below joint 0 down to the pelvis, top-down (empty when joint 0 is the pelvis)."""
+    parents, chain = lib.motion.skeleton.parents, []
+    j = lib.motion.skeleton.pelvis
+    while j > 0:
+        chain.insert(0, j)
+        j = parents[j]
+    return chain
+
+
+def pelvis_pose(rot0, pos0, rotations, offsets, chain):
+    """World (or library-frame) pelvis rotation and position from joint 0's pose and the chain's locals."""
+    r, p = rot0, pos0
+    for j in chain:
+        p = p + quat_rotate(r, offsets[j])
+        r = quat_mul(r, rotations[j])
+    return r, p
+
+
 def check_contract(lib, result, layout, cell_size):
     """Unsmoothed output (blend_halflife=0) must be the library motion placed
     by a tile instance and a root sample: local joints equal some library
-    frame exactly, joint 0 differs from that frame's joint 0 by a yaw only,
-    and the root height equals the frame's root offset z."""
+    frame exactly (a floor-reference root's first chain joint excepted: it
+    takes up joint 0's turn, docs/runtime.md), the pelvis differs from that
+    frame's pelvis by a yaw only, and the pelvis height equals the frame's."""
     rot = np.asarray(lib.motion.rotations, np.float64)
     offs = np.asarray(lib.motion.root_offsets, np.float64)
+    rest = np.asarray(result.offsets, np.float64)
+    chain = pelvis_chain(lib)
     n, F, J, _ = result.rotations.shape
     assert result.rotations.dtype == np.float32 and result.root_positions.dtype == np.float32
     assert result.root_positions.shape == (n, F, 3)
     np.testing.assert_allclose(np.linalg.norm(result.rotations, axis=-1), 1.0, atol=1e-5)
-    flat = rot[:, 1:].reshape(len(rot), -1)
+    compared = [j for j in range(1, J) if j not in chain[:1]]
     checked = 0
     for k in range(n):
         for f in range(0, F, 7):
             out = result.rotations[k, f].astype(np.float64)
-            d = np.abs(np.abs(np.einsum("fjc,jc->fj", rot[:, 1:], out[1:])) - 1).max(axis=1)
+            d = np.abs(np.abs(np.einsum("fjc,jc->fj", rot[:, compared], out[compared])) - 1).max(axis=1)
             frame = int(np.argmin(d))
             assert d[frame] < 1e-5, "local joint rotations are not a library frame"
-            # joint 0 = yaw * library joint 0
-            rel = quat_mul(out[0], rot[frame, 0] * np.array([1, -1, -1, -1]))
-            assert abs(rel[1]) < 1e-4 and abs(rel[2]) < 1e-4, "joint 0 differs from the library by more than a yaw"
-            assert abs(result.root_positions[k, f, 2] - offs[frame, 2]) < 1e-4
+            out_r, out_p = pelvis_pose(out[0], result.root_positions[k, f].astype(np.float64), out, rest, chain)
+            lib_r, lib_p = pelvis_pose(rot[frame, 0], offs[frame], rot[frame], rest, chain)
+            rel = quat_mul(out_r, lib_r * np.array([1, -1, -1, -1]))
+            assert abs(rel[1]) < 1e-4 and abs(rel[2]) < 1e-4, "the pelvis differs from the library by more than a yaw"
+            assert abs(out_p[2] - lib_p[2]) < 1e-4
             checked += 1
     x0, y0 = layout.origin
     pos = result.root_positions.reshape(-1, 3)

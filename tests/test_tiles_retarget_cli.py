@@ -8,7 +8,7 @@ import motionpatch as mp
 from motionpatch.cli import main
 
 
-def test_build_tile_to_target_records_skeleton_and_mapping(tmp_path):
+def test_build_tile_to_target_records_skeleton_and_mapping(tmp_path, capsys):
     mocap = mp.shared_mocap_dir()
     walk = mocap / "bandai_namco" / "dataset-2" / "walk"
     target = mocap / "cmu_motionbuilder_creativeinquiry" / "05_20-mb.bvh"
@@ -16,13 +16,17 @@ def test_build_tile_to_target_records_skeleton_and_mapping(tmp_path):
         pytest.skip("shared mocap not available")
     files = sorted(walk.glob("dataset-2_walk_normal_00[1-3].bvh"))
     out = tmp_path / "rt.mpl"
-    assert main(["build-tile", *map(str, files), "--to", str(target), "--out", str(out), "--quiet"]) == 0
-    lib = mp.load_library(str(out))
+    # Three straight walks make no usable tile: build-tile fails (nothing
+    # written) but its JSON report still records the target and the mapping.
+    assert main(["build-tile", *map(str, files), "--to", str(target), "--out", str(out), "--quiet", "--json"]) == 2
+    assert not out.exists()
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["ok"] is False
     target_names = mp.load_bvh(str(target)).joint_names
-    assert lib.motion.skeleton.joint_names == target_names
-    record = json.loads(lib.build_info)["retarget"]
+    record = printed["report"]["retarget"]
     assert record["target_joints"] == target_names
     assert len(record["sources"]) == 1  # one source skeleton (Bandai)
+    assert len(printed["sources"]) == 3  # one row per take
 
 
 def test_map_without_to_is_an_error(tmp_path, capsys):

@@ -303,7 +303,9 @@ void World::rebuild() {
       continue;
     }
     if (!((p.complete_masks >> m) & 1)) {
-      problems.push_back(where + ": the tile has no motion for this kind of cell: " + missing_ways(p, m));
+      const std::string why = missing_ways(p, m);
+      problems.push_back(where + ": the tile has no motion for this kind of cell" +
+                         (why.empty() ? std::string(" (the library marks the kind incomplete)") : ": " + why));
       continue;
     }
     auto t = table_for(layout_.cells[static_cast<size_t>(c)].patch, m);

@@ -46,6 +46,41 @@ class CrowdResult:
         from .crowd_export import save_npz
         save_npz(self, path)
 
+    def joint_positions(self, joint: int) -> np.ndarray:
+        """(characters, frames, 3) world positions of `joint` [m]: the chain
+        from joint 0 down to it (rest offsets as translations). With the
+        skeleton's pelvis (library.motion.skeleton.pelvis) this is the
+        character's body path, which plots draw."""
+        if self.rotations is None or self.root_positions is None:
+            raise MotionPatchError("joint_positions: the result has no poses (simulate with poses=True)")
+        if not 0 <= joint < len(self.parents):
+            raise MotionPatchError(f"joint_positions: joint {joint} is not in 0..{len(self.parents) - 1}")
+        chain = []
+        j = int(joint)
+        while j > 0:
+            chain.insert(0, j)
+            j = int(self.parents[j])
+        rot = self.rotations[:, :, 0].astype(np.float64)
+        pos = self.root_positions.astype(np.float64)
+        for j in chain:
+            pos = pos + _rotate(rot, np.asarray(self.offsets[j], np.float64))
+            rot = _multiply(rot, self.rotations[:, :, j].astype(np.float64))
+        return pos
+
+
+def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate v (3,) or (..., 3) by unit quaternions q (..., 4) w, x, y, z."""
+    u = q[..., 1:]
+    t = 2.0 * np.cross(u, np.broadcast_to(v, u.shape))
+    return v + q[..., :1] * t + np.cross(u, t)
+
+
+def _multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
+    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
+    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
+
 
 class Crowd:
     """A crowd on a layout. Same seed -> bit-identical output (whatever `threads`).

@@ -15,6 +15,9 @@ from . import _core
 #: A source whose frames are similar to other takes' frames less often than
 #: this share is called "not similar to the other takes" in the warnings.
 SIMILAR_SHARE_LOW = 0.05
+#: A way out (left, right, back, straight) that fewer than this share of the
+#: entries have counts as missing: straight takes cut a few corners.
+RARE_TURN_SHARE = 0.05
 
 
 def _report(library) -> dict:
@@ -68,18 +71,24 @@ def _turn_advice(turns: dict) -> list[str]:
         return ["no pelvis path crosses a tile boundary: the takes are shorter than a tile or stand still; "
                 "add walking takes several metres long, or lower --size"]
     left, right, back, straight = (int(turns.get(k, 0)) for k in ("left", "right", "back", "straight"))
+
+    def rare(count: int) -> bool:  # a few corner cuts of straight takes are no turning motion
+        return count < max(1.0, RARE_TURN_SHARE * n)
+
     advice = []
-    if left == 0 and right == 0:
-        advice.append("all takes are straight: no entry reaches the left or right side; add turning takes "
-                      "(turns to the left and to the right within one tile)")
-    elif left == 0 or right == 0:
-        which, other = ("left", "right") if left == 0 else ("right", "left")
-        advice.append(f"no entry turns {which} (only {other} turns were found); add takes turning {which}")
-    if back == 0:
-        advice.append("no entry turns back within the tile (a U-turn to the side it came in by); add takes that "
-                      "turn around on the spot or in a tight loop")
-    if straight == 0:
-        advice.append("no entry goes straight on across the tile; add straight walking takes")
+    if rare(left) and rare(right):
+        advice.append(f"all takes are straight: no entry reaches the left or right side (of {n} entries {left} turn "
+                      f"left, {right} right); add turning takes (turns to the left and to the right within one tile)")
+    elif rare(left) or rare(right):
+        which, other = ("left", "right") if rare(left) else ("right", "left")
+        advice.append(f"almost no entry turns {which} ({min(left, right)} of {n}; {max(left, right)} turn {other}); "
+                      f"add takes turning {which}")
+    if rare(back):
+        advice.append(f"almost no entry turns back within the tile ({back} of {n} make a U-turn to the side they "
+                      "came in by); add takes that turn around on the spot or in a tight loop")
+    if rare(straight):
+        advice.append(f"almost no entry goes straight on across the tile ({straight} of {n}); add straight walking "
+                      "takes")
     if not advice:
         advice.append(f"each way out exists, but only {turns.get('all_four', 0)} of {n} entries have all four and "
                       "they do not form one connected network; add more takes of the same motion (similar poses "
@@ -108,7 +117,8 @@ def kinds_problem(library, patch: int = 0) -> Optional[str]:
                  f"{turns.get('left', 0)} turn left, {turns.get('right', 0)} turn right and {turns.get('back', 0)} "
                  f"turn back (U-turn); the omni rule keeps entries that can leave by all four sides "
                  f"({turns.get('all_four', 0)} could)")
-    return head + ". " + "; ".join(_turn_advice(turns)) + "."
+    advice = "; ".join(_turn_advice(turns))
+    return head + ". " + advice[:1].upper() + advice[1:] + "."
 
 
 def source_name(source: str) -> str:
@@ -136,6 +146,8 @@ def source_warnings(library) -> list[str]:
     sources = report.get("sources", [])
     size = float(report.get("params", {}).get("size", 0.0))
     out = []
+    if not len(library.patch(0).entries):
+        return out  # an empty tile: kinds_problem explains it for all sources at once
     for s in sources:
         kept, played = int(s.get("entries_kept", 0)), int(s.get("frames_played", 0))
         if kept > 0 and played > 0:

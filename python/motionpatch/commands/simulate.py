@@ -100,7 +100,9 @@ def run(args) -> int:
         outputs["exr"] = args.exr
     if args.plot:
         from ..crowd_plot import plot_paths
-        plot_paths(layout, crowd._core.cell_size, result.root_positions, args.plot,
+        # the body's path (the pelvis), not joint 0, which some skeletons keep apart from the body
+        pelvis = result.joint_positions(library.motion.skeleton.pelvis)
+        plot_paths(layout, crowd._core.cell_size, pelvis, args.plot,
                    title=f"{args.characters} characters, {args.seconds:g} s, seed {args.seed}",
                    goal=tuple(args.goal) if args.goal else None, prop_parts=crowd.prop_parts())
         outputs["plot"] = args.plot

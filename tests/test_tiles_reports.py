@@ -1,0 +1,151 @@
+"""Build reports that explain (issue 11 B): per-source usage from the C++
+build, build-tile failing in words on data that makes no usable tile, tile
+kinds and layout errors in directions and cells, never masks or bits."""
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionpatch as mp
+from motionpatch import _core
+from motionpatch.cli import main
+from motionpatch.tile_report import kinds_problem, playable_layout, source_warnings
+
+from crowd_fixtures import synthetic_library  # noqa: F401  (fixture module of the crowd tests)
+from tiles_fixtures import real_tile  # noqa: F401  (session fixture)
+
+STRAIGHT_RUNS = [f"dataset-2_run_normal_00{i}.bvh" for i in range(1, 7)]
+
+
+def straight_takes(mocap_dir: Path) -> list[str]:
+    run = mocap_dir / "bandai_namco" / "dataset-2" / "run"
+    files = [run / n for n in STRAIGHT_RUNS]
+    if not all(f.is_file() for f in files):
+        pytest.skip("Bandai Namco run takes missing")
+    return [str(f) for f in files]
+
+
+def header_frames(path: str) -> int:
+    text = Path(path).read_text()
+    return int(re.search(r"Frames:\s*(\d+)", text).group(1))
+
+
+def test_straight_only_build_fails_in_words_and_writes_nothing(mocap_dir, tmp_path, capsys):
+    out = tmp_path / "run.mpl"
+    assert main(["build-tile", *straight_takes(mocap_dir), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.lower()
+    assert not out.exists()
+    assert "all takes are straight" in err and "left or right" in err and "turning takes" in err
+    assert "no layout can use it" in err
+    for word in ("mask", "bit "):
+        assert word not in err
+
+
+def test_straight_only_json_has_per_source_rows(mocap_dir, tmp_path, capsys):
+    files = straight_takes(mocap_dir)
+    assert main(["build-tile", *files, "--out", str(tmp_path / "x.mpl"), "--quiet", "--json"]) == 2
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["ok"] is False and "turn" in printed["error"]
+    rows = printed["sources"]
+    assert [Path(r["source"]).name for r in rows] == STRAIGHT_RUNS
+    # Bandai takes are 30 fps: the build plays them unresampled.
+    assert [r["frames"] for r in rows] == [header_frames(f) for f in files]
+    counts = printed["report"]["counts"]
+    assert sum(r["crossings"] for r in rows) == counts["crossings"]
+    assert sum(r["entries"] for r in rows) == counts["entries_before_pruning"]
+    assert all(r["crossings"] > 0 and r["entries_kept"] == 0 and r["frames_played"] == 0 for r in rows)
+    turns = printed["report"]["turns"]
+    assert turns["entries"] == counts["entries_before_pruning"]
+    assert turns["straight"] > 10 * max(turns["left"], turns["right"])
+
+
+def test_per_source_usage_adds_up_to_the_tile(real_tile):
+    lib, db = real_tile
+    report = json.loads(lib.build_info)
+    rows, counts = report["sources"], report["counts"]
+    assert len(rows) == len(db.takes) == counts["takes"]
+    assert [r["frames"] for r in rows] == [t[2] for t in db.takes]
+    tile = lib.patch(0)
+    assert sum(r["entries_kept"] for r in rows) == len(tile.entries)
+    assert sum(r["crossings"] for r in rows) == counts["crossings"]
+    # Frames played by connections = the distinct frames the samples play.
+    assert sum(r["frames_played"] for r in rows) == len(np.unique(tile.samples["frame"]))
+    assert all(0 <= r["frames_similar_elsewhere"] <= r["frames"] for r in rows)
+    assert kinds_problem(lib) is None
+
+
+def test_playable_layouts_from_kinds():
+    assert playable_layout([]) is None
+    assert playable_layout([15]) is None            # omni cells alone: a finite layout has edges
+    assert playable_layout([5, 10]) is None         # straight lanes need ends
+    assert sorted(playable_layout([1, 4])) == [(0, 0), (0, 1)]   # corridor: dead ends N (bottom), S (top)
+    assert len(playable_layout([3, 6, 12, 9])) == 4  # a 2 x 2 ring of corners
+    assert len(playable_layout(list(range(1, 16)))) == 2  # one cell is closed; two make a corridor
+    assert playable_layout([3, 6, 12]) is None      # a ring needs all four corners
+
+
+def test_kind_words_name_sides():
+    assert _core.tile_kind_words(15).startswith("omni")
+    assert _core.tile_kind_words(5) == "straight south-north"
+    assert _core.tile_kind_words(0b0110) == "corner east-north"
+    assert _core.tile_kind_words(0b1001) == "corner west-south"
+    assert _core.tile_kind_words(0b0111) == "T without west"
+    assert _core.tile_kind_words(0b0100) == "dead end open to the north"
+    assert _core.sides_words(0b1011) == "the south, east and west sides"
+
+
+def _library_with_masks(masks: int):
+    lib = synthetic_library()
+    tile = lib.patch(0)
+    tile.complete_masks = masks
+    lib.set_patch(0, tile)
+    return lib
+
+
+def test_layout_error_names_directions_and_cells():
+    # Complete only for omni cells: the edge cells of a 3 x 3 grid cannot be served.
+    lib = _library_with_masks(1 << 15)
+    layout = mp.Layout.grid(3, 3, "walkable")
+    with pytest.raises(mp.MotionPatchError) as e:
+        mp.Crowd(lib, layout, characters=1, seed=1)
+    msg = str(e.value)
+    assert "cell (0, 0) [column 0, row 0 from the south-west]" in msg
+    assert "open to the east and north sides (corner east-north)" in msg
+    for word in ("mask", "bit ", "complete_masks"):
+        assert word not in msg
+
+
+def test_missing_ways_say_which_turns():
+    lib = synthetic_library()
+    tile = lib.patch(0)
+    assert _core.missing_ways(lib, 0, 0b1001) == ""
+    c = tile.connections
+    from_south = tile.entries["side"][c["entry"]] == 0
+    to_south_or_west = np.isin(tile.exits["side"][c["exit"]], [0, 3])
+    tile.connections = c[~(from_south & to_south_or_west)]
+    lib.set_patch(0, tile)
+    n_south = int(np.sum(tile.entries["side"] == 0))
+    words = _core.missing_ways(lib, 0, 0b1001)  # corner west-south
+    assert words == (f"{n_south} of its {n_south} entries from the south have no way out "
+                     "(a U-turn to the south or a left turn to the west)")
+    assert _core.missing_ways(lib, 0, 0b0101) == ""  # straight south-north still served
+
+
+def test_source_contributing_nothing_is_warned(real_tile):
+    lib, _ = real_tile
+    report = json.loads(lib.build_info)
+    rows = report["sources"]
+    # A report where one take played nothing and is unlike the others.
+    rows[0] = dict(rows[0], entries_kept=0, frames_played=0, frames_similar_elsewhere=0)
+    report["sources"] = rows
+    lib2 = mp.Library.from_bytes(lib.to_bytes())
+    lib2.build_info = json.dumps(report)
+    warnings = source_warnings(lib2)
+    assert len(warnings) == 1
+    assert Path(rows[0]["source"]).name in warnings[0]
+    assert "similarity threshold" in warnings[0] and "skeleton, retarget or style" in warnings[0]
+    assert source_warnings(lib) == []  # the Bandai normal walk and turn takes all contribute
