@@ -135,8 +135,8 @@ def _source_reason(s: dict, takes: int, size: float) -> str:
                 "(a different skeleton, retarget or style), so no connection can switch between it and the others")
     if int(s.get("entries_connected", 0)) == 0:
         return "none of its entries found a connection to an exit within the edit limits"
-    return ("its entries could not reach all four sides, or lay outside the largest connected network, so pruning "
-            "removed them")
+    return (f"its entries could not reach all four sides, or lay outside the largest connected network, so pruning "
+            f"removed them ({similar} of its {frames} frames are similar to another take's pose)")
 
 
 def source_warnings(library) -> list[str]:
@@ -159,14 +159,23 @@ def source_warnings(library) -> list[str]:
     return out
 
 
-def sources_table(library) -> list[str]:
-    """Per source: frames, crossings, entries kept, frames played by connections."""
+def sources_table(library, limit: int = 40) -> list[str]:
+    """Per source: frames, crossings, entries kept, frames played by
+    connections. Beyond `limit` sources only those that give least are
+    listed, with one line for the rest."""
     sources = _report(library).get("sources", [])
     if not sources:
         return []
-    width = max(12, min(48, max(len(source_name(s.get("source", ""))) for s in sources)))
+    shown = sources
+    if len(sources) > limit:
+        shown = sorted(sources, key=lambda s: (int(s.get("frames_played", 0)), int(s.get("entries_kept", 0))))[:limit // 2]
+    width = max(12, min(48, max(len(source_name(s.get("source", ""))) for s in shown)))
     lines = [f"{'source':<{width}} {'frames':>7} {'crossings':>9} {'entries kept':>12} {'frames played':>13}"]
-    for s in sources:
+    for s in shown:
         lines.append(f"{source_name(s.get('source', ''))[:width]:<{width}} {s.get('frames', 0):>7} "
                      f"{s.get('crossings', 0):>9} {s.get('entries_kept', 0):>12} {s.get('frames_played', 0):>13}")
+    if len(shown) < len(sources):
+        rest = [s for s in sources if s not in shown]
+        lines.append(f"... and {len(rest)} more sources, each with at least {min(int(s.get('frames_played', 0)) for s in rest)} "
+                     "frames played (--json lists all)")
     return lines

@@ -70,6 +70,7 @@ def run_layout(args) -> int:
 def run(args) -> int:
     if args.layout:
         return run_layout(args)
+    from ..tile_report import kinds_problem
     from ..tiles import check_library, tile_summary
 
     lib = _core.load_library(args.library)
@@ -81,6 +82,8 @@ def run(args) -> int:
             continue
         r = check_library(lib, random_walk=args.random_walk, seed=args.seed, patch=i, tolerance=args.tolerance)
         r["summary"] = tile_summary(lib, i)
+        r["problem"] = kinds_problem(lib, i)  # in words: why no layout can use the tile (None: some can)
+        r["ok"] = r["ok"] and r["problem"] is None
         results.append(r)
         ok = ok and r["ok"]
     if args.json:
@@ -105,5 +108,7 @@ def run(args) -> int:
             w = r["random_walk"]
             print(f"  random walk: {w['transitions']} transitions, {w['dead_ends']} dead ends, {w['frames']} frames "
                   f"played, {w['distinct_tiles']} distinct tiles, farthest {w['max_distance']} tiles from the start")
+        if r["problem"]:
+            print("  " + r["problem"])
         print("  " + ("OK" if r["ok"] else "FAILED"))
     return 0 if ok else 1
