@@ -313,7 +313,9 @@ void World::rebuild() {
     for (int e = 0; e < static_cast<int>(p.entries.size()); ++e) {
       if (!(side_bit(p.entries[static_cast<size_t>(e)].side) & m)) continue;
       if (t->out_begin[static_cast<size_t>(e) + 1] == t->out_begin[static_cast<size_t>(e)]) {
-        problems.push_back(where + ": entry " + std::to_string(e) + " has no connection out through an open side");
+        problems.push_back(where + ": entry " + std::to_string(e) + " (from the " +
+                           side_word(p.entries[static_cast<size_t>(e)].side) + ") has no connection out through " +
+                           sides_words(m));
         break;
       }
     }

@@ -1,0 +1,138 @@
+// Build reports and words (issue 11 B): turns between sides, tile kinds and
+// missing ways in words, the entries' turn coverage, and the floor-reference
+// root of the crowd runtime on the stick figure.
+#include <cmath>
+#include <string>
+
+#include "build/source_report.h"
+#include "check.h"
+#include "library/tile_words.h"
+#include "runtime/floor_root.h"
+#include "stick_figure.h"
+
+using namespace mp;
+
+TEST(turns_between_sides) {
+  CHECK(turn_between(Side::South, Side::North) == Turn::Straight);
+  CHECK(turn_between(Side::South, Side::East) == Turn::Right);  // walking north, east is on the right
+  CHECK(turn_between(Side::South, Side::West) == Turn::Left);
+  CHECK(turn_between(Side::West, Side::West) == Turn::Back);
+  CHECK(turn_between(Side::West, Side::South) == Turn::Right);  // walking east, south is on the right
+}
+
+TEST(kinds_and_sides_in_words) {
+  CHECK(kind_words(15) == "omni (all four sides open)");
+  CHECK(kind_words(0b1010) == "straight east-west");
+  CHECK(kind_words(0b1100) == "corner north-west");
+  CHECK(kind_words(0b1110) == "T without south");
+  CHECK(kind_words(0b0010) == "dead end open to the east");
+  CHECK(kind_words(0) == "closed (no side open)");
+  CHECK(sides_words(0b0101) == "the south and north sides");
+  CHECK(sides_words(0) == "no side");
+}
+
+namespace {
+Patch two_sided_patch() {
+  Patch p;
+  for (Side s : {Side::South, Side::South, Side::East}) {
+    Portal q;
+    q.side = s;
+    p.entries.push_back(q);
+  }
+  for (Side s : {Side::North, Side::East, Side::North}) {
+    Portal q;
+    q.side = s;
+    p.exits.push_back(q);
+  }
+  Connection c;
+  c.entry = 0, c.exit = 0;  // south -> north
+  p.connections.push_back(c);
+  c.entry = 1, c.exit = 1;  // south -> east
+  p.connections.push_back(c);
+  c.entry = 2, c.exit = 2;  // east -> north
+  p.connections.push_back(c);
+  return p;
+}
+}  // namespace
+
+TEST(missing_ways_name_entries_and_turns) {
+  const Patch p = two_sided_patch();
+  CHECK(missing_ways(p, 0b0101) == "1 of its 2 entries from the south have no way out "
+                                   "(a U-turn to the south or straight on to the north)");
+  CHECK(missing_ways(p, 0b0111) == "");             // T without west: every open entry has a way
+  CHECK(missing_ways(p, 0b1001) == "2 of its 2 entries from the south have no way out "
+                                   "(a U-turn to the south or a left turn to the west)");
+  CHECK(missing_ways(p, 0b1000) == "it has no entries on the west side");
+}
+
+TEST(turn_coverage_counts_entries_per_way) {
+  PortalSet set;
+  for (Side s : {Side::South, Side::East}) {
+    PortalSeed e;
+    e.side = s;
+    set.entries.push_back(e);
+    set.exits.push_back(e);
+  }
+  set.exits[0].side = Side::North;
+  set.exits[1].side = Side::West;
+  set.base_count = 2;
+  std::vector<FoundConnection> found(3);
+  found[0].entry = 0, found[0].exit = 0;  // south -> north: straight
+  found[1].entry = 0, found[1].exit = 1;  // south -> west: left
+  found[2].entry = 1, found[2].exit = 0;  // east -> north: right
+  const TurnCoverage t = count_turns(set, found);
+  CHECK(t.entries == 2);
+  CHECK(t.with_turn[static_cast<int>(Turn::Straight)] == 1);
+  CHECK(t.with_turn[static_cast<int>(Turn::Left)] == 1);
+  CHECK(t.with_turn[static_cast<int>(Turn::Right)] == 1);
+  CHECK(t.with_turn[static_cast<int>(Turn::Back)] == 0);
+  CHECK(t.with_all == 0);
+}
+
+namespace {
+std::vector<rt::V3> rest_offsets(const LibraryMotion& mo) {
+  std::vector<rt::V3> o;
+  for (const Joint& j : mo.skeleton.joints)
+    o.push_back({static_cast<float>(j.offset.x()), static_cast<float>(j.offset.y()), static_cast<float>(j.offset.z())});
+  return o;
+}
+}  // namespace
+
+TEST(floor_root_detected_from_the_data) {
+  // The stick figure's joint 0 rides at the pelvis (0.9 m up): not a floor root.
+  LibraryMotion at_pelvis = mp_test::stick_figure_gait(32, 32, 1, 0.02);
+  CHECK(!detect_floor_root(at_pelvis, rest_offsets(at_pelvis)).active);
+  // Joint 0 on the floor, the pelvis 0.9 m above it: a floor root.
+  LibraryMotion floor = at_pelvis;
+  floor.skeleton.joints[1].offset = Vec3(0, 0, 0.9);
+  for (int f = 0; f < floor.frame_count(); ++f) floor.root_offsets[static_cast<size_t>(f) * 3 + 2] = 0.01f;
+  const FloorRoot r = detect_floor_root(floor, rest_offsets(floor));
+  CHECK(r.active);
+  CHECK(r.chain.size() == 1 && r.chain[0] == 1);
+  CHECK_NEAR(r.forward.x, 1.0, 1e-3);  // the pelvis' heading axis: +X in the canonical frame
+}
+
+TEST(floor_root_stands_under_the_pelvis_and_turns_with_it) {
+  LibraryMotion floor = mp_test::stick_figure_gait(32, 32, 1, 0.02);
+  floor.skeleton.joints[1].offset = Vec3(0, 0, 0.9);
+  for (int f = 0; f < floor.frame_count(); ++f) floor.root_offsets[static_cast<size_t>(f) * 3 + 2] = 0.0f;
+  const std::vector<rt::V3> offsets = rest_offsets(floor);
+  const FloorRoot r = detect_floor_root(floor, offsets);
+  const int J = floor.skeleton.size();
+  std::vector<float> out(static_cast<size_t>(J) * 4, 0.f);
+  for (int j = 0; j < J; ++j) out[static_cast<size_t>(4 * j)] = 1;
+  const rt::Q4 pitch{std::cos(0.05f), 0, std::sin(0.05f), 0};
+  const rt::Q4 pelvis_rot = rt::mul(rt::yaw_q(0.7f), pitch);
+  const rt::V3 root = place_floor_root(r, offsets, pelvis_rot, rt::V3{3, 4, 0.92f}, out.data());
+  CHECK_NEAR(root.x, 3.0, 1e-5);
+  CHECK_NEAR(root.y, 4.0, 1e-5);
+  CHECK_NEAR(root.z, 0.02, 1e-5);
+  const rt::Q4 r0 = rt::load_q(out.data());
+  const rt::V3 fwd = rt::rotate(r0, rt::V3{1, 0, 0});
+  CHECK_NEAR(std::atan2(fwd.y, fwd.x), 0.7, 1e-5);  // joint 0 turned with the heading
+  CHECK_NEAR(fwd.z, 0.0, 1e-5);                     // and upright
+  // The body is unchanged: joint 0 x the first chain joint = the pelvis.
+  const rt::Q4 pelvis = rt::mul(r0, rt::load_q(&out[4]));
+  CHECK_NEAR(std::abs(pelvis.w * pelvis_rot.w + pelvis.x * pelvis_rot.x + pelvis.y * pelvis_rot.y + pelvis.z * pelvis_rot.z),
+             1.0, 1e-5);
+}
