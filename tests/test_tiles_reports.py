@@ -149,3 +149,28 @@ def test_source_contributing_nothing_is_warned(real_tile):
     assert Path(rows[0]["source"]).name in warnings[0]
     assert "similarity threshold" in warnings[0] and "skeleton, retarget or style" in warnings[0]
     assert source_warnings(lib) == []  # the Bandai normal walk and turn takes all contribute
+
+
+@pytest.mark.parametrize("turns, expected", [
+    ({"entries": 224, "straight": 112, "left": 0, "right": 4, "back": 8, "all_four": 0},
+     ["all takes are straight", "left or right side", "turn around on the spot"]),
+    ({"entries": 5912, "straight": 3200, "left": 352, "right": 840, "back": 1536, "all_four": 0},
+     ["fewest can go left (352), right (840) and back (1536)", "add takes turning left, turning right and turning around"]),
+    ({"entries": 400, "straight": 0, "left": 300, "right": 300, "back": 300, "all_four": 0},
+     ["almost no entry goes straight on"]),
+    ({"entries": 0}, ["no pelvis path crosses a tile boundary"]),
+])
+def test_empty_tile_explained_from_the_turn_counts(turns, expected):
+    lib = synthetic_library()
+    tile = lib.patch(0)
+    tile.complete_masks = 0
+    lib.set_patch(0, tile)
+    lib.build_info = json.dumps({"counts": {"entries_before_pruning": turns["entries"]}, "turns": turns})
+    problem = kinds_problem(lib)
+    assert problem is not None and "no tile kind is complete" in problem
+    for text in expected:
+        assert text in problem.lower() or text in problem
+    # complete only for straight lanes: still useless, and said so
+    tile.complete_masks = (1 << 5) | (1 << 10)
+    lib.set_patch(0, tile)
+    assert "complete only for straight south-north, straight east-west" in kinds_problem(lib)

@@ -64,6 +64,11 @@ def kinds_words(library, patch: int = 0) -> str:
     return ", ".join(_core.tile_kind_words(m) for m in masks) or "none"
 
 
+def _and(words) -> str:
+    words = list(words)
+    return ", ".join(words[:-1]) + " and " + words[-1] if len(words) > 1 else "".join(words)
+
+
 def _turn_advice(turns: dict) -> list[str]:
     """What to capture, from the entries' ways out before pruning."""
     n = int(turns.get("entries", 0))
@@ -90,9 +95,17 @@ def _turn_advice(turns: dict) -> list[str]:
         advice.append(f"almost no entry goes straight on across the tile ({straight} of {n}); add straight walking "
                       "takes")
     if not advice:
-        advice.append(f"each way out exists, but only {turns.get('all_four', 0)} of {n} entries have all four and "
-                      "they do not form one connected network; add more takes of the same motion (similar poses "
-                      "let connections switch between takes)")
+        capture = {"left": "turning left", "right": "turning right", "back": "turning around",
+                   "straight": "walking straight on"}
+        counts = {"left": left, "right": right, "back": back, "straight": straight}
+        weak = sorted((w for w in counts if counts[w] < 0.5 * n), key=counts.get)
+        if weak:
+            advice.append(f"only {turns.get('all_four', 0)} of {n} entries can leave by all four sides; fewest can go "
+                          + _and(f"{w} ({counts[w]})" for w in weak) + "; add takes " + _and(capture[w] for w in weak))
+        else:
+            advice.append(f"each way out exists, but only {turns.get('all_four', 0)} of {n} entries have all four "
+                          "and they do not form one connected network; add more takes of the same motion (similar "
+                          "poses let connections switch between takes)")
     return advice
 
 

@@ -122,16 +122,16 @@ def _judge(lib, args):
         print(json.dumps({"library": None, "ok": False, "error": problem, "warnings": warnings,
                           "sources": build_report(lib).get("sources", []), "report": build_report(lib)}, indent=2))
     elif problem:
-        _print_words(lib, warnings, kinds=False)
+        _print_words(lib, warnings)
     return problem, warnings
 
 
-def _print_words(lib, warnings, kinds: bool = True) -> None:
-    from ..tile_report import kinds_words, sources_table
+def _print_words(lib, warnings) -> None:
+    """The per-source table (stdout) and the warnings (stderr); the kinds
+    made are in format_table's "complete kinds" line."""
+    from ..tile_report import sources_table
 
     print("")
     print("\n".join(sources_table(lib)))
-    if kinds:
-        print(f"tile kinds made: {kinds_words(lib)}")
     for w in warnings:
         print(f"warning: {w}", file=sys.stderr)
