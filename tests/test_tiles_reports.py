@@ -174,3 +174,48 @@ def test_empty_tile_explained_from_the_turn_counts(turns, expected):
     tile.complete_masks = (1 << 5) | (1 << 10)
     lib.set_patch(0, tile)
     assert "complete only for straight south-north, straight east-west" in kinds_problem(lib)
+
+
+def test_check_explains_an_unusable_tile_in_words(tmp_path, capsys):
+    lib = synthetic_library()
+    tile = lib.patch(0)
+    tile.complete_masks = (1 << 5) | (1 << 10)  # straight lanes only: no finite layout
+    lib.set_patch(0, tile)
+    path = tmp_path / "lanes.mpl"
+    lib.save(str(path))
+    assert main(["check", str(path)]) == 1
+    out = capsys.readouterr().out
+    assert "complete only for straight south-north, straight east-west" in out
+    assert "no layout can use it" in out and "FAILED" in out
+    assert main(["check", str(path), "--json"]) == 1
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["ok"] is False and "no layout can use it" in printed["tiles"][0]["problem"]
+
+
+def test_mixed_sources_that_contribute_nothing_are_warned(mocap_dir, tmp_path, capsys):
+    """Bandai walk + turn takes with foreign walks retargeted onto the Bandai
+    skeleton (build-tile --to): the build succeeds, and each foreign take
+    that keeps no entry is named with a reason."""
+    bandai = mocap_dir / "bandai_namco" / "dataset-2"
+    files = [str(p) for sub in ("walk", "walk-turn-left", "walk-turn-right")
+             for p in sorted((bandai / sub).glob("*_normal_*.bvh"))]
+    foreign = [mocap_dir / "cmu_3dsmax_bvh11" / "131_01.bvh", mocap_dir / "pymo_sample" / "AV_8Walk_Meredith_HVHA_Rep1.bvh"]
+    if len(files) < 90 or not all(f.is_file() for f in foreign):
+        pytest.skip("shared mocap takes missing")
+    out = tmp_path / "mixed.mpl"
+    assert main(["build-tile", *files, *map(str, foreign), "--to", files[0], "--out", str(out), "--quiet",
+                 "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    rows = {Path(r["source"]).name: r for r in printed["sources"]}
+    assert len(rows) == len(files) + len(foreign)
+    for f in files:
+        assert rows[Path(f).name]["entries_kept"] > 0, f
+    warned = {w.split(" contributes nothing")[0]: w for w in printed["warnings"]}
+    for f in foreign:
+        r = rows[f.name]
+        if r["entries_kept"] == 0 or r["frames_played"] == 0:
+            assert f.name in warned, f"{f.name} gives nothing and is not warned about"
+    pymo = rows[foreign[1].name]
+    assert pymo["frames_played"] == 0 and pymo["frames_similar_elsewhere"] < 0.05 * pymo["frames"]
+    assert "similarity threshold" in warned[foreign[1].name]
+    assert set(warned) <= {f.name for f in foreign}
