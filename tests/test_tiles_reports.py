@@ -219,3 +219,13 @@ def test_mixed_sources_that_contribute_nothing_are_warned(mocap_dir, tmp_path, c
     assert pymo["frames_played"] == 0 and pymo["frames_similar_elsewhere"] < 0.05 * pymo["frames"]
     assert "similarity threshold" in warned[foreign[1].name]
     assert set(warned) <= {f.name for f in foreign}
+
+
+def test_unusable_tile_without_turn_counts_asks_for_a_rebuild():
+    lib = synthetic_library()  # hand-made: its build report has no turn counts
+    tile = lib.patch(0)
+    tile.complete_masks = 1 << 15
+    lib.set_patch(0, tile)
+    problem = kinds_problem(lib)
+    assert "complete only for omni" in problem and "rebuild it" in problem
+    assert "no pelvis path" not in problem

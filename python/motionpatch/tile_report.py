@@ -130,7 +130,9 @@ def kinds_problem(library, patch: int = 0) -> Optional[str]:
                  f"{turns.get('left', 0)} turn left, {turns.get('right', 0)} turn right and {turns.get('back', 0)} "
                  f"turn back (U-turn); the omni rule keeps entries that can leave by all four sides "
                  f"({turns.get('all_four', 0)} could)")
-    advice = "; ".join(_turn_advice(turns))
+    advice = "; ".join(_turn_advice(turns)) if turns else (
+        "its build report has no turn counts (an older library); rebuild it with motionpatch build-tile to see "
+        "what to capture")
     return head + ". " + advice[:1].upper() + advice[1:] + "."
 
 
