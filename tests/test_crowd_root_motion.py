@@ -10,7 +10,6 @@ import json
 import numpy as np
 import pytest
 
-import motionpatch as mp
 from crowd_fixtures import walk_tile_library  # noqa: F401  (fixture)
 from motionpatch.cli import main
 from test_crowd_export import read_exr_channels

@@ -155,7 +155,8 @@ def test_source_contributing_nothing_is_warned(real_tile):
     ({"entries": 224, "straight": 112, "left": 0, "right": 4, "back": 8, "all_four": 0},
      ["all takes are straight", "left or right side", "turn around on the spot"]),
     ({"entries": 5912, "straight": 3200, "left": 352, "right": 840, "back": 1536, "all_four": 0},
-     ["fewest can go left (352), right (840) and back (1536)", "add takes turning left, turning right and turning around"]),
+     ["fewest can go left (352), right (840) and back (1536)",
+      "add takes turning left, turning right and turning around"]),
     ({"entries": 400, "straight": 0, "left": 300, "right": 300, "back": 300, "all_four": 0},
      ["almost no entry goes straight on"]),
     ({"entries": 0}, ["no pelvis path crosses a tile boundary"]),
@@ -199,7 +200,8 @@ def test_mixed_sources_that_contribute_nothing_are_warned(mocap_dir, tmp_path, c
     bandai = mocap_dir / "bandai_namco" / "dataset-2"
     files = [str(p) for sub in ("walk", "walk-turn-left", "walk-turn-right")
              for p in sorted((bandai / sub).glob("*_normal_*.bvh"))]
-    foreign = [mocap_dir / "cmu_3dsmax_bvh11" / "131_01.bvh", mocap_dir / "pymo_sample" / "AV_8Walk_Meredith_HVHA_Rep1.bvh"]
+    foreign = [mocap_dir / "cmu_3dsmax_bvh11" / "131_01.bvh",
+               mocap_dir / "pymo_sample" / "AV_8Walk_Meredith_HVHA_Rep1.bvh"]
     if len(files) < 90 or not all(f.is_file() for f in foreign):
         pytest.skip("shared mocap takes missing")
     out = tmp_path / "mixed.mpl"
@@ -229,3 +231,17 @@ def test_unusable_tile_without_turn_counts_asks_for_a_rebuild():
     problem = kinds_problem(lib)
     assert "complete only for omni" in problem and "rebuild it" in problem
     assert "no pelvis path" not in problem
+
+
+def test_long_source_tables_list_those_that_give_least():
+    from motionpatch.tile_report import sources_table
+    lib = synthetic_library()
+    rows = [{"source": f"take_{i:03d}.bvh", "frames": 100, "crossings": 5, "entries_kept": 4, "frames_played": 50 + i}
+            for i in range(60)]
+    rows[37]["frames_played"] = 0
+    lib.build_info = json.dumps({"sources": rows})
+    lines = sources_table(lib)
+    assert len(lines) == 1 + 20 + 1
+    assert lines[1].startswith("take_037.bvh")  # the one that gives nothing first
+    assert lines[-1] == "... and 40 more sources, each with at least 69 frames played (--json lists all)"
+    assert len(sources_table(lib, limit=100)) == 61

@@ -183,7 +183,9 @@ def sources_table(library, limit: int = 40) -> list[str]:
         return []
     shown = sources
     if len(sources) > limit:
-        shown = sorted(sources, key=lambda s: (int(s.get("frames_played", 0)), int(s.get("entries_kept", 0))))[:limit // 2]
+        def given(s: dict) -> tuple:
+            return int(s.get("frames_played", 0)), int(s.get("entries_kept", 0))
+        shown = sorted(sources, key=given)[:limit // 2]
     width = max(12, min(48, max(len(source_name(s.get("source", ""))) for s in shown)))
     lines = [f"{'source':<{width}} {'frames':>7} {'crossings':>9} {'entries kept':>12} {'frames played':>13}"]
     for s in shown:
@@ -191,6 +193,6 @@ def sources_table(library, limit: int = 40) -> list[str]:
                      f"{s.get('crossings', 0):>9} {s.get('entries_kept', 0):>12} {s.get('frames_played', 0):>13}")
     if len(shown) < len(sources):
         rest = [s for s in sources if s not in shown]
-        lines.append(f"... and {len(rest)} more sources, each with at least {min(int(s.get('frames_played', 0)) for s in rest)} "
-                     "frames played (--json lists all)")
+        least = min(int(s.get("frames_played", 0)) for s in rest)
+        lines.append(f"... and {len(rest)} more sources, each with at least {least} frames played (--json lists all)")
     return lines
