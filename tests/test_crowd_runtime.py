@@ -61,7 +61,11 @@ def check_contract(lib, result, layout, cell_size):
     assert result.rotations.dtype == np.float32 and result.root_positions.dtype == np.float32
     assert result.root_positions.shape == (n, F, 3)
     np.testing.assert_allclose(np.linalg.norm(result.rotations, axis=-1), 1.0, atol=1e-5)
-    compared = [j for j in range(1, J) if j not in chain[:1]]
+    # Floor-reference root (joint 0 above the pelvis, near the floor): joint 0
+    # follows the pelvis and the first chain joint takes up its turn.
+    lib_p_all = pelvis_pose(rot[:, 0], offs, np.moveaxis(rot, 1, 0), rest, chain)[1]
+    floor_root = bool(chain) and np.median(offs[:, 2]) < 0.25 * np.median(lib_p_all[:, 2])
+    compared = [j for j in range(1, J) if not (floor_root and j == chain[0])]
     checked = 0
     for k in range(n):
         for f in range(0, F, 7):
@@ -73,6 +77,10 @@ def check_contract(lib, result, layout, cell_size):
             lib_r, lib_p = pelvis_pose(rot[frame, 0], offs[frame], rot[frame], rest, chain)
             rel = quat_mul(out_r, lib_r * np.array([1, -1, -1, -1]))
             assert abs(rel[1]) < 1e-4 and abs(rel[2]) < 1e-4, "the pelvis differs from the library by more than a yaw"
+            if not floor_root:  # joint 0 = yaw * library joint 0, at the library's height
+                rel0 = quat_mul(out[0], rot[frame, 0] * np.array([1, -1, -1, -1]))
+                assert abs(rel0[1]) < 1e-4 and abs(rel0[2]) < 1e-4, "joint 0 differs from the library by more than a yaw"
+                assert abs(result.root_positions[k, f, 2] - offs[frame, 2]) < 1e-4
             assert abs(out_p[2] - lib_p[2]) < 1e-4
             checked += 1
     x0, y0 = layout.origin
