@@ -136,3 +136,55 @@ TEST(floor_root_stands_under_the_pelvis_and_turns_with_it) {
   CHECK_NEAR(std::abs(pelvis.w * pelvis_rot.w + pelvis.x * pelvis_rot.x + pelvis.y * pelvis_rot.y + pelvis.z * pelvis_rot.z),
              1.0, 1e-5);
 }
+
+TEST(floor_root_with_two_joints_above_the_pelvis_keeps_the_body) {
+  // root -> mid -> pelvis (two legs, spine): the pelvis is joint 2.
+  LibraryMotion mo;
+  mo.fps = 30;
+  auto joint = [&](const char* name, int parent, double x, double y, double z) {
+    Joint j;
+    j.name = name;
+    j.parent = parent;
+    j.offset = Vec3(x, y, z);
+    mo.skeleton.joints.push_back(j);
+  };
+  joint("root", -1, 0, 0, 0);
+  joint("mid", 0, 0, 0, 0.5);
+  joint("pelvis", 1, 0, 0, 0.4);
+  for (int side = -1; side <= 1; side += 2) {
+    const int hip = mo.skeleton.size();
+    joint("hip", 2, 0, 0.1 * side, -0.05);
+    joint("knee", hip, 0, 0, -0.42);
+    joint("toe", hip + 1, 0.1, 0, -0.42);
+  }
+  joint("spine", 2, 0, 0, 0.25);
+  joint("head", mo.skeleton.size() - 1, 0, 0, 0.45);
+  const int J = mo.skeleton.size();
+  CHECK(mo.skeleton.pelvis() == 2);
+  const int F = 8;
+  mo.rotations.assign(static_cast<size_t>(F) * J * 4, 0.f);
+  for (size_t i = 0; i < mo.rotations.size(); i += 4) mo.rotations[i] = 1;
+  mo.root_offsets.assign(static_cast<size_t>(F) * 3, 0.f);
+  const std::vector<rt::V3> offsets = rest_offsets(mo);
+  const FloorRoot r = detect_floor_root(mo, offsets);
+  CHECK(r.active && r.chain.size() == 2);
+  std::vector<float> out(static_cast<size_t>(J) * 4, 0.f);
+  for (int j = 0; j < J; ++j) out[static_cast<size_t>(4 * j)] = 1;
+  const rt::Q4 tilt{std::cos(0.1f), std::sin(0.1f), 0, 0};
+  rt::store_q(tilt, &out[8]);  // the pelvis leans on the second chain joint
+  const rt::Q4 pelvis_rot = rt::mul(rt::yaw_q(-1.2f), tilt);
+  const rt::V3 pelvis_pos{1, 2, 0.95f};
+  const rt::V3 root = place_floor_root(r, offsets, pelvis_rot, pelvis_pos, out.data());
+  // Forward kinematics of the output puts the pelvis back where it was.
+  const rt::Q4 r0 = rt::load_q(out.data()), q1 = rt::load_q(&out[4]), q2 = rt::load_q(&out[8]);
+  const rt::Q4 pelvis = rt::mul(rt::mul(r0, q1), q2);
+  CHECK_NEAR(std::abs(pelvis.w * pelvis_rot.w + pelvis.x * pelvis_rot.x + pelvis.y * pelvis_rot.y + pelvis.z * pelvis_rot.z),
+             1.0, 1e-5);
+  const rt::V3 p = root + rt::rotate(r0, offsets[1]) + rt::rotate(rt::mul(r0, q1), offsets[2]);
+  CHECK_NEAR(p.x, 1.0, 1e-5);
+  CHECK_NEAR(p.y, 2.0, 1e-5);
+  CHECK_NEAR(p.z, 0.95, 1e-5);
+  const rt::V3 fwd = rt::rotate(r0, rt::V3{1, 0, 0});
+  CHECK_NEAR(std::atan2(fwd.y, fwd.x), -1.2, 1e-4);
+  CHECK(rt::length(rt::V3{root.x - 1, root.y - 2, 0}) < 0.05f);  // near the ground projection
+}
