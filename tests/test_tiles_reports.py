@@ -16,7 +16,7 @@ from motionpatch.cli import main
 from motionpatch.tile_report import kinds_problem, playable_layout, source_warnings
 
 from crowd_fixtures import synthetic_library  # noqa: F401  (fixture module of the crowd tests)
-from tiles_fixtures import real_tile  # noqa: F401  (session fixture)
+from tiles_fixtures import real_tile, straight_walk_database  # noqa: F401  (session fixture)
 
 STRAIGHT_RUNS = [f"dataset-2_run_normal_00{i}.bvh" for i in range(1, 7)]
 
@@ -43,6 +43,21 @@ def test_straight_only_build_fails_in_words_and_writes_nothing(mocap_dir, tmp_pa
     assert "no layout can use it" in err
     for word in ("mask", "bit "):
         assert word not in err
+
+
+def test_api_build_tile_raises_in_words_unless_asked_for_the_unusable_library(tmp_path):
+    # The Python API (and so the add-on's Build Library) fails like the CLI:
+    # straight walkers only give entries on two opposite sides.
+    db = straight_walk_database(tmp_path)
+    with pytest.raises(mp.MotionPatchError) as e:
+        mp.build_tile(db, 1.6, scale=1.0, grid_offsets=1)
+    msg = str(e.value)
+    assert "no layout can use it" in msg and "all takes are straight" in msg.lower() and "turning takes" in msg
+    for word in ("mask", "bit "):
+        assert word not in msg
+    partial = mp.build_tile(db, 1.6, scale=1.0, grid_offsets=1, allow_unusable=True)
+    assert len(partial.patch(0).entries) == 0
+    assert kinds_problem(partial) == msg  # the same words as build-tile's
 
 
 def test_straight_only_json_has_per_source_rows(mocap_dir, tmp_path, capsys):

@@ -20,7 +20,7 @@ def test_straight_walking_gives_entries_on_two_opposite_sides_only(tmp_path):
     first = db.takes[0][1]
     assert abs(np.cos(g["yaw"][first]) - 1) < 1e-3
     lib = motionpatch.build_tile(db, 1.6, scale=1.0, symmetry=False, grid_offsets=1, require_omni=False,
-                                 keep_largest_scc=False)
+                                 keep_largest_scc=False, allow_unusable=True)
     t = lib.patch(0)
     sides = set(t.entries["side"].tolist())
     assert sides == {1, 3}  # east and west: the walkers only cross x = const lines
@@ -37,7 +37,7 @@ def test_straight_walking_gives_entries_on_two_opposite_sides_only(tmp_path):
 def test_straight_walking_is_pruned_away_by_the_omni_rule(tmp_path):
     db = straight_walk_database(tmp_path)
     for symmetry in (False, True):
-        lib = motionpatch.build_tile(db, 1.6, scale=1.0, symmetry=symmetry, grid_offsets=1)
+        lib = motionpatch.build_tile(db, 1.6, scale=1.0, symmetry=symmetry, grid_offsets=1, allow_unusable=True)
         counts = motionpatch.build_report(lib)["counts"]
         assert counts["entries"] == 0 and counts["connections"] == 0
         assert counts["removed_by_omni"] == counts["entries_before_pruning"] > 0

@@ -63,7 +63,7 @@ def real_tile(mocap_dir):
 def unpruned_tile(mocap_dir):
     """The same build with both pruning rules off: every entry, exit and connection found."""
     db = real_database(mocap_dir)
-    return motionpatch.build_tile(db, 1.6, similarity=real_similarity(mocap_dir), require_omni=False,
+    return motionpatch.build_tile(db, 1.6, similarity=real_similarity(mocap_dir), require_omni=False, allow_unusable=True,
                                   keep_largest_scc=False)
 
 

@@ -75,6 +75,7 @@ def build_tile(
     fps: float = 30.0,
     similarity: Optional[_core.SimilarityIndex] = None,
     progress: Progress = None,
+    allow_unusable: bool = False,
     **params,
 ) -> _core.Library:
     """Build one square walk tile and return a Library holding it.
@@ -85,11 +86,23 @@ def build_tile(
     similarity: a precomputed motionpatch.similarity(db) of the same database
         (else computed with `similarity_threshold`, `velocity_weight`, ...).
     progress: callable(stage, fraction) -> True to cancel.
+    allow_unusable: return the library even when no layout can use it (no
+        complete tile kind, or only straight lanes / omni cells); by default
+        that raises MotionPatchError saying in words which sides or turns
+        are missing and what to capture (tile_report.kinds_problem, the
+        words `motionpatch build-tile` fails with).
     params: any parameter of native/build/tile_params.h by name (max_jumps,
         grid_offsets, symmetry, max_position_edit, ...).
     """
     db = load_database(db_or_paths, scale=scale, fps=fps)
-    return _core.build_tile(db, size=size, fps=fps, similarity=similarity, progress=progress, **params)
+    library = _core.build_tile(db, size=size, fps=fps, similarity=similarity, progress=progress, **params)
+    if not allow_unusable:
+        from .tile_report import kinds_problem
+
+        problem = kinds_problem(library)
+        if problem:
+            raise _core.MotionPatchError(problem)
+    return library
 
 
 def build_report(library: _core.Library) -> dict:

@@ -85,11 +85,13 @@ def run(args) -> int:
     elif args.map:
         raise _core.MotionPatchError("--map needs --to TARGET.bvh")
     lib = build_tile(source, size=args.size, scale=1.0 if args.to else args.scale, name=args.name,
-                     motion_type=args.name, progress=_Bar(args.quiet or args.json), **params)
+                     motion_type=args.name, progress=_Bar(args.quiet or args.json), allow_unusable=True, **params)
     if retarget_record is not None:
         info = build_report(lib)
         info["retarget"] = retarget_record
         lib.build_info = json.dumps(info)
+    # allow_unusable: the command judges the library itself, to print the
+    # per-source table (or --json report) with the error.
     problem, warnings = _judge(lib, args)
     if problem:
         raise _core.MotionPatchError(problem + f" Nothing was written to {args.out}.")
