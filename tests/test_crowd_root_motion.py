@@ -82,3 +82,40 @@ def test_textures_and_plot_use_the_same_paths(simulated):
     tex = np.stack([ch["R"], ch["G"], ch["B"]], -1)  # frames x characters x 3
     np.testing.assert_allclose(tex.transpose(1, 0, 2), root, atol=1e-6)
     np.testing.assert_allclose(simulated["plotted"]["paths"], simulated["pelvis"], atol=1e-4)
+
+
+def heading_figures(simulated, half: int = 5):
+    """Joint 0's heading vs the travel direction (chord of 2 * half frames,
+    centred) and its frame-to-frame yaw steps, in degrees. Joint 0's forward
+    axis is found from the output itself: the mean travel direction seen in
+    joint 0's frame while moving."""
+    rot, pelvis = simulated["rot"], simulated["pelvis"]
+    r0 = rot[:, half:-half, 0]
+    travel = pelvis[:, 2 * half:, :2] - pelvis[:, :-2 * half, :2]
+    fps = float(simulated["lib"].motion.fps)
+    moving = np.linalg.norm(travel, axis=-1) * fps / (2 * half) > 0.5
+    t3 = np.concatenate([travel, np.zeros(travel.shape[:-1] + (1,))], -1)
+    t3 /= np.maximum(np.linalg.norm(t3, axis=-1, keepdims=True), 1e-9)
+    axis = quat_rotate(r0 * np.array([1, -1, -1, -1]), t3)[moving].mean(0)
+    axis /= np.linalg.norm(axis)
+    forward = quat_rotate(rot[:, :, 0], np.broadcast_to(axis, rot.shape[:2] + (3,)))
+    yaw = np.arctan2(forward[..., 1], forward[..., 0])
+    gap = np.degrees(np.abs(wrap(yaw[:, half:-half] - np.arctan2(travel[..., 1], travel[..., 0]))))[moving]
+    step = np.degrees(np.abs(wrap(np.diff(yaw, axis=1))))
+    bend = np.degrees(np.abs(np.diff(np.unwrap(yaw, axis=1), 2, axis=1)))
+    return {"moving": int(moving.sum()), "median": float(np.median(gap)), "p95": float(np.percentile(gap, 95)),
+            "step_max": float(step.max()), "bend_p95": float(np.percentile(bend, 95))}
+
+
+def test_root_heading_follows_the_travel_without_the_pelvis_sway(simulated):
+    # Played from the pelvis heading, joint 0 swayed with every stride:
+    # 12 degrees median from the travel direction, its yaw rate changing by
+    # 1.1 degrees/frame^2 (p95) and stepping up to 11 degrees a frame
+    # (docs/runtime.md). Smoothed in source time, the sway is gone.
+    h = heading_figures(simulated)
+    print(h)
+    assert h["moving"] > 1000
+    assert h["median"] < 10.5, h
+    assert h["p95"] < 50, h
+    assert h["bend_p95"] < 0.6, h
+    assert h["step_max"] < 8, h

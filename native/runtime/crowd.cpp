@@ -75,6 +75,7 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   stats_.props.assign(static_cast<size_t>(world_.prop_count()), PropUseStats{});
   setup_ = make_measure_setup(mo, params.measure_params);
   floor_root_ = detect_floor_root(mo, setup_.offsets);
+  if (floor_root_.active) floor_root_.heading_offset = heading_corrections(lib);
   if (params.measure) source_ = measure_source(lib, setup_);
   blend_.resize(static_cast<size_t>(params.characters));
   for (auto& b : blend_) {

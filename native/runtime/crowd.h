@@ -160,6 +160,8 @@ class Crowd {
     float prev_pos[3] = {0, 0, 0}, prev2_pos[3] = {0, 0, 0};  // pelvis world position
     float prev_root[4] = {1, 0, 0, 0};    // joint 0 world rotation output last frame
     std::vector<float> off_x, off_v;      // (J + 1) x 3: rotation offsets, then root position offset
+    // Floor-reference root: heading correction output at the last two frames, its offset and offset velocity.
+    float prev_turn = 0, prev2_turn = 0, turn_x = 0, turn_v = 0;
     Meter meter;
   };
 
@@ -182,6 +184,8 @@ class Crowd {
   void measure_distances(std::int64_t t);
   void refresh_pending_empty();
   std::vector<std::uint8_t> occupied() const;
+  float floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous, bool smooth, float y, float dt,
+                        float eydt) const;
   void synthesize(int k0, int k1, std::int64_t t0, int frames, float* rotations, float* roots, MotionStats& out,
                   MotionStats& out_props,
                   std::int64_t* jumps) ;

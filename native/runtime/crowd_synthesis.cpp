@@ -52,6 +52,34 @@ inline void decay(float* x, float* v, float y, float dt, float eydt) {
 
 }  // namespace
 
+// The floor-reference root's heading correction for sample i of the span
+// (FloorRoot::heading_offset of its frame), inertialized like the joints:
+// where the played frame jumps, the offset from the previous output
+// extrapolated decays with the same spring, so joint 0 never snaps.
+float Crowd::floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous, bool smooth, float y, float dt,
+                             float eydt) const {
+  const std::vector<float>& table = floor_root_.heading_offset;
+  auto at = [&](int frame) { return frame >= 0 && static_cast<size_t>(frame) < table.size() ? table[static_cast<size_t>(frame)] : 0.0f; };
+  const int frame = sp.samples[i].frame;
+  const float src = at(frame);
+  if (b.out_count == 0) b.turn_x = b.turn_v = 0;
+  if (smooth && b.out_count >= 1 && discontinuous) {
+    const float w_old = b.out_count >= 2 ? b.prev_turn - b.prev2_turn : 0.0f;
+    const bool next = i + 1 < sp.count && sp.samples[i + 1].frame == frame + 1;
+    const float w_new = next ? at(frame + 1) - src : w_old;
+    b.turn_x = b.prev_turn + w_old - src;
+    b.turn_v = (w_old - w_new) / dt;
+  } else if (smooth) {
+    const float j1 = b.turn_v + b.turn_x * y;
+    b.turn_x = eydt * (b.turn_x + j1 * dt);
+    b.turn_v = eydt * (b.turn_v - j1 * y * dt);
+  }
+  const float turn = src + (smooth ? b.turn_x : 0.0f);
+  b.prev2_turn = b.out_count >= 1 ? b.prev_turn : turn;
+  b.prev_turn = turn;
+  return turn;
+}
+
 void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_out, float* root_out,
                        MotionStats& stats, MotionStats& prop_stats, std::int64_t* jumps) {
   const LibraryMotion& mo = lib_->motion;
@@ -186,7 +214,8 @@ void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_o
       const V3 pelvis_pos = root;
       if (floor_root_.active) {
         // A floor-reference root follows the character (floor_root.h).
-        root = place_floor_root(floor_root_, setup_.offsets, pelvis_rot, pelvis_pos, out.data());
+        const float turn = floor_root_turn(b, sp, i, discontinuous, smooth, y, dt, eydt);
+        root = place_floor_root(floor_root_, setup_.offsets, pelvis_rot, pelvis_pos, turn, out.data());
         keep_hemisphere(&out[0], b.out_count >= 1 ? b.prev_root : nullptr);
         const size_t first = static_cast<size_t>(4 * floor_root_.chain.front());
         keep_hemisphere(&out[first], b.out_count >= 1 ? &b.prev[first] : nullptr);

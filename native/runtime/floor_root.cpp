@@ -93,9 +93,71 @@ FloorRoot detect_floor_root(const LibraryMotion& motion, const std::vector<V3>& 
   return r;
 }
 
-V3 place_floor_root(const FloorRoot& root, const std::vector<V3>& offsets, Q4 pelvis_rot, V3 pelvis_pos, float* out) {
+namespace {
+
+double wrap(double a) { return std::remainder(a, 2.0 * 3.14159265358979323846); }
+
+// Mean heading step from frame f to f + 1 over every connection that plays
+// both in a row (NaN where none does).
+std::vector<double> heading_steps(const Library& lib, int frames) {
+  std::vector<double> sum(static_cast<size_t>(frames), 0.0);
+  std::vector<int> count(static_cast<size_t>(frames), 0);
+  for (const Patch& p : lib.patches)
+    for (const Connection& c : p.connections) {
+      const std::int64_t first = c.first_sample, end = first + c.sample_count;
+      if (first < 0 || end > static_cast<std::int64_t>(p.samples.size())) continue;
+      for (std::int64_t i = first; i + 1 < end; ++i) {
+        const RootSample& a = p.samples[static_cast<size_t>(i)];
+        const RootSample& b = p.samples[static_cast<size_t>(i + 1)];
+        if (a.frame < 0 || a.frame + 1 >= frames || b.frame != a.frame + 1) continue;
+        sum[static_cast<size_t>(a.frame)] += wrap(static_cast<double>(b.yaw) - a.yaw);
+        ++count[static_cast<size_t>(a.frame)];
+      }
+    }
+  for (size_t f = 0; f < sum.size(); ++f) sum[f] = count[f] ? sum[f] / count[f] : std::nan("");
+  return sum;
+}
+
+// Gaussian-weighted local line through h[a..b) evaluated at every frame.
+void smooth_run(const std::vector<double>& h, int a, int b, double sigma, std::vector<float>& out) {
+  const int reach = static_cast<int>(std::ceil(3 * sigma));
+  for (int f = a; f < b; ++f) {
+    double s0 = 0, s1 = 0, s2 = 0, t0 = 0, t1 = 0;
+    for (int g = std::max(a, f - reach); g < std::min(b, f + reach + 1); ++g) {
+      const double u = g - f, w = std::exp(-0.5 * u * u / (sigma * sigma));
+      s0 += w, s1 += w * u, s2 += w * u * u, t0 += w * h[static_cast<size_t>(g)], t1 += w * u * h[static_cast<size_t>(g)];
+    }
+    const double det = s0 * s2 - s1 * s1;
+    const double at_f = det > 1e-12 * s0 * s0 ? (t0 * s2 - t1 * s1) / det : t0 / s0;
+    out[static_cast<size_t>(f)] = static_cast<float>(at_f - h[static_cast<size_t>(f)]);
+  }
+}
+
+}  // namespace
+
+std::vector<float> heading_corrections(const Library& lib, double sigma_seconds) {
+  const int frames = lib.motion.frame_count();
+  std::vector<float> out(static_cast<size_t>(frames), 0.0f);
+  const double sigma = std::max(1e-3, sigma_seconds * lib.motion.fps);  // frames
+  const std::vector<double> step = heading_steps(lib, frames);
+  std::vector<double> h(static_cast<size_t>(frames), 0.0);  // unwrapped heading within each run
+  int start = 0;
+  for (int f = 0; f < frames; ++f) {
+    const bool linked = f + 1 < frames && !std::isnan(step[static_cast<size_t>(f)]);
+    if (linked) {
+      h[static_cast<size_t>(f) + 1] = h[static_cast<size_t>(f)] + step[static_cast<size_t>(f)];
+      continue;
+    }
+    smooth_run(h, start, f + 1, sigma, out);
+    start = f + 1;
+  }
+  return out;
+}
+
+V3 place_floor_root(const FloorRoot& root, const std::vector<V3>& offsets, Q4 pelvis_rot, V3 pelvis_pos,
+                    float heading_offset, float* out) {
   const V3 v = rt::rotate(pelvis_rot, root.forward);
-  const float heading = std::atan2(v.y, v.x);
+  const float heading = std::atan2(v.y, v.x) + heading_offset;
   const Q4 r0 = rt::normalized(rt::mul(rt::yaw_q(heading), root.rest));
   // Rotations of the chain below its first joint, then the first joint's
   // local rotation that keeps the pelvis: r0 * q1 * rest_of_chain = pelvis_rot.

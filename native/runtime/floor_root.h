@@ -23,6 +23,11 @@ namespace mp {
 
 struct FloorRoot {
   bool active = false;
+  // Per library frame: the source take's pelvis heading smoothed (zero-phase
+  // in source time) minus the frame's pelvis heading [rad]. Joint 0 turns by
+  // pelvis heading + this, so it follows the travel direction without the
+  // pelvis' yaw sway of every stride (heading_corrections below).
+  std::vector<float> heading_offset;
   std::vector<int> chain;   // joints below joint 0 down to the pelvis (inclusive), top-down
   rt::Q4 rest;              // joint 0 world rotation at heading 0: rest chain vertical, file +Z along +X
   rt::V3 forward{1, 0, 0};  // pelvis-local axis whose ground projection is the heading
@@ -31,11 +36,25 @@ struct FloorRoot {
 // `offsets`: the skeleton's rest offsets [m] (MeasureSetup::offsets).
 FloorRoot detect_floor_root(const LibraryMotion& motion, const std::vector<rt::V3>& offsets);
 
+// Gaussian sigma [s] of the heading smoothing: attenuates the stride-rate
+// (about 1 Hz) yaw sway of the pelvis to ~10 % while a turn's heading error
+// stays a few degrees.
+constexpr double kHeadingSmoothingSeconds = 0.35;
+
+// FloorRoot::heading_offset for every frame of lib.motion. The source
+// heading's frame-to-frame steps are read from the patches' samples (the
+// pelvis heading of each played frame) wherever a connection plays frame f
+// then f + 1; runs of such steps are smoothed by a Gaussian-weighted local
+// line (zero-phase inside a run, no lag at its ends). Frames in no run get 0.
+std::vector<float> heading_corrections(const Library& lib, double sigma_seconds = kHeadingSmoothingSeconds);
+
 // Joint 0's pose for the blended pelvis world pose: writes joint 0's world
 // rotation into out[0..3], the first chain joint's new local rotation into
 // its slot of `out` (J x 4, other slots: local rotations as played), and
 // returns joint 0's world position.
+// `heading_offset` [rad] is added to the pelvis heading (the played frame's
+// FloorRoot::heading_offset, as blended).
 rt::V3 place_floor_root(const FloorRoot& root, const std::vector<rt::V3>& offsets, rt::Q4 pelvis_rot,
-                        rt::V3 pelvis_pos, float* out);
+                        rt::V3 pelvis_pos, float heading_offset, float* out);
 
 }  // namespace mp

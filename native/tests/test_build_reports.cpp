@@ -123,7 +123,7 @@ TEST(floor_root_stands_under_the_pelvis_and_turns_with_it) {
   for (int j = 0; j < J; ++j) out[static_cast<size_t>(4 * j)] = 1;
   const rt::Q4 pitch{std::cos(0.05f), 0, std::sin(0.05f), 0};
   const rt::Q4 pelvis_rot = rt::mul(rt::yaw_q(0.7f), pitch);
-  const rt::V3 root = place_floor_root(r, offsets, pelvis_rot, rt::V3{3, 4, 0.92f}, out.data());
+  const rt::V3 root = place_floor_root(r, offsets, pelvis_rot, rt::V3{3, 4, 0.92f}, 0.0f, out.data());
   CHECK_NEAR(root.x, 3.0, 1e-5);
   CHECK_NEAR(root.y, 4.0, 1e-5);
   CHECK_NEAR(root.z, 0.02, 1e-5);
@@ -174,7 +174,7 @@ TEST(floor_root_with_two_joints_above_the_pelvis_keeps_the_body) {
   rt::store_q(tilt, &out[8]);  // the pelvis leans on the second chain joint
   const rt::Q4 pelvis_rot = rt::mul(rt::yaw_q(-1.2f), tilt);
   const rt::V3 pelvis_pos{1, 2, 0.95f};
-  const rt::V3 root = place_floor_root(r, offsets, pelvis_rot, pelvis_pos, out.data());
+  const rt::V3 root = place_floor_root(r, offsets, pelvis_rot, pelvis_pos, 0.0f, out.data());
   // Forward kinematics of the output puts the pelvis back where it was.
   const rt::Q4 r0 = rt::load_q(out.data()), q1 = rt::load_q(&out[4]), q2 = rt::load_q(&out[8]);
   const rt::Q4 pelvis = rt::mul(rt::mul(r0, q1), q2);
@@ -187,4 +187,45 @@ TEST(floor_root_with_two_joints_above_the_pelvis_keeps_the_body) {
   const rt::V3 fwd = rt::rotate(r0, rt::V3{1, 0, 0});
   CHECK_NEAR(std::atan2(fwd.y, fwd.x), -1.2, 1e-4);
   CHECK(rt::length(rt::V3{root.x - 1, root.y - 2, 0}) < 0.05f);  // near the ground projection
+}
+
+// One connection of a straight walk whose pelvis heading sways by `sway` rad
+// at 1 Hz on top of a steady turn of `rate` rad/s; frames 0..F-1 at 30 fps.
+static Library swaying_walk(int F, double sway, double rate) {
+  Library lib;
+  lib.motion.fps = 30;
+  lib.motion.skeleton.joints.resize(1);
+  lib.motion.rotations.assign(static_cast<size_t>(F) * 4, 0.f);
+  Patch p;
+  Connection c;
+  c.first_sample = 0;
+  c.sample_count = F;
+  for (int f = 0; f < F; ++f) {
+    const double t = f / 30.0;
+    RootSample s;
+    s.frame = f;
+    s.yaw = static_cast<float>(std::remainder(rate * t + sway * std::sin(2 * M_PI * t), 2 * M_PI));
+    p.samples.push_back(s);
+  }
+  p.connections.push_back(c);
+  lib.patches.push_back(p);
+  return lib;
+}
+
+TEST(floor_root_heading_correction_removes_the_sway_without_lag) {
+  const int F = 300;
+  const std::vector<float> c = heading_corrections(swaying_walk(F, 0.15, 1.0));
+  CHECK(c.size() == static_cast<size_t>(F));
+  double worst = 0, worst_end = 0;
+  for (int f = 0; f < F; ++f) {
+    const double sway = 0.15 * std::sin(2 * M_PI * f / 30.0);
+    const double left = std::abs(c[static_cast<size_t>(f)] + sway);  // heading + correction - steady turn
+    (f >= 40 && f < F - 40 ? worst : worst_end) = std::max(f >= 40 && f < F - 40 ? worst : worst_end, left);
+  }
+  CHECK(worst < 0.15 * 0.15);     // the 1 Hz sway attenuated to < 15 %, the 1 rad/s turn unlagged
+  CHECK(worst_end < 0.15);  // near a run's ends (one-sided window) never more sway than unsmoothed, no lag
+  // No step links frame 149 to 150 (a run boundary): each half is smoothed alone.
+  Library split = swaying_walk(F, 0.0, 1.0);
+  split.patches[0].samples[150].frame = 151;
+  for (float v : heading_corrections(split)) CHECK(std::abs(v) < 1e-4f);  // a steady turn needs no correction
 }
