@@ -52,6 +52,7 @@ def build_tile(
     mapping=None,
     similarity: Optional[_core.SimilarityIndex] = None,
     progress: Progress = None,
+    allow_unusable: bool = False,
     **params,
 ) -> _core.Library:
     """Build one square walk tile and return a Library holding it.
@@ -65,6 +66,11 @@ def build_tile(
     similarity: a precomputed motionpatch.similarity(db) of the same database
         (else computed with `similarity_threshold`, `velocity_weight`, ...).
     progress: callable(stage, fraction) -> True to cancel.
+    allow_unusable: return the library even when no layout can use it (no
+        complete tile kind, or only straight lanes / omni cells); by default
+        that raises MotionPatchError saying in words which sides or turns
+        are missing and what to capture (tile_report.kinds_problem, the
+        words `motionpatch build-tile` fails with).
     params: any parameter of native/build/tile_params.h by name (max_jumps,
         grid_offsets, symmetry, max_position_edit, ...).
     """
@@ -85,6 +91,12 @@ def build_tile(
         info = build_report(lib)
         info.update(extra)
         lib.build_info = json.dumps(info)
+    if not allow_unusable:
+        from .tile_report import kinds_problem
+
+        problem = kinds_problem(lib)
+        if problem:
+            raise _core.MotionPatchError(problem)
     return lib
 
 

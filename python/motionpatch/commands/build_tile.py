@@ -80,7 +80,13 @@ def run(args) -> int:
     # skeletons are retargeted onto the first take's (or --to); the report
     # records both.
     lib = build_tile(files, size=args.size, scale=args.scale, fps=args.fps, to=args.to, mapping=args.map,
-                     name=args.name, motion_type=args.name, progress=_Bar(args.quiet or args.json), **params)
+                     name=args.name, motion_type=args.name, progress=_Bar(args.quiet or args.json),
+                     allow_unusable=True, **params)
+    # allow_unusable: the command judges the library itself, to print the
+    # per-source table (or --json report) with the error.
+    problem, warnings = _judge(lib, args)
+    if problem:
+        raise _core.MotionPatchError(problem + f" Nothing was written to {args.out}.")
     lib.save(args.out)
     if args.plot:
         from ..tile_plot import plot_tile
@@ -88,9 +94,38 @@ def run(args) -> int:
         plot_tile(lib, args.plot)
     seconds = time.perf_counter() - started
     if args.json:
-        print(json.dumps({"library": args.out, "files": len(files), "summary": tile_summary(lib),
-                          "report": build_report(lib), "seconds_with_loading": seconds}, indent=2))
+        report = build_report(lib)
+        print(json.dumps({"library": args.out, "files": len(files), "ok": True, "summary": tile_summary(lib),
+                          "sources": report.get("sources", []), "warnings": warnings, "report": report,
+                          "seconds_with_loading": seconds}, indent=2))
     else:
         print(format_table(lib))
+        _print_words(lib, warnings)
         print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else "") + f" ({seconds:.1f} s with loading)")
     return 0
+
+
+def _judge(lib, args):
+    """(problem, warnings) in words: a problem (no layout can use the tile)
+    fails the command; warnings name sources that contribute nothing."""
+    from ..tile_report import kinds_problem, source_warnings
+    from ..tiles import build_report
+
+    problem, warnings = kinds_problem(lib), source_warnings(lib)
+    if problem and args.json:
+        print(json.dumps({"library": None, "ok": False, "error": problem, "warnings": warnings,
+                          "sources": build_report(lib).get("sources", []), "report": build_report(lib)}, indent=2))
+    elif problem:
+        _print_words(lib, warnings)
+    return problem, warnings
+
+
+def _print_words(lib, warnings) -> None:
+    """The per-source table (stdout) and the warnings (stderr); the kinds
+    made are in format_table's "complete kinds" line."""
+    from ..tile_report import sources_table
+
+    print("")
+    print("\n".join(sources_table(lib)))
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
