@@ -123,5 +123,5 @@ def test_simulate_command(synthetic_lib, tmp_path, capsys):
     assert cli_main(argv[:-1]) == 0
     assert "dead ends" in capsys.readouterr().out
     (tmp_path / "bad.json").write_text(json.dumps({"rows": ["...", "."]}))
-    assert cli_main(["simulate", "--library", str(tmp_path / "lib.mpl"), "--layout", str(tmp_path / "bad.json")]) == 2
+    assert cli_main(["simulate", "--library", str(tmp_path / "lib.mpl"), "--layout", str(tmp_path / "bad.json")]) == 1
     assert "rectangular" in capsys.readouterr().err

@@ -83,5 +83,5 @@ def test_info_on_a_folder_and_table_output(mocap_dir):
 def test_info_reports_bad_file_cleanly(data_dir):
     proc = subprocess.run([sys.executable, "-m", "motionpatch", "info", str(data_dir / "bad_nan.bvh")],
                           capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 2
+    assert proc.returncode == 1
     assert f"{data_dir / 'bad_nan.bvh'}:20:" in proc.stderr

@@ -198,7 +198,7 @@ def test_check_cli_random_walk_with_props(props_library, tmp_path, capsys):
     (tmp_path / "props.json").write_text(json.dumps({"props": [{"name": "s", "patch": "sofa", "x": 4, "y": 4}]}))
     rc = cli.main(["check", str(path), "--layout", str(tmp_path / "layout.json"), "--props",
                    str(tmp_path / "props.json"), "--random-walk", "10"])
-    assert rc == 2 and "unknown patch 'sofa'" in capsys.readouterr().err
+    assert rc == 1 and "unknown patch 'sofa'" in capsys.readouterr().err
 
 
 def test_crowd_with_props_is_deterministic(props_library):

@@ -168,7 +168,7 @@ def test_bad_boxes_fail_clearly_and_change_nothing(tmp_path, box, message):
     r = subprocess.run([sys.executable, "-m", "motionpatch", "build-patch", str(HOP), "--kind", "obstacle",
                         f"--box={box}", "--out", str(out)], capture_output=True, text=True,
                        env={**os.environ})
-    assert r.returncode == 2, r.stderr
+    assert r.returncode == 1, r.stderr
     assert message in r.stderr
     assert out.read_bytes() == b"untouched"
 

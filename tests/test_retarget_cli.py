@@ -44,7 +44,7 @@ def test_cli_bad_mapping_writes_nothing(mocap_dir, tmp_path, capsys):
     bad.write_text(json.dumps({"source": {"roles": {"left_foot": "NoSuchFoot"}}}))
     rc = cli.main(["retarget", str(mocap_dir / BANDAI_WALK), "--to", str(mocap_dir / MB_01_01),
                    "--map", str(bad), "--out", str(out)])
-    assert rc == 2
+    assert rc == 1
     err = capsys.readouterr().err
     assert "'NoSuchFoot'" in err and "Foot_L" in err  # names the missing joint and lists the real ones
     assert not out.exists() or not list(out.iterdir())

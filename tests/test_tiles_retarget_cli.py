@@ -31,6 +31,6 @@ def test_map_without_to_is_an_error(tmp_path, capsys):
         pytest.skip("shared mocap not available")
     out = tmp_path / "x.mpl"
     f = sorted(walk.glob("*.bvh"))[0]
-    assert main(["build-tile", str(f), "--map", "m.json", "--out", str(out), "--quiet"]) == 2
+    assert main(["build-tile", str(f), "--map", "m.json", "--out", str(out), "--quiet"]) == 1
     assert "--map needs --to" in capsys.readouterr().err
     assert not out.exists()

@@ -13,6 +13,7 @@ LibraryMotion. root_positions is joint 0's world position.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass, field
 from typing import Optional, Sequence, Tuple
 
@@ -23,6 +24,62 @@ from ._core import MotionPatchError
 from .crowd_layout import Layout
 
 BEHAVIOURS = ("wander", "goal")
+# Bounds checked before the core allocates anything (docs/runtime.md "Limits").
+MAX_CHARACTERS = 1_000_000
+MAX_SECONDS = 1e6                # per simulate() call
+MAX_THREADS = 256
+MAX_STEP_FRAMES = (1 << 31) - 1  # frames per step() call
+SEED_MAX = (1 << 64) - 1
+_INT32_MAX = (1 << 31) - 1
+
+
+def whole_number(value, name: str, lo: int, hi: int) -> int:
+    """`value` as an int in [lo, hi] (an integral float is accepted), else MotionPatchError naming `name`."""
+    try:
+        v = operator.index(value)
+    except TypeError:
+        if not (isinstance(value, float) and value.is_integer()):
+            raise MotionPatchError(f"{name} must be an integer in [{lo}, {hi}], not {value!r}") from None
+        v = int(value)
+    if not lo <= v <= hi:
+        raise MotionPatchError(f"{name} must be an integer in [{lo}, {hi}], not {value!r}")
+    return v
+
+
+def finite_number(value, name: str, lo: float = 0.0) -> float:
+    """`value` as a finite float >= lo, else MotionPatchError naming `name`."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise MotionPatchError(f"{name} must be a finite number >= {lo:g}, not {value!r}") from None
+    if not (math.isfinite(v) and v >= lo):
+        raise MotionPatchError(f"{name} must be a finite number >= {lo:g}, not {value!r}")
+    return v
+
+
+def available_memory() -> int:
+    """Bytes this machine can still give (MemAvailable; total RAM where /proc is missing)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    import os
+    return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+
+
+def check_pose_memory(characters: int, frames: int, joints: int, what: str = "step") -> int:
+    """Bytes the pose arrays of `frames` frames need; MotionPatchError when this machine has not got them."""
+    need = int(characters) * int(frames) * (int(joints) * 4 + 3) * 4  # float32 rotations + root positions
+    have = available_memory()
+    if need > have:
+        raise MotionPatchError(
+            f"{what}: the poses of {characters} characters x {frames} frames x {joints} joints need {need} bytes "
+            f"({need / 2**30:.1f} GiB) but {have / 2**30:.1f} GiB are available: use fewer characters or seconds, "
+            "step() in shorter pieces, or poses=False for statistics only")
+    return need
 
 
 @dataclass
@@ -80,8 +137,17 @@ class Crowd:
             raise MotionPatchError(f"behaviour must be 'wander' or 'goal', not {behaviour!r}")
         if behaviour == "goal" and goal is None:
             raise MotionPatchError("behaviour 'goal' needs goal=(i, j)")
-        if int(seed) < 0:
-            raise MotionPatchError("seed must be >= 0")
+        characters = whole_number(characters, "characters", 1, MAX_CHARACTERS)
+        seed = whole_number(seed, "seed", 0, SEED_MAX)
+        threads = whole_number(threads, "threads", 1, MAX_THREADS)
+        goal_detour, avoid_stride, prop_attraction = (whole_number(v, n, 0, _INT32_MAX) for v, n in (
+            (goal_detour, "goal_detour"), (avoid_stride, "avoid_stride"), (prop_attraction, "prop_attraction")))
+        avoidance_radius, blend_halflife, stay_seconds, contact_height, contact_speed = (
+            finite_number(v, n) for v, n in ((avoidance_radius, "avoidance_radius"), (blend_halflife, "blend_halflife"),
+                                             (stay_seconds, "stay_seconds"), (contact_height, "contact_height"),
+                                             (contact_speed, "contact_speed")))
+        if encounter_radius is not None:
+            encounter_radius = finite_number(encounter_radius, "encounter_radius")
         self.library = library
         self.layout = layout
         patches = layout.resolve_tiles(library)
@@ -193,11 +259,11 @@ class Crowd:
              root_positions: Optional[np.ndarray] = None) -> CrowdResult:
         """Advance `frames` output frames. Pass caller-owned float32 C-contiguous
         buffers to reuse memory, or poses=False for statistics only."""
-        frames = int(frames)
-        if frames < 0:
-            raise MotionPatchError("frames must be >= 0")
+        frames = whole_number(frames, "frames", 0, MAX_STEP_FRAMES)
         n, J = self.characters, self.joints
         if poses:
+            if rotations is None or root_positions is None:
+                check_pose_memory(n, frames, J)
             if rotations is None:
                 rotations = np.empty((n, frames, J, 4), np.float32)
             if root_positions is None:
@@ -209,8 +275,9 @@ class Crowd:
 
     def simulate(self, seconds: float, *, poses: bool = True) -> CrowdResult:
         """step() for round(seconds * fps) frames."""
-        if not (seconds >= 0 and math.isfinite(seconds)):
-            raise MotionPatchError("seconds must be a finite number >= 0")
+        seconds = finite_number(seconds, "seconds")
+        if seconds > MAX_SECONDS:
+            raise MotionPatchError(f"seconds must be at most {MAX_SECONDS:g} per simulate() call, not {seconds:g}")
         return self.step(int(round(seconds * self.fps)), poses=poses)
 
     def __repr__(self) -> str:
@@ -225,8 +292,8 @@ def layout_random_walk(library, layout: Layout, transitions: int = 1000000, seed
     (docs/runtime.md "Layout random walk")."""
     if not isinstance(layout, Layout):
         raise MotionPatchError("layout must be a motionpatch.Layout")
-    if int(transitions) < 0:
-        raise MotionPatchError("transitions must be >= 0")
+    transitions = whole_number(transitions, "transitions", 0, 1 << 62)
+    seed = whole_number(seed, "seed", 0, SEED_MAX)
     return _core.layout_random_walk(library, layout.types, layout.resolve_tiles(library), layout.origin[0],
                                     layout.origin[1], layout.resolve_props(library), int(transitions), int(seed),
                                     dict(connect or {}))

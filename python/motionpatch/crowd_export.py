@@ -7,37 +7,51 @@ first frame, at the top of the image), per character and joint one column
                  others local, as CrowdResult.rotations)
   positions.exr  one column per character, channels R, G, B = root x, y, z [m]
 float32, no compression, plus crowd.json (skeleton, fps, texture layout).
+
+Every output is written whole (motionpatch.files): the .npz through a
+temporary renamed into place; the texture folder as one unit (filled as a
+temporary folder beside it, then swapped in), so the textures and their
+sidecar always come from the same run.
 """
 from __future__ import annotations
 
 import json
-import os
+import re
 from pathlib import Path
 
 import numpy as np
 
-from . import _core
+from . import _core, files
 from ._core import MotionPatchError
 
 TEXTURE_FORMAT = "motionpatch-crowd-textures"
 TEXTURE_VERSION = 1
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+TEXTURE_FILES = ("rotations.exr", "positions.exr", "crowd.json")
+# Temporaries of those files (left inside an old folder by earlier versions).
+_OWN_TEMP = re.compile(r"^\.?(rotations\.exr|positions\.exr|crowd\.json)\.tmp-")
 
 
 def save_npz(result, path) -> None:
     if result.rotations is None or result.root_positions is None:
         raise MotionPatchError("save_npz: the result has no poses (stepped with poses=False)")
-    path = Path(path)
-    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}.npz")
-    np.savez(tmp, rotations=result.rotations, root_positions=result.root_positions, fps=np.float64(result.fps),
-             joint_names=np.array(result.joint_names), parents=result.parents, offsets=result.offsets,
-             start_frame=np.int64(result.start_frame), stats=np.array(json.dumps(result.stats)))
-    os.replace(tmp, path)
+    with files.temp_file(path, ".npz") as tmp:  # the suffix keeps np.savez from appending one
+        np.savez(tmp, rotations=result.rotations, root_positions=result.root_positions, fps=np.float64(result.fps),
+                 joint_names=np.array(result.joint_names), parents=result.parents, offsets=result.offsets,
+                 start_frame=np.int64(result.start_frame), stats=np.array(json.dumps(result.stats)))
+
+
+def check_texture_folder(folder: Path) -> None:
+    """The folder is replaced as a whole, so it may hold only a texture set."""
+    if not folder.is_dir():
+        return
+    try:
+        others = sorted(e.name for e in folder.iterdir() if e.name not in TEXTURE_FILES and not _OWN_TEMP.match(e.name))
+    except OSError as e:
+        raise MotionPatchError(f"{folder}: cannot list the texture folder: {e.strerror}") from None
+    if others:
+        shown = ", ".join(others[:5]) + (", ..." if len(others) > 5 else "")
+        raise MotionPatchError(f"{folder}: the texture folder is replaced as a whole but also holds {shown}; "
+                               "give a new or an empty folder (or one holding only a texture set)")
 
 
 def write_textures(result, folder) -> dict:
@@ -45,16 +59,23 @@ def write_textures(result, folder) -> dict:
     if result.rotations is None or result.root_positions is None:
         raise MotionPatchError("write_textures: the result has no poses (stepped with poses=False)")
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
     n, frames, joints, _ = result.rotations.shape
     if frames == 0:
         raise MotionPatchError("write_textures: no frames to write")
+    check_texture_folder(folder)
+    sidecar = _sidecar(result, n, frames, joints)
     rot = np.ascontiguousarray(result.rotations.transpose(1, 0, 2, 3).reshape(frames, n * joints, 4))
     pos = np.ascontiguousarray(result.root_positions.transpose(1, 0, 2))
     attrs = {"motionpatch": TEXTURE_FORMAT}
-    _core.write_exr(str(folder / "rotations.exr"), rot, ["R", "G", "B", "A"], attrs)
-    _core.write_exr(str(folder / "positions.exr"), pos, ["R", "G", "B"], attrs)
-    sidecar = {
+    with files.temp_folder(folder) as tmp:
+        _core.write_exr(str(Path(tmp) / "rotations.exr"), rot, ["R", "G", "B", "A"], attrs)
+        _core.write_exr(str(Path(tmp) / "positions.exr"), pos, ["R", "G", "B"], attrs)
+        files.write_text(Path(tmp) / "crowd.json", json.dumps(sidecar, indent=1))
+    return sidecar
+
+
+def _sidecar(result, n: int, frames: int, joints: int) -> dict:
+    return {
         "format": TEXTURE_FORMAT,
         "version": TEXTURE_VERSION,
         "fps": result.fps,
@@ -82,5 +103,3 @@ def write_textures(result, folder) -> dict:
         "pixel_type": "float32",
         "compression": "none",
     }
-    _atomic_write_text(folder / "crowd.json", json.dumps(sidecar, indent=1))
-    return sidecar

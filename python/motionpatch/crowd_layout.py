@@ -79,8 +79,8 @@ def parse_prop(item: Any, where: str) -> LayoutProp:
     if isinstance(item, LayoutProp):
         item = item.to_json()
     if not isinstance(item, Mapping):
-        raise MotionPatchError(f"{where}: a prop is an object with {', '.join(PROP_KEYS)}")
-    unknown = sorted(set(item) - set(PROP_KEYS))
+        raise MotionPatchError(f"{where}: a prop is an object with {', '.join(PROP_KEYS)}, got {_kind(item)}")
+    unknown = sorted(str(k) for k in item if k not in PROP_KEYS)
     if unknown:
         raise MotionPatchError(f"{where}: unknown key(s) {unknown} (a prop has {', '.join(PROP_KEYS)}; yaw is in radians)")
     name = item.get("name")
@@ -109,8 +109,10 @@ def parse_props(items: Any, where: str) -> list:
     if isinstance(items, Mapping) and "props" in items:
         items = items["props"]
     if not isinstance(items, list):
-        raise MotionPatchError(f"{where}: 'props' must be a list of prop objects")
-    out = [parse_prop(item, f"{where}: prop {k}") for k, item in enumerate(items)]
+        raise MotionPatchError(f"{where}: 'props' must be a list of prop objects, got {_kind(items)}")
+    if len(items) > MAX_PROPS:
+        raise MotionPatchError(f"{where}: {len(items)} props is more than a layout may hold ({MAX_PROPS})")
+    out = [parse_prop(item, f"{where}: props[{k}]") for k, item in enumerate(items)]
     names = [p.name for p in out]
     for n in names:
         if names.count(n) > 1:
@@ -121,12 +123,15 @@ def parse_props(items: Any, where: str) -> list:
 def load_props(path: Union[str, os.PathLike]) -> list:
     """Props from a side JSON file: {"props": [...]} or a bare list (for image layouts)."""
     try:
-        doc = json.loads(Path(path).read_text())
+        size = os.stat(path).st_size
+        if size > MAX_LAYOUT_BYTES:
+            raise MotionPatchError(f"{path}: {size} bytes is more than a props file may hold ({MAX_LAYOUT_BYTES})")
+        text = Path(path).read_text(encoding="utf-8")
     except OSError as e:
         raise MotionPatchError(f"{path}: cannot read props: {e.strerror}") from None
-    except json.JSONDecodeError as e:
-        raise MotionPatchError(f"{path}:{e.lineno}: not valid JSON: {e.msg}") from None
-    return parse_props(doc, str(path))
+    except UnicodeDecodeError:
+        raise MotionPatchError(f"{path}: cannot read props: not UTF-8 text") from None
+    return parse_props(_parse_json_text(text, str(path)), str(path))
 
 
 def _type_code(value: Any, where: str) -> int:
@@ -137,6 +142,158 @@ def _type_code(value: Any, where: str) -> int:
     if isinstance(value, (int, np.integer)) and 0 <= int(value) <= 2:
         return int(value)
     raise MotionPatchError(f"{where}: cell type must be 'walkable', 'forbidden', 'empty' or 0/1/2, not {value!r}")
+
+
+# ---- JSON layouts: a schema walk naming the key path of every error ---------
+
+MAX_LAYOUT_BYTES = 64 << 20  # a JSON layout file
+MAX_CELLS = 1 << 22          # width x height (2048 x 2048)
+MAX_PROPS = 10000
+LAYOUT_KEYS = ("format", "version", "origin", "tile", "cell_size", "legend", "rows", "cells", "props")
+CELL_KEYS = ("type", "tile")
+
+
+def _kind(value: Any) -> str:
+    """The JSON name of a value's type, for messages."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return f"a boolean ({str(value).lower()})"
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return f"a number ({value!r})"
+    if isinstance(value, str):
+        return f"a string ({value[:40]!r})"
+    if isinstance(value, (list, tuple)):
+        return f"a list of {len(value)}"
+    if isinstance(value, Mapping):
+        return "an object"
+    return type(value).__name__
+
+
+def _expected(where: str, path: str, what: str, value: Any) -> MotionPatchError:
+    return MotionPatchError(f"{where}: {path}: expected {what}, got {_kind(value)}")
+
+
+def _number_at(value: Any, where: str, path: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not math.isfinite(value):
+        raise _expected(where, path, "a finite number", value)
+    return float(value)
+
+
+def _parse_json_text(text: str, where: str) -> Any:
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise MotionPatchError(f"{where}:{e.lineno}: not valid JSON: {e.msg}") from None
+    except RecursionError:
+        raise MotionPatchError(f"{where}: not a layout: lists or objects nested too deeply") from None
+
+
+def _read_layout_document(source: Any) -> tuple:
+    """(document, name for messages) from a path, a JSON string or a dict."""
+    if isinstance(source, Mapping):
+        return dict(source), "layout"
+    text = str(source) if isinstance(source, (str, os.PathLike)) else None
+    if text is None:
+        raise MotionPatchError(f"layout: expected a file path, a JSON string or a dict, got {_kind(source)}")
+    if text.lstrip().startswith("{"):
+        where = "layout JSON"
+    else:
+        where = text
+        try:
+            size = os.stat(text).st_size
+            if size > MAX_LAYOUT_BYTES:
+                raise MotionPatchError(f"{where}: {size} bytes is more than a layout may hold ({MAX_LAYOUT_BYTES})")
+            text = Path(text).read_text(encoding="utf-8")
+        except OSError as e:
+            raise MotionPatchError(f"{source}: cannot read layout: {e.strerror}") from None
+        except UnicodeDecodeError:
+            raise MotionPatchError(f"{source}: cannot read layout: not UTF-8 text") from None
+    if len(text) > MAX_LAYOUT_BYTES:
+        raise MotionPatchError(f"{where}: more than {MAX_LAYOUT_BYTES} bytes of layout JSON")
+    return _parse_json_text(text, where), where
+
+
+def _check_header(doc: Any, where: str) -> None:
+    if not isinstance(doc, Mapping):
+        raise MotionPatchError(f"{where}: a layout is a JSON object, got {_kind(doc)}")
+    unknown = sorted(str(k) for k in doc if k not in LAYOUT_KEYS)
+    if unknown:
+        raise MotionPatchError(f"{where}: unknown key(s) {unknown} (a layout has {', '.join(LAYOUT_KEYS)})")
+    if doc.get("format", LAYOUT_FORMAT) != LAYOUT_FORMAT:
+        raise MotionPatchError(f"{where}: format: expected {LAYOUT_FORMAT!r}, got {_kind(doc['format'])}")
+    version = doc.get("version", LAYOUT_VERSION)
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise _expected(where, "version", "a whole number >= 1", version)
+    if version > LAYOUT_VERSION:
+        raise MotionPatchError(f"{where}: layout version {version} is newer than this reader ({LAYOUT_VERSION})")
+
+
+def _cell(item: Any, where: str, path: str) -> tuple:
+    """(type code, tile name or None) of one cell: a type name/code or {"type", "tile"}."""
+    tile = None
+    if isinstance(item, Mapping):
+        unknown = sorted(str(k) for k in item if k not in CELL_KEYS)
+        if unknown:
+            raise MotionPatchError(f"{where}: {path}: unknown key(s) {unknown} (a cell has 'type' and 'tile')")
+        tile = item.get("tile")
+        if tile is not None and (not isinstance(tile, str) or not tile):
+            raise _expected(where, f"{path}.tile", "a tile name (a non-empty string)", tile)
+        path, item = f"{path}.type", item.get("type", "walkable")
+    if isinstance(item, bool) or not isinstance(item, (str, int)):
+        raise _expected(where, path, "a cell type ('walkable', 'forbidden', 'empty' or 0/1/2)", item)
+    return _type_code(item, f"{where}: {path}"), tile
+
+
+def _legend(value: Any, where: str) -> dict:
+    if value is None:
+        return dict(DEFAULT_LEGEND)
+    if not isinstance(value, Mapping):
+        raise _expected(where, "legend", "an object of character: cell type", value)
+    legend = dict(DEFAULT_LEGEND)
+    for key, item in value.items():
+        if not isinstance(key, str) or len(key) != 1:
+            raise MotionPatchError(f"{where}: legend: keys are single characters, not {key!r}")
+        _cell(item, where, f"legend[{key!r}]")
+        legend[key] = item
+    return legend
+
+
+def _grid(doc: Mapping, where: str, legend: dict) -> tuple:
+    """(types south row first, tiles) from "rows" (strings) or "cells" (lists), north row first."""
+    rows, cells = doc.get("rows"), doc.get("cells")
+    if (rows is None) == (cells is None):
+        raise MotionPatchError(f"{where}: give either 'rows' (strings) or 'cells' (lists), north row first")
+    key, grid = ("rows", rows) if rows is not None else ("cells", cells)
+    if not isinstance(grid, list) or not grid:
+        raise _expected(where, key, "a non-empty list of rows", grid)
+    want = "a string of legend characters" if key == "rows" else "a list of cells"
+    row_type = str if key == "rows" else list
+    types, tiles = [], []
+    for r, row in enumerate(grid):
+        if not isinstance(row, row_type):
+            raise _expected(where, f"{key}[{r}]", want, row)
+        if len(row) != len(grid[0]):
+            raise MotionPatchError(f"{where}: {key}[{r}] has {len(row)} cells but {key}[0] has {len(grid[0])}: "
+                                   "the grid must be rectangular")
+        if len(grid) * len(row) > MAX_CELLS:
+            raise MotionPatchError(f"{where}: {len(grid)} x {len(row)} cells is more than a layout may hold "
+                                   f"({MAX_CELLS})")
+        parsed = [_grid_cell(item, where, f"{key}[{r}][{i}]", legend if key == "rows" else None)
+                  for i, item in enumerate(row)]
+        types.append([t for t, _ in parsed])
+        tiles.append([t for _, t in parsed])
+    types.reverse()  # rows are listed north first; store south first
+    tiles.reverse()
+    return np.array(types, np.uint8), tiles
+
+
+def _grid_cell(item: Any, where: str, path: str, legend: Optional[dict]) -> tuple:
+    if legend is not None:
+        if item not in legend:
+            raise MotionPatchError(f"{where}: {path}: character {item!r} is not in the legend {sorted(legend)}")
+        item = legend[item]
+    return _cell(item, where, path)
 
 
 class Layout:
@@ -188,68 +345,24 @@ class Layout:
 
     @classmethod
     def from_json(cls, source: Union[str, os.PathLike, Mapping[str, Any]]) -> "Layout":
-        """From a JSON file path, a JSON string, or an already-parsed dict."""
-        where = "layout"
-        if isinstance(source, Mapping):
-            doc = dict(source)
-        else:
-            text = str(source)
-            if text.lstrip().startswith("{"):
-                where = "layout JSON"
-            else:
-                where = str(source)
-                try:
-                    text = Path(source).read_text()
-                except OSError as e:
-                    raise MotionPatchError(f"{source}: cannot read layout: {e.strerror}") from None
-            try:
-                doc = json.loads(text)
-            except json.JSONDecodeError as e:
-                raise MotionPatchError(f"{where}:{e.lineno}: not valid JSON: {e.msg}") from None
-        if not isinstance(doc, dict):
-            raise MotionPatchError(f"{where}: a layout is a JSON object")
-        if doc.get("format", LAYOUT_FORMAT) != LAYOUT_FORMAT:
-            raise MotionPatchError(f"{where}: format must be {LAYOUT_FORMAT!r}")
-        if int(doc.get("version", LAYOUT_VERSION)) > LAYOUT_VERSION:
-            raise MotionPatchError(f"{where}: layout version {doc['version']} is newer than this reader ({LAYOUT_VERSION})")
-        legend = dict(DEFAULT_LEGEND)
-        for key, value in (doc.get("legend") or {}).items():
-            if len(key) != 1:
-                raise MotionPatchError(f"{where}: legend keys are single characters, not {key!r}")
-            legend[key] = value
-        rows = doc.get("rows")
-        cells = doc.get("cells")
-        if (rows is None) == (cells is None):
-            raise MotionPatchError(f"{where}: give either 'rows' (strings) or 'cells' (lists), north row first")
-        grid_rows = rows if rows is not None else cells
-        if not isinstance(grid_rows, list) or not grid_rows:
-            raise MotionPatchError(f"{where}: 'rows'/'cells' must be a non-empty list")
-        width = len(grid_rows[0])
-        types, tiles = [], []
-        for r, row in enumerate(grid_rows):
-            if len(row) != width:
-                raise MotionPatchError(f"{where}: row {r} has {len(row)} cells but row 0 has {width}: the grid must be rectangular")
-            trow, tilerow = [], []
-            for i, item in enumerate(row):
-                cw = f"{where}: row {r} column {i}"
-                tile_name = None
-                if rows is not None:
-                    if item not in legend:
-                        raise MotionPatchError(f"{cw}: character {item!r} is not in the legend {sorted(legend)}")
-                    item = legend[item]
-                if isinstance(item, Mapping):
-                    tile_name = item.get("tile")
-                    item = item.get("type", "walkable")
-                trow.append(_type_code(item, cw))
-                tilerow.append(tile_name)
-            types.append(trow)
-            tiles.append(tilerow)
-        # rows are listed north first; store south first
-        types.reverse()
-        tiles.reverse()
+        """From a JSON file path, a JSON string, or an already-parsed dict.
+        Every shape error is a MotionPatchError naming the key path
+        ("layout.json: rows[2]: expected a string, got a number")."""
+        doc, where = _read_layout_document(source)
+        _check_header(doc, where)
+        legend = _legend(doc.get("legend"), where)
+        types, tiles = _grid(doc, where, legend)
         origin = doc.get("origin", [0.0, 0.0])
-        layout = cls(np.array(types, np.uint8), origin=origin, tile=doc.get("tile"), tiles=tiles,
-                     cell_size=doc.get("cell_size"))
+        if not isinstance(origin, (list, tuple)) or len(origin) != 2:
+            raise _expected(where, "origin", "a list of two numbers [x0, y0]", origin)
+        origin = [_number_at(v, where, f"origin[{k}]") for k, v in enumerate(origin)]
+        tile = doc.get("tile")
+        if tile is not None and (not isinstance(tile, str) or not tile):
+            raise _expected(where, "tile", "a tile name (a non-empty string)", tile)
+        cell_size = doc.get("cell_size")
+        if cell_size is not None and not _number_at(cell_size, where, "cell_size") > 0:
+            raise MotionPatchError(f"{where}: cell_size: expected a size > 0 [m], got {cell_size!r}")
+        layout = cls(types, origin=origin, tile=tile, tiles=tiles, cell_size=cell_size)
         if doc.get("props") is not None:
             layout.props = parse_props(doc["props"], where)
         return layout

@@ -1,11 +1,11 @@
 """Top view of a layout and the characters' root paths (matplotlib, Agg)."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
+from . import files
 from .crowd_layout import EMPTY, FORBIDDEN, WALKABLE
 
 CELL_COLOURS = {EMPTY: (1.0, 1.0, 1.0), WALKABLE: (0.86, 0.86, 0.86), FORBIDDEN: (0.55, 0.78, 0.45)}
@@ -54,8 +54,8 @@ def plot_paths(layout, cell_size: float, root_positions, path, title: str = "", 
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(title or "crowd paths (top view)")
-    path = Path(path)
-    tmp = path.with_name(f"{path.stem}.tmp-{os.getpid()}{path.suffix}")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        with files.temp_file(path, Path(path).suffix) as tmp:  # the suffix picks matplotlib's format
+            fig.savefig(tmp, dpi=110, bbox_inches="tight")
+    finally:
+        plt.close(fig)

@@ -163,16 +163,8 @@ class Mapping:
 
 
 def _write_atomically(path: Path, text: str) -> None:
-    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as e:
-        tmp.unlink(missing_ok=True)
-        raise _core.MotionPatchError(f"{path}: cannot write: {e.strerror}") from None
+    from . import files
+    files.write_text(path, text)
 
 
 # --------------------------------------------------------------------------- targets

@@ -3,9 +3,11 @@ exits as arrows in two colours, and the root paths of a sample of connections.
 Uses matplotlib's Agg backend (no display needed)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from . import _core
+from . import _core, files
 
 
 def plot_tile(library: _core.Library, path: str, patch: int = 0, connections: int = 60, seed: int = 0,
@@ -44,6 +46,9 @@ def plot_tile(library: _core.Library, path: str, patch: int = 0, connections: in
     ax.set_title(title or f"{t.name} tile {size:.2f} m: {len(t.entries)} entries, {len(conns)} connections "
                  f"({len(pick)} drawn)", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    try:
+        with files.temp_file(path, Path(path).suffix) as tmp:  # written whole; the suffix picks the format
+            fig.savefig(tmp)
+    finally:
+        plt.close(fig)
     return path

@@ -8,6 +8,8 @@ from __future__ import annotations
 import json
 import os
 
+from ..cli_options import number
+
 
 def register(sub) -> None:
     p = sub.add_parser("build-patch", help="build a prop patch (seat, box, obstacle, extensible row) into a library")
@@ -20,9 +22,9 @@ def register(sub) -> None:
     p.add_argument("--suggest", action="store_true",
                    help="print a box suggested from the motion for every take, with its evidence, and stop")
     p.add_argument("--name", help="patch name (default: the kind)")
-    p.add_argument("--margin", type=float, help="room around the prop inside the patch box [m]")
-    p.add_argument("--spacing", type=float, default=2.0, help="extensible: obstacle spacing along the row [m]")
-    p.add_argument("--width", type=float, default=1.2, help="extensible: row width [m]")
+    p.add_argument("--margin", type=number(0), help="room around the prop inside the patch box [m]")
+    p.add_argument("--spacing", type=number(0, above=True), default=2.0, help="extensible: obstacle spacing along the row [m]")
+    p.add_argument("--width", type=number(0, above=True), default=1.2, help="extensible: row width [m]")
     p.add_argument("--scale", type=float, help="metres per file unit (default: guessed per file)")
     p.add_argument("--position-mode", choices=["replace", "add"], help="BVH position channels (default: guessed)")
     p.add_argument("--fps", type=float, help="frame rate the takes are resampled to (default: an existing "
@@ -37,6 +39,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from .. import _core
+    from ..files import check_target
     from ..props import build_patch_into, format_summaries, load_prop_takes, suggest_box, summary
 
     if args.suggest:
@@ -50,6 +53,7 @@ def run(args) -> int:
         raise _core.MotionPatchError("give the prop box with --box CX,CY,CZ,SX,SY,SZ,YAW (or run with --suggest)")
     if not args.out:
         raise _core.MotionPatchError("give the library file to write with --out")
+    check_target(args.out)  # a bad output fails before the build, not after it
     if args.map and not args.to and not os.path.exists(args.out):
         raise _core.MotionPatchError("--map needs a retarget: give --to TARGET.bvh or an existing --out library")
     # Everything is built and merged in memory; the file is replaced (atomically)

@@ -6,26 +6,27 @@ import sys
 import time
 
 from .. import _core
+from ..cli_options import integer, number
 from ..mocap import find_bvh_files
 
 
 def register(sub) -> None:
     p = sub.add_parser("build-tile", help="build a square motion tile from mocap into a patch library (.mpl)")
     p.add_argument("paths", nargs="+", metavar="MOCAP", help="BVH files or folders (searched recursively)")
-    p.add_argument("--size", type=float, default=1.6, help="tile side [m] (default 1.6)")
+    p.add_argument("--size", type=number(0, 1000, above=True), default=1.6, help="tile side [m] (default 1.6)")
     p.add_argument("--out", required=True, help="library file to write (.mpl)")
     p.add_argument("--plot", help="also draw the tile (PNG/SVG/PDF) like the paper's Figure 2")
     p.add_argument("--json", action="store_true", help="print the build report as JSON instead of a table")
     p.add_argument("--scale", type=float, default=None,
                    help="metres per file unit (default: guessed from the pelvis height; 0.01 for Bandai/CMU)")
     p.add_argument("--name", default="walk", help="tile name and motion type (default walk)")
-    p.add_argument("--threshold", type=float, default=None, help="frame similarity threshold [weighted rad]")
-    p.add_argument("--max-jumps", type=int, default=None, help="jumps allowed inside one connection")
-    p.add_argument("--grid-offsets", type=int, default=None, help="grid placements per take (1..8)")
+    p.add_argument("--threshold", type=number(0, above=True), default=None, help="frame similarity threshold [weighted rad]")
+    p.add_argument("--max-jumps", type=integer(0, 1000), default=None, help="jumps allowed inside one connection")
+    p.add_argument("--grid-offsets", type=integer(1, 8), default=None, help="grid placements per take (1..8)")
     p.add_argument("--no-symmetry", action="store_true", help="do not add the 90/180/270 degree copies")
-    p.add_argument("--max-position-edit", type=float, default=None, help="largest end-point move [m]")
-    p.add_argument("--max-heading-edit", type=float, default=None, help="largest end-point turn [rad]")
-    p.add_argument("--max-duration", type=float, default=None, help="longest connection [s]")
+    p.add_argument("--max-position-edit", type=number(0), default=None, help="largest end-point move [m]")
+    p.add_argument("--max-heading-edit", type=number(0), default=None, help="largest end-point turn [rad]")
+    p.add_argument("--max-duration", type=number(0, above=True), default=None, help="longest connection [s]")
     p.add_argument("--to", metavar="TARGET.bvh",
                    help="retarget every take onto this character skeleton first (units guessed)")
     p.add_argument("--map", metavar="MAP.json", help="joint mapping file for --to (default: from joint names)")
@@ -51,6 +52,7 @@ class _Bar:
 
 
 def run(args) -> int:
+    from ..files import check_target
     from ..tiles import build_report, build_tile, format_table, tile_summary
 
     params = {}
@@ -68,6 +70,9 @@ def run(args) -> int:
         params["max_heading_edit"] = args.max_heading_edit
     if args.max_duration is not None:
         params["max_duration"] = args.max_duration
+    for path in (args.out, args.plot):
+        if path:  # a bad output fails before the build, not after it
+            check_target(path)
     files = find_bvh_files(args.paths)
     started = time.perf_counter()
     source = files

@@ -5,15 +5,16 @@ from __future__ import annotations
 import json
 
 from .. import _core
+from ..cli_options import COUNT_MAX, integer, number, seed
 
 
 def register(sub) -> None:
     p = sub.add_parser("check", help="verify a tile library: completeness and a random walk over a plane of tiles")
     p.add_argument("library", help="patch library file (.mpl)")
-    p.add_argument("--random-walk", type=int, default=0, metavar="N",
+    p.add_argument("--random-walk", type=integer(0, COUNT_MAX), default=0, metavar="N",
                    help="walk N tile-to-tile transitions choosing random connections; dead ends must be 0")
-    p.add_argument("--seed", type=int, default=1, help="random seed of the walk")
-    p.add_argument("--tolerance", type=float, default=0.1, help="allowed sample/portal gap [m]")
+    p.add_argument("--seed", type=seed(), default=1, help="random seed of the walk")
+    p.add_argument("--tolerance", type=number(0, above=True), default=0.1, help="allowed sample/portal gap [m]")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--layout", metavar="LAYOUT",
                    help="walk this layout (JSON with props, or a PNG/EXR map) instead of a plane of each tile: "

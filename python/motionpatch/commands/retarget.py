@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .. import _core
+from .. import _core, files
 from ..mocap import find_bvh_files
 from .. import retargeting as rt
 
@@ -39,6 +39,8 @@ def run(args) -> int:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise _core.MotionPatchError(f"{out_dir}: cannot create output folder: {e.strerror}") from None
+    if args.save_map:
+        files.check_target(args.save_map)
     # Retarget everything first: a bad source stops the run before any file is written.
     results = []
     names = set()

@@ -5,6 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..cli_options import integer, number, seed
+from ..crowd import MAX_CHARACTERS, MAX_SECONDS, MAX_THREADS
+
 
 def register(sub) -> None:
     p = sub.add_parser("simulate", help="run a crowd on a tile layout and export its animation")
@@ -13,20 +16,21 @@ def register(sub) -> None:
     p.add_argument("--props", metavar="JSON", help="props from a side JSON file ({\"props\": [...]}), e.g. for an image layout")
     p.add_argument("--connect", action="append", metavar="KEY=VALUE",
                    help="prop connect parameter (ConnectParams field, e.g. pose_threshold=0.5); repeatable")
-    p.add_argument("--stay-seconds", type=float, default=3.0, help="preferred stay in a seat/box [s] (default 3; 0 = any)")
-    p.add_argument("--characters", type=int, default=10)
-    p.add_argument("--seconds", type=float, default=10.0)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--stay-seconds", type=number(0), default=3.0, help="preferred stay in a seat/box [s] (default 3; 0 = any)")
+    p.add_argument("--characters", type=integer(1, MAX_CHARACTERS), default=10,
+                   help=f"crowd size (1..{MAX_CHARACTERS}; the poses need characters x frames x (16 x joints + 12) bytes)")
+    p.add_argument("--seconds", type=number(0, MAX_SECONDS), default=10.0, help="simulated time [s]")
+    p.add_argument("--seed", type=seed(), default=0, help="random seed (0..2^64-1)")
     p.add_argument("--out", help="write the poses as .npz")
     p.add_argument("--exr", metavar="DIR", help="write bone-animation textures (EXR) and crowd.json into DIR")
     p.add_argument("--plot", metavar="PNG", help="draw the layout and the paths from above")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--behaviour", choices=["wander", "goal"], default="wander")
-    p.add_argument("--goal", type=int, nargs=2, metavar=("I", "J"), help="goal cell for --behaviour goal")
-    p.add_argument("--avoidance-radius", type=float, default=0.4, help="metres; 0 = off (default 0.4)")
-    p.add_argument("--blend-halflife", type=float, default=0.07, help="seconds; 0 = no smoothing (default 0.07)")
-    p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--origin", type=float, nargs=2, default=None, metavar=("X0", "Y0"),
+    p.add_argument("--goal", type=integer(0, (1 << 31) - 1), nargs=2, metavar=("I", "J"), help="goal cell for --behaviour goal")
+    p.add_argument("--avoidance-radius", type=number(0), default=0.4, help="metres; 0 = off (default 0.4)")
+    p.add_argument("--blend-halflife", type=number(0), default=0.07, help="seconds; 0 = no smoothing (default 0.07)")
+    p.add_argument("--threads", type=integer(1, MAX_THREADS), default=1)
+    p.add_argument("--origin", type=number(), nargs=2, default=None, metavar=("X0", "Y0"),
                    help="origin of an image layout [m] (JSON layouts carry their own)")
     p.set_defaults(run=run)
 
@@ -81,14 +85,24 @@ def summary_rows(stats: dict) -> list:
 
 def run(args) -> int:
     import motionpatch as mp
-    from ..crowd import Crowd, parse_connect_options
+    from .. import files
+    from ..crowd import Crowd, check_pose_memory, parse_connect_options
     library = mp.load_library(args.library)
     layout = load_layout(args.layout, args.origin, args.props)
+    want_poses = bool(args.out or args.exr or args.plot)
+    for path, folder in ((args.out, False), (args.exr, True), (args.plot, False)):
+        if path:  # a bad output fails before the simulation, not after it
+            files.check_target(path, folder)
+    if args.exr:
+        from ..crowd_export import check_texture_folder
+        check_texture_folder(Path(args.exr))
+    if want_poses:  # before the crowd allocates anything
+        frames = int(round(args.seconds * library.motion.fps))
+        check_pose_memory(args.characters, frames, len(library.motion.joint_names), "simulate --characters/--seconds")
     crowd = Crowd(library, layout, characters=args.characters, seed=args.seed,
                   avoidance_radius=args.avoidance_radius, behaviour=args.behaviour,
                   goal=tuple(args.goal) if args.goal else None, blend_halflife=args.blend_halflife,
                   threads=args.threads, stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect))
-    want_poses = bool(args.out or args.exr or args.plot)
     result = crowd.simulate(args.seconds, poses=want_poses)
     outputs = {}
     if args.out:

@@ -1,0 +1,58 @@
+"""Option types of the `motionpatch` CLI: numbers checked (range, finite)
+before anything reaches the native core, so a bad value is argparse's usage
+error naming the option ("argument --characters: must be an integer in
+[1, 1000000], not '3000000000'"), never a pybind11 TypeError or a huge
+allocation. Limits shared with the Python API live next to that API
+(crowd.MAX_CHARACTERS, ...) and are imported here."""
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Callable, Optional
+
+SEED_MAX = (1 << 64) - 1  # seeds are unsigned 64-bit in the core
+COUNT_MAX = (1 << 62)     # random-walk transitions are signed 64-bit in the core
+
+
+def integer(lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse type: a decimal integer in [lo, hi]."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text, 10)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer in [{lo}, {hi}], not {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"must be an integer in [{lo}, {hi}], not {text!r}")
+        return value
+    parse.__name__ = "integer"
+    return parse
+
+
+def number(lo: Optional[float] = None, hi: Optional[float] = None, *, above: bool = False) -> Callable[[str], float]:
+    """An argparse type: a finite number >= lo (> lo with above=True) and <= hi."""
+    if lo is None and hi is None:
+        want = "a finite number"
+    elif hi is None:
+        want = f"a finite number {'>' if above else '>='} {lo:g}"
+    elif lo is None:
+        want = f"a finite number <= {hi:g}"
+    else:
+        want = f"a number in {'(' if above else '['}{lo:g}, {hi:g}]"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {want}, not {text!r}") from None
+        ok = math.isfinite(value) and (hi is None or value <= hi)
+        if lo is not None:
+            ok = ok and (value > lo if above else value >= lo)
+        if not ok:
+            raise argparse.ArgumentTypeError(f"must be {want}, not {text!r}")
+        return value
+    parse.__name__ = "number"
+    return parse
+
+
+def seed() -> Callable[[str], int]:
+    return integer(0, SEED_MAX)
