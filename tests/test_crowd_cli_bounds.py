@@ -27,7 +27,7 @@ def world(tmp_path):
 
 
 @pytest.mark.parametrize("option, value", [
-    ("--characters", "1000000000"), ("--characters", "3000000000"), ("--characters", "0"),
+    ("--characters", "1000000000"), ("--characters", "3000000000"), ("--characters", "1000000"), ("--characters", "0"),
     ("--characters", "2.5"), ("--seed", str(2 ** 65)), ("--seed", "-1"), ("--seconds", "1e9"),
     ("--seconds", "nan"), ("--seconds", "inf"), ("--seconds", "-1"), ("--threads", "0"),
     ("--threads", "100000000000"), ("--avoidance-radius", "nan"), ("--blend-halflife", "-0.1"),
@@ -57,13 +57,13 @@ def test_other_commands_check_their_numbers(capsys, argv, option):
 
 
 def test_pose_memory_is_refused_before_anything_is_allocated(world, capsys):
-    # a million characters for 10 s of 10 joints: 1e6 x 300 x 172 bytes = 51.6 GB of poses
-    need = 1_000_000 * 300 * (10 * 16 + 12)
+    # the most characters for 1000 s of 10 joints: 1e5 x 30000 x 172 bytes = 516 GB of poses
+    need = MAX_CHARACTERS * 30000 * (10 * 16 + 12)
     if need <= available_memory():
         pytest.skip("this machine has the memory for the poses")
-    assert main(world + ["--characters", str(MAX_CHARACTERS), "--out", "never.npz"]) == 1
+    assert main(world + ["--characters", str(MAX_CHARACTERS), "--seconds", "1000", "--out", "never.npz"]) == 1
     err = capsys.readouterr().err
-    assert err.startswith("motionpatch: error: simulate --characters/--seconds: the poses of 1000000 characters")
+    assert err.startswith(f"motionpatch: error: simulate --characters/--seconds: the poses of {MAX_CHARACTERS} characters")
     assert f"need {need} bytes" in err and "Traceback" not in err
 
 
@@ -76,7 +76,7 @@ def test_memory_check_says_the_bytes():
 
 def test_crowd_api_counts_are_bounded_before_the_core(synthetic_lib):
     layout = mp.Layout.grid(3, 3)
-    for kwargs, message in [({"characters": 10 ** 9}, r"characters must be an integer in \[1, 1000000\]"),
+    for kwargs, message in [({"characters": 10 ** 9}, rf"characters must be an integer in \[1, {MAX_CHARACTERS}\]"),
                             ({"characters": 3_000_000_000}, "characters must be an integer"),
                             ({"characters": "many"}, "characters must be an integer"),
                             ({"seed": 2 ** 65}, r"seed must be an integer in \[0, 18446744073709551615\]"),

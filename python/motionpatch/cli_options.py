@@ -1,7 +1,7 @@
 """Option types of the `motionpatch` CLI: numbers checked (range, finite)
 before anything reaches the native core, so a bad value is argparse's usage
 error naming the option ("argument --characters: must be an integer in
-[1, 1000000], not '3000000000'"), never a pybind11 TypeError or a huge
+[1, 100000], not '3000000000'"), never a pybind11 TypeError or a huge
 allocation. Limits shared with the Python API live next to that API
 (crowd.MAX_CHARACTERS, ...) and are imported here."""
 from __future__ import annotations

@@ -25,7 +25,9 @@ from .crowd_layout import Layout
 
 BEHAVIOURS = ("wander", "goal")
 # Bounds checked before the core allocates anything (docs/runtime.md "Limits").
-MAX_CHARACTERS = 1_000_000
+# Spawning checks each start against every earlier one (O(characters^2)):
+# 20,000 characters construct in ~4 s, 100,000 in ~100 s, 10^6 would take hours.
+MAX_CHARACTERS = 100_000
 MAX_SECONDS = 1e6                # per simulate() call
 MAX_THREADS = 256
 MAX_STEP_FRAMES = (1 << 31) - 1  # frames per step() call

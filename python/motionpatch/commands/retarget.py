@@ -8,7 +8,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .. import _core, files
+from .. import _core
+from ..files import check_target
 from ..mocap import find_bvh_files
 from .. import retargeting as rt
 
@@ -40,7 +41,7 @@ def run(args) -> int:
     except OSError as e:
         raise _core.MotionPatchError(f"{out_dir}: cannot create output folder: {e.strerror}") from None
     if args.save_map:
-        files.check_target(args.save_map)
+        check_target(args.save_map)
     # Retarget everything first: a bad source stops the run before any file is written.
     results = []
     names = set()
