@@ -37,7 +37,7 @@ def test_map_without_a_retarget_is_an_error(tmp_path, capsys):
         pytest.skip("shared mocap not available")
     out = tmp_path / "x.mpl"
     f = sorted(walk.glob("*.bvh"))[0]
-    assert main(["build-tile", str(f), "--map", "m.json", "--out", str(out), "--quiet"]) == 2
+    assert main(["build-tile", str(f), "--map", "m.json", "--out", str(out), "--quiet"]) == 1
     err = capsys.readouterr().err
     assert "mapping needs a retarget" in err and "--to" in err
     assert not out.exists()

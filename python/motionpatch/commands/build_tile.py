@@ -5,28 +5,30 @@ import json
 import sys
 import time
 
+from .. import _core
+from ..cli_options import integer, number
 from ..mocap import find_bvh_files
 
 
 def register(sub) -> None:
     p = sub.add_parser("build-tile", help="build a square motion tile from mocap into a patch library (.mpl)")
     p.add_argument("paths", nargs="+", metavar="MOCAP", help="BVH files or folders (searched recursively)")
-    p.add_argument("--size", type=float, default=1.6, help="tile side [m] (default 1.6)")
+    p.add_argument("--size", type=number(0, 1000, above=True), default=1.6, help="tile side [m] (default 1.6)")
     p.add_argument("--out", required=True, help="library file to write (.mpl)")
     p.add_argument("--plot", help="also draw the tile (PNG/SVG/PDF) like the paper's Figure 2")
     p.add_argument("--json", action="store_true", help="print the build report as JSON instead of a table")
-    p.add_argument("--scale", type=float, default=None,
+    p.add_argument("--scale", type=number(0, above=True), default=None,
                    help="metres per file unit (default: guessed per file from leg length, pelvis height and walking "
                         "speed; the report shows the guess and its evidence)")
-    p.add_argument("--fps", type=float, default=30.0, help="library frame rate; takes are resampled (default 30)")
+    p.add_argument("--fps", type=number(0, 10000, above=True), default=30.0, help="library frame rate; takes are resampled (default 30)")
     p.add_argument("--name", default="walk", help="tile name and motion type (default walk)")
-    p.add_argument("--threshold", type=float, default=None, help="frame similarity threshold [weighted rad]")
-    p.add_argument("--max-jumps", type=int, default=None, help="jumps allowed inside one connection")
-    p.add_argument("--grid-offsets", type=int, default=None, help="grid placements per take (1..8)")
+    p.add_argument("--threshold", type=number(0, above=True), default=None, help="frame similarity threshold [weighted rad]")
+    p.add_argument("--max-jumps", type=integer(0, 1000), default=None, help="jumps allowed inside one connection")
+    p.add_argument("--grid-offsets", type=integer(1, 8), default=None, help="grid placements per take (1..8)")
     p.add_argument("--no-symmetry", action="store_true", help="do not add the 90/180/270 degree copies")
-    p.add_argument("--max-position-edit", type=float, default=None, help="largest end-point move [m]")
-    p.add_argument("--max-heading-edit", type=float, default=None, help="largest end-point turn [rad]")
-    p.add_argument("--max-duration", type=float, default=None, help="longest connection [s]")
+    p.add_argument("--max-position-edit", type=number(0), default=None, help="largest end-point move [m]")
+    p.add_argument("--max-heading-edit", type=number(0), default=None, help="largest end-point turn [rad]")
+    p.add_argument("--max-duration", type=number(0, above=True), default=None, help="longest connection [s]")
     p.add_argument("--to", metavar="TARGET.bvh",
                    help="retarget every take onto this character skeleton first (default: takes of other skeletons "
                         "than the first take's are retargeted onto it)")
@@ -53,6 +55,7 @@ class _Bar:
 
 
 def run(args) -> int:
+    from ..files import check_target
     from ..tiles import build_report, build_tile, format_table, tile_summary
 
     params = {}
@@ -74,6 +77,9 @@ def run(args) -> int:
         from ..extras import require
 
         require("matplotlib", "build-tile --plot")
+    for path in (args.out, args.plot):
+        if path:  # a bad output fails before the build, not after it
+            check_target(path)
     files = find_bvh_files(args.paths)
     started = time.perf_counter()
     # Units are guessed per file (an explicit --scale wins); takes of other

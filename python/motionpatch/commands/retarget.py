@@ -9,6 +9,8 @@ import json
 from pathlib import Path
 
 from .. import _core
+from ..cli_options import number
+from ..files import check_target
 from ..mocap import find_bvh_files, read_takes
 from .. import retargeting as rt
 
@@ -22,11 +24,11 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
     p.add_argument("--foot-ik", action="store_true", help="two-bone leg IK keeping planted feet in place")
     p.add_argument("--no-floor", action="store_true", help="do not move the feet onto the floor (height 0)")
-    p.add_argument("--target-scale", type=float, default=None,
+    p.add_argument("--target-scale", type=number(0, above=True), default=None,
                    help="metres per unit of TARGET.bvh (default: guessed from human proportions)")
     p.add_argument("--position-mode", choices=["auto", "replace", "add"], default="auto",
                    help="how the SOURCES' position channels relate to OFFSET (default: guessed per file)")
-    p.add_argument("--fps", type=float, default=None, help="resample the output to this frame rate "
+    p.add_argument("--fps", type=number(0, 10000, above=True), default=None, help="resample the output to this frame rate "
                                                             "(default: keep each source's)")
     p.add_argument("--json", action="store_true", help="print a JSON report instead of text")
     p.set_defaults(run=run)
@@ -43,6 +45,8 @@ def run(args) -> int:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise _core.MotionPatchError(f"{out_dir}: cannot create output folder: {e.strerror}") from None
+    if args.save_map:
+        check_target(args.save_map)
     # Retarget everything first: a bad source stops the run before any file is written.
     results = []
     names = set()
