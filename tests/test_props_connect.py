@@ -367,3 +367,158 @@ def test_layout_wrapper_matches_the_core(lib):
         assert len(b["frames"]) == len(b["samples"]) > 0
     with pytest.raises(motionpatch.MotionPatchError, match="no prop named 'chair'"):
         props_connect.connect_prop(lib, layout, "chair")
+
+
+# ---- the whole body against the solids, thresholds, reasons ----------------
+
+JOINT_CLEARANCE = 0.02  # ConnectParams::joint_clearance default
+
+
+class WorldBody:
+    """Joint positions of LibraryMotion frames placed on the floor, and how
+    far inside the placed prop's boxes they lie (NumPy forward kinematics,
+    PositionPose's, apart from the library's table)."""
+
+    def __init__(self, lib, pose_oracle):
+        self.lib, self.pos = lib, pose_oracle.pos
+
+    def joints(self, frames, xyyaw):
+        P = self.pos[np.asarray(frames)]
+        x, y, yaw = (np.asarray(xyyaw, np.float64)[:, k, None] for k in range(3))
+        c, s = np.cos(yaw), np.sin(yaw)
+        return np.stack([x + c * P[..., 0] - s * P[..., 1], y + s * P[..., 0] + c * P[..., 1], P[..., 2]], -1)
+
+    def depth(self, links, points):
+        """Worst depth of any point into any part's box [m] (> 0 inside; < 0:
+        minus the distance to the nearest box)."""
+        best = np.full(points.shape[:-1], -np.inf)
+        for patch, pose in zip(links["part_patch"], links["part_pose"]):
+            x, y, c, s = part_frame(pose)
+            u = c * (points[..., 0] - x) + s * (points[..., 1] - y)
+            v = -s * (points[..., 0] - x) + c * (points[..., 1] - y)
+            z = points[..., 2]
+            p = patches(self.lib)[int(patch)]
+            boxes = [tuple(b) for b in getattr(p, "solids", [])] or [tuple(p.solid)]
+            for x0, y0, z0, x1, y1, z1 in boxes:
+                inside = np.minimum.reduce([u - x0, x1 - u, v - y0, y1 - v, z - z0, z1 - z])
+                gap = np.sqrt(np.maximum(np.maximum(x0 - u, u - x1), 0) ** 2 + np.maximum(np.maximum(y0 - v, v - y1), 0) ** 2
+                              + np.maximum(np.maximum(z0 - z, z - z1), 0) ** 2)
+                best = np.maximum(best, np.where(inside > 0, inside, -gap))
+        return best.max(axis=-1) if best.ndim > 1 else best
+
+
+def free_tile_depth(lib, body, links, centre, reach=1.2):
+    """Worst joint depth over the frames of every tile connection that stays
+    in play (not blocked) with a sample within `reach` of the prop centre."""
+    _, _, conns, s = tile_arrays(lib)
+    conn_of = np.repeat(np.arange(len(conns)), conns["sample_count"])
+    order = np.concatenate([np.arange(f, f + n) for f, n in zip(conns["first_sample"], conns["sample_count"])])
+    blocked = np.zeros((W * H, len(conns)), bool)
+    if len(links["blocked"]):
+        blocked[links["blocked"][:, 0], links["blocked"][:, 1]] = True
+    x0, y0 = s["x"][order].astype(np.float64), s["y"][order].astype(np.float64)
+    worst, frames = -np.inf, 0
+    ci, cj = int(centre[0] // SIZE), int(centre[1] // SIZE)
+    for j in range(max(0, cj - 1), min(H, cj + 2)):
+        for i in range(max(0, ci - 1), min(W, ci + 2)):
+            cell = j * W + i
+            X, Y = x0 + i * SIZE, y0 + j * SIZE
+            near = np.nonzero((np.hypot(X - centre[0], Y - centre[1]) < reach) & ~blocked[cell, conn_of])[0]
+            for a in range(0, len(near), 100000):
+                k = near[a:a + 100000]
+                pts = body.joints(s["frame"][order[k]], np.stack([X[k], Y[k], s["yaw"][order[k]]], -1))
+                worst = max(worst, float(body.depth(links, pts).max()))
+                frames += len(k)
+    return worst, frames
+
+
+@pytest.mark.parametrize("name,periods", PROPS)
+def test_every_joint_stays_out_of_the_solid_at_the_defaults(lib, pose_oracle, name, periods):
+    """Bridges and the tile motion left in play next to the prop keep every
+    joint (feet included) joint_clearance outside every box; the pelvis-only
+    rule of before let toes and ankles through (issue #11)."""
+    types, tiles = layout_arrays()
+    k = patch_index(lib, name)
+    body = WorldBody(lib, pose_oracle)
+    for x, y, yaw in PLACEMENTS[:2]:
+        links = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), (name, k, x, y, yaw, periods))
+        if len(links["sample_frame"]):
+            pts = body.joints(links["sample_frame"], links["sample_pose"])
+            assert body.depth(links, pts).max() <= -JOINT_CLEARANCE + 1e-4
+        worst, frames = free_tile_depth(lib, body, links, (x, y))
+        assert frames > 1000  # the floor next to the prop is still walked
+        assert worst <= -JOINT_CLEARANCE + 1e-4, f"{name} at ({x}, {y}): a joint {100 * worst:.1f} cm inside"
+
+
+def test_report_gives_the_closest_pose_and_the_thresholds_used(lib):
+    """A threshold below every floor pose finds nothing and says so, with
+    the closest pose per portal (no bridge can be closer); widening records
+    the thresholds it ended with, and bridges stay below them."""
+    types, tiles = layout_arrays()
+    k = patch_index(lib, "climb_box")
+    inst = ("climb", k, 4.9, 4.6, 0.7, 0)
+    strict = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), inst, pose_threshold=0.01, widen_steps=0)
+    rep = strict["report"]
+    assert len(strict["bridge_into"]) == 0
+    assert "prop 'climb' cannot be used: no bridge into the patch: the closest floor pose is" in rep["problem"]
+    assert "raise pose_threshold to" in rep["advice"]
+    assert rep["into"]["pose_threshold"] == pytest.approx(0.01) and rep["into"]["widen_steps"] == 0
+    closest = {(p["into"], p["part"], p["portal"]): p["closest_pose"] for p in rep["portals"]}
+    assert len(closest) == len(patches(lib)[k].entries) + len(patches(lib)[k].exits)
+    loose = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), inst, pose_threshold=1.0, widen_steps=0)
+    assert len(loose["bridge_into"]) > 0
+    for b in bridge_dicts(loose):
+        c = closest[(b["into"], b["part"], b["portal"])]
+        assert c is not None and b["pose_distance"] >= c - 1e-6
+    # Widened from a threshold that finds nothing: recorded, and respected.
+    start = 0.6 * min(c for c in closest.values() if c is not None)
+    wide = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), inst, pose_threshold=start, widen_steps=4,
+                                    widen_pose_factor=3.0)
+    for side, into in (("into", True), ("out", False)):
+        used = wide["report"][side]["pose_threshold"]
+        assert start - 1e-6 <= used <= 3.0 * start + 1e-6
+        assert (wide["report"][side]["widen_steps"] > 0) == (used > start + 1e-6)
+        d = wide["bridge_pose_distance"][wide["bridge_into"] == into]
+        assert np.all(d < used + 1e-6)
+
+
+def bridge_dicts(links):
+    from motionpatch import props_connect
+    return props_connect.bridge_list(links)
+
+
+def run_cli(*args):
+    import subprocess
+    import sys
+    return subprocess.run([sys.executable, "-m", "motionpatch", *map(str, args)], capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_check_and_simulate_say_why_a_prop_cannot_be_joined(lib, tmp_path):
+    """A prop no bridge reaches (here: a pose threshold nothing meets, no
+    widening) is named with the reason and what would help, by check (which
+    fails saying why) and simulate (a warning on stderr and in --json, and a
+    non-zero exit when no prop of the layout can be used); at the defaults
+    the same layout connects and both say nothing."""
+    import json
+    path = tmp_path / "props.mpl"
+    lib.save(str(path))
+    layout = motionpatch.Layout.grid(W, H)
+    layout.add_prop("box A", "climb_box", 4.9, 4.6, 0.7)
+    lay = tmp_path / "layout.json"
+    lay.write_text(json.dumps(layout.to_json()))
+    strict = ["--connect", "pose_threshold=0.001", "--connect", "widen_steps=0"]
+    r = run_cli("check", path, "--layout", lay, "--random-walk", 2000, *strict)
+    assert r.returncode == 1
+    assert "prop 'box A' cannot be used: no bridge into the patch: the closest floor pose is" in r.stdout
+    assert "(placed at 4.90, 4.60); what would help: raise pose_threshold to" in r.stdout
+    assert "FAILED: 1 of 1 props cannot be joined to the floor" in r.stdout
+    r = run_cli("simulate", "--library", path, "--layout", lay, "--characters", 2, "--seconds", 0.5, "--json", *strict)
+    assert r.returncode == 1, r.stderr
+    assert "warning: prop 'box A' cannot be used: no bridge into the patch" in r.stderr
+    warnings = json.loads(r.stdout)["warnings"]
+    assert any("prop 'box A' cannot be used" in w for w in warnings)
+    assert any("none of the layout's 1 props can be used" in w for w in warnings)
+    r = run_cli("simulate", "--library", path, "--layout", lay, "--characters", 2, "--seconds", 0.5, "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["warnings"] == [] and "warning" not in r.stderr

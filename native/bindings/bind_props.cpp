@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include "bindings/connect_params.h"
+#include "bindings/connect_report.h"
 #include "bindings/layout_arrays.h"
 #include "bindings/registry.h"
 #include "common/error.h"
@@ -155,6 +156,7 @@ py::dict links_dict(const mp::PropLinks& L) {
     blocked.mutable_at(i, 1) = L.blocked_conn[static_cast<size_t>(i)];
   }
   d["blocked"] = blocked;
+  d["report"] = mp::bindings::connect_report_dict(L.report);
   return d;
 }
 
@@ -343,11 +345,12 @@ MP_BINDINGS(props) {
      "(0 empty, 1 walkable, 2 forbidden; tile patch index), origin: (x0, y0) of cell (0, 0); instance: (name, patch, "
      "x, y, yaw[, periods[, capacity[, use_probability]]]). Parameters as keywords (max_position_edit, "
      "position_edit_per_metre, max_heading_edit, heading_edit_per_metre, pose_metric (rotations | positions), "
-     "pose_threshold, joint_weights, clearance, "
-     "min_length, max_bridges_per_portal). Returns a dict of NumPy arrays: part_patch (P), part_pose (P x 3: x, y, "
+     "pose_threshold, joint_weights, clearance, joint_clearance, min_length, widen_steps, widen_pose_factor, "
+     "widen_edit_factor, max_bridges_per_portal). Returns a dict of NumPy arrays: part_patch (P), part_pose (P x 3: x, y, "
      "yaw of each part's patch frame origin), bridge_* (B: into, cell, tile_conn, tile_entry, part, portal, edit B x 3, "
      "pose_distance, offsets B + 1 into the samples), sample_frame (N), sample_pose (N x 3 world x, y, yaw), "
-     "blocked (M x 2: cell, connection).");
+     "blocked (M x 2: cell, connection); and report (dict: thresholds used per direction 'into' / 'out', per-portal "
+     "'portals' with closest_pose, 'problem' and 'advice' in words, empty when bridges lead in and out).");
   m_props.def("clear_connect_cache", &pp::clear_connect_cache,
               "Forget the cached floor-tile indexes of connect_prop (after editing a tile's samples in place).");
   m_props.def("cell_masks", [](py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,

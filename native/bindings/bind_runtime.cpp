@@ -8,6 +8,7 @@
 #include <pybind11/stl.h>
 
 #include "bindings/connect_params.h"
+#include "bindings/connect_report.h"
 #include "bindings/layout_arrays.h"
 #include "bindings/registry.h"
 #include "common/error.h"
@@ -77,6 +78,9 @@ py::list prop_stats_list(const mp::Crowd& c) {
     d["bridges_in"] = in;
     d["bridges_out"] = outb;
     d["blocked"] = static_cast<int>(sl.links.blocked_cell.size());
+    d["x"] = inst.x;
+    d["y"] = inst.y;
+    d["connect"] = mp::bindings::connect_report_dict(sl.links.report);
     out.append(d);
   }
   return out;
@@ -122,6 +126,9 @@ py::dict walk_dict(const mp::World& w, const mp::RandomWalkStats& st) {
     e["bridges_in"] = in;
     e["bridges_out"] = outb;
     e["blocked"] = static_cast<int>(sl.links.blocked_cell.size());
+    e["x"] = inst.x;
+    e["y"] = inst.y;
+    e["connect"] = mp::bindings::connect_report_dict(sl.links.report);
     e["uses"] = st.bridges_in[static_cast<size_t>(i)];
     e["exits"] = st.bridges_out[static_cast<size_t>(i)];
     e["patch_transitions"] = st.patch_moves[static_cast<size_t>(i)];

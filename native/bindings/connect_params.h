@@ -35,11 +35,16 @@ inline props::ConnectParams connect_params_from(const pybind11::dict& options) {
     else if (key == "joint_weights") p.joint_weights = v.cast<std::vector<double>>();
     else if (key == "clearance") p.clearance = v.cast<double>();
     else if (key == "min_length") p.min_length = v.cast<double>();
+    else if (key == "joint_clearance") p.joint_clearance = v.cast<double>();
+    else if (key == "widen_steps") p.widen_steps = v.cast<int>();
+    else if (key == "widen_pose_factor") p.widen_pose_factor = v.cast<double>();
+    else if (key == "widen_edit_factor") p.widen_edit_factor = v.cast<double>();
     else if (key == "max_bridges_per_portal") p.max_bridges_per_portal = v.cast<int>();
     else
       throw Error("connect option '" + key + "' is unknown (max_position_edit, position_edit_per_metre, "
                   "max_heading_edit, heading_edit_per_metre, pose_threshold, pose_metric, joint_weights, clearance, "
-                  "min_length, max_bridges_per_portal)");
+                  "min_length, joint_clearance, widen_steps, widen_pose_factor, widen_edit_factor, "
+                  "max_bridges_per_portal)");
   }
   props::validate_connect_params(p);
   return p;

@@ -11,7 +11,9 @@
 #include "build/ground_path.h"
 #include "common/error.h"
 #include "motion/quat.h"
+#include "props/connect_clearance.h"
 #include "props/connect_index.h"
+#include "props/connect_report.h"
 #include "props/frame_positions.h"
 #include "similarity/similarity.h"
 
@@ -239,6 +241,7 @@ struct Candidate {
   int cell, part, portal, group;  // group: the tile entry (in) or tile exit (out) the bridge starts or ends at
   double cost;
   int conn, sample;               // cut sample index in Patch::samples
+  int report;                     // index of its portal in the direction's portal list
   double dx, dy, dyaw, arc, pose;
   bool operator<(const Candidate& o) const {
     return std::tie(cell, part, portal, group, cost, conn, sample) <
@@ -259,6 +262,12 @@ void validate_connect_params(const ConnectParams& p) {
   require(std::isfinite(p.pose_threshold) && p.pose_threshold > 0, "connect: pose_threshold must be > 0");
   require(nonneg(p.clearance), "connect: clearance must be finite and >= 0");
   require(nonneg(p.min_length), "connect: min_length must be finite and >= 0");
+  require(nonneg(p.joint_clearance), "connect: joint_clearance must be finite and >= 0");
+  require(p.widen_steps >= 0 && p.widen_steps <= 100, "connect: widen_steps must be in [0, 100], got " +
+                                                           std::to_string(p.widen_steps));
+  require(std::isfinite(p.widen_pose_factor) && p.widen_pose_factor >= 1 && std::isfinite(p.widen_edit_factor) &&
+              p.widen_edit_factor >= 1,
+          "connect: widen_pose_factor and widen_edit_factor must be finite and >= 1");
   require(p.max_bridges_per_portal >= 0, "connect: max_bridges_per_portal must be >= 0");
 }
 
@@ -377,7 +386,8 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
 
   // Parts in the world: frames, solids, outer portals; each part on the floor.
   std::vector<Frame2> frames;
-  std::vector<PlacedSolid> solids;
+  std::vector<PlacedSolid> solids;  // one per box of every part's solid_boxes()
+  std::vector<PlacedBox> boxes;      // the same boxes in 3D, for the joints
   std::vector<WorldPortal> entries, exits;
   const int last = static_cast<int>(out.parts.size()) - 1;
   const bool row = lib.patches[static_cast<size_t>(inst.patch)].kind == PatchKind::ExtensibleEnd;
@@ -392,7 +402,10 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
             who + ": " + (last > 0 ? "part " + std::to_string(pi) + " ('" + p.name + "') " : std::string()) +
                 "centred at (" + std::to_string(cx) + ", " + std::to_string(cy) +
                 ") is off the floor (no tile there in the layout)");
-    if (!p.solid.empty()) solids.push_back({f, p.solid.min_x, p.solid.min_y, p.solid.max_x, p.solid.max_y});
+    for (const Patch::Solid& b : solid_boxes(p)) {
+      solids.push_back({f, b.min_x, b.min_y, b.max_x, b.max_y});
+      boxes.push_back({f.x, f.y, f.c, f.s, b});
+    }
     // Outer faces: all of a single prop; the row's joins (face 1 of a part
     // followed by another, face 3 of a part preceded by one) are inner.
     auto outer = [&](const Portal& q) {
@@ -432,10 +445,18 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
     return it->second;
   };
   const double clear2 = params.clearance * params.clearance;
+  const int F = lib.motion.frame_count();
+  // The whole body against the solids: a tile sample farther from a
+  // footprint than its frame's joint reach + joint_clearance cannot touch it.
+  const JointClearance body(lib.motion, boxes, params.joint_clearance);
+  const double joint_reach = body.max_reach() + params.joint_clearance;
+  const double reach_all = std::max(params.clearance, joint_reach);
 
   // ---- blocked tile connections --------------------------------------------
   // Cell by cell (in index order, so the output comes sorted), every solid
-  // whose grown bounds meet the cell marks the connections it blocks.
+  // whose grown bounds meet the cell marks the connections it blocks: a
+  // root sample within `clearance` of its footprint, or a frame with a
+  // joint within `joint_clearance` of any box.
   {
     struct Bounds {
       double lx, ly, hx, hy;
@@ -444,7 +465,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
     std::vector<char> near(layout.cells.size(), 0);
     for (size_t k = 0; k < solids.size(); ++k) {
       Bounds& b = bounds[k];
-      solids[k].bounds(params.clearance, b.lx, b.ly, b.hx, b.hy);
+      solids[k].bounds(reach_all, b.lx, b.ly, b.hx, b.hy);
       const double stray = TileIndex::kMargin;
       const int i0 = std::max(0, static_cast<int>(std::floor((b.lx - stray - layout.origin_x) / size)));
       const int i1 = std::min(layout.width - 1, static_cast<int>(std::floor((b.hx + stray - layout.origin_x) / size)));
@@ -454,7 +475,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
         for (int i = i0; i <= i1; ++i) near[static_cast<size_t>(layout.index(i, j))] = 1;
     }
     std::vector<char> hit;
-    const double half = 0.5 * TileIndex::kBin, reach = params.clearance + half * std::sqrt(2.0);
+    const double half = 0.5 * TileIndex::kBin, reach = reach_all + half * std::sqrt(2.0);
     for (int cell = 0; cell < static_cast<int>(layout.cells.size()); ++cell) {
       if (!near[static_cast<size_t>(cell)] || !present(cell)) continue;
       const int patch = layout.cells[static_cast<size_t>(cell)].patch;
@@ -482,10 +503,23 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
             for (std::int32_t i2 = 0; i2 < bin.conn_count; ++i2) hit[static_cast<size_t>(bin.conns[i2])] = 1;
             return;
           }
-          for (std::int32_t i2 = 0; i2 < bin.count; ++i2)
-            if (!hit[static_cast<size_t>(bin.recs[i2].conn)] &&
-                sol.distance2(ox + bin.xy[2 * i2], oy + bin.xy[2 * i2 + 1]) <= clear2)
-              hit[static_cast<size_t>(bin.recs[i2].conn)] = 1;
+          for (std::int32_t i2 = 0; i2 < bin.count; ++i2) {
+            const TileIndex::Rec& rec = bin.recs[i2];
+            char& h = hit[static_cast<size_t>(rec.conn)];
+            if (h) continue;
+            const double X = ox + bin.xy[2 * i2], Y = oy + bin.xy[2 * i2 + 1];
+            const double d2 = sol.distance2(X, Y);
+            if (d2 <= clear2) {
+              h = 1;
+              continue;
+            }
+            if (d2 > joint_reach * joint_reach) continue;
+            const int frame = rec.frame;
+            require(frame >= 0 && frame < F, "connect: tile '" + tile.name + "' sample frame " +
+                                                 std::to_string(frame) + " outside the library motion");
+            const double rr = body.reach(frame) + params.joint_clearance;
+            if (d2 <= rr * rr && !body.clear(frame, X, Y, rec.yaw)) h = 1;
+          }
         });
       }
       for (size_t k = 0; k < hit.size(); ++k)
@@ -498,17 +532,20 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
 
   // ---- bridge candidates ---------------------------------------------------
   PoseDistance pose(lib.motion, params.joint_weights, params.pose_metric);
-  const int F = lib.motion.frame_count();
-  const double r = params.max_position_edit;
+  // The thresholds of the current search (params, or widened: see below).
+  ConnectParams cur = params;
   auto tolerances = [&](double arc, double& tp, double& th) {
-    tp = std::min(params.max_position_edit, params.position_edit_per_metre * arc);
-    th = std::min(params.max_heading_edit, params.heading_edit_per_metre * arc);
+    tp = std::min(cur.max_position_edit, cur.position_edit_per_metre * arc);
+    th = std::min(cur.max_heading_edit, cur.heading_edit_per_metre * arc);
   };
-  auto search = [&](const std::vector<WorldPortal>& portals, bool into, std::vector<Candidate>& cands) {
+  auto search = [&](const std::vector<WorldPortal>& portals, bool into, std::vector<Candidate>& cands,
+                    std::vector<PortalReport>& reps) {
+    const double r = cur.max_position_edit;
     std::vector<float> pose_memo;
     std::vector<std::int32_t> best_of, touched;  // per connection: its candidate for this (portal, cell), -1 none
     for (size_t pi = 0; pi < portals.size(); ++pi) {
       const WorldPortal& q = portals[pi];
+      PortalReport& rep = reps[pi];
       pose_memo.assign(static_cast<size_t>(F), -1.0f);  // pose distance of each frame to this portal's
       pose.prepare(q.pose_frame);
       // Cells whose samples can lie within reach of the portal.
@@ -528,16 +565,13 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
           if (best_of.size() < tile.connections.size()) best_of.resize(tile.connections.size(), -1);
           const double ox = layout.origin_x + i * size, oy = layout.origin_y + j * size;
           const double lx = q.x - ox, ly = q.y - oy;
-          ix.for_each_near(lx, ly, r, q.heading, params.max_heading_edit, [&](const TileIndex::Rec& rec, double d2) {
+          ix.for_each_near(lx, ly, r, q.heading, cur.max_heading_edit, [&](const TileIndex::Rec& rec, double d2) {
             if (!ok[static_cast<size_t>(rec.conn)]) return;
             const double d = std::sqrt(d2);
-            double dyaw = q.heading - rec.yaw;
-            if (dyaw > kPi) dyaw -= 2 * kPi;
-            else if (dyaw <= -kPi) dyaw += 2 * kPi;
-            if (dyaw > kPi || dyaw <= -kPi) dyaw = wrap_angle(dyaw);  // yaws outside (-pi, pi]
-            if (std::abs(dyaw) > params.max_heading_edit) return;
+            const double dyaw = wrap_angle(q.heading - rec.yaw);
+            if (std::abs(dyaw) > cur.max_heading_edit) return;
             const double arc = into ? rec.arc : ix.arc_to_end(rec);
-            if (arc < params.min_length) return;
+            if (arc < cur.min_length) return;
             double tp, th;
             tolerances(arc, tp, th);
             if (d > tp || std::abs(dyaw) > th) return;
@@ -547,8 +581,11 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
             float& memo = pose_memo[static_cast<size_t>(rs.frame)];
             if (memo < 0) memo = static_cast<float>(pose.to_target(rs.frame));
             const double pd = memo;
-            if (pd >= params.pose_threshold) return;
-            const double cost = (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) + pd / params.pose_threshold;
+            ++rep.near_samples;
+            if (rep.closest_pose < 0 || pd < rep.closest_pose) rep.closest_pose = static_cast<float>(pd);
+            if (pd >= cur.pose_threshold) return;
+            ++rep.pose_matches;
+            const double cost = (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) + pd / cur.pose_threshold;
             // One cut per connection and portal: the cheapest of its samples
             // near the portal (neighbouring cuts of one connection differ by
             // a few centimetres; keeping them all only multiplies the work).
@@ -564,6 +601,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
             c.cell = cell;
             c.part = q.part;
             c.portal = q.index;
+            c.report = static_cast<int>(pi);
             c.group = into ? tile.connections[static_cast<size_t>(rec.conn)].entry : tile.connections[static_cast<size_t>(rec.conn)].exit;
             c.cost = cost;
             c.conn = rec.conn;
@@ -580,7 +618,8 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
     }
   };
 
-  // Edited world samples of a candidate; false when one enters a solid.
+  // Edited world samples of a candidate; false when the pelvis path comes
+  // within `clearance` of a solid or a joint within `joint_clearance` of a box.
   std::vector<double> arcs;
   auto make_bridge = [&](const Candidate& c, bool into, Bridge& b) {
     const int i = c.cell % layout.width, j = c.cell / layout.width;
@@ -617,12 +656,10 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
       const double X = ox + rs.x + c.dx * w, Y = oy + rs.y + c.dy * w;
       for (const PlacedSolid& sol : solids)
         if (sol.distance2(X, Y) < clear2) return false;
+      const double yaw = wrap_angle(rs.yaw + c.dyaw * w);
+      if (!body.clear(rs.frame, X, Y, yaw)) return false;
       o.x = static_cast<float>(X);
       o.y = static_cast<float>(Y);
-      double yaw = rs.yaw + c.dyaw * w;
-      if (yaw > kPi) yaw -= 2 * kPi;
-      else if (yaw <= -kPi) yaw += 2 * kPi;
-      if (yaw > kPi || yaw <= -kPi) yaw = wrap_angle(yaw);
       o.yaw = static_cast<float>(yaw);
       b.samples.push_back(o);
     }
@@ -639,12 +676,23 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
     return true;
   };
 
-  for (bool into : {true, false}) {
+  // The bridges of one direction at the current thresholds.
+  auto find_bridges = [&](bool into, std::vector<PortalReport>& reps) {
+    const std::vector<WorldPortal>& portals = into ? entries : exits;
+    reps.assign(portals.size(), PortalReport{});
+    for (size_t k = 0; k < portals.size(); ++k) {
+      reps[k].into_patch = into;
+      reps[k].part = portals[k].part;
+      reps[k].portal = portals[k].index;
+      reps[k].x = static_cast<float>(portals[k].x);
+      reps[k].y = static_cast<float>(portals[k].y);
+    }
     std::vector<Candidate> cands;
-    search(into ? entries : exits, into, cands);
+    search(portals, into, cands, reps);
     std::sort(cands.begin(), cands.end());
     struct Kept {
       double cost;
+      int report;
       Bridge bridge;
     };
     std::vector<Kept> kept;
@@ -654,13 +702,14 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
       for (size_t k = a; k < b; ++k) {
         Bridge br;
         if (make_bridge(cands[k], into, br)) {
-          kept.push_back({cands[k].cost, std::move(br)});
+          kept.push_back({cands[k].cost, cands[k].report, std::move(br)});
           break;
         }
+        ++reps[static_cast<size_t>(cands[k].report)].through_solid;
       }
       a = b;
     }
-    if (params.max_bridges_per_portal > 0) {
+    if (cur.max_bridges_per_portal > 0) {
       std::stable_sort(kept.begin(), kept.end(), [](const Kept& x, const Kept& y) {
         return std::tie(x.bridge.part, x.bridge.portal, x.cost) < std::tie(y.bridge.part, y.bridge.portal, y.cost);
       });
@@ -670,12 +719,38 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
         const bool same = k > 0 && kept[k - 1].bridge.part == kept[k].bridge.part &&
                           kept[k - 1].bridge.portal == kept[k].bridge.portal;
         count = same ? count + 1 : 1;
-        if (count <= params.max_bridges_per_portal) capped.push_back(std::move(kept[k]));
+        if (count <= cur.max_bridges_per_portal) capped.push_back(std::move(kept[k]));
       }
       kept = std::move(capped);
     }
-    for (Kept& k : kept) out.bridges.push_back(std::move(k.bridge));
+    std::vector<Bridge> found;
+    for (Kept& k : kept) {
+      ++reps[static_cast<size_t>(k.report)].bridges;
+      found.push_back(std::move(k.bridge));
+    }
+    return found;
+  };
+
+  // Each direction at the given thresholds, then widened step by step
+  // (ConnectParams::widen_*) until a bridge is found or the bounds are reached.
+  ConnectReport& report = out.report;
+  for (bool into : {true, false}) {
+    const int d = into ? 0 : 1;
+    std::vector<Bridge> found;
+    std::vector<PortalReport> reps;
+    for (int step = 0; step <= params.widen_steps; ++step) {
+      cur = widened(params, step);
+      found = find_bridges(into, reps);
+      report.pose_threshold[d] = static_cast<float>(cur.pose_threshold);
+      report.max_position_edit[d] = static_cast<float>(cur.max_position_edit);
+      report.max_heading_edit[d] = static_cast<float>(cur.max_heading_edit);
+      report.widen_steps[d] = step;
+      if (!found.empty() || (into ? entries : exits).empty()) break;
+    }
+    for (Bridge& b : found) out.bridges.push_back(std::move(b));
+    for (PortalReport& r : reps) report.portals.push_back(r);
   }
+  explain_connect(report, params, who);
   return out;
 }
 

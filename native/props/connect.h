@@ -14,8 +14,13 @@
 //     near a patch exit (full edit there, exactly on the exit) to its tile
 //     exit (edit 0).
 // Only portals on the outer faces of a row (all faces of a single prop)
-// meet the floor. Bridge samples keep out of every part's solid grown by
-// `clearance`. Each tile connection offers one cut per portal (its cheapest
+// meet the floor. Bridge samples keep their pelvis path out of every part's
+// solid grown by `clearance` and every joint `joint_clearance` outside
+// every solid box; tile connections whose joints come that close are
+// blocked too. When a direction finds no bridge, its thresholds are widened
+// within stated bounds (ConnectParams::widen_*); PropLinks::report records
+// the values used and, when still none, why (closest pose found per portal)
+// and what would help. Each tile connection offers one cut per portal (its cheapest
 // sample near it); per (cell, tile entry (in) or tile exit (out), part,
 // portal) the cheapest bridge is kept (cost = edit relative to its tolerance + pose
 // distance relative to the threshold).
@@ -66,8 +71,23 @@ struct ConnectParams {
   // than this to a solid's footprint block those connections, and bridge
   // samples must stay at least this far from it [m] [>= 0].
   double clearance = 0.1;
+  // Every joint (feet first) of every bridge frame and of every floor tile
+  // connection frame near the prop must stay this far outside every box of
+  // the prop's solid_boxes() (library/patch.h); a tile connection with a
+  // frame closer is blocked like one through the solid [m] [>= 0].
+  double joint_clearance = 0.02;
   // Bridges shorter than this (root arc length) are not made [m] [>= 0].
   double min_length = 0.3;
+  // When no bridge leads into the patch (or none out of it) at the values
+  // above, the search is repeated for that direction with pose_threshold
+  // and the four edit tolerances scaled up in `widen_steps` equal steps, up
+  // to pose_threshold x widen_pose_factor and the edit tolerances x
+  // widen_edit_factor (defaults: 0.2 -> 0.4 m; 0.15 -> 0.225 m, 0.35 ->
+  // 0.525 rad). The first step that finds a bridge is kept and recorded in
+  // PropLinks::report; 0 steps = never widen. [>= 0, factors >= 1]
+  int widen_steps = 3;
+  double widen_pose_factor = 2.0;
+  double widen_edit_factor = 1.5;
   // Keep at most this many bridges per patch portal (cheapest first);
   // 0 = all (one per (cell, tile entry or tile exit) pair). [>= 0]
   int max_bridges_per_portal = 0;

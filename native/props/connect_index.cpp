@@ -61,7 +61,7 @@ TileIndex::TileIndex(const Patch& tile) {
       double yaw = r.yaw;
       if (yaw > kPi || yaw <= -kPi) yaw = std::remainder(yaw, 2 * kPi);
       if (yaw <= -kPi) yaw += 2 * kPi;
-      recs_[to] = {c.first_sample + i, static_cast<std::int32_t>(k), static_cast<float>(yaw), arc[at]};
+      recs_[to] = {c.first_sample + i, static_cast<std::int32_t>(k), static_cast<float>(yaw), arc[at], r.frame};
       xy_[2 * to] = r.x;
       xy_[2 * to + 1] = r.y;
     }

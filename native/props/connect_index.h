@@ -26,6 +26,8 @@ class TileIndex {
     std::int32_t conn;    // connection index
     float yaw;            // the sample's heading, wrapped into (-pi, pi] [rad]
     float arc;            // root arc length from the connection's first sample [m]
+    std::int32_t frame;   // the sample's LibraryMotion frame (read here, not in the patch's samples: the
+                          // whole-body test of connect.h visits many records in no order)
   };
 
   explicit TileIndex(const Patch& tile);

@@ -1,6 +1,9 @@
 #include "props/frame_positions.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <numeric>
 #include <cstring>
 #include <mutex>
 
@@ -19,7 +22,10 @@ FramePositions compute_frame_positions(const LibraryMotion& m) {
   out.xyz.resize(static_cast<size_t>(out.frames) * J * 3);
   std::vector<Quat> rot(J);
   std::vector<Vec3> pos(J);
+  std::vector<double> height(J, 0.0);
+  out.reach.assign(static_cast<size_t>(out.frames), 0.f);
   for (int f = 0; f < out.frames; ++f) {
+    double reach2 = 0;
     const float* q = m.rotations.data() + static_cast<size_t>(f) * J * 4;
     for (size_t j = 0; j < J; ++j) {
       const Quat local = Quat(q[4 * j], q[4 * j + 1], q[4 * j + 2], q[4 * j + 3]).normalized();
@@ -37,8 +43,15 @@ FramePositions compute_frame_positions(const LibraryMotion& m) {
       x[0] = static_cast<float>(pos[j].x());
       x[1] = static_cast<float>(pos[j].y());
       x[2] = static_cast<float>(pos[j].z());
+      reach2 = std::max(reach2, pos[j].x() * pos[j].x() + pos[j].y() * pos[j].y());
+      height[j] += pos[j].z();
     }
+    out.reach[static_cast<size_t>(f)] = static_cast<float>(std::sqrt(reach2));
   }
+  out.low_first.resize(J);
+  std::iota(out.low_first.begin(), out.low_first.end(), 0);
+  std::stable_sort(out.low_first.begin(), out.low_first.end(),
+                   [&](int a, int b) { return height[static_cast<size_t>(a)] < height[static_cast<size_t>(b)]; });
   return out;
 }
 

@@ -16,6 +16,13 @@ namespace mp::props {
 struct FramePositions {
   int frames = 0, joints = 0;
   std::vector<float> xyz;  // frames x joints x 3 [m]
+  // Per frame: the largest horizontal distance of any joint from the pelvis
+  // ground point [m] (a frame placed farther than this from a solid cannot
+  // touch it).
+  std::vector<float> reach;
+  // Joints ordered by their mean height over all frames, lowest first (the
+  // feet), so clearance tests meet the likeliest offender first.
+  std::vector<int> low_first;
   const float* frame(int f) const { return xyz.data() + static_cast<size_t>(f) * static_cast<size_t>(joints) * 3; }
 };
 

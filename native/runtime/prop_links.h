@@ -60,12 +60,34 @@ struct Bridge {
   float pose_distance = 0;                        // pose distance at the patch portal (similarity.h units)
 };
 
+// How the bridges of one prop were found, or why none were (connect.h).
+struct PortalReport {
+  bool into_patch = true;
+  std::int32_t part = -1, portal = -1;
+  float x = 0, y = 0;                   // world position of the portal [m]
+  std::int32_t near_samples = 0;        // floor samples within the edit tolerance (position, heading, length)
+  float closest_pose = -1;              // smallest pose distance among them (-1: none near)
+  std::int32_t pose_matches = 0;        // ... below the pose threshold used
+  std::int32_t through_solid = 0;       // pose matches whose bridge would bring a joint into a solid
+  std::int32_t bridges = 0;             // bridges kept
+};
+struct ConnectReport {
+  // Per direction (0 into the patch, 1 out of it): the thresholds the search
+  // ended with, and how many widening steps it took (0 = the given ones).
+  float pose_threshold[2] = {0, 0}, max_position_edit[2] = {0, 0}, max_heading_edit[2] = {0, 0};
+  std::int32_t widen_steps[2] = {0, 0};
+  std::vector<PortalReport> portals;  // every outer portal, entries then exits, at the last thresholds tried
+  std::string problem;                // empty when bridges lead in and out; else why not, in words
+  std::string advice;                 // what would help, when problem is set
+};
+
 struct PropLinks {
   std::vector<PlacedPart> parts;  // a Prop patch: 1; a row: lower end, middle x periods, upper end
   std::vector<Bridge> bridges;
   // Tile connections that pass through the prop's solid: the runtime drops
   // them (pairs: cell index, connection index in that cell's tile).
   std::vector<std::int32_t> blocked_cell, blocked_conn;
+  ConnectReport report;  // diagnostics of the search (hand-made links may leave it empty)
 };
 
 }  // namespace mp

@@ -9,11 +9,15 @@
 #include <string>
 #include <tuple>
 #include <utility>
+#include <vector>
+#include <cstddef>
 
 #include "check.h"
 #include "common/error.h"
 #include "library/library_file.h"
+#include "motion/quat.h"
 #include "props/connect.h"
+#include "props/connect_report.h"
 #include "stick_figure.h"
 
 using namespace mp;
@@ -168,6 +172,48 @@ double solid_distance(const Patch& p, const PlacedPart& part, double X, double Y
   return std::hypot(du, dv);
 }
 
+// World positions of every joint of LibraryMotion frame f played with its
+// pelvis ground point at (X, Y) and heading yaw (forward kinematics written
+// out here, apart from the library's table).
+std::vector<Vec3> joints_world(const LibraryMotion& m, int f, double X, double Y, double yaw) {
+  const Skeleton& sk = m.skeleton;
+  const size_t J = static_cast<size_t>(sk.size());
+  std::vector<Vec3> pos(J);
+  std::vector<Quat> rot(J);
+  for (size_t j = 0; j < J; ++j) {
+    const float* q = &m.rotations[(static_cast<size_t>(f) * J + j) * 4];
+    const Quat local = Quat(q[0], q[1], q[2], q[3]).normalized();
+    const int parent = sk.joints[j].parent;
+    if (parent < 0) {
+      const float* o = &m.root_offsets[static_cast<size_t>(f) * 3];
+      pos[j] = Vec3(o[0], o[1], o[2]);
+      rot[j] = local;
+    } else {
+      pos[j] = pos[static_cast<size_t>(parent)] + rot[static_cast<size_t>(parent)] * sk.joints[j].offset;
+      rot[j] = rot[static_cast<size_t>(parent)] * local;
+    }
+  }
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  for (Vec3& p : pos) p = Vec3(X + c * p.x() - s * p.y(), Y + s * p.x() + c * p.y(), p.z());
+  return pos;
+}
+
+// True when some joint of the placed frame is within g of a part's solid box.
+bool joints_touch(const Library& lib, const std::vector<PlacedPart>& parts, int f, double X, double Y, double yaw,
+                  double g) {
+  for (const Vec3& p : joints_world(lib.motion, f, X, Y, yaw))
+    for (const PlacedPart& part : parts)
+      for (const Patch::Solid& b : solid_boxes(lib.patches[static_cast<size_t>(part.patch)])) {
+        const double c = std::cos(part.yaw), s = std::sin(part.yaw);
+        const double dx = p.x() - part.x, dy = p.y() - part.y;
+        const double u = c * dx + s * dy, v = -s * dx + c * dy;
+        if (u > b.min_x - g && u < b.max_x + g && v > b.min_y - g && v < b.max_y + g && p.z() > b.min_z - g &&
+            p.z() < b.max_z + g)
+          return true;
+      }
+  return false;
+}
+
 void portal_world(const Portal& q, const PlacedPart& part, double& X, double& Y, double& H) {
   const double c = std::cos(part.yaw), s = std::sin(part.yaw);
   X = part.x + c * q.x - s * q.y;
@@ -175,10 +221,15 @@ void portal_world(const Portal& q, const PlacedPart& part, double& X, double& Y,
   H = q.heading + part.yaw;
 }
 
-// Every property of the links the runtime relies on.
-void check_links(const Library& lib, const Layout& layout, const PropLinks& L, const pp::ConnectParams& prm) {
+// Every property of the links the runtime relies on; bridges against the
+// thresholds their direction ended with (PropLinks::report, widening).
+void check_links(const Library& lib, const Layout& layout, const PropLinks& L, const pp::ConnectParams& given) {
   const Patch& tile = lib.patches[0];
   for (const Bridge& b : L.bridges) {
+    const int d = b.into_patch ? 0 : 1;
+    CHECK(L.report.widen_steps[d] >= 0 && L.report.widen_steps[d] <= given.widen_steps);
+    const pp::ConnectParams prm = pp::widened(given, L.report.widen_steps[d]);
+    CHECK_NEAR(L.report.pose_threshold[d], prm.pose_threshold, 1e-6);
     const Connection& cn = tile.connections[static_cast<size_t>(b.tile_conn)];
     const PlacedPart& part = L.parts[static_cast<size_t>(b.part)];
     const Patch& pp_ = lib.patches[static_cast<size_t>(part.patch)];
@@ -221,13 +272,17 @@ void check_links(const Library& lib, const Layout& layout, const PropLinks& L, c
     for (int i = 0; i < n; ++i)
       CHECK(b.samples[static_cast<size_t>(i)].frame ==
             tile.samples[static_cast<size_t>((b.into_patch ? cn.first_sample : cut) + i)].frame);
-    // No sample near any solid.
-    for (const RootSample& r : b.samples)
+    // No sample near any solid, no joint of any frame within joint_clearance of it.
+    for (const RootSample& r : b.samples) {
       for (const PlacedPart& pt : L.parts)
         CHECK(solid_distance(lib.patches[static_cast<size_t>(pt.patch)], pt, r.x, r.y) >= prm.clearance - 1e-6);
+      CHECK(!joints_touch(lib, L.parts, r.frame, r.x, r.y, r.yaw, prm.joint_clearance - 1e-5));
+    }
   }
-  // Blocked = brute force over every cell and connection.
-  std::set<std::pair<int, int>> want, got;
+  const pp::ConnectParams& prm = given;
+  // Blocked = brute force over every cell and connection: the pelvis path
+  // within clearance of a footprint, or a joint within joint_clearance of a box.
+  std::set<std::pair<int, int>> want, got, ambiguous;
   for (int c = 0; c < static_cast<int>(layout.cells.size()); ++c) {
     const double ox = layout.origin_x + (c % layout.width) * 1.6, oy = layout.origin_y + (c / layout.width) * 1.6;
     for (int k = 0; k < static_cast<int>(tile.connections.size()); ++k) {
@@ -238,11 +293,24 @@ void check_links(const Library& lib, const Layout& layout, const PropLinks& L, c
           if (solid_distance(lib.patches[static_cast<size_t>(pt.patch)], pt, ox + tile.samples[static_cast<size_t>(i)].x,
                              oy + tile.samples[static_cast<size_t>(i)].y) <= prm.clearance)
             hit = true;
+      for (int i = cn.first_sample; i < cn.first_sample + cn.sample_count && !hit; ++i) {
+        const RootSample& r = tile.samples[static_cast<size_t>(i)];
+        // Strictly inside the grown box (the library tests <= the margin as clear).
+        if (joints_touch(lib, L.parts, r.frame, ox + r.x, oy + r.y, r.yaw, prm.joint_clearance + 1e-6)) {
+          // A joint on the boundary within float error: accept either way.
+          if (joints_touch(lib, L.parts, r.frame, ox + r.x, oy + r.y, r.yaw, prm.joint_clearance - 1e-6)) hit = true;
+          else ambiguous.insert({c, k});
+        }
+      }
       if (hit) want.insert({c, k});
     }
   }
   for (size_t i = 0; i < L.blocked_cell.size(); ++i) got.insert({L.blocked_cell[i], L.blocked_conn[i]});
   CHECK(got.size() == L.blocked_cell.size());  // no duplicates
+  for (const auto& a : ambiguous) {
+    want.erase(a);
+    got.erase(a);
+  }
   CHECK(want == got);
 }
 
@@ -425,4 +493,125 @@ TEST(solid_survives_the_file) {
   const Library back = library_from_bytes(library_to_bytes(lib), "mem");
   CHECK(back.patches[1].solid.min_x == 0.35f && back.patches[1].solid.max_y == 0.4f);
   CHECK(back.patches[0].solid.empty());
+}
+
+// The feet reach ~0.3 m ahead of and behind the pelvis: with a small pelvis
+// clearance, tile walks passing beside the solid keep their pelvis out of it
+// but swing a foot through it. Those must be blocked too (and bridges keep
+// every joint out); the old pelvis-only rule let them through.
+TEST(joints_keep_out_of_the_solid) {
+  const Library lib = test_library();
+  const Layout layout = test_layout();
+  PropInstance inst;
+  inst.name = "low hurdle";
+  inst.patch = 1;
+  // The solid spans y 2.05..2.25: the walks along y = 2.0 pass 5 cm from it,
+  // their left foot (0.1 m to the side) through it.
+  inst.x = 2.4;
+  inst.y = 2.15;
+  inst.yaw = 0.0;
+  pp::ConnectParams prm;
+  prm.clearance = 0.02;
+  const PropLinks L = pp::connect_prop(lib, layout, inst, prm);
+  check_links(lib, layout, L, prm);
+  // Some blocked connection keeps its pelvis path farther than the clearance:
+  // only a joint blocked it.
+  const Patch& tile = lib.patches[0];
+  int by_joints = 0;
+  for (size_t i = 0; i < L.blocked_cell.size(); ++i) {
+    const int c = L.blocked_cell[i];
+    const Connection& cn = tile.connections[static_cast<size_t>(L.blocked_conn[i])];
+    const double ox = (c % layout.width) * 1.6, oy = (c / layout.width) * 1.6;
+    double nearest = 1e9;
+    for (int k = cn.first_sample; k < cn.first_sample + cn.sample_count; ++k)
+      nearest = std::min(nearest, solid_distance(lib.patches[1], L.parts[0], ox + tile.samples[static_cast<size_t>(k)].x,
+                                                 oy + tile.samples[static_cast<size_t>(k)].y));
+    by_joints += nearest > prm.clearance;
+  }
+  CHECK(by_joints > 0);
+  // A wider joint clearance blocks a superset; joints exactly touching (0) still count.
+  pp::ConnectParams touching = prm, wide = prm;
+  touching.joint_clearance = 0;
+  wide.joint_clearance = 0.1;
+  const PropLinks P = pp::connect_prop(lib, layout, inst, touching), Q = pp::connect_prop(lib, layout, inst, wide);
+  check_links(lib, layout, P, touching);
+  check_links(lib, layout, Q, wide);
+  std::set<std::pair<int, int>> p, l, q;
+  for (size_t i = 0; i < P.blocked_cell.size(); ++i) p.insert({P.blocked_cell[i], P.blocked_conn[i]});
+  for (size_t i = 0; i < L.blocked_cell.size(); ++i) l.insert({L.blocked_cell[i], L.blocked_conn[i]});
+  for (size_t i = 0; i < Q.blocked_cell.size(); ++i) q.insert({Q.blocked_cell[i], Q.blocked_conn[i]});
+  for (const auto& k : p) CHECK(l.count(k) == 1);
+  for (const auto& k : l) CHECK(q.count(k) == 1);
+  CHECK(q.size() > l.size());
+}
+
+// Entry poses that no floor frame matches at the given threshold: the search
+// widens within its bounds, records the thresholds it used, and when it
+// still finds nothing says why (the closest pose) and what would help.
+TEST(widening_finds_bridges_and_reports_why_not) {
+  Library lib = test_library();
+  // A crouched copy of gait frame 8 (pelvis 0.1 m lower) that no tile
+  // connection plays: the entries' pose.
+  const size_t J = static_cast<size_t>(lib.motion.skeleton.size());
+  const std::vector<float> rot8(lib.motion.rotations.begin() + static_cast<std::ptrdiff_t>(8 * J * 4),
+                                lib.motion.rotations.begin() + static_cast<std::ptrdiff_t>(9 * J * 4));
+  lib.motion.rotations.insert(lib.motion.rotations.end(), rot8.begin(), rot8.end());
+  for (float v : {0.f, 0.f, 0.8f}) lib.motion.root_offsets.push_back(v);
+  for (Portal& q : lib.patches[1].entries) q.pose_frame = kFrames;
+  const Layout layout = test_layout();
+  PropInstance inst;
+  inst.name = "odd hurdle";
+  inst.patch = 1;
+  inst.x = 2.12;
+  inst.y = 2.43;
+  pp::ConnectParams strict;
+  strict.widen_steps = 0;
+  strict.pose_threshold = 1e-4;
+  const PropLinks A = pp::connect_prop(lib, layout, inst, strict);
+  int in = 0;
+  for (const Bridge& b : A.bridges) in += b.into_patch;
+  CHECK(in == 0);
+  double closest = 1e9;
+  for (const PortalReport& q : A.report.portals)
+    if (q.into_patch && q.closest_pose >= 0) closest = std::min(closest, static_cast<double>(q.closest_pose));
+  CHECK(closest > 1e-4 && closest < 1.0);
+  CHECK(A.report.problem.find("prop 'odd hurdle' cannot be used: no bridge into the patch: the closest floor pose is") !=
+        std::string::npos);
+  CHECK(A.report.advice.find("raise pose_threshold to") != std::string::npos);
+  CHECK(A.report.widen_steps[0] == 0);
+  // Widened up to just past the closest pose: found, at a recorded threshold.
+  pp::ConnectParams wide = strict;
+  wide.widen_steps = 4;
+  wide.pose_threshold = closest / 1.5;
+  wide.widen_pose_factor = 2.0;
+  const PropLinks B = pp::connect_prop(lib, layout, inst, wide);
+  in = 0;
+  for (const Bridge& b : B.bridges)
+    if (b.into_patch) {
+      ++in;
+      CHECK(b.pose_distance < B.report.pose_threshold[0]);
+    }
+  CHECK(in > 0);
+  CHECK(B.report.widen_steps[0] >= 1 && B.report.widen_steps[0] <= 4);
+  CHECK(B.report.pose_threshold[0] > wide.pose_threshold && B.report.pose_threshold[0] <= 2 * wide.pose_threshold + 1e-6);
+  CHECK(B.report.widen_steps[1] == 0);  // the exits matched at once
+  CHECK(B.report.problem.empty());
+  // The widened search is the plain search at the widened values.
+  pp::ConnectParams same = pp::widened(wide, B.report.widen_steps[0]);
+  same.widen_steps = 0;
+  const PropLinks C = pp::connect_prop(lib, layout, inst, same);
+  int in_c = 0;
+  for (const Bridge& b : C.bridges) in_c += b.into_patch;
+  CHECK(in_c == in);
+  // A prop on a lone cell: no floor motion reaches it, said in words.
+  Layout lone = test_layout();
+  for (Cell& c : lone.cells) c.type = CellType::Empty;
+  lone.at(1, 1).type = CellType::Walkable;
+  const PropLinks D = pp::connect_prop(lib, lone, inst);
+  CHECK(D.bridges.empty());
+  CHECK(D.report.problem.find("no floor tile motion passes any of its 2 entrys") == std::string::npos);
+  CHECK(D.report.problem.find("no floor tile motion passes any of its 2 entries") != std::string::npos);
+  CHECK(D.report.problem.find("no bridge out of the patch") != std::string::npos);
+  CHECK(D.report.advice.find("move the prop onto open floor") != std::string::npos);
+  CHECK(D.report.widen_steps[0] == 3 && D.report.widen_steps[1] == 3);
 }

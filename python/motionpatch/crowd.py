@@ -243,7 +243,7 @@ def parse_connect_options(items) -> dict:
             out[key] = value
             continue
         try:
-            out[key] = int(value) if key == "max_bridges_per_portal" else float(value)
+            out[key] = int(value) if key in ("max_bridges_per_portal", "widen_steps") else float(value)
         except ValueError:
             raise MotionPatchError(f"--connect {key}: {value!r} is not a number") from None
     return out

@@ -64,3 +64,28 @@ def bridge_list(links: dict) -> list:
             "frames": links["sample_frame"][a:z], "samples": links["sample_pose"][a:z],
         })
     return out
+
+
+def unreachable(prop_entries: list) -> list:
+    """The props of a crowd's or a layout walk's statistics (`Crowd.prop_stats()`,
+    `layout_random_walk(...)["props"]`) that no character can use: no bridge
+    into the patch or none out of it. One dict per such prop: name, x, y,
+    problem (why, in words: which side, the closest pose found) and advice
+    (what would help), from the connect step's report."""
+    out = []
+    for p in prop_entries:
+        if p["bridges_in"] > 0 and p["bridges_out"] > 0:
+            continue
+        report = p.get("connect") or {}
+        problem = report.get("problem") or (
+            f"prop '{p['name']}' cannot be used: {p['bridges_in']} bridges in, {p['bridges_out']} out")
+        out.append({"name": p["name"], "x": float(p.get("x", float("nan"))), "y": float(p.get("y", float("nan"))),
+                    "problem": problem, "advice": report.get("advice", "")})
+    return out
+
+
+def unreachable_message(entry: dict) -> str:
+    """One line for a prop of `unreachable()`: where it is, why, what helps."""
+    where = f" (placed at {entry['x']:.2f}, {entry['y']:.2f})" if entry["x"] == entry["x"] else ""
+    help_ = f"; what would help: {entry['advice']}" if entry["advice"] else ""
+    return f"{entry['problem']}{where}{help_}"

@@ -26,6 +26,7 @@ def register(sub) -> None:
 
 def run_layout(args) -> int:
     from ..crowd import layout_random_walk, parse_connect_options
+    from ..props_connect import unreachable, unreachable_message
     from .simulate import load_layout
     lib = _core.load_library(args.library)
     layout = load_layout(args.layout, None, args.props)
@@ -44,6 +45,16 @@ def run_layout(args) -> int:
     unused = [p["name"] for p in played if p["index"] not in used]
     ok = walk["dead_ends"] == 0 and not unused
     walk["unused_patches"] = unused
+    unjoined = unreachable(walk["props"])
+    walk["unreachable_props"] = [unreachable_message(u) for u in unjoined]
+    reasons = []
+    if walk["dead_ends"]:
+        reasons.append(f"{walk['dead_ends']} dead ends")
+    if unjoined:
+        reasons.append(f"{len(unjoined)} of {len(walk['props'])} props cannot be joined to the floor")
+    if unused:
+        reasons.append("patches never used: " + ", ".join(unused))
+    walk["failed_because"] = reasons
     if args.json:
         print(json.dumps({"library": args.library, "layout": args.layout, "ok": ok, "random_walk": walk}, indent=2))
         return 0 if ok else 1
@@ -61,9 +72,11 @@ def run_layout(args) -> int:
         row = f", row crossed {p['crossings_forward']} forward / {p['crossings_backward']} backward" if p["parts"] > 1 else ""
         print(f"  prop '{p['name']}' ({p['patch']}, {p['parts']} parts; {p['bridges_in']} bridges in, {p['bridges_out']} "
               f"out, {p['blocked']} blocked): used {p['uses']} times, {p['patch_transitions']} patch transitions{row}")
+    for u in unjoined:
+        print("  " + unreachable_message(u))
     if unused:
         print("  never used: " + ", ".join(unused))
-    print("  " + ("OK" if ok else "FAILED"))
+    print("  " + ("OK" if ok else "FAILED: " + "; ".join(reasons)))
     return 0 if ok else 1
 
 

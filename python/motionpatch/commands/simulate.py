@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 
@@ -82,12 +83,18 @@ def summary_rows(stats: dict) -> list:
 def run(args) -> int:
     import motionpatch as mp
     from ..crowd import Crowd, parse_connect_options
+    from ..props_connect import unreachable, unreachable_message
     library = mp.load_library(args.library)
     layout = load_layout(args.layout, args.origin, args.props)
     crowd = Crowd(library, layout, characters=args.characters, seed=args.seed,
                   avoidance_radius=args.avoidance_radius, behaviour=args.behaviour,
                   goal=tuple(args.goal) if args.goal else None, blend_halflife=args.blend_halflife,
                   threads=args.threads, stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect))
+    # Props no one can reach: said before the run (stderr, and in --json).
+    unjoined = unreachable(crowd.prop_stats())
+    warnings = [unreachable_message(u) for u in unjoined]
+    for w in warnings:
+        print("warning: " + w, file=sys.stderr)
     want_poses = bool(args.out or args.exr or args.plot)
     result = crowd.simulate(args.seconds, poses=want_poses)
     outputs = {}
@@ -105,11 +112,16 @@ def run(args) -> int:
                    goal=tuple(args.goal) if args.goal else None, prop_parts=crowd.prop_parts())
         outputs["plot"] = args.plot
     stats = result.stats
+    # A layout with props none of which can be used is not what was asked for.
+    useless = bool(layout.props) and len(unjoined) == len(layout.props)
+    if useless:
+        warnings.append(f"none of the layout's {len(layout.props)} props can be used: the crowd only walked the floor")
+        print("error: " + warnings[-1], file=sys.stderr)
     if args.json:
-        print(json.dumps({"stats": stats, "outputs": outputs}, indent=2))
+        print(json.dumps({"stats": stats, "outputs": outputs, "warnings": warnings}, indent=2))
     else:
         for name, value in summary_rows(stats):
             print(f"{name:<44} {value}")
         for kind, path in outputs.items():
             print(f"{'wrote ' + kind:<44} {path}")
-    return 0
+    return 1 if useless else 0

@@ -1,0 +1,58 @@
+#include "props/connect_clearance.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/error.h"
+
+namespace mp::props {
+
+double PlacedBox::footprint_distance(double X, double Y) const {
+  const double dx = X - x, dy = Y - y;
+  const double u = c * dx + s * dy, v = -s * dx + c * dy;
+  const double du = std::max({box.min_x - u, 0.0, u - box.max_x});
+  const double dv = std::max({box.min_y - v, 0.0, v - box.max_y});
+  return std::sqrt(du * du + dv * dv);
+}
+
+JointClearance::JointClearance(const LibraryMotion& motion, std::vector<PlacedBox> boxes, double margin)
+    : table_(frame_positions(motion)), boxes_(std::move(boxes)), margin_(margin) {
+  require(std::isfinite(margin) && margin >= 0, "connect: joint_clearance must be finite and >= 0");
+  for (float r : table_->reach) max_reach_ = std::max(max_reach_, static_cast<double>(r));
+}
+
+bool JointClearance::clear(int f, double X, double Y, double yaw) const {
+  return depth_impl(f, X, Y, yaw, true) <= 0;
+}
+
+double JointClearance::depth(int f, double X, double Y, double yaw) const {
+  return depth_impl(f, X, Y, yaw, false);
+}
+
+// Depth of a point inside a box grown by g: the distance to its nearest
+// face (> 0 inside); <= 0 outside.
+double JointClearance::depth_impl(int f, double X, double Y, double yaw, bool stop_at_first) const {
+  const double g = margin_;
+  const double reach = table_->reach[static_cast<size_t>(f)] + g;
+  const float* p = table_->frame(f);
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  double worst = -1e300;
+  for (const PlacedBox& b : boxes_) {
+    // The whole body is farther from this box than any joint reaches.
+    if (b.footprint_distance(X, Y) > reach) continue;
+    for (int j : table_->low_first) {
+      const double px = p[3 * j], py = p[3 * j + 1], pz = p[3 * j + 2];
+      const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
+      const double u = b.c * wx + b.s * wy, v = -b.s * wx + b.c * wy;
+      const double d = std::min({u - (b.box.min_x - g), (b.box.max_x + g) - u, v - (b.box.min_y - g),
+                                 (b.box.max_y + g) - v, pz - (b.box.min_z - g), (b.box.max_z + g) - pz});
+      if (d > worst) {
+        worst = d;
+        if (stop_at_first && d > 0) return d;
+      }
+    }
+  }
+  return worst;
+}
+
+}  // namespace mp::props

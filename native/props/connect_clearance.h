@@ -1,0 +1,51 @@
+#pragma once
+// Every joint of a played frame against a placed prop's solids
+// (connect.h: bridges and the floor tile connections near a prop keep the
+// whole body, not only the pelvis path, out of the prop). The body of a
+// LibraryMotion frame comes from the joint-position table
+// (frame_positions.h); the solids are every part's solid_boxes()
+// (library/patch.h), each a box in its part's patch frame.
+#include <memory>
+#include <vector>
+
+#include "library/patch.h"
+#include "props/frame_positions.h"
+
+namespace mp::props {
+
+// One solid box placed in the world: patch-frame point p -> (x, y) + R(yaw) p.
+struct PlacedBox {
+  double x = 0, y = 0, c = 1, s = 0;  // part frame origin and cos/sin of its yaw
+  Patch::Solid box;                   // in the part's patch frame [m]
+  // Horizontal distance of a world point to the box footprint [m].
+  double footprint_distance(double X, double Y) const;
+};
+
+class JointClearance {
+ public:
+  // `margin`: how far every joint must stay outside every box [m] (>= 0).
+  JointClearance(const LibraryMotion& motion, std::vector<PlacedBox> boxes, double margin);
+
+  // True when no joint of frame `f`, placed with its pelvis ground point at
+  // world (X, Y) and heading yaw, comes within the margin of any box. Feet
+  // (the lowest joints) are tested first.
+  bool clear(int f, double X, double Y, double yaw) const;
+  // How deep the worst joint of the placed frame lies inside the boxes grown
+  // by the margin [m]; <= 0 when clear (then the value is not a distance).
+  double depth(int f, double X, double Y, double yaw) const;
+  // The farthest any joint of frame f lies from its pelvis ground point,
+  // horizontally, and that over every frame [m].
+  double reach(int f) const { return table_->reach[static_cast<size_t>(f)]; }
+  double max_reach() const { return max_reach_; }
+  double margin() const { return margin_; }
+  bool empty() const { return boxes_.empty(); }
+
+ private:
+  double depth_impl(int f, double X, double Y, double yaw, bool stop_at_first) const;
+  std::shared_ptr<const FramePositions> table_;
+  std::vector<PlacedBox> boxes_;
+  double margin_ = 0;
+  double max_reach_ = 0;
+};
+
+}  // namespace mp::props
