@@ -144,19 +144,21 @@ def bench_connect(path: str | None = None, placements: int = 40) -> None:
     names = [p.name for p in lib.patches]
     tile = lib.patch(0)
     types, tiles = np.ones((8, 8), np.uint8), np.zeros((8, 8), np.int32)
-    params = dict(pose_metric="positions", pose_threshold=0.2)
+    params: dict = {}  # the defaults (positions metric, 0.2 m, widening, joint clearance 0.02 m)
     t = time.perf_counter()
     _core.props.clear_connect_cache()
     _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("warm", names.index("sit_box"), 6.4, 6.4, 0.0), **params)
     first = time.perf_counter() - t
     print(f"\nconnect_prop on the real merged library: tile {len(tile.entries)} entries, {len(tile.connections)} "
           f"connections, {len(tile.samples)} samples; first call (builds the tile index) {1000 * first:.0f} ms")
-    print("prop | placements | median ms | max ms | bridges in (median) | bridges out (median) | blocked (median)")
+    print("prop | placements | median ms | max ms | bridges in (median) | bridges out (median) | blocked (median) | "
+          "widened | not joined")
     rng = np.random.default_rng(3)
     for label, name, periods in [("seat (sit_box)", "sit_box", 0), ("box (climb_box)", "climb_box", 0),
                                  ("obstacle (hurdle)", "hurdle", 0), ("row, 2 middles", "hurdles.lower", 2)]:
         k = names.index(name)
         times, n_in, n_out, n_blocked = [], [], [], []
+        widened = unjoined = 0
         for _ in range(placements):
             yaw = rng.uniform(-np.pi, np.pi)
             x, y = rng.uniform(4.5, 8.3), rng.uniform(4.5, 8.3)
@@ -168,8 +170,11 @@ def bench_connect(path: str | None = None, placements: int = 40) -> None:
             n_in.append(int(d["bridge_into"].sum()))
             n_out.append(int((~d["bridge_into"]).sum()))
             n_blocked.append(len(d["blocked"]))
+            rep = d["report"]
+            widened += rep["into"]["widen_steps"] > 0 or rep["out"]["widen_steps"] > 0
+            unjoined += bool(rep["problem"])
         print(f"{label} | {placements} | {1000 * np.median(times):.1f} | {1000 * max(times):.1f} | "
-              f"{int(np.median(n_in))} | {int(np.median(n_out))} | {int(np.median(n_blocked))}")
+              f"{int(np.median(n_in))} | {int(np.median(n_out))} | {int(np.median(n_blocked))} | {widened} | {unjoined}")
 
 
 if __name__ == "__main__":

@@ -475,7 +475,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
         for (int i = i0; i <= i1; ++i) near[static_cast<size_t>(layout.index(i, j))] = 1;
     }
     std::vector<char> hit;
-    const double half = 0.5 * TileIndex::kBin, reach = reach_all + half * std::sqrt(2.0);
+    const double half = 0.5 * TileIndex::kBin;
     for (int cell = 0; cell < static_cast<int>(layout.cells.size()); ++cell) {
       if (!near[static_cast<size_t>(cell)] || !present(cell)) continue;
       const int patch = layout.cells[static_cast<size_t>(cell)].patch;
@@ -483,45 +483,63 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
       const TileIndex& ix = indexes.get(patch);
       const double ox = layout.origin_x + (cell % layout.width) * size, oy = layout.origin_y + (cell / layout.width) * size;
       hit.assign(tile.connections.size(), 0);
-      for (size_t k = 0; k < solids.size(); ++k) {
-        const PlacedSolid& sol = solids[k];
-        const Bounds& b = bounds[k];
-        // Per bin: wholly inside the grown solid (convex, so its four
-        // corners inside suffice) -> every sample blocks; wholly outside
-        // (centre farther than clearance + half diagonal) -> none; else test.
-        ix.for_each_bin(b.lx - ox, b.ly - oy, b.hx - ox, b.hy - oy, [&](const TileIndex::Bin& bin) {
-          int mode = 0;  // 0 test, 1 all, 2 none
-          if (!bin.border) {
-            const double cx = ox + bin.x0 + half, cy = oy + bin.y0 + half;
-            if (sol.distance2(cx, cy) > reach * reach) mode = 2;
-            else if (sol.distance2(cx - half, cy - half) <= clear2 && sol.distance2(cx + half, cy - half) <= clear2 &&
-                     sol.distance2(cx - half, cy + half) <= clear2 && sol.distance2(cx + half, cy + half) <= clear2)
-              mode = 1;
-          }
-          if (mode == 2) return;
-          if (mode == 1) {
-            for (std::int32_t i2 = 0; i2 < bin.conn_count; ++i2) hit[static_cast<size_t>(bin.conns[i2])] = 1;
-            return;
-          }
-          for (std::int32_t i2 = 0; i2 < bin.count; ++i2) {
-            const TileIndex::Rec& rec = bin.recs[i2];
-            char& h = hit[static_cast<size_t>(rec.conn)];
-            if (h) continue;
-            const double X = ox + bin.xy[2 * i2], Y = oy + bin.xy[2 * i2 + 1];
-            const double d2 = sol.distance2(X, Y);
-            if (d2 <= clear2) {
-              h = 1;
-              continue;
-            }
-            if (d2 > joint_reach * joint_reach) continue;
-            const int frame = rec.frame;
-            require(frame >= 0 && frame < F, "connect: tile '" + tile.name + "' sample frame " +
-                                                 std::to_string(frame) + " outside the library motion");
-            const double rr = body.reach(frame) + params.joint_clearance;
-            if (d2 <= rr * rr && !body.clear(frame, X, Y, rec.yaw)) h = 1;
-          }
-        });
+      // The farthest joint reach of the frames this tile plays (walk frames
+      // reach less than the prop's own climbing frames).
+      double tile_reach = 0;
+      for (std::int32_t f : ix.frames()) {
+        if (f >= F) fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(f) +
+                         " outside the library motion");
+        if (f >= 0) tile_reach = std::max(tile_reach, body.reach(f));
       }
+      const double tile_joint_reach = tile_reach + params.joint_clearance;
+      // Pass 0: the pelvis path (cheap, blocks most); pass 1: the joints of
+      // the connections still open that pass within joint reach.
+      for (int pass = 0; pass < 2; ++pass)
+        for (size_t k = 0; k < solids.size(); ++k) {
+          const PlacedSolid& sol = solids[k];
+          const double grow = pass == 0 ? params.clearance : tile_joint_reach;
+          if (pass == 1 && body.empty()) break;
+          Bounds b;
+          sol.bounds(grow, b.lx, b.ly, b.hx, b.hy);
+          const double far = grow + half * std::sqrt(2.0);
+          // Per bin: wholly inside the grown solid (convex, so its four
+          // corners inside suffice) -> every sample blocks; wholly outside
+          // (centre farther than the growth + half diagonal) -> none; else test.
+          ix.for_each_bin(b.lx - ox, b.ly - oy, b.hx - ox, b.hy - oy, [&](const TileIndex::Bin& bin) {
+            if (!bin.border) {
+              const double cx = ox + bin.x0 + half, cy = oy + bin.y0 + half;
+              if (sol.distance2(cx, cy) > far * far) return;
+              if (pass == 0 && sol.distance2(cx - half, cy - half) <= clear2 &&
+                  sol.distance2(cx + half, cy - half) <= clear2 && sol.distance2(cx - half, cy + half) <= clear2 &&
+                  sol.distance2(cx + half, cy + half) <= clear2) {
+                for (std::int32_t i2 = 0; i2 < bin.conn_count; ++i2) hit[static_cast<size_t>(bin.conns[i2])] = 1;
+                return;
+              }
+            }
+            if (pass == 1) {  // every connection of the bin already blocked: nothing to test
+              bool open = false;
+              for (std::int32_t i2 = 0; i2 < bin.conn_count && !open; ++i2) open = !hit[static_cast<size_t>(bin.conns[i2])];
+              if (!open) return;
+            }
+            for (std::int32_t i2 = 0; i2 < bin.count; ++i2) {
+              const TileIndex::Rec& rec = bin.recs[i2];
+              char& h = hit[static_cast<size_t>(rec.conn)];
+              if (h) continue;
+              const double X = ox + bin.xy[2 * i2], Y = oy + bin.xy[2 * i2 + 1];
+              const double d2 = sol.distance2(X, Y);
+              if (pass == 0) {
+                if (d2 <= clear2) h = 1;
+                continue;
+              }
+              if (d2 > tile_joint_reach * tile_joint_reach) continue;
+              if (rec.frame < 0 || rec.frame >= F)  // (the message only built on failure: this runs per sample)
+                fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(rec.frame) +
+                     " outside the library motion");
+              const double rr = body.reach(rec.frame) + params.joint_clearance;
+              if (d2 <= rr * rr && !body.clear(rec.frame, X, Y, rec.yaw)) h = 1;
+            }
+          });
+        }
       for (size_t k = 0; k < hit.size(); ++k)
         if (hit[k]) {
           out.blocked_cell.push_back(cell);
@@ -576,8 +594,9 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
             tolerances(arc, tp, th);
             if (d > tp || std::abs(dyaw) > th) return;
             const RootSample& rs = tile.samples[static_cast<size_t>(rec.sample)];
-            require(rs.frame >= 0 && rs.frame < F, "connect: tile '" + tile.name + "' sample frame " +
-                                                       std::to_string(rs.frame) + " outside the library motion");
+            if (rs.frame < 0 || rs.frame >= F)
+              fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(rs.frame) +
+                   " outside the library motion");
             float& memo = pose_memo[static_cast<size_t>(rs.frame)];
             if (memo < 0) memo = static_cast<float>(pose.to_target(rs.frame));
             const double pd = memo;
@@ -657,11 +676,17 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
       for (const PlacedSolid& sol : solids)
         if (sol.distance2(X, Y) < clear2) return false;
       const double yaw = wrap_angle(rs.yaw + c.dyaw * w);
-      if (!body.clear(rs.frame, X, Y, yaw)) return false;
       o.x = static_cast<float>(X);
       o.y = static_cast<float>(Y);
       o.yaw = static_cast<float>(yaw);
       b.samples.push_back(o);
+    }
+    // The whole body, from the patch end (where the prop is near and a
+    // rejected candidate fails soonest) to the tile end.
+    const int n = static_cast<int>(b.samples.size());
+    for (int k = 0; k < n; ++k) {
+      const RootSample& o = b.samples[static_cast<size_t>(into ? n - 1 - k : k)];
+      if (!body.clear(o.frame, o.x, o.y, o.yaw)) return false;
     }
     b.into_patch = into;
     b.cell = c.cell;

@@ -37,9 +37,25 @@ double JointClearance::depth_impl(int f, double X, double Y, double yaw, bool st
   const float* p = table_->frame(f);
   const double c = std::cos(yaw), s = std::sin(yaw);
   double worst = -1e300;
+  const float* fb = table_->bounds.data() + static_cast<size_t>(f) * 6;
   for (const PlacedBox& b : boxes_) {
     // The whole body is farther from this box than any joint reaches.
     if (b.footprint_distance(X, Y) > reach) continue;
+    if (fb[2] > b.box.max_z + g || fb[5] < b.box.min_z - g) continue;  // all joints above or below it
+    // The frame's joint bounds (a rectangle about the pelvis ground point),
+    // placed and seen from the box: no overlap, no joint inside.
+    double lo_u = 1e300, hi_u = -1e300, lo_v = 1e300, hi_v = -1e300;
+    for (int corner = 0; corner < 4; ++corner) {
+      const double px = fb[corner & 1 ? 3 : 0], py = fb[corner & 2 ? 4 : 1];
+      const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
+      const double u = b.c * wx + b.s * wy, v = -b.s * wx + b.c * wy;
+      lo_u = std::min(lo_u, u);
+      hi_u = std::max(hi_u, u);
+      lo_v = std::min(lo_v, v);
+      hi_v = std::max(hi_v, v);
+    }
+    if (hi_u <= b.box.min_x - g || lo_u >= b.box.max_x + g || hi_v <= b.box.min_y - g || lo_v >= b.box.max_y + g)
+      continue;
     for (int j : table_->low_first) {
       const double px = p[3 * j], py = p[3 * j + 1], pz = p[3 * j + 2];
       const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;

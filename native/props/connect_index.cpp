@@ -66,6 +66,15 @@ TileIndex::TileIndex(const Patch& tile) {
       xy_[2 * to + 1] = r.y;
     }
   }
+  {
+    std::int32_t top = -1;
+    for (const Rec& r : recs_) top = std::max(top, r.frame);
+    std::vector<char> seen(static_cast<size_t>(top + 1), 0);
+    for (const Rec& r : recs_)
+      if (r.frame >= 0) seen[static_cast<size_t>(r.frame)] = 1;
+    for (std::int32_t f = 0; f <= top; ++f)
+      if (seen[static_cast<size_t>(f)]) frames_.push_back(f);
+  }
   // Distinct connections per bin (records of one bin are in connection
   // order here), then each bin's records sorted by yaw.
   conn_begin_.assign(bins + 1, 0);
@@ -104,7 +113,7 @@ TileIndex::TileIndex(const Patch& tile) {
 
 size_t TileIndex::bytes() const {
   return (begin_.size() + conn_begin_.size() + conns_.size()) * 4 + recs_.size() * sizeof(Rec) + xy_.size() * 4 +
-         total_.size() * 4;
+         total_.size() * 4 + frames_.size() * 4;
 }
 
 namespace {

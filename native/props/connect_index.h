@@ -101,6 +101,8 @@ class TileIndex {
               conns_.data() + conn_begin_[b], conn_begin_[b + 1] - conn_begin_[b]});
       }
   }
+  // The distinct LibraryMotion frames the tile's samples play, ascending.
+  const std::vector<std::int32_t>& frames() const { return frames_; }
   // Arc length from a record's sample to its connection's last sample.
   double arc_to_end(const Rec& r) const { return total_[static_cast<size_t>(r.conn)] - r.arc; }
   size_t bytes() const;
@@ -117,6 +119,7 @@ class TileIndex {
   std::vector<std::int32_t> conn_begin_;  // per bin: first of its distinct connections in conns_
   std::vector<std::int32_t> conns_;
   std::vector<float> total_;              // per connection: arc length first -> last sample
+  std::vector<std::int32_t> frames_;      // distinct frames played
 };
 
 // The index of a tile, shared between calls: building it reads every

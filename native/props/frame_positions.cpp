@@ -24,6 +24,7 @@ FramePositions compute_frame_positions(const LibraryMotion& m) {
   std::vector<Vec3> pos(J);
   std::vector<double> height(J, 0.0);
   out.reach.assign(static_cast<size_t>(out.frames), 0.f);
+  out.bounds.assign(static_cast<size_t>(out.frames) * 6, 0.f);
   for (int f = 0; f < out.frames; ++f) {
     double reach2 = 0;
     const float* q = m.rotations.data() + static_cast<size_t>(f) * J * 4;
@@ -47,6 +48,17 @@ FramePositions compute_frame_positions(const LibraryMotion& m) {
       height[j] += pos[j].z();
     }
     out.reach[static_cast<size_t>(f)] = static_cast<float>(std::sqrt(reach2));
+    float* b = out.bounds.data() + static_cast<size_t>(f) * 6;
+    for (int k = 0; k < 3; ++k) {
+      b[k] = 1e30f;
+      b[k + 3] = -1e30f;
+    }
+    for (size_t j = 0; j < J; ++j)
+      for (int k = 0; k < 3; ++k) {
+        const float v = out.xyz[(static_cast<size_t>(f) * J + j) * 3 + static_cast<size_t>(k)];
+        b[k] = std::min(b[k], v);
+        b[k + 3] = std::max(b[k + 3], v);
+      }
   }
   out.low_first.resize(J);
   std::iota(out.low_first.begin(), out.low_first.end(), 0);

@@ -20,6 +20,9 @@ struct FramePositions {
   // ground point [m] (a frame placed farther than this from a solid cannot
   // touch it).
   std::vector<float> reach;
+  // Per frame: the bounds of its joints (min x, min y, min z, max x, max y,
+  // max z) in the pelvis ground frame [m], a cheaper test than every joint.
+  std::vector<float> bounds;
   // Joints ordered by their mean height over all frames, lowest first (the
   // feet), so clearance tests meet the likeliest offender first.
   std::vector<int> low_first;
