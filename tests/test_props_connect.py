@@ -179,19 +179,52 @@ def check_bridges(lib, links, pose_oracle):
         assert dist.min() >= PARAMS["clearance"] - 1e-5
 
 
-def brute_force_blocked(lib, links):
-    """Every (cell, connection) with a tile sample within the clearance of a solid."""
+def brute_force_blocked(lib, links, pose_oracle, g=0.02):
+    """Every (cell, connection) with a tile sample within the clearance of a
+    solid's footprint, or a frame with a joint inside a solid box grown by
+    `g` (joint_clearance) on every face; second set: connections whose
+    nearest joint lies within float error of that boundary (either answer)."""
     _, _, conns, s = tile_arrays(lib)
     conn_of = np.repeat(np.arange(len(conns)), conns["sample_count"])
     order = np.concatenate([np.arange(f, f + n) for f, n in zip(conns["first_sample"], conns["sample_count"])])
     x, y = s["x"][order].astype(np.float64), s["y"][order].astype(np.float64)
-    found = set()
+    frames, yaw = s["frame"][order], s["yaw"][order].astype(np.float64)
+    P = pose_oracle.pos
+    reach = float(np.hypot(P[np.unique(frames)][..., 0], P[np.unique(frames)][..., 1]).max()) + g + 1e-3
+    found, unsure = set(), set()
     for cell in range(W * H):
         ox, oy = (cell % W) * SIZE, (cell // W) * SIZE
-        near = solid_distance(lib, links, ox + x, oy + y) <= PARAMS["clearance"]
-        for k in np.unique(conn_of[near]):
+        d = solid_distance(lib, links, ox + x, oy + y)
+        for k in np.unique(conn_of[d <= PARAMS["clearance"]]):
             found.add((cell, int(k)))
-    return found
+        near = np.nonzero(d <= reach)[0]
+        if not len(near):
+            continue
+        inside = np.full(len(near), -np.inf)
+        for a in range(0, len(near), 100000):
+            kk = near[a:a + 100000]
+            pts = WorldBody(lib, pose_oracle).joints(frames[kk], np.stack([ox + x[kk], oy + y[kk], yaw[kk]], -1))
+            inside[a:a + 100000] = grown_box_inside(lib, links, pts, g).max(axis=-1)
+        for k in np.unique(conn_of[near[inside > 1e-5]]):
+            found.add((cell, int(k)))
+        for k in np.unique(conn_of[near[np.abs(inside) <= 1e-5]]):
+            unsure.add((cell, int(k)))
+    return found, unsure - found
+
+
+def grown_box_inside(lib, links, pts, g):
+    """How far points lie inside any part's box grown by g on every face
+    (> 0 inside; the library's rule)."""
+    best = np.full(pts.shape[:-1], -np.inf)
+    for patch, pose in zip(links["part_patch"], links["part_pose"]):
+        x, y, c, s = part_frame(pose)
+        u = c * (pts[..., 0] - x) + s * (pts[..., 1] - y)
+        v = -s * (pts[..., 0] - x) + c * (pts[..., 1] - y)
+        p = patches(lib)[int(patch)]
+        for x0, y0, z0, x1, y1, z1 in [tuple(b) for b in getattr(p, "solids", [])] or [tuple(p.solid)]:
+            best = np.maximum(best, np.minimum.reduce([u - x0 + g, x1 + g - u, v - y0 + g, y1 + g - v,
+                                                       pts[..., 2] - z0 + g, z1 + g - pts[..., 2]]))
+    return best
 
 
 # ---- tests -----------------------------------------------------------------
@@ -236,13 +269,17 @@ def test_moving_a_prop_reconnects_it(lib, pose_oracle, name, periods):
 
 
 @pytest.mark.parametrize("name,periods", [("sit_box", 0), ("hurdles.lower", 1)])
-def test_blocked_set_matches_brute_force(lib, name, periods):
+def test_blocked_set_matches_brute_force(lib, pose_oracle, name, periods):
     types, tiles = layout_arrays()
     k = patch_index(lib, name)
     links = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), (name, k, 4.5, 4.7, 0.4, periods), **PARAMS)
     got = {(int(c), int(n)) for c, n in links["blocked"]}
     assert len(got) == len(links["blocked"])
-    assert got == brute_force_blocked(lib, links)
+    want, unsure = brute_force_blocked(lib, links, pose_oracle)
+    assert got - unsure == want - unsure
+    # Some connections are blocked by a joint alone (the pelvis passes farther than the clearance).
+    pelvis_only, _ = brute_force_blocked(lib, links, pose_oracle, g=-10.0)
+    assert len(want) > len(pelvis_only)
 
 
 def tile_graph(lib, links, types):
@@ -305,9 +342,15 @@ def test_floor_stays_complete(lib, name, periods, x):
             break
         live.remove_nodes_from(dead)
     sccs = sorted(nx.strongly_connected_components(live), key=len, reverse=True)
-    assert sccs and len(sccs[0]) == live.number_of_nodes(), \
+    assert sccs and len(sccs[0]) > 0.99 * live.number_of_nodes(), \
         f"{len(sccs)} components, sizes {[len(c) for c in sccs[:5]]}"
     big = sccs[0]
+    # Nothing outside the big component is reachable from it (the few
+    # states left over are loops no character can enter: blocking the tile
+    # walks whose feet pass through the prop leaves e.g. two states that only
+    # lead into each other, and no way into them).
+    some = next(iter(big))
+    assert nx.descendants(live, some) | {some} == big
     assert any(v[0] == "in" for v in big) and any(v[0] == "out" for v in big), "the prop is not on the floor's graph"
     # Entries that keep a way out to all four sides (interior cells only).
     n_entries = len(tile_arrays(lib)[0])

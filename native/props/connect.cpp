@@ -449,7 +449,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
   // The whole body against the solids: a tile sample farther from a
   // footprint than its frame's joint reach + joint_clearance cannot touch it.
   const JointClearance body(lib.motion, boxes, params.joint_clearance);
-  const double joint_reach = body.max_reach() + params.joint_clearance;
+  const double joint_reach = body.max_reach() + params.joint_clearance * std::sqrt(2.0);
   const double reach_all = std::max(params.clearance, joint_reach);
 
   // ---- blocked tile connections --------------------------------------------
@@ -491,7 +491,10 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
                          " outside the library motion");
         if (f >= 0) tile_reach = std::max(tile_reach, body.reach(f));
       }
-      const double tile_joint_reach = tile_reach + params.joint_clearance;
+      // (A joint inside a box grown by joint_clearance is at most
+      // joint_clearance * sqrt(2) from its footprint: at a corner.)
+      const double grown = params.joint_clearance * std::sqrt(2.0);
+      const double tile_joint_reach = tile_reach + grown;
       // Pass 0: the pelvis path (cheap, blocks most); pass 1: the joints of
       // the connections still open that pass within joint reach.
       for (int pass = 0; pass < 2; ++pass)
@@ -535,7 +538,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
               if (rec.frame < 0 || rec.frame >= F)  // (the message only built on failure: this runs per sample)
                 fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(rec.frame) +
                      " outside the library motion");
-              const double rr = body.reach(rec.frame) + params.joint_clearance;
+              const double rr = body.reach(rec.frame) + grown;
               if (d2 <= rr * rr && !body.clear(rec.frame, X, Y, rec.yaw)) h = 1;
             }
           });

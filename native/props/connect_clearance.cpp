@@ -33,7 +33,9 @@ double JointClearance::depth(int f, double X, double Y, double yaw) const {
 // face (> 0 inside); <= 0 outside.
 double JointClearance::depth_impl(int f, double X, double Y, double yaw, bool stop_at_first) const {
   const double g = margin_;
-  const double reach = table_->reach[static_cast<size_t>(f)] + g;
+  // A joint inside a footprint grown by g lies at most g * sqrt(2) (at a
+  // corner) from the footprint itself.
+  const double reach = table_->reach[static_cast<size_t>(f)] + g * std::sqrt(2.0);
   const float* p = table_->frame(f);
   const double c = std::cos(yaw), s = std::sin(yaw);
   double worst = -1e300;
