@@ -61,10 +61,19 @@ TileIndex::TileIndex(const Patch& tile) {
       double yaw = r.yaw;
       if (yaw > kPi || yaw <= -kPi) yaw = std::remainder(yaw, 2 * kPi);
       if (yaw <= -kPi) yaw += 2 * kPi;
-      recs_[to] = {c.first_sample + i, static_cast<std::int32_t>(k), static_cast<float>(yaw), arc[at]};
+      recs_[to] = {c.first_sample + i, static_cast<std::int32_t>(k), static_cast<float>(yaw), arc[at], r.frame};
       xy_[2 * to] = r.x;
       xy_[2 * to + 1] = r.y;
     }
+  }
+  {
+    std::int32_t top = -1;
+    for (const Rec& r : recs_) top = std::max(top, r.frame);
+    std::vector<char> seen(static_cast<size_t>(top + 1), 0);
+    for (const Rec& r : recs_)
+      if (r.frame >= 0) seen[static_cast<size_t>(r.frame)] = 1;
+    for (std::int32_t f = 0; f <= top; ++f)
+      if (seen[static_cast<size_t>(f)]) frames_.push_back(f);
   }
   // Distinct connections per bin (records of one bin are in connection
   // order here), then each bin's records sorted by yaw.
@@ -104,7 +113,7 @@ TileIndex::TileIndex(const Patch& tile) {
 
 size_t TileIndex::bytes() const {
   return (begin_.size() + conn_begin_.size() + conns_.size()) * 4 + recs_.size() * sizeof(Rec) + xy_.size() * 4 +
-         total_.size() * 4;
+         total_.size() * 4 + frames_.size() * 4;
 }
 
 namespace {

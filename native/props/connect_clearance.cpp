@@ -1,0 +1,76 @@
+#include "props/connect_clearance.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/error.h"
+
+namespace mp::props {
+
+double PlacedBox::footprint_distance(double X, double Y) const {
+  const double dx = X - x, dy = Y - y;
+  const double u = c * dx + s * dy, v = -s * dx + c * dy;
+  const double du = std::max({box.min_x - u, 0.0, u - box.max_x});
+  const double dv = std::max({box.min_y - v, 0.0, v - box.max_y});
+  return std::sqrt(du * du + dv * dv);
+}
+
+JointClearance::JointClearance(const LibraryMotion& motion, std::vector<PlacedBox> boxes, double margin)
+    : table_(frame_positions(motion)), boxes_(std::move(boxes)), margin_(margin) {
+  require(std::isfinite(margin) && margin >= 0, "connect: joint_clearance must be finite and >= 0");
+  for (float r : table_->reach) max_reach_ = std::max(max_reach_, static_cast<double>(r));
+}
+
+bool JointClearance::clear(int f, double X, double Y, double yaw) const {
+  return depth_impl(f, X, Y, yaw, true) <= 0;
+}
+
+double JointClearance::depth(int f, double X, double Y, double yaw) const {
+  return depth_impl(f, X, Y, yaw, false);
+}
+
+// Depth of a point inside a box grown by g: the distance to its nearest
+// face (> 0 inside); <= 0 outside.
+double JointClearance::depth_impl(int f, double X, double Y, double yaw, bool stop_at_first) const {
+  const double g = margin_;
+  // A joint inside a footprint grown by g lies at most g * sqrt(2) (at a
+  // corner) from the footprint itself.
+  const double reach = table_->reach[static_cast<size_t>(f)] + g * std::sqrt(2.0);
+  const float* p = table_->frame(f);
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  double worst = -1e300;
+  const float* fb = table_->bounds.data() + static_cast<size_t>(f) * 6;
+  for (const PlacedBox& b : boxes_) {
+    // The whole body is farther from this box than any joint reaches.
+    if (b.footprint_distance(X, Y) > reach) continue;
+    if (fb[2] > b.box.max_z + g || fb[5] < b.box.min_z - g) continue;  // all joints above or below it
+    // The frame's joint bounds (a rectangle about the pelvis ground point),
+    // placed and seen from the box: no overlap, no joint inside.
+    double lo_u = 1e300, hi_u = -1e300, lo_v = 1e300, hi_v = -1e300;
+    for (int corner = 0; corner < 4; ++corner) {
+      const double px = fb[corner & 1 ? 3 : 0], py = fb[corner & 2 ? 4 : 1];
+      const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
+      const double u = b.c * wx + b.s * wy, v = -b.s * wx + b.c * wy;
+      lo_u = std::min(lo_u, u);
+      hi_u = std::max(hi_u, u);
+      lo_v = std::min(lo_v, v);
+      hi_v = std::max(hi_v, v);
+    }
+    if (hi_u <= b.box.min_x - g || lo_u >= b.box.max_x + g || hi_v <= b.box.min_y - g || lo_v >= b.box.max_y + g)
+      continue;
+    for (int j : table_->low_first) {
+      const double px = p[3 * j], py = p[3 * j + 1], pz = p[3 * j + 2];
+      const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
+      const double u = b.c * wx + b.s * wy, v = -b.s * wx + b.c * wy;
+      const double d = std::min({u - (b.box.min_x - g), (b.box.max_x + g) - u, v - (b.box.min_y - g),
+                                 (b.box.max_y + g) - v, pz - (b.box.min_z - g), (b.box.max_z + g) - pz});
+      if (d > worst) {
+        worst = d;
+        if (stop_at_first && d > 0) return d;
+      }
+    }
+  }
+  return worst;
+}
+
+}  // namespace mp::props
