@@ -15,7 +15,8 @@ def test_build_of_straight_takes_reports_the_missing_turns_and_keeps_the_old_lib
         path.write_text(straight_walk_bvh(d, y0 + 0.05 * i))
         src = s.sources.add()
         src.filepath, src.motion_type = str(path), 'WALK'
-    s.unit_scale = 1.0  # the synthetic walkers are in metres
+    s.guess_units = False  # the synthetic walkers (no legs to guess from) are in metres
+    s.unit_scale = 1.0
     library = tmp_path / "old.mpl"
     library.write_bytes(b"the library of an earlier build")
     s.library_path = str(library)

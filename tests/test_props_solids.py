@@ -244,7 +244,7 @@ def test_obstacle_lifts_on_the_sfu_hops_match_forward_kinematics(take):
     crossings = [e for e in props.suggest_box(db, 0, "obstacle").evidence if e["what"] == "obstacle crossing"]
     assert len(crossings) == 3  # the takes cross the obstacle three times
     ref = read_bvh(path)
-    w = forward_kinematics(ref) * props.guess_units(str(path))[0]
+    w = forward_kinematics(ref) * motionpatch.guess_units(str(path))["scale"]
     names = [j.name for j in ref.joints]
     feet = [[names.index(n) for n in names if n.startswith(side) and ("Foot" in n or "Toe" in n)]
             for side in ("Left", "Right")]

@@ -36,7 +36,7 @@ def header_frames(path: str) -> int:
 
 def test_straight_only_build_fails_in_words_and_writes_nothing(mocap_dir, tmp_path, capsys):
     out = tmp_path / "run.mpl"
-    assert main(["build-tile", *straight_takes(mocap_dir), "--out", str(out), "--quiet"]) == 2
+    assert main(["build-tile", *straight_takes(mocap_dir), "--out", str(out), "--quiet"]) == 1
     err = capsys.readouterr().err.lower()
     assert not out.exists()
     assert "all takes are straight" in err and "left or right" in err and "turning takes" in err
@@ -62,7 +62,7 @@ def test_api_build_tile_raises_in_words_unless_asked_for_the_unusable_library(tm
 
 def test_straight_only_json_has_per_source_rows(mocap_dir, tmp_path, capsys):
     files = straight_takes(mocap_dir)
-    assert main(["build-tile", *files, "--out", str(tmp_path / "x.mpl"), "--quiet", "--json"]) == 2
+    assert main(["build-tile", *files, "--out", str(tmp_path / "x.mpl"), "--quiet", "--json"]) == 1
     printed = json.loads(capsys.readouterr().out)
     assert printed["ok"] is False and "turn" in printed["error"]
     rows = printed["sources"]

@@ -18,7 +18,7 @@ def test_build_tile_to_target_records_skeleton_and_mapping(tmp_path, capsys):
     out = tmp_path / "rt.mpl"
     # Three straight walks make no usable tile: build-tile fails (nothing
     # written) but its JSON report still records the target and the mapping.
-    assert main(["build-tile", *map(str, files), "--to", str(target), "--out", str(out), "--quiet", "--json"]) == 2
+    assert main(["build-tile", *map(str, files), "--to", str(target), "--out", str(out), "--quiet", "--json"]) == 1
     assert not out.exists()
     printed = json.loads(capsys.readouterr().out)
     assert printed["ok"] is False

@@ -286,15 +286,18 @@ def test_build_tile_mixes_skeletons_units_and_rates(tmp_path, mocap_dir, cmu_wal
     cmu_walk.resample(120.0).write_bvh(str(cmu_file), scale=CMU_UNIT)
     bandai = mocap_dir / "bandai_namco/dataset-2/walk/dataset-2_walk_normal_002.bvh"
     out = tmp_path / "mixed.mpl"
+    # Two takes cannot make a usable tile: the command fails (exit 1, nothing
+    # written) but its JSON report still shows the units and the retarget.
     assert main(["build-tile", str(bandai), str(cmu_file), "--out", str(out), "--json", "--quiet",
-                 "--grid-offsets", "1", "--no-symmetry"]) == 0
+                 "--grid-offsets", "1", "--no-symmetry"]) == 1
     report = json.loads(capsys.readouterr().out)["report"]
+    assert not out.exists()
     units = {u["file"]: u for u in report["units"]}
     assert units[str(bandai)]["scale"] == pytest.approx(CM)
     assert units[str(cmu_file)]["scale"] == pytest.approx(CMU_UNIT)
     assert str(bandai) in report["retarget"]["target"]
     assert len(report["retarget"]["sources"]) == 1
-    lib = mp.load_library(str(out))
+    lib = mp.build_tile([str(bandai), str(cmu_file)], grid_offsets=1, symmetry=False, allow_unusable=True)
     assert lib.motion.fps == pytest.approx(30.0, rel=1e-4)
     assert lib.motion.joint_names == _core.read_bvh(str(bandai)).joint_names
 
@@ -303,7 +306,7 @@ def test_build_tile_table_prints_units(tmp_path, mocap_dir, capsys):
     bandai = mocap_dir / "bandai_namco/dataset-2/walk/dataset-2_walk_normal_002.bvh"
     out = tmp_path / "t.mpl"
     assert main(["build-tile", str(bandai), "--out", str(out), "--quiet", "--grid-offsets", "1",
-                 "--no-symmetry"]) == 0
+                 "--no-symmetry"]) == 1  # one take: no usable tile, but the report is printed
     assert "units of dataset-2_walk_normal_002.bvh: 0.01 m per unit (cm)" in capsys.readouterr().out
 
 
@@ -333,7 +336,7 @@ def test_plot_without_matplotlib_fails_before_any_work(tmp_path, monkeypatch, ca
     monkeypatch.setitem(sys.modules, "matplotlib", None)
     out = tmp_path / "crowd.npz"
     assert main(["simulate", "--library", str(tmp_path / "missing.mpl"), "--layout", "x.json",
-                 "--out", str(out), "--plot", str(tmp_path / "p.png")]) == 2
+                 "--out", str(out), "--plot", str(tmp_path / "p.png")]) == 1
     err = capsys.readouterr().err
     assert "matplotlib" in err and "pip install" in err
     assert not out.exists()

@@ -115,13 +115,14 @@ def _judge(lib, args):
     """(problem, warnings) in words: a problem (no layout can use the tile)
     fails the command; warnings name sources that contribute nothing."""
     from ..tile_report import kinds_problem, source_warnings
-    from ..tiles import build_report
+    from ..tiles import build_report, format_table
 
     problem, warnings = kinds_problem(lib), source_warnings(lib)
     if problem and args.json:
         print(json.dumps({"library": None, "ok": False, "error": problem, "warnings": warnings,
                           "sources": build_report(lib).get("sources", []), "report": build_report(lib)}, indent=2))
-    elif problem:
+    elif problem:  # the whole report, so the user sees what was found
+        print(format_table(lib))
         _print_words(lib, warnings)
     return problem, warnings
 
