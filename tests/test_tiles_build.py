@@ -264,6 +264,75 @@ def test_library_motion_is_canonical(real_tile):
     assert motionpatch.build_report(lib)["motion"]["fold_error_m"] < 1e-5
 
 
+def _np_qmul(a, b):
+    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
+    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
+    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
+
+
+def _np_qrot(q, v):
+    u, w = q[..., 1:], q[..., :1]
+    return v + 2 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def _np_fk(parents, root_rot, root_pos, rot, offsets):
+    """World positions (frames x joints x 3) from joint 0's world pose, local
+    rotations (frames x joints x 4) and per-joint offsets (joints x 3, or
+    frames x joints x 3)."""
+    F, J = rot.shape[:2]
+    offsets = np.broadcast_to(offsets, (F, J, 3))
+    pos, wrot = np.zeros((F, J, 3)), np.zeros((F, J, 4))
+    pos[:, 0], wrot[:, 0] = root_pos, root_rot
+    for j in range(1, J):
+        p = parents[j]
+        pos[:, j] = pos[:, p] + _np_qrot(wrot[:, p], offsets[:, j])
+        wrot[:, j] = _np_qmul(wrot[:, p], rot[:, j])
+    return pos
+
+
+def test_library_motion_keeps_every_world_pose_from_the_pelvis_down(real_tile):
+    """Bandai's Hips OFFSET is a capture position metres from joint_Root; the
+    library replaces it by a standing one (straight up, median pelvis height)
+    and refolds joint 0's translation, so every joint from the pelvis down
+    keeps its world position in every frame. Oracle: NumPy forward kinematics
+    of the source frames (per-frame translations, Y-up to Z-up) against the
+    library frames placed back on the ground path."""
+    lib, db = real_tile
+    m, skel = lib.motion, lib.motion.skeleton
+    parents, pelvis = np.asarray(skel.parents), skel.pelvis
+    assert pelvis > 0 and len(np.asarray(db.skeleton.offsets)) == len(parents)
+    src_off = np.asarray(db.skeleton.offsets, float)
+    assert np.linalg.norm(src_off[pelvis]) > 2.0, "the Bandai Hips OFFSET is no longer the capture position"
+    new_off = np.asarray(skel.offsets, float)[pelvis]
+    assert 0.6 < np.linalg.norm(new_off) < 1.2 and np.hypot(new_off[0], new_off[2]) < 1e-3, new_off  # file Y up
+    # Library frames are source frames in ascending order; match them by the
+    # pelvis' local rotation (stored bit for bit as float32).
+    lrot = np.asarray(m.rotations, float)
+    src_rot = np.asarray(db.local_rotations, float)
+    key = {src_rot[f, pelvis].astype(np.float32).tobytes(): f for f in range(db.frame_count)}
+    frames = np.array([key[lrot[i, pelvis].astype(np.float32).tobytes()] for i in range(m.frame_count)])
+    assert np.all(np.diff(frames) > 0)
+    base = np.array([np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0])  # +90 degrees about X: Y up to Z up
+    src_t = np.asarray(db.local_translations, float)[frames]
+    src_r = src_rot[frames]
+    source = _np_fk(parents, _np_qmul(base, src_r[:, 0]), _np_qrot(base, src_t[:, 0]), src_r, src_t)
+    g = _core.ground_path(db)
+    yaw = np.asarray(g["yaw"], float)[frames]
+    to_world = np.stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], -1)
+    origin = np.stack([np.asarray(g["x"], float)[frames], np.asarray(g["y"], float)[frames], 0 * yaw], -1)
+    root = np.asarray(m.root_offsets, float)
+    library = _np_fk(parents, _np_qmul(to_world, lrot[:, 0]), _np_qrot(to_world, root) + origin, lrot,
+                     np.asarray(skel.offsets, float))
+    below = np.zeros(len(parents), bool)
+    for j in range(len(parents)):
+        below[j] = j == pelvis or (parents[j] >= 0 and below[parents[j]])
+    err = np.linalg.norm(source[:, below] - library[:, below], axis=-1)
+    assert err.max() < 1e-4, f"library world positions differ from the source by up to {err.max():.2e} m"
+    # Joint 0 itself moved: it now stands near the floor under the pelvis.
+    assert np.median(np.abs(library[:, 0, 2])) < 0.1
+
+
 def test_heading_follows_the_walking_direction(real_db):
     """Pelvis heading (a body axis found from the data) against the travel
     direction over 1 s windows of the straight walk takes: within 15 degrees."""

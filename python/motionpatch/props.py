@@ -158,6 +158,28 @@ def _reindex(p, old_to_new: np.ndarray):
     return p
 
 
+def _refold_root(motion, offsets) -> np.ndarray:
+    """`motion`'s root offsets (frames x 3) for the rest `offsets` of another
+    skeleton of the same joints: every pelvis keeps its position. Builds of a
+    floor-reference skeleton choose the pelvis rest offset from their own
+    frames (docs/tiles.md, standing rest chain), so a prop build and its
+    tile library differ there."""
+    from .retargeting import _quat_to_matrix
+    src, parents = np.asarray(motion.skeleton.offsets, float), [int(p) for p in motion.parents]
+    root = np.asarray(motion.root_offsets, float)
+    chain = [motion.skeleton.pelvis]
+    while parents[chain[0]] > 0:
+        chain.insert(0, parents[chain[0]])
+    if chain[0] <= 0 or np.array_equal(src[chain], np.asarray(offsets, float)[chain]):
+        return root
+    rot = _quat_to_matrix(np.asarray(motion.rotations, float))  # F x J x 3 x 3
+    c = rot[:, 0]
+    for j in chain:  # joint 0 + rest chain = pelvis: swap the chain's rest offsets
+        root = root + c @ (src[j] - offsets[j])
+        c = c @ rot[:, j]
+    return root
+
+
 def merge_into(existing: _core.Library | None, new: _core.Library) -> _core.Library:
     """`new`'s patches added to `existing`. A patch of the same name is
     replaced in its place (a rebuilt prop keeps its index), and the frames
@@ -189,7 +211,7 @@ def merge_into(existing: _core.Library | None, new: _core.Library) -> _core.Libr
     by_name = {p.name: p for p in added}
     patches = [by_name.pop(p.name, p) for p in existing.patches] + [p for p in added if p.name in by_name]
     rotations = np.concatenate([np.asarray(a.rotations), np.asarray(b.rotations)])
-    root_offsets = np.concatenate([np.asarray(a.root_offsets), np.asarray(b.root_offsets)])
+    root_offsets = np.concatenate([np.asarray(a.root_offsets), _refold_root(b, np.asarray(a.skeleton.offsets))])
     if len(patches) < existing.patch_count + new.patch_count:  # something replaced: drop its frames
         used = _frames_used(patches)
         if len(used) < len(rotations):
