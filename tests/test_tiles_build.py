@@ -292,8 +292,8 @@ def _np_fk(parents, root_rot, root_pos, rot, offsets):
 
 
 def test_library_motion_keeps_every_world_pose_from_the_pelvis_down(real_tile):
-    """Bandai's Hips OFFSET is a capture position metres from joint_Root; the
-    library replaces it by a standing one (straight up, median pelvis height)
+    """Bandai's Hips OFFSET is the take's first capture position (metres from
+    joint_Root in some takes, 2 cm off vertical in these); the library replaces it by a standing one (straight up, median pelvis height)
     and refolds joint 0's translation, so every joint from the pelvis down
     keeps its world position in every frame. Oracle: NumPy forward kinematics
     of the source frames (per-frame translations, Y-up to Z-up) against the
@@ -302,17 +302,21 @@ def test_library_motion_keeps_every_world_pose_from_the_pelvis_down(real_tile):
     m, skel = lib.motion, lib.motion.skeleton
     parents, pelvis = np.asarray(skel.parents), skel.pelvis
     assert pelvis > 0 and len(np.asarray(db.skeleton.offsets)) == len(parents)
-    src_off = np.asarray(db.skeleton.offsets, float)
-    assert np.linalg.norm(src_off[pelvis]) > 2.0, "the Bandai Hips OFFSET is no longer the capture position"
     new_off = np.asarray(skel.offsets, float)[pelvis]
     assert 0.6 < np.linalg.norm(new_off) < 1.2 and np.hypot(new_off[0], new_off[2]) < 1e-3, new_off  # file Y up
     # Library frames are source frames in ascending order; match them by the
-    # pelvis' local rotation (stored bit for bit as float32).
+    # local rotations below joint 0 (stored bit for bit as float32; repeated
+    # poses take the next unused frame).
     lrot = np.asarray(m.rotations, float)
     src_rot = np.asarray(db.local_rotations, float)
-    key = {src_rot[f, pelvis].astype(np.float32).tobytes(): f for f in range(db.frame_count)}
-    frames = np.array([key[lrot[i, pelvis].astype(np.float32).tobytes()] for i in range(m.frame_count)])
-    assert np.all(np.diff(frames) > 0)
+    key = {}
+    for f in range(db.frame_count):
+        key.setdefault(src_rot[f, 1:].astype(np.float32).tobytes(), []).append(f)
+    frames, last = [], -1
+    for i in range(m.frame_count):
+        last = next(f for f in key[lrot[i, 1:].astype(np.float32).tobytes()] if f > last)
+        frames.append(last)
+    frames = np.array(frames)
     base = np.array([np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0])  # +90 degrees about X: Y up to Z up
     src_t = np.asarray(db.local_translations, float)[frames]
     src_r = src_rot[frames]
