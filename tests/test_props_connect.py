@@ -167,12 +167,18 @@ def check_bridges(lib, links, pose_oracle):
         path = np.arange(first, cut + 1) if into else np.arange(cut, first + count)
         arc = float(np.sum(np.hypot(np.diff(samples["x"][path]), np.diff(samples["y"][path]))))
         assert arc >= EDIT["min_length"] - 1e-4
-        assert np.hypot(dx, dy) <= min(EDIT["max_position_edit"], EDIT["position_edit_per_metre"] * arc) + 1e-4
-        assert abs(dyaw) <= min(EDIT["max_heading_edit"], EDIT["heading_edit_per_metre"] * arc) + 1e-4
-        # Pose at the cut: recomputed, below the threshold.
+        # Widening (connect.h) scales every edit tolerance by one factor and
+        # the pose threshold by another; the report says what was used.
+        used = links["report"]["into" if into else "out"]
+        ke = used["max_position_edit"] / EDIT["max_position_edit"]
+        assert 1.0 - 1e-6 <= ke <= 1.5 + 1e-6
+        assert np.hypot(dx, dy) <= ke * min(EDIT["max_position_edit"], EDIT["position_edit_per_metre"] * arc) + 1e-4
+        assert abs(dyaw) <= ke * min(EDIT["max_heading_edit"], EDIT["heading_edit_per_metre"] * arc) + 1e-4
+        # Pose at the cut: recomputed, below the threshold used.
         d = pose_oracle(int(samples["frame"][cut]), int(q["pose_frame"]))
         assert d == pytest.approx(float(links["bridge_pose_distance"][b]), abs=2e-4)
-        assert d < PARAMS["pose_threshold"]
+        assert PARAMS["pose_threshold"] - 1e-6 <= used["pose_threshold"] <= 2.0 * PARAMS["pose_threshold"] + 1e-6  # (float32)
+        assert d < used["pose_threshold"]
     # Nothing through (or near) the solid.
     if len(links["sample_pose"]):
         dist = solid_distance(lib, links, links["sample_pose"][:, 0], links["sample_pose"][:, 1])

@@ -14,6 +14,8 @@ import sys
 import numpy as np
 import pytest
 
+import motionpatch
+
 import motionpatch as mp
 from motionpatch import props
 import props_step_take as step
