@@ -29,5 +29,8 @@ inline constexpr std::int64_t kMaxExrCompressionRatio = 1100;
 inline constexpr std::int64_t kMaxLayoutCells = 16'777'216;       // width x height (4096 x 4096)
 inline constexpr std::int64_t kMaxWorldStates = 50'000'000;       // tile states (cells x entries) + prop states
 inline constexpr std::int64_t kMaxCharacters = 1'000'000;
+// Layout origin [m]: the crowd's output is float32, which still resolves
+// ~1 cm at 100 km (and overflows to infinity past ~3e38).
+inline constexpr double kMaxLayoutCoordinate = 100'000.0;
 
 }  // namespace mp::limits

@@ -75,7 +75,11 @@ void Layout::validate(const Library& lib) const {
   require(cells.size() == static_cast<size_t>(width) * static_cast<size_t>(height),
           "layout: " + std::to_string(width) + " x " + std::to_string(height) + " grid needs " +
               std::to_string(width * height) + " cells, got " + std::to_string(cells.size()));
-  require(std::isfinite(origin_x) && std::isfinite(origin_y), "layout: origin must be finite");
+  require(std::isfinite(origin_x) && std::isfinite(origin_y) && std::abs(origin_x) <= limits::kMaxLayoutCoordinate &&
+              std::abs(origin_y) <= limits::kMaxLayoutCoordinate,
+          "layout: origin (" + std::to_string(origin_x) + ", " + std::to_string(origin_y) +
+              ") m must be finite and within " + std::to_string(static_cast<int>(limits::kMaxLayoutCoordinate)) +
+              " m of 0 (the crowd's float32 output loses centimetres beyond it)");
   double tile_size = -1;
   int walkable = 0;
   for (int c = 0; c < static_cast<int>(cells.size()); ++c) {

@@ -70,6 +70,17 @@ TEST(grid_size_is_bounded_in_64_bits) {
   check_grid_size(4096, 4096);
 }
 
+TEST(layout_origin_is_bounded) {  // fuzz_layout: -5e279 m made the float32 output infinite
+  const Library lib = mp_test::synthetic_library();
+  Layout l = walkable_grid(3, 4);
+  l.origin_y = -5.106379642992916e+279;
+  CHECK_THROWS(World(lib, l), "must be finite and within 100000 m");
+  l.origin_y = 2e5;
+  CHECK_THROWS(World(lib, l), "must be finite and within 100000 m");
+  l.origin_y = -99'999.0;
+  World ok(lib, l);
+}
+
 TEST(character_count_is_bounded) {
   const Library lib = mp_test::synthetic_library();
   CrowdParams p;
