@@ -103,8 +103,23 @@ def check_merged_against_direct(merged, direct, shift):
         # Every sample plays the same pose as before the merge.
         fa, fb = a.samples["frame"], b.samples["frame"]
         assert same_rotations(np.asarray(merged.motion.rotations)[fa], np.asarray(direct.motion.rotations)[fb])
-        np.testing.assert_allclose(np.asarray(merged.motion.root_offsets)[fa],
-                                   np.asarray(direct.motion.root_offsets)[fb], atol=1e-6)
+        # Same body in the world: a floor-reference skeleton's merge refolds
+        # joint 0 onto the library's standing rest chain (docs/tiles.md), so
+        # compare forward kinematics from the pelvis down, not root offsets.
+        body = _body_joints(merged)
+        wa = props.library_database(merged).world_positions(True)[fa][:, body]
+        wb = props.library_database(direct).world_positions(True)[fb][:, body]
+        np.testing.assert_allclose(wa, wb, atol=1e-4)
+
+
+def _body_joints(lib):
+    """Every joint but joint 0 and the rest chain above the pelvis."""
+    parents = [int(p) for p in lib.motion.parents]
+    above, j = set(), parents[lib.motion.skeleton.pelvis]
+    while j >= 0:
+        above.add(j)
+        j = parents[j]
+    return [j for j in range(len(parents)) if j not in above]
 
 
 def test_library_database_plays_the_library_frames(tile_library):
