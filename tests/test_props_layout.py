@@ -30,7 +30,10 @@ CONNECT = {"pose_metric": "positions", "pose_threshold": 0.3}
 
 def props_layout(lib, width=12, height=8, use_probability=0.5):
     layout = mp.Layout.grid(width, height)
-    layout.add_prop("seat", "sit_box", 4.0, 4.0, 0.0, use_probability=use_probability)
+    # The CMU 001_08 seat has one connection; with every joint kept 2 cm out
+    # of the solids it joins the floor at only some placements (2 of 8 tried
+    # round (4, 4)), this one among them.
+    layout.add_prop("seat", "sit_box", 4.8, 4.0, 0.0, use_probability=use_probability)
     layout.add_prop("box", "climb_box", 12.0, 4.0, 0.0, use_probability=use_probability)
     layout.add_prop("hurdle", "hurdle", 16.0, 8.8, 0.0, use_probability=use_probability)
     layout.add_prop("row", "hurdles", 4.0, 9.6, 0.0, periods=1, use_probability=use_probability)
