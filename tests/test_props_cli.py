@@ -257,3 +257,21 @@ def test_rebuilding_a_patch_replaces_it_in_place(tile_library):
     np.testing.assert_array_equal(again.patch(0).samples["frame"], both.patch(0).samples["frame"])
     assert again.patch(1).size[0] == pytest.approx(both.patch(1).size[0] - 0.2, abs=1e-5)  # margin 0.4 -> 0.3
     again.validate()
+
+
+def test_suggested_options_paste_back(tmp_path, tile_library):  # noqa: F811
+    """The `options:` line of `build-patch --suggest` is what a user pastes
+    back: it must parse (a box centre at negative x once read as an unknown
+    option '-1.2,...') and give the patch the suggested box and solids."""
+    take = mocap_file(BOX_TAKE)
+    said = cli("build-patch", take, "--kind", "box", "--suggest")
+    assert said.returncode == 0, said.stderr
+    line = next(x for x in said.stdout.splitlines() if x.strip().startswith("options:"))
+    options = line.split()[1:]
+    built = cli("build-patch", take, "--kind", "box", *options, "--name", "pasted", "--out", tile_library)
+    assert built.returncode == 0, built.stderr
+    patch = next(p for p in motionpatch.load_library(str(tile_library)).patches if p.name == "pasted")
+    solids = [props.parse_solid(o.split("=", 1)[1]) for o in options if o.startswith("--solid")]
+    assert len(solids) >= 1
+    # (the solids are carried onto the library's character: scaled, in the patch frame)
+    assert np.asarray(patch.solids, float).reshape(-1, 6).shape[0] == len(solids)

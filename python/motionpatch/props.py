@@ -49,7 +49,7 @@ class BoxProposal:
         lines = [f"{os.path.basename(self.source)}: suggested {self.kind} box {self.box.format()} "
                  f"(CX,CY,CZ,SX,SY,SZ,YAW_DEG; floor at z = {self.floor_z:.3f} m)", f"  {self.notes}"]
         for i, s in enumerate(self.solids):
-            lines.append(f"  solid {i}: top {s[5]:.2f} m, --solid {format_solid(s)} (box frame: MINX,MINY,MINZ,"
+            lines.append(f"  solid {i}: top {s[5]:.2f} m, --solid={format_solid(s)} (box frame: MINX,MINY,MINZ,"
                          f"MAXX,MAXY,MAXZ)")
         if self.solids:
             lines.append(f"  deepest joint of the take inside the solids: {100 * self.worst_depth:.1f} cm")
@@ -62,7 +62,7 @@ class BoxProposal:
 
     def arguments(self) -> str:
         """The build-patch options that pass this proposal back."""
-        return " ".join([f"--box {self.box.format()}"] + [f"--solid {format_solid(s)}" for s in self.solids])
+        return " ".join([f"--box={self.box.format()}"] + [f"--solid={format_solid(s)}" for s in self.solids])
 
 
 def format_solid(s) -> str:
