@@ -30,9 +30,10 @@ def run_blender(tmp_path, bvh, frames, quats=None, locs=None):
 
 def test_pose_bone_basis_matches_blender_importer(mocap_dir, tmp_path):
     path = mocap_dir / MB_01_01
-    frames = [0, 400, 2000]
-    z = run_blender(tmp_path, path, frames)
     db = motionpatch.load_bvh(path)
+    n = db.frame_count  # the sample's copy is cut to 720 frames
+    frames = [0, n // 5, n - 1]
+    z = run_blender(tmp_path, path, frames)
     assert list(z["names"]) == db.joint_names
     q, loc = rt.pose_bone_basis(db, z["matrices"])
     dot = np.abs((q[frames] * z["quats"]).sum(-1))

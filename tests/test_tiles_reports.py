@@ -159,11 +159,12 @@ def test_source_contributing_nothing_is_warned(real_tile):
     report["sources"] = rows
     lib2 = mp.Library.from_bytes(lib.to_bytes())
     lib2.build_info = json.dumps(report)
-    warnings = source_warnings(lib2)
-    assert len(warnings) == 1
-    assert Path(rows[0]["source"]).name in warnings[0]
-    assert "similarity threshold" in warnings[0] and "skeleton, retarget or style" in warnings[0]
-    assert source_warnings(lib) == []  # the Bandai normal walk and turn takes all contribute
+    before = source_warnings(lib)  # the full set's normal takes all contribute; the sample's one turn does not
+    assert all(Path(rows[0]["source"]).name not in w for w in before)
+    added = [w for w in source_warnings(lib2) if w not in before]
+    assert len(added) == 1
+    assert Path(rows[0]["source"]).name in added[0]
+    assert "similarity threshold" in added[0] and "skeleton, retarget or style" in added[0]
 
 
 @pytest.mark.parametrize("turns, expected", [

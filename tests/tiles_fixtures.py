@@ -34,7 +34,7 @@ _cache: dict = {}
 def real_database(mocap_dir: Path) -> motionpatch.Database:
     if "db" not in _cache:
         paths = subset_paths(mocap_dir)
-        if len(paths) < 90:
+        if len(paths) < 45:  # the embedded sample's 3 x 15 normal takes give a complete tile
             pytest.skip("Bandai Namco dataset-2 walk takes missing")
         _cache["db"] = motionpatch.load_bvh(paths, scale=0.01)
     return _cache["db"]
