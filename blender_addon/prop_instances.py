@@ -8,7 +8,7 @@ Two PropertyGroups live on objects:
     linked when its patch name is not empty.
 A placed instance's pose is the object's: the patch box centre at the
 object's world location (x, y), yaw = the heading of the object's X axis
-(its Z rotation), as native/runtime/prop_links.h's PropInstance.
+(its Z rotation), as native/library/prop_links.h's PropInstance.
 """
 from __future__ import annotations
 

@@ -4,7 +4,7 @@ support levels, prop_boxes.set_solids), and each linked object's patch box outli
 and its entries (green) and exits (red) as arrows at the portals, in the
 world through the instance pose (patch box centre at the object's location,
 yaw = its Z rotation; rows: lower end, middle x periods, upper end along the
-yaw, as native/runtime/prop_links.h places the parts).
+yaw, as native/library/prop_links.h places the parts).
 
 The geometry functions are plain Python/NumPy (tested headless); the `gpu`
 drawing runs only with a window, behind the Overlay toggle of the Layout

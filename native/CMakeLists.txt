@@ -7,7 +7,7 @@ file(GLOB MP_CORE_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/motion/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/io/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/similarity/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/build/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/tiles/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/library/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/runtime/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/retarget/*.cpp

@@ -26,7 +26,7 @@ def main() -> int:
                     help="Bandai style in the file names (the tile tests' set is 'normal'); 'all' = every style")
     ap.add_argument("--size", type=float, default=1.6, help="tile side [m]")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                    help="tile builder parameter (native/build/tile_params.h), e.g. require_omni=false")
+                    help="tile builder parameter (native/tiles/tile_params.h), e.g. require_omni=false")
     args = ap.parse_args()
     params = {}
     for p in args.param:

@@ -5,12 +5,12 @@
 
 #include "bindings/py_progress.h"
 #include "bindings/registry.h"
-#include "build/build_tile.h"
-#include "build/ground_path.h"
-#include "build/library_motion.h"
-#include "build/pruning.h"
-#include "build/strong_components.h"
-#include "build/tile_check.h"
+#include "tiles/build_tile.h"
+#include "tiles/ground_path.h"
+#include "tiles/library_motion.h"
+#include "tiles/pruning.h"
+#include "tiles/strong_components.h"
+#include "tiles/tile_check.h"
 #include "common/error.h"
 #include "library/tile_words.h"
 
@@ -89,7 +89,7 @@ MP_BINDINGS(build) {
         py::arg("velocity_weight") = ds.velocity_weight, py::arg("root_velocity_weight") = ds.root_velocity_weight,
         py::arg("top_k") = ds.top_k, py::arg("threads") = 0, py::arg("similarity") = nullptr,
         py::arg("progress") = py::none(),
-        "Build one square tile (native/build/tile_params.h documents every parameter). `db` in metres.");
+        "Build one square tile (native/tiles/tile_params.h documents every parameter). `db` in metres.");
 
   m.def("similarity_from_csr", [](std::vector<std::int64_t> offsets, std::vector<std::int32_t> neighbours,
                                   std::vector<float> distances, double threshold) {

@@ -1,9 +1,9 @@
 #pragma once
-// ConnectReport (runtime/prop_links.h) as a Python dict: one writing for the
+// ConnectReport (library/prop_links.h) as a Python dict: one writing for the
 // props connect call and the crowd / layout walk statistics.
 #include <pybind11/pybind11.h>
 
-#include "runtime/prop_links.h"
+#include "library/prop_links.h"
 
 namespace mp::bindings {
 

@@ -9,7 +9,7 @@
 #include <string>
 
 #include "common/error.h"
-#include "runtime/layout.h"
+#include "library/layout.h"
 
 namespace mp::bindings {
 

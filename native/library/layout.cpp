@@ -1,4 +1,4 @@
-#include "runtime/layout.h"
+#include "library/layout.h"
 
 #include <cmath>
 #include <set>

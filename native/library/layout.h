@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "library/patch.h"
-#include "runtime/prop_links.h"
+#include "library/prop_links.h"
 
 namespace mp {
 

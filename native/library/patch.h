@@ -40,9 +40,9 @@ enum class Side : std::uint8_t {
 inline Side opposite(Side s) { return static_cast<Side>((static_cast<int>(s) + 2) % 4); }
 
 // An entry or an exit: a point on the patch boundary, a heading and the pose
-// the character has when it crosses there. Tiles (native/build, docs/tiles.md):
+// the character has when it crosses there. Tiles (native/tiles, docs/tiles.md):
 // `heading` is the pelvis heading at the crossing (a fixed pelvis body axis
-// projected on the ground, see build/ground_path.h), not the velocity
+// projected on the ground, see tiles/ground_path.h), not the velocity
 // direction; exit i and its partner entry share position (seen from the
 // neighbouring tile) and heading exactly.
 struct Portal {

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "build/ground_path.h"
+#include "tiles/ground_path.h"
 #include "common/error.h"
 #include "props/body_tracks.h"
 #include "props/support_levels.h"

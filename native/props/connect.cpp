@@ -8,7 +8,7 @@
 #include <string>
 #include <tuple>
 
-#include "build/ground_path.h"
+#include "tiles/ground_path.h"
 #include "common/error.h"
 #include "motion/quat.h"
 #include "props/connect_clearance.h"

@@ -2,7 +2,7 @@
 // Connecting a placed prop into the tiled floor (TECHNIQUE.md "Connecting
 // patches to tiles", docs/props.md "Connecting a placed patch"): the step
 // that runs every time the artist places or moves a prop. Produces the
-// runtime's hand-over (runtime/prop_links.h):
+// runtime's hand-over (library/prop_links.h):
 //   * parts: where the patch (or each part of a row) lies in the world;
 //   * blocked: floor tile connections whose root path comes within
 //     `clearance` of the prop's solid (Patch::solid), per cell;
@@ -32,13 +32,13 @@
 #include <vector>
 
 #include "library/patch.h"
-#include "runtime/layout.h"
-#include "runtime/prop_links.h"
+#include "library/layout.h"
+#include "library/prop_links.h"
 
 namespace mp::props {
 
 struct ConnectParams {
-  // Linear edit model of the tile builder (build/tile_params.h): a bridge of
+  // Linear edit model of the tile builder (tiles/tile_params.h): a bridge of
   // root arc length L may move its end by at most
   // min(max_position_edit, position_edit_per_metre * L) and turn it by at most
   // min(max_heading_edit, heading_edit_per_metre * L).

@@ -1,5 +1,5 @@
 #pragma once
-// connect_prop's account of itself (connect.h, runtime/prop_links.h
+// connect_prop's account of itself (connect.h, library/prop_links.h
 // ConnectReport): the thresholds of each widening step, and, when a prop
 // cannot be joined, why in words (which side, the closest pose found) and
 // what would help. One place for the wording, so check, simulate and the
@@ -7,7 +7,7 @@
 #include <string>
 
 #include "props/connect.h"
-#include "runtime/prop_links.h"
+#include "library/prop_links.h"
 
 namespace mp::props {
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "build/ground_path.h"
+#include "tiles/ground_path.h"
 #include "motion/database.h"
 #include "props/prop_box.h"
 

@@ -6,11 +6,11 @@
 #include <limits>
 #include <map>
 
-#include "build/json_text.h"
-#include "build/pruning.h"
+#include "tiles/json_text.h"
+#include "tiles/pruning.h"
 #include "common/error.h"
 #include "props/patch_assembly.h"
-#include "build/ground_path.h"
+#include "tiles/ground_path.h"
 #include "similarity/similarity.h"
 
 namespace mp::props {

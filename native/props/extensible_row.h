@@ -19,7 +19,7 @@
 //     the same direction, with the pelvis over the obstacle centre while
 //     crossing (these play the role of the paper's transition segments);
 //   * pruning per direction: largest strongly connected component of the
-//     entry/exit graph (build/pruning.h, no omni rule).
+//     entry/exit graph (tiles/pruning.h, no omni rule).
 // Ends: the same cell with one face opening onto the floor: the lower end
 // (outer face west) adds the captured + crossings from their own entries,
 // the upper end (outer face east) the captured - crossings. All three share

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "build/json_text.h"
+#include "tiles/json_text.h"
 #include "props/body_tracks.h"
 #include "props/support_levels.h"
 

@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "build/ground_path.h"
+#include "tiles/ground_path.h"
 #include "library/patch.h"
 #include "motion/database.h"
 #include "props/patch_assembly.h"

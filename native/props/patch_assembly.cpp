@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "build/library_motion.h"
+#include "tiles/library_motion.h"
 #include "common/error.h"
 
 namespace mp::props {

@@ -3,8 +3,8 @@
 // library Patches and one LibraryMotion holding every frame they play.
 #include <vector>
 
-#include "build/connection_search.h"
-#include "build/ground_path.h"
+#include "tiles/connection_search.h"
+#include "tiles/ground_path.h"
 #include "library/patch.h"
 #include "motion/database.h"
 #include "props/prop_box.h"
@@ -47,7 +47,7 @@ Patch make_patch(const std::string& name, PatchKind kind, const std::string& mot
                  const std::vector<ConnSpec>& connections, const GroundPath& path);
 
 // One Library for `patches` (source frames inside): the union of the frames
-// they use, in source order, as LibraryMotion (build/library_motion.h),
+// they use, in source order, as LibraryMotion (tiles/library_motion.h),
 // every frame index remapped.
 Library assemble_library(const Database& db, const GroundPath& path, std::vector<Patch> patches);
 

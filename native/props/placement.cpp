@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "build/ground_path.h"
+#include "tiles/ground_path.h"
 #include "common/error.h"
 
 namespace mp::props {

@@ -6,7 +6,7 @@
 #include <sstream>
 #include <vector>
 
-#include "build/ground_path.h"
+#include "tiles/ground_path.h"
 #include "common/error.h"
 
 namespace mp::props {

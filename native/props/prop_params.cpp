@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "build/build_tile.h"
+#include "tiles/build_tile.h"
 #include "common/error.h"
 
 namespace mp::props {

@@ -4,7 +4,7 @@
 // checks them.
 #include <string>
 
-#include "build/tile_params.h"
+#include "tiles/tile_params.h"
 #include "similarity/similarity.h"
 
 namespace mp::props {
@@ -49,7 +49,7 @@ struct RowParams {
   // Width of the row across its axis [m] [> 0].
   double width = 1.2;
   // Connection search for the partner entries (the tile machinery's linear
-  // edit model and tolerances, build/tile_params.h).
+  // edit model and tolerances, tiles/tile_params.h).
   TileParams edit;
   // Start frames tried around each crossing's entry frame [frames] [>= 0].
   int start_window = 12;

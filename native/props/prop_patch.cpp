@@ -5,10 +5,10 @@
 #include <cstdio>
 #include <limits>
 
-#include "build/json_text.h"
+#include "tiles/json_text.h"
 #include "common/error.h"
 #include "props/patch_assembly.h"
-#include "build/ground_path.h"
+#include "tiles/ground_path.h"
 #include "similarity/similarity.h"
 
 namespace mp::props {

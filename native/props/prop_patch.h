@@ -9,7 +9,7 @@
 // construction of the stays; stays that cannot be completed are removed
 // and reported (take starts/ends inside, grazes). The patch frame is the
 // box frame (prop_box.h); RootSample yaw and Portal heading are the pelvis
-// heading of build/ground_path.h's definition.
+// heading of tiles/ground_path.h's definition.
 #include <string>
 #include <vector>
 

@@ -20,7 +20,7 @@
 
 #include "library/patch.h"
 #include "runtime/floor_root.h"
-#include "runtime/layout.h"
+#include "library/layout.h"
 #include "runtime/measure.h"
 #include "runtime/random.h"
 #include "runtime/world.h"

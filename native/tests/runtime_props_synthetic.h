@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "library/patch.h"
-#include "runtime/layout.h"
-#include "runtime/prop_links.h"
+#include "library/layout.h"
+#include "library/prop_links.h"
 #include "runtime_synthetic.h"
 
 namespace mp_test {

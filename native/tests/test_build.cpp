@@ -2,10 +2,10 @@
 // crossings of a synthetic path, symmetric copies, pruning rules.
 #include <cmath>
 
-#include "build/portals.h"
-#include "build/pruning.h"
-#include "build/strong_components.h"
-#include "build/tile_geometry.h"
+#include "tiles/portals.h"
+#include "tiles/pruning.h"
+#include "tiles/strong_components.h"
+#include "tiles/tile_geometry.h"
 #include "check.h"
 
 using namespace mp;

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <string>
 
-#include "build/source_report.h"
+#include "tiles/source_report.h"
 #include "check.h"
 #include "library/tile_words.h"
 #include "runtime/floor_root.h"

@@ -7,7 +7,7 @@
 #include "mocap_dir.h"
 #include "props/crossings.h"
 #include "props/prop_box.h"
-#include "build/ground_path.h"
+#include "tiles/ground_path.h"
 
 using namespace mp::props;
 

@@ -1,17 +1,17 @@
-#include "build/build_tile.h"
+#include "tiles/build_tile.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 
-#include "build/connection_search.h"
-#include "build/ground_path.h"
-#include "build/json_text.h"
-#include "build/library_motion.h"
-#include "build/portals.h"
-#include "build/pruning.h"
-#include "build/source_report.h"
-#include "build/tile_kinds.h"
+#include "tiles/connection_search.h"
+#include "tiles/ground_path.h"
+#include "tiles/json_text.h"
+#include "tiles/library_motion.h"
+#include "tiles/portals.h"
+#include "tiles/pruning.h"
+#include "tiles/source_report.h"
+#include "tiles/tile_kinds.h"
 #include "common/error.h"
 
 namespace mp {

@@ -3,7 +3,7 @@
 // (PatchKind::Tile) with its tile kinds, and the compact motion it plays.
 // Stages (timed and counted in Library::build_info, JSON): similarity,
 // ground path, crossings, connections, pruning, assembly.
-#include "build/tile_params.h"
+#include "tiles/tile_params.h"
 #include "common/progress.h"
 #include "library/patch.h"
 #include "motion/database.h"

@@ -1,11 +1,11 @@
-#include "build/connection_search.h"
+#include "tiles/connection_search.h"
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <thread>
 
-#include "build/tile_geometry.h"
+#include "tiles/tile_geometry.h"
 #include "common/error.h"
 
 namespace mp {

@@ -17,9 +17,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "build/ground_path.h"
-#include "build/portals.h"
-#include "build/tile_params.h"
+#include "tiles/ground_path.h"
+#include "tiles/portals.h"
+#include "tiles/tile_params.h"
 #include "common/progress.h"
 #include "motion/database.h"
 #include "similarity/similarity.h"

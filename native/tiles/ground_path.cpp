@@ -1,4 +1,4 @@
-#include "build/ground_path.h"
+#include "tiles/ground_path.h"
 
 #include <cmath>
 

@@ -1,4 +1,4 @@
-#include "build/library_motion.h"
+#include "tiles/library_motion.h"
 
 #include <algorithm>
 #include <cmath>

@@ -5,7 +5,7 @@
 // folded into the root offset and every other joint on its rest offset.
 #include <vector>
 
-#include "build/ground_path.h"
+#include "tiles/ground_path.h"
 #include "library/patch.h"
 #include "motion/database.h"
 

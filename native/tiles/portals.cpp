@@ -1,4 +1,4 @@
-#include "build/portals.h"
+#include "tiles/portals.h"
 
 #include <algorithm>
 #include <cmath>

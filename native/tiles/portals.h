@@ -9,8 +9,8 @@
 // same crossing (partners), also after the symmetric copies.
 #include <vector>
 
-#include "build/ground_path.h"
-#include "build/tile_params.h"
+#include "tiles/ground_path.h"
+#include "tiles/tile_params.h"
 #include "library/patch.h"
 #include "motion/database.h"
 

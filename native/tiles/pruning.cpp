@@ -1,8 +1,8 @@
-#include "build/pruning.h"
+#include "tiles/pruning.h"
 
 #include <algorithm>
 
-#include "build/strong_components.h"
+#include "tiles/strong_components.h"
 #include "common/error.h"
 
 namespace mp {

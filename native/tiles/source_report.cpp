@@ -1,8 +1,8 @@
-#include "build/source_report.h"
+#include "tiles/source_report.h"
 
 #include <algorithm>
 
-#include "build/json_text.h"
+#include "tiles/json_text.h"
 #include "common/error.h"
 
 namespace mp {

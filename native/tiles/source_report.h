@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "build/connection_search.h"
-#include "build/portals.h"
+#include "tiles/connection_search.h"
+#include "tiles/portals.h"
 #include "motion/database.h"
 #include "similarity/similarity.h"
 

@@ -1,4 +1,4 @@
-#include "build/strong_components.h"
+#include "tiles/strong_components.h"
 
 #include <algorithm>
 

@@ -1,10 +1,10 @@
-#include "build/tile_check.h"
+#include "tiles/tile_check.h"
 
 #include <cmath>
 #include <random>
 #include <unordered_set>
 
-#include "build/strong_components.h"
+#include "tiles/strong_components.h"
 #include "common/error.h"
 
 namespace mp {

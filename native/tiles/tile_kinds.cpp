@@ -1,4 +1,4 @@
-#include "build/tile_kinds.h"
+#include "tiles/tile_kinds.h"
 
 #include <vector>
 

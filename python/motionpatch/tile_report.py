@@ -1,7 +1,7 @@
 """Build reports in words: what each source take gave the tile, which tile
 kinds were made, and, when the tile is useless, what is missing and what to
 capture. The counts come from the C++ build (``Library.build_info``:
-"sources", "turns", native/build/source_report.h); this module only words
+"sources", "turns", native/tiles/source_report.h); this module only words
 them. Used by ``motionpatch build-tile`` and ``motionpatch check``."""
 from __future__ import annotations
 

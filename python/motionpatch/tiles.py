@@ -1,9 +1,9 @@
 """Square motion tiles (TECHNIQUE.md, "Square motion tiles"): build, report, check.
 
-The work is done by the C++ core (native/build/); this module chooses units,
+The work is done by the C++ core (native/tiles/); this module chooses units,
 loads files, and turns the build report (``Library.build_info``, JSON) into
 tables. Parameters are documented with units and limits in
-native/build/tile_params.h and docs/tiles.md.
+native/tiles/tile_params.h and docs/tiles.md.
 """
 from __future__ import annotations
 
@@ -71,7 +71,7 @@ def build_tile(
         that raises MotionPatchError saying in words which sides or turns
         are missing and what to capture (tile_report.kinds_problem, the
         words `motionpatch build-tile` fails with).
-    params: any parameter of native/build/tile_params.h by name (max_jumps,
+    params: any parameter of native/tiles/tile_params.h by name (max_jumps,
         grid_offsets, symmetry, max_position_edit, ...).
     """
     extra = {}
