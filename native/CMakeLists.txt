@@ -1,22 +1,77 @@
-# The core library: no Python, no Blender. Each folder is one room of the
-# pipeline (see docs/architecture.md); they are compiled into one static library.
+# The core: no Python, no Blender. Each folder is one room of the pipeline;
+# the rooms are compiled into three static libraries (docs/architecture.md,
+# the rule in cmake/rooms.cmake):
+#   mp_base     common, motion, library (incl. the hand-over types)
+#   mp_runtime  runtime; links mp_base only
+#   mp_offline  io, similarity, retarget, tiles, props; links mp_base and,
+#               privately, mp_runtime
+# The bindings join them (they hand the props connector to the runtime).
 set(MP_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/rooms.cmake)
 
-file(GLOB MP_CORE_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_CURRENT_SOURCE_DIR}/common/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/motion/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/io/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/similarity/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/tiles/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/library/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/runtime/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/retarget/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/props/*.cpp)
+# The sources of a group of rooms, into `out`.
+function(mp_room_sources out)
+  set(globs "")
+  foreach(room ${ARGN})
+    list(APPEND globs ${CMAKE_CURRENT_SOURCE_DIR}/${room}/*.cpp)
+  endforeach()
+  file(GLOB sources CONFIGURE_DEPENDS ${globs})
+  set(${out} ${sources} PARENT_SCOPE)
+endfunction()
 
-add_library(mp_core STATIC ${MP_CORE_SOURCES})
-target_include_directories(mp_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mp_core PUBLIC Eigen3::Eigen Threads::Threads OpenEXR::OpenEXR)
-target_compile_options(mp_core PRIVATE ${MP_WARNINGS})
+# Include check: before the libraries compile, and again whenever a file of
+# a room changes, check_rooms.cmake scans every #include and stops the
+# build on one that crosses the rule.
+set(room_globs "")
+foreach(room ${MP_BASE_ROOMS} ${MP_RUNTIME_ROOMS} ${MP_OFFLINE_ROOMS})
+  list(APPEND room_globs ${CMAKE_CURRENT_SOURCE_DIR}/${room}/*.h ${CMAKE_CURRENT_SOURCE_DIR}/${room}/*.cpp)
+endforeach()
+file(GLOB MP_ROOM_FILES CONFIGURE_DEPENDS ${room_globs})
+set(MP_ROOM_STAMP ${CMAKE_CURRENT_BINARY_DIR}/room_includes.checked)
+add_custom_command(OUTPUT ${MP_ROOM_STAMP}
+  COMMAND ${CMAKE_COMMAND} -DMP_NATIVE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DMP_STAMP=${MP_ROOM_STAMP}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_rooms.cmake
+  DEPENDS ${MP_ROOM_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_rooms.cmake
+          ${CMAKE_CURRENT_SOURCE_DIR}/cmake/rooms.cmake
+  COMMENT "Checking which rooms include which (native/cmake/rooms.cmake)"
+  VERBATIM)
+add_custom_target(mp_room_includes DEPENDS ${MP_ROOM_STAMP})
+
+function(mp_core_library name)
+  mp_room_sources(sources ${ARGN})
+  add_library(${name} STATIC ${sources})
+  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_options(${name} PRIVATE ${MP_WARNINGS})
+  add_dependencies(${name} mp_room_includes)
+endfunction()
+
+mp_core_library(mp_base ${MP_BASE_ROOMS})
+target_link_libraries(mp_base PUBLIC Eigen3::Eigen Threads::Threads)
+
+mp_core_library(mp_runtime ${MP_RUNTIME_ROOMS})
+target_link_libraries(mp_runtime PUBLIC mp_base)
+
+mp_core_library(mp_offline ${MP_OFFLINE_ROOMS})
+# The tile builder asks the runtime's floor-root rule whether joint 0 is a
+# floor reference (tiles/library_motion.cpp); no offline header exposes it.
+target_link_libraries(mp_offline PUBLIC mp_base OpenEXR::OpenEXR PRIVATE mp_runtime)
+
+# The link graph checks itself: each of these shared objects holds every
+# object file of its libraries and may leave no symbol undefined, so base
+# code that calls into the runtime or offline rooms, or runtime code that
+# calls offline code, fails to link even when no include betrays it.
+# (Skipped under the sanitizers, whose runtime symbols resolve only in the
+# final executable.)
+if(NOT MP_SANITIZE AND NOT MP_BUILD_FUZZ AND CMAKE_VERSION VERSION_GREATER_EQUAL 3.24
+   AND CMAKE_SYSTEM_NAME STREQUAL "Linux")
+  foreach(check base runtime)
+    add_library(mp_${check}_link_check SHARED ${CMAKE_CURRENT_SOURCE_DIR}/cmake/link_check.cpp)
+    target_link_options(mp_${check}_link_check PRIVATE -Wl,--no-undefined)
+  endforeach()
+  target_link_libraries(mp_base_link_check PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,mp_base>")
+  target_link_libraries(mp_runtime_link_check PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,mp_runtime>"
+                        "$<LINK_LIBRARY:WHOLE_ARCHIVE,mp_base>")
+endif()
 
 if(MP_BUILD_PYTHON)
   add_subdirectory(bindings)

@@ -1,5 +1,5 @@
 # Benchmarks are built with every MP_BUILD_BENCH build (scripts/test builds
 # and runs them briefly, so they cannot rot).
 add_executable(bench_bvh bench_bvh.cpp)
-target_link_libraries(bench_bvh PRIVATE mp_core)
+target_link_libraries(bench_bvh PRIVATE mp_offline)
 target_compile_options(bench_bvh PRIVATE -Wall -Wextra)

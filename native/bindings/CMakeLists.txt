@@ -3,7 +3,9 @@ find_package(pybind11 CONFIG REQUIRED)
 
 file(GLOB MP_BINDING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 pybind11_add_module(_core ${MP_BINDING_SOURCES})
-target_link_libraries(_core PRIVATE mp_core)
+# The module joins the rooms: it hands mp_offline's props connector to
+# mp_runtime (bind_runtime.cpp make_connector).
+target_link_libraries(_core PRIVATE mp_offline mp_runtime)
 target_compile_options(_core PRIVATE -Wall -Wextra)
 target_compile_definitions(_core PRIVATE MP_VERSION="${PROJECT_VERSION}")
 install(TARGETS _core LIBRARY DESTINATION motionpatch)

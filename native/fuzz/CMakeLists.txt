@@ -8,9 +8,14 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "MP_BUILD_FUZZ needs clang (libFuzzer); set CMAKE_CXX_COMPILER=clang++")
 endif()
 
+# Each target links only the libraries it needs (docs/architecture.md).
+set(fuzz_parse_bvh_libs mp_offline)
+set(fuzz_library_libs mp_base)
+set(fuzz_exr_libs mp_offline)
+set(fuzz_layout_libs mp_runtime)
 foreach(target fuzz_parse_bvh fuzz_library fuzz_exr fuzz_layout)
   add_executable(${target} ${target}.cpp)
-  target_link_libraries(${target} PRIVATE mp_core)
+  target_link_libraries(${target} PRIVATE ${${target}_libs})
   # -fsanitize=fuzzer links libFuzzer's main; the core itself is instrumented
   # for coverage through fuzzer-no-link (below) so the fuzzer sees its branches.
   target_compile_options(${target} PRIVATE -fsanitize=fuzzer)
@@ -18,4 +23,6 @@ foreach(target fuzz_parse_bvh fuzz_library fuzz_exr fuzz_layout)
 endforeach()
 # The layout target borrows the runtime tests' synthetic library.
 target_include_directories(fuzz_layout PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../tests)
-target_compile_options(mp_core PRIVATE -fsanitize=fuzzer-no-link)
+foreach(lib mp_base mp_runtime mp_offline)
+  target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link)
+endforeach()

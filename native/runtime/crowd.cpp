@@ -22,8 +22,8 @@ std::string cell_name(const Layout& l, int c) {
 Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params, PropConnector connect)
     : lib_(&lib),
       params_(params),
-      world_(lib, layout, connect ? connect : default_prop_connector()),
-      connect_(connect ? std::move(connect) : default_prop_connector()) {
+      world_(lib, layout, connect),
+      connect_(std::move(connect)) {
   require(params.characters >= 1 && params.characters <= limits::kMaxCharacters,
           "characters must be from 1 to " + std::to_string(limits::kMaxCharacters) + ", got " +
               std::to_string(params.characters));

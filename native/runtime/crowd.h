@@ -93,8 +93,8 @@ class Crowd {
  public:
   // `lib` must outlive the crowd. Throws mp::Error for bad parameters,
   // layouts the library cannot serve, unreachable goals or spawn cells.
-  // Layout props are joined to the floor by `connect` (default
-  // props::connect_prop), also on move_prop.
+  // Layout props are joined to the floor by `connect` (world.h
+  // PropConnector; required when the layout has props), also on move_prop.
   Crowd(const Library& lib, const Layout& layout, const CrowdParams& params, PropConnector connect = nullptr);
 
   int characters() const { return static_cast<int>(chars_.size()); }

@@ -39,10 +39,12 @@ const char* seg_kind_name(SegKind k) {
 
 World::World(const Library& lib, Layout layout, const PropConnector& connect) : lib_(&lib), layout_(std::move(layout)) {
   init_common();
-  const PropConnector& con = connect ? connect : default_prop_connector();
   for (int i = 0; i < prop_count(); ++i) {
     const PropInstance& inst = layout_.props[static_cast<size_t>(i)];
-    add_slot(i, inst, con(lib, layout_, inst));
+    if (!connect)
+      fail("world: layout prop '" + inst.name + "' needs a prop connector to join it to the floor (the runtime "
+           "does not search joining motions: pass props::connect_prop, as the bindings do, or the links)");
+    add_slot(i, inst, connect(lib, layout_, inst));
   }
   rebuild();
 }

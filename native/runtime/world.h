@@ -92,10 +92,11 @@ struct PropSlot {
   std::vector<std::int32_t> entry_base, exit_base;  // per part: state id of entry / exit 0 (current build)
 };
 
-// Computes the links of one instance (props::connect_prop by default, see
-// default_prop_connector(); tests pass hand-made links instead).
+// Computes the links of one instance. The runtime never searches joining
+// motions itself (that is offline work, native/props/connect.h): the caller
+// hands the search in. The bindings pass props::connect_prop with the connect
+// parameters; tests pass hand-made links. Needed only when a layout has props.
 using PropConnector = std::function<PropLinks(const Library&, const Layout&, const PropInstance&)>;
-PropConnector default_prop_connector();
 
 class World {
  public:
@@ -103,7 +104,8 @@ class World {
 
   // Validates the layout against the library and builds every table; throws
   // mp::Error naming the cells when a cell needs a mask the tile cannot serve.
-  // Props are connected with `connect` (default: props::connect_prop).
+  // Props are connected with `connect`; without one a layout with props
+  // is refused (mp::Error naming the first prop).
   World(const Library& lib, Layout layout, const PropConnector& connect = nullptr);
   // Precomputed links, one per layout prop (same order); checked.
   World(const Library& lib, Layout layout, std::vector<PropLinks> links);

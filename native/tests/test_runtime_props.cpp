@@ -447,3 +447,25 @@ TEST(crowd_keeps_its_distance_round_a_busy_seat) {
   CHECK(with_uses >= 3);  // the seat is still used
   CHECK(with_frames <= 2 * bare_frames + 60);
 }
+
+// The runtime links no offline code (tests/CMakeLists.txt links this test
+// against mp_runtime alone), so it cannot fall back on props::connect_prop:
+// a layout with props and no connector is refused by name, a layout without
+// props needs none, and a given connector is what joins the prop.
+TEST(props_need_a_connector_handed_in) {
+  int seat, row;
+  Library lib = mp_test::props_library(&seat, &row);
+  Layout L = plain_grid(4, 4);
+  L.props.push_back(seat_at(seat, 2.4, 2.4));
+  CHECK_THROWS(World(lib, L), "layout prop 'chair' needs a prop connector");
+  CHECK_THROWS(Crowd(lib, L, CrowdParams{}), "layout prop 'chair' needs a prop connector");
+  World bare(lib, plain_grid(4, 4));
+  CHECK(bare.prop_count() == 0);
+  int calls = 0;
+  PropConnector con = [&calls](const Library& l, const Layout& lay, const PropInstance& inst) {
+    ++calls;
+    return mp_test::seat_links(l, lay, inst);
+  };
+  World joined(lib, L, con);
+  CHECK(calls == 1 && joined.state_count() == joined.tile_state_count() + 2);
+}
