@@ -65,59 +65,6 @@ if __name__ == "__main__":
         main()
 
 
-def synthetic_tile(size=1.6, per_side=130, seed=1):
-    """A walk-tile-sized synthetic tile (the paper's walk tile has 516 entries
-    and 18988 connections): `per_side` entries/exits on each side, straight
-    connections from every entry to 36 exits, one sample per 4 cm."""
-    import numpy as np
-    rng = np.random.default_rng(seed)
-    ent, ext = [], []
-    for side in range(4):
-        for t in rng.uniform(0.05, size - 0.05, per_side):
-            x, y, h = [(t, 0.0, np.pi / 2), (size, t, np.pi), (size - t, size, -np.pi / 2), (0.0, size - t, 0.0)][side]
-            ent.append((side, -1, x, y, h, 0, -1))
-            x2, y2, h2 = [(t, 0.0, -np.pi / 2), (size, t, 0.0), (size - t, size, np.pi / 2), (0.0, size - t, np.pi)][side]
-            ext.append((side, -1, x2, y2, h2, 0, len(ent) - 1))
-    ent = np.array(ent, dtype=mp.PORTAL_DTYPE)
-    ext = np.array(ext, dtype=mp.PORTAL_DTYPE)
-    conns, samples = [], []
-    for e in range(len(ent)):
-        for x in rng.choice(len(ext), 36, replace=False):
-            a = np.array([ent[e]["x"], ent[e]["y"]])
-            b = np.array([ext[x]["x"], ext[x]["y"]])
-            n = max(2, int(np.linalg.norm(b - a) / 0.04))
-            first = len(samples)
-            for u in np.linspace(0, 1, n, endpoint=False):
-                p = a + u * (b - a)
-                samples.append((0, p[0], p[1], 0.0))
-            conns.append((e, x, first, n, 0, 0, 0, 0, 0xFFFF))
-    return mp.Patch("synthetic", "tile", "walk", [size, size, 0], 0xF, 0x8000, ent, ext,
-                    np.array(conns, dtype=mp.CONNECTION_DTYPE), np.array(samples, dtype=mp.SAMPLE_DTYPE))
-
-
-def bench_placement() -> None:
-    """Geometry of a placement (facing pairs, blocked tile connections) per
-    random position/yaw on an 8 x 8 floor; the motion search is not in."""
-    import numpy as np
-    tile = synthetic_tile()
-    m = mp.shared_mocap_dir()
-    db = props.load_prop_takes([m / "cmu_iclone_dragonforged/001_14.bvh"])
-    lib, _ = props.build_patch(db, "box", [props.suggest_box(db, 0, "box").box], margin=0.4)
-    prop = lib.patch(0)
-    rng = np.random.default_rng(2)
-    times, pairs, blocked = [], [], []
-    for _ in range(50):
-        x, y, yaw = rng.uniform(3, 9), rng.uniform(3, 9), rng.uniform(-np.pi, np.pi)
-        t = time.perf_counter()
-        r = mp._core.props.place_prop(tile, prop, x, y, yaw, 1.6, cols=8, rows=8)
-        times.append(time.perf_counter() - t)
-        pairs.append(len(r["pairs"]))
-        blocked.append(len(r["blocked"][0]))
-    print(f"\nplacement geometry ({len(tile.entries)} tile entries, {len(tile.connections)} connections per tile, "
-          f"prop {len(prop.entries)} entries): median {1000 * np.median(times):.2f} ms, max {1000 * max(times):.2f} ms; "
-          f"facing pairs median {int(np.median(pairs))}, blocked tile connections median {int(np.median(blocked))}")
-
-
 def connect_library(path: str | None):
     """The merged real library (walk tile + prop patches on its skeleton):
     from `path` (a saved .mpl) or built as tests/props_fixtures.py builds it."""
@@ -183,6 +130,4 @@ if __name__ == "__main__":
     ap.add_argument("--library", help="a saved merged library for the connect timing (default: build it, ~100 s)")
     ap.add_argument("--only-connect", action="store_true", help="only the connect timing")
     args = ap.parse_args()
-    if not args.only_connect:
-        bench_placement()
     bench_connect(args.library)

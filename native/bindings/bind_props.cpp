@@ -1,5 +1,5 @@
 // Prop patches (native/props): boxes, box suggestions, building prop and
-// extensible patches, foot checks and placement into the tiled floor.
+// extensible patches, foot checks and joining a placed prop to the tiled floor.
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
@@ -13,7 +13,6 @@
 #include "props/prop_box.h"
 #include "props/prop_patch.h"
 #include "props/extensible_row.h"
-#include "props/placement.h"
 #include "props/connect.h"
 
 namespace py = pybind11;
@@ -330,25 +329,6 @@ MP_BINDINGS(props) {
     d["problem"] = c.problem;
     return d;
   }, py::arg("library"), py::arg("k"));
-
-  m_props.def("place_prop", [](const mp::Patch& tile, const mp::Patch& prop, double x, double y, double yaw,
-                               double size, double ox, double oy, int cols, int rows, double reach) {
-    pp::PlacementResult r;
-    {
-      py::gil_scoped_release release;
-      r = pp::place_prop(tile, prop, {x, y, yaw}, {size, ox, oy, cols, rows}, {reach, 1.5708});
-    }
-    py::dict d;
-    py::list pairs;
-    for (const auto& q : r.pairs)
-      pairs.append(py::make_tuple(q.cell, q.into_patch, q.tile_portal, q.patch_portal, q.distance, q.turn));
-    d["pairs"] = pairs;
-    d["blocked"] = py::make_tuple(r.blocked_cell, r.blocked_connection);
-    d["cells_touched"] = r.cells_touched;
-    return d;
-  }, py::arg("tile"), py::arg("prop"), py::arg("x"), py::arg("y"), py::arg("yaw"), py::arg("size"),
-     py::arg("ox") = 0.0, py::arg("oy") = 0.0, py::arg("cols") = 8, py::arg("rows") = 8, py::arg("reach") = 3.2,
-     "Facing portal pairs and blocked tile connections for a prop patch placed on a tile grid.");
 
   m_props.def("connect_prop", [](const mp::Library& lib,
                                  py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
