@@ -1,5 +1,5 @@
 """The walk tile built from real Bandai Namco walk and turn takes: the
-completeness properties (TECHNIQUE.md step 3), checked from the library
+completeness properties (docs/technique.md, tiles step 4), checked from the library
 arrays alone with NumPy and networkx, plus the canonical library motion."""
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 #pragma once
 // Props placed on the tiled floor, and how each one is joined to the tiles
-// (TECHNIQUE.md "Connecting patches to tiles", docs/props.md). The hand-over
+// (docs/technique.md step 6, docs/props.md). The hand-over
 // between the props room, which finds the joining motions
 // (props::connect_prop, native/props/connect.h), and the runtime, which plays
 // them (World, Crowd). Frames: world = Blender ground frame, metres, radians.

@@ -1,6 +1,6 @@
 #pragma once
-// Connecting a placed prop into the tiled floor (TECHNIQUE.md "Connecting
-// patches to tiles", docs/props.md "Connecting a placed patch"): the step
+// Connecting a placed prop into the tiled floor (docs/technique.md step 6,
+// docs/props.md "Connecting a placed patch"): the step
 // that runs every time the artist places or moves a prop. Produces the
 // runtime's hand-over (library/prop_links.h):
 //   * parts: where the patch (or each part of a row) lies in the world;

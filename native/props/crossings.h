@@ -1,6 +1,6 @@
 #pragma once
 // Where a take's pelvis ground path crosses the side faces of a patch box
-// (TECHNIQUE.md "3D motion patches"): the box's footprint is extruded to a
+// (docs/technique.md "Prop patches"): the box's footprint is extruded to a
 // vertical prism, so a path that passes above a low obstacle still crosses
 // its side faces. Between frames f and f + 1 the crossing point is the
 // exact intersection of the straight path segment with the footprint

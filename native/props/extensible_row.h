@@ -1,5 +1,5 @@
 #pragma once
-// One-direction extensible patches (TECHNIQUE.md): a row of equal obstacles
+// One-direction extensible patches (docs/technique.md): a row of equal obstacles
 // (hurdles) at a fixed spacing, built from takes that cross one obstacle
 // (SFU hop / jump). Stairs would use the same code once such capture exists.
 //

@@ -39,7 +39,7 @@ struct PropParams {
   double footprint_margin = 0.05;
 };
 
-// The extensible row (TECHNIQUE.md "One-direction extensible"): cells of
+// The extensible row (docs/technique.md "Prop patches"): cells of
 // `spacing` along the box's X axis, one obstacle per cell at its centre.
 struct RowParams {
   PropParams prop;

@@ -1,5 +1,5 @@
 #pragma once
-// Non-extensible prop patches (seat, box, obstacle): TECHNIQUE.md "3D motion
+// Non-extensible prop patches (seat, box, obstacle): docs/technique.md "Prop
 // patches". Entries and exits where the pelvis ground path crosses the
 // box's side faces; every stay inside the box (an entry to the next exit)
 // is one connection. Several takes (each with the box where the prop stood

@@ -1,5 +1,5 @@
 #pragma once
-// Connecting motions (TECHNIQUE.md step 2): for every entry, runs of source
+// Connecting motions (docs/technique.md, tiles step 3): for every entry, runs of source
 // frames that start at a frame similar to the entry's pose, are placed
 // rigidly at the entry, and reach the boundary at a frame similar to some
 // exit's pose close enough to that exit to be bent onto it by the linear

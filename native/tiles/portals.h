@@ -1,5 +1,5 @@
 #pragma once
-// Entries and exits from grid-line crossings (TECHNIQUE.md step 1).
+// Entries and exits from grid-line crossings (docs/technique.md, tiles step 2).
 //
 // A grid of tile-sized cells is laid over every take's pelvis ground path
 // (once per grid offset); at each crossing of a grid line the cell left gets

@@ -1,5 +1,5 @@
 #pragma once
-// Pruning for completeness (TECHNIQUE.md step 3). Entries and exits come in
+// Pruning for completeness (docs/technique.md, tiles step 4). Entries and exits come in
 // partner pairs (exit i leads into the neighbour's entry i). Alternate until
 // nothing changes:
 //   (a) omni: an entry without a connection to each of the four sides is

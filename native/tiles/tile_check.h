@@ -1,6 +1,6 @@
 #pragma once
 // Checks of a built tile, reading only the library (what the runtime sees):
-// completeness (TECHNIQUE.md step 3) and a random walk over an unbounded
+// completeness (docs/technique.md, tiles step 4) and a random walk over an unbounded
 // plane of copies of the tile.
 #include <cstdint>
 #include <vector>

@@ -1,6 +1,6 @@
 #pragma once
-// Tile kinds from one omni tile by removing connections (TECHNIQUE.md
-// step 4). For an open-side mask m (bit s = side s open: straight, corner,
+// Tile kinds from one omni tile by removing connections (docs/technique.md,
+// tiles step 5). For an open-side mask m (bit s = side s open: straight, corner,
 // T-junction, dead-end, omni), a connection is valid in m when its entry and
 // its exit both lie on open sides. Mask m is complete when every entry on an
 // open side keeps at least one valid connection. The entries are the same for

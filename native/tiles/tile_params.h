@@ -1,5 +1,5 @@
 #pragma once
-// Parameters of the square-tile builder (TECHNIQUE.md "Square motion tiles").
+// Parameters of the square-tile builder (docs/technique.md, "Square tiles").
 // Every tunable has its unit and its limits; build_tile() checks them.
 #include <cstdint>
 #include <string>

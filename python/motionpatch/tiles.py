@@ -1,4 +1,4 @@
-"""Square motion tiles (TECHNIQUE.md, "Square motion tiles"): build, report, check.
+"""Square motion tiles (docs/technique.md, "Square tiles"): build, report, check.
 
 The work is done by the C++ core (native/tiles/); this module chooses units,
 loads files, and turns the build report (``Library.build_info``, JSON) into
