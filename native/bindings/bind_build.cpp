@@ -5,14 +5,14 @@
 
 #include "bindings/py_progress.h"
 #include "bindings/registry.h"
+#include "common/error.h"
+#include "library/tile_words.h"
 #include "tiles/build_tile.h"
 #include "tiles/ground_path.h"
 #include "tiles/library_motion.h"
 #include "tiles/pruning.h"
 #include "tiles/strong_components.h"
 #include "tiles/tile_check.h"
-#include "common/error.h"
-#include "library/tile_words.h"
 
 namespace py = pybind11;
 

@@ -4,10 +4,10 @@
 #include <cmath>
 #include <cstdio>
 
-#include "tiles/ground_path.h"
 #include "common/error.h"
 #include "props/body_tracks.h"
 #include "props/support_levels.h"
+#include "tiles/ground_path.h"
 
 namespace mp::props {
 

@@ -8,7 +8,6 @@
 #include <string>
 #include <tuple>
 
-#include "tiles/ground_path.h"
 #include "common/error.h"
 #include "motion/quat.h"
 #include "props/connect_clearance.h"
@@ -16,6 +15,7 @@
 #include "props/connect_report.h"
 #include "props/frame_positions.h"
 #include "similarity/similarity.h"
+#include "tiles/ground_path.h"
 
 namespace mp::props {
 

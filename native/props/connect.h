@@ -31,8 +31,8 @@
 // motion's joint positions (clear_connect_cache).
 #include <vector>
 
-#include "library/patch.h"
 #include "library/layout.h"
+#include "library/patch.h"
 #include "library/prop_links.h"
 
 namespace mp::props {

@@ -6,8 +6,8 @@
 // add-on say the same thing.
 #include <string>
 
-#include "props/connect.h"
 #include "library/prop_links.h"
+#include "props/connect.h"
 
 namespace mp::props {
 

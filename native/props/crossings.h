@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "tiles/ground_path.h"
 #include "motion/database.h"
 #include "props/prop_box.h"
+#include "tiles/ground_path.h"
 
 namespace mp::props {
 

@@ -6,12 +6,12 @@
 #include <limits>
 #include <map>
 
-#include "tiles/json_text.h"
-#include "tiles/pruning.h"
 #include "common/error.h"
 #include "props/patch_assembly.h"
-#include "tiles/ground_path.h"
 #include "similarity/similarity.h"
+#include "tiles/ground_path.h"
+#include "tiles/json_text.h"
+#include "tiles/pruning.h"
 
 namespace mp::props {
 

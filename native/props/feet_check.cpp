@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "tiles/json_text.h"
 #include "props/body_tracks.h"
 #include "props/support_levels.h"
+#include "tiles/json_text.h"
 
 namespace mp::props {
 

@@ -15,11 +15,11 @@
 #include <string>
 #include <vector>
 
-#include "tiles/ground_path.h"
 #include "library/patch.h"
 #include "motion/database.h"
 #include "props/patch_assembly.h"
 #include "props/prop_params.h"
+#include "tiles/ground_path.h"
 
 namespace mp::props {
 

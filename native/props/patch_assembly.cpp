@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "tiles/library_motion.h"
 #include "common/error.h"
+#include "tiles/library_motion.h"
 
 namespace mp::props {
 

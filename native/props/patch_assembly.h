@@ -3,11 +3,11 @@
 // library Patches and one LibraryMotion holding every frame they play.
 #include <vector>
 
-#include "tiles/connection_search.h"
-#include "tiles/ground_path.h"
 #include "library/patch.h"
 #include "motion/database.h"
 #include "props/prop_box.h"
+#include "tiles/connection_search.h"
+#include "tiles/ground_path.h"
 
 namespace mp::props {
 

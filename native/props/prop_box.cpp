@@ -6,8 +6,8 @@
 #include <sstream>
 #include <vector>
 
-#include "tiles/ground_path.h"
 #include "common/error.h"
+#include "tiles/ground_path.h"
 
 namespace mp::props {
 

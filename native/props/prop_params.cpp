@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include "tiles/build_tile.h"
 #include "common/error.h"
+#include "tiles/build_tile.h"
 
 namespace mp::props {
 

@@ -4,8 +4,8 @@
 // checks them.
 #include <string>
 
-#include "tiles/tile_params.h"
 #include "similarity/similarity.h"
+#include "tiles/tile_params.h"
 
 namespace mp::props {
 

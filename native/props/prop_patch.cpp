@@ -5,11 +5,11 @@
 #include <cstdio>
 #include <limits>
 
-#include "tiles/json_text.h"
 #include "common/error.h"
 #include "props/patch_assembly.h"
-#include "tiles/ground_path.h"
 #include "similarity/similarity.h"
+#include "tiles/ground_path.h"
+#include "tiles/json_text.h"
 
 namespace mp::props {
 

@@ -18,9 +18,9 @@
 #include <memory>
 #include <vector>
 
+#include "library/layout.h"
 #include "library/patch.h"
 #include "runtime/floor_root.h"
-#include "library/layout.h"
 #include "runtime/measure.h"
 #include "runtime/random.h"
 #include "runtime/world.h"

@@ -34,8 +34,8 @@
 #include <string>
 #include <vector>
 
-#include "library/patch.h"
 #include "library/layout.h"
+#include "library/patch.h"
 #include "library/prop_links.h"
 
 namespace mp {

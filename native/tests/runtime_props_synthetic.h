@@ -12,8 +12,8 @@
 #include <stdexcept>
 #include <vector>
 
-#include "library/patch.h"
 #include "library/layout.h"
+#include "library/patch.h"
 #include "library/prop_links.h"
 #include "runtime_synthetic.h"
 

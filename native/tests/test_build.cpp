@@ -2,11 +2,11 @@
 // crossings of a synthetic path, symmetric copies, pruning rules.
 #include <cmath>
 
+#include "check.h"
 #include "tiles/portals.h"
 #include "tiles/pruning.h"
 #include "tiles/strong_components.h"
 #include "tiles/tile_geometry.h"
-#include "check.h"
 
 using namespace mp;
 

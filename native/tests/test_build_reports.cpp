@@ -4,11 +4,11 @@
 #include <cmath>
 #include <string>
 
-#include "tiles/source_report.h"
 #include "check.h"
 #include "library/tile_words.h"
 #include "runtime/floor_root.h"
 #include "stick_figure.h"
+#include "tiles/source_report.h"
 
 using namespace mp;
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "common/error.h"
 #include "tiles/connection_search.h"
 #include "tiles/ground_path.h"
 #include "tiles/json_text.h"
@@ -12,7 +13,6 @@
 #include "tiles/pruning.h"
 #include "tiles/source_report.h"
 #include "tiles/tile_kinds.h"
-#include "common/error.h"
 
 namespace mp {
 

@@ -3,11 +3,11 @@
 // (PatchKind::Tile) with its tile kinds, and the compact motion it plays.
 // Stages (timed and counted in Library::build_info, JSON): similarity,
 // ground path, crossings, connections, pruning, assembly.
-#include "tiles/tile_params.h"
 #include "common/progress.h"
 #include "library/patch.h"
 #include "motion/database.h"
 #include "similarity/similarity.h"
+#include "tiles/tile_params.h"
 
 namespace mp {
 

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <thread>
 
-#include "tiles/tile_geometry.h"
 #include "common/error.h"
+#include "tiles/tile_geometry.h"
 
 namespace mp {
 

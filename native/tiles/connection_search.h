@@ -17,12 +17,12 @@
 #include <cstdint>
 #include <vector>
 
-#include "tiles/ground_path.h"
-#include "tiles/portals.h"
-#include "tiles/tile_params.h"
 #include "common/progress.h"
 #include "motion/database.h"
 #include "similarity/similarity.h"
+#include "tiles/ground_path.h"
+#include "tiles/portals.h"
+#include "tiles/tile_params.h"
 
 namespace mp {
 

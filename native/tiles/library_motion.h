@@ -5,9 +5,9 @@
 // folded into the root offset and every other joint on its rest offset.
 #include <vector>
 
-#include "tiles/ground_path.h"
 #include "library/patch.h"
 #include "motion/database.h"
+#include "tiles/ground_path.h"
 
 namespace mp {
 

@@ -9,10 +9,10 @@
 // same crossing (partners), also after the symmetric copies.
 #include <vector>
 
-#include "tiles/ground_path.h"
-#include "tiles/tile_params.h"
 #include "library/patch.h"
 #include "motion/database.h"
+#include "tiles/ground_path.h"
+#include "tiles/tile_params.h"
 
 namespace mp {
 

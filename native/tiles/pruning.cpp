@@ -2,8 +2,8 @@
 
 #include <algorithm>
 
-#include "tiles/strong_components.h"
 #include "common/error.h"
+#include "tiles/strong_components.h"
 
 namespace mp {
 

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 
-#include "tiles/json_text.h"
 #include "common/error.h"
+#include "tiles/json_text.h"
 
 namespace mp {
 

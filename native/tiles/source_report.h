@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "tiles/connection_search.h"
-#include "tiles/portals.h"
 #include "motion/database.h"
 #include "similarity/similarity.h"
+#include "tiles/connection_search.h"
+#include "tiles/portals.h"
 
 namespace mp {
 

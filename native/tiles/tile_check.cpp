@@ -4,8 +4,8 @@
 #include <random>
 #include <unordered_set>
 
-#include "tiles/strong_components.h"
 #include "common/error.h"
+#include "tiles/strong_components.h"
 
 namespace mp {
 
