@@ -1,13 +1,13 @@
 #pragma once
-// connect_prop's account of itself (connect.h, runtime/prop_links.h
+// connect_prop's account of itself (connect.h, library/prop_links.h
 // ConnectReport): the thresholds of each widening step, and, when a prop
 // cannot be joined, why in words (which side, the closest pose found) and
 // what would help. One place for the wording, so check, simulate and the
 // add-on say the same thing.
 #include <string>
 
+#include "library/prop_links.h"
 #include "props/connect.h"
-#include "runtime/prop_links.h"
 
 namespace mp::props {
 

@@ -4,8 +4,8 @@
 // checks them.
 #include <string>
 
-#include "build/tile_params.h"
 #include "similarity/similarity.h"
+#include "tiles/tile_params.h"
 
 namespace mp::props {
 
@@ -39,7 +39,7 @@ struct PropParams {
   double footprint_margin = 0.05;
 };
 
-// The extensible row (TECHNIQUE.md "One-direction extensible"): cells of
+// The extensible row (docs/technique.md "Prop patches"): cells of
 // `spacing` along the box's X axis, one obstacle per cell at its centre.
 struct RowParams {
   PropParams prop;
@@ -49,7 +49,7 @@ struct RowParams {
   // Width of the row across its axis [m] [> 0].
   double width = 1.2;
   // Connection search for the partner entries (the tile machinery's linear
-  // edit model and tolerances, build/tile_params.h).
+  // edit model and tolerances, tiles/tile_params.h).
   TileParams edit;
   // Start frames tried around each crossing's entry frame [frames] [>= 0].
   int start_window = 12;

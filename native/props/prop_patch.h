@@ -1,5 +1,5 @@
 #pragma once
-// Non-extensible prop patches (seat, box, obstacle): TECHNIQUE.md "3D motion
+// Non-extensible prop patches (seat, box, obstacle): docs/technique.md "Prop
 // patches". Entries and exits where the pelvis ground path crosses the
 // box's side faces; every stay inside the box (an entry to the next exit)
 // is one connection. Several takes (each with the box where the prop stood
@@ -9,7 +9,7 @@
 // construction of the stays; stays that cannot be completed are removed
 // and reported (take starts/ends inside, grazes). The patch frame is the
 // box frame (prop_box.h); RootSample yaw and Portal heading are the pelvis
-// heading of build/ground_path.h's definition.
+// heading of tiles/ground_path.h's definition.
 #include <string>
 #include <vector>
 

@@ -12,9 +12,9 @@
 #include <stdexcept>
 #include <vector>
 
+#include "library/layout.h"
 #include "library/patch.h"
-#include "runtime/layout.h"
-#include "runtime/prop_links.h"
+#include "library/prop_links.h"
 #include "runtime_synthetic.h"
 
 namespace mp_test {

@@ -1,9 +1,9 @@
-#include "build/pruning.h"
+#include "tiles/pruning.h"
 
 #include <algorithm>
 
-#include "build/strong_components.h"
 #include "common/error.h"
+#include "tiles/strong_components.h"
 
 namespace mp {
 

@@ -1,9 +1,9 @@
-#include "build/source_report.h"
+#include "tiles/source_report.h"
 
 #include <algorithm>
 
-#include "build/json_text.h"
 #include "common/error.h"
+#include "tiles/json_text.h"
 
 namespace mp {
 

@@ -1,5 +1,5 @@
 #pragma once
-// Connecting motions (TECHNIQUE.md step 2): for every entry, runs of source
+// Connecting motions (docs/technique.md, tiles step 3): for every entry, runs of source
 // frames that start at a frame similar to the entry's pose, are placed
 // rigidly at the entry, and reach the boundary at a frame similar to some
 // exit's pose close enough to that exit to be bent onto it by the linear
@@ -17,12 +17,12 @@
 #include <cstdint>
 #include <vector>
 
-#include "build/ground_path.h"
-#include "build/portals.h"
-#include "build/tile_params.h"
 #include "common/progress.h"
 #include "motion/database.h"
 #include "similarity/similarity.h"
+#include "tiles/ground_path.h"
+#include "tiles/portals.h"
+#include "tiles/tile_params.h"
 
 namespace mp {
 

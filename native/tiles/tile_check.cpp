@@ -1,11 +1,11 @@
-#include "build/tile_check.h"
+#include "tiles/tile_check.h"
 
 #include <cmath>
 #include <random>
 #include <unordered_set>
 
-#include "build/strong_components.h"
 #include "common/error.h"
+#include "tiles/strong_components.h"
 
 namespace mp {
 
