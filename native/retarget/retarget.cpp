@@ -346,55 +346,87 @@ double leg_length(const Skeleton& s, const HumanoidMap& m) {
   return sum / n;
 }
 
-Database retarget(const Database& source, const HumanoidMap& sm, const RetargetTarget& target,
-                  const RetargetOptions& options, RetargetInfo* info_out) {
+namespace {
+
+// What the phases of one retarget share: the two sides, their role frames,
+// the joint plan, and the world positions/rotations kept per frame for the
+// joints the floor, contacts and leg IK need (columns, not the whole skeleton).
+struct RetargetJob {
+  RetargetJob(const Database& src_db, const HumanoidMap& src_map, const RetargetTarget& tgt_side,
+              const RetargetOptions& opts)
+      : source(src_db), sm(src_map), target(tgt_side), options(opts), ss(src_db.skeleton), ts(tgt_side.skeleton),
+        tm(tgt_side.map) {}
+  const Database& source;
+  const HumanoidMap& sm;
+  const RetargetTarget& target;
+  const RetargetOptions& options;
+  const Skeleton& ss;
+  const Skeleton& ts;
+  const HumanoidMap& tm;
+  RoleFrames src, tgt;
+  double src_leg = 0, tgt_leg = 0, ratio = 0;
+  std::vector<JointPlan> plan;
+  std::vector<int> sfeet, tfeet;                // foot and toe joints of each side
+  std::vector<int> scol, tcol, sjoints, tjoints;  // joint -> column (-1 none), column -> joint
+  int SC = 0, TC = 0;
+  std::vector<double> tpos, spos, trot, srot;   // frames x columns x 3 / 4
+  RetargetInfo info;
+  Database out;
+};
+
+void check_inputs(const RetargetJob& job) {
   // Structure checks only: Database::validate() also scans every value and
   // costs more than the retargeting itself.
+  const Database& source = job.source;
   source.skeleton.validate();
   require(source.fps > 0.0 && !source.takes.empty() && source.frame_count() > 0,
           "retarget: the source database has no frames");
   require(source.rotations.size() == static_cast<size_t>(source.frame_count()) * source.joint_count() * 4 &&
               source.translations.size() == static_cast<size_t>(source.frame_count()) * source.joint_count() * 3,
           "retarget: source frame buffers do not match its skeleton");
-  const Skeleton& ss = source.skeleton;
-  const Skeleton& ts = target.skeleton;
-  ts.validate();
-  validate_humanoid(ss, sm);
-  const HumanoidMap& tm = target.map;
-  validate_humanoid(ts, tm);
-  RetargetInfo info;
-  info.doubtful = sm.doubtful;
-  for (const auto& d : tm.doubtful) info.doubtful.push_back("target: " + d);
+  job.ts.validate();
+  validate_humanoid(job.ss, job.sm);
+  validate_humanoid(job.ts, job.tm);
+}
 
-  RoleFrames src = make_frames(ss, sm);
-  RoleFrames tgt = make_frames(ts, tm);
-  const bool target_motion = target.motion && target.motion->skeleton.same_topology(ts) &&
+// Role frames of both sides, twisted by the hinges and the motion when asked.
+void make_role_frames(RetargetJob& job) {
+  RetargetInfo& info = job.info;
+  job.src = make_frames(job.ss, job.sm);
+  job.tgt = make_frames(job.ts, job.tm);
+  const RetargetTarget& target = job.target;
+  const bool target_motion = target.motion && target.motion->skeleton.same_topology(job.ts) &&
                              target.motion->frame_count() > 0;
-  if (options.hinge_twist) {
+  if (job.options.hinge_twist) {
     std::vector<std::string> notes;
-    apply_hinge_twist(source, sm, src, notes);
+    apply_hinge_twist(job.source, job.sm, job.src, notes);
     for (auto& n : notes) info.doubtful.push_back("source " + n);
     if (target_motion) {
       notes.clear();
-      apply_hinge_twist(*target.motion, tm, tgt, notes);
+      apply_hinge_twist(*target.motion, job.tm, job.tgt, notes);
       for (auto& n : notes) info.doubtful.push_back("target " + n);
     }
   }
-  if (options.motion_twist && target_motion) {  // both sides or neither: a one-sided twist would turn bones
+  if (job.options.motion_twist && target_motion) {  // both sides or neither: a one-sided twist would turn bones
     std::vector<std::string> notes;
-    apply_motion_twist(source, sm, src, notes);
+    apply_motion_twist(job.source, job.sm, job.src, notes);
     for (auto& n : notes) info.doubtful.push_back("source " + n);
     notes.clear();
-    apply_motion_twist(*target.motion, tm, tgt, notes);
+    apply_motion_twist(*target.motion, job.tm, job.tgt, notes);
     for (auto& n : notes) info.doubtful.push_back("target " + n);
   }
-  const double src_leg = leg_length(ss, sm), tgt_leg = leg_length(ts, tm);
-  const double ratio = tgt_leg / src_leg;
-  info.leg_ratio = ratio;
+}
 
-  // Plan every target joint.
+// Plan every target joint: roles directly, the spine chain blended, other
+// joints copied from a same-named source joint or kept at rest.
+void plan_joints(RetargetJob& job) {
+  const Skeleton &ss = job.ss, &ts = job.ts;
+  const HumanoidMap &sm = job.sm, &tm = job.tm;
+  const RoleFrames &src = job.src, &tgt = job.tgt;
+  RetargetInfo& info = job.info;
   const int TJ = ts.size(), SJ = ss.size();
-  std::vector<JointPlan> plan(TJ);
+  std::vector<JointPlan>& plan = job.plan;
+  plan.assign(TJ, JointPlan{});
   auto direct = [&](int t, int s, const Quat& fs, const Quat& ft, const std::string& role) {
     if (t < 0 || s < 0) return;
     plan[t].kind = JointPlan::Direct;
@@ -438,199 +470,256 @@ Database retarget(const Database& source, const HumanoidMap& sm, const RetargetT
   for (int s = 0; s < SJ; ++s) {
     if (!src_used.count(s)) info.unmapped_source.push_back(ss.joints[s].name);
   }
+}
 
-  // Output database.
-  Database out;
-  out.skeleton = ts;
-  out.fps = source.fps;
-  out.position_mode = target.position_mode;
-  out.takes = source.takes;
-  const int frames = source.frame_count();
-  out.resize_frames(frames);
-  const int tpelvis = tm.pelvis, spelvis = sm.pelvis;
-  // World positions/rotations are kept per frame only for the joints the
-  // floor, contacts and leg IK need (columns), not for the whole skeleton.
-  std::vector<int> sfeet, tfeet;
+// The columns kept per frame: source feet; target feet, pelvis parent and
+// the legs with their parents. Allocates the column buffers.
+void choose_columns(RetargetJob& job, int frames) {
+  const Skeleton& ts = job.ts;
+  const HumanoidMap &sm = job.sm, &tm = job.tm;
   for (int side : {Left, Right}) {
     for (int role : {Foot, Toe}) {
-      if (sm.limb[side][role] >= 0) sfeet.push_back(sm.limb[side][role]);
-      if (tm.limb[side][role] >= 0) tfeet.push_back(tm.limb[side][role]);
+      if (sm.limb[side][role] >= 0) job.sfeet.push_back(sm.limb[side][role]);
+      if (tm.limb[side][role] >= 0) job.tfeet.push_back(tm.limb[side][role]);
     }
   }
-  std::vector<int> scol(SJ, -1), tcol(TJ, -1), sjoints, tjoints;
+  job.scol.assign(job.ss.size(), -1);
+  job.tcol.assign(ts.size(), -1);
   auto keep = [](std::vector<int>& col, std::vector<int>& list, int j) {
     if (j >= 0 && col[j] < 0) {
       col[j] = static_cast<int>(list.size());
       list.push_back(j);
     }
   };
-  for (int j : sfeet) keep(scol, sjoints, j);
-  for (int j : tfeet) keep(tcol, tjoints, j);
-  keep(tcol, tjoints, ts.joints[tpelvis].parent);
+  for (int j : job.sfeet) keep(job.scol, job.sjoints, j);
+  for (int j : job.tfeet) keep(job.tcol, job.tjoints, j);
+  keep(job.tcol, job.tjoints, ts.joints[tm.pelvis].parent);
   for (int side : {Left, Right}) {
-    for (int role : {Thigh, Shin, Foot}) keep(tcol, tjoints, tm.limb[side][role]);
-    keep(tcol, tjoints, ts.joints[tm.limb[side][Thigh]].parent);
+    for (int role : {Thigh, Shin, Foot}) keep(job.tcol, job.tjoints, tm.limb[side][role]);
+    keep(job.tcol, job.tjoints, ts.joints[tm.limb[side][Thigh]].parent);
   }
-  const int SC = static_cast<int>(sjoints.size()), TC = static_cast<int>(tjoints.size());
-  std::vector<double> tpos(static_cast<size_t>(frames) * TC * 3), spos(static_cast<size_t>(frames) * SC * 3);
-  std::vector<double> trot(static_cast<size_t>(frames) * TC * 4), srot(static_cast<size_t>(frames) * SC * 4);
+  const int SC = job.SC = static_cast<int>(job.sjoints.size()), TC = job.TC = static_cast<int>(job.tjoints.size());
+  job.tpos.resize(static_cast<size_t>(frames) * TC * 3);
+  job.spos.resize(static_cast<size_t>(frames) * SC * 3);
+  job.trot.resize(static_cast<size_t>(frames) * TC * 4);
+  job.srot.resize(static_cast<size_t>(frames) * SC * 4);
+}
 
-  auto work = [&](int begin, int end) {
-    std::vector<Quat> Rs(SJ), Rt(TJ);
-    std::vector<double> sp_all(static_cast<size_t>(SJ) * 3), sr_all(static_cast<size_t>(SJ) * 4);
-    std::vector<Vec3> Pt(TJ);
-    for (int f = begin; f < end; ++f) {
-      const double* sp = sp_all.data();
-      forward_kinematics(source, f, false, sp_all.data(), sr_all.data());
-      for (int j = 0; j < SJ; ++j) Rs[j] = load_quat(&sr_all[static_cast<size_t>(j) * 4]);
-      for (int c = 0; c < SC; ++c) {
-        std::copy_n(&sp_all[static_cast<size_t>(sjoints[c]) * 3], 3, &spos[(static_cast<size_t>(f) * SC + c) * 3]);
-        std::copy_n(&sr_all[static_cast<size_t>(sjoints[c]) * 4], 4, &srot[(static_cast<size_t>(f) * SC + c) * 4]);
+// Target poses of frames [begin, end) from the plan (and the kept columns of both sides).
+void pose_frames(RetargetJob& job, int begin, int end) {
+  const Database& source = job.source;
+  const Skeleton& ts = job.ts;
+  const int TJ = ts.size(), SJ = job.ss.size(), SC = job.SC, TC = job.TC;
+  const int tpelvis = job.tm.pelvis, spelvis = job.sm.pelvis;
+  Database& out = job.out;
+  std::vector<Quat> Rs(SJ), Rt(TJ);
+  std::vector<double> sp_all(static_cast<size_t>(SJ) * 3), sr_all(static_cast<size_t>(SJ) * 4);
+  std::vector<Vec3> Pt(TJ);
+  for (int f = begin; f < end; ++f) {
+    const double* sp = sp_all.data();
+    forward_kinematics(source, f, false, sp_all.data(), sr_all.data());
+    for (int j = 0; j < SJ; ++j) Rs[j] = load_quat(&sr_all[static_cast<size_t>(j) * 4]);
+    for (int c = 0; c < SC; ++c) {
+      std::copy_n(&sp_all[static_cast<size_t>(job.sjoints[c]) * 3], 3, &job.spos[(static_cast<size_t>(f) * SC + c) * 3]);
+      std::copy_n(&sr_all[static_cast<size_t>(job.sjoints[c]) * 4], 4, &job.srot[(static_cast<size_t>(f) * SC + c) * 4]);
+    }
+    for (int t = 0; t < TJ; ++t) {
+      const JointPlan& p = job.plan[t];
+      const int parent = ts.joints[t].parent;
+      const Quat pr = parent >= 0 ? Rt[parent] : Quat::Identity();
+      Quat local = Quat::Identity();
+      switch (p.kind) {
+        case JointPlan::Rest: local = Quat::Identity(); Rt[t] = pr; break;
+        case JointPlan::Copy:
+          local = load_quat(source.rotation(f, p.a));
+          Rt[t] = (pr * local).normalized();
+          break;
+        case JointPlan::Direct:
+          Rt[t] = (Rs[p.a] * p.fa).normalized();
+          local = pr.conjugate() * Rt[t];
+          break;
+        case JointPlan::Blend:
+          Rt[t] = (slerp_shortest(Rs[p.a] * p.fa, Rs[p.b] * p.fb, p.alpha) * p.ft_inv).normalized();
+          local = pr.conjugate() * Rt[t];
+          break;
       }
-      for (int t = 0; t < TJ; ++t) {
-        const JointPlan& p = plan[t];
-        const int parent = ts.joints[t].parent;
-        const Quat pr = parent >= 0 ? Rt[parent] : Quat::Identity();
-        Quat local = Quat::Identity();
-        switch (p.kind) {
-          case JointPlan::Rest: local = Quat::Identity(); Rt[t] = pr; break;
-          case JointPlan::Copy:
-            local = load_quat(source.rotation(f, p.a));
-            Rt[t] = (pr * local).normalized();
-            break;
-          case JointPlan::Direct:
-            Rt[t] = (Rs[p.a] * p.fa).normalized();
-            local = pr.conjugate() * Rt[t];
-            break;
-          case JointPlan::Blend:
-            Rt[t] = (slerp_shortest(Rs[p.a] * p.fa, Rs[p.b] * p.fb, p.alpha) * p.ft_inv).normalized();
-            local = pr.conjugate() * Rt[t];
-            break;
-        }
-        store_quat(local.normalized(), out.rotation(f, t));
-        Vec3 tr = ts.joints[t].offset;
-        if (t == tpelvis) {
-          const Vec3 want = ratio * load_vec3(sp + 3 * spelvis);
-          tr = parent >= 0 ? Vec3(pr.conjugate() * (want - Pt[parent])) : want;
-        }
-        store_vec3(tr, out.translation(f, t));
-        Pt[t] = parent >= 0 ? Vec3(Pt[parent] + pr * tr) : tr;
-        if (tcol[t] >= 0) {
-          store_vec3(Pt[t], &tpos[(static_cast<size_t>(f) * TC + tcol[t]) * 3]);
-          store_quat(Rt[t], &trot[(static_cast<size_t>(f) * TC + tcol[t]) * 4]);
-        }
+      store_quat(local.normalized(), out.rotation(f, t));
+      Vec3 tr = ts.joints[t].offset;
+      if (t == tpelvis) {
+        const Vec3 want = job.ratio * load_vec3(sp + 3 * spelvis);
+        tr = parent >= 0 ? Vec3(pr.conjugate() * (want - Pt[parent])) : want;
+      }
+      store_vec3(tr, out.translation(f, t));
+      Pt[t] = parent >= 0 ? Vec3(Pt[parent] + pr * tr) : tr;
+      if (job.tcol[t] >= 0) {
+        store_vec3(Pt[t], &job.tpos[(static_cast<size_t>(f) * TC + job.tcol[t]) * 3]);
+        store_quat(Rt[t], &job.trot[(static_cast<size_t>(f) * TC + job.tcol[t]) * 4]);
       }
     }
-  };
-  const int hw = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
+  }
+}
+
+void pose_all_frames(RetargetJob& job, int frames) {
+  const int hw = job.options.threads > 0 ? job.options.threads : static_cast<int>(std::thread::hardware_concurrency());
   const int threads = std::max(1, std::min(hw, frames / 256 + 1));
   if (threads == 1) {
-    work(0, frames);
-  } else {
-    std::vector<std::thread> pool;
-    const int chunk = (frames + threads - 1) / threads;
-    for (int k = 0; k < threads; ++k) {
-      const int b = k * chunk, e = std::min(frames, b + chunk);
-      if (b < e) pool.emplace_back(work, b, e);
-    }
-    for (auto& th : pool) th.join();
+    pose_frames(job, 0, frames);
+    return;
   }
+  std::vector<std::thread> pool;
+  const int chunk = (frames + threads - 1) / threads;
+  for (int k = 0; k < threads; ++k) {
+    const int b = k * chunk, e = std::min(frames, b + chunk);
+    if (b < e) pool.emplace_back([&job, b, e] { pose_frames(job, b, e); });
+  }
+  for (auto& th : pool) th.join();
+}
 
-  // Floors, per take.
+// Floors, per take: the source's floor is reported; the target is shifted
+// onto its own floor when asked.
+void place_on_floors(RetargetJob& job) {
+  const Skeleton& ts = job.ts;
+  const int TJ = ts.size(), SC = job.SC, TC = job.TC, tpelvis = job.tm.pelvis;
   std::vector<char> below_pelvis(TJ, 0);
   for (int t = 0; t < TJ; ++t) below_pelvis[t] = is_ancestor(ts, tpelvis, t);
   const int pelvis_parent = ts.joints[tpelvis].parent;
-  for (const Take& take : out.takes) {
-    const double* sp = &spos[static_cast<size_t>(take.first_frame) * SC * 3];
-    const std::vector<double> sfoot = foot_points_from(ss, sfeet, sp, &srot[static_cast<size_t>(take.first_frame) * SC * 4],
-                                                       take.frame_count, scol, SC);
-    info.source_floor.push_back(detect_floor(sfoot.data(), take.frame_count, static_cast<int>(sfoot.size()) / (3 * take.frame_count),
-                                             all_points(sfoot, take), source.fps, src_leg));
+  for (const Take& take : job.out.takes) {
+    const double* sp = &job.spos[static_cast<size_t>(take.first_frame) * SC * 3];
+    const std::vector<double> sfoot = foot_points_from(
+        job.ss, job.sfeet, sp, &job.srot[static_cast<size_t>(take.first_frame) * SC * 4], take.frame_count, job.scol, SC);
+    job.info.source_floor.push_back(detect_floor(sfoot.data(), take.frame_count,
+                                                 static_cast<int>(sfoot.size()) / (3 * take.frame_count),
+                                                 all_points(sfoot, take), job.source.fps, job.src_leg));
     double shift = 0.0;
-    if (options.place_on_floor) {
-      const double* tp = &tpos[static_cast<size_t>(take.first_frame) * TC * 3];
-      const double* tq = &trot[static_cast<size_t>(take.first_frame) * TC * 4];
-      const std::vector<double> tfoot = foot_points_from(ts, tfeet, tp, tq, take.frame_count, tcol, TC);
+    if (job.options.place_on_floor) {
+      const double* tp = &job.tpos[static_cast<size_t>(take.first_frame) * TC * 3];
+      const double* tq = &job.trot[static_cast<size_t>(take.first_frame) * TC * 4];
+      const std::vector<double> tfoot = foot_points_from(ts, job.tfeet, tp, tq, take.frame_count, job.tcol, TC);
       shift = -detect_floor(tfoot.data(), take.frame_count, static_cast<int>(tfoot.size()) / (3 * take.frame_count),
-                            all_points(tfoot, take), source.fps, tgt_leg);
+                            all_points(tfoot, take), job.source.fps, job.tgt_leg);
     }
-    info.floor_shift.push_back(shift);
+    job.info.floor_shift.push_back(shift);
     if (shift == 0.0) continue;
     for (int f = take.first_frame; f < take.first_frame + take.frame_count; ++f) {
-      const Quat pr = pelvis_parent >= 0 ? load_quat(&trot[(static_cast<size_t>(f) * TC + tcol[pelvis_parent]) * 4])
-                                         : Quat::Identity();
-      double* tr = out.translation(f, tpelvis);
+      const Quat pr = pelvis_parent >= 0
+                          ? load_quat(&job.trot[(static_cast<size_t>(f) * TC + job.tcol[pelvis_parent]) * 4])
+                          : Quat::Identity();
+      double* tr = job.out.translation(f, tpelvis);
       store_vec3(load_vec3(tr) + pr.conjugate() * Vec3(0.0, shift, 0.0), tr);
       for (int c = 0; c < TC; ++c) {
-        if (below_pelvis[tjoints[c]]) tpos[(static_cast<size_t>(f) * TC + c) * 3 + 1] += shift;
+        if (below_pelvis[job.tjoints[c]]) job.tpos[(static_cast<size_t>(f) * TC + c) * 3 + 1] += shift;
       }
     }
   }
+}
 
-  // Leg IK holding the target ankle still while the source foot is planted.
-  if (options.foot_ik) {
-    const int blend = static_cast<int>(std::lround(options.contacts.blend_time * source.fps));
-    for (int side : {Left, Right}) {
-      const int T = tm.limb[side][Thigh], S = tm.limb[side][Shin], Fo = tm.limb[side][Foot];
-      if (ts.joints[S].parent != T || ts.joints[Fo].parent != S) {
-        info.doubtful.push_back(std::string("target ") + side_name(side) +
-                                " leg: joints between thigh, shin and foot; foot IK skipped");
-        continue;
-      }
-      const Vec3 hinge_local = tgt.limb_frame[side][Thigh] * Vec3::UnitZ();
-      for (size_t ti = 0; ti < out.takes.size(); ++ti) {
-        const Take& take = out.takes[ti];
-        const double* sp = &spos[static_cast<size_t>(take.first_frame) * SC * 3];
-        const auto flags = foot_contacts(sp, take.frame_count, SC, scol[sm.limb[side][Foot]], info.source_floor[ti],
-                                         source.fps, src_leg, options.contacts);
-        const auto intervals = contact_intervals(flags);
-        std::vector<Vec3> plant;
-        for (const auto& [a, b] : intervals) {
-          Vec3 sum = Vec3::Zero();
-          for (int f = a; f <= b; ++f) sum += load_vec3(&tpos[(static_cast<size_t>(take.first_frame + f) * TC + tcol[Fo]) * 3]);
-          plant.push_back(sum / (b - a + 1));
-        }
-        for (int f = 0; f < take.frame_count; ++f) {
-          double w = 0.0;
-          Vec3 goal;
-          for (size_t k = 0; k < intervals.size(); ++k) {
-            const auto [a, b] = intervals[k];
-            double wk = 0.0;
-            if (f >= a && f <= b) {
-              wk = 1.0;
-            } else {
-              const int d = f < a ? a - f : f - b;
-              if (d <= blend) {
-                const double x = 1.0 - static_cast<double>(d) / (blend + 1);
-                wk = x * x * (3.0 - 2.0 * x);
-              }
-            }
-            if (wk > w) {
-              w = wk;
-              goal = plant[k];
-            }
-          }
-          if (w <= 0.0) continue;
-          const size_t g = static_cast<size_t>(take.first_frame + f);
-          auto P = [&](int j) { return load_vec3(&tpos[(g * TC + tcol[j]) * 3]); };
-          auto Rw = [&](int j) { return load_quat(&trot[(g * TC + tcol[j]) * 4]); };
-          const Vec3 ankle = P(Fo);
-          const Vec3 want = ankle + w * (goal - ankle);
-          Quat du, dl;
-          two_bone_ik(P(T), P(S), ankle, want, Rw(T) * hinge_local, &du, &dl);
-          const int tp = ts.joints[T].parent;
-          const Quat parent = tp >= 0 ? Rw(tp) : Quat::Identity();
-          const Quat rt = (du * Rw(T)).normalized(), rs = (dl * Rw(S)).normalized();
-          store_quat((parent.conjugate() * rt).normalized(), out.rotation(take.first_frame + f, T));
-          store_quat((rt.conjugate() * rs).normalized(), out.rotation(take.first_frame + f, S));
-          store_quat((rs.conjugate() * Rw(Fo)).normalized(), out.rotation(take.first_frame + f, Fo));
-          ++info.ik_frames;
-        }
+// The strongest plant weight at frame f (1 inside a contact interval,
+// smoothstep down over `blend` frames around it) and that plant's goal.
+double plant_weight(int f, const std::vector<std::pair<int, int>>& intervals, const std::vector<Vec3>& plant, int blend,
+                    Vec3& goal) {
+  double w = 0.0;
+  for (size_t k = 0; k < intervals.size(); ++k) {
+    const auto [a, b] = intervals[k];
+    double wk = 0.0;
+    if (f >= a && f <= b) {
+      wk = 1.0;
+    } else {
+      const int d = f < a ? a - f : f - b;
+      if (d <= blend) {
+        const double x = 1.0 - static_cast<double>(d) / (blend + 1);
+        wk = x * x * (3.0 - 2.0 * x);
       }
     }
+    if (wk > w) {
+      w = wk;
+      goal = plant[k];
+    }
   }
-  if (info_out) *info_out = std::move(info);
-  return out;
+  return w;
+}
+
+// Leg IK of one side over one take, holding the target ankle still while
+// the source foot is planted.
+void foot_ik_take(RetargetJob& job, int side, size_t ti, const Vec3& hinge_local, int blend) {
+  const Skeleton& ts = job.ts;
+  const int T = job.tm.limb[side][Thigh], S = job.tm.limb[side][Shin], Fo = job.tm.limb[side][Foot];
+  const int SC = job.SC, TC = job.TC;
+  const Take& take = job.out.takes[ti];
+  const double* sp = &job.spos[static_cast<size_t>(take.first_frame) * SC * 3];
+  const auto flags = foot_contacts(sp, take.frame_count, SC, job.scol[job.sm.limb[side][Foot]], job.info.source_floor[ti],
+                                   job.source.fps, job.src_leg, job.options.contacts);
+  const auto intervals = contact_intervals(flags);
+  std::vector<Vec3> plant;
+  for (const auto& [a, b] : intervals) {
+    Vec3 sum = Vec3::Zero();
+    for (int f = a; f <= b; ++f)
+      sum += load_vec3(&job.tpos[(static_cast<size_t>(take.first_frame + f) * TC + job.tcol[Fo]) * 3]);
+    plant.push_back(sum / (b - a + 1));
+  }
+  for (int f = 0; f < take.frame_count; ++f) {
+    Vec3 goal;
+    const double w = plant_weight(f, intervals, plant, blend, goal);
+    if (w <= 0.0) continue;
+    const size_t g = static_cast<size_t>(take.first_frame + f);
+    auto P = [&](int j) { return load_vec3(&job.tpos[(g * TC + job.tcol[j]) * 3]); };
+    auto Rw = [&](int j) { return load_quat(&job.trot[(g * TC + job.tcol[j]) * 4]); };
+    const Vec3 ankle = P(Fo);
+    const Vec3 want = ankle + w * (goal - ankle);
+    Quat du, dl;
+    two_bone_ik(P(T), P(S), ankle, want, Rw(T) * hinge_local, &du, &dl);
+    const int tp = ts.joints[T].parent;
+    const Quat parent = tp >= 0 ? Rw(tp) : Quat::Identity();
+    const Quat rt = (du * Rw(T)).normalized(), rs = (dl * Rw(S)).normalized();
+    store_quat((parent.conjugate() * rt).normalized(), job.out.rotation(take.first_frame + f, T));
+    store_quat((rt.conjugate() * rs).normalized(), job.out.rotation(take.first_frame + f, S));
+    store_quat((rs.conjugate() * Rw(Fo)).normalized(), job.out.rotation(take.first_frame + f, Fo));
+    ++job.info.ik_frames;
+  }
+}
+
+void foot_ik(RetargetJob& job) {
+  const int blend = static_cast<int>(std::lround(job.options.contacts.blend_time * job.source.fps));
+  const Skeleton& ts = job.ts;
+  for (int side : {Left, Right}) {
+    const int T = job.tm.limb[side][Thigh], S = job.tm.limb[side][Shin], Fo = job.tm.limb[side][Foot];
+    if (ts.joints[S].parent != T || ts.joints[Fo].parent != S) {
+      job.info.doubtful.push_back(std::string("target ") + side_name(side) +
+                                  " leg: joints between thigh, shin and foot; foot IK skipped");
+      continue;
+    }
+    const Vec3 hinge_local = job.tgt.limb_frame[side][Thigh] * Vec3::UnitZ();
+    for (size_t ti = 0; ti < job.out.takes.size(); ++ti) foot_ik_take(job, side, ti, hinge_local, blend);
+  }
+}
+
+}  // namespace
+
+Database retarget(const Database& source, const HumanoidMap& sm, const RetargetTarget& target,
+                  const RetargetOptions& options, RetargetInfo* info_out) {
+  RetargetJob job(source, sm, target, options);
+  check_inputs(job);
+  job.info.doubtful = sm.doubtful;
+  for (const auto& d : job.tm.doubtful) job.info.doubtful.push_back("target: " + d);
+  make_role_frames(job);
+  job.src_leg = leg_length(job.ss, sm);
+  job.tgt_leg = leg_length(job.ts, job.tm);
+  job.ratio = job.tgt_leg / job.src_leg;
+  job.info.leg_ratio = job.ratio;
+  plan_joints(job);
+
+  Database& out = job.out;
+  out.skeleton = job.ts;
+  out.fps = source.fps;
+  out.position_mode = target.position_mode;
+  out.takes = source.takes;
+  const int frames = source.frame_count();
+  out.resize_frames(frames);
+  choose_columns(job, frames);
+  pose_all_frames(job, frames);
+  place_on_floors(job);
+  if (options.foot_ik) foot_ik(job);
+  if (info_out) *info_out = std::move(job.info);
+  return std::move(job.out);
 }
 
 }  // namespace mp
