@@ -25,6 +25,225 @@ void check_range(bool ok, const char* name, const std::string& limit) {
   if (!ok) fail(std::string("tile parameter ") + name + " must be " + limit);
 }
 
+// The pelvis must stand at a human height: a check that the database is in metres.
+void check_metres(const GroundPath& path) {
+  double mean_height = 0;
+  for (double h : path.height) mean_height += h;
+  mean_height /= path.frame_count();
+  require(mean_height > 0.2 && mean_height < 3.0,
+          "build tile: mean pelvis height is " + std::to_string(mean_height) +
+              " units; the database must be in metres (scale 0.01 for centimetre files)");
+}
+
+// Thin after pruning (thinning first can starve an entry of its only
+// surviving way to a side): per entry and exit side keep the cheapest few
+// alive connections, then prune again so the result stays complete.
+// Returns the pairs the second pruning removed.
+int thin_connections(const PortalSet& portals, const std::vector<FoundConnection>& found, const PruneInput& prune,
+                     int per_side, PruneResult& pruned) {
+  std::vector<size_t> alive;
+  for (size_t c = 0; c < found.size(); ++c)
+    if (pruned.connection_alive[c]) alive.push_back(c);
+  std::stable_sort(alive.begin(), alive.end(), [&](size_t a, size_t b) {
+    return found[a].entry != found[b].entry ? found[a].entry < found[b].entry : found[a].cost < found[b].cost;
+  });
+  std::vector<int> kept(portals.entries.size() * 4, 0);
+  PruneInput thin = prune;
+  thin.conn_entry.clear();
+  thin.conn_exit.clear();
+  std::vector<size_t> index_of;
+  for (size_t c : alive) {
+    int& k = kept[static_cast<size_t>(found[c].entry) * 4 + static_cast<int>(portals.exits[found[c].exit].side) % 4];
+    if (k++ >= per_side) continue;
+    thin.conn_entry.push_back(found[c].entry);
+    thin.conn_exit.push_back(found[c].exit);
+    index_of.push_back(c);
+  }
+  const PruneResult again = prune_for_completeness(thin);
+  std::vector<char> connection_alive(found.size(), 0);
+  for (size_t i = 0; i < index_of.size(); ++i) connection_alive[index_of[i]] = again.connection_alive[i];
+  int removed = 0;
+  for (size_t e = 0; e < pruned.pair_alive.size(); ++e)
+    if (pruned.pair_alive[e] && !again.pair_alive[e]) ++removed;
+  for (size_t e = 0; e < pruned.pair_alive.size(); ++e) pruned.pair_alive[e] = pruned.pair_alive[e] && again.pair_alive[e];
+  pruned.connection_alive = std::move(connection_alive);
+  pruned.rounds += again.rounds;
+  return removed;
+}
+
+// Pruning for completeness, then thinning when asked.
+PruneResult prune_tile(const PortalSet& portals, const std::vector<FoundConnection>& found, const TileParams& p,
+                       int& removed_by_thinning) {
+  PruneInput prune;
+  prune.pairs = static_cast<int>(portals.entries.size());
+  for (const PortalSeed& x : portals.exits) prune.exit_side.push_back(x.side);
+  for (const FoundConnection& c : found) {
+    prune.conn_entry.push_back(c.entry);
+    prune.conn_exit.push_back(c.exit);
+  }
+  prune.require_omni = p.require_omni;
+  prune.keep_largest_scc = p.keep_largest_scc;
+  PruneResult pruned = prune_for_completeness(prune);
+  removed_by_thinning = 0;
+  if (p.max_connections_per_side > 0)
+    removed_by_thinning = thin_connections(portals, found, prune, p.max_connections_per_side, pruned);
+  return pruned;
+}
+
+// The alive entry/exit pairs as the tile's portals (pose frames still source
+// frames); new_index: old pair -> new index, -1 when pruned.
+void add_tile_portals(const PortalSet& portals, const PruneResult& pruned, Patch& tile, std::vector<int>& new_index) {
+  new_index.assign(portals.entries.size(), -1);
+  for (size_t i = 0; i < portals.entries.size(); ++i) {
+    if (!pruned.pair_alive[i]) continue;
+    new_index[i] = static_cast<int>(tile.entries.size());
+    for (int which = 0; which < 2; ++which) {
+      const PortalSeed& s = which == 0 ? portals.entries[i] : portals.exits[i];
+      Portal q;
+      q.side = s.side;
+      q.x = static_cast<float>(s.x);
+      q.y = static_cast<float>(s.y);
+      q.heading = static_cast<float>(s.heading);
+      q.pose_frame = s.frame;  // remapped below
+      q.partner = which == 1 ? new_index[i] : -1;
+      (which == 0 ? tile.entries : tile.exits).push_back(q);
+    }
+  }
+}
+
+// The alive connections, ordered by (entry, exit), with their samples
+// (source frames). Returns the jumps they make.
+int add_tile_connections(const std::vector<FoundConnection>& found, const PruneResult& pruned,
+                         const std::vector<int>& new_index, const GroundPath& path, Patch& tile) {
+  std::vector<size_t> order;
+  for (size_t c = 0; c < found.size(); ++c)
+    if (pruned.connection_alive[c]) order.push_back(c);
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return new_index[found[a].entry] != new_index[found[b].entry] ? new_index[found[a].entry] < new_index[found[b].entry]
+                                                                  : new_index[found[a].exit] < new_index[found[b].exit];
+  });
+  int total_jumps = 0;
+  for (size_t c : order) {
+    const FoundConnection& f = found[c];
+    Connection k;
+    k.entry = new_index[f.entry];
+    k.exit = new_index[f.exit];
+    k.first_sample = static_cast<std::int32_t>(tile.samples.size());
+    connection_samples(f, path, tile.samples);
+    k.sample_count = static_cast<std::int32_t>(tile.samples.size()) - k.first_sample;
+    k.jumps = f.jumps();
+    total_jumps += k.jumps;
+    k.edit_dx = static_cast<float>(f.dx);
+    k.edit_dy = static_cast<float>(f.dy);
+    k.edit_dyaw = static_cast<float>(f.dyaw);
+    tile.connections.push_back(k);
+  }
+  return total_jumps;
+}
+
+// Library frames in source order (keeps takes contiguous in the file): the
+// tile's frames renumbered; returns library frame -> source frame.
+std::vector<int> remap_to_library_frames(int source_frame_count, Patch& tile) {
+  std::vector<int> source_frames;  // library frame -> source frame, in first use order
+  std::vector<int> library_frame(static_cast<size_t>(source_frame_count), -1);
+  auto use_frame = [&](int f) {
+    if (library_frame[f] < 0) {
+      library_frame[f] = static_cast<int>(source_frames.size());
+      source_frames.push_back(f);
+    }
+  };
+  for (const RootSample& s : tile.samples) use_frame(s.frame);
+  for (const Portal& q : tile.entries) use_frame(q.pose_frame);
+  for (const Portal& q : tile.exits) use_frame(q.pose_frame);
+  std::vector<int> sorted = source_frames;
+  std::sort(sorted.begin(), sorted.end());
+  for (size_t i = 0; i < sorted.size(); ++i) library_frame[sorted[i]] = static_cast<int>(i);
+  for (RootSample& s : tile.samples) s.frame = library_frame[s.frame];
+  for (Portal& q : tile.entries) q.pose_frame = library_frame[q.pose_frame];
+  for (Portal& q : tile.exits) q.pose_frame = library_frame[q.pose_frame];
+  return sorted;
+}
+
+// The numbers of one build, for the report.
+struct TileCounts {
+  int crossings = 0, removed_by_thinning = 0, total_jumps = 0, frames_used = 0;
+  size_t found_base = 0, found = 0, entries_before_pruning = 0;
+};
+
+JsonObject counts_json(const Database& db, const SimilarityIndex& similar, const Patch& tile, const TileCounts& n,
+                       const PruneResult& pruned, const SearchStats& stats) {
+  int per_side_entries[4] = {0, 0, 0, 0}, per_side_exits[4] = {0, 0, 0, 0};
+  for (const Portal& q : tile.entries) ++per_side_entries[static_cast<int>(q.side)];
+  for (const Portal& q : tile.exits) ++per_side_exits[static_cast<int>(q.side)];
+  std::vector<int> complete;
+  for (int m = 1; m < 16; ++m)
+    if ((tile.complete_masks >> m) & 1) complete.push_back(m);
+  JsonObject counts;
+  counts.add("source_frames", db.frame_count())
+      .add("takes", static_cast<int>(db.takes.size()))
+      .add("frames_used", n.frames_used)
+      .add("similar_pairs", static_cast<long long>(similar.pair_count()))
+      .add("crossings", n.crossings)
+      .add("entries_before_pruning", static_cast<int>(n.entries_before_pruning))
+      .add("connections_searched", static_cast<long long>(n.found_base))
+      .add("connections_before_pruning", static_cast<long long>(n.found))
+      .add("removed_by_omni", pruned.removed_by_omni)
+      .add("removed_by_scc", pruned.removed_by_scc)
+      .add("removed_by_thinning", n.removed_by_thinning)
+      .add("pruning_rounds", pruned.rounds)
+      .add("entries", static_cast<int>(tile.entries.size()))
+      .add("exits", static_cast<int>(tile.exits.size()))
+      .add("connections", static_cast<int>(tile.connections.size()))
+      .add("samples", static_cast<int>(tile.samples.size()))
+      .add("jumps", n.total_jumps)
+      .add("entries_per_side", std::vector<int>(per_side_entries, per_side_entries + 4))
+      .add("exits_per_side", std::vector<int>(per_side_exits, per_side_exits + 4))
+      .add("complete_masks", complete)
+      .add("start_frames", static_cast<long long>(stats.start_frames))
+      .add("steps", static_cast<long long>(stats.steps))
+      .add("exit_tests", static_cast<long long>(stats.exit_tests))
+      .add("candidates", static_cast<long long>(stats.candidates));
+  return counts;
+}
+
+JsonObject params_json(const TileParams& p, const SimilarityParams& sp) {
+  JsonObject params;
+  params.add("size", p.size)
+      .add("fps", p.fps)
+      .add("grid_offsets", p.grid_offsets)
+      .add("symmetry", p.symmetry)
+      .add("corner_margin", p.corner_margin)
+      .add("max_position_edit", p.max_position_edit)
+      .add("position_edit_per_metre", p.position_edit_per_metre)
+      .add("max_heading_edit", p.max_heading_edit)
+      .add("heading_edit_per_metre", p.heading_edit_per_metre)
+      .add("min_length", p.min_length)
+      .add("max_duration", p.max_duration)
+      .add("inside_tolerance", p.inside_tolerance)
+      .add("max_jumps", p.max_jumps)
+      .add("jump_window", p.jump_window)
+      .add("jump_fanout", p.jump_fanout)
+      .add("max_starts", p.max_starts)
+      .add("local_minima_only", p.local_minima_only)
+      .add("max_connections_per_side", p.max_connections_per_side)
+      .add("require_omni", p.require_omni)
+      .add("keep_largest_scc", p.keep_largest_scc)
+      .add("similarity_threshold", sp.threshold)
+      .add("similarity_velocity_weight", sp.velocity_weight)
+      .add("similarity_root_velocity_weight", sp.root_velocity_weight)
+      .add("similarity_top_k", sp.top_k);
+  return params;
+}
+
+JsonObject motion_json(double fold_err, const GroundPath& path) {
+  JsonObject motion;
+  motion.add("fold_error_m", fold_err)
+      .raw("forward_axis", "[" + JsonObject::number(path.forward_axis.x()) + ", " +
+                               JsonObject::number(path.forward_axis.y()) + ", " +
+                               JsonObject::number(path.forward_axis.z()) + "]");
+  return motion;
+}
+
 }  // namespace
 
 void validate_tile_params(const TileParams& p) {
@@ -70,21 +289,17 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
           "build tile: database is at " + std::to_string(db.fps) + " fps, the tile wants " + std::to_string(p.fps) +
               " fps (resample first)");
   require(similar.frame_count() == db.frame_count(), "build tile: similarity index does not match the database");
-  JsonObject times, counts;
+  JsonObject times;
   times.add("similarity", similarity_seconds);
   const auto total = Clock::now();
+  TileCounts n;
 
   // Ground path: pelvis on the floor, heading.
   auto t = Clock::now();
   check_cancelled(progress);
   report_progress(progress, "ground path", 0.0);
   const GroundPath path = ground_path(db);
-  double mean_height = 0;
-  for (double h : path.height) mean_height += h;
-  mean_height /= path.frame_count();
-  require(mean_height > 0.2 && mean_height < 3.0,
-          "build tile: mean pelvis height is " + std::to_string(mean_height) +
-              " units; the database must be in metres (scale 0.01 for centimetre files)");
+  check_metres(path);
   const double fold_err = fold_error(db);
   times.add("ground_path", seconds_since(t));
 
@@ -92,7 +307,7 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
   t = Clock::now();
   report_progress(progress, "crossings", 0.0);
   PortalSet portals = find_crossings(db, path, p);
-  const int crossings = portals.base_count;
+  n.crossings = portals.base_count;
   if (p.symmetry) add_symmetric_copies(portals, p.size);
   times.add("crossings", seconds_since(t));
 
@@ -102,56 +317,17 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
   const int searched = p.symmetry ? portals.base_count : static_cast<int>(portals.entries.size());
   std::vector<FoundConnection> found =
       search_connections(path, db, similar, portals, searched, p, &stats, progress);
-  const size_t found_base = found.size();
+  n.found_base = found.size();
   if (p.symmetry) add_symmetric_connections(found, portals.base_count, p.size);
+  n.found = found.size();
+  n.entries_before_pruning = portals.entries.size();
   times.add("connections", seconds_since(t));
 
   // Pruning.
   t = Clock::now();
   report_progress(progress, "pruning", 0.0);
   check_cancelled(progress);
-  PruneInput prune;
-  prune.pairs = static_cast<int>(portals.entries.size());
-  for (const PortalSeed& x : portals.exits) prune.exit_side.push_back(x.side);
-  for (const FoundConnection& c : found) {
-    prune.conn_entry.push_back(c.entry);
-    prune.conn_exit.push_back(c.exit);
-  }
-  prune.require_omni = p.require_omni;
-  prune.keep_largest_scc = p.keep_largest_scc;
-  PruneResult pruned = prune_for_completeness(prune);
-  int removed_by_thinning = 0;
-  if (p.max_connections_per_side > 0) {
-    // Thin after pruning (thinning first can starve an entry of its only
-    // surviving way to a side): per entry and exit side keep the cheapest
-    // few alive connections, then prune again so the result stays complete.
-    std::vector<size_t> alive;
-    for (size_t c = 0; c < found.size(); ++c)
-      if (pruned.connection_alive[c]) alive.push_back(c);
-    std::stable_sort(alive.begin(), alive.end(), [&](size_t a, size_t b) {
-      return found[a].entry != found[b].entry ? found[a].entry < found[b].entry : found[a].cost < found[b].cost;
-    });
-    std::vector<int> kept(portals.entries.size() * 4, 0);
-    PruneInput thin = prune;
-    thin.conn_entry.clear();
-    thin.conn_exit.clear();
-    std::vector<size_t> index_of;
-    for (size_t c : alive) {
-      int& k = kept[static_cast<size_t>(found[c].entry) * 4 + static_cast<int>(portals.exits[found[c].exit].side) % 4];
-      if (k++ >= p.max_connections_per_side) continue;
-      thin.conn_entry.push_back(found[c].entry);
-      thin.conn_exit.push_back(found[c].exit);
-      index_of.push_back(c);
-    }
-    const PruneResult again = prune_for_completeness(thin);
-    std::vector<char> connection_alive(found.size(), 0);
-    for (size_t i = 0; i < index_of.size(); ++i) connection_alive[index_of[i]] = again.connection_alive[i];
-    for (size_t e = 0; e < pruned.pair_alive.size(); ++e)
-      if (pruned.pair_alive[e] && !again.pair_alive[e]) ++removed_by_thinning;
-    for (size_t e = 0; e < pruned.pair_alive.size(); ++e) pruned.pair_alive[e] = pruned.pair_alive[e] && again.pair_alive[e];
-    pruned.connection_alive = std::move(connection_alive);
-    pruned.rounds += again.rounds;
-  }
+  PruneResult pruned = prune_tile(portals, found, p, n.removed_by_thinning);
   times.add("pruning", seconds_since(t));
   const TurnCoverage turns = count_turns(portals, found);
   const std::vector<SourceUsage> usage =
@@ -167,132 +343,23 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
   tile.motion_type = p.motion_type;
   tile.size_x = tile.size_y = static_cast<float>(p.size);
   tile.size_z = 0;
-  std::vector<int> new_index(portals.entries.size(), -1);
-  std::vector<int> source_frames;  // library frame -> source frame (built below)
-  std::vector<int> library_frame(static_cast<size_t>(db.frame_count()), -1);
-  auto use_frame = [&](int f) {
-    if (library_frame[f] < 0) {
-      library_frame[f] = static_cast<int>(source_frames.size());
-      source_frames.push_back(f);
-    }
-    return library_frame[f];
-  };
-  for (size_t i = 0; i < portals.entries.size(); ++i) {
-    if (!pruned.pair_alive[i]) continue;
-    new_index[i] = static_cast<int>(tile.entries.size());
-    for (int which = 0; which < 2; ++which) {
-      const PortalSeed& s = which == 0 ? portals.entries[i] : portals.exits[i];
-      Portal q;
-      q.side = s.side;
-      q.x = static_cast<float>(s.x);
-      q.y = static_cast<float>(s.y);
-      q.heading = static_cast<float>(s.heading);
-      q.pose_frame = s.frame;  // remapped below
-      q.partner = which == 1 ? new_index[i] : -1;
-      (which == 0 ? tile.entries : tile.exits).push_back(q);
-    }
-  }
-  std::vector<size_t> order;
-  for (size_t c = 0; c < found.size(); ++c)
-    if (pruned.connection_alive[c]) order.push_back(c);
-  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-    return new_index[found[a].entry] != new_index[found[b].entry] ? new_index[found[a].entry] < new_index[found[b].entry]
-                                                                  : new_index[found[a].exit] < new_index[found[b].exit];
-  });
-  int total_jumps = 0;
-  for (size_t c : order) {
-    const FoundConnection& f = found[c];
-    Connection k;
-    k.entry = new_index[f.entry];
-    k.exit = new_index[f.exit];
-    k.first_sample = static_cast<std::int32_t>(tile.samples.size());
-    connection_samples(f, path, tile.samples);
-    k.sample_count = static_cast<std::int32_t>(tile.samples.size()) - k.first_sample;
-    k.jumps = f.jumps();
-    total_jumps += k.jumps;
-    k.edit_dx = static_cast<float>(f.dx);
-    k.edit_dy = static_cast<float>(f.dy);
-    k.edit_dyaw = static_cast<float>(f.dyaw);
-    tile.connections.push_back(k);
-  }
-  // Library frames in source order (keeps takes contiguous in the file).
-  for (const RootSample& s : tile.samples) use_frame(s.frame);
-  for (const Portal& q : tile.entries) use_frame(q.pose_frame);
-  for (const Portal& q : tile.exits) use_frame(q.pose_frame);
-  std::vector<int> sorted = source_frames;
-  std::sort(sorted.begin(), sorted.end());
-  for (size_t i = 0; i < sorted.size(); ++i) library_frame[sorted[i]] = static_cast<int>(i);
-  for (RootSample& s : tile.samples) s.frame = library_frame[s.frame];
-  for (Portal& q : tile.entries) q.pose_frame = library_frame[q.pose_frame];
-  for (Portal& q : tile.exits) q.pose_frame = library_frame[q.pose_frame];
+  std::vector<int> new_index;
+  add_tile_portals(portals, pruned, tile, new_index);
+  n.total_jumps = add_tile_connections(found, pruned, new_index, path, tile);
+  const std::vector<int> sorted = remap_to_library_frames(db.frame_count(), tile);
+  n.frames_used = static_cast<int>(sorted.size());
   lib.motion = make_library_motion(db, path, sorted);
   assign_tile_kinds(tile);
   times.add("assembly", seconds_since(t));
   times.add("build_total", seconds_since(total) + similarity_seconds);
 
   // Report.
-  int per_side_entries[4] = {0, 0, 0, 0}, per_side_exits[4] = {0, 0, 0, 0};
-  for (const Portal& q : tile.entries) ++per_side_entries[static_cast<int>(q.side)];
-  for (const Portal& q : tile.exits) ++per_side_exits[static_cast<int>(q.side)];
-  std::vector<int> complete;
-  for (int m = 1; m < 16; ++m)
-    if ((tile.complete_masks >> m) & 1) complete.push_back(m);
-  counts.add("source_frames", db.frame_count())
-      .add("takes", static_cast<int>(db.takes.size()))
-      .add("frames_used", static_cast<int>(sorted.size()))
-      .add("similar_pairs", static_cast<long long>(similar.pair_count()))
-      .add("crossings", crossings)
-      .add("entries_before_pruning", static_cast<int>(portals.entries.size()))
-      .add("connections_searched", static_cast<long long>(found_base))
-      .add("connections_before_pruning", static_cast<long long>(found.size()))
-      .add("removed_by_omni", pruned.removed_by_omni)
-      .add("removed_by_scc", pruned.removed_by_scc)
-      .add("removed_by_thinning", removed_by_thinning)
-      .add("pruning_rounds", pruned.rounds)
-      .add("entries", static_cast<int>(tile.entries.size()))
-      .add("exits", static_cast<int>(tile.exits.size()))
-      .add("connections", static_cast<int>(tile.connections.size()))
-      .add("samples", static_cast<int>(tile.samples.size()))
-      .add("jumps", total_jumps)
-      .add("entries_per_side", std::vector<int>(per_side_entries, per_side_entries + 4))
-      .add("exits_per_side", std::vector<int>(per_side_exits, per_side_exits + 4))
-      .add("complete_masks", complete)
-      .add("start_frames", static_cast<long long>(stats.start_frames))
-      .add("steps", static_cast<long long>(stats.steps))
-      .add("exit_tests", static_cast<long long>(stats.exit_tests))
-      .add("candidates", static_cast<long long>(stats.candidates));
-  JsonObject params;
-  params.add("size", p.size)
-      .add("fps", p.fps)
-      .add("grid_offsets", p.grid_offsets)
-      .add("symmetry", p.symmetry)
-      .add("corner_margin", p.corner_margin)
-      .add("max_position_edit", p.max_position_edit)
-      .add("position_edit_per_metre", p.position_edit_per_metre)
-      .add("max_heading_edit", p.max_heading_edit)
-      .add("heading_edit_per_metre", p.heading_edit_per_metre)
-      .add("min_length", p.min_length)
-      .add("max_duration", p.max_duration)
-      .add("inside_tolerance", p.inside_tolerance)
-      .add("max_jumps", p.max_jumps)
-      .add("jump_window", p.jump_window)
-      .add("jump_fanout", p.jump_fanout)
-      .add("max_starts", p.max_starts)
-      .add("local_minima_only", p.local_minima_only)
-      .add("max_connections_per_side", p.max_connections_per_side)
-      .add("require_omni", p.require_omni)
-      .add("keep_largest_scc", p.keep_largest_scc)
-      .add("similarity_threshold", similar.params.threshold)
-      .add("similarity_velocity_weight", similar.params.velocity_weight)
-      .add("similarity_root_velocity_weight", similar.params.root_velocity_weight)
-      .add("similarity_top_k", similar.params.top_k);
-  JsonObject motion;
-  motion.add("fold_error_m", fold_err)
-      .raw("forward_axis", "[" + JsonObject::number(path.forward_axis.x()) + ", " +
-                               JsonObject::number(path.forward_axis.y()) + ", " +
-                               JsonObject::number(path.forward_axis.z()) + "]");
   JsonObject info;
-  info.add("builder", "tile").add("params", params).add("counts", counts).add("seconds", times).add("motion", motion);
+  info.add("builder", "tile")
+      .add("params", params_json(p, similar.params))
+      .add("counts", counts_json(db, similar, tile, n, pruned, stats))
+      .add("seconds", times)
+      .add("motion", motion_json(fold_err, path));
   info.raw("sources", source_usage_json(usage)).raw("turns", turn_coverage_json(turns));
   lib.build_info = info.str();
   lib.patches.push_back(std::move(tile));
