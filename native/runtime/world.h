@@ -29,68 +29,24 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
-#include <map>
-#include <memory>
 #include <string>
 #include <vector>
 
 #include "library/patch.h"
 #include "runtime/layout.h"
+#include "runtime/moves.h"
 #include "runtime/prop_links.h"
+#include "runtime/prop_slots.h"
+#include "runtime/safety.h"
+#include "runtime/tile_tables.h"
 
 namespace mp {
 
-// The connections of one tile usable under one open-side mask, indexed both
-// ways: by the entry they start at and by the exit they end at.
-struct TileTable {
-  int patch = -1, mask = 0;
-  std::vector<std::int32_t> out_begin, out_conn;  // entries + 1 offsets; connection indices
-  std::vector<std::int32_t> in_begin, in_conn;    // exits + 1 offsets
-  std::vector<std::int32_t> side_count;           // entries x 4: connections per entry leaving through each side
-  // Parallel to out_conn: the exit's side and its partner entry (where the
-  // connection leads, without chasing connection -> exit per move).
-  std::vector<std::uint8_t> out_side;
-  std::vector<std::int32_t> out_partner;
-};
-
-// What a character plays next.
-enum class SegKind : std::uint8_t { Tile = 0, BridgeIn = 1, Patch = 2, BridgeOut = 3 };
-const char* seg_kind_name(SegKind k);
-
-struct Move {
-  SegKind kind = SegKind::Tile;
-  std::int32_t cell = -1;   // Tile: its cell; bridges: Bridge::cell; Patch: the cell under the part's centre
-  std::int32_t patch = -1;  // Tile, Patch: library patch of the connection; bridges: -1
-  std::int32_t conn = -1;   // Tile, Patch: connection index in that patch; bridges: index in the slot's bridges
-  std::int32_t slot = -1, part = -1;  // prop moves: World slot and part
-};
-
-// A move's root samples placed in the world:
-// world (x, y) = (ox, oy) + R(rot) (sample x, y), world yaw = sample yaw + rot.
-struct SampleSpan {
-  const RootSample* samples = nullptr;
-  std::int32_t count = 0;
-  double ox = 0, oy = 0;
-  float cos_rot = 1, sin_rot = 0, rot = 0;
-  void world(const RootSample& s, double& x, double& y) const {
-    x = ox + (cos_rot * s.x - sin_rot * s.y);
-    y = oy + (sin_rot * s.x + cos_rot * s.y);
-  }
-};
-
-// One prop as the world holds it. Layout prop i lives in slot
-// active_slot(i); move_prop makes a new slot and, when characters are still
-// inside, keeps the old one "retired" (no bridge in, the rest playable)
-// until they have left; then it is "dead" (no states). Slots are never
-// renumbered, so a character's Move stays valid.
-struct PropSlot {
-  int instance = -1;
-  bool retired = false, dead = false;
-  PropInstance inst;
-  PropLinks links;
-  std::vector<std::int32_t> part_cell;  // cell under each part's centre (-1 off the grid)
-  std::vector<std::int32_t> entry_base, exit_base;  // per part: state id of entry / exit 0 (current build)
-};
+// The World is composed of three parts, each in its own file: the floor's
+// tile tables (tile_tables.h), the prop slots with their states and moves
+// (prop_slots.h) and the safety of every state (safety.h); the World
+// numbers the states, answers the graph queries and keeps the parts
+// consistent on every change (all or nothing).
 
 // Computes the links of one instance (props::connect_prop by default, see
 // default_prop_connector(); tests pass hand-made links instead).
@@ -99,7 +55,7 @@ PropConnector default_prop_connector();
 
 class World {
  public:
-  static constexpr std::int32_t kFar = std::numeric_limits<std::int32_t>::max();
+  static constexpr std::int32_t kFar = Safety::kFar;
 
   // Validates the layout against the library and builds every table; throws
   // mp::Error naming the cells when a cell needs a mask the tile cannot serve.
@@ -117,10 +73,10 @@ class World {
   CellType effective(int c) const { return effective_[static_cast<size_t>(c)]; }
   CellType requested(int c) const { return layout_.cells[static_cast<size_t>(c)].type; }
   bool present(int c) const { return c >= 0 && effective(c) != CellType::Empty; }
-  int mask(int c) const { return masks_[static_cast<size_t>(c)]; }
+  int mask(int c) const { return tiles_.mask(c); }
   const Patch& patch(int c) const { return lib_->patches[static_cast<size_t>(layout_.cells[static_cast<size_t>(c)].patch)]; }
-  const TileTable& table(int c) const { return *tables_[static_cast<size_t>(c)]; }
-  bool has_table(int c) const { return tables_[static_cast<size_t>(c)] != nullptr; }
+  const TileTable& table(int c) const { return tiles_.table(c); }
+  bool has_table(int c) const { return tiles_.has_table(c); }
   double cell_x(int c) const { return layout_.origin_x + (c % layout_.width) * cell_size_; }
   double cell_y(int c) const { return layout_.origin_y + (c / layout_.width) * cell_size_; }
   double cell_size() const { return cell_size_; }
@@ -144,9 +100,9 @@ class World {
 
   // ---- props ---------------------------------------------------------------
   int prop_count() const { return static_cast<int>(layout_.props.size()); }
-  int slot_count() const { return static_cast<int>(slots_.size()); }
-  const PropSlot& slot(int s) const { return slots_[static_cast<size_t>(s)]; }
-  int active_slot(int instance) const { return active_[static_cast<size_t>(instance)]; }
+  int slot_count() const { return props_.slot_count(); }
+  const PropSlot& slot(int s) const { return props_.slot(s); }
+  int active_slot(int instance) const { return props_.active_slot(instance); }
   // Replace prop `instance` (new pose and links). keep_old: characters are
   // inside the old placement; it stays playable (retired) until drop_slot.
   // Throws (bad links, a layout that then has no safe state) and changes nothing.
@@ -156,7 +112,7 @@ class World {
   // Tile connections currently blocked by props, and bridges that do not
   // serve the current layout (their cells are gone or closed).
   int blocked_connections() const { return blocked_count_; }
-  int idle_bridges() const { return idle_bridges_; }
+  int idle_bridges() const { return props_.idle_bridges(); }
 
   // ---- states ----------------------------------------------------------------
   int state(int c, int entry) const { return state_base_[static_cast<size_t>(c)] + entry; }
@@ -165,28 +121,26 @@ class World {
   bool is_prop_state(int s) const { return s >= tile_state_count(); }
   int state_cell(int s) const;  // tile states only
   // Prop states: slot, part, portal index, and whether it is an exit.
-  int prop_state_slot(int s) const { return pslot_[static_cast<size_t>(s - tile_state_count())]; }
-  int prop_state_part(int s) const { return ppart_[static_cast<size_t>(s - tile_state_count())]; }
-  int prop_state_portal(int s) const { return pportal_[static_cast<size_t>(s - tile_state_count())]; }
-  bool prop_state_is_exit(int s) const { return pexit_[static_cast<size_t>(s - tile_state_count())] != 0; }
+  int prop_state_slot(int s) const { return props_.state_slot(s - tile_state_count()); }
+  int prop_state_part(int s) const { return props_.state_part(s - tile_state_count()); }
+  int prop_state_portal(int s) const { return props_.state_portal(s - tile_state_count()); }
+  bool prop_state_is_exit(int s) const { return props_.state_is_exit(s - tile_state_count()); }
   int prop_entry_state(int slot, int part, int entry) const;
   int prop_exit_state(int slot, int part, int exit) const;
   // Entry side open: a neighbour can deliver a character here.
   bool live(int c, int entry) const;
   // From here a character can walk on walkable cells forever.
-  bool safe(int s) const { return safe_[static_cast<size_t>(s)] != 0; }
-  std::int32_t dist_safe(int s) const { return dist_safe_[static_cast<size_t>(s)]; }
-  std::int32_t dist_goal(int s) const { return dist_goal_.empty() ? kFar : dist_goal_[static_cast<size_t>(s)]; }
-  int safe_state_count() const { return safe_count_; }
-  int safe_floor_state_count() const { return safe_floor_count_; }
+  bool safe(int s) const { return safety_.safe(s); }
+  std::int32_t dist_safe(int s) const { return safety_.dist_safe(s); }
+  std::int32_t dist_goal(int s) const { return safety_.dist_goal(s); }
+  int safe_state_count() const { return safety_.safe_count(); }
+  int safe_floor_state_count() const { return safety_.safe_floor_count(); }
   // Tile connections from safe tile state s to the nearest start of a bridge
   // into layout prop i over safe tile states (0 = a bridge in starts here),
   // up to kPropReach; kPropFar beyond. What draws wandering characters to a prop.
-  static constexpr int kPropReach = 8;
-  static constexpr std::uint8_t kPropFar = 255;
-  int prop_distance(int i, int s) const {
-    return s < tile_state_count() ? prop_dist_[static_cast<size_t>(i)][static_cast<size_t>(s)] : kPropFar;
-  }
+  static constexpr int kPropReach = Safety::kPropReach;
+  static constexpr std::uint8_t kPropFar = Safety::kPropFar;
+  int prop_distance(int i, int s) const { return s < tile_state_count() ? safety_.prop_distance(i, s) : kPropFar; }
 
   // Where connection k of cell c leads: the neighbouring cell and the partner
   // entry there (the state a character is in after playing k).
@@ -205,53 +159,32 @@ class World {
   int move_frames(const Move& m) const { return span(m).count; }
   // A patch connection's exit leads to part part +- 1 (an inner face): that part, else -1.
   int inner_next_part(int slot, int part, int exit) const;
-  int part_count(int slot) const { return static_cast<int>(slots_[static_cast<size_t>(slot)].links.parts.size()); }
+  int part_count(int slot) const { return static_cast<int>(props_.slot(slot).links.parts.size()); }
+  // Every (cell, entry) whose tile connections lead into (c2, e2): f(int c, int e), once per connection.
+  template <class F> void for_each_predecessor(int c2, int e2, F&& f) const;
+
+  // The parts (read-only).
+  const TileTables& tiles() const { return tiles_; }
+  const PropSlots& props() const { return props_; }
 
  private:
-  struct PropEdge {
-    Move move;
-    std::int32_t to = -1;
-  };
   void init_common();
-  void add_slot(int instance, const PropInstance& inst, PropLinks links);
-  void check_links(const PropInstance& inst, const PropLinks& links) const;
   void rebuild();
-  void build_prop_graph();
-  std::shared_ptr<const TileTable> table_for(int patch, int mask);
-  std::shared_ptr<const TileTable> make_table(int patch, int mask, const std::vector<std::int32_t>* blocked) const;
-  void compute_safe();
-  void compute_dist_safe();
-  void compute_dist_goal();
-  void compute_prop_distances();
-  template <class F> void for_each_predecessor(int c2, int e2, F&& f) const;
+  // Masks and tables of every cell; throws listing the cells the library cannot serve.
+  void build_tables();
 
   const Library* lib_;
   Layout layout_;
   double cell_size_ = 0;
   std::vector<CellType> effective_;
   int pending_empty_ = 0;
-  std::vector<std::uint8_t> masks_;
-  std::vector<std::shared_ptr<const TileTable>> tables_;
-  std::map<std::pair<int, int>, std::shared_ptr<const TileTable>> cache_;
-  // per patch: for every entry the exits whose partner it is
-  std::vector<std::vector<std::int32_t>> partner_begin_, partner_exits_;
-  std::vector<std::int32_t> state_base_;
+  TileTables tiles_;
+  std::vector<std::int32_t> state_base_;  // per cell: state id of its entry 0; cells + 1
   int state_total_ = 0;
-  std::vector<std::int32_t> nb_;  // cells x 4 neighbour across each side, -1 outside
-  std::vector<std::uint8_t> safe_;
-  std::vector<std::int32_t> dist_safe_, dist_goal_;
-  int safe_count_ = 0, safe_floor_count_ = 0;
   int goal_ = -1;
-  // props
-  std::vector<PropSlot> slots_;
-  std::vector<std::int32_t> active_;                 // layout prop -> slot
-  std::vector<std::int32_t> pslot_, ppart_, pportal_;  // per prop state
-  std::vector<std::uint8_t> pexit_;
-  std::vector<std::int32_t> xout_begin_;             // state_count + 1
-  std::vector<PropEdge> xout_;
-  std::vector<std::int32_t> xin_begin_, xin_;         // sources of the prop edges into each state
-  int blocked_count_ = 0, idle_bridges_ = 0;
-  std::vector<std::vector<std::uint8_t>> prop_dist_;  // per layout prop, per tile state
+  PropSlots props_;
+  int blocked_count_ = 0;
+  Safety safety_;
 };
 
 template <class F>
@@ -265,7 +198,7 @@ void World::for_each_move(int s, F&& f) const {
       m.kind = SegKind::Tile;
       m.cell = c;
       m.patch = layout_.cells[static_cast<size_t>(c)].patch;
-      const std::int32_t* nb = &nb_[static_cast<size_t>(c) * 4];
+      const std::int32_t* nb = tiles_.neighbours(c);
       for (std::int32_t q = t.out_begin[static_cast<size_t>(e)]; q < t.out_begin[static_cast<size_t>(e) + 1]; ++q) {
         m.conn = t.out_conn[static_cast<size_t>(q)];
         const int c2 = nb[t.out_side[static_cast<size_t>(q)]];
@@ -273,8 +206,32 @@ void World::for_each_move(int s, F&& f) const {
       }
     }
   }
-  for (std::int32_t q = xout_begin_[static_cast<size_t>(s)]; q < xout_begin_[static_cast<size_t>(s) + 1]; ++q)
-    f(static_cast<const Move&>(xout_[static_cast<size_t>(q)].move), static_cast<int>(xout_[static_cast<size_t>(q)].to));
+  const std::vector<std::int32_t>& out_begin = props_.out_begin();
+  const std::vector<PropEdge>& out = props_.out();
+  for (std::int32_t q = out_begin[static_cast<size_t>(s)]; q < out_begin[static_cast<size_t>(s) + 1]; ++q)
+    f(static_cast<const Move&>(out[static_cast<size_t>(q)].move), static_cast<int>(out[static_cast<size_t>(q)].to));
+}
+
+template <class F>
+void World::for_each_predecessor(int c2, int e2, F&& f) const {
+  // The cell c on the entry's side delivers into (c2, e2) through the exits
+  // whose partner is e2; every connection of c ending at such an exit leads here.
+  const Patch& p2 = patch(c2);
+  const int c = layout_.neighbour(c2, p2.entries[static_cast<size_t>(e2)].side);
+  if (!present(c) || !has_table(c) ||
+      layout_.cells[static_cast<size_t>(c)].patch != layout_.cells[static_cast<size_t>(c2)].patch)
+    return;
+  const TileTable& t = table(c);
+  const int p = layout_.cells[static_cast<size_t>(c)].patch;
+  const Patch& patch_c = lib_->patches[static_cast<size_t>(p)];
+  const auto& pb = tiles_.partner_begin(p);
+  const auto& px = tiles_.partner_exits(p);
+  for (std::int32_t i = pb[static_cast<size_t>(e2)]; i < pb[static_cast<size_t>(e2) + 1]; ++i) {
+    const int x = px[static_cast<size_t>(i)];
+    if (patch_c.exits[static_cast<size_t>(x)].side != opposite(p2.entries[static_cast<size_t>(e2)].side)) continue;
+    for (std::int32_t q = t.in_begin[static_cast<size_t>(x)]; q < t.in_begin[static_cast<size_t>(x) + 1]; ++q)
+      f(c, patch_c.connections[static_cast<size_t>(t.in_conn[static_cast<size_t>(q)])].entry);
+  }
 }
 
 // Inline: avoidance asks for the spans of every neighbour's segment.
@@ -289,7 +246,7 @@ inline SampleSpan World::span(const Move& m) const {
       sp.ox = cell_x(m.cell);
       sp.oy = cell_y(m.cell);
     } else {
-      const PlacedPart& pp = slots_[static_cast<size_t>(m.slot)].links.parts[static_cast<size_t>(m.part)];
+      const PlacedPart& pp = props_.slot(m.slot).links.parts[static_cast<size_t>(m.part)];
       sp.ox = pp.x;
       sp.oy = pp.y;
       sp.rot = static_cast<float>(pp.yaw);
@@ -297,7 +254,7 @@ inline SampleSpan World::span(const Move& m) const {
       sp.sin_rot = static_cast<float>(std::sin(pp.yaw));
     }
   } else {
-    const Bridge& b = slots_[static_cast<size_t>(m.slot)].links.bridges[static_cast<size_t>(m.conn)];
+    const Bridge& b = props_.slot(m.slot).links.bridges[static_cast<size_t>(m.conn)];
     sp.samples = b.samples.data();
     sp.count = static_cast<std::int32_t>(b.samples.size());
   }
