@@ -1,4 +1,6 @@
-// Crowd construction, spawning and planning (phase 1 of step()).
+// Crowd construction, spawning and planning (phase 1 of step()); the parts
+// it composes: avoidance (crowd_avoidance.h), encounter measurement
+// (crowd_encounters.h) and pose synthesis (crowd_synthesis.h, phase 2).
 #include "runtime/crowd.h"
 
 #include <algorithm>
@@ -24,37 +26,10 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
       params_(params),
       world_(lib, layout, connect ? connect : default_prop_connector()),
       connect_(connect ? std::move(connect) : default_prop_connector()) {
-  require(params.characters >= 1 && params.characters <= limits::kMaxCharacters,
-          "characters must be from 1 to " + std::to_string(limits::kMaxCharacters) + ", got " +
-              std::to_string(params.characters));
-  require(std::isfinite(params.avoidance_radius) && params.avoidance_radius >= 0,
-          "avoidance_radius must be >= 0 metres");
-  require(std::isfinite(params.blend_halflife) && params.blend_halflife >= 0, "blend_halflife must be >= 0 seconds");
-  require(params.avoid_stride >= 1, "avoid_stride must be >= 1");
-  require(params.avoid_horizon >= 0, "avoid_horizon must be >= 0 frames");
-  require(params.goal_detour >= 0, "goal_detour must be >= 0");
-  require(params.threads >= 1, "threads must be >= 1");
-  require(std::isfinite(params.stay_seconds) && params.stay_seconds >= 0, "stay_seconds must be >= 0 seconds");
-  require(params.prop_attraction >= 0 && params.prop_attraction <= World::kPropReach,
-          "prop_attraction must be in [0, " + std::to_string(World::kPropReach) + "] connections");
+  check_params();
   if (params_.encounter_radius < 0) params_.encounter_radius = params.avoidance_radius > 0 ? params.avoidance_radius : 0.4;
-  const LibraryMotion& mo = lib.motion;
-  J_ = mo.skeleton.size();
-  require(J_ > 0 && mo.frame_count() > 0 && mo.fps > 0, "library has no motion (no skeleton, frames or frame rate)");
-  require(mo.root_offsets.size() == static_cast<size_t>(mo.frame_count()) * 3,
-          "library motion: root_offsets size does not match its frames");
-  // The runtime indexes samples and frames blindly in its hot loops: check them once.
-  for (const Patch& p : lib.patches) {
-    if (p.kind != PatchKind::Tile) continue;
-    for (const Connection& cn : p.connections)
-      if (!(cn.first_sample >= 0 && cn.sample_count >= 0 &&
-            static_cast<size_t>(cn.first_sample) + static_cast<size_t>(cn.sample_count) <= p.samples.size()))
-        fail("library tile '" + p.name + "': a connection's samples lie outside the tile's sample list");
-    for (const RootSample& s : p.samples)
-      if (!(s.frame >= 0 && s.frame < mo.frame_count()))
-        fail("library tile '" + p.name + "': a root sample plays frame " + std::to_string(s.frame) +
-             " but the motion has " + std::to_string(mo.frame_count()) + " frames");
-  }
+  check_library();
+  J_ = lib.motion.skeleton.size();
   for (const Cell& c : world_.layout().cells)
     if (c.type != CellType::Empty) {
       default_patch_ = c.patch;
@@ -70,31 +45,60 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
     require(c >= 0 && c < world_.cell_count() && world_.present(c),
             "spawn cell index " + std::to_string(c) + " is outside the layout or empty");
   const int n = world_.cell_count();
-  cell_chars_.assign(static_cast<size_t>(n), {});
+  avoidance_ = Avoidance(params.characters, n, params.avoidance_radius, params.avoid_stride, params.avoid_horizon);
+  encounters_ = EncounterMeter(params_.encounter_radius);
   entering_.assign(static_cast<size_t>(n), 0);
   inside_.assign(static_cast<size_t>(world_.prop_count()), 0);
   seekers_.assign(static_cast<size_t>(world_.prop_count()), 0);
   slot_inside_.assign(static_cast<size_t>(world_.slot_count()), 0);
   stats_.props.assign(static_cast<size_t>(world_.prop_count()), PropUseStats{});
-  setup_ = make_measure_setup(mo, params.measure_params);
-  floor_root_ = detect_floor_root(mo, setup_.offsets);
-  if (floor_root_.active) floor_root_.heading_offset = heading_corrections(lib);
-  if (params.measure) source_ = measure_source(lib, setup_);
-  blend_.resize(static_cast<size_t>(params.characters));
-  for (auto& b : blend_) {
-    b.prev.assign(static_cast<size_t>(J_) * 4, 0);
-    b.prev2.assign(static_cast<size_t>(J_) * 4, 0);
-    b.off_x.assign(static_cast<size_t>(J_ + 1) * 3, 0);
-    b.off_v.assign(static_cast<size_t>(J_ + 1) * 3, 0);
-    b.meter = Meter(&setup_);
-  }
+  synth_ = std::make_unique<PoseSynthesis>(lib, params.measure_params, params.characters, params.blend_halflife,
+                                           params.measure);
+  if (params.measure) source_ = measure_source(lib, synth_->setup());
   spawn();
+}
+
+void Crowd::check_params() const {
+  const CrowdParams& params = params_;
+  require(params.characters >= 1 && params.characters <= limits::kMaxCharacters,
+          "characters must be from 1 to " + std::to_string(limits::kMaxCharacters) + ", got " +
+              std::to_string(params.characters));
+  require(std::isfinite(params.avoidance_radius) && params.avoidance_radius >= 0,
+          "avoidance_radius must be >= 0 metres");
+  require(std::isfinite(params.blend_halflife) && params.blend_halflife >= 0, "blend_halflife must be >= 0 seconds");
+  require(params.avoid_stride >= 1, "avoid_stride must be >= 1");
+  require(params.avoid_horizon >= 0, "avoid_horizon must be >= 0 frames");
+  require(params.goal_detour >= 0, "goal_detour must be >= 0");
+  require(params.threads >= 1, "threads must be >= 1");
+  require(std::isfinite(params.stay_seconds) && params.stay_seconds >= 0, "stay_seconds must be >= 0 seconds");
+  require(params.prop_attraction >= 0 && params.prop_attraction <= World::kPropReach,
+          "prop_attraction must be in [0, " + std::to_string(World::kPropReach) + "] connections");
+}
+
+void Crowd::check_library() const {
+  const LibraryMotion& mo = lib_->motion;
+  require(mo.skeleton.size() > 0 && mo.frame_count() > 0 && mo.fps > 0,
+          "library has no motion (no skeleton, frames or frame rate)");
+  require(mo.root_offsets.size() == static_cast<size_t>(mo.frame_count()) * 3,
+          "library motion: root_offsets size does not match its frames");
+  // The runtime indexes samples and frames blindly in its hot loops: check them once.
+  for (const Patch& p : lib_->patches) {
+    if (p.kind != PatchKind::Tile) continue;
+    for (const Connection& cn : p.connections)
+      if (!(cn.first_sample >= 0 && cn.sample_count >= 0 &&
+            static_cast<size_t>(cn.first_sample) + static_cast<size_t>(cn.sample_count) <= p.samples.size()))
+        fail("library tile '" + p.name + "': a connection's samples lie outside the tile's sample list");
+    for (const RootSample& s : p.samples)
+      if (!(s.frame >= 0 && s.frame < mo.frame_count()))
+        fail("library tile '" + p.name + "': a root sample plays frame " + std::to_string(s.frame) +
+             " but the motion has " + std::to_string(mo.frame_count()) + " frames");
+  }
 }
 
 void Crowd::reset_stats() {
   stats_ = CrowdStats{};
   stats_.props.assign(static_cast<size_t>(world_.prop_count()), PropUseStats{});
-  close_prev_.clear();
+  encounters_.reset();
 }
 
 void Crowd::world_xy(const Segment& s, std::int64_t t, double& x, double& y) const {
@@ -122,57 +126,61 @@ void Crowd::spawn() {
   }
   require(!anywhere.empty(), "no entry to spawn at: no walkable route keeps walking (or reaches the goal)");
   std::vector<std::pair<double, double>> starts;
-  const double r2 = params_.encounter_radius * params_.encounter_radius;
   for (int k = 0; k < N; ++k) {
     Character& ch = chars_[static_cast<size_t>(k)];
     ch.rng = SplitMix64::stream(params_.seed, static_cast<std::uint64_t>(k));
     ch.asked.assign(static_cast<size_t>(world_.prop_count()), 0);
-    std::vector<std::int32_t> local;
-    const std::vector<std::int32_t>* pool = &anywhere;
-    if (!params_.spawn_cells.empty()) {
-      const int c = params_.spawn_cells[static_cast<size_t>(k) % params_.spawn_cells.size()];
-      std::vector<std::int32_t> any_live;
-      for (int e = 0; e < static_cast<int>(world_.patch(c).entries.size()); ++e) {
-        if (!world_.live(c, e)) continue;
-        const int s = world_.state(c, e);
-        any_live.push_back(s);
-        if (world_.safe(s) && (!goal || world_.dist_goal(s) != World::kFar)) local.push_back(s);
-      }
-      require(!any_live.empty(), "spawn cell " + cell_name(world_.layout(), c) + " has no usable entry");
-      if (goal && local.empty())
-        fail("spawn cell " + cell_name(world_.layout(), c) + ": the goal cannot be reached from it on walkable cells");
-      if (local.empty()) local = any_live;  // e.g. a forbidden spawn cell: the character walks off it
-      pool = &local;
-    }
-    // A few draws to start away from characters already placed.
-    int state = -1;
-    double sx = 0, sy = 0;
-    for (int attempt = 0; attempt < 32; ++attempt) {
-      state = (*pool)[ch.rng.below(static_cast<std::uint32_t>(pool->size()))];
-      const int c = world_.state_cell(state);
-      const Portal& en = world_.patch(c).entries[static_cast<size_t>(state - world_.state(c, 0))];
-      sx = world_.cell_x(c) + en.x;
-      sy = world_.cell_y(c) + en.y;
-      bool clear = true;
-      for (const auto& p : starts)
-        if ((p.first - sx) * (p.first - sx) + (p.second - sy) * (p.second - sy) < r2) {
-          clear = false;
-          break;
-        }
-      if (clear) break;
-    }
-    starts.emplace_back(sx, sy);
+    const int state = spawn_state(ch, k, anywhere, goal, starts);
     commit(k, choose(k, state, 0));
   }
   for (int k = 0; k < N; ++k) window_[static_cast<size_t>(k)].push_back(chars_[static_cast<size_t>(k)].seg);
+}
+
+int Crowd::spawn_state(Character& ch, int k, const std::vector<std::int32_t>& anywhere, bool goal,
+                       std::vector<std::pair<double, double>>& starts) {
+  std::vector<std::int32_t> local;
+  const std::vector<std::int32_t>* pool = &anywhere;
+  if (!params_.spawn_cells.empty()) {
+    const int c = params_.spawn_cells[static_cast<size_t>(k) % params_.spawn_cells.size()];
+    std::vector<std::int32_t> any_live;
+    for (int e = 0; e < static_cast<int>(world_.patch(c).entries.size()); ++e) {
+      if (!world_.live(c, e)) continue;
+      const int s = world_.state(c, e);
+      any_live.push_back(s);
+      if (world_.safe(s) && (!goal || world_.dist_goal(s) != World::kFar)) local.push_back(s);
+    }
+    require(!any_live.empty(), "spawn cell " + cell_name(world_.layout(), c) + " has no usable entry");
+    if (goal && local.empty())
+      fail("spawn cell " + cell_name(world_.layout(), c) + ": the goal cannot be reached from it on walkable cells");
+    if (local.empty()) local = any_live;  // e.g. a forbidden spawn cell: the character walks off it
+    pool = &local;
+  }
+  // A few draws to start away from characters already placed.
+  const double r2 = params_.encounter_radius * params_.encounter_radius;
+  int state = -1;
+  double sx = 0, sy = 0;
+  for (int attempt = 0; attempt < 32; ++attempt) {
+    state = (*pool)[ch.rng.below(static_cast<std::uint32_t>(pool->size()))];
+    const int c = world_.state_cell(state);
+    const Portal& en = world_.patch(c).entries[static_cast<size_t>(state - world_.state(c, 0))];
+    sx = world_.cell_x(c) + en.x;
+    sy = world_.cell_y(c) + en.y;
+    bool clear = true;
+    for (const auto& p : starts)
+      if ((p.first - sx) * (p.first - sx) + (p.second - sy) * (p.second - sy) < r2) {
+        clear = false;
+        break;
+      }
+    if (clear) break;
+  }
+  starts.emplace_back(sx, sy);
+  return state;
 }
 
 void Crowd::commit(int k, Segment s) {
   Character& ch = chars_[static_cast<size_t>(k)];
   const Move& old = ch.seg.move;
   if (old.cell >= 0) {
-    auto& list = cell_chars_[static_cast<size_t>(old.cell)];
-    list.erase(std::find(list.begin(), list.end(), k));
     if (ch.entering >= 0) --entering_[static_cast<size_t>(ch.entering)];
     if (old.kind == SegKind::BridgeOut) {
       // Out of the prop: it has room again; a row crossed end to end counts.
@@ -186,16 +194,10 @@ void Crowd::commit(int k, Segment s) {
       ch.entered_part = -1;
     }
   }
-  const bool was_prop = old.cell >= 0 && old.kind != SegKind::Tile, is_prop = s.move.kind != SegKind::Tile;
-  if (was_prop != is_prop) {
-    if (is_prop) prop_chars_.insert(std::lower_bound(prop_chars_.begin(), prop_chars_.end(), k), k);
-    else prop_chars_.erase(std::lower_bound(prop_chars_.begin(), prop_chars_.end(), k));
-  }
+  avoidance_.place(world_, k, s);
   ch.seg = s;
   ch.seg_end = s.start + world_.move_frames(s.move);
-  segment_box(s.move, ch.box);
   ++stats_.segments[static_cast<int>(s.move.kind)];
-  cell_chars_[static_cast<size_t>(s.move.cell)].push_back(k);
   ch.entering = -1;
   if (s.move.kind == SegKind::Tile || s.move.kind == SegKind::BridgeOut) {
     const int to = world_.destination(s.move);
@@ -230,7 +232,7 @@ bool Crowd::oncoming(const Move& bridge_in) const {
   // another part is still inside would meet them head-on in the middle,
   // past what the avoidance horizon sees when the bridge is chosen.
   if (world_.part_count(bridge_in.slot) <= 1) return false;
-  for (std::int32_t o : prop_chars_) {
+  for (std::int32_t o : avoidance_.prop_characters()) {
     const Character& oc = chars_[static_cast<size_t>(o)];
     if (oc.seg.move.slot == bridge_in.slot && oc.entered_part >= 0 && oc.entered_part != bridge_in.part &&
         oc.seg.move.kind != SegKind::BridgeOut)
@@ -255,196 +257,78 @@ void Crowd::set_seeking(Character& ch, int inst) {
   if (inst >= 0) ++seekers_[static_cast<size_t>(inst)];
 }
 
-namespace {
-
-// Ground position of a connection played from `start`, at frame f. Past its
-// end it is extrapolated along the last sample velocity: the character is
-// committed to keep going through the exit, so that space is as good as reserved.
-struct Track {
-  SampleSpan sp;
-  std::int64_t start;
-  // Hot (every avoidance check, every few frames): kept small so it inlines.
-  inline void at(std::int64_t f, double& x, double& y) const {
-    const std::int64_t i = f - start;
-    if (i < sp.count) {
-      const RootSample& s = sp.samples[i];
-      if (sp.rot == 0.f) {  // tile connections and bridges: a shift only
-        x = sp.ox + s.x;
-        y = sp.oy + s.y;
-      } else {
-        sp.world(s, x, y);
-      }
-      return;
-    }
-    beyond(i, x, y);
-  }
-  void beyond(std::int64_t i, double& x, double& y) const {
-    const std::int64_t n = sp.count;
-    double ax, ay, bx, by;
-    sp.world(sp.samples[n - 1], ax, ay);
-    sp.world(sp.samples[n >= 2 ? n - 2 : n - 1], bx, by);
-    const double k = static_cast<double>(i - n + 1);
-    x = ax + (ax - bx) * k;
-    y = ay + (ay - by) * k;
-  }
+struct Crowd::Option {
+  std::int64_t cost;
+  std::uint64_t key;  // random tie-break
+  Move move;
+  static bool by_cost(const Option& a, const Option& b) { return a.cost != b.cost ? a.cost < b.cost : a.key < b.key; }
 };
 
-}  // namespace
-
-void Crowd::segment_box(const Move& m, double* box) const {
-  // Every ground point Track::at can return for this move: its samples and
-  // the straight extrapolation avoid_horizon frames past its end.
-  const SampleSpan sp = world_.span(m);
-  box[0] = box[1] = std::numeric_limits<double>::max();
-  box[2] = box[3] = std::numeric_limits<double>::lowest();
-  auto add = [&](double x, double y) {
-    box[0] = std::min(box[0], x);
-    box[1] = std::min(box[1], y);
-    box[2] = std::max(box[2], x);
-    box[3] = std::max(box[3], y);
-  };
-  double x = 0, y = 0;
-  for (std::int32_t i = 0; i < sp.count; ++i) {
-    sp.world(sp.samples[i], x, y);
-    add(x, y);
-  }
-  if (sp.count > 0) {
-    double px, py;
-    sp.world(sp.samples[sp.count >= 2 ? sp.count - 2 : 0], px, py);
-    const double h = static_cast<double>(params_.avoid_horizon);
-    add(x + (x - px) * h, y + (y - py) * h);
-  }
-  // float samples placed in double: a hair of slack so the box test never cuts a pair Track would see
-  box[0] -= 1e-4;
-  box[1] -= 1e-4;
-  box[2] += 1e-4;
-  box[3] += 1e-4;
-}
-
-bool Crowd::conflicts(int k, const Move& m, std::int64_t t, double* min_d) const {
-  const double r = params_.avoidance_radius, r2 = r * r;
-  const Track mine{world_.span(m), t};
-  const std::int64_t n_mine = mine.sp.count;
-  const Layout& L = world_.layout();
-  const std::int64_t H = params_.avoid_horizon;
-  double best = 1e18;
-  const int stride = params_.avoid_stride;
-  double mb[4];
-  segment_box(m, mb);
-  // Others are listed in the cell of their segment (a tile connection stays
-  // in its cell, its extrapolation spills into the next): look at the cells
-  // under this move's box grown by the radius, and one ring more. Bridges
-  // and prop patches can reach further than one cell from the cell they are
-  // listed in: those (few) characters are checked wherever they are listed.
-  const double cs = world_.cell_size();
-  auto cell_i = [&](double x) {
-    const double f = std::floor((x - L.origin_x) / cs);
-    return static_cast<int>(std::max(-1.0, std::min(f, static_cast<double>(L.width))));
-  };
-  auto cell_j = [&](double y) {
-    const double f = std::floor((y - L.origin_y) / cs);
-    return static_cast<int>(std::max(-1.0, std::min(f, static_cast<double>(L.height))));
-  };
-  const int ci = m.cell % L.width, cj = m.cell / L.width;
-  const int i0 = std::max(0, std::min(ci, cell_i(mb[0] - r)) - 1), i1 = std::min(L.width - 1, std::max(ci, cell_i(mb[2] + r)) + 1);
-  const int j0 = std::max(0, std::min(cj, cell_j(mb[1] - r)) - 1), j1 = std::min(L.height - 1, std::max(cj, cell_j(mb[3] + r)) + 1);
-  // true: within the radius (and the caller only wants to know that)
-  auto check = [&](std::int32_t o) {
-    if (o == k) return false;
-    const Character& oc = chars_[static_cast<size_t>(o)];
-    if (oc.box[0] > mb[2] + r || oc.box[2] < mb[0] - r || oc.box[1] > mb[3] + r || oc.box[3] < mb[1] - r) return false;
-    const Segment& os = oc.seg;
-    const Track other{world_.span(os.move), os.start};
-    const std::int64_t n_other = other.sp.count;
-    // Both committed (plus the extrapolated horizon past either end).
-    const std::int64_t lo = std::max(t, os.start);
-    const std::int64_t hi = std::min(t + n_mine + H, os.start + n_other + H);
-    for (std::int64_t f = lo; f < hi; f += stride) {
-      if (f >= t + n_mine && f >= os.start + n_other) break;  // both extrapolated: unknown
-      double ax, ay, bx, by;
-      mine.at(f, ax, ay);
-      other.at(f, bx, by);
-      const double d2 = (ax - bx) * (ax - bx) + (ay - by) * (ay - by);
-      if (d2 < best) {
-        best = d2;
-        if (d2 < r2 && !min_d) return true;
-      }
-    }
-    return false;
-  };
-  for (int j = j0; j <= j1; ++j)
-    for (int i = i0; i <= i1; ++i)
-      for (std::int32_t o : cell_chars_[static_cast<size_t>(L.index(i, j))])
-        if (check(o)) return true;
-  for (std::int32_t o : prop_chars_) {
-    const int oc = chars_[static_cast<size_t>(o)].seg.move.cell;
-    const int oi = oc % L.width, oj = oc / L.width;
-    if (oi >= i0 && oi <= i1 && oj >= j0 && oj <= j1) continue;  // seen above
-    if (check(o)) return true;
-  }
-  if (min_d) *min_d = std::sqrt(best);
-  return best < r2;
-}
-
-Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
-  ++stats_.decisions;
-  Character& ch = chars_[static_cast<size_t>(k)];
-  const bool prop_state = world_.is_prop_state(s);
-  if (!prop_state) {
-    const int c = world_.state_cell(s);
-    if (!(world_.present(c) && world_.has_table(c)))
-      fail("character " + std::to_string(k) + " reached cell " + cell_name(world_.layout(), c) + ", which has no tile");
-  }
-  const bool safe = world_.safe(s);
-  const bool goal = params_.behaviour == Behaviour::Goal && world_.goal() >= 0 && safe &&
-                    world_.dist_goal(s) != World::kFar;
-  struct Option {
-    std::int64_t cost;
-    std::uint64_t key;
-    Move move;
-  };
-  std::vector<Option> options, bridges;
+struct Crowd::Context {
+  int state = -1;
+  bool prop_state = false, safe = false, goal = false;
   // What kind of place this is decides the preference among its moves.
   PatchKind here = PatchKind::Tile;
   int entry_face = -1;
   double stay_target = -1;  // [frames]
-  if (prop_state && !world_.prop_state_is_exit(s)) {
+  int seek = -1;            // layout prop the character heads for
+};
+
+Crowd::Context Crowd::context(int k, int s) {
+  Character& ch = chars_[static_cast<size_t>(k)];
+  Context cx;
+  cx.state = s;
+  cx.prop_state = world_.is_prop_state(s);
+  if (!cx.prop_state) {
+    const int c = world_.state_cell(s);
+    if (!(world_.present(c) && world_.has_table(c)))
+      fail("character " + std::to_string(k) + " reached cell " + cell_name(world_.layout(), c) + ", which has no tile");
+  }
+  cx.safe = world_.safe(s);
+  cx.goal = params_.behaviour == Behaviour::Goal && world_.goal() >= 0 && cx.safe && world_.dist_goal(s) != World::kFar;
+  if (cx.prop_state && !world_.prop_state_is_exit(s)) {
     const PropSlot& sl = world_.slot(world_.prop_state_slot(s));
     const Patch& pp = lib_->patches[static_cast<size_t>(sl.links.parts[static_cast<size_t>(world_.prop_state_part(s))].patch)];
-    here = pp.kind;
-    entry_face = pp.entries[static_cast<size_t>(world_.prop_state_portal(s))].face;
-    if (here == PatchKind::Prop && params_.stay_seconds > 0)
-      stay_target = params_.stay_seconds * fps() * (0.5 + ch.rng.uniform());
+    cx.here = pp.kind;
+    cx.entry_face = pp.entries[static_cast<size_t>(world_.prop_state_portal(s))].face;
+    if (cx.here == PatchKind::Prop && params_.stay_seconds > 0)
+      cx.stay_target = params_.stay_seconds * fps() * (0.5 + ch.rng.uniform());
   }
+  return cx;
+}
+
+int Crowd::decide_seeking(Character& ch, int s) {
   // Wandering near a free prop: decide once per approach whether to use it.
-  int seek = -1;
-  if (!prop_state && safe && !goal && world_.prop_count() > 0) {
-    // Give up when somebody was quicker (ask again when it is free) or when
-    // avoidance has taken it out of the radius (plus the one connection of slack).
-    if (ch.seeking >= 0 && (!has_room_instance(ch.seeking) ||
-                            world_.prop_distance(ch.seeking, s) > params_.prop_attraction + 1)) {
-      ch.asked[static_cast<size_t>(ch.seeking)] = 0;
-      set_seeking(ch, -1);
-    }
-    for (int i = 0; i < world_.prop_count(); ++i) {
-      const int d = world_.prop_distance(i, s);
-      if (d > params_.prop_attraction) {
-        ch.asked[static_cast<size_t>(i)] = 0;  // out of its radius: may ask again next time
-        continue;
-      }
-      // A full prop, or one enough others are already heading for (inside +
-      // heading <= capacity), draws nobody from afar: a crowd would only
-      // converge on it and stand round it. Asked again once it has room.
-      // Where a bridge in starts (d = 0) a free prop may be taken anyway
-      // (nobody has to walk anywhere for that); the one heading for it gives up.
-      if (ch.seeking >= 0 || ch.asked[static_cast<size_t>(i)]) continue;
-      if (!(has_room_to_seek(i) || (d == 0 && has_room_instance(i)))) continue;
-      ch.asked[static_cast<size_t>(i)] = 1;
-      if (ch.rng.uniform() < world_.layout().props[static_cast<size_t>(i)].use_probability) set_seeking(ch, i);
-    }
-    seek = ch.seeking;
+  // Give up when somebody was quicker (ask again when it is free) or when
+  // avoidance has taken it out of the radius (plus the one connection of slack).
+  if (ch.seeking >= 0 && (!has_room_instance(ch.seeking) ||
+                          world_.prop_distance(ch.seeking, s) > params_.prop_attraction + 1)) {
+    ch.asked[static_cast<size_t>(ch.seeking)] = 0;
+    set_seeking(ch, -1);
   }
-  world_.for_each_move(s, [&](const Move& m, int to) {
+  for (int i = 0; i < world_.prop_count(); ++i) {
+    const int d = world_.prop_distance(i, s);
+    if (d > params_.prop_attraction) {
+      ch.asked[static_cast<size_t>(i)] = 0;  // out of its radius: may ask again next time
+      continue;
+    }
+    // A full prop, or one enough others are already heading for (inside +
+    // heading <= capacity), draws nobody from afar: a crowd would only
+    // converge on it and stand round it. Asked again once it has room.
+    // Where a bridge in starts (d = 0) a free prop may be taken anyway
+    // (nobody has to walk anywhere for that); the one heading for it gives up.
+    if (ch.seeking >= 0 || ch.asked[static_cast<size_t>(i)]) continue;
+    if (!(has_room_to_seek(i) || (d == 0 && has_room_instance(i)))) continue;
+    ch.asked[static_cast<size_t>(i)] = 1;
+    if (ch.rng.uniform() < world_.layout().props[static_cast<size_t>(i)].use_probability) set_seeking(ch, i);
+  }
+  return ch.seeking;
+}
+
+void Crowd::gather_options(Character& ch, const Context& cx, std::vector<Option>& options, std::vector<Option>& bridges) {
+  const bool safe = cx.safe, goal = cx.goal;
+  const int seek = cx.seek;
+  world_.for_each_move(cx.state, [&](const Move& m, int to) {
     if (to < 0) return;
     if (m.kind == SegKind::BridgeIn) {
       // Offered only into a safe prop entry, from safe ground, when there is room.
@@ -464,92 +348,115 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
       cost = world_.dist_safe(to);
     }
     if (safe && m.kind == SegKind::Patch) {
-      if (stay_target >= 0) {
-        cost = std::llround(std::abs(world_.move_frames(m) - stay_target));
-      } else if (here == PatchKind::ExtensibleEnd || here == PatchKind::ExtensibleMiddle) {
+      if (cx.stay_target >= 0) {
+        cost = std::llround(std::abs(world_.move_frames(m) - cx.stay_target));
+      } else if (cx.here == PatchKind::ExtensibleEnd || cx.here == PatchKind::ExtensibleMiddle) {
         // Rows are crossed: prefer leaving through the face opposite the entry.
         const Patch& pp = lib_->patches[static_cast<size_t>(m.patch)];
         const int exit_face = pp.exits[static_cast<size_t>(pp.connections[static_cast<size_t>(m.conn)].exit)].face;
-        cost = cost * 2 + (exit_face == entry_face ? 1 : 0);
+        cost = cost * 2 + (exit_face == cx.entry_face ? 1 : 0);
       }
     }
     options.push_back({cost, ch.rng.next(), m});
   });
-  auto by_cost = [](const Option& a, const Option& b) { return a.cost != b.cost ? a.cost < b.cost : a.key < b.key; };
-  // Heading for a prop and at one of its bridges: take the first that keeps
-  // the avoidance radius. If none does, walk on like anybody else (the
-  // options below, still heading for it); a bridge that comes too close is
-  // taken only when every other move comes closer still.
-  const Option* bridge_pick = nullptr;
-  double bridge_d = -1;
-  if (seek >= 0 && !bridges.empty()) {
-    std::sort(bridges.begin(), bridges.end(), by_cost);
-    for (const Option& b : bridges) {
-      if (world_.slot(b.move.slot).instance != seek) continue;
-      if (oncoming(b.move)) continue;
-      if (params_.avoidance_radius <= 0) return {b.move, t};
-      double d = 0;
-      if (!conflicts(k, b.move, t, &d)) return {b.move, t};
-      if (d > bridge_d + 1e-9) {
-        bridge_d = d;
-        bridge_pick = &b;
-      }
+}
+
+bool Crowd::seek_bridge(int k, const Context& cx, std::vector<Option>& bridges, std::int64_t t, Move& take,
+                        const Option*& closest, double& closest_d) const {
+  // Take the first that keeps the avoidance radius. If none does, walk on
+  // like anybody else (still heading for it); a bridge that comes too close
+  // is taken only when every other move comes closer still.
+  std::sort(bridges.begin(), bridges.end(), Option::by_cost);
+  for (const Option& b : bridges) {
+    if (world_.slot(b.move.slot).instance != cx.seek) continue;
+    if (oncoming(b.move)) continue;
+    double d = 0;
+    if (params_.avoidance_radius <= 0 || !conflicts(k, b.move, t, &d)) {
+      take = b.move;
+      return true;
     }
-  } else if (goal) {
-    for (const Option& b : bridges)  // a prop on the way is a route like any other
-      if (!oncoming(b.move)) options.push_back(b);
+    if (d > closest_d + 1e-9) {
+      closest_d = d;
+      closest = &b;
+    }
   }
-  if (options.empty() && bridge_pick) return {bridge_pick->move, t};
-  if (options.empty()) {
-    ++stats_.dead_ends;
-    fail("dead end: character " + std::to_string(k) + " at state " + std::to_string(s) +
-         (prop_state ? " (in prop '" + world_.slot(world_.prop_state_slot(s)).inst.name + "')"
-                     : " (cell " + cell_name(world_.layout(), world_.state_cell(s)) + ")") +
-         " has no move (library, links or layout tables are inconsistent)");
-  }
+  return false;
+}
+
+void Crowd::dead_end(int k, const Context& cx) {
+  ++stats_.dead_ends;
+  const int s = cx.state;
+  fail("dead end: character " + std::to_string(k) + " at state " + std::to_string(s) +
+       (cx.prop_state ? " (in prop '" + world_.slot(world_.prop_state_slot(s)).inst.name + "')"
+                      : " (cell " + cell_name(world_.layout(), world_.state_cell(s)) + ")") +
+       " has no move (library, links or layout tables are inconsistent)");
+}
+
+Move Crowd::pick_option(int k, const Context& cx, std::vector<Option>& options, const Option* bridge_pick,
+                        double bridge_d, std::int64_t t) {
   std::int64_t best = options[0].cost;
   for (const Option& o : options) best = std::min(best, o.cost);
-  const bool ranked = stay_target >= 0;  // stays: nearest duration first, no cut
-  const std::int64_t limit = ranked ? std::numeric_limits<std::int64_t>::max()
-                             : goal  ? best + params_.goal_detour * (here == PatchKind::Tile || here == PatchKind::Prop ? 1 : 2)
-                             : seek >= 0 ? best + 1  // heading for a prop: one connection of slack to avoid someone
-                                     : best;
+  const bool ranked = cx.stay_target >= 0;  // stays: nearest duration first, no cut
+  const std::int64_t limit =
+      ranked      ? std::numeric_limits<std::int64_t>::max()
+      : cx.goal   ? best + params_.goal_detour * (cx.here == PatchKind::Tile || cx.here == PatchKind::Prop ? 1 : 2)
+      : cx.seek >= 0 ? best + 1  // heading for a prop: one connection of slack to avoid someone
+                     : best;
   // Heading for a prop, the moves past the slack stay as a second choice:
   // the radius matters more than the prop (a seeker blocked on every way
   // closer steps aside instead of walking into somebody).
-  const bool second_tier = seek >= 0 && params_.avoidance_radius > 0;
+  const bool second_tier = cx.seek >= 0 && params_.avoidance_radius > 0;
   if (second_tier) {
     for (Option& o : options) o.cost = o.cost > limit ? std::numeric_limits<std::int64_t>::max() / 2 + o.cost : o.cost;
   } else {
     options.erase(std::remove_if(options.begin(), options.end(), [&](const Option& o) { return o.cost > limit; }),
                   options.end());
   }
-  std::sort(options.begin(), options.end(), by_cost);
-  if (params_.avoidance_radius > 0) {
-    for (const Option& o : options)
-      if (!conflicts(k, o.move, t, nullptr)) return {o.move, t};
-    // Nobody is free: take the one that keeps the most distance.
-    ++stats_.avoidance_failures;
-    double best_d = -1;
-    Move pick = options[0].move;
-    for (const Option& o : options) {
-      double d = 0;
-      conflicts(k, o.move, t, &d);
-      if (d > best_d + 1e-9) {
-        best_d = d;
-        pick = o.move;
-      }
+  std::sort(options.begin(), options.end(), Option::by_cost);
+  if (params_.avoidance_radius <= 0) return options[0].move;
+  for (const Option& o : options)
+    if (!conflicts(k, o.move, t, nullptr)) return o.move;
+  // Nobody is free: take the one that keeps the most distance.
+  ++stats_.avoidance_failures;
+  double best_d = -1;
+  Move pick = options[0].move;
+  for (const Option& o : options) {
+    double d = 0;
+    conflicts(k, o.move, t, &d);
+    if (d > best_d + 1e-9) {
+      best_d = d;
+      pick = o.move;
     }
-    if (bridge_pick && bridge_d > best_d + 1e-9) pick = bridge_pick->move;
-    return {pick, t};
   }
-  return {options[0].move, t};
+  if (bridge_pick && bridge_d > best_d + 1e-9) pick = bridge_pick->move;
+  return pick;
+}
+
+Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
+  ++stats_.decisions;
+  Character& ch = chars_[static_cast<size_t>(k)];
+  Context cx = context(k, s);
+  if (!cx.prop_state && cx.safe && !cx.goal && world_.prop_count() > 0) cx.seek = decide_seeking(ch, s);
+  std::vector<Option> options, bridges;
+  gather_options(ch, cx, options, bridges);
+  const Option* bridge_pick = nullptr;
+  double bridge_d = -1;
+  if (cx.seek >= 0 && !bridges.empty()) {
+    Move take;
+    if (seek_bridge(k, cx, bridges, t, take, bridge_pick, bridge_d)) return {take, t};
+  } else if (cx.goal) {
+    for (const Option& b : bridges)  // a prop on the way is a route like any other
+      if (!oncoming(b.move)) options.push_back(b);
+  }
+  if (options.empty() && bridge_pick) return {bridge_pick->move, t};
+  if (options.empty()) dead_end(k, cx);
+  return {pick_option(k, cx, options, bridge_pick, bridge_d, t), t};
 }
 
 void Crowd::refresh_pending_empty() {
   bool vacated = false;
   for (int c = 0; c < world_.cell_count() && !vacated; ++c)
-    if (world_.effective(c) != world_.requested(c) && cell_chars_[static_cast<size_t>(c)].empty() &&
+    if (world_.effective(c) != world_.requested(c) && avoidance_.in_cell(c).empty() &&
         entering_[static_cast<size_t>(c)] == 0)
       vacated = true;
   if (vacated) world_.set_cells(world_.layout().cells, occupied());
@@ -558,7 +465,7 @@ void Crowd::refresh_pending_empty() {
 std::vector<std::uint8_t> Crowd::occupied() const {
   std::vector<std::uint8_t> occ(static_cast<size_t>(world_.cell_count()), 0);
   for (int c = 0; c < world_.cell_count(); ++c)
-    occ[static_cast<size_t>(c)] = !cell_chars_[static_cast<size_t>(c)].empty() || entering_[static_cast<size_t>(c)] > 0;
+    occ[static_cast<size_t>(c)] = !avoidance_.in_cell(c).empty() || entering_[static_cast<size_t>(c)] > 0;
   // Somebody inside a prop still needs the cells its bridges out lead onto.
   for (int si = 0; si < world_.slot_count(); ++si) {
     if (slot_inside_[static_cast<size_t>(si)] == 0) continue;
@@ -621,75 +528,12 @@ void Crowd::repaint(int i, int j, CellType type, int patch) {
 void Crowd::set_goal(int cell) { world_.set_goal(cell); }
 
 void Crowd::measure_distances(std::int64_t t) {
-  const Layout& L = world_.layout();
-  const double r2 = params_.encounter_radius * params_.encounter_radius;
-  close_now_.clear();
-  double best = stats_.min_distance * stats_.min_distance;
-  static const int fwd[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
   // Everybody's ground position once per frame (pairs look them up).
-  pos_now_.resize(static_cast<size_t>(characters()) * 2);
+  std::vector<double>& pos = encounters_.positions();
+  pos.resize(static_cast<size_t>(characters()) * 2);
   for (int k = 0; k < characters(); ++k)
-    world_xy(chars_[static_cast<size_t>(k)].seg, t, pos_now_[static_cast<size_t>(2 * k)], pos_now_[static_cast<size_t>(2 * k + 1)]);
-  auto pos = [&](int k, double& x, double& y) {
-    x = pos_now_[static_cast<size_t>(2 * k)];
-    y = pos_now_[static_cast<size_t>(2 * k + 1)];
-  };
-  auto pair = [&](int a, int b) {
-    double ax, ay, bx, by;
-    pos(a, ax, ay);
-    pos(b, bx, by);
-    const double d2 = (ax - bx) * (ax - bx) + (ay - by) * (ay - by);
-    if (d2 < best) best = d2;
-    if (d2 < r2) {
-      ++stats_.close_pair_frames;
-      close_now_.push_back(static_cast<std::uint64_t>(std::min(a, b)) << 32 | static_cast<std::uint32_t>(std::max(a, b)));
-    }
-  };
-  // Pairs are found by where characters stand, not by the cell their
-  // segment is listed in (a bridge or a prop patch reaches past that cell):
-  // characters bucketed by the cell under them (clamped onto the grid), each
-  // cell against itself and its forward neighbours. Exact for radii up to
-  // the cell size. Buckets list characters in index order (counting sort).
-  const int n = world_.cell_count();
-  bucket_begin_.assign(static_cast<size_t>(n) + 1, 0);
-  bucket_.resize(static_cast<size_t>(characters()));
-  auto cell_of = [&](int k) {
-    const double fi = std::floor((pos_now_[static_cast<size_t>(2 * k)] - L.origin_x) / world_.cell_size());
-    const double fj = std::floor((pos_now_[static_cast<size_t>(2 * k + 1)] - L.origin_y) / world_.cell_size());
-    const int i = static_cast<int>(std::max(0.0, std::min(fi, L.width - 1.0)));
-    const int j = static_cast<int>(std::max(0.0, std::min(fj, L.height - 1.0)));
-    return L.index(i, j);
-  };
-  for (int k = 0; k < characters(); ++k) ++bucket_begin_[static_cast<size_t>(cell_of(k)) + 1];
-  for (int c = 0; c < n; ++c) bucket_begin_[static_cast<size_t>(c) + 1] += bucket_begin_[static_cast<size_t>(c)];
-  {
-    std::vector<std::int32_t> fill(bucket_begin_.begin(), bucket_begin_.end() - 1);
-    for (int k = 0; k < characters(); ++k) bucket_[static_cast<size_t>(fill[static_cast<size_t>(cell_of(k))]++)] = k;
-  }
-  for (int c = 0; c < n; ++c) {
-    const auto& segs = cell_chars_[static_cast<size_t>(c)];
-    if (!segs.empty() && world_.effective(c) == CellType::Forbidden)
-      stats_.forbidden_character_frames += static_cast<std::int64_t>(segs.size());
-    const std::int32_t b0 = bucket_begin_[static_cast<size_t>(c)], b1 = bucket_begin_[static_cast<size_t>(c) + 1];
-    if (b0 == b1) continue;
-    for (std::int32_t a = b0; a < b1; ++a)
-      for (std::int32_t b = a + 1; b < b1; ++b) pair(bucket_[static_cast<size_t>(a)], bucket_[static_cast<size_t>(b)]);
-    const int ci = c % L.width, cj = c / L.width;
-    for (const auto& d : fwd) {
-      if (!L.inside(ci + d[0], cj + d[1])) continue;
-      const int c2 = L.index(ci + d[0], cj + d[1]);
-      for (std::int32_t q = bucket_begin_[static_cast<size_t>(c2)]; q < bucket_begin_[static_cast<size_t>(c2) + 1]; ++q)
-        for (std::int32_t a = b0; a < b1; ++a) pair(bucket_[static_cast<size_t>(a)], bucket_[static_cast<size_t>(q)]);
-    }
-  }
-  stats_.min_distance = std::sqrt(best);
-  std::sort(close_now_.begin(), close_now_.end());
-  size_t ip = 0;
-  for (std::uint64_t key : close_now_) {
-    while (ip < close_prev_.size() && close_prev_[ip] < key) ++ip;
-    if (ip >= close_prev_.size() || close_prev_[ip] != key) ++stats_.close_encounters;
-  }
-  std::swap(close_prev_, close_now_);
+    world_xy(chars_[static_cast<size_t>(k)].seg, t, pos[static_cast<size_t>(2 * k)], pos[static_cast<size_t>(2 * k + 1)]);
+  encounters_.measure(world_, avoidance_, stats_);
 }
 
 void Crowd::plan_frame(std::int64_t t) {
@@ -713,6 +557,32 @@ void Crowd::plan_frame(std::int64_t t) {
   measure_distances(t);
 }
 
+void Crowd::synthesize_all(std::int64_t t0, int frames, float* rotations, float* root_positions) {
+  // Characters split into `threads` contiguous ranges; per-range statistics
+  // merged in range order, so the result does not depend on the thread count.
+  const int T = std::min(params_.threads, characters());
+  std::vector<MotionStats> part(static_cast<size_t>(T)), part_props(static_cast<size_t>(T));
+  std::vector<std::int64_t> jumps(static_cast<size_t>(T), 0);
+  auto run = [&](int w) {
+    const int k0 = characters() * w / T, k1 = characters() * (w + 1) / T;
+    synth_->run(world_, window_, k0, k1, t0, frames, rotations, root_positions, part[static_cast<size_t>(w)],
+                part_props[static_cast<size_t>(w)], &jumps[static_cast<size_t>(w)]);
+  };
+  if (T == 1) {
+    run(0);
+  } else {
+    std::vector<std::thread> pool;
+    for (int w = 1; w < T; ++w) pool.emplace_back(run, w);
+    run(0);
+    for (auto& th : pool) th.join();
+  }
+  for (int w = 0; w < T; ++w) {
+    stats_.output.merge(part[static_cast<size_t>(w)]);
+    stats_.output_props.merge(part_props[static_cast<size_t>(w)]);
+    stats_.jumps += jumps[static_cast<size_t>(w)];
+  }
+}
+
 void Crowd::step(int frames, float* rotations, float* root_positions) {
   require(frames >= 0, "step: frames must be >= 0");
   const auto t_begin = std::chrono::steady_clock::now();
@@ -724,37 +594,8 @@ void Crowd::step(int frames, float* rotations, float* root_positions) {
   }
   for (int f = 0; f < frames; ++f) plan_frame(t0 + f);
   const auto t_planned = std::chrono::steady_clock::now();
-  const bool synth = rotations || root_positions || params_.measure;
-  if (synth) {
-    const int T = std::min(params_.threads, characters());
-    std::vector<MotionStats> part(static_cast<size_t>(T)), part_props(static_cast<size_t>(T));
-    std::vector<std::int64_t> jumps(static_cast<size_t>(T), 0);
-    auto run = [&](int w) {
-      const int k0 = characters() * w / T, k1 = characters() * (w + 1) / T;
-      synthesize(k0, k1, t0, frames, rotations, root_positions, part[static_cast<size_t>(w)],
-                 part_props[static_cast<size_t>(w)], &jumps[static_cast<size_t>(w)]);
-    };
-    if (T == 1) {
-      run(0);
-    } else {
-      std::vector<std::thread> pool;
-      for (int w = 1; w < T; ++w) pool.emplace_back(run, w);
-      run(0);
-      for (auto& th : pool) th.join();
-    }
-    for (int w = 0; w < T; ++w) {
-      stats_.output.merge(part[static_cast<size_t>(w)]);
-      stats_.output_props.merge(part_props[static_cast<size_t>(w)]);
-      stats_.jumps += jumps[static_cast<size_t>(w)];
-    }
-  } else {
-    for (auto& b : blend_) {
-      b.out_count = 0;
-      b.active = false;
-      b.prev_frame = -2;
-      b.meter.reset();
-    }
-  }
+  if (rotations || root_positions || params_.measure) synthesize_all(t0, frames, rotations, root_positions);
+  else synth_->restart();
   for (int k = 0; k < characters(); ++k) {
     const auto& w = window_[static_cast<size_t>(k)];
     for (const Segment& s : w)

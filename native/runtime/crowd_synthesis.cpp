@@ -22,11 +22,10 @@
 // critically damped spring of half-life `blend_halflife` (default 0.07 s:
 // ~94 % gone after 0.28 s). Offsets are rotation vectors per joint (joint 0
 // in world space) and a vector for the root position.
+#include "runtime/crowd_synthesis.h"
+
 #include <algorithm>
 #include <cmath>
-
-#include "runtime/crowd.h"
-#include "runtime/floor_root.h"
 
 namespace mp {
 
@@ -52,12 +51,109 @@ inline void decay(float* x, float* v, float y, float dt, float eydt) {
 
 }  // namespace
 
+// Per-character synthesis state.
+struct PoseSynthesis::Blend {
+  std::int32_t prev_frame = -2;   // library frame played at the previous output frame
+  std::int32_t out_count = 0;     // output frames since the state was (re)started
+  bool active = false;
+  float age = 0;
+  std::vector<float> prev, prev2;       // J x 4 last two output rotations (slot 0: pelvis world)
+  float prev_pos[3] = {0, 0, 0}, prev2_pos[3] = {0, 0, 0};  // pelvis world position
+  float prev_root[4] = {1, 0, 0, 0};    // joint 0 world rotation output last frame
+  std::vector<float> off_x, off_v;      // (J + 1) x 3: rotation offsets, then root position offset
+  // Floor-reference root: heading correction output at the last two frames, its offset and offset velocity.
+  float prev_turn = 0, prev2_turn = 0, turn_x = 0, turn_v = 0;
+  Meter meter;
+};
+
+// Per-thread buffers of one frame.
+struct PoseSynthesis::Scratch {
+  explicit Scratch(int J)
+      : src(static_cast<size_t>(J) * 4), nxt(static_cast<size_t>(J) * 4), out(static_cast<size_t>(J) * 4),
+        pos(static_cast<size_t>(J)), world(static_cast<size_t>(J)) {}
+  std::vector<float> src, nxt, out;
+  std::vector<V3> pos;
+  std::vector<Q4> world;
+};
+
+PoseSynthesis::PoseSynthesis(const Library& lib, const MeasureParams& measure_params, int characters, double halflife,
+                             bool measure)
+    : lib_(&lib), J_(lib.motion.skeleton.size()), smooth_(halflife > 0), measure_(measure) {
+  const LibraryMotion& mo = lib.motion;
+  dt_ = static_cast<float>(1.0 / mo.fps);
+  y_ = smooth_ ? static_cast<float>(2.0 * 0.69314718056 / halflife) : 0.f;
+  settle_ = static_cast<float>(10 * halflife);
+  eydt_ = std::exp(-y_ * dt_);
+  setup_ = make_measure_setup(mo, measure_params);
+  floor_root_ = detect_floor_root(mo, setup_.offsets);
+  if (floor_root_.active) floor_root_.heading_offset = heading_corrections(lib);
+  // Joints from joint 0 (exclusive) down to the pelvis (inclusive), top-down.
+  for (int j = mo.skeleton.pelvis(); j > 0; j = mo.skeleton.joints[static_cast<size_t>(j)].parent)
+    chain_.insert(chain_.begin(), j);
+  on_chain_.assign(static_cast<size_t>(J_), 0);
+  for (int j : chain_) on_chain_[static_cast<size_t>(j)] = 1;
+  blend_.resize(static_cast<size_t>(characters));
+  for (auto& b : blend_) {
+    b.prev.assign(static_cast<size_t>(J_) * 4, 0);
+    b.prev2.assign(static_cast<size_t>(J_) * 4, 0);
+    b.off_x.assign(static_cast<size_t>(J_ + 1) * 3, 0);
+    b.off_v.assign(static_cast<size_t>(J_ + 1) * 3, 0);
+    b.meter = Meter(&setup_);
+  }
+}
+
+PoseSynthesis::~PoseSynthesis() = default;
+
+void PoseSynthesis::restart() {
+  for (auto& b : blend_) {
+    b.out_count = 0;
+    b.active = false;
+    b.prev_frame = -2;
+    b.meter.reset();
+  }
+}
+
+void PoseSynthesis::chain_of(const float* q, Q4& C, V3& d) const {
+  C = Q4{};
+  d = V3{};
+  for (int j : chain_) {
+    d = d + rt::rotate(C, setup_.offsets[static_cast<size_t>(j)]);
+    C = rt::mul(C, rt::load_q(q + 4 * j));
+  }
+}
+
+void PoseSynthesis::to_pelvis(float* q, V3& root) const {
+  Q4 C;
+  V3 d;
+  chain_of(q, C, d);
+  const Q4 r0 = rt::load_q(q);
+  root = root + rt::rotate(r0, d);
+  rt::store_q(rt::mul(r0, C), q);
+}
+
+void PoseSynthesis::source_pose(const SampleSpan& sp, const RootSample& rs, float* q, V3& root) const {
+  // Tile connections: offset by the cell; patch connections: placed by the
+  // part's PlacedPart; bridges: already in the world frame.
+  const LibraryMotion& mo = lib_->motion;
+  const int J = J_;
+  const size_t f = static_cast<size_t>(rs.frame);
+  const float* r = &mo.rotations[f * static_cast<size_t>(J) * 4];
+  std::copy(r, r + 4 * J, q);
+  const Q4 yaw = rt::yaw_q(rs.yaw + sp.rot);
+  rt::store_q(rt::mul(yaw, rt::load_q(q)), q);
+  double gx, gy;
+  sp.world(rs, gx, gy);
+  const V3 ground{static_cast<float>(gx), static_cast<float>(gy), 0};
+  root = ground + rt::rotate(yaw, rt::load_v(&mo.root_offsets[f * 3]));
+}
+
 // The floor-reference root's heading correction for sample i of the span
 // (FloorRoot::heading_offset of its frame), inertialized like the joints:
 // where the played frame jumps, the offset from the previous output
 // extrapolated decays with the same spring, so joint 0 never snaps.
-float Crowd::floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous, bool smooth, float y, float dt,
-                             float eydt) const {
+float PoseSynthesis::floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous) const {
+  const bool smooth = smooth_;
+  const float y = y_, dt = dt_, eydt = eydt_;
   const std::vector<float>& table = floor_root_.heading_offset;
   auto at = [&](int frame) { return frame >= 0 && static_cast<size_t>(frame) < table.size() ? table[static_cast<size_t>(frame)] : 0.0f; };
   const int frame = sp.samples[i].frame;
@@ -80,176 +176,153 @@ float Crowd::floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discont
   return turn;
 }
 
-void Crowd::synthesize(int k0, int k1, std::int64_t t0, int frames, float* rot_out, float* root_out,
-                       MotionStats& stats, MotionStats& prop_stats, std::int64_t* jumps) {
-  const LibraryMotion& mo = lib_->motion;
+void PoseSynthesis::start_offsets(Blend& b, Scratch& s, const SampleSpan& sp, int i, const V3& root) const {
   const int J = J_;
-  const float dt = static_cast<float>(1.0 / mo.fps);
-  const bool smooth = params_.blend_halflife > 0;
-  const float y = smooth ? static_cast<float>(2.0 * 0.69314718056 / params_.blend_halflife) : 0.f;
-  const float settle = static_cast<float>(10 * params_.blend_halflife);
-  const float eydt = std::exp(-y * dt);
-  std::vector<float> src(static_cast<size_t>(J) * 4), nxt(static_cast<size_t>(J) * 4), out(static_cast<size_t>(J) * 4);
-  std::vector<V3> pos(static_cast<size_t>(J));
-  std::vector<Q4> scratch(static_cast<size_t>(J));
-  // Joints from joint 0 (exclusive) down to the pelvis (inclusive), top-down.
-  const int pelvis = mo.skeleton.pelvis();
-  std::vector<int> chain;
-  for (int j = pelvis; j > 0; j = mo.skeleton.joints[static_cast<size_t>(j)].parent) chain.insert(chain.begin(), j);
-  std::vector<std::uint8_t> on_chain(static_cast<size_t>(J), 0);
-  for (int j : chain) on_chain[static_cast<size_t>(j)] = 1;
-  // Chain rotation C and pelvis position d in joint 0's frame, from local rotations q.
-  auto chain_of = [&](const float* q, Q4& C, V3& d) {
-    C = Q4{};
-    d = V3{};
-    for (int j : chain) {
-      d = d + rt::rotate(C, setup_.offsets[static_cast<size_t>(j)]);
-      C = rt::mul(C, rt::load_q(q + 4 * j));
-    }
-  };
-  // Source pose as blended: slot 0 = pelvis world rotation, position = pelvis world position.
-  auto to_pelvis = [&](float* q, V3& root) {
-    Q4 C;
-    V3 d;
-    chain_of(q, C, d);
-    const Q4 r0 = rt::load_q(q);
-    root = root + rt::rotate(r0, d);
-    rt::store_q(rt::mul(r0, C), q);
-  };
-
-  // Source pose of one sample: joint rotations with joint 0 in world space, and root position.
-  // (tile connections: offset by the cell; patch connections: placed by the
-  // part's PlacedPart; bridges: already in the world frame).
-  auto source_pose = [&](const SampleSpan& sp, const RootSample& rs, float* q, V3& root) {
-    const size_t f = static_cast<size_t>(rs.frame);
-    const float* r = &mo.rotations[f * static_cast<size_t>(J) * 4];
-    std::copy(r, r + 4 * J, q);
-    const Q4 yaw = rt::yaw_q(rs.yaw + sp.rot);
-    rt::store_q(rt::mul(yaw, rt::load_q(q)), q);
-    double gx, gy;
-    sp.world(rs, gx, gy);
-    const V3 ground{static_cast<float>(gx), static_cast<float>(gy), 0};
-    root = ground + rt::rotate(yaw, rt::load_v(&mo.root_offsets[f * 3]));
-  };
-
-  for (int k = k0; k < k1; ++k) {
-    Blend& b = blend_[static_cast<size_t>(k)];
-    const auto& win = window_[static_cast<size_t>(k)];
-    size_t wi = 0;
-    SampleSpan sp = world_.span(win[0].move);
-    for (int f = 0; f < frames; ++f) {
-      const std::int64_t t = t0 + f;
-      bool moved = false;
-      while (wi + 1 < win.size() && win[wi + 1].start <= t) {
-        ++wi;
-        moved = true;
-      }
-      if (moved) sp = world_.span(win[wi].move);
-      const Segment& seg = win[wi];
-      const int i = static_cast<int>(t - seg.start);
-      const RootSample& rs = sp.samples[i];
-      V3 root;
-      source_pose(sp, rs, src.data(), root);
-      to_pelvis(src.data(), root);
-      const bool junction = i == 0;
-      const bool jump = !junction && rs.frame != b.prev_frame + 1;
-      if (jump) ++*jumps;
-      const bool discontinuous = junction || jump;
-
-      if (smooth && b.out_count >= 1 && discontinuous) {
-        // Velocity of the new source (next played frame if it follows in the
-        // capture; otherwise assume it matches the old one, i.e. no velocity offset).
-        bool have_next = false;
-        V3 root_next;
-        if (i + 1 < sp.count) {
-          const RootSample& rn = sp.samples[i + 1];
-          if (rn.frame == rs.frame + 1) {
-            source_pose(sp, rn, nxt.data(), root_next);
-            to_pelvis(nxt.data(), root_next);
-            have_next = true;
-          }
-        }
-        const bool two = b.out_count >= 2;
-        for (int j = 0; j < J; ++j) {
-          if (on_chain[static_cast<size_t>(j)]) continue;  // plays its source rotation
-          const Q4 p1 = rt::load_q(&b.prev[static_cast<size_t>(4 * j)]);
-          const Q4 p2 = two ? rt::load_q(&b.prev2[static_cast<size_t>(4 * j)]) : p1;
-          const V3 w_old = rt::log_q(rt::mul(p1, rt::conj(p2)));  // per frame
-          const Q4 pred = rt::mul(rt::exp_q(w_old), p1);
-          const Q4 qs = rt::load_q(&src[static_cast<size_t>(4 * j)]);
-          const V3 x = rt::log_q(rt::mul(pred, rt::conj(qs)));
-          const V3 w_new = have_next ? rt::log_q(rt::mul(rt::load_q(&nxt[static_cast<size_t>(4 * j)]), rt::conj(qs))) : w_old;
-          rt::store_v(x, &b.off_x[static_cast<size_t>(3 * j)]);
-          rt::store_v((w_old - w_new) * (1.0f / dt), &b.off_v[static_cast<size_t>(3 * j)]);
-        }
-        const V3 r1 = rt::load_v(b.prev_pos), r2 = two ? rt::load_v(b.prev2_pos) : r1;
-        const V3 v_old = r1 - r2;
-        const V3 v_new = have_next ? root_next - root : v_old;
-        rt::store_v(r1 + v_old - root, &b.off_x[static_cast<size_t>(3 * J)]);
-        rt::store_v((v_old - v_new) * (1.0f / dt), &b.off_v[static_cast<size_t>(3 * J)]);
-        b.active = true;
-        b.age = 0;
-      } else if (b.active) {
-        for (int j = 0; j <= J; ++j) decay(&b.off_x[static_cast<size_t>(3 * j)], &b.off_v[static_cast<size_t>(3 * j)], y, dt, eydt);
-        b.age += dt;
-        if (b.age > settle) b.active = false;
-      }
-
-      // Output = source + offset, kept in the previous frame's hemisphere
-      // (out[0] holds the pelvis world rotation until joint 0 is recovered).
-      for (int j = 0; j < J; ++j) {
-        Q4 q = rt::load_q(&src[static_cast<size_t>(4 * j)]);
-        if (b.active && !on_chain[static_cast<size_t>(j)])
-          q = rt::normalized(rt::mul(rt::exp_q(rt::load_v(&b.off_x[static_cast<size_t>(3 * j)])), q));
-        if (b.out_count >= 1) {
-          const float* p = &b.prev[static_cast<size_t>(4 * j)];
-          if (q.w * p[0] + q.x * p[1] + q.y * p[2] + q.z * p[3] < 0) q = {-q.w, -q.x, -q.y, -q.z};
-        }
-        rt::store_q(q, &out[static_cast<size_t>(4 * j)]);
-      }
-      if (b.active) root = root + rt::load_v(&b.off_x[static_cast<size_t>(3 * J)]);
-      // Keep the blended pelvis pose for the next frame's prediction, then
-      // recover joint 0: R0 = Rp * C^-1, P0 = Pp - R0 d.
-      const Q4 pelvis_rot = rt::load_q(out.data());
-      const V3 pelvis_pos = root;
-      if (floor_root_.active) {
-        // A floor-reference root follows the character (floor_root.h).
-        const float turn = floor_root_turn(b, sp, i, discontinuous, smooth, y, dt, eydt);
-        root = place_floor_root(floor_root_, setup_.offsets, pelvis_rot, pelvis_pos, turn, out.data());
-        keep_hemisphere(&out[0], b.out_count >= 1 ? b.prev_root : nullptr);
-        const size_t first = static_cast<size_t>(4 * floor_root_.chain.front());
-        keep_hemisphere(&out[first], b.out_count >= 1 ? &b.prev[first] : nullptr);
-      } else {
-        Q4 C;
-        V3 d;
-        chain_of(out.data(), C, d);
-        Q4 r0 = rt::normalized(rt::mul(pelvis_rot, rt::conj(C)));
-        if (b.out_count >= 1 && r0.w * b.prev_root[0] + r0.x * b.prev_root[1] + r0.y * b.prev_root[2] + r0.z * b.prev_root[3] < 0)
-          r0 = {-r0.w, -r0.x, -r0.y, -r0.z};
-        rt::store_q(r0, out.data());
-        root = pelvis_pos - rt::rotate(r0, d);
-      }
-
-      const size_t row = static_cast<size_t>(k) * static_cast<size_t>(frames) + static_cast<size_t>(f);
-      if (rot_out) std::copy(out.begin(), out.end(), rot_out + row * static_cast<size_t>(J) * 4);
-      if (root_out) rt::store_v(root, root_out + row * 3);
-      if (params_.measure) {
-        world_positions(setup_, root, out.data(), pos.data(), scratch.data());
-        // Frames played in bridges and prop patches are measured apart as well
-        // (the meter's pending acceleration lands in the frame after, either way).
-        b.meter.push(pos.data(), discontinuous && b.out_count >= 1, true, stats,
-                     seg.move.kind != SegKind::Tile ? &prop_stats : nullptr);
-      }
-      std::swap(b.prev, b.prev2);
-      std::copy(out.begin(), out.end(), b.prev.begin());
-      rt::store_q(pelvis_rot, b.prev.data());
-      std::copy(out.begin(), out.begin() + 4, b.prev_root);
-      std::copy(b.prev_pos, b.prev_pos + 3, b.prev2_pos);
-      rt::store_v(pelvis_pos, b.prev_pos);
-      b.prev_frame = rs.frame;
-      ++b.out_count;
+  const float dt = dt_;
+  const RootSample& rs = sp.samples[i];
+  // Velocity of the new source (next played frame if it follows in the
+  // capture; otherwise assume it matches the old one, i.e. no velocity offset).
+  bool have_next = false;
+  V3 root_next;
+  if (i + 1 < sp.count) {
+    const RootSample& rn = sp.samples[i + 1];
+    if (rn.frame == rs.frame + 1) {
+      source_pose(sp, rn, s.nxt.data(), root_next);
+      to_pelvis(s.nxt.data(), root_next);
+      have_next = true;
     }
   }
+  const bool two = b.out_count >= 2;
+  for (int j = 0; j < J; ++j) {
+    if (on_chain_[static_cast<size_t>(j)]) continue;  // plays its source rotation
+    const Q4 p1 = rt::load_q(&b.prev[static_cast<size_t>(4 * j)]);
+    const Q4 p2 = two ? rt::load_q(&b.prev2[static_cast<size_t>(4 * j)]) : p1;
+    const V3 w_old = rt::log_q(rt::mul(p1, rt::conj(p2)));  // per frame
+    const Q4 pred = rt::mul(rt::exp_q(w_old), p1);
+    const Q4 qs = rt::load_q(&s.src[static_cast<size_t>(4 * j)]);
+    const V3 x = rt::log_q(rt::mul(pred, rt::conj(qs)));
+    const V3 w_new = have_next ? rt::log_q(rt::mul(rt::load_q(&s.nxt[static_cast<size_t>(4 * j)]), rt::conj(qs))) : w_old;
+    rt::store_v(x, &b.off_x[static_cast<size_t>(3 * j)]);
+    rt::store_v((w_old - w_new) * (1.0f / dt), &b.off_v[static_cast<size_t>(3 * j)]);
+  }
+  const V3 r1 = rt::load_v(b.prev_pos), r2 = two ? rt::load_v(b.prev2_pos) : r1;
+  const V3 v_old = r1 - r2;
+  const V3 v_new = have_next ? root_next - root : v_old;
+  rt::store_v(r1 + v_old - root, &b.off_x[static_cast<size_t>(3 * J)]);
+  rt::store_v((v_old - v_new) * (1.0f / dt), &b.off_v[static_cast<size_t>(3 * J)]);
+  b.active = true;
+  b.age = 0;
+}
+
+void PoseSynthesis::decay_offsets(Blend& b) const {
+  for (int j = 0; j <= J_; ++j)
+    decay(&b.off_x[static_cast<size_t>(3 * j)], &b.off_v[static_cast<size_t>(3 * j)], y_, dt_, eydt_);
+  b.age += dt_;
+  if (b.age > settle_) b.active = false;
+}
+
+void PoseSynthesis::blend_output(Blend& b, Scratch& s, const SampleSpan& sp, int i, bool discontinuous, V3& root,
+                                 Q4& pelvis_rot, V3& pelvis_pos) const {
+  const int J = J_;
+  std::vector<float>& out = s.out;
+  // Output = source + offset, kept in the previous frame's hemisphere
+  // (out[0] holds the pelvis world rotation until joint 0 is recovered).
+  for (int j = 0; j < J; ++j) {
+    Q4 q = rt::load_q(&s.src[static_cast<size_t>(4 * j)]);
+    if (b.active && !on_chain_[static_cast<size_t>(j)])
+      q = rt::normalized(rt::mul(rt::exp_q(rt::load_v(&b.off_x[static_cast<size_t>(3 * j)])), q));
+    if (b.out_count >= 1) {
+      const float* p = &b.prev[static_cast<size_t>(4 * j)];
+      if (q.w * p[0] + q.x * p[1] + q.y * p[2] + q.z * p[3] < 0) q = {-q.w, -q.x, -q.y, -q.z};
+    }
+    rt::store_q(q, &out[static_cast<size_t>(4 * j)]);
+  }
+  if (b.active) root = root + rt::load_v(&b.off_x[static_cast<size_t>(3 * J)]);
+  // Keep the blended pelvis pose for the next frame's prediction, then
+  // recover joint 0: R0 = Rp * C^-1, P0 = Pp - R0 d.
+  pelvis_rot = rt::load_q(out.data());
+  pelvis_pos = root;
+  if (floor_root_.active) {
+    // A floor-reference root follows the character (floor_root.h).
+    const float turn = floor_root_turn(b, sp, i, discontinuous);
+    root = place_floor_root(floor_root_, setup_.offsets, pelvis_rot, pelvis_pos, turn, out.data());
+    keep_hemisphere(&out[0], b.out_count >= 1 ? b.prev_root : nullptr);
+    const size_t first = static_cast<size_t>(4 * floor_root_.chain.front());
+    keep_hemisphere(&out[first], b.out_count >= 1 ? &b.prev[first] : nullptr);
+  } else {
+    Q4 C;
+    V3 d;
+    chain_of(out.data(), C, d);
+    Q4 r0 = rt::normalized(rt::mul(pelvis_rot, rt::conj(C)));
+    if (b.out_count >= 1 && r0.w * b.prev_root[0] + r0.x * b.prev_root[1] + r0.y * b.prev_root[2] + r0.z * b.prev_root[3] < 0)
+      r0 = {-r0.w, -r0.x, -r0.y, -r0.z};
+    rt::store_q(r0, out.data());
+    root = pelvis_pos - rt::rotate(r0, d);
+  }
+}
+
+void PoseSynthesis::remember(Blend& b, const Scratch& s, const Q4& pelvis_rot, const V3& pelvis_pos, int frame) const {
+  std::swap(b.prev, b.prev2);
+  std::copy(s.out.begin(), s.out.end(), b.prev.begin());
+  rt::store_q(pelvis_rot, b.prev.data());
+  std::copy(s.out.begin(), s.out.begin() + 4, b.prev_root);
+  std::copy(b.prev_pos, b.prev_pos + 3, b.prev2_pos);
+  rt::store_v(pelvis_pos, b.prev_pos);
+  b.prev_frame = frame;
+  ++b.out_count;
+}
+
+void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment>& win, int k, std::int64_t t0,
+                                  int frames, float* rot_out, float* root_out, MotionStats& stats,
+                                  MotionStats& prop_stats, std::int64_t* jumps, Scratch& s) {
+  const int J = J_;
+  Blend& b = blend_[static_cast<size_t>(k)];
+  size_t wi = 0;
+  SampleSpan sp = w.span(win[0].move);
+  for (int f = 0; f < frames; ++f) {
+    const std::int64_t t = t0 + f;
+    bool moved = false;
+    while (wi + 1 < win.size() && win[wi + 1].start <= t) {
+      ++wi;
+      moved = true;
+    }
+    if (moved) sp = w.span(win[wi].move);
+    const CrowdSegment& seg = win[wi];
+    const int i = static_cast<int>(t - seg.start);
+    const RootSample& rs = sp.samples[i];
+    V3 root;
+    source_pose(sp, rs, s.src.data(), root);
+    to_pelvis(s.src.data(), root);
+    const bool junction = i == 0;
+    const bool jump = !junction && rs.frame != b.prev_frame + 1;
+    if (jump) ++*jumps;
+    const bool discontinuous = junction || jump;
+    if (smooth_ && b.out_count >= 1 && discontinuous) start_offsets(b, s, sp, i, root);
+    else if (b.active) decay_offsets(b);
+    Q4 pelvis_rot;
+    V3 pelvis_pos;
+    blend_output(b, s, sp, i, discontinuous, root, pelvis_rot, pelvis_pos);
+
+    const size_t row = static_cast<size_t>(k) * static_cast<size_t>(frames) + static_cast<size_t>(f);
+    if (rot_out) std::copy(s.out.begin(), s.out.end(), rot_out + row * static_cast<size_t>(J) * 4);
+    if (root_out) rt::store_v(root, root_out + row * 3);
+    if (measure_) {
+      world_positions(setup_, root, s.out.data(), s.pos.data(), s.world.data());
+      // Frames played in bridges and prop patches are measured apart as well
+      // (the meter's pending acceleration lands in the frame after, either way).
+      b.meter.push(s.pos.data(), discontinuous && b.out_count >= 1, true, stats,
+                   seg.move.kind != SegKind::Tile ? &prop_stats : nullptr);
+    }
+    remember(b, s, pelvis_rot, pelvis_pos, rs.frame);
+  }
+}
+
+void PoseSynthesis::run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, int k0, int k1,
+                        std::int64_t t0, int frames, float* rotations, float* roots, MotionStats& stats,
+                        MotionStats& prop_stats, std::int64_t* jumps) {
+  Scratch s(J_);
+  for (int k = k0; k < k1; ++k)
+    run_character(w, window[static_cast<size_t>(k)], k, t0, frames, rotations, roots, stats, prop_stats, jumps, s);
 }
 
 }  // namespace mp

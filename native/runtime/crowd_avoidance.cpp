@@ -1,0 +1,160 @@
+#include "runtime/crowd_avoidance.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace mp {
+
+namespace {
+
+// Ground position of a connection played from `start`, at frame f. Past its
+// end it is extrapolated along the last sample velocity.
+struct Track {
+  SampleSpan sp;
+  std::int64_t start;
+  // Hot (every avoidance check, every few frames): kept small so it inlines.
+  inline void at(std::int64_t f, double& x, double& y) const {
+    const std::int64_t i = f - start;
+    if (i < sp.count) {
+      const RootSample& s = sp.samples[i];
+      if (sp.rot == 0.f) {  // tile connections and bridges: a shift only
+        x = sp.ox + s.x;
+        y = sp.oy + s.y;
+      } else {
+        sp.world(s, x, y);
+      }
+      return;
+    }
+    beyond(i, x, y);
+  }
+  void beyond(std::int64_t i, double& x, double& y) const {
+    const std::int64_t n = sp.count;
+    double ax, ay, bx, by;
+    sp.world(sp.samples[n - 1], ax, ay);
+    sp.world(sp.samples[n >= 2 ? n - 2 : n - 1], bx, by);
+    const double k = static_cast<double>(i - n + 1);
+    x = ax + (ax - bx) * k;
+    y = ay + (ay - by) * k;
+  }
+};
+
+}  // namespace
+
+Avoidance::Avoidance(int characters, int cells, double radius, int stride, int horizon)
+    : radius_(radius), stride_(stride), horizon_(horizon), chars_(static_cast<size_t>(characters)),
+      cell_chars_(static_cast<size_t>(cells)) {}
+
+void Avoidance::place(const World& w, int k, const CrowdSegment& s) {
+  Placed& ch = chars_[static_cast<size_t>(k)];
+  if (ch.placed) {
+    auto& list = cell_chars_[static_cast<size_t>(ch.seg.move.cell)];
+    list.erase(std::find(list.begin(), list.end(), k));
+  }
+  const bool was_prop = ch.placed && ch.seg.move.kind != SegKind::Tile, is_prop = s.move.kind != SegKind::Tile;
+  if (was_prop != is_prop) {
+    if (is_prop) prop_chars_.insert(std::lower_bound(prop_chars_.begin(), prop_chars_.end(), k), k);
+    else prop_chars_.erase(std::lower_bound(prop_chars_.begin(), prop_chars_.end(), k));
+  }
+  ch.seg = s;
+  ch.placed = true;
+  segment_box(w, s.move, ch.box);
+  cell_chars_[static_cast<size_t>(s.move.cell)].push_back(k);
+}
+
+void Avoidance::segment_box(const World& w, const Move& m, double* box) const {
+  // Every ground point Track::at can return for this move: its samples and
+  // the straight extrapolation avoid_horizon frames past its end.
+  const SampleSpan sp = w.span(m);
+  box[0] = box[1] = std::numeric_limits<double>::max();
+  box[2] = box[3] = std::numeric_limits<double>::lowest();
+  auto add = [&](double x, double y) {
+    box[0] = std::min(box[0], x);
+    box[1] = std::min(box[1], y);
+    box[2] = std::max(box[2], x);
+    box[3] = std::max(box[3], y);
+  };
+  double x = 0, y = 0;
+  for (std::int32_t i = 0; i < sp.count; ++i) {
+    sp.world(sp.samples[i], x, y);
+    add(x, y);
+  }
+  if (sp.count > 0) {
+    double px, py;
+    sp.world(sp.samples[sp.count >= 2 ? sp.count - 2 : 0], px, py);
+    const double h = static_cast<double>(horizon_);
+    add(x + (x - px) * h, y + (y - py) * h);
+  }
+  // float samples placed in double: a hair of slack so the box test never cuts a pair Track would see
+  box[0] -= 1e-4;
+  box[1] -= 1e-4;
+  box[2] += 1e-4;
+  box[3] += 1e-4;
+}
+
+bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d) const {
+  const double r = radius_, r2 = r * r;
+  const Track mine{w.span(m), t};
+  const std::int64_t n_mine = mine.sp.count;
+  const Layout& L = w.layout();
+  const std::int64_t H = horizon_;
+  double best = 1e18;
+  const int stride = stride_;
+  double mb[4];
+  segment_box(w, m, mb);
+  // Others are listed in the cell of their segment (a tile connection stays
+  // in its cell, its extrapolation spills into the next): look at the cells
+  // under this move's box grown by the radius, and one ring more. Bridges
+  // and prop patches can reach further than one cell from the cell they are
+  // listed in: those (few) characters are checked wherever they are listed.
+  const double cs = w.cell_size();
+  auto cell_i = [&](double x) {
+    const double f = std::floor((x - L.origin_x) / cs);
+    return static_cast<int>(std::max(-1.0, std::min(f, static_cast<double>(L.width))));
+  };
+  auto cell_j = [&](double y) {
+    const double f = std::floor((y - L.origin_y) / cs);
+    return static_cast<int>(std::max(-1.0, std::min(f, static_cast<double>(L.height))));
+  };
+  const int ci = m.cell % L.width, cj = m.cell / L.width;
+  const int i0 = std::max(0, std::min(ci, cell_i(mb[0] - r)) - 1), i1 = std::min(L.width - 1, std::max(ci, cell_i(mb[2] + r)) + 1);
+  const int j0 = std::max(0, std::min(cj, cell_j(mb[1] - r)) - 1), j1 = std::min(L.height - 1, std::max(cj, cell_j(mb[3] + r)) + 1);
+  // true: within the radius (and the caller only wants to know that)
+  auto check = [&](std::int32_t o) {
+    if (o == k) return false;
+    const Placed& oc = chars_[static_cast<size_t>(o)];
+    if (oc.box[0] > mb[2] + r || oc.box[2] < mb[0] - r || oc.box[1] > mb[3] + r || oc.box[3] < mb[1] - r) return false;
+    const CrowdSegment& os = oc.seg;
+    const Track other{w.span(os.move), os.start};
+    const std::int64_t n_other = other.sp.count;
+    // Both committed (plus the extrapolated horizon past either end).
+    const std::int64_t lo = std::max(t, os.start);
+    const std::int64_t hi = std::min(t + n_mine + H, os.start + n_other + H);
+    for (std::int64_t f = lo; f < hi; f += stride) {
+      if (f >= t + n_mine && f >= os.start + n_other) break;  // both extrapolated: unknown
+      double ax, ay, bx, by;
+      mine.at(f, ax, ay);
+      other.at(f, bx, by);
+      const double d2 = (ax - bx) * (ax - bx) + (ay - by) * (ay - by);
+      if (d2 < best) {
+        best = d2;
+        if (d2 < r2 && !min_d) return true;
+      }
+    }
+    return false;
+  };
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i)
+      for (std::int32_t o : cell_chars_[static_cast<size_t>(L.index(i, j))])
+        if (check(o)) return true;
+  for (std::int32_t o : prop_chars_) {
+    const int oc = chars_[static_cast<size_t>(o)].seg.move.cell;
+    const int oi = oc % L.width, oj = oc / L.width;
+    if (oi >= i0 && oi <= i1 && oj >= j0 && oj <= j1) continue;  // seen above
+    if (check(o)) return true;
+  }
+  if (min_d) *min_d = std::sqrt(best);
+  return best < r2;
+}
+
+}  // namespace mp

@@ -1,0 +1,59 @@
+#pragma once
+// Avoidance for a Crowd (crowd.h): where every character's committed segment
+// lies (listed in the cell of its move, with its ground box) and whether a
+// candidate move would come within the avoidance radius of any of them.
+//
+// A segment's ground points are its samples placed in the world and, past
+// its end, their straight extrapolation avoid_horizon frames on: a
+// character is committed to keep going through the exit, so that space is
+// as good as reserved. Checks run every avoid_stride-th frame.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "runtime/moves.h"
+#include "runtime/world.h"
+
+namespace mp {
+
+// A segment a character plays, from global frame `start`.
+struct CrowdSegment {
+  Move move;
+  std::int64_t start = 0;  // global frame of its first sample
+};
+
+class Avoidance {
+ public:
+  // radius [m, 0 = off], stride [frames, >= 1], horizon [frames, >= 0].
+  Avoidance(int characters, int cells, double radius, int stride, int horizon);
+
+  // Character k now plays `s` (replacing the segment placed before, if any).
+  void place(const World& w, int k, const CrowdSegment& s);
+  // Would character k playing m from frame t come within the radius of
+  // somebody's committed segment? With min_d, also the closest distance
+  // (and every neighbour is looked at).
+  bool conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d) const;
+
+  // Characters whose segment is listed in cell c (a bridge or prop patch:
+  // the cell of its move), in the order they were placed.
+  const std::vector<std::int32_t>& in_cell(int c) const { return cell_chars_[static_cast<size_t>(c)]; }
+  // Characters on a bridge or prop patch segment, ascending.
+  const std::vector<std::int32_t>& prop_characters() const { return prop_chars_; }
+
+ private:
+  struct Placed {
+    CrowdSegment seg;
+    bool placed = false;
+    // Every ground point of the segment, extrapolation included [m]: min x, min y, max x, max y.
+    double box[4] = {0, 0, 0, 0};
+  };
+  void segment_box(const World& w, const Move& m, double* box) const;
+
+  double radius_;
+  int stride_, horizon_;
+  std::vector<Placed> chars_;
+  std::vector<std::vector<std::int32_t>> cell_chars_;
+  std::vector<std::int32_t> prop_chars_;
+};
+
+}  // namespace mp

@@ -1,0 +1,78 @@
+#pragma once
+// Pose synthesis for a Crowd (phase 2 of Crowd::step, crowd.h): every output
+// frame of every character from the segments it played in the step's
+// window, with the discontinuities smoothed away (crowd_synthesis.cpp says
+// how), and the output's motion statistics.
+//
+// Holds per character its blending state (contiguous per character), so a
+// range of characters can be synthesised on its own thread.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "library/patch.h"
+#include "runtime/crowd_avoidance.h"
+#include "runtime/floor_root.h"
+#include "runtime/measure.h"
+#include "runtime/world.h"
+
+namespace mp {
+
+class PoseSynthesis {
+ public:
+  // `lib` (its motion checked) outlives this; halflife [s, >= 0] of the
+  // decaying offsets, 0 = no smoothing; measure: also the motion statistics.
+  PoseSynthesis(const Library& lib, const MeasureParams& measure_params, int characters, double halflife, bool measure);
+  // Blends point at setup(): never copied or moved.
+  PoseSynthesis(const PoseSynthesis&) = delete;
+  PoseSynthesis& operator=(const PoseSynthesis&) = delete;
+  ~PoseSynthesis();
+
+  const MeasureSetup& setup() const { return setup_; }
+
+  // Characters [k0, k1) over frames [t0, t0 + frames): window[k] lists the
+  // segments character k played (the first one started at or before t0).
+  // rotations: characters x frames x joints x 4, roots: characters x frames
+  // x 3 (either may be null). Statistics go to `stats` (all frames) and
+  // `prop_stats` (frames in bridges and prop patches); jumps counts source
+  // frame jumps inside segments.
+  void run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, int k0, int k1, std::int64_t t0,
+           int frames, float* rotations, float* roots, MotionStats& stats, MotionStats& prop_stats,
+           std::int64_t* jumps);
+  // No synthesis this step: every character restarts its blending.
+  void restart();
+
+ private:
+  struct Blend;
+  struct Scratch;
+  // Chain rotation C and pelvis position d in joint 0's frame, from local rotations q.
+  void chain_of(const float* q, rt::Q4& C, rt::V3& d) const;
+  // Source pose as blended: slot 0 = pelvis world rotation, root = pelvis world position.
+  void to_pelvis(float* q, rt::V3& root) const;
+  // Source pose of one sample: joint rotations with joint 0 in world space, and root position.
+  void source_pose(const SampleSpan& sp, const RootSample& rs, float* q, rt::V3& root) const;
+  // Starts the offsets at a discontinuity (junction or jump) of sample i.
+  void start_offsets(Blend& b, Scratch& s, const SampleSpan& sp, int i, const rt::V3& root) const;
+  void decay_offsets(Blend& b) const;
+  // Output (s.out) = source + offset, then joint 0 recovered (root: its
+  // position); the blended pelvis pose is kept for the next frame.
+  void blend_output(Blend& b, Scratch& s, const SampleSpan& sp, int i, bool discontinuous, rt::V3& root,
+                    rt::Q4& pelvis_rot, rt::V3& pelvis_pos) const;
+  void run_character(const World& w, const std::vector<CrowdSegment>& win, int k, std::int64_t t0, int frames,
+                     float* rotations, float* roots, MotionStats& stats, MotionStats& prop_stats, std::int64_t* jumps,
+                     Scratch& s);
+  void remember(Blend& b, const Scratch& s, const rt::Q4& pelvis_rot, const rt::V3& pelvis_pos, int frame) const;
+  float floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous) const;
+
+  const Library* lib_;
+  int J_;
+  bool smooth_, measure_;
+  float dt_, y_, settle_, eydt_;
+  MeasureSetup setup_;
+  FloorRoot floor_root_;  // joint 0 follows the character when it is a floor reference
+  std::vector<int> chain_;               // joints below joint 0 down to the pelvis (inclusive), top-down
+  std::vector<std::uint8_t> on_chain_;
+  std::vector<Blend> blend_;
+};
+
+}  // namespace mp
