@@ -135,12 +135,16 @@ void write_portals(Writer& w, const std::vector<Portal>& portals) {
   }
 }
 
+// One solid box: min x, y, z, max x, y, z (the patch fields' solid and each solids record).
+void write_solid(Writer& w, const Patch::Solid& b) {
+  for (float v : {b.min_x, b.min_y, b.min_z, b.max_x, b.max_y, b.max_z}) w.f32(v);
+}
+
 // Version 3: the prop's solids (Patch::solids), the fifth PTCH table.
 void write_solids(Writer& w, const std::vector<Patch::Solid>& solids) {
   w.u32(static_cast<std::uint32_t>(solids.size()));
   w.u32(kSolidSize);
-  for (const Patch::Solid& b : solids)
-    for (float v : {b.min_x, b.min_y, b.min_z, b.max_x, b.max_y, b.max_z}) w.f32(v);
+  for (const Patch::Solid& b : solids) write_solid(w, b);
 }
 
 std::string patch_chunk(const Patch& p) {
@@ -154,7 +158,7 @@ std::string patch_chunk(const Patch& p) {
   w.f32(p.size_x);
   w.f32(p.size_y);
   w.f32(p.size_z);
-  for (float v : {p.solid.min_x, p.solid.min_y, p.solid.min_z, p.solid.max_x, p.solid.max_y, p.solid.max_z}) w.f32(v);
+  write_solid(w, p.solid);
   write_portals(w, p.entries);
   write_portals(w, p.exits);
   w.u32(static_cast<std::uint32_t>(p.connections.size()));
@@ -185,10 +189,17 @@ std::string patch_chunk(const Patch& p) {
 
 // ---- reading -------------------------------------------------------------
 
+// A record count, checked against the chunk before anything is allocated:
+// each record takes at least `min_bytes`.
+std::uint32_t read_count(Reader& r, const char* what, size_t min_bytes) {
+  const std::uint32_t n = r.u32(what);
+  if (n > r.remaining() / min_bytes) r.fail_here(std::string(what) + " " + std::to_string(n) + " does not fit the chunk");
+  return n;
+}
+
 Skeleton read_skeleton(Reader r) {
   Skeleton s;
-  const std::uint32_t n = r.u32("joint count");
-  if (n > r.remaining() / 30) r.fail_here("joint count " + std::to_string(n) + " does not fit the chunk");
+  const std::uint32_t n = read_count(r, "joint count", 30);
   s.joints.resize(n);
   for (Joint& j : s.joints) {
     j.name = r.str("joint name");
@@ -234,8 +245,7 @@ void read_motion(Reader r, LibraryMotion& m) {
 }
 
 void read_sources(Reader r, LibraryMotion& m) {
-  const std::uint32_t n = r.u32("source count");
-  if (n > r.remaining() / 4) r.fail_here("source count " + std::to_string(n) + " does not fit the chunk");
+  const std::uint32_t n = read_count(r, "source count", 4);
   m.sources.resize(n);
   for (auto& s : m.sources) s = r.str("source name");
 }
@@ -332,18 +342,21 @@ Patch::Solid version1_solid(const Patch& p, const std::string& build_info) {
   return s;
 }
 
+// The reverse of write_solid.
+Patch::Solid read_solid(Reader& r) {
+  Patch::Solid b;
+  b.min_x = r.f32("solid min x");
+  b.min_y = r.f32("solid min y");
+  b.min_z = r.f32("solid min z");
+  b.max_x = r.f32("solid max x");
+  b.max_y = r.f32("solid max y");
+  b.max_z = r.f32("solid max z");
+  return b;
+}
+
 std::vector<Patch::Solid> read_solids(Reader& r) {
   std::vector<Patch::Solid> out;
-  read_table(r, kSolidSize, "solids", [&](Reader& rec) {
-    Patch::Solid b;
-    b.min_x = rec.f32("solid min x");
-    b.min_y = rec.f32("solid min y");
-    b.min_z = rec.f32("solid min z");
-    b.max_x = rec.f32("solid max x");
-    b.max_y = rec.f32("solid max y");
-    b.max_z = rec.f32("solid max z");
-    out.push_back(b);
-  });
+  read_table(r, kSolidSize, "solids", [&](Reader& rec) { out.push_back(read_solid(rec)); });
   return out;
 }
 
@@ -363,12 +376,7 @@ Patch read_patch(Reader r, bool& needs_solid) {
   p.size_y = f.f32("size y");
   p.size_z = f.f32("size z");
   if (fields >= kPatchFieldsSizeV2) {
-    p.solid.min_x = f.f32("solid min x");
-    p.solid.min_y = f.f32("solid min y");
-    p.solid.min_z = f.f32("solid min z");
-    p.solid.max_x = f.f32("solid max x");
-    p.solid.max_y = f.f32("solid max y");
-    p.solid.max_z = f.f32("solid max z");
+    p.solid = read_solid(f);
   } else {
     needs_solid = true;  // derived once build_info is known (library_from_bytes)
   }
