@@ -5,10 +5,41 @@
 // props tests, so their libraries play the same body.
 #include <cmath>
 #include <cstddef>
+#include <string>
+#include <vector>
 
 #include "library/patch.h"
 
 namespace mp_test {
+
+// The figure's skeleton: root, then `above_pelvis` joints (their offsets)
+// between the root and the pelvis, the pelvis at `pelvis_offset`, two
+// hip-knee-toe legs, spine and head.
+inline mp::Skeleton stick_figure_skeleton(const std::vector<mp::Vec3>& above_pelvis = {},
+                                          const mp::Vec3& pelvis_offset = mp::Vec3::Zero()) {
+  using namespace mp;
+  Skeleton s;
+  auto joint = [&](const std::string& name, int parent, const Vec3& offset) {
+    Joint j;
+    j.name = name;
+    j.parent = parent;
+    j.offset = offset;
+    s.joints.push_back(j);
+    return s.size() - 1;
+  };
+  int top = joint("root", -1, Vec3::Zero());
+  for (size_t k = 0; k < above_pelvis.size(); ++k) top = joint("mid" + std::to_string(k), top, above_pelvis[k]);
+  const int pelvis = joint("pelvis", top, pelvis_offset);
+  for (const char* side : {"l", "r"}) {
+    const double y = side[0] == 'l' ? 0.1 : -0.1;
+    const int hip = joint(std::string("hip_") + side, pelvis, Vec3(0, y, -0.05));
+    const int knee = joint(std::string("knee_") + side, hip, Vec3(0, 0, -0.42));
+    joint(std::string("toe_") + side, knee, Vec3(0.1, 0, -0.42));
+  }
+  const int spine = joint("spine", pelvis, Vec3(0, 0, 0.25));
+  joint("head", spine, Vec3(0, 0, 0.45));
+  return s;
+}
 
 // `frames` frames of a gait with the given period [frames]; the pelvis pitch
 // bob goes on joint `pitch_joint` (0 root, 1 pelvis) and the root height is
@@ -17,23 +48,7 @@ inline mp::LibraryMotion stick_figure_gait(int frames, int period, int pitch_joi
   using namespace mp;
   LibraryMotion mo;
   mo.fps = 30;
-  auto joint = [&](const char* name, int parent, double x, double y, double z) {
-    Joint j;
-    j.name = name;
-    j.parent = parent;
-    j.offset = Vec3(x, y, z);
-    mo.skeleton.joints.push_back(j);
-  };
-  joint("root", -1, 0, 0, 0);
-  joint("pelvis", 0, 0, 0, 0);
-  joint("hip_l", 1, 0, 0.1, -0.05);
-  joint("knee_l", 2, 0, 0, -0.42);
-  joint("toe_l", 3, 0.1, 0, -0.42);
-  joint("hip_r", 1, 0, -0.1, -0.05);
-  joint("knee_r", 5, 0, 0, -0.42);
-  joint("toe_r", 6, 0.1, 0, -0.42);
-  joint("spine", 1, 0, 0, 0.25);
-  joint("head", 8, 0, 0, 0.45);
+  mo.skeleton = stick_figure_skeleton();
   const int J = mo.skeleton.size();
   const double pi = 3.14159265358979323846;
   auto qy = [](double a, float* q) {  // rotation about Y

@@ -141,24 +141,7 @@ TEST(floor_root_with_two_joints_above_the_pelvis_keeps_the_body) {
   // root -> mid -> pelvis (two legs, spine): the pelvis is joint 2.
   LibraryMotion mo;
   mo.fps = 30;
-  auto joint = [&](const char* name, int parent, double x, double y, double z) {
-    Joint j;
-    j.name = name;
-    j.parent = parent;
-    j.offset = Vec3(x, y, z);
-    mo.skeleton.joints.push_back(j);
-  };
-  joint("root", -1, 0, 0, 0);
-  joint("mid", 0, 0, 0, 0.5);
-  joint("pelvis", 1, 0, 0, 0.4);
-  for (int side = -1; side <= 1; side += 2) {
-    const int hip = mo.skeleton.size();
-    joint("hip", 2, 0, 0.1 * side, -0.05);
-    joint("knee", hip, 0, 0, -0.42);
-    joint("toe", hip + 1, 0.1, 0, -0.42);
-  }
-  joint("spine", 2, 0, 0, 0.25);
-  joint("head", mo.skeleton.size() - 1, 0, 0, 0.45);
+  mo.skeleton = mp_test::stick_figure_skeleton({Vec3(0, 0, 0.5)}, Vec3(0, 0, 0.4));
   const int J = mo.skeleton.size();
   CHECK(mo.skeleton.pelvis() == 2);
   const int F = 8;
