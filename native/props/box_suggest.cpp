@@ -80,6 +80,166 @@ std::string fmt(const char* f, double a, double b = 0, double c = 0) {
   return buf;
 }
 
+// One take seen from its floor: the tracks, the take's frames [a, a + n) and the floor height.
+struct TakeView {
+  const BodyTracks& t;
+  int a, n;
+  double floor, fps;
+  double lower_foot(int f) const { return std::min(t.foot_at(f, 0)[2], t.foot_at(f, 1)[2]) - floor; }
+  double higher_foot(int f) const { return std::max(t.foot_at(f, 0)[2], t.foot_at(f, 1)[2]) - floor; }
+};
+
+// Floor: the low end of the still feet.
+double find_floor(const BodyTracks& t, int a, int n, double fps, const std::string& src) {
+  std::vector<double> still_h;
+  for (int f = a; f < a + n; ++f)
+    for (int s = 0; s < 2; ++s)
+      if (t.is_still(f, s)) still_h.push_back(t.foot_at(f, s)[2]);
+  require(!still_h.empty(), "suggest box: " + src + ": the feet are never still; no floor to measure from");
+  // 0.3 s of still feet, or 5 % of them in a take mostly spent on the prop.
+  const int floor_frames = std::min(static_cast<int>(0.3 * fps), static_cast<int>(0.05 * static_cast<double>(still_h.size())));
+  return lowest_level(still_h, std::max(3, floor_frames));
+}
+
+// Median pelvis height over the lower foot while walking (0.9 m when the take never walks).
+double walk_height(const TakeView& v) {
+  std::vector<double> leg;
+  for (int f = v.a; f < v.a + v.n; ++f)
+    if (v.t.speed[f] > 0.5 && v.lower_foot(f) < 0.1) leg.push_back(v.t.pelvis_at(f)[2] - v.floor - v.lower_foot(f));
+  return leg.empty() ? 0.9 : percentile(leg, 0.5);
+}
+
+// Raised supports: a foot still above the floor for 0.2 s or more.
+std::vector<SupportFrame> find_supports(const TakeView& v, const SuggestParams& p, BoxSuggestion& out) {
+  const BodyTracks& t = v.t;
+  std::vector<SupportFrame> supports;
+  const int min_support = std::max(2, static_cast<int>(0.2 * v.fps));
+  for (int s = 0; s < 2; ++s)
+    for (const Interval& r : runs(v.a, v.n, min_support, [&](int f) {
+           return t.is_still(f, s) && t.foot_at(f, s)[2] - v.floor > p.raised_min;
+         })) {
+      const int m = (r.first + r.last) / 2;
+      const double* q = t.foot_at(m, s);
+      out.evidence.push_back({"raised support", r.first - v.a, r.last - v.a, q[0], q[1], q[2] - v.floor});
+      for (int f = r.first; f <= r.last; ++f)
+        supports.push_back({f, s, t.foot_at(f, s)[0], t.foot_at(f, s)[1], t.foot_at(f, s)[2] - v.floor});
+    }
+  return supports;
+}
+
+// Sitting: the pelvis still and low; its positions, heights and facings.
+struct Sitting {
+  std::vector<Ground2> pts;
+  std::vector<double> h, yaw;
+};
+
+Sitting find_sitting(const TakeView& v, const SuggestParams& p, double walk, BoxSuggestion& out) {
+  const BodyTracks& t = v.t;
+  Sitting sit;
+  for (const Interval& r : runs(v.a, v.n, static_cast<int>(p.sit_time * v.fps), [&](int f) {
+         return t.speed[f] < 0.15 && t.pelvis_at(f)[2] - v.floor - v.lower_foot(f) < p.sit_ratio * walk;
+       })) {
+    const int m = (r.first + r.last) / 2;
+    out.evidence.push_back({"sitting", r.first - v.a, r.last - v.a, t.pelvis_at(m)[0], t.pelvis_at(m)[1],
+                            t.pelvis_at(m)[2] - v.floor});
+    for (int f = r.first; f <= r.last; ++f) {
+      sit.pts.push_back({t.pelvis_at(f)[0], t.pelvis_at(f)[1]});
+      sit.h.push_back(t.pelvis_at(f)[2] - v.floor);
+      sit.yaw.push_back(t.facing[f]);
+    }
+  }
+  return sit;
+}
+
+struct Cross {
+  int peak;
+  double lower, higher, dir;
+};
+
+// Obstacle crossings: feet high while travelling, no raised support.
+// supported_lift: the highest lift that stepped onto or off a raised support.
+std::vector<Cross> find_crossings(const TakeView& v, const SuggestParams& p, BoxSuggestion& out, double& supported_lift) {
+  const BodyTracks& t = v.t;
+  const int a = v.a, n = v.n;
+  std::vector<Cross> crossings;
+  supported_lift = 0;
+  for (const Interval& r : runs(a, n, 1, [&](int f) {
+         return v.higher_foot(f) > p.lift_min && t.speed[f] > 0.4 && !t.is_still(f, 0) + !t.is_still(f, 1) >= 1;
+       })) {
+    bool raised = false;
+    for (int f = std::max(a, r.first - static_cast<int>(v.fps)); f <= std::min(a + n - 1, r.last + static_cast<int>(v.fps)); ++f)
+      for (int s = 0; s < 2; ++s)
+        if (t.is_still(f, s) && t.foot_at(f, s)[2] - v.floor > p.raised_min) raised = true;
+    if (raised) {
+      for (int f = r.first; f <= r.last; ++f) supported_lift = std::max(supported_lift, v.higher_foot(f));
+      continue;
+    }
+    int peak = r.first;
+    for (int f = r.first; f <= r.last; ++f)
+      if (v.lower_foot(f) + v.higher_foot(f) > v.lower_foot(peak) + v.higher_foot(peak)) peak = f;
+    // Merge with the previous crossing when it is the other foot of the same step-over.
+    if (!crossings.empty() && peak - crossings.back().peak < static_cast<int>(0.6 * v.fps)) {
+      if (v.higher_foot(peak) > crossings.back().higher) crossings.back().peak = peak;
+      crossings.back().higher = std::max(crossings.back().higher, v.higher_foot(peak));
+      crossings.back().lower = std::max(crossings.back().lower, v.lower_foot(peak));
+      continue;
+    }
+    crossings.push_back({peak, v.lower_foot(peak), v.higher_foot(peak), t.travel[peak]});
+    out.evidence.push_back({"obstacle crossing", r.first - a, r.last - a, t.pelvis_at(peak)[0], t.pelvis_at(peak)[1],
+                            v.higher_foot(peak)});
+  }
+  return crossings;
+}
+
+void seat_box(const Sitting& sit, const TakeView& v, const SuggestParams& p, const std::string& src, BoxSuggestion& out) {
+  require(!sit.pts.empty(), "suggest box: " + src + ": no sitting found (pelvis still and low for " +
+                                fmt("%.1f s)", p.sit_time));
+  const double seat = std::max(0.05, percentile(sit.h, 0.5) - p.seat_below_pelvis);
+  double sx = 0, sy = 0;
+  for (double y : sit.yaw) {
+    sx += std::cos(y);
+    sy += std::sin(y);
+  }
+  out.box = fit_box(sit.pts, std::atan2(sy, sx), 0.25, v.floor, seat);
+  out.notes = fmt("seat: %.0f sitting frames; seat top %.2f m above the floor = median pelvis height minus %.2f m; "
+                  "footprint = sitting pelvis positions grown by 0.25 m, yaw = facing while seated",
+                  static_cast<double>(sit.h.size()), seat, p.seat_below_pelvis);
+}
+
+void obstacle_box(const std::vector<Cross>& crossings, double supported_lift, const TakeView& v, const SuggestParams& p,
+                  const std::string& src, BoxSuggestion& out) {
+  if (crossings.empty() && supported_lift > 0)
+    fail("suggest box: " + src + fmt(": the feet rose up to %.2f m above the floor while travelling, but every such "
+                                     "lift stepped onto or off a raised support (still feet more than %.2f m up "
+                                     "within 1 s): the take shows a box or step, not an obstacle; use --kind box",
+                                     supported_lift, p.raised_min));
+  require(!crossings.empty(), "suggest box: " + src + ": no feet lifted more than " + fmt("%.2f m", p.lift_min) +
+                                  " above the floor while travelling");
+  // Axis: mean crossing direction (axial mean, so back-and-forth agree).
+  double c2 = 0, s2 = 0;
+  for (const Cross& c : crossings) {
+    c2 += std::cos(2 * c.dir);
+    s2 += std::sin(2 * c.dir);
+  }
+  const double yaw = 0.5 * std::atan2(s2, c2);
+  std::vector<Ground2> pts;
+  double clear = 1e9;
+  for (const Cross& c : crossings) {
+    pts.push_back({v.t.pelvis_at(c.peak)[0], v.t.pelvis_at(c.peak)[1]});
+    // The obstacle is at most as high as the feet that cleared it.
+    clear = std::min(clear, std::max(c.lower, 0.5 * c.higher));
+  }
+  const double height = std::max(0.05, 0.8 * clear);
+  PropBox b = fit_box(pts, yaw, 0.0, v.floor, height);
+  b.sx = 0.2;  // depth along the crossing: the data does not show it
+  b.sy = std::max(1.0, b.sy + 0.6);
+  out.box = b;
+  out.notes = fmt("obstacle: %.0f crossings; centre = pelvis over the peak of the feet; height %.2f m = 0.8 x the "
+                  "lowest clearance; depth 0.2 m and width >= 1 m are guesses, the data only shows where the feet "
+                  "went",
+                  static_cast<double>(crossings.size()), height);
+}
+
 }  // namespace
 
 BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) {
@@ -93,146 +253,35 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
   forward_kinematics_all(db, true, world.data(), nullptr);
   const BodyTracks t = body_tracks(db, {}, &world);
   const Take& tk = db.takes[take];
-  const int a = tk.first_frame, n = tk.frame_count;
   const std::string& src = tk.source;
-
-  // Floor: the low end of the still feet.
-  std::vector<double> still_h, leg;
-  for (int f = a; f < a + n; ++f)
-    for (int s = 0; s < 2; ++s)
-      if (t.is_still(f, s)) still_h.push_back(t.foot_at(f, s)[2]);
-  require(!still_h.empty(), "suggest box: " + src + ": the feet are never still; no floor to measure from");
   BoxSuggestion out;
-  // 0.3 s of still feet, or 5 % of them in a take mostly spent on the prop.
-  const int floor_frames = std::min(static_cast<int>(0.3 * db.fps), static_cast<int>(0.05 * static_cast<double>(still_h.size())));
-  out.floor_z = lowest_level(still_h, std::max(3, floor_frames));
-  const double floor = out.floor_z;
-  auto lower_foot = [&](int f) { return std::min(t.foot_at(f, 0)[2], t.foot_at(f, 1)[2]) - floor; };
-  auto higher_foot = [&](int f) { return std::max(t.foot_at(f, 0)[2], t.foot_at(f, 1)[2]) - floor; };
-  for (int f = a; f < a + n; ++f)
-    if (t.speed[f] > 0.5 && lower_foot(f) < 0.1) leg.push_back(t.pelvis_at(f)[2] - floor - lower_foot(f));
-  const double walk_height = leg.empty() ? 0.9 : percentile(leg, 0.5);
-
-  // Raised supports.
-  std::vector<SupportFrame> supports;
-  const int min_support = std::max(2, static_cast<int>(0.2 * db.fps));
-  for (int s = 0; s < 2; ++s)
-    for (const Interval& r : runs(a, n, min_support, [&](int f) {
-           return t.is_still(f, s) && t.foot_at(f, s)[2] - floor > p.raised_min;
-         })) {
-      const int m = (r.first + r.last) / 2;
-      const double* q = t.foot_at(m, s);
-      out.evidence.push_back({"raised support", r.first - a, r.last - a, q[0], q[1], q[2] - floor});
-      for (int f = r.first; f <= r.last; ++f)
-        supports.push_back({f, s, t.foot_at(f, s)[0], t.foot_at(f, s)[1], t.foot_at(f, s)[2] - floor});
-    }
-  // Sitting.
-  std::vector<Ground2> sit_pts;
-  std::vector<double> sit_h, sit_yaw;
-  for (const Interval& r : runs(a, n, static_cast<int>(p.sit_time * db.fps), [&](int f) {
-         return t.speed[f] < 0.15 && t.pelvis_at(f)[2] - floor - lower_foot(f) < p.sit_ratio * walk_height;
-       })) {
-    const int m = (r.first + r.last) / 2;
-    out.evidence.push_back({"sitting", r.first - a, r.last - a, t.pelvis_at(m)[0], t.pelvis_at(m)[1],
-                            t.pelvis_at(m)[2] - floor});
-    for (int f = r.first; f <= r.last; ++f) {
-      sit_pts.push_back({t.pelvis_at(f)[0], t.pelvis_at(f)[1]});
-      sit_h.push_back(t.pelvis_at(f)[2] - floor);
-      sit_yaw.push_back(t.facing[f]);
-    }
-  }
-  // Obstacle crossings: feet high while travelling, no raised support.
-  struct Cross {
-    int peak;
-    double lower, higher, dir;
-  };
-  std::vector<Cross> crossings;
-  double supported_lift = 0;  // highest lift that stepped onto or off a raised support
-  for (const Interval& r : runs(a, n, 1, [&](int f) {
-         return higher_foot(f) > p.lift_min && t.speed[f] > 0.4 && !t.is_still(f, 0) + !t.is_still(f, 1) >= 1;
-       })) {
-    bool raised = false;
-    for (int f = std::max(a, r.first - static_cast<int>(db.fps)); f <= std::min(a + n - 1, r.last + static_cast<int>(db.fps)); ++f)
-      for (int s = 0; s < 2; ++s)
-        if (t.is_still(f, s) && t.foot_at(f, s)[2] - floor > p.raised_min) raised = true;
-    if (raised) {
-      for (int f = r.first; f <= r.last; ++f) supported_lift = std::max(supported_lift, higher_foot(f));
-      continue;
-    }
-    int peak = r.first;
-    for (int f = r.first; f <= r.last; ++f)
-      if (lower_foot(f) + higher_foot(f) > lower_foot(peak) + higher_foot(peak)) peak = f;
-    // Merge with the previous crossing when it is the other foot of the same step-over.
-    if (!crossings.empty() && peak - crossings.back().peak < static_cast<int>(0.6 * db.fps)) {
-      if (higher_foot(peak) > crossings.back().higher) crossings.back().peak = peak;
-      crossings.back().higher = std::max(crossings.back().higher, higher_foot(peak));
-      crossings.back().lower = std::max(crossings.back().lower, lower_foot(peak));
-      continue;
-    }
-    crossings.push_back({peak, lower_foot(peak), higher_foot(peak), t.travel[peak]});
-    out.evidence.push_back({"obstacle crossing", r.first - a, r.last - a, t.pelvis_at(peak)[0], t.pelvis_at(peak)[1],
-                            higher_foot(peak)});
-  }
+  out.floor_z = find_floor(t, tk.first_frame, tk.frame_count, db.fps, src);
+  const TakeView v{t, tk.first_frame, tk.frame_count, out.floor_z, db.fps};
+  const double walk = walk_height(v);
+  const std::vector<SupportFrame> supports = find_supports(v, p, out);
+  const Sitting sit = find_sitting(v, p, walk, out);
+  double supported_lift = 0;
+  const std::vector<Cross> crossings = find_crossings(v, p, out, supported_lift);
 
   std::string kind = p.kind;
-  if (kind == "auto") kind = !sit_pts.empty() ? "seat" : !supports.empty() ? "box" : !crossings.empty() ? "obstacle" : "";
+  if (kind == "auto") kind = !sit.pts.empty() ? "seat" : !supports.empty() ? "box" : !crossings.empty() ? "obstacle" : "";
   require(!kind.empty(), "suggest box: " + src +
                              ": no evidence of a prop (no raised still feet, no sitting, no feet lifted over an "
                              "obstacle); give the box by hand");
   out.kind = kind;
   if (kind == "seat") {
-    require(!sit_pts.empty(), "suggest box: " + src + ": no sitting found (pelvis still and low for " +
-                                  fmt("%.1f s)", p.sit_time));
-    const double seat = std::max(0.05, percentile(sit_h, 0.5) - p.seat_below_pelvis);
-    double sx = 0, sy = 0;
-    for (double y : sit_yaw) {
-      sx += std::cos(y);
-      sy += std::sin(y);
-    }
-    out.box = fit_box(sit_pts, std::atan2(sy, sx), 0.25, floor, seat);
-    out.notes = fmt("seat: %.0f sitting frames; seat top %.2f m above the floor = median pelvis height minus %.2f m; "
-                    "footprint = sitting pelvis positions grown by 0.25 m, yaw = facing while seated",
-                    static_cast<double>(sit_h.size()), seat, p.seat_below_pelvis);
+    seat_box(sit, v, p, src, out);
   } else if (kind == "box") {
     require(!supports.empty(), "suggest box: " + src + ": no still foot more than " + fmt("%.2f m", p.raised_min) +
                                    " above the floor");
-    const LevelSolids L = solids_from_supports(db, t, world, a, n, floor, supports);
+    const LevelSolids L = solids_from_supports(db, t, world, v.a, v.n, v.floor, supports);
     out.box = L.box;
     out.solids = L.solids;
     out.levels = L.levels;
     out.worst_depth = L.worst_depth;
     out.notes = L.notes;
   } else {
-    if (crossings.empty() && supported_lift > 0)
-      fail("suggest box: " + src + fmt(": the feet rose up to %.2f m above the floor while travelling, but every such "
-                                       "lift stepped onto or off a raised support (still feet more than %.2f m up "
-                                       "within 1 s): the take shows a box or step, not an obstacle; use --kind box",
-                                       supported_lift, p.raised_min));
-    require(!crossings.empty(), "suggest box: " + src + ": no feet lifted more than " + fmt("%.2f m", p.lift_min) +
-                                    " above the floor while travelling");
-    // Axis: mean crossing direction (axial mean, so back-and-forth agree).
-    double c2 = 0, s2 = 0;
-    for (const Cross& c : crossings) {
-      c2 += std::cos(2 * c.dir);
-      s2 += std::sin(2 * c.dir);
-    }
-    const double yaw = 0.5 * std::atan2(s2, c2);
-    std::vector<Ground2> pts;
-    double clear = 1e9;
-    for (const Cross& c : crossings) {
-      pts.push_back({t.pelvis_at(c.peak)[0], t.pelvis_at(c.peak)[1]});
-      // The obstacle is at most as high as the feet that cleared it.
-      clear = std::min(clear, std::max(c.lower, 0.5 * c.higher));
-    }
-    const double height = std::max(0.05, 0.8 * clear);
-    PropBox b = fit_box(pts, yaw, 0.0, floor, height);
-    b.sx = 0.2;  // depth along the crossing: the data does not show it
-    b.sy = std::max(1.0, b.sy + 0.6);
-    out.box = b;
-    out.notes = fmt("obstacle: %.0f crossings; centre = pelvis over the peak of the feet; height %.2f m = 0.8 x the "
-                    "lowest clearance; depth 0.2 m and width >= 1 m are guesses, the data only shows where the feet "
-                    "went",
-                    static_cast<double>(crossings.size()), height);
+    obstacle_box(crossings, supported_lift, v, p, src, out);
   }
   return out;
 }
