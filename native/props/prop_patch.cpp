@@ -108,6 +108,158 @@ std::string solids_json(const Patch& p) {
   return out + "]";
 }
 
+void check_sources(const Database& db, const std::vector<PropSource>& sources) {
+  for (size_t i = 0; i < sources.size(); ++i) {
+    const PropSource& s = sources[i];
+    require(s.take >= 0 && s.take < static_cast<int>(db.takes.size()),
+            "prop patch: source " + std::to_string(i) + " names take " + std::to_string(s.take) + ", but there are " +
+                std::to_string(db.takes.size()));
+    s.box.validate("prop patch: box of " + db.takes[s.take].source);
+    validate_solids(s.solids, s.box, "prop patch: " + db.takes[s.take].source);
+    require(same_solids(s.solids, sources[0].solids),
+            "prop patch: the takes of one patch must have one prop: the solids given for " + db.takes[s.take].source +
+                " differ from those of " + db.takes[sources[0].take].source);
+    const PropBox& b0 = sources[0].box;
+    require(std::abs(s.box.sx - b0.sx) < 0.01 && std::abs(s.box.sy - b0.sy) < 0.01 && std::abs(s.box.sz - b0.sz) < 0.01,
+            "prop patch: the boxes of one patch must have one size (" + format_box(b0) + " vs " + format_box(s.box) +
+                " for " + db.takes[s.take].source + ")");
+  }
+}
+
+// Every complete stay (entry to exit) inside the grown boxes; throws when there is none.
+std::vector<Found> find_stays(const Database& db, const GroundPath& path, const std::vector<PropSource>& sources,
+                              const PropParams& params, PropBuildReport& report) {
+  std::vector<Found> stays;
+  for (const PropSource& prop : sources) {
+    const PropSource s{prop.take, prop.box.grown(params.margin), {}};
+    const auto crossings = find_box_crossings(db, path, s.take, s.box);
+    if (crossings.empty())
+      fail("prop patch: the box " + format_box(s.box) + " is never crossed in " + db.takes[s.take].source + ": " +
+           closest_approach(db, path, s) + ". Move the box onto the take's path (ground frame, metres).");
+    report.crossings += static_cast<int>(crossings.size());
+    for (const Segment& g : stays_inside(db, crossings, s.take, params.min_inside_frames, report.removed))
+      stays.push_back({g, s});
+  }
+  if (stays.empty()) {
+    std::string why;
+    for (const auto& r : report.removed)
+      why += "\n  " + db.takes[r.take].source + " frames " + std::to_string(r.first - db.takes[r.take].first_frame) +
+             "-" + std::to_string(r.last - db.takes[r.take].first_frame) + ": " + r.reason;
+    fail("prop patch: no complete stay (entry to exit) inside the box; removed:" + why);
+  }
+  report.stays = static_cast<int>(stays.size());
+  return stays;
+}
+
+// The portals of every stay and the merged ones the patch keeps.
+struct StayPortals {
+  std::vector<PortalSpec> entries, exits;           // per stay
+  std::vector<int> entry_into, exit_into;           // per stay: the portal it was merged into
+  std::vector<int> entry_index, exit_index;         // per portal kept: its index in the patch
+  std::vector<PortalSpec> final_entries, final_exits;
+};
+
+StayPortals merge_stay_portals(const Database& db, const std::vector<Found>& stays, const PropParams& params,
+                               PropBuildReport& report) {
+  StayPortals sp;
+  for (const Found& f : stays) {
+    const Crossing& e = f.seg.entry;
+    const Crossing& x = f.seg.exit;
+    sp.entries.push_back({e.face, e.x, e.y, e.heading, e.frame, -1});
+    sp.exits.push_back({x.face, x.x, x.y, x.heading, x.frame, -1});
+  }
+  std::vector<int> kept_entries, kept_exits;
+  sp.entry_into = merge_portals(db, sp.entries, params, kept_entries);
+  sp.exit_into = merge_portals(db, sp.exits, params, kept_exits);
+  report.merged_entries = static_cast<int>(sp.entries.size() - kept_entries.size());
+  report.merged_exits = static_cast<int>(sp.exits.size() - kept_exits.size());
+  sp.entry_index.assign(sp.entries.size(), -1);
+  sp.exit_index.assign(sp.exits.size(), -1);
+  for (int k : kept_entries) {
+    sp.entry_index[k] = static_cast<int>(sp.final_entries.size());
+    sp.final_entries.push_back(sp.entries[k]);
+  }
+  for (int k : kept_exits) {
+    sp.exit_index[k] = static_cast<int>(sp.final_exits.size());
+    sp.final_exits.push_back(sp.exits[k]);
+  }
+  return sp;
+}
+
+// One connection per stay, edited at both ends onto the merged portals.
+std::vector<ConnSpec> stay_connections(const std::vector<Found>& stays, const StayPortals& sp) {
+  std::vector<ConnSpec> conns;
+  for (size_t i = 0; i < stays.size(); ++i) {
+    const Found& f = stays[i];
+    const PlacedRun run = box_frame_run(f.src.box, f.seg.first, f.seg.end);
+    ConnSpec k;
+    k.entry = sp.entry_index[sp.entry_into[i]];
+    k.exit = sp.exit_index[sp.exit_into[i]];
+    k.runs.push_back(run);
+    const PortalSpec& ke = sp.final_entries[k.entry];
+    const PortalSpec& kx = sp.final_exits[k.exit];
+    k.start_dx = ke.x - sp.entries[i].x;
+    k.start_dy = ke.y - sp.entries[i].y;
+    k.start_dyaw = mp::wrap_angle(ke.heading - sp.entries[i].heading);
+    k.end_dx = kx.x - sp.exits[i].x;
+    k.end_dy = kx.y - sp.exits[i].y;
+    k.end_dyaw = mp::wrap_angle(kx.heading - sp.exits[i].heading);
+    conns.push_back(k);
+  }
+  return conns;
+}
+
+std::string removed_json(const Database& db, const std::vector<RemovedSegment>& removed) {
+  std::string list = "[";
+  for (size_t i = 0; i < removed.size(); ++i) {
+    const auto& r = removed[i];
+    JsonObject o;
+    o.add("take", db.takes[r.take].source)
+        .add("first", r.first - db.takes[r.take].first_frame)
+        .add("last", r.last - db.takes[r.take].first_frame)
+        .add("reason", r.reason);
+    list += (i ? ", " : "") + o.str();
+  }
+  return list + "]";
+}
+
+std::string prop_report_json(const Database& db, const std::vector<PropSource>& sources, const PropParams& params,
+                             const PropBuildReport& report, const StayPortals& sp, size_t connections,
+                             const std::string& solids) {
+  std::string boxes = "[";
+  for (size_t i = 0; i < sources.size(); ++i)
+    boxes += (i ? ", " : "") + JsonObject::quote(db.takes[sources[i].take].source + " " + format_box(sources[i].box));
+  boxes += "]";
+  int frames = 0;
+  for (const PropSource& s : sources) frames += db.takes[s.take].frame_count;
+  JsonObject j;
+  j.add("builder", "props")
+      .add("patch", params.name)
+      .add("kind", "prop")
+      .add("motion_type", params.motion_type)
+      .raw("boxes", boxes)
+      .add("frames_in_sources", frames)
+      .add("crossings", report.crossings)
+      .add("stays", report.stays)
+      .add("entries", static_cast<int>(sp.final_entries.size()))
+      .add("exits", static_cast<int>(sp.final_exits.size()))
+      .add("connections", static_cast<int>(connections))
+      .add("merged_entries", report.merged_entries)
+      .add("merged_exits", report.merged_exits)
+      .raw("removed", removed_json(db, report.removed))
+      .raw("feet", report.feet.json())
+      .add("margin", params.margin)
+      .raw("prop_in_patch", "[" + JsonObject::number(params.margin) + ", " + JsonObject::number(params.margin) + ", 0, " +
+                                JsonObject::number(params.margin + sources[0].box.sx) + ", " +
+                                JsonObject::number(params.margin + sources[0].box.sy) + ", " +
+                                JsonObject::number(sources[0].box.sz) + "]")
+      .raw("solids_in_patch", solids)
+      .add("merge_distance", params.merge_distance)
+      .add("merge_heading", params.merge_heading)
+      .add("merge_pose", params.merge_pose);
+  return j.str();
+}
+
 }  // namespace
 
 void validate_solids(const std::vector<Patch::Solid>& solids, const PropBox& box, const std::string& what) {
@@ -132,143 +284,23 @@ PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& so
   validate_prop_params(params);
   require(!sources.empty(), "prop patch: no source takes given");
   require(db.fps > 0 && db.frame_count() > 1, "prop patch: the database has no motion");
-  for (size_t i = 0; i < sources.size(); ++i) {
-    const PropSource& s = sources[i];
-    require(s.take >= 0 && s.take < static_cast<int>(db.takes.size()),
-            "prop patch: source " + std::to_string(i) + " names take " + std::to_string(s.take) + ", but there are " +
-                std::to_string(db.takes.size()));
-    s.box.validate("prop patch: box of " + db.takes[s.take].source);
-    validate_solids(s.solids, s.box, "prop patch: " + db.takes[s.take].source);
-    require(same_solids(s.solids, sources[0].solids),
-            "prop patch: the takes of one patch must have one prop: the solids given for " + db.takes[s.take].source +
-                " differ from those of " + db.takes[sources[0].take].source);
-    const PropBox& b0 = sources[0].box;
-    require(std::abs(s.box.sx - b0.sx) < 0.01 && std::abs(s.box.sy - b0.sy) < 0.01 && std::abs(s.box.sz - b0.sz) < 0.01,
-            "prop patch: the boxes of one patch must have one size (" + format_box(b0) + " vs " + format_box(s.box) +
-                " for " + db.takes[s.take].source + ")");
-  }
+  check_sources(db, sources);
   const GroundPath path = ground_path(db);
 
   PropBuild out;
-  std::vector<Found> stays;
-  for (const PropSource& prop : sources) {
-    const PropSource s{prop.take, prop.box.grown(params.margin), {}};
-    const auto crossings = find_box_crossings(db, path, s.take, s.box);
-    if (crossings.empty())
-      fail("prop patch: the box " + format_box(s.box) + " is never crossed in " + db.takes[s.take].source + ": " +
-           closest_approach(db, path, s) + ". Move the box onto the take's path (ground frame, metres).");
-    out.report.crossings += static_cast<int>(crossings.size());
-    for (const Segment& g : stays_inside(db, crossings, s.take, params.min_inside_frames, out.report.removed))
-      stays.push_back({g, s});
-  }
-  if (stays.empty()) {
-    std::string why;
-    for (const auto& r : out.report.removed)
-      why += "\n  " + db.takes[r.take].source + " frames " + std::to_string(r.first - db.takes[r.take].first_frame) +
-             "-" + std::to_string(r.last - db.takes[r.take].first_frame) + ": " + r.reason;
-    fail("prop patch: no complete stay (entry to exit) inside the box; removed:" + why);
-  }
-  out.report.stays = static_cast<int>(stays.size());
-
-  // Portals of every stay, then merged.
-  std::vector<PortalSpec> entries, exits;
-  for (const Found& f : stays) {
-    const Crossing& e = f.seg.entry;
-    const Crossing& x = f.seg.exit;
-    entries.push_back({e.face, e.x, e.y, e.heading, e.frame, -1});
-    exits.push_back({x.face, x.x, x.y, x.heading, x.frame, -1});
-  }
-  std::vector<int> kept_entries, kept_exits;
-  const std::vector<int> entry_into = merge_portals(db, entries, params, kept_entries);
-  const std::vector<int> exit_into = merge_portals(db, exits, params, kept_exits);
-  out.report.merged_entries = static_cast<int>(entries.size() - kept_entries.size());
-  out.report.merged_exits = static_cast<int>(exits.size() - kept_exits.size());
-  std::vector<int> entry_index(entries.size(), -1), exit_index(exits.size(), -1);
-  std::vector<PortalSpec> final_entries, final_exits;
-  for (int k : kept_entries) {
-    entry_index[k] = static_cast<int>(final_entries.size());
-    final_entries.push_back(entries[k]);
-  }
-  for (int k : kept_exits) {
-    exit_index[k] = static_cast<int>(final_exits.size());
-    final_exits.push_back(exits[k]);
-  }
-
-  std::vector<ConnSpec> conns;
-  for (size_t i = 0; i < stays.size(); ++i) {
-    const Found& f = stays[i];
-    const PropBox& b = f.src.box;
-    const PlacedRun run = box_frame_run(b, f.seg.first, f.seg.end);
-    ConnSpec k;
-    k.entry = entry_index[entry_into[i]];
-    k.exit = exit_index[exit_into[i]];
-    k.runs.push_back(run);
-    const PortalSpec& ke = final_entries[k.entry];
-    const PortalSpec& kx = final_exits[k.exit];
-    k.start_dx = ke.x - entries[i].x;
-    k.start_dy = ke.y - entries[i].y;
-    k.start_dyaw = mp::wrap_angle(ke.heading - entries[i].heading);
-    k.end_dx = kx.x - exits[i].x;
-    k.end_dy = kx.y - exits[i].y;
-    k.end_dyaw = mp::wrap_angle(kx.heading - exits[i].heading);
-    conns.push_back(k);
-  }
+  const std::vector<Found> stays = find_stays(db, path, sources, params, out.report);
+  const StayPortals sp = merge_stay_portals(db, stays, params, out.report);
+  const std::vector<ConnSpec> conns = stay_connections(stays, sp);
 
   const PropBox b0 = sources[0].box.grown(params.margin);
   std::vector<Patch> patches;
-  patches.push_back(make_patch(params.name, PatchKind::Prop, params.motion_type, b0.sx, b0.sy, b0.sz, final_entries,
-                               final_exits, conns, path));
+  patches.push_back(make_patch(params.name, PatchKind::Prop, params.motion_type, b0.sx, b0.sy, b0.sz, sp.final_entries,
+                               sp.final_exits, conns, path));
   set_solids(patches.back(), sources[0], params.margin);
   const std::string solids = solids_json(patches.back());
   out.report.feet = check_feet(db, path, conns, solid_boxes(patches.back()), params);
   out.library = assemble_library(db, path, std::move(patches));
-
-  JsonObject removed_json;
-  std::string removed_list = "[";
-  for (size_t i = 0; i < out.report.removed.size(); ++i) {
-    const auto& r = out.report.removed[i];
-    JsonObject o;
-    o.add("take", db.takes[r.take].source)
-        .add("first", r.first - db.takes[r.take].first_frame)
-        .add("last", r.last - db.takes[r.take].first_frame)
-        .add("reason", r.reason);
-    removed_list += (i ? ", " : "") + o.str();
-  }
-  removed_list += "]";
-  std::string boxes = "[";
-  for (size_t i = 0; i < sources.size(); ++i)
-    boxes += (i ? ", " : "") + JsonObject::quote(db.takes[sources[i].take].source + " " + format_box(sources[i].box));
-  boxes += "]";
-  JsonObject j;
-  j.add("builder", "props")
-      .add("patch", params.name)
-      .add("kind", "prop")
-      .add("motion_type", params.motion_type)
-      .raw("boxes", boxes)
-      .add("frames_in_sources", [&] {
-        int n = 0;
-        for (const PropSource& s : sources) n += db.takes[s.take].frame_count;
-        return n;
-      }())
-      .add("crossings", out.report.crossings)
-      .add("stays", out.report.stays)
-      .add("entries", static_cast<int>(final_entries.size()))
-      .add("exits", static_cast<int>(final_exits.size()))
-      .add("connections", static_cast<int>(conns.size()))
-      .add("merged_entries", out.report.merged_entries)
-      .add("merged_exits", out.report.merged_exits)
-      .raw("removed", removed_list)
-      .raw("feet", out.report.feet.json())
-      .add("margin", params.margin)
-      .raw("prop_in_patch", "[" + JsonObject::number(params.margin) + ", " + JsonObject::number(params.margin) + ", 0, " +
-                                JsonObject::number(params.margin + sources[0].box.sx) + ", " +
-                                JsonObject::number(params.margin + sources[0].box.sy) + ", " +
-                                JsonObject::number(sources[0].box.sz) + "]")
-      .raw("solids_in_patch", solids)
-      .add("merge_distance", params.merge_distance)
-      .add("merge_heading", params.merge_heading)
-      .add("merge_pose", params.merge_pose);
-  out.report.json = j.str();
+  out.report.json = prop_report_json(db, sources, params, out.report, sp, conns.size(), solids);
   out.library.build_info = out.report.json;
   return out;
 }
