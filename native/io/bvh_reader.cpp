@@ -397,21 +397,9 @@ void refuse_utf16(std::string_view text, const std::string& source) {
     fail_at(source, 1, "the file contains NUL bytes: UTF-16 or binary data, not BVH text (save it as UTF-8 or ASCII)");
 }
 
-}  // namespace
-
-Database parse_bvh(std::string_view text, const std::string& source, const BvhOptions& opt) {
-  if (!(opt.scale > 0.0) || !std::isfinite(opt.scale)) fail(source + ": scale must be a positive finite number");
-  // A UTF-8 byte-order mark is harmless; skip it.
-  if (text.size() >= 3 && std::memcmp(text.data(), "\xEF\xBB\xBF", 3) == 0) text.remove_prefix(3);
-  refuse_utf16(text, source);
-  std::string normalized;
-  if (has_lone_cr(text)) {
-    normalized = lone_cr_to_lf(text);
-    text = normalized;
-  }
-  Cursor c(text, source);
+// HIERARCHY: the one ROOT and its joints, up to the MOTION keyword.
+void parse_hierarchy(Cursor& c, Database& db) {
   c.expect_keyword("HIERARCHY");
-  Database db;
   std::string_view t = c.token();
   if (!iequals(t, "ROOT")) {
     c.error(t.empty() ? "empty hierarchy: expected ROOT, found end of file"
@@ -431,6 +419,10 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
     c.error(t.empty() ? "truncated file: expected MOTION after the hierarchy"
                       : "expected MOTION, found '" + printable(t) + "'");
   }
+}
+
+// "Frames: N" and "Frame Time: T", checked against the limits.
+void parse_motion_header(Cursor& c, int& frames, double& frame_time) {
   c.expect_keyword("Frames:");
   const double frames_d = c.expect_number("the frame count after 'Frames:'");
   if (frames_d < 0 || frames_d != std::floor(frames_d)) {
@@ -439,21 +431,23 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
   if (frames_d > static_cast<double>(limits::kMaxFrames))
     c.error("'Frames: " + short_number(frames_d) + "' is more than the limit of " + std::to_string(limits::kMaxFrames) +
             " frames per file; split the take");
-  const int frames = static_cast<int>(frames_d);
+  frames = static_cast<int>(frames_d);
   if (frames == 0) c.error("the file has no frames ('Frames: 0')");
   c.expect_keyword("Frame");
   c.expect_keyword("Time:");
-  const double frame_time = c.expect_number("the frame time in seconds after 'Frame Time:'");
+  frame_time = c.expect_number("the frame time in seconds after 'Frame Time:'");
   if (!(frame_time > 0.0)) c.error("frame time must be positive, found " + short_number(frame_time));
   if (!(frame_time >= limits::kMinFrameTime && frame_time <= limits::kMaxFrameTime))
     c.error("frame time " + short_number(frame_time) + " s is outside " + short_number(limits::kMinFrameTime) + " .. " +
             short_number(limits::kMaxFrameTime) + " s (" + short_number(1.0 / limits::kMinFrameTime) + " to " +
             short_number(1.0 / limits::kMaxFrameTime) + " frames per second)");
   if (!c.rest_of_line().empty()) c.error("unexpected text after the frame time (frame data must start on the next line)");
+}
 
-  // Locate frame lines (non-blank lines) sequentially: cheap compared to parsing.
-  std::vector<const char*> starts;
-  std::vector<long> line_numbers;
+// Locate frame lines (non-blank lines) sequentially: cheap compared to
+// parsing. Exactly `frames` of them must follow the cursor.
+void locate_frame_lines(const Cursor& c, std::string_view text, int frames, const std::string& source,
+                        std::vector<const char*>& starts, std::vector<long>& line_numbers) {
   // Reserve no more than the text can hold (a lying header must not allocate
   // gigabytes): every frame line takes at least two bytes.
   const size_t expected_lines = std::min<size_t>(static_cast<size_t>(frames), text.size() / 2 + 1);
@@ -482,22 +476,11 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
     fail_at(source, line, "truncated MOTION section: 'Frames: " + std::to_string(frames) + "' but only " +
                               std::to_string(starts.size()) + " frame lines found");
   }
+}
 
-  std::vector<ChannelSlot> slots;
-  for (int j = 0; j < db.skeleton.size(); ++j) {
-    for (Channel ch : db.skeleton.joints[j].channels) slots.push_back({j, ch});
-  }
-  db.skeleton.scale(opt.scale);
-  for (const Joint& j : db.skeleton.joints) {
-    if (!j.offset.allFinite() || !j.end_site.allFinite()) fail(source + ": OFFSET of joint '" + j.name + "' overflows at scale " + std::to_string(opt.scale));
-  }
-  check_database_size(static_cast<std::int64_t>(frames), db.skeleton.size(), source);
-  db.fps = 1.0 / frame_time;
-  db.position_mode = opt.position_mode;
-  db.resize_frames(frames);
-  const FramePlan plan = make_plan(db.skeleton, slots, opt);
-  db.takes.push_back({source, 0, frames});
-
+// The frame lines parsed in parallel chunks; the earliest bad line wins.
+void parse_all_frames(const std::vector<const char*>& starts, const std::vector<long>& line_numbers, const char* end,
+                      int frames, const FramePlan& plan, const BvhOptions& opt, const std::string& source, Database& db) {
   int threads = opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency());
   threads = std::max(1, std::min(threads, frames / 512 + 1));
   std::vector<std::string> errors(threads);
@@ -516,6 +499,45 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
   for (const std::string& e : errors) {
     if (!e.empty()) fail(e);  // the first chunk with an error has the earliest line
   }
+}
+
+}  // namespace
+
+Database parse_bvh(std::string_view text, const std::string& source, const BvhOptions& opt) {
+  if (!(opt.scale > 0.0) || !std::isfinite(opt.scale)) fail(source + ": scale must be a positive finite number");
+  // A UTF-8 byte-order mark is harmless; skip it.
+  if (text.size() >= 3 && std::memcmp(text.data(), "\xEF\xBB\xBF", 3) == 0) text.remove_prefix(3);
+  refuse_utf16(text, source);
+  std::string normalized;
+  if (has_lone_cr(text)) {
+    normalized = lone_cr_to_lf(text);
+    text = normalized;
+  }
+  Cursor c(text, source);
+  Database db;
+  parse_hierarchy(c, db);
+  int frames = 0;
+  double frame_time = 0;
+  parse_motion_header(c, frames, frame_time);
+  std::vector<const char*> starts;
+  std::vector<long> line_numbers;
+  locate_frame_lines(c, text, frames, source, starts, line_numbers);
+
+  std::vector<ChannelSlot> slots;
+  for (int j = 0; j < db.skeleton.size(); ++j) {
+    for (Channel ch : db.skeleton.joints[j].channels) slots.push_back({j, ch});
+  }
+  db.skeleton.scale(opt.scale);
+  for (const Joint& j : db.skeleton.joints) {
+    if (!j.offset.allFinite() || !j.end_site.allFinite()) fail(source + ": OFFSET of joint '" + j.name + "' overflows at scale " + std::to_string(opt.scale));
+  }
+  check_database_size(static_cast<std::int64_t>(frames), db.skeleton.size(), source);
+  db.fps = 1.0 / frame_time;
+  db.position_mode = opt.position_mode;
+  db.resize_frames(frames);
+  const FramePlan plan = make_plan(db.skeleton, slots, opt);
+  db.takes.push_back({source, 0, frames});
+  parse_all_frames(starts, line_numbers, text.data() + text.size(), frames, plan, opt, source, db);
   return db;
 }
 
