@@ -43,19 +43,14 @@ void parallel_for(int threads, int n, const std::function<void(int, int)>& body)
   for (auto& th : pool) th.join();
 }
 
-}  // namespace
-
-BoundEmbedding build_bound_embedding(const PoseFeatures& pf, int threads) {
-  BoundEmbedding out;
+// Per joint: mean rotation and whether every frame is within 90 degrees of it.
+// Returns how many joints are not (they use absolute values).
+int joint_means(const PoseFeatures& pf, const std::vector<int>& rows, std::vector<Eigen::Vector4d>& mean,
+                std::vector<bool>& fixed_sign) {
   const int F = pf.frames, K = pf.joint_count();
-  const int E = 7 * K + 3;
-  out.frames = F;
-  out.dims = E;
-  const std::vector<int> rows = sample_rows(F);
-
-  // Per joint: mean rotation and whether every frame is within 90 degrees of it.
-  std::vector<Eigen::Vector4d> mean(K);
-  std::vector<bool> fixed_sign(K, true);
+  mean.resize(K);
+  fixed_sign.assign(K, true);
+  int using_abs = 0;
   for (int k = 0; k < K; ++k) {
     mean[k] = mean_rotation(pf, k, rows);
     for (int f = 0; f < F && fixed_sign[k]; ++f) {
@@ -63,10 +58,16 @@ BoundEmbedding build_bound_embedding(const PoseFeatures& pf, int threads) {
       // |dot| >= cos(45 deg) with a safety margin for rounding.
       if (std::abs(q.dot(mean[k])) < std::sqrt(0.5) + 1e-9) fixed_sign[k] = false;
     }
-    if (!fixed_sign[k]) ++out.joints_using_abs;
+    if (!fixed_sign[k]) ++using_abs;
   }
+  return using_abs;
+}
 
-  // X: unsorted embedding.
+// X: the unsorted embedding, frames x (7 K + 3).
+std::vector<double> embed_frames(const PoseFeatures& pf, const std::vector<Eigen::Vector4d>& mean,
+                                 const std::vector<bool>& fixed_sign, int threads) {
+  const int F = pf.frames, K = pf.joint_count();
+  const int E = 7 * K + 3;
   std::vector<double> x(static_cast<size_t>(F) * E);
   const double nu = pf.velocity_weight, mu = pf.root_velocity_weight;
   parallel_for(threads, F, [&](int begin, int end) {
@@ -95,9 +96,14 @@ BoundEmbedding build_bound_embedding(const PoseFeatures& pf, int threads) {
       for (int c = 0; c < 3; ++c) row[7 * K + c] = mu * rv[c];
     }
   });
+  return x;
+}
 
-  // Principal axes from the sample rows.
-  Eigen::VectorXd centre = Eigen::VectorXd::Zero(E);
+// Principal axes of the sample rows of x (E columns): their centre and the
+// kProjected orthonormal axes of largest variance, largest first.
+void principal_axes(const std::vector<double>& x, int E, const std::vector<int>& rows, Eigen::VectorXd& centre,
+                    Eigen::MatrixXd& axes) {
+  centre = Eigen::VectorXd::Zero(E);
   for (int f : rows) centre += Eigen::Map<const Eigen::VectorXd>(x.data() + static_cast<size_t>(f) * E, E);
   centre /= static_cast<double>(rows.size());
   Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(E, E);
@@ -112,17 +118,14 @@ BoundEmbedding build_bound_embedding(const PoseFeatures& pf, int threads) {
   const int M = BoundEmbedding::kProjected;
   const int kept = std::min(M, E);
   // Orthonormal columns, largest variance first (eigenvalues ascend).
-  Eigen::MatrixXd axes = Eigen::MatrixXd::Zero(E, M);
+  axes = Eigen::MatrixXd::Zero(E, M);
   for (int d = 0; d < kept; ++d) axes.col(d) = eig.eigenvectors().col(E - 1 - d);
+}
 
-  std::vector<double> proj(static_cast<size_t>(F) * M);
-  parallel_for(threads, F, [&](int begin, int end) {
-    for (int f = begin; f < end; ++f) {
-      const Eigen::VectorXd v = Eigen::Map<const Eigen::VectorXd>(x.data() + static_cast<size_t>(f) * E, E) - centre;
-      Eigen::Map<Eigen::VectorXd>(proj.data() + static_cast<size_t>(f) * M, M) = axes.transpose() * v;
-    }
-  });
-
+// Rows sorted by their first projected coordinate; projections (float, by
+// axis) and embedding rows stored in that order.
+void sort_and_store(const std::vector<double>& x, const std::vector<double>& proj, int threads, BoundEmbedding& out) {
+  const int F = out.frames, E = out.dims, M = BoundEmbedding::kProjected;
   out.order.resize(F);
   std::iota(out.order.begin(), out.order.end(), 0);
   std::sort(out.order.begin(), out.order.end(), [&](int a, int b) {
@@ -145,6 +148,33 @@ BoundEmbedding build_bound_embedding(const PoseFeatures& pf, int threads) {
       std::copy_n(x.data() + static_cast<size_t>(f) * E, E, out.embedded.data() + static_cast<size_t>(i) * E);
     }
   });
+}
+
+}  // namespace
+
+BoundEmbedding build_bound_embedding(const PoseFeatures& pf, int threads) {
+  BoundEmbedding out;
+  const int F = pf.frames, K = pf.joint_count();
+  const int E = 7 * K + 3;
+  out.frames = F;
+  out.dims = E;
+  const std::vector<int> rows = sample_rows(F);
+  std::vector<Eigen::Vector4d> mean;
+  std::vector<bool> fixed_sign;
+  out.joints_using_abs = joint_means(pf, rows, mean, fixed_sign);
+  const std::vector<double> x = embed_frames(pf, mean, fixed_sign, threads);
+  Eigen::VectorXd centre;
+  Eigen::MatrixXd axes;
+  principal_axes(x, E, rows, centre, axes);
+  const int M = BoundEmbedding::kProjected;
+  std::vector<double> proj(static_cast<size_t>(F) * M);
+  parallel_for(threads, F, [&](int begin, int end) {
+    for (int f = begin; f < end; ++f) {
+      const Eigen::VectorXd v = Eigen::Map<const Eigen::VectorXd>(x.data() + static_cast<size_t>(f) * E, E) - centre;
+      Eigen::Map<Eigen::VectorXd>(proj.data() + static_cast<size_t>(f) * M, M) = axes.transpose() * v;
+    }
+  });
+  sort_and_store(x, proj, threads, out);
   return out;
 }
 
