@@ -18,6 +18,9 @@ import pathlib
 import re
 import sys
 
+# ") : a_(x), b_" before a "{": a brace initialiser inside an initialiser list.
+INIT_BRACE = re.compile(r"\)\s*(const\s*)?(noexcept\s*)?:(?!:)[^;{}]*[\w>]\s*$|\)\s*:(?!:).*\}\s*,[^;{}]*[\w>]\s*$", re.S)
+
 CONTROL = {"if", "for", "while", "switch", "catch", "return", "sizeof", "decltype", "alignof", "static_assert"}
 
 
@@ -66,15 +69,15 @@ def function_name(head):
     depth = 0
     for pos in range(len(head) - 1, -1, -1):
         ch = head[pos]
-        if ch in ")]":
+        if ch in ")]}":
             depth += 1
-        elif ch in "([":
+        elif ch in "([{":
             depth -= 1
         elif ch == ":" and depth == 0 and (pos == 0 or head[pos - 1] != ":") and head[pos + 1:pos + 2] != ":":
             if ")" in head[:pos]:
                 head = head[:pos].rstrip()
             break
-        elif ch in ";{}" and depth == 0:
+        elif ch == ";" and depth == 0:
             break
     head = re.sub(r"(\s*(const|noexcept|override|final|mutable|&|&&))*$", "", head)
     head = re.sub(r"\s*->\s*[\w:<>,\s*&]+$", "", head)
@@ -109,10 +112,15 @@ def functions(path):
                 if kind[0] == "fn":
                     end_line = text.count("\n", 0, pos) + 1
                     found.append((kind[1], kind[2], end_line - kind[2] + 1))
+                if kind[0] == "init":
+                    continue  # still inside the constructor's signature
             last_stmt_end = pos + 1
         elif ch == "{":
             in_fn = any(k[0] == "fn" for k in stack)
             head = text[last_stmt_end:pos]
+            if not in_fn and INIT_BRACE.search(head):
+                stack.append(("init",))  # a member's brace initialiser in a constructor's initialiser list
+                continue
             name = None if in_fn else function_name(head)
             if name:
                 name_pos = last_stmt_end + head.rfind(name.split("::")[-1])
