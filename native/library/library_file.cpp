@@ -508,9 +508,8 @@ std::vector<ChunkEntry> read_chunk_table(const std::string& bytes, std::uint32_t
 }
 
 
-}  // namespace
-
-void validate_library(const Library& lib, const std::string& source) {
+// The library's text, skeleton and motion arrays.
+void validate_motion(const Library& lib, const std::string& source) {
   auto bad = [&](const std::string& what) { fail(source + ": " + what); };
   const LibraryMotion& m = lib.motion;
   const int J = m.skeleton.size();
@@ -539,57 +538,66 @@ void validate_library(const Library& lib, const std::string& source) {
   check_unit_rotations(m, bad);
   for (size_t i = 0; i < m.root_offsets.size(); ++i)
     if (!finite(m.root_offsets[i])) bad("motion root offset value " + std::to_string(i) + " is not finite");
+}
 
-  for (size_t pi = 0; pi < lib.patches.size(); ++pi) {
-    const Patch& p = lib.patches[pi];
-    if (!valid_utf8(p.name) || !valid_utf8(p.motion_type))
-      bad("patch " + std::to_string(pi) + ": name or motion type is not valid UTF-8");
-    const std::string where = "patch " + std::to_string(pi) + " '" + p.name + "'";
-    if (static_cast<int>(p.kind) > kMaxPatchKind) bad(where + ": unknown kind " + std::to_string(static_cast<int>(p.kind)));
-    if (!(finite(p.size_x) && finite(p.size_y) && finite(p.size_z) && p.size_x >= 0 && p.size_y >= 0 && p.size_z >= 0))
-      bad(where + ": size must be finite and >= 0");
-    if (!valid_solid(p.solid)) bad(where + ": solid must be finite with min <= max on every axis");
-    for (size_t i = 0; i < p.solids.size(); ++i)
-      if (!valid_solid(p.solids[i]) || p.solids[i].empty())
-        bad(where + ": solids " + std::to_string(i) + " must be finite with min < max in x and y, min <= max in z");
-    const int E = static_cast<int>(p.entries.size()), X = static_cast<int>(p.exits.size());
-    const int S = static_cast<int>(p.samples.size());
-    auto check_portals = [&](const std::vector<Portal>& list, const char* what, int partners) {
-      for (size_t i = 0; i < list.size(); ++i) {
-        const Portal& q = list[i];
-        const std::string at = where + ": " + what + " " + std::to_string(i);
-        if (static_cast<int>(q.side) > static_cast<int>(Side::Face)) bad(at + ": unknown side");
-        if (!(finite(q.x) && finite(q.y) && finite(q.heading))) bad(at + ": position/heading not finite");
-        if (q.pose_frame < 0 || q.pose_frame >= F)
-          bad(at + ": pose frame " + std::to_string(q.pose_frame) + " outside the motion's " + std::to_string(F) +
-              " frames");
-        if (q.partner < -1 || q.partner >= partners)
-          bad(at + ": partner " + std::to_string(q.partner) + " outside -1.." + std::to_string(partners - 1));
-        if (q.side == Side::Face && q.face < 0) bad(at + ": face side needs a face index >= 0");
-      }
-    };
-    // Entries have no partner in version 1 (-1) but the range check is harmless.
-    check_portals(p.entries, "entry", X);
-    check_portals(p.exits, "exit", E);
-    for (size_t i = 0; i < p.connections.size(); ++i) {
-      const Connection& c = p.connections[i];
-      const std::string at = where + ": connection " + std::to_string(i);
-      if (c.entry < 0 || c.entry >= E) bad(at + ": entry " + std::to_string(c.entry) + " outside 0.." + std::to_string(E - 1));
-      if (c.exit < 0 || c.exit >= X) bad(at + ": exit " + std::to_string(c.exit) + " outside 0.." + std::to_string(X - 1));
-      if (c.first_sample < 0 || c.sample_count < 0 || c.first_sample > S - c.sample_count)
-        bad(at + ": samples " + std::to_string(c.first_sample) + "+" + std::to_string(c.sample_count) + " outside the " +
-            std::to_string(S) + " samples");
-      if (c.jumps < 0) bad(at + ": negative jump count");
-      if (!(finite(c.edit_dx) && finite(c.edit_dy) && finite(c.edit_dyaw))) bad(at + ": edit not finite");
+// One patch against the motion's F frames.
+void validate_patch(const Patch& p, size_t pi, int F, const std::string& source) {
+  auto bad = [&](const std::string& what) { fail(source + ": " + what); };
+  if (!valid_utf8(p.name) || !valid_utf8(p.motion_type))
+    bad("patch " + std::to_string(pi) + ": name or motion type is not valid UTF-8");
+  const std::string where = "patch " + std::to_string(pi) + " '" + p.name + "'";
+  if (static_cast<int>(p.kind) > kMaxPatchKind) bad(where + ": unknown kind " + std::to_string(static_cast<int>(p.kind)));
+  if (!(finite(p.size_x) && finite(p.size_y) && finite(p.size_z) && p.size_x >= 0 && p.size_y >= 0 && p.size_z >= 0))
+    bad(where + ": size must be finite and >= 0");
+  if (!valid_solid(p.solid)) bad(where + ": solid must be finite with min <= max on every axis");
+  for (size_t i = 0; i < p.solids.size(); ++i)
+    if (!valid_solid(p.solids[i]) || p.solids[i].empty())
+      bad(where + ": solids " + std::to_string(i) + " must be finite with min < max in x and y, min <= max in z");
+  const int E = static_cast<int>(p.entries.size()), X = static_cast<int>(p.exits.size());
+  const int S = static_cast<int>(p.samples.size());
+  auto check_portals = [&](const std::vector<Portal>& list, const char* what, int partners) {
+    for (size_t i = 0; i < list.size(); ++i) {
+      const Portal& q = list[i];
+      const std::string at = where + ": " + what + " " + std::to_string(i);
+      if (static_cast<int>(q.side) > static_cast<int>(Side::Face)) bad(at + ": unknown side");
+      if (!(finite(q.x) && finite(q.y) && finite(q.heading))) bad(at + ": position/heading not finite");
+      if (q.pose_frame < 0 || q.pose_frame >= F)
+        bad(at + ": pose frame " + std::to_string(q.pose_frame) + " outside the motion's " + std::to_string(F) +
+            " frames");
+      if (q.partner < -1 || q.partner >= partners)
+        bad(at + ": partner " + std::to_string(q.partner) + " outside -1.." + std::to_string(partners - 1));
+      if (q.side == Side::Face && q.face < 0) bad(at + ": face side needs a face index >= 0");
     }
-    for (size_t i = 0; i < p.samples.size(); ++i) {
-      const RootSample& s = p.samples[i];
-      if (s.frame < 0 || s.frame >= F)
-        bad(where + ": sample " + std::to_string(i) + ": frame " + std::to_string(s.frame) + " outside the motion's " +
-            std::to_string(F) + " frames");
-      if (!(finite(s.x) && finite(s.y) && finite(s.yaw))) bad(where + ": sample " + std::to_string(i) + " not finite");
-    }
+  };
+  // Entries have no partner in version 1 (-1) but the range check is harmless.
+  check_portals(p.entries, "entry", X);
+  check_portals(p.exits, "exit", E);
+  for (size_t i = 0; i < p.connections.size(); ++i) {
+    const Connection& c = p.connections[i];
+    const std::string at = where + ": connection " + std::to_string(i);
+    if (c.entry < 0 || c.entry >= E) bad(at + ": entry " + std::to_string(c.entry) + " outside 0.." + std::to_string(E - 1));
+    if (c.exit < 0 || c.exit >= X) bad(at + ": exit " + std::to_string(c.exit) + " outside 0.." + std::to_string(X - 1));
+    if (c.first_sample < 0 || c.sample_count < 0 || c.first_sample > S - c.sample_count)
+      bad(at + ": samples " + std::to_string(c.first_sample) + "+" + std::to_string(c.sample_count) + " outside the " +
+          std::to_string(S) + " samples");
+    if (c.jumps < 0) bad(at + ": negative jump count");
+    if (!(finite(c.edit_dx) && finite(c.edit_dy) && finite(c.edit_dyaw))) bad(at + ": edit not finite");
   }
+  for (size_t i = 0; i < p.samples.size(); ++i) {
+    const RootSample& s = p.samples[i];
+    if (s.frame < 0 || s.frame >= F)
+      bad(where + ": sample " + std::to_string(i) + ": frame " + std::to_string(s.frame) + " outside the motion's " +
+          std::to_string(F) + " frames");
+    if (!(finite(s.x) && finite(s.y) && finite(s.yaw))) bad(where + ": sample " + std::to_string(i) + " not finite");
+  }
+}
+
+}  // namespace
+
+void validate_library(const Library& lib, const std::string& source) {
+  validate_motion(lib, source);
+  const int F = lib.motion.frame_count();
+  for (size_t pi = 0; pi < lib.patches.size(); ++pi) validate_patch(lib.patches[pi], pi, F, source);
 }
 
 std::string library_to_bytes(const Library& lib) {
