@@ -25,6 +25,15 @@ void check_range(bool ok, const char* name, const std::string& limit) {
   if (!ok) fail(std::string("tile parameter ") + name + " must be " + limit);
 }
 
+void check_build_inputs(const Database& db, const SimilarityIndex& similar, const TileParams& p) {
+  validate_tile_params(p);
+  db.validate();
+  require(std::abs(db.fps - p.fps) <= 1e-4 * p.fps,
+          "build tile: database is at " + std::to_string(db.fps) + " fps, the tile wants " + std::to_string(p.fps) +
+              " fps (resample first)");
+  require(similar.frame_count() == db.frame_count(), "build tile: similarity index does not match the database");
+}
+
 // The pelvis must stand at a human height: a check that the database is in metres.
 void check_metres(const GroundPath& path) {
   double mean_height = 0;
@@ -283,12 +292,7 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
                                    const TileBuildOptions& options, Progress* progress,
                                    double similarity_seconds) {
   const TileParams& p = options.tile;
-  validate_tile_params(p);
-  db.validate();
-  require(std::abs(db.fps - p.fps) <= 1e-4 * p.fps,
-          "build tile: database is at " + std::to_string(db.fps) + " fps, the tile wants " + std::to_string(p.fps) +
-              " fps (resample first)");
-  require(similar.frame_count() == db.frame_count(), "build tile: similarity index does not match the database");
+  check_build_inputs(db, similar, p);
   JsonObject times;
   times.add("similarity", similarity_seconds);
   const auto total = Clock::now();

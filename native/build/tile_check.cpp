@@ -26,15 +26,10 @@ void require_indices(const Patch& t) {
     require(x.partner >= -1 && x.partner < static_cast<int>(t.entries.size()), "tile check: partner out of range");
 }
 
-}  // namespace
-
-TileCheck check_tile(const Patch& t, double tol) {
-  require(t.kind == PatchKind::Tile, "tile check: patch '" + t.name + "' is not a tile");
-  require_indices(t);
-  TileCheck r;
-  r.entries = static_cast<int>(t.entries.size());
-  r.exits = static_cast<int>(t.exits.size());
-  r.connections = static_cast<int>(t.connections.size());
+// Per connection: its first sample near the entry, its end (or the next
+// frame) near the exit, every sample inside the tile; and which exit sides
+// each entry reaches.
+void check_samples(const Patch& t, double tol, TileCheck& r) {
   const double size = t.size_x;
   std::vector<unsigned> sides(t.entries.size(), 0);
   for (const Connection& c : t.connections) {
@@ -68,6 +63,12 @@ TileCheck check_tile(const Patch& t, double tol) {
   }
   for (unsigned m : sides)
     if (m != 0xF) ++r.entries_missing_a_side;
+}
+
+// Every exit's partner: an entry on the opposite side at the same boundary
+// point and heading as seen from the neighbouring tile.
+void check_partners(const Patch& t, TileCheck& r) {
+  const double size = t.size_x;
   for (const Portal& x : t.exits) {
     if (x.partner < 0) {
       ++r.exits_without_partner;
@@ -78,7 +79,6 @@ TileCheck check_tile(const Patch& t, double tol) {
       ++r.partner_mismatches;
       continue;
     }
-    // The same boundary point seen from the neighbouring tile.
     double ex = x.x, ey = x.y;
     if (x.side == Side::East) ex -= size;
     if (x.side == Side::West) ex += size;
@@ -87,7 +87,11 @@ TileCheck check_tile(const Patch& t, double tol) {
     if (std::hypot(ex - e.x, ey - e.y) > 1e-4 || std::abs(std::remainder(x.heading - e.heading, 2 * M_PI)) > 1e-4)
       ++r.partner_mismatches;
   }
-  // Entry/exit graph: entries 0..n-1, exits n..n+m-1.
+}
+
+// Strongly connected components of the entry/exit graph: entries 0..n-1,
+// exits n..n+m-1 (connections entry -> exit, partners exit -> entry).
+void count_components(const Patch& t, TileCheck& r) {
   const int n = r.entries, m = r.exits;
   std::vector<std::int64_t> offsets(static_cast<size_t>(n + m) + 1, 0);
   for (const Connection& c : t.connections) ++offsets[c.entry + 1];
@@ -100,6 +104,11 @@ TileCheck check_tile(const Patch& t, double tol) {
   for (int x = 0; x < m; ++x)
     if (t.exits[x].partner >= 0) targets[fill[n + x]++] = t.exits[x].partner;
   if (n + m > 0) strong_components(offsets, targets, &r.components);
+}
+
+// Masks under which every entry on an open side has a connection to an open side.
+std::uint16_t complete_masks(const Patch& t) {
+  std::uint16_t out = 0;
   for (int mask = 1; mask < 16; ++mask) {
     std::vector<char> ok(t.entries.size(), 0);
     for (const Connection& c : t.connections)
@@ -110,8 +119,24 @@ TileCheck check_tile(const Patch& t, double tol) {
       complete = ok[e];
       if (!complete) break;
     }
-    if (complete) r.complete_masks = static_cast<std::uint16_t>(r.complete_masks | (1u << mask));
+    if (complete) out = static_cast<std::uint16_t>(out | (1u << mask));
   }
+  return out;
+}
+
+}  // namespace
+
+TileCheck check_tile(const Patch& t, double tol) {
+  require(t.kind == PatchKind::Tile, "tile check: patch '" + t.name + "' is not a tile");
+  require_indices(t);
+  TileCheck r;
+  r.entries = static_cast<int>(t.entries.size());
+  r.exits = static_cast<int>(t.exits.size());
+  r.connections = static_cast<int>(t.connections.size());
+  check_samples(t, tol, r);
+  check_partners(t, r);
+  count_components(t, r);
+  r.complete_masks = complete_masks(t);
   return r;
 }
 
