@@ -67,6 +67,83 @@ void find_feet(const Skeleton& s, const std::vector<double>& pos, int frames, in
   }
 }
 
+// World positions frames x joints x 3.
+struct WorldPositions {
+  const std::vector<double>& P;
+  int J;
+  const double* at(int f, int j) const { return &P[(static_cast<size_t>(f) * J + j) * 3]; }
+};
+
+// Frame g clamped into the take of frame f (the whole database when it has no takes).
+int clamp_to_take(const Database& db, const BodyTracks& t, int f, int g) {
+  const Take& tk = db.takes.empty() ? Take{"", 0, t.frames} : db.takes[t.take_of[f]];
+  return std::clamp(g, tk.first_frame, tk.first_frame + tk.frame_count - 1);
+}
+
+// Pelvis ground velocity by central differences inside each take, and its speed.
+void pelvis_velocity(const Database& db, const WorldPositions& w, const TrackOptions& o, BodyTracks& t,
+                     std::vector<double>& vx, std::vector<double>& vy) {
+  const int F = t.frames;
+  const int win = std::max(1, static_cast<int>(std::lround(o.velocity_window * db.fps)));
+  vx.assign(F, 0);
+  vy.assign(F, 0);
+  t.speed.resize(F);
+  for (int f = 0; f < F; ++f) {
+    const int a = clamp_to_take(db, t, f, f - win), b = clamp_to_take(db, t, f, f + win);
+    const double dt = std::max(1, b - a) / db.fps;
+    vx[f] = (w.at(b, t.pelvis)[0] - w.at(a, t.pelvis)[0]) / dt;
+    vy[f] = (w.at(b, t.pelvis)[1] - w.at(a, t.pelvis)[1]) / dt;
+    t.speed[f] = std::hypot(vx[f], vy[f]);
+  }
+}
+
+// Facing: perpendicular to the line between the two legs' top joints;
+// the sign that agrees with the travel direction over the whole take set.
+void facing_and_travel(const WorldPositions& w, const TrackOptions& o, const std::vector<double>& vx,
+                       const std::vector<double>& vy, BodyTracks& t) {
+  const int F = t.frames;
+  const int top0 = t.leg_roots[0], top1 = t.leg_roots[1];
+  std::vector<double> fx(F), fy(F);
+  double agree = 0;
+  for (int f = 0; f < F; ++f) {
+    const double lx = w.at(f, top0)[0] - w.at(f, top1)[0], ly = w.at(f, top0)[1] - w.at(f, top1)[1];
+    fx[f] = -ly;  // up x lateral
+    fy[f] = lx;
+    agree += fx[f] * vx[f] + fy[f] * vy[f];
+  }
+  const double sign = agree >= 0 ? 1.0 : -1.0;
+  t.facing.resize(F);
+  t.travel.resize(F);
+  for (int f = 0; f < F; ++f) {
+    t.facing[f] = std::atan2(sign * fy[f], sign * fx[f]);
+    t.travel[f] = t.speed[f] >= o.travel_min_speed ? std::atan2(vy[f], vx[f]) : t.facing[f];
+  }
+}
+
+// Feet: lowest joint of each foot, and whether it is still.
+void foot_tracks(const Database& db, const WorldPositions& w, const TrackOptions& o, BodyTracks& t) {
+  const int F = t.frames;
+  t.foot_low.resize(static_cast<size_t>(F) * 6);
+  for (int f = 0; f < F; ++f)
+    for (int side = 0; side < 2; ++side) {
+      int best = t.foot_joints[side].front();
+      for (int j : t.foot_joints[side])
+        if (w.at(f, j)[2] < w.at(f, best)[2]) best = j;
+      for (int k = 0; k < 3; ++k) t.foot_low[(2 * static_cast<size_t>(f) + side) * 3 + k] = w.at(f, best)[k];
+    }
+  t.still.assign(2 * static_cast<size_t>(F), 0);
+  for (int f = 0; f < F; ++f)
+    for (int side = 0; side < 2; ++side) {
+      const int a = clamp_to_take(db, t, f, f - 1), b = clamp_to_take(db, t, f, f + 1);
+      const double* pa = t.foot_at(a, side);
+      const double* pb = t.foot_at(b, side);
+      const double d = std::sqrt((pb[0] - pa[0]) * (pb[0] - pa[0]) + (pb[1] - pa[1]) * (pb[1] - pa[1]) +
+                                 (pb[2] - pa[2]) * (pb[2] - pa[2]));
+      const double v = d / (std::max(1, b - a) / db.fps);
+      t.still[2 * static_cast<size_t>(f) + side] = v < o.still_speed ? 1 : 0;
+    }
+}
+
 }  // namespace
 
 std::vector<char> body_joints(const Skeleton& s) {
@@ -91,78 +168,24 @@ BodyTracks body_tracks(const Database& db, const TrackOptions& o, const std::vec
   }
   const auto& P = *world_positions;
   require(P.size() == static_cast<size_t>(F) * J * 3, "body tracks: world positions have the wrong size");
+  const WorldPositions w{P, J};
 
   BodyTracks t;
   t.frames = F;
   t.fps = db.fps;
   t.pelvis = locomotion_joint(db.skeleton);
   find_feet(db.skeleton, P, F, t.pelvis, t.foot_joints, t.leg_roots);
-  auto at = [&](int f, int j) { return &P[(static_cast<size_t>(f) * J + j) * 3]; };
-
   t.take_of.resize(F);
   for (size_t k = 0; k < db.takes.size(); ++k)
     for (int f = db.takes[k].first_frame; f < db.takes[k].first_frame + db.takes[k].frame_count; ++f)
       t.take_of[f] = static_cast<int>(k);
-
   t.pelvis_pos.resize(3 * static_cast<size_t>(F));
   for (int f = 0; f < F; ++f)
-    for (int k = 0; k < 3; ++k) t.pelvis_pos[3 * static_cast<size_t>(f) + k] = at(f, t.pelvis)[k];
-
-  // Velocities by central differences inside each take.
-  const int w = std::max(1, static_cast<int>(std::lround(o.velocity_window * db.fps)));
-  auto clamp_take = [&](int f, int g) {
-    const Take& tk = db.takes.empty() ? Take{"", 0, F} : db.takes[t.take_of[f]];
-    return std::clamp(g, tk.first_frame, tk.first_frame + tk.frame_count - 1);
-  };
-  std::vector<double> vx(F), vy(F);
-  t.speed.resize(F);
-  for (int f = 0; f < F; ++f) {
-    const int a = clamp_take(f, f - w), b = clamp_take(f, f + w);
-    const double dt = std::max(1, b - a) / db.fps;
-    vx[f] = (at(b, t.pelvis)[0] - at(a, t.pelvis)[0]) / dt;
-    vy[f] = (at(b, t.pelvis)[1] - at(a, t.pelvis)[1]) / dt;
-    t.speed[f] = std::hypot(vx[f], vy[f]);
-  }
-
-  // Facing: perpendicular to the line between the two legs' top joints;
-  // the sign that agrees with the travel direction over the whole take set.
-  const int top0 = t.leg_roots[0], top1 = t.leg_roots[1];
-  std::vector<double> fx(F), fy(F);
-  double agree = 0;
-  for (int f = 0; f < F; ++f) {
-    const double lx = at(f, top0)[0] - at(f, top1)[0], ly = at(f, top0)[1] - at(f, top1)[1];
-    fx[f] = -ly;  // up x lateral
-    fy[f] = lx;
-    agree += fx[f] * vx[f] + fy[f] * vy[f];
-  }
-  const double sign = agree >= 0 ? 1.0 : -1.0;
-  t.facing.resize(F);
-  t.travel.resize(F);
-  for (int f = 0; f < F; ++f) {
-    t.facing[f] = std::atan2(sign * fy[f], sign * fx[f]);
-    t.travel[f] = t.speed[f] >= o.travel_min_speed ? std::atan2(vy[f], vx[f]) : t.facing[f];
-  }
-
-  // Feet: lowest joint of each foot, and whether it is still.
-  t.foot_low.resize(static_cast<size_t>(F) * 6);
-  for (int f = 0; f < F; ++f)
-    for (int side = 0; side < 2; ++side) {
-      int best = t.foot_joints[side].front();
-      for (int j : t.foot_joints[side])
-        if (at(f, j)[2] < at(f, best)[2]) best = j;
-      for (int k = 0; k < 3; ++k) t.foot_low[(2 * static_cast<size_t>(f) + side) * 3 + k] = at(f, best)[k];
-    }
-  t.still.assign(2 * static_cast<size_t>(F), 0);
-  for (int f = 0; f < F; ++f)
-    for (int side = 0; side < 2; ++side) {
-      const int a = clamp_take(f, f - 1), b = clamp_take(f, f + 1);
-      const double* pa = t.foot_at(a, side);
-      const double* pb = t.foot_at(b, side);
-      const double d = std::sqrt((pb[0] - pa[0]) * (pb[0] - pa[0]) + (pb[1] - pa[1]) * (pb[1] - pa[1]) +
-                                 (pb[2] - pa[2]) * (pb[2] - pa[2]));
-      const double v = d / (std::max(1, b - a) / db.fps);
-      t.still[2 * static_cast<size_t>(f) + side] = v < o.still_speed ? 1 : 0;
-    }
+    for (int k = 0; k < 3; ++k) t.pelvis_pos[3 * static_cast<size_t>(f) + k] = w.at(f, t.pelvis)[k];
+  std::vector<double> vx, vy;
+  pelvis_velocity(db, w, o, t, vx, vy);
+  facing_and_travel(w, o, vx, vy, t);
+  foot_tracks(db, w, o, t);
   return t;
 }
 
