@@ -213,67 +213,62 @@ void find_limb(const Skeleton& s, const std::vector<NameParts>& parts, int side,
   }
 }
 
-}  // namespace
-
-HumanoidMap find_humanoid(const Skeleton& s) {
-  s.validate();
-  std::vector<NameParts> parts;
-  parts.reserve(s.joints.size());
-  for (const Joint& j : s.joints) parts.push_back(split_joint_name(j.name));
-  HumanoidMap map;
-  find_limb(s, parts, Left, map);
-  find_limb(s, parts, Right, map);
-
-  std::vector<std::string> missing;
-  for (int side : {Left, Right}) {
-    for (int role : {Thigh, Shin, Foot}) {
-      if (map.limb[side][role] < 0) missing.push_back(std::string(side_name(side)) + " " + kRoleNames[role]);
-    }
-  }
+// The chest is where the arms branch off the spine (-1 without arms).
+int find_chest(const Skeleton& s, const HumanoidMap& map) {
   const auto& L = map.limb[Left];
   const auto& R = map.limb[Right];
-  // The chest is where the arms branch off the spine.
-  int chest = -1;
-  for (int role : {UpperArm, Clavicle, Forearm, Hand}) {
-    if (L[role] >= 0 && R[role] >= 0) {
-      chest = common_ancestor(s, L[role], R[role]);
-      break;
-    }
-  }
-  // Head: the shallowest joint named "head" below the chest (or anywhere);
-  // otherwise the end of the spine/neck-named chain above the chest (Rigify
-  // metarig names its head spine.006).
+  for (int role : {UpperArm, Clavicle, Forearm, Hand})
+    if (L[role] >= 0 && R[role] >= 0) return common_ancestor(s, L[role], R[role]);
+  return -1;
+}
+
+// Head: the shallowest joint named "head" below the chest (or anywhere);
+// otherwise the end of the spine/neck-named chain above the chest (Rigify
+// metarig names its head spine.006). -1 when there is none.
+int find_head(const Skeleton& s, const std::vector<NameParts>& parts, int chest) {
   int head = -1;
   for (int j = 0; j < s.size(); ++j) {
     if (parts[j].side < 0 && parts[j].base == "head" && (chest < 0 || is_ancestor(s, chest, j))) {
       if (head < 0 || depth(s, j) < depth(s, head)) head = j;
     }
   }
-  if (head < 0 && chest >= 0) {
-    const auto kids = s.children();
-    int k = chest;
-    for (bool moved = true; moved;) {
-      moved = false;
-      for (int c : kids[k]) {
-        const std::string& b = parts[c].base;
-        if (parts[c].side < 0 && (b == "spine" || b == "neck" || b == "head" || b == "chest")) {
-          k = c;
-          moved = true;
-          break;
-        }
+  if (head >= 0 || chest < 0) return head;
+  const auto kids = s.children();
+  int k = chest;
+  for (bool moved = true; moved;) {
+    moved = false;
+    for (int c : kids[k]) {
+      const std::string& b = parts[c].base;
+      if (parts[c].side < 0 && (b == "spine" || b == "neck" || b == "head" || b == "chest")) {
+        k = c;
+        moved = true;
+        break;
       }
     }
-    if (k != chest) head = k;
+  }
+  return k != chest ? k : -1;
+}
+
+// Throws naming what is missing (legs, head) and every joint of the skeleton.
+void require_legs_and_head(const Skeleton& s, const HumanoidMap& map, int head) {
+  std::vector<std::string> missing;
+  for (int side : {Left, Right}) {
+    for (int role : {Thigh, Shin, Foot}) {
+      if (map.limb[side][role] < 0) missing.push_back(std::string(side_name(side)) + " " + kRoleNames[role]);
+    }
   }
   if (head < 0) missing.push_back("head");
-  if (!missing.empty()) {
-    std::string names;
-    for (int j = 0; j < s.size(); ++j) names += (j ? ", " : "") + s.joints[j].name;
-    std::string what;
-    for (size_t k = 0; k < missing.size(); ++k) what += (k ? ", " : "") + missing[k];
-    fail("skeleton is not humanoid: found no " + what + " among its joints (" + names +
-         "); name them in a mapping file");
-  }
+  if (missing.empty()) return;
+  std::string names;
+  for (int j = 0; j < s.size(); ++j) names += (j ? ", " : "") + s.joints[j].name;
+  std::string what;
+  for (size_t k = 0; k < missing.size(); ++k) what += (k ? ", " : "") + missing[k];
+  fail("skeleton is not humanoid: found no " + what + " among its joints (" + names +
+       "); name them in a mapping file");
+}
+
+// Pelvis, chest, spine and neck from the legs, the chest found and the head.
+void set_axial(const Skeleton& s, int chest, int head, HumanoidMap& map) {
   if (chest < 0) {
     chest = s.joints[head].parent;
     map.doubtful.push_back("no arms found; chest taken as the head's parent " + name_of(s, chest));
@@ -283,7 +278,7 @@ HumanoidMap find_humanoid(const Skeleton& s) {
                            "; chest taken as the head's parent");
     chest = s.joints[head].parent;
   }
-  int pelvis = common_ancestor(s, common_ancestor(s, L[Thigh], R[Thigh]), chest);
+  const int pelvis = common_ancestor(s, common_ancestor(s, map.limb[Left][Thigh], map.limb[Right][Thigh]), chest);
   if (pelvis == chest) {
     // Legs hang off the chest joint itself (a very short spine): the chest
     // is the pelvis and the spine is empty.
@@ -298,6 +293,22 @@ HumanoidMap find_humanoid(const Skeleton& s) {
   } else {
     map.neck = path_between(s, pelvis, head);
   }
+}
+
+}  // namespace
+
+HumanoidMap find_humanoid(const Skeleton& s) {
+  s.validate();
+  std::vector<NameParts> parts;
+  parts.reserve(s.joints.size());
+  for (const Joint& j : s.joints) parts.push_back(split_joint_name(j.name));
+  HumanoidMap map;
+  find_limb(s, parts, Left, map);
+  find_limb(s, parts, Right, map);
+  const int chest = find_chest(s, map);
+  const int head = find_head(s, parts, chest);
+  require_legs_and_head(s, map, head);
+  set_axial(s, chest, head, map);
   validate_humanoid(s, map);
   return map;
 }
