@@ -135,12 +135,16 @@ void write_portals(Writer& w, const std::vector<Portal>& portals) {
   }
 }
 
+// One solid box: min x, y, z, max x, y, z (the patch fields' solid and each solids record).
+void write_solid(Writer& w, const Patch::Solid& b) {
+  for (float v : {b.min_x, b.min_y, b.min_z, b.max_x, b.max_y, b.max_z}) w.f32(v);
+}
+
 // Version 3: the prop's solids (Patch::solids), the fifth PTCH table.
 void write_solids(Writer& w, const std::vector<Patch::Solid>& solids) {
   w.u32(static_cast<std::uint32_t>(solids.size()));
   w.u32(kSolidSize);
-  for (const Patch::Solid& b : solids)
-    for (float v : {b.min_x, b.min_y, b.min_z, b.max_x, b.max_y, b.max_z}) w.f32(v);
+  for (const Patch::Solid& b : solids) write_solid(w, b);
 }
 
 std::string patch_chunk(const Patch& p) {
@@ -154,7 +158,7 @@ std::string patch_chunk(const Patch& p) {
   w.f32(p.size_x);
   w.f32(p.size_y);
   w.f32(p.size_z);
-  for (float v : {p.solid.min_x, p.solid.min_y, p.solid.min_z, p.solid.max_x, p.solid.max_y, p.solid.max_z}) w.f32(v);
+  write_solid(w, p.solid);
   write_portals(w, p.entries);
   write_portals(w, p.exits);
   w.u32(static_cast<std::uint32_t>(p.connections.size()));
@@ -185,10 +189,17 @@ std::string patch_chunk(const Patch& p) {
 
 // ---- reading -------------------------------------------------------------
 
+// A record count, checked against the chunk before anything is allocated:
+// each record takes at least `min_bytes`.
+std::uint32_t read_count(Reader& r, const char* what, size_t min_bytes) {
+  const std::uint32_t n = r.u32(what);
+  if (n > r.remaining() / min_bytes) r.fail_here(std::string(what) + " " + std::to_string(n) + " does not fit the chunk");
+  return n;
+}
+
 Skeleton read_skeleton(Reader r) {
   Skeleton s;
-  const std::uint32_t n = r.u32("joint count");
-  if (n > r.remaining() / 30) r.fail_here("joint count " + std::to_string(n) + " does not fit the chunk");
+  const std::uint32_t n = read_count(r, "joint count", 30);
   s.joints.resize(n);
   for (Joint& j : s.joints) {
     j.name = r.str("joint name");
@@ -234,8 +245,7 @@ void read_motion(Reader r, LibraryMotion& m) {
 }
 
 void read_sources(Reader r, LibraryMotion& m) {
-  const std::uint32_t n = r.u32("source count");
-  if (n > r.remaining() / 4) r.fail_here("source count " + std::to_string(n) + " does not fit the chunk");
+  const std::uint32_t n = read_count(r, "source count", 4);
   m.sources.resize(n);
   for (auto& s : m.sources) s = r.str("source name");
 }
@@ -332,18 +342,21 @@ Patch::Solid version1_solid(const Patch& p, const std::string& build_info) {
   return s;
 }
 
+// The reverse of write_solid.
+Patch::Solid read_solid(Reader& r) {
+  Patch::Solid b;
+  b.min_x = r.f32("solid min x");
+  b.min_y = r.f32("solid min y");
+  b.min_z = r.f32("solid min z");
+  b.max_x = r.f32("solid max x");
+  b.max_y = r.f32("solid max y");
+  b.max_z = r.f32("solid max z");
+  return b;
+}
+
 std::vector<Patch::Solid> read_solids(Reader& r) {
   std::vector<Patch::Solid> out;
-  read_table(r, kSolidSize, "solids", [&](Reader& rec) {
-    Patch::Solid b;
-    b.min_x = rec.f32("solid min x");
-    b.min_y = rec.f32("solid min y");
-    b.min_z = rec.f32("solid min z");
-    b.max_x = rec.f32("solid max x");
-    b.max_y = rec.f32("solid max y");
-    b.max_z = rec.f32("solid max z");
-    out.push_back(b);
-  });
+  read_table(r, kSolidSize, "solids", [&](Reader& rec) { out.push_back(read_solid(rec)); });
   return out;
 }
 
@@ -363,12 +376,7 @@ Patch read_patch(Reader r, bool& needs_solid) {
   p.size_y = f.f32("size y");
   p.size_z = f.f32("size z");
   if (fields >= kPatchFieldsSizeV2) {
-    p.solid.min_x = f.f32("solid min x");
-    p.solid.min_y = f.f32("solid min y");
-    p.solid.min_z = f.f32("solid min z");
-    p.solid.max_x = f.f32("solid max x");
-    p.solid.max_y = f.f32("solid max y");
-    p.solid.max_z = f.f32("solid max z");
+    p.solid = read_solid(f);
   } else {
     needs_solid = true;  // derived once build_info is known (library_from_bytes)
   }
@@ -500,9 +508,8 @@ std::vector<ChunkEntry> read_chunk_table(const std::string& bytes, std::uint32_t
 }
 
 
-}  // namespace
-
-void validate_library(const Library& lib, const std::string& source) {
+// The library's text, skeleton and motion arrays.
+void validate_motion(const Library& lib, const std::string& source) {
   auto bad = [&](const std::string& what) { fail(source + ": " + what); };
   const LibraryMotion& m = lib.motion;
   const int J = m.skeleton.size();
@@ -531,57 +538,66 @@ void validate_library(const Library& lib, const std::string& source) {
   check_unit_rotations(m, bad);
   for (size_t i = 0; i < m.root_offsets.size(); ++i)
     if (!finite(m.root_offsets[i])) bad("motion root offset value " + std::to_string(i) + " is not finite");
+}
 
-  for (size_t pi = 0; pi < lib.patches.size(); ++pi) {
-    const Patch& p = lib.patches[pi];
-    if (!valid_utf8(p.name) || !valid_utf8(p.motion_type))
-      bad("patch " + std::to_string(pi) + ": name or motion type is not valid UTF-8");
-    const std::string where = "patch " + std::to_string(pi) + " '" + p.name + "'";
-    if (static_cast<int>(p.kind) > kMaxPatchKind) bad(where + ": unknown kind " + std::to_string(static_cast<int>(p.kind)));
-    if (!(finite(p.size_x) && finite(p.size_y) && finite(p.size_z) && p.size_x >= 0 && p.size_y >= 0 && p.size_z >= 0))
-      bad(where + ": size must be finite and >= 0");
-    if (!valid_solid(p.solid)) bad(where + ": solid must be finite with min <= max on every axis");
-    for (size_t i = 0; i < p.solids.size(); ++i)
-      if (!valid_solid(p.solids[i]) || p.solids[i].empty())
-        bad(where + ": solids " + std::to_string(i) + " must be finite with min < max in x and y, min <= max in z");
-    const int E = static_cast<int>(p.entries.size()), X = static_cast<int>(p.exits.size());
-    const int S = static_cast<int>(p.samples.size());
-    auto check_portals = [&](const std::vector<Portal>& list, const char* what, int partners) {
-      for (size_t i = 0; i < list.size(); ++i) {
-        const Portal& q = list[i];
-        const std::string at = where + ": " + what + " " + std::to_string(i);
-        if (static_cast<int>(q.side) > static_cast<int>(Side::Face)) bad(at + ": unknown side");
-        if (!(finite(q.x) && finite(q.y) && finite(q.heading))) bad(at + ": position/heading not finite");
-        if (q.pose_frame < 0 || q.pose_frame >= F)
-          bad(at + ": pose frame " + std::to_string(q.pose_frame) + " outside the motion's " + std::to_string(F) +
-              " frames");
-        if (q.partner < -1 || q.partner >= partners)
-          bad(at + ": partner " + std::to_string(q.partner) + " outside -1.." + std::to_string(partners - 1));
-        if (q.side == Side::Face && q.face < 0) bad(at + ": face side needs a face index >= 0");
-      }
-    };
-    // Entries have no partner in version 1 (-1) but the range check is harmless.
-    check_portals(p.entries, "entry", X);
-    check_portals(p.exits, "exit", E);
-    for (size_t i = 0; i < p.connections.size(); ++i) {
-      const Connection& c = p.connections[i];
-      const std::string at = where + ": connection " + std::to_string(i);
-      if (c.entry < 0 || c.entry >= E) bad(at + ": entry " + std::to_string(c.entry) + " outside 0.." + std::to_string(E - 1));
-      if (c.exit < 0 || c.exit >= X) bad(at + ": exit " + std::to_string(c.exit) + " outside 0.." + std::to_string(X - 1));
-      if (c.first_sample < 0 || c.sample_count < 0 || c.first_sample > S - c.sample_count)
-        bad(at + ": samples " + std::to_string(c.first_sample) + "+" + std::to_string(c.sample_count) + " outside the " +
-            std::to_string(S) + " samples");
-      if (c.jumps < 0) bad(at + ": negative jump count");
-      if (!(finite(c.edit_dx) && finite(c.edit_dy) && finite(c.edit_dyaw))) bad(at + ": edit not finite");
+// One patch against the motion's F frames.
+void validate_patch(const Patch& p, size_t pi, int F, const std::string& source) {
+  auto bad = [&](const std::string& what) { fail(source + ": " + what); };
+  if (!valid_utf8(p.name) || !valid_utf8(p.motion_type))
+    bad("patch " + std::to_string(pi) + ": name or motion type is not valid UTF-8");
+  const std::string where = "patch " + std::to_string(pi) + " '" + p.name + "'";
+  if (static_cast<int>(p.kind) > kMaxPatchKind) bad(where + ": unknown kind " + std::to_string(static_cast<int>(p.kind)));
+  if (!(finite(p.size_x) && finite(p.size_y) && finite(p.size_z) && p.size_x >= 0 && p.size_y >= 0 && p.size_z >= 0))
+    bad(where + ": size must be finite and >= 0");
+  if (!valid_solid(p.solid)) bad(where + ": solid must be finite with min <= max on every axis");
+  for (size_t i = 0; i < p.solids.size(); ++i)
+    if (!valid_solid(p.solids[i]) || p.solids[i].empty())
+      bad(where + ": solids " + std::to_string(i) + " must be finite with min < max in x and y, min <= max in z");
+  const int E = static_cast<int>(p.entries.size()), X = static_cast<int>(p.exits.size());
+  const int S = static_cast<int>(p.samples.size());
+  auto check_portals = [&](const std::vector<Portal>& list, const char* what, int partners) {
+    for (size_t i = 0; i < list.size(); ++i) {
+      const Portal& q = list[i];
+      const std::string at = where + ": " + what + " " + std::to_string(i);
+      if (static_cast<int>(q.side) > static_cast<int>(Side::Face)) bad(at + ": unknown side");
+      if (!(finite(q.x) && finite(q.y) && finite(q.heading))) bad(at + ": position/heading not finite");
+      if (q.pose_frame < 0 || q.pose_frame >= F)
+        bad(at + ": pose frame " + std::to_string(q.pose_frame) + " outside the motion's " + std::to_string(F) +
+            " frames");
+      if (q.partner < -1 || q.partner >= partners)
+        bad(at + ": partner " + std::to_string(q.partner) + " outside -1.." + std::to_string(partners - 1));
+      if (q.side == Side::Face && q.face < 0) bad(at + ": face side needs a face index >= 0");
     }
-    for (size_t i = 0; i < p.samples.size(); ++i) {
-      const RootSample& s = p.samples[i];
-      if (s.frame < 0 || s.frame >= F)
-        bad(where + ": sample " + std::to_string(i) + ": frame " + std::to_string(s.frame) + " outside the motion's " +
-            std::to_string(F) + " frames");
-      if (!(finite(s.x) && finite(s.y) && finite(s.yaw))) bad(where + ": sample " + std::to_string(i) + " not finite");
-    }
+  };
+  // Entries have no partner in version 1 (-1) but the range check is harmless.
+  check_portals(p.entries, "entry", X);
+  check_portals(p.exits, "exit", E);
+  for (size_t i = 0; i < p.connections.size(); ++i) {
+    const Connection& c = p.connections[i];
+    const std::string at = where + ": connection " + std::to_string(i);
+    if (c.entry < 0 || c.entry >= E) bad(at + ": entry " + std::to_string(c.entry) + " outside 0.." + std::to_string(E - 1));
+    if (c.exit < 0 || c.exit >= X) bad(at + ": exit " + std::to_string(c.exit) + " outside 0.." + std::to_string(X - 1));
+    if (c.first_sample < 0 || c.sample_count < 0 || c.first_sample > S - c.sample_count)
+      bad(at + ": samples " + std::to_string(c.first_sample) + "+" + std::to_string(c.sample_count) + " outside the " +
+          std::to_string(S) + " samples");
+    if (c.jumps < 0) bad(at + ": negative jump count");
+    if (!(finite(c.edit_dx) && finite(c.edit_dy) && finite(c.edit_dyaw))) bad(at + ": edit not finite");
   }
+  for (size_t i = 0; i < p.samples.size(); ++i) {
+    const RootSample& s = p.samples[i];
+    if (s.frame < 0 || s.frame >= F)
+      bad(where + ": sample " + std::to_string(i) + ": frame " + std::to_string(s.frame) + " outside the motion's " +
+          std::to_string(F) + " frames");
+    if (!(finite(s.x) && finite(s.y) && finite(s.yaw))) bad(where + ": sample " + std::to_string(i) + " not finite");
+  }
+}
+
+}  // namespace
+
+void validate_library(const Library& lib, const std::string& source) {
+  validate_motion(lib, source);
+  const int F = lib.motion.frame_count();
+  for (size_t pi = 0; pi < lib.patches.size(); ++pi) validate_patch(lib.patches[pi], pi, F, source);
 }
 
 std::string library_to_bytes(const Library& lib) {
