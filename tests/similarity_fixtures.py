@@ -154,3 +154,69 @@ def reference_distance_matrix(feat):
     dv = vel[:, None] - vel[None, :]
     d2 += feat["mu"] ** 2 * np.sum(dv ** 2, axis=-1)
     return np.sqrt(d2)
+
+
+# ---- larger and adversarial data sets for the pruned search ----------------
+
+def mirror_in_place(db: motionpatch.Database) -> motionpatch.Database:
+    """The motion reflected across the file's x = 0 plane: x of every local
+    translation negated, rotations conjugated by the reflection
+    ((w, x, y, z) -> (w, x, -y, -z)) and the *_L / *_R (Left / Right) joints'
+    channels swapped. Joint angles, angular speeds and root speeds keep their
+    sizes, so the copy's frames are as similar among themselves as the
+    originals are; where the skeleton's local axes are not mirror images
+    (Bandai's bones run along local x) it is not an anatomical mirror and its
+    frames are far from the originals. Benchmarks use it to grow a data set
+    beyond the captured takes with the same density of similar frames."""
+    rot, pos = db.local_rotations, db.local_translations
+    rot[..., 2:] *= -1.0
+    pos[..., 0] *= -1.0
+    names = db.joint_names
+    for j, name in enumerate(names):
+        for left, right in (("_L", "_R"), ("Left", "Right")):
+            if left in name and name.replace(left, right) in names:
+                k = names.index(name.replace(left, right))
+                rot[:, [j, k]] = rot[:, [k, j]]
+                pos[:, [j, k]] = pos[:, [k, j]]
+    return db
+
+
+def synthetic_bvh(frames: int, seed: int, *, turn_scale: float = 180.0, offset_scale: float = 1.0,
+                  frame_time: float = 1 / 30, repeat_every: int = 0) -> str:
+    """A seven-joint biped (hips, spine chain, two legs) whose channels walk
+    randomly: each frame turns every rotation channel by up to +-turn_scale
+    degrees and moves the root by up to +-offset_scale metres; with repeat_every > 0 every such frame repeats the
+    one before (exact duplicates, distance 0)."""
+    rng = np.random.default_rng(seed)
+    joints = [("Hips", None, (0, 1, 0)), ("Spine", "Hips", (0, 0.2, 0)), ("Chest", "Spine", (0, 0.2, 0)),
+              ("Leg_L", "Hips", (0.1, -0.1, 0)), ("Knee_L", "Leg_L", (0, -0.4, 0)),
+              ("Leg_R", "Hips", (-0.1, -0.1, 0)), ("Knee_R", "Leg_R", (0, -0.4, 0))]
+    children = {name: [c for c, p, _ in joints if p == name] for name, _, _ in joints}
+    lines = ["HIERARCHY"]
+
+    def emit(name, depth):
+        off = next(o for n, _, o in joints if n == name)
+        pad = "  " * depth
+        lines.append(f"{pad}{'ROOT' if depth == 0 else 'JOINT'} {name}")
+        lines.append(pad + "{")
+        lines.append(f"{pad}  OFFSET {off[0]} {off[1]} {off[2]}")
+        chans = "6 Xposition Yposition Zposition Zrotation Xrotation Yrotation" if depth == 0 else \
+            "3 Zrotation Xrotation Yrotation"
+        lines.append(f"{pad}  CHANNELS {chans}")
+        for c in children[name]:
+            emit(c, depth + 1)
+        if not children[name]:
+            lines.extend([f"{pad}  End Site", pad + "  {", f"{pad}    OFFSET 0 -0.1 0", pad + "  }"])
+        lines.append(pad + "}")
+
+    emit("Hips", 0)
+    # Random walks: neighbouring frames are close, far ones are not.
+    values = np.cumsum(np.concatenate([rng.uniform(-offset_scale, offset_scale, (frames, 3)),
+                                       rng.uniform(-turn_scale, turn_scale, (frames, 3 * len(joints)))], axis=1),
+                       axis=0)
+    if repeat_every:
+        for f in range(repeat_every, frames, repeat_every):
+            values[f] = values[f - 1]
+    lines += ["MOTION", f"Frames: {frames}", f"Frame Time: {frame_time!r}"]
+    lines += [" ".join(repr(float(v)) for v in row) for row in values]
+    return "\n".join(lines) + "\n"

@@ -123,12 +123,12 @@ BoundEmbedding build_bound_embedding(const PoseFeatures& pf, int threads) {
     }
   });
 
-  out.order.resize(F);
-  std::iota(out.order.begin(), out.order.end(), 0);
-  std::sort(out.order.begin(), out.order.end(), [&](int a, int b) {
-    const double pa = proj[static_cast<size_t>(a) * M], pb = proj[static_cast<size_t>(b) * M];
-    return pa != pb ? pa < pb : a < b;
-  });
+  {
+    std::vector<float> points(proj.size());
+    std::transform(proj.begin(), proj.end(), points.begin(), [](double v) { return static_cast<float>(v); });
+    out.tree = build_frame_tree(points, F, M, BoundEmbedding::kLeafRows);
+  }
+  out.order = out.tree.order;
   out.projected.resize(proj.size());
   out.embedded.resize(x.size());
   double largest = 0;

@@ -9,6 +9,8 @@
 #include <thread>
 
 #include "similarity/bound_embedding.h"
+#include "similarity/distance_batch.h"
+#include "similarity/frame_tree.h"
 
 namespace mp {
 
@@ -83,6 +85,167 @@ std::vector<std::vector<SimilarPair>> find_similar_pairs_brute_force(const PairS
   return parts;
 }
 
+namespace {
+
+// The bound limits: the bounds are computed from the same features; the
+// small margins keep rounding from ever pruning a pair that the exact
+// distance would accept.
+struct Limits {
+  double exact2;     // D^2 <= this is similar
+  double embedded2;  // embedding bound above this: pruned
+  float projected2;  // float projected (and box) bound above this: pruned
+};
+
+Limits limits_for(double threshold, const BoundEmbedding& bounds) {
+  Limits l;
+  l.exact2 = threshold * threshold;
+  l.embedded2 = l.exact2 * (1.0 + 1e-9) + 1e-12;
+  const double projected = (std::sqrt(l.embedded2) + bounds.float_error) * (1.0 + 1e-5);
+  l.projected2 = static_cast<float>(projected * projected);
+  return l;
+}
+
+struct SearchCounts {
+  long long window = 0, projected = 0, embedded = 0;
+};
+
+// Leaves at or after `leaf` whose box is within the limit of its box.
+void candidate_leaves(const FrameTree& tree, int leaf, float limit2, std::vector<int>& stack, std::vector<int>& out) {
+  out.clear();
+  const int own = tree.leaves[leaf];
+  stack.assign(1, 0);
+  while (!stack.empty()) {
+    const int n = stack.back();
+    stack.pop_back();
+    const FrameTree::Node& node = tree.nodes[n];
+    if (node.leaf_end <= leaf) continue;
+    if (box_gap2(tree, n, own) > limit2) continue;
+    if (node.left < 0) {
+      out.push_back(node.leaf_begin);
+    } else {
+      stack.push_back(node.right);
+      stack.push_back(node.left);
+    }
+  }
+}
+
+// The work of one worker: rows of whole leaves against their candidate
+// leaves, each unordered pair once (later rows of the own leaf, all rows of
+// later leaves).
+class LeafSearch {
+ public:
+  LeafSearch(const PairSearchInput& in, const BoundEmbedding& bounds, const PoseFeatures& sorted, const Limits& limits)
+      : in_(in), bounds_(bounds), tree_(bounds.tree), sorted_(sorted), limits_(limits) {}
+
+  void run(int leaf, std::vector<SimilarPair>& out, SearchCounts& counts) {
+    candidate_leaves(tree_, leaf, limits_.projected2, stack_, leaves_);
+    const FrameTree::Node& own = tree_.nodes[tree_.leaves[leaf]];
+    for (int i = own.begin; i < own.end; ++i) {
+      collect_candidates(i, leaf, counts);
+      keep_similar(i, out);
+    }
+  }
+
+ private:
+  static constexpr int M = BoundEmbedding::kProjected;
+
+  // Rows j after i that pass the box, projected and embedded bounds and are
+  // not excluded, into candidates_.
+  void collect_candidates(int i, int leaf, SearchCounts& counts) {
+    float point[M];
+    for (int d = 0; d < M; ++d) point[d] = bounds_.projected_axis(d)[i];
+    const double* xi = bounds_.embedded_row(i);
+    const int a = bounds_.order[i];
+    candidates_.clear();
+    for (int m : leaves_) {
+      const int node = tree_.leaves[m];
+      if (m != leaf && point_box_gap2(tree_, point, node) > limits_.projected2) continue;
+      const int j0 = m == leaf ? i + 1 : tree_.nodes[node].begin;
+      const int n = tree_.nodes[node].end - j0;
+      if (n <= 0) continue;
+      counts.window += n;
+      projected_bounds(point, j0, n);
+      for (int t = 0; t < n; ++t) {
+        if (acc_[t] > limits_.projected2) continue;
+        ++counts.projected;
+        const int j = j0 + t;
+        if (embedded_distance2(xi, bounds_.embedded_row(j)) > limits_.embedded2) continue;
+        ++counts.embedded;
+        if (excluded(in_, a, bounds_.order[j])) continue;
+        candidates_.push_back(j);
+      }
+    }
+  }
+
+  // acc_[t] = projected bound^2 of row `point` and row j0 + t, in float lanes.
+  void projected_bounds(const float* point, int j0, int n) {
+    acc_.assign(static_cast<size_t>(n), 0.0f);
+    float* acc = acc_.data();
+    for (int d = 0; d < M; ++d) {
+      const float* col = bounds_.projected_axis(d) + j0;
+      const float c = point[d];
+      for (int t = 0; t < n; ++t) {
+        const float u = col[t] - c;
+        acc[t] += u * u;
+      }
+    }
+  }
+
+  // Four running sums, so the additions need not wait for each other (the
+  // order differs from a plain sum by far less than the limit's margin).
+  double embedded_distance2(const double* xi, const double* xj) const {
+    double s[4] = {0, 0, 0, 0};
+    const int E = bounds_.dims;
+    int d = 0;
+    for (; d + 4 <= E; d += 4)
+      for (int c = 0; c < 4; ++c) {
+        const double u = xj[d + c] - xi[d + c];
+        s[c] += u * u;
+      }
+    for (; d < E; ++d) {
+      const double u = xj[d] - xi[d];
+      s[0] += u * u;
+    }
+    return (s[0] + s[1]) + (s[2] + s[3]);
+  }
+
+  // Exact distances of row i and its candidates (lower database frame
+  // first, as the reference computes them); the similar ones into out.
+  void keep_similar(int i, std::vector<SimilarPair>& out) {
+    const size_t n = candidates_.size();
+    if (n == 0) return;
+    first_.resize(n);
+    second_.resize(n);
+    d2_.resize(n);
+    const int a = bounds_.order[i];
+    for (size_t c = 0; c < n; ++c) {
+      const int j = candidates_[c];
+      const bool i_first = a < bounds_.order[j];
+      first_[c] = i_first ? i : j;
+      second_[c] = i_first ? j : i;
+    }
+    feature_distances2(sorted_, first_.data(), second_.data(), static_cast<int>(n), d2_.data());
+    for (size_t c = 0; c < n; ++c) {
+      if (d2_[c] > limits_.exact2) continue;
+      const int b = bounds_.order[candidates_[c]];
+      out.push_back({std::min(a, b), std::max(a, b), static_cast<float>(std::sqrt(d2_[c]))});
+    }
+  }
+
+  const PairSearchInput& in_;
+  const BoundEmbedding& bounds_;
+  const FrameTree& tree_;
+  const PoseFeatures& sorted_;
+  const Limits limits_;
+  std::vector<int> stack_, leaves_;
+  std::vector<float> acc_;
+  std::vector<int> candidates_;
+  std::vector<std::int32_t> first_, second_;
+  std::vector<double> d2_;
+};
+
+}  // namespace
+
 std::vector<std::vector<SimilarPair>> find_similar_pairs(const PairSearchInput& in, Progress* progress,
                                                          SimilarityStats* stats) {
   const PoseFeatures& features = *in.features;
@@ -93,73 +256,26 @@ std::vector<std::vector<SimilarPair>> find_similar_pairs(const PairSearchInput& 
   report_progress(progress, "similarity: bounds", 0.0);
   const auto t0 = std::chrono::steady_clock::now();
   const BoundEmbedding bounds = build_bound_embedding(features, threads);
-  // The features in the sorted row order: the exact distances of a row's
-  // candidates then read neighbouring memory (same values, same arithmetic
-  // as the brute force, so the same results bit for bit).
+  // The features in tree order: a row's candidates then read neighbouring
+  // memory (same values, same arithmetic as the brute force).
   const PoseFeatures sorted = permuted_rows(features, bounds.order);
   const auto t1 = std::chrono::steady_clock::now();
   check_cancelled(progress);
 
-  const double limit2 = in.threshold * in.threshold;
-  // The bounds are computed from the same features; the small margins keep
-  // rounding from ever pruning a pair that the exact distance would accept.
-  const double bound_limit2 = limit2 * (1.0 + 1e-9) + 1e-12;
-  const double proj_limit = (std::sqrt(bound_limit2) + bounds.float_error) * (1.0 + 1e-5);
-  const float proj_limit_f = static_cast<float>(proj_limit);
-  const float proj_limit2_f = static_cast<float>(proj_limit * proj_limit);
-  const int M = BoundEmbedding::kProjected;
-  const int E = bounds.dims;
-  const float* axis0 = bounds.projected_axis(0);
-  std::atomic<long long> window_pairs{0}, projected_pairs{0}, embedded_pairs{0};
-  parallel_chunks(threads, frames, 32, progress, "similarity: pairs", [&](int worker, int begin, int end) {
-    auto& out = parts[worker];
-    constexpr int kBlock = 256;
-    float acc[kBlock];
-    long long n_window = 0, n_projected = 0, n_embedded = 0;
-    for (int i = begin; i < end; ++i) {
-      // Candidates: later rows whose first coordinate is within the limit.
-      const int j_end = static_cast<int>(std::upper_bound(axis0 + i + 1, axis0 + frames, axis0[i] + proj_limit_f) - axis0);
-      n_window += j_end - i - 1;
-      const double* xi = bounds.embedded_row(i);
-      const int a = bounds.order[i];
-      for (int j0 = i + 1; j0 < j_end; j0 += kBlock) {
-        const int n = std::min(kBlock, j_end - j0);
-        for (int t = 0; t < n; ++t) acc[t] = 0.0f;
-        for (int d = 0; d < M; ++d) {
-          const float* col = bounds.projected_axis(d) + j0;
-          const float c = bounds.projected_axis(d)[i];
-          for (int t = 0; t < n; ++t) {
-            const float u = col[t] - c;
-            acc[t] += u * u;
-          }
-        }
-        for (int t = 0; t < n; ++t) {
-          if (acc[t] > proj_limit2_f) continue;
-          ++n_projected;
-          const int j = j0 + t;
-          const double* xj = bounds.embedded_row(j);
-          double full = 0;
-          for (int d = 0; d < E; ++d) {
-            const double u = xj[d] - xi[d];
-            full += u * u;
-          }
-          if (full > bound_limit2) continue;
-          ++n_embedded;
-          const int b = bounds.order[j];
-          if (excluded(in, a, b)) continue;
-          const double d2 = feature_distance2(sorted, i, j, limit2);
-          if (d2 <= limit2) out.push_back({std::min(a, b), std::max(a, b), static_cast<float>(std::sqrt(d2))});
-        }
-      }
-    }
-    window_pairs += n_window;
-    projected_pairs += n_projected;
-    embedded_pairs += n_embedded;
+  const Limits limits = limits_for(in.threshold, bounds);
+  const int leaf_count = static_cast<int>(bounds.tree.leaves.size());
+  std::vector<SearchCounts> counts(static_cast<size_t>(threads));
+  std::vector<LeafSearch> workers;
+  for (int t = 0; t < threads; ++t) workers.emplace_back(in, bounds, sorted, limits);
+  parallel_chunks(threads, leaf_count, 1, progress, "similarity: pairs", [&](int worker, int begin, int end) {
+    for (int leaf = begin; leaf < end; ++leaf) workers[worker].run(leaf, parts[worker], counts[worker]);
   });
   if (stats) {
-    stats->window_pairs = window_pairs;
-    stats->projected_survivors = projected_pairs;
-    stats->embedded_survivors = embedded_pairs;
+    for (const SearchCounts& c : counts) {
+      stats->window_pairs += c.window;
+      stats->projected_survivors += c.projected;
+      stats->embedded_survivors += c.embedded;
+    }
     stats->joints_using_abs = bounds.joints_using_abs;
     stats->seconds_bounds = std::chrono::duration<double>(t1 - t0).count();
     stats->seconds_pairs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();

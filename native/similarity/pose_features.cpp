@@ -5,6 +5,7 @@
 #include <thread>
 
 #include "common/error.h"
+#include "similarity/joint_angle.h"
 
 namespace mp {
 
@@ -42,29 +43,6 @@ PelvisPose pelvis_pose(const Database& db, int frame, const std::vector<int>& ch
     r = r * load_quat(db.rotation(frame, j));
   }
   return {r.normalized(), p};
-}
-
-// atan2(s, c) for s, c >= 0 (not both 0), to ~1 ulp: the Cephes atan
-// rational approximation on [0, 1], without the libm call overhead (the
-// exact distance evaluates 2 atan2 per joint for every surviving pair).
-inline double atan2_nonnegative(double s, double c) {
-  constexpr double kPi2 = 1.57079632679489661923, kPi4 = 0.78539816339744830962;
-  constexpr double kMoreBits = 6.123233995736765886130e-17;  // pi/2 - double(pi/2)
-  const bool swapped = s > c;
-  double x = swapped ? c / s : s / c;  // in [0, 1]
-  double base = 0, extra = 0;
-  if (x > 0.66) {
-    base = kPi4;
-    extra = 0.5 * kMoreBits;
-    x = (x - 1.0) / (x + 1.0);
-  }
-  const double z = x * x;
-  const double p = ((((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z - 7.500855792314704667340e1) * z -
-                     1.228866684490136173410e2) * z - 6.485021904942025371773e1);
-  const double q = (((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z + 4.328810604912902668951e2) * z +
-                     4.853903996359136964868e2) * z + 1.945506571482613964425e2);
-  const double a = base + (x * (z * p / q) + x + extra);
-  return swapped ? (kPi2 - a) + kMoreBits : a;
 }
 
 }  // namespace
@@ -221,19 +199,11 @@ double feature_distance2(const PoseFeatures& f, int a, int b, double limit2) {
     sum = f.root_velocity_weight * f.root_velocity_weight * (dx * dx + dy * dy + dz * dz);
   }
   for (int k = 0; k < K && sum <= limit2; ++k) {
-    const double* p = qa + 4 * k;
-    const double* q = qb + 4 * k;
-    // r = conj(p) * q; theta = 2 atan2(|r.vec|, |r.w|) (accurate near 0).
-    const double rw = p[0] * q[0] + p[1] * q[1] + p[2] * q[2] + p[3] * q[3];
-    const double rx = p[0] * q[1] - p[1] * q[0] - p[2] * q[3] + p[3] * q[2];
-    const double ry = p[0] * q[2] + p[1] * q[3] - p[2] * q[0] - p[3] * q[1];
-    const double rz = p[0] * q[3] - p[1] * q[2] + p[2] * q[1] - p[3] * q[0];
-    const double sv = std::sqrt(rx * rx + ry * ry + rz * rz), cw = std::abs(rw);
-    const double theta = sv == 0 && cw == 0 ? 0.0 : 2.0 * atan2_nonnegative(sv, cw);
+    const double theta2 = joint_angle::angle2(qa + 4 * k, qb + 4 * k);
     const double* u = wa + 3 * k;
     const double* v = wb + 3 * k;
     const double dx = u[0] - v[0], dy = u[1] - v[1], dz = u[2] - v[2];
-    sum += f.weights[k] * (theta * theta + nu2 * (dx * dx + dy * dy + dz * dz));
+    sum += f.weights[k] * (theta2 + nu2 * (dx * dx + dy * dy + dz * dz));
   }
   return sum;
 }
