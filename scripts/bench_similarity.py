@@ -95,7 +95,7 @@ def main() -> None:
         for thr in (float(t) for t in args.thresholds.split(",")):
             s, wall, cpu = timed(lambda: motionpatch.similarity(db, threshold=thr, threads=args.threads))
             st = s.stats
-            if n <= args.brute_max:
+            if size <= args.brute_max:
                 slow, brute, _ = timed(lambda: motionpatch.similarity(db, threshold=thr, threads=args.threads,
                                                                        brute_force=True))
                 same = (np.array_equal(s.offsets, slow.offsets) and np.array_equal(s.neighbours, slow.neighbours)
