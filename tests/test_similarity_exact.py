@@ -83,23 +83,27 @@ def test_exact_duplicates():
 def test_thresholds_equal_to_pair_distances():
     """The threshold set to the exact distance of real pairs (and one ulp to
     either side): a pair lands on the limit, where any bound without its
-    rounding margin would lose it."""
+    rounding margin would lose it. The distance rounds differently with the
+    two frames swapped (conj(p) q against conj(q) p); pairs where it does get
+    both values as thresholds, so a search that took a pair in the other
+    order than the reference (lower frame first) would differ at one."""
     db = parse(synthetic_bvh(600, seed=2, turn_scale=2.0, offset_scale=0.02), "ties")
     rng = np.random.default_rng(5)
     picked = 0
-    for a, b in rng.integers(0, db.frame_count, size=(40, 2)):
-        if abs(int(a) - int(b)) < 2:
+    for a, b in rng.integers(0, db.frame_count, size=(200, 2)):
+        a, b = sorted((int(a), int(b)))
+        if b - a < 2:
             continue
-        d = motionpatch.frame_distance(db, int(a), int(b))
-        if not 0 < d < 1.0:
+        d, swapped = motionpatch.frame_distance(db, a, b), motionpatch.frame_distance(db, b, a)
+        if not 0 < d < 1.0 or d == swapped:
             continue
-        for thr in (d, np.nextafter(d, 0), np.nextafter(d, np.inf)):
+        for thr in (d, swapped, np.nextafter(d, 0), np.nextafter(d, np.inf)):
             fast = same_as_brute_force(db, threshold=float(thr))
             assert fast.pair_count > 0
         picked += 1
-        if picked == 3:
+        if picked == 6:
             break
-    assert picked == 3
+    assert picked == 6
 
 
 def test_joints_roaming_the_whole_rotation_group():

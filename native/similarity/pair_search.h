@@ -1,8 +1,9 @@
 #pragma once
 // The all-pairs search behind compute_similarity: every unordered pair of
-// frames within the threshold, found exactly. A cheap lower bound (an
-// orthogonal projection of a Euclidean embedding that never overestimates
-// the distance) prunes almost all pairs before the exact distance is taken.
+// frames within the threshold, found exactly. Cheap lower bounds (boxes of a
+// k-d tree over an orthogonal projection of a Euclidean embedding that never
+// overestimates the distance, the projection itself, the embedding) prune
+// almost all pairs before the exact distance is taken, in batches.
 #include <cstdint>
 #include <vector>
 

@@ -69,7 +69,7 @@ struct SimilarityParams {
 
 // What the search did (for benchmarks and build reports).
 struct SimilarityStats {
-  std::int64_t window_pairs = 0;        // pairs inside the sorted first-axis window
+  std::int64_t window_pairs = 0;        // pairs in tree leaves within reach (box bounds passed)
   std::int64_t projected_survivors = 0; // pairs passing the projected lower bound
   std::int64_t embedded_survivors = 0;  // pairs passing the full embedding bound (exact distance taken)
   int joints_using_abs = 0;             // joints with the weaker sign-free bound
