@@ -32,11 +32,21 @@ inline Lanes lane_sqrt(Lanes v) {
 // Component c of each lane's row: rows[t][c].
 inline Lanes gather(const double* const* rows, int c) { return Lanes{rows[0][c], rows[1][c]}; }
 
+// |pa[t] - pb[t]|^2 of 3-vectors, in the reference's order: dx^2 + dy^2 + dz^2.
+inline Lanes squared_difference(const double* const* pa, const double* const* pb) {
+  const Lanes dx = gather(pa, 0) - gather(pb, 0), dy = gather(pa, 1) - gather(pb, 1);
+  const Lanes dz = gather(pa, 2) - gather(pb, 2);
+  return dx * dx + dy * dy + dz * dz;
+}
+
 // One joint's term for the pairs (a[t], b[t]) of one vector.
 inline Lanes joint_term(const PoseFeatures& f, int k, const std::int32_t* a, const std::int32_t* b, double nu2) {
   const double* pa[kLanes];
   const double* pb[kLanes];
-  for (int t = 0; t < kLanes; ++t) pa[t] = f.rotation(a[t]) + 4 * k, pb[t] = f.rotation(b[t]) + 4 * k;
+  for (int t = 0; t < kLanes; ++t) {
+    pa[t] = f.rotation(a[t]) + 4 * k;
+    pb[t] = f.rotation(b[t]) + 4 * k;
+  }
   Lanes vec2, cw;
   joint_angle::relative_rotation(gather(pa, 0), gather(pa, 1), gather(pa, 2), gather(pa, 3), gather(pb, 0),
                                  gather(pb, 1), gather(pb, 2), gather(pb, 3), &vec2, &cw);
@@ -47,9 +57,11 @@ inline Lanes joint_term(const PoseFeatures& f, int k, const std::int32_t* a, con
   const Lanes theta = x[0] > joint_angle::kReduceAbove || x[1] > joint_angle::kReduceAbove
                           ? joint_angle::twice_atan2<true>(sv, cw, x)
                           : joint_angle::twice_atan2<false>(sv, cw, x);
-  for (int t = 0; t < kLanes; ++t) pa[t] = f.angular_velocity(a[t]) + 3 * k, pb[t] = f.angular_velocity(b[t]) + 3 * k;
-  const Lanes dx = gather(pa, 0) - gather(pb, 0), dy = gather(pa, 1) - gather(pb, 1), dz = gather(pa, 2) - gather(pb, 2);
-  return f.weights[k] * (theta * theta + nu2 * (dx * dx + dy * dy + dz * dz));
+  for (int t = 0; t < kLanes; ++t) {
+    pa[t] = f.angular_velocity(a[t]) + 3 * k;
+    pb[t] = f.angular_velocity(b[t]) + 3 * k;
+  }
+  return f.weights[k] * (theta * theta + nu2 * squared_difference(pa, pb));
 }
 
 // kVectors vectors side by side: a joint's term is one long chain of
@@ -63,9 +75,11 @@ inline void step_distance2(const PoseFeatures& f, const std::int32_t* a, const s
   for (int v = 0; v < kVectors; ++v) {
     const double* pa[kLanes];
     const double* pb[kLanes];
-    for (int t = 0; t < kLanes; ++t) pa[t] = f.root_velocity(a[v * kLanes + t]), pb[t] = f.root_velocity(b[v * kLanes + t]);
-    const Lanes vx = gather(pa, 0) - gather(pb, 0), vy = gather(pa, 1) - gather(pb, 1), vz = gather(pa, 2) - gather(pb, 2);
-    sum[v] = mu * mu * (vx * vx + vy * vy + vz * vz);
+    for (int t = 0; t < kLanes; ++t) {
+      pa[t] = f.root_velocity(a[v * kLanes + t]);
+      pb[t] = f.root_velocity(b[v * kLanes + t]);
+    }
+    sum[v] = mu * mu * squared_difference(pa, pb);
   }
   const double nu2 = f.velocity_weight * f.velocity_weight;
   for (int k = 0; k < f.joint_count(); ++k) {

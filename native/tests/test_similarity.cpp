@@ -1,12 +1,15 @@
 // Similarity: the pruned search equals brute force on real Bandai data (with
 // and without exclusion windows), the CSR invariants hold, and frame_distance
-// agrees with the lists.
+// agrees with the lists; the k-d tree's box bounds never exceed the float
+// pair bound of any pair they stand for.
 #include <cmath>
 #include <fstream>
+#include <random>
 
 #include "check.h"
 #include "io/bvh.h"
 #include "mocap_dir.h"
+#include "similarity/frame_tree.h"
 #include "similarity/similarity.h"
 
 using namespace mp;
@@ -94,4 +97,47 @@ TEST(bad_parameters) {
   p.velocity_weight = NAN;
   CHECK_THROWS(compute_similarity(db, p), "velocity_weight");
   CHECK_THROWS(frame_distance(db, 0, db.frame_count(), SimilarityParams{}), "out of range");
+}
+
+// The lemma the box pruning rests on, checked on every pair of leaves of
+// random points with duplicates, ties and magnitudes from 1e-30 to 1e30:
+// box-to-box <= point-to-box <= the pair's own float sum of squared
+// differences (summed over the axes in the same order).
+TEST(tree_box_gaps_never_exceed_pair_bounds) {
+  std::mt19937 rng(7);
+  const int rows = 600, dims = 5;
+  std::vector<float> points(static_cast<size_t>(rows) * dims);
+  std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
+  std::uniform_int_distribution<int> exponent(-30, 30);
+  for (int r = 0; r < rows; ++r) {
+    for (int d = 0; d < dims; ++d) {
+      const float scale = r % 3 == 0 ? std::pow(10.0f, static_cast<float>(exponent(rng))) : 1.0f;
+      points[static_cast<size_t>(r) * dims + d] = r % 5 == 4 ? points[static_cast<size_t>(r - 1) * dims + d]
+                                                             : unit(rng) * scale;
+    }
+  }
+  const FrameTree tree = build_frame_tree(points, rows, dims, 8);
+  CHECK(static_cast<int>(tree.order.size()) == rows);
+  CHECK(tree.leaves.size() > 40);
+  auto at = [&](int tree_row) { return points.data() + static_cast<size_t>(tree.order[tree_row]) * dims; };
+  long long checked = 0;
+  for (int la : tree.leaves) {
+    for (int lb : tree.leaves) {
+      const float boxes = box_gap2(tree, la, lb);
+      for (int i = tree.nodes[la].begin; i < tree.nodes[la].end; ++i) {
+        const float to_box = point_box_gap2(tree, at(i), lb);
+        CHECK(boxes <= to_box);
+        for (int j = tree.nodes[lb].begin; j < tree.nodes[lb].end; ++j) {
+          float pair = 0.0f;
+          for (int d = 0; d < dims; ++d) {
+            const float u = at(j)[d] - at(i)[d];
+            pair += u * u;
+          }
+          CHECK(to_box <= pair);
+          ++checked;
+        }
+      }
+    }
+  }
+  CHECK(checked == static_cast<long long>(rows) * rows);
 }
