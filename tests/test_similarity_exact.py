@@ -80,30 +80,36 @@ def test_exact_duplicates():
     assert np.count_nonzero(fast.distances < 1e-9) >= 2 * 900
 
 
-def test_thresholds_equal_to_pair_distances():
-    """The threshold set to the exact distance of real pairs (and one ulp to
-    either side): a pair lands on the limit, where any bound without its
-    rounding margin would lose it. The distance rounds differently with the
-    two frames swapped (conj(p) q against conj(q) p); pairs where it does get
+def check_ties(db, seed, pairs):
+    """The threshold set to the exact distance of pairs (and one ulp to either
+    side): a pair lands on the limit, where any bound without its rounding
+    margin would lose it. The distance rounds differently with the two frames
+    swapped (conj(p) q against conj(q) p); only such pairs are picked, with
     both values as thresholds, so a search that took a pair in the other
-    order than the reference (lower frame first) would differ at one."""
-    db = parse(synthetic_bvh(600, seed=2, turn_scale=2.0, offset_scale=0.02), "ties")
-    rng = np.random.default_rng(5)
+    order than the reference (lower frame first) differs at the smaller one."""
+    rng = np.random.default_rng(seed)
     picked = 0
-    for a, b in rng.integers(0, db.frame_count, size=(200, 2)):
+    for a, b in rng.integers(0, db.frame_count, size=(400, 2)):
         a, b = sorted((int(a), int(b)))
         if b - a < 2:
             continue
         d, swapped = motionpatch.frame_distance(db, a, b), motionpatch.frame_distance(db, b, a)
-        if not 0 < d < 1.0 or d == swapped:
+        if not 0 < d < 0.5 or d == swapped:
             continue
         for thr in (d, swapped, np.nextafter(d, 0), np.nextafter(d, np.inf)):
-            fast = same_as_brute_force(db, threshold=float(thr))
-            assert fast.pair_count > 0
+            assert same_as_brute_force(db, threshold=float(thr)).pair_count > 0
         picked += 1
-        if picked == 6:
-            break
-    assert picked == 6
+        if picked == pairs:
+            return
+    pytest.fail(f"only {picked} of {pairs} pairs found")
+
+
+def test_thresholds_equal_to_pair_distances_synthetic():
+    check_ties(parse(synthetic_bvh(600, seed=2, turn_scale=2.0, offset_scale=0.02), "ties"), seed=5, pairs=6)
+
+
+def test_thresholds_equal_to_pair_distances_real(walks_and_mirrors):
+    check_ties(walks_and_mirrors, seed=6, pairs=8)
 
 
 def test_joints_roaming_the_whole_rotation_group():
