@@ -122,16 +122,17 @@ void principal_axes(const std::vector<double>& x, int E, const std::vector<int>&
   for (int d = 0; d < kept; ++d) axes.col(d) = eig.eigenvectors().col(E - 1 - d);
 }
 
-// Rows sorted by their first projected coordinate; projections (float, by
-// axis) and embedding rows stored in that order.
-void sort_and_store(const std::vector<double>& x, const std::vector<double>& proj, int threads, BoundEmbedding& out) {
+// Rows in the order of a k-d tree over their projections (float, so the
+// tree's boxes bound the float pair bounds); projections (by axis) and
+// embedding rows stored in that order.
+void tree_and_store(const std::vector<double>& x, const std::vector<double>& proj, int threads, BoundEmbedding& out) {
   const int F = out.frames, E = out.dims, M = BoundEmbedding::kProjected;
-  out.order.resize(F);
-  std::iota(out.order.begin(), out.order.end(), 0);
-  std::sort(out.order.begin(), out.order.end(), [&](int a, int b) {
-    const double pa = proj[static_cast<size_t>(a) * M], pb = proj[static_cast<size_t>(b) * M];
-    return pa != pb ? pa < pb : a < b;
-  });
+  {
+    std::vector<float> points(proj.size());
+    std::transform(proj.begin(), proj.end(), points.begin(), [](double v) { return static_cast<float>(v); });
+    out.tree = build_frame_tree(points, F, M, BoundEmbedding::kLeafRows);
+  }
+  out.order = out.tree.order;
   out.projected.resize(proj.size());
   out.embedded.resize(x.size());
   double largest = 0;
@@ -174,7 +175,7 @@ BoundEmbedding build_bound_embedding(const PoseFeatures& pf, int threads) {
       Eigen::Map<Eigen::VectorXd>(proj.data() + static_cast<size_t>(f) * M, M) = axes.transpose() * v;
     }
   });
-  sort_and_store(x, proj, threads, out);
+  tree_and_store(x, proj, threads, out);
   return out;
 }
 
