@@ -59,10 +59,9 @@ def main() -> int:
             steps.setdefault("load library", []).append(ms)
             ms, db = timed(lambda: props.load_prop_takes(paths, fps=tile.motion.fps))
             steps.setdefault("load takes", []).append(ms)
-            boxes = [props.suggest_box(db, t, "obstacle" if kind == "extensible" else kind).box
-                     for t in range(len(db.takes))]
-            a = boxes[0]
-            boxes = [a] + [props.PropBox(b.cx, b.cy, a.cz, a.sx, a.sy, a.sz, b.yaw) for b in boxes[1:]]
+            boxes = props.suggest_one_prop(db, kind)  # (box, solids) per take: one prop, one shape
+            if kind == "extensible":  # a row's obstacle is its box
+                boxes = [b for b, _ in boxes]
             ms, _ = timed(lambda: props.build_patch(db, kind, boxes, **options))
             steps.setdefault("check boxes (source)", []).append(ms)
             ms, target = timed(lambda: props.library_target(tile))

@@ -39,11 +39,10 @@ def main() -> None:
     for label, files, kind, margin in cases:
         db = props.load_prop_takes(files)
         t0 = time.perf_counter()
-        boxes = [props.suggest_box(db, t, "obstacle" if kind == "extensible" else kind).box for t in range(len(db.takes))]
+        boxes = props.suggest_one_prop(db, kind)  # one prop, one size and shape; (box, solids) per take
         t_suggest = time.perf_counter() - t0
-        if len(boxes) > 1:  # one prop, one size
-            a = boxes[0]
-            boxes = [a] + [props.PropBox(b.cx, b.cy, a.cz, a.sx, a.sy, a.sz, b.yaw) for b in boxes[1:]]
+        if kind == "extensible":  # a row's obstacle is its box
+            boxes = [b for b, _ in boxes]
         t_build, (lib, rep) = timed(lambda: props.build_patch(db, kind, boxes, margin=margin))
         parts = " / ".join(f"{len(p.entries)}" for p in lib.patches)
         conns = " / ".join(f"{len(p.connections)}" for p in lib.patches)
@@ -102,7 +101,7 @@ def bench_placement() -> None:
     tile = synthetic_tile()
     m = mp.shared_mocap_dir()
     db = props.load_prop_takes([m / "cmu_iclone_dragonforged/001_14.bvh"])
-    lib, _ = props.build_patch(db, "box", [props.suggest_box(db, 0, "box").box], margin=0.4)
+    lib, _ = props.build_patch(db, "box", [props.suggest_box(db, 0, "box")], margin=0.4)
     prop = lib.patch(0)
     rng = np.random.default_rng(2)
     times, pairs, blocked = [], [], []

@@ -64,8 +64,7 @@ def tile_library(tmp_path) -> Path:
 
 def suggested(db, kind: str):
     """Suggested boxes, one per take, with the first take's size and height
-    (one prop, one size), as scripts/bench_props.py does."""
+    (one prop, one size; props.suggest_one_prop): boxes only, as the CLI's
+    --box and rows (whose obstacle is its box) take them."""
     from motionpatch import props
-    boxes = [props.suggest_box(db, t, kind).box for t in range(len(db.takes))]
-    a = boxes[0]
-    return [a] + [props.PropBox(b.cx, b.cy, a.cz, a.sx, a.sy, a.sz, b.yaw) for b in boxes[1:]]
+    return [box for box, _ in props.suggest_one_prop(db, kind)]

@@ -28,7 +28,9 @@ CLIMB = "cmu_iclone_dragonforged/001_14.bvh"   # climb, jump down
 # name -> (takes, kind, build options). One prop per entry; the two SFU
 # takes cross obstacles of one size (the lower one's box, moved per take).
 PROP_PATCHES = {
-    "sit_box": ([SIT], "box", {"margin": 0.15}),
+    # 001_08 as a seat: as a box its steps' footprint is so large that the take
+    # ends inside the patch box (no complete stay).
+    "sit_box": ([SIT], "seat", {"margin": 0.15}),
     "climb_box": ([CLIMB], "box", {}),
     "hurdle": ([HOP, JUMP], "obstacle", {}),
     "hurdles": ([HOP, JUMP], "extensible", {"spacing": 2.0}),
@@ -41,10 +43,10 @@ def tile_target(tile_database: motionpatch.Database) -> retargeting.Target:
 
 
 def suggested_boxes(db: motionpatch.Database, kind: str) -> list:
-    """One suggested box per take, all of the first take's size (one prop)."""
-    boxes = [props.suggest_box(db, t, kind).box for t in range(len(db.takes))]
-    a = boxes[0]
-    return [a] + [props.PropBox(b.cx, b.cy, a.cz, a.sx, a.sy, a.sz, b.yaw) for b in boxes[1:]]
+    """One suggested (box, solids) per take, all of the first take's size and
+    solids (one prop); a row's obstacle is its box (no solids)."""
+    boxes = props.suggest_one_prop(db, "obstacle" if kind == "extensible" else kind)
+    return [b for b, _ in boxes] if kind == "extensible" else boxes
 
 
 def build_prop_patches(mocap_dir: Path, target: retargeting.Target, fps: float = 30.0) -> dict:
@@ -57,7 +59,7 @@ def build_prop_patches(mocap_dir: Path, target: retargeting.Target, fps: float =
             paths = [str(Path(mocap_dir) / t) for t in takes]
             databases[key], _ = retargeting.load_retargeted(paths, target, fps=fps, foot_ik=True)
         db = databases[key]
-        boxes = suggested_boxes(db, "obstacle" if kind == "extensible" else kind)
+        boxes = suggested_boxes(db, kind)
         out[name] = props.build_patch(db, kind, boxes, name=name, **options)
     return out
 

@@ -208,7 +208,7 @@ def test_cli_suggests_and_builds_with_solids(canonical, tmp_path):
                         "--suggest"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     options = next(line for line in r.stdout.splitlines() if "options:" in line).split("options:")[1].split()
-    assert options.count("--solid") == 2
+    assert sum(o.startswith("--solid=") for o in options) == 2
     out = tmp_path / "lib.mpl"
     r = subprocess.run([sys.executable, "-m", "motionpatch", "build-patch", canonical.path, "--kind", "box",
                         *options, "--out", str(out)], capture_output=True, text=True)

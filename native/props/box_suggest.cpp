@@ -7,6 +7,7 @@
 #include "build/ground_path.h"
 #include "common/error.h"
 #include "props/body_tracks.h"
+#include "props/solid_carving.h"
 #include "props/support_levels.h"
 
 namespace mp::props {
@@ -80,6 +81,33 @@ std::string fmt(const char* f, double a, double b = 0, double c = 0) {
   return buf;
 }
 
+// The suggested box carved out of the space the motion left free
+// (solid_carving.h): its largest part where no joint passed lower than
+// `lowest` x its height, the top lowered to keep every joint out (a seat's
+// front where the feet stood before sitting, an obstacle's ends where the
+// walker passed by). Returns a sentence for the notes.
+std::string carve_box(const Database& db, const std::vector<double>& world, int first, int count, double floor,
+                      double lowest, BoxSuggestion& out) {
+  const PropBox b = out.box;
+  const double c = std::cos(b.yaw), s = std::sin(b.yaw);
+  const double mu = c * b.cx + s * b.cy, mv = -s * b.cx + c * b.cy;
+  const SolidTarget target{mu - 0.5 * b.sx, mv - 0.5 * b.sy, mu + 0.5 * b.sx, mv + 0.5 * b.sy, b.sz, lowest * b.sz};
+  const Clearance grid = motion_clearance(db, world, first, count, b.yaw, floor, target.min_u, target.min_v,
+                                          target.max_u, target.max_v);
+  CarveParams cp;
+  cp.max_boxes = 1;
+  std::vector<Patch::Solid> solids = carve_target(grid, target, cp);
+  require(!solids.empty(), "suggest box: " + db.takes[static_cast<size_t>(db.take_of(first))].source + ": the motion "
+          "passes through the whole suggested " + out.kind + fmt(" box (a joint lower than %.2f m above the floor "
+          "over every spot of it); give the box by hand", lowest * b.sz));
+  out.worst_depth = deepest_joint(db, world, first, count, b.yaw, floor, solids);
+  out.box = frame_solids(solids, b.yaw, floor);
+  out.solids = solids;
+  out.levels = {out.box.sz};
+  return fmt("; carved to %.2f x %.2f x %.2f m where the motion left the space free", out.box.sx, out.box.sy,
+             out.box.sz) + fmt(" (every joint within %.1f cm)", 100 * cp.keep_out);
+}
+
 }  // namespace
 
 BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) {
@@ -87,7 +115,8 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
   require(p.kind == "auto" || p.kind == "seat" || p.kind == "box" || p.kind == "obstacle",
           "suggest box: kind must be auto, seat, box or obstacle, not '" + p.kind + "'");
   require(p.raised_min > 0 && p.lift_min > 0 && p.sit_ratio > 0 && p.sit_ratio < 1 && p.sit_time > 0 &&
-              p.seat_below_pelvis >= 0,
+              p.seat_below_pelvis >= 0 && p.seat_lowest >= 0 && p.seat_lowest <= 1 && p.obstacle_lowest >= 0 &&
+              p.obstacle_lowest <= 1,
           "suggest box: parameters out of range");
   std::vector<double> world(static_cast<size_t>(db.frame_count()) * db.joint_count() * 3);
   forward_kinematics_all(db, true, world.data(), nullptr);
@@ -193,6 +222,7 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
     out.notes = fmt("seat: %.0f sitting frames; seat top %.2f m above the floor = median pelvis height minus %.2f m; "
                     "footprint = sitting pelvis positions grown by 0.25 m, yaw = facing while seated",
                     static_cast<double>(sit_h.size()), seat, p.seat_below_pelvis);
+    out.notes += carve_box(db, world, a, n, floor, p.seat_lowest, out);
   } else if (kind == "box") {
     require(!supports.empty(), "suggest box: " + src + ": no still foot more than " + fmt("%.2f m", p.raised_min) +
                                    " above the floor");
@@ -233,6 +263,7 @@ BoxSuggestion suggest_box(const Database& db, int take, const SuggestParams& p) 
                     "lowest clearance; depth 0.2 m and width >= 1 m are guesses, the data only shows where the feet "
                     "went",
                     static_cast<double>(crossings.size()), height);
+    out.notes += carve_box(db, world, a, n, floor, p.obstacle_lowest, out);
   }
   return out;
 }

@@ -24,6 +24,10 @@ struct SuggestParams {
   double sit_ratio = 0.65;    // sitting: pelvis above the lower foot < this x its walking height [0..1]
   double sit_time = 1.0;      // ... for at least this long [s] [> 0]
   double seat_below_pelvis = 0.12;  // seat surface below the pelvis joint when seated [m] [>= 0]
+  // Where a joint passed lower than this fraction of a seat's / an
+  // obstacle's height, that part is not the prop (solid_carving.h) [0..1].
+  double seat_lowest = 0.75;
+  double obstacle_lowest = 0.5;
 };
 
 struct Evidence {
@@ -36,11 +40,12 @@ struct Evidence {
 struct BoxSuggestion {
   std::string kind;          // what the evidence says
   PropBox box;               // the prop's bounding box (kind box: of the solids)
-  // Kind box: one solid per support level in the box frame (prop_box.h; z
-  // from the box bottom, lowest level first), shrunk so the take's joints
-  // stay out of them; empty for the other kinds (the box is the solid).
+  // The prop's solids in the box frame (prop_box.h; z from the box bottom,
+  // lowest first), carved out of the space the take's body passed through
+  // (solid_carving.h): kind box one or more per support level (a step has
+  // two levels), seat and obstacle one.
   std::vector<Patch::Solid> solids;
-  std::vector<double> levels;  // support level heights above the floor [m]
+  std::vector<double> levels;  // each solid's top above the floor [m]
   double worst_depth = 0;      // deepest joint of the take inside the solids [m]
   double floor_z = 0;        // estimated floor height of the take [m]
   std::vector<Evidence> evidence;

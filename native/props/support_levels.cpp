@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include "common/error.h"
+#include "props/solid_carving.h"
 
 namespace mp::props {
 
@@ -130,163 +131,152 @@ Ground2 to_uv(double yaw, double x, double y) {
   return {c * x + s * y, -s * x + c * y};
 }
 
-// Where the feet stood on one level (their lowest joints) and its height:
-// shrinking never cuts into it, as that would take the level away from
-// the feet it was made for.
-struct Core {
-  double min_u = 1e30, max_u = -1e30, min_v = 1e30, max_v = -1e30, top = 0;
+// Every joint of a still foot on the prop, in (u, v), with its support's level.
+struct FootPoint {
+  double u, v;
+  int level;
 };
 
-std::vector<Core> level_cores(const std::vector<SupportFrame>& s, const std::vector<int>& level,
-                              const std::vector<double>& tops, double yaw) {
-  std::vector<Core> out(tops.size());
-  for (size_t k = 0; k < tops.size(); ++k) out[k].top = tops[k] - 0.03;  // feet sink a little into a top
+std::vector<FootPoint> foot_points(const Database& db, const BodyTracks& t, const std::vector<double>& world,
+                                   const std::vector<SupportFrame>& s, const std::vector<int>& level, double yaw) {
+  const int J = db.joint_count();
+  std::vector<FootPoint> out;
   for (size_t i = 0; i < s.size(); ++i) {
     if (level[i] < 0) continue;
-    Core& c = out[static_cast<size_t>(level[i])];
-    const Ground2 p = to_uv(yaw, s[i].x, s[i].y);
-    c.min_u = std::min(c.min_u, p.x), c.max_u = std::max(c.max_u, p.x);
-    c.min_v = std::min(c.min_v, p.y), c.max_v = std::max(c.max_v, p.y);
-  }
-  return out;
-}
-
-// One box per level, from the floor to the level's top, over every joint
-// of the still feet on that level and every higher one (a higher level
-// stands on the lower ones).
-std::vector<Patch::Solid> level_boxes(const Database& db, const BodyTracks& t, const std::vector<double>& world,
-                                      const std::vector<SupportFrame>& s, const std::vector<int>& level,
-                                      const std::vector<double>& tops, double yaw, double margin) {
-  const int J = db.joint_count();
-  std::vector<Patch::Solid> out;
-  for (size_t k = 0; k < tops.size(); ++k) {
-    Patch::Solid b{1e30f, 1e30f, 0.0f, -1e30f, -1e30f, static_cast<float>(tops[k])};
-    for (size_t i = 0; i < s.size(); ++i) {
-      if (level[i] < static_cast<int>(k)) continue;
-      for (int j : t.foot_joints[s[i].side]) {
-        const double* w = &world[(static_cast<size_t>(s[i].frame) * J + j) * 3];
-        const Ground2 p = to_uv(yaw, w[0], w[1]);
-        b.min_x = std::min(b.min_x, static_cast<float>(p.x - margin));
-        b.max_x = std::max(b.max_x, static_cast<float>(p.x + margin));
-        b.min_y = std::min(b.min_y, static_cast<float>(p.y - margin));
-        b.max_y = std::max(b.max_y, static_cast<float>(p.y + margin));
-      }
-    }
-    out.push_back(b);
-  }
-  return out;
-}
-
-// The face of `b` to move onto a point inside it so that the box loses the
-// least volume (0..3 = -u, +u, -v, +v, 4 = top): a foot sunk a little into
-// a top lowers the top a little; a knee passing a corner trims a side
-// rather than the whole level. Faces may not cut into the level's core;
-// -1 when every face would (the point stays inside and is reported).
-int cheapest_face(const Patch::Solid& b, const Core& core, double u, double v, double z) {
-  const double su = b.max_x - b.min_x, sv = b.max_y - b.min_y, sz = b.max_z - b.min_z;
-  const double lost[5] = {(u - b.min_x) * sv * sz, (b.max_x - u) * sv * sz, (v - b.min_y) * su * sz,
-                          (b.max_y - v) * su * sz, (b.max_z - z) * su * sv};
-  const bool allowed[5] = {u <= core.min_u, u >= core.max_u, v <= core.min_v, v >= core.max_v, z >= core.top};
-  int best = -1;
-  for (int k = 0; k < 5; ++k)
-    if (allowed[k] && (best < 0 || lost[k] < lost[best])) best = k;
-  return best;
-}
-
-// Moves face k of `b` onto the point.
-void move_face(Patch::Solid& b, int k, double u, double v, double z) {
-  if (k == 0) b.min_x = static_cast<float>(u);
-  if (k == 1) b.max_x = static_cast<float>(u);
-  if (k == 2) b.min_y = static_cast<float>(v);
-  if (k == 3) b.max_y = static_cast<float>(v);
-  if (k == 4) b.max_z = static_cast<float>(z);
-}
-
-// Every body joint (body_joints) of every frame of the take in (u, v,
-// height above the floor).
-std::vector<double> take_points(const Database& db, const std::vector<double>& world, int first, int count,
-                                double yaw, double floor) {
-  const int J = db.joint_count();
-  const std::vector<char> body = body_joints(db.skeleton);
-  std::vector<double> out;
-  out.reserve(static_cast<size_t>(count) * J * 3);
-  for (int f = 0; f < count; ++f)
-    for (int j = 0; j < J; ++j) {
-      if (!body[j]) continue;
-      const double* w = &world[(static_cast<size_t>(first + f) * J + j) * 3];
+    for (int j : t.foot_joints[s[i].side]) {
+      const double* w = &world[(static_cast<size_t>(s[i].frame) * J + j) * 3];
       const Ground2 p = to_uv(yaw, w[0], w[1]);
-      out.insert(out.end(), {p.x, p.y, w[2] - floor});
+      out.push_back({p.x, p.y, level[i]});
     }
+  }
   return out;
 }
 
-// Shrink the boxes until no point is deeper than `keep_out` inside one:
-// repeatedly the deepest point moves the face that costs the least volume
-// without cutting into the level's core (points that cannot be moved out
-// stay: non-solid equipment, legs through its rungs). Boxes thinner than
-// 5 cm are dropped. Returns the faces moved.
-int shrink_to_motion(std::vector<Patch::Solid>& boxes, std::vector<Core> cores, const std::vector<double>& pts,
-                     double keep_out) {
-  struct Inside {
-    double depth;
-    size_t box, point;
-  };
-  int steps = 0;
-  std::vector<std::vector<char>> stuck(boxes.size(), std::vector<char>(pts.size() / 3, 0));
-  for (bool moved = true; moved && steps < 2000;) {
-    // Every point too deep, deepest first; the first that can be moved out
-    // moves a face (points no face may move for are marked and skipped).
-    std::vector<Inside> inside;
-    for (size_t b = 0; b < boxes.size(); ++b)
-      for (size_t i = 0; i < pts.size(); i += 3) {
-        const double d = depth_in(boxes[b], pts[i], pts[i + 1], pts[i + 2]);
-        if (d > keep_out && !stuck[b][i / 3]) inside.push_back({d, b, i});
+// Grows a mask (nu x nv) by `r` cells in u and v (separably).
+std::vector<char> dilate(const std::vector<char>& m, int nu, int nv, int r) {
+  std::vector<char> a(m.size(), 0), b(m.size(), 0);
+  for (int iv = 0; iv < nv; ++iv)
+    for (int iu = 0; iu < nu; ++iu)
+      if (m[static_cast<size_t>(iv) * nu + iu])
+        for (int k = std::max(0, iu - r); k <= std::min(nu - 1, iu + r); ++k) a[static_cast<size_t>(iv) * nu + k] = 1;
+  for (int iv = 0; iv < nv; ++iv)
+    for (int iu = 0; iu < nu; ++iu)
+      if (a[static_cast<size_t>(iv) * nu + iu])
+        for (int k = std::max(0, iv - r); k <= std::min(nv - 1, iv + r); ++k) b[static_cast<size_t>(k) * nu + iu] = 1;
+  return b;
+}
+
+// Connected groups (4-neighbours) of set cells; -1 elsewhere.
+std::vector<int> label_groups(const std::vector<char>& m, int nu, int nv, int& groups) {
+  std::vector<int> label(m.size(), -1), queue;
+  groups = 0;
+  for (size_t start = 0; start < m.size(); ++start) {
+    if (!m[start] || label[start] >= 0) continue;
+    label[start] = groups;
+    queue.assign(1, static_cast<int>(start));
+    while (!queue.empty()) {
+      const int c = queue.back();
+      queue.pop_back();
+      const int iu = c % nu, iv = c / nu;
+      const int next[4][2] = {{iu - 1, iv}, {iu + 1, iv}, {iu, iv - 1}, {iu, iv + 1}};
+      for (const auto& q : next) {
+        if (q[0] < 0 || q[1] < 0 || q[0] >= nu || q[1] >= nv) continue;
+        const size_t k = static_cast<size_t>(q[1]) * nu + q[0];
+        if (m[k] && label[k] < 0) label[k] = groups, queue.push_back(static_cast<int>(k));
       }
-    std::sort(inside.begin(), inside.end(), [](const Inside& x, const Inside& y) { return x.depth > y.depth; });
-    moved = false;
-    for (const Inside& q : inside) {
-      const double* pt = &pts[q.point];
-      const int face = cheapest_face(boxes[q.box], cores[q.box], pt[0], pt[1], pt[2]);
-      if (face < 0) {
-        stuck[q.box][q.point / 3] = 1;
-        continue;
-      }
-      move_face(boxes[q.box], face, pt[0], pt[1], pt[2]);
-      ++steps;
-      moved = true;
-      const Patch::Solid& s = boxes[q.box];
-      if (s.max_x - s.min_x < 0.05f || s.max_y - s.min_y < 0.05f || s.max_z < 0.05f) {
-        boxes.erase(boxes.begin() + static_cast<long>(q.box));
-        cores.erase(cores.begin() + static_cast<long>(q.box));
-        stuck.erase(stuck.begin() + static_cast<long>(q.box));
-      }
-      break;
     }
+    ++groups;
   }
-  return steps;
+  return label;
+}
+
+// Per level, the ground under the still feet on it and on higher levels
+// (a higher level stands on the lower ones): every foot joint grown by the
+// foot margin, in groups of footprints closer than `fill_gap`; each group's
+// bounding rectangle is a target at the level's height (a top between two
+// footsteps is still the top). Feet sink a little into a top: the top may
+// come down 3 cm where the motion asks for it, no more.
+std::vector<SolidTarget> level_targets(const std::vector<FootPoint>& feet, const std::vector<double>& tops,
+                                       const Clearance& g, const LevelParams& p) {
+  const int r = static_cast<int>(std::ceil(p.foot_margin / g.cell)), gap = static_cast<int>(std::ceil(0.5 * p.fill_gap / g.cell));
+  std::vector<SolidTarget> out;
+  for (size_t k = 0; k < tops.size(); ++k) {
+    std::vector<char> m(static_cast<size_t>(g.nu) * g.nv, 0);
+    for (const FootPoint& f : feet)
+      if (f.level >= static_cast<int>(k)) m[static_cast<size_t>(g.iv_of(f.v)) * g.nu + g.iu_of(f.u)] = 1;
+    m = dilate(m, g.nu, g.nv, r);
+    int groups = 0;
+    const std::vector<int> label = label_groups(dilate(m, g.nu, g.nv, gap), g.nu, g.nv, groups);
+    std::vector<SolidTarget> mine(static_cast<size_t>(groups), SolidTarget{1e30, 1e30, -1e30, -1e30, tops[k], tops[k] - 0.03});
+    for (int iv = 0; iv < g.nv; ++iv)
+      for (int iu = 0; iu < g.nu; ++iu) {
+        const size_t c = static_cast<size_t>(iv) * g.nu + iu;
+        if (!m[c]) continue;
+        SolidTarget& t = mine[static_cast<size_t>(label[c])];
+        t.min_u = std::min(t.min_u, g.u_of(iu)), t.max_u = std::max(t.max_u, g.u_of(iu + 1) - 1e-9);
+        t.min_v = std::min(t.min_v, g.v_of(iv)), t.max_v = std::max(t.max_v, g.v_of(iv + 1) - 1e-9);
+      }
+    for (const SolidTarget& t : mine)
+      if (t.max_u >= t.min_u) out.push_back(t);
+  }
+  return out;
+}
+
+// A level's boxes; when the body passed below the feet everywhere they
+// stood (feet pressed against bars or a wall, not a top), the largest
+// volume the motion leaves room for under them (tops tried every 5 cm
+// down to 0.2 m), each such level counted in `lowered` (the notes warn).
+std::vector<Patch::Solid> carve_level(const Clearance& grid, SolidTarget target, const CarveParams& cp, int& lowered) {
+  std::vector<Patch::Solid> boxes = carve_target(grid, target, cp);
+  if (!boxes.empty()) return boxes;
+  double best = 0;
+  for (double top = target.top - 0.05; top >= 0.2; top -= 0.05) {
+    target.top = top;
+    target.lowest_top = top - 0.03;
+    std::vector<Patch::Solid> lower = carve_target(grid, target, cp);
+    double volume = 0;
+    for (const Patch::Solid& b : lower) volume += (b.max_x - b.min_x) * (b.max_y - b.min_y) * b.max_z;
+    if (volume > best) best = volume, boxes = lower;
+  }
+  if (!boxes.empty()) ++lowered;
+  return boxes;
+}
+
+// Support frames whose foot stands on a solid's top (over it, within 3 cm of its height).
+int standing_frames(const std::vector<SupportFrame>& s, const std::vector<Patch::Solid>& solids, double yaw) {
+  int n = 0;
+  for (const SupportFrame& q : s) {
+    const Ground2 p = to_uv(yaw, q.x, q.y);
+    for (const Patch::Solid& b : solids)
+      if (p.x >= b.min_x - 0.02 && p.x <= b.max_x + 0.02 && p.y >= b.min_y - 0.02 && p.y <= b.max_y + 0.02 &&
+          std::abs(q.height - b.max_z) <= 0.03) {
+        ++n;
+        break;
+      }
+  }
+  return n;
 }
 
 std::string describe(const LevelSolids& r, double yaw_deg, double keep_out) {
-  char buf[512];
-  std::string s = "box: " + std::to_string(r.levels.size()) + " support level(s) at";
+  char buf[640];
+  std::string s = "box: " + std::to_string(r.levels.size()) + " solid(s), tops at";
   for (double h : r.levels) {
     std::snprintf(buf, sizeof buf, " %.2f", h);
     s += buf;
   }
   std::snprintf(buf, sizeof buf,
-                " m (still feet above the floor, clustered by height), one solid each from the floor to its top over "
-                "the feet on it and on higher levels, grown by the foot margin; yaw %.1f deg = direction of travel "
-                "averaged over %d crossing(s); %d face move(s) to keep the take's joints out",
-                yaw_deg, r.crossings, r.shrink_steps);
+                " m: %d support level(s) (still feet above the floor, clustered by height), each filling the ground "
+                "under the feet on it and on higher levels up to its top, split around the space the body passed "
+                "through (every joint within %.1f cm); yaw %.1f deg = direction of travel averaged over %d "
+                "crossing(s); %d of %d still-foot frames stand on a solid's top",
+                r.support_levels, 100 * keep_out, yaw_deg, r.crossings, r.standing, r.support_frames);
   s += buf;
-  if (r.worst_depth > keep_out)
-    std::snprintf(buf, sizeof buf,
-                  "; WARNING: joints still go %.1f cm into the solids where the feet stood (legs through the "
-                  "prop: it is not a solid box; check or give the box by hand)",
-                  100 * r.worst_depth);
-  else
-    std::snprintf(buf, sizeof buf, ", every joint within %.1f cm", 100 * keep_out);
-  s += buf;
+  if (r.lowered)
+    s += "; " + std::to_string(r.lowered) + " level(s) lowered below the feet: the body passed below where they "
+         "stood";
+  if (r.standing < r.support_frames / 2)
+    s += "; WARNING: most still feet are not over a top (the body passed below where they stood: bars, rungs or a "
+         "wall, not a solid box; check or give the box by hand)";
   if (r.left_out) s += "; " + std::to_string(r.left_out) + " support frames more than 1 m from the prop were left out";
   return s;
 }
@@ -307,35 +297,31 @@ LevelSolids solids_from_supports(const Database& db, const BodyTracks& t, const 
   const std::vector<SupportFrame> s = largest_group(supports, p.link, out.left_out);
   std::vector<int> level;
   const int min_frames = std::max(2, static_cast<int>(p.min_level_time * db.fps));
-  out.levels = find_levels(s, p.level_gap, min_frames, level);
-  require(!out.levels.empty(), "suggest box: still feet above the floor, but no height held for " +
-                                   std::to_string(p.min_level_time) + " s: no support level");
+  const std::vector<double> tops = find_levels(s, p.level_gap, min_frames, level);
+  require(!tops.empty(), "suggest box: still feet above the floor, but no height held for " +
+                             std::to_string(p.min_level_time) + " s: no support level");
+  out.support_levels = static_cast<int>(tops.size());
   const double yaw = travel_yaw(t, s, first, count, p.visit_gap, out.crossings);
-  std::vector<Patch::Solid> boxes = level_boxes(db, t, world, s, level, out.levels, yaw, p.foot_margin);
-  const std::vector<double> pts = take_points(db, world, first, count, yaw, floor);
-  out.shrink_steps = shrink_to_motion(boxes, level_cores(s, level, out.levels, yaw), pts, p.keep_out);
-  require(!boxes.empty(), "suggest box: the motion passes through every box the feet suggest; give the box by hand");
-  // Bounding box, and the solids in its frame (origin at its min corner).
-  Patch::Solid all = boxes.front();
-  for (const Patch::Solid& b : boxes) {
-    all.min_x = std::min(all.min_x, b.min_x), all.min_y = std::min(all.min_y, b.min_y);
-    all.max_x = std::max(all.max_x, b.max_x), all.max_y = std::max(all.max_y, b.max_y);
-    all.max_z = std::max(all.max_z, b.max_z);
-  }
-  out.levels.clear();
-  for (Patch::Solid b : boxes) {
-    out.levels.push_back(b.max_z);
-    b.min_x -= all.min_x, b.max_x -= all.min_x, b.min_y -= all.min_y, b.max_y -= all.min_y;
-    out.solids.push_back(b);
-  }
-  const double mu = 0.5 * (all.min_x + all.max_x), mv = 0.5 * (all.min_y + all.max_y);
-  const double c = std::cos(yaw), sn = std::sin(yaw);
-  out.box = {c * mu - sn * mv, sn * mu + c * mv, floor + 0.5 * all.max_z, all.max_x - all.min_x,
-             all.max_y - all.min_y, all.max_z, yaw};
-  double worst = 0;
-  for (Patch::Solid b : boxes)
-    for (size_t i = 0; i < pts.size(); i += 3) worst = std::max(worst, depth_in(b, pts[i], pts[i + 1], pts[i + 2]));
-  out.worst_depth = worst;
+  const std::vector<FootPoint> feet = foot_points(db, t, world, s, level, yaw);
+  double lo_u = 1e30, hi_u = -1e30, lo_v = 1e30, hi_v = -1e30;
+  for (const FootPoint& f : feet)
+    lo_u = std::min(lo_u, f.u), hi_u = std::max(hi_u, f.u), lo_v = std::min(lo_v, f.v), hi_v = std::max(hi_v, f.v);
+  const double m = p.foot_margin;
+  const Clearance grid = motion_clearance(db, world, first, count, yaw, floor, lo_u - m, lo_v - m, hi_u + m, hi_v + m);
+  CarveParams cp;
+  cp.keep_out = std::min(cp.keep_out, p.keep_out);
+  std::vector<Patch::Solid> boxes;
+  for (const SolidTarget& target : level_targets(feet, tops, grid, p))
+    for (const Patch::Solid& b : carve_level(grid, target, cp, out.lowered)) boxes.push_back(b);
+  require(!boxes.empty(), "suggest box: the motion passes through every place the still feet suggest a top (no "
+                          "solid is left outside the body's path); give the box by hand");
+  std::stable_sort(boxes.begin(), boxes.end(), [](const Patch::Solid& a, const Patch::Solid& b) { return a.max_z < b.max_z; });
+  out.standing = standing_frames(s, boxes, yaw);
+  out.support_frames = static_cast<int>(s.size());
+  out.worst_depth = deepest_joint(db, world, first, count, yaw, floor, boxes);
+  out.box = frame_solids(boxes, yaw, floor);
+  for (const Patch::Solid& b : boxes) out.levels.push_back(b.max_z);
+  out.solids = boxes;
   out.notes = describe(out, yaw * 180.0 / 3.14159265358979323846, p.keep_out);
   return out;
 }

@@ -3,11 +3,11 @@
 // (heights where still feet rest above the floor, each a box top; a step
 // is two levels) and their footprints, in a frame aligned with the
 // direction of travel over the prop averaged over every crossing of the
-// take. The solids are then shrunk until no joint of the captured motion
-// goes into them (beyond `keep_out`): the solids come from the motion, so
-// the motion must fit them: the deepest joint inside moves the face that
-// costs the box the least volume, until none is deeper than `keep_out`.
-// Used by suggest_box (box_suggest.h).
+// take. Each level's footprint is carved out of the space the motion left
+// free (solid_carving.h): where a joint of the take passed lower than the
+// level, the ground stays free and the level is split into several boxes
+// around it, so no joint goes into the solids (beyond `keep_out`) and the
+// boxes keep the level's height. Used by suggest_box (box_suggest.h).
 #include <string>
 #include <vector>
 
@@ -32,16 +32,20 @@ struct LevelParams {
   double foot_margin = 0.08;   // footprint = every joint of the still feet grown by this (heel and sole beyond the joints) [m]
   double visit_gap = 1.5;      // supports closer in time than this are one crossing [s]
   double keep_out = 0.015;     // no joint deeper than this inside a solid [m]
+  double fill_gap = 1.0;       // footprints on one level closer than this are one top (the gap between footsteps is filled) [m]
 };
 
 struct LevelSolids {
   PropBox box;                        // bounding box of the solids, standing on the floor
   std::vector<Patch::Solid> solids;   // in the box frame (prop_box.h), z from the floor; lowest level first
   std::vector<double> levels;         // top of each solid above the floor [m]
+  int support_levels = 0;             // heights the still feet rested at
   int crossings = 0;                  // visits of the prop the direction was averaged over
   int left_out = 0;                   // support frames away from the prop (other equipment)
-  int shrink_steps = 0;               // faces moved to keep the motion out
-  double worst_depth = 0;             // deepest joint inside a solid after shrinking [m]
+  int support_frames = 0;             // still-foot frames on the prop
+  int standing = 0;                   // ... of them over a solid, within 3 cm of its top
+  int lowered = 0;                    // levels with no room at their height (solids lower than the feet)
+  double worst_depth = 0;             // deepest joint inside a solid [m]
   std::string notes;
 };
 

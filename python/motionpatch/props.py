@@ -92,8 +92,22 @@ def load_prop_takes(paths: Union[str, Iterable[str]], scale: float | None = None
 def suggest_box(db: _core.Database, take: int = 0, kind: str = "auto") -> BoxProposal:
     """A proposed box for one take (kind "auto", "seat", "box" or "obstacle")."""
     d = _core.props.suggest_box(db, take, "obstacle" if kind == "extensible" else kind)
+    # A row's obstacle is its box (build_patch refuses solids for rows).
+    solids = [] if kind == "extensible" else [tuple(s) for s in d["solids"]]
     return BoxProposal(db.takes[take][0], d["kind"], d["box"], d["floor_z"], d["notes"], list(d["evidence"]),
-                       [tuple(s) for s in d["solids"]], list(d["levels"]), float(d["worst_depth"]))
+                       solids, list(d["levels"]), float(d["worst_depth"]))
+
+
+def suggest_one_prop(db: _core.Database, kind: str = "auto") -> list:
+    """[(box, solids)] per take for takes of one prop: every take's own
+    suggestion placed where that take saw it (centre and yaw), with the
+    first take's size, height and solids (one prop, one shape)."""
+    first = suggest_box(db, 0, kind)
+    out = [(first.box, list(first.solids))]
+    for t in range(1, len(db.takes)):
+        b, a = suggest_box(db, t, kind).box, first.box
+        out.append((PropBox(b.cx, b.cy, a.cz, a.sx, a.sy, a.sz, b.yaw), list(first.solids)))
+    return out
 
 
 def _box_and_solids(b):
