@@ -29,7 +29,7 @@ def main() -> None:
     m = mp.shared_mocap_dir()
     rows = []
     cases = [
-        ("box (climb, sit, lower)", [m / "cmu_iclone_dragonforged/001_08.bvh"], "box", 0.3),
+        ("box (climb, sit, lower)", [m / "cmu_iclone_dragonforged/001_08.bvh"], "box", 0.1),  # ends among its solids
         ("box (climb, jump down)", [m / "cmu_iclone_dragonforged/001_14.bvh"], "box", 0.4),
         ("obstacle (hop + jump)", [m / "sfu_motionviewer/HopOverObstacle001.bvh",
                                    m / "sfu_motionviewer/JumpOverObstacle001.bvh"], "obstacle", 0.5),

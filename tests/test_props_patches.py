@@ -145,9 +145,13 @@ def test_climb_box_patch_from_cmu():
     # The climbing platform's top (feet stand ~0.9 m up) is one of the support levels.
     assert any(0.7 < h < 1.1 for h in proposal.levels), proposal.describe()
     assert proposal.box.sz == pytest.approx(max(proposal.levels))
-    # The legs dangle through the equipment (no solid box): the proposal says so.
-    assert proposal.worst_depth > 0.02 and "WARNING" in proposal.notes
-    lib, report = props.build_patch(db, "box", [proposal], margin=0.2)
+    # The legs dangle through the equipment: its solids are split around
+    # them (the old suggestion shrank one box and left legs 5+ cm inside),
+    # and the levels the legs passed below are lowered, and said so.
+    assert len(proposal.solids) > 2 and proposal.worst_depth <= 0.015, proposal.describe()
+    assert "lowered below the feet" in proposal.notes
+    # The take ends on the ground among the solids (inside their bounding box): a small margin.
+    lib, report = props.build_patch(db, "box", [proposal], margin=0.1)
     patch = lib.patch(0)
     completeness(patch)
     # The take ends next to the box: that last entry has no exit and is reported.
