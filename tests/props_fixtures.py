@@ -28,9 +28,9 @@ CLIMB = "cmu_iclone_dragonforged/001_14.bvh"   # climb, jump down
 # name -> (takes, kind, build options). One prop per entry; the two SFU
 # takes cross obstacles of one size (the lower one's box, moved per take).
 PROP_PATCHES = {
-    # 001_08 as a seat: as a box its steps' footprint is so large that the take
-    # ends inside the patch box (no complete stay).
-    "sit_box": ([SIT], "seat", {"margin": 0.15}),
+    # 001_08 as a seat (default margin): as a box its steps' carved solids
+    # span the ground the take ends on (no complete stay but at margin 0).
+    "sit_box": ([SIT], "seat", {}),
     "climb_box": ([CLIMB], "box", {}),
     "hurdle": ([HOP, JUMP], "obstacle", {}),
     "hurdles": ([HOP, JUMP], "extensible", {"spacing": 2.0}),
