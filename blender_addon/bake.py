@@ -45,13 +45,17 @@ class Curve:
     index: int
     group: str
     values: np.ndarray  # one value per frame in `frames`
+    frames: np.ndarray | None = None  # its own key frames (write_curves with frames=None)
 
 
 @dataclass
 class BakeOptions:
     frame_start: int = 1       # Blender frame of sample 0 (importer convention: 1)
-    frame_step: int = 1        # keep every k-th sample [>= 1]
+    frame_step: int = 1        # keep every k-th sample [>= 1] (hero bake)
     tolerance: float = 0.0     # curves whose values stay within this of their first get one key (0 = off)
+    motion: str = 'AUTO'       # 'HERO' keys per character, 'SHARED' library motion once (bake_shared), 'AUTO' by count
+    shared_tolerance: float = 0.002  # shared bake: body corrections below this angle [rad] are not keyed
+    seed: int = 0              # per-character variation (variation.py)
 
 
 def sample_indices(count: int, step: int) -> np.ndarray:
@@ -105,9 +109,12 @@ def fcurve_container(action, slot):
     return strip.channelbag(slot, ensure=True)
 
 
-def write_curves(action, slot, curves: list[Curve], frames: np.ndarray, tolerance: float = 0.0,
+def write_curves(action, slot, curves: list[Curve], frames: np.ndarray | None, tolerance: float = 0.0,
                  update_handles: bool = UPDATE_HANDLES) -> int:
-    """Write all curves; returns the number of keys written."""
+    """Write all curves at `frames` (None: each at its own Curve.frames);
+    returns the number of keys written."""
+    if frames is None:
+        return _write_sparse_curves(fcurve_container(action, slot), slot is None, curves, tolerance, update_handles)
     bag = fcurve_container(action, slot)
     n = len(frames)
     # One (curves, frames, 2) buffer for every curve: interleaving is one
@@ -121,16 +128,35 @@ def write_curves(action, slot, curves: list[Curve], frames: np.ndarray, toleranc
     total = 0
     legacy = slot is None
     for k, c in enumerate(curves):
-        if legacy:
-            fc = bag.fcurves.new(c.data_path, index=c.index, action_group=c.group)
-        else:
-            fc = bag.fcurves.new(c.data_path, index=c.index)
-            g = groups.get(c.group)
-            if g is None:
-                g = groups[c.group] = bag.groups.new(c.group)
-            fc.group = g
+        fc = _new_fcurve(bag, legacy, c, groups)
         keys = co[k, :1] if _still(co[k, :, 1], tolerance) else co[k]
         total += _fill(fc, keys, interpolation, update_handles)
+    return total
+
+
+def _new_fcurve(bag, legacy: bool, c: Curve, groups: dict):
+    if legacy:
+        return bag.fcurves.new(c.data_path, index=c.index, action_group=c.group)
+    fc = bag.fcurves.new(c.data_path, index=c.index)
+    g = groups.get(c.group)
+    if g is None:
+        g = groups[c.group] = bag.groups.new(c.group)
+    fc.group = g
+    return fc
+
+
+def _write_sparse_curves(bag, legacy: bool, curves: list[Curve], tolerance: float, update_handles: bool) -> int:
+    """Curves with key frames of their own (the shared bake's)."""
+    groups = {}
+    total = 0
+    longest = max((len(c.frames) for c in curves), default=0)
+    interpolation = np.full(longest, LINEAR, dtype=np.int8)
+    for c in curves:
+        co = np.empty((len(c.frames), 2), dtype=np.float32)
+        co[:, 0] = c.frames
+        co[:, 1] = c.values
+        keys = co[:1] if _still(co[:, 1], tolerance) else co
+        total += _fill(_new_fcurve(bag, legacy, c, groups), keys, interpolation, update_handles)
     return total
 
 
@@ -258,6 +284,8 @@ class BakeStats:
     objects: int = 0
     keys: int = 0
     curves: int = 0
+    strips: int = 0
+    motion: str = 'HERO'  # how the crowd was baked
 
 
 def rig_from_skeleton(context, names, parents, offsets, name="MP_Character_rig"):

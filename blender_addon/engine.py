@@ -76,6 +76,11 @@ def layout_from_cells(width, height, cell_types, origin):
 
 
 def simulate(library, layout, settings, goal_cell=None):
+    return make_crowd(library, layout, settings, goal_cell).simulate(settings.duration)
+
+
+def make_crowd(library, layout, settings, goal_cell=None):
+    """The Crowd the Crowd panel's settings describe (not stepped yet)."""
     kwargs = dict(characters=settings.characters, seed=settings.seed,
                   avoidance_radius=settings.avoidance_radius, behaviour=settings.behaviour)
     if settings.behaviour == 'goal':
@@ -85,5 +90,4 @@ def simulate(library, layout, settings, goal_cell=None):
     if getattr(layout, "props", None):  # placed props: how they join the floor (Props panel)
         from . import prop_instances
         kwargs.update(prop_instances.crowd_options(settings.id_data))
-    crowd = public("Crowd")(library, layout, **kwargs)
-    return crowd.simulate(settings.duration)
+    return public("Crowd")(library, layout, **kwargs)

@@ -319,6 +319,12 @@ MP_BINDINGS_ORDERED(runtime, 60) {
         for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = static_cast<int>(c.character_segment_kind(k));
         return a;
       })
+      .def("played_frames", [](const mp::Crowd& c) {
+        // per character: library motion frame played at the last output frame (-2 before any)
+        py::array_t<std::int32_t> a(c.characters());
+        for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = c.played_frame(k);
+        return a;
+      })
       .def("stats", &stats_dict)
       .def("reset_stats", &mp::Crowd::reset_stats)
       .def("character_cells", [](const mp::Crowd& c) {

@@ -1,0 +1,272 @@
+"""The shared bake: the library's motion stored once, characters as NLA strips.
+
+A crowd plays frames of one library. This bake writes those frames once, as
+one action ("MP Library Motion": the body's pose-bone rotations at library
+frame f keyed at action frame f + 1, only the frames the crowd plays), and
+gives every character only what is its own:
+
+  * an NLA track with one strip of the shared action per run of consecutive
+    played frames (strip time = output frame, action time = library frame,
+    scale 1: Blender's per-strip time mapping is exact at whole frames);
+  * its own action, blended in COMBINE mode over the track: the root chain
+    (joint 0 and the joints down to the pelvis, which carry the placement,
+    the path edit and the floor root) keyed every frame, and for the body
+    only the junction blends: per bone the rotation `c = P^-1 Q` that takes
+    the shared pose P to the runtime's output Q, keyed while its angle
+    exceeds `tolerance` and identity around (COMBINE multiplies quaternions:
+    lower @ c = Q; the root chain combines with the rest pose, so its keys
+    are absolute).
+
+What Blender evaluates is therefore the runtime's pose at every whole frame
+up to `tolerance` radians per bone (docs/addon.md measures it). Nothing
+needs the add-on to play it: no drivers, handlers or custom nodes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import bpy
+import numpy as np
+
+from . import bake as bake_mod
+from . import motion_math, tags
+
+#: Name of the action holding the library frames the crowd plays.
+SHARED_ACTION = "MP Library Motion"
+#: Name of each character's NLA track of shared strips.
+TRACK = "MP Library Motion"
+#: Body bones whose junction correction stays under this angle [rad] play the
+#: shared pose unchanged (0.002 rad = 2 mm at a 1 m lever).
+TOLERANCE = 0.002
+
+
+@dataclass
+class SharedSource:
+    """What the crowd played, for the shared bake.
+
+    library_rotations: (L, J, 4) the library motion's local rotations, wxyz,
+        file axes (Library.motion.rotations).
+    played: (C, F) int32 library frame each character played per output frame
+        (motionpatch.crowd_playback.simulate_played).
+    pelvis: index of the pelvis joint (Library.motion.skeleton.pelvis).
+    """
+    library_rotations: np.ndarray
+    played: np.ndarray
+    pelvis: int
+
+
+def root_chain(parents, pelvis: int) -> np.ndarray:
+    """(J,) bool: joint 0 and the joints from it down to the pelvis."""
+    chain = np.zeros(len(parents), bool)
+    j = int(pelvis)
+    while j > 0:
+        chain[j] = True
+        j = int(parents[j])
+    chain[0] = True
+    return chain
+
+
+def check_source(source: SharedSource, rotations: np.ndarray) -> None:
+    lib = np.asarray(source.library_rotations)
+    played = np.asarray(source.played)
+    C, F, J = rotations.shape[:3]
+    if lib.ndim != 3 or lib.shape[1:] != (J, 4):
+        raise ValueError(f"library rotations must be L x {J} x 4, got {lib.shape}")
+    if played.shape != (C, F):
+        raise ValueError(f"played frames must be {C} x {F}, got {played.shape}")
+    if played.size and (played.min() < 0 or played.max() >= len(lib)):
+        raise ValueError(f"played frames must lie in 0..{len(lib) - 1}, got {played.min()}..{played.max()}")
+    if not 0 <= source.pelvis < J:
+        raise ValueError(f"pelvis joint {source.pelvis} is not in 0..{J - 1}")
+
+
+# --------------------------------------------------------------------------
+# Strips: runs of consecutive played frames
+
+
+def runs(played: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) output frames of each run where the played frame goes up
+    by one per output frame."""
+    F = len(played)
+    if F == 0:
+        return []
+    cut = np.flatnonzero(np.diff(played) != 1) + 1
+    starts = np.concatenate(([0], cut))
+    ends = np.concatenate((cut - 1, [F - 1]))
+    return list(zip(starts.tolist(), ends.tolist()))
+
+
+def strip_runs(played: np.ndarray) -> list[tuple[int, int]]:
+    """The runs that get a strip: those of two frames or more (a strip of
+    one frame has no length; its frame is left to the neighbour's hold and
+    the correction keys)."""
+    return [(a, b) for a, b in runs(played) if b > a]
+
+
+def evaluated_frames(played: np.ndarray, strips: list[tuple[int, int]]) -> np.ndarray:
+    """The library frame Blender's NLA plays per output frame: inside a
+    strip its own frame; before the first strip the first strip's start
+    (HOLD), after a strip its end (HOLD_FORWARD)."""
+    F = len(played)
+    out = np.empty(F, np.int64)
+    if not strips:
+        out[:] = played[0] if F else 0
+        return out
+    out[:strips[0][0]] = played[strips[0][0]]
+    for k, (a, b) in enumerate(strips):
+        out[a:b + 1] = played[a:b + 1]
+        nxt = strips[k + 1][0] if k + 1 < len(strips) else F
+        out[b + 1:nxt] = played[b]
+    return out
+
+
+def add_strips(ob, action, strips, played, frame_start: int) -> int:
+    """One NLA track of `action` strips on `ob` (action frame = library frame + 1)."""
+    adt = ob.animation_data or ob.animation_data_create()
+    track = adt.nla_tracks.new()
+    track.name = TRACK
+    for k, (a, b) in enumerate(strips):
+        # A new strip spans the whole action from its start; strips are added
+        # in time order and shortened at once, so it never meets a later one.
+        s = track.strips.new(f"run {k}", int(a + frame_start), action)
+        s.action_frame_start = float(played[a] + 1)
+        s.action_frame_end = float(played[b] + 1)
+        s.extrapolation = 'HOLD' if k == 0 else 'HOLD_FORWARD'
+    return len(strips)
+
+
+# --------------------------------------------------------------------------
+# Keys
+
+
+def shared_curves(names, lib_pose: np.ndarray, used: np.ndarray, body: np.ndarray) -> list:
+    """Curves of the shared action: the body bones' pose rotations at the
+    used library frames (keyed at frame + 1)."""
+    frames = (used + 1).astype(np.float32)
+    curves = []
+    for j, name in enumerate(names):
+        if not body[j]:
+            continue
+        for k in range(4):
+            curves.append(bake_mod.Curve(bake_mod.bone_path(name, "rotation_quaternion"), k, name,
+                                         lib_pose[:, j, k], frames))
+    return curves
+
+
+def correction_keys(needed: np.ndarray) -> np.ndarray:
+    """Output frames to key for a bone whose correction is `needed` (F,):
+    those frames and the identity frames right around them."""
+    around = needed.copy()
+    around[1:] |= needed[:-1]
+    around[:-1] |= needed[1:]
+    return around
+
+
+def character_curves(names, quats, root_loc, shared_pose, body, tolerance: float, frames: np.ndarray):
+    """Curves of one character's own action: the root chain every frame,
+    body corrections where needed. quats (F, J, 4) pose rotations of the
+    output, shared_pose (F, J, 4) what the NLA plays, root_loc (F, 3)."""
+    curves = []
+    root_name = names[0]
+    for k in range(3):
+        curves.append(bake_mod.Curve(bake_mod.bone_path(root_name, "location"), k, root_name, root_loc[:, k], frames))
+    corr = motion_math.qmul(motion_math.qconj(shared_pose), quats)
+    corr *= np.where(corr[..., :1] < 0, -1.0, 1.0)
+    angle = 2.0 * np.arccos(np.clip(corr[..., 0], -1.0, 1.0))
+    for j, name in enumerate(names):
+        path = bake_mod.bone_path(name, "rotation_quaternion")
+        if not body[j]:
+            values, at = quats[:, j], np.ones(len(frames), bool)
+        else:
+            needed = angle[:, j] > tolerance
+            if not needed.any():
+                continue
+            at = correction_keys(needed)
+            values = np.where(needed[:, None], corr[:, j], np.array([1.0, 0.0, 0.0, 0.0]))
+        for k in range(4):
+            curves.append(bake_mod.Curve(path, k, name, values[at, k], frames[at]))
+    return curves
+
+
+def write_shared_action(new, names, lib_pose, used, body):
+    """The shared action (tagged, owned by `new`) and its key count."""
+    action = new.add(bpy.data.actions.new(SHARED_ACTION), SHARED_ACTION)
+    slot = action.slots.new(id_type='OBJECT', name=SHARED_ACTION) if bake_mod.has_slotted_actions() else None
+    keys = bake_mod.write_curves(action, slot, shared_curves(names, lib_pose, used, body), None)
+    return action, keys
+
+
+def bake_shared(context, motion, source: SharedSource, rig, options, body=None, name: str = "MP_Character",
+                user_meshes=()) -> "bake_mod.BakeStats":
+    """bake_shared_steps run to the end."""
+    steps = bake_shared_steps(context, motion, source, rig, options, body, name, user_meshes)
+    while True:
+        try:
+            next(steps)
+        except StopIteration as done:
+            return done.value
+
+
+def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=None, name: str = "MP_Character",
+                      user_meshes=()):
+    """The crowd of `motion` (bake.CrowdMotion) as shared strips plus its own
+    keys per character. A generator: yields (characters done, total) after
+    each character and returns the BakeStats. The new crowd replaces the
+    scene's only once complete (as bake.bake_channels); closing the
+    generator early (a cancel) removes what it made and keeps the old crowd."""
+    names = list(motion.joint_names)
+    rot = np.asarray(motion.rotations)
+    check_source(source, rot)
+    played = np.asarray(source.played, dtype=np.int64)
+    body_mask = ~root_chain(bone_parents(rig, names), source.pelvis)
+    new = bake_mod.NewCrowd(context.scene)
+    stats = bake_mod.BakeStats(motion='SHARED')
+    try:
+        rig = bake_mod.own_rig(rig, name)
+        new.add_fresh(rig)
+        new.add_fresh(body[0] if body is not None else None)
+        used = np.unique(played)
+        # Pose rotations of the used frames, continuous in library time (the
+        # hemisphere the shared action keys and the corrections start from).
+        lib_pose = motion_math.make_continuous(motion_math.pose_rotations(
+            np.asarray(source.library_rotations, dtype=np.float64)[used], armature_rest(rig, names)), axis=0)
+        shared, stats.keys = write_shared_action(new, names, lib_pose, used, body_mask)
+        coll = bake_mod.crowd_collection(new)
+        frames = (np.arange(rot.shape[1]) + options.frame_start).astype(np.float32)
+        for c in range(rot.shape[0]):
+            ob_name = f"{name}_{c:03d}"
+            ob = bake_mod._character(new, coll, rig, ob_name, None)
+            strips = strip_runs(played[c])
+            stats.strips += add_strips(ob, shared, strips, played[c], options.frame_start)
+            shared_pose = lib_pose[np.searchsorted(used, evaluated_frames(played[c], strips))]
+            one = bake_mod.CrowdMotion(rot[c:c + 1], np.asarray(motion.root_positions)[c:c + 1], motion.fps, names)
+            quats, locs = bake_mod.crowd_pose_channels(one, rig, names)
+            curves = character_curves(names, quats[0], locs[0], shared_pose, body_mask,
+                                      options.shared_tolerance, frames)
+            action, slot = bake_mod.new_action(ob_name, ob, generated=True)
+            new.add(action, ob_name)
+            ob.animation_data.action_blend_type = 'COMBINE'
+            stats.keys += bake_mod.write_curves(action, slot, curves, None, options.tolerance)
+            stats.curves += len(curves)
+            bake_mod._character_meshes(new, coll, ob, ob_name, body, user_meshes, vertex_groups=(c == 0))
+            stats.objects += 1
+            yield c + 1, rot.shape[0]
+    except BaseException:  # GeneratorExit too: a cancelled bake leaves nothing
+        new.discard()
+        raise
+    new.swap_in()
+    context.scene.frame_start = options.frame_start
+    context.scene.frame_end = int(frames[-1])
+    return stats
+
+
+def bone_parents(rig, names) -> list[int]:
+    """Parent index of each bone among `names` (-1: none of them)."""
+    index = {n: j for j, n in enumerate(names)}
+    return [index.get(rig.bones[n].parent.name, -1) if rig.bones[n].parent else -1 for n in names]
+
+
+def armature_rest(rig, names) -> np.ndarray:
+    from . import armature as armature_mod
+    return armature_mod.rest_matrices_file_axes(rig, names)
+
