@@ -21,7 +21,7 @@ import bpy
 import numpy as np
 
 from . import armature as armature_mod
-from . import crowd_record, motion_math, tags
+from . import crowd_record, motion_math, tags, variation
 
 LINEAR = 1  # Keyframe.interpolation enum value ('CONSTANT'=0, 'LINEAR'=1, 'BEZIER'=2)
 
@@ -54,7 +54,7 @@ class BakeOptions:
     frame_step: int = 1        # keep every k-th sample [>= 1] (hero bake)
     tolerance: float = 0.0     # curves whose values stay within this of their first get one key (0 = off)
     motion: str = 'AUTO'       # 'HERO' keys per character, 'SHARED' library motion once (bake_shared), 'AUTO' by count
-    shared_tolerance: float = 0.002  # shared bake: body corrections below this angle [rad] are not keyed
+    shared_tolerance: float = 0.005  # shared bake: body corrections below this angle [rad] are not keyed
     seed: int = 0              # per-character variation (variation.py)
 
 
@@ -285,6 +285,7 @@ class BakeStats:
     keys: int = 0
     curves: int = 0
     strips: int = 0
+    shared_keys: int = 0  # of those keys, the shared action's (stored once)
     motion: str = 'HERO'  # how the crowd was baked
 
 
@@ -369,7 +370,8 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
             curves = pose_curves(names, quats=quats[c], locs=locs[c], loc_mask=loc_mask, rot_mask=rot_mask)
             stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
             stats.curves += len(curves)
-            _character_meshes(new, coll, ob, ob_name, body, user_meshes, vertex_groups=(c == 0))
+            meshes = _character_meshes(new, coll, ob, ob_name, body, user_meshes, vertex_groups=(c == 0))
+            variation.apply(ob, meshes, options.seed, c)
             stats.objects += 1
     except BaseException:
         new.discard()
@@ -390,10 +392,11 @@ def _character(new: NewCrowd, coll, rig, name: str, object_matrix):
 
 
 def _character_meshes(new: NewCrowd, coll, ob, ob_name: str, body, user_meshes, vertex_groups: bool):
-    """The body (generated) and the user's meshes, parented to and deformed by `ob`.
-    Vertex group names live on the shared mesh: added once."""
+    """The body (generated) and the user's meshes, parented to and deformed by
+    `ob` (returned). Vertex group names live on the shared mesh: added once."""
     meshes = [(f"{ob_name}_body", body[0], None)] if body is not None else []
     meshes += [(f"{ob_name}_{m.name}", m.data, m) for m in user_meshes]
+    made = []
     for mesh_name, mesh, original in meshes:
         mob = new.add(bpy.data.objects.new(mesh_name, mesh), mesh_name)
         coll.objects.link(mob)
@@ -406,3 +409,5 @@ def _character_meshes(new: NewCrowd, coll, ob, ob_name: str, body, user_meshes, 
             body_mesh.add_vertex_groups(mob, body[1])
         mod = mob.modifiers.new("Armature", 'ARMATURE')
         mod.object = ob
+        made.append(mob)
+    return made

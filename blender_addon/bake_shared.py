@@ -29,15 +29,12 @@ import bpy
 import numpy as np
 
 from . import bake as bake_mod
-from . import motion_math, tags
+from . import bake_keys, motion_math, variation
 
 #: Name of the action holding the library frames the crowd plays.
 SHARED_ACTION = "MP Library Motion"
 #: Name of each character's NLA track of shared strips.
 TRACK = "MP Library Motion"
-#: Body bones whose junction correction stays under this angle [rad] play the
-#: shared pose unchanged (0.002 rad = 2 mm at a 1 m lever).
-TOLERANCE = 0.002
 
 
 @dataclass
@@ -153,39 +150,37 @@ def shared_curves(names, lib_pose: np.ndarray, used: np.ndarray, body: np.ndarra
     return curves
 
 
-def correction_keys(needed: np.ndarray) -> np.ndarray:
-    """Output frames to key for a bone whose correction is `needed` (F,):
-    those frames and the identity frames right around them."""
-    around = needed.copy()
-    around[1:] |= needed[:-1]
-    around[:-1] |= needed[1:]
-    return around
-
-
 def character_curves(names, quats, root_loc, shared_pose, body, tolerance: float, frames: np.ndarray):
-    """Curves of one character's own action: the root chain every frame,
-    body corrections where needed. quats (F, J, 4) pose rotations of the
-    output, shared_pose (F, J, 4) what the NLA plays, root_loc (F, 3)."""
-    curves = []
-    root_name = names[0]
-    for k in range(3):
-        curves.append(bake_mod.Curve(bake_mod.bone_path(root_name, "location"), k, root_name, root_loc[:, k], frames))
+    """Curves of one character's own action. quats (F, J, 4) pose rotations
+    of the output, shared_pose (F, J, 4) what the NLA plays there, root_loc
+    (F, 3). The root chain's rotations and joint 0's location are absolute;
+    a body bone gets the correction `shared^-1 @ output` where its angle
+    exceeds `tolerance` (identity elsewhere; bones that never need one get
+    no curve). Keys only where linear interpolation needs them
+    (bake_keys.linear_keys: quaternion components within tolerance / 2,
+    i.e. about `tolerance` radians; locations within `tolerance` metres)."""
     corr = motion_math.qmul(motion_math.qconj(shared_pose), quats)
     corr *= np.where(corr[..., :1] < 0, -1.0, 1.0)
-    angle = 2.0 * np.arccos(np.clip(corr[..., 0], -1.0, 1.0))
+    needed = 2.0 * np.arccos(np.clip(corr[..., 0], -1.0, 1.0)) > tolerance  # (F, J)
+    corr[~needed] = (1.0, 0.0, 0.0, 0.0)
+    rows, specs = [], []
+    for k in range(3):
+        rows.append(root_loc[:, k])
+        specs.append((names[0], "location", k, tolerance))
     for j, name in enumerate(names):
-        path = bake_mod.bone_path(name, "rotation_quaternion")
-        if not body[j]:
-            values, at = quats[:, j], np.ones(len(frames), bool)
-        else:
-            needed = angle[:, j] > tolerance
-            if not needed.any():
-                continue
-            at = correction_keys(needed)
-            values = np.where(needed[:, None], corr[:, j], np.array([1.0, 0.0, 0.0, 0.0]))
+        if body[j] and not needed[:, j].any():
+            continue
+        values = corr[:, j] if body[j] else quats[:, j]
         for k in range(4):
-            curves.append(bake_mod.Curve(path, k, name, values[at, k], frames[at]))
-    return curves
+            rows.append(values[:, k])
+            specs.append((name, "rotation_quaternion", k, tolerance / 2))
+    values = np.stack(rows)
+    keep = np.zeros(values.shape, bool)
+    for tol in {s[3] for s in specs}:
+        sel = np.array([s[3] == tol for s in specs])
+        keep[sel] = bake_keys.linear_keys(values[sel], tol)
+    return [bake_mod.Curve(bake_mod.bone_path(name, prop), k, name, values[i, keep[i]], frames[keep[i]])
+            for i, (name, prop, k, _) in enumerate(specs)]
 
 
 def write_shared_action(new, names, lib_pose, used, body):
@@ -230,7 +225,8 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
         # hemisphere the shared action keys and the corrections start from).
         lib_pose = motion_math.make_continuous(motion_math.pose_rotations(
             np.asarray(source.library_rotations, dtype=np.float64)[used], armature_rest(rig, names)), axis=0)
-        shared, stats.keys = write_shared_action(new, names, lib_pose, used, body_mask)
+        shared, stats.shared_keys = write_shared_action(new, names, lib_pose, used, body_mask)
+        stats.keys = stats.shared_keys
         coll = bake_mod.crowd_collection(new)
         frames = (np.arange(rot.shape[1]) + options.frame_start).astype(np.float32)
         for c in range(rot.shape[0]):
@@ -248,7 +244,8 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
             ob.animation_data.action_blend_type = 'COMBINE'
             stats.keys += bake_mod.write_curves(action, slot, curves, None, options.tolerance)
             stats.curves += len(curves)
-            bake_mod._character_meshes(new, coll, ob, ob_name, body, user_meshes, vertex_groups=(c == 0))
+            meshes = bake_mod._character_meshes(new, coll, ob, ob_name, body, user_meshes, vertex_groups=(c == 0))
+            variation.apply(ob, meshes, options.seed, c)
             stats.objects += 1
             yield c + 1, rot.shape[0]
     except BaseException:  # GeneratorExit too: a cancelled bake leaves nothing

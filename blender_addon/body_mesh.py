@@ -11,7 +11,7 @@ import bpy
 import numpy as np
 from mathutils import Vector
 
-from . import tags
+from . import tags, variation
 
 MATERIAL = "MP Body"
 
@@ -40,11 +40,13 @@ def body_material():
     mat.use_nodes = True
     nt = mat.node_tree
     bsdf = nt.nodes.get("Principled BSDF")
-    info = nt.nodes.new("ShaderNodeObjectInfo")
+    # A palette of clothing colours chosen per character by its variation
+    # value (variation.py: the object's `mp_variation`, from the crowd seed).
+    info = nt.nodes.new("ShaderNodeAttribute")
+    info.attribute_type = 'OBJECT'
+    info.attribute_name = variation.PROPERTY
     ramp = nt.nodes.new("ShaderNodeValToRGB")
-    # A palette of clothing colours chosen per object by Object Info > Random.
-    palette = [(0.8, 0.15, 0.1), (0.1, 0.3, 0.75), (0.85, 0.7, 0.15), (0.2, 0.55, 0.3),
-               (0.9, 0.9, 0.88), (0.35, 0.2, 0.5), (0.1, 0.1, 0.12)]
+    palette = list(variation.PALETTE)
     el = ramp.color_ramp.elements
     ramp.color_ramp.interpolation = 'CONSTANT'
     el[0].position, el[0].color = 0.0, palette[0] + (1.0,)
@@ -52,7 +54,7 @@ def body_material():
     for k, c in enumerate(palette[2:], start=2):
         e = el.new(k / len(palette))
         e.color = c + (1.0,)
-    nt.links.new(info.outputs["Random"], ramp.inputs["Fac"])
+    nt.links.new(info.outputs["Fac"], ramp.inputs["Fac"])
     nt.links.new(ramp.outputs["Color"], bsdf.inputs["Base Color"])
     bsdf.inputs["Roughness"].default_value = 0.7
     mat.diffuse_color = (0.6, 0.5, 0.4, 1.0)

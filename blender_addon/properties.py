@@ -130,6 +130,18 @@ class SceneSettings(bpy.types.PropertyGroup):
                             description="Bake every k-th frame (linear in between); shrinks long shots")
     tolerance: FloatProperty(name="Still tolerance", default=1e-5, min=0.0, max=0.1,
                              description="Curves that move less than this get one key (0 = keep all)")
+    bake_motion: EnumProperty(
+        name="Motion", default='AUTO',
+        items=(('AUTO', "By count", "Shared above 'Hero up to' characters, keys per character up to it"),
+               ('SHARED', "Shared", "The library's motion stored once; characters as NLA strips of it plus "
+                                    "their own root and junction keys (large crowds)"),
+               ('HERO', "Hero", "Every bone keyed per character and frame (exact; small crowds, hand edits)")),
+        description="How the characters' motion is stored")
+    hero_max: IntProperty(name="Hero up to", default=20, min=0, max=10000,
+                          description="'By count': crowds of at most this many characters get hero keys")
+    shared_tolerance: FloatProperty(name="Shared tolerance", default=0.005, min=0.0, max=0.1, unit='ROTATION',
+                                    description="Shared motion: junction corrections and key reduction "
+                                                "within this angle per bone")
     # Overlay
     show_overlay: BoolProperty(name="Overlay", default=False,
                                description="Draw tile grid, entries/exits and connections in the viewport",
