@@ -274,6 +274,10 @@ def crowd_collection(new: NewCrowd):
     coll = crowd_record.owned_collection(new.scene)
     if coll is None:
         coll = new.add(bpy.data.collections.new(CROWD_COLLECTION))
+    elif all(i != coll for i in new.ids()):
+        # Reused from the old crowd: the new record must list it too, or
+        # Clear Crowd after a re-bake leaves it behind.
+        new.made.append((coll, coll.name))
     if coll.name not in new.scene.collection.children:
         new.scene.collection.children.link(coll)
     return coll
