@@ -1,22 +1,34 @@
 #!/usr/bin/env python3
-"""Benchmark of the crowd bake (bpy wheel): bulk foreach_set keys vs
-pose_bone.keyframe_insert, 100 characters x 300 frames end to end, and the
-.blend size with the size options. Prints a table; no asserts.
+"""Benchmark of the crowd bake (bpy wheel): hero keys per character (the
+old bake) vs the shared bake (library motion once, NLA strips), on a real
+crowd of the walk tile, body mesh on. One table, no asserts; every case
+runs in its own process so its peak memory is its own.
 
-    PYTHONPATH=build-dev/<name>/pkg python scripts/bench_bake.py [--characters 100 --frames 300]
+    PYTHONPATH=build-dev/<name>/pkg python scripts/bench_bake.py --library walk.mpl \\
+        [--cases hero:200:10 shared:200:10 shared:1000:10 shared:1000:60]
+
+Columns: simulate (crowd.simulate with played frames), bake (the add-on's
+bake after simulation), peak RSS of the process, frame change (mean
+scene.frame_set over 5 frames: NLA + armature + mesh deform), .blend size
+saved uncompressed, keys written (own / shared action).
+Without --library a tile is built from 20 Bandai normal walk/turn takes per
+folder (about a minute).
 """
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import os
+import resource
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 REPO = Path(__file__).resolve().parent.parent
+DEFAULT_CASES = ("hero:200:10", "shared:200:10", "shared:1000:10", "shared:1000:60")
 
 
 def addon():
@@ -24,114 +36,115 @@ def addon():
     os.symlink(REPO / "blender_addon", Path(tmp) / "motion_patches")
     sys.path.insert(0, tmp)
     import motion_patches
-    import motion_patches.bake  # noqa: F401
+    import motion_patches.bake  # noqa: F401  (work modules load lazily)
+    import motion_patches.bake_shared  # noqa: F401
     import motion_patches.body_mesh  # noqa: F401
     motion_patches.register()
     return motion_patches
 
 
-def crowd_arrays(db, characters, frames):
-    """A Database's motion in the crowd output convention, repeated with
-    offsets (looping the take when it is shorter than `frames`)."""
-    wr = np.asarray(db.world_rotations(True))
-    wp = np.asarray(db.world_positions(True))
-    idx = np.arange(frames) % db.frame_count
-    rot = np.repeat(np.asarray(db.local_rotations, np.float32)[idx][None], characters, 0)
-    rot[:, :, 0] = wr[idx, 0]
-    pos = np.repeat(wp[idx, 0][None], characters, 0).astype(np.float32)
-    pos[:, :, 0] += np.arange(characters)[:, None] * 1.0
-    return rot, pos
+def build_library(out: Path) -> None:
+    import motionpatch
+    base = motionpatch.mocap_dir_or_sample()[0] / "bandai_namco" / "dataset-2"
+    files = [str(p) for folder in ("walk", "walk-turn-left", "walk-turn-right")
+             for p in sorted((base / folder).glob("*_normal_*.bvh"))[:20]]
+    lib = motionpatch.build_tile(files, size=1.6, scale=0.01, name="walk", motion_type="walk")
+    lib.save(str(out))
 
 
-def bake(ctx, mp_addon, db, rot, pos, **options):
-    bake_mod = mp_addon.bake
-    bake_mod.clear_crowd(ctx.scene)
-    rig = bake_mod.rig_from_skeleton(ctx, db.joint_names, db.parents, db.skeleton.offsets)
-    motion = bake_mod.CrowdMotion(rot, pos, db.fps, list(db.joint_names))
-    t = time.perf_counter()
-    stats = bake_mod.bake_crowd(ctx, motion, rig, bake_mod.BakeOptions(**options),
-                                body=mp_addon.body_mesh.build_body_mesh(rig))
-    return time.perf_counter() - t, stats
-
-
-def insert_keys(ctx, mp_addon, db, rot, pos):
-    """The slow way, for comparison: one keyframe_insert per channel and frame."""
+def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path) -> dict:
     import bpy
-    bake_mod = mp_addon.bake
-    bake_mod.clear_crowd(ctx.scene)
-    rig = bake_mod.rig_from_skeleton(ctx, db.joint_names, db.parents, db.skeleton.offsets)
-    motion = bake_mod.CrowdMotion(rot, pos, db.fps, list(db.joint_names))
-    quats, locs = bake_mod.crowd_pose_channels(motion, rig, list(db.joint_names))
+    import numpy as np
+    import motionpatch
+    from motionpatch.crowd_playback import simulate_played
+    mp_addon = addon()
+    bake, bake_shared, body_mesh = mp_addon.bake, mp_addon.bake_shared, mp_addon.body_mesh
+    lib = motionpatch.load_library(library)
+    side = max(4, math.ceil(math.sqrt(characters)))  # about one character per cell
+    crowd = motionpatch.Crowd(lib, motionpatch.Layout.grid(side, side, "walkable"), characters=characters, seed=1)
     t = time.perf_counter()
-    keys = 0
-    root = db.joint_names[0]
-    for c in range(rot.shape[0]):
-        ob = bpy.data.objects.new(f"insert_{c}", rig)
-        ctx.scene.collection.objects.link(ob)
-        ctx.view_layer.update()
-        for f in range(rot.shape[1]):
-            for j, name in enumerate(db.joint_names):
-                pb = ob.pose.bones[name]
-                pb.rotation_quaternion = quats[c, f, j]
-                pb.keyframe_insert("rotation_quaternion", frame=f + 1)
-                keys += 4
-            pb = ob.pose.bones[root]
-            pb.location = locs[c, f]
-            pb.keyframe_insert("location", frame=f + 1)
-            keys += 3
-    return time.perf_counter() - t, keys
+    result, played = simulate_played(crowd, seconds)
+    t_sim = time.perf_counter() - t
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    ctx = bpy.context
+    motion = bake.CrowdMotion(result.rotations, result.root_positions, result.fps, list(result.joint_names))
+    rig = bake.rig_from_skeleton(ctx, result.joint_names, result.parents, result.offsets)
+    body = body_mesh.build_body_mesh(rig)
+    options = bake.BakeOptions(tolerance=1e-5)
+    t = time.perf_counter()
+    if kind == "hero":
+        stats = bake.bake_crowd(ctx, motion, rig, options, body=body)
+    else:
+        source = bake_shared.SharedSource(lib.motion.rotations, played, lib.motion.skeleton.pelvis)
+        stats = bake_shared.bake_shared(ctx, motion, source, rig, options, body=body)
+    t_bake = time.perf_counter() - t
+    del result, motion, played
+    frames = np.linspace(2, ctx.scene.frame_end - 1, 5).astype(int)
+    ctx.scene.frame_set(1)
+    t = time.perf_counter()
+    for f in frames:
+        ctx.scene.frame_set(int(f))
+    t_frame = (time.perf_counter() - t) / len(frames)
+    path = tmp / f"{kind}_{characters}_{seconds:g}.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path), compress=False)
+    size = path.stat().st_size
+    path.unlink()
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    mp_addon.unregister()
+    return {"kind": kind, "characters": characters, "seconds": seconds, "simulate": t_sim, "bake": t_bake,
+            "peak": peak, "frame": t_frame, "blend": size, "keys": stats.keys, "shared_keys": stats.shared_keys}
 
 
-def blend_size(path, compress):
-    import bpy
-    bpy.ops.wm.save_as_mainfile(filepath=str(path), compress=compress)
-    return os.path.getsize(path)
+def child(argv) -> None:
+    library, kind, characters, seconds, tmp = argv
+    row = run_case(library, kind, int(characters), float(seconds), Path(tmp))
+    print("ROW " + json.dumps(row), flush=True)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--characters", type=int, default=100)
-    ap.add_argument("--frames", type=int, default=300)
-    ap.add_argument("--small", type=int, nargs=2, default=(4, 100), metavar=("C", "F"),
-                    help="characters and frames of the keyframe_insert comparison")
+    ap.add_argument("--library", type=Path, help="tile library (.mpl); default: built from Bandai takes")
+    ap.add_argument("--cases", nargs="+", default=list(DEFAULT_CASES), metavar="KIND:CHARACTERS:SECONDS",
+                    help="kind hero or shared")
     a = ap.parse_args(argv)
-    import bpy
-    import motionpatch
-    mp_addon = addon()
-    db = motionpatch.load_bvh(motionpatch.shared_mocap_dir() / "sfu_motionviewer/HopOverObstacle001.bvh",
-                              scale=0.0254)
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    ctx = bpy.context
+    tmp = Path(tempfile.mkdtemp(prefix="mp_bench_bake_"))
+    library = a.library
+    if library is None:
+        library = tmp / "walk.mpl"
+        build_library(library)
     rows = []
-    c, f = a.small
-    rot, pos = crowd_arrays(db, c, f)
-    t_ins, k_ins = insert_keys(ctx, mp_addon, db, rot, pos)
-    rows.append((f"keyframe_insert {c} x {f}", k_ins, t_ins, ""))
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    t_b, s_b = bake(bpy.context, mp_addon, db, rot, pos)
-    rows.append((f"bulk bake {c} x {f}", s_b.keys, t_b, ""))
-    tmp = Path(tempfile.mkdtemp(prefix="mp_bench_"))
-    for label, opts in (("bulk bake", {}), ("bulk, still tol 1e-5", {"tolerance": 1e-5}),
-                        ("bulk, frame step 2 + tol", {"frame_step": 2, "tolerance": 1e-5})):
-        bpy.ops.wm.read_factory_settings(use_empty=True)
-        rot, pos = crowd_arrays(db, a.characters, a.frames)
-        t, s = bake(bpy.context, mp_addon, db, rot, pos, **opts)
-        raw = blend_size(tmp / "raw.blend", False)
-        comp = blend_size(tmp / "comp.blend", True)
-        rows.append((f"{label} {a.characters} x {a.frames}", s.keys, t,
-                     f"{raw / 1e6:.1f} MB / {comp / 1e6:.1f} MB zstd ({raw / max(s.keys, 1):.0f} B/key)"))
-    print(f"{'case':44s} {'keys':>10s} {'seconds':>8s} {'keys/s':>11s}  .blend (raw / compressed)")
-    for label, keys, t, size in rows:
-        print(f"{label:44s} {keys:10d} {t:8.3f} {keys / t:11.0f}  {size}")
-    print(f"bulk / keyframe_insert speed-up: {(rows[1][1] / rows[1][2]) / (rows[0][1] / rows[0][2]):.0f}x")
+    for case in a.cases:
+        kind, characters, seconds = case.split(":")
+        r = subprocess.run([sys.executable, __file__, "--child", str(library), kind, characters, seconds, str(tmp)],
+                           capture_output=True, text=True)
+        line = next((x for x in r.stdout.splitlines() if x.startswith("ROW ")), None)
+        if line is None:
+            print(f"{case}: failed (exit {r.returncode})\n{r.stderr[-1500:]}", file=sys.stderr)
+            continue
+        rows.append(json.loads(line[4:]))
+        print_table(rows[-1:], header=len(rows) == 1)
+
+
+def print_table(rows, header=True):
+    if header:
+        print(f"{'bake':7s} {'chars':>6s} {'shot s':>6s} {'simulate s':>10s} {'bake s':>8s} {'peak GB':>8s} "
+              f"{'frame s':>8s} {'.blend MB':>10s} {'keys own / shared':>22s}")
+    for r in rows:
+        own = r["keys"] - r["shared_keys"]
+        print(f"{r['kind']:7s} {r['characters']:6d} {r['seconds']:6g} {r['simulate']:10.1f} {r['bake']:8.1f} "
+              f"{r['peak'] / 1e9:8.2f} {r['frame']:8.3f} {r['blend'] / 1e6:10.1f} "
+              f"{own:>12,d} / {r['shared_keys']:>8,d}", flush=True)
 
 
 if __name__ == "__main__":
-    # The bpy wheel can hang in its exit handlers (seen after an uncaught
-    # exception); flush and leave with os._exit so the exit code always arrives.
+    # The bpy wheel can hang in its exit handlers; leave with os._exit so the
+    # exit code always arrives.
     code = 0
     try:
-        main()
+        if len(sys.argv) > 1 and sys.argv[1] == "--child":
+            child(sys.argv[2:])
+        else:
+            main()
     except BaseException:
         import traceback
         traceback.print_exc()

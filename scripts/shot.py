@@ -47,8 +47,9 @@ def parse(argv):
                     help="Bandai dataset-2 'normal' takes per folder (walk, turn left, turn right) [>= 1]; "
                          "at most what the mocap has (the embedded sample has 15)")
     ap.add_argument("--library", type=Path, help="use this library instead of building one")
-    ap.add_argument("--grid", type=int, nargs=2, default=(6, 6), metavar=("X", "Y"), help="cells")
-    ap.add_argument("--characters", type=int, default=16)
+    ap.add_argument("--grid", type=int, nargs=2, default=(18, 18), metavar=("X", "Y"), help="cells")
+    ap.add_argument("--characters", type=int, default=300,
+                    help="crowd size (above the Crowd panel's 'Hero up to' the motion is stored once)")
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--seconds", type=float, default=10.0, help="simulated time [s] (long enough for the props to be used)")
     ap.add_argument("--frame", type=int, default=0, help="frame to render (0 = the last)")
@@ -212,6 +213,26 @@ def prop_uses(bpy, scene):
     layout = prop_instances.with_props(engine.layout_from_cells(w, h, kinds, origin),
                                        prop_instances.instances(scene, library))
     return engine.simulate(library, layout, s).stats
+
+
+def drop_mocap_sources(bpy, scene) -> int:
+    """Remove the imported takes' rigs and actions (the shot renders the crowd,
+    which plays the library; the Mocap panel keeps each take's file, so the
+    library can be rebuilt from the files). Returns the rigs removed."""
+    s = scene.motion_patches
+    rigs = [x.armature for x in s.sources if x.armature is not None]
+    actions = {ob.animation_data.action for ob in rigs if ob.animation_data and ob.animation_data.action}
+    datas = {ob.data for ob in rigs}
+    for ob in rigs:
+        bpy.data.objects.remove(ob)
+    for idb, where in [(a, bpy.data.actions) for a in actions] + [(d, bpy.data.armatures) for d in datas]:
+        if idb.users == 0:
+            where.remove(idb)
+    for name in ("Mocap sources", "Prop sources"):
+        coll = bpy.data.collections.get(name)
+        if coll is not None and not coll.objects and not coll.children:
+            bpy.data.collections.remove(coll)
+    return len(rigs)
 
 
 def paint_cells(grid_ob, width, height):
@@ -386,7 +407,8 @@ def shoot(args, mocap, where, outputs):
 
     stage_scene(bpy, scene, s.grid_object, args)
     scene.frame_set(args.frame or scene.frame_end)
-    # Compressed: the imported mocap sources' actions dominate the file.
+    dropped = drop_mocap_sources(bpy, scene)
+    step(f"mocap sources left out of the shot: {dropped} rigs and their actions (the takes stay listed by file)")
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), compress=True)
     step(f"saved shot.blend ({blend.stat().st_size / 1e6:.1f} MB)")
     png = outputs.temp("shot.png")
