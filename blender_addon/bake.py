@@ -24,6 +24,8 @@ from . import armature as armature_mod
 from . import crowd_record, motion_math, tags, variation
 
 LINEAR = 1  # Keyframe.interpolation enum value ('CONSTANT'=0, 'LINEAR'=1, 'BEZIER'=2)
+BEZIER = 2
+FREE = 0    # Keyframe.handle_*_type enum value of 'FREE' (never recalculated)
 
 #: FCurve.update() after filling: sorts keys and recomputes Bezier handles.
 #: Our keys arrive sorted and LINEAR (handles never evaluated), so it is
@@ -46,6 +48,7 @@ class Curve:
     group: str
     values: np.ndarray  # one value per frame in `frames`
     frames: np.ndarray | None = None  # its own key frames (write_curves with frames=None)
+    slopes: np.ndarray | None = None  # with `frames`: value per frame at each key -> Bezier keys (see _handles)
 
 
 @dataclass
@@ -155,9 +158,35 @@ def _write_sparse_curves(bag, legacy: bool, curves: list[Curve], tolerance: floa
         co = np.empty((len(c.frames), 2), dtype=np.float32)
         co[:, 0] = c.frames
         co[:, 1] = c.values
-        keys = co[:1] if _still(co[:, 1], tolerance) else co
-        total += _fill(_new_fcurve(bag, legacy, c, groups), keys, interpolation, update_handles)
+        fc = _new_fcurve(bag, legacy, c, groups)
+        if _still(co[:, 1], tolerance):
+            total += _fill(fc, co[:1], interpolation, update_handles)
+        elif c.slopes is not None:
+            total += _fill_bezier(fc, co, np.asarray(c.slopes, dtype=np.float64))
+        else:
+            total += _fill(fc, co, interpolation, update_handles)
     return total
+
+
+def _fill_bezier(fcurve, co: np.ndarray, slopes: np.ndarray) -> int:
+    """Bezier keys with FREE handles a third of the way to the neighbouring
+    keys along `slopes`: the handles' times are evenly spaced, so Blender
+    draws exactly the cubic Hermite curve bake_keys.cubic_keys checked."""
+    n = len(co)
+    t = co[:, 0].astype(np.float64)
+    gap_left = np.diff(t, prepend=t[0] - 1.0) / 3.0
+    gap_right = np.diff(t, append=t[-1] + 1.0) / 3.0
+    left = np.stack((t - gap_left, co[:, 1] - slopes * gap_left), axis=1).astype(np.float32)
+    right = np.stack((t + gap_right, co[:, 1] + slopes * gap_right), axis=1).astype(np.float32)
+    kp = fcurve.keyframe_points
+    kp.add(n)
+    kp.foreach_set("co", co.ravel())
+    kp.foreach_set("interpolation", np.full(n, BEZIER, dtype=np.int8))
+    kp.foreach_set("handle_left_type", np.full(n, FREE, dtype=np.int8))
+    kp.foreach_set("handle_right_type", np.full(n, FREE, dtype=np.int8))
+    kp.foreach_set("handle_left", left.ravel())
+    kp.foreach_set("handle_right", right.ravel())
+    return n
 
 
 def bone_path(bone_name: str, prop: str) -> str:

@@ -1,48 +1,77 @@
 """Which frames of a densely sampled curve need a key (no bpy).
 
-`linear_keys` keeps the fewest keys it finds by bisection such that LINEAR
-interpolation between the kept keys reproduces every sample within `tol`:
-an interval whose samples stray further than `tol` from the line between
-its ends is split at its middle frame, until every interval passes. All
-curves are processed together, level by level (about log2(frames) NumPy
-passes over the samples), so a crowd's curves cost no Python per key.
+`cubic_keys` keeps the keys it finds by bisection such that Bezier keys
+with handles a third of the way to their neighbours along the curve's slope
+(cubic Hermite interpolation, which is what Blender draws for such handles)
+reproduce every sample within a tolerance: an interval whose samples stray
+further from the cubic between its ends is split at its middle frame, until
+every interval passes. All curves are processed together, level by level
+(about log2(frames) NumPy passes over the samples), so a crowd's curves
+cost no Python per key.
 """
 from __future__ import annotations
 
 import numpy as np
 
 
-def _interval_errors(values: np.ndarray, cur, a, b):
-    """Largest |sample - line| inside each interval (a, b) of curve cur."""
+def slopes(values: np.ndarray) -> np.ndarray:
+    """Per-frame derivative (value per frame) of (curves, frames) samples:
+    the harmonic mean of the differences on either side (van Leer's
+    limiter: second order where the curve is smooth, 0 at a turning point,
+    and beside a jump the small side, so a junction's step does not bend
+    the curve before it); one-sided at the ends."""
+    v = np.asarray(values, dtype=np.float64)
+    out = np.zeros_like(v)
+    if v.shape[1] < 2:
+        return out
+    d = np.diff(v, axis=1)
+    left, right = d[:, :-1], d[:, 1:]
+    prod = left * right
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out[:, 1:-1] = np.where(prod > 0, 2 * prod / (left + right), 0.0)
+    out[:, 0], out[:, -1] = d[:, 0], d[:, -1]
+    return out
+
+
+def _hermite_errors(values, slope, cur, a, b):
+    """Largest |sample - Hermite cubic| inside each interval (a, b) of curve
+    cur: the cubic through the ends with the slopes there."""
     inner = b - a - 1
-    flat = np.repeat(a + 1, inner) + (np.arange(int(inner.sum())) - np.repeat(np.cumsum(inner) - inner, inner))
     F = values.shape[1]
-    flat_values = values.reshape(-1)
-    va, vb = flat_values[cur * F + a], flat_values[cur * F + b]
-    slope = (vb - va) / (b - a)
-    line = np.repeat(va - slope * a, inner) + np.repeat(slope, inner) * flat
-    err = np.abs(flat_values[np.repeat(cur * F, inner) + flat] - line)
+    fv, fs = values.reshape(-1), slope.reshape(-1)
+    ia, ib = cur * F + a, cur * F + b
+    flat = np.repeat(a + 1, inner) + (np.arange(int(inner.sum())) - np.repeat(np.cumsum(inner) - inner, inner))
+    h = np.repeat((b - a).astype(np.float64), inner)
+    s = (flat - np.repeat(a, inner)) / h
+    s2, s3 = s * s, s * s * s
+    curve = ((2 * s3 - 3 * s2 + 1) * np.repeat(fv[ia], inner) + (s3 - 2 * s2 + s) * h * np.repeat(fs[ia], inner)
+             + (-2 * s3 + 3 * s2) * np.repeat(fv[ib], inner) + (s3 - s2) * h * np.repeat(fs[ib], inner))
+    err = np.abs(fv[np.repeat(cur * F, inner) + flat] - curve)
     return np.maximum.reduceat(err, np.cumsum(inner) - inner)
 
 
-def linear_keys(values: np.ndarray, tol: float) -> np.ndarray:
-    """values (curves, frames) -> (curves, frames) bool: frames to key.
-    The first and last frame are always kept; tol <= 0 keeps every frame."""
+def cubic_keys(values: np.ndarray, slope: np.ndarray, tol) -> np.ndarray:
+    """values, slope (curves, frames) -> (curves, frames) bool: the frames to
+    key. `tol`: one tolerance, or one per curve (<= 0: keep every frame).
+    The first and last frame are always kept."""
     values = np.asarray(values, dtype=np.float64)
+    slope = np.asarray(slope, dtype=np.float64)
     n, F = values.shape
-    if tol <= 0 or F <= 2:
+    tol = np.broadcast_to(np.asarray(tol, dtype=np.float64), (n,))
+    if F <= 2:
         return np.ones((n, F), bool)
     keep = np.zeros((n, F), bool)
     keep[:, 0] = keep[:, -1] = True
-    cur = np.arange(n)
-    a = np.zeros(n, np.int64)
-    b = np.full(n, F - 1, np.int64)
+    keep[tol <= 0] = True
+    cur = np.flatnonzero(tol > 0)
+    a = np.zeros(len(cur), np.int64)
+    b = np.full(len(cur), F - 1, np.int64)
     while len(cur):
         open_ = b - a > 1
         cur, a, b = cur[open_], a[open_], b[open_]
         if not len(cur):
             break
-        fail = _interval_errors(values, cur, a, b) > tol
+        fail = _hermite_errors(values, slope, cur, a, b) > tol[cur]
         cur, a, b = cur[fail], a[fail], b[fail]
         mid = (a + b) // 2
         keep[cur, mid] = True

@@ -150,15 +150,16 @@ def shared_curves(names, lib_pose: np.ndarray, used: np.ndarray, body: np.ndarra
     return curves
 
 
-def character_curves(names, quats, root_loc, shared_pose, body, tolerance: float, frames: np.ndarray):
-    """Curves of one character's own action. quats (F, J, 4) pose rotations
-    of the output, shared_pose (F, J, 4) what the NLA plays there, root_loc
-    (F, 3). The root chain's rotations and joint 0's location are absolute;
-    a body bone gets the correction `shared^-1 @ output` where its angle
-    exceeds `tolerance` (identity elsewhere; bones that never need one get
-    no curve). Keys only where linear interpolation needs them
-    (bake_keys.linear_keys: quaternion components within tolerance / 2,
-    i.e. about `tolerance` radians; locations within `tolerance` metres)."""
+def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
+    """What one character's own action holds, sampled every frame: (rows
+    (curves, F), specs [(bone, property, index, key tolerance)]). quats
+    (F, J, 4) pose rotations of the output, shared_pose (F, J, 4) what the
+    NLA plays there, root_loc (F, 3). The root chain's rotations and joint
+    0's location are absolute; a body bone gets the correction
+    `shared^-1 @ output` where its angle exceeds `tolerance` (identity
+    elsewhere; bones that never need one get no curve). Key tolerances:
+    quaternion components tolerance / 2 (about `tolerance` radians),
+    locations `tolerance` metres."""
     corr = motion_math.qmul(motion_math.qconj(shared_pose), quats)
     corr *= np.where(corr[..., :1] < 0, -1.0, 1.0)
     needed = 2.0 * np.arccos(np.clip(corr[..., 0], -1.0, 1.0)) > tolerance  # (F, J)
@@ -174,13 +175,30 @@ def character_curves(names, quats, root_loc, shared_pose, body, tolerance: float
         for k in range(4):
             rows.append(values[:, k])
             specs.append((name, "rotation_quaternion", k, tolerance / 2))
-    values = np.stack(rows)
-    keep = np.zeros(values.shape, bool)
-    for tol in {s[3] for s in specs}:
-        sel = np.array([s[3] == tol for s in specs])
-        keep[sel] = bake_keys.linear_keys(values[sel], tol)
-    return [bake_mod.Curve(bake_mod.bone_path(name, prop), k, name, values[i, keep[i]], frames[keep[i]])
-            for i, (name, prop, k, _) in enumerate(specs)]
+    return np.stack(rows), specs
+
+
+def keyed_curves(batch, frames: np.ndarray) -> list:
+    """[(rows, specs)] of several characters -> per character its Curves,
+    keyed where Hermite interpolation needs it (bake_keys.cubic_keys; all
+    characters' curves in one pass). Tolerance 0 keeps every frame, LINEAR."""
+    values = np.concatenate([rows for rows, _ in batch])
+    tol = np.array([spec[3] for _, specs in batch for spec in specs])
+    slopes = bake_keys.slopes(values)
+    keep = bake_keys.cubic_keys(values, slopes, tol)
+    out, i = [], 0
+    for _, specs in batch:
+        curves = []
+        for name, prop, k, t in specs:
+            curves.append(bake_mod.Curve(bake_mod.bone_path(name, prop), k, name, values[i, keep[i]],
+                                         frames[keep[i]], slopes[i, keep[i]] if t > 0 else None))
+            i += 1
+        out.append(curves)
+    return out
+
+
+#: Characters whose key reduction runs as one NumPy pass.
+BATCH = 32
 
 
 def write_shared_action(new, names, lib_pose, used, body):
@@ -229,16 +247,15 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
         stats.keys = stats.shared_keys
         coll = bake_mod.crowd_collection(new)
         frames = (np.arange(rot.shape[1]) + options.frame_start).astype(np.float32)
+        pending = {}
         for c in range(rot.shape[0]):
+            if c not in pending:  # the next batch's own curves
+                pending = _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames,
+                                        range(c, min(c + BATCH, rot.shape[0])))
+            strips, curves = pending.pop(c)
             ob_name = f"{name}_{c:03d}"
             ob = bake_mod._character(new, coll, rig, ob_name, None)
-            strips = strip_runs(played[c])
             stats.strips += add_strips(ob, shared, strips, played[c], options.frame_start)
-            shared_pose = lib_pose[np.searchsorted(used, evaluated_frames(played[c], strips))]
-            one = bake_mod.CrowdMotion(rot[c:c + 1], np.asarray(motion.root_positions)[c:c + 1], motion.fps, names)
-            quats, locs = bake_mod.crowd_pose_channels(one, rig, names)
-            curves = character_curves(names, quats[0], locs[0], shared_pose, body_mask,
-                                      options.shared_tolerance, frames)
             action, slot = bake_mod.new_action(ob_name, ob, generated=True)
             new.add(action, ob_name)
             ob.animation_data.action_blend_type = 'COMBINE'
@@ -255,6 +272,20 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
     context.scene.frame_start = options.frame_start
     context.scene.frame_end = int(frames[-1])
     return stats
+
+
+def _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames, characters) -> dict:
+    """{character: (strips, own Curves)} for a batch of characters."""
+    strips, batch = [], []
+    for c in characters:
+        runs_c = strip_runs(played[c])
+        shared_pose = lib_pose[np.searchsorted(used, evaluated_frames(played[c], runs_c))]
+        one = bake_mod.CrowdMotion(np.asarray(motion.rotations)[c:c + 1], np.asarray(motion.root_positions)[c:c + 1],
+                                   motion.fps, names)
+        quats, locs = bake_mod.crowd_pose_channels(one, rig, names)
+        strips.append(runs_c)
+        batch.append(character_rows(names, quats[0], locs[0], shared_pose, body_mask, options.shared_tolerance))
+    return dict(zip(characters, zip(strips, keyed_curves(batch, frames))))
 
 
 def bone_parents(rig, names) -> list[int]:
