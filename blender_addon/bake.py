@@ -48,7 +48,7 @@ class Curve:
     group: str
     values: np.ndarray  # one value per frame in `frames`
     frames: np.ndarray | None = None  # its own key frames (write_curves with frames=None)
-    slopes: np.ndarray | None = None  # with `frames`: value per frame at each key -> Bezier keys (see _handles)
+    handles: tuple | None = None  # with `frames`: (left, right) (n, 2) Bezier handles -> FREE Bezier keys
 
 
 @dataclass
@@ -154,6 +154,8 @@ def _write_sparse_curves(bag, legacy: bool, curves: list[Curve], tolerance: floa
     total = 0
     longest = max((len(c.frames) for c in curves), default=0)
     interpolation = np.full(longest, LINEAR, dtype=np.int8)
+    bezier = np.full(longest, BEZIER, dtype=np.int8)
+    free = np.full(longest, FREE, dtype=np.int8)
     for c in curves:
         co = np.empty((len(c.frames), 2), dtype=np.float32)
         co[:, 0] = c.frames
@@ -161,31 +163,24 @@ def _write_sparse_curves(bag, legacy: bool, curves: list[Curve], tolerance: floa
         fc = _new_fcurve(bag, legacy, c, groups)
         if _still(co[:, 1], tolerance):
             total += _fill(fc, co[:1], interpolation, update_handles)
-        elif c.slopes is not None:
-            total += _fill_bezier(fc, co, np.asarray(c.slopes, dtype=np.float64))
+        elif c.handles is not None:
+            total += _fill_bezier(fc, co, c.handles, bezier, free)
         else:
             total += _fill(fc, co, interpolation, update_handles)
     return total
 
 
-def _fill_bezier(fcurve, co: np.ndarray, slopes: np.ndarray) -> int:
-    """Bezier keys with FREE handles a third of the way to the neighbouring
-    keys along `slopes`: the handles' times are evenly spaced, so Blender
-    draws exactly the cubic Hermite curve bake_keys.cubic_keys checked."""
+def _fill_bezier(fcurve, co: np.ndarray, handles, bezier: np.ndarray, free: np.ndarray) -> int:
+    """Bezier keys with FREE handles (never recalculated by Blender)."""
     n = len(co)
-    t = co[:, 0].astype(np.float64)
-    gap_left = np.diff(t, prepend=t[0] - 1.0) / 3.0
-    gap_right = np.diff(t, append=t[-1] + 1.0) / 3.0
-    left = np.stack((t - gap_left, co[:, 1] - slopes * gap_left), axis=1).astype(np.float32)
-    right = np.stack((t + gap_right, co[:, 1] + slopes * gap_right), axis=1).astype(np.float32)
     kp = fcurve.keyframe_points
     kp.add(n)
     kp.foreach_set("co", co.ravel())
-    kp.foreach_set("interpolation", np.full(n, BEZIER, dtype=np.int8))
-    kp.foreach_set("handle_left_type", np.full(n, FREE, dtype=np.int8))
-    kp.foreach_set("handle_right_type", np.full(n, FREE, dtype=np.int8))
-    kp.foreach_set("handle_left", left.ravel())
-    kp.foreach_set("handle_right", right.ravel())
+    kp.foreach_set("interpolation", bezier[:n])
+    kp.foreach_set("handle_left_type", free[:n])
+    kp.foreach_set("handle_right_type", free[:n])
+    kp.foreach_set("handle_left", np.ascontiguousarray(handles[0], dtype=np.float32).ravel())
+    kp.foreach_set("handle_right", np.ascontiguousarray(handles[1], dtype=np.float32).ravel())
     return n
 
 

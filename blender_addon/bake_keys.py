@@ -78,3 +78,23 @@ def cubic_keys(values: np.ndarray, slope: np.ndarray, tol) -> np.ndarray:
         cur = np.concatenate((cur, cur))
         a, b = np.concatenate((a, mid)), np.concatenate((mid, b))
     return keep
+
+
+def hermite_handles(values: np.ndarray, slope: np.ndarray, keep: np.ndarray):
+    """Bezier handles of the kept keys, a third of the way to the
+    neighbouring kept key along the slope (a key without a neighbour on one
+    side: a third of a frame). Returns, in the row-major order of `keep`'s
+    True entries, (frames, values, left (n, 2), right (n, 2)): with the
+    handles' times evenly spaced Blender draws exactly the Hermite cubic
+    cubic_keys checked."""
+    rows, t = np.nonzero(keep)
+    v = values[rows, t]
+    m = slope[rows, t]
+    tf = t.astype(np.float64)
+    same_prev = np.concatenate(([False], rows[1:] == rows[:-1]))
+    same_next = np.concatenate((rows[1:] == rows[:-1], [False]))
+    gap_left = np.where(same_prev, np.diff(tf, prepend=0.0), 1.0) / 3.0
+    gap_right = np.where(same_next, np.diff(tf, append=0.0), 1.0) / 3.0
+    left = np.stack((tf - gap_left, v - m * gap_left), axis=1)
+    right = np.stack((tf + gap_right, v + m * gap_right), axis=1)
+    return rows, t, left, right

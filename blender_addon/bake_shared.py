@@ -186,12 +186,18 @@ def keyed_curves(batch, frames: np.ndarray) -> list:
     tol = np.array([spec[3] for _, specs in batch for spec in specs])
     slopes = bake_keys.slopes(values)
     keep = bake_keys.cubic_keys(values, slopes, tol)
+    rows, t, left, right = bake_keys.hermite_handles(values, slopes, keep)
+    # Handles are frame offsets from output frame 0: shift to Blender frames.
+    left[:, 0] += frames[0]
+    right[:, 0] += frames[0]
+    bounds = np.searchsorted(rows, np.arange(len(values) + 1))
     out, i = [], 0
     for _, specs in batch:
         curves = []
-        for name, prop, k, t in specs:
-            curves.append(bake_mod.Curve(bake_mod.bone_path(name, prop), k, name, values[i, keep[i]],
-                                         frames[keep[i]], slopes[i, keep[i]] if t > 0 else None))
+        for name, prop, k, tk in specs:
+            a, b = bounds[i], bounds[i + 1]
+            curves.append(bake_mod.Curve(bake_mod.bone_path(name, prop), k, name, values[i, t[a:b]], frames[t[a:b]],
+                                         (left[a:b], right[a:b]) if tk > 0 else None))
             i += 1
         out.append(curves)
     return out
