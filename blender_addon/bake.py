@@ -335,7 +335,8 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
 
     rig: armature data whose bone names include the crowd's joint names (the
         library skeleton, an imported mocap armature, later any retargeted one).
-    body: (mesh, vertex groups) from body_mesh.build_body_mesh, or None.
+    body: (mesh, vertex groups) from body_mesh.build_body_mesh, a list of
+        such variants (each character gets one, variation.variant), or None.
     user_meshes: mesh objects (the user's, parented to the character) whose
         mesh data every character shares through a linked duplicate.
     """
@@ -383,7 +384,10 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
     try:
         rig = own_rig(rig, name)
         new.add_fresh(rig)
-        new.add_fresh(body[0] if body is not None else None)
+        bodies = body_variants(body)
+        for mesh, _ in bodies:
+            new.add_fresh(mesh)
+        grouped = set()
         idx = sample_indices(quats.shape[1], options.frame_step)
         frames = (idx + options.frame_start).astype(np.float32)
         quats = quats[:, idx].astype(np.float32)
@@ -398,7 +402,8 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
             curves = pose_curves(names, quats=quats[c], locs=locs[c], loc_mask=loc_mask, rot_mask=rot_mask)
             stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
             stats.curves += len(curves)
-            meshes = _character_meshes(new, coll, ob, ob_name, body, user_meshes, vertex_groups=(c == 0))
+            meshes = _character_meshes(new, coll, ob, ob_name, pick_body(bodies, options.seed, c), user_meshes,
+                                       grouped)
             variation.apply(ob, meshes, options.seed, c)
             stats.objects += 1
     except BaseException:
@@ -419,9 +424,22 @@ def _character(new: NewCrowd, coll, rig, name: str, object_matrix):
     return ob
 
 
-def _character_meshes(new: NewCrowd, coll, ob, ob_name: str, body, user_meshes, vertex_groups: bool):
+def body_variants(body) -> list:
+    """`body` as a list of (mesh, vertex groups): None -> [], one -> [it]."""
+    if body is None:
+        return []
+    return [body] if isinstance(body, tuple) else list(body)
+
+
+def pick_body(bodies, seed: int, index: int):
+    """Character `index`'s body among the variants (variation.variant), or None."""
+    return bodies[variation.variant(seed, index, len(bodies))] if bodies else None
+
+
+def _character_meshes(new: NewCrowd, coll, ob, ob_name: str, body, user_meshes, grouped: set):
     """The body (generated) and the user's meshes, parented to and deformed by
-    `ob` (returned). Vertex group names live on the shared mesh: added once."""
+    `ob` (returned). Vertex group names live on the shared mesh: added once
+    per mesh (`grouped`: pointers of the meshes that have them)."""
     meshes = [(f"{ob_name}_body", body[0], None)] if body is not None else []
     meshes += [(f"{ob_name}_{m.name}", m.data, m) for m in user_meshes]
     made = []
@@ -432,9 +450,10 @@ def _character_meshes(new: NewCrowd, coll, ob, ob_name: str, body, user_meshes, 
         if original is not None:  # keep the user's placement relative to the armature
             mob.matrix_parent_inverse = original.matrix_parent_inverse.copy()
             mob.matrix_basis = original.matrix_basis.copy()
-        if body is not None and mesh is body[0] and vertex_groups:
+        if body is not None and mesh is body[0] and mesh.as_pointer() not in grouped:
             from . import body_mesh
             body_mesh.add_vertex_groups(mob, body[1])
+            grouped.add(mesh.as_pointer())
         mod = mob.modifiers.new("Armature", 'ARMATURE')
         mod.object = ob
         made.append(mob)

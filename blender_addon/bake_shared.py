@@ -243,7 +243,10 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
     try:
         rig = bake_mod.own_rig(rig, name)
         new.add_fresh(rig)
-        new.add_fresh(body[0] if body is not None else None)
+        bodies = bake_mod.body_variants(body)
+        for mesh, _ in bodies:
+            new.add_fresh(mesh)
+        grouped = set()
         used = np.unique(played)
         # Pose rotations of the used frames, continuous in library time (the
         # hemisphere the shared action keys and the corrections start from).
@@ -267,7 +270,8 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
             ob.animation_data.action_blend_type = 'COMBINE'
             stats.keys += bake_mod.write_curves(action, slot, curves, None, options.tolerance)
             stats.curves += len(curves)
-            meshes = bake_mod._character_meshes(new, coll, ob, ob_name, body, user_meshes, vertex_groups=(c == 0))
+            meshes = bake_mod._character_meshes(new, coll, ob, ob_name, bake_mod.pick_body(bodies, options.seed, c),
+                                                user_meshes, grouped)
             variation.apply(ob, meshes, options.seed, c)
             stats.objects += 1
             yield c + 1, rot.shape[0]

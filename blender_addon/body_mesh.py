@@ -61,10 +61,10 @@ def body_material():
     return mat
 
 
-def build_body_mesh(data, name="MP Body", thickness=0.22, min_width=0.03, max_width=0.16):
+def build_body_mesh(data, name="MP Body", thickness=0.22, min_width=0.03, max_width=0.16, girth=1.0):
     """Mesh data in the armature's rest space. Box half-width per bone =
     clamp(thickness * length, min_width, max_width) [armature units]; the
-    head box is made cubic."""
+    head box is made cubic; the torso and limbs (not the head) x girth."""
     pelvis = _pelvis(data)
     skip = _ancestors(pelvis)
     verts, faces, groups = [], [], []
@@ -87,6 +87,8 @@ def build_body_mesh(data, name="MP Body", thickness=0.22, min_width=0.03, max_wi
             b.parent.parent is not None and len(b.parent.parent.children) >= 3
         if is_head:
             w = max(w, 0.1 * scale)
+        else:
+            w *= girth
         head, tail = b.head_local, b.tail_local
         taper = 0.75
         base = len(verts)
@@ -113,3 +115,13 @@ def skinned_body(data, name="MP Body"):
     """(mesh, groups): vertex groups live on objects, so callers apply
     `groups` to every mesh object that uses the mesh."""
     return build_body_mesh(data, name)
+
+
+#: The generated body's variants: (mesh name, girth); characters get
+#: one each (variation.variant, from the seed).
+VARIANTS = (("MP Body", 1.0), ("MP Body broad", 1.3))
+
+
+def body_variants(data) -> list:
+    """[(mesh, groups)] of every generated body variant for armature `data`."""
+    return [build_body_mesh(data, name, girth=k) for name, k in VARIANTS]

@@ -8,7 +8,9 @@ crowd colours on every machine and Blender version. A material reads it
 with an Attribute node (type Object, name `mp_variation`); the generated
 body's material does (a clothing palette, body_mesh.body_material). The
 object colour (Object Info > Color, the viewport's Object colour) is set to
-the body palette's colour of that value. Nothing needs the add-on to render it.
+the body palette's colour of that value. With several body variants
+(body_mesh.body_variants) `variant` picks each character's, from its own
+stream. Nothing needs the add-on to render it.
 """
 from __future__ import annotations
 
@@ -33,6 +35,14 @@ def value(seed: int, index: int) -> float:
     """Character `index`'s variation in [0, 1) for crowd seed `seed`."""
     h = _splitmix64(_splitmix64(int(seed) & _MASK) ^ (int(index) & _MASK))
     return (h >> 11) / float(1 << 53)
+
+
+def variant(seed: int, index: int, count: int) -> int:
+    """Which of `count` character variants character `index` gets (its own
+    SplitMix64 stream, independent of the colour value)."""
+    if count <= 1:
+        return 0
+    return min(int(value(seed ^ 0x5641524941, index) * count), count - 1)
 
 
 def palette_colour(v: float) -> tuple:

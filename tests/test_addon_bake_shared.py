@@ -209,8 +209,11 @@ def test_variation_is_deterministic_per_seed(blank, tile_library):
     first = variations()
     for ob in characters():  # the meshes the shader renders carry it too
         assert all(m["mp_variation"] == ob["mp_variation"] for m in ob.children)
+    bodies = [ob.children[0].data.name for ob in characters()]
+    assert len(set(bodies)) >= 2  # both generated body variants are in the crowd
     bake_op()
     assert variations() == first
+    assert [ob.children[0].data.name for ob in characters()] == bodies
     s.seed = 6
     bake_op()
     assert variations() != first

@@ -93,8 +93,8 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
             rig = bake.rig_from_skeleton(context, result.joint_names, result.parents, result.offsets)
             made.append(rig)
             meshes = []
-        body = body_mesh.build_body_mesh(rig) if (s.body_mesh and not meshes) else None
-        made.append(body[0] if body is not None else None)
+        body = body_mesh.body_variants(rig) if (s.body_mesh and not meshes) else None
+        made.extend(mesh for mesh, _ in (body or ()))
         options = bake.BakeOptions(frame_step=s.frame_step, tolerance=s.tolerance, seed=s.seed,
                                    shared_tolerance=s.shared_tolerance)
         if channels is None and shared_motion(s, result.rotations.shape[0]):
