@@ -56,7 +56,6 @@ class BakeOptions:
     frame_start: int = 1       # Blender frame of sample 0 (importer convention: 1)
     frame_step: int = 1        # keep every k-th sample [>= 1] (hero bake)
     tolerance: float = 0.0     # curves whose values stay within this of their first get one key (0 = off)
-    motion: str = 'AUTO'       # 'HERO' keys per character, 'SHARED' library motion once (bake_shared), 'AUTO' by count
     shared_tolerance: float = 0.005  # shared bake: body corrections below this angle [rad] are not keyed
     seed: int = 0              # per-character variation (variation.py)
 
