@@ -182,11 +182,12 @@ def test_shared_crowd_survives_save_and_reopen(blank, tile_library, tmp_path):
 def test_cancelled_bake_leaves_the_old_crowd(blank, tile_library):
     """Closing the bake's generator half-way (Esc) removes what it made."""
     from motion_patches import bake, bake_shared
+    from motionpatch.crowd_playback import simulate_played
     setup(blank.scene, tile_library, 3, duration=1.0)
     old = [o.name for o in bake_op()]
     before = _counts()
     lib = motionpatch.load_library(str(tile_library))
-    result, played = motionpatch.crowd_playback.simulate_played(
+    result, played = simulate_played(
         motionpatch.Crowd(lib, motionpatch.Layout.grid(4, 4, "walkable"), characters=5, seed=1), 1.0)
     motion = bake.CrowdMotion(result.rotations, result.root_positions, result.fps, list(result.joint_names))
     rig = bake.rig_from_skeleton(blank, result.joint_names, result.parents, result.offsets)
