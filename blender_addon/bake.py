@@ -21,9 +21,11 @@ import bpy
 import numpy as np
 
 from . import armature as armature_mod
-from . import crowd_record, motion_math, tags
+from . import crowd_record, motion_math, tags, variation
 
 LINEAR = 1  # Keyframe.interpolation enum value ('CONSTANT'=0, 'LINEAR'=1, 'BEZIER'=2)
+BEZIER = 2
+FREE = 0    # Keyframe.handle_*_type enum value of 'FREE' (never recalculated)
 
 #: FCurve.update() after filling: sorts keys and recomputes Bezier handles.
 #: Our keys arrive sorted and LINEAR (handles never evaluated), so it is
@@ -45,13 +47,17 @@ class Curve:
     index: int
     group: str
     values: np.ndarray  # one value per frame in `frames`
+    frames: np.ndarray | None = None  # its own key frames (write_curves with frames=None)
+    handles: tuple | None = None  # with `frames`: (left, right) (n, 2) Bezier handles -> FREE Bezier keys
 
 
 @dataclass
 class BakeOptions:
     frame_start: int = 1       # Blender frame of sample 0 (importer convention: 1)
-    frame_step: int = 1        # keep every k-th sample [>= 1]
+    frame_step: int = 1        # keep every k-th sample [>= 1] (hero bake)
     tolerance: float = 0.0     # curves whose values stay within this of their first get one key (0 = off)
+    shared_tolerance: float = 0.005  # shared bake: body corrections below this angle [rad] are not keyed
+    seed: int = 0              # per-character variation (variation.py)
 
 
 def sample_indices(count: int, step: int) -> np.ndarray:
@@ -105,9 +111,12 @@ def fcurve_container(action, slot):
     return strip.channelbag(slot, ensure=True)
 
 
-def write_curves(action, slot, curves: list[Curve], frames: np.ndarray, tolerance: float = 0.0,
+def write_curves(action, slot, curves: list[Curve], frames: np.ndarray | None, tolerance: float = 0.0,
                  update_handles: bool = UPDATE_HANDLES) -> int:
-    """Write all curves; returns the number of keys written."""
+    """Write all curves at `frames` (None: each at its own Curve.frames);
+    returns the number of keys written."""
+    if frames is None:
+        return _write_sparse_curves(fcurve_container(action, slot), slot is None, curves, tolerance, update_handles)
     bag = fcurve_container(action, slot)
     n = len(frames)
     # One (curves, frames, 2) buffer for every curve: interleaving is one
@@ -121,17 +130,57 @@ def write_curves(action, slot, curves: list[Curve], frames: np.ndarray, toleranc
     total = 0
     legacy = slot is None
     for k, c in enumerate(curves):
-        if legacy:
-            fc = bag.fcurves.new(c.data_path, index=c.index, action_group=c.group)
-        else:
-            fc = bag.fcurves.new(c.data_path, index=c.index)
-            g = groups.get(c.group)
-            if g is None:
-                g = groups[c.group] = bag.groups.new(c.group)
-            fc.group = g
+        fc = _new_fcurve(bag, legacy, c, groups)
         keys = co[k, :1] if _still(co[k, :, 1], tolerance) else co[k]
         total += _fill(fc, keys, interpolation, update_handles)
     return total
+
+
+def _new_fcurve(bag, legacy: bool, c: Curve, groups: dict):
+    if legacy:
+        return bag.fcurves.new(c.data_path, index=c.index, action_group=c.group)
+    fc = bag.fcurves.new(c.data_path, index=c.index)
+    g = groups.get(c.group)
+    if g is None:
+        g = groups[c.group] = bag.groups.new(c.group)
+    fc.group = g
+    return fc
+
+
+def _write_sparse_curves(bag, legacy: bool, curves: list[Curve], tolerance: float, update_handles: bool) -> int:
+    """Curves with key frames of their own (the shared bake's)."""
+    groups = {}
+    total = 0
+    longest = max((len(c.frames) for c in curves), default=0)
+    interpolation = np.full(longest, LINEAR, dtype=np.int8)
+    bezier = np.full(longest, BEZIER, dtype=np.int8)
+    free = np.full(longest, FREE, dtype=np.int8)
+    for c in curves:
+        co = np.empty((len(c.frames), 2), dtype=np.float32)
+        co[:, 0] = c.frames
+        co[:, 1] = c.values
+        fc = _new_fcurve(bag, legacy, c, groups)
+        if _still(co[:, 1], tolerance):
+            total += _fill(fc, co[:1], interpolation, update_handles)
+        elif c.handles is not None:
+            total += _fill_bezier(fc, co, c.handles, bezier, free)
+        else:
+            total += _fill(fc, co, interpolation, update_handles)
+    return total
+
+
+def _fill_bezier(fcurve, co: np.ndarray, handles, bezier: np.ndarray, free: np.ndarray) -> int:
+    """Bezier keys with FREE handles (never recalculated by Blender)."""
+    n = len(co)
+    kp = fcurve.keyframe_points
+    kp.add(n)
+    kp.foreach_set("co", co.ravel())
+    kp.foreach_set("interpolation", bezier[:n])
+    kp.foreach_set("handle_left_type", free[:n])
+    kp.foreach_set("handle_right_type", free[:n])
+    kp.foreach_set("handle_left", np.ascontiguousarray(handles[0], dtype=np.float32).ravel())
+    kp.foreach_set("handle_right", np.ascontiguousarray(handles[1], dtype=np.float32).ravel())
+    return n
 
 
 def bone_path(bone_name: str, prop: str) -> str:
@@ -248,6 +297,10 @@ def crowd_collection(new: NewCrowd):
     coll = crowd_record.owned_collection(new.scene)
     if coll is None:
         coll = new.add(bpy.data.collections.new(CROWD_COLLECTION))
+    elif all(i != coll for i in new.ids()):
+        # Reused from the old crowd: the new record must list it too, or
+        # Clear Crowd after a re-bake leaves it behind.
+        new.made.append((coll, coll.name))
     if coll.name not in new.scene.collection.children:
         new.scene.collection.children.link(coll)
     return coll
@@ -258,6 +311,9 @@ class BakeStats:
     objects: int = 0
     keys: int = 0
     curves: int = 0
+    strips: int = 0
+    shared_keys: int = 0  # of those keys, the shared action's (stored once)
+    motion: str = 'HERO'  # how the crowd was baked
 
 
 def rig_from_skeleton(context, names, parents, offsets, name="MP_Character_rig"):
@@ -278,7 +334,8 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
 
     rig: armature data whose bone names include the crowd's joint names (the
         library skeleton, an imported mocap armature, later any retargeted one).
-    body: (mesh, vertex groups) from body_mesh.build_body_mesh, or None.
+    body: (mesh, vertex groups) from body_mesh.build_body_mesh, a list of
+        such variants (each character gets one, variation.variant), or None.
     user_meshes: mesh objects (the user's, parented to the character) whose
         mesh data every character shares through a linked duplicate.
     """
@@ -326,7 +383,10 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
     try:
         rig = own_rig(rig, name)
         new.add_fresh(rig)
-        new.add_fresh(body[0] if body is not None else None)
+        bodies = body_variants(body)
+        for mesh, _ in bodies:
+            new.add_fresh(mesh)
+        grouped = set()
         idx = sample_indices(quats.shape[1], options.frame_step)
         frames = (idx + options.frame_start).astype(np.float32)
         quats = quats[:, idx].astype(np.float32)
@@ -341,7 +401,9 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
             curves = pose_curves(names, quats=quats[c], locs=locs[c], loc_mask=loc_mask, rot_mask=rot_mask)
             stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
             stats.curves += len(curves)
-            _character_meshes(new, coll, ob, ob_name, body, user_meshes, vertex_groups=(c == 0))
+            meshes = _character_meshes(new, coll, ob, ob_name, pick_body(bodies, options.seed, c), user_meshes,
+                                       grouped)
+            variation.apply(ob, meshes, options.seed, c)
             stats.objects += 1
     except BaseException:
         new.discard()
@@ -361,11 +423,25 @@ def _character(new: NewCrowd, coll, rig, name: str, object_matrix):
     return ob
 
 
-def _character_meshes(new: NewCrowd, coll, ob, ob_name: str, body, user_meshes, vertex_groups: bool):
-    """The body (generated) and the user's meshes, parented to and deformed by `ob`.
-    Vertex group names live on the shared mesh: added once."""
+def body_variants(body) -> list:
+    """`body` as a list of (mesh, vertex groups): None -> [], one -> [it]."""
+    if body is None:
+        return []
+    return [body] if isinstance(body, tuple) else list(body)
+
+
+def pick_body(bodies, seed: int, index: int):
+    """Character `index`'s body among the variants (variation.variant), or None."""
+    return bodies[variation.variant(seed, index, len(bodies))] if bodies else None
+
+
+def _character_meshes(new: NewCrowd, coll, ob, ob_name: str, body, user_meshes, grouped: set):
+    """The body (generated) and the user's meshes, parented to and deformed by
+    `ob` (returned). Vertex group names live on the shared mesh: added once
+    per mesh (`grouped`: pointers of the meshes that have them)."""
     meshes = [(f"{ob_name}_body", body[0], None)] if body is not None else []
     meshes += [(f"{ob_name}_{m.name}", m.data, m) for m in user_meshes]
+    made = []
     for mesh_name, mesh, original in meshes:
         mob = new.add(bpy.data.objects.new(mesh_name, mesh), mesh_name)
         coll.objects.link(mob)
@@ -373,8 +449,11 @@ def _character_meshes(new: NewCrowd, coll, ob, ob_name: str, body, user_meshes, 
         if original is not None:  # keep the user's placement relative to the armature
             mob.matrix_parent_inverse = original.matrix_parent_inverse.copy()
             mob.matrix_basis = original.matrix_basis.copy()
-        if body is not None and mesh is body[0] and vertex_groups:
+        if body is not None and mesh is body[0] and mesh.as_pointer() not in grouped:
             from . import body_mesh
             body_mesh.add_vertex_groups(mob, body[1])
+            grouped.add(mesh.as_pointer())
         mod = mob.modifiers.new("Armature", 'ARMATURE')
         mod.object = ob
+        made.append(mob)
+    return made
