@@ -145,8 +145,9 @@ def bench_connect(path: str | None = None, placements: int = 40) -> None:
     tile = lib.patch(0)
     types, tiles = np.ones((8, 8), np.uint8), np.zeros((8, 8), np.int32)
     params: dict = {}  # the defaults (positions metric, 0.2 m, widening, joint clearance 0.02 m)
+    if hasattr(_core.props, "ConnectCache"):  # the caller's cache (an older build kept a process-wide one)
+        params["cache"] = _core.props.ConnectCache()
     t = time.perf_counter()
-    _core.props.clear_connect_cache()
     _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("warm", names.index("sit_box"), 6.4, 6.4, 0.0), **params)
     first = time.perf_counter() - t
     print(f"\nconnect_prop on the real merged library: tile {len(tile.entries)} entries, {len(tile.connections)} "

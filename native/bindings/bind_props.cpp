@@ -3,6 +3,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include "bindings/connect_cache.h"
 #include "bindings/connect_params.h"
 #include "bindings/connect_report.h"
 #include "bindings/layout_arrays.h"
@@ -356,11 +357,21 @@ MP_BINDINGS(props) {
                                  std::pair<double, double> origin, const py::sequence& instance, const py::kwargs& kw) {
     const mp::Layout layout = layout_from_arrays(types, patches, origin);
     const mp::PropInstance inst = instance_from_tuple(instance);
-    const pp::ConnectParams p = connect_params(kw);
+    py::dict options;
+    std::shared_ptr<mp::bindings::SharedConnectCache> cache;
+    for (auto item : kw) {
+      if (py::str(item.first).cast<std::string>() == "cache") {
+        if (!item.second.is_none()) cache = item.second.cast<std::shared_ptr<mp::bindings::SharedConnectCache>>();
+      } else {
+        options[item.first] = item.second;
+      }
+    }
+    const pp::ConnectParams p = connect_params(options);
+    const mp::PropConnector connect = mp::bindings::make_prop_connector(p, cache);
     mp::PropLinks links;
     {
       py::gil_scoped_release release;
-      links = pp::connect_prop(lib, layout, inst, p);
+      links = connect(lib, layout, inst);
     }
     return links_dict(links);
   }, py::arg("library"), py::arg("cell_types"), py::arg("cell_patches"), py::arg("origin"), py::arg("instance"),
@@ -369,13 +380,28 @@ MP_BINDINGS(props) {
      "x, y, yaw[, periods[, capacity[, use_probability]]]). Parameters as keywords (max_position_edit, "
      "position_edit_per_metre, max_heading_edit, heading_edit_per_metre, pose_metric (rotations | positions), "
      "pose_threshold, joint_weights, clearance, joint_clearance, min_length, widen_steps, widen_pose_factor, "
-     "widen_edit_factor, max_bridges_per_portal). Returns a dict of NumPy arrays: part_patch (P), part_pose (P x 3: x, y, "
+     "widen_edit_factor, max_bridges_per_portal) and cache (a ConnectCache kept between calls; default: a new one). Returns a dict of NumPy arrays: part_patch (P), part_pose (P x 3: x, y, "
      "yaw of each part's patch frame origin), bridge_* (B: into, cell, tile_conn, tile_entry, part, portal, edit B x 3, "
      "pose_distance, offsets B + 1 into the samples), sample_frame (N), sample_pose (N x 3 world x, y, yaw), "
      "blocked (M x 2: cell, connection); and report (dict: thresholds used per direction 'into' / 'out', per-portal "
      "'portals' with closest_pose, 'problem' and 'advice' in words, empty when bridges lead in and out).");
-  m_props.def("clear_connect_cache", &pp::clear_connect_cache,
-              "Forget the cached floor-tile indexes of connect_prop (after editing a tile's samples in place).");
+  py::class_<mp::bindings::SharedConnectCache, std::shared_ptr<mp::bindings::SharedConnectCache>>(
+      m_props, "ConnectCache",
+      "What connect_prop keeps between calls (native/props/connect_cache.h: floor tile indexes, the library's joint "
+      "positions); owned by the caller, passed as cache= / connect_cache=.")
+      .def(py::init<>())
+      .def("clear", [](mp::bindings::SharedConnectCache& c) {
+        std::lock_guard<std::mutex> hold(c.lock);
+        c.cache.clear();
+      }, "Forget everything (after editing a tile's samples or the motion in place).")
+      .def_property_readonly("bytes", [](mp::bindings::SharedConnectCache& c) {
+        std::lock_guard<std::mutex> hold(c.lock);
+        return c.cache.bytes();
+      })
+      .def_property_readonly("tiles", [](mp::bindings::SharedConnectCache& c) {
+        std::lock_guard<std::mutex> hold(c.lock);
+        return c.cache.tile_count();
+      });
   m_props.def("cell_masks", [](py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
                                py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches) {
     const mp::Layout layout = layout_from_arrays(types, patches, {0.0, 0.0});

@@ -7,6 +7,7 @@
 
 #include <pybind11/stl.h>
 
+#include "bindings/connect_cache.h"
 #include "bindings/connect_params.h"
 #include "bindings/connect_report.h"
 #include "bindings/layout_arrays.h"
@@ -39,11 +40,12 @@ std::vector<mp::PropInstance> make_props(const std::vector<PropTuple>& props) {
 
 // Connect parameters (props/connect.h) from a dict of the ConnectParams field
 // names; an unknown key is an error. Empty dict = the defaults.
-mp::PropConnector make_connector(const py::dict& options) {
+// `cache`: a props.ConnectCache or None (the connector's own).
+mp::PropConnector make_connector(const py::dict& options, const py::object& cache) {
   const mp::props::ConnectParams p = mp::bindings::connect_params_from(options);
-  return [p](const mp::Library& lib, const mp::Layout& layout, const mp::PropInstance& inst) {
-    return mp::props::connect_prop(lib, layout, inst, p);
-  };
+  std::shared_ptr<mp::bindings::SharedConnectCache> shared;
+  if (!cache.is_none()) shared = cache.cast<std::shared_ptr<mp::bindings::SharedConnectCache>>();
+  return mp::bindings::make_prop_connector(p, shared);
 }
 
 mp::Layout make_layout(py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
@@ -246,7 +248,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
                        const std::string& behaviour, int goal_cell, std::vector<int> spawn_cells, int goal_detour,
                        int avoid_stride, double blend_halflife, bool measure, int threads, double contact_height,
                        double contact_speed, const std::vector<PropTuple>& props, double stay_seconds,
-                       const py::dict& connect, int prop_attraction) {
+                       const py::dict& connect, int prop_attraction, const py::object& connect_cache) {
              mp::CrowdParams p;
              p.characters = characters;
              p.seed = seed;
@@ -267,7 +269,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
              p.stay_seconds = stay_seconds;
              p.prop_attraction = prop_attraction;
              mp::Layout layout = make_layout(types, patches, x0, y0, props);
-             mp::PropConnector con = make_connector(connect);
+             mp::PropConnector con = make_connector(connect, connect_cache);
              py::gil_scoped_release release;
              return std::make_unique<mp::Crowd>(lib, layout, p, con);
            }),
@@ -277,7 +279,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
            py::arg("goal_detour"), py::arg("avoid_stride"), py::arg("blend_halflife"), py::arg("measure"),
            py::arg("threads"), py::arg("contact_height"), py::arg("contact_speed"),
            py::arg("props") = std::vector<PropTuple>{}, py::arg("stay_seconds") = 3.0, py::arg("connect") = py::dict(),
-           py::arg("prop_attraction") = 4)
+           py::arg("prop_attraction") = 4, py::arg("connect_cache") = py::none())
       .def_property_readonly("characters", &mp::Crowd::characters)
       .def_property_readonly("joints", &mp::Crowd::joints)
       .def_property_readonly("fps", &mp::Crowd::fps)
@@ -358,9 +360,9 @@ MP_BINDINGS_ORDERED(runtime_walk, 62) {
   m.def("layout_random_walk", [](const mp::Library& lib, py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
                                  py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches, double x0,
                                  double y0, const std::vector<PropTuple>& props, std::int64_t transitions, std::uint64_t seed,
-                                 const py::dict& connect) {
+                                 const py::dict& connect, const py::object& connect_cache) {
     mp::Layout layout = make_layout(types, patches, x0, y0, props);
-    mp::PropConnector con = make_connector(connect);
+    mp::PropConnector con = make_connector(connect, connect_cache);
     py::gil_scoped_release release;
     mp::World world(lib, layout, con);
     mp::RandomWalkStats st = mp::random_walk(world, transitions, seed);
@@ -368,6 +370,7 @@ MP_BINDINGS_ORDERED(runtime_walk, 62) {
     return walk_dict(world, st);
   }, py::arg("library"), py::arg("types"), py::arg("patches"), py::arg("x0"), py::arg("y0"), py::arg("props"),
      py::arg("transitions"), py::arg("seed") = 1, py::arg("connect") = py::dict(),
+     py::arg("connect_cache") = py::none(),
      "Random walk over a layout's graph (tiles, bridges, prop patches) without synthesis: counts per patch and prop.");
 }
 

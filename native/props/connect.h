@@ -26,9 +26,10 @@
 // distance relative to the threshold).
 //
 // A function of its inputs (fast enough to run on every move:
-// docs/props.md gives the measured times); the only state kept between
-// calls is a cache of each floor tile's spatial index and of the library
-// motion's joint positions (clear_connect_cache).
+// docs/props.md gives the measured times). What is worth keeping between
+// calls (each floor tile's spatial index, the library motion's joint
+// positions) lives in a ConnectCache the caller owns and passes in
+// (props/connect_cache.h); nothing is process-wide.
 #include <vector>
 
 #include "library/patch.h"
@@ -36,6 +37,8 @@
 #include "runtime/prop_links.h"
 
 namespace mp::props {
+
+class ConnectCache;  // props/connect_cache.h
 
 struct ConnectParams {
   // Linear edit model of the tile builder (build/tile_params.h): a bridge of
@@ -99,6 +102,10 @@ struct ConnectParams {
 // skeleton (portal pose frames outside the motion), a prop that does not
 // lie on the layout's floor; and for bad parameters. The layout is
 // validated (Layout::validate).
+// `cache` keeps the tile indexes and the joint-position table for the next
+// call (one per thread); the overload without one builds them for this call.
+PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInstance& inst, const ConnectParams& params,
+                       ConnectCache& cache);
 PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInstance& inst,
                        const ConnectParams& params = {});
 
@@ -111,13 +118,5 @@ std::vector<PlacedPart> place_parts(const Library& lib, const PropInstance& inst
 std::vector<int> cell_masks(const Layout& layout);
 
 void validate_connect_params(const ConnectParams& p);
-
-// connect_prop keeps a spatial index of each floor tile's samples
-// (props/connect_index.h: building it reads and sorts every sample, ~0.4 s for the
-// Bandai walk tile; searching it per placement a few ms) and the joint
-// positions of every library frame (props/frame_positions.h) between calls.
-// The caches recognise a tile or motion by its arrays and a fingerprint of
-// their contents; call this after editing one in place.
-void clear_connect_cache();
 
 }  // namespace mp::props

@@ -15,8 +15,10 @@ double PlacedBox::footprint_distance(double X, double Y) const {
   return std::sqrt(du * du + dv * dv);
 }
 
-JointClearance::JointClearance(const LibraryMotion& motion, std::vector<PlacedBox> boxes, double margin)
-    : table_(frame_positions(motion)), boxes_(std::move(boxes)), margin_(margin) {
+JointClearance::JointClearance(std::shared_ptr<const FramePositions> table, std::vector<PlacedBox> boxes,
+                               double margin)
+    : table_(std::move(table)), boxes_(std::move(boxes)), margin_(margin) {
+  require(table_ != nullptr, "connect: no joint-position table");
   require(std::isfinite(margin) && margin >= 0, "connect: joint_clearance must be finite and >= 0");
   for (float r : table_->reach) max_reach_ = std::max(max_reach_, static_cast<double>(r));
 }

@@ -23,8 +23,9 @@ struct PlacedBox {
 
 class JointClearance {
  public:
+  // `table`: the joint positions of the library's frames (a ConnectCache's);
   // `margin`: how far every joint must stay outside every box [m] (>= 0).
-  JointClearance(const LibraryMotion& motion, std::vector<PlacedBox> boxes, double margin);
+  JointClearance(std::shared_ptr<const FramePositions> table, std::vector<PlacedBox> boxes, double margin);
 
   // True when no joint of frame `f`, placed with its pelvis ground point at
   // world (X, Y) and heading yaw, comes within the margin of any box. Feet

@@ -2,10 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
-#include <mutex>
-
-#include "props/fingerprint.h"
 
 #include "common/error.h"
 
@@ -114,77 +110,6 @@ TileIndex::TileIndex(const Patch& tile) {
 size_t TileIndex::bytes() const {
   return (begin_.size() + conn_begin_.size() + conns_.size()) * 4 + recs_.size() * sizeof(Rec) + xy_.size() * 4 +
          total_.size() * 4 + frames_.size() * 4;
-}
-
-namespace {
-
-struct Key {
-  const void* patch;
-  const void* samples;
-  const void* connections;
-  size_t sample_count, connection_count;
-  std::uint64_t hash;
-  bool operator==(const Key& o) const {
-    return patch == o.patch && samples == o.samples && connections == o.connections &&
-           sample_count == o.sample_count && connection_count == o.connection_count && hash == o.hash;
-  }
-};
-
-// A 64-bit mix over a stride of the samples and connections (and the sizes).
-std::uint64_t fingerprint(const Patch& t) {
-  Fingerprint fp;
-  auto mix = [&](std::uint64_t v) { fp.mix(v); };
-  auto bits = &Fingerprint::bits;
-  const size_t S = t.samples.size(), K = t.connections.size();
-  mix(S);
-  mix(K);
-  mix(bits(t.size_x));
-  auto sample = [&](size_t i) {
-    const RootSample& r = t.samples[i];
-    mix(static_cast<std::uint64_t>(static_cast<std::uint32_t>(r.frame)) << 32 | bits(r.x));
-    mix(bits(r.y) << 32 | bits(r.yaw));
-  };
-  for (size_t i = 0; i < S; i += 61) sample(i);
-  if (S) sample(S - 1);
-  for (size_t k = 0; k < K; k += 7)
-    mix(static_cast<std::uint64_t>(static_cast<std::uint32_t>(t.connections[k].first_sample)) << 32 |
-        static_cast<std::uint32_t>(t.connections[k].sample_count));
-  return fp.value();
-}
-
-std::mutex cache_mutex;
-std::vector<std::pair<Key, std::shared_ptr<const TileIndex>>>& cache() {
-  static std::vector<std::pair<Key, std::shared_ptr<const TileIndex>>> c;
-  return c;
-}
-constexpr size_t kCacheEntries = 2;  // tiles kept (a layout uses one or two; ~50 MB each for the Bandai walk)
-
-}  // namespace
-
-std::shared_ptr<const TileIndex> tile_index(const Patch& tile) {
-  const Key key{&tile, tile.samples.data(), tile.connections.data(), tile.samples.size(), tile.connections.size(),
-                fingerprint(tile)};
-  {
-    std::lock_guard<std::mutex> lock(cache_mutex);
-    auto& c = cache();
-    for (size_t i = 0; i < c.size(); ++i)
-      if (c[i].first == key) {
-        auto found = c[i].second;
-        std::rotate(c.begin(), c.begin() + static_cast<long>(i), c.begin() + static_cast<long>(i) + 1);  // most recent first
-        return found;
-      }
-  }
-  auto built = std::make_shared<const TileIndex>(tile);
-  std::lock_guard<std::mutex> lock(cache_mutex);
-  auto& c = cache();
-  c.insert(c.begin(), {key, built});
-  if (c.size() > kCacheEntries) c.resize(kCacheEntries);
-  return built;
-}
-
-void clear_tile_index_cache() {
-  std::lock_guard<std::mutex> lock(cache_mutex);
-  cache().clear();
 }
 
 }  // namespace mp::props

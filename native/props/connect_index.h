@@ -2,13 +2,13 @@
 // The spatial index connect_prop (connect.h) searches floor tile samples
 // with: every root sample of every connection of one tile, binned on a grid
 // over the tile (samples that stray outside it land in the border bins), with
-// the root arc length from the connection's first sample. Built once per
-// tile per call in one pass over the samples.
+// the root arc length from the connection's first sample. Building it reads
+// every sample of the tile (3.2 M for the Bandai walk tile, ~0.4 s);
+// searching it for one placement a few percent of them, so callers keep it
+// in a ConnectCache (props/connect_cache.h) between calls.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <map>
-#include <memory>
 #include <vector>
 
 #include "library/patch.h"
@@ -120,31 +120,6 @@ class TileIndex {
   std::vector<std::int32_t> conns_;
   std::vector<float> total_;              // per connection: arc length first -> last sample
   std::vector<std::int32_t> frames_;      // distinct frames played
-};
-
-// The index of a tile, shared between calls: building it reads every
-// sample of the tile (3.2 M for the Bandai walk tile, ~0.4 s), searching it
-// for one placement a few percent of them. Kept in a small process-wide
-// cache keyed by the tile's identity and a fingerprint of its contents
-// (addresses and sizes of its arrays, a strided hash of its samples and
-// connections), so moving a prop re-uses it; a tile edited in place under
-// the same arrays and sizes must call clear_tile_index_cache(). Thread-safe.
-std::shared_ptr<const TileIndex> tile_index(const Patch& tile);
-void clear_tile_index_cache();
-
-// Indexes for one call (each looked up once).
-class TileIndexCache {
- public:
-  explicit TileIndexCache(const Library& lib) : lib_(&lib) {}
-  const TileIndex& get(int patch) {
-    auto it = map_.find(patch);
-    if (it == map_.end()) it = map_.emplace(patch, tile_index(lib_->patches[static_cast<size_t>(patch)])).first;
-    return *it->second;
-  }
-
- private:
-  const Library* lib_;
-  std::map<int, std::shared_ptr<const TileIndex>> map_;
 };
 
 }  // namespace mp::props

@@ -4,10 +4,6 @@
 #include <cmath>
 #include <cstdint>
 #include <numeric>
-#include <cstring>
-#include <mutex>
-
-#include "props/fingerprint.h"
 
 #include "motion/quat.h"
 
@@ -67,55 +63,8 @@ FramePositions compute_frame_positions(const LibraryMotion& m) {
   return out;
 }
 
-namespace {
-
-struct Key {
-  const void* rotations;
-  const void* roots;
-  size_t rotation_count, root_count;
-  std::uint64_t hash;
-  bool operator==(const Key& o) const {
-    return rotations == o.rotations && roots == o.roots && rotation_count == o.rotation_count &&
-           root_count == o.root_count && hash == o.hash;
-  }
-};
-
-std::uint64_t fingerprint(const LibraryMotion& m) {
-  Fingerprint fp;
-  auto mix = [&](std::uint64_t v) { fp.mix(v); };
-  auto bits = &Fingerprint::bits;
-  mix(static_cast<std::uint64_t>(m.skeleton.size()));
-  for (const Joint& j : m.skeleton.joints) {
-    mix(static_cast<std::uint64_t>(static_cast<std::uint32_t>(j.parent)));
-    for (int k = 0; k < 3; ++k) mix(bits(static_cast<float>(j.offset[k])));
-  }
-  for (size_t i = 0; i < m.rotations.size(); i += 97) mix(bits(m.rotations[i]));
-  for (size_t i = 0; i < m.root_offsets.size(); i += 31) mix(bits(m.root_offsets[i]));
-  return fp.value();
-}
-
-std::mutex cache_mutex;
-Key cached_key{nullptr, nullptr, 0, 0, 0};
-std::shared_ptr<const FramePositions> cached;
-
-}  // namespace
-
-std::shared_ptr<const FramePositions> frame_positions(const LibraryMotion& m) {
-  const Key key{m.rotations.data(), m.root_offsets.data(), m.rotations.size(), m.root_offsets.size(), fingerprint(m)};
-  {
-    std::lock_guard<std::mutex> lock(cache_mutex);
-    if (cached && cached_key == key) return cached;
-  }
-  auto built = std::make_shared<const FramePositions>(compute_frame_positions(m));
-  std::lock_guard<std::mutex> lock(cache_mutex);
-  cached_key = key;
-  cached = built;
-  return built;
-}
-
-void clear_frame_positions_cache() {
-  std::lock_guard<std::mutex> lock(cache_mutex);
-  cached.reset();
+size_t FramePositions::bytes() const {
+  return (xyz.size() + reach.size() + bounds.size()) * sizeof(float) + low_first.size() * sizeof(int);
 }
 
 }  // namespace mp::props

@@ -1,12 +1,11 @@
 #pragma once
 // Joint positions of every LibraryMotion frame in its pelvis ground frame
 // (forward kinematics from the root offset with the skeleton's rest
-// offsets), for connect_prop's positions pose metric (connect.h). Computing
-// them reads the whole motion (~20 ms for the Bandai walk library), so the
-// table is kept between calls in a one-entry process-wide cache, recognised
-// by the motion's arrays and a fingerprint of their contents
-// (clear_frame_positions_cache() after editing a motion in place).
-#include <memory>
+// offsets), for connect_prop's positions pose metric and whole-body test
+// (connect.h). Computing them reads the whole motion (~20 ms for the Bandai
+// walk library), so callers keep the table in a ConnectCache
+// (props/connect_cache.h) between calls.
+#include <cstddef>
 #include <vector>
 
 #include "library/patch.h"
@@ -26,11 +25,10 @@ struct FramePositions {
   // Joints ordered by their mean height over all frames, lowest first (the
   // feet), so clearance tests meet the likeliest offender first.
   std::vector<int> low_first;
+  size_t bytes() const;
   const float* frame(int f) const { return xyz.data() + static_cast<size_t>(f) * static_cast<size_t>(joints) * 3; }
 };
 
 FramePositions compute_frame_positions(const LibraryMotion& m);
-std::shared_ptr<const FramePositions> frame_positions(const LibraryMotion& m);
-void clear_frame_positions_cache();
 
 }  // namespace mp::props

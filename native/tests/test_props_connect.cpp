@@ -17,6 +17,7 @@
 #include "library/library_file.h"
 #include "motion/quat.h"
 #include "props/connect.h"
+#include "props/connect_cache.h"
 #include "props/connect_report.h"
 #include "stick_figure.h"
 
@@ -342,6 +343,51 @@ TEST(single_prop_bridges_land_on_the_portals) {
   std::set<std::tuple<int, int, int, int>> keys;
   for (const Bridge& b : L.bridges)
     if (b.into_patch) CHECK(keys.insert({b.cell, b.tile_entry, b.part, b.portal}).second);
+}
+
+// The cache is the caller's: results with one are those without, it keeps
+// one index per tile and one joint table, a tile edited into new arrays is
+// not mistaken for the cached one, and clear() empties it.
+TEST(caller_owned_cache_changes_nothing_but_time) {
+  Library lib = test_library();
+  const Layout layout = test_layout();
+  PropInstance inst;
+  inst.name = "hurdle B";
+  inst.patch = 1;
+  inst.x = 2.3;
+  inst.y = 2.2;
+  inst.yaw = 0.4;
+  auto same = [](const PropLinks& a, const PropLinks& b) {
+    if (a.bridges.size() != b.bridges.size() || a.blocked_conn != b.blocked_conn || a.blocked_cell != b.blocked_cell)
+      return false;
+    for (size_t i = 0; i < a.bridges.size(); ++i) {
+      const Bridge &x = a.bridges[i], &y = b.bridges[i];
+      if (x.tile_conn != y.tile_conn || x.cell != y.cell || x.samples.size() != y.samples.size()) return false;
+      for (size_t k = 0; k < x.samples.size(); ++k)
+        if (x.samples[k].x != y.samples[k].x || x.samples[k].y != y.samples[k].y) return false;
+    }
+    return true;
+  };
+  pp::ConnectCache cache;
+  CHECK(cache.tile_count() == 0 && cache.bytes() == 0);
+  const PropLinks alone = pp::connect_prop(lib, layout, inst);
+  const PropLinks first = pp::connect_prop(lib, layout, inst, {}, cache);
+  CHECK(cache.tile_count() == 1 && cache.bytes() > 0);
+  const PropLinks again = pp::connect_prop(lib, layout, inst, {}, cache);
+  CHECK(cache.tile_count() == 1);
+  CHECK(same(alone, first) && same(first, again));
+  // Shift every tile sample 4 cm into new arrays: a stale index would keep
+  // the old cuts.
+  std::vector<RootSample> moved = lib.patches[0].samples;
+  for (RootSample& r : moved) r.x += 0.04f;
+  lib.patches[0].samples = std::move(moved);
+  const PropLinks fresh = pp::connect_prop(lib, layout, inst);
+  const PropLinks cached = pp::connect_prop(lib, layout, inst, {}, cache);
+  CHECK(same(fresh, cached));
+  CHECK(!same(first, cached));
+  CHECK(cache.tile_count() == 2);
+  cache.clear();
+  CHECK(cache.tile_count() == 0 && cache.bytes() == 0);
 }
 
 TEST(many_placements_keep_every_property) {

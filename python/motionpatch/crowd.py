@@ -160,6 +160,8 @@ class Crowd:
       whether to head for it. The layout's props are joined to the floor on construction
       (props connect; `connect` = ConnectParams fields such as
       pose_threshold, docs/props.md) and played like tiles; see prop_stats().
+      connect_cache: a `_core.props.ConnectCache` to keep the floor tile
+      indexes in between crowds and calls (default: the crowd's own).
     """
 
     def __init__(self, library, layout: Layout, characters: int = 10, seed: int = 0, avoidance_radius: float = 0.4,
@@ -167,7 +169,8 @@ class Crowd:
                  spawn_cells: Optional[Sequence[Tuple[int, int]]] = None, *, blend_halflife: float = 0.07,
                  measure: bool = True, threads: int = 1, goal_detour: int = 1, avoid_stride: int = 2,
                  encounter_radius: Optional[float] = None, contact_height: float = 0.03, contact_speed: float = 1.0,
-                 stay_seconds: float = 3.0, prop_attraction: int = 4, connect: Optional[dict] = None):
+                 stay_seconds: float = 3.0, prop_attraction: int = 4, connect: Optional[dict] = None,
+                 connect_cache=None):
         if not isinstance(layout, Layout):
             raise MotionPatchError("layout must be a motionpatch.Layout")
         if behaviour not in BEHAVIOURS:
@@ -213,7 +216,7 @@ class Crowd:
             float(avoidance_radius), -1.0 if encounter_radius is None else float(encounter_radius), behaviour,
             goal_cell, spawn, int(goal_detour), int(avoid_stride), float(blend_halflife), bool(measure), int(threads),
             float(contact_height), float(contact_speed), layout.resolve_props(library), float(stay_seconds),
-            dict(connect or {}), int(prop_attraction))
+            dict(connect or {}), int(prop_attraction), connect_cache)
         motion = library.motion
         self.fps = float(motion.fps)
         self.joint_names = list(motion.joint_names)
@@ -322,18 +325,18 @@ class Crowd:
 
 
 def layout_random_walk(library, layout: Layout, transitions: int = 1000000, seed: int = 1,
-                       connect: Optional[dict] = None) -> dict:
+                       connect: Optional[dict] = None, connect_cache=None) -> dict:
     """Random walk over a layout's whole graph (tile connections, bridges,
     prop patches) without synthesis: counts of dead ends (must be 0), moves
     per kind, transitions per patch and per prop, row crossings per direction
-    (docs/runtime.md "Layout random walk")."""
+    (docs/runtime.md "Layout random walk"). connect_cache: as for Crowd."""
     if not isinstance(layout, Layout):
         raise MotionPatchError("layout must be a motionpatch.Layout")
     transitions = whole_number(transitions, "transitions", 0, 1 << 62)
     seed = whole_number(seed, "seed", 0, SEED_MAX)
     return _core.layout_random_walk(library, layout.types, layout.resolve_tiles(library), layout.origin[0],
                                     layout.origin[1], layout.resolve_props(library), int(transitions), int(seed),
-                                    dict(connect or {}))
+                                    dict(connect or {}), connect_cache)
 
 
 def parse_connect_options(items) -> dict:

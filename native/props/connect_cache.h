@@ -1,0 +1,66 @@
+#pragma once
+// What connect_prop (connect.h) keeps between calls, owned by the caller
+// (like a navigation query object): the spatial index of each floor tile's
+// samples (props/connect_index.h: building it reads and sorts every sample,
+// ~0.4 s for the Bandai walk tile) and the joint positions of every library
+// frame (props/frame_positions.h, ~20 ms). Nothing is process-wide: a caller
+// that connects props repeatedly (a World, the layout editor, a benchmark)
+// holds one ConnectCache and passes it to every call; a call without one
+// builds what it needs and forgets it.
+//
+// Entries are recognised by their arrays (address and size) and a
+// fingerprint of their contents (props/fingerprint.h), so a tile or motion
+// replaced by another is never mistaken for the cached one; one edited in
+// place under the same arrays must call clear(). Not thread-safe: one cache
+// per thread (or a lock around it), as a query object.
+#include <cstdint>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include "library/patch.h"
+#include "props/connect_index.h"
+#include "props/frame_positions.h"
+
+namespace mp::props {
+
+class ConnectCache {
+ public:
+  // Tiles kept (a layout uses one or two; ~80 MB each for the Bandai walk
+  // tile): the least recently used is dropped beyond this.
+  static constexpr size_t kTileEntries = 2;
+
+  // The index of `tile`, built on first use.
+  std::shared_ptr<const TileIndex> tile_index(const Patch& tile);
+  // The joint-position table of `motion` (one motion kept).
+  std::shared_ptr<const FramePositions> frame_positions(const LibraryMotion& motion);
+  // Forget everything (after editing a tile or motion in place).
+  void clear();
+  // Memory held by the cached tile indexes and frame table [bytes].
+  size_t bytes() const;
+  size_t tile_count() const { return tiles_.size(); }
+
+ private:
+  struct TileKey {
+    const void* patch;
+    const void* samples;
+    const void* connections;
+    size_t sample_count, connection_count;
+    std::uint64_t hash;
+    bool operator==(const TileKey& o) const;
+  };
+  struct MotionKey {
+    const void* rotations = nullptr;
+    const void* roots = nullptr;
+    size_t rotation_count = 0, root_count = 0;
+    std::uint64_t hash = 0;
+    bool operator==(const MotionKey& o) const;
+  };
+  static TileKey key_of(const Patch& tile);
+  static MotionKey key_of(const LibraryMotion& motion);
+  std::vector<std::pair<TileKey, std::shared_ptr<const TileIndex>>> tiles_;  // most recent first
+  MotionKey motion_key_;
+  std::shared_ptr<const FramePositions> motion_;
+};
+
+}  // namespace mp::props
