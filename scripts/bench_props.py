@@ -134,48 +134,88 @@ def connect_library(path: str | None):
     return props_fixtures.build_props_library(tile, db, m)[0]
 
 
-def bench_connect(path: str | None = None, placements: int = 40) -> None:
-    """connect_prop per random placement (position in the middle of an 8 x 8
-    floor, any yaw) of the seat, box, hurdle and a row of 2 middles: median
-    and max, after the first call (which builds the tile's index, cached)."""
+PROPS = [("seat (sit_box)", "sit_box", 0), ("box (climb_box)", "climb_box", 0),
+         ("obstacle (hurdle)", "hurdle", 0), ("row, 2 middles", "hurdles.lower", 2)]
+
+
+def time_connect(lib, placements: int) -> dict:
+    """label -> per-placement CPU times [s] (connect_prop runs on the calling
+    thread), wall times and counts of connect_prop at the defaults, on the
+    same random placements for any build (seeded)."""
     import numpy as np
     from motionpatch import _core
-    lib = connect_library(path)
     names = [p.name for p in lib.patches]
-    tile = lib.patch(0)
     types, tiles = np.ones((8, 8), np.uint8), np.zeros((8, 8), np.int32)
     params: dict = {}  # the defaults (positions metric, 0.2 m, widening, joint clearance 0.02 m)
     if hasattr(_core.props, "ConnectCache"):  # the caller's cache (an older build kept a process-wide one)
         params["cache"] = _core.props.ConnectCache()
     t = time.perf_counter()
     _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("warm", names.index("sit_box"), 6.4, 6.4, 0.0), **params)
-    first = time.perf_counter() - t
-    print(f"\nconnect_prop on the real merged library: tile {len(tile.entries)} entries, {len(tile.connections)} "
-          f"connections, {len(tile.samples)} samples; first call (builds the tile index) {1000 * first:.0f} ms")
-    print("prop | placements | median ms | max ms | bridges in (median) | bridges out (median) | blocked (median) | "
-          "widened | not joined")
+    out = {"first": time.perf_counter() - t}
     rng = np.random.default_rng(3)
-    for label, name, periods in [("seat (sit_box)", "sit_box", 0), ("box (climb_box)", "climb_box", 0),
-                                 ("obstacle (hurdle)", "hurdle", 0), ("row, 2 middles", "hurdles.lower", 2)]:
+    for label, name, periods in PROPS:
         k = names.index(name)
-        times, n_in, n_out, n_blocked = [], [], [], []
-        widened = unjoined = 0
+        row = {"times": [], "wall": [], "in": [], "out": [], "blocked": [], "widened": 0, "unjoined": 0}
         for _ in range(placements):
             yaw = rng.uniform(-np.pi, np.pi)
             x, y = rng.uniform(4.5, 8.3), rng.uniform(4.5, 8.3)
             if periods:  # keep the row on the floor
                 x, y = 6.4 - 3.0 * np.cos(yaw), 6.4 - 3.0 * np.sin(yaw)
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.thread_time()
             d = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), (name, k, x, y, yaw, periods), **params)
-            times.append(time.perf_counter() - t)
-            n_in.append(int(d["bridge_into"].sum()))
-            n_out.append(int((~d["bridge_into"]).sum()))
-            n_blocked.append(len(d["blocked"]))
+            row["times"].append(time.thread_time() - c)  # CPU time: steadier than wall time on a shared machine
+            row["wall"].append(time.perf_counter() - t)
+            row["in"].append(int(d["bridge_into"].sum()))
+            row["out"].append(int((~d["bridge_into"]).sum()))
+            row["blocked"].append(len(d["blocked"]))
             rep = d["report"]
-            widened += rep["into"]["widen_steps"] > 0 or rep["out"]["widen_steps"] > 0
-            unjoined += bool(rep["problem"])
-        print(f"{label} | {placements} | {1000 * np.median(times):.1f} | {1000 * max(times):.1f} | "
-              f"{int(np.median(n_in))} | {int(np.median(n_out))} | {int(np.median(n_blocked))} | {widened} | {unjoined}")
+            row["widened"] += int(rep["into"]["widen_steps"] > 0 or rep["out"]["widen_steps"] > 0)
+            row["unjoined"] += int(bool(rep["problem"]))
+        out[label] = row
+    return out
+
+
+def baseline_times(path: str, baseline: str, placements: int) -> dict:
+    """time_connect of another build (its package folder on PYTHONPATH), in a
+    subprocess on the same library file and placements."""
+    import json
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, PYTHONPATH=baseline)
+    r = subprocess.run([sys.executable, __file__, "--only-connect", "--library", path, "--placements", str(placements),
+                        "--emit-json"], env=env, capture_output=True, text=True, check=True)
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def bench_connect(path: str | None = None, placements: int = 40, baseline: str | None = None) -> None:
+    """connect_prop per random placement (position in the middle of an 8 x 8
+    floor, any yaw) of the seat, box, hurdle and a row of 2 middles: median
+    and max, after the first call (which builds the tile's index, cached).
+    With `baseline` (another build's package folder) the same placements are
+    timed with it first, in a subprocess, and the table gives the ratio."""
+    import numpy as np
+    lib = connect_library(path)
+    if baseline and not path:
+        raise SystemExit("--baseline needs --library (both builds read the same file)")
+    base = baseline_times(path, baseline, placements) if baseline else None
+    got = time_connect(lib, placements)
+    tile = lib.patch(0)
+    print(f"\nconnect_prop on the real merged library: tile {len(tile.entries)} entries, {len(tile.connections)} "
+          f"connections, {len(tile.samples)} samples; first call (builds the tile index) {1000 * got['first']:.0f} ms")
+    head = "prop | placements | median CPU ms | max CPU ms | median wall ms | bridges in (median) | " \
+           "bridges out (median) | blocked (median) | widened | not joined"
+    print(head + (" | baseline median CPU ms | baseline max CPU ms | speed-up (median) | speed-up (max)" if base else ""))
+    for label, _, _ in PROPS:
+        r = got[label]
+        med, top = 1000 * np.median(r["times"]), 1000 * max(r["times"])
+        line = (f"{label} | {placements} | {med:.1f} | {top:.1f} | {1000 * np.median(r['wall']):.1f} | "
+                f"{int(np.median(r['in']))} | "
+                f"{int(np.median(r['out']))} | {int(np.median(r['blocked']))} | {r['widened']} | {r['unjoined']}")
+        if base:
+            bm, bt = 1000 * np.median(base[label]["times"]), 1000 * max(base[label]["times"])
+            line += f" | {bm:.1f} | {bt:.1f} | {bm / med:.2f}x | {bt / top:.2f}x"
+        print(line)
 
 
 if __name__ == "__main__":
@@ -183,7 +223,14 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--library", help="a saved merged library for the connect timing (default: build it, ~100 s)")
     ap.add_argument("--only-connect", action="store_true", help="only the connect timing")
+    ap.add_argument("--placements", type=int, default=40, help="placements per prop (default 40)")
+    ap.add_argument("--baseline", help="another build's package folder (PYTHONPATH) to time on the same placements")
+    ap.add_argument("--emit-json", action="store_true", help=argparse.SUPPRESS)  # baseline_times' subprocess
     args = ap.parse_args()
-    if not args.only_connect:
-        bench_placement()
-    bench_connect(args.library)
+    if args.emit_json:
+        import json
+        print(json.dumps(time_connect(connect_library(args.library), args.placements)))
+    else:
+        if not args.only_connect:
+            bench_placement()
+        bench_connect(args.library, args.placements, args.baseline)

@@ -571,3 +571,70 @@ def test_check_and_simulate_say_why_a_prop_cannot_be_joined(lib, tmp_path):
     r = run_cli("simulate", "--library", path, "--layout", lay, "--characters", 2, "--seconds", 0.5, "--json")
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["warnings"] == [] and "warning" not in r.stderr
+
+
+def test_check_and_simulate_name_props_joined_but_out_of_reach(lib, tmp_path):
+    """A prop with bridges both ways is still of no use when every bridge
+    starts on forbidden floor, or when nobody may choose it (use probability
+    0): check and simulate name it and say why (they only warned about props
+    with no bridge before); the same prop on walkable floor is reachable and
+    crowds use it."""
+    import json
+    from motionpatch import props_connect
+    from motionpatch.crowd import layout_random_walk
+    path = tmp_path / "props.mpl"
+    lib.save(str(path))
+    layout = motionpatch.Layout.grid(W, H)
+    layout.add_prop("box A", "climb_box", 4.9, 4.6, 0.7)
+    open_walk = layout_random_walk(lib, layout, transitions=20000, seed=1)["props"][0]
+    assert open_walk["reachable"] and open_walk["reach"]["in_usable"] > 0 and open_walk["uses"] > 0
+    assert props_connect.unreachable([open_walk]) == []
+    for i in range(2, W):
+        for j in range(H):
+            layout.set_cell(i, j, "forbidden")
+    walk = layout_random_walk(lib, layout, transitions=20000, seed=1)["props"][0]
+    assert walk["bridges_in"] > 0 and walk["bridges_out"] > 0  # joined, as before
+    assert not walk["reachable"] and walk["uses"] == 0
+    assert walk["reach"]["in_forbidden"] == walk["bridges_in"] and walk["reach"]["in_usable"] == 0
+    lay = tmp_path / "layout.json"
+    lay.write_text(json.dumps(layout.to_json()))
+    r = run_cli("check", path, "--layout", lay, "--random-walk", 2000)
+    assert r.returncode == 1
+    assert "prop 'box A' cannot be reached: none of its" in r.stdout and "start on forbidden cells" in r.stdout
+    assert "what would help: make the cells around the prop walkable" in r.stdout
+    r = run_cli("simulate", "--library", path, "--layout", lay, "--characters", 2, "--seconds", 0.5, "--json")
+    assert "warning: prop 'box A' cannot be reached" in r.stderr
+    assert any("start on forbidden cells" in w for w in json.loads(r.stdout)["warnings"])
+    shy = motionpatch.Layout.grid(W, H)
+    shy.add_prop("box B", "climb_box", 4.9, 4.6, 0.7, use_probability=0.0)
+    stats = motionpatch.Crowd(lib, shy, characters=2).prop_stats()
+    msgs = [props_connect.unreachable_message(u) for u in props_connect.unreachable(stats)]
+    assert msgs == ["prop 'box B' will never be used: its use probability is 0 (placed at 4.90, 4.60); "
+                    "what would help: set a use probability above 0"]
+
+
+def test_connect_cache_is_the_callers(lib):
+    """The connect step keeps nothing between calls by itself: a caller's
+    ConnectCache holds the tile index and the joint table (one tile here),
+    gives the same links as a call without one, and is emptied by clear();
+    a crowd and a layout walk take one too."""
+    from motionpatch.crowd import layout_random_walk
+    types, tiles = layout_arrays()
+    k = patch_index(lib, "hurdle")
+    inst = ("h", k, 4.4, 4.1, 0.3, 0)
+    cache = _core.props.ConnectCache()
+    assert cache.tiles == 0 and cache.bytes == 0
+    alone = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), inst)
+    cached = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), inst, cache=cache)
+    again = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), inst, cache=cache)
+    assert cache.tiles == 1 and cache.bytes > 10_000_000  # the walk tile's index and the frame table
+    for key in ("bridge_cell", "bridge_tile_conn", "sample_frame", "sample_pose", "blocked"):
+        assert np.array_equal(alone[key], cached[key]) and np.array_equal(cached[key], again[key])
+    cache.clear()
+    assert cache.tiles == 0 and cache.bytes == 0
+    layout = motionpatch.Layout.grid(W, H)
+    layout.add_prop("h", "hurdle", 4.4, 4.1, 0.3)
+    walk = layout_random_walk(lib, layout, transitions=2000, connect_cache=cache)
+    assert cache.tiles == 1 and walk["props"][0]["bridges_in"] == int(alone["bridge_into"].sum())
+    with pytest.raises(motionpatch.MotionPatchError, match="cache must be a motionpatch._core.props.ConnectCache"):
+        _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), inst, cache="not a cache")

@@ -361,7 +361,7 @@ MP_BINDINGS(props) {
     std::shared_ptr<mp::bindings::SharedConnectCache> cache;
     for (auto item : kw) {
       if (py::str(item.first).cast<std::string>() == "cache") {
-        if (!item.second.is_none()) cache = item.second.cast<std::shared_ptr<mp::bindings::SharedConnectCache>>();
+        cache = mp::bindings::connect_cache_from(item.second, "connect_prop: cache");
       } else {
         options[item.first] = item.second;
       }

@@ -15,6 +15,7 @@
 #include "common/error.h"
 #include "io/exr_image.h"
 #include "props/connect.h"
+#include "runtime/prop_reach.h"
 #include "runtime/crowd.h"
 #include "runtime/random_walk.h"
 
@@ -43,9 +44,7 @@ std::vector<mp::PropInstance> make_props(const std::vector<PropTuple>& props) {
 // `cache`: a props.ConnectCache or None (the connector's own).
 mp::PropConnector make_connector(const py::dict& options, const py::object& cache) {
   const mp::props::ConnectParams p = mp::bindings::connect_params_from(options);
-  std::shared_ptr<mp::bindings::SharedConnectCache> shared;
-  if (!cache.is_none()) shared = cache.cast<std::shared_ptr<mp::bindings::SharedConnectCache>>();
-  return mp::bindings::make_prop_connector(p, shared);
+  return mp::bindings::make_prop_connector(p, mp::bindings::connect_cache_from(cache, "connect_cache"));
 }
 
 mp::Layout make_layout(py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
@@ -54,6 +53,30 @@ mp::Layout make_layout(py::array_t<std::uint8_t, py::array::c_style | py::array:
   mp::Layout l = mp::bindings::layout_from_arrays(types, patches, x0, y0);
   l.props = make_props(props);
   return l;
+}
+
+// Whether anyone can use layout prop i (runtime/prop_reach.h) into d:
+// "reachable" and "reach" (the bridge counts by reason, problem, advice).
+void add_reach(const mp::World& w, int i, py::dict& d) {
+  const mp::PropReach r = mp::prop_reach(w, i);
+  py::dict e;
+  e["bridges_in"] = r.bridges_in;
+  e["in_usable"] = r.in_usable;
+  e["in_off_floor"] = r.in_off_floor;
+  e["in_forbidden"] = r.in_forbidden;
+  e["in_closed"] = r.in_closed;
+  e["in_unsafe_floor"] = r.in_unsafe_floor;
+  e["in_unsafe_entry"] = r.in_unsafe_entry;
+  e["bridges_out"] = r.bridges_out;
+  e["out_usable"] = r.out_usable;
+  e["out_nowhere"] = r.out_nowhere;
+  e["out_forbidden"] = r.out_forbidden;
+  e["out_unsafe"] = r.out_unsafe;
+  e["use_probability_zero"] = r.use_probability_zero;
+  e["problem"] = r.problem;
+  e["advice"] = r.advice;
+  d["reachable"] = r.usable();
+  d["reach"] = e;
 }
 
 py::list prop_stats_list(const mp::Crowd& c) {
@@ -83,6 +106,7 @@ py::list prop_stats_list(const mp::Crowd& c) {
     d["x"] = inst.x;
     d["y"] = inst.y;
     d["connect"] = mp::bindings::connect_report_dict(sl.links.report);
+    add_reach(w, i, d);
     out.append(d);
   }
   return out;
@@ -131,6 +155,7 @@ py::dict walk_dict(const mp::World& w, const mp::RandomWalkStats& st) {
     e["x"] = inst.x;
     e["y"] = inst.y;
     e["connect"] = mp::bindings::connect_report_dict(sl.links.report);
+    add_reach(w, i, e);
     e["uses"] = st.bridges_in[static_cast<size_t>(i)];
     e["exits"] = st.bridges_out[static_cast<size_t>(i)];
     e["patch_transitions"] = st.patch_moves[static_cast<size_t>(i)];

@@ -32,20 +32,30 @@ double JointClearance::depth(int f, double X, double Y, double yaw) const {
 }
 
 // Depth of a point inside a box grown by g: the distance to its nearest
-// face (> 0 inside); <= 0 outside.
+// face (> 0 inside); <= 0 outside. The worst joint's depth is the maximum
+// over joints of the smallest of six face distances; a joint is dropped as
+// soon as one of them (height first: most joints of a frame are above a
+// low box, or below a high one) cannot beat the worst so far (with
+// stop_at_first, cannot be > 0), so most joints cost two subtractions.
 double JointClearance::depth_impl(int f, double X, double Y, double yaw, bool stop_at_first) const {
   const double g = margin_;
   // A joint inside a footprint grown by g lies at most g * sqrt(2) (at a
   // corner) from the footprint itself.
   const double reach = table_->reach[static_cast<size_t>(f)] + g * std::sqrt(2.0);
   const float* p = table_->frame(f);
-  const double c = std::cos(yaw), s = std::sin(yaw);
-  double worst = -1e300;
   const float* fb = table_->bounds.data() + static_cast<size_t>(f) * 6;
+  double c = 0, s = 0;
+  bool turned = false;
+  double worst = -1e300;
   for (const PlacedBox& b : boxes_) {
     // The whole body is farther from this box than any joint reaches.
     if (b.footprint_distance(X, Y) > reach) continue;
     if (fb[2] > b.box.max_z + g || fb[5] < b.box.min_z - g) continue;  // all joints above or below it
+    if (!turned) {
+      c = std::cos(yaw);
+      s = std::sin(yaw);
+      turned = true;
+    }
     // The frame's joint bounds (a rectangle about the pelvis ground point),
     // placed and seen from the box: no overlap, no joint inside.
     double lo_u = 1e300, hi_u = -1e300, lo_v = 1e300, hi_v = -1e300;
@@ -58,14 +68,21 @@ double JointClearance::depth_impl(int f, double X, double Y, double yaw, bool st
       lo_v = std::min(lo_v, v);
       hi_v = std::max(hi_v, v);
     }
-    if (hi_u <= b.box.min_x - g || lo_u >= b.box.max_x + g || hi_v <= b.box.min_y - g || lo_v >= b.box.max_y + g)
-      continue;
+    const double x0 = b.box.min_x - g, x1 = b.box.max_x + g, y0 = b.box.min_y - g, y1 = b.box.max_y + g;
+    const double z0 = b.box.min_z - g, z1 = b.box.max_z + g;
+    if (hi_u <= x0 || lo_u >= x1 || hi_v <= y0 || lo_v >= y1) continue;
     for (int j : table_->low_first) {
-      const double px = p[3 * j], py = p[3 * j + 1], pz = p[3 * j + 2];
+      const double bar = stop_at_first ? 0.0 : worst;  // a joint must beat this to matter
+      const double pz = p[3 * j + 2];
+      const double dz = std::min(pz - z0, z1 - pz);
+      if (dz <= bar) continue;
+      const double px = p[3 * j], py = p[3 * j + 1];
       const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
-      const double u = b.c * wx + b.s * wy, v = -b.s * wx + b.c * wy;
-      const double d = std::min({u - (b.box.min_x - g), (b.box.max_x + g) - u, v - (b.box.min_y - g),
-                                 (b.box.max_y + g) - v, pz - (b.box.min_z - g), (b.box.max_z + g) - pz});
+      const double u = b.c * wx + b.s * wy;
+      const double du = std::min(u - x0, x1 - u);
+      if (du <= bar) continue;
+      const double v = -b.s * wx + b.c * wy;
+      const double d = std::min({du, std::min(v - y0, y1 - v), dz});
       if (d > worst) {
         worst = d;
         if (stop_at_first && d > 0) return d;

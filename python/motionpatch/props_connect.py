@@ -69,18 +69,27 @@ def bridge_list(links: dict) -> list:
 def unreachable(prop_entries: list) -> list:
     """The props of a crowd's or a layout walk's statistics (`Crowd.prop_stats()`,
     `layout_random_walk(...)["props"]`) that no character can use: no bridge
-    into the patch or none out of it. One dict per such prop: name, x, y,
-    problem (why, in words: which side, the closest pose found) and advice
-    (what would help), from the connect step's report."""
+    into the patch or none out of it (the connect step's report says why:
+    which side, the closest pose found), or bridges that all start or end
+    where nobody walks (forbidden or empty cells, closed sides, dead ends of
+    the floor), or a use probability of 0 (the world's "reach", native
+    runtime/prop_reach.h). One dict per such prop: name, x, y, problem (why,
+    in words) and advice (what would help)."""
     out = []
     for p in prop_entries:
-        if p["bridges_in"] > 0 and p["bridges_out"] > 0:
+        reach = p.get("reach") or {}
+        joined = p["bridges_in"] > 0 and p["bridges_out"] > 0
+        if joined and p.get("reachable", True):
             continue
         report = p.get("connect") or {}
-        problem = report.get("problem") or (
-            f"prop '{p['name']}' cannot be used: {p['bridges_in']} bridges in, {p['bridges_out']} out")
+        if joined:
+            problem, advice = reach.get("problem", ""), reach.get("advice", "")
+        else:
+            problem = report.get("problem") or (
+                f"prop '{p['name']}' cannot be used: {p['bridges_in']} bridges in, {p['bridges_out']} out")
+            advice = report.get("advice", "")
         out.append({"name": p["name"], "x": float(p.get("x", float("nan"))), "y": float(p.get("y", float("nan"))),
-                    "problem": problem, "advice": report.get("advice", "")})
+                    "problem": problem, "advice": advice})
     return out
 
 
