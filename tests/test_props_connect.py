@@ -602,6 +602,7 @@ def test_check_and_simulate_name_props_joined_but_out_of_reach(lib, tmp_path):
     assert r.returncode == 1
     assert "prop 'box A' cannot be reached: none of its" in r.stdout and "start on forbidden cells" in r.stdout
     assert "what would help: make the cells around the prop walkable" in r.stdout
+    assert "FAILED: 1 of 1 props are joined but no one can use them" in r.stdout
     r = run_cli("simulate", "--library", path, "--layout", lay, "--characters", 2, "--seconds", 0.5, "--json")
     assert "warning: prop 'box A' cannot be reached" in r.stderr
     assert any("start on forbidden cells" in w for w in json.loads(r.stdout)["warnings"])

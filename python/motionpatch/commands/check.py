@@ -52,7 +52,12 @@ def run_layout(args) -> int:
     if walk["dead_ends"]:
         reasons.append(f"{walk['dead_ends']} dead ends")
     if unjoined:
-        reasons.append(f"{len(unjoined)} of {len(walk['props'])} props cannot be joined to the floor")
+        joined = {p["name"] for p in walk["props"] if p["bridges_in"] > 0 and p["bridges_out"] > 0}
+        apart = sum(u["name"] not in joined for u in unjoined)
+        if apart:
+            reasons.append(f"{apart} of {len(walk['props'])} props cannot be joined to the floor")
+        if len(unjoined) > apart:
+            reasons.append(f"{len(unjoined) - apart} of {len(walk['props'])} props are joined but no one can use them")
     if unused:
         reasons.append("patches never used: " + ", ".join(unused))
     walk["failed_because"] = reasons
