@@ -7,6 +7,7 @@
 #include "check.h"
 #include "common/error.h"
 #include "runtime/crowd.h"
+#include "runtime/prop_reach.h"
 #include "runtime/random_walk.h"
 #include "runtime/world.h"
 #include "runtime_props_synthetic.h"
@@ -446,4 +447,42 @@ TEST(crowd_keeps_its_distance_round_a_busy_seat) {
                with_frames, with_uses);
   CHECK(with_uses >= 3);  // the seat is still used
   CHECK(with_frames <= 2 * bare_frames + 60);
+}
+
+// prop_reach (runtime/prop_reach.h): usable exactly when some safe floor
+// state offers a bridge in (World::prop_distance 0); bridges in that all
+// start on forbidden cells, and a use probability of 0, are named.
+TEST(prop_reach_names_props_no_one_can_use) {
+  int seat, row;
+  Library lib = mp_test::props_library(&seat, &row);
+  Layout L = plain_grid(4, 4);
+  L.props.push_back(seat_at(seat, 2.4, 2.4));
+  const PropLinks links = mp_test::seat_links(lib, L, L.props[0]);
+  {
+    const World w(lib, L, std::vector<PropLinks>{links});
+    const PropReach r = prop_reach(w, 0);
+    CHECK(r.usable() && r.problem.empty());
+    CHECK(r.in_usable > 0 && r.bridges_in == r.in_usable + r.in_off_floor + r.in_forbidden + r.in_closed +
+                                                 r.in_unsafe_floor + r.in_unsafe_entry);
+    bool offered = false;
+    for (int s = 0; s < w.tile_state_count(); ++s) offered = offered || w.prop_distance(0, s) == 0;
+    CHECK(offered == r.usable());
+    CHECK_THROWS(prop_reach(w, 1), "no prop 1");
+  }
+  Layout F = L;
+  for (const Bridge& b : links.bridges)
+    if (b.into_patch) F.cells[static_cast<size_t>(b.cell)].type = CellType::Forbidden;
+  {
+    const World w(lib, F, std::vector<PropLinks>{links});
+    const PropReach r = prop_reach(w, 0);
+    CHECK(!r.usable() && r.in_usable == 0 && r.in_forbidden == r.bridges_in);
+    CHECK(r.problem.find("prop 'chair' cannot be reached") != std::string::npos);
+    CHECK(r.problem.find("start on forbidden cells") != std::string::npos);
+    for (int s = 0; s < w.tile_state_count(); ++s) CHECK(w.prop_distance(0, s) != 0);
+  }
+  Layout Z = L;
+  Z.props[0].use_probability = 0;
+  const World w(lib, Z, std::vector<PropLinks>{links});
+  const PropReach r = prop_reach(w, 0);
+  CHECK(!r.usable() && r.in_usable > 0 && r.problem == "prop 'chair' will never be used: its use probability is 0");
 }
