@@ -7,6 +7,7 @@
 
 #include <pybind11/stl.h>
 
+#include "bindings/connect_cache.h"
 #include "bindings/connect_params.h"
 #include "bindings/connect_report.h"
 #include "bindings/layout_arrays.h"
@@ -14,6 +15,7 @@
 #include "common/error.h"
 #include "io/exr_image.h"
 #include "props/connect.h"
+#include "runtime/prop_reach.h"
 #include "runtime/crowd.h"
 #include "runtime/random_walk.h"
 
@@ -39,11 +41,10 @@ std::vector<mp::PropInstance> make_props(const std::vector<PropTuple>& props) {
 
 // Connect parameters (props/connect.h) from a dict of the ConnectParams field
 // names; an unknown key is an error. Empty dict = the defaults.
-mp::PropConnector make_connector(const py::dict& options) {
+// `cache`: a props.ConnectCache or None (the connector's own).
+mp::PropConnector make_connector(const py::dict& options, const py::object& cache) {
   const mp::props::ConnectParams p = mp::bindings::connect_params_from(options);
-  return [p](const mp::Library& lib, const mp::Layout& layout, const mp::PropInstance& inst) {
-    return mp::props::connect_prop(lib, layout, inst, p);
-  };
+  return mp::bindings::make_prop_connector(p, mp::bindings::connect_cache_from(cache, "connect_cache"));
 }
 
 mp::Layout make_layout(py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
@@ -52,6 +53,30 @@ mp::Layout make_layout(py::array_t<std::uint8_t, py::array::c_style | py::array:
   mp::Layout l = mp::bindings::layout_from_arrays(types, patches, x0, y0);
   l.props = make_props(props);
   return l;
+}
+
+// Whether anyone can use layout prop i (runtime/prop_reach.h) into d:
+// "reachable" and "reach" (the bridge counts by reason, problem, advice).
+void add_reach(const mp::World& w, int i, py::dict& d) {
+  const mp::PropReach r = mp::prop_reach(w, i);
+  py::dict e;
+  e["bridges_in"] = r.bridges_in;
+  e["in_usable"] = r.in_usable;
+  e["in_off_floor"] = r.in_off_floor;
+  e["in_forbidden"] = r.in_forbidden;
+  e["in_closed"] = r.in_closed;
+  e["in_unsafe_floor"] = r.in_unsafe_floor;
+  e["in_unsafe_entry"] = r.in_unsafe_entry;
+  e["bridges_out"] = r.bridges_out;
+  e["out_usable"] = r.out_usable;
+  e["out_nowhere"] = r.out_nowhere;
+  e["out_forbidden"] = r.out_forbidden;
+  e["out_unsafe"] = r.out_unsafe;
+  e["use_probability_zero"] = r.use_probability_zero;
+  e["problem"] = r.problem;
+  e["advice"] = r.advice;
+  d["reachable"] = r.usable();
+  d["reach"] = e;
 }
 
 py::list prop_stats_list(const mp::Crowd& c) {
@@ -81,6 +106,7 @@ py::list prop_stats_list(const mp::Crowd& c) {
     d["x"] = inst.x;
     d["y"] = inst.y;
     d["connect"] = mp::bindings::connect_report_dict(sl.links.report);
+    add_reach(w, i, d);
     out.append(d);
   }
   return out;
@@ -129,6 +155,7 @@ py::dict walk_dict(const mp::World& w, const mp::RandomWalkStats& st) {
     e["x"] = inst.x;
     e["y"] = inst.y;
     e["connect"] = mp::bindings::connect_report_dict(sl.links.report);
+    add_reach(w, i, e);
     e["uses"] = st.bridges_in[static_cast<size_t>(i)];
     e["exits"] = st.bridges_out[static_cast<size_t>(i)];
     e["patch_transitions"] = st.patch_moves[static_cast<size_t>(i)];
@@ -246,7 +273,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
                        const std::string& behaviour, int goal_cell, std::vector<int> spawn_cells, int goal_detour,
                        int avoid_stride, double blend_halflife, bool measure, int threads, double contact_height,
                        double contact_speed, const std::vector<PropTuple>& props, double stay_seconds,
-                       const py::dict& connect, int prop_attraction) {
+                       const py::dict& connect, int prop_attraction, const py::object& connect_cache) {
              mp::CrowdParams p;
              p.characters = characters;
              p.seed = seed;
@@ -267,7 +294,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
              p.stay_seconds = stay_seconds;
              p.prop_attraction = prop_attraction;
              mp::Layout layout = make_layout(types, patches, x0, y0, props);
-             mp::PropConnector con = make_connector(connect);
+             mp::PropConnector con = make_connector(connect, connect_cache);
              py::gil_scoped_release release;
              return std::make_unique<mp::Crowd>(lib, layout, p, con);
            }),
@@ -277,7 +304,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
            py::arg("goal_detour"), py::arg("avoid_stride"), py::arg("blend_halflife"), py::arg("measure"),
            py::arg("threads"), py::arg("contact_height"), py::arg("contact_speed"),
            py::arg("props") = std::vector<PropTuple>{}, py::arg("stay_seconds") = 3.0, py::arg("connect") = py::dict(),
-           py::arg("prop_attraction") = 4)
+           py::arg("prop_attraction") = 4, py::arg("connect_cache") = py::none())
       .def_property_readonly("characters", &mp::Crowd::characters)
       .def_property_readonly("joints", &mp::Crowd::joints)
       .def_property_readonly("fps", &mp::Crowd::fps)
@@ -364,9 +391,9 @@ MP_BINDINGS_ORDERED(runtime_walk, 62) {
   m.def("layout_random_walk", [](const mp::Library& lib, py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
                                  py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches, double x0,
                                  double y0, const std::vector<PropTuple>& props, std::int64_t transitions, std::uint64_t seed,
-                                 const py::dict& connect) {
+                                 const py::dict& connect, const py::object& connect_cache) {
     mp::Layout layout = make_layout(types, patches, x0, y0, props);
-    mp::PropConnector con = make_connector(connect);
+    mp::PropConnector con = make_connector(connect, connect_cache);
     py::gil_scoped_release release;
     mp::World world(lib, layout, con);
     mp::RandomWalkStats st = mp::random_walk(world, transitions, seed);
@@ -374,6 +401,7 @@ MP_BINDINGS_ORDERED(runtime_walk, 62) {
     return walk_dict(world, st);
   }, py::arg("library"), py::arg("types"), py::arg("patches"), py::arg("x0"), py::arg("y0"), py::arg("props"),
      py::arg("transitions"), py::arg("seed") = 1, py::arg("connect") = py::dict(),
+     py::arg("connect_cache") = py::none(),
      "Random walk over a layout's graph (tiles, bridges, prop patches) without synthesis: counts per patch and prop.");
 }
 
