@@ -23,7 +23,6 @@ endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
-find_package(OpenEXR CONFIG REQUIRED)
 
 # CTest from the top of the build tree (ctest --test-dir build/...).
 if(MP_BUILD_TESTS)

@@ -15,7 +15,7 @@ file(GLOB MP_CORE_SOURCES CONFIGURE_DEPENDS
 
 add_library(mp_core STATIC ${MP_CORE_SOURCES})
 target_include_directories(mp_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mp_core PUBLIC Eigen3::Eigen Threads::Threads OpenEXR::OpenEXR)
+target_link_libraries(mp_core PUBLIC Eigen3::Eigen Threads::Threads)
 target_compile_options(mp_core PRIVATE ${MP_WARNINGS})
 
 if(MP_BUILD_PYTHON)

@@ -20,9 +20,10 @@ import numpy as np
 import pytest
 
 import motionpatch as mp
-from motionpatch import _core, files
+from motionpatch import files
 from motionpatch.crowd import CrowdResult
 from motionpatch.crowd_export import save_npz, write_textures
+from motionpatch.exr_image import read_exr
 
 Error = mp.MotionPatchError
 DATA = Path(__file__).parent / "data"
@@ -103,8 +104,8 @@ def test_texture_folder_is_one_unit(tmp_path):
     write_textures(fake_result(1), folder)
     write_textures(fake_result(2, characters=2, frames=7), folder)
     sidecar = json.loads((folder / "crowd.json").read_text())
-    rot, _ = _core.read_exr(str(folder / "rotations.exr"))
-    pos, _ = _core.read_exr(str(folder / "positions.exr"))
+    rot, _ = read_exr(folder / "rotations.exr")
+    pos, _ = read_exr(folder / "positions.exr")
     assert sidecar["start_frame"] == 2 and rot.shape[:2] == (7, 20) and pos.shape[:2] == (7, 2)
     assert np.all(rot == 2) and np.all(pos == 2)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tex"]
@@ -205,8 +206,8 @@ def check_complete(kind: str, target: Path) -> None:
         assert json.loads(str(z["stats"]))["marker"] == v
     elif kind == "exr":
         sidecar = json.loads((target / "crowd.json").read_text())
-        rot, _ = _core.read_exr(str(target / "rotations.exr"))
-        pos, _ = _core.read_exr(str(target / "positions.exr"))
+        rot, _ = read_exr(target / "rotations.exr")
+        pos, _ = read_exr(target / "positions.exr")
         v = sidecar["start_frame"]
         assert np.all(rot == v) and np.all(pos == v), (v, rot.flat[0], pos.flat[0])
         assert sorted(p.name for p in target.iterdir()) == ["crowd.json", "positions.exr", "rotations.exr"]

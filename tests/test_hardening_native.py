@@ -97,13 +97,13 @@ def test_library_header_flip_is_an_error():
 
 
 def test_nan_pixels_in_an_exr_map_are_an_error(tmp_path):
-    from motionpatch import _core
+    from motionpatch.exr_image import write_exr
     px = np.ones((4, 4, 3), np.float32)
     path = tmp_path / "map.exr"
-    _core.write_exr(str(path), px, ["B", "G", "R"])
+    write_exr(path, px, ["B", "G", "R"])
     assert motionpatch.Layout.from_image(path).width == 4
     px[1, 2, 0] = np.nan
-    _core.write_exr(str(path), px, ["B", "G", "R"])
+    write_exr(path, px, ["B", "G", "R"])
     with pytest.raises(MotionPatchError, match=r"map\.exr: pixel \(2, 1\) channel 'B' is not a finite number"):
         motionpatch.Layout.from_image(path)
 
@@ -121,9 +121,9 @@ def test_no_bit_flip_of_an_exr_map_changes_its_size_or_escapes(tmp_path):
     shape, or a MotionPatchError (never a map of another size, as 20 x 4 was,
     never UnicodeDecodeError from OpenEXR's message quoting the bytes).
     Pixel bytes carry no checksum in EXR, so values may change."""
-    from motionpatch import _core
+    from motionpatch.exr_image import read_exr, write_exr
     src = tmp_path / "map.exr"
-    _core.write_exr(str(src), np.full((4, 4, 3), 0.5, np.float32), ["B", "G", "R"])
+    write_exr(src, np.full((4, 4, 3), 0.5, np.float32), ["B", "G", "R"])
     good = src.read_bytes()
     flipped = tmp_path / "flip.exr"
     shapes, errors = set(), 0
@@ -133,7 +133,7 @@ def test_no_bit_flip_of_an_exr_map_changes_its_size_or_escapes(tmp_path):
             data[i] ^= 1 << bit
             flipped.write_bytes(bytes(data))
             try:
-                pixels, _ = _core.read_exr(str(flipped))
+                pixels, _ = read_exr(flipped)
                 shapes.add(pixels.shape[:2])
             except MotionPatchError as e:
                 assert str(e).startswith(str(flipped)), str(e)

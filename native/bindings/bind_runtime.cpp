@@ -12,7 +12,6 @@
 #include "bindings/layout_arrays.h"
 #include "bindings/registry.h"
 #include "common/error.h"
-#include "io/exr_image.h"
 #include "props/connect.h"
 #include "runtime/crowd.h"
 #include "runtime/random_walk.h"
@@ -369,31 +368,4 @@ MP_BINDINGS_ORDERED(runtime_walk, 62) {
   }, py::arg("library"), py::arg("types"), py::arg("patches"), py::arg("x0"), py::arg("y0"), py::arg("props"),
      py::arg("transitions"), py::arg("seed") = 1, py::arg("connect") = py::dict(),
      "Random walk over a layout's graph (tiles, bridges, prop patches) without synthesis: counts per patch and prop.");
-}
-
-MP_BINDINGS_ORDERED(runtime_exr, 61) {
-  m.def("write_exr", [](const std::string& path, py::array_t<float, py::array::c_style | py::array::forcecast> pixels,
-                        const std::vector<std::string>& channels, std::map<std::string, std::string> attributes) {
-    if (pixels.ndim() != 3 || pixels.shape(2) != static_cast<py::ssize_t>(channels.size()))
-      throw mp::Error(path + ": pixels must be height x width x " + std::to_string(channels.size()));
-    mp::ExrImage im;
-    im.height = static_cast<int>(pixels.shape(0));
-    im.width = static_cast<int>(pixels.shape(1));
-    im.channels = channels;
-    im.pixels.assign(pixels.data(), pixels.data() + pixels.size());
-    std::vector<std::pair<std::string, std::string>> attrs(attributes.begin(), attributes.end());
-    py::gil_scoped_release release;
-    mp::write_exr(path, im, attrs);
-  }, py::arg("path"), py::arg("pixels"), py::arg("channels"), py::arg("attributes") = std::map<std::string, std::string>{},
-     "Write a float32 EXR (no compression, atomically): pixels height x width x channels.");
-  m.def("read_exr", [](const std::string& path) {
-    mp::ExrImage im;
-    {
-      py::gil_scoped_release release;
-      im = mp::read_exr(path);
-    }
-    py::array_t<float> a({im.height, im.width, static_cast<int>(im.channels.size())});
-    std::copy(im.pixels.begin(), im.pixels.end(), a.mutable_data());
-    return py::make_tuple(a, im.channels);
-  }, py::arg("path"), "(pixels height x width x channels float32, channel names) of an EXR file.");
 }

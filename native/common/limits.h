@@ -18,13 +18,6 @@ inline constexpr double kMaxFps = 10'000.0;                       // resampling 
 // Patch library file (library/library_file.cpp).
 inline constexpr std::int64_t kMaxLibraryChunks = 1'000'000;
 
-// EXR images (io/exr_image.cpp).
-inline constexpr std::int64_t kMaxExrSide = 65'536;               // width or height [pixels]
-inline constexpr std::int64_t kMaxExrValues = 268'435'456;        // width x height x channels (1 GiB of floats)
-// Decoded pixel bytes per byte of file a compressed EXR may claim (deflate's
-// ceiling is ~1032:1); an uncompressed file must hold every pixel byte.
-inline constexpr std::int64_t kMaxExrCompressionRatio = 1100;
-
 // Layouts and crowds (runtime/).
 inline constexpr std::int64_t kMaxLayoutCells = 16'777'216;       // width x height (4096 x 4096)
 inline constexpr std::int64_t kMaxWorldStates = 50'000'000;       // tile states (cells x entries) + prop states

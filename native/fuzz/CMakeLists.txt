@@ -8,7 +8,7 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "MP_BUILD_FUZZ needs clang (libFuzzer); set CMAKE_CXX_COMPILER=clang++")
 endif()
 
-foreach(target fuzz_parse_bvh fuzz_library fuzz_exr fuzz_layout)
+foreach(target fuzz_parse_bvh fuzz_library fuzz_layout)
   add_executable(${target} ${target}.cpp)
   target_link_libraries(${target} PRIVATE mp_core)
   # -fsanitize=fuzzer links libFuzzer's main; the core itself is instrumented

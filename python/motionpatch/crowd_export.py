@@ -6,7 +6,8 @@ first frame, at the top of the image), per character and joint one column
   rotations.exr  channels R, G, B, A = quaternion w, x, y, z (joint 0 world,
                  others local, as CrowdResult.rotations)
   positions.exr  one column per character, channels R, G, B = root x, y, z [m]
-float32, no compression, plus crowd.json (skeleton, fps, texture layout).
+float32, no compression (motionpatch.exr_image, through the OpenEXR wheel),
+plus crowd.json (skeleton, fps, texture layout).
 
 Every output is written whole (motionpatch.files): the .npz through a
 temporary renamed into place; the texture folder as one unit (filled as a
@@ -21,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _core, files
+from . import files
+from .exr_image import write_exr
 from ._core import MotionPatchError
 
 TEXTURE_FORMAT = "motionpatch-crowd-textures"
@@ -68,8 +70,8 @@ def write_textures(result, folder) -> dict:
     pos = np.ascontiguousarray(result.root_positions.transpose(1, 0, 2))
     attrs = {"motionpatch": TEXTURE_FORMAT}
     with files.temp_folder(folder) as tmp:
-        _core.write_exr(str(Path(tmp) / "rotations.exr"), rot, ["R", "G", "B", "A"], attrs)
-        _core.write_exr(str(Path(tmp) / "positions.exr"), pos, ["R", "G", "B"], attrs)
+        write_exr(Path(tmp) / "rotations.exr", rot, ["R", "G", "B", "A"], attrs)
+        write_exr(Path(tmp) / "positions.exr", pos, ["R", "G", "B"], attrs)
         files.write_text(Path(tmp) / "crowd.json", json.dumps(sidecar, indent=1))
     return sidecar
 

@@ -371,7 +371,7 @@ class Layout:
     def from_image(cls, path: Union[str, os.PathLike], origin: Sequence[float] = (0.0, 0.0),
                    tile: Optional[str] = None) -> "Layout":
         """One pixel per cell, the image's top row = the north row. PNG (via
-        matplotlib) or EXR (via the native OpenEXR reader). Pixel values in
+        matplotlib) or EXR (motionpatch.exr_image, via the OpenEXR wheel). Pixel values in
         [0, 1]: a green pixel (G exceeds R and B by 0.2) is forbidden ("grass");
         otherwise luminance < 0.25 empty, < 0.75 forbidden, else walkable. A
         fully transparent pixel (alpha < 0.5) is empty."""
@@ -379,8 +379,8 @@ class Layout:
         if not path.is_file():
             raise MotionPatchError(f"{path}: no such layout image")
         if path.suffix.lower() == ".exr":
-            from . import _core
-            pixels, names = _core.read_exr(str(path))
+            from .exr_image import read_exr
+            pixels, names = read_exr(path)
             lookup = {n.split(".")[-1].upper(): k for k, n in enumerate(names)}
             if "R" in lookup and "G" in lookup and "B" in lookup:
                 rgb = pixels[..., [lookup["R"], lookup["G"], lookup["B"]]]

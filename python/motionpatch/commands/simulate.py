@@ -93,6 +93,10 @@ def run(args) -> int:
         require("matplotlib", "simulate --plot")
     if Path(args.layout).suffix.lower() == ".png":
         require("matplotlib", "a PNG layout")
+    if Path(args.layout).suffix.lower() == ".exr":
+        require("OpenEXR", "an EXR layout")
+    if args.exr:
+        require("OpenEXR", "simulate --exr")
     from ..props_connect import unreachable, unreachable_message
     library = mp.load_library(args.library)
     layout = load_layout(args.layout, args.origin, args.props)
