@@ -1,15 +1,22 @@
 #!/usr/bin/env python3
 """Build the Blender extension zip (4.2+) and the legacy add-on zip.
 
-    python scripts/build_extension.py [--out dist] [--wheel WHEEL | --package-dir DIR] [--legacy]
+    python scripts/build_extension.py [--out dist] [--wheel WHEEL ... | --package-dir DIR] [--legacy]
 
 The extension holds blender_addon/ at the zip root, blender_manifest.toml
-with the version, platform and wheel stamped in, and the motionpatch wheel
-under wheels/. The wheel is built with `pip wheel` (scikit-build-core, in a
-temporary build folder: never the shared build/), or taken from --wheel, or
-packed from an already built package folder (--package-dir, e.g.
-build-dev/<name>/pkg/motionpatch: no compile, for tests and quick
-iterations). The version comes from one place, pyproject.toml.
+with the version, platform and wheels stamped in, and the motionpatch
+wheels under wheels/ (one per Python, e.g. cp311 for Blender 4.2-5.0 and
+cp313 for 5.1+: Blender installs the one matching its Python and
+platform). One zip per platform. The wheel is built by scripts/build-wheel
+(on Linux: zig for glibc 2.28, checked by auditwheel as manylinux_2_28, in
+a temporary build folder: never the shared build/), or taken from --wheel
+(repeatable, all for one platform: e.g. scripts/install's build/dist/ wheel
+or cibuildwheel's), or packed from an already built package folder
+(--package-dir, e.g. build-dev/<name>/pkg/motionpatch: no compile, a plain
+linux_x86_64 tag, for quick iterations only). A wheel's record of the
+checkout it was built from (motionpatch/_source_root.txt) is dropped: it
+means nothing on another machine. The version comes from one place,
+pyproject.toml.
 """
 from __future__ import annotations
 
@@ -31,9 +38,12 @@ REPO = Path(__file__).resolve().parent.parent
 ADDON = REPO / "blender_addon"
 ADDON_ID = "motion_patches"
 
-#: wheel platform tag -> Blender extension platform
-PLATFORMS = {"linux_x86_64": "linux-x64", "manylinux_2_28_x86_64": "linux-x64", "macosx_11_0_arm64": "macos-arm64",
-             "win_amd64": "windows-x64"}
+#: wheel platform tag (regular expression) -> Blender extension platform
+PLATFORMS = {r"(many)?linux(_\d+_\d+)?_x86_64": "linux-x64", r"(many)?linux(_\d+_\d+)?_aarch64": "linux-arm64",
+             r"macosx_\d+_\d+_arm64": "macos-arm64", r"macosx_\d+_\d+_x86_64": "macos-x64",
+             r"win_amd64": "windows-x64", r"win_arm64": "windows-arm64"}
+#: a wheel's pointer to the checkout it was built from (mocap_paths.py)
+SOURCE_ROOT_FILE = "motionpatch/_source_root.txt"
 
 
 def project_version() -> str:
@@ -51,24 +61,25 @@ def stamp_init(text: str, version: str) -> str:
     return re.sub(r'"version": \([^)]*\)', f'"version": ({triple})', text, count=1)
 
 
-def stamp_manifest(text: str, version: str, platform: str | None, wheel: str | None) -> str:
+def stamp_manifest(text: str, version: str, platform: str | None, wheels=None) -> str:
     text = re.sub(r'^version = ".*"$', f'version = "{version}"', text, count=1, flags=re.M)
     extra = ""
     if platform:
         extra += f'platforms = ["{platform}"]\n'
-    if wheel:
-        extra += f'wheels = ["./wheels/{wheel}"]\n'
+    if wheels:
+        extra += "wheels = [" + ", ".join(f'"./wheels/{w}"' for w in wheels) + "]\n"
     # top-level keys must precede the first [table]
     head, sep, tail = text.partition("\n[")
     return head.rstrip("\n") + "\n" + extra + (sep + tail if sep else "")
 
 
 def build_wheel(tmp: Path) -> Path:
+    """The release wheel for this machine's platform and Python, by the one recipe."""
     out = tmp / "wheel"
-    cmd = [sys.executable, "-m", "pip", "wheel", str(REPO), "--no-deps", "--no-build-isolation", "-w", str(out),
-           "-C", f"build-dir={tmp / 'build'}", "-C", "cmake.define.MP_RECORD_SOURCE_ROOT=OFF"]
+    cmd = [str(REPO / "scripts" / "build-wheel"), str(tmp / "build"), str(out), str(tmp / "build.log"),
+           "-Ccmake.define.MP_RECORD_SOURCE_ROOT=OFF"]
     print("+", " ".join(cmd), flush=True)
-    subprocess.run(cmd, check=True)
+    subprocess.run(cmd, check=True, env={**os.environ, "PYTHON": sys.executable})
     wheels = list(out.glob("motionpatch-*.whl"))
     if len(wheels) != 1:
         raise SystemExit(f"pip wheel produced {wheels}")
@@ -123,9 +134,26 @@ def pack_wheel(package_dir: Path, version: str, tmp: Path) -> Path:
 def wheel_platform(wheel: Path) -> str:
     tag = wheel.stem.split("-")[-1]
     for t in tag.split("."):
-        if t in PLATFORMS:
-            return PLATFORMS[t]
+        for pattern, platform in PLATFORMS.items():
+            if re.fullmatch(pattern, t):
+                return platform
     raise SystemExit(f"{wheel.name}: no Blender platform for wheel tag {tag}")
+
+
+def portable_wheel(wheel: Path, tmp: Path) -> Path:
+    """`wheel` rewritten without SOURCE_ROOT_FILE (and its RECORD line), every
+    member a regular 0644 file (auditwheel keeps the module's 0755)."""
+    with zipfile.ZipFile(wheel) as z:
+        members = [(i.filename, z.read(i)) for i in z.infolist() if i.filename != SOURCE_ROOT_FILE]
+    path = tmp / "portable" / wheel.name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in members:
+            if name.endswith(".dist-info/RECORD"):
+                lines = data.decode().splitlines()
+                data = "".join(f"{ln}\n" for ln in lines if not ln.startswith(SOURCE_ROOT_FILE + ",")).encode()
+            z.writestr(zip_member(name), data)
+    return path
 
 
 def write_zip(path: Path, entries: dict) -> None:
@@ -146,13 +174,20 @@ def write_zip(path: Path, entries: dict) -> None:
         raise
 
 
-def build(out: Path, wheel: Path | None = None, package_dir: Path | None = None, legacy: bool = False) -> dict:
+def build(out: Path, wheels=None, package_dir: Path | None = None, legacy: bool = False) -> dict:
+    """wheels: None (build one), a wheel path or a list of them (one platform)."""
     version = project_version()
     with tempfile.TemporaryDirectory(prefix="mp_ext_") as t:
         tmp = Path(t)
-        if wheel is None:
-            wheel = pack_wheel(package_dir, version, tmp) if package_dir else build_wheel(tmp)
-        platform = wheel_platform(wheel)
+        if not wheels:
+            wheels = [pack_wheel(package_dir, version, tmp) if package_dir else build_wheel(tmp)]
+        elif isinstance(wheels, (str, os.PathLike)):
+            wheels = [wheels]
+        wheels = [portable_wheel(Path(w), tmp) for w in wheels]
+        platforms = {wheel_platform(w) for w in wheels}
+        if len(platforms) != 1:
+            raise SystemExit(f"one extension zip per platform: these wheels are for {sorted(platforms)}")
+        (platform,) = platforms
         entries = {}
         for f in addon_files():
             arc = f.relative_to(ADDON).as_posix()
@@ -160,12 +195,13 @@ def build(out: Path, wheel: Path | None = None, package_dir: Path | None = None,
             if arc == "__init__.py":
                 text = stamp_init(text, version)
             elif arc == "blender_manifest.toml":
-                text = stamp_manifest(text, version, platform, wheel.name)
+                text = stamp_manifest(text, version, platform, [w.name for w in wheels])
             entries[arc] = text.encode()
-        entries[f"wheels/{wheel.name}"] = wheel.read_bytes()
+        for w in wheels:
+            entries[f"wheels/{w.name}"] = w.read_bytes()
         ext = out / f"{ADDON_ID}-{version}-{platform}.zip"
         write_zip(ext, entries)
-        result = {"extension": ext, "wheel": wheel.name, "version": version, "platform": platform}
+        result = {"extension": ext, "wheels": [w.name for w in wheels], "version": version, "platform": platform}
         if legacy:
             leg = out / f"{ADDON_ID}-{version}-legacy.zip"
             write_zip(leg, {f"{ADDON_ID}/{a}": d for a, d in entries.items()
@@ -178,7 +214,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=REPO / "dist")
     g = ap.add_mutually_exclusive_group()
-    g.add_argument("--wheel", type=Path, help="use this motionpatch wheel")
+    g.add_argument("--wheel", type=Path, action="append", help="use this motionpatch wheel (repeatable: one per Python)")
     g.add_argument("--package-dir", type=Path, help="pack this built motionpatch folder as the wheel")
     ap.add_argument("--legacy", action="store_true", help="also write the legacy add-on zip (no wheel)")
     a = ap.parse_args(argv)

@@ -1,9 +1,15 @@
-"""Packaging: one version everywhere; the extension zip installs into a clean
-Blender user folder (bpy wheel) and runs on its own bundled wheel; the legacy
-zip installs as a legacy add-on."""
+"""Packaging: one version everywhere; the extension zip passes Blender's own
+validator, installs into a clean Blender user folder (bpy wheel) and runs on
+its own bundled wheel; the legacy zip installs as a legacy add-on.
+
+The zip bundles the release wheel scripts/install built ($MP_BUILD_ROOT/dist,
+see test_wheel.py); without one (a dev build, no install) the package folder
+in use is packed instead, unless MP_REQUIRE_WHEEL=1 (scripts/test). scripts/test
+runs this file on every supported Blender (bpy 4.2, 4.5, 5.0)."""
 from __future__ import annotations
 
 import ast
+import io
 import os
 import subprocess
 import sys
@@ -21,6 +27,7 @@ pytest.importorskip("bpy")
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "scripts"))
 import build_extension  # noqa: E402
+from test_wheel import built_wheel  # noqa: E402
 
 
 def _bl_info(text):
@@ -55,12 +62,62 @@ def test_minimum_blender_is_the_oldest_tested():
     assert tuple(info["blender"][:2]) == oldest
 
 
+def _release_wheel():
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        return built_wheel()
+    except pytest.skip.Exception:
+        return None
+
+
 @pytest.fixture(scope="module")
 def packages(tmp_path_factory):
     out = tmp_path_factory.mktemp("dist")
+    wheel = _release_wheel()
+    if wheel is not None:
+        return build_extension.build(out, wheels=[wheel], legacy=True)
     pkg = Path(motionpatch.__file__).resolve().parent if not Path(motionpatch.__file__).is_symlink() \
         else Path(motionpatch.__file__).parent
     return build_extension.build(out, package_dir=pkg, legacy=True)
+
+
+VALIDATE = """
+import importlib.util, os, sys
+bl_pkg = os.path.join({scripts!r}, "addons_core", "bl_pkg")
+spec = importlib.util.spec_from_file_location("blender_ext", os.path.join(bl_pkg, "cli", "blender_ext.py"))
+blender_ext = importlib.util.module_from_spec(spec)
+sys.modules["blender_ext"] = blender_ext
+spec.loader.exec_module(blender_ext)
+# What `blender --command extension validate` does (bl_pkg/bl_extension_cli.py).
+blender_ext.ARG_DEFAULTS_OVERRIDE.build_valid_tags = os.path.join(
+    {scripts!r}, "modules", "_bpy_internal", "extensions", "tags.py")
+sys.exit(blender_ext.main(["validate", {zip!r}], args_internal=False, prog="blender --command extension"))
+"""
+
+
+def _blender_validate(zip_path: Path):
+    import bpy
+    scripts = bpy.utils.system_resource("SCRIPTS")
+    code = VALIDATE.format(scripts=scripts, zip=str(zip_path))
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+
+
+def test_extension_passes_blenders_own_validator(packages, tmp_path):
+    """Blender's extension validator (the code behind `blender --command
+    extension validate`, shipped in the bpy wheel) accepts the zip, and
+    refuses it once the manifest is broken (so the check can fail)."""
+    r = _blender_validate(packages["extension"])
+    assert r.returncode == 0, r.stdout + r.stderr
+    broken = tmp_path / "broken.zip"
+    with zipfile.ZipFile(packages["extension"]) as src, zipfile.ZipFile(broken, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "blender_manifest.toml":
+                data = data.replace(b'id = "motion_patches"', b'id = "motion patches!"')
+            dst.writestr(item, data)
+    r = _blender_validate(broken)
+    assert r.returncode != 0 and "id" in (r.stdout + r.stderr), r.stdout + r.stderr
 
 
 def test_extension_zip_layout(packages):
@@ -75,6 +132,10 @@ def test_extension_zip_layout(packages):
     assert manifest["platforms"] == [packages["platform"]]
     (wheel,) = manifest["wheels"]
     assert wheel.lstrip("./") in names
+    if _release_wheel() is not None:
+        assert "manylinux_2_28" in wheel and packages["platform"] in ("linux-x64", "linux-arm64")
+        with zipfile.ZipFile(packages["extension"]) as z, zipfile.ZipFile(io.BytesIO(z.read(wheel[2:]))) as w:
+            assert build_extension.SOURCE_ROOT_FILE not in w.namelist()  # no pointer to this checkout
     with zipfile.ZipFile(packages["legacy"]) as z:
         assert "motion_patches/__init__.py" in z.namelist()
         assert not any(n.startswith("motion_patches/wheels/") for n in z.namelist())
