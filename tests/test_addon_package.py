@@ -82,25 +82,9 @@ def packages(tmp_path_factory):
     return build_extension.build(out, package_dir=pkg, legacy=True)
 
 
-VALIDATE = """
-import importlib.util, os, sys
-bl_pkg = os.path.join({scripts!r}, "addons_core", "bl_pkg")
-spec = importlib.util.spec_from_file_location("blender_ext", os.path.join(bl_pkg, "cli", "blender_ext.py"))
-blender_ext = importlib.util.module_from_spec(spec)
-sys.modules["blender_ext"] = blender_ext
-spec.loader.exec_module(blender_ext)
-# What `blender --command extension validate` does (bl_pkg/bl_extension_cli.py).
-blender_ext.ARG_DEFAULTS_OVERRIDE.build_valid_tags = os.path.join(
-    {scripts!r}, "modules", "_bpy_internal", "extensions", "tags.py")
-sys.exit(blender_ext.main(["validate", {zip!r}], args_internal=False, prog="blender --command extension"))
-"""
-
-
 def _blender_validate(zip_path: Path):
-    import bpy
-    scripts = bpy.utils.system_resource("SCRIPTS")
-    code = VALIDATE.format(scripts=scripts, zip=str(zip_path))
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    return subprocess.run([sys.executable, str(REPO / "scripts" / "validate_extension.py"), str(zip_path)],
+                          capture_output=True, text=True, timeout=300)
 
 
 def test_extension_passes_blenders_own_validator(packages, tmp_path):
