@@ -93,6 +93,9 @@ def test_module_needs_only_policy_libraries(wheel, tmp_path):
         assert needed, name
         outside = [lib for lib in needed if lib not in allowed]
         assert not outside, f"{name} needs {outside}, outside manylinux_2_28's {sorted(allowed)}"
+        # the policy allows libstdc++, but its GLIBCXX versions would tie the
+        # module to a system's C++ runtime: it is linked in
+        assert not [lib for lib in needed if lib.startswith(("libstdc++", "libc++"))], needed
 
 
 def _hidden_files() -> list[Path]:
