@@ -62,16 +62,13 @@ def test_auditwheel_finds_manylinux_2_28_or_older(wheel):
     assert "manylinux_2_28" in wheel.name, wheel.name
 
 
-def _policy_libraries(arch: str) -> set[str]:
-    """The shared libraries manylinux_2_28 lets a wheel use, from auditwheel's own policy file."""
+def _policy_libraries() -> set[str]:
+    """The shared libraries manylinux_2_28 lets a wheel use, from auditwheel's
+    own policy file, plus the dynamic loader (auditwheel treats it apart)."""
     import auditwheel
-    for name in ("manylinux-policy.json", "policy.json"):
-        path = Path(auditwheel.__file__).parent / "policy" / name
-        if path.is_file():
-            break
-    policies = json.loads(path.read_text())
-    (policy,) = [p for p in policies if p["name"] == f"manylinux_2_28_{arch}"]
-    return set(policy["lib_whitelist"])
+    path = Path(auditwheel.__file__).parent / "policy" / "manylinux-policy.json"
+    (policy,) = [p for p in json.loads(path.read_text()) if p["name"] == "manylinux_2_28"]
+    return set(policy["lib_whitelist"]) | {"ld-linux-x86-64.so.2", "ld-linux-aarch64.so.1"}
 
 
 def _needed(so: Path) -> list[str]:
@@ -82,8 +79,7 @@ def _needed(so: Path) -> list[str]:
 def test_module_needs_only_policy_libraries(wheel, tmp_path):
     """Every DT_NEEDED of every ELF file in the wheel is on the policy's list:
     the C++ runtime is linked in, no image library is linked at all."""
-    arch = "x86_64" if wheel.stem.endswith("x86_64") else wheel.stem.rsplit("_", 1)[-1]
-    allowed = _policy_libraries(arch)
+    allowed = _policy_libraries()
     with zipfile.ZipFile(wheel) as z:
         elves = [n for n in z.namelist() if n.endswith(".so") or ".so." in n]
         assert any(Path(n).name.startswith("_core") for n in elves), elves
