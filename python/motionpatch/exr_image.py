@@ -5,7 +5,8 @@ textures (docs/runtime.md) and layout maps.
     pixels, names = read_exr(path)       # height x width x channels float32
 
 Encoding and decoding go through the `OpenEXR` Python wheel (self-contained,
-every compression), so the native module links no image library and its
+every compression; 3.5 is the oldest tested: files are decoded from bytes
+already read, through its stream reader), so the native module links no image library and its
 wheel loads on any Linux (docs/packaging.md). What OpenEXR does not check is
 checked here, from the file's own header, before a pixel is decoded: the
 data window is bounded (docs/limits.md) and must fit the file's size (a

@@ -11,7 +11,7 @@ import importlib.util
 from . import _core
 
 #: feature module -> the pip package that provides it
-PACKAGES = {"matplotlib": "matplotlib>=3.7", "OpenEXR": "OpenEXR>=3.3"}
+PACKAGES = {"matplotlib": "matplotlib>=3.7", "OpenEXR": "OpenEXR>=3.5"}
 
 
 def require(module: str, feature: str) -> None:
