@@ -54,7 +54,7 @@ target_link_libraries(mp_runtime PUBLIC mp_base)
 mp_core_library(mp_offline ${MP_OFFLINE_ROOMS})
 # The tile builder asks the runtime's floor-root rule whether joint 0 is a
 # floor reference (tiles/library_motion.cpp); no offline header exposes it.
-target_link_libraries(mp_offline PUBLIC mp_base OpenEXR::OpenEXR PRIVATE mp_runtime)
+target_link_libraries(mp_offline PUBLIC mp_base PRIVATE mp_runtime)
 
 # The link graph checks itself: each of these shared objects holds every
 # object file of its libraries and may leave no symbol undefined, so base

@@ -11,9 +11,8 @@ endif()
 # Each target links only the libraries it needs (docs/architecture.md).
 set(fuzz_parse_bvh_libs mp_offline)
 set(fuzz_library_libs mp_base)
-set(fuzz_exr_libs mp_offline)
 set(fuzz_layout_libs mp_runtime)
-foreach(target fuzz_parse_bvh fuzz_library fuzz_exr fuzz_layout)
+foreach(target fuzz_parse_bvh fuzz_library fuzz_layout)
   add_executable(${target} ${target}.cpp)
   target_link_libraries(${target} PRIVATE ${${target}_libs})
   # -fsanitize=fuzzer links libFuzzer's main; the core itself is instrumented
