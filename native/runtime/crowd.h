@@ -74,7 +74,7 @@ class Crowd {
   SegKind character_segment_kind(int k) const { return chars_[static_cast<size_t>(k)].seg.move.kind; }
   // Library motion frame character k played at the last output frame (-2 before any),
   // so a bake can store the library's motion once and each character as frame ranges of it.
-  std::int32_t played_frame(int k) const { return blend_[static_cast<size_t>(k)].prev_frame; }
+  std::int32_t played_frame(int k) const { return synth_->played_frame(k); }
   void ground_position(int k, double* xy) const;
 
  private:

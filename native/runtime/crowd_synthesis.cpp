@@ -104,6 +104,8 @@ PoseSynthesis::PoseSynthesis(const Library& lib, const MeasureParams& measure_pa
 
 PoseSynthesis::~PoseSynthesis() = default;
 
+std::int32_t PoseSynthesis::played_frame(int k) const { return blend_[static_cast<size_t>(k)].prev_frame; }
+
 void PoseSynthesis::restart() {
   for (auto& b : blend_) {
     b.out_count = 0;

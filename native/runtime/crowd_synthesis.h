@@ -41,6 +41,8 @@ class PoseSynthesis {
            std::int64_t* jumps);
   // No synthesis this step: every character restarts its blending.
   void restart();
+  // Library motion frame character k played at the last output frame (-2 before any).
+  std::int32_t played_frame(int k) const;
 
  private:
   struct Blend;
