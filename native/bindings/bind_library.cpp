@@ -1,5 +1,6 @@
 // The patch library: motionpatch.Library / Patch / LibraryMotion, the file
-// (save, load_library, bytes) and a constructor path for synthetic libraries.
+// (save, load_library, bytes), merging two libraries and a constructor path
+// for synthetic libraries.
 // Entries, exits, connections and samples cross as NumPy structured arrays
 // (PORTAL_DTYPE, CONNECTION_DTYPE, SAMPLE_DTYPE); patches cross by value
 // (lib.patches is a snapshot; change a patch and put it back with
@@ -11,8 +12,11 @@
 #include <pybind11/stl.h>
 
 #include "bindings/registry.h"
+#include "bindings/skeleton_arrays.h"
 #include "common/error.h"
 #include "library/library_file.h"
+#include "library/library_database.h"
+#include "library/library_merge.h"
 
 namespace py = pybind11;
 using mp::Library;
@@ -151,26 +155,6 @@ mp::PatchKind parse_kind(const std::string& s) {
   throw mp::Error("patch kind must be tile, prop, extensible_end, extensible_middle or transition, not '" + s + "'");
 }
 
-mp::Skeleton make_skeleton(const std::vector<std::string>& names, const std::vector<int>& parents,
-                           py::array_t<double, py::array::c_style | py::array::forcecast> offsets) {
-  if (names.size() != parents.size()) throw mp::Error("skeleton: joint_names and parents differ in length");
-  if (offsets.ndim() != 2 || offsets.shape(1) != 3 || offsets.shape(0) != static_cast<py::ssize_t>(names.size()))
-    throw mp::Error("skeleton: offsets must be joints x 3");
-  mp::Skeleton s;
-  auto o = offsets.unchecked<2>();
-  for (size_t j = 0; j < names.size(); ++j) {
-    mp::Joint joint;
-    joint.name = names[j];
-    joint.parent = parents[j];
-    joint.offset = mp::Vec3(o(j, 0), o(j, 1), o(j, 2));
-    joint.channels = {mp::Channel::Zrotation, mp::Channel::Xrotation, mp::Channel::Yrotation};
-    if (j == 0) joint.channels.insert(joint.channels.begin(), {mp::Channel::Xposition, mp::Channel::Yposition, mp::Channel::Zposition});
-    s.joints.push_back(joint);
-  }
-  s.validate();
-  return s;
-}
-
 void set_frames(mp::LibraryMotion& m, py::array_t<float, py::array::c_style | py::array::forcecast> rotations,
                 py::array_t<float, py::array::c_style | py::array::forcecast> root_offsets) {
   const py::ssize_t J = m.skeleton.size();
@@ -305,7 +289,7 @@ MP_BINDINGS_ORDERED(library, 20) {
       }, "frames x 3 float32 root offsets in the pelvis ground frame [m], a read-only view.")
       .def("set_skeleton", [](mp::LibraryMotion& m, const std::vector<std::string>& names, const std::vector<int>& parents,
                               py::array_t<double, py::array::c_style | py::array::forcecast> offsets) {
-        m.skeleton = make_skeleton(names, parents, offsets);
+        m.skeleton = mp::bindings::skeleton_from_py(names, parents, offsets, py::none());
         m.rotations.clear();
         m.root_offsets.clear();
       }, py::arg("joint_names"), py::arg("parents"), py::arg("offsets"))
@@ -321,7 +305,7 @@ MP_BINDINGS_ORDERED(library, 20) {
                                     const std::vector<Patch>& patches, const std::string& build_info,
                                     const std::vector<std::string>& sources) {
         Library lib;
-        lib.motion.skeleton = make_skeleton(names, parents, offsets);
+        lib.motion.skeleton = mp::bindings::skeleton_from_py(names, parents, offsets, py::none());
         lib.motion.fps = fps;
         set_frames(lib.motion, rotations, root_offsets);
         lib.motion.sources = sources;
@@ -367,6 +351,20 @@ MP_BINDINGS_ORDERED(library, 20) {
     py::gil_scoped_release release;
     return mp::load_library(path);
   }, py::arg("path"));
+  m.def("merge_libraries", [](const Library* existing, const Library& added) {
+    py::gil_scoped_release release;
+    return mp::merge_libraries(existing, added);
+  }, py::arg("existing").none(true), py::arg("added"),
+     "`added`'s patches put into `existing` (None: `added`): same-named patches replaced in place and the frames "
+     "only they played dropped, new frames appended and re-indexed, root offsets refolded onto the library's "
+     "skeleton (native/library/library_merge.h).");
+  m.def("library_database", [](const Library& lib, const std::string& name, const py::object& frames) {
+    const std::vector<int> pick = frames.is_none() ? std::vector<int>{} : frames.cast<std::vector<int>>();
+    py::gil_scoped_release release;
+    return mp::library_database(lib, pick, name);
+  }, py::arg("library"), py::arg("name") = "<library>", py::arg("frames") = py::none(),
+     "The library frames `frames` (None: all) as a Database on its skeleton, file axes "
+     "(native/library/library_database.h).");
   m.def("save_library", [](const Library& l, const std::string& path) {
     py::gil_scoped_release release;
     mp::save_library(l, path);

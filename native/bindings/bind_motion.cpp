@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include "bindings/registry.h"
+#include "bindings/skeleton_arrays.h"
 #include "common/error.h"
 #include "io/bvh.h"
 #include "io/bvh_files.h"
@@ -149,4 +150,48 @@ MP_BINDINGS_ORDERED(motion, 10) {
     py::gil_scoped_release release;
     return mp::load_bvh_files(paths, o);
   }, py::arg("paths"), py::arg("scale") = 1.0, py::arg("position_mode") = "replace", py::arg("target_fps") = 0.0);
+
+  m.def("make_skeleton", [](const std::vector<std::string>& names, const std::vector<int>& parents,
+                            mp::bindings::DoubleArray offsets, py::object end_sites, const std::string& root_channels,
+                            const std::string& joint_channels) {
+    return mp::bindings::skeleton_from_py(names, parents, offsets, end_sites, root_channels, joint_channels);
+  }, py::arg("names"), py::arg("parents"), py::arg("offsets"), py::arg("end_sites") = py::none(),
+     py::arg("root_channels") = "XpYpZpZrXrYr", py::arg("joint_channels") = "ZrXrYr",
+     "A Skeleton from arrays (parents first; end_sites joints x 3 with NaN rows where a joint has none, or None).");
+
+  m.def("rest_database", &mp::rest_database, py::arg("skeleton"), py::arg("fps") = 30.0,
+        "One frame of the skeleton in its rest pose: lets a skeleton be written as BVH.");
+
+  // Lets the Blender add-on hand the crowd runtime's output (one take per
+  // character) to the retargeting core without a BVH round trip.
+  m.def("database_from_arrays", [](const mp::Skeleton& skeleton, mp::bindings::DoubleArray rotations, mp::bindings::DoubleArray translations, double fps,
+                                   const std::vector<std::pair<std::string, int>>& takes) {
+    const py::ssize_t J = skeleton.size();
+    mp::require(rotations.ndim() == 3 && rotations.shape(1) == J && rotations.shape(2) == 4,
+                "database_from_arrays: rotations must be frames x " + std::to_string(J) + " x 4 (w, x, y, z)");
+    const py::ssize_t F = rotations.shape(0);
+    mp::require(translations.ndim() == 3 && translations.shape(0) == F && translations.shape(1) == J &&
+                    translations.shape(2) == 3,
+                "database_from_arrays: translations must be " + std::to_string(F) + " x " + std::to_string(J) +
+                    " x 3 (local, file axes)");
+    mp::require(fps > 0.0, "database_from_arrays: fps must be positive");
+    mp::Database d;
+    d.skeleton = skeleton;
+    d.fps = fps;
+    d.resize_frames(static_cast<int>(F));
+    std::copy(rotations.data(), rotations.data() + F * J * 4, d.rotations.begin());
+    std::copy(translations.data(), translations.data() + F * J * 3, d.translations.begin());
+    int first = 0;
+    for (const auto& [name, count] : takes) {
+      mp::require(count > 0, "database_from_arrays: take '" + name + "' has no frames");
+      d.takes.push_back({name, first, count});
+      first += count;
+    }
+    mp::require(first == F, "database_from_arrays: the takes cover " + std::to_string(first) + " frames, the arrays " +
+                                std::to_string(F));
+    d.validate();
+    return d;
+  }, py::arg("skeleton"), py::arg("rotations"), py::arg("translations"), py::arg("fps"), py::arg("takes"),
+     "A Database from arrays: rotations F x J x 4 local (w, x, y, z), translations F x J x 3 local (file axes), "
+     "takes [(name, frame count)] in order covering all frames.");
 }

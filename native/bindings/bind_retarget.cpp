@@ -166,58 +166,6 @@ MP_BINDINGS_ORDERED(retarget, 60) {
      py::arg("place_on_floor") = true, py::arg("foot_ik") = false, py::arg("height_tolerance") = 0.06,
      py::arg("speed_threshold") = 0.5, py::arg("min_duration") = 0.05, py::arg("blend_time") = 0.1);
 
-  m.def("make_skeleton", [](const std::vector<std::string>& names, const std::vector<int>& parents,
-                            py::array_t<double, py::array::c_style | py::array::forcecast> offsets,
-                            py::array_t<double, py::array::c_style | py::array::forcecast> end_sites,
-                            const std::string& root_channels, const std::string& joint_channels) {
-    const size_t n = names.size();
-    mp::require(parents.size() == n && offsets.ndim() == 2 && static_cast<size_t>(offsets.shape(0)) == n &&
-                    offsets.shape(1) == 3 && end_sites.ndim() == 2 && static_cast<size_t>(end_sites.shape(0)) == n &&
-                    end_sites.shape(1) == 3,
-                "make_skeleton: names, parents, offsets (n x 3) and end_sites (n x 3) must have one row per joint");
-    auto parse = [](const std::string& spec) {
-      std::vector<mp::Channel> out;
-      for (size_t k = 0; k + 1 < spec.size(); k += 2) {
-        const char axis = spec[k], kind = spec[k + 1];
-        mp::require((axis == 'X' || axis == 'Y' || axis == 'Z') && (kind == 'p' || kind == 'r'),
-                    "channel spec must be pairs like 'XpYpZpZrXrYr', got '" + spec + "'");
-        out.push_back(static_cast<mp::Channel>((kind == 'r' ? 3 : 0) + (axis - 'X')));
-      }
-      return out;
-    };
-    mp::Skeleton s;
-    auto o = offsets.unchecked<2>();
-    auto e = end_sites.unchecked<2>();
-    for (size_t j = 0; j < n; ++j) {
-      mp::Joint joint;
-      joint.name = names[j];
-      joint.parent = parents[j];
-      joint.offset = mp::Vec3(o(j, 0), o(j, 1), o(j, 2));
-      joint.has_end_site = std::isfinite(e(j, 0));
-      if (joint.has_end_site) joint.end_site = mp::Vec3(e(j, 0), e(j, 1), e(j, 2));
-      joint.channels = parse(j == 0 ? root_channels : joint_channels);
-      s.joints.push_back(joint);
-    }
-    s.validate();
-    return s;
-  }, py::arg("names"), py::arg("parents"), py::arg("offsets"), py::arg("end_sites"),
-     py::arg("root_channels") = "XpYpZpZrXrYr", py::arg("joint_channels") = "ZrXrYr",
-     "A Skeleton from arrays (parents first; end_sites NaN rows where a joint has none).");
-
-  m.def("rest_database", [](const mp::Skeleton& s, double fps) {
-    // One frame in the rest pose: lets a skeleton be written as BVH.
-    mp::Database d;
-    d.skeleton = s;
-    d.fps = fps;
-    d.resize_frames(1);
-    for (int j = 0; j < s.size(); ++j) {
-      mp::store_quat(mp::Quat::Identity(), d.rotation(0, j));
-      mp::store_vec3(s.joints[j].offset, d.translation(0, j));
-    }
-    d.takes.push_back({"<rest>", 0, 1});
-    return d;
-  }, py::arg("skeleton"), py::arg("fps") = 30.0);
-
   m.def("detect_floor", [](py::array_t<double, py::array::c_style | py::array::forcecast> positions,
                            const std::vector<int>& foot_points, double fps, double leg_length, int up) {
     mp::require(positions.ndim() == 3 && positions.shape(2) == 3, "positions must be frames x joints x 3");

@@ -204,4 +204,17 @@ Database resample(const Database& db, double target_fps) {
   return out;
 }
 
+Database rest_database(const Skeleton& skeleton, double fps) {
+  Database d;
+  d.skeleton = skeleton;
+  d.fps = fps;
+  d.resize_frames(1);
+  for (int j = 0; j < skeleton.size(); ++j) {
+    store_quat(Quat::Identity(), d.rotation(0, j));
+    store_vec3(skeleton.joints[static_cast<size_t>(j)].offset, d.translation(0, j));
+  }
+  d.takes.push_back({"<rest>", 0, 1});
+  return d;
+}
+
 }  // namespace mp

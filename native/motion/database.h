@@ -73,6 +73,10 @@ class Database {
   void validate() const;
 };
 
+// One frame of `skeleton` in its rest pose (identity rotations, translations
+// = offsets) at `fps`, as take "<rest>": lets a skeleton be written as BVH.
+Database rest_database(const Skeleton& skeleton, double fps = 30.0);
+
 // True when two frame rates agree within the precision BVH frame times are
 // written with (relative 1e-4: 0.0083333 s and 0.008333 s are both 120 fps).
 bool same_frame_rate(double a, double b);

@@ -1,6 +1,7 @@
 #include "motion/skeleton.h"
 
 #include <algorithm>
+#include <cmath>
 #include <unordered_set>
 
 #include "common/error.h"
@@ -120,6 +121,42 @@ void Skeleton::scale(double factor) {
     j.offset *= factor;
     j.end_site *= factor;
   }
+}
+
+namespace {
+
+std::vector<Channel> parse_channel_spec(const std::string& spec) {
+  require(spec.size() % 2 == 0, "channel spec must be pairs like 'XpYpZpZrXrYr', got '" + spec + "'");
+  std::vector<Channel> out;
+  for (size_t k = 0; k + 1 < spec.size(); k += 2) {
+    const char axis = spec[k], kind = spec[k + 1];
+    require((axis == 'X' || axis == 'Y' || axis == 'Z') && (kind == 'p' || kind == 'r'),
+            "channel spec must be pairs like 'XpYpZpZrXrYr', got '" + spec + "'");
+    out.push_back(static_cast<Channel>((kind == 'r' ? 3 : 0) + (axis - 'X')));
+  }
+  return out;
+}
+
+}  // namespace
+
+Skeleton skeleton_from_arrays(const std::vector<std::string>& names, const std::vector<int>& parents,
+                              const double* offsets, const double* end_sites, const std::string& root_channels,
+                              const std::string& joint_channels) {
+  require(parents.size() == names.size(), "skeleton: joint_names and parents differ in length");
+  const std::vector<Channel> root = parse_channel_spec(root_channels), other = parse_channel_spec(joint_channels);
+  Skeleton s;
+  for (size_t j = 0; j < names.size(); ++j) {
+    Joint joint;
+    joint.name = names[j];
+    joint.parent = parents[j];
+    joint.offset = Vec3(offsets[3 * j], offsets[3 * j + 1], offsets[3 * j + 2]);
+    joint.has_end_site = end_sites != nullptr && std::isfinite(end_sites[3 * j]);
+    if (joint.has_end_site) joint.end_site = Vec3(end_sites[3 * j], end_sites[3 * j + 1], end_sites[3 * j + 2]);
+    joint.channels = j == 0 ? root : other;
+    s.joints.push_back(joint);
+  }
+  s.validate();
+  return s;
 }
 
 }  // namespace mp

@@ -65,4 +65,14 @@ class Skeleton {
   void scale(double factor);
 };
 
+// The one Skeleton from plain arrays (the bindings' make_skeleton, a library
+// made from arrays): joints parents first; `offsets` joints x 3 row-major;
+// `end_sites` joints x 3 with NaN rows where a joint has none, or null for
+// none at all; channels as axis/kind pairs ("XpYpZpZrXrYr": X position ...
+// Y rotation) for joint 0 and for every other joint. Validated (mp::Error).
+Skeleton skeleton_from_arrays(const std::vector<std::string>& names, const std::vector<int>& parents,
+                              const double* offsets, const double* end_sites,
+                              const std::string& root_channels = "XpYpZpZrXrYr",
+                              const std::string& joint_channels = "ZrXrYr");
+
 }  // namespace mp

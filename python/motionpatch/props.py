@@ -22,6 +22,8 @@ from .library_takes import load_library_takes
 PropBox = _core.props.PropBox
 parse_box = _core.props.parse_box
 check_row = _core.props.check_row
+#: Per frame of a take: pelvis position, lowest foot points, stillness, ... (native/props/body_tracks.h).
+body_tracks = _core.props.body_tracks
 
 #: Room around the prop (the patch box is the prop box grown by this on every
 #: side face) per kind [m]: the run-up of a hop needs more than a seat.
@@ -142,92 +144,16 @@ def build_patch(db: _core.Database, kind: str, boxes: Sequence, name: str | None
     return lib, report
 
 
-def _frames_used(patches) -> np.ndarray:
-    used = [p.samples["frame"] for p in patches] + [q["pose_frame"] for p in patches for q in (p.entries, p.exits)]
-    return np.unique(np.concatenate(used)) if used else np.zeros(0, np.int64)
-
-
-def _reindex(p, old_to_new: np.ndarray):
-    s = p.samples
-    s["frame"] = old_to_new[s["frame"]]
-    p.samples = s
-    for attr in ("entries", "exits"):
-        q = getattr(p, attr)
-        q["pose_frame"] = old_to_new[q["pose_frame"]]
-        setattr(p, attr, q)
-    return p
-
-
-def _refold_root(motion, offsets) -> np.ndarray:
-    """`motion`'s root offsets (frames x 3) for the rest `offsets` of another
-    skeleton of the same joints: every pelvis keeps its position. Builds of a
-    floor-reference skeleton choose the pelvis rest offset from their own
-    frames (docs/tiles.md, standing rest chain), so a prop build and its
-    tile library differ there."""
-    from .retargeting import _quat_to_matrix
-    src, parents = np.asarray(motion.skeleton.offsets, float), [int(p) for p in motion.parents]
-    root = np.asarray(motion.root_offsets, float)
-    chain = [motion.skeleton.pelvis]
-    while parents[chain[0]] > 0:
-        chain.insert(0, parents[chain[0]])
-    if chain[0] <= 0 or np.array_equal(src[chain], np.asarray(offsets, float)[chain]):
-        return root
-    rot = _quat_to_matrix(np.asarray(motion.rotations, float))  # F x J x 3 x 3
-    c = rot[:, 0]
-    for j in chain:  # joint 0 + rest chain = pelvis: swap the chain's rest offsets
-        root = root + c @ (src[j] - offsets[j])
-        c = c @ rot[:, j]
-    return root
-
-
 def merge_into(existing: _core.Library | None, new: _core.Library) -> _core.Library:
-    """`new`'s patches added to `existing`. A patch of the same name is
-    replaced in its place (a rebuilt prop keeps its index), and the frames
-    only it played are dropped (the others keep their order, so untouched
-    patches keep their frame indices when the dropped frames come after
-    theirs, as prop frames do). The two must play one skeleton (retarget prop
-    takes onto the tiles' character first); new frames are appended and
-    re-indexed."""
-    if existing is None or existing.patch_count == 0:
-        return new
-    a, b = existing.motion, new.motion
-    if list(a.joint_names) != list(b.joint_names) or list(a.parents) != list(b.parents):
-        raise _core.MotionPatchError(
-            "the library plays another skeleton than these prop takes: retarget the prop takes onto the library's "
-            f"character first (library {len(a.joint_names)} joints, takes {len(b.joint_names)} joints)")
-    if abs(a.fps - b.fps) > 1e-4 * a.fps:  # 30 vs 30.00003 (a 0.033333 s frame time) is the same rate
-        raise _core.MotionPatchError(f"frame rates differ: library {a.fps} fps, prop patch {b.fps} fps")
-    shift = a.frame_count
-    added = []
-    for p in new.patches:
-        s = p.samples
-        s["frame"] += shift
-        p.samples = s
-        for attr in ("entries", "exits"):
-            q = getattr(p, attr)
-            q["pose_frame"] += shift
-            setattr(p, attr, q)
-        added.append(p)
-    by_name = {p.name: p for p in added}
-    patches = [by_name.pop(p.name, p) for p in existing.patches] + [p for p in added if p.name in by_name]
-    rotations = np.concatenate([np.asarray(a.rotations), np.asarray(b.rotations)])
-    root_offsets = np.concatenate([np.asarray(a.root_offsets), _refold_root(b, np.asarray(a.skeleton.offsets))])
-    if len(patches) < existing.patch_count + new.patch_count:  # something replaced: drop its frames
-        used = _frames_used(patches)
-        if len(used) < len(rotations):
-            old_to_new = np.full(len(rotations), -1, np.int64)
-            old_to_new[used] = np.arange(len(used))
-            patches = [_reindex(p, old_to_new) for p in patches]
-            rotations, root_offsets = rotations[used], root_offsets[used]
-    info = {"library": existing.build_info, "added": new.build_info}
-    sk = a.skeleton
-    out = _core.Library.from_arrays(
-        list(a.joint_names), list(a.parents), np.asarray(sk.offsets), a.fps, rotations, root_offsets,
-        patches, json.dumps(info), list(a.sources) + list(b.sources))
-    # from_arrays makes a bare skeleton (no End Sites, default channels): keep
-    # the library's own, or the next retarget onto it sees other hand/toe bones.
-    out.motion.skeleton = sk
-    return out
+    """`new`'s patches added to `existing` (native/library/library_merge.h).
+    A patch of the same name is replaced in its place (a rebuilt prop keeps
+    its index), and the frames only it played are dropped (the others keep
+    their order, so untouched patches keep their frame indices when the
+    dropped frames come after theirs, as prop frames do). The two must play
+    one skeleton (retarget prop takes onto the tiles' character first) at one
+    frame rate; new frames are appended and re-indexed, their root offsets
+    refolded onto the library's rest chain."""
+    return _core.merge_libraries(existing, new)
 
 
 def summary(lib: _core.Library, report: dict) -> str:
@@ -252,64 +178,13 @@ def summary(lib: _core.Library, report: dict) -> str:
 
 # --------------------------------------------------------------------------- into a tile library
 
-def _euler_zxy(m: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) -> BVH "Zrotation Xrotation Yrotation"
-    angles in degrees (R = Rz(a) Rx(b) Ry(c))."""
-    x = np.arcsin(np.clip(m[..., 2, 1], -1.0, 1.0))
-    z = np.arctan2(-m[..., 0, 1], m[..., 1, 1])
-    y = np.arctan2(-m[..., 2, 0], m[..., 2, 2])
-    return np.degrees(np.stack([z, x, y], -1))
-
-
 def library_database(library: _core.Library, name: str = "<library>", frames=None) -> _core.Database:
-    """The frames a library plays as a Database on its skeleton (metres, BVH
-    axes): joint 0 gets the library's root pose turned from Blender axes back
-    to file axes, other joints their local rotations. Used as the retarget
-    target's own motion (its knee/elbow twist convention is measured there)."""
-    from .retargeting import Y_UP_TO_Z_UP, _quat_to_matrix
-
-    m = library.motion
-    sk = m.skeleton
-    names, parents = list(m.joint_names), [int(p) for p in m.parents]
-    offsets, ends = np.asarray(sk.offsets, float), np.asarray(sk.end_sites, float)
-    children = {j: [k for k in range(len(names)) if parents[k] == j] for j in range(-1, len(names))}
-    order: list[int] = []
-    lines = ["HIERARCHY"]
-
-    def joint(j: int, depth: int) -> None:
-        pad = "  " * depth
-        order.append(j)
-        head = "ROOT" if parents[j] < 0 else "JOINT"
-        lines.append(f"{pad}{head} {names[j]}")
-        lines.append(f"{pad}{{")
-        o = offsets[j]
-        lines.append(f"{pad}  OFFSET {o[0]:.9g} {o[1]:.9g} {o[2]:.9g}")
-        chans = "6 Xposition Yposition Zposition" if parents[j] < 0 else "3"
-        lines.append(f"{pad}  CHANNELS {chans} Zrotation Xrotation Yrotation")
-        for c in children[j]:
-            joint(c, depth + 1)
-        if not children[j]:
-            e = ends[j] if np.all(np.isfinite(ends[j])) else np.array([0.0, 0.05, 0.0])
-            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {e[0]:.9g} {e[1]:.9g} {e[2]:.9g}",
-                          f"{pad}  }}"])
-        lines.append(f"{pad}}}")
-
-    roots = children[-1]
-    if len(roots) != 1:
-        raise _core.MotionPatchError(f"library skeleton has {len(roots)} root joints")
-    joint(roots[0], 0)
-    if order != list(range(len(names))):
-        # Not in nesting order: a rest pose is all we can hand over.
-        return _core.rest_database(sk, m.fps)
-    pick = slice(None) if frames is None else np.asarray(frames, np.int64)
-    rot = _quat_to_matrix(np.asarray(m.rotations, float)[pick])        # F x J x 3 x 3
-    rot[:, 0] = Y_UP_TO_Z_UP.T @ rot[:, 0]                              # root: Blender axes -> file axes
-    root = np.asarray(m.root_offsets, float)[pick] @ Y_UP_TO_Z_UP       # C^T p per frame
-    eul = _euler_zxy(rot)
-    frames = np.concatenate([root, eul.reshape(len(eul), -1)], axis=1)
-    lines += ["MOTION", f"Frames: {len(frames)}", f"Frame Time: {1.0 / m.fps:.9g}"]
-    lines += [" ".join(f"{v:.6f}" for v in row) for row in frames]
-    return _core.parse_bvh("\n".join(lines) + "\n", name, 1.0, "replace")
+    """The frames a library plays (`frames`, None: all) as a Database on its
+    skeleton (metres, BVH axes): joint 0 gets the library's root pose turned
+    from Blender axes back to file axes, other joints their local rotations
+    (native/library/library_database.h). Used as the retarget target's own
+    motion (its knee/elbow twist convention is measured there)."""
+    return _core.library_database(library, name, None if frames is None else [int(f) for f in frames])
 
 
 #: Frames of the library's tiles handed to the retarget target (its knee/elbow
