@@ -120,7 +120,7 @@ def test_layout_with_props_walks_without_dead_ends(lib_with_props):
     assert s["props"][0]["name"] == "s" and len(crowd.prop_parts()[0]) == 1
     with pytest.raises(Error, match="no prop named"):
         crowd.move_prop("t", 1.0, 1.0)
-    with pytest.raises(Error, match="connect option 'speed' is unknown"):
+    with pytest.raises(Error, match="connect options: unknown parameter 'speed'"):
         mp.Crowd(lib, layout, characters=1, connect={"speed": 1.0})
     assert parse_connect_options(["pose_threshold=0.5", "pose_metric=positions"]) == {
         "pose_threshold": 0.5, "pose_metric": "positions"}

@@ -394,7 +394,7 @@ def test_bad_instances_name_the_problem(lib):
         _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("row", patch_index(lib, "hurdles.lower"), 4, 4, 0, -1))
     with pytest.raises(Error, match="upper end of a row"):
         _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("row", patch_index(lib, "hurdles.upper"), 4, 4, 0))
-    with pytest.raises(Error, match="connect option 'threshold' is unknown"):
+    with pytest.raises(Error, match="connect options: unknown parameter 'threshold'"):
         _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("seat 1", k, 4.0, 4.0, 0.0), threshold=0.1)
 
 

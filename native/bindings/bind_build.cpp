@@ -3,6 +3,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include "bindings/params.h"
 #include "bindings/py_progress.h"
 #include "bindings/registry.h"
 #include "build/build_tile.h"
@@ -27,69 +28,61 @@ py::array_t<double> to_array(const std::vector<double>& v) {
   return py::array_t<double>(static_cast<py::ssize_t>(v.size()), v.data());
 }
 
+// TileBuildOptions from keywords: TileParams' fields by their names, the
+// similarity ones prefixed where a bare name would be unclear; `threads`
+// serves both the connection search and the similarity search.
+const mp::bindings::Params<mp::TileBuildOptions>& tile_build_params() {
+  using O = mp::TileBuildOptions;
+  using T = mp::TileParams;
+  using P = mp::bindings::Params<O>;
+  static const P p = [] {
+    P q("tile parameters");
+    q.field("size", &O::tile, &T::size).field("name", &O::tile, &T::name)
+        .field("motion_type", &O::tile, &T::motion_type).field("fps", &O::tile, &T::fps)
+        .field("grid_offsets", &O::tile, &T::grid_offsets).field("symmetry", &O::tile, &T::symmetry)
+        .field("corner_margin", &O::tile, &T::corner_margin)
+        .field("max_position_edit", &O::tile, &T::max_position_edit)
+        .field("position_edit_per_metre", &O::tile, &T::position_edit_per_metre)
+        .field("max_heading_edit", &O::tile, &T::max_heading_edit)
+        .field("heading_edit_per_metre", &O::tile, &T::heading_edit_per_metre)
+        .field("min_length", &O::tile, &T::min_length).field("max_duration", &O::tile, &T::max_duration)
+        .field("inside_tolerance", &O::tile, &T::inside_tolerance).field("max_jumps", &O::tile, &T::max_jumps)
+        .field("jump_window", &O::tile, &T::jump_window).field("jump_fanout", &O::tile, &T::jump_fanout)
+        .field("max_starts", &O::tile, &T::max_starts)
+        .field("local_minima_only", &O::tile, &T::local_minima_only)
+        .field("max_connections_per_side", &O::tile, &T::max_connections_per_side)
+        .field("require_omni", &O::tile, &T::require_omni)
+        .field("keep_largest_scc", &O::tile, &T::keep_largest_scc)
+        .field("similarity_threshold", &O::similarity, &mp::SimilarityParams::threshold)
+        .field("velocity_weight", &O::similarity, &mp::SimilarityParams::velocity_weight)
+        .field("root_velocity_weight", &O::similarity, &mp::SimilarityParams::root_velocity_weight)
+        .field("top_k", &O::similarity, &mp::SimilarityParams::top_k)
+        .custom("threads", [](O& o, py::handle v, const std::string& what) {
+          o.tile.threads = o.similarity.threads = P::value<int>(v, what, "threads");
+        });
+    return q;
+  }();
+  return p;
+}
+
 }  // namespace
 
 MP_BINDINGS(build) {
-  const mp::TileParams d;
-  const mp::SimilarityParams ds = mp::TileBuildOptions::tile_similarity_defaults();
   m.def("build_tile",
-        [](const mp::Database& db, double size, const std::string& name, const std::string& motion_type, double fps,
-           int grid_offsets, bool symmetry, double corner_margin, double max_position_edit,
-           double position_edit_per_metre, double max_heading_edit, double heading_edit_per_metre, double min_length,
-           double max_duration, double inside_tolerance, int max_jumps, int jump_window, int jump_fanout,
-           int max_starts, bool local_minima_only, int max_connections_per_side, bool require_omni, bool keep_largest_scc, double similarity_threshold,
-           double velocity_weight, double root_velocity_weight, int top_k, int threads,
-           const mp::SimilarityIndex* similar, py::object progress) {
-          mp::TileBuildOptions o;
-          mp::TileParams& p = o.tile;
-          p.size = size;
-          p.name = name;
-          p.motion_type = motion_type;
-          p.fps = fps;
-          p.grid_offsets = grid_offsets;
-          p.symmetry = symmetry;
-          p.corner_margin = corner_margin;
-          p.max_position_edit = max_position_edit;
-          p.position_edit_per_metre = position_edit_per_metre;
-          p.max_heading_edit = max_heading_edit;
-          p.heading_edit_per_metre = heading_edit_per_metre;
-          p.min_length = min_length;
-          p.max_duration = max_duration;
-          p.inside_tolerance = inside_tolerance;
-          p.max_jumps = max_jumps;
-          p.jump_window = jump_window;
-          p.jump_fanout = jump_fanout;
-          p.max_starts = max_starts;
-          p.local_minima_only = local_minima_only;
-          p.max_connections_per_side = max_connections_per_side;
-          p.require_omni = require_omni;
-          p.keep_largest_scc = keep_largest_scc;
-          p.threads = threads;
-          o.similarity.threshold = similarity_threshold;
-          o.similarity.velocity_weight = velocity_weight;
-          o.similarity.root_velocity_weight = root_velocity_weight;
-          o.similarity.top_k = top_k;
-          o.similarity.threads = threads;
+        [](const mp::Database& db, const mp::SimilarityIndex* similar, py::object progress, const py::kwargs& kw) {
+          const mp::TileBuildOptions o = tile_build_params().read(kw);
           mp::py::PyProgress prog(progress);
           py::gil_scoped_release release;
           if (similar) return mp::build_tile_with_similarity(db, *similar, o, &prog);
           return mp::build_tile(db, o, &prog);
         },
-        py::arg("db"), py::arg("size") = d.size, py::arg("name") = d.name, py::arg("motion_type") = d.motion_type,
-        py::arg("fps") = d.fps, py::arg("grid_offsets") = d.grid_offsets, py::arg("symmetry") = d.symmetry,
-        py::arg("corner_margin") = d.corner_margin, py::arg("max_position_edit") = d.max_position_edit,
-        py::arg("position_edit_per_metre") = d.position_edit_per_metre,
-        py::arg("max_heading_edit") = d.max_heading_edit, py::arg("heading_edit_per_metre") = d.heading_edit_per_metre,
-        py::arg("min_length") = d.min_length, py::arg("max_duration") = d.max_duration,
-        py::arg("inside_tolerance") = d.inside_tolerance, py::arg("max_jumps") = d.max_jumps,
-        py::arg("jump_window") = d.jump_window, py::arg("jump_fanout") = d.jump_fanout,
-        py::arg("max_starts") = d.max_starts, py::arg("local_minima_only") = d.local_minima_only,
-        py::arg("max_connections_per_side") = d.max_connections_per_side, py::arg("require_omni") = d.require_omni,
-        py::arg("keep_largest_scc") = d.keep_largest_scc, py::arg("similarity_threshold") = ds.threshold,
-        py::arg("velocity_weight") = ds.velocity_weight, py::arg("root_velocity_weight") = ds.root_velocity_weight,
-        py::arg("top_k") = ds.top_k, py::arg("threads") = 0, py::arg("similarity") = nullptr,
-        py::arg("progress") = py::none(),
-        "Build one square tile (native/build/tile_params.h documents every parameter). `db` in metres.");
+        py::arg("db"), py::arg("similarity") = nullptr, py::arg("progress") = py::none(),
+        "Build one square tile from `db` (metres). Keywords: the fields of TileParams (native/build/tile_params.h: "
+        "size, name, motion_type, fps, grid_offsets, symmetry, corner_margin, max_position_edit, "
+        "position_edit_per_metre, max_heading_edit, heading_edit_per_metre, min_length, max_duration, "
+        "inside_tolerance, max_jumps, jump_window, jump_fanout, max_starts, local_minima_only, "
+        "max_connections_per_side, require_omni, keep_largest_scc, threads) and similarity_threshold, "
+        "velocity_weight, root_velocity_weight, top_k; unset ones keep the C++ defaults.");
 
   m.def("similarity_from_csr", [](std::vector<std::int64_t> offsets, std::vector<std::int32_t> neighbours,
                                   std::vector<float> distances, double threshold) {

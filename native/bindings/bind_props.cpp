@@ -6,6 +6,7 @@
 #include "bindings/connect_params.h"
 #include "bindings/connect_report.h"
 #include "bindings/layout_arrays.h"
+#include "bindings/params.h"
 #include "bindings/registry.h"
 #include "common/error.h"
 #include "props/body_tracks.h"
@@ -29,23 +30,17 @@ py::array_t<T> to_array(const std::vector<T>& v, std::vector<py::ssize_t> shape)
 }
 
 pp::PropParams prop_params(const py::dict& kw) {
-  pp::PropParams p;
-  for (auto item : kw) {
-    const std::string k = item.first.cast<std::string>();
-    py::handle v = item.second;
-    if (k == "name") p.name = v.cast<std::string>();
-    else if (k == "motion_type") p.motion_type = v.cast<std::string>();
-    else if (k == "margin") p.margin = v.cast<double>();
-    else if (k == "min_inside_frames") p.min_inside_frames = v.cast<int>();
-    else if (k == "merge_distance") p.merge_distance = v.cast<double>();
-    else if (k == "merge_heading") p.merge_heading = v.cast<double>();
-    else if (k == "merge_pose") p.merge_pose = v.cast<double>();
-    else if (k == "contact_band") p.contact_band = v.cast<double>();
-    else if (k == "footprint_margin") p.footprint_margin = v.cast<double>();
-    else if (k == "similarity_threshold") p.similarity.threshold = v.cast<double>();
-    else throw mp::Error("prop parameters: unknown parameter '" + k + "'");
-  }
-  return p;
+  using P = pp::PropParams;
+  static const mp::bindings::Params<P> params = [] {
+    mp::bindings::Params<P> q("prop parameters");
+    q.field("name", &P::name).field("motion_type", &P::motion_type).field("margin", &P::margin)
+        .field("min_inside_frames", &P::min_inside_frames).field("merge_distance", &P::merge_distance)
+        .field("merge_heading", &P::merge_heading).field("merge_pose", &P::merge_pose)
+        .field("contact_band", &P::contact_band).field("footprint_margin", &P::footprint_margin)
+        .field("similarity_threshold", &P::similarity, &mp::SimilarityParams::threshold);
+    return q;
+  }();
+  return params.read(kw);
 }
 
 py::dict report_dict(const mp::Database& db, const pp::PropBuildReport& r) {

@@ -9,6 +9,7 @@
 
 #include "bindings/connect_params.h"
 #include "bindings/connect_report.h"
+#include "bindings/params.h"
 #include "bindings/layout_arrays.h"
 #include "bindings/registry.h"
 #include "common/error.h"
@@ -236,48 +237,51 @@ void check_out(const py::object& a, const char* name, const std::vector<py::ssiz
   ptr = static_cast<float*>(arr.mutable_data());
 }
 
+// CrowdParams from keywords, by their field names (measure_params' two
+// directly: contact_height, contact_speed).
+const mp::bindings::Params<mp::CrowdParams>& crowd_params() {
+  using C = mp::CrowdParams;
+  using P = mp::bindings::Params<C>;
+  static const P p = [] {
+    P q("crowd parameters");
+    q.field("characters", &C::characters).field("seed", &C::seed).field("avoidance_radius", &C::avoidance_radius)
+        .field("encounter_radius", &C::encounter_radius)
+        .custom("behaviour", [](C& c, py::handle v, const std::string& what) {
+          const std::string b = P::value<std::string>(v, what, "behaviour");
+          if (b == "wander") c.behaviour = mp::Behaviour::Wander;
+          else if (b == "goal") c.behaviour = mp::Behaviour::Goal;
+          else throw mp::Error("behaviour must be 'wander' or 'goal', not '" + b + "'");
+        })
+        .field("goal_cell", &C::goal_cell).field("spawn_cells", &C::spawn_cells).field("goal_detour", &C::goal_detour)
+        .field("avoid_stride", &C::avoid_stride).field("avoid_horizon", &C::avoid_horizon)
+        .field("blend_halflife", &C::blend_halflife).field("measure", &C::measure).field("threads", &C::threads)
+        .field("stay_seconds", &C::stay_seconds).field("prop_attraction", &C::prop_attraction)
+        .field("contact_height", &C::measure_params, &mp::MeasureParams::contact_height)
+        .field("contact_speed", &C::measure_params, &mp::MeasureParams::contact_speed);
+    return q;
+  }();
+  return p;
+}
+
 }  // namespace
 
 MP_BINDINGS_ORDERED(runtime, 60) {
   py::class_<mp::Crowd>(m, "CrowdCore", "The native crowd (use motionpatch.Crowd).")
       .def(py::init([](const mp::Library& lib, py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
                        py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches, double x0, double y0,
-                       int characters, std::uint64_t seed, double avoidance_radius, double encounter_radius,
-                       const std::string& behaviour, int goal_cell, std::vector<int> spawn_cells, int goal_detour,
-                       int avoid_stride, double blend_halflife, bool measure, int threads, double contact_height,
-                       double contact_speed, const std::vector<PropTuple>& props, double stay_seconds,
-                       const py::dict& connect, int prop_attraction) {
-             mp::CrowdParams p;
-             p.characters = characters;
-             p.seed = seed;
-             p.avoidance_radius = avoidance_radius;
-             p.encounter_radius = encounter_radius;
-             if (behaviour == "wander") p.behaviour = mp::Behaviour::Wander;
-             else if (behaviour == "goal") p.behaviour = mp::Behaviour::Goal;
-             else throw mp::Error("behaviour must be 'wander' or 'goal', not '" + behaviour + "'");
-             p.goal_cell = goal_cell;
-             p.spawn_cells = std::move(spawn_cells);
-             p.goal_detour = goal_detour;
-             p.avoid_stride = avoid_stride;
-             p.blend_halflife = blend_halflife;
-             p.measure = measure;
-             p.threads = threads;
-             p.measure_params.contact_height = contact_height;
-             p.measure_params.contact_speed = contact_speed;
-             p.stay_seconds = stay_seconds;
-             p.prop_attraction = prop_attraction;
+                       const std::vector<PropTuple>& props, const py::dict& connect, const py::kwargs& kw) {
+             const mp::CrowdParams p = crowd_params().read(kw);
              mp::Layout layout = make_layout(types, patches, x0, y0, props);
              mp::PropConnector con = make_connector(connect);
              py::gil_scoped_release release;
              return std::make_unique<mp::Crowd>(lib, layout, p, con);
            }),
            py::keep_alive<1, 2>(), py::arg("library"), py::arg("types"), py::arg("patches"), py::arg("x0"),
-           py::arg("y0"), py::arg("characters"), py::arg("seed"), py::arg("avoidance_radius"),
-           py::arg("encounter_radius"), py::arg("behaviour"), py::arg("goal_cell"), py::arg("spawn_cells"),
-           py::arg("goal_detour"), py::arg("avoid_stride"), py::arg("blend_halflife"), py::arg("measure"),
-           py::arg("threads"), py::arg("contact_height"), py::arg("contact_speed"),
-           py::arg("props") = std::vector<PropTuple>{}, py::arg("stay_seconds") = 3.0, py::arg("connect") = py::dict(),
-           py::arg("prop_attraction") = 4)
+           py::arg("y0"), py::arg("props") = std::vector<PropTuple>{}, py::arg("connect") = py::dict(),
+           "Keywords: the fields of CrowdParams (native/runtime/crowd.h: characters, seed, avoidance_radius, "
+           "encounter_radius, behaviour 'wander' or 'goal', goal_cell, spawn_cells, goal_detour, avoid_stride, "
+           "avoid_horizon, blend_halflife, measure, threads, stay_seconds, prop_attraction, contact_height, "
+           "contact_speed); unset ones keep the C++ defaults.")
       .def_property_readonly("characters", &mp::Crowd::characters)
       .def_property_readonly("joints", &mp::Crowd::joints)
       .def_property_readonly("fps", &mp::Crowd::fps)
@@ -347,14 +351,14 @@ MP_BINDINGS_ORDERED(runtime, 60) {
         return a;
       })
       .def_property_readonly("cell_size", [](const mp::Crowd& c) { return c.world().cell_size(); })
-      .def_property_readonly("bytes_per_character", [](const mp::Crowd& c) {
-        // Planning + synthesis state per character (excludes the caller's output arrays).
-        const size_t J = static_cast<size_t>(c.joints());
-        return 96 + sizeof(float) * (J * 4 * 2 + (J + 1) * 3 * 2) + sizeof(float) * 3 * J * 3 + 64;
-      });
+      .def_property_readonly("bytes_per_character", &mp::Crowd::bytes_per_character,
+                             "Planning and synthesis state per character [bytes] (not the output arrays).");
 }
 
 MP_BINDINGS_ORDERED(runtime_walk, 62) {
+  m.def("prop_patch_indices", &mp::prop_patch_indices, py::arg("library"),
+        "Patch indices a layout prop may name (Prop patches and rows' lower ends: lower end, middle, upper end "
+        "consecutive), ascending.");
   m.def("layout_random_walk", [](const mp::Library& lib, py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
                                  py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches, double x0,
                                  double y0, const std::vector<PropTuple>& props, std::int64_t transitions, std::uint64_t seed,

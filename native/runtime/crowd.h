@@ -131,6 +131,9 @@ class Crowd {
   int character_cell(int k) const { return chars_[static_cast<size_t>(k)].seg.move.cell; }
   SegKind character_segment_kind(int k) const { return chars_[static_cast<size_t>(k)].seg.move.kind; }
   void ground_position(int k, double* xy) const;
+  // Planning and synthesis state per character, measured on the state held
+  // (crowd_memory.cpp); excludes the caller's output arrays.
+  std::size_t bytes_per_character() const;
 
  private:
   struct Segment {

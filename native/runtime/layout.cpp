@@ -114,14 +114,19 @@ void Layout::validate(const Library& lib) const {
   }
 }
 
-namespace {
 bool is_row_lower_end(const Library& lib, int p) {
   const auto n = static_cast<int>(lib.patches.size());
   return p >= 0 && p + 2 < n && lib.patches[static_cast<size_t>(p)].kind == PatchKind::ExtensibleEnd &&
          lib.patches[static_cast<size_t>(p) + 1].kind == PatchKind::ExtensibleMiddle &&
          lib.patches[static_cast<size_t>(p) + 2].kind == PatchKind::ExtensibleEnd;
 }
-}  // namespace
+
+std::vector<int> prop_patch_indices(const Library& lib) {
+  std::vector<int> out;
+  for (int p = 0; p < static_cast<int>(lib.patches.size()); ++p)
+    if (lib.patches[static_cast<size_t>(p)].kind == PatchKind::Prop || is_row_lower_end(lib, p)) out.push_back(p);
+  return out;
+}
 
 void validate_prop(const Library& lib, const PropInstance& prop) {
   require(!prop.name.empty(), "layout prop: every prop needs a name");

@@ -72,6 +72,12 @@ void check_state_count(const Library& lib, const Layout& layout);
 // outside [0, 1], empty name.
 void validate_prop(const Library& lib, const PropInstance& prop);
 
+// The one row rule: patch p is a row's lower end when the lower end, a
+// middle and the upper end follow each other in the library from p.
+bool is_row_lower_end(const Library& lib, int p);
+// Patches a layout prop may name: Prop patches and rows' lower ends, ascending.
+std::vector<int> prop_patch_indices(const Library& lib);
+
 // Parts a prop has: 1 for a Prop patch, periods + 2 for a row.
 int prop_part_count(const Library& lib, const PropInstance& prop);
 // Patch index of part p (row: lower end, middle x periods, upper end).

@@ -80,6 +80,8 @@ class Meter {
   // `also` (may be null) receives the same samples (e.g. prop frames apart).
   void push(const rt::V3* positions, bool junction, bool junctions_only, MotionStats& stats, MotionStats* also = nullptr);
   std::vector<rt::V3>& buffer() { return cur_; }
+  // Heap memory the frames kept take (for Crowd::bytes_per_character).
+  std::size_t held_bytes() const { return (p1_.capacity() + p2_.capacity() + cur_.capacity()) * sizeof(rt::V3); }
 
  private:
   const MeasureSetup* m_;

@@ -209,11 +209,13 @@ class Crowd:
         goal_cell = cell_index(goal, "goal") if goal is not None else -1
         spawn = [cell_index(c, "spawn cell") for c in (spawn_cells or [])]
         self._core = _core.CrowdCore(
-            library, layout.types, patches, layout.origin[0], layout.origin[1], int(characters), int(seed),
-            float(avoidance_radius), -1.0 if encounter_radius is None else float(encounter_radius), behaviour,
-            goal_cell, spawn, int(goal_detour), int(avoid_stride), float(blend_halflife), bool(measure), int(threads),
-            float(contact_height), float(contact_speed), layout.resolve_props(library), float(stay_seconds),
-            dict(connect or {}), int(prop_attraction))
+            library, layout.types, patches, layout.origin[0], layout.origin[1], layout.resolve_props(library),
+            dict(connect or {}), characters=int(characters), seed=int(seed), avoidance_radius=float(avoidance_radius),
+            encounter_radius=-1.0 if encounter_radius is None else float(encounter_radius), behaviour=behaviour,
+            goal_cell=goal_cell, spawn_cells=spawn, goal_detour=int(goal_detour), avoid_stride=int(avoid_stride),
+            blend_halflife=float(blend_halflife), measure=bool(measure), threads=int(threads),
+            contact_height=float(contact_height), contact_speed=float(contact_speed),
+            stay_seconds=float(stay_seconds), prop_attraction=int(prop_attraction))
         motion = library.motion
         self.fps = float(motion.fps)
         self.joint_names = list(motion.joint_names)
@@ -351,3 +353,28 @@ def parse_connect_options(items) -> dict:
         except ValueError:
             raise MotionPatchError(f"--connect {key}: {value!r} is not a number") from None
     return out
+
+
+def crowd_database(rotations, root_positions, fps: float, skeleton: _core.Skeleton) -> _core.Database:
+    """Crowd output (characters x frames x joints x 4 rotations, characters x
+    frames x 3 root positions, Blender axes, as CrowdResult) as a Database
+    on the library skeleton `skeleton`, one take per character, in file axes:
+    root rotation G^-1 Q, root translation G^-1 p, the other joints at their
+    rest offsets (G = Y_UP_TO_Z_UP). Lets crowds be retargeted and written as BVH."""
+    from . import pose_math
+    rot = np.array(rotations, dtype=np.float64)
+    if rot.ndim != 4 or rot.shape[2:] != (len(skeleton.joint_names), 4):
+        raise MotionPatchError(f"crowd_database: rotations must be characters x frames x {len(skeleton.joint_names)}"
+                               f" x 4, got {rot.shape}")
+    C, F, J, _ = rot.shape
+    roots = np.asarray(root_positions, dtype=np.float64)
+    if roots.shape != (C, F, 3):
+        raise MotionPatchError(f"crowd_database: root_positions must be {C} x {F} x 3, got {roots.shape}")
+    g_inv = pose_math.quat_from_matrix(pose_math.Y_UP_TO_Z_UP.T)
+    rot[..., 0, :] = pose_math.qmul(g_inv, rot[..., 0, :])
+    trans = np.broadcast_to(np.asarray(skeleton.offsets, dtype=np.float64), (C, F, J, 3)).copy()
+    trans[..., 0, :] = roots @ pose_math.Y_UP_TO_Z_UP  # G^-1 p = G^T p
+    takes = [(f"character {c}", F) for c in range(C)]
+    return _core.database_from_arrays(skeleton, rot.reshape(C * F, J, 4), trans.reshape(C * F, J, 3), float(fps),
+                                      takes)
+

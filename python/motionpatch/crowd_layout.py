@@ -23,6 +23,7 @@ from typing import Any, Iterable, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
+from . import _core
 from ._core import MotionPatchError
 
 EMPTY, WALKABLE, FORBIDDEN = 0, 1, 2
@@ -122,15 +123,7 @@ def parse_props(items: Any, where: str) -> list:
 
 def load_props(path: Union[str, os.PathLike]) -> list:
     """Props from a side JSON file: {"props": [...]} or a bare list (for image layouts)."""
-    try:
-        size = os.stat(path).st_size
-        if size > MAX_LAYOUT_BYTES:
-            raise MotionPatchError(f"{path}: {size} bytes is more than a props file may hold ({MAX_LAYOUT_BYTES})")
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as e:
-        raise MotionPatchError(f"{path}: cannot read props: {e.strerror}") from None
-    except UnicodeDecodeError:
-        raise MotionPatchError(f"{path}: cannot read props: not UTF-8 text") from None
+    text = _read_json_file(path, "props", "a props file")
     return parse_props(_parse_json_text(text, str(path)), str(path))
 
 
@@ -180,6 +173,19 @@ def _number_at(value: Any, where: str, path: str) -> float:
     return float(value)
 
 
+def _read_json_file(path: Union[str, os.PathLike], what: str, holder: str) -> str:
+    """The UTF-8 text of a layout or props file, bounded before it is read."""
+    try:
+        size = os.stat(path).st_size
+        if size > MAX_LAYOUT_BYTES:
+            raise MotionPatchError(f"{path}: {size} bytes is more than {holder} may hold ({MAX_LAYOUT_BYTES})")
+        return Path(path).read_text(encoding="utf-8")
+    except OSError as e:
+        raise MotionPatchError(f"{path}: cannot read {what}: {e.strerror}") from None
+    except UnicodeDecodeError:
+        raise MotionPatchError(f"{path}: cannot read {what}: not UTF-8 text") from None
+
+
 def _parse_json_text(text: str, where: str) -> Any:
     try:
         return json.loads(text)
@@ -200,15 +206,7 @@ def _read_layout_document(source: Any) -> tuple:
         where = "layout JSON"
     else:
         where = text
-        try:
-            size = os.stat(text).st_size
-            if size > MAX_LAYOUT_BYTES:
-                raise MotionPatchError(f"{where}: {size} bytes is more than a layout may hold ({MAX_LAYOUT_BYTES})")
-            text = Path(text).read_text(encoding="utf-8")
-        except OSError as e:
-            raise MotionPatchError(f"{source}: cannot read layout: {e.strerror}") from None
-        except UnicodeDecodeError:
-            raise MotionPatchError(f"{source}: cannot read layout: not UTF-8 text") from None
+        text = _read_json_file(text, "layout", "a layout")
     if len(text) > MAX_LAYOUT_BYTES:
         raise MotionPatchError(f"{where}: more than {MAX_LAYOUT_BYTES} bytes of layout JSON")
     return _parse_json_text(text, where), where
@@ -445,12 +443,8 @@ class Layout:
         by its base name ("hurdles" for "hurdles.lower")."""
         patches = library.patches
         by_name = {p.name: k for k, p in enumerate(patches)}
-
-        def lower_end(k: int) -> bool:
-            return (k + 2 < len(patches) and patches[k].kind == "extensible_end"
-                    and patches[k + 1].kind == "extensible_middle" and patches[k + 2].kind == "extensible_end")
-
-        usable = sorted([p.name for k, p in enumerate(patches) if p.kind == "prop" or lower_end(k)])
+        placeable = set(_core.prop_patch_indices(library))  # the core's row rule (runtime/layout.h)
+        usable = sorted(patches[k].name for k in placeable)
         out = []
         for prop in self.props:
             where = f"layout prop '{prop.name}'"
@@ -460,7 +454,7 @@ class Layout:
             if k is None:
                 raise MotionPatchError(f"{where}: unknown patch {prop.patch!r}; the library's prop patches are {usable}")
             kind = patches[k].kind
-            if kind != "prop" and not lower_end(k):
+            if k not in placeable:
                 raise MotionPatchError(f"{where}: patch {prop.patch!r} is a {kind} patch, not a prop patch "
                                        f"(the library's prop patches are {usable})")
             row = kind != "prop"
