@@ -1,5 +1,7 @@
 #pragma once
 // Loading many BVH takes into one database.
+#include <cstddef>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -16,5 +18,12 @@ struct LoadOptions {
 // order. All files must share one skeleton topology; frame rates must agree
 // unless target_fps is set. Throws mp::Error naming the first bad file.
 Database load_bvh_files(const std::vector<std::string>& paths, const LoadOptions& options = {});
+
+// Runs work(i, options) for every file i of `paths`, files in parallel (one
+// per thread, the motion of each then parsed on one thread) when there are
+// several. Throws, after all finished, the error of the first file (in
+// order) whose work threw.
+void for_each_bvh_file(const std::vector<std::string>& paths, const BvhOptions& options,
+                       const std::function<void(std::size_t, const BvhOptions&)>& work);
 
 }  // namespace mp

@@ -1,11 +1,10 @@
 // read_bvh_units: reading takes with their units, up axis and position rule
 // guessed (io/unit_guess.h).
 #include <algorithm>
-#include <atomic>
-#include <thread>
 
 #include "common/error.h"
 #include "io/bvh.h"
+#include "io/bvh_files.h"
 #include "io/unit_guess.h"
 
 namespace mp {
@@ -45,28 +44,10 @@ UnitGuess guess_one(const Database& raw, const UnitOptions& o) {
 }
 
 void read_all(const std::vector<std::string>& paths, const UnitOptions& o, std::vector<UnitRead>& out) {
-  std::vector<std::string> errors(paths.size());
-  std::atomic<size_t> next{0};
-  BvhOptions per_file;
-  const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  const int workers = std::min<int>(hw, static_cast<int>(paths.size()));
-  if (workers > 1) per_file.threads = 1;  // parallel across files instead of inside one
-  auto work = [&]() {
-    for (size_t i = next++; i < paths.size(); i = next++) {
-      try {
-        out[i].db = read_bvh(paths[i], per_file);
-        out[i].guess = guess_one(out[i].db, o);
-      } catch (const std::exception& e) {
-        errors[i] = e.what();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 0; t < workers; ++t) pool.emplace_back(work);
-  for (auto& th : pool) th.join();
-  for (const std::string& e : errors) {
-    if (!e.empty()) fail(e);
-  }
+  for_each_bvh_file(paths, BvhOptions{}, [&](size_t i, const BvhOptions& per_file) {
+    out[i].db = read_bvh(paths[i], per_file);
+    out[i].guess = guess_one(out[i].db, o);
+  });
 }
 
 // Files of one skeleton get the median of their scales.
