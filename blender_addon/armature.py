@@ -20,7 +20,9 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
-from . import motion_math, tags
+from motionpatch import pose_math
+
+from . import tags
 
 
 @dataclass
@@ -153,7 +155,7 @@ def add_edit_bones(ob, bones: list[RestBone]) -> None:
                 bpy.ops.object.mode_set(mode='OBJECT')
     finally:
         bpy.data.scenes.remove(scene)  # unlinks `ob`, which stays
-    ob.data.transform(Matrix(motion_math.Y_UP_TO_Z_UP.tolist()).to_4x4())
+    ob.data.transform(Matrix(pose_math.Y_UP_TO_Z_UP.tolist()).to_4x4())
 
 
 def _fill_edit_bones(data, bones: list[RestBone]) -> None:
@@ -172,7 +174,7 @@ def _fill_edit_bones(data, bones: list[RestBone]) -> None:
 def rest_matrices_file_axes(data, names) -> np.ndarray:
     """(J, 3, 3) Bone.matrix_local rotations in BVH file axes (undoing the
     Y-up -> Z-up rotation the armature was built with)."""
-    g_inv = motion_math.Y_UP_TO_Z_UP.T
+    g_inv = pose_math.Y_UP_TO_Z_UP.T
     out = np.empty((len(names), 3, 3))
     for j, n in enumerate(names):
         out[j] = g_inv @ np.array(data.bones[n].matrix_local.to_3x3())

@@ -21,7 +21,9 @@ import bpy
 import numpy as np
 
 from . import armature as armature_mod
-from . import crowd_record, motion_math, tags
+from motionpatch import pose_math
+
+from . import crowd_record, tags
 
 LINEAR = 1  # Keyframe.interpolation enum value ('CONSTANT'=0, 'LINEAR'=1, 'BEZIER'=2)
 
@@ -178,10 +180,10 @@ def crowd_pose_channels(motion: CrowdMotion, data, names):
     """Pose-bone quaternions (C, F, J, 4) and root locations (C, F, 3)."""
     rest = armature_mod.rest_matrices_file_axes(data, names)
     rot = np.array(motion.rotations, dtype=np.float64)
-    g_inv = motion_math.quat_from_matrix(motion_math.Y_UP_TO_Z_UP.T)
+    g_inv = pose_math.quat_from_matrix(pose_math.Y_UP_TO_Z_UP.T)
     # Root: world orientation Q in Blender axes = G * R_file  ->  R_file = G^-1 * Q.
-    rot[..., 0, :] = motion_math.qmul(g_inv, rot[..., 0, :])
-    quats = motion_math.make_continuous(motion_math.pose_rotations(rot, rest), axis=1)
+    rot[..., 0, :] = pose_math.qmul(g_inv, rot[..., 0, :])
+    quats = pose_math.make_continuous(pose_math.pose_rotations(rot, rest), axis=1)
     head = armature_mod.rest_heads(data, names)[0]
     rest_z = np.array(data.bones[names[0]].matrix_local.to_3x3())
     locs = (np.asarray(motion.root_positions, dtype=np.float64) - head) @ rest_z  # rest_z^T @ (p - head)

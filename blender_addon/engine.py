@@ -47,32 +47,16 @@ def library_summary(library) -> str:
             f"complete tile kinds {complete}/{total}")
 
 
-def public(name: str):
-    """A public API name, also while it is only in the native module or its
-    own submodule (other rooms add names to motionpatch/__init__.py as they land)."""
-    mp = api()
-    obj = getattr(mp, name, None)
-    if obj is None:
-        obj = getattr(mp._core, name, None)
-    if obj is None and name == "Crowd":
-        from motionpatch.crowd import Crowd as obj
-    if obj is None and name == "Layout":
-        from motionpatch.crowd_layout import Layout as obj
-    if obj is None:
-        raise RuntimeError(f"this motionpatch build has no {name}")
-    return obj
-
-
 def build_tile(paths, size, unit_scale, progress=None):
     """The same call as `motionpatch build-tile FILES --scale S --size D`."""
-    return public("build_tile")(paths, size=size, scale=unit_scale, name="walk", motion_type="walk",
+    return api().build_tile(paths, size=size, scale=unit_scale, name="walk", motion_type="walk",
                                 progress=progress)
 
 
 def layout_from_cells(width, height, cell_types, origin):
     """cell_types row by row (index j * width + i, j = 0 south)."""
     rows = [list(cell_types[j * width:(j + 1) * width]) for j in range(height)]
-    return public("Layout").grid(width, height, rows, origin=tuple(origin))
+    return api().Layout.grid(width, height, rows, origin=tuple(origin))
 
 
 def simulate(library, layout, settings, goal_cell=None):
@@ -85,5 +69,5 @@ def simulate(library, layout, settings, goal_cell=None):
     if getattr(layout, "props", None):  # placed props: how they join the floor (Props panel)
         from . import prop_instances
         kwargs.update(prop_instances.crowd_options(settings.id_data))
-    crowd = public("Crowd")(library, layout, **kwargs)
+    crowd = api().Crowd(library, layout, **kwargs)
     return crowd.simulate(settings.duration)

@@ -14,7 +14,9 @@ import bpy
 import numpy as np
 from mathutils import Euler, Matrix
 
-from . import armature, bake, motion_math
+from motionpatch import pose_math
+
+from . import armature, bake
 
 ROTATE_MODES = (
     ('NATIVE', "Native Euler", "Per-bone Euler order from the file's channel order (Blender's importer default)"),
@@ -70,11 +72,11 @@ def import_database(context, db, name: str, scale: float = 1.0, rotate_mode: str
     ob = armature.build_armature(context, name, bones, collection)
     rest = armature.rest_matrices_file_axes(ob.data, names)
     rot = np.asarray(db.local_rotations)
-    quats = motion_math.make_continuous(motion_math.pose_rotations(rot, rest), axis=0)
-    locs = motion_math.pose_locations(np.asarray(db.local_translations) - offsets, rest)
+    quats = pose_math.make_continuous(pose_math.pose_rotations(rot, rest), axis=0)
+    locs = pose_math.pose_locations(np.asarray(db.local_translations) - offsets, rest)
     eulers = None
     if rotate_mode == 'NATIVE':
-        mats = motion_math.matrix_from_quat(quats)
+        mats = pose_math.matrix_from_quat(quats)
         eulers = np.zeros(quats.shape[:2] + (3,))
         for j, pb_name in enumerate(names):
             order = rotation_order(channels[j])

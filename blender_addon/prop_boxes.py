@@ -86,7 +86,7 @@ def take_frame(context, armature_ob, path: str) -> TakeFrame:
     from motionpatch import mocap
     guess = mocap.guess_units(path)
     m, mode = guess["scale"], guess["position_mode"]
-    raw = mp._core.read_bvh(path, scale=1.0, position_mode=mode)
+    raw = mp.load_bvh(path, scale=1.0, position_mode=mode)
     u = _bone_scale(armature_ob, raw)
     scene = context.scene
     frames = raw.frame_count

@@ -98,11 +98,11 @@ def take_path_points(context, armature_ob, path: str):
     Path makes it), for drawing next to its patch boxes."""
     import numpy as np
 
-    from motionpatch import _core, props
+    from motionpatch import props
 
     from . import prop_boxes
     frame = prop_boxes.take_frame(context, armature_ob, path)
-    tracks = _core.props.body_tracks(props.load_prop_takes(path))
+    tracks = props.body_tracks(props.load_prop_takes(path))
     pelvis = np.asarray(tracks["pelvis_pos"], float).copy()
     feet = np.asarray(tracks["foot_low"], float).reshape(-1, 3)
     still = np.asarray(tracks["still"], bool).reshape(-1)

@@ -3,10 +3,10 @@ rolls and proportions) plays the crowd through the core's retargeting.
 
 Flow (docs/addon.md, "Retargeting onto your rig"):
   crowd output (library skeleton, joint 0 = world orientation, root world
-  positions) -> one Database take per character (motionpatch.database_from_arrays)
+  positions) -> one Database take per character (motionpatch.crowd_database)
   -> motionpatch.retarget onto a Target made from the armature's rest bones
   (motionpatch.target_from_armature) with the panel's Mapping
-  -> pose-bone quaternions / locations (pose_channels: the same numbers as
+  -> pose-bone quaternions / locations (motionpatch.retargeting.pose_channels: the same numbers as
   Target.pose_bone_basis, by the io_anim_bvh rule the add-on's import uses),
   baked by bake.bake_channels. No retargeting arithmetic lives here: only the frame
   conventions (Blender axes <-> file axes, object rotation and scale) and the
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import motion_math
+from motionpatch import pose_math
 
 #: Rotation and scale of the armature object must be a uniform scale times a
 #: rotation within this relative tolerance (non-uniform scale is refused).
@@ -116,48 +116,21 @@ def main_hierarchy(armature_data) -> list:
 def source_skeleton(names, parents, offsets, end_sites=None):
     """The library skeleton as a core Skeleton (offsets in metres, file axes)."""
     import motionpatch
-    offsets = np.asarray(offsets, dtype=np.float64)
-    ends = np.full_like(offsets, np.nan) if end_sites is None else np.asarray(end_sites, dtype=np.float64)
-    return motionpatch._core.make_skeleton(list(names), [int(p) for p in parents], offsets, ends)
+    return motionpatch.make_skeleton(list(names), [int(p) for p in parents], np.asarray(offsets, dtype=np.float64),
+                                     None if end_sites is None else np.asarray(end_sites, dtype=np.float64))
 
 
 def crowd_database(motion, skeleton, world_roots=None):
-    """The crowd output as a Database, one take per character (file axes:
-    root rotation G^-1 Q, root translation G^-1 p, other joints at their rest
-    offsets). world_roots: (C, F, 3) replacement root positions in Blender axes."""
+    """The crowd output as a Database, one take per character (motionpatch.crowd_database);
+    world_roots: (C, F, 3) replacement root positions in Blender axes."""
     import motionpatch
-    rot = np.array(motion.rotations, dtype=np.float64)
-    C, F, J, _ = rot.shape
-    g_inv = motion_math.quat_from_matrix(motion_math.Y_UP_TO_Z_UP.T)
-    rot[..., 0, :] = motion_math.qmul(g_inv, rot[..., 0, :])
-    roots = np.asarray(motion.root_positions if world_roots is None else world_roots, dtype=np.float64)
-    trans = np.broadcast_to(np.asarray(skeleton.offsets, dtype=np.float64), (C, F, J, 3)).copy()
-    trans[..., 0, :] = roots @ motion_math.Y_UP_TO_Z_UP  # G^-1 p = G^T p
-    takes = [(f"character {c}", F) for c in range(C)]
-    return motionpatch._core.database_from_arrays(skeleton, rot.reshape(C * F, J, 4), trans.reshape(C * F, J, 3),
-                                                  float(motion.fps), takes)
-
-
-def pose_channels(database, target):
-    """rotation_quaternion (F x J x 4) and location (F x J x 3) of every pose
-    bone of the armature `target` was made from (armature_target), playing
-    `database` (on target's skeleton).
-
-    Equals Target.pose_bone_basis (tests check it) but with quaternions:
-    target's skeleton has its joints at the bone heads and a world-aligned
-    rest, so Blender's basis is io_anim_bvh's rest^-1 L rest with rest =
-    matrix_local in file axes, and location rest^-1 (t - OFFSET); no 4 x 4
-    inverses per bone and frame (15x faster, measured)."""
-    rest_file = motion_math.Y_UP_TO_Z_UP.T @ np.asarray(target.rest_matrices, dtype=np.float64)[:, :3, :3]
-    quats = motion_math.pose_rotations(np.asarray(database.local_rotations), rest_file)
-    offsets = np.asarray(target.skeleton.offsets, dtype=np.float64)
-    locs = motion_math.pose_locations(np.asarray(database.local_translations) - offsets, rest_file)
-    return quats, locs
+    roots = motion.root_positions if world_roots is None else world_roots
+    return motionpatch.crowd_database(motion.rotations, roots, motion.fps, skeleton)
 
 
 def _leg(skeleton, roles):
     import motionpatch
-    return float(motionpatch._core.leg_length(skeleton, roles))
+    return motionpatch.retargeting.leg_length(skeleton, roles)
 
 
 def retarget_crowd(motion, skeleton, armature_ob, mapping=None,
@@ -191,9 +164,9 @@ def retarget_crowd(motion, skeleton, armature_ob, mapping=None,
     db = crowd_database(motion, skeleton, roots)
     out, report = motionpatch.retarget(db, target, m, foot_ik=options.foot_ik, place_on_floor=options.place_on_floor,
                                        return_report=True)
-    quats, locs = pose_channels(out, target)
+    quats, locs = motionpatch.retargeting.pose_channels(out, target)
     J = len(target.joint_names)
-    quats = motion_math.make_continuous(quats.reshape(C, F, J, 4), axis=1)
+    quats = pose_math.make_continuous(quats.reshape(C, F, J, 4), axis=1)
     locs = locs.reshape(C, F, J, 3)
     names = list(target.joint_names)
     mapped = set()
@@ -248,7 +221,7 @@ def library_skeleton(context):
     path = engine.library_abspath(context.scene.motion_patches)
     if not os.path.isfile(path):
         raise ValueError(f"no library at {path}: build it in the Patches panel first")
-    return engine.public("load_library")(path).motion.skeleton
+    return engine.api().load_library(path).motion.skeleton
 
 
 def autofill(context, armature_ob) -> bool:

@@ -80,7 +80,7 @@ def main() -> int:
     t1 = time.perf_counter()
     out = motionpatch.retarget(db, target, m)
     t2 = time.perf_counter()
-    retarget_rig.pose_channels(out, target)
+    motionpatch.retargeting.pose_channels(out, target)
     t3 = time.perf_counter()
     target.pose_bone_basis(out)
     t4 = time.perf_counter()

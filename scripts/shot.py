@@ -207,7 +207,7 @@ def prop_uses(bpy, scene):
     statistics: uses per prop."""
     from motion_patches import engine, layout_grid, prop_instances
     s = scene.motion_patches
-    library = engine.public("load_library")(bpy.path.abspath(s.library_path))
+    library = engine.api().load_library(bpy.path.abspath(s.library_path))
     w, h, size, origin, kinds = layout_grid.read_grid(s.grid_object)
     layout = prop_instances.with_props(engine.layout_from_cells(w, h, kinds, origin),
                                        prop_instances.instances(scene, library))

@@ -131,3 +131,23 @@ def test_legacy_addon_installs(packages, tmp_path):
         print("DISABLED", not hasattr(bpy.types, "MOTION_PATCHES_OT_bake_crowd"))
         """, tmp_path, keep_pythonpath=True)
     assert "INSTALL {'FINISHED'}" in out and "ENABLED True" in out and "DISABLED True" in out
+
+
+def test_addon_goes_through_the_public_api():
+    """The add-on's door is the public motionpatch API: no module but
+    native.py (which reports a native module that cannot load) names
+    motionpatch._core."""
+    offenders = []
+    for path in sorted((REPO / "blender_addon").rglob("*.py")):
+        if path.name == "native.py":
+            continue
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Attribute) and node.attr == "_core":
+                names.append("._core")
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("motionpatch"):
+                names += [a.name for a in node.names if a.name == "_core"] + (
+                    [node.module] if node.module.endswith("_core") else [])
+            offenders += [f"{path.relative_to(REPO)}:{node.lineno} {n}" for n in names]
+    assert not offenders, offenders

@@ -79,8 +79,8 @@ def test_build_equals_cli(built, tmp_path):
 
 def expected_heads(result, c, f):
     """Joint world positions from the crowd output by FK in NumPy (the oracle)."""
-    from motion_patches import motion_math as mm
-    rot = np.asarray(result.rotations[c, f], np.float64)
+    from foundation_reference import quat_to_matrix
+    rot = quat_to_matrix(np.asarray(result.rotations[c, f], np.float64))
     offsets = np.asarray(result.offsets, np.float64)
     parents = np.asarray(result.parents)
     world_r = np.empty_like(rot)
@@ -89,8 +89,8 @@ def expected_heads(result, c, f):
         if p < 0:
             world_r[j], pos[j] = rot[j], result.root_positions[c, f]
         else:
-            world_r[j] = mm.qmul(world_r[p], rot[j])
-            pos[j] = pos[p] + mm.matrix_from_quat(world_r[p]) @ offsets[j]
+            world_r[j] = world_r[p] @ rot[j]
+            pos[j] = pos[p] + world_r[p] @ offsets[j]
     return pos
 
 

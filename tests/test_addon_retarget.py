@@ -307,7 +307,7 @@ def test_pose_channels_equal_core_pose_bone_basis(blank, crowd, mocap_dir, which
     rig = RIGS[which](blank, mocap_dir)
     target = retarget_rig.armature_target(rig)
     db = motionpatch.retarget(retarget_rig.crowd_database(crowd["motion"], crowd["skeleton"]), target)
-    q, loc = retarget_rig.pose_channels(db, target)
+    q, loc = motionpatch.retargeting.pose_channels(db, target)
     q_core, loc_core = target.pose_bone_basis(db)
     assert np.abs(np.abs((q * q_core).sum(-1)) - 1).max() < 1e-7
     assert np.abs(loc - loc_core).max() < 1e-6 * np.abs(loc_core).max()  # float32 bone matrices

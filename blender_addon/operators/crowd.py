@@ -36,7 +36,7 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
         w, h, size, origin, kinds = layout_grid.read_grid(s.grid_object)
         if "walkable" not in kinds:
             raise ValueError("the tile grid has no walkable cell")
-        library = engine.public("load_library")(path)
+        library = engine.api().load_library(path)
         layout = engine.layout_from_cells(w, h, kinds, origin)
         from .. import prop_instances  # placed props linked to library patches (Props panel)
         layout = prop_instances.with_props(layout, prop_instances.instances(context.scene, library))

@@ -113,7 +113,7 @@ class MP_OT_build(NeedsNative, bpy.types.Operator):
         from .. import engine
         settings = context.scene.motion_patches
         from .. import prop_build
-        engine.public("build_tile")  # fails clearly on a build without the tile builder
+        engine.api()  # a missing native module fails here, before the job starts
         groups = prop_build.gather(context)
         try:
             paths = engine.source_paths(settings)

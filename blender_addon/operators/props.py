@@ -85,9 +85,9 @@ class MP_OT_take_path(NeedsNative, bpy.types.Operator):
         try:
             path = _take_path(context, take)
             engine.api()
-            from motionpatch import _core, props
+            from motionpatch import props
             frame = prop_boxes.take_frame(context, take, path)
-            tracks = _core.props.body_tracks(props.load_prop_takes(path))
+            tracks = props.body_tracks(props.load_prop_takes(path))
         except Exception as e:
             self.report({'ERROR'}, f"Show take path failed: {e}")
             return {'CANCELLED'}

@@ -10,6 +10,9 @@ from ._core import (  # noqa: F401  (re-exported API)
     MotionPatchError,
     Skeleton,
     __version__,
+    database_from_arrays,
+    make_skeleton,
+    rest_database,
 )
 from .mocap import (  # noqa: F401
     load_bvh, find_bvh_files, guess_units, read_takes, shared_mocap_dir, sample_mocap_dir, mocap_dir_or_sample,
@@ -25,7 +28,9 @@ from ._core import (  # noqa: F401  (similarity and patch library: simlib)
     SimilarityIndex,
     default_joint_weights,
     frame_distance,
+    library_database,
     load_library,
+    merge_libraries,
     save_library,
     similarity,
 )
@@ -50,13 +55,14 @@ from .tiles import (  # noqa: F401  (square motion tiles: tiles)
     tile_summary,
 )
 from .tile_plot import plot_tile  # noqa: F401
-from .crowd import Crowd, CrowdResult  # noqa: F401  (crowd runtime: crowd)
+from .crowd import Crowd, CrowdResult, crowd_database  # noqa: F401  (crowd runtime: crowd)
 from .crowd_layout import Layout, LayoutProp  # noqa: F401
 from . import props  # noqa: F401  (prop patches: props; motionpatch.props.build_patch, suggest_box)
 
 __all__ = [
     "Crowd",
     "CrowdResult",
+    "crowd_database",
     "Layout",
     "LayoutProp",
     "build_report",
@@ -80,6 +86,9 @@ __all__ = [
     "MotionPatchError",
     "Skeleton",
     "__version__",
+    "database_from_arrays",
+    "make_skeleton",
+    "rest_database",
     "find_bvh_files",
     "guess_units",
     "load_bvh",
@@ -97,7 +106,9 @@ __all__ = [
     "SimilarityIndex",
     "default_joint_weights",
     "frame_distance",
+    "library_database",
     "load_library",
+    "merge_libraries",
     "save_library",
     "similarity",
 ]

@@ -20,7 +20,7 @@ from typing import Iterable, Optional, Sequence, Union
 
 import numpy as np
 
-from . import _core
+from . import _core, files, pose_math
 from .mocap import read_takes
 
 PathLike = Union[str, os.PathLike]
@@ -29,7 +29,7 @@ MAPPING_FORMAT = "motionpatch-retarget-mapping"
 MAPPING_VERSION = 1
 
 #: Y-up (BVH) -> Z-up (Blender): (x, y, z) -> (x, -z, y), as a 3x3 matrix.
-Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+Y_UP_TO_Z_UP = pose_math.Y_UP_TO_Z_UP
 
 ROLE_KEYS = ["pelvis", "spine", "chest", "neck", "head"] + [
     f"{side}_{role}"
@@ -45,6 +45,12 @@ def find_roles(skeleton: _core.Skeleton) -> tuple[dict, list[str]]:
     Raises MotionPatchError listing what is missing when it is not humanoid."""
     roles, doubtful = _core.find_humanoid(skeleton)
     return dict(roles), list(doubtful)
+
+
+def leg_length(skeleton: _core.Skeleton, roles: dict) -> float:
+    """Hip-to-ankle length of a skeleton with these roles (thigh + shin
+    bones, the mean of both sides) in its own units: the retargeting scale."""
+    return float(_core.leg_length(skeleton, roles))
 
 
 def _skeleton_id(skeleton: _core.Skeleton) -> str:
@@ -141,7 +147,7 @@ class Mapping:
                    (data.get("source") or {}).get("skeleton", ""), (data.get("target") or {}).get("skeleton", ""))
 
     def save(self, path: PathLike) -> None:
-        _write_atomically(Path(path), self.to_json() + "\n")
+        files.write_text(path, self.to_json() + "\n")
 
     @classmethod
     def load(cls, path: PathLike) -> "Mapping":
@@ -160,11 +166,6 @@ class Mapping:
             if isinstance(s, str) and isinstance(t, str):
                 out.append((k, t, s))
         return out
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    from . import files
-    files.write_text(path, text)
 
 
 # --------------------------------------------------------------------------- targets
@@ -459,35 +460,6 @@ def retarget_groups(groups, target, mapping: Optional[Mapping] = None, *, fps: O
 
 # --------------------------------------------------------------------------- Blender pose bones
 
-def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
-
-def _matrix_to_quat(m: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) wxyz, w >= 0."""
-    m = np.asarray(m)
-    t = np.trace(m, axis1=-2, axis2=-1)
-    cands = np.stack([
-        np.stack([1 + t, m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1]], -1),
-        np.stack([m[..., 2, 1] - m[..., 1, 2], 1 + m[..., 0, 0] - m[..., 1, 1] - m[..., 2, 2],
-                  m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0]], -1),
-        np.stack([m[..., 0, 2] - m[..., 2, 0], m[..., 0, 1] + m[..., 1, 0],
-                  1 - m[..., 0, 0] + m[..., 1, 1] - m[..., 2, 2], m[..., 1, 2] + m[..., 2, 1]], -1),
-        np.stack([m[..., 1, 0] - m[..., 0, 1], m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1],
-                  1 - m[..., 0, 0] - m[..., 1, 1] + m[..., 2, 2]], -1),
-    ], -2)
-    diag = np.stack([t, m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]], -1)
-    k = np.argmax(diag, axis=-1)
-    q = np.take_along_axis(cands, k[..., None, None], axis=-2)[..., 0, :]
-    q /= np.linalg.norm(q, axis=-1, keepdims=True)
-    return q * np.where(q[..., :1] < 0, -1.0, 1.0)
-
-
 def pose_bone_basis(database: _core.Database, rest_matrices) -> tuple[np.ndarray, np.ndarray]:
     """Blender pose-bone rotation_quaternion (F x J x 4, wxyz) and location
     (F x J x 3) that make an armature whose bones have the armature-space rest
@@ -507,7 +479,7 @@ def pose_bone_basis(database: _core.Database, rest_matrices) -> tuple[np.ndarray
     wr = database.world_rotations(z_up=True)          # C * W_b
     wp = database.world_positions(z_up=True)          # C * x_b
     F = wr.shape[0]
-    rot = _quat_to_matrix(wr) @ Y_UP_TO_Z_UP.T @ rest[None, :, :3, :3]
+    rot = pose_math.matrix_from_quat(wr) @ Y_UP_TO_Z_UP.T @ rest[None, :, :3, :3]
     pose = np.zeros((F, J, 4, 4))
     pose[..., :3, :3] = rot
     pose[..., :3, 3] = wp
@@ -519,4 +491,23 @@ def pose_bone_basis(database: _core.Database, rest_matrices) -> tuple[np.ndarray
         rel_rest[j] = np.linalg.inv(rest[p]) @ rest[j] if p >= 0 else rest[j]
         parent_pose[:, j] = pose[:, p] if p >= 0 else np.eye(4)
     basis = np.linalg.inv(rel_rest)[None] @ np.linalg.inv(parent_pose) @ pose
-    return _matrix_to_quat(basis[..., :3, :3]), basis[..., :3, 3]
+    return pose_math.quat_from_matrix(basis[..., :3, :3]), basis[..., :3, 3]
+
+
+def pose_channels(database: _core.Database, target: Target) -> tuple[np.ndarray, np.ndarray]:
+    """rotation_quaternion (F x J x 4) and location (F x J x 3) of every pose
+    bone of the armature `target` was made from (target_from_armature),
+    playing `database` (on target's skeleton).
+
+    Equals pose_bone_basis (tests check it) but with quaternions: target's
+    skeleton has its joints at the bone heads and a world-aligned rest, so
+    Blender's basis is io_anim_bvh's rest^-1 L rest with rest = matrix_local in
+    file axes, and location rest^-1 (t - OFFSET); no 4 x 4 inverses per bone
+    and frame (15x faster, measured)."""
+    if target.rest_matrices is None:
+        raise _core.MotionPatchError("target has no armature rest matrices (it was not made from an armature)")
+    rest_file = Y_UP_TO_Z_UP.T @ np.asarray(target.rest_matrices, dtype=np.float64)[:, :3, :3]
+    quats = pose_math.pose_rotations(np.asarray(database.local_rotations), rest_file)
+    offsets = np.asarray(target.skeleton.offsets, dtype=np.float64)
+    locs = pose_math.pose_locations(np.asarray(database.local_translations) - offsets, rest_file)
+    return quats, locs

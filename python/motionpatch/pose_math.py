@@ -1,4 +1,6 @@
-"""Quaternion and pose arithmetic on NumPy arrays (no bpy).
+"""Quaternion and pose arithmetic on NumPy arrays: the one Python copy
+(the core's is native/motion/quat.h), for turning whole crowds and takes
+into Blender pose-bone channels (the add-on's bake, retargeting.pose_bone_basis).
 
 Quaternions are stored (w, x, y, z), as in the core and in Blender. Everything
 broadcasts over leading axes, so a whole crowd (characters x frames x joints)
