@@ -28,8 +28,10 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
+from motionpatch import pose_math
+
 from . import bake as bake_mod
-from . import bake_keys, motion_math, variation
+from . import bake_keys, variation
 
 #: Name of the action holding the library frames the crowd plays.
 SHARED_ACTION = "MP Library Motion"
@@ -160,7 +162,7 @@ def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
     elsewhere; bones that never need one get no curve). Key tolerances:
     quaternion components tolerance / 2 (about `tolerance` radians),
     locations `tolerance` metres."""
-    corr = motion_math.qmul(motion_math.qconj(shared_pose), quats)
+    corr = pose_math.qmul(pose_math.qconj(shared_pose), quats)
     corr *= np.where(corr[..., :1] < 0, -1.0, 1.0)
     needed = 2.0 * np.arccos(np.clip(corr[..., 0], -1.0, 1.0)) > tolerance  # (F, J)
     corr[~needed] = (1.0, 0.0, 0.0, 0.0)
@@ -250,7 +252,7 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
         used = np.unique(played)
         # Pose rotations of the used frames, continuous in library time (the
         # hemisphere the shared action keys and the corrections start from).
-        lib_pose = motion_math.make_continuous(motion_math.pose_rotations(
+        lib_pose = pose_math.make_continuous(pose_math.pose_rotations(
             np.asarray(source.library_rotations, dtype=np.float64)[used], armature_rest(rig, names)), axis=0)
         shared, stats.shared_keys = write_shared_action(new, names, lib_pose, used, body_mask)
         stats.keys = stats.shared_keys

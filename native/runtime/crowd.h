@@ -76,6 +76,9 @@ class Crowd {
   // so a bake can store the library's motion once and each character as frame ranges of it.
   std::int32_t played_frame(int k) const { return synth_->played_frame(k); }
   void ground_position(int k, double* xy) const;
+  // Planning and synthesis state per character, measured on the state held
+  // (crowd_memory.cpp); excludes the caller's output arrays.
+  std::size_t bytes_per_character() const;
 
  private:
   using Segment = CrowdSegment;
