@@ -39,6 +39,10 @@ class Avoidance {
   const std::vector<std::int32_t>& in_cell(int c) const { return cell_chars_[static_cast<size_t>(c)]; }
   // Characters on a bridge or prop patch segment, ascending.
   const std::vector<std::int32_t>& prop_characters() const { return prop_chars_; }
+  // Bytes of the per-character arrays (Crowd::bytes_per_character).
+  std::size_t held_bytes() const {
+    return chars_.capacity() * sizeof(Placed) + prop_chars_.capacity() * sizeof(std::int32_t);
+  }
 
  private:
   struct Placed {

@@ -23,6 +23,11 @@ class EncounterMeter {
   void measure(const World& w, const Avoidance& avoidance, CrowdStats& stats);
   // Forget who was close (a new approach counts again).
   void reset() { close_prev_.clear(); }
+  // Bytes of the per-character arrays (Crowd::bytes_per_character).
+  std::size_t held_bytes() const {
+    return (close_prev_.capacity() + close_now_.capacity()) * sizeof(std::uint64_t) +
+           pos_now_.capacity() * sizeof(double) + bucket_.capacity() * sizeof(std::int32_t);
+  }
 
  private:
   void bucket_by_cell(const World& w, int characters);

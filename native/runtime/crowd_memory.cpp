@@ -9,18 +9,11 @@ std::size_t Crowd::bytes_per_character() const {
   if (chars_.empty()) return 0;
   std::size_t bytes = 0;
   for (size_t k = 0; k < chars_.size(); ++k) {
-    const Character& c = chars_[k];
-    bytes += sizeof(Character) + c.asked.capacity();
-    if (k < blend_.size()) {
-      const Blend& b = blend_[k];
-      bytes += sizeof(Blend) + b.meter.held_bytes() +
-               (b.prev.capacity() + b.prev2.capacity() + b.off_x.capacity() + b.off_v.capacity()) * sizeof(float);
-    }
+    bytes += sizeof(Character) + chars_[k].asked.capacity();
     if (k < window_.size()) bytes += sizeof(window_[k]) + window_[k].capacity() * sizeof(Segment);
   }
-  // Arrays with one entry (or bit) per character.
-  bytes += (close_prev_.capacity() + close_now_.capacity()) * sizeof(std::uint64_t) +
-           pos_now_.capacity() * sizeof(double) + (prop_chars_.capacity() + bucket_.capacity()) * sizeof(std::int32_t);
+  // The parts' arrays with one entry (or bit) per character.
+  bytes += synth_->held_bytes() + encounters_.held_bytes() + avoidance_.held_bytes();
   return bytes / chars_.size();
 }
 

@@ -106,6 +106,14 @@ PoseSynthesis::~PoseSynthesis() = default;
 
 std::int32_t PoseSynthesis::played_frame(int k) const { return blend_[static_cast<size_t>(k)].prev_frame; }
 
+std::size_t PoseSynthesis::held_bytes() const {
+  std::size_t bytes = 0;
+  for (const Blend& b : blend_)
+    bytes += sizeof(Blend) + b.meter.held_bytes() +
+             (b.prev.capacity() + b.prev2.capacity() + b.off_x.capacity() + b.off_v.capacity()) * sizeof(float);
+  return bytes;
+}
+
 void PoseSynthesis::restart() {
   for (auto& b : blend_) {
     b.out_count = 0;

@@ -43,6 +43,8 @@ class PoseSynthesis {
   void restart();
   // Library motion frame character k played at the last output frame (-2 before any).
   std::int32_t played_frame(int k) const;
+  // Bytes held for all characters (Crowd::bytes_per_character).
+  std::size_t held_bytes() const;
 
  private:
   struct Blend;
