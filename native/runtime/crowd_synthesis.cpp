@@ -113,7 +113,7 @@ void PoseSynthesis::restart() {
   }
 }
 
-void PoseSynthesis::chain_of(const float* q, Q4& C, V3& d) const {
+inline void PoseSynthesis::chain_of(const float* q, Q4& C, V3& d) const {
   C = Q4{};
   d = V3{};
   for (int j : chain_) {
@@ -122,7 +122,7 @@ void PoseSynthesis::chain_of(const float* q, Q4& C, V3& d) const {
   }
 }
 
-void PoseSynthesis::to_pelvis(float* q, V3& root) const {
+inline void PoseSynthesis::to_pelvis(float* q, V3& root) const {
   Q4 C;
   V3 d;
   chain_of(q, C, d);
@@ -131,7 +131,7 @@ void PoseSynthesis::to_pelvis(float* q, V3& root) const {
   rt::store_q(rt::mul(r0, C), q);
 }
 
-void PoseSynthesis::source_pose(const SampleSpan& sp, const RootSample& rs, float* q, V3& root) const {
+inline void PoseSynthesis::source_pose(const SampleSpan& sp, const RootSample& rs, float* q, V3& root) const {
   // Tile connections: offset by the cell; patch connections: placed by the
   // part's PlacedPart; bridges: already in the world frame.
   const LibraryMotion& mo = lib_->motion;
@@ -151,7 +151,7 @@ void PoseSynthesis::source_pose(const SampleSpan& sp, const RootSample& rs, floa
 // (FloorRoot::heading_offset of its frame), inertialized like the joints:
 // where the played frame jumps, the offset from the previous output
 // extrapolated decays with the same spring, so joint 0 never snaps.
-float PoseSynthesis::floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous) const {
+inline float PoseSynthesis::floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous) const {
   const bool smooth = smooth_;
   const float y = y_, dt = dt_, eydt = eydt_;
   const std::vector<float>& table = floor_root_.heading_offset;
@@ -176,7 +176,7 @@ float PoseSynthesis::floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool
   return turn;
 }
 
-void PoseSynthesis::start_offsets(Blend& b, Scratch& s, const SampleSpan& sp, int i, const V3& root) const {
+inline void PoseSynthesis::start_offsets(Blend& b, Scratch& s, const SampleSpan& sp, int i, const V3& root) const {
   const int J = J_;
   const float dt = dt_;
   const RootSample& rs = sp.samples[i];
@@ -214,14 +214,17 @@ void PoseSynthesis::start_offsets(Blend& b, Scratch& s, const SampleSpan& sp, in
   b.age = 0;
 }
 
-void PoseSynthesis::decay_offsets(Blend& b) const {
-  for (int j = 0; j <= J_; ++j)
-    decay(&b.off_x[static_cast<size_t>(3 * j)], &b.off_v[static_cast<size_t>(3 * j)], y_, dt_, eydt_);
-  b.age += dt_;
+inline void PoseSynthesis::decay_offsets(Blend& b) const {
+  // Locals: the offsets are floats too, so members would be reloaded after every store.
+  const float y = y_, dt = dt_, eydt = eydt_;
+  const int J = J_;
+  for (int j = 0; j <= J; ++j)
+    decay(&b.off_x[static_cast<size_t>(3 * j)], &b.off_v[static_cast<size_t>(3 * j)], y, dt, eydt);
+  b.age += dt;
   if (b.age > settle_) b.active = false;
 }
 
-void PoseSynthesis::blend_output(Blend& b, Scratch& s, const SampleSpan& sp, int i, bool discontinuous, V3& root,
+inline void PoseSynthesis::blend_output(Blend& b, Scratch& s, const SampleSpan& sp, int i, bool discontinuous, V3& root,
                                  Q4& pelvis_rot, V3& pelvis_pos) const {
   const int J = J_;
   std::vector<float>& out = s.out;
@@ -261,7 +264,7 @@ void PoseSynthesis::blend_output(Blend& b, Scratch& s, const SampleSpan& sp, int
   }
 }
 
-void PoseSynthesis::remember(Blend& b, const Scratch& s, const Q4& pelvis_rot, const V3& pelvis_pos, int frame) const {
+inline void PoseSynthesis::remember(Blend& b, const Scratch& s, const Q4& pelvis_rot, const V3& pelvis_pos, int frame) const {
   std::swap(b.prev, b.prev2);
   std::copy(s.out.begin(), s.out.end(), b.prev.begin());
   rt::store_q(pelvis_rot, b.prev.data());
