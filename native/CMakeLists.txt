@@ -61,16 +61,19 @@ target_link_libraries(mp_offline PUBLIC mp_base PRIVATE mp_runtime)
 # code that calls into the runtime or offline rooms, or runtime code that
 # calls offline code, fails to link even when no include betrays it.
 # (Skipped under the sanitizers, whose runtime symbols resolve only in the
-# final executable.)
-if(NOT MP_SANITIZE AND NOT MP_BUILD_FUZZ AND CMAKE_VERSION VERSION_GREATER_EQUAL 3.24
-   AND CMAKE_SYSTEM_NAME STREQUAL "Linux")
+# final executable. --whole-archive is spelled out: CMake's WHOLE_ARCHIVE
+# wraps it in --push-state, which zig's linker lacks.)
+if(NOT MP_SANITIZE AND NOT MP_BUILD_FUZZ AND CMAKE_SYSTEM_NAME STREQUAL "Linux")
   foreach(check base runtime)
     add_library(mp_${check}_link_check SHARED ${CMAKE_CURRENT_SOURCE_DIR}/cmake/link_check.cpp)
     target_link_options(mp_${check}_link_check PRIVATE -Wl,--no-undefined)
   endforeach()
-  target_link_libraries(mp_base_link_check PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,mp_base>")
-  target_link_libraries(mp_runtime_link_check PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,mp_runtime>"
-                        "$<LINK_LIBRARY:WHOLE_ARCHIVE,mp_base>")
+  target_link_libraries(mp_base_link_check PRIVATE
+    -Wl,--whole-archive $<TARGET_FILE:mp_base> -Wl,--no-whole-archive Threads::Threads)
+  add_dependencies(mp_base_link_check mp_base)
+  target_link_libraries(mp_runtime_link_check PRIVATE
+    -Wl,--whole-archive $<TARGET_FILE:mp_runtime> $<TARGET_FILE:mp_base> -Wl,--no-whole-archive Threads::Threads)
+  add_dependencies(mp_runtime_link_check mp_runtime mp_base)
 endif()
 
 if(MP_BUILD_PYTHON)

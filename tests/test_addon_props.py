@@ -190,10 +190,10 @@ def test_link_instance_layout_and_undo(box_scene, monkeypatch):
     from motion_patches import engine
     seen = {}
 
-    def fake_simulate(library, layout, settings, goal=None):
+    def fake_make_crowd(library, layout, settings, goal=None):
         seen["layout"] = layout
         raise RuntimeError("stop after the layout")
-    monkeypatch.setattr(engine, "simulate", fake_simulate)
+    monkeypatch.setattr(engine, "make_crowd", fake_make_crowd)  # what Bake Crowd calls
     s = context.scene.motion_patches
     from motion_patches import layout_grid
     s.grid_object = layout_grid.create_grid(context, 4, 4, lib.patch(0).size[0], (-3.2, -3.2))
@@ -260,12 +260,12 @@ def test_bake_uses_linked_prop(box_scene, monkeypatch):
     s.body_mesh = False
     from motion_patches import engine, prop_instances
     seen = {}
-    simulate = engine.simulate
+    make_crowd = engine.make_crowd
 
     def recording(library, layout, settings, goal=None):
         seen["args"] = (library, layout)
-        return simulate(library, layout, settings, goal)
-    monkeypatch.setattr(engine, "simulate", recording)
+        return make_crowd(library, layout, settings, goal)
+    monkeypatch.setattr(engine, "make_crowd", recording)  # what Bake Crowd calls
     assert bpy.ops.motion_patches.bake_crowd() == {'FINISHED'}
     # The same crowd again (same seed: the same motion), frame by frame, to
     # know who plays the prop patch when.
