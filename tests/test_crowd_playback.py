@@ -51,7 +51,10 @@ def test_simulate_played_is_simulate(walk_tile_library):
     result, played = simulate_played(mp.Crowd(walk_tile_library, layout, characters=5, seed=9), 4.0)
     assert np.array_equal(ref.rotations, result.rotations)
     assert np.array_equal(ref.root_positions, result.root_positions)
-    timing = {"ms_per_frame", "synthesis_seconds", "planning_seconds", "character_frames_per_second", "seconds"}
+    # Timings, and the memory held, which is measured on container capacities
+    # and so depends on how many frames each step asked for.
+    timing = {"ms_per_frame", "synthesis_seconds", "planning_seconds", "character_frames_per_second", "seconds",
+              "bytes_per_character"}
     assert {k: v for k, v in ref.stats.items() if k not in timing} == \
         {k: v for k, v in result.stats.items() if k not in timing}
     # With smoothing on, frames away from junctions still show their library frame.
