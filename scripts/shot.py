@@ -129,7 +129,9 @@ def mocap_files(mocap, takes):
 
 
 # Prop takes: (patch name, kind, take in the shared mocap, metres per file unit,
-# where the prop stands as (x, y) in cell units of the grid, yaw [rad]).
+# where the prop stands as (x, y) in cell units of a 6 x 6 block, yaw [rad]).
+# The block (these props and the grass of paint_cells) sits in the middle of
+# the grid (block_offset), where most of the crowd passes.
 # Places where the connect step finds bridges both ways (`motionpatch check
 # LIB --layout L --random-walk N` lists bridges and uses per prop).
 PROPS = (
@@ -180,7 +182,9 @@ def place_props(bpy, scene, library_path, grid_ob):
     material.use_nodes = True
     material.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (0.45, 0.3, 0.18, 1.0)
     placed = []
+    di, dj = block_offset(grid_ob["motion_patches_grid"]["width"], grid_ob["motion_patches_grid"]["height"])
     for name, _, _, _, (ci, cj), yaw in PROPS:
+        ci, cj = ci + di, cj + dj
         patch = next(p for p in lib.patches if p.name == name)
         lo, hi = patch.solid[:3], patch.solid[3:]
         half = [patch.size[0] / 2, patch.size[1] / 2]
@@ -235,10 +239,17 @@ def drop_mocap_sources(bpy, scene) -> int:
     return len(rigs)
 
 
+def block_offset(width, height):
+    """Whole cells from the grid's corner to the 6 x 6 block of props and grass
+    (whole cells keep every cell's surroundings, so the same bridges)."""
+    return max(0, width // 2 - 3), max(0, height // 2 - 3)
+
+
 def paint_cells(grid_ob, width, height):
     """Some grass (forbidden) and a hole (empty) so the layout matters."""
     from motion_patches import layout_grid
-    forbidden = [(1, 1), (4, 4), (4, 1)] if width >= 6 and height >= 6 else [(0, 0)]
+    di, dj = block_offset(width, height)
+    forbidden = [(1 + di, 1 + dj), (4 + di, 4 + dj), (4 + di, 1 + dj)] if width >= 6 and height >= 6 else [(0, 0)]
     empty = [(width - 1, 0)] if width >= 4 else []
     faces = {}
     for poly in grid_ob.data.polygons:
