@@ -3,7 +3,7 @@
 Registration only; the work lives in the modules below and in the
 motionpatch package, imported lazily inside the operators.
 The version is pyproject.toml's, stamped here and in blender_manifest.toml
-(tests/test_addon_package.py checks that the three agree).
+(tests/packaging/test_addon_package.py checks that the three agree).
 """
 
 bl_info = {

@@ -29,7 +29,7 @@ import motionpatch
 from motionpatch import _core
 
 ROOT = Path(__file__).resolve().parent.parent
-ORACLE = ROOT / "tests" / "foundation_blender_oracle.py"
+ORACLE = ROOT / "tests" / "blender_bvh_oracle.py"
 
 
 def time_ours(path: str, repeat: int, threads: int) -> tuple[float, float, int]:

@@ -7,7 +7,7 @@ each, for fixed seeds, all through the CLI at its defaults.
   python scripts/freeze_behaviour.py            # print the fingerprints
   python scripts/freeze_behaviour.py --write    # store them in tests/data/
 
-tests/test_frozen_behaviour.py compares against the stored file. Regenerate it
+tests/frozen/test_frozen_behaviour.py compares against the stored file. Regenerate it
 only in a change that means to alter results, and say why in its message."""
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Write tests/data/library_v1.mpl, the committed format-version-1 fixture
-(tests/test_library_file.py checks it keeps loading). Run only when the
+(tests/library/test_library_file.py checks it keeps loading). Run only when the
 format is first settled; never regenerate it for a later version: add a
 library_v2.mpl next to it instead."""
 import sys

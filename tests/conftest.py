@@ -118,7 +118,7 @@ class BlenderOracle:
         spec = [{"path": str(p), "frames": None if f is None else [int(x) for x in f]} for p, f in jobs]
         env = dict(os.environ)
         proc = subprocess.run(
-            [sys.executable, str(TESTS_DIR / "foundation_blender_oracle.py"), str(out)],
+            [sys.executable, str(TESTS_DIR / "blender_bvh_oracle.py"), str(out)],
             input=json.dumps(spec), text=True, capture_output=True, env=env, timeout=3600,
         )
         if proc.returncode != 0:

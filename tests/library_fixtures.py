@@ -2,6 +2,9 @@
 rooms may import make_small_library for a valid library without mocap)."""
 from __future__ import annotations
 
+import struct
+import zlib
+
 import numpy as np
 
 import motionpatch
@@ -76,3 +79,14 @@ def assert_libraries_equal(a: motionpatch.Library, b: motionpatch.Library) -> No
                (pb.name, pb.kind, pb.motion_type, pb.size, pb.open_sides, pb.complete_masks)
         for field in ("entries", "exits", "connections", "samples"):
             np.testing.assert_array_equal(getattr(pa, field), getattr(pb, field), err_msg=field)
+
+
+def reseal(data: bytes | bytearray) -> bytes:
+    """Recompute the payload checksum (standard CRC-32, as zlib) and, from
+    format version 3, the header seal (CRC-32 of header bytes 0..27 in bytes
+    28..31) so a test edit reaches the parser instead of the checksum check."""
+    data = bytearray(data)
+    data[24:28] = struct.pack("<I", zlib.crc32(bytes(data[32:])) & 0xFFFFFFFF)  # payload after the 32-byte header
+    if struct.unpack_from("<I", data, 8)[0] >= 3:
+        data[28:32] = struct.pack("<I", zlib.crc32(bytes(data[:28])) & 0xFFFFFFFF)
+    return bytes(data)

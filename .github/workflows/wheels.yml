@@ -54,7 +54,7 @@ jobs:
           name: wheels-${{ matrix.platform }}
           path: wheelhouse
       # One zip per platform with every Python's wheel (Blender installs the
-      # one matching its Python); tests/test_extension_platforms.py runs this
+      # one matching its Python); tests/packaging/test_extension_platforms.py runs this
       # step on fake wheels of each platform.
       - name: pack
         shell: bash

@@ -2,7 +2,7 @@
 // states (cells x tile entries, counted in 64 bits) are bounded before the
 // World allocates its tables (1,200 x 1,200 cells of the walk library's 1,880
 // entries overflowed the 32-bit state ids: signal 11). EXR maps are read in
-// Python (motionpatch/exr_image.py; tests/test_exr_image.py).
+// Python (motionpatch/exr_image.py; tests/common/test_exr_image.py).
 #include <cmath>
 #include <cstdint>
 #include <string>

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from foundation_reference import forward_kinematics, read_bvh
+from bvh_reference import forward_kinematics, read_bvh
 
 pytestmark = pytest.mark.full_mocap  # compares with the numbers the full set's README publishes
 

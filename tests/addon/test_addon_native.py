@@ -107,7 +107,7 @@ sys.path.insert(0, root)
 import motion_patches
 motion_patches.register()
 bpy.ops.wm.read_factory_settings(use_empty=True)
-sys.path.insert(0, sys.argv[2])
+sys.path[:0] = sys.argv[2:]  # this file's folder and tests/ (its fixtures)
 from test_addon_native import addon_panels, draw_log, labels
 out = {"panels": {c.__name__: labels(draw_log(c)) for c in addon_panels(motion_patches)}}
 try:
@@ -125,7 +125,8 @@ def test_a_blender_without_the_package_registers_and_explains(tmp_path):
     """A fresh Blender process where `motionpatch` is not importable at all:
     the add-on still registers, panels explain, Bake says why it cannot run."""
     env = dict(os.environ)
-    r = subprocess.run([sys.executable, "-c", SCRIPT, str(ADDON_DIR), os.path.dirname(__file__)],
+    r = subprocess.run([sys.executable, "-c", SCRIPT, str(ADDON_DIR), os.path.dirname(__file__),
+                        os.path.dirname(os.path.dirname(__file__))],
                        capture_output=True, text=True, timeout=300, env=env)
     line = next((x for x in r.stdout.splitlines() if x.startswith("RESULT ")), None)
     assert r.returncode == 0 and line, r.stderr[-3000:]

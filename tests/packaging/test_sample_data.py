@@ -10,7 +10,7 @@ import pytest
 import motionpatch as mp
 from motionpatch import props
 
-SAMPLE = Path(__file__).resolve().parent.parent / "data" / "sample"
+SAMPLE = Path(__file__).resolve().parents[2] / "data" / "sample"
 WALK = SAMPLE / "bandai_namco" / "dataset-2"
 OMNI = 15  # bit of the omni kind in Patch.complete_masks
 

@@ -14,7 +14,7 @@ import motionpatch
 from motionpatch import retargeting as rt
 from retarget_fixtures import BANDAI_WALK, DAZ_05_20, MB_01_01
 
-ORACLE = Path(__file__).resolve().parent / "retarget_blender_oracle.py"
+ORACLE = Path(__file__).resolve().parents[1] / "retarget_blender_oracle.py"
 
 
 def run_blender(tmp_path, bvh, frames, quats=None, locs=None):

@@ -176,7 +176,7 @@ def test_default_import_turns_a_z_up_file_up(blank, mocap_dir, tmp_path):
     """The guessed up axis is applied: the SFU take rewritten Z up (inches)
     stands exactly where the original Y-up take does."""
     import motionpatch
-    from test_units_guess import write_z_up
+    from io_fixtures import write_z_up
     path = mocap_dir / GUESSED[0][0]
     z_path = tmp_path / "z_up.bvh"
     write_z_up(motionpatch.read_takes(path)[0][0], z_path, 0.0254)
@@ -210,7 +210,7 @@ def test_manual_scale_wins_when_guessing_is_off(blank, mocap_dir):
 def test_failed_guess_refuses_naming_the_file(blank, tmp_path):
     """Implausible proportions and no manual scale: an error naming the file
     and saying what to switch; the scene is unchanged. A manual scale imports it."""
-    from test_units_guess import stick_figure
+    from io_fixtures import stick_figure
     bad = stick_figure(tmp_path, hip=100.0)  # the pelvis 2.2 leg lengths over the feet
     s = blank.scene.motion_patches
     before = (len(bpy.data.objects), len(bpy.data.actions), len(bpy.data.armatures))

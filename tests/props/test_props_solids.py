@@ -1,6 +1,6 @@
 """A prop's solids from the motion (several boxes: a step is two support
 levels), checked with independent NumPy oracles: forward kinematics of the
-BVH file itself (foundation_reference) for the take, and of the library's
+BVH file itself (bvh_reference) for the take, and of the library's
 own frames placed at the patch samples for the patch motion. The two-level
 block take is generated (props_step_take) so the truth is known; it is
 moved and turned in the plane to check the suggestion moves with it."""
@@ -19,7 +19,7 @@ import motionpatch
 import motionpatch as mp
 from motionpatch import props
 import props_step_take as step
-from foundation_reference import forward_kinematics, read_bvh
+from bvh_reference import forward_kinematics, read_bvh
 
 PLACEMENTS = [(0.0, 0.0, 0.0), (0.7, 3.0, -2.0), (-2.0, -5.0, 4.0), (math.pi / 2, 1.5, 6.0)]
 FEET = ("LeftFoot", "LeftToe", "RightFoot", "RightToe")
@@ -227,7 +227,7 @@ def test_obstacle_on_a_step_says_what_the_feet_did(canonical):
 
 
 def test_truncated_solids_table_is_named(canonical):
-    from test_library_file import reseal
+    from library_fixtures import reseal
     lib, _ = props.build_patch(canonical.db, "box", [canonical.proposal])
     data = bytearray(lib.to_bytes())
     table = struct.pack("<II", 2, 24)  # two solids of 24 bytes, the last table of the prop's PTCH chunk

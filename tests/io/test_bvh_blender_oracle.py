@@ -9,7 +9,7 @@ import pytest
 
 import motionpatch
 from conftest import EXPORTER_SAMPLES
-from foundation_reference import rest_height
+from bvh_reference import rest_height
 
 TOLERANCE = 1e-4  # fraction of the skeleton's rest height
 

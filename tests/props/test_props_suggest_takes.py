@@ -2,7 +2,7 @@
 present) boxed by its own suggestion, and unseen-like variants of each
 (mirrored, turned and moved, resampled to 120 fps, stored in metres): the
 take's joints, by NumPy forward kinematics of the BVH file itself
-(foundation_reference: no code shared with the C++ clearance), stay out of
+(bvh_reference: no code shared with the C++ clearance), stay out of
 the suggested solids within 2 cm, the solids lie where the still feet were,
 and the suggestion moves with the take."""
 from __future__ import annotations
@@ -17,7 +17,7 @@ import pytest
 import motionpatch as mp
 from motionpatch import props
 from addon_props_fixtures import mocap_file
-from foundation_reference import forward_kinematics, read_bvh
+from bvh_reference import forward_kinematics, read_bvh
 
 # (take, kind): the CMU playground and SFU obstacle takes of docs/props.md.
 TAKES = [("cmu_iclone_dragonforged/001_14.bvh", "box"), ("cmu_iclone_dragonforged/001_08.bvh", "box"),

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import motionpatch
-from foundation_reference import read_bvh, rest_height
+from bvh_reference import read_bvh, rest_height
 
 ICLONE_CC = "cmu_iclone_dragonforged/007_12.bvh"
 BANDAI = "bandai_namco/dataset-1/dataset-1_walk_normal_001.bvh"

@@ -17,6 +17,7 @@ import motionpatch as mp
 from motionpatch import _core
 from motionpatch import retargeting as rt
 from motionpatch.cli import main
+from io_fixtures import stick_figure, write_z_up
 
 CM, INCH, CMU_UNIT = 0.01, 0.0254, 0.0254 / 0.45
 
@@ -116,22 +117,6 @@ def test_odd_units_are_estimated_not_snapped(tmp_path, cmu_walk, factor):
     assert g["scale"] == pytest.approx(factor, rel=0.05), g["description"]
 
 
-def write_z_up(db: _core.Database, path, scale: float) -> None:
-    """db (root joint at the Hips, OFFSET 0) written as a Z-up BVH: the root
-    turned +90 degrees about X, so file Y (up) becomes Z."""
-    z_up = db.copy()
-    rot = z_up.local_rotations  # NumPy views of the buffers
-    trans = z_up.local_translations
-    q = np.array([np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0])
-    w1, x1, y1, z1 = q
-    w2, x2, y2, z2 = np.moveaxis(rot[:, 0].copy(), -1, 0)
-    rot[:, 0] = np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                          w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
-    t = trans[:, 0].copy()
-    trans[:, 0] = np.stack([t[:, 0], -t[:, 2], t[:, 1]], -1)
-    z_up.write_bvh(str(path), scale=scale)
-
-
 def test_z_up_file_is_turned_to_y_up(tmp_path, mocap_dir):
     db, _ = mp.read_takes(mocap_dir / FAMILIES[9][0])[0]  # SFU: root joint is the Hips, OFFSET 0
     ref = db.world_positions(z_up=False)
@@ -153,89 +138,6 @@ def test_iclone_position_rule_puts_the_feet_on_the_floor(mocap_dir):
         return np.percentile(d.world_positions(True)[:, feet, 2].min(axis=1), 10)
     assert 0.0 < floor(db) < 0.3
     assert floor(replace) < -0.6
-
-
-STICK_FIGURE = """HIERARCHY
-ROOT Hips
-{
-  OFFSET 0 0 0
-  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-  JOINT LeftThigh
-  {
-    OFFSET 10 -HIP 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-    JOINT LeftShin
-    {
-      OFFSET 0 -40 0
-      CHANNELS 3 Zrotation Xrotation Yrotation
-      JOINT LeftFoot
-      {
-        OFFSET 0 -40 0
-        CHANNELS 3 Zrotation Xrotation Yrotation
-        End Site
-        {
-          OFFSET 0 -5 10
-        }
-      }
-    }
-  }
-  JOINT RightThigh
-  {
-    OFFSET -10 -HIP 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-    JOINT RightShin
-    {
-      OFFSET 0 -40 0
-      CHANNELS 3 Zrotation Xrotation Yrotation
-      JOINT RightFoot
-      {
-        OFFSET 0 -40 0
-        CHANNELS 3 Zrotation Xrotation Yrotation
-        End Site
-        {
-          OFFSET 0 -5 10
-        }
-      }
-    }
-  }
-  JOINT Spine
-  {
-    OFFSET 0 STRETCH 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-    JOINT Chest
-    {
-      OFFSET 0 20 0
-      CHANNELS 3 Zrotation Xrotation Yrotation
-      JOINT Neck
-      {
-        OFFSET 0 15 0
-        CHANNELS 3 Zrotation Xrotation Yrotation
-        JOINT Head
-        {
-          OFFSET 0 10 0
-          CHANNELS 3 Zrotation Xrotation Yrotation
-          End Site
-          {
-            OFFSET 0 15 0
-          }
-        }
-      }
-    }
-  }
-}
-MOTION
-Frames: 2
-Frame Time: 0.0333333
-"""
-
-
-def stick_figure(tmp_path, pelvis_y: float = 88.0, spine: float = 20.0, hip: float = 0.0):
-    """A standing figure: thigh and shin 40 units each, pelvis at pelvis_y,
-    `hip` units of bone between the pelvis and each thigh."""
-    frame = " ".join(["0", str(pelvis_y + hip), "0"] + ["0"] * 33)
-    path = tmp_path / "figure.bvh"
-    path.write_text(STICK_FIGURE.replace("STRETCH", str(spine)).replace("HIP", str(hip)) + frame + "\n" + frame + "\n")
-    return path
 
 
 def test_stick_figure_in_cm_is_human(tmp_path):
@@ -327,7 +229,7 @@ def test_pyproject_installs_what_the_cli_needs():
 
     tomllib = pytest.importorskip("tomllib")  # Python 3.11+
 
-    project = tomllib.loads((pathlib.Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())
+    project = tomllib.loads((pathlib.Path(__file__).resolve().parents[2] / "pyproject.toml").read_text())
     deps = [d.split(">")[0].split("=")[0].strip() for d in project["project"]["dependencies"]]
     assert "matplotlib" in deps and "numpy" in deps
 

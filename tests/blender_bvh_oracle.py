@@ -1,6 +1,6 @@
 """Blender's own BVH importer as an oracle, run in a separate process.
 
-    python foundation_blender_oracle.py OUT.npz < jobs.json
+    python blender_bvh_oracle.py OUT.npz < jobs.json
 
 jobs.json is a list of {"path": str, "frames": [core frame indices] or null
 (every frame)}. For each file the script resets Blender

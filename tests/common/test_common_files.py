@@ -26,7 +26,7 @@ from motionpatch.crowd_export import save_npz, write_textures
 from motionpatch.exr_image import read_exr
 
 Error = mp.MotionPatchError
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def fake_result(marker: int, characters: int = 3, frames: int = 40, joints: int = 10) -> CrowdResult:

@@ -10,22 +10,11 @@ import numpy as np
 import pytest
 
 import motionpatch
-from library_fixtures import assert_libraries_equal, make_small_library
+from library_fixtures import assert_libraries_equal, make_small_library, reseal
 
 Error = motionpatch.MotionPatchError
 HEADER = 32
 CHUNK_ENTRY = 24
-
-
-def reseal(data: bytes | bytearray) -> bytes:
-    """Recompute the payload checksum (standard CRC-32, as zlib) and, from
-    format version 3, the header seal (CRC-32 of header bytes 0..27 in bytes
-    28..31) so a test edit reaches the parser instead of the checksum check."""
-    data = bytearray(data)
-    data[24:28] = struct.pack("<I", zlib.crc32(bytes(data[HEADER:])) & 0xFFFFFFFF)
-    if struct.unpack_from("<I", data, 8)[0] >= 3:
-        data[28:32] = struct.pack("<I", zlib.crc32(bytes(data[:28])) & 0xFFFFFFFF)
-    return bytes(data)
 
 
 def chunks(data: bytes):

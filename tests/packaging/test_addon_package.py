@@ -24,7 +24,7 @@ import motionpatch
 
 pytest.importorskip("bpy")
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "scripts"))
 import build_extension  # noqa: E402
 from test_wheel import built_wheel  # noqa: E402

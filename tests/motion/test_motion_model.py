@@ -8,7 +8,7 @@ import pytest
 
 import motionpatch
 from conftest import EXPORTER_SAMPLES
-from foundation_reference import (
+from bvh_reference import (
     forward_kinematics,
     local_transforms,
     quat_to_matrix,

@@ -79,7 +79,7 @@ def test_build_equals_cli(built, tmp_path):
 
 def expected_heads(result, c, f):
     """Joint world positions from the crowd output by FK in NumPy (the oracle)."""
-    from foundation_reference import quat_to_matrix
+    from bvh_reference import quat_to_matrix
     rot = quat_to_matrix(np.asarray(result.rotations[c, f], np.float64))
     offsets = np.asarray(result.offsets, np.float64)
     parents = np.asarray(result.parents)
