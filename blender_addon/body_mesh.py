@@ -119,7 +119,7 @@ def skinned_body(data, name="MP Body"):
 
 #: The generated body's variants: (mesh name, girth); characters get
 #: one each (variation.variant, from the seed).
-VARIANTS = (("MP Body", 1.0), ("MP Body broad", 1.3))
+VARIANTS = variation.BODY_VARIANTS
 
 
 def body_variants(data) -> list:

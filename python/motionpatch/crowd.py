@@ -105,6 +105,12 @@ class CrowdResult:
         from .crowd_export import save_npz
         save_npz(self, path)
 
+    def save_usd(self, path, *, seed: int = 0, progress=None, instance_bodies: bool = True) -> dict:
+        """Write the poses as a UsdSkel stage (motionpatch.usd_export; needs
+        motionpatch[usd]); `seed` = the crowd's seed, for the bake's variation."""
+        from .usd_export import save_result
+        return save_result(self, path, seed=seed, progress=progress, instance_bodies=instance_bodies)
+
     def joint_positions(self, joint: int) -> np.ndarray:
         """(characters, frames, 3) world positions of `joint` [m]: the chain
         from joint 0 down to it (rest offsets as translations). With the

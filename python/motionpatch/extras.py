@@ -11,7 +11,10 @@ import importlib.util
 from . import _core
 
 #: feature module -> the pip package that provides it
-PACKAGES = {"matplotlib": "matplotlib>=3.7", "OpenEXR": "OpenEXR>=3.5"}
+PACKAGES = {"matplotlib": "matplotlib>=3.7", "OpenEXR": "OpenEXR>=3.5", "pxr": "usd-core>=24.8",
+            "openjd.model": "openjd-cli>=0.8"}
+#: feature module -> the optional extra of pyproject.toml that installs it
+EXTRAS = {"pxr": "usd", "openjd.model": "farm"}
 
 
 def require(module: str, feature: str) -> None:
@@ -23,6 +26,7 @@ def require(module: str, feature: str) -> None:
         found = False
     if not found:
         package = PACKAGES.get(module, module)
+        how = (f"the optional extra motionpatch[{EXTRAS[module]}]" if module in EXTRAS
+               else "or reinstall motionpatch without --no-deps")
         raise _core.MotionPatchError(f"{feature} needs the Python package '{module}', which is not installed: "
-                                     f"run  python3 -m pip install '{package}'  (or reinstall motionpatch "
-                                     f"without --no-deps), then try again")
+                                     f"run  python3 -m pip install '{package}'  ({how}), then try again")

@@ -1,0 +1,257 @@
+"""Crowds as USD skeletal animation (UsdSkel), through `usd-core` (pxr).
+
+    motionpatch.usd_export.export_crowd(crowd, 60.0, "crowd.usd", seed=1)  # streamed
+    result.save_usd("crowd.usd", seed=1)                                  # a result in memory
+
+What is written (docs/export.md): stage metadata (upAxis Z, metersPerUnit 1,
+timeCodesPerSecond = framesPerSecond = the crowd's rate, start/end time codes
+= the crowd frames written); under the class prim /MP_Prototypes one
+Skeleton (joints, bind and rest transforms) and the body variants (a Mesh
+skinned to it, usd_rig.body_mesh); under /Crowd per character a SkelRoot
+`c000000` with
+  Skeleton   referencing the prototype skeleton, skel:animationSource -> Animation
+  Animation  SkelAnimation: rotations (joint 0 world, others local, skeleton
+             frames) and translations (joint 0 = the root's world position,
+             the others their rest offsets) sampled at every crowd frame
+  Body       an instanceable reference to its body variant (the mesh is stored once)
+and on the SkelRoot the variation of the Blender bake (motionpatch.variation:
+primvars:mp_variation, primvars:displayColor = its palette colour,
+motionpatch:variant = the body variant) and motionpatch:style.
+
+Streaming: the crowd is stepped in pieces of frames into reused buffers and
+each piece is appended to the crate file (an incremental Sdf save), so memory
+stays bounded whatever the crowd's length. The stage is written under a
+temporary name beside the target and renamed into place at the end; any
+failure removes it and names the prim being written.
+"""
+from __future__ import annotations
+
+import os
+from typing import Callable, Optional
+
+import numpy as np
+
+from . import files, usd_rig, variation
+from ._core import Cancelled, MotionPatchError
+from .extras import require
+
+SUFFIXES = (".usd", ".usdc")
+ROOT = "/Crowd"
+PROTOTYPES = "/MP_Prototypes"
+#: Pose buffers of one streamed piece stay below this many bytes.
+PIECE_BYTES = 128 << 20
+
+Progress = Optional[Callable[[float], Optional[bool]]]
+
+
+def check_target(path) -> None:
+    """Refuse a target USD cannot stream into before any work starts."""
+    require("pxr", "USD export")
+    suffix = os.path.splitext(os.fspath(path))[1].lower()
+    if suffix not in SUFFIXES:
+        raise MotionPatchError(f"{path}: USD export writes binary crate files: name the output *.usd or *.usdc, "
+                               f"not {suffix or 'no extension'} (convert to text afterwards with usdcat)")
+    files.check_target(path)
+
+
+def _pelvis_of(parents) -> int:
+    """The body_mesh rule when no skeleton is given: the first joint with three or more children."""
+    counts = np.bincount([p for p in parents if p >= 0], minlength=len(parents))
+    hits = np.flatnonzero(counts >= 3)
+    return int(hits[0]) if len(hits) else 0
+
+
+class _Writer:
+    """One stage being written: the prims first, then pieces of frames appended."""
+
+    def __init__(self, temp: str, target: str, rig: dict, characters: int, fps: float, start: int, frames: int,
+                 seed: int, style: str, instance_bodies: bool):
+        from pxr import Sdf, Usd
+        self.target, self.rig, self.n = target, rig, int(characters)
+        self.instance_bodies = bool(instance_bodies)
+        self.layer = Sdf.Layer.CreateNew(temp)
+        if self.layer is None:
+            raise MotionPatchError(f"{target}: USD cannot create a stage here")
+        self.stage = Usd.Stage.Open(self.layer)
+        self._metadata(fps, start, frames)
+        self._prototypes()
+        self.attrs = [self._character(c, seed, style) for c in range(self.n)]
+        self.translations = np.broadcast_to(np.asarray(rig["offsets"], np.float32), (1, len(rig["tokens"]), 3))
+        self.layer.Save()
+
+    def _metadata(self, fps: float, start: int, frames: int) -> None:
+        from pxr import UsdGeom
+        st = self.stage
+        UsdGeom.SetStageUpAxis(st, UsdGeom.Tokens.z)
+        UsdGeom.SetStageMetersPerUnit(st, 1.0)
+        st.SetTimeCodesPerSecond(fps)
+        st.SetFramesPerSecond(fps)
+        st.SetStartTimeCode(start)
+        st.SetEndTimeCode(start + max(frames - 1, 0))
+        root = UsdGeom.Xform.Define(st, ROOT).GetPrim()
+        st.SetDefaultPrim(root)
+        root.SetMetadata("kind", "assembly")
+        st.SetMetadata("comment", "MotionPatch crowd (UsdSkel); docs/export.md")
+
+    def _prototypes(self) -> None:
+        from pxr import Gf, Sdf, UsdGeom, UsdSkel, Vt
+        st, rig = self.stage, self.rig
+        st.CreateClassPrim(PROTOTYPES)
+        skel = UsdSkel.Skeleton.Define(st, f"{PROTOTYPES}/Skeleton")
+        skel.CreateJointsAttr(rig["tokens"])
+        skel.CreateJointNamesAttr([str(n) for n in rig["names"]])
+        skel.CreateBindTransformsAttr(Vt.Matrix4dArray([Gf.Matrix4d(m.tolist()) for m in rig["bind"]]))
+        skel.CreateRestTransformsAttr(Vt.Matrix4dArray([Gf.Matrix4d(m.tolist()) for m in rig["rest"]]))
+        for k, (name, girth) in enumerate(variation.BODY_VARIANTS):
+            body = rig["bodies"][k]
+            holder = UsdGeom.Xform.Define(st, f"{PROTOTYPES}/Body{k}")
+            holder.GetPrim().SetMetadata("kind", "component")
+            holder.GetPrim().SetCustomDataByKey("motionpatch:name", name)
+            mesh = UsdGeom.Mesh.Define(st, f"{PROTOTYPES}/Body{k}/Mesh")
+            pts = body["points"]
+            mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(pts.astype(np.float32)))
+            mesh.CreateFaceVertexCountsAttr(Vt.IntArray(body["face_counts"].tolist()))
+            mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(body["face_indices"].tolist()))
+            mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+            if len(pts):
+                mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*pts.min(0).tolist()), Gf.Vec3f(*pts.max(0).tolist())]))
+            binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+            binding.CreateJointIndicesPrimvar(False, 1).Set(Vt.IntArray(body["joint_indices"].tolist()))
+            binding.CreateJointWeightsPrimvar(False, 1).Set(Vt.FloatArray([1.0] * len(pts)))
+            binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))  # skel:skeleton: inherited from the SkelRoot
+
+    def _character(self, c: int, seed: int, style: str):
+        from pxr import Gf, Sdf, UsdGeom, UsdSkel, Vt
+        st = self.stage
+        path = f"{ROOT}/c{c:06d}"
+        root = UsdSkel.Root.Define(st, path)
+        prim = root.GetPrim()
+        prim.SetMetadata("kind", "component")
+        v = variation.value(seed, c)
+        k = variation.variant(seed, c, len(variation.BODY_VARIANTS))
+        primvars = UsdGeom.PrimvarsAPI(prim)
+        primvars.CreatePrimvar(variation.PROPERTY, Sdf.ValueTypeNames.Float, UsdGeom.Tokens.constant).Set(v)
+        primvars.CreatePrimvar("displayColor", Sdf.ValueTypeNames.Color3fArray, UsdGeom.Tokens.constant).Set(
+            Vt.Vec3fArray([Gf.Vec3f(*variation.palette_colour(v))]))
+        prim.CreateAttribute("motionpatch:character", Sdf.ValueTypeNames.Int, custom=True).Set(c)
+        prim.CreateAttribute("motionpatch:variant", Sdf.ValueTypeNames.Int, custom=True).Set(k)
+        prim.CreateAttribute("motionpatch:style", Sdf.ValueTypeNames.Token, custom=True).Set(style)
+        skel = UsdSkel.Skeleton.Define(st, f"{path}/Skeleton")
+        skel.GetPrim().GetReferences().AddInternalReference(f"{PROTOTYPES}/Skeleton")
+        UsdSkel.BindingAPI.Apply(prim).CreateSkeletonRel().SetTargets([skel.GetPath()])
+        anim = UsdSkel.Animation.Define(st, f"{path}/Animation")
+        anim.CreateJointsAttr(self.rig["tokens"])
+        anim.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1.0, 1.0, 1.0)] * len(self.rig["tokens"])))
+        UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets([anim.GetPath()])
+        body = UsdGeom.Xform.Define(st, f"{path}/Body").GetPrim()
+        body.GetReferences().AddInternalReference(f"{PROTOTYPES}/Body{k}")
+        body.SetInstanceable(self.instance_bodies)
+        return anim.CreateRotationsAttr().GetPath(), anim.CreateTranslationsAttr().GetPath()
+
+    def write_piece(self, first_code: int, rotations: np.ndarray, roots: np.ndarray) -> None:
+        """Append frames first_code.. of every character: rotations (n, k, J, 4) wxyz, roots (n, k, 3)."""
+        from pxr import Sdf, Tf, Vt
+        xyzw = rotations[..., [1, 2, 3, 0]]  # Gf quaternions store the imaginary part first
+        trans = np.repeat(self.translations, rotations.shape[1], axis=0)
+        for c in range(self.n):
+            rot_path, trans_path = self.attrs[c]
+            trans[:, 0] = roots[c]
+            try:
+                with Sdf.ChangeBlock():
+                    for f in range(rotations.shape[1]):
+                        self.layer.SetTimeSample(rot_path, first_code + f, Vt.QuatfArray.FromNumpy(xyzw[c, f]))
+                        self.layer.SetTimeSample(trans_path, first_code + f, Vt.Vec3fArray.FromNumpy(trans[f]))
+            except Tf.ErrorException as e:
+                raise MotionPatchError(f"{self.target}: writing {rot_path.GetPrimPath()}: {e}") from None
+        if not self.layer.Save():
+            raise MotionPatchError(f"{self.target}: USD could not save the stage")
+
+
+def _rig(names, parents, offsets, pelvis: int, end_sites) -> dict:
+    parents = [int(p) for p in parents]
+    return {"names": list(names), "tokens": usd_rig.joint_tokens(names, parents),
+            "offsets": np.asarray(offsets, np.float64), "bind": usd_rig.bind_transforms(offsets, parents),
+            "rest": usd_rig.rest_transforms(offsets, parents),
+            "bodies": [usd_rig.body_mesh(offsets, parents, pelvis, end_sites, girth)
+                       for _, girth in variation.BODY_VARIANTS]}
+
+
+def _write(path, rig: dict, characters: int, fps: float, start: int, frames: int, seed: int, style: str,
+           pieces, progress: Progress, instance_bodies: bool) -> dict:
+    """Write the stage from `pieces` (an iterator of (offset, rotations, roots)) whole."""
+    check_target(path)
+    suffix = os.path.splitext(os.fspath(path))[1].lower()
+    with files.temp_file(path, suffix) as temp:
+        writer = _Writer(temp, os.fspath(path), rig, characters, fps, start, frames, seed, style, instance_bodies)
+        done = 0
+        for offset, rotations, roots in pieces:
+            writer.write_piece(start + offset, rotations, roots)
+            done += rotations.shape[1]
+            if progress is not None and progress(done / max(frames, 1)):
+                raise Cancelled("USD export cancelled")
+        del writer  # the layer closes its file before the rename
+    return {"path": os.fspath(path), "characters": characters, "frames": frames, "fps": fps,
+            "start_time_code": start, "end_time_code": start + max(frames - 1, 0), "bytes": os.path.getsize(path)}
+
+
+def piece_frames(characters: int, joints: int, frames: int, budget: Optional[int] = None) -> int:
+    """Frames per streamed piece so the pose buffers (and their conversions) stay within `budget` bytes
+    (default PIECE_BYTES)."""
+    budget = PIECE_BYTES if budget is None else budget
+    per_frame = int(characters) * (int(joints) * 4 + 3) * 4 * 3  # buffers + the xyzw and translation copies
+    return max(1, min(int(frames), budget // max(per_frame, 1)))
+
+
+def save_result(result, path, *, seed: int = 0, pelvis: Optional[int] = None, end_sites=None, style: str = "",
+                progress: Progress = None, instance_bodies: bool = True) -> dict:
+    """CrowdResult.save_usd: the result's poses, written in pieces of frames.
+    instance_bodies=False makes each character's body reference non-instanceable
+    (still stored once; Blender's importer skins only those)."""
+    if result.rotations is None or result.root_positions is None:
+        raise MotionPatchError("save_usd: the result has no poses (stepped with poses=False)")
+    n, frames, joints, _ = result.rotations.shape
+    parents = [int(p) for p in result.parents]
+    rig = _rig(result.joint_names, parents, result.offsets, _pelvis_of(parents) if pelvis is None else pelvis,
+               end_sites)
+    k = piece_frames(n, joints, frames)
+    pieces = ((f, result.rotations[:, f:f + k], result.root_positions[:, f:f + k]) for f in range(0, frames, k))
+    return _write(path, rig, n, float(result.fps), int(result.start_frame), frames, seed, style, pieces, progress,
+                  instance_bodies)
+
+
+def _stepped(crowd, frames: int, k: int):
+    """Step the crowd in pieces of k frames into two reused buffers."""
+    rot = np.empty((crowd.characters, k, crowd.joints, 4), np.float32)
+    pos = np.empty((crowd.characters, k, 3), np.float32)
+    for f in range(0, frames, k):
+        m = min(k, frames - f)
+        if m != k:
+            rot, pos = np.empty((crowd.characters, m, crowd.joints, 4), np.float32), \
+                np.empty((crowd.characters, m, 3), np.float32)
+        crowd.step(m, rotations=rot, root_positions=pos)
+        yield f, rot, pos
+
+
+def export_crowd(crowd, seconds: float, path, *, seed: int = 0, progress: Progress = None,
+                 instance_bodies: bool = True) -> dict:
+    """Simulate `crowd` for `seconds` more and stream it into a USD stage at `path`
+    (bounded memory: pieces of PIECE_BYTES). `seed` picks the variation (the crowd's seed)."""
+    from .crowd import finite_number, MAX_SECONDS
+    seconds = finite_number(seconds, "seconds")
+    if seconds > MAX_SECONDS:
+        raise MotionPatchError(f"seconds must be at most {MAX_SECONDS:g}, not {seconds:g}")
+    frames = int(round(seconds * crowd.fps))
+    if frames == 0:
+        raise MotionPatchError("export_usd: no frames to write (seconds x fps rounds to 0)")
+    sk = crowd.library.motion.skeleton
+    rig = _rig(crowd.joint_names, crowd.parents, crowd.offsets, int(sk.pelvis), sk.end_sites)
+    k = piece_frames(crowd.characters, crowd.joints, frames)
+    return _write(path, rig, crowd.characters, crowd.fps, crowd.frame, frames, seed, library_style(crowd.library),
+                  _stepped(crowd, frames, k), progress, instance_bodies)
+
+
+def library_style(library) -> str:
+    """The motion style the library's floor tiles play (their motion types, joined by '+')."""
+    types = sorted({library.patch(p).motion_type for p in range(library.patch_count)
+                    if library.patch(p).kind == "tile" and library.patch(p).motion_type})
+    return "+".join(types)

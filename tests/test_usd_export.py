@@ -1,0 +1,193 @@
+"""USD export (motionpatch.usd_export): the stage USD's own validators accept,
+read back through pxr and through Blender's USD importer, against the crowd's
+poses (CrowdResult.joint_positions, NumPy forward kinematics)."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionpatch as mp
+from motionpatch import usd_export, usd_rig, variation
+from crowd_fixtures import synthetic_lib, walk_tile_library  # noqa: F401  (fixtures)
+
+pxr = pytest.importorskip("pxr", reason="usd-core (motionpatch[usd]) is not installed")
+from pxr import Sdf, Usd, UsdGeom, UsdSkel, UsdValidation  # noqa: E402
+
+TESTS_DIR = Path(__file__).resolve().parent
+
+
+def _crowd(lib, n=3, seed=5, warmup=0):
+    crowd = mp.Crowd(lib, mp.Layout.grid(4, 4, "walkable"), characters=n, seed=seed)
+    if warmup:
+        crowd.step(warmup, poses=False)
+    return crowd
+
+
+def _validation_errors(path):
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    errors = UsdValidation.ValidationContext(validators).Validate(Usd.Stage.Open(str(path)))
+    return [(e.GetName(), e.GetMessage()) for e in errors]
+
+
+_open_stages: dict = {}
+
+
+def _samples(path, c):
+    """Character c's rotation and translation attributes (the stage kept open: attributes need it)."""
+    stage = _open_stages.setdefault(str(path), Usd.Stage.Open(str(path)))
+    anim = UsdSkel.Animation(stage.GetPrimAtPath(f"/Crowd/c{c:06d}/Animation"))
+    return anim.GetRotationsAttr(), anim.GetTranslationsAttr()
+
+
+def test_validators_accept_the_stage_and_catch_a_broken_one(synthetic_lib, tmp_path):
+    out = tmp_path / "crowd.usd"
+    _crowd(synthetic_lib).simulate(1.0).save_usd(out, seed=5)
+    assert _validation_errors(out) == []
+    # The same validators fail a stage that lost its up axis and a binding schema.
+    layer = Sdf.Layer.FindOrOpen(str(out))
+    broken = tmp_path / "broken.usda"
+    layer.Export(str(broken))
+    stage = Usd.Stage.Open(str(broken))
+    stage.ClearMetadata("upAxis")
+    stage.GetPrimAtPath("/Crowd/c000000").RemoveAPI(UsdSkel.BindingAPI)
+    stage.GetRootLayer().Save()
+    names = {n for n, _ in _validation_errors(broken)}
+    assert names, "the validators accept anything: they are no oracle"
+
+
+def test_metadata_and_samples_round_trip(synthetic_lib, tmp_path):
+    result = _crowd(synthetic_lib, warmup=7).simulate(1.0)
+    out = tmp_path / "crowd.usdc"
+    info = result.save_usd(out, seed=5)
+    stage = Usd.Stage.Open(str(out))
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z
+    assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0
+    assert stage.GetTimeCodesPerSecond() == result.fps == stage.GetFramesPerSecond()
+    assert (stage.GetStartTimeCode(), stage.GetEndTimeCode()) == (7, 7 + result.frames - 1)
+    assert (info["start_time_code"], info["end_time_code"]) == (7, 36)
+    for c in range(result.characters):
+        rot, trans = _samples(out, c)
+        assert rot.GetTimeSamples() == list(range(7, 7 + result.frames))
+        for f in (0, 13, result.frames - 1):
+            q = np.array([[v.GetReal(), *v.GetImaginary()] for v in rot.Get(7 + f)])
+            np.testing.assert_array_equal(q, result.rotations[c, f])
+            t = np.array(trans.Get(7 + f))
+            np.testing.assert_array_equal(t[0], result.root_positions[c, f])
+            np.testing.assert_allclose(t[1:], result.offsets[1:], atol=0)
+
+
+def test_variation_and_instanced_bodies(synthetic_lib, tmp_path):
+    out = tmp_path / "crowd.usd"
+    _crowd(synthetic_lib, n=12, seed=99).simulate(0.2).save_usd(out, seed=99)
+    stage = Usd.Stage.Open(str(out))
+    seen = set()
+    for c in range(12):
+        prim = stage.GetPrimAtPath(f"/Crowd/c{c:06d}")
+        assert prim.IsA(UsdSkel.Root)
+        pv = UsdGeom.PrimvarsAPI(prim)
+        v = pv.GetPrimvar(variation.PROPERTY).Get()
+        assert v == pytest.approx(variation.value(99, c), abs=1e-7)  # stored as float
+        assert tuple(pv.GetPrimvar("displayColor").Get()[0]) == pytest.approx(variation.palette_colour(v))
+        k = prim.GetAttribute("motionpatch:variant").Get()
+        assert k == variation.variant(99, c, len(variation.BODY_VARIANTS))
+        seen.add(k)
+        body = stage.GetPrimAtPath(f"/Crowd/c{c:06d}/Body")
+        assert body.IsInstance()
+        assert body.GetPrototype() is not None
+        mesh = [p for p in Usd.PrimRange(body, Usd.TraverseInstanceProxies()) if p.IsA(UsdGeom.Mesh)]
+        assert len(mesh) == 1
+        assert UsdSkel.BindingAPI(mesh[0]).GetInheritedSkeleton().GetPath() == f"/Crowd/c{c:06d}/Skeleton"
+    assert seen == {0, 1}  # 12 characters draw both body variants (seed 99)
+    assert len(stage.GetPrototypes()) == 2  # each body stored and instanced once
+
+
+def test_streamed_export_equals_the_result_and_pieces_join(synthetic_lib, tmp_path, monkeypatch):
+    expected = _crowd(synthetic_lib, n=4).simulate(1.0)
+    monkeypatch.setattr(usd_export, "PIECE_BYTES", 4 * (10 * 4 + 3) * 4 * 3 * 7)  # 7 frames per piece
+    assert usd_export.piece_frames(4, 10, 30) == 7
+    fractions = []
+    out = tmp_path / "streamed.usd"
+    usd_export.export_crowd(_crowd(synthetic_lib, n=4), 1.0, out, seed=5, progress=fractions.append)
+    assert fractions == pytest.approx([7 / 30, 14 / 30, 21 / 30, 28 / 30, 1.0])
+    for c in range(4):
+        rot, trans = _samples(out, c)
+        got = np.array([[[v.GetReal(), *v.GetImaginary()] for v in rot.Get(f)] for f in range(30)])
+        np.testing.assert_array_equal(got, expected.rotations[c])
+        np.testing.assert_array_equal(np.array([trans.Get(f)[0] for f in range(30)]), expected.root_positions[c])
+
+
+def test_a_failed_write_leaves_no_stage(synthetic_lib, tmp_path):
+    out = tmp_path / "crowd.usd"
+    out.write_bytes(b"old")
+    with pytest.raises(mp.Cancelled):
+        usd_export.export_crowd(_crowd(synthetic_lib), 1.0, out, progress=lambda f: True)
+    assert out.read_bytes() == b"old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["crowd.usd"]
+    with pytest.raises(mp.MotionPatchError, match=r"\*\.usd or \*\.usdc"):
+        _crowd(synthetic_lib).simulate(0.1).save_usd(tmp_path / "crowd.usda")
+    with pytest.raises(mp.MotionPatchError, match="no poses"):
+        _crowd(synthetic_lib).simulate(0.1, poses=False).save_usd(tmp_path / "x.usd")
+
+
+def test_missing_usd_core_is_said_before_any_work(monkeypatch, tmp_path, capsys):
+    import importlib.util
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "pxr" else real(name, *a))
+    from motionpatch.cli import main
+    # The library does not exist: the missing package must be reported first.
+    rc = main(["export-usd", "--library", str(tmp_path / "none.mpl"), "--layout", "x.json", "--out",
+               str(tmp_path / "c.usd")])
+    err = capsys.readouterr().err
+    assert rc == 1 and "usd-core" in err and "motionpatch[usd]" in err and "none.mpl" not in err
+
+
+def test_export_usd_command(synthetic_lib, tmp_path, capsys):
+    from motionpatch.cli import main
+    lib_path, layout_path = tmp_path / "lib.mpl", tmp_path / "layout.json"
+    synthetic_lib.save(str(lib_path))
+    layout_path.write_text(__import__("json").dumps(mp.Layout.grid(4, 4, "walkable").to_json()))
+    out = tmp_path / "crowd.usd"
+    assert main(["export-usd", "--library", str(lib_path), "--layout", str(layout_path), "--characters", "3",
+                 "--seconds", "0.5", "--seed", "5", "--out", str(out), "--quiet"]) == 0
+    assert "3 characters x 15 frames" in capsys.readouterr().out
+    expected = _crowd(synthetic_lib).simulate(0.5)
+    rot, _ = _samples(out, 2)
+    np.testing.assert_array_equal([[v.GetReal(), *v.GetImaginary()] for v in rot.Get(14)], expected.rotations[2, 14])
+
+
+def _blender_heads(stage, frames, tmp_path):
+    out = tmp_path / "heads.npz"
+    proc = subprocess.run([sys.executable, str(TESTS_DIR / "usd_blender_oracle.py"), str(stage), str(out),
+                           *map(str, frames)], capture_output=True, text=True, timeout=900, env=dict(os.environ))
+    if proc.returncode != 0:
+        raise RuntimeError(f"Blender USD oracle failed ({proc.returncode}):\n{proc.stderr[-4000:]}")
+    return np.load(out)
+
+
+@pytest.mark.blender
+@pytest.mark.parametrize("instance_bodies", [True, False])
+def test_blender_reads_back_the_runtime_poses(walk_tile_library, tmp_path, instance_bodies):
+    pytest.importorskip("bpy")
+    lib = walk_tile_library
+    crowd = mp.Crowd(lib, mp.Layout.grid(5, 5, "walkable"), characters=4, seed=3)
+    crowd.step(11, poses=False)  # time codes start at the crowd frame 11
+    result = crowd.simulate(2.0)
+    stage = tmp_path / "crowd.usd"
+    result.save_usd(stage, seed=3, instance_bodies=instance_bodies)
+    frames = [11, 12, 30, 11 + result.frames - 1]
+    got = _blender_heads(stage, frames, tmp_path)
+    assert list(got["frame_range"]) == [11, 11 + result.frames - 1]
+    assert list(got["characters"]) == [0, 1, 2, 3]
+    # Blender skins a body per character only where the references are not instanced.
+    assert int(got["skinned"]) == (0 if instance_bodies else 4)
+    tokens = [t.split("/")[-1] for t in usd_rig.joint_tokens(result.joint_names, result.parents)]
+    for b, name in enumerate(got["names"]):
+        fk = result.joint_positions(tokens.index(str(name)))  # (characters, frames, 3)
+        for i, f in enumerate(frames):
+            err = np.abs(got["heads"][i, :, b] - fk[:, f - 11]).max()
+            assert err < 1e-3, f"bone {name} frame {f}: Blender is {err * 1000:.2f} mm off the runtime's FK"
