@@ -122,6 +122,9 @@ class MP_PT_crowd(_Panel, bpy.types.Panel):
         row = col.row(align=True)
         row.operator("motion_patches.bake_crowd", icon='RENDER_ANIMATION')
         row.operator("motion_patches.clear_crowd", text="", icon='TRASH')
+        row = col.row(align=True)
+        row.operator("motion_patches.export_usd", icon='EXPORT')
+        row.operator("motion_patches.farm_job", icon='NETWORK_DRIVE')
 
 
 classes = (MP_UL_sources, MP_PT_mocap, MP_PT_patches, MP_PT_layout, MP_PT_crowd)

@@ -1,7 +1,7 @@
 """Operators, one module per sidebar panel."""
-from . import crowd, layout, mocap, patches, props, retarget
+from . import crowd, export, layout, mocap, patches, props, retarget
 
-modules = (mocap, patches, layout, crowd, retarget, props)
+modules = (mocap, patches, layout, crowd, export, retarget, props)
 
 
 def register():

@@ -1,0 +1,74 @@
+"""Crowd panel exports: the crowd as a USD stage, the saved shot as a farm job.
+Thin: both call the motionpatch API (usd_export, farm_job)."""
+from __future__ import annotations
+
+import bpy
+from bpy.props import BoolProperty, IntProperty, StringProperty
+from bpy_extras.io_utils import ExportHelper
+
+from ..native import NeedsNative
+
+
+class MP_OT_export_usd(NeedsNative, bpy.types.Operator, ExportHelper):
+    """Simulate the crowd of the Crowd panel (same seed and duration as Bake Crowd)
+and write it as UsdSkel animation (one skeleton, per character a SkelRoot)"""
+    bl_idname = "motion_patches.export_usd"
+    bl_label = "Export USD"
+    filename_ext = ".usd"
+    filter_glob: StringProperty(default="*.usd;*.usdc", options={'HIDDEN'})
+    instance_bodies: BoolProperty(
+        name="Instance Bodies", default=True,
+        description="Bodies as instanceable references (Houdini, usdview); off: plain references, which "
+                    "Blender's own USD importer skins per character")
+
+    def execute(self, context):
+        from .crowd import MP_OT_bake_crowd
+        from .. import engine
+        s = context.scene.motion_patches
+        wm = context.window_manager
+        try:
+            _library, crowd = MP_OT_bake_crowd.prepare(self, context)
+            engine.api()  # the native module (a missing build fails here, loudly)
+            from motionpatch import usd_export
+            wm.progress_begin(0, 100)
+            try:
+                info = usd_export.export_crowd(crowd, s.duration, self.filepath, seed=s.seed,
+                                               progress=lambda f: wm.progress_update(int(100 * f)),
+                                               instance_bodies=self.instance_bodies)
+            finally:
+                wm.progress_end()
+        except Exception as e:  # the API names the file and the problem
+            self.report({'ERROR'}, f"Export USD failed: {e}")
+            return {'CANCELLED'}
+        self.report({'INFO'}, f"Wrote {info['characters']} characters x {info['frames']} frames to {info['path']}")
+        return {'FINISHED'}
+
+
+class MP_OT_farm_job(bpy.types.Operator, ExportHelper):
+    """Write an Open Job Description template rendering this saved .blend's frame range
+in chunks on a render farm (save the baked shot first)"""
+    bl_idname = "motion_patches.farm_job"
+    bl_label = "Farm Job"
+    filename_ext = ".yaml"
+    filter_glob: StringProperty(default="*.yaml;*.yml", options={'HIDDEN'})
+    chunk: IntProperty(name="Frames per Task", default=25, min=1)
+
+    def execute(self, context):
+        from motionpatch import farm_job
+        blend = bpy.data.filepath
+        if not blend:
+            self.report({'ERROR'}, "Farm Job renders the saved .blend: save the shot first")
+            return {'CANCELLED'}
+        if bpy.data.is_dirty:
+            self.report({'WARNING'}, "the farm renders the .blend as saved: unsaved changes are not in it")
+        scene = context.scene
+        try:
+            farm_job.write_job(self.filepath, blend, f"{scene.frame_start}-{scene.frame_end}", self.chunk)
+        except Exception as e:
+            self.report({'ERROR'}, f"Farm Job failed: {e}")
+            return {'CANCELLED'}
+        self.report({'INFO'}, f"Wrote {self.filepath}")
+        return {'FINISHED'}
+
+
+classes = (MP_OT_export_usd, MP_OT_farm_job)
