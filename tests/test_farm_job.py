@@ -100,3 +100,52 @@ def test_openjd_run_of_two_chunks_renders_the_local_frames(tmp_path):
     # The shot shows the moving crowd: not blank, and frames differ.
     assert images[0][..., :3].std() > 0.01
     assert np.abs(images[0] - images[3]).max() > 0
+
+
+FLAMENCO_HARNESS = """
+// Stand-ins for the Flamenco Manager's job-compiler globals (the parts the job type uses).
+const path = require("path");
+const tasks = [];
+const author = {
+    Task: (name, type) => ({ name, type, commands: [], addCommand(c) { this.commands.push(c); } }),
+    Command: (type, params) => ({ type, params }),
+};
+function print() {}
+function frameChunker(frames, size) {  // Flamenco's rule for a plain "A-B" range
+    const [a, b] = frames.split("-").map(Number);
+    const out = [];
+    for (let f = a; f <= b; f += size) out.push(f === Math.min(f + size - 1, b) ? `${f}` : `${f}-${Math.min(f + size - 1, b)}`);
+    return out;
+}
+"""
+
+
+def test_flamenco_job_type_compiles_the_openjd_tasks(tmp_path):
+    import json
+    import shutil
+    node = shutil.which("node")
+    if node is None:
+        pytest.skip("node.js is not installed (the Flamenco job type is JavaScript)")
+    script = Path(mp.__file__).resolve().parent / "flamenco" / "motionpatch_crowd_render.js"
+    runner = tmp_path / "run.js"
+    runner.write_text(FLAMENCO_HARNESS + script.read_text() + """
+const job = { name: "shot", settings: { frames: "1-60", chunk_size: 25, render_output_root: "/renders/shot",
+                                        blendfile: "/shots/shot.blend" }, addTask(t) { tasks.push(t); } };
+compileJob(job);
+console.log(JSON.stringify({ label: JOB_TYPE.label, tasks }));
+""")
+    proc = subprocess.run([node, str(runner)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    template = farm_job.job_template("/shots/shot.blend", 1, 60, 25, output="/renders/shot", job_dir="/")
+    chunks = template["steps"][0]["parameterSpace"]["taskParameterDefinitions"][0]["range"]
+    openjd_args = template["steps"][0]["script"]["actions"]["onRun"]["args"]
+    assert len(out["tasks"]) == len(chunks) == 3
+    for task, chunk in zip(out["tasks"], chunks):
+        (cmd,) = task["commands"]
+        p = cmd["params"]
+        assert cmd["type"] == "blender-render" and p["blendfile"] == "/shots/shot.blend"
+        # The same Blender arguments as the OpenJD task, with its parameters filled in.
+        expect = [a.replace("{{Param.BlendFile}}", p["blendfile"]).replace("{{Param.OutputDir}}", "/renders/shot")
+                  .replace("{{Task.Param.Frames}}", chunk) for a in openjd_args]
+        assert ["--background", *p["argsBefore"], p["blendfile"], *p["args"]] == expect
