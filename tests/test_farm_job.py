@@ -149,3 +149,24 @@ console.log(JSON.stringify({ label: JOB_TYPE.label, tasks }));
         expect = [a.replace("{{Param.BlendFile}}", p["blendfile"]).replace("{{Param.OutputDir}}", "/renders/shot")
                   .replace("{{Task.Param.Frames}}", chunk) for a in openjd_args]
         assert ["--background", *p["argsBefore"], p["blendfile"], *p["args"]] == expect
+
+
+def test_without_openjd_or_pyyaml_the_unvalidated_template_is_still_valid(monkeypatch, tmp_path):
+    """Blender's Python has neither: the add-on writes JSON-as-YAML unvalidated; openjd accepts it."""
+    import builtins
+    real_import = builtins.__import__
+
+    def no_yaml(name, *args, **kwargs):
+        if name == "yaml":
+            raise ImportError("no PyYAML")
+        return real_import(name, *args, **kwargs)
+
+    blend = tmp_path / "shot.blend"
+    blend.write_bytes(b"BLENDER")
+    out = tmp_path / "job.yaml"
+    monkeypatch.setattr(builtins, "__import__", no_yaml)
+    farm_job.write_job(out, blend, "1-10", 4, validate=False)
+    monkeypatch.undo()
+    assert out.read_text().startswith("{")
+    proc = _openjd("check", out)
+    assert proc.returncode == 0, proc.stdout + proc.stderr

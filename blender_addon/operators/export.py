@@ -62,12 +62,15 @@ in chunks on a render farm (save the baked shot first)"""
         if bpy.data.is_dirty:
             self.report({'WARNING'}, "the farm renders the .blend as saved: unsaved changes are not in it")
         scene = context.scene
+        checked = farm_job.can_validate()  # openjd-model is rarely in Blender's Python
         try:
-            farm_job.write_job(self.filepath, blend, f"{scene.frame_start}-{scene.frame_end}", self.chunk)
+            farm_job.write_job(self.filepath, blend, f"{scene.frame_start}-{scene.frame_end}", self.chunk,
+                               validate=checked)
         except Exception as e:
             self.report({'ERROR'}, f"Farm Job failed: {e}")
             return {'CANCELLED'}
-        self.report({'INFO'}, f"Wrote {self.filepath}")
+        self.report({'INFO'} if checked else {'WARNING'}, f"Wrote {self.filepath}" + (
+            "" if checked else " (not validated: openjd-cli is not installed here; run  openjd check  on it)"))
         return {'FINISHED'}
 
 

@@ -15,6 +15,8 @@ with openjd-model (motionpatch[farm]) before it is written.
 """
 from __future__ import annotations
 
+import importlib.util
+import json
 import os
 import re
 from pathlib import Path
@@ -94,15 +96,34 @@ def check_template(template: dict) -> None:
         raise MotionPatchError(f"the job template is not valid Open Job Description: {e}") from None
 
 
-def write_job(path, blend, frames: str, chunk: int, *, output=None, blender: str = "blender") -> dict:
-    """Validate and write the template to `path` (YAML, written whole). Returns the template."""
-    require("openjd.model", "farm-job")
-    import yaml  # openjd-model's own dependency
+def _yaml_text(template: dict) -> str:
+    """YAML through PyYAML when present, else JSON (which is YAML too: Blender's Python has no PyYAML)."""
+    try:
+        import yaml
+    except ImportError:
+        return json.dumps(template, indent=2) + "\n"
+    return yaml.safe_dump(template, sort_keys=False)
+
+
+def can_validate() -> bool:
+    try:
+        return importlib.util.find_spec("openjd.model") is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def write_job(path, blend, frames: str, chunk: int, *, output=None, blender: str = "blender",
+              validate: bool = True) -> dict:
+    """Validate (openjd-model; validate=False skips it where it is not installed, as in
+    Blender) and write the template to `path` (YAML, written whole). Returns the template."""
+    if validate:
+        require("openjd.model", "farm-job")
     if not Path(blend).is_file():
         raise MotionPatchError(f"{blend}: no such .blend file (save the baked shot first)")
     first, last = parse_frames(frames)
     template = job_template(blend, first, last, int(chunk), output=output, blender=blender,
                             job_dir=Path(os.path.abspath(path)).parent)
-    check_template(template)
-    files.write_text(os.fspath(path), yaml.safe_dump(template, sort_keys=False))
+    if validate:
+        check_template(template)
+    files.write_text(os.fspath(path), _yaml_text(template))
     return template
