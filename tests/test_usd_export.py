@@ -107,18 +107,29 @@ def test_variation_and_instanced_bodies(synthetic_lib, tmp_path):
 
 
 def test_streamed_export_equals_the_result_and_pieces_join(synthetic_lib, tmp_path, monkeypatch):
-    expected = _crowd(synthetic_lib, n=4).simulate(1.0)
-    monkeypatch.setattr(usd_export, "PIECE_BYTES", 4 * (10 * 4 + 3) * 4 * 3 * 7)  # 7 frames per piece
-    assert usd_export.piece_frames(4, 10, 30) == 7
+    expected = _crowd(synthetic_lib, n=5).simulate(3.0)
+    per_frame = (10 * 4 + 3) * 4 * 3
+    monkeypatch.setattr(usd_export, "PIECE_BYTES", 5 * per_frame * 7)  # 7 frames per piece, 1 character per group
+    assert usd_export.piece_frames(5, 10, 90) == 7 and usd_export.group_characters(5, 10, 90) == 1
     fractions = []
     out = tmp_path / "streamed.usd"
-    usd_export.export_crowd(_crowd(synthetic_lib, n=4), 1.0, out, seed=5, progress=fractions.append)
-    assert fractions == pytest.approx([7 / 30, 14 / 30, 21 / 30, 28 / 30, 1.0])
-    for c in range(4):
+    usd_export.export_crowd(_crowd(synthetic_lib, n=5), 3.0, out, seed=5, progress=fractions.append)
+    share = usd_export.SIMULATION_SHARE
+    assert fractions == pytest.approx([share * min(f + 7, 90) / 90 for f in range(0, 90, 7)] +
+                                      [share + (1 - share) * c / 5 for c in range(1, 6)])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["streamed.usd"]  # no scratch left
+    # Each sample is written once: as large as one whole write (appending the same samples
+    # piece by piece rewrote every earlier sample list at each save: ~30 % more here).
+    monkeypatch.setattr(usd_export, "PIECE_BYTES", 128 << 20)
+    whole = tmp_path / "whole" / "crowd.usd"
+    whole.parent.mkdir()
+    expected.save_usd(whole, seed=5)
+    assert out.stat().st_size < 1.05 * whole.stat().st_size
+    for c in range(5):
         rot, trans = _samples(out, c)
-        got = np.array([[[v.GetReal(), *v.GetImaginary()] for v in rot.Get(f)] for f in range(30)])
+        got = np.array([[[v.GetReal(), *v.GetImaginary()] for v in rot.Get(f)] for f in range(90)])
         np.testing.assert_array_equal(got, expected.rotations[c])
-        np.testing.assert_array_equal(np.array([trans.Get(f)[0] for f in range(30)]), expected.root_positions[c])
+        np.testing.assert_array_equal(np.array([trans.Get(f)[0] for f in range(90)]), expected.root_positions[c])
 
 
 def test_a_failed_write_leaves_no_stage(synthetic_lib, tmp_path):

@@ -19,8 +19,9 @@ primvars:mp_variation, primvars:displayColor = its palette colour,
 motionpatch:variant = the body variant) and motionpatch:style.
 
 Streaming: the crowd is stepped in pieces of frames into reused buffers and
-each piece is appended to the crate file (an incremental Sdf save), so memory
-stays bounded whatever the crowd's length. The stage is written under a
+parked in a scratch file, then written a group of characters at a time, each
+group appended to the crate file by an incremental Sdf save (which frees its
+samples), so memory stays bounded and every attribute is written once. The stage is written under a
 temporary name beside the target and renamed into place at the end; any
 failure removes it and names the prim being written.
 """
@@ -148,23 +149,55 @@ class _Writer:
         body.SetInstanceable(self.instance_bodies)
         return anim.CreateRotationsAttr().GetPath(), anim.CreateTranslationsAttr().GetPath()
 
-    def write_piece(self, first_code: int, rotations: np.ndarray, roots: np.ndarray) -> None:
-        """Append frames first_code.. of every character: rotations (n, k, J, 4) wxyz, roots (n, k, 3)."""
+    def write_characters(self, c0: int, first_code: int, rotations: np.ndarray, roots: np.ndarray) -> None:
+        """Every frame of characters c0.. (rotations (m, F, J, 4) wxyz, roots (m, F, 3)), then save:
+        each attribute's samples are written once, so the file grows linearly."""
         from pxr import Sdf, Tf, Vt
-        xyzw = rotations[..., [1, 2, 3, 0]]  # Gf quaternions store the imaginary part first
         trans = np.repeat(self.translations, rotations.shape[1], axis=0)
-        for c in range(self.n):
-            rot_path, trans_path = self.attrs[c]
-            trans[:, 0] = roots[c]
+        for i in range(rotations.shape[0]):
+            rot_path, trans_path = self.attrs[c0 + i]
+            xyzw = np.ascontiguousarray(rotations[i][..., [1, 2, 3, 0]])  # Gf stores the imaginary part first
+            trans[:, 0] = roots[i]
             try:
                 with Sdf.ChangeBlock():
                     for f in range(rotations.shape[1]):
-                        self.layer.SetTimeSample(rot_path, first_code + f, Vt.QuatfArray.FromNumpy(xyzw[c, f]))
+                        self.layer.SetTimeSample(rot_path, first_code + f, Vt.QuatfArray.FromNumpy(xyzw[f]))
                         self.layer.SetTimeSample(trans_path, first_code + f, Vt.Vec3fArray.FromNumpy(trans[f]))
             except Tf.ErrorException as e:
                 raise MotionPatchError(f"{self.target}: writing {rot_path.GetPrimPath()}: {e}") from None
-        if not self.layer.Save():
+        if not self.layer.Save():  # appends the new samples to the crate file and frees them
             raise MotionPatchError(f"{self.target}: USD could not save the stage")
+
+
+class _PoseScratch:
+    """The crowd's poses on disk, character by character (an anonymous file in the
+    target's folder, gone when closed): the crowd steps all characters at once,
+    the stage is written a group of characters at a time."""
+
+    def __init__(self, folder: str, characters: int, frames: int, joints: int):
+        import shutil
+        import tempfile
+        self.frames, self.joints, self.width = frames, joints, joints * 4 + 3
+        need = characters * frames * self.width * 4
+        free = shutil.disk_usage(folder).free
+        if 2 * need > free:  # the scratch, and about as much again for the stage
+            raise MotionPatchError(f"{folder}: the USD export needs about {2 * need / 2**30:.1f} GiB of disk here "
+                                   f"(the poses once as scratch, once in the stage) but {free / 2**30:.1f} GiB "
+                                   "are free: free some space, or export fewer characters or seconds")
+        self.file = tempfile.TemporaryFile(dir=folder, prefix=".mp-usd-poses-")
+
+    def write(self, f0: int, rotations: np.ndarray, roots: np.ndarray) -> None:
+        n, k = rotations.shape[:2]
+        rec = np.concatenate([rotations.reshape(n, k, -1), roots], axis=2)
+        for c in range(n):
+            self.file.seek(((c * self.frames) + f0) * self.width * 4)
+            self.file.write(np.ascontiguousarray(rec[c]).tobytes())
+
+    def read(self, c0: int, c1: int):
+        self.file.seek(c0 * self.frames * self.width * 4)
+        rec = np.fromfile(self.file, np.float32, (c1 - c0) * self.frames * self.width)
+        rec = rec.reshape(c1 - c0, self.frames, self.width)
+        return rec[..., :-3].reshape(c1 - c0, self.frames, self.joints, 4), rec[..., -3:]
 
 
 def _rig(names, parents, offsets, pelvis: int, end_sites) -> dict:
@@ -177,34 +210,42 @@ def _rig(names, parents, offsets, pelvis: int, end_sites) -> dict:
 
 
 def _write(path, rig: dict, characters: int, fps: float, start: int, frames: int, seed: int, style: str,
-           pieces, progress: Progress, instance_bodies: bool) -> dict:
-    """Write the stage from `pieces` (an iterator of (offset, rotations, roots)) whole."""
+           groups, progress: Progress, instance_bodies: bool) -> dict:
+    """Write the stage whole from `groups` (an iterator of (first character, rotations, roots,
+    fraction done))."""
     check_target(path)
     suffix = os.path.splitext(os.fspath(path))[1].lower()
     with files.temp_file(path, suffix) as temp:
         writer = _Writer(temp, os.fspath(path), rig, characters, fps, start, frames, seed, style, instance_bodies)
-        done = 0
-        for offset, rotations, roots in pieces:
-            writer.write_piece(start + offset, rotations, roots)
-            done += rotations.shape[1]
-            if progress is not None and progress(done / max(frames, 1)):
+        for c0, rotations, roots, fraction in groups:
+            if rotations is not None:
+                writer.write_characters(c0, start, rotations, roots)
+            if progress is not None and progress(fraction):
                 raise Cancelled("USD export cancelled")
         del writer  # the layer closes its file before the rename
     return {"path": os.fspath(path), "characters": characters, "frames": frames, "fps": fps,
             "start_time_code": start, "end_time_code": start + max(frames - 1, 0), "bytes": os.path.getsize(path)}
 
 
+def _per_frame_bytes(joints: int) -> int:
+    return (int(joints) * 4 + 3) * 4 * 3  # float32 poses + the xyzw and translation copies made to write them
+
+
 def piece_frames(characters: int, joints: int, frames: int, budget: Optional[int] = None) -> int:
-    """Frames per streamed piece so the pose buffers (and their conversions) stay within `budget` bytes
-    (default PIECE_BYTES)."""
+    """Frames per simulated piece so its pose buffers stay within `budget` bytes (default PIECE_BYTES)."""
     budget = PIECE_BYTES if budget is None else budget
-    per_frame = int(characters) * (int(joints) * 4 + 3) * 4 * 3  # buffers + the xyzw and translation copies
-    return max(1, min(int(frames), budget // max(per_frame, 1)))
+    return max(1, min(int(frames), budget // max(int(characters) * _per_frame_bytes(joints), 1)))
+
+
+def group_characters(characters: int, joints: int, frames: int, budget: Optional[int] = None) -> int:
+    """Characters per written group so their whole poses stay within `budget` bytes (default PIECE_BYTES)."""
+    budget = PIECE_BYTES if budget is None else budget
+    return max(1, min(int(characters), budget // max(int(frames) * _per_frame_bytes(joints), 1)))
 
 
 def save_result(result, path, *, seed: int = 0, pelvis: Optional[int] = None, end_sites=None, style: str = "",
                 progress: Progress = None, instance_bodies: bool = True) -> dict:
-    """CrowdResult.save_usd: the result's poses, written in pieces of frames.
+    """CrowdResult.save_usd: the result's poses, written a group of characters at a time.
     instance_bodies=False makes each character's body reference non-instanceable
     (still stored once; Blender's importer skins only those)."""
     if result.rotations is None or result.root_positions is None:
@@ -213,29 +254,41 @@ def save_result(result, path, *, seed: int = 0, pelvis: Optional[int] = None, en
     parents = [int(p) for p in result.parents]
     rig = _rig(result.joint_names, parents, result.offsets, _pelvis_of(parents) if pelvis is None else pelvis,
                end_sites)
-    k = piece_frames(n, joints, frames)
-    pieces = ((f, result.rotations[:, f:f + k], result.root_positions[:, f:f + k]) for f in range(0, frames, k))
-    return _write(path, rig, n, float(result.fps), int(result.start_frame), frames, seed, style, pieces, progress,
+    g = group_characters(n, joints, frames)
+    groups = ((c, result.rotations[c:c + g], result.root_positions[c:c + g], min(c + g, n) / n)
+              for c in range(0, n, g))
+    return _write(path, rig, n, float(result.fps), int(result.start_frame), frames, seed, style, groups, progress,
                   instance_bodies)
 
 
-def _stepped(crowd, frames: int, k: int):
-    """Step the crowd in pieces of k frames into two reused buffers."""
-    rot = np.empty((crowd.characters, k, crowd.joints, 4), np.float32)
-    pos = np.empty((crowd.characters, k, 3), np.float32)
+#: Share of the progress bar the simulation takes (writing the stage is most of the time).
+SIMULATION_SHARE = 0.1
+
+
+def _streamed(crowd, frames: int, scratch: _PoseScratch):
+    """Step the crowd in pieces into the scratch file, then yield it a group of characters at a time."""
+    n, J = crowd.characters, crowd.joints
+    k = piece_frames(n, J, frames)
+    rot, pos = np.empty((n, k, J, 4), np.float32), np.empty((n, k, 3), np.float32)
     for f in range(0, frames, k):
         m = min(k, frames - f)
-        if m != k:
-            rot, pos = np.empty((crowd.characters, m, crowd.joints, 4), np.float32), \
-                np.empty((crowd.characters, m, 3), np.float32)
+        if m != k:  # the last, shorter piece
+            rot, pos = np.empty((n, m, J, 4), np.float32), np.empty((n, m, 3), np.float32)
         crowd.step(m, rotations=rot, root_positions=pos)
-        yield f, rot, pos
+        scratch.write(f, rot, pos)
+        yield 0, None, None, SIMULATION_SHARE * (f + m) / frames
+    del rot, pos
+    g = group_characters(n, J, frames)
+    for c in range(0, n, g):
+        rotations, roots = scratch.read(c, min(c + g, n))
+        yield c, rotations, roots, SIMULATION_SHARE + (1 - SIMULATION_SHARE) * min(c + g, n) / n
 
 
 def export_crowd(crowd, seconds: float, path, *, seed: int = 0, progress: Progress = None,
                  instance_bodies: bool = True) -> dict:
-    """Simulate `crowd` for `seconds` more and stream it into a USD stage at `path`
-    (bounded memory: pieces of PIECE_BYTES). `seed` picks the variation (the crowd's seed)."""
+    """Simulate `crowd` for `seconds` more and stream it into a USD stage at `path` (bounded
+    memory: pieces of PIECE_BYTES; the poses pass through a scratch file beside `path`).
+    `seed` picks the variation (the crowd's seed)."""
     from .crowd import finite_number, MAX_SECONDS
     seconds = finite_number(seconds, "seconds")
     if seconds > MAX_SECONDS:
@@ -243,11 +296,14 @@ def export_crowd(crowd, seconds: float, path, *, seed: int = 0, progress: Progre
     frames = int(round(seconds * crowd.fps))
     if frames == 0:
         raise MotionPatchError("export_usd: no frames to write (seconds x fps rounds to 0)")
+    check_target(path)
     sk = crowd.library.motion.skeleton
     rig = _rig(crowd.joint_names, crowd.parents, crowd.offsets, int(sk.pelvis), sk.end_sites)
-    k = piece_frames(crowd.characters, crowd.joints, frames)
-    return _write(path, rig, crowd.characters, crowd.fps, crowd.frame, frames, seed, library_style(crowd.library),
-                  _stepped(crowd, frames, k), progress, instance_bodies)
+    folder = os.path.dirname(os.path.abspath(os.fspath(path)))
+    scratch = _PoseScratch(folder, crowd.characters, frames, crowd.joints)
+    with scratch.file:
+        return _write(path, rig, crowd.characters, crowd.fps, crowd.frame, frames, seed,
+                      library_style(crowd.library), _streamed(crowd, frames, scratch), progress, instance_bodies)
 
 
 def library_style(library) -> str:
