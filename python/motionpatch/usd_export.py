@@ -63,7 +63,7 @@ def _pelvis_of(parents) -> int:
 
 
 class _Writer:
-    """One stage being written: the prims first, then pieces of frames appended."""
+    """One stage being written: the prims first, then groups of characters appended."""
 
     def __init__(self, temp: str, target: str, rig: dict, characters: int, fps: float, start: int, frames: int,
                  seed: int, style: str, instance_bodies: bool):
@@ -95,7 +95,7 @@ class _Writer:
         st.SetMetadata("comment", "MotionPatch crowd (UsdSkel); docs/export.md")
 
     def _prototypes(self) -> None:
-        from pxr import Gf, Sdf, UsdGeom, UsdSkel, Vt
+        from pxr import Gf, UsdGeom, UsdSkel, Vt
         st, rig = self.stage, self.rig
         st.CreateClassPrim(PROTOTYPES)
         skel = UsdSkel.Skeleton.Define(st, f"{PROTOTYPES}/Skeleton")
