@@ -171,34 +171,79 @@ def test_export_usd_command(synthetic_lib, tmp_path, capsys):
     np.testing.assert_array_equal([[v.GetReal(), *v.GetImaginary()] for v in rot.Get(14)], expected.rotations[2, 14])
 
 
-def _blender_heads(stage, frames, tmp_path):
+def _blender_heads(stage, frames, tmp_path, python=sys.executable):
     out = tmp_path / "heads.npz"
-    proc = subprocess.run([sys.executable, str(TESTS_DIR / "usd_blender_oracle.py"), str(stage), str(out),
+    proc = subprocess.run([python, str(TESTS_DIR / "usd_blender_oracle.py"), str(stage), str(out),
                            *map(str, frames)], capture_output=True, text=True, timeout=900, env=dict(os.environ))
     if proc.returncode != 0:
         raise RuntimeError(f"Blender USD oracle failed ({proc.returncode}):\n{proc.stderr[-4000:]}")
     return np.load(out)
 
 
+def _blender_pythons():
+    """This Python's bpy, then the other Blenders' venvs scripts/bpy-venv made (when present)."""
+    build = Path(os.environ.get("MP_BUILD_ROOT", TESTS_DIR.parent / "build"))
+    return [sys.executable] + sorted(str(p) for p in build.glob("venvs/bpy-*/bin/python"))
+
+
+def _check_blender_reads_back(result, stage, tmp_path, python=sys.executable, skinned=None):
+    """Blender's evaluated bone heads = the runtime's FK within 1 mm; frame range = time codes."""
+    start, end = result.start_frame, result.start_frame + result.frames - 1
+    frames = [start, start + 1, (start + end) // 2, end]
+    got = _blender_heads(stage, frames, tmp_path, python)
+    assert list(got["frame_range"]) == [start, end]
+    assert list(got["characters"]) == list(range(result.characters))
+    if skinned is not None:
+        assert int(got["skinned"]) == skinned
+    tokens = [t.split("/")[-1] for t in usd_rig.joint_tokens(result.joint_names, result.parents)]
+    assert sorted(str(n) for n in got["names"]) == sorted(tokens)
+    for b, name in enumerate(got["names"]):
+        fk = result.joint_positions(tokens.index(str(name)))  # (characters, frames, 3)
+        for i, f in enumerate(frames):
+            err = np.abs(got["heads"][i, :, b] - fk[:, f - start]).max()
+            assert err < 1e-3, f"bone {name} frame {f}: Blender is {err * 1000:.2f} mm off the runtime's FK"
+
+
 @pytest.mark.blender
 @pytest.mark.parametrize("instance_bodies", [True, False])
 def test_blender_reads_back_the_runtime_poses(walk_tile_library, tmp_path, instance_bodies):
     pytest.importorskip("bpy")
-    lib = walk_tile_library
-    crowd = mp.Crowd(lib, mp.Layout.grid(5, 5, "walkable"), characters=4, seed=3)
+    crowd = mp.Crowd(walk_tile_library, mp.Layout.grid(5, 5, "walkable"), characters=4, seed=3)
     crowd.step(11, poses=False)  # time codes start at the crowd frame 11
     result = crowd.simulate(2.0)
     stage = tmp_path / "crowd.usd"
     result.save_usd(stage, seed=3, instance_bodies=instance_bodies)
-    frames = [11, 12, 30, 11 + result.frames - 1]
-    got = _blender_heads(stage, frames, tmp_path)
-    assert list(got["frame_range"]) == [11, 11 + result.frames - 1]
-    assert list(got["characters"]) == [0, 1, 2, 3]
     # Blender skins a body per character only where the references are not instanced.
-    assert int(got["skinned"]) == (0 if instance_bodies else 4)
-    tokens = [t.split("/")[-1] for t in usd_rig.joint_tokens(result.joint_names, result.parents)]
-    for b, name in enumerate(got["names"]):
-        fk = result.joint_positions(tokens.index(str(name)))  # (characters, frames, 3)
-        for i, f in enumerate(frames):
-            err = np.abs(got["heads"][i, :, b] - fk[:, f - 11]).max()
-            assert err < 1e-3, f"bone {name} frame {f}: Blender is {err * 1000:.2f} mm off the runtime's FK"
+    _check_blender_reads_back(result, stage, tmp_path, skinned=0 if instance_bodies else 4)
+
+
+@pytest.mark.blender
+def test_blender_reads_back_a_rig_with_names_usd_cannot_hold(monkeypatch, tmp_path):
+    """A user's rig named like exporters name them (namespaces, spaces, dots, leading digits,
+    duplicates after cleaning): the joints are renamed for USD and still land on the runtime's FK."""
+    pytest.importorskip("bpy")
+    import crowd_fixtures
+    names = ["mixamorig:Root", "mixamorig:Hips", "Left Hip", "Left.Knee", "Left-Toe", "Right Hip", "Right.Knee",
+             "Right-Toe", "2nd spine", "mixamorig:Head"]
+    monkeypatch.setattr(crowd_fixtures, "JOINTS",
+                        [(n, p, o) for n, (_, p, o) in zip(names, crowd_fixtures.JOINTS)])
+    lib = crowd_fixtures.synthetic_library()
+    assert list(lib.motion.joint_names) == names
+    result = _crowd(lib, n=3, seed=8, warmup=5).simulate(1.5)
+    stage = tmp_path / "rig.usd"
+    result.save_usd(stage, seed=8, instance_bodies=False)
+    tokens = usd_rig.joint_tokens(names, result.parents)
+    assert tokens[2] == "mixamorig_Root/mixamorig_Hips/Left_Hip" and tokens[8].endswith("/_2nd_spine")
+    _check_blender_reads_back(result, stage, tmp_path, skinned=3)
+
+
+@pytest.mark.blender
+def test_other_blenders_read_back_the_runtime_poses(walk_tile_library, tmp_path):
+    others = _blender_pythons()[1:]
+    if not others:
+        pytest.skip("no other Blender: scripts/bpy-venv 5.0 makes one")
+    result = mp.Crowd(walk_tile_library, mp.Layout.grid(5, 5, "walkable"), characters=3, seed=4).simulate(1.0)
+    stage = tmp_path / "crowd.usd"
+    result.save_usd(stage, seed=4, instance_bodies=False)
+    for python in others:
+        _check_blender_reads_back(result, stage, tmp_path, python, skinned=3)
