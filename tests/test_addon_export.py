@@ -56,3 +56,14 @@ def test_farm_job_button_needs_the_saved_shot_and_writes_its_range(blank, tmp_pa
     t = yaml.safe_load(job.read_text())
     assert t["steps"][0]["parameterSpace"]["taskParameterDefinitions"][0]["range"] == ["3..6", "7..9"]
     assert t["parameterDefinitions"][0]["default"] == "shot.blend"
+
+
+def test_bake_and_usd_share_one_variation_rule(addon):
+    """The bake's colours and body variants come from motionpatch.variation, which the USD export writes."""
+    import motionpatch.variation as shared
+    from motion_patches import body_mesh, variation
+    assert (variation.value, variation.variant, variation.palette_colour) == (
+        shared.value, shared.variant, shared.palette_colour)
+    assert body_mesh.VARIANTS is shared.BODY_VARIANTS
+    # The rule itself, pinned to the values the add-on's own copy gave before it moved (SplitMix64).
+    assert (shared.value(1, 0), shared.value(1, 1)) == (0.36818951565166946, 0.9140224628703029)
