@@ -145,6 +145,25 @@ def test_a_failed_write_leaves_no_stage(synthetic_lib, tmp_path):
         _crowd(synthetic_lib).simulate(0.1, poses=False).save_usd(tmp_path / "x.usd")
 
 
+def test_a_usd_error_names_the_prim_and_leaves_no_stage(synthetic_lib, tmp_path, monkeypatch):
+    from pxr import Tf, Vt
+    calls = []
+
+    def failing(values):  # USD refuses the 3rd character's samples
+        calls.append(1)
+        if len(calls) > 2 * 15:
+            raise Tf.ErrorException("coding error: bad value")
+        return real(values)
+
+    real = Vt.QuatfArray.FromNumpy
+    monkeypatch.setattr(Vt.QuatfArray, "FromNumpy", staticmethod(failing))
+    monkeypatch.setattr(usd_export, "PIECE_BYTES", 1)  # one character per group: two are saved first
+    out = tmp_path / "crowd.usd"
+    with pytest.raises(mp.MotionPatchError, match=r"crowd\.usd: writing /Crowd/c000002/Animation: .*bad value"):
+        usd_export.export_crowd(_crowd(synthetic_lib), 0.5, out)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_missing_usd_core_is_said_before_any_work(monkeypatch, tmp_path, capsys):
     import importlib.util
     real = importlib.util.find_spec

@@ -164,7 +164,8 @@ class _Writer:
                         self.layer.SetTimeSample(rot_path, first_code + f, Vt.QuatfArray.FromNumpy(xyzw[f]))
                         self.layer.SetTimeSample(trans_path, first_code + f, Vt.Vec3fArray.FromNumpy(trans[f]))
             except Tf.ErrorException as e:
-                raise MotionPatchError(f"{self.target}: writing {rot_path.GetPrimPath()}: {e}") from None
+                raise MotionPatchError(f"{self.target}: writing {rot_path.GetPrimPath()}: "
+                                       f"{' '.join(str(e).split())}") from None  # (USD's messages start with a newline)
         if not self.layer.Save():  # appends the new samples to the crate file and frees them
             raise MotionPatchError(f"{self.target}: USD could not save the stage")
 
