@@ -164,6 +164,22 @@ def test_a_usd_error_names_the_prim_and_leaves_no_stage(synthetic_lib, tmp_path,
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_layout_whose_props_all_fail_writes_nothing(tmp_path, capsys):
+    from motionpatch.commands import export_usd
+
+    class Unjoined:  # a crowd whose only prop got no bridge (Crowd.prop_stats() entries)
+        def prop_stats(self):
+            return [{"name": "box A", "bridges_in": 0, "bridges_out": 2, "x": 1.0, "y": 2.0}]
+
+    layout = mp.Layout.grid(4, 4, "walkable")
+    layout.props = ["box A"]
+    with pytest.raises(mp.MotionPatchError, match="none of the layout's 1 props can be used.*nothing was written"):
+        export_usd._check_props(Unjoined(), layout, tmp_path / "c.usd")
+    assert "warning: prop 'box A' cannot be used: 0 bridges in, 2 out" in capsys.readouterr().err
+    layout.props = ["box A", "bench"]  # one of two still usable: a warning only
+    export_usd._check_props(Unjoined(), layout, tmp_path / "c.usd")
+
+
 def test_missing_usd_core_is_said_before_any_work(monkeypatch, tmp_path, capsys):
     import importlib.util
     real = importlib.util.find_spec

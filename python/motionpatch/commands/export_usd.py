@@ -1,5 +1,9 @@
 """motionpatch export-usd --library L --layout LAYOUT --characters N --seconds T --seed S --out crowd.usd
-[--props PROPS.json] [--no-instancing] [--quiet] [--json]"""
+[--props PROPS.json] [--connect KEY=VALUE] [--stay-seconds S] [--no-instancing] [--quiet] [--json]
+
+The same crowd as `simulate` with the same options (same seed: same poses);
+props no one can reach are warned about, and a layout none of whose props
+can be used fails before anything is written."""
 from __future__ import annotations
 
 import json
@@ -19,6 +23,9 @@ def register(sub) -> None:
     p.add_argument("--seed", type=seed(), default=0, help="random seed (0..2^64-1); also picks the variation")
     p.add_argument("--out", required=True, help="USD stage to write (*.usd or *.usdc)")
     p.add_argument("--threads", type=integer(1, MAX_THREADS), default=1)
+    p.add_argument("--connect", action="append", metavar="KEY=VALUE",
+                   help="prop connect parameter (ConnectParams field, e.g. pose_threshold=0.5); repeatable")
+    p.add_argument("--stay-seconds", type=number(0), default=3.0, help="preferred stay in a seat/box [s] (default 3)")
     p.add_argument("--origin", type=number(), nargs=2, default=None, metavar=("X0", "Y0"),
                    help="origin of an image layout [m]")
     p.add_argument("--no-instancing", action="store_true",
@@ -42,15 +49,30 @@ class _Bar:
         return None
 
 
+def _check_props(crowd, layout, out) -> None:
+    """Props no one can reach are said before the run; a layout none of whose props can be
+    used is not what was asked for (as simulate: nothing is written)."""
+    from .._core import MotionPatchError
+    from ..props_connect import unreachable, unreachable_message
+    unjoined = unreachable(crowd.prop_stats())
+    for u in unjoined:
+        print("warning: " + unreachable_message(u), file=sys.stderr)
+    if layout.props and len(unjoined) == len(layout.props):
+        raise MotionPatchError(f"none of the layout's {len(layout.props)} props can be used: the crowd would only "
+                               f"walk the floor; nothing was written to {out}")
+
+
 def run(args) -> int:
     from ..usd_export import check_target, export_crowd  # check_target: the pxr check, before any work
     check_target(args.out)
     import motionpatch as mp
-    from ..crowd import Crowd
+    from ..crowd import Crowd, parse_connect_options
     from .simulate import load_layout
     library = mp.load_library(args.library)
     layout = load_layout(args.layout, args.origin, args.props)
-    crowd = Crowd(library, layout, characters=args.characters, seed=args.seed, threads=args.threads)
+    crowd = Crowd(library, layout, characters=args.characters, seed=args.seed, threads=args.threads,
+                  stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect))
+    _check_props(crowd, layout, args.out)
     info = export_crowd(crowd, args.seconds, args.out, seed=args.seed, progress=_Bar(args.quiet or args.json),
                         instance_bodies=not args.no_instancing)
     if args.json:
