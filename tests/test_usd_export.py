@@ -81,6 +81,15 @@ def test_metadata_and_samples_round_trip(synthetic_lib, tmp_path):
             np.testing.assert_allclose(t[1:], result.offsets[1:], atol=0)
 
 
+def test_rewriting_an_open_stage_shows_the_new_one(synthetic_lib, tmp_path):
+    out = tmp_path / "crowd.usd"
+    _crowd(synthetic_lib, n=2).simulate(0.2).save_usd(out)
+    stage = Usd.Stage.Open(str(out))  # kept open (USD caches the layer) while the file is replaced
+    _crowd(synthetic_lib, n=5).simulate(0.2).save_usd(out)
+    assert Usd.Stage.Open(str(out)).GetPrimAtPath("/Crowd/c000004").IsValid()
+    assert stage.GetPrimAtPath("/Crowd/c000004").IsValid()
+
+
 def test_variation_and_instanced_bodies(synthetic_lib, tmp_path):
     out = tmp_path / "crowd.usd"
     _crowd(synthetic_lib, n=12, seed=99).simulate(0.2).save_usd(out, seed=99)

@@ -224,6 +224,10 @@ def _write(path, rig: dict, characters: int, fps: float, start: int, frames: int
             if progress is not None and progress(fraction):
                 raise Cancelled("USD export cancelled")
         del writer  # the layer closes its file before the rename
+    from pxr import Sdf
+    stale = Sdf.Layer.Find(os.fspath(path))  # this process had the old file open: show it the new one
+    if stale is not None:
+        stale.Reload(force=True)
     return {"path": os.fspath(path), "characters": characters, "frames": frames, "fps": fps,
             "start_time_code": start, "end_time_code": start + max(frames - 1, 0), "bytes": os.path.getsize(path)}
 
