@@ -291,3 +291,30 @@ def test_other_blenders_read_back_the_runtime_poses(walk_tile_library, tmp_path)
     result.save_usd(stage, seed=4, instance_bodies=False)
     for python in others:
         _check_blender_reads_back(result, stage, tmp_path, python, skinned=3)
+
+
+@pytest.mark.blender
+def test_export_runs_on_blenders_own_usd(synthetic_lib, tmp_path):
+    """Inside Blender the add-on has no usd-core: Blender's bundled pxr writes the same samples."""
+    import glob
+    import importlib.util
+    spec = importlib.util.find_spec("bpy")
+    if spec is None:
+        pytest.skip("the bpy wheel is not installed")
+    bundled = glob.glob(str(Path(spec.origin).parent / "*" / "python" / "lib" / "python3*" / "site-packages"))
+    bundled = [p for p in bundled if (Path(p) / "pxr").is_dir()]
+    if not bundled:
+        pytest.skip("this bpy bundles no pxr")
+    out = tmp_path / "crowd.usd"
+    script = (f"import sys; sys.path.insert(0, {str(TESTS_DIR)!r}); import bpy, pxr; "
+              f"assert pxr.__file__.startswith({bundled[0]!r}), pxr.__file__; "
+              "import motionpatch as mp; from crowd_fixtures import synthetic_library; "
+              "r = mp.Crowd(synthetic_library(), mp.Layout.grid(4, 4, 'walkable'), characters=3, seed=5).simulate(1.0); "
+              f"r.save_usd({str(out)!r}, seed=5)")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([bundled[0], os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600, env=env)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    expected = _crowd(synthetic_lib).simulate(1.0)
+    rot, trans = _samples(out, 1)
+    np.testing.assert_array_equal([[v.GetReal(), *v.GetImaginary()] for v in rot.Get(9)], expected.rotations[1, 9])
+    assert _validation_errors(out) == []
