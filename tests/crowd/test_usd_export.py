@@ -18,7 +18,7 @@ from crowd_fixtures import synthetic_lib, walk_tile_library  # noqa: F401  (fixt
 pxr = pytest.importorskip("pxr", reason="usd-core (motionpatch[usd]) is not installed")
 from pxr import Sdf, Usd, UsdGeom, UsdSkel, UsdValidation  # noqa: E402
 
-TESTS_DIR = Path(__file__).resolve().parent
+TESTS_DIR = Path(__file__).resolve().parents[1]
 
 
 def _crowd(lib, n=3, seed=5, warmup=0):

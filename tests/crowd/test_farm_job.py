@@ -16,7 +16,7 @@ from motionpatch import farm_job
 
 pytest.importorskip("openjd.model", reason="openjd-cli (motionpatch[farm]) is not installed")
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 TESTS = REPO / "tests"
 
 
