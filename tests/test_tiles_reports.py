@@ -56,8 +56,11 @@ def test_api_build_tile_raises_in_words_unless_asked_for_the_unusable_library(tm
     for word in ("mask", "bit "):
         assert word not in msg
     partial = mp.build_tile(db, 1.6, scale=1.0, grid_offsets=1, allow_unusable=True)
-    assert len(partial.patch(0).entries) == 0
     assert kinds_problem(partial) == msg  # the same words as build-tile's
+    # the omni rule alone prunes straight walks away (the default falls back
+    # to straight lanes, which no finite layout can use alone either)
+    omni = mp.build_tile(db, 1.6, scale=1.0, grid_offsets=1, allow_unusable=True, family="omni")
+    assert len(omni.patch(0).entries) == 0
 
 
 def test_straight_only_json_has_per_source_rows(mocap_dir, tmp_path, capsys):

@@ -53,6 +53,7 @@ const mp::bindings::Params<mp::TileBuildOptions>& tile_build_params() {
         .field("max_connections_per_side", &O::tile, &T::max_connections_per_side)
         .field("require_omni", &O::tile, &T::require_omni)
         .field("keep_largest_scc", &O::tile, &T::keep_largest_scc)
+        .field("family", &O::tile, &T::family)
         .field("similarity_threshold", &O::similarity, &mp::SimilarityParams::threshold)
         .field("velocity_weight", &O::similarity, &mp::SimilarityParams::velocity_weight)
         .field("root_velocity_weight", &O::similarity, &mp::SimilarityParams::root_velocity_weight)
@@ -81,7 +82,7 @@ MP_BINDINGS(build) {
         "size, name, motion_type, fps, grid_offsets, symmetry, corner_margin, max_position_edit, "
         "position_edit_per_metre, max_heading_edit, heading_edit_per_metre, min_length, max_duration, "
         "inside_tolerance, max_jumps, jump_window, jump_fanout, max_starts, local_minima_only, "
-        "max_connections_per_side, require_omni, keep_largest_scc, threads) and similarity_threshold, "
+        "max_connections_per_side, require_omni, family, keep_largest_scc, threads) and similarity_threshold, "
         "velocity_weight, root_velocity_weight, top_k; unset ones keep the C++ defaults.");
 
   m.def("similarity_from_csr", [](std::vector<std::int64_t> offsets, std::vector<std::int32_t> neighbours,
@@ -118,6 +119,8 @@ MP_BINDINGS(build) {
     r["exits_without_partner"] = c.exits_without_partner;
     r["partner_mismatches"] = c.partner_mismatches;
     r["components"] = c.components;
+    r["expected_components"] = c.expected_components;
+    r["lanes"] = c.lanes;
     r["samples_off_entry"] = c.samples_off_entry;
     r["samples_off_exit"] = c.samples_off_exit;
     r["samples_outside"] = c.samples_outside;
@@ -150,7 +153,8 @@ MP_BINDINGS(build) {
   }, py::arg("offsets"), py::arg("targets"), "Tarjan's SCC over a CSR graph: (component per node, count).");
 
   m.def("prune_for_completeness", [](int pairs, std::vector<int> exit_side, std::vector<int> conn_entry,
-                                     std::vector<int> conn_exit, bool require_omni, bool keep_largest_scc) {
+                                     std::vector<int> conn_exit, bool require_omni, bool keep_largest_scc,
+                                     bool lanes) {
     mp::PruneInput in;
     in.pairs = pairs;
     mp::require(static_cast<int>(exit_side.size()) == pairs && conn_entry.size() == conn_exit.size(),
@@ -166,6 +170,7 @@ MP_BINDINGS(build) {
     in.conn_exit = std::move(conn_exit);
     in.require_omni = require_omni;
     in.keep_largest_scc = keep_largest_scc;
+    if (lanes) mp::use_lane_rule(in);
     const mp::PruneResult r = mp::prune_for_completeness(in);
     py::dict out;
     out["pair_alive"] = py::array_t<bool>(static_cast<py::ssize_t>(r.pair_alive.size()),
@@ -177,8 +182,9 @@ MP_BINDINGS(build) {
     out["rounds"] = r.rounds;
     return out;
   }, py::arg("pairs"), py::arg("exit_side"), py::arg("conn_entry"), py::arg("conn_exit"),
-     py::arg("require_omni") = true, py::arg("keep_largest_scc") = true,
-     "The builder's pruning on a bare graph (exit i's partner is entry i).");
+     py::arg("require_omni") = true, py::arg("keep_largest_scc") = true, py::arg("lanes") = false,
+     "The builder's pruning on a bare graph (exit i's partner is entry i); lanes: the lane rule "
+     "(straight on and back, one component per axis).");
 
   m.def("ground_path", [](const mp::Database& db) {
     mp::GroundPath g;

@@ -81,8 +81,21 @@ int thin_connections(const PortalSet& portals, const std::vector<FoundConnection
 }
 
 // Pruning for completeness, then thinning when asked.
+PruneResult prune_once(const PruneInput& prune, const std::vector<FoundConnection>& found, const PortalSet& portals,
+                       const TileParams& p, int& removed_by_thinning) {
+  PruneResult pruned = prune_for_completeness(prune);
+  removed_by_thinning = 0;
+  if (p.max_connections_per_side > 0)
+    removed_by_thinning = thin_connections(portals, found, prune, p.max_connections_per_side, pruned);
+  return pruned;
+}
+
+bool any_alive(const PruneResult& r) { return std::find(r.pair_alive.begin(), r.pair_alive.end(), 1) != r.pair_alive.end(); }
+
+// Rule (a) by p.family (tile_params.h); `family` gets the rule used ("omni",
+// "lanes", "straight lanes"; "none" without rule (a)).
 PruneResult prune_tile(const PortalSet& portals, const std::vector<FoundConnection>& found, const TileParams& p,
-                       int& removed_by_thinning) {
+                       int& removed_by_thinning, std::string& family) {
   PruneInput prune;
   prune.pairs = static_cast<int>(portals.entries.size());
   for (const PortalSeed& x : portals.exits) prune.exit_side.push_back(x.side);
@@ -92,10 +105,21 @@ PruneResult prune_tile(const PortalSet& portals, const std::vector<FoundConnecti
   }
   prune.require_omni = p.require_omni;
   prune.keep_largest_scc = p.keep_largest_scc;
-  PruneResult pruned = prune_for_completeness(prune);
-  removed_by_thinning = 0;
-  if (p.max_connections_per_side > 0)
-    removed_by_thinning = thin_connections(portals, found, prune, p.max_connections_per_side, pruned);
+  family = p.require_omni ? "omni" : "none";
+  if (p.require_omni && p.family == "lanes") {
+    use_lane_rule(prune);
+    family = "lanes";
+  }
+  PruneResult pruned = prune_once(prune, found, portals, p, removed_by_thinning);
+  if (!p.require_omni || p.family != "auto" || any_alive(pruned)) return pruned;
+  // Straight-only data: no entry leaves by all four sides. Lanes with dead
+  // ends (straight on and back), else straight lanes alone.
+  for (const bool back : {true, false}) {
+    use_lane_rule(prune, back);
+    family = back ? "lanes" : "straight lanes";
+    pruned = prune_once(prune, found, portals, p, removed_by_thinning);
+    if (any_alive(pruned)) break;
+  }
   return pruned;
 }
 
@@ -176,6 +200,7 @@ std::vector<int> remap_to_library_frames(int source_frame_count, Patch& tile) {
 // The numbers of one build, for the report.
 struct TileCounts {
   int crossings = 0, removed_by_thinning = 0, total_jumps = 0, frames_used = 0;
+  std::string family;  // the ways-out rule pruning used (prune_tile)
   size_t found_base = 0, found = 0, entries_before_pruning = 0;
 };
 
@@ -212,6 +237,8 @@ JsonObject counts_json(const Database& db, const SimilarityIndex& similar, const
       .add("steps", static_cast<long long>(stats.steps))
       .add("exit_tests", static_cast<long long>(stats.exit_tests))
       .add("candidates", static_cast<long long>(stats.candidates));
+  // Only when it is not the omni rule: omni builds keep the report they had.
+  if (n.family != "omni") counts.add("family", n.family);
   return counts;
 }
 
@@ -241,6 +268,7 @@ JsonObject params_json(const TileParams& p, const SimilarityParams& sp) {
       .add("similarity_velocity_weight", sp.velocity_weight)
       .add("similarity_root_velocity_weight", sp.root_velocity_weight)
       .add("similarity_top_k", sp.top_k);
+  if (p.family != "auto") params.add("family", p.family);  // omni builds keep the report they had
   return params;
 }
 
@@ -273,6 +301,7 @@ void validate_tile_params(const TileParams& p) {
   check_range(p.max_starts >= 0, "max_starts", ">= 0");
   check_range(p.max_connections_per_side >= 0, "max_connections_per_side", ">= 0");
   check_range(p.threads >= 0, "threads", ">= 0");
+  check_range(p.family == "auto" || p.family == "omni" || p.family == "lanes", "family", "auto, omni or lanes");
 }
 
 Library build_tile(const Database& input, const TileBuildOptions& options, Progress* progress) {
@@ -331,7 +360,7 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
   t = Clock::now();
   report_progress(progress, "pruning", 0.0);
   check_cancelled(progress);
-  PruneResult pruned = prune_tile(portals, found, p, n.removed_by_thinning);
+  PruneResult pruned = prune_tile(portals, found, p, n.removed_by_thinning, n.family);
   times.add("pruning", seconds_since(t));
   const TurnCoverage turns = count_turns(portals, found);
   const std::vector<SourceUsage> usage =

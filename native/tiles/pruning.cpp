@@ -26,6 +26,40 @@ void entry_exit_graph(const PruneInput& in, const std::vector<char>& pair_alive,
     if (pair_alive[x]) targets[fill[n + x]++] = x;
 }
 
+void use_lane_rule(PruneInput& in, bool need_back) {
+  for (int s = 0; s < 4; ++s) {
+    const int straight = 1 << ((s + 2) % 4), back = 1 << s;
+    in.need[static_cast<size_t>(s)] = static_cast<std::uint8_t>(straight | (need_back ? back : 0));
+    in.allowed[static_cast<size_t>(s)] = static_cast<std::uint8_t>(straight | back);
+    // With U-turns a lane's two directions join: one group per axis. Without
+    // them each direction is its own network: one group per entry side.
+    in.scc_group[static_cast<size_t>(s)] = static_cast<std::uint8_t>(need_back ? s % 2 : s);
+  }
+}
+
+namespace {
+
+// Entry i is the partner of exit i, so it lies on the opposite side.
+int entry_side(const PruneInput& in, int pair) { return (static_cast<int>(in.exit_side[static_cast<size_t>(pair)]) + 2) % 4; }
+
+// Rule (b): per group the component with most alive nodes of that group's pairs.
+std::vector<int> best_component_per_group(const PruneInput& in, const std::vector<char>& pair_alive,
+                                          const std::vector<int>& comp, int count) {
+  const int n = in.pairs;
+  std::vector<std::vector<int>> members(4, std::vector<int>(static_cast<size_t>(count), 0));
+  for (int v = 0; v < 2 * n; ++v)
+    if (pair_alive[v % n]) ++members[in.scc_group[static_cast<size_t>(entry_side(in, v % n))]][comp[v]];
+  std::vector<int> best(4, -1);
+  for (size_t g = 0; g < 4; ++g) {
+    if (!count) continue;
+    const auto it = std::max_element(members[g].begin(), members[g].end());
+    if (*it > 0) best[g] = static_cast<int>(it - members[g].begin());
+  }
+  return best;
+}
+
+}  // namespace
+
 PruneResult prune_for_completeness(const PruneInput& in) {
   const int n = in.pairs;
   const size_t m = in.conn_entry.size();
@@ -33,6 +67,10 @@ PruneResult prune_for_completeness(const PruneInput& in) {
   PruneResult r;
   r.pair_alive.assign(n, 1);
   r.connection_alive.assign(m, 1);
+  for (size_t c = 0; c < m; ++c) {
+    const int allowed = in.allowed[static_cast<size_t>(entry_side(in, in.conn_entry[c]))];
+    if (!((allowed >> static_cast<int>(in.exit_side[static_cast<size_t>(in.conn_exit[c])])) & 1)) r.connection_alive[c] = 0;
+  }
   auto kill_dangling = [&] {
     for (size_t c = 0; c < m; ++c)
       if (r.connection_alive[c] && (!r.pair_alive[in.conn_entry[c]] || !r.pair_alive[in.conn_exit[c]]))
@@ -48,7 +86,8 @@ PruneResult prune_for_completeness(const PruneInput& in) {
       for (size_t c = 0; c < m; ++c)
         if (r.connection_alive[c]) sides[in.conn_entry[c]] |= static_cast<unsigned char>(1u << static_cast<int>(in.exit_side[in.conn_exit[c]]));
       for (int e = 0; e < n; ++e) {
-        if (r.pair_alive[e] && sides[e] != 0xF) {
+        const unsigned char need = in.need[static_cast<size_t>(entry_side(in, e))];
+        if (r.pair_alive[e] && (sides[e] & need) != need) {
           r.pair_alive[e] = 0;
           ++r.removed_by_omni;
           changed = true;
@@ -60,12 +99,10 @@ PruneResult prune_for_completeness(const PruneInput& in) {
       entry_exit_graph(in, r.pair_alive, r.connection_alive, offsets, targets);
       int count = 0;
       const std::vector<int> comp = strong_components(offsets, targets, &count);
-      std::vector<int> members(count, 0);
-      for (int v = 0; v < 2 * n; ++v)
-        if (r.pair_alive[v % n]) ++members[comp[v]];
-      const int best = count ? static_cast<int>(std::max_element(members.begin(), members.end()) - members.begin()) : -1;
+      const std::vector<int> best = best_component_per_group(in, r.pair_alive, comp, count);
       for (int e = 0; e < n; ++e) {
-        if (r.pair_alive[e] && (comp[e] != best || comp[n + e] != best)) {
+        const int b = best[in.scc_group[static_cast<size_t>(entry_side(in, e))]];
+        if (r.pair_alive[e] && (comp[e] != b || comp[n + e] != b)) {
           r.pair_alive[e] = 0;
           ++r.removed_by_scc;
           changed = true;

@@ -2,12 +2,16 @@
 // Pruning for completeness (docs/technique.md, tiles step 4). Entries and exits come in
 // partner pairs (exit i leads into the neighbour's entry i). Alternate until
 // nothing changes:
-//   (a) omni: an entry without a connection to each of the four sides is
-//       removed, with its partner exit;
+//   (a) ways out: an entry without a connection to each side it needs
+//       (omni: all four; a lane: straight on and back) is removed, with
+//       its partner exit;
 //   (b) no dead ends: in the graph of entries and exits (connection edges
 //       entry -> exit, partner edges exit i -> entry i) only the largest
-//       strongly connected component is kept.
+//       strongly connected component is kept (per group of entry sides:
+//       lanes keep the largest east-west and the largest north-south one,
+//       which never share a node).
 // A connection dies with either end.
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -19,9 +23,25 @@ struct PruneInput {
   int pairs = 0;                   // entries = exits = pairs; exit i's partner is entry i
   std::vector<Side> exit_side;     // per exit
   std::vector<int> conn_entry, conn_exit;  // per connection
-  bool require_omni = true;
+  bool require_omni = true;        // apply rule (a) with `need`
   bool keep_largest_scc = true;
+  // Rule (a): an entry on side s needs a connection to every side in need[s]
+  // (bit k = side k). The default is the omni rule.
+  std::array<std::uint8_t, 4> need{{0xF, 0xF, 0xF, 0xF}};
+  // Rule (b): the largest component is kept per group of entry sides.
+  std::array<std::uint8_t, 4> scc_group{{0, 0, 0, 0}};
+  // Connections from an entry on side s may end only on the sides in
+  // allowed[s]; others are dropped first (lanes: no turns).
+  std::array<std::uint8_t, 4> allowed{{0xF, 0xF, 0xF, 0xF}};
 };
+
+// The lane rule: connections go straight on or back (turns are dropped),
+// entries need straight on and back (U-turn); east-west and
+// north-south entries form separate groups. Straight cells and dead ends of
+// lanes along both axes are then complete (docs/tiles.md, "Lane tiles").
+// need_back false: straight on only, one group per direction of travel
+// (one-way networks: no U-turn joins the two directions of a lane).
+void use_lane_rule(PruneInput& in, bool need_back = true);
 
 struct PruneResult {
   std::vector<char> pair_alive;        // per entry/exit pair

@@ -61,8 +61,34 @@ void check_samples(const Patch& t, double tol, TileCheck& r) {
       }
     }
   }
-  for (unsigned m : sides)
-    if (m != 0xF) ++r.entries_missing_a_side;
+  for (size_t e = 0; e < sides.size(); ++e) {
+    const int side = static_cast<int>(t.entries[e].side) % 4;
+    const unsigned need = r.lanes ? (r.lane_back ? 1u << side : 0u) | (1u << ((side + 2) % 4)) : 0xFu;
+    if ((sides[e] & need) != need) ++r.entries_missing_a_side;
+  }
+}
+
+// Every connection leaves along the axis it came in by (straight on or back).
+bool is_lane_tile(const Patch& t) {
+  if (t.connections.empty()) return false;
+  for (const Connection& c : t.connections)
+    if ((static_cast<int>(t.entries[c.entry].side) - static_cast<int>(t.exits[c.exit].side)) % 2 != 0) return false;
+  return true;
+}
+
+// Whether some connection turns back (lanes with dead ends), and the
+// networks expected: one per axis with entries, or without U-turns one per
+// side with entries (each direction of travel on its own).
+bool has_back(const Patch& t) {
+  for (const Connection& c : t.connections)
+    if (t.entries[c.entry].side == t.exits[c.exit].side) return true;
+  return false;
+}
+
+int lane_networks(const Patch& t, bool back) {
+  bool seen[4] = {false, false, false, false};
+  for (const Portal& e : t.entries) seen[static_cast<int>(e.side) % (back ? 2 : 4)] = true;
+  return seen[0] + seen[1] + seen[2] + seen[3];
 }
 
 // Every exit's partner: an entry on the opposite side at the same boundary
@@ -133,6 +159,11 @@ TileCheck check_tile(const Patch& t, double tol) {
   r.entries = static_cast<int>(t.entries.size());
   r.exits = static_cast<int>(t.exits.size());
   r.connections = static_cast<int>(t.connections.size());
+  r.lanes = is_lane_tile(t);
+  if (r.lanes) {
+    r.lane_back = has_back(t);
+    r.expected_components = lane_networks(t, r.lane_back);
+  }
   check_samples(t, tol, r);
   check_partners(t, r);
   count_components(t, r);

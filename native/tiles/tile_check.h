@@ -11,10 +11,13 @@ namespace mp {
 
 struct TileCheck {
   int entries = 0, exits = 0, connections = 0;
-  int entries_missing_a_side = 0;     // omni rule broken (must be 0)
+  bool lanes = false;                 // a lane tile: every connection goes straight on or back
+  bool lane_back = false;             // ... and some turn back (then every entry must)
+  int entries_missing_a_side = 0;     // omni rule (lanes: straight on and back) broken (must be 0)
   int exits_without_partner = 0;      // must be 0
   int partner_mismatches = 0;         // partner not on the opposite side at the same point (must be 0)
-  int components = 0;                 // strongly connected components of the entry/exit graph (must be 1)
+  int components = 0;                 // strongly connected components of the entry/exit graph
+  int expected_components = 1;        // 1; lanes: one per axis with entries (one-way lanes: per side)
   int samples_off_entry = 0;          // first sample farther than tolerance from its entry
   int samples_off_exit = 0;           // last sample + one step farther than tolerance from its exit
   int samples_outside = 0;            // connections with a sample outside the tile (+ tolerance)
@@ -22,7 +25,7 @@ struct TileCheck {
   std::uint16_t complete_masks = 0;   // recomputed
   bool ok() const {
     return entries > 0 && entries_missing_a_side == 0 && exits_without_partner == 0 && partner_mismatches == 0 &&
-           components == 1 && samples_off_entry == 0 && samples_off_exit == 0 && samples_outside == 0;
+           components == expected_components && samples_off_entry == 0 && samples_off_exit == 0 && samples_outside == 0;
   }
 };
 

@@ -67,7 +67,14 @@ struct TileParams {
   int threads = 0;
 
   // --- pruning ------------------------------------------------------------
-  bool require_omni = true;        // every entry needs a connection to each side
+  bool require_omni = true;        // rule (a) of pruning: every entry needs its ways out (see `family`)
+  // Which ways out rule (a) asks of an entry: "omni" (all four sides),
+  // "lanes" (straight on and back: straight lanes along both axes, through
+  // the rotated copies, with dead ends), or "auto": omni, and lanes when the
+  // omni rule leaves nothing (straight-only data, e.g. runs); when even the
+  // lane rule leaves nothing, straight on only (straight lanes, which no
+  // finite layout can use alone: build-tile then fails in words).
+  std::string family = "auto";
   bool keep_largest_scc = true;    // keep the largest strongly connected component
 };
 

@@ -64,6 +64,24 @@ def kinds_words(library, patch: int = 0) -> str:
     return ", ".join(_core.tile_kind_words(m) for m in masks) or "none"
 
 
+def family_words(library, patch: int = 0) -> Optional[str]:
+    """Which ways-out rule pruning used, in words, when it was not the omni
+    rule (straight-only data builds lanes); None for an omni tile."""
+    report = _report(library)
+    family = report.get("counts", {}).get("family", "omni")
+    turns = report.get("turns", {})
+    if family in ("omni", "none"):
+        return None
+    why = (f"no entry can leave by all four sides ({turns.get('all_four', 0)} of {turns.get('entries', 0)}; "
+           f"{turns.get('left', 0)} turn left, {turns.get('right', 0)} right), so no omni tile; ") if turns else ""
+    if family == "lanes":
+        return (why + "built as straight lanes along both axes (east-west and north-south, from the rotated "
+                "copies): every entry goes straight on and can turn back, so straight cells and dead ends are "
+                "complete (a lane layout, or lanes joined to other tile types)")
+    return (why + "no entry can turn back within the tile either, so only straight lanes are complete (no finite "
+            "layout can use them alone)")
+
+
 def _and(words) -> str:
     words = list(words)
     return ", ".join(words[:-1]) + " and " + words[-1] if len(words) > 1 else "".join(words)
@@ -130,6 +148,9 @@ def kinds_problem(library, patch: int = 0) -> Optional[str]:
                  f"{turns.get('left', 0)} turn left, {turns.get('right', 0)} turn right and {turns.get('back', 0)} "
                  f"turn back (U-turn); the omni rule keeps entries that can leave by all four sides "
                  f"({turns.get('all_four', 0)} could)")
+    family = family_words(library, patch)
+    if family:
+        head += ". Pruning: " + family
     advice = "; ".join(_turn_advice(turns)) if turns else (
         "its build report has no turn counts (an older library); rebuild it with motionpatch build-tile to see "
         "what to capture")
