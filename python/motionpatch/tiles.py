@@ -100,6 +100,65 @@ def build_tile(
     return lib
 
 
+def tile_size_of(library: _core.Library) -> Optional[float]:
+    """The side of the library's tiles (layouts have one cell size), None without tiles."""
+    sizes = [float(p.size[0]) for p in library.patches if p.kind == "tile"]
+    return sizes[0] if sizes else None
+
+
+def build_tile_into(paths, library: Union[PathLike, _core.Library], size: Optional[float] = None, *,
+                    scale: Optional[float] = None, to=None, mapping=None, progress: Progress = None,
+                    allow_unusable: bool = False, **params):
+    """Build a tile from BVH files/folders and add it to an existing library
+    (a Library or a .mpl path; nothing is written here). Returns (merged
+    library, the new tile's own library: its build report).
+
+    The takes are loaded at the library's frame rate and, when they play
+    another skeleton than the library's, retargeted onto its character
+    (props.library_target, as build-patch does), or onto `to`. The tile's
+    size defaults to the library's tiles' size and must equal it (a layout
+    has one cell size). The existing patches and frames are kept unchanged;
+    a patch of the same name is replaced in its place (props.merge_into).
+    With allow_unusable a tile no layout can use is returned with the
+    library unchanged (never merged)."""
+    from .props import library_target, merge_into, same_skeleton
+
+    existing = _core.load_library(os.fspath(library)) if isinstance(library, (str, os.PathLike)) else library
+    if existing.patch_count == 0:
+        raise _core.MotionPatchError(f"{library}: the library has no patches to add a tile to")
+    fps = float(existing.motion.fps)
+    current = tile_size_of(existing)
+    size = current if size is None else float(size)
+    if size is None:
+        size = 1.6
+    if current is not None and abs(size - current) > 1e-6 * current:
+        raise _core.MotionPatchError(
+            f"{library}: its tiles are {current:g} m, the new tile would be {size:g} m; a layout has one cell size, "
+            f"so build the tile with --size {current:g}")
+    takes = load_library_takes(paths, scale=scale, fps=fps, to=to, mapping=mapping)
+    if to is None and not same_skeleton(takes.database, existing.motion):
+        takes = load_library_takes(paths, scale=scale, fps=fps, to=library_target(existing), mapping=mapping)
+        extra = takes.report()
+        if isinstance(extra.get("retarget"), dict):
+            extra["retarget"]["target"] = "library skeleton"
+    elif mapping is not None and to is None:
+        raise _core.MotionPatchError("a mapping needs a retarget: the takes already play the library's skeleton "
+                                     "(give --to TARGET.bvh to retarget anyway)")
+    else:
+        extra = takes.report()
+    tile = build_tile(takes.database, size, fps=fps, progress=progress, allow_unusable=allow_unusable, **params)
+    info = build_report(tile)
+    info.update({k: v for k, v in extra.items() if v is not None})
+    tile.build_info = json.dumps(info)
+    from .tile_report import kinds_problem
+
+    if kinds_problem(tile):  # allow_unusable: the caller judges the tile; an unusable one is never merged
+        return existing, tile
+    merged = merge_into(existing, tile)
+    merged.validate()
+    return merged, tile
+
+
 def build_report(library: _core.Library) -> dict:
     """The builder's report (parameters, counts, seconds per stage) as a dict."""
     try:
@@ -143,6 +202,10 @@ def check_library(library: _core.Library, random_walk: int = 0, seed: int = 1, p
     return result
 
 
+def _rule_words(family: str) -> str:
+    return {"lanes": "lane rule (straight on and back)", "straight lanes": "straight-on rule"}.get(family, "omni rule")
+
+
 def format_table(library: _core.Library, patch: int = 0) -> str:
     """A table like Table 1 of the paper, plus the pruning and timing detail."""
     s = tile_summary(library, patch)
@@ -163,10 +226,16 @@ def format_table(library: _core.Library, patch: int = 0) -> str:
             f"source frames {c.get('source_frames')} in {c.get('takes')} takes; crossings {c.get('crossings')}; "
             f"entries before pruning {c.get('entries_before_pruning')}; connections before pruning "
             f"{c.get('connections_before_pruning')}",
-            f"pruning: removed by the omni rule {c.get('removed_by_omni')}, outside the largest strongly "
+            f"pruning: removed by the {_rule_words(c.get('family', 'omni'))} {c.get('removed_by_omni')}, outside the "
+            "largest strongly "
             f"connected component {c.get('removed_by_scc')} ({c.get('pruning_rounds')} rounds)",
             f"jumps inside connections {c.get('jumps')}; mean connection {s['mean_connection_seconds']:.2f} s",
         ]
+    from .tile_report import family_words
+
+    family = family_words(library, patch)
+    if family:
+        lines.append("tile family: " + family)
     lines.append("complete kinds: " + (", ".join(s["complete_kinds"]) or "none"))
     if s["incomplete_kinds"]:
         lines.append("incomplete kinds: " + ", ".join(s["incomplete_kinds"]))

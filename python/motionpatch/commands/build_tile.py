@@ -1,4 +1,7 @@
-"""motionpatch build-tile MOCAP... --size 1.6 --out walk.mpl [--plot tile.png] [--json]"""
+"""motionpatch build-tile MOCAP... --size 1.6 --out walk.mpl [--plot tile.png] [--json]
+
+An existing --out library gets the tile added (retargeted onto its
+character, at its frame rate and tile size); --new replaces the file."""
 from __future__ import annotations
 
 import json
@@ -13,14 +16,19 @@ from ..mocap import find_bvh_files
 def register(sub) -> None:
     p = sub.add_parser("build-tile", help="build a square motion tile from mocap into a patch library (.mpl)")
     p.add_argument("paths", nargs="+", metavar="MOCAP", help="BVH files or folders (searched recursively)")
-    p.add_argument("--size", type=number(0, 1000, above=True), default=1.6, help="tile side [m] (default 1.6)")
-    p.add_argument("--out", required=True, help="library file to write (.mpl)")
+    p.add_argument("--size", type=number(0, 1000, above=True), default=None,
+                   help="tile side [m] (default 1.6, or an existing --out library's tile size)")
+    p.add_argument("--out", required=True,
+                   help="library file to write (.mpl); an existing library gets the tile added (its other patches "
+                        "kept unchanged; a tile of the same name replaced)")
+    p.add_argument("--new", action="store_true", help="write a new library even when --out exists (replacing it)")
     p.add_argument("--plot", help="also draw the tile (PNG/SVG/PDF) like the paper's Figure 2")
     p.add_argument("--json", action="store_true", help="print the build report as JSON instead of a table")
     p.add_argument("--scale", type=number(0, above=True), default=None,
                    help="metres per file unit (default: guessed per file from leg length, pelvis height and walking "
                         "speed; the report shows the guess and its evidence)")
-    p.add_argument("--fps", type=number(0, 10000, above=True), default=30.0, help="library frame rate; takes are resampled (default 30)")
+    p.add_argument("--fps", type=number(0, 10000, above=True), default=None,
+                   help="library frame rate; takes are resampled (default 30; an existing --out library's rate)")
     p.add_argument("--name", default="walk", help="tile name and motion type (default walk)")
     p.add_argument("--threshold", type=number(0, above=True), default=None, help="frame similarity threshold [weighted rad]")
     p.add_argument("--max-jumps", type=integer(0, 1000), default=None, help="jumps allowed inside one connection")
@@ -82,33 +90,56 @@ def run(args) -> int:
             check_target(path)
     files = find_bvh_files(args.paths)
     started = time.perf_counter()
-    # Units are guessed per file (an explicit --scale wins); takes of other
-    # skeletons are retargeted onto the first take's (or --to); the report
-    # records both.
-    lib = build_tile(files, size=args.size, scale=args.scale, fps=args.fps, to=args.to, mapping=args.map,
-                     name=args.name, motion_type=args.name, progress=_Bar(args.quiet or args.json),
-                     allow_unusable=True, **params)
-    # allow_unusable: the command judges the library itself, to print the
+    lib, tile = _build(files, args, params)
+    # allow_unusable: the command judges the tile itself, to print the
     # per-source table (or --json report) with the error.
-    problem, warnings = _judge(lib, args)
+    problem, warnings = _judge(tile, args)
     if problem:
         raise _core.MotionPatchError(problem + f" Nothing was written to {args.out}.")
-    lib.save(args.out)
+    lib.save(args.out)  # atomic: a temporary file renamed over the old one
     if args.plot:
         from ..tile_plot import plot_tile
 
-        plot_tile(lib, args.plot)
+        plot_tile(tile, args.plot)
     seconds = time.perf_counter() - started
     if args.json:
-        report = build_report(lib)
-        print(json.dumps({"library": args.out, "files": len(files), "ok": True, "summary": tile_summary(lib),
+        report = build_report(tile)
+        print(json.dumps({"library": args.out, "files": len(files), "ok": True, "summary": tile_summary(tile),
+                          "patches": [lib.patch(i).name for i in range(lib.patch_count)],
                           "sources": report.get("sources", []), "warnings": warnings, "report": report,
                           "seconds_with_loading": seconds}, indent=2))
     else:
-        print(format_table(lib))
-        _print_words(lib, warnings)
+        print(format_table(tile))
+        _print_words(tile, warnings)
+        if lib is not tile:
+            print(f"added tile '{tile.patch(0).name}' to {args.out}: "
+                  + ", ".join(lib.patch(i).name for i in range(lib.patch_count)))
         print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else "") + f" ({seconds:.1f} s with loading)")
     return 0
+
+
+def _build(files, args, params):
+    """(library to write, the new tile's own library). Units are guessed per
+    file (an explicit --scale wins); takes of other skeletons are retargeted
+    onto the first take's, --to, or an existing library's character."""
+    import os
+
+    from ..tiles import build_tile, build_tile_into
+
+    common = dict(scale=args.scale, to=args.to, mapping=args.map, name=args.name, motion_type=args.name,
+                  progress=_Bar(args.quiet or args.json), allow_unusable=True, **params)
+    if os.path.exists(args.out) and not args.new:
+        if args.fps is not None:
+            params_fps = float(args.fps)
+            existing = _core.load_library(args.out)
+            if abs(existing.motion.fps - params_fps) > 1e-4 * params_fps:
+                raise _core.MotionPatchError(
+                    f"{args.out} plays {existing.motion.fps:g} fps; a tile added to it is resampled to that rate "
+                    f"(drop --fps {args.fps:g}, or write a new library with --new)")
+        return build_tile_into(files, args.out, args.size, **common)
+    tile = build_tile(files, size=1.6 if args.size is None else args.size, fps=30.0 if args.fps is None else args.fps,
+                      **common)
+    return tile, tile
 
 
 def _judge(lib, args):
