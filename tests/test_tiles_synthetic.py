@@ -37,11 +37,27 @@ def test_straight_walking_gives_entries_on_two_opposite_sides_only(tmp_path):
 def test_straight_walking_is_pruned_away_by_the_omni_rule(tmp_path):
     db = straight_walk_database(tmp_path)
     for symmetry in (False, True):
-        lib = motionpatch.build_tile(db, 1.6, scale=1.0, symmetry=symmetry, grid_offsets=1, allow_unusable=True)
+        lib = motionpatch.build_tile(db, 1.6, scale=1.0, symmetry=symmetry, grid_offsets=1, allow_unusable=True,
+                                     family="omni")
         counts = motionpatch.build_report(lib)["counts"]
         assert counts["entries"] == 0 and counts["connections"] == 0
         assert counts["removed_by_omni"] == counts["entries_before_pruning"] > 0
         assert lib.patch(0).complete_masks == 0
+
+
+def test_straight_walking_makes_straight_lanes_by_default(tmp_path):
+    """The default family falls back to lanes when the omni rule keeps
+    nothing: straight walkers make straight lanes (no U-turns: one network
+    per direction), along one axis, or both with the rotated copies."""
+    db = straight_walk_database(tmp_path)
+    for symmetry, sides in ((False, {1, 3}), (True, {0, 1, 2, 3})):
+        lib = motionpatch.build_tile(db, 1.6, scale=1.0, symmetry=symmetry, grid_offsets=1, allow_unusable=True)
+        t = lib.patch(0)
+        assert motionpatch.build_report(lib)["counts"]["family"] == "straight lanes"
+        assert set(t.entries["side"].tolist()) == sides
+        assert ((t.entries["side"][t.connections["entry"]] + 2) % 4 == t.exits["side"][t.connections["exit"]]).all()
+        check = motionpatch._core.check_tile(lib, 0, 0.1)
+        assert check["ok"] and check["lanes"] and check["components"] == len(sides)
 
 
 def test_tarjan_matches_networkx_on_random_graphs():
