@@ -108,3 +108,26 @@ def test_a_crowd_on_two_tile_types_stays_in_its_region_without_dead_ends(two_til
     used = {p["name"]: p["transitions"] for p in walk["patches"]}
     # one walker never crosses between the closed regions
     assert sorted(used[n] > 0 for n in ("walk", "stroll")) == [False, True]
+
+
+def test_takes_of_another_skeleton_are_retargeted_onto_the_library_character(tmp_path, capsys):
+    """A library playing a CMU character gets a tile from Bandai takes: the
+    takes are retargeted onto the library's skeleton (as build-patch does),
+    and the library keeps its skeleton."""
+    target = Path(mp.sample_mocap_dir()) / "cmu_motionbuilder_fairmotion" / "01_01.bvh"
+    if not target.is_file():
+        pytest.skip("the embedded sample's CMU take is missing")
+    walks = sample_walks()
+    path = tmp_path / "cmu.mpl"
+    assert main(["build-tile", *walks, "--to", str(target), "--out", str(path), "--quiet"]) == 0
+    before = _core.load_library(str(path))
+    capsys.readouterr()
+    assert main(["build-tile", *walks, "--name", "stroll", "--out", str(path), "--quiet", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["patches"] == ["walk", "stroll"]
+    assert printed["report"]["retarget"]["target"] == "library skeleton"
+    merged = _core.load_library(str(path))
+    assert list(merged.motion.joint_names) == list(before.motion.joint_names) != list(
+        mp.load_bvh(walks[0], scale=0.01).joint_names)
+    assert len(merged.patch(1).entries) > 0
+    assert np.array_equal(before.patch(0).connections, merged.patch(0).connections)
