@@ -117,7 +117,8 @@ def run(args) -> int:
               f"{s['frames']} frames")
         print(f"  entries missing a side {c['entries_missing_a_side']}, exits without partner "
               f"{c['exits_without_partner']}, partner mismatches {c['partner_mismatches']}, strongly connected "
-              f"components {c['components']}")
+              f"components {c['components']}" + (f" (a lane tile: {c['expected_components']} expected, one per "
+                                                 "axis or direction of travel)" if c.get("lanes") else ""))
         print(f"  samples off entry {c['samples_off_entry']} (max gap {c['max_entry_gap']:.3f} m), off exit "
               f"{c['samples_off_exit']} (max gap {c['max_exit_gap']:.3f} m), outside the tile {c['samples_outside']}")
         print("  complete kinds: " + (", ".join(s["complete_kinds"]) or "none"))
