@@ -134,6 +134,6 @@ def test_run_lanes_are_reported_in_words_and_not_written_alone(mocap_dir, tmp_pa
 def test_omni_family_refuses_lanes(mocap_dir, run_tile):
     omni = mp.build_tile(run_takes(mocap_dir), 1.6, family="omni", allow_unusable=True)
     assert len(omni.patch(0).entries) == 0  # the old behaviour: the omni rule prunes straight runs away
-    assert json.loads(omni.build_info)["counts"]["family"] == "omni"
+    assert "family" not in json.loads(omni.build_info)["counts"]  # omni builds keep the report they had
     with pytest.raises(mp.MotionPatchError, match="family"):
         mp.build_tile(run_takes(mocap_dir)[:2], 1.6, family="diagonal")
