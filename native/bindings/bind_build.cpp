@@ -65,9 +65,7 @@ const mp::bindings::Params<mp::TileBuildOptions>& tile_build_params() {
   return p;
 }
 
-}  // namespace
-
-MP_BINDINGS(build) {
+void bind_tile_building(py::module_& m) {
   m.def("build_tile",
         [](const mp::Database& db, const mp::SimilarityIndex* similar, py::object progress, const py::kwargs& kw) {
           const mp::TileBuildOptions o = tile_build_params().read(kw);
@@ -106,7 +104,11 @@ MP_BINDINGS(build) {
   }, py::arg("offsets"), py::arg("neighbours"), py::arg("distances") = std::vector<float>{},
      py::arg("threshold") = 0.0,
      "A SimilarityIndex from CSR arrays (a cached index, or a synthetic one in tests), checked.");
+}
 
+// A built tile's checks, and the builder's graph steps on bare graphs (for
+// the tests' networkx oracle).
+void bind_tile_checks(py::module_& m) {
   m.def("check_tile", [](const mp::Library& lib, int patch, double tolerance) {
     const mp::TileCheck c = mp::check_tile(tile_of(lib, patch), tolerance);
     py::dict r;
@@ -179,7 +181,10 @@ MP_BINDINGS(build) {
   }, py::arg("pairs"), py::arg("exit_side"), py::arg("conn_entry"), py::arg("conn_exit"),
      py::arg("require_omni") = true, py::arg("keep_largest_scc") = true,
      "The builder's pruning on a bare graph (exit i's partner is entry i).");
+}
 
+// The ground path and fold error of a database, and tile kinds in words.
+void bind_tile_words(py::module_& m) {
   m.def("ground_path", [](const mp::Database& db) {
     mp::GroundPath g;
     {
@@ -208,4 +213,12 @@ MP_BINDINGS(build) {
     return mp::missing_ways(tile_of(lib, patch), mask);
   }, py::arg("library"), py::arg("patch"), py::arg("mask"),
      "Why the tile cannot serve a cell with open sides `mask`, in words ('' when it can).");
+}
+
+}  // namespace
+
+MP_BINDINGS(build) {
+  bind_tile_building(m);
+  bind_tile_checks(m);
+  bind_tile_words(m);
 }

@@ -196,34 +196,33 @@ std::vector<Patch::Solid> solids_from_list(const std::vector<std::vector<float>>
   return out;
 }
 
-}  // namespace
+void set_size(Patch& p, const std::vector<float>& size) {
+  if (size.size() < 2 || size.size() > 3) throw mp::Error("patch size must be (x, y) or (x, y, z)");
+  p.size_x = size[0];
+  p.size_y = size[1];
+  p.size_z = size.size() > 2 ? size[2] : 0.0f;
+}
 
-MP_BINDINGS_ORDERED(library, 20) {
-  m.attr("LIBRARY_FORMAT_VERSION") = mp::kLibraryFormatVersion;
-  m.attr("PORTAL_DTYPE") = dtype_of(portal_fields());
-  m.attr("CONNECTION_DTYPE") = dtype_of(connection_fields());
-  m.attr("SAMPLE_DTYPE") = dtype_of(sample_fields());
+Patch make_patch(const std::string& name, const std::string& kind, const std::string& motion_type,
+                 const std::vector<float>& size, int open_sides, int complete_masks, py::object entries,
+                 py::object exits, py::object connections, py::object samples) {
+  Patch p;
+  p.name = name;
+  p.kind = parse_kind(kind);
+  p.motion_type = motion_type;
+  set_size(p, size);
+  p.open_sides = static_cast<std::uint8_t>(open_sides);
+  p.complete_masks = static_cast<std::uint16_t>(complete_masks);
+  if (!entries.is_none()) p.entries = from_structured(entries, portal_fields(), "entries");
+  if (!exits.is_none()) p.exits = from_structured(exits, portal_fields(), "exits");
+  if (!connections.is_none()) p.connections = from_structured(connections, connection_fields(), "connections");
+  if (!samples.is_none()) p.samples = from_structured(samples, sample_fields(), "samples");
+  return p;
+}
 
+void bind_patch(py::module_& m) {
   py::class_<Patch>(m, "Patch", "One patch (a tile, prop, ...): see native/library/patch.h.")
-      .def(py::init([](const std::string& name, const std::string& kind, const std::string& motion_type,
-                       std::vector<float> size, int open_sides, int complete_masks, py::object entries,
-                       py::object exits, py::object connections, py::object samples) {
-             Patch p;
-             p.name = name;
-             p.kind = parse_kind(kind);
-             p.motion_type = motion_type;
-             if (size.size() < 2 || size.size() > 3) throw mp::Error("patch size must be (x, y) or (x, y, z)");
-             p.size_x = size[0];
-             p.size_y = size[1];
-             p.size_z = size.size() > 2 ? size[2] : 0.0f;
-             p.open_sides = static_cast<std::uint8_t>(open_sides);
-             p.complete_masks = static_cast<std::uint16_t>(complete_masks);
-             if (!entries.is_none()) p.entries = from_structured(entries, portal_fields(), "entries");
-             if (!exits.is_none()) p.exits = from_structured(exits, portal_fields(), "exits");
-             if (!connections.is_none()) p.connections = from_structured(connections, connection_fields(), "connections");
-             if (!samples.is_none()) p.samples = from_structured(samples, sample_fields(), "samples");
-             return p;
-           }),
+      .def(py::init(&make_patch),
            py::arg("name") = "", py::arg("kind") = "tile", py::arg("motion_type") = "walk",
            py::arg("size") = std::vector<float>{1.6f, 1.6f, 0.0f}, py::arg("open_sides") = 0xF,
            py::arg("complete_masks") = 0, py::arg("entries") = py::none(), py::arg("exits") = py::none(),
@@ -233,12 +232,7 @@ MP_BINDINGS_ORDERED(library, 20) {
                     [](Patch& p, const std::string& s) { p.kind = parse_kind(s); })
       .def_readwrite("motion_type", &Patch::motion_type)
       .def_property("size", [](const Patch& p) { return py::make_tuple(p.size_x, p.size_y, p.size_z); },
-                    [](Patch& p, std::vector<float> s) {
-                      if (s.size() < 2 || s.size() > 3) throw mp::Error("patch size must be (x, y) or (x, y, z)");
-                      p.size_x = s[0];
-                      p.size_y = s[1];
-                      p.size_z = s.size() > 2 ? s[2] : 0.0f;
-                    })
+                    &set_size)
       .def_property("solid",
                     [](const Patch& p) {
                       const Patch::Solid& b = p.solid;
@@ -271,7 +265,9 @@ MP_BINDINGS_ORDERED(library, 20) {
                std::to_string(p.entries.size()) + " entries, " + std::to_string(p.exits.size()) + " exits, " +
                std::to_string(p.connections.size()) + " connections>";
       });
+}
 
+void bind_library_motion(py::module_& m) {
   py::class_<mp::LibraryMotion>(m, "LibraryMotion", "The compact motion the patches play.")
       .def_readwrite("skeleton", &mp::LibraryMotion::skeleton)
       .def_readwrite("fps", &mp::LibraryMotion::fps)
@@ -295,7 +291,9 @@ MP_BINDINGS_ORDERED(library, 20) {
       }, py::arg("joint_names"), py::arg("parents"), py::arg("offsets"))
       .def("set_frames", &set_frames, py::arg("rotations"), py::arg("root_offsets"),
            "Replace the frames (earlier rotations/root_offsets views become invalid).");
+}
 
+void bind_library_class(py::module_& m) {
   py::class_<Library>(m, "Library", "A patch library (native/library/patch.h) and its file (.mpl).")
       .def(py::init<>())
       .def_static("from_arrays", [](const std::vector<std::string>& names, const std::vector<int>& parents,
@@ -346,7 +344,10 @@ MP_BINDINGS_ORDERED(library, 20) {
         return "<Library: " + std::to_string(l.patches.size()) + " patches, " + std::to_string(l.motion.frame_count()) +
                " frames>";
       });
+}
 
+// Library files, merging and a library's frames as a Database.
+void bind_library_functions(py::module_& m) {
   m.def("load_library", [](const std::string& path) {
     py::gil_scoped_release release;
     return mp::load_library(path);
@@ -369,4 +370,17 @@ MP_BINDINGS_ORDERED(library, 20) {
     py::gil_scoped_release release;
     mp::save_library(l, path);
   }, py::arg("library"), py::arg("path"));
+}
+
+}  // namespace
+
+MP_BINDINGS_ORDERED(library, 20) {
+  m.attr("LIBRARY_FORMAT_VERSION") = mp::kLibraryFormatVersion;
+  m.attr("PORTAL_DTYPE") = dtype_of(portal_fields());
+  m.attr("CONNECTION_DTYPE") = dtype_of(connection_fields());
+  m.attr("SAMPLE_DTYPE") = dtype_of(sample_fields());
+  bind_patch(m);
+  bind_library_motion(m);
+  bind_library_class(m);
+  bind_library_functions(m);
 }

@@ -25,9 +25,7 @@ mp::PositionMode parse_mode(const std::string& s) {
   throw mp::Error("position_mode must be 'replace' or 'add', not '" + s + "'");
 }
 
-}  // namespace
-
-MP_BINDINGS_ORDERED(motion, 10) {
+void bind_skeleton(py::module_& m) {
   py::class_<mp::Skeleton>(m, "Skeleton")
       .def_property_readonly("joint_names", &mp::Skeleton::names)
       .def_property_readonly("parents", [](const mp::Skeleton& s) {
@@ -61,7 +59,9 @@ MP_BINDINGS_ORDERED(motion, 10) {
       .def_property_readonly("pelvis", &mp::Skeleton::pelvis)
       .def("find", &mp::Skeleton::find)
       .def("__len__", &mp::Skeleton::size);
+}
 
+void bind_database(py::module_& m) {
   py::class_<Database>(m, "Database")
       .def_readonly("skeleton", &Database::skeleton)
       .def_readonly("fps", &Database::fps)
@@ -123,7 +123,9 @@ MP_BINDINGS_ORDERED(motion, 10) {
       .def("to_bvh_text", [](const Database& d, int first, int count, double scale) {
         return mp::format_bvh(d, first, count < 0 ? d.frame_count() - first : count, scale);
       }, py::arg("first") = 0, py::arg("count") = -1, py::arg("scale") = 1.0);
+}
 
+void bind_bvh_reading(py::module_& m) {
   m.def("read_bvh", [](const std::string& path, double scale, const std::string& mode, int threads) {
     mp::BvhOptions o;
     o.scale = scale;
@@ -150,7 +152,10 @@ MP_BINDINGS_ORDERED(motion, 10) {
     py::gil_scoped_release release;
     return mp::load_bvh_files(paths, o);
   }, py::arg("paths"), py::arg("scale") = 1.0, py::arg("position_mode") = "replace", py::arg("target_fps") = 0.0);
+}
 
+// Skeletons and databases made from arrays (synthetic data, the add-on's crowd).
+void bind_motion_from_arrays(py::module_& m) {
   m.def("make_skeleton", [](const std::vector<std::string>& names, const std::vector<int>& parents,
                             mp::bindings::DoubleArray offsets, py::object end_sites, const std::string& root_channels,
                             const std::string& joint_channels) {
@@ -194,4 +199,13 @@ MP_BINDINGS_ORDERED(motion, 10) {
   }, py::arg("skeleton"), py::arg("rotations"), py::arg("translations"), py::arg("fps"), py::arg("takes"),
      "A Database from arrays: rotations F x J x 4 local (w, x, y, z), translations F x J x 3 local (file axes), "
      "takes [(name, frame count)] in order covering all frames.");
+}
+
+}  // namespace
+
+MP_BINDINGS_ORDERED(motion, 10) {
+  bind_skeleton(m);
+  bind_database(m);
+  bind_bvh_reading(m);
+  bind_motion_from_arrays(m);
 }

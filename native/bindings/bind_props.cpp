@@ -174,10 +174,8 @@ py::dict links_dict(const mp::PropLinks& L) {
   return d;
 }
 
-}  // namespace
-
-MP_BINDINGS(props) {
-  auto m_props = m.def_submodule("props", "prop patches (native/props)");
+// The artist's box and its text form.
+void bind_prop_box(py::module_& m_props) {
   py::class_<pp::PropBox>(m_props, "PropBox")
       .def(py::init([](double cx, double cy, double cz, double sx, double sy, double sz, double yaw) {
              pp::PropBox b{cx, cy, cz, sx, sy, sz, yaw};
@@ -205,7 +203,10 @@ MP_BINDINGS(props) {
       .def("__repr__", [](const pp::PropBox& b) { return "PropBox(" + pp::format_box(b) + ")"; })
       .def("format", &pp::format_box, "CX,CY,CZ,SX,SY,SZ,YAW_DEGREES");
   m_props.def("parse_box", &pp::parse_box, py::arg("text"));
+}
 
+// What a take's motion says: the joint that carries it, its body tracks.
+void bind_body_tracks(py::module_& m_props) {
   m_props.def("locomotion_joint", &pp::locomotion_joint, py::arg("skeleton"));
   m_props.def("body_tracks", [](const mp::Database& db) {
     pp::BodyTracks t;
@@ -226,7 +227,10 @@ MP_BINDINGS(props) {
     d["take_of"] = to_array(t.take_of, {F});
     return d;
   }, py::arg("database"), "Per-frame pelvis path, headings and feet (dict of NumPy arrays).");
+}
 
+// One prop patch from boxed takes, and the box a take suggests.
+void bind_prop_patch(py::module_& m_props) {
   m_props.def("build_prop_patch", [](const mp::Database& db, const py::sequence& sources, const py::kwargs& kw) {
     const std::vector<pp::PropSource> src = sources_from(sources);
     const pp::PropParams p = prop_params(kw);
@@ -275,7 +279,10 @@ MP_BINDINGS(props) {
     return d;
   }, py::arg("database"), py::arg("take") = 0, py::arg("kind") = "auto",
      "A proposed box from the motion with its evidence (dict); for the artist to check, never used silently.");
+}
 
+// A row of obstacles (lower end, middle, upper end) and its check.
+void bind_extensible_row(py::module_& m_props) {
   m_props.def("build_extensible_row", [](const mp::Database& db, const std::vector<std::pair<int, pp::PropBox>>& sources,
                                          double spacing, double width, int start_window, double max_position_edit,
                                          double max_heading_edit, double pose_threshold, double over_tolerance,
@@ -325,7 +332,11 @@ MP_BINDINGS(props) {
     d["problem"] = c.problem;
     return d;
   }, py::arg("library"), py::arg("k"));
+}
 
+// Joining a placed prop to the tiled floor, the cache kept between calls and
+// the cells' open sides it goes by.
+void bind_prop_connect(py::module_& m_props) {
   m_props.def("connect_prop", [](const mp::Library& lib,
                                  py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> types,
                                  py::array_t<std::int32_t, py::array::c_style | py::array::forcecast> patches,
@@ -382,4 +393,15 @@ MP_BINDINGS(props) {
     const mp::Layout layout = layout_from_arrays(types, patches, {0.0, 0.0});
     return pp::cell_masks(layout);
   }, py::arg("cell_types"), py::arg("cell_patches"), "Open-side mask of every cell (World's rule), row by row.");
+}
+
+}  // namespace
+
+MP_BINDINGS(props) {
+  auto m_props = m.def_submodule("props", "prop patches (native/props)");
+  bind_prop_box(m_props);
+  bind_body_tracks(m_props);
+  bind_prop_patch(m_props);
+  bind_extensible_row(m_props);
+  bind_prop_connect(m_props);
 }
