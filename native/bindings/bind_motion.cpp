@@ -1,5 +1,7 @@
 // Skeleton and Database: frame data are exposed as NumPy views into the C++
 // buffers (no copies); the view keeps its Database alive.
+#include <algorithm>
+
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
@@ -9,6 +11,7 @@
 #include "io/bvh.h"
 #include "io/bvh_files.h"
 #include "motion/database.h"
+#include "motion/quat_arrays.h"
 
 namespace py = pybind11;
 using mp::Database;
@@ -23,6 +26,30 @@ mp::PositionMode parse_mode(const std::string& s) {
   if (s == "replace") return mp::PositionMode::Replace;
   if (s == "add") return mp::PositionMode::Add;
   throw mp::Error("position_mode must be 'replace' or 'add', not '" + s + "'");
+}
+
+using mp::bindings::DoubleArray;
+
+// The rows of `a`, which must be N x inner[0] x ..., or an error naming it.
+py::ssize_t rows_of(const DoubleArray& a, const std::vector<py::ssize_t>& inner, const std::string& what) {
+  bool ok = a.ndim() == static_cast<py::ssize_t>(inner.size()) + 1;
+  for (size_t k = 0; ok && k < inner.size(); ++k) ok = a.shape(static_cast<py::ssize_t>(k) + 1) == inner[k];
+  if (ok) return a.shape(0);
+  std::string want = "N", got = a.ndim() ? "" : "a scalar";
+  for (py::ssize_t k : inner) want += " x " + std::to_string(k);
+  for (py::ssize_t k = 0; k < a.ndim(); ++k) got += (k ? " x " : "") + std::to_string(a.shape(k));
+  throw mp::Error(what + " must be " + want + ", not " + got);
+}
+
+// A new N x shape... array filled by fill(data) without the GIL.
+template <typename Fill>
+py::array_t<double> filled(py::ssize_t n, std::vector<py::ssize_t> shape, Fill&& fill) {
+  shape.insert(shape.begin(), n);
+  py::array_t<double> out(shape);
+  double* data = out.mutable_data();
+  py::gil_scoped_release release;
+  fill(data);
+  return out;
 }
 
 void bind_skeleton(py::module_& m) {
@@ -201,6 +228,44 @@ void bind_motion_from_arrays(py::module_& m) {
      "takes [(name, frame count)] in order covering all frames.");
 }
 
+// Quaternion arithmetic over arrays (native/motion/quat_arrays.h), for
+// motionpatch.pose_math: rows of (w, x, y, z), vectors and 3x3 matrices.
+void bind_quaternions(py::module_& m) {
+  m.def("quat_multiply", [](const DoubleArray& a, const DoubleArray& b) {
+    const py::ssize_t n = rows_of(a, {4}, "quat_multiply: a");
+    mp::require(rows_of(b, {4}, "quat_multiply: b") == n, "quat_multiply: a and b must hold as many quaternions");
+    return filled(n, {4}, [&](double* o) { mp::quat_multiply_n(a.data(), b.data(), o, n); });
+  }, py::arg("a"), py::arg("b"), "N x 4 Hamilton products a * b (b's rotation first).");
+  m.def("quat_rotate", [](const DoubleArray& q, const DoubleArray& v) {
+    const py::ssize_t n = rows_of(q, {4}, "quat_rotate: q");
+    mp::require(rows_of(v, {3}, "quat_rotate: v") == n, "quat_rotate: q and v must have as many rows");
+    return filled(n, {3}, [&](double* o) { mp::quat_rotate_n(q.data(), v.data(), o, n); });
+  }, py::arg("q"), py::arg("v"), "N x 3: each vector turned by its unit quaternion.");
+  m.def("quat_to_matrix", [](const DoubleArray& q) {
+    const py::ssize_t n = rows_of(q, {4}, "quat_to_matrix: q");
+    return filled(n, {3, 3}, [&](double* o) { mp::quat_to_matrix_n(q.data(), o, n); });
+  }, py::arg("q"), "N x 3 x 3 rotation matrices (acting on column vectors) of unit quaternions.");
+  m.def("quat_from_matrix", [](const DoubleArray& mat) {
+    const py::ssize_t n = rows_of(mat, {3, 3}, "quat_from_matrix: m");
+    return filled(n, {4}, [&](double* o) { mp::quat_from_matrix_n(mat.data(), o, n); });
+  }, py::arg("m"), "N x 4 unit quaternions (w >= 0) of N x 3 x 3 rotation matrices.");
+  m.def("quat_make_continuous", [](const DoubleArray& q) {
+    const py::ssize_t steps = q.ndim() == 3 ? q.shape(0) : 0, count = q.ndim() == 3 ? q.shape(1) : 0;
+    mp::require(q.ndim() == 3 && q.shape(2) == 4, "quat_make_continuous: q must be steps x count x 4");
+    return filled(steps, {count, 4}, [&](double* o) {
+      std::copy(q.data(), q.data() + steps * count * 4, o);
+      mp::quat_make_continuous(o, steps, count);
+    });
+  }, py::arg("q"), "steps x count x 4, signs flipped along the steps so consecutive dot products are >= 0.");
+  m.def("pose_rotations", [](const DoubleArray& local, const DoubleArray& rest) {
+    const py::ssize_t joints = rows_of(rest, {3, 3}, "pose_rotations: rest");
+    const py::ssize_t n = rows_of(local, {joints, 4}, "pose_rotations: local");
+    return filled(n, {joints, 4}, [&](double* o) { mp::pose_rotations_n(local.data(), rest.data(), o, n, joints); });
+  }, py::arg("local"), py::arg("rest"),
+     "N x J x 4 Blender pose-bone rotations r^-1 * local * r, r the rotation of each joint's rest matrix (J x 3 x 3, "
+     "file axes), as its BVH importer computes them.");
+}
+
 }  // namespace
 
 MP_BINDINGS_ORDERED(motion, 10) {
@@ -208,4 +273,5 @@ MP_BINDINGS_ORDERED(motion, 10) {
   bind_database(m);
   bind_bvh_reading(m);
   bind_motion_from_arrays(m);
+  bind_quaternions(m);
 }

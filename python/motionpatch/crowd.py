@@ -19,7 +19,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from . import _core
+from . import _core, pose_math
 from ._core import MotionPatchError
 from .crowd_layout import Layout
 
@@ -122,23 +122,9 @@ class CrowdResult:
         rot = self.rotations[:, :, 0].astype(np.float64)
         pos = self.root_positions.astype(np.float64)
         for j in chain:
-            pos = pos + _rotate(rot, np.asarray(self.offsets[j], np.float64))
-            rot = _multiply(rot, self.rotations[:, :, j].astype(np.float64))
+            pos = pos + pose_math.qrotate(rot, np.asarray(self.offsets[j], np.float64))
+            rot = pose_math.qmul(rot, self.rotations[:, :, j].astype(np.float64))
         return pos
-
-
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate v (3,) or (..., 3) by unit quaternions q (..., 4) w, x, y, z."""
-    u = q[..., 1:]
-    t = 2.0 * np.cross(u, np.broadcast_to(v, u.shape))
-    return v + q[..., :1] * t + np.cross(u, t)
-
-
-def _multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
-    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
 
 
 class Crowd:
@@ -365,7 +351,6 @@ def crowd_database(rotations, root_positions, fps: float, skeleton: _core.Skelet
     on the library skeleton `skeleton`, one take per character, in file axes:
     root rotation G^-1 Q, root translation G^-1 p, the other joints at their
     rest offsets (G = Y_UP_TO_Z_UP). Lets crowds be retargeted and written as BVH."""
-    from . import pose_math
     rot = np.array(rotations, dtype=np.float64)
     if rot.ndim != 4 or rot.shape[2:] != (len(skeleton.joint_names), 4):
         raise MotionPatchError(f"crowd_database: rotations must be characters x frames x {len(skeleton.joint_names)}"
