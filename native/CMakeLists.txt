@@ -3,8 +3,7 @@
 # the rule in cmake/rooms.cmake):
 #   mp_base     common, motion, library (incl. the hand-over types)
 #   mp_runtime  runtime; links mp_base only
-#   mp_offline  io, similarity, retarget, tiles, props; links mp_base and,
-#               privately, mp_runtime
+#   mp_offline  io, similarity, retarget, tiles, props; links mp_base only
 # The bindings join them (they hand the props connector to the runtime).
 set(MP_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/rooms.cmake)
@@ -52,19 +51,17 @@ mp_core_library(mp_runtime ${MP_RUNTIME_ROOMS})
 target_link_libraries(mp_runtime PUBLIC mp_base)
 
 mp_core_library(mp_offline ${MP_OFFLINE_ROOMS})
-# The tile builder asks the runtime's floor-root rule whether joint 0 is a
-# floor reference (tiles/library_motion.cpp); no offline header exposes it.
-target_link_libraries(mp_offline PUBLIC mp_base PRIVATE mp_runtime)
+target_link_libraries(mp_offline PUBLIC mp_base)
 
 # The link graph checks itself: each of these shared objects holds every
 # object file of its libraries and may leave no symbol undefined, so base
-# code that calls into the runtime or offline rooms, or runtime code that
-# calls offline code, fails to link even when no include betrays it.
+# code that calls into the runtime or offline rooms, or runtime or offline
+# code that calls the other, fails to link even when no include betrays it.
 # (Skipped under the sanitizers, whose runtime symbols resolve only in the
 # final executable. --whole-archive is spelled out: CMake's WHOLE_ARCHIVE
 # wraps it in --push-state, which zig's linker lacks.)
 if(NOT MP_SANITIZE AND NOT MP_BUILD_FUZZ AND CMAKE_SYSTEM_NAME STREQUAL "Linux")
-  foreach(check base runtime)
+  foreach(check base runtime offline)
     add_library(mp_${check}_link_check SHARED ${CMAKE_CURRENT_SOURCE_DIR}/cmake/link_check.cpp)
     target_link_options(mp_${check}_link_check PRIVATE -Wl,--no-undefined)
   endforeach()
@@ -74,6 +71,9 @@ if(NOT MP_SANITIZE AND NOT MP_BUILD_FUZZ AND CMAKE_SYSTEM_NAME STREQUAL "Linux")
   target_link_libraries(mp_runtime_link_check PRIVATE
     -Wl,--whole-archive $<TARGET_FILE:mp_runtime> $<TARGET_FILE:mp_base> -Wl,--no-whole-archive Threads::Threads)
   add_dependencies(mp_runtime_link_check mp_runtime mp_base)
+  target_link_libraries(mp_offline_link_check PRIVATE
+    -Wl,--whole-archive $<TARGET_FILE:mp_offline> $<TARGET_FILE:mp_base> -Wl,--no-whole-archive Threads::Threads)
+  add_dependencies(mp_offline_link_check mp_offline mp_base)
 endif()
 
 if(MP_BUILD_PYTHON)

@@ -73,7 +73,7 @@ if(violations)
   message(FATAL_ERROR "room includes: a file includes a header its room may not see\n${violations}"
           "The rule (native/cmake/rooms.cmake, docs/architecture.md): base (common, motion, library) "
           "includes only base; runtime includes base and runtime; offline (io, similarity, retarget, "
-          "tiles, props) includes base, runtime and offline. Move a type both sides need into library/, "
+          "tiles, props) includes base and offline. Move what both sides need into the base (library/), "
           "or hand the behaviour in from above (as the bindings hand the props connector to World).")
 endif()
 if(checked EQUAL 0)

@@ -1,7 +1,8 @@
 # CTest check_rooms_rejects_bad_includes: check_rooms.cmake must fail, naming
 # file and line, on a runtime file that includes an offline header (plain and
-# relative spelling) and on a base file that includes a runtime header, and
-# must pass a tree that keeps the rule. Fixture trees are written under
+# relative spelling), on an offline file that includes a runtime header and
+# on a base file that includes a runtime header, and must pass a tree that
+# keeps the rule. Fixture trees are written under
 # -DWORK=<scratch folder>.
 #   cmake -DWORK=<dir> -P check_rooms_test.cmake
 cmake_minimum_required(VERSION 3.18)
@@ -20,7 +21,7 @@ function(run_case name extra_file extra_text expect)
   file(WRITE "${native}/library/patch.h" "#pragma once\n#include \"common/error.h\"\n#include <Eigen/Core>\n")
   file(WRITE "${native}/runtime/world.h" "#pragma once\n#include \"library/patch.h\"\n")
   file(WRITE "${native}/runtime/world.cpp" "#include \"world.h\"\n#include \"runtime/world.h\"\n")
-  file(WRITE "${native}/props/connect.h" "#pragma once\n#include \"runtime/world.h\"\n#include \"library/patch.h\"\n")
+  file(WRITE "${native}/props/connect.h" "#pragma once\n#include \"library/patch.h\"\n")
   file(WRITE "${native}/bindings/bind.cpp" "#include \"props/connect.h\"\n")
   if(extra_file)
     file(WRITE "${native}/${extra_file}" "${extra_text}")
@@ -49,6 +50,9 @@ run_case(runtime_includes_offline "runtime/crowd.cpp"
 run_case(runtime_includes_offline_relatively "runtime/crowd.cpp"
          "#include <vector>\n#  include \"../props/connect.h\"\n"
          "native/runtime/crowd.cpp:2: includes \"../props/connect.h\" \\(room props\\)")
+run_case(offline_includes_runtime "tiles/library_motion.cpp"
+         "#include \"library/patch.h\"\n#include \"runtime/floor_root.h\"\n"
+         "native/tiles/library_motion.cpp:2: includes \"runtime/floor_root.h\" \\(room runtime\\)")
 run_case(base_includes_runtime "library/layout.h"
          "#pragma once\n#include \"library/patch.h\"\n#include <runtime/world.h>\n"
          "native/library/layout.h:3: includes \"runtime/world.h\" \\(room runtime\\)")

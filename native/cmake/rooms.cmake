@@ -8,7 +8,7 @@
 #               Layout, PropInstance, PropLinks). Includes only itself.
 #   mp_runtime  runtime: worlds, crowds, synthesis. Includes base only.
 #   mp_offline  io, similarity, retarget, tiles, props: reading capture and
-#               building and joining patches. Includes base and runtime.
+#               building and joining patches. Includes base and offline.
 # Bindings, tests, benchmarks and fuzz targets sit above all three.
 set(MP_BASE_ROOMS common motion library)
 set(MP_RUNTIME_ROOMS runtime)
@@ -22,7 +22,7 @@ function(mp_rooms_visible_from room out)
   elseif(room IN_LIST MP_RUNTIME_ROOMS)
     set(${out} ${MP_BASE_ROOMS} ${MP_RUNTIME_ROOMS} PARENT_SCOPE)
   elseif(room IN_LIST MP_OFFLINE_ROOMS)
-    set(${out} ${MP_BASE_ROOMS} ${MP_RUNTIME_ROOMS} ${MP_OFFLINE_ROOMS} PARENT_SCOPE)
+    set(${out} ${MP_BASE_ROOMS} ${MP_OFFLINE_ROOMS} PARENT_SCOPE)
   else()
     set(${out} ${MP_BASE_ROOMS} ${MP_RUNTIME_ROOMS} ${MP_OFFLINE_ROOMS} ${MP_TOP_ROOMS} PARENT_SCOPE)
   endif()

@@ -18,13 +18,13 @@
 #include <memory>
 #include <vector>
 
+#include "library/floor_root.h"
 #include "library/layout.h"
 #include "library/patch.h"
 #include "runtime/crowd_avoidance.h"
 #include "runtime/crowd_encounters.h"
 #include "runtime/crowd_params.h"
 #include "runtime/crowd_synthesis.h"
-#include "runtime/floor_root.h"
 #include "runtime/measure.h"
 #include "runtime/random.h"
 #include "runtime/world.h"

@@ -10,9 +10,9 @@
 #include <cstdint>
 #include <vector>
 
+#include "library/floor_root.h"
 #include "library/patch.h"
 #include "runtime/crowd_avoidance.h"
-#include "runtime/floor_root.h"
 #include "runtime/measure.h"
 #include "runtime/world.h"
 

@@ -5,8 +5,8 @@
 #include <string>
 
 #include "check.h"
+#include "library/floor_root.h"
 #include "library/tile_words.h"
-#include "runtime/floor_root.h"
 #include "stick_figure.h"
 #include "tiles/source_report.h"
 

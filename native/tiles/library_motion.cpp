@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "common/error.h"
-#include "runtime/floor_root.h"
+#include "library/floor_root.h"
 
 namespace mp {
 

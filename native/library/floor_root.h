@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "library/patch.h"
-#include "runtime/quatf.h"
+#include "motion/quatf.h"
 
 namespace mp {
 

@@ -1,4 +1,4 @@
-#include "runtime/floor_root.h"
+#include "library/floor_root.h"
 
 #include <algorithm>
 #include <cmath>
