@@ -1,4 +1,13 @@
 cmake_minimum_required(VERSION 3.18)
+# Builds live out of the source tree: scripts/install and pip in build/,
+# scripts/dev-build in build-dev/NAME (both ignored by git), or wherever -B
+# points. Configuring in the sources would scatter CMakeCache.txt, CMakeFiles/
+# and objects among them, so it is refused before anything else runs.
+if(CMAKE_BINARY_DIR STREQUAL CMAKE_SOURCE_DIR)
+  message(FATAL_ERROR "motionpatch: configure out of the source tree, e.g. `cmake -S . -B build/manual` "
+          "(or scripts/dev-build, scripts/install). This in-source configure left "
+          "${CMAKE_SOURCE_DIR}/CMakeCache.txt and CMakeFiles/: delete both.")
+endif()
 project(motionpatch VERSION 0.1.0 LANGUAGES CXX)
 
 # One version for the C++ core, the Python package and the Blender extension.
