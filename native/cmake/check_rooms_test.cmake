@@ -51,8 +51,8 @@ run_case(runtime_includes_offline_relatively "runtime/crowd.cpp"
          "#include <vector>\n#  include \"../props/connect.h\"\n"
          "native/runtime/crowd.cpp:2: includes \"../props/connect.h\" \\(room props\\)")
 run_case(offline_includes_runtime "tiles/library_motion.cpp"
-         "#include \"library/patch.h\"\n#include \"runtime/floor_root.h\"\n"
-         "native/tiles/library_motion.cpp:2: includes \"runtime/floor_root.h\" \\(room runtime\\)")
+         "#include \"library/patch.h\"\n#include \"runtime/crowd.h\"\n"
+         "native/tiles/library_motion.cpp:2: includes \"runtime/crowd.h\" \\(room runtime\\)")
 run_case(base_includes_runtime "library/layout.h"
          "#pragma once\n#include \"library/patch.h\"\n#include <runtime/world.h>\n"
          "native/library/layout.h:3: includes \"runtime/world.h\" \\(room runtime\\)")

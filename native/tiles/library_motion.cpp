@@ -66,7 +66,7 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-// A floor-reference root (runtime/floor_root.h) stands under the pelvis at
+// A floor-reference root (library/floor_root.h) stands under the pelvis at
 // play time, the rest chain from joint 0 to the pelvis kept vertical. Some
 // exporters (Bandai Namco) write the pelvis OFFSET as the first frame's
 // capture position, metres off to the side, which would put joint 0 that far
