@@ -173,11 +173,43 @@ py::dict histogram_dict(const mp::Histogram& h) {
   d["mean"] = h.mean();
   d["p50"] = h.percentile(0.5);
   d["p95"] = h.percentile(0.95);
+  d["p999"] = h.percentile(0.999);
   d["max"] = h.max;
   return d;
 }
 
 double ratio(double a, double b) { return b > 0 ? a / b : 0.0; }
+
+// Step, acceleration and foot sliding per segment kind (tile, bridge,
+// patch), as output and before foot locking (null while locking is off).
+py::dict kind_stats(const mp::Crowd& c, const mp::MotionStats& src) {
+  const mp::CrowdStats& s = c.stats();
+  auto one = [&](const mp::MotionStats& o) {
+    py::dict k;
+    k["junction_step"] = histogram_dict(o.step);
+    k["junction_accel"] = histogram_dict(o.accel);
+    k["foot_sliding"] = histogram_dict(o.slide);
+    k["contact_frames"] = o.contact_frames;
+    k["junction_step_p999_ratio"] = ratio(o.step.percentile(0.999), src.step.percentile(0.999));
+    k["junction_accel_p999_ratio"] = ratio(o.accel.percentile(0.999), src.accel.percentile(0.999));
+    k["foot_sliding_ratio"] = ratio(o.slide.mean(), src.slide.mean());
+    return k;
+  };
+  const bool locking = c.synthesis_foot_lock().enabled;
+  py::dict out;
+  const char* names[3] = {"tiles", "bridges", "patches"};
+  for (int i = 0; i < 3; ++i) {
+    py::dict k;
+    k["output"] = one(s.output_kind[i]);
+    k["unlocked"] = locking ? py::object(one(s.unlocked_kind[i])) : py::object(py::none());
+    out[names[i]] = k;
+  }
+  py::dict all;
+  all["output"] = one(s.output);
+  all["unlocked"] = locking ? py::object(one(s.unlocked)) : py::object(py::none());
+  out["all"] = all;
+  return out;
+}
 
 py::dict stats_dict(const mp::Crowd& c) {
   const mp::CrowdStats& s = c.stats();
@@ -246,6 +278,9 @@ py::dict stats_dict(const mp::Crowd& c) {
       pm["contact_frames"] = o.contact_frames;
       m["props"] = pm;
     }
+    m["kinds"] = kind_stats(c, src);
+    m["foot_lock"] = c.synthesis_foot_lock().enabled;
+    m["locked_leg_frames"] = s.locked_leg_frames;
     d["motion"] = m;
   }
   return d;
@@ -283,7 +318,9 @@ const mp::bindings::Params<mp::CrowdParams>& crowd_params() {
         .field("blend_halflife", &C::blend_halflife).field("measure", &C::measure).field("threads", &C::threads)
         .field("stay_seconds", &C::stay_seconds).field("prop_attraction", &C::prop_attraction)
         .field("contact_height", &C::measure_params, &mp::MeasureParams::contact_height)
-        .field("contact_speed", &C::measure_params, &mp::MeasureParams::contact_speed);
+        .field("contact_speed", &C::measure_params, &mp::MeasureParams::contact_speed)
+        .field("foot_lock", &C::foot_lock, &mp::FootLockParams::enabled)
+        .field("foot_lock_release", &C::foot_lock, &mp::FootLockParams::release);
     return q;
   }();
   return p;
@@ -309,7 +346,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
            "connect_cache: a props.ConnectCache shared between crowds (or None). Keywords: the fields of CrowdParams (native/runtime/crowd.h: characters, seed, avoidance_radius, "
            "encounter_radius, behaviour 'wander' or 'goal', goal_cell, spawn_cells, goal_detour, avoid_stride, "
            "avoid_horizon, blend_halflife, measure, threads, stay_seconds, prop_attraction, contact_height, "
-           "contact_speed); unset ones keep the C++ defaults.")
+           "contact_speed, foot_lock, foot_lock_release); unset ones keep the C++ defaults.")
       .def_property_readonly("characters", &mp::Crowd::characters)
       .def_property_readonly("joints", &mp::Crowd::joints)
       .def_property_readonly("fps", &mp::Crowd::fps)
@@ -350,6 +387,19 @@ MP_BINDINGS_ORDERED(runtime, 60) {
         py::array_t<std::int32_t> a(c.characters());
         for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = static_cast<int>(c.character_segment_kind(k));
         return a;
+      })
+      .def("foot_contacts", [](const mp::Crowd& c) {
+        // The foot lock's legs (hip, knee, ankle joints) and contacts per library frame (frames x legs, 1 = planted).
+        const mp::FootLockSetup& fl = c.synthesis_foot_lock();
+        py::list legs;
+        for (const mp::Leg& l : fl.legs) legs.append(py::make_tuple(l.hip, l.knee, l.ankle));
+        const py::ssize_t L = static_cast<py::ssize_t>(fl.legs.size());
+        py::array_t<std::uint8_t> a({L ? static_cast<py::ssize_t>(fl.contact.size()) / L : 0, L});
+        std::copy(fl.contact.begin(), fl.contact.end(), a.mutable_data());
+        py::dict d;
+        d["legs"] = legs;
+        d["contact"] = a;
+        return d;
       })
       .def("played_frames", [](const mp::Crowd& c) {
         // per character: library motion frame played at the last output frame (-2 before any)

@@ -1,12 +1,13 @@
 #pragma once
-// Floor and foot-contact detection on world joint positions, and the two-bone
-// leg IK that keeps planted feet in place after retargeting.
+// Floor and foot-contact detection on world joint positions (the two-bone
+// leg IK that keeps planted feet in place is motion/two_bone_ik.h).
 // Positions are frames x joints x 3 in the file's axes (BVH: Y up), over one
 // take; `up` is the vertical axis index (1 for BVH).
 #include <cstdint>
 #include <vector>
 
 #include "motion/quat.h"
+#include "motion/two_bone_ik.h"  // two_bone_ik: the leg IK, shared with the runtime
 
 namespace mp {
 
@@ -38,12 +39,5 @@ std::vector<std::uint8_t> foot_contacts(const double* positions, int frames, int
 // Contact intervals [first, last] (inclusive) of a flag sequence.
 std::vector<std::pair<int, int>> contact_intervals(const std::vector<std::uint8_t>& flags);
 
-// Two-bone IK: world rotations of the upper (thigh) and lower (shin) bones
-// so that the end (ankle) reaches `goal` from `root` (hip), bending in the
-// current knee plane (`fallback_axis` when the leg is straight). Lengths are
-// kept; unreachable goals are approached along the line. Returns the world
-// pre-rotations applied: upper' = d_upper * upper, lower' = d_lower * lower.
-void two_bone_ik(const Vec3& root, const Vec3& mid, const Vec3& end, const Vec3& goal, const Vec3& fallback_axis,
-                 Quat* d_upper, Quat* d_lower);
 
 }  // namespace mp

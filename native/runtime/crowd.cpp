@@ -53,7 +53,7 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   slot_inside_.assign(static_cast<size_t>(world_.slot_count()), 0);
   stats_.props.assign(static_cast<size_t>(world_.prop_count()), PropUseStats{});
   synth_ = std::make_unique<PoseSynthesis>(lib, params.measure_params, params.characters, params.blend_halflife,
-                                           params.measure);
+                                           params.measure, params.foot_lock);
   if (params.measure) source_ = measure_source(lib, synth_->setup());
   spawn();
 }
@@ -66,6 +66,8 @@ void Crowd::check_params() const {
   require(std::isfinite(params.avoidance_radius) && params.avoidance_radius >= 0,
           "avoidance_radius must be >= 0 metres");
   require(std::isfinite(params.blend_halflife) && params.blend_halflife >= 0, "blend_halflife must be >= 0 seconds");
+  require(std::isfinite(params.foot_lock.release) && params.foot_lock.release >= 0 && params.foot_lock.release <= 10,
+          "foot_lock_release must be from 0 to 10 seconds");
   require(params.avoid_stride >= 1, "avoid_stride must be >= 1");
   require(params.avoid_horizon >= 0, "avoid_horizon must be >= 0 frames");
   require(params.goal_detour >= 0, "goal_detour must be >= 0");
@@ -561,12 +563,10 @@ void Crowd::synthesize_all(std::int64_t t0, int frames, float* rotations, float*
   // Characters split into `threads` contiguous ranges; per-range statistics
   // merged in range order, so the result does not depend on the thread count.
   const int T = std::min(params_.threads, characters());
-  std::vector<MotionStats> part(static_cast<size_t>(T)), part_props(static_cast<size_t>(T));
-  std::vector<std::int64_t> jumps(static_cast<size_t>(T), 0);
+  std::vector<SynthesisStats> part(static_cast<size_t>(T));
   auto run = [&](int w) {
     const int k0 = characters() * w / T, k1 = characters() * (w + 1) / T;
-    synth_->run(world_, window_, k0, k1, t0, frames, rotations, root_positions, part[static_cast<size_t>(w)],
-                part_props[static_cast<size_t>(w)], &jumps[static_cast<size_t>(w)]);
+    synth_->run(world_, window_, k0, k1, t0, frames, rotations, root_positions, part[static_cast<size_t>(w)]);
   };
   if (T == 1) {
     run(0);
@@ -577,9 +577,16 @@ void Crowd::synthesize_all(std::int64_t t0, int frames, float* rotations, float*
     for (auto& th : pool) th.join();
   }
   for (int w = 0; w < T; ++w) {
-    stats_.output.merge(part[static_cast<size_t>(w)]);
-    stats_.output_props.merge(part_props[static_cast<size_t>(w)]);
-    stats_.jumps += jumps[static_cast<size_t>(w)];
+    const SynthesisStats& p = part[static_cast<size_t>(w)];
+    stats_.output.merge(p.all);
+    stats_.output_props.merge(p.props);
+    stats_.unlocked.merge(p.unlocked);
+    for (int i = 0; i < 3; ++i) {
+      stats_.output_kind[i].merge(p.kind[i]);
+      stats_.unlocked_kind[i].merge(p.unlocked_kind[i]);
+    }
+    stats_.jumps += p.jumps;
+    stats_.locked_leg_frames += p.locked_leg_frames;
   }
 }
 

@@ -48,6 +48,7 @@ class Crowd {
   const CrowdStats& stats() const { return stats_; }
   const MotionStats& source_stats() const { return source_; }
   const MeasureSetup& measure_setup() const { return synth_->setup(); }
+  const FootLockSetup& synthesis_foot_lock() const { return synth_->foot_lock(); }
   void reset_stats();
 
   // Repaint cell (i, j); patch -1 keeps the cell's tile (or the layout's

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "runtime/foot_lock.h"
 #include "runtime/measure.h"
 
 namespace mp {
@@ -36,6 +37,7 @@ struct CrowdParams {
   // starts. [connections, 0 .. World::kPropReach]
   int prop_attraction = 4;
   MeasureParams measure_params;
+  FootLockParams foot_lock;        // planted feet held in place (on by default; foot_lock.h)
 };
 
 // Use of one layout prop (index = Layout::props).
@@ -68,6 +70,11 @@ struct CrowdStats {
   std::vector<PropUseStats> props;
   MotionStats output;              // junction step/accel, foot sliding of the output
   MotionStats output_props;        // the same over frames played in bridges and prop patch connections only
+  // The same per segment kind (0 tile connections, 1 bridges in and out, 2
+  // prop patch connections); `unlocked*`: the output before foot locking
+  // (measured only while locking is on).
+  MotionStats output_kind[3], unlocked, unlocked_kind[3];
+  std::int64_t locked_leg_frames = 0;    // leg-frames the foot lock moved
 };
 
 }  // namespace mp

@@ -63,7 +63,8 @@ struct PoseSynthesis::Blend {
   std::vector<float> off_x, off_v;      // (J + 1) x 3: rotation offsets, then root position offset
   // Floor-reference root: heading correction output at the last two frames, its offset and offset velocity.
   float prev_turn = 0, prev2_turn = 0, turn_x = 0, turn_v = 0;
-  Meter meter;
+  Meter meter, unlocked_meter;          // the output, and the output before foot locking
+  std::vector<LegLock> legs;            // foot lock per leg
 };
 
 // Per-thread buffers of one frame.
@@ -76,8 +77,20 @@ struct PoseSynthesis::Scratch {
   std::vector<Q4> world;
 };
 
+void SynthesisStats::merge(const SynthesisStats& o) {
+  all.merge(o.all);
+  props.merge(o.props);
+  unlocked.merge(o.unlocked);
+  for (int i = 0; i < 3; ++i) {
+    kind[i].merge(o.kind[i]);
+    unlocked_kind[i].merge(o.unlocked_kind[i]);
+  }
+  jumps += o.jumps;
+  locked_leg_frames += o.locked_leg_frames;
+}
+
 PoseSynthesis::PoseSynthesis(const Library& lib, const MeasureParams& measure_params, int characters, double halflife,
-                             bool measure)
+                             bool measure, const FootLockParams& foot_lock)
     : lib_(&lib), J_(lib.motion.skeleton.size()), smooth_(halflife > 0), measure_(measure) {
   const LibraryMotion& mo = lib.motion;
   dt_ = static_cast<float>(1.0 / mo.fps);
@@ -85,6 +98,7 @@ PoseSynthesis::PoseSynthesis(const Library& lib, const MeasureParams& measure_pa
   settle_ = static_cast<float>(10 * halflife);
   eydt_ = std::exp(-y_ * dt_);
   setup_ = make_measure_setup(mo, measure_params);
+  lock_ = make_foot_lock(lib, setup_, foot_lock);
   floor_root_ = detect_floor_root(mo, setup_.offsets);
   if (floor_root_.active) floor_root_.heading_offset = heading_corrections(lib);
   // Joints from joint 0 (exclusive) down to the pelvis (inclusive), top-down.
@@ -99,6 +113,8 @@ PoseSynthesis::PoseSynthesis(const Library& lib, const MeasureParams& measure_pa
     b.off_x.assign(static_cast<size_t>(J_ + 1) * 3, 0);
     b.off_v.assign(static_cast<size_t>(J_ + 1) * 3, 0);
     b.meter = Meter(&setup_);
+    b.unlocked_meter = Meter(&setup_);
+    b.legs.assign(lock_.legs.size(), LegLock{});
   }
 }
 
@@ -109,7 +125,7 @@ std::int32_t PoseSynthesis::played_frame(int k) const { return blend_[static_cas
 std::size_t PoseSynthesis::held_bytes() const {
   std::size_t bytes = 0;
   for (const Blend& b : blend_)
-    bytes += sizeof(Blend) + b.meter.held_bytes() +
+    bytes += sizeof(Blend) + b.meter.held_bytes() + b.unlocked_meter.held_bytes() + b.legs.capacity() * sizeof(LegLock) +
              (b.prev.capacity() + b.prev2.capacity() + b.off_x.capacity() + b.off_v.capacity()) * sizeof(float);
   return bytes;
 }
@@ -120,6 +136,8 @@ void PoseSynthesis::restart() {
     b.active = false;
     b.prev_frame = -2;
     b.meter.reset();
+    b.unlocked_meter.reset();
+    std::fill(b.legs.begin(), b.legs.end(), LegLock{});
   }
 }
 
@@ -285,9 +303,24 @@ inline void PoseSynthesis::remember(Blend& b, const Scratch& s, const Q4& pelvis
   ++b.out_count;
 }
 
+namespace {
+
+// Statistics slot of a segment kind: tile, bridge (in or out), prop patch.
+inline int kind_slot(SegKind k) { return k == SegKind::Tile ? 0 : k == SegKind::Patch ? 2 : 1; }
+
+}  // namespace
+
+inline void PoseSynthesis::lock_output(Blend& b, Scratch& s, int frame, const V3& root, bool have_fk,
+                                       SynthesisStats& stats) const {
+  if (!feet_need_lock(lock_, b.legs, frame)) return;
+  if (!have_fk) world_positions(setup_, root, s.out.data(), s.pos.data(), s.world.data());
+  const int changed = lock_feet(lock_, setup_, b.legs, frame, s.pos.data(), s.world.data(), s.out.data());
+  stats.locked_leg_frames += changed;
+  if (changed && measure_) world_positions(setup_, root, s.out.data(), s.pos.data(), s.world.data());
+}
+
 void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment>& win, int k, std::int64_t t0,
-                                  int frames, float* rot_out, float* root_out, MotionStats& stats,
-                                  MotionStats& prop_stats, std::int64_t* jumps, Scratch& s) {
+                                  int frames, float* rot_out, float* root_out, SynthesisStats& stats, Scratch& s) {
   const int J = J_;
   Blend& b = blend_[static_cast<size_t>(k)];
   size_t wi = 0;
@@ -308,34 +341,38 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
     to_pelvis(s.src.data(), root);
     const bool junction = i == 0;
     const bool jump = !junction && rs.frame != b.prev_frame + 1;
-    if (jump) ++*jumps;
+    if (jump) ++stats.jumps;
     const bool discontinuous = junction || jump;
     if (smooth_ && b.out_count >= 1 && discontinuous) start_offsets(b, s, sp, i, root);
     else if (b.active) decay_offsets(b);
     Q4 pelvis_rot;
     V3 pelvis_pos;
     blend_output(b, s, sp, i, discontinuous, root, pelvis_rot, pelvis_pos);
+    const bool measured_junction = discontinuous && b.out_count >= 1;
+    const int slot = kind_slot(seg.move.kind);
+    MotionStats* const prop_stats = seg.move.kind != SegKind::Tile ? &stats.props : nullptr;
+    if (measure_) world_positions(setup_, root, s.out.data(), s.pos.data(), s.world.data());
+    if (measure_ && lock_.enabled)
+      b.unlocked_meter.push(s.pos.data(), measured_junction, true, stats.unlocked, &stats.unlocked_kind[slot]);
+    // The blending state is the unlocked pose (locking is a layer on top), so
+    // locking off plays exactly as before.
+    remember(b, s, pelvis_rot, pelvis_pos, rs.frame);
+    if (lock_.enabled) lock_output(b, s, rs.frame, root, measure_, stats);
 
     const size_t row = static_cast<size_t>(k) * static_cast<size_t>(frames) + static_cast<size_t>(f);
     if (rot_out) std::copy(s.out.begin(), s.out.end(), rot_out + row * static_cast<size_t>(J) * 4);
     if (root_out) rt::store_v(root, root_out + row * 3);
-    if (measure_) {
-      world_positions(setup_, root, s.out.data(), s.pos.data(), s.world.data());
-      // Frames played in bridges and prop patches are measured apart as well
-      // (the meter's pending acceleration lands in the frame after, either way).
-      b.meter.push(s.pos.data(), discontinuous && b.out_count >= 1, true, stats,
-                   seg.move.kind != SegKind::Tile ? &prop_stats : nullptr);
-    }
-    remember(b, s, pelvis_rot, pelvis_pos, rs.frame);
+    // Frames played in bridges and prop patches are measured apart as well
+    // (the meter's pending acceleration lands in the frame after, either way).
+    if (measure_) b.meter.push(s.pos.data(), measured_junction, true, stats.all, prop_stats, &stats.kind[slot]);
   }
 }
 
 void PoseSynthesis::run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, int k0, int k1,
-                        std::int64_t t0, int frames, float* rotations, float* roots, MotionStats& stats,
-                        MotionStats& prop_stats, std::int64_t* jumps) {
+                        std::int64_t t0, int frames, float* rotations, float* roots, SynthesisStats& stats) {
   Scratch s(J_);
   for (int k = k0; k < k1; ++k)
-    run_character(w, window[static_cast<size_t>(k)], k, t0, frames, rotations, roots, stats, prop_stats, jumps, s);
+    run_character(w, window[static_cast<size_t>(k)], k, t0, frames, rotations, roots, stats, s);
 }
 
 }  // namespace mp

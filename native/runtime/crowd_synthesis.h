@@ -13,32 +13,45 @@
 #include "library/patch.h"
 #include "runtime/crowd_avoidance.h"
 #include "runtime/floor_root.h"
+#include "runtime/foot_lock.h"
 #include "runtime/measure.h"
 #include "runtime/world.h"
 
 namespace mp {
 
+// Motion statistics of one run (merged in character-range order): all
+// frames, frames in bridges and prop patches, per segment kind (0 tile, 1
+// bridge in/out, 2 prop patch), and the same before foot locking (only
+// while it is on).
+struct SynthesisStats {
+  MotionStats all, props, kind[3];
+  MotionStats unlocked, unlocked_kind[3];
+  std::int64_t jumps = 0, locked_leg_frames = 0;
+  void merge(const SynthesisStats& o);
+};
+
 class PoseSynthesis {
  public:
   // `lib` (its motion checked) outlives this; halflife [s, >= 0] of the
-  // decaying offsets, 0 = no smoothing; measure: also the motion statistics.
-  PoseSynthesis(const Library& lib, const MeasureParams& measure_params, int characters, double halflife, bool measure);
+  // decaying offsets, 0 = no smoothing; measure: also the motion statistics;
+  // foot_lock: planted feet held in place (foot_lock.h).
+  PoseSynthesis(const Library& lib, const MeasureParams& measure_params, int characters, double halflife, bool measure,
+                const FootLockParams& foot_lock = FootLockParams{});
   // Blends point at setup(): never copied or moved.
   PoseSynthesis(const PoseSynthesis&) = delete;
   PoseSynthesis& operator=(const PoseSynthesis&) = delete;
   ~PoseSynthesis();
 
   const MeasureSetup& setup() const { return setup_; }
+  const FootLockSetup& foot_lock() const { return lock_; }
 
   // Characters [k0, k1) over frames [t0, t0 + frames): window[k] lists the
   // segments character k played (the first one started at or before t0).
   // rotations: characters x frames x joints x 4, roots: characters x frames
-  // x 3 (either may be null). Statistics go to `stats` (all frames) and
-  // `prop_stats` (frames in bridges and prop patches); jumps counts source
-  // frame jumps inside segments.
+  // x 3 (either may be null). Statistics go to `stats` (jumps counts source
+  // frame jumps inside segments).
   void run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, int k0, int k1, std::int64_t t0,
-           int frames, float* rotations, float* roots, MotionStats& stats, MotionStats& prop_stats,
-           std::int64_t* jumps);
+           int frames, float* rotations, float* roots, SynthesisStats& stats);
   // No synthesis this step: every character restarts its blending.
   void restart();
   // Library motion frame character k played at the last output frame (-2 before any).
@@ -63,8 +76,9 @@ class PoseSynthesis {
   void blend_output(Blend& b, Scratch& s, const SampleSpan& sp, int i, bool discontinuous, rt::V3& root,
                     rt::Q4& pelvis_rot, rt::V3& pelvis_pos) const;
   void run_character(const World& w, const std::vector<CrowdSegment>& win, int k, std::int64_t t0, int frames,
-                     float* rotations, float* roots, MotionStats& stats, MotionStats& prop_stats, std::int64_t* jumps,
-                     Scratch& s);
+                     float* rotations, float* roots, SynthesisStats& stats, Scratch& s);
+  // The planted feet of s.out held (s.pos / s.world: its unlocked FK; redone when a leg moved).
+  void lock_output(Blend& b, Scratch& s, int frame, const rt::V3& root, bool have_fk, SynthesisStats& stats) const;
   void remember(Blend& b, const Scratch& s, const rt::Q4& pelvis_rot, const rt::V3& pelvis_pos, int frame) const;
   float floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous) const;
 
@@ -73,6 +87,7 @@ class PoseSynthesis {
   bool smooth_, measure_;
   float dt_, y_, settle_, eydt_;
   MeasureSetup setup_;
+  FootLockSetup lock_;    // legs and their contacts per library frame
   FloorRoot floor_root_;  // joint 0 follows the character when it is a floor reference
   std::vector<int> chain_;               // joints below joint 0 down to the pelvis (inclusive), top-down
   std::vector<std::uint8_t> on_chain_;

@@ -108,7 +108,12 @@ MeasureSetup make_measure_setup(const LibraryMotion& motion, const MeasureParams
   return m;
 }
 
-void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s, MotionStats* also) {
+void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s, MotionStats* also, MotionStats* also2) {
+  MotionStats* const dst[3] = {&s, also, also2};
+  auto each = [&](auto&& fn) {
+    for (MotionStats* d : dst)
+      if (d) fn(*d);
+  };
   const size_t J = m_->parents.size();
   if (p1_.size() != J) {
     p1_.resize(J);
@@ -117,8 +122,7 @@ void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s
   if (pending_ && have_ >= 2) {
     double a = 0;
     for (int j : m_->body) a = std::max(a, static_cast<double>(rt::length(p[j] - p1_[static_cast<size_t>(j)] * 2.0f + p2_[static_cast<size_t>(j)])));
-    s.accel.add(std::max(a, pending_accel_));
-    if (also) also->accel.add(std::max(a, pending_accel_));
+    each([&](MotionStats& d) { d.accel.add(std::max(a, pending_accel_)); });
   }
   pending_ = false;
   const bool record = junctions_only ? junction : !junction;
@@ -127,8 +131,7 @@ void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s
     const size_t k = static_cast<size_t>(m_->pelvis);
     for (int j : m_->body)
       d = std::max(d, static_cast<double>(rt::length((p[j] - p[k]) - (p1_[static_cast<size_t>(j)] - p1_[k]))));
-    s.step.add(d);
-    if (also) also->step.add(d);
+    each([&](MotionStats& o) { o.step.add(d); });
     if (have_ >= 2) {
       double a = 0;
       for (int j : m_->body) a = std::max(a, static_cast<double>(rt::length(p[j] - p1_[static_cast<size_t>(j)] * 2.0f + p2_[static_cast<size_t>(j)])));
@@ -136,8 +139,7 @@ void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s
         pending_ = true;
         pending_accel_ = a;
       } else {
-        s.accel.add(a);
-        if (also) also->accel.add(a);
+        each([&](MotionStats& o) { o.accel.add(a); });
       }
     }
   }
@@ -146,14 +148,11 @@ void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s
       const int j = m_->feet[f];
       const V3 d = p[j] - p1_[static_cast<size_t>(j)];
       const double speed = std::sqrt(static_cast<double>(d.x * d.x + d.y * d.y)) * m_->fps;
-      if (p[j].z < m_->foot_floor[f] + m_->params.contact_height && speed < m_->params.contact_speed) {
-        s.slide.add(speed);
-        ++s.contact_frames;
-        if (also) {
-          also->slide.add(speed);
-          ++also->contact_frames;
-        }
-      }
+      if (p[j].z < m_->foot_floor[f] + m_->params.contact_height && speed < m_->params.contact_speed)
+        each([&](MotionStats& o) {
+          o.slide.add(speed);
+          ++o.contact_frames;
+        });
     }
   }
   std::swap(p2_, p1_);

@@ -77,8 +77,10 @@ class Meter {
   void reset() { have_ = 0; pending_ = false; }
   // `junction` = this frame starts a connection or follows a jump; the
   // output records step/accel only there, the source everywhere except there.
-  // `also` (may be null) receives the same samples (e.g. prop frames apart).
-  void push(const rt::V3* positions, bool junction, bool junctions_only, MotionStats& stats, MotionStats* also = nullptr);
+  // `also` and `also2` (may be null) receive the same samples (e.g. prop
+  // frames apart, frames per segment kind).
+  void push(const rt::V3* positions, bool junction, bool junctions_only, MotionStats& stats, MotionStats* also = nullptr,
+            MotionStats* also2 = nullptr);
   std::vector<rt::V3>& buffer() { return cur_; }
   // Heap memory the frames kept take (for Crowd::bytes_per_character).
   std::size_t held_bytes() const { return (p1_.capacity() + p2_.capacity() + cur_.capacity()) * sizeof(rt::V3); }

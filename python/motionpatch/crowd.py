@@ -152,6 +152,9 @@ class Crowd:
     spawn_cells: list of (i, j); character k starts in spawn_cells[k % len].
     blend_halflife: [s] half-life of the offset that smooths junctions and
       jumps (0 = no smoothing). measure: junction/foot-sliding statistics.
+    foot_lock: hold each planted foot at its world position during the
+      played frames' contacts by two-bone leg IK (default on; False plays the
+      blended motion unchanged). foot_lock_release: [s] fade back after a contact.
     threads: synthesis threads (planning is sequential).
     stay_seconds: [s] in a seat/box patch a character picks the connection
       whose duration is closest to this x a random factor in [0.5, 1.5)
@@ -170,7 +173,7 @@ class Crowd:
                  measure: bool = True, threads: int = 1, goal_detour: int = 1, avoid_stride: int = 2,
                  encounter_radius: Optional[float] = None, contact_height: float = 0.03, contact_speed: float = 1.0,
                  stay_seconds: float = 3.0, prop_attraction: int = 4, connect: Optional[dict] = None,
-                 connect_cache=None):
+                 connect_cache=None, foot_lock: bool = True, foot_lock_release: float = 0.15):
         if not isinstance(layout, Layout):
             raise MotionPatchError("layout must be a motionpatch.Layout")
         if behaviour not in BEHAVIOURS:
@@ -188,6 +191,7 @@ class Crowd:
                                              (contact_speed, "contact_speed")))
         if encounter_radius is not None:
             encounter_radius = finite_number(encounter_radius, "encounter_radius")
+        foot_lock_release = finite_number(foot_lock_release, "foot_lock_release")
         self.library = library
         self.layout = layout
         patches = layout.resolve_tiles(library)
@@ -219,7 +223,8 @@ class Crowd:
             goal_cell=goal_cell, spawn_cells=spawn, goal_detour=int(goal_detour), avoid_stride=int(avoid_stride),
             blend_halflife=float(blend_halflife), measure=bool(measure), threads=int(threads),
             contact_height=float(contact_height), contact_speed=float(contact_speed),
-            stay_seconds=float(stay_seconds), prop_attraction=int(prop_attraction))
+            stay_seconds=float(stay_seconds), prop_attraction=int(prop_attraction), foot_lock=bool(foot_lock),
+            foot_lock_release=float(foot_lock_release))
         motion = library.motion
         self.fps = float(motion.fps)
         self.joint_names = list(motion.joint_names)

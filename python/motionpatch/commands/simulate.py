@@ -30,6 +30,10 @@ def register(sub) -> None:
     p.add_argument("--goal", type=integer(0, (1 << 31) - 1), nargs=2, metavar=("I", "J"), help="goal cell for --behaviour goal")
     p.add_argument("--avoidance-radius", type=number(0), default=0.4, help="metres; 0 = off (default 0.4)")
     p.add_argument("--blend-halflife", type=number(0), default=0.07, help="seconds; 0 = no smoothing (default 0.07)")
+    p.add_argument("--no-foot-lock", dest="foot_lock", action="store_false",
+                   help="do not hold planted feet in place (default: held by leg IK)")
+    p.add_argument("--foot-lock-release", type=number(0, 10), default=0.15,
+                   help="seconds a released foot takes to rejoin the blended motion (default 0.15)")
     p.add_argument("--threads", type=integer(1, MAX_THREADS), default=1)
     p.add_argument("--origin", type=number(), nargs=2, default=None, metavar=("X0", "Y0"),
                    help="origin of an image layout [m] (JSON layouts carry their own)")
@@ -113,7 +117,8 @@ def run(args) -> int:
     crowd = Crowd(library, layout, characters=args.characters, seed=args.seed,
                   avoidance_radius=args.avoidance_radius, behaviour=args.behaviour,
                   goal=tuple(args.goal) if args.goal else None, blend_halflife=args.blend_halflife,
-                  threads=args.threads, stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect))
+                  threads=args.threads, stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect),
+                  foot_lock=args.foot_lock, foot_lock_release=args.foot_lock_release)
     # Props no one can reach: said before the run (stderr, and in --json).
     unjoined = unreachable(crowd.prop_stats())
     warnings = [unreachable_message(u) for u in unjoined]
