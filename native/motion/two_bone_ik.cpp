@@ -6,7 +6,7 @@
 namespace mp {
 
 void two_bone_ik(const Vec3& root, const Vec3& mid, const Vec3& end, const Vec3& goal, const Vec3& fallback_axis,
-                 Quat* d_upper, Quat* d_lower) {
+                 Quat* d_upper, Quat* d_lower, bool given_axis) {
   const Vec3 u = root - mid, v = end - mid;
   const double a = u.norm(), b = v.norm();
   *d_upper = Quat::Identity();
@@ -15,7 +15,7 @@ void two_bone_ik(const Vec3& root, const Vec3& mid, const Vec3& end, const Vec3&
   const double lo = std::abs(a - b) + 1e-6 * (a + b), hi = (a + b) * (1.0 - 1e-6);
   const double d = std::clamp((goal - root).norm(), lo, hi);
   // Knee: change the interior angle so that |end - root| = d.
-  Vec3 axis = u.cross(v);
+  Vec3 axis = given_axis ? fallback_axis : u.cross(v);
   if (axis.norm() < 1e-6 * a * b) axis = fallback_axis;
   if (axis.norm() < 1e-12) return;
   axis.normalize();

@@ -41,7 +41,7 @@ std::vector<Leg> find_legs(const MeasureSetup& m) {
       const float len = rt::length(m.offsets[static_cast<size_t>(ankle)]) + rt::length(m.offsets[static_cast<size_t>(knee)]);
       if (len > longest) {
         longest = len;
-        best = Leg{hip, knee, ankle, len, {1, 0, 0}};
+        best = Leg{hip, knee, ankle, ankle == foot ? -1 : foot, len, {1, 0, 0}};
       }
     }
     if (best.ankle < 0 || longest <= 0) continue;
@@ -155,6 +155,31 @@ void detect_contacts(FootLockSetup& fl, const std::vector<V3>& local, const std:
 
 inline float smooth(float w) { return w * w * (3 - 2 * w); }
 
+inline float wrap(float a) { return std::remainder(a, 6.28318530718f); }
+
+// Heading of the ankle -> toe direction; false when the foot points (nearly) straight down or up.
+inline bool toe_heading(const Leg& g, const V3* pos, float& yaw) {
+  if (g.toe < 0) return false;
+  const V3 d = pos[static_cast<size_t>(g.toe)] - pos[static_cast<size_t>(g.ankle)];
+  if (d.x * d.x + d.y * d.y < 1e-6f * rt::dot(d, d)) return false;
+  yaw = std::atan2(d.y, d.x);
+  return true;
+}
+
+// A goal beyond kSoftReach of the leg's length (and beyond where the
+// unlocked pose has the ankle) is drawn in softly, so the leg never locks
+// straight: near full extension the knee moves fast for a small change of
+// reach, and would pop when the lock lets go.
+constexpr float kSoftReach = 0.985f;
+
+V3 soft_goal(const Leg& g, V3 hip, V3 free, V3 goal) {
+  const float d = rt::length(goal - hip), d_free = rt::length(free - hip), start = kSoftReach * g.length;
+  if (d <= d_free || d <= start || d <= 0) return goal;
+  const float span = (1 - kSoftReach) * g.length;
+  const float soft = start + span * (1 - std::exp(-(d - start) / span));
+  return hip + (goal - hip) * (std::max(d_free, soft) / d);
+}
+
 }  // namespace
 
 FootLockSetup make_foot_lock(const Library& lib, const MeasureSetup& m, const FootLockParams& p) {
@@ -180,16 +205,26 @@ bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int
 
 namespace {
 
-// The leg's IK towards `goal`: hip and knee turned, the ankle's world rotation kept.
-void solve_leg(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* world, V3 goal, float* rotations) {
+// The leg's IK towards `goal`: hip and knee turned, the ankle's world
+// rotation kept but for a turn `turn` about the vertical (the foot's held heading).
+void solve_leg(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* world, V3 goal, float turn,
+               float* rotations) {
   const size_t h = static_cast<size_t>(g.hip), k = static_cast<size_t>(g.knee), a = static_cast<size_t>(g.ankle);
-  Quat du, dl;
-  two_bone_ik(to_d(pos[h]), to_d(pos[k]), to_d(pos[a]), to_d(goal), to_d(rt::rotate(world[h], g.hinge)), &du, &dl);
+  // First about the leg's own knee axis (a near-straight leg's plane is
+  // noise), then once more in the plane that gave, which lands exactly.
+  const Vec3 hip = to_d(pos[h]), knee = to_d(pos[k]), ankle = to_d(pos[a]);
+  const Vec3 target = to_d(soft_goal(g, pos[h], pos[a], goal));
+  const Vec3 hinge = to_d(rt::rotate(world[h], g.hinge));
+  Quat du1, dl1, du2, dl2;
+  two_bone_ik(hip, knee, ankle, target, hinge, &du1, &dl1, true);
+  const Vec3 knee1 = hip + du1 * (knee - hip), ankle1 = knee1 + dl1 * (ankle - knee);
+  two_bone_ik(hip, knee1, ankle1, target, du1 * hinge, &du2, &dl2);
+  const Quat du = du2 * du1, dl = dl2 * dl1;
   const Quat rh = (du * to_d(world[h])).normalized(), rk = (dl * to_d(world[k])).normalized();
   const int parent = m.parents[h];
   const Quat rp = parent >= 0 ? to_d(world[static_cast<size_t>(parent)]) : Quat::Identity();
   const Quat local[3] = {(rp.conjugate() * rh).normalized(), (rh.conjugate() * rk).normalized(),
-                         (rk.conjugate() * to_d(world[a])).normalized()};
+                         (rk.conjugate() * to_d(rt::mul(rt::yaw_q(turn), world[a]))).normalized()};
   const size_t joints[3] = {h, k, a};
   for (int i = 0; i < 3; ++i) {
     float* q = rotations + 4 * joints[i];
@@ -208,6 +243,8 @@ int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLoc
     const Leg& g = fl.legs[l];
     LegLock& s = st[l];
     const V3 free = pos[static_cast<size_t>(g.ankle)];
+    float heading = 0;
+    const bool has_heading = toe_heading(g, pos, heading);
     const bool planted = fl.planted(frame, l);
     if (!planted) s.wait = 0;
     if (s.held && (!planted || rt::length(s.lock - free) > fl.max_drift * g.length)) {
@@ -216,12 +253,14 @@ int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLoc
     } else if (!s.held && planted && !s.wait) {
       // Lock where the ankle is shown now (a fading release included), so nothing jumps.
       s.lock = s.weight > 0 ? free + (s.lock - free) * smooth(s.weight) : free;
+      s.yaw = s.weight > 0 ? heading + wrap(s.yaw - heading) * smooth(s.weight) : heading;
       s.held = 1;
       s.weight = 1;
     }
     if (!s.held) s.weight = std::max(0.0f, s.weight - fl.release_step);
     if (s.weight <= 0) continue;
-    solve_leg(g, m, pos, world, free + (s.lock - free) * smooth(s.weight), rotations);
+    const float w = smooth(s.weight);
+    solve_leg(g, m, pos, world, free + (s.lock - free) * w, has_heading ? wrap(s.yaw - heading) * w : 0.0f, rotations);
     ++changed;
   }
   return changed;

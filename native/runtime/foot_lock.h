@@ -28,6 +28,7 @@ struct FootLockParams {
 // One leg: hip (thigh joint), knee (shin joint), ankle (the locked joint).
 struct Leg {
   int hip = -1, knee = -1, ankle = -1;
+  int toe = -1;            // the foot joint below the ankle (its heading is held too), -1 = none
   float length = 0;        // thigh + shin [m]
   rt::V3 hinge{1, 0, 0};   // knee axis in the hip joint's frame (IK fallback for a straight leg)
 };
@@ -52,6 +53,7 @@ FootLockSetup make_foot_lock(const Library& lib, const MeasureSetup& m, const Fo
 // Per character and leg.
 struct LegLock {
   rt::V3 lock;             // world position the ankle is held at
+  float yaw = 0;           // world heading of the ankle -> toe direction held
   float weight = 0;        // 1 = held, fading to 0 after release
   std::uint8_t held = 0;   // locked in the current contact
   std::uint8_t wait = 0;   // released by drift: no new lock until this contact ends
