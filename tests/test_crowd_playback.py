@@ -31,7 +31,8 @@ def same_rotation(a, b):
 @pytest.mark.parametrize("which", ["synthetic", "walk"])
 def test_played_frames_are_the_library_frames_shown(which, synthetic_lib, request):
     lib = synthetic_lib if which == "synthetic" else request.getfixturevalue("walk_tile_library")
-    crowd = mp.Crowd(lib, mp.Layout.grid(5, 4, "walkable"), characters=6, seed=2, blend_halflife=0)
+    crowd = mp.Crowd(lib, mp.Layout.grid(5, 4, "walkable"), characters=6, seed=2, blend_halflife=0,
+                     foot_lock=False)  # locking rewrites the legs
     assert np.all(played_frames(crowd) == -2)  # nothing played yet
     result, played = simulate_played(crowd, 6.0)
     assert played.shape == result.rotations.shape[:2] and played.dtype == np.int32
@@ -57,9 +58,11 @@ def test_simulate_played_is_simulate(walk_tile_library):
               "bytes_per_character"}
     assert {k: v for k, v in ref.stats.items() if k not in timing} == \
         {k: v for k, v in result.stats.items() if k not in timing}
-    # With smoothing on, frames away from junctions still show their library frame.
+    # With smoothing on, frames away from junctions still show their library
+    # frame (but for the legs the foot lock holds: tests/test_crowd_foot_lock.py).
     lib_rot = np.asarray(walk_tile_library.motion.rotations)
-    body = body_joints(walk_tile_library)
+    legs = {j for leg in mp.Crowd(walk_tile_library, layout, characters=1)._core.foot_contacts()["legs"] for j in leg}
+    body = [j for j in body_joints(walk_tile_library) if j not in legs]
     dots = same_rotation(result.rotations[:, :, body], lib_rot[played][:, :, body]).min(axis=-1)
     assert np.mean(dots > 1 - 1e-6) > 0.3
 

@@ -48,7 +48,8 @@ def pelvis_pose(rot0, pos0, rotations, offsets, chain):
 
 
 def check_contract(lib, result, layout, cell_size):
-    """Unsmoothed output (blend_halflife=0) must be the library motion placed
+    """Unsmoothed output (blend_halflife=0, foot locking off: it rewrites the
+    legs, tests/test_crowd_foot_lock.py) must be the library motion placed
     by a tile instance and a root sample: local joints equal some library
     frame exactly (a floor-reference root's first chain joint excepted: it
     takes up joint 0's turn, docs/runtime.md), the pelvis differs from that
@@ -93,7 +94,7 @@ def check_contract(lib, result, layout, cell_size):
 
 def test_output_contract_synthetic(synthetic_lib):
     layout = mp.Layout.grid(5, 4, origin=(2.0, -1.0))
-    crowd = mp.Crowd(synthetic_lib, layout, characters=6, seed=3, blend_halflife=0.0)
+    crowd = mp.Crowd(synthetic_lib, layout, characters=6, seed=3, blend_halflife=0.0, foot_lock=False)
     res = crowd.simulate(5.0)
     assert res.rotations.shape == (6, 150, 10, 4)
     assert res.fps == 30.0 and res.joint_names[0] == "root" and list(res.parents[:3]) == [-1, 0, 1]
@@ -108,7 +109,7 @@ def test_output_contract_synthetic(synthetic_lib):
 
 def test_output_contract_real_tile(walk_tile_library):
     layout = mp.Layout.grid(6, 6)
-    crowd = mp.Crowd(walk_tile_library, layout, characters=5, seed=2, blend_halflife=0.0)
+    crowd = mp.Crowd(walk_tile_library, layout, characters=5, seed=2, blend_halflife=0.0, foot_lock=False)
     check_contract(walk_tile_library, crowd.simulate(4.0), layout, walk_tile_library.patch(0).size[0])
 
 

@@ -1,0 +1,205 @@
+"""Foot contact locking in the crowd's output (native/runtime/foot_lock.h,
+docs/runtime.md "Foot locking"), checked by an independent NumPy forward
+kinematics of the poses on the walking tile built from Bandai Namco:
+planted ankles stay put, bones keep their lengths, nothing but the legs
+changes, no knee pops (joint steps within 1.5x the source's), deterministic
+per seed, and the motion statistics per segment kind before and after."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import motionpatch as mp
+from crowd_fixtures import walk_tile_library  # noqa: F401  (fixture)
+from motionpatch.crowd_playback import simulate_played
+
+
+def quat_mul(a, b):
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], -1)
+
+
+def quat_rotate(q, v):
+    u, w = q[..., 1:], q[..., :1]
+    t = 2 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def world_positions(rotations, roots, parents, offsets):
+    """(..., J, 3) world joint positions: joint 0's rotation is world, the others local."""
+    rot = rotations.astype(np.float64)
+    world = np.empty_like(rot)
+    pos = np.empty(rot.shape[:-1] + (3,))
+    world[..., 0, :], pos[..., 0, :] = rot[..., 0, :], roots
+    for j in range(1, rot.shape[-2]):
+        p = parents[j]
+        world[..., j, :] = quat_mul(world[..., p, :], rot[..., j, :])
+        pos[..., j, :] = pos[..., p, :] + quat_rotate(world[..., p, :], np.broadcast_to(offsets[j], pos[..., p, :].shape))
+    return pos
+
+
+def body_joints(lib):
+    parents, pelvis = list(lib.motion.parents), lib.motion.skeleton.pelvis
+    inside = [False] * len(parents)
+    for j in range(len(parents)):
+        inside[j] = j == pelvis or (parents[j] >= 0 and inside[parents[j]])
+    return [j for j in range(len(parents)) if inside[j]]
+
+
+def source_max_step(lib):
+    """Largest frame-to-frame change of a body joint relative to the pelvis
+    over the library motion as its connections play it (consecutive capture
+    frames only): the yardstick for pops."""
+    m = lib.motion
+    parents, offsets = np.asarray(m.parents), np.asarray(m.skeleton.offsets, np.float64)
+    local = world_positions(np.asarray(m.rotations), np.asarray(m.root_offsets), parents, offsets)
+    pel, body = m.skeleton.pelvis, body_joints(lib)
+    rel = (local - local[:, pel:pel + 1])[:, body]
+    best = 0.0
+    for patch in lib.patches:
+        samples = np.asarray(patch.samples)
+        for c in np.asarray(patch.connections):
+            s = samples[c["first_sample"]:c["first_sample"] + c["sample_count"]]
+            f = s["frame"].astype(np.int64)
+            ok = np.nonzero(f[1:] == f[:-1] + 1)[0]
+            if len(ok) == 0:
+                continue
+            yaw = s["yaw"].astype(np.float64)
+            q = np.stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], -1)[:, None, :]
+            r = quat_rotate(q, rel[f])
+            best = max(best, float(np.linalg.norm(r[ok + 1] - r[ok], axis=-1).max()))
+    return best
+
+
+def contact_runs(flags):
+    """[first, last] of each run of 1s."""
+    runs, t, n = [], 0, len(flags)
+    while t < n:
+        if not flags[t]:
+            t += 1
+            continue
+        e = t
+        while e + 1 < n and flags[e + 1]:
+            e += 1
+        runs.append((t, e))
+        t = e + 1
+    return runs
+
+
+@pytest.fixture(scope="module")
+def runs(walk_tile_library):
+    lib, layout = walk_tile_library, mp.Layout.grid(6, 6)
+    out = {}
+    for lock in (True, False):
+        crowd = mp.Crowd(lib, layout, characters=24, seed=11, foot_lock=lock)
+        result, played = simulate_played(crowd, 8.0)
+        pos = world_positions(result.rotations, result.root_positions, crowd.parents,
+                              np.asarray(crowd.offsets, np.float64))
+        out[lock] = dict(crowd=crowd, result=result, played=played, pos=pos, feet=crowd._core.foot_contacts())
+    return out
+
+
+def test_legs_found_and_contacts_plausible(runs, walk_tile_library):
+    crowd, feet = runs[True]["crowd"], runs[True]["feet"]
+    names = [tuple(crowd.joint_names[j] for j in leg) for leg in feet["legs"]]
+    assert sorted(names) == [("UpperLeg_L", "LowerLeg_L", "Foot_L"), ("UpperLeg_R", "LowerLeg_R", "Foot_R")]
+    contact = feet["contact"]
+    assert contact.shape == (walk_tile_library.motion.frame_count, 2)
+    # Walking: each foot is planted for roughly 30-70 % of the time, and the
+    # two are not planted on the same frames only.
+    assert np.all((contact.mean(0) > 0.3) & (contact.mean(0) < 0.7)), contact.mean(0)
+    assert (contact[:, 0] != contact[:, 1]).mean() > 0.2
+
+
+def test_planted_ankles_stay_put(runs):
+    on, off = runs[True], runs[False]
+    offsets = np.asarray(on["crowd"].offsets, np.float64)
+    moved, moved_off, reachable = [], [], []
+    for leg, (hip, knee, ankle) in enumerate(on["feet"]["legs"]):
+        length = np.linalg.norm(offsets[knee]) + np.linalg.norm(offsets[ankle])
+        for k in range(on["played"].shape[0]):
+            flags = on["feet"]["contact"][on["played"][k], leg]
+            for a, b in contact_runs(flags):
+                p, q = on["pos"][k, a:b + 1, ankle], off["pos"][k, a:b + 1, ankle]
+                moved.append(np.linalg.norm(p - p[0], axis=-1).max())
+                moved_off.append(np.linalg.norm(q - q[0], axis=-1).max())
+                # Held wherever the lock is in reach: no farther from the hip than
+                # 98.5 % of the leg or than the unlocked ankle (beyond, the goal is
+                # drawn in so the knee never locks straight; docs/runtime.md).
+                hips = off["pos"][k, a:b + 1, hip]
+                reach = np.linalg.norm(p[0] - hips, axis=-1)
+                free = np.linalg.norm(q - hips, axis=-1)
+                reachable.append(bool(np.all(reach <= np.maximum(0.985 * length, free) + 1e-4)))
+    moved, moved_off, reachable = map(np.asarray, (moved, moved_off, reachable))
+    assert len(moved) > 200 and reachable.mean() > 0.5, reachable.mean()
+    assert moved[reachable].max() < 0.001, np.sort(moved[reachable])[-5:]  # held wherever the leg can reach
+    assert (moved < 0.01).mean() > 0.85                                     # < 1 cm in nearly all contacts
+    assert np.median(moved) < 0.003 and np.percentile(moved, 90) < 0.012
+    assert np.mean(moved) < 0.2 * np.mean(moved_off)                       # unlocked feet skate several cm
+
+
+def test_ik_keeps_bone_lengths_and_changes_only_the_legs(runs):
+    on, off = runs[True], runs[False]
+    crowd = on["crowd"]
+    offsets, parents = np.asarray(crowd.offsets, np.float64), crowd.parents
+    pos = on["pos"]
+    for j in range(1, len(parents)):
+        length = np.linalg.norm(pos[..., j, :] - pos[..., parents[j], :], axis=-1)
+        assert np.abs(length - np.linalg.norm(offsets[j])).max() < 1e-5, crowd.joint_names[j]
+    legs = sorted({j for leg in on["feet"]["legs"] for j in leg})
+    others = [j for j in range(len(parents)) if j not in legs]
+    a, b = on["result"], off["result"]
+    assert np.array_equal(a.root_positions, b.root_positions)
+    assert np.array_equal(a.rotations[:, :, others], b.rotations[:, :, others])
+    assert not np.array_equal(a.rotations[:, :, legs], b.rotations[:, :, legs])
+
+
+def test_no_knee_pops(runs, walk_tile_library):
+    on, off = runs[True], runs[False]
+    pel, body = walk_tile_library.motion.skeleton.pelvis, body_joints(walk_tile_library)
+
+    def max_step(pos):
+        rel = (pos - pos[..., pel:pel + 1, :])[..., body, :]
+        return float(np.linalg.norm(np.diff(rel, axis=1), axis=-1).max())
+
+    source = source_max_step(walk_tile_library)
+    assert max_step(on["pos"]) <= 1.5 * source, (max_step(on["pos"]), max_step(off["pos"]), source)
+    # knees keep bending forward: the knee's side of the hip-ankle line never flips while a foot is locked
+    for hip, knee, ankle in on["feet"]["legs"]:
+        p = on["pos"]
+        bend_on = np.cross(p[..., knee, :] - p[..., hip, :], p[..., ankle, :] - p[..., knee, :])
+        q = off["pos"]
+        bend_off = np.cross(q[..., knee, :] - q[..., hip, :], q[..., ankle, :] - q[..., knee, :])
+        bent = np.linalg.norm(bend_off, axis=-1) > 0.05 * np.linalg.norm(bend_off, axis=-1).max()
+        same_side = np.sum(bend_on * bend_off, axis=-1) > 0
+        assert same_side[bent].mean() > 0.999
+
+
+def test_deterministic_per_seed_and_thread_count(walk_tile_library):
+    layout = mp.Layout.grid(5, 5)
+
+    def run(seed, threads=1):
+        return mp.Crowd(walk_tile_library, layout, characters=8, seed=seed, threads=threads).simulate(5.0)
+
+    a, b, c, d = run(3), run(3), run(3, threads=2), run(4)
+    assert a.rotations.tobytes() == b.rotations.tobytes() == c.rotations.tobytes()
+    assert a.stats["motion"] == c.stats["motion"]
+    assert a.rotations.tobytes() != d.rotations.tobytes()
+
+
+def test_statistics_per_kind_before_and_after_locking(runs):
+    on = runs[True]["result"].stats["motion"]
+    off = runs[False]["result"].stats["motion"]
+    assert on["foot_lock"] is True and off["foot_lock"] is False
+    assert on["locked_leg_frames"] > 0 and off["locked_leg_frames"] == 0
+    for kind in ("tiles", "bridges", "patches", "all"):
+        assert off["kinds"][kind]["unlocked"] is None
+    tiles = on["kinds"]["tiles"]
+    # before locking is exactly the unlocked crowd's output (the same poses, measured alike)
+    assert tiles["unlocked"] == off["kinds"]["tiles"]["output"]
+    assert on["kinds"]["all"]["output"]["foot_sliding"] == on["foot_sliding"]
+    assert tiles["output"]["foot_sliding"]["mean"] < 0.85 * tiles["unlocked"]["foot_sliding"]["mean"]
+    assert on["kinds"]["bridges"]["output"]["contact_frames"] == 0  # no props on this layout
+    assert on["foot_sliding_ratio"] < off["foot_sliding_ratio"]
