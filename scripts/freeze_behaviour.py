@@ -2,7 +2,8 @@
 """Fingerprints of what the project produces from the embedded sample, so a
 change meant to keep behaviour (a refactor) can prove it did: the walk-tile
 library's bytes, a prop patch library's bytes, and the poses of a crowd on
-each, for fixed seeds, all through the CLI at its defaults.
+each, for fixed seeds, all through the CLI at its defaults (and each crowd
+again with --no-foot-lock: locking off must play as before it existed).
 
   python scripts/freeze_behaviour.py            # print the fingerprints
   python scripts/freeze_behaviour.py --write    # store them in tests/data/
@@ -79,6 +80,17 @@ def crowd_digest(npz: Path) -> str:
         return h.hexdigest()
 
 
+def crowd_digests(library: Path, layout: Path, work: Path) -> tuple:
+    """The crowd's fingerprint at the defaults and with foot locking off."""
+    found = []
+    for extra in ((), ("--no-foot-lock",)):
+        crowd = work / "crowd.npz"
+        cli("simulate", "--library", str(library), "--layout", str(layout), "--characters", "24",
+            "--seconds", "8", "--seed", "11", "--out", str(crowd), *extra)
+        found.append(crowd_digest(crowd))
+    return tuple(found)
+
+
 def write_layout(path: Path, props: list) -> None:
     path.write_text(json.dumps({"rows": ["......"] * 6, "props": props}))
 
@@ -90,10 +102,8 @@ def fingerprints(work: Path) -> dict:
     cli("build-tile", *walks, "--out", str(tile), "--quiet")
     layout = work / "layout.json"
     write_layout(layout, [])
-    crowd = work / "crowd.npz"
-    cli("simulate", "--library", str(tile), "--layout", str(layout), "--characters", "24",
-        "--seconds", "8", "--seed", "11", "--out", str(crowd))
-    out = {"tile_library": library_digest(tile), "tile_crowd": crowd_digest(crowd)}
+    locked, unlocked = crowd_digests(tile, layout, work)
+    out = {"tile_library": library_digest(tile), "tile_crowd": locked, "tile_crowd_unlocked": unlocked}
 
     props_lib = work / "props.mpl"
     props_lib.write_bytes(tile.read_bytes())
@@ -101,10 +111,8 @@ def fingerprints(work: Path) -> dict:
     options = next(line for line in said.splitlines() if line.strip().startswith("options:")).split()[1:]
     cli("build-patch", str(BOX_TAKE), "--kind", "box", *options, "--name", "climb_box", "--out", str(props_lib))
     write_layout(layout, [{"name": "climb", "patch": "climb_box", "x": 4.8, "y": 4.8, "yaw": 0.0}])
-    cli("simulate", "--library", str(props_lib), "--layout", str(layout), "--characters", "24",
-        "--seconds", "8", "--seed", "11", "--out", str(crowd))
     out["prop_library"] = library_digest(props_lib)
-    out["prop_crowd"] = crowd_digest(crowd)
+    out["prop_crowd"], out["prop_crowd_unlocked"] = crowd_digests(props_lib, layout, work)
     return out
 
 
