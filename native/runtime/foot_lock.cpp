@@ -13,12 +13,11 @@ using rt::V3;
 
 namespace {
 
-inline Vec3 to_d(V3 v) { return {v.x, v.y, v.z}; }
-inline V3 to_f(const Vec3& v) { return {static_cast<float>(v.x()), static_cast<float>(v.y()), static_cast<float>(v.z())}; }
-inline Quat to_d(Q4 q) { return Quat(q.w, q.x, q.y, q.z); }
-inline Q4 to_f(const Quat& q) {
-  return {static_cast<float>(q.w()), static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())};
-}
+using Vec3f = Eigen::Vector3f;
+using Quatf = Eigen::Quaternionf;
+inline Vec3f to_e(V3 v) { return {v.x, v.y, v.z}; }
+inline Quatf to_e(Q4 q) { return Quatf(q.w, q.x, q.y, q.z); }
+inline Q4 to_f(const Quatf& q) { return {q.w(), q.x(), q.y(), q.z()}; }
 inline V3 cross(V3 a, V3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
 
 // Per foot: the joints from below the pelvis down to it; the leg is the
@@ -191,10 +190,30 @@ FootLockSetup make_foot_lock(const Library& lib, const MeasureSetup& m, const Fo
   const std::vector<V3> local = local_ankles(mo, m, fl.legs);
   const std::vector<float> speed = ankle_speeds(lib, local, fl.legs.size());
   detect_contacts(fl, local, speed, mo.frame_count(), mo.fps, p);
+  std::vector<std::uint8_t> on_path(m.parents.size(), 0);
+  for (const Leg& g : fl.legs)
+    for (int j = g.toe >= 0 ? g.toe : g.ankle; j >= 0; j = m.parents[static_cast<size_t>(j)]) on_path[static_cast<size_t>(j)] = 1;
+  for (size_t j = 0; j < on_path.size(); ++j)
+    if (on_path[j]) fl.fk_joints.push_back(static_cast<int>(j));  // joints are stored parents first
   fl.release_step = p.release > 0 ? static_cast<float>(1.0 / (p.release * mo.fps)) : 1.0f;
   fl.max_drift = static_cast<float>(p.max_drift);
   fl.enabled = true;
   return fl;
+}
+
+void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, V3 root_pos, const float* rotations, V3* pos,
+                   Q4* world) {
+  for (int j : fl.fk_joints) {
+    const size_t u = static_cast<size_t>(j);
+    if (j == 0) {
+      world[0] = rt::load_q(rotations);
+      pos[0] = root_pos;
+      continue;
+    }
+    const size_t p = static_cast<size_t>(m.parents[u]);
+    world[u] = rt::mul(world[p], rt::load_q(rotations + 4 * u));
+    pos[u] = pos[p] + rt::rotate(world[p], m.offsets[u]);
+  }
 }
 
 bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int frame) {
@@ -212,19 +231,23 @@ void solve_leg(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* wor
   const size_t h = static_cast<size_t>(g.hip), k = static_cast<size_t>(g.knee), a = static_cast<size_t>(g.ankle);
   // First about the leg's own knee axis (a near-straight leg's plane is
   // noise), then once more in the plane that gave, which lands exactly.
-  const Vec3 hip = to_d(pos[h]), knee = to_d(pos[k]), ankle = to_d(pos[a]);
-  const Vec3 target = to_d(soft_goal(g, pos[h], pos[a], goal));
-  const Vec3 hinge = to_d(rt::rotate(world[h], g.hinge));
-  Quat du1, dl1, du2, dl2;
-  two_bone_ik(hip, knee, ankle, target, hinge, &du1, &dl1, true);
-  const Vec3 knee1 = hip + du1 * (knee - hip), ankle1 = knee1 + dl1 * (ankle - knee);
-  two_bone_ik(hip, knee1, ankle1, target, du1 * hinge, &du2, &dl2);
-  const Quat du = du2 * du1, dl = dl2 * dl1;
-  const Quat rh = (du * to_d(world[h])).normalized(), rk = (dl * to_d(world[k])).normalized();
+  const Vec3f hip = to_e(pos[h]), knee = to_e(pos[k]), ankle = to_e(pos[a]);
+  const Vec3f target = to_e(soft_goal(g, pos[h], pos[a], goal));
+  const Vec3f hinge = to_e(rt::rotate(world[h], g.hinge));
+  Quatf du1, dl1, du2, dl2;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
+  two_bone_ik_t<float>(hip, knee, ankle, target, hinge, &du1, &dl1, true);
+  const Vec3f knee1 = hip + du1 * (knee - hip), ankle1 = knee1 + dl1 * (ankle - knee);
+  Quatf du = du1, dl = dl1;
+  if ((ankle1 - target).squaredNorm() > 1e-8f) {  // more than 0.1 mm off: the knee plane was not the hinge's
+    two_bone_ik_t<float>(hip, knee1, ankle1, target, du1 * hinge, &du2, &dl2);
+    du = du2 * du1;
+    dl = dl2 * dl1;
+  }
+  const Quatf rh = (du * to_e(world[h])).normalized(), rk = (dl * to_e(world[k])).normalized();
   const int parent = m.parents[h];
-  const Quat rp = parent >= 0 ? to_d(world[static_cast<size_t>(parent)]) : Quat::Identity();
-  const Quat local[3] = {(rp.conjugate() * rh).normalized(), (rh.conjugate() * rk).normalized(),
-                         (rk.conjugate() * to_d(rt::mul(rt::yaw_q(turn), world[a]))).normalized()};
+  const Quatf rp = parent >= 0 ? to_e(world[static_cast<size_t>(parent)]) : Quatf::Identity();
+  const Quatf local[3] = {(rp.conjugate() * rh).normalized(), (rh.conjugate() * rk).normalized(),
+                          (rk.conjugate() * to_e(rt::mul(rt::yaw_q(turn), world[a]))).normalized()};
   const size_t joints[3] = {h, k, a};
   for (int i = 0; i < 3; ++i) {
     float* q = rotations + 4 * joints[i];
@@ -260,7 +283,10 @@ int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLoc
     if (!s.held) s.weight = std::max(0.0f, s.weight - fl.release_step);
     if (s.weight <= 0) continue;
     const float w = smooth(s.weight);
-    solve_leg(g, m, pos, world, free + (s.lock - free) * w, has_heading ? wrap(s.yaw - heading) * w : 0.0f, rotations);
+    const V3 goal = free + (s.lock - free) * w;
+    const float turn = has_heading ? wrap(s.yaw - heading) * w : 0.0f;
+    if (rt::dot(goal - free, goal - free) < 1e-8f && std::abs(turn) < 1e-4f) continue;  // held where it is shown
+    solve_leg(g, m, pos, world, goal, turn, rotations);
     ++changed;
   }
   return changed;

@@ -37,6 +37,7 @@ struct FootLockSetup {
   bool enabled = false;
   std::vector<Leg> legs;
   std::vector<std::uint8_t> contact;  // library frames x legs: 1 = planted
+  std::vector<int> fk_joints;         // joint 0 down to every leg's toe, parents first (all the lock reads)
   float release_step = 1;             // weight lost per output frame on release
   float max_drift = 0.3f;             // [leg lengths]
   bool planted(int frame, size_t leg) const {
@@ -58,6 +59,11 @@ struct LegLock {
   std::uint8_t held = 0;   // locked in the current contact
   std::uint8_t wait = 0;   // released by drift: no new lock until this contact ends
 };
+
+// World positions and rotations of fl.fk_joints only (the rest of `pos` and
+// `world` untouched): what lock_feet reads, at a fraction of a whole pose's FK.
+void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, rt::V3 root_pos, const float* rotations,
+                   rt::V3* pos, rt::Q4* world);
 
 // True when some leg of this frame needs the IK (a contact or a fading release).
 bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int frame);
