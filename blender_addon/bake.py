@@ -254,6 +254,22 @@ class NewCrowd:
     def __init__(self, scene):
         self.scene = scene
         self.made = []  # (ID, the name it was asked for)
+        self.frame_range = None  # (start, end): the scene's frame range once swapped in
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, error, trace) -> bool:
+        """The one ending of every bake: on any exception (a cancel's
+        GeneratorExit too) discard what was made, the old crowd untouched;
+        else swap the new crowd in and set the scene's frame range."""
+        if kind is not None:
+            self.discard()
+            return False
+        self.swap_in()
+        if self.frame_range is not None:
+            self.scene.frame_start, self.scene.frame_end = self.frame_range
+        return False
 
     def add(self, idblock, name: str | None = None):
         """Own `idblock`, which asked for `name` (default: the name it got)."""
@@ -381,8 +397,7 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
     locs may hold only the first bones loc_mask selects. loc_mask /
     rot_mask: per bone, whether it gets location / rotation curves (default:
     all). object_matrix: 4 x 4 matrix_world of every character (default identity)."""
-    new = NewCrowd(context.scene)
-    try:
+    with NewCrowd(context.scene) as new:
         rig = own_rig(rig, name)
         new.add_fresh(rig)
         bodies = body_variants(body)
@@ -407,12 +422,7 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
                                        grouped)
             variation.apply(ob, meshes, options.seed, c)
             stats.objects += 1
-    except BaseException:
-        new.discard()
-        raise
-    new.swap_in()
-    context.scene.frame_start = options.frame_start
-    context.scene.frame_end = int(frames[-1])
+        new.frame_range = (options.frame_start, int(frames[-1]))
     return stats
 
 
