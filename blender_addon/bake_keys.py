@@ -98,3 +98,23 @@ def hermite_handles(values: np.ndarray, slope: np.ndarray, keep: np.ndarray):
     left = np.stack((tf - gap_left, v - m * gap_left), axis=1)
     right = np.stack((tf + gap_right, v + m * gap_right), axis=1)
     return rows, t, left, right
+
+
+def hermite_evaluate(values: np.ndarray, slope: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """(curves, frames): what the kept keys' Bezier curves (hermite_handles)
+    evaluate to at every frame, so a child channel can be keyed against the
+    parent Blender really plays rather than the samples it was fitted to."""
+    values = np.asarray(values, dtype=np.float64)
+    slope = np.asarray(slope, dtype=np.float64)
+    n, F = values.shape
+    t = np.arange(F)
+    # Per frame, the kept key at or before it (a) and the one after it (b).
+    a = np.maximum.accumulate(np.where(keep, t, 0), axis=1)
+    b = np.flip(np.minimum.accumulate(np.flip(np.where(keep, t, F - 1), axis=1), axis=1), axis=1)
+    b = np.where(a == t, np.minimum(t + 1, F - 1), b)  # on a key: the interval it starts
+    rows = np.arange(n)[:, None]
+    h = np.maximum(b - a, 1).astype(np.float64)
+    s = (t - a) / h
+    s2, s3 = s * s, s * s * s
+    return ((2 * s3 - 3 * s2 + 1) * values[rows, a] + (s3 - 2 * s2 + s) * h * slope[rows, a]
+            + (-2 * s3 + 3 * s2) * values[rows, b] + (s3 - s2) * h * slope[rows, b])

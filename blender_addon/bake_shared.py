@@ -31,12 +31,14 @@ import numpy as np
 from motionpatch import pose_math
 
 from . import bake as bake_mod
-from . import bake_keys, variation
+from . import bake_keys, root_motion, variation
 
 #: Name of the action holding the library frames the crowd plays.
 SHARED_ACTION = "MP Library Motion"
 #: Name of each character's NLA track of shared strips.
 TRACK = "MP Library Motion"
+#: F-curve group of the object's own channels (root motion).
+OBJECT_GROUP = "Object Transforms"
 
 
 @dataclass
@@ -188,21 +190,28 @@ def keyed_curves(batch, frames: np.ndarray) -> list:
     tol = np.array([spec[3] for _, specs in batch for spec in specs])
     slopes = bake_keys.slopes(values)
     keep = bake_keys.cubic_keys(values, slopes, tol)
+    flat = fitted_curves(values, slopes, keep, frames,
+                         [(bake_mod.bone_path(name, prop), k, name, tk > 0)
+                          for _, specs in batch for name, prop, k, tk in specs])
+    bounds = np.cumsum([0] + [len(specs) for _, specs in batch])
+    return [flat[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def fitted_curves(values, slopes, keep, frames: np.ndarray, specs) -> list:
+    """Curves of the kept keys of `values` (rows, output frames); specs per
+    row (data path, index, group, Bezier?): Bezier keys with the handles
+    bake_keys.hermite_handles draws, else LINEAR."""
     rows, t, left, right = bake_keys.hermite_handles(values, slopes, keep)
     # Handles are frame offsets from output frame 0: shift to Blender frames.
     left[:, 0] += frames[0]
     right[:, 0] += frames[0]
     bounds = np.searchsorted(rows, np.arange(len(values) + 1))
-    out, i = [], 0
-    for _, specs in batch:
-        curves = []
-        for name, prop, k, tk in specs:
-            a, b = bounds[i], bounds[i + 1]
-            curves.append(bake_mod.Curve(bake_mod.bone_path(name, prop), k, name, values[i, t[a:b]], frames[t[a:b]],
-                                         (left[a:b], right[a:b]) if tk > 0 else None))
-            i += 1
-        out.append(curves)
-    return out
+    curves = []
+    for i, (path, k, group, bezier) in enumerate(specs):
+        a, b = bounds[i], bounds[i + 1]
+        curves.append(bake_mod.Curve(path, k, group, values[i, t[a:b]], frames[t[a:b]],
+                                     (left[a:b], right[a:b]) if bezier else None))
+    return curves
 
 
 #: Characters whose key reduction runs as one NumPy pass.
@@ -240,9 +249,8 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
     check_source(source, rot)
     played = np.asarray(source.played, dtype=np.int64)
     body_mask = ~root_chain(bone_parents(rig, names), source.pelvis)
-    new = bake_mod.NewCrowd(context.scene)
     stats = bake_mod.BakeStats(motion='SHARED')
-    try:
+    with bake_mod.NewCrowd(context.scene) as new:  # a cancel (GeneratorExit) discards it
         rig = bake_mod.own_rig(rig, name)
         new.add_fresh(rig)
         bodies = bake_mod.body_variants(body)
@@ -277,27 +285,31 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
             variation.apply(ob, meshes, options.seed, c)
             stats.objects += 1
             yield c + 1, rot.shape[0]
-    except BaseException:  # GeneratorExit too: a cancelled bake leaves nothing
-        new.discard()
-        raise
-    new.swap_in()
-    context.scene.frame_start = options.frame_start
-    context.scene.frame_end = int(frames[-1])
+        new.frame_range = (options.frame_start, int(frames[-1]))
     return stats
 
 
 def _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames, characters) -> dict:
-    """{character: (strips, own Curves)} for a batch of characters."""
+    """{character: (strips, own Curves)} for a batch of characters: the
+    object's root motion (root_motion) and the bones' keys against it."""
+    cs = np.asarray(characters)
+    rot = np.array(np.asarray(motion.rotations)[cs], dtype=np.float64)
+    pos = np.asarray(motion.root_positions)[cs]
+    obj_rows = root_motion.object_rows(rot[:, :, 0], pos)
+    obj_slopes, obj_keep, obj_played = root_motion.fit(obj_rows)
+    obj_curves = fitted_curves(obj_rows.reshape(obj_slopes.shape), obj_slopes, obj_keep, frames,
+                               [(path, k, OBJECT_GROUP, True) for path, k in root_motion.CHANNELS] * len(cs))
+    rot[:, :, 0], local_pos = root_motion.in_object_frame(rot[:, :, 0], pos, obj_played.reshape(obj_rows.shape))
+    quats, locs = bake_mod.crowd_pose_channels(bake_mod.CrowdMotion(rot, local_pos, motion.fps, names), rig, names)
     strips, batch = [], []
-    for c in characters:
+    for i, c in enumerate(cs):
         runs_c = strip_runs(played[c])
         shared_pose = lib_pose[np.searchsorted(used, evaluated_frames(played[c], runs_c))]
-        one = bake_mod.CrowdMotion(np.asarray(motion.rotations)[c:c + 1], np.asarray(motion.root_positions)[c:c + 1],
-                                   motion.fps, names)
-        quats, locs = bake_mod.crowd_pose_channels(one, rig, names)
         strips.append(runs_c)
-        batch.append(character_rows(names, quats[0], locs[0], shared_pose, body_mask, options.shared_tolerance))
-    return dict(zip(characters, zip(strips, keyed_curves(batch, frames))))
+        batch.append(character_rows(names, quats[i], locs[i], shared_pose, body_mask, options.shared_tolerance))
+    n = len(root_motion.CHANNELS)
+    own = [obj_curves[i * n:(i + 1) * n] + bones for i, bones in enumerate(keyed_curves(batch, frames))]
+    return dict(zip(characters, zip(strips, own)))
 
 
 def bone_parents(rig, names) -> list[int]:

@@ -113,6 +113,40 @@ def test_shared_bake_without_tolerance_is_exact(blank, tile_library):
     assert errs.max() < 1e-3, errs.max()
 
 
+def _object_curves(ob):
+    ad = ob.animation_data
+    bag = ad.action.layers[0].strips[0].channelbag(ad.action_slot) if getattr(ad, "action_slot", None) else ad.action
+    return {(fc.data_path, fc.array_index): fc for fc in bag.fcurves if not fc.data_path.startswith("pose.")}
+
+
+def test_root_motion_is_on_the_object(blank, tile_library):
+    """The character object carries joint 0's ground projection and heading
+    (keys thinned, far fewer than frames); the root bone only the rest, so
+    the pose stays the runtime's (old bake: every object stood at the origin)."""
+    from motion_patches import root_motion
+    setup(blank.scene, tile_library, 4, duration=4.0)
+    chars = bake_op()
+    result = runtime(blank.scene, tile_library)
+    F = result.rotations.shape[1]
+    want_xy = np.asarray(result.root_positions)[:, :, :2]
+    want_heading = root_motion.heading(np.asarray(result.rotations)[:, :, 0])
+    for c, ob in enumerate(chars):
+        curves = _object_curves(ob)
+        assert set(curves) == {("location", 0), ("location", 1), ("rotation_euler", 2)}
+        assert all(len(fc.keyframe_points) < F / 3 for fc in curves.values()), [len(fc.keyframe_points)
+                                                                               for fc in curves.values()]
+        for f in range(0, F, 3):
+            blank.scene.frame_set(f + 1)
+            m = ob.matrix_world
+            assert np.allclose(m.translation[:2], want_xy[c, f], atol=root_motion.OBJECT_LOCATION_TOLERANCE + 1e-4)
+            assert abs(m.translation[2]) < 1e-6
+            yaw = np.arctan2(m[1][0], m[0][0])
+            off = (yaw - want_heading[c, f] + np.pi) % (2 * np.pi) - np.pi
+            assert abs(off) <= root_motion.OBJECT_HEADING_TOLERANCE + 1e-4, (c, f, off)
+    errs = pose_errors(result, chars, range(0, F, 2))
+    assert np.percentile(errs, 99) <= 0.03 and errs.max() < 0.05, (np.percentile(errs, 99), errs.max())
+
+
 def test_by_count_picks_hero_then_shared(blank, tile_library):
     s = setup(blank.scene, tile_library, 3, motion='AUTO', duration=1.0)
     s.hero_max = 3
