@@ -50,22 +50,24 @@ def _hermite_errors(values, slope, cur, a, b):
     return np.maximum.reduceat(err, np.cumsum(inner) - inner)
 
 
-def cubic_keys(values: np.ndarray, slope: np.ndarray, tol) -> np.ndarray:
+def cubic_keys(values: np.ndarray, slope: np.ndarray, tol, must: np.ndarray | None = None) -> np.ndarray:
     """values, slope (curves, frames) -> (curves, frames) bool: the frames to
     key. `tol`: one tolerance, or one per curve (<= 0: keep every frame).
-    The first and last frame are always kept."""
+    The first and last frame are always kept, and those `must` marks (the
+    edges of stretches the caller knows are flat: the bisection then starts
+    from them and never splits a flat stretch)."""
     values = np.asarray(values, dtype=np.float64)
     slope = np.asarray(slope, dtype=np.float64)
     n, F = values.shape
     tol = np.broadcast_to(np.asarray(tol, dtype=np.float64), (n,))
     if F <= 2:
         return np.ones((n, F), bool)
-    keep = np.zeros((n, F), bool)
+    keep = np.zeros((n, F), bool) if must is None else np.array(must, dtype=bool)
     keep[:, 0] = keep[:, -1] = True
     keep[tol <= 0] = True
-    cur = np.flatnonzero(tol > 0)
-    a = np.zeros(len(cur), np.int64)
-    b = np.full(len(cur), F - 1, np.int64)
+    rows, t = np.nonzero(keep & (tol > 0)[:, None])
+    pair = rows[1:] == rows[:-1]
+    cur, a, b = rows[:-1][pair], t[:-1][pair], t[1:][pair]
     while len(cur):
         open_ = b - a > 1
         cur, a, b = cur[open_], a[open_], b[open_]

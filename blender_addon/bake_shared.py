@@ -156,7 +156,8 @@ def shared_curves(names, lib_pose: np.ndarray, used: np.ndarray, body: np.ndarra
 
 def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
     """What one character's own action holds, sampled every frame: (rows
-    (curves, F), specs [(bone, property, index, key tolerance)]). quats
+    (curves, F), specs [(bone, property, index, key tolerance)], must
+    (curves, F) frames that get a key: the edges of identity stretches). quats
     (F, J, 4) pose rotations of the output, shared_pose (F, J, 4) what the
     NLA plays there, root_loc (F, 3). The root chain's rotations and joint
     0's location are absolute; a body bone gets the correction
@@ -168,10 +169,17 @@ def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
     corr *= np.where(corr[..., :1] < 0, -1.0, 1.0)
     needed = 2.0 * np.arccos(np.clip(corr[..., 0], -1.0, 1.0)) > tolerance  # (F, J)
     corr[~needed] = (1.0, 0.0, 0.0, 0.0)
-    rows, specs = [], []
+    # Keys at both sides of every edge of an identity stretch: the stretch
+    # between them stays flat (bake_keys.cubic_keys never splits it).
+    edge = np.zeros_like(needed)
+    flip = needed[1:] != needed[:-1]
+    edge[1:] |= flip
+    edge[:-1] |= flip
+    rows, specs, must = [], [], []
     for k in range(3):
         rows.append(root_loc[:, k])
         specs.append((names[0], "location", k, tolerance))
+        must.append(np.zeros(len(root_loc), bool))
     for j, name in enumerate(names):
         if body[j] and not needed[:, j].any():
             continue
@@ -179,21 +187,22 @@ def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
         for k in range(4):
             rows.append(values[:, k])
             specs.append((name, "rotation_quaternion", k, tolerance / 2))
-    return np.stack(rows), specs
+            must.append(edge[:, j] if body[j] else np.zeros(len(root_loc), bool))
+    return np.stack(rows), specs, np.stack(must)
 
 
 def keyed_curves(batch, frames: np.ndarray) -> list:
-    """[(rows, specs)] of several characters -> per character its Curves,
+    """[(rows, specs, must)] of several characters -> per character its Curves,
     keyed where Hermite interpolation needs it (bake_keys.cubic_keys; all
     characters' curves in one pass). Tolerance 0 keeps every frame, LINEAR."""
-    values = np.concatenate([rows for rows, _ in batch])
-    tol = np.array([spec[3] for _, specs in batch for spec in specs])
+    values = np.concatenate([rows for rows, _, _ in batch])
+    tol = np.array([spec[3] for _, specs, _ in batch for spec in specs])
     slopes = bake_keys.slopes(values)
-    keep = bake_keys.cubic_keys(values, slopes, tol)
+    keep = bake_keys.cubic_keys(values, slopes, tol, np.concatenate([must for _, _, must in batch]))
     flat = fitted_curves(values, slopes, keep, frames,
                          [(bake_mod.bone_path(name, prop), k, name, tk > 0)
-                          for _, specs in batch for name, prop, k, tk in specs])
-    bounds = np.cumsum([0] + [len(specs) for _, specs in batch])
+                          for _, specs, _ in batch for name, prop, k, tk in specs])
+    bounds = np.cumsum([0] + [len(specs) for _, specs, _ in batch])
     return [flat[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
 
 

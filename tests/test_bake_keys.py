@@ -58,3 +58,27 @@ def test_hermite_evaluate_is_what_the_bezier_keys_draw():
     assert keep[:4].sum() < 0.6 * keep[:4].size and keep[4].all()  # thinned, except tolerance 0
     oracle = _bezier_oracle(values, slope, keep)
     assert np.allclose(played, oracle, atol=1e-9), np.abs(played - oracle).max()
+
+
+def test_flat_stretches_between_must_keys_get_no_keys():
+    """A junction-correction-like curve: two decaying bumps on a flat line.
+    With the flat stretches' edges as `must` keys nothing is keyed inside
+    them, and the curve still stays within the tolerance."""
+    t = np.arange(300)
+    v = np.zeros(300)
+    for t0 in (40, 200):
+        v[t0:t0 + 12] = 0.08 * np.exp(-np.arange(12) / 3.0)
+    values = v[None]
+    flat = np.abs(values) == 0
+    must = np.zeros_like(flat)
+    edge = flat[:, 1:] != flat[:, :-1]
+    must[:, 1:] |= edge
+    must[:, :-1] |= edge
+    slope = bake_keys.slopes(values)
+    keep = bake_keys.cubic_keys(values, slope, 0.002, must)
+    assert np.all(keep[must])
+    inside = flat & ~must
+    inside[:, [0, -1]] = False  # the ends are always keys
+    assert not keep[inside].any()
+    assert np.abs(bake_keys.hermite_evaluate(values, slope, keep) - values).max() <= 0.002
+    assert keep.sum() < 30, keep.sum()
