@@ -15,6 +15,7 @@ Size control for long shots (see docs/addon.md):
 from __future__ import annotations
 
 import re
+import contextlib
 from dataclasses import dataclass, field
 
 import bpy
@@ -255,6 +256,7 @@ class NewCrowd:
         self.scene = scene
         self.made = []  # (ID, the name it was asked for)
         self.frame_range = None  # (start, end): the scene's frame range once swapped in
+        self.collection = None  # the crowd collection, once crowd_collection found or made it
 
     def __enter__(self):
         return self
@@ -310,8 +312,24 @@ def is_fresh(idblock) -> bool:
     return tags.is_generated(idblock) and idblock.users == 0
 
 
+def joined(new: NewCrowd | None, scene):
+    """The NewCrowd a bake fills: its own (None: swapped in when it ends) or
+    the caller's (a character set's members bake into one crowd)."""
+    return NewCrowd(scene) if new is None else contextlib.nullcontext(new)
+
+
+def character_indices(indices, count: int) -> list:
+    """The crowd index of each of `count` characters (names, variation)."""
+    out = list(range(count)) if indices is None else [int(i) for i in indices]
+    if len(out) != count:
+        raise ValueError(f"{len(out)} character indices for {count} characters")
+    return out
+
+
 def crowd_collection(new: NewCrowd):
     """The scene's crowd collection (a new one if it has none), linked to it."""
+    if new.collection is not None:
+        return new.collection
     coll = crowd_record.owned_collection(new.scene)
     if coll is None:
         coll = new.add(bpy.data.collections.new(CROWD_COLLECTION))
@@ -321,6 +339,7 @@ def crowd_collection(new: NewCrowd):
         new.made.append((coll, coll.name))
     if coll.name not in new.scene.collection.children:
         new.scene.collection.children.link(coll)
+    new.collection = coll
     return coll
 
 
@@ -344,7 +363,7 @@ def rig_from_skeleton(context, names, parents, offsets, name="MP_Character_rig")
 
 
 def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOptions(),
-               body=None, name: str = "MP_Character", user_meshes=()) -> BakeStats:
+               body=None, name: str = "MP_Character", user_meshes=(), new=None, indices=None) -> BakeStats:
     """One armature object per character, all sharing the armature data `rig`
     (already tagged, or the user's: then a tagged copy is shared) and one body
     mesh, each with its own action. Replaces the crowd of `context.scene`
@@ -356,6 +375,7 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
         such variants (each character gets one, variation.variant), or None.
     user_meshes: mesh objects (the user's, parented to the character) whose
         mesh data every character shares through a linked duplicate.
+    new, indices: see bake_channels.
     """
     names = list(motion.joint_names)
     missing = [n for n in names if n not in rig.bones]
@@ -370,7 +390,7 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
     quats, root_locs = crowd_pose_channels(motion, rig, names)  # the rest pose of `rig` or of its copy
     # Only the root gets location curves: (C, F, 1, 3) stands for every bone.
     return bake_channels(context, rig, names, quats, root_locs[:, :, None, :], options, body, name, user_meshes,
-                         loc_mask=[j == 0 for j in range(len(names))])
+                         loc_mask=[j == 0 for j in range(len(names))], new=new, indices=indices)
 
 
 def own_rig(rig, name: str = "MP_Character"):
@@ -387,7 +407,7 @@ def own_rig(rig, name: str = "MP_Character"):
 
 def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeOptions(), body=None,
                   name: str = "MP_Character", user_meshes=(), loc_mask=None, rot_mask=None,
-                  object_matrix=None) -> BakeStats:
+                  object_matrix=None, new=None, indices=None) -> BakeStats:
     """Objects, actions and meshes of a crowd bake from pose channels; they
     replace the crowd of `context.scene` only once all are made (a failure
     removes what this bake made and leaves the old crowd as it was).
@@ -396,8 +416,12 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
     the pose bones `names` of `rig` (armature data; the user's is copied);
     locs may hold only the first bones loc_mask selects. loc_mask /
     rot_mask: per bone, whether it gets location / rotation curves (default:
-    all). object_matrix: 4 x 4 matrix_world of every character (default identity)."""
-    with NewCrowd(context.scene) as new:
+    all). object_matrix: 4 x 4 matrix_world of every character (default identity).
+    new: the NewCrowd to fill (a character set's; None: this bake's own,
+    swapped in at the end); indices: each character's index in the crowd
+    (its name and variation; default 0, 1, ...)."""
+    indices = character_indices(indices, quats.shape[0])
+    with joined(new, context.scene) as new:
         rig = own_rig(rig, name)
         new.add_fresh(rig)
         bodies = body_variants(body)
@@ -410,12 +434,12 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
         locs = locs[:, idx].astype(np.float32)
         coll = crowd_collection(new)
         stats = BakeStats()
-        for c in range(quats.shape[0]):
+        for i, c in enumerate(indices):
             ob_name = f"{name}_{c:03d}"
             ob = _character(new, coll, rig, ob_name, object_matrix)
             action, slot = new_action(ob_name, ob, generated=True)
             new.add(action, ob_name)
-            curves = pose_curves(names, quats=quats[c], locs=locs[c], loc_mask=loc_mask, rot_mask=rot_mask)
+            curves = pose_curves(names, quats=quats[i], locs=locs[i], loc_mask=loc_mask, rot_mask=rot_mask)
             stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
             stats.curves += len(curves)
             meshes = _character_meshes(new, coll, ob, ob_name, pick_body(bodies, options.seed, c), user_meshes,

@@ -228,17 +228,22 @@ BATCH = 32
 
 
 def write_shared_action(new, names, lib_pose, used, body):
-    """The shared action (tagged, owned by `new`) and its key count."""
-    action = new.add(bpy.data.actions.new(SHARED_ACTION), SHARED_ACTION)
+    """The shared action (tagged, owned by `new`) and its key count. A second
+    rig of a character set gets its own (its rest pose differs): named
+    SHARED_ACTION + " 2", " 3", ..."""
+    asked = {n for _, n in new.made}
+    name = next(n for n in (SHARED_ACTION, *(f"{SHARED_ACTION} {k}" for k in range(2, len(asked) + 3)))
+                if n not in asked)
+    action = new.add(bpy.data.actions.new(name), name)
     slot = action.slots.new(id_type='OBJECT', name=SHARED_ACTION) if bake_mod.has_slotted_actions() else None
     keys = bake_mod.write_curves(action, slot, shared_curves(names, lib_pose, used, body), None)
     return action, keys
 
 
 def bake_shared(context, motion, source: SharedSource, rig, options, body=None, name: str = "MP_Character",
-                user_meshes=()) -> "bake_mod.BakeStats":
+                user_meshes=(), new=None, indices=None) -> "bake_mod.BakeStats":
     """bake_shared_steps run to the end."""
-    steps = bake_shared_steps(context, motion, source, rig, options, body, name, user_meshes)
+    steps = bake_shared_steps(context, motion, source, rig, options, body, name, user_meshes, new, indices)
     while True:
         try:
             next(steps)
@@ -247,19 +252,21 @@ def bake_shared(context, motion, source: SharedSource, rig, options, body=None, 
 
 
 def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=None, name: str = "MP_Character",
-                      user_meshes=()):
+                      user_meshes=(), new=None, indices=None):
     """The crowd of `motion` (bake.CrowdMotion) as shared strips plus its own
     keys per character. A generator: yields (characters done, total) after
     each character and returns the BakeStats. The new crowd replaces the
     scene's only once complete (as bake.bake_channels); closing the
-    generator early (a cancel) removes what it made and keeps the old crowd."""
+    generator early (a cancel) removes what it made and keeps the old crowd.
+    new, indices: as bake.bake_channels (a character set's members)."""
     names = list(motion.joint_names)
     rot = np.asarray(motion.rotations)
     check_source(source, rot)
     played = np.asarray(source.played, dtype=np.int64)
     body_mask = ~root_chain(bone_parents(rig, names), source.pelvis)
     stats = bake_mod.BakeStats(motion='SHARED')
-    with bake_mod.NewCrowd(context.scene) as new:  # a cancel (GeneratorExit) discards it
+    indices = bake_mod.character_indices(indices, rot.shape[0])
+    with bake_mod.joined(new, context.scene) as new:  # a cancel (GeneratorExit) discards it
         rig = bake_mod.own_rig(rig, name)
         new.add_fresh(rig)
         bodies = bake_mod.body_variants(body)
@@ -281,7 +288,7 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
                 pending = _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames,
                                         range(c, min(c + BATCH, rot.shape[0])))
             strips, curves = pending.pop(c)
-            ob_name = f"{name}_{c:03d}"
+            ob_name = f"{name}_{indices[c]:03d}"
             ob = bake_mod._character(new, coll, rig, ob_name, None)
             stats.strips += add_strips(ob, shared, strips, played[c], options.frame_start)
             action, slot = bake_mod.new_action(ob_name, ob, generated=True)
@@ -289,9 +296,9 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
             ob.animation_data.action_blend_type = 'COMBINE'
             stats.keys += bake_mod.write_curves(action, slot, curves, None, options.tolerance)
             stats.curves += len(curves)
-            meshes = bake_mod._character_meshes(new, coll, ob, ob_name, bake_mod.pick_body(bodies, options.seed, c),
-                                                user_meshes, grouped)
-            variation.apply(ob, meshes, options.seed, c)
+            body_c = bake_mod.pick_body(bodies, options.seed, indices[c])
+            meshes = bake_mod._character_meshes(new, coll, ob, ob_name, body_c, user_meshes, grouped)
+            variation.apply(ob, meshes, options.seed, indices[c])
             stats.objects += 1
             yield c + 1, rot.shape[0]
         new.frame_range = (options.frame_start, int(frames[-1]))

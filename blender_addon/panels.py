@@ -111,6 +111,14 @@ class MP_PT_crowd(_Panel, bpy.types.Panel):
             col.prop(s, "goal_object")
         col.prop(s, "avoidance_radius")
         col.prop(s, "character")
+        box = col.box()
+        box.label(text="Character set (by weight; empty = Character)")
+        for k, member in enumerate(s.character_set):
+            row = box.row(align=True)
+            row.prop(member, "armature", text="")
+            row.prop(member, "weight")
+            row.operator("motion_patches.character_set_remove", text="", icon='X').index = k
+        box.operator("motion_patches.character_set_add", icon='ADD')
         col.prop(s, "body_mesh")
         col.prop(s, "bake_motion")
         row = col.row(align=True)

@@ -67,6 +67,14 @@ def _character_changed(settings, context):
     retarget_rig.autofill(context, settings.character)
 
 
+class CharacterSetMember(bpy.types.PropertyGroup):
+    """One armature of the Crowd's character set and how often it is picked."""
+    armature: PointerProperty(name="Armature", type=bpy.types.Object, poll=_poll_armature,
+                              description="A character of the set (its meshes parented to it go with it)")
+    weight: FloatProperty(name="Weight", default=1.0, min=0.0, max=1000.0,
+                          description="Relative share of the crowd that gets this armature")
+
+
 class SceneSettings(bpy.types.PropertyGroup):
     # Mocap
     sources: CollectionProperty(type=MotionSource)
@@ -123,6 +131,9 @@ class SceneSettings(bpy.types.PropertyGroup):
                                            "joints: played directly; any other rig: retargeted through the "
                                            "Retarget mapping); empty = an armature built from the library skeleton",
                                update=lambda self, context: _character_changed(self, context))
+    character_set: CollectionProperty(type=CharacterSetMember, name="Character set",
+                                      description="Several armatures assigned to characters by weight "
+                                                  "(deterministic from the seed); empty = Character alone")
     body_mesh: BoolProperty(name="Generate body", default=True,
                             description="Skin a simple generated body to every character "
                                         "(a user mesh parented to the character is used instead)")
@@ -148,7 +159,7 @@ class SceneSettings(bpy.types.PropertyGroup):
                                update=lambda self, context: _overlay_changed(self, context))
 
 
-classes = (MotionSource, SceneSettings)
+classes = (MotionSource, CharacterSetMember, SceneSettings)
 
 
 def register():

@@ -45,6 +45,21 @@ def variant(seed: int, index: int, count: int) -> int:
     return min(int(value(seed ^ 0x5641524941, index) * count), count - 1)
 
 
+def member(seed: int, index: int, weights) -> int:
+    """Which member of a character set character `index` gets: weighted by
+    `weights` (>= 0, not all 0), from its own SplitMix64 stream (independent
+    of the colour value and of the body variant)."""
+    total = float(sum(weights))
+    if not total > 0:
+        raise ValueError("the character set's weights are all 0: give at least one armature a weight above 0")
+    x = value(seed ^ 0x534554, index) * total
+    for k, w in enumerate(weights):
+        x -= w
+        if x < 0 and w > 0:
+            return k
+    return max(k for k, w in enumerate(weights) if w > 0)
+
+
 def palette_colour(v: float) -> tuple:
     return PALETTE[min(int(v * len(PALETTE)), len(PALETTE) - 1)]
 

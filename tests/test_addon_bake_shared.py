@@ -336,3 +336,67 @@ def test_baked_shot_renders_the_same_without_the_addon(blank, tile_library, tmp_
     # And the bodies moved: the frame's deformed vertices are not the rest pose.
     bpy.context.scene.frame_set(1)
     assert np.ptp(np.array(with_addon["pixels"])) > 0
+
+
+def _set_member(scene, result, name):
+    """An armature with the library's bones and a mesh of its own parented to it."""
+    from motion_patches import bake
+    rig = bake.rig_from_skeleton(bpy.context, result.joint_names, result.parents, result.offsets, name=name)
+    ob = bpy.data.objects.new(name, rig)
+    scene.collection.objects.link(ob)
+    mesh = bpy.data.meshes.new(name + "Mesh")
+    mesh.from_pydata([(0, 0, 0), (0.1, 0, 0), (0, 0.1, 0)], [], [(0, 1, 2)])
+    mob = bpy.data.objects.new(name + "Mesh", mesh)
+    scene.collection.objects.link(mob)
+    mob.parent = ob
+    return ob
+
+
+@pytest.mark.parametrize("motion", ['SHARED', 'HERO'])
+def test_character_set_assigns_armatures_by_weight(blank, tile_library, motion):
+    """Two armatures with their own meshes, weights 1 : 3: every character
+    plays the one variation.member picks (same per seed), in one crowd that
+    Clear Crowd removes whole; poses are the runtime's on both."""
+    from motion_patches import variation
+    s = setup(blank.scene, tile_library, 12, motion=motion, seed=4, duration=2.0)
+    result = runtime(blank.scene, tile_library)
+    members = [_set_member(blank.scene, result, "RigA"), _set_member(blank.scene, result, "RigB")]
+    for ob, w in zip(members, (1.0, 3.0)):
+        row = s.character_set.add()
+        row.armature, row.weight = ob, w
+    before = _counts()
+
+    def assignment():
+        chars = characters()
+        assert [o.name for o in chars] == [f"MP_Character_{c:03d}" for c in range(12)]
+        meshes = [{m.data.name for m in o.children} for o in chars]
+        assert all(len(m) == 1 for m in meshes), meshes
+        return [["RigAMesh", "RigBMesh"].index(m.pop()) for m in meshes]
+
+    bake_op()
+    got = assignment()
+    assert got == [variation.member(4, c, [1.0, 3.0]) for c in range(12)]
+    assert 0 < sum(got) < 12
+    if motion == 'SHARED':
+        assert {"MP Library Motion", "MP Library Motion 2"} <= set(bpy.data.actions.keys())
+    errs = pose_errors(result, characters(), range(0, result.rotations.shape[1], 4))
+    assert np.percentile(errs, 99) <= 0.03, np.percentile(errs, 99)
+    bake_op()
+    assert assignment() == got  # re-bake: same seed, same armatures
+    s.seed = 5
+    bake_op()
+    assert assignment() == [variation.member(5, c, [1.0, 3.0]) for c in range(12)] != got
+    assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
+    assert _counts() == before and not characters()
+    assert all(o.name in bpy.data.objects for o in members)
+
+
+def test_character_set_without_weight_is_refused(blank, tile_library):
+    s = setup(blank.scene, tile_library, 3, duration=1.0)
+    row = s.character_set.add()
+    result = runtime(blank.scene, tile_library)
+    row.armature, row.weight = _set_member(blank.scene, result, "RigA"), 0.0
+    before = _counts()
+    with pytest.raises(RuntimeError, match="weights are all 0"):
+        bpy.ops.motion_patches.bake_crowd()
+    assert _counts() == before

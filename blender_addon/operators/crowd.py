@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import bpy
+import numpy as np
 
 from ..native import NeedsNative
 
@@ -16,6 +17,27 @@ def user_meshes(armature_ob):
     if armature_ob is None:
         return []
     return [c for c in armature_ob.children if c.type == 'MESH']
+
+
+def character_members(settings):
+    """[(armature object, weight)] of the character set, or None when it is
+    empty (the Character alone). Checked before anything is made."""
+    rows = list(settings.character_set)
+    if not rows:
+        return None
+    for k, row in enumerate(rows):
+        if row.armature is None or row.armature.type != 'ARMATURE':
+            raise ValueError(f"character set row {k + 1} has no armature: pick one or remove the row")
+    if not sum(row.weight for row in rows) > 0:
+        raise ValueError("the character set's weights are all 0: give at least one armature a weight above 0")
+    return [(row.armature, float(row.weight)) for row in rows]
+
+
+def _add_stats(total, stats) -> None:
+    for field in ("objects", "keys", "curves", "strips", "shared_keys"):
+        setattr(total, field, getattr(total, field) + getattr(stats, field))
+    if stats.motion == 'SHARED':
+        total.motion = 'SHARED'
 
 
 def shared_motion(settings, characters: int) -> bool:
@@ -75,20 +97,43 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
         return stats, motion.fps
 
     def bake(self, context, s, result, motion, made, library, played):
-        """Bake onto the scene's character (retargeted if its bones are not the
-        library's) or onto a rig built from the library skeleton: shared
-        motion (bake_shared) or hero keys (bake.bake_crowd) by
-        `shared_motion`. The scene's old crowd is replaced only when the new
-        one is complete."""
+        """Bake onto the scene's character, or onto each armature of the
+        character set for the characters `variation.member` gives it (all
+        into one new crowd); see bake_member. The scene's old crowd is
+        replaced only when the new one is complete."""
+        from .. import bake, variation
+        members = character_members(s)
+        if members is None:
+            return (yield from self.bake_member(context, s, result, motion, made, library, played, s.character))
+        pick = np.array([variation.member(s.seed, c, [w for _, w in members])
+                         for c in range(motion.rotations.shape[0])])
+        total = bake.BakeStats()
+        with bake.NewCrowd(context.scene) as new:
+            for k, (armature, _) in enumerate(members):
+                idx = np.flatnonzero(pick == k)
+                if not len(idx):
+                    continue
+                part = bake.CrowdMotion(np.asarray(motion.rotations)[idx], np.asarray(motion.root_positions)[idx],
+                                        motion.fps, motion.joint_names)
+                stats = yield from self.bake_member(context, s, result, part, made, library,
+                                                    np.asarray(played)[idx], armature, new, idx)
+                _add_stats(total, stats)
+        return total
+
+    def bake_member(self, context, s, result, motion, made, library, played, character, new=None, indices=None):
+        """Bake `motion` onto `character` (retargeted if its bones are not the
+        library's) or onto a rig built from the library skeleton (None):
+        shared motion (bake_shared) or hero keys (bake.bake_crowd) by
+        `shared_motion`. new, indices: bake.bake_channels's."""
         from .. import bake, body_mesh, retarget_rig
-        if s.character is not None and s.character.type != 'ARMATURE':
-            raise ValueError(f"'{s.character.name}' is not an armature")
+        if character is not None and character.type != 'ARMATURE':
+            raise ValueError(f"'{character.name}' is not an armature")
         channels = None  # retargeted pose channels when the rig's bones are not the library's
-        if s.character is not None and retarget_rig.needs_retarget(s.character, motion.joint_names):
-            channels = retarget_rig.channels_for_character(context, motion, result, s.character)
-        if s.character is not None:
-            rig = s.character.data
-            meshes = user_meshes(s.character)
+        if character is not None and retarget_rig.needs_retarget(character, motion.joint_names):
+            channels = retarget_rig.channels_for_character(context, motion, result, character)
+        if character is not None:
+            rig = character.data
+            meshes = user_meshes(character)
         else:
             rig = bake.rig_from_skeleton(context, result.joint_names, result.parents, result.offsets)
             made.append(rig)
@@ -97,11 +142,11 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
         made.extend(mesh for mesh, _ in (body or ()))
         options = bake.BakeOptions(frame_step=s.frame_step, tolerance=s.tolerance, seed=s.seed,
                                    shared_tolerance=s.shared_tolerance)
-        if channels is None and shared_motion(s, result.rotations.shape[0]):
+        if channels is None and shared_motion(s, result.rotations.shape[0]):  # by the whole crowd
             from .. import bake_shared
             source = bake_shared.SharedSource(library.motion.rotations, played, library.motion.skeleton.pelvis)
             steps = bake_shared.bake_shared_steps(context, motion, source, rig, options, body=body,
-                                                  user_meshes=meshes)
+                                                  user_meshes=meshes, new=new, indices=indices)
             try:
                 while True:
                     done, total = next(steps)
@@ -111,11 +156,12 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
             finally:
                 steps.close()  # a cancel (GeneratorExit here) discards the half-made crowd
         if channels is None:
-            return bake.bake_crowd(context, motion, rig, options, body=body, user_meshes=meshes)
+            return bake.bake_crowd(context, motion, rig, options, body=body, user_meshes=meshes, new=new,
+                                   indices=indices)
         c = channels
         return bake.bake_channels(context, rig, c.names, c.quats, c.locs, options, body=body,
                                   user_meshes=meshes, loc_mask=c.loc_mask, rot_mask=c.rot_mask,
-                                  object_matrix=c.object_matrix)
+                                  object_matrix=c.object_matrix, new=new, indices=indices)
 
     def finish(self, context, made, outcome) -> set:
         from .. import bake
@@ -190,4 +236,35 @@ class MP_OT_clear_crowd(bpy.types.Operator):
         return {'FINISHED'}
 
 
-classes = (MP_OT_bake_crowd, MP_OT_clear_crowd)
+class MP_OT_character_set_add(bpy.types.Operator):
+    """Add the Character (or the active armature) to the character set"""
+    bl_idname = "motion_patches.character_set_add"
+    bl_label = "Add to Character Set"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        s = context.scene.motion_patches
+        row = s.character_set.add()
+        ob = context.active_object
+        row.armature = ob if ob is not None and ob.type == 'ARMATURE' else s.character
+        return {'FINISHED'}
+
+
+class MP_OT_character_set_remove(bpy.types.Operator):
+    """Remove a row of the character set"""
+    bl_idname = "motion_patches.character_set_remove"
+    bl_label = "Remove from Character Set"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    index: bpy.props.IntProperty(min=0)
+
+    def execute(self, context):
+        rows = context.scene.motion_patches.character_set
+        if self.index >= len(rows):
+            self.report({'ERROR'}, f"the character set has no row {self.index + 1}")
+            return {'CANCELLED'}
+        rows.remove(self.index)
+        return {'FINISHED'}
+
+
+classes = (MP_OT_bake_crowd, MP_OT_clear_crowd, MP_OT_character_set_add, MP_OT_character_set_remove)
