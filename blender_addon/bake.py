@@ -25,6 +25,7 @@ from motionpatch import pose_math
 
 from . import armature as armature_mod
 from . import crowd_record, tags, variation
+from . import lod as lod_mod
 
 LINEAR = 1  # Keyframe.interpolation enum value ('CONSTANT'=0, 'LINEAR'=1, 'BEZIER'=2)
 BEZIER = 2
@@ -363,7 +364,7 @@ def rig_from_skeleton(context, names, parents, offsets, name="MP_Character_rig")
 
 
 def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOptions(),
-               body=None, name: str = "MP_Character", user_meshes=(), new=None, indices=None) -> BakeStats:
+               body=None, name: str = "MP_Character", user_meshes=(), new=None, indices=None, lod=None) -> BakeStats:
     """One armature object per character, all sharing the armature data `rig`
     (already tagged, or the user's: then a tagged copy is shared) and one body
     mesh, each with its own action. Replaces the crowd of `context.scene`
@@ -375,7 +376,7 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
         such variants (each character gets one, variation.variant), or None.
     user_meshes: mesh objects (the user's, parented to the character) whose
         mesh data every character shares through a linked duplicate.
-    new, indices: see bake_channels.
+    new, indices, lod: see bake_channels.
     """
     names = list(motion.joint_names)
     missing = [n for n in names if n not in rig.bones]
@@ -390,7 +391,7 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
     quats, root_locs = crowd_pose_channels(motion, rig, names)  # the rest pose of `rig` or of its copy
     # Only the root gets location curves: (C, F, 1, 3) stands for every bone.
     return bake_channels(context, rig, names, quats, root_locs[:, :, None, :], options, body, name, user_meshes,
-                         loc_mask=[j == 0 for j in range(len(names))], new=new, indices=indices)
+                         loc_mask=[j == 0 for j in range(len(names))], new=new, indices=indices, lod=lod)
 
 
 def own_rig(rig, name: str = "MP_Character"):
@@ -407,7 +408,7 @@ def own_rig(rig, name: str = "MP_Character"):
 
 def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeOptions(), body=None,
                   name: str = "MP_Character", user_meshes=(), loc_mask=None, rot_mask=None,
-                  object_matrix=None, new=None, indices=None) -> BakeStats:
+                  object_matrix=None, new=None, indices=None, lod=None) -> BakeStats:
     """Objects, actions and meshes of a crowd bake from pose channels; they
     replace the crowd of `context.scene` only once all are made (a failure
     removes what this bake made and leaves the old crowd as it was).
@@ -419,7 +420,8 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
     all). object_matrix: 4 x 4 matrix_world of every character (default identity).
     new: the NewCrowd to fill (a character set's; None: this bake's own,
     swapped in at the end); indices: each character's index in the crowd
-    (its name and variation; default 0, 1, ...)."""
+    (its name and variation; default 0, 1, ...). lod: lod.FarLevel (far
+    characters get the far copies of `user_meshes`) or None."""
     indices = character_indices(indices, quats.shape[0])
     with joined(new, context.scene) as new:
         rig = own_rig(rig, name)
@@ -427,6 +429,7 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
         bodies = body_variants(body)
         for mesh, _ in bodies:
             new.add_fresh(mesh)
+        lod_mod.own_far_meshes(new, lod)
         grouped = set()
         idx = sample_indices(quats.shape[1], options.frame_step)
         frames = (idx + options.frame_start).astype(np.float32)
@@ -443,7 +446,7 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
             stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
             stats.curves += len(curves)
             meshes = _character_meshes(new, coll, ob, ob_name, pick_body(bodies, options.seed, c), user_meshes,
-                                       grouped)
+                                       grouped, None if lod is None else lod.for_character(i))
             variation.apply(ob, meshes, options.seed, c)
             stats.objects += 1
         new.frame_range = (options.frame_start, int(frames[-1]))
@@ -471,12 +474,14 @@ def pick_body(bodies, seed: int, index: int):
     return bodies[variation.variant(seed, index, len(bodies))] if bodies else None
 
 
-def _character_meshes(new: NewCrowd, coll, ob, ob_name: str, body, user_meshes, grouped: set):
+def _character_meshes(new: NewCrowd, coll, ob, ob_name: str, body, user_meshes, grouped: set, far=None):
     """The body (generated) and the user's meshes, parented to and deformed by
     `ob` (returned). Vertex group names live on the shared mesh: added once
-    per mesh (`grouped`: pointers of the meshes that have them)."""
+    per mesh (`grouped`: pointers of the meshes that have them). far: user
+    mesh object name -> the mesh to use instead (lod.FarLevel), or None."""
+    far = far or {}
     meshes = [(f"{ob_name}_body", body[0], None)] if body is not None else []
-    meshes += [(f"{ob_name}_{m.name}", m.data, m) for m in user_meshes]
+    meshes += [(f"{ob_name}_{m.name}", far.get(m.name, m.data), m) for m in user_meshes]
     made = []
     for mesh_name, mesh, original in meshes:
         mob = new.add(bpy.data.objects.new(mesh_name, mesh), mesh_name)

@@ -32,6 +32,7 @@ from motionpatch import pose_math
 
 from . import bake as bake_mod
 from . import bake_keys, root_motion, variation
+from . import lod as lod_mod
 
 #: Name of the action holding the library frames the crowd plays.
 SHARED_ACTION = "MP Library Motion"
@@ -241,9 +242,9 @@ def write_shared_action(new, names, lib_pose, used, body):
 
 
 def bake_shared(context, motion, source: SharedSource, rig, options, body=None, name: str = "MP_Character",
-                user_meshes=(), new=None, indices=None) -> "bake_mod.BakeStats":
+                user_meshes=(), new=None, indices=None, lod=None) -> "bake_mod.BakeStats":
     """bake_shared_steps run to the end."""
-    steps = bake_shared_steps(context, motion, source, rig, options, body, name, user_meshes, new, indices)
+    steps = bake_shared_steps(context, motion, source, rig, options, body, name, user_meshes, new, indices, lod)
     while True:
         try:
             next(steps)
@@ -252,13 +253,13 @@ def bake_shared(context, motion, source: SharedSource, rig, options, body=None, 
 
 
 def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=None, name: str = "MP_Character",
-                      user_meshes=(), new=None, indices=None):
+                      user_meshes=(), new=None, indices=None, lod=None):
     """The crowd of `motion` (bake.CrowdMotion) as shared strips plus its own
     keys per character. A generator: yields (characters done, total) after
     each character and returns the BakeStats. The new crowd replaces the
     scene's only once complete (as bake.bake_channels); closing the
     generator early (a cancel) removes what it made and keeps the old crowd.
-    new, indices: as bake.bake_channels (a character set's members)."""
+    new, indices, lod: as bake.bake_channels (a character set's members, far meshes)."""
     names = list(motion.joint_names)
     rot = np.asarray(motion.rotations)
     check_source(source, rot)
@@ -272,6 +273,7 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
         bodies = bake_mod.body_variants(body)
         for mesh, _ in bodies:
             new.add_fresh(mesh)
+        lod_mod.own_far_meshes(new, lod)
         grouped = set()
         used = np.unique(played)
         # Pose rotations of the used frames, continuous in library time (the
@@ -297,7 +299,8 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
             stats.keys += bake_mod.write_curves(action, slot, curves, None, options.tolerance)
             stats.curves += len(curves)
             body_c = bake_mod.pick_body(bodies, options.seed, indices[c])
-            meshes = bake_mod._character_meshes(new, coll, ob, ob_name, body_c, user_meshes, grouped)
+            meshes = bake_mod._character_meshes(new, coll, ob, ob_name, body_c, user_meshes, grouped,
+                                                None if lod is None else lod.for_character(c))
             variation.apply(ob, meshes, options.seed, indices[c])
             stats.objects += 1
             yield c + 1, rot.shape[0]

@@ -137,6 +137,11 @@ class SceneSettings(bpy.types.PropertyGroup):
     body_mesh: BoolProperty(name="Generate body", default=True,
                             description="Skin a simple generated body to every character "
                                         "(a user mesh parented to the character is used instead)")
+    lod_distance: FloatProperty(name="LOD distance", default=0.0, min=0.0, max=10000.0, unit='LENGTH',
+                                description="Characters that never come this close to the scene camera get a "
+                                            "decimated copy of your meshes for the whole shot (0 = off)")
+    lod_ratio: FloatProperty(name="LOD ratio", default=0.1, min=0.01, max=1.0, subtype='FACTOR',
+                             description="Share of your meshes' faces the far copy keeps")
     frame_step: IntProperty(name="Frame step", default=1, min=1, max=100,
                             description="Bake every k-th frame (linear in between); shrinks long shots")
     tolerance: FloatProperty(name="Still tolerance", default=1e-5, min=0.0, max=0.1,

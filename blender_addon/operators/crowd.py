@@ -33,6 +33,22 @@ def character_members(settings):
     return [(row.armature, float(row.weight)) for row in rows]
 
 
+def far_level(context, settings, motion, meshes, frame_start: int, made: list):
+    """lod.FarLevel of a bake onto the artist's `meshes` (None: LOD off, no
+    camera, no mesh of theirs, or nobody far). Far copies go into `made`."""
+    from .. import lod
+    if not meshes or settings.lod_distance <= 0:
+        return None
+    mask = lod.far_characters(context.scene, motion.root_positions, settings.lod_distance, frame_start)
+    if not mask.any():
+        return None
+    far = {}
+    for m in meshes:
+        far[m.name] = lod.far_mesh(context, m.data, settings.lod_ratio)
+        made.append(far[m.name])
+    return lod.FarLevel(mask, far)
+
+
 def _add_stats(total, stats) -> None:
     for field in ("objects", "keys", "curves", "strips", "shared_keys"):
         setattr(total, field, getattr(total, field) + getattr(stats, field))
@@ -142,11 +158,12 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
         made.extend(mesh for mesh, _ in (body or ()))
         options = bake.BakeOptions(frame_step=s.frame_step, tolerance=s.tolerance, seed=s.seed,
                                    shared_tolerance=s.shared_tolerance)
+        lod = far_level(context, s, motion, meshes, options.frame_start, made)
         if channels is None and shared_motion(s, result.rotations.shape[0]):  # by the whole crowd
             from .. import bake_shared
             source = bake_shared.SharedSource(library.motion.rotations, played, library.motion.skeleton.pelvis)
             steps = bake_shared.bake_shared_steps(context, motion, source, rig, options, body=body,
-                                                  user_meshes=meshes, new=new, indices=indices)
+                                                  user_meshes=meshes, new=new, indices=indices, lod=lod)
             try:
                 while True:
                     done, total = next(steps)
@@ -157,11 +174,11 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
                 steps.close()  # a cancel (GeneratorExit here) discards the half-made crowd
         if channels is None:
             return bake.bake_crowd(context, motion, rig, options, body=body, user_meshes=meshes, new=new,
-                                   indices=indices)
+                                   indices=indices, lod=lod)
         c = channels
         return bake.bake_channels(context, rig, c.names, c.quats, c.locs, options, body=body,
                                   user_meshes=meshes, loc_mask=c.loc_mask, rot_mask=c.rot_mask,
-                                  object_matrix=c.object_matrix, new=new, indices=indices)
+                                  object_matrix=c.object_matrix, new=new, indices=indices, lod=lod)
 
     def finish(self, context, made, outcome) -> set:
         from .. import bake
