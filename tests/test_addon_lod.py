@@ -10,7 +10,7 @@ import pytest
 
 from addon_fixtures import addon, blank, bpy  # noqa: F401
 from addon_props_fixtures import tile_library  # noqa: F401
-from test_addon_bake_shared import _counts, bake_op, characters, runtime, setup
+from test_addon_bake_shared import _counts, bake_op, runtime, setup
 
 
 def _user_rig(scene, result, bone):
@@ -21,7 +21,8 @@ def _user_rig(scene, result, bone):
     scene.collection.objects.link(ob)
     n = 20
     verts = [(x / n * 0.4 - 0.2, 0.05, 0.6 + y / n * 0.8) for y in range(n) for x in range(n)]
-    faces = [(y * n + x, y * n + x + 1, (y + 1) * n + x + 1, (y + 1) * n + x) for y in range(n - 1) for x in range(n - 1)]
+    faces = [(y * n + x, y * n + x + 1, (y + 1) * n + x + 1, (y + 1) * n + x)
+             for y in range(n - 1) for x in range(n - 1)]
     mesh = bpy.data.meshes.new("UserBody")
     mesh.from_pydata(verts, [], faces)
     mob = bpy.data.objects.new("UserBody", mesh)
@@ -56,11 +57,8 @@ def test_far_characters_get_the_decimated_mesh(blank, tile_library, motion):
     cam.location = (2.0, 1.0, 1.7)  # a moving camera: its path counts, not where it stands now
     cam.keyframe_insert("location", frame=60)
     frames = 1 + np.arange(result.rotations.shape[1])
-    path = np.array([[fc.evaluate(float(f)) for fc in sorted(cam.animation_data.action.fcurves
-                                                             if hasattr(cam.animation_data.action, "fcurves")
-                                                             and len(cam.animation_data.action.fcurves)
-                                                             else _bag(cam).fcurves, key=lambda fc: fc.array_index)]
-                     for f in frames])
+    loc = sorted((fc for fc in _fcurves(cam) if fc.data_path == "location"), key=lambda fc: fc.array_index)
+    path = np.array([[fc.evaluate(float(f)) for fc in loc] for f in frames])
     d = np.asarray(result.root_positions, np.float64) - path[None]
     closest = np.sqrt((d * d).sum(-1)).min(axis=1)
     s.lod_distance = float(np.median(closest))
@@ -82,6 +80,8 @@ def test_far_characters_get_the_decimated_mesh(blank, tile_library, motion):
     assert _counts() == before
 
 
-def _bag(ob):
+def _fcurves(ob):
     ad = ob.animation_data
-    return ad.action.layers[0].strips[0].channelbag(ad.action_slot)
+    if getattr(ad, "action_slot", None) is None:
+        return list(ad.action.fcurves)
+    return list(ad.action.layers[0].strips[0].channelbag(ad.action_slot).fcurves)

@@ -64,7 +64,6 @@ def test_flat_stretches_between_must_keys_get_no_keys():
     """A junction-correction-like curve: two decaying bumps on a flat line.
     With the flat stretches' edges as `must` keys nothing is keyed inside
     them, and the curve still stays within the tolerance."""
-    t = np.arange(300)
     v = np.zeros(300)
     for t0 in (40, 200):
         v[t0:t0 + 12] = 0.08 * np.exp(-np.arange(12) / 3.0)
