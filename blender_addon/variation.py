@@ -45,6 +45,20 @@ def variant(seed: int, index: int, count: int) -> int:
     return min(int(value(seed ^ 0x5641524941, index) * count), count - 1)
 
 
+def palette_colour(v: float) -> tuple:
+    return PALETTE[min(int(v * len(PALETTE)), len(PALETTE) - 1)]
+
+
+def apply(ob, meshes, seed: int, index: int) -> float:
+    """Set character `index`'s variation on its armature object and meshes."""
+    v = value(seed, index)
+    colour = palette_colour(v) + (1.0,)
+    for target in (ob, *meshes):
+        target[PROPERTY] = v
+        target.color = colour
+    return v
+
+
 def member(seed: int, index: int, weights) -> int:
     """Which member of a character set character `index` gets: weighted by
     `weights` (>= 0, not all 0), from its own SplitMix64 stream (independent
@@ -58,17 +72,3 @@ def member(seed: int, index: int, weights) -> int:
         if x < 0 and w > 0:
             return k
     return max(k for k, w in enumerate(weights) if w > 0)
-
-
-def palette_colour(v: float) -> tuple:
-    return PALETTE[min(int(v * len(PALETTE)), len(PALETTE) - 1)]
-
-
-def apply(ob, meshes, seed: int, index: int) -> float:
-    """Set character `index`'s variation on its armature object and meshes."""
-    v = value(seed, index)
-    colour = palette_colour(v) + (1.0,)
-    for target in (ob, *meshes):
-        target[PROPERTY] = v
-        target.color = colour
-    return v

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 _spec = importlib.util.spec_from_file_location(
-    "bake_keys", Path(__file__).resolve().parent.parent / "blender_addon" / "bake_keys.py")
+    "bake_keys", Path(__file__).resolve().parents[2] / "blender_addon" / "bake_keys.py")
 bake_keys = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(bake_keys)
 

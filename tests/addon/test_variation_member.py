@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 _spec = importlib.util.spec_from_file_location(
-    "variation", Path(__file__).resolve().parent.parent / "blender_addon" / "variation.py")
+    "variation", Path(__file__).resolve().parents[2] / "blender_addon" / "variation.py")
 variation = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(variation)
 
