@@ -50,22 +50,24 @@ def _hermite_errors(values, slope, cur, a, b):
     return np.maximum.reduceat(err, np.cumsum(inner) - inner)
 
 
-def cubic_keys(values: np.ndarray, slope: np.ndarray, tol) -> np.ndarray:
+def cubic_keys(values: np.ndarray, slope: np.ndarray, tol, must: np.ndarray | None = None) -> np.ndarray:
     """values, slope (curves, frames) -> (curves, frames) bool: the frames to
     key. `tol`: one tolerance, or one per curve (<= 0: keep every frame).
-    The first and last frame are always kept."""
+    The first and last frame are always kept, and those `must` marks (the
+    edges of stretches the caller knows are flat: the bisection then starts
+    from them and never splits a flat stretch)."""
     values = np.asarray(values, dtype=np.float64)
     slope = np.asarray(slope, dtype=np.float64)
     n, F = values.shape
     tol = np.broadcast_to(np.asarray(tol, dtype=np.float64), (n,))
     if F <= 2:
         return np.ones((n, F), bool)
-    keep = np.zeros((n, F), bool)
+    keep = np.zeros((n, F), bool) if must is None else np.array(must, dtype=bool)
     keep[:, 0] = keep[:, -1] = True
     keep[tol <= 0] = True
-    cur = np.flatnonzero(tol > 0)
-    a = np.zeros(len(cur), np.int64)
-    b = np.full(len(cur), F - 1, np.int64)
+    rows, t = np.nonzero(keep & (tol > 0)[:, None])
+    pair = rows[1:] == rows[:-1]
+    cur, a, b = rows[:-1][pair], t[:-1][pair], t[1:][pair]
     while len(cur):
         open_ = b - a > 1
         cur, a, b = cur[open_], a[open_], b[open_]
@@ -98,3 +100,23 @@ def hermite_handles(values: np.ndarray, slope: np.ndarray, keep: np.ndarray):
     left = np.stack((tf - gap_left, v - m * gap_left), axis=1)
     right = np.stack((tf + gap_right, v + m * gap_right), axis=1)
     return rows, t, left, right
+
+
+def hermite_evaluate(values: np.ndarray, slope: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """(curves, frames): what the kept keys' Bezier curves (hermite_handles)
+    evaluate to at every frame, so a child channel can be keyed against the
+    parent Blender really plays rather than the samples it was fitted to."""
+    values = np.asarray(values, dtype=np.float64)
+    slope = np.asarray(slope, dtype=np.float64)
+    n, F = values.shape
+    t = np.arange(F)
+    # Per frame, the kept key at or before it (a) and the one after it (b).
+    a = np.maximum.accumulate(np.where(keep, t, 0), axis=1)
+    b = np.flip(np.minimum.accumulate(np.flip(np.where(keep, t, F - 1), axis=1), axis=1), axis=1)
+    b = np.where(a == t, np.minimum(t + 1, F - 1), b)  # on a key: the interval it starts
+    rows = np.arange(n)[:, None]
+    h = np.maximum(b - a, 1).astype(np.float64)
+    s = (t - a) / h
+    s2, s3 = s * s, s * s * s
+    return ((2 * s3 - 3 * s2 + 1) * values[rows, a] + (s3 - 2 * s2 + s) * h * slope[rows, a]
+            + (-2 * s3 + 3 * s2) * values[rows, b] + (s3 - s2) * h * slope[rows, b])

@@ -31,12 +31,15 @@ import numpy as np
 from motionpatch import pose_math
 
 from . import bake as bake_mod
-from . import bake_keys, variation
+from . import bake_keys, root_motion, variation
+from . import lod as lod_mod
 
 #: Name of the action holding the library frames the crowd plays.
 SHARED_ACTION = "MP Library Motion"
 #: Name of each character's NLA track of shared strips.
 TRACK = "MP Library Motion"
+#: F-curve group of the object's own channels (root motion).
+OBJECT_GROUP = "Object Transforms"
 
 
 @dataclass
@@ -154,7 +157,8 @@ def shared_curves(names, lib_pose: np.ndarray, used: np.ndarray, body: np.ndarra
 
 def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
     """What one character's own action holds, sampled every frame: (rows
-    (curves, F), specs [(bone, property, index, key tolerance)]). quats
+    (curves, F), specs [(bone, property, index, key tolerance)], must
+    (curves, F) frames that get a key: the edges of identity stretches). quats
     (F, J, 4) pose rotations of the output, shared_pose (F, J, 4) what the
     NLA plays there, root_loc (F, 3). The root chain's rotations and joint
     0's location are absolute; a body bone gets the correction
@@ -166,10 +170,17 @@ def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
     corr *= np.where(corr[..., :1] < 0, -1.0, 1.0)
     needed = 2.0 * np.arccos(np.clip(corr[..., 0], -1.0, 1.0)) > tolerance  # (F, J)
     corr[~needed] = (1.0, 0.0, 0.0, 0.0)
-    rows, specs = [], []
+    # Keys at both sides of every edge of an identity stretch: the stretch
+    # between them stays flat (bake_keys.cubic_keys never splits it).
+    edge = np.zeros_like(needed)
+    flip = needed[1:] != needed[:-1]
+    edge[1:] |= flip
+    edge[:-1] |= flip
+    rows, specs, must = [], [], []
     for k in range(3):
         rows.append(root_loc[:, k])
         specs.append((names[0], "location", k, tolerance))
+        must.append(np.zeros(len(root_loc), bool))
     for j, name in enumerate(names):
         if body[j] and not needed[:, j].any():
             continue
@@ -177,32 +188,40 @@ def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
         for k in range(4):
             rows.append(values[:, k])
             specs.append((name, "rotation_quaternion", k, tolerance / 2))
-    return np.stack(rows), specs
+            must.append(edge[:, j] if body[j] else np.zeros(len(root_loc), bool))
+    return np.stack(rows), specs, np.stack(must)
 
 
 def keyed_curves(batch, frames: np.ndarray) -> list:
-    """[(rows, specs)] of several characters -> per character its Curves,
+    """[(rows, specs, must)] of several characters -> per character its Curves,
     keyed where Hermite interpolation needs it (bake_keys.cubic_keys; all
     characters' curves in one pass). Tolerance 0 keeps every frame, LINEAR."""
-    values = np.concatenate([rows for rows, _ in batch])
-    tol = np.array([spec[3] for _, specs in batch for spec in specs])
+    values = np.concatenate([rows for rows, _, _ in batch])
+    tol = np.array([spec[3] for _, specs, _ in batch for spec in specs])
     slopes = bake_keys.slopes(values)
-    keep = bake_keys.cubic_keys(values, slopes, tol)
+    keep = bake_keys.cubic_keys(values, slopes, tol, np.concatenate([must for _, _, must in batch]))
+    flat = fitted_curves(values, slopes, keep, frames,
+                         [(bake_mod.bone_path(name, prop), k, name, tk > 0)
+                          for _, specs, _ in batch for name, prop, k, tk in specs])
+    bounds = np.cumsum([0] + [len(specs) for _, specs, _ in batch])
+    return [flat[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def fitted_curves(values, slopes, keep, frames: np.ndarray, specs) -> list:
+    """Curves of the kept keys of `values` (rows, output frames); specs per
+    row (data path, index, group, Bezier?): Bezier keys with the handles
+    bake_keys.hermite_handles draws, else LINEAR."""
     rows, t, left, right = bake_keys.hermite_handles(values, slopes, keep)
     # Handles are frame offsets from output frame 0: shift to Blender frames.
     left[:, 0] += frames[0]
     right[:, 0] += frames[0]
     bounds = np.searchsorted(rows, np.arange(len(values) + 1))
-    out, i = [], 0
-    for _, specs in batch:
-        curves = []
-        for name, prop, k, tk in specs:
-            a, b = bounds[i], bounds[i + 1]
-            curves.append(bake_mod.Curve(bake_mod.bone_path(name, prop), k, name, values[i, t[a:b]], frames[t[a:b]],
-                                         (left[a:b], right[a:b]) if tk > 0 else None))
-            i += 1
-        out.append(curves)
-    return out
+    curves = []
+    for i, (path, k, group, bezier) in enumerate(specs):
+        a, b = bounds[i], bounds[i + 1]
+        curves.append(bake_mod.Curve(path, k, group, values[i, t[a:b]], frames[t[a:b]],
+                                     (left[a:b], right[a:b]) if bezier else None))
+    return curves
 
 
 #: Characters whose key reduction runs as one NumPy pass.
@@ -210,17 +229,22 @@ BATCH = 32
 
 
 def write_shared_action(new, names, lib_pose, used, body):
-    """The shared action (tagged, owned by `new`) and its key count."""
-    action = new.add(bpy.data.actions.new(SHARED_ACTION), SHARED_ACTION)
+    """The shared action (tagged, owned by `new`) and its key count. A second
+    rig of a character set gets its own (its rest pose differs): named
+    SHARED_ACTION + " 2", " 3", ..."""
+    asked = {n for _, n in new.made}
+    name = next(n for n in (SHARED_ACTION, *(f"{SHARED_ACTION} {k}" for k in range(2, len(asked) + 3)))
+                if n not in asked)
+    action = new.add(bpy.data.actions.new(name), name)
     slot = action.slots.new(id_type='OBJECT', name=SHARED_ACTION) if bake_mod.has_slotted_actions() else None
     keys = bake_mod.write_curves(action, slot, shared_curves(names, lib_pose, used, body), None)
     return action, keys
 
 
 def bake_shared(context, motion, source: SharedSource, rig, options, body=None, name: str = "MP_Character",
-                user_meshes=()) -> "bake_mod.BakeStats":
+                user_meshes=(), new=None, indices=None, lod=None) -> "bake_mod.BakeStats":
     """bake_shared_steps run to the end."""
-    steps = bake_shared_steps(context, motion, source, rig, options, body, name, user_meshes)
+    steps = bake_shared_steps(context, motion, source, rig, options, body, name, user_meshes, new, indices, lod)
     while True:
         try:
             next(steps)
@@ -229,25 +253,27 @@ def bake_shared(context, motion, source: SharedSource, rig, options, body=None, 
 
 
 def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=None, name: str = "MP_Character",
-                      user_meshes=()):
+                      user_meshes=(), new=None, indices=None, lod=None):
     """The crowd of `motion` (bake.CrowdMotion) as shared strips plus its own
     keys per character. A generator: yields (characters done, total) after
     each character and returns the BakeStats. The new crowd replaces the
     scene's only once complete (as bake.bake_channels); closing the
-    generator early (a cancel) removes what it made and keeps the old crowd."""
+    generator early (a cancel) removes what it made and keeps the old crowd.
+    new, indices, lod: as bake.bake_channels (a character set's members, far meshes)."""
     names = list(motion.joint_names)
     rot = np.asarray(motion.rotations)
     check_source(source, rot)
     played = np.asarray(source.played, dtype=np.int64)
     body_mask = ~root_chain(bone_parents(rig, names), source.pelvis)
-    new = bake_mod.NewCrowd(context.scene)
     stats = bake_mod.BakeStats(motion='SHARED')
-    try:
+    indices = bake_mod.character_indices(indices, rot.shape[0])
+    with bake_mod.joined(new, context.scene) as new:  # a cancel (GeneratorExit) discards it
         rig = bake_mod.own_rig(rig, name)
         new.add_fresh(rig)
         bodies = bake_mod.body_variants(body)
         for mesh, _ in bodies:
             new.add_fresh(mesh)
+        lod_mod.own_far_meshes(new, lod)
         grouped = set()
         used = np.unique(played)
         # Pose rotations of the used frames, continuous in library time (the
@@ -264,7 +290,7 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
                 pending = _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames,
                                         range(c, min(c + BATCH, rot.shape[0])))
             strips, curves = pending.pop(c)
-            ob_name = f"{name}_{c:03d}"
+            ob_name = f"{name}_{indices[c]:03d}"
             ob = bake_mod._character(new, coll, rig, ob_name, None)
             stats.strips += add_strips(ob, shared, strips, played[c], options.frame_start)
             action, slot = bake_mod.new_action(ob_name, ob, generated=True)
@@ -272,32 +298,37 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
             ob.animation_data.action_blend_type = 'COMBINE'
             stats.keys += bake_mod.write_curves(action, slot, curves, None, options.tolerance)
             stats.curves += len(curves)
-            meshes = bake_mod._character_meshes(new, coll, ob, ob_name, bake_mod.pick_body(bodies, options.seed, c),
-                                                user_meshes, grouped)
-            variation.apply(ob, meshes, options.seed, c)
+            body_c = bake_mod.pick_body(bodies, options.seed, indices[c])
+            meshes = bake_mod._character_meshes(new, coll, ob, ob_name, body_c, user_meshes, grouped,
+                                                None if lod is None else lod.for_character(c))
+            variation.apply(ob, meshes, options.seed, indices[c])
             stats.objects += 1
             yield c + 1, rot.shape[0]
-    except BaseException:  # GeneratorExit too: a cancelled bake leaves nothing
-        new.discard()
-        raise
-    new.swap_in()
-    context.scene.frame_start = options.frame_start
-    context.scene.frame_end = int(frames[-1])
+        new.frame_range = (options.frame_start, int(frames[-1]))
     return stats
 
 
 def _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames, characters) -> dict:
-    """{character: (strips, own Curves)} for a batch of characters."""
+    """{character: (strips, own Curves)} for a batch of characters: the
+    object's root motion (root_motion) and the bones' keys against it."""
+    cs = np.asarray(characters)
+    rot = np.array(np.asarray(motion.rotations)[cs], dtype=np.float64)
+    pos = np.asarray(motion.root_positions)[cs]
+    obj_rows = root_motion.object_rows(rot[:, :, 0], pos)
+    obj_slopes, obj_keep, obj_played = root_motion.fit(obj_rows)
+    obj_curves = fitted_curves(obj_rows.reshape(obj_slopes.shape), obj_slopes, obj_keep, frames,
+                               [(path, k, OBJECT_GROUP, True) for path, k in root_motion.CHANNELS] * len(cs))
+    rot[:, :, 0], local_pos = root_motion.in_object_frame(rot[:, :, 0], pos, obj_played.reshape(obj_rows.shape))
+    quats, locs = bake_mod.crowd_pose_channels(bake_mod.CrowdMotion(rot, local_pos, motion.fps, names), rig, names)
     strips, batch = [], []
-    for c in characters:
+    for i, c in enumerate(cs):
         runs_c = strip_runs(played[c])
         shared_pose = lib_pose[np.searchsorted(used, evaluated_frames(played[c], runs_c))]
-        one = bake_mod.CrowdMotion(np.asarray(motion.rotations)[c:c + 1], np.asarray(motion.root_positions)[c:c + 1],
-                                   motion.fps, names)
-        quats, locs = bake_mod.crowd_pose_channels(one, rig, names)
         strips.append(runs_c)
-        batch.append(character_rows(names, quats[0], locs[0], shared_pose, body_mask, options.shared_tolerance))
-    return dict(zip(characters, zip(strips, keyed_curves(batch, frames))))
+        batch.append(character_rows(names, quats[i], locs[i], shared_pose, body_mask, options.shared_tolerance))
+    n = len(root_motion.CHANNELS)
+    own = [obj_curves[i * n:(i + 1) * n] + bones for i, bones in enumerate(keyed_curves(batch, frames))]
+    return dict(zip(characters, zip(strips, own)))
 
 
 def bone_parents(rig, names) -> list[int]:

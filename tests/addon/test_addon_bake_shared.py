@@ -113,6 +113,40 @@ def test_shared_bake_without_tolerance_is_exact(blank, tile_library):
     assert errs.max() < 1e-3, errs.max()
 
 
+def _object_curves(ob):
+    ad = ob.animation_data
+    bag = ad.action.layers[0].strips[0].channelbag(ad.action_slot) if getattr(ad, "action_slot", None) else ad.action
+    return {(fc.data_path, fc.array_index): fc for fc in bag.fcurves if not fc.data_path.startswith("pose.")}
+
+
+def test_root_motion_is_on_the_object(blank, tile_library):
+    """The character object carries joint 0's ground projection and heading
+    (keys thinned, far fewer than frames); the root bone only the rest, so
+    the pose stays the runtime's (old bake: every object stood at the origin)."""
+    from motion_patches import root_motion
+    setup(blank.scene, tile_library, 4, duration=4.0)
+    chars = bake_op()
+    result = runtime(blank.scene, tile_library)
+    F = result.rotations.shape[1]
+    want_xy = np.asarray(result.root_positions)[:, :, :2]
+    want_heading = root_motion.heading(np.asarray(result.rotations)[:, :, 0])
+    for c, ob in enumerate(chars):
+        curves = _object_curves(ob)
+        assert set(curves) == {("location", 0), ("location", 1), ("rotation_euler", 2)}
+        assert all(len(fc.keyframe_points) < F / 3 for fc in curves.values()), [len(fc.keyframe_points)
+                                                                               for fc in curves.values()]
+        for f in range(0, F, 3):
+            blank.scene.frame_set(f + 1)
+            m = ob.matrix_world
+            assert np.allclose(m.translation[:2], want_xy[c, f], atol=root_motion.OBJECT_LOCATION_TOLERANCE + 1e-4)
+            assert abs(m.translation[2]) < 1e-6
+            yaw = np.arctan2(m[1][0], m[0][0])
+            off = (yaw - want_heading[c, f] + np.pi) % (2 * np.pi) - np.pi
+            assert abs(off) <= root_motion.OBJECT_HEADING_TOLERANCE + 1e-4, (c, f, off)
+    errs = pose_errors(result, chars, range(0, F, 2))
+    assert np.percentile(errs, 99) <= 0.03 and errs.max() < 0.05, (np.percentile(errs, 99), errs.max())
+
+
 def test_by_count_picks_hero_then_shared(blank, tile_library):
     s = setup(blank.scene, tile_library, 3, motion='AUTO', duration=1.0)
     s.hero_max = 3
@@ -302,3 +336,67 @@ def test_baked_shot_renders_the_same_without_the_addon(blank, tile_library, tmp_
     # And the bodies moved: the frame's deformed vertices are not the rest pose.
     bpy.context.scene.frame_set(1)
     assert np.ptp(np.array(with_addon["pixels"])) > 0
+
+
+def _set_member(scene, result, name):
+    """An armature with the library's bones and a mesh of its own parented to it."""
+    from motion_patches import bake
+    rig = bake.rig_from_skeleton(bpy.context, result.joint_names, result.parents, result.offsets, name=name)
+    ob = bpy.data.objects.new(name, rig)
+    scene.collection.objects.link(ob)
+    mesh = bpy.data.meshes.new(name + "Mesh")
+    mesh.from_pydata([(0, 0, 0), (0.1, 0, 0), (0, 0.1, 0)], [], [(0, 1, 2)])
+    mob = bpy.data.objects.new(name + "Mesh", mesh)
+    scene.collection.objects.link(mob)
+    mob.parent = ob
+    return ob
+
+
+@pytest.mark.parametrize("motion", ['SHARED', 'HERO'])
+def test_character_set_assigns_armatures_by_weight(blank, tile_library, motion):
+    """Two armatures with their own meshes, weights 1 : 3: every character
+    plays the one variation.member picks (same per seed), in one crowd that
+    Clear Crowd removes whole; poses are the runtime's on both."""
+    from motion_patches import variation
+    s = setup(blank.scene, tile_library, 12, motion=motion, seed=4, duration=2.0)
+    result = runtime(blank.scene, tile_library)
+    members = [_set_member(blank.scene, result, "RigA"), _set_member(blank.scene, result, "RigB")]
+    for ob, w in zip(members, (1.0, 3.0)):
+        row = s.character_set.add()
+        row.armature, row.weight = ob, w
+    before = _counts()
+
+    def assignment():
+        chars = characters()
+        assert [o.name for o in chars] == [f"MP_Character_{c:03d}" for c in range(12)]
+        meshes = [{m.data.name for m in o.children} for o in chars]
+        assert all(len(m) == 1 for m in meshes), meshes
+        return [["RigAMesh", "RigBMesh"].index(m.pop()) for m in meshes]
+
+    bake_op()
+    got = assignment()
+    assert got == [variation.member(4, c, [1.0, 3.0]) for c in range(12)]
+    assert 0 < sum(got) < 12
+    if motion == 'SHARED':
+        assert {"MP Library Motion", "MP Library Motion 2"} <= set(bpy.data.actions.keys())
+    errs = pose_errors(result, characters(), range(0, result.rotations.shape[1], 4))
+    assert np.percentile(errs, 99) <= 0.03, np.percentile(errs, 99)
+    bake_op()
+    assert assignment() == got  # re-bake: same seed, same armatures
+    s.seed = 5
+    bake_op()
+    assert assignment() == [variation.member(5, c, [1.0, 3.0]) for c in range(12)] != got
+    assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
+    assert _counts() == before and not characters()
+    assert all(o.name in bpy.data.objects for o in members)
+
+
+def test_character_set_without_weight_is_refused(blank, tile_library):
+    s = setup(blank.scene, tile_library, 3, duration=1.0)
+    row = s.character_set.add()
+    result = runtime(blank.scene, tile_library)
+    row.armature, row.weight = _set_member(blank.scene, result, "RigA"), 0.0
+    before = _counts()
+    with pytest.raises(RuntimeError, match="weights are all 0"):
+        bpy.ops.motion_patches.bake_crowd()
+    assert _counts() == before
