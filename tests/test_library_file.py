@@ -57,7 +57,7 @@ def test_header_is_as_documented():
     data = make_small_library().to_bytes()
     assert data[:8] == b"\x89MPL\r\n\x1a\n"
     version, count, payload, crc, seal = struct.unpack_from("<IIQII", data, 8)
-    assert version == motionpatch.LIBRARY_FORMAT_VERSION == 3
+    assert version == motionpatch.LIBRARY_FORMAT_VERSION == 4
     assert payload == len(data) - HEADER
     assert crc == zlib.crc32(data[HEADER:]) & 0xFFFFFFFF
     assert seal == zlib.crc32(data[:28]) & 0xFFFFFFFF
@@ -157,8 +157,8 @@ def test_wrong_magic_and_short_files():
 
 def test_newer_version_is_refused_clearly():
     data = bytearray(make_small_library().to_bytes())
-    data[8:12] = struct.pack("<I", 4)
-    with pytest.raises(Error, match=r"new.mpl: patch library format version 4 is newer.*up to version 3"):
+    data[8:12] = struct.pack("<I", 5)
+    with pytest.raises(Error, match=r"new.mpl: patch library format version 5 is newer.*up to version 4"):
         motionpatch.Library.from_bytes(bytes(data), "new.mpl")
 
 
@@ -258,7 +258,9 @@ def test_longer_records_from_a_later_version_are_read():
     samples = lib.patches[0].samples
     tail = struct.pack("<II", len(samples), 16) + b"".join(
         struct.pack("<ifff", s["frame"], s["x"], s["y"], s["yaw"]) for s in samples)
-    solids = struct.pack("<II", 0, 24)  # version 3: the (empty) solids table follows the samples
+    # Version 3: the (empty) solids table follows the samples; version 4: the
+    # (empty) sample recipe and recipe run tables.
+    solids = struct.pack("<II", 0, 24) + struct.pack("<IIII", 0, 40, 0, 48)
     assert body.endswith(tail + solids)
     longer = struct.pack("<II", len(samples), 20) + b"".join(
         struct.pack("<ifffI", s["frame"], s["x"], s["y"], s["yaw"], 0xABCD) for s in samples)

@@ -17,6 +17,9 @@ inline constexpr double kMaxFps = 10'000.0;                       // resampling 
 
 // Patch library file (library/library_file.cpp).
 inline constexpr std::int64_t kMaxLibraryChunks = 1'000'000;
+// Root samples one patch's stored recipes may remake (16 B each: 1.6 GB),
+// so a small file cannot ask for an unbounded allocation.
+inline constexpr std::int64_t kMaxLibrarySamples = 100'000'000;
 
 // Layouts and crowds (runtime/).
 inline constexpr std::int64_t kMaxLayoutCells = 16'777'216;       // width x height (4096 x 4096)

@@ -65,10 +65,14 @@ constexpr std::uint32_t kConnectionSize = 36;
 constexpr std::uint32_t kSampleSize = 16;
 // Version 3 appends a fifth table to PTCH: Patch::solids, 6 x f32 each.
 constexpr std::uint32_t kSolidSize = 24;
+// Version 4 appends two more: sample recipes (2 x i32, 4 x f64) and their
+// runs (2 x i32, 5 x f64), and adds the GRND chunk (the ground path).
+constexpr std::uint32_t kRecipeSize = 40;
+constexpr std::uint32_t kRunSize = 48;
 
 using Tag = std::array<char, 4>;
 constexpr Tag kInfo{'I', 'N', 'F', 'O'}, kSkeleton{'S', 'K', 'E', 'L'}, kMotion{'M', 'O', 'T', 'N'},
-    kSources{'S', 'R', 'C', 'S'}, kPatch{'P', 'T', 'C', 'H'};
+    kSources{'S', 'R', 'C', 'S'}, kPatch{'P', 'T', 'C', 'H'}, kGround{'G', 'R', 'N', 'D'};
 
 std::string tag_name(const Tag& t) {
   std::string s;
@@ -111,6 +115,15 @@ std::string motion_chunk(const LibraryMotion& m) {
   return std::move(w.bytes);
 }
 
+// Version 4: the ground path the sample recipes place, frames x 3 f64.
+std::string ground_chunk(const LibraryMotion& m) {
+  Writer w;
+  w.u32(static_cast<std::uint32_t>(m.frame_count()));
+  w.u32(0);  // reserved (keeps the values 8-byte aligned)
+  for (double v : m.ground) w.f64(v);
+  return std::move(w.bytes);
+}
+
 std::string sources_chunk(const LibraryMotion& m) {
   Writer w;
   w.u32(static_cast<std::uint32_t>(m.sources.size()));
@@ -147,7 +160,31 @@ void write_solids(Writer& w, const std::vector<Patch::Solid>& solids) {
   for (const Patch::Solid& b : solids) write_solid(w, b);
 }
 
-std::string patch_chunk(const Patch& p) {
+// Version 4: the sample recipes and their runs, the sixth and seventh PTCH
+// tables (both empty when the patch stores its samples).
+void write_recipes(Writer& w, const Patch& p, bool as_recipes) {
+  w.u32(as_recipes ? static_cast<std::uint32_t>(p.recipes.size()) : 0);
+  w.u32(kRecipeSize);
+  if (as_recipes) {
+    for (const SampleRecipe& r : p.recipes) {
+      w.i32(r.first_run);
+      w.i32(r.run_count);
+      for (double v : {r.length, r.dx, r.dy, r.dyaw}) w.f64(v);
+    }
+  }
+  w.u32(as_recipes ? static_cast<std::uint32_t>(p.recipe_runs.size()) : 0);
+  w.u32(kRunSize);
+  if (as_recipes) {
+    for (const SampleRun& r : p.recipe_runs) {
+      w.i32(r.first_frame);
+      w.i32(r.frame_count);
+      for (double v : {r.theta, r.cos_theta, r.sin_theta, r.tx, r.ty}) w.f64(v);
+    }
+  }
+}
+
+// `as_recipes`: the samples table stays empty, the recipes remake it.
+std::string patch_chunk(const Patch& p, bool as_recipes) {
   Writer w;
   w.str(p.name);
   w.str(p.motion_type);
@@ -175,15 +212,18 @@ std::string patch_chunk(const Patch& p) {
     w.u16(c.valid_masks);
     w.u16(0);
   }
-  w.u32(static_cast<std::uint32_t>(p.samples.size()));
+  w.u32(as_recipes ? 0 : static_cast<std::uint32_t>(p.samples.size()));
   w.u32(kSampleSize);
-  for (const RootSample& s : p.samples) {
-    w.i32(s.frame);
-    w.f32(s.x);
-    w.f32(s.y);
-    w.f32(s.yaw);
+  if (!as_recipes) {
+    for (const RootSample& s : p.samples) {
+      w.i32(s.frame);
+      w.f32(s.x);
+      w.f32(s.y);
+      w.f32(s.yaw);
+    }
   }
   write_solids(w, p.solids);
+  write_recipes(w, p, as_recipes);
   return std::move(w.bytes);
 }
 
@@ -242,6 +282,20 @@ void read_motion(Reader r, LibraryMotion& m) {
                 std::to_string(r.remaining()));
   r.f32_array(m.rotations, rot, "rotations");
   r.f32_array(m.root_offsets, off, "root offsets");
+}
+
+void read_ground(Reader r, LibraryMotion& m) {
+  const std::uint32_t frames = r.u32("ground frame count");
+  r.u32("reserved");
+  if (frames != static_cast<std::uint32_t>(m.frame_count()))
+    r.fail_here("ground path of " + std::to_string(frames) + " frames, the motion has " +
+                std::to_string(m.frame_count()));
+  if (r.remaining() / 24 < frames) r.need(static_cast<size_t>(frames) * 24, "ground path");
+  m.ground.resize(static_cast<size_t>(frames) * 3);
+  for (double& v : m.ground) {
+    v = r.f64("ground path");
+    if (!std::isfinite(v)) r.fail_here("ground path value not finite");
+  }
 }
 
 void read_sources(Reader r, LibraryMotion& m) {
@@ -360,6 +414,23 @@ std::vector<Patch::Solid> read_solids(Reader& r) {
   return out;
 }
 
+void read_recipes(Reader& r, Patch& p) {
+  read_table(r, kRecipeSize, "sample recipes", [&](Reader& rec) {
+    SampleRecipe c;
+    c.first_run = rec.i32("first run");
+    c.run_count = rec.i32("run count");
+    for (double* v : {&c.length, &c.dx, &c.dy, &c.dyaw}) *v = rec.f64("recipe edit");
+    p.recipes.push_back(c);
+  });
+  read_table(r, kRunSize, "recipe runs", [&](Reader& rec) {
+    SampleRun run;
+    run.first_frame = rec.i32("run first frame");
+    run.frame_count = rec.i32("run frame count");
+    for (double* v : {&run.theta, &run.cos_theta, &run.sin_theta, &run.tx, &run.ty}) *v = rec.f64("run placement");
+    p.recipe_runs.push_back(run);
+  });
+}
+
 Patch read_patch(Reader r, bool& needs_solid) {
   Patch p;
   p.name = r.str("patch name");
@@ -404,6 +475,7 @@ Patch read_patch(Reader r, bool& needs_solid) {
     p.samples.push_back(s);
   });
   if (r.remaining() > 0) p.solids = read_solids(r);  // version 3; older patches end here
+  if (r.remaining() > 0) read_recipes(r, p);           // version 4
   // Bytes after the known tables belong to later format additions.
   return p;
 }
@@ -592,6 +664,27 @@ void validate_patch(const Patch& p, size_t pi, int F, const std::string& source)
   }
 }
 
+// Version 4: the samples of the patches that store recipes, remade (every
+// recipe checked, and the total bounded, before anything is allocated).
+void remake_recipe_samples(Library& lib, std::uint32_t version, const std::string& source) {
+  std::int64_t total = 0;
+  for (size_t i = 0; i < lib.patches.size(); ++i) {
+    const Patch& p = lib.patches[i];
+    if (p.recipes.empty() && p.recipe_runs.empty()) continue;
+    const std::string where = source + ": patch " + std::to_string(i) + " '" + p.name + "': ";
+    if (version < 4) fail(where + "sample recipes in a format version " + std::to_string(version) + " file");
+    if (!p.samples.empty()) fail(where + "stores both samples and sample recipes");
+    const std::string problem = recipe_problem(p, lib.motion);
+    if (!problem.empty()) fail(where + problem);
+    for (const SampleRun& run : p.recipe_runs) total += run.frame_count;
+    if (total > limits::kMaxLibrarySamples)
+      fail(where + "the recipes play more than " + std::to_string(limits::kMaxLibrarySamples) +
+           " samples (docs/limits.md)");
+  }
+  for (Patch& p : lib.patches)
+    if (!p.recipes.empty()) p.samples = remake_samples(p, lib.motion);
+}
+
 }  // namespace
 
 void validate_library(const Library& lib, const std::string& source) {
@@ -602,12 +695,19 @@ void validate_library(const Library& lib, const std::string& source) {
 
 std::string library_to_bytes(const Library& lib) {
   validate_library(lib, "save_library");
+  // A patch stores its recipes instead of its samples only when they remake
+  // the samples bit for bit (else, e.g. after an edit, the samples).
+  std::vector<char> as_recipes;
+  for (const Patch& p : lib.patches) as_recipes.push_back(recipes_remake_samples(p, lib.motion));
+  const bool any_recipes = std::find(as_recipes.begin(), as_recipes.end(), 1) != as_recipes.end();
   std::vector<Chunk> chunks;
   chunks.push_back({kInfo, 0, lib.build_info});
   chunks.push_back({kSkeleton, kChunkRequired, skeleton_chunk(lib.motion.skeleton)});
   chunks.push_back({kMotion, kChunkRequired, motion_chunk(lib.motion)});
+  if (any_recipes) chunks.push_back({kGround, kChunkRequired, ground_chunk(lib.motion)});
   chunks.push_back({kSources, 0, sources_chunk(lib.motion)});
-  for (const Patch& p : lib.patches) chunks.push_back({kPatch, 0, patch_chunk(p)});
+  for (size_t i = 0; i < lib.patches.size(); ++i)
+    chunks.push_back({kPatch, 0, patch_chunk(lib.patches[i], as_recipes[i] != 0)});
 
   Writer w;
   w.bytes.append(kMagic, 8);
@@ -690,6 +790,9 @@ Library library_from_bytes(const std::string& bytes, const std::string& source) 
       if (have_motion) fail(where + ": a second motion chunk");
       read_motion(r, lib.motion);
       have_motion = true;
+    } else if (tag == kGround) {
+      if (!have_motion || !lib.motion.ground.empty()) fail(where + ": a ground path chunk not right after one motion chunk");
+      read_ground(r, lib.motion);
     } else if (tag == kSources) {
       read_sources(r, lib.motion);
     } else if (tag == kPatch) {
@@ -702,6 +805,7 @@ Library library_from_bytes(const std::string& bytes, const std::string& source) 
   }
   if (!have_skeleton || !have_motion) fail(source + ": the library has no " + std::string(have_skeleton ? "motion" : "skeleton") + " chunk");
   for (size_t i : without_solid) lib.patches[i].solid = version1_solid(lib.patches[i], lib.build_info);
+  remake_recipe_samples(lib, version, source);
   validate_library(lib, source);
   return lib;
 }

@@ -34,7 +34,10 @@ namespace mp {
 // 3: the header's last u32 is the CRC-32 of the header (bytes 0..27), and a
 // fifth PTCH table holds Patch::solids (several boxes; older files load with
 // none, so solid_boxes() falls back to the one solid).
-constexpr std::uint32_t kLibraryFormatVersion = 3;
+// 4: tile connections may store their sample recipes (library/sample_recipe.h)
+// instead of their samples, over one ground path per library frame (GRND);
+// the reader remakes the samples bit for bit.
+constexpr std::uint32_t kLibraryFormatVersion = 4;
 
 // Serialise `library` (validated first) and write it atomically.
 void save_library(const Library& library, const std::string& path);

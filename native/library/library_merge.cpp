@@ -73,6 +73,20 @@ void shift_frames(Patch& p, std::int32_t shift) {
   for (RootSample& s : p.samples) s.frame += shift;
   for (Portal& q : p.entries) q.pose_frame += shift;
   for (Portal& q : p.exits) q.pose_frame += shift;
+  for (SampleRun& r : p.recipe_runs) r.first_frame += shift;
+}
+
+// The merged ground path (Patch::recipes place it): both libraries' paths,
+// zeros for a library without one (its patches have no recipes); empty when
+// neither has one. Recipes that no longer remake their samples only cost
+// file size (the writer checks).
+std::vector<double> merged_ground(const LibraryMotion& a, const LibraryMotion& b) {
+  const size_t na = 3 * static_cast<size_t>(a.frame_count()), nb = 3 * static_cast<size_t>(b.frame_count());
+  if (a.ground.size() != na && b.ground.size() != nb) return {};
+  std::vector<double> out = a.ground.size() == na ? a.ground : std::vector<double>(na, 0.0);
+  if (b.ground.size() == nb) out.insert(out.end(), b.ground.begin(), b.ground.end());
+  else out.resize(na + nb, 0.0);
+  return out;
 }
 
 // Existing patches with a same-named added one in their place (the last added
@@ -119,6 +133,9 @@ void drop_unused_frames(Library& lib) {
     for (RootSample& s : p.samples) s.frame = old_to_new[static_cast<size_t>(s.frame)];
     for (Portal& q : p.entries) q.pose_frame = old_to_new[static_cast<size_t>(q.pose_frame)];
     for (Portal& q : p.exits) q.pose_frame = old_to_new[static_cast<size_t>(q.pose_frame)];
+    for (SampleRun& r : p.recipe_runs)  // a run's frames are played, so kept and still consecutive
+      if (r.frame_count > 0 && r.first_frame >= 0 && r.first_frame < frames)
+        r.first_frame = old_to_new[static_cast<size_t>(r.first_frame)];
   }
   const size_t J = static_cast<size_t>(lib.motion.skeleton.size());
   LibraryMotion& m = lib.motion;
@@ -128,7 +145,10 @@ void drop_unused_frames(Library& lib) {
     std::copy_n(m.rotations.begin() + static_cast<std::ptrdiff_t>(f * J * 4), J * 4,
                 m.rotations.begin() + static_cast<std::ptrdiff_t>(static_cast<size_t>(to) * J * 4));
     std::copy_n(m.root_offsets.begin() + f * 3, 3, m.root_offsets.begin() + to * 3);
+    if (m.ground.size() == 3 * static_cast<size_t>(frames))
+      std::copy_n(m.ground.begin() + f * 3, 3, m.ground.begin() + to * 3);
   }
+  if (m.ground.size() == 3 * static_cast<size_t>(frames)) m.ground.resize(static_cast<size_t>(kept) * 3);
   m.rotations.resize(static_cast<size_t>(kept) * J * 4);
   m.root_offsets.resize(static_cast<size_t>(kept) * 3);
 }
@@ -193,6 +213,7 @@ Library merge_libraries(const Library* existing, const Library& added) {
   out.motion.rotations.insert(out.motion.rotations.end(), b.rotations.begin(), b.rotations.end());
   out.motion.root_offsets.insert(out.motion.root_offsets.end(), root.begin(), root.end());
   out.motion.sources.insert(out.motion.sources.end(), b.sources.begin(), b.sources.end());
+  out.motion.ground = merged_ground(a, b);
   if (out.patches.size() < existing->patches.size() + added.patches.size()) drop_unused_frames(out);
   out.build_info = "{\"library\": " + json_string(existing->build_info) + ", \"added\": " +
                    json_string(added.build_info) + "}";

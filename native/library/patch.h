@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "library/sample_recipe.h"
 #include "motion/skeleton.h"
 
 namespace mp {
@@ -107,6 +108,14 @@ struct Patch {
   std::vector<Portal> entries, exits;
   std::vector<Connection> connections;
   std::vector<RootSample> samples;
+  // Optional (tile builder): how each connection's samples were made, one
+  // recipe per connection, its runs in `recipe_runs`, over the library
+  // motion's `ground` path. `samples` stays the data the runtime plays; the
+  // file stores the recipes instead when they remake `samples` exactly
+  // (library_file.cpp checks), and the reader remakes the samples from them.
+  // Edits that change samples without the recipes only cost file size.
+  std::vector<SampleRecipe> recipes;
+  std::vector<SampleRun> recipe_runs;
 };
 
 // The boxes a patch's prop fills: `solids` when stored, else `solid` alone
@@ -133,6 +142,10 @@ struct LibraryMotion {
   std::vector<float> rotations;
   std::vector<float> root_offsets;
   std::vector<std::string> sources;  // source takes the frames came from
+  // Optional: frames x 3 (x, y, yaw) [m, m, rad], each frame's pelvis ground
+  // pose in its source take, as the tile builder placed it (Patch::recipes
+  // place this path). Empty when no patch has recipes.
+  std::vector<double> ground;
   int frame_count() const {
     return skeleton.size() ? static_cast<int>(rotations.size() / (4 * static_cast<size_t>(skeleton.size()))) : 0;
   }

@@ -138,7 +138,8 @@ int add_tile_connections(const std::vector<FoundConnection>& found, const PruneR
     k.entry = new_index[f.entry];
     k.exit = new_index[f.exit];
     k.first_sample = static_cast<std::int32_t>(tile.samples.size());
-    connection_samples(f, path, tile.samples);
+    tile.recipes.push_back(connection_recipe(f, tile.recipe_runs));
+    play_recipe(tile.recipes.back(), tile.recipe_runs.data(), ground_view(path), tile.samples);
     k.sample_count = static_cast<std::int32_t>(tile.samples.size()) - k.first_sample;
     k.jumps = f.jumps();
     total_jumps += k.jumps;
@@ -168,6 +169,9 @@ std::vector<int> remap_to_library_frames(int source_frame_count, Patch& tile) {
   std::sort(sorted.begin(), sorted.end());
   for (size_t i = 0; i < sorted.size(); ++i) library_frame[sorted[i]] = static_cast<int>(i);
   for (RootSample& s : tile.samples) s.frame = library_frame[s.frame];
+  // A run's frames are consecutive source frames, all used, so they stay
+  // consecutive library frames (a run that plays nothing points at frame 0).
+  for (SampleRun& run : tile.recipe_runs) run.first_frame = run.frame_count > 0 ? library_frame[run.first_frame] : 0;
   for (Portal& q : tile.entries) q.pose_frame = library_frame[q.pose_frame];
   for (Portal& q : tile.exits) q.pose_frame = library_frame[q.pose_frame];
   return sorted;
@@ -353,6 +357,7 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
   const std::vector<int> sorted = remap_to_library_frames(db.frame_count(), tile);
   n.frames_used = static_cast<int>(sorted.size());
   lib.motion = make_library_motion(db, path, sorted);
+  for (int f : sorted) lib.motion.ground.insert(lib.motion.ground.end(), {path.x[f], path.y[f], path.yaw[f]});
   assign_tile_kinds(tile);
   times.add("assembly", seconds_since(t));
   times.add("build_total", seconds_since(total) + similarity_seconds);

@@ -409,36 +409,24 @@ void add_symmetric_connections(std::vector<FoundConnection>& connections, int ba
   }
 }
 
+SampleRecipe connection_recipe(const FoundConnection& c, std::vector<SampleRun>& runs) {
+  SampleRecipe recipe;
+  recipe.first_run = static_cast<std::int32_t>(runs.size());
+  recipe.run_count = static_cast<std::int32_t>(c.runs.size());
+  for (const PlacedRun& run : c.runs)
+    runs.push_back({run.first, run.count, run.theta, std::cos(run.theta), std::sin(run.theta), run.tx, run.ty});
+  recipe.length = c.length;
+  recipe.dx = c.dx;
+  recipe.dy = c.dy;
+  recipe.dyaw = c.dyaw;
+  return recipe;
+}
+
+GroundView ground_view(const GroundPath& path) { return {path.x.data(), path.y.data(), path.yaw.data(), 1}; }
+
 void connection_samples(const FoundConnection& c, const GroundPath& path, std::vector<RootSample>& out) {
-  const size_t first = out.size();
-  std::vector<double> arc;
-  double s = 0, px = 0, py = 0;
-  bool any = false;
-  for (const PlacedRun& run : c.runs) {
-    const double cs = std::cos(run.theta), sn = std::sin(run.theta);
-    for (int f = run.first; f < run.first + run.count; ++f) {
-      const double x = cs * path.x[f] - sn * path.y[f] + run.tx;
-      const double y = sn * path.x[f] + cs * path.y[f] + run.ty;
-      if (any) s += std::hypot(x - px, y - py);
-      any = true;
-      px = x;
-      py = y;
-      RootSample r;
-      r.frame = f;
-      r.x = static_cast<float>(x);
-      r.y = static_cast<float>(y);
-      r.yaw = static_cast<float>(path.yaw[f] + run.theta);
-      out.push_back(r);
-      arc.push_back(s);
-    }
-  }
-  for (size_t i = 0; i < arc.size(); ++i) {
-    const double u = c.length > 0 ? arc[i] / c.length : 0.0;
-    RootSample& r = out[first + i];
-    r.x = static_cast<float>(r.x + c.dx * u);
-    r.y = static_cast<float>(r.y + c.dy * u);
-    r.yaw = static_cast<float>(wrap_angle(r.yaw + c.dyaw * u));
-  }
+  std::vector<SampleRun> runs;
+  play_recipe(connection_recipe(c, runs), runs.data(), ground_view(path), out);
 }
 
 }  // namespace mp

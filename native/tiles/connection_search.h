@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "common/progress.h"
+#include "library/sample_recipe.h"
 #include "motion/database.h"
 #include "similarity/similarity.h"
 #include "tiles/ground_path.h"
@@ -62,8 +63,16 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
 // joins entry r * n + i and exit ((j / n + r) % 4) * n + j % n.
 void add_symmetric_connections(std::vector<FoundConnection>& connections, int base_count, double size);
 
+// The recipe of one connection's samples (library/sample_recipe.h): its
+// runs appended to `runs` (source frames), the edit and the arc length.
+SampleRecipe connection_recipe(const FoundConnection& c, std::vector<SampleRun>& runs);
+
+// The ground path as play_recipe reads it (source frames).
+GroundView ground_view(const GroundPath& path);
+
 // Root samples of one connection (frames are source frames): the placed
-// path with the edit spread linearly in arc length, in the tile frame.
+// path with the edit spread linearly in arc length, in the tile frame
+// (play_recipe of connection_recipe).
 void connection_samples(const FoundConnection& c, const GroundPath& path, std::vector<RootSample>& out);
 
 }  // namespace mp

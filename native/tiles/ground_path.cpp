@@ -6,12 +6,6 @@
 
 namespace mp {
 
-double wrap_angle(double a) {
-  if (a > -M_PI && a <= M_PI) return a;
-  a = std::remainder(a, 2.0 * M_PI);
-  return a <= -M_PI ? a + 2.0 * M_PI : a;
-}
-
 namespace {
 
 // Joints from the root down to `joint`, root first.

@@ -12,6 +12,7 @@
 // is one rigid body axis, so it never jumps.
 #include <vector>
 
+#include "common/angles.h"  // wrap_angle
 #include "motion/database.h"
 
 namespace mp {
@@ -29,8 +30,5 @@ void pelvis_world_poses(const Database& db, std::vector<double>& positions, std:
 
 // `db` must already be in metres.
 GroundPath ground_path(const Database& db);
-
-// Wrap an angle into (-pi, pi].
-double wrap_angle(double a);
 
 }  // namespace mp

@@ -1,0 +1,134 @@
+#include "library/sample_recipe.h"
+
+#include <cmath>
+#include <cstring>
+
+#include "common/angles.h"
+#include "common/limits.h"
+#include "library/patch.h"
+
+namespace mp {
+
+void play_recipe(const SampleRecipe& recipe, const SampleRun* runs, const GroundView& g,
+                 std::vector<RootSample>& out) {
+  const size_t first = out.size();
+  std::vector<double> arc;
+  double s = 0, px = 0, py = 0;
+  bool any = false;
+  for (int i = 0; i < recipe.run_count; ++i) {
+    const SampleRun& run = runs[recipe.first_run + i];
+    const double cs = run.cos_theta, sn = run.sin_theta;
+    for (std::int32_t f = run.first_frame; f < run.first_frame + run.frame_count; ++f) {
+      const size_t at = static_cast<size_t>(f) * g.stride;
+      const double x = cs * g.x[at] - sn * g.y[at] + run.tx;
+      const double y = sn * g.x[at] + cs * g.y[at] + run.ty;
+      if (any) s += std::hypot(x - px, y - py);
+      any = true;
+      px = x;
+      py = y;
+      RootSample r;
+      r.frame = f;
+      r.x = static_cast<float>(x);
+      r.y = static_cast<float>(y);
+      r.yaw = static_cast<float>(g.yaw[at] + run.theta);
+      out.push_back(r);
+      arc.push_back(s);
+    }
+  }
+  // The edit, spread linearly in arc length (the float samples are edited,
+  // as the builder always did).
+  for (size_t i = 0; i < arc.size(); ++i) {
+    const double u = recipe.length > 0 ? arc[i] / recipe.length : 0.0;
+    RootSample& r = out[first + i];
+    r.x = static_cast<float>(r.x + recipe.dx * u);
+    r.y = static_cast<float>(r.y + recipe.dy * u);
+    r.yaw = static_cast<float>(wrap_angle(r.yaw + recipe.dyaw * u));
+  }
+}
+
+namespace {
+
+bool finite_run(const SampleRun& r) {
+  return std::isfinite(r.theta) && std::isfinite(r.cos_theta) && std::isfinite(r.sin_theta) && std::isfinite(r.tx) &&
+         std::isfinite(r.ty);
+}
+
+bool finite_recipe(const SampleRecipe& r) {
+  return std::isfinite(r.length) && r.length >= 0 && std::isfinite(r.dx) && std::isfinite(r.dy) &&
+         std::isfinite(r.dyaw);
+}
+
+GroundView library_ground(const LibraryMotion& m) {
+  return {m.ground.data(), m.ground.data() + 1, m.ground.data() + 2, 3};
+}
+
+// Samples connection `i` (its recipe) plays, or a problem.
+std::string recipe_runs_problem(const Patch& p, size_t i, std::int64_t& runs_used, std::int64_t& samples,
+                                std::int64_t frames) {
+  const SampleRecipe& r = p.recipes[i];
+  const std::string at = "connection " + std::to_string(i) + " recipe: ";
+  if (r.first_run != runs_used || r.run_count < 0 ||
+      r.run_count > static_cast<std::int64_t>(p.recipe_runs.size()) - runs_used)
+    return at + "runs " + std::to_string(r.first_run) + "+" + std::to_string(r.run_count) + " do not follow run " +
+           std::to_string(runs_used) + " of " + std::to_string(p.recipe_runs.size());
+  if (!finite_recipe(r)) return at + "edit or length not finite (or length < 0)";
+  std::int64_t count = 0;
+  for (std::int32_t k = 0; k < r.run_count; ++k) {
+    const SampleRun& run = p.recipe_runs[static_cast<size_t>(runs_used + k)];
+    if (run.frame_count < 0 || run.first_frame < 0 || run.first_frame > frames - run.frame_count)
+      return at + "run plays frames " + std::to_string(run.first_frame) + "+" + std::to_string(run.frame_count) +
+             " outside the motion's " + std::to_string(frames) + " frames";
+    if (!finite_run(run)) return at + "run placement not finite";
+    count += run.frame_count;
+  }
+  const Connection& c = p.connections[i];
+  if (c.first_sample != samples || c.sample_count != count)
+    return at + "plays " + std::to_string(count) + " samples from " + std::to_string(samples) +
+           ", the connection says " + std::to_string(c.sample_count) + " from " + std::to_string(c.first_sample);
+  runs_used += r.run_count;
+  samples += count;
+  return "";
+}
+
+}  // namespace
+
+std::string recipe_problem(const Patch& p, const LibraryMotion& m) {
+  const std::int64_t frames = m.frame_count();
+  if (p.recipes.size() != p.connections.size())
+    return std::to_string(p.recipes.size()) + " sample recipes for " + std::to_string(p.connections.size()) +
+           " connections";
+  if (m.ground.size() != 3 * static_cast<size_t>(frames))
+    return "the motion's ground path has " + std::to_string(m.ground.size()) + " values, want frames x 3 = " +
+           std::to_string(3 * frames);
+  std::int64_t runs_used = 0, samples = 0;
+  for (size_t i = 0; i < p.recipes.size(); ++i) {
+    std::string problem = recipe_runs_problem(p, i, runs_used, samples, frames);
+    if (!problem.empty()) return problem;
+    if (samples > limits::kMaxLibrarySamples)
+      return "the recipes play more than " + std::to_string(limits::kMaxLibrarySamples) + " samples";
+  }
+  if (runs_used != static_cast<std::int64_t>(p.recipe_runs.size()))
+    return std::to_string(p.recipe_runs.size() - static_cast<size_t>(runs_used)) + " recipe runs no recipe plays";
+  return "";
+}
+
+std::vector<RootSample> remake_samples(const Patch& p, const LibraryMotion& m) {
+  size_t total = 0;
+  for (const SampleRun& run : p.recipe_runs) total += static_cast<size_t>(run.frame_count);
+  std::vector<RootSample> out;
+  out.reserve(total);
+  for (const SampleRecipe& r : p.recipes) play_recipe(r, p.recipe_runs.data(), library_ground(m), out);
+  return out;
+}
+
+bool recipes_remake_samples(const Patch& p, const LibraryMotion& m) {
+  for (const double v : m.ground)
+    if (!std::isfinite(v)) return false;
+  if (p.recipes.empty() || !recipe_problem(p, m).empty()) return false;
+  const std::vector<RootSample> remade = remake_samples(p, m);
+  // Bitwise (sizeof RootSample is four 4-byte fields, no padding).
+  return remade.size() == p.samples.size() &&
+         std::memcmp(remade.data(), p.samples.data(), remade.size() * sizeof(RootSample)) == 0;
+}
+
+}  // namespace mp
