@@ -3,3 +3,6 @@
 add_executable(bench_bvh bench_bvh.cpp)
 target_link_libraries(bench_bvh PRIVATE mp_offline)
 target_compile_options(bench_bvh PRIVATE -Wall -Wextra)
+add_executable(bench_tile_build bench_tile_build.cpp)
+target_link_libraries(bench_tile_build PRIVATE mp_offline)
+target_compile_options(bench_tile_build PRIVATE -Wall -Wextra)

@@ -73,9 +73,12 @@ void reseal(std::string& b, std::uint32_t version) {
 
 }  // namespace
 
-TEST(writes_version_3_and_reads_version_2_layout) {
-  const std::string v3 = library_to_bytes(two_patch_library());
-  CHECK(kLibraryFormatVersion == 3 && static_cast<unsigned char>(v3[8]) == 3);
+TEST(writes_version_4_and_reads_version_3_and_2_layouts) {
+  const std::string v4 = library_to_bytes(two_patch_library());
+  CHECK(kLibraryFormatVersion == 4 && static_cast<unsigned char>(v4[8]) == 4);
+  CHECK(library_from_bytes(v4, "v4.mpl").patches.size() == 2);
+  std::string v3 = v4;
+  reseal(v3, 3);  // no patch has recipes: the bytes a version 3 reader also takes
   CHECK(library_from_bytes(v3, "v3.mpl").patches.size() == 2);
   std::string v2 = v3;
   reseal(v2, 2);  // the same bytes as a version 2 writer made them
