@@ -35,23 +35,41 @@ class ExitIndex {
     for (size_t b = 0; b + 1 < start_.size(); ++b) start_[b + 1] += start_[b];
     items_.resize(exits.size());
     slot_of_.resize(exits.size());
+    seeds_.resize(exits.size());
     std::vector<int> fill(start_.begin(), start_.end() - 1);
     for (size_t i = 0; i < exits.size(); ++i) {
       slot_of_[i] = fill[bin_of[i]]++;
       items_[slot_of_[i]] = static_cast<int>(i);
+      seeds_[slot_of_[i]] = {exits[i].x, exits[i].y, exits[i].heading};
     }
+    make_cell_boxes();
   }
 
-  int slot_of(int exit) const { return slot_of_[exit]; }
-  int size() const { return static_cast<int>(items_.size()); }
+  // An exit's position and heading, stored in slot order so the exits of a
+  // bin are read contiguously.
+  struct Seed {
+    double x, y, heading;
+  };
 
-  // Calls f(exit index) for the exits whose perimeter coordinate lies within
+  int slot_of(int exit) const { return slot_of_[exit]; }
+  int exit_at(int slot) const { return items_[slot]; }
+  const Seed& seed(int slot) const { return seeds_[slot]; }
+  int size() const { return static_cast<int>(items_.size()); }
+  int bins() const { return bins_; }
+  // Slots [first, end) of perimeter bin b (all its heading cells).
+  int bin_first_slot(int b) const { return start_[static_cast<size_t>(b) * headings_]; }
+  int bin_end_slot(int b) const { return start_[static_cast<size_t>(b + 1) * headings_]; }
+
+  // Calls f(slot) for the exits whose perimeter coordinate lies within
   // `radius` of `s`, whose heading lies within `yaw_radius` of `yaw` (whole
   // bins, so a few more) and whose slot bit is set in `slot_bits`, in slot
-  // order within each bin.
-  template <class F>
-  void for_each_near(double s, double radius, double yaw, double yaw_radius, const std::uint64_t* slot_bits,
-                     F&& f) const {
+  // order within each bin, except those of bins whose bounding box is
+  // farther than `reach` from (qx, qy) (f would refuse them: see
+  // box_beyond). `skipped` counts the exits so passed over. `bin_bits(b)`
+  // gives bin b's bits, bit 0 = the bin's first slot.
+  template <class Bits, class F>
+  void for_each_near(double s, double radius, double yaw, double yaw_radius, double qx, double qy, double reach,
+                     Bits&& bin_bits, std::int64_t& skipped, F&& f) const {
     const int lo = static_cast<int>(std::floor((s - radius) / width_));
     const int hi = static_cast<int>(std::floor((s + radius) / width_));
     const int count = std::min(hi - lo + 1, bins_);
@@ -59,17 +77,58 @@ class ExitIndex {
     const int hlo = static_cast<int>(std::floor(a / heading_width_));
     const int hhi = static_cast<int>(std::floor((yaw + yaw_radius + M_PI) / heading_width_));
     const int hcount = std::min(hhi - hlo + 1, headings_);
-    for (int i = 0; i < count; ++i) {
-      const int b = ((lo + i) % bins_ + bins_) % bins_;
-      for (int j = 0; j < hcount; ++j) {
-        const int h = ((hlo + j) % headings_ + headings_) % headings_;
+    const int h0 = (hlo % headings_ + headings_) % headings_;
+    for (int i = 0, b = (lo % bins_ + bins_) % bins_; i < count; ++i, b = b + 1 == bins_ ? 0 : b + 1) {
+      const std::uint64_t* bits = bin_bits(b);
+      const int first = bin_first_slot(b);
+      for (int j = 0, h = h0; j < hcount; ++j, h = h + 1 == headings_ ? 0 : h + 1) {
         const size_t cell = static_cast<size_t>(b) * headings_ + h;
-        for_each_set_bit(slot_bits, start_[cell], start_[cell + 1], [&](int slot) { f(items_[slot]); });
+        if (start_[cell] == start_[cell + 1]) continue;
+        const int begin = start_[cell] - first, end = start_[cell + 1] - first;
+        if (box_beyond(boxes_[cell], qx, qy, reach)) {
+          skipped += count_set_bits(bits, begin, end);
+          continue;
+        }
+        for_each_set_bit(bits, begin, end, [&](int local) { f(first + local); });
       }
     }
   }
 
  private:
+  struct Box {
+    double min_x, max_x, min_y, max_y;
+  };
+
+  void make_cell_boxes() {
+    boxes_.assign(start_.size() - 1, {0, 0, 0, 0});
+    for (size_t cell = 0; cell + 1 < start_.size(); ++cell) {
+      if (start_[cell] == start_[cell + 1]) continue;
+      Box b{seeds_[start_[cell]].x, seeds_[start_[cell]].x, seeds_[start_[cell]].y, seeds_[start_[cell]].y};
+      for (int k = start_[cell]; k < start_[cell + 1]; ++k) {
+        b.min_x = std::min(b.min_x, seeds_[k].x);
+        b.max_x = std::max(b.max_x, seeds_[k].x);
+        b.min_y = std::min(b.min_y, seeds_[k].y);
+        b.max_y = std::max(b.max_y, seeds_[k].y);
+      }
+      boxes_[cell] = b;
+    }
+  }
+
+  // True when every exit of the box fails test_exits' position test
+  // (dx * dx + dy * dy > reach * reach, dx = x - qx): rounding is monotonic,
+  // so |dx| >= the box gap in x as computed here, and so on, exactly.
+  static bool box_beyond(const Box& b, double qx, double qy, double reach) {
+    const double gx = std::max({b.min_x - qx, qx - b.max_x, 0.0});
+    const double gy = std::max({b.min_y - qy, qy - b.max_y, 0.0});
+    return gx * gx + gy * gy > reach * reach;
+  }
+
+  static std::int64_t count_set_bits(const std::uint64_t* bits, int begin, int end) {
+    std::int64_t n = 0;
+    for_each_set_bit(bits, begin, end, [&](int) { ++n; });
+    return n;
+  }
+
   // Set bits of `bits` in [begin, end), ascending, a word at a time.
   template <class F>
   static void for_each_set_bit(const std::uint64_t* bits, int begin, int end, F&& f) {
@@ -90,34 +149,69 @@ class ExitIndex {
   double perimeter_, width_ = 1, heading_width_ = 1;
   int bins_ = 1, headings_ = 1;
   std::vector<int> start_, items_, slot_of_;
+  std::vector<Seed> seeds_;
+  std::vector<Box> boxes_;
 };
 
-// "Frame k is similar to exit x's frame", one row of bits per database frame
-// over the exits' slots (ExitIndex): the search tests every exit near the
-// path at the frame it reaches the boundary, so the row of that frame is read
-// contiguously and dissimilar exits are skipped a word at a time. (Measured
-// on the 93-take Bandai tile: 1.26e9 position/heading tests before, one per
-// exit in the bins; about 6 % of the pairs are similar.)
+// "Frame k is similar to exit x's frame", per perimeter bin one row of bits
+// per database frame over the bin's slots (ExitIndex): the search tests every
+// exit near the path at the frame it reaches the boundary, so the bins' rows
+// of that frame are read contiguously and dissimilar exits are skipped a word
+// at a time. (Measured on the 93-take Bandai tile: 1.26e9 position/heading
+// tests before, one per exit in the bins; about 6 % of the pairs are
+// similar.) The bits (frames x exits) outgrow the cache, so a bin's rows of
+// consecutive frames lie together: walks play consecutive frames. Measured
+// there (perf, 1 thread): 20 % of the search stalled on these loads in the
+// frame-major layout, 14.5 % bin-major.
 class FrameExitBits {
  public:
   FrameExitBits(const std::vector<PortalSeed>& exits, const ExitIndex& index, const SimilarityIndex& similar,
                 int frames)
-      : words_((static_cast<size_t>(index.size()) + 63) / 64) {
-    bits_.assign(static_cast<size_t>(frames) * words_, 0);
+      : frames_(static_cast<size_t>(frames)) {
+    // Bin-major: bin b's words of every frame together, so a walk that
+    // stays near one stretch of the boundary reads consecutive memory.
+    size_t base = 0;
+    for (int b = 0; b < index.bins(); ++b) {
+      const size_t words = (static_cast<size_t>(index.bin_end_slot(b) - index.bin_first_slot(b)) + 63) / 64;
+      bins_.push_back({base, words});
+      base += frames_ * words;
+    }
+    bits_.assign(base, 0);
     for (size_t i = 0; i < exits.size(); ++i) {
       const int slot = index.slot_of(static_cast<int>(i));
-      const std::uint64_t bit = std::uint64_t{1} << (slot % 64);
+      const int b = bin_of_slot(index, slot);
+      const int local = slot - index.bin_first_slot(b);
+      const std::uint64_t bit = std::uint64_t{1} << (local % 64);
       const int f = exits[i].frame;
-      bits_[static_cast<size_t>(f) * words_ + slot / 64] |= bit;
+      word(b, f, local) |= bit;
       const std::int32_t* nb = similar.neighbours_of(f);
-      for (int k = 0; k < similar.neighbour_count(f); ++k)
-        bits_[static_cast<size_t>(nb[k]) * words_ + slot / 64] |= bit;
+      for (int k = 0; k < similar.neighbour_count(f); ++k) word(b, nb[k], local) |= bit;
     }
   }
-  const std::uint64_t* row(int frame) const { return &bits_[static_cast<size_t>(frame) * words_]; }
+  // Bin b's bits of `frame` (bit 0 = the bin's first slot).
+  const std::uint64_t* bin_row(int b, int frame) const {
+    return bits_.data() + bins_[b].base + static_cast<size_t>(frame) * bins_[b].words;
+  }
 
  private:
-  size_t words_;
+  struct Bin {
+    size_t base, words;
+  };
+  static int bin_of_slot(const ExitIndex& index, int slot) {
+    int lo = 0, hi = index.bins() - 1;  // the last bin whose first slot is <= slot
+    while (lo < hi) {
+      const int mid = (lo + hi + 1) / 2;
+      if (index.bin_first_slot(mid) <= slot) lo = mid;
+      else hi = mid - 1;
+    }
+    while (index.bin_end_slot(lo) <= slot) ++lo;  // (empty bins share a first slot)
+    return lo;
+  }
+  std::uint64_t& word(int b, int frame, int local) {
+    return bits_[bins_[b].base + static_cast<size_t>(frame) * bins_[b].words + static_cast<size_t>(local / 64)];
+  }
+  size_t frames_;
+  std::vector<Bin> bins_;
   std::vector<std::uint64_t> bits_;
 };
 
@@ -263,20 +357,24 @@ class Walker {
   void test_exits(int k, double qx, double qy, double theta, double s, double reach) {
     const double yaw_reach = std::min(p_.max_heading_edit, p_.heading_edit_per_metre * s);
     const double yaw = wrap_angle(path_.yaw[k] + theta);
-    index_.for_each_near(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach,
-                         exit_similar_.row(k), [&](int xi) {
+    index_.for_each_near(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach, qx, qy, reach,
+                         [&](int b) { return exit_similar_.bin_row(b, k); }, stats.exit_tests, [&](int slot) {
       ++stats.exit_tests;
-      const PortalSeed& x = portals_.exits[xi];
+      const ExitIndex::Seed& x = index_.seed(slot);
       const double dx = x.x - qx, dy = x.y - qy;
-      if (dx * dx + dy * dy > reach * reach) return;
+      const double d2 = dx * dx + dy * dy;
+      if (d2 > reach * reach) return;
       double dyaw = x.heading - yaw;  // both in (-pi, pi]
       if (dyaw > M_PI) dyaw -= 2 * M_PI;
       if (dyaw <= -M_PI) dyaw += 2 * M_PI;
       if (std::abs(dyaw) > yaw_reach) return;
-      const double cost = std::hypot(dx, dy) / std::max(p_.max_position_edit, 1e-9) +
-                          std::abs(dyaw) / std::max(p_.max_heading_edit, 1e-9) +
-                          0.5 * static_cast<double>(runs_.size() - 1);
+      const int xi = index_.exit_at(slot);
       const int prev = best_[xi];
+      // A kept run at most as costly as this one's lower bound (sqrt of d2,
+      // lowered past hypot's and the rounding's error; costs grow
+      // monotonically with it) wins anyway: skip hypot.
+      if (prev >= 0 && found_[prev].cost <= edit_cost(std::sqrt(d2) * (1 - 1e-15), dyaw)) return;
+      const double cost = edit_cost(std::hypot(dx, dy), dyaw);
       if (prev >= 0 && found_[prev].cost <= cost) return;
       if (!edited_path_inside(dx, dy, s)) return;
       ++stats.candidates;
@@ -297,6 +395,13 @@ class Walker {
         found_.push_back(std::move(f));
       }
     });
+  }
+
+  // The cost of a run ending `distance` and `dyaw` from an exit: the edit
+  // relative to the tolerances, + 0.5 per jump.
+  double edit_cost(double distance, double dyaw) const {
+    return distance / std::max(p_.max_position_edit, 1e-9) + std::abs(dyaw) / std::max(p_.max_heading_edit, 1e-9) +
+           0.5 * static_cast<double>(runs_.size() - 1);
   }
 
   bool edited_path_inside(double dx, double dy, double s) const {

@@ -10,8 +10,10 @@
 // forward through its take (and, near the take's end, jumps to similar
 // frames: a motion-graph transition), keeping the placed path; wherever the
 // path is within the allowed edit of the boundary, the exits in the
-// perimeter bins around that point are tested (position, heading, pose
-// similarity by binary search in the exit frame's neighbour list). The walk
+// perimeter bins around that point are tested (pose similarity from a bit
+// set per frame, bins whose bounding box is out of reach skipped whole, then
+// position and heading; the edit's cost is bounded before it is computed
+// exactly). Every shortcut is exact: the same connections are found. The walk
 // stops when the path has left the tile by more than the allowed edit, or
 // at the duration limit. Per (entry, exit) pair the cheapest run is kept.
 #include <cstdint>
