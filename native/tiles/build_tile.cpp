@@ -177,6 +177,15 @@ std::vector<int> remap_to_library_frames(int source_frame_count, Patch& tile) {
   return sorted;
 }
 
+// The ground path of the library frames (source frames `sorted`), frames x 3:
+// what the connections' recipes place (LibraryMotion::ground).
+std::vector<double> ground_of_frames(const GroundPath& path, const std::vector<int>& sorted) {
+  std::vector<double> ground;
+  ground.reserve(sorted.size() * 3);
+  for (int f : sorted) ground.insert(ground.end(), {path.x[f], path.y[f], path.yaw[f]});
+  return ground;
+}
+
 // The numbers of one build, for the report.
 struct TileCounts {
   int crossings = 0, removed_by_thinning = 0, total_jumps = 0, frames_used = 0;
@@ -357,7 +366,7 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
   const std::vector<int> sorted = remap_to_library_frames(db.frame_count(), tile);
   n.frames_used = static_cast<int>(sorted.size());
   lib.motion = make_library_motion(db, path, sorted);
-  for (int f : sorted) lib.motion.ground.insert(lib.motion.ground.end(), {path.x[f], path.y[f], path.yaw[f]});
+  lib.motion.ground = ground_of_frames(path, sorted);
   assign_tile_kinds(tile);
   times.add("assembly", seconds_since(t));
   times.add("build_total", seconds_since(total) + similarity_seconds);
