@@ -10,14 +10,17 @@
 // forward through its take (and, near the take's end, jumps to similar
 // frames: a motion-graph transition), keeping the placed path; wherever the
 // path is within the allowed edit of the boundary, the exits in the
-// perimeter bins around that point are tested (position, heading, pose
-// similarity by binary search in the exit frame's neighbour list). The walk
+// perimeter bins around that point are tested (pose similarity from a bit
+// set per frame, bins whose bounding box is out of reach skipped whole, then
+// position and heading; the edit's cost is bounded before it is computed
+// exactly). Every shortcut is exact: the same connections are found. The walk
 // stops when the path has left the tile by more than the allowed edit, or
 // at the duration limit. Per (entry, exit) pair the cheapest run is kept.
 #include <cstdint>
 #include <vector>
 
 #include "common/progress.h"
+#include "library/sample_recipe.h"
 #include "motion/database.h"
 #include "similarity/similarity.h"
 #include "tiles/ground_path.h"
@@ -62,8 +65,16 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
 // joins entry r * n + i and exit ((j / n + r) % 4) * n + j % n.
 void add_symmetric_connections(std::vector<FoundConnection>& connections, int base_count, double size);
 
+// The recipe of one connection's samples (library/sample_recipe.h): its
+// runs appended to `runs` (source frames), the edit and the arc length.
+SampleRecipe connection_recipe(const FoundConnection& c, std::vector<SampleRun>& runs);
+
+// The ground path as play_recipe reads it (source frames).
+GroundView ground_view(const GroundPath& path);
+
 // Root samples of one connection (frames are source frames): the placed
-// path with the edit spread linearly in arc length, in the tile frame.
+// path with the edit spread linearly in arc length, in the tile frame
+// (play_recipe of connection_recipe).
 void connection_samples(const FoundConnection& c, const GroundPath& path, std::vector<RootSample>& out);
 
 }  // namespace mp
