@@ -18,7 +18,7 @@ import motionpatch as mp
 from test_library_file import chunks, reseal
 
 Error = mp.MotionPatchError
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 WALKS = Path("data") / "sample" / "bandai_namco" / "dataset-2"
 # The crowd below on tests/data/library_v3_crowd.mpl (tests/crowd_fixtures.py
 # synthetic_library, written by format-3 MotionPatch, main b73d4ec), as that

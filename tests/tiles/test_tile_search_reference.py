@@ -15,7 +15,7 @@ import pytest
 
 import motionpatch as mp
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 WALKS = Path("data") / "sample" / "bandai_namco" / "dataset-2"
 
 REFERENCE = [
