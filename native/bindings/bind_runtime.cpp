@@ -3,6 +3,7 @@
 // arrays with the GIL released; no per-frame Python.
 #include <pybind11/numpy.h>
 #include <map>
+#include <optional>
 #include <tuple>
 
 #include <pybind11/stl.h>
@@ -314,14 +315,18 @@ MP_BINDINGS_ORDERED(runtime, 60) {
       .def_property_readonly("joints", &mp::Crowd::joints)
       .def_property_readonly("fps", &mp::Crowd::fps)
       .def_property_readonly("frame", &mp::Crowd::frame)
-      .def("step", [](mp::Crowd& c, int frames, py::object rotations, py::object roots) {
+      .def("step", [](mp::Crowd& c, int frames, py::object rotations, py::object roots,
+                      std::optional<std::vector<std::int32_t>> poses_for) {
+        // poses_for: the characters posed (rows of the arrays in that order); None = everybody.
         float* r = nullptr;
         float* p = nullptr;
-        check_out(rotations, "rotations", {c.characters(), frames, c.joints(), 4}, r);
-        check_out(roots, "root_positions", {c.characters(), frames, 3}, p);
+        const int rows = poses_for ? static_cast<int>(poses_for->size()) : c.characters();
+        check_out(rotations, "rotations", {rows, frames, c.joints(), 4}, r);
+        check_out(roots, "root_positions", {rows, frames, 3}, p);
         py::gil_scoped_release release;
-        c.step(frames, r, p);
-      }, py::arg("frames"), py::arg("rotations") = py::none(), py::arg("root_positions") = py::none())
+        c.step(frames, r, p, poses_for ? &*poses_for : nullptr);
+      }, py::arg("frames"), py::arg("rotations") = py::none(), py::arg("root_positions") = py::none(),
+         py::arg("poses_for") = py::none())
       .def("repaint", [](mp::Crowd& c, int i, int j, const std::string& type, int patch) {
         c.repaint(i, j, mp::parse_cell_type(type, "repaint"), patch);
       }, py::arg("i"), py::arg("j"), py::arg("cell_type"), py::arg("patch") = -1)

@@ -557,15 +557,31 @@ void Crowd::plan_frame(std::int64_t t) {
   measure_distances(t);
 }
 
-void Crowd::synthesize_all(std::int64_t t0, int frames, float* rotations, float* root_positions) {
-  // Characters split into `threads` contiguous ranges; per-range statistics
+void Crowd::check_pose_subset(const std::vector<std::int32_t>& ks) const {
+  std::vector<std::uint8_t> seen(static_cast<size_t>(characters()), 0);
+  for (size_t r = 0; r < ks.size(); ++r) {
+    const std::int32_t k = ks[r];
+    require(k >= 0 && k < characters(), "step: poses_for[" + std::to_string(r) + "] = " + std::to_string(k) +
+                                            " is not a character (the crowd has " + std::to_string(characters()) +
+                                            ", indices 0 to " + std::to_string(characters() - 1) + ")");
+    require(!seen[static_cast<size_t>(k)], "step: poses_for lists character " + std::to_string(k) +
+                                               " twice (each character once)");
+    seen[static_cast<size_t>(k)] = 1;
+  }
+}
+
+void Crowd::synthesize(std::int64_t t0, int frames, float* rotations, float* root_positions,
+                       const std::vector<std::int32_t>* ks) {
+  // Rows split into `threads` contiguous ranges; per-range statistics
   // merged in range order, so the result does not depend on the thread count.
-  const int T = std::min(params_.threads, characters());
+  const int rows = ks ? static_cast<int>(ks->size()) : characters();
+  const std::int32_t* list = ks ? ks->data() : nullptr;
+  const int T = std::max(1, std::min(params_.threads, rows));
   std::vector<MotionStats> part(static_cast<size_t>(T)), part_props(static_cast<size_t>(T));
   std::vector<std::int64_t> jumps(static_cast<size_t>(T), 0);
   auto run = [&](int w) {
-    const int k0 = characters() * w / T, k1 = characters() * (w + 1) / T;
-    synth_->run(world_, window_, k0, k1, t0, frames, rotations, root_positions, part[static_cast<size_t>(w)],
+    const int r0 = rows * w / T, r1 = rows * (w + 1) / T;
+    synth_->run(world_, window_, list, r0, r1, t0, frames, rotations, root_positions, part[static_cast<size_t>(w)],
                 part_props[static_cast<size_t>(w)], &jumps[static_cast<size_t>(w)]);
   };
   if (T == 1) {
@@ -581,10 +597,16 @@ void Crowd::synthesize_all(std::int64_t t0, int frames, float* rotations, float*
     stats_.output_props.merge(part_props[static_cast<size_t>(w)]);
     stats_.jumps += jumps[static_cast<size_t>(w)];
   }
+  if (!ks) return;
+  std::vector<std::uint8_t> posed(static_cast<size_t>(characters()), 0);
+  for (std::int32_t k : *ks) posed[static_cast<size_t>(k)] = 1;
+  for (int k = 0; k < characters(); ++k)
+    if (!posed[static_cast<size_t>(k)]) synth_->restart(k);
 }
 
-void Crowd::step(int frames, float* rotations, float* root_positions) {
+void Crowd::step(int frames, float* rotations, float* root_positions, const std::vector<std::int32_t>* poses_for) {
   require(frames >= 0, "step: frames must be >= 0");
+  if (poses_for) check_pose_subset(*poses_for);
   const auto t_begin = std::chrono::steady_clock::now();
   const std::int64_t t0 = t_;
   for (int k = 0; k < characters(); ++k) {
@@ -594,7 +616,7 @@ void Crowd::step(int frames, float* rotations, float* root_positions) {
   }
   for (int f = 0; f < frames; ++f) plan_frame(t0 + f);
   const auto t_planned = std::chrono::steady_clock::now();
-  if (rotations || root_positions || params_.measure) synthesize_all(t0, frames, rotations, root_positions);
+  if (rotations || root_positions || params_.measure) synthesize(t0, frames, rotations, root_positions, poses_for);
   else synth_->restart();
   for (int k = 0; k < characters(); ++k) {
     const auto& w = window_[static_cast<size_t>(k)];

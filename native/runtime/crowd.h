@@ -67,7 +67,14 @@ class Crowd {
   // Advance `frames` output frames. rotations: characters x frames x joints x 4
   // (joint 0 = world orientation, others local), root_positions: characters x
   // frames x 3, both caller-owned and row-major; either may be null (stats only).
-  void step(int frames, float* rotations, float* root_positions);
+  // poses_for (null = everybody): the characters posed this step, row r of
+  // the arrays = character (*poses_for)[r] (unique indices, any order); all
+  // characters are planned alike. A character posed in every step so far
+  // gets exactly the poses of an everybody run; one left out of a step
+  // restarts its blending (its synthesis state is freed) and starts from its
+  // source pose the next time it is posed. Throws (nothing done) on a bad index.
+  void step(int frames, float* rotations, float* root_positions,
+            const std::vector<std::int32_t>* poses_for = nullptr);
 
   // Cell each character's current segment is in, and its ground position now.
   int character_cell(int k) const { return chars_[static_cast<size_t>(k)].seg.move.cell; }
@@ -129,7 +136,10 @@ class Crowd {
   void measure_distances(std::int64_t t);
   void refresh_pending_empty();
   std::vector<std::uint8_t> occupied() const;
-  void synthesize_all(std::int64_t t0, int frames, float* rotations, float* root_positions);
+  void check_pose_subset(const std::vector<std::int32_t>& ks) const;
+  // ks null: everybody, row k = character k.
+  void synthesize(std::int64_t t0, int frames, float* rotations, float* root_positions,
+                  const std::vector<std::int32_t>* ks);
 
   const Library* lib_;
   CrowdParams params_;

@@ -92,14 +92,17 @@ PoseSynthesis::PoseSynthesis(const Library& lib, const MeasureParams& measure_pa
     chain_.insert(chain_.begin(), j);
   on_chain_.assign(static_cast<size_t>(J_), 0);
   for (int j : chain_) on_chain_[static_cast<size_t>(j)] = 1;
+  // Blend arrays are allocated when a character is first synthesised (a
+  // crowd posing a subset holds them for that subset only).
   blend_.resize(static_cast<size_t>(characters));
-  for (auto& b : blend_) {
-    b.prev.assign(static_cast<size_t>(J_) * 4, 0);
-    b.prev2.assign(static_cast<size_t>(J_) * 4, 0);
-    b.off_x.assign(static_cast<size_t>(J_ + 1) * 3, 0);
-    b.off_v.assign(static_cast<size_t>(J_ + 1) * 3, 0);
-    b.meter = Meter(&setup_);
-  }
+  for (auto& b : blend_) b.meter = Meter(&setup_);
+}
+
+void PoseSynthesis::allocate(Blend& b) const {
+  b.prev.assign(static_cast<size_t>(J_) * 4, 0);
+  b.prev2.assign(static_cast<size_t>(J_) * 4, 0);
+  b.off_x.assign(static_cast<size_t>(J_ + 1) * 3, 0);
+  b.off_v.assign(static_cast<size_t>(J_ + 1) * 3, 0);
 }
 
 PoseSynthesis::~PoseSynthesis() = default;
@@ -121,6 +124,19 @@ void PoseSynthesis::restart() {
     b.prev_frame = -2;
     b.meter.reset();
   }
+}
+
+void PoseSynthesis::restart(int k) {
+  // Nothing of the old state is read after a restart (out_count 0), so it can go.
+  Blend& b = blend_[static_cast<size_t>(k)];
+  b.out_count = 0;
+  b.active = false;
+  b.prev_frame = -2;
+  b.meter = Meter(&setup_);
+  std::vector<float>().swap(b.prev);
+  std::vector<float>().swap(b.prev2);
+  std::vector<float>().swap(b.off_x);
+  std::vector<float>().swap(b.off_v);
 }
 
 inline void PoseSynthesis::chain_of(const float* q, Q4& C, V3& d) const {
@@ -285,11 +301,12 @@ inline void PoseSynthesis::remember(Blend& b, const Scratch& s, const Q4& pelvis
   ++b.out_count;
 }
 
-void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment>& win, int k, std::int64_t t0,
-                                  int frames, float* rot_out, float* root_out, MotionStats& stats,
+void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment>& win, int k, int out_row,
+                                  std::int64_t t0, int frames, float* rot_out, float* root_out, MotionStats& stats,
                                   MotionStats& prop_stats, std::int64_t* jumps, Scratch& s) {
   const int J = J_;
   Blend& b = blend_[static_cast<size_t>(k)];
+  if (b.prev.empty()) allocate(b);
   size_t wi = 0;
   SampleSpan sp = w.span(win[0].move);
   for (int f = 0; f < frames; ++f) {
@@ -316,7 +333,7 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
     V3 pelvis_pos;
     blend_output(b, s, sp, i, discontinuous, root, pelvis_rot, pelvis_pos);
 
-    const size_t row = static_cast<size_t>(k) * static_cast<size_t>(frames) + static_cast<size_t>(f);
+    const size_t row = static_cast<size_t>(out_row) * static_cast<size_t>(frames) + static_cast<size_t>(f);
     if (rot_out) std::copy(s.out.begin(), s.out.end(), rot_out + row * static_cast<size_t>(J) * 4);
     if (root_out) rt::store_v(root, root_out + row * 3);
     if (measure_) {
@@ -330,12 +347,14 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
   }
 }
 
-void PoseSynthesis::run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, int k0, int k1,
-                        std::int64_t t0, int frames, float* rotations, float* roots, MotionStats& stats,
-                        MotionStats& prop_stats, std::int64_t* jumps) {
+void PoseSynthesis::run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, const std::int32_t* ks,
+                        int r0, int r1, std::int64_t t0, int frames, float* rotations, float* roots,
+                        MotionStats& stats, MotionStats& prop_stats, std::int64_t* jumps) {
   Scratch s(J_);
-  for (int k = k0; k < k1; ++k)
-    run_character(w, window[static_cast<size_t>(k)], k, t0, frames, rotations, roots, stats, prop_stats, jumps, s);
+  for (int r = r0; r < r1; ++r) {
+    const int k = ks ? ks[r] : r;
+    run_character(w, window[static_cast<size_t>(k)], k, r, t0, frames, rotations, roots, stats, prop_stats, jumps, s);
+  }
 }
 
 }  // namespace mp

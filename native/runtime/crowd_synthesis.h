@@ -30,17 +30,20 @@ class PoseSynthesis {
 
   const MeasureSetup& setup() const { return setup_; }
 
-  // Characters [k0, k1) over frames [t0, t0 + frames): window[k] lists the
-  // segments character k played (the first one started at or before t0).
-  // rotations: characters x frames x joints x 4, roots: characters x frames
-  // x 3 (either may be null). Statistics go to `stats` (all frames) and
-  // `prop_stats` (frames in bridges and prop patches); jumps counts source
-  // frame jumps inside segments.
-  void run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, int k0, int k1, std::int64_t t0,
-           int frames, float* rotations, float* roots, MotionStats& stats, MotionStats& prop_stats,
-           std::int64_t* jumps);
+  // Output rows [r0, r1) over frames [t0, t0 + frames): row r is character
+  // ks[r] (ks null: character r); window[k] lists the segments character k
+  // played (the first one started at or before t0). rotations: rows x
+  // frames x joints x 4, roots: rows x frames x 3 (either may be null).
+  // Statistics go to `stats` (all frames) and `prop_stats` (frames in
+  // bridges and prop patches); jumps counts source frame jumps inside segments.
+  void run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, const std::int32_t* ks, int r0,
+           int r1, std::int64_t t0, int frames, float* rotations, float* roots, MotionStats& stats,
+           MotionStats& prop_stats, std::int64_t* jumps);
   // No synthesis this step: every character restarts its blending.
   void restart();
+  // Character k was not synthesised this step: it restarts its blending and
+  // its state is freed (allocated again when it is next synthesised).
+  void restart(int k);
   // Library motion frame character k played at the last output frame (-2 before any).
   std::int32_t played_frame(int k) const;
   // Bytes held for all characters (Crowd::bytes_per_character).
@@ -62,9 +65,10 @@ class PoseSynthesis {
   // position); the blended pelvis pose is kept for the next frame.
   void blend_output(Blend& b, Scratch& s, const SampleSpan& sp, int i, bool discontinuous, rt::V3& root,
                     rt::Q4& pelvis_rot, rt::V3& pelvis_pos) const;
-  void run_character(const World& w, const std::vector<CrowdSegment>& win, int k, std::int64_t t0, int frames,
+  void run_character(const World& w, const std::vector<CrowdSegment>& win, int k, int row, std::int64_t t0, int frames,
                      float* rotations, float* roots, MotionStats& stats, MotionStats& prop_stats, std::int64_t* jumps,
                      Scratch& s);
+  void allocate(Blend& b) const;
   void remember(Blend& b, const Scratch& s, const rt::Q4& pelvis_rot, const rt::V3& pelvis_pos, int frame) const;
   float floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous) const;
 

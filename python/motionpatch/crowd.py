@@ -84,6 +84,25 @@ def check_pose_memory(characters: int, frames: int, joints: int, what: str = "st
     return need
 
 
+def pose_subset(poses_for, characters: int) -> np.ndarray:
+    """step(poses_for=...) as a (rows,) int32 array of distinct character indices."""
+    try:
+        ks = np.asarray(poses_for)
+    except Exception:  # noqa: BLE001 - any object NumPy cannot read is the caller's error
+        ks = None
+    if ks is None or ks.ndim != 1 or not (ks.size == 0 or np.issubdtype(ks.dtype, np.integer)):
+        raise MotionPatchError("poses_for must be a 1-D sequence of character indices (integers), "
+                               f"not {type(poses_for).__name__}")
+    ks = ks.astype(np.int64)
+    bad = np.flatnonzero((ks < 0) | (ks >= characters))
+    if bad.size:
+        raise MotionPatchError(f"poses_for[{int(bad[0])}] = {int(ks[bad[0]])} is not a character "
+                               f"(indices 0 to {characters - 1})")
+    if np.unique(ks).size != ks.size:
+        raise MotionPatchError("poses_for lists a character more than once (each character once)")
+    return ks.astype(np.int32)
+
+
 @dataclass
 class CrowdResult:
     """Output of Crowd.step / Crowd.simulate (arrays may be None when poses=False)."""
@@ -96,6 +115,7 @@ class CrowdResult:
     stats: dict
     start_frame: int = 0                  # crowd frame of the first output frame
     frames: int = 0
+    posed: Optional[np.ndarray] = None    # step(poses_for=...): (rows,) int32 character of each row; None = row k is character k
 
     @property
     def characters(self) -> int:
@@ -299,11 +319,18 @@ class Crowd:
 
     # ---- stepping --------------------------------------------------------
     def step(self, frames: int, *, poses: bool = True, rotations: Optional[np.ndarray] = None,
-             root_positions: Optional[np.ndarray] = None) -> CrowdResult:
+             root_positions: Optional[np.ndarray] = None, poses_for=None) -> CrowdResult:
         """Advance `frames` output frames. Pass caller-owned float32 C-contiguous
-        buffers to reuse memory, or poses=False for statistics only."""
+        buffers to reuse memory, or poses=False for statistics only.
+
+        poses_for: indices of the characters to pose (e.g. those in view);
+        row r of the arrays is character poses_for[r] (result.posed). All
+        characters are planned either way. A character posed in every step so
+        far gets exactly the poses of an everybody run; one left out of a step
+        restarts its blending and starts from its source pose when next posed."""
         frames = whole_number(frames, "frames", 0, MAX_STEP_FRAMES)
-        n, J = self.characters, self.joints
+        posed = None if poses_for is None else pose_subset(poses_for, self.characters)
+        n, J = (self.characters if posed is None else len(posed)), self.joints
         if poses:
             if rotations is None or root_positions is None:
                 check_pose_memory(n, frames, J)
@@ -312,9 +339,9 @@ class Crowd:
             if root_positions is None:
                 root_positions = np.empty((n, frames, 3), np.float32)
         start = self.frame
-        self._core.step(frames, rotations, root_positions)
+        self._core.step(frames, rotations, root_positions, None if posed is None else posed.tolist())
         return CrowdResult(rotations, root_positions, self.fps, self.joint_names, self.parents, self.offsets,
-                           self.stats, start_frame=start, frames=frames)
+                           self.stats, start_frame=start, frames=frames, posed=posed)
 
     def simulate(self, seconds: float, *, poses: bool = True) -> CrowdResult:
         """step() for round(seconds * fps) frames."""
