@@ -45,7 +45,7 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
     require(c >= 0 && c < world_.cell_count() && world_.present(c),
             "spawn cell index " + std::to_string(c) + " is outside the layout or empty");
   const int n = world_.cell_count();
-  avoidance_ = Avoidance(params.characters, n, params.avoidance_radius, params.avoid_stride, params.avoid_horizon);
+  avoidance_ = Avoidance(params.characters, n, params.avoidance_radius, params.avoid_stride, params.avoid_horizon, &lib);
   encounters_ = EncounterMeter(params_.encounter_radius);
   entering_.assign(static_cast<size_t>(n), 0);
   inside_.assign(static_cast<size_t>(world_.prop_count()), 0);
@@ -111,9 +111,35 @@ void Crowd::ground_position(int k, double* xy) const {
   world_xy(chars_[static_cast<size_t>(k)].seg, t_, xy[0], xy[1]);
 }
 
+// Starts placed so far, listed by the layout cell they lie in (clamped onto
+// the grid), so a new start is checked against those within `reach` cells
+// only: spawning stays linear in characters. The answer (is any earlier
+// start closer than r?) is the same as checking all of them.
+struct Crowd::SpawnGrid {
+  SpawnGrid(const World& w, double r)
+      : L(w.layout()), cs(w.cell_size()), reach(static_cast<int>(std::ceil(r / cs)) + 1),
+        cells(static_cast<size_t>(L.width) * static_cast<size_t>(L.height)) {}
+  int clamp_i(double x) const { return static_cast<int>(std::max(0.0, std::min(std::floor((x - L.origin_x) / cs), L.width - 1.0))); }
+  int clamp_j(double y) const { return static_cast<int>(std::max(0.0, std::min(std::floor((y - L.origin_y) / cs), L.height - 1.0))); }
+  void add(double x, double y) { cells[static_cast<size_t>(L.index(clamp_i(x), clamp_j(y)))].emplace_back(x, y); }
+  bool clear(double x, double y, double r2) const {
+    const int ci = clamp_i(x), cj = clamp_j(y);
+    for (int j = std::max(0, cj - reach); j <= std::min(L.height - 1, cj + reach); ++j)
+      for (int i = std::max(0, ci - reach); i <= std::min(L.width - 1, ci + reach); ++i)
+        for (const auto& p : cells[static_cast<size_t>(L.index(i, j))])
+          if ((p.first - x) * (p.first - x) + (p.second - y) * (p.second - y) < r2) return false;
+    return true;
+  }
+  const Layout& L;
+  double cs;
+  int reach;
+  std::vector<std::vector<std::pair<double, double>>> cells;
+};
+
 void Crowd::spawn() {
   const int N = params_.characters;
   chars_.resize(static_cast<size_t>(N));
+  seg_end_.assign(static_cast<size_t>(N), 0);
   window_.assign(static_cast<size_t>(N), {});
   const bool goal = world_.goal() >= 0 && params_.behaviour == Behaviour::Goal;
   std::vector<std::int32_t> anywhere;  // safe states (that reach the goal)
@@ -125,7 +151,7 @@ void Crowd::spawn() {
     }
   }
   require(!anywhere.empty(), "no entry to spawn at: no walkable route keeps walking (or reaches the goal)");
-  std::vector<std::pair<double, double>> starts;
+  SpawnGrid starts(world_, params_.encounter_radius);
   for (int k = 0; k < N; ++k) {
     Character& ch = chars_[static_cast<size_t>(k)];
     ch.rng = SplitMix64::stream(params_.seed, static_cast<std::uint64_t>(k));
@@ -136,8 +162,7 @@ void Crowd::spawn() {
   for (int k = 0; k < N; ++k) window_[static_cast<size_t>(k)].push_back(chars_[static_cast<size_t>(k)].seg);
 }
 
-int Crowd::spawn_state(Character& ch, int k, const std::vector<std::int32_t>& anywhere, bool goal,
-                       std::vector<std::pair<double, double>>& starts) {
+int Crowd::spawn_state(Character& ch, int k, const std::vector<std::int32_t>& anywhere, bool goal, SpawnGrid& starts) {
   std::vector<std::int32_t> local;
   const std::vector<std::int32_t>* pool = &anywhere;
   if (!params_.spawn_cells.empty()) {
@@ -165,15 +190,9 @@ int Crowd::spawn_state(Character& ch, int k, const std::vector<std::int32_t>& an
     const Portal& en = world_.patch(c).entries[static_cast<size_t>(state - world_.state(c, 0))];
     sx = world_.cell_x(c) + en.x;
     sy = world_.cell_y(c) + en.y;
-    bool clear = true;
-    for (const auto& p : starts)
-      if ((p.first - sx) * (p.first - sx) + (p.second - sy) * (p.second - sy) < r2) {
-        clear = false;
-        break;
-      }
-    if (clear) break;
+    if (starts.clear(sx, sy, r2)) break;
   }
-  starts.emplace_back(sx, sy);
+  starts.add(sx, sy);
   return state;
 }
 
@@ -196,7 +215,7 @@ void Crowd::commit(int k, Segment s) {
   }
   avoidance_.place(world_, k, s);
   ch.seg = s;
-  ch.seg_end = s.start + world_.move_frames(s.move);
+  seg_end_[static_cast<size_t>(k)] = s.start + world_.move_frames(s.move);
   ++stats_.segments[static_cast<int>(s.move.kind)];
   ch.entering = -1;
   if (s.move.kind == SegKind::Tile || s.move.kind == SegKind::BridgeOut) {
@@ -412,10 +431,13 @@ Move Crowd::pick_option(int k, const Context& cx, std::vector<Option>& options, 
     options.erase(std::remove_if(options.begin(), options.end(), [&](const Option& o) { return o.cost > limit; }),
                   options.end());
   }
-  std::sort(options.begin(), options.end(), Option::by_cost);
+  // The cheapest first (usually free: no sort needed), then the rest in order.
+  std::iter_swap(options.begin(), std::min_element(options.begin(), options.end(), Option::by_cost));
   if (params_.avoidance_radius <= 0) return options[0].move;
-  for (const Option& o : options)
-    if (!conflicts(k, o.move, t, nullptr)) return o.move;
+  if (!conflicts(k, options[0].move, t, nullptr)) return options[0].move;
+  std::sort(options.begin() + 1, options.end(), Option::by_cost);
+  for (size_t i = 1; i < options.size(); ++i)
+    if (!conflicts(k, options[i].move, t, nullptr)) return options[i].move;
   // Nobody is free: take the one that keeps the most distance.
   ++stats_.avoidance_failures;
   double best_d = -1;
@@ -459,7 +481,10 @@ void Crowd::refresh_pending_empty() {
     if (world_.effective(c) != world_.requested(c) && avoidance_.in_cell(c).empty() &&
         entering_[static_cast<size_t>(c)] == 0)
       vacated = true;
-  if (vacated) world_.set_cells(world_.layout().cells, occupied());
+  if (vacated) {
+    world_.set_cells(world_.layout().cells, occupied());
+    avoidance_.refresh_spans(world_);
+  }
 }
 
 std::vector<std::uint8_t> Crowd::occupied() const {
@@ -488,7 +513,10 @@ std::vector<std::uint8_t> Crowd::occupied() const {
 void Crowd::drop_vacated_slots() {
   for (int si = 0; si < world_.slot_count(); ++si) {
     const PropSlot& sl = world_.slot(si);
-    if (sl.retired && !sl.dead && slot_inside_[static_cast<size_t>(si)] == 0) world_.drop_slot(si);
+    if (sl.retired && !sl.dead && slot_inside_[static_cast<size_t>(si)] == 0) {
+      world_.drop_slot(si);
+      avoidance_.refresh_spans(world_);
+    }
   }
 }
 
@@ -504,6 +532,7 @@ void Crowd::move_prop(int i, double x, double y, double yaw) {
   const int old = world_.active_slot(i);
   world_.replace_prop(i, inst, std::move(links), slot_inside_[static_cast<size_t>(old)] > 0);
   slot_inside_.resize(static_cast<size_t>(world_.slot_count()), 0);
+  avoidance_.refresh_spans(world_);
   ++stats_.prop_moves;
 }
 
@@ -522,17 +551,21 @@ void Crowd::repaint(int i, int j, CellType type, int patch) {
   if (cell.patch < 0) cell.patch = default_patch_;
   cell.type = type;
   world_.set_cells(cells, occ);
+  avoidance_.refresh_spans(world_);
   ++stats_.repaints;
 }
 
-void Crowd::set_goal(int cell) { world_.set_goal(cell); }
+void Crowd::set_goal(int cell) {
+  world_.set_goal(cell);
+  avoidance_.refresh_spans(world_);
+}
 
 void Crowd::measure_distances(std::int64_t t) {
   // Everybody's ground position once per frame (pairs look them up).
   std::vector<double>& pos = encounters_.positions();
   pos.resize(static_cast<size_t>(characters()) * 2);
   for (int k = 0; k < characters(); ++k)
-    world_xy(chars_[static_cast<size_t>(k)].seg, t, pos[static_cast<size_t>(2 * k)], pos[static_cast<size_t>(2 * k + 1)]);
+    avoidance_.ground_at(k, t, pos[static_cast<size_t>(2 * k)], pos[static_cast<size_t>(2 * k + 1)]);
   encounters_.measure(world_, avoidance_, stats_);
 }
 
@@ -540,8 +573,8 @@ void Crowd::plan_frame(std::int64_t t) {
   if (world_.has_pending_empty()) refresh_pending_empty();
   drop_vacated_slots();
   for (int k = 0; k < characters(); ++k) {
+    if (t < seg_end_[static_cast<size_t>(k)]) continue;
     Character& ch = chars_[static_cast<size_t>(k)];
-    if (t < ch.seg_end) continue;
     const int s2 = world_.destination(ch.seg.move);
     if (s2 < 0)
       fail("character " + std::to_string(k) + ": its " + seg_kind_name(ch.seg.move.kind) + " segment leads nowhere");

@@ -91,7 +91,6 @@ class Crowd {
   using Segment = CrowdSegment;
   struct Character {
     Segment seg;
-    std::int64_t seg_end = 0;  // frame after the segment's last sample (cached: no pointer chase per frame)
     std::int32_t entering = -1;      // cell counted in entering_ for this segment
     std::int32_t entered_part = -1;  // inside a prop: the part its bridge in led to
     std::int32_t seeking = -1;       // layout prop it heads for, -1 none (counted in seekers_)
@@ -100,13 +99,14 @@ class Crowd {
     bool reached_goal = false;
   };
   struct Option;   // a move on offer with its cost (crowd.cpp)
+  struct SpawnGrid;  // starts placed so far, by cell (crowd.cpp)
   struct Context;  // what the state a character decides in is like (crowd.cpp)
 
   void check_params() const;
   void check_library() const;
   void spawn();
   int spawn_state(Character& ch, int k, const std::vector<std::int32_t>& anywhere, bool goal,
-                  std::vector<std::pair<double, double>>& starts);
+                  SpawnGrid& starts);
   void plan_frame(std::int64_t t);
   void commit(int k, Segment s);
   // Planning (crowd.cpp): the next segment of character k in state s at frame t.
@@ -147,6 +147,7 @@ class Crowd {
   int J_ = 0;
   std::int64_t t_ = 0;
   std::vector<Character> chars_;
+  std::vector<std::int64_t> seg_end_;  // per character: frame after its segment's last sample (scanned every frame)
   std::vector<std::int32_t> entering_;                 // characters committed to enter each cell
   std::vector<std::vector<Segment>> window_;           // per character: segments of the current step window
   Avoidance avoidance_{0, 0, 0.0, 1, 0};               // where everybody's committed segment is

@@ -41,9 +41,35 @@ struct Track {
 
 }  // namespace
 
-Avoidance::Avoidance(int characters, int cells, double radius, int stride, int horizon)
+Avoidance::Avoidance(int characters, int cells, double radius, int stride, int horizon, const Library* lib)
     : radius_(radius), stride_(stride), horizon_(horizon), chars_(static_cast<size_t>(characters)),
-      cell_chars_(static_cast<size_t>(cells)) {}
+      cell_chars_(static_cast<size_t>(cells)) {
+  if (!lib) return;
+  tile_box_.resize(lib->patches.size());
+  for (size_t p = 0; p < lib->patches.size(); ++p) {
+    const Patch& patch = lib->patches[p];
+    if (patch.kind != PatchKind::Tile) continue;
+    std::vector<float>& boxes = tile_box_[p];
+    boxes.reserve(patch.connections.size() * 4);
+    for (const Connection& cn : patch.connections) {
+      float b[4] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
+                    std::numeric_limits<float>::lowest(), std::numeric_limits<float>::lowest()};
+      for (std::int32_t i = 0; i < cn.sample_count; ++i) {
+        const RootSample& s = patch.samples[static_cast<size_t>(cn.first_sample + i)];
+        b[0] = std::min(b[0], s.x);
+        b[1] = std::min(b[1], s.y);
+        b[2] = std::max(b[2], s.x);
+        b[3] = std::max(b[3], s.y);
+      }
+      boxes.insert(boxes.end(), b, b + 4);
+    }
+  }
+}
+
+void Avoidance::refresh_spans(const World& w) {
+  for (Placed& p : chars_)
+    if (p.placed) p.span = w.span(p.seg.move);
+}
 
 void Avoidance::place(const World& w, int k, const CrowdSegment& s) {
   Placed& ch = chars_[static_cast<size_t>(k)];
@@ -57,15 +83,16 @@ void Avoidance::place(const World& w, int k, const CrowdSegment& s) {
     else prop_chars_.erase(std::lower_bound(prop_chars_.begin(), prop_chars_.end(), k));
   }
   ch.seg = s;
+  ch.span = w.span(s.move);
   ch.placed = true;
-  segment_box(w, s.move, ch.box);
+  segment_box(w, s.move, ch.span, ch.box);
   cell_chars_[static_cast<size_t>(s.move.cell)].push_back(k);
 }
 
-void Avoidance::segment_box(const World& w, const Move& m, double* box) const {
+void Avoidance::segment_box(const World& w, const Move& m, const SampleSpan& sp, double* box) const {
   // Every ground point Track::at can return for this move: its samples and
   // the straight extrapolation avoid_horizon frames past its end.
-  const SampleSpan sp = w.span(m);
+  (void)w;
   box[0] = box[1] = std::numeric_limits<double>::max();
   box[2] = box[3] = std::numeric_limits<double>::lowest();
   auto add = [&](double x, double y) {
@@ -75,9 +102,19 @@ void Avoidance::segment_box(const World& w, const Move& m, double* box) const {
     box[3] = std::max(box[3], y);
   };
   double x = 0, y = 0;
-  for (std::int32_t i = 0; i < sp.count; ++i) {
-    sp.world(sp.samples[i], x, y);
-    add(x, y);
+  if (m.kind == SegKind::Tile && sp.count > 0 && static_cast<size_t>(m.patch) < tile_box_.size() &&
+      !tile_box_[static_cast<size_t>(m.patch)].empty()) {
+    // A tile move is a shift (rot 0): rounding is monotonic, so the shifted
+    // tabled extremes are the extremes of the shifted samples, bit for bit.
+    const float* lb = &tile_box_[static_cast<size_t>(m.patch)][static_cast<size_t>(m.conn) * 4];
+    add(sp.ox + lb[0], sp.oy + lb[1]);
+    add(sp.ox + lb[2], sp.oy + lb[3]);
+    sp.world(sp.samples[sp.count - 1], x, y);
+  } else {
+    for (std::int32_t i = 0; i < sp.count; ++i) {
+      sp.world(sp.samples[i], x, y);
+      add(x, y);
+    }
   }
   if (sp.count > 0) {
     double px, py;
@@ -101,7 +138,7 @@ bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, 
   double best = 1e18;
   const int stride = stride_;
   double mb[4];
-  segment_box(w, m, mb);
+  segment_box(w, m, mine.sp, mb);
   // Others are listed in the cell of their segment (a tile connection stays
   // in its cell, its extrapolation spills into the next): look at the cells
   // under this move's box grown by the radius, and one ring more. Bridges
@@ -125,7 +162,7 @@ bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, 
     const Placed& oc = chars_[static_cast<size_t>(o)];
     if (oc.box[0] > mb[2] + r || oc.box[2] < mb[0] - r || oc.box[1] > mb[3] + r || oc.box[3] < mb[1] - r) return false;
     const CrowdSegment& os = oc.seg;
-    const Track other{w.span(os.move), os.start};
+    const Track other{oc.span, os.start};
     const std::int64_t n_other = other.sp.count;
     // Both committed (plus the extrapolated horizon past either end).
     const std::int64_t lo = std::max(t, os.start);

@@ -7,6 +7,7 @@
 // its end, their straight extrapolation avoid_horizon frames on: a
 // character is committed to keep going through the exit, so that space is
 // as good as reserved. Checks run every avoid_stride-th frame.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -24,8 +25,9 @@ struct CrowdSegment {
 
 class Avoidance {
  public:
-  // radius [m, 0 = off], stride [frames, >= 1], horizon [frames, >= 0].
-  Avoidance(int characters, int cells, double radius, int stride, int horizon);
+  // radius [m, 0 = off], stride [frames, >= 1], horizon [frames, >= 0];
+  // lib (may be null): its tile connections' sample boxes are tabled once.
+  Avoidance(int characters, int cells, double radius, int stride, int horizon, const Library* lib = nullptr);
 
   // Character k now plays `s` (replacing the segment placed before, if any).
   void place(const World& w, int k, const CrowdSegment& s);
@@ -34,6 +36,15 @@ class Avoidance {
   // (and every neighbour is looked at).
   bool conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d) const;
 
+  // Ground point of character k at frame t (its segment's sample, clamped to
+  // the segment's frames), from the span cached when it was placed.
+  void ground_at(int k, std::int64_t t, double& x, double& y) const {
+    const Placed& p = chars_[static_cast<size_t>(k)];
+    const std::int64_t i = std::max<std::int64_t>(0, std::min<std::int64_t>(t - p.seg.start, p.span.count - 1));
+    p.span.world(p.span.samples[i], x, y);
+  }
+  // Cell character k's segment is listed in.
+  int cell_of(int k) const { return chars_[static_cast<size_t>(k)].seg.move.cell; }
   // Characters whose segment is listed in cell c (a bridge or prop patch:
   // the cell of its move), in the order they were placed.
   const std::vector<std::int32_t>& in_cell(int c) const { return cell_chars_[static_cast<size_t>(c)]; }
@@ -43,21 +54,28 @@ class Avoidance {
   std::size_t held_bytes() const {
     return chars_.capacity() * sizeof(Placed) + prop_chars_.capacity() * sizeof(std::int32_t);
   }
+  // Spans are cached: call after the World's tables or prop slots change.
+  void refresh_spans(const World& w);
 
  private:
   struct Placed {
     CrowdSegment seg;
+    SampleSpan span;  // w.span(seg.move), cached: avoidance and measurement read it every frame
     bool placed = false;
     // Every ground point of the segment, extrapolation included [m]: min x, min y, max x, max y.
     double box[4] = {0, 0, 0, 0};
   };
-  void segment_box(const World& w, const Move& m, double* box) const;
+  void segment_box(const World& w, const Move& m, const SampleSpan& sp, double* box) const;
 
   double radius_;
   int stride_, horizon_;
   std::vector<Placed> chars_;
   std::vector<std::vector<std::int32_t>> cell_chars_;
   std::vector<std::int32_t> prop_chars_;
+  // Per library patch (tiles only), per connection: min x, min y, max x,
+  // max y of its samples in the tile frame (a tile move's box is them
+  // shifted by the cell origin: the same doubles as placing every sample).
+  std::vector<std::vector<float>> tile_box_;
 };
 
 }  // namespace mp

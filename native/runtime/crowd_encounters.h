@@ -26,7 +26,8 @@ class EncounterMeter {
   // Bytes of the per-character arrays (Crowd::bytes_per_character).
   std::size_t held_bytes() const {
     return (close_prev_.capacity() + close_now_.capacity()) * sizeof(std::uint64_t) +
-           pos_now_.capacity() * sizeof(double) + bucket_.capacity() * sizeof(std::int32_t);
+           (pos_now_.capacity() + bucket_xy_.capacity()) * sizeof(double) +
+           (bucket_.capacity() + cell_of_.capacity()) * sizeof(std::int32_t);
   }
 
  private:
@@ -36,6 +37,8 @@ class EncounterMeter {
   std::vector<std::uint64_t> close_prev_, close_now_;  // sorted pair keys (min << 32 | max)
   std::vector<double> pos_now_;
   std::vector<std::int32_t> bucket_begin_, bucket_;    // characters by the cell they stand in
+  std::vector<std::int32_t> fill_, cell_of_;           // counting-sort scratch (kept: no allocation per frame)
+  std::vector<double> bucket_xy_;                      // positions in bucket order (pairs read them in a row)
 };
 
 }  // namespace mp
