@@ -104,3 +104,17 @@ def test_native_step_checks_the_subset_too(synthetic_lib):
     with pytest.raises(Exception, match="rotations"):
         c._core.step(3, rot, None, [1])  # rows must match the subset
     assert c.frame == 0
+
+
+def test_threaded_measurement_counts_the_same(synthetic_lib):
+    # From 16,384 characters on, positions and encounter pairs are measured on
+    # `threads` threads (crowd_encounters.h): the statistics must not change.
+    def run(threads):
+        c = mp.Crowd(synthetic_lib, mp.Layout.grid(120, 120), characters=17000, seed=5, threads=threads,
+                     measure=False)
+        c.step(12, poses=False)
+        return c.stats
+    a, b = run(1), run(2)
+    assert a["close_pair_frames"] > 0
+    for key in PLANNING_KEYS:
+        assert a[key] == b[key], key

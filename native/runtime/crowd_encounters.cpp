@@ -33,13 +33,9 @@ void EncounterMeter::bucket_by_cell(const World& w, int characters) {
   }
 }
 
-void EncounterMeter::measure(const World& w, const Avoidance& avoidance, CrowdStats& stats) {
-  const Layout& L = w.layout();
-  const double r2 = radius_ * radius_;
-  const int characters = static_cast<int>(pos_now_.size() / 2);
-  close_now_.clear();
-  double best = stats.min_distance * stats.min_distance;
+void EncounterMeter::scan_rows(const Layout& L, int j0, int j1, double r2, Found& found) const {
   static const int fwd[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};
+  double best = found.best;
   // a, b: bucket slots (positions in bucket_xy_, characters in bucket_)
   auto pair = [&](std::int32_t a, std::int32_t b) {
     const double ax = bucket_xy_[static_cast<size_t>(2 * a)], ay = bucket_xy_[static_cast<size_t>(2 * a + 1)];
@@ -47,23 +43,14 @@ void EncounterMeter::measure(const World& w, const Avoidance& avoidance, CrowdSt
     const double d2 = (ax - bx) * (ax - bx) + (ay - by) * (ay - by);
     if (d2 < best) best = d2;
     if (d2 < r2) {
-      ++stats.close_pair_frames;
+      ++found.close_pair_frames;
       const std::int32_t ka = bucket_[static_cast<size_t>(a)], kb = bucket_[static_cast<size_t>(b)];
-      close_now_.push_back(static_cast<std::uint64_t>(std::min(ka, kb)) << 32 | static_cast<std::uint32_t>(std::max(ka, kb)));
+      found.keys.push_back(static_cast<std::uint64_t>(std::min(ka, kb)) << 32 | static_cast<std::uint32_t>(std::max(ka, kb)));
     }
   };
-  // Pairs are found by where characters stand, not by the cell their
-  // segment is listed in (a bridge or a prop patch reaches past that cell):
-  // each cell against itself and its forward neighbours. Exact for radii up
-  // to the cell size.
-  bucket_by_cell(w, characters);
-  // Forbidden frames by where segments are listed: one look per character
-  // rather than per cell (a sum, so the order does not matter).
-  std::int64_t forbidden = 0;
-  for (int k = 0; k < characters; ++k) forbidden += w.effective(avoidance.cell_of(k)) == CellType::Forbidden;
-  stats.forbidden_character_frames += forbidden;
+  // Each cell against itself and its forward neighbours.
   const std::int32_t* begin = bucket_begin_.data();
-  for (int cj = 0; cj < L.height; ++cj)
+  for (int cj = j0; cj < j1; ++cj)
     for (int ci = 0; ci < L.width; ++ci) {
       const int c = L.index(ci, cj);
       const std::int32_t b0 = begin[c], b1 = begin[c + 1];
@@ -77,6 +64,39 @@ void EncounterMeter::measure(const World& w, const Avoidance& avoidance, CrowdSt
           for (std::int32_t a = b0; a < b1; ++a) pair(a, q);
       }
     }
+  found.best = best;
+}
+
+void EncounterMeter::measure(const World& w, const Avoidance& avoidance, CrowdStats& stats, int threads) {
+  const Layout& L = w.layout();
+  const double r2 = radius_ * radius_;
+  const int characters = static_cast<int>(pos_now_.size() / 2);
+  // Pairs are found by where characters stand, not by the cell their
+  // segment is listed in (a bridge or a prop patch reaches past that cell).
+  // Exact for radii up to the cell size.
+  bucket_by_cell(w, characters);
+  // Forbidden frames by where segments are listed: one look per character
+  // rather than per cell (a sum, so the order does not matter).
+  std::int64_t forbidden = 0;
+  for (int k = 0; k < characters; ++k) forbidden += w.effective(avoidance.cell_of(k)) == CellType::Forbidden;
+  stats.forbidden_character_frames += forbidden;
+  // Rows in ranges (one per thread); the closest distance is a minimum, the
+  // counts sums and the pairs are sorted below: the same whatever the split.
+  const int T = characters >= kThreadedMeasureCharacters ? std::max(1, std::min(threads, L.height)) : 1;
+  found_.resize(static_cast<size_t>(T));
+  for (Found& f : found_) {
+    f.best = stats.min_distance * stats.min_distance;
+    f.close_pair_frames = 0;
+    f.keys.clear();
+  }
+  for_ranges(L.height, T, [&](int part, int j0, int j1) { scan_rows(L, j0, j1, r2, found_[static_cast<size_t>(part)]); });
+  double best = stats.min_distance * stats.min_distance;
+  close_now_.clear();
+  for (const Found& f : found_) {
+    best = std::min(best, f.best);
+    stats.close_pair_frames += f.close_pair_frames;
+    close_now_.insert(close_now_.end(), f.keys.begin(), f.keys.end());
+  }
   stats.min_distance = std::sqrt(best);
   std::sort(close_now_.begin(), close_now_.end());
   size_t ip = 0;

@@ -3,8 +3,10 @@
 // the closest two characters ever were, pairs within the encounter radius
 // (counted once per approach and per frame) and characters standing on
 // forbidden cells.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <thread>
 #include <vector>
 
 #include "runtime/crowd_avoidance.h"
@@ -13,6 +15,22 @@
 
 namespace mp {
 
+// Per-frame work is split over threads only from this many characters on:
+// below, starting the threads costs more than it saves.
+constexpr int kThreadedMeasureCharacters = 16384;
+
+// f(w, begin, end) on `threads` contiguous ranges of [0, n), range 0 on the
+// calling thread; returns when all are done.
+template <class F>
+void for_ranges(int n, int threads, const F& f) {
+  const int T = std::max(1, std::min(threads, n));
+  if (T == 1) return f(0, 0, n);
+  std::vector<std::thread> pool;
+  for (int w = 1; w < T; ++w) pool.emplace_back([&, w] { f(w, n * w / T, n * (w + 1) / T); });
+  f(0, 0, n / T);
+  for (auto& th : pool) th.join();
+}
+
 class EncounterMeter {
  public:
   explicit EncounterMeter(double radius) : radius_(radius) {}
@@ -20,18 +38,28 @@ class EncounterMeter {
   std::vector<double>& positions() { return pos_now_; }
   // One frame: pairs by where characters stand (positions()), forbidden
   // frames by where their segments are listed (avoidance.in_cell).
-  void measure(const World& w, const Avoidance& avoidance, CrowdStats& stats);
+  // threads: rows of cells scanned in parallel (the result does not depend on it).
+  void measure(const World& w, const Avoidance& avoidance, CrowdStats& stats, int threads = 1);
   // Forget who was close (a new approach counts again).
   void reset() { close_prev_.clear(); }
   // Bytes of the per-character arrays (Crowd::bytes_per_character).
   std::size_t held_bytes() const {
-    return (close_prev_.capacity() + close_now_.capacity()) * sizeof(std::uint64_t) +
+    std::size_t keys = close_prev_.capacity() + close_now_.capacity();
+    for (const Found& f : found_) keys += f.keys.capacity();
+    return keys * sizeof(std::uint64_t) +
            (pos_now_.capacity() + bucket_xy_.capacity()) * sizeof(double) +
            (bucket_.capacity() + cell_of_.capacity()) * sizeof(std::int32_t);
   }
 
  private:
+  // What one range of rows found: closest squared distance, pairs within the radius.
+  struct Found {
+    double best = 0;
+    std::int64_t close_pair_frames = 0;
+    std::vector<std::uint64_t> keys;
+  };
   void bucket_by_cell(const World& w, int characters);
+  void scan_rows(const Layout& L, int j0, int j1, double r2, Found& found) const;
 
   double radius_;
   std::vector<std::uint64_t> close_prev_, close_now_;  // sorted pair keys (min << 32 | max)
@@ -39,6 +67,7 @@ class EncounterMeter {
   std::vector<std::int32_t> bucket_begin_, bucket_;    // characters by the cell they stand in
   std::vector<std::int32_t> fill_, cell_of_;           // counting-sort scratch (kept: no allocation per frame)
   std::vector<double> bucket_xy_;                      // positions in bucket order (pairs read them in a row)
+  std::vector<Found> found_;                           // per thread (kept: no allocation per frame)
 };
 
 }  // namespace mp

@@ -23,7 +23,7 @@ struct CrowdParams {
   int avoid_horizon = 12;          // [frames, >= 0] look past a committed segment's end (extrapolated)
   double blend_halflife = 0.07;    // [s, >= 0] half-life of the decaying offset at junctions/jumps; 0 = no smoothing
   bool measure = true;             // junction and foot-sliding statistics (one FK per character-frame)
-  int threads = 1;                 // [>= 1] synthesis threads
+  int threads = 1;                 // [>= 1] synthesis threads; also per-frame measurement from 16,384 characters on
   // Props: in a seat/box (Prop) patch a character picks, among the allowed
   // connections, the one whose duration is closest to stay_seconds x a
   // random factor in [0.5, 1.5) (so stays vary); 0 = uniform choice.
