@@ -131,7 +131,7 @@ def main() -> int:
            f"{'ms/frame':>9} {'cpu ms':>7} {'plan ms':>8} {'synth ms':>8} {'x realtime':>10} {'B/char':>6} "
            f"{'dead':>4} {'close':>6}")
     if args.baseline:
-        hdr += f" {'old ms':>8} {'old plan':>8} {'old B':>6} {'ms new/old':>10} {'same':>4}"
+        hdr += f" {'old ms':>8} {'old cpu':>8} {'old plan':>8} {'old B':>6} {'cpu new/old':>11} {'same':>4}"
     print(hdr)
     rows = []
     for c in cases:
@@ -146,8 +146,9 @@ def main() -> int:
             old_case = dict(c, posed=None, poses=c["poses"] and c["posed"] is None)
             o = run_in_process(old_case, args.baseline)
             same = all(o[k] == r[k] for k in ("decisions", "close_encounters", "avoidance_failures", "dead_ends"))
-            line += (f" {o['ms_per_frame']:>8.3f} {o['planning_ms']:>8.3f} {o['bytes_per_character']:>6} "
-                     f"{r['ms_per_frame'] / o['ms_per_frame']:>10.2f} {'yes' if same else 'NO':>4}")
+            line += (f" {o['ms_per_frame']:>8.3f} {o['cpu_ms_per_frame']:>8.3f} {o['planning_ms']:>8.3f} "
+                     f"{o['bytes_per_character']:>6} {r['cpu_ms_per_frame'] / o['cpu_ms_per_frame']:>11.2f} "
+                     f"{'yes' if same else 'NO':>4}")
         print(line, flush=True)
     r0 = rows[0]
     print()
