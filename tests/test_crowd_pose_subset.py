@@ -118,3 +118,10 @@ def test_threaded_measurement_counts_the_same(synthetic_lib):
     assert a["close_pair_frames"] > 0
     for key in PLANNING_KEYS:
         assert a[key] == b[key], key
+
+
+def test_simulate_takes_the_subset_too(synthetic_lib):
+    a = _crowd(synthetic_lib).simulate(2.0)
+    b = _crowd(synthetic_lib).simulate(2.0, poses_for=[3, 1])
+    assert b.posed.tolist() == [3, 1]
+    assert b.rotations.tobytes() == a.rotations[[3, 1]].tobytes()

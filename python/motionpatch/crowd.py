@@ -343,12 +343,12 @@ class Crowd:
         return CrowdResult(rotations, root_positions, self.fps, self.joint_names, self.parents, self.offsets,
                            self.stats, start_frame=start, frames=frames, posed=posed)
 
-    def simulate(self, seconds: float, *, poses: bool = True) -> CrowdResult:
-        """step() for round(seconds * fps) frames."""
+    def simulate(self, seconds: float, *, poses: bool = True, poses_for=None) -> CrowdResult:
+        """step() for round(seconds * fps) frames (poses_for as there)."""
         seconds = finite_number(seconds, "seconds")
         if seconds > MAX_SECONDS:
             raise MotionPatchError(f"seconds must be at most {MAX_SECONDS:g} per simulate() call, not {seconds:g}")
-        return self.step(int(round(seconds * self.fps)), poses=poses)
+        return self.step(int(round(seconds * self.fps)), poses=poses, poses_for=poses_for)
 
     def __repr__(self) -> str:
         return f"<Crowd {self.characters} characters on {self.layout!r}, frame {self.frame}>"
