@@ -25,8 +25,8 @@ from .crowd_layout import Layout
 
 BEHAVIOURS = ("wander", "goal")
 # Bounds checked before the core allocates anything (docs/runtime.md "Limits").
-# Spawning checks each start against every earlier one (O(characters^2)):
-# 20,000 characters construct in ~4 s, 100,000 in ~100 s, 10^6 would take hours.
+# The runtime's goal size (issue #16: 100,000 planned in real time); spawning
+# is linear in characters, the World's tables grow with the layout instead.
 MAX_CHARACTERS = 100_000
 MAX_SECONDS = 1e6                # per simulate() call
 MAX_THREADS = 256
