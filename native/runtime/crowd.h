@@ -68,7 +68,14 @@ class Crowd {
   // Advance `frames` output frames. rotations: characters x frames x joints x 4
   // (joint 0 = world orientation, others local), root_positions: characters x
   // frames x 3, both caller-owned and row-major; either may be null (stats only).
-  void step(int frames, float* rotations, float* root_positions);
+  // poses_for (null = everybody): the characters posed this step, row r of
+  // the arrays = character (*poses_for)[r] (unique indices, any order); all
+  // characters are planned alike. A character posed in every step so far
+  // gets exactly the poses of an everybody run; one left out of a step
+  // restarts its blending (its synthesis state is freed) and starts from its
+  // source pose the next time it is posed. Throws (nothing done) on a bad index.
+  void step(int frames, float* rotations, float* root_positions,
+            const std::vector<std::int32_t>* poses_for = nullptr);
 
   // Cell each character's current segment is in, and its ground position now.
   int character_cell(int k) const { return chars_[static_cast<size_t>(k)].seg.move.cell; }
@@ -85,7 +92,6 @@ class Crowd {
   using Segment = CrowdSegment;
   struct Character {
     Segment seg;
-    std::int64_t seg_end = 0;  // frame after the segment's last sample (cached: no pointer chase per frame)
     std::int32_t entering = -1;      // cell counted in entering_ for this segment
     std::int32_t entered_part = -1;  // inside a prop: the part its bridge in led to
     std::int32_t seeking = -1;       // layout prop it heads for, -1 none (counted in seekers_)
@@ -94,13 +100,14 @@ class Crowd {
     bool reached_goal = false;
   };
   struct Option;   // a move on offer with its cost (crowd.cpp)
+  struct SpawnGrid;  // starts placed so far, by cell (crowd.cpp)
   struct Context;  // what the state a character decides in is like (crowd.cpp)
 
   void check_params() const;
   void check_library() const;
   void spawn();
   int spawn_state(Character& ch, int k, const std::vector<std::int32_t>& anywhere, bool goal,
-                  std::vector<std::pair<double, double>>& starts);
+                  SpawnGrid& starts);
   void plan_frame(std::int64_t t);
   void commit(int k, Segment s);
   // Planning (crowd.cpp): the next segment of character k in state s at frame t.
@@ -130,7 +137,10 @@ class Crowd {
   void measure_distances(std::int64_t t);
   void refresh_pending_empty();
   std::vector<std::uint8_t> occupied() const;
-  void synthesize_all(std::int64_t t0, int frames, float* rotations, float* root_positions);
+  void check_pose_subset(const std::vector<std::int32_t>& ks) const;
+  // ks null: everybody, row k = character k.
+  void synthesize(std::int64_t t0, int frames, float* rotations, float* root_positions,
+                  const std::vector<std::int32_t>* ks);
 
   const Library* lib_;
   CrowdParams params_;
@@ -138,6 +148,7 @@ class Crowd {
   int J_ = 0;
   std::int64_t t_ = 0;
   std::vector<Character> chars_;
+  std::vector<std::int64_t> seg_end_;  // per character: frame after its segment's last sample (scanned every frame)
   std::vector<std::int32_t> entering_;                 // characters committed to enter each cell
   std::vector<std::vector<Segment>> window_;           // per character: segments of the current step window
   Avoidance avoidance_{0, 0, 0.0, 1, 0};               // where everybody's committed segment is
