@@ -25,7 +25,8 @@ def timed(fn, repeat=3):
     return best, out
 
 
-def main() -> None:
+def bench_builds() -> None:
+    """Build time, counts and feet report of each prop patch from its takes."""
     m = mp.shared_mocap_dir()
     rows = []
     cases = [
@@ -57,11 +58,6 @@ def main() -> None:
         print(f"{r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]} | {r[5]:.1f} | {r[6]:.1f} | {r[7]:.1f} | {r[8]:.1f} | "
               f"{r[9]:.1f} | {r[10]:.1f} | {r[11]}")
 
-
-if __name__ == "__main__":
-    import sys as _sys
-    if "--only-connect" not in _sys.argv:
-        main()
 
 
 def connect_library(path: str | None):
@@ -164,7 +160,7 @@ def bench_connect(path: str | None = None, placements: int = 40, baseline: str |
         print(line)
 
 
-if __name__ == "__main__":
+def main() -> None:
     import argparse
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--library", help="a saved merged library for the connect timing (default: build it, ~100 s)")
@@ -176,5 +172,11 @@ if __name__ == "__main__":
     if args.emit_json:
         import json
         print(json.dumps(time_connect(connect_library(args.library), args.placements)))
-    else:
-        bench_connect(args.library, args.placements, args.baseline)
+        return
+    if not args.only_connect:
+        bench_builds()
+    bench_connect(args.library, args.placements, args.baseline)
+
+
+if __name__ == "__main__":
+    main()

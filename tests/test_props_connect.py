@@ -148,6 +148,10 @@ def check_bridges(lib, links, pose_oracle):
         frames = links["sample_frame"][off[b]:off[b + 1]]
         n = len(mine)
         assert n > 0
+        jump = int(links["bridge_via"][b][0])
+        if jump >= 0:
+            check_motion_bridge(lib, links, b, pose_oracle, (QX, QY, QH))
+            continue
         played = np.arange(first, first + n) if into else np.arange(first + count - n, first + count)
         cut = first + n if into else first + count - n
         assert np.array_equal(frames, samples["frame"][played])
@@ -183,6 +187,80 @@ def check_bridges(lib, links, pose_oracle):
     if len(links["sample_pose"]):
         dist = solid_distance(lib, links, links["sample_pose"][:, 0], links["sample_pose"][:, 1])
         assert dist.min() >= PARAMS["clearance"] - 1e-5
+
+
+def check_motion_bridge(lib, links, b, pose_oracle, portal):
+    """A bridge through the library's motion (Bridge::jump, connect.h): a
+    floor connection's prefix (out: suffix) bent onto the jump, then (out:
+    before it) tile samples moved rigidly so they land on the portal."""
+    _, _, conns, samples = tile_arrays(lib)
+    QX, QY, QH = portal
+    into = bool(links["bridge_into"][b])
+    off = links["bridge_offsets"]
+    mine = links["sample_pose"][off[b]:off[b + 1]].astype(np.float64)
+    frames = links["sample_frame"][off[b]:off[b + 1]]
+    jump, via_cell, via_conn, via_first = (int(v) for v in links["bridge_via"][b])
+    n = len(mine)
+    assert 0 < jump < n and 0 <= via_cell < W * H
+    floor_n = jump if into else n - jump
+    via_n = n - floor_n
+    v0 = jump if into else 0
+    vf, vc = int(conns["first_sample"][via_conn]), int(conns["sample_count"][via_conn])
+    assert vf <= via_first and via_first + via_n < vf + vc
+    idx = np.arange(via_first, via_first + via_n + 1)
+    turn = mine[v0, 2] - samples["yaw"][via_first]
+    c, s = np.cos(turn), np.sin(turn)
+    px = samples["x"][idx].astype(np.float64) - samples["x"][via_first]
+    py = samples["y"][idx].astype(np.float64) - samples["y"][via_first]
+    mx, my = mine[v0, 0] + c * px - s * py, mine[v0, 1] + s * px + c * py
+    mh = samples["yaw"][idx] + turn
+    # The moved piece is the tile's own samples under one rigid motion.
+    assert np.allclose(mine[v0:v0 + via_n, 0], mx[:via_n], atol=3e-5)
+    assert np.allclose(mine[v0:v0 + via_n, 1], my[:via_n], atol=3e-5)
+    assert np.all(np.abs(wrap(mine[v0:v0 + via_n, 2] - mh[:via_n])) < 3e-5)
+    assert np.array_equal(frames[v0:v0 + via_n], samples["frame"][idx[:via_n]])
+    # Into: the sample after it lands on the portal; out: its first sample is the portal.
+    land = via_n if into else 0
+    assert mx[land] == pytest.approx(QX, abs=3e-5) and my[land] == pytest.approx(QY, abs=3e-5)
+    assert abs(wrap(mh[land] - QH)) < 3e-5
+    # The floor piece: the connection's own frames, its cut moved by the edit onto the jump.
+    k, cell = int(links["bridge_tile_conn"][b]), int(links["bridge_cell"][b])
+    ox, oy = (cell % W) * SIZE, (cell // W) * SIZE
+    first, count = int(conns["first_sample"][k]), int(conns["sample_count"][k])
+    played = np.arange(first, first + floor_n) if into else np.arange(first + count - floor_n, first + count)
+    cut = first + floor_n if into else first + count - floor_n
+    assert np.array_equal(frames[:floor_n] if into else frames[jump:], samples["frame"][played])
+    at = 0 if into else via_n
+    dx, dy, dyaw = links["bridge_edit"][b]
+    assert ox + samples["x"][cut] + dx == pytest.approx(mx[at], abs=3e-5)
+    assert oy + samples["y"][cut] + dy == pytest.approx(my[at], abs=3e-5)
+    assert abs(wrap(samples["yaw"][cut] + dyaw - mh[at])) < 3e-5
+    e = mine[0] if into else mine[-1]
+    t = played[0] if into else played[-1]
+    assert e[0] == pytest.approx(ox + samples["x"][t], abs=1e-5)
+    assert e[1] == pytest.approx(oy + samples["y"][t], abs=1e-5)
+    path = np.arange(first, cut + 1) if into else np.arange(cut, first + count)
+    arc = float(np.sum(np.hypot(np.diff(samples["x"][path]), np.diff(samples["y"][path]))))
+    used = links["report"]["into" if into else "out"]
+    ke = used["max_position_edit"] / EDIT["max_position_edit"]
+    assert np.hypot(dx, dy) <= ke * min(EDIT["max_position_edit"], EDIT["position_edit_per_metre"] * arc) + 1e-4
+    assert abs(dyaw) <= ke * min(EDIT["max_heading_edit"], EDIT["heading_edit_per_metre"] * arc) + 1e-4
+    # Poses: at the portal and across the jump, recomputed, below the threshold used.
+    at_portal = int(samples["frame"][idx[land]])
+    q_frame = portal_pose_frame(lib, links, b)
+    d = pose_oracle(at_portal, q_frame)
+    assert d == pytest.approx(float(links["bridge_pose_distance"][b]), abs=2e-4)
+    assert d < used["pose_threshold"]
+    j = pose_oracle(int(samples["frame"][cut]), int(samples["frame"][idx[at]]))
+    assert j == pytest.approx(float(links["bridge_jump_pose_distance"][b]), abs=2e-4)
+    assert j < used["pose_threshold"]
+
+
+def portal_pose_frame(lib, links, b):
+    part = int(links["bridge_part"][b])
+    patch = patches(lib)[int(links["part_patch"][part])]
+    q = (patch.entries if bool(links["bridge_into"][b]) else patch.exits)[int(links["bridge_portal"][b])]
+    return int(q["pose_frame"])
 
 
 def brute_force_blocked(lib, links, pose_oracle, g=0.02):

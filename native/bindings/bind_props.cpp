@@ -121,7 +121,8 @@ py::dict links_dict(const mp::PropLinks& L) {
   for (const auto& b : L.bridges) N += b.samples.size();
   py::array_t<bool> into(B);
   py::array_t<std::int32_t> cell(B), conn(B), entry(B), part(B), portal(B), offsets(B + 1);
-  py::array_t<float> edit({B, py::ssize_t{3}}), pose(B);
+  py::array_t<float> edit({B, py::ssize_t{3}}), pose(B), jump_pose(B);
+  py::array_t<std::int32_t> via({B, py::ssize_t{4}});  // jump, via_cell, via_conn, via_first
   py::array_t<std::int32_t> frame(static_cast<py::ssize_t>(N));
   py::array_t<float> samples({static_cast<py::ssize_t>(N), py::ssize_t{3}});
   bool* into_p = into.mutable_data();
@@ -143,6 +144,12 @@ py::dict links_dict(const mp::PropLinks& L) {
     edit_p[3 * i + 1] = b.edit_dy;
     edit_p[3 * i + 2] = b.edit_dyaw;
     pose_p[i] = b.pose_distance;
+    jump_pose.mutable_data()[i] = b.jump_pose_distance;
+    std::int32_t* v = via.mutable_data() + 4 * i;
+    v[0] = b.jump;
+    v[1] = b.via_cell;
+    v[2] = b.via_conn;
+    v[3] = b.via_first;
     for (const mp::RootSample& r : b.samples) {
       frame_p[n] = r.frame;
       sample_p[3 * n] = r.x;
@@ -160,6 +167,8 @@ py::dict links_dict(const mp::PropLinks& L) {
   d["bridge_portal"] = portal;
   d["bridge_edit"] = edit;
   d["bridge_pose_distance"] = pose;
+  d["bridge_via"] = via;
+  d["bridge_jump_pose_distance"] = jump_pose;
   d["bridge_offsets"] = offsets;
   d["sample_frame"] = frame;
   d["sample_pose"] = samples;
@@ -355,9 +364,10 @@ MP_BINDINGS(props) {
      "x, y, yaw[, periods[, capacity[, use_probability]]]). Parameters as keywords (max_position_edit, "
      "position_edit_per_metre, max_heading_edit, heading_edit_per_metre, pose_metric (rotations | positions), "
      "pose_threshold, joint_weights, clearance, joint_clearance, min_length, widen_steps, widen_pose_factor, "
-     "widen_edit_factor, max_bridges_per_portal) and cache (a ConnectCache kept between calls; default: a new one). Returns a dict of NumPy arrays: part_patch (P), part_pose (P x 3: x, y, "
+     "widen_edit_factor, max_bridges_per_portal, motion_search_below, motion_candidates, motion_search_length) and cache (a ConnectCache kept between calls; default: a new one). Returns a dict of NumPy arrays: part_patch (P), part_pose (P x 3: x, y, "
      "yaw of each part's patch frame origin), bridge_* (B: into, cell, tile_conn, tile_entry, part, portal, edit B x 3, "
-     "pose_distance, offsets B + 1 into the samples), sample_frame (N), sample_pose (N x 3 world x, y, yaw), "
+     "pose_distance, via B x 4: jump, via_cell, via_conn, via_first (jump -1: one cut), jump_pose_distance, "
+     "offsets B + 1 into the samples), sample_frame (N), sample_pose (N x 3 world x, y, yaw), "
      "blocked (M x 2: cell, connection); and report (dict: thresholds used per direction 'into' / 'out', per-portal "
      "'portals' with closest_pose, 'problem' and 'advice' in words, empty when bridges lead in and out).");
   py::class_<mp::bindings::SharedConnectCache, std::shared_ptr<mp::bindings::SharedConnectCache>>(

@@ -34,7 +34,9 @@ inline props::ConnectParams connect_params_from(const pybind11::dict& options) {
         .field("min_length", &C::min_length).field("joint_clearance", &C::joint_clearance)
         .field("widen_steps", &C::widen_steps).field("widen_pose_factor", &C::widen_pose_factor)
         .field("widen_edit_factor", &C::widen_edit_factor)
-        .field("max_bridges_per_portal", &C::max_bridges_per_portal);
+        .field("max_bridges_per_portal", &C::max_bridges_per_portal)
+        .field("motion_search_below", &C::motion_search_below).field("motion_candidates", &C::motion_candidates)
+        .field("motion_search_length", &C::motion_search_length);
     return q;
   }();
   const C p = params.read(options);

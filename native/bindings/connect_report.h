@@ -32,6 +32,7 @@ inline pybind11::dict connect_report_dict(const ConnectReport& r) {
     p["pose_matches"] = q.pose_matches;
     p["through_solid"] = q.through_solid;
     p["bridges"] = q.bridges;
+    p["motion_bridges"] = q.motion_bridges;
     portals.append(p);
   }
   d["portals"] = portals;

@@ -14,7 +14,8 @@
 // Bridges are cut from the floor tile's own connections (they start at a
 // tile entry, or end at a tile exit), bent by the linear edit onto the patch
 // portal, so their poses are tile poses at the tile end and similar to the
-// patch portal's pose at the other.
+// patch portal's pose at the other; a bridge through the library's motion
+// joins such a cut to a placed piece of other library motion (Bridge::jump).
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -58,6 +59,20 @@ struct Bridge {
   std::vector<RootSample> samples;
   float edit_dx = 0, edit_dy = 0, edit_dyaw = 0;  // edit at the patch end [m, m, rad]
   float pose_distance = 0;                        // pose distance at the patch portal (similarity.h units)
+  // A bridge through the library's motion (props/connect.h motion search)
+  // has two pieces, joined at sample `jump` (-1: one cut, no jump):
+  //   into_patch: samples [0, jump) are tile_conn's prefix (edited as above,
+  //     the edit full at the jump), samples [jump, end) are the tile samples
+  //     [via_first, via_first + end - jump) of connection via_conn of cell
+  //     via_cell's tile, moved rigidly so the sample after them lands on the portal;
+  //   out: samples [0, jump) are the tile samples [via_first, via_first +
+  //     jump) of via_conn moved rigidly so the first lies on the portal,
+  //     samples [jump, end) tile_conn's suffix (edit full at the jump).
+  // edit_* is then the edit at the jump, jump_pose_distance the pose
+  // distance between the frames either side of it.
+  std::int32_t jump = -1;
+  std::int32_t via_cell = -1, via_conn = -1, via_first = -1;
+  float jump_pose_distance = 0;
 };
 
 // How the bridges of one prop were found, or why none were (connect.h).
@@ -70,6 +85,7 @@ struct PortalReport {
   std::int32_t pose_matches = 0;        // ... below the pose threshold used
   std::int32_t through_solid = 0;       // pose matches whose bridge would bring a joint into a solid
   std::int32_t bridges = 0;             // bridges kept
+  std::int32_t motion_bridges = 0;      // ... of them through the library's motion (Bridge::jump >= 0)
 };
 struct ConnectReport {
   // Per direction (0 into the patch, 1 out of it): the thresholds the search

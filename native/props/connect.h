@@ -91,6 +91,22 @@ struct ConnectParams {
   int widen_steps = 3;
   double widen_pose_factor = 2.0;
   double widen_edit_factor = 1.5;
+  // Bridge search over the library's motion (the paper's "find connecting
+  // motions as in the tile algorithm"): a portal left with fewer than
+  // `motion_search_below` one-cut bridges (after widening) also gets
+  // two-piece bridges. Piece 1: the samples of a tile connection around a
+  // frame like the portal's pose (the `motion_candidates` closest frames of
+  // the tile under the portal, below pose_threshold), placed rigidly so
+  // that frame lands on the portal, followed back (out: forward) up to
+  // `motion_search_length` of root arc. Piece 2: a floor connection's prefix
+  // (out: suffix) from (to) its tile end, bent by the linear edit within its
+  // tolerance onto a sample of piece 1 whose pose is closer than
+  // pose_threshold (the jump). Only (cell, tile entry or exit, portal)
+  // triples without a one-cut bridge get one, so no bridge is ever lost.
+  // 0 = never search. [>= 0; candidates in [1, 1000]; length > 0]
+  int motion_search_below = 8;
+  int motion_candidates = 12;
+  double motion_search_length = 3.0;  // [m]
   // Keep at most this many bridges per patch portal (cheapest first);
   // 0 = all (one per (cell, tile entry or tile exit) pair). [>= 0]
   int max_bridges_per_portal = 0;

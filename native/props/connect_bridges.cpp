@@ -5,7 +5,10 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <map>
+#include <set>
 #include <tuple>
+#include <utility>
 
 #include "common/error.h"
 #include "props/connect_floor.h"
@@ -24,6 +27,13 @@ struct Candidate {
   int conn, sample;               // cut sample index in Patch::samples
   int report;                     // index of its portal in the direction's portal list
   double dx, dy, dyaw, arc, pose;
+  // Through the library's motion (motion_portal): the tile samples
+  // [via_from, via_to) of connection via_conn of cell via_cell's tile, moved
+  // by `via` (tile frame -> world, turned by via_turn); the cut `sample` is
+  // then the floor connection's sample bent onto the jump.
+  int via_cell = -1, via_conn = -1, via_from = 0, via_to = 0;
+  Frame2 via{};
+  double jump_pose = 0;
   bool operator<(const Candidate& o) const {
     return std::tie(cell, part, portal, group, cost, conn, sample) <
            std::tie(o.cell, o.part, o.portal, o.group, o.cost, o.conn, o.sample);
@@ -44,10 +54,13 @@ class BridgeSearch {
   BridgeSearch(Floor& floor, const PlacedProp& prop, const JointClearance& body, const FramePositions& table,
                const ConnectParams& params)
       : floor_(floor), prop_(prop), body_(body), pose_(floor.lib().motion, table, params.joint_weights, params.pose_metric),
+        jump_(floor.lib().motion, table, params.joint_weights, params.pose_metric),
         F_(floor.lib().motion.frame_count()), clear2_(params.clearance * params.clearance) {}
 
   // The bridges of one direction at thresholds `cur`; reps: one per portal.
-  std::vector<Bridge> direction(bool into, const ConnectParams& cur, std::vector<PortalReport>& reps) {
+  // With `motion`, portals left with few bridges also search the library's
+  // motion (ConnectParams::motion_search_below).
+  std::vector<Bridge> direction(bool into, const ConnectParams& cur, std::vector<PortalReport>& reps, bool motion) {
     cur_ = cur;
     const std::vector<WorldPortal>& portals = into ? prop_.entries : prop_.exits;
     reps.assign(portals.size(), PortalReport{});
@@ -62,10 +75,12 @@ class BridgeSearch {
     for (size_t pi = 0; pi < portals.size(); ++pi) search_portal(portals[pi], static_cast<int>(pi), into, cands, reps[pi]);
     std::sort(cands.begin(), cands.end());
     std::vector<Kept> kept = cheapest_clear(cands, into, reps);
+    if (motion && cur_.motion_search_below > 0) add_motion_bridges(portals, into, kept, reps);
     if (cur_.max_bridges_per_portal > 0) kept = cap_per_portal(std::move(kept), cur_.max_bridges_per_portal);
     std::vector<Bridge> found;
     for (Kept& k : kept) {
       ++reps[static_cast<size_t>(k.report)].bridges;
+      if (k.bridge.jump >= 0) ++reps[static_cast<size_t>(k.report)].motion_bridges;
       found.push_back(std::move(k.bridge));
     }
     return found;
@@ -82,11 +97,23 @@ class BridgeSearch {
   std::vector<Kept> cheapest_clear(const std::vector<Candidate>& cands, bool into, std::vector<PortalReport>& reps);
   static std::vector<Kept> cap_per_portal(std::vector<Kept> kept, int cap);
   bool make_bridge(const Candidate& c, bool into, Bridge& b);
+  bool place_via(const Candidate& c, std::vector<RootSample>& out) const;
+  void add_motion_bridges(const std::vector<WorldPortal>& portals, bool into, std::vector<Kept>& kept,
+                          std::vector<PortalReport>& reps);
+  void motion_portal(const WorldPortal& q, int pi, bool into, std::vector<Candidate>& cands);
+  void follow(const WorldPortal& q, int pi, bool into, int home, const TileIndex::Rec& start, double pose,
+              std::vector<Candidate>& cands);
+  void junction(const Candidate& piece, bool into, double X, double Y, double H, int frame, double arc,
+                std::vector<Candidate>& cands);
+  using Key = std::tuple<int, int, int, int>;  // cell, part, portal, group
 
   Floor& floor_;
   const PlacedProp& prop_;
   const JointClearance& body_;
   PoseDistance pose_;
+  PoseDistance jump_;  // to the frame of a motion piece's sample at a candidate jump
+  std::set<Key> have_;  // keys with a one-cut bridge (motion bridges only fill the others)
+  std::map<std::pair<Key, int>, size_t> motion_slot_;  // (key, floor connection) -> its motion candidate
   const int F_;
   const double clear2_;
   ConnectParams cur_;
@@ -241,6 +268,16 @@ bool BridgeSearch::make_bridge(const Candidate& c, bool into, Bridge& b) {
     o.yaw = static_cast<float>(wrap_angle(rs.yaw + c.dyaw * w));
     b.samples.push_back(o);
   }
+  if (c.via_conn >= 0) {
+    std::vector<RootSample> via;
+    if (!place_via(c, via)) return false;
+    b.jump = into ? static_cast<std::int32_t>(b.samples.size()) : static_cast<std::int32_t>(via.size());
+    b.samples.insert(into ? b.samples.end() : b.samples.begin(), via.begin(), via.end());
+    b.via_cell = c.via_cell;
+    b.via_conn = c.via_conn;
+    b.via_first = c.via_from;
+    b.jump_pose_distance = static_cast<float>(c.jump_pose);
+  }
   // The whole body, from the patch end (where the prop is near and a
   // rejected candidate fails soonest) to the tile end.
   const int n = static_cast<int>(b.samples.size());
@@ -261,6 +298,173 @@ bool BridgeSearch::make_bridge(const Candidate& c, bool into, Bridge& b) {
   return true;
 }
 
+
+// ---- bridges through the library's motion ----------------------------------
+
+// The moved samples of a candidate's motion piece; false when the pelvis
+// path comes within `clearance` of a solid.
+bool BridgeSearch::place_via(const Candidate& c, std::vector<RootSample>& out) const {
+  const Patch& tile = floor_.tile(c.via_cell);
+  const double turn = c.via.yaw;
+  out.clear();
+  for (int t = c.via_from; t < c.via_to; ++t) {
+    const RootSample& rs = tile.samples[static_cast<size_t>(t)];
+    RootSample o;
+    double X, Y;
+    c.via.to_world(rs.x, rs.y, X, Y);
+    for (const PlacedSolid& sol : prop_.solids)
+      if (sol.distance2(X, Y) < clear2_) return false;
+    o.frame = rs.frame;
+    o.x = static_cast<float>(X);
+    o.y = static_cast<float>(Y);
+    o.yaw = static_cast<float>(wrap_angle(rs.yaw + turn));
+    out.push_back(o);
+  }
+  return true;
+}
+
+// Portals with fewer than motion_search_below bridges: two-piece bridges
+// for the (cell, tile end, portal) keys no one-cut bridge serves.
+void BridgeSearch::add_motion_bridges(const std::vector<WorldPortal>& portals, bool into, std::vector<Kept>& kept,
+                                      std::vector<PortalReport>& reps) {
+  std::vector<int> count(portals.size(), 0);
+  have_.clear();
+  for (const Kept& k : kept) {
+    ++count[static_cast<size_t>(k.report)];
+    const Connection& cn = floor_.tile(k.bridge.cell).connections[static_cast<size_t>(k.bridge.tile_conn)];
+    have_.insert(Key{k.bridge.cell, k.bridge.part, k.bridge.portal, into ? cn.entry : cn.exit});
+  }
+  std::vector<Candidate> cands;
+  for (size_t pi = 0; pi < portals.size(); ++pi)
+    if (count[pi] < cur_.motion_search_below) motion_portal(portals[pi], static_cast<int>(pi), into, cands);
+  motion_slot_.clear();
+  std::sort(cands.begin(), cands.end());
+  std::vector<Kept> more = cheapest_clear(cands, into, reps);
+  for (Kept& k : more) kept.push_back(std::move(k));
+}
+
+// The motion pieces of one portal: tile samples whose frame is among the
+// motion_candidates closest to the portal's pose (below pose_threshold),
+// the ones with the longest motion on the floor side first.
+void BridgeSearch::motion_portal(const WorldPortal& q, int pi, bool into, std::vector<Candidate>& cands) {
+  const int home = floor_.cell_at(q.x, q.y);
+  if (home < 0 || !floor_.present(home)) return;
+  const TileIndex& ix = floor_.index(home);
+  pose_.prepare(q.pose_frame);
+  std::vector<std::pair<double, std::int32_t>> close;
+  for (std::int32_t f : ix.frames()) {
+    const double d = pose_.to_target(f);
+    if (d < cur_.pose_threshold) close.emplace_back(d, f);
+  }
+  const size_t K = std::min(close.size(), static_cast<size_t>(cur_.motion_candidates));
+  std::partial_sort(close.begin(), close.begin() + static_cast<std::ptrdiff_t>(K), close.end());
+  constexpr size_t kPerFrame = 2;  // connections playing one frame mostly share the motion around it
+  for (size_t k = 0; k < K; ++k) {
+    std::vector<std::pair<double, TileIndex::Rec>> recs;
+    ix.for_each_playing(close[k].second, [&](const TileIndex::Rec& r) {
+      recs.emplace_back(-(into ? r.arc : ix.arc_to_end(r)), r);
+    });
+    const size_t n = std::min(recs.size(), kPerFrame);
+    std::partial_sort(recs.begin(), recs.begin() + static_cast<std::ptrdiff_t>(n), recs.end(),
+                      [](const auto& a, const auto& b) {
+                        return std::tie(a.first, a.second.conn, a.second.sample) <
+                               std::tie(b.first, b.second.conn, b.second.sample);
+                      });
+    for (size_t r = 0; r < n; ++r) follow(q, pi, into, home, recs[r].second, close[k].first, cands);
+  }
+}
+
+// Place the piece so `start` lands on the portal and walk it away from the
+// patch (into: back in time) up to motion_search_length, trying a jump from
+// (to) the floor about every kJumpStep of root arc.
+void BridgeSearch::follow(const WorldPortal& q, int pi, bool into, int home, const TileIndex::Rec& start, double pose,
+                          std::vector<Candidate>& cands) {
+  constexpr double kJumpStep = 0.1;  // [m]
+  const Patch& tile = floor_.tile(home);
+  const Connection& cn = tile.connections[static_cast<size_t>(start.conn)];
+  const RootSample& c0 = tile.samples[static_cast<size_t>(start.sample)];
+  Candidate piece{};
+  piece.part = q.part;
+  piece.portal = q.index;
+  piece.report = pi;
+  piece.pose = pose;
+  piece.via_cell = home;
+  piece.via_conn = start.conn;
+  const double turn = wrap_angle(q.heading - c0.yaw), co = std::cos(turn), si = std::sin(turn);
+  piece.via = Frame2{q.x - (co * c0.x - si * c0.y), q.y - (si * c0.x + co * c0.y), co, si, turn};
+  const int lo = cn.first_sample, hi = cn.first_sample + cn.sample_count - 1;
+  double arc = 0, tried = 0;
+  for (int s = start.sample, t = s + (into ? -1 : 1); t >= lo && t <= hi; s = t, t += into ? -1 : 1) {
+    const RootSample& a = tile.samples[static_cast<size_t>(s)];
+    const RootSample& z = tile.samples[static_cast<size_t>(t)];
+    arc += std::hypot(z.x - a.x, z.y - a.y);
+    if (arc > cur_.motion_search_length) break;
+    double X, Y;
+    piece.via.to_world(z.x, z.y, X, Y);
+    bool near_solid = false;
+    for (const PlacedSolid& sol : prop_.solids) near_solid = near_solid || sol.distance2(X, Y) < clear2_;
+    if (near_solid) break;  // every longer piece passes here too
+    if (arc < tried + kJumpStep) continue;
+    tried = arc;
+    piece.via_from = into ? t : start.sample;
+    piece.via_to = into ? start.sample : t;
+    junction(piece, into, X, Y, wrap_angle(z.yaw + turn), z.frame, arc, cands);
+  }
+}
+
+// Floor connections that can be bent onto the piece's sample (X, Y, H,
+// frame): into, a prefix from its tile entry ending there; out, a suffix
+// from there to its tile exit. One candidate per (key, floor connection).
+void BridgeSearch::junction(const Candidate& piece, bool into, double X, double Y, double H, int frame, double arc,
+                            std::vector<Candidate>& cands) {
+  jump_.prepare(frame);
+  int i0, i1, j0, j1;
+  floor_.cells_near(X, Y, X, Y, cur_.max_position_edit + TileIndex::kMargin, i0, i1, j0, j1);
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i) {
+      const int cell = floor_.layout().index(i, j);
+      if (!floor_.present(cell) || floor_.mask(cell) == 0) continue;
+      const Patch& tile = floor_.tile(cell);
+      const TileIndex& ix = floor_.index(cell);
+      const std::vector<char>& ok = floor_.usable(cell);
+      const double lx = X - floor_.cell_x(cell), ly = Y - floor_.cell_y(cell);
+      ix.for_each_near(lx, ly, cur_.max_position_edit, H, cur_.max_heading_edit, [&](const TileIndex::Rec& rec,
+                                                                                     double d2) {
+        if (!ok[static_cast<size_t>(rec.conn)]) return;
+        const double floor_arc = into ? rec.arc : ix.arc_to_end(rec);
+        if (floor_arc + arc < cur_.min_length) return;
+        double tp, th;
+        tolerances(floor_arc, tp, th);
+        const double d = std::sqrt(d2), dyaw = wrap_angle(H - rec.yaw);
+        if (d > tp || std::abs(dyaw) > th) return;
+        const double jp = jump_.to_target(rec.frame);
+        if (jp >= cur_.pose_threshold) return;
+        const Connection& cn = tile.connections[static_cast<size_t>(rec.conn)];
+        const Key key{cell, piece.part, piece.portal, into ? cn.entry : cn.exit};
+        if (have_.count(key)) return;
+        // One more unit of cost: a jump is a worse join than one cut.
+        const double cost = 1.0 + (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) +
+                            (jp + piece.pose) / cur_.pose_threshold;
+        const auto slot = motion_slot_.emplace(std::make_pair(key, rec.conn), cands.size());
+        if (!slot.second && cands[slot.first->second].cost <= cost) return;
+        if (slot.second) cands.emplace_back();
+        const RootSample& rs = tile.samples[static_cast<size_t>(rec.sample)];
+        Candidate c = piece;
+        c.cell = cell;
+        c.group = std::get<3>(key);
+        c.cost = cost;
+        c.conn = rec.conn;
+        c.sample = rec.sample;
+        c.dx = lx - rs.x;
+        c.dy = ly - rs.y;
+        c.dyaw = dyaw;
+        c.arc = floor_arc + arc;
+        c.jump_pose = jp;
+        cands[slot.first->second] = c;
+      });
+    }
+}
+
 }  // namespace
 
 void find_bridges(Floor& floor, const PlacedProp& prop, const JointClearance& body, const FramePositions& table,
@@ -275,13 +479,17 @@ void find_bridges(Floor& floor, const PlacedProp& prop, const JointClearance& bo
     std::vector<PortalReport> reps;
     for (int step = 0; step <= params.widen_steps; ++step) {
       const ConnectParams cur = widened(params, step);
-      found = search.direction(into, cur, reps);
+      found = search.direction(into, cur, reps, false);
       report.pose_threshold[d] = static_cast<float>(cur.pose_threshold);
       report.max_position_edit[d] = static_cast<float>(cur.max_position_edit);
       report.max_heading_edit[d] = static_cast<float>(cur.max_heading_edit);
       report.widen_steps[d] = step;
       if (!found.empty() || (into ? prop.entries : prop.exits).empty()) break;
     }
+    // The library's motion, at the thresholds the one-cut search ended with
+    // (done last so it never changes how far a direction widens).
+    if (params.motion_search_below > 0 && !(into ? prop.entries : prop.exits).empty())
+      found = search.direction(into, widened(params, report.widen_steps[d]), reps, true);
     for (Bridge& b : found) out.bridges.push_back(std::move(b));
     for (PortalReport& r : reps) report.portals.push_back(r);
   }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include "common/error.h"
 
@@ -105,11 +106,30 @@ TileIndex::TileIndex(const Patch& tile) {
     std::copy(recs.begin(), recs.end(), recs_.begin() + a);
     std::copy(xy.begin(), xy.end(), xy_.begin() + 2 * a);
   }
+  index_by_frame();
+}
+
+void TileIndex::index_by_frame() {
+  by_frame_.resize(recs_.size());
+  for (size_t i = 0; i < recs_.size(); ++i) by_frame_[i] = static_cast<std::int32_t>(i);
+  std::sort(by_frame_.begin(), by_frame_.end(), [&](std::int32_t p, std::int32_t q) {
+    const Rec& a = recs_[static_cast<size_t>(p)];
+    const Rec& b = recs_[static_cast<size_t>(q)];
+    return std::tie(a.frame, a.conn, a.sample) < std::tie(b.frame, b.conn, b.sample);
+  });
+  // Every frame of frames_ has records, so frame k's end is frame k+1's begin.
+  frame_begin_.assign(frames_.size() + 1, static_cast<std::int32_t>(by_frame_.size()));
+  size_t i = 0;
+  for (size_t k = 0; k < frames_.size(); ++k) {
+    while (i < by_frame_.size() && recs_[static_cast<size_t>(by_frame_[i])].frame < frames_[k]) ++i;
+    frame_begin_[k] = static_cast<std::int32_t>(i);
+  }
 }
 
 size_t TileIndex::bytes() const {
   return (begin_.size() + conn_begin_.size() + conns_.size()) * 4 + recs_.size() * sizeof(Rec) + xy_.size() * 4 +
-         total_.size() * 4 + frames_.size() * 4;
+         total_.size() * 4 + frames_.size() * 4 +
+         (frame_begin_.size() + by_frame_.size()) * 4;
 }
 
 }  // namespace mp::props

@@ -103,11 +103,23 @@ class TileIndex {
   }
   // The distinct LibraryMotion frames the tile's samples play, ascending.
   const std::vector<std::int32_t>& frames() const { return frames_; }
+  // f(rec) for every record playing LibraryMotion frame `frame`, in
+  // (connection, sample) order (the bridge search over the library's motion
+  // starts from the samples whose frame is like a patch portal's pose).
+  template <class F>
+  void for_each_playing(std::int32_t frame, F&& f) const {
+    const auto it = std::lower_bound(frames_.begin(), frames_.end(), frame);
+    if (it == frames_.end() || *it != frame) return;
+    const size_t k = static_cast<size_t>(it - frames_.begin());
+    for (std::int32_t i = frame_begin_[k]; i < frame_begin_[k + 1]; ++i)
+      f(recs_[static_cast<size_t>(by_frame_[static_cast<size_t>(i)])]);
+  }
   // Arc length from a record's sample to its connection's last sample.
   double arc_to_end(const Rec& r) const { return total_[static_cast<size_t>(r.conn)] - r.arc; }
   size_t bytes() const;
 
  private:
+  void index_by_frame();
   int bin(double x) const {
     const int b = static_cast<int>(std::floor((x + kMargin) / kBin));
     return b < 0 ? 0 : b >= n_ ? n_ - 1 : b;
@@ -120,6 +132,8 @@ class TileIndex {
   std::vector<std::int32_t> conns_;
   std::vector<float> total_;              // per connection: arc length first -> last sample
   std::vector<std::int32_t> frames_;      // distinct frames played
+  std::vector<std::int32_t> frame_begin_; // per distinct frame: first of its records in by_frame_
+  std::vector<std::int32_t> by_frame_;    // record indexes sorted by (frame, connection, sample)
 };
 
 }  // namespace mp::props

@@ -4,6 +4,7 @@
 // the solid, the blocked set equals a brute-force check, rows connect only
 // through their outer faces, bad instances fail naming the problem.
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <string>
@@ -215,11 +216,92 @@ bool joints_touch(const Library& lib, const std::vector<PlacedPart>& parts, int 
   return false;
 }
 
+// No sample near any solid, no joint of any frame within joint_clearance of it.
+void check_clear(const Library& lib, const PropLinks& L, const Bridge& b, const pp::ConnectParams& prm) {
+  for (const RootSample& r : b.samples) {
+    for (const PlacedPart& pt : L.parts)
+      CHECK(solid_distance(lib.patches[static_cast<size_t>(pt.patch)], pt, r.x, r.y) >= prm.clearance - 1e-6);
+    CHECK(!joints_touch(lib, L.parts, r.frame, r.x, r.y, r.yaw, prm.joint_clearance - 1e-5));
+  }
+}
+
 void portal_world(const Portal& q, const PlacedPart& part, double& X, double& Y, double& H) {
   const double c = std::cos(part.yaw), s = std::sin(part.yaw);
   X = part.x + c * q.x - s * q.y;
   Y = part.y + s * q.x + c * q.y;
   H = q.heading + part.yaw;
+}
+
+// A bridge through the library's motion (Bridge::jump >= 0): the floor
+// piece is the tile connection's prefix (out: suffix) bent onto the jump,
+// the other piece tile samples moved rigidly onto the portal. Returns the
+// floor piece's root arc length.
+double check_motion_bridge(const Library& lib, const Layout& layout, const Bridge& b, const pp::ConnectParams& prm,
+                           double QX, double QY, double QH) {
+  const Patch& tile = lib.patches[0];
+  const Connection& cn = tile.connections[static_cast<size_t>(b.tile_conn)];
+  const Connection& vc = tile.connections[static_cast<size_t>(b.via_conn)];
+  const int n = static_cast<int>(b.samples.size()), J = b.jump;
+  CHECK(J > 0 && J < n);
+  const int floor_n = b.into_patch ? J : n - J, via_n = n - floor_n;
+  const int via0 = b.into_patch ? J : 0;  // first moved sample in the bridge
+  // The moved piece: the tile's samples via_first.. (and the one after it) in order, one rigid motion.
+  CHECK(b.via_first >= vc.first_sample && b.via_first + via_n < vc.first_sample + vc.sample_count + (b.into_patch ? 0 : 1));
+  const RootSample& p0 = tile.samples[static_cast<size_t>(b.via_first)];
+  const double turn = b.samples[static_cast<size_t>(via0)].yaw - p0.yaw, c = std::cos(turn), s = std::sin(turn);
+  auto moved = [&](int t, double& X, double& Y, double& H) {
+    const RootSample& r = tile.samples[static_cast<size_t>(t)];
+    X = b.samples[static_cast<size_t>(via0)].x + c * (r.x - p0.x) - s * (r.y - p0.y);
+    Y = b.samples[static_cast<size_t>(via0)].y + s * (r.x - p0.x) + c * (r.y - p0.y);
+    H = r.yaw + turn;
+  };
+  for (int i = 0; i < via_n; ++i) {
+    double X, Y, H;
+    moved(b.via_first + i, X, Y, H);
+    const RootSample& o = b.samples[static_cast<size_t>(via0 + i)];
+    CHECK_NEAR(o.x, X, 2e-5);
+    CHECK_NEAR(o.y, Y, 2e-5);
+    CHECK_NEAR(wrap(o.yaw - H), 0.0, 2e-5);
+    CHECK(o.frame == tile.samples[static_cast<size_t>(b.via_first + i)].frame);
+  }
+  // Into: the sample after the piece lands on the portal; out: its first sample is the portal.
+  double X, Y, H;
+  moved(b.into_patch ? b.via_first + via_n : b.via_first, X, Y, H);
+  CHECK_NEAR(X, QX, 2e-5);
+  CHECK_NEAR(Y, QY, 2e-5);
+  CHECK_NEAR(wrap(H - QH), 0.0, 2e-5);
+  // The floor piece: its cut moved by the edit is the jump (into: the moved
+  // piece's first sample; out: the sample after the moved piece).
+  const int cut = b.into_patch ? cn.first_sample + floor_n : cn.first_sample + cn.sample_count - floor_n;
+  const RootSample& rc = tile.samples[static_cast<size_t>(cut)];
+  const double ox = layout.origin_x + (b.cell % layout.width) * 1.6, oy = layout.origin_y + (b.cell / layout.width) * 1.6;
+  double JX, JY, JH;
+  moved(b.into_patch ? b.via_first : b.via_first + via_n, JX, JY, JH);
+  CHECK_NEAR(ox + rc.x + b.edit_dx, JX, 2e-5);
+  CHECK_NEAR(oy + rc.y + b.edit_dy, JY, 2e-5);
+  CHECK_NEAR(wrap(rc.yaw + b.edit_dyaw - JH), 0.0, 2e-5);
+  for (int i = 0; i < floor_n; ++i)
+    CHECK(b.samples[static_cast<size_t>(b.into_patch ? i : J + i)].frame ==
+          tile.samples[static_cast<size_t>((b.into_patch ? cn.first_sample : cut) + i)].frame);
+  double arc = 0;
+  const int a = b.into_patch ? cn.first_sample : cut, z = b.into_patch ? cut : cn.first_sample + cn.sample_count - 1;
+  for (int i = a; i < z; ++i)
+    arc += std::hypot(tile.samples[static_cast<size_t>(i) + 1].x - tile.samples[static_cast<size_t>(i)].x,
+                      tile.samples[static_cast<size_t>(i) + 1].y - tile.samples[static_cast<size_t>(i)].y);
+  CHECK(std::hypot(b.edit_dx, b.edit_dy) <= std::min(prm.max_position_edit, prm.position_edit_per_metre * arc) + 1e-6);
+  CHECK(std::abs(b.edit_dyaw) <= std::min(prm.max_heading_edit, prm.heading_edit_per_metre * arc) + 1e-6);
+  CHECK(b.pose_distance < prm.pose_threshold);
+  CHECK(b.jump_pose_distance < prm.pose_threshold);
+  return arc;
+}
+
+// The LibraryMotion frame a bridge reaches the portal with (into: the
+// sample after its last; out: its first).
+int portal_frame(const Patch& tile, const Bridge& b) {
+  const int n = static_cast<int>(b.samples.size());
+  if (!b.into_patch) return b.samples.front().frame;
+  if (b.jump >= 0) return tile.samples[static_cast<size_t>(b.via_first + n - b.jump)].frame;
+  return tile.samples[static_cast<size_t>(tile.connections[static_cast<size_t>(b.tile_conn)].first_sample + n)].frame;
 }
 
 // Every property of the links the runtime relies on; bridges against the
@@ -240,6 +322,12 @@ void check_links(const Library& lib, const Layout& layout, const PropLinks& L, c
     const double ox = layout.origin_x + (b.cell % layout.width) * 1.6, oy = layout.origin_y + (b.cell / layout.width) * 1.6;
     CHECK(!b.samples.empty());
     const int n = static_cast<int>(b.samples.size());
+    if (b.jump >= 0) {
+      check_motion_bridge(lib, layout, b, prm, QX, QY, QH);
+      check_clear(lib, L, b, prm);
+      continue;
+    }
+    CHECK(b.via_conn < 0 && b.via_cell < 0);
     // The cut sample of the tile connection (in: the one after the last
     // played; out: the first played) moved by the edit = the portal.
     const int cut = b.into_patch ? cn.first_sample + n : cn.first_sample + cn.sample_count - n;
@@ -273,12 +361,7 @@ void check_links(const Library& lib, const Layout& layout, const PropLinks& L, c
     for (int i = 0; i < n; ++i)
       CHECK(b.samples[static_cast<size_t>(i)].frame ==
             tile.samples[static_cast<size_t>((b.into_patch ? cn.first_sample : cut) + i)].frame);
-    // No sample near any solid, no joint of any frame within joint_clearance of it.
-    for (const RootSample& r : b.samples) {
-      for (const PlacedPart& pt : L.parts)
-        CHECK(solid_distance(lib.patches[static_cast<size_t>(pt.patch)], pt, r.x, r.y) >= prm.clearance - 1e-6);
-      CHECK(!joints_touch(lib, L.parts, r.frame, r.x, r.y, r.yaw, prm.joint_clearance - 1e-5));
-    }
+    check_clear(lib, L, b, prm);
   }
   const pp::ConnectParams& prm = given;
   // Blocked = brute force over every cell and connection: the pelvis path
@@ -467,14 +550,7 @@ TEST(pose_threshold_and_open_sides_are_respected) {
   pp::ConnectParams strict;
   strict.pose_threshold = 1e-6;  // only exactly the entry's pose (gait frames 8 and 40)
   const PropLinks L = pp::connect_prop(lib, test_layout(), inst, strict);
-  for (const Bridge& b : L.bridges) {
-    const Patch& tile = lib.patches[0];
-    const Connection& cn = tile.connections[static_cast<size_t>(b.tile_conn)];
-    const int n = static_cast<int>(b.samples.size());
-    const int cut = b.into_patch ? cn.first_sample + n : cn.first_sample + cn.sample_count - n;
-    const int f = tile.samples[static_cast<size_t>(cut)].frame;
-    CHECK(f % kPeriod == (b.into_patch ? 8 : 12));
-  }
+  for (const Bridge& b : L.bridges) CHECK(portal_frame(lib.patches[0], b) % kPeriod == (b.into_patch ? 8 : 12));
   // A cell whose west neighbour is empty cannot take walks from the west.
   Layout l = test_layout();
   for (int j = 0; j < 4; ++j) l.at(0, j).type = CellType::Empty;
@@ -660,4 +736,77 @@ TEST(widening_finds_bridges_and_reports_why_not) {
   CHECK(D.report.problem.find("no bridge out of the patch") != std::string::npos);
   CHECK(D.report.advice.find("move the prop onto open floor") != std::string::npos);
   CHECK(D.report.widen_steps[0] == 3 && D.report.widen_steps[1] == 3);
+}
+
+// The bridge search over the library's motion. The walk tile's gait phase
+// is tied to the position along each walk (frame 8 lies 0, 0.4, 0.8, 1.2 m
+// from a cell's west edge), so an entry 0.2 m from those points, asking for
+// exactly frame 8's pose, has no one-cut bridge (the position edit is at
+// most 0.15 m). One slower walk in the tile (4 cm per frame, playing frame
+// 8 at 1.28 m) placed on the entry and followed back reaches the floor's
+// phase 0.8 m back (1 cm per frame slower: 0.2 m in 20 frames): a jump
+// into an ordinary walk there joins the entry.
+TEST(bridges_search_the_library_motion) {
+  Library lib = test_library();
+  Patch& tile = lib.patches[0];
+  Connection slow;
+  slow.entry = 9;  // west side, 1.2 m up: walking +X
+  slow.exit = 5;   // straight across
+  slow.first_sample = static_cast<int>(tile.samples.size());
+  for (int i = 0; i < 40; ++i) {
+    RootSample r;
+    r.frame = (40 + i) % kFrames;
+    r.x = 0.04f * static_cast<float>(i);
+    r.y = tile.entries[9].y;
+    r.yaw = tile.entries[9].heading;
+    tile.samples.push_back(r);
+  }
+  slow.sample_count = 40;
+  tile.connections.push_back(slow);
+  const Layout layout = test_layout(5, 4);
+  PropInstance inst;
+  inst.name = "off-phase hurdle";
+  inst.patch = 1;
+  // West entry at (3.8, 2.0): 0.6 m into cell column 2, on its 0.4 m walk
+  // line; the jump lands in column 1 (column 0 cannot play walks from the
+  // west: nothing lies west of it).
+  inst.x = 4.3;
+  inst.y = 2.0;
+  pp::ConnectParams exact;
+  exact.pose_threshold = 1e-6;
+  exact.widen_steps = 0;
+  exact.motion_search_below = 0;
+  auto into = [](const PropLinks& L, bool jumps) {
+    int n = 0;
+    for (const Bridge& b : L.bridges) n += b.into_patch && (b.jump >= 0) == jumps;
+    return n;
+  };
+  const PropLinks cut_only = pp::connect_prop(lib, layout, inst, exact);
+  CHECK(into(cut_only, false) == 0 && into(cut_only, true) == 0);
+  pp::ConnectParams motion = exact;
+  motion.motion_search_below = 8;
+  const PropLinks M = pp::connect_prop(lib, layout, inst, motion);
+  CHECK(into(M, false) == 0);
+  // The west entry (0) is joined through the slow walk; the east entry (at
+  // a cell edge, where every walk of the cell to its east ends 5 cm short)
+  // by the gait's own continuation of a walk past its end.
+  int west = 0;
+  for (const Bridge& b : M.bridges)
+    if (b.into_patch && b.portal == 0) {
+      ++west;
+      CHECK(b.via_conn == static_cast<int>(tile.connections.size()) - 1);  // the slow walk
+      CHECK(std::hypot(b.edit_dx, b.edit_dy) <= 0.02 + 1e-6);
+    }
+  CHECK(west > 0);
+  int reported = 0;
+  for (const PortalReport& q : M.report.portals) reported += q.motion_bridges;
+  CHECK(reported == static_cast<int>(std::count_if(M.bridges.begin(), M.bridges.end(),
+                                                   [](const Bridge& b) { return b.jump >= 0; })));
+  CHECK(M.report.problem.find("no bridge into") == std::string::npos);
+  check_links(lib, layout, M, motion);
+  // Never fewer bridges than the one-cut search, at the defaults too.
+  const PropLinks D0 = pp::connect_prop(lib, layout, inst, [] { pp::ConnectParams p; p.motion_search_below = 0; return p; }());
+  const PropLinks D = pp::connect_prop(lib, layout, inst);
+  CHECK(D.bridges.size() >= D0.bridges.size());
+  check_links(lib, layout, D, pp::ConnectParams{});
 }

@@ -353,7 +353,8 @@ def parse_connect_options(items) -> dict:
             out[key] = value
             continue
         try:
-            out[key] = int(value) if key in ("max_bridges_per_portal", "widen_steps") else float(value)
+            out[key] = int(value) if key in ("max_bridges_per_portal", "widen_steps", "motion_search_below",
+                                                "motion_candidates") else float(value)
         except ValueError:
             raise MotionPatchError(f"--connect {key}: {value!r} is not a number") from None
     return out
