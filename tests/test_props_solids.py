@@ -272,3 +272,46 @@ def test_floor_of_a_take_mostly_on_the_block(tmp_path):
     p = props.suggest_box(props.load_prop_takes(str(path)), 0, "box")
     assert p.floor_z == pytest.approx(0.0, abs=0.02), p.describe()
     assert sorted(s[5] for s in p.solids) == pytest.approx([step.LOWER[4], step.UPPER[4]], abs=0.03), p.describe()
+
+
+def lifted_take(path, dz_cm: float) -> str:
+    """The canonical step take with its root raised by dz_cm (a capture whose floor is not at z = 0)."""
+    lines = step.step_take_text().splitlines()
+    start = next(i for i, t in enumerate(lines) if t.startswith("Frame Time:")) + 1
+    for i in range(start, len(lines)):
+        v = lines[i].split()
+        v[1] = f"{float(v[1]) + dz_cm:.5f}"  # Yposition (Y up, centimetres)
+        lines[i] = " ".join(v)
+    path.write_text("\n".join(lines) + "\n")
+    return str(path)
+
+
+def placed_depth(lib) -> float:
+    """Deepest joint of the patch's played library frames (placed at its samples) in its solids [m]."""
+    patch = lib.patch(0)
+    pos = library_joint_positions(lib)
+    s = patch.samples
+    c, sn = np.cos(s["yaw"]), np.sin(s["yaw"])
+    p = pos[s["frame"]]
+    placed = np.stack([c[:, None] * p[..., 0] - sn[:, None] * p[..., 1] + s["x"][:, None],
+                       sn[:, None] * p[..., 0] + c[:, None] * p[..., 1] + s["y"][:, None], p[..., 2]], axis=-1)
+    return max(float(depth(b, placed).max()) for b in patch.solid_boxes())
+
+
+def test_one_floor_for_suggestion_feet_check_and_played_patch(canonical, tmp_path):
+    """The box's bottom is the take's floor for the suggestion, the solids,
+    the feet check and the frames the patch plays: a take captured 7 cm
+    above z = 0 builds the same patch motion (heights from the box bottom)
+    and the feet report's worst joint is the played frames' (NumPy FK of the
+    library frames at the patch samples), for both."""
+    lifted = props.load_prop_takes(lifted_take(tmp_path / "lifted.bvh", 7.0))
+    proposal = props.suggest_box(lifted, 0)
+    assert proposal.box.cz - 0.5 * proposal.box.sz == pytest.approx(
+        canonical.proposal.box.cz - 0.5 * canonical.proposal.box.sz + 0.07, abs=2e-3)
+    built = [props.build_patch(canonical.db, "box", [canonical.proposal]),
+             props.build_patch(lifted, "box", [proposal])]
+    z = [np.asarray(lib.motion.root_offsets, float)[:, 2] for lib, _ in built]
+    assert len(z[0]) == len(z[1]) and np.abs(z[0] - z[1]).max() < 2e-3  # was 7 cm apart
+    for lib, report in built:
+        feet = report["build"]["feet"]
+        assert feet["worst_joint_depth_cm"] == pytest.approx(100 * max(placed_depth(lib), 0.0), abs=0.3)

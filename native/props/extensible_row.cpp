@@ -443,12 +443,13 @@ RowBuild build_extensible_row(const Database& db, const std::vector<PropSource>&
   const PartSpec hi = end_part(mid, dir[1], alive[1], index[1], through, 1);
   std::vector<Patch> patches = row_patches(lo, mid, hi, sources[0].box, path, params);
   const std::vector<Patch::Solid> solids = solid_boxes(patches.front());  // one for every part
-  out.library = assemble_library(db, path, std::move(patches));
+  const std::vector<double> floors = prop_floors(db, sources);
+  out.library = assemble_library(db, path, std::move(patches), floors);
   {
     // Every connection once: the lower end's, then the upper end's own.
     std::vector<ConnSpec> all = lo.conns;
     all.insert(all.end(), hi.conns.begin() + static_cast<long>(mid.conns.size()), hi.conns.end());
-    out.report.feet = check_feet(db, path, all, solids, params.prop);
+    out.report.feet = check_feet(db, path, all, solids, floors, params.prop);
   }
   out.report.period_measured = measured_period(path, through, params.spacing);
   out.report.json = row_report_json(out, params, lo, mid, hi);

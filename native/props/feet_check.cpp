@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common/error.h"
 #include "props/body_tracks.h"
 #include "props/support_levels.h"
 #include "tiles/json_text.h"
@@ -39,23 +40,6 @@ std::string FootReport::json() const {
   return j.str();
 }
 
-std::vector<double> floor_levels(const Database& db) {
-  const BodyTracks t = body_tracks(db);
-  std::vector<double> out;
-  for (const Take& tk : db.takes) {
-    std::vector<double> h;
-    for (int f = tk.first_frame; f < tk.first_frame + tk.frame_count; ++f)
-      for (int s = 0; s < 2; ++s)
-        if (t.is_still(f, s)) h.push_back(t.foot_at(f, s)[2]);
-    const double low = pct(h, 0.05);
-    std::vector<double> near;
-    for (double z : h)
-      if (z < low + 0.08) near.push_back(z);
-    out.push_back(near.empty() ? 0.0 : pct(near, 0.5));
-  }
-  return out;
-}
-
 namespace {
 
 // The top nearest `h` among the solids whose footprint (grown by m) holds
@@ -86,12 +70,13 @@ double union_depth(const std::vector<Patch::Solid>& solids, double x, double y, 
 }  // namespace
 
 FootReport check_feet(const Database& db, const GroundPath& path, const std::vector<ConnSpec>& connections,
-                      const std::vector<Patch::Solid>& solids, const PropParams& params) {
+                      const std::vector<Patch::Solid>& solids, const std::vector<double>& take_floor,
+                      const PropParams& params) {
   const int J = db.joint_count();
   std::vector<double> world(static_cast<size_t>(db.frame_count()) * J * 3);
   forward_kinematics_all(db, true, world.data(), nullptr);
   const BodyTracks t = body_tracks(db, {}, &world);
-  const std::vector<double> floor = floor_levels(db);
+  require(take_floor.size() == db.takes.size(), "feet check: one floor per take expected");
   const std::vector<char> body = body_joints(db.skeleton);
   std::vector<char> is_foot(J, 0);
   for (int s = 0; s < 2; ++s)
@@ -110,7 +95,7 @@ FootReport check_feet(const Database& db, const GroundPath& path, const std::vec
         // Edit offset of this frame = edited pelvis - rigidly placed pelvis.
         const double px = cs * path.x[f] - sn * path.y[f] + run.tx, py = sn * path.x[f] + cs * path.y[f] + run.ty;
         const double ox = samples[i].x - px, oy = samples[i].y - py;
-        const double z0 = floor[t.take_of[f]];
+        const double z0 = take_floor[static_cast<size_t>(t.take_of[f])];
         auto placed = [&](const double* w, double& X, double& Y) {
           X = cs * w[0] - sn * w[1] + run.tx + ox;
           Y = sn * w[0] + cs * w[1] + run.ty + oy;

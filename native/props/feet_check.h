@@ -4,11 +4,11 @@
 // feet stay out of the prop's solid box. Measured on the played frames of
 // a patch's connections, placed (and edited) as the patch plays them.
 //
-// Heights are measured from each take's own floor level: the median height
-// of the feet's lowest joint while still near the floor (joints sit a few
-// cm above the sole, and some captures' floors are not at z = 0), so a foot
-// on the floor has error 0 by definition of that level and the numbers
-// below show its spread. Yaw edits are not applied to the feet (they turn
+// Heights are measured from each take's prop floor (prop_floors in
+// prop_patch.h: the bottom of the take's prop box, where the solids stand
+// and where the built patch plays its frames from), the one floor the
+// suggestion, the solids, the played patch and this check share; a foot on
+// the floor shows its lowest joint's height above the sole as its error. Yaw edits are not applied to the feet (they turn
 // the body by at most the edit about the pelvis). A prop may have several
 // solids (a step): a still foot over them stands on the top nearest its
 // height; depths are against the union (the deepest box a point is in).
@@ -37,12 +37,11 @@ struct FootReport {
   std::string json() const;
 };
 
-// Floor level per take (see the header comment) [m].
-std::vector<double> floor_levels(const Database& db);
-
 // `solids`: the prop's boxes in the patch frame, heights above the floor
-// (solid_boxes() of the patch being built).
+// (solid_boxes() of the patch being built); `take_floor`: per Database take,
+// the height its patch frame's z = 0 lies at (prop_floors) [m].
 FootReport check_feet(const Database& db, const GroundPath& path, const std::vector<ConnSpec>& connections,
-                      const std::vector<Patch::Solid>& solids, const PropParams& params);
+                      const std::vector<Patch::Solid>& solids, const std::vector<double>& take_floor,
+                      const PropParams& params);
 
 }  // namespace mp::props

@@ -118,7 +118,8 @@ Patch make_patch(const std::string& name, PatchKind kind, const std::string& mot
   return p;
 }
 
-Library assemble_library(const Database& db, const GroundPath& path, std::vector<Patch> patches) {
+Library assemble_library(const Database& db, const GroundPath& path, std::vector<Patch> patches,
+                         const std::vector<double>& take_floor) {
   std::vector<char> used(static_cast<size_t>(db.frame_count()), 0);
   for (const Patch& p : patches) {
     for (const RootSample& s : p.samples) used[s.frame] = 1;
@@ -138,6 +139,11 @@ Library assemble_library(const Database& db, const GroundPath& path, std::vector
   }
   Library lib;
   lib.motion = make_library_motion(db, path, frames);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const int take = db.take_of(frames[i]);
+    const double dz = take >= 0 && static_cast<size_t>(take) < take_floor.size() ? take_floor[static_cast<size_t>(take)] : 0;
+    lib.motion.root_offsets[3 * i + 2] -= static_cast<float>(dz);
+  }
   lib.patches = std::move(patches);
   return lib;
 }

@@ -48,7 +48,11 @@ Patch make_patch(const std::string& name, PatchKind kind, const std::string& mot
 
 // One Library for `patches` (source frames inside): the union of the frames
 // they use, in source order, as LibraryMotion (tiles/library_motion.h),
-// every frame index remapped.
-Library assemble_library(const Database& db, const GroundPath& path, std::vector<Patch> patches);
+// every frame index remapped, each frame lowered by its take's prop floor
+// (`take_floor`, per Database take [m]: the bottom of the take's prop box,
+// prop_floors in prop_patch.h), so the patch plays with its box's bottom on
+// the floor the solids stand on (z = 0 of the patch frame).
+Library assemble_library(const Database& db, const GroundPath& path, std::vector<Patch> patches,
+                         const std::vector<double>& take_floor);
 
 }  // namespace mp::props

@@ -262,6 +262,13 @@ std::string prop_report_json(const Database& db, const std::vector<PropSource>& 
 
 }  // namespace
 
+std::vector<double> prop_floors(const Database& db, const std::vector<PropSource>& sources) {
+  std::vector<double> out(db.takes.size(), 0.0);
+  for (const PropSource& s : sources)
+    if (s.take >= 0 && static_cast<size_t>(s.take) < out.size()) out[static_cast<size_t>(s.take)] = s.box.cz - 0.5 * s.box.sz;
+  return out;
+}
+
 void validate_solids(const std::vector<Patch::Solid>& solids, const PropBox& box, const std::string& what) {
   const double tol = 0.01;
   for (size_t i = 0; i < solids.size(); ++i) {
@@ -298,8 +305,9 @@ PropBuild build_prop_patch(const Database& db, const std::vector<PropSource>& so
                                sp.final_exits, conns, path));
   set_solids(patches.back(), sources[0], params.margin);
   const std::string solids = solids_json(patches.back());
-  out.report.feet = check_feet(db, path, conns, solid_boxes(patches.back()), params);
-  out.library = assemble_library(db, path, std::move(patches));
+  const std::vector<double> floors = prop_floors(db, sources);
+  out.report.feet = check_feet(db, path, conns, solid_boxes(patches.back()), floors, params);
+  out.library = assemble_library(db, path, std::move(patches), floors);
   out.report.json = prop_report_json(db, sources, params, out.report, sp, conns.size(), solids);
   out.library.build_info = out.report.json;
   return out;

@@ -32,6 +32,12 @@ struct PropSource {
   std::vector<Patch::Solid> solids;
 };
 
+// The one floor of a prop take: the bottom of its prop box (cz - sz / 2,
+// where suggest_box puts the take's floor), per Database take (0 for takes
+// no source names) [m]. The patch frame's z = 0, the solids' bottom, the
+// feet check and the played frames (assemble_library) all measure from it.
+std::vector<double> prop_floors(const Database& db, const std::vector<PropSource>& sources);
+
 // Throws mp::Error naming `what` when a solid is not finite, empty or not
 // inside a box of size (sx, sy, sz) (1 cm tolerance).
 void validate_solids(const std::vector<Patch::Solid>& solids, const PropBox& box, const std::string& what);
