@@ -102,7 +102,8 @@ struct ConnectParams {
   // (out: suffix) from (to) its tile end, bent by the linear edit within its
   // tolerance onto a sample of piece 1 whose pose is closer than
   // pose_threshold (the jump). Only (cell, tile entry or exit, portal)
-  // triples without a one-cut bridge get one, so no bridge is ever lost.
+  // triples without a one-cut bridge get one, so no bridge is ever lost;
+  // the cheapest are kept until the portal has motion_search_below.
   // 0 = never search. [>= 0; candidates in [1, 1000]; length > 0]
   int motion_search_below = 8;
   int motion_candidates = 12;

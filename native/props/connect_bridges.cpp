@@ -324,7 +324,8 @@ bool BridgeSearch::place_via(const Candidate& c, std::vector<RootSample>& out) c
 }
 
 // Portals with fewer than motion_search_below bridges: two-piece bridges
-// for the (cell, tile end, portal) keys no one-cut bridge serves.
+// for the (cell, tile end, portal) keys no one-cut bridge serves, the
+// cheapest first, until the portal has motion_search_below.
 void BridgeSearch::add_motion_bridges(const std::vector<WorldPortal>& portals, bool into, std::vector<Kept>& kept,
                                       std::vector<PortalReport>& reps) {
   std::vector<int> count(portals.size(), 0);
@@ -338,9 +339,25 @@ void BridgeSearch::add_motion_bridges(const std::vector<WorldPortal>& portals, b
   for (size_t pi = 0; pi < portals.size(); ++pi)
     if (count[pi] < cur_.motion_search_below) motion_portal(portals[pi], static_cast<int>(pi), into, cands);
   motion_slot_.clear();
-  std::sort(cands.begin(), cands.end());
-  std::vector<Kept> more = cheapest_clear(cands, into, reps);
-  for (Kept& k : more) kept.push_back(std::move(k));
+  // Per portal, cheapest first, one per key, until the portal has
+  // motion_search_below bridges (the body test is the costly part).
+  std::sort(cands.begin(), cands.end(), [](const Candidate& a, const Candidate& b) {
+    return std::tie(a.report, a.cost, a.cell, a.part, a.portal, a.group, a.conn, a.sample) <
+           std::tie(b.report, b.cost, b.cell, b.part, b.portal, b.group, b.conn, b.sample);
+  });
+  for (const Candidate& c : cands) {
+    int& n = count[static_cast<size_t>(c.report)];
+    const Key key{c.cell, c.part, c.portal, c.group};
+    if (n >= cur_.motion_search_below || have_.count(key)) continue;
+    Bridge br;
+    if (!make_bridge(c, into, br)) {
+      ++reps[static_cast<size_t>(c.report)].through_solid;
+      continue;
+    }
+    kept.push_back({c.cost, c.report, std::move(br)});
+    have_.insert(key);
+    ++n;
+  }
 }
 
 // The motion pieces of one portal: tile samples whose frame is among the

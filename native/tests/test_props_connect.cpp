@@ -799,7 +799,11 @@ TEST(bridges_search_the_library_motion) {
     }
   CHECK(west > 0);
   int reported = 0;
-  for (const PortalReport& q : M.report.portals) reported += q.motion_bridges;
+  for (const PortalReport& q : M.report.portals) {
+    reported += q.motion_bridges;
+    // Motion bridges only fill a portal up to motion_search_below.
+    CHECK(q.motion_bridges == 0 || q.bridges <= motion.motion_search_below);
+  }
   CHECK(reported == static_cast<int>(std::count_if(M.bridges.begin(), M.bridges.end(),
                                                    [](const Bridge& b) { return b.jump >= 0; })));
   CHECK(M.report.problem.find("no bridge into") == std::string::npos);
