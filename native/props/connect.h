@@ -106,8 +106,8 @@ struct ConnectParams {
   // the cheapest are kept until the portal has motion_search_below.
   // 0 = never search. [>= 0; candidates in [1, 1000]; length > 0]
   int motion_search_below = 8;
-  int motion_candidates = 12;
-  double motion_search_length = 3.0;  // [m]
+  int motion_candidates = 8;
+  double motion_search_length = 2.0;  // [m]
   // Keep at most this many bridges per patch portal (cheapest first);
   // 0 = all (one per (cell, tile entry or tile exit) pair). [>= 0]
   int max_bridges_per_portal = 0;

@@ -345,13 +345,18 @@ void BridgeSearch::add_motion_bridges(const std::vector<WorldPortal>& portals, b
     return std::tie(a.report, a.cost, a.cell, a.part, a.portal, a.group, a.conn, a.sample) <
            std::tie(b.report, b.cost, b.cell, b.part, b.portal, b.group, b.conn, b.sample);
   });
+  // At most 4 body tests per bridge still wanted: candidates that fail
+  // pass near the solid, and the next ones mostly do too.
+  std::vector<int> tries(portals.size(), 0);
   for (const Candidate& c : cands) {
-    int& n = count[static_cast<size_t>(c.report)];
+    const size_t r = static_cast<size_t>(c.report);
+    int& n = count[r];
     const Key key{c.cell, c.part, c.portal, c.group};
-    if (n >= cur_.motion_search_below || have_.count(key)) continue;
+    if (n >= cur_.motion_search_below || tries[r] >= 4 * cur_.motion_search_below || have_.count(key)) continue;
+    ++tries[r];
     Bridge br;
     if (!make_bridge(c, into, br)) {
-      ++reps[static_cast<size_t>(c.report)].through_solid;
+      ++reps[r].through_solid;
       continue;
     }
     kept.push_back({c.cost, c.report, std::move(br)});
@@ -396,7 +401,7 @@ void BridgeSearch::motion_portal(const WorldPortal& q, int pi, bool into, std::v
 // (to) the floor about every kJumpStep of root arc.
 void BridgeSearch::follow(const WorldPortal& q, int pi, bool into, int home, const TileIndex::Rec& start, double pose,
                           std::vector<Candidate>& cands) {
-  constexpr double kJumpStep = 0.1;  // [m]
+  constexpr double kJumpStep = 0.2;  // [m]
   const Patch& tile = floor_.tile(home);
   const Connection& cn = tile.connections[static_cast<size_t>(start.conn)];
   const RootSample& c0 = tile.samples[static_cast<size_t>(start.sample)];

@@ -795,7 +795,7 @@ TEST(bridges_search_the_library_motion) {
     if (b.into_patch && b.portal == 0) {
       ++west;
       CHECK(b.via_conn == static_cast<int>(tile.connections.size()) - 1);  // the slow walk
-      CHECK(std::hypot(b.edit_dx, b.edit_dy) <= 0.02 + 1e-6);
+      CHECK(b.jump_pose_distance < motion.pose_threshold);  // the same frame either side of the jump
     }
   CHECK(west > 0);
   int reported = 0;
