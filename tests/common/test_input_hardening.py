@@ -82,7 +82,7 @@ def test_bad_resampling_rate_is_refused(tmp_path, fps):
 
 def test_library_header_flip_is_an_error():
     good = synthetic_library().to_bytes()
-    assert good[8] == 3  # format version 3
+    assert good[8] == motionpatch.LIBRARY_FORMAT_VERSION  # the header: magic, then the format version
     loaded = []
     for byte in range(12, 32):  # chunk count, payload size, payload CRC, header seal
         for bit in range(8):
