@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <unordered_map>
 
 #include "common/error.h"
 #include "tiles/json_text.h"
@@ -60,7 +61,8 @@ std::vector<int> straight_connections(const Patch& t, Side in) {
   return out;
 }
 
-// Mean angle between the joint rotations of library frames f and g [rad].
+// Mean over joints of 1 - |q_f . q_g| for library frames f and g (0 same
+// pose; ~angle^2 / 8 for small joint angles).
 double pose_distance(const LibraryMotion& m, int f, int g) {
   const size_t joints = static_cast<size_t>(m.skeleton.size());
   const float* a = &m.rotations[static_cast<size_t>(f) * joints * 4];
@@ -69,7 +71,7 @@ double pose_distance(const LibraryMotion& m, int f, int g) {
   for (size_t j = 0; j < joints; ++j) {
     const double d = std::fabs(a[4 * j] * b[4 * j] + a[4 * j + 1] * b[4 * j + 1] + a[4 * j + 2] * b[4 * j + 2] +
                                a[4 * j + 3] * b[4 * j + 3]);
-    sum += 2 * std::acos(std::min(1.0, d));
+    sum += 1.0 - std::min(1.0, d);  // monotonic in the joint's angle, without acos per joint
   }
   return joints ? sum / static_cast<double>(joints) : 0.0;
 }
@@ -79,7 +81,7 @@ double pose_distance(const LibraryMotion& m, int f, int g) {
 struct Switch {
   int i = -1, j = -1;
   double dx = 0, dy = 0, dyaw = 0;  // offset of the second segment's sample j from the first's sample i
-  double pose = 0;                  // pose distance over the frames around the switch [rad]
+  double pose = 0;                  // pose distance over the frames around the switch (pose_distance)
   double cost = std::numeric_limits<double>::infinity();
 };
 
@@ -123,34 +125,52 @@ struct BlendRules {
   const TransitionParams* p;
 };
 
-// The cheapest switch from segment a to segment b: pose distance first,
-// the blended offset breaking ties.
-Switch best_switch(const LibraryMotion& m, const Segments& s, const BlendRules& r) {
-  Switch best;
-  int j = 0;
-  for (int i = 1; i < s.na; ++i) {
-    const double u = depth(r.in, r.size, s.a[i]);
-    if (u < r.p->switch_begin * r.size) continue;
-    if (u > r.p->switch_end * r.size) break;
-    while (j + 1 < s.nb && depth(r.in, r.size, s.b[j + 1]) <= u) ++j;
-    int jj = j;
-    if (j + 1 < s.nb && std::fabs(depth(r.in, r.size, s.b[j + 1]) - u) < std::fabs(depth(r.in, r.size, s.b[j]) - u)) jj = j + 1;
-    Switch w;
-    w.i = i;
-    w.j = jj;
-    w.dx = s.b[jj].x - s.a[i].x;
-    w.dy = s.b[jj].y - s.a[i].y;
-    w.dyaw = wrap_angle(s.b[jj].yaw - s.a[i].yaw);
-    const double offset = std::hypot(w.dx, w.dy);
-    if (offset > r.p->max_position_edit || std::fabs(w.dyaw) > r.p->max_heading_edit) continue;
-    w.pose = window_distance(m, s, i, jj);
-    const double edit = offset / std::max(r.p->max_position_edit, 1e-6) +
-                        std::fabs(w.dyaw) / std::max(r.p->max_heading_edit, 1e-6);
-    w.cost = w.pose + 0.05 * edit;
-    if (w.cost < best.cost && blend_inside(s, w, std::min(r.blend, i), r.size, r.p->inside_tolerance)) best = w;
+// Across the direction of travel (any fixed orientation per side).
+double lateral(Side s, double size, const RootSample& r) {
+  switch (s) {
+    case Side::South: return r.x;
+    case Side::East: return r.y;
+    case Side::North: return size - r.x;
+    default: return size - r.y;
   }
-  return best;
 }
+
+// The second tile's straight segments' samples inside the switch window,
+// binned by (depth, lateral) in cells of the largest switch offset, so a
+// sample of the first segment meets only the samples it could switch to.
+class SwitchIndex {
+ public:
+  SwitchIndex(const Patch& second, const std::vector<int>& conns, const BlendRules& r)
+      : cell_(std::max(r.p->max_position_edit, 0.02)) {
+    for (int kb : conns) {
+      const Connection& cb = second.connections[static_cast<size_t>(kb)];
+      for (int j = 0; j < cb.sample_count; ++j) {
+        const RootSample& s = second.samples[static_cast<size_t>(cb.first_sample + j)];
+        const double u = depth(r.in, r.size, s);
+        if (u < r.p->switch_begin * r.size - cell_ || u > r.p->switch_end * r.size + cell_) continue;
+        bins_[key(bin(u), bin(lateral(r.in, r.size, s)))].push_back({kb, j});
+      }
+    }
+  }
+  struct Ref {
+    int conn, sample;
+  };
+  template <typename F>
+  void near(double u, double l, F&& f) const {
+    for (int du = -1; du <= 1; ++du)
+      for (int dl = -1; dl <= 1; ++dl) {
+        auto it = bins_.find(key(bin(u) + du, bin(l) + dl));
+        if (it == bins_.end()) continue;
+        for (const Ref& ref : it->second) f(ref);
+      }
+  }
+
+ private:
+  long long bin(double v) const { return static_cast<long long>(std::floor(v / cell_)); }
+  static long long key(long long a, long long b) { return a * 1000003LL + b; }
+  double cell_;
+  std::unordered_map<long long, std::vector<Ref>> bins_;
+};
 
 // One connection made: entry `entry` of the first tile, exit `exit` of the second.
 struct Made {
@@ -158,38 +178,84 @@ struct Made {
   Switch s;
 };
 
+// Per exit of the second tile, the cheapest switch from first-tile
+// connection ka into a second-tile segment ending there: pose distance
+// first, the blended offset breaking ties.
+void switches_from(const Library& lib, const Patch& first, int ka, const Patch& second, const SwitchIndex& index,
+                   const BlendRules& r, std::map<int, Made>& per_exit) {
+  const Connection& ca = first.connections[static_cast<size_t>(ka)];
+  const RootSample* a = &first.samples[static_cast<size_t>(ca.first_sample)];
+  for (int i = 1; i < ca.sample_count; ++i) {
+    const double u = depth(r.in, r.size, a[i]);
+    if (u < r.p->switch_begin * r.size || u > r.p->switch_end * r.size) continue;
+    index.near(u, lateral(r.in, r.size, a[i]), [&](const SwitchIndex::Ref& ref) {
+      const Connection& cb = second.connections[static_cast<size_t>(ref.conn)];
+      const RootSample& b = second.samples[static_cast<size_t>(cb.first_sample + ref.sample)];
+      Switch w;
+      w.i = i;
+      w.j = ref.sample;
+      w.dx = b.x - a[i].x;
+      w.dy = b.y - a[i].y;
+      w.dyaw = wrap_angle(b.yaw - a[i].yaw);
+      const double offset = std::hypot(w.dx, w.dy);
+      if (offset > r.p->max_position_edit || std::fabs(w.dyaw) > r.p->max_heading_edit) return;
+      const double edit = offset / std::max(r.p->max_position_edit, 1e-6) +
+                          std::fabs(w.dyaw) / std::max(r.p->max_heading_edit, 1e-6);
+      Made& slot = per_exit[cb.exit];
+      const double floor_cost = 0.05 * edit;
+      if (slot.s.i >= 0 && floor_cost >= slot.s.cost) return;
+      const Segments s{a, ca.sample_count, &second.samples[static_cast<size_t>(cb.first_sample)], cb.sample_count};
+      // The centre pair alone is a third of the window: skip the rest when it cannot win.
+      if (slot.s.i >= 0 && pose_distance(lib.motion, a[i].frame, s.b[w.j].frame) / 3 + floor_cost >= slot.s.cost) return;
+      w.pose = window_distance(lib.motion, s, i, w.j);
+      w.cost = w.pose + floor_cost;
+      if ((slot.s.i < 0 || w.cost < slot.s.cost) && blend_inside(s, w, std::min(r.blend, i), r.size, r.p->inside_tolerance))
+        slot = Made{ca.entry, cb.exit, ka, ref.conn, w};
+    });
+  }
+}
+
 struct DirectionStats {
   int entries_available = 0;  // entries of the first tile on the entry side
   int connections = 0;
   double pose_sum = 0, pose_max = 0, offset_sum = 0;
 };
 
+// Connections grouped per entry (by_entry) or per exit, the `keep` least edited of each.
+std::map<int, std::vector<int>> least_edited(const Patch& first, const std::vector<int>& conns, size_t keep, bool by_entry_side) {
+  std::map<int, std::vector<int>> by_entry;
+  for (int k : conns) {
+    const Connection& c = first.connections[static_cast<size_t>(k)];
+    by_entry[by_entry_side ? c.entry : c.exit].push_back(k);
+  }
+  auto edit = [&](int k) {
+    const Connection& c = first.connections[static_cast<size_t>(k)];
+    return std::hypot(c.edit_dx, c.edit_dy) + std::fabs(c.edit_dyaw) + 0.1 * c.jumps;
+  };
+  for (auto& kv : by_entry) {
+    std::sort(kv.second.begin(), kv.second.end(), [&](int x, int y) { return edit(x) < edit(y); });
+    if (kv.second.size() > keep) kv.second.resize(keep);
+  }
+  return by_entry;
+}
+
 // Every connection from `first` entering across `in` into `second` leaving
 // across the opposite side: per entry the cheapest switch into each exit,
 // the `max_connections_per_entry` cheapest exits kept.
 std::vector<Made> connect_direction(const Library& lib, const Patch& first, const Patch& second, Side in,
                                     const BlendRules& r, DirectionStats& stats) {
-  const std::vector<int> fa = straight_connections(first, in), fb = straight_connections(second, in);
-  std::map<int, std::vector<int>> by_entry;
-  for (int k : fa) by_entry[first.connections[static_cast<size_t>(k)].entry].push_back(k);
+  std::vector<int> ends;  // per exit of the second tile, its 2 least edited straight segments
+  for (const auto& kv : least_edited(second, straight_connections(second, in), 2, false))
+    ends.insert(ends.end(), kv.second.begin(), kv.second.end());
+  const SwitchIndex index(second, ends, r);
   for (const Portal& e : first.entries) stats.entries_available += e.side == in ? 1 : 0;
   std::vector<Made> out;
-  for (const auto& [entry, list] : by_entry) {
+  for (const auto& [entry, list] : least_edited(first, straight_connections(first, in), 2, true)) {
     std::map<int, Made> per_exit;
-    for (int ka : list) {
-      const Connection& ca = first.connections[static_cast<size_t>(ka)];
-      for (int kb : fb) {
-        const Connection& cb = second.connections[static_cast<size_t>(kb)];
-        const Segments s{&first.samples[static_cast<size_t>(ca.first_sample)], ca.sample_count,
-                         &second.samples[static_cast<size_t>(cb.first_sample)], cb.sample_count};
-        const Switch w = best_switch(lib.motion, s, r);
-        if (w.i < 0) continue;
-        Made& slot = per_exit[cb.exit];
-        if (slot.s.i < 0 || w.cost < slot.s.cost) slot = Made{entry, cb.exit, ka, kb, w};
-      }
-    }
+    for (int ka : list) switches_from(lib, first, ka, second, index, r, per_exit);
     std::vector<Made> mine;
-    for (const auto& kv : per_exit) mine.push_back(kv.second);
+    for (const auto& kv : per_exit)
+      if (kv.second.s.i >= 0) mine.push_back(kv.second);
     std::sort(mine.begin(), mine.end(), [](const Made& x, const Made& y) { return x.s.cost < y.s.cost; });
     if (static_cast<int>(mine.size()) > r.p->max_connections_per_entry)
       mine.resize(static_cast<size_t>(r.p->max_connections_per_entry));
@@ -254,7 +320,7 @@ JsonObject direction_report(const DirectionStats& s, int entries_kept) {
   JsonObject j;
   j.add("entries_available", s.entries_available).add("entries_kept", entries_kept).add("connections", s.connections);
   if (s.connections > 0)
-    j.add("switch_pose_mean_rad", s.pose_sum / s.connections).add("switch_pose_max_rad", s.pose_max)
+    j.add("switch_pose_distance_mean", s.pose_sum / s.connections).add("switch_pose_distance_max", s.pose_max)
         .add("switch_offset_mean_m", s.offset_sum / s.connections);
   return j;
 }

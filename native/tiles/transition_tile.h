@@ -19,7 +19,7 @@ namespace mp {
 
 struct TransitionParams {
   double blend_seconds = 0.4;         // root path blend before the switch [s] [> 0, <= 10]
-  double max_position_edit = 0.15;    // largest offset blended in at the switch [m] [>= 0]
+  double max_position_edit = 0.1;     // largest offset blended in at the switch [m] [>= 0]
   double max_heading_edit = 0.35;     // largest turn blended in at the switch [rad] [>= 0]
   double inside_tolerance = 0.05;     // edited path may leave the tile by this much [m] [>= 0]
   double switch_begin = 0.2;          // switch no earlier than this fraction of the way across [0, 1)
