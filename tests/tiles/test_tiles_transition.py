@@ -1,0 +1,230 @@
+"""Transition tiles (issue 15): `build-transition LIB walk run` joins a walk
+tile and a run lane tile. Oracle: networkx over the joined entry/exit graph
+of a small layout (walk block, transition, run lane, transition, walk block),
+the neighbour's entry found by position, heading and pose (as the portals
+are copies), independently of the builder."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import pytest
+
+import motionpatch as mp
+from motionpatch import _core
+from motionpatch.cli import main
+from motionpatch.props import merge_into
+from motionpatch.transitions import build_transition
+from tiles_fixtures import subset_paths
+
+SIDES = {"south": 0, "east": 1, "north": 2, "west": 3}
+STEP = {0: (0, -1), 1: (1, 0), 2: (0, 1), 3: (-1, 0)}
+
+
+def run_takes(mocap_dir: Path) -> list[str]:
+    files = sorted(str(p) for p in (Path(mocap_dir) / "bandai_namco" / "dataset-2" / "run").glob("*.bvh"))
+    if len(files) < 100 or len(subset_paths(mocap_dir)) < 45:
+        pytest.skip("the Bandai Namco walk and run takes of the full set are missing")
+    return files
+
+
+@pytest.fixture(scope="module")
+def walk_run(mocap_dir):
+    """A library with a walk tile and a run lane tile (the lane cannot be used alone)."""
+    runs = run_takes(mocap_dir)
+    walk = mp.build_tile(subset_paths(mocap_dir), 1.6)
+    run = mp.build_tile(runs, 1.6, name="run", motion_type="run", allow_unusable=True)
+    return merge_into(walk, run)
+
+
+@pytest.fixture(scope="module")
+def joined(walk_run):
+    lib, report = build_transition(walk_run, "walk", "run")
+    return lib, report
+
+
+def patches_by_name(lib):
+    return {lib.patch(i).name: lib.patch(i) for i in range(lib.patch_count)}
+
+
+def side_types(name: str) -> dict:
+    """Side -> tile type of a cell playing patch `name` (tiles: every side theirs)."""
+    if ">" not in name:
+        return {s: name for s in range(4)}
+    pair, side = name.split("@")
+    a, b = pair.split(">")
+    return {SIDES[side]: a, (SIDES[side] + 2) % 4: b}
+
+
+# Row 0: walk walk T(walk west) run run T(walk east) walk walk; row 1: walk blocks at both ends.
+ROW0 = ["walk", "walk", "walk>run@west", "run", "run", "walk>run@east", "walk", "walk"]
+ROW1 = ["walk", "walk", None, None, None, None, "walk", "walk"]
+
+
+def layout_cells():
+    return {(i, 0): n for i, n in enumerate(ROW0)} | {(i, 1): n for i, n in enumerate(ROW1) if n}
+
+
+def open_mask(cells, at) -> int:
+    """Side s is open when the neighbour's facing side plays the same tile type as this side."""
+    mine = side_types(cells[at])
+    m = 0
+    for s in range(4):
+        nb = (at[0] + STEP[s][0], at[1] + STEP[s][1])
+        if nb in cells and s in mine and side_types(cells[nb]).get((s + 2) % 4) == mine[s]:
+            m |= 1 << s
+    return m
+
+
+def entry_key(side, x, y, heading, frame, size):
+    along = y if side in (1, 3) else x
+    return (int(side), round(float(along) * 1e4), frame, round(math.atan2(math.sin(heading), math.cos(heading)) * 1e3))
+
+
+def joined_graph(lib):
+    """networkx DiGraph over the layout: ('n', cell, entry) -> ('x', cell, exit) per
+    connection valid in the cell's mask, ('x', cell, exit) -> the neighbour's matching entry."""
+    ps = patches_by_name(lib)
+    cells = layout_cells()
+    size = float(ps["walk"].size[0])
+    keys = {}
+    for name, p in ps.items():
+        e = p.entries
+        keys[name] = {entry_key(e["side"][k], e["x"][k], e["y"][k], e["heading"][k], int(e["pose_frame"][k]), size): k
+                      for k in range(len(e))}
+    g = nx.DiGraph()
+    unmatched = 0
+    for at, name in cells.items():
+        p, m = ps[name], open_mask(cells, at)
+        en, ex = p.entries, p.exits
+        for c in p.connections:
+            s_in, s_out = int(en["side"][c["entry"]]), int(ex["side"][c["exit"]])
+            if not (c["valid_masks"] >> m) & 1 or not (m >> s_in) & 1 or not (m >> s_out) & 1:
+                continue
+            x = ex[c["exit"]]
+            nb = (at[0] + STEP[s_out][0], at[1] + STEP[s_out][1])
+            # The neighbour sees the crossing point shifted by one cell, on its opposite side.
+            nx_, ny_ = float(x["x"]) - STEP[s_out][0] * size, float(x["y"]) - STEP[s_out][1] * size
+            k = keys[cells[nb]].get(entry_key((s_out + 2) % 4, nx_, ny_, x["heading"], int(x["pose_frame"]), size))
+            if k is None:
+                unmatched += 1  # the neighbour has no such entry: this connection cannot be played here
+                continue
+            g.add_edge(("n", at, int(c["entry"])), ("x", at, int(c["exit"])))
+            g.add_edge(("x", at, int(c["exit"])), ("n", nb, k))
+    return g, cells, unmatched
+
+
+def test_transitions_complete_both_ways_and_copy_the_tiles_portals(joined, walk_run):
+    lib, report = joined
+    ps = patches_by_name(lib)
+    assert [o["name"] for o in report["orientations"]] == [f"walk>run@{s}" for s in SIDES]
+    for name in (f"walk>run@{s}" for s in SIDES):
+        t = ps[name]
+        assert t.kind == "transition"
+        types = side_types(name)
+        # Every entry has a way out, through the opposite side into the other type.
+        for k in range(len(t.entries)):
+            out = t.connections[t.connections["entry"] == k]
+            assert len(out) >= 1
+            assert ((t.exits["side"][out["exit"]] + 2) % 4 == t.entries["side"][k]).all()
+        # Portals are the tiles' own: every entry of side s is an entry of the tile of that type there.
+        for k in range(len(t.entries)):
+            src = ps[types[int(t.entries["side"][k])]].entries
+            hit = (src["side"] == t.entries["side"][k]) & (src["pose_frame"] == t.entries["pose_frame"][k]) & \
+                  (np.abs(src["x"] - t.entries["x"][k]) < 1e-6) & (np.abs(src["y"] - t.entries["y"][k]) < 1e-6)
+            assert hit.any()
+        for d in (report["orientations"][0]["walk_to_run"], report["orientations"][0]["run_to_walk"]):
+            assert d["connections"] > 0 and 0 < d["entries_kept"] <= d["entries_available"]
+
+
+def test_transition_segments_play_walk_then_run_and_stay_smooth(joined):
+    lib, _ = joined
+    ps = patches_by_name(lib)
+    walk_frames = set(ps["walk"].samples["frame"].tolist())
+    run_frames = set(ps["run"].samples["frame"].tolist())
+    t = ps["walk>run@west"]
+    size = float(t.size[0])
+    steps_source = max(np.hypot(np.diff(ps[n].samples["x"]), np.diff(ps[n].samples["y"]))[
+        np.hypot(np.diff(ps[n].samples["x"]), np.diff(ps[n].samples["y"])) < 0.5].max() for n in ("walk", "run"))
+    for c in t.connections:
+        run = t.samples[c["first_sample"]:c["first_sample"] + c["sample_count"]]
+        e = t.entries[c["entry"]]
+        assert np.hypot(run["x"][0] - e["x"], run["y"][0] - e["y"]) < 1e-5  # starts exactly at the entry
+        assert abs(math.cos(run["yaw"][0] - e["heading"]) - 1) < 1e-6
+        first = walk_frames if e["side"] == 3 else run_frames
+        second = run_frames if e["side"] == 3 else walk_frames
+        frames = run["frame"].tolist()
+        switch = next(i for i, f in enumerate(frames) if f not in first)
+        assert switch > 0 and all(f in second for f in frames[switch:])  # one type, then the other
+        # No teleport: the blended path never steps further than the tiles' own paths plus the switch offset.
+        steps = np.hypot(np.diff(run["x"]), np.diff(run["y"]))
+        assert steps.max() <= steps_source + 0.1 + 1e-4
+        assert run["x"].min() >= -0.05 - 1e-4 and run["x"].max() <= size + 0.05 + 1e-4
+
+
+def test_joined_graph_is_one_component_across_types_without_dead_ends(joined):
+    lib, _ = joined
+    g, cells, unmatched = joined_graph(lib)
+    entries = [v for v in g if v[0] == "n"]
+    dead = [v for v in entries if g.out_degree(v) == 0]
+    big = max(nx.strongly_connected_components(g), key=len)
+    types_in_big = {cells[v[1]] for v in big}
+    assert types_in_big == set(ROW0), types_in_big
+    # Every entry a character can reach in the big component has a way on (0 dead ends) ...
+    reachable = set(big)
+    for v in list(big):
+        reachable |= nx.descendants(g, v)
+        break
+    assert not [v for v in reachable if v[0] == "n" and g.out_degree(v) == 0]
+    # ... and everything it can reach it can come back from: one component across types.
+    assert reachable == big, (len(reachable), len(big))
+    assert not dead, dead[:5]
+    # Both run cells are crossed both ways.
+    for i in (3, 4):
+        sides = {int(patches_by_name(lib)["run"].entries["side"][v[2]]) for v in big if v[1] == (i, 0)}
+        assert sides == {1, 3}, sides
+
+
+def test_random_walk_over_the_joined_graph_crosses_walk_run_walk(joined):
+    lib, _ = joined
+    g, cells, _ = joined_graph(lib)
+    big = max(nx.strongly_connected_components(g), key=len)
+    rng = np.random.default_rng(5)
+    succ = {v: list(g.successors(v)) for v in g}
+    v = next(iter(sorted(n for n in big if n[0] == "n" and n[1] == (0, 0))))
+    dead_ends = 0
+    crossings = 0  # walk block west -> run lane -> walk block east, or back
+    last_block = "west"
+    for _ in range(200_000):
+        nxt = succ[v]
+        if not nxt:
+            dead_ends += 1
+            break
+        v = nxt[rng.integers(len(nxt))]
+        block = "west" if v[1][0] <= 1 else "east" if v[1][0] >= 6 else None
+        if block and block != last_block:
+            crossings += 1
+            last_block = block
+    assert dead_ends == 0
+    assert crossings >= 2  # there and back through both transitions
+
+
+def test_build_transition_cli_adds_the_tiles_and_fails_in_words(walk_run, tmp_path, capsys):
+    path = tmp_path / "walkrun.mpl"
+    walk_run.save(str(path))
+    before = path.read_bytes()
+    assert main(["build-transition", str(path), "walk", "jog"]) == 1
+    err = capsys.readouterr().err
+    assert "no tile named 'jog'" in err and "'walk', 'run'" in err
+    assert path.read_bytes() == before  # nothing written
+    assert main(["build-transition", str(path), "walk", "run", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["patches"] == ["walk", "run"] + [f"walk>run@{s}" for s in SIDES]
+    back = _core.load_library(str(path))
+    assert json.loads(back.build_info)["transitions"]["walk>run"]["from"] == "walk"
+    # A rebuild replaces the transitions in place (same patch count).
+    assert main(["build-transition", str(path), "walk", "run", "--blend", "0.2"]) == 0
+    assert _core.load_library(str(path)).patch_count == 6
