@@ -228,3 +228,16 @@ def test_build_transition_cli_adds_the_tiles_and_fails_in_words(walk_run, tmp_pa
     # A rebuild replaces the transitions in place (same patch count).
     assert main(["build-transition", str(path), "walk", "run", "--blend", "0.2"]) == 0
     assert _core.load_library(str(path)).patch_count == 6
+
+
+@pytest.mark.parametrize("kw, words", [
+    ({"blend_seconds": 0}, "blend_seconds must be in (0, 10] s"),
+    ({"switch_begin": 0.5, "switch_end": 0.4}, "switch_end must be in (switch_begin, 1]"),
+    ({"max_connections_per_entry": 0}, "max_connections_per_entry must be in [1, 1000]"),
+    ({"bogus": 1}, "unknown parameter 'bogus'"),
+    ({}, "no tile named 'walk' (its tiles: none)"),
+])
+def test_bad_transition_parameters_fail_in_words(kw, words):
+    with pytest.raises(_core.MotionPatchError) as e:
+        _core.build_transition(_core.Library(), "walk", "run", **kw)
+    assert words in str(e.value)
