@@ -226,6 +226,7 @@ py::dict stats_dict(const mp::Crowd& c) {
   d["ms_per_frame"] = s.frames > 0 ? 1e3 * s.seconds / static_cast<double>(s.frames) : 0.0;
   d["decisions"] = s.decisions;
   d["dead_ends"] = s.dead_ends;
+  d["prop_block_escapes"] = s.prop_block_escapes;
   d["avoidance_radius"] = c.params().avoidance_radius;
   d["encounter_radius"] = c.params().encounter_radius;
   d["avoidance_failures"] = s.avoidance_failures;

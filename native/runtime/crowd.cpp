@@ -346,7 +346,8 @@ int Crowd::decide_seeking(Character& ch, int s) {
   return ch.seeking;
 }
 
-void Crowd::gather_options(Character& ch, const Context& cx, std::vector<Option>& options, std::vector<Option>& bridges) {
+void Crowd::gather_options(Character& ch, const Context& cx, std::vector<Option>& options, std::vector<Option>& bridges,
+                           bool ignore_props) {
   const bool safe = cx.safe, goal = cx.goal;
   const int seek = cx.seek;
   world_.for_each_move(cx.state, [&](const Move& m, int to) {
@@ -379,7 +380,7 @@ void Crowd::gather_options(Character& ch, const Context& cx, std::vector<Option>
       }
     }
     options.push_back({cost, ch.rng.next(), m});
-  });
+  }, ignore_props);
 }
 
 bool Crowd::seek_bridge(int k, const Context& cx, std::vector<Option>& bridges, std::int64_t t, Move& take,
@@ -392,7 +393,10 @@ bool Crowd::seek_bridge(int k, const Context& cx, std::vector<Option>& bridges, 
     if (world_.slot(b.move.slot).instance != cx.seek) continue;
     if (oncoming(b.move)) continue;
     double d = 0;
-    if (params_.avoidance_radius <= 0 || !conflicts(k, b.move, t, &d)) {
+    // Against the others' committed motion only: past their segments they
+    // choose again and avoid this bridge then (a bridge is long; their
+    // straight extrapolation over it turned nearly every seeker away).
+    if (params_.avoidance_radius <= 0 || !avoidance_.conflicts(world_, k, b.move, t, &d, true)) {
       take = b.move;
       return true;
     }
@@ -473,6 +477,13 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
       if (!oncoming(b.move)) options.push_back(b);
   }
   if (options.empty() && bridge_pick) return {bridge_pick->move, t};
+  if (options.empty() && bridges.empty() && !cx.prop_state) {
+    // A prop moved onto this cell blocked every way on from here (the
+    // character was already in it or committed to it): walk out through it.
+    ++stats_.prop_block_escapes;
+    gather_options(ch, cx, options, bridges, true);
+    bridges.clear();
+  }
   if (options.empty()) dead_end(k, cx);
   return {pick_option(k, cx, options, bridge_pick, bridge_d, t), t};
 }

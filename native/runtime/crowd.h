@@ -114,7 +114,8 @@ class Crowd {
   Segment choose(int k, int state, std::int64_t t);
   Context context(int k, int state);
   int decide_seeking(Character& ch, int state);
-  void gather_options(Character& ch, const Context& cx, std::vector<Option>& options, std::vector<Option>& bridges);
+  void gather_options(Character& ch, const Context& cx, std::vector<Option>& options, std::vector<Option>& bridges,
+                      bool ignore_props = false);
   // Heading for a prop and at one of its bridges: true with the bridge to take now, else the one that came closest.
   bool seek_bridge(int k, const Context& cx, std::vector<Option>& bridges, std::int64_t t, Move& take,
                    const Option*& closest, double& closest_d) const;

@@ -129,12 +129,12 @@ void Avoidance::segment_box(const World& w, const Move& m, const SampleSpan& sp,
   box[3] += 1e-4;
 }
 
-bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d) const {
+bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d, bool committed_only) const {
   const double r = radius_, r2 = r * r;
   const Track mine{w.span(m), t};
   const std::int64_t n_mine = mine.sp.count;
   const Layout& L = w.layout();
-  const std::int64_t H = horizon_;
+  const std::int64_t H = committed_only ? 0 : horizon_;
   double best = 1e18;
   const int stride = stride_;
   double mb[4];

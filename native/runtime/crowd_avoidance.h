@@ -33,8 +33,9 @@ class Avoidance {
   void place(const World& w, int k, const CrowdSegment& s);
   // Would character k playing m from frame t come within the radius of
   // somebody's committed segment? With min_d, also the closest distance
-  // (and every neighbour is looked at).
-  bool conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d) const;
+  // (and every neighbour is looked at). committed_only: only while both
+  // play committed samples (no extrapolation past either end).
+  bool conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d, bool committed_only = false) const;
 
   // Ground point of character k at frame t (its segment's sample, clamped to
   // the segment's frames), from the span cached when it was placed.

@@ -55,6 +55,7 @@ struct CrowdStats {
   double planning_seconds = 0, synthesis_seconds = 0;
   std::int64_t decisions = 0;
   std::int64_t dead_ends = 0;      // a character found no connection at all (must stay 0)
+  std::int64_t prop_block_escapes = 0;  // walked out through a connection a moved prop blocks (no other way)
   std::int64_t avoidance_failures = 0;   // every allowed connection came within the radius of someone
   std::int64_t close_encounters = 0;     // pairs coming within the radius (counted once per approach)
   std::int64_t close_pair_frames = 0;

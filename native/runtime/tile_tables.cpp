@@ -87,8 +87,10 @@ std::string TileTables::serve_cell(const Layout& layout, int c, int m) {
 
 int TileTables::block(const Layout& layout, const std::map<int, std::vector<std::int32_t>>& blocked) {
   int count = 0;
+  unblocked_.clear();
   for (const auto& [c, list] : blocked) {
     count += static_cast<int>(list.size());
+    unblocked_[c] = tables_[static_cast<size_t>(c)];
     tables_[static_cast<size_t>(c)] = make_table(layout.cells[static_cast<size_t>(c)].patch, masks_[static_cast<size_t>(c)], &list);
   }
   return count;

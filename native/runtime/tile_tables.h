@@ -55,6 +55,11 @@ class TileTables {
   int mask(int c) const { return masks_[static_cast<size_t>(c)]; }
   const TileTable& table(int c) const { return *tables_[static_cast<size_t>(c)]; }
   bool has_table(int c) const { return tables_[static_cast<size_t>(c)] != nullptr; }
+  // Cell c's table before props blocked any of its connections.
+  const TileTable& unblocked_table(int c) const {
+    auto it = unblocked_.find(c);
+    return it != unblocked_.end() ? *it->second : table(c);
+  }
   // Cells x 4: the neighbour across each side, -1 outside.
   const std::int32_t* neighbours(int c) const { return &nb_[static_cast<size_t>(c) * 4]; }
   // Per patch, for every entry e: exits [partner_begin[e], partner_begin[e + 1]) of partner_exits lead into it.
@@ -71,6 +76,7 @@ class TileTables {
   std::vector<std::uint8_t> masks_;
   std::vector<std::shared_ptr<const TileTable>> tables_;
   std::map<std::pair<int, int>, std::shared_ptr<const TileTable>> cache_;
+  std::map<int, std::shared_ptr<const TileTable>> unblocked_;  // cells with blocked connections
   std::vector<std::vector<std::int32_t>> partner_begin_, partner_exits_;
   std::vector<std::int32_t> nb_;
 };

@@ -152,7 +152,9 @@ class World {
   // Every move out of state s with the state it leads to (-1: nowhere, e.g.
   // a tile connection into a cell that is not present): f(const Move&, int to).
   // Order: tile connections (table order), then prop moves (link order).
-  template <class F> void for_each_move(int s, F&& f) const;
+  // With ignore_props, a tile state's moves include the connections props block
+  // (the way out for somebody a moved prop left standing where none remains).
+  template <class F> void for_each_move(int s, F&& f, bool ignore_props = false) const;
   // The state a move ends in (-1 when it leads nowhere now).
   int destination(const Move& m) const;
   // Its samples in the world frame.
@@ -190,12 +192,12 @@ class World {
 };
 
 template <class F>
-void World::for_each_move(int s, F&& f) const {
+void World::for_each_move(int s, F&& f, bool ignore_props) const {
   if (s < tile_state_count()) {
     const int c = state_cell(s);
     if (has_table(c)) {
       const int e = s - state_base_[static_cast<size_t>(c)];
-      const TileTable& t = table(c);
+      const TileTable& t = ignore_props ? tiles_.unblocked_table(c) : table(c);
       Move m;
       m.kind = SegKind::Tile;
       m.cell = c;
