@@ -63,6 +63,12 @@ def simulate(library, layout, settings, goal_cell=None):
     return make_crowd(library, layout, settings, goal_cell).simulate(settings.duration)
 
 
+def style_weights(settings):
+    """{style: weight} of the Crowd panel's Walking styles rows (None when there are none)."""
+    rows = getattr(settings, "style_weights", ())
+    return {r.style: float(r.weight) for r in rows} or None
+
+
 def make_crowd(library, layout, settings, goal_cell=None):
     """The Crowd the Crowd panel's settings describe (not stepped yet)."""
     kwargs = dict(characters=settings.characters, seed=settings.seed,
@@ -71,6 +77,9 @@ def make_crowd(library, layout, settings, goal_cell=None):
         if goal_cell is None:
             raise ValueError("behaviour 'goal' needs a goal object over a walkable cell")
         kwargs["goal"] = tuple(goal_cell)
+    styles = style_weights(settings)
+    if styles:
+        kwargs["style_weights"] = styles
     if getattr(layout, "props", None):  # placed props: how they join the floor (Props panel)
         from . import prop_instances
         kwargs.update(prop_instances.crowd_options(settings.id_data))

@@ -119,6 +119,14 @@ class MP_PT_crowd(_Panel, bpy.types.Panel):
             row.prop(member, "weight")
             row.operator("motion_patches.character_set_remove", text="", icon='X').index = k
         box.operator("motion_patches.character_set_add", icon='ADD')
+        box = col.box()
+        box.label(text="Walking styles (by weight; empty = the layout's tiles)")
+        for k, member in enumerate(s.style_weights):
+            row = box.row(align=True)
+            row.prop(member, "style", text="")
+            row.prop(member, "weight")
+            row.operator("motion_patches.style_weight_remove", text="", icon='X').index = k
+        box.operator("motion_patches.style_weight_add", icon='ADD')
         col.prop(s, "body_mesh")
         col.prop(s, "bake_motion")
         row = col.row(align=True)

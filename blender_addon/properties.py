@@ -75,6 +75,15 @@ class CharacterSetMember(bpy.types.PropertyGroup):
                           description="Relative share of the crowd that gets this armature")
 
 
+class StyleWeight(bpy.types.PropertyGroup):
+    """One walking style of the crowd and how often it is picked (docs/addon.md, Crowd)."""
+    style: StringProperty(name="Style", default="default",
+                          description="A style of the library's tiles: tile 'TYPE-STYLE' of motion type TYPE is style "
+                                      "STYLE, a tile named as its type is 'default'")
+    weight: FloatProperty(name="Weight", default=1.0, min=0.0, max=1000.0,
+                          description="Relative share of the crowd that walks in this style")
+
+
 class SceneSettings(bpy.types.PropertyGroup):
     # Mocap
     sources: CollectionProperty(type=MotionSource)
@@ -134,6 +143,9 @@ class SceneSettings(bpy.types.PropertyGroup):
     character_set: CollectionProperty(type=CharacterSetMember, name="Character set",
                                       description="Several armatures assigned to characters by weight "
                                                   "(deterministic from the seed); empty = Character alone")
+    style_weights: CollectionProperty(type=StyleWeight, name="Walking styles",
+                                      description="Walking styles assigned to characters by weight (deterministic "
+                                                  "from the seed); empty = everybody plays the layout's tiles")
     body_mesh: BoolProperty(name="Generate body", default=True,
                             description="Skin a simple generated body to every character "
                                         "(a user mesh parented to the character is used instead)")
@@ -164,7 +176,7 @@ class SceneSettings(bpy.types.PropertyGroup):
                                update=lambda self, context: _overlay_changed(self, context))
 
 
-classes = (MotionSource, CharacterSetMember, SceneSettings)
+classes = (MotionSource, CharacterSetMember, StyleWeight, SceneSettings)
 
 
 def register():

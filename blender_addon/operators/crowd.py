@@ -284,4 +284,42 @@ class MP_OT_character_set_remove(bpy.types.Operator):
         return {'FINISHED'}
 
 
-classes = (MP_OT_bake_crowd, MP_OT_clear_crowd, MP_OT_character_set_add, MP_OT_character_set_remove)
+class MP_OT_style_weight_add(bpy.types.Operator):
+    """Add a walking style row: the library's next style not listed yet"""
+    bl_idname = "motion_patches.style_weight_add"
+    bl_label = "Add Walking Style"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        s = context.scene.motion_patches
+        listed = {r.style for r in s.style_weights}
+        styles = []
+        try:
+            from .. import engine
+            styles = engine.api().library_styles(engine.api().load_library(engine.library_abspath(s)))
+        except Exception:  # no library yet: the row is typed in by hand
+            pass
+        row = s.style_weights.add()
+        row.style = next((st for st in styles if st not in listed), "default")
+        return {'FINISHED'}
+
+
+class MP_OT_style_weight_remove(bpy.types.Operator):
+    """Remove a walking style row"""
+    bl_idname = "motion_patches.style_weight_remove"
+    bl_label = "Remove Walking Style"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    index: bpy.props.IntProperty(min=0)
+
+    def execute(self, context):
+        rows = context.scene.motion_patches.style_weights
+        if self.index >= len(rows):
+            self.report({'ERROR'}, f"the walking styles have no row {self.index + 1}")
+            return {'CANCELLED'}
+        rows.remove(self.index)
+        return {'FINISHED'}
+
+
+classes = (MP_OT_bake_crowd, MP_OT_clear_crowd, MP_OT_character_set_add, MP_OT_character_set_remove,
+           MP_OT_style_weight_add, MP_OT_style_weight_remove)

@@ -300,6 +300,24 @@ void check_out(const py::object& a, const char* name, const std::vector<py::ssiz
   ptr = static_cast<float*>(arr.mutable_data());
 }
 
+// {style: weight} in order (a dict, or (style, weight) pairs).
+std::vector<mp::StyleWeight> style_weights(py::handle v) {
+  std::vector<mp::StyleWeight> out;
+  if (v.is_none()) return out;
+  const py::object items = py::isinstance<py::dict>(v) ? py::reinterpret_borrow<py::dict>(v).attr("items")()
+                                                       : py::reinterpret_borrow<py::object>(v);
+  try {
+    for (py::handle it : items) {
+      const py::tuple kv = py::reinterpret_borrow<py::object>(it).cast<py::tuple>();
+      if (kv.size() != 2) throw py::cast_error();
+      out.push_back({kv[0].cast<std::string>(), kv[1].cast<double>()});
+    }
+  } catch (const py::cast_error&) {
+    throw mp::Error("style_weights must map style names to numbers, e.g. {'feminine': 1, 'masculine': 2}");
+  }
+  return out;
+}
+
 // CrowdParams from keywords, by their field names (measure_params' two
 // directly: contact_height, contact_speed).
 const mp::bindings::Params<mp::CrowdParams>& crowd_params() {
@@ -322,7 +340,8 @@ const mp::bindings::Params<mp::CrowdParams>& crowd_params() {
         .field("contact_height", &C::measure_params, &mp::MeasureParams::contact_height)
         .field("contact_speed", &C::measure_params, &mp::MeasureParams::contact_speed)
         .field("foot_lock", &C::foot_lock, &mp::FootLockParams::enabled)
-        .field("foot_lock_release", &C::foot_lock, &mp::FootLockParams::release);
+        .field("foot_lock_release", &C::foot_lock, &mp::FootLockParams::release)
+        .custom("style_weights", [](C& c, py::handle v, const std::string&) { c.style_weights = style_weights(v); });
     return q;
   }();
   return p;
@@ -348,7 +367,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
            "connect_cache: a props.ConnectCache shared between crowds (or None). Keywords: the fields of CrowdParams (native/runtime/crowd.h: characters, seed, avoidance_radius, "
            "encounter_radius, behaviour 'wander' or 'goal', goal_cell, spawn_cells, goal_detour, avoid_stride, "
            "avoid_horizon, blend_halflife, measure, threads, stay_seconds, prop_attraction, contact_height, "
-           "contact_speed, foot_lock, foot_lock_release); unset ones keep the C++ defaults.")
+           "contact_speed, foot_lock, foot_lock_release, style_weights {style: weight}); unset ones keep the C++ defaults.")
       .def_property_readonly("characters", &mp::Crowd::characters)
       .def_property_readonly("joints", &mp::Crowd::joints)
       .def_property_readonly("fps", &mp::Crowd::fps)
@@ -415,6 +434,23 @@ MP_BINDINGS_ORDERED(runtime, 60) {
       })
       .def("stats", &stats_dict)
       .def("reset_stats", &mp::Crowd::reset_stats)
+      .def("character_patches", [](const mp::Crowd& c) {
+        // per character: library patch its current segment plays (-1 on a bridge)
+        py::array_t<std::int32_t> a(c.characters());
+        for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = c.character_patch(k);
+        return a;
+      })
+      .def("character_styles", [](const mp::Crowd& c) {
+        // per character: index into style_names of its style (0 without style weights)
+        py::array_t<std::int32_t> a(c.characters());
+        for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = c.character_style(k);
+        return a;
+      })
+      .def_property_readonly("style_names", [](const mp::Crowd& c) {
+        std::vector<std::string> out;
+        for (const mp::StyleWeight& w : c.params().style_weights) out.push_back(w.style);
+        return out;
+      })
       .def("character_cells", [](const mp::Crowd& c) {
         py::array_t<std::int32_t> a(c.characters());
         for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = c.character_cell(k);
@@ -446,6 +482,10 @@ MP_BINDINGS_ORDERED(runtime, 60) {
 }
 
 MP_BINDINGS_ORDERED(runtime_walk, 62) {
+  m.def("library_styles", &mp::library_styles, py::arg("library"),
+        "Walking styles of the library's floor tiles, in patch order: tiles sharing a motion type are its styles; "
+        "'TYPE-STYLE' is style STYLE, a tile named as its type is 'default' (docs/runtime.md, Styles).");
+  m.def("tile_style", &mp::tile_style, py::arg("patch"), "Style of a floor tile ('' for other patches).");
   m.def("prop_patch_indices", &mp::prop_patch_indices, py::arg("library"),
         "Patch indices a layout prop may name (Prop patches and rows' lower ends: lower end, middle, upper end "
         "consecutive), ascending.");

@@ -124,6 +124,7 @@ void bind_tile_checks(py::module_& m) {
     r["components"] = c.components;
     r["expected_components"] = c.expected_components;
     r["lanes"] = c.lanes;
+    r["turns"] = c.turns;
     r["samples_off_entry"] = c.samples_off_entry;
     r["samples_off_exit"] = c.samples_off_exit;
     r["samples_outside"] = c.samples_outside;

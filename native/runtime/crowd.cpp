@@ -41,6 +41,7 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   } else if (params.goal_cell >= 0) {
     world_.set_goal(params.goal_cell);
   }
+  make_style_worlds();
   for (int c : params.spawn_cells)
     require(c >= 0 && c < world_.cell_count() && world_.present(c),
             "spawn cell index " + std::to_string(c) + " is outside the layout or empty");
@@ -75,6 +76,60 @@ void Crowd::check_params() const {
   require(std::isfinite(params.stay_seconds) && params.stay_seconds >= 0, "stay_seconds must be >= 0 seconds");
   require(params.prop_attraction >= 0 && params.prop_attraction <= World::kPropReach,
           "prop_attraction must be in [0, " + std::to_string(World::kPropReach) + "] connections");
+}
+
+namespace {
+bool same_cells(const std::vector<Cell>& a, const std::vector<Cell>& b) {
+  for (size_t c = 0; c < a.size(); ++c)
+    if (a[c].type != b[c].type || a[c].patch != b[c].patch) return false;
+  return a.size() == b.size();
+}
+}  // namespace
+
+void Crowd::make_style_worlds() {
+  chars_style_ = assign_styles(*lib_, params_.style_weights, params_.characters, params_.seed);
+  if (params_.style_weights.empty()) return;
+  style_world_.assign(params_.style_weights.size(), -1);
+  for (size_t i = 0; i < params_.style_weights.size(); ++i) {
+    const std::string& style = params_.style_weights[i].style;
+    Layout l = style_layout(*lib_, world_.layout(), style);
+    if (same_cells(l.cells, world_.layout().cells)) continue;  // the layout's own tiles: the base world
+    require(world_.prop_count() == 0, "style weights: style '" + style +
+                                          "' has tiles of its own, and a layout with props plays one style only; "
+                                          "drop the props or give one style all the weight");
+    for (size_t j = 0; j < style_worlds_.size() && style_world_[i] < 0; ++j)
+      if (same_cells(l.cells, style_worlds_[j].layout().cells)) style_world_[i] = static_cast<std::int32_t>(j);
+    if (style_world_[i] >= 0) continue;
+    try {
+      style_worlds_.emplace_back(*lib_, std::move(l));
+      if (world_.goal() >= 0) style_worlds_.back().set_goal(world_.goal());
+    } catch (const Error& e) {
+      fail("style '" + style + "': " + e.what());
+    }
+    style_world_[i] = static_cast<std::int32_t>(style_worlds_.size() - 1);
+  }
+}
+
+void Crowd::set_cells_everywhere(const std::vector<Cell>& cells, const std::vector<std::uint8_t>& occ) {
+  if (style_worlds_.empty()) {
+    world_.set_cells(cells, occ);
+    return;
+  }
+  // Copies first: a style whose tile cannot serve the new cells changes nothing anywhere.
+  std::vector<World> next = style_worlds_;
+  for (size_t i = 0; i < style_world_.size(); ++i) {
+    if (style_world_[i] < 0) continue;
+    Layout l = world_.layout();
+    l.cells = cells;
+    const std::string& style = params_.style_weights[i].style;
+    try {
+      next[static_cast<size_t>(style_world_[i])].set_cells(style_layout(*lib_, l, style).cells, occ);
+    } catch (const Error& e) {
+      fail("style '" + style + "': " + e.what());
+    }
+  }
+  world_.set_cells(cells, occ);
+  style_worlds_ = std::move(next);
 }
 
 void Crowd::check_library() const {
@@ -144,41 +199,51 @@ void Crowd::spawn() {
   seg_end_.assign(static_cast<size_t>(N), 0);
   window_.assign(static_cast<size_t>(N), {});
   const bool goal = world_.goal() >= 0 && params_.behaviour == Behaviour::Goal;
-  std::vector<std::int32_t> anywhere;  // safe states (that reach the goal)
-  for (int c = 0; c < world_.cell_count(); ++c) {
-    if (world_.effective(c) != CellType::Walkable) continue;
-    for (int e = 0; e < static_cast<int>(world_.patch(c).entries.size()); ++e) {
-      const int s = world_.state(c, e);
-      if (world_.live(c, e) && world_.safe(s) && (!goal || world_.dist_goal(s) != World::kFar)) anywhere.push_back(s);
-    }
-  }
-  require(!anywhere.empty(), "no entry to spawn at: no walkable route keeps walking (or reaches the goal)");
+  // Per world (style): its safe states (that reach the goal); states differ between worlds.
+  std::vector<std::vector<std::int32_t>> anywhere(style_worlds_.size() + 1);
+  anywhere[0] = spawn_pool(world_, goal);
+  for (size_t w = 0; w < style_worlds_.size(); ++w) anywhere[w + 1] = spawn_pool(style_worlds_[w], goal);
   SpawnGrid starts(world_, params_.encounter_radius);
   for (int k = 0; k < N; ++k) {
     Character& ch = chars_[static_cast<size_t>(k)];
     ch.rng = SplitMix64::stream(params_.seed, static_cast<std::uint64_t>(k));
     ch.asked.assign(static_cast<size_t>(world_.prop_count()), 0);
-    const int state = spawn_state(ch, k, anywhere, goal, starts);
+    const int state = spawn_state(ch, k, anywhere[static_cast<size_t>(style_world_[chars_style_[static_cast<size_t>(k)]] + 1)],
+                                  goal, starts);
     commit(k, choose(k, state, 0));
   }
   for (int k = 0; k < N; ++k) window_[static_cast<size_t>(k)].push_back(chars_[static_cast<size_t>(k)].seg);
 }
 
+std::vector<std::int32_t> Crowd::spawn_pool(const World& w, bool goal) const {
+  std::vector<std::int32_t> anywhere;
+  for (int c = 0; c < w.cell_count(); ++c) {
+    if (w.effective(c) != CellType::Walkable) continue;
+    for (int e = 0; e < static_cast<int>(w.patch(c).entries.size()); ++e) {
+      const int s = w.state(c, e);
+      if (w.live(c, e) && w.safe(s) && (!goal || w.dist_goal(s) != World::kFar)) anywhere.push_back(s);
+    }
+  }
+  require(!anywhere.empty(), "no entry to spawn at: no walkable route keeps walking (or reaches the goal)");
+  return anywhere;
+}
+
 int Crowd::spawn_state(Character& ch, int k, const std::vector<std::int32_t>& anywhere, bool goal, SpawnGrid& starts) {
+  const World& w = world_of(k);
   std::vector<std::int32_t> local;
   const std::vector<std::int32_t>* pool = &anywhere;
   if (!params_.spawn_cells.empty()) {
     const int c = params_.spawn_cells[static_cast<size_t>(k) % params_.spawn_cells.size()];
     std::vector<std::int32_t> any_live;
-    for (int e = 0; e < static_cast<int>(world_.patch(c).entries.size()); ++e) {
-      if (!world_.live(c, e)) continue;
-      const int s = world_.state(c, e);
+    for (int e = 0; e < static_cast<int>(w.patch(c).entries.size()); ++e) {
+      if (!w.live(c, e)) continue;
+      const int s = w.state(c, e);
       any_live.push_back(s);
-      if (world_.safe(s) && (!goal || world_.dist_goal(s) != World::kFar)) local.push_back(s);
+      if (w.safe(s) && (!goal || w.dist_goal(s) != World::kFar)) local.push_back(s);
     }
-    require(!any_live.empty(), "spawn cell " + cell_name(world_.layout(), c) + " has no usable entry");
+    require(!any_live.empty(), "spawn cell " + cell_name(w.layout(), c) + " has no usable entry");
     if (goal && local.empty())
-      fail("spawn cell " + cell_name(world_.layout(), c) + ": the goal cannot be reached from it on walkable cells");
+      fail("spawn cell " + cell_name(w.layout(), c) + ": the goal cannot be reached from it on walkable cells");
     if (local.empty()) local = any_live;  // e.g. a forbidden spawn cell: the character walks off it
     pool = &local;
   }
@@ -188,10 +253,10 @@ int Crowd::spawn_state(Character& ch, int k, const std::vector<std::int32_t>& an
   double sx = 0, sy = 0;
   for (int attempt = 0; attempt < 32; ++attempt) {
     state = (*pool)[ch.rng.below(static_cast<std::uint32_t>(pool->size()))];
-    const int c = world_.state_cell(state);
-    const Portal& en = world_.patch(c).entries[static_cast<size_t>(state - world_.state(c, 0))];
-    sx = world_.cell_x(c) + en.x;
-    sy = world_.cell_y(c) + en.y;
+    const int c = w.state_cell(state);
+    const Portal& en = w.patch(c).entries[static_cast<size_t>(state - w.state(c, 0))];
+    sx = w.cell_x(c) + en.x;
+    sy = w.cell_y(c) + en.y;
     if (starts.clear(sx, sy, r2)) break;
   }
   starts.add(sx, sy);
@@ -199,13 +264,14 @@ int Crowd::spawn_state(Character& ch, int k, const std::vector<std::int32_t>& an
 }
 
 void Crowd::commit(int k, Segment s) {
+  const World& w = world_of(k);
   Character& ch = chars_[static_cast<size_t>(k)];
   const Move& old = ch.seg.move;
   if (old.cell >= 0) {
     if (ch.entering >= 0) --entering_[static_cast<size_t>(ch.entering)];
     if (old.kind == SegKind::BridgeOut) {
       // Out of the prop: it has room again; a row crossed end to end counts.
-      const PropSlot& sl = world_.slot(old.slot);
+      const PropSlot& sl = w.slot(old.slot);
       --slot_inside_[static_cast<size_t>(old.slot)];
       --inside_[static_cast<size_t>(sl.instance)];
       const int parts = static_cast<int>(sl.links.parts.size());
@@ -215,32 +281,32 @@ void Crowd::commit(int k, Segment s) {
       ch.entered_part = -1;
     }
   }
-  avoidance_.place(world_, k, s);
+  avoidance_.place(w, k, s);
   ch.seg = s;
-  seg_end_[static_cast<size_t>(k)] = s.start + world_.move_frames(s.move);
+  seg_end_[static_cast<size_t>(k)] = s.start + w.move_frames(s.move);
   ++stats_.segments[static_cast<int>(s.move.kind)];
   ch.entering = -1;
   if (s.move.kind == SegKind::Tile || s.move.kind == SegKind::BridgeOut) {
-    const int to = world_.destination(s.move);
-    if (to >= 0) ch.entering = world_.state_cell(to);
+    const int to = w.destination(s.move);
+    if (to >= 0) ch.entering = w.state_cell(to);
   }
   if (ch.entering >= 0) ++entering_[static_cast<size_t>(ch.entering)];
   if (s.move.kind == SegKind::BridgeIn) {
-    const int inst = world_.slot(s.move.slot).instance;
+    const int inst = w.slot(s.move.slot).instance;
     ++slot_inside_[static_cast<size_t>(s.move.slot)];
     const int now = ++inside_[static_cast<size_t>(inst)];
     PropUseStats& ps = stats_.props[static_cast<size_t>(inst)];
     ++ps.uses;
     ps.max_inside = std::max(ps.max_inside, now);
-    const int cap = world_.layout().props[static_cast<size_t>(inst)].capacity;
+    const int cap = w.layout().props[static_cast<size_t>(inst)].capacity;
     if (cap > 0 && now > cap) ++stats_.capacity_exceeded;
     ch.entered_part = s.move.part;
     set_seeking(ch, -1);
     ch.asked[static_cast<size_t>(inst)] = 1;  // used: not again before it has walked away
   } else if (s.move.kind == SegKind::Patch) {
-    ++stats_.props[static_cast<size_t>(world_.slot(s.move.slot).instance)].patch_connections;
+    ++stats_.props[static_cast<size_t>(w.slot(s.move.slot).instance)].patch_connections;
   }
-  if (world_.goal() >= 0 && s.move.kind == SegKind::Tile && s.move.cell == world_.goal() && !ch.reached_goal) {
+  if (w.goal() >= 0 && s.move.kind == SegKind::Tile && s.move.cell == w.goal() && !ch.reached_goal) {
     ch.reached_goal = true;
     ++stats_.goal_reached;
   }
@@ -286,6 +352,7 @@ struct Crowd::Option {
 };
 
 struct Crowd::Context {
+  const World* w = nullptr;  // the character's world (its style's tiles)
   int state = -1;
   bool prop_state = false, safe = false, goal = false;
   // What kind of place this is decides the preference among its moves.
@@ -296,22 +363,24 @@ struct Crowd::Context {
 };
 
 Crowd::Context Crowd::context(int k, int s) {
+  const World& w = world_of(k);
   Character& ch = chars_[static_cast<size_t>(k)];
   Context cx;
+  cx.w = &w;
   cx.state = s;
-  cx.prop_state = world_.is_prop_state(s);
+  cx.prop_state = w.is_prop_state(s);
   if (!cx.prop_state) {
-    const int c = world_.state_cell(s);
-    if (!(world_.present(c) && world_.has_table(c)))
-      fail("character " + std::to_string(k) + " reached cell " + cell_name(world_.layout(), c) + ", which has no tile");
+    const int c = w.state_cell(s);
+    if (!(w.present(c) && w.has_table(c)))
+      fail("character " + std::to_string(k) + " reached cell " + cell_name(w.layout(), c) + ", which has no tile");
   }
-  cx.safe = world_.safe(s);
-  cx.goal = params_.behaviour == Behaviour::Goal && world_.goal() >= 0 && cx.safe && world_.dist_goal(s) != World::kFar;
-  if (cx.prop_state && !world_.prop_state_is_exit(s)) {
-    const PropSlot& sl = world_.slot(world_.prop_state_slot(s));
-    const Patch& pp = lib_->patches[static_cast<size_t>(sl.links.parts[static_cast<size_t>(world_.prop_state_part(s))].patch)];
+  cx.safe = w.safe(s);
+  cx.goal = params_.behaviour == Behaviour::Goal && w.goal() >= 0 && cx.safe && w.dist_goal(s) != World::kFar;
+  if (cx.prop_state && !w.prop_state_is_exit(s)) {
+    const PropSlot& sl = w.slot(w.prop_state_slot(s));
+    const Patch& pp = lib_->patches[static_cast<size_t>(sl.links.parts[static_cast<size_t>(w.prop_state_part(s))].patch)];
     cx.here = pp.kind;
-    cx.entry_face = pp.entries[static_cast<size_t>(world_.prop_state_portal(s))].face;
+    cx.entry_face = pp.entries[static_cast<size_t>(w.prop_state_portal(s))].face;
     if (cx.here == PatchKind::Prop && params_.stay_seconds > 0)
       cx.stay_target = params_.stay_seconds * fps() * (0.5 + ch.rng.uniform());
   }
@@ -348,30 +417,31 @@ int Crowd::decide_seeking(Character& ch, int s) {
 
 void Crowd::gather_options(Character& ch, const Context& cx, std::vector<Option>& options, std::vector<Option>& bridges,
                            bool ignore_props) {
+  const World& w = *cx.w;
   const bool safe = cx.safe, goal = cx.goal;
   const int seek = cx.seek;
-  world_.for_each_move(cx.state, [&](const Move& m, int to) {
+  w.for_each_move(cx.state, [&](const Move& m, int to) {
     if (to < 0) return;
     if (m.kind == SegKind::BridgeIn) {
       // Offered only into a safe prop entry, from safe ground, when there is room.
-      if (!safe || !world_.safe(to)) return;
+      if (!safe || !w.safe(to)) return;
       if (!has_room(m.slot)) {
-        ++stats_.props[static_cast<size_t>(world_.slot(m.slot).instance)].full;
+        ++stats_.props[static_cast<size_t>(w.slot(m.slot).instance)].full;
         return;
       }
-      bridges.push_back({goal ? world_.dist_goal(to) : 0, ch.rng.next(), m});
+      bridges.push_back({goal ? w.dist_goal(to) : 0, ch.rng.next(), m});
       return;
     }
     std::int64_t cost;
     if (safe) {
-      if (!world_.safe(to)) return;
-      cost = goal ? world_.dist_goal(to) : seek >= 0 ? world_.prop_distance(seek, to) : 0;
+      if (!w.safe(to)) return;
+      cost = goal ? w.dist_goal(to) : seek >= 0 ? w.prop_distance(seek, to) : 0;
     } else {
-      cost = world_.dist_safe(to);
+      cost = w.dist_safe(to);
     }
     if (safe && m.kind == SegKind::Patch) {
       if (cx.stay_target >= 0) {
-        cost = std::llround(std::abs(world_.move_frames(m) - cx.stay_target));
+        cost = std::llround(std::abs(w.move_frames(m) - cx.stay_target));
       } else if (cx.here == PatchKind::ExtensibleEnd || cx.here == PatchKind::ExtensibleMiddle) {
         // Rows are crossed: prefer leaving through the face opposite the entry.
         const Patch& pp = lib_->patches[static_cast<size_t>(m.patch)];
@@ -409,11 +479,12 @@ bool Crowd::seek_bridge(int k, const Context& cx, std::vector<Option>& bridges, 
 }
 
 void Crowd::dead_end(int k, const Context& cx) {
+  const World& w = *cx.w;
   ++stats_.dead_ends;
   const int s = cx.state;
   fail("dead end: character " + std::to_string(k) + " at state " + std::to_string(s) +
-       (cx.prop_state ? " (in prop '" + world_.slot(world_.prop_state_slot(s)).inst.name + "')"
-                      : " (cell " + cell_name(world_.layout(), world_.state_cell(s)) + ")") +
+       (cx.prop_state ? " (in prop '" + w.slot(w.prop_state_slot(s)).inst.name + "')"
+                      : " (cell " + cell_name(w.layout(), w.state_cell(s)) + ")") +
        " has no move (library, links or layout tables are inconsistent)");
 }
 
@@ -495,7 +566,7 @@ void Crowd::refresh_pending_empty() {
         entering_[static_cast<size_t>(c)] == 0)
       vacated = true;
   if (vacated) {
-    world_.set_cells(world_.layout().cells, occupied());
+    set_cells_everywhere(world_.layout().cells, occupied());
     avoidance_.refresh_spans(world_);
   }
 }
@@ -563,13 +634,28 @@ void Crowd::repaint(int i, int j, CellType type, int patch) {
   if (patch >= 0) cell.patch = patch;
   if (cell.patch < 0) cell.patch = default_patch_;
   cell.type = type;
-  world_.set_cells(cells, occ);
+  set_cells_everywhere(cells, occ);
   avoidance_.refresh_spans(world_);
   ++stats_.repaints;
 }
 
 void Crowd::set_goal(int cell) {
-  world_.set_goal(cell);
+  // Every style's world or none: a world that refuses the goal puts the earlier ones back.
+  const int old = world_.goal();
+  for (size_t i = 0; i < style_worlds_.size(); ++i) {
+    try {
+      style_worlds_[i].set_goal(cell);
+    } catch (const Error&) {
+      for (size_t j = 0; j < i; ++j) style_worlds_[j].set_goal(old);
+      throw;
+    }
+  }
+  try {
+    world_.set_goal(cell);
+  } catch (const Error&) {
+    for (World& w : style_worlds_) w.set_goal(old);
+    throw;
+  }
   avoidance_.refresh_spans(world_);
 }
 
@@ -591,14 +677,15 @@ void Crowd::plan_frame(std::int64_t t) {
   for (int k = 0; k < characters(); ++k) {
     if (t < seg_end_[static_cast<size_t>(k)]) continue;
     Character& ch = chars_[static_cast<size_t>(k)];
-    const int s2 = world_.destination(ch.seg.move);
+    const World& w = world_of(k);
+    const int s2 = w.destination(ch.seg.move);
     if (s2 < 0)
       fail("character " + std::to_string(k) + ": its " + seg_kind_name(ch.seg.move.kind) + " segment leads nowhere");
     const Segment next = choose(k, s2, t);
-    if (!world_.is_prop_state(s2) && world_.effective(world_.state_cell(s2)) == CellType::Walkable &&
+    if (!w.is_prop_state(s2) && w.effective(w.state_cell(s2)) == CellType::Walkable &&
         next.move.kind == SegKind::Tile) {
-      const int c3 = world_.next_cell(next.move.cell, next.move.conn);
-      if (c3 >= 0 && world_.effective(c3) == CellType::Forbidden) ++stats_.forbidden_entries;
+      const int c3 = w.next_cell(next.move.cell, next.move.conn);
+      if (c3 >= 0 && w.effective(c3) == CellType::Forbidden) ++stats_.forbidden_entries;
     }
     commit(k, next);
     window_[static_cast<size_t>(k)].push_back(next);

@@ -44,6 +44,14 @@ class Crowd {
   double fps() const { return lib_->motion.fps; }
   std::int64_t frame() const { return t_; }
   const World& world() const { return world_; }
+  // The world character k plans in: its style's tiles on the shared layout
+  // (world() when no style weights are given).
+  const World& world_of(int k) const {
+    const std::int32_t w = style_world_[chars_style_[static_cast<size_t>(k)]];
+    return w < 0 ? world_ : style_worlds_[static_cast<size_t>(w)];
+  }
+  // Index into params().style_weights of character k's style (0 without weights).
+  int character_style(int k) const { return chars_style_[static_cast<size_t>(k)]; }
   const CrowdParams& params() const { return params_; }
   const CrowdStats& stats() const { return stats_; }
   const MotionStats& source_stats() const { return source_; }
@@ -79,6 +87,11 @@ class Crowd {
 
   // Cell each character's current segment is in, and its ground position now.
   int character_cell(int k) const { return chars_[static_cast<size_t>(k)].seg.move.cell; }
+  // Library patch of that segment (a tile, a prop patch; -1 for a bridge).
+  int character_patch(int k) const {
+    const Move& m = chars_[static_cast<size_t>(k)].seg.move;
+    return m.kind == SegKind::Tile || m.kind == SegKind::Patch ? m.patch : -1;
+  }
   SegKind character_segment_kind(int k) const { return chars_[static_cast<size_t>(k)].seg.move.kind; }
   // Library motion frame character k played at the last output frame (-2 before any),
   // so a bake can store the library's motion once and each character as frame ranges of it.
@@ -105,6 +118,10 @@ class Crowd {
 
   void check_params() const;
   void check_library() const;
+  void make_style_worlds();
+  // Every world gets the same cells (each with its style's tiles), all or nothing.
+  void set_cells_everywhere(const std::vector<Cell>& cells, const std::vector<std::uint8_t>& occupied);
+  std::vector<std::int32_t> spawn_pool(const World& w, bool goal) const;
   void spawn();
   int spawn_state(Character& ch, int k, const std::vector<std::int32_t>& anywhere, bool goal,
                   SpawnGrid& starts);
@@ -123,7 +140,7 @@ class Crowd {
                    std::int64_t t);
   [[noreturn]] void dead_end(int k, const Context& cx);
   bool conflicts(int k, const Move& m, std::int64_t t, double* min_d) const {
-    return avoidance_.conflicts(world_, k, m, t, min_d);
+    return avoidance_.conflicts(world_of(k), k, m, t, min_d);
   }
   bool has_room(int slot) const;
   bool has_room_instance(int instance) const;
@@ -146,6 +163,14 @@ class Crowd {
   const Library* lib_;
   CrowdParams params_;
   World world_;
+  // Styles: per style weight the world its characters plan in (-1 world_,
+  // else an index into style_worlds_: the layout with that style's tiles),
+  // and per character its style. A tile move names its cell and patch, so
+  // its span is the same in every world: avoidance, encounters and synthesis
+  // read spans from world_ (props, whose slots differ, play one style only).
+  std::vector<World> style_worlds_;
+  std::vector<std::int32_t> style_world_{-1};
+  std::vector<std::uint8_t> chars_style_;
   int J_ = 0;
   std::int64_t t_ = 0;
   std::vector<Character> chars_;

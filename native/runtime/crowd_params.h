@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "runtime/crowd_styles.h"
 #include "runtime/foot_lock.h"
 #include "runtime/measure.h"
 
@@ -36,6 +37,11 @@ struct CrowdParams {
   // not ask again before it has left that radius. 0 = only where a bridge
   // starts. [connections, 0 .. World::kPropReach]
   int prop_attraction = 4;
+  // Walking styles (crowd_styles.h): each character keeps one of these
+  // styles, drawn by weight from the seed, and plays that style's tile in
+  // every cell whose type has one. Empty = every character plays the
+  // layout's own tiles (as before styles).
+  std::vector<StyleWeight> style_weights;
   MeasureParams measure_params;
   FootLockParams foot_lock;        // planted feet held in place (on by default; foot_lock.h)
 };

@@ -93,7 +93,7 @@ PruneResult prune_once(const PruneInput& prune, const std::vector<FoundConnectio
 bool any_alive(const PruneResult& r) { return std::find(r.pair_alive.begin(), r.pair_alive.end(), 1) != r.pair_alive.end(); }
 
 // Rule (a) by p.family (tile_params.h); `family` gets the rule used ("omni",
-// "lanes", "straight lanes"; "none" without rule (a)).
+// "turns", "lanes", "straight lanes"; "none" without rule (a)).
 PruneResult prune_tile(const PortalSet& portals, const std::vector<FoundConnection>& found, const TileParams& p,
                        int& removed_by_thinning, std::string& family) {
   PruneInput prune;
@@ -109,9 +109,17 @@ PruneResult prune_tile(const PortalSet& portals, const std::vector<FoundConnecti
   if (p.require_omni && p.family == "lanes") {
     use_lane_rule(prune);
     family = "lanes";
+  } else if (p.require_omni && p.family == "turns") {
+    use_turn_rule(prune);
+    family = "turns";
   }
   PruneResult pruned = prune_once(prune, found, portals, p, removed_by_thinning);
   if (!p.require_omni || p.family != "auto" || any_alive(pruned)) return pruned;
+  // Turns but no U-turn within a tile: every kind but dead ends.
+  use_turn_rule(prune);
+  family = "turns";
+  pruned = prune_once(prune, found, portals, p, removed_by_thinning);
+  if (any_alive(pruned)) return pruned;
   // Straight-only data: no entry leaves by all four sides. Lanes with dead
   // ends (straight on and back), else straight lanes alone.
   for (const bool back : {true, false}) {
@@ -314,7 +322,8 @@ void validate_tile_params(const TileParams& p) {
   check_range(p.max_starts >= 0, "max_starts", ">= 0");
   check_range(p.max_connections_per_side >= 0, "max_connections_per_side", ">= 0");
   check_range(p.threads >= 0, "threads", ">= 0");
-  check_range(p.family == "auto" || p.family == "omni" || p.family == "lanes", "family", "auto, omni or lanes");
+  check_range(p.family == "auto" || p.family == "omni" || p.family == "turns" || p.family == "lanes", "family",
+              "auto, omni, turns or lanes");
 }
 
 Library build_tile(const Database& input, const TileBuildOptions& options, Progress* progress) {

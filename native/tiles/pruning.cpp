@@ -37,6 +37,14 @@ void use_lane_rule(PruneInput& in, bool need_back) {
   }
 }
 
+void use_turn_rule(PruneInput& in) {
+  for (int s = 0; s < 4; ++s) {
+    in.need[static_cast<size_t>(s)] = static_cast<std::uint8_t>(0xF & ~(1 << s));
+    in.allowed[static_cast<size_t>(s)] = in.need[static_cast<size_t>(s)];
+    in.scc_group[static_cast<size_t>(s)] = 0;
+  }
+}
+
 namespace {
 
 // Entry i is the partner of exit i, so it lies on the opposite side.

@@ -43,6 +43,12 @@ struct PruneInput {
 // (one-way networks: no U-turn joins the two directions of a lane).
 void use_lane_rule(PruneInput& in, bool need_back = true);
 
+// The turn rule, for data that turns but never reverses within a tile (e.g.
+// Bandai's feminine and masculine walks): entries need straight on, left and
+// right; U-turn connections are dropped, so a tile of this family has none
+// (tile_check.cpp tells it by that). Every kind but dead ends is complete.
+void use_turn_rule(PruneInput& in);
+
 struct PruneResult {
   std::vector<char> pair_alive;        // per entry/exit pair
   std::vector<char> connection_alive;  // per connection

@@ -63,7 +63,9 @@ void check_samples(const Patch& t, double tol, TileCheck& r) {
   }
   for (size_t e = 0; e < sides.size(); ++e) {
     const int side = static_cast<int>(t.entries[e].side) % 4;
-    const unsigned need = r.lanes ? (r.lane_back ? 1u << side : 0u) | (1u << ((side + 2) % 4)) : 0xFu;
+    // Lanes: straight on (and back); a turn tile (no U-turn at all): all but back; else omni.
+    const unsigned need = r.lanes ? (r.lane_back ? 1u << side : 0u) | (1u << ((side + 2) % 4))
+                          : r.turns ? 0xFu & ~(1u << side) : 0xFu;
     if ((sides[e] & need) != need) ++r.entries_missing_a_side;
   }
 }
@@ -160,6 +162,7 @@ TileCheck check_tile(const Patch& t, double tol) {
   r.exits = static_cast<int>(t.exits.size());
   r.connections = static_cast<int>(t.connections.size());
   r.lanes = is_lane_tile(t);
+  r.turns = !r.lanes && !t.connections.empty() && !has_back(t);
   if (r.lanes) {
     r.lane_back = has_back(t);
     r.expected_components = lane_networks(t, r.lane_back);

@@ -13,6 +13,7 @@ struct TileCheck {
   int entries = 0, exits = 0, connections = 0;
   bool lanes = false;                 // a lane tile: every connection goes straight on or back
   bool lane_back = false;             // ... and some turn back (then every entry must)
+  bool turns = false;                 // a turn tile: no connection turns back (entries need the other three sides)
   int entries_missing_a_side = 0;     // omni rule (lanes: straight on and back) broken (must be 0)
   int exits_without_partner = 0;      // must be 0
   int partner_mismatches = 0;         // partner not on the opposite side at the same point (must be 0)

@@ -70,8 +70,10 @@ struct TileParams {
   bool require_omni = true;        // rule (a) of pruning: every entry needs its ways out (see `family`)
   // Which ways out rule (a) asks of an entry: "omni" (all four sides),
   // "lanes" (straight on and back: straight lanes along both axes, through
-  // the rotated copies, with dead ends), or "auto": omni, and lanes when the
-  // omni rule leaves nothing (straight-only data, e.g. runs); when even the
+  // the rotated copies, with dead ends), "turns" (straight on, left and
+  // right, no U-turn: every kind but dead ends), or "auto": omni, then turns
+  // when the omni rule leaves nothing (data that never reverses within a
+  // tile), then lanes (straight-only data, e.g. runs); when even the
   // lane rule leaves nothing, straight on only (straight lanes, which no
   // finite layout can use alone: build-tile then fails in words).
   std::string family = "auto";

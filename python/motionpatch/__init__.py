@@ -57,6 +57,7 @@ from .tiles import (  # noqa: F401  (square motion tiles: tiles)
 from .tile_plot import plot_tile  # noqa: F401
 from .crowd import Crowd, CrowdResult, crowd_database  # noqa: F401  (crowd runtime: crowd)
 from .crowd_layout import Layout, LayoutProp  # noqa: F401
+from .styles import library_styles, parse_style_weights  # noqa: F401  (walking styles: runtime Styles)
 from . import props  # noqa: F401  (prop patches: props; motionpatch.props.build_patch, suggest_box)
 
 __all__ = [
@@ -65,6 +66,8 @@ __all__ = [
     "crowd_database",
     "Layout",
     "LayoutProp",
+    "library_styles",
+    "parse_style_weights",
     "build_report",
     "build_tile",
     "check_library",

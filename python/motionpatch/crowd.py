@@ -22,6 +22,7 @@ import numpy as np
 from . import _core, pose_math
 from ._core import MotionPatchError
 from .crowd_layout import Layout
+from .styles import parse_style_weights
 
 BEHAVIOURS = ("wander", "goal")
 # Bounds checked before the core allocates anything (docs/runtime.md "Limits").
@@ -177,6 +178,10 @@ class Crowd:
       pose_threshold, docs/props.md) and played like tiles; see prop_stats().
       connect_cache: a `_core.props.ConnectCache` to keep the floor tile
       indexes in between crowds and calls (default: the crowd's own).
+    style_weights: {style: weight} or "feminine=1,masculine=2": each
+      character keeps one walking style, drawn by weight from the seed, and
+      plays that style's tile in every cell of its type (motionpatch.styles,
+      docs/runtime.md "Styles"); None = everybody plays the layout's tiles.
     """
 
     def __init__(self, library, layout: Layout, characters: int = 10, seed: int = 0, avoidance_radius: float = 0.4,
@@ -185,7 +190,8 @@ class Crowd:
                  measure: bool = True, threads: int = 1, goal_detour: int = 1, avoid_stride: int = 2,
                  encounter_radius: Optional[float] = None, contact_height: float = 0.03, contact_speed: float = 1.0,
                  stay_seconds: float = 3.0, prop_attraction: int = 4, connect: Optional[dict] = None,
-                 connect_cache=None, foot_lock: bool = True, foot_lock_release: float = 0.15):
+                 connect_cache=None, foot_lock: bool = True, foot_lock_release: float = 0.15,
+                 style_weights=None):
         if not isinstance(layout, Layout):
             raise MotionPatchError("layout must be a motionpatch.Layout")
         if behaviour not in BEHAVIOURS:
@@ -204,6 +210,7 @@ class Crowd:
         if encounter_radius is not None:
             encounter_radius = finite_number(encounter_radius, "encounter_radius")
         foot_lock_release = finite_number(foot_lock_release, "foot_lock_release")
+        styles = parse_style_weights(style_weights)
         self.library = library
         self.layout = layout
         patches = layout.resolve_tiles(library)
@@ -236,7 +243,8 @@ class Crowd:
             blend_halflife=float(blend_halflife), measure=bool(measure), threads=int(threads),
             contact_height=float(contact_height), contact_speed=float(contact_speed),
             stay_seconds=float(stay_seconds), prop_attraction=int(prop_attraction), foot_lock=bool(foot_lock),
-            foot_lock_release=float(foot_lock_release))
+            foot_lock_release=float(foot_lock_release), style_weights=styles)
+        self.style_names = list(self._core.style_names)  # [] without style weights
         motion = library.motion
         self.fps = float(motion.fps)
         self.joint_names = list(motion.joint_names)
@@ -303,12 +311,19 @@ class Crowd:
         """Cumulative statistics since construction (see docs/runtime.md)."""
         s = self._core.stats()
         s["bytes_per_character"] = int(self._core.bytes_per_character)
+        if self.style_names:
+            counts = np.bincount(self.character_styles(), minlength=len(self.style_names))
+            s["styles"] = {name: int(n) for name, n in zip(self.style_names, counts)}
         return s
 
     def character_cells(self) -> np.ndarray:
         """(characters, 2) cell (i, j) each character's current segment is in."""
         c = self._core.character_cells()
         return np.stack([c % self.layout.width, c // self.layout.width], axis=1)
+
+    def character_styles(self) -> np.ndarray:
+        """(characters,) int32: each character's style, an index into style_names (0 without style weights)."""
+        return self._core.character_styles()
 
     def cell_state(self) -> np.ndarray:
         """(height, width, 3) int32: requested type, effective type, open-side mask (bit 0 S, 1 E, 2 N, 3 W)."""

@@ -74,6 +74,10 @@ def family_words(library, patch: int = 0) -> Optional[str]:
         return None
     why = (f"no entry can leave by all four sides ({turns.get('all_four', 0)} of {turns.get('entries', 0)}; "
            f"{turns.get('left', 0)} turn left, {turns.get('right', 0)} right), so no omni tile; ") if turns else ""
+    if family == "turns":
+        return (why + "built with the turn rule: every entry goes straight on and turns left and right, none "
+                "turns back within the tile, so every kind but dead ends is complete (layouts whose cells all "
+                "have two or more open sides)")
     if family == "lanes":
         return (why + "built as straight lanes along both axes (east-west and north-south, from the rotated "
                 "copies): every entry goes straight on and can turn back, so straight cells and dead ends are "

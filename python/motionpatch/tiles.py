@@ -203,7 +203,8 @@ def check_library(library: _core.Library, random_walk: int = 0, seed: int = 1, p
 
 
 def _rule_words(family: str) -> str:
-    return {"lanes": "lane rule (straight on and back)", "straight lanes": "straight-on rule"}.get(family, "omni rule")
+    return {"lanes": "lane rule (straight on and back)", "straight lanes": "straight-on rule",
+            "turns": "turn rule (straight on, left and right)"}.get(family, "omni rule")
 
 
 def format_table(library: _core.Library, patch: int = 0) -> str:

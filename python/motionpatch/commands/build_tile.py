@@ -30,6 +30,9 @@ def register(sub) -> None:
     p.add_argument("--fps", type=number(0, 10000, above=True), default=None,
                    help="library frame rate; takes are resampled (default 30; an existing --out library's rate)")
     p.add_argument("--name", default="walk", help="tile name and motion type (default walk)")
+    p.add_argument("--style", help="a walking style of motion type --name: the tile is named NAME-STYLE (e.g. --name "
+                                   "walk --style feminine: 'walk-feminine'); crowds give each character one style "
+                                   "(simulate --style-weights)")
     p.add_argument("--threshold", type=number(0, above=True), default=None, help="frame similarity threshold [weighted rad]")
     p.add_argument("--max-jumps", type=integer(0, 1000), default=None, help="jumps allowed inside one connection")
     p.add_argument("--grid-offsets", type=integer(1, 8), default=None, help="grid placements per take (1..8)")
@@ -126,7 +129,8 @@ def _build(files, args, params):
 
     from ..tiles import build_tile, build_tile_into
 
-    common = dict(scale=args.scale, to=args.to, mapping=args.map, name=args.name, motion_type=args.name,
+    name = args.name if not args.style else f"{args.name}-{_style_name(args.style)}"
+    common = dict(scale=args.scale, to=args.to, mapping=args.map, name=name, motion_type=args.name,
                   progress=_Bar(args.quiet or args.json), allow_unusable=True, **params)
     if os.path.exists(args.out) and not args.new:
         if args.fps is not None:
@@ -140,6 +144,14 @@ def _build(files, args, params):
     tile = build_tile(files, size=1.6 if args.size is None else args.size, fps=30.0 if args.fps is None else args.fps,
                       **common)
     return tile, tile
+
+
+def _style_name(style: str) -> str:
+    style = style.strip()
+    if not style or "," in style or "=" in style:
+        raise _core.MotionPatchError(f"--style {style!r}: a style is a non-empty name without ',' or '=' "
+                                     f"(it is a key of simulate --style-weights)")
+    return style
 
 
 def _judge(lib, args):

@@ -35,6 +35,9 @@ def register(sub) -> None:
     p.add_argument("--foot-lock-release", type=number(0, 10), default=0.15,
                    help="seconds a released foot takes to rejoin the blended motion (default 0.15)")
     p.add_argument("--threads", type=integer(1, MAX_THREADS), default=1)
+    p.add_argument("--style-weights", metavar="STYLE=W,...",
+                   help="walking styles of the crowd by weight, e.g. feminine=1,masculine=2 (styles: the library's "
+                        "tiles TYPE-STYLE of one motion type; default: everybody plays the layout's tiles)")
     p.add_argument("--origin", type=number(), nargs=2, default=None, metavar=("X0", "Y0"),
                    help="origin of an image layout [m] (JSON layouts carry their own)")
     p.set_defaults(run=run)
@@ -70,6 +73,8 @@ def summary_rows(stats: dict) -> list:
         ("planned entries into forbidden cells", stats["forbidden_entries"]),
         ("junctions / jumps", f"{stats['junctions']} / {stats['jumps']}"),
     ]
+    if stats.get("styles"):
+        rows.append(("characters per style", ", ".join(f"{k} {v}" for k, v in stats["styles"].items())))
     for p in stats.get("props", []):
         row = f", crossed {p['crossings_forward']}/{p['crossings_backward']}" if p["crossings_forward"] or p["crossings_backward"] else ""
         rows.append((f"prop '{p['name']}' uses (max inside / capacity)",
@@ -118,7 +123,8 @@ def run(args) -> int:
                   avoidance_radius=args.avoidance_radius, behaviour=args.behaviour,
                   goal=tuple(args.goal) if args.goal else None, blend_halflife=args.blend_halflife,
                   threads=args.threads, stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect),
-                  foot_lock=args.foot_lock, foot_lock_release=args.foot_lock_release)
+                  foot_lock=args.foot_lock, foot_lock_release=args.foot_lock_release,
+                  style_weights=args.style_weights)
     # Props no one can reach: said before the run (stderr, and in --json).
     unjoined = unreachable(crowd.prop_stats())
     warnings = [unreachable_message(u) for u in unjoined]

@@ -1,0 +1,156 @@
+"""Walking styles as variation (issue 15; docs/runtime.md "Styles"): tiles
+that share a motion type are its styles, each character keeps one style
+drawn by weight from the seed and plays only its style's tile; one style
+(or none given) is the crowd of before, bit for bit; bad weights are refused
+naming the key. On the synthetic crowd library (a second style is a copy of
+its tile under another name, so the two can be told apart by patch index
+only)."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import motionpatch as mp
+from motionpatch import _core
+from motionpatch.cli import main
+from crowd_fixtures import synthetic_library
+
+
+def styled_library():
+    """The synthetic tile as 'walk' (style 'default') and its copy 'walk-brisk' (style 'brisk')."""
+    lib = synthetic_library()
+    base = lib.patch(0)
+    base.name = "walk"
+    lib.set_patch(0, base)
+    brisk = lib.patch(0)
+    brisk.name = "walk-brisk"
+    lib.add_patch(brisk)
+    return lib
+
+
+@pytest.fixture(scope="module")
+def lib():
+    return styled_library()
+
+
+def crowd(lib, n=40, seed=3, **kw):
+    return mp.Crowd(lib, mp.Layout.grid(6, 5, "walkable"), characters=n, seed=seed, **kw)
+
+
+def test_style_rule_names_the_styles(lib):
+    assert mp.library_styles(lib) == ["default", "brisk"]
+    p = lib.patch(0)
+    for name, motion_type, style in (("walk", "walk", "default"), ("walk-feminine", "walk", "feminine"),
+                                     ("walkway", "walk", "walkway"), ("run-fast", "run", "fast")):
+        p.name, p.motion_type = name, motion_type
+        assert _core.tile_style(p) == style
+
+
+def test_weights_are_respected_within_a_binomial_bound(lib):
+    n = 3000
+    c = crowd(lib, n, seed=11, style_weights={"default": 1, "brisk": 3}, measure=False)
+    styles = c.character_styles()
+    assert c.style_names == ["default", "brisk"]
+    p = 3 / 4
+    brisk = int(np.sum(styles == 1))
+    assert abs(brisk - n * p) <= 5 * math.sqrt(n * p * (1 - p)), brisk
+    assert c.stats["styles"] == {"default": n - brisk, "brisk": brisk}
+    # a zero weight: nobody
+    c0 = crowd(lib, 500, seed=11, style_weights={"default": 0, "brisk": 2}, measure=False)
+    assert np.all(c0.character_styles() == 1)
+
+
+def test_each_character_plays_only_its_styles_tile(lib):
+    c = crowd(lib, 60, seed=5, style_weights="default=1,brisk=1")
+    want = np.where(c.character_styles() == 0, 0, 1)  # style index -> patch index here
+    assert 10 < int(np.sum(want == 1)) < 50
+    for _ in range(20):
+        c.step(15, poses=False)
+        assert np.array_equal(c._core.character_patches(), want)
+    s = c.stats
+    assert s["dead_ends"] == 0 and s["decisions"] > 60
+
+
+def test_assignment_and_motion_are_deterministic_per_seed(lib):
+    a = crowd(lib, 50, seed=9, style_weights={"default": 1, "brisk": 1})
+    b = crowd(lib, 50, seed=9, style_weights={"default": 1, "brisk": 1})
+    other = crowd(lib, 50, seed=10, style_weights={"default": 1, "brisk": 1})
+    assert np.array_equal(a.character_styles(), b.character_styles())
+    assert not np.array_equal(a.character_styles(), other.character_styles())
+    ra, rb = a.step(60), b.step(60)
+    assert np.array_equal(ra.rotations, rb.rotations) and np.array_equal(ra.root_positions, rb.root_positions)
+
+
+def _without_times(stats):
+    return {k: v for k, v in stats.items() if "second" not in k and k not in ("ms_per_frame", "styles")}
+
+
+@pytest.mark.parametrize("weights", [{"default": 1}, {"default": 2, "brisk": 0}])
+def test_one_style_is_the_crowd_of_before_bit_for_bit(lib, weights):
+    plain = crowd(lib, 30, seed=4)
+    styled = crowd(lib, 30, seed=4, style_weights=weights)
+    rp, rs = plain.step(90), styled.step(90)
+    assert np.array_equal(rp.rotations, rs.rotations)
+    assert np.array_equal(rp.root_positions, rs.root_positions)
+    assert _without_times(rp.stats) == _without_times(rs.stats)
+
+
+@pytest.mark.parametrize("weights, words", [
+    ({"feminine": 1}, "'feminine'"),
+    ({"default": 1, "brisk": -1}, "'brisk'"),
+    ({"default": 0, "brisk": 0}, "every weight is 0"),
+    ({"default": float("nan")}, "'default'"),
+    ("default=1,default=2", "'default' is given twice"),
+    ("brisk=fast", "'brisk'"),
+    ("brisk", "STYLE=WEIGHT"),
+])
+def test_bad_weights_are_refused_naming_the_key(lib, weights, words):
+    with pytest.raises(mp.MotionPatchError) as e:
+        crowd(lib, 5, style_weights=weights)
+    assert words in str(e.value)
+    assert "style" in str(e.value)
+
+
+def test_unknown_style_lists_the_librarys_styles(lib):
+    with pytest.raises(mp.MotionPatchError) as e:
+        crowd(lib, 5, style_weights={"feminine": 1})
+    assert "'default', 'brisk'" in str(e.value)
+
+
+def test_repaint_reaches_every_styles_world(lib):
+    c = crowd(lib, 30, seed=2, style_weights={"default": 1, "brisk": 1})
+    want = np.where(c.character_styles() == 0, 0, 1)
+    c.step(30, poses=False)
+    c.repaint(2, 2, "forbidden")
+    c.repaint(3, 2, "empty")
+    for _ in range(12):
+        c.step(20, poses=False)
+        patches = c._core.character_patches()
+        assert np.array_equal(patches, want)
+    st = c.cell_state()
+    assert st[2, 3, 1] == 0  # the emptied cell was vacated (it was forbidden until then)
+    assert c.stats["dead_ends"] == 0
+    # the base world and every style world refuse a goal nobody can reach alike, and keep the old one
+    with pytest.raises(mp.MotionPatchError):
+        c.set_goal((3, 2))
+    c.step(20, poses=False)
+    assert c.stats["dead_ends"] == 0
+
+
+def test_cli_simulate_style_weights(lib, tmp_path, capsys):
+    path = tmp_path / "styles.mpl"
+    lib.save(str(path))
+    layout = tmp_path / "layout.json"
+    layout.write_text(json.dumps(mp.Layout.grid(6, 5, "walkable").to_json()))
+    assert main(["simulate", "--library", str(path), "--layout", str(layout), "--characters", "400",
+                 "--seconds", "1", "--style-weights", "default=1,brisk=3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    counts = out["stats"]["styles"]
+    assert set(counts) == {"default", "brisk"} and sum(counts.values()) == 400
+    assert abs(counts["brisk"] - 300) <= 5 * math.sqrt(400 * 0.75 * 0.25)
+    assert main(["simulate", "--library", str(path), "--layout", str(layout), "--seconds", "1",
+                 "--style-weights", "brisk=-2"]) == 1
+    assert "'brisk'" in capsys.readouterr().err
