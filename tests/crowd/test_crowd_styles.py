@@ -154,3 +154,50 @@ def test_cli_simulate_style_weights(lib, tmp_path, capsys):
     assert main(["simulate", "--library", str(path), "--layout", str(layout), "--seconds", "1",
                  "--style-weights", "brisk=-2"]) == 1
     assert "'brisk'" in capsys.readouterr().err
+
+
+def test_a_style_tile_that_cannot_serve_the_layout_is_refused_naming_the_style():
+    """A style tile without dead ends (the turn rule's kinds) on a corridor
+    whose end cells are dead ends: the crowd is refused naming the style."""
+    lib = styled_library()
+    brisk = lib.patch(1)
+    brisk.complete_masks = 0xFEE8  # every kind but the four dead ends
+    lib.set_patch(1, brisk)
+    corridor = mp.Layout.grid(4, 1, "walkable")
+    mp.Crowd(lib, corridor, characters=4, style_weights={"default": 1})  # the layout's own tile serves it
+    with pytest.raises(mp.MotionPatchError) as e:
+        mp.Crowd(lib, corridor, characters=4, style_weights={"default": 1, "brisk": 1})
+    assert "style 'brisk'" in str(e.value)
+    mp.Crowd(lib, mp.Layout.grid(4, 3, "walkable"), characters=4, style_weights={"default": 1, "brisk": 1})
+
+
+def stool():
+    """A made-up prop patch: one entry on face 3, one exit on face 1, one straight connection."""
+    def portal(face, x, frame):
+        a = np.zeros(1, mp.PORTAL_DTYPE)
+        for name, v in zip(mp.PORTAL_DTYPE.names, (4, face, x, 0.5, 0.0, frame, -1)):
+            a[name] = v
+        return a
+    samples = np.zeros(24, mp.SAMPLE_DTYPE)
+    samples["frame"] = np.arange(24)
+    samples["x"] = np.linspace(0, 1.0, 24, endpoint=False)
+    samples["y"] = 0.5
+    conns = np.zeros(1, mp.CONNECTION_DTYPE)
+    conns["sample_count"] = 24
+    conns["valid_masks"] = 0xFFFF
+    return mp.Patch(name="stool", kind="prop", motion_type="hop", size=[1.0, 1.0, 1.0], entries=portal(3, 0.0, 0),
+                    exits=portal(1, 1.0, 23), connections=conns, samples=samples)
+
+
+def test_a_layout_with_props_plays_one_style_only():
+    """Prop links are made on one world's tiles: a second style's tiles with
+    props are refused in words; one style with props walks as before."""
+    lib = styled_library()
+    lib.add_patch(stool())
+    layout = mp.Layout.grid(5, 5)
+    layout.add_prop("s", "stool", 4.0, 4.0, use_probability=1.0)
+    with pytest.raises(mp.MotionPatchError, match="style 'brisk' has tiles of its own, and a layout with props"):
+        mp.Crowd(lib, layout, characters=4, style_weights={"default": 1, "brisk": 1})
+    c = mp.Crowd(lib, layout, characters=4, seed=1, measure=False, style_weights={"default": 1})
+    c.simulate(3, poses=False)
+    assert c.stats["dead_ends"] == 0
