@@ -434,23 +434,6 @@ MP_BINDINGS_ORDERED(runtime, 60) {
       })
       .def("stats", &stats_dict)
       .def("reset_stats", &mp::Crowd::reset_stats)
-      .def("character_patches", [](const mp::Crowd& c) {
-        // per character: library patch its current segment plays (-1 on a bridge)
-        py::array_t<std::int32_t> a(c.characters());
-        for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = c.character_patch(k);
-        return a;
-      })
-      .def("character_styles", [](const mp::Crowd& c) {
-        // per character: index into style_names of its style (0 without style weights)
-        py::array_t<std::int32_t> a(c.characters());
-        for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = c.character_style(k);
-        return a;
-      })
-      .def_property_readonly("style_names", [](const mp::Crowd& c) {
-        std::vector<std::string> out;
-        for (const mp::StyleWeight& w : c.params().style_weights) out.push_back(w.style);
-        return out;
-      })
       .def("character_cells", [](const mp::Crowd& c) {
         py::array_t<std::int32_t> a(c.characters());
         for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = c.character_cell(k);
@@ -481,11 +464,33 @@ MP_BINDINGS_ORDERED(runtime, 60) {
                              "Planning and synthesis state per character [bytes] (not the output arrays).");
 }
 
-MP_BINDINGS_ORDERED(runtime_walk, 62) {
+// Walking styles (docs/runtime.md, Styles): the library's, and each character's.
+MP_BINDINGS_ORDERED(runtime_styles, 61) {
   m.def("library_styles", &mp::library_styles, py::arg("library"),
         "Walking styles of the library's floor tiles, in patch order: tiles sharing a motion type are its styles; "
         "'TYPE-STYLE' is style STYLE, a tile named as its type is 'default' (docs/runtime.md, Styles).");
   m.def("tile_style", &mp::tile_style, py::arg("patch"), "Style of a floor tile ('' for other patches).");
+  auto crowd = py::reinterpret_borrow<py::class_<mp::Crowd>>(m.attr("CrowdCore"));
+  crowd.def("character_styles", [](const mp::Crowd& c) {
+    // per character: index into style_names of its style (0 without style weights)
+    py::array_t<std::int32_t> a(c.characters());
+    for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = c.character_style(k);
+    return a;
+  });
+  crowd.def("character_patches", [](const mp::Crowd& c) {
+    // per character: library patch its current segment plays (-1 on a bridge)
+    py::array_t<std::int32_t> a(c.characters());
+    for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = c.character_patch(k);
+    return a;
+  });
+  crowd.def_property_readonly("style_names", [](const mp::Crowd& c) {
+    std::vector<std::string> out;
+    for (const mp::StyleWeight& w : c.params().style_weights) out.push_back(w.style);
+    return out;
+  });
+}
+
+MP_BINDINGS_ORDERED(runtime_walk, 62) {
   m.def("prop_patch_indices", &mp::prop_patch_indices, py::arg("library"),
         "Patch indices a layout prop may name (Prop patches and rows' lower ends: lower end, middle, upper end "
         "consecutive), ascending.");
