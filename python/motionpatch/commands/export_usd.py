@@ -23,6 +23,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=seed(), default=0, help="random seed (0..2^64-1); also picks the variation")
     p.add_argument("--out", required=True, help="USD stage to write (*.usd or *.usdc)")
     p.add_argument("--threads", type=integer(1, MAX_THREADS), default=1)
+    p.add_argument("--style-weights", metavar="STYLE=W,...", help="walking styles by weight, as simulate's")
     p.add_argument("--connect", action="append", metavar="KEY=VALUE",
                    help="prop connect parameter (ConnectParams field, e.g. pose_threshold=0.5); repeatable")
     p.add_argument("--stay-seconds", type=number(0), default=3.0, help="preferred stay in a seat/box [s] (default 3)")
@@ -71,7 +72,8 @@ def run(args) -> int:
     library = mp.load_library(args.library)
     layout = load_layout(args.layout, args.origin, args.props)
     crowd = Crowd(library, layout, characters=args.characters, seed=args.seed, threads=args.threads,
-                  stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect))
+                  stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect),
+                  style_weights=args.style_weights)
     _check_props(crowd, layout, args.out)
     info = export_crowd(crowd, args.seconds, args.out, seed=args.seed, progress=_Bar(args.quiet or args.json),
                         instance_bodies=not args.no_instancing)
