@@ -82,3 +82,28 @@ TEST(omni_rule_removes_entries_missing_a_side) {
   CHECK(r.rounds == 3);
   for (char c : r.connection_alive) CHECK(!c);
 }
+
+TEST(turn_rule_keeps_entries_without_u_turns_and_drops_u_turn_connections) {
+  // Four pairs, one per side; every entry goes straight on and turns both
+  // ways (the three exits off its own side); entry 0 also has a U-turn.
+  PruneInput in;
+  in.pairs = 4;
+  in.exit_side = {Side::South, Side::East, Side::North, Side::West};  // entry i lies opposite exit i
+  for (int e = 0; e < 4; ++e)
+    for (int x = 0; x < 4; ++x)
+      if (x != (e + 2) % 4) {
+        in.conn_entry.push_back(e);
+        in.conn_exit.push_back(x);
+      }
+  in.conn_entry.push_back(0);  // entry 0 is on the north side; exit 2 leaves north: a U-turn
+  in.conn_exit.push_back(2);
+  const PruneResult omni = prune_for_completeness(in);
+  int alive = 0;
+  for (char a : omni.pair_alive) alive += a;
+  CHECK(alive == 0);  // the omni rule needs a U-turn from every entry
+  use_turn_rule(in);
+  const PruneResult turns = prune_for_completeness(in);
+  for (char a : turns.pair_alive) CHECK(a);
+  for (size_t c = 0; c + 1 < in.conn_entry.size(); ++c) CHECK(turns.connection_alive[c]);
+  CHECK(!turns.connection_alive.back());  // the U-turn is dropped
+}
