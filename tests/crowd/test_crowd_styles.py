@@ -201,3 +201,27 @@ def test_a_layout_with_props_plays_one_style_only():
     c = mp.Crowd(lib, layout, characters=4, seed=1, measure=False, style_weights={"default": 1})
     c.simulate(3, poses=False)
     assert c.stats["dead_ends"] == 0
+
+
+def _cross_style_close_frames(lib, radius, frames=240):
+    c = crowd(lib, 40, seed=6, style_weights={"default": 1, "brisk": 1}, avoidance_radius=radius, measure=False)
+    style = c.character_styles()
+    cross = style[:, None] != style[None, :]
+    close = 0
+    for _ in range(frames // 2):
+        c.step(2, poses=False)
+        p = c._core.ground_positions()
+        d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)
+        close += int(np.sum((d < 0.4) & cross)) // 2
+    return close
+
+
+def test_styles_share_one_avoidance(lib):
+    """Characters of different styles keep the radius from each other as
+    those of one style do: with avoidance on, cross-style close pair-frames
+    drop well below the count without avoidance (separate avoidance per
+    style would leave them about equal)."""
+    off = _cross_style_close_frames(lib, 0.0)
+    on = _cross_style_close_frames(lib, 0.4)
+    assert off > 50, off
+    assert on < 0.5 * off, (on, off)
