@@ -199,17 +199,25 @@ void Crowd::spawn() {
   seg_end_.assign(static_cast<size_t>(N), 0);
   window_.assign(static_cast<size_t>(N), {});
   const bool goal = world_.goal() >= 0 && params_.behaviour == Behaviour::Goal;
-  // Per world (style): its safe states (that reach the goal); states differ between worlds.
+  // Per world a character plays in (style): its safe states (that reach the goal); states differ between worlds.
   std::vector<std::vector<std::int32_t>> anywhere(style_worlds_.size() + 1);
-  anywhere[0] = spawn_pool(world_, goal);
-  for (size_t w = 0; w < style_worlds_.size(); ++w) anywhere[w + 1] = spawn_pool(style_worlds_[w], goal);
+  auto pool = [&](int k) -> const std::vector<std::int32_t>& {
+    const int style = chars_style_[static_cast<size_t>(k)];
+    std::vector<std::int32_t>& p = anywhere[static_cast<size_t>(style_world_[static_cast<size_t>(style)] + 1)];
+    if (p.empty()) {
+      p = spawn_pool(world_of(k), goal);
+      const std::string who =
+          style_worlds_.empty() ? "" : "style '" + params_.style_weights[static_cast<size_t>(style)].style + "': ";
+      require(!p.empty(), who + "no entry to spawn at: no walkable route keeps walking (or reaches the goal)");
+    }
+    return p;
+  };
   SpawnGrid starts(world_, params_.encounter_radius);
   for (int k = 0; k < N; ++k) {
     Character& ch = chars_[static_cast<size_t>(k)];
     ch.rng = SplitMix64::stream(params_.seed, static_cast<std::uint64_t>(k));
     ch.asked.assign(static_cast<size_t>(world_.prop_count()), 0);
-    const int state = spawn_state(ch, k, anywhere[static_cast<size_t>(style_world_[chars_style_[static_cast<size_t>(k)]] + 1)],
-                                  goal, starts);
+    const int state = spawn_state(ch, k, pool(k), goal, starts);
     commit(k, choose(k, state, 0));
   }
   for (int k = 0; k < N; ++k) window_[static_cast<size_t>(k)].push_back(chars_[static_cast<size_t>(k)].seg);
@@ -224,7 +232,6 @@ std::vector<std::int32_t> Crowd::spawn_pool(const World& w, bool goal) const {
       if (w.live(c, e) && w.safe(s) && (!goal || w.dist_goal(s) != World::kFar)) anywhere.push_back(s);
     }
   }
-  require(!anywhere.empty(), "no entry to spawn at: no walkable route keeps walking (or reaches the goal)");
   return anywhere;
 }
 
