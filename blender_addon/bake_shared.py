@@ -170,6 +170,7 @@ def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
     corr *= np.where(corr[..., :1] < 0, -1.0, 1.0)
     needed = 2.0 * np.arccos(np.clip(corr[..., 0], -1.0, 1.0)) > tolerance  # (F, J)
     corr[~needed] = (1.0, 0.0, 0.0, 0.0)
+    corr = half_tangent(corr)
     # Keys at both sides of every edge of an identity stretch: the stretch
     # between them stays flat (bake_keys.cubic_keys never splits it).
     edge = np.zeros_like(needed)
@@ -188,8 +189,25 @@ def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
         for k in range(4):
             rows.append(values[:, k])
             specs.append((name, "rotation_quaternion", k, tolerance / 2))
-            must.append(edge[:, j] if body[j] else np.zeros(len(root_loc), bool))
+            # A correction's w is the constant 1 (half_tangent): its curve
+            # gets its end keys only.
+            must.append(edge[:, j] if body[j] and k > 0 else np.zeros(len(root_loc), bool))
     return np.stack(rows), specs, np.stack(must)
+
+
+def half_tangent(corr: np.ndarray) -> np.ndarray:
+    """(..., 4) corrections wxyz with w >= 0 -> (1, x/w, y/w, z/w): the
+    same rotation once normalised, which Blender does to both quaternions
+    before COMBINE multiplies them (and again before posing a bone). The w
+    curve is then constant (one key instead of about a fifth of the own
+    keys), and x, y, z are tan(angle / 2) times the axis, as smooth as
+    before. w is bounded away from 0 (a correction of 180 degrees, which
+    a junction blend never makes, would stay finite)."""
+    out = np.empty_like(corr)
+    w = np.maximum(corr[..., :1], 1e-6)
+    out[..., :1] = 1.0
+    out[..., 1:] = corr[..., 1:] / w
+    return out
 
 
 def keyed_curves(batch, frames: np.ndarray) -> list:

@@ -91,12 +91,15 @@ def legacy_crowd(scene) -> list:
     no other scene and still have a baked name (a Shift+D copy is `.001`, a
     renamed one has the user's name), and their tagged data."""
     out = []
+    elsewhere = None  # pointers of the objects other scenes hold, once (Object.users_scene is O(objects) a call)
     for coll in scene.collection.children:
         if not (tags.is_generated(coll, "bake") and coll.name.startswith(CROWD_COLLECTION)):
             continue
         out.append(coll)
+        if elsewhere is None:
+            elsewhere = {o.as_pointer() for s in bpy.data.scenes if s != scene for o in s.objects}
         for ob in coll.objects:
-            if tags.is_generated(ob, "bake") and tuple(ob.users_scene) == (scene,) and _BAKED_NAME.match(ob.name):
+            if tags.is_generated(ob, "bake") and ob.as_pointer() not in elsewhere and _BAKED_NAME.match(ob.name):
                 out.append(ob)
                 action = ob.animation_data.action if ob.animation_data else None
                 out += [d for d in (ob.data, action) if d is not None and tags.is_generated(d, "bake")]
