@@ -152,38 +152,71 @@ def _new_fcurve(bag, legacy: bool, c: Curve, groups: dict):
 
 
 def _write_sparse_curves(bag, legacy: bool, curves: list[Curve], tolerance: float, update_handles: bool) -> int:
-    """Curves with key frames of their own (the shared bake's)."""
+    """Curves with key frames of their own (the shared bake's). The
+    coordinates, handles and stillness of all curves are made in one NumPy
+    pass each (per-curve NumPy calls cost more than the keys at 10k
+    characters); per curve only the bpy calls remain."""
+    if not curves:
+        return 0
+    counts = np.array([len(c.frames) for c in curves], dtype=np.int64)
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    co = np.empty((int(counts.sum()), 2), dtype=np.float32)
+    co[:, 0] = np.concatenate([np.asarray(c.frames, dtype=np.float32) for c in curves])
+    co[:, 1] = np.concatenate([np.asarray(c.values, dtype=np.float32) for c in curves])
+    still = _still_rows(co[:, 1], starts, counts, tolerance)
+    handles = _packed_handles(curves, counts)
+    longest = int(counts.max())
+    interpolation = np.full(longest, LINEAR, dtype=np.int8)
+    free = np.full(longest, FREE, dtype=np.int8)
     groups = {}
     total = 0
-    longest = max((len(c.frames) for c in curves), default=0)
-    interpolation = np.full(longest, LINEAR, dtype=np.int8)
-    bezier = np.full(longest, BEZIER, dtype=np.int8)
-    free = np.full(longest, FREE, dtype=np.int8)
-    for c in curves:
-        co = np.empty((len(c.frames), 2), dtype=np.float32)
-        co[:, 0] = c.frames
-        co[:, 1] = c.values
+    for i, c in enumerate(curves):
+        a, b = starts[i], starts[i] + counts[i]
         fc = _new_fcurve(bag, legacy, c, groups)
-        if _still(co[:, 1], tolerance):
-            total += _fill(fc, co[:1], interpolation, update_handles)
+        if still[i]:
+            total += _fill(fc, co[a:a + 1], interpolation, update_handles)
         elif c.handles is not None:
-            total += _fill_bezier(fc, co, c.handles, bezier, free)
+            total += _fill_bezier(fc, co[a:b], (handles[0][a:b], handles[1][a:b]), free)
         else:
-            total += _fill(fc, co, interpolation, update_handles)
+            total += _fill(fc, co[a:b], interpolation, update_handles)
     return total
 
 
-def _fill_bezier(fcurve, co: np.ndarray, handles, bezier: np.ndarray, free: np.ndarray) -> int:
-    """Bezier keys with FREE handles (never recalculated by Blender)."""
+def _still_rows(values: np.ndarray, starts: np.ndarray, counts: np.ndarray, tolerance: float) -> np.ndarray:
+    """Per curve (flat `values`, ragged by starts/counts): `_still`."""
+    if tolerance <= 0:
+        return np.zeros(len(counts), bool)
+    first = np.repeat(values[starts], counts)
+    dev = np.maximum.reduceat(np.abs(values - first), starts)
+    return (counts > 1) & (dev <= tolerance)
+
+
+def _packed_handles(curves: list[Curve], counts: np.ndarray):
+    """(left, right): every curve's handles in one float32 (keys, 2) array
+    each (rows of curves without handles are zeros, never written)."""
+    left = np.zeros((int(counts.sum()), 2), dtype=np.float32)
+    right = np.zeros_like(left)
+    at = 0
+    for c, n in zip(curves, counts.tolist()):
+        if c.handles is not None:
+            left[at:at + n] = c.handles[0]
+            right[at:at + n] = c.handles[1]
+        at += n
+    return left, right
+
+
+def _fill_bezier(fcurve, co: np.ndarray, handles, free: np.ndarray) -> int:
+    """Bezier keys with FREE handles (never recalculated by Blender).
+    `keyframe_points.add` makes BEZIER keys whatever the user's
+    preferences (the API's fixed default), so only the handles are set."""
     n = len(co)
     kp = fcurve.keyframe_points
     kp.add(n)
     kp.foreach_set("co", co.ravel())
-    kp.foreach_set("interpolation", bezier[:n])
     kp.foreach_set("handle_left_type", free[:n])
     kp.foreach_set("handle_right_type", free[:n])
-    kp.foreach_set("handle_left", np.ascontiguousarray(handles[0], dtype=np.float32).ravel())
-    kp.foreach_set("handle_right", np.ascontiguousarray(handles[1], dtype=np.float32).ravel())
+    kp.foreach_set("handle_left", handles[0].ravel())
+    kp.foreach_set("handle_right", handles[1].ravel())
     return n
 
 

@@ -233,11 +233,15 @@ def fitted_curves(values, slopes, keep, frames: np.ndarray, specs) -> list:
     # Handles are frame offsets from output frame 0: shift to Blender frames.
     left[:, 0] += frames[0]
     right[:, 0] += frames[0]
-    bounds = np.searchsorted(rows, np.arange(len(values) + 1))
+    bounds = np.searchsorted(rows, np.arange(len(values) + 1)).tolist()
+    # Flat arrays in key order, once: each curve's data are slices (views).
+    key_values = values[rows, t].astype(np.float32)
+    key_frames = np.asarray(frames, dtype=np.float32)[t]
+    left, right = left.astype(np.float32), right.astype(np.float32)
     curves = []
     for i, (path, k, group, bezier) in enumerate(specs):
         a, b = bounds[i], bounds[i + 1]
-        curves.append(bake_mod.Curve(path, k, group, values[i, t[a:b]], frames[t[a:b]],
+        curves.append(bake_mod.Curve(path, k, group, key_values[a:b], key_frames[a:b],
                                      (left[a:b], right[a:b]) if bezier else None))
     return curves
 
