@@ -5,12 +5,14 @@ crowd of the walk tile, body mesh on. One table, no asserts; every case
 runs in its own process so its peak memory is its own.
 
     PYTHONPATH=build-dev/<name>/pkg python scripts/bench_bake.py --library walk.mpl \\
-        [--cases hero:200:10 shared:200:10 shared:1000:10 shared:1000:60]
+        [--cases hero:200:10 shared:200:10 shared:1000:10 shared:1000:60 shared:10000:20]
 
 Columns: simulate (crowd.simulate with played frames), bake (the add-on's
 bake after simulation), peak RSS of the process, frame change (mean
 scene.frame_set over 5 frames: NLA + armature + mesh deform), .blend size
-saved uncompressed, keys written (own / shared action).
+saved uncompressed, keys written (own / shared action). Progress lines
+(characters baked, seconds since the bake started) go to stderr, so a long
+case shows where it is.
 Without --library a tile is built from 20 Bandai normal walk/turn takes per
 folder (about a minute).
 """
@@ -28,7 +30,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-DEFAULT_CASES = ("hero:200:10", "shared:200:10", "shared:1000:10", "shared:1000:60")
+DEFAULT_CASES = ("hero:200:10", "shared:200:10", "shared:1000:10", "shared:1000:60", "shared:10000:20")
 
 
 def addon():
@@ -76,7 +78,15 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
         stats = bake.bake_crowd(ctx, motion, rig, options, body=body)
     else:
         source = bake_shared.SharedSource(lib.motion.rotations, played, lib.motion.skeleton.pelvis)
-        stats = bake_shared.bake_shared(ctx, motion, source, rig, options, body=body)
+        steps = bake_shared.bake_shared_steps(ctx, motion, source, rig, options, body=body)
+        while True:
+            try:
+                done, total = next(steps)
+            except StopIteration as end:
+                stats = end.value
+                break
+            if done % max(1, total // 10) == 0:
+                print(f"  {done}/{total} characters, {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
     t_bake = time.perf_counter() - t
     del result, motion, played
     frames = np.linspace(2, ctx.scene.frame_end - 1, 5).astype(int)
@@ -116,10 +126,10 @@ def main(argv=None):
     for case in a.cases:
         kind, characters, seconds = case.split(":")
         r = subprocess.run([sys.executable, __file__, "--child", str(library), kind, characters, seconds, str(tmp)],
-                           capture_output=True, text=True)
+                           stdout=subprocess.PIPE, text=True)  # stderr (progress, errors) passes through
         line = next((x for x in r.stdout.splitlines() if x.startswith("ROW ")), None)
         if line is None:
-            print(f"{case}: failed (exit {r.returncode})\n{r.stderr[-1500:]}", file=sys.stderr)
+            print(f"{case}: failed (exit {r.returncode}; its error is above)", file=sys.stderr)
             continue
         rows.append(json.loads(line[4:]))
         print_table(rows[-1:], header=len(rows) == 1)
