@@ -421,10 +421,33 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
         raise ValueError(f"rotations must be C x F x {len(names)} x 4, got {rot.shape}")
     if pos.shape != rot.shape[:2] + (3,):
         raise ValueError(f"root_positions must be {rot.shape[:2] + (3,)}, got {pos.shape}")
+    object_curves, motion = root_motion_on_objects(motion, options.frame_start)
     quats, root_locs = crowd_pose_channels(motion, rig, names)  # the rest pose of `rig` or of its copy
     # Only the root gets location curves: (C, F, 1, 3) stands for every bone.
     return bake_channels(context, rig, names, quats, root_locs[:, :, None, :], options, body, name, user_meshes,
-                         loc_mask=[j == 0 for j in range(len(names))], new=new, indices=indices, lod=lod)
+                         loc_mask=[j == 0 for j in range(len(names))], new=new, indices=indices, lod=lod,
+                         object_curves=object_curves)
+
+
+def root_motion_on_objects(motion: CrowdMotion, frame_start: int):
+    """Hero bakes carry root motion as the shared bake does (root_motion):
+    per character the object's x, y, heading Bezier curves (thinned, keyed
+    at every frame's fit, so any frame step keeps them), and the motion with
+    joint 0 seen from the object those curves evaluate to (exact at every
+    whole frame)."""
+    from . import bake_shared, root_motion
+    rot = np.array(motion.rotations, dtype=np.float64)
+    pos = np.asarray(motion.root_positions, dtype=np.float64)
+    rows = root_motion.object_rows(rot[:, :, 0], pos)
+    slopes, keep, played = root_motion.fit(rows)
+    frames = (np.arange(rot.shape[1]) + frame_start).astype(np.float32)
+    flat = bake_shared.fitted_curves(rows.reshape(slopes.shape), slopes, keep, frames,
+                                     [(path, k, bake_shared.OBJECT_GROUP, True)
+                                      for path, k in root_motion.CHANNELS] * rot.shape[0])
+    n = len(root_motion.CHANNELS)
+    rot[:, :, 0], local = root_motion.in_object_frame(rot[:, :, 0], pos, played.reshape(rows.shape))
+    return ([flat[c * n:(c + 1) * n] for c in range(rot.shape[0])],
+            CrowdMotion(rot, local, motion.fps, list(motion.joint_names)))
 
 
 def own_rig(rig, name: str = "MP_Character"):
@@ -441,7 +464,7 @@ def own_rig(rig, name: str = "MP_Character"):
 
 def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeOptions(), body=None,
                   name: str = "MP_Character", user_meshes=(), loc_mask=None, rot_mask=None,
-                  object_matrix=None, new=None, indices=None, lod=None) -> BakeStats:
+                  object_matrix=None, new=None, indices=None, lod=None, object_curves=None) -> BakeStats:
     """Objects, actions and meshes of a crowd bake from pose channels; they
     replace the crowd of `context.scene` only once all are made (a failure
     removes what this bake made and leaves the old crowd as it was).
@@ -454,7 +477,9 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
     new: the NewCrowd to fill (a character set's; None: this bake's own,
     swapped in at the end); indices: each character's index in the crowd
     (its name and variation; default 0, 1, ...). lod: lod.FarLevel (far
-    characters get the far copies of `user_meshes`) or None."""
+    characters get the far copies of `user_meshes`) or None. object_curves:
+    per character a list of Curves with key frames of their own (root
+    motion on the object, root_motion_on_objects) or None."""
     indices = character_indices(indices, quats.shape[0])
     with joined(new, context.scene) as new:
         rig = own_rig(rig, name)
@@ -478,6 +503,9 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
             curves = pose_curves(names, quats=quats[i], locs=locs[i], loc_mask=loc_mask, rot_mask=rot_mask)
             stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
             stats.curves += len(curves)
+            if object_curves is not None:
+                stats.keys += write_curves(action, slot, object_curves[i], None)
+                stats.curves += len(object_curves[i])
             meshes = _character_meshes(new, coll, ob, ob_name, pick_body(bodies, options.seed, c), user_meshes,
                                        grouped, None if lod is None else lod.for_character(i))
             variation.apply(ob, meshes, options.seed, c)

@@ -60,6 +60,13 @@ def action_keys(ob) -> int:
     return sum(len(fc.keyframe_points) for fc in ad.action.fcurves)
 
 
+def own_fcurves(ob):
+    ad = ob.animation_data
+    if getattr(ad, "action_slot", None) is not None:
+        return list(ad.action.layers[0].strips[0].channelbag(ad.action_slot).fcurves)
+    return list(ad.action.fcurves)
+
+
 def check_poses(context, expect, frames_to_check, names, tol=2e-4):
     chars = characters()
     assert len(chars) == expect.shape[0]
@@ -85,7 +92,12 @@ def test_bake_poses_equal_native_fk(blank, sfu):
     assert len(bodies[0].vertex_groups) > 10
     coll = bpy.data.collections["Motion Patches Crowd"]
     assert set(coll.objects) == set(chars) | set(bodies)
-    assert stats.keys == 3 * 200 * (3 + 4 * sfu.joint_count)
+    # Every bone channel keyed every frame, plus root motion on the object
+    # (x, y, heading; thinned Bezier keys, far fewer than frames).
+    object_keys = [len(fc.keyframe_points) for ob in chars for fc in own_fcurves(ob)
+                   if not fc.data_path.startswith("pose.")]
+    assert len(object_keys) == 3 * 3 and sum(object_keys) < 3 * 200
+    assert stats.keys == 3 * 200 * (3 + 4 * sfu.joint_count) + sum(object_keys)
     ad = chars[0].animation_data
     if hasattr(ad, "action_slot"):
         assert ad.action_slot is not None and ad.action.layers[0].strips[0].channelbag(ad.action_slot)

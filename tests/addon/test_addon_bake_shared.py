@@ -119,12 +119,14 @@ def _object_curves(ob):
     return {(fc.data_path, fc.array_index): fc for fc in bag.fcurves if not fc.data_path.startswith("pose.")}
 
 
-def test_root_motion_is_on_the_object(blank, tile_library):
+@pytest.mark.parametrize("motion", ['SHARED', 'HERO'])
+def test_root_motion_is_on_the_object(blank, tile_library, motion):
     """The character object carries joint 0's ground projection and heading
     (keys thinned, far fewer than frames); the root bone only the rest, so
-    the pose stays the runtime's (old bake: every object stood at the origin)."""
+    the pose stays the runtime's (old bake: every object stood at the
+    origin; hero bakes did until #13's last step)."""
     from motion_patches import root_motion
-    setup(blank.scene, tile_library, 4, duration=4.0)
+    setup(blank.scene, tile_library, 4, duration=4.0, motion=motion)
     chars = bake_op()
     result = runtime(blank.scene, tile_library)
     F = result.rotations.shape[1]
