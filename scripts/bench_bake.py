@@ -63,7 +63,8 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     bake, bake_shared, body_mesh = mp_addon.bake, mp_addon.bake_shared, mp_addon.body_mesh
     lib = motionpatch.load_library(library)
     side = max(4, math.ceil(math.sqrt(characters)))  # about one character per cell
-    crowd = motionpatch.Crowd(lib, motionpatch.Layout.grid(side, side, "walkable"), characters=characters, seed=1)
+    crowd = motionpatch.Crowd(lib, motionpatch.Layout.grid(side, side, "walkable"), characters=characters, seed=1,
+                              foot_lock=not kind.endswith("-unlocked"))
     t = time.perf_counter()
     result, played = simulate_played(crowd, seconds)
     t_sim = time.perf_counter() - t
@@ -74,7 +75,7 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     body = body_mesh.build_body_mesh(rig)
     options = bake.BakeOptions(tolerance=1e-5)
     t = time.perf_counter()
-    if kind == "hero":
+    if kind.startswith("hero"):
         stats = bake.bake_crowd(ctx, motion, rig, options, body=body)
     else:
         source = bake_shared.SharedSource(lib.motion.rotations, played, lib.motion.skeleton.pelvis)
@@ -115,7 +116,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--library", type=Path, help="tile library (.mpl); default: built from Bandai takes")
     ap.add_argument("--cases", nargs="+", default=list(DEFAULT_CASES), metavar="KIND:CHARACTERS:SECONDS",
-                    help="kind hero or shared")
+                    help="kind hero or shared; hero-unlocked / shared-unlocked: the crowd without foot locking")
     a = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="mp_bench_bake_"))
     library = a.library
@@ -137,11 +138,11 @@ def main(argv=None):
 
 def print_table(rows, header=True):
     if header:
-        print(f"{'bake':7s} {'chars':>6s} {'shot s':>6s} {'simulate s':>10s} {'bake s':>8s} {'peak GB':>8s} "
+        print(f"{'bake':16s} {'chars':>6s} {'shot s':>6s} {'simulate s':>10s} {'bake s':>8s} {'peak GB':>8s} "
               f"{'frame s':>8s} {'.blend MB':>10s} {'keys own / shared':>22s}")
     for r in rows:
         own = r["keys"] - r["shared_keys"]
-        print(f"{r['kind']:7s} {r['characters']:6d} {r['seconds']:6g} {r['simulate']:10.1f} {r['bake']:8.1f} "
+        print(f"{r['kind']:16s} {r['characters']:6d} {r['seconds']:6g} {r['simulate']:10.1f} {r['bake']:8.1f} "
               f"{r['peak'] / 1e9:8.2f} {r['frame']:8.3f} {r['blend'] / 1e6:10.1f} "
               f"{own:>12,d} / {r['shared_keys']:>8,d}", flush=True)
 
