@@ -8,7 +8,8 @@ runs in its own process so its peak memory is its own.
         [--cases hero:200:10 shared:200:10 shared:1000:10 shared:1000:60 shared:10000:20]
 
 Columns: simulate (crowd.simulate with played frames), bake (the add-on's
-bake after simulation), peak RSS of the process, frame change (mean
+bake after simulation; wall clock, and the process's CPU seconds, which a
+loaded machine disturbs less), peak RSS of the process, frame change (mean
 scene.frame_set over 5 frames: NLA + armature + mesh deform), .blend size
 saved uncompressed, keys written (own / shared action). Progress lines
 (characters baked, seconds since the bake started) go to stderr, so a long
@@ -74,7 +75,7 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     rig = bake.rig_from_skeleton(ctx, result.joint_names, result.parents, result.offsets)
     body = body_mesh.build_body_mesh(rig)
     options = bake.BakeOptions(tolerance=1e-5)
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.process_time()
     if kind.startswith("hero"):
         stats = bake.bake_crowd(ctx, motion, rig, options, body=body)
     else:
@@ -88,7 +89,7 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
                 break
             if done % max(1, total // 10) == 0:
                 print(f"  {done}/{total} characters, {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
-    t_bake = time.perf_counter() - t
+    t_bake, cpu_bake = time.perf_counter() - t, time.process_time() - cpu
     del result, motion, played
     frames = np.linspace(2, ctx.scene.frame_end - 1, 5).astype(int)
     ctx.scene.frame_set(1)
@@ -102,7 +103,7 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     path.unlink()
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     mp_addon.unregister()
-    return {"kind": kind, "characters": characters, "seconds": seconds, "simulate": t_sim, "bake": t_bake,
+    return {"kind": kind, "characters": characters, "seconds": seconds, "simulate": t_sim, "bake": t_bake, "bake_cpu": cpu_bake,
             "peak": peak, "frame": t_frame, "blend": size, "keys": stats.keys, "shared_keys": stats.shared_keys}
 
 
@@ -138,11 +139,13 @@ def main(argv=None):
 
 def print_table(rows, header=True):
     if header:
-        print(f"{'bake':16s} {'chars':>6s} {'shot s':>6s} {'simulate s':>10s} {'bake s':>8s} {'peak GB':>8s} "
+        print(f"{'bake':16s} {'chars':>6s} {'shot s':>6s} {'simulate s':>10s} {'bake s':>8s} {'cpu s':>7s} "
+              f"{'peak GB':>8s} "
               f"{'frame s':>8s} {'.blend MB':>10s} {'keys own / shared':>22s}")
     for r in rows:
         own = r["keys"] - r["shared_keys"]
-        print(f"{r['kind']:16s} {r['characters']:6d} {r['seconds']:6g} {r['simulate']:10.1f} {r['bake']:8.1f} "
+        cpu = r.get("bake_cpu", float("nan"))
+        print(f"{r['kind']:16s} {r['characters']:6d} {r['seconds']:6g} {r['simulate']:10.1f} {r['bake']:8.1f} {cpu:7.1f} "
               f"{r['peak'] / 1e9:8.2f} {r['frame']:8.3f} {r['blend'] / 1e6:10.1f} "
               f"{own:>12,d} / {r['shared_keys']:>8,d}", flush=True)
 
