@@ -186,12 +186,12 @@ def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
         if body[j] and not needed[:, j].any():
             continue
         values = corr[:, j] if body[j] else quats[:, j]
-        for k in range(4):
+        # A correction's w is the constant 1 (half_tangent): no curve, the
+        # channel's default (1, as the rest pose's) is what NLA uses for it.
+        for k in range(1 if body[j] else 0, 4):
             rows.append(values[:, k])
             specs.append((name, "rotation_quaternion", k, tolerance / 2))
-            # A correction's w is the constant 1 (half_tangent): its curve
-            # gets its end keys only.
-            must.append(edge[:, j] if body[j] and k > 0 else np.zeros(len(root_loc), bool))
+            must.append(edge[:, j] if body[j] else np.zeros(len(root_loc), bool))
     return np.stack(rows), specs, np.stack(must)
 
 
@@ -199,9 +199,11 @@ def half_tangent(corr: np.ndarray) -> np.ndarray:
     """(..., 4) corrections wxyz with w >= 0 -> (1, x/w, y/w, z/w): the
     same rotation once normalised, which Blender does to both quaternions
     before COMBINE multiplies them (and again before posing a bone). The w
-    curve is then constant (one key instead of about a fifth of the own
-    keys), and x, y, z are tan(angle / 2) times the axis, as smooth as
-    before. w is bounded away from 0 (a correction of 180 degrees, which
+    channel is then constant and gets no curve at all (NLA plays its
+    default, 1: bpy 4.2, 4.5 and 5.0 evaluate it exactly,
+    test_shared_bake_without_tolerance_is_exact), which saves about a fifth
+    of the own keys and curves, and x, y, z are tan(angle / 2) times the
+    axis, as smooth as before. w is bounded away from 0 (a correction of 180 degrees, which
     a junction blend never makes, would stay finite)."""
     out = np.empty_like(corr)
     w = np.maximum(corr[..., :1], 1e-6)

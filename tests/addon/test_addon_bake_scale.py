@@ -87,11 +87,12 @@ def test_shared_bake_shows_the_locked_feet(blank, tile_library):
     assert np.mean(to_locked < to_free) > 0.95, np.mean(to_locked < to_free)
 
 
-def test_corrections_have_a_constant_w(blank, tile_library):
-    """The junction corrections are keyed as (1, x/w, y/w, z/w): every
-    correction's w curve holds only its end keys (it used to carry about a
-    fifth of the own keys), and the keys are Bezier with FREE handles even
-    when the user's preferences make new keys LINEAR."""
+def test_corrections_have_no_w_curve(blank, tile_library):
+    """The junction corrections are keyed as (1, x/w, y/w, z/w) and the
+    constant w gets no curve (it used to carry about a fifth of the own
+    keys); the root chain keeps all four. Keys are Bezier with FREE handles
+    even when the user's preferences make new keys LINEAR. (The pose this
+    evaluates to: test_addon_bake_shared's oracles.)"""
     prefs = bpy.context.preferences.edit
     old = prefs.keyframe_new_interpolation_type, prefs.keyframe_new_handle_type
     prefs.keyframe_new_interpolation_type, prefs.keyframe_new_handle_type = 'LINEAR', 'VECTOR'
@@ -100,15 +101,21 @@ def test_corrections_have_a_constant_w(blank, tile_library):
         chars = bake_op()
     finally:
         prefs.keyframe_new_interpolation_type, prefs.keyframe_new_handle_type = old
-    root_chain = {"joint_Root", "Hips"} | {chars[0].data.bones[0].name}
-    corrections = [fc for ob in chars for fc in own_curves(ob) if fc.data_path.endswith("rotation_quaternion")
-                   and fc.data_path.split('"')[1] not in root_chain]
-    w = [fc for fc in corrections if fc.array_index == 0]
-    xyz = [fc for fc in corrections if fc.array_index > 0]
-    assert w and len(xyz) == 3 * len(w)
-    assert all(len(fc.keyframe_points) <= 2 and all(abs(k.co[1] - 1.0) < 1e-6 for k in fc.keyframe_points)
-               for fc in w)
-    moving = [fc for fc in xyz if len(fc.keyframe_points) > 2]
+    skeleton = motionpatch.load_library(str(tile_library)).motion.skeleton
+    chain, j = [0], int(skeleton.pelvis)  # joint 0 and the joints down to the pelvis
+    while j > 0:
+        chain.append(j)
+        j = int(skeleton.parents[j])
+    root_chain = {skeleton.joint_names[j] for j in chain}
+    for ob in chars:
+        by_bone = {}
+        for fc in own_curves(ob):
+            if fc.data_path.endswith("rotation_quaternion"):
+                by_bone.setdefault(fc.data_path.split('"')[1], set()).add(fc.array_index)
+        assert all(by_bone[b] == {0, 1, 2, 3} for b in root_chain), by_bone
+        corrected = set(by_bone) - root_chain
+        assert corrected and all(by_bone[b] == {1, 2, 3} for b in corrected), by_bone
+    moving = [fc for ob in chars for fc in own_curves(ob) if len(fc.keyframe_points) > 2]
     assert moving
     for fc in moving:
         kp = fc.keyframe_points
