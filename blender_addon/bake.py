@@ -153,8 +153,8 @@ def _new_fcurve(bag, legacy: bool, c: Curve, groups: dict):
 
 def _write_sparse_curves(bag, legacy: bool, curves: list[Curve], tolerance: float, update_handles: bool) -> int:
     """Curves with key frames of their own (the shared bake's). The
-    coordinates, handles and stillness of all curves are made in one NumPy
-    pass each (per-curve NumPy calls cost more than the keys at 10k
+    coordinates and stillness of all curves are made in one NumPy pass
+    each (per-curve NumPy calls cost more than the keys at 10k
     characters); per curve only the bpy calls remain."""
     if not curves:
         return 0
@@ -164,7 +164,6 @@ def _write_sparse_curves(bag, legacy: bool, curves: list[Curve], tolerance: floa
     co[:, 0] = np.concatenate([np.asarray(c.frames, dtype=np.float32) for c in curves])
     co[:, 1] = np.concatenate([np.asarray(c.values, dtype=np.float32) for c in curves])
     still = _still_rows(co[:, 1], starts, counts, tolerance)
-    handles = _packed_handles(curves, counts)
     longest = int(counts.max())
     interpolation = np.full(longest, LINEAR, dtype=np.int8)
     free = np.full(longest, FREE, dtype=np.int8)
@@ -176,7 +175,7 @@ def _write_sparse_curves(bag, legacy: bool, curves: list[Curve], tolerance: floa
         if still[i]:
             total += _fill(fc, co[a:a + 1], interpolation, update_handles)
         elif c.handles is not None:
-            total += _fill_bezier(fc, co[a:b], (handles[0][a:b], handles[1][a:b]), free)
+            total += _fill_bezier(fc, co[a:b], c.handles, free)
         else:
             total += _fill(fc, co[a:b], interpolation, update_handles)
     return total
@@ -191,20 +190,6 @@ def _still_rows(values: np.ndarray, starts: np.ndarray, counts: np.ndarray, tole
     return (counts > 1) & (dev <= tolerance)
 
 
-def _packed_handles(curves: list[Curve], counts: np.ndarray):
-    """(left, right): every curve's handles in one float32 (keys, 2) array
-    each (rows of curves without handles are zeros, never written)."""
-    left = np.zeros((int(counts.sum()), 2), dtype=np.float32)
-    right = np.zeros_like(left)
-    at = 0
-    for c, n in zip(curves, counts.tolist()):
-        if c.handles is not None:
-            left[at:at + n] = c.handles[0]
-            right[at:at + n] = c.handles[1]
-        at += n
-    return left, right
-
-
 def _fill_bezier(fcurve, co: np.ndarray, handles, free: np.ndarray) -> int:
     """Bezier keys with FREE handles (never recalculated by Blender).
     `keyframe_points.add` makes BEZIER keys whatever the user's
@@ -215,8 +200,10 @@ def _fill_bezier(fcurve, co: np.ndarray, handles, free: np.ndarray) -> int:
     kp.foreach_set("co", co.ravel())
     kp.foreach_set("handle_left_type", free[:n])
     kp.foreach_set("handle_right_type", free[:n])
-    kp.foreach_set("handle_left", handles[0].ravel())
-    kp.foreach_set("handle_right", handles[1].ravel())
+    # float32 C-contiguous already when they are slices of fitted_curves'
+    # arrays (no copy then): foreach_set's fast path needs exactly that.
+    kp.foreach_set("handle_left", np.ascontiguousarray(handles[0], dtype=np.float32).ravel())
+    kp.foreach_set("handle_right", np.ascontiguousarray(handles[1], dtype=np.float32).ravel())
     return n
 
 
