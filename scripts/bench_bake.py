@@ -103,8 +103,8 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     path.unlink()
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     mp_addon.unregister()
-    return {"kind": kind, "characters": characters, "seconds": seconds, "simulate": t_sim, "bake": t_bake, "bake_cpu": cpu_bake,
-            "peak": peak, "frame": t_frame, "blend": size, "keys": stats.keys, "shared_keys": stats.shared_keys}
+    return {"kind": kind, "characters": characters, "seconds": seconds, "simulate": t_sim, "bake": t_bake,
+            "bake_cpu": cpu_bake, "peak": peak, "frame": t_frame, "blend": size, "keys": stats.keys, "shared_keys": stats.shared_keys}
 
 
 def child(argv) -> None:
@@ -145,7 +145,8 @@ def print_table(rows, header=True):
     for r in rows:
         own = r["keys"] - r["shared_keys"]
         cpu = r.get("bake_cpu", float("nan"))
-        print(f"{r['kind']:16s} {r['characters']:6d} {r['seconds']:6g} {r['simulate']:10.1f} {r['bake']:8.1f} {cpu:7.1f} "
+        print(f"{r['kind']:16s} {r['characters']:6d} {r['seconds']:6g} {r['simulate']:10.1f} {r['bake']:8.1f} "
+              f"{cpu:7.1f} "
               f"{r['peak'] / 1e9:8.2f} {r['frame']:8.3f} {r['blend'] / 1e6:10.1f} "
               f"{own:>12,d} / {r['shared_keys']:>8,d}", flush=True)
 
