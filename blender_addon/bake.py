@@ -152,36 +152,56 @@ def _new_fcurve(bag, legacy: bool, c: Curve, groups: dict):
 
 
 def _write_sparse_curves(bag, legacy: bool, curves: list[Curve], tolerance: float, update_handles: bool) -> int:
-    """Curves with key frames of their own (the shared bake's)."""
+    """Curves with key frames of their own (the shared bake's). The
+    coordinates and stillness of all curves are made in one NumPy pass
+    each (per-curve NumPy calls cost more than the keys at 10k
+    characters); per curve only the bpy calls remain."""
+    if not curves:
+        return 0
+    counts = np.array([len(c.frames) for c in curves], dtype=np.int64)
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    co = np.empty((int(counts.sum()), 2), dtype=np.float32)
+    co[:, 0] = np.concatenate([np.asarray(c.frames, dtype=np.float32) for c in curves])
+    co[:, 1] = np.concatenate([np.asarray(c.values, dtype=np.float32) for c in curves])
+    still = _still_rows(co[:, 1], starts, counts, tolerance)
+    longest = int(counts.max())
+    interpolation = np.full(longest, LINEAR, dtype=np.int8)
+    free = np.full(longest, FREE, dtype=np.int8)
     groups = {}
     total = 0
-    longest = max((len(c.frames) for c in curves), default=0)
-    interpolation = np.full(longest, LINEAR, dtype=np.int8)
-    bezier = np.full(longest, BEZIER, dtype=np.int8)
-    free = np.full(longest, FREE, dtype=np.int8)
-    for c in curves:
-        co = np.empty((len(c.frames), 2), dtype=np.float32)
-        co[:, 0] = c.frames
-        co[:, 1] = c.values
+    for i, c in enumerate(curves):
+        a, b = starts[i], starts[i] + counts[i]
         fc = _new_fcurve(bag, legacy, c, groups)
-        if _still(co[:, 1], tolerance):
-            total += _fill(fc, co[:1], interpolation, update_handles)
+        if still[i]:
+            total += _fill(fc, co[a:a + 1], interpolation, update_handles)
         elif c.handles is not None:
-            total += _fill_bezier(fc, co, c.handles, bezier, free)
+            total += _fill_bezier(fc, co[a:b], c.handles, free)
         else:
-            total += _fill(fc, co, interpolation, update_handles)
+            total += _fill(fc, co[a:b], interpolation, update_handles)
     return total
 
 
-def _fill_bezier(fcurve, co: np.ndarray, handles, bezier: np.ndarray, free: np.ndarray) -> int:
-    """Bezier keys with FREE handles (never recalculated by Blender)."""
+def _still_rows(values: np.ndarray, starts: np.ndarray, counts: np.ndarray, tolerance: float) -> np.ndarray:
+    """Per curve (flat `values`, ragged by starts/counts): `_still`."""
+    if tolerance <= 0:
+        return np.zeros(len(counts), bool)
+    first = np.repeat(values[starts], counts)
+    dev = np.maximum.reduceat(np.abs(values - first), starts)
+    return (counts > 1) & (dev <= tolerance)
+
+
+def _fill_bezier(fcurve, co: np.ndarray, handles, free: np.ndarray) -> int:
+    """Bezier keys with FREE handles (never recalculated by Blender).
+    `keyframe_points.add` makes BEZIER keys whatever the user's
+    preferences (the API's fixed default), so only the handles are set."""
     n = len(co)
     kp = fcurve.keyframe_points
     kp.add(n)
     kp.foreach_set("co", co.ravel())
-    kp.foreach_set("interpolation", bezier[:n])
     kp.foreach_set("handle_left_type", free[:n])
     kp.foreach_set("handle_right_type", free[:n])
+    # float32 C-contiguous already when they are slices of fitted_curves'
+    # arrays (no copy then): foreach_set's fast path needs exactly that.
     kp.foreach_set("handle_left", np.ascontiguousarray(handles[0], dtype=np.float32).ravel())
     kp.foreach_set("handle_right", np.ascontiguousarray(handles[1], dtype=np.float32).ravel())
     return n
@@ -388,10 +408,33 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
         raise ValueError(f"rotations must be C x F x {len(names)} x 4, got {rot.shape}")
     if pos.shape != rot.shape[:2] + (3,):
         raise ValueError(f"root_positions must be {rot.shape[:2] + (3,)}, got {pos.shape}")
+    object_curves, motion = root_motion_on_objects(motion, options.frame_start)
     quats, root_locs = crowd_pose_channels(motion, rig, names)  # the rest pose of `rig` or of its copy
     # Only the root gets location curves: (C, F, 1, 3) stands for every bone.
     return bake_channels(context, rig, names, quats, root_locs[:, :, None, :], options, body, name, user_meshes,
-                         loc_mask=[j == 0 for j in range(len(names))], new=new, indices=indices, lod=lod)
+                         loc_mask=[j == 0 for j in range(len(names))], new=new, indices=indices, lod=lod,
+                         object_curves=object_curves)
+
+
+def root_motion_on_objects(motion: CrowdMotion, frame_start: int):
+    """Hero bakes carry root motion as the shared bake does (root_motion):
+    per character the object's x, y, heading Bezier curves (thinned, keyed
+    at every frame's fit, so any frame step keeps them), and the motion with
+    joint 0 seen from the object those curves evaluate to (exact at every
+    whole frame)."""
+    from . import bake_shared, root_motion
+    rot = np.array(motion.rotations, dtype=np.float64)
+    pos = np.asarray(motion.root_positions, dtype=np.float64)
+    rows = root_motion.object_rows(rot[:, :, 0], pos)
+    slopes, keep, played = root_motion.fit(rows)
+    frames = (np.arange(rot.shape[1]) + frame_start).astype(np.float32)
+    flat = bake_shared.fitted_curves(rows.reshape(slopes.shape), slopes, keep, frames,
+                                     [(path, k, bake_shared.OBJECT_GROUP, True)
+                                      for path, k in root_motion.CHANNELS] * rot.shape[0])
+    n = len(root_motion.CHANNELS)
+    rot[:, :, 0], local = root_motion.in_object_frame(rot[:, :, 0], pos, played.reshape(rows.shape))
+    return ([flat[c * n:(c + 1) * n] for c in range(rot.shape[0])],
+            CrowdMotion(rot, local, motion.fps, list(motion.joint_names)))
 
 
 def own_rig(rig, name: str = "MP_Character"):
@@ -408,7 +451,7 @@ def own_rig(rig, name: str = "MP_Character"):
 
 def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeOptions(), body=None,
                   name: str = "MP_Character", user_meshes=(), loc_mask=None, rot_mask=None,
-                  object_matrix=None, new=None, indices=None, lod=None) -> BakeStats:
+                  object_matrix=None, new=None, indices=None, lod=None, object_curves=None) -> BakeStats:
     """Objects, actions and meshes of a crowd bake from pose channels; they
     replace the crowd of `context.scene` only once all are made (a failure
     removes what this bake made and leaves the old crowd as it was).
@@ -421,7 +464,9 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
     new: the NewCrowd to fill (a character set's; None: this bake's own,
     swapped in at the end); indices: each character's index in the crowd
     (its name and variation; default 0, 1, ...). lod: lod.FarLevel (far
-    characters get the far copies of `user_meshes`) or None."""
+    characters get the far copies of `user_meshes`) or None. object_curves:
+    per character a list of Curves with key frames of their own (root
+    motion on the object, root_motion_on_objects) or None."""
     indices = character_indices(indices, quats.shape[0])
     with joined(new, context.scene) as new:
         rig = own_rig(rig, name)
@@ -445,6 +490,9 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
             curves = pose_curves(names, quats=quats[i], locs=locs[i], loc_mask=loc_mask, rot_mask=rot_mask)
             stats.keys += write_curves(action, slot, curves, frames, options.tolerance)
             stats.curves += len(curves)
+            if object_curves is not None:
+                stats.keys += write_curves(action, slot, object_curves[i], None)
+                stats.curves += len(object_curves[i])
             meshes = _character_meshes(new, coll, ob, ob_name, pick_body(bodies, options.seed, c), user_meshes,
                                        grouped, None if lod is None else lod.for_character(i))
             variation.apply(ob, meshes, options.seed, c)

@@ -170,6 +170,7 @@ def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
     corr *= np.where(corr[..., :1] < 0, -1.0, 1.0)
     needed = 2.0 * np.arccos(np.clip(corr[..., 0], -1.0, 1.0)) > tolerance  # (F, J)
     corr[~needed] = (1.0, 0.0, 0.0, 0.0)
+    corr = half_tangent(corr)
     # Keys at both sides of every edge of an identity stretch: the stretch
     # between them stays flat (bake_keys.cubic_keys never splits it).
     edge = np.zeros_like(needed)
@@ -185,11 +186,30 @@ def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
         if body[j] and not needed[:, j].any():
             continue
         values = corr[:, j] if body[j] else quats[:, j]
-        for k in range(4):
+        # A correction's w is the constant 1 (half_tangent): no curve, the
+        # channel's default (1, as the rest pose's) is what NLA uses for it.
+        for k in range(1 if body[j] else 0, 4):
             rows.append(values[:, k])
             specs.append((name, "rotation_quaternion", k, tolerance / 2))
             must.append(edge[:, j] if body[j] else np.zeros(len(root_loc), bool))
     return np.stack(rows), specs, np.stack(must)
+
+
+def half_tangent(corr: np.ndarray) -> np.ndarray:
+    """(..., 4) corrections wxyz with w >= 0 -> (1, x/w, y/w, z/w): the
+    same rotation once normalised, which Blender does to both quaternions
+    before COMBINE multiplies them (and again before posing a bone). The w
+    channel is then constant and gets no curve at all (NLA plays its
+    default, 1: bpy 4.2, 4.5 and 5.0 evaluate it exactly,
+    test_shared_bake_without_tolerance_is_exact), which saves about a fifth
+    of the own keys and curves, and x, y, z are tan(angle / 2) times the
+    axis, as smooth as before. w is bounded away from 0 (a correction of 180 degrees, which
+    a junction blend never makes, would stay finite)."""
+    out = np.empty_like(corr)
+    w = np.maximum(corr[..., :1], 1e-6)
+    out[..., :1] = 1.0
+    out[..., 1:] = corr[..., 1:] / w
+    return out
 
 
 def keyed_curves(batch, frames: np.ndarray) -> list:
@@ -215,11 +235,15 @@ def fitted_curves(values, slopes, keep, frames: np.ndarray, specs) -> list:
     # Handles are frame offsets from output frame 0: shift to Blender frames.
     left[:, 0] += frames[0]
     right[:, 0] += frames[0]
-    bounds = np.searchsorted(rows, np.arange(len(values) + 1))
+    bounds = np.searchsorted(rows, np.arange(len(values) + 1)).tolist()
+    # Flat arrays in key order, once: each curve's data are slices (views).
+    key_values = values[rows, t].astype(np.float32)
+    key_frames = np.asarray(frames, dtype=np.float32)[t]
+    left, right = left.astype(np.float32), right.astype(np.float32)
     curves = []
     for i, (path, k, group, bezier) in enumerate(specs):
         a, b = bounds[i], bounds[i + 1]
-        curves.append(bake_mod.Curve(path, k, group, values[i, t[a:b]], frames[t[a:b]],
+        curves.append(bake_mod.Curve(path, k, group, key_values[a:b], key_frames[a:b],
                                      (left[a:b], right[a:b]) if bezier else None))
     return curves
 

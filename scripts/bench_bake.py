@@ -5,12 +5,15 @@ crowd of the walk tile, body mesh on. One table, no asserts; every case
 runs in its own process so its peak memory is its own.
 
     PYTHONPATH=build-dev/<name>/pkg python scripts/bench_bake.py --library walk.mpl \\
-        [--cases hero:200:10 shared:200:10 shared:1000:10 shared:1000:60]
+        [--cases hero:200:10 shared:200:10 shared:1000:10 shared:1000:60 shared:10000:20]
 
 Columns: simulate (crowd.simulate with played frames), bake (the add-on's
-bake after simulation), peak RSS of the process, frame change (mean
+bake after simulation; wall clock, and the process's CPU seconds, which a
+loaded machine disturbs less), peak RSS of the process, frame change (mean
 scene.frame_set over 5 frames: NLA + armature + mesh deform), .blend size
-saved uncompressed, keys written (own / shared action).
+saved uncompressed, keys written (own / shared action). Progress lines
+(characters baked, seconds since the bake started) go to stderr, so a long
+case shows where it is.
 Without --library a tile is built from 20 Bandai normal walk/turn takes per
 folder (about a minute).
 """
@@ -28,7 +31,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-DEFAULT_CASES = ("hero:200:10", "shared:200:10", "shared:1000:10", "shared:1000:60")
+DEFAULT_CASES = ("hero:200:10", "shared:200:10", "shared:1000:10", "shared:1000:60", "shared:10000:20")
 
 
 def addon():
@@ -61,7 +64,8 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     bake, bake_shared, body_mesh = mp_addon.bake, mp_addon.bake_shared, mp_addon.body_mesh
     lib = motionpatch.load_library(library)
     side = max(4, math.ceil(math.sqrt(characters)))  # about one character per cell
-    crowd = motionpatch.Crowd(lib, motionpatch.Layout.grid(side, side, "walkable"), characters=characters, seed=1)
+    crowd = motionpatch.Crowd(lib, motionpatch.Layout.grid(side, side, "walkable"), characters=characters, seed=1,
+                              foot_lock=not kind.endswith("-unlocked"))
     t = time.perf_counter()
     result, played = simulate_played(crowd, seconds)
     t_sim = time.perf_counter() - t
@@ -71,13 +75,21 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     rig = bake.rig_from_skeleton(ctx, result.joint_names, result.parents, result.offsets)
     body = body_mesh.build_body_mesh(rig)
     options = bake.BakeOptions(tolerance=1e-5)
-    t = time.perf_counter()
-    if kind == "hero":
+    t, cpu = time.perf_counter(), time.process_time()
+    if kind.startswith("hero"):
         stats = bake.bake_crowd(ctx, motion, rig, options, body=body)
     else:
         source = bake_shared.SharedSource(lib.motion.rotations, played, lib.motion.skeleton.pelvis)
-        stats = bake_shared.bake_shared(ctx, motion, source, rig, options, body=body)
-    t_bake = time.perf_counter() - t
+        steps = bake_shared.bake_shared_steps(ctx, motion, source, rig, options, body=body)
+        while True:
+            try:
+                done, total = next(steps)
+            except StopIteration as end:
+                stats = end.value
+                break
+            if done % max(1, total // 10) == 0:
+                print(f"  {done}/{total} characters, {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
+    t_bake, cpu_bake = time.perf_counter() - t, time.process_time() - cpu
     del result, motion, played
     frames = np.linspace(2, ctx.scene.frame_end - 1, 5).astype(int)
     ctx.scene.frame_set(1)
@@ -92,7 +104,7 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     mp_addon.unregister()
     return {"kind": kind, "characters": characters, "seconds": seconds, "simulate": t_sim, "bake": t_bake,
-            "peak": peak, "frame": t_frame, "blend": size, "keys": stats.keys, "shared_keys": stats.shared_keys}
+            "bake_cpu": cpu_bake, "peak": peak, "frame": t_frame, "blend": size, "keys": stats.keys, "shared_keys": stats.shared_keys}
 
 
 def child(argv) -> None:
@@ -105,7 +117,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--library", type=Path, help="tile library (.mpl); default: built from Bandai takes")
     ap.add_argument("--cases", nargs="+", default=list(DEFAULT_CASES), metavar="KIND:CHARACTERS:SECONDS",
-                    help="kind hero or shared")
+                    help="kind hero or shared; hero-unlocked / shared-unlocked: the crowd without foot locking")
     a = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="mp_bench_bake_"))
     library = a.library
@@ -116,10 +128,10 @@ def main(argv=None):
     for case in a.cases:
         kind, characters, seconds = case.split(":")
         r = subprocess.run([sys.executable, __file__, "--child", str(library), kind, characters, seconds, str(tmp)],
-                           capture_output=True, text=True)
+                           stdout=subprocess.PIPE, text=True)  # stderr (progress, errors) passes through
         line = next((x for x in r.stdout.splitlines() if x.startswith("ROW ")), None)
         if line is None:
-            print(f"{case}: failed (exit {r.returncode})\n{r.stderr[-1500:]}", file=sys.stderr)
+            print(f"{case}: failed (exit {r.returncode}; its error is above)", file=sys.stderr)
             continue
         rows.append(json.loads(line[4:]))
         print_table(rows[-1:], header=len(rows) == 1)
@@ -127,11 +139,14 @@ def main(argv=None):
 
 def print_table(rows, header=True):
     if header:
-        print(f"{'bake':7s} {'chars':>6s} {'shot s':>6s} {'simulate s':>10s} {'bake s':>8s} {'peak GB':>8s} "
+        print(f"{'bake':16s} {'chars':>6s} {'shot s':>6s} {'simulate s':>10s} {'bake s':>8s} {'cpu s':>7s} "
+              f"{'peak GB':>8s} "
               f"{'frame s':>8s} {'.blend MB':>10s} {'keys own / shared':>22s}")
     for r in rows:
         own = r["keys"] - r["shared_keys"]
-        print(f"{r['kind']:7s} {r['characters']:6d} {r['seconds']:6g} {r['simulate']:10.1f} {r['bake']:8.1f} "
+        cpu = r.get("bake_cpu", float("nan"))
+        print(f"{r['kind']:16s} {r['characters']:6d} {r['seconds']:6g} {r['simulate']:10.1f} {r['bake']:8.1f} "
+              f"{cpu:7.1f} "
               f"{r['peak'] / 1e9:8.2f} {r['frame']:8.3f} {r['blend'] / 1e6:10.1f} "
               f"{own:>12,d} / {r['shared_keys']:>8,d}", flush=True)
 
