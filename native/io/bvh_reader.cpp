@@ -1,6 +1,7 @@
 // Strict, fast BVH reader. The HIERARCHY is read token by token; the MOTION
-// section is located line by line and then parsed in parallel with
-// std::from_chars (locale-independent, correctly rounded).
+// section is located line by line and then parsed in parallel chunks with
+// the decimal parser of io/decimal.h (locale-independent, bit-identical to
+// std::from_chars).
 #include <algorithm>
 #include <cctype>
 #include <charconv>
@@ -15,6 +16,7 @@
 #include "common/limits.h"
 #include "common/text.h"
 #include "io/bvh.h"
+#include "io/decimal.h"
 
 namespace mp {
 namespace {
@@ -29,53 +31,7 @@ bool iequals(std::string_view a, std::string_view b) {
   return true;
 }
 
-// Exact powers of ten up to 1e22 (the largest exactly representable).
-constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
-                             1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
-
-// Parse one number; accepts a leading '+', rejects anything from_chars does
-// not consume completely and anything non-finite.
-// Fast path for the plain decimals mocap files are made of ("-12.345678"):
-// with at most 15 significant digits the digits form an integer m < 2^53 and
-// m / 10^k (k <= 22) is one correctly rounded IEEE division of two exact
-// values (Clinger's fast path), i.e. bit-identical to from_chars. Everything
-// else (exponents, long mantissas, inf/nan, junk) goes to from_chars.
-bool parse_number(std::string_view token, double& value) {
-  const char* b = token.data();
-  const char* e = b + token.size();
-  if (b != e && *b == '+') {
-    ++b;
-    if (b != e && *b == '-') return false;  // "+-1"
-  }
-  {
-    const char* p = b;
-    const bool negative = p != e && *p == '-';
-    if (negative) ++p;
-    std::uint64_t m = 0;
-    int digits = 0, fraction = 0;
-    while (p != e && static_cast<unsigned>(*p - '0') < 10u) {
-      m = m * 10 + static_cast<unsigned>(*p - '0');
-      ++p;
-      ++digits;
-    }
-    if (p != e && *p == '.') {
-      ++p;
-      while (p != e && static_cast<unsigned>(*p - '0') < 10u) {
-        m = m * 10 + static_cast<unsigned>(*p - '0');
-        ++p;
-        ++fraction;
-      }
-      digits += fraction;
-    }
-    if (p == e && digits > 0 && digits <= 15) {
-      const double v = static_cast<double>(m) / kPow10[fraction];
-      value = negative ? -v : v;
-      return true;
-    }
-  }
-  auto [ptr, ec] = std::from_chars(b, e, value);
-  return ec == std::errc() && ptr == e && std::isfinite(value);
-}
+bool parse_number(std::string_view token, double& value) { return parse_decimal(token, value); }
 
 class Cursor {
  public:
@@ -235,41 +191,6 @@ struct ChannelSlot {
   Channel channel;
 };
 
-bool is_digit(char c) { return static_cast<unsigned>(c - '0') < 10u; }
-bool ends_token(const char* p, const char* end) { return p >= end || is_space(*p) || *p == '\n'; }
-
-// Parse the number starting at p (not at a space) and move p past it.
-// Same fast path and the same results as parse_number, without scanning the
-// token twice; returns false (p at the token's end) for a bad token.
-bool scan_number(const char*& p, const char* end, double& value) {
-  const char* b = p;
-  const bool negative = *p == '-';
-  if (negative) ++p;
-  std::uint64_t m = 0;
-  int digits = 0, fraction = 0;
-  while (p < end && is_digit(*p)) {
-    m = m * 10 + static_cast<unsigned>(*p - '0');
-    ++p;
-    ++digits;
-  }
-  if (p < end && *p == '.') {
-    ++p;
-    while (p < end && is_digit(*p)) {
-      m = m * 10 + static_cast<unsigned>(*p - '0');
-      ++p;
-      ++fraction;
-    }
-    digits += fraction;
-  }
-  if (digits > 0 && digits <= 15 && ends_token(p, end)) {
-    const double v = static_cast<double>(m) / kPow10[fraction];
-    value = negative ? -v : v;
-    return true;
-  }
-  while (!ends_token(p, end)) ++p;
-  return parse_number(std::string_view(b, static_cast<size_t>(p - b)), value);
-}
-
 // What to do with each value of a frame line, precomputed from the channels.
 struct FramePlan {
   struct Slot {
@@ -312,51 +233,112 @@ FramePlan make_plan(const Skeleton& skel, const std::vector<ChannelSlot>& slots,
   return plan;
 }
 
+// The rotations of one chunk's previous frame. Mocap repeats many values
+// from frame to frame (still joints, zeros): the same angle gives the same
+// sine and cosine and the same three angles the same quaternion, so neither
+// is computed again. The composition is axis_rotation's, operation for
+// operation, so the result is bit-identical to composing axis_rotation()s;
+// the memory is per chunk, so it does not depend on the thread count.
+class RotationMemo {
+ public:
+  explicit RotationMemo(int joints)
+      : bits_(static_cast<size_t>(joints) * 3), sin_(bits_.size()), cos_(bits_.size()),
+        quat_(static_cast<size_t>(joints) * 4), known_(static_cast<size_t>(joints), 0) {}
+
+  // R(axes[0], angles[0]) R(axes[1], angles[1]) ... (count <= 3), normalised, into wxyz.
+  void compose(int joint, const int* axes, int count, const double* angles, double* wxyz) {
+    const size_t at = static_cast<size_t>(joint) * 3;
+    std::uint64_t bits[3];
+    bool same = known_[joint] != 0;
+    for (int r = 0; r < count; ++r) {
+      std::memcpy(&bits[r], &angles[r], sizeof(double));  // bits: -0 and +0 differ
+      same = same && bits[r] == bits_[at + r];
+    }
+    double* memo = &quat_[static_cast<size_t>(joint) * 4];
+    if (!same) {
+      auto half_turn = [&](int r) {  // axis_rotation(axes[r], angles[r]), its sine and cosine remembered
+        if (!known_[joint] || bits[r] != bits_[at + r]) {
+          const double half = 0.5 * angles[r];  // as Eigen's AngleAxis -> Quaternion
+          sin_[at + r] = std::sin(half);
+          cos_[at + r] = std::cos(half);
+          bits_[at + r] = bits[r];
+        }
+        Quat axis;
+        axis.w() = cos_[at + r];
+        axis.vec() = sin_[at + r] * Vec3::Unit(axes[r]);
+        return axis;
+      };
+      Quat q = half_turn(0);
+      for (int r = 1; r < count; ++r) q = q * half_turn(r);
+      store_quat(q.normalized(), memo);
+      known_[joint] = 1;
+    }
+    for (int i = 0; i < 4; ++i) wxyz[i] = memo[i];  // (std::copy: a memmove call)
+  }
+
+ private:
+  std::vector<std::uint64_t> bits_;  // joints x 3: the last angles, as bits
+  std::vector<double> sin_, cos_;    // joints x 3: of their halves
+  std::vector<double> quat_;         // joints x 4: the last rotation
+  std::vector<char> known_;          // joints: memo filled
+};
+
+// The values of one frame line, stored by the plan: positions into `trans`
+// (already the rest translations), rotations into `angles` (radians).
+// Returns an empty string or the error.
+std::string scan_frame_line(const char* p, const char* text_end, int f, long line, const Skeleton& skel,
+                            const FramePlan& plan, const BvhOptions& opt, const std::string& source, double* trans,
+                            double* angles) {
+  const size_t expected = plan.slots.size();
+  const double scale = opt.scale, to_radians = M_PI / 180.0;
+  const bool add = opt.position_mode == PositionMode::Add;
+  size_t k = 0;
+  for (;;) {
+    while (p < text_end && is_space(*p)) ++p;
+    if (p >= text_end || *p == '\n') break;
+    const char* token = p;
+    double v;
+    if (!scan_decimal(p, text_end, v)) {
+      return located(source, line,
+                     "frame " + std::to_string(f) + ": expected a finite number, found '" +
+                         printable(std::string_view(token, static_cast<size_t>(p - token))) + "'");
+    }
+    if (k < expected) {
+      const FramePlan::Slot& slot = plan.slots[k];
+      if (slot.position) {
+        const double t = add ? slot.base + v * scale : v * scale;  // (no 0 + -0 = +0)
+        if (!std::isfinite(t)) {
+          return located(source, line, "frame " + std::to_string(f) + ": position of joint '" +
+                                           skel.joints[slot.target / 3].name + "' overflows");
+        }
+        trans[slot.target] = t;
+      } else {
+        angles[slot.target] = v * to_radians;
+      }
+    }
+    ++k;
+  }
+  if (k != expected) {
+    return located(source, line,
+                   "frame " + std::to_string(f) + ": expected " + std::to_string(expected) +
+                       " values (one per channel), found " + std::to_string(k));
+  }
+  return {};
+}
+
 // Parse the values of frames [begin, end) whose lines start at starts[].
 // Returns an empty string on success or the error message.
 std::string parse_frames(const std::vector<const char*>& starts, const std::vector<long>& line_numbers,
                          const char* text_end, int begin, int end, const Skeleton& skel, const FramePlan& plan,
                          const BvhOptions& opt, const std::string& source, Database& db) {
   const int n = skel.size();
-  const size_t expected = plan.slots.size();
-  const double scale = opt.scale, to_radians = M_PI / 180.0;
-  const bool add = opt.position_mode == PositionMode::Add;
   std::vector<double> angles(static_cast<size_t>(n) * 3, 0.0);
   for (int f = begin; f < end; ++f) {
     double* trans = db.translation(f, 0);
     std::copy(plan.rest_translations.begin(), plan.rest_translations.end(), trans);
-    const char* p = starts[f];
-    size_t k = 0;
-    for (;;) {
-      while (p < text_end && is_space(*p)) ++p;
-      if (p >= text_end || *p == '\n') break;
-      const char* token = p;
-      double v;
-      if (!scan_number(p, text_end, v)) {
-        return located(source, line_numbers[f],
-                       "frame " + std::to_string(f) + ": expected a finite number, found '" +
-                           printable(std::string_view(token, static_cast<size_t>(p - token))) + "'");
-      }
-      if (k < expected) {
-        const FramePlan::Slot& slot = plan.slots[k];
-        if (slot.position) {
-          const double t = add ? slot.base + v * scale : v * scale;  // (no 0 + -0 = +0)
-          if (!std::isfinite(t)) {
-            return located(source, line_numbers[f], "frame " + std::to_string(f) + ": position of joint '" +
-                                                        skel.joints[slot.target / 3].name + "' overflows");
-          }
-          trans[slot.target] = t;
-        } else {
-          angles[slot.target] = v * to_radians;
-        }
-      }
-      ++k;
-    }
-    if (k != expected) {
-      return located(source, line_numbers[f],
-                     "frame " + std::to_string(f) + ": expected " + std::to_string(expected) +
-                         " values (one per channel), found " + std::to_string(k));
-    }
+    std::string error =
+        scan_frame_line(starts[f], text_end, f, line_numbers[f], skel, plan, opt, source, trans, angles.data());
+    if (!error.empty()) return error;
     // Rotations compose in file order: R = R(axis0, a0) R(axis1, a1) R(axis2, a2).
     double* rot = db.rotation(f, 0);
     for (int j = 0; j < n; ++j) {

@@ -1,0 +1,174 @@
+// The BVH reader's numbers against std::from_chars, brute force:
+//  - hostile spellings (exponents, long mantissas, signs, denormals, leading
+//    zeros, junk) through the number parser itself: the same tokens accepted,
+//    the same bits;
+//  - every value of every shared mocap file through parse_bvh: positions are
+//    from_chars's doubles, rotations the quaternions composed from
+//    from_chars's angles with axis_rotation (the reader's reference rule).
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "check.h"
+#include "common/file_io.h"
+#include "io/bvh.h"
+#include "io/decimal.h"
+#include "mocap_dir.h"
+#include "motion/quat.h"
+
+using namespace mp;
+
+namespace {
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// What the reader must do with a token: an optional '+' (not "+-"), then
+// from_chars must read all of it, finite.
+bool reference(const std::string& token, double& value) {
+  const char* b = token.data();
+  const char* e = b + token.size();
+  if (b != e && *b == '+') {
+    ++b;
+    if (b != e && *b == '-') return false;
+  }
+  const auto [ptr, ec] = std::from_chars(b, e, value);
+  return ec == std::errc() && ptr == e && std::isfinite(value);
+}
+
+std::string random_digits(std::mt19937_64& rng, int count) {
+  std::string s;
+  for (int i = 0; i < count; ++i) s += static_cast<char>('0' + rng() % 10);
+  return s;
+}
+
+// A random number spelling, mostly valid, sometimes hostile.
+std::string hostile_number(std::mt19937_64& rng) {
+  static const char* signs[] = {"", "", "-", "+", "+-", "--"};
+  std::string w = signs[rng() % 6];
+  const int zeros = rng() % 4 == 0 ? static_cast<int>(rng() % 25) : 0;  // leading zeros
+  w += std::string(static_cast<size_t>(zeros), '0');
+  const int whole = static_cast<int>(rng() % 21), fraction = rng() % 3 == 0 ? -1 : static_cast<int>(rng() % 30);
+  w += random_digits(rng, whole);
+  if (fraction >= 0) w += "." + random_digits(rng, fraction);
+  switch (rng() % 6) {
+    case 0: w += "e" + std::to_string(static_cast<int>(rng() % 60) - 30); break;
+    case 1: w += std::string(rng() % 2 ? "E+" : "e-") + std::to_string(rng() % 400); break;  // overflow, denormals
+    case 2: w += std::string(rng() % 2 ? "e" : "e+"); break;  // no exponent digits
+    default: break;
+  }
+  if (rng() % 20 == 0) w += static_cast<char>("x.-e+,;"[rng() % 7]);  // junk after the number
+  return w;
+}
+
+void expect_like_from_chars(const std::string& token, int& mismatches) {
+  double want = 0, got = 0;
+  const bool ok_want = reference(token, want);
+  const bool ok_got = parse_decimal(token, got);
+  if (ok_want != ok_got || (ok_want && !same_bits(want, got))) {
+    if (++mismatches <= 5)
+      mp_test::report(__FILE__, __LINE__, "'" + token + "': from_chars " + (ok_want ? std::to_string(want) : "rejects") +
+                                              ", the reader " + (ok_got ? std::to_string(got) : "rejects"));
+  }
+}
+
+}  // namespace
+
+TEST(hostile_numbers_match_from_chars) {
+  const char* fixed[] = {"0", "-0", "+0", "0.0", "-0.000", "5.", ".5", "-.25", "+.5", ".", "-", "+", "-.", "e5", ".e5",
+                         "1e", "1e+", "1e-", "1E5", "1e05", "1e+22", "1e22", "1e23", "9007199254740992",
+                         "9007199254740993", "9007199254740992e-22", "9007199254740993e-3", "18446744073709551615",
+                         "18446744073709551616", "99999999999999999999", "0.30000000000000004", "4.9e-324",
+                         "2.4703282292062327e-324", "2.2250738585072011e-308", "1.7976931348623157e308",
+                         "1.7976931348623159e308", "1e309", "-1e-400", "0e999999", "0.000000000000000000001",
+                         "00000000000000000000000001.5", "123456789012345678901234567890", "inf", "-inf", "nan",
+                         "infinity", "NaN", "0x1p3", "1..2", "1.2.3", "--1", "+-1", "-+1", "1-", "1e5.5", "1,5",
+                         "2.18715e-15", "-175.613831", "1.2424e-17", "3.9096e-13", "-0.0", "7e-22", "7e22",
+                         "123456789012345e-22", "1234567890123456e-7", "12345678901234567890e-10"};
+  int mismatches = 0;
+  for (const char* w : fixed) expect_like_from_chars(w, mismatches);
+  std::mt19937_64 rng(16);
+  for (int i = 0; i < 200000; ++i) expect_like_from_chars(hostile_number(rng), mismatches);
+  CHECK(mismatches == 0);
+}
+
+TEST(scan_stops_at_whitespace_and_reports_the_token_end) {
+  const std::string text = "-12.5\t3e2\r\n7 8x 9";
+  const char* p = text.data();
+  const char* end = p + text.size();
+  double v = 0;
+  CHECK(scan_decimal(p, end, v) && v == -12.5 && *p == '\t');
+  ++p;
+  CHECK(scan_decimal(p, end, v) && v == 300.0 && *p == '\r');
+  p += 2;
+  CHECK(scan_decimal(p, end, v) && v == 7.0 && *p == ' ');
+  ++p;
+  CHECK(!scan_decimal(p, end, v) && *p == ' ');  // "8x": rejected, p past the whole token
+  ++p;
+  CHECK(scan_decimal(p, end, v) && v == 9.0 && p == end);
+}
+
+// Every value of the MOTION section, read with from_chars, against the
+// database parse_bvh made (scale 1, positions replacing OFFSETs).
+void check_file_against_from_chars(const std::string& path, long& values, int& mismatches) {
+  const std::string text = read_file(path);
+  const Database db = read_bvh(path);
+  const Skeleton& skel = db.skeleton;
+  size_t at = text.find('\n', text.find("Frame Time:"));
+  std::vector<double> angles(static_cast<size_t>(skel.size()) * 3);
+  for (int f = 0; f < db.frame_count(); ++f) {
+    for (int j = 0; j < skel.size(); ++j) {
+      int seen = 0;
+      for (Channel ch : skel.joints[j].channels) {
+        at = text.find_first_not_of(" \t\r\n", at);
+        const size_t stop = std::min(text.find_first_of(" \t\r\n", at), text.size());
+        double v = 0;
+        const bool ok = reference(text.substr(at, stop - at), v);
+        at = stop;
+        ++values;
+        if (!ok) {
+          if (++mismatches <= 5) mp_test::report(__FILE__, __LINE__, path + ": a token from_chars rejects");
+          return;
+        }
+        if (is_position(ch)) {
+          if (!same_bits(db.translation(f, j)[channel_axis(ch)], v) && ++mismatches <= 5)
+            mp_test::report(__FILE__, __LINE__, path + ": frame " + std::to_string(f) + " position differs");
+        } else {
+          angles[static_cast<size_t>(j) * 3 + seen++] = v * (M_PI / 180.0);
+        }
+      }
+      int axes[3];
+      const int count = skel.joints[j].rotation_order(axes);
+      if (count == 0) continue;
+      Quat q = axis_rotation(axes[0], angles[static_cast<size_t>(j) * 3]);
+      for (int r = 1; r < count; ++r) q = q * axis_rotation(axes[r], angles[static_cast<size_t>(j) * 3 + r]);
+      double want[4];
+      store_quat(q.normalized(), want);
+      if (std::memcmp(want, db.rotation(f, j), sizeof want) != 0 && ++mismatches <= 5)
+        mp_test::report(__FILE__, __LINE__, path + ": frame " + std::to_string(f) + " joint " + std::to_string(j) +
+                                                " rotation differs");
+    }
+  }
+}
+
+TEST(every_shared_mocap_value_matches_from_chars) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(mocap_dir())) {
+    std::fprintf(stderr, "  (skipped: no shared mocap at %s)\n", mocap_dir().c_str());
+    return;
+  }
+  long values = 0;
+  int files = 0, mismatches = 0;
+  for (const auto& e : fs::recursive_directory_iterator(mocap_dir())) {
+    if (!e.is_regular_file() || e.path().extension() != ".bvh") continue;
+    check_file_against_from_chars(e.path().string(), values, mismatches);
+    ++files;
+  }
+  std::fprintf(stderr, "  %d files, %ld values compared\n", files, values);
+  CHECK(files > 0);
+  CHECK(mismatches == 0);
+}
