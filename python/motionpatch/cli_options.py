@@ -56,3 +56,28 @@ def number(lo: Optional[float] = None, hi: Optional[float] = None, *, above: boo
 
 def seed() -> Callable[[str], int]:
     return integer(0, SEED_MAX)
+
+
+def index_list(hi: int) -> Callable[[str], list]:
+    """An argparse type: character indices in [0, hi] as "3,7,10-19" (a range
+    includes both ends), in the order written; at most hi + 1 of them. A
+    duplicate is left for the API to refuse (it names the position)."""
+    want = f"indices in [0, {hi}] such as '0,5,10-19'"
+
+    def parse(text: str) -> list:
+        out: list = []
+        for part in text.split(","):
+            lo_text, dash, hi_text = part.strip().partition("-")
+            try:
+                lo = int(lo_text, 10)
+                top = int(hi_text, 10) if dash else lo
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"must be {want}, not {part.strip()!r}") from None
+            if not 0 <= lo <= top <= hi:
+                raise argparse.ArgumentTypeError(f"must be {want}, not {part.strip()!r}")
+            if len(out) + (top - lo + 1) > hi + 1:  # bounded before the list grows
+                raise argparse.ArgumentTypeError(f"lists more than {hi + 1} indices")
+            out.extend(range(lo, top + 1))
+        return out
+    parse.__name__ = "index_list"
+    return parse

@@ -2,7 +2,8 @@
 
 Animation textures (docs/runtime.md): per output frame one row (row 0 = the
 first frame, at the top of the image), per character and joint one column
-(column = character * joints + joint):
+(column = character * joints + joint; with a pose subset, "character" is the
+result's row r, which shows crowd character posed[r]):
   rotations.exr  channels R, G, B, A = quaternion w, x, y, z (joint 0 world,
                  others local, as CrowdResult.rotations)
   positions.exr  one column per character, channels R, G, B = root x, y, z [m]
@@ -27,19 +28,36 @@ from .exr_image import write_exr
 from ._core import MotionPatchError
 
 TEXTURE_FORMAT = "motionpatch-crowd-textures"
-TEXTURE_VERSION = 1
+TEXTURE_VERSION = 1         # every character posed, row r = character r
+TEXTURE_VERSION_SUBSET = 2  # a pose subset: crowd.json "posed" names each row's character
 TEXTURE_FILES = ("rotations.exr", "positions.exr", "crowd.json")
 # Temporaries of those files (left inside an old folder by earlier versions).
 _OWN_TEMP = re.compile(r"^\.?(rotations\.exr|positions\.exr|crowd\.json)\.tmp-")
 
 
 def save_npz(result, path) -> None:
+    """The arrays of `result` as .npz. A pose subset adds `posed` (rows,) int32,
+    the crowd character of each row, and `characters` (the crowd's size); a
+    run posing everybody writes neither (row r = character r), so its file is
+    what it always was."""
     if result.rotations is None or result.root_positions is None:
         raise MotionPatchError("save_npz: the result has no poses (stepped with poses=False)")
+    arrays = dict(rotations=result.rotations, root_positions=result.root_positions, fps=np.float64(result.fps),
+                  joint_names=np.array(result.joint_names), parents=result.parents, offsets=result.offsets,
+                  start_frame=np.int64(result.start_frame), stats=np.array(json.dumps(result.stats)))
+    if result.posed is not None:
+        arrays.update(posed=_posed_rows(result), characters=np.int64(result.characters))
     with files.temp_file(path, ".npz") as tmp:  # the suffix keeps np.savez from appending one
-        np.savez(tmp, rotations=result.rotations, root_positions=result.root_positions, fps=np.float64(result.fps),
-                 joint_names=np.array(result.joint_names), parents=result.parents, offsets=result.offsets,
-                 start_frame=np.int64(result.start_frame), stats=np.array(json.dumps(result.stats)))
+        np.savez(tmp, **arrays)
+
+
+def _posed_rows(result) -> np.ndarray:
+    """result.posed, checked against the arrays it describes."""
+    posed = np.asarray(result.posed, np.int32)
+    if posed.ndim != 1 or posed.size != result.rotations.shape[0] or posed.size != result.root_positions.shape[0]:
+        raise MotionPatchError(f"the result's posed list has {posed.size} entries for "
+                               f"{result.rotations.shape[0]} rows of poses")
+    return posed
 
 
 def check_texture_folder(folder: Path) -> None:
@@ -64,6 +82,8 @@ def write_textures(result, folder) -> dict:
     n, frames, joints, _ = result.rotations.shape
     if frames == 0:
         raise MotionPatchError("write_textures: no frames to write")
+    if n == 0:
+        raise MotionPatchError("write_textures: no characters were posed (poses_for was empty)")
     check_texture_folder(folder)
     sidecar = _sidecar(result, n, frames, joints)
     rot = np.ascontiguousarray(result.rotations.transpose(1, 0, 2, 3).reshape(frames, n * joints, 4))
@@ -77,9 +97,15 @@ def write_textures(result, folder) -> dict:
 
 
 def _sidecar(result, n: int, frames: int, joints: int) -> dict:
-    return {
+    # A subset is version 2, with "posed" (the crowd character of each row)
+    # and "crowd_characters": a reader of version 1 that checks the version
+    # refuses it rather than take row r for character r. Everybody posed:
+    # version 1, unchanged.
+    subset = result.posed is not None
+    row_of_posed = " (character = row of posed)" if subset else ""
+    doc = {
         "format": TEXTURE_FORMAT,
-        "version": TEXTURE_VERSION,
+        "version": TEXTURE_VERSION_SUBSET if subset else TEXTURE_VERSION,
         "fps": result.fps,
         "frames": frames,
         "start_frame": result.start_frame,
@@ -94,14 +120,19 @@ def _sidecar(result, n: int, frames: int, joints: int) -> dict:
         "textures": {
             "rotations": {"file": "rotations.exr", "width": n * joints, "height": frames,
                           "channels": {"R": "w", "G": "x", "B": "y", "A": "z"},
-                          "column": "character * joints + joint", "row": "frame - start_frame (row 0 = top)",
+                          "column": "character * joints + joint" + row_of_posed,
+                          "row": "frame - start_frame (row 0 = top)",
                           "joint_0": "world orientation, Blender axes (Z up)",
                           "other_joints": "local, parent-relative, skeleton frames"},
             "positions": {"file": "positions.exr", "width": n, "height": frames,
                           "channels": {"R": "x", "G": "y", "B": "z"},
-                          "column": "character", "row": "frame - start_frame (row 0 = top)",
+                          "column": "character" + row_of_posed, "row": "frame - start_frame (row 0 = top)",
                           "meaning": "joint 0 world position, Blender axes, metres"},
         },
         "pixel_type": "float32",
         "compression": "none",
     }
+    if subset:
+        doc["posed"] = _posed_rows(result).tolist()
+        doc["crowd_characters"] = result.characters
+    return doc

@@ -1,12 +1,12 @@
 """motionpatch simulate --library L --layout LAYOUT --characters N --seconds T --seed S --out crowd.npz
-[--props PROPS.json] [--exr DIR] [--plot paths.png] [--json]"""
+[--props PROPS.json] [--exr DIR] [--plot paths.png] [--poses-for 0,5,10-19] [--json]"""
 from __future__ import annotations
 
 import json
 import sys
 from pathlib import Path
 
-from ..cli_options import integer, number, seed
+from ..cli_options import index_list, integer, number, seed
 from ..crowd import MAX_CHARACTERS, MAX_SECONDS, MAX_THREADS
 
 
@@ -23,6 +23,9 @@ def register(sub) -> None:
     p.add_argument("--seconds", type=number(0, MAX_SECONDS), default=10.0, help="simulated time [s]")
     p.add_argument("--seed", type=seed(), default=0, help="random seed (0..2^64-1)")
     p.add_argument("--out", help="write the poses as .npz")
+    p.add_argument("--poses-for", type=index_list(MAX_CHARACTERS - 1), metavar="INDICES",
+                   help="pose only these characters (e.g. 0,5,10-19; all are planned): the outputs hold one row "
+                        "per listed character, in that order (docs/runtime.md)")
     p.add_argument("--exr", metavar="DIR", help="write bone-animation textures (EXR) and crowd.json into DIR")
     p.add_argument("--plot", metavar="PNG", help="draw the layout and the paths from above")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -111,9 +114,17 @@ def run(args) -> int:
     if args.exr:
         from ..crowd_export import check_texture_folder
         check_texture_folder(Path(args.exr))
+    posed = None
+    if args.poses_for is not None:
+        from ..crowd import pose_subset
+        try:  # a bad index fails before the run
+            posed = pose_subset(args.poses_for, args.characters).tolist()
+        except mp.MotionPatchError as e:
+            raise mp.MotionPatchError(f"--poses-for: {e}") from None
     if want_poses:  # before the crowd allocates anything
         frames = int(round(args.seconds * library.motion.fps))
-        check_pose_memory(args.characters, frames, len(library.motion.joint_names), "simulate --characters/--seconds")
+        rows = args.characters if posed is None else len(posed)
+        check_pose_memory(rows, frames, len(library.motion.joint_names), "simulate --characters/--seconds")
     crowd = Crowd(library, layout, characters=args.characters, seed=args.seed,
                   avoidance_radius=args.avoidance_radius, behaviour=args.behaviour,
                   goal=tuple(args.goal) if args.goal else None, blend_halflife=args.blend_halflife,
@@ -124,7 +135,7 @@ def run(args) -> int:
     warnings = [unreachable_message(u) for u in unjoined]
     for w in warnings:
         print("warning: " + w, file=sys.stderr)
-    result = crowd.simulate(args.seconds, poses=want_poses)
+    result = crowd.simulate(args.seconds, poses=want_poses, poses_for=posed)
     outputs = {}
     if args.out:
         result.save_npz(args.out)
@@ -138,7 +149,8 @@ def run(args) -> int:
         # the body's path (the pelvis), not joint 0, which some skeletons keep apart from the body
         pelvis = result.joint_positions(library.motion.skeleton.pelvis)
         plot_paths(layout, crowd._core.cell_size, pelvis, args.plot,
-                   title=f"{args.characters} characters, {args.seconds:g} s, seed {args.seed}",
+                   title=(f"{args.characters} characters" + ("" if posed is None else f" ({len(posed)} posed)") +
+                          f", {args.seconds:g} s, seed {args.seed}"),
                    goal=tuple(args.goal) if args.goal else None, prop_parts=crowd.prop_parts())
         outputs["plot"] = args.plot
     stats = result.stats
