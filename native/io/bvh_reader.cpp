@@ -201,6 +201,7 @@ struct FramePlan {
   std::vector<Slot> slots;
   std::vector<double> rest_translations;  // joints x 3: OFFSETs
   std::vector<int> rotated;               // joints with rotation channels
+  std::vector<int> unrotated;             // joints without (identity)
   std::vector<int> rot_axes;              // joints x 3 axis indices, file order
   std::vector<int> rot_count;             // joints
 };
@@ -214,7 +215,7 @@ FramePlan make_plan(const Skeleton& skel, const std::vector<ChannelSlot>& slots,
   for (int j = 0; j < n; ++j) {
     store_vec3(skel.joints[j].offset, &plan.rest_translations[static_cast<size_t>(j) * 3]);
     plan.rot_count[j] = skel.joints[j].rotation_order(&plan.rot_axes[static_cast<size_t>(j) * 3]);
-    if (plan.rot_count[j] > 0) plan.rotated.push_back(j);
+    (plan.rot_count[j] > 0 ? plan.rotated : plan.unrotated).push_back(j);
   }
   std::vector<int> seen(n, 0);
   for (const ChannelSlot& s : slots) {
@@ -341,7 +342,7 @@ std::string parse_frames(const std::vector<const char*>& starts, const std::vect
     if (!error.empty()) return error;
     // Rotations compose in file order: R = R(axis0, a0) R(axis1, a1) R(axis2, a2).
     double* rot = db.rotation(f, 0);
-    for (int j = 0; j < n; ++j) {
+    for (int j : plan.unrotated) {
       rot[4 * j] = 1.0;
       rot[4 * j + 1] = rot[4 * j + 2] = rot[4 * j + 3] = 0.0;
     }
