@@ -50,12 +50,26 @@ void check_metres(const GroundPath& path) {
 // Returns the pairs the second pruning removed.
 int thin_connections(const PortalSet& portals, const std::vector<FoundConnection>& found, const PruneInput& prune,
                      int per_side, PruneResult& pruned) {
-  std::vector<size_t> alive;
+  // By entry, then cost, then index: the order of a stable sort by (entry,
+  // cost), with the keys side by side instead of behind each connection
+  // (the comparisons read two connections' memory each: most of thinning's
+  // time on the 267-take build).
+  struct Key {
+    int entry;
+    double cost;
+    size_t c;
+  };
+  std::vector<Key> keys;
   for (size_t c = 0; c < found.size(); ++c)
-    if (pruned.connection_alive[c]) alive.push_back(c);
-  std::stable_sort(alive.begin(), alive.end(), [&](size_t a, size_t b) {
-    return found[a].entry != found[b].entry ? found[a].entry < found[b].entry : found[a].cost < found[b].cost;
+    if (pruned.connection_alive[c]) keys.push_back({found[c].entry, found[c].cost, c});
+  std::sort(keys.begin(), keys.end(), [](const Key& a, const Key& b) {
+    if (a.entry != b.entry) return a.entry < b.entry;
+    if (a.cost < b.cost) return true;
+    if (b.cost < a.cost) return false;
+    return a.c < b.c;
   });
+  std::vector<size_t> alive(keys.size());
+  for (size_t i = 0; i < keys.size(); ++i) alive[i] = keys[i].c;
   std::vector<int> kept(portals.entries.size() * 4, 0);
   PruneInput thin = prune;
   thin.conn_entry.clear();
