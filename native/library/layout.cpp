@@ -94,7 +94,7 @@ void Layout::validate(const Library& lib) const {
       fail(where() + ": tile index " + std::to_string(cell.patch) + " is not in the library (it has " +
                 std::to_string(lib.patches.size()) + " patches)");
     const Patch& p = lib.patches[static_cast<size_t>(cell.patch)];
-    if (p.kind != PatchKind::Tile) fail(where() + ": patch '" + p.name + "' is not a floor tile");
+    if (!is_floor_patch(p.kind)) fail(where() + ": patch '" + p.name + "' is not a floor tile (nor a transition tile)");
     if (!(p.size_x > 0 && std::abs(p.size_x - p.size_y) < 1e-4f))
       fail(where() + ": tile '" + p.name + "' is not square (" + std::to_string(p.size_x) + " x " +
                 std::to_string(p.size_y) + " m)");

@@ -28,6 +28,10 @@ enum class PatchKind : std::uint8_t {
   Transition = 4,        // joins two motion types or two patch parts
 };
 
+// Patches a layout cell may hold: floor tiles and transition tiles (square
+// cells between two tile types, docs/tiles.md).
+inline bool is_floor_patch(PatchKind k) { return k == PatchKind::Tile || k == PatchKind::Transition; }
+
 // Sides of a square tile, counter-clockwise from the south side.
 enum class Side : std::uint8_t {
   South = 0,  // y = 0, runs +X

@@ -85,7 +85,7 @@ void Crowd::check_library() const {
           "library motion: root_offsets size does not match its frames");
   // The runtime indexes samples and frames blindly in its hot loops: check them once.
   for (const Patch& p : lib_->patches) {
-    if (p.kind != PatchKind::Tile) continue;
+    if (!is_floor_patch(p.kind)) continue;
     for (const Connection& cn : p.connections)
       if (!(cn.first_sample >= 0 && cn.sample_count >= 0 &&
             static_cast<size_t>(cn.first_sample) + static_cast<size_t>(cn.sample_count) <= p.samples.size()))

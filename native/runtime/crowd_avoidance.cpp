@@ -48,7 +48,7 @@ Avoidance::Avoidance(int characters, int cells, double radius, int stride, int h
   tile_box_.resize(lib->patches.size());
   for (size_t p = 0; p < lib->patches.size(); ++p) {
     const Patch& patch = lib->patches[p];
-    if (patch.kind != PatchKind::Tile) continue;
+    if (!is_floor_patch(patch.kind)) continue;
     std::vector<float>& boxes = tile_box_[p];
     boxes.reserve(patch.connections.size() * 4);
     for (const Connection& cn : patch.connections) {

@@ -20,17 +20,15 @@ void Safety::compute_safe_floor(const World& w) {
   // never leave anybody without a way on.
   std::vector<std::int32_t> count(static_cast<size_t>(w.tile_state_count()), 0);
   std::vector<std::int32_t> work;
-  const Layout& layout = w.layout();
   for (int c = 0; c < w.cell_count(); ++c) {
     if (w.effective(c) != CellType::Walkable) continue;
     const TileTable& t = w.table(c);
     const Patch& p = w.patch(c);
     const std::int32_t* nb = w.tiles().neighbours(c);
     int walk_side[4];
-    for (int sd = 0; sd < 4; ++sd) {
+    for (int sd = 0; sd < 4; ++sd) {  // open (same tile, or portals that meet) onto a walkable cell
       const int nc = nb[sd];
-      walk_side[sd] = nc >= 0 && w.effective(nc) == CellType::Walkable &&
-                      layout.cells[static_cast<size_t>(nc)].patch == layout.cells[static_cast<size_t>(c)].patch;
+      walk_side[sd] = nc >= 0 && ((w.mask(c) >> sd) & 1) && w.effective(nc) == CellType::Walkable;
     }
     for (int e = 0; e < static_cast<int>(p.entries.size()); ++e) {
       if (!w.live(c, e)) continue;

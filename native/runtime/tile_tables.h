@@ -5,10 +5,13 @@
 // which exits lead into each entry (for walking the graph backwards).
 //
 // A side of a cell is open when the neighbour across it is present and uses
-// the same tile; the cell plays only the connections valid for that mask
-// (Connection::valid_masks), and the mask must be one the tile marks complete
-// (Patch::complete_masks). Cells where props block connections get tables of
-// their own without them.
+// the same tile, or another floor patch whose portals on that side meet this
+// one's (portal_join.h: a tile beside a transition tile); the cell plays only
+// the connections valid for that mask (Connection::valid_masks) whose exit
+// leads into an entry of the neighbour, and the mask must be one the tile
+// marks complete (Patch::complete_masks). Cells where props block
+// connections get tables of their own without them.
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <map>
@@ -19,6 +22,7 @@
 
 #include "library/layout.h"
 #include "library/patch.h"
+#include "runtime/portal_join.h"
 
 namespace mp {
 
@@ -65,20 +69,47 @@ class TileTables {
   // Per patch, for every entry e: exits [partner_begin[e], partner_begin[e + 1]) of partner_exits lead into it.
   const std::vector<std::int32_t>& partner_begin(int patch) const { return partner_begin_[static_cast<size_t>(patch)]; }
   const std::vector<std::int32_t>& partner_exits(int patch) const { return partner_exits_[static_cast<size_t>(patch)]; }
+  // Side s of cell c is open to a neighbour of another patch: how c's exits
+  // there lead into it (out_join), and how the neighbour's lead into c
+  // (in_join); nullptr when the side is closed or the neighbour is c's patch.
+  const PortalJoin* out_join(int c, Side s) const { return join_at(side_join_, c, s); }
+  const PortalJoin* in_join(int c, Side s) const { return join_at(feed_join_, c, s); }
+  // Where exit x of cell c leads: the partner entry in the neighbour's patch
+  // (its own partner when the neighbour plays c's patch), -1 nowhere.
+  int exit_partner(const Layout& layout, int c, int x) const;
+  // Whether some neighbour's exit leads into entry e of cell c (entries on a
+  // side met by another patch may be left without one: nobody arrives there).
+  bool fed(const Layout& layout, int c, int e) const;
 
  private:
-  std::shared_ptr<const TileTable> table_for(int patch, int mask);
-  std::shared_ptr<const TileTable> make_table(int patch, int mask, const std::vector<std::int32_t>* blocked) const;
+  using TableKey = std::array<int, 6>;  // patch, mask, join id per side (-1 same patch or closed)
+  std::shared_ptr<const TileTable> table_for(const TableKey& key);
+  std::shared_ptr<const TileTable> make_table(const TableKey& key, const std::vector<std::int32_t>* blocked) const;
+  TableKey key_of(int c, int patch, int mask) const;
   // Why cell c with open sides m cannot be served ("" when it can); sets its table when it can.
   std::string serve_cell(const Layout& layout, int c, int m);
+  // Why a transition cell with open sides m lacks one of its two sides, in words.
+  std::string transition_unmet(const Layout& layout, int c, int m) const;
+  // Open-side mask of cell c; records the joins of its sides met by other patches.
+  int open_sides(const Layout& layout, const std::vector<CellType>& effective, int c);
+  int join_id(int from_patch, Side s, int to_patch);
+  const PortalJoin* join_at(const std::vector<std::int32_t>& ids, int c, Side s) const {
+    const std::int32_t id = ids[static_cast<size_t>(c) * 4 + static_cast<size_t>(s)];
+    return id < 0 ? nullptr : joins_[static_cast<size_t>(id)].get();
+  }
 
   const Library* lib_;
   std::vector<std::uint8_t> masks_;
   std::vector<std::shared_ptr<const TileTable>> tables_;
-  std::map<std::pair<int, int>, std::shared_ptr<const TileTable>> cache_;
+  std::map<TableKey, std::shared_ptr<const TileTable>> cache_;
   std::map<int, std::shared_ptr<const TileTable>> unblocked_;  // cells with blocked connections
   std::vector<std::vector<std::int32_t>> partner_begin_, partner_exits_;
   std::vector<std::int32_t> nb_;
+  // Joins between different patches, made once per (patch, side, patch) and
+  // shared by copies; per cell x 4 the join id of each side, -1 none.
+  std::map<std::array<int, 3>, int> join_ids_;
+  std::vector<std::shared_ptr<const PortalJoin>> joins_;
+  std::vector<std::int32_t> side_join_, feed_join_;
 };
 
 }  // namespace mp

@@ -105,7 +105,7 @@ int World::state_cell(int s) const {
 
 bool World::live(int c, int entry) const {
   if (!present(c)) return false;
-  return (side_bit(patch(c).entries[static_cast<size_t>(entry)].side) & mask(c)) != 0;
+  return (side_bit(patch(c).entries[static_cast<size_t>(entry)].side) & mask(c)) != 0 && tiles_.fed(layout_, c, entry);
 }
 
 int World::next_cell(int c, int k) const {
@@ -114,8 +114,7 @@ int World::next_cell(int c, int k) const {
 }
 
 int World::next_entry(int c, int k) const {
-  const Patch& p = patch(c);
-  return p.exits[static_cast<size_t>(p.connections[static_cast<size_t>(k)].exit)].partner;
+  return tiles_.exit_partner(layout_, c, patch(c).connections[static_cast<size_t>(k)].exit);
 }
 
 void World::build_tables() {
@@ -176,7 +175,8 @@ int World::destination(const Move& m) const {
   switch (m.kind) {
     case SegKind::Tile: {
       const int c2 = next_cell(m.cell, m.conn);
-      return present(c2) ? state(c2, next_entry(m.cell, m.conn)) : -1;
+      const int e2 = present(c2) ? next_entry(m.cell, m.conn) : -1;
+      return e2 >= 0 ? state(c2, e2) : -1;
     }
     case SegKind::BridgeIn: {
       const PropSlot& sl = slot(m.slot);
@@ -196,9 +196,8 @@ int World::destination(const Move& m) const {
       if (!present(b.cell) || !has_table(b.cell) || static_cast<size_t>(b.tile_conn) >= patch(b.cell).connections.size())
         return -1;
       const int c2 = next_cell(b.cell, b.tile_conn);
-      if (!present(c2) || layout_.cells[static_cast<size_t>(c2)].patch != layout_.cells[static_cast<size_t>(b.cell)].patch)
-        return -1;
-      return state(c2, next_entry(b.cell, b.tile_conn));
+      const int e2 = present(c2) ? next_entry(b.cell, b.tile_conn) : -1;
+      return e2 >= 0 ? state(c2, e2) : -1;
     }
   }
   return -1;
@@ -242,7 +241,7 @@ void World::set_cells(const std::vector<Cell>& cells, const std::vector<std::uin
     if (type != CellType::Empty) {
       const int p = next.layout_.cells[c].patch;
       require(p >= 0 && p < static_cast<int>(lib_->patches.size()) &&
-                  lib_->patches[static_cast<size_t>(p)].kind == PatchKind::Tile,
+                  is_floor_patch(lib_->patches[static_cast<size_t>(p)].kind),
               "repaint: cell " + cell_name(layout_, static_cast<int>(c)) + " has no tile");
     }
   }

@@ -16,7 +16,9 @@
 //
 // A side of a cell is open when the neighbour across it is present (walkable
 // or forbidden, or empty-but-still-occupied, see set_cells) and uses the same
-// tile. The cell plays only the connections valid for that open-side mask
+// tile, or a floor patch whose portals there meet the cell's own (a tile and
+// a transition tile built from it: tile_tables.h, portal_join.h; a move's
+// partner entry then lies in the neighbour's patch). The cell plays only the connections valid for that open-side mask
 // (Connection::valid_masks); the mask must be one the tile marks complete
 // (Patch::complete_masks), so the world boundary is never crossed and every
 // entry on an open side has a way out. Tile connections a prop blocks
@@ -129,7 +131,7 @@ class World {
   bool prop_state_is_exit(int s) const { return props_.state_is_exit(s - tile_state_count()); }
   int prop_entry_state(int slot, int part, int entry) const;
   int prop_exit_state(int slot, int part, int exit) const;
-  // Entry side open: a neighbour can deliver a character here.
+  // Entry side open and a neighbour can deliver a character here.
   bool live(int c, int entry) const;
   // From here a character can walk on walkable cells forever.
   bool safe(int s) const { return safety_.safe(s); }
@@ -145,7 +147,8 @@ class World {
   int prop_distance(int i, int s) const { return s < tile_state_count() ? safety_.prop_distance(i, s) : kPropFar; }
 
   // Where connection k of cell c leads: the neighbouring cell and the partner
-  // entry there (the state a character is in after playing k).
+  // entry there (the state a character is in after playing k); the entry is
+  // -1 when the neighbour's patch has none for its exit.
   int next_cell(int c, int k) const;
   int next_entry(int c, int k) const;
 
@@ -221,20 +224,29 @@ void World::for_each_predecessor(int c2, int e2, F&& f) const {
   // The cell c on the entry's side delivers into (c2, e2) through the exits
   // whose partner is e2; every connection of c ending at such an exit leads here.
   const Patch& p2 = patch(c2);
-  const int c = layout_.neighbour(c2, p2.entries[static_cast<size_t>(e2)].side);
-  if (!present(c) || !has_table(c) ||
-      layout_.cells[static_cast<size_t>(c)].patch != layout_.cells[static_cast<size_t>(c2)].patch)
-    return;
+  const Side side = p2.entries[static_cast<size_t>(e2)].side;
+  const int c = layout_.neighbour(c2, side);
+  if (!present(c) || !has_table(c)) return;
   const TileTable& t = table(c);
   const int p = layout_.cells[static_cast<size_t>(c)].patch;
   const Patch& patch_c = lib_->patches[static_cast<size_t>(p)];
+  auto deliver = [&](int x) {
+    for (std::int32_t q = t.in_begin[static_cast<size_t>(x)]; q < t.in_begin[static_cast<size_t>(x) + 1]; ++q)
+      f(c, patch_c.connections[static_cast<size_t>(t.in_conn[static_cast<size_t>(q)])].entry);
+  };
+  if (p != layout_.cells[static_cast<size_t>(c2)].patch) {
+    // Another patch: the exits the side's join leads into e2 (all on c's side facing c2).
+    if (const PortalJoin* j = tiles_.in_join(c2, side))
+      for (std::int32_t i = j->into_begin[static_cast<size_t>(e2)]; i < j->into_begin[static_cast<size_t>(e2) + 1]; ++i)
+        deliver(j->into_exits[static_cast<size_t>(i)]);
+    return;
+  }
   const auto& pb = tiles_.partner_begin(p);
   const auto& px = tiles_.partner_exits(p);
   for (std::int32_t i = pb[static_cast<size_t>(e2)]; i < pb[static_cast<size_t>(e2) + 1]; ++i) {
     const int x = px[static_cast<size_t>(i)];
-    if (patch_c.exits[static_cast<size_t>(x)].side != opposite(p2.entries[static_cast<size_t>(e2)].side)) continue;
-    for (std::int32_t q = t.in_begin[static_cast<size_t>(x)]; q < t.in_begin[static_cast<size_t>(x) + 1]; ++q)
-      f(c, patch_c.connections[static_cast<size_t>(t.in_conn[static_cast<size_t>(q)])].entry);
+    if (patch_c.exits[static_cast<size_t>(x)].side != opposite(side)) continue;
+    deliver(x);
   }
 }
 

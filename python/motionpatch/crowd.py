@@ -253,8 +253,11 @@ class Crowd:
         needs a tile kind the library cannot serve or the goal gets cut off."""
         patch = -1
         if tile is not None:
-            probe = Layout.grid(1, 1, "walkable", tile=tile)
-            patch = int(probe.resolve_tiles(self.library)[0, 0])
+            # The whole layout with the cell repainted: a transition named by pair takes its neighbours' turn.
+            probe = Layout(self.layout.types.copy(), origin=self.layout.origin, tile=self.layout.tile,
+                           tiles=self.layout.tiles)
+            probe.set_cell(int(i), int(j), cell_type if cell_type != "empty" else "walkable", tile)
+            patch = int(probe.resolve_tiles(self.library)[int(j), int(i)])
         self._core.repaint(int(i), int(j), cell_type, patch)
         self.layout.set_cell(int(i), int(j), cell_type, tile)
 

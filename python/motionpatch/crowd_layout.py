@@ -483,33 +483,11 @@ class Layout:
         return doc
 
     def resolve_tiles(self, library) -> np.ndarray:
-        """(height, width) int32 patch index per cell (-1 for empty cells)."""
-        tiles = [(k, p) for k, p in enumerate(library.patches) if p.kind == "tile"]
-        if not tiles:
-            raise MotionPatchError("the library has no floor tile")
-        names = {p.name: k for k, p in tiles}
-        types = {}
-        for k, p in tiles:
-            types.setdefault(p.motion_type, k)
-
-        def lookup(name: Optional[str], where: str) -> int:
-            if name is None:
-                return tiles[0][0]
-            if name in names:
-                return names[name]
-            if name in types:
-                return types[name]
-            raise MotionPatchError(f"{where}: unknown tile {name!r}; the library has tiles "
-                                   f"{sorted(names)} (motion types {sorted(types)})")
-
-        default = lookup(self.tile, "layout")
-        out = np.full(self.types.shape, -1, np.int32)
-        for j in range(self.height):
-            for i in range(self.width):
-                t = self.tiles[j][i]
-                if self.types[j, i] != EMPTY or t is not None:
-                    out[j, i] = default if t is None else lookup(t, f"layout cell ({i}, {j})")
-        return out
+        """(height, width) int32 patch index per cell (-1 for empty cells);
+        transition cells named by pair are oriented from their neighbours
+        (layout_tiles.py)."""
+        from .layout_tiles import resolve_cells
+        return resolve_cells(self, library)
 
     def __repr__(self) -> str:
         counts = {name: int(np.sum(self.types == code)) for code, name in enumerate(TYPE_NAMES)}
