@@ -124,11 +124,11 @@ std::string TileTables::serve_cell(const Layout& layout, int c, int m) {
   const Patch& p = lib_->patches[static_cast<size_t>(patch_index)];
   const std::string where = cell_words(layout, c) + ", tile '" + p.name + "', open to " + sides_words(m) + " (" +
                             kind_words(m) + ")";
+  if (p.kind == PatchKind::Transition && (m & p.open_sides) != p.open_sides)
+    return where + ": " + transition_unmet(layout, c, m);
   if (m == 0)
     return where + ": no present neighbour meets its portals (the same tile, or a transition tile built from it), "
                    "a character could never leave it";
-  if (p.kind == PatchKind::Transition && (m & p.open_sides) != p.open_sides)
-    return where + ": " + transition_unmet(layout, c, m);
   if (!((p.complete_masks >> m) & 1)) {
     const std::string why = missing_ways(p, m);
     return where + ": the tile has no motion for this kind of cell" +
