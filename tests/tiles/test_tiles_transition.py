@@ -2,7 +2,10 @@
 tile and a run lane tile. Oracle: networkx over the joined entry/exit graph
 of a small layout (walk block, transition, run lane, transition, walk block),
 the neighbour's entry found by position, heading and pose (as the portals
-are copies), independently of the builder."""
+are copies), independently of the builder; and the runtime crossing the
+same layout (walk -> run -> walk). Marked slow: building the walk tile, the
+run lanes of 144 takes and the transitions takes minutes (the default pass
+crosses types on the embedded sample, tests/crowd/test_crowd_transitions.py)."""
 from __future__ import annotations
 
 import json
@@ -19,6 +22,8 @@ from motionpatch.cli import main
 from motionpatch.props import merge_into
 from motionpatch.transitions import build_transition
 from tiles_fixtures import subset_paths
+
+pytestmark = pytest.mark.slow
 
 SIDES = {"south": 0, "east": 1, "north": 2, "west": 3}
 STEP = {0: (0, -1), 1: (1, 0), 2: (0, 1), 3: (-1, 0)}
@@ -241,3 +246,25 @@ def test_bad_transition_parameters_fail_in_words(kw, words):
     with pytest.raises(_core.MotionPatchError) as e:
         _core.build_transition(_core.Library(), "walk", "run", **kw)
     assert words in str(e.value)
+
+
+def test_runtime_crowd_crosses_walk_run_walk_to_its_goal(joined):
+    """The runtime plays the layout above: a goal crowd spawned in the west walk block reaches
+    the east block through the run lane, and a 10^6-move walk of its moves has no dead end."""
+    lib, _ = joined
+    legend = {"r": {"type": "walkable", "tile": "run"}, "t": {"type": "walkable", "tile": "walk>run"}}
+    layout = mp.Layout.from_json({"legend": legend, "rows": ["..    ..", "..trrt.."]})
+    names = [lib.patch(k).name for k in range(lib.patch_count)]
+    assert [names[k] for k in layout.resolve_tiles(lib)[0]] == ROW0
+    walk = mp.crowd.layout_random_walk(lib, layout, 1_000_000, 3)
+    per = {p["name"]: p["transitions"] for p in walk["patches"]}
+    assert walk["dead_ends"] == 0 and per["run"] > 0 and per["walk>run@west"] > 0 and per["walk>run@east"] > 0
+    crowd = mp.Crowd(lib, layout, characters=3, seed=4, behaviour="goal", goal=(7, 1),
+                     spawn_cells=[(0, 0), (0, 1), (1, 1)])
+    seen_run = np.zeros(3, bool)
+    for _ in range(int(40 * lib.motion.fps)):
+        crowd.step(1, poses=False)
+        cells = crowd.character_cells()
+        seen_run |= (cells[:, 1] == 0) & (cells[:, 0] >= 3) & (cells[:, 0] <= 4)
+    assert seen_run.all()
+    assert crowd.stats["goal_reached"] == 3 and crowd.stats["dead_ends"] == 0
