@@ -53,10 +53,15 @@ def build_tile(paths, size, unit_scale, progress=None):
                                 progress=progress)
 
 
-def layout_from_cells(width, height, cell_types, origin):
-    """cell_types row by row (index j * width + i, j = 0 south)."""
+def layout_from_cells(width, height, cell_types, origin, tiles=None):
+    """cell_types row by row (index j * width + i, j = 0 south); tiles: the
+    same order, a tile type name per cell or None for the library's default."""
     rows = [list(cell_types[j * width:(j + 1) * width]) for j in range(height)]
-    return api().Layout.grid(width, height, rows, origin=tuple(origin))
+    layout = api().Layout.grid(width, height, rows, origin=tuple(origin))
+    for c, tile in enumerate(tiles or ()):
+        if tile:
+            layout.set_cell(c % width, c // width, cell_types[c], tile)
+    return layout
 
 
 def simulate(library, layout, settings, goal_cell=None):

@@ -1,13 +1,18 @@
 """The tile grid object: a plane of square cells, one face per cell, whose
 material says the cell type. Repainting a cell = assigning another material
 to its face (Edit Mode > Assign, or the "Paint cells" operator); the next
-bake reads the faces again.
+bake reads the faces again. The tile type a cell plays (a library tile such
+as "run", a transition pair such as "walk>run", or the library's default
+tile) is the face attribute "mp_tile" ("Paint tile type"): 0 = default,
+n = the n-th name of the object's tile-name list.
 
 Cell (i, j) is the face whose centre lies in
 [x0 + i*size, x0 + (i+1)*size) x [y0 + j*size, y0 + (j+1)*size), with (x0, y0)
 the object's location (the grid's minimum corner), as motionpatch.Layout.
 """
 from __future__ import annotations
+
+import json
 
 import bpy
 import numpy as np
@@ -94,13 +99,63 @@ def read_grid(ob):
     x0, y0 = ob.matrix_world.translation.x, ob.matrix_world.translation.y
     kinds = ["empty"] * (w * h)
     mesh = ob.data
-    for poly in mesh.polygons:
+    for poly, cell in _face_cells(ob, w, h, size, x0, y0):
+        mat = mesh.materials[poly.material_index] if poly.material_index < len(mesh.materials) else None
+        kinds[cell] = material_kind(mat)
+    return w, h, size, (x0, y0), kinds
+
+
+def _face_cells(ob, w, h, size, x0, y0):
+    """(face, cell index j * w + i) of every face whose centre lies on the grid."""
+    for poly in ob.data.polygons:
         c = ob.matrix_world @ poly.center
         i, j = int(np.floor((c.x - x0) / size)), int(np.floor((c.y - y0) / size))
         if 0 <= i < w and 0 <= j < h:
-            mat = mesh.materials[poly.material_index] if poly.material_index < len(mesh.materials) else None
-            kinds[j * w + i] = material_kind(mat)
-    return w, h, size, (x0, y0), kinds
+            yield poly, j * w + i
+
+
+TILE_ATTRIBUTE = "mp_tile"
+
+
+def _tile_names(ob) -> list:
+    try:
+        names = json.loads(ob.get(tags.TILE_NAMES, "[]"))
+    except ValueError:
+        return []
+    return [str(n) for n in names] if isinstance(names, list) else []
+
+
+def paint_tile(ob, face_indices, tile):
+    """Give faces of the grid a tile type: a library tile name or motion type,
+    a transition ("walk>run", "walk>run@west" or "transition"), or None / ""
+    for the library's default tile. The library resolves the name at bake time."""
+    names = _tile_names(ob)
+    code = 0
+    if tile:
+        if tile not in names:
+            names.append(str(tile))
+            ob[tags.TILE_NAMES] = json.dumps(names)
+        code = names.index(tile) + 1
+    attr = ob.data.attributes.get(TILE_ATTRIBUTE)
+    if attr is None:
+        attr = ob.data.attributes.new(TILE_ATTRIBUTE, 'INT', 'FACE')
+    for f in face_indices:
+        attr.data[f].value = code
+    ob.data.update()
+
+
+def read_tiles(ob):
+    """Tile type per cell, row by row (as read_grid's kinds): a name, or None for the default tile."""
+    w, h, size, (x0, y0), _ = read_grid(ob)
+    tiles = [None] * (w * h)
+    attr = ob.data.attributes.get(TILE_ATTRIBUTE)
+    if attr is None:
+        return tiles
+    names = _tile_names(ob)
+    for poly, cell in _face_cells(ob, w, h, size, x0, y0):
+        code = attr.data[poly.index].value
+        tiles[cell] = names[code - 1] if 0 < code <= len(names) else None
+    return tiles
 
 
 def paint(ob, face_indices, kind: str):

@@ -93,6 +93,9 @@ class MP_PT_layout(_Panel, bpy.types.Panel):
         row = col.row(align=True)
         for kind in ("walkable", "forbidden", "empty"):
             row.operator("motion_patches.grid_paint", text=kind.capitalize()).kind = kind
+        row = col.row(align=True)
+        row.prop(s, "paint_tile", text="")
+        row.operator("motion_patches.grid_paint_tile", text="Paint Tile Type").tile = s.paint_tile
         col.prop(s, "show_overlay")
 
 

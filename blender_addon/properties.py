@@ -116,6 +116,9 @@ class SceneSettings(bpy.types.PropertyGroup):
     grid_width: IntProperty(name="Cells X", default=6, min=1, max=256)
     grid_height: IntProperty(name="Cells Y", default=6, min=1, max=256)
     grid_object: PointerProperty(name="Grid", type=bpy.types.Object)
+    paint_tile: StringProperty(name="Tile type", default="",
+                               description="Tile type Paint Tile Type gives the selected cells: a library tile "
+                                           "(run), a transition pair (walk>run) or empty for the default tile")
     # Crowd
     characters: IntProperty(name="Characters", default=10, min=1, max=10000)
     seed: IntProperty(name="Seed", default=1, min=0)

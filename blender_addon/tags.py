@@ -8,6 +8,8 @@ GENERATED = "motion_patches_generated"
 PATCH_BOX = "motion_patches_box"
 #: Custom property on the tile grid object.
 TILE_GRID = "motion_patches_grid"
+#: Custom property on the tile grid object: JSON list of the tile names its cells were painted with.
+TILE_NAMES = "motion_patches_tile_names"
 
 
 def tag(idblock, kind: str = "bake") -> None:

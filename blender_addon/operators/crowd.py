@@ -87,7 +87,7 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
         if "walkable" not in kinds:
             raise ValueError("the tile grid has no walkable cell")
         library = engine.api().load_library(path)
-        layout = engine.layout_from_cells(w, h, kinds, origin)
+        layout = engine.layout_from_cells(w, h, kinds, origin, layout_grid.read_tiles(s.grid_object))
         from .. import prop_instances  # placed props linked to library patches (Props panel)
         layout = prop_instances.with_props(layout, prop_instances.instances(context.scene, library))
         goal = None

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import bpy
-from bpy.props import EnumProperty
+from bpy.props import EnumProperty, StringProperty
 
 from .. import layout_grid
 
@@ -53,4 +53,41 @@ class MP_OT_grid_paint(bpy.types.Operator):
         return {'FINISHED'}
 
 
-classes = (MP_OT_grid_create, MP_OT_grid_paint)
+def selected_faces(ob):
+    """Faces selected on the grid (read in Object Mode, Edit Mode restored by the caller)."""
+    return [p.index for p in ob.data.polygons if p.select]
+
+
+class MP_OT_grid_paint_tile(bpy.types.Operator):
+    """Give the selected cells (faces, in Edit Mode) of the tile grid a tile type: a library tile (e.g. run), a
+    transition between two (walk>run: turned to fit its neighbours) or empty for the library's default tile"""
+    bl_idname = "motion_patches.grid_paint_tile"
+    bl_label = "Paint Tile Type"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    tile: StringProperty(name="Tile", default="",
+                         description="Library tile name or motion type, a transition pair (walk>run), 'transition', "
+                                     "or empty for the library's default tile")
+
+    def execute(self, context):
+        ob = context.active_object
+        if not layout_grid.is_grid(ob):
+            ob = context.scene.motion_patches.grid_object
+        if not layout_grid.is_grid(ob):
+            self.report({'ERROR'}, "No tile grid: create one in the Layout panel")
+            return {'CANCELLED'}
+        was_edit = ob.mode == 'EDIT'
+        if was_edit:
+            bpy.ops.object.mode_set(mode='OBJECT')
+        faces = selected_faces(ob)
+        if faces:
+            layout_grid.paint_tile(ob, faces, self.tile.strip() or None)
+        if was_edit:
+            bpy.ops.object.mode_set(mode='EDIT')
+        if not faces:
+            self.report({'ERROR'}, "Select the cells (faces) to paint in Edit Mode")
+            return {'CANCELLED'}
+        return {'FINISHED'}
+
+
+classes = (MP_OT_grid_create, MP_OT_grid_paint, MP_OT_grid_paint_tile)
