@@ -17,10 +17,9 @@ second, or a transition cell); per region:
   * foot sliding: mean horizontal speed [m/s] of the feet in contact
     (docs/runtime.md's rule: leaf joints low in the body, below their floor
     level + 3 cm and slower than 1 m/s);
-against the source: the same step and accel over consecutive library frames
-that each tile's own connections play (a transition against the larger of
-its two tiles'), and the runtime's source foot sliding (the library's
-connections unsmoothed). Every frame of the region counts, not only
+against the source: the same measures over each tile's own connections
+played unsmoothed (consecutive frames; the feet placed by the root samples),
+a transition against the larger of its two tiles'. Every frame of the region counts, not only
 junctions: a transition's switch is one of them.
 """
 from __future__ import annotations
@@ -63,13 +62,13 @@ def body_measures(positions, pelvis):
 
 
 def foot_sliding(positions, parents, fps):
-    """(speed (C, F-1, feet), contact mask) of the feet."""
+    """(speed (C, F-1, feet), contact mask, feet, floor levels) of the feet."""
     children = {int(p) for p in parents if p >= 0}
     heights = np.median(positions[..., 2], axis=(0, 1))
     feet = [j for j in range(len(parents)) if j not in children and heights[j] < 0.2 * heights.max()]
     speed = np.linalg.norm(np.diff(positions[:, :, feet, :2], axis=1), axis=-1) * fps
     floor = np.percentile(positions[:, :, feet, 2], 5, axis=(0, 1))
-    return speed, (positions[:, 1:, feet, 2] < floor + 0.03) & (speed < 1.0)
+    return speed, (positions[:, 1:, feet, 2] < floor + 0.03) & (speed < 1.0), feet, floor
 
 
 def source_p95(lib, patch_index, world_rel_positions, pelvis):
@@ -82,6 +81,24 @@ def source_p95(lib, patch_index, world_rel_positions, pelvis):
     step = np.linalg.norm(w[fr[pairs + 1]] - w[fr[pairs]], axis=-1).max(-1)
     accel = np.linalg.norm(w[fr[tri + 2]] - 2 * w[fr[tri + 1]] + w[fr[tri]], axis=-1).max(-1)
     return float(np.percentile(step, 95)), float(np.percentile(accel, 95))
+
+
+def source_sliding(lib, patch_index, positions_z_up, feet, floor):
+    """Mean contact speed of the feet [m/s] over the patch's own connections played unsmoothed: each
+    frame's pose (pelvis ground frame) placed at its root sample, consecutive frames only."""
+    p = lib.patch(patch_index)
+    smp = p.samples
+    fr = smp["frame"].astype(np.int64)
+    c, s_ = np.cos(smp["yaw"]).astype(np.float64), np.sin(smp["yaw"]).astype(np.float64)
+    local = positions_z_up[fr][:, feet]  # (samples, feet, 3)
+    x = smp["x"][:, None] + c[:, None] * local[..., 0] - s_[:, None] * local[..., 1]
+    y = smp["y"][:, None] + s_[:, None] * local[..., 0] + c[:, None] * local[..., 1]
+    starts = np.zeros(len(fr), bool)
+    starts[p.connections["first_sample"]] = True
+    ok = (np.diff(fr) == 1) & ~starts[1:]
+    speed = np.hypot(np.diff(x, axis=0), np.diff(y, axis=0)) * lib.motion.fps
+    contact = (local[1:, :, 2] < floor + 0.03) & (speed < 1.0) & ok[:, None]
+    return float(speed[contact].mean())
 
 
 def main() -> int:
@@ -104,13 +121,15 @@ def main() -> int:
     pelvis = lib.motion.skeleton.pelvis
     positions = np.stack([result.joint_positions(j) for j in range(len(result.parents))], 2)
     step, accel = body_measures(positions, pelvis)
-    speed, contact = foot_sliding(positions, result.parents, lib.motion.fps)
+    speed, contact, feet, floor = foot_sliding(positions, result.parents, lib.motion.fps)
     region = np.vectorize(lambda i, j: "transition" if ">" in names[resolved[j, i]] else names[resolved[j, i]])(
         cells[..., 0], cells[..., 1])
     w = _core.library_database(lib).world_positions(True)
     w_rel = w - w[:, pelvis:pelvis + 1]
     own = {t: source_p95(lib, names.index(t), w_rel, pelvis) for t in (args.first, args.second)}
-    own["transition"] = tuple(max(own[args.first][k], own[args.second][k]) for k in (0, 1))
+    for t in (args.first, args.second):
+        own[t] += (source_sliding(lib, names.index(t), w, feet, floor),)
+    own["transition"] = tuple(max(own[args.first][k], own[args.second][k]) for k in (0, 1, 2))
     src_slide = stats["motion"]["source_foot_sliding"]["mean"]
     rows = {}
     for reg in (args.first, args.second, "transition"):
@@ -119,12 +138,12 @@ def main() -> int:
         s95, a95 = float(np.percentile(step[m1], 95)), float(np.percentile(accel[m2], 95))
         rows[reg] = {"frames": int(m1.sum()), "step_p95": s95, "step_ratio": s95 / own[reg][0],
                      "accel_p95": a95, "accel_ratio": a95 / own[reg][1],
-                     "foot_sliding": float(slide.mean()), "foot_sliding_ratio": float(slide.mean()) / src_slide}
+                     "foot_sliding": float(slide.mean()), "foot_sliding_ratio": float(slide.mean()) / own[reg][2]}
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
     print(f"{args.behaviour} crowd of {args.characters}, {args.seconds:g} s on {' / '.join(ROWS)} "
-          f"('t' = {args.first}>{args.second}); source foot sliding {src_slide:.3f} m/s")
+          f"('t' = {args.first}>{args.second}); the runtime's source foot sliding {src_slide:.3f} m/s")
     print(f"{'region':>12} {'frames':>7} {'step p95':>9} {'/src':>5} {'accel p95':>10} {'/src':>5} "
           f"{'sliding':>8} {'/src':>5}")
     for reg, r in rows.items():
