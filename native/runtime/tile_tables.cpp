@@ -144,7 +144,7 @@ std::string TileTables::serve_cell(const Layout& layout, int c, int m) {
       return where + ": entry " + std::to_string(e) + " (from the " + side_word(p.entries[static_cast<size_t>(e)].side) +
              ") has no connection out through " + sides_words(m) +
              (out_join(c, Side::South) || out_join(c, Side::East) || out_join(c, Side::North) || out_join(c, Side::West)
-                  ? " into a neighbour that has its exits' entries"
+                  ? " (beside another patch only the exits whose crossing it shares lead on)"
                   : "");
   }
   return "";
