@@ -11,7 +11,8 @@ from ..native import NeedsNative
 
 class MP_OT_export_usd(NeedsNative, bpy.types.Operator, ExportHelper):
     """Simulate the crowd of the Crowd panel (same seed and duration as Bake Crowd)
-and write it as UsdSkel animation (one skeleton, per character a SkelRoot)"""
+and write it as UsdSkel animation (per character a SkelRoot; with a character set, each
+armature's skeleton and meshes, given to the characters Bake Crowd gives them)"""
     bl_idname = "motion_patches.export_usd"
     bl_label = "Export USD"
     filename_ext = ".usd"
@@ -22,19 +23,24 @@ and write it as UsdSkel animation (one skeleton, per character a SkelRoot)"""
                     "Blender's own USD importer skins per character")
 
     def execute(self, context):
-        from .crowd import MP_OT_bake_crowd
+        from .crowd import MP_OT_bake_crowd, character_members
         from .. import engine
         s = context.scene.motion_patches
         wm = context.window_manager
         try:
-            _library, crowd = MP_OT_bake_crowd.prepare(self, context)
+            members = character_members(s)  # checked before any work
+            library, crowd = MP_OT_bake_crowd.prepare(self, context)
             engine.api()  # the native module (a missing build fails here, loudly)
             from motionpatch import usd_export
+            usd_export.check_target(self.filepath)
             wm.progress_begin(0, 100)
+            progress = lambda f: wm.progress_update(int(100 * f))  # noqa: E731
             try:
-                info = usd_export.export_crowd(crowd, s.duration, self.filepath, seed=s.seed,
-                                               progress=lambda f: wm.progress_update(int(100 * f)),
-                                               instance_bodies=self.instance_bodies)
+                if members is None:
+                    info = usd_export.export_crowd(crowd, s.duration, self.filepath, seed=s.seed,
+                                                   progress=progress, instance_bodies=self.instance_bodies)
+                else:
+                    info = self.export_set(context, s, library, crowd, members, progress)
             finally:
                 wm.progress_end()
         except Exception as e:  # the API names the file and the problem
@@ -42,6 +48,19 @@ and write it as UsdSkel animation (one skeleton, per character a SkelRoot)"""
             return {'CANCELLED'}
         self.report({'INFO'}, f"Wrote {info['characters']} characters x {info['frames']} frames to {info['path']}")
         return {'FINISHED'}
+
+    def export_set(self, context, s, library, crowd, members, progress):
+        """The character set's armatures and the artist's meshes as variants
+        (usd_character), on the crowd Bake Crowd plays (same seed, duration)."""
+        from motionpatch.crowd_playback import PlayedRun
+        from .. import usd_character
+        run = PlayedRun(crowd, s.duration)
+        while not run.done:
+            run.advance(30)
+            progress(0.1 * run.t / max(1, run.frames))
+        return usd_character.export_character_set(context, s, run.result, library, members, self.filepath,
+                                                  progress=lambda f: progress(0.1 + 0.9 * f),
+                                                  instance_bodies=self.instance_bodies)
 
 
 class MP_OT_farm_job(bpy.types.Operator, ExportHelper):

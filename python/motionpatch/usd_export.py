@@ -28,6 +28,7 @@ failure removes it and names the prim being written.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from typing import Callable, Optional
 
 import numpy as np
@@ -62,13 +63,29 @@ def _pelvis_of(parents) -> int:
     return int(hits[0]) if len(hits) else 0
 
 
-class _Writer:
-    """One stage being written: the prims first, then groups of characters appended."""
+@dataclass
+class Variant:
+    """One kind of character in the stage: a skeleton (`rig`: names, tokens,
+    bind and rest transforms, as `library_rig` makes) and the skinned meshes
+    bound to it (`meshes`: [(prim name, mesh dict)], mesh dicts as
+    usd_rig.body_mesh returns, optionally with joint_weights and element_size
+    for several influences per vertex). Variants sharing `skeleton` (the
+    prototype prim's name) share one skeleton definition."""
+    name: str
+    rig: dict
+    meshes: list
+    skeleton: str = "Skeleton"
 
-    def __init__(self, temp: str, target: str, rig: dict, characters: int, fps: float, start: int, frames: int,
+
+class _Writer:
+    """One stage being written: the prims first, then characters appended a group at a time."""
+
+    def __init__(self, temp: str, target: str, variants: list, assignment, fps: float, start: int, frames: int,
                  seed: int, style: str, instance_bodies: bool):
         from pxr import Sdf, Usd
-        self.target, self.rig, self.n = target, rig, int(characters)
+        self.target, self.variants = target, list(variants)
+        self.assignment = [int(k) for k in assignment]
+        self.n = len(self.assignment)
         self.instance_bodies = bool(instance_bodies)
         self.layer = Sdf.Layer.CreateNew(temp)
         if self.layer is None:
@@ -77,7 +94,6 @@ class _Writer:
         self._metadata(fps, start, frames)
         self._prototypes()
         self.attrs = [self._character(c, seed, style) for c in range(self.n)]
-        self.translations = np.broadcast_to(np.asarray(rig["offsets"], np.float32), (1, len(rig["tokens"]), 3))
         self.layer.Save()
 
     def _metadata(self, fps: float, start: int, frames: int) -> None:
@@ -95,78 +111,107 @@ class _Writer:
         st.SetMetadata("comment", "MotionPatch crowd (UsdSkel); docs/export.md")
 
     def _prototypes(self) -> None:
-        from pxr import Gf, UsdGeom, UsdSkel, Vt
-        st, rig = self.stage, self.rig
+        from pxr import UsdGeom
+        st = self.stage
         st.CreateClassPrim(PROTOTYPES)
-        skel = UsdSkel.Skeleton.Define(st, f"{PROTOTYPES}/Skeleton")
+        done = set()
+        for k, variant in enumerate(self.variants):
+            if variant.skeleton not in done:
+                self._skeleton(f"{PROTOTYPES}/{variant.skeleton}", variant.rig)
+                done.add(variant.skeleton)
+            holder = UsdGeom.Xform.Define(st, f"{PROTOTYPES}/Body{k}")
+            holder.GetPrim().SetMetadata("kind", "component")
+            holder.GetPrim().SetCustomDataByKey("motionpatch:name", variant.name)
+            for name, body in variant.meshes:
+                self._mesh(f"{PROTOTYPES}/Body{k}/{name}", body)
+
+    def _skeleton(self, path: str, rig: dict) -> None:
+        from pxr import Gf, UsdSkel, Vt
+        skel = UsdSkel.Skeleton.Define(self.stage, path)
         skel.CreateJointsAttr(rig["tokens"])
         skel.CreateJointNamesAttr([str(n) for n in rig["names"]])
         skel.CreateBindTransformsAttr(Vt.Matrix4dArray([Gf.Matrix4d(m.tolist()) for m in rig["bind"]]))
         skel.CreateRestTransformsAttr(Vt.Matrix4dArray([Gf.Matrix4d(m.tolist()) for m in rig["rest"]]))
-        for k, (name, girth) in enumerate(variation.BODY_VARIANTS):
-            body = rig["bodies"][k]
-            holder = UsdGeom.Xform.Define(st, f"{PROTOTYPES}/Body{k}")
-            holder.GetPrim().SetMetadata("kind", "component")
-            holder.GetPrim().SetCustomDataByKey("motionpatch:name", name)
-            mesh = UsdGeom.Mesh.Define(st, f"{PROTOTYPES}/Body{k}/Mesh")
-            pts = body["points"]
-            mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(pts.astype(np.float32)))
-            mesh.CreateFaceVertexCountsAttr(Vt.IntArray(body["face_counts"].tolist()))
-            mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(body["face_indices"].tolist()))
-            mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
-            if len(pts):
-                mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*pts.min(0).tolist()), Gf.Vec3f(*pts.max(0).tolist())]))
-            binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
-            binding.CreateJointIndicesPrimvar(False, 1).Set(Vt.IntArray(body["joint_indices"].tolist()))
-            binding.CreateJointWeightsPrimvar(False, 1).Set(Vt.FloatArray([1.0] * len(pts)))
-            binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))  # skel:skeleton: inherited from the SkelRoot
+
+    def _mesh(self, path: str, body: dict) -> None:
+        """A Mesh skinned to the skeleton its SkelRoot binds (skel:skeleton inherited)."""
+        from pxr import Gf, Sdf, UsdGeom, UsdSkel, Vt
+        mesh = UsdGeom.Mesh.Define(self.stage, path)
+        pts = np.asarray(body["points"], np.float32)
+        mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(pts))
+        mesh.CreateFaceVertexCountsAttr(Vt.IntArray(np.asarray(body["face_counts"]).tolist()))
+        mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(np.asarray(body["face_indices"]).tolist()))
+        mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+        if len(pts):
+            mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*pts.min(0).tolist()), Gf.Vec3f(*pts.max(0).tolist())]))
+        size = int(body.get("element_size", 1))
+        weights = body.get("joint_weights")
+        weights = np.ones(len(pts) * size) if weights is None else np.asarray(weights)
+        binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+        binding.CreateJointIndicesPrimvar(False, size).Set(Vt.IntArray(np.asarray(body["joint_indices"]).tolist()))
+        binding.CreateJointWeightsPrimvar(False, size).Set(Vt.FloatArray(weights.astype(float).tolist()))
+        binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))  # points are in the skeleton's (bind) space
+        if body.get("uvs") is not None:  # faceVarying, in face_indices order
+            st = UsdGeom.PrimvarsAPI(mesh.GetPrim()).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
+                                                                    UsdGeom.Tokens.faceVarying)
+            st.Set(Vt.Vec2fArray.FromNumpy(np.asarray(body["uvs"], np.float32)))
 
     def _character(self, c: int, seed: int, style: str):
         from pxr import Gf, Sdf, UsdGeom, UsdSkel, Vt
         st = self.stage
+        k = self.assignment[c]
+        variant = self.variants[k]
         path = f"{ROOT}/c{c:06d}"
         root = UsdSkel.Root.Define(st, path)
         prim = root.GetPrim()
         prim.SetMetadata("kind", "component")
         v = variation.value(seed, c)
-        k = variation.variant(seed, c, len(variation.BODY_VARIANTS))
         primvars = UsdGeom.PrimvarsAPI(prim)
         primvars.CreatePrimvar(variation.PROPERTY, Sdf.ValueTypeNames.Float, UsdGeom.Tokens.constant).Set(v)
         primvars.CreatePrimvar("displayColor", Sdf.ValueTypeNames.Color3fArray, UsdGeom.Tokens.constant).Set(
             Vt.Vec3fArray([Gf.Vec3f(*variation.palette_colour(v))]))
         prim.CreateAttribute("motionpatch:character", Sdf.ValueTypeNames.Int, custom=True).Set(c)
         prim.CreateAttribute("motionpatch:variant", Sdf.ValueTypeNames.Int, custom=True).Set(k)
+        prim.CreateAttribute("motionpatch:variantName", Sdf.ValueTypeNames.String, custom=True).Set(variant.name)
         prim.CreateAttribute("motionpatch:style", Sdf.ValueTypeNames.Token, custom=True).Set(style)
         skel = UsdSkel.Skeleton.Define(st, f"{path}/Skeleton")
-        skel.GetPrim().GetReferences().AddInternalReference(f"{PROTOTYPES}/Skeleton")
+        skel.GetPrim().GetReferences().AddInternalReference(f"{PROTOTYPES}/{variant.skeleton}")
         UsdSkel.BindingAPI.Apply(prim).CreateSkeletonRel().SetTargets([skel.GetPath()])
         anim = UsdSkel.Animation.Define(st, f"{path}/Animation")
-        anim.CreateJointsAttr(self.rig["tokens"])
-        anim.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1.0, 1.0, 1.0)] * len(self.rig["tokens"])))
+        tokens = variant.rig["tokens"]
+        anim.CreateJointsAttr(tokens)
+        anim.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1.0, 1.0, 1.0)] * len(tokens)))
         UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets([anim.GetPath()])
         body = UsdGeom.Xform.Define(st, f"{path}/Body").GetPrim()
         body.GetReferences().AddInternalReference(f"{PROTOTYPES}/Body{k}")
         body.SetInstanceable(self.instance_bodies)
         return anim.CreateRotationsAttr().GetPath(), anim.CreateTranslationsAttr().GetPath()
 
-    def write_characters(self, c0: int, first_code: int, rotations: np.ndarray, roots: np.ndarray) -> None:
-        """Every frame of characters c0.. (rotations (m, F, J, 4) wxyz, roots (m, F, 3)), then save:
-        each attribute's samples are written once, so the file grows linearly."""
+    def joints(self, c: int) -> int:
+        return len(self.variants[self.assignment[c]].rig["tokens"])
+
+    def write_character(self, c: int, first_code: int, rotations: np.ndarray, translations: np.ndarray) -> None:
+        """Every frame of character c: joint-local rotations (F, J, 4) wxyz and translations (F, J, 3)."""
         from pxr import Sdf, Tf, Vt
-        trans = np.repeat(self.translations, rotations.shape[1], axis=0)
-        for i in range(rotations.shape[0]):
-            rot_path, trans_path = self.attrs[c0 + i]
-            xyzw = np.ascontiguousarray(rotations[i][..., [1, 2, 3, 0]])  # Gf stores the imaginary part first
-            trans[:, 0] = roots[i]
-            try:
-                with Sdf.ChangeBlock():
-                    for f in range(rotations.shape[1]):
-                        self.layer.SetTimeSample(rot_path, first_code + f, Vt.QuatfArray.FromNumpy(xyzw[f]))
-                        self.layer.SetTimeSample(trans_path, first_code + f, Vt.Vec3fArray.FromNumpy(trans[f]))
-            except Tf.ErrorException as e:
-                raise MotionPatchError(f"{self.target}: writing {rot_path.GetPrimPath()}: "
-                                       f"{' '.join(str(e).split())}") from None  # (USD's messages start with a newline)
-        if not self.layer.Save():  # appends the new samples to the crate file and frees them
+        rot_path, trans_path = self.attrs[c]
+        J = self.joints(c)
+        if rotations.shape[1:] != (J, 4) or translations.shape != rotations.shape[:2] + (3,):
+            raise MotionPatchError(f"{self.target}: {rot_path.GetPrimPath()}: poses for {J} joints expected, "
+                                   f"got rotations {rotations.shape} and translations {translations.shape}")
+        xyzw = np.ascontiguousarray(rotations[..., [1, 2, 3, 0]], np.float32)  # Gf stores the imaginary part first
+        trans = np.ascontiguousarray(translations, np.float32)
+        try:
+            with Sdf.ChangeBlock():
+                for f in range(rotations.shape[0]):
+                    self.layer.SetTimeSample(rot_path, first_code + f, Vt.QuatfArray.FromNumpy(xyzw[f]))
+                    self.layer.SetTimeSample(trans_path, first_code + f, Vt.Vec3fArray.FromNumpy(trans[f]))
+        except Tf.ErrorException as e:
+            raise MotionPatchError(f"{self.target}: writing {rot_path.GetPrimPath()}: "
+                                   f"{' '.join(str(e).split())}") from None  # (USD's messages start with a newline)
+
+    def save(self) -> None:
+        """Append the samples written since the last save to the crate file (and free them)."""
+        if not self.layer.Save():
             raise MotionPatchError(f"{self.target}: USD could not save the stage")
 
 
@@ -201,26 +246,63 @@ class _PoseScratch:
         return rec[..., :-3].reshape(c1 - c0, self.frames, self.joints, 4), rec[..., -3:]
 
 
-def _rig(names, parents, offsets, pelvis: int, end_sites) -> dict:
+def library_rig(names, parents, offsets) -> dict:
+    """The library skeleton as a Variant's rig (joint 0 turned Y-up -> Z-up, usd_rig)."""
     parents = [int(p) for p in parents]
     return {"names": list(names), "tokens": usd_rig.joint_tokens(names, parents),
             "offsets": np.asarray(offsets, np.float64), "bind": usd_rig.bind_transforms(offsets, parents),
-            "rest": usd_rig.rest_transforms(offsets, parents),
-            "bodies": [usd_rig.body_mesh(offsets, parents, pelvis, end_sites, girth)
-                       for _, girth in variation.BODY_VARIANTS]}
+            "rest": usd_rig.rest_transforms(offsets, parents)}
 
 
-def _write(path, rig: dict, characters: int, fps: float, start: int, frames: int, seed: int, style: str,
-           groups, progress: Progress, instance_bodies: bool) -> dict:
-    """Write the stage whole from `groups` (an iterator of (first character, rotations, roots,
-    fraction done))."""
+def library_variants(names, parents, offsets, pelvis: int, end_sites) -> list:
+    """The default characters: the library skeleton with the generated body's variants."""
+    rig = library_rig(names, parents, offsets)
+    return [Variant(name, rig, [("Mesh", usd_rig.body_mesh(offsets, parents, pelvis, end_sites, girth))])
+            for name, girth in variation.BODY_VARIANTS]
+
+
+def library_assignment(seed: int, characters: int) -> list:
+    """Each character's body variant: the bake's rule (variation.variant)."""
+    return [variation.variant(seed, c, len(variation.BODY_VARIANTS)) for c in range(int(characters))]
+
+
+def _library_groups(groups, offsets):
+    """(first character, rotations, roots, fraction) groups of the library
+    skeleton's poses -> groups of per-character (c, rotations, translations):
+    joint 0 at the root position, the others at their rest offsets."""
+    rest = np.asarray(offsets, np.float32)
+    for c0, rotations, roots, fraction in groups:
+        if rotations is None:
+            yield (), fraction
+            continue
+        trans = np.repeat(rest[None], rotations.shape[1], axis=0)
+
+        def poses(rotations=rotations, roots=roots, trans=trans):
+            for i in range(rotations.shape[0]):
+                trans[:, 0] = roots[i]
+                yield c0 + i, rotations[i], trans
+        yield poses(), fraction
+
+
+def write_stage(path, variants: list, assignment, fps: float, start: int, frames: int, seed: int, style: str,
+                groups, progress: Progress = None, instance_bodies: bool = True) -> dict:
+    """Write a stage whole: `variants` (Variant), each character's variant
+    index (`assignment`), and its poses from `groups`, an iterator of
+    (iterable of (character, joint-local rotations (F, J, 4) wxyz,
+    translations (F, J, 3)), fraction done); the stage is saved (its samples
+    appended and freed) after each group."""
     check_target(path)
     suffix = os.path.splitext(os.fspath(path))[1].lower()
+    for k in set(int(a) for a in assignment):
+        if not 0 <= k < len(variants):
+            raise MotionPatchError(f"{path}: a character is assigned variant {k} of {len(variants)}")
     with files.temp_file(path, suffix) as temp:
-        writer = _Writer(temp, os.fspath(path), rig, characters, fps, start, frames, seed, style, instance_bodies)
-        for c0, rotations, roots, fraction in groups:
-            if rotations is not None:
-                writer.write_characters(c0, start, rotations, roots)
+        writer = _Writer(temp, os.fspath(path), variants, assignment, fps, start, frames, seed, style,
+                         instance_bodies)
+        for poses, fraction in groups:
+            for c, rotations, translations in poses:
+                writer.write_character(c, start, rotations, translations)
+            writer.save()
             if progress is not None and progress(fraction):
                 raise Cancelled("USD export cancelled")
         del writer  # the layer closes its file before the rename
@@ -228,8 +310,18 @@ def _write(path, rig: dict, characters: int, fps: float, start: int, frames: int
     stale = Sdf.Layer.Find(os.fspath(path))  # this process had the old file open: show it the new one
     if stale is not None:
         stale.Reload(force=True)
-    return {"path": os.fspath(path), "characters": characters, "frames": frames, "fps": fps,
-            "start_time_code": start, "end_time_code": start + max(frames - 1, 0), "bytes": os.path.getsize(path)}
+    n = len(assignment)
+    return {"path": os.fspath(path), "characters": n, "frames": frames, "fps": fps,
+            "start_time_code": start, "end_time_code": start + max(frames - 1, 0), "bytes": os.path.getsize(path),
+            "variants": [sum(1 for a in assignment if int(a) == k) for k in range(len(variants))]}
+
+
+def _write(path, names, parents, offsets, pelvis: int, end_sites, characters: int, fps: float, start: int,
+           frames: int, seed: int, style: str, groups, progress: Progress, instance_bodies: bool) -> dict:
+    """The library skeleton's stage from groups of (first character, rotations, roots, fraction)."""
+    return write_stage(path, library_variants(names, parents, offsets, pelvis, end_sites),
+                       library_assignment(seed, characters), fps, start, frames, seed, style,
+                       _library_groups(groups, offsets), progress, instance_bodies)
 
 
 def _per_frame_bytes(joints: int) -> int:
@@ -257,12 +349,11 @@ def save_result(result, path, *, seed: int = 0, pelvis: Optional[int] = None, en
         raise MotionPatchError("save_usd: the result has no poses (stepped with poses=False)")
     n, frames, joints, _ = result.rotations.shape
     parents = [int(p) for p in result.parents]
-    rig = _rig(result.joint_names, parents, result.offsets, _pelvis_of(parents) if pelvis is None else pelvis,
-               end_sites)
     g = group_characters(n, joints, frames)
     groups = ((c, result.rotations[c:c + g], result.root_positions[c:c + g], min(c + g, n) / n)
               for c in range(0, n, g))
-    return _write(path, rig, n, float(result.fps), int(result.start_frame), frames, seed, style, groups, progress,
+    return _write(path, result.joint_names, parents, result.offsets, _pelvis_of(parents) if pelvis is None else pelvis,
+                  end_sites, n, float(result.fps), int(result.start_frame), frames, seed, style, groups, progress,
                   instance_bodies)
 
 
@@ -303,12 +394,12 @@ def export_crowd(crowd, seconds: float, path, *, seed: int = 0, progress: Progre
         raise MotionPatchError("export_usd: no frames to write (seconds x fps rounds to 0)")
     check_target(path)
     sk = crowd.library.motion.skeleton
-    rig = _rig(crowd.joint_names, crowd.parents, crowd.offsets, int(sk.pelvis), sk.end_sites)
     folder = os.path.dirname(os.path.abspath(os.fspath(path)))
     scratch = _PoseScratch(folder, crowd.characters, frames, crowd.joints)
     with scratch.file:
-        return _write(path, rig, crowd.characters, crowd.fps, crowd.frame, frames, seed,
-                      library_style(crowd.library), _streamed(crowd, frames, scratch), progress, instance_bodies)
+        return _write(path, crowd.joint_names, crowd.parents, crowd.offsets, int(sk.pelvis), sk.end_sites,
+                      crowd.characters, crowd.fps, crowd.frame, frames, seed, library_style(crowd.library),
+                      _streamed(crowd, frames, scratch), progress, instance_bodies)
 
 
 def library_style(library) -> str:

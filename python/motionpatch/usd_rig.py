@@ -152,3 +152,62 @@ def body_mesh(offsets, parents, pelvis: int, end_sites=None, girth: float = 1.0)
                 "joint_indices": np.zeros(0, int)}
     return {"points": np.concatenate(points) @ Y_UP_TO_Z_UP.T, "face_counts": np.full(len(faces), 4),
             "face_indices": np.array(faces).reshape(-1), "joint_indices": np.concatenate(joint_indices)}
+
+
+# --------------------------------------------------------------------------- a rig posed by bone channels
+
+def _normalised(m: np.ndarray):
+    """(..., 4, 4) column-vector matrices of a uniform scale times a rotation
+    -> (rotations (..., 3, 3), translations (..., 3)), the scale taken out of
+    the rotation only (positions stay where the scaled matrix puts them)."""
+    r = m[..., :3, :3]
+    s = np.cbrt(np.linalg.det(r))[..., None, None]
+    return r / s, m[..., :3, 3]
+
+
+def channel_bind(rest: np.ndarray, object_matrix: np.ndarray) -> np.ndarray:
+    """(J, 4, 4) USD bind transforms (world rest, row-vector layout, rigid) of
+    bones whose armature-space rest matrices are `rest` (Blender's
+    Bone.matrix_local, column vectors) on an object at `object_matrix`."""
+    r, t = _normalised(np.asarray(object_matrix, np.float64) @ np.asarray(rest, np.float64))
+    return np.stack([_rigid(r[j], t[j]) for j in range(len(r))])
+
+
+def channel_pose(rest: np.ndarray, parents, quats: np.ndarray, locs: np.ndarray, object_matrix: np.ndarray):
+    """One character's bone channels (Blender's pose-bone rotation_quaternion
+    (F, J, 4) wxyz and location (F, J, 3), each relative to the bone's rest
+    `rest` (J, 4, 4) armature-space matrix_local) on an object at
+    `object_matrix` (uniform scale times rotation plus translation) as USD
+    joint-local rotations (F, J, 4) wxyz and translations (F, J, 3): the
+    armature's pose (matrix = parent matrix @ parent rest^-1 @ rest @
+    T(location) @ R(rotation)) in world metres with the scale taken out of
+    the joint frames, so skinning by channel_bind's transforms deforms
+    exactly as Blender's Armature modifier does."""
+    from .pose_math import matrix_from_quat, quat_from_matrix
+    rest = np.asarray(rest, np.float64)
+    parents = [int(p) for p in parents]
+    F, J = quats.shape[:2]
+    basis = np.zeros((F, J, 4, 4))
+    basis[..., :3, :3] = matrix_from_quat(np.asarray(quats, np.float64))
+    basis[..., :3, 3] = np.asarray(locs, np.float64)
+    basis[..., 3, 3] = 1.0
+    pose = np.empty_like(basis)
+    for j, p in enumerate(parents):
+        pose[:, j] = rest[j] @ basis[:, j] if p < 0 else pose[:, p] @ (np.linalg.inv(rest[p]) @ rest[j]) @ basis[:, j]
+    r, t = _normalised(np.asarray(object_matrix, np.float64) @ pose)
+    local_r, local_t = r.copy(), t.copy()
+    for j, p in enumerate(parents):
+        if p >= 0:
+            rpt = np.swapaxes(r[:, p], -1, -2)
+            local_r[:, j] = rpt @ r[:, j]
+            local_t[:, j] = np.einsum("fab,fb->fa", rpt, t[:, j] - t[:, p])
+    return quat_from_matrix(local_r), local_t
+
+
+def rest_from_bind(bind: np.ndarray, parents) -> np.ndarray:
+    """(J, 4, 4) local rest transforms (row-vector layout) of USD bind transforms."""
+    out = np.array(bind, np.float64)
+    for j, p in enumerate(parents):
+        if int(p) >= 0:
+            out[j] = bind[j] @ np.linalg.inv(bind[int(p)])
+    return out
