@@ -28,14 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from motionpatch import pose_math
 
 #: Rotation and scale of the armature object must be a uniform scale times a
 #: rotation within this relative tolerance (non-uniform scale is refused).
 UNIFORM_SCALE_TOLERANCE = 1e-4
-#: Bones whose retargeted location never leaves this distance from rest
-#: [armature units x leg length] get no location curves.
-STILL_LOCATION = 1e-6
 
 
 @dataclass
@@ -128,58 +124,25 @@ def crowd_database(motion, skeleton, world_roots=None):
     return motionpatch.crowd_database(motion.rotations, roots, motion.fps, skeleton)
 
 
-def _leg(skeleton, roles):
-    import motionpatch
-    return motionpatch.retargeting.leg_length(skeleton, roles)
-
-
 def retarget_crowd(motion, skeleton, armature_ob, mapping=None,
                    options: RetargetOptions = RetargetOptions()) -> RigChannels:
-    """Pose channels that make `armature_ob`'s bones play the crowd.
+    """Pose channels that make `armature_ob`'s bones play the crowd
+    (motionpatch.crowd_retarget: the arithmetic, shared with the USD export).
 
     motion: bake.CrowdMotion on the library skeleton `skeleton` (core Skeleton).
     mapping: motionpatch Mapping (library roles -> rig roles) or None (automatic).
     Raises motionpatch.MotionPatchError / ValueError (nothing changed) on bad input."""
-    import motionpatch
+    from motionpatch import crowd_retarget
     if options.root_path not in ('PATH', 'STRIDE'):
         raise ValueError(f"root path must be 'PATH' or 'STRIDE', not {options.root_path!r}")
     r, s = object_frame(armature_ob)
     target = armature_target(armature_ob, mapping.target_roles if mapping else None)
-    m = motionpatch.auto_mapping(skeleton, target, mapping)
-    ratio = _leg(target.skeleton, m.target_roles) / _leg(skeleton, m.source_roles)  # armature units per metre
-    k = s * ratio  # world leg ratio
-    # Root rule: the core moves the rig's pelvis to ratio x the library pelvis
-    # (target units). Move the library root first so that this lands the
-    # pelvis ground track where the root-path rule wants it.
-    first = crowd_database(motion, skeleton)
-    C, F = np.asarray(motion.rotations).shape[:2]
-    pelvis = skeleton.joint_names.index(m.source_roles["pelvis"])
-    src_pelvis = np.asarray(first.world_positions(True))[:, pelvis].reshape(C, F, 3)
-    want = src_pelvis.copy()
-    if options.root_path == 'STRIDE':
-        want[..., :2] = src_pelvis[:, :1, :2] + k * (src_pelvis[..., :2] - src_pelvis[:, :1, :2])
-    roots = np.array(motion.root_positions, dtype=np.float64)
-    # Rig space = world axes in armature units: world = s x rig; rig pelvis = ratio x library pelvis.
-    roots[..., :2] += want[..., :2] / k - src_pelvis[..., :2]
-    db = crowd_database(motion, skeleton, roots)
-    out, report = motionpatch.retarget(db, target, m, foot_ik=options.foot_ik, place_on_floor=options.place_on_floor,
-                                       return_report=True)
-    quats, locs = motionpatch.retargeting.pose_channels(out, target)
-    J = len(target.joint_names)
-    quats = pose_math.make_continuous(quats.reshape(C, F, J, 4), axis=1)
-    locs = locs.reshape(C, F, J, 3)
-    names = list(target.joint_names)
-    mapped = set()
-    for v in m.target_roles.values():
-        mapped.update([v] if isinstance(v, str) else (v or []))
-    ident = np.array([1.0, 0.0, 0.0, 0.0])
-    moving = np.abs(np.abs(np.einsum("cfjk,k->cfj", quats, ident)) - 1.0).max(axis=(0, 1)) > 1e-9
-    rot_mask = np.array([n in mapped for n in names]) | moving
-    leg = _leg(target.skeleton, m.target_roles)
-    loc_mask = np.abs(locs).max(axis=(0, 1, 3)) > STILL_LOCATION * leg  # the pelvis, wherever it sits
+    ch = crowd_retarget.retarget_crowd(motion.rotations, motion.root_positions, motion.fps, skeleton, target,
+                                       mapping, scale=s, root_path=options.root_path, foot_ik=options.foot_ik,
+                                       place_on_floor=options.place_on_floor)
     matrix = np.eye(4)
     matrix[:3, :3] = s * r
-    return RigChannels(names, quats, locs, rot_mask, loc_mask, matrix, k, report)
+    return RigChannels(ch.names, ch.quats, ch.locs, ch.rot_mask, ch.loc_mask, matrix, ch.leg_ratio, ch.report)
 
 
 def auto_mapping(skeleton, armature_ob, mapping=None):

@@ -16,7 +16,7 @@ motionpatch.variation (shared with the USD export).
 from __future__ import annotations
 
 from motionpatch.variation import (  # noqa: F401 (the shared rule)
-    BODY_VARIANTS, PALETTE, PROPERTY, palette_colour, value, variant)
+    BODY_VARIANTS, PALETTE, PROPERTY, member, palette_colour, value, variant)
 
 
 def apply(ob, meshes, seed: int, index: int) -> float:
@@ -27,18 +27,3 @@ def apply(ob, meshes, seed: int, index: int) -> float:
         target[PROPERTY] = v
         target.color = colour
     return v
-
-
-def member(seed: int, index: int, weights) -> int:
-    """Which member of a character set character `index` gets: weighted by
-    `weights` (>= 0, not all 0), from its own SplitMix64 stream (independent
-    of the colour value and of the body variant)."""
-    total = float(sum(weights))
-    if not total > 0:
-        raise ValueError("the character set's weights are all 0: give at least one armature a weight above 0")
-    x = value(seed ^ 0x534554, index) * total
-    for k, w in enumerate(weights):
-        x -= w
-        if x < 0 and w > 0:
-            return k
-    return max(k for k, w in enumerate(weights) if w > 0)

@@ -6,7 +6,8 @@ variants in Blender and in any USD tool.
 A character's variation value is a number in [0, 1) from SplitMix64 of
 (seed, character index): the same seed gives the same crowd colours on every
 machine. Its clothing colour is the palette entry of that value; with several
-body variants, `variant` picks each character's from its own stream.
+body variants, `variant` picks each character's from its own stream, and
+with a character set `member` picks its armature from another.
 """
 from __future__ import annotations
 
@@ -46,3 +47,18 @@ def variant(seed: int, index: int, count: int) -> int:
 
 def palette_colour(v: float) -> tuple:
     return PALETTE[min(int(v * len(PALETTE)), len(PALETTE) - 1)]
+
+
+def member(seed: int, index: int, weights) -> int:
+    """Which member of a character set character `index` gets: weighted by
+    `weights` (>= 0, not all 0), from its own SplitMix64 stream (independent
+    of the colour value and of the body variant)."""
+    total = float(sum(weights))
+    if not total > 0:
+        raise ValueError("the character set's weights are all 0: give at least one armature a weight above 0")
+    x = value(seed ^ 0x534554, index) * total
+    for k, w in enumerate(weights):
+        x -= w
+        if x < 0 and w > 0:
+            return k
+    return max(k for k, w in enumerate(weights) if w > 0)

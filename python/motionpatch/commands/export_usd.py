@@ -1,5 +1,6 @@
 """motionpatch export-usd --library L --layout LAYOUT --characters N --seconds T --seed S --out crowd.usd
-[--props PROPS.json] [--connect KEY=VALUE] [--stay-seconds S] [--no-instancing] [--quiet] [--json]
+[--props PROPS.json] [--connect KEY=VALUE] [--stay-seconds S] [--character RIG.usd[:WEIGHT] ...]
+[--no-instancing] [--quiet] [--json]
 
 The same crowd as `simulate` with the same options (same seed: same poses);
 props no one can reach are warned about, and a layout none of whose props
@@ -28,6 +29,10 @@ def register(sub) -> None:
     p.add_argument("--stay-seconds", type=number(0), default=3.0, help="preferred stay in a seat/box [s] (default 3)")
     p.add_argument("--origin", type=number(), nargs=2, default=None, metavar=("X0", "Y0"),
                    help="origin of an image layout [m]")
+    p.add_argument("--character", action="append", metavar="RIG.usd[:WEIGHT]",
+                   help="a character of the set: a USD file with one skeleton and the meshes skinned to it (e.g. "
+                        "Blender's File > Export > USD of the armature); repeat for several, picked by weight "
+                        "(default 1) as Bake Crowd does; the crowd is retargeted onto each")
     p.add_argument("--no-instancing", action="store_true",
                    help="body references not instanceable (Blender's USD importer skins only those)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -63,8 +68,13 @@ def _check_props(crowd, layout, out) -> None:
 
 
 def run(args) -> int:
+    from .._core import MotionPatchError
     from ..usd_export import check_target, export_crowd  # check_target: the pxr check, before any work
     check_target(args.out)
+    from ..usd_characters import parse_character, read_character
+    characters = [(read_character(path), weight) for path, weight in map(parse_character, args.character or [])]
+    if characters and not sum(w for _, w in characters) > 0:
+        raise MotionPatchError("--character: the weights are all 0: give at least one character a weight above 0")
     import motionpatch as mp
     from ..crowd import Crowd, parse_connect_options
     from .simulate import load_layout
@@ -73,8 +83,14 @@ def run(args) -> int:
     crowd = Crowd(library, layout, characters=args.characters, seed=args.seed, threads=args.threads,
                   stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect))
     _check_props(crowd, layout, args.out)
-    info = export_crowd(crowd, args.seconds, args.out, seed=args.seed, progress=_Bar(args.quiet or args.json),
-                        instance_bodies=not args.no_instancing)
+    bar = _Bar(args.quiet or args.json)
+    if characters:
+        from ..usd_characters import export_character_set
+        info = export_character_set(crowd, args.seconds, args.out, characters, seed=args.seed, progress=bar,
+                                    instance_bodies=not args.no_instancing)
+    else:
+        info = export_crowd(crowd, args.seconds, args.out, seed=args.seed, progress=bar,
+                            instance_bodies=not args.no_instancing)
     if args.json:
         print(json.dumps(info, indent=2))
     else:
