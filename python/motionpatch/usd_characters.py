@@ -95,20 +95,41 @@ class CharacterFile:
         return os.path.splitext(os.path.basename(self.path))[0]
 
     def target(self):
-        """A retargeting Target of the rig (tails: the children's heads, leaves continue their parent)."""
+        """A retargeting Target of the rig. USD has no bone tails: a bone with
+        children ends at their heads; a leaf continues half its parent's
+        length along its own Y axis when the file's joint frames are
+        Blender's (Y along every bone: Blender's USD export), else along its
+        parent's direction. (The tails matter to the floor the feet are put on.)"""
         import motionpatch
         heads = self.matrices[:, :3, 3]
+        kids = [[c for c, p in enumerate(self.parents) if p == j] for j in range(len(heads))]
+        blender_frames = self._y_along_bones(heads, kids)
         tails = heads.copy()
         for j in range(len(heads)):
-            kids = [c for c, p in enumerate(self.parents) if p == j]
             p = self.parents[j]
-            if kids:
-                tails[j] = heads[kids].mean(axis=0)
-            if not kids or np.linalg.norm(tails[j] - heads[j]) < 1e-6:
-                step = heads[j] - heads[p] if p >= 0 else np.array([0.0, 0.0, 0.1])
-                tails[j] = heads[j] + 0.5 * step if np.linalg.norm(step) > 1e-6 else heads[j] + [0.0, 0.0, 0.05]
+            if kids[j]:
+                tails[j] = heads[kids[j]].mean(axis=0)
+            if np.linalg.norm(tails[j] - heads[j]) > 1e-6:
+                continue
+            step = heads[j] - heads[p] if p >= 0 else np.array([0.0, 0.0, 0.1])
+            length = 0.5 * np.linalg.norm(step) if np.linalg.norm(step) > 1e-6 else 0.05
+            axis = self.matrices[j, :3, 1] if blender_frames else step / max(np.linalg.norm(step), 1e-12)
+            tails[j] = heads[j] + length * axis / np.linalg.norm(axis)
         return motionpatch.target_from_armature(self.names, self.parents, heads, tails, self.matrices,
                                                 name=self.name)
+
+    def _y_along_bones(self, heads, kids) -> bool:
+        """Whether the joint frames look like Blender's bones: at least 3/4 of
+        the joints with one child have their Y axis within 10 deg of it
+        (tails that are not the child's head, as at a hand, stay possible)."""
+        single = [j for j in range(len(heads)) if len(kids[j]) == 1]
+        along = 0
+        for j in single:
+            d = heads[kids[j][0]] - heads[j]
+            y = self.matrices[j, :3, 1]
+            along += bool(np.linalg.norm(d) > 1e-9 and np.dot(d, y) > np.cos(np.radians(10.0)) *
+                          np.linalg.norm(d) * np.linalg.norm(y))
+        return bool(single) and along >= 0.75 * len(single)
 
 
 def _stage_fix(stage) -> np.ndarray:

@@ -161,3 +161,41 @@ def test_character_set_exports_each_armature_with_the_artists_mesh(blank, tile_l
         mesh_name = f"{members[pick[c]].name}Mesh"
         got = back[f"verts_{c}_{mesh_name}"]
         np.testing.assert_allclose(got, meshes[mesh_name], atol=1e-3, err_msg=f"character {c} {mesh_name}")
+
+
+@pytest.mark.blender
+def test_a_rig_blenders_usd_exporter_wrote_plays_as_the_panels_export(blank, tile_library, tmp_path):
+    """The CLI's character file path (`export-usd --character rig.usd`): the
+    same armature exported with Blender's own File > Export > USD plays the
+    crowd as Export USD of the panel's character set does: every joint and
+    skinned vertex, computed by USD's own UsdSkel, within 1 mm (but for a
+    shift of the whole character up or down, below 3 mm: see below)."""
+    import usd_skel_oracle
+    from motion_patches.operators.crowd import MP_OT_bake_crowd
+    from motionpatch import usd_characters
+    s = _scene(tile_library)
+    rig = _mixamo()
+    row = s.character_set.add()
+    row.armature, row.weight = rig, 1.0
+    panel = tmp_path / "panel.usd"
+    assert bpy.ops.motion_patches.export_usd(filepath=str(panel)) == {'FINISHED'}
+    for ob in bpy.data.objects:
+        ob.select_set(ob in (rig, bpy.data.objects["MixamoRigMesh"]))
+    rig_file = tmp_path / "rig.usda"
+    assert bpy.ops.wm.usd_export(filepath=str(rig_file), selected_objects_only=True,
+                                 export_armatures=True) == {'FINISHED'}
+    _library, crowd = MP_OT_bake_crowd.prepare(None, bpy.context)
+    cli = tmp_path / "cli.usd"
+    usd_characters.export_character_set(crowd, s.duration, cli, [(rig_file, 1.0)], seed=s.seed)
+    F = int(round(s.duration * crowd.fps))
+    times = [0, F // 2, F - 1]
+    for c in range(N):
+        joints_a, points_a = usd_skel_oracle.joints_and_points(panel, c, times)
+        joints_b, points_b = usd_skel_oracle.joints_and_points(cli, c, times)
+        # USD stores no bone tails: the file's toe ends are estimated, and the
+        # feet-on-floor shift (found from them) may move a character a few mm up or down.
+        for a, b in ((joints_a, joints_b), (points_a, points_b)):
+            assert a.shape == b.shape and np.abs(a - b)[..., :2].max() < 1e-3, c
+            d = a[..., 2] - b[..., 2]
+            assert np.abs(d - d.mean()).max() < 1e-3 and abs(d.mean()) < 3e-3, c
+        assert np.abs(joints_a[-1, 0, :2] - joints_a[0, 0, :2]).max() > 0.1  # it walks

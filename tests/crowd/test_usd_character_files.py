@@ -26,6 +26,7 @@ from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt  # noqa: E402
 TESTS_DIR = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(TESTS_DIR))
 from addon_retarget_fixtures import MIXAMO  # noqa: E402  (a Mixamo-style rig: cm, Y up)
+import usd_skel_oracle  # noqa: E402
 
 #: Joints a vertex of the test mesh sits on (weight 1), and one vertex shared by two.
 ON_JOINTS = ("LeftLeg", "RightLeg", "Head", "LeftHand")
@@ -79,26 +80,6 @@ def write_rig(path, prefix="mixamorig:") -> list:
     return names
 
 
-def _usd_joints_and_points(stage_path, c, times):
-    """Character c's joint world positions (T, J, 3) and skinned points (T, V, 3), by USD's own UsdSkel."""
-    stage = Usd.Stage.Open(str(stage_path))
-    root = UsdSkel.Root(stage.GetPrimAtPath(f"/Crowd/c{c:06d}"))
-    cache = UsdSkel.Cache()
-    cache.Populate(root, Usd.TraverseInstanceProxies())
-    binding = cache.ComputeSkelBindings(root, Usd.TraverseInstanceProxies())[0]
-    query = cache.GetSkelQuery(binding.GetSkeleton())
-    skinning = binding.GetSkinningTargets()[0]
-    joints, points = [], []
-    for t in times:
-        world = query.ComputeJointWorldTransforms(UsdGeom.XformCache(t))
-        joints.append([np.array(m)[3, :3] for m in world])
-        skel_xf = query.ComputeSkinningTransforms(t)
-        pts = Vt.Vec3fArray(UsdGeom.Mesh(skinning.GetPrim()).GetPointsAttr().Get(t))
-        assert skinning.ComputeSkinnedPoints(skel_xf, pts, t)
-        points.append(np.array(pts))
-    return np.array(joints), np.array(points)
-
-
 def test_a_character_file_in_other_conventions_plays_the_retargeted_crowd(walk_tile_library, tmp_path):
     rig_path = tmp_path / "rig.usda"
     names = write_rig(rig_path)
@@ -121,7 +102,7 @@ def test_a_character_file_in_other_conventions_plays_the_retargeted_crowd(walk_t
     on = [ch.names.index("mixamorig:" + n) for n in ON_JOINTS]  # the stage's joints: the target's order
     times = [0, F // 2, F - 1]
     for c in range(3):
-        joints, points = _usd_joints_and_points(out, c, times)
+        joints, points = usd_skel_oracle.joints_and_points(out, c, times)
         assert np.abs(joints - fk[c][times]).max() < 1e-3  # within 1 mm
         expect = fk[c][times][:, on]
         assert np.abs(points[:, :len(on)] - expect).max() < 1e-3
