@@ -7,21 +7,15 @@ and deformed meshes for a user's rig with another skeleton (retargeted), both
 read back through Blender's own USD importer in a fresh process."""
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+import usd_oracles
 from addon_fixtures import addon, blank, bpy  # noqa: F401
 from addon_props_fixtures import tile_library  # noqa: F401
 from addon_retarget_fixtures import characters, evaluated_heads, mixamo_rig
 
 pxr = pytest.importorskip("pxr", reason="usd-core (motionpatch[usd]) is not installed")
-
-TESTS_DIR = Path(__file__).resolve().parents[1]
 N = 6
 MIXAMO_WEIGHTED = ("mixamorig:LeftLeg", "mixamorig:RightLeg", "mixamorig:Head", "mixamorig:LeftForeArm")
 
@@ -79,14 +73,6 @@ def _runtime(s, library):
     return engine.simulate(motionpatch.load_library(str(library)), engine.layout_from_cells(w, h, kinds, origin), s)
 
 
-def _import_back(stage, frames, tmp_path):
-    out = tmp_path / "back.npz"
-    proc = subprocess.run([sys.executable, str(TESTS_DIR / "usd_blender_oracle.py"), str(stage), str(out),
-                           *map(str, frames)], capture_output=True, text=True, timeout=900, env=dict(os.environ))
-    assert proc.returncode == 0, proc.stderr[-4000:]
-    return dict(np.load(out))
-
-
 def _bake_truth(frames):
     """{character: ({bone: heads (frames, 3)}, {mesh name: verts (frames, V, 3)})} of the baked crowd."""
     ctx = bpy.context
@@ -141,11 +127,20 @@ def test_character_set_exports_each_armature_with_the_artists_mesh(blank, tile_l
     # Blender reads every character back: bones and the artist's deformed mesh.
     F = result.rotations.shape[1]
     frames = [0, F // 2, F - 1]
-    back = _import_back(out, frames, tmp_path)
-    assert list(back["characters"]) == list(range(N))
-    assert int(back["skinned"]) == N
+    assert usd_oracles.validation_errors(out) == []
     bpy.ops.motion_patches.bake_crowd()
     truth = _bake_truth(frames)
+    for python in usd_oracles.blender_pythons():  # bpy 4.5, and 5.0 where its venv exists
+        back = usd_oracles.blender_read_back(out, frames, tmp_path, python)
+        _check_read_back(back, truth, result, pick, members, frames)
+
+
+def _check_read_back(back, truth, result, pick, members, frames):
+    """Every character's bones and the artist's deformed mesh as Blender imported them vs the bake's
+    (and, on the library's bones, vs the runtime's forward kinematics), within 1 mm."""
+    from motionpatch import usd_rig
+    assert list(back["characters"]) == list(range(N))
+    assert int(back["skinned"]) == N
     lib_tokens = [t.split("/")[-1] for t in usd_rig.joint_tokens(result.joint_names, result.parents)]
     for c in range(N):
         names = [str(n) for n in back[f"names_{c}"]]
@@ -170,7 +165,6 @@ def test_a_rig_blenders_usd_exporter_wrote_plays_as_the_panels_export(blank, til
     crowd as Export USD of the panel's character set does: every joint and
     skinned vertex, computed by USD's own UsdSkel, within 1 mm (but for a
     shift of the whole character up or down, below 3 mm: see below)."""
-    import usd_skel_oracle
     from motion_patches.operators.crowd import MP_OT_bake_crowd
     from motionpatch import usd_characters
     s = _scene(tile_library)
@@ -190,8 +184,8 @@ def test_a_rig_blenders_usd_exporter_wrote_plays_as_the_panels_export(blank, til
     F = int(round(s.duration * crowd.fps))
     times = [0, F // 2, F - 1]
     for c in range(N):
-        joints_a, points_a = usd_skel_oracle.joints_and_points(panel, c, times)
-        joints_b, points_b = usd_skel_oracle.joints_and_points(cli, c, times)
+        joints_a, points_a = usd_oracles.joints_and_points(panel, c, times)
+        joints_b, points_b = usd_oracles.joints_and_points(cli, c, times)
         # USD stores no bone tails: the file's toe ends are estimated, and the
         # feet-on-floor shift (found from them) may move a character a few mm up or down.
         for a, b in ((joints_a, joints_b), (points_a, points_b)):

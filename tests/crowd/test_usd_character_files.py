@@ -7,8 +7,6 @@ on the retargeted skeleton's forward kinematics; Blender's importer reads
 the same bones back."""
 from __future__ import annotations
 
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -26,7 +24,7 @@ from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt  # noqa: E402
 TESTS_DIR = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(TESTS_DIR))
 from addon_retarget_fixtures import MIXAMO  # noqa: E402  (a Mixamo-style rig: cm, Y up)
-import usd_skel_oracle  # noqa: E402
+import usd_oracles  # noqa: E402
 
 #: Joints a vertex of the test mesh sits on (weight 1), and one vertex shared by two.
 ON_JOINTS = ("LeftLeg", "RightLeg", "Head", "LeftHand")
@@ -91,6 +89,7 @@ def test_a_character_file_in_other_conventions_plays_the_retargeted_crowd(walk_t
     out = tmp_path / "crowd.usd"
     info = usd_characters.export_character_set(crowd, 1.0, out, [(character, 1.0)], seed=2)
     assert info["variants"] == [3]
+    assert usd_oracles.validation_errors(out) == []
     # The oracle: the same crowd retargeted by the core, its skeleton's forward kinematics.
     result = mp.Crowd(walk_tile_library, mp.Layout.grid(5, 5, "walkable"), characters=3, seed=2).simulate(1.0)
     ch = crowd_retarget.retarget_crowd(result.rotations, result.root_positions, result.fps,
@@ -102,7 +101,7 @@ def test_a_character_file_in_other_conventions_plays_the_retargeted_crowd(walk_t
     on = [ch.names.index("mixamorig:" + n) for n in ON_JOINTS]  # the stage's joints: the target's order
     times = [0, F // 2, F - 1]
     for c in range(3):
-        joints, points = usd_skel_oracle.joints_and_points(out, c, times)
+        joints, points = usd_oracles.joints_and_points(out, c, times)
         assert np.abs(joints - fk[c][times]).max() < 1e-3  # within 1 mm
         expect = fk[c][times][:, on]
         assert np.abs(points[:, :len(on)] - expect).max() < 1e-3
@@ -163,11 +162,7 @@ def test_blender_reads_back_a_character_file_rig(walk_tile_library, tmp_path):
     F = result.frames
     fk = np.asarray(ch.database.world_positions(True)).reshape(2, F, len(names), 3)
     frames = [0, F // 2, F - 1]
-    back = tmp_path / "back.npz"
-    proc = subprocess.run([sys.executable, str(TESTS_DIR / "usd_blender_oracle.py"), str(out), str(back),
-                           *map(str, frames)], capture_output=True, text=True, timeout=900, env=dict(os.environ))
-    assert proc.returncode == 0, proc.stderr[-4000:]
-    got = np.load(back)
+    got = usd_oracles.blender_read_back(out, frames, tmp_path)
     assert int(got["skinned"]) == 2
     for c in range(2):
         bones = [str(n) for n in got[f"names_{c}"]]

@@ -13,10 +13,11 @@ import pytest
 
 import motionpatch as mp
 from motionpatch import usd_export, usd_rig, variation
+import usd_oracles
 from crowd_fixtures import synthetic_lib, walk_tile_library  # noqa: F401  (fixtures)
 
 pxr = pytest.importorskip("pxr", reason="usd-core (motionpatch[usd]) is not installed")
-from pxr import Sdf, Usd, UsdGeom, UsdSkel, UsdValidation  # noqa: E402
+from pxr import Sdf, Usd, UsdGeom, UsdSkel  # noqa: E402
 
 TESTS_DIR = Path(__file__).resolve().parents[1]
 
@@ -28,10 +29,7 @@ def _crowd(lib, n=3, seed=5, warmup=0):
     return crowd
 
 
-def _validation_errors(path):
-    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
-    errors = UsdValidation.ValidationContext(validators).Validate(Usd.Stage.Open(str(path)))
-    return [(e.GetName(), e.GetMessage()) for e in errors]
+_validation_errors = usd_oracles.validation_errors
 
 
 _open_stages: dict = {}
@@ -216,18 +214,10 @@ def test_export_usd_command(synthetic_lib, tmp_path, capsys):
 
 
 def _blender_heads(stage, frames, tmp_path, python=sys.executable):
-    out = tmp_path / "heads.npz"
-    proc = subprocess.run([python, str(TESTS_DIR / "usd_blender_oracle.py"), str(stage), str(out),
-                           *map(str, frames)], capture_output=True, text=True, timeout=900, env=dict(os.environ))
-    if proc.returncode != 0:
-        raise RuntimeError(f"Blender USD oracle failed ({proc.returncode}):\n{proc.stderr[-4000:]}")
-    return np.load(out)
+    return usd_oracles.blender_read_back(stage, frames, tmp_path, python)
 
 
-def _blender_pythons():
-    """This Python's bpy, then the other Blenders' venvs scripts/bpy-venv made (when present)."""
-    build = Path(os.environ.get("MP_BUILD_ROOT", TESTS_DIR.parent / "build"))
-    return [sys.executable] + sorted(str(p) for p in build.glob("venvs/bpy-*/bin/python"))
+_blender_pythons = usd_oracles.blender_pythons
 
 
 def _check_blender_reads_back(result, stage, tmp_path, python=sys.executable, skinned=None):
