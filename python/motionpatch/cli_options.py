@@ -56,3 +56,38 @@ def number(lo: Optional[float] = None, hi: Optional[float] = None, *, above: boo
 
 def seed() -> Callable[[str], int]:
     return integer(0, SEED_MAX)
+
+
+def add_quiet(parser) -> None:
+    """The --quiet option of the commands with a progress bar."""
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+class ProgressBar:
+    """A progress callback drawing a bar on stderr (nothing when quiet or
+    when stderr is not a terminal): `bar(fraction)`, or `bar.stage(name,
+    fraction)` for work in named stages (the bar ends at stage "done")."""
+
+    WIDTH = 30
+
+    def __init__(self, label: str, quiet: bool, stream=None):
+        import sys
+        self.label, self.stream = label, sys.stderr if stream is None else stream
+        self.quiet = quiet or not self.stream.isatty()
+
+    def __call__(self, fraction: float):
+        self._draw(self.label, fraction, fraction >= 1.0)
+        return None
+
+    def stage(self, name: str, fraction: float):
+        self._draw(f"{name:<12}", fraction, name == "done")
+        return None
+
+    def _draw(self, label: str, fraction: float, last: bool) -> None:
+        if self.quiet:
+            return
+        done = int(self.WIDTH * max(0.0, min(1.0, fraction)))
+        self.stream.write(f"\r{label} [{'#' * done}{'.' * (self.WIDTH - done)}] {100 * fraction:5.1f}%")
+        if last:
+            self.stream.write("\n")
+        self.stream.flush()

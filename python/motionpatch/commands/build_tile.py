@@ -9,7 +9,7 @@ import sys
 import time
 
 from .. import _core
-from ..cli_options import integer, number
+from ..cli_options import ProgressBar, add_quiet, integer, number
 from ..mocap import find_bvh_files
 
 
@@ -41,25 +41,8 @@ def register(sub) -> None:
                    help="retarget every take onto this character skeleton first (default: takes of other skeletons "
                         "than the first take's are retargeted onto it)")
     p.add_argument("--map", metavar="MAP.json", help="joint mapping file for the retarget (default: from joint names)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet(p)
     p.set_defaults(run=run)
-
-
-class _Bar:
-    def __init__(self, quiet: bool):
-        self.quiet = quiet or not sys.stderr.isatty()
-        self.last = ""
-
-    def __call__(self, stage: str, fraction: float):
-        if self.quiet:
-            return None
-        width = 30
-        done = int(width * max(0.0, min(1.0, fraction)))
-        sys.stderr.write(f"\r{stage:<12} [{'#' * done}{'.' * (width - done)}] {100 * fraction:5.1f}%")
-        sys.stderr.flush()
-        if stage == "done":
-            sys.stderr.write("\n")
-        return None
 
 
 def run(args) -> int:
@@ -127,7 +110,7 @@ def _build(files, args, params):
     from ..tiles import build_tile, build_tile_into
 
     common = dict(scale=args.scale, to=args.to, mapping=args.map, name=args.name, motion_type=args.name,
-                  progress=_Bar(args.quiet or args.json), allow_unusable=True, **params)
+                  progress=ProgressBar("build-tile", args.quiet or args.json).stage, allow_unusable=True, **params)
     if os.path.exists(args.out) and not args.new:
         if args.fps is not None:
             params_fps = float(args.fps)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import sys
 
-from ..cli_options import integer, number, seed
+from ..cli_options import ProgressBar, add_quiet, integer, number, seed
 from ..crowd import MAX_CHARACTERS, MAX_SECONDS, MAX_THREADS
 
 
@@ -35,23 +35,9 @@ def register(sub) -> None:
                         "(default 1) as Bake Crowd does; the crowd is retargeted onto each")
     p.add_argument("--no-instancing", action="store_true",
                    help="body references not instanceable (Blender's USD importer skins only those)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet(p)
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(run=run)
-
-
-class _Bar:
-    def __init__(self, quiet: bool):
-        self.quiet = quiet or not sys.stderr.isatty()
-
-    def __call__(self, fraction: float):
-        if not self.quiet:
-            done = int(30 * max(0.0, min(1.0, fraction)))
-            sys.stderr.write(f"\rexport-usd [{'#' * done}{'.' * (30 - done)}] {100 * fraction:5.1f}%")
-            if fraction >= 1.0:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
-        return None
 
 
 def _check_props(crowd, layout, out) -> None:
@@ -83,7 +69,7 @@ def run(args) -> int:
     crowd = Crowd(library, layout, characters=args.characters, seed=args.seed, threads=args.threads,
                   stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect))
     _check_props(crowd, layout, args.out)
-    bar = _Bar(args.quiet or args.json)
+    bar = ProgressBar("export-usd", args.quiet or args.json)
     if characters:
         from ..usd_characters import export_character_set
         info = export_character_set(crowd, args.seconds, args.out, characters, seed=args.seed, progress=bar,
