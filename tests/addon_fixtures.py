@@ -53,3 +53,18 @@ def blank(addon):
 def bone_heads(ob):
     """{bone: world head} of an armature object's evaluated pose."""
     return {pb.name: (ob.matrix_world @ pb.head).copy() for pb in ob.pose.bones}
+
+
+#: Bandai takes per folder the add-on pipelines build their tile from (fewer give an empty tile with default parameters).
+BANDAI_TAKES = 20
+
+
+def bandai_walk_files(mocap_dir, takes: int = BANDAI_TAKES) -> list:
+    """The first `takes` normal-style walk, turn-left and turn-right Bandai takes (skips without them)."""
+    base = Path(mocap_dir) / "bandai_namco" / "dataset-2"
+    files = []
+    for folder in ("walk", "walk-turn-left", "walk-turn-right"):
+        files += sorted((base / folder).glob("*_normal_*.bvh"))[:takes]
+    if len(files) < 3 * takes:
+        pytest.skip("Bandai Namco takes missing")
+    return files

@@ -11,6 +11,7 @@ import numpy as np
 
 import motionpatch
 from addon_fixtures import bpy
+from retarget_fixtures import MIXAMO  # noqa: F401  (the rig's bones, bpy-free)
 
 BANDAI = ["bandai_namco/dataset-2/walk/dataset-2_walk_normal_001.bvh",
           "bandai_namco/dataset-2/walk-turn-left/dataset-2_walk-turn-left_normal_001.bvh",
@@ -97,27 +98,6 @@ def cmu_rig(context, mocap_dir, path=CMU_MB, scale=CMU_SCALE):
     return next(o for o in bpy.data.objects if o.type == 'ARMATURE' and o not in before)
 
 
-MIXAMO = [  # name, parent, head (cm, Y up, facing +Z), tail
-    ("Hips", None, (0, 100, 0), (0, 110, 0)),
-    ("Spine", "Hips", (0, 110, 0), (0, 122, 1)),
-    ("Spine1", "Spine", (0, 122, 1), (0, 134, 1)),
-    ("Spine2", "Spine1", (0, 134, 1), (0, 148, 0)),
-    ("Neck", "Spine2", (0, 148, 0), (0, 158, 1)),
-    ("Head", "Neck", (0, 158, 1), (0, 175, 2)),
-    ("HeadTop_End", "Head", (0, 175, 2), (0, 185, 2)),
-]
-for side, sx in (("Left", 1), ("Right", -1)):
-    MIXAMO += [
-        (f"{side}Shoulder", "Spine2", (sx * 3, 144, 0), (sx * 15, 145, -1)),
-        (f"{side}Arm", f"{side}Shoulder", (sx * 15, 145, -1), (sx * 44, 145, -2)),
-        (f"{side}ForeArm", f"{side}Arm", (sx * 44, 145, -2), (sx * 70, 145, 0)),
-        (f"{side}Hand", f"{side}ForeArm", (sx * 70, 145, 0), (sx * 79, 145, 1)),
-        (f"{side}HandIndex1", f"{side}Hand", (sx * 79, 145, 2), (sx * 83, 145, 2)),
-        (f"{side}UpLeg", "Hips", (sx * 10, 96, 0), (sx * 11, 51, 1)),
-        (f"{side}Leg", f"{side}UpLeg", (sx * 11, 51, 1), (sx * 11, 8, -2)),
-        (f"{side}Foot", f"{side}Leg", (sx * 11, 8, -2), (sx * 11, 1, 12)),
-        (f"{side}ToeBase", f"{side}Foot", (sx * 11, 1, 12), (sx * 11, 1, 20)),
-    ]
 MIXAMO_UNUSED = ["mixamorig:HeadTop_End", "mixamorig:LeftHandIndex1", "mixamorig:RightHandIndex1"]
 
 

@@ -149,6 +149,21 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     ], -2)
 
 
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of (..., 4) w, x, y, z quaternions."""
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], -1)
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(..., 3) vectors rotated by (..., 4) w, x, y, z unit quaternions."""
+    u, w = q[..., 1:], q[..., :1]
+    t = 2 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
 def slerp(q0: np.ndarray, q1: np.ndarray, t: float) -> np.ndarray:
     """Shortest-arc slerp of (..., 4) quaternions, textbook sin formula."""
     d = np.sum(q0 * q1, axis=-1, keepdims=True)

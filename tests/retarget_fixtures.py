@@ -109,3 +109,28 @@ def ankle_sliding(db, roles, contacts, with_count: bool = False):
     speeds = np.concatenate(speeds)
     mean = float(speeds.mean())
     return (mean, int(len(speeds))) if with_count else mean
+
+
+#: A Mixamo-style rig as an FBX import leaves it (bones in cm, Y up): the add-on's
+#: mixamo_rig (addon_retarget_fixtures) and the USD character files build it.
+MIXAMO = [  # name, parent, head (cm, Y up, facing +Z), tail
+    ("Hips", None, (0, 100, 0), (0, 110, 0)),
+    ("Spine", "Hips", (0, 110, 0), (0, 122, 1)),
+    ("Spine1", "Spine", (0, 122, 1), (0, 134, 1)),
+    ("Spine2", "Spine1", (0, 134, 1), (0, 148, 0)),
+    ("Neck", "Spine2", (0, 148, 0), (0, 158, 1)),
+    ("Head", "Neck", (0, 158, 1), (0, 175, 2)),
+    ("HeadTop_End", "Head", (0, 175, 2), (0, 185, 2)),
+]
+for side, sx in (("Left", 1), ("Right", -1)):
+    MIXAMO += [
+        (f"{side}Shoulder", "Spine2", (sx * 3, 144, 0), (sx * 15, 145, -1)),
+        (f"{side}Arm", f"{side}Shoulder", (sx * 15, 145, -1), (sx * 44, 145, -2)),
+        (f"{side}ForeArm", f"{side}Arm", (sx * 44, 145, -2), (sx * 70, 145, 0)),
+        (f"{side}Hand", f"{side}ForeArm", (sx * 70, 145, 0), (sx * 79, 145, 1)),
+        (f"{side}HandIndex1", f"{side}Hand", (sx * 79, 145, 2), (sx * 83, 145, 2)),
+        (f"{side}UpLeg", "Hips", (sx * 10, 96, 0), (sx * 11, 51, 1)),
+        (f"{side}Leg", f"{side}UpLeg", (sx * 11, 51, 1), (sx * 11, 8, -2)),
+        (f"{side}Foot", f"{side}Leg", (sx * 11, 8, -2), (sx * 11, 1, 12)),
+        (f"{side}ToeBase", f"{side}Foot", (sx * 11, 1, 12), (sx * 11, 1, 20)),
+    ]

@@ -5,10 +5,12 @@
 
 What is written (docs/export.md): stage metadata (upAxis Z, metersPerUnit 1,
 timeCodesPerSecond = framesPerSecond = the crowd's rate, start/end time codes
-= the crowd frames written); under the class prim /MP_Prototypes one
-Skeleton (joints, bind and rest transforms) and the body variants (a Mesh
-skinned to it, usd_rig.body_mesh); under /Crowd per character a SkelRoot
-`c000000` with
+= the crowd frames written); under the class prim /MP_Prototypes the
+variants (Variant: a Skeleton, joints with bind and rest transforms, and
+`Body<K>`, the Meshes skinned to it): by default the library skeleton with
+the generated body's variants (usd_rig.body_mesh), or one skeleton and the
+artist's meshes per member of a character set (usd_characters, write_stage);
+under /Crowd per character a SkelRoot `c000000` with
   Skeleton   referencing the prototype skeleton, skel:animationSource -> Animation
   Animation  SkelAnimation: rotations (joint 0 world, others local, skeleton
              frames) and translations (joint 0 = the root's world position,
@@ -16,7 +18,7 @@ skinned to it, usd_rig.body_mesh); under /Crowd per character a SkelRoot
   Body       an instanceable reference to its body variant (the mesh is stored once)
 and on the SkelRoot the variation of the Blender bake (motionpatch.variation:
 primvars:mp_variation, primvars:displayColor = its palette colour,
-motionpatch:variant = the body variant) and motionpatch:style.
+motionpatch:variant / variantName = its variant) and motionpatch:style.
 
 Streaming: the crowd is stepped in pieces of frames into reused buffers and
 parked in a scratch file, then written a group of characters at a time, each

@@ -10,25 +10,14 @@ import numpy as np
 import pytest
 
 import motionpatch
-from addon_fixtures import addon, blank, bone_heads, bpy, registered_addon  # noqa: F401
-
-TAKES = 20  # per Bandai folder; fewer takes give an empty tile with default parameters
-
-def bandai_files(mocap_dir):
-    base = mocap_dir / "bandai_namco" / "dataset-2"
-    files = []
-    for folder in ("walk", "walk-turn-left", "walk-turn-right"):
-        files += sorted((base / folder).glob("*_normal_*.bvh"))[:TAKES]
-    if len(files) < 3 * TAKES:
-        pytest.skip("Bandai Namco takes missing")
-    return files
+from addon_fixtures import addon, bandai_walk_files, blank, bone_heads, bpy, registered_addon  # noqa: F401
 
 
 @pytest.fixture(scope="module")
 def built(mocap_dir, tmp_path_factory):
     registered_addon()
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    files = bandai_files(mocap_dir)
+    files = bandai_walk_files(mocap_dir)
     s = bpy.context.scene.motion_patches
     s.import_scale = 0.01
     s.rotate_mode = 'QUATERNION'

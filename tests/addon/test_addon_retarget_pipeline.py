@@ -10,19 +10,13 @@ import numpy as np
 import pytest
 
 import motionpatch
-from addon_fixtures import addon, blank, bpy, registered_addon  # noqa: F401
+from addon_fixtures import addon, bandai_walk_files, blank, bpy, registered_addon  # noqa: F401
 from addon_retarget_fixtures import LIMBS, SPINE, angle, characters, crowd_fk, evaluated_heads, mixamo_rig, snapshot
 
-TAKES = 20  # per Bandai folder (fewer give an empty tile with default parameters)
 
 @pytest.fixture(scope="module")
 def library_path(mocap_dir, tmp_path_factory):
-    base = mocap_dir / "bandai_namco" / "dataset-2"
-    files = []
-    for folder in ("walk", "walk-turn-left", "walk-turn-right"):
-        files += sorted((base / folder).glob("*_normal_*.bvh"))[:TAKES]
-    if len(files) < 3 * TAKES:
-        pytest.skip("Bandai Namco takes missing")
+    files = bandai_walk_files(mocap_dir)
     lib = motionpatch.build_tile([str(f) for f in files], size=1.6, scale=0.01, name="walk", motion_type="walk")
     path = tmp_path_factory.mktemp("rtlib") / "walk.mpl"
     lib.save(str(path))

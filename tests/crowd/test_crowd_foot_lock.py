@@ -12,19 +12,7 @@ import pytest
 import motionpatch as mp
 from crowd_fixtures import walk_tile_library  # noqa: F401  (fixture)
 from motionpatch.crowd_playback import simulate_played
-
-
-def quat_mul(a, b):
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], -1)
-
-
-def quat_rotate(q, v):
-    u, w = q[..., 1:], q[..., :1]
-    t = 2 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+from bvh_reference import quat_mul, quat_rotate  # NumPy oracle
 
 
 def world_positions(rotations, roots, parents, offsets):

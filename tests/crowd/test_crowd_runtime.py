@@ -11,21 +11,9 @@ import pytest
 
 import motionpatch as mp
 from crowd_fixtures import synthetic_lib, walk_tile_library  # noqa: F401  (fixtures)
+from bvh_reference import quat_mul, quat_rotate  # NumPy oracle
 
 Error = mp.MotionPatchError
-
-
-def quat_mul(a, b):
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], -1)
-
-
-def quat_rotate(q, v):
-    qv = np.concatenate([np.zeros(v.shape[:-1] + (1,)), v], -1)
-    conj = q * np.array([1, -1, -1, -1])
-    return quat_mul(quat_mul(q, qv), conj)[..., 1:]
 
 
 def pelvis_chain(lib):

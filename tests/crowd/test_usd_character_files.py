@@ -7,9 +7,6 @@ on the retargeted skeleton's forward kinematics; Blender's importer reads
 the same bones back."""
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -21,10 +18,8 @@ from crowd_fixtures import walk_tile_library  # noqa: F401  (fixtures)
 pxr = pytest.importorskip("pxr", reason="usd-core (motionpatch[usd]) is not installed")
 from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt  # noqa: E402
 
-TESTS_DIR = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(TESTS_DIR))
-from addon_retarget_fixtures import MIXAMO  # noqa: E402  (a Mixamo-style rig: cm, Y up)
 import usd_oracles  # noqa: E402
+from retarget_fixtures import MIXAMO  # noqa: E402  (a Mixamo-style rig: cm, Y up)
 
 #: Joints a vertex of the test mesh sits on (weight 1), and one vertex shared by two.
 ON_JOINTS = ("LeftLeg", "RightLeg", "Head", "LeftHand")
@@ -135,6 +130,13 @@ def test_export_usd_command_with_a_character_set(walk_tile_library, tmp_path, ca
         assert prim.GetAttribute("motionpatch:variantName").Get() == ("a", "b")[pick[c]]
         joints = UsdSkel.Skeleton(stage.GetPrimAtPath(f"/Crowd/c{c:06d}/Skeleton")).GetJointsAttr().Get()
         assert joints[0] == ("charA_Hips", "charB_Hips")[pick[c]]
+    # A member nobody plays (weight 0) still has its skeleton and body in the stage.
+    crowd = mp.Crowd(walk_tile_library, mp.Layout.grid(5, 5, "walkable"), characters=3, seed=6)
+    info = usd_characters.export_character_set(crowd, 0.2, tmp_path / "zero.usd", [(rig_a, 1.0), (rig_b, 0.0)])
+    assert info["variants"] == [3, 0]
+    zero = Usd.Stage.Open(str(tmp_path / "zero.usd"))
+    assert UsdSkel.Skeleton(zero.GetPrimAtPath("/MP_Prototypes/Skeleton1")).GetJointsAttr().Get()[0] == "charB_Hips"
+    assert zero.GetPrimAtPath("/MP_Prototypes/Body1/Body").IsA(UsdGeom.Mesh)
     # Bad character files fail before the crowd runs, naming the file.
     empty = tmp_path / "empty.usda"
     Usd.Stage.CreateNew(str(empty)).Save()

@@ -16,6 +16,7 @@ import pytest
 import motionpatch
 from motionpatch import _core
 from props_fixtures import patch_index, props_library, real_tile  # noqa: F401
+from bvh_reference import quat_mul as qmul, quat_rotate as qrot  # NumPy oracle
 
 # The retargeted prop takes meet the Bandai walk ~0.9-1.4 weighted rad apart
 # in joint rotations (the retarget does not carry bone twist over) but within
@@ -58,19 +59,6 @@ def wrap(a):
 
 
 # ---- oracles ---------------------------------------------------------------
-
-def qmul(a, b):
-    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
-    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
-
-
-def qrot(q, v):
-    w, u = q[..., :1], q[..., 1:]
-    t = 2 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
 
 class PositionPose:
     """Weighted RMS joint-position distance in the pelvis ground frame, by

@@ -18,6 +18,7 @@ import pytest
 import motionpatch as mp
 from motionpatch.crowd import layout_random_walk
 from props_fixtures import props_library, real_tile  # noqa: F401  (fixtures)
+from bvh_reference import quat_mul, quat_rotate  # NumPy oracle
 
 Error = mp.MotionPatchError
 
@@ -60,18 +61,6 @@ def test_random_walk_over_props_layout(props_library):
 def pelvis_index(parents):
     children = np.bincount([p for p in parents if p >= 0], minlength=len(parents))
     return int(np.nonzero(children >= 3)[0][0])
-
-
-def quat_mul(a, b):
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], -1)
-
-
-def quat_rotate(q, v):
-    qv = np.concatenate([np.zeros(v.shape[:-1] + (1,)), v], -1)
-    return quat_mul(quat_mul(q, qv), q * np.array([1, -1, -1, -1]))[..., 1:]
 
 
 def pelvis_positions(rotations, roots, parents, offsets):

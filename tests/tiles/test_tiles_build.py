@@ -13,6 +13,7 @@ import pytest
 import motionpatch
 from motionpatch import _core
 from tiles_fixtures import entry_exit_graph, real_db, real_tile, unpruned_tile  # noqa: F401 (fixtures)
+from bvh_reference import quat_mul as _np_qmul, quat_rotate as _np_qrot  # NumPy oracle
 
 
 def tile_of(lib):
@@ -263,18 +264,6 @@ def test_library_motion_is_canonical(real_tile):
     # 0.1 mm: the sample's takes are rounded to 1e-3 degrees (fold error 18 um there, < 10 um on the full set)
     assert _core.fold_error(db) < 1e-4
     assert motionpatch.build_report(lib)["motion"]["fold_error_m"] < 1e-4
-
-
-def _np_qmul(a, b):
-    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
-    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
-
-
-def _np_qrot(q, v):
-    u, w = q[..., 1:], q[..., :1]
-    return v + 2 * np.cross(u, np.cross(u, v) + w * v)
 
 
 def _np_fk(parents, root_rot, root_pos, rot, offsets):
