@@ -45,6 +45,11 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
+def _Bar(quiet: bool):
+    """build-tile's progress callback, (stage, fraction): the CLI's bar (cli_options.ProgressBar)."""
+    return ProgressBar("build-tile", quiet).stage
+
+
 def run(args) -> int:
     from ..files import check_target
     from ..tiles import build_report, build_tile, format_table, tile_summary
@@ -110,7 +115,7 @@ def _build(files, args, params):
     from ..tiles import build_tile, build_tile_into
 
     common = dict(scale=args.scale, to=args.to, mapping=args.map, name=args.name, motion_type=args.name,
-                  progress=ProgressBar("build-tile", args.quiet or args.json).stage, allow_unusable=True, **params)
+                  progress=_Bar(args.quiet or args.json), allow_unusable=True, **params)
     if os.path.exists(args.out) and not args.new:
         if args.fps is not None:
             params_fps = float(args.fps)
