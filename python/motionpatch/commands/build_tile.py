@@ -9,7 +9,7 @@ import sys
 import time
 
 from .. import _core
-from ..cli_options import integer, number
+from ..cli_options import ProgressBar, add_quiet, integer, number
 from ..mocap import find_bvh_files
 
 
@@ -44,25 +44,13 @@ def register(sub) -> None:
                    help="retarget every take onto this character skeleton first (default: takes of other skeletons "
                         "than the first take's are retargeted onto it)")
     p.add_argument("--map", metavar="MAP.json", help="joint mapping file for the retarget (default: from joint names)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet(p)
     p.set_defaults(run=run)
 
 
-class _Bar:
-    def __init__(self, quiet: bool):
-        self.quiet = quiet or not sys.stderr.isatty()
-        self.last = ""
-
-    def __call__(self, stage: str, fraction: float):
-        if self.quiet:
-            return None
-        width = 30
-        done = int(width * max(0.0, min(1.0, fraction)))
-        sys.stderr.write(f"\r{stage:<12} [{'#' * done}{'.' * (width - done)}] {100 * fraction:5.1f}%")
-        sys.stderr.flush()
-        if stage == "done":
-            sys.stderr.write("\n")
-        return None
+def _Bar(quiet: bool):
+    """build-tile's progress callback, (stage, fraction): the CLI's bar (cli_options.ProgressBar)."""
+    return ProgressBar("build-tile", quiet).stage
 
 
 def run(args) -> int:

@@ -1,5 +1,6 @@
 """motionpatch export-usd --library L --layout LAYOUT --characters N --seconds T --seed S --out crowd.usd
-[--props PROPS.json] [--connect KEY=VALUE] [--stay-seconds S] [--no-instancing] [--quiet] [--json]
+[--props PROPS.json] [--connect KEY=VALUE] [--stay-seconds S] [--character RIG.usd[:WEIGHT] ...]
+[--no-instancing] [--quiet] [--json]
 
 The same crowd as `simulate` with the same options (same seed: same poses);
 props no one can reach are warned about, and a layout none of whose props
@@ -9,7 +10,7 @@ from __future__ import annotations
 import json
 import sys
 
-from ..cli_options import integer, number, seed
+from ..cli_options import ProgressBar, add_quiet, integer, number, seed
 from ..crowd import MAX_CHARACTERS, MAX_SECONDS, MAX_THREADS
 
 
@@ -29,25 +30,15 @@ def register(sub) -> None:
     p.add_argument("--stay-seconds", type=number(0), default=3.0, help="preferred stay in a seat/box [s] (default 3)")
     p.add_argument("--origin", type=number(), nargs=2, default=None, metavar=("X0", "Y0"),
                    help="origin of an image layout [m]")
+    p.add_argument("--character", action="append", metavar="RIG.usd[:WEIGHT]",
+                   help="a character of the set: a USD file with one skeleton and the meshes skinned to it (e.g. "
+                        "Blender's File > Export > USD of the armature); repeat for several, picked by weight "
+                        "(default 1) as Bake Crowd does; the crowd is retargeted onto each")
     p.add_argument("--no-instancing", action="store_true",
                    help="body references not instanceable (Blender's USD importer skins only those)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet(p)
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(run=run)
-
-
-class _Bar:
-    def __init__(self, quiet: bool):
-        self.quiet = quiet or not sys.stderr.isatty()
-
-    def __call__(self, fraction: float):
-        if not self.quiet:
-            done = int(30 * max(0.0, min(1.0, fraction)))
-            sys.stderr.write(f"\rexport-usd [{'#' * done}{'.' * (30 - done)}] {100 * fraction:5.1f}%")
-            if fraction >= 1.0:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
-        return None
 
 
 def _check_props(crowd, layout, out) -> None:
@@ -64,8 +55,13 @@ def _check_props(crowd, layout, out) -> None:
 
 
 def run(args) -> int:
+    from .._core import MotionPatchError
     from ..usd_export import check_target, export_crowd  # check_target: the pxr check, before any work
     check_target(args.out)
+    from ..usd_characters import parse_character, read_character
+    characters = [(read_character(path), weight) for path, weight in map(parse_character, args.character or [])]
+    if characters and not sum(w for _, w in characters) > 0:
+        raise MotionPatchError("--character: the weights are all 0: give at least one character a weight above 0")
     import motionpatch as mp
     from ..crowd import Crowd, parse_connect_options
     from .simulate import load_layout
@@ -75,8 +71,14 @@ def run(args) -> int:
                   stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect),
                   style_weights=args.style_weights)
     _check_props(crowd, layout, args.out)
-    info = export_crowd(crowd, args.seconds, args.out, seed=args.seed, progress=_Bar(args.quiet or args.json),
-                        instance_bodies=not args.no_instancing)
+    bar = ProgressBar("export-usd", args.quiet or args.json)
+    if characters:
+        from ..usd_characters import export_character_set
+        info = export_character_set(crowd, args.seconds, args.out, characters, seed=args.seed, progress=bar,
+                                    instance_bodies=not args.no_instancing)
+    else:
+        info = export_crowd(crowd, args.seconds, args.out, seed=args.seed, progress=bar,
+                            instance_bodies=not args.no_instancing)
     if args.json:
         print(json.dumps(info, indent=2))
     else:
