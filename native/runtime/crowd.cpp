@@ -1,6 +1,7 @@
-// Crowd construction, spawning and planning (phase 1 of step()); the parts
-// it composes: avoidance (crowd_avoidance.h), encounter measurement
-// (crowd_encounters.h) and pose synthesis (crowd_synthesis.h, phase 2).
+// Crowd construction, spawning and planning (phase 1 of step(),
+// crowd_step.cpp); the parts it composes: avoidance (crowd_avoidance.h),
+// encounter measurement (crowd_encounters.h) and pose synthesis
+// (crowd_synthesis.h, phase 2, overlapped by crowd_pipeline.h).
 #include "runtime/crowd.h"
 
 #include <algorithm>
@@ -161,7 +162,6 @@ void Crowd::spawn() {
     const int state = spawn_state(ch, k, anywhere, goal, starts);
     commit(k, choose(k, state, 0));
   }
-  for (int k = 0; k < N; ++k) window_[static_cast<size_t>(k)].push_back(chars_[static_cast<size_t>(k)].seg);
 }
 
 int Crowd::spawn_state(Character& ch, int k, const std::vector<std::int32_t>& anywhere, bool goal, SpawnGrid& starts) {
@@ -601,89 +601,10 @@ void Crowd::plan_frame(std::int64_t t) {
       if (c3 >= 0 && world_.effective(c3) == CellType::Forbidden) ++stats_.forbidden_entries;
     }
     commit(k, next);
-    window_[static_cast<size_t>(k)].push_back(next);
+    ++stats_.junctions;  // the segment starts now (window statistics count every start inside a step)
+    if (posing_ && pipeline_.posed(k)) pipeline_.record(k, next, static_cast<int>(t - step_t0_));
   }
   measure_distances(t);
-}
-
-void Crowd::check_pose_subset(const std::vector<std::int32_t>& ks) const {
-  std::vector<std::uint8_t> seen(static_cast<size_t>(characters()), 0);
-  for (size_t r = 0; r < ks.size(); ++r) {
-    const std::int32_t k = ks[r];
-    require(k >= 0 && k < characters(), "step: poses_for[" + std::to_string(r) + "] = " + std::to_string(k) +
-                                            " is not a character (the crowd has " + std::to_string(characters()) +
-                                            ", indices 0 to " + std::to_string(characters() - 1) + ")");
-    require(!seen[static_cast<size_t>(k)], "step: poses_for lists character " + std::to_string(k) +
-                                               " twice (each character once)");
-    seen[static_cast<size_t>(k)] = 1;
-  }
-}
-
-void Crowd::synthesize(std::int64_t t0, int frames, float* rotations, float* root_positions,
-                       const std::vector<std::int32_t>* ks) {
-  // Rows split into `threads` contiguous ranges; per-range statistics
-  // merged in range order, so the result does not depend on the thread count.
-  const int rows = ks ? static_cast<int>(ks->size()) : characters();
-  const std::int32_t* list = ks ? ks->data() : nullptr;
-  const int T = std::max(1, std::min(params_.threads, rows));
-  std::vector<SynthesisStats> part(static_cast<size_t>(T));
-  auto run = [&](int w) {
-    const int r0 = rows * w / T, r1 = rows * (w + 1) / T;
-    synth_->run(world_, window_, list, r0, r1, t0, frames, rotations, root_positions, part[static_cast<size_t>(w)]);
-  };
-  if (T == 1) {
-    run(0);
-  } else {
-    std::vector<std::thread> pool;
-    for (int w = 1; w < T; ++w) pool.emplace_back(run, w);
-    run(0);
-    for (auto& th : pool) th.join();
-  }
-  for (int w = 0; w < T; ++w) {
-    const SynthesisStats& p = part[static_cast<size_t>(w)];
-    stats_.output.merge(p.all);
-    stats_.output_props.merge(p.props);
-    stats_.unlocked.merge(p.unlocked);
-    for (int i = 0; i < 3; ++i) {
-      stats_.output_kind[i].merge(p.kind[i]);
-      stats_.unlocked_kind[i].merge(p.unlocked_kind[i]);
-    }
-    stats_.jumps += p.jumps;
-    stats_.locked_leg_frames += p.locked_leg_frames;
-  }
-  if (!ks) return;
-  std::vector<std::uint8_t> posed(static_cast<size_t>(characters()), 0);
-  for (std::int32_t k : *ks) posed[static_cast<size_t>(k)] = 1;
-  for (int k = 0; k < characters(); ++k)
-    if (!posed[static_cast<size_t>(k)]) synth_->restart(k);
-}
-
-void Crowd::step(int frames, float* rotations, float* root_positions, const std::vector<std::int32_t>* poses_for) {
-  require(frames >= 0, "step: frames must be >= 0");
-  if (poses_for) check_pose_subset(*poses_for);
-  const auto t_begin = std::chrono::steady_clock::now();
-  const std::int64_t t0 = t_;
-  for (int k = 0; k < characters(); ++k) {
-    auto& w = window_[static_cast<size_t>(k)];
-    w.clear();
-    w.push_back(chars_[static_cast<size_t>(k)].seg);
-  }
-  for (int f = 0; f < frames; ++f) plan_frame(t0 + f);
-  const auto t_planned = std::chrono::steady_clock::now();
-  if (rotations || root_positions || params_.measure) synthesize(t0, frames, rotations, root_positions, poses_for);
-  else synth_->restart();
-  for (int k = 0; k < characters(); ++k) {
-    const auto& w = window_[static_cast<size_t>(k)];
-    for (const Segment& s : w)
-      if (s.start >= t0 && s.start < t0 + frames) ++stats_.junctions;
-  }
-  t_ = t0 + frames;
-  const auto t_end = std::chrono::steady_clock::now();
-  stats_.frames += frames;
-  stats_.character_frames += static_cast<std::int64_t>(frames) * characters();
-  stats_.planning_seconds += std::chrono::duration<double>(t_planned - t_begin).count();
-  stats_.synthesis_seconds += std::chrono::duration<double>(t_end - t_planned).count();
-  stats_.seconds += std::chrono::duration<double>(t_end - t_begin).count();
 }
 
 }  // namespace mp

@@ -10,10 +10,11 @@
 // motion (synthesis, crowd_synthesis.cpp). All kinds are played alike.
 //
 // step(F) runs in two phases: planning advances all characters frame by
-// frame in index order (avoidance needs everybody's committed segments), then
+// frame in index order (avoidance needs everybody's committed segments);
 // synthesis fills the caller's arrays for each character independently, on
-// `threads` threads. Output is bit-identical for the same seed, whatever the
-// thread count.
+// `threads` threads, block by block as planning finishes them
+// (crowd_pipeline.h). Output is bit-identical for the same seed, whatever
+// the thread count.
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -24,6 +25,7 @@
 #include "runtime/crowd_avoidance.h"
 #include "runtime/crowd_encounters.h"
 #include "runtime/crowd_params.h"
+#include "runtime/crowd_pipeline.h"
 #include "runtime/crowd_synthesis.h"
 #include "runtime/measure.h"
 #include "runtime/random.h"
@@ -139,9 +141,11 @@ class Crowd {
   void refresh_pending_empty();
   std::vector<std::uint8_t> occupied() const;
   void check_pose_subset(const std::vector<std::int32_t>& ks) const;
-  // ks null: everybody, row k = character k.
-  void synthesize(std::int64_t t0, int frames, float* rotations, float* root_positions,
-                  const std::vector<std::int32_t>* ks);
+  // Synthesis of a step (crowd_step.cpp), ks null: everybody, row k = character k.
+  bool world_changes_while_planning() const;
+  void begin_synthesis(std::int64_t t0, int frames, float* rotations, float* root_positions,
+                       const std::vector<std::int32_t>* ks);
+  void end_synthesis(const std::vector<std::int32_t>* ks);
 
   const Library* lib_;
   CrowdParams params_;
@@ -151,7 +155,10 @@ class Crowd {
   std::vector<Character> chars_;
   std::vector<std::int64_t> seg_end_;  // per character: frame after its segment's last sample (scanned every frame)
   std::vector<std::int32_t> entering_;                 // characters committed to enter each cell
-  std::vector<std::vector<Segment>> window_;           // per character: segments of the current step window
+  std::vector<std::vector<Segment>> window_;           // per posed character: segments of the current step window
+  std::int64_t step_t0_ = 0;                           // first frame of the step being planned
+  bool posing_ = false;                                // this step synthesises (poses or motion statistics)
+  SynthesisPipeline pipeline_;                         // synthesis overlapped with planning
   Avoidance avoidance_{0, 0, 0.0, 1, 0};               // where everybody's committed segment is
   EncounterMeter encounters_{0.0};
   std::unique_ptr<PoseSynthesis> synth_;

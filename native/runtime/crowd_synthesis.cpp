@@ -340,14 +340,15 @@ inline void PoseSynthesis::lock_output(Blend& b, Scratch& s, int frame, const V3
 }
 
 void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment>& win, int k, int out_row,
-                                  std::int64_t t0, int frames, float* rot_out, float* root_out, SynthesisStats& stats,
-                                  Scratch& s) {
+                                  std::int64_t t0, int frames, int f0, int f1, float* rot_out, float* root_out,
+                                  SynthesisStats& stats, Scratch& s) {
   const int J = J_;
   Blend& b = blend_[static_cast<size_t>(k)];
   if (b.prev.empty()) allocate(b);
   size_t wi = 0;
-  SampleSpan sp = w.span(win[0].move);
-  for (int f = 0; f < frames; ++f) {
+  while (wi + 1 < win.size() && win[wi + 1].start <= t0 + f0) ++wi;
+  SampleSpan sp = w.span(win[wi].move);
+  for (int f = f0; f < f1; ++f) {
     const std::int64_t t = t0 + f;
     bool moved = false;
     while (wi + 1 < win.size() && win[wi + 1].start <= t) {
@@ -391,12 +392,12 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
 }
 
 void PoseSynthesis::run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, const std::int32_t* ks,
-                        int r0, int r1, std::int64_t t0, int frames, float* rotations, float* roots,
+                        int r0, int r1, std::int64_t t0, int frames, int f0, int f1, float* rotations, float* roots,
                         SynthesisStats& stats) {
   Scratch s(J_);
   for (int r = r0; r < r1; ++r) {
     const int k = ks ? ks[r] : r;
-    run_character(w, window[static_cast<size_t>(k)], k, r, t0, frames, rotations, roots, stats, s);
+    run_character(w, window[static_cast<size_t>(k)], k, r, t0, frames, f0, f1, rotations, roots, stats, s);
   }
 }
 
