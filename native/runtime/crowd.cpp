@@ -1,7 +1,7 @@
 // Crowd construction, spawning and planning (phase 1 of step(),
 // crowd_step.cpp); the parts it composes: avoidance (crowd_avoidance.h),
 // encounter measurement (crowd_encounters.h) and pose synthesis
-// (crowd_synthesis.h, phase 2, overlapped by crowd_pipeline.h).
+// (crowd_synthesis.h, phase 2).
 #include "runtime/crowd.h"
 
 #include <algorithm>
@@ -602,7 +602,7 @@ void Crowd::plan_frame(std::int64_t t) {
     }
     commit(k, next);
     ++stats_.junctions;  // the segment starts now (window statistics count every start inside a step)
-    if (posing_ && pipeline_.posed(k)) pipeline_.record(k, next, static_cast<int>(t - step_t0_));
+    if (posing_ && (posed_.empty() || posed_[static_cast<size_t>(k)])) window_[static_cast<size_t>(k)].push_back(next);
   }
   measure_distances(t);
 }

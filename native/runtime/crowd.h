@@ -11,10 +11,9 @@
 //
 // step(F) runs in two phases: planning advances all characters frame by
 // frame in index order (avoidance needs everybody's committed segments);
-// synthesis fills the caller's arrays for each character independently, on
-// `threads` threads, block by block as planning finishes them
-// (crowd_pipeline.h). Output is bit-identical for the same seed, whatever
-// the thread count.
+// then synthesis fills the caller's arrays for each character independently,
+// on `threads` threads (crowd_step.cpp). Output is bit-identical for the
+// same seed, whatever the thread count.
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -25,7 +24,6 @@
 #include "runtime/crowd_avoidance.h"
 #include "runtime/crowd_encounters.h"
 #include "runtime/crowd_params.h"
-#include "runtime/crowd_pipeline.h"
 #include "runtime/crowd_synthesis.h"
 #include "runtime/measure.h"
 #include "runtime/random.h"
@@ -142,10 +140,9 @@ class Crowd {
   std::vector<std::uint8_t> occupied() const;
   void check_pose_subset(const std::vector<std::int32_t>& ks) const;
   // Synthesis of a step (crowd_step.cpp), ks null: everybody, row k = character k.
-  bool world_changes_while_planning() const;
-  void begin_synthesis(std::int64_t t0, int frames, float* rotations, float* root_positions,
-                       const std::vector<std::int32_t>* ks);
-  void end_synthesis(const std::vector<std::int32_t>* ks);
+  void begin_synthesis(float* rotations, float* root_positions, const std::vector<std::int32_t>* ks);
+  void synthesize(std::int64_t t0, int frames, float* rotations, float* root_positions,
+                  const std::vector<std::int32_t>* ks);
 
   const Library* lib_;
   CrowdParams params_;
@@ -156,9 +153,8 @@ class Crowd {
   std::vector<std::int64_t> seg_end_;  // per character: frame after its segment's last sample (scanned every frame)
   std::vector<std::int32_t> entering_;                 // characters committed to enter each cell
   std::vector<std::vector<Segment>> window_;           // per posed character: segments of the current step window
-  std::int64_t step_t0_ = 0;                           // first frame of the step being planned
   bool posing_ = false;                                // this step synthesises (poses or motion statistics)
-  SynthesisPipeline pipeline_;                         // synthesis overlapped with planning
+  std::vector<std::uint8_t> posed_;                    // per character: posed this step (empty: everybody)
   Avoidance avoidance_{0, 0, 0.0, 1, 0};               // where everybody's committed segment is
   EncounterMeter encounters_{0.0};
   std::unique_ptr<PoseSynthesis> synth_;

@@ -13,7 +13,7 @@ std::size_t Crowd::bytes_per_character() const {
     if (k < window_.size()) bytes += sizeof(window_[k]) + window_[k].capacity() * sizeof(Segment);
   }
   // The parts' arrays with one entry (or bit) per character.
-  bytes += synth_->held_bytes() + encounters_.held_bytes() + avoidance_.held_bytes() + pipeline_.held_bytes();
+  bytes += synth_->held_bytes() + encounters_.held_bytes() + avoidance_.held_bytes() + posed_.capacity();
   return bytes / chars_.size();
 }
 

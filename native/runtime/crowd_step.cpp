@@ -1,9 +1,10 @@
-// Crowd::step: planning of every frame (crowd.cpp, phase 1) and pose
-// synthesis (crowd_synthesis.h, phase 2), the synthesis overlapped with
-// the planning on the crowd's threads (crowd_pipeline.h).
+// Crowd::step: planning of every frame (crowd.cpp, phase 1), then pose
+// synthesis (crowd_synthesis.h, phase 2) on the crowd's threads.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <string>
+#include <thread>
 
 #include "common/error.h"
 #include "runtime/crowd.h"
@@ -23,50 +24,71 @@ void Crowd::check_pose_subset(const std::vector<std::int32_t>& ks) const {
   }
 }
 
-bool Crowd::world_changes_while_planning() const {
-  // Planning empties cells whose painting waited for them to be vacated,
-  // and drops retired prop slots nobody is inside any more: synthesis reads
-  // the World, so it must not run meanwhile.
-  if (world_.has_pending_empty()) return true;
-  for (int si = 0; si < world_.slot_count(); ++si)
-    if (world_.slot(si).retired && !world_.slot(si).dead) return true;
-  return false;
-}
-
-void Crowd::begin_synthesis(std::int64_t t0, int frames, float* rotations, float* root_positions,
+void Crowd::begin_synthesis(float* rotations, float* root_positions,
                             const std::vector<std::int32_t>* ks) {
   posing_ = rotations || root_positions || params_.measure;
-  const int rows = !posing_ ? 0 : ks ? static_cast<int>(ks->size()) : characters();
-  const std::int32_t* list = ks ? ks->data() : nullptr;
-  // Each posed character's window starts with the segment it plays at t0;
-  // the pipeline appends what planning commits.
-  for (int r = 0; r < rows; ++r) {
-    auto& w = window_[static_cast<size_t>(list ? list[r] : r)];
-    w.clear();
-    w.push_back(chars_[static_cast<size_t>(list ? list[r] : r)].seg);
+  posed_.clear();
+  if (posing_ && ks) {
+    posed_.assign(static_cast<size_t>(characters()), 0);
+    for (std::int32_t k : *ks) posed_[static_cast<size_t>(k)] = 1;
   }
-  pipeline_.begin(*synth_, world_, window_, list, rows, characters(), t0, frames, rotations, root_positions,
-                  params_.threads, !world_changes_while_planning());
+  // Each posed character's window starts with the segment it plays at t0;
+  // planning appends what it commits (only posed characters keep windows).
+  auto start = [&](int k) {
+    auto& w = window_[static_cast<size_t>(k)];
+    w.clear();
+    w.push_back(chars_[static_cast<size_t>(k)].seg);
+  };
+  if (!posing_) return;
+  if (ks)
+    for (std::int32_t k : *ks) start(k);
+  else
+    for (int k = 0; k < characters(); ++k) start(k);
 }
 
-void Crowd::end_synthesis(const std::vector<std::int32_t>* ks) {
-  if (!posing_) {
-    synth_->restart();
-    return;
+namespace {
+
+// Rows synthesised at a time: the threads take the next chunk when done
+// with theirs, so a thread the machine holds back does less of the work.
+constexpr int kSynthesisChunk = 64;
+
+}  // namespace
+
+void Crowd::synthesize(std::int64_t t0, int frames, float* rotations, float* root_positions,
+                       const std::vector<std::int32_t>* ks) {
+  // Chunks of rows over `threads` threads; statistics are exact sums
+  // (integer histograms), so the totals do not depend on who did which chunk.
+  const int rows = ks ? static_cast<int>(ks->size()) : characters();
+  const std::int32_t* list = ks ? ks->data() : nullptr;
+  const int chunks = (rows + kSynthesisChunk - 1) / kSynthesisChunk;
+  const int T = std::max(1, std::min(params_.threads, chunks));
+  std::vector<SynthesisStats> part(static_cast<size_t>(T));
+  std::atomic<int> next{0};
+  auto run = [&](int w) {
+    for (int c = next++; c < chunks; c = next++) {
+      const int r0 = c * kSynthesisChunk, r1 = std::min(rows, r0 + kSynthesisChunk);
+      synth_->run(world_, window_, list, r0, r1, t0, frames, rotations, root_positions,
+                  part[static_cast<size_t>(w)]);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int w = 1; w < T; ++w) pool.emplace_back(run, w);
+  run(0);
+  for (auto& th : pool) th.join();
+  for (const SynthesisStats& p : part) {
+    stats_.output.merge(p.all);
+    stats_.output_props.merge(p.props);
+    stats_.unlocked.merge(p.unlocked);
+    for (int i = 0; i < 3; ++i) {
+      stats_.output_kind[i].merge(p.kind[i]);
+      stats_.unlocked_kind[i].merge(p.unlocked_kind[i]);
+    }
+    stats_.jumps += p.jumps;
+    stats_.locked_leg_frames += p.locked_leg_frames;
   }
-  const SynthesisStats p = pipeline_.finish();
-  stats_.output.merge(p.all);
-  stats_.output_props.merge(p.props);
-  stats_.unlocked.merge(p.unlocked);
-  for (int i = 0; i < 3; ++i) {
-    stats_.output_kind[i].merge(p.kind[i]);
-    stats_.unlocked_kind[i].merge(p.unlocked_kind[i]);
-  }
-  stats_.jumps += p.jumps;
-  stats_.locked_leg_frames += p.locked_leg_frames;
   if (!ks) return;
   for (int k = 0; k < characters(); ++k)
-    if (!pipeline_.posed(k)) {
+    if (!posed_[static_cast<size_t>(k)]) {
       synth_->restart(k);
       if (window_[static_cast<size_t>(k)].capacity()) std::vector<Segment>().swap(window_[static_cast<size_t>(k)]);
     }
@@ -77,23 +99,16 @@ void Crowd::step(int frames, float* rotations, float* root_positions, const std:
   if (poses_for) check_pose_subset(*poses_for);
   const auto t_begin = std::chrono::steady_clock::now();
   const std::int64_t t0 = t_;
-  step_t0_ = t0;
-  // A segment started at the step's first frame (the spawn's) is a junction of this step.
+  // A segment started at the step's first frame (the spawn's) is a junction
+  // of this step; plan_frame counts the ones committed in it.
   if (frames > 0)
     for (const Character& ch : chars_)
       if (ch.seg.start >= t0) ++stats_.junctions;
-  begin_synthesis(t0, frames, rotations, root_positions, poses_for);
-  try {
-    for (int f = 0; f < frames; ++f) {
-      plan_frame(t0 + f);
-      if (posing_) pipeline_.planned(f);
-    }
-  } catch (...) {
-    pipeline_.abort();
-    throw;
-  }
+  begin_synthesis(rotations, root_positions, poses_for);
+  for (int f = 0; f < frames; ++f) plan_frame(t0 + f);
   const auto t_planned = std::chrono::steady_clock::now();
-  end_synthesis(poses_for);
+  if (posing_) synthesize(t0, frames, rotations, root_positions, poses_for);
+  else synth_->restart();
   t_ = t0 + frames;
   const auto t_end = std::chrono::steady_clock::now();
   stats_.frames += frames;

@@ -26,6 +26,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 namespace mp {
 
@@ -51,16 +52,26 @@ inline void decay(float* x, float* v, float y, float dt, float eydt) {
 
 }  // namespace
 
-// Per-character synthesis state.
+// Synthesis state of a posed character, held only while it is posed (its
+// arrays in one heap block).
 struct PoseSynthesis::Blend {
+  explicit Blend(int J)
+      : data(new float[static_cast<size_t>(J) * 8 + static_cast<size_t>(J + 1) * 6]()),
+        prev(data.get()),
+        prev2(prev + 4 * J),
+        off_x(prev2 + 4 * J),
+        off_v(off_x + 3 * (J + 1)) {}
+  std::unique_ptr<float[]> data;
+  float* prev;                    // J x 4 last two output rotations (slot 0: pelvis world), swapped each frame
+  float* prev2;
+  float* off_x;                   // (J + 1) x 3: rotation offsets, then root position offset
+  float* off_v;                   // their velocities
   std::int32_t prev_frame = -2;   // library frame played at the previous output frame
   std::int32_t out_count = 0;     // output frames since the state was (re)started
   bool active = false;
   float age = 0;
-  std::vector<float> prev, prev2;       // J x 4 last two output rotations (slot 0: pelvis world)
   float prev_pos[3] = {0, 0, 0}, prev2_pos[3] = {0, 0, 0};  // pelvis world position
   float prev_root[4] = {1, 0, 0, 0};    // joint 0 world rotation output last frame
-  std::vector<float> off_x, off_v;      // (J + 1) x 3: rotation offsets, then root position offset
   // Floor-reference root: heading correction output at the last two frames, its offset and offset velocity.
   float prev_turn = 0, prev2_turn = 0, turn_x = 0, turn_v = 0;
   Meter meter, unlocked_meter;          // the output, and the output before foot locking
@@ -106,37 +117,39 @@ PoseSynthesis::PoseSynthesis(const Library& lib, const MeasureParams& measure_pa
     chain_.insert(chain_.begin(), j);
   on_chain_.assign(static_cast<size_t>(J_), 0);
   for (int j : chain_) on_chain_[static_cast<size_t>(j)] = 1;
-  // Blend arrays are allocated when a character is first synthesised (a
+  // Blend states are allocated when a character is first synthesised (a
   // crowd posing a subset holds them for that subset only).
   blend_.resize(static_cast<size_t>(characters));
-  for (auto& b : blend_) {
-    b.meter = Meter(&setup_);
-    b.unlocked_meter = Meter(&setup_);
-  }
+  played_.assign(static_cast<size_t>(characters), -2);
 }
 
-void PoseSynthesis::allocate(Blend& b) const {
-  b.prev.assign(static_cast<size_t>(J_) * 4, 0);
-  b.prev2.assign(static_cast<size_t>(J_) * 4, 0);
-  b.off_x.assign(static_cast<size_t>(J_ + 1) * 3, 0);
-  b.off_v.assign(static_cast<size_t>(J_ + 1) * 3, 0);
-  b.legs.assign(lock_.legs.size(), LegLock{});
+std::unique_ptr<PoseSynthesis::Blend> PoseSynthesis::make_blend() const {
+  auto b = std::make_unique<Blend>(J_);
+  b->meter = Meter(&setup_);
+  b->unlocked_meter = Meter(&setup_);
+  b->legs.assign(lock_.legs.size(), LegLock{});
+  return b;
 }
 
 PoseSynthesis::~PoseSynthesis() = default;
 
-std::int32_t PoseSynthesis::played_frame(int k) const { return blend_[static_cast<size_t>(k)].prev_frame; }
+std::int32_t PoseSynthesis::played_frame(int k) const { return played_[static_cast<size_t>(k)]; }
 
 std::size_t PoseSynthesis::held_bytes() const {
-  std::size_t bytes = 0;
-  for (const Blend& b : blend_)
-    bytes += sizeof(Blend) + b.meter.held_bytes() + b.unlocked_meter.held_bytes() + b.legs.capacity() * sizeof(LegLock) +
-             (b.prev.capacity() + b.prev2.capacity() + b.off_x.capacity() + b.off_v.capacity()) * sizeof(float);
+  const std::size_t arrays = (static_cast<size_t>(J_) * 8 + static_cast<size_t>(J_ + 1) * 6) * sizeof(float);
+  std::size_t bytes = blend_.capacity() * sizeof(blend_[0]) + played_.capacity() * sizeof(played_[0]);
+  for (const auto& b : blend_)
+    if (b)
+      bytes += sizeof(Blend) + arrays + b->meter.held_bytes() + b->unlocked_meter.held_bytes() +
+               b->legs.capacity() * sizeof(LegLock);
   return bytes;
 }
 
 void PoseSynthesis::restart() {
-  for (auto& b : blend_) {
+  std::fill(played_.begin(), played_.end(), -2);
+  for (auto& held : blend_) {
+    if (!held) continue;
+    Blend& b = *held;
     b.out_count = 0;
     b.active = false;
     b.prev_frame = -2;
@@ -148,17 +161,8 @@ void PoseSynthesis::restart() {
 
 void PoseSynthesis::restart(int k) {
   // Nothing of the old state is read after a restart (out_count 0), so it can go.
-  Blend& b = blend_[static_cast<size_t>(k)];
-  b.out_count = 0;
-  b.active = false;
-  b.prev_frame = -2;
-  b.meter = Meter(&setup_);
-  b.unlocked_meter = Meter(&setup_);
-  std::vector<LegLock>().swap(b.legs);
-  std::vector<float>().swap(b.prev);
-  std::vector<float>().swap(b.prev2);
-  std::vector<float>().swap(b.off_x);
-  std::vector<float>().swap(b.off_v);
+  blend_[static_cast<size_t>(k)].reset();
+  played_[static_cast<size_t>(k)] = -2;
 }
 
 inline void PoseSynthesis::chain_of(const float* q, Q4& C, V3& d) const {
@@ -299,7 +303,7 @@ inline void PoseSynthesis::blend_output(Blend& b, Scratch& s, const SampleSpan& 
     root = place_floor_root(floor_root_, setup_.offsets, pelvis_rot, pelvis_pos, turn, out.data());
     keep_hemisphere(&out[0], b.out_count >= 1 ? b.prev_root : nullptr);
     const size_t first = static_cast<size_t>(4 * floor_root_.chain.front());
-    keep_hemisphere(&out[first], b.out_count >= 1 ? &b.prev[first] : nullptr);
+    keep_hemisphere(&out[first], b.out_count >= 1 ? b.prev + first : nullptr);
   } else {
     Q4 C;
     V3 d;
@@ -314,8 +318,8 @@ inline void PoseSynthesis::blend_output(Blend& b, Scratch& s, const SampleSpan& 
 
 inline void PoseSynthesis::remember(Blend& b, const Scratch& s, const Q4& pelvis_rot, const V3& pelvis_pos, int frame) const {
   std::swap(b.prev, b.prev2);
-  std::copy(s.out.begin(), s.out.end(), b.prev.begin());
-  rt::store_q(pelvis_rot, b.prev.data());
+  std::copy(s.out.begin(), s.out.end(), b.prev);
+  rt::store_q(pelvis_rot, b.prev);
   std::copy(s.out.begin(), s.out.begin() + 4, b.prev_root);
   std::copy(b.prev_pos, b.prev_pos + 3, b.prev2_pos);
   rt::store_v(pelvis_pos, b.prev_pos);
@@ -340,15 +344,15 @@ inline void PoseSynthesis::lock_output(Blend& b, Scratch& s, int frame, const V3
 }
 
 void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment>& win, int k, int out_row,
-                                  std::int64_t t0, int frames, int f0, int f1, float* rot_out, float* root_out,
-                                  SynthesisStats& stats, Scratch& s) {
+                                  std::int64_t t0, int frames, float* rot_out, float* root_out, SynthesisStats& stats,
+                                  Scratch& s) {
   const int J = J_;
-  Blend& b = blend_[static_cast<size_t>(k)];
-  if (b.prev.empty()) allocate(b);
+  std::unique_ptr<Blend>& held = blend_[static_cast<size_t>(k)];
+  if (!held) held = make_blend();
+  Blend& b = *held;
   size_t wi = 0;
-  while (wi + 1 < win.size() && win[wi + 1].start <= t0 + f0) ++wi;
-  SampleSpan sp = w.span(win[wi].move);
-  for (int f = f0; f < f1; ++f) {
+  SampleSpan sp = w.span(win[0].move);
+  for (int f = 0; f < frames; ++f) {
     const std::int64_t t = t0 + f;
     bool moved = false;
     while (wi + 1 < win.size() && win[wi + 1].start <= t) {
@@ -389,15 +393,16 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
     // (the meter's pending acceleration lands in the frame after, either way).
     if (measure_) b.meter.push(s.pos.data(), measured_junction, true, stats.all, prop_stats, &stats.kind[slot]);
   }
+  played_[static_cast<size_t>(k)] = b.prev_frame;
 }
 
 void PoseSynthesis::run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, const std::int32_t* ks,
-                        int r0, int r1, std::int64_t t0, int frames, int f0, int f1, float* rotations, float* roots,
+                        int r0, int r1, std::int64_t t0, int frames, float* rotations, float* roots,
                         SynthesisStats& stats) {
   Scratch s(J_);
   for (int r = r0; r < r1; ++r) {
     const int k = ks ? ks[r] : r;
-    run_character(w, window[static_cast<size_t>(k)], k, r, t0, frames, f0, f1, rotations, roots, stats, s);
+    run_character(w, window[static_cast<size_t>(k)], k, r, t0, frames, rotations, roots, stats, s);
   }
 }
 

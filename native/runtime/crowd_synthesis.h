@@ -4,10 +4,11 @@
 // window, with the discontinuities smoothed away (crowd_synthesis.cpp says
 // how), and the output's motion statistics.
 //
-// Holds per character its blending state (contiguous per character), so a
+// Holds per posed character its blending state (one heap block each), so a
 // range of characters can be synthesised on its own thread.
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "library/floor_root.h"
@@ -45,17 +46,15 @@ class PoseSynthesis {
   const MeasureSetup& setup() const { return setup_; }
   const FootLockSetup& foot_lock() const { return lock_; }
 
-  // Output rows [r0, r1) at frames [t0 + f0, t0 + f1) of the step's window
-  // [t0, t0 + frames): row r is character ks[r] (ks null: character r);
-  // window[k] lists the segments character k played (the first one started
-  // at or before t0; those up to t0 + f1 - 1 at least). A character's
-  // frames must be run in order (f0 = the previous call's f1). rotations:
-  // rows x frames x joints x 4, roots: rows x frames x 3 (either may be
-  // null). Statistics go to `stats` (jumps counts source frame jumps inside
-  // segments); they are sums, so any split of rows and frames over threads
+  // Output rows [r0, r1) over frames [t0, t0 + frames): row r is character
+  // ks[r] (ks null: character r); window[k] lists the segments character k
+  // played (the first one started at or before t0). rotations: rows x
+  // frames x joints x 4, roots: rows x frames x 3 (either may be null).
+  // Statistics go to `stats` (jumps counts source frame jumps inside
+  // segments); they are exact sums, so any split of the rows over threads
   // gives the same totals.
   void run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, const std::int32_t* ks, int r0,
-           int r1, std::int64_t t0, int frames, int f0, int f1, float* rotations, float* roots, SynthesisStats& stats);
+           int r1, std::int64_t t0, int frames, float* rotations, float* roots, SynthesisStats& stats);
   // No synthesis this step: every character restarts its blending.
   void restart();
   // Character k was not synthesised this step: it restarts its blending and
@@ -83,10 +82,10 @@ class PoseSynthesis {
   void blend_output(Blend& b, Scratch& s, const SampleSpan& sp, int i, bool discontinuous, rt::V3& root,
                     rt::Q4& pelvis_rot, rt::V3& pelvis_pos) const;
   void run_character(const World& w, const std::vector<CrowdSegment>& win, int k, int row, std::int64_t t0, int frames,
-                     int f0, int f1, float* rotations, float* roots, SynthesisStats& stats, Scratch& s);
+                     float* rotations, float* roots, SynthesisStats& stats, Scratch& s);
   // The planted feet of s.out held (s.pos / s.world: its unlocked FK; redone when a leg moved).
   void lock_output(Blend& b, Scratch& s, int frame, const rt::V3& root, bool have_fk, SynthesisStats& stats) const;
-  void allocate(Blend& b) const;
+  std::unique_ptr<Blend> make_blend() const;
   void remember(Blend& b, const Scratch& s, const rt::Q4& pelvis_rot, const rt::V3& pelvis_pos, int frame) const;
   float floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous) const;
 
@@ -99,7 +98,8 @@ class PoseSynthesis {
   FloorRoot floor_root_;  // joint 0 follows the character when it is a floor reference
   std::vector<int> chain_;               // joints below joint 0 down to the pelvis (inclusive), top-down
   std::vector<std::uint8_t> on_chain_;
-  std::vector<Blend> blend_;
+  std::vector<std::unique_ptr<Blend>> blend_;  // per character, null while not posed
+  std::vector<std::int32_t> played_;            // per character: library frame at the last output frame
 };
 
 }  // namespace mp
