@@ -7,7 +7,8 @@ Cases (goals from the crowd issues):
   * 1,000 characters x 60 s at 30 fps on one core, full pose output into
     reused caller buffers (chunks of 30 frames): goal < 1.7 ms per output frame.
     Also with the motion statistics off, and stats-only (no poses).
-  * 10,000 characters on 2 threads, full poses: goal <= 5 ms per frame.
+  * 10,000 characters on 2 threads, full poses (foot locking on and off):
+    goal <= 5 ms per frame.
   * 100,000 characters on 2 threads (on --large, a library with few
     entries, default --library): all planned, poses for 1,000 of them
     (step(poses_for=...)), and stats only: goal real time (<= 33.3 ms/frame).
@@ -127,7 +128,9 @@ def main() -> int:
              case(args.library, 1000, long, 1, False, False), case(args.library, 1000, long, 2, True, True)]
     if not args.skip_10k:
         ten = 5.0 if args.quick else 10.0
-        cases += [case(args.library, 10000, ten, 2, True, False), case(args.library, 10000, ten, 2, False, False)]
+        cases += [case(args.library, 10000, ten, 2, True, False),
+                  case(args.library, 10000, ten, 2, True, False, foot_lock=False),
+                  case(args.library, 10000, ten, 2, False, False)]
     if not args.skip_100k:
         hundred = 2.0 if args.quick else 5.0
         cases += [case(big, 100000, hundred, 2, True, False, posed=1000), case(big, 100000, hundred, 2, False, False)]
@@ -146,9 +149,9 @@ def main() -> int:
                 f"{r['planning_ms']:>8.3f} {r['synthesis_ms']:>8.3f} {r['realtime_x']:>10.1f} {r['bytes_per_character']:>6} "
                 f"{r['dead_ends']:>4} {r['close_encounters']:>6} {str(r['foot_lock']):>5}")
         if args.baseline:
-            # The old build has no poses_for: there it runs stats only (the same planning).
-            old_case = dict(c, posed=None, poses=c["poses"] and c["posed"] is None)
-            old_case.pop("foot_lock")  # the old build may have no foot locking
+            # The same case: a baseline from before poses_for and foot_lock
+            # (main before #16's pose subsets and #19) would need them left out.
+            old_case = dict(c)
             o = run_in_process(old_case, args.baseline)
             same = all(o[k] == r[k] for k in ("decisions", "close_encounters", "avoidance_failures", "dead_ends"))
             line += (f" {o['ms_per_frame']:>8.3f} {o['cpu_ms_per_frame']:>8.3f} {o['planning_ms']:>8.3f} "

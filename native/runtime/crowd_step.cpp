@@ -107,8 +107,12 @@ void Crowd::step(int frames, float* rotations, float* root_positions, const std:
   begin_synthesis(rotations, root_positions, poses_for);
   for (int f = 0; f < frames; ++f) plan_frame(t0 + f);
   const auto t_planned = std::chrono::steady_clock::now();
-  if (posing_) synthesize(t0, frames, rotations, root_positions, poses_for);
-  else synth_->restart();
+  if (posing_) {
+    synthesize(t0, frames, rotations, root_positions, poses_for);
+  } else {
+    synth_->restart();
+    for (auto& w : window_) std::vector<Segment>().swap(w);
+  }
   t_ = t0 + frames;
   const auto t_end = std::chrono::steady_clock::now();
   stats_.frames += frames;

@@ -146,17 +146,10 @@ std::size_t PoseSynthesis::held_bytes() const {
 }
 
 void PoseSynthesis::restart() {
+  // Nobody was synthesised: everybody starts again from the source pose, and
+  // a restarted state is a fresh one, so nothing needs to be held.
   std::fill(played_.begin(), played_.end(), -2);
-  for (auto& held : blend_) {
-    if (!held) continue;
-    Blend& b = *held;
-    b.out_count = 0;
-    b.active = false;
-    b.prev_frame = -2;
-    b.meter.reset();
-    b.unlocked_meter.reset();
-    std::fill(b.legs.begin(), b.legs.end(), LegLock{});
-  }
+  for (auto& b : blend_) b.reset();
 }
 
 void PoseSynthesis::restart(int k) {

@@ -55,7 +55,7 @@ class PoseSynthesis {
   // gives the same totals.
   void run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, const std::int32_t* ks, int r0,
            int r1, std::int64_t t0, int frames, float* rotations, float* roots, SynthesisStats& stats);
-  // No synthesis this step: every character restarts its blending.
+  // No synthesis this step: every character restarts its blending (its state is freed).
   void restart();
   // Character k was not synthesised this step: it restarts its blending and
   // its state is freed (allocated again when it is next synthesised).
