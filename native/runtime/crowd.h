@@ -10,10 +10,10 @@
 // motion (synthesis, crowd_synthesis.cpp). All kinds are played alike.
 //
 // step(F) runs in two phases: planning advances all characters frame by
-// frame in index order (avoidance needs everybody's committed segments), then
-// synthesis fills the caller's arrays for each character independently, on
-// `threads` threads. Output is bit-identical for the same seed, whatever the
-// thread count.
+// frame in index order (avoidance needs everybody's committed segments);
+// then synthesis fills the caller's arrays for each character independently,
+// on `threads` threads (crowd_step.cpp). Output is bit-identical for the
+// same seed, whatever the thread count.
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -156,7 +156,8 @@ class Crowd {
   void refresh_pending_empty();
   std::vector<std::uint8_t> occupied() const;
   void check_pose_subset(const std::vector<std::int32_t>& ks) const;
-  // ks null: everybody, row k = character k.
+  // Synthesis of a step (crowd_step.cpp), ks null: everybody, row k = character k.
+  void begin_synthesis(float* rotations, float* root_positions, const std::vector<std::int32_t>* ks);
   void synthesize(std::int64_t t0, int frames, float* rotations, float* root_positions,
                   const std::vector<std::int32_t>* ks);
 
@@ -176,7 +177,9 @@ class Crowd {
   std::vector<Character> chars_;
   std::vector<std::int64_t> seg_end_;  // per character: frame after its segment's last sample (scanned every frame)
   std::vector<std::int32_t> entering_;                 // characters committed to enter each cell
-  std::vector<std::vector<Segment>> window_;           // per character: segments of the current step window
+  std::vector<std::vector<Segment>> window_;           // per posed character: segments of the current step window
+  bool posing_ = false;                                // this step synthesises (poses or motion statistics)
+  std::vector<std::uint8_t> posed_;                    // per character: posed this step (empty: everybody)
   Avoidance avoidance_{0, 0, 0.0, 1, 0};               // where everybody's committed segment is
   EncounterMeter encounters_{0.0};
   std::unique_ptr<PoseSynthesis> synth_;

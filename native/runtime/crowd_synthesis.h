@@ -4,10 +4,11 @@
 // window, with the discontinuities smoothed away (crowd_synthesis.cpp says
 // how), and the output's motion statistics.
 //
-// Holds per character its blending state (contiguous per character), so a
+// Holds per posed character its blending state (one heap block each), so a
 // range of characters can be synthesised on its own thread.
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "library/floor_root.h"
@@ -49,10 +50,12 @@ class PoseSynthesis {
   // ks[r] (ks null: character r); window[k] lists the segments character k
   // played (the first one started at or before t0). rotations: rows x
   // frames x joints x 4, roots: rows x frames x 3 (either may be null).
-  // Statistics go to `stats` (jumps counts source frame jumps inside segments).
+  // Statistics go to `stats` (jumps counts source frame jumps inside
+  // segments); they are exact sums, so any split of the rows over threads
+  // gives the same totals.
   void run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, const std::int32_t* ks, int r0,
            int r1, std::int64_t t0, int frames, float* rotations, float* roots, SynthesisStats& stats);
-  // No synthesis this step: every character restarts its blending.
+  // No synthesis this step: every character restarts its blending (its state is freed).
   void restart();
   // Character k was not synthesised this step: it restarts its blending and
   // its state is freed (allocated again when it is next synthesised).
@@ -82,7 +85,7 @@ class PoseSynthesis {
                      float* rotations, float* roots, SynthesisStats& stats, Scratch& s);
   // The planted feet of s.out held (s.pos / s.world: its unlocked FK; redone when a leg moved).
   void lock_output(Blend& b, Scratch& s, int frame, const rt::V3& root, bool have_fk, SynthesisStats& stats) const;
-  void allocate(Blend& b) const;
+  std::unique_ptr<Blend> make_blend() const;
   void remember(Blend& b, const Scratch& s, const rt::Q4& pelvis_rot, const rt::V3& pelvis_pos, int frame) const;
   float floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous) const;
 
@@ -95,7 +98,8 @@ class PoseSynthesis {
   FloorRoot floor_root_;  // joint 0 follows the character when it is a floor reference
   std::vector<int> chain_;               // joints below joint 0 down to the pelvis (inclusive), top-down
   std::vector<std::uint8_t> on_chain_;
-  std::vector<Blend> blend_;
+  std::vector<std::unique_ptr<Blend>> blend_;  // per character, null while not posed
+  std::vector<std::int32_t> played_;            // per character: library frame at the last output frame
 };
 
 }  // namespace mp
