@@ -62,6 +62,7 @@ class BakeOptions:
     tolerance: float = 0.0     # curves whose values stay within this of their first get one key (0 = off)
     shared_tolerance: float = 0.005  # shared bake: body corrections below this angle [rad] are not keyed
     seed: int = 0              # per-character variation (variation.py)
+    styles: tuple = ()         # per crowd character its walking style's name (variation.STYLE_PROPERTY); () = none
 
 
 def sample_indices(count: int, step: int) -> np.ndarray:
@@ -448,6 +449,7 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
             meshes = _character_meshes(new, coll, ob, ob_name, pick_body(bodies, options.seed, c), user_meshes,
                                        grouped, None if lod is None else lod.for_character(i))
             variation.apply(ob, meshes, options.seed, c)
+            variation.apply_style(ob, meshes, options.styles, c)
             stats.objects += 1
         new.frame_range = (options.frame_start, int(frames[-1]))
     return stats

@@ -302,6 +302,7 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
             meshes = bake_mod._character_meshes(new, coll, ob, ob_name, body_c, user_meshes, grouped,
                                                 None if lod is None else lod.for_character(c))
             variation.apply(ob, meshes, options.seed, indices[c])
+            variation.apply_style(ob, meshes, options.styles, indices[c])
             stats.objects += 1
             yield c + 1, rot.shape[0]
         new.frame_range = (options.frame_start, int(frames[-1]))

@@ -18,6 +18,8 @@ from __future__ import annotations
 from motionpatch.variation import (  # noqa: F401 (the shared rule)
     BODY_VARIANTS, PALETTE, PROPERTY, palette_colour, value, variant)
 
+STYLE_PROPERTY = "mp_style"  # custom property: the character's walking style (Crowd.style_names)
+
 
 def apply(ob, meshes, seed: int, index: int) -> float:
     """Set character `index`'s variation on its armature object and meshes."""
@@ -27,6 +29,16 @@ def apply(ob, meshes, seed: int, index: int) -> float:
         target[PROPERTY] = v
         target.color = colour
     return v
+
+
+def apply_style(ob, meshes, styles, index: int) -> None:
+    """Set character `index`'s walking style name (styles[index]) as the
+    string property STYLE_PROPERTY on its armature object and meshes; nothing
+    when the crowd has no style weights (styles empty)."""
+    if not styles:
+        return
+    for target in (ob, *meshes):
+        target[STYLE_PROPERTY] = str(styles[index])
 
 
 def member(seed: int, index: int, weights) -> int:

@@ -157,7 +157,7 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
         body = body_mesh.body_variants(rig) if (s.body_mesh and not meshes) else None
         made.extend(mesh for mesh, _ in (body or ()))
         options = bake.BakeOptions(frame_step=s.frame_step, tolerance=s.tolerance, seed=s.seed,
-                                   shared_tolerance=s.shared_tolerance)
+                                   shared_tolerance=s.shared_tolerance, styles=tuple(result.row_style_names() or ()))
         lod = far_level(context, s, motion, meshes, options.frame_start, made)
         if channels is None and shared_motion(s, result.rotations.shape[0]):  # by the whole crowd
             from .. import bake_shared

@@ -117,6 +117,14 @@ class CrowdResult:
     start_frame: int = 0                  # crowd frame of the first output frame
     frames: int = 0
     posed: Optional[np.ndarray] = None    # step(poses_for=...): (rows,) int32 character of each row; None = row k is character k
+    styles: Optional[np.ndarray] = None   # (rows,) int32 style of each row, an index into style_names; None without style weights
+    style_names: list = field(default_factory=list)  # the crowd's walking styles ([] without style weights)
+
+    def row_style_names(self) -> Optional[list]:
+        """Per output row its walking style's name (None without style weights)."""
+        if self.styles is None:
+            return None
+        return [self.style_names[int(i)] for i in self.styles]
 
     @property
     def characters(self) -> int:
@@ -325,6 +333,14 @@ class Crowd:
         """(characters,) int32: each character's style, an index into style_names (0 without style weights)."""
         return self._core.character_styles()
 
+    def row_styles(self, posed: Optional[np.ndarray] = None) -> Optional[np.ndarray]:
+        """(rows,) int32 style index of each output row (row k = character k,
+        or posed[k]); None without style weights (CrowdResult.styles)."""
+        if not self.style_names:
+            return None
+        every = self.character_styles().astype(np.int32)
+        return every if posed is None else every[np.asarray(posed, np.int64)]
+
     def cell_state(self) -> np.ndarray:
         """(height, width, 3) int32: requested type, effective type, open-side mask (bit 0 S, 1 E, 2 N, 3 W)."""
         return self._core.cell_state()
@@ -353,7 +369,8 @@ class Crowd:
         start = self.frame
         self._core.step(frames, rotations, root_positions, None if posed is None else posed.tolist())
         return CrowdResult(rotations, root_positions, self.fps, self.joint_names, self.parents, self.offsets,
-                           self.stats, start_frame=start, frames=frames, posed=posed)
+                           self.stats, start_frame=start, frames=frames, posed=posed, styles=self.row_styles(posed),
+                           style_names=list(self.style_names))
 
     def simulate(self, seconds: float, *, poses: bool = True, poses_for=None) -> CrowdResult:
         """step() for round(seconds * fps) frames (poses_for as there)."""

@@ -36,10 +36,13 @@ _OWN_TEMP = re.compile(r"^\.?(rotations\.exr|positions\.exr|crowd\.json)\.tmp-")
 def save_npz(result, path) -> None:
     if result.rotations is None or result.root_positions is None:
         raise MotionPatchError("save_npz: the result has no poses (stepped with poses=False)")
+    arrays = dict(rotations=result.rotations, root_positions=result.root_positions, fps=np.float64(result.fps),
+                  joint_names=np.array(result.joint_names), parents=result.parents, offsets=result.offsets,
+                  start_frame=np.int64(result.start_frame), stats=np.array(json.dumps(result.stats)))
+    if getattr(result, "styles", None) is not None:  # only crowds with style weights (older files stay as they were)
+        arrays.update(styles=np.asarray(result.styles, np.int32), style_names=np.array(result.style_names))
     with files.temp_file(path, ".npz") as tmp:  # the suffix keeps np.savez from appending one
-        np.savez(tmp, rotations=result.rotations, root_positions=result.root_positions, fps=np.float64(result.fps),
-                 joint_names=np.array(result.joint_names), parents=result.parents, offsets=result.offsets,
-                 start_frame=np.int64(result.start_frame), stats=np.array(json.dumps(result.stats)))
+        np.savez(tmp, **arrays)
 
 
 def check_texture_folder(folder: Path) -> None:

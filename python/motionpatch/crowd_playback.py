@@ -67,7 +67,8 @@ class PlayedRun:
     def result(self) -> CrowdResult:
         c = self.crowd
         return CrowdResult(self.rotations[:, :self.t], self.roots[:, :self.t], c.fps, c.joint_names, c.parents,
-                           c.offsets, c.stats, start_frame=self.start, frames=self.t)
+                           c.offsets, c.stats, start_frame=self.start, frames=self.t, styles=c.row_styles(),
+                           style_names=list(c.style_names))
 
 
 def simulate_played(crowd: Crowd, seconds: float) -> tuple[CrowdResult, np.ndarray]:

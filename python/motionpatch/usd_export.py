@@ -136,7 +136,8 @@ class _Writer:
             Vt.Vec3fArray([Gf.Vec3f(*variation.palette_colour(v))]))
         prim.CreateAttribute("motionpatch:character", Sdf.ValueTypeNames.Int, custom=True).Set(c)
         prim.CreateAttribute("motionpatch:variant", Sdf.ValueTypeNames.Int, custom=True).Set(k)
-        prim.CreateAttribute("motionpatch:style", Sdf.ValueTypeNames.Token, custom=True).Set(style)
+        prim.CreateAttribute("motionpatch:style", Sdf.ValueTypeNames.Token, custom=True).Set(
+            style if isinstance(style, str) else style[c])  # a list: each character's walking style
         skel = UsdSkel.Skeleton.Define(st, f"{path}/Skeleton")
         skel.GetPrim().GetReferences().AddInternalReference(f"{PROTOTYPES}/Skeleton")
         UsdSkel.BindingAPI.Apply(prim).CreateSkeletonRel().SetTargets([skel.GetPath()])
@@ -259,6 +260,7 @@ def save_result(result, path, *, seed: int = 0, pelvis: Optional[int] = None, en
     parents = [int(p) for p in result.parents]
     rig = _rig(result.joint_names, parents, result.offsets, _pelvis_of(parents) if pelvis is None else pelvis,
                end_sites)
+    style = result.row_style_names() or style  # a crowd with style weights: each character's own
     g = group_characters(n, joints, frames)
     groups = ((c, result.rotations[c:c + g], result.root_positions[c:c + g], min(c + g, n) / n)
               for c in range(0, n, g))
@@ -308,7 +310,14 @@ def export_crowd(crowd, seconds: float, path, *, seed: int = 0, progress: Progre
     scratch = _PoseScratch(folder, crowd.characters, frames, crowd.joints)
     with scratch.file:
         return _write(path, rig, crowd.characters, crowd.fps, crowd.frame, frames, seed,
-                      library_style(crowd.library), _streamed(crowd, frames, scratch), progress, instance_bodies)
+                      crowd_styles(crowd), _streamed(crowd, frames, scratch), progress, instance_bodies)
+
+
+def crowd_styles(crowd):
+    """Each character's walking style name with style weights, else the library's style."""
+    if crowd.style_names:
+        return [crowd.style_names[int(i)] for i in crowd.character_styles()]
+    return library_style(crowd.library)
 
 
 def library_style(library) -> str:

@@ -58,3 +58,37 @@ def test_an_unknown_style_row_fails_the_bake_naming_it(blank, tile_library):
     row.style, row.weight = "feminine", 1.0
     with pytest.raises(RuntimeError, match="unknown style 'feminine'"):
         bpy.ops.motion_patches.bake_crowd()
+
+
+def baked_characters():
+    return sorted((o for o in bpy.data.objects if o.type == 'ARMATURE' and o.get("motion_patches_generated")),
+                  key=lambda o: o.name)
+
+
+@pytest.mark.parametrize("motion", ["HERO", "SHARED"])
+def test_bake_tags_each_character_with_its_style(blank, tile_library, motion):
+    """Every baked character (armature object and its meshes) carries its
+    walking style's name as `mp_style`, the style the Python API gives that
+    character for the same weights and seed; a crowd without style rows
+    carries none."""
+    from motion_patches import engine, layout_grid, variation
+    lib = styled(tile_library)
+    s = blank.scene.motion_patches
+    s.library_path = str(tile_library)
+    s.grid_object = layout_grid.create_grid(bpy.context, 4, 4, 1.6, origin=(0.0, 0.0))
+    s.characters, s.seed, s.duration, s.bake_motion = 10, 4, 0.5, motion
+    assert bpy.ops.motion_patches.bake_crowd() == {'FINISHED'}
+    assert all(variation.STYLE_PROPERTY not in o for o in baked_characters())
+    for style, weight in (("default", 1.0), ("brisk", 1.0)):
+        row = s.style_weights.add()
+        row.style, row.weight = style, weight
+    assert bpy.ops.motion_patches.bake_crowd() == {'FINISHED'}
+    w, h, size, origin, kinds = layout_grid.read_grid(s.grid_object)
+    direct = motionpatch.Crowd(lib, engine.layout_from_cells(w, h, kinds, origin), characters=10, seed=4,
+                               style_weights={"default": 1, "brisk": 1})
+    want = [direct.style_names[i] for i in direct.character_styles()]
+    assert len(set(want)) == 2  # both styles in the crowd, so a constant tag would fail
+    obs = baked_characters()
+    assert [o[variation.STYLE_PROPERTY] for o in obs] == want
+    for o in obs:
+        assert o.children and all(m[variation.STYLE_PROPERTY] == o[variation.STYLE_PROPERTY] for m in o.children)
