@@ -121,12 +121,18 @@ def source_gait(mocap_dir, style):
     return speed_frames / frames, step_sum / max(1, step_count)
 
 
-def test_mixed_crowd_keeps_each_styles_gait(styled, mocap_dir):
+@pytest.fixture(scope="module")
+def mixed(styled):
+    """(crowd, result): 45 characters at equal style weights, 8 x 8 floor, 20 s, seed 1."""
+    c = mp.Crowd(styled, mp.Layout.grid(8, 8, "walkable"), characters=45, seed=1,
+                 style_weights={s: 1 for s in STYLES})
+    return c, c.simulate(20.0)
+
+
+def test_mixed_crowd_keeps_each_styles_gait(styled, mixed, mocap_dir):
     lib = styled
     assert mp.library_styles(lib) == list(STYLES)
-    c = mp.Crowd(lib, mp.Layout.grid(8, 8, "walkable"), characters=45, seed=1,
-                 style_weights={s: 1 for s in STYLES})
-    res = c.simulate(20.0)
+    c, res = mixed
     styles = c.character_styles()
     names = res.joint_names
     pel, feet = joint(names, "Hips"), (joint(names, "Foot_L"), joint(names, "Foot_R"))
@@ -144,3 +150,61 @@ def test_mixed_crowd_keeps_each_styles_gait(styled, mocap_dir):
         assert sorted(STYLES, key=lambda s: src[s][stat]) == sorted(STYLES, key=lambda s: out[s][stat]), (src, out)
         for s in STYLES:
             assert abs(out[s][stat] - src[s][stat]) <= TOLERANCE * src[s][stat], (s, stat, src[s], out[s])
+
+
+def connection_speeds(tile, fps):
+    """Per connection of a tile: (root path length [m], duration [s], exit side - entry side mod 4:
+    0 U-turn, 2 straight across, 1 / 3 a turn), from the tile's own samples."""
+    S, C = np.asarray(tile.samples), np.asarray(tile.connections)
+    length, duration = np.empty(len(C)), np.empty(len(C))
+    for i, c in enumerate(C):
+        s = S[c["first_sample"]:c["first_sample"] + c["sample_count"]]
+        length[i] = np.hypot(np.diff(s["x"]), np.diff(s["y"])).sum()
+        duration[i] = (len(s) - 1) / fps
+    turn = (np.asarray(tile.exits)["side"][C["exit"]].astype(int)
+            - np.asarray(tile.entries)["side"][C["entry"]].astype(int)) % 4
+    return length, duration, turn
+
+
+def straight_take_speed(mocap_dir, style):
+    """Mean pelvis ground speed of the style's straight walk takes (the 'walk' folder)."""
+    total, frames = 0.0, 0
+    for path in style_takes(mocap_dir, style):
+        if Path(path).parent.name != "walk":
+            continue
+        bvh = read_bvh(path)
+        pos = forward_kinematics(bvh, "replace", z_up=True) * 0.01
+        pel = pos[:, joint([j.name for j in bvh.joints], "Hips"), :2]
+        total += np.linalg.norm(np.diff(pel, axis=0), axis=1).sum() / bvh.frame_time
+        frames += len(pos) - 1
+    return total / frames
+
+
+def test_the_crowd_walks_at_its_tiles_connection_speed(styled, mixed, mocap_dir):
+    """Why the output is slower than the takes (docs/runtime.md "Why a crowd
+    walks slower than its takes"): a wandering character picks uniformly
+    among its entry's connections, and U-turns and turns through one 1.6 m
+    tile are slower than walking straight across. So per style (1) the
+    crowd's root speed is the speed of its tile's connections played in that
+    mix (length / duration over all connections), within 5 %: the runtime
+    (avoidance, junction blending, path edits) does not slow it down; and
+    (2) the straight-across connections keep the straight takes' speed
+    within 5 %: the tile builder does not slow the motion either."""
+    lib, (c, res) = styled, mixed
+    fps = lib.motion.fps
+    styles = c.character_styles()
+    report = {}
+    for i, style in enumerate(STYLES):
+        tile = next(lib.patch(p) for p in range(lib.patch_count) if lib.patch(p).name == f"walk-{style}")
+        length, duration, turn = connection_speeds(tile, fps)
+        ks = np.flatnonzero(styles == i)
+        played = np.linalg.norm(np.diff(res.root_positions[ks][:, :, :2], axis=1), axis=2).sum() / (
+            len(ks) * (res.frames - 1) / res.fps)
+        tile_speed = length.sum() / duration.sum()
+        straight = length[turn == 2].sum() / duration[turn == 2].sum()
+        source = straight_take_speed(mocap_dir, style)
+        report[style] = dict(played=played, tiles_mix=tile_speed, straight=straight, straight_takes=source,
+                             u_turn_share=float(np.mean(turn == 0)))
+        assert abs(played - tile_speed) <= 0.05 * tile_speed, (style, report[style])
+        assert abs(straight - source) <= 0.05 * source, (style, report[style])
+    print(report)
