@@ -117,7 +117,7 @@ class CrowdResult:
     start_frame: int = 0                  # crowd frame of the first output frame
     frames: int = 0
     posed: Optional[np.ndarray] = None    # step(poses_for=...): (rows,) int32 character of each row; None = row k is character k
-    styles: Optional[np.ndarray] = None   # (rows,) int32 style of each row, an index into style_names; None without style weights
+    styles: Optional[np.ndarray] = None   # (rows,) int32 style of each row (index into style_names); None = no weights
     style_names: list = field(default_factory=list)  # the crowd's walking styles ([] without style weights)
 
     def row_style_names(self) -> Optional[list]:
