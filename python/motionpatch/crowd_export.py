@@ -47,6 +47,8 @@ def save_npz(result, path) -> None:
                   start_frame=np.int64(result.start_frame), stats=np.array(json.dumps(result.stats)))
     if result.posed is not None:
         arrays.update(posed=_posed_rows(result), characters=np.int64(result.characters))
+    if getattr(result, "styles", None) is not None:  # only crowds with style weights (older files stay as they were)
+        arrays.update(styles=np.asarray(result.styles, np.int32), style_names=np.array(result.style_names))
     with files.temp_file(path, ".npz") as tmp:  # the suffix keeps np.savez from appending one
         np.savez(tmp, **arrays)
 
