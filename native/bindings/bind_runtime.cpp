@@ -395,16 +395,22 @@ MP_BINDINGS_ORDERED(runtime, 60) {
         return a;
       })
       .def("foot_contacts", [](const mp::Crowd& c) {
-        // The foot lock's legs (hip, knee, ankle joints) and contacts per library frame (frames x legs, 1 = planted).
+        // The foot lock's legs (hip, knee, ankle joints) and contacts per library frame (frames x legs):
+        // "contact" 1 = the ankle planted, "toe_contact" 1 = only the toe planted (heel off).
         const mp::FootLockSetup& fl = c.synthesis_foot_lock();
         py::list legs;
         for (const mp::Leg& l : fl.legs) legs.append(py::make_tuple(l.hip, l.knee, l.ankle));
         const py::ssize_t L = static_cast<py::ssize_t>(fl.legs.size());
-        py::array_t<std::uint8_t> a({L ? static_cast<py::ssize_t>(fl.contact.size()) / L : 0, L});
-        std::copy(fl.contact.begin(), fl.contact.end(), a.mutable_data());
+        const py::ssize_t F = L ? static_cast<py::ssize_t>(fl.contact.size()) / L : 0;
+        py::array_t<std::uint8_t> a({F, L}), t({F, L});
+        for (size_t i = 0; i < fl.contact.size(); ++i) {
+          a.mutable_data()[i] = fl.contact[i] == mp::FootLockSetup::kAnkle;
+          t.mutable_data()[i] = fl.contact[i] == mp::FootLockSetup::kToe;
+        }
         py::dict d;
         d["legs"] = legs;
         d["contact"] = a;
+        d["toe_contact"] = t;
         return d;
       })
       .def("played_frames", [](const mp::Crowd& c) {

@@ -333,7 +333,7 @@ inline int kind_slot(SegKind k) { return k == SegKind::Tile ? 0 : k == SegKind::
 inline void PoseSynthesis::lock_output(Blend& b, Scratch& s, int frame, const V3& root, bool have_fk,
                                        SynthesisStats& stats) const {
   if (!feet_need_lock(lock_, b.legs, frame)) return;
-  if (!have_fk) leg_positions(lock_, setup_, root, s.out.data(), s.pos.data(), s.world.data());
+  if (!have_fk) leg_positions(lock_, setup_, b.legs, frame, root, s.out.data(), s.pos.data(), s.world.data());
   const int changed = lock_feet(lock_, setup_, b.legs, frame, s.pos.data(), s.world.data(), s.out.data());
   stats.locked_leg_frames += changed;
   if (changed && measure_) world_positions(setup_, root, s.out.data(), s.pos.data(), s.world.data());

@@ -50,12 +50,18 @@ std::vector<Leg> find_legs(const MeasureSetup& m) {
   return legs;
 }
 
-// Ankle positions in the pelvis ground frame (frames x legs), and each
-// leg's knee axis in its hip frame averaged over clearly bent frames.
-std::vector<V3> local_ankles(const LibraryMotion& mo, const MeasureSetup& m, std::vector<Leg>& legs) {
+// Ankle and toe positions in the pelvis ground frame (frames x legs each; a
+// leg without a toe gets its ankle), and each leg's knee axis in its hip
+// frame averaged over clearly bent frames.
+struct LocalFeet {
+  std::vector<V3> ankles, toes;
+};
+
+LocalFeet local_feet(const LibraryMotion& mo, const MeasureSetup& m, std::vector<Leg>& legs) {
   const int J = mo.skeleton.size(), F = mo.frame_count();
   const size_t L = legs.size();
-  std::vector<V3> out(static_cast<size_t>(F) * L), pos(static_cast<size_t>(J));
+  LocalFeet out{std::vector<V3>(static_cast<size_t>(F) * L), std::vector<V3>(static_cast<size_t>(F) * L)};
+  std::vector<V3> pos(static_cast<size_t>(J));
   std::vector<Q4> world(static_cast<size_t>(J));
   std::vector<V3> hinge(L);
   for (int f = 0; f < F; ++f) {
@@ -63,7 +69,8 @@ std::vector<V3> local_ankles(const LibraryMotion& mo, const MeasureSetup& m, std
                     &mo.rotations[static_cast<size_t>(f) * static_cast<size_t>(J) * 4], pos.data(), world.data());
     for (size_t l = 0; l < L; ++l) {
       const Leg& g = legs[l];
-      out[static_cast<size_t>(f) * L + l] = pos[static_cast<size_t>(g.ankle)];
+      out.ankles[static_cast<size_t>(f) * L + l] = pos[static_cast<size_t>(g.ankle)];
+      out.toes[static_cast<size_t>(f) * L + l] = pos[static_cast<size_t>(g.toe >= 0 ? g.toe : g.ankle)];
       const V3 u = pos[static_cast<size_t>(g.hip)] - pos[static_cast<size_t>(g.knee)];
       const V3 v = pos[static_cast<size_t>(g.ankle)] - pos[static_cast<size_t>(g.knee)];
       const V3 n = cross(u, v);
@@ -77,10 +84,11 @@ std::vector<V3> local_ankles(const LibraryMotion& mo, const MeasureSetup& m, std
   return out;
 }
 
-// Horizontal world speed of each ankle per library frame [m/s], from the
-// first place a connection plays the frame and its successor (else its
-// predecessor); frames never played in order: infinite (never a contact).
-std::vector<float> ankle_speeds(const Library& lib, const std::vector<V3>& local, size_t L) {
+// Horizontal world speed of each point (frames x legs, pelvis ground
+// frame) per library frame [m/s], from the first place a connection plays
+// the frame and its successor (else its predecessor); frames never played in
+// order: infinite (never a contact).
+std::vector<float> point_speeds(const Library& lib, const std::vector<V3>& local, size_t L) {
   const int F = lib.motion.frame_count();
   const float inf = std::numeric_limits<float>::infinity();
   std::vector<float> fwd(static_cast<size_t>(F) * L, inf), bwd(static_cast<size_t>(F) * L, inf);
@@ -122,22 +130,23 @@ float percentile(std::vector<float> v, double q) {
   return v[k];
 }
 
-// Contact = low (above the leg's standing height by at most the tolerance)
-// and slow; runs shorter than min_duration over consecutive frames dropped.
-void detect_contacts(FootLockSetup& fl, const std::vector<V3>& local, const std::vector<float>& speed, int F,
-                     double fps, const FootLockParams& p) {
-  const size_t L = fl.legs.size();
-  fl.contact.assign(static_cast<size_t>(F) * L, 0);
-  const int min_frames = std::max(1, static_cast<int>(std::ceil(p.min_duration * fps - 1e-9)));
+// Per leg: 1 where the point is low (above its standing height, the 10th
+// percentile, by at most `tolerance` leg lengths) and slow, runs shorter than
+// min_frames consecutive frames dropped.
+std::vector<std::uint8_t> low_and_slow(const std::vector<Leg>& legs, const std::vector<V3>& local,
+                                       const std::vector<float>& speed, int F, int min_frames, double tolerance,
+                                       double speed_threshold) {
+  const size_t L = legs.size();
+  std::vector<std::uint8_t> flags(static_cast<size_t>(F) * L, 0);
   for (size_t l = 0; l < L; ++l) {
     std::vector<float> z(static_cast<size_t>(F));
     for (int f = 0; f < F; ++f) z[static_cast<size_t>(f)] = local[static_cast<size_t>(f) * L + l].z;
     const float standing = percentile(z, 0.10);
-    const float leg = fl.legs[l].length;
-    auto flag = [&](int f) -> std::uint8_t& { return fl.contact[static_cast<size_t>(f) * L + l]; };
+    const float leg = legs[l].length;
+    auto flag = [&](int f) -> std::uint8_t& { return flags[static_cast<size_t>(f) * L + l]; };
     for (int f = 0; f < F; ++f)
-      flag(f) = z[static_cast<size_t>(f)] <= standing + static_cast<float>(p.height_tolerance) * leg &&
-                speed[static_cast<size_t>(f) * L + l] < static_cast<float>(p.speed_threshold) * leg;
+      flag(f) = z[static_cast<size_t>(f)] <= standing + static_cast<float>(tolerance) * leg &&
+                speed[static_cast<size_t>(f) * L + l] < static_cast<float>(speed_threshold) * leg;
     for (int f = 0; f < F;) {
       if (!flag(f)) {
         ++f;
@@ -150,19 +159,61 @@ void detect_contacts(FootLockSetup& fl, const std::vector<V3>& local, const std:
       f = e + 1;
     }
   }
+  return flags;
+}
+
+// Ankle contact = the ankle low and slow; else toe contact = the toe low (a
+// tighter tolerance: a lifted toe must not be held in the air) and slow.
+void detect_contacts(FootLockSetup& fl, const LocalFeet& local, const std::vector<float>& ankle_speed,
+                     const std::vector<float>& toe_speed, int F, double fps, const FootLockParams& p) {
+  const int min_frames = std::max(1, static_cast<int>(std::ceil(p.min_duration * fps - 1e-9)));
+  fl.contact = low_and_slow(fl.legs, local.ankles, ankle_speed, F, min_frames, p.height_tolerance, p.speed_threshold);
+  const std::vector<std::uint8_t> toe =
+      low_and_slow(fl.legs, local.toes, toe_speed, F, min_frames, p.toe_height_tolerance, p.speed_threshold);
+  const size_t L = fl.legs.size();
+  for (size_t i = 0; i < fl.contact.size(); ++i)
+    fl.contact[i] = fl.contact[i] ? FootLockSetup::kAnkle : toe[i] && fl.legs[i % L].toe >= 0 ? FootLockSetup::kToe : 0;
 }
 
 inline float smooth(float w) { return w * w * (3 - 2 * w); }
 
-inline float wrap(float a) { return std::remainder(a, 6.28318530718f); }
+// The unlocked foot of one output frame: ankle, ankle -> toe vector, and
+// the horizontal unit heading of that vector (none when the foot has no toe
+// or points nearly straight down or up).
+struct FreeFoot {
+  V3 ankle, toe_offset;
+  float fx = 1, fy = 0;
+  bool heading = false;
+};
 
-// Heading of the ankle -> toe direction; false when the foot points (nearly) straight down or up.
-inline bool toe_heading(const Leg& g, const V3* pos, float& yaw) {
-  if (g.toe < 0) return false;
-  const V3 d = pos[static_cast<size_t>(g.toe)] - pos[static_cast<size_t>(g.ankle)];
-  if (d.x * d.x + d.y * d.y < 1e-6f * rt::dot(d, d)) return false;
-  yaw = std::atan2(d.y, d.x);
-  return true;
+inline FreeFoot free_foot(const Leg& g, const V3* pos) {
+  FreeFoot f;
+  f.ankle = pos[static_cast<size_t>(g.ankle)];
+  if (g.toe < 0) return f;
+  f.toe_offset = pos[static_cast<size_t>(g.toe)] - f.ankle;
+  const float h2 = f.toe_offset.x * f.toe_offset.x + f.toe_offset.y * f.toe_offset.y;
+  if (h2 <= 0 || h2 < 1e-6f * rt::dot(f.toe_offset, f.toe_offset)) return f;
+  const float r = 1 / std::sqrt(h2);
+  f.fx = f.toe_offset.x * r;
+  f.fy = f.toe_offset.y * r;
+  f.heading = true;
+  return f;
+}
+
+// The turn about the vertical taking heading (fx, fy) to (hx, hy) (both
+// unit), by the fraction w of its angle (normalised lerp from no turn: no
+// trigonometric calls in the per-frame path).
+inline Q4 heading_turn(float fx, float fy, float hx, float hy, float w) {
+  float qw = 1 + fx * hx + fy * hy, qz = fx * hy - fy * hx;  // (1 + cos, sin) ~ the half-angle quaternion
+  if (qw * qw + qz * qz < 1e-12f) {  // opposite headings: half a turn
+    qw = 0;
+    qz = 1;
+  }
+  const float n = 1 / std::sqrt(qw * qw + qz * qz);
+  qw = 1 - w + w * qw * n;
+  qz = w * qz * n;
+  const float m = 1 / std::sqrt(qw * qw + qz * qz);
+  return {qw * m, 0, 0, qz * m};
 }
 
 // A goal beyond kSoftReach of the leg's length (and beyond where the
@@ -187,74 +238,153 @@ FootLockSetup make_foot_lock(const Library& lib, const MeasureSetup& m, const Fo
   if (!p.enabled || mo.frame_count() == 0) return fl;
   fl.legs = find_legs(m);
   if (fl.legs.empty()) return fl;
-  const std::vector<V3> local = local_ankles(mo, m, fl.legs);
-  const std::vector<float> speed = ankle_speeds(lib, local, fl.legs.size());
-  detect_contacts(fl, local, speed, mo.frame_count(), mo.fps, p);
-  std::vector<std::uint8_t> on_path(m.parents.size(), 0);
+  const LocalFeet local = local_feet(mo, m, fl.legs);
+  const std::vector<float> ankle_speed = point_speeds(lib, local.ankles, fl.legs.size());
+  const std::vector<float> toe_speed = point_speeds(lib, local.toes, fl.legs.size());
+  detect_contacts(fl, local, ankle_speed, toe_speed, mo.frame_count(), mo.fps, p);
+  std::vector<size_t> on_ways(m.parents.size(), 0);  // how many legs' ways pass each joint
   for (const Leg& g : fl.legs)
-    for (int j = g.toe >= 0 ? g.toe : g.ankle; j >= 0; j = m.parents[static_cast<size_t>(j)]) on_path[static_cast<size_t>(j)] = 1;
-  for (size_t j = 0; j < on_path.size(); ++j)
-    if (on_path[j]) fl.fk_joints.push_back(static_cast<int>(j));  // joints are stored parents first
+    for (int j = g.toe >= 0 ? g.toe : g.ankle; j >= 0; j = m.parents[static_cast<size_t>(j)]) ++on_ways[static_cast<size_t>(j)];
+  for (size_t j = 0; j < on_ways.size(); ++j)
+    if (on_ways[j] == fl.legs.size()) fl.trunk.push_back(static_cast<int>(j));  // joints are stored parents first
+  for (const Leg& g : fl.legs) {
+    std::vector<int> way;
+    for (int j = g.toe >= 0 ? g.toe : g.ankle; j >= 0; j = m.parents[static_cast<size_t>(j)])
+      if (on_ways[static_cast<size_t>(j)] < fl.legs.size()) way.push_back(j);
+    fl.leg_joints.emplace_back(way.rbegin(), way.rend());
+  }
   fl.release_step = p.release > 0 ? static_cast<float>(1.0 / (p.release * mo.fps)) : 1.0f;
   fl.max_drift = static_cast<float>(p.max_drift);
   fl.enabled = true;
   return fl;
 }
 
-void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, V3 root_pos, const float* rotations, V3* pos,
-                   Q4* world) {
-  for (int j : fl.fk_joints) {
-    const size_t u = static_cast<size_t>(j);
+namespace {
+
+inline void fk_joint(const MeasureSetup& m, int j, const float* rotations, V3* pos, Q4* world, bool with_rotation) {
+  const size_t u = static_cast<size_t>(j), p = static_cast<size_t>(m.parents[u]);
+  if (with_rotation) world[u] = rt::mul(world[p], rt::load_q(rotations + 4 * u));
+  pos[u] = pos[p] + rt::rotate(world[p], m.offsets[u]);
+}
+
+}  // namespace
+
+void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, const std::vector<LegLock>& st, int frame,
+                   V3 root_pos, const float* rotations, V3* pos, Q4* world) {
+  for (int j : fl.trunk) {
     if (j == 0) {
       world[0] = rt::load_q(rotations);
       pos[0] = root_pos;
-      continue;
+    } else {
+      fk_joint(m, j, rotations, pos, world, true);
     }
-    const size_t p = static_cast<size_t>(m.parents[u]);
-    world[u] = rt::mul(world[p], rt::load_q(rotations + 4 * u));
-    pos[u] = pos[p] + rt::rotate(world[p], m.offsets[u]);
+  }
+  for (size_t l = 0; l < fl.legs.size(); ++l) {
+    if (!st[l].active(fl.plant(frame, l) != 0)) continue;
+    const std::vector<int>& way = fl.leg_joints[l];
+    for (size_t i = 0; i < way.size(); ++i)
+      fk_joint(m, way[i], rotations, pos, world, i + 1 < way.size() || fl.legs[l].toe < 0);
   }
 }
 
 bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int frame) {
   for (size_t l = 0; l < fl.legs.size(); ++l)
-    if (st[l].weight > 0 || fl.planted(frame, l)) return true;
+    if (st[l].active(fl.plant(frame, l) != 0)) return true;
   return false;
 }
 
 namespace {
 
 // The leg's IK towards `goal`: hip and knee turned, the ankle's world
-// rotation kept but for a turn `turn` about the vertical (the foot's held heading).
-void solve_leg(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* world, V3 goal, float turn,
+// rotation kept but for `turn` about the vertical (the foot's held heading).
+void solve_leg(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* world, V3 goal, Q4 turn,
                float* rotations) {
   const size_t h = static_cast<size_t>(g.hip), k = static_cast<size_t>(g.knee), a = static_cast<size_t>(g.ankle);
-  // First about the leg's own knee axis (a near-straight leg's plane is
-  // noise), then once more in the plane that gave, which lands exactly.
   const Vec3f hip = to_e(pos[h]), knee = to_e(pos[k]), ankle = to_e(pos[a]);
   const Vec3f target = to_e(soft_goal(g, pos[h], pos[a], goal));
   const Vec3f hinge = to_e(rt::rotate(world[h], g.hinge));
-  Quatf du1, dl1, du2, dl2;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
-  two_bone_ik_t<float>(hip, knee, ankle, target, hinge, &du1, &dl1, true);
-  const Vec3f knee1 = hip + du1 * (knee - hip), ankle1 = knee1 + dl1 * (ankle - knee);
-  Quatf du = du1, dl = dl1;
-  if ((ankle1 - target).squaredNorm() > 1e-8f) {  // more than 0.1 mm off: the knee plane was not the hinge's
+  Quatf du, dk;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
+  // About the leg's own knee hinge (a near-straight leg's current plane is
+  // noise and would turn the knee sideways), in closed form; where no turn
+  // about the hinge reaches, first about it, then once more in the plane that gave.
+  if (!hinge_two_bone_ik_t<float>(hip, knee, ankle, target, hinge, &du, &dk)) {
+    Quatf du1, dl1, du2, dl2;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
+    two_bone_ik_t<float>(hip, knee, ankle, target, hinge, &du1, &dl1, true);
+    const Vec3f knee1 = hip + du1 * (knee - hip), ankle1 = knee1 + dl1 * (ankle - knee);
     two_bone_ik_t<float>(hip, knee1, ankle1, target, du1 * hinge, &du2, &dl2);
     du = du2 * du1;
-    dl = dl2 * dl1;
+    dk = du.conjugate() * (dl2 * dl1);
   }
-  const Quatf rh = (du * to_e(world[h])).normalized(), rk = (dl * to_e(world[k])).normalized();
+  const Q4 swing = to_f(du), bend = to_f(dk);
   const int parent = m.parents[h];
-  const Quatf rp = parent >= 0 ? to_e(world[static_cast<size_t>(parent)]) : Quatf::Identity();
-  const Quatf local[3] = {(rp.conjugate() * rh).normalized(), (rh.conjugate() * rk).normalized(),
-                          (rk.conjugate() * to_e(rt::mul(rt::yaw_q(turn), world[a]))).normalized()};
+  const Q4 rp = parent >= 0 ? world[static_cast<size_t>(parent)] : Q4{1, 0, 0, 0};
+  const Q4 shin = rt::mul(swing, rt::mul(bend, world[k]));  // the shin's new world rotation
+  const Q4 local[3] = {rt::normalized(rt::mul(rt::conj(rp), rt::mul(swing, world[h]))),
+                       rt::normalized(rt::mul(rt::conj(world[h]), rt::mul(bend, world[k]))),
+                       rt::normalized(rt::mul(rt::conj(shin), rt::mul(turn, world[a])))};
   const size_t joints[3] = {h, k, a};
   for (int i = 0; i < 3; ++i) {
     float* q = rotations + 4 * joints[i];
-    Q4 r = to_f(local[i]);
+    Q4 r = local[i];
     if (r.w * q[0] + r.x * q[1] + r.y * q[2] + r.z * q[3] < 0) r = {-r.w, -r.x, -r.y, -r.z};  // the unlocked side
     rt::store_q(r, q);
   }
+}
+
+// A part of a yaw quaternion's turn (w of it, normalised lerp from no turn).
+inline Q4 part_turn(float qw, float qz, float w) {
+  const float pw = 1 - w + w * qw, pz = w * qz, n = 1 / std::sqrt(pw * pw + pz * pz);
+  return {pw * n, 0, 0, pz * n};
+}
+
+// Where the lock puts the ankle, and the foot's turn, at weight w: held, the
+// ankle lock itself or the toe lock less the foot (turned to the held
+// heading); releasing, the offset and turn at the release fading with w
+// (so the foot keeps the free foot's speed, not lag behind it).
+struct LegGoal {
+  V3 ankle;
+  Q4 turn;
+};
+
+inline LegGoal leg_goal(const LegLock& s, const FreeFoot& f, float w) {
+  if (!s.held) return {f.ankle + s.lock * w, part_turn(s.turn_w, s.turn_z, w)};
+  const Q4 full = f.heading ? heading_turn(f.fx, f.fy, s.dir_x, s.dir_y, 1) : Q4{1, 0, 0, 0};
+  return {s.kind == FootLockSetup::kToe ? s.lock - rt::rotate(full, f.toe_offset) : s.lock, full};
+}
+
+// A new (or switched) lock of `kind` where the foot is shown, so nothing jumps.
+void lock_where_shown(LegLock& s, const FreeFoot& f, std::uint8_t kind) {
+  const LegGoal shown = s.weight > 0 ? leg_goal(s, f, smooth(s.weight)) : LegGoal{f.ankle, Q4{1, 0, 0, 0}};
+  s.lock = kind == FootLockSetup::kToe ? shown.ankle + rt::rotate(shown.turn, f.toe_offset) : shown.ankle;
+  if (f.heading) {
+    const V3 dir = rt::rotate(shown.turn, V3{f.fx, f.fy, 0});
+    const float r = 1 / std::sqrt(dir.x * dir.x + dir.y * dir.y);
+    s.dir_x = dir.x * r;
+    s.dir_y = dir.y * r;
+  }
+  s.kind = kind;
+}
+
+// Lets go: the offset from the free ankle and the turn now fade out, over
+// release x sqrt(distance / release_reach) for a foot far from its free
+// place (the smoothstep's peak acceleration grows with the distance over
+// the square of its time), else over release.
+void release(const FootLockSetup& fl, const Leg& g, LegLock& s, const FreeFoot& f, bool planted) {
+  const LegGoal held = leg_goal(s, f, 1);
+  s.lock = held.ankle - f.ankle;
+  s.turn_w = held.turn.w;
+  s.turn_z = held.turn.z;
+  s.held = 0;
+  s.wait = planted ? 1 : 0;
+  const float far = rt::length(s.lock) / (fl.release_reach * g.length);
+  s.release_step = fl.release_step < 1 && far > 1 ? fl.release_step / std::sqrt(far) : fl.release_step;
+}
+
+// A toe held beyond the leg's soft reach (the body went on in the heel-off): let go rather than drag.
+inline bool out_of_reach(const Leg& g, const LegLock& s, const FreeFoot& f, V3 hip, V3 ankle_goal) {
+  if (s.kind != FootLockSetup::kToe) return false;
+  const float d = rt::length(ankle_goal - hip);
+  return d > kSoftReach * g.length && d > rt::length(f.ankle - hip);
 }
 
 }  // namespace
@@ -265,28 +395,30 @@ int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLoc
   for (size_t l = 0; l < fl.legs.size(); ++l) {
     const Leg& g = fl.legs[l];
     LegLock& s = st[l];
-    const V3 free = pos[static_cast<size_t>(g.ankle)];
-    float heading = 0;
-    const bool has_heading = toe_heading(g, pos, heading);
-    const bool planted = fl.planted(frame, l);
-    if (!planted) s.wait = 0;
-    if (s.held && (!planted || rt::length(s.lock - free) > fl.max_drift * g.length)) {
-      s.held = 0;  // release: the weight fades from here
-      s.wait = planted;
-    } else if (!s.held && planted && !s.wait) {
-      // Lock where the ankle is shown now (a fading release included), so nothing jumps.
-      s.lock = s.weight > 0 ? free + (s.lock - free) * smooth(s.weight) : free;
-      s.yaw = s.weight > 0 ? heading + wrap(s.yaw - heading) * smooth(s.weight) : heading;
+    const std::uint8_t plant = fl.plant(frame, l);
+    if (!plant) s.wait = 0;
+    if (!s.active(plant != 0)) continue;  // nothing held, nothing fading
+    const FreeFoot f = free_foot(g, pos);
+    if (s.held) {
+      const V3 free_point = s.kind == FootLockSetup::kToe ? f.ankle + f.toe_offset : f.ankle;
+      if (!plant || rt::length(s.lock - free_point) > fl.max_drift * g.length ||
+          out_of_reach(g, s, f, pos[static_cast<size_t>(g.hip)], leg_goal(s, f, 1).ankle))
+        release(fl, g, s, f, plant != 0);
+      else if (plant != s.kind)
+        lock_where_shown(s, f, plant);  // heel off (ankle -> toe) or heel down (toe -> ankle): the other point held
+    } else if (plant == FootLockSetup::kAnkle && !s.wait) {
+      // Locks start with the heel down (a toe is held only on from there: a
+      // toe low at the end of a swing is still landing), where the foot is
+      // shown, a fading release included.
+      lock_where_shown(s, f, plant);
       s.held = 1;
       s.weight = 1;
     }
-    if (!s.held) s.weight = std::max(0.0f, s.weight - fl.release_step);
+    if (!s.held) s.weight = std::max(0.0f, s.weight - s.release_step);
     if (s.weight <= 0) continue;
-    const float w = smooth(s.weight);
-    const V3 goal = free + (s.lock - free) * w;
-    const float turn = has_heading ? wrap(s.yaw - heading) * w : 0.0f;
-    if (rt::dot(goal - free, goal - free) < 1e-8f && std::abs(turn) < 1e-4f) continue;  // held where it is shown
-    solve_leg(g, m, pos, world, goal, turn, rotations);
+    const LegGoal goal = leg_goal(s, f, smooth(s.weight));
+    if (rt::dot(goal.ankle - f.ankle, goal.ankle - f.ankle) < 1e-8f && std::abs(goal.turn.z) < 5e-5f) continue;
+    solve_leg(g, m, pos, world, goal.ankle, goal.turn, rotations);
     ++changed;
   }
   return changed;

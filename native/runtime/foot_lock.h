@@ -23,6 +23,7 @@ struct FootLockParams {
   double speed_threshold = 0.5;    // [leg lengths / s] ... and slower than this horizontally = contact
   double min_duration = 0.05;      // [s] shorter contacts are dropped
   double max_drift = 0.3;          // [leg lengths] a lock the body has left this far behind is released
+  double toe_height_tolerance = 0.03;  // [leg lengths] the toe's contact (heel off): at most this far above its standing height
 };
 
 // One leg: hip (thigh joint), knee (shin joint), ankle (the locked joint).
@@ -36,14 +37,22 @@ struct Leg {
 struct FootLockSetup {
   bool enabled = false;
   std::vector<Leg> legs;
-  std::vector<std::uint8_t> contact;  // library frames x legs: 1 = planted
-  std::vector<int> fk_joints;         // joint 0 down to every leg's toe, parents first (all the lock reads)
-  float release_step = 1;             // weight lost per output frame on release
+  // Library frames x legs: kAnkle = the ankle planted (the heel down), kToe =
+  // only the toe planted (heel off, or landing on the toes), 0 = free.
+  std::vector<std::uint8_t> contact;
+  // What the lock reads, parents first: the joints on every leg's way from
+  // joint 0 (trunk), then per leg the rest of its way down to its toe.
+  std::vector<int> trunk;
+  std::vector<std::vector<int>> leg_joints;
+  float release_step = 1;             // weight lost per output frame on release (the shortest release)
+  float release_reach = 0.02f;        // [leg lengths] releases farther than this last longer (~ sqrt(distance))
   float max_drift = 0.3f;             // [leg lengths]
-  bool planted(int frame, size_t leg) const {
+  static constexpr std::uint8_t kAnkle = 1, kToe = 2;
+  std::uint8_t plant(int frame, size_t leg) const {
     const size_t i = static_cast<size_t>(frame) * legs.size() + leg;
-    return frame >= 0 && i < contact.size() && contact[i];
+    return frame >= 0 && i < contact.size() ? contact[i] : 0;
   }
+  bool planted(int frame, size_t leg) const { return plant(frame, leg) == kAnkle; }
 };
 
 // Legs above the measure setup's feet (the two longest consecutive bones
@@ -53,17 +62,25 @@ FootLockSetup make_foot_lock(const Library& lib, const MeasureSetup& m, const Fo
 
 // Per character and leg.
 struct LegLock {
-  rt::V3 lock;             // world position the ankle is held at
-  float yaw = 0;           // world heading of the ankle -> toe direction held
+  // Held: the world position held, the ankle's (kind kAnkle) or the toe's
+  // (kToe). Releasing: the ankle's offset from its free place at the release.
+  rt::V3 lock;
+  float dir_x = 1, dir_y = 0;   // held: world heading of the ankle -> toe direction (unit)
+  float turn_w = 1, turn_z = 0; // releasing: the foot's turn about the vertical at the release (a yaw quaternion)
   float weight = 0;        // 1 = held, fading to 0 after release
+  float release_step = 0;  // weight lost per output frame in this release (slower when the foot is far from its free place)
   std::uint8_t held = 0;   // locked in the current contact
-  std::uint8_t wait = 0;   // released by drift: no new lock until this contact ends
+  std::uint8_t kind = 0;   // which point is held (FootLockSetup::kAnkle / kToe)
+  std::uint8_t wait = 0;   // released by drift or reach: no new lock until this contact ends
+  bool active(bool planted) const { return planted || held || weight > 0; }
 };
 
-// World positions and rotations of fl.fk_joints only (the rest of `pos` and
-// `world` untouched): what lock_feet reads, at a fraction of a whole pose's FK.
-void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, rt::V3 root_pos, const float* rotations,
-                   rt::V3* pos, rt::Q4* world);
+// World positions and rotations of the trunk and of the legs that are
+// planted or still held this frame (the rest of `pos` and `world` untouched;
+// a toe's rotation is not needed): what lock_feet reads, at a fraction of a
+// whole pose's FK.
+void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, const std::vector<LegLock>& st, int frame,
+                   rt::V3 root_pos, const float* rotations, rt::V3* pos, rt::Q4* world);
 
 // True when some leg of this frame needs the IK (a contact or a fading release).
 bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int frame);
