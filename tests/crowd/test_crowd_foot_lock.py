@@ -140,6 +140,34 @@ def test_planted_ankles_stay_put(runs):
     assert np.mean(moved) < 0.2 * np.mean(moved_off)                       # unlocked feet skate several cm
 
 
+def heel_off_runs(ankle_flags, toe_flags):
+    """[first, last] of each run of toe-only frames that follows an ankle contact directly (the heel off)."""
+    return [(a, b) for a, b in contact_runs(toe_flags) if a > 0 and ankle_flags[a - 1]]
+
+
+def test_toes_held_through_heel_off(runs):
+    """After the heel lifts, the toe (the ball of the foot, the joint the
+    sliding statistics measure) is held where it was: the ankle's rotation
+    and place follow from the held toe. Measured against the same crowd
+    unlocked (the same blended motion)."""
+    on, off = runs[True], runs[False]
+    parents = on["crowd"].parents
+    moved, moved_off = [], []
+    for leg, (hip, knee, ankle) in enumerate(on["feet"]["legs"]):
+        toe = next(j for j in range(len(parents)) if parents[j] == ankle)
+        for k in range(on["played"].shape[0]):
+            frames = on["played"][k]
+            for a, b in heel_off_runs(on["feet"]["contact"][frames, leg], on["feet"]["toe_contact"][frames, leg]):
+                p, q = on["pos"][k, a:b + 1, toe], off["pos"][k, a:b + 1, toe]
+                moved.append(np.linalg.norm(p - p[0], axis=-1).max())
+                moved_off.append(np.linalg.norm(q - q[0], axis=-1).max())
+    moved, moved_off = np.asarray(moved), np.asarray(moved_off)
+    assert len(moved) > 100, len(moved)
+    # held in most heel-offs (a toe the leg cannot reach is let go, not dragged)
+    assert np.median(moved) < 0.001 and np.mean(moved) < 0.5 * np.mean(moved_off), (
+        np.median(moved), np.mean(moved), np.mean(moved_off))
+
+
 def test_ik_keeps_bone_lengths_and_changes_only_the_legs(runs):
     on, off = runs[True], runs[False]
     crowd = on["crowd"]
