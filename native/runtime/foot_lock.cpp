@@ -369,8 +369,7 @@ void lock_where_shown(LegLock& s, const FreeFoot& f, std::uint8_t kind) {
 // release x sqrt(distance / release_reach) for a foot far from its free
 // place (the smoothstep's peak acceleration grows with the distance over
 // the square of its time), else over release.
-void release(const FootLockSetup& fl, const Leg& g, LegLock& s, const FreeFoot& f, bool planted) {
-  const LegGoal held = leg_goal(s, f, 1);
+void release(const FootLockSetup& fl, const Leg& g, LegLock& s, const FreeFoot& f, const LegGoal& held, bool planted) {
   s.lock = held.ankle - f.ankle;
   s.turn_w = held.turn.w;
   s.turn_z = held.turn.z;
@@ -399,13 +398,20 @@ int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLoc
     if (!plant) s.wait = 0;
     if (!s.active(plant != 0)) continue;  // nothing held, nothing fading
     const FreeFoot f = free_foot(g, pos);
+    LegGoal goal{};
+    bool have_goal = false;  // the held goal, computed once
     if (s.held) {
+      goal = leg_goal(s, f, 1);
+      have_goal = true;
       const V3 free_point = s.kind == FootLockSetup::kToe ? f.ankle + f.toe_offset : f.ankle;
       if (!plant || rt::length(s.lock - free_point) > fl.max_drift * g.length ||
-          out_of_reach(g, s, f, pos[static_cast<size_t>(g.hip)], leg_goal(s, f, 1).ankle))
-        release(fl, g, s, f, plant != 0);
-      else if (plant != s.kind)
+          out_of_reach(g, s, f, pos[static_cast<size_t>(g.hip)], goal.ankle)) {
+        release(fl, g, s, f, goal, plant != 0);
+        have_goal = false;
+      } else if (plant != s.kind) {
         lock_where_shown(s, f, plant);  // heel off (ankle -> toe) or heel down (toe -> ankle): the other point held
+        have_goal = false;
+      }
     } else if (plant == FootLockSetup::kAnkle && !s.wait) {
       // Locks start with the heel down (a toe is held only on from there: a
       // toe low at the end of a swing is still landing), where the foot is
@@ -416,7 +422,7 @@ int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLoc
     }
     if (!s.held) s.weight = std::max(0.0f, s.weight - s.release_step);
     if (s.weight <= 0) continue;
-    const LegGoal goal = leg_goal(s, f, smooth(s.weight));
+    if (!have_goal) goal = leg_goal(s, f, smooth(s.weight));
     if (rt::dot(goal.ankle - f.ankle, goal.ankle - f.ankle) < 1e-8f && std::abs(goal.turn.z) < 5e-5f) continue;
     solve_leg(g, m, pos, world, goal.ankle, goal.turn, rotations);
     ++changed;
