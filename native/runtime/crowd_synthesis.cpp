@@ -20,8 +20,12 @@
 // was heading (previous output extrapolated by its velocity) and the new
 // source pose is added to the new source, and decays to zero with a
 // critically damped spring of half-life `blend_halflife` (default 0.07 s:
-// ~94 % gone after 0.28 s). Offsets are rotation vectors per joint (joint 0
-// in world space) and a vector for the root position.
+// ~94 % gone after 0.28 s). Into a bridge or a prop patch (cut at a looser
+// pose threshold than the tiles' similarity) the window is chosen per
+// junction from the offset (blend_window.h): that half-life where the pose
+// difference is small, longer where the blend would add more acceleration
+// than the library's motion shows. Offsets are rotation vectors per joint (joint 0 in world space) and
+// a vector for the root position.
 #include "runtime/crowd_synthesis.h"
 
 #include <algorithm>
@@ -57,6 +61,7 @@ struct PoseSynthesis::Blend {
   std::int32_t out_count = 0;     // output frames since the state was (re)started
   bool active = false;
   float age = 0;
+  float rate = 0, eydt = 1, settle = 0;  // spring rate of the current junction's window [1/s], exp(-rate dt), its end [s]
   std::vector<float> prev, prev2;       // J x 4 last two output rotations (slot 0: pelvis world)
   float prev_pos[3] = {0, 0, 0}, prev2_pos[3] = {0, 0, 0};  // pelvis world position
   float prev_root[4] = {1, 0, 0, 0};    // joint 0 world rotation output last frame
@@ -94,10 +99,8 @@ PoseSynthesis::PoseSynthesis(const Library& lib, const MeasureParams& measure_pa
     : lib_(&lib), J_(lib.motion.skeleton.size()), smooth_(halflife > 0), measure_(measure) {
   const LibraryMotion& mo = lib.motion;
   dt_ = static_cast<float>(1.0 / mo.fps);
-  y_ = smooth_ ? static_cast<float>(2.0 * 0.69314718056 / halflife) : 0.f;
-  settle_ = static_cast<float>(10 * halflife);
-  eydt_ = std::exp(-y_ * dt_);
   setup_ = make_measure_setup(mo, measure_params);
+  if (smooth_) window_ = make_blend_window(lib, setup_, halflife);
   lock_ = make_foot_lock(lib, setup_, foot_lock);
   floor_root_ = detect_floor_root(mo, setup_.offsets);
   if (floor_root_.active) floor_root_.heading_offset = heading_corrections(lib);
@@ -201,7 +204,7 @@ inline void PoseSynthesis::source_pose(const SampleSpan& sp, const RootSample& r
 // extrapolated decays with the same spring, so joint 0 never snaps.
 inline float PoseSynthesis::floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous) const {
   const bool smooth = smooth_;
-  const float y = y_, dt = dt_, eydt = eydt_;
+  const float y = b.rate, dt = dt_, eydt = b.eydt;
   const std::vector<float>& table = floor_root_.heading_offset;
   auto at = [&](int frame) { return frame >= 0 && static_cast<size_t>(frame) < table.size() ? table[static_cast<size_t>(frame)] : 0.0f; };
   const int frame = sp.samples[i].frame;
@@ -224,7 +227,8 @@ inline float PoseSynthesis::floor_root_turn(Blend& b, const SampleSpan& sp, int 
   return turn;
 }
 
-inline void PoseSynthesis::start_offsets(Blend& b, Scratch& s, const SampleSpan& sp, int i, const V3& root) const {
+inline void PoseSynthesis::start_offsets(Blend& b, Scratch& s, const SampleSpan& sp, int i, const V3& root,
+                                         bool prop) const {
   const int J = J_;
   const float dt = dt_;
   const RootSample& rs = sp.samples[i];
@@ -258,18 +262,21 @@ inline void PoseSynthesis::start_offsets(Blend& b, Scratch& s, const SampleSpan&
   const V3 v_new = have_next ? root_next - root : v_old;
   rt::store_v(r1 + v_old - root, &b.off_x[static_cast<size_t>(3 * J)]);
   rt::store_v((v_old - v_new) * (1.0f / dt), &b.off_v[static_cast<size_t>(3 * J)]);
+  b.rate = prop ? junction_rate(window_, b.off_x.data(), b.off_v.data(), J, on_chain_.data()) : window_.base_rate;
+  b.eydt = std::exp(-b.rate * dt);
+  b.settle = 20.0f * 0.69314718056f / b.rate;  // 10 half-lives
   b.active = true;
   b.age = 0;
 }
 
 inline void PoseSynthesis::decay_offsets(Blend& b) const {
   // Locals: the offsets are floats too, so members would be reloaded after every store.
-  const float y = y_, dt = dt_, eydt = eydt_;
+  const float y = b.rate, dt = dt_, eydt = b.eydt;
   const int J = J_;
   for (int j = 0; j <= J; ++j)
     decay(&b.off_x[static_cast<size_t>(3 * j)], &b.off_v[static_cast<size_t>(3 * j)], y, dt, eydt);
   b.age += dt;
-  if (b.age > settle_) b.active = false;
+  if (b.age > b.settle) b.active = false;
 }
 
 inline void PoseSynthesis::blend_output(Blend& b, Scratch& s, const SampleSpan& sp, int i, bool discontinuous, V3& root,
@@ -365,7 +372,7 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
     const bool jump = !junction && rs.frame != b.prev_frame + 1;
     if (jump) ++stats.jumps;
     const bool discontinuous = junction || jump;
-    if (smooth_ && b.out_count >= 1 && discontinuous) start_offsets(b, s, sp, i, root);
+    if (smooth_ && b.out_count >= 1 && discontinuous) start_offsets(b, s, sp, i, root, seg.move.kind != SegKind::Tile);
     else if (b.active) decay_offsets(b);
     Q4 pelvis_rot;
     V3 pelvis_pos;

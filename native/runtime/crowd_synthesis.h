@@ -12,6 +12,7 @@
 
 #include "library/floor_root.h"
 #include "library/patch.h"
+#include "runtime/blend_window.h"
 #include "runtime/crowd_avoidance.h"
 #include "runtime/foot_lock.h"
 #include "runtime/measure.h"
@@ -71,8 +72,9 @@ class PoseSynthesis {
   void to_pelvis(float* q, rt::V3& root) const;
   // Source pose of one sample: joint rotations with joint 0 in world space, and root position.
   void source_pose(const SampleSpan& sp, const RootSample& rs, float* q, rt::V3& root) const;
-  // Starts the offsets at a discontinuity (junction or jump) of sample i.
-  void start_offsets(Blend& b, Scratch& s, const SampleSpan& sp, int i, const rt::V3& root) const;
+  // Starts the offsets at a discontinuity (junction or jump) of sample i;
+  // prop: in a bridge or patch (its window chosen from the offset, blend_window.h).
+  void start_offsets(Blend& b, Scratch& s, const SampleSpan& sp, int i, const rt::V3& root, bool prop) const;
   void decay_offsets(Blend& b) const;
   // Output (s.out) = source + offset, then joint 0 recovered (root: its
   // position); the blended pelvis pose is kept for the next frame.
@@ -89,7 +91,8 @@ class PoseSynthesis {
   const Library* lib_;
   int J_;
   bool smooth_, measure_;
-  float dt_, y_, settle_, eydt_;
+  float dt_;
+  BlendWindow window_;  // how long each junction's offset lasts
   MeasureSetup setup_;
   FootLockSetup lock_;    // legs and their contacts per library frame
   FloorRoot floor_root_;  // joint 0 follows the character when it is a floor reference
