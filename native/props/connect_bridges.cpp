@@ -92,6 +92,7 @@ class BridgeSearch {
     th = std::min(cur_.max_heading_edit, cur_.heading_edit_per_metre * arc);
   }
   void search_portal(const WorldPortal& q, int pi, bool into, std::vector<Candidate>& cands, PortalReport& rep);
+  double with_velocity(const Patch& tile, const Connection& cn, int sample, bool into, double pose) const;
   void search_cell(const WorldPortal& q, int pi, int cell, bool into, std::vector<Candidate>& cands,
                    PortalReport& rep);
   std::vector<Kept> cheapest_clear(const std::vector<Candidate>& cands, bool into, std::vector<PortalReport>& reps);
@@ -113,6 +114,7 @@ class BridgeSearch {
   PoseDistance pose_;
   PoseDistance jump_;  // to the frame of a motion piece's sample at a candidate jump
   std::set<Key> have_;  // keys with a one-cut bridge (motion bridges only fill the others)
+  std::set<Key> portal_keys_;  // keys the current portal's motion candidates cover
   std::map<std::pair<Key, int>, size_t> motion_slot_;  // (key, floor connection) -> its motion candidate
   const int F_;
   const double clear2_;
@@ -120,6 +122,19 @@ class BridgeSearch {
   std::vector<float> pose_memo_;  // per frame: pose distance to the current portal's, -1 not yet
   std::vector<std::int32_t> best_of_, touched_;  // per connection: its candidate for this (portal, cell), -1 none
   std::vector<double> arcs_;
+  std::vector<double> jump_memo_;  // per frame: distance to the current jump's frame, -1 not yet
+  std::vector<std::int32_t> jump_touched_;
+
+  // Pose distance of `frame` to the prepared jump frame, once per frame and junction.
+  double jump_distance(std::int32_t frame) {
+    if (jump_memo_.empty()) jump_memo_.assign(static_cast<size_t>(F_), -1.0);
+    double& m = jump_memo_[static_cast<size_t>(frame)];
+    if (m < 0) {
+      m = jump_.to_target(frame);
+      jump_touched_.push_back(frame);
+    }
+    return m;
+  }
 };
 
 // Candidates of one portal in every present cell whose samples can lie
@@ -128,6 +143,7 @@ void BridgeSearch::search_portal(const WorldPortal& q, int pi, bool into, std::v
                                  PortalReport& rep) {
   pose_memo_.assign(static_cast<size_t>(F_), -1.0f);
   pose_.prepare(q.pose_frame);
+  pose_.prepare_step(q.velocity);
   int i0, i1, j0, j1;
   floor_.cells_near(q.x, q.y, q.x, q.y, cur_.max_position_edit + TileIndex::kMargin, i0, i1, j0, j1);
   for (int j = j0; j <= j1; ++j)
@@ -136,6 +152,20 @@ void BridgeSearch::search_portal(const WorldPortal& q, int pi, bool into, std::v
       if (!floor_.present(cell) || floor_.mask(cell) == 0) continue;
       search_cell(q, pi, cell, into, cands, rep);
     }
+}
+
+// The match of a cut at `sample` with pose distance `pose` to the portal,
+// its velocity term included (ConnectParams::velocity_weight): into, the
+// tile's motion arriving at the cut against the patch's leaving its entry;
+// out, the patch's arriving at its exit against the tile's leaving the cut.
+double BridgeSearch::with_velocity(const Patch& tile, const Connection& cn, int sample, bool into, double pose) const {
+  if (cur_.velocity_weight <= 0 || cur_.pose_metric != ConnectParams::PoseMetric::Positions) return pose;
+  const int a = into ? sample - 1 : sample;
+  if (a < cn.first_sample || a + 1 >= cn.first_sample + cn.sample_count) return pose;
+  const double v = pose_.step_to_target(sample_step(tile, a, a + 1));
+  if (v < 0) return pose;
+  const double w = cur_.velocity_weight * floor_.lib().motion.fps * v;  // [m]
+  return std::sqrt(pose * pose + w * w);
 }
 
 // Each usable connection of the cell offers one cut near the portal: its
@@ -168,7 +198,9 @@ void BridgeSearch::search_cell(const WorldPortal& q, int pi, int cell, bool into
     if (rep.closest_pose < 0 || pd < rep.closest_pose) rep.closest_pose = static_cast<float>(pd);
     if (pd >= cur_.pose_threshold) return;
     ++rep.pose_matches;
-    const double cost = (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) + pd / cur_.pose_threshold;
+    const Connection& cn = tile.connections[static_cast<size_t>(rec.conn)];
+    const double match = with_velocity(tile, cn, rec.sample, into, pd);
+    const double cost = (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) + match / cur_.pose_threshold;
     // One cut per connection and portal (neighbouring cuts of one
     // connection differ by a few centimetres; keeping them all only
     // multiplies the work).
@@ -180,7 +212,6 @@ void BridgeSearch::search_cell(const WorldPortal& q, int pi, int cell, bool into
       touched_.push_back(rec.conn);
       cands.emplace_back();
     }
-    const Connection& cn = tile.connections[static_cast<size_t>(rec.conn)];
     cands[static_cast<size_t>(slot)] = Candidate{cell,  q.part,   q.index,    into ? cn.entry : cn.exit,
                                                  cost,  rec.conn, rec.sample, pi,
                                                  lx - rs.x, ly - rs.y, dyaw, arc, pd};
@@ -381,7 +412,13 @@ void BridgeSearch::motion_portal(const WorldPortal& q, int pi, bool into, std::v
   const size_t K = std::min(close.size(), static_cast<size_t>(cur_.motion_candidates));
   std::partial_sort(close.begin(), close.begin() + static_cast<std::ptrdiff_t>(K), close.end());
   constexpr size_t kPerFrame = 2;  // connections playing one frame mostly share the motion around it
-  for (size_t k = 0; k < K; ++k) {
+  // Bounded: pieces go in order of their pose match, and once the portal's
+  // candidates cover as many keys as add_motion_bridges may test (4 per
+  // bridge wanted), the later (worse matching) pieces are not followed. A
+  // trade: a later piece's jump might have been cheaper.
+  portal_keys_.clear();
+  const size_t enough = 4 * static_cast<size_t>(cur_.motion_search_below);
+  for (size_t k = 0; k < K && portal_keys_.size() < enough; ++k) {
     std::vector<std::pair<double, TileIndex::Rec>> recs;
     ix.for_each_playing(close[k].second, [&](const TileIndex::Rec& r) {
       recs.emplace_back(-(into ? r.arc : ix.arc_to_end(r)), r);
@@ -440,6 +477,8 @@ void BridgeSearch::follow(const WorldPortal& q, int pi, bool into, int home, con
 void BridgeSearch::junction(const Candidate& piece, bool into, double X, double Y, double H, int frame, double arc,
                             std::vector<Candidate>& cands) {
   jump_.prepare(frame);
+  for (std::int32_t f : jump_touched_) jump_memo_[static_cast<size_t>(f)] = -1.0;
+  jump_touched_.clear();
   int i0, i1, j0, j1;
   floor_.cells_near(X, Y, X, Y, cur_.max_position_edit + TileIndex::kMargin, i0, i1, j0, j1);
   for (int j = j0; j <= j1; ++j)
@@ -459,17 +498,26 @@ void BridgeSearch::junction(const Candidate& piece, bool into, double X, double 
         tolerances(floor_arc, tp, th);
         const double d = std::sqrt(d2), dyaw = wrap_angle(H - rec.yaw);
         if (d > tp || std::abs(dyaw) > th) return;
-        const double jp = jump_.to_target(rec.frame);
-        if (jp >= cur_.pose_threshold) return;
         const Connection& cn = tile.connections[static_cast<size_t>(rec.conn)];
         const Key key{cell, piece.part, piece.portal, into ? cn.entry : cn.exit};
         if (have_.count(key)) return;
-        // One more unit of cost: a jump is a worse join than one cut.
+        // One more unit of cost: a jump is a worse join than one cut. The
+        // pose distance (the costly part) only when the candidate can still
+        // win its slot: the cost without it is a lower bound.
+        const double bound = 1.0 + (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) +
+                             piece.pose / cur_.pose_threshold;
+        const auto old = motion_slot_.find(std::make_pair(key, rec.conn));
+        if (old != motion_slot_.end() && cands[old->second].cost <= bound - 1e-9) return;  // (rounding)
+        const double jp = jump_distance(rec.frame);
+        if (jp >= cur_.pose_threshold) return;
         const double cost = 1.0 + (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) +
                             (jp + piece.pose) / cur_.pose_threshold;
         const auto slot = motion_slot_.emplace(std::make_pair(key, rec.conn), cands.size());
         if (!slot.second && cands[slot.first->second].cost <= cost) return;
-        if (slot.second) cands.emplace_back();
+        if (slot.second) {
+          cands.emplace_back();
+          portal_keys_.insert(key);
+        }
         const RootSample& rs = tile.samples[static_cast<size_t>(rec.sample)];
         Candidate c = piece;
         c.cell = cell;
