@@ -717,3 +717,92 @@ def test_connect_cache_is_the_callers(lib):
     assert cache.tiles == 1 and walk["props"][0]["bridges_in"] == int(alone["bridge_into"].sum())
     with pytest.raises(motionpatch.MotionPatchError, match="cache must be a motionpatch._core.props.ConnectCache"):
         _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), inst, cache="not a cache")
+
+
+def motion_step(pose_oracle, frames, poses, a):
+    """(joint velocities in the pelvis ground frame (J x 3), pelvis ground
+    velocity in the heading frame of a) from sample a to a + 1 [m per
+    frame], None unless they play consecutive capture frames."""
+    if frames[a + 1] != frames[a] + 1:
+        return None
+    d = np.asarray(poses[a + 1][:2], np.float64) - np.asarray(poses[a][:2], np.float64)
+    c, s = np.cos(poses[a][2]), np.sin(poses[a][2])
+    return pose_oracle.pos[frames[a + 1]] - pose_oracle.pos[frames[a]], np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+
+
+def bridge_key(lib, links, b):
+    """(into, cell, part, portal, tile entry (in) or tile exit (out)): the
+    slot connect_prop keeps one bridge for."""
+    into = bool(links["bridge_into"][b])
+    conns = tile_arrays(lib)[2]
+    end = conns["entry" if into else "exit"][int(links["bridge_tile_conn"][b])]
+    return (into, int(links["bridge_cell"][b]), int(links["bridge_part"][b]), int(links["bridge_portal"][b]), int(end))
+
+
+def junction_velocity_mismatch(lib, links, pose_oracle):
+    """Per one-cut bridge: the weighted RMS joint + pelvis ground velocity
+    difference [m per frame] where the bridge meets the patch, as the
+    runtime plays it (into: the bridge's last two samples against the
+    patch's first two from the entry; out: the patch's last two into the
+    exit against the bridge's first two). Keyed by (into, cell, part,
+    portal, tile end)."""
+    off = links["bridge_offsets"]
+    out = {}
+    for b in range(len(links["bridge_into"])):
+        if int(links["bridge_via"][b][0]) >= 0:
+            continue
+        into = bool(links["bridge_into"][b])
+        part, portal = int(links["bridge_part"][b]), int(links["bridge_portal"][b])
+        patch = patches(lib)[int(links["part_patch"][part])]
+        conns, ps = patch.connections, patch.samples
+        k = np.flatnonzero(conns["entry" if into else "exit"] == portal)
+        if len(k) == 0 or conns["sample_count"][k[0]] < 2:
+            continue
+        first, count = int(conns["first_sample"][k[0]]), int(conns["sample_count"][k[0]])
+        pa = first if into else first + count - 2
+        p_frames, p_poses = ps["frame"], np.stack([ps["x"], ps["y"], ps["yaw"]], -1)
+        mine_f = links["sample_frame"][off[b]:off[b + 1]]
+        mine_p = links["sample_pose"][off[b]:off[b + 1]]
+        if len(mine_f) < 2:
+            continue
+        tile = motion_step(pose_oracle, mine_f, mine_p, len(mine_f) - 2 if into else 0)
+        prop = motion_step(pose_oracle, p_frames, p_poses, pa)
+        if tile is None or prop is None:
+            continue
+        dj = tile[0] - prop[0]
+        dg = tile[1] - prop[1]
+        out[bridge_key(lib, links, b)] = float(np.sqrt(np.sum(pose_oracle.w * np.sum(dj * dj, -1)) + dg @ dg))
+    return out
+
+
+@pytest.mark.parametrize("name,periods", [("sit_box", 0), ("hurdle", 0)])
+def test_bridges_prefer_cuts_whose_velocities_match(lib, pose_oracle, name, periods):
+    """ConnectParams::velocity_weight: with the velocity term the one-cut
+    bridges meet the patch with velocities closer to its own (NumPy forward
+    kinematics of the frames as played), the pose test unchanged (the same
+    (cell, portal, tile end) slots get a bridge, within a few)."""
+    types, tiles = layout_arrays()
+    k = patch_index(lib, name)
+    before, after = [], []
+    for x, y, yaw in PLACEMENTS:
+        inst = (name, k, x, y, yaw, periods)
+        runs = [_core.props.connect_prop(lib, types, tiles, (0.0, 0.0), inst, **PARAMS, velocity_weight=w,
+                                         motion_search_below=0) for w in (0.0, 0.1)]
+        check_bridges(lib, runs[1], pose_oracle)
+        off, on = (junction_velocity_mismatch(lib, r, pose_oracle) for r in runs)
+        keys = [{bridge_key(lib, r, b) for b in range(len(r["bridge_into"]))} for r in runs]
+        # The same slots get a bridge, but for the few where the cut the
+        # velocity term picks (another sample of a connection) now fails
+        # the clearance test and no other does, or the reverse.
+        assert len(keys[0] ^ keys[1]) <= 0.05 * len(keys[0])
+        common = sorted(set(off) & set(on))
+        before += [off[c] for c in common]
+        after += [on[c] for c in common]
+    assert len(before) >= 20
+    worse = sum(a > b + 1e-6 for a, b in zip(after, before))
+    print(f"{name}: velocity mismatch at the patch, mean {np.mean(before):.4f} -> {np.mean(after):.4f} m/frame "
+          f"over {len(before)} bridges, {worse} worse")
+    # The floor offers little choice near a portal (connections from one
+    # tile end that pass it move alike), so the gain is small but one way.
+    assert np.mean(after) < np.mean(before)
+    assert sum(a <= b + 1e-6 for a, b in zip(after, before)) >= 0.9 * len(before)

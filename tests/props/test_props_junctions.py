@@ -1,0 +1,39 @@
+"""Prop junctions as smooth as the motion they join (runtime/blend_window.h):
+into a bridge or a prop patch the junction's offset decays over a window
+chosen from its size, so the acceleration the blend adds stays within the
+library motion's own. Measured with the runtime's statistics per segment
+kind (simulate --json motion.kinds), before foot locking (the blend alone):
+the prop four times on a 16 x 14 floor, 300 characters, 60 s, seed 1.
+Before (one fixed 0.07 s half-life) the climb box's bridges reached x2.9 of
+the source's p99.9 junction acceleration and its patch joins x2.6."""
+from __future__ import annotations
+
+import pytest
+
+import motionpatch as mp
+from props_fixtures import props_library, real_tile  # noqa: F401  (fixtures)
+
+PLACEMENTS = [(6.4, 6.4, 0.3), (19.2, 6.4, -1.2), (6.4, 16.0, 2.0), (19.2, 16.0, -2.6)]
+
+
+def kinds(lib, name, **params):
+    layout = mp.Layout.grid(16, 14)
+    for i, (x, y, yaw) in enumerate(PLACEMENTS):
+        layout.add_prop(f"{name} {i}", name, x, y, yaw)
+    crowd = mp.Crowd(lib, layout, characters=300, seed=1, measure=True, **params)
+    stats = crowd.simulate(60, poses=True).stats
+    assert stats["dead_ends"] == 0
+    return stats["motion"]["kinds"]
+
+
+@pytest.mark.parametrize("name", ["sit_box", "climb_box"])
+def test_prop_junction_acceleration_within_the_source(props_library, name):
+    lib = props_library[0]
+    k = kinds(lib, name)
+    for kind in ("bridges", "patches"):
+        blend = k[kind]["unlocked"]
+        assert blend["junction_accel"]["count"] >= 10, f"{name}: too few {kind} junctions to measure"
+        print(f"{name} {kind}: {blend['junction_accel']['count']} junction frames, accel p99.9 "
+              f"x{blend['junction_accel_p999_ratio']:.2f}, step p99.9 x{blend['junction_step_p999_ratio']:.2f}")
+        assert blend["junction_accel_p999_ratio"] <= 1.5, (name, kind, blend["junction_accel_p999_ratio"])
+        assert blend["junction_step_p999_ratio"] <= 1.5, (name, kind, blend["junction_step_p999_ratio"])
