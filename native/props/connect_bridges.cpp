@@ -57,10 +57,8 @@ class BridgeSearch {
         jump_(floor.lib().motion, table, params.joint_weights, params.pose_metric),
         F_(floor.lib().motion.frame_count()), clear2_(params.clearance * params.clearance) {}
 
-  // The bridges of one direction at thresholds `cur`; reps: one per portal.
-  // With `motion`, portals left with few bridges also search the library's
-  // motion (ConnectParams::motion_search_below).
-  std::vector<Bridge> direction(bool into, const ConnectParams& cur, std::vector<PortalReport>& reps, bool motion) {
+  // The one-cut bridges of one direction at thresholds `cur`; reps: one per portal.
+  std::vector<Kept> one_cut(bool into, const ConnectParams& cur, std::vector<PortalReport>& reps) {
     cur_ = cur;
     const std::vector<WorldPortal>& portals = into ? prop_.entries : prop_.exits;
     reps.assign(portals.size(), PortalReport{});
@@ -74,7 +72,14 @@ class BridgeSearch {
     std::vector<Candidate> cands;
     for (size_t pi = 0; pi < portals.size(); ++pi) search_portal(portals[pi], static_cast<int>(pi), into, cands, reps[pi]);
     std::sort(cands.begin(), cands.end());
-    std::vector<Kept> kept = cheapest_clear(cands, into, reps);
+    return cheapest_clear(cands, into, reps);
+  }
+
+  // The bridges of the direction one_cut searched last (at its thresholds):
+  // with `motion`, portals left with few also search the library's motion
+  // (ConnectParams::motion_search_below); capped per portal, counted in reps.
+  std::vector<Bridge> finish(bool into, std::vector<Kept> kept, std::vector<PortalReport>& reps, bool motion) {
+    const std::vector<WorldPortal>& portals = into ? prop_.entries : prop_.exits;
     if (motion && cur_.motion_search_below > 0) add_motion_bridges(portals, into, kept, reps);
     if (cur_.max_bridges_per_portal > 0) kept = cap_per_portal(std::move(kept), cur_.max_bridges_per_portal);
     std::vector<Bridge> found;
@@ -545,22 +550,21 @@ void find_bridges(Floor& floor, const PlacedProp& prop, const JointClearance& bo
   // (ConnectParams::widen_*) until a bridge is found or the bounds are reached.
   for (bool into : {true, false}) {
     const int d = into ? 0 : 1;
-    std::vector<Bridge> found;
+    std::vector<Kept> kept;
     std::vector<PortalReport> reps;
     for (int step = 0; step <= params.widen_steps; ++step) {
       const ConnectParams cur = widened(params, step);
-      found = search.direction(into, cur, reps, false);
+      kept = search.one_cut(into, cur, reps);
       report.pose_threshold[d] = static_cast<float>(cur.pose_threshold);
       report.max_position_edit[d] = static_cast<float>(cur.max_position_edit);
       report.max_heading_edit[d] = static_cast<float>(cur.max_heading_edit);
       report.widen_steps[d] = step;
-      if (!found.empty() || (into ? prop.entries : prop.exits).empty()) break;
+      if (!kept.empty() || (into ? prop.entries : prop.exits).empty()) break;
     }
     // The library's motion, at the thresholds the one-cut search ended with
     // (done last so it never changes how far a direction widens).
-    if (params.motion_search_below > 0 && !(into ? prop.entries : prop.exits).empty())
-      found = search.direction(into, widened(params, report.widen_steps[d]), reps, true);
-    for (Bridge& b : found) out.bridges.push_back(std::move(b));
+    const bool motion = params.motion_search_below > 0 && !(into ? prop.entries : prop.exits).empty();
+    for (Bridge& b : search.finish(into, std::move(kept), reps, motion)) out.bridges.push_back(std::move(b));
     for (PortalReport& r : reps) report.portals.push_back(r);
   }
   explain_connect(report, params, who);
