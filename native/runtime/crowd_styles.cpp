@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <utility>
 
 #include "common/error.h"
 #include "runtime/random.h"
@@ -30,6 +32,55 @@ int sibling(const Library& lib, int patch, const std::string& style) {
   }
   return -1;
 }
+
+int patch_named(const Library& lib, const std::string& name, PatchKind kind) {
+  for (size_t q = 0; q < lib.patches.size(); ++q)
+    if (lib.patches[q].kind == kind && lib.patches[q].name == name) return static_cast<int>(q);
+  return -1;
+}
+
+// The tiles transition `t` joins, read from its name "A>B@side" (the
+// builder's naming, tiles/transition_tile.h); {-1, -1} when they are gone.
+std::pair<int, int> transition_tiles(const Library& lib, const Patch& t) {
+  const std::string pair = t.name.substr(0, t.name.rfind('@'));
+  for (size_t a = 0; a < lib.patches.size(); ++a) {
+    const std::string& an = lib.patches[a].name;
+    if (lib.patches[a].kind != PatchKind::Tile || pair.compare(0, an.size() + 1, an + ">") != 0) continue;
+    const int b = patch_named(lib, pair.substr(an.size() + 1), PatchKind::Tile);
+    if (b >= 0) return {static_cast<int>(a), b};
+  }
+  return {-1, -1};
+}
+
+// The transition a character of `style` plays in cell c, which holds
+// transition `patch`: the one between the style's tiles for the two it
+// joins, on the same side ("walk>run@west" -> "walk-feminine>run@west", or
+// built the other way round, "run>walk-feminine@east"); `patch` itself when
+// the style plays neither. Its portals are those tiles' own, so it meets the
+// style's cells; the transition of the layout's tiles would not.
+int transition_sibling(const Library& lib, const Layout& layout, int c, int patch, const std::string& style) {
+  static const char* const kSides[] = {"south", "east", "north", "west"};
+  const Patch& t = lib.patches[static_cast<size_t>(patch)];
+  const auto [a, b] = transition_tiles(lib, t);
+  if (a < 0) return patch;
+  const int sa = std::max(sibling(lib, a, style), a), sb = std::max(sibling(lib, b, style), b);
+  if (sa == a && sb == b) return patch;
+  const std::string side = t.name.substr(t.name.rfind('@') + 1);
+  const auto at = std::find(std::begin(kSides), std::end(kSides), side);
+  const std::string& na = lib.patches[static_cast<size_t>(sa)].name;
+  const std::string& nb = lib.patches[static_cast<size_t>(sb)].name;
+  int q = patch_named(lib, na + ">" + nb + "@" + side, PatchKind::Transition);
+  if (q < 0 && at != std::end(kSides))
+    q = patch_named(lib, nb + ">" + na + "@" + kSides[(at - std::begin(kSides) + 2) % 4], PatchKind::Transition);
+  const Patch& ta = lib.patches[static_cast<size_t>(a)];
+  const Patch& tb = lib.patches[static_cast<size_t>(b)];
+  require(q >= 0, "style '" + style + "': layout cell (" + std::to_string(c % layout.width) + ", " +
+                      std::to_string(c / layout.width) + ") holds transition '" + t.name + "' between tiles '" +
+                      ta.name + "' and '" + tb.name + "', but style '" + style + "' plays '" + na + "' and '" + nb +
+                      "' there and the library has no transition between those two; add it with "
+                      "build-transition LIB " + na + " " + nb + " (or give style '" + style + "' no weight)");
+  return q;
+}
 }  // namespace
 
 std::string tile_style(const Patch& p) {
@@ -51,9 +102,12 @@ std::vector<std::string> library_styles(const Library& lib) {
 
 Layout style_layout(const Library& lib, const Layout& layout, const std::string& style) {
   Layout out = layout;
-  for (Cell& c : out.cells) {
+  for (size_t k = 0; k < out.cells.size(); ++k) {
+    Cell& c = out.cells[k];
     if (c.patch < 0 || static_cast<size_t>(c.patch) >= lib.patches.size()) continue;
-    const int q = sibling(lib, c.patch, style);
+    const int q = lib.patches[static_cast<size_t>(c.patch)].kind == PatchKind::Transition
+                      ? transition_sibling(lib, layout, static_cast<int>(k), c.patch, style)
+                      : sibling(lib, c.patch, style);
     if (q < 0 || q == c.patch) continue;
     const Patch& a = lib.patches[static_cast<size_t>(c.patch)];
     const Patch& b = lib.patches[static_cast<size_t>(q)];

@@ -30,8 +30,13 @@ std::vector<std::string> library_styles(const Library& lib);
 
 // The layout a character of `style` walks: every cell whose tile has a
 // sibling of that style (same motion type) plays the sibling instead; cells
-// of a type with no tile of that style keep their tile. Throws mp::Error when
-// a sibling's size differs from the tile it replaces (one cell size).
+// of a type with no tile of that style keep their tile. A transition cell
+// ("A>B@side") plays the transition between the style's tiles for A and B
+// (its portals must meet the style's cells). Throws mp::Error when a
+// sibling's size differs from the tile it replaces (one cell size), or when
+// the style changes a tile a transition joins and the library has no
+// transition between the style's tiles (naming the cell and the
+// build-transition to run).
 Layout style_layout(const Library& lib, const Layout& layout, const std::string& style);
 
 // Checks the weights (known style, finite, >= 0, not all zero, each style
