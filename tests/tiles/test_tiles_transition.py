@@ -5,7 +5,9 @@ the neighbour's entry found by position, heading and pose (as the portals
 are copies), independently of the builder; and the runtime crossing the
 same layout (walk -> run -> walk). Marked slow: building the walk tile, the
 run lanes of 144 takes and the transitions takes minutes (the default pass
-crosses types on the embedded sample, tests/crowd/test_crowd_transitions.py)."""
+crosses types on the embedded sample, tests/crowd/test_crowd_transitions.py).
+Each is built once per module (the walk tile once per session), and the
+patches' arrays are read once (every Patch property is a copy)."""
 from __future__ import annotations
 
 import json
@@ -21,7 +23,7 @@ from motionpatch import _core
 from motionpatch.cli import main
 from motionpatch.props import merge_into
 from motionpatch.transitions import build_transition
-from tiles_fixtures import subset_paths
+from tiles_fixtures import real_tile, subset_paths  # noqa: F401  (session fixture)
 
 pytestmark = pytest.mark.slow
 
@@ -37,12 +39,12 @@ def run_takes(mocap_dir: Path) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def walk_run(mocap_dir):
-    """A library with a walk tile and a run lane tile (the lane cannot be used alone)."""
+def walk_run(mocap_dir, real_tile):
+    """A library with the full walk tile (the session's) and a run lane tile of all 144 run takes
+    (the lane cannot be used alone)."""
     runs = run_takes(mocap_dir)
-    walk = mp.build_tile(subset_paths(mocap_dir), 1.6)
     run = mp.build_tile(runs, 1.6, name="run", motion_type="run", allow_unusable=True)
-    return merge_into(walk, run)
+    return merge_into(real_tile[0], run)
 
 
 @pytest.fixture(scope="module")
@@ -89,57 +91,71 @@ def entry_key(side, x, y, heading, frame, size):
     return (int(side), round(float(along) * 1e4), frame, round(math.atan2(math.sin(heading), math.cos(heading)) * 1e3))
 
 
+def portal_rows(portals):
+    """A portal array as plain lists (side, x, y, heading, pose_frame), read once."""
+    return [portals[f].tolist() for f in ("side", "x", "y", "heading", "pose_frame")]
+
+
 def joined_graph(lib):
     """networkx DiGraph over the layout: ('n', cell, entry) -> ('x', cell, exit) per
     connection valid in the cell's mask, ('x', cell, exit) -> the neighbour's matching entry."""
     ps = patches_by_name(lib)
     cells = layout_cells()
     size = float(ps["walk"].size[0])
-    keys = {}
-    for name, p in ps.items():
-        e = p.entries
-        keys[name] = {entry_key(e["side"][k], e["x"][k], e["y"][k], e["heading"][k], int(e["pose_frame"][k]), size): k
-                      for k in range(len(e))}
-    g = nx.DiGraph()
+    keys, arrays = {}, {}
+    for name in set(cells.values()):
+        p = ps[name]
+        side, x, y, heading, frame = portal_rows(p.entries)
+        keys[name] = {entry_key(side[k], x[k], y[k], heading[k], frame[k], size): k for k in range(len(side))}
+        c = p.connections
+        arrays[name] = (p.entries["side"], portal_rows(p.exits), c["entry"], c["exit"], c["valid_masks"])
+    edges = []
     unmatched = 0
     for at, name in cells.items():
-        p, m = ps[name], open_mask(cells, at)
-        en, ex = p.entries, p.exits
-        for c in p.connections:
-            s_in, s_out = int(en["side"][c["entry"]]), int(ex["side"][c["exit"]])
-            if not (c["valid_masks"] >> m) & 1 or not (m >> s_in) & 1 or not (m >> s_out) & 1:
-                continue
-            x = ex[c["exit"]]
-            nb = (at[0] + STEP[s_out][0], at[1] + STEP[s_out][1])
+        m = open_mask(cells, at)
+        entry_side, (x_side, x_x, x_y, x_heading, x_frame), conn_in, conn_out, valid = arrays[name]
+        s_in, s_out = entry_side[conn_in], np.asarray(x_side)[conn_out]
+        usable = ((valid.astype(np.int64) >> m) & 1).astype(bool) & (((m >> s_in) & 1) == 1) & (((m >> s_out) & 1) == 1)
+        for e, x in zip(conn_in[usable].tolist(), conn_out[usable].tolist()):
+            s = x_side[x]
+            nb = (at[0] + STEP[s][0], at[1] + STEP[s][1])
             # The neighbour sees the crossing point shifted by one cell, on its opposite side.
-            nx_, ny_ = float(x["x"]) - STEP[s_out][0] * size, float(x["y"]) - STEP[s_out][1] * size
-            k = keys[cells[nb]].get(entry_key((s_out + 2) % 4, nx_, ny_, x["heading"], int(x["pose_frame"]), size))
+            nx_, ny_ = x_x[x] - STEP[s][0] * size, x_y[x] - STEP[s][1] * size
+            k = keys[cells[nb]].get(entry_key((s + 2) % 4, nx_, ny_, x_heading[x], x_frame[x], size))
             if k is None:
                 unmatched += 1  # the neighbour has no such entry: this connection cannot be played here
                 continue
-            g.add_edge(("n", at, int(c["entry"])), ("x", at, int(c["exit"])))
-            g.add_edge(("x", at, int(c["exit"])), ("n", nb, k))
+            edges += [(("n", at, e), ("x", at, x)), (("x", at, x), ("n", nb, k))]
+    g = nx.DiGraph()
+    g.add_edges_from(edges)
     return g, cells, unmatched
+
+
+@pytest.fixture(scope="module")
+def graph(joined):
+    return joined_graph(joined[0])
 
 
 def test_transitions_complete_both_ways_and_copy_the_tiles_portals(joined, walk_run):
     lib, report = joined
     ps = patches_by_name(lib)
     assert [o["name"] for o in report["orientations"]] == [f"walk>run@{s}" for s in SIDES]
+    tile_entries = {n: ps[n].entries for n in ("walk", "run")}
     for name in (f"walk>run@{s}" for s in SIDES):
         t = ps[name]
         assert t.kind == "transition"
         types = side_types(name)
+        entries, exits, conns = t.entries, t.exits, t.connections
         # Every entry has a way out, through the opposite side into the other type.
-        for k in range(len(t.entries)):
-            out = t.connections[t.connections["entry"] == k]
+        for k in range(len(entries)):
+            out = conns[conns["entry"] == k]
             assert len(out) >= 1
-            assert ((t.exits["side"][out["exit"]] + 2) % 4 == t.entries["side"][k]).all()
+            assert ((exits["side"][out["exit"]] + 2) % 4 == entries["side"][k]).all()
         # Portals are the tiles' own: every entry of side s is an entry of the tile of that type there.
-        for k in range(len(t.entries)):
-            src = ps[types[int(t.entries["side"][k])]].entries
-            hit = (src["side"] == t.entries["side"][k]) & (src["pose_frame"] == t.entries["pose_frame"][k]) & \
-                  (np.abs(src["x"] - t.entries["x"][k]) < 1e-6) & (np.abs(src["y"] - t.entries["y"][k]) < 1e-6)
+        for e in entries:
+            src = tile_entries[types[int(e["side"])]]
+            hit = (src["side"] == e["side"]) & (src["pose_frame"] == e["pose_frame"]) & \
+                  (np.abs(src["x"] - e["x"]) < 1e-6) & (np.abs(src["y"] - e["y"]) < 1e-6)
             assert hit.any()
         for d in (report["orientations"][0]["walk_to_run"], report["orientations"][0]["run_to_walk"]):
             assert d["connections"] > 0 and 0 < d["entries_kept"] <= d["entries_available"]
@@ -152,11 +168,12 @@ def test_transition_segments_play_walk_then_run_and_stay_smooth(joined):
     run_frames = set(ps["run"].samples["frame"].tolist())
     t = ps["walk>run@west"]
     size = float(t.size[0])
+    samples, entries = t.samples, t.entries
     steps_source = max(np.hypot(np.diff(ps[n].samples["x"]), np.diff(ps[n].samples["y"]))[
         np.hypot(np.diff(ps[n].samples["x"]), np.diff(ps[n].samples["y"])) < 0.5].max() for n in ("walk", "run"))
     for c in t.connections:
-        run = t.samples[c["first_sample"]:c["first_sample"] + c["sample_count"]]
-        e = t.entries[c["entry"]]
+        run = samples[c["first_sample"]:c["first_sample"] + c["sample_count"]]
+        e = entries[c["entry"]]
         assert np.hypot(run["x"][0] - e["x"], run["y"][0] - e["y"]) < 1e-5  # starts exactly at the entry
         assert abs(math.cos(run["yaw"][0] - e["heading"]) - 1) < 1e-6
         first = walk_frames if e["side"] == 3 else run_frames
@@ -170,9 +187,9 @@ def test_transition_segments_play_walk_then_run_and_stay_smooth(joined):
         assert run["x"].min() >= -0.05 - 1e-4 and run["x"].max() <= size + 0.05 + 1e-4
 
 
-def test_joined_graph_is_one_component_across_types_without_dead_ends(joined):
+def test_joined_graph_is_one_component_across_types_without_dead_ends(joined, graph):
     lib, _ = joined
-    g, cells, unmatched = joined_graph(lib)
+    g, cells, unmatched = graph
     entries = [v for v in g if v[0] == "n"]
     dead = [v for v in entries if g.out_degree(v) == 0]
     big = max(nx.strongly_connected_components(g), key=len)
@@ -188,14 +205,14 @@ def test_joined_graph_is_one_component_across_types_without_dead_ends(joined):
     assert reachable == big, (len(reachable), len(big))
     assert not dead, dead[:5]
     # Both run cells are crossed both ways.
+    run_sides = patches_by_name(lib)["run"].entries["side"]
     for i in (3, 4):
-        sides = {int(patches_by_name(lib)["run"].entries["side"][v[2]]) for v in big if v[1] == (i, 0)}
+        sides = {int(run_sides[v[2]]) for v in big if v[1] == (i, 0) and v[0] == "n"}
         assert sides == {1, 3}, sides
 
 
-def test_random_walk_over_the_joined_graph_crosses_walk_run_walk(joined):
-    lib, _ = joined
-    g, cells, _ = joined_graph(lib)
+def test_random_walk_over_the_joined_graph_crosses_walk_run_walk(graph):
+    g, cells, _ = graph
     big = max(nx.strongly_connected_components(g), key=len)
     rng = np.random.default_rng(5)
     succ = {v: list(g.successors(v)) for v in g}
@@ -203,7 +220,7 @@ def test_random_walk_over_the_joined_graph_crosses_walk_run_walk(joined):
     dead_ends = 0
     crossings = 0  # walk block west -> run lane -> walk block east, or back
     last_block = "west"
-    for _ in range(200_000):
+    for _ in range(50_000):  # a crossing takes a few dozen steps; the count only bounds the search
         nxt = succ[v]
         if not nxt:
             dead_ends += 1
@@ -217,22 +234,24 @@ def test_random_walk_over_the_joined_graph_crosses_walk_run_walk(joined):
     assert crossings >= 2  # there and back through both transitions
 
 
-def test_build_transition_cli_adds_the_tiles_and_fails_in_words(walk_run, tmp_path, capsys):
+def test_build_transition_cli_rebuilds_in_place_and_fails_in_words(joined, tmp_path, capsys):
+    """One CLI build (each takes a while on the full data): adding them is the joined fixture's
+    build_transition, which the CLI calls."""
     path = tmp_path / "walkrun.mpl"
-    walk_run.save(str(path))
+    joined[0].save(str(path))
     before = path.read_bytes()
     assert main(["build-transition", str(path), "walk", "jog"]) == 1
     err = capsys.readouterr().err
     assert "no tile named 'jog'" in err and "'walk', 'run'" in err
     assert path.read_bytes() == before  # nothing written
-    assert main(["build-transition", str(path), "walk", "run", "--json"]) == 0
+    # A rebuild replaces the transitions in place (same patches, same order).
+    assert main(["build-transition", str(path), "walk", "run", "--blend", "0.2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["patches"] == ["walk", "run"] + [f"walk>run@{s}" for s in SIDES]
     back = _core.load_library(str(path))
-    assert json.loads(back.build_info)["transitions"]["walk>run"]["from"] == "walk"
-    # A rebuild replaces the transitions in place (same patch count).
-    assert main(["build-transition", str(path), "walk", "run", "--blend", "0.2"]) == 0
-    assert _core.load_library(str(path)).patch_count == 6
+    assert back.patch_count == 6
+    info = json.loads(back.build_info)["transitions"]["walk>run"]
+    assert info["from"] == "walk" and info["blend_seconds"] == 0.2
 
 
 @pytest.mark.parametrize("kw, words", [
@@ -256,7 +275,7 @@ def test_runtime_crowd_crosses_walk_run_walk_to_its_goal(joined):
     layout = mp.Layout.from_json({"legend": legend, "rows": ["..    ..", "..trrt.."]})
     names = [lib.patch(k).name for k in range(lib.patch_count)]
     assert [names[k] for k in layout.resolve_tiles(lib)[0]] == ROW0
-    walk = mp.crowd.layout_random_walk(lib, layout, 1_000_000, 3)
+    walk = mp.crowd.layout_random_walk(lib, layout, 200_000, 3)
     per = {p["name"]: p["transitions"] for p in walk["patches"]}
     assert walk["dead_ends"] == 0 and per["run"] > 0 and per["walk>run@west"] > 0 and per["walk>run@east"] > 0
     crowd = mp.Crowd(lib, layout, characters=3, seed=4, behaviour="goal", goal=(7, 1),
