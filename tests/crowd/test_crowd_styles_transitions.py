@@ -83,3 +83,18 @@ def test_a_crowd_of_two_styles_crosses_walk_lane_walk_to_its_goal():
         lane = next(t for t, c in enumerate(cells) if c in LANE_CELLS)
         assert any(c == (8, 1) for c in cells[lane:])
     assert crowd.stats["goal_reached"] == 6 and crowd.stats["dead_ends"] == 0
+
+
+def test_a_transition_built_the_other_way_round_serves_the_style_too():
+    """'lane-b>walk@east' (lane-b on the east) is 'walk>lane-b@west' turned round: it stands in for
+    'walk>lane@west' as well."""
+    lib = build_transition(lane_b(), "lane-b", "walk")[0]
+    goal = dict(behaviour="goal", goal=(8, 1), spawn_cells=[(0, 0), (0, 1), (1, 1), (1, 0)])
+    alone = mp.Crowd(lib, crossing_layout(), characters=3, seed=3, style_weights={"b": 1}, **goal)
+    legend = CROSSING_LEGEND | {"r": {"type": "walkable", "tile": "lane-b"},
+                                "w": {"type": "walkable", "tile": "lane-b>walk@east"},
+                                "e": {"type": "walkable", "tile": "lane-b>walk@west"}}
+    painted = mp.Crowd(lib, mp.Layout.from_json({"legend": legend, "rows": ["..     ..", "..wrrre.."]}),
+                       characters=3, seed=3, **goal)
+    assert (cells_over_time(alone, 20) == cells_over_time(painted, 20)).all()
+    assert alone.stats["dead_ends"] == 0
