@@ -372,6 +372,8 @@ class BakeStats:
     strips: int = 0
     shared_keys: int = 0  # of those keys, the shared action's (stored once)
     motion: str = 'HERO'  # how the crowd was baked
+    far: int = 0  # characters in the instanced far level (no armature)
+    far_poses: int = 0  # its pose meshes
 
 
 def rig_from_skeleton(context, names, parents, offsets, name="MP_Character_rig"):

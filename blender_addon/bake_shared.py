@@ -309,10 +309,11 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
         coll = bake_mod.crowd_collection(new)
         frames = (np.arange(rot.shape[1]) + options.frame_start).astype(np.float32)
         pending = {}
-        for c in range(rot.shape[0]):
+        near = [c for c in range(rot.shape[0]) if lod is None or not lod.skips(c)]
+        for n, c in enumerate(near):
             if c not in pending:  # the next batch's own curves
                 pending = _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames,
-                                        range(c, min(c + BATCH, rot.shape[0])))
+                                        near[n:n + BATCH])
             strips, curves = pending.pop(c)
             ob_name = f"{name}_{indices[c]:03d}"
             ob = bake_mod._character(new, coll, rig, ob_name, None)
@@ -327,9 +328,36 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
                                                 None if lod is None else lod.for_character(c))
             variation.apply(ob, meshes, options.seed, indices[c])
             stats.objects += 1
-            yield c + 1, rot.shape[0]
+            yield n + 1, rot.shape[0]
+        if len(near) < rot.shape[0]:
+            far = instanced_far_level(new, coll, motion, source, rig, names, bodies, user_meshes, lod, options)
+            stats.far, stats.far_poses = far["characters"], far["poses"]
+            yield rot.shape[0], rot.shape[0]
         new.frame_range = (options.frame_start, int(frames[-1]))
     return stats
+
+
+def instanced_far_level(new, coll, motion, source: SharedSource, rig, names, bodies, user_meshes, lod, options):
+    """The far characters of `lod` (FarLevel, instanced) as far_instances'
+    level: the generated body (first variant) or the far copies of the
+    artist's meshes, placed as on the character."""
+    from . import far_instances
+    far = np.flatnonzero(lod.mask)
+    if user_meshes:
+        parts = [(lod.meshes.get(m.name, m.data), np.array(m.matrix_parent_inverse @ m.matrix_basis), m)
+                 for m in user_meshes]
+    elif bodies:
+        parts = [(bodies[0][0], None, bodies[0][1])]
+    else:
+        raise ValueError("the instanced far level needs a body: turn on Generate body or parent a mesh "
+                         "to the character")
+    from . import far_poses
+    parents = bone_parents(rig, names)
+    # The anchor's path from the whole crowd's arrays (read joint by joint, no copy of the poses).
+    q, p = far_poses.anchor_path(np.asarray(motion.rotations), np.asarray(motion.root_positions), parents,
+                                 armature_rest_heads(rig, names), source.pelvis)
+    return far_instances.build(new, coll, rig, names, parents, source.pelvis, source.library_rotations,
+                               np.asarray(source.played)[far], q[far], p[far], parts, options.frame_start)
 
 
 def _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames, characters) -> dict:
@@ -359,6 +387,11 @@ def bone_parents(rig, names) -> list[int]:
     """Parent index of each bone among `names` (-1: none of them)."""
     index = {n: j for j, n in enumerate(names)}
     return [index.get(rig.bones[n].parent.name, -1) if rig.bones[n].parent else -1 for n in names]
+
+
+def armature_rest_heads(rig, names) -> np.ndarray:
+    from . import armature as armature_mod
+    return armature_mod.rest_heads(rig, names)
 
 
 def armature_rest(rig, names) -> np.ndarray:

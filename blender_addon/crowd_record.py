@@ -31,7 +31,8 @@ CROWD_COLLECTION = "Motion Patches Crowd"
 _BAKED_NAME = re.compile(r"^MP_Character_\d{3}(_.+)?$")
 
 #: The crowd's non-object IDs by type, and where they live (removed in this order).
-_DATA = ((bpy.types.Action, "actions"), (bpy.types.Armature, "armatures"), (bpy.types.Mesh, "meshes"))
+_DATA = ((bpy.types.Action, "actions"), (bpy.types.Armature, "armatures"), (bpy.types.NodeTree, "node_groups"),
+         (bpy.types.Mesh, "meshes"))
 
 
 class MP_CrowdItem(bpy.types.PropertyGroup):

@@ -86,15 +86,21 @@ def far_mesh(context, mesh, ratio: float):
 class FarLevel:
     """Which characters of a bake are far (`mask`, by position in the bake)
     and the far copy of each of the artist's meshes (`meshes`: user mesh
-    object name -> decimated mesh)."""
+    object name -> decimated mesh). instanced: the far characters get no
+    armature (far_instances.py: the shared bake's instanced far level)."""
 
-    def __init__(self, mask, meshes: dict):
+    def __init__(self, mask, meshes: dict, instanced: bool = False):
         self.mask = np.asarray(mask, dtype=bool)
         self.meshes = dict(meshes)
+        self.instanced = bool(instanced)
 
     def for_character(self, i: int):
         """The mesh substitutions of the bake's i-th character (None: near)."""
         return self.meshes if self.mask[i] else None
+
+    def skips(self, i: int) -> bool:
+        """Whether the bake's i-th character is left to the instanced far level."""
+        return self.instanced and bool(self.mask[i])
 
 
 def own_far_meshes(new, lod) -> None:

@@ -135,6 +135,7 @@ class MP_PT_crowd(_Panel, bpy.types.Panel):
         row = col.row(align=True)
         row.prop(s, "lod_distance")
         row.prop(s, "lod_ratio")
+        col.prop(s, "lod_far")
         row = col.row(align=True)
         row.prop(s, "frame_step")
         row.prop(s, "tolerance")

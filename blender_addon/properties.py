@@ -152,6 +152,14 @@ class SceneSettings(bpy.types.PropertyGroup):
     lod_distance: FloatProperty(name="LOD distance", default=0.0, min=0.0, max=10000.0, unit='LENGTH',
                                 description="Characters that never come this close to the scene camera get a "
                                             "decimated copy of your meshes for the whole shot (0 = off)")
+    lod_far: EnumProperty(
+        name="Far level", default='MESH',
+        items=(('MESH', "Decimated meshes", "Far characters keep their armature and action, with the decimated "
+                                            "copy of your meshes"),
+               ('INSTANCED', "Instanced poses", "Shared bakes: far characters get no armature or action, one "
+                                                "Geometry Nodes object instances a posed far body per frame "
+                                                "(library poses: junction blends and foot locks are not shown)")),
+        description="What characters beyond the LOD distance get")
     lod_ratio: FloatProperty(name="LOD ratio", default=0.1, min=0.01, max=1.0, subtype='FACTOR',
                              description="Share of your meshes' faces the far copy keeps")
     frame_step: IntProperty(name="Frame step", default=1, min=1, max=100,

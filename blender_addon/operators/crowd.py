@@ -33,11 +33,14 @@ def character_members(settings):
     return [(row.armature, float(row.weight)) for row in rows]
 
 
-def far_level(context, settings, motion, meshes, frame_start: int, made: list):
+def far_level(context, settings, motion, meshes, frame_start: int, made: list, shared: bool = False):
     """lod.FarLevel of a bake onto the artist's `meshes` (None: LOD off, no
-    camera, no mesh of theirs, or nobody far). Far copies go into `made`."""
+    camera, no mesh of theirs, or nobody far). Far copies go into `made`.
+    shared: a shared bake, which can draw far characters as instances
+    (settings.lod_far 'INSTANCED'; other bakes get the decimated copies)."""
     from .. import lod
-    if not meshes or settings.lod_distance <= 0:
+    instanced = shared and settings.lod_far == 'INSTANCED'
+    if (not meshes and not instanced) or settings.lod_distance <= 0:
         return None
     mask = lod.far_characters(context.scene, motion.root_positions, settings.lod_distance, frame_start)
     if not mask.any():
@@ -46,11 +49,11 @@ def far_level(context, settings, motion, meshes, frame_start: int, made: list):
     for m in meshes:
         far[m.name] = lod.far_mesh(context, m.data, settings.lod_ratio)
         made.append(far[m.name])
-    return lod.FarLevel(mask, far)
+    return lod.FarLevel(mask, far, instanced)
 
 
 def _add_stats(total, stats) -> None:
-    for field in ("objects", "keys", "curves", "strips", "shared_keys"):
+    for field in ("objects", "keys", "curves", "strips", "shared_keys", "far", "far_poses"):
         setattr(total, field, getattr(total, field) + getattr(stats, field))
     if stats.motion == 'SHARED':
         total.motion = 'SHARED'
@@ -158,8 +161,9 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
         made.extend(mesh for mesh, _ in (body or ()))
         options = bake.BakeOptions(frame_step=s.frame_step, tolerance=s.tolerance, seed=s.seed,
                                    shared_tolerance=s.shared_tolerance)
-        lod = far_level(context, s, motion, meshes, options.frame_start, made)
-        if channels is None and shared_motion(s, result.rotations.shape[0]):  # by the whole crowd
+        shared = channels is None and shared_motion(s, result.rotations.shape[0])  # by the whole crowd
+        lod = far_level(context, s, motion, meshes, options.frame_start, made, shared)
+        if shared:
             from .. import bake_shared
             source = bake_shared.SharedSource(library.motion.rotations, played, library.motion.skeleton.pelvis)
             steps = bake_shared.bake_shared_steps(context, motion, source, rig, options, body=body,
@@ -192,7 +196,8 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
         stats, fps = outcome
         context.scene.render.fps = max(1, int(round(fps)))
         kind = "shared motion" if stats.motion == 'SHARED' else "hero keys"
-        self.report({'INFO'}, f"Baked {stats.objects} characters ({kind}), {stats.keys} keys")
+        far = f", {stats.far} far as instances of {stats.far_poses} poses" if stats.far else ""
+        self.report({'INFO'}, f"Baked {stats.objects} characters ({kind}), {stats.keys} keys{far}")
         return {'FINISHED'}
 
     def execute(self, context):

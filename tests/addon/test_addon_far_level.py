@@ -1,0 +1,149 @@
+"""The instanced far level (far_instances.py, far_poses.py): characters that
+never come within LOD distance get no armature and no action; one Geometry
+Nodes object instances a posed far body per far character and frame.
+Oracles: the runtime's root positions and headings (simulated again through
+the public API), its played library frames (crowd_playback), Blender's
+evaluated instances (depsgraph.object_instances), NumPy forward kinematics
+of the runtime's joints (CrowdResult.joint_positions) and Blender's own
+Armature modifier for the pose meshes."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from addon_fixtures import addon, blank, bpy  # noqa: F401
+from addon_props_fixtures import tile_library  # noqa: F401
+from test_addon_bake_shared import _counts, bake_op, joint_positions, setup
+
+import motionpatch
+
+
+def _far_shot(scene, library, characters=6, duration=2.0):
+    """Every character far: a camera 500 m away, LOD distance 10 m."""
+    s = setup(scene, library, characters, duration=duration)
+    cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    cam.location = (500.0, 0.0, 2.0)
+    s.lod_distance, s.lod_far = 10.0, 'INSTANCED'
+    return s
+
+
+def _runtime_played(scene, library):
+    """The runtime's result and played library frames for the panel's settings."""
+    from motion_patches import engine, layout_grid
+    from motionpatch.crowd_playback import simulate_played
+    s = scene.motion_patches
+    w, h, size, origin, kinds = layout_grid.read_grid(s.grid_object)
+    lib = motionpatch.load_library(str(library))
+    return (*simulate_played(engine.make_crowd(lib, engine.layout_from_cells(w, h, kinds, origin), s), s.duration),
+            lib)
+
+
+def _instances(far):
+    """[(pose object name, library frame, 4 x 4 world matrix)] Blender evaluates for `far`, in order."""
+    dg = bpy.context.evaluated_depsgraph_get()
+    out = []
+    for inst in dg.object_instances:
+        if inst.is_instance and inst.parent is not None and inst.parent.original == far:
+            ob = inst.instance_object.original
+            out.append((ob.name, ob.get("mp_library_frame"), np.array(inst.matrix_world)))
+    return out
+
+
+def test_far_instances_follow_the_runtime(blank, tile_library):
+    from motion_patches import far_instances, far_poses, root_motion
+    from motionpatch import pose_math
+    _far_shot(blank.scene, tile_library)
+    assert bake_op() == []  # no armature at all
+    far = bpy.data.objects[far_instances.OBJECT]
+    result, played, lib = _runtime_played(blank.scene, tile_library)
+    # The anchor: the pelvis (the end of the root chain the shared bake keys from the runtime).
+    pelvis = lib.motion.skeleton.pelvis
+    pos = result.joint_positions(pelvis)
+    rot = np.asarray(result.rotations, np.float64)
+    q = rot[:, :, 0]
+    for j in far_poses.chain(result.parents, pelvis):
+        q = pose_math.qmul(q, rot[:, :, j])
+    heading = root_motion.heading(q)
+    C, F = played.shape
+    for f in (0, 1, F // 3, F - 1):
+        blank.scene.frame_set(f + 1)
+        got = _instances(far)
+        assert len(got) == C
+        for c, (name, frame, m) in enumerate(got):
+            assert frame == played[c, f], (c, f, name)
+            assert np.abs(m[:3, 3] - pos[c, f]).max() < 1e-3
+            turn = np.arctan2(m[1, 0], m[0, 0])
+            assert abs(np.angle(np.exp(1j * (turn - heading[c, f])))) < np.radians(0.1)
+            assert np.allclose(m[2, :3], (0, 0, 1), atol=1e-6)  # a turn about Z only
+    poses = bpy.data.collections[far_instances.POSES]
+    assert sorted(o["mp_library_frame"] for o in poses.objects) == np.unique(played).tolist()
+
+
+def test_pose_meshes_match_the_armature_and_the_error_is_measured(blank, tile_library):
+    """A pose mesh is the body the rig's Armature modifier deforms at its
+    library frame (Blender's own posing, shared-bake channels); the far
+    level's joints differ from the runtime's only by what library frames
+    lack (junction blends, foot locks): bounded, and not zero."""
+    from motion_patches import bake, far_instances, far_poses, root_motion
+    _far_shot(blank.scene, tile_library, characters=4)
+    bake_op()
+    result, played, lib = _runtime_played(blank.scene, tile_library)
+    rig = bake.rig_from_skeleton(bpy.context, result.joint_names, result.parents, result.offsets, name="Oracle")
+    heads = np.array([tuple(rig.bones[n].head_local) for n in result.joint_names])
+    pelvis = lib.motion.skeleton.pelvis
+    pose, position, heading, used = far_poses.pose_table(
+        played, *far_poses.anchor_path(result.rotations, result.root_positions, result.parents, heads, pelvis))
+    assert np.abs(position - result.joint_positions(pelvis)).max() < 1e-5  # the runtime's own FK
+    _, lib_pos = far_poses.library_joints(np.asarray(lib.motion.rotations)[used], result.parents, heads, pelvis)
+    shown = far_poses.instanced_joints(lib_pos, pose, position, heading)
+    err = far_poses.pose_error(joint_positions(result), shown)
+    assert 0.01 < err["p99_cm"] <= err["max_cm"] < 30.0, err
+    # Pose k through Blender: the library frame as shared-bake pose channels on an armature.
+    k = len(used) // 2
+    ob = bpy.data.objects.new("Oracle", rig)
+    blank.scene.collection.objects.link(ob)
+    bpy.context.view_layer.update()  # makes its pose
+    local = np.asarray(lib.motion.rotations, np.float64)[used[k]][None, None]
+    quats, locs = bake.crowd_pose_channels(bake.CrowdMotion(local, np.zeros((1, 1, 3)), 30.0,
+                                                            list(result.joint_names)), rig, result.joint_names)
+    for j, name in enumerate(result.joint_names):
+        ob.pose.bones[name].rotation_quaternion = quats[0, 0, j]
+    ob.pose.bones[result.joint_names[0]].location = locs[0, 0]
+    body = bpy.data.objects[f"MP Far Pose {k:05d}"].data
+    rest = bpy.data.meshes["MP Far Body"]
+    mob = bpy.data.objects.new("OracleBody", rest)
+    blank.scene.collection.objects.link(mob)
+    from motion_patches import body_mesh
+    mesh, groups = body_mesh.build_body_mesh(rig)
+    body_mesh.add_vertex_groups(mob, groups)
+    mob.modifiers.new("Armature", 'ARMATURE').object = ob
+    mob.parent = ob
+    dg = bpy.context.evaluated_depsgraph_get()
+    dg.update()
+    ev = mob.evaluated_get(dg).data
+    posed = np.array([tuple(v.co) for v in ev.vertices])
+    # The pose mesh is anchored: the pelvis at the origin, its heading turned out.
+    from motionpatch import pose_math
+    q, p = far_poses.anchor_path(local[0, 0], np.zeros(3), result.parents, heads, pelvis)
+    turn = far_poses.z_turn(-root_motion.heading(q[None])[0])
+    want = pose_math.qrotate(np.broadcast_to(turn, (len(posed), 4)), posed - p)
+    got = np.array([tuple(v.co) for v in body.vertices])
+    assert want.shape == got.shape and np.abs(got - want).max() < 1e-4
+    assert np.ptp(got - np.array([tuple(v.co) for v in rest.vertices])) > 0.01  # posed, not the rest
+    assert far_instances.LIBRARY_FRAME in bpy.data.objects[f"MP Far Pose {k:05d}"]
+
+
+def test_clear_crowd_removes_the_far_level(blank, tile_library):
+    from motion_patches import far_instances
+    before_groups = len(bpy.data.node_groups)
+    _far_shot(blank.scene, tile_library, characters=3, duration=1.0)
+    before = _counts()
+    bake_op()
+    assert far_instances.OBJECT in bpy.data.objects and far_instances.OBJECT in bpy.data.node_groups
+    assert len([m for m in bpy.data.meshes if m.name.startswith("MP Far Pose")]) > 1
+    bake_op()  # a re-bake replaces the far level, never adds one
+    assert len([o for o in bpy.data.objects if o.name.startswith(far_instances.OBJECT)]) == 1
+    assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
+    assert _counts() == before and len(bpy.data.node_groups) == before_groups
