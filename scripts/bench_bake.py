@@ -11,7 +11,9 @@ Columns: simulate (crowd.simulate with played frames), bake (the add-on's
 bake after simulation; wall clock, and the process's CPU seconds, which a
 loaded machine disturbs less), peak RSS of the process, frame change (mean
 scene.frame_set over 5 frames: NLA + armature + mesh deform), .blend size
-saved uncompressed, keys written (own / shared action). Progress lines
+saved uncompressed, keys written (own / shared action). shared-far rows add
+the far level's pose meshes and its joint error against the runtime, and
+the run ends with shared / shared-far ratios. Progress lines
 (characters baked, seconds since the bake started) go to stderr, so a long
 case shows where it is.
 Without --library a tile is built from 20 Bandai normal walk/turn takes per
@@ -42,6 +44,9 @@ def addon():
     import motion_patches.bake  # noqa: F401  (work modules load lazily)
     import motion_patches.bake_shared  # noqa: F401
     import motion_patches.body_mesh  # noqa: F401
+    import motion_patches.far_poses  # noqa: F401
+    import motion_patches.lod  # noqa: F401
+    import motion_patches.armature  # noqa: F401
     motion_patches.register()
     return motion_patches
 
@@ -80,7 +85,10 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
         stats = bake.bake_crowd(ctx, motion, rig, options, body=body)
     else:
         source = bake_shared.SharedSource(lib.motion.rotations, played, lib.motion.skeleton.pelvis)
-        steps = bake_shared.bake_shared_steps(ctx, motion, source, rig, options, body=body)
+        far = None
+        if kind.startswith("shared-far"):  # every character in the instanced far level
+            far = mp_addon.lod.FarLevel(np.ones(characters, bool), {}, instanced=True)
+        steps = bake_shared.bake_shared_steps(ctx, motion, source, rig, options, body=body, lod=far)
         while True:
             try:
                 done, total = next(steps)
@@ -90,6 +98,7 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
             if done % max(1, total // 10) == 0:
                 print(f"  {done}/{total} characters, {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
     t_bake, cpu_bake = time.perf_counter() - t, time.process_time() - cpu
+    error = far_error(mp_addon, lib, result, played, rig) if kind.startswith("shared-far") else {}
     del result, motion, played
     frames = np.linspace(2, ctx.scene.frame_end - 1, 5).astype(int)
     ctx.scene.frame_set(1)
@@ -104,7 +113,25 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     mp_addon.unregister()
     return {"kind": kind, "characters": characters, "seconds": seconds, "simulate": t_sim, "bake": t_bake,
-            "bake_cpu": cpu_bake, "peak": peak, "frame": t_frame, "blend": size, "keys": stats.keys, "shared_keys": stats.shared_keys}
+            "bake_cpu": cpu_bake, "peak": peak, "frame": t_frame, "blend": size, "keys": stats.keys,
+            "shared_keys": stats.shared_keys, "far_poses": stats.far_poses, **error}
+
+
+def far_error(mp_addon, lib, result, played, rig, characters: int = 100) -> dict:
+    """The far level's joint error [cm] against the runtime's own forward
+    kinematics, over the first `characters` (memory: all joints of all
+    frames)."""
+    import numpy as np
+    far_poses = mp_addon.far_poses
+    n = min(characters, len(played))
+    names, parents, pelvis = list(result.joint_names), result.parents, lib.motion.skeleton.pelvis
+    heads = mp_addon.armature.rest_heads(rig, names)
+    pose, position, heading, used = far_poses.pose_table(
+        played[:n], *far_poses.anchor_path(result.rotations[:n], result.root_positions[:n], parents, heads, pelvis))
+    _, lib_pos = far_poses.library_joints(np.asarray(lib.motion.rotations)[used], parents, heads, pelvis)
+    shown = far_poses.instanced_joints(lib_pos, pose, position, heading)
+    runtime = np.stack([result.joint_positions(j)[:n] for j in range(len(names))], axis=2)
+    return far_poses.pose_error(runtime, shown)
 
 
 def child(argv) -> None:
@@ -117,7 +144,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--library", type=Path, help="tile library (.mpl); default: built from Bandai takes")
     ap.add_argument("--cases", nargs="+", default=list(DEFAULT_CASES), metavar="KIND:CHARACTERS:SECONDS",
-                    help="kind hero or shared; hero-unlocked / shared-unlocked: the crowd without foot locking")
+                    help="kind hero or shared; hero-unlocked / shared-unlocked: the crowd without foot locking; "
+                         "shared-far: every character in the instanced far level (far_instances)")
     a = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="mp_bench_bake_"))
     library = a.library
@@ -135,6 +163,7 @@ def main(argv=None):
             continue
         rows.append(json.loads(line[4:]))
         print_table(rows[-1:], header=len(rows) == 1)
+    print_ratios(rows)
 
 
 def print_table(rows, header=True):
@@ -149,6 +178,20 @@ def print_table(rows, header=True):
               f"{cpu:7.1f} "
               f"{r['peak'] / 1e9:8.2f} {r['frame']:8.3f} {r['blend'] / 1e6:10.1f} "
               f"{own:>12,d} / {r['shared_keys']:>8,d}", flush=True)
+        if r.get("far_poses"):
+            print(f"  far level: {r['far_poses']} pose meshes, joint error vs the runtime p99 {r['p99_cm']:.1f} cm, "
+                  f"max {r['max_cm']:.1f} cm (first 100 characters)", flush=True)
+
+
+def print_ratios(rows) -> None:
+    """Shared bake / far level for each shot both ran."""
+    for far in (r for r in rows if r["kind"].startswith("shared-far")):
+        base = next((r for r in rows if r["kind"] == "shared" and r["characters"] == far["characters"]
+                     and r["seconds"] == far["seconds"]), None)
+        if base is not None:
+            print(f"shared / far level, {far['characters']} x {far['seconds']:g} s: bake "
+                  f"{base['bake'] / far['bake']:.1f}x, frame {base['frame'] / far['frame']:.1f}x, "
+                  f".blend {base['blend'] / far['blend']:.1f}x", flush=True)
 
 
 if __name__ == "__main__":
