@@ -302,13 +302,15 @@ if mode == "addon":
 """
 
 
-def _render(tmp_path, blend, frame, mode):
+def _render(tmp_path, blend, frame, mode, render=RENDER):
+    """Render `blend` at `frame` in a new process (mode 'addon' or 'bare':
+    neither the add-on nor motionpatch importable); `render` the script."""
     script = tmp_path / "render.py"
     link_parent = tmp_path / "addon_path"
     if not link_parent.exists():
         link_parent.mkdir()
         os.symlink(ADDON_DIR, link_parent / "motion_patches")
-    script.write_text(RENDER.replace("ADDON_PARENT", repr(str(link_parent))))
+    script.write_text(render.replace("ADDON_PARENT", repr(str(link_parent))))
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"} if mode == "bare" else dict(os.environ)
     r = subprocess.run([sys.executable, str(script), str(blend), str(tmp_path / f"{mode}.png"), str(frame), mode],
                        capture_output=True, text=True, timeout=600, env=env)

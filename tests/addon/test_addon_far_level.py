@@ -13,7 +13,7 @@ import pytest
 
 from addon_fixtures import addon, blank, bpy  # noqa: F401
 from addon_props_fixtures import tile_library  # noqa: F401
-from test_addon_bake_shared import _counts, bake_op, joint_positions, setup
+from test_addon_bake_shared import RENDER, _counts, _render, bake_op, joint_positions, setup
 
 import motionpatch
 
@@ -147,3 +147,37 @@ def test_clear_crowd_removes_the_far_level(blank, tile_library):
     assert len([o for o in bpy.data.objects if o.name.startswith(far_instances.OBJECT)]) == 1
     assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
     assert _counts() == before and len(bpy.data.node_groups) == before_groups
+
+
+#: The render script, recording the far level's evaluated instances instead of the characters' meshes.
+RENDER_FAR = RENDER.replace("""for ob in sorted(scene.objects, key=lambda o: o.name):
+    if ob.type == 'MESH' and ob.name.startswith("MP_Character"):
+        me = ob.evaluated_get(dg).to_mesh()
+        verts.append([list(ob.matrix_world @ v.co) for v in me.vertices][:16])""", """for inst in dg.object_instances:
+    if inst.is_instance and inst.parent.name == "MP Far Level":
+        verts.append([inst.instance_object.name] + [list(r) for r in inst.matrix_world])""")
+
+
+def test_far_level_renders_the_same_without_the_addon(blank, tile_library, tmp_path):
+    """A render node with neither the add-on nor motionpatch evaluates the
+    same instances (pose and placement) and renders the same pixels."""
+    assert RENDER_FAR != RENDER
+    _far_shot(blank.scene, tile_library, characters=4)
+    bake_op()
+    cam = blank.scene.camera
+    cam.location, cam.rotation_euler = (3.2, -26.0, 14.0), (1.08, 0.0, 0.0)
+    cam.data.lens = 90.0
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", 'SUN'))
+    blank.scene.collection.objects.link(sun)
+    blend = tmp_path / "far.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    frame = 37
+    with_addon = _render(tmp_path, blend, frame, "addon", RENDER_FAR)
+    bare = _render(tmp_path, blend, frame, "bare", RENDER_FAR)
+    assert len(with_addon["verts"]) == 4 and with_addon["verts"] == bare["verts"]
+    assert np.array_equal(np.array(with_addon["pixels"]), np.array(bare["pixels"]))
+    # The instances are seen: hiding the far level changes the picture.
+    bpy.data.objects["MP Far Level"].hide_render = True
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    hidden = _render(tmp_path, blend, frame, "bare", RENDER_FAR)
+    assert not np.array_equal(np.array(hidden["pixels"]), np.array(bare["pixels"]))
