@@ -304,12 +304,13 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
         # hemisphere the shared action keys and the corrections start from).
         lib_pose = pose_math.make_continuous(pose_math.pose_rotations(
             np.asarray(source.library_rotations, dtype=np.float64)[used], armature_rest(rig, names)), axis=0)
-        shared, stats.shared_keys = write_shared_action(new, names, lib_pose, used, body_mask)
+        near = [c for c in range(rot.shape[0]) if lod is None or not lod.skips(c)]
+        if near:  # an all-far crowd plays no strip: no shared action either
+            shared, stats.shared_keys = write_shared_action(new, names, lib_pose, used, body_mask)
         stats.keys = stats.shared_keys
         coll = bake_mod.crowd_collection(new)
         frames = (np.arange(rot.shape[1]) + options.frame_start).astype(np.float32)
         pending = {}
-        near = [c for c in range(rot.shape[0]) if lod is None or not lod.skips(c)]
         for n, c in enumerate(near):
             if c not in pending:  # the next batch's own curves
                 pending = _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames,

@@ -56,6 +56,7 @@ def test_far_instances_follow_the_runtime(blank, tile_library):
     from motionpatch import pose_math
     _far_shot(blank.scene, tile_library)
     assert bake_op() == []  # no armature at all
+    assert not any(a.name.startswith("MP Library Motion") for a in bpy.data.actions)  # no strip plays it
     far = bpy.data.objects[far_instances.OBJECT]
     result, played, lib = _runtime_played(blank.scene, tile_library)
     # The anchor: the pelvis (the end of the root chain the shared bake keys from the runtime).
