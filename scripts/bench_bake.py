@@ -102,10 +102,11 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     del result, motion, played
     frames = np.linspace(2, ctx.scene.frame_end - 1, 5).astype(int)
     ctx.scene.frame_set(1)
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.process_time()
     for f in frames:
         ctx.scene.frame_set(int(f))
     t_frame = (time.perf_counter() - t) / len(frames)
+    cpu_frame = (time.process_time() - cpu) / len(frames)  # all threads' CPU: less disturbed by the load
     path = tmp / f"{kind}_{characters}_{seconds:g}.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path), compress=False)
     size = path.stat().st_size
@@ -113,7 +114,8 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     mp_addon.unregister()
     return {"kind": kind, "characters": characters, "seconds": seconds, "simulate": t_sim, "bake": t_bake,
-            "bake_cpu": cpu_bake, "peak": peak, "frame": t_frame, "blend": size, "keys": stats.keys,
+            "bake_cpu": cpu_bake, "peak": peak, "frame": t_frame, "frame_cpu": cpu_frame, "blend": size,
+            "keys": stats.keys,
             "shared_keys": stats.shared_keys, "far_poses": stats.far_poses, **error}
 
 
@@ -178,6 +180,7 @@ def print_table(rows, header=True):
               f"{cpu:7.1f} "
               f"{r['peak'] / 1e9:8.2f} {r['frame']:8.3f} {r['blend'] / 1e6:10.1f} "
               f"{own:>12,d} / {r['shared_keys']:>8,d}", flush=True)
+        print(f"  frame change CPU {r.get('frame_cpu', float('nan')):.3f} s (all threads)", flush=True)
         if r.get("far_poses"):
             print(f"  far level: {r['far_poses']} pose meshes, joint error vs the runtime p99 {r['p99_cm']:.1f} cm, "
                   f"max {r['max_cm']:.1f} cm (first 100 characters)", flush=True)
