@@ -9,7 +9,6 @@ Armature modifier for the pose meshes."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from addon_fixtures import addon, blank, bpy  # noqa: F401
 from addon_props_fixtures import tile_library  # noqa: F401
@@ -87,7 +86,7 @@ def test_pose_meshes_match_the_armature_and_the_error_is_measured(blank, tile_li
     library frame (Blender's own posing, shared-bake channels); the far
     level's joints differ from the runtime's only by what library frames
     lack (junction blends, foot locks): bounded, and not zero."""
-    from motion_patches import bake, far_instances, far_poses, root_motion
+    from motion_patches import bake, far_instances, far_poses
     _far_shot(blank.scene, tile_library, characters=4)
     bake_op()
     result, played, lib = _runtime_played(blank.scene, tile_library)
@@ -101,39 +100,74 @@ def test_pose_meshes_match_the_armature_and_the_error_is_measured(blank, tile_li
     shown = far_poses.instanced_joints(lib_pos, pose, position, heading)
     err = far_poses.pose_error(joint_positions(result), shown)
     assert 0.01 < err["p99_cm"] <= err["max_cm"] < 30.0, err
-    # Pose k through Blender: the library frame as shared-bake pose channels on an armature.
     k = len(used) // 2
+    rest = bpy.data.meshes["MP Far Body"]
+    from motion_patches import body_mesh
+    _, groups = body_mesh.build_body_mesh(rig)
+    got, want = _pose_mesh_and_oracle(blank.scene, rig, result, lib, used, k, rest, groups)
+    assert want.shape == got.shape and np.abs(got - want).max() < 1e-4
+    assert np.ptp(got - np.array([tuple(v.co) for v in rest.vertices])) > 0.01  # posed, not the rest
+    assert far_instances.LIBRARY_FRAME in bpy.data.objects[f"MP Far Pose {k:05d}"]
+
+
+def _pose_mesh_and_oracle(scene, rig, result, lib, used, k, rest, groups=None):
+    """(pose mesh k's vertices, the oracle's): `rest` skinned by Blender's
+    Armature modifier on `rig` posed at library frame used[k] (shared-bake
+    pose channels), then anchored (pelvis at the origin, its heading turned
+    out). groups: vertex groups to add [(bone, indices)] (None: the mesh's own)."""
+    from motion_patches import bake, body_mesh, far_poses, root_motion
+    from motionpatch import pose_math
+    names = list(result.joint_names)
     ob = bpy.data.objects.new("Oracle", rig)
-    blank.scene.collection.objects.link(ob)
+    scene.collection.objects.link(ob)
     bpy.context.view_layer.update()  # makes its pose
     local = np.asarray(lib.motion.rotations, np.float64)[used[k]][None, None]
-    quats, locs = bake.crowd_pose_channels(bake.CrowdMotion(local, np.zeros((1, 1, 3)), 30.0,
-                                                            list(result.joint_names)), rig, result.joint_names)
-    for j, name in enumerate(result.joint_names):
+    quats, locs = bake.crowd_pose_channels(bake.CrowdMotion(local, np.zeros((1, 1, 3)), 30.0, names), rig, names)
+    for j, name in enumerate(names):
         ob.pose.bones[name].rotation_quaternion = quats[0, 0, j]
-    ob.pose.bones[result.joint_names[0]].location = locs[0, 0]
-    body = bpy.data.objects[f"MP Far Pose {k:05d}"].data
-    rest = bpy.data.meshes["MP Far Body"]
+    ob.pose.bones[names[0]].location = locs[0, 0]
     mob = bpy.data.objects.new("OracleBody", rest)
-    blank.scene.collection.objects.link(mob)
-    from motion_patches import body_mesh
-    mesh, groups = body_mesh.build_body_mesh(rig)
-    body_mesh.add_vertex_groups(mob, groups)
+    scene.collection.objects.link(mob)
+    if groups is not None:
+        body_mesh.add_vertex_groups(mob, groups)
     mob.modifiers.new("Armature", 'ARMATURE').object = ob
     mob.parent = ob
     dg = bpy.context.evaluated_depsgraph_get()
     dg.update()
-    ev = mob.evaluated_get(dg).data
-    posed = np.array([tuple(v.co) for v in ev.vertices])
-    # The pose mesh is anchored: the pelvis at the origin, its heading turned out.
-    from motionpatch import pose_math
-    q, p = far_poses.anchor_path(local[0, 0], np.zeros(3), result.parents, heads, pelvis)
+    posed = np.array([tuple(v.co) for v in mob.evaluated_get(dg).data.vertices])
+    heads = np.array([tuple(rig.bones[n].head_local) for n in names])
+    q, p = far_poses.anchor_path(local[0, 0], np.zeros(3), result.parents, heads, lib.motion.skeleton.pelvis)
     turn = far_poses.z_turn(-root_motion.heading(q[None])[0])
     want = pose_math.qrotate(np.broadcast_to(turn, (len(posed), 4)), posed - p)
-    got = np.array([tuple(v.co) for v in body.vertices])
+    got = np.array([tuple(v.co) for v in bpy.data.objects[f"MP Far Pose {k:05d}"].data.vertices])
+    return got, want
+
+
+def test_far_level_poses_the_artists_far_mesh(blank, tile_library):
+    """With the artist's mesh on the character (a grid on one bone, moved
+    on its parent), the pose meshes are its decimated far copy, placed as on
+    the character and posed by its own vertex groups."""
+    from motion_patches import bake
+    from test_addon_lod import _user_rig
+    s = _far_shot(blank.scene, tile_library, characters=3, duration=1.0)
+    result, played, lib = _runtime_played(blank.scene, tile_library)
+    bone = result.joint_names[3]
+    s.character = _user_rig(blank.scene, result, bone)
+    mob = s.character.children[0]
+    mob.location = (0.0, 0.1, 0.05)  # a placement of its own relative to the armature
+    s.lod_ratio = 0.2
+    assert bake_op() == []
+    far_copy = bpy.data.meshes["UserBody far"]
+    rest = bpy.data.meshes["MP Far Body"]
+    assert len(rest.vertices) == len(far_copy.vertices) < 0.5 * 400
+    assert np.allclose([tuple(v.co) for v in rest.vertices],
+                       [tuple(mob.matrix_basis @ v.co) for v in far_copy.vertices], atol=1e-6)
+    used = np.unique(played)
+    k = len(used) // 3
+    rig = bake.rig_from_skeleton(bpy.context, result.joint_names, result.parents, result.offsets, name="Oracle")
+    got, want = _pose_mesh_and_oracle(blank.scene, rig, result, lib, used, k, rest,
+                                      [(bone, list(range(len(rest.vertices))))])
     assert want.shape == got.shape and np.abs(got - want).max() < 1e-4
-    assert np.ptp(got - np.array([tuple(v.co) for v in rest.vertices])) > 0.01  # posed, not the rest
-    assert far_instances.LIBRARY_FRAME in bpy.data.objects[f"MP Far Pose {k:05d}"]
 
 
 def test_clear_crowd_removes_the_far_level(blank, tile_library):
