@@ -358,7 +358,8 @@ def instanced_far_level(new, coll, motion, source: SharedSource, rig, names, bod
     q, p = far_poses.anchor_path(np.asarray(motion.rotations), np.asarray(motion.root_positions), parents,
                                  armature_rest_heads(rig, names), source.pelvis)
     return far_instances.build(new, coll, rig, names, parents, source.pelvis, source.library_rotations,
-                               np.asarray(source.played)[far], q[far], p[far], parts, options.frame_start)
+                               np.asarray(source.played)[far], q[far], p[far], parts, options.frame_start,
+                               lod.pose_step)
 
 
 def _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames, characters) -> dict:

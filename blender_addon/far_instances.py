@@ -115,15 +115,16 @@ def table_mesh(name: str, pose: np.ndarray, position: np.ndarray, heading: np.nd
 
 
 def build(new, coll, rig, names, parents, anchor: int, library_rotations, played, anchor_rotations,
-          anchor_positions, parts, frame_start: int) -> dict:
+          anchor_positions, parts, frame_start: int, pose_step: int = 1) -> dict:
     """The far level of characters that play library frames `played` (C, F)
     with the runtime's anchor joint (far_poses.anchor_path) at world
     rotations (C, F, 4) and positions (C, F, 3); parts [(mesh, placement,
-    groups)] of the far body (see far_body, weights). Everything made goes
-    to `new`; returns counts for the report."""
+    groups)] of the far body (see far_body, weights); pose_step: see
+    far_poses.pose_table. Everything made goes to `new`; returns counts for
+    the report."""
     from . import armature as armature_mod
     heads = armature_mod.rest_heads(rig, names)
-    pose, position, heading, used = far_poses.pose_table(played, anchor_rotations, anchor_positions)
+    pose, position, heading, used = far_poses.pose_table(played, anchor_rotations, anchor_positions, pose_step)
     rot, pos = far_poses.library_joints(np.asarray(library_rotations)[used], parents, heads, anchor)
     body = new.add(far_body([(m, p) for m, p, _ in parts]), "MP Far Body")
     w = weights([(m, g) for m, _, g in parts], names)

@@ -112,18 +112,34 @@ def skin(vertices: np.ndarray, weights: np.ndarray, matrices: np.ndarray) -> np.
     return out + (1.0 - w.sum(axis=1))[None, :, None] * v[None]
 
 
-def pose_table(played: np.ndarray, anchor_rotations: np.ndarray, anchor_positions: np.ndarray):
+def kept_frames(used: np.ndarray, step: int) -> np.ndarray:
+    """Of the sorted library frames `used`, those that get a pose mesh:
+    every `step`-th of each run of consecutive frames, from its first (so a
+    frame's pose is never another take's)."""
+    used = np.asarray(used, dtype=np.int64)
+    if step <= 1 or not len(used):
+        return used
+    starts = np.concatenate(([True], np.diff(used) != 1))
+    first = np.flatnonzero(starts)[np.cumsum(starts) - 1]
+    return used[(np.arange(len(used)) - first) % int(step) == 0]
+
+
+def pose_table(played: np.ndarray, anchor_rotations: np.ndarray, anchor_positions: np.ndarray, step: int = 1):
     """Per far character and frame (C, F) its pose index, (C, F, 3) position
     and (C, F) heading, and the library frames (K,) the pose indices point
-    to (sorted, deduplicated). anchor_rotations (C, F, 4), anchor_positions
-    (C, F, 3): the runtime's anchor joint (anchor_path)."""
+    to (sorted). anchor_rotations (C, F, 4), anchor_positions (C, F, 3): the
+    runtime's anchor joint (anchor_path). step > 1 quantises the poses
+    (kept_frames): a frame shows the last kept frame at or before it, up to
+    step - 1 frames early (fewer pose meshes, more error)."""
     played = np.asarray(played, dtype=np.int64)
-    used, index = np.unique(played, return_inverse=True)
-    if len(used) > MAX_POSES:
-        raise ValueError(f"the far characters play {len(used)} library frames, more than the far level's "
-                         f"{MAX_POSES} pose meshes: use a shorter shot or the decimated far level")
+    kept = kept_frames(np.unique(played), step)
+    if len(kept) > MAX_POSES:
+        raise ValueError(f"the far characters play {len(kept)} library frames, more than the far level's "
+                         f"{MAX_POSES} pose meshes: raise the far pose step, shorten the shot or use the "
+                         f"decimated far level")
+    index = np.searchsorted(kept, played, side='right') - 1
     heading = root_motion.heading(np.asarray(anchor_rotations, dtype=np.float64))
-    return index.reshape(played.shape).astype(np.int32), np.asarray(anchor_positions, np.float64), heading, used
+    return index.astype(np.int32), np.asarray(anchor_positions, np.float64), heading, kept
 
 
 def instanced_joints(lib_pos: np.ndarray, pose: np.ndarray, position: np.ndarray, heading: np.ndarray):

@@ -87,12 +87,14 @@ class FarLevel:
     """Which characters of a bake are far (`mask`, by position in the bake)
     and the far copy of each of the artist's meshes (`meshes`: user mesh
     object name -> decimated mesh). instanced: the far characters get no
-    armature (far_instances.py: the shared bake's instanced far level)."""
+    armature (far_instances.py: the shared bake's instanced far level), with
+    a pose mesh every `pose_step` library frames (far_poses.pose_table)."""
 
-    def __init__(self, mask, meshes: dict, instanced: bool = False):
+    def __init__(self, mask, meshes: dict, instanced: bool = False, pose_step: int = 1):
         self.mask = np.asarray(mask, dtype=bool)
         self.meshes = dict(meshes)
         self.instanced = bool(instanced)
+        self.pose_step = max(1, int(pose_step))
 
     def for_character(self, i: int):
         """The mesh substitutions of the bake's i-th character (None: near)."""

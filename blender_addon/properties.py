@@ -160,6 +160,9 @@ class SceneSettings(bpy.types.PropertyGroup):
                                                 "Geometry Nodes object instances a posed far body per frame "
                                                 "(library poses: junction blends and foot locks are not shown)")),
         description="What characters beyond the LOD distance get")
+    lod_pose_step: IntProperty(name="Far pose step", default=1, min=1, max=30,
+                               description="Instanced poses: a pose mesh every n-th library frame (fewer meshes, "
+                                           "a faster frame change; a pose up to n - 1 frames early)")
     lod_ratio: FloatProperty(name="LOD ratio", default=0.1, min=0.01, max=1.0, subtype='FACTOR',
                              description="Share of your meshes' faces the far copy keeps")
     frame_step: IntProperty(name="Frame step", default=1, min=1, max=100,

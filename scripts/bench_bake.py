@@ -86,8 +86,9 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     else:
         source = bake_shared.SharedSource(lib.motion.rotations, played, lib.motion.skeleton.pelvis)
         far = None
-        if kind.startswith("shared-far"):  # every character in the instanced far level
-            far = mp_addon.lod.FarLevel(np.ones(characters, bool), {}, instanced=True)
+        if kind.startswith("shared-far"):  # every character in the instanced far level (shared-farN: pose step N)
+            step = int(kind[len("shared-far"):] or 1)
+            far = mp_addon.lod.FarLevel(np.ones(characters, bool), {}, instanced=True, pose_step=step)
         steps = bake_shared.bake_shared_steps(ctx, motion, source, rig, options, body=body, lod=far)
         while True:
             try:
@@ -98,7 +99,9 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
             if done % max(1, total // 10) == 0:
                 print(f"  {done}/{total} characters, {time.perf_counter() - t:.1f} s", file=sys.stderr, flush=True)
     t_bake, cpu_bake = time.perf_counter() - t, time.process_time() - cpu
-    error = far_error(mp_addon, lib, result, played, rig) if kind.startswith("shared-far") else {}
+    error = {}
+    if kind.startswith("shared-far"):
+        error = far_error(mp_addon, lib, result, played, rig, far.pose_step)
     del result, motion, played
     frames = np.linspace(2, ctx.scene.frame_end - 1, 5).astype(int)
     ctx.scene.frame_set(1)
@@ -119,7 +122,7 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
             "shared_keys": stats.shared_keys, "far_poses": stats.far_poses, **error}
 
 
-def far_error(mp_addon, lib, result, played, rig, characters: int = 100) -> dict:
+def far_error(mp_addon, lib, result, played, rig, step: int, characters: int = 100) -> dict:
     """The far level's joint error [cm] against the runtime's own forward
     kinematics, over the first `characters` (memory: all joints of all
     frames)."""
@@ -128,8 +131,8 @@ def far_error(mp_addon, lib, result, played, rig, characters: int = 100) -> dict
     n = min(characters, len(played))
     names, parents, pelvis = list(result.joint_names), result.parents, lib.motion.skeleton.pelvis
     heads = mp_addon.armature.rest_heads(rig, names)
-    pose, position, heading, used = far_poses.pose_table(
-        played[:n], *far_poses.anchor_path(result.rotations[:n], result.root_positions[:n], parents, heads, pelvis))
+    anchor = far_poses.anchor_path(result.rotations[:n], result.root_positions[:n], parents, heads, pelvis)
+    pose, position, heading, used = far_poses.pose_table(played[:n], *anchor, step)
     _, lib_pos = far_poses.library_joints(np.asarray(lib.motion.rotations)[used], parents, heads, pelvis)
     shown = far_poses.instanced_joints(lib_pos, pose, position, heading)
     runtime = np.stack([result.joint_positions(j)[:n] for j in range(len(names))], axis=2)
@@ -147,7 +150,8 @@ def main(argv=None):
     ap.add_argument("--library", type=Path, help="tile library (.mpl); default: built from Bandai takes")
     ap.add_argument("--cases", nargs="+", default=list(DEFAULT_CASES), metavar="KIND:CHARACTERS:SECONDS",
                     help="kind hero or shared; hero-unlocked / shared-unlocked: the crowd without foot locking; "
-                         "shared-far: every character in the instanced far level (far_instances)")
+                         "shared-far: every character in the instanced far level (far_instances); shared-farN: "
+                         "with pose step N")
     a = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="mp_bench_bake_"))
     library = a.library

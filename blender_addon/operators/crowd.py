@@ -49,7 +49,7 @@ def far_level(context, settings, motion, meshes, frame_start: int, made: list, s
     for m in meshes:
         far[m.name] = lod.far_mesh(context, m.data, settings.lod_ratio)
         made.append(far[m.name])
-    return lod.FarLevel(mask, far, instanced)
+    return lod.FarLevel(mask, far, instanced, settings.lod_pose_step)
 
 
 def _add_stats(total, stats) -> None:

@@ -216,3 +216,22 @@ def test_far_level_renders_the_same_without_the_addon(blank, tile_library, tmp_p
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
     hidden = _render(tmp_path, blend, frame, "bare", RENDER_FAR)
     assert not np.array_equal(np.array(hidden["pixels"]), np.array(bare["pixels"]))
+
+
+def test_quantised_poses_stay_in_their_take_and_lag_under_a_step(addon):
+    """Pose step 3: every library frame shows a kept frame at or before it,
+    of its own run of consecutive frames, at most 2 frames early; step 1 is
+    every frame exactly. Brute force over the runs."""
+    from motion_patches import far_poses
+    played = np.array([[5, 6, 7, 8, 9, 10, 40, 41, 42, 43], [100, 101, 102, 103, 104, 11, 12, 13, 41, 42]])
+    zeros = np.zeros(played.shape + (4,))
+    zeros[..., 0] = 1.0
+    pose, _, _, kept = far_poses.pose_table(played, zeros, np.zeros(played.shape + (3,)), step=3)
+    shown = kept[pose]
+    runs = [range(5, 14), range(40, 44), range(100, 105)]  # the consecutive runs of the used frames
+    for f, g in zip(played.ravel(), shown.ravel()):
+        run = next(r for r in runs if f in r)
+        assert g in run and 0 <= f - g <= 2 and (g - run.start) % 3 == 0, (f, g)
+    assert len(kept) < len(np.unique(played))
+    pose1, _, _, kept1 = far_poses.pose_table(played, zeros, np.zeros(played.shape + (3,)))
+    assert np.array_equal(kept1[pose1], played)
