@@ -190,7 +190,12 @@ RENDER_FAR = RENDER.replace("""for ob in sorted(scene.objects, key=lambda o: o.n
         me = ob.evaluated_get(dg).to_mesh()
         verts.append([list(ob.matrix_world @ v.co) for v in me.vertices][:16])""", """for inst in dg.object_instances:
     if inst.is_instance and inst.parent.name == "MP Far Level":
-        verts.append([inst.instance_object.name] + [list(r) for r in inst.matrix_world])""")
+        verts.append([inst.instance_object.name] + [list(r) for r in inst.matrix_world])""") + """
+# The bpy 4.2 wheel can segfault in its exit handlers (docs/addon.md): leave at once.
+import os
+sys.stdout.flush()
+os._exit(0)
+"""
 
 
 def test_far_level_renders_the_same_without_the_addon(blank, tile_library, tmp_path):
@@ -235,3 +240,25 @@ def test_quantised_poses_stay_in_their_take_and_lag_under_a_step(addon):
     assert len(kept) < len(np.unique(played))
     pose1, _, _, kept1 = far_poses.pose_table(played, zeros, np.zeros(played.shape + (3,)))
     assert np.array_equal(kept1[pose1], played)
+
+
+def test_near_characters_keep_their_armature_far_ones_are_instanced(blank, tile_library):
+    """A camera in the crowd, LOD distance at the median closest approach:
+    the characters that come closer are baked (armature, strips), the others
+    are the far level's instances, each character exactly once."""
+    from motion_patches import far_instances
+    s = _far_shot(blank.scene, tile_library, characters=8, duration=2.0)
+    cam = blank.scene.camera
+    cam.location = (1.0, 1.0, 1.7)
+    result, played, _ = _runtime_played(blank.scene, tile_library)
+    d = np.asarray(result.root_positions, np.float64) - np.array(cam.location)
+    closest = np.sqrt((d * d).sum(-1)).min(axis=1)
+    s.lod_distance = float(np.median(closest))
+    far = closest > s.lod_distance
+    assert 0 < far.sum() < len(far)
+    chars = bake_op()
+    assert sorted(int(o.name.rsplit("_", 1)[1]) for o in chars) == np.flatnonzero(~far).tolist()
+    blank.scene.frame_set(20)
+    got = _instances(bpy.data.objects[far_instances.OBJECT])
+    assert [frame for _, frame, _ in got] == played[far, 19].tolist()
+    assert all(o.animation_data.nla_tracks for o in chars)
