@@ -1,0 +1,264 @@
+"""The instanced far level (far_instances.py, far_poses.py): characters that
+never come within LOD distance get no armature and no action; one Geometry
+Nodes object instances a posed far body per far character and frame.
+Oracles: the runtime's root positions and headings (simulated again through
+the public API), its played library frames (crowd_playback), Blender's
+evaluated instances (depsgraph.object_instances), NumPy forward kinematics
+of the runtime's joints (CrowdResult.joint_positions) and Blender's own
+Armature modifier for the pose meshes."""
+from __future__ import annotations
+
+import numpy as np
+
+from addon_fixtures import addon, blank, bpy  # noqa: F401
+from addon_props_fixtures import tile_library  # noqa: F401
+from test_addon_bake_shared import RENDER, _counts, _render, bake_op, joint_positions, setup
+
+import motionpatch
+
+
+def _far_shot(scene, library, characters=6, duration=2.0):
+    """Every character far: a camera 500 m away, LOD distance 10 m."""
+    s = setup(scene, library, characters, duration=duration)
+    cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    cam.location = (500.0, 0.0, 2.0)
+    s.lod_distance, s.lod_far = 10.0, 'INSTANCED'
+    return s
+
+
+def _runtime_played(scene, library):
+    """The runtime's result and played library frames for the panel's settings."""
+    from motion_patches import engine, layout_grid
+    from motionpatch.crowd_playback import simulate_played
+    s = scene.motion_patches
+    w, h, size, origin, kinds = layout_grid.read_grid(s.grid_object)
+    lib = motionpatch.load_library(str(library))
+    return (*simulate_played(engine.make_crowd(lib, engine.layout_from_cells(w, h, kinds, origin), s), s.duration),
+            lib)
+
+
+def _instances(far):
+    """[(pose object name, library frame, 4 x 4 world matrix)] Blender evaluates for `far`, in order."""
+    dg = bpy.context.evaluated_depsgraph_get()
+    out = []
+    for inst in dg.object_instances:
+        if inst.is_instance and inst.parent is not None and inst.parent.original == far:
+            ob = inst.instance_object.original
+            out.append((ob.name, ob.get("mp_library_frame"), np.array(inst.matrix_world)))
+    return out
+
+
+def test_far_instances_follow_the_runtime(blank, tile_library):
+    from motion_patches import far_instances, far_poses, root_motion
+    from motionpatch import pose_math
+    _far_shot(blank.scene, tile_library)
+    assert bake_op() == []  # no armature at all
+    assert not any(a.name.startswith("MP Library Motion") for a in bpy.data.actions)  # no strip plays it
+    far = bpy.data.objects[far_instances.OBJECT]
+    result, played, lib = _runtime_played(blank.scene, tile_library)
+    # The anchor: the pelvis (the end of the root chain the shared bake keys from the runtime).
+    pelvis = lib.motion.skeleton.pelvis
+    pos = result.joint_positions(pelvis)
+    rot = np.asarray(result.rotations, np.float64)
+    q = rot[:, :, 0]
+    for j in far_poses.chain(result.parents, pelvis):
+        q = pose_math.qmul(q, rot[:, :, j])
+    heading = root_motion.heading(q)
+    C, F = played.shape
+    for f in (0, 1, F // 3, F - 1):
+        blank.scene.frame_set(f + 1)
+        got = _instances(far)
+        assert len(got) == C
+        for c, (name, frame, m) in enumerate(got):
+            assert frame == played[c, f], (c, f, name)
+            assert np.abs(m[:3, 3] - pos[c, f]).max() < 1e-3
+            turn = np.arctan2(m[1, 0], m[0, 0])
+            assert abs(np.angle(np.exp(1j * (turn - heading[c, f])))) < np.radians(0.1)
+            assert np.allclose(m[2, :3], (0, 0, 1), atol=1e-6)  # a turn about Z only
+    poses = bpy.data.collections[far_instances.POSES]
+    assert sorted(o["mp_library_frame"] for o in poses.objects) == np.unique(played).tolist()
+
+
+def test_pose_meshes_match_the_armature_and_the_error_is_measured(blank, tile_library):
+    """A pose mesh is the body the rig's Armature modifier deforms at its
+    library frame (Blender's own posing, shared-bake channels); the far
+    level's joints differ from the runtime's only by what library frames
+    lack (junction blends, foot locks): bounded, and not zero."""
+    from motion_patches import bake, far_instances, far_poses
+    _far_shot(blank.scene, tile_library, characters=4)
+    bake_op()
+    result, played, lib = _runtime_played(blank.scene, tile_library)
+    rig = bake.rig_from_skeleton(bpy.context, result.joint_names, result.parents, result.offsets, name="Oracle")
+    heads = np.array([tuple(rig.bones[n].head_local) for n in result.joint_names])
+    pelvis = lib.motion.skeleton.pelvis
+    pose, position, heading, used = far_poses.pose_table(
+        played, *far_poses.anchor_path(result.rotations, result.root_positions, result.parents, heads, pelvis))
+    assert np.abs(position - result.joint_positions(pelvis)).max() < 1e-5  # the runtime's own FK
+    _, lib_pos = far_poses.library_joints(np.asarray(lib.motion.rotations)[used], result.parents, heads, pelvis)
+    shown = far_poses.instanced_joints(lib_pos, pose, position, heading)
+    err = far_poses.pose_error(joint_positions(result), shown)
+    assert 0.01 < err["p99_cm"] <= err["max_cm"] < 30.0, err
+    k = len(used) // 2
+    rest = bpy.data.meshes["MP Far Body"]
+    from motion_patches import body_mesh
+    _, groups = body_mesh.build_body_mesh(rig)
+    got, want = _pose_mesh_and_oracle(blank.scene, rig, result, lib, used, k, rest, groups)
+    assert want.shape == got.shape and np.abs(got - want).max() < 1e-4
+    assert np.ptp(got - np.array([tuple(v.co) for v in rest.vertices])) > 0.01  # posed, not the rest
+    assert far_instances.LIBRARY_FRAME in bpy.data.objects[f"MP Far Pose {k:05d}"]
+
+
+def _pose_mesh_and_oracle(scene, rig, result, lib, used, k, rest, groups=None):
+    """(pose mesh k's vertices, the oracle's): `rest` skinned by Blender's
+    Armature modifier on `rig` posed at library frame used[k] (shared-bake
+    pose channels), then anchored (pelvis at the origin, its heading turned
+    out). groups: vertex groups to add [(bone, indices)] (None: the mesh's own)."""
+    from motion_patches import bake, body_mesh, far_poses, root_motion
+    from motionpatch import pose_math
+    names = list(result.joint_names)
+    ob = bpy.data.objects.new("Oracle", rig)
+    scene.collection.objects.link(ob)
+    bpy.context.view_layer.update()  # makes its pose
+    local = np.asarray(lib.motion.rotations, np.float64)[used[k]][None, None]
+    quats, locs = bake.crowd_pose_channels(bake.CrowdMotion(local, np.zeros((1, 1, 3)), 30.0, names), rig, names)
+    for j, name in enumerate(names):
+        ob.pose.bones[name].rotation_quaternion = quats[0, 0, j]
+    ob.pose.bones[names[0]].location = locs[0, 0]
+    mob = bpy.data.objects.new("OracleBody", rest)
+    scene.collection.objects.link(mob)
+    if groups is not None:
+        body_mesh.add_vertex_groups(mob, groups)
+    mob.modifiers.new("Armature", 'ARMATURE').object = ob
+    mob.parent = ob
+    dg = bpy.context.evaluated_depsgraph_get()
+    dg.update()
+    posed = np.array([tuple(v.co) for v in mob.evaluated_get(dg).data.vertices])
+    heads = np.array([tuple(rig.bones[n].head_local) for n in names])
+    q, p = far_poses.anchor_path(local[0, 0], np.zeros(3), result.parents, heads, lib.motion.skeleton.pelvis)
+    turn = far_poses.z_turn(-root_motion.heading(q[None])[0])
+    want = pose_math.qrotate(np.broadcast_to(turn, (len(posed), 4)), posed - p)
+    got = np.array([tuple(v.co) for v in bpy.data.objects[f"MP Far Pose {k:05d}"].data.vertices])
+    return got, want
+
+
+def test_far_level_poses_the_artists_far_mesh(blank, tile_library):
+    """With the artist's mesh on the character (a grid on one bone, moved
+    on its parent), the pose meshes are its decimated far copy, placed as on
+    the character and posed by its own vertex groups."""
+    from motion_patches import bake
+    from test_addon_lod import _user_rig
+    s = _far_shot(blank.scene, tile_library, characters=3, duration=1.0)
+    result, played, lib = _runtime_played(blank.scene, tile_library)
+    bone = result.joint_names[3]
+    s.character = _user_rig(blank.scene, result, bone)
+    mob = s.character.children[0]
+    mob.location = (0.0, 0.1, 0.05)  # a placement of its own relative to the armature
+    s.lod_ratio = 0.2
+    assert bake_op() == []
+    far_copy = bpy.data.meshes["UserBody far"]
+    rest = bpy.data.meshes["MP Far Body"]
+    assert len(rest.vertices) == len(far_copy.vertices) < 0.5 * 400
+    assert np.allclose([tuple(v.co) for v in rest.vertices],
+                       [tuple(mob.matrix_basis @ v.co) for v in far_copy.vertices], atol=1e-6)
+    used = np.unique(played)
+    k = len(used) // 3
+    rig = bake.rig_from_skeleton(bpy.context, result.joint_names, result.parents, result.offsets, name="Oracle")
+    got, want = _pose_mesh_and_oracle(blank.scene, rig, result, lib, used, k, rest,
+                                      [(bone, list(range(len(rest.vertices))))])
+    assert want.shape == got.shape and np.abs(got - want).max() < 1e-4
+
+
+def test_clear_crowd_removes_the_far_level(blank, tile_library):
+    from motion_patches import far_instances
+    before_groups = len(bpy.data.node_groups)
+    _far_shot(blank.scene, tile_library, characters=3, duration=1.0)
+    before = _counts()
+    bake_op()
+    assert far_instances.OBJECT in bpy.data.objects and far_instances.OBJECT in bpy.data.node_groups
+    assert len([m for m in bpy.data.meshes if m.name.startswith("MP Far Pose")]) > 1
+    bake_op()  # a re-bake replaces the far level, never adds one
+    assert len([o for o in bpy.data.objects if o.name.startswith(far_instances.OBJECT)]) == 1
+    assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
+    assert _counts() == before and len(bpy.data.node_groups) == before_groups
+
+
+#: The render script, recording the far level's evaluated instances instead of the characters' meshes.
+RENDER_FAR = RENDER.replace("""for ob in sorted(scene.objects, key=lambda o: o.name):
+    if ob.type == 'MESH' and ob.name.startswith("MP_Character"):
+        me = ob.evaluated_get(dg).to_mesh()
+        verts.append([list(ob.matrix_world @ v.co) for v in me.vertices][:16])""", """for inst in dg.object_instances:
+    if inst.is_instance and inst.parent.name == "MP Far Level":
+        verts.append([inst.instance_object.name] + [list(r) for r in inst.matrix_world])""") + """
+# The bpy 4.2 wheel can segfault in its exit handlers (docs/addon.md): leave at once.
+import os
+sys.stdout.flush()
+os._exit(0)
+"""
+
+
+def test_far_level_renders_the_same_without_the_addon(blank, tile_library, tmp_path):
+    """A render node with neither the add-on nor motionpatch evaluates the
+    same instances (pose and placement) and renders the same pixels."""
+    assert RENDER_FAR != RENDER
+    _far_shot(blank.scene, tile_library, characters=4)
+    bake_op()
+    cam = blank.scene.camera
+    cam.location, cam.rotation_euler = (3.2, -26.0, 14.0), (1.08, 0.0, 0.0)
+    cam.data.lens = 90.0
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", 'SUN'))
+    blank.scene.collection.objects.link(sun)
+    blend = tmp_path / "far.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    frame = 37
+    with_addon = _render(tmp_path, blend, frame, "addon", RENDER_FAR)
+    bare = _render(tmp_path, blend, frame, "bare", RENDER_FAR)
+    assert len(with_addon["verts"]) == 4 and with_addon["verts"] == bare["verts"]
+    assert np.array_equal(np.array(with_addon["pixels"]), np.array(bare["pixels"]))
+    # The instances are seen: hiding the far level changes the picture.
+    bpy.data.objects["MP Far Level"].hide_render = True
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    hidden = _render(tmp_path, blend, frame, "bare", RENDER_FAR)
+    assert not np.array_equal(np.array(hidden["pixels"]), np.array(bare["pixels"]))
+
+
+def test_quantised_poses_stay_in_their_take_and_lag_under_a_step(addon):
+    """Pose step 3: every library frame shows a kept frame at or before it,
+    of its own run of consecutive frames, at most 2 frames early; step 1 is
+    every frame exactly. Brute force over the runs."""
+    from motion_patches import far_poses
+    played = np.array([[5, 6, 7, 8, 9, 10, 40, 41, 42, 43], [100, 101, 102, 103, 104, 11, 12, 13, 41, 42]])
+    zeros = np.zeros(played.shape + (4,))
+    zeros[..., 0] = 1.0
+    pose, _, _, kept = far_poses.pose_table(played, zeros, np.zeros(played.shape + (3,)), step=3)
+    shown = kept[pose]
+    runs = [range(5, 14), range(40, 44), range(100, 105)]  # the consecutive runs of the used frames
+    for f, g in zip(played.ravel(), shown.ravel()):
+        run = next(r for r in runs if f in r)
+        assert g in run and 0 <= f - g <= 2 and (g - run.start) % 3 == 0, (f, g)
+    assert len(kept) < len(np.unique(played))
+    pose1, _, _, kept1 = far_poses.pose_table(played, zeros, np.zeros(played.shape + (3,)))
+    assert np.array_equal(kept1[pose1], played)
+
+
+def test_near_characters_keep_their_armature_far_ones_are_instanced(blank, tile_library):
+    """A camera in the crowd, LOD distance at the median closest approach:
+    the characters that come closer are baked (armature, strips), the others
+    are the far level's instances, each character exactly once."""
+    from motion_patches import far_instances
+    s = _far_shot(blank.scene, tile_library, characters=8, duration=2.0)
+    cam = blank.scene.camera
+    cam.location = (1.0, 1.0, 1.7)
+    result, played, _ = _runtime_played(blank.scene, tile_library)
+    d = np.asarray(result.root_positions, np.float64) - np.array(cam.location)
+    closest = np.sqrt((d * d).sum(-1)).min(axis=1)
+    s.lod_distance = float(np.median(closest))
+    far = closest > s.lod_distance
+    assert 0 < far.sum() < len(far)
+    chars = bake_op()
+    assert sorted(int(o.name.rsplit("_", 1)[1]) for o in chars) == np.flatnonzero(~far).tolist()
+    blank.scene.frame_set(20)
+    got = _instances(bpy.data.objects[far_instances.OBJECT])
+    assert [frame for _, frame, _ in got] == played[far, 19].tolist()
+    assert all(o.animation_data.nla_tracks for o in chars)
