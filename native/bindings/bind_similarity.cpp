@@ -3,6 +3,8 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <optional>
+
 #include "bindings/py_progress.h"
 #include "bindings/registry.h"
 #include "similarity/similarity.h"
@@ -65,6 +67,12 @@ MP_BINDINGS(similarity) {
         auto n = view_of(self, s.neighbours);
         return n[py::slice(s.offsets[f], s.offsets[f + 1], 1)];
       })
+      .def_property_readonly("listed_count", &mp::SimilarityIndex::listed_count,
+                             "Rows holding their lists (all frames unless computed with rows=).")
+      .def("row_listed", [](const mp::SimilarityIndex& s, int f) {
+        if (f < 0 || f >= s.frame_count()) throw py::index_error("frame out of range");
+        return s.row_listed(f);
+      }, "Whether frame f's row holds its list (rows= leaves the others empty).")
       .def("__len__", &mp::SimilarityIndex::frame_count);
 
   m.def("default_joint_weights", [](const mp::Skeleton& s, std::vector<std::string> ignored) {
@@ -73,17 +81,18 @@ MP_BINDINGS(similarity) {
 
   m.def("similarity", [](const mp::Database& db, double threshold, std::vector<double> weights,
                          std::vector<std::string> ignored, double vw, double rvw, int top_k, int exclude_window,
-                         int threads, bool brute_force, py::object progress) {
+                         int threads, bool brute_force, std::optional<std::vector<int>> rows, py::object progress) {
     const auto p = make_params(threshold, std::move(weights), std::move(ignored), vw, rvw, top_k, exclude_window, threads,
                                brute_force);
     mp::py::PyProgress prog(progress);
     py::gil_scoped_release release;
-    return mp::compute_similarity(db, p, &prog);
+    return rows ? mp::compute_similarity_rows(db, p, *rows, &prog) : mp::compute_similarity(db, p, &prog);
   }, py::arg("db"), py::arg("threshold") = d.threshold, py::arg("joint_weights") = std::vector<double>{},
      py::arg("ignored_joints") = std::vector<std::string>{}, py::arg("velocity_weight") = d.velocity_weight,
      py::arg("root_velocity_weight") = d.root_velocity_weight, py::arg("top_k") = d.top_k,
-     py::arg("exclude_window") = d.exclude_window, py::arg("threads") = d.threads, py::arg("brute_force") = false, py::arg("progress") = py::none(),
-     "All similar frame pairs of the database (docs/similarity.md), exactly.");
+     py::arg("exclude_window") = d.exclude_window, py::arg("threads") = d.threads, py::arg("brute_force") = false, py::arg("rows") = py::none(), py::arg("progress") = py::none(),
+     "All similar frame pairs of the database (docs/similarity.md), exactly; with rows= (frame indices) only "
+     "those frames' lists, the other rows left empty.");
 
   m.def("frame_distance", [](const mp::Database& db, int a, int b, std::vector<double> weights,
                              std::vector<std::string> ignored, double vw, double rvw) {

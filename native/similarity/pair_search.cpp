@@ -63,6 +63,7 @@ PoseFeatures permuted_rows(const PoseFeatures& f, const std::vector<int>& order)
 
 bool excluded(const PairSearchInput& in, int a, int b) {
   if (a == b) return true;
+  if (in.wanted && !(*in.wanted)[a] && !(*in.wanted)[b]) return true;
   return in.exclude_window > 0 && (*in.take_of)[a] == (*in.take_of)[b] && std::abs(a - b) <= in.exclude_window;
 }
 
@@ -109,8 +110,9 @@ struct SearchCounts {
   long long window = 0, projected = 0, embedded = 0;
 };
 
-// Leaves at or after `leaf` whose box is within the limit of its box.
-void candidate_leaves(const FrameTree& tree, int leaf, float limit2, std::vector<int>& stack, std::vector<int>& out) {
+// Leaves at or after `first` whose box is within the limit of leaf `leaf`'s box.
+void candidate_leaves(const FrameTree& tree, int leaf, int first, float limit2, std::vector<int>& stack,
+                      std::vector<int>& out) {
   out.clear();
   const int own = tree.leaves[leaf];
   stack.assign(1, 0);
@@ -118,7 +120,7 @@ void candidate_leaves(const FrameTree& tree, int leaf, float limit2, std::vector
     const int n = stack.back();
     stack.pop_back();
     const FrameTree::Node& node = tree.nodes[n];
-    if (node.leaf_end <= leaf) continue;
+    if (node.leaf_end <= first) continue;
     if (box_gap2(tree, n, own) > limit2) continue;
     if (node.left < 0) {
       out.push_back(node.leaf_begin);
@@ -131,16 +133,22 @@ void candidate_leaves(const FrameTree& tree, int leaf, float limit2, std::vector
 
 // The work of one worker: rows of whole leaves against their candidate
 // leaves, each unordered pair once (later rows of the own leaf, all rows of
-// later leaves).
+// later leaves). With wanted frames (`wanted` in tree order, else null) only
+// wanted rows search, against every leaf: a pair of two wanted rows is kept
+// from its earlier row (tree order), a pair with one from the wanted row.
 class LeafSearch {
  public:
-  LeafSearch(const PairSearchInput& in, const BoundEmbedding& bounds, const PoseFeatures& sorted, const Limits& limits)
-      : in_(in), bounds_(bounds), tree_(bounds.tree), sorted_(sorted), limits_(limits) {}
+  LeafSearch(const PairSearchInput& in, const BoundEmbedding& bounds, const PoseFeatures& sorted, const Limits& limits,
+             const std::vector<std::uint8_t>* wanted)
+      : in_(in), bounds_(bounds), tree_(bounds.tree), sorted_(sorted), limits_(limits), wanted_(wanted) {}
 
   void run(int leaf, std::vector<SimilarPair>& out, SearchCounts& counts) {
-    candidate_leaves(tree_, leaf, limits_.projected2, stack_, leaves_);
     const FrameTree::Node& own = tree_.nodes[tree_.leaves[leaf]];
+    if (wanted_ && std::none_of(wanted_->begin() + own.begin, wanted_->begin() + own.end, [](std::uint8_t w) { return w; }))
+      return;
+    candidate_leaves(tree_, leaf, wanted_ ? 0 : leaf, limits_.projected2, stack_, leaves_);
     for (int i = own.begin; i < own.end; ++i) {
+      if (wanted_ && !(*wanted_)[i]) continue;
       collect_candidates(i, leaf, counts);
       keep_similar(i, out);
     }
@@ -160,15 +168,16 @@ class LeafSearch {
     for (int m : leaves_) {
       const int node = tree_.leaves[m];
       if (m != leaf && point_box_gap2(tree_, point, node) > limits_.projected2) continue;
-      const int j0 = m == leaf ? i + 1 : tree_.nodes[node].begin;
+      const int j0 = m == leaf && !wanted_ ? i + 1 : tree_.nodes[node].begin;
       const int n = tree_.nodes[node].end - j0;
       if (n <= 0) continue;
       counts.window += n;
       projected_bounds(point, j0, n);
       for (int t = 0; t < n; ++t) {
         if (acc_[t] > limits_.projected2) continue;
-        ++counts.projected;
         const int j = j0 + t;
+        if (wanted_ && (j == i || ((*wanted_)[j] && j < i))) continue;  // itself, or kept from row j
+        ++counts.projected;
         if (embedded_distance2(xi, bounds_.embedded_row(j)) > limits_.embedded2) continue;
         ++counts.embedded;
         if (excluded(in_, a, bounds_.order[j])) continue;
@@ -237,6 +246,7 @@ class LeafSearch {
   const FrameTree& tree_;
   const PoseFeatures& sorted_;
   const Limits limits_;
+  const std::vector<std::uint8_t>* wanted_;
   std::vector<int> stack_, leaves_;
   std::vector<float> acc_;
   std::vector<int> candidates_;
@@ -264,9 +274,12 @@ std::vector<std::vector<SimilarPair>> find_similar_pairs(const PairSearchInput& 
 
   const Limits limits = limits_for(in.threshold, bounds);
   const int leaf_count = static_cast<int>(bounds.tree.leaves.size());
+  std::vector<std::uint8_t> wanted_sorted;
+  if (in.wanted)
+    for (int r : bounds.order) wanted_sorted.push_back((*in.wanted)[static_cast<size_t>(r)]);
   std::vector<SearchCounts> counts(static_cast<size_t>(threads));
   std::vector<LeafSearch> workers;
-  for (int t = 0; t < threads; ++t) workers.emplace_back(in, bounds, sorted, limits);
+  for (int t = 0; t < threads; ++t) workers.emplace_back(in, bounds, sorted, limits, in.wanted ? &wanted_sorted : nullptr);
   parallel_chunks(threads, leaf_count, 1, progress, "similarity: pairs", [&](int worker, int begin, int end) {
     for (int leaf = begin; leaf < end; ++leaf) workers[worker].run(leaf, parts[worker], counts[worker]);
   });

@@ -24,9 +24,13 @@ struct PairSearchInput {
   double threshold;                 // D <= threshold is similar
   int exclude_window;               // same-take pairs with |a - b| <= this are skipped
   int threads;
+  // Per frame 1 when its pairs are wanted; null = all. When set, exactly the
+  // pairs with at least one wanted end are found (each once).
+  const std::vector<std::uint8_t>* wanted = nullptr;
 };
 
-// One list of pairs per worker (each unordered pair once).
+// One list of pairs per worker (each unordered pair once), all pairs or
+// those of the wanted frames.
 std::vector<std::vector<SimilarPair>> find_similar_pairs(const PairSearchInput& input, Progress* progress,
                                                          SimilarityStats* stats = nullptr);
 

@@ -79,16 +79,22 @@ struct SimilarityStats {
 // Neighbour lists in CSR form. The neighbours of frame f are
 // neighbours[offsets[f] .. offsets[f+1]), sorted by frame index, with their
 // distances D(f, n) [weighted rad] at the same positions. Without top_k the
-// relation is symmetric (n in f's list <=> f in n's list).
+// relation is symmetric (n in f's list <=> f in n's list) over the listed
+// rows: an index of some rows only (compute_similarity_rows) has the other
+// rows empty, whatever their neighbours.
 struct SimilarityIndex {
   std::vector<std::int64_t> offsets;     // frame_count + 1 entries, offsets[0] = 0
   std::vector<std::int32_t> neighbours;  // database frame indices
   std::vector<float> distances;          // same length as neighbours
   SimilarityParams params;               // the parameters used (weights filled in)
   SimilarityStats stats;
+  // Per frame 1 when its row holds its list; empty = every row does.
+  std::vector<std::uint8_t> listed;
 
   int frame_count() const { return offsets.empty() ? 0 : static_cast<int>(offsets.size()) - 1; }
   std::int64_t pair_count() const { return offsets.empty() ? 0 : offsets.back(); }
+  bool row_listed(int f) const { return listed.empty() || listed[static_cast<size_t>(f)] != 0; }
+  int listed_count() const;
   int neighbour_count(int f) const { return static_cast<int>(offsets[f + 1] - offsets[f]); }
   const std::int32_t* neighbours_of(int f) const { return neighbours.data() + offsets[f]; }
   const float* distances_of(int f) const { return distances.data() + offsets[f]; }
@@ -105,6 +111,14 @@ std::vector<double> default_joint_weights(const Skeleton& skeleton,
 // mp::Cancelled when progress asks to stop.
 SimilarityIndex compute_similarity(const Database& db, const SimilarityParams& params,
                                    Progress* progress = nullptr);
+
+// The lists of the frames in `rows` only (any order, repeats allowed), each
+// exactly as compute_similarity gives it; every other row is empty
+// (SimilarityIndex::listed). The pair search then compares only pairs with a
+// listed end: for a tenth of the rows about a fifth of the work. Throws
+// mp::Error on a frame out of range, as compute_similarity otherwise.
+SimilarityIndex compute_similarity_rows(const Database& db, const SimilarityParams& params,
+                                        const std::vector<int>& rows, Progress* progress = nullptr);
 
 // D(a, b) for two database frames [weighted rad].
 double frame_distance(const Database& db, int a, int b, const SimilarityParams& params);

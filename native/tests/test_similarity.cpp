@@ -58,6 +58,72 @@ TEST(pruned_equals_brute_force_on_bandai) {
   }
 }
 
+namespace {
+
+// Every third frame of the first take, a stretch of the second and a few
+// frames near the others' ends: wanted rows that meet (pairs of two wanted
+// frames) and rows alone.
+std::vector<int> some_rows(const Database& db) {
+  std::vector<int> rows;
+  for (int f = 0; f < db.takes[0].frame_count; f += 3) rows.push_back(f);
+  for (int f = 0; f < 40; ++f) rows.push_back(db.takes[1].first_frame + 100 + f);
+  for (size_t t = 2; t < db.takes.size(); ++t) rows.push_back(db.takes[t].first_frame + db.takes[t].frame_count - 2);
+  rows.push_back(rows.front());  // a repeat changes nothing
+  return rows;
+}
+
+// The rows' lists of an index of some rows equal the full index's, every
+// other row is empty.
+void check_rows_match(const SimilarityIndex& full, const SimilarityIndex& some, const std::vector<int>& rows) {
+  std::vector<char> wanted(static_cast<size_t>(full.frame_count()), 0);
+  for (int f : rows) wanted[f] = 1;
+  CHECK(some.frame_count() == full.frame_count());
+  std::int64_t listed_pairs = 0;
+  for (int f = 0; f < full.frame_count(); ++f) {
+    CHECK(some.row_listed(f) == (wanted[f] != 0));
+    if (!wanted[f]) {
+      CHECK(some.neighbour_count(f) == 0);
+      continue;
+    }
+    listed_pairs += full.neighbour_count(f);
+    CHECK(some.neighbour_count(f) == full.neighbour_count(f));
+    if (some.neighbour_count(f) != full.neighbour_count(f)) continue;
+    for (int i = 0; i < full.neighbour_count(f); ++i) {
+      CHECK(some.neighbours_of(f)[i] == full.neighbours_of(f)[i]);
+      CHECK(some.distances_of(f)[i] == full.distances_of(f)[i]);
+    }
+  }
+  CHECK(some.pair_count() == listed_pairs);
+  CHECK(listed_pairs > static_cast<std::int64_t>(rows.size()));  // not vacuous
+}
+
+}  // namespace
+
+TEST(some_rows_equal_the_full_rows) {
+  if (!have_mocap()) return;
+  const Database db = bandai_sample();
+  const std::vector<int> rows = some_rows(db);
+  for (int window : {0, 4}) {
+    for (int top_k : {0, 5}) {
+      SimilarityParams p;
+      p.threshold = 0.1;
+      p.exclude_window = window;
+      p.top_k = top_k;
+      p.threads = 2;
+      const SimilarityIndex full = compute_similarity(db, p);
+      const SimilarityIndex some = compute_similarity_rows(db, p, rows);
+      check_rows_match(full, some, rows);
+      CHECK(some.listed_count() < full.listed_count());
+      CHECK(some.stats.window_pairs < full.stats.window_pairs);  // the search did less
+      if (top_k == 0 && window == 4) {
+        p.brute_force = true;  // the brute force of some rows against the brute force of all
+        check_rows_match(compute_similarity(db, p), compute_similarity_rows(db, p, rows), rows);
+      }
+    }
+  }
+  CHECK_THROWS(compute_similarity_rows(db, SimilarityParams{}, {db.frame_count()}), "out of range");
+}
+
 TEST(csr_invariants_and_frame_distance) {
   if (!have_mocap()) return;
   const Database db = bandai_sample();

@@ -25,12 +25,15 @@ void check_range(bool ok, const char* name, const std::string& limit) {
   if (!ok) fail(std::string("tile parameter ") + name + " must be " + limit);
 }
 
-void check_build_inputs(const Database& db, const SimilarityIndex& similar, const TileParams& p) {
+void check_database(const Database& db, const TileParams& p) {
   validate_tile_params(p);
   db.validate();
   require(std::abs(db.fps - p.fps) <= 1e-4 * p.fps,
           "build tile: database is at " + std::to_string(db.fps) + " fps, the tile wants " + std::to_string(p.fps) +
               " fps (resample first)");
+}
+
+void check_similarity(const Database& db, const SimilarityIndex& similar) {
   require(similar.frame_count() == db.frame_count(), "build tile: similarity index does not match the database");
 }
 
@@ -251,7 +254,8 @@ JsonObject counts_json(const Database& db, const SimilarityIndex& similar, const
   counts.add("source_frames", db.frame_count())
       .add("takes", static_cast<int>(db.takes.size()))
       .add("frames_used", n.frames_used)
-      .add("similar_pairs", static_cast<long long>(similar.pair_count()))
+      .add("similarity_rows", similar.listed_count())
+      .add("similar_pairs_searched", static_cast<long long>(similar.pair_count()))
       .add("crossings", n.crossings)
       .add("entries_before_pruning", static_cast<int>(n.entries_before_pruning))
       .add("connections_searched", static_cast<long long>(n.found_base))
@@ -340,6 +344,42 @@ void validate_tile_params(const TileParams& p) {
               "auto, omni, turns or lanes");
 }
 
+namespace {
+
+// What the build needs before the similarity: the ground path and the
+// entries and exits (the similarity rows the search reads follow from them).
+struct TileInputs {
+  GroundPath path;
+  double fold_err = 0;
+  PortalSet portals;
+  int crossings = 0;
+  double seconds_ground_path = 0, seconds_crossings = 0;
+};
+
+TileInputs tile_inputs(const Database& db, const TileParams& p, Progress* progress) {
+  TileInputs in;
+  auto t = Clock::now();
+  check_cancelled(progress);
+  report_progress(progress, "ground path", 0.0);
+  in.path = ground_path(db);
+  check_metres(in.path);
+  in.fold_err = fold_error(db);
+  in.seconds_ground_path = seconds_since(t);
+
+  t = Clock::now();
+  report_progress(progress, "crossings", 0.0);
+  in.portals = find_crossings(db, in.path, p);
+  in.crossings = in.portals.base_count;
+  if (p.symmetry) add_symmetric_copies(in.portals, p.size);
+  in.seconds_crossings = seconds_since(t);
+  return in;
+}
+
+Library build_from_inputs(const Database& db, const SimilarityIndex& similar, const TileBuildOptions& options,
+                          TileInputs inputs, Progress* progress, double similarity_seconds);
+
+}  // namespace
+
 Library build_tile(const Database& input, const TileBuildOptions& options, Progress* progress) {
   validate_tile_params(options.tile);
   require(input.frame_count() > 1, "build tile: the database needs at least two frames");
@@ -347,41 +387,45 @@ Library build_tile(const Database& input, const TileBuildOptions& options, Progr
   Database resampled;
   if (resample_needed) resampled = resample(input, options.tile.fps);
   const Database& db = resample_needed ? resampled : input;
+  check_database(db, options.tile);
+  TileInputs inputs = tile_inputs(db, options.tile, progress);
+  // Only the rows the connection search reads (a small share of the frames:
+  // entries, exits, frames near take ends): the same connections for a
+  // fraction of the pair search.
   report_progress(progress, "similarity", 0.0);
   const auto t0 = Clock::now();
-  const SimilarityIndex similar = compute_similarity(db, options.similarity, progress);
-  return build_tile_with_similarity(db, similar, options, progress, seconds_since(t0));
+  const SimilarityIndex similar = compute_similarity_rows(
+      db, options.similarity, similarity_rows_read(db, inputs.portals, options.tile), progress);
+  return build_from_inputs(db, similar, options, std::move(inputs), progress, seconds_since(t0));
 }
 
 Library build_tile_with_similarity(const Database& db, const SimilarityIndex& similar,
                                    const TileBuildOptions& options, Progress* progress,
                                    double similarity_seconds) {
+  check_database(db, options.tile);
+  check_similarity(db, similar);
+  TileInputs inputs = tile_inputs(db, options.tile, progress);
+  return build_from_inputs(db, similar, options, std::move(inputs), progress, similarity_seconds);
+}
+
+namespace {
+
+Library build_from_inputs(const Database& db, const SimilarityIndex& similar, const TileBuildOptions& options,
+                          TileInputs inputs, Progress* progress, double similarity_seconds) {
   const TileParams& p = options.tile;
-  check_build_inputs(db, similar, p);
+  check_similarity(db, similar);
   JsonObject times;
-  times.add("similarity", similarity_seconds);
+  times.add("similarity", similarity_seconds)
+      .add("ground_path", inputs.seconds_ground_path)
+      .add("crossings", inputs.seconds_crossings);
   const auto total = Clock::now();
   TileCounts n;
-
-  // Ground path: pelvis on the floor, heading.
-  auto t = Clock::now();
-  check_cancelled(progress);
-  report_progress(progress, "ground path", 0.0);
-  const GroundPath path = ground_path(db);
-  check_metres(path);
-  const double fold_err = fold_error(db);
-  times.add("ground_path", seconds_since(t));
-
-  // Entries and exits.
-  t = Clock::now();
-  report_progress(progress, "crossings", 0.0);
-  PortalSet portals = find_crossings(db, path, p);
-  n.crossings = portals.base_count;
-  if (p.symmetry) add_symmetric_copies(portals, p.size);
-  times.add("crossings", seconds_since(t));
+  const GroundPath& path = inputs.path;
+  PortalSet& portals = inputs.portals;
+  n.crossings = inputs.crossings;
 
   // Connecting motions.
-  t = Clock::now();
+  auto t = Clock::now();
   SearchStats stats;
   const int searched = p.symmetry ? portals.base_count : static_cast<int>(portals.entries.size());
   std::vector<FoundConnection> found =
@@ -421,7 +465,8 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
   lib.motion.ground = ground_of_frames(path, sorted);
   assign_tile_kinds(tile);
   times.add("assembly", seconds_since(t));
-  times.add("build_total", seconds_since(total) + similarity_seconds);
+  times.add("build_total",
+            seconds_since(total) + similarity_seconds + inputs.seconds_ground_path + inputs.seconds_crossings);
 
   // Report.
   JsonObject info;
@@ -429,12 +474,14 @@ Library build_tile_with_similarity(const Database& db, const SimilarityIndex& si
       .add("params", params_json(p, similar.params))
       .add("counts", counts_json(db, similar, tile, n, pruned, stats))
       .add("seconds", times)
-      .add("motion", motion_json(fold_err, path));
+      .add("motion", motion_json(inputs.fold_err, path));
   info.raw("sources", source_usage_json(usage)).raw("turns", turn_coverage_json(turns));
   lib.build_info = info.str();
   lib.patches.push_back(std::move(tile));
   report_progress(progress, "done", 1.0);
   return lib;
 }
+
+}  // namespace
 
 }  // namespace mp

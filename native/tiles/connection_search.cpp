@@ -432,6 +432,22 @@ class Walker {
 
 }  // namespace
 
+std::vector<int> similarity_rows_read(const Database& db, const PortalSet& portals, const TileParams& params) {
+  std::vector<std::uint8_t> read(static_cast<size_t>(db.frame_count()), 0);
+  for (const PortalSeed& x : portals.entries) read[static_cast<size_t>(x.frame)] = 1;  // starts (Walker)
+  for (const PortalSeed& x : portals.exits) read[static_cast<size_t>(x.frame)] = 1;    // FrameExitBits
+  if (params.max_jumps > 0) {  // JumpTable
+    for (const Take& t : db.takes) {
+      const int end = t.first_frame + t.frame_count;
+      for (int f = std::max(t.first_frame, end - params.jump_window); f < end; ++f) read[static_cast<size_t>(f)] = 1;
+    }
+  }
+  std::vector<int> rows;
+  for (int f = 0; f < db.frame_count(); ++f)
+    if (read[static_cast<size_t>(f)]) rows.push_back(f);
+  return rows;
+}
+
 std::vector<FoundConnection> search_connections(const GroundPath& path, const Database& db,
                                                 const SimilarityIndex& similar, const PortalSet& portals,
                                                 int entry_limit, const TileParams& params, SearchStats* stats,
@@ -440,6 +456,9 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
                                                          std::to_string(similar.frame_count()) +
                                                          " frames, the database " +
                                                          std::to_string(db.frame_count()));
+  for (int f : similarity_rows_read(db, portals, params))
+    require(similar.row_listed(f), "connection search: the similarity index has no list for frame " +
+                                       std::to_string(f) + "; compute it for similarity_rows_read(...) or all rows");
   std::vector<int> take_end(static_cast<size_t>(db.frame_count()));
   for (const Take& t : db.takes)
     for (int f = t.first_frame; f < t.first_frame + t.frame_count; ++f) take_end[f] = t.first_frame + t.frame_count;

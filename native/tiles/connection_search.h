@@ -53,8 +53,16 @@ struct SearchStats {
   std::int64_t candidates = 0;     // runs that met every test (before keeping one per pair)
 };
 
+// The frames whose similarity lists search_connections reads: the pose
+// frames of the entries and exits and, when jumps are allowed, the frames
+// within jump_window of their take's end (sorted, each once). A similarity
+// index of these rows only (compute_similarity_rows) finds the same
+// connections as a full one.
+std::vector<int> similarity_rows_read(const Database& db, const PortalSet& portals, const TileParams& params);
+
 // Connections of entries [0, entry_limit) to any exit of `portals`;
 // per (entry, exit) pair the lowest-cost run. Multi-threaded over entries.
+// Throws mp::Error when `similar` lacks a row it reads.
 std::vector<FoundConnection> search_connections(const GroundPath& path, const Database& db,
                                                 const SimilarityIndex& similar, const PortalSet& portals,
                                                 int entry_limit, const TileParams& params,

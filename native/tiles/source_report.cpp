@@ -87,7 +87,8 @@ std::vector<SourceUsage> count_source_usage(const Database& db, const Similarity
   count_played(take, found, *outcome.connection_alive, usage);
   for (int f = 0; f < db.frame_count(); ++f) {
     const int t = take[static_cast<size_t>(f)];
-    if (t < 0) continue;
+    if (t < 0 || !similar.row_listed(f)) continue;
+    ++usage[static_cast<size_t>(t)].frames_searched;
     const std::int32_t* n = similar.neighbours_of(f);
     const int k = similar.neighbour_count(f);
     if (std::any_of(n, n + k, [&](std::int32_t g) { return take_at(take, g) != t; }))
@@ -126,6 +127,7 @@ std::string source_usage_json(const std::vector<SourceUsage>& usage) {
         .add("entries_kept", u.entries_kept)
         .add("connections_kept", static_cast<long long>(u.connections_kept))
         .add("frames_played", u.frames_played)
+        .add("frames_searched", u.frames_searched)
         .add("frames_similar_elsewhere", u.frames_similar_elsewhere);
     s += (i ? ", " : "") + o.str();
   }

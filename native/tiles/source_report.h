@@ -24,7 +24,8 @@ struct SourceUsage {
   int entries_kept = 0;               // entries that survived pruning
   std::int64_t connections_kept = 0;  // surviving connections that play at least one of its frames
   int frames_played = 0;              // distinct frames of it that surviving connections play
-  int frames_similar_elsewhere = 0;   // frames with a similar frame in another take
+  int frames_searched = 0;            // frames whose similarity list was computed (the rows the search reads)
+  int frames_similar_elsewhere = 0;   // of those, frames with a similar frame in another take
 };
 
 // Relative turn of a connection from the side it enters to the side it

@@ -128,3 +128,34 @@ def test_extreme_root_speeds_and_frame_rate():
     for thr in (0.5, 1e3, 1e6):
         same_as_brute_force(db, threshold=thr)
     same_as_brute_force(db, threshold=1e6, velocity_weight=0.0, root_velocity_weight=0.0)
+
+
+@pytest.mark.parametrize("threshold, exclude_window", [(0.15, 0), (0.3, 4)])
+def test_some_rows_equal_the_brute_force_rows(walks_and_mirrors, threshold, exclude_window):
+    """rows=: the listed frames' lists equal those of comparing every pair
+    (same neighbours, same float distances); every other row is empty."""
+    db = walks_and_mirrors
+    frames = db.frame_count
+    rng = np.random.default_rng(7)
+    rows = sorted(set(rng.choice(frames, frames // 10, replace=False).tolist()) | set(range(200, 260)))
+    some = motionpatch.similarity(db, threshold=threshold, exclude_window=exclude_window, threads=2, rows=rows)
+    full = motionpatch.similarity(db, threshold=threshold, exclude_window=exclude_window, threads=2, brute_force=True)
+    wanted = np.zeros(frames, bool)
+    wanted[rows] = True
+    assert some.listed_count == len(rows)
+    assert [some.row_listed(f) for f in range(frames)] == wanted.tolist()
+    lengths = np.diff(some.offsets)
+    assert not lengths[~wanted].any()
+    np.testing.assert_array_equal(lengths[wanted], np.diff(full.offsets)[wanted])
+    for f in rows:
+        a, b = some.offsets[f], some.offsets[f + 1]
+        c, d = full.offsets[f], full.offsets[f + 1]
+        np.testing.assert_array_equal(some.neighbours[a:b], full.neighbours[c:d])
+        assert some.distances[a:b].tobytes() == full.distances[c:d].tobytes()
+    assert some.pair_count > 10 * len(rows)  # not vacuous
+    assert some.stats["window_pairs"] < motionpatch.similarity(db, threshold=threshold, threads=2).stats["window_pairs"]
+
+
+def test_rows_out_of_range_are_refused(walks_and_mirrors):
+    with pytest.raises(motionpatch.MotionPatchError, match="out of range"):
+        motionpatch.similarity(walks_and_mirrors, rows=[0, walks_and_mirrors.frame_count])

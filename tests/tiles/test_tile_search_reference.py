@@ -47,3 +47,37 @@ def test_tile_connections_match_the_reference_search(walk_database, params, dige
     found = hashlib.sha256(b"".join(getattr(tile, name).tobytes()
                                     for name in ("entries", "exits", "connections", "samples"))).hexdigest()
     assert found == digest
+
+
+def without_report(lib):
+    lib = mp.Library.from_bytes(lib.to_bytes())
+    lib.build_info = ""
+    return lib.to_bytes()
+
+
+@pytest.mark.parametrize("params", [params for params, *_ in REFERENCE])
+def test_searched_rows_give_the_full_similarity_build(walk_database, params):
+    """build_tile computes the similarity lists of only the frames the
+    connection search reads (entries, exits, frames near take ends); the
+    library must be the one a full similarity index gives, byte for byte
+    apart from the build report."""
+    assert abs(walk_database.fps - 30.0) < 1e-3  # the index below is of the database the tile uses
+    lib = mp.build_tile(walk_database, threads=2, allow_unusable=True, **params)
+    index = mp.similarity(walk_database, threshold=0.15, threads=2)
+    full = mp.build_tile(walk_database, threads=2, allow_unusable=True, similarity=index, **params)
+    counts, full_counts = mp.build_report(lib)["counts"], mp.build_report(full)["counts"]
+    assert full_counts["similarity_rows"] == counts["source_frames"] == index.listed_count
+    assert 0 < counts["similarity_rows"] < counts["source_frames"] / 2  # the restriction is real
+    assert counts["similar_pairs_searched"] < full_counts["similar_pairs_searched"] == index.pair_count
+    for key in ("connections_searched", "connections_before_pruning", "start_frames", "steps", "exit_tests",
+                "candidates", "connections", "frames_used"):
+        assert counts[key] == full_counts[key], key
+    assert len(lib.patches[0].connections) > 100
+    assert without_report(lib) == without_report(full)
+
+
+def test_an_index_without_a_row_the_search_reads_is_refused(walk_database):
+    frames = walk_database.frame_count
+    index = mp.similarity(walk_database, threshold=0.15, threads=2, rows=list(range(0, frames, 2)))
+    with pytest.raises(mp.MotionPatchError, match="no list for frame"):
+        mp.build_tile(walk_database, threads=2, allow_unusable=True, similarity=index)
