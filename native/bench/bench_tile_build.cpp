@@ -17,6 +17,9 @@
 #include "io/bvh_files.h"
 #include "library/library_file.h"
 #include "tiles/build_tile.h"
+#include "tiles/connection_search.h"
+#include "tiles/ground_path.h"
+#include "tiles/portals.h"
 
 namespace {
 
@@ -68,6 +71,15 @@ int main(int argc, char** argv) {
   const mp::Library lib = mp::build_tile(db, options);
   const double wall = some_rows.wall_s(), cpu = some_rows.cpu_s();
   std::printf("searched rows: build %.2f s wall %.2f s cpu (similarity in the report below)\n", wall, cpu);
+  // The similarity of the searched rows alone, as build_tile computes it
+  // (the crossings' frames are those of their symmetric copies too).
+  const mp::PortalSet portals = mp::find_crossings(db, mp::ground_path(db), options.tile);
+  const std::vector<int> rows = mp::similarity_rows_read(db, portals, options.tile);
+  Stopwatch rows_only;
+  const mp::SimilarityIndex some = mp::compute_similarity_rows(db, options.similarity, rows);
+  std::printf("searched rows (%d): similarity %.2f s wall %.2f s cpu (pairs %.2f s wall)\n", some.listed_count(),
+              rows_only.wall_s(), rows_only.cpu_s(), some.stats.seconds_pairs);
+  std::printf("all rows: pairs %.2f s wall\n", similar.stats.seconds_pairs);
   const bool same = without_report(full) == without_report(lib);
   std::printf("libraries apart from the report: %s\n", same ? "identical" : "DIFFERENT");
   // The report up to the per-source usage (long for many takes).
