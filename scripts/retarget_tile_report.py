@@ -59,7 +59,8 @@ def main() -> int:
         c = s.get("counts", {})
         if c:
             print(f"{'':36s} before pruning: entries {c.get('entries_before_pruning')}, connections "
-                  f"{c.get('connections_before_pruning')}; similar pairs {c.get('similar_pairs')}")
+                  f"{c.get('connections_before_pruning')}; similar pairs of the searched rows "
+                  f"{c.get('similar_pairs_searched')}")
     return 0
 
 

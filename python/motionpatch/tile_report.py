@@ -166,17 +166,22 @@ def source_name(source: str) -> str:
 
 
 def _source_reason(s: dict, takes: int, size: float) -> str:
-    frames = max(int(s.get("frames", 0)), 1)
+    # frames_similar_elsewhere counts among the frames whose similarity the
+    # build computed (its entries, exits and frames near its end:
+    # frames_searched); older reports counted among all frames.
+    frames = max(int(s.get("frames_searched", s.get("frames", 0))), 1)
+    which = "searched frames" if "frames_searched" in s else "frames"
     similar = int(s.get("frames_similar_elsewhere", 0))
     if int(s.get("crossings", 0)) == 0:
         return f"its pelvis path never crosses a grid line of the {size:g} m tile (too short, or standing still)"
     if takes > 1 and similar < SIMILAR_SHARE_LOW * frames:
-        return (f"only {similar} of its {frames} frames are within the similarity threshold of another take's pose "
-                "(a different skeleton, retarget or style), so no connection can switch between it and the others")
+        return (f"only {similar} of its {frames} {which} (entry, exit and take-end poses) are within the similarity "
+                "threshold of another take's pose (a different skeleton, retarget or style), so no connection can "
+                "switch between it and the others")
     if int(s.get("entries_connected", 0)) == 0:
         return "none of its entries found a connection to an exit within the edit limits"
     return (f"its entries could not reach all four sides, or lay outside the largest connected network, so pruning "
-            f"removed them ({similar} of its {frames} frames are similar to another take's pose)")
+            f"removed them ({similar} of its {frames} {which} are similar to another take's pose)")
 
 
 def source_warnings(library) -> list[str]:

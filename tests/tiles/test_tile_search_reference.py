@@ -73,6 +73,9 @@ def test_searched_rows_give_the_full_similarity_build(walk_database, params):
                 "candidates", "connections", "frames_used"):
         assert counts[key] == full_counts[key], key
     assert len(lib.patches[0].connections) > 100
+    sources = mp.build_report(lib)["sources"]
+    assert sum(r["frames_searched"] for r in sources) == counts["similarity_rows"]
+    assert all(0 <= r["frames_similar_elsewhere"] <= r["frames_searched"] <= r["frames"] for r in sources)
     assert without_report(lib) == without_report(full)
 
 

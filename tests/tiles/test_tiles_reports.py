@@ -92,7 +92,9 @@ def test_per_source_usage_adds_up_to_the_tile(real_tile):
     assert sum(r["crossings"] for r in rows) == counts["crossings"]
     # Frames played by connections = the distinct frames the samples play.
     assert sum(r["frames_played"] for r in rows) == len(np.unique(tile.samples["frame"]))
-    assert all(0 <= r["frames_similar_elsewhere"] <= r["frames"] for r in rows)
+    assert all(0 <= r["frames_similar_elsewhere"] <= r["frames_searched"] <= r["frames"] for r in rows)
+    # Built with a full similarity index: every frame's row was searched.
+    assert sum(r["frames_searched"] for r in rows) == counts["similarity_rows"] == counts["source_frames"]
     assert kinds_problem(lib) is None
 
 
@@ -237,7 +239,7 @@ def test_mixed_sources_that_contribute_nothing_are_warned(mocap_dir, tmp_path, c
         if r["entries_kept"] == 0 or r["frames_played"] == 0:
             assert f.name in warned, f"{f.name} gives nothing and is not warned about"
     pymo = rows[foreign[1].name]
-    assert pymo["frames_played"] == 0 and pymo["frames_similar_elsewhere"] < 0.05 * pymo["frames"]
+    assert pymo["frames_played"] == 0 and pymo["frames_similar_elsewhere"] < 0.05 * pymo["frames_searched"]
     assert "similarity threshold" in warned[foreign[1].name]
     assert set(warned) <= {f.name for f in foreign}
 
