@@ -191,6 +191,9 @@ void bind_motion_from_arrays(py::module_& m) {
      py::arg("root_channels") = "XpYpZpZrXrYr", py::arg("joint_channels") = "ZrXrYr",
      "A Skeleton from arrays (parents first; end_sites joints x 3 with NaN rows where a joint has none, or None).");
 
+  m.def("same_frame_rate", &mp::same_frame_rate, py::arg("a"), py::arg("b"),
+        "Whether two frame rates agree within the precision BVH frame times are written with (relative 1e-4: "
+        "0.0333333 s and 0.033333 s are both 30 fps); the one rate tolerance every merge and resample check uses.");
   m.def("rest_database", &mp::rest_database, py::arg("skeleton"), py::arg("fps") = 30.0,
         "One frame of the skeleton in its rest pose: lets a skeleton be written as BVH.");
 

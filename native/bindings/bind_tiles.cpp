@@ -232,7 +232,7 @@ const mp::bindings::Params<mp::TransitionParams>& transition_params() {
     q.field("blend_seconds", &T::blend_seconds).field("max_position_edit", &T::max_position_edit)
         .field("max_heading_edit", &T::max_heading_edit).field("inside_tolerance", &T::inside_tolerance)
         .field("switch_begin", &T::switch_begin).field("switch_end", &T::switch_end)
-        .field("max_connections_per_entry", &T::max_connections_per_entry);
+        .field("phase_window", &T::phase_window).field("max_connections_per_entry", &T::max_connections_per_entry);
     return q;
   }();
   return p;
@@ -250,7 +250,7 @@ void bind_transitions(py::module_& m) {
         py::arg("library"), py::arg("a"), py::arg("b"),
         "The library with the four transition tiles between tiles `a` and `b` added (or replaced), and the JSON "
         "report. Keywords: the fields of TransitionParams (native/tiles/transition_tile.h: blend_seconds, "
-        "max_position_edit, max_heading_edit, inside_tolerance, switch_begin, switch_end, "
+        "max_position_edit, max_heading_edit, inside_tolerance, switch_begin, switch_end, phase_window, "
         "max_connections_per_entry).");
 }
 

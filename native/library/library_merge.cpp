@@ -9,6 +9,7 @@
 #include "common/error.h"
 #include "library/library_file.h"
 #include "library/rotation_terms.h"
+#include "motion/database.h"
 
 namespace mp {
 
@@ -158,10 +159,13 @@ void require_same_character(const LibraryMotion& a, const LibraryMotion& b) {
     throw Error("the library plays another skeleton than these prop takes: retarget the prop takes onto the "
                 "library's character first (library " + std::to_string(a.skeleton.size()) + " joints, takes " +
                 std::to_string(b.skeleton.size()) + " joints)");
-  // 30 vs 30.00003 (a 0.033333 s frame time) is the same rate.
-  if (std::abs(a.fps - b.fps) > 1e-4 * a.fps) {
-    char buf[160];
-    std::snprintf(buf, sizeof buf, "frame rates differ: library %.9g fps, prop patch %.9g fps", a.fps, b.fps);
+  // 30 vs 30.00003 (a 0.033333 s frame time) is the same rate (same_frame_rate).
+  if (!same_frame_rate(a.fps, b.fps)) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "frame rates differ: library %.9g fps, added patches %.9g fps (more than 1e-4 apart); build the "
+                  "added takes at the library's rate (--fps %.9g, or leave --fps out when adding to the library)",
+                  a.fps, b.fps, a.fps);
     throw Error(buf);
   }
 }

@@ -92,13 +92,13 @@ struct Segments {
   int nb;
 };
 
-// Pose distance of the two segments around (i, j), frames i-1..i+1 against
-// j-1..j+1: a window, so a switch also matches the direction the limbs move
+// Pose distance of the two segments around (i, j), frames i-h..i+h against
+// j-h..j+h: a window, so a switch also matches the direction the limbs move
 // in (the gait phase), not only one pose.
-double window_distance(const LibraryMotion& m, const Segments& s, int i, int j) {
+double window_distance(const LibraryMotion& m, const Segments& s, int i, int j, int h) {
   double sum = 0;
   int n = 0;
-  for (int t = -1; t <= 1; ++t) {
+  for (int t = -h; t <= h; ++t) {
     if (i + t < 0 || i + t >= s.na || j + t < 0 || j + t >= s.nb) continue;
     sum += pose_distance(m, s.a[i + t].frame, s.b[j + t].frame);
     ++n;
@@ -122,6 +122,7 @@ struct BlendRules {
   Side in;
   double size;
   int blend;  // samples
+  int half_window;  // frames each side of a switch that window_distance compares
   const TransitionParams* p;
 };
 
@@ -205,9 +206,11 @@ void switches_from(const Library& lib, const Patch& first, int ka, const Patch& 
       const double floor_cost = 0.05 * edit;
       if (slot.s.i >= 0 && floor_cost >= slot.s.cost) return;
       const Segments s{a, ca.sample_count, &second.samples[static_cast<size_t>(cb.first_sample)], cb.sample_count};
-      // The centre pair alone is a third of the window: skip the rest when it cannot win.
-      if (slot.s.i >= 0 && pose_distance(lib.motion, a[i].frame, s.b[w.j].frame) / 3 + floor_cost >= slot.s.cost) return;
-      w.pose = window_distance(lib.motion, s, i, w.j);
+      // The centre pair alone is one of the window's 2h + 1 pairs: skip the rest when it cannot win.
+      const int pairs = 2 * r.half_window + 1;
+      if (slot.s.i >= 0 && pose_distance(lib.motion, a[i].frame, s.b[w.j].frame) / pairs + floor_cost >= slot.s.cost)
+        return;
+      w.pose = window_distance(lib.motion, s, i, w.j, r.half_window);
       w.cost = w.pose + floor_cost;
       if ((slot.s.i < 0 || w.cost < slot.s.cost) && blend_inside(s, w, std::min(r.blend, i), r.size, r.p->inside_tolerance))
         slot = Made{ca.entry, cb.exit, ka, ref.conn, w};
@@ -342,11 +345,18 @@ std::string no_connection(const Patch& first, const Patch& second, Side in, cons
          "max_position_edit / max_heading_edit";
 }
 
+// Frames each side of a switch in the phase window: phase_window seconds
+// across, centred (1/15 s at 30 fps: one frame each side, three in all).
+int phase_half_window(const TransitionParams& p, double fps) {
+  return static_cast<int>(std::lround(0.5 * p.phase_window * fps));
+}
+
 // The transition patch with `a` on side `side_a` and `b` on the opposite side.
 Patch orientation(const Library& lib, const Patch& a, const Patch& b, Side side_a, const TransitionParams& p,
                   JsonObject& report) {
   const int blend = std::max(1, static_cast<int>(std::lround(p.blend_seconds * lib.motion.fps)));
-  const BlendRules into_b{side_a, a.size_x, blend, &p}, into_a{opposite(side_a), a.size_x, blend, &p};
+  const int half = phase_half_window(p, lib.motion.fps);
+  const BlendRules into_b{side_a, a.size_x, blend, half, &p}, into_a{opposite(side_a), a.size_x, blend, half, &p};
   DirectionStats sab, sba;
   const std::vector<Made> ab = connect_direction(lib, a, b, side_a, into_b, sab);
   if (ab.empty()) throw Error(no_connection(a, b, side_a, p));
@@ -380,6 +390,7 @@ void validate_transition_params(const TransitionParams& p) {
   require(in(p.switch_begin, 0, 1) && p.switch_begin < 1, "transition parameter switch_begin must be in [0, 1)");
   require(in(p.switch_end, 0, 1) && p.switch_end > p.switch_begin,
           "transition parameter switch_end must be in (switch_begin, 1]");
+  require(in(p.phase_window, 0, 1), "transition parameter phase_window must be in [0, 1] s");
   require(p.max_connections_per_entry >= 1 && p.max_connections_per_entry <= 1000,
           "transition parameter max_connections_per_entry must be in [1, 1000]");
 }
@@ -401,8 +412,9 @@ TransitionBuild build_transition(const Library& lib, const std::string& a_name, 
     list += (s ? ", " : "") + one.str();
   }
   JsonObject r;
-  r.add("from", a_name).add("to", b_name).add("blend_seconds", p.blend_seconds)
-      .add("phase", "pose similarity over 3 frames (the library stores no foot contacts)")
+  const int frames = 2 * phase_half_window(p, lib.motion.fps) + 1;
+  r.add("from", a_name).add("to", b_name).add("blend_seconds", p.blend_seconds).add("phase_window", p.phase_window)
+      .add("phase", "pose similarity over " + std::to_string(frames) + " frames (the library stores no foot contacts)")
       .raw("orientations", "[" + list + "]");
   out.report = r.str();
   return out;

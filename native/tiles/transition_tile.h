@@ -24,6 +24,7 @@ struct TransitionParams {
   double inside_tolerance = 0.05;     // edited path may leave the tile by this much [m] [>= 0]
   double switch_begin = 0.2;          // switch no earlier than this fraction of the way across [0, 1)
   double switch_end = 0.8;            // nor later than this one (switch_begin, 1]
+  double phase_window = 1.0 / 15.0;   // poses compared around a switch, the gait phase [s] [0, 1]
   int max_connections_per_entry = 8;  // cheapest kept per entry [1, 1000]
 };
 

@@ -37,7 +37,7 @@ def _topology(db: _core.Database) -> tuple:
 
 
 def _resampled(db: _core.Database, fps: float) -> _core.Database:
-    return db if abs(db.fps - fps) <= 1e-4 * fps else db.resample(fps)
+    return db if _core.same_frame_rate(db.fps, fps) else db.resample(fps)
 
 
 def load_library_takes(paths: Union[PathLike, Iterable[PathLike]], *, scale: Optional[float] = None,

@@ -313,7 +313,7 @@ def build_patch_into(takes, kind: str, boxes: Sequence, library=None, *, out: st
     else:
         loaded = load_library_takes(takes, scale=scale, position_mode=position_mode, fps=fps)
         db, units = loaded.database, loaded.report()["units"]
-    if abs(db.fps - fps) > 1e-4 * fps:
+    if not _core.same_frame_rate(db.fps, fps):
         db = db.resample(fps)
     retargeted = None
     needs_retarget = to is not None or (existing is not None and not same_skeleton(db, existing.motion))

@@ -449,7 +449,7 @@ def retarget_groups(groups, target, mapping: Optional[Mapping] = None, *, fps: O
         rep.source = ", ".join(group) if len(group) <= 3 else f"{group[0]} and {len(group) - 1} more"
         reports.append(rep)
         rate = fps or (out.fps if out is not None else db.fps)
-        if abs(db.fps - rate) > 1e-6 * rate:
+        if not _core.same_frame_rate(db.fps, rate):  # the rate as given: 0.033333 s stays 30.00003 fps
             db = db.resample(rate)
         if out is None:
             out = db

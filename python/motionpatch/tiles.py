@@ -81,7 +81,7 @@ def build_tile(
             from .retargeting import retarget
 
             db = retarget(db, to, mapping)
-        if abs(db.fps - fps) > 1e-4 * fps:
+        if not _core.same_frame_rate(db.fps, fps):
             db = db.resample(fps)
     else:
         takes = load_library_takes(db_or_paths, scale=scale, fps=fps, to=to, mapping=mapping)

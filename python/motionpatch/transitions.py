@@ -17,7 +17,7 @@ def build_transition(library: Union[PathLike, _core.Library], a: str, b: str, **
     added, the build report). `library` is a Library or a .mpl path (nothing
     is written here). Keywords: blend_seconds, max_position_edit,
     max_heading_edit, inside_tolerance, switch_begin, switch_end,
-    max_connections_per_entry (native/tiles/transition_tile.h). A transition
+    phase_window, max_connections_per_entry (native/tiles/transition_tile.h). A transition
     of the same name is replaced in its place; the library's motion is not
     changed (transitions play its frames). Raises MotionPatchError naming
     the tile when a or b is missing, the sizes differ or a direction finds

@@ -8,6 +8,7 @@ import pytest
 
 import motionpatch
 from motionpatch import retargeting as rt
+from motionpatch.mocap import read_takes
 from retarget_fixtures import BANDAI_WALK, MB_01_01, MB_05_20, DAZ_05_20, ankle_sliding, load, source_contacts
 
 
@@ -136,7 +137,10 @@ def test_load_retargeted_mixes_skeletons(mocap_dir):
     files = [mocap_dir / BANDAI_WALK, mocap_dir / "sfu_motionviewer/HopOverObstacle001.bvh",
              mocap_dir / "cmu_iclone_dragonforged/007_12.bvh"]
     db, reports = rt.load_retargeted(files, cmu, fps=30.0)
-    assert db.joint_names == cmu.joint_names and db.fps == 30.0 and len(db.takes) == 3
+    # The first file's rate as it gives it (0.033333 s: 30.00003 fps is 30 fps, kept, not relabelled).
+    first_rate = read_takes([mocap_dir / BANDAI_WALK])[0][0].fps
+    assert db.joint_names == cmu.joint_names and db.fps == first_rate == pytest.approx(30.0, rel=1e-4)
+    assert len(db.takes) == 3
     assert len(reports) == 3
     rec = json.loads(reports[2].to_json())
     assert rec["mapping"]["source"]["roles"]["left_thigh"] == "CC_Base_L_Thigh"

@@ -124,7 +124,7 @@ def _build(files, args, params):
         if args.fps is not None:
             params_fps = float(args.fps)
             existing = _core.load_library(args.out)
-            if abs(existing.motion.fps - params_fps) > 1e-4 * params_fps:
+            if not _core.same_frame_rate(existing.motion.fps, params_fps):
                 raise _core.MotionPatchError(
                     f"{args.out} plays {existing.motion.fps:g} fps; a tile added to it is resampled to that rate "
                     f"(drop --fps {args.fps:g}, or write a new library with --new)")

@@ -19,6 +19,8 @@ def register(sub) -> None:
     p.add_argument("--max-position-edit", type=number(0, 10), default=None, help="largest switch offset [m] (default 0.1)")
     p.add_argument("--max-heading-edit", type=number(0, 3.14159), default=None,
                    help="largest switch turn [rad] (default 0.35)")
+    p.add_argument("--phase-window", type=number(0, 1), default=None,
+                   help="poses compared around a switch, the gait phase [s] (default 1/15: 3 frames at 30 fps)")
     p.add_argument("--max-connections", type=integer(1, 1000), default=None,
                    help="connections kept per entry (default 8)")
     p.add_argument("--out", default=None, help="write here instead of over LIB")
@@ -32,7 +34,8 @@ def run(args) -> int:
 
     params = {}
     for key, value in (("blend_seconds", args.blend), ("max_position_edit", args.max_position_edit),
-                       ("max_heading_edit", args.max_heading_edit), ("max_connections_per_entry", args.max_connections)):
+                       ("max_heading_edit", args.max_heading_edit), ("phase_window", args.phase_window),
+                       ("max_connections_per_entry", args.max_connections)):
         if value is not None:
             params[key] = value
     out = args.out or args.library

@@ -55,7 +55,7 @@ def run(args) -> int:
         src, units = read_takes(f, position_mode=mode)[0]  # units, up axis and position rule guessed
         db, rep = rt.retarget(src, target, mapping, foot_ik=args.foot_ik, place_on_floor=not args.no_floor,
                               return_report=True)
-        if args.fps is not None and abs(db.fps - args.fps) > 1e-4 * args.fps:
+        if args.fps is not None and not _core.same_frame_rate(db.fps, args.fps):
             db = db.resample(args.fps)
         name = Path(f).stem + ".bvh"
         if name in names:
