@@ -338,7 +338,9 @@ inline void PoseSynthesis::lock_output(Blend& b, Scratch& s, int frame, const V3
                                        SynthesisStats& stats) const {
   if (!feet_need_lock(lock_, b.legs, frame)) return;
   if (!have_fk) leg_positions(lock_, setup_, b.legs, frame, root, s.out.data(), s.pos.data(), s.world.data());
-  const int changed = lock_feet(lock_, setup_, b.legs, frame, s.pos.data(), s.world.data(), s.out.data());
+  // b.prev2: the previous output frame's unlocked pose (remember() ran), slot 0 the pelvis world rotation.
+  const PrevPose prev{b.out_count >= 2 ? b.prev2 : nullptr, rt::load_v(b.prev2_pos)};
+  const int changed = lock_feet(lock_, setup_, b.legs, frame, s.pos.data(), s.world.data(), s.out.data(), prev);
   stats.locked_leg_frames += changed;
   if (changed && measure_) world_positions(setup_, root, s.out.data(), s.pos.data(), s.world.data());
 }

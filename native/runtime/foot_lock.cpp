@@ -252,9 +252,13 @@ FootLockSetup make_foot_lock(const Library& lib, const MeasureSetup& m, const Fo
     for (int j = g.toe >= 0 ? g.toe : g.ankle; j >= 0; j = m.parents[static_cast<size_t>(j)])
       if (on_ways[static_cast<size_t>(j)] < fl.legs.size()) way.push_back(j);
     fl.leg_joints.emplace_back(way.rbegin(), way.rend());
+    std::vector<int> below;  // the pelvis (excluded) down to the ankle
+    for (int j = g.ankle; j > 0 && j != m.pelvis; j = m.parents[static_cast<size_t>(j)]) below.push_back(j);
+    fl.pelvis_to_ankle.emplace_back(below.rbegin(), below.rend());
   }
   fl.release_step = p.release > 0 ? static_cast<float>(1.0 / (p.release * mo.fps)) : 1.0f;
   fl.max_drift = static_cast<float>(p.max_drift);
+  fl.start_step = p.start_speed > 0 ? static_cast<float>(p.start_speed / mo.fps) : 0.0f;
   fl.enabled = true;
   return fl;
 }
@@ -386,10 +390,30 @@ inline bool out_of_reach(const Leg& g, const LegLock& s, const FreeFoot& f, V3 h
   return d > kSoftReach * g.length && d > rt::length(f.ankle - hip);
 }
 
+// The ankle of the previous frame's unlocked pose (PrevPose), by FK from the pelvis down.
+V3 prev_ankle(const MeasureSetup& m, const std::vector<int>& way, const PrevPose& prev) {
+  Q4 rot = rt::load_q(prev.rotations);
+  V3 p = prev.pelvis;
+  for (size_t i = 0; i < way.size(); ++i) {
+    const size_t j = static_cast<size_t>(way[i]);
+    p = p + rt::rotate(rot, m.offsets[j]);
+    if (i + 1 < way.size()) rot = rt::mul(rot, rt::load_q(prev.rotations + 4 * j));
+  }
+  return p;
+}
+
+// True when the shown ankle moved faster than a lock may start on (the
+// contact waits until it slows; with no previous frame it starts at once).
+inline bool too_fast_to_lock(const FootLockSetup& fl, const MeasureSetup& m, size_t leg, const FreeFoot& f,
+                             const PrevPose& prev) {
+  if (!prev.rotations || fl.start_step <= 0) return false;
+  return rt::length(f.ankle - prev_ankle(m, fl.pelvis_to_ankle[leg], prev)) > fl.start_step * fl.legs[leg].length;
+}
+
 }  // namespace
 
 int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLock>& st, int frame, const V3* pos,
-              const Q4* world, float* rotations) {
+              const Q4* world, float* rotations, const PrevPose& prev) {
   int changed = 0;
   for (size_t l = 0; l < fl.legs.size(); ++l) {
     const Leg& g = fl.legs[l];
@@ -412,7 +436,7 @@ int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLoc
         lock_where_shown(s, f, plant);  // heel off (ankle -> toe) or heel down (toe -> ankle): the other point held
         have_goal = false;
       }
-    } else if (plant == FootLockSetup::kAnkle && !s.wait) {
+    } else if (plant == FootLockSetup::kAnkle && !s.wait && !too_fast_to_lock(fl, m, l, f, prev)) {
       // Locks start with the heel down (a toe is held only on from there: a
       // toe low at the end of a swing is still landing), where the foot is
       // shown, a fading release included.

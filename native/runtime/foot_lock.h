@@ -24,6 +24,7 @@ struct FootLockParams {
   double min_duration = 0.05;      // [s] shorter contacts are dropped
   double max_drift = 0.3;          // [leg lengths] a lock the body has left this far behind is released
   double toe_height_tolerance = 0.03;  // [leg lengths] the toe's contact (heel off): at most this far above its standing height
+  double start_speed = 0.5;        // [leg lengths / s] a lock starts only where the shown ankle moves slower than this
 };
 
 // One leg: hip (thigh joint), knee (shin joint), ankle (the locked joint).
@@ -44,9 +45,11 @@ struct FootLockSetup {
   // joint 0 (trunk), then per leg the rest of its way down to its toe.
   std::vector<int> trunk;
   std::vector<std::vector<int>> leg_joints;
+  std::vector<std::vector<int>> pelvis_to_ankle;  // per leg: the joints below the pelvis down to the ankle, parents first
   float release_step = 1;             // weight lost per output frame on release (the shortest release)
   float release_reach = 0.02f;        // [leg lengths] releases farther than this last longer (~ sqrt(distance))
   float max_drift = 0.3f;             // [leg lengths]
+  float start_step = 0;               // [leg lengths per output frame] a faster shown ankle starts no lock (0 = no limit)
   static constexpr std::uint8_t kAnkle = 1, kToe = 2;
   std::uint8_t plant(int frame, size_t leg) const {
     const size_t i = static_cast<size_t>(frame) * legs.size() + leg;
@@ -85,11 +88,22 @@ void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, const std::ve
 // True when some leg of this frame needs the IK (a contact or a fading release).
 bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int frame);
 
+// The previous output frame's unlocked pose from the pelvis down (the
+// synthesis' blending state): `rotations` J x 4 local but slot 0 = the
+// pelvis's world rotation, `pelvis` its world position. Where a lock would
+// start, the shown ankle's speed is taken from it: at a junction the blend
+// offset can carry a planted source foot fast, and holding it at once would
+// stop it within a frame (a pop).
+struct PrevPose {
+  const float* rotations = nullptr;  // nullptr: no previous frame (a lock starts at once)
+  rt::V3 pelvis;
+};
+
 // Locks the feet of one output frame in place: `pos` and `world` are the
 // world positions and rotations of `rotations` (J x 4, joint 0 world, the
 // unlocked pose); the legs' local rotations are rewritten. Returns the
 // number of legs changed.
 int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLock>& st, int frame, const rt::V3* pos,
-              const rt::Q4* world, float* rotations);
+              const rt::Q4* world, float* rotations, const PrevPose& prev = PrevPose{});
 
 }  // namespace mp
