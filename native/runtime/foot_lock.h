@@ -24,7 +24,7 @@ struct FootLockParams {
   double min_duration = 0.05;      // [s] shorter contacts are dropped
   double max_drift = 0.3;          // [leg lengths] a lock the body has left this far behind is released
   double toe_height_tolerance = 0.03;  // [leg lengths] the toe's contact (heel off): at most this far above its standing height
-  double start_speed = 0.5;        // [leg lengths / s] a lock starts only where the shown ankle moves slower than this
+  double start_speed = 1.0;        // [leg lengths / s] a lock starts only where the shown ankle moves slower than this
 };
 
 // One leg: hip (thigh joint), knee (shin joint), ankle (the locked joint).
