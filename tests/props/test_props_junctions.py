@@ -37,3 +37,15 @@ def test_prop_junction_acceleration_within_the_source(props_library, name):
               f"x{blend['junction_accel_p999_ratio']:.2f}, step p99.9 x{blend['junction_step_p999_ratio']:.2f}")
         assert blend["junction_accel_p999_ratio"] <= 1.5, (name, kind, blend["junction_accel_p999_ratio"])
         assert blend["junction_step_p999_ratio"] <= 1.5, (name, kind, blend["junction_step_p999_ratio"])
+
+
+def test_hurdle_bridge_locking_adds_no_pops(props_library):
+    """Foot locking at bridge starts (#19): at a bridge-out start the blend
+    carries a foot the new source frame has planted fast; a lock starting
+    there stopped it within a frame (0.25 m/frame^2 pops, locked bridge
+    accel p99.9 x3.4 of the source against x1.2 unlocked). Locks now start
+    only where the shown ankle is slow."""
+    k = kinds(props_library[0], "hurdle")["bridges"]
+    locked, unlocked = k["output"]["junction_accel_p999_ratio"], k["unlocked"]["junction_accel_p999_ratio"]
+    print(f"hurdle bridges accel p99.9: locked x{locked:.2f}, unlocked x{unlocked:.2f}")
+    assert locked <= 1.5 * unlocked, (locked, unlocked)
