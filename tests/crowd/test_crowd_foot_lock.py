@@ -110,6 +110,13 @@ def test_planted_ankles_stay_put(runs):
         for k in range(on["played"].shape[0]):
             flags = on["feet"]["contact"][on["played"][k], leg]
             for a, b in contact_runs(flags):
+                # A lock starts at the first frame whose shown (unlocked) ankle moved
+                # less than start_speed (1 leg length/s) since the frame before.
+                steps = np.linalg.norm(np.diff(off["pos"][k, max(a - 1, 0):b + 1, ankle], axis=0), axis=-1)
+                slow = np.flatnonzero(steps <= length / on["crowd"].fps) if a > 0 else np.array([0])
+                if slow.size == 0:
+                    continue
+                a += int(slow[0])
                 p, q = on["pos"][k, a:b + 1, ankle], off["pos"][k, a:b + 1, ankle]
                 moved.append(np.linalg.norm(p - p[0], axis=-1).max())
                 moved_off.append(np.linalg.norm(q - q[0], axis=-1).max())
