@@ -6,17 +6,16 @@
 #include "common/angles.h"
 #include "common/limits.h"
 #include "library/patch.h"
+#include "library/root_placement.h"
 
 namespace mp {
 
-void play_recipe(const SampleRecipe& recipe, const SampleRun* runs, const GroundView& g,
-                 std::vector<RootSample>& out) {
-  const size_t first = out.size();
-  std::vector<double> arc;
+double place_runs(const SampleRun* runs, std::int32_t run_count, const GroundView& g,
+                  std::vector<RootSample>& out, std::vector<double>& arc) {
   double s = 0, px = 0, py = 0;
   bool any = false;
-  for (int i = 0; i < recipe.run_count; ++i) {
-    const SampleRun& run = runs[recipe.first_run + i];
+  for (std::int32_t i = 0; i < run_count; ++i) {
+    const SampleRun& run = runs[i];
     const double cs = run.cos_theta, sn = run.sin_theta;
     for (std::int32_t f = run.first_frame; f < run.first_frame + run.frame_count; ++f) {
       const size_t at = static_cast<size_t>(f) * g.stride;
@@ -35,6 +34,14 @@ void play_recipe(const SampleRecipe& recipe, const SampleRun* runs, const Ground
       arc.push_back(s);
     }
   }
+  return s;
+}
+
+void play_recipe(const SampleRecipe& recipe, const SampleRun* runs, const GroundView& g,
+                 std::vector<RootSample>& out) {
+  const size_t first = out.size();
+  std::vector<double> arc;
+  place_runs(runs + recipe.first_run, recipe.run_count, g, out, arc);
   // The edit, spread linearly in arc length (the float samples are edited,
   // as the builder always did).
   for (size_t i = 0; i < arc.size(); ++i) {

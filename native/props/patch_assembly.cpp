@@ -4,20 +4,22 @@
 #include <cmath>
 
 #include "common/error.h"
+#include "library/root_placement.h"
 #include "tiles/library_motion.h"
 
 namespace mp::props {
 
 namespace {
 
-template <typename F>
-void for_each_placed(const ConnSpec& c, const GroundPath& path, F&& visit) {
-  for (const PlacedRun& run : c.runs) {
-    const double cs = std::cos(run.theta), sn = std::sin(run.theta);
-    for (int f = run.first; f < run.first + run.count; ++f)
-      visit(f, cs * path.x[f] - sn * path.y[f] + run.tx, sn * path.x[f] + cs * path.y[f] + run.ty,
-            path.yaw[f] + run.theta);
-  }
+// c's runs placed on the path, unedited (library/root_placement.h, the
+// tile builder's placement; cosine and sine taken as connection_recipe
+// takes them): samples to `out`, arc lengths to `arc`; the total [m].
+double place(const ConnSpec& c, const GroundPath& path, std::vector<RootSample>& out, std::vector<double>& arc) {
+  std::vector<SampleRun> runs;
+  runs.reserve(c.runs.size());
+  for (const PlacedRun& run : c.runs)
+    runs.push_back({run.first, run.count, run.theta, std::cos(run.theta), std::sin(run.theta), run.tx, run.ty});
+  return place_runs(runs.data(), static_cast<std::int32_t>(runs.size()), ground_view(path), out, arc);
 }
 
 }  // namespace
@@ -34,35 +36,15 @@ PlacedRun box_frame_run(const PropBox& box, int first, int end) {
 }
 
 double placed_length(const ConnSpec& c, const GroundPath& path) {
-  double s = 0, px = 0, py = 0;
-  bool any = false;
-  for_each_placed(c, path, [&](int, double x, double y, double) {
-    if (any) s += std::hypot(x - px, y - py);
-    any = true;
-    px = x;
-    py = y;
-  });
-  return s;
+  std::vector<RootSample> samples;
+  std::vector<double> arc;
+  return place(c, path, samples, arc);
 }
 
 void append_samples(const ConnSpec& c, const GroundPath& path, std::vector<RootSample>& out) {
   const size_t first = out.size();
   std::vector<double> arc;
-  double s = 0, px = 0, py = 0;
-  bool any = false;
-  for_each_placed(c, path, [&](int f, double x, double y, double yaw) {
-    if (any) s += std::hypot(x - px, y - py);
-    any = true;
-    px = x;
-    py = y;
-    RootSample r;
-    r.frame = f;
-    r.x = static_cast<float>(x);
-    r.y = static_cast<float>(y);
-    r.yaw = static_cast<float>(yaw);
-    out.push_back(r);
-    arc.push_back(s);
-  });
+  const double s = place(c, path, out, arc);
   // Arc-length parameter; time when the root does not move (a seat).
   const size_t n = arc.size();
   for (size_t i = 0; i < n; ++i) {
