@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 import motionpatch as mp
 from motionpatch.props import merge_into
 from motionpatch.transitions import build_transition
@@ -39,3 +41,26 @@ def walk_lane_library():
 
 def crossing_layout(rows=None):
     return mp.Layout.from_json({"legend": CROSSING_LEGEND, "rows": rows or CROSSING_ROWS})
+
+
+def assert_crowd_crosses_walk_run_walk(lib):
+    """On a walk | walk>run | run | run | walk>run | walk row of `lib` (tiles
+    named walk, run and the transitions walk>run): a 200,000-move random walk
+    has no dead end and plays the run lane and both transitions, and a goal
+    crowd spawned in the west walk block reaches the east block through the
+    run lane."""
+    legend = {"r": {"type": "walkable", "tile": "run"}, "t": {"type": "walkable", "tile": "walk>run"}}
+    layout = mp.Layout.from_json({"legend": legend, "rows": ["..    ..", "..trrt.."]})
+    walk = mp.crowd.layout_random_walk(lib, layout, 200_000, 3)
+    per = {p["name"]: p["transitions"] for p in walk["patches"]}
+    assert walk["dead_ends"] == 0 and per["run"] > 0 and per["walk>run@west"] > 0 and per["walk>run@east"] > 0
+    crowd = mp.Crowd(lib, layout, characters=3, seed=4, behaviour="goal", goal=(7, 1),
+                     spawn_cells=[(0, 0), (0, 1), (1, 1)])
+    seen_run = np.zeros(3, bool)
+    for _ in range(int(40 * lib.motion.fps)):
+        crowd.step(1, poses=False)
+        cells = crowd.character_cells()
+        seen_run |= (cells[:, 1] == 0) & (cells[:, 0] >= 3) & (cells[:, 0] <= 4)
+    assert seen_run.all()
+    assert crowd.stats["goal_reached"] == 3 and crowd.stats["dead_ends"] == 0
+    return layout

@@ -32,30 +32,31 @@ class MP_OT_grid_paint(bpy.types.Operator):
     kind: EnumProperty(name="Cell type", items=KINDS, default="forbidden")
 
     def execute(self, context):
-        ob = context.active_object
-        if not layout_grid.is_grid(ob):
-            ob = context.scene.motion_patches.grid_object
-        if not layout_grid.is_grid(ob):
-            self.report({'ERROR'}, "No tile grid: create one in the Layout panel")
-            return {'CANCELLED'}
-        was_edit = ob.mode == 'EDIT'
-        if was_edit:
-            bpy.ops.object.mode_set(mode='OBJECT')
-        faces = [p.index for p in ob.data.polygons if p.select]
-        if not faces:
-            self.report({'ERROR'}, "Select the cells (faces) to paint in Edit Mode")
-            if was_edit:
-                bpy.ops.object.mode_set(mode='EDIT')
-            return {'CANCELLED'}
-        layout_grid.paint(ob, faces, self.kind)
-        if was_edit:
-            bpy.ops.object.mode_set(mode='EDIT')
-        return {'FINISHED'}
+        return paint_selected(self, context, lambda ob, faces: layout_grid.paint(ob, faces, self.kind))
 
 
-def selected_faces(ob):
-    """Faces selected on the grid (read in Object Mode, Edit Mode restored by the caller)."""
-    return [p.index for p in ob.data.polygons if p.select]
+def paint_selected(op, context, paint):
+    """Run paint(grid, faces) on the grid's selected faces (read in Object
+    Mode, Edit Mode restored); an error report when there is no grid or no
+    selected face."""
+    ob = context.active_object
+    if not layout_grid.is_grid(ob):
+        ob = context.scene.motion_patches.grid_object
+    if not layout_grid.is_grid(ob):
+        op.report({'ERROR'}, "No tile grid: create one in the Layout panel")
+        return {'CANCELLED'}
+    was_edit = ob.mode == 'EDIT'
+    if was_edit:
+        bpy.ops.object.mode_set(mode='OBJECT')
+    faces = [p.index for p in ob.data.polygons if p.select]
+    if faces:
+        paint(ob, faces)
+    if was_edit:
+        bpy.ops.object.mode_set(mode='EDIT')
+    if not faces:
+        op.report({'ERROR'}, "Select the cells (faces) to paint in Edit Mode")
+        return {'CANCELLED'}
+    return {'FINISHED'}
 
 
 class MP_OT_grid_paint_tile(bpy.types.Operator):
@@ -70,24 +71,8 @@ class MP_OT_grid_paint_tile(bpy.types.Operator):
                                      "or empty for the library's default tile")
 
     def execute(self, context):
-        ob = context.active_object
-        if not layout_grid.is_grid(ob):
-            ob = context.scene.motion_patches.grid_object
-        if not layout_grid.is_grid(ob):
-            self.report({'ERROR'}, "No tile grid: create one in the Layout panel")
-            return {'CANCELLED'}
-        was_edit = ob.mode == 'EDIT'
-        if was_edit:
-            bpy.ops.object.mode_set(mode='OBJECT')
-        faces = selected_faces(ob)
-        if faces:
-            layout_grid.paint_tile(ob, faces, self.tile.strip() or None)
-        if was_edit:
-            bpy.ops.object.mode_set(mode='EDIT')
-        if not faces:
-            self.report({'ERROR'}, "Select the cells (faces) to paint in Edit Mode")
-            return {'CANCELLED'}
-        return {'FINISHED'}
+        tile = self.tile.strip() or None
+        return paint_selected(self, context, lambda ob, faces: layout_grid.paint_tile(ob, faces, tile))
 
 
 classes = (MP_OT_grid_create, MP_OT_grid_paint, MP_OT_grid_paint_tile)

@@ -21,6 +21,7 @@ import pytest
 import motionpatch as mp
 from motionpatch import _core
 from motionpatch.cli import main
+from transition_fixtures import assert_crowd_crosses_walk_run_walk
 from motionpatch.props import merge_into
 from motionpatch.transitions import build_transition
 from tiles_fixtures import real_tile, subset_paths  # noqa: F401  (session fixture)
@@ -271,19 +272,6 @@ def test_runtime_crowd_crosses_walk_run_walk_to_its_goal(joined):
     """The runtime plays the layout above: a goal crowd spawned in the west walk block reaches
     the east block through the run lane, and a 10^6-move walk of its moves has no dead end."""
     lib, _ = joined
-    legend = {"r": {"type": "walkable", "tile": "run"}, "t": {"type": "walkable", "tile": "walk>run"}}
-    layout = mp.Layout.from_json({"legend": legend, "rows": ["..    ..", "..trrt.."]})
+    layout = assert_crowd_crosses_walk_run_walk(lib)
     names = [lib.patch(k).name for k in range(lib.patch_count)]
     assert [names[k] for k in layout.resolve_tiles(lib)[0]] == ROW0
-    walk = mp.crowd.layout_random_walk(lib, layout, 200_000, 3)
-    per = {p["name"]: p["transitions"] for p in walk["patches"]}
-    assert walk["dead_ends"] == 0 and per["run"] > 0 and per["walk>run@west"] > 0 and per["walk>run@east"] > 0
-    crowd = mp.Crowd(lib, layout, characters=3, seed=4, behaviour="goal", goal=(7, 1),
-                     spawn_cells=[(0, 0), (0, 1), (1, 1)])
-    seen_run = np.zeros(3, bool)
-    for _ in range(int(40 * lib.motion.fps)):
-        crowd.step(1, poses=False)
-        cells = crowd.character_cells()
-        seen_run |= (cells[:, 1] == 0) & (cells[:, 0] >= 3) & (cells[:, 0] <= 4)
-    assert seen_run.all()
-    assert crowd.stats["goal_reached"] == 3 and crowd.stats["dead_ends"] == 0
