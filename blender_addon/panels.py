@@ -122,6 +122,9 @@ class MP_PT_crowd(_Panel, bpy.types.Panel):
             row.prop(member, "weight")
             row.operator("motion_patches.character_set_remove", text="", icon='X').index = k
         box.operator("motion_patches.character_set_add", icon='ADD')
+        row = box.row(align=True)
+        row.operator("motion_patches.library_rig", icon='ARMATURE_DATA')
+        row.operator("motion_patches.add_body", icon='OUTLINER_OB_MESH')
         box = col.box()
         box.label(text="Walking styles (by weight; empty = the layout's tiles)")
         for k, member in enumerate(s.style_weights):

@@ -207,6 +207,60 @@ def place_props(bpy, scene, library_path, grid_ob):
     return placed
 
 
+# The character set (issue #13): the library's own rig and a second skeleton
+# of other proportions (CMU's 31 joints, retargeted at bake time), each with
+# the generated body skinned to it; (take for the rig or None = the library
+# rig, weight). Characters get one by weight, deterministic from the seed.
+CHARACTERS = ((None, 2.0), ("cmu_motionbuilder_fairmotion/01_01.bvh", 1.0))
+
+
+def character_rig(bpy, scene, mocap, take):
+    """The Crowd panel's Add Library Rig, or a take's rig imported as an
+    artist would bring in a character (off the Mocap list, animation
+    cleared: its rest pose is the character), then Add Generated Body."""
+    s = scene.motion_patches
+    if take is None:
+        run(bpy, bpy.ops.motion_patches.library_rig)
+        rig = bpy.context.view_layer.objects.active
+    else:
+        path = mocap / take
+        if not path.is_file():
+            raise RuntimeError(f"character take {path} is missing (the character set's second skeleton)")
+        run(bpy, bpy.ops.motion_patches.import_bvh, filepath=str(path))
+        rig = s.sources[-1].armature
+        s.active_source = len(s.sources) - 1
+        run(bpy, bpy.ops.motion_patches.source_remove)  # a character, not a motion source
+        action = rig.animation_data.action if rig.animation_data else None
+        rig.animation_data_clear()
+        if action is not None and action.users == 0:
+            bpy.data.actions.remove(action)
+        for o in bpy.context.selected_objects:
+            o.select_set(False)
+        rig.select_set(True)
+        bpy.context.view_layer.objects.active = rig
+    run(bpy, bpy.ops.motion_patches.add_body)
+    return rig
+
+
+def make_character_set(bpy, scene, mocap):
+    """Character set rows (Crowd panel > Add to Character Set) of CHARACTERS,
+    in a 'Characters' collection kept out of the render."""
+    s = scene.motion_patches
+    coll = bpy.data.collections.new("Characters")
+    scene.collection.children.link(coll)
+    coll.hide_render = True
+    view = bpy.context.view_layer
+    view.active_layer_collection = view.layer_collection.children[coll.name]
+    rigs = []
+    for take, weight in CHARACTERS:
+        rig = character_rig(bpy, scene, mocap, take)
+        run(bpy, bpy.ops.motion_patches.character_set_add)
+        s.character_set[-1].weight = weight
+        rigs.append(rig)
+    view.active_layer_collection = view.layer_collection
+    return rigs
+
+
 def prop_uses(bpy, scene):
     """The crowd the bake played, simulated again (deterministic) for its
     statistics: uses per prop."""
@@ -217,6 +271,28 @@ def prop_uses(bpy, scene):
     layout = prop_instances.with_props(engine.layout_from_cells(w, h, kinds, origin),
                                        prop_instances.instances(scene, library))
     return engine.simulate(library, layout, s).stats
+
+
+def check_variety(chars) -> dict:
+    """{'skeletons': {bone count: characters}, 'colours': distinct clothing
+    colours} of the baked characters; RuntimeError when the crowd shows fewer
+    than two skeletons or colours (the character set or the variation failed)."""
+    skeletons, colours = {}, set()
+    for ob in chars:
+        n = len(ob.data.bones)
+        skeletons[n] = skeletons.get(n, 0) + 1
+        if "mp_variation" not in ob:
+            raise RuntimeError(f"baked character {ob.name} has no mp_variation (the colour variation)")
+        colours.add(tuple(round(c, 4) for c in ob.color[:3]))
+    if len(skeletons) < 2 or len(colours) < 2:
+        raise RuntimeError(f"the crowd shows {len(skeletons)} skeleton(s) and {len(colours)} colour(s); "
+                           "the character set should give two skeletons and the variation several colours")
+    return {"skeletons": skeletons, "colours": len(colours)}
+
+
+def variety_text(v) -> str:
+    sk = ", ".join(f"{count} on the {bones}-bone rig" for bones, count in sorted(v["skeletons"].items()))
+    return f"{sk}; {v['colours']} clothing colours"
 
 
 def drop_mocap_sources(bpy, scene) -> int:
@@ -404,7 +480,10 @@ def shoot(args, mocap, where, outputs):
         placed = place_props(bpy, scene, bpy.path.abspath(s.library_path), s.grid_object)
         step(f"props placed and linked: {', '.join(o.name for o in placed)}")
 
-    # Crowd panel: simulate and bake.
+    # Crowd panel: the character set, then simulate and bake.
+    make_character_set(bpy, scene, mocap)
+    step("character set: " + ", ".join(f"{r.armature.name} ({len(r.armature.data.bones)} bones) x {r.weight:g}"
+                                        for r in s.character_set))
     s.characters, s.seed, s.duration = args.characters, args.seed, args.seconds
     s.behaviour = 'wander'
     run(bpy, bpy.ops.motion_patches.bake_crowd)
@@ -412,6 +491,7 @@ def shoot(args, mocap, where, outputs):
     if len(chars) != args.characters:
         raise RuntimeError(f"{len(chars)} characters baked, expected {args.characters}")
     step(f"baked {len(chars)} characters, frames {scene.frame_start}-{scene.frame_end}")
+    step("variety: " + variety_text(check_variety(chars)))
     if args.props:
         stats = prop_uses(bpy, scene)
         step("prop uses: " + ", ".join(f"{p['name']} {p['uses']}" for p in stats["props"]))

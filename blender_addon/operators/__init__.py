@@ -1,7 +1,7 @@
 """Operators, one module per sidebar panel."""
-from . import crowd, export, layout, mocap, patches, props, retarget
+from . import character, crowd, export, layout, mocap, patches, props, retarget
 
-modules = (mocap, patches, layout, crowd, export, retarget, props)
+modules = (mocap, patches, layout, crowd, character, export, retarget, props)
 
 
 def register():
