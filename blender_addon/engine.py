@@ -47,10 +47,73 @@ def library_summary(library) -> str:
             f"complete tile kinds {complete}/{total}")
 
 
-def build_tile(paths, size, unit_scale, progress=None):
-    """The same call as `motionpatch build-tile FILES --scale S --size D`."""
-    return api().build_tile(paths, size=size, scale=unit_scale, name="walk", motion_type="walk",
-                                progress=progress)
+def tile_groups(settings):
+    """[(tile name, motion type, files)] of the used Walk/Turn/Run sources in
+    build order: the walk tile of the sources without a style ('walk'), a
+    walk tile per style ('walk-STYLE', docs/runtime.md "Styles"), then the
+    run lane tiles ('run', 'run-STYLE')."""
+    groups = {}
+    for src in used_sources(settings, ('WALK', 'TURN', 'RUN')):
+        kind = "run" if src.motion_type == 'RUN' else "walk"
+        style = src.style.strip()
+        groups.setdefault((kind, f"{kind}-{style}" if style else kind), []).append(bpy.path.abspath(src.filepath))
+    order = sorted(groups, key=lambda key: (key[0] != "walk", key[1] != key[0], key[1]))
+    return [(name, kind, groups[(kind, name)]) for kind, name in order]
+
+
+def transition_pairs(groups):
+    """[(walk tile, run tile)] to join: each walk tile to the run tile of its
+    style, else to the default run tile (a style's world plays the transition
+    between its own tiles)."""
+    runs = [name for name, kind, _ in groups if kind == "run"]
+    if not runs:
+        return []
+    pairs = []
+    for name, kind, _ in groups:
+        if kind == "walk":
+            styled = "run" + name[len("walk"):]
+            pairs.append((name, styled if styled in runs else ("run" if "run" in runs else runs[0])))
+    return pairs
+
+
+def build_tiles(groups, size, unit_scale, progress=None):
+    """(library, [report lines]): the first group's tile built as
+    `build_tile`, every other one added to it (`build-tile --name KIND
+    [--style S]` into the library), then the walk<->run transitions
+    (`build-transition LIB WALK RUN`). Run lanes are straight-only tiles."""
+    mp = api()
+    from motionpatch.tiles import build_tile_into
+    from motionpatch.transitions import build_transition
+    first_name, first_kind, first_paths = groups[0]
+    if first_kind != "walk":
+        raise ValueError("run takes need a walk tile to join: import Walk/Turn takes too")
+    lib = mp.build_tile(first_paths, size=size, scale=unit_scale, name=first_name, motion_type=first_kind,
+                        progress=progress)
+    lines = [f"{first_name}: {len(first_paths)} takes"]
+    for name, kind, paths in groups[1:]:
+        merged, tile = build_tile_into(paths, lib, scale=unit_scale, name=name, motion_type=kind,
+                                       progress=progress, allow_unusable=(kind == "run"))
+        if merged is lib:  # a lane tile: no layout uses it alone, the transitions join it to the walk
+            merged = lane_into(lib, tile, name)
+        lib = merged
+        lines.append(f"{name}: {len(paths)} takes")
+    for walk, run in transition_pairs(groups):
+        lib, _ = build_transition(lib, walk, run)
+        lines.append(f"{walk}>{run}: transitions")
+    return lib, lines
+
+
+def lane_into(library, tile, name):
+    """`library` with the straight-lane tile `tile` merged in (as the
+    transition tests join a run lane); ValueError naming the tile when it
+    has no complete straight lane either."""
+    from motionpatch.props import merge_into
+    from motionpatch.tile_report import kinds_problem
+    if not api().tile_summary(tile)["complete_kinds"]:
+        raise ValueError(f"tile '{name}': {kinds_problem(tile)}")
+    merged = merge_into(library, tile)
+    merged.validate()
+    return merged
 
 
 def layout_from_cells(width, height, cell_types, origin, tiles=None):

@@ -9,6 +9,7 @@ rest = Bone.matrix_local 3x3 in file axes, exactly as io_anim_bvh computes.
 from __future__ import annotations
 
 import os
+import re
 
 import bpy
 import numpy as np
@@ -44,6 +45,19 @@ def guess_motion_type(path: str) -> str:
     if "jump" in base or "hop" in base or "obstacle" in base or "sit" in base:
         return 'PROP'
     return 'OTHER'
+
+
+#: Style words a take's file name may carry (Bandai Namco's labels, e.g.
+#: dataset-2_walk_feminine_001); "normal" and everything else = no style.
+STYLE_WORDS = ("feminine", "masculine", "elderly", "childish", "youthful", "tired", "exhausted", "happy",
+               "sad", "angry", "proud", "sneaky", "giant")
+
+
+def guess_style(path: str) -> str:
+    """The walking style a file name says ('' = the default tile): the first
+    of its words (split at _ - . and spaces) that is one of STYLE_WORDS."""
+    words = re.split(r"[_\-. ]+", os.path.basename(path).lower())
+    return next((w for w in words if w in STYLE_WORDS), "")
 
 
 def _eulers(mats: np.ndarray, order: str) -> np.ndarray:

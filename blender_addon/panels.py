@@ -12,6 +12,7 @@ class MP_UL_sources(bpy.types.UIList):
         row.prop(item, "use", text="")
         row.label(text=item.name, icon='ARMATURE_DATA')
         row.prop(item, "motion_type", text="")
+        row.prop(item, "style", text="")
         row.label(text=f"{item.frame_count} f")
 
 

@@ -39,7 +39,11 @@ class MotionSource(bpy.types.PropertyGroup):
     """One imported take: its file, tag and the armature it became."""
     filepath: StringProperty(name="File", subtype='FILE_PATH', options=_RELATIVE_OK)
     motion_type: EnumProperty(name="Type", items=MOTION_TYPES, default='WALK',
-                              description="What the take shows; tiles are built from Walk and Turn takes")
+                              description="What the take shows; the walk tile is built from Walk and Turn "
+                                          "takes, a run lane (and walk<->run transitions) from Run takes")
+    style: StringProperty(name="Style", default="",
+                          description="Walking style: takes of a style build their own tile (walk-STYLE, run-STYLE) "
+                                      "for the Crowd panel's Walking styles; empty = the default tile")
     frame_count: IntProperty(name="Frames", min=0)
     fps: FloatProperty(name="FPS", min=0.0)
     use: BoolProperty(name="Use", default=True, description="Use this take when building")

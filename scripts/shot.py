@@ -56,6 +56,11 @@ def parse(argv):
     ap.add_argument("--resolution", type=int, nargs=2, default=(800, 450), metavar=("W", "H"))
     ap.add_argument("--samples", type=int, default=16, help="Cycles samples")
     ap.add_argument("--no-props", dest="props", action="store_false", help="no props on the floor")
+    ap.add_argument("--no-run-lane", dest="run_lane", action="store_false",
+                    help="no running lane (it needs Bandai run takes: the full mocap set)")
+    ap.add_argument("--no-styles", dest="styles", action="store_false",
+                    help="only the 'normal' walking style (others need the full mocap set and --no-props: "
+                         "the runtime plays one style on a layout with props)")
     args = ap.parse_args(argv)
     if args.out is None and not args.check_data:
         ap.error("--out is required")
@@ -114,6 +119,50 @@ def run(bpy, op, **kwargs):
     result = op(**kwargs)
     if result != {'FINISHED'}:
         raise RuntimeError(f"{op.idname_py()} returned {result}")
+
+
+#: Issue #15: the walking styles besides 'normal' and the run lane's takes
+#: (Bandai dataset-2 folder 'run', style 'normal'), used when the mocap has them.
+STYLES = ("feminine", "masculine")
+RUN_FOLDER = "run"
+
+
+def style_files(mocap, takes):
+    """Walk and turn takes of each of STYLES ([] for a style the mocap lacks)."""
+    base = mocap / "bandai_namco" / "dataset-2"
+    found = {}
+    for style in STYLES:
+        per = [sorted((base / f).glob(f"*_{style}_*.bvh"))[:takes] for f in FOLDERS]
+        if all(per):
+            found[style] = [p for group in per for p in group]
+    return found
+
+
+def run_files(mocap, takes):
+    return sorted((mocap / "bandai_namco" / "dataset-2" / RUN_FOLDER).glob("*_normal_*.bvh"))[:takes]
+
+
+def say_missing_locomotion(args, mocap, styles, runs):
+    """Log, never silently, a running lane or walking styles the mocap cannot feed."""
+    base = mocap / "bandai_namco" / "dataset-2"
+    if args.run_lane and not runs:
+        step(f"running lane left out: no Bandai 'normal' run takes in {base / RUN_FOLDER} "
+             "(the embedded sample has none; the full mocap set has them)")
+    for style in STYLES if args.styles and not args.props else ():
+        if style not in styles:
+            step(f"walking style '{style}' left out: no '{style}' walk and turn takes in each of "
+                 f"{', '.join(FOLDERS)} under {base} (the embedded sample holds 'normal' only; "
+                 "the full mocap set has them)")
+
+
+def source_counts(settings) -> dict:
+    """{'walk': n, 'walk-feminine': n, 'run': n, ...}: the Mocap list's takes per tile they build."""
+    counts = {}
+    for src in settings.sources:
+        kind = "run" if src.motion_type == 'RUN' else "walk"
+        key = f"{kind}-{src.style}" if src.style else kind
+        counts[key] = counts.get(key, 0) + 1
+    return counts
 
 
 def mocap_files(mocap, takes):
@@ -336,6 +385,26 @@ def paint_cells(grid_ob, width, height):
     layout_grid.paint(grid_ob, [faces[c] for c in empty if c in faces], "empty")
 
 
+def paint_run_lane(grid_ob, width, height):
+    """A running lane (Layout panel > Paint Tile Type): row 1 from cell 2 to
+    width - 3 painted 'run' with a 'walk>run' transition at each end (turned
+    at bake time to fit the walk cells beside it), grass along both sides
+    (the lane's tiles have portals only at its ends). (row, first, last) or
+    None when the grid is too small to keep it clear of the prop block."""
+    from motion_patches import layout_grid
+    if width < 10 or height < 10:
+        step("running lane left out: the grid needs at least 10 x 10 cells for it")
+        return None
+    size = grid_ob["motion_patches_grid"]["size"]
+    faces = {(int(p.center.x // size), int(p.center.y // size)): p.index for p in grid_ob.data.polygons}
+    row, first, last = 1, 2, width - 3
+    layout_grid.paint_tile(grid_ob, [faces[(first, row)], faces[(last, row)]], "walk>run")
+    layout_grid.paint_tile(grid_ob, [faces[(i, row)] for i in range(first + 1, last)], "run")
+    layout_grid.paint(grid_ob, [faces[(i, j)] for i in range(first, last + 1) for j in (row - 1, row + 1)],
+                      "forbidden")
+    return row, first, last
+
+
 def stage_scene(bpy, scene, grid_ob, args):
     """Camera, sun, sky and Cycles settings to see the whole crowd."""
     from mathutils import Vector
@@ -440,6 +509,13 @@ def shoot(args, mocap, where, outputs):
 
     # Mocap panel: import the takes (armatures kept out of the shot).
     files = mocap_files(mocap, args.takes)
+    if args.styles and args.props:
+        step("walking styles left out: the crowd runtime plays one style on a layout with props "
+             "(--no-props gives a crowd of mixed styles)")
+    styles = style_files(mocap, args.takes) if args.styles and not args.props else {}
+    runs = run_files(mocap, args.takes) if args.run_lane else []
+    say_missing_locomotion(args, mocap, styles, runs)
+    files += [f for group in styles.values() for f in group] + runs
     sources = bpy.data.collections.new("Mocap sources")
     scene.collection.children.link(sources)
     bpy.context.view_layer.active_layer_collection = bpy.context.view_layer.layer_collection.children[sources.name]
@@ -450,7 +526,8 @@ def shoot(args, mocap, where, outputs):
     bpy.context.view_layer.layer_collection.children[sources.name].exclude = True
     sources.hide_render = True
     bpy.context.view_layer.active_layer_collection = bpy.context.view_layer.layer_collection
-    step(f"imported {len(s.sources)} takes ({sum(x.frame_count for x in s.sources)} frames)")
+    step(f"imported {len(s.sources)} takes ({sum(x.frame_count for x in s.sources)} frames): "
+         + ", ".join(f"{k} {n}" for k, n in source_counts(s).items()))
 
     # Props panel: prop takes with their suggested patch boxes.
     if args.props:
@@ -475,7 +552,9 @@ def shoot(args, mocap, where, outputs):
     s.grid_width, s.grid_height = args.grid
     run(bpy, bpy.ops.motion_patches.grid_create)
     paint_cells(s.grid_object, *args.grid)
-    step("layout painted")
+    lane = paint_run_lane(s.grid_object, *args.grid) if runs else None
+    step("layout painted" + (f"; running lane: row {lane[0]}, cells {lane[1]}-{lane[2]} "
+                             "(walk>run at both ends)" if lane else ""))
     if args.props:
         placed = place_props(bpy, scene, bpy.path.abspath(s.library_path), s.grid_object)
         step(f"props placed and linked: {', '.join(o.name for o in placed)}")
@@ -485,6 +564,12 @@ def shoot(args, mocap, where, outputs):
     step("character set: " + ", ".join(f"{r.armature.name} ({len(r.armature.data.bones)} bones) x {r.weight:g}"
                                         for r in s.character_set))
     s.characters, s.seed, s.duration = args.characters, args.seed, args.seconds
+    if styles:  # Walking styles rows: the default walk twice as often as each other style
+        for _ in range(1 + len(styles)):
+            run(bpy, bpy.ops.motion_patches.style_weight_add)
+        for row in s.style_weights:
+            row.weight = 2.0 if row.style == "default" else 1.0
+        step("walking styles: " + ", ".join(f"{r.style} x {r.weight:g}" for r in s.style_weights))
     s.behaviour = 'wander'
     run(bpy, bpy.ops.motion_patches.bake_crowd)
     chars = [o for o in bpy.data.objects if o.type == 'ARMATURE' and o.get("motion_patches_generated")]

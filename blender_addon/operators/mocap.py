@@ -56,6 +56,7 @@ class MP_OT_import_bvh(NeedsNative, bpy.types.Operator, ImportHelper):
             src.name = ob.name
             src.filepath = path
             src.motion_type = mocap_import.guess_motion_type(path)
+            src.style = mocap_import.guess_style(path)
             src.frame_count = db.frame_count
             src.fps = db.fps
             src.armature = ob

@@ -71,6 +71,7 @@ class _BuildJob:
         self.error = None
         self.done = False
         self.prop_summaries = []  # one dict per prop patch built (prop_build.build)
+        self.tile_lines = []  # one line per floor tile or transition pair built (engine.build_tiles)
 
     def progress(self, stage, fraction):  # called from the core, worker thread
         self.stage, self.fraction = stage, float(fraction)
@@ -80,9 +81,9 @@ class _BuildJob:
 def run_build(paths, settings_values, path, job: _BuildJob):
     from .. import engine
     try:
-        if paths:
-            lib = engine.build_tile(paths, settings_values["tile_size"], settings_values["unit_scale"],
-                                    progress=job.progress)
+        if paths:  # the walk tile, a tile per style, run lanes and walk<->run transitions
+            lib, job.tile_lines = engine.build_tiles(settings_values["tile_groups"], settings_values["tile_size"],
+                                                     settings_values["unit_scale"], progress=job.progress)
         else:  # prop patches only: into the library that is there
             lib = engine.api().load_library(path) if os.path.isfile(path) else None
         groups = settings_values.get("prop_groups") or []
@@ -122,6 +123,7 @@ class MP_OT_build(NeedsNative, bpy.types.Operator):
                 raise
             paths = []
         values = {"tile_size": settings.tile_size, "prop_groups": groups,
+                  "tile_groups": engine.tile_groups(settings) if paths else [],
                   "unit_scale": None if settings.guess_units else settings.unit_scale}
         return paths, values, engine.library_abspath(settings)
 
@@ -148,7 +150,8 @@ class MP_OT_build(NeedsNative, bpy.types.Operator):
             from .. import prop_instances
             prop_instances.remember_patches(context.scene, job.library)
             props_text = "; props: " + context.scene.motion_patches_props.summary.replace(";", "; ")
-        self.report({'INFO'}, f"Library written: {settings.summary}{props_text}")
+        tiles_text = f"; tiles: {', '.join(job.tile_lines)}" if len(job.tile_lines) > 1 else ""
+        self.report({'INFO'}, f"Library written: {settings.summary}{tiles_text}{props_text}")
         return {'FINISHED'}
 
     def execute(self, context):
