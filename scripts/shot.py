@@ -392,8 +392,8 @@ def paint_run_lane(grid_ob, width, height):
     (the lane's tiles have portals only at its ends). (row, first, last) or
     None when the grid is too small to keep it clear of the prop block."""
     from motion_patches import layout_grid
-    if width < 10 or height < 10:
-        step("running lane left out: the grid needs at least 10 x 10 cells for it")
+    if width < 10 or height < 12:  # rows 0-2 clear of the prop block (block_offset)
+        step("running lane left out: the grid needs at least 10 x 12 cells for it")
         return None
     size = grid_ob["motion_patches_grid"]["size"]
     faces = {(int(p.center.x // size), int(p.center.y // size)): p.index for p in grid_ob.data.polygons}
