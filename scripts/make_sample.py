@@ -6,7 +6,8 @@
 The sample keeps the shared folder's layout (same relative paths), so code
 and tests address a take the same way in both. It is small enough to live in
 the repository (< 10 MB) and holds what the main job needs: enough Bandai
-Namco walk and turn takes for a complete omni walk tile, one climbing take
+Namco walk and turn takes for a complete omni walk tile, ten run takes
+for a run lane (joined to the walk by transition tiles), one climbing take
 and two obstacle takes for the prop patches, and 6 s of a CMU take on
 the common 31-joint CMU skeleton (a retargeting target). To fit, takes are changed in two
 documented ways (data/sample/README.md): MOTION values are rounded to 3
@@ -26,6 +27,8 @@ REPO = Path(__file__).resolve().parent.parent
 BANDAI = "bandai_namco/dataset-2"
 BANDAI_FOLDERS = ("walk", "walk-turn-left", "walk-turn-right")
 BANDAI_TAKES = 15  # per folder: the first 13 already give a complete tile (2 spare)
+RUN_FOLDER = "run"
+RUN_TAKES = 10  # 'normal' runs: the first 8 already give a complete run lane and walk<->run transitions
 # (relative path, first frame, frame count or None for all, keep every n-th frame)
 PROP_TAKES = (
     ("cmu_iclone_dragonforged/001_14.bvh", 0, 960, 2),  # climb + jump down; the dangling after 16 s is cut
@@ -72,6 +75,10 @@ def sample_plan(mocap: Path):
         if len(found) < BANDAI_TAKES:
             raise SystemExit(f"{mocap / BANDAI / folder}: {len(found)} 'normal' takes, need {BANDAI_TAKES}")
         plan += [(f.relative_to(mocap).as_posix(), 0, None, 1) for f in found]
+    runs = sorted((mocap / BANDAI / RUN_FOLDER).glob("*_normal_*.bvh"))[:RUN_TAKES]
+    if len(runs) < RUN_TAKES:
+        raise SystemExit(f"{mocap / BANDAI / RUN_FOLDER}: {len(runs)} 'normal' takes, need {RUN_TAKES}")
+    plan += [(f.relative_to(mocap).as_posix(), 0, None, 1) for f in runs]
     return plan + list(PROP_TAKES)
 
 

@@ -310,16 +310,22 @@ def make_character_set(bpy, scene, mocap):
     return rigs
 
 
-def prop_uses(bpy, scene):
-    """The crowd the bake played, simulated again (deterministic) for its
-    statistics: uses per prop."""
+def baked_crowd(bpy, scene):
+    """(library, Crowd) of the crowd the bake played, made again as the Bake
+    Crowd operator makes it (deterministic: the same seed plays the same)."""
     from motion_patches import engine, layout_grid, prop_instances
     s = scene.motion_patches
     library = engine.api().load_library(bpy.path.abspath(s.library_path))
-    w, h, size, origin, kinds = layout_grid.read_grid(s.grid_object)
-    layout = prop_instances.with_props(engine.layout_from_cells(w, h, kinds, origin),
-                                       prop_instances.instances(scene, library))
-    return engine.simulate(library, layout, s).stats
+    w, h, _, origin, kinds = layout_grid.read_grid(s.grid_object)
+    layout = engine.layout_from_cells(w, h, kinds, origin, layout_grid.read_tiles(s.grid_object))
+    layout = prop_instances.with_props(layout, prop_instances.instances(scene, library))
+    return library, engine.make_crowd(library, layout, s)
+
+
+def prop_uses(bpy, scene):
+    """Uses per prop of the baked crowd (its statistics)."""
+    _, crowd = baked_crowd(bpy, scene)
+    return crowd.simulate(scene.motion_patches.duration).stats
 
 
 def check_variety(chars) -> dict:
@@ -342,6 +348,20 @@ def check_variety(chars) -> dict:
 def variety_text(v) -> str:
     sk = ", ".join(f"{count} on the {bones}-bone rig" for bones, count in sorted(v["skeletons"].items()))
     return f"{sk}; {v['colours']} clothing colours"
+
+
+def lane_runners(bpy, scene, lane) -> int:
+    """How many characters of the baked crowd were on the running lane's run
+    cells at some frame (the crowd stepped again)."""
+    import numpy as np
+    library, crowd = baked_crowd(bpy, scene)
+    row, first, last = lane
+    ran = np.zeros(scene.motion_patches.characters, bool)
+    for _ in range(int(round(scene.motion_patches.duration * library.motion.fps))):
+        crowd.step(1, poses=False)
+        cells = crowd.character_cells()
+        ran |= (cells[:, 1] == row) & (cells[:, 0] > first) & (cells[:, 0] < last)
+    return int(ran.sum())
 
 
 def drop_mocap_sources(bpy, scene) -> int:
@@ -581,6 +601,8 @@ def shoot(args, mocap, where, outputs):
         stats = prop_uses(bpy, scene)
         step("prop uses: " + ", ".join(f"{p['name']} {p['uses']}" for p in stats["props"]))
 
+    if lane:
+        step(f"running lane: {lane_runners(bpy, scene, lane)} of {len(chars)} characters ran on it")
     stage_scene(bpy, scene, s.grid_object, args)
     scene.frame_set(args.frame or scene.frame_end)
     dropped = drop_mocap_sources(bpy, scene)

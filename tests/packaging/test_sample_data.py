@@ -63,3 +63,19 @@ def test_sample_builds_prop_patches(sample_tile, tmp_path, take, kind):
     patch = made.library.patch(1)
     assert patch.kind == "prop" and patch.name == kind
     assert len(patch.connections) > 0 and len(patch.entries) > 0 and len(patch.exits) > 0
+
+
+def test_sample_builds_a_run_lane_joined_to_the_walk(sample_tile):
+    """The sample's 'normal' runs give a run lane tile whose straight lanes are
+    complete, and the walk<->run transition tiles in all four orientations
+    (what the main job's running lane plays)."""
+    from motionpatch.props import merge_into
+    from motionpatch.transitions import build_transition
+    runs = [str(p) for p in sorted((WALK / "run").glob("*_normal_*.bvh"))]
+    assert len(runs) >= 8
+    run = mp.build_tile(mp.load_bvh(runs, scale=0.01), size=1.6, name="run", motion_type="run",
+                        allow_unusable=True)
+    assert {"straight south-north", "straight east-west"} <= set(mp.tile_summary(run)["complete_kinds"])
+    lib, _ = build_transition(merge_into(sample_tile, run), "walk", "run")
+    names = {lib.patch(i).name for i in range(lib.patch_count)}
+    assert {f"walk>run@{side}" for side in ("south", "east", "north", "west")} <= names
