@@ -12,6 +12,21 @@ from the motion, built into the same library (retargeted onto the walking
 character), and placed on the floor as meshes linked to their patches; the
 crowd climbs and hops over them. `--no-props` leaves them out.
 
+Characters (issue #13): a character set of the library's rig (Crowd panel >
+Add Library Rig) and the 31-joint rig of a CMU take, each skinned with the
+generated body (Add Generated Body), weights 2 : 1; the body's material
+reads each character's `mp_variation` (seven clothing colours). After the
+bake the job checks the crowd shows both skeletons and several colours.
+
+Running lane and walking styles (issue #15): Bandai 'normal' run takes
+(Mocap list type Run) make a run lane tile and the walk<->run transitions
+in the same library (Build Library), painted as a lane at the front of the
+floor (`--no-run-lane` leaves it out); with `--no-props`, the 'feminine'
+and 'masculine' walk and turn takes make style tiles and the Walking styles
+rows mix them (the runtime plays one style on a layout with props;
+`--no-styles` leaves them out). What the mocap cannot feed (the embedded
+sample has no styled takes) is left out and said in the log.
+
 Mocap: the full set ($MOTIONPATCH_MOCAP, else ../shared/mocap beside the
 repository) when present, else the repository's embedded sample
 (data/sample/: a complete walk tile and both props, fewer takes); the output
@@ -52,7 +67,8 @@ def parse(argv):
                     help="crowd size (above the Crowd panel's 'Hero up to' the motion is stored once)")
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--seconds", type=float, default=10.0, help="simulated time [s] (long enough for the props to be used)")
-    ap.add_argument("--frame", type=int, default=0, help="frame to render (0 = the last)")
+    ap.add_argument("--frame", type=int, default=0,
+                    help="frame to render (0 = the last, or the one with the most characters on the running lane)")
     ap.add_argument("--resolution", type=int, nargs=2, default=(800, 450), metavar=("W", "H"))
     ap.add_argument("--samples", type=int, default=16, help="Cycles samples")
     ap.add_argument("--no-props", dest="props", action="store_false", help="no props on the floor")
@@ -350,18 +366,22 @@ def variety_text(v) -> str:
     return f"{sk}; {v['colours']} clothing colours"
 
 
-def lane_runners(bpy, scene, lane) -> int:
-    """How many characters of the baked crowd were on the running lane's run
-    cells at some frame (the crowd stepped again)."""
+def lane_runners(bpy, scene, lane):
+    """(characters of the baked crowd that were on the running lane's run
+    cells at some frame, the scene frame with the most of them on it), the
+    crowd stepped again."""
     import numpy as np
     library, crowd = baked_crowd(bpy, scene)
     row, first, last = lane
     ran = np.zeros(scene.motion_patches.characters, bool)
-    for _ in range(int(round(scene.motion_patches.duration * library.motion.fps))):
+    best = (0, scene.frame_end)
+    for t in range(int(round(scene.motion_patches.duration * library.motion.fps))):
         crowd.step(1, poses=False)
         cells = crowd.character_cells()
-        ran |= (cells[:, 1] == row) & (cells[:, 0] > first) & (cells[:, 0] < last)
-    return int(ran.sum())
+        now = (cells[:, 1] == row) & (cells[:, 0] > first) & (cells[:, 0] < last)
+        ran |= now
+        best = max(best, (int(now.sum()), scene.frame_start + t + 1))
+    return int(ran.sum()), min(best[1], scene.frame_end)
 
 
 def drop_mocap_sources(bpy, scene) -> int:
@@ -601,10 +621,15 @@ def shoot(args, mocap, where, outputs):
         stats = prop_uses(bpy, scene)
         step("prop uses: " + ", ".join(f"{p['name']} {p['uses']}" for p in stats["props"]))
 
+    frame = args.frame or scene.frame_end
     if lane:
-        step(f"running lane: {lane_runners(bpy, scene, lane)} of {len(chars)} characters ran on it")
+        runners, busiest = lane_runners(bpy, scene, lane)
+        step(f"running lane: {runners} of {len(chars)} characters ran on it")
+        if runners and not args.frame:
+            frame = busiest
+            step(f"rendering frame {frame}, when most of them are on the lane")
     stage_scene(bpy, scene, s.grid_object, args)
-    scene.frame_set(args.frame or scene.frame_end)
+    scene.frame_set(frame)
     dropped = drop_mocap_sources(bpy, scene)
     step(f"mocap sources left out of the shot: {dropped} rigs and their actions (the takes stay listed by file)")
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), compress=True)
