@@ -40,7 +40,7 @@ def test_shot_blend_shows_two_characters_colours_and_when_fed_run_lane_and_style
     a running lane with transitions at its ends; with --no-props and styled
     takes the crowd mixes more than one style."""
     out = tmp_path / "shot"
-    small = ["--characters", "30", "--grid", "12", "12", "--seconds", "3", "--takes", "15",
+    small = ["--characters", "30", "--grid", "12", "12", "--seconds", "3", "--takes", "20",
              "--resolution", "64", "36", "--samples", "1"]
     for extra in ([], ["--no-props"]):
         r = subprocess.run([sys.executable, str(REPO / "scripts" / "shot.py"), "--out", str(out), *small, *extra],
