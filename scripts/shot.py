@@ -275,11 +275,12 @@ def place_props(bpy, scene, library_path, grid_ob):
 # The character set (issue #13): the library's own rig and a second skeleton
 # of other proportions (CMU's 31 joints, retargeted at bake time), each with
 # the generated body skinned to it; (take for the rig or None = the library
-# rig, weight). Characters get one by weight, deterministic from the seed.
-CHARACTERS = ((None, 2.0), ("cmu_motionbuilder_fairmotion/01_01.bvh", 1.0))
+# rig, weight, body girth: the second is broader, so the two read apart in
+# the still). Characters get one by weight, deterministic from the seed.
+CHARACTERS = ((None, 2.0, 1.0), ("cmu_motionbuilder_fairmotion/01_01.bvh", 1.0, 1.4))
 
 
-def character_rig(bpy, scene, mocap, take):
+def character_rig(bpy, scene, mocap, take, girth):
     """The Crowd panel's Add Library Rig, or a take's rig imported as an
     artist would bring in a character (off the Mocap list, animation
     cleared: its rest pose is the character), then Add Generated Body."""
@@ -303,7 +304,7 @@ def character_rig(bpy, scene, mocap, take):
             o.select_set(False)
         rig.select_set(True)
         bpy.context.view_layer.objects.active = rig
-    run(bpy, bpy.ops.motion_patches.add_body)
+    run(bpy, bpy.ops.motion_patches.add_body, girth=girth)
     return rig
 
 
@@ -317,8 +318,8 @@ def make_character_set(bpy, scene, mocap):
     view = bpy.context.view_layer
     view.active_layer_collection = view.layer_collection.children[coll.name]
     rigs = []
-    for take, weight in CHARACTERS:
-        rig = character_rig(bpy, scene, mocap, take)
+    for take, weight, girth in CHARACTERS:
+        rig = character_rig(bpy, scene, mocap, take, girth)
         run(bpy, bpy.ops.motion_patches.character_set_add)
         s.character_set[-1].weight = weight
         rigs.append(rig)
