@@ -332,24 +332,29 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
             stats.objects += 1
             yield n + 1, rot.shape[0]
         if len(near) < rot.shape[0]:
-            far = instanced_far_level(new, coll, motion, source, rig, names, bodies, user_meshes, lod, options)
+            far = instanced_far_level(new, coll, motion, source, rig, names, bodies, user_meshes, lod, options,
+                                      indices)
             stats.far, stats.far_poses = far["characters"], far["poses"]
             yield rot.shape[0], rot.shape[0]
         new.frame_range = (options.frame_start, int(frames[-1]))
     return stats
 
 
-def instanced_far_level(new, coll, motion, source: SharedSource, rig, names, bodies, user_meshes, lod, options):
+def instanced_far_level(new, coll, motion, source: SharedSource, rig, names, bodies, user_meshes, lod, options,
+                        indices):
     """The far characters of `lod` (FarLevel, instanced) as far_instances'
-    level: the generated body (first variant) or the far copies of the
-    artist's meshes, placed as on the character."""
+    level: the far copies of the artist's meshes (placed as on the
+    character), or each character's generated body variant (as
+    bake.pick_body), with its variation value (variation.value)."""
     from . import far_instances
     far = np.flatnonzero(lod.mask)
     if user_meshes:
-        parts = [(lod.meshes.get(m.name, m.data), np.array(m.matrix_parent_inverse @ m.matrix_basis), m)
-                 for m in user_meshes]
+        variants = [[(lod.meshes.get(m.name, m.data), np.array(m.matrix_parent_inverse @ m.matrix_basis), m)
+                     for m in user_meshes]]
+        pick = np.zeros(len(far), np.int64)
     elif bodies:
-        parts = [(bodies[0][0], None, bodies[0][1])]
+        variants = [[(mesh, None, groups)] for mesh, groups in bodies]
+        pick = np.array([variation.variant(options.seed, indices[c], len(bodies)) for c in far], np.int64)
     else:
         raise ValueError("the instanced far level needs a body: turn on Generate body or parent a mesh "
                          "to the character")
@@ -358,9 +363,10 @@ def instanced_far_level(new, coll, motion, source: SharedSource, rig, names, bod
     # The anchor's path from the whole crowd's arrays (read joint by joint, no copy of the poses).
     q, p = far_poses.anchor_path(np.asarray(motion.rotations), np.asarray(motion.root_positions), parents,
                                  armature_rest_heads(rig, names), source.pelvis)
+    values = np.array([variation.value(options.seed, indices[c]) for c in far])
     return far_instances.build(new, coll, rig, names, parents, source.pelvis, source.library_rotations,
-                               np.asarray(source.played)[far], q[far], p[far], parts, options.frame_start,
-                               lod.pose_step)
+                               np.asarray(source.played)[far], q[far], p[far], variants, options.frame_start,
+                               lod.pose_step, variant=pick, variation=values)
 
 
 def _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames, characters) -> dict:

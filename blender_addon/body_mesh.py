@@ -45,6 +45,15 @@ def body_material():
     info = nt.nodes.new("ShaderNodeAttribute")
     info.attribute_type = 'OBJECT'
     info.attribute_name = variation.PROPERTY
+    # The instanced far level carries it per vertex (far_copies.py); each
+    # lookup is 0 where the other holds it, so their sum is the character's.
+    per_vertex = nt.nodes.new("ShaderNodeAttribute")
+    per_vertex.attribute_type = 'GEOMETRY'
+    per_vertex.attribute_name = variation.PROPERTY
+    both = nt.nodes.new("ShaderNodeMath")
+    both.operation = 'ADD'
+    nt.links.new(info.outputs["Fac"], both.inputs[0])
+    nt.links.new(per_vertex.outputs["Fac"], both.inputs[1])
     ramp = nt.nodes.new("ShaderNodeValToRGB")
     palette = list(variation.PALETTE)
     el = ramp.color_ramp.elements
@@ -54,7 +63,7 @@ def body_material():
     for k, c in enumerate(palette[2:], start=2):
         e = el.new(k / len(palette))
         e.color = c + (1.0,)
-    nt.links.new(info.outputs["Fac"], ramp.inputs["Fac"])
+    nt.links.new(both.outputs[0], ramp.inputs["Fac"])
     nt.links.new(ramp.outputs["Color"], bsdf.inputs["Base Color"])
     bsdf.inputs["Roughness"].default_value = 0.7
     mat.diffuse_color = (0.6, 0.5, 0.4, 1.0)

@@ -24,14 +24,14 @@ import bmesh
 import bpy
 import numpy as np
 
-from . import far_poses, tags
+from . import far_copies, far_poses, tags
 
 OBJECT = "MP Far Level"
 POSES = "MP Far Poses"
 POSE_ATTRIBUTE = "mp_pose"
 HEADING_ATTRIBUTE = "mp_heading"
-#: Custom property of a pose object: the library frame it shows.
-LIBRARY_FRAME = "mp_library_frame"
+#: Custom property of the pose atlas: the library frame of each pose, in pose order.
+LIBRARY_FRAMES = "mp_library_frames"
 #: Rows per table: the node group's row arithmetic is float32, exact below 2**24.
 MAX_ROWS = 2 ** 24
 
@@ -85,24 +85,31 @@ def weights(parts, names) -> np.ndarray:
     return np.concatenate(blocks) if blocks else np.zeros((0, len(names)))
 
 
-def pose_meshes(new, body, posed: np.ndarray, library_frames: np.ndarray):
-    """One object per pose (K, V, 3) of `body` in a new pose collection
-    (linked to no scene: only the instancer shows them); each records the
-    library frame it shows (LIBRARY_FRAME)."""
-    coll = new.add(bpy.data.collections.new(POSES), POSES)
-    for k, co in enumerate(posed):
-        name = f"MP Far Pose {k:05d}"
-        mesh = new.add(body.copy(), name)
-        mesh.vertices.foreach_set("co", np.ascontiguousarray(co, dtype=np.float32).ravel())
-        mesh.update()
-        ob = new.add(bpy.data.objects.new(name, mesh), name)
-        ob[LIBRARY_FRAME] = int(library_frames[k])
-        coll.objects.link(ob)
-    return coll
+def atlas_object(new, blocks, library_frames: np.ndarray):
+    """The pose atlas: one point per pose and body vertex, blocks [(K, V, 3)]
+    per body variant one after the other (pose p, vertex v of a variant at
+    its base + p * V + v), as an object linked to no scene (only the node
+    group reads it); it records the library frame of each pose
+    (LIBRARY_FRAMES). Returns (object, bases)."""
+    sizes = [b.shape[0] * b.shape[1] for b in blocks]
+    if sum(sizes) >= MAX_ROWS:
+        raise ValueError(f"the far level's poses hold {sum(sizes):,} vertices, more than the {MAX_ROWS:,} its "
+                         f"float row arithmetic addresses exactly: raise the far pose step, lower the LOD ratio "
+                         f"(fewer vertices per body) or use the decimated far level")
+    mesh = bpy.data.meshes.new(POSES)
+    mesh.vertices.add(sum(sizes))
+    if sizes:
+        mesh.vertices.foreach_set("co", np.concatenate([b.reshape(-1, 3) for b in blocks]).astype(np.float32).ravel())
+    mesh.update()
+    new.add(mesh, POSES)
+    ob = new.add(bpy.data.objects.new(POSES, mesh), POSES)
+    ob[LIBRARY_FRAMES] = [int(f) for f in library_frames]
+    return ob, [int(x) for x in np.concatenate(([0], np.cumsum(sizes)[:-1]))]
 
 
-def table_mesh(name: str, pose: np.ndarray, position: np.ndarray, heading: np.ndarray):
-    """The table of (C, F) far characters as a mesh of C * F vertices."""
+def table_object(new, name: str, pose: np.ndarray, position: np.ndarray, heading: np.ndarray):
+    """The table of (C, F) far characters as an object (linked to no scene)
+    whose mesh has C * F vertices."""
     mesh = bpy.data.meshes.new(name)
     mesh.vertices.add(pose.size)
     mesh.vertices.foreach_set("co", np.ascontiguousarray(position, dtype=np.float32).ravel())
@@ -111,39 +118,61 @@ def table_mesh(name: str, pose: np.ndarray, position: np.ndarray, heading: np.nd
     a = mesh.attributes.new(HEADING_ATTRIBUTE, 'FLOAT', 'POINT')
     a.data.foreach_set("value", np.ascontiguousarray(heading, dtype=np.float32).ravel())
     mesh.update()
-    return mesh
+    new.add(mesh, name)
+    return new.add(bpy.data.objects.new(name, mesh), name)
+
+
+def posed_bodies(new, bodies, rig, names, rot, pos, heads):
+    """Per body variant (parts [(mesh, placement, groups)], see far_body and
+    weights) its joined rest mesh (owned by `new`) and its (K, V, 3) poses."""
+    matrices = far_poses.deform_matrices(rot, pos, heads)
+    meshes, blocks = [], []
+    for parts in bodies:
+        body = new.add(far_body([(m, p) for m, p, _ in parts]), "MP Far Body")
+        w = weights([(m, g) for m, _, g in parts], names)
+        rest = np.array([tuple(v.co) for v in body.vertices]).reshape(-1, 3)
+        meshes.append(body)
+        blocks.append(far_poses.skin(rest, w, matrices))
+    return meshes, blocks
 
 
 def build(new, coll, rig, names, parents, anchor: int, library_rotations, played, anchor_rotations,
-          anchor_positions, parts, frame_start: int, pose_step: int = 1) -> dict:
+          anchor_positions, bodies, frame_start: int, pose_step: int = 1, variant=None, variation=None) -> dict:
     """The far level of characters that play library frames `played` (C, F)
     with the runtime's anchor joint (far_poses.anchor_path) at world
-    rotations (C, F, 4) and positions (C, F, 3); parts [(mesh, placement,
-    groups)] of the far body (see far_body, weights); pose_step: see
+    rotations (C, F, 4) and positions (C, F, 3). bodies: per body variant
+    its parts [(mesh, placement, groups)] (see far_body, weights); variant
+    (C,) each character's (default the first); variation (C,) each
+    character's variation value (default 0); pose_step: see
     far_poses.pose_table. Everything made goes to `new`; returns counts for
     the report."""
     from . import armature as armature_mod
+    from . import variation as variation_mod
     heads = armature_mod.rest_heads(rig, names)
     pose, position, heading, used = far_poses.pose_table(played, anchor_rotations, anchor_positions, pose_step)
-    rot, pos = far_poses.library_joints(np.asarray(library_rotations)[used], parents, heads, anchor)
-    body = new.add(far_body([(m, p) for m, p, _ in parts]), "MP Far Body")
-    w = weights([(m, g) for m, _, g in parts], names)
-    rest = np.array([tuple(v.co) for v in body.vertices]).reshape(-1, 3)
-    posed = far_poses.skin(rest, w, far_poses.deform_matrices(rot, pos, heads))
-    poses = pose_meshes(new, body, posed, used)
     C, F = pose.shape
+    variant = np.zeros(C, np.int64) if variant is None else np.asarray(variant, np.int64)
+    variation = np.zeros(C) if variation is None else np.asarray(variation, np.float64)
+    rot, pos = far_poses.library_joints(np.asarray(library_rotations)[used], parents, heads, anchor)
+    meshes, blocks = posed_bodies(new, bodies, rig, names, rot, pos, heads)
+    atlas, bases = atlas_object(new, blocks, used)
+    arrays = [far_copies.BodyArrays(m) for m in meshes]
+    colours = np.array([variation_mod.palette_colour(v) for v in variation]).reshape(-1, 3)
     per_table = max(1, MAX_ROWS // max(1, F))
     objects = []
     for k, a in enumerate(range(0, C, per_table)):
         b = min(C, a + per_table)
         name = OBJECT if k == 0 else f"{OBJECT} {k + 1}"
-        mesh = new.add(table_mesh(name, pose[a:b], position[a:b], heading[a:b]), name)
-        group = new.add(node_group(name, b - a, F, frame_start, poses), name)
+        table = table_object(new, f"{name} Table", pose[a:b], position[a:b], heading[a:b])
+        mesh = new.add(far_copies.copies_mesh(name, arrays, variant[a:b], position[a:b, 0], bases,
+                                              variation[a:b], colours[a:b]), name)
+        group = new.add(node_group(name, F, frame_start, table, atlas), name)
         ob = new.add(bpy.data.objects.new(name, mesh), name)
         coll.objects.link(ob)
         ob.modifiers.new("Far level", 'NODES').node_group = group
         objects.append(ob)
-    return {"characters": C, "poses": len(used), "pose_vertices": len(body.vertices), "objects": objects}
+    return {"characters": C, "poses": len(used), "pose_vertices": sum(len(m.vertices) for m in meshes),
+            "objects": objects}
 
 
 # --------------------------------------------------------------------------
@@ -189,43 +218,51 @@ def _attribute(nodes, name: str, data_type: str, location):
     return _socket(n.outputs, "Attribute")
 
 
-def node_group(name: str, characters: int, frames: int, frame_start: int, poses):
-    """The far level's node tree for a table of `characters` x `frames`."""
+def _object_geometry(nodes, ob, location):
+    n = _node(nodes, "GeometryNodeObjectInfo", location, transform_space='ORIGINAL')
+    _socket(n.inputs, "Object").default_value = ob
+    return _socket(n.outputs, "Geometry")
+
+
+def node_group(name: str, frames: int, frame_start: int, table, atlas):
+    """The far level's node tree: every vertex of the copies mesh moved to
+    its pose in the atlas at the scene frame's row of `table` (frames rows
+    per character), turned and placed as that row says."""
     ng = bpy.data.node_groups.new(name, 'GeometryNodeTree')
     ng.interface.new_socket("Geometry", in_out='INPUT', socket_type='NodeSocketGeometry')
     ng.interface.new_socket("Geometry", in_out='OUTPUT', socket_type='NodeSocketGeometry')
     nodes, links = ng.nodes, ng.links
-    table = _node(nodes, "NodeGroupInput", (-1000, 0)).outputs[0]
+    copies = _node(nodes, "NodeGroupInput", (-1000, 300)).outputs[0]
     time = _node(nodes, "GeometryNodeInputSceneTime", (-1000, -300))
-    # Frame row: clamp(floor(frame - start + 0.5), 0, frames - 1); row = index * frames + it.
+    # Frame row: clamp(floor(frame - start + 0.5), 0, frames - 1); row = character * frames + it.
     f = _math(nodes, links, 'FLOOR', _math(nodes, links, 'SUBTRACT', _socket(time.outputs, "Frame"),
                                            frame_start - 0.5, (-800, -300)), None, (-650, -300))
     f = _math(nodes, links, 'MAXIMUM', _math(nodes, links, 'MINIMUM', f, frames - 1, (-500, -300)), 0.0,
               (-350, -300))
-    index = _node(nodes, "GeometryNodeInputIndex", (-800, -500)).outputs[0]
-    row = _math(nodes, links, 'MULTIPLY_ADD', index, float(frames), (-200, -400), c=f)
+    character = _attribute(nodes, far_copies.CHARACTER, 'FLOAT', (-400, -500))
+    row = _math(nodes, links, 'MULTIPLY_ADD', character, float(frames), (-200, -400), c=f)
+    table_geometry = _object_geometry(nodes, table, (-400, 400))
     position = _node(nodes, "GeometryNodeInputPosition", (-400, 200)).outputs[0]
-    at = _sample(nodes, links, table, 'FLOAT_VECTOR', position, row, (0, 200))
-    pose = _sample(nodes, links, table, 'INT', _attribute(nodes, POSE_ATTRIBUTE, 'INT', (-400, 0)), row, (0, 0))
-    turn = _sample(nodes, links, table, 'FLOAT', _attribute(nodes, HEADING_ATTRIBUTE, 'FLOAT', (-400, -150)),
-                   row, (0, -200))
-    points = _node(nodes, "GeometryNodePoints", (200, 200))
-    _socket(points.inputs, "Count").default_value = int(characters)
-    links.new(at, _socket(points.inputs, "Position"))
-    euler = _node(nodes, "ShaderNodeCombineXYZ", (200, -200))
-    links.new(turn, euler.inputs[2])
-    rotation = _node(nodes, "FunctionNodeEulerToRotation", (350, -200))
-    links.new(euler.outputs[0], rotation.inputs[0])
-    info = _node(nodes, "GeometryNodeCollectionInfo", (200, -450), transform_space='ORIGINAL')
-    _socket(info.inputs, "Collection").default_value = poses
-    _socket(info.inputs, "Separate Children").default_value = True
-    _socket(info.inputs, "Reset Children").default_value = True
-    inst = _node(nodes, "GeometryNodeInstanceOnPoints", (550, 0))
-    links.new(points.outputs[0], _socket(inst.inputs, "Points"))
-    links.new(info.outputs[0], _socket(inst.inputs, "Instance"))
-    _socket(inst.inputs, "Pick Instance").default_value = True
-    links.new(pose, _socket(inst.inputs, "Instance Index"))
-    links.new(rotation.outputs[0], _socket(inst.inputs, "Rotation"))
-    out = _node(nodes, "NodeGroupOutput", (800, 0))
-    links.new(inst.outputs[0], out.inputs[0])
+    at = _sample(nodes, links, table_geometry, 'FLOAT_VECTOR', position, row, (0, 200))
+    pose = _sample(nodes, links, table_geometry, 'FLOAT', _attribute(nodes, POSE_ATTRIBUTE, 'FLOAT', (-400, 0)),
+                   row, (0, 0))
+    turn = _sample(nodes, links, table_geometry, 'FLOAT',
+                   _attribute(nodes, HEADING_ATTRIBUTE, 'FLOAT', (-400, -150)), row, (0, -200))
+    # Atlas index: pose * the variant's vertex count + its base + the vertex (mp_vertex).
+    stride = _attribute(nodes, far_copies.VERTEX_COUNT, 'FLOAT', (0, -400))
+    index = _math(nodes, links, 'MULTIPLY_ADD', pose, stride, (200, -300),
+                  c=_attribute(nodes, far_copies.VERTEX, 'FLOAT', (0, -550)))
+    local = _sample(nodes, links, _object_geometry(nodes, atlas, (0, 500)), 'FLOAT_VECTOR', position, index,
+                    (400, 200))
+    turned = _node(nodes, "ShaderNodeVectorRotate", (600, 100), rotation_type='Z_AXIS')
+    links.new(local, _socket(turned.inputs, "Vector"))
+    links.new(turn, _socket(turned.inputs, "Angle"))
+    placed = _node(nodes, "ShaderNodeVectorMath", (800, 100), operation='ADD')
+    links.new(turned.outputs[0], placed.inputs[0])
+    links.new(at, placed.inputs[1])
+    move = _node(nodes, "GeometryNodeSetPosition", (1000, 300))
+    links.new(copies, _socket(move.inputs, "Geometry"))
+    links.new(placed.outputs[0], _socket(move.inputs, "Position"))
+    out = _node(nodes, "NodeGroupOutput", (1200, 300))
+    links.new(move.outputs[0], out.inputs[0])
     return ng

@@ -26,8 +26,10 @@ from motionpatch import pose_math
 
 from . import root_motion
 
-#: The far level refuses more pose meshes than this (each is a mesh object).
+#: The far level refuses more poses than this (they bound its atlas and the bake's memory).
 MAX_POSES = 20000
+#: Doubles of per-bone positions skin() holds at once (32 MB).
+SKIN_BLOCK = 4_000_000
 
 
 def z_turn(h: np.ndarray) -> np.ndarray:
@@ -107,8 +109,13 @@ def skin(vertices: np.ndarray, weights: np.ndarray, matrices: np.ndarray) -> np.
     w = np.asarray(weights, dtype=np.float64)
     total = w.sum(axis=1, keepdims=True)
     w = np.where(total > 0, w / np.where(total > 0, total, 1.0), 0.0)
-    per_bone = np.einsum("kjab,vb->kjva", matrices[..., :3], v) + matrices[:, :, None, :, 3]
-    out = np.einsum("vj,kjva->kva", w, per_bone)
+    out = np.empty((len(matrices), len(v), 3))
+    # Poses a block at a time: the per-bone positions (block, J, V, 3) stay near SKIN_BLOCK doubles.
+    block = max(1, SKIN_BLOCK // max(1, matrices.shape[1] * len(v) * 3))
+    for a in range(0, len(matrices), block):
+        m = matrices[a:a + block]
+        per_bone = np.einsum("kjab,vb->kjva", m[..., :3], v) + m[:, :, None, :, 3]
+        out[a:a + block] = np.einsum("vj,kjva->kva", w, per_bone)
     return out + (1.0 - w.sum(axis=1))[None, :, None] * v[None]
 
 
@@ -135,7 +142,7 @@ def pose_table(played: np.ndarray, anchor_rotations: np.ndarray, anchor_position
     kept = kept_frames(np.unique(played), step)
     if len(kept) > MAX_POSES:
         raise ValueError(f"the far characters play {len(kept)} library frames, more than the far level's "
-                         f"{MAX_POSES} pose meshes: raise the far pose step, shorten the shot or use the "
+                         f"{MAX_POSES} poses: raise the far pose step, shorten the shot or use the "
                          f"decimated far level")
     index = np.searchsorted(kept, played, side='right') - 1
     heading = root_motion.heading(np.asarray(anchor_rotations, dtype=np.float64))

@@ -1,11 +1,12 @@
-"""The instanced far level (far_instances.py, far_poses.py): characters that
-never come within LOD distance get no armature and no action; one Geometry
-Nodes object instances a posed far body per far character and frame.
-Oracles: the runtime's root positions and headings (simulated again through
-the public API), its played library frames (crowd_playback), Blender's
-evaluated instances (depsgraph.object_instances), NumPy forward kinematics
-of the runtime's joints (CrowdResult.joint_positions) and Blender's own
-Armature modifier for the pose meshes."""
+"""The instanced far level (far_instances.py, far_copies.py, far_poses.py):
+characters that never come within LOD distance get no armature and no
+action; one Geometry Nodes object moves a copy of the far body per far
+character to its pose of the pose atlas every frame.
+Oracles: the runtime's pelvis positions and headings (simulated again
+through the public API), its played library frames (crowd_playback),
+Blender's evaluated mesh of the far level, NumPy forward kinematics of the
+runtime's joints (CrowdResult.joint_positions), Blender's own Armature
+modifier for the poses and the variation rule (motionpatch.variation)."""
 from __future__ import annotations
 
 import numpy as np
@@ -39,46 +40,108 @@ def _runtime_played(scene, library):
             lib)
 
 
-def _instances(far):
-    """[(pose object name, library frame, 4 x 4 world matrix)] Blender evaluates for `far`, in order."""
+def _evaluated(ob):
+    """The far level's evaluated vertex positions (N, 3) in world space."""
     dg = bpy.context.evaluated_depsgraph_get()
-    out = []
-    for inst in dg.object_instances:
-        if inst.is_instance and inst.parent is not None and inst.parent.original == far:
-            ob = inst.instance_object.original
-            out.append((ob.name, ob.get("mp_library_frame"), np.array(inst.matrix_world)))
-    return out
+    me = ob.evaluated_get(dg).data
+    co = np.empty(len(me.vertices) * 3, np.float32)
+    me.vertices.foreach_get("co", co)
+    m = np.array(ob.matrix_world)
+    return co.reshape(-1, 3).astype(np.float64) @ m[:3, :3].T + m[:3, 3]
 
 
-def test_far_instances_follow_the_runtime(blank, tile_library):
-    from motion_patches import far_instances, far_poses, root_motion
+def _atlas_pose(k, V, base=0):
+    """Pose k (V, 3) of the atlas block starting at `base` (far_instances layout)."""
+    from motion_patches import far_instances
+    me = bpy.data.objects[far_instances.POSES].data
+    co = np.empty(len(me.vertices) * 3, np.float32)
+    me.vertices.foreach_get("co", co)
+    return co.reshape(-1, 3)[base + k * V:base + (k + 1) * V].astype(np.float64)
+
+
+def _pelvis_path(result, lib):
+    """The runtime's pelvis positions (C, F, 3) and headings (C, F)."""
+    from motion_patches import far_poses, root_motion
     from motionpatch import pose_math
-    _far_shot(blank.scene, tile_library)
-    assert bake_op() == []  # no armature at all
-    assert not any(a.name.startswith("MP Library Motion") for a in bpy.data.actions)  # no strip plays it
-    far = bpy.data.objects[far_instances.OBJECT]
-    result, played, lib = _runtime_played(blank.scene, tile_library)
-    # The anchor: the pelvis (the end of the root chain the shared bake keys from the runtime).
     pelvis = lib.motion.skeleton.pelvis
-    pos = result.joint_positions(pelvis)
     rot = np.asarray(result.rotations, np.float64)
     q = rot[:, :, 0]
     for j in far_poses.chain(result.parents, pelvis):
         q = pose_math.qmul(q, rot[:, :, j])
-    heading = root_motion.heading(q)
+    return result.joint_positions(pelvis), root_motion.heading(q)
+
+
+def _placed(pose, position, heading):
+    """`pose` (V, 3) turned by `heading` about Z and moved to `position`."""
+    c, s = np.cos(heading), np.sin(heading)
+    r = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return pose @ r.T + position
+
+
+def test_far_copies_follow_the_runtime(blank, tile_library):
+    """Every far character's copy is, at every checked frame, the atlas pose
+    of the library frame the runtime played there, of its own body variant
+    (the near characters' rule), turned by the runtime's pelvis heading
+    about Z and put at its pelvis (1 mm); no other pose or variant fits."""
+    from motion_patches import far_instances
+    from motionpatch import variation
+    s = _far_shot(blank.scene, tile_library)
+    assert bake_op() == []  # no armature at all
+    assert not any(a.name.startswith("MP Library Motion") for a in bpy.data.actions)  # no strip plays it
+    far = bpy.data.objects[far_instances.OBJECT]
+    result, played, lib = _runtime_played(blank.scene, tile_library)
+    pos, heading = _pelvis_path(result, lib)
+    frames = list(bpy.data.objects[far_instances.POSES][far_instances.LIBRARY_FRAMES])
+    assert frames == np.unique(played).tolist()
+    V, K = len(bpy.data.meshes["MP Far Body"].vertices), len(frames)
     C, F = played.shape
+    body = [variation.variant(s.seed, c, len(variation.BODY_VARIANTS)) for c in range(C)]
+    assert len(set(body)) > 1  # both variants in the crowd (else pick another seed)
+    assert len(bpy.data.objects[far_instances.POSES].data.vertices) == len(variation.BODY_VARIANTS) * K * V
     for f in (0, 1, F // 3, F - 1):
         blank.scene.frame_set(f + 1)
-        got = _instances(far)
-        assert len(got) == C
-        for c, (name, frame, m) in enumerate(got):
-            assert frame == played[c, f], (c, f, name)
-            assert np.abs(m[:3, 3] - pos[c, f]).max() < 1e-3
-            turn = np.arctan2(m[1, 0], m[0, 0])
-            assert abs(np.angle(np.exp(1j * (turn - heading[c, f])))) < np.radians(0.1)
-            assert np.allclose(m[2, :3], (0, 0, 1), atol=1e-6)  # a turn about Z only
-    poses = bpy.data.collections[far_instances.POSES]
-    assert sorted(o["mp_library_frame"] for o in poses.objects) == np.unique(played).tolist()
+        got = _evaluated(far).reshape(C, V, 3)  # the generated variants share a topology
+        for c in range(C):
+            k = frames.index(int(played[c, f]))
+            want = _placed(_atlas_pose(k, V, body[c] * K * V), pos[c, f], heading[c, f])
+            assert np.abs(got[c] - want).max() < 1e-3, (c, f)
+            for wrong in ((k + 5) % K, body[c]), (k, 1 - body[c]):  # another pose, the other variant
+                other = _placed(_atlas_pose(wrong[0], V, wrong[1] * K * V), pos[c, f], heading[c, f])
+                assert np.abs(got[c] - other).max() > 1e-3, (c, f, wrong)
+
+
+def test_far_characters_carry_their_variation(blank, tile_library):
+    """Each far character's vertices hold its own `mp_variation` (the near
+    rule: variation.value of seed and index) and palette colour, the same
+    after a re-bake and different for another seed; the generated body's
+    material reads it (an Attribute node of type Geometry)."""
+    from motion_patches import body_mesh, far_instances
+    from motionpatch import variation
+    s = _far_shot(blank.scene, tile_library)
+    C = s.characters
+
+    def per_character(name, width=1):
+        me = bpy.data.objects[far_instances.OBJECT].data
+        a = me.attributes[name]
+        out = np.empty(len(me.vertices) * width, np.float32)
+        a.data.foreach_get("color" if width == 4 else "value", out)
+        return out.reshape(C, -1, width)
+
+    bake_op()
+    got = per_character(variation.PROPERTY)
+    assert np.allclose(got, got[:, :1])  # one value per character
+    want = [variation.value(s.seed, c) for c in range(C)]
+    assert np.allclose(got[:, 0, 0], want, atol=1e-7) and np.ptp(want) > 0.1
+    colour = per_character("mp_colour", 4)[:, 0]
+    assert np.allclose(colour[:, :3], [variation.palette_colour(v) for v in want], atol=1e-6)
+    bake_op()
+    assert np.array_equal(per_character(variation.PROPERTY), got)
+    s.seed += 1
+    bake_op()
+    assert not np.allclose(per_character(variation.PROPERTY)[:, 0, 0], want)
+    nodes = bpy.data.materials[body_mesh.MATERIAL].node_tree.nodes
+    assert any(n.type == 'ATTRIBUTE' and n.attribute_type == 'GEOMETRY' and n.attribute_name == variation.PROPERTY
+               for n in nodes)
 
 
 def test_pose_meshes_match_the_armature_and_the_error_is_measured(blank, tile_library):
@@ -107,7 +170,7 @@ def test_pose_meshes_match_the_armature_and_the_error_is_measured(blank, tile_li
     got, want = _pose_mesh_and_oracle(blank.scene, rig, result, lib, used, k, rest, groups)
     assert want.shape == got.shape and np.abs(got - want).max() < 1e-4
     assert np.ptp(got - np.array([tuple(v.co) for v in rest.vertices])) > 0.01  # posed, not the rest
-    assert far_instances.LIBRARY_FRAME in bpy.data.objects[f"MP Far Pose {k:05d}"]
+    assert bpy.data.objects[far_instances.POSES][far_instances.LIBRARY_FRAMES][k] == used[k]
 
 
 def _pose_mesh_and_oracle(scene, rig, result, lib, used, k, rest, groups=None):
@@ -139,8 +202,7 @@ def _pose_mesh_and_oracle(scene, rig, result, lib, used, k, rest, groups=None):
     q, p = far_poses.anchor_path(local[0, 0], np.zeros(3), result.parents, heads, lib.motion.skeleton.pelvis)
     turn = far_poses.z_turn(-root_motion.heading(q[None])[0])
     want = pose_math.qrotate(np.broadcast_to(turn, (len(posed), 4)), posed - p)
-    got = np.array([tuple(v.co) for v in bpy.data.objects[f"MP Far Pose {k:05d}"].data.vertices])
-    return got, want
+    return _atlas_pose(k, len(rest.vertices)), want
 
 
 def test_far_level_poses_the_artists_far_mesh(blank, tile_library):
@@ -177,20 +239,18 @@ def test_clear_crowd_removes_the_far_level(blank, tile_library):
     before = _counts()
     bake_op()
     assert far_instances.OBJECT in bpy.data.objects and far_instances.OBJECT in bpy.data.node_groups
-    assert len([m for m in bpy.data.meshes if m.name.startswith("MP Far Pose")]) > 1
+    assert far_instances.POSES in bpy.data.objects and f"{far_instances.OBJECT} Table" in bpy.data.objects
     bake_op()  # a re-bake replaces the far level, never adds one
-    assert len([o for o in bpy.data.objects if o.name.startswith(far_instances.OBJECT)]) == 1
+    assert len([o for o in bpy.data.objects if o.name.startswith(far_instances.OBJECT)]) == 2  # and its table
+    assert len([o for o in bpy.data.objects if o.name.startswith(far_instances.POSES)]) == 1
     assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
     assert _counts() == before and len(bpy.data.node_groups) == before_groups
 
 
-#: The render script, recording the far level's evaluated instances instead of the characters' meshes.
+#: The render script, recording the far level's evaluated mesh (every 7th vertex) instead of the characters'.
 RENDER_FAR = RENDER.replace("""for ob in sorted(scene.objects, key=lambda o: o.name):
-    if ob.type == 'MESH' and ob.name.startswith("MP_Character"):
-        me = ob.evaluated_get(dg).to_mesh()
-        verts.append([list(ob.matrix_world @ v.co) for v in me.vertices][:16])""", """for inst in dg.object_instances:
-    if inst.is_instance and inst.parent.name == "MP Far Level":
-        verts.append([inst.instance_object.name] + [list(r) for r in inst.matrix_world])""") + """
+    if ob.type == 'MESH' and ob.name.startswith("MP_Character"):""", """for ob in [scene.objects["MP Far Level"]]:
+    if True:""").replace("for v in me.vertices][:16]", "for v in me.vertices][::7]") + """
 # The bpy 4.2 wheel can segfault in its exit handlers (docs/addon.md): leave at once.
 import os
 sys.stdout.flush()
@@ -214,7 +274,7 @@ def test_far_level_renders_the_same_without_the_addon(blank, tile_library, tmp_p
     frame = 37
     with_addon = _render(tmp_path, blend, frame, "addon", RENDER_FAR)
     bare = _render(tmp_path, blend, frame, "bare", RENDER_FAR)
-    assert len(with_addon["verts"]) == 4 and with_addon["verts"] == bare["verts"]
+    assert len(with_addon["verts"][0]) > 4 * 20 and with_addon["verts"] == bare["verts"]
     assert np.array_equal(np.array(with_addon["pixels"]), np.array(bare["pixels"]))
     # The instances are seen: hiding the far level changes the picture.
     bpy.data.objects["MP Far Level"].hide_render = True
@@ -259,6 +319,13 @@ def test_near_characters_keep_their_armature_far_ones_are_instanced(blank, tile_
     chars = bake_op()
     assert sorted(int(o.name.rsplit("_", 1)[1]) for o in chars) == np.flatnonzero(~far).tolist()
     blank.scene.frame_set(20)
-    got = _instances(bpy.data.objects[far_instances.OBJECT])
-    assert [frame for _, frame, _ in got] == played[far, 19].tolist()
+    ob = bpy.data.objects[far_instances.OBJECT]
+    character = np.empty(len(ob.data.vertices), np.int32)
+    ob.data.attributes["mp_character"].data.foreach_get("value", character)
+    assert np.array_equal(np.unique(character), np.arange(far.sum()))  # one copy per far character
+    result_pos, heading = _pelvis_path(result, _runtime_played(blank.scene, tile_library)[2])
+    got = _evaluated(ob)
+    for row, c in enumerate(np.flatnonzero(far)):  # each copy at its own character's pelvis (within a body)
+        centre = got[character == row].mean(axis=0)
+        assert np.linalg.norm(centre[:2] - result_pos[c, 19, :2]) < 0.3
     assert all(o.animation_data.nla_tracks for o in chars)
