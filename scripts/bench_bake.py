@@ -4,7 +4,7 @@ old bake) vs the shared bake (library motion once, NLA strips), on a real
 crowd of the walk tile, body mesh on. One table, no asserts; every case
 runs in its own process so its peak memory is its own.
 
-    PYTHONPATH=build-dev/<name>/pkg python scripts/bench_bake.py --library walk.mpl \\
+    PYTHONPATH=build-dev/<name>/pkg python scripts/bench_bake.py --library walk.mpl [--cycles] \\
         [--cases hero:200:10 shared:200:10 shared:1000:10 shared:1000:60 shared:10000:20]
 
 Columns: simulate (crowd.simulate with played frames), bake (the add-on's
@@ -60,7 +60,7 @@ def build_library(out: Path) -> None:
     lib.save(str(out))
 
 
-def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path) -> dict:
+def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path, cycles: bool = False) -> dict:
     import bpy
     import numpy as np
     import motionpatch
@@ -102,6 +102,7 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     error = {}
     if kind.startswith("shared-far"):
         error = far_error(mp_addon, lib, result, played, rig, far.pose_step)
+    area = np.asarray(result.root_positions)[:, 0]  # where the crowd starts: what a render frames
     del result, motion, played
     frames = np.linspace(2, ctx.scene.frame_end - 1, 5).astype(int)
     ctx.scene.frame_set(1)
@@ -110,6 +111,7 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
         ctx.scene.frame_set(int(f))
     t_frame = (time.perf_counter() - t) / len(frames)
     cpu_frame = (time.process_time() - cpu) / len(frames)  # all threads' CPU: less disturbed by the load
+    t_render = render_frame(ctx.scene, area, int(frames[2])) if cycles else None
     path = tmp / f"{kind}_{characters}_{seconds:g}.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path), compress=False)
     size = path.stat().st_size
@@ -119,7 +121,29 @@ def run_case(library: str, kind: str, characters: int, seconds: float, tmp: Path
     return {"kind": kind, "characters": characters, "seconds": seconds, "simulate": t_sim, "bake": t_bake,
             "bake_cpu": cpu_bake, "peak": peak, "frame": t_frame, "frame_cpu": cpu_frame, "blend": size,
             "keys": stats.keys,
-            "shared_keys": stats.shared_keys, "far_poses": stats.far_poses, **error}
+            "shared_keys": stats.shared_keys, "far_poses": stats.far_poses, "render": t_render, **error}
+
+
+def render_frame(scene, area, frame: int) -> float:
+    """Seconds of one Cycles frame (CPU, 640 x 360, 4 samples) of the whole
+    crowd from above: an orthographic camera over `area` (C, 3) and a sun."""
+    import bpy
+    import numpy as np
+    lo, hi = area.min(axis=0), area.max(axis=0)
+    cam = bpy.data.objects.new("Bench Camera", bpy.data.cameras.new("Bench Camera"))
+    scene.collection.objects.link(cam)
+    cam.location = ((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 200.0)
+    cam.data.type, cam.data.ortho_scale, cam.data.clip_end = 'ORTHO', float(max(hi[:2] - lo[:2]) + 4.0), 1000.0
+    scene.camera = cam
+    sun = bpy.data.objects.new("Bench Sun", bpy.data.lights.new("Bench Sun", 'SUN'))
+    scene.collection.objects.link(sun)
+    r = scene.render
+    r.engine, r.resolution_x, r.resolution_y, r.resolution_percentage = 'CYCLES', 640, 360, 100
+    scene.cycles.samples, scene.cycles.device = 4, 'CPU'
+    scene.frame_set(frame)
+    t = time.perf_counter()
+    bpy.ops.render.render()
+    return time.perf_counter() - t
 
 
 def far_error(mp_addon, lib, result, played, rig, step: int, characters: int = 100) -> dict:
@@ -140,8 +164,8 @@ def far_error(mp_addon, lib, result, played, rig, step: int, characters: int = 1
 
 
 def child(argv) -> None:
-    library, kind, characters, seconds, tmp = argv
-    row = run_case(library, kind, int(characters), float(seconds), Path(tmp))
+    library, kind, characters, seconds, tmp, cycles = argv
+    row = run_case(library, kind, int(characters), float(seconds), Path(tmp), cycles == "1")
     print("ROW " + json.dumps(row), flush=True)
 
 
@@ -152,6 +176,8 @@ def main(argv=None):
                     help="kind hero or shared; hero-unlocked / shared-unlocked: the crowd without foot locking; "
                          "shared-far: every character in the instanced far level (far_instances); shared-farN: "
                          "with pose step N")
+    ap.add_argument("--cycles", action="store_true",
+                    help="also render one Cycles frame of each case (640 x 360, 4 samples, from above)")
     a = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="mp_bench_bake_"))
     library = a.library
@@ -161,7 +187,8 @@ def main(argv=None):
     rows = []
     for case in a.cases:
         kind, characters, seconds = case.split(":")
-        r = subprocess.run([sys.executable, __file__, "--child", str(library), kind, characters, seconds, str(tmp)],
+        r = subprocess.run([sys.executable, __file__, "--child", str(library), kind, characters, seconds, str(tmp),
+                            "1" if a.cycles else "0"],
                            stdout=subprocess.PIPE, text=True)  # stderr (progress, errors) passes through
         line = next((x for x in r.stdout.splitlines() if x.startswith("ROW ")), None)
         if line is None:
@@ -185,8 +212,10 @@ def print_table(rows, header=True):
               f"{r['peak'] / 1e9:8.2f} {r['frame']:8.3f} {r['blend'] / 1e6:10.1f} "
               f"{own:>12,d} / {r['shared_keys']:>8,d}", flush=True)
         print(f"  frame change CPU {r.get('frame_cpu', float('nan')):.3f} s (all threads)", flush=True)
+        if r.get("render") is not None:
+            print(f"  Cycles frame (640 x 360, 4 samples) {r['render']:.1f} s", flush=True)
         if r.get("far_poses"):
-            print(f"  far level: {r['far_poses']} pose meshes, joint error vs the runtime p99 {r['p99_cm']:.1f} cm, "
+            print(f"  far level: {r['far_poses']} poses, joint error vs the runtime p99 {r['p99_cm']:.1f} cm, "
                   f"max {r['max_cm']:.1f} cm (first 100 characters)", flush=True)
 
 
