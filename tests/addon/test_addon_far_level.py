@@ -329,3 +329,96 @@ def test_near_characters_keep_their_armature_far_ones_are_instanced(blank, tile_
         centre = got[character == row].mean(axis=0)
         assert np.linalg.norm(centre[:2] - result_pos[c, 19, :2]) < 0.3
     assert all(o.animation_data.nla_tracks for o in chars)
+
+
+def test_character_set_far_characters_get_their_members_body(blank, tile_library):
+    """A character set of two armatures whose meshes differ (the second
+    scaled 1.5x): each member's far level draws exactly the far characters
+    variation.member gives it (told by their mp_variation), each copy the
+    shape of that member's decimated mesh as placed on it."""
+    from motion_patches import far_copies
+    from motionpatch import variation
+    from test_addon_lod import _user_rig
+    s = _far_shot(blank.scene, tile_library, characters=8, duration=1.0)
+    result, _, _ = _runtime_played(blank.scene, tile_library)
+    members = [_user_rig(blank.scene, result, result.joint_names[3]) for _ in range(2)]
+    members[1].children[0].scale = (1.5, 1.5, 1.5)
+    for ob in members:
+        row = s.character_set.add()
+        row.armature, row.weight = ob, 1.0
+    s.lod_ratio = 0.2
+    assert bake_op() == []
+    pick = [variation.member(s.seed, c, [1.0, 1.0]) for c in range(8)]
+    assert 0 < sum(pick) < 8
+    value_of = {round(variation.value(s.seed, c), 6): c for c in range(8)}
+    drawn = [o for o in bpy.data.objects if o.get("motion_patches_generated") and o.type == 'MESH'
+             and far_copies.VERTEX_COUNT in o.data.attributes]
+    assert len(drawn) == 2
+    seen = []
+    for ob in drawn:
+        me = ob.data
+        n = len(me.vertices)
+        values = np.empty(n, np.float32)
+        me.attributes[variation.PROPERTY].data.foreach_get("value", values)
+        rows = np.empty(n, np.int32)
+        me.attributes[far_copies.CHARACTER].data.foreach_get("value", rows)
+        co = np.array([tuple(v.co) for v in me.vertices])
+        chars = [value_of[round(float(values[rows == r][0]), 6)] for r in range(rows.max() + 1)]
+        k = pick[chars[0]]
+        assert all(pick[c] == k for c in chars), (chars, pick)
+        mob = members[k].children[0]
+        shape = np.array([tuple(mob.matrix_basis @ v.co) for v in bpy.data.meshes[mob.data.name + " far"].vertices])
+        for r in range(len(chars)):
+            copy = co[rows == r]
+            assert copy.shape == shape.shape and np.allclose(copy - copy[0], shape - shape[0], atol=1e-5)
+        seen += chars
+    assert sorted(seen) == list(range(8))
+
+
+def test_an_artists_shader_reads_each_far_characters_variation(blank, tile_library, tmp_path):
+    """A material of the artist's (an Attribute node of type Geometry,
+    `mp_variation`, as emission, nothing else lit) renders each far
+    character at its own value: the pixel over its pelvis (an orthographic
+    camera from above) is variation.value of the seed and its index."""
+    from motionpatch import variation
+    s = _far_shot(blank.scene, tile_library, characters=6)
+    bake_op()
+    scene = blank.scene
+    far = bpy.data.objects["MP Far Level"]
+    mat = bpy.data.materials.new("ArtistEmission")
+    mat.use_nodes = True
+    nt = mat.node_tree
+    nt.nodes.clear()
+    attr = nt.nodes.new("ShaderNodeAttribute")
+    attr.attribute_type, attr.attribute_name = 'GEOMETRY', variation.PROPERTY
+    emit = nt.nodes.new("ShaderNodeEmission")
+    out = nt.nodes.new("ShaderNodeOutputMaterial")
+    nt.links.new(attr.outputs["Fac"], emit.inputs["Strength"])
+    nt.links.new(emit.outputs[0], out.inputs["Surface"])
+    far.data.materials.clear()
+    far.data.materials.append(mat)
+    frame = 10
+    scene.frame_set(frame)
+    result, _, lib = _runtime_played(scene, tile_library)
+    pelvis, _ = _pelvis_path(result, lib)
+    at = pelvis[:, frame - 1]
+    lo, hi = at.min(axis=0) - 1.0, at.max(axis=0) + 1.0
+    size = float(max(hi[:2] - lo[:2]))
+    cam = scene.camera
+    cam.location, cam.rotation_euler = ((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 50.0), (0.0, 0.0, 0.0)
+    cam.data.type, cam.data.ortho_scale, cam.data.clip_end = 'ORTHO', size, 100.0
+    r = scene.render
+    n = 200
+    r.engine, r.resolution_x, r.resolution_y, r.resolution_percentage = 'CYCLES', n, n, 100
+    scene.cycles.samples, scene.cycles.device, scene.cycles.use_denoising = 4, 'CPU', False
+    scene.view_settings.view_transform = 'Standard'
+    r.image_settings.file_format, r.image_settings.color_depth = 'OPEN_EXR', '32'
+    r.filepath = str(tmp_path / "far.exr")
+    bpy.ops.render.render(write_still=True)
+    img = bpy.data.images.load(r.filepath)
+    px = np.array(img.pixels[:], np.float32).reshape(n, n, 4)[..., 0]  # emission (v, v, v)
+    for c in range(len(at)):
+        x = int((at[c, 0] - cam.location[0]) / size * n + n / 2)
+        y = int((at[c, 1] - cam.location[1]) / size * n + n / 2)
+        window = px[y - 1:y + 2, x - 1:x + 2]
+        assert abs(np.median(window) - variation.value(s.seed, c)) < 0.01, (c, window)
