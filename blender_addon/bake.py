@@ -374,7 +374,7 @@ class BakeStats:
     shared_keys: int = 0  # of those keys, the shared action's (stored once)
     motion: str = 'HERO'  # how the crowd was baked
     far: int = 0  # characters in the instanced far level (no armature)
-    far_poses: int = 0  # its pose meshes
+    far_poses: int = 0  # its stored poses
 
 
 def rig_from_skeleton(context, names, parents, offsets, name="MP_Character_rig"):

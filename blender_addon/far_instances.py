@@ -1,22 +1,26 @@
-"""The instanced far level: far characters as Geometry Nodes instances of
-pre-posed meshes, no armature and no action (far_poses.py has the math).
+"""The instanced far level: far characters posed by Geometry Nodes from a
+pose atlas, no armature and no action (far_poses.py has the math,
+far_copies.py the drawn mesh).
 
 One object per crowd ("MP Far Level"; more only when the table would pass
-float precision) carries them. Its mesh is the table: one vertex per far
-character and frame (row = character * frames + frame), at the runtime's
-joint 0 position, with point attributes `mp_pose` (which pose mesh) and
-`mp_heading` (turn about Z). Its node group (built-in nodes only, so a
-render node without the add-on plays it: no drivers, handlers or Python)
-reads the scene frame (Scene Time), makes one point per far character,
-samples its row of the table (Sample Index) and instances on it the pose
-mesh `mp_pose` of the pose collection (Collection Info, separate children,
-Pick Instance), turned by `mp_heading`.
+float precision) draws them. Three meshes hold the shot:
 
-Pose meshes: the far body (the generated body, or the decimated far copies
-of the artist's meshes joined into one) posed at each library frame a far
-character plays, once each; objects named in pose order ("MP Far Pose
-00000", ...), which is also the order Collection Info gives separate
-children (by name).
+* the pose atlas ("MP Far Poses", points only, linked to no scene): the far
+  body posed at each library frame a far character plays, once each, one
+  block of K poses per body variant (pose p, vertex v of variant b at
+  base_b + p * V_b + v);
+* the table ("MP Far Level Table", points only, linked to no scene): one
+  point per far character and frame (row = character * frames + frame) at
+  the runtime's pelvis, with `mp_pose` (which pose) and `mp_heading` (turn
+  about Z);
+* the drawn mesh (far_copies.py): one copy of each far character's body.
+
+The node group (built-in nodes only, so a render node without the add-on
+plays it: no drivers, handlers or Python) reads the scene frame (Scene
+Time) and moves every drawn vertex to its atlas point at its character's
+row (Sample Index from both through Object Info), turned and placed as the
+row says. A frame costs a few lookups per drawn vertex, whatever the
+number of poses.
 """
 from __future__ import annotations
 

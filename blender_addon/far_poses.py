@@ -120,7 +120,7 @@ def skin(vertices: np.ndarray, weights: np.ndarray, matrices: np.ndarray) -> np.
 
 
 def kept_frames(used: np.ndarray, step: int) -> np.ndarray:
-    """Of the sorted library frames `used`, those that get a pose mesh:
+    """Of the sorted library frames `used`, those that get a pose:
     every `step`-th of each run of consecutive frames, from its first (so a
     frame's pose is never another take's)."""
     used = np.asarray(used, dtype=np.int64)
@@ -137,7 +137,7 @@ def pose_table(played: np.ndarray, anchor_rotations: np.ndarray, anchor_position
     to (sorted). anchor_rotations (C, F, 4), anchor_positions (C, F, 3): the
     runtime's anchor joint (anchor_path). step > 1 quantises the poses
     (kept_frames): a frame shows the last kept frame at or before it, up to
-    step - 1 frames early (fewer pose meshes, more error)."""
+    step - 1 frames early (fewer poses, more error)."""
     played = np.asarray(played, dtype=np.int64)
     kept = kept_frames(np.unique(played), step)
     if len(kept) > MAX_POSES:

@@ -88,7 +88,7 @@ class FarLevel:
     and the far copy of each of the artist's meshes (`meshes`: user mesh
     object name -> decimated mesh). instanced: the far characters get no
     armature (far_instances.py: the shared bake's instanced far level), with
-    a pose mesh every `pose_step` library frames (far_poses.pose_table)."""
+    a pose every `pose_step` library frames (far_poses.pose_table)."""
 
     def __init__(self, mask, meshes: dict, instanced: bool = False, pose_step: int = 1):
         self.mask = np.asarray(mask, dtype=bool)

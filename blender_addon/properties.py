@@ -160,12 +160,13 @@ class SceneSettings(bpy.types.PropertyGroup):
         items=(('MESH', "Decimated meshes", "Far characters keep their armature and action, with the decimated "
                                             "copy of your meshes"),
                ('INSTANCED', "Instanced poses", "Shared bakes: far characters get no armature or action, one "
-                                                "Geometry Nodes object instances a posed far body per frame "
-                                                "(library poses: junction blends and foot locks are not shown)")),
+                                                "Geometry Nodes object poses a copy of each one's far body per "
+                                                "frame from stored library poses (junction blends and foot "
+                                                "locks are not shown)")),
         description="What characters beyond the LOD distance get")
     lod_pose_step: IntProperty(name="Far pose step", default=1, min=1, max=30,
-                               description="Instanced poses: a pose mesh every n-th library frame (fewer meshes, "
-                                           "a faster frame change; a pose up to n - 1 frames early)")
+                               description="Instanced poses: a stored pose every n-th library frame (a smaller file "
+                                           "and bake; a pose up to n - 1 frames early)")
     lod_ratio: FloatProperty(name="LOD ratio", default=0.1, min=0.01, max=1.0, subtype='FACTOR',
                              description="Share of your meshes' faces the far copy keeps")
     frame_step: IntProperty(name="Frame step", default=1, min=1, max=100,
