@@ -89,17 +89,27 @@ def weights(parts, names) -> np.ndarray:
     return np.concatenate(blocks) if blocks else np.zeros((0, len(names)))
 
 
+def atlas_size_error(shapes):
+    """Why atlas blocks of shapes [(K poses, V vertices)] cannot be
+    addressed (None: they can)."""
+    total = sum(int(k) * int(v) for k, v in shapes)
+    if total < MAX_ROWS:
+        return None
+    return (f"the far level's poses hold {total:,} vertices, more than the {MAX_ROWS:,} its float row "
+            f"arithmetic addresses exactly: raise the far pose step, lower the LOD ratio (fewer vertices per "
+            f"body) or use the decimated far level")
+
+
 def atlas_object(new, blocks, library_frames: np.ndarray):
     """The pose atlas: one point per pose and body vertex, blocks [(K, V, 3)]
     per body variant one after the other (pose p, vertex v of a variant at
     its base + p * V + v), as an object linked to no scene (only the node
     group reads it); it records the library frame of each pose
     (LIBRARY_FRAMES). Returns (object, bases)."""
+    error = atlas_size_error([b.shape[:2] for b in blocks])
+    if error:
+        raise ValueError(error)
     sizes = [b.shape[0] * b.shape[1] for b in blocks]
-    if sum(sizes) >= MAX_ROWS:
-        raise ValueError(f"the far level's poses hold {sum(sizes):,} vertices, more than the {MAX_ROWS:,} its "
-                         f"float row arithmetic addresses exactly: raise the far pose step, lower the LOD ratio "
-                         f"(fewer vertices per body) or use the decimated far level")
     mesh = bpy.data.meshes.new(POSES)
     mesh.vertices.add(sum(sizes))
     if sizes:
@@ -157,6 +167,9 @@ def build(new, coll, rig, names, parents, anchor: int, library_rotations, played
     C, F = pose.shape
     variant = np.zeros(C, np.int64) if variant is None else np.asarray(variant, np.int64)
     variation = np.zeros(C) if variation is None else np.asarray(variation, np.float64)
+    error = atlas_size_error([(len(used), sum(len(m.vertices) for m, _, _ in parts)) for parts in bodies])
+    if error:  # before any posing or mesh
+        raise ValueError(error)
     rot, pos = far_poses.library_joints(np.asarray(library_rotations)[used], parents, heads, anchor)
     meshes, blocks = posed_bodies(new, bodies, rig, names, rot, pos, heads)
     atlas, bases = atlas_object(new, blocks, used)

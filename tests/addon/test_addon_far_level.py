@@ -207,8 +207,10 @@ def _pose_mesh_and_oracle(scene, rig, result, lib, used, k, rest, groups=None):
 
 def test_far_level_poses_the_artists_far_mesh(blank, tile_library):
     """With the artist's mesh on the character (a grid on one bone, moved
-    on its parent), the pose meshes are its decimated far copy, placed as on
-    the character and posed by its own vertex groups."""
+    on its parent, with a UV map and two materials), the atlas poses are
+    its decimated far copy, placed as on the character and posed by its own
+    vertex groups; every far character's drawn copy keeps the copy's faces,
+    UVs and materials."""
     from motion_patches import bake
     from test_addon_lod import _user_rig
     s = _far_shot(blank.scene, tile_library, characters=3, duration=1.0)
@@ -217,8 +219,31 @@ def test_far_level_poses_the_artists_far_mesh(blank, tile_library):
     s.character = _user_rig(blank.scene, result, bone)
     mob = s.character.children[0]
     mob.location = (0.0, 0.1, 0.05)  # a placement of its own relative to the armature
+    user = mob.data
+    uv = user.uv_layers.new(name="ArtistUV")
+    for loop in user.loops:
+        co = user.vertices[loop.vertex_index].co
+        uv.data[loop.index].uv = (co.x, co.z)
+    user.materials.append(bpy.data.materials.new("Cloth"))
+    user.materials.append(bpy.data.materials.new("Skin"))
+    for f in user.polygons:
+        f.material_index = int(f.center.z > 1.0)
     s.lod_ratio = 0.2
     assert bake_op() == []
+    drawn = bpy.data.objects["MP Far Level"].data
+    far_mesh = bpy.data.meshes["UserBody far"]
+    P, L = len(far_mesh.polygons), len(far_mesh.loops)
+    assert [m.name for m in drawn.materials] == ["Cloth", "Skin"] and len(drawn.polygons) == 3 * P
+    want_mat = [f.material_index for f in far_mesh.polygons]
+    assert 0 < sum(want_mat) < P  # both materials survive the decimation
+    assert [f.material_index for f in drawn.polygons] == want_mat * 3
+    want_uv = np.array([tuple(d.uv) for d in far_mesh.uv_layers["ArtistUV"].data])
+    got_uv = np.array([tuple(d.uv) for d in drawn.uv_layers["ArtistUV"].data])
+    assert np.allclose(got_uv, np.tile(want_uv, (3, 1)), atol=1e-6) and len(got_uv) == 3 * L
+    V = len(far_mesh.vertices)
+    want_faces = [tuple(f.vertices) for f in far_mesh.polygons]
+    assert [tuple(v - c * V for v in f.vertices) for c in range(3) for f in drawn.polygons[c * P:(c + 1) * P]] \
+        == want_faces * 3
     far_copy = bpy.data.meshes["UserBody far"]
     rest = bpy.data.meshes["MP Far Body"]
     assert len(rest.vertices) == len(far_copy.vertices) < 0.5 * 400
@@ -422,3 +447,17 @@ def test_an_artists_shader_reads_each_far_characters_variation(blank, tile_libra
         y = int((at[c, 1] - cam.location[1]) / size * n + n / 2)
         window = px[y - 1:y + 2, x - 1:x + 2]
         assert abs(np.median(window) - variation.value(s.seed, c)) < 0.01, (c, window)
+
+
+def test_an_atlas_past_float_precision_is_refused_before_anything_is_made(addon):
+    """More atlas points than the float index addresses exactly (2^24) is a
+    clear error naming what to change, raised before any mesh exists."""
+    import pytest
+    from motion_patches import far_instances
+    meshes = len(bpy.data.meshes)
+    blocks = [np.broadcast_to(np.zeros(3), (12000, 800, 3)), np.broadcast_to(np.zeros(3), (12000, 700, 3))]
+    with pytest.raises(ValueError, match="far pose step.*LOD ratio"):
+        far_instances.atlas_object(None, blocks, np.arange(12000))
+    assert len(bpy.data.meshes) == meshes
+    assert far_instances.atlas_size_error([(12000, 1398)]) is None  # 16,776,000 points, just under 2^24
+    assert far_instances.atlas_size_error([(4096, 4096)]) is not None  # exactly 2^24
