@@ -343,16 +343,19 @@ def test_near_characters_keep_their_armature_far_ones_are_instanced(blank, tile_
     assert 0 < far.sum() < len(far)
     chars = bake_op()
     assert sorted(int(o.name.rsplit("_", 1)[1]) for o in chars) == np.flatnonzero(~far).tolist()
+    from motionpatch import variation
     blank.scene.frame_set(20)
     ob = bpy.data.objects[far_instances.OBJECT]
-    character = np.empty(len(ob.data.vertices), np.int32)
-    ob.data.attributes["mp_character"].data.foreach_get("value", character)
-    assert np.array_equal(np.unique(character), np.arange(far.sum()))  # one copy per far character
-    result_pos, heading = _pelvis_path(result, _runtime_played(blank.scene, tile_library)[2])
-    got = _evaluated(ob)
-    for row, c in enumerate(np.flatnonzero(far)):  # each copy at its own character's pelvis (within a body)
-        centre = got[character == row].mean(axis=0)
-        assert np.linalg.norm(centre[:2] - result_pos[c, 19, :2]) < 0.3
+    pos, heading = _pelvis_path(result, _runtime_played(blank.scene, tile_library)[2])
+    frames = list(bpy.data.objects[far_instances.POSES][far_instances.LIBRARY_FRAMES])
+    assert frames == np.unique(played[far]).tolist()  # only the far characters' frames
+    V, K = len(bpy.data.meshes["MP Far Body"].vertices), len(frames)
+    got = _evaluated(ob).reshape(-1, V, 3)
+    assert len(got) == far.sum()  # one copy per far character
+    for row, c in enumerate(np.flatnonzero(far)):  # its pose, variant (by its own index) and place
+        body = variation.variant(s.seed, c, len(variation.BODY_VARIANTS))
+        want = _placed(_atlas_pose(frames.index(int(played[c, 19])), V, body * K * V), pos[c, 19], heading[c, 19])
+        assert np.abs(got[row] - want).max() < 1e-3, c
     assert all(o.animation_data.nla_tracks for o in chars)
 
 
