@@ -1,11 +1,12 @@
-"""The instanced far level (far_instances.py, far_poses.py): characters that
-never come within LOD distance get no armature and no action; one Geometry
-Nodes object instances a posed far body per far character and frame.
-Oracles: the runtime's root positions and headings (simulated again through
-the public API), its played library frames (crowd_playback), Blender's
-evaluated instances (depsgraph.object_instances), NumPy forward kinematics
-of the runtime's joints (CrowdResult.joint_positions) and Blender's own
-Armature modifier for the pose meshes."""
+"""The instanced far level (far_instances.py, far_copies.py, far_poses.py):
+characters that never come within LOD distance get no armature and no
+action; one Geometry Nodes object moves a copy of the far body per far
+character to its pose of the pose atlas every frame.
+Oracles: the runtime's pelvis positions and headings (simulated again
+through the public API), its played library frames (crowd_playback),
+Blender's evaluated mesh of the far level, NumPy forward kinematics of the
+runtime's joints (CrowdResult.joint_positions), Blender's own Armature
+modifier for the poses and the variation rule (motionpatch.variation)."""
 from __future__ import annotations
 
 import numpy as np
@@ -39,46 +40,108 @@ def _runtime_played(scene, library):
             lib)
 
 
-def _instances(far):
-    """[(pose object name, library frame, 4 x 4 world matrix)] Blender evaluates for `far`, in order."""
+def _evaluated(ob):
+    """The far level's evaluated vertex positions (N, 3) in world space."""
     dg = bpy.context.evaluated_depsgraph_get()
-    out = []
-    for inst in dg.object_instances:
-        if inst.is_instance and inst.parent is not None and inst.parent.original == far:
-            ob = inst.instance_object.original
-            out.append((ob.name, ob.get("mp_library_frame"), np.array(inst.matrix_world)))
-    return out
+    me = ob.evaluated_get(dg).data
+    co = np.empty(len(me.vertices) * 3, np.float32)
+    me.vertices.foreach_get("co", co)
+    m = np.array(ob.matrix_world)
+    return co.reshape(-1, 3).astype(np.float64) @ m[:3, :3].T + m[:3, 3]
 
 
-def test_far_instances_follow_the_runtime(blank, tile_library):
-    from motion_patches import far_instances, far_poses, root_motion
+def _atlas_pose(k, V, base=0):
+    """Pose k (V, 3) of the atlas block starting at `base` (far_instances layout)."""
+    from motion_patches import far_instances
+    me = bpy.data.objects[far_instances.POSES].data
+    co = np.empty(len(me.vertices) * 3, np.float32)
+    me.vertices.foreach_get("co", co)
+    return co.reshape(-1, 3)[base + k * V:base + (k + 1) * V].astype(np.float64)
+
+
+def _pelvis_path(result, lib):
+    """The runtime's pelvis positions (C, F, 3) and headings (C, F)."""
+    from motion_patches import far_poses, root_motion
     from motionpatch import pose_math
-    _far_shot(blank.scene, tile_library)
-    assert bake_op() == []  # no armature at all
-    assert not any(a.name.startswith("MP Library Motion") for a in bpy.data.actions)  # no strip plays it
-    far = bpy.data.objects[far_instances.OBJECT]
-    result, played, lib = _runtime_played(blank.scene, tile_library)
-    # The anchor: the pelvis (the end of the root chain the shared bake keys from the runtime).
     pelvis = lib.motion.skeleton.pelvis
-    pos = result.joint_positions(pelvis)
     rot = np.asarray(result.rotations, np.float64)
     q = rot[:, :, 0]
     for j in far_poses.chain(result.parents, pelvis):
         q = pose_math.qmul(q, rot[:, :, j])
-    heading = root_motion.heading(q)
+    return result.joint_positions(pelvis), root_motion.heading(q)
+
+
+def _placed(pose, position, heading):
+    """`pose` (V, 3) turned by `heading` about Z and moved to `position`."""
+    c, s = np.cos(heading), np.sin(heading)
+    r = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return pose @ r.T + position
+
+
+def test_far_copies_follow_the_runtime(blank, tile_library):
+    """Every far character's copy is, at every checked frame, the atlas pose
+    of the library frame the runtime played there, of its own body variant
+    (the near characters' rule), turned by the runtime's pelvis heading
+    about Z and put at its pelvis (1 mm); no other pose or variant fits."""
+    from motion_patches import far_instances
+    from motionpatch import variation
+    s = _far_shot(blank.scene, tile_library)
+    assert bake_op() == []  # no armature at all
+    assert not any(a.name.startswith("MP Library Motion") for a in bpy.data.actions)  # no strip plays it
+    far = bpy.data.objects[far_instances.OBJECT]
+    result, played, lib = _runtime_played(blank.scene, tile_library)
+    pos, heading = _pelvis_path(result, lib)
+    frames = list(bpy.data.objects[far_instances.POSES][far_instances.LIBRARY_FRAMES])
+    assert frames == np.unique(played).tolist()
+    V, K = len(bpy.data.meshes["MP Far Body"].vertices), len(frames)
     C, F = played.shape
+    body = [variation.variant(s.seed, c, len(variation.BODY_VARIANTS)) for c in range(C)]
+    assert len(set(body)) > 1  # both variants in the crowd (else pick another seed)
+    assert len(bpy.data.objects[far_instances.POSES].data.vertices) == len(variation.BODY_VARIANTS) * K * V
     for f in (0, 1, F // 3, F - 1):
         blank.scene.frame_set(f + 1)
-        got = _instances(far)
-        assert len(got) == C
-        for c, (name, frame, m) in enumerate(got):
-            assert frame == played[c, f], (c, f, name)
-            assert np.abs(m[:3, 3] - pos[c, f]).max() < 1e-3
-            turn = np.arctan2(m[1, 0], m[0, 0])
-            assert abs(np.angle(np.exp(1j * (turn - heading[c, f])))) < np.radians(0.1)
-            assert np.allclose(m[2, :3], (0, 0, 1), atol=1e-6)  # a turn about Z only
-    poses = bpy.data.collections[far_instances.POSES]
-    assert sorted(o["mp_library_frame"] for o in poses.objects) == np.unique(played).tolist()
+        got = _evaluated(far).reshape(C, V, 3)  # the generated variants share a topology
+        for c in range(C):
+            k = frames.index(int(played[c, f]))
+            want = _placed(_atlas_pose(k, V, body[c] * K * V), pos[c, f], heading[c, f])
+            assert np.abs(got[c] - want).max() < 1e-3, (c, f)
+            for wrong in ((k + 5) % K, body[c]), (k, 1 - body[c]):  # another pose, the other variant
+                other = _placed(_atlas_pose(wrong[0], V, wrong[1] * K * V), pos[c, f], heading[c, f])
+                assert np.abs(got[c] - other).max() > 1e-3, (c, f, wrong)
+
+
+def test_far_characters_carry_their_variation(blank, tile_library):
+    """Each far character's vertices hold its own `mp_variation` (the near
+    rule: variation.value of seed and index) and palette colour, the same
+    after a re-bake and different for another seed; the generated body's
+    material reads it (an Attribute node of type Geometry)."""
+    from motion_patches import body_mesh, far_instances
+    from motionpatch import variation
+    s = _far_shot(blank.scene, tile_library)
+    C = s.characters
+
+    def per_character(name, width=1):
+        me = bpy.data.objects[far_instances.OBJECT].data
+        a = me.attributes[name]
+        out = np.empty(len(me.vertices) * width, np.float32)
+        a.data.foreach_get("color" if width == 4 else "value", out)
+        return out.reshape(C, -1, width)
+
+    bake_op()
+    got = per_character(variation.PROPERTY)
+    assert np.allclose(got, got[:, :1])  # one value per character
+    want = [variation.value(s.seed, c) for c in range(C)]
+    assert np.allclose(got[:, 0, 0], want, atol=1e-7) and np.ptp(want) > 0.1
+    colour = per_character("mp_colour", 4)[:, 0]
+    assert np.allclose(colour[:, :3], [variation.palette_colour(v) for v in want], atol=1e-6)
+    bake_op()
+    assert np.array_equal(per_character(variation.PROPERTY), got)
+    s.seed += 1
+    bake_op()
+    assert not np.allclose(per_character(variation.PROPERTY)[:, 0, 0], want)
+    nodes = bpy.data.materials[body_mesh.MATERIAL].node_tree.nodes
+    assert any(n.type == 'ATTRIBUTE' and n.attribute_type == 'GEOMETRY' and n.attribute_name == variation.PROPERTY
+               for n in nodes)
 
 
 def test_pose_meshes_match_the_armature_and_the_error_is_measured(blank, tile_library):
@@ -107,7 +170,7 @@ def test_pose_meshes_match_the_armature_and_the_error_is_measured(blank, tile_li
     got, want = _pose_mesh_and_oracle(blank.scene, rig, result, lib, used, k, rest, groups)
     assert want.shape == got.shape and np.abs(got - want).max() < 1e-4
     assert np.ptp(got - np.array([tuple(v.co) for v in rest.vertices])) > 0.01  # posed, not the rest
-    assert far_instances.LIBRARY_FRAME in bpy.data.objects[f"MP Far Pose {k:05d}"]
+    assert bpy.data.objects[far_instances.POSES][far_instances.LIBRARY_FRAMES][k] == used[k]
 
 
 def _pose_mesh_and_oracle(scene, rig, result, lib, used, k, rest, groups=None):
@@ -139,14 +202,15 @@ def _pose_mesh_and_oracle(scene, rig, result, lib, used, k, rest, groups=None):
     q, p = far_poses.anchor_path(local[0, 0], np.zeros(3), result.parents, heads, lib.motion.skeleton.pelvis)
     turn = far_poses.z_turn(-root_motion.heading(q[None])[0])
     want = pose_math.qrotate(np.broadcast_to(turn, (len(posed), 4)), posed - p)
-    got = np.array([tuple(v.co) for v in bpy.data.objects[f"MP Far Pose {k:05d}"].data.vertices])
-    return got, want
+    return _atlas_pose(k, len(rest.vertices)), want
 
 
 def test_far_level_poses_the_artists_far_mesh(blank, tile_library):
     """With the artist's mesh on the character (a grid on one bone, moved
-    on its parent), the pose meshes are its decimated far copy, placed as on
-    the character and posed by its own vertex groups."""
+    on its parent, with a UV map and two materials), the atlas poses are
+    its decimated far copy, placed as on the character and posed by its own
+    vertex groups; every far character's drawn copy keeps the copy's faces,
+    UVs and materials."""
     from motion_patches import bake
     from test_addon_lod import _user_rig
     s = _far_shot(blank.scene, tile_library, characters=3, duration=1.0)
@@ -155,8 +219,31 @@ def test_far_level_poses_the_artists_far_mesh(blank, tile_library):
     s.character = _user_rig(blank.scene, result, bone)
     mob = s.character.children[0]
     mob.location = (0.0, 0.1, 0.05)  # a placement of its own relative to the armature
+    user = mob.data
+    uv = user.uv_layers.new(name="ArtistUV")
+    for loop in user.loops:
+        co = user.vertices[loop.vertex_index].co
+        uv.data[loop.index].uv = (co.x, co.z)
+    user.materials.append(bpy.data.materials.new("Cloth"))
+    user.materials.append(bpy.data.materials.new("Skin"))
+    for f in user.polygons:
+        f.material_index = int(f.center.z > 1.0)
     s.lod_ratio = 0.2
     assert bake_op() == []
+    drawn = bpy.data.objects["MP Far Level"].data
+    far_mesh = bpy.data.meshes["UserBody far"]
+    P, L = len(far_mesh.polygons), len(far_mesh.loops)
+    assert [m.name for m in drawn.materials] == ["Cloth", "Skin"] and len(drawn.polygons) == 3 * P
+    want_mat = [f.material_index for f in far_mesh.polygons]
+    assert 0 < sum(want_mat) < P  # both materials survive the decimation
+    assert [f.material_index for f in drawn.polygons] == want_mat * 3
+    want_uv = np.array([tuple(d.uv) for d in far_mesh.uv_layers["ArtistUV"].data])
+    got_uv = np.array([tuple(d.uv) for d in drawn.uv_layers["ArtistUV"].data])
+    assert np.allclose(got_uv, np.tile(want_uv, (3, 1)), atol=1e-6) and len(got_uv) == 3 * L
+    V = len(far_mesh.vertices)
+    want_faces = [tuple(f.vertices) for f in far_mesh.polygons]
+    assert [tuple(v - c * V for v in f.vertices) for c in range(3) for f in drawn.polygons[c * P:(c + 1) * P]] \
+        == want_faces * 3
     far_copy = bpy.data.meshes["UserBody far"]
     rest = bpy.data.meshes["MP Far Body"]
     assert len(rest.vertices) == len(far_copy.vertices) < 0.5 * 400
@@ -177,20 +264,18 @@ def test_clear_crowd_removes_the_far_level(blank, tile_library):
     before = _counts()
     bake_op()
     assert far_instances.OBJECT in bpy.data.objects and far_instances.OBJECT in bpy.data.node_groups
-    assert len([m for m in bpy.data.meshes if m.name.startswith("MP Far Pose")]) > 1
+    assert far_instances.POSES in bpy.data.objects and f"{far_instances.OBJECT} Table" in bpy.data.objects
     bake_op()  # a re-bake replaces the far level, never adds one
-    assert len([o for o in bpy.data.objects if o.name.startswith(far_instances.OBJECT)]) == 1
+    assert len([o for o in bpy.data.objects if o.name.startswith(far_instances.OBJECT)]) == 2  # and its table
+    assert len([o for o in bpy.data.objects if o.name.startswith(far_instances.POSES)]) == 1
     assert bpy.ops.motion_patches.clear_crowd() == {'FINISHED'}
     assert _counts() == before and len(bpy.data.node_groups) == before_groups
 
 
-#: The render script, recording the far level's evaluated instances instead of the characters' meshes.
+#: The render script, recording the far level's evaluated mesh (every 7th vertex) instead of the characters'.
 RENDER_FAR = RENDER.replace("""for ob in sorted(scene.objects, key=lambda o: o.name):
-    if ob.type == 'MESH' and ob.name.startswith("MP_Character"):
-        me = ob.evaluated_get(dg).to_mesh()
-        verts.append([list(ob.matrix_world @ v.co) for v in me.vertices][:16])""", """for inst in dg.object_instances:
-    if inst.is_instance and inst.parent.name == "MP Far Level":
-        verts.append([inst.instance_object.name] + [list(r) for r in inst.matrix_world])""") + """
+    if ob.type == 'MESH' and ob.name.startswith("MP_Character"):""", """for ob in [scene.objects["MP Far Level"]]:
+    if True:""").replace("for v in me.vertices][:16]", "for v in me.vertices][::7]") + """
 # The bpy 4.2 wheel can segfault in its exit handlers (docs/addon.md): leave at once.
 import os
 sys.stdout.flush()
@@ -214,7 +299,7 @@ def test_far_level_renders_the_same_without_the_addon(blank, tile_library, tmp_p
     frame = 37
     with_addon = _render(tmp_path, blend, frame, "addon", RENDER_FAR)
     bare = _render(tmp_path, blend, frame, "bare", RENDER_FAR)
-    assert len(with_addon["verts"]) == 4 and with_addon["verts"] == bare["verts"]
+    assert len(with_addon["verts"][0]) > 4 * 20 and with_addon["verts"] == bare["verts"]
     assert np.array_equal(np.array(with_addon["pixels"]), np.array(bare["pixels"]))
     # The instances are seen: hiding the far level changes the picture.
     bpy.data.objects["MP Far Level"].hide_render = True
@@ -258,7 +343,124 @@ def test_near_characters_keep_their_armature_far_ones_are_instanced(blank, tile_
     assert 0 < far.sum() < len(far)
     chars = bake_op()
     assert sorted(int(o.name.rsplit("_", 1)[1]) for o in chars) == np.flatnonzero(~far).tolist()
+    from motionpatch import variation
     blank.scene.frame_set(20)
-    got = _instances(bpy.data.objects[far_instances.OBJECT])
-    assert [frame for _, frame, _ in got] == played[far, 19].tolist()
+    ob = bpy.data.objects[far_instances.OBJECT]
+    pos, heading = _pelvis_path(result, _runtime_played(blank.scene, tile_library)[2])
+    frames = list(bpy.data.objects[far_instances.POSES][far_instances.LIBRARY_FRAMES])
+    assert frames == np.unique(played[far]).tolist()  # only the far characters' frames
+    V, K = len(bpy.data.meshes["MP Far Body"].vertices), len(frames)
+    got = _evaluated(ob).reshape(-1, V, 3)
+    assert len(got) == far.sum()  # one copy per far character
+    for row, c in enumerate(np.flatnonzero(far)):  # its pose, variant (by its own index) and place
+        body = variation.variant(s.seed, c, len(variation.BODY_VARIANTS))
+        want = _placed(_atlas_pose(frames.index(int(played[c, 19])), V, body * K * V), pos[c, 19], heading[c, 19])
+        assert np.abs(got[row] - want).max() < 1e-3, c
     assert all(o.animation_data.nla_tracks for o in chars)
+
+
+def test_character_set_far_characters_get_their_members_body(blank, tile_library):
+    """A character set of two armatures whose meshes differ (the second
+    scaled 1.5x): each member's far level draws exactly the far characters
+    variation.member gives it (told by their mp_variation), each copy the
+    shape of that member's decimated mesh as placed on it."""
+    from motion_patches import far_copies
+    from motionpatch import variation
+    from test_addon_lod import _user_rig
+    s = _far_shot(blank.scene, tile_library, characters=8, duration=1.0)
+    result, _, _ = _runtime_played(blank.scene, tile_library)
+    members = [_user_rig(blank.scene, result, result.joint_names[3]) for _ in range(2)]
+    members[1].children[0].scale = (1.5, 1.5, 1.5)
+    for ob in members:
+        row = s.character_set.add()
+        row.armature, row.weight = ob, 1.0
+    s.lod_ratio = 0.2
+    assert bake_op() == []
+    pick = [variation.member(s.seed, c, [1.0, 1.0]) for c in range(8)]
+    assert 0 < sum(pick) < 8
+    value_of = {round(variation.value(s.seed, c), 6): c for c in range(8)}
+    drawn = [o for o in bpy.data.objects if o.get("motion_patches_generated") and o.type == 'MESH'
+             and far_copies.VERTEX_COUNT in o.data.attributes]
+    assert len(drawn) == 2
+    seen = []
+    for ob in drawn:
+        me = ob.data
+        n = len(me.vertices)
+        values = np.empty(n, np.float32)
+        me.attributes[variation.PROPERTY].data.foreach_get("value", values)
+        rows = np.empty(n, np.int32)
+        me.attributes[far_copies.CHARACTER].data.foreach_get("value", rows)
+        co = np.array([tuple(v.co) for v in me.vertices])
+        chars = [value_of[round(float(values[rows == r][0]), 6)] for r in range(rows.max() + 1)]
+        k = pick[chars[0]]
+        assert all(pick[c] == k for c in chars), (chars, pick)
+        mob = members[k].children[0]
+        shape = np.array([tuple(mob.matrix_basis @ v.co) for v in bpy.data.meshes[mob.data.name + " far"].vertices])
+        for r in range(len(chars)):
+            copy = co[rows == r]
+            assert copy.shape == shape.shape and np.allclose(copy - copy[0], shape - shape[0], atol=1e-5)
+        seen += chars
+    assert sorted(seen) == list(range(8))
+
+
+def test_an_artists_shader_reads_each_far_characters_variation(blank, tile_library, tmp_path):
+    """A material of the artist's (an Attribute node of type Geometry,
+    `mp_variation`, as emission, nothing else lit) renders each far
+    character at its own value: the pixel over its pelvis (an orthographic
+    camera from above) is variation.value of the seed and its index."""
+    from motionpatch import variation
+    s = _far_shot(blank.scene, tile_library, characters=6)
+    bake_op()
+    scene = blank.scene
+    far = bpy.data.objects["MP Far Level"]
+    mat = bpy.data.materials.new("ArtistEmission")
+    mat.use_nodes = True
+    nt = mat.node_tree
+    nt.nodes.clear()
+    attr = nt.nodes.new("ShaderNodeAttribute")
+    attr.attribute_type, attr.attribute_name = 'GEOMETRY', variation.PROPERTY
+    emit = nt.nodes.new("ShaderNodeEmission")
+    out = nt.nodes.new("ShaderNodeOutputMaterial")
+    nt.links.new(attr.outputs["Fac"], emit.inputs["Strength"])
+    nt.links.new(emit.outputs[0], out.inputs["Surface"])
+    far.data.materials.clear()
+    far.data.materials.append(mat)
+    frame = 10
+    scene.frame_set(frame)
+    result, _, lib = _runtime_played(scene, tile_library)
+    pelvis, _ = _pelvis_path(result, lib)
+    at = pelvis[:, frame - 1]
+    lo, hi = at.min(axis=0) - 1.0, at.max(axis=0) + 1.0
+    size = float(max(hi[:2] - lo[:2]))
+    cam = scene.camera
+    cam.location, cam.rotation_euler = ((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 50.0), (0.0, 0.0, 0.0)
+    cam.data.type, cam.data.ortho_scale, cam.data.clip_end = 'ORTHO', size, 100.0
+    r = scene.render
+    n = 200
+    r.engine, r.resolution_x, r.resolution_y, r.resolution_percentage = 'CYCLES', n, n, 100
+    scene.cycles.samples, scene.cycles.device, scene.cycles.use_denoising = 4, 'CPU', False
+    scene.view_settings.view_transform = 'Standard'
+    r.image_settings.file_format, r.image_settings.color_depth = 'OPEN_EXR', '32'
+    r.filepath = str(tmp_path / "far.exr")
+    bpy.ops.render.render(write_still=True)
+    img = bpy.data.images.load(r.filepath)
+    px = np.array(img.pixels[:], np.float32).reshape(n, n, 4)[..., 0]  # emission (v, v, v)
+    for c in range(len(at)):
+        x = int((at[c, 0] - cam.location[0]) / size * n + n / 2)
+        y = int((at[c, 1] - cam.location[1]) / size * n + n / 2)
+        window = px[y - 1:y + 2, x - 1:x + 2]
+        assert abs(np.median(window) - variation.value(s.seed, c)) < 0.01, (c, window)
+
+
+def test_an_atlas_past_float_precision_is_refused_before_anything_is_made(addon):
+    """More atlas points than the float index addresses exactly (2^24) is a
+    clear error naming what to change, raised before any mesh exists."""
+    import pytest
+    from motion_patches import far_instances
+    meshes = len(bpy.data.meshes)
+    blocks = [np.broadcast_to(np.zeros(3), (12000, 800, 3)), np.broadcast_to(np.zeros(3), (12000, 700, 3))]
+    with pytest.raises(ValueError, match="far pose step.*LOD ratio"):
+        far_instances.atlas_object(None, blocks, np.arange(12000))
+    assert len(bpy.data.meshes) == meshes
+    assert far_instances.atlas_size_error([(12000, 1398)]) is None  # 16,776,000 points, just under 2^24
+    assert far_instances.atlas_size_error([(4096, 4096)]) is not None  # exactly 2^24
