@@ -12,8 +12,9 @@ bind transforms are the rig's rest bones (their frames need not be
 Blender's), its meshes are read at their bind pose. Each character is
 retargeted onto it (crowd_retarget, automatic humanoid mapping) and written
 as channel_pose makes its joints (docs/export.md, "Character sets").
-Unlike the default export, the crowd's poses are held in memory (as
-CrowdResult).
+export_character_set streams like the default export (bounded memory: the
+crowd stepped into a scratch file, each group of a member's characters
+retargeted and written); save_character_set writes a CrowdResult in memory.
 """
 from __future__ import annotations
 
@@ -27,6 +28,9 @@ from .extras import require
 
 #: Characters whose channels are turned into USD poses at a time (bounds the float64 matrices).
 POSE_BATCH = 16
+#: A streamed group's retargeting holds about this many times its float32 poses (float64
+#: copies on both skeletons, world transforms, channels): groups are sized for it.
+RETARGET_COPIES = 8
 
 
 class ChannelRig:
@@ -240,23 +244,41 @@ def _skinned_mesh(path, prim, skel, tokens, to_world):
 
 # --------------------------------------------------------------------------- the export
 
+class FileMember:
+    """A character file as a member of the set: its retargeting target, and
+    its bones in the target's order (parents first), onto which groups of
+    crowd characters are retargeted."""
+
+    def __init__(self, character: CharacterFile, skeleton, root_path: str = 'PATH'):
+        self.character, self.skeleton, self.root_path = character, skeleton, root_path
+        self.target = character.target()
+        names = list(self.target.joint_names)
+        order = [character.names.index(n) for n in names]
+        self.parents = [names.index(character.names[character.parents[j]]) if character.parents[j] >= 0 else -1
+                        for j in order]
+        self.rest = character.matrices[order]
+
+    @property
+    def joints(self) -> int:
+        return len(self.parents)
+
+    def channels(self, rotations, root_positions, fps: float, indices) -> ChannelRig:
+        """The crowd characters `indices`, whose library poses are `rotations`
+        (C, F, J, 4) and `root_positions` (C, F, 3), retargeted onto the rig."""
+        from . import crowd_retarget
+        if len(indices):
+            ch = crowd_retarget.retarget_crowd(rotations, root_positions, float(fps), self.skeleton, self.target,
+                                               root_path=self.root_path)
+            quats, locs = crowd_retarget.as_baked(ch)
+        else:
+            quats, locs = np.zeros((0, 0, self.joints, 4)), np.zeros((0, 0, self.joints, 3))
+        return ChannelRig(self.target.joint_names, self.parents, self.rest, np.eye(4), quats, locs, indices)
+
+
 def file_member(character: CharacterFile, result, skeleton, indices, root_path: str = 'PATH') -> ChannelRig:
     """The crowd characters `indices` of `result` retargeted onto `character`."""
-    from . import crowd_retarget
-    target = character.target()
-    order = [character.names.index(n) for n in target.joint_names]
-    parents = [target.joint_names.index(character.names[character.parents[j]]) if character.parents[j] >= 0
-               else -1 for j in order]
-    rest = character.matrices[order]
-    J = len(order)
-    if len(indices):
-        ch = crowd_retarget.retarget_crowd(np.asarray(result.rotations)[indices],
-                                           np.asarray(result.root_positions)[indices], float(result.fps), skeleton,
-                                           target, root_path=root_path)
-        quats, locs = crowd_retarget.as_baked(ch)
-    else:
-        quats, locs = np.zeros((0, 0, J, 4)), np.zeros((0, 0, J, 3))
-    return ChannelRig(target.joint_names, parents, rest, np.eye(4), quats, locs, indices)
+    return FileMember(character, skeleton, root_path).channels(
+        np.asarray(result.rotations)[indices], np.asarray(result.root_positions)[indices], result.fps, indices)
 
 
 def meshes_in_order(character: CharacterFile, names) -> list:
@@ -281,26 +303,85 @@ def parse_character(text: str):
     return text, 1.0
 
 
-def export_character_set(crowd, seconds: float, path, characters, *, seed: int = 0, progress=None,
-                         instance_bodies: bool = True) -> dict:
-    """Simulate `crowd` for `seconds` and write it with the character set
-    `characters` ([(character file path or CharacterFile, weight)])."""
-    from . import usd_export
-    usd_export.check_target(path)
+def character_files(characters) -> list:
+    """[(CharacterFile, weight)] of [(character file path or CharacterFile, weight)], refusing an empty set."""
     files_ = [(c if isinstance(c, CharacterFile) else read_character(c), float(w)) for c, w in characters]
     if not files_ or not sum(w for _, w in files_) > 0:
         raise MotionPatchError("the character set's weights are all 0 (or it is empty): give one a weight above 0")
-    result = crowd.simulate(seconds)
-    pick = assignment(seed, result.characters, [w for _, w in files_])
-    skeleton = crowd.library.motion.skeleton
-    members = []
-    for k, (character, _) in enumerate(files_):
-        idx = np.flatnonzero(np.asarray(pick) == k)
-        rig = file_member(character, result, skeleton, idx)
-        members.append((character.name, rig, meshes_in_order(character, rig.names)))
-        if progress is not None:
-            progress(0.2 * (k + 1) / len(files_))
-    return write_set(path, members, pick, float(result.fps), int(result.start_frame), int(result.frames), seed,
-                     usd_export.library_style(crowd.library),
-                     progress=None if progress is None else (lambda f: progress(0.2 + 0.8 * f)),
-                     instance_bodies=instance_bodies)
+    return files_
+
+
+def save_character_set(result, path, characters, skeleton, *, seed: int = 0, style: str = "", progress=None,
+                       instance_bodies: bool = True, budget=None) -> dict:
+    """Write the CrowdResult `result` (poses in memory, on the library
+    skeleton `skeleton`) with the character set `characters`, retargeted in
+    the groups export_character_set streams (so both write the same stage)."""
+    from . import usd_export
+    usd_export.check_target(path)
+    files_ = character_files(characters)
+    pick = np.asarray(assignment(seed, result.characters, [w for _, w in files_]), np.int64)
+    members, variants = set_members(files_, skeleton, result.fps)
+    J = np.asarray(result.rotations).shape[2]
+    groups = _retargeted_groups(lambda rows: (np.asarray(result.rotations)[rows],
+                                              np.asarray(result.root_positions)[rows]),
+                                members, pick, J, float(result.fps), int(result.frames), budget, 0.0)
+    return usd_export.write_stage(path, variants, pick.tolist(), float(result.fps), int(result.start_frame),
+                                  int(result.frames), seed, result.row_style_names() or style, groups, progress,
+                                  instance_bodies)
+
+
+def set_members(files_, skeleton, fps: float):
+    """([FileMember], [usd_export.Variant]) of the set [(CharacterFile, weight)]."""
+    from . import usd_export
+    members = [FileMember(character, skeleton) for character, _ in files_]
+    variants = [usd_export.Variant(character.name, member.channels((), (), fps, ()).rig(),
+                                   meshes_in_order(character, member.target.joint_names), skeleton=f"Skeleton{k}")
+                for k, (member, (character, _)) in enumerate(zip(members, files_))]
+    return members, variants
+
+
+def export_character_set(crowd, seconds: float, path, characters, *, seed: int = 0, progress=None,
+                         instance_bodies: bool = True, budget=None) -> dict:
+    """Simulate `crowd` for `seconds` more and stream it into a USD stage at
+    `path` with the character set `characters` ([(character file path or
+    CharacterFile, weight)]), in bounded memory as usd_export.export_crowd:
+    the crowd is stepped into a scratch file beside `path`, then each group
+    of a member's characters is read back, retargeted onto it and written.
+    budget: bytes of poses per piece and group (default usd_export.PIECE_BYTES)."""
+    from . import usd_export
+    usd_export.check_target(path)
+    files_ = character_files(characters)
+    frames = usd_export.export_frames(crowd, seconds)
+    pick = np.asarray(assignment(seed, crowd.characters, [w for _, w in files_]), np.int64)
+    members, variants = set_members(files_, crowd.library.motion.skeleton, crowd.fps)
+    fps, start, style = float(crowd.fps), int(crowd.frame), usd_export.crowd_styles(crowd)
+    share = usd_export.SIMULATION_SHARE
+    scratch = usd_export.pose_scratch(path, crowd, frames)
+
+    def groups():
+        for fraction in usd_export.step_into(crowd, frames, scratch, budget):
+            yield (), share * fraction
+        yield from _retargeted_groups(scratch.read_rows, members, pick, crowd.joints, fps, frames, budget, share)
+
+    with scratch.file:
+        return usd_export.write_stage(path, variants, pick.tolist(), fps, start, frames, seed, style, groups(),
+                                      progress, instance_bodies)
+
+
+def _retargeted_groups(read, members, pick, joints: int, fps: float, frames: int, budget, share: float):
+    """write_stage's groups: per member its characters a group at a time,
+    their library poses read(rows) -> (rotations, roots) retargeted onto it.
+    The retargeting measures limb twists over the characters it is given, so
+    the groups (not the memory the poses sit in) decide the result."""
+    from . import usd_export
+    n, done = len(pick), 0
+    for k, member in enumerate(members):
+        idx = np.flatnonzero(pick == k)
+        # Retargeting works in float64 on both skeletons: RETARGET_COPIES x a group's float32 poses.
+        g = usd_export.group_characters(n, max(joints, member.joints) * RETARGET_COPIES, frames, budget)
+        for b in range(0, len(idx), g):
+            rows = idx[b:b + g]
+            rotations, roots = read(rows)
+            rig = member.channels(rotations, roots, fps, rows)
+            done += len(rows)
+            yield rig.poses(0, len(rows)), share + (1 - share) * done / n

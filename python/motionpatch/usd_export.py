@@ -242,6 +242,14 @@ class _PoseScratch:
             self.file.seek(((c * self.frames) + f0) * self.width * 4)
             self.file.write(np.ascontiguousarray(rec[c]).tobytes())
 
+    def read_rows(self, characters):
+        """The poses of the (any order) crowd characters `characters`, as read()."""
+        rec = np.empty((len(characters), self.frames, self.width), np.float32)
+        for i, c in enumerate(characters):
+            self.file.seek(int(c) * self.frames * self.width * 4)
+            rec[i] = np.fromfile(self.file, np.float32, self.frames * self.width).reshape(self.frames, self.width)
+        return rec[..., :-3].reshape(len(characters), self.frames, self.joints, 4), rec[..., -3:]
+
     def read(self, c0: int, c1: int):
         self.file.seek(c0 * self.frames * self.width * 4)
         rec = np.fromfile(self.file, np.float32, (c1 - c0) * self.frames * self.width)
@@ -365,10 +373,11 @@ def save_result(result, path, *, seed: int = 0, pelvis: Optional[int] = None, en
 SIMULATION_SHARE = 0.1
 
 
-def _streamed(crowd, frames: int, scratch: _PoseScratch):
-    """Step the crowd in pieces into the scratch file, then yield it a group of characters at a time."""
+def step_into(crowd, frames: int, scratch: _PoseScratch, budget: Optional[int] = None):
+    """Step the crowd `frames` frames in pieces (of `budget` bytes, piece_frames) into
+    the scratch file, yielding the fraction of the frames stepped after each piece."""
     n, J = crowd.characters, crowd.joints
-    k = piece_frames(n, J, frames)
+    k = piece_frames(n, J, frames, budget)
     rot, pos = np.empty((n, k, J, 4), np.float32), np.empty((n, k, 3), np.float32)
     for f in range(0, frames, k):
         m = min(k, frames - f)
@@ -376,19 +385,22 @@ def _streamed(crowd, frames: int, scratch: _PoseScratch):
             rot, pos = np.empty((n, m, J, 4), np.float32), np.empty((n, m, 3), np.float32)
         crowd.step(m, rotations=rot, root_positions=pos)
         scratch.write(f, rot, pos)
-        yield 0, None, None, SIMULATION_SHARE * (f + m) / frames
-    del rot, pos
+        yield (f + m) / frames
+
+
+def _streamed(crowd, frames: int, scratch: _PoseScratch):
+    """Step the crowd in pieces into the scratch file, then yield it a group of characters at a time."""
+    n, J = crowd.characters, crowd.joints
+    for fraction in step_into(crowd, frames, scratch):
+        yield 0, None, None, SIMULATION_SHARE * fraction
     g = group_characters(n, J, frames)
     for c in range(0, n, g):
         rotations, roots = scratch.read(c, min(c + g, n))
         yield c, rotations, roots, SIMULATION_SHARE + (1 - SIMULATION_SHARE) * min(c + g, n) / n
 
 
-def export_crowd(crowd, seconds: float, path, *, seed: int = 0, progress: Progress = None,
-                 instance_bodies: bool = True) -> dict:
-    """Simulate `crowd` for `seconds` more and stream it into a USD stage at `path` (bounded
-    memory: pieces of PIECE_BYTES; the poses pass through a scratch file beside `path`).
-    `seed` picks the variation (the crowd's seed)."""
+def export_frames(crowd, seconds: float) -> int:
+    """The frames `seconds` more of `crowd` make (refusing a bad or empty duration)."""
     from .crowd import finite_number, MAX_SECONDS
     seconds = finite_number(seconds, "seconds")
     if seconds > MAX_SECONDS:
@@ -396,10 +408,24 @@ def export_crowd(crowd, seconds: float, path, *, seed: int = 0, progress: Progre
     frames = int(round(seconds * crowd.fps))
     if frames == 0:
         raise MotionPatchError("export_usd: no frames to write (seconds x fps rounds to 0)")
+    return frames
+
+
+def pose_scratch(path, crowd, frames: int) -> _PoseScratch:
+    """The scratch file for `frames` of the crowd's poses, beside the target `path`."""
+    folder = os.path.dirname(os.path.abspath(os.fspath(path)))
+    return _PoseScratch(folder, crowd.characters, frames, crowd.joints)
+
+
+def export_crowd(crowd, seconds: float, path, *, seed: int = 0, progress: Progress = None,
+                 instance_bodies: bool = True) -> dict:
+    """Simulate `crowd` for `seconds` more and stream it into a USD stage at `path` (bounded
+    memory: pieces of PIECE_BYTES; the poses pass through a scratch file beside `path`).
+    `seed` picks the variation (the crowd's seed)."""
+    frames = export_frames(crowd, seconds)
     check_target(path)
     sk = crowd.library.motion.skeleton
-    folder = os.path.dirname(os.path.abspath(os.fspath(path)))
-    scratch = _PoseScratch(folder, crowd.characters, frames, crowd.joints)
+    scratch = pose_scratch(path, crowd, frames)
     with scratch.file:
         return _write(path, crowd.joint_names, crowd.parents, crowd.offsets, int(sk.pelvis), sk.end_sites,
                       crowd.characters, crowd.fps, crowd.frame, frames, seed, crowd_styles(crowd),
