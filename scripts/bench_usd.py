@@ -65,7 +65,8 @@ def main() -> int:
                 print(proc.stderr[-2000:], file=sys.stderr)
                 return 1
             r = json.loads(proc.stdout.strip().splitlines()[-1])
-            print(f"{'set' if character else 'default':>7} {n:>6} {seconds:>5.0f} {r['frames']:>7} {r['export_s']:>9.1f} {r['simulate_s']:>12.1f} "
+            kind = "set" if character else "default"
+            print(f"{kind:>7} {n:>6} {seconds:>5.0f} {r['frames']:>7} {r['export_s']:>9.1f} {r['simulate_s']:>12.1f} "
                   f"{r['bytes'] / 2**20:>9.1f} {r['bytes'] / (n * r['frames']):>12.0f} {r['peak_mib']:>9.0f}",
                   flush=True)
             os.remove(out)

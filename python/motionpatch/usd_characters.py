@@ -275,12 +275,6 @@ class FileMember:
         return ChannelRig(self.target.joint_names, self.parents, self.rest, np.eye(4), quats, locs, indices)
 
 
-def file_member(character: CharacterFile, result, skeleton, indices, root_path: str = 'PATH') -> ChannelRig:
-    """The crowd characters `indices` of `result` retargeted onto `character`."""
-    return FileMember(character, skeleton, root_path).channels(
-        np.asarray(result.rotations)[indices], np.asarray(result.root_positions)[indices], result.fps, indices)
-
-
 def meshes_in_order(character: CharacterFile, names) -> list:
     """The character's meshes with their joint indices into `names` (the
     retargeting target's order, parents first) instead of the file's."""

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import tracemalloc
 
-import numpy as np
 import pytest
 
 import motionpatch as mp
