@@ -125,12 +125,15 @@ def crowd_database(motion, skeleton, world_roots=None):
 
 
 def retarget_crowd(motion, skeleton, armature_ob, mapping=None,
-                   options: RetargetOptions = RetargetOptions()) -> RigChannels:
+                   options: RetargetOptions = RetargetOptions(), reference=None) -> RigChannels:
     """Pose channels that make `armature_ob`'s bones play the crowd
     (motionpatch.crowd_retarget: the arithmetic, shared with the USD export).
 
     motion: bake.CrowdMotion on the library skeleton `skeleton` (core Skeleton).
     mapping: motionpatch Mapping (library roles -> rig roles) or None (automatic).
+    reference: the library (motionpatch Library), where the twists are
+    measured, so any part of the crowd retargets as the whole does; None
+    measures them in `motion`.
     Raises motionpatch.MotionPatchError / ValueError (nothing changed) on bad input."""
     from motionpatch import crowd_retarget
     if options.root_path not in ('PATH', 'STRIDE'):
@@ -139,7 +142,7 @@ def retarget_crowd(motion, skeleton, armature_ob, mapping=None,
     target = armature_target(armature_ob, mapping.target_roles if mapping else None)
     ch = crowd_retarget.retarget_crowd(motion.rotations, motion.root_positions, motion.fps, skeleton, target,
                                        mapping, scale=s, root_path=options.root_path, foot_ik=options.foot_ik,
-                                       place_on_floor=options.place_on_floor)
+                                       place_on_floor=options.place_on_floor, reference=reference)
     matrix = np.eye(4)
     matrix[:3, :3] = s * r
     return RigChannels(ch.names, ch.quats, ch.locs, ch.rot_mask, ch.loc_mask, matrix, ch.leg_ratio, ch.report)
@@ -158,11 +161,12 @@ def load_mapping(path):
     return motionpatch.Mapping.load(path)
 
 
-def channels_for_character(context, motion, result, armature_ob) -> RigChannels:
+def channels_for_character(context, motion, result, armature_ob, reference=None) -> RigChannels:
     """The Bake Crowd operator's retarget step (before anything is deleted):
     the crowd result on the library skeleton onto `armature_ob`, with the
     object's mapping rows (automatic when it has none) and the scene's
-    Retarget settings. Raises ValueError / MotionPatchError naming what is wrong."""
+    Retarget settings. reference: the library (retarget_crowd).
+    Raises ValueError / MotionPatchError naming what is wrong."""
     from . import retarget_mapping
     mapping = None
     if retarget_mapping.has_rows(armature_ob):
@@ -171,7 +175,7 @@ def channels_for_character(context, motion, result, armature_ob) -> RigChannels:
     settings = context.scene.motion_patches_retarget
     options = RetargetOptions(settings.root_path, settings.foot_ik, settings.place_on_floor)
     skeleton = source_skeleton(result.joint_names, result.parents, result.offsets)
-    channels = retarget_crowd(motion, skeleton, armature_ob, mapping, options)
+    channels = retarget_crowd(motion, skeleton, armature_ob, mapping, options, reference)
     if mapping is None:  # show the user what the automatic mapping did
         retarget_mapping.write_rows(armature_ob, channels.report.mapping)
     return channels

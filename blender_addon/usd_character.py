@@ -65,15 +65,16 @@ def _generated_body(rig) -> list:
     return [(ob, mesh)]
 
 
-def member_rig(context, armature, motion, result, indices):
+def member_rig(context, armature, motion, result, indices, library=None):
     """usd_characters.ChannelRig of set member `armature` for the crowd
     characters `indices` (`motion`: theirs): the bake's own channels, retargeted
-    when the armature's bones are not the library's."""
+    (twists measured in `library`, as the bake does) when the
+    armature's bones are not the library's."""
     from motionpatch import crowd_retarget, usd_characters
     from . import bake, bake_shared, retarget_rig
     rig = armature.data
     if retarget_rig.needs_retarget(armature, motion.joint_names):
-        ch = retarget_rig.channels_for_character(context, motion, result, armature)
+        ch = retarget_rig.channels_for_character(context, motion, result, armature, library)
         names, (quats, locs), matrix = list(ch.names), crowd_retarget.as_baked(ch), ch.object_matrix
     else:
         names = list(motion.joint_names)
@@ -130,7 +131,7 @@ def export_character_set(context, settings, result, library, members, path, prog
         some = idx if len(idx) else np.arange(1)  # nobody plays it: its skeleton still goes in
         part = CrowdMotion(np.asarray(motion.rotations)[some], np.asarray(motion.root_positions)[some],
                            motion.fps, motion.joint_names)
-        rig = member_rig(context, armature, part, result, idx)
+        rig = member_rig(context, armature, part, result, idx, library)
         parts.append((armature.name, rig, member_meshes(settings, armature, rig, user_meshes(armature))))
     return usd_characters.write_set(path, parts, pick, float(result.fps), int(result.start_frame),
                                     int(result.rotations.shape[1]), settings.seed,

@@ -149,7 +149,7 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
             raise ValueError(f"'{character.name}' is not an armature")
         channels = None  # retargeted pose channels when the rig's bones are not the library's
         if character is not None and retarget_rig.needs_retarget(character, motion.joint_names):
-            channels = retarget_rig.channels_for_character(context, motion, result, character)
+            channels = retarget_rig.channels_for_character(context, motion, result, character, library)
         if character is not None:
             rig = character.data
             meshes = user_meshes(character)

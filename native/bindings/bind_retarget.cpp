@@ -106,6 +106,16 @@ py::dict info_to_dict(const mp::RetargetInfo& i) {
   return d;
 }
 
+mp::RetargetTarget make_target(const mp::Skeleton& target, const py::dict& target_roles,
+                               const std::string& position_mode, const mp::Database* target_motion) {
+  mp::RetargetTarget t;
+  t.skeleton = target;
+  t.map = roles_from_dict(target, target_roles, "target");
+  t.position_mode = position_mode == "add" ? mp::PositionMode::Add : mp::PositionMode::Replace;
+  t.motion = target_motion;
+  return t;
+}
+
 mp::ContactOptions contact_options(double height_tolerance, double speed_threshold, double min_duration,
                                    double blend_time) {
   mp::require(height_tolerance > 0 && speed_threshold > 0 && min_duration >= 0 && blend_time >= 0,
@@ -139,15 +149,38 @@ MP_BINDINGS_ORDERED(retarget, 60) {
     return mp::leg_length(s, roles_from_dict(s, roles, "the"));
   }, py::arg("skeleton"), py::arg("roles"));
 
+  py::class_<mp::RetargetCalibration>(m, "RetargetCalibration",
+      "Twists measured once in a reference motion (calibrate_retarget), reused by retarget_core calls so that\n"
+      "each retargeted take depends only on itself, not on the batch it came in.")
+      .def_readonly("doubtful", &mp::RetargetCalibration::doubtful)
+      .def_readonly("reference_frames", &mp::RetargetCalibration::reference_frames)
+      .def_property_readonly("target_joint_names", [](const mp::RetargetCalibration& c) {
+        return c.target_skeleton.names();
+      })
+      .def_property_readonly("target_moving", [](const mp::RetargetCalibration& c) {
+        py::array_t<bool> out(static_cast<py::ssize_t>(c.target_moving.size()));
+        for (size_t k = 0; k < c.target_moving.size(); ++k) out.mutable_data()[k] = c.target_moving[k] != 0;
+        return out;
+      }, "Per target joint: a role joint, or a copied joint the reference moves.");
+
+  m.def("calibrate_retarget", [](const mp::Database& reference, const py::dict& source_roles,
+                                 const mp::Skeleton& target, const py::dict& target_roles,
+                                 const mp::Database* target_motion, bool hinge_twist) {
+    const mp::RetargetTarget t = make_target(target, target_roles, "replace", target_motion);
+    const mp::HumanoidMap sm = roles_from_dict(reference.skeleton, source_roles, "source");
+    mp::RetargetOptions o;
+    o.hinge_twist = hinge_twist;
+    py::gil_scoped_release release;
+    return mp::calibrate_retarget(reference, sm, t, o);
+  }, py::arg("reference"), py::arg("source_roles"), py::arg("target"), py::arg("target_roles"),
+     py::arg("target_motion") = nullptr, py::arg("hinge_twist") = true);
+
   m.def("retarget_core", [](const mp::Database& source, const py::dict& source_roles, const mp::Skeleton& target,
                             const py::dict& target_roles, const std::string& position_mode,
                             const mp::Database* target_motion, bool hinge_twist, bool place_on_floor, bool foot_ik,
-                            double height_tolerance, double speed_threshold, double min_duration, double blend_time) {
-    mp::RetargetTarget t;
-    t.skeleton = target;
-    t.map = roles_from_dict(target, target_roles, "target");
-    t.position_mode = position_mode == "add" ? mp::PositionMode::Add : mp::PositionMode::Replace;
-    t.motion = target_motion;
+                            double height_tolerance, double speed_threshold, double min_duration, double blend_time,
+                            const mp::RetargetCalibration* calibration) {
+    const mp::RetargetTarget t = make_target(target, target_roles, position_mode, target_motion);
     const mp::HumanoidMap sm = roles_from_dict(source.skeleton, source_roles, "source");
     mp::RetargetOptions o;
     o.hinge_twist = hinge_twist;
@@ -158,13 +191,14 @@ MP_BINDINGS_ORDERED(retarget, 60) {
     mp::Database out;
     {
       py::gil_scoped_release release;
-      out = mp::retarget(source, sm, t, o, &info);
+      out = mp::retarget(source, sm, t, o, &info, calibration);
     }
     return py::make_tuple(std::move(out), info_to_dict(info));
   }, py::arg("source"), py::arg("source_roles"), py::arg("target"), py::arg("target_roles"),
      py::arg("position_mode") = "replace", py::arg("target_motion") = nullptr, py::arg("hinge_twist") = true,
      py::arg("place_on_floor") = true, py::arg("foot_ik") = false, py::arg("height_tolerance") = 0.06,
-     py::arg("speed_threshold") = 0.5, py::arg("min_duration") = 0.05, py::arg("blend_time") = 0.1);
+     py::arg("speed_threshold") = 0.5, py::arg("min_duration") = 0.05, py::arg("blend_time") = 0.1,
+     py::arg("calibration") = nullptr);
 
   m.def("detect_floor", [](py::array_t<double, py::array::c_style | py::array::forcecast> positions,
                            const std::vector<int>& foot_points, double fps, double leg_length, int up) {

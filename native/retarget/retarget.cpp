@@ -353,13 +353,14 @@ namespace {
 // joints the floor, contacts and leg IK need (columns, not the whole skeleton).
 struct RetargetJob {
   RetargetJob(const Database& src_db, const HumanoidMap& src_map, const RetargetTarget& tgt_side,
-              const RetargetOptions& opts)
-      : source(src_db), sm(src_map), target(tgt_side), options(opts), ss(src_db.skeleton), ts(tgt_side.skeleton),
-        tm(tgt_side.map) {}
+              const RetargetOptions& opts, const RetargetCalibration* cal = nullptr)
+      : source(src_db), sm(src_map), target(tgt_side), options(opts), calibration(cal), ss(src_db.skeleton),
+        ts(tgt_side.skeleton), tm(tgt_side.map) {}
   const Database& source;
   const HumanoidMap& sm;
   const RetargetTarget& target;
   const RetargetOptions& options;
+  const RetargetCalibration* calibration;  // twists measured elsewhere (null: measured in `source`)
   const Skeleton& ss;
   const Skeleton& ts;
   const HumanoidMap& tm;
@@ -389,17 +390,16 @@ void check_inputs(const RetargetJob& job) {
   validate_humanoid(job.ts, job.tm);
 }
 
-// Role frames of both sides, twisted by the hinges and the motion when asked.
-void make_role_frames(RetargetJob& job) {
+// The twists of both sides, the source's measured in `motion`, the
+// target's in its own motion when it has one.
+void measure_twists(RetargetJob& job, const Database& motion) {
   RetargetInfo& info = job.info;
-  job.src = make_frames(job.ss, job.sm);
-  job.tgt = make_frames(job.ts, job.tm);
   const RetargetTarget& target = job.target;
   const bool target_motion = target.motion && target.motion->skeleton.same_topology(job.ts) &&
                              target.motion->frame_count() > 0;
   if (job.options.hinge_twist) {
     std::vector<std::string> notes;
-    apply_hinge_twist(job.source, job.sm, job.src, notes);
+    apply_hinge_twist(motion, job.sm, job.src, notes);
     for (auto& n : notes) info.doubtful.push_back("source " + n);
     if (target_motion) {
       notes.clear();
@@ -409,12 +409,43 @@ void make_role_frames(RetargetJob& job) {
   }
   if (job.options.motion_twist && target_motion) {  // both sides or neither: a one-sided twist would turn bones
     std::vector<std::string> notes;
-    apply_motion_twist(job.source, job.sm, job.src, notes);
+    apply_motion_twist(motion, job.sm, job.src, notes);
     for (auto& n : notes) info.doubtful.push_back("source " + n);
     notes.clear();
     apply_motion_twist(*target.motion, job.tm, job.tgt, notes);
     for (auto& n : notes) info.doubtful.push_back("target " + n);
   }
+}
+
+RoleTwist twist_of(const RoleFrames& r) {
+  RoleTwist t;
+  t.pelvis = r.pelvis_frame;
+  t.head = r.head_frame;
+  t.axial = r.axial_frame;
+  t.limb = r.limb_frame;
+  return t;
+}
+
+void set_twist(RoleFrames& r, const RoleTwist& t) {
+  r.pelvis_frame = t.pelvis;
+  r.head_frame = t.head;
+  r.axial_frame = t.axial;
+  r.limb_frame = t.limb;
+}
+
+// Role frames of both sides, twisted by the hinges and the motion when
+// asked: the calibration's twists, or measured in the source itself.
+void make_role_frames(RetargetJob& job) {
+  job.src = make_frames(job.ss, job.sm);
+  job.tgt = make_frames(job.ts, job.tm);
+  if (!job.calibration) {
+    measure_twists(job, job.source);
+    return;
+  }
+  set_twist(job.src, job.calibration->source);
+  set_twist(job.tgt, job.calibration->target);
+  job.info.doubtful.insert(job.info.doubtful.end(), job.calibration->doubtful.begin(),
+                           job.calibration->doubtful.end());
 }
 
 // Plan every target joint: roles directly, the spine chain blended, other
@@ -692,12 +723,87 @@ void foot_ik(RetargetJob& job) {
   }
 }
 
+bool same_roles(const HumanoidMap& a, const HumanoidMap& b) {
+  return a.pelvis == b.pelvis && a.chest == b.chest && a.head == b.head && a.spine == b.spine && a.neck == b.neck &&
+         a.limb == b.limb;
+}
+
+// Same joint names and parents, rest offsets within `tol`. (End sites may
+// differ: a crowd's skeleton made from arrays has none; the calibration's
+// bone frames, measured with the reference's, are the ones used.)
+bool same_rest(const Skeleton& a, const Skeleton& b, double tol) {
+  if (a.size() != b.size()) return false;
+  for (int j = 0; j < a.size(); ++j) {
+    const Joint &x = a.joints[j], &y = b.joints[j];
+    if (x.name != y.name || x.parent != y.parent || (x.offset - y.offset).norm() > tol) return false;
+  }
+  return true;
+}
+
+void check_calibration(const RetargetJob& job) {
+  const RetargetCalibration& c = *job.calibration;
+  const auto fits = [](const Skeleton& s, const HumanoidMap& m, const Skeleton& cs, const HumanoidMap& cm) {
+    return same_rest(s, cs, 1e-6 * std::max(1e-9, leg_length(s, m))) && same_roles(m, cm);
+  };
+  require(fits(job.ss, job.sm, c.source_skeleton, c.source_map),
+          "retarget: the calibration was measured on another source skeleton or role mapping ('" +
+              c.source_skeleton.joints[0].name + "', " + std::to_string(c.source_skeleton.size()) +
+              " joints); calibrate on this source's skeleton and mapping");
+  require(fits(job.ts, job.tm, c.target_skeleton, c.target_map),
+          "retarget: the calibration was measured for another target skeleton or role mapping ('" +
+              c.target_skeleton.joints[0].name + "', " + std::to_string(c.target_skeleton.size()) +
+              " joints); calibrate for this target");
+  require(c.hinge_twist == job.options.hinge_twist && c.motion_twist == job.options.motion_twist,
+          "retarget: the calibration was measured with other twist options (hinge_twist, motion_twist); "
+          "calibrate with the options of the call");
+}
+
+// Per target joint: whether `plan` moves it in `reference`: every role
+// joint, and a copied joint whose source joint's local rotation leaves the
+// rest pose in some frame (a joint kept at rest never moves).
+std::vector<char> moving_joints(const Database& reference, const std::vector<JointPlan>& plan) {
+  std::vector<char> moving(plan.size(), 0);
+  const int frames = reference.frame_count();
+  for (size_t t = 0; t < plan.size(); ++t) {
+    const JointPlan& p = plan[t];
+    if (p.kind == JointPlan::Direct || p.kind == JointPlan::Blend) moving[t] = 1;
+    if (p.kind != JointPlan::Copy) continue;
+    for (int f = 0; f < frames && !moving[t]; ++f) {
+      const Quat q = load_quat(reference.rotation(f, p.a)).normalized();
+      moving[t] = std::abs(std::abs(q.w()) - 1.0) > 1e-9;
+    }
+  }
+  return moving;
+}
+
 }  // namespace
 
-Database retarget(const Database& source, const HumanoidMap& sm, const RetargetTarget& target,
-                  const RetargetOptions& options, RetargetInfo* info_out) {
-  RetargetJob job(source, sm, target, options);
+RetargetCalibration calibrate_retarget(const Database& reference, const HumanoidMap& sm, const RetargetTarget& target,
+                                       const RetargetOptions& options) {
+  RetargetJob job(reference, sm, target, options);
   check_inputs(job);
+  make_role_frames(job);
+  plan_joints(job);
+  RetargetCalibration c;
+  c.source_skeleton = reference.skeleton;
+  c.target_skeleton = target.skeleton;
+  c.source_map = sm;
+  c.target_map = target.map;
+  c.hinge_twist = options.hinge_twist;
+  c.motion_twist = options.motion_twist;
+  c.source = twist_of(job.src);
+  c.target = twist_of(job.tgt);
+  c.target_moving = moving_joints(reference, job.plan);
+  c.doubtful = std::move(job.info.doubtful);
+  c.reference_frames = reference.frame_count();
+  return c;
+}
+
+Database retarget(const Database& source, const HumanoidMap& sm, const RetargetTarget& target,
+                  const RetargetOptions& options, RetargetInfo* info_out, const RetargetCalibration* calibration) {
+  RetargetJob job(source, sm, target, options, calibration);
+  check_inputs(job);
+  if (calibration) check_calibration(job);
   job.info.doubtful = sm.doubtful;
   for (const auto& d : job.tm.doubtful) job.info.doubtful.push_back("target: " + d);
   make_role_frames(job);

@@ -19,6 +19,7 @@
 // copy the local rotation of a same-named source joint (fingers of one family).
 // Root: the target pelvis follows the source pelvis scaled by the leg-length
 // ratio; the result is shifted so that the target's detected floor is at 0.
+#include <array>
 #include <string>
 #include <vector>
 
@@ -62,11 +63,44 @@ struct RetargetTarget {
   const Database* motion = nullptr;
 };
 
+// Bone frames of one side's humanoid roles after the twist measurements
+// (the rest frames of make_frames with their secondary axes from the motion).
+struct RoleTwist {
+  Quat pelvis = Quat::Identity(), head = Quat::Identity();
+  std::vector<Quat> axial;  // pelvis, spine..., chest, neck..., head (the last is unused)
+  std::array<std::array<Quat, kLimbRoleCount>, 2> limb{};
+};
+
+// What retargeting measures in motion rather than reads from the skeletons:
+// the knee/elbow flexion axes and body-forward twists of both sides, and
+// which unmapped target joints the motion moves. Measured once in a
+// reference motion (a library's motion, for the crowds it makes) and reused
+// for every batch, so a retargeted character does not depend on which other
+// characters were retargeted with it.
+struct RetargetCalibration {
+  Skeleton source_skeleton, target_skeleton;  // what it was measured on (a call must match them)
+  HumanoidMap source_map, target_map;
+  bool hinge_twist = true, motion_twist = true;
+  RoleTwist source, target;
+  std::vector<char> target_moving;        // per target joint: a role, or its local rotation leaves rest
+  std::vector<std::string> doubtful;      // notes of the twist measurements
+  int reference_frames = 0;
+};
+
+// Measure the twists of `reference` (on the source skeleton, map `source_map`)
+// retargeted onto `target` with `options` (hinge_twist, motion_twist).
+RetargetCalibration calibrate_retarget(const Database& reference, const HumanoidMap& source_map,
+                                       const RetargetTarget& target, const RetargetOptions& options = {});
+
 // Retarget every take of `source` (humanoid map `source_map`) onto `target`.
 // Output: a Database on the target skeleton with the source's frame rate and
-// takes. Throws mp::Error (nothing changed) on invalid maps.
+// takes. With `calibration` (made for the same skeletons, maps and twist
+// options) the twists are its, not measured in `source`: then every take's
+// result depends only on that take. Throws mp::Error (nothing changed) on
+// invalid maps or a calibration that does not fit.
 Database retarget(const Database& source, const HumanoidMap& source_map, const RetargetTarget& target,
-                  const RetargetOptions& options = {}, RetargetInfo* info = nullptr);
+                  const RetargetOptions& options = {}, RetargetInfo* info = nullptr,
+                  const RetargetCalibration* calibration = nullptr);
 
 // Rest positions (identity rotations) of every joint, file axes.
 std::vector<Vec3> rest_positions(const Skeleton& skeleton);

@@ -380,15 +380,32 @@ class RetargetReport:
         })
 
 
+def calibrate(reference: _core.Database, target, mapping: Optional[Mapping] = None, *,
+              hinge_twist: bool = True) -> _core.RetargetCalibration:
+    """What retargeting onto `target` measures in motion (knee/elbow flexion
+    axes, body-forward twists, which unmapped joints move), measured once in
+    `reference`, a Database on the source skeleton (a library's motion).
+    Pass it to retarget(calibration=...) so that each take's result depends
+    only on that take, not on which others are retargeted with it."""
+    t = as_target(target)
+    if isinstance(mapping, (str, os.PathLike)):
+        mapping = Mapping.load(mapping)
+    m = auto_mapping(reference.skeleton, t, mapping)
+    return _core.calibrate_retarget(reference, m.source_roles, t.skeleton, m.target_roles, t.motion, hinge_twist)
+
+
 def retarget(database: _core.Database, target, mapping: Optional[Mapping] = None, *,
              foot_ik: bool = False, place_on_floor: bool = True, hinge_twist: bool = True,
-             contacts: ContactParams = ContactParams(), return_report: bool = False):
+             contacts: ContactParams = ContactParams(), return_report: bool = False,
+             calibration: Optional[_core.RetargetCalibration] = None):
     """Retarget every take of `database` onto `target` (a Target, a BVH path or
     a Database). mapping: a Mapping (or a path to its JSON) overriding the
     automatic roles. Returns the Database on the target skeleton, or
     (Database, RetargetReport) with return_report=True. Lengths come out in the
     target's units (metres for targets made here); frame rate and takes are the
-    source's."""
+    source's. calibration: calibrate()'s twists (for the same skeletons,
+    mapping and hinge_twist) instead of twists measured over `database`'s
+    frames, which make a take's result depend on the other takes."""
     t = as_target(target)
     if isinstance(mapping, (str, os.PathLike)):
         mapping = Mapping.load(mapping)
@@ -396,7 +413,7 @@ def retarget(database: _core.Database, target, mapping: Optional[Mapping] = None
     out, info = _core.retarget_core(
         database, m.source_roles, t.skeleton, m.target_roles, t.position_mode, t.motion, hinge_twist,
         place_on_floor, foot_ik, contacts.height_tolerance, contacts.speed_threshold, contacts.min_duration,
-        contacts.blend_time)
+        contacts.blend_time, calibration)
     if not return_report:
         return out
     src = database.takes[0][0] if database.takes else "<database>"

@@ -245,13 +245,19 @@ def _skinned_mesh(path, prim, skel, tokens, to_world):
 # --------------------------------------------------------------------------- the export
 
 class FileMember:
-    """A character file as a member of the set: its retargeting target, and
-    its bones in the target's order (parents first), onto which groups of
-    crowd characters are retargeted."""
+    """A character file as a member of the set: its retargeting target, its
+    bones in the target's order (parents first), onto which groups of crowd
+    characters are retargeted, and the retargeting's calibration, measured
+    once in the motion of `library` (so every group, whatever its size,
+    retargets a character the same way, as Bake Crowd does)."""
 
-    def __init__(self, character: CharacterFile, skeleton, root_path: str = 'PATH'):
-        self.character, self.skeleton, self.root_path = character, skeleton, root_path
+    def __init__(self, character: CharacterFile, library, root_path: str = 'PATH'):
+        from . import crowd_retarget
+        import motionpatch
+        self.character, self.skeleton, self.root_path = character, library.motion.skeleton, root_path
         self.target = character.target()
+        self.mapping = motionpatch.auto_mapping(self.skeleton, self.target)
+        self.calibration = crowd_retarget.calibration(library, self.target, self.mapping)
         names = list(self.target.joint_names)
         order = [character.names.index(n) for n in names]
         self.parents = [names.index(character.names[character.parents[j]]) if character.parents[j] >= 0 else -1
@@ -268,7 +274,7 @@ class FileMember:
         from . import crowd_retarget
         if len(indices):
             ch = crowd_retarget.retarget_crowd(rotations, root_positions, float(fps), self.skeleton, self.target,
-                                               root_path=self.root_path)
+                                               self.mapping, root_path=self.root_path, reference=self.calibration)
             quats, locs = crowd_retarget.as_baked(ch)
         else:
             quats, locs = np.zeros((0, 0, self.joints, 4)), np.zeros((0, 0, self.joints, 3))
@@ -305,16 +311,16 @@ def character_files(characters) -> list:
     return files_
 
 
-def save_character_set(result, path, characters, skeleton, *, seed: int = 0, style: str = "", progress=None,
+def save_character_set(result, path, characters, library, *, seed: int = 0, style: str = "", progress=None,
                        instance_bodies: bool = True, budget=None) -> dict:
-    """Write the CrowdResult `result` (poses in memory, on the library
-    skeleton `skeleton`) with the character set `characters`, retargeted in
-    the groups export_character_set streams (so both write the same stage)."""
+    """Write the CrowdResult `result` (poses in memory, played from
+    `library`) with the character set `characters`, in the groups
+    export_character_set streams."""
     from . import usd_export
     usd_export.check_target(path)
     files_ = character_files(characters)
     pick = np.asarray(assignment(seed, result.characters, [w for _, w in files_]), np.int64)
-    members, variants = set_members(files_, skeleton, result.fps)
+    members, variants = set_members(files_, library, result.fps)
     J = np.asarray(result.rotations).shape[2]
     groups = _retargeted_groups(lambda rows: (np.asarray(result.rotations)[rows],
                                               np.asarray(result.root_positions)[rows]),
@@ -324,10 +330,10 @@ def save_character_set(result, path, characters, skeleton, *, seed: int = 0, sty
                                   instance_bodies)
 
 
-def set_members(files_, skeleton, fps: float):
+def set_members(files_, library, fps: float):
     """([FileMember], [usd_export.Variant]) of the set [(CharacterFile, weight)]."""
     from . import usd_export
-    members = [FileMember(character, skeleton) for character, _ in files_]
+    members = [FileMember(character, library) for character, _ in files_]
     variants = [usd_export.Variant(character.name, member.channels((), (), fps, ()).rig(),
                                    meshes_in_order(character, member.target.joint_names), skeleton=f"Skeleton{k}")
                 for k, (member, (character, _)) in enumerate(zip(members, files_))]
@@ -347,7 +353,7 @@ def export_character_set(crowd, seconds: float, path, characters, *, seed: int =
     files_ = character_files(characters)
     frames = usd_export.export_frames(crowd, seconds)
     pick = np.asarray(assignment(seed, crowd.characters, [w for _, w in files_]), np.int64)
-    members, variants = set_members(files_, crowd.library.motion.skeleton, crowd.fps)
+    members, variants = set_members(files_, crowd.library, crowd.fps)
     fps, start, style = float(crowd.fps), int(crowd.frame), usd_export.crowd_styles(crowd)
     share = usd_export.SIMULATION_SHARE
     scratch = usd_export.pose_scratch(path, crowd, frames)
@@ -364,9 +370,8 @@ def export_character_set(crowd, seconds: float, path, characters, *, seed: int =
 
 def _retargeted_groups(read, members, pick, joints: int, fps: float, frames: int, budget, share: float):
     """write_stage's groups: per member its characters a group at a time,
-    their library poses read(rows) -> (rotations, roots) retargeted onto it.
-    The retargeting measures limb twists over the characters it is given, so
-    the groups (not the memory the poses sit in) decide the result."""
+    their library poses read(rows) -> (rotations, roots) retargeted onto it
+    with its calibration (so the group sizes change nothing in the result)."""
     from . import usd_export
     n, done = len(pick), 0
     for k, member in enumerate(members):

@@ -88,7 +88,8 @@ def test_a_character_file_in_other_conventions_plays_the_retargeted_crowd(walk_t
     # The oracle: the same crowd retargeted by the core, its skeleton's forward kinematics.
     result = mp.Crowd(walk_tile_library, mp.Layout.grid(5, 5, "walkable"), characters=3, seed=2).simulate(1.0)
     ch = crowd_retarget.retarget_crowd(result.rotations, result.root_positions, result.fps,
-                                       walk_tile_library.motion.skeleton, character.target())
+                                       walk_tile_library.motion.skeleton, character.target(),
+                                       reference=walk_tile_library)
     F = result.frames
     fk = np.asarray(ch.database.world_positions(True)).reshape(3, F, len(names), 3)
     rot = pose_math.matrix_from_quat(np.asarray(ch.database.world_rotations(True))).reshape(3, F, len(names), 3, 3)
@@ -160,7 +161,8 @@ def test_blender_reads_back_a_character_file_rig(walk_tile_library, tmp_path):
     out = tmp_path / "crowd.usd"
     usd_characters.export_character_set(crowd, 1.0, out, [(character, 1.0)], seed=9, instance_bodies=False)
     ch = crowd_retarget.retarget_crowd(result.rotations, result.root_positions, result.fps,
-                                       walk_tile_library.motion.skeleton, character.target())
+                                       walk_tile_library.motion.skeleton, character.target(),
+                                       reference=walk_tile_library)
     F = result.frames
     fk = np.asarray(ch.database.world_positions(True)).reshape(2, F, len(names), 3)
     frames = [0, F // 2, F - 1]

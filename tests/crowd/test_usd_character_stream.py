@@ -53,7 +53,7 @@ def test_streamed_character_set_equals_the_in_memory_one(walk_tile_library, tmp_
     budget = 3 * n * (J * 4 + 3) * 4 * 3
     whole = tmp_path / "whole" / "set.usd"
     whole.parent.mkdir()
-    usd_characters.save_character_set(result, whole, characters, walk_tile_library.motion.skeleton, seed=4,
+    usd_characters.save_character_set(result, whole, characters, walk_tile_library, seed=4,
                                       style=usd_export.library_style(walk_tile_library), budget=budget)
     assert usd_export.piece_frames(n, J, frames, budget) == 3 < frames
     assert usd_export.group_characters(n, J * usd_characters.RETARGET_COPIES, frames, budget) == 1
