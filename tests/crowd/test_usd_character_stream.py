@@ -1,8 +1,9 @@
 """Character-set USD exports streamed (motionpatch.usd_characters.export_character_set):
 the crowd is stepped into a scratch file and each group of a member's
 characters retargeted and written, so memory stays bounded; the stage equals
-the one written from the whole CrowdResult in memory (save_character_set),
-prim for prim and time sample for time sample."""
+the one written from the whole CrowdResult in memory (save_character_set,
+each member's characters retargeted at once), prim for prim and time sample
+for time sample."""
 from __future__ import annotations
 
 import tracemalloc
@@ -53,8 +54,11 @@ def test_streamed_character_set_equals_the_in_memory_one(walk_tile_library, tmp_
     budget = 3 * n * (J * 4 + 3) * 4 * 3
     whole = tmp_path / "whole" / "set.usd"
     whole.parent.mkdir()
+    # In memory every member's characters are retargeted in one group; streamed, one at a time:
+    # the retargeting's calibration (measured in the library) makes the groups change nothing.
     usd_characters.save_character_set(result, whole, characters, walk_tile_library, seed=4,
-                                      style=usd_export.library_style(walk_tile_library), budget=budget)
+                                      style=usd_export.library_style(walk_tile_library))
+    assert usd_export.group_characters(n, J * usd_characters.RETARGET_COPIES, frames) == n
     assert usd_export.piece_frames(n, J, frames, budget) == 3 < frames
     assert usd_export.group_characters(n, J * usd_characters.RETARGET_COPIES, frames, budget) == 1
     fractions = []
