@@ -3,11 +3,12 @@ and streams it into a USD stage; the table gives the write time (simulation
 included, and the simulation alone), the file size and the process's peak
 memory (the goal: 1,000 characters x 60 s under 2 GB).
 
-    python scripts/bench_usd.py --library walk.mpl [--quick] [--character rig.usd]
+    python scripts/bench_usd.py --library walk.mpl [--quick] [--character rig.usd [--set 1000x60 ...]]
 
 --quick: 100 x 10 s and 1,000 x 10 s instead of 1,000 x 60 s.
 --character: also the character-set export (usd_characters.export_character_set,
-streamed and retargeted onto that USD character file), 20 x 10 s and 200 x 10 s.
+streamed and retargeted onto that USD character file), 20 x 10 s and 200 x 10 s
+(--set CHARSxSECONDS, repeatable: those set cases instead; --set-only: no default cases).
 """
 from __future__ import annotations
 
@@ -41,19 +42,37 @@ def child(library: str, characters: int, seconds: float, out: str, character: st
     print(json.dumps(info))
 
 
+def set_case(text: str) -> tuple:
+    """'1000x60' -> (1000, 60.0)."""
+    n, sep, seconds = text.partition("x")
+    try:
+        case = (int(n), float(seconds))
+    except ValueError:
+        case = (0, 0.0)
+    if not sep or case[0] < 1 or not case[1] > 0:
+        raise SystemExit(f"--set {text}: expected CHARACTERSxSECONDS, e.g. 1000x60")
+    return case
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--library", required=True, help="a patch library with a walking tile (.mpl)")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--character", default="", help="a USD character file: also time the character-set export")
+    ap.add_argument("--set", action="append", default=[], metavar="CHARSxSECONDS",
+                    help="a character-set case (with --character), e.g. 1000x60; repeatable")
+    ap.add_argument("--set-only", action="store_true", help="only the character-set cases")
     ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
         child(args.library, int(args.child[0]), float(args.child[1]), args.child[2], args.character)
         return 0
     cases = [(100, 10.0, ""), (1000, 10.0, "")] if args.quick else [(100, 10.0, ""), (1000, 60.0, "")]
+    if args.set_only:
+        cases = []
     if args.character:
-        cases += [(20, 10.0, args.character), (200, 10.0, args.character)]
+        sets = [(20, 10.0), (200, 10.0)] if not args.set else [set_case(text) for text in args.set]
+        cases += [(n, seconds, args.character) for n, seconds in sets]
     print(f"{'export':>7} {'chars':>6} {'sec':>5} {'frames':>7} {'export s':>9} {'(simulate s)':>12} {'file MiB':>9} "
           f"{'B/char-frame':>12} {'peak MiB':>9}")
     with tempfile.TemporaryDirectory() as tmp:
