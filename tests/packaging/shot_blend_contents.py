@@ -15,16 +15,27 @@ from collections import Counter
 import bpy
 
 
+def reads_object_variation(node, seen=()):
+    """Whether `node` or a node upstream of it is an Object Attribute node
+    reading mp_variation (the far level adds a Geometry one beside it, 0 on
+    near characters, so the ramp's input may come through a Math node)."""
+    if node in seen:
+        return False
+    if node.type == 'ATTRIBUTE':
+        return node.attribute_type == 'OBJECT' and node.attribute_name == "mp_variation"
+    return any(reads_object_variation(i.links[0].from_node, seen + (node,))
+               for i in node.inputs if i.is_linked)
+
+
 def ramp_colour(material, value):
-    """The material's colour for `value`: its ColorRamp fed by an Object
-    Attribute node named mp_variation, or None when it has none."""
+    """The material's colour for `value`: its ColorRamp fed (directly or
+    through other nodes) by an Object Attribute node named mp_variation, or
+    None when it has none."""
     if material is None or not material.use_nodes:
         return None
-    for link in material.node_tree.links:
-        node = link.from_node
-        if (node.type == 'ATTRIBUTE' and node.attribute_type == 'OBJECT' and node.attribute_name == "mp_variation"
-                and link.to_node.type == 'VALTORGB'):
-            return tuple(round(c, 4) for c in link.to_node.color_ramp.evaluate(value)[:3])
+    for node in material.node_tree.nodes:
+        if node.type == 'VALTORGB' and reads_object_variation(node):
+            return tuple(round(c, 4) for c in node.color_ramp.evaluate(value)[:3])
     return None
 
 
