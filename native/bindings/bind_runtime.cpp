@@ -341,6 +341,7 @@ const mp::bindings::Params<mp::CrowdParams>& crowd_params() {
         .field("contact_speed", &C::measure_params, &mp::MeasureParams::contact_speed)
         .field("foot_lock", &C::foot_lock, &mp::FootLockParams::enabled)
         .field("foot_lock_release", &C::foot_lock, &mp::FootLockParams::release)
+        .field("foot_lock_start_speed", &C::foot_lock, &mp::FootLockParams::start_speed)
         .custom("style_weights", [](C& c, py::handle v, const std::string&) { c.style_weights = style_weights(v); });
     return q;
   }();
@@ -367,7 +368,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
            "connect_cache: a props.ConnectCache shared between crowds (or None). Keywords: the fields of CrowdParams (native/runtime/crowd.h: characters, seed, avoidance_radius, "
            "encounter_radius, behaviour 'wander' or 'goal', goal_cell, spawn_cells, goal_detour, avoid_stride, "
            "avoid_horizon, blend_halflife, measure, threads, stay_seconds, prop_attraction, contact_height, "
-           "contact_speed, foot_lock, foot_lock_release, style_weights {style: weight}); unset ones keep the C++ defaults.")
+           "contact_speed, foot_lock, foot_lock_release, foot_lock_start_speed, style_weights {style: weight}); unset ones keep the C++ defaults.")
       .def_property_readonly("characters", &mp::Crowd::characters)
       .def_property_readonly("joints", &mp::Crowd::joints)
       .def_property_readonly("fps", &mp::Crowd::fps)

@@ -70,6 +70,9 @@ void Crowd::check_params() const {
   require(std::isfinite(params.blend_halflife) && params.blend_halflife >= 0, "blend_halflife must be >= 0 seconds");
   require(std::isfinite(params.foot_lock.release) && params.foot_lock.release >= 0 && params.foot_lock.release <= 10,
           "foot_lock_release must be from 0 to 10 seconds");
+  require(std::isfinite(params.foot_lock.start_speed) && params.foot_lock.start_speed >= 0 &&
+              params.foot_lock.start_speed <= 100,
+          "foot_lock_start_speed must be from 0 (no limit) to 100 leg lengths per second");
   require(params.avoid_stride >= 1, "avoid_stride must be >= 1");
   require(params.avoid_horizon >= 0, "avoid_horizon must be >= 0 frames");
   require(params.goal_detour >= 0, "goal_detour must be >= 0");

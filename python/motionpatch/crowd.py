@@ -176,6 +176,8 @@ class Crowd:
     foot_lock: hold each planted foot at its world position during the
       played frames' contacts by two-bone leg IK (default on; False plays the
       blended motion unchanged). foot_lock_release: [s] fade back after a contact.
+      foot_lock_start_speed: [leg lengths/s, 0..100] a lock starts only where
+      the shown ankle moves slower than this (0 = at once; docs/runtime.md).
     threads: synthesis threads (planning is sequential).
     stay_seconds: [s] in a seat/box patch a character picks the connection
       whose duration is closest to this x a random factor in [0.5, 1.5)
@@ -199,7 +201,7 @@ class Crowd:
                  encounter_radius: Optional[float] = None, contact_height: float = 0.03, contact_speed: float = 1.0,
                  stay_seconds: float = 3.0, prop_attraction: int = 4, connect: Optional[dict] = None,
                  connect_cache=None, foot_lock: bool = True, foot_lock_release: float = 0.15,
-                 style_weights=None):
+                 foot_lock_start_speed: float = 1.0, style_weights=None):
         if not isinstance(layout, Layout):
             raise MotionPatchError("layout must be a motionpatch.Layout")
         if behaviour not in BEHAVIOURS:
@@ -218,6 +220,7 @@ class Crowd:
         if encounter_radius is not None:
             encounter_radius = finite_number(encounter_radius, "encounter_radius")
         foot_lock_release = finite_number(foot_lock_release, "foot_lock_release")
+        foot_lock_start_speed = finite_number(foot_lock_start_speed, "foot_lock_start_speed")
         styles = parse_style_weights(style_weights)
         self.library = library
         self.layout = layout
@@ -251,7 +254,8 @@ class Crowd:
             blend_halflife=float(blend_halflife), measure=bool(measure), threads=int(threads),
             contact_height=float(contact_height), contact_speed=float(contact_speed),
             stay_seconds=float(stay_seconds), prop_attraction=int(prop_attraction), foot_lock=bool(foot_lock),
-            foot_lock_release=float(foot_lock_release), style_weights=styles)
+            foot_lock_release=float(foot_lock_release),
+            foot_lock_start_speed=float(foot_lock_start_speed), style_weights=styles)
         self.style_names = list(self._core.style_names)  # [] without style weights
         motion = library.motion
         self.fps = float(motion.fps)

@@ -37,6 +37,9 @@ def register(sub) -> None:
                    help="do not hold planted feet in place (default: held by leg IK)")
     p.add_argument("--foot-lock-release", type=number(0, 10), default=0.15,
                    help="seconds a released foot takes to rejoin the blended motion (default 0.15)")
+    p.add_argument("--foot-lock-start-speed", type=number(0, 100), default=1.0,
+                   help="leg lengths per second: a lock starts only where the shown ankle is slower "
+                        "(0 = at once; default 1)")
     p.add_argument("--threads", type=integer(1, MAX_THREADS), default=1)
     p.add_argument("--style-weights", metavar="STYLE=W,...",
                    help="walking styles of the crowd by weight, e.g. feminine=1,masculine=2 (styles: the library's "
@@ -135,6 +138,7 @@ def run(args) -> int:
                   goal=tuple(args.goal) if args.goal else None, blend_halflife=args.blend_halflife,
                   threads=args.threads, stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect),
                   foot_lock=args.foot_lock, foot_lock_release=args.foot_lock_release,
+                  foot_lock_start_speed=args.foot_lock_start_speed,
                   style_weights=args.style_weights)
     # Props no one can reach: said before the run (stderr, and in --json).
     unjoined = unreachable(crowd.prop_stats())
