@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "motion/quatf_sse.h"
 #include "motion/two_bone_ik.h"
 
 namespace mp {
@@ -265,10 +266,12 @@ FootLockSetup make_foot_lock(const Library& lib, const MeasureSetup& m, const Fo
 
 namespace {
 
+// One joint's world transform from its parent's (rt::Lanes: the same bits as quatf.h's forms).
 inline void fk_joint(const MeasureSetup& m, int j, const float* rotations, V3* pos, Q4* world, bool with_rotation) {
   const size_t u = static_cast<size_t>(j), p = static_cast<size_t>(m.parents[u]);
-  if (with_rotation) world[u] = rt::mul(world[p], rt::load_q(rotations + 4 * u));
-  pos[u] = pos[p] + rt::rotate(world[p], m.offsets[u]);
+  const rt::Lanes parent = rt::load_lanes_q(&world[p].w);
+  if (with_rotation) world[u] = rt::to_q4(rt::mul(parent, rt::load_lanes_q(rotations + 4 * u)));
+  pos[u] = pos[p] + rt::to_v3(rt::rotate(parent, rt::lanes(m.offsets[u])));
 }
 
 }  // namespace
@@ -306,7 +309,7 @@ void solve_leg(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* wor
   const size_t h = static_cast<size_t>(g.hip), k = static_cast<size_t>(g.knee), a = static_cast<size_t>(g.ankle);
   const Vec3f hip = to_e(pos[h]), knee = to_e(pos[k]), ankle = to_e(pos[a]);
   const Vec3f target = to_e(soft_goal(g, pos[h], pos[a], goal));
-  const Vec3f hinge = to_e(rt::rotate(world[h], g.hinge));
+  const Vec3f hinge = to_e(rt::to_v3(rt::rotate(rt::lanes(world[h]), rt::lanes(g.hinge))));
   Quatf du, dk;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
   // About the leg's own knee hinge (a near-straight leg's current plane is
   // noise and would turn the knee sideways), in closed form; where no turn
@@ -319,13 +322,15 @@ void solve_leg(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* wor
     du = du2 * du1;
     dk = du.conjugate() * (dl2 * dl1);
   }
-  const Q4 swing = to_f(du), bend = to_f(dk);
+  using rt::Lanes;
+  const Lanes swing = rt::lanes(to_f(du)), bend = rt::lanes(to_f(dk));
   const int parent = m.parents[h];
-  const Q4 rp = parent >= 0 ? world[static_cast<size_t>(parent)] : Q4{1, 0, 0, 0};
-  const Q4 shin = rt::mul(swing, rt::mul(bend, world[k]));  // the shin's new world rotation
-  const Q4 local[3] = {rt::normalized(rt::mul(rt::conj(rp), rt::mul(swing, world[h]))),
-                       rt::normalized(rt::mul(rt::conj(world[h]), rt::mul(bend, world[k]))),
-                       rt::normalized(rt::mul(rt::conj(shin), rt::mul(turn, world[a])))};
+  const Lanes rp = rt::lanes(parent >= 0 ? world[static_cast<size_t>(parent)] : Q4{1, 0, 0, 0});
+  const Lanes wh = rt::lanes(world[h]), bent = rt::mul(bend, rt::lanes(world[k]));
+  const Lanes shin = rt::mul(swing, bent);  // the shin's new world rotation
+  const Q4 local[3] = {rt::to_q4(rt::normalized(rt::mul(rt::conj(rp), rt::mul(swing, wh)))),
+                       rt::to_q4(rt::normalized(rt::mul(rt::conj(wh), bent))),
+                       rt::to_q4(rt::normalized(rt::mul(rt::conj(shin), rt::mul(rt::lanes(turn), rt::lanes(world[a])))))};
   const size_t joints[3] = {h, k, a};
   for (int i = 0; i < 3; ++i) {
     float* q = rotations + 4 * joints[i];
@@ -392,12 +397,12 @@ inline bool out_of_reach(const Leg& g, const LegLock& s, const FreeFoot& f, V3 h
 
 // The ankle of the previous frame's unlocked pose (PrevPose), by FK from the pelvis down.
 V3 prev_ankle(const MeasureSetup& m, const std::vector<int>& way, const PrevPose& prev) {
-  Q4 rot = rt::load_q(prev.rotations);
+  rt::Lanes rot = rt::load_lanes_q(prev.rotations);
   V3 p = prev.pelvis;
   for (size_t i = 0; i < way.size(); ++i) {
     const size_t j = static_cast<size_t>(way[i]);
-    p = p + rt::rotate(rot, m.offsets[j]);
-    if (i + 1 < way.size()) rot = rt::mul(rot, rt::load_q(prev.rotations + 4 * j));
+    p = p + rt::to_v3(rt::rotate(rot, rt::lanes(m.offsets[j])));
+    if (i + 1 < way.size()) rot = rt::mul(rot, rt::load_lanes_q(prev.rotations + 4 * j));
   }
   return p;
 }
