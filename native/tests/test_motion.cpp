@@ -1,11 +1,13 @@
 // Unit tests of the motion room: quaternion/Euler conversions, forward
 // kinematics on a hand-made skeleton, resampling.
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "check.h"
 #include "motion/database.h"
 #include "motion/quat.h"
+#include "motion/quatf_sse.h"
 
 using namespace mp;
 
@@ -325,4 +327,27 @@ TEST(skeleton_pelvis_and_height) {
   CHECK_NEAR(s.rest_height(1), 170, 1e-12);  // from 0 (feet tips) to 170 (head tip)
   s.joints.push_back(s.joints[2]);
   CHECK_THROWS(s.validate(), "duplicate joint name");
+}
+
+// quatf_sse.h's lanes must give quatf.h's results bit for bit (the foot
+// lock's output is claimed unchanged by them): random rotations, vectors of
+// all sizes, signed zeros, unnormalised quaternions.
+TEST(quatf_lanes_match_the_plain_forms_bit_for_bit) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+  auto same = [](const void* a, const void* b, size_t n) { return std::memcmp(a, b, n) == 0; };
+  for (int i = 0; i < 20000; ++i) {
+    const float s = i % 3 == 0 ? 1e-3f : i % 3 == 1 ? 1.0f : 40.0f;
+    rt::Q4 a{u(rng), u(rng), u(rng), u(rng)}, b{u(rng), u(rng), u(rng), u(rng)};
+    rt::V3 v{s * u(rng), s * u(rng), s * u(rng)};
+    if (i % 50 == 0) a = {0.0f, -0.0f, 0.0f, 1.0f}, v = {-0.0f, 0.0f, 0.0f};
+    const rt::Q4 m = rt::to_q4(rt::mul(rt::lanes(a), rt::load_lanes_q(&b.w))), m0 = rt::mul(a, b);
+    const rt::V3 r = rt::to_v3(rt::rotate(rt::lanes(a), rt::lanes(v))), r0 = rt::rotate(a, v);
+    const rt::Q4 c = rt::to_q4(rt::conj(rt::lanes(a))), c0 = rt::conj(a);
+    const rt::Q4 n = rt::to_q4(rt::normalized(rt::lanes(b))), n0 = rt::normalized(b);
+    CHECK(same(&m, &m0, sizeof m));
+    CHECK(same(&r, &r0, sizeof r));
+    CHECK(same(&c, &c0, sizeof c));
+    CHECK(same(&n, &n0, sizeof n));
+  }
 }
