@@ -21,7 +21,7 @@ using Lanes = __m128;
 
 inline Lanes lanes(Q4 q) { return _mm_setr_ps(q.w, q.x, q.y, q.z); }
 inline Lanes lanes(V3 v) { return _mm_setr_ps(v.x, v.y, v.z, 0.0f); }
-inline Lanes load_lanes_q(const float* p) { return _mm_loadu_ps(p); }
+inline Lanes load_lanes(const float* p) { return _mm_loadu_ps(p); }  // four floats: a Q4, or (x, y, z, 0)
 inline Q4 to_q4(Lanes a) {
   Q4 q;
   _mm_storeu_ps(&q.w, a);
@@ -71,6 +71,7 @@ inline Lanes rotate(Lanes q, Lanes v) {
 }
 
 inline Lanes conj(Lanes q) { return sse_detail::flip(q, 1, -1, -1, -1); }
+inline Lanes add(Lanes a, Lanes b) { return _mm_add_ps(a, b); }
 
 #else
 
@@ -80,7 +81,8 @@ struct Lanes {
 };
 inline Lanes lanes(Q4 q) { return {{q.w, q.x, q.y, q.z}}; }
 inline Lanes lanes(V3 v) { return {{v.x, v.y, v.z, 0.0f}}; }
-inline Lanes load_lanes_q(const float* p) { return {{p[0], p[1], p[2], p[3]}}; }
+inline Lanes load_lanes(const float* p) { return {{p[0], p[1], p[2], p[3]}}; }
+inline Lanes add(Lanes a, Lanes b) { return {{a.f[0] + b.f[0], a.f[1] + b.f[1], a.f[2] + b.f[2], a.f[3] + b.f[3]}}; }
 inline Q4 to_q4(Lanes a) { return {a.f[0], a.f[1], a.f[2], a.f[3]}; }
 inline V3 to_v3(Lanes a) { return {a.f[0], a.f[1], a.f[2]}; }
 inline Lanes mul(Lanes a, Lanes b) { return lanes(mul(to_q4(a), to_q4(b))); }

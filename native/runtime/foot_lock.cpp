@@ -257,6 +257,7 @@ FootLockSetup make_foot_lock(const Library& lib, const MeasureSetup& m, const Fo
     for (int j = g.ankle; j > 0 && j != m.pelvis; j = m.parents[static_cast<size_t>(j)]) below.push_back(j);
     fl.pelvis_to_ankle.emplace_back(below.rbegin(), below.rend());
   }
+  for (const V3& o : m.offsets) fl.offsets4.insert(fl.offsets4.end(), {o.x, o.y, o.z, 0.0f});
   fl.release_step = p.release > 0 ? static_cast<float>(1.0 / (p.release * mo.fps)) : 1.0f;
   fl.max_drift = static_cast<float>(p.max_drift);
   fl.start_step = p.start_speed > 0 ? static_cast<float>(p.start_speed / mo.fps) : 0.0f;
@@ -266,31 +267,38 @@ FootLockSetup make_foot_lock(const Library& lib, const MeasureSetup& m, const Fo
 
 namespace {
 
-// One joint's world transform from its parent's (rt::Lanes: the same bits as quatf.h's forms).
-inline void fk_joint(const MeasureSetup& m, int j, const float* rotations, V3* pos, Q4* world, bool with_rotation) {
-  const size_t u = static_cast<size_t>(j), p = static_cast<size_t>(m.parents[u]);
-  const rt::Lanes parent = rt::load_lanes_q(&world[p].w);
-  if (with_rotation) world[u] = rt::to_q4(rt::mul(parent, rt::load_lanes_q(rotations + 4 * u)));
-  pos[u] = pos[p] + rt::to_v3(rt::rotate(parent, rt::lanes(m.offsets[u])));
+// World transforms down a chain of n joints (each the child of the one
+// before, the first's parent placed already), the running transform kept in
+// registers (rt::Lanes: the same bits as quatf.h's forms); the first
+// `rotated` of them get their world rotation (a toe's is not needed).
+inline void fk_chain(const FootLockSetup& fl, const MeasureSetup& m, const int* chain, size_t n, size_t rotated,
+                     const float* rotations, V3* pos, Q4* world) {
+  if (n == 0) return;
+  const size_t p = static_cast<size_t>(m.parents[static_cast<size_t>(chain[0])]);
+  rt::Lanes rot = rt::load_lanes(&world[p].w), at = rt::lanes(pos[p]);
+  for (size_t i = 0; i < n; ++i) {
+    const size_t u = static_cast<size_t>(chain[i]);
+    at = rt::add(at, rt::rotate(rot, rt::load_lanes(&fl.offsets4[4 * u])));
+    pos[u] = rt::to_v3(at);
+    if (i < rotated) {
+      rot = rt::mul(rot, rt::load_lanes(rotations + 4 * u));
+      world[u] = rt::to_q4(rot);
+    }
+  }
 }
 
 }  // namespace
 
 void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, const std::vector<LegLock>& st, int frame,
                    V3 root_pos, const float* rotations, V3* pos, Q4* world) {
-  for (int j : fl.trunk) {
-    if (j == 0) {
-      world[0] = rt::load_q(rotations);
-      pos[0] = root_pos;
-    } else {
-      fk_joint(m, j, rotations, pos, world, true);
-    }
-  }
+  // The trunk is joint 0 and the chain below it to where the legs part.
+  world[0] = rt::load_q(rotations);
+  pos[0] = root_pos;
+  fk_chain(fl, m, fl.trunk.data() + 1, fl.trunk.size() - 1, fl.trunk.size() - 1, rotations, pos, world);
   for (size_t l = 0; l < fl.legs.size(); ++l) {
     if (!st[l].active(fl.plant(frame, l) != 0)) continue;
     const std::vector<int>& way = fl.leg_joints[l];
-    for (size_t i = 0; i < way.size(); ++i)
-      fk_joint(m, way[i], rotations, pos, world, i + 1 < way.size() || fl.legs[l].toe < 0);
+    fk_chain(fl, m, way.data(), way.size(), fl.legs[l].toe < 0 ? way.size() : way.size() - 1, rotations, pos, world);
   }
 }
 
@@ -326,11 +334,11 @@ void solve_leg(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* wor
   const Lanes swing = rt::lanes(to_f(du)), bend = rt::lanes(to_f(dk));
   const int parent = m.parents[h];
   const Lanes rp = rt::lanes(parent >= 0 ? world[static_cast<size_t>(parent)] : Q4{1, 0, 0, 0});
-  const Lanes wh = rt::lanes(world[h]), bent = rt::mul(bend, rt::lanes(world[k]));
+  const Lanes wh = rt::load_lanes(&world[h].w), bent = rt::mul(bend, rt::load_lanes(&world[k].w));
   const Lanes shin = rt::mul(swing, bent);  // the shin's new world rotation
   const Q4 local[3] = {rt::to_q4(rt::normalized(rt::mul(rt::conj(rp), rt::mul(swing, wh)))),
                        rt::to_q4(rt::normalized(rt::mul(rt::conj(wh), bent))),
-                       rt::to_q4(rt::normalized(rt::mul(rt::conj(shin), rt::mul(rt::lanes(turn), rt::lanes(world[a])))))};
+                       rt::to_q4(rt::normalized(rt::mul(rt::conj(shin), rt::mul(rt::lanes(turn), rt::load_lanes(&world[a].w)))))};
   const size_t joints[3] = {h, k, a};
   for (int i = 0; i < 3; ++i) {
     float* q = rotations + 4 * joints[i];
@@ -397,12 +405,12 @@ inline bool out_of_reach(const Leg& g, const LegLock& s, const FreeFoot& f, V3 h
 
 // The ankle of the previous frame's unlocked pose (PrevPose), by FK from the pelvis down.
 V3 prev_ankle(const MeasureSetup& m, const std::vector<int>& way, const PrevPose& prev) {
-  rt::Lanes rot = rt::load_lanes_q(prev.rotations);
+  rt::Lanes rot = rt::load_lanes(prev.rotations);
   V3 p = prev.pelvis;
   for (size_t i = 0; i < way.size(); ++i) {
     const size_t j = static_cast<size_t>(way[i]);
     p = p + rt::to_v3(rt::rotate(rot, rt::lanes(m.offsets[j])));
-    if (i + 1 < way.size()) rot = rt::mul(rot, rt::load_lanes_q(prev.rotations + 4 * j));
+    if (i + 1 < way.size()) rot = rt::mul(rot, rt::load_lanes(prev.rotations + 4 * j));
   }
   return p;
 }

@@ -46,6 +46,7 @@ struct FootLockSetup {
   std::vector<int> trunk;
   std::vector<std::vector<int>> leg_joints;
   std::vector<std::vector<int>> pelvis_to_ankle;  // per leg: the joints below the pelvis down to the ankle, parents first
+  std::vector<float> offsets4;                    // J x 4: the skeleton's offsets as (x, y, z, 0), for four-lane loads
   float release_step = 1;             // weight lost per output frame on release (the shortest release)
   float release_reach = 0.02f;        // [leg lengths] releases farther than this last longer (~ sqrt(distance))
   float max_drift = 0.3f;             // [leg lengths]

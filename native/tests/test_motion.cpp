@@ -341,7 +341,7 @@ TEST(quatf_lanes_match_the_plain_forms_bit_for_bit) {
     rt::Q4 a{u(rng), u(rng), u(rng), u(rng)}, b{u(rng), u(rng), u(rng), u(rng)};
     rt::V3 v{s * u(rng), s * u(rng), s * u(rng)};
     if (i % 50 == 0) a = {0.0f, -0.0f, 0.0f, 1.0f}, v = {-0.0f, 0.0f, 0.0f};
-    const rt::Q4 m = rt::to_q4(rt::mul(rt::lanes(a), rt::load_lanes_q(&b.w))), m0 = rt::mul(a, b);
+    const rt::Q4 m = rt::to_q4(rt::mul(rt::lanes(a), rt::load_lanes(&b.w))), m0 = rt::mul(a, b);
     const rt::V3 r = rt::to_v3(rt::rotate(rt::lanes(a), rt::lanes(v))), r0 = rt::rotate(a, v);
     const rt::Q4 c = rt::to_q4(rt::conj(rt::lanes(a))), c0 = rt::conj(a);
     const rt::Q4 n = rt::to_q4(rt::normalized(rt::lanes(b))), n0 = rt::normalized(b);
