@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <thread>
 
 #include "common/error.h"
@@ -125,7 +126,12 @@ class ExitIndex {
 
   static std::int64_t count_set_bits(const std::uint64_t* bits, int begin, int end) {
     std::int64_t n = 0;
-    for_each_set_bit(bits, begin, end, [&](int) { ++n; });
+    for (int w = begin / 64; w * 64 < end; ++w) {
+      std::uint64_t word = bits[w];
+      if (w == begin / 64) word &= ~std::uint64_t{0} << (begin % 64);
+      if ((w + 1) * 64 > end) word &= ~std::uint64_t{0} >> (64 - end % 64);
+      n += __builtin_popcountll(word);
+    }
     return n;
   }
 
@@ -277,7 +283,8 @@ class Walker {
          const std::vector<int>& take_end)
       : path_(path), similar_(similar), portals_(portals), p_(p), index_(index), exit_similar_(exit_similar),
         jumps_(jumps), take_end_(take_end),
-        best_(portals.exits.size(), -1) {
+        best_(portals.exits.size(), -1), best_cost_(portals.exits.size(), kNone),
+        per_position_(1 / std::max(p.max_position_edit, 1e-9)), per_heading_(1 / std::max(p.max_heading_edit, 1e-9)) {
     max_frames_ = std::max(1, static_cast<int>(std::lround(p.max_duration * p.fps)));
   }
 
@@ -306,7 +313,10 @@ class Walker {
       const double ty = en.y - (s * path_.x[a] + c * path_.y[a]);
       walk(a, theta, tx, ty, 0.0, 0);
     }
-    for (const auto& f : found_) best_[f.exit] = -1;
+    for (const auto& f : found_) {
+      best_[index_.slot_of(f.exit)] = -1;
+      best_cost_[index_.slot_of(f.exit)] = kNone;
+    }
     for (auto& f : found_) out.push_back(std::move(f));
   }
 
@@ -357,6 +367,7 @@ class Walker {
   void test_exits(int k, double qx, double qy, double theta, double s, double reach) {
     const double yaw_reach = std::min(p_.max_heading_edit, p_.heading_edit_per_metre * s);
     const double yaw = wrap_angle(path_.yaw[k] + theta);
+    const double jump_cost = 0.5 * static_cast<double>(runs_.size() - 1);
     index_.for_each_near(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach, qx, qy, reach,
                          [&](int b) { return exit_similar_.bin_row(b, k); }, stats.exit_tests, [&](int slot) {
       ++stats.exit_tests;
@@ -368,19 +379,19 @@ class Walker {
       if (dyaw > M_PI) dyaw -= 2 * M_PI;
       if (dyaw <= -M_PI) dyaw += 2 * M_PI;
       if (std::abs(dyaw) > yaw_reach) return;
-      const int xi = index_.exit_at(slot);
-      const int prev = best_[xi];
-      // A kept run at most as costly as this one's lower bound (sqrt of d2,
-      // lowered past hypot's and the rounding's error; costs grow
-      // monotonically with it) wins anyway: skip hypot.
-      if (prev >= 0 && found_[prev].cost <= edit_cost(std::sqrt(d2) * (1 - 1e-15), dyaw)) return;
+      // A kept run at most as costly as this one's lower bound wins anyway:
+      // skip hypot and the divisions (kNone when nothing is kept yet).
+      const double kept = best_cost_[slot];
+      if (kept <= cost_lower_bound(d2, dyaw, jump_cost)) return;
       const double cost = edit_cost(std::hypot(dx, dy), dyaw);
-      if (prev >= 0 && found_[prev].cost <= cost) return;
+      if (kept <= cost) return;
       if (!edited_path_inside(dx, dy, s)) return;
+      const int prev = best_[slot];
+      best_cost_[slot] = cost;
       ++stats.candidates;
       FoundConnection f;
       f.entry = entry_;
-      f.exit = xi;
+      f.exit = index_.exit_at(slot);
       f.runs = runs_;
       f.end_frame = k;
       f.length = s;
@@ -391,7 +402,7 @@ class Walker {
       if (prev >= 0) {
         found_[prev] = std::move(f);
       } else {
-        best_[xi] = static_cast<int>(found_.size());
+        best_[slot] = static_cast<int>(found_.size());
         found_.push_back(std::move(f));
       }
     });
@@ -402,6 +413,14 @@ class Walker {
   double edit_cost(double distance, double dyaw) const {
     return distance / std::max(p_.max_position_edit, 1e-9) + std::abs(dyaw) / std::max(p_.max_heading_edit, 1e-9) +
            0.5 * static_cast<double>(runs_.size() - 1);
+  }
+
+  // At most edit_cost(hypot(dx, dy), dyaw) for d2 = dx * dx + dy * dy: the
+  // same terms with sqrt for hypot and reciprocals for the divisions, each
+  // within a few units in the last place of its exact counterpart; the sum
+  // of these non-negative terms is lowered by far more than their error.
+  double cost_lower_bound(double d2, double dyaw, double jump_cost) const {
+    return (std::sqrt(d2) * per_position_ + std::abs(dyaw) * per_heading_ + jump_cost) * (1 - 1e-12);
   }
 
   bool edited_path_inside(double dx, double dy, double s) const {
@@ -422,7 +441,10 @@ class Walker {
   const FrameExitBits& exit_similar_;
   const JumpTable& jumps_;
   const std::vector<int>& take_end_;
-  std::vector<int> best_;  // exit -> index in found_, -1
+  static constexpr double kNone = std::numeric_limits<double>::infinity();
+  std::vector<int> best_;          // exit slot -> index in found_, -1
+  std::vector<double> best_cost_;  // exit slot -> cost of found_[best_[slot]], kNone
+  double per_position_, per_heading_;  // 1 / the edit tolerances (cost_lower_bound)
   std::vector<FoundConnection> found_;
   std::vector<PlacedRun> runs_;
   std::vector<double> xs_, ys_, ss_;  // played frames: placed position, arc length
