@@ -43,7 +43,6 @@ class ExitIndex {
       items_[slot_of_[i]] = static_cast<int>(i);
       seeds_[slot_of_[i]] = {exits[i].x, exits[i].y, exits[i].heading};
     }
-    make_cell_boxes();
   }
 
   // An exit's position and heading, stored in slot order so the exits of a
@@ -61,16 +60,18 @@ class ExitIndex {
   int bin_first_slot(int b) const { return start_[static_cast<size_t>(b) * headings_]; }
   int bin_end_slot(int b) const { return start_[static_cast<size_t>(b + 1) * headings_]; }
 
-  // Calls f(slot) for the exits whose perimeter coordinate lies within
+  // Appends to `out` the slots of the exits whose perimeter coordinate lies within
   // `radius` of `s`, whose heading lies within `yaw_radius` of `yaw` (whole
-  // bins, so a few more) and whose slot bit is set in `slot_bits`, in slot
-  // order within each bin, except those of bins whose bounding box is
-  // farther than `reach` from (qx, qy) (f would refuse them: see
-  // box_beyond). `skipped` counts the exits so passed over. `bin_bits(b)`
-  // gives bin b's bits, bit 0 = the bin's first slot.
-  template <class Bits, class F>
-  void for_each_near(double s, double radius, double yaw, double yaw_radius, double qx, double qy, double reach,
-                     Bits&& bin_bits, std::int64_t& skipped, F&& f) const {
+  // bins, so a few more) and whose slot bit is set in `bin_bits(b)` (bin b's
+  // bits, bit 0 = the bin's first slot), in bin order and, within a bin, in
+  // heading-cell order from the lowest heading asked for (slot order within
+  // a cell). The heading cells asked for are one or (wrapping past pi) two
+  // runs of consecutive slots in each bin, read a word at a time; the caller
+  // refuses the exits out of reach (no bounding boxes: the caller counts
+  // every exit listed, so the bits are loaded anyway).
+  template <class Bits>
+  void near_slots(double s, double radius, double yaw, double yaw_radius, Bits&& bin_bits,
+                  std::vector<int>& out) const {
     const int lo = static_cast<int>(std::floor((s - radius) / width_));
     const int hi = static_cast<int>(std::floor((s + radius) / width_));
     const int count = std::min(hi - lo + 1, bins_);
@@ -79,62 +80,20 @@ class ExitIndex {
     const int hhi = static_cast<int>(std::floor((yaw + yaw_radius + M_PI) / heading_width_));
     const int hcount = std::min(hhi - hlo + 1, headings_);
     const int h0 = (hlo % headings_ + headings_) % headings_;
+    const int wrapped = std::max(0, h0 + hcount - headings_);  // cells 0 .. wrapped - 1 come after the others
     for (int i = 0, b = (lo % bins_ + bins_) % bins_; i < count; ++i, b = b + 1 == bins_ ? 0 : b + 1) {
+      const size_t cell0 = static_cast<size_t>(b) * headings_;
+      const int first = start_[cell0];
+      const int begin = start_[cell0 + h0], end = start_[cell0 + h0 + hcount - wrapped];
+      const int wrap_end = start_[cell0 + wrapped];
+      if (begin == end && first == wrap_end) continue;
       const std::uint64_t* bits = bin_bits(b);
-      const int first = bin_first_slot(b);
-      for (int j = 0, h = h0; j < hcount; ++j, h = h + 1 == headings_ ? 0 : h + 1) {
-        const size_t cell = static_cast<size_t>(b) * headings_ + h;
-        if (start_[cell] == start_[cell + 1]) continue;
-        const int begin = start_[cell] - first, end = start_[cell + 1] - first;
-        if (box_beyond(boxes_[cell], qx, qy, reach)) {
-          skipped += count_set_bits(bits, begin, end);
-          continue;
-        }
-        for_each_set_bit(bits, begin, end, [&](int local) { f(first + local); });
-      }
+      for_each_set_bit(bits, begin - first, end - first, [&](int local) { out.push_back(first + local); });
+      for_each_set_bit(bits, 0, wrap_end - first, [&](int local) { out.push_back(first + local); });
     }
   }
 
  private:
-  struct Box {
-    double min_x, max_x, min_y, max_y;
-  };
-
-  void make_cell_boxes() {
-    boxes_.assign(start_.size() - 1, {0, 0, 0, 0});
-    for (size_t cell = 0; cell + 1 < start_.size(); ++cell) {
-      if (start_[cell] == start_[cell + 1]) continue;
-      Box b{seeds_[start_[cell]].x, seeds_[start_[cell]].x, seeds_[start_[cell]].y, seeds_[start_[cell]].y};
-      for (int k = start_[cell]; k < start_[cell + 1]; ++k) {
-        b.min_x = std::min(b.min_x, seeds_[k].x);
-        b.max_x = std::max(b.max_x, seeds_[k].x);
-        b.min_y = std::min(b.min_y, seeds_[k].y);
-        b.max_y = std::max(b.max_y, seeds_[k].y);
-      }
-      boxes_[cell] = b;
-    }
-  }
-
-  // True when every exit of the box fails test_exits' position test
-  // (dx * dx + dy * dy > reach * reach, dx = x - qx): rounding is monotonic,
-  // so |dx| >= the box gap in x as computed here, and so on, exactly.
-  static bool box_beyond(const Box& b, double qx, double qy, double reach) {
-    const double gx = std::max({b.min_x - qx, qx - b.max_x, 0.0});
-    const double gy = std::max({b.min_y - qy, qy - b.max_y, 0.0});
-    return gx * gx + gy * gy > reach * reach;
-  }
-
-  static std::int64_t count_set_bits(const std::uint64_t* bits, int begin, int end) {
-    std::int64_t n = 0;
-    for (int w = begin / 64; w * 64 < end; ++w) {
-      std::uint64_t word = bits[w];
-      if (w == begin / 64) word &= ~std::uint64_t{0} << (begin % 64);
-      if ((w + 1) * 64 > end) word &= ~std::uint64_t{0} >> (64 - end % 64);
-      n += __builtin_popcountll(word);
-    }
-    return n;
-  }
-
   // Set bits of `bits` in [begin, end), ascending, a word at a time.
   template <class F>
   static void for_each_set_bit(const std::uint64_t* bits, int begin, int end, F&& f) {
@@ -156,7 +115,6 @@ class ExitIndex {
   int bins_ = 1, headings_ = 1;
   std::vector<int> start_, items_, slot_of_;
   std::vector<Seed> seeds_;
-  std::vector<Box> boxes_;
 };
 
 // "Frame k is similar to exit x's frame", per perimeter bin one row of bits
@@ -368,44 +326,52 @@ class Walker {
     const double yaw_reach = std::min(p_.max_heading_edit, p_.heading_edit_per_metre * s);
     const double yaw = wrap_angle(path_.yaw[k] + theta);
     const double jump_cost = 0.5 * static_cast<double>(runs_.size() - 1);
-    index_.for_each_near(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach, qx, qy, reach,
-                         [&](int b) { return exit_similar_.bin_row(b, k); }, stats.exit_tests, [&](int slot) {
-      ++stats.exit_tests;
+    slots_.clear();
+    index_.near_slots(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach,
+                      [&](int b) { return exit_similar_.bin_row(b, k); }, slots_);
+    stats.exit_tests += static_cast<std::int64_t>(slots_.size());
+    for (const int slot : slots_) {
       const ExitIndex::Seed& x = index_.seed(slot);
       const double dx = x.x - qx, dy = x.y - qy;
       const double d2 = dx * dx + dy * dy;
-      if (d2 > reach * reach) return;
+      if (d2 > reach * reach) continue;
       double dyaw = x.heading - yaw;  // both in (-pi, pi]
       if (dyaw > M_PI) dyaw -= 2 * M_PI;
       if (dyaw <= -M_PI) dyaw += 2 * M_PI;
-      if (std::abs(dyaw) > yaw_reach) return;
+      if (std::abs(dyaw) > yaw_reach) continue;
       // A kept run at most as costly as this one's lower bound wins anyway:
       // skip hypot and the divisions (kNone when nothing is kept yet).
-      const double kept = best_cost_[slot];
-      if (kept <= cost_lower_bound(d2, dyaw, jump_cost)) return;
-      const double cost = edit_cost(std::hypot(dx, dy), dyaw);
-      if (kept <= cost) return;
-      if (!edited_path_inside(dx, dy, s)) return;
-      const int prev = best_[slot];
-      best_cost_[slot] = cost;
-      ++stats.candidates;
-      FoundConnection f;
-      f.entry = entry_;
-      f.exit = index_.exit_at(slot);
-      f.runs = runs_;
-      f.end_frame = k;
-      f.length = s;
-      f.dx = dx;
-      f.dy = dy;
-      f.dyaw = dyaw;
-      f.cost = cost;
-      if (prev >= 0) {
-        found_[prev] = std::move(f);
-      } else {
-        best_[slot] = static_cast<int>(found_.size());
-        found_.push_back(std::move(f));
-      }
-    });
+      if (best_cost_[slot] <= cost_lower_bound(d2, dyaw, jump_cost)) continue;
+      offer(slot, k, s, dx, dy, dyaw);
+    }
+  }
+
+  // The run so far ends at frame k, (dx, dy, dyaw) from the exit in `slot`:
+  // kept when cheaper than that exit's kept run and its edited path stays
+  // inside the tile.
+  void offer(int slot, int k, double s, double dx, double dy, double dyaw) {
+    const double cost = edit_cost(std::hypot(dx, dy), dyaw);
+    if (best_cost_[slot] <= cost) return;
+    if (!edited_path_inside(dx, dy, s)) return;
+    const int prev = best_[slot];
+    best_cost_[slot] = cost;
+    ++stats.candidates;
+    FoundConnection f;
+    f.entry = entry_;
+    f.exit = index_.exit_at(slot);
+    f.runs = runs_;
+    f.end_frame = k;
+    f.length = s;
+    f.dx = dx;
+    f.dy = dy;
+    f.dyaw = dyaw;
+    f.cost = cost;
+    if (prev >= 0) {
+      found_[prev] = std::move(f);
+    } else {
+      best_[slot] = static_cast<int>(found_.size());
+      found_.push_back(std::move(f));
+    }
   }
 
   // The cost of a run ending `distance` and `dyaw` from an exit: the edit
@@ -448,7 +414,7 @@ class Walker {
   std::vector<FoundConnection> found_;
   std::vector<PlacedRun> runs_;
   std::vector<double> xs_, ys_, ss_;  // played frames: placed position, arc length
-  std::vector<int> starts_, scratch_;
+  std::vector<int> starts_, scratch_, slots_;
   int entry_ = -1, max_frames_ = 1;
 };
 
