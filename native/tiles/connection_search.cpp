@@ -43,6 +43,7 @@ class ExitIndex {
       items_[slot_of_[i]] = static_cast<int>(i);
       seeds_[slot_of_[i]] = {exits[i].x, exits[i].y, exits[i].heading};
     }
+    make_bin_boxes();
   }
 
   // An exit's position and heading, stored in slot order so the exits of a
@@ -69,9 +70,13 @@ class ExitIndex {
   // runs of consecutive slots in each bin, read a word at a time; the caller
   // refuses the exits out of reach (no bounding boxes: the caller counts
   // every exit listed, so the bits are loaded anyway).
+  //
+  // `tested` counts the exits of those cells with their bit set; the exits of
+  // bins whose bounding box is farther than `reach` from (qx, qy) are
+  // counted but not listed (the caller would refuse them: see box_beyond).
   template <class Bits>
-  void near_slots(double s, double radius, double yaw, double yaw_radius, Bits&& bin_bits,
-                  std::vector<int>& out) const {
+  void near_slots(double s, double radius, double yaw, double yaw_radius, double qx, double qy, double reach,
+                  Bits&& bin_bits, std::int64_t& tested, std::vector<int>& out) const {
     const int lo = static_cast<int>(std::floor((s - radius) / width_));
     const int hi = static_cast<int>(std::floor((s + radius) / width_));
     const int count = std::min(hi - lo + 1, bins_);
@@ -88,12 +93,59 @@ class ExitIndex {
       const int wrap_end = start_[cell0 + wrapped];
       if (begin == end && first == wrap_end) continue;
       const std::uint64_t* bits = bin_bits(b);
+      if (box_beyond(boxes_[b], qx, qy, reach)) {
+        tested += count_set_bits(bits, begin - first, end - first) + count_set_bits(bits, 0, wrap_end - first);
+        continue;
+      }
+      const size_t listed = out.size();
       for_each_set_bit(bits, begin - first, end - first, [&](int local) { out.push_back(first + local); });
       for_each_set_bit(bits, 0, wrap_end - first, [&](int local) { out.push_back(first + local); });
+      tested += static_cast<std::int64_t>(out.size() - listed);
     }
   }
 
  private:
+  struct Box {
+    double min_x, max_x, min_y, max_y;
+  };
+
+  // Per perimeter bin, the bounding box of its exits (all heading cells).
+  void make_bin_boxes() {
+    boxes_.assign(static_cast<size_t>(bins_), {0, 0, 0, 0});
+    for (int b = 0; b < bins_; ++b) {
+      const int first = bin_first_slot(b), end = bin_end_slot(b);
+      if (first == end) continue;
+      Box box{seeds_[first].x, seeds_[first].x, seeds_[first].y, seeds_[first].y};
+      for (int k = first; k < end; ++k) {
+        box.min_x = std::min(box.min_x, seeds_[k].x);
+        box.max_x = std::max(box.max_x, seeds_[k].x);
+        box.min_y = std::min(box.min_y, seeds_[k].y);
+        box.max_y = std::max(box.max_y, seeds_[k].y);
+      }
+      boxes_[b] = box;
+    }
+  }
+
+  // True when every exit of the box fails test_exits' position test
+  // (dx * dx + dy * dy > reach * reach, dx = x - qx): rounding is monotonic,
+  // so |dx| >= the box gap in x as computed here, and so on, exactly.
+  static bool box_beyond(const Box& b, double qx, double qy, double reach) {
+    const double gx = std::max({b.min_x - qx, qx - b.max_x, 0.0});
+    const double gy = std::max({b.min_y - qy, qy - b.max_y, 0.0});
+    return gx * gx + gy * gy > reach * reach;
+  }
+
+  static std::int64_t count_set_bits(const std::uint64_t* bits, int begin, int end) {
+    std::int64_t n = 0;
+    for (int w = begin / 64; w * 64 < end; ++w) {
+      std::uint64_t word = bits[w];
+      if (w == begin / 64) word &= ~std::uint64_t{0} << (begin % 64);
+      if ((w + 1) * 64 > end) word &= ~std::uint64_t{0} >> (64 - end % 64);
+      n += __builtin_popcountll(word);
+    }
+    return n;
+  }
+
   // Set bits of `bits` in [begin, end), ascending, a word at a time.
   template <class F>
   static void for_each_set_bit(const std::uint64_t* bits, int begin, int end, F&& f) {
@@ -115,6 +167,7 @@ class ExitIndex {
   int bins_ = 1, headings_ = 1;
   std::vector<int> start_, items_, slot_of_;
   std::vector<Seed> seeds_;
+  std::vector<Box> boxes_;  // per perimeter bin
 };
 
 // "Frame k is similar to exit x's frame", per perimeter bin one row of bits
@@ -155,6 +208,13 @@ class FrameExitBits {
   // Bin b's bits of `frame` (bit 0 = the bin's first slot).
   const std::uint64_t* bin_row(int b, int frame) const {
     return bits_.data() + bins_[b].base + static_cast<size_t>(frame) * bins_[b].words;
+  }
+  // Asks the cache for bin b's bits of the frames one cache line after
+  // `frame`'s: a walk near the boundary reads them a few frames later.
+  void prefetch_after(int b, int frame) const {
+    const size_t words = std::max<size_t>(bins_[b].words, 1);
+    const size_t later = std::min(static_cast<size_t>(frame) + std::max<size_t>(1, 8 / words), frames_ - 1);
+    __builtin_prefetch(bits_.data() + bins_[b].base + later * words);
   }
 
  private:
@@ -296,9 +356,10 @@ class Walker {
         s += std::sqrt(ex * ex + ey * ey);
       }
       const double reach = std::min(p_.max_position_edit, p_.position_edit_per_metre * s);
-      if (!xs_.empty() && s >= p_.min_length && boundary_distance(qx, qy, size) <= reach)
-        test_exits(k, qx, qy, theta, s, reach);
-      if (outside_distance(qx, qy, size) > reach + 1e-9) break;
+      const double out = outside_distance(qx, qy, size);  // boundary_distance, sharing the sqrt
+      const double to_boundary = out > 0 ? out : std::min({qx, size - qx, qy, size - qy});
+      if (!xs_.empty() && s >= p_.min_length && to_boundary <= reach) test_exits(k, qx, qy, theta, s, reach);
+      if (out > reach + 1e-9) break;
       if (static_cast<int>(xs_.size()) >= max_frames_) break;
       xs_.push_back(qx);
       ys_.push_back(qy);
@@ -327,9 +388,12 @@ class Walker {
     const double yaw = wrap_angle(path_.yaw[k] + theta);
     const double jump_cost = 0.5 * static_cast<double>(runs_.size() - 1);
     slots_.clear();
-    index_.near_slots(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach,
-                      [&](int b) { return exit_similar_.bin_row(b, k); }, slots_);
-    stats.exit_tests += static_cast<std::int64_t>(slots_.size());
+    index_.near_slots(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach, qx, qy, reach,
+                      [&](int b) {
+                        exit_similar_.prefetch_after(b, k);
+                        return exit_similar_.bin_row(b, k);
+                      },
+                      stats.exit_tests, slots_);
     for (const int slot : slots_) {
       const ExitIndex::Seed& x = index_.seed(slot);
       const double dx = x.x - qx, dy = x.y - qy;
