@@ -84,9 +84,9 @@ class ExitIndex {
     const int hlo = static_cast<int>(std::floor(a / heading_width_));
     const int hhi = static_cast<int>(std::floor((yaw + yaw_radius + M_PI) / heading_width_));
     const int hcount = std::min(hhi - hlo + 1, headings_);
-    const int h0 = (hlo % headings_ + headings_) % headings_;
+    const int h0 = wrap_index(hlo, headings_);
     const int wrapped = std::max(0, h0 + hcount - headings_);  // cells 0 .. wrapped - 1 come after the others
-    for (int i = 0, b = (lo % bins_ + bins_) % bins_; i < count; ++i, b = b + 1 == bins_ ? 0 : b + 1) {
+    for (int i = 0, b = wrap_index(lo, bins_); i < count; ++i, b = b + 1 == bins_ ? 0 : b + 1) {
       const size_t cell0 = static_cast<size_t>(b) * headings_;
       const int first = start_[cell0];
       const int begin = start_[cell0 + h0], end = start_[cell0 + h0 + hcount - wrapped];
@@ -108,6 +108,9 @@ class ExitIndex {
   struct Box {
     double min_x, max_x, min_y, max_y;
   };
+
+  // i mod n in [0, n) (the division only when i is out of range: rarely).
+  static int wrap_index(int i, int n) { return i >= 0 && i < n ? i : (i % n + n) % n; }
 
   // Per perimeter bin, the bounding box of its exits (all heading cells).
   void make_bin_boxes() {
