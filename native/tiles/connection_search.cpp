@@ -350,23 +350,33 @@ class Walker {
     const double c = std::cos(theta), sn = std::sin(theta);
     const int end = take_end_[start];
     const double size = p_.size;
+    // Locals the compiler need not reload after each push_back (which may
+    // alias them as far as it knows); the last played position is xs_.back().
+    const double* px = path_.x.data();
+    const double* py = path_.y.data();
+    bool played = !xs_.empty();
+    double last_x = played ? xs_.back() : 0, last_y = played ? ys_.back() : 0;
+    std::int64_t steps = 0;
     for (int k = start; k < end; ++k) {
-      ++stats.steps;
-      const double qx = c * path_.x[k] - sn * path_.y[k] + tx;
-      const double qy = sn * path_.x[k] + c * path_.y[k] + ty;
-      if (!xs_.empty()) {
-        const double ex = qx - xs_.back(), ey = qy - ys_.back();
+      ++steps;
+      const double qx = c * px[k] - sn * py[k] + tx;
+      const double qy = sn * px[k] + c * py[k] + ty;
+      if (played) {
+        const double ex = qx - last_x, ey = qy - last_y;
         s += std::sqrt(ex * ex + ey * ey);
       }
       const double reach = std::min(p_.max_position_edit, p_.position_edit_per_metre * s);
       const double out = outside_distance(qx, qy, size);  // boundary_distance, sharing the sqrt
       const double to_boundary = out > 0 ? out : std::min({qx, size - qx, qy, size - qy});
-      if (!xs_.empty() && s >= p_.min_length && to_boundary <= reach) test_exits(k, qx, qy, theta, s, reach);
+      if (played && s >= p_.min_length && to_boundary <= reach) test_exits(k, qx, qy, theta, s, reach);
       if (out > reach + 1e-9) break;
       if (static_cast<int>(xs_.size()) >= max_frames_) break;
       xs_.push_back(qx);
       ys_.push_back(qy);
       ss_.push_back(s);
+      played = true;
+      last_x = qx;
+      last_y = qy;
       ++runs_.back().count;
       if (jumps < p_.max_jumps && end - k <= p_.jump_window) {
         const std::vector<int>& targets = jumps_.targets(k);
@@ -374,11 +384,11 @@ class Walker {
           const double t2 = theta + path_.yaw[k] - path_.yaw[j];
           const double c2 = std::cos(t2), s2 = std::sin(t2);
           // Frame j placed where frame k is; play on from j + 1.
-          walk(j + 1, t2, qx - (c2 * path_.x[j] - s2 * path_.y[j]), qy - (s2 * path_.x[j] + c2 * path_.y[j]), s,
-               jumps + 1);
+          walk(j + 1, t2, qx - (c2 * px[j] - s2 * py[j]), qy - (s2 * px[j] + c2 * py[j]), s, jumps + 1);
         }
       }
     }
+    stats.steps += steps;
     runs_.pop_back();
     xs_.resize(mark);
     ys_.resize(mark);
