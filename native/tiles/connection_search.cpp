@@ -92,7 +92,8 @@ class ExitIndex {
       const int begin = start_[cell0 + h0], end = start_[cell0 + h0 + hcount - wrapped];
       const int wrap_end = start_[cell0 + wrapped];
       if (begin == end && first == wrap_end) continue;
-      const std::uint64_t* bits = bin_bits(b);
+      const auto bits = bin_bits(b);
+      bits.prefetch_later((begin - first) / 64);
       if (box_beyond(boxes_[b], qx, qy, reach)) {
         tested += count_set_bits(bits, begin - first, end - first) + count_set_bits(bits, 0, wrap_end - first);
         continue;
@@ -138,7 +139,8 @@ class ExitIndex {
     return gx * gx + gy * gy > reach * reach;
   }
 
-  static std::int64_t count_set_bits(const std::uint64_t* bits, int begin, int end) {
+  template <class Bits>
+  static std::int64_t count_set_bits(const Bits& bits, int begin, int end) {
     std::int64_t n = 0;
     for (int w = begin / 64; w * 64 < end; ++w) {
       std::uint64_t word = bits[w];
@@ -150,8 +152,8 @@ class ExitIndex {
   }
 
   // Set bits of `bits` in [begin, end), ascending, a word at a time.
-  template <class F>
-  static void for_each_set_bit(const std::uint64_t* bits, int begin, int end, F&& f) {
+  template <class Bits, class F>
+  static void for_each_set_bit(const Bits& bits, int begin, int end, F&& f) {
     for (int w = begin / 64; w * 64 < end; ++w) {
       std::uint64_t word = bits[w];
       if (w == begin / 64) word &= ~std::uint64_t{0} << (begin % 64);
@@ -188,8 +190,11 @@ class FrameExitBits {
   FrameExitBits(const std::vector<PortalSeed>& exits, const ExitIndex& index, const SimilarityIndex& similar,
                 int frames)
       : frames_(static_cast<size_t>(frames)) {
-    // Bin-major: bin b's words of every frame together, so a walk that
-    // stays near one stretch of the boundary reads consecutive memory.
+    // Bin-major, and within a bin word-major: word w of bin b's rows of
+    // every frame together, so a walk that stays near one stretch of the
+    // boundary reads consecutive memory, and only the words of the heading
+    // cells it asks for (8 frames' per cache line however many exits a bin
+    // holds).
     size_t base = 0;
     for (int b = 0; b < index.bins(); ++b) {
       const size_t words = (static_cast<size_t>(index.bin_end_slot(b) - index.bin_first_slot(b)) + 63) / 64;
@@ -208,16 +213,23 @@ class FrameExitBits {
       for (int k = 0; k < similar.neighbour_count(f); ++k) word(b, nb[k], local) |= bit;
     }
   }
-  // Bin b's bits of `frame` (bit 0 = the bin's first slot).
-  const std::uint64_t* bin_row(int b, int frame) const {
-    return bits_.data() + bins_[b].base + static_cast<size_t>(frame) * bins_[b].words;
-  }
-  // Asks the cache for bin b's bits of the frames one cache line after
-  // `frame`'s: a walk near the boundary reads them a few frames later.
-  void prefetch_after(int b, int frame) const {
-    const size_t words = std::max<size_t>(bins_[b].words, 1);
-    const size_t later = std::min(static_cast<size_t>(frame) + std::max<size_t>(1, 8 / words), frames_ - 1);
-    __builtin_prefetch(bits_.data() + bins_[b].base + later * words);
+  // One frame's bits of one bin: row[w] = word w (bit 0 of word 0 = the
+  // bin's first slot).
+  class Row {
+   public:
+    Row(const std::uint64_t* first, size_t stride, size_t later) : first_(first), stride_(stride), later_(later) {}
+    std::uint64_t operator[](int w) const { return first_[static_cast<size_t>(w) * stride_]; }
+    // Asks the cache for word w of the frames a cache line later: a walk
+    // near the boundary reads them a few frames later.
+    void prefetch_later(int w) const { __builtin_prefetch(first_ + static_cast<size_t>(w) * stride_ + later_); }
+
+   private:
+    const std::uint64_t* first_;
+    size_t stride_, later_;  // frames per word; frames to the one prefetched (within the take of frames)
+  };
+  Row bin_row(int b, int frame) const {
+    const size_t f = static_cast<size_t>(frame);
+    return {bits_.data() + bins_[b].base + f, frames_, std::min<size_t>(8, frames_ - 1 - f)};
   }
 
  private:
@@ -235,7 +247,7 @@ class FrameExitBits {
     return lo;
   }
   std::uint64_t& word(int b, int frame, int local) {
-    return bits_[bins_[b].base + static_cast<size_t>(frame) * bins_[b].words + static_cast<size_t>(local / 64)];
+    return bits_[bins_[b].base + static_cast<size_t>(local / 64) * frames_ + static_cast<size_t>(frame)];
   }
   size_t frames_;
   std::vector<Bin> bins_;
@@ -402,11 +414,7 @@ class Walker {
     const double jump_cost = 0.5 * static_cast<double>(runs_.size() - 1);
     slots_.clear();
     index_.near_slots(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach, qx, qy, reach,
-                      [&](int b) {
-                        exit_similar_.prefetch_after(b, k);
-                        return exit_similar_.bin_row(b, k);
-                      },
-                      stats.exit_tests, slots_);
+                      [&](int b) { return exit_similar_.bin_row(b, k); }, stats.exit_tests, slots_);
     for (const int slot : slots_) {
       const ExitIndex::Seed& x = index_.seed(slot);
       const double dx = x.x - qx, dy = x.y - qy;
