@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <thread>
 
 #include "common/error.h"
@@ -42,7 +43,7 @@ class ExitIndex {
       items_[slot_of_[i]] = static_cast<int>(i);
       seeds_[slot_of_[i]] = {exits[i].x, exits[i].y, exits[i].heading};
     }
-    make_cell_boxes();
+    make_bin_boxes();
   }
 
   // An exit's position and heading, stored in slot order so the exits of a
@@ -60,16 +61,22 @@ class ExitIndex {
   int bin_first_slot(int b) const { return start_[static_cast<size_t>(b) * headings_]; }
   int bin_end_slot(int b) const { return start_[static_cast<size_t>(b + 1) * headings_]; }
 
-  // Calls f(slot) for the exits whose perimeter coordinate lies within
+  // Appends to `out` the slots of the exits whose perimeter coordinate lies within
   // `radius` of `s`, whose heading lies within `yaw_radius` of `yaw` (whole
-  // bins, so a few more) and whose slot bit is set in `slot_bits`, in slot
-  // order within each bin, except those of bins whose bounding box is
-  // farther than `reach` from (qx, qy) (f would refuse them: see
-  // box_beyond). `skipped` counts the exits so passed over. `bin_bits(b)`
-  // gives bin b's bits, bit 0 = the bin's first slot.
-  template <class Bits, class F>
-  void for_each_near(double s, double radius, double yaw, double yaw_radius, double qx, double qy, double reach,
-                     Bits&& bin_bits, std::int64_t& skipped, F&& f) const {
+  // bins, so a few more) and whose slot bit is set in `bin_bits(b)` (bin b's
+  // bits, bit 0 = the bin's first slot), in bin order and, within a bin, in
+  // heading-cell order from the lowest heading asked for (slot order within
+  // a cell). The heading cells asked for are one or (wrapping past pi) two
+  // runs of consecutive slots in each bin, read a word at a time; the caller
+  // refuses the exits out of reach (no bounding boxes: the caller counts
+  // every exit listed, so the bits are loaded anyway).
+  //
+  // `tested` counts the exits of those cells with their bit set; the exits of
+  // bins whose bounding box is farther than `reach` from (qx, qy) are
+  // counted but not listed (the caller would refuse them: see box_beyond).
+  template <class Bits>
+  void near_slots(double s, double radius, double yaw, double yaw_radius, double qx, double qy, double reach,
+                  Bits&& bin_bits, std::int64_t& tested, std::vector<int>& out) const {
     const int lo = static_cast<int>(std::floor((s - radius) / width_));
     const int hi = static_cast<int>(std::floor((s + radius) / width_));
     const int count = std::min(hi - lo + 1, bins_);
@@ -77,20 +84,24 @@ class ExitIndex {
     const int hlo = static_cast<int>(std::floor(a / heading_width_));
     const int hhi = static_cast<int>(std::floor((yaw + yaw_radius + M_PI) / heading_width_));
     const int hcount = std::min(hhi - hlo + 1, headings_);
-    const int h0 = (hlo % headings_ + headings_) % headings_;
-    for (int i = 0, b = (lo % bins_ + bins_) % bins_; i < count; ++i, b = b + 1 == bins_ ? 0 : b + 1) {
-      const std::uint64_t* bits = bin_bits(b);
-      const int first = bin_first_slot(b);
-      for (int j = 0, h = h0; j < hcount; ++j, h = h + 1 == headings_ ? 0 : h + 1) {
-        const size_t cell = static_cast<size_t>(b) * headings_ + h;
-        if (start_[cell] == start_[cell + 1]) continue;
-        const int begin = start_[cell] - first, end = start_[cell + 1] - first;
-        if (box_beyond(boxes_[cell], qx, qy, reach)) {
-          skipped += count_set_bits(bits, begin, end);
-          continue;
-        }
-        for_each_set_bit(bits, begin, end, [&](int local) { f(first + local); });
+    const int h0 = wrap_index(hlo, headings_);
+    const int wrapped = std::max(0, h0 + hcount - headings_);  // cells 0 .. wrapped - 1 come after the others
+    for (int i = 0, b = wrap_index(lo, bins_); i < count; ++i, b = b + 1 == bins_ ? 0 : b + 1) {
+      const size_t cell0 = static_cast<size_t>(b) * headings_;
+      const int first = start_[cell0];
+      const int begin = start_[cell0 + h0], end = start_[cell0 + h0 + hcount - wrapped];
+      const int wrap_end = start_[cell0 + wrapped];
+      if (begin == end && first == wrap_end) continue;
+      const auto bits = bin_bits(b);
+      bits.prefetch_later((begin - first) / 64);
+      if (box_beyond(boxes_[b], qx, qy, reach)) {
+        tested += count_set_bits(bits, begin - first, end - first) + count_set_bits(bits, 0, wrap_end - first);
+        continue;
       }
+      const size_t listed = out.size();
+      for_each_set_bit(bits, begin - first, end - first, [&](int local) { out.push_back(first + local); });
+      for_each_set_bit(bits, 0, wrap_end - first, [&](int local) { out.push_back(first + local); });
+      tested += static_cast<std::int64_t>(out.size() - listed);
     }
   }
 
@@ -99,18 +110,23 @@ class ExitIndex {
     double min_x, max_x, min_y, max_y;
   };
 
-  void make_cell_boxes() {
-    boxes_.assign(start_.size() - 1, {0, 0, 0, 0});
-    for (size_t cell = 0; cell + 1 < start_.size(); ++cell) {
-      if (start_[cell] == start_[cell + 1]) continue;
-      Box b{seeds_[start_[cell]].x, seeds_[start_[cell]].x, seeds_[start_[cell]].y, seeds_[start_[cell]].y};
-      for (int k = start_[cell]; k < start_[cell + 1]; ++k) {
-        b.min_x = std::min(b.min_x, seeds_[k].x);
-        b.max_x = std::max(b.max_x, seeds_[k].x);
-        b.min_y = std::min(b.min_y, seeds_[k].y);
-        b.max_y = std::max(b.max_y, seeds_[k].y);
+  // i mod n in [0, n) (the division only when i is out of range: rarely).
+  static int wrap_index(int i, int n) { return i >= 0 && i < n ? i : (i % n + n) % n; }
+
+  // Per perimeter bin, the bounding box of its exits (all heading cells).
+  void make_bin_boxes() {
+    boxes_.assign(static_cast<size_t>(bins_), {0, 0, 0, 0});
+    for (int b = 0; b < bins_; ++b) {
+      const int first = bin_first_slot(b), end = bin_end_slot(b);
+      if (first == end) continue;
+      Box box{seeds_[first].x, seeds_[first].x, seeds_[first].y, seeds_[first].y};
+      for (int k = first; k < end; ++k) {
+        box.min_x = std::min(box.min_x, seeds_[k].x);
+        box.max_x = std::max(box.max_x, seeds_[k].x);
+        box.min_y = std::min(box.min_y, seeds_[k].y);
+        box.max_y = std::max(box.max_y, seeds_[k].y);
       }
-      boxes_[cell] = b;
+      boxes_[b] = box;
     }
   }
 
@@ -123,15 +139,21 @@ class ExitIndex {
     return gx * gx + gy * gy > reach * reach;
   }
 
-  static std::int64_t count_set_bits(const std::uint64_t* bits, int begin, int end) {
+  template <class Bits>
+  static std::int64_t count_set_bits(const Bits& bits, int begin, int end) {
     std::int64_t n = 0;
-    for_each_set_bit(bits, begin, end, [&](int) { ++n; });
+    for (int w = begin / 64; w * 64 < end; ++w) {
+      std::uint64_t word = bits[w];
+      if (w == begin / 64) word &= ~std::uint64_t{0} << (begin % 64);
+      if ((w + 1) * 64 > end) word &= ~std::uint64_t{0} >> (64 - end % 64);
+      n += __builtin_popcountll(word);
+    }
     return n;
   }
 
   // Set bits of `bits` in [begin, end), ascending, a word at a time.
-  template <class F>
-  static void for_each_set_bit(const std::uint64_t* bits, int begin, int end, F&& f) {
+  template <class Bits, class F>
+  static void for_each_set_bit(const Bits& bits, int begin, int end, F&& f) {
     for (int w = begin / 64; w * 64 < end; ++w) {
       std::uint64_t word = bits[w];
       if (w == begin / 64) word &= ~std::uint64_t{0} << (begin % 64);
@@ -150,7 +172,7 @@ class ExitIndex {
   int bins_ = 1, headings_ = 1;
   std::vector<int> start_, items_, slot_of_;
   std::vector<Seed> seeds_;
-  std::vector<Box> boxes_;
+  std::vector<Box> boxes_;  // per perimeter bin
 };
 
 // "Frame k is similar to exit x's frame", per perimeter bin one row of bits
@@ -168,8 +190,11 @@ class FrameExitBits {
   FrameExitBits(const std::vector<PortalSeed>& exits, const ExitIndex& index, const SimilarityIndex& similar,
                 int frames)
       : frames_(static_cast<size_t>(frames)) {
-    // Bin-major: bin b's words of every frame together, so a walk that
-    // stays near one stretch of the boundary reads consecutive memory.
+    // Bin-major, and within a bin word-major: word w of bin b's rows of
+    // every frame together, so a walk that stays near one stretch of the
+    // boundary reads consecutive memory, and only the words of the heading
+    // cells it asks for (8 frames' per cache line however many exits a bin
+    // holds).
     size_t base = 0;
     for (int b = 0; b < index.bins(); ++b) {
       const size_t words = (static_cast<size_t>(index.bin_end_slot(b) - index.bin_first_slot(b)) + 63) / 64;
@@ -188,9 +213,23 @@ class FrameExitBits {
       for (int k = 0; k < similar.neighbour_count(f); ++k) word(b, nb[k], local) |= bit;
     }
   }
-  // Bin b's bits of `frame` (bit 0 = the bin's first slot).
-  const std::uint64_t* bin_row(int b, int frame) const {
-    return bits_.data() + bins_[b].base + static_cast<size_t>(frame) * bins_[b].words;
+  // One frame's bits of one bin: row[w] = word w (bit 0 of word 0 = the
+  // bin's first slot).
+  class Row {
+   public:
+    Row(const std::uint64_t* first, size_t stride, size_t later) : first_(first), stride_(stride), later_(later) {}
+    std::uint64_t operator[](int w) const { return first_[static_cast<size_t>(w) * stride_]; }
+    // Asks the cache for word w of the frames a cache line later: a walk
+    // near the boundary reads them a few frames later.
+    void prefetch_later(int w) const { __builtin_prefetch(first_ + static_cast<size_t>(w) * stride_ + later_); }
+
+   private:
+    const std::uint64_t* first_;
+    size_t stride_, later_;  // frames per word; frames to the one prefetched (within the take of frames)
+  };
+  Row bin_row(int b, int frame) const {
+    const size_t f = static_cast<size_t>(frame);
+    return {bits_.data() + bins_[b].base + f, frames_, std::min<size_t>(8, frames_ - 1 - f)};
   }
 
  private:
@@ -208,7 +247,7 @@ class FrameExitBits {
     return lo;
   }
   std::uint64_t& word(int b, int frame, int local) {
-    return bits_[bins_[b].base + static_cast<size_t>(frame) * bins_[b].words + static_cast<size_t>(local / 64)];
+    return bits_[bins_[b].base + static_cast<size_t>(local / 64) * frames_ + static_cast<size_t>(frame)];
   }
   size_t frames_;
   std::vector<Bin> bins_;
@@ -277,7 +316,8 @@ class Walker {
          const std::vector<int>& take_end)
       : path_(path), similar_(similar), portals_(portals), p_(p), index_(index), exit_similar_(exit_similar),
         jumps_(jumps), take_end_(take_end),
-        best_(portals.exits.size(), -1) {
+        best_(portals.exits.size(), -1), best_cost_(portals.exits.size(), kNone),
+        per_position_(1 / std::max(p.max_position_edit, 1e-9)), per_heading_(1 / std::max(p.max_heading_edit, 1e-9)) {
     max_frames_ = std::max(1, static_cast<int>(std::lround(p.max_duration * p.fps)));
   }
 
@@ -306,7 +346,10 @@ class Walker {
       const double ty = en.y - (s * path_.x[a] + c * path_.y[a]);
       walk(a, theta, tx, ty, 0.0, 0);
     }
-    for (const auto& f : found_) best_[f.exit] = -1;
+    for (const auto& f : found_) {
+      best_[index_.slot_of(f.exit)] = -1;
+      best_cost_[index_.slot_of(f.exit)] = kNone;
+    }
     for (auto& f : found_) out.push_back(std::move(f));
   }
 
@@ -319,22 +362,33 @@ class Walker {
     const double c = std::cos(theta), sn = std::sin(theta);
     const int end = take_end_[start];
     const double size = p_.size;
+    // Locals the compiler need not reload after each push_back (which may
+    // alias them as far as it knows); the last played position is xs_.back().
+    const double* px = path_.x.data();
+    const double* py = path_.y.data();
+    bool played = !xs_.empty();
+    double last_x = played ? xs_.back() : 0, last_y = played ? ys_.back() : 0;
+    std::int64_t steps = 0;
     for (int k = start; k < end; ++k) {
-      ++stats.steps;
-      const double qx = c * path_.x[k] - sn * path_.y[k] + tx;
-      const double qy = sn * path_.x[k] + c * path_.y[k] + ty;
-      if (!xs_.empty()) {
-        const double ex = qx - xs_.back(), ey = qy - ys_.back();
+      ++steps;
+      const double qx = c * px[k] - sn * py[k] + tx;
+      const double qy = sn * px[k] + c * py[k] + ty;
+      if (played) {
+        const double ex = qx - last_x, ey = qy - last_y;
         s += std::sqrt(ex * ex + ey * ey);
       }
       const double reach = std::min(p_.max_position_edit, p_.position_edit_per_metre * s);
-      if (!xs_.empty() && s >= p_.min_length && boundary_distance(qx, qy, size) <= reach)
-        test_exits(k, qx, qy, theta, s, reach);
-      if (outside_distance(qx, qy, size) > reach + 1e-9) break;
+      const double out = outside_distance(qx, qy, size);  // boundary_distance, sharing the sqrt
+      const double to_boundary = out > 0 ? out : std::min({qx, size - qx, qy, size - qy});
+      if (played && s >= p_.min_length && to_boundary <= reach) test_exits(k, qx, qy, theta, s, reach);
+      if (out > reach + 1e-9) break;
       if (static_cast<int>(xs_.size()) >= max_frames_) break;
       xs_.push_back(qx);
       ys_.push_back(qy);
       ss_.push_back(s);
+      played = true;
+      last_x = qx;
+      last_y = qy;
       ++runs_.back().count;
       if (jumps < p_.max_jumps && end - k <= p_.jump_window) {
         const std::vector<int>& targets = jumps_.targets(k);
@@ -342,11 +396,11 @@ class Walker {
           const double t2 = theta + path_.yaw[k] - path_.yaw[j];
           const double c2 = std::cos(t2), s2 = std::sin(t2);
           // Frame j placed where frame k is; play on from j + 1.
-          walk(j + 1, t2, qx - (c2 * path_.x[j] - s2 * path_.y[j]), qy - (s2 * path_.x[j] + c2 * path_.y[j]), s,
-               jumps + 1);
+          walk(j + 1, t2, qx - (c2 * px[j] - s2 * py[j]), qy - (s2 * px[j] + c2 * py[j]), s, jumps + 1);
         }
       }
     }
+    stats.steps += steps;
     runs_.pop_back();
     xs_.resize(mark);
     ys_.resize(mark);
@@ -357,44 +411,52 @@ class Walker {
   void test_exits(int k, double qx, double qy, double theta, double s, double reach) {
     const double yaw_reach = std::min(p_.max_heading_edit, p_.heading_edit_per_metre * s);
     const double yaw = wrap_angle(path_.yaw[k] + theta);
-    index_.for_each_near(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach, qx, qy, reach,
-                         [&](int b) { return exit_similar_.bin_row(b, k); }, stats.exit_tests, [&](int slot) {
-      ++stats.exit_tests;
+    const double jump_cost = 0.5 * static_cast<double>(runs_.size() - 1);
+    slots_.clear();
+    index_.near_slots(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach, qx, qy, reach,
+                      [&](int b) { return exit_similar_.bin_row(b, k); }, stats.exit_tests, slots_);
+    for (const int slot : slots_) {
       const ExitIndex::Seed& x = index_.seed(slot);
       const double dx = x.x - qx, dy = x.y - qy;
       const double d2 = dx * dx + dy * dy;
-      if (d2 > reach * reach) return;
+      if (d2 > reach * reach) continue;
       double dyaw = x.heading - yaw;  // both in (-pi, pi]
       if (dyaw > M_PI) dyaw -= 2 * M_PI;
       if (dyaw <= -M_PI) dyaw += 2 * M_PI;
-      if (std::abs(dyaw) > yaw_reach) return;
-      const int xi = index_.exit_at(slot);
-      const int prev = best_[xi];
-      // A kept run at most as costly as this one's lower bound (sqrt of d2,
-      // lowered past hypot's and the rounding's error; costs grow
-      // monotonically with it) wins anyway: skip hypot.
-      if (prev >= 0 && found_[prev].cost <= edit_cost(std::sqrt(d2) * (1 - 1e-15), dyaw)) return;
-      const double cost = edit_cost(std::hypot(dx, dy), dyaw);
-      if (prev >= 0 && found_[prev].cost <= cost) return;
-      if (!edited_path_inside(dx, dy, s)) return;
-      ++stats.candidates;
-      FoundConnection f;
-      f.entry = entry_;
-      f.exit = xi;
-      f.runs = runs_;
-      f.end_frame = k;
-      f.length = s;
-      f.dx = dx;
-      f.dy = dy;
-      f.dyaw = dyaw;
-      f.cost = cost;
-      if (prev >= 0) {
-        found_[prev] = std::move(f);
-      } else {
-        best_[xi] = static_cast<int>(found_.size());
-        found_.push_back(std::move(f));
-      }
-    });
+      if (std::abs(dyaw) > yaw_reach) continue;
+      // A kept run at most as costly as this one's lower bound wins anyway:
+      // skip hypot and the divisions (kNone when nothing is kept yet).
+      if (best_cost_[slot] <= cost_lower_bound(d2, dyaw, jump_cost)) continue;
+      offer(slot, k, s, dx, dy, dyaw);
+    }
+  }
+
+  // The run so far ends at frame k, (dx, dy, dyaw) from the exit in `slot`:
+  // kept when cheaper than that exit's kept run and its edited path stays
+  // inside the tile.
+  void offer(int slot, int k, double s, double dx, double dy, double dyaw) {
+    const double cost = edit_cost(std::hypot(dx, dy), dyaw);
+    if (best_cost_[slot] <= cost) return;
+    if (!edited_path_inside(dx, dy, s)) return;
+    const int prev = best_[slot];
+    best_cost_[slot] = cost;
+    ++stats.candidates;
+    FoundConnection f;
+    f.entry = entry_;
+    f.exit = index_.exit_at(slot);
+    f.runs = runs_;
+    f.end_frame = k;
+    f.length = s;
+    f.dx = dx;
+    f.dy = dy;
+    f.dyaw = dyaw;
+    f.cost = cost;
+    if (prev >= 0) {
+      found_[prev] = std::move(f);
+    } else {
+      best_[slot] = static_cast<int>(found_.size());
+      found_.push_back(std::move(f));
+    }
   }
 
   // The cost of a run ending `distance` and `dyaw` from an exit: the edit
@@ -402,6 +464,14 @@ class Walker {
   double edit_cost(double distance, double dyaw) const {
     return distance / std::max(p_.max_position_edit, 1e-9) + std::abs(dyaw) / std::max(p_.max_heading_edit, 1e-9) +
            0.5 * static_cast<double>(runs_.size() - 1);
+  }
+
+  // At most edit_cost(hypot(dx, dy), dyaw) for d2 = dx * dx + dy * dy: the
+  // same terms with sqrt for hypot and reciprocals for the divisions, each
+  // within a few units in the last place of its exact counterpart; the sum
+  // of these non-negative terms is lowered by far more than their error.
+  double cost_lower_bound(double d2, double dyaw, double jump_cost) const {
+    return (std::sqrt(d2) * per_position_ + std::abs(dyaw) * per_heading_ + jump_cost) * (1 - 1e-12);
   }
 
   bool edited_path_inside(double dx, double dy, double s) const {
@@ -422,11 +492,14 @@ class Walker {
   const FrameExitBits& exit_similar_;
   const JumpTable& jumps_;
   const std::vector<int>& take_end_;
-  std::vector<int> best_;  // exit -> index in found_, -1
+  static constexpr double kNone = std::numeric_limits<double>::infinity();
+  std::vector<int> best_;          // exit slot -> index in found_, -1
+  std::vector<double> best_cost_;  // exit slot -> cost of found_[best_[slot]], kNone
+  double per_position_, per_heading_;  // 1 / the edit tolerances (cost_lower_bound)
   std::vector<FoundConnection> found_;
   std::vector<PlacedRun> runs_;
   std::vector<double> xs_, ys_, ss_;  // played frames: placed position, arc length
-  std::vector<int> starts_, scratch_;
+  std::vector<int> starts_, scratch_, slots_;
   int entry_ = -1, max_frames_ = 1;
 };
 
