@@ -1,14 +1,12 @@
-// Strict, fast BVH reader. The HIERARCHY is read token by token; the MOTION
-// section is located line by line and then parsed in parallel chunks with
-// the decimal parser of io/decimal.h (locale-independent, bit-identical to
-// std::from_chars).
+// Strict, fast BVH reader. The HIERARCHY and the motion header are read
+// token by token here; the frame lines are counted and parsed in parallel
+// line-aligned chunks by io/bvh_motion.cpp.
 #include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <thread>
 #include <unordered_set>
 
 #include "common/error.h"
@@ -16,12 +14,13 @@
 #include "common/limits.h"
 #include "common/text.h"
 #include "io/bvh.h"
+#include "io/bvh_motion.h"
 #include "io/decimal.h"
 
 namespace mp {
 namespace {
 
-bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
+using bvh_motion::is_space;
 
 bool iequals(std::string_view a, std::string_view b) {
   if (a.size() != b.size()) return false;
@@ -186,175 +185,6 @@ void parse_joint_body(Cursor& c, Skeleton& skel, int self, int depth, std::unord
   }
 }
 
-struct ChannelSlot {
-  int joint;
-  Channel channel;
-};
-
-// What to do with each value of a frame line, precomputed from the channels.
-struct FramePlan {
-  struct Slot {
-    std::int32_t target;  // index into the frame's translations (position) or angles (rotation)
-    bool position;
-    double base;          // added to a position value (OFFSET under the Add rule, else 0)
-  };
-  std::vector<Slot> slots;
-  std::vector<double> rest_translations;  // joints x 3: OFFSETs
-  std::vector<int> rotated;               // joints with rotation channels
-  std::vector<int> unrotated;             // joints without (identity)
-  std::vector<int> rot_axes;              // joints x 3 axis indices, file order
-  std::vector<int> rot_count;             // joints
-};
-
-FramePlan make_plan(const Skeleton& skel, const std::vector<ChannelSlot>& slots, const BvhOptions& opt) {
-  FramePlan plan;
-  const int n = skel.size();
-  plan.rest_translations.resize(static_cast<size_t>(n) * 3);
-  plan.rot_axes.assign(static_cast<size_t>(n) * 3, 0);
-  plan.rot_count.assign(n, 0);
-  for (int j = 0; j < n; ++j) {
-    store_vec3(skel.joints[j].offset, &plan.rest_translations[static_cast<size_t>(j) * 3]);
-    plan.rot_count[j] = skel.joints[j].rotation_order(&plan.rot_axes[static_cast<size_t>(j) * 3]);
-    (plan.rot_count[j] > 0 ? plan.rotated : plan.unrotated).push_back(j);
-  }
-  std::vector<int> seen(n, 0);
-  for (const ChannelSlot& s : slots) {
-    FramePlan::Slot slot;
-    slot.position = is_position(s.channel);
-    if (slot.position) {
-      const int a = channel_axis(s.channel);
-      slot.target = s.joint * 3 + a;
-      slot.base = opt.position_mode == PositionMode::Add ? skel.joints[s.joint].offset[a] : 0.0;
-    } else {
-      slot.target = s.joint * 3 + seen[s.joint]++;
-      slot.base = 0.0;
-    }
-    plan.slots.push_back(slot);
-  }
-  return plan;
-}
-
-// The rotations of one chunk's previous frame. Mocap repeats many values
-// from frame to frame (still joints, zeros): the same angle gives the same
-// sine and cosine and the same three angles the same quaternion, so neither
-// is computed again. The composition is axis_rotation's, operation for
-// operation, so the result is bit-identical to composing axis_rotation()s;
-// the memory is per chunk, so it does not depend on the thread count.
-class RotationMemo {
- public:
-  explicit RotationMemo(int joints)
-      : bits_(static_cast<size_t>(joints) * 3), sin_(bits_.size()), cos_(bits_.size()),
-        quat_(static_cast<size_t>(joints) * 4), known_(static_cast<size_t>(joints), 0) {}
-
-  // R(axes[0], angles[0]) R(axes[1], angles[1]) ... (count <= 3), normalised, into wxyz.
-  void compose(int joint, const int* axes, int count, const double* angles, double* wxyz) {
-    const size_t at = static_cast<size_t>(joint) * 3;
-    std::uint64_t bits[3];
-    bool same = known_[joint] != 0;
-    for (int r = 0; r < count; ++r) {
-      std::memcpy(&bits[r], &angles[r], sizeof(double));  // bits: -0 and +0 differ
-      same = same && bits[r] == bits_[at + r];
-    }
-    double* memo = &quat_[static_cast<size_t>(joint) * 4];
-    if (!same) {
-      auto half_turn = [&](int r) {  // axis_rotation(axes[r], angles[r]), its sine and cosine remembered
-        if (!known_[joint] || bits[r] != bits_[at + r]) {
-          const double half = 0.5 * angles[r];  // as Eigen's AngleAxis -> Quaternion
-          sin_[at + r] = std::sin(half);
-          cos_[at + r] = std::cos(half);
-          bits_[at + r] = bits[r];
-        }
-        Quat axis;
-        axis.w() = cos_[at + r];
-        axis.vec() = sin_[at + r] * Vec3::Unit(axes[r]);
-        return axis;
-      };
-      Quat q = half_turn(0);
-      for (int r = 1; r < count; ++r) q = q * half_turn(r);
-      store_quat(q.normalized(), memo);
-      known_[joint] = 1;
-    }
-    for (int i = 0; i < 4; ++i) wxyz[i] = memo[i];  // (std::copy: a memmove call)
-  }
-
- private:
-  std::vector<std::uint64_t> bits_;  // joints x 3: the last angles, as bits
-  std::vector<double> sin_, cos_;    // joints x 3: of their halves
-  std::vector<double> quat_;         // joints x 4: the last rotation
-  std::vector<char> known_;          // joints: memo filled
-};
-
-// The values of one frame line, stored by the plan: positions into `trans`
-// (already the rest translations), rotations into `angles` (radians).
-// Returns an empty string or the error.
-std::string scan_frame_line(const char* p, const char* text_end, int f, long line, const Skeleton& skel,
-                            const FramePlan& plan, const BvhOptions& opt, const std::string& source, double* trans,
-                            double* angles) {
-  const size_t expected = plan.slots.size();
-  const double scale = opt.scale, to_radians = M_PI / 180.0;
-  const bool add = opt.position_mode == PositionMode::Add;
-  size_t k = 0;
-  for (;;) {
-    while (p < text_end && is_space(*p)) ++p;
-    if (p >= text_end || *p == '\n') break;
-    const char* token = p;
-    double v;
-    if (!scan_decimal(p, text_end, v)) {
-      return located(source, line,
-                     "frame " + std::to_string(f) + ": expected a finite number, found '" +
-                         printable(std::string_view(token, static_cast<size_t>(p - token))) + "'");
-    }
-    if (k < expected) {
-      const FramePlan::Slot& slot = plan.slots[k];
-      if (slot.position) {
-        const double t = add ? slot.base + v * scale : v * scale;  // (no 0 + -0 = +0)
-        if (!std::isfinite(t)) {
-          return located(source, line, "frame " + std::to_string(f) + ": position of joint '" +
-                                           skel.joints[slot.target / 3].name + "' overflows");
-        }
-        trans[slot.target] = t;
-      } else {
-        angles[slot.target] = v * to_radians;
-      }
-    }
-    ++k;
-  }
-  if (k != expected) {
-    return located(source, line,
-                   "frame " + std::to_string(f) + ": expected " + std::to_string(expected) +
-                       " values (one per channel), found " + std::to_string(k));
-  }
-  return {};
-}
-
-// Parse the values of frames [begin, end) whose lines start at starts[].
-// Returns an empty string on success or the error message.
-std::string parse_frames(const std::vector<const char*>& starts, const std::vector<long>& line_numbers,
-                         const char* text_end, int begin, int end, const Skeleton& skel, const FramePlan& plan,
-                         const BvhOptions& opt, const std::string& source, Database& db) {
-  const int n = skel.size();
-  std::vector<double> angles(static_cast<size_t>(n) * 3, 0.0);
-  for (int f = begin; f < end; ++f) {
-    double* trans = db.translation(f, 0);
-    std::copy(plan.rest_translations.begin(), plan.rest_translations.end(), trans);
-    std::string error =
-        scan_frame_line(starts[f], text_end, f, line_numbers[f], skel, plan, opt, source, trans, angles.data());
-    if (!error.empty()) return error;
-    // Rotations compose in file order: R = R(axis0, a0) R(axis1, a1) R(axis2, a2).
-    double* rot = db.rotation(f, 0);
-    for (int j : plan.unrotated) {
-      rot[4 * j] = 1.0;
-      rot[4 * j + 1] = rot[4 * j + 2] = rot[4 * j + 3] = 0.0;
-    }
-    for (int j : plan.rotated) {
-      Quat q = axis_rotation(plan.rot_axes[3 * j], angles[3 * j]);
-      for (int r = 1; r < plan.rot_count[j]; ++r) q = q * axis_rotation(plan.rot_axes[3 * j + r], angles[3 * j + r]);
-      store_quat(q.normalized(), rot + 4 * j);
-    }
-  }
-  return {};
-}
-
 // Old Mac files end lines with a lone CR. Such text gets a copy in which a
 // CR not followed by LF is a LF (CRLF stays: '\r' is whitespace), so line
 // numbers and joint names come out as for any other file.
@@ -427,63 +257,6 @@ void parse_motion_header(Cursor& c, int& frames, double& frame_time) {
   if (!c.rest_of_line().empty()) c.error("unexpected text after the frame time (frame data must start on the next line)");
 }
 
-// Locate frame lines (non-blank lines) sequentially: cheap compared to
-// parsing. Exactly `frames` of them must follow the cursor.
-void locate_frame_lines(const Cursor& c, std::string_view text, int frames, const std::string& source,
-                        std::vector<const char*>& starts, std::vector<long>& line_numbers) {
-  // Reserve no more than the text can hold (a lying header must not allocate
-  // gigabytes): every frame line takes at least two bytes.
-  const size_t expected_lines = std::min<size_t>(static_cast<size_t>(frames), text.size() / 2 + 1);
-  starts.reserve(expected_lines);
-  line_numbers.reserve(expected_lines);
-  const char* end = text.data() + text.size();
-  const char* p = c.position();
-  long line = c.line();
-  while (p < end) {
-    const char* nl = static_cast<const char*>(std::memchr(p, '\n', static_cast<size_t>(end - p)));
-    const char* le = nl ? nl : end;
-    const char* q = p;
-    while (q < le && is_space(*q)) ++q;
-    if (q < le) {
-      if (static_cast<int>(starts.size()) == frames) {
-        fail_at(source, line, "'Frames: " + std::to_string(frames) + "' but more motion data follows");
-      }
-      starts.push_back(p);
-      line_numbers.push_back(line);
-    }
-    if (!nl) break;
-    p = nl + 1;
-    ++line;
-  }
-  if (static_cast<int>(starts.size()) != frames) {
-    fail_at(source, line, "truncated MOTION section: 'Frames: " + std::to_string(frames) + "' but only " +
-                              std::to_string(starts.size()) + " frame lines found");
-  }
-}
-
-// The frame lines parsed in parallel chunks; the earliest bad line wins.
-void parse_all_frames(const std::vector<const char*>& starts, const std::vector<long>& line_numbers, const char* end,
-                      int frames, const FramePlan& plan, const BvhOptions& opt, const std::string& source, Database& db) {
-  int threads = opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::max(1, std::min(threads, frames / 512 + 1));
-  std::vector<std::string> errors(threads);
-  const int chunk = (frames + threads - 1) / threads;
-  auto run = [&](int part) {
-    const int b = part * chunk, e = std::min(frames, b + chunk);
-    if (b < e) errors[part] = parse_frames(starts, line_numbers, end, b, e, db.skeleton, plan, opt, source, db);
-  };
-  if (threads == 1) {
-    run(0);
-  } else {
-    std::vector<std::thread> pool;
-    for (int i = 0; i < threads; ++i) pool.emplace_back(run, i);
-    for (auto& th : pool) th.join();
-  }
-  for (const std::string& e : errors) {
-    if (!e.empty()) fail(e);  // the first chunk with an error has the earliest line
-  }
-}
-
 }  // namespace
 
 Database parse_bvh(std::string_view text, const std::string& source, const BvhOptions& opt) {
@@ -502,11 +275,13 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
   int frames = 0;
   double frame_time = 0;
   parse_motion_header(c, frames, frame_time);
-  std::vector<const char*> starts;
-  std::vector<long> line_numbers;
-  locate_frame_lines(c, text, frames, source, starts, line_numbers);
+  const char* motion = c.position();
+  const char* end = text.data() + text.size();
+  const int threads = bvh_motion::motion_threads(opt, static_cast<size_t>(end - motion));
+  const std::vector<bvh_motion::Chunk> chunks =
+      bvh_motion::locate_frame_lines(motion, end, c.line(), frames, threads, source);
 
-  std::vector<ChannelSlot> slots;
+  std::vector<bvh_motion::ChannelSlot> slots;
   for (int j = 0; j < db.skeleton.size(); ++j) {
     for (Channel ch : db.skeleton.joints[j].channels) slots.push_back({j, ch});
   }
@@ -518,9 +293,8 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
   db.fps = 1.0 / frame_time;
   db.position_mode = opt.position_mode;
   db.resize_frames(frames);
-  const FramePlan plan = make_plan(db.skeleton, slots, opt);
   db.takes.push_back({source, 0, frames});
-  parse_all_frames(starts, line_numbers, text.data() + text.size(), frames, plan, opt, source, db);
+  bvh_motion::parse_frame_lines(chunks, slots, opt, source, db);
   return db;
 }
 

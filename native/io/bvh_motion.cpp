@@ -1,0 +1,265 @@
+// Frame lines of the MOTION section: counted, then parsed, in line-aligned
+// chunks on threads of their own (io/bvh_motion.h). Numbers come from the
+// decimal parser of io/decimal.h (bit-identical to std::from_chars);
+// rotations are composed exactly as composing axis_rotation()s.
+#include "io/bvh_motion.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <exception>
+#include <thread>
+
+#include "common/error.h"
+#include "common/text.h"
+#include "io/decimal.h"
+
+namespace mp::bvh_motion {
+namespace {
+
+constexpr std::size_t kMinChunkBytes = 64 * 1024;  // below this a thread costs more than it saves
+constexpr int kMaxThreads = 256;
+
+// fn(part) for part in [0, parts): part 0 on the calling thread, the others
+// on threads of their own. An exception in any part is rethrown after all
+// have finished (the earliest part's first).
+template <class Fn>
+void run_parts(int parts, Fn&& fn) {
+  std::vector<std::exception_ptr> failures(static_cast<std::size_t>(parts));
+  auto guarded = [&](int part) {
+    try {
+      fn(part);
+    } catch (...) {
+      failures[static_cast<std::size_t>(part)] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(static_cast<std::size_t>(parts));
+  for (int part = 1; part < parts; ++part) pool.emplace_back(guarded, part);
+  guarded(0);
+  for (std::thread& t : pool) t.join();
+  for (const std::exception_ptr& e : failures)
+    if (e) std::rethrow_exception(e);
+}
+
+// The end of the line starting at p: its '\n', or `end`.
+const char* line_end(const char* p, const char* end) {
+  const char* nl = static_cast<const char*>(std::memchr(p, '\n', static_cast<std::size_t>(end - p)));
+  return nl ? nl : end;
+}
+
+bool blank(const char* p, const char* le) {
+  while (p < le && is_space(*p)) ++p;
+  return p == le;
+}
+
+// Counts the chunk's newlines and frame (non-blank) lines.
+void count_lines(Chunk& c) {
+  for (const char* p = c.begin; p < c.end;) {
+    const char* le = line_end(p, c.end);
+    if (!blank(p, le)) ++c.frame_lines;
+    if (le == c.end) break;
+    ++c.newlines;
+    p = le + 1;
+  }
+}
+
+// The line number of the chunk's `nth` frame line (0-based; it exists).
+long line_of_frame_line(const Chunk& c, std::int64_t nth) {
+  long line = c.first_line;
+  for (const char* p = c.begin;; ++line) {
+    const char* le = line_end(p, c.end);
+    if (!blank(p, le) && nth-- == 0) return line;
+    p = le + 1;
+  }
+}
+
+// [begin, end) cut into `parts` pieces at the line starts after equal steps.
+std::vector<Chunk> split_lines(const char* begin, const char* end, int parts) {
+  std::vector<Chunk> chunks(static_cast<std::size_t>(parts));
+  const std::size_t bytes = static_cast<std::size_t>(end - begin);
+  const char* at = begin;
+  for (int i = 0; i < parts; ++i) {
+    chunks[i].begin = at;
+    if (i + 1 < parts) {
+      const char* target = std::max(at, begin + bytes / static_cast<std::size_t>(parts) * static_cast<std::size_t>(i + 1));
+      const char* le = line_end(target, end);
+      at = le == end ? end : le + 1;
+    } else {
+      at = end;
+    }
+    chunks[i].end = at;
+  }
+  return chunks;
+}
+
+// What to do with each value of a frame line, precomputed from the channels.
+struct FramePlan {
+  struct Slot {
+    std::int32_t target;  // index into the frame's translations (position) or angles (rotation)
+    bool position;
+    double base;          // added to a position value (OFFSET under the Add rule, else 0)
+  };
+  std::vector<Slot> slots;
+  std::vector<double> rest_translations;  // joints x 3: OFFSETs
+  std::vector<int> rotated;               // joints with rotation channels
+  std::vector<int> unrotated;             // joints without (identity)
+  std::vector<int> rot_axes;              // joints x 3 axis indices, file order
+  std::vector<int> rot_count;             // joints
+};
+
+FramePlan make_plan(const Skeleton& skel, const std::vector<ChannelSlot>& slots, const BvhOptions& opt) {
+  FramePlan plan;
+  const int n = skel.size();
+  plan.rest_translations.resize(static_cast<size_t>(n) * 3);
+  plan.rot_axes.assign(static_cast<size_t>(n) * 3, 0);
+  plan.rot_count.assign(n, 0);
+  for (int j = 0; j < n; ++j) {
+    store_vec3(skel.joints[j].offset, &plan.rest_translations[static_cast<size_t>(j) * 3]);
+    plan.rot_count[j] = skel.joints[j].rotation_order(&plan.rot_axes[static_cast<size_t>(j) * 3]);
+    (plan.rot_count[j] > 0 ? plan.rotated : plan.unrotated).push_back(j);
+  }
+  std::vector<int> seen(n, 0);
+  for (const ChannelSlot& s : slots) {
+    FramePlan::Slot slot;
+    slot.position = is_position(s.channel);
+    if (slot.position) {
+      const int a = channel_axis(s.channel);
+      slot.target = s.joint * 3 + a;
+      slot.base = opt.position_mode == PositionMode::Add ? skel.joints[s.joint].offset[a] : 0.0;
+    } else {
+      slot.target = s.joint * 3 + seen[s.joint]++;
+      slot.base = 0.0;
+    }
+    plan.slots.push_back(slot);
+  }
+  return plan;
+}
+
+// The values of the frame line at p, stored by the plan: positions into
+// `trans` (already the rest translations), rotations into `angles`
+// (radians). Returns an empty string or the error; on success p is at the
+// line's '\n' (or text_end).
+std::string scan_frame_line(const char*& p, const char* text_end, int f, long line, const Skeleton& skel,
+                            const FramePlan& plan, const BvhOptions& opt, const std::string& source, double* trans,
+                            double* angles) {
+  const size_t expected = plan.slots.size();
+  const double scale = opt.scale, to_radians = M_PI / 180.0;
+  const bool add = opt.position_mode == PositionMode::Add;
+  size_t k = 0;
+  for (;;) {
+    while (p < text_end && is_space(*p)) ++p;
+    if (p >= text_end || *p == '\n') break;
+    const char* token = p;
+    double v;
+    if (!scan_decimal(p, text_end, v)) {
+      return located(source, line,
+                     "frame " + std::to_string(f) + ": expected a finite number, found '" +
+                         printable(std::string_view(token, static_cast<size_t>(p - token))) + "'");
+    }
+    if (k < expected) {
+      const FramePlan::Slot& slot = plan.slots[k];
+      if (slot.position) {
+        const double t = add ? slot.base + v * scale : v * scale;  // (no 0 + -0 = +0)
+        if (!std::isfinite(t)) {
+          return located(source, line, "frame " + std::to_string(f) + ": position of joint '" +
+                                           skel.joints[slot.target / 3].name + "' overflows");
+        }
+        trans[slot.target] = t;
+      } else {
+        angles[slot.target] = v * to_radians;
+      }
+    }
+    ++k;
+  }
+  if (k != expected) {
+    return located(source, line,
+                   "frame " + std::to_string(f) + ": expected " + std::to_string(expected) +
+                       " values (one per channel), found " + std::to_string(k));
+  }
+  return {};
+}
+
+// The frame's rotations from its angles: identity for joints without
+// rotation channels, else R(axis0, a0) R(axis1, a1) R(axis2, a2) in file order.
+void store_rotations(const FramePlan& plan, const double* angles, double* rot) {
+  for (int j : plan.unrotated) {
+    rot[4 * j] = 1.0;
+    rot[4 * j + 1] = rot[4 * j + 2] = rot[4 * j + 3] = 0.0;
+  }
+  for (int j : plan.rotated) {
+    Quat q = axis_rotation(plan.rot_axes[3 * j], angles[3 * j]);
+    for (int r = 1; r < plan.rot_count[j]; ++r) q = q * axis_rotation(plan.rot_axes[3 * j + r], angles[3 * j + r]);
+    store_quat(q.normalized(), rot + 4 * j);
+  }
+}
+
+// Parses the chunk's frame lines in order; returns "" or the first error.
+std::string parse_chunk(const Chunk& c, const FramePlan& plan, const BvhOptions& opt, const std::string& source,
+                        Database& db) {
+  const Skeleton& skel = db.skeleton;
+  std::vector<double> angles(static_cast<size_t>(skel.size()) * 3, 0.0);
+  int f = static_cast<int>(c.first_frame);
+  long line = c.first_line;
+  for (const char* p = c.begin; p < c.end; ++line) {
+    while (p < c.end && is_space(*p)) ++p;
+    if (p < c.end && *p != '\n') {  // a frame line (locate_frame_lines counted it)
+      double* trans = db.translation(f, 0);
+      std::copy(plan.rest_translations.begin(), plan.rest_translations.end(), trans);
+      std::string error = scan_frame_line(p, c.end, f, line, skel, plan, opt, source, trans, angles.data());
+      if (!error.empty()) return error;
+      store_rotations(plan, angles.data(), db.rotation(f, 0));
+      ++f;
+    }
+    if (p >= c.end) break;
+    ++p;  // past the '\n'
+
+  }
+  return {};
+}
+
+}  // namespace
+
+int motion_threads(const BvhOptions& opt, std::size_t bytes) {
+  const int asked = opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency());
+  const std::size_t by_size = bytes / kMinChunkBytes + 1;
+  return static_cast<int>(
+      std::min({static_cast<std::size_t>(std::max(asked, 1)), by_size, static_cast<std::size_t>(kMaxThreads)}));
+}
+
+std::vector<Chunk> locate_frame_lines(const char* begin, const char* end, long first_line, int frames, int threads,
+                                      const std::string& source) {
+  std::vector<Chunk> chunks = split_lines(begin, end, threads);
+  run_parts(threads, [&](int part) { count_lines(chunks[static_cast<std::size_t>(part)]); });
+  std::int64_t frame = 0;
+  long line = first_line;
+  for (Chunk& c : chunks) {
+    c.first_line = line;
+    c.first_frame = frame;
+    if (frame + c.frame_lines > frames) {  // the first line past the header's count, as read in order
+      fail_at(source, line_of_frame_line(c, frames - frame),
+              "'Frames: " + std::to_string(frames) + "' but more motion data follows");
+    }
+    frame += c.frame_lines;
+    line += static_cast<long>(c.newlines);
+  }
+  if (frame != frames) {
+    fail_at(source, line, "truncated MOTION section: 'Frames: " + std::to_string(frames) + "' but only " +
+                              std::to_string(frame) + " frame lines found");
+  }
+  return chunks;
+}
+
+void parse_frame_lines(const std::vector<Chunk>& chunks, const std::vector<ChannelSlot>& slots, const BvhOptions& opt,
+                       const std::string& source, Database& db) {
+  const FramePlan plan = make_plan(db.skeleton, slots, opt);
+  std::vector<std::string> errors(chunks.size());
+  run_parts(static_cast<int>(chunks.size()), [&](int part) {
+    errors[static_cast<size_t>(part)] = parse_chunk(chunks[static_cast<size_t>(part)], plan, opt, source, db);
+  });
+  for (const std::string& e : errors) {
+    if (!e.empty()) fail(e);  // chunks are in file order: the first error is the earliest line
+  }
+}
+
+}  // namespace mp::bvh_motion
