@@ -175,7 +175,15 @@ bool process_alive(long pid) { return pid == ::getpid() || ::kill(pid_t(pid), 0)
 std::string read_file(const std::string& path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) fail(path + ": cannot open for reading: " + std::strerror(errno));
+  // A regular file is read into one buffer of its size (growing a string
+  // piece by piece cost more than parsing a BVH file); what follows (a file
+  // still growing, a pipe) is appended.
   std::string data;
+  struct stat st {};
+  if (fstat(fileno(f), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+    data.resize(static_cast<size_t>(st.st_size));
+    data.resize(std::fread(data.data(), 1, data.size(), f));
+  }
   char buffer[1 << 16];
   size_t n;
   while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) data.append(buffer, n);

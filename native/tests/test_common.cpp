@@ -1,6 +1,7 @@
 // common/file_io: whole writes (temp beside the target, fsync, rename),
 // symlinks written through, permissions kept, clear errors, stale temporaries.
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -60,6 +61,31 @@ TEST(write_new_file_whole_with_umask_mode) {
   CHECK(read_file(d / "a.bin") == std::string("hello\0world", 11));
   CHECK(mode_of(d / "a.bin") == (0666u & ~unsigned(mask)));
   CHECK(d.entries() == std::vector<std::string>{"a.bin"});
+}
+
+TEST(read_file_reads_whole_files_and_pipes) {
+  // Regular files are read in one piece of their size, pipes piece by piece:
+  // both give every byte (NULs included), empty files give "".
+  TempDir d("read");
+  std::string big;
+  for (int i = 0; i < (1 << 20) + 12345; ++i) big += static_cast<char>((i * 131) % 256);
+  write_file_atomically(d / "big", big);
+  CHECK(read_file(d / "big") == big);
+  write_file_atomically(d / "empty", "");
+  CHECK(read_file(d / "empty").empty());
+  CHECK(::mkfifo((d / "fifo").c_str(), 0600) == 0);
+  const pid_t child = ::fork();
+  if (child == 0) {
+    std::FILE* w = std::fopen((d / "fifo").c_str(), "wb");
+    const bool ok = w && std::fwrite(big.data(), 1, big.size(), w) == big.size();
+    if (w) std::fclose(w);
+    ::_exit(ok ? 0 : 1);
+  }
+  CHECK(read_file(d / "fifo") == big);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  CHECK_THROWS(read_file(d / "missing"), "cannot open for reading");
 }
 
 TEST(existing_permissions_are_kept) {
