@@ -67,11 +67,13 @@ void count_lines(Chunk& c) {
 // The line number of the chunk's `nth` frame line (0-based; it exists).
 long line_of_frame_line(const Chunk& c, std::int64_t nth) {
   long line = c.first_line;
-  for (const char* p = c.begin;; ++line) {
+  for (const char* p = c.begin; p < c.end; ++line) {
     const char* le = line_end(p, c.end);
     if (!blank(p, le) && nth-- == 0) return line;
+    if (le == c.end) break;
     p = le + 1;
   }
+  return line;  // (not reached: count_lines counted the line)
 }
 
 // [begin, end) cut into `parts` pieces at the line starts after equal steps.
