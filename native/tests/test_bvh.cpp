@@ -11,6 +11,7 @@
 #include <string>
 #include <unistd.h>
 
+#include "bvh_two_joints.h"
 #include "check.h"
 #include "common/error.h"
 #include "io/bvh.h"
@@ -22,24 +23,8 @@ using namespace mp;
 
 namespace {
 
-// Line numbers below refer to this text (1-based).
-const char* kGood =
-    "HIERARCHY\n"                                                               // 1
-    "ROOT Hips\n"                                                               // 2
-    "{\n"                                                                       // 3
-    "\tOFFSET 0 0 0\n"                                                          // 4
-    "\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"  // 5
-    "\tJOINT Spine\n"                                                           // 6
-    "\t{\n"                                                                     // 7
-    "\t\tOFFSET 0 10 0\n"                                                       // 8
-    "\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n"                            // 9
-    "\t\tEnd Site\n"                                                            // 10
-    "\t\t{\n"                                                                   // 11
-    "\t\t\tOFFSET 0 5 0\n"                                                      // 12
-    "\t\t}\n"                                                                   // 13
-    "\t}\n"                                                                     // 14
-    "}\n"                                                                       // 15
-    "MOTION\n"                                                                  // 16
+// Line numbers below refer to this text (1-based; 1-16 in bvh_two_joints.h).
+const std::string kGood = mp_test::kTwoJointHierarchy +
     "Frames: 2\n"                                                               // 17
     "Frame Time: 0.033333\n"                                                    // 18
     "1 2 3 10 20 30 5 6 7\n"                                                    // 19

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "bvh_two_joints.h"
 #include "check.h"
 #include "common/error.h"
 #include "common/file_io.h"
@@ -22,23 +23,7 @@ namespace {
 
 const int kThreadCounts[] = {2, 3, 5, 16};
 
-const char* kHeader =
-    "HIERARCHY\n"                                                               // 1
-    "ROOT Hips\n"                                                               // 2
-    "{\n"                                                                       // 3
-    "\tOFFSET 0 0 0\n"                                                          // 4
-    "\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"  // 5
-    "\tJOINT Spine\n"                                                           // 6
-    "\t{\n"                                                                     // 7
-    "\t\tOFFSET 0 10 0\n"                                                       // 8
-    "\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n"                            // 9
-    "\t\tEnd Site\n"                                                            // 10
-    "\t\t{\n"                                                                   // 11
-    "\t\t\tOFFSET 0 5 0\n"                                                      // 12
-    "\t\t}\n"                                                                   // 13
-    "\t}\n"                                                                     // 14
-    "}\n"                                                                       // 15
-    "MOTION\n";                                                                 // 16
+const std::string& kHeader = mp_test::kTwoJointHierarchy;  // lines 1-16
 const long kFirstFrameLine = 19;  // after "Frames:" and "Frame Time:"
 
 BvhOptions with_threads(int threads) {
