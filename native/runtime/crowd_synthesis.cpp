@@ -32,6 +32,8 @@
 #include <cmath>
 #include <memory>
 
+#include "runtime/offset_blend.h"
+
 namespace mp {
 
 using rt::Q4;
@@ -120,6 +122,8 @@ PoseSynthesis::PoseSynthesis(const Library& lib, const MeasureParams& measure_pa
     chain_.insert(chain_.begin(), j);
   on_chain_.assign(static_cast<size_t>(J_), 0);
   for (int j : chain_) on_chain_[static_cast<size_t>(j)] = 1;
+  for (int j = 0; j < J_; ++j)
+    if (!on_chain_[static_cast<size_t>(j)]) blended_.push_back(j);
   // Blend states are allocated when a character is first synthesised (a
   // crowd posing a subset holds them for that subset only).
   blend_.resize(static_cast<size_t>(characters));
@@ -282,15 +286,17 @@ inline void PoseSynthesis::blend_output(Blend& b, Scratch& s, const SampleSpan& 
   std::vector<float>& out = s.out;
   // Output = source + offset, kept in the previous frame's hemisphere
   // (out[0] holds the pelvis world rotation until joint 0 is recovered).
-  for (int j = 0; j < J; ++j) {
-    Q4 q = rt::load_q(&s.src[static_cast<size_t>(4 * j)]);
-    if (b.active && !on_chain_[static_cast<size_t>(j)])
-      q = rt::normalized(rt::mul(rt::exp_q(rt::load_v(&b.off_x[static_cast<size_t>(3 * j)])), q));
-    if (b.out_count >= 1) {
-      const float* p = &b.prev[static_cast<size_t>(4 * j)];
-      if (q.w * p[0] + q.x * p[1] + q.y * p[2] + q.z * p[3] < 0) q = {-q.w, -q.x, -q.y, -q.z};
-    }
-    rt::store_q(q, &out[static_cast<size_t>(4 * j)]);
+  const float* prev = b.out_count >= 1 ? b.prev : nullptr;
+  auto source_only = [&](int j) {
+    float* q = &out[static_cast<size_t>(4 * j)];
+    std::copy_n(&s.src[static_cast<size_t>(4 * j)], 4, q);
+    keep_hemisphere(q, prev ? prev + 4 * j : nullptr);
+  };
+  if (b.active) {
+    rt::blend_offsets(blended_.data(), static_cast<int>(blended_.size()), s.src.data(), b.off_x, prev, out.data());
+    for (int j : chain_) source_only(j);  // the chain plays its source rotations
+  } else {
+    for (int j = 0; j < J; ++j) source_only(j);
   }
   if (b.active) root = root + rt::load_v(&b.off_x[static_cast<size_t>(3 * J)]);
   // Keep the blended pelvis pose for the next frame's prediction, then
