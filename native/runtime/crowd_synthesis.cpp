@@ -122,8 +122,10 @@ PoseSynthesis::PoseSynthesis(const Library& lib, const MeasureParams& measure_pa
     chain_.insert(chain_.begin(), j);
   on_chain_.assign(static_cast<size_t>(J_), 0);
   for (int j : chain_) on_chain_[static_cast<size_t>(j)] = 1;
-  for (int j = 0; j < J_; ++j)
+  for (int j = 0; j < J_; ++j) {
+    joints_.push_back(j);
     if (!on_chain_[static_cast<size_t>(j)]) blended_.push_back(j);
+  }
   // Blend states are allocated when a character is first synthesised (a
   // crowd posing a subset holds them for that subset only).
   blend_.resize(static_cast<size_t>(characters));
@@ -287,16 +289,12 @@ inline void PoseSynthesis::blend_output(Blend& b, Scratch& s, const SampleSpan& 
   // Output = source + offset, kept in the previous frame's hemisphere
   // (out[0] holds the pelvis world rotation until joint 0 is recovered).
   const float* prev = b.out_count >= 1 ? b.prev : nullptr;
-  auto source_only = [&](int j) {
-    float* q = &out[static_cast<size_t>(4 * j)];
-    std::copy_n(&s.src[static_cast<size_t>(4 * j)], 4, q);
-    keep_hemisphere(q, prev ? prev + 4 * j : nullptr);
-  };
   if (b.active) {
     rt::blend_offsets(blended_.data(), static_cast<int>(blended_.size()), s.src.data(), b.off_x, prev, out.data());
-    for (int j : chain_) source_only(j);  // the chain plays its source rotations
+    // The chain plays its source rotations.
+    rt::keep_sources(chain_.data(), static_cast<int>(chain_.size()), s.src.data(), prev, out.data());
   } else {
-    for (int j = 0; j < J; ++j) source_only(j);
+    rt::keep_sources(joints_.data(), J, s.src.data(), prev, out.data());
   }
   if (b.active) root = root + rt::load_v(&b.off_x[static_cast<size_t>(3 * J)]);
   // Keep the blended pelvis pose for the next frame's prediction, then

@@ -99,9 +99,10 @@ class PoseSynthesis {
   MeasureSetup setup_;
   FootLockSetup lock_;    // legs and their contacts per library frame
   FloorRoot floor_root_;  // joint 0 follows the character when it is a floor reference
-  std::vector<int> chain_;               // joints below joint 0 down to the pelvis (inclusive), top-down
+  std::vector<std::int32_t> chain_;      // joints below joint 0 down to the pelvis (inclusive), top-down
   std::vector<std::uint8_t> on_chain_;
   std::vector<std::int32_t> blended_;          // the joints not on the chain: they take the offsets
+  std::vector<std::int32_t> joints_;           // 0 .. J - 1
   std::vector<std::unique_ptr<Blend>> blend_;  // per character, null while not posed
   std::vector<std::int32_t> played_;            // per character: library frame at the last output frame
 };

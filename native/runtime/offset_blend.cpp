@@ -26,6 +26,19 @@ void blend_offset_joint(int j, const float* src, const float* off, const float* 
   store_q(q, out + 4 * j);
 }
 
+namespace {
+
+void keep_source_joint(int j, const float* src, const float* prev, float* out) {
+  Q4 q = load_q(src + 4 * j);
+  if (prev) {
+    const float* p = prev + 4 * j;
+    if (q.w * p[0] + q.x * p[1] + q.y * p[2] + q.z * p[3] < 0) q = {-q.w, -q.x, -q.y, -q.z};
+  }
+  store_q(q, out + 4 * j);
+}
+
+}  // namespace
+
 #if defined(__SSE2__)
 
 namespace {
@@ -39,6 +52,23 @@ inline Cols load_cols(const float* p0, const float* p1, const float* p2, const f
   Cols r{_mm_loadu_ps(p0), _mm_loadu_ps(p1), _mm_loadu_ps(p2), _mm_loadu_ps(p3)};
   _MM_TRANSPOSE4_PS(r.a, r.b, r.c, r.d);
   return r;
+}
+
+// Rotations r (as columns) of joints j[0..3] to out, each kept in its prev
+// hemisphere (if prev): a negative dot flips the sign bit of all four
+// components, as negating them does.
+void store_in_hemisphere(const std::int32_t* j, Cols r, const float* prev, float* out) {
+  if (prev) {
+    const Cols p = load_cols(prev + 4 * j[0], prev + 4 * j[1], prev + 4 * j[2], prev + 4 * j[3]);
+    const __m128 dot = _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(r.a, p.a), _mm_mul_ps(r.b, p.b)), _mm_mul_ps(r.c, p.c)), _mm_mul_ps(r.d, p.d));
+    const __m128 flip = _mm_and_ps(_mm_cmplt_ps(dot, _mm_setzero_ps()), _mm_set1_ps(-0.0f));
+    r = {_mm_xor_ps(r.a, flip), _mm_xor_ps(r.b, flip), _mm_xor_ps(r.c, flip), _mm_xor_ps(r.d, flip)};
+  }
+  _MM_TRANSPOSE4_PS(r.a, r.b, r.c, r.d);
+  _mm_storeu_ps(out + 4 * j[0], r.a);
+  _mm_storeu_ps(out + 4 * j[1], r.b);
+  _mm_storeu_ps(out + 4 * j[2], r.c);
+  _mm_storeu_ps(out + 4 * j[3], r.d);
 }
 
 // Four joints j[0..3] whose offsets are all at least 1e-7 rad (exp_q's
@@ -65,18 +95,7 @@ bool blend_four(const std::int32_t* j, const float* src, const float* off, const
   // normalized
   const __m128 n = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(mw, mw), _mm_mul_ps(mx, mx)), _mm_mul_ps(my, my)), _mm_mul_ps(mz, mz)));
   Cols r{_mm_div_ps(mw, n), _mm_div_ps(mx, n), _mm_div_ps(my, n), _mm_div_ps(mz, n)};
-  if (prev) {
-    // The previous frame's hemisphere: a negative dot flips the sign bit of all four components.
-    const Cols p = load_cols(prev + 4 * j[0], prev + 4 * j[1], prev + 4 * j[2], prev + 4 * j[3]);
-    const __m128 dot = _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(r.a, p.a), _mm_mul_ps(r.b, p.b)), _mm_mul_ps(r.c, p.c)), _mm_mul_ps(r.d, p.d));
-    const __m128 flip = _mm_and_ps(_mm_cmplt_ps(dot, _mm_setzero_ps()), _mm_set1_ps(-0.0f));
-    r = {_mm_xor_ps(r.a, flip), _mm_xor_ps(r.b, flip), _mm_xor_ps(r.c, flip), _mm_xor_ps(r.d, flip)};
-  }
-  _MM_TRANSPOSE4_PS(r.a, r.b, r.c, r.d);
-  _mm_storeu_ps(out + 4 * j[0], r.a);
-  _mm_storeu_ps(out + 4 * j[1], r.b);
-  _mm_storeu_ps(out + 4 * j[2], r.c);
-  _mm_storeu_ps(out + 4 * j[3], r.d);
+  store_in_hemisphere(j, r, prev, out);
   return true;
 }
 
@@ -91,11 +110,24 @@ void blend_offsets(const std::int32_t* joints, int count, const float* src, cons
   for (; i < count; ++i) blend_offset_joint(joints[i], src, off, prev, out);
 }
 
+void keep_sources(const std::int32_t* joints, int count, const float* src, const float* prev, float* out) {
+  int i = 0;
+  for (; i + 4 <= count; i += 4) {
+    const std::int32_t* j = joints + i;
+    store_in_hemisphere(j, load_cols(src + 4 * j[0], src + 4 * j[1], src + 4 * j[2], src + 4 * j[3]), prev, out);
+  }
+  for (; i < count; ++i) keep_source_joint(joints[i], src, prev, out);
+}
+
 #else
 
 void blend_offsets(const std::int32_t* joints, int count, const float* src, const float* off, const float* prev,
                    float* out) {
   for (int i = 0; i < count; ++i) blend_offset_joint(joints[i], src, off, prev, out);
+}
+
+void keep_sources(const std::int32_t* joints, int count, const float* src, const float* prev, float* out) {
+  for (int i = 0; i < count; ++i) keep_source_joint(joints[i], src, prev, out);
 }
 
 #endif

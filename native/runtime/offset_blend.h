@@ -21,6 +21,10 @@ namespace mp::rt {
 void blend_offsets(const std::int32_t* joints, int count, const float* src, const float* off, const float* prev,
                    float* out);
 
+// The listed joints without an offset: out_j = src_j, kept in prev_j's
+// hemisphere (prev null: copied).
+void keep_sources(const std::int32_t* joints, int count, const float* src, const float* prev, float* out);
+
 // One joint, the scalar reference (the same arithmetic as blend_offsets).
 void blend_offset_joint(int j, const float* src, const float* off, const float* prev, float* out);
 

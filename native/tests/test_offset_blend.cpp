@@ -95,3 +95,28 @@ TEST(offset_blend_turns_the_source_by_the_offset) {
     for (int i = 0; i < 4; ++i) CHECK_NEAR(out[4 * j + i], w[i], 2e-6);
   }
 }
+
+TEST(keep_sources_is_the_source_in_the_previous_hemisphere) {
+  std::mt19937 rng(5);
+  const int J = 22;
+  for (int trial = 0; trial < 200; ++trial) {
+    const Frame f = random_frame(rng, J);
+    std::vector<std::int32_t> joints;
+    for (int j = 0; j < J; ++j)
+      if (j % 7 != 3) joints.push_back(j);
+    std::shuffle(joints.begin(), joints.end(), rng);
+    const int count = static_cast<int>(joints.size()) - trial % 4;
+    for (const float* prev : {static_cast<const float*>(nullptr), static_cast<const float*>(f.prev.data())}) {
+      std::vector<float> got(4 * J, 99.f), want(4 * J, 99.f);
+      rt::keep_sources(joints.data(), count, f.src.data(), prev, got.data());
+      for (int i = 0; i < count; ++i) {
+        const int j = joints[i];
+        const float* q = &f.src[4 * j];
+        const bool flip = prev && q[0] * prev[4 * j] + q[1] * prev[4 * j + 1] + q[2] * prev[4 * j + 2] +
+                                          q[3] * prev[4 * j + 3] < 0;
+        for (int c = 0; c < 4; ++c) want[4 * j + c] = flip ? -q[c] : q[c];
+      }
+      CHECK(std::memcmp(got.data(), want.data(), got.size() * sizeof(float)) == 0);
+    }
+  }
+}
