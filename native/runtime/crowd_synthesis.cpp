@@ -88,9 +88,10 @@ struct PoseSynthesis::Blend {
 // Per-thread buffers of one frame.
 struct PoseSynthesis::Scratch {
   explicit Scratch(int J)
-      : src(static_cast<size_t>(J) * 4), nxt(static_cast<size_t>(J) * 4), out(static_cast<size_t>(J) * 4),
+      : src(static_cast<size_t>(J) * 4), nxt(static_cast<size_t>(J) * 4), own_out(static_cast<size_t>(J) * 4),
         pos(static_cast<size_t>(J)), world(static_cast<size_t>(J)) {}
-  std::vector<float> src, nxt, out;
+  std::vector<float> src, nxt, own_out;
+  float* out = nullptr;  // J x 4: the frame's row of the caller's array, or own_out when there is none
   std::vector<V3> pos;
   std::vector<Q4> world;
 };
@@ -285,46 +286,46 @@ inline void PoseSynthesis::decay_offsets(Blend& b) const {
 inline void PoseSynthesis::blend_output(Blend& b, Scratch& s, const SampleSpan& sp, int i, bool discontinuous, V3& root,
                                  Q4& pelvis_rot, V3& pelvis_pos) const {
   const int J = J_;
-  std::vector<float>& out = s.out;
+  float* const out = s.out;
   // Output = source + offset, kept in the previous frame's hemisphere
   // (out[0] holds the pelvis world rotation until joint 0 is recovered).
   const float* prev = b.out_count >= 1 ? b.prev : nullptr;
   if (b.active) {
-    rt::blend_offsets(blended_.data(), static_cast<int>(blended_.size()), s.src.data(), b.off_x, prev, out.data());
+    rt::blend_offsets(blended_.data(), static_cast<int>(blended_.size()), s.src.data(), b.off_x, prev, out);
     // The chain plays its source rotations.
-    rt::keep_sources(chain_.data(), static_cast<int>(chain_.size()), s.src.data(), prev, out.data());
+    rt::keep_sources(chain_.data(), static_cast<int>(chain_.size()), s.src.data(), prev, out);
   } else {
-    rt::keep_sources(joints_.data(), J, s.src.data(), prev, out.data());
+    rt::keep_sources(joints_.data(), J, s.src.data(), prev, out);
   }
   if (b.active) root = root + rt::load_v(&b.off_x[static_cast<size_t>(3 * J)]);
   // Keep the blended pelvis pose for the next frame's prediction, then
   // recover joint 0: R0 = Rp * C^-1, P0 = Pp - R0 d.
-  pelvis_rot = rt::load_q(out.data());
+  pelvis_rot = rt::load_q(out);
   pelvis_pos = root;
   if (floor_root_.active) {
     // A floor-reference root follows the character (floor_root.h).
     const float turn = floor_root_turn(b, sp, i, discontinuous);
-    root = place_floor_root(floor_root_, setup_.offsets, pelvis_rot, pelvis_pos, turn, out.data());
+    root = place_floor_root(floor_root_, setup_.offsets, pelvis_rot, pelvis_pos, turn, out);
     keep_hemisphere(&out[0], b.out_count >= 1 ? b.prev_root : nullptr);
     const size_t first = static_cast<size_t>(4 * floor_root_.chain.front());
     keep_hemisphere(&out[first], b.out_count >= 1 ? b.prev + first : nullptr);
   } else {
     Q4 C;
     V3 d;
-    chain_of(out.data(), C, d);
+    chain_of(out, C, d);
     Q4 r0 = rt::normalized(rt::mul(pelvis_rot, rt::conj(C)));
     if (b.out_count >= 1 && r0.w * b.prev_root[0] + r0.x * b.prev_root[1] + r0.y * b.prev_root[2] + r0.z * b.prev_root[3] < 0)
       r0 = {-r0.w, -r0.x, -r0.y, -r0.z};
-    rt::store_q(r0, out.data());
+    rt::store_q(r0, out);
     root = pelvis_pos - rt::rotate(r0, d);
   }
 }
 
 inline void PoseSynthesis::remember(Blend& b, const Scratch& s, const Q4& pelvis_rot, const V3& pelvis_pos, int frame) const {
   std::swap(b.prev, b.prev2);
-  std::copy(s.out.begin(), s.out.end(), b.prev);
+  std::copy(s.out, s.out + 4 * J_, b.prev);
   rt::store_q(pelvis_rot, b.prev);
-  std::copy(s.out.begin(), s.out.begin() + 4, b.prev_root);
+  std::copy(s.out, s.out + 4, b.prev_root);
   std::copy(b.prev_pos, b.prev_pos + 3, b.prev2_pos);
   rt::store_v(pelvis_pos, b.prev_pos);
   b.prev_frame = frame;
@@ -341,12 +342,12 @@ inline int kind_slot(SegKind k) { return k == SegKind::Tile ? 0 : k == SegKind::
 inline void PoseSynthesis::lock_output(Blend& b, Scratch& s, int frame, const V3& root, bool have_fk,
                                        SynthesisStats& stats) const {
   if (!feet_need_lock(lock_, b.legs, frame)) return;
-  if (!have_fk) leg_positions(lock_, setup_, b.legs, frame, root, s.out.data(), s.pos.data(), s.world.data());
+  if (!have_fk) leg_positions(lock_, setup_, b.legs, frame, root, s.out, s.pos.data(), s.world.data());
   // b.prev2: the previous output frame's unlocked pose (remember() ran), slot 0 the pelvis world rotation.
   const PrevPose prev{b.out_count >= 2 ? b.prev2 : nullptr, rt::load_v(b.prev2_pos)};
-  const int changed = lock_feet(lock_, setup_, b.legs, frame, s.pos.data(), s.world.data(), s.out.data(), prev);
+  const int changed = lock_feet(lock_, setup_, b.legs, frame, s.pos.data(), s.world.data(), s.out, prev);
   stats.locked_leg_frames += changed;
-  if (changed && measure_) world_positions(setup_, root, s.out.data(), s.pos.data(), s.world.data());
+  if (changed && measure_) world_positions(setup_, root, s.out, s.pos.data(), s.world.data());
 }
 
 void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment>& win, int k, int out_row,
@@ -369,6 +370,9 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
     const CrowdSegment& seg = win[wi];
     const int i = static_cast<int>(t - seg.start);
     const RootSample& rs = sp.samples[i];
+    const size_t row = static_cast<size_t>(out_row) * static_cast<size_t>(frames) + static_cast<size_t>(f);
+    // The pose is built in place in the caller's row (no copy per frame).
+    s.out = rot_out ? rot_out + row * static_cast<size_t>(J) * 4 : s.own_out.data();
     V3 root;
     source_pose(sp, rs, s.src.data(), root);
     to_pelvis(s.src.data(), root);
@@ -384,7 +388,7 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
     const bool measured_junction = discontinuous && b.out_count >= 1;
     const int slot = kind_slot(seg.move.kind);
     MotionStats* const prop_stats = seg.move.kind != SegKind::Tile ? &stats.props : nullptr;
-    if (measure_) world_positions(setup_, root, s.out.data(), s.pos.data(), s.world.data());
+    if (measure_) world_positions(setup_, root, s.out, s.pos.data(), s.world.data());
     if (measure_ && lock_.enabled)
       b.unlocked_meter.push(s.pos.data(), measured_junction, true, stats.unlocked, &stats.unlocked_kind[slot]);
     // The blending state is the unlocked pose (locking is a layer on top), so
@@ -392,8 +396,6 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
     remember(b, s, pelvis_rot, pelvis_pos, rs.frame);
     if (lock_.enabled) lock_output(b, s, rs.frame, root, measure_, stats);
 
-    const size_t row = static_cast<size_t>(out_row) * static_cast<size_t>(frames) + static_cast<size_t>(f);
-    if (rot_out) std::copy(s.out.begin(), s.out.end(), rot_out + row * static_cast<size_t>(J) * 4);
     if (root_out) rt::store_v(root, root_out + row * 3);
     // Frames played in bridges and prop patches are measured apart as well
     // (the meter's pending acceleration lands in the frame after, either way).
