@@ -43,7 +43,7 @@ struct Track {
 
 Avoidance::Avoidance(int characters, int cells, double radius, int stride, int horizon, const Library* lib)
     : radius_(radius), stride_(stride), horizon_(horizon), chars_(static_cast<size_t>(characters)),
-      cell_chars_(static_cast<size_t>(cells)) {
+      cell_chars_(static_cast<size_t>(cells)), cell_boxes_(static_cast<size_t>(cells)) {
   if (!lib) return;
   tile_box_.resize(lib->patches.size());
   for (size_t p = 0; p < lib->patches.size(); ++p) {
@@ -75,7 +75,10 @@ void Avoidance::place(const World& w, int k, const CrowdSegment& s) {
   Placed& ch = chars_[static_cast<size_t>(k)];
   if (ch.placed) {
     auto& list = cell_chars_[static_cast<size_t>(ch.seg.move.cell)];
-    list.erase(std::find(list.begin(), list.end(), k));
+    const auto at = std::find(list.begin(), list.end(), k);
+    auto& boxes = cell_boxes_[static_cast<size_t>(ch.seg.move.cell)];
+    boxes.erase(boxes.begin() + (at - list.begin()));
+    list.erase(at);
   }
   const bool was_prop = ch.placed && ch.seg.move.kind != SegKind::Tile, is_prop = s.move.kind != SegKind::Tile;
   if (was_prop != is_prop) {
@@ -87,6 +90,7 @@ void Avoidance::place(const World& w, int k, const CrowdSegment& s) {
   ch.placed = true;
   segment_box(w, s.move, ch.span, ch.box);
   cell_chars_[static_cast<size_t>(s.move.cell)].push_back(k);
+  cell_boxes_[static_cast<size_t>(s.move.cell)].push_back({{ch.box[0], ch.box[1], ch.box[2], ch.box[3]}, k});
 }
 
 void Avoidance::segment_box(const World& w, const Move& m, const SampleSpan& sp, double* box) const {
@@ -156,11 +160,15 @@ bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, 
   const int ci = m.cell % L.width, cj = m.cell / L.width;
   const int i0 = std::max(0, std::min(ci, cell_i(mb[0] - r)) - 1), i1 = std::min(L.width - 1, std::max(ci, cell_i(mb[2] + r)) + 1);
   const int j0 = std::max(0, std::min(cj, cell_j(mb[1] - r)) - 1), j1 = std::min(L.height - 1, std::max(cj, cell_j(mb[3] + r)) + 1);
-  // true: within the radius (and the caller only wants to know that)
-  auto check = [&](std::int32_t o) {
+  auto apart = [&](const double* box) {
+    return box[0] > mb[2] + r || box[2] < mb[0] - r || box[1] > mb[3] + r || box[3] < mb[1] - r;
+  };
+  // true: within the radius (and the caller only wants to know that); boxed:
+  // the box test was done on the cell's copy.
+  auto check = [&](std::int32_t o, bool boxed) {
     if (o == k) return false;
     const Placed& oc = chars_[static_cast<size_t>(o)];
-    if (oc.box[0] > mb[2] + r || oc.box[2] < mb[0] - r || oc.box[1] > mb[3] + r || oc.box[3] < mb[1] - r) return false;
+    if (!boxed && apart(oc.box)) return false;
     const CrowdSegment& os = oc.seg;
     const Track other{oc.span, os.start};
     const std::int64_t n_other = other.sp.count;
@@ -182,13 +190,13 @@ bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, 
   };
   for (int j = j0; j <= j1; ++j)
     for (int i = i0; i <= i1; ++i)
-      for (std::int32_t o : cell_chars_[static_cast<size_t>(L.index(i, j))])
-        if (check(o)) return true;
+      for (const CellEntry& e : cell_boxes_[static_cast<size_t>(L.index(i, j))])
+        if (!apart(e.box) && check(e.k, true)) return true;
   for (std::int32_t o : prop_chars_) {
     const int oc = chars_[static_cast<size_t>(o)].seg.move.cell;
     const int oi = oc % L.width, oj = oc / L.width;
     if (oi >= i0 && oi <= i1 && oj >= j0 && oj <= j1) continue;  // seen above
-    if (check(o)) return true;
+    if (check(o, false)) return true;
   }
   if (min_d) *min_d = std::sqrt(best);
   return best < r2;

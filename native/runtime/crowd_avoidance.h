@@ -53,7 +53,10 @@ class Avoidance {
   const std::vector<std::int32_t>& prop_characters() const { return prop_chars_; }
   // Bytes of the per-character arrays (Crowd::bytes_per_character).
   std::size_t held_bytes() const {
-    return chars_.capacity() * sizeof(Placed) + prop_chars_.capacity() * sizeof(std::int32_t);
+    std::size_t bytes = chars_.capacity() * sizeof(Placed) + prop_chars_.capacity() * sizeof(std::int32_t);
+    for (const auto& list : cell_chars_) bytes += list.capacity() * sizeof(std::int32_t);
+    for (const auto& list : cell_boxes_) bytes += list.capacity() * sizeof(CellEntry);
+    return bytes;
   }
   // Spans are cached: call after the World's tables or prop slots change.
   void refresh_spans(const World& w);
@@ -72,6 +75,14 @@ class Avoidance {
   int stride_, horizon_;
   std::vector<Placed> chars_;
   std::vector<std::vector<std::int32_t>> cell_chars_;
+  // The same lists with each character's box alongside: the checks reject
+  // most neighbours by box, reading one cell's list in a row rather than
+  // one Placed per neighbour (a cache miss each at 100,000 characters).
+  struct CellEntry {
+    double box[4];
+    std::int32_t k;
+  };
+  std::vector<std::vector<CellEntry>> cell_boxes_;
   std::vector<std::int32_t> prop_chars_;
   // Per library patch (tiles only), per connection: min x, min y, max x,
   // max y of its samples in the tile frame (a tile move's box is them
