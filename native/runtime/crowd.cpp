@@ -569,7 +569,7 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
 void Crowd::refresh_pending_empty() {
   bool vacated = false;
   for (int c = 0; c < world_.cell_count() && !vacated; ++c)
-    if (world_.effective(c) != world_.requested(c) && avoidance_.in_cell(c).empty() &&
+    if (world_.effective(c) != world_.requested(c) && !avoidance_.anyone_in(c) &&
         entering_[static_cast<size_t>(c)] == 0)
       vacated = true;
   if (vacated) {
@@ -581,7 +581,7 @@ void Crowd::refresh_pending_empty() {
 std::vector<std::uint8_t> Crowd::occupied() const {
   std::vector<std::uint8_t> occ(static_cast<size_t>(world_.cell_count()), 0);
   for (int c = 0; c < world_.cell_count(); ++c)
-    occ[static_cast<size_t>(c)] = !avoidance_.in_cell(c).empty() || entering_[static_cast<size_t>(c)] > 0;
+    occ[static_cast<size_t>(c)] = avoidance_.anyone_in(c) || entering_[static_cast<size_t>(c)] > 0;
   // Somebody inside a prop still needs the cells its bridges out lead onto.
   for (int si = 0; si < world_.slot_count(); ++si) {
     if (slot_inside_[static_cast<size_t>(si)] == 0) continue;

@@ -43,7 +43,7 @@ struct Track {
 
 Avoidance::Avoidance(int characters, int cells, double radius, int stride, int horizon, const Library* lib)
     : radius_(radius), stride_(stride), horizon_(horizon), chars_(static_cast<size_t>(characters)),
-      cell_chars_(static_cast<size_t>(cells)), cell_boxes_(static_cast<size_t>(cells)) {
+      cell_chars_(static_cast<size_t>(cells)) {
   if (!lib) return;
   tile_box_.resize(lib->patches.size());
   for (size_t p = 0; p < lib->patches.size(); ++p) {
@@ -75,10 +75,7 @@ void Avoidance::place(const World& w, int k, const CrowdSegment& s) {
   Placed& ch = chars_[static_cast<size_t>(k)];
   if (ch.placed) {
     auto& list = cell_chars_[static_cast<size_t>(ch.seg.move.cell)];
-    const auto at = std::find(list.begin(), list.end(), k);
-    auto& boxes = cell_boxes_[static_cast<size_t>(ch.seg.move.cell)];
-    boxes.erase(boxes.begin() + (at - list.begin()));
-    list.erase(at);
+    list.erase(std::find_if(list.begin(), list.end(), [k](const CellEntry& e) { return e.k == k; }));
   }
   const bool was_prop = ch.placed && ch.seg.move.kind != SegKind::Tile, is_prop = s.move.kind != SegKind::Tile;
   if (was_prop != is_prop) {
@@ -89,8 +86,7 @@ void Avoidance::place(const World& w, int k, const CrowdSegment& s) {
   ch.span = w.span(s.move);
   ch.placed = true;
   segment_box(w, s.move, ch.span, ch.box);
-  cell_chars_[static_cast<size_t>(s.move.cell)].push_back(k);
-  cell_boxes_[static_cast<size_t>(s.move.cell)].push_back({{ch.box[0], ch.box[1], ch.box[2], ch.box[3]}, k});
+  cell_chars_[static_cast<size_t>(s.move.cell)].push_back({{ch.box[0], ch.box[1], ch.box[2], ch.box[3]}, k});
 }
 
 void Avoidance::segment_box(const World& w, const Move& m, const SampleSpan& sp, double* box) const {
@@ -190,7 +186,7 @@ bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, 
   };
   for (int j = j0; j <= j1; ++j)
     for (int i = i0; i <= i1; ++i)
-      for (const CellEntry& e : cell_boxes_[static_cast<size_t>(L.index(i, j))])
+      for (const CellEntry& e : cell_chars_[static_cast<size_t>(L.index(i, j))])
         if (!apart(e.box) && check(e.k, true)) return true;
   for (std::int32_t o : prop_chars_) {
     const int oc = chars_[static_cast<size_t>(o)].seg.move.cell;

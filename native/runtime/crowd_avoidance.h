@@ -46,16 +46,14 @@ class Avoidance {
   }
   // Cell character k's segment is listed in.
   int cell_of(int k) const { return chars_[static_cast<size_t>(k)].seg.move.cell; }
-  // Characters whose segment is listed in cell c (a bridge or prop patch:
-  // the cell of its move), in the order they were placed.
-  const std::vector<std::int32_t>& in_cell(int c) const { return cell_chars_[static_cast<size_t>(c)]; }
+  // Is anybody's segment listed in cell c (a bridge or prop patch: the cell of its move)?
+  bool anyone_in(int c) const { return !cell_chars_[static_cast<size_t>(c)].empty(); }
   // Characters on a bridge or prop patch segment, ascending.
   const std::vector<std::int32_t>& prop_characters() const { return prop_chars_; }
   // Bytes of the per-character arrays (Crowd::bytes_per_character).
   std::size_t held_bytes() const {
     std::size_t bytes = chars_.capacity() * sizeof(Placed) + prop_chars_.capacity() * sizeof(std::int32_t);
-    for (const auto& list : cell_chars_) bytes += list.capacity() * sizeof(std::int32_t);
-    for (const auto& list : cell_boxes_) bytes += list.capacity() * sizeof(CellEntry);
+    for (const auto& list : cell_chars_) bytes += list.capacity() * sizeof(CellEntry);
     return bytes;
   }
   // Spans are cached: call after the World's tables or prop slots change.
@@ -74,15 +72,15 @@ class Avoidance {
   double radius_;
   int stride_, horizon_;
   std::vector<Placed> chars_;
-  std::vector<std::vector<std::int32_t>> cell_chars_;
-  // The same lists with each character's box alongside: the checks reject
-  // most neighbours by box, reading one cell's list in a row rather than
-  // one Placed per neighbour (a cache miss each at 100,000 characters).
+  // Per cell, the characters whose segment is listed there (in the order
+  // they were placed), each with its box: the checks reject most neighbours
+  // by box reading the cell's list in a row rather than one Placed per
+  // neighbour (a cache miss each at 100,000 characters).
   struct CellEntry {
     double box[4];
     std::int32_t k;
   };
-  std::vector<std::vector<CellEntry>> cell_boxes_;
+  std::vector<std::vector<CellEntry>> cell_chars_;
   std::vector<std::int32_t> prop_chars_;
   // Per library patch (tiles only), per connection: min x, min y, max x,
   // max y of its samples in the tile frame (a tile move's box is them

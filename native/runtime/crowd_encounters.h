@@ -37,7 +37,7 @@ class EncounterMeter {
   // Everybody's ground position this frame, characters x 2, to fill before measure().
   std::vector<double>& positions() { return pos_now_; }
   // One frame: pairs by where characters stand (positions()), forbidden
-  // frames by where their segments are listed (avoidance.in_cell).
+  // frames by where their segments are listed (avoidance.cell_of).
   // threads: rows of cells scanned in parallel (the result does not depend on it).
   void measure(const World& w, const Avoidance& avoidance, CrowdStats& stats, int threads = 1);
   // Forget who was close (a new approach counts again).
