@@ -9,7 +9,11 @@
 
 #include "motion/quatf.h"
 
-#if defined(__SSE2__)
+// Where the compiler may fuse a multiply and an add (FMA targets, e.g.
+// -march=native), the scalar code's rounding is the compiler's choice and
+// the vector path could not repeat it: those builds run the scalar loop.
+#if defined(__SSE2__) && !defined(__FMA__)
+#define MP_OFFSET_BLEND_SSE 1
 #include <emmintrin.h>
 #include <xmmintrin.h>
 #endif
@@ -39,7 +43,7 @@ void keep_source_joint(int j, const float* src, const float* prev, float* out) {
 
 }  // namespace
 
-#if defined(__SSE2__)
+#if defined(MP_OFFSET_BLEND_SSE)
 
 namespace {
 

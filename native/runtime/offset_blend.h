@@ -9,7 +9,8 @@
 // same order (IEEE add, multiply, divide and square root are exactly
 // rounded whatever the vector width; sin and cos are the C library's
 // scalar calls): the output is bit for bit that of the scalar loop, which
-// stays as the fallback and for the joints left over.
+// stays as the fallback, for the joints left over, and for targets whose
+// compiler may fuse multiply-adds (there the scalar rounding is its choice).
 #include <cstdint>
 
 namespace mp::rt {
