@@ -239,6 +239,7 @@ py::dict stats_dict(const mp::Crowd& c) {
   d["jumps"] = s.jumps;
   d["goal_reached"] = s.goal_reached;
   d["repaints"] = s.repaints;
+  d["segment_turns"] = s.segment_turns;
   d["capacity_exceeded"] = s.capacity_exceeded;
   d["prop_moves"] = s.prop_moves;
   {
@@ -341,6 +342,7 @@ const mp::bindings::Params<mp::CrowdParams>& crowd_params() {
         .field("contact_speed", &C::measure_params, &mp::MeasureParams::contact_speed)
         .field("foot_lock", &C::foot_lock, &mp::FootLockParams::enabled)
         .field("foot_lock_release", &C::foot_lock, &mp::FootLockParams::release)
+        .field("segment_turns", &C::segment_turns)
         .custom("style_weights", [](C& c, py::handle v, const std::string&) { c.style_weights = style_weights(v); });
     return q;
   }();
@@ -367,7 +369,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
            "connect_cache: a props.ConnectCache shared between crowds (or None). Keywords: the fields of CrowdParams (native/runtime/crowd.h: characters, seed, avoidance_radius, "
            "encounter_radius, behaviour 'wander' or 'goal', goal_cell, spawn_cells, goal_detour, avoid_stride, "
            "avoid_horizon, blend_halflife, measure, threads, stay_seconds, prop_attraction, contact_height, "
-           "contact_speed, foot_lock, foot_lock_release, style_weights {style: weight}); unset ones keep the C++ defaults.")
+           "contact_speed, foot_lock, foot_lock_release, segment_turns, style_weights {style: weight}); unset ones keep the C++ defaults.")
       .def_property_readonly("characters", &mp::Crowd::characters)
       .def_property_readonly("joints", &mp::Crowd::joints)
       .def_property_readonly("fps", &mp::Crowd::fps)

@@ -57,6 +57,7 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   synth_ = std::make_unique<PoseSynthesis>(lib, params.measure_params, params.characters, params.blend_halflife,
                                            params.measure, params.foot_lock);
   if (params.measure) source_ = measure_source(lib, synth_->setup());
+  if (params.segment_turns) make_turns();
   spawn();
 }
 
@@ -290,6 +291,7 @@ void Crowd::commit(int k, Segment s) {
   }
   avoidance_.place(w, k, s);
   ch.seg = s;
+  if (turns_) turn_cursor_[static_cast<size_t>(k)] = -1;
   seg_end_[static_cast<size_t>(k)] = s.start + w.move_frames(s.move);
   ++stats_.segments[static_cast<int>(s.move.kind)];
   ch.entering = -1;
@@ -681,6 +683,7 @@ void Crowd::measure_distances(std::int64_t t) {
 void Crowd::plan_frame(std::int64_t t) {
   if (world_.has_pending_empty()) refresh_pending_empty();
   drop_vacated_slots();
+  if (turns_) consider_turns(t);
   for (int k = 0; k < characters(); ++k) {
     if (t < seg_end_[static_cast<size_t>(k)]) continue;
     Character& ch = chars_[static_cast<size_t>(k)];

@@ -93,6 +93,9 @@ class Crowd {
     return m.kind == SegKind::Tile || m.kind == SegKind::Patch ? m.patch : -1;
   }
   SegKind character_segment_kind(int k) const { return chars_[static_cast<size_t>(k)].seg.move.kind; }
+  const Move& character_move(int k) const { return chars_[static_cast<size_t>(k)].seg.move; }
+  // The turn tables (null while CrowdParams::segment_turns is off).
+  const SegmentTurns* segment_turns() const { return turns_.get(); }
   // Library motion frame character k played at the last output frame (-2 before any),
   // so a bake can store the library's motion once and each character as frame ranges of it.
   std::int32_t played_frame(int k) const { return synth_->played_frame(k); }
@@ -139,6 +142,11 @@ class Crowd {
   Move pick_option(int k, const Context& cx, std::vector<Option>& options, const Option* bridge_pick, double bridge_d,
                    std::int64_t t);
   [[noreturn]] void dead_end(int k, const Context& cx);
+  // Turns inside a segment (crowd_turns.cpp): every character at a turn
+  // point of its tile connection at frame t leaves it when that is called for.
+  void make_turns();
+  void consider_turns(std::int64_t t);
+  bool try_turn(int k, std::int64_t t, const SegmentTurn* first, const SegmentTurn* last);
   bool conflicts(int k, const Move& m, std::int64_t t, double* min_d) const {
     return avoidance_.conflicts(world_of(k), k, m, t, min_d);
   }
@@ -190,6 +198,8 @@ class Crowd {
   std::vector<std::int32_t> inside_;       // per layout prop
   std::vector<std::int32_t> slot_inside_;  // per World slot
   std::vector<std::int32_t> seekers_;      // per layout prop: characters heading for it
+  std::unique_ptr<SegmentTurns> turns_;    // null while segment turns are off
+  std::vector<std::int32_t> turn_cursor_;  // per character: next turn of its segment to look at, -1 = find it
 };
 
 }  // namespace mp

@@ -129,7 +129,8 @@ void Avoidance::segment_box(const World& w, const Move& m, const SampleSpan& sp,
   box[3] += 1e-4;
 }
 
-bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d, bool committed_only) const {
+bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d, bool committed_only,
+                          std::int64_t from) const {
   const double r = radius_, r2 = r * r;
   const Track mine{w.span(m), t};
   const std::int64_t n_mine = mine.sp.count;
@@ -165,7 +166,7 @@ bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, 
     const Track other{oc.span, os.start};
     const std::int64_t n_other = other.sp.count;
     // Both committed (plus the extrapolated horizon past either end).
-    const std::int64_t lo = std::max(t, os.start);
+    const std::int64_t lo = std::max(std::max(t, from), os.start);
     const std::int64_t hi = std::min(t + n_mine + H, os.start + n_other + H);
     for (std::int64_t f = lo; f < hi; f += stride) {
       if (f >= t + n_mine && f >= os.start + n_other) break;  // both extrapolated: unknown

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "runtime/moves.h"
@@ -21,6 +22,9 @@ namespace mp {
 struct CrowdSegment {
   Move move;
   std::int64_t start = 0;  // global frame of its first sample
+  // Samples before this one are not played: a turn inside a segment
+  // (crowd_turns.cpp) plays its move from sample `skip` on, at frame start + skip.
+  std::int32_t skip = 0;
 };
 
 class Avoidance {
@@ -34,8 +38,10 @@ class Avoidance {
   // Would character k playing m from frame t come within the radius of
   // somebody's committed segment? With min_d, also the closest distance
   // (and every neighbour is looked at). committed_only: only while both
-  // play committed samples (no extrapolation past either end).
-  bool conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d, bool committed_only = false) const;
+  // play committed samples (no extrapolation past either end). from: frames
+  // before it are not looked at (a move entered part-way, t its sample 0's frame).
+  bool conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d, bool committed_only = false,
+                 std::int64_t from = std::numeric_limits<std::int64_t>::min()) const;
 
   // Ground point of character k at frame t (its segment's sample, clamped to
   // the segment's frames), from the span cached when it was placed.

@@ -7,6 +7,7 @@
 #include "runtime/crowd_styles.h"
 #include "runtime/foot_lock.h"
 #include "runtime/measure.h"
+#include "runtime/segment_turns.h"
 
 namespace mp {
 
@@ -44,6 +45,12 @@ struct CrowdParams {
   std::vector<StyleWeight> style_weights;
   MeasureParams measure_params;
   FootLockParams foot_lock;        // planted feet held in place (on by default; foot_lock.h)
+  // Turns inside a segment (segment_turns.h, crowd_turns.cpp): a character
+  // may leave its tile connection mid-way for another of the same tile when
+  // a repaint, the goal or avoidance calls for it. Off = exactly the
+  // behaviour without turns.
+  bool segment_turns = false;
+  SegmentTurnParams segment_turn_params;
 };
 
 // Use of one layout prop (index = Layout::props).
@@ -71,6 +78,7 @@ struct CrowdStats {
   std::int64_t junctions = 0, jumps = 0;  // segment starts / source-frame jumps inside segments
   std::int64_t goal_reached = 0;          // characters that reached the goal cell at least once
   std::int64_t repaints = 0, replans = 0;
+  std::int64_t segment_turns = 0;         // turns taken inside a segment (CrowdParams::segment_turns)
   std::int64_t capacity_exceeded = 0;     // a character entered a full prop (must stay 0)
   std::int64_t prop_moves = 0;            // move_prop calls that took effect
   std::int64_t segments[4] = {0, 0, 0, 0};  // committed segments per SegKind

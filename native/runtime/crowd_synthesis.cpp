@@ -357,7 +357,7 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
   for (int f = 0; f < frames; ++f) {
     const std::int64_t t = t0 + f;
     bool moved = false;
-    while (wi + 1 < win.size() && win[wi + 1].start <= t) {
+    while (wi + 1 < win.size() && win[wi + 1].start + win[wi + 1].skip <= t) {
       ++wi;
       moved = true;
     }
@@ -368,7 +368,7 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
     V3 root;
     source_pose(sp, rs, s.src.data(), root);
     to_pelvis(s.src.data(), root);
-    const bool junction = i == 0;
+    const bool junction = i == seg.skip;  // (a turn inside a segment starts at its skip)
     const bool jump = !junction && rs.frame != b.prev_frame + 1;
     if (jump) ++stats.jumps;
     const bool discontinuous = junction || jump;

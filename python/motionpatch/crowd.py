@@ -186,6 +186,11 @@ class Crowd:
       pose_threshold, docs/props.md) and played like tiles; see prop_stats().
       connect_cache: a `_core.props.ConnectCache` to keep the floor tile
       indexes in between crowds and calls (default: the crowd's own).
+    segment_turns: a character may leave its tile connection mid-way for
+      another of the same tile (frame pairs within the similarity threshold,
+      blended like a junction) when a repaint, the goal or avoidance calls
+      for it; False plays exactly as without turns (docs/runtime.md "Turns
+      inside a segment").
     style_weights: {style: weight} or "feminine=1,masculine=2": each
       character keeps one walking style, drawn by weight from the seed, and
       plays that style's tile in every cell of its type (motionpatch.styles,
@@ -199,7 +204,7 @@ class Crowd:
                  encounter_radius: Optional[float] = None, contact_height: float = 0.03, contact_speed: float = 1.0,
                  stay_seconds: float = 3.0, prop_attraction: int = 4, connect: Optional[dict] = None,
                  connect_cache=None, foot_lock: bool = True, foot_lock_release: float = 0.15,
-                 style_weights=None):
+                 style_weights=None, segment_turns: bool = False):
         if not isinstance(layout, Layout):
             raise MotionPatchError("layout must be a motionpatch.Layout")
         if behaviour not in BEHAVIOURS:
@@ -251,7 +256,7 @@ class Crowd:
             blend_halflife=float(blend_halflife), measure=bool(measure), threads=int(threads),
             contact_height=float(contact_height), contact_speed=float(contact_speed),
             stay_seconds=float(stay_seconds), prop_attraction=int(prop_attraction), foot_lock=bool(foot_lock),
-            foot_lock_release=float(foot_lock_release), style_weights=styles)
+            foot_lock_release=float(foot_lock_release), style_weights=styles, segment_turns=bool(segment_turns))
         self.style_names = list(self._core.style_names)  # [] without style weights
         motion = library.motion
         self.fps = float(motion.fps)

@@ -1,0 +1,87 @@
+// Turns inside a segment (runtime/segment_turns.h) for tests and tools: a
+// library tile's turn table and its transition distance, and where each
+// character of a crowd is committed to go.
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "bindings/registry.h"
+#include "runtime/crowd.h"
+#include "runtime/segment_turns.h"
+
+namespace py = pybind11;
+
+namespace {
+
+template <class T>
+py::array_t<T> to_array(const std::vector<T>& v) {
+  py::array_t<T> a(static_cast<py::ssize_t>(v.size()));
+  std::copy(v.begin(), v.end(), a.mutable_data());
+  return a;
+}
+
+// Every turn of `patch` as parallel arrays (from_conn ascending, then at).
+py::dict turn_table(const mp::SegmentTurns& t, const mp::Library& lib, int patch) {
+  std::vector<std::int32_t> from, at, to, to_sample;
+  std::vector<float> dist;
+  const int n = static_cast<int>(lib.patches[static_cast<size_t>(patch)].connections.size());
+  for (int c = 0; c < n; ++c)
+    for (const mp::SegmentTurn* x = t.begin(patch, c); x != t.end(patch, c); ++x) {
+      from.push_back(c);
+      at.push_back(x->at);
+      to.push_back(x->to_conn);
+      to_sample.push_back(x->to_sample);
+      dist.push_back(x->distance);
+    }
+  py::dict d;
+  d["from_conn"] = to_array(from);
+  d["at"] = to_array(at);
+  d["to_conn"] = to_array(to);
+  d["to_sample"] = to_array(to_sample);
+  d["distance"] = to_array(dist);
+  return d;
+}
+
+}  // namespace
+
+MP_BINDINGS_ORDERED(segment_turns, 64) {
+  py::class_<mp::SegmentTurnParams>(m, "SegmentTurnParams", "Where turns inside a segment may be (segment_turns.h).")
+      .def(py::init<>())
+      .def_readwrite("position_tolerance", &mp::SegmentTurnParams::position_tolerance)
+      .def_readwrite("heading_tolerance", &mp::SegmentTurnParams::heading_tolerance)
+      .def_readwrite("threshold", &mp::SegmentTurnParams::threshold)
+      .def_readwrite("stride", &mp::SegmentTurnParams::stride)
+      .def_readwrite("min_tail", &mp::SegmentTurnParams::min_tail)
+      .def_readwrite("max_per_point", &mp::SegmentTurnParams::max_per_point)
+      .def_readwrite("velocity_weight", &mp::SegmentTurnParams::velocity_weight)
+      .def_readwrite("root_velocity_weight", &mp::SegmentTurnParams::root_velocity_weight);
+  m.def("segment_turn_table", [](const mp::Library& lib, int patch, const mp::SegmentTurnParams& params) {
+    const mp::SegmentTurns t = [&] {
+      py::gil_scoped_release release;
+      return mp::SegmentTurns(lib, {patch}, params);
+    }();
+    return turn_table(t, lib, patch);
+  }, py::arg("library"), py::arg("patch"), py::arg("params") = mp::SegmentTurnParams{},
+        "Turns inside the connections of floor patch `patch`: dict of arrays from_conn, at, to_conn, to_sample, distance.");
+  m.def("segment_turn_distance", [](const mp::Library& lib, int patch, int a, int i, int b, int j,
+                                    const mp::SegmentTurnParams& params) {
+    return mp::SegmentTurns(lib, {}, params).distance(patch, a, i, b, j);
+  }, py::arg("library"), py::arg("patch"), py::arg("a"), py::arg("i"), py::arg("b"), py::arg("j"),
+        py::arg("params") = mp::SegmentTurnParams{},
+        "Transition distance from sample i of connection a to sample j of connection b [weighted rad].");
+  auto crowd = py::reinterpret_borrow<py::class_<mp::Crowd>>(m.attr("CrowdCore"));
+  crowd.def("character_destination_cells", [](const mp::Crowd& c) {
+    // per character: the cell its committed segment leads into (-1: a prop state or nowhere)
+    py::array_t<std::int32_t> a(c.characters());
+    for (int k = 0; k < c.characters(); ++k) {
+      const mp::World& w = c.world_of(k);
+      const int s = w.destination(c.character_move(k));
+      a.mutable_data()[k] = s >= 0 && !w.is_prop_state(s) ? w.state_cell(s) : -1;
+    }
+    return a;
+  });
+  crowd.def("segment_turn_count", [](const mp::Crowd& c) { return c.segment_turns() ? c.segment_turns()->count() : 0; },
+            "Turns tabled for the layout's floor patches (0 while segment_turns is off).");
+}

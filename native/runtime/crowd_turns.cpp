@@ -1,0 +1,134 @@
+// Turns inside a segment (segment_turns.h; docs/runtime.md "Turns inside a
+// segment"): part of planning (crowd.cpp). A character playing a tile
+// connection A that reaches one of A's turn points may leave A for
+// connection B of the same cell, played from the turn's sample on, when
+//   * B leads somewhere better than A now does, by the measure the move
+//     was chosen with (from a safe state: into a safe state, then nearer the
+//     goal or the prop it heads for; from an unsafe one: nearer safety). A
+//     repaint that makes A's exit cell forbidden, or A's exit no longer safe,
+//     is the usual cause; a turn never leads out of the safe set, so no
+//     turn can leave a character without a continuation;
+//   * or B leads somewhere as good and A's rest now comes within the
+//     avoidance radius of somebody while B's does not.
+// B must be in the cell's current table (valid for its open sides, not
+// blocked by a prop) and B's rest must keep the radius. Among those the
+// best destination wins, then the nearest pose. Decisions run in
+// character order inside planning, so they are deterministic per seed.
+#include <algorithm>
+#include <limits>
+
+#include "runtime/crowd.h"
+
+namespace mp {
+
+namespace {
+
+constexpr std::int64_t kNoWay = std::numeric_limits<std::int64_t>::max();
+
+// Whether cell c's current table offers connection `conn` from its entry.
+bool in_table(const World& w, int c, int conn) {
+  if (!w.has_table(c)) return false;
+  const TileTable& t = w.table(c);
+  const int e = w.patch(c).connections[static_cast<size_t>(conn)].entry;
+  for (std::int32_t q = t.out_begin[static_cast<size_t>(e)]; q < t.out_begin[static_cast<size_t>(e) + 1]; ++q)
+    if (t.out_conn[static_cast<size_t>(q)] == conn) return true;
+  return false;
+}
+
+}  // namespace
+
+void Crowd::make_turns() {
+  // The floor patches the layout (and every style's version of it) plays.
+  std::vector<int> used;
+  auto add = [&](const World& w) {
+    for (const Cell& c : w.layout().cells)
+      if (c.patch >= 0 && is_floor_patch(lib_->patches[static_cast<size_t>(c.patch)].kind)) used.push_back(c.patch);
+  };
+  add(world_);
+  for (const World& w : style_worlds_) add(w);
+  std::sort(used.begin(), used.end());
+  used.erase(std::unique(used.begin(), used.end()), used.end());
+  turns_ = std::make_unique<SegmentTurns>(*lib_, used, params_.segment_turn_params);
+  turn_cursor_.assign(static_cast<size_t>(params_.characters), -1);
+}
+
+void Crowd::consider_turns(std::int64_t t) {
+  for (int k = 0; k < characters(); ++k) {
+    const Segment& s = chars_[static_cast<size_t>(k)].seg;
+    if (s.move.kind != SegKind::Tile || t >= seg_end_[static_cast<size_t>(k)]) continue;
+    const SegmentTurn* first = turns_->begin(s.move.patch, s.move.conn);
+    const SegmentTurn* last = turns_->end(s.move.patch, s.move.conn);
+    if (first == last) continue;
+    const std::int32_t i = static_cast<std::int32_t>(t - s.start);
+    std::int32_t& cur = turn_cursor_[static_cast<size_t>(k)];
+    if (cur < 0)
+      cur = static_cast<std::int32_t>(
+          std::lower_bound(first, last, i, [](const SegmentTurn& x, std::int32_t v) { return x.at < v; }) - first);
+    while (first + cur < last && first[cur].at < i) ++cur;
+    if (first + cur == last || first[cur].at != i) continue;
+    const SegmentTurn* here = first + cur;
+    const SegmentTurn* past = here;
+    while (past < last && past->at == i) ++past;
+    cur = static_cast<std::int32_t>(past - first);
+    try_turn(k, t, here, past);
+  }
+}
+
+bool Crowd::try_turn(int k, std::int64_t t, const SegmentTurn* first, const SegmentTurn* last) {
+  const World& w = world_of(k);
+  Character& ch = chars_[static_cast<size_t>(k)];
+  const Move a = ch.seg.move;
+  if (w.layout().cells[static_cast<size_t>(a.cell)].patch != a.patch) return false;
+  const int s0 = w.state(a.cell, lib_->patches[static_cast<size_t>(a.patch)].connections[static_cast<size_t>(a.conn)].entry);
+  const bool safe = w.safe(s0);
+  const bool goal = params_.behaviour == Behaviour::Goal && w.goal() >= 0 && safe && w.dist_goal(s0) != World::kFar;
+  const int seek = safe && !goal ? ch.seeking : -1;
+  // The measure the move was chosen by (gather_options), kNoWay where it may not go.
+  auto value = [&](int to) -> std::int64_t {
+    if (to < 0) return kNoWay;
+    if (!safe) return w.dist_safe(to) >= World::kFar ? kNoWay : w.dist_safe(to);
+    if (!w.safe(to)) return kNoWay;
+    return goal ? w.dist_goal(to) : seek >= 0 ? w.prop_distance(seek, to) : 0;
+  };
+  const std::int64_t va = value(w.destination(a));
+  const bool avoid = params_.avoidance_radius > 0;
+  int a_conflict = -1;  // A's rest within the radius of somebody: -1 not asked yet
+  struct Candidate {
+    std::int64_t value;
+    float distance;
+    Move move;
+    std::int32_t sample;
+  };
+  std::vector<Candidate> cands;
+  for (const SegmentTurn* tn = first; tn < last; ++tn) {
+    Move m = a;
+    m.conn = tn->to_conn;
+    if (!in_table(w, a.cell, m.conn)) continue;
+    const std::int64_t vb = value(w.destination(m));
+    if (vb == kNoWay || vb > va) continue;
+    if (vb == va) {
+      if (!avoid) continue;
+      if (a_conflict < 0) a_conflict = avoidance_.conflicts(w, k, a, ch.seg.start, nullptr, false, t) ? 1 : 0;
+      if (!a_conflict) continue;
+    }
+    cands.push_back({vb, tn->distance, m, tn->to_sample});
+  }
+  std::stable_sort(cands.begin(), cands.end(), [](const Candidate& x, const Candidate& y) {
+    return x.value != y.value ? x.value < y.value : x.distance < y.distance;
+  });
+  for (const Candidate& c : cands) {
+    const std::int64_t start = t - c.sample;
+    if (avoid && avoidance_.conflicts(w, k, c.move, start, nullptr, false, t)) continue;
+    Segment s;
+    s.move = c.move;
+    s.start = start;
+    s.skip = c.sample;
+    commit(k, s);
+    ++stats_.segment_turns;
+    if (posing_ && (posed_.empty() || posed_[static_cast<size_t>(k)])) window_[static_cast<size_t>(k)].push_back(s);
+    return true;
+  }
+  return false;
+}
+
+}  // namespace mp
