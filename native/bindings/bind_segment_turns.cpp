@@ -5,9 +5,11 @@
 #include <pybind11/stl.h>
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "bindings/registry.h"
+#include "common/error.h"
 #include "runtime/crowd.h"
 #include "runtime/segment_turns.h"
 
@@ -22,19 +24,24 @@ py::array_t<T> to_array(const std::vector<T>& v) {
   return a;
 }
 
-// Every turn of `patch` as parallel arrays (from_conn ascending, then at).
-py::dict turn_table(const mp::SegmentTurns& t, const mp::Library& lib, int patch) {
+// The turns at every turn point of the listed connections of `patch`, as
+// parallel arrays (in the order listed, then by turn point).
+py::dict turn_table(mp::SegmentTurns& t, const mp::Library& lib, int patch, const std::vector<int>& conns) {
   std::vector<std::int32_t> from, at, to, to_sample;
   std::vector<float> dist;
-  const int n = static_cast<int>(lib.patches[static_cast<size_t>(patch)].connections.size());
-  for (int c = 0; c < n; ++c)
-    for (const mp::SegmentTurn* x = t.begin(patch, c); x != t.end(patch, c); ++x) {
-      from.push_back(c);
-      at.push_back(x->at);
-      to.push_back(x->to_conn);
-      to_sample.push_back(x->to_sample);
-      dist.push_back(x->distance);
-    }
+  const mp::Patch& p = lib.patches[static_cast<size_t>(patch)];
+  for (int c : conns) {
+    if (c < 0 || static_cast<size_t>(c) >= p.connections.size())
+      throw mp::Error("segment_turn_table: connection " + std::to_string(c) + " is not in patch '" + p.name + "'");
+    for (int i = 0; i < p.connections[static_cast<size_t>(c)].sample_count; ++i)
+      for (const mp::SegmentTurn& x : t.at(patch, c, i)) {
+        from.push_back(c);
+        at.push_back(x.at);
+        to.push_back(x.to_conn);
+        to_sample.push_back(x.to_sample);
+        dist.push_back(x.distance);
+      }
+  }
   py::dict d;
   d["from_conn"] = to_array(from);
   d["at"] = to_array(at);
@@ -57,14 +64,13 @@ MP_BINDINGS_ORDERED(segment_turns, 64) {
       .def_readwrite("max_per_point", &mp::SegmentTurnParams::max_per_point)
       .def_readwrite("velocity_weight", &mp::SegmentTurnParams::velocity_weight)
       .def_readwrite("root_velocity_weight", &mp::SegmentTurnParams::root_velocity_weight);
-  m.def("segment_turn_table", [](const mp::Library& lib, int patch, const mp::SegmentTurnParams& params) {
-    const mp::SegmentTurns t = [&] {
-      py::gil_scoped_release release;
-      return mp::SegmentTurns(lib, {patch}, params);
-    }();
-    return turn_table(t, lib, patch);
-  }, py::arg("library"), py::arg("patch"), py::arg("params") = mp::SegmentTurnParams{},
-        "Turns inside the connections of floor patch `patch`: dict of arrays from_conn, at, to_conn, to_sample, distance.");
+  m.def("segment_turn_table", [](const mp::Library& lib, int patch, const std::vector<int>& conns,
+                                 const mp::SegmentTurnParams& params) {
+    mp::SegmentTurns t(lib, {patch}, params);
+    return turn_table(t, lib, patch, conns);
+  }, py::arg("library"), py::arg("patch"), py::arg("connections"), py::arg("params") = mp::SegmentTurnParams{},
+        "Turns inside the listed connections of floor patch `patch`: dict of arrays from_conn, at, to_conn, "
+        "to_sample, distance.");
   m.def("segment_turn_distance", [](const mp::Library& lib, int patch, int a, int i, int b, int j,
                                     const mp::SegmentTurnParams& params) {
     return mp::SegmentTurns(lib, {}, params).distance(patch, a, i, b, j);
@@ -82,6 +88,7 @@ MP_BINDINGS_ORDERED(segment_turns, 64) {
     }
     return a;
   });
-  crowd.def("segment_turn_count", [](const mp::Crowd& c) { return c.segment_turns() ? c.segment_turns()->count() : 0; },
-            "Turns tabled for the layout's floor patches (0 while segment_turns is off).");
+  crowd.def("segment_turn_points", [](const mp::Crowd& c) {
+    return c.segment_turns() ? c.segment_turns()->points_searched() : 0;
+  }, "Turn points searched so far (0 while segment_turns is off).");
 }

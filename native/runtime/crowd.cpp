@@ -291,7 +291,6 @@ void Crowd::commit(int k, Segment s) {
   }
   avoidance_.place(w, k, s);
   ch.seg = s;
-  if (turns_) turn_cursor_[static_cast<size_t>(k)] = -1;
   seg_end_[static_cast<size_t>(k)] = s.start + w.move_frames(s.move);
   ++stats_.segments[static_cast<int>(s.move.kind)];
   ch.entering = -1;

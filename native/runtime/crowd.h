@@ -146,7 +146,7 @@ class Crowd {
   // point of its tile connection at frame t leaves it when that is called for.
   void make_turns();
   void consider_turns(std::int64_t t);
-  bool try_turn(int k, std::int64_t t, const SegmentTurn* first, const SegmentTurn* last);
+  bool try_turn(int k, std::int64_t t);
   bool conflicts(int k, const Move& m, std::int64_t t, double* min_d) const {
     return avoidance_.conflicts(world_of(k), k, m, t, min_d);
   }
@@ -199,7 +199,6 @@ class Crowd {
   std::vector<std::int32_t> slot_inside_;  // per World slot
   std::vector<std::int32_t> seekers_;      // per layout prop: characters heading for it
   std::unique_ptr<SegmentTurns> turns_;    // null while segment turns are off
-  std::vector<std::int32_t> turn_cursor_;  // per character: next turn of its segment to look at, -1 = find it
 };
 
 }  // namespace mp

@@ -49,32 +49,17 @@ void Crowd::make_turns() {
   std::sort(used.begin(), used.end());
   used.erase(std::unique(used.begin(), used.end()), used.end());
   turns_ = std::make_unique<SegmentTurns>(*lib_, used, params_.segment_turn_params);
-  turn_cursor_.assign(static_cast<size_t>(params_.characters), -1);
 }
 
 void Crowd::consider_turns(std::int64_t t) {
   for (int k = 0; k < characters(); ++k) {
     const Segment& s = chars_[static_cast<size_t>(k)].seg;
     if (s.move.kind != SegKind::Tile || t >= seg_end_[static_cast<size_t>(k)]) continue;
-    const SegmentTurn* first = turns_->begin(s.move.patch, s.move.conn);
-    const SegmentTurn* last = turns_->end(s.move.patch, s.move.conn);
-    if (first == last) continue;
-    const std::int32_t i = static_cast<std::int32_t>(t - s.start);
-    std::int32_t& cur = turn_cursor_[static_cast<size_t>(k)];
-    if (cur < 0)
-      cur = static_cast<std::int32_t>(
-          std::lower_bound(first, last, i, [](const SegmentTurn& x, std::int32_t v) { return x.at < v; }) - first);
-    while (first + cur < last && first[cur].at < i) ++cur;
-    if (first + cur == last || first[cur].at != i) continue;
-    const SegmentTurn* here = first + cur;
-    const SegmentTurn* past = here;
-    while (past < last && past->at == i) ++past;
-    cur = static_cast<std::int32_t>(past - first);
-    try_turn(k, t, here, past);
+    if (turns_->is_turn_point(s.move.patch, s.move.conn, static_cast<int>(t - s.start))) try_turn(k, t);
   }
 }
 
-bool Crowd::try_turn(int k, std::int64_t t, const SegmentTurn* first, const SegmentTurn* last) {
+bool Crowd::try_turn(int k, std::int64_t t) {
   const World& w = world_of(k);
   Character& ch = chars_[static_cast<size_t>(k)];
   const Move a = ch.seg.move;
@@ -92,7 +77,10 @@ bool Crowd::try_turn(int k, std::int64_t t, const SegmentTurn* first, const Segm
   };
   const std::int64_t va = value(w.destination(a));
   const bool avoid = params_.avoidance_radius > 0;
-  int a_conflict = -1;  // A's rest within the radius of somebody: -1 not asked yet
+  // Called for: A's way is worse than it could be, or its rest now meets somebody.
+  const bool could_improve = va == kNoWay || va > 0;
+  const bool a_conflict = avoid && avoidance_.conflicts(w, k, a, ch.seg.start, nullptr, false, t);
+  if (!could_improve && !a_conflict) return false;
   struct Candidate {
     std::int64_t value;
     float distance;
@@ -100,18 +88,13 @@ bool Crowd::try_turn(int k, std::int64_t t, const SegmentTurn* first, const Segm
     std::int32_t sample;
   };
   std::vector<Candidate> cands;
-  for (const SegmentTurn* tn = first; tn < last; ++tn) {
+  for (const SegmentTurn& tn : turns_->at(a.patch, a.conn, static_cast<int>(t - ch.seg.start))) {
     Move m = a;
-    m.conn = tn->to_conn;
+    m.conn = tn.to_conn;
     if (!in_table(w, a.cell, m.conn)) continue;
     const std::int64_t vb = value(w.destination(m));
-    if (vb == kNoWay || vb > va) continue;
-    if (vb == va) {
-      if (!avoid) continue;
-      if (a_conflict < 0) a_conflict = avoidance_.conflicts(w, k, a, ch.seg.start, nullptr, false, t) ? 1 : 0;
-      if (!a_conflict) continue;
-    }
-    cands.push_back({vb, tn->distance, m, tn->to_sample});
+    if (vb == kNoWay || vb > va || (vb == va && !a_conflict)) continue;
+    cands.push_back({vb, tn.distance, m, tn.to_sample});
   }
   std::stable_sort(cands.begin(), cands.end(), [](const Candidate& x, const Candidate& y) {
     return x.value != y.value ? x.value < y.value : x.distance < y.distance;

@@ -1,10 +1,11 @@
-// Turn tables (segment_turns.h): for every turn point of every connection,
-// the nearest poses of other connections of the tile that stand and head
-// where it does and leave through another exit.
+// Turn search (segment_turns.h): for a turn point of a connection, the
+// nearest poses of other connections of the tile that stand and head where
+// it does and leave through another exit.
 //
 // Samples are bucketed by ground point and heading (cells of the two
 // tolerances), so a turn point looks at the 3 x 3 x 3 buckets around it
-// only; the pose distance stops as soon as it passes the threshold.
+// only; the distance stops as soon as it passes the threshold, and the
+// joints' rotation rates to the next library frame are tabled per frame.
 #include "runtime/segment_turns.h"
 
 #include <algorithm>
@@ -27,11 +28,13 @@ double wrap_angle(double a) {
   return a - kPi;
 }
 
-// Geodesic angle between two unit quaternions [rad].
-double angle_between(const float* a, const float* b) {
+// Square of the angle between two unit quaternions as 4 sin(theta / 4)
+// (the chord |q_a -+ q_b| doubled): theta within 0.1 % below 0.3 rad,
+// without an acos. = 8 (1 - |q_a . q_b|).
+double angle2_between(const float* a, const float* b) {
   const double d = std::abs(static_cast<double>(a[0]) * b[0] + static_cast<double>(a[1]) * b[1] +
                             static_cast<double>(a[2]) * b[2] + static_cast<double>(a[3]) * b[3]);
-  return 2.0 * std::acos(std::min(1.0, d));
+  return 8.0 * (1.0 - std::min(1.0, d));
 }
 
 // Rotation vector [rad] taking q to q_next, in q's own frame.
@@ -97,11 +100,18 @@ SegmentTurns::SegmentTurns(const Library& lib, const std::vector<int>& patches, 
     rt::store_q(rt::normalized(c), &rot_[f * n * 4]);
     for (size_t a = 1; a < n; ++a) std::copy(q + 4 * joints_[a], q + 4 * joints_[a] + 4, &rot_[(f * n + a) * 4]);
   }
-  patches_.resize(lib.patches.size());
+  rate_.assign(F * n * 3, 0.0f);
+  for (size_t f = 0; f + 1 < F; ++f)
+    for (size_t a = 0; a < n; ++a) {
+      const rt::V3 w = rate_of(&rot_[(f * n + a) * 4], &rot_[((f + 1) * n + a) * 4]);
+      rt::store_v(w, &rate_[(f * n + a) * 3]);
+    }
+  heading_bins_ = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(2 * kPi / p.heading_tolerance)));
+  buckets_.resize(lib.patches.size());
   for (int pi : patches) {
     require(pi >= 0 && static_cast<size_t>(pi) < lib.patches.size() && is_floor_patch(lib.patches[static_cast<size_t>(pi)].kind),
             "segment turns: patch " + std::to_string(pi) + " is not a floor patch of the library");
-    if (patches_[static_cast<size_t>(pi)].begin.empty()) build_patch(pi);
+    if (buckets_[static_cast<size_t>(pi)].target.empty()) bucket_patch(pi);
   }
 }
 
@@ -112,33 +122,38 @@ double SegmentTurns::pose_distance2(std::int32_t fa, std::int32_t fa_next, std::
   const float* b = &rot_[static_cast<size_t>(fb) * n * 4];
   double d2 = 0;
   for (size_t k = 0; k < n; ++k) {
-    const double th = angle_between(a + 4 * k, b + 4 * k);
-    d2 += weights_[k] * th * th;
+    d2 += weights_[k] * angle2_between(a + 4 * k, b + 4 * k);
     if (d2 >= limit2) return d2;
   }
   const double nu = params_.velocity_weight * lib_->motion.fps;  // rates per frame -> per second
   if (nu <= 0) return d2;
-  const float* an = &rot_[static_cast<size_t>(fa_next) * n * 4];
-  const float* bn = &rot_[static_cast<size_t>(fb_next) * n * 4];
+  // Rates to the next played frame: tabled when it is the next library frame.
+  auto rate = [&](std::int32_t f, std::int32_t f_next, size_t k) {
+    if (f_next == f + 1) return rt::load_v(&rate_[(static_cast<size_t>(f) * n + k) * 3]);
+    return rate_of(&rot_[(static_cast<size_t>(f) * n + k) * 4], &rot_[(static_cast<size_t>(f_next) * n + k) * 4]);
+  };
   for (size_t k = 0; k < n; ++k) {
-    const rt::V3 dw = rate_of(a + 4 * k, an + 4 * k) - rate_of(b + 4 * k, bn + 4 * k);
+    const rt::V3 dw = rate(fa, fa_next, k) - rate(fb, fb_next, k);
     d2 += nu * nu * weights_[k] * static_cast<double>(rt::dot(dw, dw));
     if (d2 >= limit2) return d2;
   }
   return d2;
 }
 
+void SegmentTurns::ground_velocity(const RootSample* s, const RootSample* sn, double& vx, double& vy) const {
+  // In the sample's heading frame [m/s].
+  const double dx = sn->x - s->x, dy = sn->y - s->y, c = std::cos(s->yaw), si = std::sin(s->yaw);
+  vx = (c * dx + si * dy) * lib_->motion.fps;
+  vy = (-si * dx + c * dy) * lib_->motion.fps;
+}
+
 double SegmentTurns::root_velocity2(const RootSample* a, const RootSample* an, const RootSample* b,
                                     const RootSample* bn) const {
-  // Ground velocity in the sample's heading frame [m/s].
-  auto vel = [&](const RootSample* s, const RootSample* sn, double& vx, double& vy) {
-    const double dx = sn->x - s->x, dy = sn->y - s->y, c = std::cos(s->yaw), si = std::sin(s->yaw);
-    vx = (c * dx + si * dy) * lib_->motion.fps;
-    vy = (-si * dx + c * dy) * lib_->motion.fps;
-  };
   double ax, ay, bx, by;
-  vel(a, an, ax, ay);
-  vel(b, bn, bx, by);
+  ground_velocity(a, an, ax, ay);
+  ground_velocity(b, bn, bx, by);
+  // In float, as the search's bucketed targets hold them.
+  ax = static_cast<float>(ax), ay = static_cast<float>(ay), bx = static_cast<float>(bx), by = static_cast<float>(by);
   const double mu = params_.root_velocity_weight;
   return mu * mu * ((ax - bx) * (ax - bx) + (ay - by) * (ay - by));
 }
@@ -151,88 +166,136 @@ double SegmentTurns::distance(int patch, int a, int i, int b, int j) const {
           "segment turns: sample index outside the connection (needs a next sample)");
   const RootSample* sa = &p.samples[static_cast<size_t>(ca.first_sample + i)];
   const RootSample* sb = &p.samples[static_cast<size_t>(cb.first_sample + j)];
-  const double d2 = pose_distance2(sa->frame, sa[1].frame, sb->frame, sb[1].frame, 1e300) +
-                    root_velocity2(sa, sa + 1, sb, sb + 1);
+  const double d2 = root_velocity2(sa, sa + 1, sb, sb + 1) +
+                    pose_distance2(sa->frame, sa[1].frame, sb->frame, sb[1].frame, 1e300);
   return std::sqrt(d2);
 }
 
-const SegmentTurn* SegmentTurns::begin(int patch, int conn) const {
-  const PatchTurns& pt = patches_[static_cast<size_t>(patch)];
-  return pt.begin.empty() ? nullptr : pt.turns.data() + pt.begin[static_cast<size_t>(conn)];
+bool SegmentTurns::is_turn_point(int patch, int conn, int i) const {
+  if (buckets_[static_cast<size_t>(patch)].target.empty()) return false;
+  const Connection& cn = lib_->patches[static_cast<size_t>(patch)].connections[static_cast<size_t>(conn)];
+  return i >= params_.stride && i % params_.stride == 0 && i + params_.min_tail < cn.sample_count;
 }
 
-const SegmentTurn* SegmentTurns::end(int patch, int conn) const {
-  const PatchTurns& pt = patches_[static_cast<size_t>(patch)];
-  return pt.begin.empty() ? nullptr : pt.turns.data() + pt.begin[static_cast<size_t>(conn) + 1];
+const std::vector<SegmentTurn>& SegmentTurns::at(int patch, int conn, int i) {
+  static const std::vector<SegmentTurn> kNone;
+  if (!is_turn_point(patch, conn, i)) return kNone;
+  const std::int64_t key = (static_cast<std::int64_t>(patch) << 44) | (static_cast<std::int64_t>(conn) << 20) | i;
+  auto it = found_.find(key);
+  if (it == found_.end()) it = found_.emplace(key, search(patch, conn, i)).first;
+  return it->second;
 }
 
-void SegmentTurns::build_patch(int patch) {
+std::int64_t SegmentTurns::bucket_of(const RootSample& s, int dx, int dy, int dh) const {
+  const double pt = params_.position_tolerance;
+  const std::int64_t nh = heading_bins_;
+  const std::int64_t ix = static_cast<std::int64_t>(std::floor(s.x / pt)) + 2048 + dx;
+  const std::int64_t iy = static_cast<std::int64_t>(std::floor(s.y / pt)) + 2048 + dy;
+  const std::int64_t h = std::min<std::int64_t>(
+      nh - 1, static_cast<std::int64_t>((wrap_angle(s.yaw) + kPi) / (2 * kPi) * static_cast<double>(nh)));
+  return bucket_key(ix, iy, ((h + dh) % nh + nh) % nh);
+}
+
+void SegmentTurns::bucket_patch(int patch) {
+  // Targets: samples j of B with j >= 1 and min_tail samples after it (B plays on).
   const Patch& p = lib_->patches[static_cast<size_t>(patch)];
-  const SegmentTurnParams& P = params_;
-  const double pt = P.position_tolerance, ht = P.heading_tolerance, limit2 = P.threshold * P.threshold;
-  const std::int64_t nh = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(2 * kPi / ht)));
-  auto hbin = [&](double yaw) { return std::min<std::int64_t>(nh - 1, static_cast<std::int64_t>((wrap_angle(yaw) + kPi) / (2 * kPi) * static_cast<double>(nh))); };
-  auto xbin = [&](double v) { return static_cast<std::int64_t>(std::floor(v / pt)) + 2048; };
-  // Candidate targets: samples j of B with j + min_tail < count (B plays on), j >= 1.
-  std::unordered_map<std::int64_t, std::vector<std::int32_t>> buckets;  // -> (connection, sample index) packed below
-  std::vector<std::pair<std::int32_t, std::int32_t>> target;           // (connection, sample index)
+  std::vector<std::pair<std::int64_t, Target>> keyed;
   for (size_t c = 0; c < p.connections.size(); ++c) {
     const Connection& cn = p.connections[c];
-    for (std::int32_t j = 1; j + P.min_tail < cn.sample_count; ++j) {
-      const RootSample& s = p.samples[static_cast<size_t>(cn.first_sample + j)];
-      buckets[bucket_key(xbin(s.x), xbin(s.y), hbin(s.yaw))].push_back(static_cast<std::int32_t>(target.size()));
-      target.emplace_back(static_cast<std::int32_t>(c), j);
+    for (std::int32_t j = 1; j + params_.min_tail < cn.sample_count; ++j) {
+      const RootSample* s = &p.samples[static_cast<size_t>(cn.first_sample + j)];
+      double vx, vy;
+      ground_velocity(s, s + 1, vx, vy);
+      keyed.push_back({bucket_of(*s, 0, 0, 0), Target{s->x, s->y, s->yaw, static_cast<float>(vx), static_cast<float>(vy),
+                                                      static_cast<std::int32_t>(c), j}});
     }
   }
-  PatchTurns& out = patches_[static_cast<size_t>(patch)];
-  out.begin.assign(p.connections.size() + 1, 0);
-  std::vector<SegmentTurn> best;  // per point: nearest per exit
-  for (size_t a = 0; a < p.connections.size(); ++a) {
-    const Connection& ca = p.connections[a];
-    for (std::int32_t i = P.stride; i + P.min_tail < ca.sample_count; i += P.stride) {
-      const RootSample* sa = &p.samples[static_cast<size_t>(ca.first_sample + i)];
-      const std::int64_t bx = xbin(sa->x), by = xbin(sa->y), bh = hbin(sa->yaw);
-      best.clear();
-      for (std::int64_t dx = -1; dx <= 1; ++dx)
-        for (std::int64_t dy = -1; dy <= 1; ++dy)
-          for (std::int64_t dh = -1; dh <= 1; ++dh) {
-            if (nh < 3 && dh != 0) continue;  // fewer than 3 heading bins: each seen once
-            auto it = buckets.find(bucket_key(bx + dx, by + dy, ((bh + dh) % nh + nh) % nh));
-            if (it == buckets.end()) continue;
-            for (std::int32_t ti : it->second) {
-              const auto [b, j] = target[static_cast<size_t>(ti)];
-              const Connection& cb = p.connections[static_cast<size_t>(b)];
-              if (cb.exit == ca.exit) continue;  // the same way out: nothing to turn for
-              const RootSample* sb = &p.samples[static_cast<size_t>(cb.first_sample + j)];
-              const double ex = sb->x - sa->x, ey = sb->y - sa->y;
-              if (ex * ex + ey * ey >= pt * pt || std::abs(wrap_angle(sb->yaw - sa->yaw)) >= ht) continue;
-              double d2 = root_velocity2(sa, sa + 1, sb, sb + 1);
-              if (d2 >= limit2) continue;
-              d2 += pose_distance2(sa->frame, sa[1].frame, sb->frame, sb[1].frame, limit2 - d2);
-              if (d2 >= limit2) continue;
-              const float d = static_cast<float>(std::sqrt(d2));
-              auto same = std::find_if(best.begin(), best.end(), [&](const SegmentTurn& t) {
-                return p.connections[static_cast<size_t>(t.to_conn)].exit == cb.exit;
-              });
-              const SegmentTurn cand{i, b, j, d};
-              auto nearer = [](const SegmentTurn& x, const SegmentTurn& y) {
-                return x.distance != y.distance ? x.distance < y.distance
-                                                : x.to_conn != y.to_conn ? x.to_conn < y.to_conn : x.to_sample < y.to_sample;
-              };
-              if (same == best.end()) best.push_back(cand);
-              else if (nearer(cand, *same)) *same = cand;
-            }
+  std::sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) {
+    return a.first != b.first ? a.first < b.first
+                              : a.second.conn != b.second.conn ? a.second.conn < b.second.conn : a.second.sample < b.second.sample;
+  });
+  Buckets& b = buckets_[static_cast<size_t>(patch)];
+  b.target.reserve(keyed.size());
+  for (size_t q = 0; q < keyed.size(); ++q) {
+    if (q == 0 || keyed[q].first != keyed[q - 1].first) b.range[keyed[q].first] = {static_cast<std::int32_t>(q), 0};
+    b.target.push_back(keyed[q].second);
+    b.range[keyed[q].first].second = static_cast<std::int32_t>(q + 1);
+  }
+}
+
+std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i) const {
+  const Patch& p = lib_->patches[static_cast<size_t>(patch)];
+  const Buckets& bk = buckets_[static_cast<size_t>(patch)];
+  const double pt = params_.position_tolerance, ht = params_.heading_tolerance, limit2 = params_.threshold * params_.threshold;
+  const Connection& ca = p.connections[static_cast<size_t>(conn)];
+  const RootSample* sa = &p.samples[static_cast<size_t>(ca.first_sample + i)];
+  double avx, avy;
+  ground_velocity(sa, sa + 1, avx, avy);
+  const float fvx = static_cast<float>(avx), fvy = static_cast<float>(avy);  // as the targets store theirs
+  avx = fvx;
+  avy = fvy;
+  auto nearer = [](const SegmentTurn& x, const SegmentTurn& y) {
+    return x.distance != y.distance ? x.distance < y.distance
+                                    : x.to_conn != y.to_conn ? x.to_conn < y.to_conn : x.to_sample < y.to_sample;
+  };
+  std::vector<SegmentTurn> best;                       // the nearest per exit
+  std::vector<std::int32_t> slot(p.exits.size(), -1);  // exit -> its index in best
+  // Only the max_per_point nearest exits are kept: a candidate no nearer
+  // than the max_per_point-th nearest exit so far cannot be among them (the
+  // distance stops there). The hair of slack keeps exact ties for `nearer`.
+  const size_t M = static_cast<size_t>(params_.max_per_point);
+  double bound2 = limit2;
+  std::vector<float> nth;
+  auto tighten = [&] {
+    if (best.size() < M) return;
+    nth.clear();
+    for (const SegmentTurn& b : best) nth.push_back(b.distance);
+    std::nth_element(nth.begin(), nth.begin() + static_cast<std::ptrdiff_t>(M - 1), nth.end());
+    const double d = nth[M - 1];
+    bound2 = std::min(limit2, d * d * (1 + 1e-6));
+  };
+  const int dh_reach = heading_bins_ >= 3 ? 1 : 0;  // fewer than 3 heading bins: each looked at once
+  static constexpr int kOrder[3] = {0, -1, 1};       // own bucket first: near poses tighten the bound early
+  for (int dx : kOrder)
+    for (int dy : kOrder)
+      for (int dh : kOrder) {
+        if (dh != 0 && dh_reach == 0) continue;
+        auto it = bk.range.find(bucket_of(*sa, dx, dy, dh));
+        if (it == bk.range.end()) continue;
+        for (std::int32_t q = it->second.first; q < it->second.second; ++q) {
+          const Target& tg = bk.target[static_cast<size_t>(q)];
+          const double ex = tg.x - sa->x, ey = tg.y - sa->y;
+          if (ex * ex + ey * ey >= pt * pt || std::abs(wrap_angle(tg.yaw - sa->yaw)) >= ht) continue;
+          const std::int32_t b = tg.conn, j = tg.sample;
+          const Connection& cb = p.connections[static_cast<size_t>(b)];
+          if (cb.exit == ca.exit) continue;  // the same way out: nothing to turn for
+          const RootSample* sb = &p.samples[static_cast<size_t>(cb.first_sample + j)];
+          std::int32_t& at_exit = slot[static_cast<size_t>(cb.exit)];
+          double lim = bound2;
+          if (at_exit >= 0) {
+            const double own = best[static_cast<size_t>(at_exit)].distance;
+            lim = std::min(lim, own * own * (1 + 1e-6));
           }
-      std::sort(best.begin(), best.end(), [](const SegmentTurn& x, const SegmentTurn& y) {
-        return x.distance != y.distance ? x.distance < y.distance
-                                        : x.to_conn != y.to_conn ? x.to_conn < y.to_conn : x.to_sample < y.to_sample;
-      });
-      if (best.size() > static_cast<size_t>(P.max_per_point)) best.resize(static_cast<size_t>(P.max_per_point));
-      out.turns.insert(out.turns.end(), best.begin(), best.end());
-    }
-    out.begin[a + 1] = static_cast<std::int32_t>(out.turns.size());
-  }
-  count_ += static_cast<std::int64_t>(out.turns.size());
+          const double mu = params_.root_velocity_weight, dvx = avx - tg.vx, dvy = avy - tg.vy;
+          double d2 = mu * mu * (dvx * dvx + dvy * dvy);
+          if (d2 >= lim) continue;
+          d2 += pose_distance2(sa->frame, sa[1].frame, sb->frame, sb[1].frame, lim - d2);
+          if (d2 >= lim || d2 >= limit2) continue;
+          const SegmentTurn cand{i, b, j, static_cast<float>(std::sqrt(d2))};
+          if (at_exit < 0) {
+            at_exit = static_cast<std::int32_t>(best.size());
+            best.push_back(cand);
+          } else if (nearer(cand, best[static_cast<size_t>(at_exit)])) {
+            best[static_cast<size_t>(at_exit)] = cand;
+          } else {
+            continue;
+          }
+          tighten();
+        }
+      }
+  std::sort(best.begin(), best.end(), nearer);
+  if (best.size() > static_cast<size_t>(params_.max_per_point)) best.resize(static_cast<size_t>(params_.max_per_point));
+  return best;
 }
 
 }  // namespace mp

@@ -19,10 +19,15 @@
 // to 1; omega_k the joint's rotation rate towards the next played sample
 // [rad/s], v the pelvis ground velocity in its heading frame [m/s]. The
 // runtime sees no build code, so this is evaluated here on the played
-// samples (the next sample of the same connection gives the velocities).
+// samples (the next sample of the same connection gives the velocities),
+// theta_k as 4 sin(theta / 4) = 2 |q_a -+ q_b| (within 0.1 % of the angle
+// below 0.3 rad; no acos in the search).
 //
-// Built once per floor patch a layout uses, from the library alone.
+// Searched per turn point on first use (the samples of each floor patch a
+// layout uses are bucketed once), from the library alone.
 #include <cstdint>
+#include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "library/patch.h"
@@ -49,37 +54,53 @@ struct SegmentTurn {
 
 class SegmentTurns {
  public:
-  // Tables for the floor patches listed (library patch indices); throws
-  // mp::Error for parameters out of range. `lib` must outlive this.
+  // Turn search over the floor patches listed (library patch indices);
+  // throws mp::Error for parameters out of range. `lib` must outlive this.
   SegmentTurns(const Library& lib, const std::vector<int>& patches, const SegmentTurnParams& params);
 
-  // Turns out of connection `conn` of `patch`, ascending by `at` (then
-  // nearest first): [first, last). Empty for patches not tabled.
-  const SegmentTurn* begin(int patch, int conn) const;
-  const SegmentTurn* end(int patch, int conn) const;
-  std::int64_t count() const { return count_; }
+  // Whether sample i of connection `conn` of `patch` is a turn point:
+  // i = stride, 2 stride, ... with min_tail samples of A after it.
+  bool is_turn_point(int patch, int conn, int i) const;
+  // The turns at turn point i of that connection, nearest first (at most
+  // max_per_point, one per exit other than A's). Searched on first use and
+  // kept, so a crowd pays only for the turn points its characters reach;
+  // the answer does not depend on when it is asked. Empty for other points.
+  const std::vector<SegmentTurn>& at(int patch, int conn, int i);
+  std::int64_t points_searched() const { return static_cast<std::int64_t>(found_.size()); }
   const SegmentTurnParams& params() const { return params_; }
 
   // The transition distance from sample i of connection a to sample j of
-  // connection b of `patch` (what the tables compare with the threshold).
+  // connection b of `patch` (what the search compares with the threshold);
+  // both need a next sample.
   double distance(int patch, int a, int i, int b, int j) const;
 
  private:
-  struct PatchTurns {
-    std::vector<std::int32_t> begin;  // connections + 1 offsets into turns
-    std::vector<SegmentTurn> turns;
+  // Per tabled patch: every target sample (connection, index) bucketed by
+  // ground point and heading.
+  struct Target {  // a sample a turn may lead to, with what the search reads first (scanned in order)
+    float x, y, yaw, vx, vy;  // ground point, heading, velocity in the heading frame [m/s]
+    std::int32_t conn, sample;
   };
-  void build_patch(int patch);
+  struct Buckets {
+    std::vector<Target> target;  // sorted by bucket
+    std::unordered_map<std::int64_t, std::pair<std::int32_t, std::int32_t>> range;  // bucket -> [begin, end) of target
+  };
+  void bucket_patch(int patch);
+  std::vector<SegmentTurn> search(int patch, int conn, int i) const;
   double pose_distance2(std::int32_t fa, std::int32_t fa_next, std::int32_t fb, std::int32_t fb_next, double limit2) const;
   double root_velocity2(const RootSample* a, const RootSample* a_next, const RootSample* b, const RootSample* b_next) const;
+  void ground_velocity(const RootSample* s, const RootSample* s_next, double& vx, double& vy) const;
+  std::int64_t bucket_of(const RootSample& s, int dx, int dy, int dh) const;
 
   const Library* lib_;
   SegmentTurnParams params_;
+  std::int64_t heading_bins_ = 1;
   std::vector<int> joints_;       // weighted joints, the pelvis first
   std::vector<double> weights_;   // their weights
   std::vector<float> rot_;        // per library frame, per weighted joint: rotation (w, x, y, z)
-  std::vector<PatchTurns> patches_;
-  std::int64_t count_ = 0;
+  std::vector<float> rate_;       // per library frame, per weighted joint: rotation rate to frame + 1 [rad/frame]
+  std::vector<Buckets> buckets_;  // per library patch (empty for patches not tabled)
+  std::unordered_map<std::int64_t, std::vector<SegmentTurn>> found_;  // (patch, conn, i) -> its turns
 };
 
 }  // namespace mp
