@@ -61,7 +61,6 @@ MP_BINDINGS_ORDERED(segment_turns, 64) {
       .def_readwrite("threshold", &mp::SegmentTurnParams::threshold)
       .def_readwrite("stride", &mp::SegmentTurnParams::stride)
       .def_readwrite("min_tail", &mp::SegmentTurnParams::min_tail)
-      .def_readwrite("max_per_point", &mp::SegmentTurnParams::max_per_point)
       .def_readwrite("velocity_weight", &mp::SegmentTurnParams::velocity_weight)
       .def_readwrite("root_velocity_weight", &mp::SegmentTurnParams::root_velocity_weight);
   m.def("segment_turn_table", [](const mp::Library& lib, int patch, const std::vector<int>& conns,

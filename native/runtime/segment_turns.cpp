@@ -58,8 +58,7 @@ SegmentTurns::SegmentTurns(const Library& lib, const std::vector<int>& patches, 
   require(std::isfinite(p.heading_tolerance) && p.heading_tolerance > 0 && p.heading_tolerance <= 1,
           "segment turns: heading_tolerance must be in (0, 1] radians");
   require(std::isfinite(p.threshold) && p.threshold > 0, "segment turns: threshold must be > 0 weighted radians");
-  require(p.stride >= 1 && p.min_tail >= 1 && p.max_per_point >= 1,
-          "segment turns: stride, min_tail and max_per_point must be >= 1");
+  require(p.stride >= 1 && p.min_tail >= 1, "segment turns: stride and min_tail must be >= 1 frames");
   require(std::isfinite(p.velocity_weight) && p.velocity_weight >= 0 && std::isfinite(p.root_velocity_weight) &&
               p.root_velocity_weight >= 0,
           "segment turns: velocity weights must be >= 0");
@@ -238,22 +237,11 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i) const 
     return x.distance != y.distance ? x.distance < y.distance
                                     : x.to_conn != y.to_conn ? x.to_conn < y.to_conn : x.to_sample < y.to_sample;
   };
-  std::vector<SegmentTurn> best;                       // the nearest per exit
-  std::vector<std::int32_t> slot(p.exits.size(), -1);  // exit -> its index in best
-  // Only the max_per_point nearest exits are kept: a candidate no nearer
-  // than the max_per_point-th nearest exit so far cannot be among them (the
-  // distance stops there). The hair of slack keeps exact ties for `nearer`.
-  const size_t M = static_cast<size_t>(params_.max_per_point);
-  double bound2 = limit2;
-  std::vector<float> nth;
-  auto tighten = [&] {
-    if (best.size() < M) return;
-    nth.clear();
-    for (const SegmentTurn& b : best) nth.push_back(b.distance);
-    std::nth_element(nth.begin(), nth.begin() + static_cast<std::ptrdiff_t>(M - 1), nth.end());
-    const double d = nth[M - 1];
-    bound2 = std::min(limit2, d * d * (1 + 1e-6));
-  };
+  // The nearest per side of the tile the turn leaves through (B's exit
+  // side; on A's own side another exit than A's): a turn is for going
+  // somewhere else, and the nearest poses all lead through A's side.
+  SegmentTurn best[4];
+  bool have[4] = {false, false, false, false};
   const int dh_reach = heading_bins_ >= 3 ? 1 : 0;  // fewer than 3 heading bins: each looked at once
   static constexpr int kOrder[3] = {0, -1, 1};       // own bucket first: near poses tighten the bound early
   for (int dx : kOrder)
@@ -270,10 +258,10 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i) const 
           const Connection& cb = p.connections[static_cast<size_t>(b)];
           if (cb.exit == ca.exit) continue;  // the same way out: nothing to turn for
           const RootSample* sb = &p.samples[static_cast<size_t>(cb.first_sample + j)];
-          std::int32_t& at_exit = slot[static_cast<size_t>(cb.exit)];
-          double lim = bound2;
-          if (at_exit >= 0) {
-            const double own = best[static_cast<size_t>(at_exit)].distance;
+          const int side = static_cast<int>(p.exits[static_cast<size_t>(cb.exit)].side) & 3;
+          double lim = limit2;
+          if (have[side]) {  // (the hair of slack keeps exact ties for `nearer`)
+            const double own = best[side].distance;
             lim = std::min(lim, own * own * (1 + 1e-6));
           }
           const double mu = params_.root_velocity_weight, dvx = avx - tg.vx, dvy = avy - tg.vy;
@@ -282,20 +270,17 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i) const 
           d2 += pose_distance2(sa->frame, sa[1].frame, sb->frame, sb[1].frame, lim - d2);
           if (d2 >= lim || d2 >= limit2) continue;
           const SegmentTurn cand{i, b, j, static_cast<float>(std::sqrt(d2))};
-          if (at_exit < 0) {
-            at_exit = static_cast<std::int32_t>(best.size());
-            best.push_back(cand);
-          } else if (nearer(cand, best[static_cast<size_t>(at_exit)])) {
-            best[static_cast<size_t>(at_exit)] = cand;
-          } else {
-            continue;
+          if (!have[side] || nearer(cand, best[side])) {
+            best[side] = cand;
+            have[side] = true;
           }
-          tighten();
         }
       }
-  std::sort(best.begin(), best.end(), nearer);
-  if (best.size() > static_cast<size_t>(params_.max_per_point)) best.resize(static_cast<size_t>(params_.max_per_point));
-  return best;
+  std::vector<SegmentTurn> out;
+  for (int side = 0; side < 4; ++side)
+    if (have[side]) out.push_back(best[side]);
+  std::sort(out.begin(), out.end(), nearer);
+  return out;
 }
 
 }  // namespace mp

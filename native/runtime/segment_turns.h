@@ -40,7 +40,6 @@ struct SegmentTurnParams {
   double threshold = 0.15;           // [weighted rad, > 0] transition distance below this (the tiles' default similarity threshold)
   int stride = 4;                    // [frames, >= 1] turn points on A at every stride-th sample
   int min_tail = 8;                  // [frames, >= 1] B must still play this many samples after j (and A after i)
-  int max_per_point = 4;             // [>= 1] at most this many turns per point of A (the nearest pose per exit, nearest first)
   double velocity_weight = 0.1;      // nu [s]
   double root_velocity_weight = 0.1; // mu [rad s / m]
 };
@@ -61,8 +60,9 @@ class SegmentTurns {
   // Whether sample i of connection `conn` of `patch` is a turn point:
   // i = stride, 2 stride, ... with min_tail samples of A after it.
   bool is_turn_point(int patch, int conn, int i) const;
-  // The turns at turn point i of that connection, nearest first (at most
-  // max_per_point, one per exit other than A's). Searched on first use and
+  // The turns at turn point i of that connection, nearest first: per side
+  // of the tile, the nearest pose among the connections leaving through it
+  // (through another exit than A's). Searched on first use and
   // kept, so a crowd pays only for the turn points its characters reach;
   // the answer does not depend on when it is asked. Empty for other points.
   const std::vector<SegmentTurn>& at(int patch, int conn, int i);
