@@ -41,7 +41,7 @@ double angle2_between(const float* a, const float* b) {
 rt::V3 rate_of(const float* q, const float* q_next) {
   rt::Q4 d = rt::mul(rt::conj(rt::load_q(q)), rt::load_q(q_next));
   if (d.w < 0) d = {-d.w, -d.x, -d.y, -d.z};
-  return rt::log_q(d) * 2.0f;
+  return rt::log_q(d);  // axis * angle
 }
 
 std::int64_t bucket_key(std::int64_t ix, std::int64_t iy, std::int64_t ih) {

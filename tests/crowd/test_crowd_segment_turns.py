@@ -1,0 +1,222 @@
+"""Turns inside a segment (docs/runtime.md "Turns inside a segment"): the
+turn search against a NumPy brute force over every sample of the tile, and
+crowds with turns on: no dead ends under repaints, deterministic, turns
+blended within the junction quality, and off = the crowd without turns.
+The walk tile is built from the embedded sample (session-scoped)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionpatch as mp
+from motionpatch import _core
+
+SAMPLE = Path(__file__).resolve().parents[2] / "data" / "sample" / "bandai_namco" / "dataset-2"
+
+STRIDE, MIN_TAIL, POS_TOL, HEAD_TOL, THRESHOLD, NU, MU = 4, 8, 0.05, 0.1, 0.15, 0.1, 0.1
+
+
+@pytest.fixture(scope="module")
+def sample_tile():
+    # The embedded sample's walks (the repository's own data, so the tile is small and the same everywhere).
+    files = [str(p) for sub in ("walk", "walk-turn-left", "walk-turn-right") for p in sorted((SAMPLE / sub).glob("*.bvh"))]
+    return mp.build_tile(mp.load_bvh(files, scale=0.01), threads=2)
+
+
+# ---- NumPy oracle of the transition distance ---------------------------------
+
+def qmul(a, b):
+    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
+    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
+    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], -1)
+
+
+def rotvec(q):
+    q = np.where(q[..., :1] < 0, -q, q)
+    v = q[..., 1:]
+    s = np.linalg.norm(v, axis=-1, keepdims=True)
+    ang = 2 * np.arctan2(s, q[..., :1])
+    return np.where(s > 1e-12, v / np.maximum(s, 1e-300) * ang, 2 * v)
+
+
+class Oracle:
+    def __init__(self, lib, patch=0):
+        m = lib.motion
+        parents = np.asarray(m.parents)
+        pelvis = int(m.skeleton.pelvis)
+        J = len(parents)
+        depth = np.full(J, -1)
+        children = np.bincount(parents[parents >= 0], minlength=J)
+        for j in range(J):
+            if j == pelvis:
+                depth[j] = 0
+            elif parents[j] >= 0 and depth[parents[j]] >= 0:
+                depth[j] = depth[parents[j]] + 1
+        joints = [j for j in range(J) if depth[j] >= 0 and children[j] > 0]
+        w = np.array([1 / (1 + depth[j]) for j in joints])
+        self.w = w / w.sum()
+        rot = np.asarray(m.rotations, np.float64)
+        chain = []
+        j = pelvis
+        while j >= 0:
+            chain.insert(0, j)
+            j = parents[j]
+        pel = rot[:, chain[0]]
+        for j in chain[1:]:
+            pel = qmul(pel, rot[:, j])
+        pel /= np.linalg.norm(pel, axis=-1, keepdims=True)
+        self.q = np.concatenate([pel[:, None], rot[:, joints[1:]]], 1)  # frames x weighted joints x 4
+        self.fps = float(m.fps)
+        p = lib.patch(patch)
+        self.samples, self.conns, self.exits = p.samples, p.connections, p.exits
+        counts = self.conns["sample_count"]
+        self.conn_of = np.repeat(np.arange(len(counts)), counts)
+        self.index = np.arange(len(self.samples)) - np.repeat(self.conns["first_sample"], counts)
+        ok = (self.index >= 1) & (self.index + MIN_TAIL < counts[self.conn_of])
+        self.targets = np.nonzero(ok)[0]
+
+    def velocity(self, g):
+        s, n = self.samples[g], self.samples[g + 1]
+        dx, dy = n["x"].astype(np.float64) - s["x"], n["y"].astype(np.float64) - s["y"]
+        c, si = np.cos(s["yaw"].astype(np.float64)), np.sin(s["yaw"].astype(np.float64))
+        return np.stack([(c * dx + si * dy) * self.fps, (-si * dx + c * dy) * self.fps], -1).astype(np.float32)
+
+    def distance(self, ga, gb):
+        """Transition distance from global sample ga to global samples gb (array)."""
+        fa, fan = self.samples["frame"][ga], self.samples["frame"][ga + 1]
+        fb, fbn = self.samples["frame"][gb], self.samples["frame"][gb + 1]
+        d = np.abs((self.q[fa][None] * self.q[fb]).sum(-1))
+        pose = (self.w * 8 * (1 - np.minimum(1, d))).sum(-1)
+        ra = rotvec(qmul(self.q[fa] * [1, -1, -1, -1], self.q[fan]))
+        rb = rotvec(qmul(self.q[fb] * [1, -1, -1, -1], self.q[fbn]))
+        rates = (self.w * ((ra[None] - rb) ** 2).sum(-1)).sum(-1) * (NU * self.fps) ** 2
+        vel = MU ** 2 * ((self.velocity(np.array([ga])) - self.velocity(gb)).astype(np.float64) ** 2).sum(-1)
+        return np.sqrt(pose + rates + vel)
+
+    def nearest_per_side(self, a, i):
+        """{side: (distance, conn, sample)} by brute force over every target sample."""
+        ga = self.conns["first_sample"][a] + i
+        s, t = self.samples[ga], self.targets
+        ex = self.samples["x"][t].astype(np.float64) - s["x"]
+        ey = self.samples["y"][t].astype(np.float64) - s["y"]
+        dh = np.remainder(self.samples["yaw"][t].astype(np.float64) - s["yaw"] + math.pi, 2 * math.pi) - math.pi
+        exit_b = self.conns["exit"][self.conn_of[t]]
+        near = t[(ex * ex + ey * ey < POS_TOL ** 2) & (np.abs(dh) < HEAD_TOL) & (exit_b != self.conns["exit"][a])]
+        out = {}
+        if not len(near):
+            return out
+        dist = self.distance(ga, near)
+        keep = dist < THRESHOLD
+        for g, d in zip(near[keep], dist[keep]):
+            side = int(self.exits["side"][self.conns["exit"][self.conn_of[g]]])
+            if side not in out or d < out[side][0]:
+                out[side] = (float(d), int(self.conn_of[g]), int(self.index[g]))
+        return out
+
+
+def test_turns_are_the_nearest_pose_per_side_within_the_tolerances(sample_tile):
+    oracle = Oracle(sample_tile)
+    rng = np.random.default_rng(3)
+    conns = sorted(int(c) for c in rng.choice(len(oracle.conns), 12, replace=False))
+    table = _core.segment_turn_table(sample_tile, 0, conns)
+    found = 0
+    for a in conns:
+        count = int(oracle.conns["sample_count"][a])
+        rows = table["from_conn"] == a
+        listed_points = set(table["at"][rows].tolist())
+        assert all(p % STRIDE == 0 and STRIDE <= p and p + MIN_TAIL < count for p in listed_points)
+        for i in range(STRIDE, count - MIN_TAIL, STRIDE):
+            want = oracle.nearest_per_side(a, i)
+            here = rows & (table["at"] == i)
+            got = list(zip(table["to_conn"][here], table["to_sample"][here], table["distance"][here]))
+            assert len(got) == len(want), (a, i, got, want)
+            for b, j, d in got:
+                side = int(oracle.exits["side"][oracle.conns["exit"][b]])
+                gb = oracle.conns["first_sample"][b] + j
+                d_oracle = float(oracle.distance(oracle.conns["first_sample"][a] + i, np.array([gb]))[0])
+                assert abs(d_oracle - d) < 1e-4 and d < THRESHOLD
+                assert d_oracle <= want[side][0] + 1e-4, (a, i, side, d_oracle, want[side])
+                found += 1
+    assert found > 20  # the check saw turns, not only empty points
+
+
+def test_turn_distance_counts_pose_rates_and_velocity(sample_tile):
+    oracle = Oracle(sample_tile)
+    c = oracle.conns
+    a, b = 0, len(c) // 2
+    i, j = 5, 7
+    want = float(oracle.distance(c["first_sample"][a] + i, np.array([c["first_sample"][b] + j]))[0])
+    assert _core.segment_turn_distance(sample_tile, 0, a, i, b, j) == pytest.approx(want, abs=1e-5)
+    assert want > 0.05  # two unrelated frames are far apart
+
+
+def grid_crowd(lib, turns, characters=40, seed=5, side=8, **kw):
+    return mp.Crowd(lib, mp.Layout.grid(side, side), characters=characters, seed=seed, segment_turns=turns, **kw)
+
+
+def run_with_repaints(crowd, seconds, seed, poses=False):
+    rng = np.random.default_rng(seed)
+    side = crowd.layout.width
+    fps, painted, out = int(crowd.fps), None, []
+    for _ in range(int(seconds)):
+        if painted:
+            crowd.repaint(*painted, "walkable")
+        painted = tuple(int(v) for v in rng.integers(1, side - 1, 2))
+        crowd.repaint(*painted, "forbidden")
+        r = crowd.step(fps) if poses else crowd.step(fps, poses=False)
+        if poses:
+            out.append(r.rotations.copy())
+    return out
+
+
+def test_turns_off_plays_as_a_crowd_without_the_option(sample_tile):
+    plain = mp.Crowd(sample_tile, mp.Layout.grid(8, 8), characters=30, seed=5)
+    off = grid_crowd(sample_tile, False, characters=30)
+    on = grid_crowd(sample_tile, True, characters=30)
+    a, b, c = (run_with_repaints(x, 6, 2, poses=True) for x in (plain, off, on))
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert off.stats["segment_turns"] == 0 and off._core.segment_turn_points() == 0
+    assert on.stats["segment_turns"] > 0  # the option changes something
+    assert not all(np.array_equal(x, y) for x, y in zip(a, c))
+
+
+def test_turns_are_deterministic_per_seed(sample_tile):
+    runs = [grid_crowd(sample_tile, True, characters=30) for _ in range(2)]
+    poses = [run_with_repaints(c, 5, 7, poses=True) for c in runs]
+    assert all(np.array_equal(x, y) for x, y in zip(*poses))
+    assert runs[0].stats["segment_turns"] == runs[1].stats["segment_turns"] > 0
+
+
+def test_turn_junctions_stay_within_the_junction_quality(sample_tile):
+    ratios = {}
+    for turns in (False, True):
+        c = grid_crowd(sample_tile, turns, characters=60)
+        run_with_repaints(c, 20, 3)
+        tiles = c.stats["motion"]["kinds"]["tiles"]["output"]
+        ratios[turns] = (tiles["junction_step_p999_ratio"], tiles["junction_accel_p999_ratio"])
+        if turns:
+            assert c.stats["segment_turns"] > 30
+    for k in range(2):
+        assert ratios[True][k] <= 1.5 and ratios[True][k] <= 1.2 * ratios[False][k], ratios
+
+
+@pytest.mark.slow
+def test_a_million_transitions_with_repaints_and_turns_reach_no_dead_end(sample_tile):
+    c = grid_crowd(sample_tile, True, characters=1000, seed=11, side=12, measure=False, avoidance_radius=0.4)
+    rng = np.random.default_rng(1)
+    painted = []
+    while c.stats["junctions"] + c.stats["segment_turns"] < 1_000_000:
+        if len(painted) > 6:
+            c.repaint(*painted.pop(0), "walkable")
+        cell = tuple(int(v) for v in rng.integers(1, 11, 2))
+        c.repaint(*cell, "forbidden")
+        painted.append(cell)
+        c.step(30, poses=False)
+    s = c.stats
+    assert s["dead_ends"] == 0 and s["segment_turns"] > 1000
+    # Nobody is committed to go nowhere: every character's segment leads into a cell.
+    assert (c._core.character_destination_cells() >= 0).all()
