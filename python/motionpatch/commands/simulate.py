@@ -33,6 +33,9 @@ def register(sub) -> None:
     p.add_argument("--goal", type=integer(0, (1 << 31) - 1), nargs=2, metavar=("I", "J"), help="goal cell for --behaviour goal")
     p.add_argument("--avoidance-radius", type=number(0), default=0.4, help="metres; 0 = off (default 0.4)")
     p.add_argument("--blend-halflife", type=number(0), default=0.07, help="seconds; 0 = no smoothing (default 0.07)")
+    p.add_argument("--segment-turns", action="store_true",
+                   help="characters may leave a tile connection mid-way for another of the same tile when a repaint, "
+                        "the goal or avoidance calls for it (docs/runtime.md, Turns inside a segment)")
     p.add_argument("--no-foot-lock", dest="foot_lock", action="store_false",
                    help="do not hold planted feet in place (default: held by leg IK)")
     p.add_argument("--foot-lock-release", type=number(0, 10), default=0.15,
@@ -135,7 +138,7 @@ def run(args) -> int:
                   goal=tuple(args.goal) if args.goal else None, blend_halflife=args.blend_halflife,
                   threads=args.threads, stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect),
                   foot_lock=args.foot_lock, foot_lock_release=args.foot_lock_release,
-                  style_weights=args.style_weights)
+                  style_weights=args.style_weights, segment_turns=args.segment_turns)
     # Props no one can reach: said before the run (stderr, and in --json).
     unjoined = unreachable(crowd.prop_stats())
     warnings = [unreachable_message(u) for u in unjoined]
