@@ -57,6 +57,7 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   synth_ = std::make_unique<PoseSynthesis>(lib, params.measure_params, params.characters, params.blend_halflife,
                                            params.measure, params.foot_lock);
   if (params.measure) source_ = measure_source(lib, synth_->setup());
+  if (params.segment_turns) make_turns();
   spawn();
 }
 
@@ -684,6 +685,7 @@ void Crowd::measure_distances(std::int64_t t) {
 void Crowd::plan_frame(std::int64_t t) {
   if (world_.has_pending_empty()) refresh_pending_empty();
   drop_vacated_slots();
+  if (turns_) consider_turns(t);
   for (int k = 0; k < characters(); ++k) {
     if (t < seg_end_[static_cast<size_t>(k)]) continue;
     Character& ch = chars_[static_cast<size_t>(k)];

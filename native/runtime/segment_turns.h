@@ -1,0 +1,106 @@
+#pragma once
+// Turning inside a segment (docs/runtime.md "Turns inside a segment"): the
+// places where a character playing tile connection A may leave it for
+// connection B of the same tile, mid-way, without waiting for A's exit.
+//
+// A turn (A, i) -> (B, j) joins sample i of A to sample j of B when, in the
+// tile's frame, the two samples stand within `position_tolerance` of each
+// other and head within `heading_tolerance`, and the played poses are
+// within `threshold` of each other by the transition distance below. The
+// crowd plays B from sample j on at the frame A would have played sample i,
+// with the junction blending tile junctions get, so the only change a turn
+// makes to the motion is one more blended junction.
+//
+// Transition distance (weighted radians, the unit of the tiles' similarity
+// threshold): D^2 = sum_k w_k theta_k^2 + nu^2 sum_k w_k |omega_k(a) -
+// omega_k(b)|^2 + mu^2 |v(a) - v(b)|^2 over the pelvis (its orientation in
+// the ground heading frame) and the joints below it (local rotations), w_k =
+// 1 / (1 + depth below the pelvis), 0 for joints without children, summing
+// to 1; omega_k the joint's rotation rate towards the next played sample
+// [rad/s], v the pelvis ground velocity in its heading frame [m/s]. The
+// runtime sees no build code, so this is evaluated here on the played
+// samples (the next sample of the same connection gives the velocities),
+// theta_k as 4 sin(theta / 4) = 2 |q_a -+ q_b| (within 0.1 % of the angle
+// below 0.3 rad; no acos in the search).
+//
+// Searched per turn point on first use (the samples of each floor patch a
+// layout uses are bucketed once), from the library alone.
+#include <cstdint>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "library/patch.h"
+
+namespace mp {
+
+struct SegmentTurnParams {
+  double position_tolerance = 0.05;  // [m, > 0] sample ground points this close
+  double heading_tolerance = 0.1;    // [rad, > 0] headings this close
+  double threshold = 0.15;           // [weighted rad, > 0] transition distance below this (the tiles' default similarity threshold)
+  int stride = 4;                    // [frames, >= 1] turn points on A at every stride-th sample
+  int min_tail = 8;                  // [frames, >= 1] B must still play this many samples after j (and A after i)
+  double velocity_weight = 0.1;      // nu [s]
+  double root_velocity_weight = 0.1; // mu [rad s / m]
+};
+
+struct SegmentTurn {
+  std::int32_t at = 0;        // sample index in A where the character leaves it
+  std::int32_t to_conn = -1;  // connection B of the same patch
+  std::int32_t to_sample = 0; // sample index in B played at that frame
+  float distance = 0;         // transition distance [weighted rad]
+};
+
+class SegmentTurns {
+ public:
+  // Turn search over the floor patches listed (library patch indices);
+  // throws mp::Error for parameters out of range. `lib` must outlive this.
+  SegmentTurns(const Library& lib, const std::vector<int>& patches, const SegmentTurnParams& params);
+
+  // Whether sample i of connection `conn` of `patch` is a turn point:
+  // i = stride, 2 stride, ... with min_tail samples of A after it.
+  bool is_turn_point(int patch, int conn, int i) const;
+  // The turns at turn point i of that connection, nearest first: per side
+  // of the tile, the nearest pose among the connections leaving through it
+  // (through another exit than A's). Searched on first use and
+  // kept, so a crowd pays only for the turn points its characters reach;
+  // the answer does not depend on when it is asked. Empty for other points.
+  const std::vector<SegmentTurn>& at(int patch, int conn, int i);
+  std::int64_t points_searched() const { return static_cast<std::int64_t>(found_.size()); }
+  const SegmentTurnParams& params() const { return params_; }
+
+  // The transition distance from sample i of connection a to sample j of
+  // connection b of `patch` (what the search compares with the threshold);
+  // both need a next sample.
+  double distance(int patch, int a, int i, int b, int j) const;
+
+ private:
+  // Per tabled patch: every target sample (connection, index) bucketed by
+  // ground point and heading.
+  struct Target {  // a sample a turn may lead to, with what the search reads first (scanned in order)
+    float x, y, yaw, vx, vy;  // ground point, heading, velocity in the heading frame [m/s]
+    std::int32_t conn, sample;
+  };
+  struct Buckets {
+    std::vector<Target> target;  // sorted by bucket
+    std::unordered_map<std::int64_t, std::pair<std::int32_t, std::int32_t>> range;  // bucket -> [begin, end) of target
+  };
+  void bucket_patch(int patch);
+  std::vector<SegmentTurn> search(int patch, int conn, int i) const;
+  double pose_distance2(std::int32_t fa, std::int32_t fa_next, std::int32_t fb, std::int32_t fb_next, double limit2) const;
+  double root_velocity2(const RootSample* a, const RootSample* a_next, const RootSample* b, const RootSample* b_next) const;
+  void ground_velocity(const RootSample* s, const RootSample* s_next, double& vx, double& vy) const;
+  std::int64_t bucket_of(const RootSample& s, int dx, int dy, int dh) const;
+
+  const Library* lib_;
+  SegmentTurnParams params_;
+  std::int64_t heading_bins_ = 1;
+  std::vector<int> joints_;       // weighted joints, the pelvis first
+  std::vector<double> weights_;   // their weights
+  std::vector<float> rot_;        // per library frame, per weighted joint: rotation (w, x, y, z)
+  std::vector<float> rate_;       // per library frame, per weighted joint: rotation rate to frame + 1 [rad/frame]
+  std::vector<Buckets> buckets_;  // per library patch (empty for patches not tabled)
+  std::unordered_map<std::int64_t, std::vector<SegmentTurn>> found_;  // (patch, conn, i) -> its turns
+};
+
+}  // namespace mp
