@@ -375,6 +375,7 @@ class BakeStats:
     motion: str = 'HERO'  # how the crowd was baked
     far: int = 0  # characters in the instanced far level (no armature)
     far_poses: int = 0  # its stored poses
+    lod: str = ""  # the level of detail used (far_auto.LodChoice.describe)
 
 
 def rig_from_skeleton(context, names, parents, offsets, name="MP_Character_rig"):
@@ -387,7 +388,8 @@ def rig_from_skeleton(context, names, parents, offsets, name="MP_Character_rig")
 
 
 def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOptions(),
-               body=None, name: str = "MP_Character", user_meshes=(), new=None, indices=None, lod=None) -> BakeStats:
+               body=None, name: str = "MP_Character", user_meshes=(), new=None, indices=None, lod=None,
+               far_source=None) -> BakeStats:
     """One armature object per character, all sharing the armature data `rig`
     (already tagged, or the user's: then a tagged copy is shared) and one body
     mesh, each with its own action. Replaces the crowd of `context.scene`
@@ -399,7 +401,9 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
         such variants (each character gets one, variation.variant), or None.
     user_meshes: mesh objects (the user's, parented to the character) whose
         mesh data every character shares through a linked duplicate.
-    new, indices, lod: see bake_channels.
+    new, indices, lod: see bake_channels; an instanced `lod` also needs
+    far_source (bake_shared.SharedSource: the library frames each character
+    played), from which its far characters become the far level's copies.
     """
     names = list(motion.joint_names)
     missing = [n for n in names if n not in rig.bones]
@@ -411,12 +415,24 @@ def bake_crowd(context, motion: CrowdMotion, rig, options: BakeOptions = BakeOpt
         raise ValueError(f"rotations must be C x F x {len(names)} x 4, got {rot.shape}")
     if pos.shape != rot.shape[:2] + (3,):
         raise ValueError(f"root_positions must be {rot.shape[:2] + (3,)}, got {pos.shape}")
+    if lod is not None and lod.instanced and far_source is None:
+        raise ValueError("an instanced far level needs the library frames the characters played (far_source)")
+    world = motion
     object_curves, motion = root_motion_on_objects(motion, options.frame_start)
     quats, root_locs = crowd_pose_channels(motion, rig, names)  # the rest pose of `rig` or of its copy
-    # Only the root gets location curves: (C, F, 1, 3) stands for every bone.
-    return bake_channels(context, rig, names, quats, root_locs[:, :, None, :], options, body, name, user_meshes,
-                         loc_mask=[j == 0 for j in range(len(names))], new=new, indices=indices, lod=lod,
-                         object_curves=object_curves)
+    with joined(new, context.scene) as new:
+        # Only the root gets location curves: (C, F, 1, 3) stands for every bone.
+        stats = bake_channels(context, rig, names, quats, root_locs[:, :, None, :], options, body, name,
+                              user_meshes, loc_mask=[j == 0 for j in range(len(names))], new=new, indices=indices,
+                              lod=lod, object_curves=object_curves)
+        if lod is not None and lod.instanced and lod.mask.any():
+            from . import bake_shared
+            # The rig is only read there (bone parents, rest heads): the user's as good as its copy.
+            far = bake_shared.instanced_far_level(new, crowd_collection(new), world, far_source, rig, names,
+                                                  body_variants(body), user_meshes, lod, options,
+                                                  character_indices(indices, quats.shape[0]))
+            stats.far, stats.far_poses = far["characters"], far["poses"]
+    return stats
 
 
 def root_motion_on_objects(motion: CrowdMotion, frame_start: int):
@@ -469,7 +485,8 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
     (its name and variation; default 0, 1, ...). lod: lod.FarLevel (far
     characters get the far copies of `user_meshes`) or None. object_curves:
     per character a list of Curves with key frames of their own (root
-    motion on the object, root_motion_on_objects) or None."""
+    motion on the object, root_motion_on_objects) or None. The characters
+    an instanced `lod` skips get nothing here (bake_crowd draws them)."""
     indices = character_indices(indices, quats.shape[0])
     with joined(new, context.scene) as new:
         rig = own_rig(rig, name)
@@ -486,6 +503,8 @@ def bake_channels(context, rig, names, quats, locs, options: BakeOptions = BakeO
         coll = crowd_collection(new)
         stats = BakeStats()
         for i, c in enumerate(indices):
+            if lod is not None and lod.skips(i):  # drawn by the instanced far level (bake_crowd)
+                continue
             ob_name = f"{name}_{c:03d}"
             ob = _character(new, coll, rig, ob_name, object_matrix)
             action, slot = new_action(ob_name, ob, generated=True)

@@ -145,6 +145,7 @@ class MP_PT_crowd(_Panel, bpy.types.Panel):
         row = col.row(align=True)
         row.prop(s, "lod_far")
         row.prop(s, "lod_pose_step")
+        col.prop(s, "lod_auto_above")
         row = col.row(align=True)
         row.prop(s, "frame_step")
         row.prop(s, "tolerance")
@@ -154,6 +155,8 @@ class MP_PT_crowd(_Panel, bpy.types.Panel):
         row = col.row(align=True)
         row.operator("motion_patches.export_usd", icon='EXPORT')
         row.operator("motion_patches.farm_job", icon='NETWORK_DRIVE')
+        if s.bake_info:  # what the last bake made and what Auto picked
+            col.label(text=s.bake_info, icon='INFO')
 
 
 classes = (MP_UL_sources, MP_PT_mocap, MP_PT_patches, MP_PT_layout, MP_PT_crowd)

@@ -157,16 +157,25 @@ class SceneSettings(bpy.types.PropertyGroup):
                             description="Skin a simple generated body to every character "
                                         "(a user mesh parented to the character is used instead)")
     lod_distance: FloatProperty(name="LOD distance", default=0.0, min=0.0, max=10000.0, unit='LENGTH',
-                                description="Characters that never come this close to the scene camera get a "
-                                            "decimated copy of your meshes for the whole shot (0 = off)")
+                                description="Characters that never come this close to the scene camera get the "
+                                            "far level for the whole shot (0 = auto: crowds of more than 'Auto "
+                                            "LOD above' characters, beyond the distance where instanced poses "
+                                            "are under a pixel of the render; smaller crowds none)")
+    lod_auto_above: IntProperty(name="Auto LOD above", default=100, min=0, max=10000,
+                                description="Crowds of more than this many characters are large: LOD distance 0 "
+                                            "picks a distance for them, Far level Auto instanced poses "
+                                            "(10000 = never)")
     lod_far: EnumProperty(
-        name="Far level", default='MESH',
-        items=(('MESH', "Decimated meshes", "Far characters keep their armature and action, with the decimated "
+        name="Far level", default='AUTO',
+        items=(('AUTO', "Auto", "Instanced poses for large crowds (more than 'Auto LOD above') or beyond the "
+                                "distance where their error is under a pixel; else decimated meshes (always "
+                                "for a retargeted rig)"),
+               ('MESH', "Decimated meshes", "Far characters keep their armature and action, with the decimated "
                                             "copy of your meshes"),
-               ('INSTANCED', "Instanced poses", "Shared bakes: far characters get no armature or action, one "
+               ('INSTANCED', "Instanced poses", "Far characters get no armature or action, one "
                                                 "Geometry Nodes object poses a copy of each one's far body per "
                                                 "frame from stored library poses (junction blends and foot "
-                                                "locks are not shown)")),
+                                                "locks are not shown; not for a retargeted rig)")),
         description="What characters beyond the LOD distance get")
     lod_pose_step: IntProperty(name="Far pose step", default=1, min=1, max=30,
                                description="Instanced poses: a stored pose every n-th library frame (a smaller file "
@@ -189,6 +198,9 @@ class SceneSettings(bpy.types.PropertyGroup):
     shared_tolerance: FloatProperty(name="Shared tolerance", default=0.005, min=0.0, max=0.1, unit='ROTATION',
                                     description="Shared motion: junction corrections and key reduction "
                                                 "within this angle per bone")
+    bake_info: StringProperty(name="Last bake", default="",
+                              description="What the last Bake Crowd made and which level of detail it used "
+                                          "(what the Auto settings picked)")
     # Overlay
     show_overlay: BoolProperty(name="Overlay", default=False,
                                description="Draw tile grid, entries/exits and connections in the viewport",

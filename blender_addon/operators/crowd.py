@@ -33,23 +33,30 @@ def character_members(settings):
     return [(row.armature, float(row.weight)) for row in rows]
 
 
-def far_level(context, settings, motion, meshes, frame_start: int, made: list, shared: bool = False):
-    """lod.FarLevel of a bake onto the artist's `meshes` (None: LOD off, no
-    camera, no mesh of theirs, or nobody far). Far copies go into `made`.
-    shared: a shared bake, which can draw far characters as instances
-    (settings.lod_far 'INSTANCED'; other bakes get the decimated copies)."""
-    from .. import lod
-    instanced = shared and settings.lod_far == 'INSTANCED'
-    if (not meshes and not instanced) or settings.lod_distance <= 0:
-        return None
-    mask = lod.far_characters(context.scene, motion.root_positions, settings.lod_distance, frame_start)
+def far_level(context, settings, motion, meshes, frame_start: int, made: list, characters: int,
+              can_instance: bool = False):
+    """(lod.FarLevel of a bake onto the artist's `meshes`, far_auto.LodChoice):
+    the FarLevel is None with LOD off (far_auto's distance 0), no camera, no
+    mesh of theirs for the decimated level, or nobody far. Far copies go into
+    `made`. characters: the whole crowd's count (far_auto's rules);
+    can_instance: the bake knows each character's library frames (not a
+    retargeted rig), so it can draw far characters as instances."""
+    from .. import far_auto, lod
+    choice = far_auto.lod_distance(context.scene, settings, characters)
+    if choice.distance <= 0:
+        return None, choice
+    choice = far_auto.far_kind(context.scene, settings, choice, characters, can_instance)
+    instanced = choice.far == far_auto.INSTANCED
+    if not meshes and not instanced:
+        return None, choice
+    mask = lod.far_characters(context.scene, motion.root_positions, choice.distance, frame_start)
     if not mask.any():
-        return None
+        return None, choice
     far = {}
     for m in meshes:
         far[m.name] = lod.far_mesh(context, m.data, settings.lod_ratio)
         made.append(far[m.name])
-    return lod.FarLevel(mask, far, instanced, settings.lod_pose_step)
+    return lod.FarLevel(mask, far, instanced, settings.lod_pose_step), choice
 
 
 def _add_stats(total, stats) -> None:
@@ -57,6 +64,8 @@ def _add_stats(total, stats) -> None:
         setattr(total, field, getattr(total, field) + getattr(stats, field))
     if stats.motion == 'SHARED':
         total.motion = 'SHARED'
+    if stats.lod and stats.lod not in total.lod.split(" | "):
+        total.lod = f"{total.lod} | {stats.lod}" if total.lod else stats.lod
 
 
 def shared_motion(settings, characters: int) -> bool:
@@ -64,6 +73,12 @@ def shared_motion(settings, characters: int) -> bool:
     if settings.bake_motion == 'AUTO':
         return characters > settings.hero_max
     return settings.bake_motion == 'SHARED'
+
+
+def _with_lod(stats, choice):
+    """`stats` (bake.BakeStats) with the report's words for the LOD choice."""
+    stats.lod = choice.describe()
+    return stats
 
 
 class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
@@ -161,11 +176,12 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
         made.extend(mesh for mesh, _ in (body or ()))
         options = bake.BakeOptions(frame_step=s.frame_step, tolerance=s.tolerance, seed=s.seed,
                                    shared_tolerance=s.shared_tolerance, styles=tuple(result.row_style_names() or ()))
-        shared = channels is None and shared_motion(s, result.rotations.shape[0])  # by the whole crowd
-        lod = far_level(context, s, motion, meshes, options.frame_start, made, shared)
+        count = result.rotations.shape[0]  # the whole crowd's, for every member
+        shared = channels is None and shared_motion(s, count)
+        lod, choice = far_level(context, s, motion, meshes, options.frame_start, made, count, channels is None)
+        from .. import bake_shared
+        source = bake_shared.SharedSource(library.motion.rotations, played, library.motion.skeleton.pelvis)
         if shared:
-            from .. import bake_shared
-            source = bake_shared.SharedSource(library.motion.rotations, played, library.motion.skeleton.pelvis)
             steps = bake_shared.bake_shared_steps(context, motion, source, rig, options, body=body,
                                                   user_meshes=meshes, new=new, indices=indices, lod=lod)
             try:
@@ -173,16 +189,17 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
                     done, total = next(steps)
                     yield 0.2 + 0.8 * done / max(1, total)
             except StopIteration as finished:
-                return finished.value
+                return _with_lod(finished.value, choice)
             finally:
                 steps.close()  # a cancel (GeneratorExit here) discards the half-made crowd
         if channels is None:
-            return bake.bake_crowd(context, motion, rig, options, body=body, user_meshes=meshes, new=new,
-                                   indices=indices, lod=lod)
+            return _with_lod(bake.bake_crowd(context, motion, rig, options, body=body, user_meshes=meshes, new=new,
+                                             indices=indices, lod=lod, far_source=source), choice)
         c = channels
-        return bake.bake_channels(context, rig, c.names, c.quats, c.locs, options, body=body,
-                                  user_meshes=meshes, loc_mask=c.loc_mask, rot_mask=c.rot_mask,
-                                  object_matrix=c.object_matrix, new=new, indices=indices, lod=lod)
+        return _with_lod(bake.bake_channels(context, rig, c.names, c.quats, c.locs, options, body=body,
+                                            user_meshes=meshes, loc_mask=c.loc_mask, rot_mask=c.rot_mask,
+                                            object_matrix=c.object_matrix, new=new, indices=indices, lod=lod),
+                         choice)
 
     def finish(self, context, made, outcome) -> set:
         from .. import bake
@@ -197,7 +214,10 @@ class MP_OT_bake_crowd(NeedsNative, bpy.types.Operator):
         context.scene.render.fps = max(1, int(round(fps)))
         kind = "shared motion" if stats.motion == 'SHARED' else "hero keys"
         far = f", {stats.far} far as instances of {stats.far_poses} poses" if stats.far else ""
-        self.report({'INFO'}, f"Baked {stats.objects} characters ({kind}), {stats.keys} keys{far}")
+        lod = f"; {stats.lod}" if stats.lod else ""
+        s = context.scene.motion_patches
+        s.bake_info = f"Baked {stats.objects} characters ({kind}), {stats.keys} keys{far}{lod}"
+        self.report({'INFO'}, s.bake_info)
         return {'FINISHED'}
 
     def execute(self, context):
