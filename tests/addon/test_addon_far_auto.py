@@ -154,3 +154,36 @@ def test_hero_bake_far_characters_become_instances_near_ones_untouched(blank, ti
                            heading[c, f])
             assert np.abs(got[row] - want).max() < 1e-3, (c, f)
     assert "instanced poses" in s.bake_info and "(auto)" not in s.bake_info
+
+
+def test_retargeted_far_characters_keep_their_rig_with_the_far_mesh(blank, tile_library):
+    """A retargeted (Mixamo-style) skinned rig, explicit instanced poses, a
+    camera in the crowd: instanced poses need the library's bones, so every
+    character keeps its armature; the far ones carry the decimated copy of
+    the artist's mesh, the near ones the mesh itself; every character's
+    evaluated bones equal a bake without LOD (the far level changes no
+    motion), and the bake info says why."""
+    from test_addon_retarget_pipeline import skinned_rig
+    s = setup(blank.scene, tile_library, 6, motion='AUTO', duration=1.0)
+    cam = _camera(blank.scene, (1.0, 1.0, 1.7))
+    rig, body = skinned_rig(blank)
+    s.character = rig
+    assert bpy.ops.motion_patches.mapping_auto() == {'FINISHED'}
+    result, _, _ = _runtime_played(blank.scene, tile_library)
+    d = np.asarray(result.root_positions, np.float64) - np.array(cam.location)
+    closest = np.sqrt((d * d).sum(-1)).min(axis=1)
+    far = closest > float(np.median(closest))
+    assert 0 < far.sum() < len(far)
+    before = {}
+    blank.scene.frame_set(12)
+    for ob in bake_op():
+        before[ob.name] = np.array([tuple(v) for v in bone_heads(ob).values()])
+    s.lod_distance, s.lod_far, s.lod_ratio = float(np.median(closest)), 'INSTANCED', 1.0
+    chars = bake_op()
+    assert len(chars) == 6
+    blank.scene.frame_set(12)
+    for c, ob in enumerate(chars):
+        assert np.abs(np.array([tuple(v) for v in bone_heads(ob).values()]) - before[ob.name]).max() < 1e-6
+        (kid,) = ob.children
+        assert (kid.data.name == body.data.name + " far") == bool(far[c]), (ob.name, kid.data.name)
+    assert "retargeted" in s.bake_info and "decimated meshes" in s.bake_info
