@@ -40,7 +40,8 @@ class LodChoice:
     def describe(self) -> str:
         """The bake report's words for it."""
         if self.distance <= 0:
-            return "LOD off (auto)" if self.auto_distance else "LOD off"
+            text = "LOD off (auto)" if self.auto_distance else "LOD off"
+            return f"{text}; {self.note}" if self.note else text
         kind = "instanced poses" if self.far == INSTANCED else "decimated meshes"
         text = (f"far beyond {self.distance:.0f} m{' (auto)' if self.auto_distance else ''}: "
                 f"{kind}{' (auto)' if self.auto_far else ''}")
@@ -63,6 +64,9 @@ def subpixel_distance(scene) -> float:
 def lod_distance(scene, settings, characters: int) -> LodChoice:
     """The LOD distance of a bake of a crowd of `characters` (the whole
     crowd, also for each character-set member)."""
+    if scene.camera is None and (settings.lod_distance > 0 or characters > settings.lod_auto_above):
+        return LodChoice(auto_distance=settings.lod_distance <= 0,
+                         note="no scene camera to measure the distance from (set one before baking)")
     if settings.lod_distance > 0:
         return LodChoice(distance=float(settings.lod_distance))
     if characters <= settings.lod_auto_above or settings.lod_auto_above >= AUTO_NEVER:

@@ -83,6 +83,9 @@ def test_an_artists_choice_wins_and_a_retargeted_rig_gets_meshes(blank):
     assert choice.far == 'MESH' and "retargeted" in choice.describe()
     s.lod_distance, s.lod_auto_above = 0.0, far_auto.AUTO_NEVER
     assert far_auto.lod_distance(scene, s, 10000).distance == 0.0
+    s.lod_distance, scene.camera = 30.0, None  # nothing to measure from: off, and the report says why
+    choice = far_auto.lod_distance(scene, s, 10)
+    assert choice.distance == 0.0 and "no scene camera" in choice.describe()
 
 
 def test_a_large_crowd_at_defaults_bakes_far_characters_as_instances(blank, tile_library):
