@@ -12,6 +12,7 @@ threshold taken in file units instead of leg lengths would lock nothing
 walking has, and against a NumPy recount of the height rule in metres."""
 from __future__ import annotations
 
+import math
 import numpy as np
 import pytest
 
@@ -19,6 +20,7 @@ import motionpatch as mp
 from crowd_fixtures import WALK_FOLDERS
 from mocap_fixtures import mocap_root
 from motionpatch.crowd_playback import simulate_played
+from bvh_reference import quat_rotate  # NumPy oracle
 from test_crowd_foot_lock import contact_runs, world_positions
 
 # File units per centimetre of the variants, and the metres per file unit the guesser must find.
@@ -100,6 +102,30 @@ def planted_ankle_motion(runs):
     return np.asarray(moved)
 
 
+def played_speeds(lib, local):
+    """(F, L) horizontal speed [m/s] of points given per library frame in the
+    pelvis ground frame, where a connection first plays the frame and the
+    next one (else the one before), placed by its root samples; inf where no
+    connection plays the frame in order (the lock's rule, docs/runtime.md)."""
+    F = local.shape[0]
+    fwd, bwd = np.full(local.shape[:2], np.inf), np.full(local.shape[:2], np.inf)
+    for patch in lib.patches:
+        samples = np.asarray(patch.samples)
+        for c in np.asarray(patch.connections):
+            s = samples[c["first_sample"]:c["first_sample"] + c["sample_count"]]
+            f = s["frame"].astype(np.int64)
+            i = np.flatnonzero((f[1:] == f[:-1] + 1) & (f[:-1] >= 0) & (f[1:] < F))
+            yaw = s["yaw"].astype(np.float64)
+            q = np.stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], -1)[:, None, :]
+            world = quat_rotate(q, local[np.clip(f, 0, F - 1)])[..., :2] + np.stack([s["x"], s["y"]], -1)[:, None]
+            speed = np.linalg.norm(world[i + 1] - world[i], axis=-1) * lib.motion.fps
+            for table, frames in ((fwd, f[i]), (bwd, f[i + 1])):
+                first = np.unique(frames, return_index=True)[1]  # a connection's first play of the frame
+                fresh = first[np.isinf(table[frames[first], 0])]
+                table[frames[fresh]] = speed[fresh]
+    return np.where(np.isinf(fwd), bwd, fwd)
+
+
 def test_units_guessed_and_the_libraries_hold_the_same_metres(variants):
     for name, (_, metres) in VARIANTS.items():
         scales = {round(g["scale"] / metres, 6) for g in variants[name]["guesses"]}
@@ -112,10 +138,32 @@ def test_units_guessed_and_the_libraries_hold_the_same_metres(variants):
         assert np.allclose(np.asarray(m.root_offsets), np.asarray(ref.root_offsets), atol=1e-4)
 
 
+def ankle_contacts_recounted(lib, legs):
+    """(F, L) the ankle contact rule of docs/runtime.md recounted in NumPy on
+    the library motion in metres: at most 0.06 leg lengths above the
+    standing height (10th percentile), slower than 0.5 leg lengths/s, runs
+    of at least 0.05 s; and the leg lengths [m]."""
+    m = lib.motion
+    offsets = np.asarray(m.skeleton.offsets, np.float64)
+    pos = world_positions(np.asarray(m.rotations), np.asarray(m.root_offsets), np.asarray(m.parents), offsets)
+    speeds = played_speeds(lib, pos[:, [ankle for _, _, ankle in legs]])
+    min_frames = max(1, math.ceil(0.05 * m.fps - 1e-9))
+    out, lengths = np.zeros(speeds.shape, bool), []
+    for leg, (hip, knee, ankle) in enumerate(legs):
+        length = np.linalg.norm(offsets[knee]) + np.linalg.norm(offsets[ankle])
+        z = pos[:, ankle, 2]  # height (Z-up), as in the lock's pelvis ground frame
+        low_and_slow = (z <= np.percentile(z, 10, method="lower") + 0.06 * length) & (speeds[:, leg] < 0.5 * length)
+        for a, b in contact_runs(low_and_slow):
+            out[a:b + 1, leg] = b - a + 1 >= min_frames
+        lengths.append(length)
+    return out, np.asarray(lengths)
+
+
 def test_contacts_are_found_in_leg_lengths_after_import(variants):
     """The library's contacts per frame: the same in every unit, a share of
     the frames walking has (a threshold in file units would give ~0 or ~1),
-    and every ankle contact obeys the height rule in metres (NumPy FK)."""
+    and the ankle contacts those of the rule in leg lengths recounted in
+    NumPy on the library in metres (placed by its root samples)."""
     ref = variants["cm"]["runs"][True]["feet"]["contact"]
     for name in VARIANTS:
         feet = variants[name]["runs"][True]["feet"]
@@ -123,18 +171,11 @@ def test_contacts_are_found_in_leg_lengths_after_import(variants):
         share = (contact > 0).mean(0)
         assert np.all((share > 0.3) & (share < 0.8)), (name, share)
         assert (contact == ref).mean() > 0.995, (name, (contact == ref).mean())
-        lib = variants[name]["lib"]
-        m = lib.motion
-        offsets = np.asarray(m.skeleton.offsets, np.float64)
-        pos = world_positions(np.asarray(m.rotations), np.asarray(m.root_offsets), np.asarray(m.parents), offsets)
-        for leg, (hip, knee, ankle) in enumerate(feet["legs"]):
-            length = np.linalg.norm(offsets[knee]) + np.linalg.norm(offsets[ankle])
-            assert 0.7 < length < 1.0, (name, length)  # a human leg in metres
-            z = pos[:, ankle, 2]  # height (Z-up) over the ground, as in the lock's pelvis ground frame
-            standing = np.percentile(z, 10, method="lower")
-            planted = contact[:, leg] == 1
-            assert np.all(z[planted] <= standing + 0.06 * length + 1e-4), (name, leg)
-            assert planted.sum() > 0.1 * len(z)
+        recounted, lengths = ankle_contacts_recounted(variants[name]["lib"], feet["legs"])
+        assert np.all((lengths > 0.7) & (lengths < 1.0)), (name, lengths)  # human legs in metres
+        # float32 in the core against float64 here: a frame at a threshold may flip
+        agree = ((contact == 1) == recounted).mean()
+        assert agree > 0.999 and recounted.mean() > 0.2, (name, agree, recounted.mean())
 
 
 def test_locked_crowd_agrees_with_the_native_unit_library(variants):
