@@ -21,10 +21,10 @@ bake the job checks the crowd shows both skeletons and several colours.
 Running lane and walking styles (issue #15): Bandai 'normal' run takes
 (Mocap list type Run) make a run lane tile and the walk<->run transitions
 in the same library (Build Library), painted as a lane at the front of the
-floor (`--no-run-lane` leaves it out); with `--no-props`, the 'feminine'
-and 'masculine' walk and turn takes make style tiles and the Walking styles
-rows mix them (the runtime plays one style on a layout with props;
-`--no-styles` leaves them out). What the mocap cannot feed (the embedded
+floor (`--no-run-lane` leaves it out); the 'feminine' and 'masculine' walk
+and turn takes make style tiles and the Walking styles rows mix them (those
+styles walk round the props, the normal walk uses them; `--no-styles`
+leaves them out). What the mocap cannot feed (the embedded
 sample has no styled takes) is left out and said in the log.
 
 Mocap: the full set ($MOTIONPATCH_MOCAP, else ../shared/mocap beside the
@@ -75,8 +75,8 @@ def parse(argv):
     ap.add_argument("--no-run-lane", dest="run_lane", action="store_false",
                     help="no running lane (it needs Bandai run takes: the full mocap set)")
     ap.add_argument("--no-styles", dest="styles", action="store_false",
-                    help="only the 'normal' walking style (others need the full mocap set and --no-props: "
-                         "the runtime plays one style on a layout with props)")
+                    help="only the 'normal' walking style (others need the full mocap set; they walk round "
+                         "the props, which the normal walk uses)")
     args = ap.parse_args(argv)
     if args.out is None and not args.check_data:
         ap.error("--out is required")
@@ -164,7 +164,7 @@ def say_missing_locomotion(args, mocap, styles, runs):
     if args.run_lane and not runs:
         step(f"running lane left out: no Bandai 'normal' run takes in {base / RUN_FOLDER} "
              "(the embedded sample has none; the full mocap set has them)")
-    for style in STYLES if args.styles and not args.props else ():
+    for style in STYLES if args.styles else ():
         if style not in styles:
             step(f"walking style '{style}' left out: no '{style}' walk and turn takes in each of "
                  f"{', '.join(FOLDERS)} under {base} (the embedded sample holds 'normal' only; "
@@ -550,10 +550,7 @@ def shoot(args, mocap, where, outputs):
 
     # Mocap panel: import the takes (armatures kept out of the shot).
     files = mocap_files(mocap, args.takes)
-    if args.styles and args.props:
-        step("walking styles left out: the crowd runtime plays one style on a layout with props "
-             "(--no-props gives a crowd of mixed styles)")
-    styles = style_files(mocap, args.takes) if args.styles and not args.props else {}
+    styles = style_files(mocap, args.takes) if args.styles else {}
     runs = run_files(mocap, args.takes) if args.run_lane else []
     say_missing_locomotion(args, mocap, styles, runs)
     files += [f for group in styles.values() for f in group] + runs

@@ -191,6 +191,7 @@ py::dict kind_stats(const mp::Crowd& c, const mp::MotionStats& src) {
     k["junction_accel"] = histogram_dict(o.accel);
     k["foot_sliding"] = histogram_dict(o.slide);
     k["contact_frames"] = o.contact_frames;
+    k["frames"] = o.frames;
     k["junction_step_p999_ratio"] = ratio(o.step.percentile(0.999), src.step.percentile(0.999));
     k["junction_accel_p999_ratio"] = ratio(o.accel.percentile(0.999), src.accel.percentile(0.999));
     k["foot_sliding_ratio"] = ratio(o.slide.mean(), src.slide.mean());
@@ -198,8 +199,8 @@ py::dict kind_stats(const mp::Crowd& c, const mp::MotionStats& src) {
   };
   const bool locking = c.synthesis_foot_lock().enabled;
   py::dict out;
-  const char* names[3] = {"tiles", "bridges", "patches"};
-  for (int i = 0; i < 3; ++i) {
+  const char* names[mp::kMotionKinds] = {"tiles", "bridges", "patches", "transitions"};
+  for (int i = 0; i < mp::kMotionKinds; ++i) {
     py::dict k;
     k["output"] = one(s.output_kind[i]);
     k["unlocked"] = locking ? py::object(one(s.unlocked_kind[i])) : py::object(py::none());
@@ -488,6 +489,18 @@ MP_BINDINGS_ORDERED(runtime_styles, 61) {
     py::array_t<std::int32_t> a(c.characters());
     for (int k = 0; k < c.characters(); ++k) a.mutable_data()[k] = c.character_patch(k);
     return a;
+  });
+  crowd.def("style_props", [](const mp::Crowd& c) {
+    // per style weight: how its characters meet the layout's props (docs/runtime.md, Styles and props)
+    py::dict out;
+    for (size_t i = 0; i < c.params().style_weights.size(); ++i) {
+      const mp::World& w = c.style_world(static_cast<int>(i));
+      py::dict d;
+      d["props"] = w.prop_count() == 0 ? "none" : &w == &c.world() ? "joined" : "obstacles";
+      d["blocked_connections"] = w.blocked_connections();
+      out[py::str(c.params().style_weights[i].style)] = d;
+    }
+    return out;
   });
   crowd.def_property_readonly("style_names", [](const mp::Crowd& c) {
     std::vector<std::string> out;

@@ -95,14 +95,14 @@ void Crowd::make_style_worlds() {
     const std::string& style = params_.style_weights[i].style;
     Layout l = style_layout(*lib_, world_.layout(), style);
     if (same_cells(l.cells, world_.layout().cells)) continue;  // the layout's own tiles: the base world
-    require(world_.prop_count() == 0, "style weights: style '" + style +
-                                          "' has tiles of its own, and a layout with props plays one style only; "
-                                          "drop the props or give one style all the weight");
     for (size_t j = 0; j < style_worlds_.size() && style_world_[i] < 0; ++j)
       if (same_cells(l.cells, style_worlds_[j].layout().cells)) style_world_[i] = static_cast<std::int32_t>(j);
     if (style_world_[i] >= 0) continue;
     try {
-      style_worlds_.emplace_back(*lib_, std::move(l));
+      // Props are obstacles to a style with tiles of its own (crowd_styles.h obstacle_links).
+      std::vector<PropLinks> links;
+      for (const PropInstance& inst : l.props) links.push_back(obstacle_links(*lib_, l, inst, connect_));
+      style_worlds_.emplace_back(*lib_, std::move(l), std::move(links));
       if (world_.goal() >= 0) style_worlds_.back().set_goal(world_.goal());
     } catch (const Error& e) {
       fail("style '" + style + "': " + e.what());
@@ -394,17 +394,17 @@ Crowd::Context Crowd::context(int k, int s) {
   return cx;
 }
 
-int Crowd::decide_seeking(Character& ch, int s) {
+int Crowd::decide_seeking(Character& ch, const World& w, int s) {
   // Wandering near a free prop: decide once per approach whether to use it.
   // Give up when somebody was quicker (ask again when it is free) or when
   // avoidance has taken it out of the radius (plus the one connection of slack).
   if (ch.seeking >= 0 && (!has_room_instance(ch.seeking) ||
-                          world_.prop_distance(ch.seeking, s) > params_.prop_attraction + 1)) {
+                          w.prop_distance(ch.seeking, s) > params_.prop_attraction + 1)) {
     ch.asked[static_cast<size_t>(ch.seeking)] = 0;
     set_seeking(ch, -1);
   }
-  for (int i = 0; i < world_.prop_count(); ++i) {
-    const int d = world_.prop_distance(i, s);
+  for (int i = 0; i < w.prop_count(); ++i) {
+    const int d = w.prop_distance(i, s);
     if (d > params_.prop_attraction) {
       ch.asked[static_cast<size_t>(i)] = 0;  // out of its radius: may ask again next time
       continue;
@@ -467,7 +467,7 @@ bool Crowd::seek_bridge(int k, const Context& cx, std::vector<Option>& bridges, 
   // is taken only when every other move comes closer still.
   std::sort(bridges.begin(), bridges.end(), Option::by_cost);
   for (const Option& b : bridges) {
-    if (world_.slot(b.move.slot).instance != cx.seek) continue;
+    if (cx.w->slot(b.move.slot).instance != cx.seek) continue;
     if (oncoming(b.move)) continue;
     double d = 0;
     // Against the others' committed motion only: past their segments they
@@ -542,7 +542,7 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
   ++stats_.decisions;
   Character& ch = chars_[static_cast<size_t>(k)];
   Context cx = context(k, s);
-  if (!cx.prop_state && cx.safe && !cx.goal && world_.prop_count() > 0) cx.seek = decide_seeking(ch, s);
+  if (!cx.prop_state && cx.safe && !cx.goal && world_.prop_count() > 0) cx.seek = decide_seeking(ch, *cx.w, s);
   std::vector<Option> options, bridges;
   gather_options(ch, cx, options, bridges);
   const Option* bridge_pick = nullptr;
@@ -620,8 +620,12 @@ void Crowd::move_prop(int i, double x, double y, double yaw) {
   inst.yaw = yaw;
   validate_prop(*lib_, inst);
   PropLinks links = connect_(*lib_, world_.layout(), inst);
+  // Every style's world or none: copies first, the base world last.
+  std::vector<World> next = style_worlds_;
+  for (World& w : next) w.replace_prop(i, inst, obstacle_links(*lib_, w.layout(), inst, connect_), false);
   const int old = world_.active_slot(i);
   world_.replace_prop(i, inst, std::move(links), slot_inside_[static_cast<size_t>(old)] > 0);
+  style_worlds_ = std::move(next);
   slot_inside_.resize(static_cast<size_t>(world_.slot_count()), 0);
   avoidance_.refresh_spans(world_);
   ++stats_.prop_moves;

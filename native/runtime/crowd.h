@@ -50,6 +50,13 @@ class Crowd {
     const std::int32_t w = style_world_[chars_style_[static_cast<size_t>(k)]];
     return w < 0 ? world_ : style_worlds_[static_cast<size_t>(w)];
   }
+  // The world of style weight i: world() when the style plays the layout's
+  // own tiles (and uses its props), else its own, where the props are
+  // obstacles only (crowd_styles.h obstacle_links).
+  const World& style_world(int i) const {
+    const std::int32_t w = style_world_[static_cast<size_t>(i)];
+    return w < 0 ? world_ : style_worlds_[static_cast<size_t>(w)];
+  }
   // Index into params().style_weights of character k's style (0 without weights).
   int character_style(int k) const { return chars_style_[static_cast<size_t>(k)]; }
   const CrowdParams& params() const { return params_; }
@@ -130,7 +137,8 @@ class Crowd {
   // Planning (crowd.cpp): the next segment of character k in state s at frame t.
   Segment choose(int k, int state, std::int64_t t);
   Context context(int k, int state);
-  int decide_seeking(Character& ch, int state);
+  // w: the character's world (its style's states and props).
+  int decide_seeking(Character& ch, const World& w, int state);
   void gather_options(Character& ch, const Context& cx, std::vector<Option>& options, std::vector<Option>& bridges,
                       bool ignore_props = false);
   // Heading for a prop and at one of its bridges: true with the bridge to take now, else the one that came closest.
@@ -168,7 +176,9 @@ class Crowd {
   // else an index into style_worlds_: the layout with that style's tiles),
   // and per character its style. A tile move names its cell and patch, so
   // its span is the same in every world: avoidance, encounters and synthesis
-  // read spans from world_ (props, whose slots differ, play one style only).
+  // read spans from world_. A style world with props holds them as obstacles
+  // only (no bridges, crowd_styles.h obstacle_links), so every bridge and
+  // prop patch move is the base world's.
   std::vector<World> style_worlds_;
   std::vector<std::int32_t> style_world_{-1};
   std::vector<std::uint8_t> chars_style_;

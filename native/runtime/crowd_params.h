@@ -77,10 +77,11 @@ struct CrowdStats {
   std::vector<PropUseStats> props;
   MotionStats output;              // junction step/accel, foot sliding of the output
   MotionStats output_props;        // the same over frames played in bridges and prop patch connections only
-  // The same per segment kind (0 tile connections, 1 bridges in and out, 2
-  // prop patch connections); `unlocked*`: the output before foot locking
-  // (measured only while locking is on).
-  MotionStats output_kind[3], unlocked, unlocked_kind[3];
+  // The same per segment kind (measure.h kMotionKinds: tile connections,
+  // bridges in and out, prop patch connections, and transition tiles' among
+  // the tiles'); `unlocked*`: the output before foot locking (measured only
+  // while locking is on).
+  MotionStats output_kind[kMotionKinds], unlocked, unlocked_kind[kMotionKinds];
   std::int64_t locked_leg_frames = 0;    // leg-frames the foot lock moved
 };
 

@@ -79,7 +79,7 @@ void Crowd::synthesize(std::int64_t t0, int frames, float* rotations, float* roo
     stats_.output.merge(p.all);
     stats_.output_props.merge(p.props);
     stats_.unlocked.merge(p.unlocked);
-    for (int i = 0; i < 3; ++i) {
+    for (int i = 0; i < kMotionKinds; ++i) {
       stats_.output_kind[i].merge(p.kind[i]);
       stats_.unlocked_kind[i].merge(p.unlocked_kind[i]);
     }

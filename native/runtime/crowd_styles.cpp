@@ -120,6 +120,14 @@ Layout style_layout(const Library& lib, const Layout& layout, const std::string&
   return out;
 }
 
+PropLinks obstacle_links(const Library& lib, const Layout& style_layout, const PropInstance& inst,
+                         const PropConnector& connect) {
+  require(static_cast<bool>(connect), "prop '" + inst.name + "': a layout with props needs a prop connector");
+  PropLinks links = connect(lib, style_layout, inst);
+  links.bridges.clear();
+  return links;
+}
+
 std::vector<std::uint8_t> assign_styles(const Library& lib, const std::vector<StyleWeight>& weights, int characters,
                                         std::uint64_t seed) {
   const std::vector<std::string> styles = library_styles(lib);

@@ -15,6 +15,8 @@
 
 #include "library/layout.h"
 #include "library/patch.h"
+#include "library/prop_links.h"
+#include "runtime/world.h"
 
 namespace mp {
 
@@ -38,6 +40,15 @@ std::vector<std::string> library_styles(const Library& lib);
 // transition between the style's tiles (naming the cell and the
 // build-transition to run).
 Layout style_layout(const Library& lib, const Layout& layout, const std::string& style);
+
+// The links of prop `inst` for the world of a style whose tiles differ from
+// the layout's: `connect` run on that style's layout (so the blocked tile
+// connections are its own tiles' that pass through the prop) with the
+// bridges dropped. The style's characters walk round the prop and never into
+// it: a bridge is played in the base world's slots, which hold the layout
+// tiles' bridges only (docs/runtime.md "Styles and props").
+PropLinks obstacle_links(const Library& lib, const Layout& style_layout, const PropInstance& inst,
+                         const PropConnector& connect);
 
 // Checks the weights (known style, finite, >= 0, not all zero, each style
 // once; errors name the key) and draws each of `characters` one style index

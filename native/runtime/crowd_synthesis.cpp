@@ -97,7 +97,7 @@ void SynthesisStats::merge(const SynthesisStats& o) {
   all.merge(o.all);
   props.merge(o.props);
   unlocked.merge(o.unlocked);
-  for (int i = 0; i < 3; ++i) {
+  for (int i = 0; i < kMotionKinds; ++i) {
     kind[i].merge(o.kind[i]);
     unlocked_kind[i].merge(o.unlocked_kind[i]);
   }
@@ -331,6 +331,9 @@ namespace {
 
 // Statistics slot of a segment kind: tile, bridge (in or out), prop patch.
 inline int kind_slot(SegKind k) { return k == SegKind::Tile ? 0 : k == SegKind::Patch ? 2 : 1; }
+inline bool is_transition(const Library& lib, const Move& m) {
+  return m.kind == SegKind::Tile && lib.patches[static_cast<size_t>(m.patch)].kind == PatchKind::Transition;
+}
 
 }  // namespace
 
@@ -354,6 +357,7 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
   Blend& b = *held;
   size_t wi = 0;
   SampleSpan sp = w.span(win[0].move);
+  bool transition = is_transition(*lib_, win[0].move);
   for (int f = 0; f < frames; ++f) {
     const std::int64_t t = t0 + f;
     bool moved = false;
@@ -361,7 +365,10 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
       ++wi;
       moved = true;
     }
-    if (moved) sp = w.span(win[wi].move);
+    if (moved) {
+      sp = w.span(win[wi].move);
+      transition = is_transition(*lib_, win[wi].move);
+    }
     const CrowdSegment& seg = win[wi];
     const int i = static_cast<int>(t - seg.start);
     const RootSample& rs = sp.samples[i];
@@ -380,9 +387,13 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
     const bool measured_junction = discontinuous && b.out_count >= 1;
     const int slot = kind_slot(seg.move.kind);
     MotionStats* const prop_stats = seg.move.kind != SegKind::Tile ? &stats.props : nullptr;
+    // Transition tiles are tiles: their frames count there and apart (a tile move has no prop_stats).
+    MotionStats* const apart = transition ? &stats.kind[kTransitionKind] : prop_stats;
+    MotionStats* const unlocked_apart = transition ? &stats.unlocked_kind[kTransitionKind] : nullptr;
     if (measure_) world_positions(setup_, root, s.out.data(), s.pos.data(), s.world.data());
     if (measure_ && lock_.enabled)
-      b.unlocked_meter.push(s.pos.data(), measured_junction, true, stats.unlocked, &stats.unlocked_kind[slot]);
+      b.unlocked_meter.push(s.pos.data(), measured_junction, true, stats.unlocked, &stats.unlocked_kind[slot],
+                            unlocked_apart);
     // The blending state is the unlocked pose (locking is a layer on top), so
     // locking off plays exactly as before.
     remember(b, s, pelvis_rot, pelvis_pos, rs.frame);
@@ -393,7 +404,7 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
     if (root_out) rt::store_v(root, root_out + row * 3);
     // Frames played in bridges and prop patches are measured apart as well
     // (the meter's pending acceleration lands in the frame after, either way).
-    if (measure_) b.meter.push(s.pos.data(), measured_junction, true, stats.all, prop_stats, &stats.kind[slot]);
+    if (measure_) b.meter.push(s.pos.data(), measured_junction, true, stats.all, apart, &stats.kind[slot]);
   }
   played_[static_cast<size_t>(k)] = b.prev_frame;
 }

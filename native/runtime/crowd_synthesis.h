@@ -22,12 +22,11 @@
 namespace mp {
 
 // Motion statistics of one run (merged in character-range order): all
-// frames, frames in bridges and prop patches, per segment kind (0 tile, 1
-// bridge in/out, 2 prop patch), and the same before foot locking (only
-// while it is on).
+// frames, frames in bridges and prop patches, per segment kind (measure.h
+// kMotionKinds), and the same before foot locking (only while it is on).
 struct SynthesisStats {
-  MotionStats all, props, kind[3];
-  MotionStats unlocked, unlocked_kind[3];
+  MotionStats all, props, kind[kMotionKinds];
+  MotionStats unlocked, unlocked_kind[kMotionKinds];
   std::int64_t jumps = 0, locked_leg_frames = 0;
   void merge(const SynthesisStats& o);
 };

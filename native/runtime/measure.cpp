@@ -43,6 +43,7 @@ void MotionStats::merge(const MotionStats& o) {
   accel.merge(o.accel);
   slide.merge(o.slide);
   contact_frames += o.contact_frames;
+  frames += o.frames;
 }
 
 void world_positions(const MeasureSetup& m, V3 root_pos, const float* rotations, V3* out, Q4* world) {
@@ -114,6 +115,7 @@ void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s
     for (MotionStats* d : dst)
       if (d) fn(*d);
   };
+  each([](MotionStats& d) { ++d.frames; });
   const size_t J = m_->parents.size();
   if (p1_.size() != J) {
     p1_.resize(J);

@@ -67,8 +67,15 @@ struct MotionStats {
   Histogram step{1e-4, 5000}, accel{1e-4, 5000};       // up to 0.5 m
   Histogram slide{1e-3, 5000};                        // m/s, up to 5 m/s
   std::int64_t contact_frames = 0;
+  std::int64_t frames = 0;  // frames pushed (a character's output frames in its kind)
   void merge(const MotionStats& o);
 };
+
+// Motion statistics are kept per kind of segment too: 0 tile connections, 1
+// bridges in and out, 2 prop patch connections, 3 connections of transition
+// tiles (frames also counted in 0: a transition tile is a floor tile).
+constexpr int kMotionKinds = 4;
+constexpr int kTransitionKind = 3;
 
 // A stream of frames of one character: keeps the two previous frames.
 class Meter {

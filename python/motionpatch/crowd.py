@@ -325,6 +325,10 @@ class Crowd:
         if self.style_names:
             counts = np.bincount(self.character_styles(), minlength=len(self.style_names))
             s["styles"] = {name: int(n) for name, n in zip(self.style_names, counts)}
+            # per style: "joined" (uses the props) or "obstacles" (walks round them), blocked connections
+            style_props = self._core.style_props()
+            if any(v["props"] != "none" for v in style_props.values()):
+                s["style_props"] = style_props
         return s
 
     def character_cells(self) -> np.ndarray:

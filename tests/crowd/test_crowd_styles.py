@@ -189,18 +189,111 @@ def stool():
                     exits=portal(1, 1.0, 23), connections=conns, samples=samples)
 
 
-def test_a_layout_with_props_plays_one_style_only():
-    """Prop links are made on one world's tiles: a second style's tiles with
-    props are refused in words; one style with props walks as before."""
+def solid_stool():
+    """The stool with a solid in its middle (world [3.9, 4.1] x [3.9, 4.1] when centred on (4, 4)), small
+    enough for floor motion to pass its portals (bridges in and out)."""
+    p = stool()
+    p.solid = (0.4, 0.4, 0.0, 0.6, 0.6, 0.45)
+    return p
+
+
+def inside_box(xy, box, margin=0.0):
+    lx, ly, hx, hy = box
+    return (xy[..., 0] > lx - margin) & (xy[..., 0] < hx + margin) & (xy[..., 1] > ly - margin) & (xy[..., 1] < hy + margin)
+
+
+def style_walk(layout, weights, n=40, seconds=40, seed=1):
+    """(crowd, per frame ground positions (frames, n, 2), segment kinds (frames, n), patches (frames, n))."""
     lib = styled_library()
-    lib.add_patch(stool())
+    lib.add_patch(solid_stool())
+    c = mp.Crowd(lib, layout, characters=n, seed=seed, measure=False, style_weights=weights)
+    pos, kinds, patches = [], [], []
+    for _ in range(int(seconds * lib.motion.fps)):
+        c.step(1, poses=False)
+        pos.append(c._core.ground_positions())
+        kinds.append(c.segment_kinds())
+        patches.append(c._core.character_patches())
+    return c, np.array(pos), np.array(kinds), np.array(patches)
+
+
+SOLID = (3.9, 3.9, 4.1, 4.1)
+
+
+def stool_layout(with_prop=True):
     layout = mp.Layout.grid(5, 5)
-    layout.add_prop("s", "stool", 4.0, 4.0, use_probability=1.0)
-    with pytest.raises(mp.MotionPatchError, match="style 'brisk' has tiles of its own, and a layout with props"):
-        mp.Crowd(lib, layout, characters=4, style_weights={"default": 1, "brisk": 1})
-    c = mp.Crowd(lib, layout, characters=4, seed=1, measure=False, style_weights={"default": 1})
-    c.simulate(3, poses=False)
-    assert c.stats["dead_ends"] == 0
+    if with_prop:
+        layout.add_prop("s", "stool", 4.0, 4.0, use_probability=1.0)
+    return layout
+
+
+def test_a_style_with_tiles_of_its_own_walks_round_the_props():
+    """docs/runtime.md "Styles and props": the props of a layout are joined
+    by bridges cut from the layout's tiles, so the style playing them uses
+    the props; a style with tiles of its own treats them as obstacles (its
+    own tile's connections through a prop are dropped) and never enters one.
+    Oracle: the solid's footprint, which the same crowd without the prop
+    walks through."""
+    weights = {"default": 1, "brisk": 1}
+    c, pos, kinds, patches = style_walk(stool_layout(), weights)
+    style = c.character_styles()
+    brisk = style == 1
+    assert 10 < int(brisk.sum()) < 30
+    s = c.stats
+    assert s["dead_ends"] == 0 and s["capacity_exceeded"] == 0
+    sp = s["style_props"]
+    assert sp["default"]["props"] == "joined" and sp["brisk"]["props"] == "obstacles"
+    # brisk is a copy of the tile: its own connections through the stool are the same ones
+    assert sp["brisk"]["blocked_connections"] == sp["default"]["blocked_connections"] > 0
+    # the default style uses the stool; brisk only ever plays its own tile, round the solid
+    assert c.prop_stats()[0]["uses"] > 0
+    assert np.any(kinds[:, ~brisk] != 0)
+    assert np.all(kinds[:, brisk] == 0) and np.all(patches[:, brisk] == 1)
+    assert not np.any(inside_box(pos[:, brisk], SOLID))
+    # control: without the prop the same characters' paths cross the footprint
+    _, free, _, _ = style_walk(stool_layout(False), weights)
+    assert np.any(inside_box(free[:, brisk], SOLID))
+
+
+def test_styles_with_props_are_deterministic_and_one_style_is_the_crowd_of_before():
+    a = style_walk(stool_layout(), {"default": 1, "brisk": 2}, n=12, seconds=10, seed=4)
+    b = style_walk(stool_layout(), {"default": 1, "brisk": 2}, n=12, seconds=10, seed=4)
+    assert np.array_equal(a[1], b[1]) and np.array_equal(a[2], b[2])
+    one = style_walk(stool_layout(), {"default": 1}, n=12, seconds=10, seed=4)
+    lib = styled_library()
+    lib.add_patch(solid_stool())
+    plain = mp.Crowd(lib, stool_layout(), characters=12, seed=4, measure=False)
+    pos = []
+    for _ in range(int(10 * lib.motion.fps)):
+        plain.step(1, poses=False)
+        pos.append(plain._core.ground_positions())
+    assert np.array_equal(one[1], np.array(pos))
+    assert one[0].stats["style_props"]["default"]["props"] == "joined"
+
+
+def test_a_moved_prop_is_an_obstacle_where_it_now_stands():
+    """move_prop moves the obstacle in every style's world: after the move,
+    brisk characters keep out of the new footprint (and may cross the old one)."""
+    lib = styled_library()
+    lib.add_patch(solid_stool())
+    moved = (2.3, 2.3, 2.5, 2.5)
+
+    def brisk_inside(move):
+        c = mp.Crowd(lib, stool_layout(), characters=40, seed=2, measure=False,
+                     style_weights={"default": 1, "brisk": 1})
+        if move:
+            c.move_prop("s", 2.4, 2.4)
+        brisk = c.character_styles() == 1
+        # characters already committed to a connection finish it: judge from a few seconds on
+        c.step(int(3 * lib.motion.fps), poses=False)
+        inside = 0
+        for _ in range(int(30 * lib.motion.fps)):
+            c.step(1, poses=False)
+            inside += int(np.sum(inside_box(c._core.ground_positions()[brisk], moved)))
+        assert c.stats["dead_ends"] == 0
+        return inside
+
+    assert brisk_inside(True) == 0
+    assert brisk_inside(False) > 0  # control: the prop left where it was, brisk paths cross that spot
 
 
 def _cross_style_close_frames(lib, radius, frames=240):
