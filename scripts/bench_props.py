@@ -117,6 +117,39 @@ def time_connect(lib, placements: int) -> dict:
     return out
 
 
+def time_phases(lib, placements: int) -> None:
+    """Where the time of connect_prop goes, on the placements time_connect
+    uses: per prop, median / max CPU ms of the defaults, without the bridge
+    search over the library's motion (motion_search_below=0), and with no
+    bridge search at all (a pose threshold no pose meets, no widening: the
+    blocked-connection pass and the placement alone). Each call is its own
+    run of connect_prop; the differences are the phases' costs."""
+    import numpy as np
+    from motionpatch import _core
+    names = [p.name for p in lib.patches]
+    types, tiles = np.ones((8, 8), np.uint8), np.zeros((8, 8), np.int32)
+    cache = _core.props.ConnectCache()
+    _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), ("warm", names.index("sit_box"), 6.4, 6.4, 0.0),
+                             cache=cache)
+    variants = [("defaults", {}), ("no motion search", {"motion_search_below": 0}),
+                ("blocked pass only", {"motion_search_below": 0, "pose_threshold": 1e-9, "widen_steps": 0})]
+    rng = np.random.default_rng(3)  # the same placements as time_connect
+    print("\nprop | " + " | ".join(f"{v} median / max CPU ms" for v, _ in variants))
+    for label, name, periods in PROPS:
+        k = names.index(name)
+        times: list[list[float]] = [[] for _ in variants]
+        for _ in range(placements):
+            yaw = rng.uniform(-np.pi, np.pi)
+            x, y = rng.uniform(4.5, 8.3), rng.uniform(4.5, 8.3)
+            if periods:
+                x, y = 6.4 - 3.0 * np.cos(yaw), 6.4 - 3.0 * np.sin(yaw)
+            for i, (_, kw) in enumerate(variants):
+                c = time.thread_time()
+                _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), (name, k, x, y, yaw, periods), cache=cache, **kw)
+                times[i].append(1000 * (time.thread_time() - c))
+        print(f"{label} | " + " | ".join(f"{np.median(t):.1f} / {max(t):.1f}" for t in times))
+
+
 def baseline_times(path: str, baseline: str, placements: int) -> dict:
     """time_connect of another build (its package folder on PYTHONPATH), in a
     subprocess on the same library file and placements."""
@@ -167,8 +200,13 @@ def main() -> None:
     ap.add_argument("--only-connect", action="store_true", help="only the connect timing")
     ap.add_argument("--placements", type=int, default=40, help="placements per prop (default 40)")
     ap.add_argument("--baseline", help="another build's package folder (PYTHONPATH) to time on the same placements")
+    ap.add_argument("--phases", action="store_true",
+                    help="with --only-connect: the connect time split into its phases (see time_phases)")
     ap.add_argument("--emit-json", action="store_true", help=argparse.SUPPRESS)  # baseline_times' subprocess
     args = ap.parse_args()
+    if args.phases:
+        time_phases(connect_library(args.library), args.placements)
+        return
     if args.emit_json:
         import json
         print(json.dumps(time_connect(connect_library(args.library), args.placements)))

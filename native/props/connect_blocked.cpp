@@ -50,6 +50,7 @@ struct CellPass {
   double ox, oy, clearance, clear2, grown, tile_joint_reach;
   int F;
   std::vector<char>& hit;
+  std::vector<double>& leg_reach;  // per frame: body.reach_at_box_heights, -1 not yet
 
   void run(const PlacedSolid& sol, int pass) const {
     constexpr double half = 0.5 * TileIndex::kBin;
@@ -94,7 +95,13 @@ struct CellPass {
     if (d2 > tile_joint_reach * tile_joint_reach) return;
     if (rec.frame < 0 || rec.frame >= F)  // (the message only built on failure: this runs per sample)
       fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(rec.frame) + " outside the library motion");
-    const double rr = body.reach(rec.frame) + grown;
+    // Only joints at the boxes' heights can be inside one: their reach
+    // (the legs', for a low box) bounds where the body can touch, so most
+    // samples near a low solid skip the joint test. (+1e-9 m: rounding;
+    // the test stays a bound, never tighter than the joints allow.)
+    double& lr = leg_reach[static_cast<size_t>(rec.frame)];
+    if (lr < 0) lr = body.reach_at_box_heights(rec.frame);
+    const double rr = std::min(body.reach(rec.frame), lr + 1e-9) + grown;
     if (d2 <= rr * rr && !body.clear(rec.frame, X, Y, rec.yaw)) h = 1;
   }
 };
@@ -112,6 +119,7 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
   const double reach_all = std::max(params.clearance, body.max_reach() + grown);
   const std::vector<char> near = cells_near_solids(floor, prop, reach_all);
   std::vector<char> hit;
+  std::vector<double> leg_reach(static_cast<size_t>(F), -1.0);
   // Cell by cell in index order, so the output comes sorted.
   for (int cell = 0; cell < static_cast<int>(near.size()); ++cell) {
     if (!near[static_cast<size_t>(cell)] || !floor.present(cell)) continue;
@@ -128,7 +136,8 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
                       grown,
                       tile_reach(tile, ix, body, F) + grown,
                       F,
-                      hit};
+                      hit,
+                      leg_reach};
     for (int pass = 0; pass < 2; ++pass) {
       if (pass == 1 && body.empty()) break;
       for (const PlacedSolid& sol : prop.solids) cp.run(sol, pass);

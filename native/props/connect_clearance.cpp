@@ -21,6 +21,24 @@ JointClearance::JointClearance(std::shared_ptr<const FramePositions> table, std:
   require(table_ != nullptr, "connect: no joint-position table");
   require(std::isfinite(margin) && margin >= 0, "connect: joint_clearance must be finite and >= 0");
   for (float r : table_->reach) max_reach_ = std::max(max_reach_, static_cast<double>(r));
+  low_z_ = 1e300;
+  high_z_ = -1e300;
+  for (const PlacedBox& b : boxes_) {
+    low_z_ = std::min(low_z_, b.box.min_z - margin_);
+    high_z_ = std::max(high_z_, b.box.max_z + margin_);
+  }
+}
+
+double JointClearance::reach_at_box_heights(int f) const {
+  const float* p = table_->frame(f);
+  double reach2 = 0;
+  for (int j = 0; j < table_->joints; ++j) {
+    const double pz = p[3 * j + 2];
+    if (pz <= low_z_ || pz >= high_z_) continue;  // depth_impl: inside needs z0 < pz < z1
+    const double px = p[3 * j], py = p[3 * j + 1];
+    reach2 = std::max(reach2, px * px + py * py);
+  }
+  return std::sqrt(reach2);
 }
 
 bool JointClearance::clear(int f, double X, double Y, double yaw) const {

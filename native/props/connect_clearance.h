@@ -38,6 +38,11 @@ class JointClearance {
   // horizontally, and that over every frame [m].
   double reach(int f) const { return table_->reach[static_cast<size_t>(f)]; }
   double max_reach() const { return max_reach_; }
+  // The farthest any joint of frame f whose height lies within the boxes'
+  // heights grown by the margin (the only joints that can be inside one)
+  // lies from its pelvis ground point, horizontally; 0 when none does [m].
+  // A tighter bound than reach(f) for low boxes (only the legs count).
+  double reach_at_box_heights(int f) const;
   double margin() const { return margin_; }
   bool empty() const { return boxes_.empty(); }
 
@@ -47,6 +52,7 @@ class JointClearance {
   std::vector<PlacedBox> boxes_;
   double margin_ = 0;
   double max_reach_ = 0;
+  double low_z_ = 0, high_z_ = 0;  // the boxes' heights grown by the margin [m]
 };
 
 }  // namespace mp::props
