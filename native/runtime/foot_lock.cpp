@@ -17,7 +17,6 @@ namespace {
 using Vec3f = Eigen::Vector3f;
 using Quatf = Eigen::Quaternionf;
 inline Vec3f to_e(V3 v) { return {v.x, v.y, v.z}; }
-inline Quatf to_e(Q4 q) { return Quatf(q.w, q.x, q.y, q.z); }
 inline Q4 to_f(const Quatf& q) { return {q.w(), q.x(), q.y(), q.z()}; }
 inline V3 cross(V3 a, V3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
 

@@ -94,7 +94,8 @@ struct Oracle {
     }
     std::sort(window.begin(), window.end());
     stats.exit_tests += static_cast<std::int64_t>(window.size());
-    for (const auto& [place, x] : window) {
+    for (const auto& placed : window) {
+      const int x = placed.second;  // a lambda below captures it (C++17 cannot capture a structured binding)
       const PortalSeed& e = portals.exits[x];
       const double dx = e.x - qx, dy = e.y - qy;
       const double dyaw = wrap_angle(e.heading - yaw);
