@@ -37,8 +37,8 @@ def test_shot_blend_shows_two_characters_colours_and_when_fed_run_lane_and_style
     crowd plays two skeletons (the library rig and the CMU rig of the
     character set), the character meshes' material reads mp_variation into
     several clothing colours, and with run takes (the full set) the grid has
-    a running lane with transitions at its ends; with --no-props and styled
-    takes the crowd mixes more than one style."""
+    a running lane with transitions at its ends; with styled takes the crowd
+    mixes more than one style, with and without props."""
     out = tmp_path / "shot"
     small = ["--characters", "30", "--grid", "12", "12", "--seconds", "3", "--takes", "20",
              "--resolution", "64", "36", "--samples", "1"]
@@ -56,5 +56,5 @@ def test_shot_blend_shows_two_characters_colours_and_when_fed_run_lane_and_style
         assert fed_runs == ("run" in got["tiles"]), (got, r.stdout)
         if fed_runs:
             assert got["tiles"]["walk>run"] == 2 and got["tiles"]["run"] == 12 - 6, got
-        fed_styles = bool(extra) and "walking style 'feminine' left out" not in r.stdout
+        fed_styles = "walking style 'feminine' left out" not in r.stdout
         assert (len(got["styles"]) > 1) == fed_styles, (got, r.stdout)
