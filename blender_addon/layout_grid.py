@@ -114,6 +114,13 @@ def _face_cells(ob, w, h, size, x0, y0):
             yield poly, j * w + i
 
 
+def face_indices(ob) -> dict:
+    """{(i, j): face index} of a grid object's cells (for painting cells by
+    their grid coordinates)."""
+    w, h, size, (x0, y0), _ = read_grid(ob)
+    return {(cell % w, cell // w): poly.index for poly, cell in _face_cells(ob, w, h, size, x0, y0)}
+
+
 TILE_ATTRIBUTE = "mp_tile"
 
 

@@ -417,11 +417,7 @@ def paint_cells(grid_ob, width, height):
     di, dj = block_offset(width, height)
     forbidden = [(1 + di, 1 + dj), (4 + di, 4 + dj), (4 + di, 1 + dj)] if width >= 6 and height >= 6 else [(0, 0)]
     empty = [(width - 1, 0)] if width >= 4 else []
-    faces = {}
-    for poly in grid_ob.data.polygons:
-        c = poly.center
-        faces[(int(c.x // (grid_ob["motion_patches_grid"]["size"])),
-               int(c.y // (grid_ob["motion_patches_grid"]["size"])))] = poly.index
+    faces = layout_grid.face_indices(grid_ob)
     layout_grid.paint(grid_ob, [faces[c] for c in forbidden if c in faces], "forbidden")
     layout_grid.paint(grid_ob, [faces[c] for c in empty if c in faces], "empty")
 
@@ -436,8 +432,7 @@ def paint_run_lane(grid_ob, width, height):
     if width < 10 or height < 12:  # rows 0-2 clear of the prop block (block_offset)
         step("running lane left out: the grid needs at least 10 x 12 cells for it")
         return None
-    size = grid_ob["motion_patches_grid"]["size"]
-    faces = {(int(p.center.x // size), int(p.center.y // size)): p.index for p in grid_ob.data.polygons}
+    faces = layout_grid.face_indices(grid_ob)
     row, first, last = 1, 2, width - 3
     layout_grid.paint_tile(grid_ob, [faces[(first, row)], faces[(last, row)]], "walk>run")
     layout_grid.paint_tile(grid_ob, [faces[(i, row)] for i in range(first + 1, last)], "run")
