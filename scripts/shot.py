@@ -66,7 +66,8 @@ def parse(argv):
     ap.add_argument("--characters", type=int, default=300,
                     help="crowd size (above the Crowd panel's 'Hero up to' the motion is stored once)")
     ap.add_argument("--seed", type=int, default=3)
-    ap.add_argument("--seconds", type=float, default=10.0, help="simulated time [s] (long enough for the props to be used)")
+    ap.add_argument("--seconds", type=float, default=20.0,
+                    help="simulated time [s] (crowds of the default size first reach the props after 10-15 s)")
     ap.add_argument("--frame", type=int, default=0,
                     help="frame to render (0 = the last, or the one with the most characters on the running lane)")
     ap.add_argument("--resolution", type=int, nargs=2, default=(800, 450), metavar=("W", "H"))
@@ -339,12 +340,6 @@ def baked_crowd(bpy, scene):
     return library, engine.make_crowd(library, layout, s)
 
 
-def prop_uses(bpy, scene):
-    """Uses per prop of the baked crowd (its statistics)."""
-    _, crowd = baked_crowd(bpy, scene)
-    return crowd.simulate(scene.motion_patches.duration).stats
-
-
 def check_variety(chars) -> dict:
     """{'skeletons': {bone count: characters}, 'colours': distinct clothing
     colours} of the baked characters; RuntimeError when the crowd shows fewer
@@ -367,22 +362,24 @@ def variety_text(v) -> str:
     return f"{sk}; {v['colours']} clothing colours"
 
 
-def lane_runners(bpy, scene, lane):
-    """(characters of the baked crowd that were on the running lane's run
-    cells at some frame, the scene frame with the most of them on it), the
-    crowd stepped again."""
+def replay_crowd(bpy, scene, lane):
+    """The baked crowd stepped again, once, for what the job reports: (its
+    statistics (uses per prop), characters that were on the running lane's run
+    cells at some frame, the scene frame with the most of them on it); no
+    runners without a lane."""
     import numpy as np
     library, crowd = baked_crowd(bpy, scene)
-    row, first, last = lane
     ran = np.zeros(scene.motion_patches.characters, bool)
     best = (0, scene.frame_end)
     for t in range(int(round(scene.motion_patches.duration * library.motion.fps))):
         crowd.step(1, poses=False)
-        cells = crowd.character_cells()
-        now = (cells[:, 1] == row) & (cells[:, 0] > first) & (cells[:, 0] < last)
-        ran |= now
-        best = max(best, (int(now.sum()), scene.frame_start + t + 1))
-    return int(ran.sum()), min(best[1], scene.frame_end)
+        if lane:
+            row, first, last = lane
+            cells = crowd.character_cells()
+            now = (cells[:, 1] == row) & (cells[:, 0] > first) & (cells[:, 0] < last)
+            ran |= now
+            best = max(best, (int(now.sum()), scene.frame_start + t + 1))
+    return crowd.stats, int(ran.sum()), min(best[1], scene.frame_end)
 
 
 def drop_mocap_sources(bpy, scene) -> int:
@@ -610,13 +607,12 @@ def shoot(args, mocap, where, outputs):
         raise RuntimeError(f"{len(chars)} characters baked, expected {args.characters}")
     step(f"baked {len(chars)} characters, frames {scene.frame_start}-{scene.frame_end}")
     step("variety: " + variety_text(check_variety(chars)))
+    stats, runners, busiest = replay_crowd(bpy, scene, lane)
     if args.props:
-        stats = prop_uses(bpy, scene)
         step("prop uses: " + ", ".join(f"{p['name']} {p['uses']}" for p in stats["props"]))
 
     frame = args.frame or scene.frame_end
     if lane:
-        runners, busiest = lane_runners(bpy, scene, lane)
         step(f"running lane: {runners} of {len(chars)} characters ran on it")
         if runners and not args.frame:
             frame = busiest
