@@ -68,6 +68,43 @@ def root_chain(parents, pelvis: int) -> np.ndarray:
     return chain
 
 
+#: A bone's correction tolerance is at most this many times the setting's
+#: (a hand or toe, whose turn moves little, would otherwise get a tolerance
+#: its own mesh shows).
+TOLERANCE_SPREAD = 10.0
+
+
+def subtree_reach(parents, heads: np.ndarray, tails: np.ndarray) -> np.ndarray:
+    """(J,) [m]: how far the bone and everything below it reach from its
+    head in the rest pose (the farthest head or tail of it and its
+    descendants): a turn of the bone by a radians moves its subtree by at
+    most a times this."""
+    heads, tails = np.asarray(heads, dtype=np.float64), np.asarray(tails, dtype=np.float64)
+    reach = np.zeros(len(parents))
+    for k in range(len(parents)):
+        j = k
+        while j >= 0:  # k's head and tail against every ancestor's head (k included)
+            far = max(np.linalg.norm(heads[k] - heads[j]), np.linalg.norm(tails[k] - heads[j]))
+            reach[j] = max(reach[j], far)
+            j = int(parents[j])
+    return reach
+
+
+def bone_tolerances(tolerance: float, reach: np.ndarray, body: np.ndarray) -> np.ndarray:
+    """(J,) correction tolerance [rad] per bone: `tolerance` at the body bone
+    that reaches farthest, and for the others the angle that moves their
+    subtree as far (tolerance x that reach / their reach), at most
+    TOLERANCE_SPREAD x tolerance. So the setting bounds how far any bone's
+    correction error moves the body, in metres, instead of costing a foot
+    or a hand the keys of a thigh. Tolerance 0 stays exact."""
+    reach = np.asarray(reach, dtype=np.float64)
+    longest = float(reach[np.asarray(body, dtype=bool)].max(initial=0.0))
+    if tolerance <= 0 or longest <= 0:
+        return np.full(len(reach), max(float(tolerance), 0.0))
+    spread = np.clip(longest / np.maximum(reach, 1e-9), 1.0, TOLERANCE_SPREAD)
+    return float(tolerance) * spread
+
+
 def check_source(source: SharedSource, rotations: np.ndarray) -> None:
     lib = np.asarray(source.library_rotations)
     played = np.asarray(source.played)
@@ -155,20 +192,22 @@ def shared_curves(names, lib_pose: np.ndarray, used: np.ndarray, body: np.ndarra
     return curves
 
 
-def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
+def character_rows(names, quats, root_loc, shared_pose, body, tolerance):
     """What one character's own action holds, sampled every frame: (rows
     (curves, F), specs [(bone, property, index, key tolerance)], must
     (curves, F) frames that get a key: the edges of identity stretches). quats
     (F, J, 4) pose rotations of the output, shared_pose (F, J, 4) what the
     NLA plays there, root_loc (F, 3). The root chain's rotations and joint
     0's location are absolute; a body bone gets the correction
-    `shared^-1 @ output` where its angle exceeds `tolerance` (identity
-    elsewhere; bones that never need one get no curve). Key tolerances:
-    quaternion components tolerance / 2 (about `tolerance` radians),
-    locations `tolerance` metres."""
+    `shared^-1 @ output` where its angle exceeds its tolerance (identity
+    elsewhere; bones that never need one get no curve). tolerance: one
+    angle [rad] or one per joint (bone_tolerances). Key tolerances:
+    quaternion components tolerance / 2 (about `tolerance` radians), joint
+    0's location the smallest tolerance, in metres."""
+    tol = np.broadcast_to(np.asarray(tolerance, dtype=np.float64), (len(names),))
     corr = pose_math.qmul(pose_math.qconj(shared_pose), quats)
     corr *= np.where(corr[..., :1] < 0, -1.0, 1.0)
-    needed = 2.0 * np.arccos(np.clip(corr[..., 0], -1.0, 1.0)) > tolerance  # (F, J)
+    needed = 2.0 * np.arccos(np.clip(corr[..., 0], -1.0, 1.0)) > tol  # (F, J)
     corr[~needed] = (1.0, 0.0, 0.0, 0.0)
     corr = half_tangent(corr)
     # Keys at both sides of every edge of an identity stretch: the stretch
@@ -180,7 +219,7 @@ def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
     rows, specs, must = [], [], []
     for k in range(3):
         rows.append(root_loc[:, k])
-        specs.append((names[0], "location", k, tolerance))
+        specs.append((names[0], "location", k, float(tol.min())))
         must.append(np.zeros(len(root_loc), bool))
     for j, name in enumerate(names):
         if body[j] and not needed[:, j].any():
@@ -190,7 +229,7 @@ def character_rows(names, quats, root_loc, shared_pose, body, tolerance: float):
         # channel's default (1, as the rest pose's) is what NLA uses for it.
         for k in range(1 if body[j] else 0, 4):
             rows.append(values[:, k])
-            specs.append((name, "rotation_quaternion", k, tolerance / 2))
+            specs.append((name, "rotation_quaternion", k, tol[j] / 2))
             must.append(edge[:, j] if body[j] else np.zeros(len(root_loc), bool))
     return np.stack(rows), specs, np.stack(must)
 
@@ -382,11 +421,12 @@ def _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options
     rot[:, :, 0], local_pos = root_motion.in_object_frame(rot[:, :, 0], pos, obj_played.reshape(obj_rows.shape))
     quats, locs = bake_mod.crowd_pose_channels(bake_mod.CrowdMotion(rot, local_pos, motion.fps, names), rig, names)
     strips, batch = [], []
+    tolerance = bone_tolerances(options.shared_tolerance, armature_reach(rig, names), body_mask)
     for i, c in enumerate(cs):
         runs_c = strip_runs(played[c])
         shared_pose = lib_pose[np.searchsorted(used, evaluated_frames(played[c], runs_c))]
         strips.append(runs_c)
-        batch.append(character_rows(names, quats[i], locs[i], shared_pose, body_mask, options.shared_tolerance))
+        batch.append(character_rows(names, quats[i], locs[i], shared_pose, body_mask, tolerance))
     n = len(root_motion.CHANNELS)
     own = [obj_curves[i * n:(i + 1) * n] + bones for i, bones in enumerate(keyed_curves(batch, frames))]
     return dict(zip(characters, zip(strips, own)))
@@ -401,6 +441,12 @@ def bone_parents(rig, names) -> list[int]:
 def armature_rest_heads(rig, names) -> np.ndarray:
     from . import armature as armature_mod
     return armature_mod.rest_heads(rig, names)
+
+
+def armature_reach(rig, names) -> np.ndarray:
+    """subtree_reach of the rig's bones (rest pose, armature space)."""
+    tails = np.array([tuple(rig.bones[n].tail_local) for n in names])
+    return subtree_reach(bone_parents(rig, names), armature_rest_heads(rig, names), tails)
 
 
 def armature_rest(rig, names) -> np.ndarray:
