@@ -13,12 +13,12 @@ gives every character only what is its own:
     the path edit and the floor root) keyed every frame, and for the body
     only the junction blends: per bone the rotation `c = P^-1 Q` that takes
     the shared pose P to the runtime's output Q, keyed while its angle
-    exceeds `tolerance` and identity around (COMBINE multiplies quaternions:
+    exceeds the bone's tolerance (bone_tolerances) and identity around (COMBINE multiplies quaternions:
     lower @ c = Q; the root chain combines with the rest pose, so its keys
     are absolute).
 
 What Blender evaluates is therefore the runtime's pose at every whole frame
-up to `tolerance` radians per bone (docs/addon.md measures it). Nothing
+up to each bone's tolerance (docs/addon.md measures it). Nothing
 needs the add-on to play it: no drivers, handlers or custom nodes.
 """
 from __future__ import annotations

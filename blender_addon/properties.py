@@ -197,7 +197,8 @@ class SceneSettings(bpy.types.PropertyGroup):
                           description="'By count': crowds of at most this many characters get hero keys")
     shared_tolerance: FloatProperty(name="Shared tolerance", default=0.005, min=0.0, max=0.1, unit='ROTATION',
                                     description="Shared motion: junction corrections and key reduction "
-                                                "within this angle per bone")
+                                                "within this angle at the bone that reaches farthest (a "
+                                                "shorter bone: the angle that moves it as far, up to 10x)")
     bake_info: StringProperty(name="Last bake", default="",
                               description="What the last Bake Crowd made and which level of detail it used "
                                           "(what the Auto settings picked)")
