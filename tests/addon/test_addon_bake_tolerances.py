@@ -6,7 +6,6 @@ Oracles: networkx's descendants for the subtree reach; the runtime's joint
 positions by NumPy forward kinematics for the baked pose."""
 from __future__ import annotations
 
-import networkx as nx
 import numpy as np
 import pytest
 
@@ -21,6 +20,7 @@ def _random_tree(rng, n):
 
 
 def test_subtree_reach_is_the_farthest_point_below_the_bone(addon):
+    nx = pytest.importorskip("networkx")  # in the system python; the bpy venvs need not have it
     from motion_patches import bake_shared
     rng = np.random.default_rng(5)
     for _ in range(20):
