@@ -81,3 +81,37 @@ def test_flat_stretches_between_must_keys_get_no_keys():
     assert not keep[inside].any()
     assert np.abs(bake_keys.hermite_evaluate(values, slope, keep) - values).max() <= 0.002
     assert keep.sum() < 30, keep.sum()
+
+
+def _halving_keys(v, s, tol):
+    """Reference: the bisection that splits every failing interval at its
+    middle frame (plain Python, one curve)."""
+    keep = {0, len(v) - 1}
+    todo = [(0, len(v) - 1)]
+    while todo:
+        a, b = todo.pop()
+        if b - a < 2:
+            continue
+        h = b - a
+        u = (np.arange(a + 1, b) - a) / h
+        cubic = ((2 * u ** 3 - 3 * u ** 2 + 1) * v[a] + (u ** 3 - 2 * u ** 2 + u) * h * s[a]
+                 + (-2 * u ** 3 + 3 * u ** 2) * v[b] + (u ** 3 - u ** 2) * h * s[b])
+        if np.abs(v[a + 1:b] - cubic).max() > tol:
+            m = (a + b) // 2
+            keep.add(m)
+            todo += [(a, m), (m, b)]
+    return len(keep)
+
+
+def test_intervals_split_where_the_cubic_strays_most():
+    """Junction-like decays at frames that are not an interval's middle:
+    splitting at the worst frame needs fewer keys than halving (the old
+    rule), and every sample stays within the tolerance."""
+    t = np.arange(400)
+    values = np.stack([np.where(t < t0, 0.0, 0.05) * np.exp(-np.maximum(t - t0, 0) / 7.0)
+                       + 0.02 * np.sin(t / 23.0) for t0 in (37, 113, 251, 290)])
+    slope = bake_keys.slopes(values)
+    keep = bake_keys.cubic_keys(values, slope, 0.001)
+    assert np.abs(bake_keys.hermite_evaluate(values, slope, keep) - values).max() <= 0.001
+    halving = sum(_halving_keys(v, s, 0.001) for v, s in zip(values, slope))
+    assert keep.sum() < 0.95 * halving, (keep.sum(), halving)
