@@ -349,10 +349,11 @@ def bake_shared_steps(context, motion, source: SharedSource, rig, options, body=
         stats.keys = stats.shared_keys
         coll = bake_mod.crowd_collection(new)
         frames = (np.arange(rot.shape[1]) + options.frame_start).astype(np.float32)
+        tolerance = bone_tolerances(options.shared_tolerance, armature_reach(rig, names), body_mask)
         pending = {}
         for n, c in enumerate(near):
             if c not in pending:  # the next batch's own curves
-                pending = _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames,
+                pending = _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, tolerance, frames,
                                         near[n:n + BATCH])
             strips, curves = pending.pop(c)
             ob_name = f"{name}_{indices[c]:03d}"
@@ -408,7 +409,7 @@ def instanced_far_level(new, coll, motion, source: SharedSource, rig, names, bod
                                lod.pose_step, variant=pick, variation=values)
 
 
-def _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames, characters) -> dict:
+def _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, tolerance, frames, characters) -> dict:
     """{character: (strips, own Curves)} for a batch of characters: the
     object's root motion (root_motion) and the bones' keys against it."""
     cs = np.asarray(characters)
@@ -421,7 +422,6 @@ def _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options
     rot[:, :, 0], local_pos = root_motion.in_object_frame(rot[:, :, 0], pos, obj_played.reshape(obj_rows.shape))
     quats, locs = bake_mod.crowd_pose_channels(bake_mod.CrowdMotion(rot, local_pos, motion.fps, names), rig, names)
     strips, batch = [], []
-    tolerance = bone_tolerances(options.shared_tolerance, armature_reach(rig, names), body_mask)
     for i, c in enumerate(cs):
         runs_c = strip_runs(played[c])
         shared_pose = lib_pose[np.searchsorted(used, evaluated_frames(played[c], runs_c))]
