@@ -86,6 +86,8 @@ def struct_names(dna: bytes) -> list[str]:
 def breakdown(path: Path) -> tuple[Counter, Counter, int]:
     """(bytes per struct name, blocks per struct name, file size); the
     block headers count with their block."""
+    if path.stat().st_size < 12:
+        raise SystemExit(f"{path}: not a .blend file ({path.stat().st_size} bytes)")
     with open(path, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as data:
         return _breakdown(path, data)
 
