@@ -7,23 +7,34 @@
 
 namespace mp {
 
-void entry_exit_graph(const PruneInput& in, const std::vector<char>& pair_alive,
-                      const std::vector<char>& connection_alive, std::vector<std::int64_t>& offsets,
-                      std::vector<int>& targets) {
+namespace {
+
+// entry_exit_graph over the alive connections listed in `live` (ascending,
+// so the targets come in the order entry_exit_graph gives them).
+void live_graph(const PruneInput& in, const std::vector<char>& pair_alive, const std::vector<size_t>& live,
+                std::vector<std::int64_t>& offsets, std::vector<int>& targets) {
   const int n = in.pairs;
   offsets.assign(static_cast<size_t>(2 * n) + 1, 0);
-  const size_t m = in.conn_entry.size();
-  for (size_t c = 0; c < m; ++c)
-    if (connection_alive[c]) ++offsets[in.conn_entry[c] + 1];
+  for (const size_t c : live) ++offsets[in.conn_entry[c] + 1];
   for (int x = 0; x < n; ++x)
     if (pair_alive[x]) ++offsets[n + x + 1];
   for (int v = 0; v < 2 * n; ++v) offsets[v + 1] += offsets[v];
   targets.assign(static_cast<size_t>(offsets.back()), 0);
   std::vector<std::int64_t> fill(offsets.begin(), offsets.end() - 1);
-  for (size_t c = 0; c < m; ++c)
-    if (connection_alive[c]) targets[fill[in.conn_entry[c]]++] = n + in.conn_exit[c];
+  for (const size_t c : live) targets[fill[in.conn_entry[c]]++] = n + in.conn_exit[c];
   for (int x = 0; x < n; ++x)
     if (pair_alive[x]) targets[fill[n + x]++] = x;
+}
+
+}  // namespace
+
+void entry_exit_graph(const PruneInput& in, const std::vector<char>& pair_alive,
+                      const std::vector<char>& connection_alive, std::vector<std::int64_t>& offsets,
+                      std::vector<int>& targets) {
+  std::vector<size_t> live;
+  for (size_t c = 0; c < in.conn_entry.size(); ++c)
+    if (connection_alive[c]) live.push_back(c);
+  live_graph(in, pair_alive, live, offsets, targets);
 }
 
 void use_lane_rule(PruneInput& in, bool need_back) {
@@ -79,10 +90,18 @@ PruneResult prune_for_completeness(const PruneInput& in) {
     const int allowed = in.allowed[static_cast<size_t>(entry_side(in, in.conn_entry[c]))];
     if (!((allowed >> static_cast<int>(in.exit_side[static_cast<size_t>(in.conn_exit[c])])) & 1)) r.connection_alive[c] = 0;
   }
+  // The alive connections, ascending: each round reads only these (most
+  // connections die in the first rounds).
+  std::vector<size_t> live;
+  for (size_t c = 0; c < m; ++c)
+    if (r.connection_alive[c]) live.push_back(c);
   auto kill_dangling = [&] {
-    for (size_t c = 0; c < m; ++c)
-      if (r.connection_alive[c] && (!r.pair_alive[in.conn_entry[c]] || !r.pair_alive[in.conn_exit[c]]))
-        r.connection_alive[c] = 0;
+    size_t kept = 0;
+    for (const size_t c : live) {
+      if (r.pair_alive[in.conn_entry[c]] && r.pair_alive[in.conn_exit[c]]) live[kept++] = c;
+      else r.connection_alive[c] = 0;
+    }
+    live.resize(kept);
   };
   std::vector<std::int64_t> offsets;
   std::vector<int> targets;
@@ -91,8 +110,8 @@ PruneResult prune_for_completeness(const PruneInput& in) {
     ++r.rounds;
     if (in.require_omni) {
       std::vector<unsigned char> sides(n, 0);
-      for (size_t c = 0; c < m; ++c)
-        if (r.connection_alive[c]) sides[in.conn_entry[c]] |= static_cast<unsigned char>(1u << static_cast<int>(in.exit_side[in.conn_exit[c]]));
+      for (const size_t c : live)
+        sides[in.conn_entry[c]] |= static_cast<unsigned char>(1u << static_cast<int>(in.exit_side[in.conn_exit[c]]));
       for (int e = 0; e < n; ++e) {
         const unsigned char need = in.need[static_cast<size_t>(entry_side(in, e))];
         if (r.pair_alive[e] && (sides[e] & need) != need) {
@@ -104,7 +123,7 @@ PruneResult prune_for_completeness(const PruneInput& in) {
       kill_dangling();
     }
     if (in.keep_largest_scc) {
-      entry_exit_graph(in, r.pair_alive, r.connection_alive, offsets, targets);
+      live_graph(in, r.pair_alive, live, offsets, targets);
       int count = 0;
       const std::vector<int> comp = strong_components(offsets, targets, &count);
       const std::vector<int> best = best_component_per_group(in, r.pair_alive, comp, count);
