@@ -9,6 +9,7 @@
 #include "tiles/ground_path.h"
 #include "tiles/json_text.h"
 #include "tiles/library_motion.h"
+#include "tiles/parallel_chunks.h"
 #include "tiles/portals.h"
 #include "tiles/pruning.h"
 #include "tiles/source_report.h"
@@ -52,38 +53,38 @@ void check_metres(const GroundPath& path) {
 // alive connections, then prune again so the result stays complete.
 // Returns the pairs the second pruning removed.
 int thin_connections(const PortalSet& portals, const std::vector<FoundConnection>& found, const PruneInput& prune,
-                     int per_side, PruneResult& pruned) {
+                     int per_side, int threads, PruneResult& pruned) {
   // By entry, then cost, then index: the order of a stable sort by (entry,
   // cost), with the keys side by side instead of behind each connection
   // (the comparisons read two connections' memory each: most of thinning's
   // time on the 267-take build).
   struct Key {
-    int entry;
+    int entry, exit;
     double cost;
     size_t c;
   };
   std::vector<Key> keys;
   for (size_t c = 0; c < found.size(); ++c)
-    if (pruned.connection_alive[c]) keys.push_back({found[c].entry, found[c].cost, c});
-  std::sort(keys.begin(), keys.end(), [](const Key& a, const Key& b) {
+    if (pruned.connection_alive[c]) keys.push_back({found[c].entry, found[c].exit, found[c].cost, c});
+  // A total order (the index breaks ties), so the parallel sort gives the
+  // one order std::sort would.
+  parallel_sort(keys, threads, [](const Key& a, const Key& b) {
     if (a.entry != b.entry) return a.entry < b.entry;
     if (a.cost < b.cost) return true;
     if (b.cost < a.cost) return false;
     return a.c < b.c;
   });
-  std::vector<size_t> alive(keys.size());
-  for (size_t i = 0; i < keys.size(); ++i) alive[i] = keys[i].c;
   std::vector<int> kept(portals.entries.size() * 4, 0);
   PruneInput thin = prune;
   thin.conn_entry.clear();
   thin.conn_exit.clear();
   std::vector<size_t> index_of;
-  for (size_t c : alive) {
-    int& k = kept[static_cast<size_t>(found[c].entry) * 4 + static_cast<int>(portals.exits[found[c].exit].side) % 4];
+  for (const Key& key : keys) {
+    int& k = kept[static_cast<size_t>(key.entry) * 4 + static_cast<int>(portals.exits[key.exit].side) % 4];
     if (k++ >= per_side) continue;
-    thin.conn_entry.push_back(found[c].entry);
-    thin.conn_exit.push_back(found[c].exit);
-    index_of.push_back(c);
+    thin.conn_entry.push_back(key.entry);
+    thin.conn_exit.push_back(key.exit);
+    index_of.push_back(key.c);
   }
   const PruneResult again = prune_for_completeness(thin);
   std::vector<char> connection_alive(found.size(), 0);
@@ -103,7 +104,8 @@ PruneResult prune_once(const PruneInput& prune, const std::vector<FoundConnectio
   PruneResult pruned = prune_for_completeness(prune);
   removed_by_thinning = 0;
   if (p.max_connections_per_side > 0)
-    removed_by_thinning = thin_connections(portals, found, prune, p.max_connections_per_side, pruned);
+    removed_by_thinning =
+        thin_connections(portals, found, prune, p.max_connections_per_side, tile_threads(p.threads), pruned);
   return pruned;
 }
 
@@ -169,10 +171,53 @@ void add_tile_portals(const PortalSet& portals, const PruneResult& pruned, Patch
   }
 }
 
+// Connections, recipes, recipe runs and samples of a stretch of the
+// connection order, numbered from 0 (append_piece shifts them).
+struct AssemblyPiece {
+  std::vector<Connection> connections;
+  std::vector<SampleRecipe> recipes;
+  std::vector<SampleRun> runs;
+  std::vector<RootSample> samples;
+  int jumps = 0;
+};
+
+void assemble_piece(const std::vector<FoundConnection>& found, const std::vector<size_t>& order, size_t begin,
+                    size_t end, const std::vector<int>& new_index, const GroundPath& path, AssemblyPiece& piece) {
+  for (size_t i = begin; i < end; ++i) {
+    const FoundConnection& f = found[order[i]];
+    Connection k;
+    k.entry = new_index[f.entry];
+    k.exit = new_index[f.exit];
+    k.first_sample = static_cast<std::int32_t>(piece.samples.size());
+    piece.recipes.push_back(connection_recipe(f, piece.runs));
+    play_recipe(piece.recipes.back(), piece.runs.data(), ground_view(path), piece.samples);
+    k.sample_count = static_cast<std::int32_t>(piece.samples.size()) - k.first_sample;
+    k.jumps = f.jumps();
+    piece.jumps += k.jumps;
+    k.edit_dx = static_cast<float>(f.dx);
+    k.edit_dy = static_cast<float>(f.dy);
+    k.edit_dyaw = static_cast<float>(f.dyaw);
+    piece.connections.push_back(k);
+  }
+}
+
+void append_piece(AssemblyPiece& piece, Patch& tile) {
+  const auto first_run = static_cast<std::int32_t>(tile.recipe_runs.size());
+  const auto first_sample = static_cast<std::int32_t>(tile.samples.size());
+  for (SampleRecipe& r : piece.recipes) r.first_run += first_run;
+  for (Connection& k : piece.connections) k.first_sample += first_sample;
+  tile.recipes.insert(tile.recipes.end(), piece.recipes.begin(), piece.recipes.end());
+  tile.recipe_runs.insert(tile.recipe_runs.end(), piece.runs.begin(), piece.runs.end());
+  tile.samples.insert(tile.samples.end(), piece.samples.begin(), piece.samples.end());
+  tile.connections.insert(tile.connections.end(), piece.connections.begin(), piece.connections.end());
+  piece = AssemblyPiece();
+}
+
 // The alive connections, ordered by (entry, exit), with their samples
-// (source frames). Returns the jumps they make.
+// (source frames). Returns the jumps they make. Stretches of that order are
+// played on `threads` threads and joined in order: the same bytes as one.
 int add_tile_connections(const std::vector<FoundConnection>& found, const PruneResult& pruned,
-                         const std::vector<int>& new_index, const GroundPath& path, Patch& tile) {
+                         const std::vector<int>& new_index, const GroundPath& path, Patch& tile, int threads) {
   std::vector<size_t> order;
   for (size_t c = 0; c < found.size(); ++c)
     if (pruned.connection_alive[c]) order.push_back(c);
@@ -180,22 +225,18 @@ int add_tile_connections(const std::vector<FoundConnection>& found, const PruneR
     return new_index[found[a].entry] != new_index[found[b].entry] ? new_index[found[a].entry] < new_index[found[b].entry]
                                                                   : new_index[found[a].exit] < new_index[found[b].exit];
   });
+  const int chunks = order.size() < 1024 ? 1 : tile_threads(threads);
+  std::vector<AssemblyPiece> pieces(static_cast<size_t>(chunks));
+  parallel_chunks(order.size(), chunks, [&](int c, size_t begin, size_t end) {
+    assemble_piece(found, order, begin, end, new_index, path, pieces[static_cast<size_t>(c)]);
+  });
+  size_t samples = tile.samples.size();
+  for (const AssemblyPiece& piece : pieces) samples += piece.samples.size();
+  tile.samples.reserve(samples);
   int total_jumps = 0;
-  for (size_t c : order) {
-    const FoundConnection& f = found[c];
-    Connection k;
-    k.entry = new_index[f.entry];
-    k.exit = new_index[f.exit];
-    k.first_sample = static_cast<std::int32_t>(tile.samples.size());
-    tile.recipes.push_back(connection_recipe(f, tile.recipe_runs));
-    play_recipe(tile.recipes.back(), tile.recipe_runs.data(), ground_view(path), tile.samples);
-    k.sample_count = static_cast<std::int32_t>(tile.samples.size()) - k.first_sample;
-    k.jumps = f.jumps();
-    total_jumps += k.jumps;
-    k.edit_dx = static_cast<float>(f.dx);
-    k.edit_dy = static_cast<float>(f.dy);
-    k.edit_dyaw = static_cast<float>(f.dyaw);
-    tile.connections.push_back(k);
+  for (AssemblyPiece& piece : pieces) {
+    total_jumps += piece.jumps;
+    append_piece(piece, tile);
   }
   return total_jumps;
 }
@@ -431,7 +472,7 @@ Library build_from_inputs(const Database& db, const SimilarityIndex& similar, co
   std::vector<FoundConnection> found =
       search_connections(path, db, similar, portals, searched, p, &stats, progress);
   n.found_base = found.size();
-  if (p.symmetry) add_symmetric_connections(found, portals.base_count, p.size);
+  if (p.symmetry) add_symmetric_connections(found, portals.base_count, p.size, p.threads);
   n.found = found.size();
   n.entries_before_pruning = portals.entries.size();
   times.add("connections", seconds_since(t));
@@ -458,7 +499,7 @@ Library build_from_inputs(const Database& db, const SimilarityIndex& similar, co
   tile.size_z = 0;
   std::vector<int> new_index;
   add_tile_portals(portals, pruned, tile, new_index);
-  n.total_jumps = add_tile_connections(found, pruned, new_index, path, tile);
+  n.total_jumps = add_tile_connections(found, pruned, new_index, path, tile, p.threads);
   const std::vector<int> sorted = remap_to_library_frames(db.frame_count(), tile);
   n.frames_used = static_cast<int>(sorted.size());
   lib.motion = make_library_motion(db, path, sorted);

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "common/error.h"
+#include "tiles/parallel_chunks.h"
 #include "tiles/tile_geometry.h"
 
 namespace mp {
@@ -567,9 +568,14 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
   }
   for (auto& th : pool) th.join();
   check_cancelled(progress);
+  size_t total = 0;
+  for (const auto& list : per_entry) total += list.size();
   std::vector<FoundConnection> all;
-  for (auto& list : per_entry)
+  all.reserve(total);
+  for (auto& list : per_entry) {
     for (auto& c : list) all.push_back(std::move(c));
+    std::vector<FoundConnection>().swap(list);
+  }
   if (stats) {
     *stats = {};
     for (const auto& s : per_thread) {
@@ -582,14 +588,25 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
   return all;
 }
 
-void add_symmetric_connections(std::vector<FoundConnection>& connections, int base_count, double size) {
+void add_symmetric_connections(std::vector<FoundConnection>& connections, int base_count, double size, int threads) {
   const size_t n = connections.size();
+  for (const FoundConnection& f : connections)
+    require(f.entry < base_count, "symmetric connections: entry is already a copy");
+  // Copy r of connection i goes to r * n + i, as the push_back loop of
+  // r = 1..3 over i put it; each copy reads only its base connection.
+  connections.resize(4 * n);
   const double c0 = size / 2;
+  double cos_r[4], sin_r[4];
   for (int r = 1; r < 4; ++r) {
-    const double a = r * M_PI / 2, c = std::cos(a), s = std::sin(a);
-    for (size_t i = 0; i < n; ++i) {
-      FoundConnection f = connections[i];
-      require(f.entry < base_count, "symmetric connections: entry is already a copy");
+    cos_r[r] = std::cos(r * M_PI / 2);
+    sin_r[r] = std::sin(r * M_PI / 2);
+  }
+  parallel_chunks(3 * n, std::min<int>(tile_threads(threads), 3), [&](int, size_t begin, size_t end) {
+    for (size_t j = begin; j < end; ++j) {
+      const int r = 1 + static_cast<int>(j / n);
+      const double a = r * M_PI / 2, c = cos_r[r], s = sin_r[r];
+      FoundConnection& f = connections[n + j];
+      f = connections[j % n];
       f.entry += r * base_count;
       f.exit = ((f.exit / base_count + r) % 4) * base_count + f.exit % base_count;
       for (PlacedRun& run : f.runs) {
@@ -601,9 +618,8 @@ void add_symmetric_connections(std::vector<FoundConnection>& connections, int ba
       const double dx = f.dx, dy = f.dy;
       f.dx = c * dx - s * dy;
       f.dy = s * dx + c * dy;
-      connections.push_back(std::move(f));
     }
-  }
+  });
 }
 
 SampleRecipe connection_recipe(const FoundConnection& c, std::vector<SampleRun>& runs) {

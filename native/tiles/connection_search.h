@@ -16,6 +16,8 @@
 // exactly). Every shortcut is exact: the same connections are found. The walk
 // stops when the path has left the tile by more than the allowed edit, or
 // at the duration limit. Per (entry, exit) pair the cheapest run is kept.
+#include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -36,9 +38,53 @@ struct PlacedRun {
   double theta = 0, tx = 0, ty = 0;
 };
 
+// The runs of one connection, in order: up to two (one jump, the default
+// max_jumps) in place, more on the heap. A build finds about a million
+// connections, and a heap block each cost about a tenth of its serial time
+// to allocate and free (docs/tiles.md, "Serial stages").
+class PlacedRuns {
+ public:
+  PlacedRuns() = default;
+  PlacedRuns(const std::vector<PlacedRun>& runs) { assign(runs); }  // NOLINT: a vector of runs converts
+  PlacedRuns& operator=(const std::vector<PlacedRun>& runs) {
+    assign(runs);
+    return *this;
+  }
+  size_t size() const { return count_; }
+  bool empty() const { return count_ == 0; }
+  PlacedRun* begin() { return count_ <= kInline ? inline_ : more_.data(); }
+  PlacedRun* end() { return begin() + count_; }
+  const PlacedRun* begin() const { return count_ <= kInline ? inline_ : more_.data(); }
+  const PlacedRun* end() const { return begin() + count_; }
+  PlacedRun& operator[](size_t i) { return begin()[i]; }
+  const PlacedRun& operator[](size_t i) const { return begin()[i]; }
+  PlacedRun& back() { return begin()[count_ - 1]; }
+  void push_back(const PlacedRun& run) {
+    if (count_ < kInline) {
+      inline_[count_++] = run;
+      return;
+    }
+    if (count_ == kInline) more_.assign(inline_, inline_ + kInline);
+    more_.push_back(run);
+    ++count_;
+  }
+
+ private:
+  static constexpr size_t kInline = 2;
+  void assign(const std::vector<PlacedRun>& runs) {
+    count_ = runs.size();
+    more_.clear();
+    if (count_ <= kInline) std::copy(runs.begin(), runs.end(), inline_);
+    else more_ = runs;
+  }
+  PlacedRun inline_[kInline];
+  std::vector<PlacedRun> more_;  // all the runs when there are more than kInline
+  size_t count_ = 0;
+};
+
 struct FoundConnection {
   int entry = -1, exit = -1;
-  std::vector<PlacedRun> runs;  // played in order; a jump between consecutive runs
+  PlacedRuns runs;  // played in order; a jump between consecutive runs
   int end_frame = -1;           // source frame at the exit crossing (not played)
   double length = 0;            // root arc length entry -> exit [m]
   double dx = 0, dy = 0, dyaw = 0;  // edit at the exit [m, m, rad]
@@ -70,8 +116,11 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
 
 // The copies of connections (found for the base entries) under the symmetric
 // portal copies: connection of entry i, exit j turned by r quarter turns
-// joins entry r * n + i and exit ((j / n + r) % 4) * n + j % n.
-void add_symmetric_connections(std::vector<FoundConnection>& connections, int base_count, double size);
+// joins entry r * n + i and exit ((j / n + r) % 4) * n + j % n. Copy r of
+// connection k lands at r * connections.size() + k (the same order on any
+// number of threads; 0 = all cores).
+void add_symmetric_connections(std::vector<FoundConnection>& connections, int base_count, double size,
+                               int threads = 1);
 
 // The recipe of one connection's samples (library/sample_recipe.h): its
 // runs appended to `runs` (source frames), the edit and the arc length.
