@@ -1,16 +1,26 @@
 #!/usr/bin/env python3
-"""Benchmark of the walk tile build (issue #3 goals) on the Bandai Namco
+"""Benchmark of the walk tile build (issue #16 goals) on the Bandai Namco
 dataset-2 walk + walk-turn-left + walk-turn-right takes at 1.6 m.
 
-Prints one table row per data set (normal style only; all three styles):
-similarity seconds, build seconds per stage, entries, connections, frames
-used, library file size (MB; and "MB v3", the same library with its samples
-stored as format 3 did, read from the file's own tables, with the ratio),
-random-walk dead ends; and the paper's Table 1 row
-for comparison (516 entries, 18,988 connections from 21,084 frames).
-Goals: similarity < 1.5 s, whole build < 5 s on 2 cores.
+One row per data set (normal style only; all three styles), timing what
+`motionpatch build-tile FILES --out LIB` does: loading the BVH files (units
+guessed per file, as the CLI does), `build_tile` of that database (which
+computes the similarity of the rows its search reads: "sim s" is that part of
+"build s", from the build report), and writing the library file; "total" is
+the three together, wall and process CPU seconds (all threads). Then
+entries, connections, frames used, library file size (MB; and "MB v3", the
+same library with its samples stored as format 3 did, read from the file's
+own tables, with the ratio), random-walk dead ends; and the paper's Table 1
+row for comparison (516 entries, 18,988 connections from 21,084 frames).
+Goals (issue #16): total <= 2 s for the 93 normal takes, <= 10 s and a
+library <= 25 MB for all 267, on 2 cores.
 
-    scripts/bench_tiles.py [--styles normal all] [--size 1.6] [--threads 0]
+--full-similarity also times `motionpatch.similarity` of every frame (the
+full index: the build does not need it). --compare PKG runs the same rows
+first with the motionpatch package in PKG (another build's
+build-dev/NAME/pkg) in a subprocess, so old and new are measured in one run.
+
+    scripts/bench_tiles.py [--styles normal all] [--size 1.6] [--threads 0] [--compare PKG]
 """
 from __future__ import annotations
 
@@ -18,6 +28,8 @@ import argparse
 import json
 import os
 import struct
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -71,37 +83,79 @@ def samples_stored_bytes(data: bytes) -> int:
     return size
 
 
-def bench(style: str, size: float, threads: int) -> dict:
+def timed(fn):
+    """(result, wall s, process CPU s) of fn()."""
+    t, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - t, time.process_time() - c
+
+
+def bench(style: str, size: float, threads: int, full_similarity: bool) -> dict:
+    from motionpatch.library_takes import load_library_takes
+
     paths = paths_for(style)
-    t = time.perf_counter()
-    db = motionpatch.load_bvh(paths, scale=0.01)
-    load_s = time.perf_counter() - t
-    threshold = 0.15
-    t, c = time.perf_counter(), time.process_time()
-    sim = motionpatch.similarity(db, threshold=threshold, threads=threads)
-    sim_s, sim_cpu = time.perf_counter() - t, time.process_time() - c
-    t, c = time.perf_counter(), time.process_time()
-    lib = motionpatch.build_tile(db, size, similarity=sim, threads=threads)
-    build_s, build_cpu = time.perf_counter() - t, time.process_time() - c
+    takes, load_s, load_cpu = timed(lambda: load_library_takes(paths, fps=30.0))
+    db = takes.database
+    lib, build_s, build_cpu = timed(lambda: motionpatch.build_tile(db, size, threads=threads))
     report = motionpatch.build_report(lib)
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, "walk.mpl")
-        lib.save(path)
+        _, save_s, save_cpu = timed(lambda: lib.save(path))
         file_mb = os.path.getsize(path) / 1e6
         stored_mb = samples_stored_bytes(Path(path).read_bytes()) / 1e6
-        t = time.perf_counter()
-        motionpatch.load_library(path)
-        load_lib_s = time.perf_counter() - t
-    t = time.perf_counter()
-    walk = _core.random_walk(lib, 1_000_000)
-    walk_s = time.perf_counter() - t
-    counts = report["counts"]
-    return {
-        "data": f"{style} ({len(paths)} takes)", "frames": db.frame_count, "load_s": load_s,
-        "similarity_s": sim_s, "similarity_cpu_s": sim_cpu, "similar_per_frame": sim.pair_count / db.frame_count,
-        "build_s": build_s, "build_cpu_s": build_cpu, "stages": report["seconds"], "counts": counts,
-        "file_mb": file_mb, "samples_stored_mb": stored_mb, "library_load_s": load_lib_s, "walk_1e6_s": walk_s, "dead_ends": walk["dead_ends"],
+        _, load_lib_s, _ = timed(lambda: motionpatch.load_library(path))
+    walk, walk_s, _ = timed(lambda: _core.random_walk(lib, 1_000_000))
+    row = {
+        "data": f"{style} ({len(paths)} takes)", "frames": db.frame_count, "load_s": load_s, "load_cpu_s": load_cpu,
+        "build_s": build_s, "build_cpu_s": build_cpu, "save_s": save_s, "save_cpu_s": save_cpu,
+        "total_s": load_s + build_s + save_s, "total_cpu_s": load_cpu + build_cpu + save_cpu,
+        "stages": report["seconds"], "counts": report["counts"], "file_mb": file_mb, "samples_stored_mb": stored_mb,
+        "library_load_s": load_lib_s, "walk_1e6_s": walk_s, "dead_ends": walk["dead_ends"],
     }
+    if full_similarity:
+        sim, row["full_similarity_s"], row["full_similarity_cpu_s"] = timed(
+            lambda: motionpatch.similarity(db, threshold=0.15, threads=threads))
+        row["similar_per_frame"] = sim.pair_count / db.frame_count
+    return row
+
+
+def compare_rows(pkg: str, style: str, args) -> list[dict]:
+    """The rows of `style` measured with the motionpatch package in `pkg`."""
+    env = dict(os.environ, PYTHONPATH=pkg)
+    cmd = [sys.executable, __file__, "--json", "--styles", style, "--size", str(args.size),
+           "--threads", str(args.threads)] + (["--full-similarity"] if args.full_similarity else [])
+    rows = json.loads(subprocess.run(cmd, env=env, check=True, capture_output=True, text=True).stdout)
+    for r in rows:
+        r["data"] = f"{r['data']} [{Path(pkg).resolve().parent.name}]"
+    return rows
+
+
+def print_rows(rows: list[dict]) -> None:
+    head = (f"{'data':<28} {'frames':>7} {'load s':>6} {'sim s':>6} {'build s':>7} {'save s':>6} {'total s':>7} "
+            f"{'cpu':>6} {'entries':>7} {'conns':>7} {'used':>6} {'MB':>6} {'MB v3':>6} {'ratio':>5} {'dead':>4}")
+    print(head)
+    for r in rows:
+        c = r["counts"]
+        print(f"{r['data']:<28} {r['frames']:>7} {r['load_s']:>6.2f} {r['stages']['similarity']:>6.2f} "
+              f"{r['build_s']:>7.2f} {r['save_s']:>6.2f} {r['total_s']:>7.2f} {r['total_cpu_s']:>6.2f} "
+              f"{c['entries']:>7} {c['connections']:>7} {c['frames_used']:>6} {r['file_mb']:>6.1f} "
+              f"{r['samples_stored_mb']:>6.1f} {r['samples_stored_mb'] / r['file_mb']:>5.1f} {r['dead_ends']:>4}")
+    print(f"{'paper (Table 1)':<28} {21084:>7} {'':>6} {'':>6} {'':>7} {'':>6} {'':>7} {'':>6} {516:>7} {18988:>7} "
+          f"{21084:>6}")
+    for r in rows:
+        st = ", ".join(f"{k} {v:.2f}" for k, v in r["stages"].items())
+        c = r["counts"]
+        print(f"\n{r['data']}: cpu s: load {r['load_cpu_s']:.2f}, build {r['build_cpu_s']:.2f}, save "
+              f"{r['save_cpu_s']:.2f}; build stages (wall s): {st}")
+        print(f"  crossings {c['crossings']}, entries before pruning {c['entries_before_pruning']}, connections "
+              f"found {c['connections_before_pruning']}, removed by omni {c['removed_by_omni']}, by SCC "
+              f"{c['removed_by_scc']}, by thinning {c.get('removed_by_thinning', 0)}; similarity rows "
+              f"{c.get('similarity_rows', '?')}, pairs {c.get('similar_pairs_searched', '?')}; walks "
+              f"{c['start_frames']}, steps {c['steps']}, exit tests {c['exit_tests']}")
+        if "full_similarity_s" in r:
+            print(f"  full similarity index (not used by the build): {r['full_similarity_s']:.2f} s wall, "
+                  f"{r['full_similarity_cpu_s']:.2f} cpu, {r['similar_per_frame']:.0f} similar frames per frame")
+        print(f"  library load {r['library_load_s']:.2f} s, 10^6-transition random walk {r['walk_1e6_s']:.2f} s")
 
 
 def main() -> int:
@@ -109,34 +163,21 @@ def main() -> int:
     ap.add_argument("--styles", nargs="+", default=["normal", "all"])
     ap.add_argument("--size", type=float, default=1.6)
     ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--full-similarity", action="store_true")
+    ap.add_argument("--compare", metavar="PKG", help="also measure the motionpatch package in PKG, first")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    rows = [bench(s, args.size, args.threads) for s in args.styles]
+    rows = []
+    for s in args.styles:
+        if args.compare:
+            rows += compare_rows(args.compare, s, args)
+        rows.append(bench(s, args.size, args.threads, args.full_similarity))
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (wall times inflate under load; "
           "cpu = process CPU seconds)")
-    head = (f"{'data':<20} {'frames':>7} {'sim s':>6} {'sim cpu':>7} {'build s':>7} {'cpu':>6} {'entries':>7} "
-            f"{'conns':>7} {'used':>6} {'MB':>6} {'MB v3':>6} {'ratio':>5} {'dead':>4}")
-    print(head)
-    for r in rows:
-        c = r["counts"]
-        print(f"{r['data']:<20} {r['frames']:>7} {r['similarity_s']:>6.2f} {r['similarity_cpu_s']:>7.2f} "
-              f"{r['build_s']:>7.2f} {r['build_cpu_s']:>6.2f} {c['entries']:>7} {c['connections']:>7} "
-              f"{c['frames_used']:>6} {r['file_mb']:>6.1f} {r['samples_stored_mb']:>6.1f} "
-              f"{r['samples_stored_mb'] / r['file_mb']:>5.1f} {r['dead_ends']:>4}")
-    print(f"{'paper (Table 1)':<20} {21084:>7} {'':>6} {'':>7} {'':>7} {'':>6} {516:>7} {18988:>7} {21084:>6}")
-    for r in rows:
-        st = ", ".join(f"{k} {v:.2f}" for k, v in r["stages"].items() if k != "similarity")
-        c = r["counts"]
-        print(f"\n{r['data']}: stages (s): {st}")
-        print(f"  crossings {c['crossings']}, entries before pruning {c['entries_before_pruning']}, connections "
-              f"found {c['connections_before_pruning']}, removed by omni {c['removed_by_omni']}, by SCC "
-              f"{c['removed_by_scc']}, by thinning {c.get('removed_by_thinning', 0)}; similar frames per frame "
-              f"{r['similar_per_frame']:.0f}; walks {c['start_frames']}, steps {c['steps']}, exit tests "
-              f"{c['exit_tests']}")
-        print(f"  library load {r['library_load_s']:.2f} s, 10^6-transition random walk {r['walk_1e6_s']:.2f} s")
+    print_rows(rows)
     return 0
 
 
