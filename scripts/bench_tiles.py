@@ -15,6 +15,10 @@ row for comparison (516 entries, 18,988 connections from 21,084 frames).
 Goals (issue #16): total <= 2 s for the 93 normal takes, <= 10 s and a
 library <= 25 MB for all 267, on 2 cores.
 
+The calling thread's own CPU seconds of the build and the save are printed
+too: it runs every serial stage and its share of the parallel ones, so on
+idle cores it is about the wall time, and it does not inflate under load.
+
 --full-similarity also times `motionpatch.similarity` of every frame (the
 full index: the build does not need it). --compare PKG runs the same rows
 first with the motionpatch package in PKG (another build's
@@ -83,10 +87,13 @@ def samples_stored_bytes(data: bytes) -> int:
     return size
 
 
-def timed(fn):
-    """(result, wall s, process CPU s) of fn()."""
-    t, c = time.perf_counter(), time.process_time()
+def timed(fn, main: list | None = None):
+    """(result, wall s, process CPU s) of fn(); appends the calling thread's
+    own CPU seconds to `main` when given."""
+    t, c, m = time.perf_counter(), time.process_time(), time.thread_time()
     out = fn()
+    if main is not None:
+        main.append(time.thread_time() - m)
     return out, time.perf_counter() - t, time.process_time() - c
 
 
@@ -94,13 +101,14 @@ def bench(style: str, size: float, threads: int, full_similarity: bool) -> dict:
     from motionpatch.library_takes import load_library_takes
 
     paths = paths_for(style)
+    main: list[float] = []
     takes, load_s, load_cpu = timed(lambda: load_library_takes(paths, fps=30.0))
     db = takes.database
-    lib, build_s, build_cpu = timed(lambda: motionpatch.build_tile(db, size, threads=threads))
+    lib, build_s, build_cpu = timed(lambda: motionpatch.build_tile(db, size, threads=threads), main)
     report = motionpatch.build_report(lib)
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, "walk.mpl")
-        _, save_s, save_cpu = timed(lambda: lib.save(path))
+        _, save_s, save_cpu = timed(lambda: lib.save(path), main)
         file_mb = os.path.getsize(path) / 1e6
         stored_mb = samples_stored_bytes(Path(path).read_bytes()) / 1e6
         _, load_lib_s, _ = timed(lambda: motionpatch.load_library(path))
@@ -109,6 +117,7 @@ def bench(style: str, size: float, threads: int, full_similarity: bool) -> dict:
         "data": f"{style} ({len(paths)} takes)", "frames": db.frame_count, "load_s": load_s, "load_cpu_s": load_cpu,
         "build_s": build_s, "build_cpu_s": build_cpu, "save_s": save_s, "save_cpu_s": save_cpu,
         "total_s": load_s + build_s + save_s, "total_cpu_s": load_cpu + build_cpu + save_cpu,
+        "build_main_cpu_s": main[0], "save_main_cpu_s": main[1],
         "stages": report["seconds"], "counts": report["counts"], "file_mb": file_mb, "samples_stored_mb": stored_mb,
         "library_load_s": load_lib_s, "walk_1e6_s": walk_s, "dead_ends": walk["dead_ends"],
     }
@@ -145,8 +154,9 @@ def print_rows(rows: list[dict]) -> None:
     for r in rows:
         st = ", ".join(f"{k} {v:.2f}" for k, v in r["stages"].items())
         c = r["counts"]
-        print(f"\n{r['data']}: cpu s: load {r['load_cpu_s']:.2f}, build {r['build_cpu_s']:.2f}, save "
-              f"{r['save_cpu_s']:.2f}; build stages (wall s): {st}")
+        print(f"\n{r['data']}: cpu s: load {r['load_cpu_s']:.2f}, build {r['build_cpu_s']:.2f} (calling thread "
+              f"{r['build_main_cpu_s']:.2f}), save {r['save_cpu_s']:.2f} (calling thread {r['save_main_cpu_s']:.2f}); "
+              f"build stages (wall s): {st}")
         print(f"  crossings {c['crossings']}, entries before pruning {c['entries_before_pruning']}, connections "
               f"found {c['connections_before_pruning']}, removed by omni {c['removed_by_omni']}, by SCC "
               f"{c['removed_by_scc']}, by thinning {c.get('removed_by_thinning', 0)}; similarity rows "

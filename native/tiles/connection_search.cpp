@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <thread>
 
 #include "common/error.h"
@@ -189,7 +190,7 @@ class ExitIndex {
 class FrameExitBits {
  public:
   FrameExitBits(const std::vector<PortalSeed>& exits, const ExitIndex& index, const SimilarityIndex& similar,
-                int frames)
+                int frames, int threads)
       : frames_(static_cast<size_t>(frames)) {
     // Bin-major, and within a bin word-major: word w of bin b's rows of
     // every frame together, so a walk that stays near one stretch of the
@@ -202,17 +203,16 @@ class FrameExitBits {
       bins_.push_back({base, words});
       base += frames_ * words;
     }
-    bits_.assign(base, 0);
-    for (size_t i = 0; i < exits.size(); ++i) {
-      const int slot = index.slot_of(static_cast<int>(i));
-      const int b = bin_of_slot(index, slot);
-      const int local = slot - index.bin_first_slot(b);
-      const std::uint64_t bit = std::uint64_t{1} << (local % 64);
-      const int f = exits[i].frame;
-      word(b, f, local) |= bit;
-      const std::int32_t* nb = similar.neighbours_of(f);
-      for (int k = 0; k < similar.neighbour_count(f); ++k) word(b, nb[k], local) |= bit;
-    }
+    bins_.push_back({base, 0});  // the end of the last bin
+    // Bins are disjoint stretches of the bits: each thread clears and sets
+    // its own bins' (first touch of the memory on that thread; OR is
+    // order-free, so the bits are the same on any number of threads).
+    bits_.reset(new std::uint64_t[std::max<size_t>(base, 1)]);
+    const int chunks = base < (size_t{1} << 20) ? 1 : tile_threads(threads);
+    parallel_chunks(static_cast<size_t>(index.bins()), chunks, [&](int, size_t b0, size_t b1) {
+      std::fill(bits_.get() + bins_[b0].base, bits_.get() + bins_[b1].base, std::uint64_t{0});
+      for (size_t b = b0; b < b1; ++b) set_bin_bits(exits, index, similar, static_cast<int>(b));
+    });
   }
   // One frame's bits of one bin: row[w] = word w (bit 0 of word 0 = the
   // bin's first slot).
@@ -230,29 +230,32 @@ class FrameExitBits {
   };
   Row bin_row(int b, int frame) const {
     const size_t f = static_cast<size_t>(frame);
-    return {bits_.data() + bins_[b].base + f, frames_, std::min<size_t>(8, frames_ - 1 - f)};
+    return {bits_.get() + bins_[b].base + f, frames_, std::min<size_t>(8, frames_ - 1 - f)};
   }
 
  private:
   struct Bin {
     size_t base, words;
   };
-  static int bin_of_slot(const ExitIndex& index, int slot) {
-    int lo = 0, hi = index.bins() - 1;  // the last bin whose first slot is <= slot
-    while (lo < hi) {
-      const int mid = (lo + hi + 1) / 2;
-      if (index.bin_first_slot(mid) <= slot) lo = mid;
-      else hi = mid - 1;
+  // Bit (frame, exit) for each exit of bin b and each frame similar to its own.
+  void set_bin_bits(const std::vector<PortalSeed>& exits, const ExitIndex& index, const SimilarityIndex& similar,
+                    int b) {
+    const int first = index.bin_first_slot(b);
+    for (int slot = first; slot < index.bin_end_slot(b); ++slot) {
+      const int local = slot - first;
+      const std::uint64_t bit = std::uint64_t{1} << (local % 64);
+      const int f = exits[static_cast<size_t>(index.exit_at(slot))].frame;
+      word(b, f, local) |= bit;
+      const std::int32_t* nb = similar.neighbours_of(f);
+      for (int k = 0; k < similar.neighbour_count(f); ++k) word(b, nb[k], local) |= bit;
     }
-    while (index.bin_end_slot(lo) <= slot) ++lo;  // (empty bins share a first slot)
-    return lo;
   }
   std::uint64_t& word(int b, int frame, int local) {
     return bits_[bins_[b].base + static_cast<size_t>(local / 64) * frames_ + static_cast<size_t>(frame)];
   }
   size_t frames_;
   std::vector<Bin> bins_;
-  std::vector<std::uint64_t> bits_;
+  std::unique_ptr<std::uint64_t[]> bits_;
 };
 
 // The neighbours of f that are local minima of the distance along their
@@ -538,7 +541,7 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
     for (int f = t.first_frame; f < t.first_frame + t.frame_count; ++f) take_end[f] = t.first_frame + t.frame_count;
   const ExitIndex index(portals.exits, params.size, std::max(0.05, params.max_position_edit),
                         std::max(0.05, params.max_heading_edit));
-  const FrameExitBits exit_similar(portals.exits, index, similar, db.frame_count());
+  const FrameExitBits exit_similar(portals.exits, index, similar, db.frame_count(), params.threads);
   const JumpTable jumps(similar, take_end, params);
 
   int threads = params.threads > 0 ? params.threads : static_cast<int>(std::thread::hardware_concurrency());

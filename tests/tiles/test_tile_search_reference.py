@@ -84,3 +84,16 @@ def test_an_index_without_a_row_the_search_reads_is_refused(walk_database):
     index = mp.similarity(walk_database, threshold=0.15, threads=2, rows=list(range(0, frames, 2)))
     with pytest.raises(mp.MotionPatchError, match="no list for frame"):
         mp.build_tile(walk_database, threads=2, allow_unusable=True, similarity=index)
+
+
+@pytest.mark.parametrize("params", [params for params, *_ in REFERENCE])
+def test_the_tile_does_not_depend_on_the_thread_count(walk_database, params):
+    """The build's parallel stages (the search over entries, the exit bits by
+    bin, symmetric copies, thinning's sort, assembly in fixed chunks) must
+    give the same library on one thread as on several, including an odd
+    number that splits every stage unevenly; the counts too."""
+    libs = [mp.build_tile(walk_database, threads=t, allow_unusable=True, **params) for t in (1, 3)]
+    counts = [mp.build_report(lib)["counts"] for lib in libs]
+    assert counts[0] == counts[1]
+    assert counts[0]["connections"] > 1024  # assembly is split from 1,024 connections on
+    assert without_report(libs[0]) == without_report(libs[1])
