@@ -41,7 +41,7 @@ struct PlacedRun {
 // The runs of one connection, in order: up to two (one jump, the default
 // max_jumps) in place, more on the heap. A build finds about a million
 // connections, and a heap block each cost about a tenth of its serial time
-// to allocate and free (docs/tiles.md, "Serial stages").
+// to allocate and free (docs/tiles.md, "Serial stages on all threads").
 class PlacedRuns {
  public:
   PlacedRuns() = default;
