@@ -4,9 +4,11 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <thread>
 
 #include "common/error.h"
+#include "tiles/parallel_chunks.h"
 #include "tiles/tile_geometry.h"
 
 namespace mp {
@@ -188,7 +190,7 @@ class ExitIndex {
 class FrameExitBits {
  public:
   FrameExitBits(const std::vector<PortalSeed>& exits, const ExitIndex& index, const SimilarityIndex& similar,
-                int frames)
+                int frames, int threads)
       : frames_(static_cast<size_t>(frames)) {
     // Bin-major, and within a bin word-major: word w of bin b's rows of
     // every frame together, so a walk that stays near one stretch of the
@@ -201,17 +203,16 @@ class FrameExitBits {
       bins_.push_back({base, words});
       base += frames_ * words;
     }
-    bits_.assign(base, 0);
-    for (size_t i = 0; i < exits.size(); ++i) {
-      const int slot = index.slot_of(static_cast<int>(i));
-      const int b = bin_of_slot(index, slot);
-      const int local = slot - index.bin_first_slot(b);
-      const std::uint64_t bit = std::uint64_t{1} << (local % 64);
-      const int f = exits[i].frame;
-      word(b, f, local) |= bit;
-      const std::int32_t* nb = similar.neighbours_of(f);
-      for (int k = 0; k < similar.neighbour_count(f); ++k) word(b, nb[k], local) |= bit;
-    }
+    bins_.push_back({base, 0});  // the end of the last bin
+    // Bins are disjoint stretches of the bits: each thread clears and sets
+    // its own bins' (first touch of the memory on that thread; OR is
+    // order-free, so the bits are the same on any number of threads).
+    bits_.reset(new std::uint64_t[std::max<size_t>(base, 1)]);
+    const int chunks = base < (size_t{1} << 20) ? 1 : tile_threads(threads);
+    parallel_chunks(static_cast<size_t>(index.bins()), chunks, [&](int, size_t b0, size_t b1) {
+      std::fill(bits_.get() + bins_[b0].base, bits_.get() + bins_[b1].base, std::uint64_t{0});
+      for (size_t b = b0; b < b1; ++b) set_bin_bits(exits, index, similar, static_cast<int>(b));
+    });
   }
   // One frame's bits of one bin: row[w] = word w (bit 0 of word 0 = the
   // bin's first slot).
@@ -229,29 +230,32 @@ class FrameExitBits {
   };
   Row bin_row(int b, int frame) const {
     const size_t f = static_cast<size_t>(frame);
-    return {bits_.data() + bins_[b].base + f, frames_, std::min<size_t>(8, frames_ - 1 - f)};
+    return {bits_.get() + bins_[b].base + f, frames_, std::min<size_t>(8, frames_ - 1 - f)};
   }
 
  private:
   struct Bin {
     size_t base, words;
   };
-  static int bin_of_slot(const ExitIndex& index, int slot) {
-    int lo = 0, hi = index.bins() - 1;  // the last bin whose first slot is <= slot
-    while (lo < hi) {
-      const int mid = (lo + hi + 1) / 2;
-      if (index.bin_first_slot(mid) <= slot) lo = mid;
-      else hi = mid - 1;
+  // Bit (frame, exit) for each exit of bin b and each frame similar to its own.
+  void set_bin_bits(const std::vector<PortalSeed>& exits, const ExitIndex& index, const SimilarityIndex& similar,
+                    int b) {
+    const int first = index.bin_first_slot(b);
+    for (int slot = first; slot < index.bin_end_slot(b); ++slot) {
+      const int local = slot - first;
+      const std::uint64_t bit = std::uint64_t{1} << (local % 64);
+      const int f = exits[static_cast<size_t>(index.exit_at(slot))].frame;
+      word(b, f, local) |= bit;
+      const std::int32_t* nb = similar.neighbours_of(f);
+      for (int k = 0; k < similar.neighbour_count(f); ++k) word(b, nb[k], local) |= bit;
     }
-    while (index.bin_end_slot(lo) <= slot) ++lo;  // (empty bins share a first slot)
-    return lo;
   }
   std::uint64_t& word(int b, int frame, int local) {
     return bits_[bins_[b].base + static_cast<size_t>(local / 64) * frames_ + static_cast<size_t>(frame)];
   }
   size_t frames_;
   std::vector<Bin> bins_;
-  std::vector<std::uint64_t> bits_;
+  std::unique_ptr<std::uint64_t[]> bits_;
 };
 
 // The neighbours of f that are local minima of the distance along their
@@ -537,7 +541,7 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
     for (int f = t.first_frame; f < t.first_frame + t.frame_count; ++f) take_end[f] = t.first_frame + t.frame_count;
   const ExitIndex index(portals.exits, params.size, std::max(0.05, params.max_position_edit),
                         std::max(0.05, params.max_heading_edit));
-  const FrameExitBits exit_similar(portals.exits, index, similar, db.frame_count());
+  const FrameExitBits exit_similar(portals.exits, index, similar, db.frame_count(), params.threads);
   const JumpTable jumps(similar, take_end, params);
 
   int threads = params.threads > 0 ? params.threads : static_cast<int>(std::thread::hardware_concurrency());
@@ -567,9 +571,14 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
   }
   for (auto& th : pool) th.join();
   check_cancelled(progress);
+  size_t total = 0;
+  for (const auto& list : per_entry) total += list.size();
   std::vector<FoundConnection> all;
-  for (auto& list : per_entry)
+  all.reserve(total);
+  for (auto& list : per_entry) {
     for (auto& c : list) all.push_back(std::move(c));
+    std::vector<FoundConnection>().swap(list);
+  }
   if (stats) {
     *stats = {};
     for (const auto& s : per_thread) {
@@ -582,14 +591,25 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
   return all;
 }
 
-void add_symmetric_connections(std::vector<FoundConnection>& connections, int base_count, double size) {
+void add_symmetric_connections(std::vector<FoundConnection>& connections, int base_count, double size, int threads) {
   const size_t n = connections.size();
+  for (const FoundConnection& f : connections)
+    require(f.entry < base_count, "symmetric connections: entry is already a copy");
+  // Copy r of connection i goes to r * n + i, as the push_back loop of
+  // r = 1..3 over i put it; each copy reads only its base connection.
+  connections.resize(4 * n);
   const double c0 = size / 2;
+  double cos_r[4], sin_r[4];
   for (int r = 1; r < 4; ++r) {
-    const double a = r * M_PI / 2, c = std::cos(a), s = std::sin(a);
-    for (size_t i = 0; i < n; ++i) {
-      FoundConnection f = connections[i];
-      require(f.entry < base_count, "symmetric connections: entry is already a copy");
+    cos_r[r] = std::cos(r * M_PI / 2);
+    sin_r[r] = std::sin(r * M_PI / 2);
+  }
+  parallel_chunks(3 * n, std::min<int>(tile_threads(threads), 3), [&](int, size_t begin, size_t end) {
+    for (size_t j = begin; j < end; ++j) {
+      const int r = 1 + static_cast<int>(j / n);
+      const double a = r * M_PI / 2, c = cos_r[r], s = sin_r[r];
+      FoundConnection& f = connections[n + j];
+      f = connections[j % n];
       f.entry += r * base_count;
       f.exit = ((f.exit / base_count + r) % 4) * base_count + f.exit % base_count;
       for (PlacedRun& run : f.runs) {
@@ -601,9 +621,8 @@ void add_symmetric_connections(std::vector<FoundConnection>& connections, int ba
       const double dx = f.dx, dy = f.dy;
       f.dx = c * dx - s * dy;
       f.dy = s * dx + c * dy;
-      connections.push_back(std::move(f));
     }
-  }
+  });
 }
 
 SampleRecipe connection_recipe(const FoundConnection& c, std::vector<SampleRun>& runs) {
