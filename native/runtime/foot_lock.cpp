@@ -353,24 +353,35 @@ inline Q4 part_turn(float qw, float qz, float w) {
   return {pw * n, 0, 0, pz * n};
 }
 
-// Where the lock puts the ankle, and the foot's turn, at weight w: held, the
-// ankle lock itself or the toe lock less the foot (turned to the held
-// heading); releasing, the offset and turn at the release fading with w
-// (so the foot keeps the free foot's speed, not lag behind it).
+// Releasing, the vertical part of the offset fades this many times faster
+// than the rest: a held toe ends its heel off a centimetre or two below the
+// free one, and fading both together kept the foot on the floor while it
+// caught up (a drag: most of the locked crowd's sliding). x3 or an instant
+// drop slide less still but raise the junction acceleration.
+constexpr float kLiftFade = 2.0f;
+
+// Where the lock puts the ankle, and the foot's turn, at weight (1 = held,
+// falling to 0 on release): held, the ankle lock itself or the toe lock less
+// the foot (turned to the held heading); releasing, the offset and turn at
+// the release fading with the smoothstep of the weight (so the foot keeps
+// the free foot's speed, not lag behind it), its height kLiftFade faster.
 struct LegGoal {
   V3 ankle;
   Q4 turn;
 };
 
-inline LegGoal leg_goal(const LegLock& s, const FreeFoot& f, float w) {
-  if (!s.held) return {f.ankle + s.lock * w, part_turn(s.turn_w, s.turn_z, w)};
+inline LegGoal leg_goal(const LegLock& s, const FreeFoot& f, float weight) {
+  if (!s.held) {
+    const float w = smooth(weight), wz = smooth(std::max(0.0f, 1 - kLiftFade * (1 - weight)));
+    return {f.ankle + V3{s.lock.x * w, s.lock.y * w, s.lock.z * wz}, part_turn(s.turn_w, s.turn_z, w)};
+  }
   const Q4 full = f.heading ? heading_turn(f.fx, f.fy, s.dir_x, s.dir_y, 1) : Q4{1, 0, 0, 0};
   return {s.kind == FootLockSetup::kToe ? s.lock - rt::rotate(full, f.toe_offset) : s.lock, full};
 }
 
 // A new (or switched) lock of `kind` where the foot is shown, so nothing jumps.
 void lock_where_shown(LegLock& s, const FreeFoot& f, std::uint8_t kind) {
-  const LegGoal shown = s.weight > 0 ? leg_goal(s, f, smooth(s.weight)) : LegGoal{f.ankle, Q4{1, 0, 0, 0}};
+  const LegGoal shown = s.weight > 0 ? leg_goal(s, f, s.weight) : LegGoal{f.ankle, Q4{1, 0, 0, 0}};
   s.lock = kind == FootLockSetup::kToe ? shown.ankle + rt::rotate(shown.turn, f.toe_offset) : shown.ankle;
   if (f.heading) {
     const V3 dir = rt::rotate(shown.turn, V3{f.fx, f.fy, 0});
@@ -458,7 +469,7 @@ int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLoc
     }
     if (!s.held) s.weight = std::max(0.0f, s.weight - s.release_step);
     if (s.weight <= 0) continue;
-    if (!have_goal) goal = leg_goal(s, f, smooth(s.weight));
+    if (!have_goal) goal = leg_goal(s, f, s.weight);
     if (rt::dot(goal.ankle - f.ankle, goal.ankle - f.ankle) < 1e-8f && std::abs(goal.turn.z) < 5e-5f) continue;
     solve_leg(g, m, pos, world, goal.ankle, goal.turn, rotations);
     ++changed;

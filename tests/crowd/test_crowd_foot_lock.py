@@ -232,3 +232,29 @@ def test_statistics_per_kind_before_and_after_locking(runs):
     assert tiles["output"]["foot_sliding"]["mean"] < 0.85 * tiles["unlocked"]["foot_sliding"]["mean"]
     assert on["kinds"]["bridges"]["output"]["contact_frames"] == 0  # no props on this layout
     assert on["foot_sliding_ratio"] < off["foot_sliding_ratio"]
+
+
+def test_feet_lift_with_the_free_foot(runs):
+    """At release the foot leaves the floor with the unlocked foot: the
+    vertical part of the release offset fades faster than the horizontal, so
+    a toe held low (the heel off ends with the free toe a centimetre or two
+    higher) is not dragged along the floor while it catches up (that drag
+    was most of the locked crowd's sliding). Measured on the toe (the joint
+    the sliding statistics measure) in the two frames after each contact
+    ends, against the same crowd unlocked."""
+    on, off = runs[True], runs[False]
+    parents = on["crowd"].parents
+    lag = []
+    for leg, (hip, knee, ankle) in enumerate(on["feet"]["legs"]):
+        toe = next(j for j in range(len(parents)) if parents[j] == ankle)
+        planted = on["feet"]["contact"][:, leg] | on["feet"]["toe_contact"][:, leg]
+        for k in range(on["played"].shape[0]):
+            c = planted[on["played"][k]]
+            for t in np.nonzero(c[:-3] & ~c[1:-2])[0] + 1:  # t: the first frame after a contact
+                lag.extend(off["pos"][k, t + 1:t + 3, toe, 2] - on["pos"][k, t + 1:t + 3, toe, 2])
+    lag = np.asarray(lag)
+    assert len(lag) > 200, len(lag)
+    # Before (both parts fading together): median 13 mm, mean 14 mm, 75th percentile 22 mm
+    # below the free toe; now 2.3, 5.3 and 8.6 mm.
+    assert np.median(lag) < 0.005 and np.mean(lag) < 0.008 and np.percentile(lag, 75) < 0.013, (
+        np.median(lag), np.mean(lag), np.percentile(lag, 75))
