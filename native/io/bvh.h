@@ -2,6 +2,7 @@
 // BVH (Biovision Hierarchy) reading and writing. The reader is strict: any
 // malformed input throws mp::Error naming the file, the line and what was
 // expected, and no partial database is ever returned.
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -13,6 +14,10 @@ struct BvhOptions {
   double scale = 1.0;  // multiplies every length; 0.01 turns centimetres into metres [> 0]
   PositionMode position_mode = PositionMode::Replace;  // Blender's rule by default
   int threads = 0;     // motion-section parsing threads; 0 = hardware concurrency
+  // Frame-line bytes per parsing thread at least [>= 1]: below the default a
+  // thread costs more than it saves; tests and the fuzz target set it small
+  // so that short texts are cut into several chunks too.
+  std::int64_t min_chunk_bytes = 64 * 1024;
 };
 
 // Parse BVH text. `source` names the input in error messages and the take.

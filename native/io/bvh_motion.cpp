@@ -17,7 +17,6 @@
 namespace mp::bvh_motion {
 namespace {
 
-constexpr std::size_t kMinChunkBytes = 64 * 1024;  // below this a thread costs more than it saves
 constexpr int kMaxThreads = 256;
 
 // fn(part) for part in [0, parts): part 0 on the calling thread, the others
@@ -224,7 +223,7 @@ std::string parse_chunk(const Chunk& c, const FramePlan& plan, const BvhOptions&
 
 int motion_threads(const BvhOptions& opt, std::size_t bytes) {
   const int asked = opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency());
-  const std::size_t by_size = bytes / kMinChunkBytes + 1;
+  const std::size_t by_size = bytes / static_cast<std::size_t>(std::max<std::int64_t>(opt.min_chunk_bytes, 1)) + 1;
   return static_cast<int>(
       std::min({static_cast<std::size_t>(std::max(asked, 1)), by_size, static_cast<std::size_t>(kMaxThreads)}));
 }

@@ -33,7 +33,8 @@ struct ChannelSlot {
 };
 
 // How many threads read `bytes` of frame lines: opt.threads (0 = all
-// hardware threads), no more than one per 64 KB and at most 256.
+// hardware threads), no more than one per opt.min_chunk_bytes and at most
+// 256.
 int motion_threads(const BvhOptions& opt, std::size_t bytes);
 
 // The frame lines of [begin, end) (line `first_line` at `begin`) split into

@@ -261,6 +261,9 @@ void parse_motion_header(Cursor& c, int& frames, double& frame_time) {
 
 Database parse_bvh(std::string_view text, const std::string& source, const BvhOptions& opt) {
   if (!(opt.scale > 0.0) || !std::isfinite(opt.scale)) fail(source + ": scale must be a positive finite number");
+  if (opt.min_chunk_bytes < 1)
+    fail(source + ": min_chunk_bytes must be at least 1 (frame-line bytes per reading thread), found " +
+         std::to_string(opt.min_chunk_bytes));
   // A UTF-8 byte-order mark is harmless; skip it.
   if (text.size() >= 3 && std::memcmp(text.data(), "\xEF\xBB\xBF", 3) == 0) text.remove_prefix(3);
   refuse_utf16(text, source);

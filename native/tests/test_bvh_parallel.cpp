@@ -3,6 +3,7 @@
 // on generated files, and the same error, at the line a plain line count
 // names, on generated hostile files (a bad line in the middle, at chunk
 // boundaries, two bad lines, lying frame counts, blank lines, CRLF).
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -26,9 +27,10 @@ const int kThreadCounts[] = {2, 3, 5, 16};
 const std::string& kHeader = mp_test::kTwoJointHierarchy;  // lines 1-16
 const long kFirstFrameLine = 19;  // after "Frames:" and "Frame Time:"
 
-BvhOptions with_threads(int threads) {
+BvhOptions with_threads(int threads, std::int64_t min_chunk_bytes = BvhOptions{}.min_chunk_bytes) {
   BvhOptions o;
   o.threads = threads;
+  o.min_chunk_bytes = min_chunk_bytes;
   return o;
 }
 
@@ -42,14 +44,15 @@ bool same_database(const Database& a, const Database& b) {
 }
 
 // The message parse_bvh throws, or "" when it parses.
-std::string error_of(const std::string& text, int threads) {
+std::string error_of(const std::string& text, const BvhOptions& options) {
   try {
-    parse_bvh(text, "t.bvh", with_threads(threads));
+    parse_bvh(text, "t.bvh", options);
   } catch (const Error& e) {
     return e.what();
   }
   return {};
 }
+std::string error_of(const std::string& text, int threads) { return error_of(text, with_threads(threads)); }
 
 // One varied frame line (9 values), `frame` as a seed.
 std::string frame_line(int frame) {
@@ -229,4 +232,35 @@ TEST(every_shared_file_reads_the_same_bits_at_any_thread_count) {
   std::fprintf(stderr, "  %d files, %d of them read in several chunks\n", files, chunked);
   CHECK(files > 0 && chunked > 0);
   CHECK(differing == 0);
+}
+
+// Small chunks (a reader parameter, not process state) put the parallel
+// path within reach of short texts: every chunk size from a few bytes to
+// the whole text, at several thread counts, reads the bits of one chunk,
+// and a bad line anywhere gives the one-chunk message.
+TEST(small_chunks_read_short_texts_like_one_chunk) {
+  Generated g;
+  g.frames = g.declared = 12;
+  g.blank_every = 5;
+  const std::string text = generate(g);
+  const Database one = parse_bvh(text, "t.bvh", with_threads(1));
+  const size_t motion_bytes = text.size() - text.find('\n', text.find("Frame Time:"));
+  CHECK(bvh_motion::motion_threads(with_threads(16), motion_bytes) == 1);  // the default: one chunk
+  int several = 0;
+  for (std::int64_t min_chunk : {1, 2, 7, 40, 100, 1000}) {
+    for (int threads : kThreadCounts) {
+      const BvhOptions o = with_threads(threads, min_chunk);
+      several += bvh_motion::motion_threads(o, motion_bytes) > 1;
+      CHECK(same_database(parse_bvh(text, "t.bvh", o), one));
+      for (int f : {0, 4, 5, 11}) {
+        Generated bad = g;
+        bad.lines = {{f, "1 2 3 4 5 6 7 8 9x"}};
+        const std::string bad_text = generate(bad);
+        CHECK(error_of(bad_text, o) == error_of(bad_text, 1));
+        CHECK(!error_of(bad_text, 1).empty());
+      }
+    }
+  }
+  CHECK(several >= 16);  // most settings really cut the text
+  CHECK(error_of(text, with_threads(2, 0)).find("min_chunk_bytes must be at least 1") != std::string::npos);
 }
