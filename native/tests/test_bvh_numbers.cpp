@@ -76,7 +76,65 @@ void expect_like_from_chars(const std::string& token, int& mismatches) {
   }
 }
 
+// A mocap-like number: sign or not, 0 to 10 digits, a dot or not, 0 to 10
+// digits after it, now and then an exponent (around the 8 + 8 digits of the
+// decimal parser's 16-byte path, on both sides).
+std::string mocap_number(std::mt19937_64& rng) {
+  std::string w = rng() % 2 ? "-" : "";
+  w += random_digits(rng, static_cast<int>(rng() % 11));
+  if (rng() % 8 != 0) w += "." + random_digits(rng, static_cast<int>(rng() % 11));
+  if (rng() % 10 == 0) w += "e-" + std::to_string(rng() % 20);
+  return w;
+}
+
+// `tokens` joined by random whitespace into one text, then read back with
+// scan_decimal from start to end: each token as from_chars reads it alone,
+// and each scan ending at its token's end. Far from the text's end the
+// parser takes its 16-byte path; the last tokens take the byte loop.
+void expect_text_like_from_chars(const std::vector<std::string>& tokens, std::mt19937_64& rng, int& mismatches) {
+  static const char* gaps[] = {" ", " ", "\t", "\n", "\r\n", "  ", " \t\v\f "};
+  std::string text;
+  std::vector<size_t> ends;
+  for (const std::string& t : tokens) {
+    text += gaps[rng() % 7];
+    text += t;
+    ends.push_back(text.size());
+  }
+  const char* p = text.data();
+  const char* end = p + text.size();
+  for (size_t i = 0; i < tokens.size(); ++i) {
+    while (p < end && std::strchr(" \t\n\r\v\f", *p) != nullptr) ++p;
+    double want = 0, got = 0;
+    const bool ok_want = reference(tokens[i], want);
+    const bool ok_got = scan_decimal(p, end, got);
+    const bool at_end = p == text.data() + ends[i];
+    if (ok_want != ok_got || (ok_want && !same_bits(want, got)) || !at_end) {
+      if (++mismatches <= 5)
+        mp_test::report(__FILE__, __LINE__, "'" + tokens[i] + "' in a text: from_chars " +
+                                                (ok_want ? std::to_string(want) : "rejects") + ", the reader " +
+                                                (ok_got ? std::to_string(got) : "rejects") +
+                                                (at_end ? "" : ", and the scan ends elsewhere"));
+      p = text.data() + ends[i];
+    }
+  }
+}
+
 }  // namespace
+
+TEST(numbers_inside_a_text_match_from_chars) {
+  std::mt19937_64 rng(17);
+  std::vector<std::string> tokens = {"0", "-0", "-0.000000", "12345678.12345678", "123456789.1", "1.123456789",
+                                     "-12345678.1234567", "99999999.99999999", "00000000.00000001", "5.", "-.5",
+                                     ".", "-", "1e5", "4.9e-324", "-175.613831", "2.18715e-15", "1..2", "1.2.3",
+                                     "--1", "+1", "1-", "12345678", "123456789", "-0.", "0.30000000000000004"};
+  for (int i = 0; i < 200000; ++i) {
+    std::string t = i % 2 ? mocap_number(rng) : hostile_number(rng);
+    if (!t.empty()) tokens.push_back(std::move(t));  // (an empty token is no token in a text)
+  }
+  int mismatches = 0;
+  expect_text_like_from_chars(tokens, rng, mismatches);
+  CHECK(mismatches == 0);
+}
 
 TEST(hostile_numbers_match_from_chars) {
   const char* fixed[] = {"0", "-0", "+0", "0.0", "-0.000", "5.", ".5", "-.25", "+.5", ".", "-", "+", "-.", "e5", ".e5",
