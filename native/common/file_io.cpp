@@ -1,5 +1,6 @@
 #include "common/file_io.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cinttypes>
@@ -9,6 +10,7 @@
 #include <ctime>
 #include <filesystem>
 #include <random>
+#include <thread>
 #include <vector>
 
 #include <fcntl.h>
@@ -191,6 +193,61 @@ std::string read_file(const std::string& path) {
   std::fclose(f);
   if (bad) fail(path + ": read error");
   return data;
+}
+
+namespace {
+
+// [offset, offset + size) of fd into out; false on an error or end of file.
+bool pread_all(int fd, char* out, std::size_t size, off_t offset) {
+  while (size > 0) {
+    const ssize_t n = ::pread(fd, out, size, offset);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    out += n;
+    size -= static_cast<std::size_t>(n);
+    offset += n;
+  }
+  return true;
+}
+
+constexpr std::size_t kMinParallelReadBytes = std::size_t{1} << 20;  // below, one read() is as fast
+
+}  // namespace
+
+FileBytes read_file_parallel(const std::string& path, int threads) {
+  FileBytes out;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  struct stat st {};
+  const bool regular = fd >= 0 && ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode);
+  const std::size_t size = regular ? static_cast<std::size_t>(st.st_size) : 0;
+  const int parts = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(std::max(threads, 1)),
+                                                           size / kMinParallelReadBytes));
+  if (parts < 2) {
+    if (fd >= 0) ::close(fd);
+    out.fallback_ = read_file(path);  // (its errors, its growing-file rule)
+    return out;
+  }
+  out.buffer_.reset(new char[size]);  // not zeroed: every byte is read into
+  out.size_ = size;
+  std::vector<char> ok(static_cast<std::size_t>(parts), 0);
+  auto read_part = [&](int part) {
+    const std::size_t begin = size / static_cast<std::size_t>(parts) * static_cast<std::size_t>(part);
+    const std::size_t end = part + 1 == parts ? size : size / static_cast<std::size_t>(parts) * static_cast<std::size_t>(part + 1);
+    ok[static_cast<std::size_t>(part)] = pread_all(fd, out.buffer_.get() + begin, end - begin, static_cast<off_t>(begin));
+  };
+  std::vector<std::thread> pool;
+  for (int part = 1; part < parts; ++part) pool.emplace_back(read_part, part);
+  read_part(0);
+  for (std::thread& t : pool) t.join();
+  char extra;
+  const bool grew = ::pread(fd, &extra, 1, static_cast<off_t>(size)) > 0;
+  ::close(fd);
+  if (grew || std::find(ok.begin(), ok.end(), 0) != ok.end()) {  // changed while read (or an error): read it whole
+    out.buffer_.reset();
+    out.size_ = 0;
+    out.fallback_ = read_file(path);
+  }
+  return out;
 }
 
 std::string resolve_write_target(const std::string& path) {

@@ -7,12 +7,33 @@
 // Temporaries are named ".<target name>.tmp-<pid>-<16 hex digits>[suffix]" so
 // they are hidden, recognisable and unique. One left by a killed process is
 // removed by the next write to the same target (remove_stale_temps).
+#include <cstddef>
+#include <memory>
 #include <string>
+#include <string_view>
 
 namespace mp {
 
 // Throws mp::Error "path: cannot open ..." when unreadable.
 std::string read_file(const std::string& path);
+
+// A whole file's bytes, read by up to `threads` threads at once: a regular
+// file of 1 MB or more is cut into equal parts, each pread into one buffer
+// that is not zeroed first (the page faults and copies are then parallel
+// too, which a reader whose parse is parallel needs). Anything else (a
+// small file, a pipe, a file whose size changes while read) is read_file's.
+// Throws what read_file throws.
+class FileBytes {
+ public:
+  std::string_view view() const { return fallback_.empty() ? std::string_view(buffer_.get(), size_) : fallback_; }
+  friend FileBytes read_file_parallel(const std::string& path, int threads);
+
+ private:
+  std::unique_ptr<char[]> buffer_;
+  std::size_t size_ = 0;
+  std::string fallback_;
+};
+FileBytes read_file_parallel(const std::string& path, int threads);
 
 // Where a write to `path` lands: a symlink (chain) is followed, so its target
 // is replaced and the link kept.

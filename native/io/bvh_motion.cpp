@@ -251,6 +251,20 @@ std::vector<Chunk> locate_frame_lines(const char* begin, const char* end, long f
   return chunks;
 }
 
+void allocate_frames(Database& db, int frames, int threads) {
+  if (threads < 2) {
+    db.resize_frames(frames);
+    return;
+  }
+  const std::size_t joint_frames = static_cast<std::size_t>(frames) * static_cast<std::size_t>(db.joint_count());
+  run_parts(2, [&](int part) {
+    if (part == 0)
+      db.rotations.resize(joint_frames * 4);
+    else
+      db.translations.resize(joint_frames * 3);
+  });
+}
+
 void parse_frame_lines(const std::vector<Chunk>& chunks, const std::vector<ChannelSlot>& slots, const BvhOptions& opt,
                        const std::string& source, Database& db) {
   const FramePlan plan = make_plan(db.skeleton, slots, opt);

@@ -43,6 +43,11 @@ int motion_threads(const BvhOptions& opt, std::size_t bytes);
 std::vector<Chunk> locate_frame_lines(const char* begin, const char* end, long first_line, int frames, int threads,
                                       const std::string& source);
 
+// db.resize_frames(frames), the rotations and the translations zeroed on two
+// threads when `threads` > 1 (the zeroing and its page faults were the
+// largest serial step of a parallel read).
+void allocate_frames(Database& db, int frames, int threads);
+
 // Parses every chunk's frame lines into db (skeleton scaled, frames sized),
 // one thread per chunk; the earliest bad line is reported.
 void parse_frame_lines(const std::vector<Chunk>& chunks, const std::vector<ChannelSlot>& slots, const BvhOptions& opt,

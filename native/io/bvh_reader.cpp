@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <thread>
 #include <unordered_set>
 
 #include "common/error.h"
@@ -295,15 +296,16 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
   check_database_size(static_cast<std::int64_t>(frames), db.skeleton.size(), source);
   db.fps = 1.0 / frame_time;
   db.position_mode = opt.position_mode;
-  db.resize_frames(frames);
+  bvh_motion::allocate_frames(db, frames, threads);
   db.takes.push_back({source, 0, frames});
   bvh_motion::parse_frame_lines(chunks, slots, opt, source, db);
   return db;
 }
 
 Database read_bvh(const std::string& path, const BvhOptions& options) {
-  const std::string text = read_file(path);
-  return parse_bvh(text, path, options);
+  const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
+  const FileBytes text = read_file_parallel(path, threads);
+  return parse_bvh(text.view(), path, options);
 }
 
 }  // namespace mp

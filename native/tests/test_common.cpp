@@ -88,6 +88,30 @@ TEST(read_file_reads_whole_files_and_pipes) {
   CHECK_THROWS(read_file(d / "missing"), "cannot open for reading");
 }
 
+TEST(read_file_parallel_reads_what_read_file_reads) {
+  // Files of 1 MB and more are cut into parts, one thread each, including
+  // sizes that do not divide evenly; small files, empty files, pipes and
+  // missing files are read_file's (its bytes, its errors).
+  TempDir d("read_parallel");
+  for (int size : {0, 1000, 1 << 20, 3 * (1 << 20) + 7}) {
+    std::string bytes;
+    for (int i = 0; i < size; ++i) bytes += static_cast<char>((i * 131 + i / 4096) % 256);
+    write_file_atomically(d / "f", bytes);
+    for (int threads : {0, 1, 2, 3, 7}) CHECK(read_file_parallel(d / "f", threads).view() == bytes);
+  }
+  CHECK(::mkfifo((d / "fifo").c_str(), 0600) == 0);
+  const pid_t child = ::fork();
+  if (child == 0) {
+    std::FILE* w = std::fopen((d / "fifo").c_str(), "wb");
+    const bool ok = w && std::fputs("through a pipe", w) >= 0;
+    if (w) std::fclose(w);
+    ::_exit(ok ? 0 : 1);
+  }
+  CHECK(read_file_parallel(d / "fifo", 2).view() == "through a pipe");
+  ::waitpid(child, nullptr, 0);
+  CHECK_THROWS(read_file_parallel(d / "missing", 2), "cannot open for reading");
+}
+
 TEST(existing_permissions_are_kept) {
   TempDir d("mode");
   write_file_atomically(d / "a", "old");
