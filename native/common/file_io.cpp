@@ -212,41 +212,59 @@ bool pread_all(int fd, char* out, std::size_t size, off_t offset) {
 
 constexpr std::size_t kMinParallelReadBytes = std::size_t{1} << 20;  // below, one read() is as fast
 
+struct FdCloser {
+  int fd;
+  ~FdCloser() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
+// [0, size) of fd into out in `parts` equal parts, one thread each (the
+// calling thread reads part 0, and any part whose thread cannot start);
+// false when a part met an error or the end of the file.
+bool pread_parts(int fd, char* out, std::size_t size, int parts) {
+  std::vector<char> ok(static_cast<std::size_t>(parts), 0);
+  const std::size_t step = size / static_cast<std::size_t>(parts);
+  auto read_part = [&](int part) {
+    const std::size_t begin = step * static_cast<std::size_t>(part);
+    const std::size_t end = part + 1 == parts ? size : begin + step;
+    ok[static_cast<std::size_t>(part)] = pread_all(fd, out + begin, end - begin, static_cast<off_t>(begin));
+  };
+  std::vector<std::thread> pool;
+  int started = 1;
+  try {
+    pool.reserve(static_cast<std::size_t>(parts));
+    for (; started < parts; ++started) pool.emplace_back(read_part, started);
+  } catch (...) {  // no thread to spare: the rest on this one
+  }
+  for (int part = started; part < parts; ++part) read_part(part);
+  read_part(0);
+  for (std::thread& t : pool) t.join();
+  return std::find(ok.begin(), ok.end(), 0) == ok.end();
+}
+
 }  // namespace
 
 FileBytes read_file_parallel(const std::string& path, int threads) {
   FileBytes out;
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  // stat before open: opening a pipe here would take the bytes read_file needs.
   struct stat st {};
-  const bool regular = fd >= 0 && ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode);
+  const bool regular = ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
   const std::size_t size = regular ? static_cast<std::size_t>(st.st_size) : 0;
   const int parts = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(std::max(threads, 1)),
                                                            size / kMinParallelReadBytes));
-  if (parts < 2) {
-    if (fd >= 0) ::close(fd);
-    out.fallback_ = read_file(path);  // (its errors, its growing-file rule)
-    return out;
-  }
-  out.buffer_.reset(new char[size]);  // not zeroed: every byte is read into
-  out.size_ = size;
-  std::vector<char> ok(static_cast<std::size_t>(parts), 0);
-  auto read_part = [&](int part) {
-    const std::size_t begin = size / static_cast<std::size_t>(parts) * static_cast<std::size_t>(part);
-    const std::size_t end = part + 1 == parts ? size : size / static_cast<std::size_t>(parts) * static_cast<std::size_t>(part + 1);
-    ok[static_cast<std::size_t>(part)] = pread_all(fd, out.buffer_.get() + begin, end - begin, static_cast<off_t>(begin));
-  };
-  std::vector<std::thread> pool;
-  for (int part = 1; part < parts; ++part) pool.emplace_back(read_part, part);
-  read_part(0);
-  for (std::thread& t : pool) t.join();
-  char extra;
-  const bool grew = ::pread(fd, &extra, 1, static_cast<off_t>(size)) > 0;
-  ::close(fd);
-  if (grew || std::find(ok.begin(), ok.end(), 0) != ok.end()) {  // changed while read (or an error): read it whole
-    out.buffer_.reset();
+  const FdCloser file{parts >= 2 ? ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK) : -1};
+  struct stat opened {};
+  if (file.fd >= 0 && ::fstat(file.fd, &opened) == 0 && S_ISREG(opened.st_mode) && opened.st_size == st.st_size) {
+    out.buffer_.reset(new char[size]);  // not zeroed: every byte is read into
+    out.size_ = size;
+    char extra;
+    if (pread_parts(file.fd, out.buffer_.get(), size, parts) && ::pread(file.fd, &extra, 1, static_cast<off_t>(size)) == 0)
+      return out;
+    out.buffer_.reset();  // an error, or the file changed while read: read it whole
     out.size_ = 0;
-    out.fallback_ = read_file(path);
   }
+  out.fallback_ = read_file(path);  // (its errors, its growing-file rule)
   return out;
 }
 
