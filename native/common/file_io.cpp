@@ -1,5 +1,6 @@
 #include "common/file_io.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cinttypes>
@@ -9,6 +10,7 @@
 #include <ctime>
 #include <filesystem>
 #include <random>
+#include <thread>
 #include <vector>
 
 #include <fcntl.h>
@@ -191,6 +193,79 @@ std::string read_file(const std::string& path) {
   std::fclose(f);
   if (bad) fail(path + ": read error");
   return data;
+}
+
+namespace {
+
+// [offset, offset + size) of fd into out; false on an error or end of file.
+bool pread_all(int fd, char* out, std::size_t size, off_t offset) {
+  while (size > 0) {
+    const ssize_t n = ::pread(fd, out, size, offset);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    out += n;
+    size -= static_cast<std::size_t>(n);
+    offset += n;
+  }
+  return true;
+}
+
+constexpr std::size_t kMinParallelReadBytes = std::size_t{1} << 20;  // below, one read() is as fast
+
+struct FdCloser {
+  int fd;
+  ~FdCloser() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
+// [0, size) of fd into out in `parts` equal parts, one thread each (the
+// calling thread reads part 0, and any part whose thread cannot start);
+// false when a part met an error or the end of the file.
+bool pread_parts(int fd, char* out, std::size_t size, int parts) {
+  std::vector<char> ok(static_cast<std::size_t>(parts), 0);
+  const std::size_t step = size / static_cast<std::size_t>(parts);
+  auto read_part = [&](int part) {
+    const std::size_t begin = step * static_cast<std::size_t>(part);
+    const std::size_t end = part + 1 == parts ? size : begin + step;
+    ok[static_cast<std::size_t>(part)] = pread_all(fd, out + begin, end - begin, static_cast<off_t>(begin));
+  };
+  std::vector<std::thread> pool;
+  int started = 1;
+  try {
+    pool.reserve(static_cast<std::size_t>(parts));
+    for (; started < parts; ++started) pool.emplace_back(read_part, started);
+  } catch (...) {  // no thread to spare: the rest on this one
+  }
+  for (int part = started; part < parts; ++part) read_part(part);
+  read_part(0);
+  for (std::thread& t : pool) t.join();
+  return std::find(ok.begin(), ok.end(), 0) == ok.end();
+}
+
+}  // namespace
+
+FileBytes read_file_parallel(const std::string& path, int threads) {
+  FileBytes out;
+  // stat before open: opening a pipe here would take the bytes read_file needs.
+  struct stat st {};
+  const bool regular = ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+  const std::size_t size = regular ? static_cast<std::size_t>(st.st_size) : 0;
+  const int parts = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(std::max(threads, 1)),
+                                                           size / kMinParallelReadBytes));
+  const FdCloser file{parts >= 2 ? ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK) : -1};
+  struct stat opened {};
+  if (file.fd >= 0 && ::fstat(file.fd, &opened) == 0 && S_ISREG(opened.st_mode) && opened.st_size == st.st_size) {
+    out.buffer_.reset(new char[size]);  // not zeroed: every byte is read into
+    out.size_ = size;
+    char extra;
+    if (pread_parts(file.fd, out.buffer_.get(), size, parts) && ::pread(file.fd, &extra, 1, static_cast<off_t>(size)) == 0)
+      return out;
+    out.buffer_.reset();  // an error, or the file changed while read: read it whole
+    out.size_ = 0;
+  }
+  out.fallback_ = read_file(path);  // (its errors, its growing-file rule)
+  return out;
 }
 
 std::string resolve_write_target(const std::string& path) {

@@ -33,7 +33,8 @@ struct ChannelSlot {
 };
 
 // How many threads read `bytes` of frame lines: opt.threads (0 = all
-// hardware threads), no more than one per 64 KB and at most 256.
+// hardware threads), no more than one per opt.min_chunk_bytes and at most
+// 256.
 int motion_threads(const BvhOptions& opt, std::size_t bytes);
 
 // The frame lines of [begin, end) (line `first_line` at `begin`) split into
@@ -41,6 +42,11 @@ int motion_threads(const BvhOptions& opt, std::size_t bytes);
 // are exactly `frames` of them. Allocates nothing per frame.
 std::vector<Chunk> locate_frame_lines(const char* begin, const char* end, long first_line, int frames, int threads,
                                       const std::string& source);
+
+// db.resize_frames(frames), the rotations and the translations zeroed on two
+// threads when `threads` > 1 (the zeroing and its page faults were the
+// largest serial step of a parallel read).
+void allocate_frames(Database& db, int frames, int threads);
 
 // Parses every chunk's frame lines into db (skeleton scaled, frames sized),
 // one thread per chunk; the earliest bad line is reported.
