@@ -345,6 +345,11 @@ const mp::bindings::Params<mp::CrowdParams>& crowd_params() {
         .field("foot_lock_release", &C::foot_lock, &mp::FootLockParams::release)
         .field("foot_lock_start_speed", &C::foot_lock, &mp::FootLockParams::start_speed)
         .field("segment_turns", &C::segment_turns)
+        .field("segment_turn_position_tolerance", &C::segment_turn_params, &mp::SegmentTurnParams::position_tolerance)
+        .field("segment_turn_heading_tolerance", &C::segment_turn_params, &mp::SegmentTurnParams::heading_tolerance)
+        .field("segment_turn_threshold", &C::segment_turn_params, &mp::SegmentTurnParams::threshold)
+        .field("segment_turn_stride", &C::segment_turn_params, &mp::SegmentTurnParams::stride)
+        .field("segment_turn_min_tail", &C::segment_turn_params, &mp::SegmentTurnParams::min_tail)
         .custom("style_weights", [](C& c, py::handle v, const std::string&) { c.style_weights = style_weights(v); });
     return q;
   }();
@@ -371,7 +376,7 @@ MP_BINDINGS_ORDERED(runtime, 60) {
            "connect_cache: a props.ConnectCache shared between crowds (or None). Keywords: the fields of CrowdParams (native/runtime/crowd.h: characters, seed, avoidance_radius, "
            "encounter_radius, behaviour 'wander' or 'goal', goal_cell, spawn_cells, goal_detour, avoid_stride, "
            "avoid_horizon, blend_halflife, measure, threads, stay_seconds, prop_attraction, contact_height, "
-           "contact_speed, foot_lock, foot_lock_release, foot_lock_start_speed, segment_turns, style_weights {style: weight}); unset ones keep the C++ defaults.")
+           "contact_speed, foot_lock, foot_lock_release, foot_lock_start_speed, segment_turns, segment_turn_position_tolerance, segment_turn_heading_tolerance, segment_turn_threshold, segment_turn_stride, segment_turn_min_tail, style_weights {style: weight}); unset ones keep the C++ defaults.")
       .def_property_readonly("characters", &mp::Crowd::characters)
       .def_property_readonly("joints", &mp::Crowd::joints)
       .def_property_readonly("fps", &mp::Crowd::fps)

@@ -60,6 +60,25 @@ def finite_number(value, name: str, lo: float = 0.0) -> float:
     return v
 
 
+TURN_FLOATS = ("position_tolerance", "heading_tolerance", "threshold")
+TURN_INTS = ("stride", "min_tail")
+
+
+def turn_keywords(params: Optional[dict]) -> dict:
+    """segment_turn_params {name: value} as the native crowd's segment_turn_<name> keywords (ranges
+    are checked natively, runtime/segment_turns.h); MotionPatchError for an unknown name."""
+    out = {}
+    for name, value in dict(params or {}).items():
+        if name in TURN_FLOATS:
+            out["segment_turn_" + name] = finite_number(value, f"segment_turn_params[{name!r}]")
+        elif name in TURN_INTS:
+            out["segment_turn_" + name] = whole_number(value, f"segment_turn_params[{name!r}]", 1, _INT32_MAX)
+        else:
+            raise MotionPatchError(f"segment_turn_params: unknown name {name!r} (expected one of "
+                                   f"{', '.join(TURN_FLOATS + TURN_INTS)})")
+    return out
+
+
 def available_memory() -> int:
     """Bytes this machine can still give (MemAvailable; total RAM where /proc is missing)."""
     try:
@@ -193,6 +212,10 @@ class Crowd:
       blended like a junction) when a repaint, the goal or avoidance calls
       for it; False plays exactly as without turns (docs/runtime.md "Turns
       inside a segment").
+    segment_turn_params: {name: value} overriding where turns may be
+      (position_tolerance [m], heading_tolerance [rad], threshold [weighted
+      rad], stride and min_tail [frames]; runtime/segment_turns.h); None =
+      the defaults.
     style_weights: {style: weight} or "feminine=1,masculine=2": each
       character keeps one walking style, drawn by weight from the seed, and
       plays that style's tile in every cell of its type (motionpatch.styles,
@@ -206,7 +229,8 @@ class Crowd:
                  encounter_radius: Optional[float] = None, contact_height: float = 0.03, contact_speed: float = 1.0,
                  stay_seconds: float = 3.0, prop_attraction: int = 4, connect: Optional[dict] = None,
                  connect_cache=None, foot_lock: bool = True, foot_lock_release: float = 0.15,
-                 foot_lock_start_speed: float = 1.0, style_weights=None, segment_turns: bool = False):
+                 foot_lock_start_speed: float = 1.0, style_weights=None, segment_turns: bool = False,
+                 segment_turn_params: Optional[dict] = None):
         if not isinstance(layout, Layout):
             raise MotionPatchError("layout must be a motionpatch.Layout")
         if behaviour not in BEHAVIOURS:
@@ -227,6 +251,7 @@ class Crowd:
         foot_lock_release = finite_number(foot_lock_release, "foot_lock_release")
         foot_lock_start_speed = finite_number(foot_lock_start_speed, "foot_lock_start_speed")
         styles = parse_style_weights(style_weights)
+        turn_params = turn_keywords(segment_turn_params)
         self.library = library
         self.layout = layout
         patches = layout.resolve_tiles(library)
@@ -261,7 +286,7 @@ class Crowd:
             stay_seconds=float(stay_seconds), prop_attraction=int(prop_attraction), foot_lock=bool(foot_lock),
             foot_lock_release=float(foot_lock_release),
             foot_lock_start_speed=float(foot_lock_start_speed), style_weights=styles,
-            segment_turns=bool(segment_turns))
+            segment_turns=bool(segment_turns), **turn_params)
         self.style_names = list(self._core.style_names)  # [] without style weights
         motion = library.motion
         self.fps = float(motion.fps)
