@@ -1,15 +1,18 @@
 // Turns inside a segment (runtime/segment_turns.h) for tests and tools: a
-// library tile's turn table and its transition distance, and where each
-// character of a crowd is committed to go.
+// library tile's turn table and its transition distance, the frame distance
+// both it and the similarity search use (motion/frame_distance.h) over given
+// features, and where each character of a crowd is committed to go.
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include "bindings/registry.h"
 #include "common/error.h"
+#include "motion/frame_distance.h"
 #include "runtime/crowd.h"
 #include "runtime/segment_turns.h"
 
@@ -51,6 +54,28 @@ py::dict turn_table(mp::SegmentTurns& t, const mp::Library& lib, int patch, cons
   return d;
 }
 
+using Doubles = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+// D(a, b) of motion/frame_distance.h from two frames' features (rotations K x 4 wxyz, angular
+// velocities K x 3 [rad/s], pelvis velocity 3 [m/s]) and K weights.
+double features_distance(const Doubles& qa, const Doubles& qb, const Doubles& wa, const Doubles& wb, const Doubles& va,
+                         const Doubles& vb, const std::vector<double>& weights, double nu, double mu) {
+  const py::ssize_t K = static_cast<py::ssize_t>(weights.size());
+  auto check = [](const Doubles& a, py::ssize_t want, const char* name) {
+    if (a.size() != want)
+      throw mp::Error(std::string("frame_features_distance: ") + name + " has " + std::to_string(a.size()) +
+                      " values, expected " + std::to_string(want));
+  };
+  check(qa, 4 * K, "rotations_a");
+  check(qb, 4 * K, "rotations_b");
+  check(wa, 3 * K, "angular_velocities_a");
+  check(wb, 3 * K, "angular_velocities_b");
+  check(va, 3, "root_velocity_a");
+  check(vb, 3, "root_velocity_b");
+  const mp::FrameFeatures<double> a{qa.data(), wa.data(), va.data()}, b{qb.data(), wb.data(), vb.data()};
+  return std::sqrt(mp::frame_distance2(a, b, weights.data(), static_cast<int>(K), nu, mu, INFINITY));
+}
+
 }  // namespace
 
 MP_BINDINGS_ORDERED(segment_turns, 64) {
@@ -76,6 +101,12 @@ MP_BINDINGS_ORDERED(segment_turns, 64) {
   }, py::arg("library"), py::arg("patch"), py::arg("a"), py::arg("i"), py::arg("b"), py::arg("j"),
         py::arg("params") = mp::SegmentTurnParams{},
         "Transition distance from sample i of connection a to sample j of connection b [weighted rad].");
+  m.def("frame_features_distance", &features_distance, py::arg("rotations_a"), py::arg("rotations_b"),
+        py::arg("angular_velocities_a"), py::arg("angular_velocities_b"), py::arg("root_velocity_a"),
+        py::arg("root_velocity_b"), py::arg("weights"), py::arg("velocity_weight") = mp::kDefaultVelocityWeight,
+        py::arg("root_velocity_weight") = mp::kDefaultRootVelocityWeight,
+        "The frame distance shared by the similarity search and the turns inside a segment "
+        "(motion/frame_distance.h) between two frames' features [weighted rad].");
   auto crowd = py::reinterpret_borrow<py::class_<mp::Crowd>>(m.attr("CrowdCore"));
   crowd.def("character_destination_cells", [](const mp::Crowd& c) {
     // per character: the cell its committed segment leads into (-1: a prop state or nowhere)

@@ -14,6 +14,7 @@
 #include <unordered_map>
 
 #include "common/error.h"
+#include "motion/frame_distance.h"
 #include "motion/quatf.h"
 
 namespace mp {
@@ -26,15 +27,6 @@ double wrap_angle(double a) {
   a = std::fmod(a + kPi, 2 * kPi);
   if (a < 0) a += 2 * kPi;
   return a - kPi;
-}
-
-// Square of the angle between two unit quaternions as 4 sin(theta / 4)
-// (the chord |q_a -+ q_b| doubled): theta within 0.1 % below 0.3 rad,
-// without an acos. = 8 (1 - |q_a . q_b|).
-double angle2_between(const float* a, const float* b) {
-  const double d = std::abs(static_cast<double>(a[0]) * b[0] + static_cast<double>(a[1]) * b[1] +
-                            static_cast<double>(a[2]) * b[2] + static_cast<double>(a[3]) * b[3]);
-  return 8.0 * (1.0 - std::min(1.0, d));
 }
 
 // Rotation vector [rad] taking q to q_next, in q's own frame.
@@ -65,27 +57,14 @@ SegmentTurns::SegmentTurns(const Library& lib, const std::vector<int>& patches, 
   const LibraryMotion& mo = lib.motion;
   const Skeleton& sk = mo.skeleton;
   const int J = sk.size(), pelvis = sk.pelvis();
-  // Depth below the pelvis (-1 outside its subtree) and children per joint.
-  std::vector<int> depth(static_cast<size_t>(J), -1), children(static_cast<size_t>(J), 0);
-  for (int j = 0; j < J; ++j) {
-    const int par = sk.joints[static_cast<size_t>(j)].parent;
-    if (par >= 0) ++children[static_cast<size_t>(par)];
-    if (j == pelvis) depth[static_cast<size_t>(j)] = 0;
-    else if (par >= 0 && depth[static_cast<size_t>(par)] >= 0) depth[static_cast<size_t>(j)] = depth[static_cast<size_t>(par)] + 1;
-  }
-  double sum = 0;
+  // The frame distance's own weights (motion/frame_distance.h), the pelvis first (parents come first).
+  const std::vector<double> w = default_joint_weights(sk);
   for (int j = 0; j < J; ++j)
-    if (depth[static_cast<size_t>(j)] >= 0 && children[static_cast<size_t>(j)] > 0) {
+    if (w[static_cast<size_t>(j)] > 0) {
       joints_.push_back(j);
-      weights_.push_back(1.0 / (1.0 + depth[static_cast<size_t>(j)]));
-      sum += weights_.back();
+      weights_.push_back(w[static_cast<size_t>(j)]);
     }
-  if (joints_.empty() || joints_.front() != pelvis) {  // a lone pelvis: weigh it alone
-    joints_.insert(joints_.begin(), pelvis);
-    weights_.insert(weights_.begin(), 1.0);
-    sum += 1.0;
-  }
-  for (double& w : weights_) w /= sum;
+  require(!joints_.empty() && joints_.front() == pelvis, "segment turns: the skeleton's joints are not parents-first");
   // Per frame the weighted joints' rotations; the pelvis as the chain from
   // joint 0 (relative to the pelvis ground frame), i.e. without its heading.
   std::vector<int> chain;
@@ -100,10 +79,11 @@ SegmentTurns::SegmentTurns(const Library& lib, const std::vector<int>& patches, 
     for (size_t a = 1; a < n; ++a) std::copy(q + 4 * joints_[a], q + 4 * joints_[a] + 4, &rot_[(f * n + a) * 4]);
   }
   rate_.assign(F * n * 3, 0.0f);
+  const float fps = static_cast<float>(mo.fps);
   for (size_t f = 0; f + 1 < F; ++f)
     for (size_t a = 0; a < n; ++a) {
-      const rt::V3 w = rate_of(&rot_[(f * n + a) * 4], &rot_[((f + 1) * n + a) * 4]);
-      rt::store_v(w, &rate_[(f * n + a) * 3]);
+      const rt::V3 r = rate_of(&rot_[(f * n + a) * 4], &rot_[((f + 1) * n + a) * 4]) * fps;
+      rt::store_v(r, &rate_[(f * n + a) * 3]);
     }
   heading_bins_ = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(2 * kPi / p.heading_tolerance)));
   buckets_.resize(lib.patches.size());
@@ -114,31 +94,6 @@ SegmentTurns::SegmentTurns(const Library& lib, const std::vector<int>& patches, 
   }
 }
 
-double SegmentTurns::pose_distance2(std::int32_t fa, std::int32_t fa_next, std::int32_t fb, std::int32_t fb_next,
-                                    double limit2) const {
-  const size_t n = joints_.size();
-  const float* a = &rot_[static_cast<size_t>(fa) * n * 4];
-  const float* b = &rot_[static_cast<size_t>(fb) * n * 4];
-  double d2 = 0;
-  for (size_t k = 0; k < n; ++k) {
-    d2 += weights_[k] * angle2_between(a + 4 * k, b + 4 * k);
-    if (d2 >= limit2) return d2;
-  }
-  const double nu = params_.velocity_weight * lib_->motion.fps;  // rates per frame -> per second
-  if (nu <= 0) return d2;
-  // Rates to the next played frame: tabled when it is the next library frame.
-  auto rate = [&](std::int32_t f, std::int32_t f_next, size_t k) {
-    if (f_next == f + 1) return rt::load_v(&rate_[(static_cast<size_t>(f) * n + k) * 3]);
-    return rate_of(&rot_[(static_cast<size_t>(f) * n + k) * 4], &rot_[(static_cast<size_t>(f_next) * n + k) * 4]);
-  };
-  for (size_t k = 0; k < n; ++k) {
-    const rt::V3 dw = rate(fa, fa_next, k) - rate(fb, fb_next, k);
-    d2 += nu * nu * weights_[k] * static_cast<double>(rt::dot(dw, dw));
-    if (d2 >= limit2) return d2;
-  }
-  return d2;
-}
-
 void SegmentTurns::ground_velocity(const RootSample* s, const RootSample* sn, double& vx, double& vy) const {
   // In the sample's heading frame [m/s].
   const double dx = sn->x - s->x, dy = sn->y - s->y, c = std::cos(s->yaw), si = std::sin(s->yaw);
@@ -146,15 +101,26 @@ void SegmentTurns::ground_velocity(const RootSample* s, const RootSample* sn, do
   vy = (-si * dx + c * dy) * lib_->motion.fps;
 }
 
-double SegmentTurns::root_velocity2(const RootSample* a, const RootSample* an, const RootSample* b,
-                                    const RootSample* bn) const {
-  double ax, ay, bx, by;
-  ground_velocity(a, an, ax, ay);
-  ground_velocity(b, bn, bx, by);
-  // In float, as the search's bucketed targets hold them.
-  ax = static_cast<float>(ax), ay = static_cast<float>(ay), bx = static_cast<float>(bx), by = static_cast<float>(by);
-  const double mu = params_.root_velocity_weight;
-  return mu * mu * ((ax - bx) * (ax - bx) + (ay - by) * (ay - by));
+FrameFeatures<float> SegmentTurns::features(const RootSample* s, const float* velocity, std::vector<float>& scratch) const {
+  const size_t n = joints_.size();
+  const size_t f = static_cast<size_t>(s->frame), f_next = static_cast<size_t>(s[1].frame);
+  const float* rate = &rate_[f * n * 3];
+  if (f_next != f + 1) {  // the next played frame is not the next library frame: its rates now
+    scratch.resize(n * 3);
+    const float fps = static_cast<float>(lib_->motion.fps);
+    for (size_t k = 0; k < n; ++k)
+      rt::store_v(rate_of(&rot_[(f * n + k) * 4], &rot_[(f_next * n + k) * 4]) * fps, &scratch[3 * k]);
+    rate = scratch.data();
+  }
+  return {&rot_[f * n * 4], rate, velocity};
+}
+
+void SegmentTurns::velocity_of(const RootSample* s, float* v) const {
+  double vx, vy;
+  ground_velocity(s, s + 1, vx, vy);
+  v[0] = static_cast<float>(vx);  // in float, as the search's bucketed targets hold them
+  v[1] = static_cast<float>(vy);
+  v[2] = 0.0f;  // (samples carry the ground path only)
 }
 
 double SegmentTurns::distance(int patch, int a, int i, int b, int j) const {
@@ -165,8 +131,13 @@ double SegmentTurns::distance(int patch, int a, int i, int b, int j) const {
           "segment turns: sample index outside the connection (needs a next sample)");
   const RootSample* sa = &p.samples[static_cast<size_t>(ca.first_sample + i)];
   const RootSample* sb = &p.samples[static_cast<size_t>(cb.first_sample + j)];
-  const double d2 = root_velocity2(sa, sa + 1, sb, sb + 1) +
-                    pose_distance2(sa->frame, sa[1].frame, sb->frame, sb[1].frame, 1e300);
+  float va[3], vb[3];
+  velocity_of(sa, va);
+  velocity_of(sb, vb);
+  std::vector<float> scratch_a, scratch_b;
+  const double d2 = frame_distance2(features(sa, va, scratch_a), features(sb, vb, scratch_b), weights_.data(),
+                                    static_cast<int>(joints_.size()), params_.velocity_weight,
+                                    params_.root_velocity_weight, 1e300);
   return std::sqrt(d2);
 }
 
@@ -228,11 +199,12 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i) const 
   const double pt = params_.position_tolerance, ht = params_.heading_tolerance, limit2 = params_.threshold * params_.threshold;
   const Connection& ca = p.connections[static_cast<size_t>(conn)];
   const RootSample* sa = &p.samples[static_cast<size_t>(ca.first_sample + i)];
-  double avx, avy;
-  ground_velocity(sa, sa + 1, avx, avy);
-  const float fvx = static_cast<float>(avx), fvy = static_cast<float>(avy);  // as the targets store theirs
-  avx = fvx;
-  avy = fvy;
+  float va[3];
+  velocity_of(sa, va);
+  std::vector<float> scratch_a, scratch_b;
+  const FrameFeatures<float> fa = features(sa, va, scratch_a);
+  const int n = static_cast<int>(joints_.size());
+  const double nu = params_.velocity_weight, mu = params_.root_velocity_weight;
   auto nearer = [](const SegmentTurn& x, const SegmentTurn& y) {
     return x.distance != y.distance ? x.distance < y.distance
                                     : x.to_conn != y.to_conn ? x.to_conn < y.to_conn : x.to_sample < y.to_sample;
@@ -264,10 +236,8 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i) const 
             const double own = best[side].distance;
             lim = std::min(lim, own * own * (1 + 1e-6));
           }
-          const double mu = params_.root_velocity_weight, dvx = avx - tg.vx, dvy = avy - tg.vy;
-          double d2 = mu * mu * (dvx * dvx + dvy * dvy);
-          if (d2 >= lim) continue;
-          d2 += pose_distance2(sa->frame, sa[1].frame, sb->frame, sb[1].frame, lim - d2);
+          const float vb[3] = {tg.vx, tg.vy, 0.0f};
+          const double d2 = frame_distance2(fa, features(sb, vb, scratch_b), weights_.data(), n, nu, mu, lim);
           if (d2 >= lim || d2 >= limit2) continue;
           const SegmentTurn cand{i, b, j, static_cast<float>(std::sqrt(d2))};
           if (!have[side] || nearer(cand, best[side])) {

@@ -11,17 +11,15 @@
 // with the junction blending tile junctions get, so the only change a turn
 // makes to the motion is one more blended junction.
 //
-// Transition distance (weighted radians, the unit of the tiles' similarity
-// threshold): D^2 = sum_k w_k theta_k^2 + nu^2 sum_k w_k |omega_k(a) -
-// omega_k(b)|^2 + mu^2 |v(a) - v(b)|^2 over the pelvis (its orientation in
-// the ground heading frame) and the joints below it (local rotations), w_k =
-// 1 / (1 + depth below the pelvis), 0 for joints without children, summing
-// to 1; omega_k the joint's rotation rate towards the next played sample
-// [rad/s], v the pelvis ground velocity in its heading frame [m/s]. The
-// runtime sees no build code, so this is evaluated here on the played
-// samples (the next sample of the same connection gives the velocities),
-// theta_k as 4 sin(theta / 4) = 2 |q_a -+ q_b| (within 0.1 % of the angle
-// below 0.3 rad; no acos in the search).
+// Transition distance: the frame distance of motion/frame_distance.h (the
+// one the tiles' similarity search uses: its weights, units and sum; in
+// weighted radians, the unit of the similarity threshold), with the
+// features the runtime has. The runtime sees no build code and no capture
+// takes, so they come from the library's played samples: each joint's
+// rotation (the pelvis in its ground heading frame, the joints below it
+// local), its rotation rate towards the next played sample of the same
+// connection [rad/s], and the pelvis ground velocity in its heading frame
+// [m/s] (the samples carry the ground path only, so no vertical part).
 //
 // Searched per turn point on first use (the samples of each floor patch a
 // layout uses are bucketed once), from the library alone.
@@ -31,6 +29,7 @@
 #include <vector>
 
 #include "library/patch.h"
+#include "motion/frame_distance.h"
 
 namespace mp {
 
@@ -40,8 +39,8 @@ struct SegmentTurnParams {
   double threshold = 0.15;           // [weighted rad, > 0] transition distance below this (the tiles' default similarity threshold)
   int stride = 4;                    // [frames, >= 1] turn points on A at every stride-th sample
   int min_tail = 8;                  // [frames, >= 1] B must still play this many samples after j (and A after i)
-  double velocity_weight = 0.1;      // nu [s]
-  double root_velocity_weight = 0.1; // mu [rad s / m]
+  double velocity_weight = kDefaultVelocityWeight;          // nu [s]
+  double root_velocity_weight = kDefaultRootVelocityWeight;  // mu [rad s / m]
 };
 
 struct SegmentTurn {
@@ -87,18 +86,21 @@ class SegmentTurns {
   };
   void bucket_patch(int patch);
   std::vector<SegmentTurn> search(int patch, int conn, int i) const;
-  double pose_distance2(std::int32_t fa, std::int32_t fa_next, std::int32_t fb, std::int32_t fb_next, double limit2) const;
-  double root_velocity2(const RootSample* a, const RootSample* a_next, const RootSample* b, const RootSample* b_next) const;
+  // Sample s's features (s + 1 the next played sample); `velocity` its
+  // velocity_of, `scratch` holds the rates when the next played frame is not
+  // the next library frame.
+  FrameFeatures<float> features(const RootSample* s, const float* velocity, std::vector<float>& scratch) const;
+  void velocity_of(const RootSample* s, float* v) const;  // (x, y, 0) [m/s] in s's heading frame
   void ground_velocity(const RootSample* s, const RootSample* s_next, double& vx, double& vy) const;
   std::int64_t bucket_of(const RootSample& s, int dx, int dy, int dh) const;
 
   const Library* lib_;
   SegmentTurnParams params_;
   std::int64_t heading_bins_ = 1;
-  std::vector<int> joints_;       // weighted joints, the pelvis first
+  std::vector<int> joints_;       // weighted joints (default_joint_weights), the pelvis first
   std::vector<double> weights_;   // their weights
   std::vector<float> rot_;        // per library frame, per weighted joint: rotation (w, x, y, z)
-  std::vector<float> rate_;       // per library frame, per weighted joint: rotation rate to frame + 1 [rad/frame]
+  std::vector<float> rate_;       // per library frame, per weighted joint: rotation rate to frame + 1 [rad/s]
   std::vector<Buckets> buckets_;  // per library patch (empty for patches not tabled)
   std::unordered_map<std::int64_t, std::vector<SegmentTurn>> found_;  // (patch, conn, i) -> its turns
 };

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "similarity/joint_angle.h"
+#include "motion/joint_angle.h"
 
 #if defined(__SSE2__)
 #include <immintrin.h>

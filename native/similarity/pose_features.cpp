@@ -5,7 +5,7 @@
 #include <thread>
 
 #include "common/error.h"
-#include "similarity/joint_angle.h"
+#include "motion/frame_distance.h"
 
 namespace mp {
 
@@ -76,35 +76,6 @@ SimilarityParams resolved_params(const Database& db, const SimilarityParams& par
   for (double w : p.joint_weights) any = any || w > 0;
   require(any, "similarity: every joint weight is 0");
   return p;
-}
-
-std::vector<double> default_joint_weights(const Skeleton& skeleton, const std::vector<std::string>& ignored_joints) {
-  const int n = skeleton.size();
-  const int pelvis = skeleton.pelvis();
-  const auto children = skeleton.children();
-  std::vector<int> depth(n, -1);  // below the pelvis; -1 = not in the pelvis subtree
-  std::vector<bool> ignored(n, false);
-  for (const std::string& name : ignored_joints) {
-    const int j = skeleton.find(name);
-    require(j >= 0, "similarity: ignored joint '" + name + "' is not in the skeleton");
-    ignored[j] = true;
-  }
-  depth[pelvis] = 0;
-  for (int j = pelvis + 1; j < n; ++j) {  // parents come first
-    const int p = skeleton.joints[j].parent;
-    if (depth[p] >= 0) depth[j] = depth[p] + 1;
-    if (ignored[p]) ignored[j] = true;
-  }
-  std::vector<double> w(n, 0.0);
-  double sum = 0;
-  for (int j = 0; j < n; ++j) {
-    if (depth[j] < 0 || ignored[j]) continue;
-    if (children[j].empty() && j != pelvis) continue;  // end effectors
-    w[j] = 1.0 / (1.0 + depth[j]);
-    sum += w[j];
-  }
-  for (double& x : w) x /= sum;
-  return w;
 }
 
 PoseFeatures compute_pose_features(const Database& db, const SimilarityParams& resolved,
@@ -185,27 +156,9 @@ PoseFeatures compute_pose_features(const Database& db, const SimilarityParams& r
 }
 
 double feature_distance2(const PoseFeatures& f, int a, int b, double limit2) {
-  const int K = f.joint_count();
-  const double* qa = f.rotation(a);
-  const double* qb = f.rotation(b);
-  const double* wa = f.angular_velocity(a);
-  const double* wb = f.angular_velocity(b);
-  const double nu2 = f.velocity_weight * f.velocity_weight;
-  const double* va = f.root_velocity(a);
-  const double* vb = f.root_velocity(b);
-  double sum = 0;
-  {
-    const double dx = va[0] - vb[0], dy = va[1] - vb[1], dz = va[2] - vb[2];
-    sum = f.root_velocity_weight * f.root_velocity_weight * (dx * dx + dy * dy + dz * dz);
-  }
-  for (int k = 0; k < K && sum <= limit2; ++k) {
-    const double theta2 = joint_angle::angle2(qa + 4 * k, qb + 4 * k);
-    const double* u = wa + 3 * k;
-    const double* v = wb + 3 * k;
-    const double dx = u[0] - v[0], dy = u[1] - v[1], dz = u[2] - v[2];
-    sum += f.weights[k] * (theta2 + nu2 * (dx * dx + dy * dy + dz * dz));
-  }
-  return sum;
+  const FrameFeatures<double> fa{f.rotation(a), f.angular_velocity(a), f.root_velocity(a)};
+  const FrameFeatures<double> fb{f.rotation(b), f.angular_velocity(b), f.root_velocity(b)};
+  return frame_distance2(fa, fb, f.weights.data(), f.joint_count(), f.velocity_weight, f.root_velocity_weight, limit2);
 }
 
 }  // namespace mp

@@ -3,7 +3,8 @@
 // for every frame, the frames whose pose and joint velocities are close to
 // it, as one compressed-sparse-row table (memory proportional to the result).
 //
-// The distance between frames a and b (docs/similarity.md) is
+// The distance between frames a and b (docs/similarity.md; its one
+// definition, shared with the runtime, is motion/frame_distance.h) is
 //
 //   D(a, b)^2 = sum_k w_k * theta_k(a, b)^2
 //             + nu^2 * sum_k w_k * |omega_k(a) - omega_k(b)|^2
@@ -32,13 +33,14 @@
 
 #include "common/progress.h"
 #include "motion/database.h"
+#include "motion/frame_distance.h"  // the distance's one definition, default_joint_weights
 
 namespace mp {
 
 struct SimilarityParams {
   // Per-joint weights w_k, one per skeleton joint, used as given [1]. Empty
-  // = the default: joints at and below the pelvis get 1 / (1 + depth below
-  // the pelvis), joints without children (end effectors: head, hands, toes)
+  // = the default (default_joint_weights): joints at and below the pelvis
+  // get 1 / (1 + depth below the pelvis), joints without children (end effectors: head, hands, toes)
   // and joints named in `ignored_joints` (with their subtrees) get 0, and
   // the weights are scaled to sum to 1. Joints above the pelvis always get 0.
   // [Limit: >= 0, finite, at least one > 0]
@@ -48,10 +50,10 @@ struct SimilarityParams {
   std::vector<std::string> ignored_joints;
   // nu: seconds of joint angular velocity that weigh like one radian of
   // angle [s]. 0 disables the velocity term. [Limit: >= 0]
-  double velocity_weight = 0.1;
+  double velocity_weight = kDefaultVelocityWeight;
   // mu: weight of the pelvis linear velocity difference [rad per m/s].
   // 0 disables it. [Limit: >= 0]
-  double root_velocity_weight = 0.1;
+  double root_velocity_weight = kDefaultRootVelocityWeight;
   // Frames closer than this are similar [weighted rad]. [Limit: > 0]
   double threshold = 0.08;
   // Keep at most this many nearest neighbours per frame (ties broken by the
@@ -101,10 +103,6 @@ struct SimilarityIndex {
   // Distance to `other` if it is in f's list, else a negative value.
   double distance_if_neighbour(int f, int other) const;
 };
-
-// The default joint weights described at SimilarityParams::joint_weights.
-std::vector<double> default_joint_weights(const Skeleton& skeleton,
-                                          const std::vector<std::string>& ignored_joints = {});
 
 // All similar pairs of the database, exactly (the same sets as comparing
 // every pair with frame_distance). Throws mp::Error on bad parameters,

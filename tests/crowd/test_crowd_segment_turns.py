@@ -1,5 +1,7 @@
 """Turns inside a segment (docs/runtime.md "Turns inside a segment"): the
-turn search against a NumPy brute force over every sample of the tile, and
+turn search against a NumPy brute force over every sample of the tile (its
+distances also by the frame distance the similarity search uses,
+motion/frame_distance.h, with its default joint weights), and
 crowds with turns on: no dead ends under repaints, deterministic, turns
 blended within the junction quality, and off = the crowd without turns.
 The walk tile is built from the embedded sample (session-scoped)."""
@@ -59,6 +61,7 @@ class Oracle:
         joints = [j for j in range(J) if depth[j] >= 0 and children[j] > 0]
         w = np.array([1 / (1 + depth[j]) for j in joints])
         self.w = w / w.sum()
+        self.joints = joints
         rot = np.asarray(m.rotations, np.float64)
         chain = []
         j = pelvis
@@ -85,17 +88,29 @@ class Oracle:
         c, si = np.cos(s["yaw"].astype(np.float64)), np.sin(s["yaw"].astype(np.float64))
         return np.stack([(c * dx + si * dy) * self.fps, (-si * dx + c * dy) * self.fps], -1).astype(np.float32)
 
+    def rates(self, g):
+        """Rotation rates [rad/s] of global samples g towards their next played samples."""
+        f, fn = self.samples["frame"][g], self.samples["frame"][g + 1]
+        return rotvec(qmul(self.q[f] * [1, -1, -1, -1], self.q[fn])) * self.fps
+
     def distance(self, ga, gb):
         """Transition distance from global sample ga to global samples gb (array)."""
-        fa, fan = self.samples["frame"][ga], self.samples["frame"][ga + 1]
-        fb, fbn = self.samples["frame"][gb], self.samples["frame"][gb + 1]
-        d = np.abs((self.q[fa][None] * self.q[fb]).sum(-1))
-        pose = (self.w * 8 * (1 - np.minimum(1, d))).sum(-1)
-        ra = rotvec(qmul(self.q[fa] * [1, -1, -1, -1], self.q[fan]))
-        rb = rotvec(qmul(self.q[fb] * [1, -1, -1, -1], self.q[fbn]))
-        rates = (self.w * ((ra[None] - rb) ** 2).sum(-1)).sum(-1) * (NU * self.fps) ** 2
+        fa, fb = self.samples["frame"][ga], self.samples["frame"][gb]
+        rel = qmul(self.q[fa][None] * [1, -1, -1, -1], self.q[fb])  # the geodesic angle per joint
+        theta = 2 * np.arctan2(np.linalg.norm(rel[..., 1:], axis=-1), np.abs(rel[..., 0]))
+        pose = (self.w * theta ** 2).sum(-1)
+        rates = (self.w * ((self.rates(ga)[None] - self.rates(gb)) ** 2).sum(-1)).sum(-1) * NU ** 2
         vel = MU ** 2 * ((self.velocity(np.array([ga])) - self.velocity(gb)).astype(np.float64) ** 2).sum(-1)
         return np.sqrt(pose + rates + vel)
+
+    def shared_distance(self, ga, gb):
+        """The same by the similarity search's frame distance (motion/frame_distance.h) over these features."""
+        def features(g):
+            v = np.zeros(3)
+            v[:2] = self.velocity(np.array([g]))[0]
+            return self.q[self.samples["frame"][g]], self.rates(g), v
+        (qa, wa, va), (qb, wb, vb) = features(ga), features(gb)
+        return _core.frame_features_distance(qa, qb, wa, wb, va, vb, self.w, NU, MU)
 
     def nearest_per_side(self, a, i):
         """{side: (distance, conn, sample)} by brute force over every target sample."""
@@ -139,9 +154,25 @@ def test_turns_are_the_nearest_pose_per_side_within_the_tolerances(sample_tile):
                 gb = oracle.conns["first_sample"][b] + j
                 d_oracle = float(oracle.distance(oracle.conns["first_sample"][a] + i, np.array([gb]))[0])
                 assert abs(d_oracle - d) < 1e-4 and d < THRESHOLD
+                assert abs(oracle.shared_distance(oracle.conns["first_sample"][a] + i, gb) - d) < 1e-4
                 assert d_oracle <= want[side][0] + 1e-4, (a, i, side, d_oracle, want[side])
                 found += 1
     assert found > 20  # the check saw turns, not only empty points
+
+
+def test_turn_distance_is_the_similarity_frame_distance(sample_tile):
+    # The runtime's weights are the similarity search's default joint weights ...
+    oracle = Oracle(sample_tile)
+    shared = np.asarray(mp.default_joint_weights(sample_tile.motion.skeleton))
+    assert np.nonzero(shared)[0].tolist() == oracle.joints and np.allclose(shared[oracle.joints], oracle.w, rtol=1e-12)
+    # ... and its distance the shared definition evaluated on the samples' features.
+    c, rng = oracle.conns, np.random.default_rng(5)
+    for _ in range(40):
+        a, b = (int(x) for x in rng.integers(0, len(c), 2))
+        i = int(rng.integers(0, c["sample_count"][a] - 1))
+        j = int(rng.integers(0, c["sample_count"][b] - 1))
+        got = _core.segment_turn_distance(sample_tile, 0, a, i, b, j)
+        assert got == pytest.approx(oracle.shared_distance(c["first_sample"][a] + i, c["first_sample"][b] + j), abs=2e-5)
 
 
 def test_turn_distance_counts_pose_rates_and_velocity(sample_tile):
@@ -206,7 +237,9 @@ def test_turn_junctions_stay_within_the_junction_quality(sample_tile):
 
 @pytest.mark.slow
 def test_a_million_transitions_with_repaints_and_turns_reach_no_dead_end(sample_tile):
-    c = grid_crowd(sample_tile, True, characters=1000, seed=11, side=12, measure=False, avoidance_radius=0.4)
+    # Few characters for long: a transition costs the same per character-frame, and 1,000 characters on
+    # 144 cells spent most of the time in avoidance (~3x slower for the same 10^6 transitions).
+    c = grid_crowd(sample_tile, True, characters=100, seed=11, side=12, measure=False, avoidance_radius=0.4)
     rng = np.random.default_rng(1)
     painted = []
     while c.stats["junctions"] + c.stats["segment_turns"] < 1_000_000:
@@ -220,3 +253,19 @@ def test_a_million_transitions_with_repaints_and_turns_reach_no_dead_end(sample_
     assert s["dead_ends"] == 0 and s["segment_turns"] > 1000
     # Nobody is committed to go nowhere: every character's segment leads into a cell.
     assert (c._core.character_destination_cells() >= 0).all()
+
+
+def test_turn_params_reach_the_search_and_bad_ones_raise(sample_tile):
+    # A stride longer than any connection leaves no turn point; the default has many.
+    runs = {}
+    for name, params in (("default", None), ("none", {"stride": 10 ** 6})):
+        c = grid_crowd(sample_tile, True, characters=20, segment_turn_params=params)
+        run_with_repaints(c, 3, 2)
+        runs[name] = (c._core.segment_turn_points(), c.stats["segment_turns"])
+    assert runs["default"][0] > 0 and runs["none"] == (0, 0), runs
+    with pytest.raises(mp.MotionPatchError, match="unknown name 'strid'"):
+        grid_crowd(sample_tile, True, segment_turn_params={"strid": 2})
+    with pytest.raises(mp.MotionPatchError, match="threshold must be > 0"):
+        grid_crowd(sample_tile, True, segment_turn_params={"threshold": 0})
+    with pytest.raises(mp.MotionPatchError, match="position_tolerance must be in"):
+        grid_crowd(sample_tile, True, segment_turn_params={"position_tolerance": 2.0})

@@ -1,9 +1,10 @@
 #pragma once
-// The per-joint angle of the similarity distance, shared by the scalar
-// distance (feature_distance2, the brute-force reference) and the batched
-// one (distance_batch.h): one template, instantiated for double and for a
-// SIMD vector of doubles, so both evaluate the same operations in the same
-// order and round alike, lane for lane.
+// The per-joint angle of the frame distance (motion/frame_distance.h),
+// shared by the scalar distance (frame_distance2: the similarity search's
+// brute-force reference and the runtime's turns inside a segment) and the
+// batched one (similarity/distance_batch.h): one template, instantiated for
+// double and for a SIMD vector of doubles, so both evaluate the same
+// operations in the same order and round alike, lane for lane.
 //
 // Floating-point contraction (a * b + c fused into one rounding) would let
 // the compiler round the two differently on machines with FMA. Clang turns
