@@ -47,9 +47,9 @@ def quality(crowd) -> str:
             f" / x{tiles.get('foot_sliding_ratio', nan):.2f}")
 
 
-def repaint_case(lib, side, n, seconds, seed, turns, params):
+def repaint_case(lib, side, n, seconds, seed, turns, params, radius):
     crowd = mp.Crowd(lib, mp.Layout.grid(side, side), characters=n, seed=seed, segment_turns=turns,
-                     segment_turn_params=params)
+                     segment_turn_params=params, avoidance_radius=radius)
     fps = crowd.fps
     rng = np.random.default_rng(seed)
     crowd.step(int(fps))
@@ -91,9 +91,9 @@ def repaint_case(lib, side, n, seconds, seed, turns, params):
             "quality": quality(crowd)}
 
 
-def encounter_case(lib, side, n, seconds, seed, turns, params):
+def encounter_case(lib, side, n, seconds, seed, turns, params, radius):
     crowd = mp.Crowd(lib, mp.Layout.grid(side, side), characters=n, seed=seed, segment_turns=turns,
-                     segment_turn_params=params)
+                     segment_turn_params=params, avoidance_radius=radius)
     crowd.step(int(seconds * crowd.fps))
     s = crowd.stats
     return {"encounters_per_min": s["close_encounters"] / (n * seconds / 60), "turns": s["segment_turns"],
@@ -101,10 +101,10 @@ def encounter_case(lib, side, n, seconds, seed, turns, params):
             "failures": s["avoidance_failures"], "quality": quality(crowd)}
 
 
-def goal_case(lib, side, n, seconds, seed, turns, params):
+def goal_case(lib, side, n, seconds, seed, turns, params, radius):
     goal = (side - 2, side - 2)
     crowd = mp.Crowd(lib, mp.Layout.grid(side, side), characters=n, seed=seed, behaviour="goal", goal=goal,
-                     segment_turns=turns, segment_turn_params=params)
+                     segment_turns=turns, segment_turn_params=params, avoidance_radius=radius)
     fps, x = crowd.fps, goal[1] * side + goal[0]
     frames = int(seconds * fps)
     reached = np.full(n, frames, np.int64)
@@ -126,23 +126,24 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--turn-params", default="", help="name=value,... (Crowd segment_turn_params)")
     ap.add_argument("--cases", default="repaints,encounters,goal")
+    ap.add_argument("--avoidance-radius", type=float, default=0.4, help="[m] Crowd avoidance_radius")
     ap.add_argument("--no-off", action="store_true", help="run only with turns on (the off column is the same "
                     "for every --turn-params)")
     a = ap.parse_args()
     params = {k: float(v) for k, v in (item.split("=") for item in a.turn_params.split(",") if item)}
     lib = mp.load_library(a.library)
     print(f"{a.characters} characters on {a.side} x {a.side} cells, {a.seconds:g} s, seed {a.seed}, "
-          f"turn params {params or 'default'}")
+          f"turn params {params or 'default'}, avoidance radius {a.avoidance_radius:g} m")
     print("| case | turns off | turns on |")
     print("|---|---|---|")
     cases = {"repaints": repaint_case, "encounters": encounter_case, "goal": goal_case}
     for name in a.cases.split(","):
         case = cases[name]
         cpu = time.process_time()
-        on = case(lib, a.side, a.characters, a.seconds, a.seed, True, params)
+        on = case(lib, a.side, a.characters, a.seconds, a.seed, True, params, a.avoidance_radius)
         on["cpu_s"] = time.process_time() - cpu
         cpu = time.process_time()
-        off = on if a.no_off else case(lib, a.side, a.characters, a.seconds, a.seed, False, params)
+        off = on if a.no_off else case(lib, a.side, a.characters, a.seconds, a.seed, False, params, a.avoidance_radius)
         if not a.no_off:
             off["cpu_s"] = time.process_time() - cpu
         for key in on:
