@@ -88,6 +88,7 @@ def repaint_case(lib, side, n, seconds, seed, turns, params, radius):
             "entered": float(np.mean(entered)) if entered else float("nan"), "watched": len(reactions),
             "forbidden_s": s["forbidden_character_frames"] / fps, "turns": s["segment_turns"],
             "points_searched": int(core.segment_turn_points()),
+            "encounters_per_min": s["close_encounters"] / (n * seconds / 60), "failures": s["avoidance_failures"],
             "quality": quality(crowd)}
 
 

@@ -12,7 +12,9 @@
 //     avoidance radius of somebody while B's does not.
 // B must be in the cell's current table (valid for its open sides, not
 // blocked by a prop) and B's rest must keep the radius. Among those the
-// best destination wins, then the nearest pose. Decisions run in
+// best destination wins, then the nearest pose. When A leads where it may
+// not go and every turn meets somebody, the one keeping the most distance
+// is taken anyway (an avoidance failure, as in planning). Decisions run in
 // character order inside planning, so they are deterministic per seed.
 #include <algorithm>
 #include <limits>
@@ -99,19 +101,37 @@ bool Crowd::try_turn(int k, std::int64_t t) {
   std::stable_sort(cands.begin(), cands.end(), [](const Candidate& x, const Candidate& y) {
     return x.value != y.value ? x.value < y.value : x.distance < y.distance;
   });
-  for (const Candidate& c : cands) {
-    const std::int64_t start = t - c.sample;
-    if (avoid && avoidance_.conflicts(w, k, c.move, start, nullptr, false, t)) continue;
+  auto take = [&](const Candidate& c) {
     Segment s;
     s.move = c.move;
-    s.start = start;
+    s.start = t - c.sample;
     s.skip = c.sample;
     commit(k, s);
     ++stats_.segment_turns;
     if (posing_ && (posed_.empty() || posed_[static_cast<size_t>(k)])) window_[static_cast<size_t>(k)].push_back(s);
     return true;
+  };
+  for (const Candidate& c : cands)
+    if (!avoid || !avoidance_.conflicts(w, k, c.move, t - c.sample, nullptr, false, t)) return take(c);
+  // Every turn meets somebody. When A leads where it may not go (a cell just
+  // painted forbidden, or no way to safety), the forbidden cell outranks a
+  // near miss, as in planning when nobody is free: among the turns to the
+  // best destination, the one that keeps the most distance, counted as an
+  // avoidance failure.
+  if (cands.empty() || va != kNoWay) return false;
+  const Candidate* pick = nullptr;
+  double best_d = -1;
+  for (const Candidate& c : cands) {
+    if (c.value != cands.front().value) break;
+    double d = 0;
+    avoidance_.conflicts(w, k, c.move, t - c.sample, &d, false, t);
+    if (d > best_d + 1e-9) {
+      best_d = d;
+      pick = &c;
+    }
   }
-  return false;
+  ++stats_.avoidance_failures;
+  return take(*pick);
 }
 
 }  // namespace mp
