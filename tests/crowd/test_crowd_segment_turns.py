@@ -269,3 +269,47 @@ def test_turn_params_reach_the_search_and_bad_ones_raise(sample_tile):
         grid_crowd(sample_tile, True, segment_turn_params={"threshold": 0})
     with pytest.raises(mp.MotionPatchError, match="position_tolerance must be in"):
         grid_crowd(sample_tile, True, segment_turn_params={"position_tolerance": 2.0})
+
+
+WIDE = {"position_tolerance": 0.15, "heading_tolerance": 0.3, "threshold": 0.3, "stride": 2, "min_tail": 4}
+
+
+def watch_repaints(lib, turns, characters=200, seconds=40, seed=2, side=8):
+    """bench_segment_turns.py's repaint case: every 2 s a random inner cell painted forbidden; the characters
+    committed to enter it are watched until their committed way no longer leads into or through it.
+    Returns (mean reaction [s], share that still entered, close encounters per character-minute)."""
+    crowd = grid_crowd(lib, turns, characters=characters, seed=seed, side=side, segment_turn_params=WIDE)
+    fps, rng, core = int(crowd.fps), np.random.default_rng(seed), crowd._core
+    crowd.step(fps)
+    watched, went_in, reactions, entered, painted = {}, set(), [], [], None
+    for f in range(seconds * fps):
+        if f % (2 * fps) == 0:
+            if painted:
+                crowd.repaint(*painted, "walkable")
+            reactions += [f - t0 for t0 in watched.values()]  # still on the way when painted back
+            painted = tuple(int(v) for v in rng.integers(1, side - 1, 2))
+            crowd.repaint(*painted, "forbidden")
+            x = painted[1] * side + painted[0]
+            dest, here = core.character_destination_cells(), core.character_cells()
+            watched, went_in = {int(k): f for k in np.nonzero((dest == x) & (here != x))[0]}, set()
+        crowd.step(1, poses=False)
+        if watched:
+            dest, here = core.character_destination_cells(), core.character_cells()
+            for k in list(watched):
+                if here[k] == x:
+                    went_in.add(k)
+                elif dest[k] != x:
+                    reactions.append(f + 1 - watched.pop(k))
+                    entered.append(k in went_in)
+    s = crowd.stats
+    return np.mean(reactions) / fps, float(np.mean(entered)), s["close_encounters"] / (characters * seconds / 60)
+
+
+@pytest.mark.slow
+def test_wide_turns_react_twice_as_fast_to_a_repaint_with_fewer_encounters(sample_tile):
+    # The issue's goal in a dense crowd (200 characters on 64 cells). Before turns away from a painted cell
+    # were taken when every one met somebody, avoidance kept most of them from turning (1.43 s against
+    # 1.95 s, 32 % still walked in).
+    off, on = (watch_repaints(sample_tile, turns) for turns in (False, True))
+    assert 2 * on[0] <= off[0] and on[1] < 0.25 and off[1] == 1.0, (off, on)
+    assert on[2] < off[2], (off, on)
