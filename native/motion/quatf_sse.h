@@ -1,13 +1,23 @@
 #pragma once
-// quatf.h's quaternion product and rotation on four-lane registers, for the
-// foot lock's per-leg forward kinematics and IK output (its hot loop). Each
-// lane does the same multiplications and additions in the same order as
-// quatf.h (a - b as a + (-b), which IEEE arithmetic makes the same), so the
-// results are the same bit for bit; on processors without SSE the plain
-// forms are used.
+// quatf.h's quaternion arithmetic on SSE registers, the one place for the
+// runtime's vector quaternion kernels, in two layouts:
+//  * Lanes: one quaternion (w, x, y, z) or vector (x, y, z, 0) per register,
+//    for the foot lock's per-leg forward kinematics and IK output;
+//  * Quats4: four quaternions, one per lane (a register per component),
+//    for pose synthesis' offsets applied four joints at a time
+//    (runtime/offset_blend.h).
+// Each lane does the same multiplications and additions in the same order
+// as quatf.h (a - b as a + (-b), which IEEE arithmetic makes the same; add,
+// multiply, divide and square root are exactly rounded whatever the vector
+// width), so the results are the same bit for bit. Where the compiler may
+// fuse a multiply and an add (__FMA__, e.g. -march=native) the scalar
+// code's rounding is the compiler's choice, which no vector form can repeat:
+// there, and on processors without SSE2, the plain forms are used
+// (MP_QUATF_SSE undefined).
 #include "motion/quatf.h"
 
-#if defined(__SSE__) || defined(_M_X64) || (defined(_M_IX86_FP) && _M_IX86_FP >= 1)
+#if (defined(__SSE2__) || defined(_M_X64)) && !defined(__FMA__)
+#include <emmintrin.h>
 #include <xmmintrin.h>
 #define MP_QUATF_SSE 1
 #endif
@@ -93,5 +103,55 @@ inline Lanes conj(Lanes q) { return lanes(conj(to_q4(q))); }
 
 // quatf.h's normalized (a division per lane either way).
 inline Lanes normalized(Lanes q) { return lanes(normalized(to_q4(q))); }
+
+#ifdef MP_QUATF_SSE
+
+// Four quaternions, one per lane: w, x, y, z hold that component of each.
+struct Quats4 {
+  __m128 w, x, y, z;
+};
+
+// Four rows of four floats (a quaternion, or a vector and one more float) as
+// columns, and back.
+inline Quats4 load_quats4(const float* p0, const float* p1, const float* p2, const float* p3) {
+  Quats4 r{_mm_loadu_ps(p0), _mm_loadu_ps(p1), _mm_loadu_ps(p2), _mm_loadu_ps(p3)};
+  _MM_TRANSPOSE4_PS(r.w, r.x, r.y, r.z);
+  return r;
+}
+inline void store_quats4(Quats4 r, float* p0, float* p1, float* p2, float* p3) {
+  _MM_TRANSPOSE4_PS(r.w, r.x, r.y, r.z);
+  _mm_storeu_ps(p0, r.w);
+  _mm_storeu_ps(p1, r.x);
+  _mm_storeu_ps(p2, r.y);
+  _mm_storeu_ps(p3, r.z);
+}
+
+// quatf.h's mul, term by term in its order, per lane.
+inline Quats4 mul(const Quats4& a, const Quats4& b) {
+  return {_mm_sub_ps(_mm_sub_ps(_mm_sub_ps(_mm_mul_ps(a.w, b.w), _mm_mul_ps(a.x, b.x)), _mm_mul_ps(a.y, b.y)), _mm_mul_ps(a.z, b.z)),
+          _mm_sub_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(a.w, b.x), _mm_mul_ps(a.x, b.w)), _mm_mul_ps(a.y, b.z)), _mm_mul_ps(a.z, b.y)),
+          _mm_add_ps(_mm_add_ps(_mm_sub_ps(_mm_mul_ps(a.w, b.y), _mm_mul_ps(a.x, b.z)), _mm_mul_ps(a.y, b.w)), _mm_mul_ps(a.z, b.x)),
+          _mm_add_ps(_mm_sub_ps(_mm_add_ps(_mm_mul_ps(a.w, b.z), _mm_mul_ps(a.x, b.y)), _mm_mul_ps(a.y, b.x)), _mm_mul_ps(a.z, b.w))};
+}
+
+// a.w b.w + a.x b.x + a.y b.y + a.z b.z per lane, left to right.
+inline __m128 dot(const Quats4& a, const Quats4& b) {
+  return _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(a.w, b.w), _mm_mul_ps(a.x, b.x)), _mm_mul_ps(a.y, b.y)), _mm_mul_ps(a.z, b.z));
+}
+
+// quatf.h's normalized per lane.
+inline Quats4 normalized(const Quats4& q) {
+  const __m128 n = _mm_sqrt_ps(dot(q, q));
+  return {_mm_div_ps(q.w, n), _mm_div_ps(q.x, n), _mm_div_ps(q.y, n), _mm_div_ps(q.z, n)};
+}
+
+// The lanes where dot(q, toward) < 0 negated (a sign flip of all four
+// components, exactly what negating them does): q kept in toward's hemisphere.
+inline Quats4 in_hemisphere(const Quats4& q, const Quats4& toward) {
+  const __m128 flip = _mm_and_ps(_mm_cmplt_ps(dot(q, toward), _mm_setzero_ps()), _mm_set1_ps(-0.0f));
+  return {_mm_xor_ps(q.w, flip), _mm_xor_ps(q.x, flip), _mm_xor_ps(q.y, flip), _mm_xor_ps(q.z, flip)};
+}
+
+#endif
 
 }  // namespace mp::rt

@@ -7,16 +7,9 @@
 
 #include <cmath>
 
-#include "motion/quatf.h"
-
-// Where the compiler may fuse a multiply and an add (FMA targets, e.g.
-// -march=native), the scalar code's rounding is the compiler's choice and
-// the vector path could not repeat it: those builds run the scalar loop.
-#if defined(__SSE2__) && !defined(__FMA__)
-#define MP_OFFSET_BLEND_SSE 1
-#include <emmintrin.h>
-#include <xmmintrin.h>
-#endif
+// The vector path needs motion/quatf_sse.h's four-lane forms, which exist
+// only where they match the scalar code bit for bit (MP_QUATF_SSE).
+#include "motion/quatf_sse.h"
 
 namespace mp::rt {
 
@@ -43,44 +36,26 @@ void keep_source_joint(int j, const float* src, const float* prev, float* out) {
 
 }  // namespace
 
-#if defined(MP_OFFSET_BLEND_SSE)
+#if defined(MP_QUATF_SSE)
 
 namespace {
 
-// Four rows of four floats (row i at p + stride_i) as four columns.
-struct Cols {
-  __m128 a, b, c, d;
-};
-
-inline Cols load_cols(const float* p0, const float* p1, const float* p2, const float* p3) {
-  Cols r{_mm_loadu_ps(p0), _mm_loadu_ps(p1), _mm_loadu_ps(p2), _mm_loadu_ps(p3)};
-  _MM_TRANSPOSE4_PS(r.a, r.b, r.c, r.d);
-  return r;
+inline Quats4 load_joints(const float* base, const std::int32_t* j, int width) {
+  return load_quats4(base + width * j[0], base + width * j[1], base + width * j[2], base + width * j[3]);
 }
 
-// Rotations r (as columns) of joints j[0..3] to out, each kept in its prev
-// hemisphere (if prev): a negative dot flips the sign bit of all four
-// components, as negating them does.
-void store_in_hemisphere(const std::int32_t* j, Cols r, const float* prev, float* out) {
-  if (prev) {
-    const Cols p = load_cols(prev + 4 * j[0], prev + 4 * j[1], prev + 4 * j[2], prev + 4 * j[3]);
-    const __m128 dot = _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(r.a, p.a), _mm_mul_ps(r.b, p.b)), _mm_mul_ps(r.c, p.c)), _mm_mul_ps(r.d, p.d));
-    const __m128 flip = _mm_and_ps(_mm_cmplt_ps(dot, _mm_setzero_ps()), _mm_set1_ps(-0.0f));
-    r = {_mm_xor_ps(r.a, flip), _mm_xor_ps(r.b, flip), _mm_xor_ps(r.c, flip), _mm_xor_ps(r.d, flip)};
-  }
-  _MM_TRANSPOSE4_PS(r.a, r.b, r.c, r.d);
-  _mm_storeu_ps(out + 4 * j[0], r.a);
-  _mm_storeu_ps(out + 4 * j[1], r.b);
-  _mm_storeu_ps(out + 4 * j[2], r.c);
-  _mm_storeu_ps(out + 4 * j[3], r.d);
+// Rotations r of joints j[0..3] to out, each kept in its prev hemisphere (if prev).
+void store_in_hemisphere(const std::int32_t* j, Quats4 r, const float* prev, float* out) {
+  if (prev) r = in_hemisphere(r, load_joints(prev, j, 4));
+  store_quats4(r, out + 4 * j[0], out + 4 * j[1], out + 4 * j[2], out + 4 * j[3]);
 }
 
 // Four joints j[0..3] whose offsets are all at least 1e-7 rad (exp_q's
 // general branch).
 bool blend_four(const std::int32_t* j, const float* src, const float* off, const float* prev, float* out) {
-  const Cols v = load_cols(off + 3 * j[0], off + 3 * j[1], off + 3 * j[2], off + 3 * j[3]);
+  const Quats4 v = load_joints(off, j, 3);  // x, y, z (and a float past each) in the w, x, y lanes
   // exp_q: a = sqrt(x x + y y + z z); tiny offsets take the scalar branch.
-  const __m128 a = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(v.a, v.a), _mm_mul_ps(v.b, v.b)), _mm_mul_ps(v.c, v.c)));
+  const __m128 a = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(v.w, v.w), _mm_mul_ps(v.x, v.x)), _mm_mul_ps(v.y, v.y)));
   if (_mm_movemask_ps(_mm_cmplt_ps(a, _mm_set1_ps(1e-7f)))) return false;
   alignas(16) float half[4], sn[4], cs[4];
   _mm_store_ps(half, _mm_mul_ps(_mm_set1_ps(0.5f), a));
@@ -89,17 +64,8 @@ bool blend_four(const std::int32_t* j, const float* src, const float* off, const
     cs[i] = std::cos(half[i]);
   }
   const __m128 s = _mm_div_ps(_mm_load_ps(sn), a);
-  const __m128 ew = _mm_load_ps(cs), ex = _mm_mul_ps(v.a, s), ey = _mm_mul_ps(v.b, s), ez = _mm_mul_ps(v.c, s);
-  const Cols q = load_cols(src + 4 * j[0], src + 4 * j[1], src + 4 * j[2], src + 4 * j[3]);
-  // mul(e, q), term by term in rt::mul's order.
-  const __m128 mw = _mm_sub_ps(_mm_sub_ps(_mm_sub_ps(_mm_mul_ps(ew, q.a), _mm_mul_ps(ex, q.b)), _mm_mul_ps(ey, q.c)), _mm_mul_ps(ez, q.d));
-  const __m128 mx = _mm_sub_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(ew, q.b), _mm_mul_ps(ex, q.a)), _mm_mul_ps(ey, q.d)), _mm_mul_ps(ez, q.c));
-  const __m128 my = _mm_add_ps(_mm_add_ps(_mm_sub_ps(_mm_mul_ps(ew, q.c), _mm_mul_ps(ex, q.d)), _mm_mul_ps(ey, q.a)), _mm_mul_ps(ez, q.b));
-  const __m128 mz = _mm_add_ps(_mm_sub_ps(_mm_add_ps(_mm_mul_ps(ew, q.d), _mm_mul_ps(ex, q.c)), _mm_mul_ps(ey, q.b)), _mm_mul_ps(ez, q.a));
-  // normalized
-  const __m128 n = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(mw, mw), _mm_mul_ps(mx, mx)), _mm_mul_ps(my, my)), _mm_mul_ps(mz, mz)));
-  Cols r{_mm_div_ps(mw, n), _mm_div_ps(mx, n), _mm_div_ps(my, n), _mm_div_ps(mz, n)};
-  store_in_hemisphere(j, r, prev, out);
+  const Quats4 e{_mm_load_ps(cs), _mm_mul_ps(v.w, s), _mm_mul_ps(v.x, s), _mm_mul_ps(v.y, s)};
+  store_in_hemisphere(j, normalized(mul(e, load_joints(src, j, 4))), prev, out);
   return true;
 }
 
@@ -118,7 +84,7 @@ void keep_sources(const std::int32_t* joints, int count, const float* src, const
   int i = 0;
   for (; i + 4 <= count; i += 4) {
     const std::int32_t* j = joints + i;
-    store_in_hemisphere(j, load_cols(src + 4 * j[0], src + 4 * j[1], src + 4 * j[2], src + 4 * j[3]), prev, out);
+    store_in_hemisphere(j, load_joints(src, j, 4), prev, out);
   }
   for (; i < count; ++i) keep_source_joint(joints[i], src, prev, out);
 }

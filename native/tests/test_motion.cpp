@@ -351,3 +351,29 @@ TEST(quatf_lanes_match_the_plain_forms_bit_for_bit) {
     CHECK(same(&n, &n0, sizeof n));
   }
 }
+
+#ifdef MP_QUATF_SSE
+// quatf_sse.h's four-quaternion columns (pose synthesis' offsets) must give
+// quatf.h's mul, normalized and hemisphere test bit for bit, lane by lane.
+TEST(quatf_columns_match_the_plain_forms_bit_for_bit) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+  for (int i = 0; i < 5000; ++i) {
+    alignas(16) float a[4][4], b[4][4], got[4][4], want[4][4];
+    for (int l = 0; l < 4; ++l)
+      for (int c = 0; c < 4; ++c) {
+        a[l][c] = (i % 7 == 0 && c == 0) ? -0.0f : u(rng);
+        b[l][c] = u(rng) * (i % 3 == 0 ? 1e-3f : 1.0f);
+      }
+    const rt::Quats4 qa = rt::load_quats4(a[0], a[1], a[2], a[3]), qb = rt::load_quats4(b[0], b[1], b[2], b[3]);
+    rt::store_quats4(rt::in_hemisphere(rt::normalized(rt::mul(qa, qb)), qb), got[0], got[1], got[2], got[3]);
+    for (int l = 0; l < 4; ++l) {
+      rt::Q4 q = rt::normalized(rt::mul(rt::load_q(a[l]), rt::load_q(b[l])));
+      const float* p = b[l];
+      if (q.w * p[0] + q.x * p[1] + q.y * p[2] + q.z * p[3] < 0) q = {-q.w, -q.x, -q.y, -q.z};
+      rt::store_q(q, want[l]);
+    }
+    CHECK(std::memcmp(got, want, sizeof got) == 0);
+  }
+}
+#endif
