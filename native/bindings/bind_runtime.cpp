@@ -231,6 +231,8 @@ py::dict stats_dict(const mp::Crowd& c) {
   d["avoidance_radius"] = c.params().avoidance_radius;
   d["encounter_radius"] = c.params().encounter_radius;
   d["avoidance_failures"] = s.avoidance_failures;
+  d["decisions_on_threads"] = s.decisions_on_threads;
+  d["decisions_redone"] = s.decisions_redone;
   d["close_encounters"] = s.close_encounters;
   d["close_pair_frames"] = s.close_pair_frames;
   d["min_distance"] = s.min_distance < 1e8 ? py::object(py::float_(s.min_distance)) : py::object(py::none());

@@ -223,7 +223,7 @@ void Crowd::spawn() {
     ch.rng = SplitMix64::stream(params_.seed, static_cast<std::uint64_t>(k));
     ch.asked.assign(static_cast<size_t>(world_.prop_count()), 0);
     const int state = spawn_state(ch, k, pool(k), goal, starts);
-    commit(k, choose(k, state, 0));
+    commit(k, choose_counted(k, state, 0));
   }
 }
 
@@ -359,6 +359,9 @@ struct Crowd::Option {
   std::int64_t cost;
   std::uint64_t key;  // random tie-break
   Move move;
+  // pick_option: the distance to the neighbour its check stopped at, a bound
+  // from above on its clearance [m].
+  double within = 0;
   static bool by_cost(const Option& a, const Option& b) { return a.cost != b.cost ? a.cost < b.cost : a.key < b.key; }
 };
 
@@ -437,6 +440,8 @@ void Crowd::gather_options(Character& ch, const Context& cx, std::vector<Option>
       // Offered only into a safe prop entry, from safe ground, when there is room.
       if (!safe || !w.safe(to)) return;
       if (!has_room(m.slot)) {
+        // (A layout with props is planned in character order, crowd_plan.cpp:
+        // this count is never written from two threads.)
         ++stats_.props[static_cast<size_t>(w.slot(m.slot).instance)].full;
         return;
       }
@@ -465,7 +470,7 @@ void Crowd::gather_options(Character& ch, const Context& cx, std::vector<Option>
 }
 
 bool Crowd::seek_bridge(int k, const Context& cx, std::vector<Option>& bridges, std::int64_t t, Move& take,
-                        const Option*& closest, double& closest_d) const {
+                        const Option*& closest, double& closest_d, DecisionLog& log) const {
   // Take the first that keeps the avoidance radius. If none does, walk on
   // like anybody else (still heading for it); a bridge that comes too close
   // is taken only when every other move comes closer still.
@@ -477,7 +482,8 @@ bool Crowd::seek_bridge(int k, const Context& cx, std::vector<Option>& bridges, 
     // Against the others' committed motion only: past their segments they
     // choose again and avoid this bridge then (a bridge is long; their
     // straight extrapolation over it turned nearly every seeker away).
-    if (params_.avoidance_radius <= 0 || !avoidance_.conflicts(world_, k, b.move, t, &d, true)) {
+    if (params_.avoidance_radius <= 0 || !avoidance_.conflicts(world_, k, b.move, t, &d, true, std::numeric_limits<std::int64_t>::min(),
+                                                                       -std::numeric_limits<double>::infinity(), &log.read)) {
       take = b.move;
       return true;
     }
@@ -489,9 +495,9 @@ bool Crowd::seek_bridge(int k, const Context& cx, std::vector<Option>& bridges, 
   return false;
 }
 
-void Crowd::dead_end(int k, const Context& cx) {
+void Crowd::dead_end(int k, const Context& cx, DecisionLog& log) {
   const World& w = *cx.w;
-  ++stats_.dead_ends;
+  ++log.dead_ends;
   const int s = cx.state;
   fail("dead end: character " + std::to_string(k) + " at state " + std::to_string(s) +
        (cx.prop_state ? " (in prop '" + w.slot(w.prop_state_slot(s)).inst.name + "')"
@@ -500,7 +506,7 @@ void Crowd::dead_end(int k, const Context& cx) {
 }
 
 Move Crowd::pick_option(int k, const Context& cx, std::vector<Option>& options, const Option* bridge_pick,
-                        double bridge_d, std::int64_t t) {
+                        double bridge_d, std::int64_t t, DecisionLog& log) {
   std::int64_t best = options[0].cost;
   for (const Option& o : options) best = std::min(best, o.cost);
   const bool ranked = cx.stay_target >= 0;  // stays: nearest duration first, no cut
@@ -522,17 +528,24 @@ Move Crowd::pick_option(int k, const Context& cx, std::vector<Option>& options, 
   // The cheapest first (usually free: no sort needed), then the rest in order.
   std::iter_swap(options.begin(), std::min_element(options.begin(), options.end(), Option::by_cost));
   if (params_.avoidance_radius <= 0) return options[0].move;
-  if (!conflicts(k, options[0].move, t, nullptr)) return options[0].move;
+  // Each check stops at the first neighbour within the radius (give_up
+  // infinite), keeping that distance in o.within.
+  constexpr double kFirst = std::numeric_limits<double>::infinity();
+  auto is_free = [&](Option& o) { return !conflicts(k, o.move, t, &o.within, &log.read, kFirst); };
+  if (is_free(options[0])) return options[0].move;
   std::sort(options.begin() + 1, options.end(), Option::by_cost);
   for (size_t i = 1; i < options.size(); ++i)
-    if (!conflicts(k, options[i].move, t, nullptr)) return options[i].move;
-  // Nobody is free: take the one that keeps the most distance.
-  ++stats_.avoidance_failures;
+    if (is_free(options[i])) return options[i].move;
+  // Nobody is free: take the one that keeps the most distance. A move that
+  // came no farther than the best so far cannot be it: skipped when its first
+  // check already saw that close a neighbour, its search cut off when it does.
+  ++log.avoidance_failures;
   double best_d = -1;
   Move pick = options[0].move;
   for (const Option& o : options) {
+    if (o.within <= best_d + 1e-9) continue;
     double d = 0;
-    conflicts(k, o.move, t, &d);
+    conflicts(k, o.move, t, &d, &log.read, best_d + 1e-9);
     if (d > best_d + 1e-9) {
       best_d = d;
       pick = o.move;
@@ -542,8 +555,8 @@ Move Crowd::pick_option(int k, const Context& cx, std::vector<Option>& options, 
   return pick;
 }
 
-Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
-  ++stats_.decisions;
+Crowd::Segment Crowd::choose(int k, int s, std::int64_t t, DecisionLog& log) {
+  ++log.decisions;
   Character& ch = chars_[static_cast<size_t>(k)];
   Context cx = context(k, s);
   if (!cx.prop_state && cx.safe && !cx.goal && world_.prop_count() > 0) cx.seek = decide_seeking(ch, *cx.w, s);
@@ -553,7 +566,7 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
   double bridge_d = -1;
   if (cx.seek >= 0 && !bridges.empty()) {
     Move take;
-    if (seek_bridge(k, cx, bridges, t, take, bridge_pick, bridge_d)) return {take, t};
+    if (seek_bridge(k, cx, bridges, t, take, bridge_pick, bridge_d, log)) return {take, t};
   } else if (cx.goal) {
     for (const Option& b : bridges)  // a prop on the way is a route like any other
       if (!oncoming(b.move)) options.push_back(b);
@@ -562,12 +575,31 @@ Crowd::Segment Crowd::choose(int k, int s, std::int64_t t) {
   if (options.empty() && bridges.empty() && !cx.prop_state) {
     // A prop moved onto this cell blocked every way on from here (the
     // character was already in it or committed to it): walk out through it.
-    ++stats_.prop_block_escapes;
+    ++log.prop_block_escapes;
     gather_options(ch, cx, options, bridges, true);
     bridges.clear();
   }
-  if (options.empty()) dead_end(k, cx);
-  return {pick_option(k, cx, options, bridge_pick, bridge_d, t), t};
+  if (options.empty()) dead_end(k, cx, log);
+  return {pick_option(k, cx, options, bridge_pick, bridge_d, t, log), t};
+}
+
+Crowd::Segment Crowd::choose_counted(int k, int s, std::int64_t t) {
+  DecisionLog log;
+  try {
+    const Segment next = choose(k, s, t, log);
+    add_to_stats(log);
+    return next;
+  } catch (...) {
+    add_to_stats(log);  // a dead end counts before it is reported
+    throw;
+  }
+}
+
+void Crowd::add_to_stats(const DecisionLog& log) {
+  stats_.decisions += log.decisions;
+  stats_.avoidance_failures += log.avoidance_failures;
+  stats_.prop_block_escapes += log.prop_block_escapes;
+  stats_.dead_ends += log.dead_ends;
 }
 
 void Crowd::refresh_pending_empty() {
@@ -684,30 +716,6 @@ void Crowd::measure_distances(std::int64_t t) {
       avoidance_.ground_at(k, t, pos[static_cast<size_t>(2 * k)], pos[static_cast<size_t>(2 * k + 1)]);
   });
   encounters_.measure(world_, avoidance_, stats_, params_.threads);
-}
-
-void Crowd::plan_frame(std::int64_t t) {
-  if (world_.has_pending_empty()) refresh_pending_empty();
-  drop_vacated_slots();
-  if (turns_) consider_turns(t);
-  for (int k = 0; k < characters(); ++k) {
-    if (t < seg_end_[static_cast<size_t>(k)]) continue;
-    Character& ch = chars_[static_cast<size_t>(k)];
-    const World& w = world_of(k);
-    const int s2 = w.destination(ch.seg.move);
-    if (s2 < 0)
-      fail("character " + std::to_string(k) + ": its " + seg_kind_name(ch.seg.move.kind) + " segment leads nowhere");
-    const Segment next = choose(k, s2, t);
-    if (!w.is_prop_state(s2) && w.effective(w.state_cell(s2)) == CellType::Walkable &&
-        next.move.kind == SegKind::Tile) {
-      const int c3 = w.next_cell(next.move.cell, next.move.conn);
-      if (c3 >= 0 && w.effective(c3) == CellType::Forbidden) ++stats_.forbidden_entries;
-    }
-    commit(k, next);
-    ++stats_.junctions;  // the segment starts now (window statistics count every start inside a step)
-    if (posing_ && (posed_.empty() || posed_[static_cast<size_t>(k)])) window_[static_cast<size_t>(k)].push_back(next);
-  }
-  measure_distances(t);
 }
 
 }  // namespace mp

@@ -122,6 +122,26 @@ class Crowd {
     SplitMix64 rng;
     bool reached_goal = false;
   };
+  // What one decision counted (added to stats_ when it is taken) and the
+  // cells whose character lists its avoidance checks read.
+  struct DecisionLog {
+    std::int64_t decisions = 0, avoidance_failures = 0, prop_block_escapes = 0, dead_ends = 0;
+    CellRect read;
+  };
+  // Decisions of a frame made on threads (crowd_plan.cpp): per decider its
+  // proposal, log and state before, and per cell the last frame whose
+  // commits changed its list (reused frame to frame).
+  struct FramePlan {
+    std::vector<std::int32_t> deciders;
+    std::vector<Segment> proposal;
+    std::vector<DecisionLog> log;
+    std::vector<Character> before;
+    std::vector<std::uint8_t> proposed;
+    std::vector<std::int64_t> cell_changed;
+    std::int64_t frame = 0;  // stamp of the frame being committed
+    int in_order_frames = 0;  // frames to plan in order before threads are tried again
+    std::size_t held_bytes() const;
+  };
   struct Option;   // a move on offer with its cost (crowd.cpp)
   struct SpawnGrid;  // starts placed so far, by cell (crowd.cpp)
   struct Context;  // what the state a character decides in is like (crowd.cpp)
@@ -137,8 +157,20 @@ class Crowd {
                   SpawnGrid& starts);
   void plan_frame(std::int64_t t);
   void commit(int k, Segment s);
-  // Planning (crowd.cpp): the next segment of character k in state s at frame t.
-  Segment choose(int k, int state, std::int64_t t);
+  // Planning (crowd.cpp): the next segment of character k in state s at
+  // frame t. Its counts go to `log`, not to stats_, so decisions can be
+  // made on threads (crowd_plan.cpp); choose_counted adds them to stats_.
+  Segment choose(int k, int state, std::int64_t t, DecisionLog& log);
+  Segment choose_counted(int k, int state, std::int64_t t);
+  void add_to_stats(const DecisionLog& log);
+  // One frame's decisions (crowd_plan.cpp).
+  Segment decide(int k, std::int64_t t, DecisionLog& log);
+  Segment decide_counted(int k, std::int64_t t);
+  void commit_decision(int k, const Segment& next);
+  void decide_in_order(std::int64_t t);
+  bool can_decide_on_threads() const;
+  void decide_on_threads(std::int64_t t);
+  bool read_cells_changed(const CellRect& read) const;
   Context context(int k, int state);
   // w: the character's world (its style's states and props).
   int decide_seeking(Character& ch, const World& w, int state);
@@ -146,17 +178,19 @@ class Crowd {
                       bool ignore_props = false);
   // Heading for a prop and at one of its bridges: true with the bridge to take now, else the one that came closest.
   bool seek_bridge(int k, const Context& cx, std::vector<Option>& bridges, std::int64_t t, Move& take,
-                   const Option*& closest, double& closest_d) const;
+                   const Option*& closest, double& closest_d, DecisionLog& log) const;
   Move pick_option(int k, const Context& cx, std::vector<Option>& options, const Option* bridge_pick, double bridge_d,
-                   std::int64_t t);
-  [[noreturn]] void dead_end(int k, const Context& cx);
+                   std::int64_t t, DecisionLog& log);
+  [[noreturn]] void dead_end(int k, const Context& cx, DecisionLog& log);
   // Turns inside a segment (crowd_turns.cpp): every character at a turn
   // point of its tile connection at frame t leaves it when that is called for.
   void make_turns();
   void consider_turns(std::int64_t t);
   bool try_turn(int k, std::int64_t t);
-  bool conflicts(int k, const Move& m, std::int64_t t, double* min_d) const {
-    return avoidance_.conflicts(world_of(k), k, m, t, min_d);
+  bool conflicts(int k, const Move& m, std::int64_t t, double* min_d, CellRect* read,
+                 double give_up = -std::numeric_limits<double>::infinity()) const {
+    return avoidance_.conflicts(world_of(k), k, m, t, min_d, false, std::numeric_limits<std::int64_t>::min(), give_up,
+                                read);
   }
   bool has_room(int slot) const;
   bool has_room_instance(int instance) const;
@@ -209,6 +243,7 @@ class Crowd {
   std::vector<std::int32_t> slot_inside_;  // per World slot
   std::vector<std::int32_t> seekers_;      // per layout prop: characters heading for it
   std::unique_ptr<SegmentTurns> turns_;    // null while segment turns are off
+  FramePlan plan_;                         // scratch of decide_on_threads
 };
 
 }  // namespace mp

@@ -130,7 +130,7 @@ void Avoidance::segment_box(const World& w, const Move& m, const SampleSpan& sp,
 }
 
 bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d, bool committed_only,
-                          std::int64_t from) const {
+                          std::int64_t from, double give_up, CellRect* read) const {
   const double r = radius_, r2 = r * r;
   const Track mine{w.span(m), t};
   const std::int64_t n_mine = mine.sp.count;
@@ -157,11 +157,15 @@ bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, 
   const int ci = m.cell % L.width, cj = m.cell / L.width;
   const int i0 = std::max(0, std::min(ci, cell_i(mb[0] - r)) - 1), i1 = std::min(L.width - 1, std::max(ci, cell_i(mb[2] + r)) + 1);
   const int j0 = std::max(0, std::min(cj, cell_j(mb[1] - r)) - 1), j1 = std::min(L.height - 1, std::max(cj, cell_j(mb[3] + r)) + 1);
+  if (read) read->add(i0, j0, i1, j1);
   auto apart = [&](const double* box) {
     return box[0] > mb[2] + r || box[2] < mb[0] - r || box[1] > mb[3] + r || box[3] < mb[1] - r;
   };
-  // true: within the radius (and the caller only wants to know that); boxed:
-  // the box test was done on the cell's copy.
+  // true: within the radius and the caller only wants to know that, or
+  // (give_up) no farther than give_up: the search can stop; boxed: the box
+  // test was done on the cell's copy. The minimum only falls as pairs are
+  // looked at and sqrt is monotonic, so a move cut off at give_up could not
+  // have ended farther than it.
   auto check = [&](std::int32_t o, bool boxed) {
     if (o == k) return false;
     const Placed& oc = chars_[static_cast<size_t>(o)];
@@ -180,21 +184,24 @@ bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, 
       const double d2 = (ax - bx) * (ax - bx) + (ay - by) * (ay - by);
       if (d2 < best) {
         best = d2;
-        if (d2 < r2 && !min_d) return true;
+        if (d2 < r2 && (!min_d || std::sqrt(d2) <= give_up)) return true;
       }
     }
     return false;
   };
-  for (int j = j0; j <= j1; ++j)
-    for (int i = i0; i <= i1; ++i)
-      for (const CellEntry& e : cell_chars_[static_cast<size_t>(L.index(i, j))])
-        if (!apart(e.box) && check(e.k, true)) return true;
-  for (std::int32_t o : prop_chars_) {
-    const int oc = chars_[static_cast<size_t>(o)].seg.move.cell;
-    const int oi = oc % L.width, oj = oc / L.width;
-    if (oi >= i0 && oi <= i1 && oj >= j0 && oj <= j1) continue;  // seen above
-    if (check(o, false)) return true;
-  }
+  auto look = [&] {
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i)
+        for (const CellEntry& e : cell_chars_[static_cast<size_t>(L.index(i, j))])
+          if (!apart(e.box) && check(e.k, true)) return;
+    for (std::int32_t o : prop_chars_) {
+      const int oc = chars_[static_cast<size_t>(o)].seg.move.cell;
+      const int oi = oc % L.width, oj = oc / L.width;
+      if (oi >= i0 && oi <= i1 && oj >= j0 && oj <= j1) continue;  // seen above
+      if (check(o, false)) return;
+    }
+  };
+  look();
   if (min_d) *min_d = std::sqrt(best);
   return best < r2;
 }

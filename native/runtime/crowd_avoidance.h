@@ -18,6 +18,18 @@
 
 namespace mp {
 
+// Cells [i0, i1] x [j0, j1] (grid indices): the cell lists a check read.
+struct CellRect {
+  int i0 = std::numeric_limits<int>::max(), j0 = std::numeric_limits<int>::max(), i1 = -1, j1 = -1;
+  bool empty() const { return i0 > i1 || j0 > j1; }
+  void add(int a0, int b0, int a1, int b1) {
+    i0 = std::min(i0, a0);
+    j0 = std::min(j0, b0);
+    i1 = std::max(i1, a1);
+    j1 = std::max(j1, b1);
+  }
+};
+
 // A segment a character plays, from global frame `start`.
 struct CrowdSegment {
   Move move;
@@ -40,8 +52,12 @@ class Avoidance {
   // (and every neighbour is looked at). committed_only: only while both
   // play committed samples (no extrapolation past either end). from: frames
   // before it are not looked at (a move entered part-way, t its sample 0's frame).
+  // give_up (with min_d): stop looking once a neighbour within the radius is
+  // at most give_up away; *min_d is then the closest found so far (<= give_up),
+  // enough for a caller that only wants moves farther than give_up from all.
   bool conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d, bool committed_only = false,
-                 std::int64_t from = std::numeric_limits<std::int64_t>::min()) const;
+                 std::int64_t from = std::numeric_limits<std::int64_t>::min(),
+                 double give_up = -std::numeric_limits<double>::infinity(), CellRect* read = nullptr) const;
 
   // Ground point of character k at frame t (its segment's sample, clamped to
   // the segment's frames), from the span cached when it was placed.
@@ -50,6 +66,9 @@ class Avoidance {
     const std::int64_t i = std::max<std::int64_t>(0, std::min<std::int64_t>(t - p.seg.start, p.span.count - 1));
     p.span.world(p.span.samples[i], x, y);
   }
+  // Characters on bridges or prop patches are looked at wherever they are
+  // listed: a check's result then depends on more than its CellRect.
+  bool reads_only_its_cells() const { return prop_chars_.empty(); }
   // Cell character k's segment is listed in.
   int cell_of(int k) const { return chars_[static_cast<size_t>(k)].seg.move.cell; }
   // Is anybody's segment listed in cell c (a bridge or prop patch: the cell of its move)?

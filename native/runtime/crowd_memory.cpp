@@ -13,7 +13,8 @@ std::size_t Crowd::bytes_per_character() const {
     if (k < window_.size()) bytes += sizeof(window_[k]) + window_[k].capacity() * sizeof(Segment);
   }
   // The parts' arrays with one entry (or bit) per character.
-  bytes += synth_->held_bytes() + encounters_.held_bytes() + avoidance_.held_bytes() + posed_.capacity();
+  bytes += synth_->held_bytes() + encounters_.held_bytes() + avoidance_.held_bytes() + posed_.capacity() +
+           plan_.held_bytes();
   return bytes / chars_.size();
 }
 

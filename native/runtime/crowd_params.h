@@ -70,6 +70,9 @@ struct CrowdStats {
   std::int64_t dead_ends = 0;      // a character found no connection at all (must stay 0)
   std::int64_t prop_block_escapes = 0;  // walked out through a connection a moved prop blocks (no other way)
   std::int64_t avoidance_failures = 0;   // every allowed connection came within the radius of someone
+  // Decisions proposed on threads (crowd_plan.cpp), and of those the ones
+  // made again in order because a commit before them changed what they read.
+  std::int64_t decisions_on_threads = 0, decisions_redone = 0;
   std::int64_t close_encounters = 0;     // pairs coming within the radius (counted once per approach)
   std::int64_t close_pair_frames = 0;
   double min_distance = 1e9;       // closest two roots (pelvis ground points) ever were [m]
