@@ -138,6 +138,14 @@ class Crowd {
     std::vector<Character> before;
     std::vector<std::uint8_t> proposed;
     std::vector<std::int64_t> cell_changed;
+    // This frame's list changes: per changed cell the first (cell_first),
+    // each with the box of the entry removed or added and the next of its cell.
+    struct Change {
+      double box[4];
+      std::int32_t next;
+    };
+    std::vector<std::int32_t> cell_first;
+    std::vector<Change> changes;
     std::int64_t frame = 0;  // stamp of the frame being committed
     int in_order_frames = 0;  // frames to plan in order before threads are tried again
     std::size_t held_bytes() const;
@@ -171,6 +179,7 @@ class Crowd {
   bool can_decide_on_threads() const;
   void decide_on_threads(std::int64_t t);
   bool read_cells_changed(const CellRect& read) const;
+  void note_change(int cell, const double* box);
   Context context(int k, int state);
   // w: the character's world (its style's states and props).
   int decide_seeking(Character& ch, const World& w, int state);

@@ -157,7 +157,9 @@ bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, 
   const int ci = m.cell % L.width, cj = m.cell / L.width;
   const int i0 = std::max(0, std::min(ci, cell_i(mb[0] - r)) - 1), i1 = std::min(L.width - 1, std::max(ci, cell_i(mb[2] + r)) + 1);
   const int j0 = std::max(0, std::min(cj, cell_j(mb[1] - r)) - 1), j1 = std::min(L.height - 1, std::max(cj, cell_j(mb[3] + r)) + 1);
-  if (read) read->add(i0, j0, i1, j1);
+  // The box test below rejects an entry apart from mb grown by r, computed
+  // as here: an entry apart from the union of these is apart from each.
+  if (read) read->add(i0, j0, i1, j1, mb[0] - r, mb[1] - r, mb[2] + r, mb[3] + r);
   auto apart = [&](const double* box) {
     return box[0] > mb[2] + r || box[2] < mb[0] - r || box[1] > mb[3] + r || box[3] < mb[1] - r;
   };

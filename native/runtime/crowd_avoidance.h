@@ -18,15 +18,28 @@
 
 namespace mp {
 
-// Cells [i0, i1] x [j0, j1] (grid indices): the cell lists a check read.
+// What checks read: the cell lists [i0, i1] x [j0, j1] (grid indices),
+// and of their entries only those whose boxes are not apart from `near`
+// (the union of the checked moves' boxes grown by the radius [m]: min x,
+// min y, max x, max y). An entry apart from it was rejected by its box.
 struct CellRect {
   int i0 = std::numeric_limits<int>::max(), j0 = std::numeric_limits<int>::max(), i1 = -1, j1 = -1;
+  double near[4] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+                    -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
   bool empty() const { return i0 > i1 || j0 > j1; }
-  void add(int a0, int b0, int a1, int b1) {
+  void add(int a0, int b0, int a1, int b1, double x0, double y0, double x1, double y1) {
     i0 = std::min(i0, a0);
     j0 = std::min(j0, b0);
     i1 = std::max(i1, a1);
     j1 = std::max(j1, b1);
+    near[0] = std::min(near[0], x0);
+    near[1] = std::min(near[1], y0);
+    near[2] = std::max(near[2], x1);
+    near[3] = std::max(near[3], y1);
+  }
+  // Could a check have looked past the box test at an entry with this box?
+  bool may_read(const double* box) const {
+    return !(box[0] > near[2] || box[2] < near[0] || box[1] > near[3] || box[3] < near[1]);
   }
 };
 
@@ -69,6 +82,8 @@ class Avoidance {
   // Characters on bridges or prop patches are looked at wherever they are
   // listed: a check's result then depends on more than its CellRect.
   bool reads_only_its_cells() const { return prop_chars_.empty(); }
+  // Ground box of character k's segment, as listed in its cell.
+  const double* box_of(int k) const { return chars_[static_cast<size_t>(k)].box; }
   // Cell character k's segment is listed in.
   int cell_of(int k) const { return chars_[static_cast<size_t>(k)].seg.move.cell; }
   // Is anybody's segment listed in cell c (a bridge or prop patch: the cell of its move)?

@@ -3,16 +3,21 @@
 // threads, with the same result (decide_on_threads):
 //  1. every character due to decide chooses at once, from the frame's
 //     state before any of this frame's commits (each writes only its own
-//     Character and its log; its checks record the cells they read);
+//     Character and its log; its checks record the cells they read and the
+//     box beyond which they reject entries by their boxes);
 //  2. in character order, a proposal is taken if no commit before it in this
-//     frame changed the list of a cell it read, else the character is
+//     frame took out of or put into a cell it read an entry its checks could
+//     have looked at (a box not apart from its box); else the character is
 //     restored and chooses again, now after those commits, as it would have
-//     in order. Then it commits, and the cells its commit changed are marked.
-// A decision depends on the shared state only through the cell lists its
-// avoidance checks read (no props: prop characters are looked at wherever
-// they are, and prop occupancy is shared), so a proposal whose cells are
-// unchanged is the decision the character order makes, bit for bit, whatever
+//     in order. Then it commits, and its two list changes are noted.
+// A decision depends on the shared state only through the list entries its
+// avoidance checks look at (no props: prop characters are looked at wherever
+// they are, and prop occupancy is shared); the entries it rejects by box do
+// not change what it computes, and a list keeps its order when an entry
+// leaves it (one joins at its end). So a proposal none of whose entries
+// changed is the decision the character order makes, bit for bit, whatever
 // the number of threads.
+#include <algorithm>
 #include <string>
 
 #include "common/error.h"
@@ -81,9 +86,23 @@ bool Crowd::read_cells_changed(const CellRect& read) const {
   if (read.empty()) return false;
   const int W = world_.layout().width;
   for (int j = read.j0; j <= read.j1; ++j)
-    for (int i = read.i0; i <= read.i1; ++i)
-      if (plan_.cell_changed[static_cast<size_t>(j) * W + i] == plan_.frame) return true;
+    for (int i = read.i0; i <= read.i1; ++i) {
+      const size_t c = static_cast<size_t>(j) * W + i;
+      if (plan_.cell_changed[c] != plan_.frame) continue;
+      for (std::int32_t x = plan_.cell_first[c]; x >= 0; x = plan_.changes[static_cast<size_t>(x)].next)
+        if (read.may_read(plan_.changes[static_cast<size_t>(x)].box)) return true;
+    }
   return false;
+}
+
+void Crowd::note_change(int cell, const double* box) {
+  if (cell < 0) return;
+  FramePlan& p = plan_;
+  const size_t c = static_cast<size_t>(cell);
+  const std::int32_t head = p.cell_changed[c] == p.frame ? p.cell_first[c] : -1;
+  p.cell_changed[c] = p.frame;
+  p.cell_first[c] = static_cast<std::int32_t>(p.changes.size());
+  p.changes.push_back({{box[0], box[1], box[2], box[3]}, head});
 }
 
 void Crowd::decide_on_threads(std::int64_t t) {
@@ -94,7 +113,11 @@ void Crowd::decide_on_threads(std::int64_t t) {
   p.before.resize(D);
   p.proposed.assign(D, 0);
   const size_t cells = static_cast<size_t>(world_.layout().width) * world_.layout().height;
-  if (p.cell_changed.size() != cells) p.cell_changed.assign(cells, -1);
+  if (p.cell_changed.size() != cells) {
+    p.cell_changed.assign(cells, -1);
+    p.cell_first.assign(cells, -1);
+  }
+  p.changes.clear();
   for (size_t i = 0; i < D; ++i) p.before[i] = chars_[static_cast<size_t>(p.deciders[i])];
   // Phase 1: proposals from the state before this frame's commits. A
   // decision that throws is left to phase 2, which reports it in order.
@@ -124,10 +147,13 @@ void Crowd::decide_on_threads(std::int64_t t) {
       chars_[static_cast<size_t>(k)] = p.before[i];  // its random draws taken back
       next = decide_counted(k, t);
     }
+    // A commit takes k's entry out of one cell's list and puts it in another.
     const int from_cell = avoidance_.cell_of(k);
+    double from_box[4];
+    std::copy(avoidance_.box_of(k), avoidance_.box_of(k) + 4, from_box);
     commit_decision(k, next);
-    for (int c : {from_cell, next.move.cell})
-      if (c >= 0) p.cell_changed[static_cast<size_t>(c)] = p.frame;
+    note_change(from_cell, from_box);
+    note_change(avoidance_.cell_of(k), avoidance_.box_of(k));
   }
   if (3 * redone > D) p.in_order_frames = kInOrderAfterRedone;
 }
@@ -153,7 +179,8 @@ void Crowd::plan_frame(std::int64_t t) {
 std::size_t Crowd::FramePlan::held_bytes() const {
   return deciders.capacity() * sizeof(std::int32_t) + proposal.capacity() * sizeof(Segment) +
          log.capacity() * sizeof(DecisionLog) + before.capacity() * sizeof(Character) + proposed.capacity() +
-         cell_changed.capacity() * sizeof(std::int64_t);
+         cell_changed.capacity() * sizeof(std::int64_t) + cell_first.capacity() * sizeof(std::int32_t) +
+         changes.capacity() * sizeof(Change);
 }
 
 }  // namespace mp
