@@ -10,7 +10,9 @@
 // motion (synthesis, crowd_synthesis.cpp). All kinds are played alike.
 //
 // step(F) runs in two phases: planning advances all characters frame by
-// frame in index order (avoidance needs everybody's committed segments);
+// frame with the result of index order (avoidance needs everybody's
+// committed segments; a frame's decisions may be proposed on threads and
+// committed in index order, crowd_plan.cpp);
 // then synthesis fills the caller's arrays for each character independently,
 // on `threads` threads (crowd_step.cpp). Output is bit-identical for the
 // same seed, whatever the thread count.
