@@ -19,6 +19,8 @@ std::vector<float> joint_levers(const MeasureSetup& m) {
   return reach;
 }
 
+rt::V3 cross(rt::V3 a, rt::V3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
+
 float norm3(const float* v) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
 
 }  // namespace
@@ -49,6 +51,15 @@ float junction_rate(const BlendWindow& w, const float* off_x, const float* off_v
   const float a = w.accel_budget;
   const float y = x > 1e-9f ? (std::sqrt(v * v + x * a) - v) / x : v > 1e-9f ? a / (2 * v) : w.base_rate;
   return std::clamp(y, w.min_rate, w.base_rate);
+}
+
+rt::V3 offset_rate_for_turn(rt::V3 x, rt::V3 w) {
+  // J_l^-1(x) = I - [x]/2 + (1/t^2 - (1 + cos t) / (2 t sin t)) [x]^2, t = |x|;
+  // t is kept below pi, where the series stays finite.
+  const float t = std::min(rt::length(x), 3.0f);
+  const float c = t < 1e-3f ? 1.0f / 12 : 1.0f / (t * t) - (1 + std::cos(t)) / (2 * t * std::sin(t));
+  const rt::V3 xw = cross(x, w);
+  return w - xw * 0.5f + cross(x, xw) * c;
 }
 
 }  // namespace mp

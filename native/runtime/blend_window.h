@@ -42,4 +42,12 @@ BlendWindow make_blend_window(const Library& lib, const MeasureSetup& setup, dou
 // slots with skip[j] set (joints that play their source) are left out.
 float junction_rate(const BlendWindow& w, const float* off_x, const float* off_v, int J, const std::uint8_t* skip);
 
+// The rate of change d of a rotation offset x [rad] (a rotation vector, the
+// output being exp(x) * source) that turns exp(x) at the world-side rate w:
+// exp(x + d dt) = exp(w dt) exp(x) to first order, d = J_l(x)^-1 w with
+// J_l the left Jacobian of exp. Turns about x pass through unchanged;
+// across a large offset (a 90-degree knee at a prop join) they do not,
+// so setting d = w left the junction with a velocity jump.
+rt::V3 offset_rate_for_turn(rt::V3 x, rt::V3 w);
+
 }  // namespace mp

@@ -260,12 +260,12 @@ inline void PoseSynthesis::start_offsets(Blend& b, Scratch& s, const SampleSpan&
     const V3 w_new = have_next ? rt::log_q(rt::mul(rt::load_q(&s.nxt[static_cast<size_t>(4 * j)]), rt::conj(qs))) : w_old;
     rt::store_v(x, &b.off_x[static_cast<size_t>(3 * j)]);
     // The output is exp(offset) * source, so the source's turn w_new shows
-    // turned by the offset: the velocity offset matches w_old against that.
-    // At prop joins offsets reach 90 degrees (a knee), where w_new itself
-    // left the junction with a velocity jump; tile offsets are small, and
-    // tile junctions keep their output bit for bit.
-    const V3 w_seen = prop && have_next ? rt::rotate(rt::exp_q(x), w_new) : w_new;
-    rt::store_v((w_old - w_seen) * (1.0f / dt), &b.off_v[static_cast<size_t>(3 * j)]);
+    // turned by the offset, and the offset's rate turns exp(offset) by its
+    // Jacobian (blend_window.h offset_rate_for_turn). At prop joins offsets
+    // reach 90 degrees (a knee), where w_old - w_new left a velocity jump;
+    // tile offsets are small, and tile junctions keep their output bit for bit.
+    const V3 dw = prop && have_next ? offset_rate_for_turn(x, w_old - rt::rotate(rt::exp_q(x), w_new)) : w_old - w_new;
+    rt::store_v(dw * (1.0f / dt), &b.off_v[static_cast<size_t>(3 * j)]);
   }
   const V3 r1 = rt::load_v(b.prev_pos), r2 = two ? rt::load_v(b.prev2_pos) : r1;
   const V3 v_old = r1 - r2;

@@ -51,3 +51,25 @@ TEST(blend_window_rate_keeps_the_acceleration_budget) {
   // No budget (no library motion measured): the base window.
   CHECK(junction_rate(window_of(0), x.data(), v.data(), J, skip) == w.base_rate);
 }
+
+// Independent oracle: a finite difference of the quaternion exponential.
+TEST(blend_window_offset_rate_turns_the_offset_at_the_asked_rate) {
+  const rt::V3 offsets[] = {{0, 0, 0}, {0.02f, -0.01f, 0.03f}, {1.2f, 0.9f, -0.4f}, {0.1f, 2.6f, 0.5f}};
+  const rt::V3 w{0.7f, -1.1f, 0.4f};  // [rad/s]
+  const float h = 1e-3f;
+  for (const rt::V3& x : offsets) {
+    const rt::V3 d = offset_rate_for_turn(x, w);
+    // exp(x + d h) exp(x)^-1 is the turn over h: w h.
+    const rt::V3 turn = rt::log_q(rt::mul(rt::exp_q(x + d * h), rt::conj(rt::exp_q(x)))) * (1 / h);
+    CHECK(rt::length(turn - w) < 0.02f * rt::length(w));
+    // The old rate (d = w) is that wrong across a large offset.
+    if (rt::length(x) > 1) {
+      const rt::V3 naive = rt::log_q(rt::mul(rt::exp_q(x + w * h), rt::conj(rt::exp_q(x)))) * (1 / h);
+      CHECK(rt::length(naive - w) > 0.2f * rt::length(w));
+    }
+  }
+  // A turn about the offset's own axis passes through.
+  const rt::V3 x{0.3f, 0.6f, -0.9f};
+  const rt::V3 along = offset_rate_for_turn(x, x * 2.0f);
+  CHECK(rt::length(along - x * 2.0f) < 1e-5f);
+}
