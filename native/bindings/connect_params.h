@@ -23,7 +23,7 @@ inline props::ConnectParams connect_params_from(const pybind11::dict& options) {
     P q("connect options");
     q.field("max_position_edit", &C::max_position_edit).field("position_edit_per_metre", &C::position_edit_per_metre)
         .field("max_heading_edit", &C::max_heading_edit).field("heading_edit_per_metre", &C::heading_edit_per_metre)
-        .field("pose_threshold", &C::pose_threshold).field("velocity_weight", &C::velocity_weight)
+        .field("pose_threshold", &C::pose_threshold)
         .custom("pose_metric", [](C& c, pybind11::handle v, const std::string& what) {
           const std::string m = P::value<std::string>(v, what, "pose_metric");
           if (m == "rotations") c.pose_metric = C::PoseMetric::Rotations;

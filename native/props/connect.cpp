@@ -24,8 +24,6 @@ void validate_connect_params(const ConnectParams& p) {
               nonneg(p.heading_edit_per_metre),
           "connect: edit tolerances must be finite and >= 0");
   require(std::isfinite(p.pose_threshold) && p.pose_threshold > 0, "connect: pose_threshold must be > 0");
-  require(std::isfinite(p.velocity_weight) && p.velocity_weight >= 0,
-          "connect: velocity_weight must be finite and >= 0 seconds");
   require(nonneg(p.clearance), "connect: clearance must be finite and >= 0");
   require(nonneg(p.min_length), "connect: min_length must be finite and >= 0");
   require(nonneg(p.joint_clearance), "connect: joint_clearance must be finite and >= 0");

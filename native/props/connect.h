@@ -66,15 +66,6 @@ struct ConnectParams {
   enum class PoseMetric { Rotations, Positions };
   PoseMetric pose_metric = PoseMetric::Positions;
   double pose_threshold = 0.2;  // [m, or weighted rad with Rotations] [> 0]
-  // Velocity term of the match (Positions only): among cuts that pass the
-  // pose test, a bridge prefers one whose motion matches the patch's at the
-  // portal too. The weighted RMS difference of the joint velocities (in the
-  // pelvis ground frame) and the pelvis ground velocity [m/s], times this
-  // weight [s], counts like a pose distance [m] in the bridge's cost
-  // (sqrt(pose^2 + (weight x velocity)^2)); the pose test itself is
-  // unchanged. 0 = poses only. (The tile builder's similarity weighs
-  // joint velocities 0.1 s per radian the same way.) [s] [>= 0]
-  double velocity_weight = 0.1;
   // Per-joint weights of either distance, one per skeleton joint [1] [>= 0];
   // empty = similarity.h's defaults (default_joint_weights; joints above the
   // pelvis never count).

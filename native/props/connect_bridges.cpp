@@ -97,7 +97,6 @@ class BridgeSearch {
     th = std::min(cur_.max_heading_edit, cur_.heading_edit_per_metre * arc);
   }
   void search_portal(const WorldPortal& q, int pi, bool into, std::vector<Candidate>& cands, PortalReport& rep);
-  double with_velocity(const Patch& tile, const Connection& cn, int sample, bool into, double pose) const;
   void search_cell(const WorldPortal& q, int pi, int cell, bool into, std::vector<Candidate>& cands,
                    PortalReport& rep);
   std::vector<Kept> cheapest_clear(const std::vector<Candidate>& cands, bool into, std::vector<PortalReport>& reps);
@@ -148,7 +147,6 @@ void BridgeSearch::search_portal(const WorldPortal& q, int pi, bool into, std::v
                                  PortalReport& rep) {
   pose_memo_.assign(static_cast<size_t>(F_), -1.0f);
   pose_.prepare(q.pose_frame);
-  pose_.prepare_step(q.velocity);
   int i0, i1, j0, j1;
   floor_.cells_near(q.x, q.y, q.x, q.y, cur_.max_position_edit + TileIndex::kMargin, i0, i1, j0, j1);
   for (int j = j0; j <= j1; ++j)
@@ -157,20 +155,6 @@ void BridgeSearch::search_portal(const WorldPortal& q, int pi, bool into, std::v
       if (!floor_.present(cell) || floor_.mask(cell) == 0) continue;
       search_cell(q, pi, cell, into, cands, rep);
     }
-}
-
-// The match of a cut at `sample` with pose distance `pose` to the portal,
-// its velocity term included (ConnectParams::velocity_weight): into, the
-// tile's motion arriving at the cut against the patch's leaving its entry;
-// out, the patch's arriving at its exit against the tile's leaving the cut.
-double BridgeSearch::with_velocity(const Patch& tile, const Connection& cn, int sample, bool into, double pose) const {
-  if (cur_.velocity_weight <= 0 || cur_.pose_metric != ConnectParams::PoseMetric::Positions) return pose;
-  const int a = into ? sample - 1 : sample;
-  if (a < cn.first_sample || a + 1 >= cn.first_sample + cn.sample_count) return pose;
-  const double v = pose_.step_to_target(sample_step(tile, a, a + 1));
-  if (v < 0) return pose;
-  const double w = cur_.velocity_weight * floor_.lib().motion.fps * v;  // [m]
-  return std::sqrt(pose * pose + w * w);
 }
 
 // Each usable connection of the cell offers one cut near the portal: its
@@ -204,8 +188,7 @@ void BridgeSearch::search_cell(const WorldPortal& q, int pi, int cell, bool into
     if (pd >= cur_.pose_threshold) return;
     ++rep.pose_matches;
     const Connection& cn = tile.connections[static_cast<size_t>(rec.conn)];
-    const double match = with_velocity(tile, cn, rec.sample, into, pd);
-    const double cost = (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) + match / cur_.pose_threshold;
+    const double cost = (tp > 0 ? d / tp : 0) + (th > 0 ? std::abs(dyaw) / th : 0) + pd / cur_.pose_threshold;
     // One cut per connection and portal (neighbouring cuts of one
     // connection differ by a few centimetres; keeping them all only
     // multiplies the work).

@@ -122,7 +122,7 @@ PlacedProp place_in_world(const Floor& floor, const std::vector<PlacedPart>& par
       if (face == 3 && pi > 0) return false;
       return true;
     };
-    auto add = [&](const std::vector<Portal>& list, std::vector<WorldPortal>& to, bool entries) {
+    auto add = [&](const std::vector<Portal>& list, std::vector<WorldPortal>& to) {
       for (size_t i = 0; i < list.size(); ++i) {
         const Portal& q = list[i];
         if (!outer(q)) continue;
@@ -132,12 +132,11 @@ PlacedProp place_in_world(const Floor& floor, const std::vector<PlacedPart>& par
         f.to_world(q.x, q.y, w.x, w.y);
         w.heading = wrap_angle(q.heading + part.yaw);
         w.pose_frame = q.pose_frame;
-        w.velocity = portal_velocity(p, static_cast<int>(i), entries);
         to.push_back(w);
       }
     };
-    add(p.entries, out.entries, true);
-    add(p.exits, out.exits, false);
+    add(p.entries, out.entries);
+    add(p.exits, out.exits);
   }
   return out;
 }

@@ -49,11 +49,6 @@ struct WorldPortal {
   int part = -1, index = -1;
   double x = 0, y = 0, heading = 0;
   int pose_frame = -1;
-  // How the patch moves at the portal, for the velocity term of the pose
-  // match (an entry: its first two played frames; an exit: its last two;
-  // -1 when it plays no two consecutive capture frames there) and the
-  // pelvis ground velocity in the heading frame of the first [m per frame].
-  PortalVelocity velocity;
 };
 
 // The prop's parts placed in the world.

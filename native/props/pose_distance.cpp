@@ -70,46 +70,6 @@ double PoseDistance::to_target(int a) const {
   return std::sqrt(d2);
 }
 
-FrameStep sample_step(const Patch& p, int a, int b) {
-  FrameStep s;
-  const RootSample& ra = p.samples[static_cast<size_t>(a)];
-  const RootSample& rb = p.samples[static_cast<size_t>(b)];
-  if (ra.frame < 0 || rb.frame != ra.frame + 1) return s;
-  const double dx = rb.x - ra.x, dy = rb.y - ra.y, c = std::cos(ra.yaw), sn = std::sin(ra.yaw);
-  s.f0 = ra.frame;
-  s.f1 = rb.frame;
-  s.gx = c * dx + sn * dy;
-  s.gy = -sn * dx + c * dy;
-  return s;
-}
-
-PortalVelocity portal_velocity(const Patch& p, int portal, bool entry) {
-  for (const Connection& cn : p.connections) {
-    if ((entry ? cn.entry : cn.exit) != portal || cn.sample_count < 2) continue;
-    const int a = entry ? cn.first_sample : cn.first_sample + cn.sample_count - 2;
-    return sample_step(p, a, a + 1);
-  }
-  return {};
-}
-
-double PoseDistance::step_to_target(const FrameStep& a) const {
-  if (!a.valid() || !step_.valid()) return -1;
-  const float *a0 = table_->frame(a.f0), *a1 = table_->frame(a.f1);
-  const float *t0 = table_->frame(step_.f0), *t1 = table_->frame(step_.f1);
-  double d2 = 0;
-  for (size_t k = 0; k < joints_.size(); ++k) {
-    const size_t j = 3 * static_cast<size_t>(joints_[k]);
-    double s = 0;
-    for (size_t c = 0; c < 3; ++c) {
-      const double d = (a1[j + c] - a0[j + c]) - (t1[j + c] - t0[j + c]);
-      s += d * d;
-    }
-    d2 += weights_[k] * s;
-  }
-  const double gx = a.gx - step_.gx, gy = a.gy - step_.gy;
-  return std::sqrt(d2 / weight_sum_ + gx * gx + gy * gy);
-}
-
 Quat PoseDistance::local(int f, int j) const {
   const float* q = m_->rotations.data() +
                    (static_cast<size_t>(f) * static_cast<size_t>(m_->skeleton.size()) + static_cast<size_t>(j)) * 4;

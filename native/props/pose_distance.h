@@ -15,21 +15,6 @@
 
 namespace mp::props {
 
-// Two LibraryMotion frames a patch plays one after the other (f1 = f0 + 1:
-// consecutive capture frames) and the pelvis ground step between them in
-// f0's heading frame [m per frame]; f0 = -1 when there are none.
-struct FrameStep {
-  int f0 = -1, f1 = -1;
-  double gx = 0, gy = 0;
-  bool valid() const { return f0 >= 0; }
-};
-// The step from sample a to sample b of p (invalid unless b's frame follows a's).
-FrameStep sample_step(const Patch& p, int a, int b);
-using PortalVelocity = FrameStep;
-// How patch p moves at a portal: an entry's first two played frames (of the
-// first connection from it), an exit's last two.
-PortalVelocity portal_velocity(const Patch& p, int portal, bool entry);
-
 class PoseDistance {
  public:
   // `table`: the joint positions of `m`'s frames (kept by the caller).
@@ -41,13 +26,6 @@ class PoseDistance {
   void prepare(int target);
   // Distance of frame a to the prepared frame.
   double to_target(int a) const;
-  // The motion to compare with next: the velocity term of the match.
-  void prepare_step(const FrameStep& target) { step_ = target; }
-  // Weighted RMS difference of the joint velocities (positions in the
-  // pelvis ground frame, the same weights as the pose) and the pelvis
-  // ground velocity, between `a` and the prepared step [m per frame];
-  // -1 when either is invalid.
-  double step_to_target(const FrameStep& a) const;
 
  private:
   Quat local(int f, int j) const;
@@ -59,7 +37,6 @@ class PoseDistance {
   std::vector<Vec3> pt_;
   std::vector<Quat> rt_;
   int target_ = -1;
-  FrameStep step_;
   int pelvis_ = 0;
   std::vector<int> chain_;
   std::vector<int> joints_;
