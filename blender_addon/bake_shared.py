@@ -366,7 +366,8 @@ def instanced_far_level(new, coll, motion, source: SharedSource, rig, names, bod
     values = np.array([variation.value(options.seed, indices[c]) for c in far])
     return far_instances.build(new, coll, rig, names, parents, source.pelvis, source.library_rotations,
                                np.asarray(source.played)[far], q[far], p[far], variants, options.frame_start,
-                               lod.pose_step, variant=pick, variation=values)
+                               lod.pose_step, variant=pick, variation=values,
+                               runtime_rotations=np.asarray(motion.rotations), characters=far)
 
 
 def _batch_curves(motion, rig, names, played, lib_pose, used, body_mask, options, frames, characters) -> dict:

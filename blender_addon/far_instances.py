@@ -15,6 +15,11 @@ float precision) draws them. Three meshes hold the shot:
   about Z);
 * the drawn mesh (far_copies.py): one copy of each far character's body.
 
+What library frames lack (junction blends, foot locks) is far_correction's
+shapes: a few extra atlas entries per body variant after its poses, and
+per table row a coefficient of each (`mp_shape_0`, ...): the vertex goes to
+atlas[pose] + sum_i c_i atlas[shape i].
+
 The node group (built-in nodes only, so a render node without the add-on
 plays it: no drivers, handlers or Python) reads the scene frame (Scene
 Time) and moves every drawn vertex to its atlas point at its character's
@@ -28,12 +33,16 @@ import bmesh
 import bpy
 import numpy as np
 
-from . import far_copies, far_poses, tags
+from . import far_copies, far_correction, far_poses, tags
 
 OBJECT = "MP Far Level"
 POSES = "MP Far Poses"
 POSE_ATTRIBUTE = "mp_pose"
 HEADING_ATTRIBUTE = "mp_heading"
+#: Table attribute of shape i's coefficient: SHAPE_ATTRIBUTE + str(i).
+SHAPE_ATTRIBUTE = "mp_shape_"
+#: Custom property of the pose atlas: how many correction shapes follow each variant's poses.
+SHAPES = "mp_shapes"
 #: Custom property of the pose atlas: the library frame of each pose, in pose order.
 LIBRARY_FRAMES = "mp_library_frames"
 #: Rows per table: the node group's row arithmetic is float32, exact below 2**24.
@@ -100,12 +109,13 @@ def atlas_size_error(shapes):
             f"body) or use the decimated far level")
 
 
-def atlas_object(new, blocks, library_frames: np.ndarray):
+def atlas_object(new, blocks, library_frames: np.ndarray, shapes: int = 0):
     """The pose atlas: one point per pose and body vertex, blocks [(K, V, 3)]
     per body variant one after the other (pose p, vertex v of a variant at
     its base + p * V + v), as an object linked to no scene (only the node
     group reads it); it records the library frame of each pose
-    (LIBRARY_FRAMES). Returns (object, bases)."""
+    (LIBRARY_FRAMES) and how many of each block's last entries are
+    correction shapes (SHAPES). Returns (object, bases)."""
     error = atlas_size_error([b.shape[:2] for b in blocks])
     if error:
         raise ValueError(error)
@@ -118,12 +128,15 @@ def atlas_object(new, blocks, library_frames: np.ndarray):
     new.add(mesh, POSES)
     ob = new.add(bpy.data.objects.new(POSES, mesh), POSES)
     ob[LIBRARY_FRAMES] = [int(f) for f in library_frames]
+    ob[SHAPES] = int(shapes)
     return ob, [int(x) for x in np.concatenate(([0], np.cumsum(sizes)[:-1]))]
 
 
-def table_object(new, name: str, pose: np.ndarray, position: np.ndarray, heading: np.ndarray):
+def table_object(new, name: str, pose: np.ndarray, position: np.ndarray, heading: np.ndarray,
+                 coefficients: np.ndarray | None = None):
     """The table of (C, F) far characters as an object (linked to no scene)
-    whose mesh has C * F vertices."""
+    whose mesh has C * F vertices; coefficients (C, F, k): the correction
+    shapes' (SHAPE_ATTRIBUTE i)."""
     mesh = bpy.data.meshes.new(name)
     mesh.vertices.add(pose.size)
     mesh.vertices.foreach_set("co", np.ascontiguousarray(position, dtype=np.float32).ravel())
@@ -131,14 +144,18 @@ def table_object(new, name: str, pose: np.ndarray, position: np.ndarray, heading
     a.data.foreach_set("value", np.ascontiguousarray(pose, dtype=np.int32).ravel())
     a = mesh.attributes.new(HEADING_ATTRIBUTE, 'FLOAT', 'POINT')
     a.data.foreach_set("value", np.ascontiguousarray(heading, dtype=np.float32).ravel())
+    for i in range(0 if coefficients is None else coefficients.shape[-1]):
+        a = mesh.attributes.new(f"{SHAPE_ATTRIBUTE}{i}", 'FLOAT', 'POINT')
+        a.data.foreach_set("value", np.ascontiguousarray(coefficients[..., i], dtype=np.float32).ravel())
     mesh.update()
     new.add(mesh, name)
     return new.add(bpy.data.objects.new(name, mesh), name)
 
 
-def posed_bodies(new, bodies, rig, names, rot, pos, heads):
+def posed_bodies(new, bodies, rig, names, rot, pos, heads, parents=None, correction=None):
     """Per body variant (parts [(mesh, placement, groups)], see far_body and
-    weights) its joined rest mesh (owned by `new`) and its (K, V, 3) poses."""
+    weights) its joined rest mesh (owned by `new`) and its (K + k, V, 3)
+    poses followed by the k shapes of `correction` (far_correction)."""
     matrices = far_poses.deform_matrices(rot, pos, heads)
     meshes, blocks = [], []
     for parts in bodies:
@@ -146,20 +163,27 @@ def posed_bodies(new, bodies, rig, names, rot, pos, heads):
         w = weights([(m, g) for m, _, g in parts], names)
         rest = np.array([tuple(v.co) for v in body.vertices]).reshape(-1, 3)
         meshes.append(body)
-        blocks.append(far_poses.skin(rest, w, matrices))
+        block = far_poses.skin(rest, w, matrices)
+        if correction is not None and len(correction.shapes):
+            shapes = far_correction.vertex_shapes(correction, far_correction.vertex_map(rest, w, heads, parents))
+            block = np.concatenate((block, shapes))
+        blocks.append(block)
     return meshes, blocks
 
 
 def build(new, coll, rig, names, parents, anchor: int, library_rotations, played, anchor_rotations,
-          anchor_positions, bodies, frame_start: int, pose_step: int = 1, variant=None, variation=None) -> dict:
+          anchor_positions, bodies, frame_start: int, pose_step: int = 1, variant=None, variation=None,
+          runtime_rotations=None, characters=None) -> dict:
     """The far level of characters that play library frames `played` (C, F)
     with the runtime's anchor joint (far_poses.anchor_path) at world
     rotations (C, F, 4) and positions (C, F, 3). bodies: per body variant
     its parts [(mesh, placement, groups)] (see far_body, weights); variant
     (C,) each character's (default the first); variation (C,) each
     character's variation value (default 0); pose_step: see
-    far_poses.pose_table. Everything made goes to `new`; returns counts for
-    the report."""
+    far_poses.pose_table; runtime_rotations (C_all, F, J, 4), the runtime's
+    rotations, and characters (C,) the far characters' rows in it: the
+    correction shapes are fitted to them (far_correction; None: none).
+    Everything made goes to `new`; returns counts for the report."""
     from . import armature as armature_mod
     from . import variation as variation_mod
     heads = armature_mod.rest_heads(rig, names)
@@ -167,12 +191,16 @@ def build(new, coll, rig, names, parents, anchor: int, library_rotations, played
     C, F = pose.shape
     variant = np.zeros(C, np.int64) if variant is None else np.asarray(variant, np.int64)
     variation = np.zeros(C) if variation is None else np.asarray(variation, np.float64)
-    error = atlas_size_error([(len(used), sum(len(m.vertices) for m, _, _ in parts)) for parts in bodies])
+    most = len(used) + (far_correction.MAX_SHAPES if runtime_rotations is not None else 0)
+    error = atlas_size_error([(most, sum(len(m.vertices) for m, _, _ in parts)) for parts in bodies])
     if error:  # before any posing or mesh
         raise ValueError(error)
     rot, pos = far_poses.library_joints(np.asarray(library_rotations)[used], parents, heads, anchor)
-    meshes, blocks = posed_bodies(new, bodies, rig, names, rot, pos, heads)
-    atlas, bases = atlas_object(new, blocks, used)
+    fix = None if runtime_rotations is None else far_correction.fit(
+        runtime_rotations, np.arange(C) if characters is None else characters, pose, pos, parents, heads, anchor)
+    meshes, blocks = posed_bodies(new, bodies, rig, names, rot, pos, heads, parents, fix)
+    atlas, bases = atlas_object(new, blocks, used, 0 if fix is None else len(fix.shapes))
+    shapes = 0 if fix is None else len(fix.shapes)
     arrays = [far_copies.BodyArrays(m) for m in meshes]
     colours = np.array([variation_mod.palette_colour(v) for v in variation]).reshape(-1, 3)
     per_table = max(1, MAX_ROWS // max(1, F))
@@ -180,16 +208,19 @@ def build(new, coll, rig, names, parents, anchor: int, library_rotations, played
     for k, a in enumerate(range(0, C, per_table)):
         b = min(C, a + per_table)
         name = OBJECT if k == 0 else f"{OBJECT} {k + 1}"
-        table = table_object(new, f"{name} Table", pose[a:b], position[a:b], heading[a:b])
+        table = table_object(new, f"{name} Table", pose[a:b], position[a:b], heading[a:b],
+                             None if fix is None else fix.coefficients[a:b])
         mesh = new.add(far_copies.copies_mesh(name, arrays, variant[a:b], position[a:b, 0], bases,
                                               variation[a:b], colours[a:b]), name)
-        group = new.add(node_group(name, F, frame_start, table, atlas), name)
+        group = new.add(node_group(name, F, frame_start, table, atlas, len(used), shapes), name)
         ob = new.add(bpy.data.objects.new(name, mesh), name)
         coll.objects.link(ob)
         ob.modifiers.new("Far level", 'NODES').node_group = group
         objects.append(ob)
     return {"characters": C, "poses": len(used), "pose_vertices": sum(len(m.vertices) for m in meshes),
-            "objects": objects}
+            "objects": objects, "shapes": shapes,
+            "error_p99_cm": None if fix is None else 100.0 * fix.p99_m,
+            "uncorrected_p99_cm": None if fix is None else 100.0 * fix.p99_uncorrected_m}
 
 
 # --------------------------------------------------------------------------
@@ -241,10 +272,29 @@ def _object_geometry(nodes, ob, location):
     return _socket(n.outputs, "Geometry")
 
 
-def node_group(name: str, frames: int, frame_start: int, table, atlas):
+def _add_shape(nodes, links, local, table_geometry, atlas_geometry, position, row, stride, i: int, poses: int):
+    """local + the row's coefficient of shape i times the vertex's entry of it
+    (atlas index (poses + i) * the variant's vertex count + mp_vertex)."""
+    x, y = 600 + 200 * i, -800
+    weight = _sample(nodes, links, table_geometry, 'FLOAT',
+                     _attribute(nodes, f"{SHAPE_ATTRIBUTE}{i}", 'FLOAT', (x, y - 150)), row, (x, y))
+    index = _math(nodes, links, 'MULTIPLY_ADD', float(poses + i), stride, (x, y - 300),
+                  c=_attribute(nodes, far_copies.VERTEX, 'FLOAT', (x, y - 450)))
+    shape = _sample(nodes, links, atlas_geometry, 'FLOAT_VECTOR', position, index, (x, y - 600))
+    scaled = _node(nodes, "ShaderNodeVectorMath", (x, y - 750), operation='SCALE')
+    links.new(shape, scaled.inputs[0])
+    links.new(weight, _socket(scaled.inputs, "Scale"))
+    added = _node(nodes, "ShaderNodeVectorMath", (x, y - 900), operation='ADD')
+    links.new(local, added.inputs[0])
+    links.new(scaled.outputs[0], added.inputs[1])
+    return added.outputs[0]
+
+
+def node_group(name: str, frames: int, frame_start: int, table, atlas, poses: int = 0, shapes: int = 0):
     """The far level's node tree: every vertex of the copies mesh moved to
     its pose in the atlas at the scene frame's row of `table` (frames rows
-    per character), turned and placed as that row says."""
+    per character) plus its row's share of each of the `shapes` correction
+    shapes (atlas entries `poses` + i), turned and placed as that row says."""
     ng = bpy.data.node_groups.new(name, 'GeometryNodeTree')
     ng.interface.new_socket("Geometry", in_out='INPUT', socket_type='NodeSocketGeometry')
     ng.interface.new_socket("Geometry", in_out='OUTPUT', socket_type='NodeSocketGeometry')
@@ -269,8 +319,10 @@ def node_group(name: str, frames: int, frame_start: int, table, atlas):
     stride = _attribute(nodes, far_copies.VERTEX_COUNT, 'FLOAT', (0, -400))
     index = _math(nodes, links, 'MULTIPLY_ADD', pose, stride, (200, -300),
                   c=_attribute(nodes, far_copies.VERTEX, 'FLOAT', (0, -550)))
-    local = _sample(nodes, links, _object_geometry(nodes, atlas, (0, 500)), 'FLOAT_VECTOR', position, index,
-                    (400, 200))
+    atlas_geometry = _object_geometry(nodes, atlas, (0, 500))
+    local = _sample(nodes, links, atlas_geometry, 'FLOAT_VECTOR', position, index, (400, 200))
+    for i in range(shapes):
+        local = _add_shape(nodes, links, local, table_geometry, atlas_geometry, position, row, stride, i, poses)
     turned = _node(nodes, "ShaderNodeVectorRotate", (600, 100), rotation_type='Z_AXIS')
     links.new(local, _socket(turned.inputs, "Vector"))
     links.new(turn, _socket(turned.inputs, "Angle"))

@@ -45,6 +45,7 @@ def addon():
     import motion_patches.bake_shared  # noqa: F401
     import motion_patches.body_mesh  # noqa: F401
     import motion_patches.far_poses  # noqa: F401
+    import motion_patches.far_correction  # noqa: F401
     import motion_patches.lod  # noqa: F401
     import motion_patches.armature  # noqa: F401
     motion_patches.register()
@@ -155,12 +156,20 @@ def far_error(mp_addon, lib, result, played, rig, step: int, characters: int = 1
     n = min(characters, len(played))
     names, parents, pelvis = list(result.joint_names), result.parents, lib.motion.skeleton.pelvis
     heads = mp_addon.armature.rest_heads(rig, names)
-    anchor = far_poses.anchor_path(result.rotations[:n], result.root_positions[:n], parents, heads, pelvis)
-    pose, position, heading, used = far_poses.pose_table(played[:n], *anchor, step)
+    anchor = far_poses.anchor_path(result.rotations, result.root_positions, parents, heads, pelvis)
+    pose, position, heading, used = far_poses.pose_table(played, *anchor, step)
     _, lib_pos = far_poses.library_joints(np.asarray(lib.motion.rotations)[used], parents, heads, pelvis)
-    shown = far_poses.instanced_joints(lib_pos, pose, position, heading)
+    # The bake's correction (the same fit over the whole crowd), shown for the first n.
+    fix = mp_addon.far_correction.fit(result.rotations, np.arange(len(played)), pose, lib_pos, parents, heads,
+                                      pelvis)
+    fix.coefficients = fix.coefficients[:n]
+    local = mp_addon.far_correction.corrected_joints(lib_pos, pose[:n], fix)
+    shown = far_poses.instanced_joints(local.reshape(-1, *local.shape[2:]), np.arange(local.shape[0] * local.shape[1])
+                                       .reshape(local.shape[:2]), position[:n], heading[:n])
     runtime = np.stack([result.joint_positions(j)[:n] for j in range(len(names))], axis=2)
-    return far_poses.pose_error(runtime, shown)
+    before = far_poses.pose_error(runtime, far_poses.instanced_joints(lib_pos, pose[:n], position[:n], heading[:n]))
+    return {**far_poses.pose_error(runtime, shown), "shapes": len(fix.shapes),
+            "p99_before_cm": before["p99_cm"], "max_before_cm": before["max_cm"]}
 
 
 def child(argv) -> None:
@@ -216,7 +225,9 @@ def print_table(rows, header=True):
             print(f"  Cycles frame (640 x 360, 4 samples) {r['render']:.1f} s", flush=True)
         if r.get("far_poses"):
             print(f"  far level: {r['far_poses']} poses, joint error vs the runtime p99 {r['p99_cm']:.1f} cm, "
-                  f"max {r['max_cm']:.1f} cm (first 100 characters)", flush=True)
+                  f"max {r['max_cm']:.1f} cm (first 100 characters; {r.get('shapes', 0)} correction shapes; "
+                  f"library frames alone p99 {r.get('p99_before_cm', float('nan')):.1f}, "
+                  f"max {r.get('max_before_cm', float('nan')):.1f} cm)", flush=True)
 
 
 def print_ratios(rows) -> None:
