@@ -4,11 +4,14 @@ A far character shows the library frame it plays (far_poses); the runtime
 shows that frame plus what the crowd adds: the junction blends' decaying
 offsets, the foot lock's legs, the pelvis tilt of the blend. In the pose's
 own frame (pelvis at the origin, its heading out) that difference is a
-joint displacement per character and frame, r (J x 3). Its values are few
+displacement of four points per bone (bone_points: its head, its tail and
+two points beside its head), r (4J x 3). Four points fix a bone's whole
+transform, and a linear blend skinned vertex is a fixed linear mix of its
+bones' points (vertex_map), so what fits the points fits the mesh. Its values are few
 in kind (a blend or a lock moves the body in a few ways), so the crowd's
 own differences are fitted by a small basis shared by every far character:
 the leading principal directions of r over all far characters and frames
-(its 3J x 3J second moment, accumulated a block of characters at a time).
+(its 12J x 12J second moment, accumulated a block of characters at a time).
 The far level stores the basis once, as extra atlas entries (each shape
 carried to the body's vertices by vertex_map), and per character and frame
 only its coefficients (the projection of r onto the basis): position =
@@ -28,9 +31,9 @@ from . import far_poses
 #: At most this many shapes (each costs two lookups per drawn vertex per frame and a float per table row).
 MAX_SHAPES = 12
 #: The joint error p99 [m] the shape count is picked for (the drawn vertices add vertex_map's approximation).
-TARGET_P99 = 0.015
+TARGET_P99 = 0.01
 #: Character-frames posed at once (the block's joints are a few hundred bytes each).
-BLOCK_ROWS = 100_000
+BLOCK_ROWS = 40_000
 #: Histogram of joint errors [m]: bins of 0.1 mm up to 1 m (the p99 read from it).
 _BINS = np.linspace(0.0, 1.0, 10001)
 
@@ -50,27 +53,57 @@ def _blocks(C: int, F: int):
     return [(a, min(C, a + per)) for a in range(0, C, per)]
 
 
-def residuals(rotations, characters, pose, lib_pos, parents, heads, anchor, a: int, b: int) -> np.ndarray:
-    """(b - a, F, J * 3) the runtime's anchored joints minus the shown pose's
-    for far characters a..b: rotations (C_all, F, J, 4) the runtime's
-    (joint 0 world, others local), characters (C,) their rows in it,
-    pose (C, F) their atlas poses, lib_pos (K, J, 3) the poses' joints."""
+def bone_frames(heads: np.ndarray, tails: np.ndarray) -> np.ndarray:
+    """(J, 3, 3) per rest bone three offsets from its head: to its tail and
+    to two points beside the head, square to it and each other, as far as
+    the bone is long."""
+    heads, tails = np.asarray(heads, np.float64), np.asarray(tails, np.float64)
+    axis = tails - heads
+    length = np.linalg.norm(axis, axis=1, keepdims=True)
+    unit = axis / np.maximum(length, 1e-9)
+    other = np.where(np.abs(unit[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    side = np.cross(unit, other)
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
+    return np.stack((axis, side * length, np.cross(unit, side) * length), axis=1)
+
+
+def bone_points(rot: np.ndarray, pos: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """(..., 4J, 3) every bone's head (its joint, pos (..., J, 3)), then its
+    three bone_frames offsets carried by the joint's rotation (..., J, 4)
+    (far_poses.library_joints' convention), each block of J in joint order."""
+    g_inv = far_poses.pose_math.qconj(far_poses.pose_math.quat_from_matrix(far_poses.pose_math.Y_UP_TO_Z_UP))
+    turn = far_poses.pose_math.qmul(rot, g_inv)
+    out = [pos]
+    for k in range(3):
+        out.append(pos + far_poses.pose_math.qrotate(turn, np.broadcast_to(frames[:, k], pos.shape)))
+    return np.concatenate(out, axis=-2)
+
+
+def residuals(rotations, characters, pose, lib_points, parents, heads, frames, anchor, a: int, b: int):
+    """(b - a, F, 4J * 3) the runtime's anchored bone points minus the shown
+    pose's for far characters a..b: rotations (C_all, F, J, 4) the runtime's
+    (joint 0 world, others local), characters (C,) their rows in it, pose
+    (C, F) their atlas poses, lib_points (K, 2J, 3) the poses' bone_points."""
     rot = np.asarray(rotations[np.asarray(characters[a:b])], dtype=np.float64)
     n, F, J = rot.shape[:3]
-    _, got = far_poses.library_joints(rot.reshape(n * F, J, 4), parents, heads, anchor)
-    return (got - lib_pos[np.asarray(pose[a:b]).reshape(-1)]).reshape(n, F, J * 3)
+    q, got = far_poses.library_joints(rot.reshape(n * F, J, 4), parents, heads, anchor)
+    points = bone_points(q, got, frames)
+    return (points - lib_points[np.asarray(pose[a:b]).reshape(-1)]).reshape(n, F, 4 * J * 3)
 
 
-def fit(rotations, characters, pose, lib_pos, parents, heads, anchor, target: float = TARGET_P99,
+def fit(rotations, characters, pose, lib_rot, lib_pos, parents, heads, tails, anchor, target: float = TARGET_P99,
         max_shapes: int = MAX_SHAPES) -> Correction:
-    """The Correction of far characters (see residuals for the arguments):
-    two passes over blocks of characters (the second moment, then the
-    coefficients and the error each shape count leaves)."""
+    """The Correction of far characters (see residuals; lib_rot, lib_pos:
+    the poses' far_poses.library_joints; heads, tails (J, 3) the rig's rest
+    bones): two passes over blocks of characters (the second moment, then
+    the coefficients and the error each shape count leaves)."""
     C, F = np.asarray(pose).shape
-    J = lib_pos.shape[1]
+    J = 4 * lib_pos.shape[1]
+    frames = bone_frames(heads, tails)
+    lib_points = bone_points(lib_rot, lib_pos, frames)
     moment = np.zeros((3 * J, 3 * J))
     for a, b in _blocks(C, F):
-        r = residuals(rotations, characters, pose, lib_pos, parents, heads, anchor, a, b).reshape(-1, 3 * J)
+        r = residuals(rotations, characters, pose, lib_points, parents, heads, frames, anchor, a, b).reshape(-1, 3 * J)
         moment += r.T @ r
     _, vectors = np.linalg.eigh(moment)
     basis = vectors[:, ::-1][:, :max(0, min(int(max_shapes), 3 * J))]  # (3J, m), leading first
@@ -79,7 +112,7 @@ def fit(rotations, characters, pose, lib_pos, parents, heads, anchor, target: fl
     hist = np.zeros((m + 1, len(_BINS) - 1), np.int64)
     top = np.zeros(m + 1)
     for a, b in _blocks(C, F):
-        r = residuals(rotations, characters, pose, lib_pos, parents, heads, anchor, a, b).reshape(-1, 3 * J)
+        r = residuals(rotations, characters, pose, lib_points, parents, heads, frames, anchor, a, b).reshape(-1, 3 * J)
         c = r @ basis
         coefficients[a:b] = c.reshape(b - a, F, m)
         left = r.copy()
@@ -106,38 +139,32 @@ def _percentile(hist: np.ndarray, q: float) -> float:
 
 
 def corrected_joints(lib_pos: np.ndarray, pose: np.ndarray, correction: Correction | None) -> np.ndarray:
-    """(C, F, J, 3) the anchored joints the far level shows."""
+    """(C, F, J, 3) the anchored joints (bone heads) the far level shows."""
     shown = lib_pos[pose]
     if correction is None or not len(correction.shapes):
         return shown
-    return shown + np.einsum("cfk,kja->cfja", correction.coefficients, correction.shapes)
+    J = lib_pos.shape[1]
+    return shown + np.einsum("cfk,kja->cfja", correction.coefficients, correction.shapes[:, :J])
 
 
-def vertex_map(rest: np.ndarray, weights: np.ndarray, heads: np.ndarray, parents) -> np.ndarray:
-    """(V, J) how each rest vertex moves with joint displacements: by its
-    bones' weights (normalised, as skin()), each bone moving as the point
-    of its segment nearest the vertex between its head and its children's
-    heads' mean (the bone's rigid turn is left out: the shapes are small)."""
+def vertex_map(rest: np.ndarray, weights: np.ndarray, heads: np.ndarray, tails: np.ndarray) -> np.ndarray:
+    """(V, 4J) each rest vertex as a linear mix of the bone points
+    (bone_points' order): per bone (weights normalised, as skin()) the
+    vertex's coordinates in the bone's rest frame (bone_frames), so any
+    bone transform moves the mix exactly as it moves the vertex."""
     rest = np.asarray(rest, np.float64)
     w = np.asarray(weights, np.float64)
     total = w.sum(axis=1, keepdims=True)
     w = np.where(total > 0, w / np.where(total > 0, total, 1.0), 0.0)
     heads = np.asarray(heads, np.float64)
+    frames = bone_frames(heads, tails)
     J = len(heads)
-    children = [[c for c in range(J) if int(parents[c]) == j] for j in range(J)]
-    out = np.zeros((len(rest), J))
-    for j in range(J):
-        if not w[:, j].any():
-            continue
-        if not children[j]:
-            out[:, j] += w[:, j]
-            continue
-        tail = heads[children[j]].mean(axis=0)
-        axis = tail - heads[j]
-        s = np.clip((rest - heads[j]) @ axis / max(float(axis @ axis), 1e-12), 0.0, 1.0)
-        out[:, j] += w[:, j] * (1.0 - s)
-        for c in children[j]:
-            out[:, c] += w[:, j] * s / len(children[j])
+    out = np.zeros((len(rest), 4 * J))
+    for j in np.flatnonzero(w.any(axis=0)):
+        abc = np.linalg.solve(frames[j].T, (rest - heads[j]).T).T  # (V, 3)
+        out[:, j] += w[:, j] * (1.0 - abc.sum(axis=1))
+        for k in range(3):
+            out[:, (k + 1) * J + j] += w[:, j] * abc[:, k]
     return out
 
 

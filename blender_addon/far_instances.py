@@ -152,7 +152,12 @@ def table_object(new, name: str, pose: np.ndarray, position: np.ndarray, heading
     return new.add(bpy.data.objects.new(name, mesh), name)
 
 
-def posed_bodies(new, bodies, rig, names, rot, pos, heads, parents=None, correction=None):
+def rest_tails(rig, names) -> np.ndarray:
+    """(J, 3) bone tails in armature space (Blender axes)."""
+    return np.array([tuple(rig.bones[n].tail_local) for n in names]).reshape(-1, 3)
+
+
+def posed_bodies(new, bodies, rig, names, rot, pos, heads, correction=None):
     """Per body variant (parts [(mesh, placement, groups)], see far_body and
     weights) its joined rest mesh (owned by `new`) and its (K + k, V, 3)
     poses followed by the k shapes of `correction` (far_correction)."""
@@ -165,7 +170,8 @@ def posed_bodies(new, bodies, rig, names, rot, pos, heads, parents=None, correct
         meshes.append(body)
         block = far_poses.skin(rest, w, matrices)
         if correction is not None and len(correction.shapes):
-            shapes = far_correction.vertex_shapes(correction, far_correction.vertex_map(rest, w, heads, parents))
+            vmap = far_correction.vertex_map(rest, w, heads, rest_tails(rig, names))
+            shapes = far_correction.vertex_shapes(correction, vmap)
             block = np.concatenate((block, shapes))
         blocks.append(block)
     return meshes, blocks
@@ -197,8 +203,9 @@ def build(new, coll, rig, names, parents, anchor: int, library_rotations, played
         raise ValueError(error)
     rot, pos = far_poses.library_joints(np.asarray(library_rotations)[used], parents, heads, anchor)
     fix = None if runtime_rotations is None else far_correction.fit(
-        runtime_rotations, np.arange(C) if characters is None else characters, pose, pos, parents, heads, anchor)
-    meshes, blocks = posed_bodies(new, bodies, rig, names, rot, pos, heads, parents, fix)
+        runtime_rotations, np.arange(C) if characters is None else characters, pose, rot, pos, parents, heads,
+        rest_tails(rig, names), anchor)
+    meshes, blocks = posed_bodies(new, bodies, rig, names, rot, pos, heads, fix)
     atlas, bases = atlas_object(new, blocks, used, 0 if fix is None else len(fix.shapes))
     shapes = 0 if fix is None else len(fix.shapes)
     arrays = [far_copies.BodyArrays(m) for m in meshes]

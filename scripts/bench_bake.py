@@ -158,10 +158,10 @@ def far_error(mp_addon, lib, result, played, rig, step: int, characters: int = 1
     heads = mp_addon.armature.rest_heads(rig, names)
     anchor = far_poses.anchor_path(result.rotations, result.root_positions, parents, heads, pelvis)
     pose, position, heading, used = far_poses.pose_table(played, *anchor, step)
-    _, lib_pos = far_poses.library_joints(np.asarray(lib.motion.rotations)[used], parents, heads, pelvis)
+    lib_rot, lib_pos = far_poses.library_joints(np.asarray(lib.motion.rotations)[used], parents, heads, pelvis)
     # The bake's correction (the same fit over the whole crowd), shown for the first n.
-    fix = mp_addon.far_correction.fit(result.rotations, np.arange(len(played)), pose, lib_pos, parents, heads,
-                                      pelvis)
+    fix = mp_addon.far_correction.fit(result.rotations, np.arange(len(played)), pose, lib_rot, lib_pos, parents,
+                                      heads, mp_addon.far_instances.rest_tails(rig, names), pelvis)
     fix.coefficients = fix.coefficients[:n]
     local = mp_addon.far_correction.corrected_joints(lib_pos, pose[:n], fix)
     shown = far_poses.instanced_joints(local.reshape(-1, *local.shape[2:]), np.arange(local.shape[0] * local.shape[1])

@@ -89,9 +89,10 @@ def main(argv=None):
     n, J = a.characters, len(names)
     anchor = far_poses.anchor_path(result.rotations[:n], result.root_positions[:n], parents, heads, pelvis)
     pose, position, heading, used = far_poses.pose_table(played[:n], *anchor, 1)
-    _, lib_pos = far_poses.library_joints(np.asarray(lib.motion.rotations)[used], parents, heads, pelvis)
+    lib_rot, lib_pos = far_poses.library_joints(np.asarray(lib.motion.rotations)[used], parents, heads, pelvis)
     shown = far_poses.instanced_joints(lib_pos, pose, position, heading)
-    fix = mp_addon.far_correction.fit(result.rotations, np.arange(n), pose, lib_pos, parents, heads, pelvis)
+    fix = mp_addon.far_correction.fit(result.rotations, np.arange(n), pose, lib_rot, lib_pos, parents, heads,
+                                      mp_addon.far_instances.rest_tails(rig, names), pelvis)
     local = mp_addon.far_correction.corrected_joints(lib_pos, pose, fix)
     fixed = placed(far_poses, local, position, heading)
     locked_run = runtime_joints(result, n, J)

@@ -71,6 +71,17 @@ def _pelvis_path(result, lib):
     return result.joint_positions(pelvis), root_motion.heading(q)
 
 
+def _shape_coefficients(name="MP Far Level Table"):
+    """(rows, k) the table's correction-shape coefficients (far_instances layout)."""
+    from motion_patches import far_instances
+    me = bpy.data.objects[name].data
+    k = bpy.data.objects[far_instances.POSES][far_instances.SHAPES]
+    out = np.empty((len(me.vertices), k), np.float32)
+    for i in range(k):
+        me.attributes[f"{far_instances.SHAPE_ATTRIBUTE}{i}"].data.foreach_get("value", out[:, i])
+    return out.astype(np.float64)
+
+
 def _placed(pose, position, heading):
     """`pose` (V, 3) turned by `heading` about Z and moved to `position`."""
     c, s = np.cos(heading), np.sin(heading)
@@ -81,8 +92,10 @@ def _placed(pose, position, heading):
 def test_far_copies_follow_the_runtime(blank, tile_library):
     """Every far character's copy is, at every checked frame, the atlas pose
     of the library frame the runtime played there, of its own body variant
-    (the near characters' rule), turned by the runtime's pelvis heading
-    about Z and put at its pelvis (1 mm); no other pose or variant fits."""
+    (the near characters' rule), plus its row's share of each correction
+    shape (the entries after the poses), turned by the runtime's pelvis
+    heading about Z and put at its pelvis (1 mm); no other pose or variant
+    fits."""
     from motion_patches import far_instances
     from motionpatch import variation
     s = _far_shot(blank.scene, tile_library)
@@ -97,17 +110,22 @@ def test_far_copies_follow_the_runtime(blank, tile_library):
     C, F = played.shape
     body = [variation.variant(s.seed, c, len(variation.BODY_VARIANTS)) for c in range(C)]
     assert len(set(body)) > 1  # both variants in the crowd (else pick another seed)
-    assert len(bpy.data.objects[far_instances.POSES].data.vertices) == len(variation.BODY_VARIANTS) * K * V
+    S = bpy.data.objects[far_instances.POSES][far_instances.SHAPES]
+    assert S > 0  # the crowd adds blends and locks: something to correct
+    assert len(bpy.data.objects[far_instances.POSES].data.vertices) == len(variation.BODY_VARIANTS) * (K + S) * V
+    coefficients = _shape_coefficients().reshape(C, F, S)
     for f in (0, 1, F // 3, F - 1):
         blank.scene.frame_set(f + 1)
         got = _evaluated(far).reshape(C, V, 3)  # the generated variants share a topology
         for c in range(C):
-            k = frames.index(int(played[c, f]))
-            want = _placed(_atlas_pose(k, V, body[c] * K * V), pos[c, f], heading[c, f])
-            assert np.abs(got[c] - want).max() < 1e-3, (c, f)
-            for wrong in ((k + 5) % K, body[c]), (k, 1 - body[c]):  # another pose, the other variant
-                other = _placed(_atlas_pose(wrong[0], V, wrong[1] * K * V), pos[c, f], heading[c, f])
-                assert np.abs(got[c] - other).max() > 1e-3, (c, f, wrong)
+            k, base = frames.index(int(played[c, f])), body[c] * (K + S) * V
+
+            def shown(k, base):
+                return _placed(_atlas_pose(k, V, base) + sum(coefficients[c, f, i] * _atlas_pose(K + i, V, base)
+                                                             for i in range(S)), pos[c, f], heading[c, f])
+            assert np.abs(got[c] - shown(k, base)).max() < 1e-3, (c, f)
+            for wrong in ((k + 5) % K, base), (k, (1 - body[c]) * (K + S) * V):  # another pose, the other variant
+                assert np.abs(got[c] - shown(*wrong)).max() > 1e-3, (c, f, wrong)
 
 
 def test_far_characters_carry_their_variation(blank, tile_library):
@@ -171,6 +189,72 @@ def test_pose_meshes_match_the_armature_and_the_error_is_measured(blank, tile_li
     assert want.shape == got.shape and np.abs(got - want).max() < 1e-4
     assert np.ptp(got - np.array([tuple(v.co) for v in rest.vertices])) > 0.01  # posed, not the rest
     assert bpy.data.objects[far_instances.POSES][far_instances.LIBRARY_FRAMES][k] == used[k]
+
+
+def test_far_vertices_follow_the_runtimes_pose_at_junctions(blank, tile_library):
+    """Blender's evaluated far mesh against the runtime's own pose: each
+    character's rest body skinned (linear blend skinning, checked against
+    Blender's Armature modifier above) by the runtime's joints, anchored at
+    its pelvis and heading. Within 3 cm p99 over every frame and over the
+    frames at and just after junctions (where the blends act), while the
+    library frames alone (the atlas pose without the correction shapes) are
+    off by more there; and no pops: the drawn vertices' acceleration tail
+    stays within 1.5x the runtime pose's."""
+    from motion_patches import bake, body_mesh, far_instances, far_poses
+    _far_shot(blank.scene, tile_library, characters=6, duration=3.0)
+    bake_op()
+    result, played, lib = _runtime_played(blank.scene, tile_library)
+    C, F = played.shape
+    rig = bake.rig_from_skeleton(bpy.context, result.joint_names, result.parents, result.offsets, name="Oracle")
+    names, parents, pelvis = list(result.joint_names), result.parents, lib.motion.skeleton.pelvis
+    heads = np.array([tuple(rig.bones[n].head_local) for n in names])
+    _, groups = body_mesh.build_body_mesh(rig)
+    far = bpy.data.objects[far_instances.OBJECT]
+    V = len(far.data.vertices) // C
+    weights = np.zeros((V, len(names)))
+    for bone, verts in groups:
+        weights[np.asarray(verts, np.int64), names.index(bone)] = 1.0
+    pos, heading = _pelvis_path(result, lib)
+    rest = np.array([tuple(v.co) for v in far.data.vertices]).reshape(C, V, 3) - pos[:, :1]
+    rot, jpos = far_poses.library_joints(np.asarray(result.rotations, np.float64).reshape(C * F, -1, 4), parents,
+                                         heads, pelvis)
+    matrices = far_poses.deform_matrices(rot, jpos, heads).reshape(C, F, len(names), 3, 4)
+    got, want = np.empty((C, F, V, 3)), np.empty((C, F, V, 3))
+    for f in range(F):
+        blank.scene.frame_set(f + 1)
+        got[:, f] = _evaluated(far).reshape(C, V, 3)
+    for c in range(C):
+        anchored = far_poses.skin(rest[c], weights, matrices[c])
+        want[c] = [_placed(anchored[f], pos[c, f], heading[c, f]) for f in range(F)]
+    # The library frames alone: the evaluated mesh less the shapes' share.
+    frames = list(bpy.data.objects[far_instances.POSES][far_instances.LIBRARY_FRAMES])
+    K, S = len(frames), bpy.data.objects[far_instances.POSES][far_instances.SHAPES]
+    assert S > 0
+    err = np.linalg.norm(got - want, axis=-1)
+    junction = np.zeros((C, F), bool)
+    for d in range(4):  # a junction's frame and the three after it
+        junction[:, 1 + d:] |= played[:, 1:F - d] != played[:, :F - 1 - d] + 1
+    assert junction.sum() >= C  # the shot crosses junctions
+    plain = np.empty((C, F, V, 3))
+    body = [variation_variant(blank.scene, c) for c in range(C)]
+    for c in range(C):
+        for f in range(F):
+            k = frames.index(int(played[c, f]))
+            plain[c, f] = _placed(_atlas_pose(k, V, body[c] * (K + S) * V), pos[c, f], heading[c, f])
+    err_plain = np.linalg.norm(plain - want, axis=-1)
+    p99 = np.percentile(err, 99), np.percentile(err[junction], 99)
+    p99_plain = np.percentile(err_plain[junction], 99)
+    assert p99[0] <= 0.03 and p99[1] <= 0.03, (p99, p99_plain, S)
+    assert p99_plain > 0.03 and p99_plain > 2 * p99[1], (p99, p99_plain)
+
+    def accel_tail(x):
+        return np.percentile(np.linalg.norm(np.diff(x, 2, axis=1), axis=-1), 99.9)
+    assert accel_tail(got) <= 1.5 * accel_tail(want), (accel_tail(got), accel_tail(want), accel_tail(plain))
+
+
+def variation_variant(scene, c):
+    from motionpatch import variation
+    return variation.variant(scene.motion_patches.seed, c, len(variation.BODY_VARIANTS))
 
 
 def _pose_mesh_and_oracle(scene, rig, result, lib, used, k, rest, groups=None):
