@@ -46,6 +46,7 @@ def addon():
     import motion_patches.body_mesh  # noqa: F401
     import motion_patches.far_poses  # noqa: F401
     import motion_patches.far_correction  # noqa: F401
+    import motion_patches.far_instances  # noqa: F401
     import motion_patches.lod  # noqa: F401
     import motion_patches.armature  # noqa: F401
     motion_patches.register()

@@ -24,15 +24,19 @@ import bench_bake  # noqa: E402  (its add-on loader)
 
 
 def leg_joints(parents, heads, pelvis: int) -> np.ndarray:
-    """(J,) bool: joints in a subtree of the pelvis that starts below it."""
+    """(J,) bool: joints in a subtree of the pelvis that reaches down to
+    the lower half of the pelvis height (the legs, whatever their names)."""
     J = len(parents)
+    top = [j for j in range(J) if int(parents[j]) == pelvis]
+    low = heads[pelvis][2] - 0.5 * (heads[pelvis][2] - heads[:, 2].min())
     leg = np.zeros(J, bool)
-    for j in range(J):
-        p = int(parents[j])
-        if p == pelvis and heads[j][2] < heads[pelvis][2]:
-            leg[j] = True
-        elif p >= 0 and leg[p]:
-            leg[j] = True
+    for t in top:
+        sub = np.zeros(J, bool)
+        sub[t] = True
+        for j in range(t + 1, J):
+            sub[j] = int(parents[j]) >= 0 and sub[int(parents[j])]
+        if heads[sub, 2].min() < low:
+            leg |= sub
     return leg
 
 

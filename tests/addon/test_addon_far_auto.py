@@ -13,7 +13,7 @@ import pytest
 from addon_fixtures import addon, blank, bone_heads, bpy  # noqa: F401
 from addon_props_fixtures import tile_library  # noqa: F401
 from test_addon_bake_shared import bake_op, setup
-from test_addon_far_level import _atlas_pose, _evaluated, _pelvis_path, _placed, _runtime_played
+from test_addon_far_level import _atlas_pose, _evaluated, _pelvis_path, _placed, _runtime_played, _shape_coefficients
 
 
 def _camera(scene, location):
@@ -113,8 +113,9 @@ def test_hero_bake_far_characters_become_instances_near_ones_untouched(blank, ti
     distance at the median closest approach: the near characters have the
     same evaluated bones as in a bake without LOD (and hero keys, no
     strips); each far character has no armature and its copy is, at two
-    frames, the atlas pose of the library frame the runtime played, placed
-    at the runtime's pelvis and heading (1 mm)."""
+    frames, the atlas pose of the library frame the runtime played plus its
+    row's share of the correction shapes, placed at the runtime's pelvis
+    and heading (1 mm)."""
     from motion_patches import far_instances
     from motionpatch import variation
     s = setup(blank.scene, tile_library, 8, motion='HERO', duration=1.5)
@@ -146,15 +147,17 @@ def test_hero_bake_far_characters_become_instances_near_ones_untouched(blank, ti
     atlas_frames = list(bpy.data.objects[far_instances.POSES][far_instances.LIBRARY_FRAMES])
     assert atlas_frames == np.unique(played[far]).tolist()
     V = len(bpy.data.meshes["MP Far Body"].vertices)
-    K = len(atlas_frames)
+    K, S = len(atlas_frames), bpy.data.objects[far_instances.POSES][far_instances.SHAPES]
+    coefficients = _shape_coefficients().reshape(far.sum(), played.shape[1], S)
     for f in frames:
         blank.scene.frame_set(f + 1)
         got = _evaluated(bpy.data.objects[far_instances.OBJECT]).reshape(-1, V, 3)
         assert len(got) == far.sum()
         for row, c in enumerate(np.flatnonzero(far)):
-            body = 0 if user_mesh else variation.variant(s.seed, c, len(variation.BODY_VARIANTS))
-            want = _placed(_atlas_pose(atlas_frames.index(int(played[c, f])), V, body * K * V), pos[c, f],
-                           heading[c, f])
+            base = (0 if user_mesh else variation.variant(s.seed, c, len(variation.BODY_VARIANTS))) * (K + S) * V
+            local = _atlas_pose(atlas_frames.index(int(played[c, f])), V, base)
+            local = local + sum(coefficients[row, f, i] * _atlas_pose(K + i, V, base) for i in range(S))
+            want = _placed(local, pos[c, f], heading[c, f])
             assert np.abs(got[row] - want).max() < 1e-3, (c, f)
     assert "instanced poses" in s.bake_info and "(auto)" not in s.bake_info
 
