@@ -103,11 +103,11 @@ def main(argv=None):
     unlocked_run = runtime_joints(runs[False][0], n, J)
     d0 = np.linalg.norm(locked_run - shown, axis=-1) * 100.0  # (C, F, J) cm
     d1 = np.linalg.norm(locked_run - fixed, axis=-1) * 100.0
-    legs = leg_joints(parents, heads, pelvis)
-    locked = np.linalg.norm(locked_run - unlocked_run, axis=-1)[..., legs].max(axis=-1) > 1e-4  # (C, F)
+    legs = leg_joints(parents, lib_pos[0], pelvis)  # a posed frame: Blender world axes, Z up
+    locked = np.linalg.norm(locked_run - unlocked_run, axis=-1)[..., legs].max(axis=-1) > 5e-3  # (C, F): 5 mm
     since = since_junction(played[:n])
     print(f"{n} characters x {a.seconds:g} s, {J} joints ({legs.sum()} leg joints), "
-          f"{locked.mean() * 100:.1f}% frames with a lock-changed leg, "
+          f"{locked.mean() * 100:.1f}% frames where the lock moves a leg 5 mm or more, "
           f"{(since < 10).mean() * 100:.1f}% frames within 10 of a junction")
     print(f"{fix.shapes.shape[0]} correction shapes")
     print(f"{'subset':40s} {'share':>6s} {'p50':>6s} {'p99':>6s} {'max':>6s} | corrected p99 max  (cm)")
@@ -135,6 +135,15 @@ def main(argv=None):
     # Against the unlocked runtime: what the far level would miss without the lock.
     du = np.linalg.norm(unlocked_run - shown, axis=-1) * 100.0
     print(f"pose step / acceleration p99.9 [cm/frame, cm/frame^2] of the anchored joints:")
+    # The source takes: the library's own consecutive frames (triples played in a run), anchored.
+    p = played[:n]
+    run = (p[:, 1:-1] == p[:, :-2] + 1) & (p[:, 2:] == p[:, 1:-1] + 1)
+    mid = np.unique(p[:, 1:-1][run])
+    _, src = far_poses.library_joints(np.asarray(lib.motion.rotations)[np.concatenate((mid - 1, mid, mid + 1))],
+                                      parents, heads, pelvis)
+    src = src.reshape(3, len(mid), J, 3).transpose(1, 0, 2, 3)  # (triples, 3 frames, J, 3)
+    step, acc = motion_tails(src)
+    print(f"  {'source takes':22s} step {step:.2f} accel {acc:.2f}")
     for label, x in (("runtime", locked_run), ("far level before", shown), ("far level corrected", fixed)):
         step, acc = motion_tails(x - x[:, :, pelvis:pelvis + 1])
         print(f"  {label:22s} step {step:.2f} accel {acc:.2f}")

@@ -434,11 +434,15 @@ def test_near_characters_keep_their_armature_far_ones_are_instanced(blank, tile_
     frames = list(bpy.data.objects[far_instances.POSES][far_instances.LIBRARY_FRAMES])
     assert frames == np.unique(played[far]).tolist()  # only the far characters' frames
     V, K = len(bpy.data.meshes["MP Far Body"].vertices), len(frames)
+    S = bpy.data.objects[far_instances.POSES][far_instances.SHAPES]
+    coefficients = _shape_coefficients().reshape(far.sum(), played.shape[1], S)
     got = _evaluated(ob).reshape(-1, V, 3)
     assert len(got) == far.sum()  # one copy per far character
-    for row, c in enumerate(np.flatnonzero(far)):  # its pose, variant (by its own index) and place
-        body = variation.variant(s.seed, c, len(variation.BODY_VARIANTS))
-        want = _placed(_atlas_pose(frames.index(int(played[c, 19])), V, body * K * V), pos[c, 19], heading[c, 19])
+    for row, c in enumerate(np.flatnonzero(far)):  # its pose (and shapes), variant (by its own index) and place
+        base = variation.variant(s.seed, c, len(variation.BODY_VARIANTS)) * (K + S) * V
+        local = _atlas_pose(frames.index(int(played[c, 19])), V, base)
+        local = local + sum(coefficients[row, 19, i] * _atlas_pose(K + i, V, base) for i in range(S))
+        want = _placed(local, pos[c, 19], heading[c, 19])
         assert np.abs(got[row] - want).max() < 1e-3, c
     assert all(o.animation_data.nla_tracks for o in chars)
 
