@@ -552,3 +552,63 @@ def test_an_atlas_past_float_precision_is_refused_before_anything_is_made(addon)
     assert len(bpy.data.meshes) == meshes
     assert far_instances.atlas_size_error([(12000, 1398)]) is None  # 16,776,000 points, just under 2^24
     assert far_instances.atlas_size_error([(4096, 4096)]) is not None  # exactly 2^24
+
+
+def test_a_skinned_vertex_is_its_bones_points_mix(addon):
+    """far_correction.vertex_map: a vertex skinned to two bones (random
+    weights) by random bone transforms (rotation and translation, far from
+    small) is exactly vertex_map x the bones' four points (brute force:
+    far_poses.skin of the same transforms)."""
+    from motion_patches import far_correction, far_poses
+    rng = np.random.default_rng(3)
+    J, V = 3, 40
+    heads = rng.normal(size=(J, 3))
+    tails = heads + rng.normal(size=(J, 3)) * 0.3
+    rest = rng.normal(size=(V, 3))
+    weights = np.zeros((V, J))
+    weights[:, 0], weights[:, 1] = rng.random(V), rng.random(V)  # bone 2 weighs nothing
+    q = rng.normal(size=(1, J, 4))
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    pos = rng.normal(size=(1, J, 3))
+    want = far_poses.skin(rest, weights, far_poses.deform_matrices(q, pos, heads))[0]
+    points = far_correction.bone_points(q, pos, far_correction.bone_frames(heads, tails))[0]
+    got = far_correction.vertex_map(rest, weights, heads, tails) @ points
+    assert np.abs(got - want).max() < 1e-9
+    assert np.abs(want - rest).max() > 0.1  # really moved
+
+
+def test_correction_shapes_fit_what_library_frames_lack(addon):
+    """far_correction.fit on a synthetic crowd whose runtime is the library
+    frame plus two joints turned by amounts that vary per character and
+    frame (rank 1 in bone-point space only to first order): a few shapes
+    leave the joints under the target where the library frames alone miss
+    by more (brute force per row); a looser target takes fewer shapes; a
+    crowd that adds nothing gets none."""
+    from motion_patches import far_correction, far_poses
+    rng = np.random.default_rng(5)
+    parents = [-1, 0, 1, 2, 1]
+    J, K, C, F = 5, 8, 6, 30
+    heads = np.array([[0, 0, 0], [0, 0, 1.0], [0, 0, 1.5], [0, 0, 2.0], [0.3, 0, 0.5]])
+    tails = heads + np.array([0, 0, 0.2])
+    lib = np.zeros((K, J, 4))
+    lib[..., 0] = 1.0
+    lib[:, 2] = far_poses.z_turn(np.linspace(0, 0.5, K))  # the library frames turn joint 2
+    played = rng.integers(0, K, size=(C, F))
+    runtime = lib[played].copy()
+    turn = 0.3 * np.sin(np.arange(F) / 5.0)[None] * rng.random((C, 1))
+    x_turn = np.stack((np.cos(turn / 2), np.sin(turn / 2), 0 * turn, 0 * turn), -1)
+    from motionpatch import pose_math
+    runtime[:, :, 3] = pose_math.qmul(x_turn, runtime[:, :, 3])
+    runtime[:, :, 4] = pose_math.qmul(x_turn, runtime[:, :, 4])
+    rot, pos = far_poses.library_joints(lib, parents, heads, 1)
+    none = far_correction.fit(lib[played], np.arange(C), played, rot, pos, parents, heads, tails, 1)
+    assert len(none.shapes) == 0 and none.p99_uncorrected_m <= 1e-4  # (its histogram's first bin)
+    fix = far_correction.fit(runtime, np.arange(C), played, rot, pos, parents, heads, tails, 1, target=0.002)
+    assert fix.p99_uncorrected_m > 0.02 and 0 < len(fix.shapes) <= far_correction.MAX_SHAPES
+    assert fix.p99_m <= 0.0021
+    # The shown joints against the runtime's (brute force per row).
+    _, got = far_poses.library_joints(runtime.reshape(C * F, J, 4), parents, heads, 1)
+    shown = far_correction.corrected_joints(pos, played, fix).reshape(C * F, J, 3)
+    assert np.percentile(np.linalg.norm(shown - got, axis=-1), 99) <= 0.0021
+    loose = far_correction.fit(runtime, np.arange(C), played, rot, pos, parents, heads, tails, 1, target=0.05)
+    assert len(loose.shapes) < len(fix.shapes)
