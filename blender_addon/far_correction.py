@@ -17,8 +17,9 @@ carried to the body's vertices by vertex_map), and per character and frame
 only its coefficients (the projection of r onto the basis): position =
 atlas[pose] + sum_i c_i atlas[shape i]. The number of shapes is the
 smallest whose joint error p99 is under TARGET_P99 (at most MAX_SHAPES),
-measured on the crowd itself, so a library whose crowd adds little gets
-few shapes and one that adds more gets more.
+measured on the crowd itself (every SAMPLE-th character-frame), so a
+library whose crowd adds little gets few shapes and one that adds more
+gets more.
 """
 from __future__ import annotations
 
@@ -34,6 +35,8 @@ MAX_SHAPES = 12
 TARGET_P99 = 0.01
 #: Character-frames posed at once (the block's joints are a few hundred bytes each).
 BLOCK_ROWS = 40_000
+#: The shape count is picked on every SAMPLE-th character-frame (the coefficients are every one's).
+SAMPLE = 4
 #: Histogram of joint errors [m]: bins of 0.1 mm up to 1 m (the p99 read from it).
 _BINS = np.linspace(0.0, 1.0, 10001)
 
@@ -115,18 +118,25 @@ def fit(rotations, characters, pose, lib_rot, lib_pos, parents, heads, tails, an
         r = residuals(rotations, characters, pose, lib_points, parents, heads, frames, anchor, a, b).reshape(-1, 3 * J)
         c = r @ basis
         coefficients[a:b] = c.reshape(b - a, F, m)
-        left = r.copy()
-        for k in range(m + 1):
-            if k:
-                left -= np.outer(c[:, k - 1], basis[:, k - 1])
-            e = np.linalg.norm(left.reshape(-1, J, 3), axis=-1).ravel()
-            hist[k] += np.histogram(np.minimum(e, _BINS[-1]), _BINS)[0]
-            top[k] = max(top[k], float(e.max()) if e.size else 0.0)
+        _count_errors(r[::SAMPLE], c[::SAMPLE], basis, hist, top)
     p99 = np.array([_percentile(h, 99.0) for h in hist])
     k = next((k for k in range(m + 1) if p99[k] <= target), m)
     shapes = basis[:, :k].T.reshape(k, J, 3)
     return Correction(shapes, np.ascontiguousarray(coefficients[..., :k]), float(p99[k]), float(top[k]),
                       float(p99[0]))
+
+
+def _count_errors(r: np.ndarray, c: np.ndarray, basis: np.ndarray, hist: np.ndarray, top: np.ndarray) -> None:
+    """Adds to hist[k] (and top[k]) the point errors of rows r (n, 3P) with
+    the first k shapes of basis (3P, m) at coefficients c (n, m), k = 0..m."""
+    left = r.copy()
+    width = _BINS[1] - _BINS[0]
+    for k in range(basis.shape[1] + 1):
+        if k:
+            left -= np.outer(c[:, k - 1], basis[:, k - 1])
+        e = np.sqrt(np.einsum("npa,npa->np", *(left.reshape(len(left), -1, 3),) * 2)).ravel()
+        hist[k] += np.bincount(np.minimum((e / width).astype(np.int64), hist.shape[1] - 1), minlength=hist.shape[1])
+        top[k] = max(top[k], float(e.max()) if e.size else 0.0)
 
 
 def _percentile(hist: np.ndarray, q: float) -> float:
