@@ -11,7 +11,7 @@ bones' points (vertex_map), so what fits the points fits the mesh. Its values ar
 in kind (a blend or a lock moves the body in a few ways), so the crowd's
 own differences are fitted by a small basis shared by every far character:
 the leading principal directions of r over all far characters and frames
-(its 12J x 12J second moment, accumulated a block of characters at a time).
+(its 12J x 12J second moment over every SAMPLE-th character-frame, a block of characters at a time).
 The far level stores the basis once, as extra atlas entries (each shape
 carried to the body's vertices by vertex_map), and per character and frame
 only its coefficients (the projection of r onto the basis): position =
@@ -35,7 +35,7 @@ MAX_SHAPES = 12
 TARGET_P99 = 0.01
 #: Character-frames posed at once (the block's joints are a few hundred bytes each).
 BLOCK_ROWS = 40_000
-#: The shape count is picked on every SAMPLE-th character-frame (the coefficients are every one's).
+#: The shapes and their count come from every SAMPLE-th character-frame (the coefficients are every one's).
 SAMPLE = 4
 #: Histogram of joint errors [m]: bins of 0.1 mm up to 1 m (the p99 read from it).
 _BINS = np.linspace(0.0, 1.0, 10001)
@@ -82,16 +82,20 @@ def bone_points(rot: np.ndarray, pos: np.ndarray, frames: np.ndarray) -> np.ndar
     return np.concatenate(out, axis=-2)
 
 
-def residuals(rotations, characters, pose, lib_points, parents, heads, frames, anchor, a: int, b: int):
-    """(b - a, F, 4J * 3) the runtime's anchored bone points minus the shown
-    pose's for far characters a..b: rotations (C_all, F, J, 4) the runtime's
-    (joint 0 world, others local), characters (C,) their rows in it, pose
-    (C, F) their atlas poses, lib_points (K, 2J, 3) the poses' bone_points."""
-    rot = np.asarray(rotations[np.asarray(characters[a:b])], dtype=np.float64)
-    n, F, J = rot.shape[:3]
-    q, got = far_poses.library_joints(rot.reshape(n * F, J, 4), parents, heads, anchor)
+def residuals(rotations, characters, pose, lib_points, parents, heads, frames, anchor, a: int, b: int,
+              step: int = 1) -> np.ndarray:
+    """(rows, 4J * 3) the runtime's anchored bone points minus the shown
+    pose's for every step-th character-frame of far characters a..b:
+    rotations (C_all, F, J, 4) the runtime's (joint 0 world, others local),
+    characters (C,) their rows in it, pose (C, F) their atlas poses,
+    lib_points (K, 4J, 3) the poses' bone_points."""
+    rot = np.asarray(rotations[np.asarray(characters[a:b])])
+    J = rot.shape[2]
+    rot = rot.reshape(-1, J, 4)[::step].astype(np.float64)
+    q, got = far_poses.library_joints(rot, parents, heads, anchor)
     points = bone_points(q, got, frames)
-    return (points - lib_points[np.asarray(pose[a:b]).reshape(-1)]).reshape(n, F, 4 * J * 3)
+    points -= lib_points[np.asarray(pose[a:b]).reshape(-1)[::step]]
+    return points.reshape(len(rot), 4 * J * 3)
 
 
 def fit(rotations, characters, pose, lib_rot, lib_pos, parents, heads, tails, anchor, target: float = TARGET_P99,
@@ -105,8 +109,8 @@ def fit(rotations, characters, pose, lib_rot, lib_pos, parents, heads, tails, an
     frames = bone_frames(heads, tails)
     lib_points = bone_points(lib_rot, lib_pos, frames)
     moment = np.zeros((3 * J, 3 * J))
-    for a, b in _blocks(C, F):
-        r = residuals(rotations, characters, pose, lib_points, parents, heads, frames, anchor, a, b).reshape(-1, 3 * J)
+    for a, b in _blocks(C, F):  # the directions from a sample; every row gets its coefficients below
+        r = residuals(rotations, characters, pose, lib_points, parents, heads, frames, anchor, a, b, SAMPLE)
         moment += r.T @ r
     _, vectors = np.linalg.eigh(moment)
     basis = vectors[:, ::-1][:, :max(0, min(int(max_shapes), 3 * J))]  # (3J, m), leading first
@@ -115,7 +119,7 @@ def fit(rotations, characters, pose, lib_rot, lib_pos, parents, heads, tails, an
     hist = np.zeros((m + 1, len(_BINS) - 1), np.int64)
     top = np.zeros(m + 1)
     for a, b in _blocks(C, F):
-        r = residuals(rotations, characters, pose, lib_points, parents, heads, frames, anchor, a, b).reshape(-1, 3 * J)
+        r = residuals(rotations, characters, pose, lib_points, parents, heads, frames, anchor, a, b)
         c = r @ basis
         coefficients[a:b] = c.reshape(b - a, F, m)
         _count_errors(r[::SAMPLE], c[::SAMPLE], basis, hist, top)
