@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 from . import far_poses
 
-#: p99 joint error [m] of the instanced poses against the runtime's FK
-#: (bench_bake.py shared-far, 1,000 x 60 s: docs/addon.md "What the level costs").
-INSTANCED_ERROR_P99 = 0.093
+#: p99 joint error [m] of the instanced poses (with far_correction's shapes) against the runtime's FK
+#: (bench_bake.py shared-far, 1,000 x 60 s: docs/addon.md "What the level costs"; 0.093 without them).
+INSTANCED_ERROR_P99 = 0.021
 
 MESH, INSTANCED = 'MESH', 'INSTANCED'
 #: *Auto LOD above* at this value: automatic LOD never (the Characters maximum).

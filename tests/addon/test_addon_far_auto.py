@@ -26,7 +26,7 @@ def _camera(scene, location):
 
 def test_subpixel_distance_is_the_pinhole_rule_of_the_scene_camera(blank):
     """Where the instanced error spans one pixel: error x pixels x lens /
-    sensor (the 50 mm lens on a 36 mm sensor at 1920 px: 248 m), over the
+    sensor (the 50 mm lens on a 36 mm sensor at 1920 px: 56 m), over the
     larger side with sensor fit Auto; 0 without a perspective camera."""
     from motion_patches import far_auto
     scene = blank.scene
@@ -44,8 +44,8 @@ def test_subpixel_distance_is_the_pinhole_rule_of_the_scene_camera(blank):
     assert far_auto.subpixel_distance(scene) == 0.0
 
 
-@pytest.mark.parametrize("count, distance, far", [(10, 0.0, None), (100, 0.0, None), (300, 248.0, 'INSTANCED'),
-                                                   (1000, 248.0, 'INSTANCED'), (10000, 248.0, 'INSTANCED')])
+@pytest.mark.parametrize("count, distance, far", [(10, 0.0, None), (100, 0.0, None), (300, 56.0, 'INSTANCED'),
+                                                   (1000, 56.0, 'INSTANCED'), (10000, 56.0, 'INSTANCED')])
 def test_defaults_pick_by_the_count(blank, count, distance, far):
     """At default settings: no LOD up to 'Auto LOD above' (100) characters;
     above it the sub-pixel distance and instanced poses."""
@@ -98,7 +98,7 @@ def test_a_large_crowd_at_defaults_bakes_far_characters_as_instances(blank, tile
     s = setup(blank.scene, tile_library, 10, motion='AUTO', duration=0.5)
     _camera(blank.scene, (500.0, 0.0, 2.0))
     r = blank.scene.render
-    r.resolution_x, r.resolution_y, r.resolution_percentage = 1920, 1080, 100  # sub-pixel distance 248 m
+    r.resolution_x, r.resolution_y, r.resolution_percentage = 1920, 1080, 100  # sub-pixel distance 56 m
     assert len(bake_op()) == 10
     assert "LOD off (auto)" in s.bake_info
     s.characters = 120
