@@ -11,7 +11,7 @@ the whole body by their difference (measured: p99 55 cm against 6 cm on
 the walk tile). So the instance's pelvis position and heading are the
 runtime's exactly; what it lacks is what is not in library frames
 (junction blends, foot locks): `pose_error` measures it against the
-runtime's own joints.
+runtime's own joints, and far_correction.py fits it.
 
 Posing is forward kinematics in Blender axes on the rig's rest heads (the
 library's local rotations, as the shared bake plays them on that rig), and

@@ -12,7 +12,8 @@ bake after simulation; wall clock, and the process's CPU seconds, which a
 loaded machine disturbs less), peak RSS of the process, frame change (mean
 scene.frame_set over 5 frames: NLA + armature + mesh deform), .blend size
 saved uncompressed, keys written (own / shared action). shared-far rows add
-the far level's stored poses and its joint error against the runtime, and
+the far level's stored poses and its joint error against the runtime (with
+its correction shapes, far_correction, and with library frames alone), and
 the run ends with shared / shared-far ratios. Progress lines
 (characters baked, seconds since the bake started) go to stderr, so a long
 case shows where it is.
