@@ -134,7 +134,7 @@ def main(argv=None):
     row("upper body, near a junction", ~leg3 & near)
     # Against the unlocked runtime: what the far level would miss without the lock.
     du = np.linalg.norm(unlocked_run - shown, axis=-1) * 100.0
-    print(f"pose step / acceleration p99.9 [cm/frame, cm/frame^2] of the anchored joints:")
+    print("pose step / acceleration p99.9 [cm/frame, cm/frame^2] of the anchored joints:")
     # The source takes: the library's own consecutive frames (triples played in a run), anchored.
     p = played[:n]
     run = (p[:, 1:-1] == p[:, :-2] + 1) & (p[:, 2:] == p[:, 1:-1] + 1)
