@@ -13,7 +13,8 @@ bake after simulation; wall clock, and the process's CPU seconds, which a
 loaded machine disturbs less), peak RSS of the process, frame change (mean
 scene.frame_set over 5 frames: NLA + armature + mesh deform), .blend size
 saved uncompressed, keys written (own / shared action). shared-far rows add
-the far level's stored poses and its joint error against the runtime, and
+the far level's stored poses and its joint error against the runtime (with
+its correction shapes, far_correction, and with library frames alone), and
 the run ends with shared / shared-far ratios. mixed rows: a scene camera
 that sees about 5 % of the crowd near (full rig), the rest far by the
 panel's automatic LOD. --breakdown: the .blend's bytes by DNA struct
@@ -56,6 +57,8 @@ def addon():
     import motion_patches.body_mesh  # noqa: F401
     import motion_patches.far_auto  # noqa: F401
     import motion_patches.far_poses  # noqa: F401
+    import motion_patches.far_correction  # noqa: F401
+    import motion_patches.far_instances  # noqa: F401
     import motion_patches.lod  # noqa: F401
     import motion_patches.armature  # noqa: F401
     motion_patches.register()
@@ -241,12 +244,20 @@ def far_error(mp_addon, lib, result, played, rig, step: int, characters: int = 1
     n = min(characters, len(played))
     names, parents, pelvis = list(result.joint_names), result.parents, lib.motion.skeleton.pelvis
     heads = mp_addon.armature.rest_heads(rig, names)
-    anchor = far_poses.anchor_path(result.rotations[:n], result.root_positions[:n], parents, heads, pelvis)
-    pose, position, heading, used = far_poses.pose_table(played[:n], *anchor, step)
-    _, lib_pos = far_poses.library_joints(np.asarray(lib.motion.rotations)[used], parents, heads, pelvis)
-    shown = far_poses.instanced_joints(lib_pos, pose, position, heading)
+    anchor = far_poses.anchor_path(result.rotations, result.root_positions, parents, heads, pelvis)
+    pose, position, heading, used = far_poses.pose_table(played, *anchor, step)
+    lib_rot, lib_pos = far_poses.library_joints(np.asarray(lib.motion.rotations)[used], parents, heads, pelvis)
+    # The bake's correction (the same fit over the whole crowd), shown for the first n.
+    fix = mp_addon.far_correction.fit(result.rotations, np.arange(len(played)), pose, lib_rot, lib_pos, parents,
+                                      heads, mp_addon.far_instances.rest_tails(rig, names), pelvis)
+    fix.coefficients = fix.coefficients[:n]
+    local = mp_addon.far_correction.corrected_joints(lib_pos, pose[:n], fix)
+    shown = far_poses.instanced_joints(local.reshape(-1, *local.shape[2:]), np.arange(local.shape[0] * local.shape[1])
+                                       .reshape(local.shape[:2]), position[:n], heading[:n])
     runtime = np.stack([result.joint_positions(j)[:n] for j in range(len(names))], axis=2)
-    return far_poses.pose_error(runtime, shown)
+    before = far_poses.pose_error(runtime, far_poses.instanced_joints(lib_pos, pose[:n], position[:n], heading[:n]))
+    return {**far_poses.pose_error(runtime, shown), "shapes": len(fix.shapes),
+            "p99_before_cm": before["p99_cm"], "max_before_cm": before["max_cm"]}
 
 
 def child(argv) -> None:
@@ -317,7 +328,9 @@ def print_table(rows, header=True):
                   flush=True)
         if r.get("far_poses") and "p99_cm" in r:
             print(f"  far level: {r['far_poses']} poses, joint error vs the runtime p99 {r['p99_cm']:.1f} cm, "
-                  f"max {r['max_cm']:.1f} cm (first 100 characters)", flush=True)
+                  f"max {r['max_cm']:.1f} cm (first 100 characters; {r.get('shapes', 0)} correction shapes; "
+                  f"library frames alone p99 {r.get('p99_before_cm', float('nan')):.1f}, "
+                  f"max {r.get('max_before_cm', float('nan')):.1f} cm)", flush=True)
 
 
 def print_ratios(rows) -> None:
