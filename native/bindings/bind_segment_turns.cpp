@@ -28,8 +28,10 @@ py::array_t<T> to_array(const std::vector<T>& v) {
 }
 
 // The turns at every turn point of the listed connections of `patch`, as
-// parallel arrays (in the order listed, then by turn point).
-py::dict turn_table(mp::SegmentTurns& t, const mp::Library& lib, int patch, const std::vector<int>& conns) {
+// parallel arrays (in the order listed, then by turn point); `reference`:
+// by the test-only reference search (SegmentTurns::at_reference).
+py::dict turn_table(mp::SegmentTurns& t, const mp::Library& lib, int patch, const std::vector<int>& conns,
+                    bool reference) {
   std::vector<std::int32_t> from, at, to, to_sample;
   std::vector<float> dist;
   const mp::Patch& p = lib.patches[static_cast<size_t>(patch)];
@@ -37,7 +39,7 @@ py::dict turn_table(mp::SegmentTurns& t, const mp::Library& lib, int patch, cons
     if (c < 0 || static_cast<size_t>(c) >= p.connections.size())
       throw mp::Error("segment_turn_table: connection " + std::to_string(c) + " is not in patch '" + p.name + "'");
     for (int i = 0; i < p.connections[static_cast<size_t>(c)].sample_count; ++i)
-      for (const mp::SegmentTurn& x : t.at(patch, c, i)) {
+      for (const mp::SegmentTurn& x : reference ? t.at_reference(patch, c, i) : t.at(patch, c, i)) {
         from.push_back(c);
         at.push_back(x.at);
         to.push_back(x.to_conn);
@@ -89,12 +91,13 @@ MP_BINDINGS_ORDERED(segment_turns, 64) {
       .def_readwrite("velocity_weight", &mp::SegmentTurnParams::velocity_weight)
       .def_readwrite("root_velocity_weight", &mp::SegmentTurnParams::root_velocity_weight);
   m.def("segment_turn_table", [](const mp::Library& lib, int patch, const std::vector<int>& conns,
-                                 const mp::SegmentTurnParams& params) {
+                                 const mp::SegmentTurnParams& params, bool reference) {
     mp::SegmentTurns t(lib, {patch}, params);
-    return turn_table(t, lib, patch, conns);
+    return turn_table(t, lib, patch, conns, reference);
   }, py::arg("library"), py::arg("patch"), py::arg("connections"), py::arg("params") = mp::SegmentTurnParams{},
+        py::arg("reference") = false,
         "Turns inside the listed connections of floor patch `patch`: dict of arrays from_conn, at, to_conn, "
-        "to_sample, distance.");
+        "to_sample, distance. reference=True: by the search without per-frame terms (test reference).");
   m.def("segment_turn_distance", [](const mp::Library& lib, int patch, int a, int i, int b, int j,
                                     const mp::SegmentTurnParams& params) {
     return mp::SegmentTurns(lib, {}, params).distance(patch, a, i, b, j);

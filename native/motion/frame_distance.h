@@ -46,6 +46,31 @@ struct FrameFeatures {
   const T* root_velocity;
 };
 
+// Joint k's term of D(a, b)^2, w_k * (theta_k^2 + nu^2 |omega_k(a) - omega_k(b)|^2),
+// from that joint's rotations (w, x, y, z) and angular velocities; nu2 = nu * nu.
+// (A term depends on the two frames only, so a caller comparing one frame
+// with many may keep terms per frame: summed in the same order they give
+// frame_distance2's value to the bit.)
+template <typename T>
+inline double frame_distance_term(const T* qa, const T* qb, const T* u, const T* v, double weight, double nu2) {
+  const double pa[4] = {static_cast<double>(qa[0]), static_cast<double>(qa[1]), static_cast<double>(qa[2]),
+                        static_cast<double>(qa[3])};
+  const double pb[4] = {static_cast<double>(qb[0]), static_cast<double>(qb[1]), static_cast<double>(qb[2]),
+                        static_cast<double>(qb[3])};
+  const double theta2 = joint_angle::angle2(pa, pb);
+  const double dx = static_cast<double>(u[0]) - v[0], dy = static_cast<double>(u[1]) - v[1],
+               dz = static_cast<double>(u[2]) - v[2];
+  return weight * (theta2 + nu2 * (dx * dx + dy * dy + dz * dz));
+}
+
+// The pelvis velocity term mu^2 |v(a) - v(b)|^2, where the sum starts.
+template <typename T>
+inline double root_velocity_term(const T* va, const T* vb, double mu) {
+  const double dx = static_cast<double>(va[0]) - vb[0], dy = static_cast<double>(va[1]) - vb[1],
+               dz = static_cast<double>(va[2]) - vb[2];
+  return mu * mu * (dx * dx + dy * dy + dz * dz);
+}
+
 // D(a, b)^2 with `weights` w_k of the `joints` feature joints. Stops early
 // (returning a value > limit2) once the partial sum exceeds `limit2`. The
 // lower frame goes first (the angle is not symmetric to the last bit).
@@ -53,28 +78,10 @@ template <typename T>
 inline double frame_distance2(const FrameFeatures<T>& a, const FrameFeatures<T>& b, const double* weights,
                               int joints, double nu, double mu, double limit2) {
   const double nu2 = nu * nu;
-  double sum = 0;
-  {
-    const T* va = a.root_velocity;
-    const T* vb = b.root_velocity;
-    const double dx = static_cast<double>(va[0]) - vb[0], dy = static_cast<double>(va[1]) - vb[1],
-                 dz = static_cast<double>(va[2]) - vb[2];
-    sum = mu * mu * (dx * dx + dy * dy + dz * dz);
-  }
-  for (int k = 0; k < joints && sum <= limit2; ++k) {
-    const T* qa = a.rotations + 4 * k;
-    const T* qb = b.rotations + 4 * k;
-    const double pa[4] = {static_cast<double>(qa[0]), static_cast<double>(qa[1]), static_cast<double>(qa[2]),
-                          static_cast<double>(qa[3])};
-    const double pb[4] = {static_cast<double>(qb[0]), static_cast<double>(qb[1]), static_cast<double>(qb[2]),
-                          static_cast<double>(qb[3])};
-    const double theta2 = joint_angle::angle2(pa, pb);
-    const T* u = a.angular_velocities + 3 * k;
-    const T* v = b.angular_velocities + 3 * k;
-    const double dx = static_cast<double>(u[0]) - v[0], dy = static_cast<double>(u[1]) - v[1],
-                 dz = static_cast<double>(u[2]) - v[2];
-    sum += weights[k] * (theta2 + nu2 * (dx * dx + dy * dy + dz * dz));
-  }
+  double sum = root_velocity_term(a.root_velocity, b.root_velocity, mu);
+  for (int k = 0; k < joints && sum <= limit2; ++k)
+    sum += frame_distance_term(a.rotations + 4 * k, b.rotations + 4 * k, a.angular_velocities + 3 * k,
+                               b.angular_velocities + 3 * k, weights[k], nu2);
   return sum;
 }
 

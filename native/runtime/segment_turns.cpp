@@ -5,7 +5,8 @@
 // Samples are bucketed by ground point and heading (cells of the two
 // tolerances), so a turn point looks at the 3 x 3 x 3 buckets around it
 // only; the distance stops as soon as it passes the threshold, and the
-// joints' rotation rates to the next library frame are tabled per frame.
+// joints' rotation rates to the next library frame are tabled per frame,
+// and each library frame's distance terms are computed once per search.
 #include "runtime/segment_turns.h"
 
 #include <algorithm>
@@ -24,7 +25,9 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 double wrap_angle(double a) {
-  a = std::fmod(a + kPi, 2 * kPi);
+  a += kPi;
+  if (a >= 0 && a < 2 * kPi) return a - kPi;  // fmod would return a itself: skip the call (the usual case)
+  a = std::fmod(a, 2 * kPi);
   if (a < 0) a += 2 * kPi;
   return a - kPi;
 }
@@ -85,6 +88,7 @@ SegmentTurns::SegmentTurns(const Library& lib, const std::vector<int>& patches, 
       const rt::V3 r = rate_of(&rot_[(f * n + a) * 4], &rot_[((f + 1) * n + a) * 4]) * fps;
       rt::store_v(r, &rate_[(f * n + a) * 3]);
     }
+  term_slot_.assign(F, -1);
   heading_bins_ = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(2 * kPi / p.heading_tolerance)));
   buckets_.resize(lib.patches.size());
   for (int pi : patches) {
@@ -152,7 +156,7 @@ const std::vector<SegmentTurn>& SegmentTurns::at(int patch, int conn, int i) {
   if (!is_turn_point(patch, conn, i)) return kNone;
   const std::int64_t key = (static_cast<std::int64_t>(patch) << 44) | (static_cast<std::int64_t>(conn) << 20) | i;
   auto it = found_.find(key);
-  if (it == found_.end()) it = found_.emplace(key, search(patch, conn, i)).first;
+  if (it == found_.end()) it = found_.emplace(key, search(patch, conn, i, true)).first;
   return it->second;
 }
 
@@ -176,8 +180,11 @@ void SegmentTurns::bucket_patch(int patch) {
       const RootSample* s = &p.samples[static_cast<size_t>(cn.first_sample + j)];
       double vx, vy;
       ground_velocity(s, s + 1, vx, vy);
+      // What the search reads per target kept here, not looked up in the patch's samples (cache misses).
+      const std::int32_t side = static_cast<std::int32_t>(p.exits[static_cast<size_t>(cn.exit)].side) & 3;
+      const std::int32_t frame = s[1].frame == s->frame + 1 ? s->frame : -1;
       keyed.push_back({bucket_of(*s, 0, 0, 0), Target{s->x, s->y, s->yaw, static_cast<float>(vx), static_cast<float>(vy),
-                                                      static_cast<std::int32_t>(c), j}});
+                                                      static_cast<std::int32_t>(c), j, cn.exit, side, frame}});
     }
   }
   std::sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) {
@@ -193,7 +200,7 @@ void SegmentTurns::bucket_patch(int patch) {
   }
 }
 
-std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i) const {
+std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i, bool keep_terms) {
   const Patch& p = lib_->patches[static_cast<size_t>(patch)];
   const Buckets& bk = buckets_[static_cast<size_t>(patch)];
   const double pt = params_.position_tolerance, ht = params_.heading_tolerance, limit2 = params_.threshold * params_.threshold;
@@ -226,18 +233,22 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i) const 
           const Target& tg = bk.target[static_cast<size_t>(q)];
           const double ex = tg.x - sa->x, ey = tg.y - sa->y;
           if (ex * ex + ey * ey >= pt * pt || std::abs(wrap_angle(tg.yaw - sa->yaw)) >= ht) continue;
+          if (tg.exit == ca.exit) continue;  // the same way out: nothing to turn for
           const std::int32_t b = tg.conn, j = tg.sample;
-          const Connection& cb = p.connections[static_cast<size_t>(b)];
-          if (cb.exit == ca.exit) continue;  // the same way out: nothing to turn for
-          const RootSample* sb = &p.samples[static_cast<size_t>(cb.first_sample + j)];
-          const int side = static_cast<int>(p.exits[static_cast<size_t>(cb.exit)].side) & 3;
+          const int side = tg.side;
           double lim = limit2;
           if (have[side]) {  // (the hair of slack keeps exact ties for `nearer`)
             const double own = best[side].distance;
             lim = std::min(lim, own * own * (1 + 1e-6));
           }
           const float vb[3] = {tg.vx, tg.vy, 0.0f};
-          const double d2 = frame_distance2(fa, features(sb, vb, scratch_b), weights_.data(), n, nu, mu, lim);
+          double d2;
+          if (keep_terms && tg.frame >= 0) {  // the common case: this frame's kept terms
+            d2 = kept_distance2(fa, tg.frame, vb, lim);
+          } else {
+            const RootSample* sb = &p.samples[static_cast<size_t>(p.connections[static_cast<size_t>(b)].first_sample + j)];
+            d2 = frame_distance2(fa, features(sb, vb, scratch_b), weights_.data(), n, nu, mu, lim);
+          }
           if (d2 >= lim || d2 >= limit2) continue;
           const SegmentTurn cand{i, b, j, static_cast<float>(std::sqrt(d2))};
           if (!have[side] || nearer(cand, best[side])) {
@@ -246,11 +257,52 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i) const 
           }
         }
       }
+  forget_terms();
   std::vector<SegmentTurn> out;
   for (int side = 0; side < 4; ++side)
     if (have[side]) out.push_back(best[side]);
   std::sort(out.begin(), out.end(), nearer);
   return out;
+}
+
+
+double SegmentTurns::kept_distance2(const FrameFeatures<float>& fa, std::int32_t f, const float* vb, double lim2) {
+  const size_t n = joints_.size();
+  std::int32_t& slot = term_slot_[static_cast<size_t>(f)];
+  if (slot < 0) {
+    slot = static_cast<std::int32_t>(term_frame_.size());
+    term_frame_.push_back(f);
+    term_count_.push_back(0);
+    terms_.resize(term_frame_.size() * n);
+  }
+  double* term = &terms_[static_cast<size_t>(slot) * n];
+  std::int32_t& computed = term_count_[static_cast<size_t>(slot)];
+  const float* rot_b = &rot_[static_cast<size_t>(f) * n * 4];
+  const float* rate_b = &rate_[static_cast<size_t>(f) * n * 3];
+  const double nu2 = params_.velocity_weight * params_.velocity_weight;
+  // frame_distance2's sum, term after term in its order, each term computed once.
+  double sum = root_velocity_term(fa.root_velocity, vb, params_.root_velocity_weight);
+  for (std::int32_t k = 0; k < static_cast<std::int32_t>(n) && sum <= lim2; ++k) {
+    if (k == computed) {
+      term[k] = frame_distance_term(fa.rotations + 4 * k, rot_b + 4 * k, fa.angular_velocities + 3 * k, rate_b + 3 * k,
+                                    weights_[static_cast<size_t>(k)], nu2);
+      ++computed;
+    }
+    sum += term[k];
+  }
+  return sum;
+}
+
+void SegmentTurns::forget_terms() {
+  for (std::int32_t f : term_frame_) term_slot_[static_cast<size_t>(f)] = -1;
+  term_frame_.clear();
+  term_count_.clear();
+  terms_.clear();
+}
+
+std::vector<SegmentTurn> SegmentTurns::at_reference(int patch, int conn, int i) {
+  if (!is_turn_point(patch, conn, i)) return {};
+  return search(patch, conn, i, false);
 }
 
 }  // namespace mp

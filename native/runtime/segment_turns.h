@@ -22,7 +22,11 @@
 // [m/s] (the samples carry the ground path only, so no vertical part).
 //
 // Searched per turn point on first use (the samples of each floor patch a
-// layout uses are bucketed once), from the library alone.
+// layout uses are bucketed once), from the library alone. Many samples of a
+// tile play the same library frame (its connections share the capture), so
+// a search keeps each frame's per-joint distance terms (motion/frame_distance.h)
+// as it computes them and sums them again, in the same order, for every
+// other sample playing that frame: the same distances to the bit.
 #include <cstdint>
 #include <unordered_map>
 #include <utility>
@@ -65,6 +69,10 @@ class SegmentTurns {
   // kept, so a crowd pays only for the turn points its characters reach;
   // the answer does not depend on when it is asked. Empty for other points.
   const std::vector<SegmentTurn>& at(int patch, int conn, int i);
+  // Test-only reference: the turns at that point by the search without the
+  // per-frame terms (every distance computed afresh by frame_distance2, not
+  // kept); at() must return exactly these.
+  std::vector<SegmentTurn> at_reference(int patch, int conn, int i);
   std::int64_t points_searched() const { return static_cast<std::int64_t>(found_.size()); }
   const SegmentTurnParams& params() const { return params_; }
 
@@ -79,13 +87,22 @@ class SegmentTurns {
   struct Target {  // a sample a turn may lead to, with what the search reads first (scanned in order)
     float x, y, yaw, vx, vy;  // ground point, heading, velocity in the heading frame [m/s]
     std::int32_t conn, sample;
+    std::int32_t exit;   // its connection's exit (turns lead out through another than A's)
+    std::int32_t side;   // that exit's side & 3 (the nearest turn is kept per side)
+    std::int32_t frame;  // the library frame played, -1 when the next played frame is not frame + 1
   };
   struct Buckets {
     std::vector<Target> target;  // sorted by bucket
     std::unordered_map<std::int64_t, std::pair<std::int32_t, std::int32_t>> range;  // bucket -> [begin, end) of target
   };
   void bucket_patch(int patch);
-  std::vector<SegmentTurn> search(int patch, int conn, int i) const;
+  // The search; keep_terms = false computes every distance afresh (the reference).
+  std::vector<SegmentTurn> search(int patch, int conn, int i, bool keep_terms);
+  // D^2 from features fa to the sample playing library frame f (its next
+  // played frame f + 1) with ground velocity vb, stopping past lim2 as
+  // frame_distance2 does, from the terms kept for f in this search.
+  double kept_distance2(const FrameFeatures<float>& fa, std::int32_t f, const float* vb, double lim2);
+  void forget_terms();  // after a search: no frame's terms kept
   // Sample s's features (s + 1 the next played sample); `velocity` its
   // velocity_of, `scratch` holds the rates when the next played frame is not
   // the next library frame.
@@ -103,6 +120,11 @@ class SegmentTurns {
   std::vector<float> rate_;       // per library frame, per weighted joint: rotation rate to frame + 1 [rad/s]
   std::vector<Buckets> buckets_;  // per library patch (empty for patches not tabled)
   std::unordered_map<std::int64_t, std::vector<SegmentTurn>> found_;  // (patch, conn, i) -> its turns
+  // One search's per-frame terms (reused from search to search: no allocation once grown).
+  std::vector<std::int32_t> term_slot_;   // per library frame: its slot, -1 when none kept
+  std::vector<std::int32_t> term_frame_;  // per slot: the frame
+  std::vector<std::int32_t> term_count_;  // per slot: terms computed (the first ones, in order)
+  std::vector<double> terms_;             // per slot, per weighted joint: the term
 };
 
 }  // namespace mp

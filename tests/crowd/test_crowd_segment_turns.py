@@ -160,6 +160,23 @@ def test_turns_are_the_nearest_pose_per_side_within_the_tolerances(sample_tile):
     assert found > 20  # the check saw turns, not only empty points
 
 
+@pytest.mark.parametrize("params", [{}, {"position_tolerance": 0.15, "heading_tolerance": 0.3, "threshold": 0.3,
+                                          "stride": 2, "min_tail": 4}], ids=["default", "wide"])
+def test_turns_are_exactly_the_reference_searchs(sample_tile, params):
+    """The search keeps each library frame's distance terms and sums them again for every sample playing that
+    frame; the reference computes every distance afresh by frame_distance2. Same lists to the bit, on many points."""
+    conns = sorted(int(c) for c in np.random.default_rng(5).choice(len(sample_tile.patch(0).connections), 60,
+                                                                   replace=False))
+    p = _core.SegmentTurnParams()
+    for k, v in params.items():
+        setattr(p, k, v)
+    fast = _core.segment_turn_table(sample_tile, 0, conns, p)
+    ref = _core.segment_turn_table(sample_tile, 0, conns, p, reference=True)
+    assert len(ref["at"]) > 100  # points with turns, not only empty ones
+    for key in ("from_conn", "at", "to_conn", "to_sample", "distance"):
+        assert np.array_equal(fast[key], ref[key]), key
+
+
 def test_turn_distance_is_the_similarity_frame_distance(sample_tile):
     # The runtime's weights are the similarity search's default joint weights ...
     oracle = Oracle(sample_tile)
