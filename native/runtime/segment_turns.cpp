@@ -273,8 +273,14 @@ double SegmentTurns::kept_distance2(const FrameFeatures<float>& fa, std::int32_t
     slot = static_cast<std::int32_t>(term_frame_.size());
     term_frame_.push_back(f);
     term_count_.push_back(0);
+    term_prefix_.push_back(0.0);
     terms_.resize(term_frame_.size() * n);
   }
+  // The terms' own running sum: the distance's partial sums, which start
+  // from the velocity term (>= 0), are never below it (rounding is
+  // monotonic), so once it passes lim2 the sample is out without the sum.
+  double& prefix = term_prefix_[static_cast<size_t>(slot)];
+  if (prefix > lim2) return prefix;
   double* term = &terms_[static_cast<size_t>(slot) * n];
   std::int32_t& computed = term_count_[static_cast<size_t>(slot)];
   const float* rot_b = &rot_[static_cast<size_t>(f) * n * 4];
@@ -286,6 +292,7 @@ double SegmentTurns::kept_distance2(const FrameFeatures<float>& fa, std::int32_t
     if (k == computed) {
       term[k] = frame_distance_term(fa.rotations + 4 * k, rot_b + 4 * k, fa.angular_velocities + 3 * k, rate_b + 3 * k,
                                     weights_[static_cast<size_t>(k)], nu2);
+      prefix += term[k];
       ++computed;
     }
     sum += term[k];
@@ -297,6 +304,7 @@ void SegmentTurns::forget_terms() {
   for (std::int32_t f : term_frame_) term_slot_[static_cast<size_t>(f)] = -1;
   term_frame_.clear();
   term_count_.clear();
+  term_prefix_.clear();
   terms_.clear();
 }
 

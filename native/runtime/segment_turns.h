@@ -124,6 +124,7 @@ class SegmentTurns {
   std::vector<std::int32_t> term_slot_;   // per library frame: its slot, -1 when none kept
   std::vector<std::int32_t> term_frame_;  // per slot: the frame
   std::vector<std::int32_t> term_count_;  // per slot: terms computed (the first ones, in order)
+  std::vector<double> term_prefix_;       // per slot: their sum, in order
   std::vector<double> terms_;             // per slot, per weighted joint: the term
 };
 
