@@ -344,15 +344,14 @@ def print_ratios(rows) -> None:
                   f".blend {base['blend'] / far['blend']:.1f}x", flush=True)
 
 
-if __name__ == "__main__":
-    # The bpy wheel can hang in its exit handlers; leave with os._exit so the
-    # exit code always arrives.
+def run_then_exit(entry) -> None:
+    """entry(), then leave with os._exit: the bpy wheel can hang in its exit
+    handlers, and this way the exit code always arrives (1 on any error)."""
     code = 0
     try:
-        if len(sys.argv) > 1 and sys.argv[1] == "--child":
-            child(sys.argv[2:])
-        else:
-            main()
+        entry()
+    except SystemExit as e:  # argparse's --help and usage errors keep their code
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
     except BaseException:
         import traceback
         traceback.print_exc()
@@ -360,3 +359,10 @@ if __name__ == "__main__":
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) > 1 and sys.argv[1] == "--child":
+        run_then_exit(lambda: child(sys.argv[2:]))
+    else:
+        run_then_exit(main)

@@ -152,15 +152,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    # The bpy wheel can hang in its exit handlers (as bench_bake.py): leave with os._exit.
-    import os
-    import traceback
-    code = 0
-    try:
-        main()
-    except BaseException:
-        traceback.print_exc()
-        code = 1
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    bench_bake.run_then_exit(main)
