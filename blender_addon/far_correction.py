@@ -103,7 +103,11 @@ def fit(rotations, characters, pose, lib_rot, lib_pos, parents, heads, tails, an
     """The Correction of far characters (see residuals; lib_rot, lib_pos:
     the poses' far_poses.library_joints; heads, tails (J, 3) the rig's rest
     bones): two passes over blocks of characters (the second moment, then
-    the coefficients and the error each shape count leaves)."""
+    the coefficients and the error each shape count leaves). The second
+    pass poses the sampled rows again rather than keeping them from the
+    first: kept, they would be a quarter of all far character-frames at 12J
+    doubles each (about 1 GB at 1,000 characters x 60 s), for a fifth of the
+    forward kinematics saved."""
     C, F = np.asarray(pose).shape
     J = 4 * lib_pos.shape[1]
     frames = bone_frames(heads, tails)
