@@ -6,6 +6,7 @@
 
 #include "common/error.h"
 #include "tiles/connection_search.h"
+#include "tiles/connection_table.h"
 #include "tiles/ground_path.h"
 #include "tiles/json_text.h"
 #include "tiles/library_motion.h"
@@ -52,7 +53,7 @@ void check_metres(const GroundPath& path) {
 // surviving way to a side): per entry and exit side keep the cheapest few
 // alive connections, then prune again so the result stays complete.
 // Returns the pairs the second pruning removed.
-int thin_connections(const PortalSet& portals, const std::vector<FoundConnection>& found, const PruneInput& prune,
+int thin_connections(const PortalSet& portals, const ConnectionTable& found, const PruneInput& prune,
                      int per_side, int threads, PruneResult& pruned) {
   // By entry, then cost, then index: the order of a stable sort by (entry,
   // cost), with the keys side by side instead of behind each connection
@@ -65,7 +66,7 @@ int thin_connections(const PortalSet& portals, const std::vector<FoundConnection
   };
   std::vector<Key> keys;
   for (size_t c = 0; c < found.size(); ++c)
-    if (pruned.connection_alive[c]) keys.push_back({found[c].entry, found[c].exit, found[c].cost, c});
+    if (pruned.connection_alive[c]) keys.push_back({found.entry(c), found.exit(c), found.cost(c), c});
   // A total order (the index breaks ties), so the parallel sort gives the
   // one order std::sort would.
   parallel_sort(keys, threads, [](const Key& a, const Key& b) {
@@ -99,7 +100,7 @@ int thin_connections(const PortalSet& portals, const std::vector<FoundConnection
 }
 
 // Pruning for completeness, then thinning when asked.
-PruneResult prune_once(const PruneInput& prune, const std::vector<FoundConnection>& found, const PortalSet& portals,
+PruneResult prune_once(const PruneInput& prune, const ConnectionTable& found, const PortalSet& portals,
                        const TileParams& p, int& removed_by_thinning) {
   PruneResult pruned = prune_for_completeness(prune);
   removed_by_thinning = 0;
@@ -113,15 +114,13 @@ bool any_alive(const PruneResult& r) { return std::find(r.pair_alive.begin(), r.
 
 // Rule (a) by p.family (tile_params.h); `family` gets the rule used ("omni",
 // "turns", "lanes", "straight lanes"; "none" without rule (a)).
-PruneResult prune_tile(const PortalSet& portals, const std::vector<FoundConnection>& found, const TileParams& p,
+PruneResult prune_tile(const PortalSet& portals, const ConnectionTable& found, const TileParams& p,
                        int& removed_by_thinning, std::string& family) {
   PruneInput prune;
   prune.pairs = static_cast<int>(portals.entries.size());
   for (const PortalSeed& x : portals.exits) prune.exit_side.push_back(x.side);
-  for (const FoundConnection& c : found) {
-    prune.conn_entry.push_back(c.entry);
-    prune.conn_exit.push_back(c.exit);
-  }
+  prune.conn_entry = found.entries();
+  prune.conn_exit = found.exits();
   prune.require_omni = p.require_omni;
   prune.keep_largest_scc = p.keep_largest_scc;
   family = p.require_omni ? "omni" : "none";
@@ -181,10 +180,10 @@ struct AssemblyPiece {
   int jumps = 0;
 };
 
-void assemble_piece(const std::vector<FoundConnection>& found, const std::vector<size_t>& order, size_t begin,
+void assemble_piece(const ConnectionTable& found, const std::vector<size_t>& order, size_t begin,
                     size_t end, const std::vector<int>& new_index, const GroundPath& path, AssemblyPiece& piece) {
   for (size_t i = begin; i < end; ++i) {
-    const FoundConnection& f = found[order[i]];
+    const FoundConnection f = found.connection(order[i]);
     Connection k;
     k.entry = new_index[f.entry];
     k.exit = new_index[f.exit];
@@ -216,14 +215,14 @@ void append_piece(AssemblyPiece& piece, Patch& tile) {
 // The alive connections, ordered by (entry, exit), with their samples
 // (source frames). Returns the jumps they make. Stretches of that order are
 // played on `threads` threads and joined in order: the same bytes as one.
-int add_tile_connections(const std::vector<FoundConnection>& found, const PruneResult& pruned,
+int add_tile_connections(const ConnectionTable& found, const PruneResult& pruned,
                          const std::vector<int>& new_index, const GroundPath& path, Patch& tile, int threads) {
   std::vector<size_t> order;
   for (size_t c = 0; c < found.size(); ++c)
     if (pruned.connection_alive[c]) order.push_back(c);
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-    return new_index[found[a].entry] != new_index[found[b].entry] ? new_index[found[a].entry] < new_index[found[b].entry]
-                                                                  : new_index[found[a].exit] < new_index[found[b].exit];
+    return new_index[found.entry(a)] != new_index[found.entry(b)] ? new_index[found.entry(a)] < new_index[found.entry(b)]
+                                                                  : new_index[found.exit(a)] < new_index[found.exit(b)];
   });
   const int chunks = order.size() < 1024 ? 1 : tile_threads(threads);
   std::vector<AssemblyPiece> pieces(static_cast<size_t>(chunks));
@@ -469,10 +468,11 @@ Library build_from_inputs(const Database& db, const SimilarityIndex& similar, co
   auto t = Clock::now();
   SearchStats stats;
   const int searched = p.symmetry ? portals.base_count : static_cast<int>(portals.entries.size());
-  std::vector<FoundConnection> found =
-      search_connections(path, db, similar, portals, searched, p, &stats, progress);
-  n.found_base = found.size();
-  if (p.symmetry) add_symmetric_connections(found, portals.base_count, p.size, p.threads);
+  std::vector<FoundConnection> base = search_connections(path, db, similar, portals, searched, p, &stats, progress);
+  n.found_base = base.size();
+  // With symmetry the turned copies are numbered but made only for the
+  // connections that survive pruning (ConnectionTable).
+  const ConnectionTable found(std::move(base), p.symmetry ? 4 : 1, searched, p.size);
   n.found = found.size();
   n.entries_before_pruning = portals.entries.size();
   times.add("connections", seconds_since(t));

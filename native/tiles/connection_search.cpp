@@ -63,22 +63,24 @@ class ExitIndex {
   int bin_first_slot(int b) const { return start_[static_cast<size_t>(b) * headings_]; }
   int bin_end_slot(int b) const { return start_[static_cast<size_t>(b + 1) * headings_]; }
 
-  // Appends to `out` the slots of the exits whose perimeter coordinate lies within
-  // `radius` of `s`, whose heading lies within `yaw_radius` of `yaw` (whole
-  // bins, so a few more) and whose slot bit is set in `bin_bits(b)` (bin b's
-  // bits, bit 0 = the bin's first slot), in bin order and, within a bin, in
-  // heading-cell order from the lowest heading asked for (slot order within
-  // a cell). The heading cells asked for are one or (wrapping past pi) two
-  // runs of consecutive slots in each bin, read a word at a time; the caller
-  // refuses the exits out of reach (no bounding boxes: the caller counts
-  // every exit listed, so the bits are loaded anyway).
+  // Calls visit(slot) for the slots of the exits whose perimeter coordinate
+  // lies within `radius` of `s`, whose heading lies within `yaw_radius` of
+  // `yaw` (whole bins, so a few more) and whose slot bit is set in
+  // `bin_bits(b)` (bin b's bits, bit 0 = the bin's first slot), in bin order
+  // and, within a bin, in heading-cell order from the lowest heading asked
+  // for (slot order within a cell). The heading cells asked for are one or
+  // (wrapping past pi) two runs of consecutive slots in each bin, read a
+  // word at a time; the caller refuses the exits out of reach (no bounding
+  // boxes: the caller counts every exit visited, so the bits are loaded
+  // anyway). Visiting in place, not listing the slots first, saves a store
+  // and a load per slot (about 5 slots per call, 10 M calls per build).
   //
   // `tested` counts the exits of those cells with their bit set; the exits of
   // bins whose bounding box is farther than `reach` from (qx, qy) are
-  // counted but not listed (the caller would refuse them: see box_beyond).
-  template <class Bits>
+  // counted but not visited (the caller would refuse them: see box_beyond).
+  template <class Bits, class Visit>
   void near_slots(double s, double radius, double yaw, double yaw_radius, double qx, double qy, double reach,
-                  Bits&& bin_bits, std::int64_t& tested, std::vector<int>& out) const {
+                  Bits&& bin_bits, std::int64_t& tested, Visit&& visit) const {
     const int lo = static_cast<int>(std::floor((s - radius) / width_));
     const int hi = static_cast<int>(std::floor((s + radius) / width_));
     const int count = std::min(hi - lo + 1, bins_);
@@ -100,10 +102,8 @@ class ExitIndex {
         tested += count_set_bits(bits, begin - first, end - first) + count_set_bits(bits, 0, wrap_end - first);
         continue;
       }
-      const size_t listed = out.size();
-      for_each_set_bit(bits, begin - first, end - first, [&](int local) { out.push_back(first + local); });
-      for_each_set_bit(bits, 0, wrap_end - first, [&](int local) { out.push_back(first + local); });
-      tested += static_cast<std::int64_t>(out.size() - listed);
+      tested += for_each_set_bit(bits, begin - first, end - first, [&](int local) { visit(first + local); }) +
+                for_each_set_bit(bits, 0, wrap_end - first, [&](int local) { visit(first + local); });
     }
   }
 
@@ -148,23 +148,32 @@ class ExitIndex {
       std::uint64_t word = bits[w];
       if (w == begin / 64) word &= ~std::uint64_t{0} << (begin % 64);
       if ((w + 1) * 64 > end) word &= ~std::uint64_t{0} >> (64 - end % 64);
-      n += __builtin_popcountll(word);
+      n += popcount64(word);
     }
     return n;
   }
 
-  // Set bits of `bits` in [begin, end), ascending, a word at a time.
+  // Set bits of a word, without the C library call __builtin_popcountll
+  // becomes on baseline x86-64 (no POPCNT instruction): the usual SWAR sum.
+  static int popcount64(std::uint64_t x) {
+    x -= (x >> 1) & 0x5555555555555555ull;
+    x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+    x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0full;
+    return static_cast<int>((x * 0x0101010101010101ull) >> 56);
+  }
+
+  // f(i) for the set bits i of `bits` in [begin, end), ascending, a word at
+  // a time; returns how many.
   template <class Bits, class F>
-  static void for_each_set_bit(const Bits& bits, int begin, int end, F&& f) {
+  static std::int64_t for_each_set_bit(const Bits& bits, int begin, int end, F&& f) {
+    std::int64_t n = 0;
     for (int w = begin / 64; w * 64 < end; ++w) {
       std::uint64_t word = bits[w];
       if (w == begin / 64) word &= ~std::uint64_t{0} << (begin % 64);
       if ((w + 1) * 64 > end) word &= ~std::uint64_t{0} >> (64 - end % 64);
-      while (word) {
-        f(w * 64 + __builtin_ctzll(word));
-        word &= word - 1;
-      }
+      for (; word; word &= word - 1, ++n) f(w * 64 + __builtin_ctzll(word));
     }
+    return n;
   }
   int heading_bin(double yaw) const {
     const double a = wrap_angle(yaw) + M_PI;  // [0, 2 pi]
@@ -416,23 +425,24 @@ class Walker {
     const double yaw_reach = std::min(p_.max_heading_edit, p_.heading_edit_per_metre * s);
     const double yaw = wrap_angle(path_.yaw[k] + theta);
     const double jump_cost = 0.5 * static_cast<double>(runs_.size() - 1);
-    slots_.clear();
-    index_.near_slots(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach, qx, qy, reach,
-                      [&](int b) { return exit_similar_.bin_row(b, k); }, stats.exit_tests, slots_);
-    for (const int slot : slots_) {
+    const double reach2 = reach * reach;
+    const auto visit = [&](int slot) {
       const ExitIndex::Seed& x = index_.seed(slot);
       const double dx = x.x - qx, dy = x.y - qy;
       const double d2 = dx * dx + dy * dy;
-      if (d2 > reach * reach) continue;
       double dyaw = x.heading - yaw;  // both in (-pi, pi]
-      if (dyaw > M_PI) dyaw -= 2 * M_PI;
-      if (dyaw <= -M_PI) dyaw += 2 * M_PI;
-      if (std::abs(dyaw) > yaw_reach) continue;
-      // A kept run at most as costly as this one's lower bound wins anyway:
-      // skip hypot and the divisions (kNone when nothing is kept yet).
-      if (best_cost_[slot] <= cost_lower_bound(d2, dyaw, jump_cost)) continue;
-      offer(slot, k, s, dx, dy, dyaw);
-    }
+      dyaw = dyaw > M_PI ? dyaw - 2 * M_PI : dyaw;
+      dyaw = dyaw <= -M_PI ? dyaw + 2 * M_PI : dyaw;
+      // Within reach and, as a lower bound of its cost, cheaper than the run
+      // kept for the exit (kNone when none is: a kept run at most as costly
+      // wins anyway, so hypot and the divisions are skipped). All three
+      // tests at once, one rarely taken branch: about 2 % of the visited
+      // exits pass, and three branches mispredicted often.
+      const bool near = (d2 <= reach2) & (std::abs(dyaw) <= yaw_reach);
+      if (near & (best_cost_[slot] > cost_lower_bound(d2, dyaw, jump_cost))) offer(slot, k, s, dx, dy, dyaw);
+    };
+    index_.near_slots(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach, qx, qy, reach,
+                      [&](int b) { return exit_similar_.bin_row(b, k); }, stats.exit_tests, visit);
   }
 
   // The run so far ends at frame k, (dx, dy, dyaw) from the exit in `slot`:
@@ -503,7 +513,7 @@ class Walker {
   std::vector<FoundConnection> found_;
   std::vector<PlacedRun> runs_;
   std::vector<double> xs_, ys_, ss_;  // played frames: placed position, arc length
-  std::vector<int> starts_, scratch_, slots_;
+  std::vector<int> starts_, scratch_;
   int entry_ = -1, max_frames_ = 1;
 };
 
@@ -598,31 +608,28 @@ void add_symmetric_connections(std::vector<FoundConnection>& connections, int ba
   // Copy r of connection i goes to r * n + i, as the push_back loop of
   // r = 1..3 over i put it; each copy reads only its base connection.
   connections.resize(4 * n);
-  const double c0 = size / 2;
-  double cos_r[4], sin_r[4];
-  for (int r = 1; r < 4; ++r) {
-    cos_r[r] = std::cos(r * M_PI / 2);
-    sin_r[r] = std::sin(r * M_PI / 2);
-  }
   parallel_chunks(3 * n, std::min<int>(tile_threads(threads), 3), [&](int, size_t begin, size_t end) {
-    for (size_t j = begin; j < end; ++j) {
-      const int r = 1 + static_cast<int>(j / n);
-      const double a = r * M_PI / 2, c = cos_r[r], s = sin_r[r];
-      FoundConnection& f = connections[n + j];
-      f = connections[j % n];
-      f.entry += r * base_count;
-      f.exit = ((f.exit / base_count + r) % 4) * base_count + f.exit % base_count;
-      for (PlacedRun& run : f.runs) {
-        run.theta += a;
-        const double x = run.tx - c0, y = run.ty - c0;
-        run.tx = c * x - s * y + c0;
-        run.ty = s * x + c * y + c0;
-      }
-      const double dx = f.dx, dy = f.dy;
-      f.dx = c * dx - s * dy;
-      f.dy = s * dx + c * dy;
-    }
+    for (size_t j = begin; j < end; ++j)
+      connections[n + j] = symmetric_copy(connections[j % n], 1 + static_cast<int>(j / n), base_count, size);
   });
+}
+
+FoundConnection symmetric_copy(const FoundConnection& base, int r, int base_count, double size) {
+  const double c0 = size / 2;
+  const double a = r * M_PI / 2, c = std::cos(a), s = std::sin(a);
+  FoundConnection f = base;
+  f.entry = symmetric_entry(f.entry, r, base_count);
+  f.exit = symmetric_exit(f.exit, r, base_count);
+  for (PlacedRun& run : f.runs) {
+    run.theta += a;
+    const double x = run.tx - c0, y = run.ty - c0;
+    run.tx = c * x - s * y + c0;
+    run.ty = s * x + c * y + c0;
+  }
+  const double dx = f.dx, dy = f.dy;
+  f.dx = c * dx - s * dy;
+  f.dy = s * dx + c * dy;
+  return f;
 }
 
 SampleRecipe connection_recipe(const FoundConnection& c, std::vector<SampleRun>& runs) {

@@ -122,6 +122,16 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
 void add_symmetric_connections(std::vector<FoundConnection>& connections, int base_count, double size,
                                int threads = 1);
 
+// Copy r (1..3 quarter turns about the tile centre) of `base`, a connection
+// of entry base.entry < base_count: the element add_symmetric_connections
+// puts at r * n + k for base connection k. Its entry and exit indices are
+// symmetric_entry and symmetric_exit of the base's.
+FoundConnection symmetric_copy(const FoundConnection& base, int r, int base_count, double size);
+inline int symmetric_entry(int entry, int r, int base_count) { return entry + r * base_count; }
+inline int symmetric_exit(int exit, int r, int base_count) {
+  return ((exit / base_count + r) % 4) * base_count + exit % base_count;
+}
+
 // The recipe of one connection's samples (library/sample_recipe.h): its
 // runs appended to `runs` (source frames), the edit and the arc length.
 SampleRecipe connection_recipe(const FoundConnection& c, std::vector<SampleRun>& runs);

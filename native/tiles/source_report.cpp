@@ -24,10 +24,10 @@ int take_at(const std::vector<int>& take, int frame) {
 }
 
 // Entry counts per take: found, with a connection, kept.
-void count_entries(const std::vector<int>& take, const PortalSet& portals, const std::vector<FoundConnection>& found,
+void count_entries(const std::vector<int>& take, const PortalSet& portals, const ConnectionTable& found,
                    const std::vector<char>& entry_alive, std::vector<SourceUsage>& usage) {
   std::vector<char> connected(portals.entries.size(), 0);
-  for (const FoundConnection& c : found) connected[static_cast<size_t>(c.entry)] = 1;
+  for (const int e : found.entries()) connected[static_cast<size_t>(e)] = 1;
   for (size_t e = 0; e < portals.entries.size(); ++e) {
     const int t = take_at(take, portals.entries[e].frame);
     if (t < 0) continue;
@@ -41,13 +41,13 @@ void count_entries(const std::vector<int>& take, const PortalSet& portals, const
 
 // Distinct frames per take played by the surviving connections, and the
 // connections touching each take.
-void count_played(const std::vector<int>& take, const std::vector<FoundConnection>& found,
+void count_played(const std::vector<int>& take, const ConnectionTable& found,
                   const std::vector<char>& connection_alive, std::vector<SourceUsage>& usage) {
   std::vector<char> played(take.size(), 0);
   std::vector<int> last_connection(usage.size(), -1);
   for (size_t c = 0; c < found.size(); ++c) {
     if (!connection_alive[c]) continue;
-    for (const PlacedRun& r : found[c].runs)
+    for (const PlacedRun& r : found.runs(c))
       for (int f = r.first; f < r.first + r.count; ++f) {
         const int t = take_at(take, f);
         if (t < 0) continue;
@@ -69,8 +69,7 @@ Turn turn_between(Side entry, Side exit) {
 }
 
 std::vector<SourceUsage> count_source_usage(const Database& db, const SimilarityIndex& similar,
-                                            const PortalSet& portals,
-                                            const std::vector<FoundConnection>& found,
+                                            const PortalSet& portals, const ConnectionTable& found,
                                             const BuildOutcome& outcome) {
   require(outcome.entry_alive && outcome.entry_alive->size() == portals.entries.size(),
           "source usage: pruning result does not match the entries");
@@ -98,13 +97,17 @@ std::vector<SourceUsage> count_source_usage(const Database& db, const Similarity
 }
 
 TurnCoverage count_turns(const PortalSet& portals, const std::vector<FoundConnection>& found) {
+  return count_turns(portals, ConnectionTable(found, 1, static_cast<int>(portals.entries.size()), 0));
+}
+
+TurnCoverage count_turns(const PortalSet& portals, const ConnectionTable& found) {
   TurnCoverage cov;
   cov.entries = static_cast<int>(portals.entries.size());
   std::vector<std::uint8_t> ways(portals.entries.size(), 0);
-  for (const FoundConnection& c : found) {
-    const Turn t = turn_between(portals.entries[static_cast<size_t>(c.entry)].side,
-                                portals.exits[static_cast<size_t>(c.exit)].side);
-    ways[static_cast<size_t>(c.entry)] = static_cast<std::uint8_t>(ways[static_cast<size_t>(c.entry)] | (1u << static_cast<int>(t)));
+  for (size_t c = 0; c < found.size(); ++c) {
+    const size_t e = static_cast<size_t>(found.entry(c));
+    const Turn t = turn_between(portals.entries[e].side, portals.exits[static_cast<size_t>(found.exit(c))].side);
+    ways[e] = static_cast<std::uint8_t>(ways[e] | (1u << static_cast<int>(t)));
   }
   for (std::uint8_t w : ways) {
     for (int t = 0; t < 4; ++t)

@@ -11,6 +11,7 @@
 #include "motion/database.h"
 #include "similarity/similarity.h"
 #include "tiles/connection_search.h"
+#include "tiles/connection_table.h"
 #include "tiles/portals.h"
 
 namespace mp {
@@ -47,10 +48,10 @@ struct BuildOutcome {
 };
 
 std::vector<SourceUsage> count_source_usage(const Database& db, const SimilarityIndex& similar,
-                                            const PortalSet& portals,
-                                            const std::vector<FoundConnection>& found,
+                                            const PortalSet& portals, const ConnectionTable& found,
                                             const BuildOutcome& outcome);
 
+TurnCoverage count_turns(const PortalSet& portals, const ConnectionTable& found);
 TurnCoverage count_turns(const PortalSet& portals, const std::vector<FoundConnection>& found);
 
 // JSON for Library::build_info: an array of per-source objects, and an object.

@@ -8,7 +8,8 @@ namespace mp {
 // Distance from a point to the tile square when outside, 0 inside [m].
 inline double outside_distance(double x, double y, double size) {
   const double dx = std::max({-x, x - size, 0.0}), dy = std::max({-y, y - size, 0.0});
-  return std::sqrt(dx * dx + dy * dy);
+  const double d2 = dx * dx + dy * dy;
+  return d2 > 0 ? std::sqrt(d2) : 0.0;  // inside (most calls: every walked frame) without the square root
 }
 
 // Distance from a point to the tile boundary (inside or outside) [m].
