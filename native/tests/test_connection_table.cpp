@@ -2,6 +2,7 @@
 // add_symmetric_connections makes: same numbering, entries, exits, costs and
 // played frames, and every turned copy the same bytes, so pruning, the build
 // report and assembly see the connections they saw when the copies were made.
+#include <cmath>
 #include <cstring>
 #include <vector>
 
@@ -83,4 +84,36 @@ TEST(table_refuses_copies_of_copies) {
   base[2].entry = 5;  // entry 5 is copy 1 of entry 1
   CHECK_THROWS(ConnectionTable(base, 4, 4, 1.6), "already a copy");
   CHECK_THROWS(ConnectionTable(base_connections(4), 3, 4, 1.6), "1 or 4 copies");
+}
+
+// Independent of symmetric_copy: copy r places every source point where the
+// base places it, turned by r quarter turns about the tile centre, and its
+// edit is the base's edit turned; entry and exit indices move by r sides.
+TEST(copies_are_the_base_turned_about_the_centre) {
+  const int base_count = 4;
+  const double size = 1.6, c0 = size / 2;
+  const std::vector<FoundConnection> base = base_connections(base_count);
+  const ConnectionTable table(base, 4, base_count, size);
+  for (int r = 1; r < 4; ++r) {
+    const double a = r * M_PI / 2;
+    for (size_t k = 0; k < base.size(); ++k) {
+      const FoundConnection& b = base[k];
+      const FoundConnection f = table.connection(static_cast<size_t>(r) * base.size() + k);
+      CHECK(f.entry == b.entry + r * base_count);
+      CHECK(f.exit % base_count == b.exit % base_count && f.exit / base_count == (b.exit / base_count + r) % 4);
+      CHECK_NEAR(f.dx, std::cos(a) * b.dx - std::sin(a) * b.dy, 1e-12);
+      CHECK_NEAR(f.dy, std::sin(a) * b.dx + std::cos(a) * b.dy, 1e-12);
+      for (size_t i = 0; i < b.runs.size(); ++i) {
+        const PlacedRun &u = b.runs[i], &v = f.runs[i];
+        CHECK_NEAR(v.theta, u.theta + a, 1e-12);
+        for (const double x : {-0.7, 0.0, 1.9})
+          for (const double y : {-0.4, 0.3}) {
+            const double bx = std::cos(u.theta) * x - std::sin(u.theta) * y + u.tx - c0;
+            const double by = std::sin(u.theta) * x + std::cos(u.theta) * y + u.ty - c0;
+            CHECK_NEAR(std::cos(v.theta) * x - std::sin(v.theta) * y + v.tx, std::cos(a) * bx - std::sin(a) * by + c0, 1e-9);
+            CHECK_NEAR(std::sin(v.theta) * x + std::cos(v.theta) * y + v.ty, std::sin(a) * bx + std::cos(a) * by + c0, 1e-9);
+          }
+      }
+    }
+  }
 }
