@@ -1,5 +1,8 @@
 #include "tiles/connection_table.h"
 
+#include <string>
+#include <utility>
+
 #include "common/error.h"
 
 namespace mp {
