@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include "common/error.h"
+#include "common/text.h"
 
 namespace mp {
 namespace {
@@ -172,23 +173,44 @@ long temp_pid(const std::string& entry, const std::string& name) {
 
 bool process_alive(long pid) { return pid == ::getpid() || ::kill(pid_t(pid), 0) == 0 || errno == EPERM; }
 
+std::string bytes_text(std::int64_t bytes) {
+  return std::to_string(bytes) + " bytes (" + short_number(static_cast<double>(bytes) / 1e9) + " GB)";
+}
+
+// A file of `size` bytes (or a pipe that gave more than the limit: size < 0).
+[[noreturn]] void fail_too_large(const std::string& path, std::int64_t size, std::int64_t max_bytes) {
+  fail(path + ": " + (size >= 0 ? "the file is " + bytes_text(size) + ", more than" : "more bytes than") +
+       " the limit of " + bytes_text(max_bytes) +
+       " for one input file; split the take into shorter files (or the library into smaller ones)");
+}
+
 }  // namespace
 
-std::string read_file(const std::string& path) {
+std::string read_file(const std::string& path, std::int64_t max_bytes) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) fail(path + ": cannot open for reading: " + std::strerror(errno));
   // A regular file is read into one buffer of its size (growing a string
   // piece by piece cost more than parsing a BVH file); what follows (a file
-  // still growing, a pipe) is appended.
+  // still growing, a pipe) is appended, up to the limit.
   std::string data;
   struct stat st {};
   if (fstat(fileno(f), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+    if (static_cast<std::int64_t>(st.st_size) > max_bytes) {
+      std::fclose(f);
+      fail_too_large(path, static_cast<std::int64_t>(st.st_size), max_bytes);
+    }
     data.resize(static_cast<size_t>(st.st_size));
     data.resize(std::fread(data.data(), 1, data.size(), f));
   }
   char buffer[1 << 16];
   size_t n;
-  while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) data.append(buffer, n);
+  while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) {
+    if (static_cast<std::int64_t>(data.size() + n) > max_bytes) {
+      std::fclose(f);
+      fail_too_large(path, -1, max_bytes);
+    }
+    data.append(buffer, n);
+  }
   const bool bad = std::ferror(f) != 0;
   std::fclose(f);
   if (bad) fail(path + ": read error");
@@ -245,11 +267,13 @@ bool pread_parts(int fd, char* out, std::size_t size, int parts) {
 
 }  // namespace
 
-FileBytes read_file_parallel(const std::string& path, int threads) {
+FileBytes read_file_parallel(const std::string& path, int threads, std::int64_t max_bytes) {
   FileBytes out;
   // stat before open: opening a pipe here would take the bytes read_file needs.
   struct stat st {};
   const bool regular = ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+  if (regular && static_cast<std::int64_t>(st.st_size) > max_bytes)
+    fail_too_large(path, static_cast<std::int64_t>(st.st_size), max_bytes);
   const std::size_t size = regular ? static_cast<std::size_t>(st.st_size) : 0;
   const int parts = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(std::max(threads, 1)),
                                                            size / kMinParallelReadBytes));
@@ -264,7 +288,7 @@ FileBytes read_file_parallel(const std::string& path, int threads) {
     out.buffer_.reset();  // an error, or the file changed while read: read it whole
     out.size_ = 0;
   }
-  out.fallback_ = read_file(path);  // (its errors, its growing-file rule)
+  out.fallback_ = read_file(path, max_bytes);  // (its errors, its growing-file rule)
   return out;
 }
 

@@ -8,32 +8,37 @@
 // they are hidden, recognisable and unique. One left by a killed process is
 // removed by the next write to the same target (remove_stale_temps).
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <string_view>
 
+#include "common/limits.h"
+
 namespace mp {
 
-// Throws mp::Error "path: cannot open ..." when unreadable.
-std::string read_file(const std::string& path);
+// Throws mp::Error "path: cannot open ..." when unreadable, and when the file
+// (or what a pipe delivers) is more than `max_bytes` (checked from the size
+// before anything is allocated; tests pass a small limit).
+std::string read_file(const std::string& path, std::int64_t max_bytes = limits::kMaxFileBytes);
 
 // A whole file's bytes, read by up to `threads` threads at once: a regular
 // file of 1 MB or more is cut into equal parts, each pread into one buffer
 // that is not zeroed first (the page faults and copies are then parallel
 // too, which a reader whose parse is parallel needs). Anything else (a
 // small file, a pipe, a file whose size changes while read) is read_file's.
-// Throws what read_file throws.
+// Throws what read_file throws (the size limit too, before allocating).
 class FileBytes {
  public:
   std::string_view view() const { return fallback_.empty() ? std::string_view(buffer_.get(), size_) : fallback_; }
-  friend FileBytes read_file_parallel(const std::string& path, int threads);
+  friend FileBytes read_file_parallel(const std::string& path, int threads, std::int64_t max_bytes);
 
  private:
   std::unique_ptr<char[]> buffer_;
   std::size_t size_ = 0;
   std::string fallback_;
 };
-FileBytes read_file_parallel(const std::string& path, int threads);
+FileBytes read_file_parallel(const std::string& path, int threads, std::int64_t max_bytes = limits::kMaxFileBytes);
 
 // Where a write to `path` lands: a symlink (chain) is followed, so its target
 // is replaced and the link kept.

@@ -7,6 +7,12 @@
 
 namespace mp::limits {
 
+// Whole-file reads (common/file_io.cpp: BVH text, library files), checked
+// from the file's size before its buffer is allocated (and while a pipe is
+// read). The largest database (kMaxJointFrames) is ~2-4 GB of BVH text; a
+// 1-hour 120 fps take of 100 joints ~1.5 GB.
+inline constexpr std::int64_t kMaxFileBytes = std::int64_t{4} << 30;  // 4 GiB
+
 // BVH (io/bvh_reader.cpp) and databases (motion/database.cpp).
 inline constexpr std::int64_t kMaxJoints = 65'536;                // joints of one skeleton
 inline constexpr std::int64_t kMaxFrames = 1'000'000'000;         // frames of one take (and never more than its lines)

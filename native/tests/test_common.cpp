@@ -112,6 +112,36 @@ TEST(read_file_parallel_reads_what_read_file_reads) {
   CHECK_THROWS(read_file_parallel(d / "missing", 2), "cannot open for reading");
 }
 
+TEST(whole_file_reads_refuse_files_over_the_size_limit) {
+  // The size is checked before the buffer is allocated, and a pipe is cut
+  // off at the limit; the message names the file, both sizes and what to do.
+  TempDir d("read_limit");
+  const std::string bytes(3 * (1 << 20) + 7, 'b');
+  write_file_atomically(d / "f", bytes);
+  CHECK(read_file(d / "f", 3 * (1 << 20) + 7) == bytes);
+  CHECK(read_file_parallel(d / "f", 2, 3 * (1 << 20) + 7).view() == bytes);
+  CHECK_THROWS(read_file(d / "f", 3 * (1 << 20) + 6), "is 3145735 bytes (0.00314574 GB), more than the limit of 3145734");
+  CHECK_THROWS(read_file_parallel(d / "f", 2, 1000), "f: the file is 3145735 bytes");
+  CHECK_THROWS(read_file_parallel(d / "f", 1, 1000), "split the take into shorter files");
+  CHECK(::mkfifo((d / "fifo").c_str(), 0600) == 0);
+  const pid_t child = ::fork();
+  if (child == 0) {
+    std::FILE* w = std::fopen((d / "fifo").c_str(), "wb");
+    const bool ok = w && std::fwrite(bytes.data(), 1, bytes.size(), w) == bytes.size();
+    if (w) std::fclose(w);
+    ::_exit(ok ? 0 : 1);
+  }
+  CHECK_THROWS(read_file_parallel(d / "fifo", 2, 1 << 20), "more bytes than the limit of 1048576 bytes");
+  ::waitpid(child, nullptr, 0);
+  // At the default limit: a sparse file one byte over it takes no disk, and
+  // is refused from its size alone (reading it would allocate 4 GiB).
+  std::FILE* sparse = std::fopen((d / "huge.bvh").c_str(), "wb");
+  CHECK(sparse != nullptr && ::ftruncate(::fileno(sparse), static_cast<off_t>(limits::kMaxFileBytes + 1)) == 0);
+  if (sparse) std::fclose(sparse);
+  CHECK_THROWS(read_file(d / "huge.bvh"), "huge.bvh: the file is 4294967297 bytes (4.29497 GB), more than the limit");
+  CHECK_THROWS(read_file_parallel(d / "huge.bvh", 2), "more than the limit of 4294967296 bytes");
+}
+
 TEST(existing_permissions_are_kept) {
   TempDir d("mode");
   write_file_atomically(d / "a", "old");
