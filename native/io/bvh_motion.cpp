@@ -1,7 +1,8 @@
 // Frame lines of the MOTION section: counted, then parsed, in line-aligned
 // chunks on threads of their own (io/bvh_motion.h). Numbers come from the
 // decimal parser of io/decimal.h (bit-identical to std::from_chars);
-// rotations are composed exactly as composing axis_rotation()s.
+// rotations come from motion/euler_quat.h (all half-angle sines and cosines
+// of a frame in one vectorised loop).
 #include "io/bvh_motion.h"
 
 #include <algorithm>
@@ -13,6 +14,7 @@
 #include "common/error.h"
 #include "common/text.h"
 #include "io/decimal.h"
+#include "motion/euler_quat.h"
 
 namespace mp::bvh_motion {
 namespace {
@@ -182,16 +184,18 @@ std::string scan_frame_line(const char*& p, const char* text_end, int f, long li
 }
 
 // The frame's rotations from its angles: identity for joints without
-// rotation channels, else R(axis0, a0) R(axis1, a1) R(axis2, a2) in file order.
-void store_rotations(const FramePlan& plan, const double* angles, double* rot) {
+// rotation channels, else R(axis0, a0) R(axis1, a1) R(axis2, a2) in file
+// order (motion/euler_quat.h). `sin`, `cos`: scratch of the angles' size.
+void store_rotations(const FramePlan& plan, const std::vector<double>& angles, std::vector<double>& sines,
+                     std::vector<double>& cosines, double* rot) {
   for (int j : plan.unrotated) {
     rot[4 * j] = 1.0;
     rot[4 * j + 1] = rot[4 * j + 2] = rot[4 * j + 3] = 0.0;
   }
+  half_angle_sin_cos(angles.data(), static_cast<std::int64_t>(angles.size()), sines.data(), cosines.data());
   for (int j : plan.rotated) {
-    Quat q = axis_rotation(plan.rot_axes[3 * j], angles[3 * j]);
-    for (int r = 1; r < plan.rot_count[j]; ++r) q = q * axis_rotation(plan.rot_axes[3 * j + r], angles[3 * j + r]);
-    store_quat(q.normalized(), rot + 4 * j);
+    const std::size_t at = 3 * static_cast<std::size_t>(j);
+    euler_quat(&plan.rot_axes[at], &sines[at], &cosines[at], plan.rot_count[j], rot + 4 * j);
   }
 }
 
@@ -199,7 +203,7 @@ void store_rotations(const FramePlan& plan, const double* angles, double* rot) {
 std::string parse_chunk(const Chunk& c, const FramePlan& plan, const BvhOptions& opt, const std::string& source,
                         Database& db) {
   const Skeleton& skel = db.skeleton;
-  std::vector<double> angles(static_cast<size_t>(skel.size()) * 3, 0.0);
+  std::vector<double> angles(static_cast<size_t>(skel.size()) * 3, 0.0), sines(angles.size()), cosines(angles.size());
   int f = static_cast<int>(c.first_frame);
   long line = c.first_line;
   for (const char* p = c.begin; p < c.end; ++line) {
@@ -209,7 +213,7 @@ std::string parse_chunk(const Chunk& c, const FramePlan& plan, const BvhOptions&
       std::copy(plan.rest_translations.begin(), plan.rest_translations.end(), trans);
       std::string error = scan_frame_line(p, c.end, f, line, skel, plan, opt, source, trans, angles.data());
       if (!error.empty()) return error;
-      store_rotations(plan, angles.data(), db.rotation(f, 0));
+      store_rotations(plan, angles, sines, cosines, db.rotation(f, 0));
       ++f;
     }
     if (p >= c.end) break;

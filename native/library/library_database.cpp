@@ -7,6 +7,7 @@
 
 #include "common/error.h"
 #include "library/rotation_terms.h"
+#include "motion/euler_quat.h"
 
 namespace mp {
 
@@ -87,9 +88,7 @@ void fill_frame(const LibraryMotion& m, int source, int f, Database& db) {
     std::array<double, 3> deg = euler_zxy_degrees(r);
     double angles[3];
     for (int k = 0; k < 3; ++k) angles[k] = decimals6(deg[static_cast<size_t>(k)]) * (M_PI / 180.0);
-    Quat rot = axis_rotation(order[0], angles[0]);
-    for (int k = 1; k < 3; ++k) rot = rot * axis_rotation(order[k], angles[k]);
-    store_quat(rot.normalized(), db.rotation(f, j));
+    store_quat(euler_quat(order, angles, 3), db.rotation(f, j));  // as the BVH reader composes them
     store_vec3(db.skeleton.joints[static_cast<size_t>(j)].offset, db.translation(f, j));
   }
   // Root position: C^T p (file axes) = (p.x, p.z, -p.y).

@@ -4,7 +4,8 @@
 //    the same bits;
 //  - every value of every shared mocap file through parse_bvh: positions are
 //    from_chars's doubles, rotations the quaternions composed from
-//    from_chars's angles with axis_rotation (the reader's reference rule).
+//    from_chars's angles by euler_quat (bit for bit: the reader's rule) and
+//    within rounding of Eigen's products of libm's axis_rotations.
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -19,6 +20,7 @@
 #include "io/bvh.h"
 #include "io/decimal.h"
 #include "mocap_dir.h"
+#include "motion/euler_quat.h"
 #include "motion/quat.h"
 
 using namespace mp;
@@ -172,7 +174,7 @@ TEST(scan_stops_at_whitespace_and_reports_the_token_end) {
 
 // Every value of the MOTION section, read with from_chars, against the
 // database parse_bvh made (scale 1, positions replacing OFFSETs).
-void check_file_against_from_chars(const std::string& path, long& values, int& mismatches) {
+void check_file_against_from_chars(const std::string& path, long& values, int& mismatches, double& worst_libm) {
   const std::string text = read_file(path);
   const Database db = read_bvh(path);
   const Skeleton& skel = db.skeleton;
@@ -202,10 +204,13 @@ void check_file_against_from_chars(const std::string& path, long& values, int& m
       int axes[3];
       const int count = skel.joints[j].rotation_order(axes);
       if (count == 0) continue;
-      Quat q = axis_rotation(axes[0], angles[static_cast<size_t>(j) * 3]);
-      for (int r = 1; r < count; ++r) q = q * axis_rotation(axes[r], angles[static_cast<size_t>(j) * 3 + r]);
+      const double* a = &angles[static_cast<size_t>(j) * 3];
+      const Quat rule = euler_quat(axes, a, count);
+      Quat libm = axis_rotation(axes[0], a[0]);
+      for (int r = 1; r < count; ++r) libm = libm * axis_rotation(axes[r], a[r]);
+      worst_libm = std::max(worst_libm, (rule.coeffs() - libm.normalized().coeffs()).cwiseAbs().maxCoeff());
       double want[4];
-      store_quat(q.normalized(), want);
+      store_quat(rule, want);
       if (std::memcmp(want, db.rotation(f, j), sizeof want) != 0 && ++mismatches <= 5)
         mp_test::report(__FILE__, __LINE__, path + ": frame " + std::to_string(f) + " joint " + std::to_string(j) +
                                                 " rotation differs");
@@ -221,12 +226,14 @@ TEST(every_shared_mocap_value_matches_from_chars) {
   }
   long values = 0;
   int files = 0, mismatches = 0;
+  double worst_libm = 0.0;  // largest quaternion component difference to the libm rule
   for (const auto& e : fs::recursive_directory_iterator(mocap_dir())) {
     if (!e.is_regular_file() || e.path().extension() != ".bvh") continue;
-    check_file_against_from_chars(e.path().string(), values, mismatches);
+    check_file_against_from_chars(e.path().string(), values, mismatches, worst_libm);
     ++files;
   }
-  std::fprintf(stderr, "  %d files, %ld values compared\n", files, values);
+  std::fprintf(stderr, "  %d files, %ld values compared; rotations within %.3g of libm's\n", files, values, worst_libm);
   CHECK(files > 0);
   CHECK(mismatches == 0);
+  CHECK(worst_libm <= 1e-15);
 }
