@@ -6,6 +6,7 @@
 #include "io/bvh_motion.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <exception>
@@ -20,6 +21,9 @@ namespace mp::bvh_motion {
 namespace {
 
 constexpr int kMaxThreads = 256;
+// Chunks per reading thread: small enough pieces that the thread done first
+// takes over the rest (a chunk is then at most ~1/16 of a thread's share).
+constexpr std::size_t kChunksPerThread = 16;
 
 // fn(part) for part in [0, parts): part 0 on the calling thread, the others
 // on threads of their own. An exception in any part is rethrown after all
@@ -41,6 +45,19 @@ void run_parts(int parts, Fn&& fn) {
   for (std::thread& t : pool) t.join();
   for (const std::exception_ptr& e : failures)
     if (e) std::rethrow_exception(e);
+}
+
+// fn(item) for item in [0, items) on `workers` threads (0: one per item),
+// each taking the next item when done with one, so both cores stay busy to
+// the end whatever the chunks' densities or the threads' start times.
+template <class Fn>
+void run_items(int workers, std::size_t items, Fn&& fn) {
+  const std::size_t asked = workers > 0 ? static_cast<std::size_t>(workers) : items;
+  const int threads = static_cast<int>(std::max<std::size_t>(std::min({asked, items, std::size_t{kMaxThreads}}), 1));
+  std::atomic<std::size_t> next{0};
+  run_parts(threads, [&](int) {
+    for (std::size_t item = next.fetch_add(1); item < items; item = next.fetch_add(1)) fn(item);
+  });
 }
 
 // The end of the line starting at p: its '\n', or `end`.
@@ -232,10 +249,16 @@ int motion_threads(const BvhOptions& opt, std::size_t bytes) {
       std::min({static_cast<std::size_t>(std::max(asked, 1)), by_size, static_cast<std::size_t>(kMaxThreads)}));
 }
 
-std::vector<Chunk> locate_frame_lines(const char* begin, const char* end, long first_line, int frames, int threads,
-                                      const std::string& source) {
-  std::vector<Chunk> chunks = split_lines(begin, end, threads);
-  run_parts(threads, [&](int part) { count_lines(chunks[static_cast<std::size_t>(part)]); });
+int motion_chunks(int threads, const BvhOptions& opt, std::size_t bytes) {
+  if (threads < 2) return 1;
+  const std::size_t by_size = bytes / static_cast<std::size_t>(std::max<std::int64_t>(opt.min_chunk_bytes, 1)) + 1;
+  return static_cast<int>(std::min(static_cast<std::size_t>(threads) * kChunksPerThread, by_size));
+}
+
+std::vector<Chunk> locate_frame_lines(const char* begin, const char* end, long first_line, int frames, int parts,
+                                      const std::string& source, int threads) {
+  std::vector<Chunk> chunks = split_lines(begin, end, parts);
+  run_items(threads, chunks.size(), [&](std::size_t i) { count_lines(chunks[i]); });
   std::int64_t frame = 0;
   long line = first_line;
   for (Chunk& c : chunks) {
@@ -270,12 +293,10 @@ void allocate_frames(Database& db, int frames, int threads) {
 }
 
 void parse_frame_lines(const std::vector<Chunk>& chunks, const std::vector<ChannelSlot>& slots, const BvhOptions& opt,
-                       const std::string& source, Database& db) {
+                       const std::string& source, Database& db, int threads) {
   const FramePlan plan = make_plan(db.skeleton, slots, opt);
   std::vector<std::string> errors(chunks.size());
-  run_parts(static_cast<int>(chunks.size()), [&](int part) {
-    errors[static_cast<size_t>(part)] = parse_chunk(chunks[static_cast<size_t>(part)], plan, opt, source, db);
-  });
+  run_items(threads, chunks.size(), [&](std::size_t i) { errors[i] = parse_chunk(chunks[i], plan, opt, source, db); });
   for (const std::string& e : errors) {
     if (!e.empty()) fail(e);  // chunks are in file order: the first error is the earliest line
   }

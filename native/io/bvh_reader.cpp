@@ -282,8 +282,9 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
   const char* motion = c.position();
   const char* end = text.data() + text.size();
   const int threads = bvh_motion::motion_threads(opt, static_cast<size_t>(end - motion));
+  const int parts = bvh_motion::motion_chunks(threads, opt, static_cast<size_t>(end - motion));
   const std::vector<bvh_motion::Chunk> chunks =
-      bvh_motion::locate_frame_lines(motion, end, c.line(), frames, threads, source);
+      bvh_motion::locate_frame_lines(motion, end, c.line(), frames, parts, source, threads);
 
   std::vector<bvh_motion::ChannelSlot> slots;
   for (int j = 0; j < db.skeleton.size(); ++j) {
@@ -298,7 +299,7 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
   db.position_mode = opt.position_mode;
   bvh_motion::allocate_frames(db, frames, threads);
   db.takes.push_back({source, 0, frames});
-  bvh_motion::parse_frame_lines(chunks, slots, opt, source, db);
+  bvh_motion::parse_frame_lines(chunks, slots, opt, source, db, threads);
   return db;
 }
 
