@@ -1,10 +1,12 @@
 // Frame lines of the MOTION section: counted, then parsed, in line-aligned
 // chunks on threads of their own (io/bvh_motion.h). Numbers come from the
 // decimal parser of io/decimal.h (bit-identical to std::from_chars);
-// rotations are composed exactly as composing axis_rotation()s.
+// rotations come from motion/euler_quat.h (all half-angle sines and cosines
+// of a frame in one vectorised loop).
 #include "io/bvh_motion.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <exception>
@@ -13,11 +15,15 @@
 #include "common/error.h"
 #include "common/text.h"
 #include "io/decimal.h"
+#include "motion/euler_quat.h"
 
 namespace mp::bvh_motion {
 namespace {
 
 constexpr int kMaxThreads = 256;
+// Chunks per reading thread: small enough pieces that the thread done first
+// takes over the rest (a chunk is then at most ~1/16 of a thread's share).
+constexpr std::size_t kChunksPerThread = 16;
 
 // fn(part) for part in [0, parts): part 0 on the calling thread, the others
 // on threads of their own. An exception in any part is rethrown after all
@@ -39,6 +45,19 @@ void run_parts(int parts, Fn&& fn) {
   for (std::thread& t : pool) t.join();
   for (const std::exception_ptr& e : failures)
     if (e) std::rethrow_exception(e);
+}
+
+// fn(item) for item in [0, items) on `workers` threads (0: one per item),
+// each taking the next item when done with one, so both cores stay busy to
+// the end whatever the chunks' densities or the threads' start times.
+template <class Fn>
+void run_items(int workers, std::size_t items, Fn&& fn) {
+  const std::size_t asked = workers > 0 ? static_cast<std::size_t>(workers) : items;
+  const int threads = static_cast<int>(std::max<std::size_t>(std::min({asked, items, std::size_t{kMaxThreads}}), 1));
+  std::atomic<std::size_t> next{0};
+  run_parts(threads, [&](int) {
+    for (std::size_t item = next.fetch_add(1); item < items; item = next.fetch_add(1)) fn(item);
+  });
 }
 
 // The end of the line starting at p: its '\n', or `end`.
@@ -182,16 +201,18 @@ std::string scan_frame_line(const char*& p, const char* text_end, int f, long li
 }
 
 // The frame's rotations from its angles: identity for joints without
-// rotation channels, else R(axis0, a0) R(axis1, a1) R(axis2, a2) in file order.
-void store_rotations(const FramePlan& plan, const double* angles, double* rot) {
+// rotation channels, else R(axis0, a0) R(axis1, a1) R(axis2, a2) in file
+// order (motion/euler_quat.h). `sin`, `cos`: scratch of the angles' size.
+void store_rotations(const FramePlan& plan, const std::vector<double>& angles, std::vector<double>& sines,
+                     std::vector<double>& cosines, double* rot) {
   for (int j : plan.unrotated) {
     rot[4 * j] = 1.0;
     rot[4 * j + 1] = rot[4 * j + 2] = rot[4 * j + 3] = 0.0;
   }
+  half_angle_sin_cos(angles.data(), static_cast<std::int64_t>(angles.size()), sines.data(), cosines.data());
   for (int j : plan.rotated) {
-    Quat q = axis_rotation(plan.rot_axes[3 * j], angles[3 * j]);
-    for (int r = 1; r < plan.rot_count[j]; ++r) q = q * axis_rotation(plan.rot_axes[3 * j + r], angles[3 * j + r]);
-    store_quat(q.normalized(), rot + 4 * j);
+    const std::size_t at = 3 * static_cast<std::size_t>(j);
+    euler_quat(&plan.rot_axes[at], &sines[at], &cosines[at], plan.rot_count[j], rot + 4 * j);
   }
 }
 
@@ -199,7 +220,7 @@ void store_rotations(const FramePlan& plan, const double* angles, double* rot) {
 std::string parse_chunk(const Chunk& c, const FramePlan& plan, const BvhOptions& opt, const std::string& source,
                         Database& db) {
   const Skeleton& skel = db.skeleton;
-  std::vector<double> angles(static_cast<size_t>(skel.size()) * 3, 0.0);
+  std::vector<double> angles(static_cast<size_t>(skel.size()) * 3, 0.0), sines(angles.size()), cosines(angles.size());
   int f = static_cast<int>(c.first_frame);
   long line = c.first_line;
   for (const char* p = c.begin; p < c.end; ++line) {
@@ -209,7 +230,7 @@ std::string parse_chunk(const Chunk& c, const FramePlan& plan, const BvhOptions&
       std::copy(plan.rest_translations.begin(), plan.rest_translations.end(), trans);
       std::string error = scan_frame_line(p, c.end, f, line, skel, plan, opt, source, trans, angles.data());
       if (!error.empty()) return error;
-      store_rotations(plan, angles.data(), db.rotation(f, 0));
+      store_rotations(plan, angles, sines, cosines, db.rotation(f, 0));
       ++f;
     }
     if (p >= c.end) break;
@@ -228,10 +249,16 @@ int motion_threads(const BvhOptions& opt, std::size_t bytes) {
       std::min({static_cast<std::size_t>(std::max(asked, 1)), by_size, static_cast<std::size_t>(kMaxThreads)}));
 }
 
-std::vector<Chunk> locate_frame_lines(const char* begin, const char* end, long first_line, int frames, int threads,
-                                      const std::string& source) {
-  std::vector<Chunk> chunks = split_lines(begin, end, threads);
-  run_parts(threads, [&](int part) { count_lines(chunks[static_cast<std::size_t>(part)]); });
+int motion_chunks(int threads, const BvhOptions& opt, std::size_t bytes) {
+  if (threads < 2) return 1;
+  const std::size_t by_size = bytes / static_cast<std::size_t>(std::max<std::int64_t>(opt.min_chunk_bytes, 1)) + 1;
+  return static_cast<int>(std::min(static_cast<std::size_t>(threads) * kChunksPerThread, by_size));
+}
+
+std::vector<Chunk> locate_frame_lines(const char* begin, const char* end, long first_line, int frames, int parts,
+                                      const std::string& source, int threads) {
+  std::vector<Chunk> chunks = split_lines(begin, end, parts);
+  run_items(threads, chunks.size(), [&](std::size_t i) { count_lines(chunks[i]); });
   std::int64_t frame = 0;
   long line = first_line;
   for (Chunk& c : chunks) {
@@ -266,12 +293,10 @@ void allocate_frames(Database& db, int frames, int threads) {
 }
 
 void parse_frame_lines(const std::vector<Chunk>& chunks, const std::vector<ChannelSlot>& slots, const BvhOptions& opt,
-                       const std::string& source, Database& db) {
+                       const std::string& source, Database& db, int threads) {
   const FramePlan plan = make_plan(db.skeleton, slots, opt);
   std::vector<std::string> errors(chunks.size());
-  run_parts(static_cast<int>(chunks.size()), [&](int part) {
-    errors[static_cast<size_t>(part)] = parse_chunk(chunks[static_cast<size_t>(part)], plan, opt, source, db);
-  });
+  run_items(threads, chunks.size(), [&](std::size_t i) { errors[i] = parse_chunk(chunks[i], plan, opt, source, db); });
   for (const std::string& e : errors) {
     if (!e.empty()) fail(e);  // chunks are in file order: the first error is the earliest line
   }
