@@ -101,8 +101,31 @@ inline Lanes conj(Lanes q) { return lanes(conj(to_q4(q))); }
 
 #endif
 
+#ifdef MP_QUATF_SSE
+
+// quatf.h's normalized: the squares summed left to right in the low lane
+// (((ww + xx) + yy) + zz), its square root, one division per lane.
+inline Lanes normalized(Lanes q) {
+  const Lanes sq = _mm_mul_ps(q, q);
+  Lanes sum = _mm_add_ss(sq, _mm_shuffle_ps(sq, sq, _MM_SHUFFLE(1, 1, 1, 1)));
+  sum = _mm_add_ss(sum, _mm_movehl_ps(sq, sq));
+  sum = _mm_add_ss(sum, _mm_shuffle_ps(sq, sq, _MM_SHUFFLE(3, 3, 3, 3)));
+  return _mm_div_ps(q, sse_detail::broadcast<0>(_mm_sqrt_ss(sum)));
+}
+
+// Lanes 0..2 into a V3 (no round trip through the stack).
+inline void store_v3(Lanes a, V3* p) {
+  _mm_storel_pi(reinterpret_cast<__m64*>(&p->x), a);
+  _mm_store_ss(&p->z, _mm_movehl_ps(a, a));
+}
+
+#else
+
 // quatf.h's normalized (a division per lane either way).
 inline Lanes normalized(Lanes q) { return lanes(normalized(to_q4(q))); }
+inline void store_v3(Lanes a, V3* p) { *p = to_v3(a); }
+
+#endif
 
 #ifdef MP_QUATF_SSE
 

@@ -6,6 +6,7 @@
 
 #include "motion/quatf_sse.h"
 #include "motion/two_bone_ik.h"
+#include "motion/two_bone_ik_lanes.h"
 
 namespace mp {
 
@@ -278,7 +279,7 @@ inline void fk_chain(const FootLockSetup& fl, const MeasureSetup& m, const int* 
   for (size_t i = 0; i < n; ++i) {
     const size_t u = static_cast<size_t>(chain[i]);
     at = rt::add(at, rt::rotate(rot, rt::load_lanes(&fl.offsets4[4 * u])));
-    pos[u] = rt::to_v3(at);
+    rt::store_v3(at, &pos[u]);
     if (i < rotated) {
       rot = rt::mul(rot, rt::load_lanes(rotations + 4 * u));
       world[u] = rt::to_q4(rot);
@@ -294,43 +295,57 @@ void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, const std::ve
   world[0] = rt::load_q(rotations);
   pos[0] = root_pos;
   fk_chain(fl, m, fl.trunk.data() + 1, fl.trunk.size() - 1, fl.trunk.size() - 1, rotations, pos, world);
+  const std::uint8_t* plants = fl.plants(frame);
   for (size_t l = 0; l < fl.legs.size(); ++l) {
-    if (!st[l].active(fl.plant(frame, l) != 0)) continue;
+    if (!st[l].active(plants && plants[l])) continue;
     const std::vector<int>& way = fl.leg_joints[l];
     fk_chain(fl, m, way.data(), way.size(), fl.legs[l].toe < 0 ? way.size() : way.size() - 1, rotations, pos, world);
   }
 }
 
 bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int frame) {
+  const std::uint8_t* plants = fl.plants(frame);
   for (size_t l = 0; l < fl.legs.size(); ++l)
-    if (st[l].active(fl.plant(frame, l) != 0)) return true;
+    if (st[l].active(plants && plants[l])) return true;
   return false;
 }
 
 namespace {
 
+// The hinge IK's world pre-rotations (swing: the thigh's, bend: the knee's
+// about its hinge): about the leg's own knee hinge (a near-straight leg's
+// current plane is noise and would turn the knee sideways), in closed form;
+// where no turn about the hinge reaches, first about it, then once more in
+// the plane that gave.
+void leg_ik(V3 hip, V3 knee, V3 ankle, V3 target, rt::Lanes hinge, rt::Lanes* swing, rt::Lanes* bend) {
+#ifdef MP_QUATF_SSE
+  if (rt::hinge_two_bone_ik_lanes(rt::lanes(hip), rt::lanes(knee), rt::lanes(ankle), rt::lanes(target), hinge, swing,
+                                  bend))
+    return;
+#endif
+  const Vec3f h = to_e(hip), k = to_e(knee), a = to_e(ankle), t = to_e(target), axis = to_e(rt::to_v3(hinge));
+  Quatf du, dk;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
+  if (!hinge_two_bone_ik_t<float>(h, k, a, t, axis, &du, &dk)) {
+    Quatf du1, dl1, du2, dl2;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
+    two_bone_ik_t<float>(h, k, a, t, axis, &du1, &dl1, true);
+    const Vec3f knee1 = h + du1 * (k - h), ankle1 = knee1 + dl1 * (a - k);
+    two_bone_ik_t<float>(h, knee1, ankle1, t, du1 * axis, &du2, &dl2);
+    du = du2 * du1;
+    dk = du.conjugate() * (dl2 * dl1);
+  }
+  *swing = rt::lanes(to_f(du));
+  *bend = rt::lanes(to_f(dk));
+}
+
 // The leg's IK towards `goal`: hip and knee turned, the ankle's world
 // rotation kept but for `turn` about the vertical (the foot's held heading).
 void solve_leg(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* world, V3 goal, Q4 turn,
                float* rotations) {
-  const size_t h = static_cast<size_t>(g.hip), k = static_cast<size_t>(g.knee), a = static_cast<size_t>(g.ankle);
-  const Vec3f hip = to_e(pos[h]), knee = to_e(pos[k]), ankle = to_e(pos[a]);
-  const Vec3f target = to_e(soft_goal(g, pos[h], pos[a], goal));
-  const Vec3f hinge = to_e(rt::to_v3(rt::rotate(rt::lanes(world[h]), rt::lanes(g.hinge))));
-  Quatf du, dk;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
-  // About the leg's own knee hinge (a near-straight leg's current plane is
-  // noise and would turn the knee sideways), in closed form; where no turn
-  // about the hinge reaches, first about it, then once more in the plane that gave.
-  if (!hinge_two_bone_ik_t<float>(hip, knee, ankle, target, hinge, &du, &dk)) {
-    Quatf du1, dl1, du2, dl2;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
-    two_bone_ik_t<float>(hip, knee, ankle, target, hinge, &du1, &dl1, true);
-    const Vec3f knee1 = hip + du1 * (knee - hip), ankle1 = knee1 + dl1 * (ankle - knee);
-    two_bone_ik_t<float>(hip, knee1, ankle1, target, du1 * hinge, &du2, &dl2);
-    du = du2 * du1;
-    dk = du.conjugate() * (dl2 * dl1);
-  }
   using rt::Lanes;
-  const Lanes swing = rt::lanes(to_f(du)), bend = rt::lanes(to_f(dk));
+  const size_t h = static_cast<size_t>(g.hip), k = static_cast<size_t>(g.knee), a = static_cast<size_t>(g.ankle);
+  Lanes swing, bend;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
+  leg_ik(pos[h], pos[k], pos[a], soft_goal(g, pos[h], pos[a], goal),
+         rt::rotate(rt::load_lanes(&world[h].w), rt::lanes(g.hinge)), &swing, &bend);
   const int parent = m.parents[h];
   const Lanes rp = rt::lanes(parent >= 0 ? world[static_cast<size_t>(parent)] : Q4{1, 0, 0, 0});
   const Lanes wh = rt::load_lanes(&world[h].w), bent = rt::mul(bend, rt::load_lanes(&world[k].w));
@@ -438,10 +453,11 @@ inline bool too_fast_to_lock(const FootLockSetup& fl, const MeasureSetup& m, siz
 int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLock>& st, int frame, const V3* pos,
               const Q4* world, float* rotations, const PrevPose& prev) {
   int changed = 0;
+  const std::uint8_t* plants = fl.plants(frame);
   for (size_t l = 0; l < fl.legs.size(); ++l) {
     const Leg& g = fl.legs[l];
     LegLock& s = st[l];
-    const std::uint8_t plant = fl.plant(frame, l);
+    const std::uint8_t plant = plants ? plants[l] : 0;
     if (!plant) s.wait = 0;
     if (!s.active(plant != 0)) continue;  // nothing held, nothing fading
     const FreeFoot f = free_foot(g, pos);

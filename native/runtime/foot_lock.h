@@ -57,6 +57,12 @@ struct FootLockSetup {
     return frame >= 0 && i < contact.size() ? contact[i] : 0;
   }
   bool planted(int frame, size_t leg) const { return plant(frame, leg) == kAnkle; }
+  // A library frame's contacts of all legs (legs.size() values; nullptr
+  // outside the library: none planted), looked up once per output frame.
+  const std::uint8_t* plants(int frame) const {
+    const size_t i = static_cast<size_t>(frame) * legs.size();
+    return frame >= 0 && i < contact.size() ? &contact[i] : nullptr;
+  }
 };
 
 // Legs above the measure setup's feet (the two longest consecutive bones

@@ -8,6 +8,7 @@
 #include "motion/database.h"
 #include "motion/quat.h"
 #include "motion/quatf_sse.h"
+#include "motion/two_bone_ik_lanes.h"
 
 using namespace mp;
 
@@ -349,6 +350,9 @@ TEST(quatf_lanes_match_the_plain_forms_bit_for_bit) {
     CHECK(same(&r, &r0, sizeof r));
     CHECK(same(&c, &c0, sizeof c));
     CHECK(same(&n, &n0, sizeof n));
+    rt::V3 stored;
+    rt::store_v3(rt::rotate(rt::lanes(a), rt::lanes(v)), &stored);
+    CHECK(same(&stored, &r0, sizeof stored));
   }
 }
 
@@ -375,5 +379,46 @@ TEST(quatf_columns_match_the_plain_forms_bit_for_bit) {
     }
     CHECK(std::memcmp(got, want, sizeof got) == 0);
   }
+}
+#endif
+
+#ifdef MP_QUATF_SSE
+// The foot lock's four-lane hinge IK must give hinge_two_bone_ik_t<float>
+// bit for bit (the lock's output is claimed unchanged by it): legs of all
+// sizes and bends, goals near and out of reach, hinges along the knee's own
+// axis or tilted far off it (where both must refuse: the fallback's case).
+TEST(hinge_ik_lanes_match_the_eigen_form_bit_for_bit) {
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  using V = Eigen::Vector3f;
+  int solved = 0, refused = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const float scale = i % 3 == 0 ? 0.01f : i % 3 == 1 ? 1.0f : 40.0f;
+    const V hip = scale * V(u(rng), u(rng), 1 + u(rng));
+    const V knee = hip + scale * V(0.1f * u(rng), 0.1f * u(rng), -0.45f + 0.05f * u(rng));
+    const V ankle = knee + scale * V(0.3f * u(rng), 0.3f * u(rng), -0.4f + 0.05f * u(rng));
+    const V goal = ankle + scale * (i % 4 == 0 ? 1.0f : 0.1f) * V(u(rng), u(rng), u(rng));
+    V axis = (hip - knee).cross(ankle - knee);
+    if (axis.norm() < 1e-12f) axis = V::UnitX();
+    axis = (axis.normalized() + (i % 5 == 0 ? 2.0f : 0.1f) * V(u(rng), u(rng), u(rng))).normalized();
+    Eigen::Quaternionf du, dk;
+    const bool want = hinge_two_bone_ik_t<float>(hip, knee, ankle, goal, axis, &du, &dk);
+    auto lanes = [](const V& v) { return rt::lanes(rt::V3{v.x(), v.y(), v.z()}); };
+    rt::Lanes swing, bend;
+    const bool got = rt::hinge_two_bone_ik_lanes(lanes(hip), lanes(knee), lanes(ankle), lanes(goal), lanes(axis),
+                                                 &swing, &bend);
+    CHECK(got == want);
+    if (!got || !want) {
+      ++refused;
+      continue;
+    }
+    ++solved;
+    const rt::Q4 s = rt::to_q4(swing), b = rt::to_q4(bend);
+    const rt::Q4 s0{du.w(), du.x(), du.y(), du.z()}, b0{dk.w(), dk.x(), dk.y(), dk.z()};
+    CHECK(std::memcmp(&s, &s0, sizeof s) == 0);
+    CHECK(std::memcmp(&b, &b0, sizeof b) == 0);
+  }
+  CHECK(solved > 10000);
+  CHECK(refused > 100);
 }
 #endif
