@@ -113,6 +113,17 @@ inline Lanes normalized(Lanes q) {
   return _mm_div_ps(q, sse_detail::broadcast<0>(_mm_sqrt_ss(sum)));
 }
 
+// Stores q over the quaternion at p, negated where dot(q, p) < 0 (that sum
+// left to right, as (((w pw + x px) + y py) + z pz)): q on p's side.
+inline void store_near(Lanes q, float* p) {
+  const Lanes old = _mm_loadu_ps(p), prod = _mm_mul_ps(q, old);
+  Lanes sum = _mm_add_ss(prod, _mm_shuffle_ps(prod, prod, _MM_SHUFFLE(1, 1, 1, 1)));
+  sum = _mm_add_ss(sum, _mm_movehl_ps(prod, prod));
+  sum = _mm_add_ss(sum, _mm_shuffle_ps(prod, prod, _MM_SHUFFLE(3, 3, 3, 3)));
+  const Lanes flip = _mm_and_ps(_mm_cmplt_ps(sse_detail::broadcast<0>(sum), _mm_setzero_ps()), _mm_set1_ps(-0.0f));
+  _mm_storeu_ps(p, _mm_xor_ps(q, flip));
+}
+
 // Lanes 0..2 into a V3 (no round trip through the stack).
 inline void store_v3(Lanes a, V3* p) {
   _mm_storel_pi(reinterpret_cast<__m64*>(&p->x), a);
@@ -124,6 +135,11 @@ inline void store_v3(Lanes a, V3* p) {
 // quatf.h's normalized (a division per lane either way).
 inline Lanes normalized(Lanes q) { return lanes(normalized(to_q4(q))); }
 inline void store_v3(Lanes a, V3* p) { *p = to_v3(a); }
+inline void store_near(Lanes q, float* p) {
+  Q4 r = to_q4(q);
+  if (r.w * p[0] + r.x * p[1] + r.y * p[2] + r.z * p[3] < 0) r = {-r.w, -r.x, -r.y, -r.z};
+  store_q(r, p);
+}
 
 #endif
 

@@ -347,19 +347,14 @@ void solve_leg(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* wor
   leg_ik(pos[h], pos[k], pos[a], soft_goal(g, pos[h], pos[a], goal),
          rt::rotate(rt::load_lanes(&world[h].w), rt::lanes(g.hinge)), &swing, &bend);
   const int parent = m.parents[h];
-  const Lanes rp = rt::lanes(parent >= 0 ? world[static_cast<size_t>(parent)] : Q4{1, 0, 0, 0});
+  const Lanes rp = parent >= 0 ? rt::load_lanes(&world[static_cast<size_t>(parent)].w) : rt::lanes(Q4{1, 0, 0, 0});
   const Lanes wh = rt::load_lanes(&world[h].w), bent = rt::mul(bend, rt::load_lanes(&world[k].w));
   const Lanes shin = rt::mul(swing, bent);  // the shin's new world rotation
-  const Q4 local[3] = {rt::to_q4(rt::normalized(rt::mul(rt::conj(rp), rt::mul(swing, wh)))),
-                       rt::to_q4(rt::normalized(rt::mul(rt::conj(wh), bent))),
-                       rt::to_q4(rt::normalized(rt::mul(rt::conj(shin), rt::mul(rt::lanes(turn), rt::load_lanes(&world[a].w)))))};
+  const Lanes local[3] = {rt::normalized(rt::mul(rt::conj(rp), rt::mul(swing, wh))),
+                          rt::normalized(rt::mul(rt::conj(wh), bent)),
+                          rt::normalized(rt::mul(rt::conj(shin), rt::mul(rt::lanes(turn), rt::load_lanes(&world[a].w))))};
   const size_t joints[3] = {h, k, a};
-  for (int i = 0; i < 3; ++i) {
-    float* q = rotations + 4 * joints[i];
-    Q4 r = local[i];
-    if (r.w * q[0] + r.x * q[1] + r.y * q[2] + r.z * q[3] < 0) r = {-r.w, -r.x, -r.y, -r.z};  // the unlocked side
-    rt::store_q(r, q);
-  }
+  for (int i = 0; i < 3; ++i) rt::store_near(local[i], rotations + 4 * joints[i]);  // on the unlocked side
 }
 
 // A part of a yaw quaternion's turn (w of it, normalised lerp from no turn).

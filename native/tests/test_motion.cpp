@@ -353,6 +353,11 @@ TEST(quatf_lanes_match_the_plain_forms_bit_for_bit) {
     rt::V3 stored;
     rt::store_v3(rt::rotate(rt::lanes(a), rt::lanes(v)), &stored);
     CHECK(same(&stored, &r0, sizeof stored));
+    float near[4] = {b.w, b.x, b.y, b.z}, near0[4] = {b.w, b.x, b.y, b.z};
+    rt::store_near(rt::lanes(a), near);
+    const float side = a.w * near0[0] + a.x * near0[1] + a.y * near0[2] + a.z * near0[3];
+    rt::store_q(side < 0 ? rt::Q4{-a.w, -a.x, -a.y, -a.z} : a, near0);
+    CHECK(same(near, near0, sizeof near));
   }
 }
 
