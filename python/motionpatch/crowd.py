@@ -79,6 +79,32 @@ def turn_keywords(params: Optional[dict]) -> dict:
     return out
 
 
+# Named settings of turns inside a segment (docs/runtime.md "Turns inside a segment"): the CLI's
+# --segment-turns and the add-on's Crowd panel pick one; "wide" is the tolerance sweep's setting that
+# meets issue 15's reaction goal.
+SEGMENT_TURN_PRESETS = {
+    "off": None,
+    "default": {},
+    "wide": {"position_tolerance": 0.15, "heading_tolerance": 0.3, "threshold": 0.3, "stride": 2, "min_tail": 4},
+}
+
+
+def segment_turn_preset(name: str, overrides: Optional[dict] = None) -> dict:
+    """Crowd keywords (segment_turns, segment_turn_params) of a named setting, `overrides` {name: value}
+    on top (for "off" they are refused: nothing to override); MotionPatchError for an unknown name."""
+    if name not in SEGMENT_TURN_PRESETS:
+        raise MotionPatchError(f"segment turns: unknown setting {name!r} (expected one of "
+                               f"{', '.join(SEGMENT_TURN_PRESETS)})")
+    preset = SEGMENT_TURN_PRESETS[name]
+    if preset is None:
+        if overrides:
+            raise MotionPatchError("segment turns: parameters given with the setting 'off' (pick 'default' or 'wide')")
+        return {"segment_turns": False, "segment_turn_params": None}
+    params = dict(preset, **dict(overrides or {}))
+    turn_keywords(params)  # unknown names and bad values fail here, before any crowd
+    return {"segment_turns": True, "segment_turn_params": params}
+
+
 def available_memory() -> int:
     """Bytes this machine can still give (MemAvailable; total RAM where /proc is missing)."""
     try:
@@ -288,6 +314,8 @@ class Crowd:
             foot_lock_start_speed=float(foot_lock_start_speed), style_weights=styles,
             segment_turns=bool(segment_turns), **turn_params)
         self.style_names = list(self._core.style_names)  # [] without style weights
+        self.segment_turns = bool(segment_turns)
+        self.segment_turn_params = dict(segment_turn_params or {})  # as given: the overrides of the defaults
         motion = library.motion
         self.fps = float(motion.fps)
         self.joint_names = list(motion.joint_names)

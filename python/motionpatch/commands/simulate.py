@@ -33,9 +33,14 @@ def register(sub) -> None:
     p.add_argument("--goal", type=integer(0, (1 << 31) - 1), nargs=2, metavar=("I", "J"), help="goal cell for --behaviour goal")
     p.add_argument("--avoidance-radius", type=number(0), default=0.4, help="metres; 0 = off (default 0.4)")
     p.add_argument("--blend-halflife", type=number(0), default=0.07, help="seconds; 0 = no smoothing (default 0.07)")
-    p.add_argument("--segment-turns", action="store_true",
+    p.add_argument("--segment-turns", nargs="?", const="default", default="off", metavar="off|default|wide",
                    help="characters may leave a tile connection mid-way for another of the same tile when a repaint, "
-                        "the goal or avoidance calls for it (docs/runtime.md, Turns inside a segment)")
+                        "the goal or avoidance calls for it: off (the default), default (the default tolerances; "
+                        "also the bare flag) or wide (the looser ones that react ~3.5x faster to a repaint, at more "
+                        "CPU; docs/runtime.md, Turns inside a segment)")
+    p.add_argument("--segment-turn-param", action="append", metavar="NAME=VALUE",
+                   help="override one of the setting's turn parameters (position_tolerance, heading_tolerance, "
+                        "threshold, stride, min_tail); repeatable")
     p.add_argument("--no-foot-lock", dest="foot_lock", action="store_false",
                    help="do not hold planted feet in place (default: held by leg IK)")
     p.add_argument("--foot-lock-release", type=number(0, 10), default=0.15,
@@ -50,6 +55,25 @@ def register(sub) -> None:
     p.add_argument("--origin", type=number(), nargs=2, default=None, metavar=("X0", "Y0"),
                    help="origin of an image layout [m] (JSON layouts carry their own)")
     p.set_defaults(run=run)
+
+
+def turn_options(args) -> dict:
+    """Crowd keywords of --segment-turns and --segment-turn-param; MotionPatchError naming the flag."""
+    from ..crowd import segment_turn_preset
+    from .._core import MotionPatchError
+    overrides = {}
+    for item in args.segment_turn_param or ():
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise MotionPatchError(f"--segment-turn-param: expected NAME=VALUE, not {item!r}")
+        try:
+            overrides[name.strip()] = float(value)
+        except ValueError:
+            raise MotionPatchError(f"--segment-turn-param {name.strip()}: expected a number, not {value.strip()!r}") from None
+    try:
+        return segment_turn_preset(args.segment_turns, overrides)
+    except MotionPatchError as e:
+        raise MotionPatchError(f"--segment-turns / --segment-turn-param: {e}") from None
 
 
 def load_layout(path: str, origin=None, props=None):
@@ -116,6 +140,7 @@ def run(args) -> int:
     if args.exr:
         require("OpenEXR", "simulate --exr")
     from ..props_connect import unreachable, unreachable_message
+    turns = turn_options(args)  # a bad setting fails before anything is loaded
     library = mp.load_library(args.library)
     layout = load_layout(args.layout, args.origin, args.props)
     want_poses = bool(args.out or args.exr or args.plot)
@@ -142,7 +167,7 @@ def run(args) -> int:
                   threads=args.threads, stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect),
                   foot_lock=args.foot_lock, foot_lock_release=args.foot_lock_release,
                   foot_lock_start_speed=args.foot_lock_start_speed,
-                  style_weights=args.style_weights, segment_turns=args.segment_turns)
+                  style_weights=args.style_weights, **turns)
     # Props no one can reach: said before the run (stderr, and in --json).
     unjoined = unreachable(crowd.prop_stats())
     warnings = [unreachable_message(u) for u in unjoined]
