@@ -137,6 +137,12 @@ def style_weights(settings):
     return {r.style: float(r.weight) for r in rows} or None
 
 
+def segment_turn_options(settings):
+    """Crowd keywords of the Crowd panel's Turns in segments setting (off, default, wide)."""
+    from motionpatch.crowd import segment_turn_preset
+    return segment_turn_preset(getattr(settings, "segment_turns", 'OFF').lower())
+
+
 def make_crowd(library, layout, settings, goal_cell=None):
     """The Crowd the Crowd panel's settings describe (not stepped yet)."""
     kwargs = dict(characters=settings.characters, seed=settings.seed,
@@ -148,6 +154,7 @@ def make_crowd(library, layout, settings, goal_cell=None):
     styles = style_weights(settings)
     if styles:
         kwargs["style_weights"] = styles
+    kwargs.update(segment_turn_options(settings))
     if getattr(layout, "props", None):  # placed props: how they join the floor (Props panel)
         from . import prop_instances
         kwargs.update(prop_instances.crowd_options(settings.id_data))

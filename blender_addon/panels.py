@@ -114,6 +114,7 @@ class MP_PT_crowd(_Panel, bpy.types.Panel):
         if s.behaviour == 'goal':
             col.prop(s, "goal_object")
         col.prop(s, "avoidance_radius")
+        col.prop(s, "segment_turns")
         col.prop(s, "character")
         box = col.box()
         box.label(text="Character set (by weight; empty = Character)")

@@ -142,6 +142,15 @@ class SceneSettings(bpy.types.PropertyGroup):
                                  description="Object whose position is the goal cell")
     avoidance_radius: FloatProperty(name="Radius", default=0.4, min=0.0, max=5.0, unit='LENGTH',
                                     description="Characters keep this far apart [m]")
+    segment_turns: EnumProperty(
+        name="Turns in segments", default='OFF',
+        items=(('OFF', "Off", "A character that entered a tile connection plays it to its exit"),
+               ('DEFAULT', "Default", "A character may leave its connection mid-way for another of the same tile "
+                                      "when a repainted cell, the goal or avoidance calls for it (close poses only)"),
+               ('WIDE', "Wide", "As Default with looser tolerances: reacts about 3.5x faster to a repainted cell, "
+                                "fewer close encounters, more CPU per crowd")),
+        description="Turns inside a segment (docs/runtime.md): when a character may leave its tile connection "
+                    "before the exit")
     character: PointerProperty(name="Character", type=bpy.types.Object, poll=_poll_armature,
                                description="Armature to animate: any armature in the scene (bone names = library "
                                            "joints: played directly; any other rig: retargeted through the "
