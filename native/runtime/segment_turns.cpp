@@ -2,11 +2,15 @@
 // nearest poses of other connections of the tile that stand and head where
 // it does and leave through another exit.
 //
-// Samples are bucketed by ground point and heading (cells of the two
-// tolerances), so a turn point looks at the 3 x 3 x 3 buckets around it
-// only; the distance stops as soon as it passes the threshold, and the
-// joints' rotation rates to the next library frame are tabled per frame,
-// and each library frame's distance terms are computed once per search.
+// Samples are bucketed by ground point and heading (cells of half the two
+// tolerances), so a turn point looks at the buckets up to two away that can
+// hold a target within the tolerances only; what the scan reads per target
+// is 16 bytes (the rest is read for those within the tolerances). A lower
+// bound on the joint terms (motion/frame_distance_bound.h, once per library
+// frame per search) drops most of those before any exact term; the distance
+// stops as soon as it passes the threshold, the joints' rotation rates to
+// the next library frame are tabled per frame, and each library frame's
+// distance terms are computed once per search.
 #include "runtime/segment_turns.h"
 
 #include <algorithm>
@@ -42,6 +46,9 @@ rt::V3 rate_of(const float* q, const float* q_next) {
 std::int64_t bucket_key(std::int64_t ix, std::int64_t iy, std::int64_t ih) {
   return (ix * 4099 + iy) * 4099 + ih;
 }
+
+// Distance [cells] from a point at fraction f of its cell to the cell k cells away (0 for its own).
+double cell_gap(double f, int k) { return k > 0 ? k - f : k < 0 ? -k - 1 + f : 0.0; }
 
 }  // namespace
 
@@ -88,8 +95,13 @@ SegmentTurns::SegmentTurns(const Library& lib, const std::vector<int>& patches, 
       const rt::V3 r = rate_of(&rot_[(f * n + a) * 4], &rot_[((f + 1) * n + a) * 4]) * fps;
       rt::store_v(r, &rate_[(f * n + a) * 3]);
     }
+  bound_ = FrameDistanceBound(rot_, rate_, static_cast<int>(n), weights_, p.velocity_weight);
   term_slot_.assign(F, -1);
-  heading_bins_ = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(2 * kPi / p.heading_tolerance)));
+  gap_search_.assign(F, 0u);
+  gap_.assign(F, 0.0f);
+  // Bins of at least half the tolerance (heading_tolerance <= 1: at least 12 bins, so the two either side are distinct).
+  heading_bins_ = std::max<std::int64_t>(
+      1, static_cast<std::int64_t>(std::floor(2 * kPi * kCellsPerTolerance / p.heading_tolerance)));
   buckets_.resize(lib.patches.size());
   for (int pi : patches) {
     require(pi >= 0 && static_cast<size_t>(pi) < lib.patches.size() && is_floor_patch(lib.patches[static_cast<size_t>(pi)].kind),
@@ -161,19 +173,47 @@ const std::vector<SegmentTurn>& SegmentTurns::at(int patch, int conn, int i) {
 }
 
 std::int64_t SegmentTurns::bucket_of(const RootSample& s, int dx, int dy, int dh) const {
-  const double pt = params_.position_tolerance;
+  const double cell = params_.position_tolerance / kCellsPerTolerance;
   const std::int64_t nh = heading_bins_;
-  const std::int64_t ix = static_cast<std::int64_t>(std::floor(s.x / pt)) + 2048 + dx;
-  const std::int64_t iy = static_cast<std::int64_t>(std::floor(s.y / pt)) + 2048 + dy;
+  const std::int64_t ix = static_cast<std::int64_t>(std::floor(s.x / cell)) + 2048 + dx;
+  const std::int64_t iy = static_cast<std::int64_t>(std::floor(s.y / cell)) + 2048 + dy;
   const std::int64_t h = std::min<std::int64_t>(
       nh - 1, static_cast<std::int64_t>((wrap_angle(s.yaw) + kPi) / (2 * kPi) * static_cast<double>(nh)));
   return bucket_key(ix, iy, ((h + dh) % nh + nh) % nh);
 }
 
+int SegmentTurns::buckets_near(const RootSample& s, std::int64_t* keys) const {
+  // Where s lies in its own cell and heading bin (fractions in [0, 1]).
+  const double pt = params_.position_tolerance, ht = params_.heading_tolerance;
+  const double cell = pt / kCellsPerTolerance, bin = 2 * kPi / static_cast<double>(heading_bins_);
+  const double fx = s.x / cell - std::floor(s.x / cell), fy = s.y / cell - std::floor(s.y / cell);
+  const double hv = (wrap_angle(s.yaw) + kPi) / (2 * kPi) * static_cast<double>(heading_bins_);
+  const double fh = std::clamp(hv - std::floor(hv), 0.0, 1.0);
+  // A micrometre / microradian to spare: a target rounded into a skipped
+  // bucket is still a tolerance away.
+  const double reach = pt + 1e-6, reach_h = ht + 1e-6;
+  int n = 0;
+  for (int dx : kNear) {
+    const double gx = cell_gap(fx, dx) * cell;
+    for (int dy : kNear) {
+      const double gy = cell_gap(fy, dy) * cell;
+      if (gx * gx + gy * gy >= reach * reach) continue;
+      for (int dh : kNear)
+        if (cell_gap(fh, dh) * bin < reach_h) keys[n++] = bucket_of(s, dx, dy, dh);
+    }
+  }
+  return n;
+}
+
 void SegmentTurns::bucket_patch(int patch) {
   // Targets: samples j of B with j >= 1 and min_tail samples after it (B plays on).
   const Patch& p = lib_->patches[static_cast<size_t>(patch)];
-  std::vector<std::pair<std::int64_t, Target>> keyed;
+  struct Keyed {
+    std::int64_t bucket;
+    Place place;
+    Target target;
+  };
+  std::vector<Keyed> keyed;
   for (size_t c = 0; c < p.connections.size(); ++c) {
     const Connection& cn = p.connections[c];
     for (std::int32_t j = 1; j + params_.min_tail < cn.sample_count; ++j) {
@@ -183,20 +223,22 @@ void SegmentTurns::bucket_patch(int patch) {
       // What the search reads per target kept here, not looked up in the patch's samples (cache misses).
       const std::int32_t side = static_cast<std::int32_t>(p.exits[static_cast<size_t>(cn.exit)].side) & 3;
       const std::int32_t frame = s[1].frame == s->frame + 1 ? s->frame : -1;
-      keyed.push_back({bucket_of(*s, 0, 0, 0), Target{s->x, s->y, s->yaw, static_cast<float>(vx), static_cast<float>(vy),
-                                                      static_cast<std::int32_t>(c), j, cn.exit, side, frame}});
+      keyed.push_back({bucket_of(*s, 0, 0, 0), Place{s->x, s->y, s->yaw, cn.exit},
+                       Target{static_cast<float>(vx), static_cast<float>(vy), static_cast<std::int32_t>(c), j, side, frame}});
     }
   }
-  std::sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) {
-    return a.first != b.first ? a.first < b.first
-                              : a.second.conn != b.second.conn ? a.second.conn < b.second.conn : a.second.sample < b.second.sample;
+  std::sort(keyed.begin(), keyed.end(), [](const Keyed& a, const Keyed& b) {
+    return a.bucket != b.bucket ? a.bucket < b.bucket
+                                : a.target.conn != b.target.conn ? a.target.conn < b.target.conn : a.target.sample < b.target.sample;
   });
   Buckets& b = buckets_[static_cast<size_t>(patch)];
+  b.place.reserve(keyed.size());
   b.target.reserve(keyed.size());
   for (size_t q = 0; q < keyed.size(); ++q) {
-    if (q == 0 || keyed[q].first != keyed[q - 1].first) b.range[keyed[q].first] = {static_cast<std::int32_t>(q), 0};
-    b.target.push_back(keyed[q].second);
-    b.range[keyed[q].first].second = static_cast<std::int32_t>(q + 1);
+    if (q == 0 || keyed[q].bucket != keyed[q - 1].bucket) b.range[keyed[q].bucket] = {static_cast<std::int32_t>(q), 0};
+    b.place.push_back(keyed[q].place);
+    b.target.push_back(keyed[q].target);
+    b.range[keyed[q].bucket].second = static_cast<std::int32_t>(q + 1);
   }
 }
 
@@ -210,6 +252,7 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i, bool k
   velocity_of(sa, va);
   std::vector<float> scratch_a, scratch_b;
   const FrameFeatures<float> fa = features(sa, va, scratch_a);
+  const BoundQuery bq = keep_terms ? bound_query(fa) : BoundQuery{};
   const int n = static_cast<int>(joints_.size());
   const double nu = params_.velocity_weight, mu = params_.root_velocity_weight;
   auto nearer = [](const SegmentTurn& x, const SegmentTurn& y) {
@@ -221,42 +264,41 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i, bool k
   // somewhere else, and the nearest poses all lead through A's side.
   SegmentTurn best[4];
   bool have[4] = {false, false, false, false};
-  const int dh_reach = heading_bins_ >= 3 ? 1 : 0;  // fewer than 3 heading bins: each looked at once
-  static constexpr int kOrder[3] = {0, -1, 1};       // own bucket first: near poses tighten the bound early
-  for (int dx : kOrder)
-    for (int dy : kOrder)
-      for (int dh : kOrder) {
-        if (dh != 0 && dh_reach == 0) continue;
-        auto it = bk.range.find(bucket_of(*sa, dx, dy, dh));
-        if (it == bk.range.end()) continue;
-        for (std::int32_t q = it->second.first; q < it->second.second; ++q) {
-          const Target& tg = bk.target[static_cast<size_t>(q)];
-          const double ex = tg.x - sa->x, ey = tg.y - sa->y;
-          if (ex * ex + ey * ey >= pt * pt || std::abs(wrap_angle(tg.yaw - sa->yaw)) >= ht) continue;
-          if (tg.exit == ca.exit) continue;  // the same way out: nothing to turn for
-          const std::int32_t b = tg.conn, j = tg.sample;
-          const int side = tg.side;
-          double lim = limit2;
-          if (have[side]) {  // (the hair of slack keeps exact ties for `nearer`)
-            const double own = best[side].distance;
-            lim = std::min(lim, own * own * (1 + 1e-6));
-          }
-          const float vb[3] = {tg.vx, tg.vy, 0.0f};
-          double d2;
-          if (keep_terms && tg.frame >= 0) {  // the common case: this frame's kept terms
-            d2 = kept_distance2(fa, tg.frame, vb, lim);
-          } else {
-            const RootSample* sb = &p.samples[static_cast<size_t>(p.connections[static_cast<size_t>(b)].first_sample + j)];
-            d2 = frame_distance2(fa, features(sb, vb, scratch_b), weights_.data(), n, nu, mu, lim);
-          }
-          if (d2 >= lim || d2 >= limit2) continue;
-          const SegmentTurn cand{i, b, j, static_cast<float>(std::sqrt(d2))};
-          if (!have[side] || nearer(cand, best[side])) {
-            best[side] = cand;
-            have[side] = true;
-          }
-        }
+  std::int64_t keys[kMaxBucketsNear];
+  const int bucket_count = buckets_near(*sa, keys);  // own bucket first: near poses tighten the bound early
+  for (int kb = 0; kb < bucket_count; ++kb) {
+    auto it = bk.range.find(keys[kb]);
+    if (it == bk.range.end()) continue;
+    for (std::int32_t q = it->second.first; q < it->second.second; ++q) {
+      const Place& pl = bk.place[static_cast<size_t>(q)];
+      if (pl.exit == ca.exit) continue;  // the same way out: nothing to turn for
+      const double ex = pl.x - sa->x, ey = pl.y - sa->y;
+      if (ex * ex + ey * ey >= pt * pt || std::abs(wrap_angle(pl.yaw - sa->yaw)) >= ht) continue;
+      const Target& tg = bk.target[static_cast<size_t>(q)];
+      const std::int32_t b = tg.conn, j = tg.sample;
+      const int side = tg.side;
+      double lim = limit2;
+      if (have[side]) {  // (the hair of slack keeps exact ties for `nearer`)
+        const double own = best[side].distance;
+        lim = std::min(lim, own * own * (1 + 1e-6));
       }
+      const float vb[3] = {tg.vx, tg.vy, 0.0f};
+      double d2;
+      if (keep_terms && tg.frame >= 0) {  // the common case: the bound, then this frame's kept terms
+        if (bound_says_out(bq, tg.frame, root_velocity_term(fa.root_velocity, vb, mu), lim)) continue;
+        d2 = kept_distance2(fa, tg.frame, vb, lim);
+      } else {
+        const RootSample* sb = &p.samples[static_cast<size_t>(p.connections[static_cast<size_t>(b)].first_sample + j)];
+        d2 = frame_distance2(fa, features(sb, vb, scratch_b), weights_.data(), n, nu, mu, lim);
+      }
+      if (d2 >= lim || d2 >= limit2) continue;
+      const SegmentTurn cand{i, b, j, static_cast<float>(std::sqrt(d2))};
+      if (!have[side] || nearer(cand, best[side])) {
+        best[side] = cand;
+        have[side] = true;
+      }
+    }
+  }
   forget_terms();
   std::vector<SegmentTurn> out;
   for (int side = 0; side < 4; ++side)
@@ -265,6 +307,33 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i, bool k
   return out;
 }
 
+SegmentTurns::BoundQuery SegmentTurns::bound_query(const FrameFeatures<float>& fa) {
+  if (++search_id_ == 0) {  // (after 2^32 searches: forget every frame's gap, start again)
+    std::fill(gap_search_.begin(), gap_search_.end(), 0u);
+    search_id_ = 1;
+  }
+  BoundQuery q{bound_.project(fa.rotations, fa.angular_velocities), 0.0};
+  const double largest_rest = params_.threshold * params_.threshold * (1 + 2e-12);  // lim2 <= threshold^2
+  q.pad = 2 * q.pa.slack * std::sqrt(largest_rest) + q.pa.slack * q.pa.slack;
+  return q;
+}
+
+bool SegmentTurns::bound_says_out(const BoundQuery& q, std::int32_t f, double root_term, double lim2) {
+  // D^2 = root_term + the joint terms, summed left to right: its rounding
+  // stays within ~100 ulps of the sum, far inside the 1e-12 margin, so a
+  // sample out by the bound is out by the exact distance too. The joint
+  // terms are >= (sqrt(dd) kShrink - slack)^2, which is >= rest when
+  // dd kShrink^2 >= rest + 2 slack sqrt(rest) + slack^2 (<= rest + pad).
+  const double rest = lim2 + 1e-12 * (lim2 + root_term) - root_term;
+  if (rest <= 0) return true;
+  const size_t fi = static_cast<size_t>(f);
+  if (gap_search_[fi] != search_id_) {
+    gap_search_[fi] = search_id_;
+    gap_[fi] = bound_.squared_gap(q.pa, f);
+  }
+  constexpr double kShrink2 = FrameDistanceBound::kShrink * FrameDistanceBound::kShrink;
+  return static_cast<double>(gap_[fi]) * kShrink2 >= rest + q.pad;  // (NaN: false, the exact terms decide)
+}
 
 double SegmentTurns::kept_distance2(const FrameFeatures<float>& fa, std::int32_t f, const float* vb, double lim2) {
   const size_t n = joints_.size();

@@ -26,7 +26,10 @@
 // tile play the same library frame (its connections share the capture), so
 // a search keeps each frame's per-joint distance terms (motion/frame_distance.h)
 // as it computes them and sums them again, in the same order, for every
-// other sample playing that frame: the same distances to the bit.
+// other sample playing that frame: the same distances to the bit. Before
+// those terms, a lower bound from 16 floats per frame
+// (motion/frame_distance_bound.h) drops the samples that cannot come within
+// the bound the search has reached, with a margin that keeps it exact.
 #include <cstdint>
 #include <unordered_map>
 #include <utility>
@@ -34,6 +37,7 @@
 
 #include "library/patch.h"
 #include "motion/frame_distance.h"
+#include "motion/frame_distance_bound.h"
 
 namespace mp {
 
@@ -84,16 +88,20 @@ class SegmentTurns {
  private:
   // Per tabled patch: every target sample (connection, index) bucketed by
   // ground point and heading.
-  struct Target {  // a sample a turn may lead to, with what the search reads first (scanned in order)
-    float x, y, yaw, vx, vy;  // ground point, heading, velocity in the heading frame [m/s]
+  struct Place {  // what the scan reads for every target (16 bytes: the scan streams these)
+    float x, y, yaw;    // ground point, heading
+    std::int32_t exit;  // its connection's exit (turns lead out through another than A's)
+  };
+  struct Target {  // the rest of a sample a turn may lead to, read only for those within the tolerances
+    float vx, vy;  // velocity in the heading frame [m/s]
     std::int32_t conn, sample;
-    std::int32_t exit;   // its connection's exit (turns lead out through another than A's)
-    std::int32_t side;   // that exit's side & 3 (the nearest turn is kept per side)
+    std::int32_t side;   // its exit's side & 3 (the nearest turn is kept per side)
     std::int32_t frame;  // the library frame played, -1 when the next played frame is not frame + 1
   };
   struct Buckets {
-    std::vector<Target> target;  // sorted by bucket
-    std::unordered_map<std::int64_t, std::pair<std::int32_t, std::int32_t>> range;  // bucket -> [begin, end) of target
+    std::vector<Place> place;    // sorted by bucket
+    std::vector<Target> target;  // the same order
+    std::unordered_map<std::int64_t, std::pair<std::int32_t, std::int32_t>> range;  // bucket -> [begin, end) of both
   };
   void bucket_patch(int patch);
   // The search; keep_terms = false computes every distance afresh (the reference).
@@ -102,6 +110,17 @@ class SegmentTurns {
   // played frame f + 1) with ground velocity vb, stopping past lim2 as
   // frame_distance2 does, from the terms kept for f in this search.
   double kept_distance2(const FrameFeatures<float>& fa, std::int32_t f, const float* vb, double lim2);
+  // One search's use of the lower bound: the turn point's projection, the
+  // slack for the largest bound the search compares with, and per library
+  // frame its squared gap (computed once per search).
+  struct BoundQuery {
+    FrameDistanceBound::Projected pa;
+    double pad;  // 2 slack sqrt(largest rest) + slack^2
+  };
+  BoundQuery bound_query(const FrameFeatures<float>& fa);
+  // Whether the lower bound alone puts the sample playing frame f (its
+  // root velocity term root_term) at or past lim2.
+  bool bound_says_out(const BoundQuery& q, std::int32_t f, double root_term, double lim2);
   void forget_terms();  // after a search: no frame's terms kept
   // Sample s's features (s + 1 the next played sample); `velocity` its
   // velocity_of, `scratch` holds the rates when the next played frame is not
@@ -110,6 +129,12 @@ class SegmentTurns {
   void velocity_of(const RootSample* s, float* v) const;  // (x, y, 0) [m/s] in s's heading frame
   void ground_velocity(const RootSample* s, const RootSample* s_next, double& vx, double& vy) const;
   std::int64_t bucket_of(const RootSample& s, int dx, int dy, int dh) const;
+  // Buckets are half a tolerance wide (position and heading); the ones up to
+  // two away that can hold a target within the tolerances of s, own first.
+  static constexpr int kCellsPerTolerance = 2;
+  static constexpr int kNear[5] = {0, -1, 1, -2, 2};
+  static constexpr int kMaxBucketsNear = 125;
+  int buckets_near(const RootSample& s, std::int64_t* keys) const;  // keys: kMaxBucketsNear
 
   const Library* lib_;
   SegmentTurnParams params_;
@@ -118,6 +143,7 @@ class SegmentTurns {
   std::vector<double> weights_;   // their weights
   std::vector<float> rot_;        // per library frame, per weighted joint: rotation (w, x, y, z)
   std::vector<float> rate_;       // per library frame, per weighted joint: rotation rate to frame + 1 [rad/s]
+  FrameDistanceBound bound_;      // over rot_ and rate_: the cheap test before a frame's terms
   std::vector<Buckets> buckets_;  // per library patch (empty for patches not tabled)
   std::unordered_map<std::int64_t, std::vector<SegmentTurn>> found_;  // (patch, conn, i) -> its turns
   // One search's per-frame terms (reused from search to search: no allocation once grown).
@@ -126,6 +152,9 @@ class SegmentTurns {
   std::vector<std::int32_t> term_count_;  // per slot: terms computed (the first ones, in order)
   std::vector<double> term_prefix_;       // per slot: their sum, in order
   std::vector<double> terms_;             // per slot, per weighted joint: the term
+  std::vector<std::uint32_t> gap_search_;  // per library frame: the search its gap_ is of (0 = none)
+  std::vector<float> gap_;                 // per library frame: the bound's squared gap to this search's point
+  std::uint32_t search_id_ = 0;
 };
 
 }  // namespace mp

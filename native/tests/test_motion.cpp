@@ -1,11 +1,14 @@
 // Unit tests of the motion room: quaternion/Euler conversions, forward
 // kinematics on a hand-made skeleton, resampling.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
 
 #include "check.h"
 #include "motion/database.h"
+#include "motion/frame_distance.h"
+#include "motion/frame_distance_bound.h"
 #include "motion/quat.h"
 #include "motion/quatf_sse.h"
 
@@ -57,7 +60,93 @@ Database two_joint_db(int frames, double fps) {
   return db;
 }
 
+// A gait-like cycle: joints swinging about fixed axes (one spinning all the
+// way round, so its rotations roam beyond 90 degrees of any mean), signs
+// flipped at random (the same rotations), noisy rates.
+struct CycleTables {
+  int frames = 0, joints = 0;
+  std::vector<float> rot, rate;
+  std::vector<double> weights;
+};
+
+CycleTables cycle_tables(int frames, int joints, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  CycleTables t;
+  t.frames = frames;
+  t.joints = joints;
+  for (int k = 0; k < joints; ++k) t.weights.push_back(1.0 / (1 + k));
+  for (int f = 0; f < frames; ++f) {
+    const double phase = 2 * 3.14159265358979 * f / 60.0 + 0.01 * noise(rng);
+    for (int k = 0; k < joints; ++k) {
+      Eigen::Vector3d axis(std::sin(k + 1.0), std::cos(2.0 * k), 0.5);
+      axis.normalize();
+      const double angle = k == joints - 1 ? std::fmod(phase, 2 * 3.14159265358979) : 0.6 * std::sin(phase + k);
+      const double sign = rng() % 2 ? 1.0 : -1.0;
+      const double c = std::cos(angle / 2) * sign, sn = std::sin(angle / 2) * sign;
+      for (double v : {c, sn * axis.x(), sn * axis.y(), sn * axis.z()}) t.rot.push_back(static_cast<float>(v));
+      for (int c3 = 0; c3 < 3; ++c3) t.rate.push_back(static_cast<float>(3 * std::cos(phase + k + c3) + 0.2 * noise(rng)));
+    }
+  }
+  return t;
+}
+
+double joint_terms(const CycleTables& t, const float* qa, const float* ua, int b, double nu) {
+  double sum = 0;
+  for (int k = 0; k < t.joints; ++k)
+    sum += frame_distance_term(qa + 4 * k, &t.rot[(static_cast<size_t>(b) * t.joints + k) * 4], ua + 3 * k,
+                               &t.rate[(static_cast<size_t>(b) * t.joints + k) * 3], t.weights[static_cast<size_t>(k)],
+                               nu * nu);
+  return sum;
+}
+
 }  // namespace
+
+TEST(frame_distance_bound_never_exceeds_the_joint_terms_and_is_tight_on_a_cycle) {
+  const CycleTables t = cycle_tables(600, 8, 11);
+  const double nu = 0.1;
+  const FrameDistanceBound bound(t.rot, t.rate, t.joints, t.weights, nu);
+  std::vector<double> ratio;
+  std::mt19937 rng(5);
+  std::vector<float> other_rate(static_cast<size_t>(t.joints) * 3);
+  for (int a = 0; a < t.frames; a += 7) {
+    const float* qa = &t.rot[static_cast<size_t>(a) * t.joints * 4];
+    // Once with the table's rates, once with other ones (a query whose next played frame is not a + 1).
+    for (int pass = 0; pass < 2; ++pass) {
+      const float* ua = &t.rate[static_cast<size_t>(a) * t.joints * 3];
+      if (pass == 1) {
+        for (float& v : other_rate) v = static_cast<float>(static_cast<int>(rng() % 2001) - 1000) / 200.0f;
+        ua = other_rate.data();
+      }
+      const FrameDistanceBound::Projected pa = bound.project(qa, ua);
+      for (int b = 0; b < t.frames; ++b) {
+        const double exact = joint_terms(t, qa, ua, b, nu), lb = bound.lower_bound2(pa, b);
+        if (!(lb <= exact)) {
+          CHECK(lb <= exact);
+          return;
+        }
+        if (pass == 0 && exact > 1e-3) ratio.push_back(lb / exact);
+      }
+    }
+  }
+  // Useful, not only valid: the cycle is one-dimensional, so 16 axes hold nearly all of it.
+  std::sort(ratio.begin(), ratio.end());
+  CHECK(!ratio.empty() && ratio[ratio.size() / 2] > 0.8);
+}
+
+TEST(frame_distance_bound_is_zero_or_nan_where_it_cannot_say_more) {
+  CycleTables t = cycle_tables(50, 3, 2);
+  for (int c = 0; c < 4; ++c) t.rot[4 * 4 + c] = 0.0f;  // frame 1's joint 1: no rotation at all (no chord bound)
+  const FrameDistanceBound bound(t.rot, t.rate, t.joints, t.weights, 0.1);
+  const FrameDistanceBound::Projected p0 = bound.project(&t.rot[0], &t.rate[0]);
+  CHECK(bound.lower_bound2(p0, 0) == 0.0);
+  for (int b = 0; b < t.frames; ++b) CHECK(bound.lower_bound2(p0, b) <= joint_terms(t, &t.rot[0], &t.rate[0], b, 0.1));
+  std::vector<float> nan_rate(t.rate.begin(), t.rate.begin() + 9);
+  nan_rate[0] = std::nanf("");
+  const FrameDistanceBound::Projected pn = bound.project(&t.rot[0], nan_rate.data());
+  CHECK(!(bound.lower_bound2(pn, 3) >= 0.0));  // NaN: no comparison drops a sample
+}
+
 
 TEST(quat_storage_is_wxyz) {
   const Quat q(0.5, 0.1, 0.2, 0.3);  // Eigen's constructor takes w first...
