@@ -206,39 +206,56 @@ int SegmentTurns::buckets_near(const RootSample& s, std::int64_t* keys) const {
 }
 
 void SegmentTurns::bucket_patch(int patch) {
-  // Targets: samples j of B with j >= 1 and min_tail samples after it (B plays on).
+  // Targets: samples j of B with j >= 1 and min_tail samples after it (B
+  // plays on), laid out bucket by bucket (buckets in key order), in
+  // connection and sample order within a bucket: a counting sort, one hash
+  // look-up per target.
   const Patch& p = lib_->patches[static_cast<size_t>(patch)];
-  struct Keyed {
-    std::int64_t bucket;
-    Place place;
-    Target target;
-  };
-  std::vector<Keyed> keyed;
+  std::unordered_map<std::int64_t, std::int32_t> id_of;  // bucket key -> dense id
+  std::vector<std::int64_t> key_of_id;
+  std::vector<std::int32_t> id, count;                   // per target; per id
+  id.reserve(p.samples.size());
+  for (const Connection& cn : p.connections)
+    for (std::int32_t j = 1; j + params_.min_tail < cn.sample_count; ++j) {
+      const std::int64_t key = bucket_of(p.samples[static_cast<size_t>(cn.first_sample + j)], 0, 0, 0);
+      const auto it = id_of.emplace(key, static_cast<std::int32_t>(key_of_id.size())).first;
+      if (it->second == static_cast<std::int32_t>(key_of_id.size())) {
+        key_of_id.push_back(key);
+        count.push_back(0);
+      }
+      id.push_back(it->second);
+      ++count[static_cast<size_t>(it->second)];
+    }
+  std::vector<std::int32_t> by_key(key_of_id.size());
+  for (size_t k = 0; k < by_key.size(); ++k) by_key[k] = static_cast<std::int32_t>(k);
+  std::sort(by_key.begin(), by_key.end(), [&](std::int32_t a, std::int32_t b) {
+    return key_of_id[static_cast<size_t>(a)] < key_of_id[static_cast<size_t>(b)];
+  });
+  Buckets& b = buckets_[static_cast<size_t>(patch)];
+  std::vector<std::int32_t> cursor(key_of_id.size());
+  std::int32_t offset = 0;
+  for (std::int32_t k : by_key) {
+    const size_t ki = static_cast<size_t>(k);
+    cursor[ki] = offset;
+    b.range[key_of_id[ki]] = {offset, offset + count[ki]};
+    offset += count[ki];
+  }
+  b.place.resize(id.size());
+  b.target.resize(id.size());
+  size_t t = 0;
   for (size_t c = 0; c < p.connections.size(); ++c) {
     const Connection& cn = p.connections[c];
+    // What the search reads per target kept here, not looked up in the patch's samples (cache misses).
+    const std::int32_t side = static_cast<std::int32_t>(p.exits[static_cast<size_t>(cn.exit)].side) & 3;
     for (std::int32_t j = 1; j + params_.min_tail < cn.sample_count; ++j) {
       const RootSample* s = &p.samples[static_cast<size_t>(cn.first_sample + j)];
       double vx, vy;
       ground_velocity(s, s + 1, vx, vy);
-      // What the search reads per target kept here, not looked up in the patch's samples (cache misses).
-      const std::int32_t side = static_cast<std::int32_t>(p.exits[static_cast<size_t>(cn.exit)].side) & 3;
       const std::int32_t frame = s[1].frame == s->frame + 1 ? s->frame : -1;
-      keyed.push_back({bucket_of(*s, 0, 0, 0), Place{s->x, s->y, s->yaw, cn.exit},
-                       Target{static_cast<float>(vx), static_cast<float>(vy), static_cast<std::int32_t>(c), j, side, frame}});
+      const size_t q = static_cast<size_t>(cursor[static_cast<size_t>(id[t++])]++);
+      b.place[q] = Place{s->x, s->y, s->yaw, cn.exit};
+      b.target[q] = Target{static_cast<float>(vx), static_cast<float>(vy), static_cast<std::int32_t>(c), j, side, frame};
     }
-  }
-  std::sort(keyed.begin(), keyed.end(), [](const Keyed& a, const Keyed& b) {
-    return a.bucket != b.bucket ? a.bucket < b.bucket
-                                : a.target.conn != b.target.conn ? a.target.conn < b.target.conn : a.target.sample < b.target.sample;
-  });
-  Buckets& b = buckets_[static_cast<size_t>(patch)];
-  b.place.reserve(keyed.size());
-  b.target.reserve(keyed.size());
-  for (size_t q = 0; q < keyed.size(); ++q) {
-    if (q == 0 || keyed[q].bucket != keyed[q - 1].bucket) b.range[keyed[q].bucket] = {static_cast<std::int32_t>(q), 0};
-    b.place.push_back(keyed[q].place);
-    b.target.push_back(keyed[q].target);
-    b.range[keyed[q].bucket].second = static_cast<std::int32_t>(q + 1);
   }
 }
 
