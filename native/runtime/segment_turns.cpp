@@ -2,9 +2,10 @@
 // nearest poses of other connections of the tile that stand and head where
 // it does and leave through another exit.
 //
-// Samples are bucketed by ground point and heading (cells of half the two
-// tolerances), so a turn point looks at the buckets up to two away that can
-// hold a target within the tolerances only; what the scan reads per target
+// Samples are bucketed by ground point and heading (cells of the two
+// tolerances, or of half of them where whole ones would hold many targets),
+// so a turn point looks only at the nearby buckets that can hold a target
+// within the tolerances; what the scan reads per target
 // is 16 bytes (the rest is read for those within the tolerances). A lower
 // bound on the joint terms (motion/frame_distance_bound.h, once per library
 // frame per search) drops most of those before any exact term; the distance
@@ -99,9 +100,6 @@ SegmentTurns::SegmentTurns(const Library& lib, const std::vector<int>& patches, 
   term_slot_.assign(F, -1);
   gap_search_.assign(F, 0u);
   gap_.assign(F, 0.0f);
-  // Bins of at least half the tolerance (heading_tolerance <= 1: at least 12 bins, so the two either side are distinct).
-  heading_bins_ = std::max<std::int64_t>(
-      1, static_cast<std::int64_t>(std::floor(2 * kPi * kCellsPerTolerance / p.heading_tolerance)));
   buckets_.resize(lib.patches.size());
   for (int pi : patches) {
     require(pi >= 0 && static_cast<size_t>(pi) < lib.patches.size() && is_floor_patch(lib.patches[static_cast<size_t>(pi)].kind),
@@ -172,9 +170,9 @@ const std::vector<SegmentTurn>& SegmentTurns::at(int patch, int conn, int i) {
   return it->second;
 }
 
-std::int64_t SegmentTurns::bucket_of(const RootSample& s, int dx, int dy, int dh) const {
-  const double cell = params_.position_tolerance / kCellsPerTolerance;
-  const std::int64_t nh = heading_bins_;
+std::int64_t SegmentTurns::bucket_of(const Buckets& g, const RootSample& s, int dx, int dy, int dh) const {
+  const double cell = params_.position_tolerance / g.split;
+  const std::int64_t nh = g.heading_bins;
   const std::int64_t ix = static_cast<std::int64_t>(std::floor(s.x / cell)) + 2048 + dx;
   const std::int64_t iy = static_cast<std::int64_t>(std::floor(s.y / cell)) + 2048 + dy;
   const std::int64_t h = std::min<std::int64_t>(
@@ -182,27 +180,49 @@ std::int64_t SegmentTurns::bucket_of(const RootSample& s, int dx, int dy, int dh
   return bucket_key(ix, iy, ((h + dh) % nh + nh) % nh);
 }
 
-int SegmentTurns::buckets_near(const RootSample& s, std::int64_t* keys) const {
+int SegmentTurns::buckets_near(const Buckets& g, const RootSample& s, std::int64_t* keys) const {
   // Where s lies in its own cell and heading bin (fractions in [0, 1]).
   const double pt = params_.position_tolerance, ht = params_.heading_tolerance;
-  const double cell = pt / kCellsPerTolerance, bin = 2 * kPi / static_cast<double>(heading_bins_);
+  const double cell = pt / g.split, bin = 2 * kPi / static_cast<double>(g.heading_bins);
   const double fx = s.x / cell - std::floor(s.x / cell), fy = s.y / cell - std::floor(s.y / cell);
-  const double hv = (wrap_angle(s.yaw) + kPi) / (2 * kPi) * static_cast<double>(heading_bins_);
+  const double hv = (wrap_angle(s.yaw) + kPi) / (2 * kPi) * static_cast<double>(g.heading_bins);
   const double fh = std::clamp(hv - std::floor(hv), 0.0, 1.0);
   // A micrometre / microradian to spare: a target rounded into a skipped
   // bucket is still a tolerance away.
   const double reach = pt + 1e-6, reach_h = ht + 1e-6;
+  const int offsets = 1 + 2 * g.split;  // kNear's first ones: 0, -1, 1 (, -2, 2)
   int n = 0;
-  for (int dx : kNear) {
-    const double gx = cell_gap(fx, dx) * cell;
-    for (int dy : kNear) {
-      const double gy = cell_gap(fy, dy) * cell;
+  for (int a = 0; a < offsets; ++a) {
+    const double gx = cell_gap(fx, kNear[a]) * cell;
+    for (int b = 0; b < offsets; ++b) {
+      const double gy = cell_gap(fy, kNear[b]) * cell;
       if (gx * gx + gy * gy >= reach * reach) continue;
-      for (int dh : kNear)
-        if (cell_gap(fh, dh) * bin < reach_h) keys[n++] = bucket_of(s, dx, dy, dh);
+      for (int c = 0; c < offsets; ++c)
+        if (cell_gap(fh, kNear[c]) * bin < reach_h) keys[n++] = bucket_of(g, s, kNear[a], kNear[b], kNear[c]);
     }
   }
   return n;
+}
+
+int SegmentTurns::split_for(const Patch& p) const {
+  // Targets per whole-tolerance bucket were they spread evenly over their
+  // ground box and the circle: half buckets scan less when there are many,
+  // and only cost look-ups and memory when there are few.
+  constexpr double kSplitAbove = 64;
+  const double pt = params_.position_tolerance;
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300, targets = 0;
+  for (const Connection& cn : p.connections)
+    for (std::int32_t j = 1; j + params_.min_tail < cn.sample_count; ++j) {
+      const RootSample& s = p.samples[static_cast<size_t>(cn.first_sample + j)];
+      x0 = std::min(x0, static_cast<double>(s.x));
+      x1 = std::max(x1, static_cast<double>(s.x));
+      y0 = std::min(y0, static_cast<double>(s.y));
+      y1 = std::max(y1, static_cast<double>(s.y));
+      targets += 1;
+    }
+  if (targets == 0) return 1;
+  const double cells = ((x1 - x0) / pt + 1) * ((y1 - y0) / pt + 1) * std::floor(2 * kPi / params_.heading_tolerance);
+  return targets / cells > kSplitAbove ? 2 : 1;
 }
 
 void SegmentTurns::bucket_patch(int patch) {
@@ -211,13 +231,19 @@ void SegmentTurns::bucket_patch(int patch) {
   // connection and sample order within a bucket: a counting sort, one hash
   // look-up per target.
   const Patch& p = lib_->patches[static_cast<size_t>(patch)];
+  Buckets& b = buckets_[static_cast<size_t>(patch)];
+  b.split = split_for(p);
+  // Bins of at least 1 / split of the tolerance (heading_tolerance <= 1: at least 6 x split bins, so the
+  // ones either side are distinct).
+  b.heading_bins = std::max<std::int64_t>(
+      1, static_cast<std::int64_t>(std::floor(2 * kPi * b.split / params_.heading_tolerance)));
   std::unordered_map<std::int64_t, std::int32_t> id_of;  // bucket key -> dense id
   std::vector<std::int64_t> key_of_id;
   std::vector<std::int32_t> id, count;                   // per target; per id
   id.reserve(p.samples.size());
   for (const Connection& cn : p.connections)
     for (std::int32_t j = 1; j + params_.min_tail < cn.sample_count; ++j) {
-      const std::int64_t key = bucket_of(p.samples[static_cast<size_t>(cn.first_sample + j)], 0, 0, 0);
+      const std::int64_t key = bucket_of(b, p.samples[static_cast<size_t>(cn.first_sample + j)], 0, 0, 0);
       const auto it = id_of.emplace(key, static_cast<std::int32_t>(key_of_id.size())).first;
       if (it->second == static_cast<std::int32_t>(key_of_id.size())) {
         key_of_id.push_back(key);
@@ -228,10 +254,9 @@ void SegmentTurns::bucket_patch(int patch) {
     }
   std::vector<std::int32_t> by_key(key_of_id.size());
   for (size_t k = 0; k < by_key.size(); ++k) by_key[k] = static_cast<std::int32_t>(k);
-  std::sort(by_key.begin(), by_key.end(), [&](std::int32_t a, std::int32_t b) {
-    return key_of_id[static_cast<size_t>(a)] < key_of_id[static_cast<size_t>(b)];
+  std::sort(by_key.begin(), by_key.end(), [&](std::int32_t u, std::int32_t v) {
+    return key_of_id[static_cast<size_t>(u)] < key_of_id[static_cast<size_t>(v)];
   });
-  Buckets& b = buckets_[static_cast<size_t>(patch)];
   std::vector<std::int32_t> cursor(key_of_id.size());
   std::int32_t offset = 0;
   for (std::int32_t k : by_key) {
@@ -282,7 +307,7 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i, bool k
   SegmentTurn best[4];
   bool have[4] = {false, false, false, false};
   std::int64_t keys[kMaxBucketsNear];
-  const int bucket_count = buckets_near(*sa, keys);  // own bucket first: near poses tighten the bound early
+  const int bucket_count = buckets_near(bk, *sa, keys);  // own bucket first: near poses tighten the bound early
   for (int kb = 0; kb < bucket_count; ++kb) {
     auto it = bk.range.find(keys[kb]);
     if (it == bk.range.end()) continue;

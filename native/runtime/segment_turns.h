@@ -99,6 +99,8 @@ class SegmentTurns {
     std::int32_t frame;  // the library frame played, -1 when the next played frame is not frame + 1
   };
   struct Buckets {
+    int split = 1;                 // buckets are 1 / split of a tolerance wide (position and heading)
+    std::int64_t heading_bins = 1;  // heading bins over the circle (each at least 1 / split of the tolerance)
     std::vector<Place> place;    // sorted by bucket
     std::vector<Target> target;  // the same order
     std::unordered_map<std::int64_t, std::pair<std::int32_t, std::int32_t>> range;  // bucket -> [begin, end) of both
@@ -128,17 +130,17 @@ class SegmentTurns {
   FrameFeatures<float> features(const RootSample* s, const float* velocity, std::vector<float>& scratch) const;
   void velocity_of(const RootSample* s, float* v) const;  // (x, y, 0) [m/s] in s's heading frame
   void ground_velocity(const RootSample* s, const RootSample* s_next, double& vx, double& vy) const;
-  std::int64_t bucket_of(const RootSample& s, int dx, int dy, int dh) const;
-  // Buckets are half a tolerance wide (position and heading); the ones up to
-  // two away that can hold a target within the tolerances of s, own first.
-  static constexpr int kCellsPerTolerance = 2;
+  std::int64_t bucket_of(const Buckets& g, const RootSample& s, int dx, int dy, int dh) const;
+  // Buckets of a tolerance, or of half one where they would hold many
+  // targets (fewer scanned); the ones up to `split` away that can hold a
+  // target within the tolerances of s, own first.
   static constexpr int kNear[5] = {0, -1, 1, -2, 2};
   static constexpr int kMaxBucketsNear = 125;
-  int buckets_near(const RootSample& s, std::int64_t* keys) const;  // keys: kMaxBucketsNear
+  int buckets_near(const Buckets& g, const RootSample& s, std::int64_t* keys) const;  // keys: kMaxBucketsNear
+  int split_for(const Patch& p) const;  // 2 where whole-tolerance buckets would hold many targets, else 1
 
   const Library* lib_;
   SegmentTurnParams params_;
-  std::int64_t heading_bins_ = 1;
   std::vector<int> joints_;       // weighted joints (default_joint_weights), the pelvis first
   std::vector<double> weights_;   // their weights
   std::vector<float> rot_;        // per library frame, per weighted joint: rotation (w, x, y, z)
