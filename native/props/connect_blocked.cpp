@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "common/error.h"
 #include "props/connect_floor.h"
@@ -29,13 +30,31 @@ std::vector<char> cells_near_solids(const Floor& floor, const PlacedProp& prop, 
   return near;
 }
 
-// The farthest joint reach of the frames a tile plays (walk frames reach
-// less than the prop's own climbing frames).
-double tile_reach(const Patch& tile, const TileIndex& ix, const JointClearance& body, int F) {
+// Per frame, filled on first use: its joints at the boxes' heights
+// (JointClearance::at_heights), the only ones the joint pass tests.
+struct HeightMemo {
+  std::vector<JointClearance::AtHeights> frames;
+  std::vector<std::int32_t> joints;
+  const JointClearance::AtHeights& get(const JointClearance& body, int f) {
+    JointClearance::AtHeights& at = frames[static_cast<size_t>(f)];
+    if (at.reach < 0) at = body.at_heights(f, joints);
+    return at;
+  }
+  // How far from the pelvis ground point the joint pass looks for frame f:
+  // its whole reach, or less, the reach of its joints at the boxes'
+  // heights (the legs', for a low box). (+1e-9 m: rounding; the test stays
+  // a bound, never tighter than the joints allow.)
+  double reach(const JointClearance& body, int f) { return std::min(body.reach(f), get(body, f).reach + 1e-9); }
+};
+
+// The farthest the joint pass looks over the frames a tile plays: no
+// sample of the tile farther than this (+ joint_clearance) from a solid can
+// touch it. Low boxes meet only the legs, which reach far less than the arms.
+double tile_reach(const Patch& tile, const TileIndex& ix, const JointClearance& body, int F, HeightMemo& memo) {
   double reach = 0;
   for (std::int32_t f : ix.frames()) {
     if (f >= F) fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(f) + " outside the library motion");
-    if (f >= 0) reach = std::max(reach, body.reach(f));
+    if (f >= 0) reach = std::max(reach, memo.reach(body, f));
   }
   return reach;
 }
@@ -50,7 +69,7 @@ struct CellPass {
   double ox, oy, clearance, clear2, grown, tile_joint_reach;
   int F;
   std::vector<char>& hit;
-  std::vector<double>& leg_reach;  // per frame: body.reach_at_box_heights, -1 not yet
+  HeightMemo& memo;
 
   void run(const PlacedSolid& sol, int pass) const {
     constexpr double half = 0.5 * TileIndex::kBin;
@@ -71,21 +90,16 @@ struct CellPass {
           return;
         }
       }
-      if (pass == 1 && all_blocked(bin)) return;
-      for (std::int32_t i = 0; i < bin.count; ++i) test_sample(sol, bin, i, pass);
+      // Connection by connection: a blocked one's records are not read.
+      for (std::int32_t k = 0; k < bin.conn_count; ++k) {
+        char& h = hit[static_cast<size_t>(bin.conns[k])];
+        for (std::int32_t r = bin.runs[k]; r < bin.runs[k + 1] && !h; ++r) test_sample(sol, bin, r, pass, h);
+      }
     });
   }
 
-  bool all_blocked(const TileIndex::Bin& bin) const {
-    for (std::int32_t i = 0; i < bin.conn_count; ++i)
-      if (!hit[static_cast<size_t>(bin.conns[i])]) return false;
-    return true;
-  }
-
-  void test_sample(const PlacedSolid& sol, const TileIndex::Bin& bin, std::int32_t i, int pass) const {
+  void test_sample(const PlacedSolid& sol, const TileIndex::Bin& bin, std::int32_t i, int pass, char& h) const {
     const TileIndex::Rec& rec = bin.recs[i];
-    char& h = hit[static_cast<size_t>(rec.conn)];
-    if (h) return;
     const double X = ox + bin.xy[2 * i], Y = oy + bin.xy[2 * i + 1];
     const double d2 = sol.distance2(X, Y);
     if (pass == 0) {
@@ -96,13 +110,11 @@ struct CellPass {
     if (rec.frame < 0 || rec.frame >= F)  // (the message only built on failure: this runs per sample)
       fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(rec.frame) + " outside the library motion");
     // Only joints at the boxes' heights can be inside one: their reach
-    // (the legs', for a low box) bounds where the body can touch, so most
-    // samples near a low solid skip the joint test. (+1e-9 m: rounding;
-    // the test stays a bound, never tighter than the joints allow.)
-    double& lr = leg_reach[static_cast<size_t>(rec.frame)];
-    if (lr < 0) lr = body.reach_at_box_heights(rec.frame);
-    const double rr = std::min(body.reach(rec.frame), lr + 1e-9) + grown;
-    if (d2 <= rr * rr && !body.clear(rec.frame, X, Y, rec.yaw)) h = 1;
+    // bounds where the body can touch, so most samples near a low solid
+    // skip the joint test.
+    const double rr = memo.reach(body, rec.frame) + grown;
+    if (d2 > rr * rr) return;
+    if (!body.clear(rec.frame, X, Y, rec.yaw, memo.get(body, rec.frame), memo.joints.data())) h = 1;
   }
 };
 
@@ -119,13 +131,17 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
   const double reach_all = std::max(params.clearance, body.max_reach() + grown);
   const std::vector<char> near = cells_near_solids(floor, prop, reach_all);
   std::vector<char> hit;
-  std::vector<double> leg_reach(static_cast<size_t>(F), -1.0);
+  HeightMemo memo{std::vector<JointClearance::AtHeights>(static_cast<size_t>(F)), {}};
+  // Per tile (cells share tiles): the joint pass's reach over its frames.
+  std::vector<std::pair<const TileIndex*, double>> reach_of;
   // Cell by cell in index order, so the output comes sorted.
   for (int cell = 0; cell < static_cast<int>(near.size()); ++cell) {
     if (!near[static_cast<size_t>(cell)] || !floor.present(cell)) continue;
     const Patch& tile = floor.tile(cell);
     const TileIndex& ix = floor.index(cell);
     hit.assign(tile.connections.size(), 0);
+    auto known = std::find_if(reach_of.begin(), reach_of.end(), [&](const auto& r) { return r.first == &ix; });
+    if (known == reach_of.end()) known = reach_of.insert(reach_of.end(), {&ix, tile_reach(tile, ix, body, F, memo)});
     const CellPass cp{ix,
                       tile,
                       body,
@@ -134,10 +150,10 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
                       params.clearance,
                       params.clearance * params.clearance,
                       grown,
-                      tile_reach(tile, ix, body, F) + grown,
+                      known->second + grown,
                       F,
                       hit,
-                      leg_reach};
+                      memo};
     for (int pass = 0; pass < 2; ++pass) {
       if (pass == 1 && body.empty()) break;
       for (const PlacedSolid& sol : prop.solids) cp.run(sol, pass);

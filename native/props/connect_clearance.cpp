@@ -41,6 +41,78 @@ double JointClearance::reach_at_box_heights(int f) const {
   return std::sqrt(reach2);
 }
 
+JointClearance::AtHeights JointClearance::at_heights(int f, std::vector<std::int32_t>& joint_list) const {
+  const float* p = table_->frame(f);
+  AtHeights at;
+  at.first = static_cast<std::int32_t>(joint_list.size());
+  double reach2 = 0;
+  bool any = false;
+  for (int j : table_->low_first) {
+    const double pz = p[3 * j + 2];
+    if (pz <= low_z_ || pz >= high_z_) continue;  // as reach_at_box_heights
+    const float px = p[3 * j], py = p[3 * j + 1];
+    const double dx = px, dy = py;
+    reach2 = std::max(reach2, dx * dx + dy * dy);
+    at.lo_x = any ? std::min(at.lo_x, px) : px;
+    at.hi_x = any ? std::max(at.hi_x, px) : px;
+    at.lo_y = any ? std::min(at.lo_y, py) : py;
+    at.hi_y = any ? std::max(at.hi_y, py) : py;
+    any = true;
+    joint_list.push_back(j);
+  }
+  at.count = static_cast<std::int32_t>(joint_list.size()) - at.first;
+  at.reach = std::sqrt(reach2);
+  return at;
+}
+
+// depth_impl with stop_at_first over the joints at the boxes' heights only:
+// a joint outside them has dz <= 0 for every box, so it never decides.
+bool JointClearance::clear(int f, double X, double Y, double yaw, const AtHeights& at,
+                           const std::int32_t* joint_list) const {
+  if (at.count == 0) return true;
+  const double g = margin_;
+  // (+1e-9 m: rounding; the bound stays looser than the joints allow.)
+  const double reach = at.reach + 1e-9 + g * std::sqrt(2.0);
+  const float* p = table_->frame(f);
+  double c = 0, s = 0;
+  bool turned = false;
+  for (const PlacedBox& b : boxes_) {
+    if (b.footprint_distance(X, Y) > reach) continue;
+    if (!turned) {
+      c = std::cos(yaw);
+      s = std::sin(yaw);
+      turned = true;
+    }
+    double lo_u = 1e300, hi_u = -1e300, lo_v = 1e300, hi_v = -1e300;
+    for (int corner = 0; corner < 4; ++corner) {
+      const double px = corner & 1 ? at.hi_x : at.lo_x, py = corner & 2 ? at.hi_y : at.lo_y;
+      const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
+      const double u = b.c * wx + b.s * wy, v = -b.s * wx + b.c * wy;
+      lo_u = std::min(lo_u, u);
+      hi_u = std::max(hi_u, u);
+      lo_v = std::min(lo_v, v);
+      hi_v = std::max(hi_v, v);
+    }
+    const double x0 = b.box.min_x - g, x1 = b.box.max_x + g, y0 = b.box.min_y - g, y1 = b.box.max_y + g;
+    const double z0 = b.box.min_z - g, z1 = b.box.max_z + g;
+    if (hi_u <= x0 || lo_u >= x1 || hi_v <= y0 || lo_v >= y1) continue;
+    for (std::int32_t k = 0; k < at.count; ++k) {
+      const int j = joint_list[at.first + k];
+      const double pz = p[3 * j + 2];
+      const double dz = std::min(pz - z0, z1 - pz);
+      if (dz <= 0) continue;
+      const double px = p[3 * j], py = p[3 * j + 1];
+      const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
+      const double u = b.c * wx + b.s * wy;
+      const double du = std::min(u - x0, x1 - u);
+      if (du <= 0) continue;
+      const double v = -b.s * wx + b.c * wy;
+      if (std::min({du, std::min(v - y0, y1 - v), dz}) > 0) return false;
+    }
+  }
+  return true;
+}
+
 bool JointClearance::clear(int f, double X, double Y, double yaw) const {
   return depth_impl(f, X, Y, yaw, true) <= 0;
 }

@@ -5,6 +5,7 @@
 // LibraryMotion frame comes from the joint-position table
 // (frame_positions.h); the solids are every part's solid_boxes()
 // (library/patch.h), each a box in its part's patch frame.
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -45,6 +46,21 @@ class JointClearance {
   double reach_at_box_heights(int f) const;
   double margin() const { return margin_; }
   bool empty() const { return boxes_.empty(); }
+
+  // The joints of one frame at the boxes' heights (as reach_at_box_heights
+  // picks them), in low_first order, with their reach and their bounds in
+  // the pelvis ground frame: clear() needs no other joint, and the bounds
+  // of these few reject far more placements than the whole body's.
+  struct AtHeights {
+    double reach = -1;                  // reach_at_box_heights(f); < 0: not computed
+    float lo_x = 0, lo_y = 0, hi_x = 0, hi_y = 0;
+    std::int32_t first = 0, count = 0;  // the joints: joint_list[first, first + count)
+  };
+  // Appends frame f's joints at the boxes' heights to `joint_list`.
+  AtHeights at_heights(int f, std::vector<std::int32_t>& joint_list) const;
+  // Same answer as clear(f, X, Y, yaw), testing only the joints of `at`
+  // (at_heights(f) with the list it filled).
+  bool clear(int f, double X, double Y, double yaw, const AtHeights& at, const std::int32_t* joint_list) const;
 
  private:
   double depth_impl(int f, double X, double Y, double yaw, bool stop_at_first) const;

@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <memory>
 #include <set>
 #include <string>
 #include <tuple>
@@ -19,7 +21,9 @@
 #include "motion/quat.h"
 #include "props/connect.h"
 #include "props/connect_cache.h"
+#include "props/connect_clearance.h"
 #include "props/connect_report.h"
+#include "props/frame_positions.h"
 #include "stick_figure.h"
 
 using namespace mp;
@@ -813,4 +817,46 @@ TEST(bridges_search_the_library_motion) {
   const PropLinks D = pp::connect_prop(lib, layout, inst);
   CHECK(D.bridges.size() >= D0.bridges.size());
   check_links(lib, layout, D, pp::ConnectParams{});
+}
+
+// The joint pass's shortcut (connect_clearance.h at_heights): testing only a
+// frame's joints at the boxes' heights gives clear()'s answer for every
+// frame and pose, with boxes low (legs only), high (arms only) and two at
+// once, and its reach is reach_at_box_heights'.
+TEST(joints_at_box_heights_answer_as_the_whole_body) {
+  const auto table = std::make_shared<const pp::FramePositions>(pp::compute_frame_positions(gait_motion()));
+  auto box = [](double x, double y, double yaw, Patch::Solid s) {
+    pp::PlacedBox b;
+    b.x = x;
+    b.y = y;
+    b.c = std::cos(yaw);
+    b.s = std::sin(yaw);
+    b.box = s;
+    return b;
+  };
+  const Patch::Solid low{0, 0, 0, 0.3f, 0.2f, 0.25f}, high{0, 0, 0.9f, 0.4f, 0.3f, 1.4f}, thin{0, 0, 0.1f, 0.05f, 0.6f, 0.5f};
+  const std::vector<std::vector<pp::PlacedBox>> sets = {
+      {box(0.1, -0.1, 0.3, low)}, {box(-0.2, 0.1, -1.1, high)}, {box(0.0, 0.2, 2.0, low), box(0.2, -0.3, 0.7, thin)}};
+  unsigned seed = 12345;
+  auto uniform = [&seed](double lo, double hi) {
+    seed = seed * 1664525u + 1013904223u;
+    return lo + (hi - lo) * static_cast<double>(seed >> 8) / static_cast<double>(1u << 24);
+  };
+  for (const auto& boxes : sets) {
+    const pp::JointClearance body(table, boxes, 0.02);
+    std::vector<std::int32_t> joints;
+    int blocked = 0, cleared = 0;
+    for (int f = 0; f < table->frames; ++f) {
+      const pp::JointClearance::AtHeights at = body.at_heights(f, joints);
+      CHECK(at.reach == body.reach_at_box_heights(f));
+      for (int k = 0; k < 200; ++k) {
+        const double X = uniform(-0.8, 0.8), Y = uniform(-0.8, 0.8), yaw = uniform(-kPi, kPi);
+        const bool whole = body.clear(f, X, Y, yaw);
+        CHECK(body.clear(f, X, Y, yaw, at, joints.data()) == whole);
+        (whole ? cleared : blocked) += 1;
+      }
+    }
+    CHECK(blocked > 100);  // both answers met often: the check can fail
+    CHECK(cleared > 100);
+  }
 }
