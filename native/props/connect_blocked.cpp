@@ -90,16 +90,21 @@ struct CellPass {
           return;
         }
       }
-      // Connection by connection: a blocked one's records are not read.
-      for (std::int32_t k = 0; k < bin.conn_count; ++k) {
-        char& h = hit[static_cast<size_t>(bin.conns[k])];
-        for (std::int32_t r = bin.runs[k]; r < bin.runs[k + 1] && !h; ++r) test_sample(sol, bin, r, pass, h);
-      }
+      if (pass == 1 && all_blocked(bin)) return;
+      for (std::int32_t i = 0; i < bin.count; ++i) test_sample(sol, bin, i, pass);
     });
   }
 
-  void test_sample(const PlacedSolid& sol, const TileIndex::Bin& bin, std::int32_t i, int pass, char& h) const {
+  bool all_blocked(const TileIndex::Bin& bin) const {
+    for (std::int32_t i = 0; i < bin.conn_count; ++i)
+      if (!hit[static_cast<size_t>(bin.conns[i])]) return false;
+    return true;
+  }
+
+  void test_sample(const PlacedSolid& sol, const TileIndex::Bin& bin, std::int32_t i, int pass) const {
     const TileIndex::Rec& rec = bin.recs[i];
+    char& h = hit[static_cast<size_t>(rec.conn)];
+    if (h) return;
     const double X = ox + bin.xy[2 * i], Y = oy + bin.xy[2 * i + 1];
     const double d2 = sol.distance2(X, Y);
     if (pass == 0) {

@@ -73,7 +73,7 @@ TileIndex::TileIndex(const Patch& tile) {
       if (seen[static_cast<size_t>(f)]) frames_.push_back(f);
   }
   // Distinct connections per bin (records of one bin are in connection
-  // order).
+  // order here), then each bin's records sorted by yaw.
   conn_begin_.assign(bins + 1, 0);
   for (size_t b = 0; b < bins; ++b) {
     std::int32_t last = -1;
@@ -84,30 +84,29 @@ TileIndex::TileIndex(const Patch& tile) {
       }
     conn_begin_[b + 1] = static_cast<std::int32_t>(conns_.size());
   }
-  index_by_frame();
-  index_runs_and_yaw();
-}
-
-// Records stay in (connection, sample) order inside each bin (the blocked
-// pass reads them a connection at a time); the bridge search reads a bin in
-// yaw order through yaw_order_.
-void TileIndex::index_runs_and_yaw() {
-  const size_t bins = begin_.size() - 1;
-  yaw_order_.resize(recs_.size());
-  runs_.clear();
-  runs_.reserve(conns_.size() + bins);
+  std::vector<std::int32_t> order;
+  std::vector<Rec> recs;
+  std::vector<float> xy;
   for (size_t b = 0; b < bins; ++b) {
     const std::int32_t a = begin_[b], z = begin_[b + 1];
-    const Rec* r = recs_.data() + a;
-    for (std::int32_t i = 0; i < z - a; ++i)
-      if (i == 0 || r[i].conn != r[i - 1].conn) runs_.push_back(i);
-    runs_.push_back(z - a);
-    if (static_cast<std::int32_t>(runs_.size()) != conn_begin_[b + 1] + static_cast<std::int32_t>(b) + 1)
-      fail("connect: tile index runs out of step with its connections (a bug)");
-    std::int32_t* order = yaw_order_.data() + a;
-    for (std::int32_t i = 0; i < z - a; ++i) order[i] = i;
-    std::stable_sort(order, order + (z - a), [r](std::int32_t p, std::int32_t q) { return r[p].yaw < r[q].yaw; });
+    if (z - a < 2) continue;
+    order.resize(static_cast<size_t>(z - a));
+    for (std::int32_t i = 0; i < z - a; ++i) order[static_cast<size_t>(i)] = a + i;
+    std::stable_sort(order.begin(), order.end(), [&](std::int32_t p, std::int32_t q) {
+      return recs_[static_cast<size_t>(p)].yaw < recs_[static_cast<size_t>(q)].yaw;
+    });
+    recs.resize(order.size());
+    xy.resize(2 * order.size());
+    for (size_t i = 0; i < order.size(); ++i) {
+      const size_t from = static_cast<size_t>(order[i]);
+      recs[i] = recs_[from];
+      xy[2 * i] = xy_[2 * from];
+      xy[2 * i + 1] = xy_[2 * from + 1];
+    }
+    std::copy(recs.begin(), recs.end(), recs_.begin() + a);
+    std::copy(xy.begin(), xy.end(), xy_.begin() + 2 * a);
   }
+  index_by_frame();
 }
 
 void TileIndex::index_by_frame() {
@@ -128,8 +127,7 @@ void TileIndex::index_by_frame() {
 }
 
 size_t TileIndex::bytes() const {
-  return (begin_.size() + conn_begin_.size() + conns_.size() + runs_.size() + yaw_order_.size()) * 4 +
-         recs_.size() * sizeof(Rec) + xy_.size() * 4 +
+  return (begin_.size() + conn_begin_.size() + conns_.size()) * 4 + recs_.size() * sizeof(Rec) + xy_.size() * 4 +
          total_.size() * 4 + frames_.size() * 4 +
          (frame_begin_.size() + by_frame_.size()) * 4;
 }

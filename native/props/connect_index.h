@@ -61,18 +61,16 @@ class TileIndex {
     for (int v = c0; v <= c1; ++v)
       for (int u = b0; u <= b1; ++u) {
         const size_t b = static_cast<size_t>(v) * static_cast<size_t>(n_) + static_cast<size_t>(u);
-        const std::int32_t* first = yaw_order_.data() + begin_[b];
-        const std::int32_t* last = yaw_order_.data() + begin_[b + 1];
+        const Rec* first = recs_.data() + begin_[b];
+        const Rec* last = recs_.data() + begin_[b + 1];
         if (first == last) continue;
-        const Rec* base = recs_.data() + begin_[b];
-        const float* xy = xy_.data() + 2 * static_cast<size_t>(begin_[b]);
         for (int w = 0; w < windows; ++w) {
-          const std::int32_t* a =
-              std::lower_bound(first, last, lo[w], [base](std::int32_t i, double t) { return base[i].yaw < t; });
-          for (const std::int32_t* k = a; k != last && base[*k].yaw <= hi[w]; ++k) {
-            const double dx = x - xy[2 * *k], dy = y - xy[2 * *k + 1];
+          const Rec* a = std::lower_bound(first, last, lo[w], [](const Rec& rec, double t) { return rec.yaw < t; });
+          for (const Rec* rec = a; rec != last && rec->yaw <= hi[w]; ++rec) {
+            const size_t i = static_cast<size_t>(rec - recs_.data());
+            const double dx = x - xy_[2 * i], dy = y - xy_[2 * i + 1];
             const double d2 = dx * dx + dy * dy;
-            if (d2 <= r2) f(base[*k], d2);
+            if (d2 <= r2) f(*rec, d2);
           }
         }
       }
@@ -80,10 +78,7 @@ class TileIndex {
 
   // One bin: its minimum corner (tile frame), whether it is a border bin
   // (which also holds the samples beyond the grid), its samples' positions
-  // and records, in (connection, sample) order, and the distinct connections
-  // with a sample in it (ascending) with, per connection, where its records
-  // lie: records [runs[i], runs[i + 1]) are conns[i]'s, so a pass that is
-  // done with a connection skips all its records at once.
+  // and records, and the distinct connections with a sample in it.
   struct Bin {
     double x0, y0;
     bool border;
@@ -92,7 +87,6 @@ class TileIndex {
     std::int32_t count;
     const std::int32_t* conns;
     std::int32_t conn_count;
-    const std::int32_t* runs;  // conn_count + 1 offsets into recs
   };
   // f(bin) for every non-empty bin meeting [x0, x1] x [y0, y1].
   template <class F>
@@ -104,8 +98,7 @@ class TileIndex {
         if (begin_[b] == begin_[b + 1]) continue;
         f(Bin{u * kBin - kMargin, v * kBin - kMargin, u == 0 || v == 0 || u == n_ - 1 || v == n_ - 1,
               xy_.data() + 2 * static_cast<size_t>(begin_[b]), recs_.data() + begin_[b], begin_[b + 1] - begin_[b],
-              conns_.data() + conn_begin_[b], conn_begin_[b + 1] - conn_begin_[b],
-              runs_.data() + conn_begin_[b] + static_cast<std::int32_t>(b)});
+              conns_.data() + conn_begin_[b], conn_begin_[b + 1] - conn_begin_[b]});
       }
   }
   // The distinct LibraryMotion frames the tile's samples play, ascending.
@@ -127,7 +120,6 @@ class TileIndex {
 
  private:
   void index_by_frame();
-  void index_runs_and_yaw();
   int bin(double x) const {
     const int b = static_cast<int>(std::floor((x + kMargin) / kBin));
     return b < 0 ? 0 : b >= n_ ? n_ - 1 : b;
@@ -138,8 +130,6 @@ class TileIndex {
   std::vector<Rec> recs_;
   std::vector<std::int32_t> conn_begin_;  // per bin: first of its distinct connections in conns_
   std::vector<std::int32_t> conns_;
-  std::vector<std::int32_t> runs_;       // per bin: its conn_count + 1 offsets (bin b's start at conn_begin_[b] + b)
-  std::vector<std::int32_t> yaw_order_;  // per bin: its record numbers sorted by yaw (stable: ties in record order)
   std::vector<float> total_;              // per connection: arc length first -> last sample
   std::vector<std::int32_t> frames_;      // distinct frames played
   std::vector<std::int32_t> frame_begin_; // per distinct frame: first of its records in by_frame_
