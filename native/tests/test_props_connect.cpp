@@ -834,7 +834,8 @@ TEST(joints_at_box_heights_answer_as_the_whole_body) {
     b.box = s;
     return b;
   };
-  const Patch::Solid low{0, 0, 0, 0.3f, 0.2f, 0.25f}, high{0, 0, 0.9f, 0.4f, 0.3f, 1.4f}, thin{0, 0, 0.1f, 0.05f, 0.6f, 0.5f};
+  const Patch::Solid low{0, 0, 0, 0.3f, 0.2f, 0.25f}, high{0, 0, 0.9f, 0.4f, 0.3f, 1.4f};
+  const Patch::Solid thin{0, 0, 0.1f, 0.05f, 0.6f, 0.5f};
   const std::vector<std::vector<pp::PlacedBox>> sets = {
       {box(0.1, -0.1, 0.3, low)}, {box(-0.2, 0.1, -1.1, high)}, {box(0.0, 0.2, 2.0, low), box(0.2, -0.3, 0.7, thin)}};
   unsigned seed = 12345;
