@@ -31,6 +31,8 @@ def rotation_order(channels) -> str:
 
 
 def display_name(path: str) -> str:
+    if path.lower().endswith(".bvh.gz"):  # a gzip-compressed take: named as its .bvh
+        path = path[:-3]
     return bpy.path.display_name_from_filepath(path)
 
 

@@ -18,7 +18,7 @@ class MP_OT_import_bvh(NeedsNative, bpy.types.Operator, ImportHelper):
     bl_options = {'REGISTER', 'UNDO'}
 
     filename_ext = ".bvh"
-    filter_glob: StringProperty(default="*.bvh", options={'HIDDEN'})
+    filter_glob: StringProperty(default="*.bvh;*.bvh.gz", options={'HIDDEN'})  # gzip BVH too
     files: CollectionProperty(type=bpy.types.OperatorFileListElement, options={'HIDDEN', 'SKIP_SAVE'})
     directory: StringProperty(subtype='DIR_PATH', options={'HIDDEN', 'SKIP_SAVE'})
 

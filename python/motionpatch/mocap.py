@@ -5,7 +5,7 @@ import os
 from pathlib import Path
 from typing import Iterable, Union
 
-from . import _core, mocap_paths
+from . import _core, bvh_gzip, mocap_paths
 
 PathLike = Union[str, os.PathLike]
 
@@ -41,16 +41,17 @@ def mocap_dir_or_sample() -> tuple[Path, str]:
 
 
 def find_bvh_files(paths: Union[PathLike, Iterable[PathLike]]) -> list[str]:
-    """Expand files and folders (searched recursively, sorted) into BVH paths."""
+    """Expand files and folders (searched recursively, sorted) into BVH paths
+    (`.bvh` and gzip-compressed `.bvh.gz`)."""
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
     out: list[str] = []
     for p in paths:
         p = Path(p)
         if p.is_dir():
-            found = sorted(str(f) for f in p.rglob("*") if f.suffix.lower() == ".bvh" and f.is_file())
+            found = sorted(str(f) for f in p.rglob("*") if bvh_gzip.is_bvh_name(f.name) and f.is_file())
             if not found:
-                raise _core.MotionPatchError(f"{p}: folder contains no .bvh files")
+                raise _core.MotionPatchError(f"{p}: folder contains no .bvh (or .bvh.gz) files")
             out.extend(found)
         elif p.is_file():
             out.append(str(p))
@@ -74,8 +75,11 @@ def load_bvh(
     position_mode: "replace" (Blender's rule: position channels replace OFFSET)
         or "add" (channels added to OFFSET; iClone CC conversions need it).
     fps: resample every take to this frame rate before joining (e.g. 30).
+    Files named `.bvh.gz` are gzip-compressed BVH (bvh_gzip).
     """
     files = find_bvh_files(paths)
+    if any(bvh_gzip.is_compressed(f) for f in files):
+        return bvh_gzip.load_files(files, scale, position_mode, fps)
     if len(files) == 1 and fps is None:
         return _core.read_bvh(files[0], scale=scale, position_mode=position_mode)
     return _core.load_bvh_files(files, scale=scale, position_mode=position_mode, target_fps=fps or 0.0)
@@ -88,7 +92,10 @@ def read_takes(paths: Union[PathLike, Iterable[PathLike]], scale: float | None =
     units") decides what is not given. An explicit `scale` (metres per file
     unit) always wins; guess["scale"] is the one used, guess["evidence"] why."""
     mode = position_mode or "auto"
-    return [(db, dict(g)) for db, g in _core.read_bvh_units(find_bvh_files(paths), scale or 0.0, mode)]
+    files = find_bvh_files(paths)
+    if any(bvh_gzip.is_compressed(f) for f in files):
+        return bvh_gzip.read_takes(files, scale, mode)
+    return [(db, dict(g)) for db, g in _core.read_bvh_units(files, scale or 0.0, mode)]
 
 
 def guess_units(path: PathLike) -> dict:

@@ -13,7 +13,7 @@ from ..cli_options import number
 
 def register(sub) -> None:
     p = sub.add_parser("build-patch", help="build a prop patch (seat, box, obstacle, extensible row) into a library")
-    p.add_argument("paths", nargs="+", metavar="MOCAP", help="BVH takes of one prop (files or folders)")
+    p.add_argument("paths", nargs="+", metavar="MOCAP", help="BVH takes of one prop (.bvh or .bvh.gz files, or folders)")
     p.add_argument("--kind", required=True, choices=["seat", "box", "obstacle", "extensible"])
     p.add_argument("--box", action="append", default=[], metavar="CX,CY,CZ,SX,SY,SZ,YAW",
                    help="prop box in the take's ground frame: centre and size [m], yaw [degrees]; once for all "

@@ -15,7 +15,7 @@ from ..mocap import find_bvh_files
 
 def register(sub) -> None:
     p = sub.add_parser("build-tile", help="build a square motion tile from mocap into a patch library (.mpl)")
-    p.add_argument("paths", nargs="+", metavar="MOCAP", help="BVH files or folders (searched recursively)")
+    p.add_argument("paths", nargs="+", metavar="MOCAP", help="BVH files (.bvh or gzip .bvh.gz) or folders (searched recursively)")
     p.add_argument("--size", type=number(0, 1000, above=True), default=None,
                    help="tile side [m] (default 1.6, or an existing --out library's tile size)")
     p.add_argument("--out", required=True,

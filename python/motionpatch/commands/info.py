@@ -6,13 +6,13 @@ import sys
 
 import numpy as np
 
-from ..mocap import find_bvh_files
+from ..mocap import find_bvh_files, load_bvh
 from .. import _core
 
 
 def register(sub) -> None:
     p = sub.add_parser("info", help="summarise BVH files: joints, frames, fps, duration, root path")
-    p.add_argument("paths", nargs="+", help="BVH files or folders (searched recursively)")
+    p.add_argument("paths", nargs="+", help="BVH files (.bvh or gzip .bvh.gz) or folders (searched recursively)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--position-mode", choices=["replace", "add"], default="replace")
     p.set_defaults(run=run)
@@ -22,7 +22,7 @@ def units_of(path: str) -> dict:
     """The core's guess (scale in metres per file unit, unit, up axis,
     position rule, evidence), or {"scale": None, "units_error": why}."""
     try:
-        g = _core.guess_units(_core.read_bvh(path, position_mode="replace"))
+        g = _core.guess_units(load_bvh(path, position_mode="replace"))
     except _core.MotionPatchError as e:
         return {"scale": None, "units_error": str(e)}
     return {"scale": g["scale"], "unit": g["unit"], "scale_estimate": g["estimate"], "up": g["up"],
@@ -31,7 +31,7 @@ def units_of(path: str) -> dict:
 
 
 def summarise(path: str, position_mode: str = "replace") -> dict:
-    db = _core.read_bvh(path, position_mode=position_mode)
+    db = load_bvh(path, position_mode=position_mode)
     pelvis = db.skeleton.pelvis
     world = db.world_positions(z_up=True)[:, pelvis, :2]
     step = np.linalg.norm(np.diff(world, axis=0), axis=1)

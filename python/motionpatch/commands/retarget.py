@@ -17,7 +17,7 @@ from .. import retargeting as rt
 
 def register(sub) -> None:
     p = sub.add_parser("retarget", help="retarget BVH files onto one character skeleton")
-    p.add_argument("sources", nargs="+", help="BVH files or folders (searched recursively)")
+    p.add_argument("sources", nargs="+", help="BVH files (.bvh or gzip .bvh.gz) or folders (searched recursively)")
     p.add_argument("--to", required=True, metavar="TARGET.bvh", help="BVH file whose skeleton is the target")
     p.add_argument("--map", metavar="MAP.json", help="mapping file overriding the automatic joint roles")
     p.add_argument("--save-map", metavar="MAP.json", help="write the mapping used (first source skeleton)")
@@ -57,7 +57,7 @@ def run(args) -> int:
                               return_report=True)
         if args.fps is not None and not _core.same_frame_rate(db.fps, args.fps):
             db = db.resample(args.fps)
-        name = Path(f).stem + ".bvh"
+        name = Path(f).name[: -len(".gz")] if f.lower().endswith(".bvh.gz") else Path(f).stem + ".bvh"
         if name in names:
             raise _core.MotionPatchError(f"{f}: two sources would write {out_dir / name}; retarget them separately")
         names.add(name)

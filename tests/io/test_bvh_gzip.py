@@ -1,0 +1,164 @@
+"""Gzip-compressed BVH (`.bvh.gz`, motionpatch.bvh_gzip): a compressed take
+reads exactly as the same take plain (the core's reader of the plain file is
+the oracle), everywhere a BVH path is taken; a bad, truncated or oversized
+stream is a MotionPatchError naming the file."""
+from __future__ import annotations
+
+import gzip
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+import motionpatch as mp
+from motionpatch import bvh_gzip, cli
+
+from io_fixtures import write_z_up
+
+BANDAI = "bandai_namco/dataset-2/walk/dataset-2_walk_normal_001.bvh"
+BANDAI_2 = "bandai_namco/dataset-2/walk/dataset-2_walk_normal_002.bvh"
+ICLONE = "cmu_iclone_dragonforged/001_14.bvh"  # position rule 'add', centimetres
+CMU = "cmu_motionbuilder_fairmotion/01_01.bvh"  # another skeleton and frame rate
+SFU = "sfu_motionviewer/HopOverObstacle001.bvh"  # inches, root OFFSET 0
+
+
+def gzipped(src, folder):
+    """A gzip copy of `src` in `folder` (`NAME.bvh.gz`), and the plain copy beside it."""
+    folder.mkdir(parents=True, exist_ok=True)
+    plain = folder / src.name
+    shutil.copyfile(src, plain)
+    packed = folder / (src.name + ".gz")
+    packed.write_bytes(gzip.compress(src.read_bytes(), mtime=0))
+    return plain, packed
+
+
+def same_motion(a: mp.Database, b: mp.Database):
+    assert a.joint_names == b.joint_names and a.fps == b.fps and a.position_mode == b.position_mode
+    assert [t[1:] for t in a.takes] == [t[1:] for t in b.takes]
+    assert np.array_equal(np.asarray(a.skeleton.offsets), np.asarray(b.skeleton.offsets))
+    assert np.array_equal(a.local_rotations, b.local_rotations)
+    assert np.array_equal(a.local_translations, b.local_translations)
+
+
+@pytest.mark.parametrize("rel, mode", [(BANDAI, "replace"), (ICLONE, "add")])
+def test_load_bvh_gz_is_the_plain_take(tmp_path, mocap_dir, rel, mode):
+    plain, packed = gzipped(mocap_dir / rel, tmp_path)
+    got = mp.load_bvh(packed, scale=0.01, position_mode=mode)
+    same_motion(got, mp.load_bvh(plain, scale=0.01, position_mode=mode))
+    assert got.takes[0][0] == str(packed)  # the take names the file it came from
+
+
+def test_load_bvh_list_with_gz_joins_and_resamples_as_the_core(tmp_path, mocap_dir):
+    a, a_gz = gzipped(mocap_dir / BANDAI, tmp_path / "a")
+    b, _ = gzipped(mocap_dir / BANDAI_2, tmp_path / "b")
+    same_motion(mp.load_bvh([a_gz, b], fps=24.0), mp.load_bvh([a, b], fps=24.0))
+    same_motion(mp.load_bvh([a_gz, b]), mp.load_bvh([a, b]))
+
+
+def test_read_takes_gz_guesses_as_the_core(tmp_path, mocap_dir):
+    """Units, up axis, position rule and the scale shared per skeleton: the
+    core's read_bvh_units over the plain files is the oracle."""
+    pairs = [gzipped(mocap_dir / rel, tmp_path / str(i)) for i, rel in enumerate((BANDAI, BANDAI_2, ICLONE, CMU))]
+    mixed = [pairs[0][1], pairs[1][0], pairs[2][1], pairs[3][1]]  # compressed and plain in one list
+    got = mp.read_takes(mixed)
+    want = mp.read_takes([p for p, _ in pairs])
+    for (db, g), (ref, rg), path in zip(got, want, mixed):
+        same_motion(db, ref)
+        for key in ("scale", "unit", "up", "position_mode", "estimate"):
+            assert g[key] == rg[key], (path, key)
+        assert g["source"] == str(path)
+    given = mp.read_takes(mixed, scale=0.02, position_mode="replace")
+    for (db, g), (ref, _) in zip(given, mp.read_takes([p for p, _ in pairs], scale=0.02, position_mode="replace")):
+        assert g["scale"] == 0.02 and g["unit"] == "given" and g["position_mode"] == "replace"
+        same_motion(db, ref)
+
+
+def test_z_up_gz_is_turned_to_y_up_as_the_core(tmp_path, mocap_dir):
+    db, _ = mp.read_takes(mocap_dir / SFU)[0]
+    plain = tmp_path / "z_up.bvh"
+    write_z_up(db, plain, 0.0254)
+    packed = tmp_path / "z_up.bvh.gz"
+    packed.write_bytes(gzip.compress(plain.read_bytes()))
+    (got, g), = mp.read_takes(packed)
+    (ref, rg), = mp.read_takes(plain)
+    assert g["up"] == rg["up"] == "+Z"
+    assert np.abs(got.world_positions(z_up=False) - ref.world_positions(z_up=False)).max() < 1e-9
+
+
+def test_folders_find_gz_takes(tmp_path, mocap_dir):
+    _, packed = gzipped(mocap_dir / BANDAI, tmp_path / "takes")
+    (tmp_path / "takes" / "notes.gz").write_bytes(gzip.compress(b"not a take"))
+    found = mp.find_bvh_files(tmp_path / "takes")
+    assert found == sorted([str(tmp_path / "takes" / (mocap_dir / BANDAI).name), str(packed)])
+
+
+def corrupt(path, how):
+    data = bytearray(path.read_bytes())
+    if how == "truncated":
+        return bytes(data[: len(data) // 2])
+    if how == "crc":
+        data[-8] ^= 0xFF  # the trailer's CRC32
+        return bytes(data)
+    if how == "deflate":
+        data[len(data) // 2: len(data) // 2 + 64] = bytes(64)
+        return bytes(data)
+    return path.with_suffix("").read_bytes()  # 'plain': a plain BVH file named .bvh.gz
+
+
+@pytest.mark.parametrize("how", ["truncated", "crc", "deflate", "plain"])
+def test_bad_gzip_is_an_error_naming_the_file(tmp_path, mocap_dir, how):
+    _, packed = gzipped(mocap_dir / BANDAI, tmp_path)
+    bad = tmp_path / f"bad_{how}.bvh.gz"
+    bad.write_bytes(corrupt(packed, how))
+    for read in (mp.load_bvh, mp.read_takes):
+        with pytest.raises(mp.MotionPatchError, match="gzip") as e:
+            read(bad)
+        assert str(bad) in str(e.value)
+
+
+def test_gz_text_over_the_limit_is_refused_before_it_is_held(tmp_path, mocap_dir, monkeypatch):
+    plain, packed = gzipped(mocap_dir / BANDAI, tmp_path)
+    size = plain.stat().st_size
+    assert bvh_gzip.read_text(packed, limit=size) == plain.read_text()
+    with pytest.raises(mp.MotionPatchError, match=f"larger than the {size - 1} bytes") as e:
+        bvh_gzip.read_text(packed, limit=size - 1)
+    assert str(packed) in str(e.value)
+    monkeypatch.setattr(bvh_gzip, "MAX_BVH_TEXT_BYTES", size - 1)  # the one limit every reader uses
+    with pytest.raises(mp.MotionPatchError, match="larger than"):
+        mp.load_bvh(packed)
+
+
+def test_gz_that_is_not_a_bvh_is_the_parsers_error(tmp_path):
+    bad = tmp_path / "empty_motion.bvh.gz"
+    bad.write_bytes(gzip.compress(b"HIERARCHY\nROOT Hips\n{\n"))
+    with pytest.raises(mp.MotionPatchError) as e:
+        mp.load_bvh(bad)
+    assert str(bad) in str(e.value)
+
+
+def test_info_command_reads_gz(tmp_path, mocap_dir, capsys):
+    plain, packed = gzipped(mocap_dir / BANDAI, tmp_path)
+    assert cli.main(["info", "--json", str(plain), str(packed)]) == 0
+    rows = json.loads(capsys.readouterr().out)["takes"]
+    assert rows[1]["file"] == str(packed)
+    for key in ("frames", "fps", "joints", "root_path_length", "scale", "up"):
+        assert rows[0][key] == rows[1][key], key
+
+
+def test_build_tile_command_takes_gz_folders(tmp_path, mocap_dir, capsys):
+    """A walk tile from compressed copies of takes equals the tile from the
+    plain takes (same entries and connections)."""
+    walk = mocap_dir / "bandai_namco" / "dataset-2"
+    for sub in ("walk", "walk-turn-left", "walk-turn-right"):
+        for src in sorted((walk / sub).glob("*_normal_*.bvh"))[:15]:
+            for kind, data, name in (("plain", src.read_bytes(), src.name),
+                                     ("gz", gzip.compress(src.read_bytes()), src.name + ".gz")):
+                (tmp_path / kind / sub).mkdir(parents=True, exist_ok=True)
+                (tmp_path / kind / sub / name).write_bytes(data)
+    for kind in ("plain", "gz"):
+        assert cli.main(["build-tile", str(tmp_path / kind), "--out", str(tmp_path / f"{kind}.mpl"), "--json",
+                         "--quiet"]) == 0
+    capsys.readouterr()
+    a, b = (mp.load_library(str(tmp_path / f"{k}.mpl")).patch(0) for k in ("plain", "gz"))
+    assert len(a.entries) == len(b.entries) > 0 and len(a.connections) == len(b.connections) > 0
