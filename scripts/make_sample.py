@@ -13,11 +13,22 @@ the common 31-joint CMU skeleton (a retargeting target). To fit, takes are chang
 documented ways (data/sample/README.md): MOTION values are rounded to 3
 decimals (1e-3 degrees, 1e-3 file units), and the CMU climbing take is cut
 to its first 16 s and thinned from 60 to 30 fps. The HIERARCHY is untouched.
-Standard library only.
+Standard library only, except `--styles`.
+
+`--styles` also stores the 'feminine' and 'masculine' walk and turn takes the
+style tiles need, gzip-compressed (.bvh.gz, read like .bvh everywhere): per
+style the first N takes of each folder by name, N the smallest that builds a
+complete walk tile at default settings (found by building tiles, so it needs
+the motionpatch package importable) plus STYLE_MARGIN spare. With the plain
+takes above the sample then exceeds its limit (measured: feminine needs 20
+per folder, masculine 9; with the margin 99 takes, 4.3 MB compressed, 14.0
+MB in all against the 10 MB limit), so it is not part of the default sample:
+the command says so, writes nothing and exits 1.
 """
 from __future__ import annotations
 
 import argparse
+import gzip
 import hashlib
 import os
 import sys
@@ -37,6 +48,8 @@ PROP_TAKES = (
     ("cmu_motionbuilder_fairmotion/01_01.bvh", 0, 720, 1),  # a CMU 31-joint character (retarget target), 6 s
 )
 LIMIT_BYTES = 10_000_000
+STYLES = ("feminine", "masculine")
+STYLE_MARGIN = 2  # spare takes per folder beyond the fewest that give a complete tile
 
 
 def value_text(token: str) -> str:
@@ -82,6 +95,42 @@ def sample_plan(mocap: Path):
     return plan + list(PROP_TAKES)
 
 
+def first_takes(mocap: Path, style: str, n: int) -> list:
+    """The first n takes of `style` in each Bandai walk/turn folder, sorted by name."""
+    return [f for folder in BANDAI_FOLDERS for f in sorted((mocap / BANDAI / folder).glob(f"*_{style}_*.bvh"))[:n]]
+
+
+def fewest_for_a_complete_tile(mocap: Path, style: str) -> int:
+    """The smallest n whose first_takes build a complete walk tile (default
+    settings, 1.6 m, units guessed), by building tiles for n = 1, 2, ..."""
+    import motionpatch
+    from motionpatch.tile_report import kinds_problem
+
+    most = min(len(list((mocap / BANDAI / f).glob(f"*_{style}_*.bvh"))) for f in BANDAI_FOLDERS)
+    for n in range(1, most + 1):
+        lib = motionpatch.build_tile([str(f) for f in first_takes(mocap, style, n)], size=1.6, allow_unusable=True)
+        if kinds_problem(lib) is None:
+            return n
+    raise SystemExit(f"make_sample: the {most} '{style}' takes per folder give no complete walk tile")
+
+
+def style_plan(mocap: Path) -> list:
+    """(relative path, n per folder, fewest) of every style take --styles stores."""
+    plan = []
+    for style in STYLES:
+        fewest = fewest_for_a_complete_tile(mocap, style)
+        for f in first_takes(mocap, style, fewest + STYLE_MARGIN):
+            plan.append(f.relative_to(mocap).as_posix())
+        print(f"make_sample: '{style}': {fewest} takes per folder give a complete tile; storing "
+              f"{fewest + STYLE_MARGIN} per folder")
+    return plan
+
+
+def licence_bytes(out: Path) -> int:
+    """Bytes of the sample's files that are not takes (licences, README)."""
+    return sum(p.stat().st_size for p in out.rglob("*.md") if p.is_file())
+
+
 def write_whole(path: Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
@@ -96,19 +145,26 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mocap", type=Path, default=REPO.parent / "shared" / "mocap", help="full shared set")
     ap.add_argument("--out", type=Path, default=REPO / "data" / "sample")
+    ap.add_argument("--styles", action="store_true",
+                    help="also store the walking styles' takes as .bvh.gz (needs motionpatch; see above)")
     args = ap.parse_args(argv)
-    total, lines = 0, []
-    for rel, first, count, step in sample_plan(args.mocap):
+    plan = [(rel, rel, first, count, step) for rel, first, count, step in sample_plan(args.mocap)]
+    if args.styles:  # mtime 0: the same takes give the same bytes
+        plan += [(rel, rel + ".gz", 0, None, 1) for rel in style_plan(args.mocap)]
+    made = {}
+    for rel, stored, first, count, step in plan:
         src = (args.mocap / rel).read_bytes()
         data = reduced_bvh(src.decode("ascii"), first, count, step, rel).encode("ascii")
-        write_whole(args.out / rel, data)
-        total += len(data)
-        lines.append(f"{hashlib.sha256(data).hexdigest()}  {rel}")  # `sha256sum -c SHA256SUMS`
-    write_whole(args.out / "SHA256SUMS", ("\n".join(lines) + "\n").encode())
-    print(f"make_sample: {len(lines)} takes, {total / 1e6:.2f} MB in {args.out}")
-    if total > LIMIT_BYTES:
-        print(f"make_sample: over the {LIMIT_BYTES / 1e6:.0f} MB limit", file=sys.stderr)
+        made[stored] = gzip.compress(data, compresslevel=9, mtime=0) if stored.endswith(".gz") else data
+    sums = "".join(f"{hashlib.sha256(d).hexdigest()}  {rel}\n" for rel, d in made.items()).encode()
+    total = sum(map(len, made.values())) + len(sums) + licence_bytes(args.out)
+    print(f"make_sample: {len(made)} takes, {total / 1e6:.2f} MB with the licences and README in {args.out}")
+    if total > LIMIT_BYTES:  # nothing written: the sample stays as it was
+        print(f"make_sample: over the {LIMIT_BYTES / 1e6:.0f} MB limit; nothing written", file=sys.stderr)
         return 1
+    for rel, data in made.items():
+        write_whole(args.out / rel, data)
+    write_whole(args.out / "SHA256SUMS", sums)  # `sha256sum -c SHA256SUMS`
     return 0
 
 

@@ -144,19 +144,24 @@ STYLES = ("feminine", "masculine")
 RUN_FOLDER = "run"
 
 
+def takes_of(folder, style):
+    """Bandai takes of `style` in `folder`, plain (.bvh) or gzip (.bvh.gz), by name."""
+    return sorted(p for pattern in (f"*_{style}_*.bvh", f"*_{style}_*.bvh.gz") for p in folder.glob(pattern))
+
+
 def style_files(mocap, takes):
     """Walk and turn takes of each of STYLES ([] for a style the mocap lacks)."""
     base = mocap / "bandai_namco" / "dataset-2"
     found = {}
     for style in STYLES:
-        per = [sorted((base / f).glob(f"*_{style}_*.bvh"))[:takes] for f in FOLDERS]
+        per = [takes_of(base / f, style)[:takes] for f in FOLDERS]
         if all(per):
             found[style] = [p for group in per for p in group]
     return found
 
 
 def run_files(mocap, takes):
-    return sorted((mocap / "bandai_namco" / "dataset-2" / RUN_FOLDER).glob("*_normal_*.bvh"))[:takes]
+    return takes_of(mocap / "bandai_namco" / "dataset-2" / RUN_FOLDER, "normal")[:takes]
 
 
 def say_missing_locomotion(args, mocap, styles, runs):
@@ -186,7 +191,7 @@ def mocap_files(mocap, takes):
     base = mocap / "bandai_namco" / "dataset-2"
     files = []
     for folder in FOLDERS:
-        found = sorted((base / folder).glob("*_normal_*.bvh"))[:takes]
+        found = takes_of(base / folder, "normal")[:takes]
         if not found:
             raise RuntimeError(f"no Bandai Namco dataset-2 'normal' takes in {base / folder} "
                                "(the walk tile needs walk, walk-turn-left and walk-turn-right takes)")
@@ -363,23 +368,49 @@ def variety_text(v) -> str:
 
 
 def replay_crowd(bpy, scene, lane):
-    """The baked crowd stepped again, once, for what the job reports: (its
-    statistics (uses per prop), characters that were on the running lane's run
-    cells at some frame, the scene frame with the most of them on it); no
-    runners without a lane."""
+    """The baked crowd stepped again, once, for what the job reports: a dict
+    with "stats" (the crowd's statistics: uses per prop, characters per
+    style), "runners" (characters on the running lane's run cells at some
+    frame; 0 without a lane), "busiest" (the scene frame with the most of them
+    on it) and "style_moves" ({style: cell changes its characters made})."""
     import numpy as np
     library, crowd = baked_crowd(bpy, scene)
-    ran = np.zeros(scene.motion_patches.characters, bool)
+    n = scene.motion_patches.characters
+    ran = np.zeros(n, bool)
+    moves = np.zeros(n, np.int64)
     best = (0, scene.frame_end)
+    cells = crowd.character_cells()
     for t in range(int(round(scene.motion_patches.duration * library.motion.fps))):
         crowd.step(1, poses=False)
+        now_cells = crowd.character_cells()
+        moves += np.any(now_cells != cells, axis=1)
+        cells = now_cells
         if lane:
             row, first, last = lane
-            cells = crowd.character_cells()
             now = (cells[:, 1] == row) & (cells[:, 0] > first) & (cells[:, 0] < last)
             ran |= now
             best = max(best, (int(now.sum()), scene.frame_start + t + 1))
-    return crowd.stats, int(ran.sum()), min(best[1], scene.frame_end)
+    styles = crowd.character_styles()
+    style_moves = {name: int(moves[styles == i].sum()) for i, name in enumerate(crowd.style_names)}
+    return {"stats": crowd.stats, "runners": int(ran.sum()), "busiest": min(best[1], scene.frame_end),
+            "style_moves": style_moves}
+
+
+def check_locomotion(replay, styles_asked, lane) -> list:
+    """Lines for the log on the styles and the running lane; RuntimeError when
+    a walking style the job asked for has no character or plays no moves, or
+    a running lane got no runner (the job would show neither)."""
+    lines = []
+    counts = replay["stats"].get("styles", {})
+    for style in styles_asked:
+        chars, moved = counts.get(style, 0), replay["style_moves"].get(style, 0)
+        if chars == 0 or moved == 0:
+            raise RuntimeError(f"walking style '{style}': {chars} characters, {moved} cell changes; the crowd does "
+                               "not play it (check the style tile and the Walking styles rows)")
+        lines.append(f"{style}: {chars} characters, {moved} cell changes")
+    if lane and replay["runners"] == 0:
+        raise RuntimeError("the running lane got no runners: no character played its run cells")
+    return lines
 
 
 def drop_mocap_sources(bpy, scene) -> int:
@@ -607,15 +638,18 @@ def shoot(args, mocap, where, outputs):
         raise RuntimeError(f"{len(chars)} characters baked, expected {args.characters}")
     step(f"baked {len(chars)} characters, frames {scene.frame_start}-{scene.frame_end}")
     step("variety: " + variety_text(check_variety(chars)))
-    stats, runners, busiest = replay_crowd(bpy, scene, lane)
+    replay = replay_crowd(bpy, scene, lane)
     if args.props:
-        step("prop uses: " + ", ".join(f"{p['name']} {p['uses']}" for p in stats["props"]))
+        step("prop uses: " + ", ".join(f"{p['name']} {p['uses']}" for p in replay["stats"]["props"]))
+    asked = [r.style for r in s.style_weights if r.weight > 0]
+    for line in check_locomotion(replay, asked, lane):
+        step(f"walking style {line}")
 
     frame = args.frame or scene.frame_end
     if lane:
-        step(f"running lane: {runners} of {len(chars)} characters ran on it")
-        if runners and not args.frame:
-            frame = busiest
+        step(f"running lane: {replay['runners']} of {len(chars)} characters ran on it")
+        if not args.frame:
+            frame = replay["busiest"]
             step(f"rendering frame {frame}, when most of them are on the lane")
     stage_scene(bpy, scene, s.grid_object, args)
     scene.frame_set(frame)
