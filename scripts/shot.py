@@ -396,10 +396,10 @@ def replay_crowd(bpy, scene, lane):
             "style_moves": style_moves}
 
 
-def check_locomotion(replay, styles_asked, lane) -> list:
-    """Lines for the log on the styles and the running lane; RuntimeError when
-    a walking style the job asked for has no character or plays no moves, or
-    a running lane got no runner (the job would show neither)."""
+def check_styles(replay, styles_asked) -> list:
+    """Lines for the log, one per walking style; RuntimeError when a style the
+    job asked for has no character or its characters never change cell (the
+    shot would not show it)."""
     lines = []
     counts = replay["stats"].get("styles", {})
     for style in styles_asked:
@@ -408,8 +408,6 @@ def check_locomotion(replay, styles_asked, lane) -> list:
             raise RuntimeError(f"walking style '{style}': {chars} characters, {moved} cell changes; the crowd does "
                                "not play it (check the style tile and the Walking styles rows)")
         lines.append(f"{style}: {chars} characters, {moved} cell changes")
-    if lane and replay["runners"] == 0:
-        raise RuntimeError("the running lane got no runners: no character played its run cells")
     return lines
 
 
@@ -642,13 +640,14 @@ def shoot(args, mocap, where, outputs):
     if args.props:
         step("prop uses: " + ", ".join(f"{p['name']} {p['uses']}" for p in replay["stats"]["props"]))
     asked = [r.style for r in s.style_weights if r.weight > 0]
-    for line in check_locomotion(replay, asked, lane):
+    for line in check_styles(replay, asked):
         step(f"walking style {line}")
 
     frame = args.frame or scene.frame_end
     if lane:
-        step(f"running lane: {replay['runners']} of {len(chars)} characters ran on it")
-        if not args.frame:
+        step(f"running lane: {replay['runners']} of {len(chars)} characters ran on it (wandering characters "
+             "enter it only by chance at its two ends)")
+        if replay["runners"] and not args.frame:
             frame = replay["busiest"]
             step(f"rendering frame {frame}, when most of them are on the lane")
     stage_scene(bpy, scene, s.grid_object, args)

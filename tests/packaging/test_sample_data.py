@@ -18,7 +18,7 @@ OMNI = 15  # bit of the omni kind in Patch.complete_masks
 def test_sample_is_small_and_every_source_has_its_licence():
     files = [p for p in SAMPLE.rglob("*") if p.is_file()]
     assert sum(p.stat().st_size for p in files) <= 10_000_000
-    bvh = [p for p in files if p.suffix == ".bvh"]
+    bvh = [p for p in files if p.name.endswith((".bvh", ".bvh.gz"))]
     sources = {p.relative_to(SAMPLE).parts[0] for p in bvh}
     assert sources == {"bandai_namco", "cmu_iclone_dragonforged", "cmu_motionbuilder_fairmotion", "sfu_motionviewer"}
     for source in sources:
@@ -32,7 +32,7 @@ def test_sample_files_match_their_checksums():
     for line in (SAMPLE / "SHA256SUMS").read_text().splitlines():
         digest, rel = line.split("  ", 1)
         listed[rel] = digest
-    on_disk = {p.relative_to(SAMPLE).as_posix() for p in SAMPLE.rglob("*.bvh")}
+    on_disk = {p.relative_to(SAMPLE).as_posix() for pattern in ("*.bvh", "*.bvh.gz") for p in SAMPLE.rglob(pattern)}
     assert set(listed) == on_disk
     for rel, digest in listed.items():
         assert hashlib.sha256((SAMPLE / rel).read_bytes()).hexdigest() == digest, rel
