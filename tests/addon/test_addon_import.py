@@ -222,3 +222,32 @@ def test_failed_guess_refuses_naming_the_file(blank, tmp_path):
     s.import_scale = 0.01
     assert bpy.ops.motion_patches.import_bvh(filepath=str(bad)) == {'FINISHED'}
     assert s.sources[-1].import_scale == pytest.approx(0.01) and s.sources[-1].guessed_scale == 0.0
+
+
+def test_import_gzip_bvh_plays_as_the_plain_file(blank, mocap_dir, tmp_path):
+    """A .bvh.gz take (read by motionpatch.bvh_gzip) imports as the same take
+    plain: named without '.bvh.gz', the same bones and poses; a truncated one
+    is an error naming it that changes nothing."""
+    import gzip
+    src = mocap_dir / FILES[2]
+    plain = tmp_path / src.name
+    plain.write_bytes(src.read_bytes())
+    packed = tmp_path / "gz" / (src.name + ".gz")
+    packed.parent.mkdir()
+    packed.write_bytes(gzip.compress(src.read_bytes()))
+    for path in (plain, packed):
+        assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}
+    a, b = (x.armature for x in blank.scene.motion_patches.sources)
+    assert b.name == plain.stem + ".001" and blank.scene.motion_patches.sources[1].name.startswith(plain.stem)
+    assert [x.name for x in a.data.bones] == [x.name for x in b.data.bones]
+    for f in (1, 40, blank.scene.motion_patches.sources[0].frame_count):
+        blank.scene.frame_set(f)
+        ours, theirs = bone_heads(b), bone_heads(a)
+        assert max((ours[n] - theirs[n]).length for n in ours) < 1e-9, f
+    bad = tmp_path / "bad" / "cut.bvh.gz"
+    bad.parent.mkdir()
+    bad.write_bytes(packed.read_bytes()[:2000])
+    before = (len(bpy.data.objects), len(bpy.data.actions), len(blank.scene.motion_patches.sources))
+    with pytest.raises(RuntimeError, match="cut.bvh.gz"):
+        bpy.ops.motion_patches.import_bvh(directory=str(bad.parent))
+    assert (len(bpy.data.objects), len(bpy.data.actions), len(blank.scene.motion_patches.sources)) == before
