@@ -51,7 +51,7 @@ def find_bvh_files(paths: Union[PathLike, Iterable[PathLike]]) -> list[str]:
         if p.is_dir():
             found = sorted(str(f) for f in p.rglob("*") if bvh_gzip.is_bvh_name(f.name) and f.is_file())
             if not found:
-                raise _core.MotionPatchError(f"{p}: folder contains no .bvh (or .bvh.gz) files")
+                raise _core.MotionPatchError(f"{p}: folder contains no .bvh files (nor .bvh.gz)")
             out.extend(found)
         elif p.is_file():
             out.append(str(p))
