@@ -104,7 +104,10 @@ def load_files(files, scale: float, position_mode: str, fps: float | None) -> _c
 def read_takes(files, scale: float | None, position_mode: str) -> list:
     """mocap.read_takes for a list holding compressed files: [(Database in
     metres, +Y up, guess dict)] per file, files of one skeleton sharing the
-    median of their scales, as the core's read_bvh_units does."""
+    median of their scales, as the core's read_bvh_units does. One
+    difference: with a position rule given and no scale, the scale is
+    guessed under the guessed rule (the core's guess_units binding takes no
+    rule), so it can differ where the given rule contradicts the guess."""
     texts = [read_text(f) for f in files]
     guesses = [_guess(text, os.fspath(f), scale, position_mode) for f, text in zip(files, texts)]
     _share_scales(guesses)
