@@ -4,6 +4,7 @@
 
 #include "bindings/registry.h"
 #include "common/error.h"
+#include "io/bvh_texts.h"
 #include "io/unit_guess.h"
 
 namespace py = pybind11;
@@ -36,6 +37,63 @@ py::dict guess_dict(const mp::UnitGuess& g) {
   return d;
 }
 
+mp::UnitOptions unit_options(double scale, const std::string& mode) {
+  mp::UnitOptions o;
+  o.scale = scale;
+  o.guess_position_mode = mode == "auto";
+  if (mode == "add") {
+    o.position_mode = mp::PositionMode::Add;
+  } else if (mode != "replace" && mode != "auto") {
+    throw mp::Error("position_mode must be 'auto', 'replace' or 'add', not '" + mode + "'");
+  }
+  return o;
+}
+
+py::list unit_reads_list(std::vector<mp::UnitRead>& reads) {
+  py::list out;
+  for (mp::UnitRead& r : reads) out.append(py::make_tuple(std::move(r.db), guess_dict(r.guess)));
+  return out;
+}
+
+std::vector<mp::BvhText> bvh_texts(const std::vector<std::pair<std::string, std::string>>& pairs) {
+  std::vector<mp::BvhText> texts;
+  texts.reserve(pairs.size());
+  for (const auto& [source, text] : pairs) texts.push_back({source, text});
+  return texts;
+}
+
+// Takes already in memory (e.g. decompressed .bvh.gz): the file readers' rules.
+void bind_bvh_texts(py::module_& m) {
+  m.def("read_bvh_unit_texts", [](const std::vector<std::pair<std::string, std::string>>& pairs, double scale,
+                                  const std::string& mode) {
+    const mp::UnitOptions o = unit_options(scale, mode);
+    const std::vector<mp::BvhText> texts = bvh_texts(pairs);
+    std::vector<mp::UnitRead> reads;
+    {
+      py::gil_scoped_release release;
+      reads = mp::read_bvh_unit_texts(texts, o);
+    }
+    return unit_reads_list(reads);
+  }, py::arg("texts"), py::arg("scale") = 0.0, py::arg("position_mode") = "auto",
+     "read_bvh_units for [(source, BVH text)] pairs: the same rules, the texts parsed in parallel.");
+
+  m.def("load_bvh_texts", [](const std::vector<std::pair<std::string, std::string>>& pairs, double scale,
+                             const std::string& mode, double target_fps) {
+    mp::LoadOptions o;
+    o.bvh.scale = scale;
+    if (mode == "add") {
+      o.bvh.position_mode = mp::PositionMode::Add;
+    } else if (mode != "replace") {
+      throw mp::Error("position_mode must be 'replace' or 'add', not '" + mode + "'");
+    }
+    o.target_fps = target_fps;
+    const std::vector<mp::BvhText> texts = bvh_texts(pairs);
+    py::gil_scoped_release release;
+    return mp::load_bvh_texts(texts, o);
+  }, py::arg("texts"), py::arg("scale") = 1.0, py::arg("position_mode") = "replace", py::arg("target_fps") = 0.0,
+     "load_bvh_files for [(source, BVH text)] pairs: parsed, resampled, joined in order.");
+}
+
 }  // namespace
 
 MP_BINDINGS_ORDERED(io, 11) {
@@ -44,23 +102,15 @@ MP_BINDINGS_ORDERED(io, 11) {
         "scale [m per file unit], unit, up, position_mode and the evidence).");
 
   m.def("read_bvh_units", [](const std::vector<std::string>& paths, double scale, const std::string& mode) {
-    mp::UnitOptions o;
-    o.scale = scale;
-    o.guess_position_mode = mode == "auto";
-    if (mode == "add") {
-      o.position_mode = mp::PositionMode::Add;
-    } else if (mode != "replace" && mode != "auto") {
-      throw mp::Error("position_mode must be 'auto', 'replace' or 'add', not '" + mode + "'");
-    }
+    const mp::UnitOptions o = unit_options(scale, mode);
     std::vector<mp::UnitRead> reads;
     {
       py::gil_scoped_release release;
       reads = mp::read_bvh_units(paths, o);
     }
-    py::list out;
-    for (mp::UnitRead& r : reads) out.append(py::make_tuple(std::move(r.db), guess_dict(r.guess)));
-    return out;
+    return unit_reads_list(reads);
   }, py::arg("paths"), py::arg("scale") = 0.0, py::arg("position_mode") = "auto",
      "[(Database in metres, +Y up, guess dict)] per file; scale <= 0 guesses it, position_mode 'auto' guesses "
      "the rule. Files of one skeleton share one scale.");
+  bind_bvh_texts(m);
 }

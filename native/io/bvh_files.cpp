@@ -36,6 +36,11 @@ void for_each_bvh_file(const std::vector<std::string>& paths, const BvhOptions& 
 }
 
 Database load_bvh_files(const std::vector<std::string>& paths, const LoadOptions& options) {
+  return load_bvh_takes(paths, options,
+                        [&](size_t i, const BvhOptions& per_file) { return read_bvh(paths[i], per_file); });
+}
+
+Database load_bvh_takes(const std::vector<std::string>& paths, const LoadOptions& options, const BvhTakeRead& read) {
   require(!paths.empty(), "no BVH files given");
   // 0 = keep the files' rate; anything else must be a usable rate (NaN or
   // -1 must not silently mean "no resampling").
@@ -44,7 +49,7 @@ Database load_bvh_files(const std::vector<std::string>& paths, const LoadOptions
          short_number(limits::kMaxFps) + " fps (or 0 to keep the files' rate)");
   std::vector<Database> parts(paths.size());
   for_each_bvh_file(paths, options.bvh, [&](size_t i, const BvhOptions& per_file) {
-    parts[i] = read_bvh(paths[i], per_file);
+    parts[i] = read(i, per_file);
     if (options.target_fps > 0.0) parts[i] = resample(parts[i], options.target_fps);
   });
   Database db = std::move(parts[0]);

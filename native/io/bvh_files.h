@@ -19,6 +19,14 @@ struct LoadOptions {
 // unless target_fps is set. Throws mp::Error naming the first bad file.
 Database load_bvh_files(const std::vector<std::string>& paths, const LoadOptions& options = {});
 
+// One take of a list read with the per-file options: a file read or the
+// parse of a text already in memory (io/bvh_texts.h).
+using BvhTakeRead = std::function<Database(std::size_t, const BvhOptions&)>;
+
+// load_bvh_files with take i read by read(i, ...); `names` (one per take)
+// only size the list. The one place the loading rules live.
+Database load_bvh_takes(const std::vector<std::string>& names, const LoadOptions& options, const BvhTakeRead& read);
+
 // Runs work(i, options) for every file i of `paths`, files in parallel (one
 // per thread, the motion of each then parsed on one thread) when there are
 // several. Throws, after all finished, the error of the first file (in

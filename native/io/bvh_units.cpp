@@ -43,9 +43,10 @@ UnitGuess guess_one(const Database& raw, const UnitOptions& o) {
   }
 }
 
-void read_all(const std::vector<std::string>& paths, const UnitOptions& o, std::vector<UnitRead>& out) {
-  for_each_bvh_file(paths, BvhOptions{}, [&](size_t i, const BvhOptions& per_file) {
-    out[i].db = read_bvh(paths[i], per_file);
+void read_all(const std::vector<std::string>& names, const UnitOptions& o, const BvhTakeRead& read,
+              std::vector<UnitRead>& out) {
+  for_each_bvh_file(names, BvhOptions{}, [&](size_t i, const BvhOptions& per_file) {
+    out[i].db = read(i, per_file);
     out[i].guess = guess_one(out[i].db, o);
   });
 }
@@ -74,9 +75,15 @@ void share_scales(std::vector<UnitRead>& reads) {
 }  // namespace
 
 std::vector<UnitRead> read_bvh_units(const std::vector<std::string>& paths, const UnitOptions& options) {
-  require(!paths.empty(), "no BVH files given");
-  std::vector<UnitRead> reads(paths.size());
-  read_all(paths, options, reads);
+  return read_bvh_units(paths, options,
+                        [&](size_t i, const BvhOptions& per_file) { return read_bvh(paths[i], per_file); });
+}
+
+std::vector<UnitRead> read_bvh_units(const std::vector<std::string>& names, const UnitOptions& options,
+                                     const BvhTakeRead& read) {
+  require(!names.empty(), "no BVH files given");
+  std::vector<UnitRead> reads(names.size());
+  read_all(names, options, read, reads);
   share_scales(reads);
   for (UnitRead& r : reads) {
     set_position_mode(r.db, r.guess.position_mode);

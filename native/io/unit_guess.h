@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "io/bvh_files.h"
 #include "motion/database.h"
 
 namespace mp {
@@ -76,5 +77,11 @@ struct UnitRead {
 // explicit scale only, a skeleton the guesser cannot read keeps Y up and
 // Blender's rule. Throws mp::Error naming the first bad file.
 std::vector<UnitRead> read_bvh_units(const std::vector<std::string>& paths, const UnitOptions& options);
+
+// read_bvh_units with take i read by read(i, ...) (a file, or a text in
+// memory: io/bvh_texts.h); `names` (one per take) only size the list. The
+// one place the unit rules live.
+std::vector<UnitRead> read_bvh_units(const std::vector<std::string>& names, const UnitOptions& options,
+                                     const BvhTakeRead& read);
 
 }  // namespace mp

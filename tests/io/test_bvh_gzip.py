@@ -68,22 +68,45 @@ def test_read_takes_gz_guesses_as_the_core(tmp_path, mocap_dir):
         for key in ("scale", "unit", "up", "position_mode", "estimate"):
             assert g[key] == rg[key], (path, key)
         assert g["source"] == str(path)
+    # A given rule and a guessed scale: guessed under the given rule (iClone's 'add', the others 'replace').
+    for mode, picked in (("add", [2]), ("replace", [0, 1, 3])):
+        for (db, g), (ref, rg) in zip(mp.read_takes([mixed[k] for k in picked], position_mode=mode),
+                                      mp.read_takes([pairs[k][0] for k in picked], position_mode=mode)):
+            assert g["position_mode"] == mode and g["scale"] == rg["scale"] and g["unit"] == rg["unit"]
+            same_motion(db, ref)
     given = mp.read_takes(mixed, scale=0.02, position_mode="replace")
     for (db, g), (ref, _) in zip(given, mp.read_takes([p for p, _ in pairs], scale=0.02, position_mode="replace")):
         assert g["scale"] == 0.02 and g["unit"] == "given" and g["position_mode"] == "replace"
         same_motion(db, ref)
 
 
-def test_z_up_gz_is_turned_to_y_up_as_the_core(tmp_path, mocap_dir):
+def z_up_take(mocap_dir, path, root_offset=None):
+    """A Z-up BVH written at `path` (inches) from the SFU take; with
+    `root_offset`, the root's OFFSET line set to it (the Hips off the origin)."""
     db, _ = mp.read_takes(mocap_dir / SFU)[0]
+    write_z_up(db, path, 0.0254)
+    if root_offset is not None:
+        lines = path.read_text().split("\n")
+        first = next(i for i, line in enumerate(lines) if line.strip().startswith("OFFSET"))
+        lines[first] = lines[first][: lines[first].index("OFFSET")] + "OFFSET " + " ".join(map(str, root_offset))
+        path.write_text("\n".join(lines))
+    packed = path.with_name(path.name + ".gz")
+    packed.write_bytes(gzip.compress(path.read_bytes()))
+    return packed
+
+
+@pytest.mark.parametrize("root_offset, mode", [(None, None), ((3.5, -2.0, 41.0), None), ((3.5, -2.0, 41.0), "add")])
+def test_z_up_gz_is_turned_to_y_up_as_the_core(tmp_path, mocap_dir, root_offset, mode):
+    """Turned +Y up by the core's one rule, root OFFSET included (a non-zero
+    root OFFSET was once refused for a compressed take): bit for bit the
+    plain file's read."""
     plain = tmp_path / "z_up.bvh"
-    write_z_up(db, plain, 0.0254)
-    packed = tmp_path / "z_up.bvh.gz"
-    packed.write_bytes(gzip.compress(plain.read_bytes()))
-    (got, g), = mp.read_takes(packed)
-    (ref, rg), = mp.read_takes(plain)
-    assert g["up"] == rg["up"] == "+Z"
-    assert np.abs(got.world_positions(z_up=False) - ref.world_positions(z_up=False)).max() < 1e-9
+    packed = z_up_take(mocap_dir, plain, root_offset)
+    (got, g), = mp.read_takes(packed, position_mode=mode)
+    (ref, rg), = mp.read_takes(plain, position_mode=mode)
+    assert g["up"] == rg["up"] == "+Z" and g["scale"] == rg["scale"]
+    assert np.any(np.asarray(ref.skeleton.offsets)[0] != 0.0) == (root_offset is not None)
+    same_motion(got, ref)
 
 
 def test_folders_find_gz_takes(tmp_path, mocap_dir):
