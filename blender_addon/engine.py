@@ -137,6 +137,14 @@ def style_weights(settings):
     return {r.style: float(r.weight) for r in rows} or None
 
 
+def start_cells(layout, settings):
+    """spawn_cells for the Crowd panel's Start on tile type / Share (None
+    when not asked); MotionPatchError naming a tile type no cell has."""
+    from motionpatch.spawn_share import start_cells as cells
+    tile_type = getattr(settings, "start_tile_type", "").strip()
+    return cells(layout, tile_type, getattr(settings, "start_share", 0.0), settings.characters, settings.seed)
+
+
 def make_crowd(library, layout, settings, goal_cell=None):
     """The Crowd the Crowd panel's settings describe (not stepped yet)."""
     kwargs = dict(characters=settings.characters, seed=settings.seed,
@@ -148,6 +156,9 @@ def make_crowd(library, layout, settings, goal_cell=None):
     styles = style_weights(settings)
     if styles:
         kwargs["style_weights"] = styles
+    starts = start_cells(layout, settings)
+    if starts:
+        kwargs["spawn_cells"] = starts
     if getattr(layout, "props", None):  # placed props: how they join the floor (Props panel)
         from . import prop_instances
         kwargs.update(prop_instances.crowd_options(settings.id_data))

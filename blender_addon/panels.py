@@ -114,6 +114,9 @@ class MP_PT_crowd(_Panel, bpy.types.Panel):
         if s.behaviour == 'goal':
             col.prop(s, "goal_object")
         col.prop(s, "avoidance_radius")
+        row = col.row(align=True)  # a share of the crowd starts on one tile type (e.g. the running lane)
+        row.prop(s, "start_tile_type")
+        row.prop(s, "start_share")
         col.prop(s, "character")
         box = col.box()
         box.label(text="Character set (by weight; empty = Character)")

@@ -140,6 +140,12 @@ class SceneSettings(bpy.types.PropertyGroup):
     behaviour: EnumProperty(name="Behaviour", items=BEHAVIOURS, default='wander')
     goal_object: PointerProperty(name="Goal", type=bpy.types.Object,
                                  description="Object whose position is the goal cell")
+    start_tile_type: StringProperty(name="Start on tile type", default="",
+                                    description="Tile type (as painted in the Layout panel, e.g. run) on which "
+                                                "Share of the crowd starts; empty = everybody starts anywhere")
+    start_share: FloatProperty(name="Share", default=0.0, min=0.0, max=1.0, subtype='FACTOR',
+                               description="Part of the crowd (picked from the seed) that starts on cells of "
+                                           "Start on tile type; the others start anywhere")
     avoidance_radius: FloatProperty(name="Radius", default=0.4, min=0.0, max=5.0, unit='LENGTH',
                                     description="Characters keep this far apart [m]")
     character: PointerProperty(name="Character", type=bpy.types.Object, poll=_poll_armature,

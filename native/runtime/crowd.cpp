@@ -17,6 +17,10 @@
 namespace mp {
 
 namespace {
+// A spawn_cells entry that lets its character start anywhere, as with no
+// spawn cells (a share of a crowd placed, the rest free: motionpatch.spawn_share).
+constexpr int kSpawnAnywhere = -1;
+
 std::string cell_name(const Layout& l, int c) {
   return "(" + std::to_string(c % l.width) + ", " + std::to_string(c / l.width) + ")";
 }
@@ -44,7 +48,7 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   }
   make_style_worlds();
   for (int c : params.spawn_cells)
-    require(c >= 0 && c < world_.cell_count() && world_.present(c),
+    require(c == kSpawnAnywhere || (c >= 0 && c < world_.cell_count() && world_.present(c)),
             "spawn cell index " + std::to_string(c) + " is outside the layout or empty");
   const int n = world_.cell_count();
   avoidance_ = Avoidance(params.characters, n, params.avoidance_radius, params.avoid_stride, params.avoid_horizon, &lib);
@@ -243,18 +247,19 @@ int Crowd::spawn_state(Character& ch, int k, const std::vector<std::int32_t>& an
   const World& w = world_of(k);
   std::vector<std::int32_t> local;
   const std::vector<std::int32_t>* pool = &anywhere;
-  if (!params_.spawn_cells.empty()) {
-    const int c = params_.spawn_cells[static_cast<size_t>(k) % params_.spawn_cells.size()];
+  const int cell = params_.spawn_cells.empty() ? kSpawnAnywhere
+                                               : params_.spawn_cells[static_cast<size_t>(k) % params_.spawn_cells.size()];
+  if (cell != kSpawnAnywhere) {
     std::vector<std::int32_t> any_live;
-    for (int e = 0; e < static_cast<int>(w.patch(c).entries.size()); ++e) {
-      if (!w.live(c, e)) continue;
-      const int s = w.state(c, e);
+    for (int e = 0; e < static_cast<int>(w.patch(cell).entries.size()); ++e) {
+      if (!w.live(cell, e)) continue;
+      const int s = w.state(cell, e);
       any_live.push_back(s);
       if (w.safe(s) && (!goal || w.dist_goal(s) != World::kFar)) local.push_back(s);
     }
-    require(!any_live.empty(), "spawn cell " + cell_name(w.layout(), c) + " has no usable entry");
+    require(!any_live.empty(), "spawn cell " + cell_name(w.layout(), cell) + " has no usable entry");
     if (goal && local.empty())
-      fail("spawn cell " + cell_name(w.layout(), c) + ": the goal cannot be reached from it on walkable cells");
+      fail("spawn cell " + cell_name(w.layout(), cell) + ": the goal cannot be reached from it on walkable cells");
     if (local.empty()) local = any_live;  // e.g. a forbidden spawn cell: the character walks off it
     pool = &local;
   }

@@ -189,7 +189,9 @@ class Crowd:
     avoidance_radius: [m] keep roots (pelvis ground points) this far apart
       wherever another connection allows it; 0 switches avoidance off.
     behaviour: "wander" or "goal" (goal=(i, j), a walkable cell).
-    spawn_cells: list of (i, j); character k starts in spawn_cells[k % len].
+    spawn_cells: list of (i, j); character k starts in spawn_cells[k % len]
+      (an entry None: that character starts anywhere, as with no list;
+      motionpatch.spawn_share.start_cells makes one for a share of a crowd).
     blend_halflife: [s] half-life of the offset that smooths junctions and
       jumps (0 = no smoothing). measure: junction/foot-sliding statistics.
     foot_lock: hold each planted foot at its world position during the
@@ -274,7 +276,7 @@ class Crowd:
             return j * w + i
 
         goal_cell = cell_index(goal, "goal") if goal is not None else -1
-        spawn = [cell_index(c, "spawn cell") for c in (spawn_cells or [])]
+        spawn = [-1 if c is None else cell_index(c, "spawn cell") for c in (spawn_cells or [])]  # -1: anywhere
         self._core = _core.CrowdCore(
             library, layout.types, patches, layout.origin[0], layout.origin[1], layout.resolve_props(library),
             dict(connect or {}), connect_cache, characters=int(characters), seed=int(seed),

@@ -47,6 +47,9 @@ def register(sub) -> None:
     p.add_argument("--style-weights", metavar="STYLE=W,...",
                    help="walking styles of the crowd by weight, e.g. feminine=1,masculine=2 (styles: the library's "
                         "tiles TYPE-STYLE of one motion type; default: everybody plays the layout's tiles)")
+    p.add_argument("--start-on", metavar="TILE_TYPE=SHARE",
+                   help="that share (0..1) of the crowd, picked from the seed, starts on cells of the tile type "
+                        "(as the layout names it, e.g. run=0.2); the others start anywhere")
     p.add_argument("--origin", type=number(), nargs=2, default=None, metavar=("X0", "Y0"),
                    help="origin of an image layout [m] (JSON layouts carry their own)")
     p.set_defaults(run=run)
@@ -118,6 +121,13 @@ def run(args) -> int:
     from ..props_connect import unreachable, unreachable_message
     library = mp.load_library(args.library)
     layout = load_layout(args.layout, args.origin, args.props)
+    starts = None
+    if args.start_on:  # a bad tile type or share fails before anything is written or run
+        from ..spawn_share import parse_start_on, start_cells
+        try:
+            starts = start_cells(layout, *parse_start_on(args.start_on), args.characters, args.seed)
+        except mp.MotionPatchError as e:
+            raise mp.MotionPatchError(f"--start-on: {e}") from None
     want_poses = bool(args.out or args.exr or args.plot)
     for path, folder in ((args.out, False), (args.exr, True), (args.plot, False)):
         if path:  # a bad output fails before the simulation, not after it
@@ -142,7 +152,7 @@ def run(args) -> int:
                   threads=args.threads, stay_seconds=args.stay_seconds, connect=parse_connect_options(args.connect),
                   foot_lock=args.foot_lock, foot_lock_release=args.foot_lock_release,
                   foot_lock_start_speed=args.foot_lock_start_speed,
-                  style_weights=args.style_weights, segment_turns=args.segment_turns)
+                  style_weights=args.style_weights, segment_turns=args.segment_turns, spawn_cells=starts)
     # Props no one can reach: said before the run (stderr, and in --json).
     unjoined = unreachable(crowd.prop_stats())
     warnings = [unreachable_message(u) for u in unjoined]
