@@ -75,6 +75,9 @@ def parse(argv):
     ap.add_argument("--no-props", dest="props", action="store_false", help="no props on the floor")
     ap.add_argument("--no-run-lane", dest="run_lane", action="store_false",
                     help="no running lane (it needs Bandai run takes: the full mocap set)")
+    ap.add_argument("--lane-share", type=float, default=0.2,
+                    help="share of the crowd that starts on the running lane's run cells (Crowd panel > Start on "
+                         "tile type 'run', Share) [0..1; default 0.2]; the others wander from anywhere")
     ap.add_argument("--no-styles", dest="styles", action="store_false",
                     help="only the 'normal' walking style (others need the full mocap set; they walk round "
                          "the props, which the normal walk uses)")
@@ -83,6 +86,8 @@ def parse(argv):
         ap.error("--out is required")
     if args.takes < 1:
         ap.error("--takes must be >= 1")
+    if not 0.0 <= args.lane_share <= 1.0:
+        ap.error(f"--lane-share must be from 0 to 1, not {args.lane_share}")
     return args
 
 
@@ -629,6 +634,9 @@ def shoot(args, mocap, where, outputs):
         for row in s.style_weights:
             row.weight = 2.0 if row.style == "default" else 1.0
         step("walking styles: " + ", ".join(f"{r.style} x {r.weight:g}" for r in s.style_weights))
+    if lane:  # Crowd panel > Start on tile type: a share of the crowd starts on the lane's run cells
+        s.start_tile_type, s.start_share = "run", args.lane_share
+        step(f"start on tile type 'run': share {s.start_share:g} of the crowd")
     s.behaviour = 'wander'
     run(bpy, bpy.ops.motion_patches.bake_crowd)
     chars = [o for o in bpy.data.objects if o.type == 'ARMATURE' and o.get("motion_patches_generated")]
@@ -645,9 +653,12 @@ def shoot(args, mocap, where, outputs):
 
     frame = args.frame or scene.frame_end
     if lane:
-        step(f"running lane: {replay['runners']} of {len(chars)} characters ran on it (wandering characters "
-             "enter it only by chance at its two ends)")
-        if replay["runners"] and not args.frame:
+        step(f"running lane: {replay['runners']} of {len(chars)} characters ran on it ({s.start_share:g} of the "
+             "crowd started on it; wandering characters also enter it at its two ends)")
+        if replay["runners"] == 0:
+            raise RuntimeError(f"no character ran on the running lane (start share {s.start_share:g}); "
+                               "the shot would not show it: raise --lane-share or check the run tile")
+        if not args.frame:
             frame = replay["busiest"]
             step(f"rendering frame {frame}, when most of them are on the lane")
     stage_scene(bpy, scene, s.grid_object, args)

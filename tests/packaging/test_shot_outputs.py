@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -56,5 +57,8 @@ def test_shot_blend_shows_two_characters_colours_and_when_fed_run_lane_and_style
         assert fed_runs == ("run" in got["tiles"]), (got, r.stdout)
         if fed_runs:
             assert got["tiles"]["walk>run"] == 2 and got["tiles"]["run"] == 12 - 6, got
+            # A fifth of the crowd (the default --lane-share) starts on the lane's run cells and runs it.
+            ran = re.search(r"running lane: (\d+) of 30 characters ran on it", r.stdout)
+            assert ran and int(ran.group(1)) >= 6, r.stdout[-3000:]
         fed_styles = "walking style 'feminine' left out" not in r.stdout
         assert (len(got["styles"]) > 1) == fed_styles, (got, r.stdout)
