@@ -4,7 +4,10 @@ bit for bit, the entries, exits, connections and samples (and the number of
 connections found before pruning) that the reference search of main b73d4ec
 gave. Two settings: the defaults (8 per side -> 2 per side here), and an
 uncapped, two-jump, one-offset search without the omni rule, which keeps far
-more of what the search finds."""
+more of what the search finds. The digests were taken again when the BVH
+reader's Euler angles stopped going through libm's sincos (motion/euler_quat.h):
+the samples moved in their last bits; entries, exits, connections and both
+counts are the same as the reference's."""
 from __future__ import annotations
 
 import hashlib
@@ -20,9 +23,9 @@ WALKS = Path("data") / "sample" / "bandai_namco" / "dataset-2"
 
 REFERENCE = [
     (dict(max_connections_per_side=2),
-     "e28a8d8f896c83a40afb54791d22d24d93dc4dd83f43668640a728d7e140c745", 52143, 5352),
+     "b6679a263ae2fc367ad52c36b1e31d8cebac2aea33ba14009ab83bf16201856b", 52143, 5352),
     (dict(max_connections_per_side=0, max_jumps=2, grid_offsets=1, require_omni=False),
-     "321562f628831cf524a774ae462d2d7cce69a15a0efc286d8421f03e2f505231", 14094, 28740),
+     "98d7d560c79ea8de2e8cb7fcbe69b02d5f6803fbcc3e741502078869d612a037", 14094, 28740),
 ]
 
 
