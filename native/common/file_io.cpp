@@ -10,7 +10,6 @@
 #include <ctime>
 #include <filesystem>
 #include <random>
-#include <thread>
 #include <vector>
 
 #include <fcntl.h>
@@ -19,6 +18,7 @@
 #include <unistd.h>
 
 #include "common/error.h"
+#include "common/parallel.h"
 
 namespace mp {
 namespace {
@@ -219,27 +219,14 @@ struct FdCloser {
   }
 };
 
-// [0, size) of fd into out in `parts` equal parts, one thread each (the
-// calling thread reads part 0, and any part whose thread cannot start);
-// false when a part met an error or the end of the file.
+// [0, size) of fd into out in `parts` near-equal parts on as many threads
+// (common/parallel.h; fewer when the system has no thread to spare); false
+// when a part met an error or the end of the file.
 bool pread_parts(int fd, char* out, std::size_t size, int parts) {
   std::vector<char> ok(static_cast<std::size_t>(parts), 0);
-  const std::size_t step = size / static_cast<std::size_t>(parts);
-  auto read_part = [&](int part) {
-    const std::size_t begin = step * static_cast<std::size_t>(part);
-    const std::size_t end = part + 1 == parts ? size : begin + step;
+  parallel_chunks(size, parts, [&](int part, std::size_t begin, std::size_t end) {
     ok[static_cast<std::size_t>(part)] = pread_all(fd, out + begin, end - begin, static_cast<off_t>(begin));
-  };
-  std::vector<std::thread> pool;
-  int started = 1;
-  try {
-    pool.reserve(static_cast<std::size_t>(parts));
-    for (; started < parts; ++started) pool.emplace_back(read_part, started);
-  } catch (...) {  // no thread to spare: the rest on this one
-  }
-  for (int part = started; part < parts; ++part) read_part(part);
-  read_part(0);
-  for (std::thread& t : pool) t.join();
+  });
   return std::find(ok.begin(), ok.end(), 0) == ok.end();
 }
 

@@ -1,38 +1,27 @@
 #include "io/bvh_files.h"
 
 #include <algorithm>
-#include <atomic>
-#include <thread>
+#include <limits>
 
 #include "common/error.h"
 #include "common/limits.h"
+#include "common/parallel.h"
 #include "common/text.h"
 
 namespace mp {
 
 void for_each_bvh_file(const std::vector<std::string>& paths, const BvhOptions& options,
                        const std::function<void(std::size_t, const BvhOptions&)>& work) {
-  std::vector<std::string> errors(paths.size());
-  std::atomic<size_t> next{0};
+  require(paths.size() <= static_cast<std::size_t>(std::numeric_limits<int>::max()),
+          std::to_string(paths.size()) + " BVH files in one call, more than " +
+              std::to_string(std::numeric_limits<int>::max()) + "; load fewer at a time");
+  const int files = static_cast<int>(paths.size());
+  const int workers = std::min(thread_count(0), files);
   BvhOptions per_file = options;
-  const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  const int workers = std::min<int>(hw, static_cast<int>(paths.size()));
   if (workers > 1) per_file.threads = 1;  // parallel across files instead of inside one
-  auto loop = [&]() {
-    for (size_t i = next++; i < paths.size(); i = next++) {
-      try {
-        work(i, per_file);
-      } catch (const std::exception& e) {
-        errors[i] = e.what();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 0; t < workers; ++t) pool.emplace_back(loop);
-  for (auto& th : pool) th.join();
-  for (const std::string& e : errors) {
-    if (!e.empty()) fail(e);
-  }
+  // The files are taken in order by whichever thread is free; the error of
+  // the first failed file in the list is the one reported.
+  parallel_tasks(workers, files, [&](int i, int) { work(static_cast<std::size_t>(i), per_file); });
 }
 
 Database load_bvh_files(const std::vector<std::string>& paths, const LoadOptions& options) {

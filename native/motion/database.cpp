@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <thread>
 
 #include "common/error.h"
 #include "common/limits.h"
+#include "common/parallel.h"
 #include "common/text.h"
 
 namespace mp {
@@ -119,25 +119,16 @@ void forward_kinematics_all(const Database& db, bool to_z_up, double* world_posi
                             double* world_rotations) {
   const int frames = db.frame_count();
   const int n = db.joint_count();
-  const int threads = std::max(1, std::min<int>(static_cast<int>(std::thread::hardware_concurrency()),
-                                                frames / 256 + 1));
+  const int threads = std::min(thread_count(0), frames / 256 + 1);
   auto work = [&](int begin, int end) {
     for (int f = begin; f < end; ++f) {
       forward_kinematics(db, f, to_z_up, world_positions ? world_positions + static_cast<size_t>(f) * n * 3 : nullptr,
                          world_rotations ? world_rotations + static_cast<size_t>(f) * n * 4 : nullptr);
     }
   };
-  if (threads == 1) {
-    work(0, frames);
-    return;
-  }
-  std::vector<std::thread> pool;
-  const int chunk = (frames + threads - 1) / threads;
-  for (int t = 0; t < threads; ++t) {
-    const int b = t * chunk, e = std::min(frames, b + chunk);
-    if (b < e) pool.emplace_back(work, b, e);
-  }
-  for (auto& th : pool) th.join();
+  parallel_chunks(static_cast<size_t>(frames), threads, [&](int, size_t begin, size_t end) {
+    work(static_cast<int>(begin), static_cast<int>(end));
+  });
 }
 
 void check_database_size(std::int64_t frames, std::int64_t joints, const std::string& source) {

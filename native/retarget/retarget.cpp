@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
-#include <thread>
 
 #include "common/error.h"
+#include "common/parallel.h"
 
 namespace mp {
 
@@ -591,19 +591,10 @@ void pose_frames(RetargetJob& job, int begin, int end) {
 }
 
 void pose_all_frames(RetargetJob& job, int frames) {
-  const int hw = job.options.threads > 0 ? job.options.threads : static_cast<int>(std::thread::hardware_concurrency());
-  const int threads = std::max(1, std::min(hw, frames / 256 + 1));
-  if (threads == 1) {
-    pose_frames(job, 0, frames);
-    return;
-  }
-  std::vector<std::thread> pool;
-  const int chunk = (frames + threads - 1) / threads;
-  for (int k = 0; k < threads; ++k) {
-    const int b = k * chunk, e = std::min(frames, b + chunk);
-    if (b < e) pool.emplace_back([&job, b, e] { pose_frames(job, b, e); });
-  }
-  for (auto& th : pool) th.join();
+  const int threads = std::min(thread_count(job.options.threads), frames / 256 + 1);
+  parallel_chunks(static_cast<size_t>(frames), threads, [&job](int, size_t begin, size_t end) {
+    pose_frames(job, static_cast<int>(begin), static_cast<int>(end));
+  });
 }
 
 // Floors, per take: the source's floor is reported; the target is shifted

@@ -9,7 +9,6 @@
 #include <cmath>
 #include <limits>
 #include <string>
-#include <thread>
 
 #include "common/error.h"
 #include "common/limits.h"
@@ -710,12 +709,12 @@ void Crowd::measure_distances(std::int64_t t) {
   // Everybody's ground position once per frame (pairs look them up).
   std::vector<double>& pos = encounters_.positions();
   pos.resize(static_cast<size_t>(characters()) * 2);
-  const int T = characters() >= kThreadedMeasureCharacters ? params_.threads : 1;
-  for_ranges(characters(), T, [&](int, int k0, int k1) {
+  ThreadPool* threads = params_.threads > 1 && characters() >= kThreadedMeasureCharacters ? &pool() : nullptr;
+  for_ranges(threads, characters(), threads ? threads->threads() : 1, [&](int, int k0, int k1) {
     for (int k = k0; k < k1; ++k)
       avoidance_.ground_at(k, t, pos[static_cast<size_t>(2 * k)], pos[static_cast<size_t>(2 * k + 1)]);
   });
-  encounters_.measure(world_, avoidance_, stats_, params_.threads);
+  encounters_.measure(world_, avoidance_, stats_, threads);
 }
 
 }  // namespace mp

@@ -20,6 +20,7 @@
 #include <memory>
 #include <vector>
 
+#include "common/parallel.h"
 #include "library/floor_root.h"
 #include "library/layout.h"
 #include "library/patch.h"
@@ -180,6 +181,10 @@ class Crowd {
   void decide_in_order(std::int64_t t);
   bool can_decide_on_threads() const;
   void decide_on_threads(std::int64_t t);
+  // The crowd's threads (params_.threads of them, the caller's included),
+  // started by the first step that needs them and kept until the crowd goes
+  // (crowd_step.cpp): planning's proposals and the synthesis chunks run on it.
+  ThreadPool& pool();
   bool read_cells_changed(const CellRect& read) const;
   void note_change(int cell, const double* box);
   Context context(int k, int state);
@@ -245,6 +250,7 @@ class Crowd {
   std::vector<std::uint8_t> posed_;                    // per character: posed this step (empty: everybody)
   Avoidance avoidance_{0, 0, 0.0, 1, 0};               // where everybody's committed segment is
   EncounterMeter encounters_{0.0};
+  std::unique_ptr<ThreadPool> pool_;                   // null until a step needs threads (pool())
   std::unique_ptr<PoseSynthesis> synth_;
   CrowdStats stats_;
   MotionStats source_;

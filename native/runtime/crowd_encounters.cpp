@@ -67,7 +67,7 @@ void EncounterMeter::scan_rows(const Layout& L, int j0, int j1, double r2, Found
   found.best = best;
 }
 
-void EncounterMeter::measure(const World& w, const Avoidance& avoidance, CrowdStats& stats, int threads) {
+void EncounterMeter::measure(const World& w, const Avoidance& avoidance, CrowdStats& stats, ThreadPool* threads) {
   const Layout& L = w.layout();
   const double r2 = radius_ * radius_;
   const int characters = static_cast<int>(pos_now_.size() / 2);
@@ -82,14 +82,14 @@ void EncounterMeter::measure(const World& w, const Avoidance& avoidance, CrowdSt
   stats.forbidden_character_frames += forbidden;
   // Rows in ranges (one per thread); the closest distance is a minimum, the
   // counts sums and the pairs are sorted below: the same whatever the split.
-  const int T = characters >= kThreadedMeasureCharacters ? std::max(1, std::min(threads, L.height)) : 1;
+  const int T = threads && characters >= kThreadedMeasureCharacters ? std::max(1, std::min(threads->threads(), L.height)) : 1;
   found_.resize(static_cast<size_t>(T));
   for (Found& f : found_) {
     f.best = stats.min_distance * stats.min_distance;
     f.close_pair_frames = 0;
     f.keys.clear();
   }
-  for_ranges(L.height, T, [&](int part, int j0, int j1) { scan_rows(L, j0, j1, r2, found_[static_cast<size_t>(part)]); });
+  for_ranges(threads, L.height, T, [&](int part, int j0, int j1) { scan_rows(L, j0, j1, r2, found_[static_cast<size_t>(part)]); });
   double best = stats.min_distance * stats.min_distance;
   close_now_.clear();
   for (const Found& f : found_) {

@@ -6,9 +6,9 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
-#include <thread>
 #include <vector>
 
+#include "common/parallel.h"
 #include "runtime/crowd_avoidance.h"
 #include "runtime/crowd_params.h"
 #include "runtime/world.h"
@@ -16,19 +16,17 @@
 namespace mp {
 
 // Per-frame work is split over threads only from this many characters on:
-// below, starting the threads costs more than it saves.
+// below, handing work to the threads costs more than it saves.
 constexpr int kThreadedMeasureCharacters = 16384;
 
-// f(w, begin, end) on `threads` contiguous ranges of [0, n), range 0 on the
-// calling thread; returns when all are done.
+// f(part, begin, end) on `parts` contiguous ranges of [0, n) (chunk_begin),
+// on `pool` (null: in order on this thread); returns when all are done.
 template <class F>
-void for_ranges(int n, int threads, const F& f) {
-  const int T = std::max(1, std::min(threads, n));
-  if (T == 1) return f(0, 0, n);
-  std::vector<std::thread> pool;
-  for (int w = 1; w < T; ++w) pool.emplace_back([&, w] { f(w, n * w / T, n * (w + 1) / T); });
-  f(0, 0, n / T);
-  for (auto& th : pool) th.join();
+void for_ranges(ThreadPool* pool, int n, int parts, const F& f) {
+  if (!pool || std::min(parts, n) <= 1) return f(0, 0, n);
+  parallel_chunks(*pool, static_cast<size_t>(n), parts, [&](int part, size_t begin, size_t end) {
+    f(part, static_cast<int>(begin), static_cast<int>(end));
+  });
 }
 
 class EncounterMeter {
@@ -38,8 +36,9 @@ class EncounterMeter {
   std::vector<double>& positions() { return pos_now_; }
   // One frame: pairs by where characters stand (positions()), forbidden
   // frames by where their segments are listed (avoidance.cell_of).
-  // threads: rows of cells scanned in parallel (the result does not depend on it).
-  void measure(const World& w, const Avoidance& avoidance, CrowdStats& stats, int threads = 1);
+  // threads: rows of cells scanned in parallel on it, null = on this thread
+  // (the result does not depend on it).
+  void measure(const World& w, const Avoidance& avoidance, CrowdStats& stats, ThreadPool* threads = nullptr);
   // Forget who was close (a new approach counts again).
   void reset() { close_prev_.clear(); }
   // Bytes of the per-character arrays (Crowd::bytes_per_character).

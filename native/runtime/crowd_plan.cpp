@@ -121,14 +121,15 @@ void Crowd::decide_on_threads(std::int64_t t) {
   for (size_t i = 0; i < D; ++i) p.before[i] = chars_[static_cast<size_t>(p.deciders[i])];
   // Phase 1: proposals from the state before this frame's commits. A
   // decision that throws is left to phase 2, which reports it in order.
-  for_ranges(static_cast<int>(D), params_.threads, [&](int, int i0, int i1) {
-    for (int i = i0; i < i1; ++i) {
-      p.log[static_cast<size_t>(i)] = DecisionLog{};
+  ThreadPool& threads = pool();
+  parallel_chunks(threads, D, threads.threads(), [&](int, size_t i0, size_t i1) {
+    for (size_t i = i0; i < i1; ++i) {
+      p.log[i] = DecisionLog{};
       try {
-        p.proposal[static_cast<size_t>(i)] = decide(p.deciders[static_cast<size_t>(i)], t, p.log[static_cast<size_t>(i)]);
-        p.proposed[static_cast<size_t>(i)] = 1;
+        p.proposal[i] = decide(p.deciders[i], t, p.log[i]);
+        p.proposed[i] = 1;
       } catch (...) {
-        p.proposed[static_cast<size_t>(i)] = 0;
+        p.proposed[i] = 0;
       }
     }
   });

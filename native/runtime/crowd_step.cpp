@@ -1,10 +1,8 @@
 // Crowd::step: planning of every frame (crowd.cpp, phase 1), then pose
 // synthesis (crowd_synthesis.h, phase 2) on the crowd's threads.
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <string>
-#include <thread>
 
 #include "common/error.h"
 #include "runtime/crowd.h"
@@ -49,7 +47,8 @@ void Crowd::begin_synthesis(float* rotations, float* root_positions,
 namespace {
 
 // Rows synthesised at a time: the threads take the next chunk when done
-// with theirs, so a thread the machine holds back does less of the work.
+// with theirs (ThreadPool::run), so a thread the machine holds back does
+// less of the work.
 constexpr int kSynthesisChunk = 64;
 
 }  // namespace
@@ -61,20 +60,17 @@ void Crowd::synthesize(std::int64_t t0, int frames, float* rotations, float* roo
   const int rows = ks ? static_cast<int>(ks->size()) : characters();
   const std::int32_t* list = ks ? ks->data() : nullptr;
   const int chunks = (rows + kSynthesisChunk - 1) / kSynthesisChunk;
-  const int T = std::max(1, std::min(params_.threads, chunks));
-  std::vector<SynthesisStats> part(static_cast<size_t>(T));
-  std::atomic<int> next{0};
-  auto run = [&](int w) {
-    for (int c = next++; c < chunks; c = next++) {
-      const int r0 = c * kSynthesisChunk, r1 = std::min(rows, r0 + kSynthesisChunk);
-      synth_->run(world_, window_, list, r0, r1, t0, frames, rotations, root_positions,
-                  part[static_cast<size_t>(w)]);
-    }
+  // One thread: no pool. Else the crowd's pool, its workers' statistics apart.
+  ThreadPool* threads = std::min(params_.threads, chunks) > 1 ? &pool() : nullptr;
+  std::vector<SynthesisStats> part(static_cast<size_t>(threads ? threads->threads() : 1));
+  auto run = [&](int c, int w) {
+    const int r0 = c * kSynthesisChunk, r1 = std::min(rows, r0 + kSynthesisChunk);
+    synth_->run(world_, window_, list, r0, r1, t0, frames, rotations, root_positions, part[static_cast<size_t>(w)]);
   };
-  std::vector<std::thread> pool;
-  for (int w = 1; w < T; ++w) pool.emplace_back(run, w);
-  run(0);
-  for (auto& th : pool) th.join();
+  if (threads)
+    threads->run(chunks, run);
+  else
+    for (int c = 0; c < chunks; ++c) run(c, 0);
   for (const SynthesisStats& p : part) {
     stats_.output.merge(p.all);
     stats_.output_props.merge(p.props);
@@ -92,6 +88,11 @@ void Crowd::synthesize(std::int64_t t0, int frames, float* rotations, float* roo
       synth_->restart(k);
       if (window_[static_cast<size_t>(k)].capacity()) std::vector<Segment>().swap(window_[static_cast<size_t>(k)]);
     }
+}
+
+ThreadPool& Crowd::pool() {
+  if (!pool_) pool_ = std::make_unique<ThreadPool>(params_.threads);
+  return *pool_;
 }
 
 void Crowd::step(int frames, float* rotations, float* root_positions, const std::vector<std::int32_t>* poses_for) {

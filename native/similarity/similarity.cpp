@@ -4,9 +4,9 @@
 #include <chrono>
 #include <climits>
 #include <cmath>
-#include <thread>
 
 #include "common/error.h"
+#include "common/parallel.h"
 #include "similarity/pair_search.h"
 #include "similarity/pose_features.h"
 
@@ -27,20 +27,14 @@ int SimilarityIndex::listed_count() const {
 
 namespace {
 
-int thread_count(int requested) {
-  if (requested > 0) return requested;
-  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-}
-
+// body(begin, end) over contiguous ranges of [0, rows), one range per
+// thread, no thread for fewer than 2,048 rows.
 template <typename Fn>
 void parallel_rows(int threads, int rows, Fn&& body) {
   threads = std::max(1, std::min(threads, rows / 2048 + 1));
-  std::vector<std::thread> pool;
-  const int chunk = (rows + threads - 1) / threads;
-  for (int t = 1; t < threads && t * chunk < rows; ++t)
-    pool.emplace_back([&, t] { body(t * chunk, std::min(rows, (t + 1) * chunk)); });
-  body(0, std::min(rows, chunk));
-  for (auto& th : pool) th.join();
+  parallel_chunks(static_cast<size_t>(rows), threads, [&](int, size_t begin, size_t end) {
+    body(static_cast<int>(begin), static_cast<int>(end));
+  });
 }
 
 // CSR rows before top_k.
