@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <system_error>
 
+#include <unistd.h>
+
 #include "common/error.h"
 
 namespace mp {
@@ -12,7 +14,7 @@ int thread_count(int requested) {
   return std::clamp(n, 1, kMaxThreads);
 }
 
-ThreadPool::ThreadPool(int threads) {
+ThreadPool::ThreadPool(int threads) : owner_process_(static_cast<long>(::getpid())) {
   const int n = std::clamp(threads, 1, kMaxThreads);
   workers_.reserve(static_cast<std::size_t>(n - 1));
   try {
@@ -21,7 +23,13 @@ ThreadPool::ThreadPool(int threads) {
   }
 }
 
+bool ThreadPool::forked() const { return static_cast<long>(::getpid()) != owner_process_; }
+
 ThreadPool::~ThreadPool() {
+  if (forked()) {  // the workers were not copied into this process: nothing to wake or join
+    for (std::thread& t : workers_) t.detach();
+    return;
+  }
   {
     std::lock_guard<std::mutex> lock(mutex_);
     closing_ = true;
@@ -65,6 +73,10 @@ void ThreadPool::take_tasks(int worker) {
 
 void ThreadPool::run_job(int tasks, Thunk thunk, void* body) {
   if (tasks <= 0) return;
+  if (forked()) {  // in order here, without the mutex (a worker may have held it at the fork)
+    for (int t = 0; t < tasks; ++t) thunk(body, t, 0);
+    return;
+  }
   // One task, or no workers: this thread alone, without waking anybody.
   const bool shared = tasks > 1 && !workers_.empty();
   {

@@ -42,7 +42,9 @@ inline std::size_t chunk_begin(std::size_t n, int chunks, int c) {
 // pool), parked on a condition variable between jobs and joined by the
 // destructor. run() is a fork-join: the calling thread works too (worker 0)
 // and it returns when every task is done. One job at a time: run() from a
-// task of the same pool fails (mp::Error) instead of deadlocking.
+// task of the same pool fails (mp::Error) instead of deadlocking. In a
+// process forked from the owner's (Python's multiprocessing) the workers do
+// not exist: there run() does every task on the calling thread.
 class ThreadPool {
  public:
   // `threads` in all, the calling thread included (clamped to [1,
@@ -73,8 +75,10 @@ class ThreadPool {
   void run_job(int tasks, Thunk thunk, void* body);
   void take_tasks(int worker);
   void park(int worker);
+  bool forked() const;  // this is a child process forked after the workers started
 
   std::vector<std::thread> workers_;
+  long owner_process_ = 0;  // the process the workers run in
   std::mutex mutex_;
   std::condition_variable wake_;  // a job was posted, or the pool is closing
   std::condition_variable done_;  // the last worker left the job

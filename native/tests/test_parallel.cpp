@@ -10,6 +10,9 @@
 #include <thread>
 #include <vector>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include "check.h"
 #include "common/error.h"
 #include "common/parallel.h"
@@ -188,4 +191,34 @@ TEST(parallel_chunks_on_a_kept_pool_match_the_serial_sum) {
     for (std::size_t i = 0; i < n; ++i) want += mixed(i);
     CHECK(got == want);
   }
+}
+
+TEST(a_pool_in_a_forked_child_runs_its_jobs_on_the_calling_thread) {
+  // The child has none of the parent's workers: waking them would wait for
+  // ever (the alarm ends the child then, and the test fails).
+  ThreadPool pool(3);
+  pool.run(6, [](int, int) {});
+  const pid_t child = ::fork();
+  if (child == 0) {
+    ::alarm(20);
+    std::vector<int> ran(50, 0);
+    bool caller_only = true;
+    pool.run(50, [&](int task, int worker) {
+      ++ran[static_cast<std::size_t>(task)];
+      caller_only = caller_only && worker == 0;
+    });
+    const bool once = std::all_of(ran.begin(), ran.end(), [](int r) { return r == 1; });
+    const bool error_ok = thrown_by([&] {
+      pool.run(9, [](int task, int) {
+        if (task >= 4) throw std::runtime_error("task " + std::to_string(task));
+      });
+    }) == "task 4";
+    ::_exit(once && caller_only && error_ok ? 0 : 1);
+  }
+  int status = -1;
+  CHECK(child > 0 && ::waitpid(child, &status, 0) == child);
+  CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  std::atomic<int> n{0};
+  pool.run(6, [&](int, int) { ++n; });  // the parent's pool is untouched
+  CHECK(n == 6);
 }
