@@ -21,8 +21,8 @@ Database load_bvh_files(const std::vector<std::string>& paths, const LoadOptions
 
 // Runs work(i, options) for every file i of `paths`, files in parallel (one
 // per thread, the motion of each then parsed on one thread) when there are
-// several. Throws, after all finished, the error of the first file (in
-// order) whose work threw.
+// several. Throws, once the threads are done, the error of the first file
+// (in order) whose work threw; files after it may be left unread.
 void for_each_bvh_file(const std::vector<std::string>& paths, const BvhOptions& options,
                        const std::function<void(std::size_t, const BvhOptions&)>& work);
 
