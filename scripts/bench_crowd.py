@@ -18,8 +18,12 @@ Cases (goals from the crowd issues):
     locking costs <= 25 %), and sliding/step/accel per segment kind before
     and after locking.
 Layouts are square grids of walkable cells at ~0.4 characters per cell, made
-smaller (denser) where the layout would pass the runtime's 50,000,000
+smaller (denser) where the layout would pass the runtime's 1,000,000,000
 planning states (cells x the tile's entries); the grid column says which.
+One more 100,000 row, "jam", is a stress row: the grid the old limit of
+50,000,000 states allowed (163 x 163 on a 1,880-entry tile, 3.8 characters
+per cell), where most decisions find no move clear of the others.
+"tables B/cell" is the layout's planning tables (runtime/safety.h) per cell.
 "ms/frame" is wall time; "cpu ms" is this process's CPU time per frame (all
 threads), the fairer number on a shared, oversubscribed machine.
 --baseline DIR runs every case also with DIR first on PYTHONPATH (another
@@ -39,20 +43,22 @@ import time
 
 import numpy as np
 
-MAX_STATES = 50_000_000  # docs/limits.md: planning states a layout may have
+MAX_STATES = 1_000_000_000  # docs/limits.md: planning states a layout may have
+JAM_STATES = 50_000_000  # the limit before the safety tables were stored per distinct row (the "jam" row)
 
 
-def grid_side(lib, characters: int) -> int:
+def grid_side(lib, characters: int, max_states: int = MAX_STATES) -> int:
     entries = len(lib.patch(0).entries)
     side = max(4, int(math.ceil(math.sqrt(characters / 0.4))))
-    return min(side, int(math.sqrt(MAX_STATES / max(1, entries))))
+    return min(side, int(math.sqrt(max_states / max(1, entries))))
 
 
-def run_case(library, characters, seconds, threads, poses, measure, posed=None, foot_lock=True, chunk=30, seed=1):
+def run_case(library, characters, seconds, threads, poses, measure, posed=None, foot_lock=True, chunk=30, seed=1,
+             max_states=MAX_STATES, label=""):
     """posed: pose this many characters (spread over the crowd) via poses_for; None = all."""
     import motionpatch as mp
     lib = mp.load_library(library)
-    side = grid_side(lib, characters)
+    side = grid_side(lib, characters, max_states)
     t0 = time.perf_counter()
     crowd = mp.Crowd(lib, mp.Layout.grid(side, side), characters=characters, seed=seed, threads=threads,
                      measure=measure, foot_lock=foot_lock)
@@ -83,7 +89,8 @@ def run_case(library, characters, seconds, threads, poses, measure, posed=None, 
         "grid": f"{side}x{side}", "setup_s": setup, "wall_s": wall, "ms_per_frame": 1e3 * wall / frames, "cpu_ms_per_frame": 1e3 * cpu / frames,
         "planning_ms": 1e3 * s["planning_seconds"] / frames, "synthesis_ms": 1e3 * s["synthesis_seconds"] / frames,
         "cfps": characters * frames / wall, "realtime_x": (frames / crowd.fps) / wall,
-        "bytes_per_character": s["bytes_per_character"],
+        "bytes_per_character": s["bytes_per_character"], "label": label,
+        "table_bytes_per_cell": s.get("world_table_bytes", 0) / (side * side),
         "output_bytes_per_character_frame": J * 16 + 12,
         "dead_ends": s["dead_ends"], "close_encounters": s["close_encounters"],
         "avoidance_failures": s["avoidance_failures"], "decisions": s["decisions"],
@@ -91,13 +98,17 @@ def run_case(library, characters, seconds, threads, poses, measure, posed=None, 
     }
 
 
-def run_in_process(case: dict, pythonpath=None) -> dict:
+def run_in_process(case: dict, pythonpath=None, may_fail=False) -> dict | None:
+    """may_fail: a case the build cannot run (a baseline with a smaller layout limit) gives None."""
     env = dict(os.environ)
     if pythonpath:
         env["PYTHONPATH"] = pythonpath + os.pathsep + env.get("PYTHONPATH", "")
     done = subprocess.run([sys.executable, __file__, "--case", json.dumps(case)], capture_output=True, text=True,
                           env=env)
     if done.returncode != 0:
+        if may_fail:
+            print(f"  (baseline cannot run this case: {done.stderr.strip().splitlines()[-1][:160]})", file=sys.stderr)
+            return None
         raise SystemExit(f"case {case} failed:\n{done.stderr}")
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -109,6 +120,7 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="short runs (10 s instead of 60 s, 5 s for 10k, 2 s for 100k)")
     ap.add_argument("--skip-10k", action="store_true")
     ap.add_argument("--skip-100k", action="store_true")
+    ap.add_argument("--only-100k", action="store_true", help="the 100,000-character rows alone")
     ap.add_argument("--baseline", help="folder put first on PYTHONPATH for a second run of every case (ratios)")
     ap.add_argument("--case", help=argparse.SUPPRESS)  # internal: one case as JSON, result as JSON
     args = ap.parse_args()
@@ -120,9 +132,9 @@ def main() -> int:
     long = 10.0 if args.quick else 60.0
     big = args.large or args.library
 
-    def case(lib, n, sec, thr, poses, measure, posed=None, foot_lock=True):
+    def case(lib, n, sec, thr, poses, measure, posed=None, foot_lock=True, max_states=MAX_STATES, label=""):
         return {"library": lib, "characters": n, "seconds": sec, "threads": thr, "poses": poses, "measure": measure,
-                "posed": posed, "foot_lock": foot_lock}
+                "posed": posed, "foot_lock": foot_lock, "max_states": max_states, "label": label}
     cases = [case(args.library, 1000, long, 1, True, True), case(args.library, 1000, long, 1, True, False),
              case(args.library, 1000, long, 1, True, False, foot_lock=False),
              case(args.library, 1000, long, 1, False, False), case(args.library, 1000, long, 2, True, True)]
@@ -133,10 +145,13 @@ def main() -> int:
                   case(args.library, 10000, ten, 2, False, False)]
     if not args.skip_100k:
         hundred = 2.0 if args.quick else 5.0
-        cases += [case(big, 100000, hundred, 2, True, False, posed=1000), case(big, 100000, hundred, 2, False, False)]
+        cases += [case(big, 100000, hundred, 2, True, False, posed=1000), case(big, 100000, hundred, 2, False, False),
+                  case(big, 100000, hundred, 2, True, False, posed=1000, max_states=JAM_STATES, label="jam")]
+    if args.only_100k:
+        cases = [c for c in cases if c["characters"] == 100000]
     hdr = (f"{'chars':>6} {'posed':>6} {'sim s':>5} {'thr':>3} {'stats':>5} {'grid':>8} {'setup s':>8} "
            f"{'ms/frame':>9} {'cpu ms':>7} {'plan ms':>8} {'synth ms':>8} {'x realtime':>10} {'B/char':>6} "
-           f"{'dead':>4} {'close':>6} {'lock':>5}")
+           f"{'dead':>4} {'close':>6} {'lock':>5} {'tables B/cell':>13} {'row':>4}")
     if args.baseline:
         hdr += f" {'old ms':>8} {'old cpu':>8} {'old plan':>8} {'old B':>6} {'cpu new/old':>11} {'same':>4}"
     print(hdr)
@@ -147,12 +162,16 @@ def main() -> int:
         line = (f"{r['characters']:>6} {r['posed']:>6} {r['seconds']:>5.0f} {r['threads']:>3} "
                 f"{str(r['measure']):>5} {r['grid']:>8} {r['setup_s']:>8.2f} {r['ms_per_frame']:>9.3f} {r['cpu_ms_per_frame']:>7.3f} "
                 f"{r['planning_ms']:>8.3f} {r['synthesis_ms']:>8.3f} {r['realtime_x']:>10.1f} {r['bytes_per_character']:>6} "
-                f"{r['dead_ends']:>4} {r['close_encounters']:>6} {str(r['foot_lock']):>5}")
+                f"{r['dead_ends']:>4} {r['close_encounters']:>6} {str(r['foot_lock']):>5} "
+                f"{r['table_bytes_per_cell']:>13.1f} {r['label']:>4}")
         if args.baseline:
             # The same case: a baseline from before poses_for and foot_lock
             # (main before #16's pose subsets and #19) would need them left out.
             old_case = dict(c)
-            o = run_in_process(old_case, args.baseline)
+            o = run_in_process(old_case, args.baseline, may_fail=True)
+            if o is None:
+                print(line + " (baseline: over its layout limit)", flush=True)
+                continue
             same = all(o[k] == r[k] for k in ("decisions", "close_encounters", "avoidance_failures", "dead_ends"))
             line += (f" {o['ms_per_frame']:>8.3f} {o['cpu_ms_per_frame']:>8.3f} {o['planning_ms']:>8.3f} "
                      f"{o['bytes_per_character']:>6} {r['cpu_ms_per_frame'] / o['cpu_ms_per_frame']:>11.2f} "
@@ -176,6 +195,8 @@ def main() -> int:
                     print(f"  {kind:>8} {'before' if when == 'unlocked' else 'after':>6} locking: sliding x{v['foot_sliding_ratio']:.2f}"
                           f" of the source, junction step p99.9 x{v['junction_step_p999_ratio']:.2f}, accel p99.9"
                           f" x{v['junction_accel_p999_ratio']:.2f}")
+    if args.only_100k:
+        return 0
     on = next(r for r in rows if r["characters"] == 1000 and r["poses"] and not r["measure"] and r["foot_lock"])
     off = next(r for r in rows if r["characters"] == 1000 and r["poses"] and not r["measure"] and not r["foot_lock"])
     print(f"foot locking cost at 1,000 characters (poses, no stats): synthesis {off['synthesis_ms']:.3f} -> "

@@ -478,7 +478,10 @@ MP_BINDINGS_ORDERED(runtime, 60) {
       })
       .def_property_readonly("cell_size", [](const mp::Crowd& c) { return c.world().cell_size(); })
       .def_property_readonly("bytes_per_character", &mp::Crowd::bytes_per_character,
-                             "Planning and synthesis state per character [bytes] (not the output arrays).");
+                             "Planning and synthesis state per character [bytes] (not the output arrays).")
+      .def_property_readonly(
+          "world_table_bytes", [](const mp::Crowd& c) { return c.world().table_bytes(); },
+          "Bytes of the planning tables of the crowd's layout (per cell, per distinct safety row, per state where kept).");
 }
 
 // Walking styles (docs/runtime.md, Styles): the library's, and each character's.

@@ -23,7 +23,11 @@ inline constexpr std::int64_t kMaxLibrarySamples = 100'000'000;
 
 // Layouts and crowds (runtime/).
 inline constexpr std::int64_t kMaxLayoutCells = 16'777'216;       // width x height (4096 x 4096)
-inline constexpr std::int64_t kMaxWorldStates = 50'000'000;       // tile states (cells x entries) + prop states
+// Planning states: tile states (cells x entries) + prop states; ids are 32-bit.
+inline constexpr std::int64_t kMaxWorldStates = 1'000'000'000;
+// Bytes of a world's planning tables (per cell, per distinct safety row,
+// per state where one is kept: the goal's flow field, prop distances).
+inline constexpr std::int64_t kMaxWorldTableBytes = 1'000'000'000;
 inline constexpr std::int64_t kMaxCharacters = 1'000'000;
 // Layout origin [m]: the crowd's output is float32, which still resolves
 // ~1 cm at 100 km (and overflows to infinity past ~3e38).

@@ -205,10 +205,10 @@ void Crowd::spawn() {
   window_.assign(static_cast<size_t>(N), {});
   const bool goal = world_.goal() >= 0 && params_.behaviour == Behaviour::Goal;
   // Per world a character plays in (style): its safe states (that reach the goal); states differ between worlds.
-  std::vector<std::vector<std::int32_t>> anywhere(style_worlds_.size() + 1);
-  auto pool = [&](int k) -> const std::vector<std::int32_t>& {
+  std::vector<SpawnPool> anywhere(style_worlds_.size() + 1);
+  auto pool = [&](int k) -> const SpawnPool& {
     const int style = chars_style_[static_cast<size_t>(k)];
-    std::vector<std::int32_t>& p = anywhere[static_cast<size_t>(style_world_[static_cast<size_t>(style)] + 1)];
+    SpawnPool& p = anywhere[static_cast<size_t>(style_world_[static_cast<size_t>(style)] + 1)];
     if (p.empty()) {
       p = spawn_pool(world_of(k), goal);
       const std::string who =
@@ -227,22 +227,13 @@ void Crowd::spawn() {
   }
 }
 
-std::vector<std::int32_t> Crowd::spawn_pool(const World& w, bool goal) const {
-  std::vector<std::int32_t> anywhere;
-  for (int c = 0; c < w.cell_count(); ++c) {
-    if (w.effective(c) != CellType::Walkable) continue;
-    for (int e = 0; e < static_cast<int>(w.patch(c).entries.size()); ++e) {
-      const int s = w.state(c, e);
-      if (w.live(c, e) && w.safe(s) && (!goal || w.dist_goal(s) != World::kFar)) anywhere.push_back(s);
-    }
-  }
-  return anywhere;
-}
+SpawnPool Crowd::spawn_pool(const World& w, bool goal) const { return SpawnPool(w, goal); }
 
-int Crowd::spawn_state(Character& ch, int k, const std::vector<std::int32_t>& anywhere, bool goal, SpawnGrid& starts) {
+int Crowd::spawn_state(Character& ch, int k, const SpawnPool& anywhere, bool goal, SpawnGrid& starts) {
   const World& w = world_of(k);
   std::vector<std::int32_t> local;
-  const std::vector<std::int32_t>* pool = &anywhere;
+  SpawnPool local_pool;
+  const SpawnPool* pool = &anywhere;
   if (!params_.spawn_cells.empty()) {
     const int c = params_.spawn_cells[static_cast<size_t>(k) % params_.spawn_cells.size()];
     std::vector<std::int32_t> any_live;
@@ -256,7 +247,8 @@ int Crowd::spawn_state(Character& ch, int k, const std::vector<std::int32_t>& an
     if (goal && local.empty())
       fail("spawn cell " + cell_name(w.layout(), c) + ": the goal cannot be reached from it on walkable cells");
     if (local.empty()) local = any_live;  // e.g. a forbidden spawn cell: the character walks off it
-    pool = &local;
+    local_pool = SpawnPool(std::move(local));
+    pool = &local_pool;
   }
   // A few draws to start away from characters already placed.
   const double r2 = params_.encounter_radius * params_.encounter_radius;

@@ -29,6 +29,7 @@
 #include "runtime/crowd_synthesis.h"
 #include "runtime/measure.h"
 #include "runtime/random.h"
+#include "runtime/spawn_pool.h"
 #include "runtime/world.h"
 
 namespace mp {
@@ -161,9 +162,9 @@ class Crowd {
   void make_style_worlds();
   // Every world gets the same cells (each with its style's tiles), all or nothing.
   void set_cells_everywhere(const std::vector<Cell>& cells, const std::vector<std::uint8_t>& occupied);
-  std::vector<std::int32_t> spawn_pool(const World& w, bool goal) const;
+  SpawnPool spawn_pool(const World& w, bool goal) const;
   void spawn();
-  int spawn_state(Character& ch, int k, const std::vector<std::int32_t>& anywhere, bool goal,
+  int spawn_state(Character& ch, int k, const SpawnPool& anywhere, bool goal,
                   SpawnGrid& starts);
   void plan_frame(std::int64_t t);
   void commit(int k, Segment s);

@@ -128,7 +128,7 @@ std::map<int, std::vector<std::int32_t>> PropSlots::blocked(const World& w) cons
 
 int PropSlots::build_graph(const World& w, int first) {
   const int total = number_states(w.library(), first);
-  index_edges(collect_edges(w), total);
+  index_edges(collect_edges(w), first, total);
   return total;
 }
 
@@ -234,25 +234,48 @@ void PropSlots::patch_edges(const World& w, int si, std::vector<std::pair<std::i
   }
 }
 
-void PropSlots::index_edges(std::vector<std::pair<std::int32_t, PropEdge>> edges, int state_total) {
+void PropSlots::EdgeIndex::build(const std::vector<std::int32_t>& states, int first, int total) {
+  // states: the source (or target) of every edge, in edge order.
+  tiles.clear();
+  for (std::int32_t s : states)
+    if (s < first) tiles.push_back(s);
+  std::sort(tiles.begin(), tiles.end());
+  tiles.erase(std::unique(tiles.begin(), tiles.end()), tiles.end());
+  begin.assign(tiles.size() + static_cast<size_t>(total - first) + 1, 0);
+  auto slot = [&](std::int32_t s) {
+    return s >= first ? tiles.size() + static_cast<size_t>(s - first)
+                      : static_cast<size_t>(std::lower_bound(tiles.begin(), tiles.end(), s) - tiles.begin());
+  };
+  for (std::int32_t s : states) ++begin[slot(s) + 1];
+  for (size_t k = 0; k + 1 < begin.size(); ++k) begin[k + 1] += begin[k];
+}
+
+void PropSlots::index_edges(std::vector<std::pair<std::int32_t, PropEdge>> edges, int first, int state_total) {
   // Grouped by source state (stable: link order within a state).
   std::stable_sort(edges.begin(), edges.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  xout_begin_.assign(static_cast<size_t>(state_total) + 1, 0);
-  xin_begin_.assign(static_cast<size_t>(state_total) + 1, 0);
+  std::vector<std::int32_t> from, to;
+  from.reserve(edges.size());
+  to.reserve(edges.size());
   xout_.clear();
   xout_.reserve(edges.size());
-  for (const auto& [from, e] : edges) {
-    ++xout_begin_[static_cast<size_t>(from) + 1];
-    ++xin_begin_[static_cast<size_t>(e.to) + 1];
+  for (const auto& [f, e] : edges) {
+    from.push_back(f);
+    to.push_back(e.to);
     xout_.push_back(e);
   }
-  for (int s = 0; s < state_total; ++s) {
-    xout_begin_[static_cast<size_t>(s) + 1] += xout_begin_[static_cast<size_t>(s)];
-    xin_begin_[static_cast<size_t>(s) + 1] += xin_begin_[static_cast<size_t>(s)];
-  }
+  first_ = first;
+  out_.build(from, first_, state_total);
+  in_.build(to, first_, state_total);
+  // Sources into each target in edge order (as a counting sort by target).
   xin_.assign(edges.size(), 0);
-  std::vector<std::int32_t> fill(xin_begin_.begin(), xin_begin_.end() - 1);
-  for (const auto& [from, e] : edges) xin_[static_cast<size_t>(fill[static_cast<size_t>(e.to)]++)] = from;
+  std::vector<std::int32_t> fill(in_.begin.begin(), in_.begin.end() - 1);
+  for (size_t i = 0; i < edges.size(); ++i) {
+    const std::int32_t s = to[i];
+    const size_t k = s >= first_ ? in_.tiles.size() + static_cast<size_t>(s - first_)
+                                 : static_cast<size_t>(std::lower_bound(in_.tiles.begin(), in_.tiles.end(), s) -
+                                                       in_.tiles.begin());
+    xin_[static_cast<size_t>(fill[k]++)] = from[i];
+  }
 }
 
 }  // namespace mp

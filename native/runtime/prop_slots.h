@@ -3,9 +3,11 @@
 // states they add after the tile states (per live slot and part its entries,
 // then its exits) and the prop moves between states (bridges in and out,
 // patch connections), indexed by source and by destination state.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <map>
+#include <utility>
 #include <vector>
 
 #include "library/layout.h"
@@ -65,12 +67,18 @@ class PropSlots {
   int state_part(int i) const { return ppart_[static_cast<size_t>(i)]; }
   int state_portal(int i) const { return pportal_[static_cast<size_t>(i)]; }
   bool state_is_exit(int i) const { return pexit_[static_cast<size_t>(i)] != 0; }
-  // Edges out of state s: [out_begin()[s], out_begin()[s + 1]) of out();
-  // sources of the edges into s: [in_begin()[s], in_begin()[s + 1]) of in().
-  const std::vector<std::int32_t>& out_begin() const { return xout_begin_; }
+  // Edges out of state s: [out_range(s).first, .second) of out(); sources
+  // of the edges into s: in_range(s) of in(). Indexed by prop state and by
+  // the few tile states with prop edges (no per-tile-state arrays).
+  std::pair<std::int32_t, std::int32_t> out_range(int s) const { return out_.range(s, first_); }
+  std::pair<std::int32_t, std::int32_t> in_range(int s) const { return in_.range(s, first_); }
   const std::vector<PropEdge>& out() const { return xout_; }
-  const std::vector<std::int32_t>& in_begin() const { return xin_begin_; }
   const std::vector<std::int32_t>& in() const { return xin_; }
+  // Tile states with prop edges out of them (bridges in start there) and into them, ascending.
+  const std::vector<std::int32_t>& tile_sources() const { return out_.tiles; }
+  const std::vector<std::int32_t>& tile_targets() const { return in_.tiles; }
+  // Bytes of the edge index.
+  std::int64_t index_bytes() const { return out_.bytes() + in_.bytes(); }
   int idle_bridges() const { return idle_bridges_; }
 
  private:
@@ -79,15 +87,34 @@ class PropSlots {
   std::vector<std::pair<std::int32_t, PropEdge>> collect_edges(const World& w);
   void bridge_edges(const World& w, int si, std::vector<std::pair<std::int32_t, PropEdge>>& edges);
   void patch_edges(const World& w, int si, std::vector<std::pair<std::int32_t, PropEdge>>& edges) const;
-  void index_edges(std::vector<std::pair<std::int32_t, PropEdge>> edges, int state_total);
+  void index_edges(std::vector<std::pair<std::int32_t, PropEdge>> edges, int first, int state_total);
 
   std::vector<PropSlot> slots_;
   std::vector<std::int32_t> active_;                   // layout prop -> slot
   std::vector<std::int32_t> pslot_, ppart_, pportal_;  // per prop state
   std::vector<std::uint8_t> pexit_;
-  std::vector<std::int32_t> xout_begin_;  // state_count + 1
+  // Offsets of one direction's edges: the tile states that have some
+  // (ascending), then every prop state (ids from `first`).
+  struct EdgeIndex {
+    std::vector<std::int32_t> tiles, begin;  // begin: tiles + prop states + 1
+    std::pair<std::int32_t, std::int32_t> range(int s, int first) const {
+      std::size_t k;
+      if (s >= first) {
+        k = tiles.size() + static_cast<std::size_t>(s - first);
+      } else {
+        auto it = std::lower_bound(tiles.begin(), tiles.end(), s);
+        if (it == tiles.end() || *it != s) return {0, 0};
+        k = static_cast<std::size_t>(it - tiles.begin());
+      }
+      return {begin[k], begin[k + 1]};
+    }
+    std::int64_t bytes() const { return static_cast<std::int64_t>((tiles.size() + begin.size()) * sizeof(std::int32_t)); }
+    void build(const std::vector<std::int32_t>& states, int first, int total);
+  };
+  int first_ = 0;  // first prop state
+  EdgeIndex out_, in_;
   std::vector<PropEdge> xout_;
-  std::vector<std::int32_t> xin_begin_, xin_;  // sources of the prop edges into each state
+  std::vector<std::int32_t> xin_;  // sources of the prop edges into each state
   int idle_bridges_ = 0;
 };
 

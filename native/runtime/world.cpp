@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -98,9 +99,31 @@ void World::drop_slot(int s) {
   *this = std::move(next);
 }
 
-int World::state_cell(int s) const {
-  auto it = std::upper_bound(state_base_.begin(), state_base_.end(), s);
-  return static_cast<int>(it - state_base_.begin()) - 1;
+void World::index_state_cells() {
+  // Blocks of 2^shift states, shift from the fewest entries of a present
+  // cell, so a block spans a couple of cells (plus any empty ones between).
+  int fewest = std::numeric_limits<int>::max();
+  for (int c = 0; c < cell_count(); ++c) {
+    const int n = state_base_[static_cast<size_t>(c) + 1] - state_base_[static_cast<size_t>(c)];
+    if (n > 0) fewest = std::min(fewest, n);
+  }
+  cell_shift_ = 0;
+  while (fewest != std::numeric_limits<int>::max() && (2 << cell_shift_) <= fewest) ++cell_shift_;
+  const int T = tile_state_count();
+  const size_t blocks = (static_cast<size_t>(T) >> cell_shift_) + 2;
+  block_cell_.assign(blocks, 0);
+  int c = 0;
+  for (size_t b = 0; b < blocks; ++b) {
+    const std::int64_t first = static_cast<std::int64_t>(b) << cell_shift_;
+    // The cell whose states hold `first` (the last cell for states past the end).
+    while (c + 1 < cell_count() && state_base_[static_cast<size_t>(c) + 1] <= first) ++c;
+    block_cell_[b] = c;
+  }
+}
+
+std::int64_t World::table_bytes() const {
+  const auto per_cell = static_cast<std::int64_t>(state_base_.size() + block_cell_.size()) * 4;
+  return per_cell + safety_.bytes() + props_.index_bytes();
 }
 
 bool World::live(int c, int entry) const {
@@ -143,6 +166,7 @@ void World::rebuild() {
   for (int c = 0; c < n; ++c)
     state_base_[static_cast<size_t>(c) + 1] =
         state_base_[static_cast<size_t>(c)] + (present(c) ? static_cast<std::int32_t>(patch(c).entries.size()) : 0);
+  index_state_cells();
   state_total_ = props_.build_graph(*this, tile_state_count());
   safety_.compute(*this);
   require(safety_.safe_floor_count() > 0,

@@ -28,6 +28,7 @@
 // connections alone (a full seat must never strand anybody), and a prop
 // state is safe when it reaches the safe floor. A bridge in is offered only
 // into a safe prop entry.
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -124,6 +125,9 @@ class World {
   int state_count() const { return state_total_; }
   bool is_prop_state(int s) const { return s >= tile_state_count(); }
   int state_cell(int s) const;  // tile states only
+  // Bytes of the tables kept per state, per cell and per distinct safety
+  // row (what the limit on a world's size counts; the connection tables are shared per tile).
+  std::int64_t table_bytes() const;
   // Prop states: slot, part, portal index, and whether it is an exit.
   int prop_state_slot(int s) const { return props_.state_slot(s - tile_state_count()); }
   int prop_state_part(int s) const { return props_.state_part(s - tile_state_count()); }
@@ -134,9 +138,19 @@ class World {
   // Entry side open and a neighbour can deliver a character here.
   bool live(int c, int entry) const;
   // From here a character can walk on walkable cells forever.
-  bool safe(int s) const { return safety_.safe(s); }
-  std::int32_t dist_safe(int s) const { return safety_.dist_safe(s); }
+  bool safe(int s) const {
+    if (s >= tile_state_count()) return safety_.prop_safe(s - tile_state_count());
+    const int c = state_cell(s);
+    return safety_.safe(c, s - state_base_[static_cast<size_t>(c)]);
+  }
+  std::int32_t dist_safe(int s) const {
+    if (s >= tile_state_count()) return safety_.prop_dist_safe(s - tile_state_count());
+    const int c = state_cell(s);
+    return safety_.dist_safe(c, s - state_base_[static_cast<size_t>(c)]);
+  }
   std::int32_t dist_goal(int s) const { return safety_.dist_goal(s); }
+  // Safe states of cell c (0 when not present).
+  int safe_in_cell(int c) const { return present(c) ? safety_.safe_in_cell(c) : 0; }
   int safe_state_count() const { return safety_.safe_count(); }
   int safe_floor_state_count() const { return safety_.safe_floor_count(); }
   // Tile connections from safe tile state s to the nearest start of a bridge
@@ -173,6 +187,7 @@ class World {
   // The parts (read-only).
   const TileTables& tiles() const { return tiles_; }
   const PropSlots& props() const { return props_; }
+  const Safety& safety() const { return safety_; }
 
  private:
   void init_common();
@@ -187,6 +202,10 @@ class World {
   int pending_empty_ = 0;
   TileTables tiles_;
   std::vector<std::int32_t> state_base_;  // per cell: state id of its entry 0; cells + 1
+  // state_cell's index: the cell holding state b << cell_shift_, per b.
+  std::vector<std::int32_t> block_cell_;
+  int cell_shift_ = 0;
+  void index_state_cells();
   int state_total_ = 0;
   int goal_ = -1;
   PropSlots props_;
@@ -213,9 +232,9 @@ void World::for_each_move(int s, F&& f, bool ignore_props) const {
       }
     }
   }
-  const std::vector<std::int32_t>& out_begin = props_.out_begin();
   const std::vector<PropEdge>& out = props_.out();
-  for (std::int32_t q = out_begin[static_cast<size_t>(s)]; q < out_begin[static_cast<size_t>(s) + 1]; ++q)
+  const auto [q0, q1] = props_.out_range(s);
+  for (std::int32_t q = q0; q < q1; ++q)
     f(static_cast<const Move&>(out[static_cast<size_t>(q)].move), static_cast<int>(out[static_cast<size_t>(q)].to));
 }
 
@@ -248,6 +267,19 @@ void World::for_each_predecessor(int c2, int e2, F&& f) const {
     if (patch_c.exits[static_cast<size_t>(x)].side != opposite(side)) continue;
     deliver(x);
   }
+}
+
+// Inline: planning asks for the cell of every state it looks at.
+inline int World::state_cell(int s) const {
+  const auto b = static_cast<size_t>(s) >> cell_shift_;
+  int c = block_cell_[b];
+  const int last = block_cell_[b + 1];  // the cell holding the next block's first state
+  if (last - c <= 4) {
+    while (state_base_[static_cast<size_t>(c) + 1] <= s) ++c;
+    return c;
+  }
+  auto it = std::upper_bound(state_base_.begin() + c, state_base_.begin() + last + 1, s);
+  return static_cast<int>(it - state_base_.begin()) - 1;
 }
 
 // Inline: avoidance asks for the spans of every neighbour's segment.

@@ -38,13 +38,14 @@ Library many_entry_library(int extra) {
 }  // namespace
 
 TEST(state_count_is_bounded_before_allocation) {
-  // 120 x 120 cells x 4,012 entries = 57.8 M states > 50 M: the same class as
+  // 600 x 600 cells x 4,012 entries = 1.44e9 states > 1e9: the same class as
   // 1,200 x 1,200 x 1,880 (2.7e9 > 2^31), at a size that fails in a moment.
   const Library lib = many_entry_library(4000);
-  CHECK_THROWS(World(lib, walkable_grid(120, 120)), "= 57772800 planning states; the limit is 50000000");
-  // Just below the limit the count passes (the tables are then the usual ones).
-  CHECK(static_cast<std::int64_t>(100) * 100 * 4012 < limits::kMaxWorldStates);
-  check_state_count(lib, walkable_grid(100, 100));
+  CHECK_THROWS(World(lib, walkable_grid(600, 600)), "= 1444320000 planning states; the limit is 1000000000");
+  // Below the limit the count passes (the tables are then counted in bytes:
+  // test_runtime_safety_rows.cpp).
+  CHECK(static_cast<std::int64_t>(400) * 400 * 4012 < limits::kMaxWorldStates);
+  check_state_count(lib, walkable_grid(400, 400));
 }
 
 TEST(grid_size_is_bounded_in_64_bits) {

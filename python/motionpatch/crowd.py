@@ -357,6 +357,7 @@ class Crowd:
         """Cumulative statistics since construction (see docs/runtime.md)."""
         s = self._core.stats()
         s["bytes_per_character"] = int(self._core.bytes_per_character)
+        s["world_table_bytes"] = int(self._core.world_table_bytes)
         if self.style_names:
             counts = np.bincount(self.character_styles(), minlength=len(self.style_names))
             s["styles"] = {name: int(n) for name, n in zip(self.style_names, counts)}
