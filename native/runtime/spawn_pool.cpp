@@ -29,8 +29,9 @@ std::int32_t SpawnPool::operator[](std::int64_t i) const {
   if (!world_) return list_[static_cast<size_t>(i)];
   const int c = static_cast<int>(std::upper_bound(prefix_.begin(), prefix_.end(), i) - prefix_.begin()) - 1;
   std::int64_t left = i - prefix_[static_cast<size_t>(c)];
+  const Safety& safety = world_->safety();  // by (cell, entry): no state -> cell lookup per entry
   for (int e = 0;; ++e)
-    if (world_->safe(world_->state(c, e)) && left-- == 0) return world_->state(c, e);
+    if (safety.safe(c, e) && left-- == 0) return world_->state(c, e);
 }
 
 }  // namespace mp
