@@ -245,6 +245,7 @@ void Safety::compute_dist_safe(const World& w) {
   std::vector<std::array<std::intptr_t, 4>> class_key;
   std::vector<std::int32_t> row;
   std::vector<int> active;
+  std::map<std::int32_t, std::int32_t> first_rows;
   for (int c = 0; c < n; ++c) {
     if (!w.present(c)) continue;
     const std::int32_t* nb = w.tiles().neighbours(c);
@@ -255,11 +256,15 @@ void Safety::compute_dist_safe(const World& w) {
     const std::int32_t k = class_id(classes, key);
     if (k == static_cast<std::int32_t>(class_key.size())) class_key.push_back(key);
     cls[static_cast<size_t>(c)] = k;
-    const std::uint8_t* safe = safe_rows_.row(safe_row_[static_cast<size_t>(c)]);
-    row.assign(w.patch(c).entries.size(), kFar);
-    for (size_t e = 0; e < row.size(); ++e)
-      if (safe[e]) row[e] = 0;
-    dist_row_[static_cast<size_t>(c)] = dist_rows_.intern(row);
+    auto first = first_rows.find(safe_row_[static_cast<size_t>(c)]);  // 0 where safe, far elsewhere
+    if (first == first_rows.end()) {
+      const std::uint8_t* safe = safe_rows_.row(safe_row_[static_cast<size_t>(c)]);
+      row.assign(w.patch(c).entries.size(), kFar);
+      for (size_t e = 0; e < row.size(); ++e)
+        if (safe[e]) row[e] = 0;
+      first = first_rows.emplace(safe_row_[static_cast<size_t>(c)], dist_rows_.intern(row)).first;
+    }
+    dist_row_[static_cast<size_t>(c)] = first->second;
     if (key[0] != 0) active.push_back(c);
   }
   std::map<RowKey, std::int32_t> memo;

@@ -122,26 +122,28 @@ TileTables::TableKey TileTables::key_of(int c, int patch, int mask) const {
 std::string TileTables::serve_cell(const Layout& layout, int c, int m) {
   const int patch_index = layout.cells[static_cast<size_t>(c)].patch;
   const Patch& p = lib_->patches[static_cast<size_t>(patch_index)];
-  const std::string where = cell_words(layout, c) + ", tile '" + p.name + "', open to " + sides_words(m) + " (" +
-                            kind_words(m) + ")";
+  // (words made only on failure: a layout may have a million cells)
+  auto where = [&] {
+    return cell_words(layout, c) + ", tile '" + p.name + "', open to " + sides_words(m) + " (" + kind_words(m) + ")";
+  };
   if (p.kind == PatchKind::Transition && (m & p.open_sides) != p.open_sides)
-    return where + ": " + transition_unmet(layout, c, m);
+    return where() + ": " + transition_unmet(layout, c, m);
   if (m == 0)
-    return where + ": no present neighbour meets its portals (the same tile, or a transition tile built from it), "
+    return where() + ": no present neighbour meets its portals (the same tile, or a transition tile built from it), "
                    "a character could never leave it";
   if (!((p.complete_masks >> m) & 1)) {
     const std::string why = missing_ways(p, m);
-    return where + ": the tile has no motion for this kind of cell" +
+    return where() + ": the tile has no motion for this kind of cell" +
            (why.empty() ? std::string(" (the library marks the kind incomplete)") : ": " + why);
   }
   auto t = table_for(key_of(c, patch_index, m));
   tables_[static_cast<size_t>(c)] = t;
   // Trust, but check: every entry on an open side that a neighbour can
-  // reach must have a way out.
+  // reach must have a way out (fed asked only of entries without one).
   for (int e = 0; e < static_cast<int>(p.entries.size()); ++e) {
+    if (t->out_begin[static_cast<size_t>(e) + 1] != t->out_begin[static_cast<size_t>(e)]) continue;
     if (!(side_bit(p.entries[static_cast<size_t>(e)].side) & m) || !fed(layout, c, e)) continue;
-    if (t->out_begin[static_cast<size_t>(e) + 1] == t->out_begin[static_cast<size_t>(e)])
-      return where + ": entry " + std::to_string(e) + " (from the " + side_word(p.entries[static_cast<size_t>(e)].side) +
+    return where() + ": entry " + std::to_string(e) + " (from the " + side_word(p.entries[static_cast<size_t>(e)].side) +
              ") has no connection out through " + sides_words(m) +
              (out_join(c, Side::South) || out_join(c, Side::East) || out_join(c, Side::North) || out_join(c, Side::West)
                   ? " (beside another patch only the exits whose crossing it shares lead on)"
