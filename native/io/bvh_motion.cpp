@@ -6,13 +6,11 @@
 #include "io/bvh_motion.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstring>
-#include <exception>
-#include <thread>
 
 #include "common/error.h"
+#include "common/parallel.h"
 #include "common/text.h"
 #include "io/decimal.h"
 #include "motion/euler_quat.h"
@@ -20,31 +18,15 @@
 namespace mp::bvh_motion {
 namespace {
 
-constexpr int kMaxThreads = 256;
 // Chunks per reading thread: small enough pieces that the thread done first
 // takes over the rest (a chunk is then at most ~1/16 of a thread's share).
 constexpr std::size_t kChunksPerThread = 16;
 
-// fn(part) for part in [0, parts): part 0 on the calling thread, the others
-// on threads of their own. An exception in any part is rethrown after all
-// have finished (the earliest part's first).
+// fn(part) for part in [0, parts), one thread per part; the exception of
+// the lowest part that threw is rethrown.
 template <class Fn>
 void run_parts(int parts, Fn&& fn) {
-  std::vector<std::exception_ptr> failures(static_cast<std::size_t>(parts));
-  auto guarded = [&](int part) {
-    try {
-      fn(part);
-    } catch (...) {
-      failures[static_cast<std::size_t>(part)] = std::current_exception();
-    }
-  };
-  std::vector<std::thread> pool;
-  pool.reserve(static_cast<std::size_t>(parts));
-  for (int part = 1; part < parts; ++part) pool.emplace_back(guarded, part);
-  guarded(0);
-  for (std::thread& t : pool) t.join();
-  for (const std::exception_ptr& e : failures)
-    if (e) std::rethrow_exception(e);
+  parallel_tasks(parts, parts, [&](int part, int) { fn(part); });
 }
 
 // fn(item) for item in [0, items) on `workers` threads (0: one per item),
@@ -54,10 +36,7 @@ template <class Fn>
 void run_items(int workers, std::size_t items, Fn&& fn) {
   const std::size_t asked = workers > 0 ? static_cast<std::size_t>(workers) : items;
   const int threads = static_cast<int>(std::max<std::size_t>(std::min({asked, items, std::size_t{kMaxThreads}}), 1));
-  std::atomic<std::size_t> next{0};
-  run_parts(threads, [&](int) {
-    for (std::size_t item = next.fetch_add(1); item < items; item = next.fetch_add(1)) fn(item);
-  });
+  parallel_tasks(threads, static_cast<int>(items), [&](int item, int) { fn(static_cast<std::size_t>(item)); });
 }
 
 // The end of the line starting at p: its '\n', or `end`.
@@ -243,7 +222,7 @@ std::string parse_chunk(const Chunk& c, const FramePlan& plan, const BvhOptions&
 }  // namespace
 
 int motion_threads(const BvhOptions& opt, std::size_t bytes) {
-  const int asked = opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency());
+  const int asked = thread_count(opt.threads);
   const std::size_t by_size = bytes / static_cast<std::size_t>(std::max<std::int64_t>(opt.min_chunk_bytes, 1)) + 1;
   return static_cast<int>(
       std::min({static_cast<std::size_t>(std::max(asked, 1)), by_size, static_cast<std::size_t>(kMaxThreads)}));

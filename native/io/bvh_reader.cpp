@@ -7,12 +7,12 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <thread>
 #include <unordered_set>
 
 #include "common/error.h"
 #include "common/file_io.h"
 #include "common/limits.h"
+#include "common/parallel.h"
 #include "common/text.h"
 #include "io/bvh.h"
 #include "io/bvh_motion.h"
@@ -304,7 +304,7 @@ Database parse_bvh(std::string_view text, const std::string& source, const BvhOp
 }
 
 Database read_bvh(const std::string& path, const BvhOptions& options) {
-  const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
+  const int threads = thread_count(options.threads);
   const FileBytes text = read_file_parallel(path, threads);
   return parse_bvh(text.view(), path, options);
 }

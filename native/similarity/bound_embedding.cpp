@@ -5,7 +5,8 @@
 #include <cmath>
 #include <functional>
 #include <numeric>
-#include <thread>
+
+#include "common/parallel.h"
 
 namespace mp {
 
@@ -37,10 +38,8 @@ Eigen::Vector4d mean_rotation(const PoseFeatures& pf, int k, const std::vector<i
 void parallel_for(int threads, int n, const std::function<void(int, int)>& body) {
   threads = std::max(1, std::min(threads, n / 1024 + 1));
   if (threads == 1) return body(0, n);
-  std::vector<std::thread> pool;
   const int chunk = (n + threads - 1) / threads;
-  for (int t = 0; t < threads; ++t) pool.emplace_back(body, t * chunk, std::min(n, (t + 1) * chunk));
-  for (auto& th : pool) th.join();
+  parallel_tasks(threads, threads, [&](int t, int) { body(t * chunk, std::min(n, (t + 1) * chunk)); });
 }
 
 // Per joint: mean rotation and whether every frame is within 90 degrees of it.

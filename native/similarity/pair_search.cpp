@@ -2,12 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
-#include <atomic>
 #include <cmath>
-#include <exception>
 #include <functional>
-#include <thread>
 
+#include "common/parallel.h"
 #include "similarity/bound_embedding.h"
 #include "similarity/distance_batch.h"
 #include "similarity/frame_tree.h"
@@ -16,37 +14,21 @@ namespace mp {
 
 namespace {
 
-// Runs body(worker, begin, end) over [0, items) in chunks handed out by an
-// atomic counter. Worker 0 reports progress; cancellation and exceptions
-// stop every worker and are rethrown here.
-void parallel_chunks(int threads, int items, int chunk, Progress* progress, const char* stage,
-                     const std::function<void(int, int, int)>& body) {
-  std::atomic<int> next{0};
-  std::atomic<bool> stop{false};
-  std::vector<std::exception_ptr> errors(static_cast<size_t>(threads));
-  auto run = [&](int worker) {
-    try {
-      for (;;) {
-        if (stop.load(std::memory_order_relaxed)) return;
-        const int begin = next.fetch_add(chunk);
-        if (begin >= items) return;
-        body(worker, begin, std::min(items, begin + chunk));
-        if (worker == 0 && progress) {
-          report_progress(progress, stage, std::min(1.0, static_cast<double>(begin + chunk) / items));
-          check_cancelled(progress);
-        }
-      }
-    } catch (...) {
-      errors[worker] = std::current_exception();
-      stop = true;
+// Runs body(worker, begin, end) over [0, items) in chunks of `chunk`, taken
+// in order by whichever worker is free (common/parallel.h). Worker 0 reports
+// progress; a cancellation or an exception stops the chunks after it and is
+// rethrown here.
+void chunks_on_threads(int threads, int items, int chunk, Progress* progress, const char* stage,
+                       const std::function<void(int, int, int)>& body) {
+  const int tasks = items <= 0 ? 0 : (items - 1) / chunk + 1;
+  parallel_tasks(threads, tasks, [&](int task, int worker) {
+    const int begin = task * chunk;
+    body(worker, begin, std::min(items, begin + chunk));
+    if (worker == 0 && progress) {
+      report_progress(progress, stage, std::min(1.0, static_cast<double>(begin + chunk) / items));
+      check_cancelled(progress);
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(run, t);
-  run(0);
-  for (auto& th : pool) th.join();
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
+  });
 }
 
 PoseFeatures permuted_rows(const PoseFeatures& f, const std::vector<int>& order) {
@@ -74,7 +56,7 @@ std::vector<std::vector<SimilarPair>> find_similar_pairs_brute_force(const PairS
   const int threads = std::max(1, in.threads);
   const double limit2 = in.threshold * in.threshold;
   std::vector<std::vector<SimilarPair>> parts(static_cast<size_t>(threads));
-  parallel_chunks(threads, frames, 64, progress, "similarity: pairs", [&](int worker, int begin, int end) {
+  chunks_on_threads(threads, frames, 64, progress, "similarity: pairs", [&](int worker, int begin, int end) {
     for (int a = begin; a < end; ++a) {
       for (int b = a + 1; b < frames; ++b) {
         if (excluded(in, a, b)) continue;
@@ -280,7 +262,7 @@ std::vector<std::vector<SimilarPair>> find_similar_pairs(const PairSearchInput& 
   std::vector<SearchCounts> counts(static_cast<size_t>(threads));
   std::vector<LeafSearch> workers;
   for (int t = 0; t < threads; ++t) workers.emplace_back(in, bounds, sorted, limits, in.wanted ? &wanted_sorted : nullptr);
-  parallel_chunks(threads, leaf_count, 1, progress, "similarity: pairs", [&](int worker, int begin, int end) {
+  chunks_on_threads(threads, leaf_count, 1, progress, "similarity: pairs", [&](int worker, int begin, int end) {
     for (int leaf = begin; leaf < end; ++leaf) workers[worker].run(leaf, parts[worker], counts[worker]);
   });
   if (stats) {

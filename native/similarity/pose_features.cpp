@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <thread>
 
 #include "common/error.h"
+#include "common/parallel.h"
 #include "motion/frame_distance.h"
 
 namespace mp {
@@ -136,21 +136,8 @@ PoseFeatures compute_pose_features(const Database& db, const SimilarityParams& r
   if (threads == 1) {
     work(0, out.frames);
   } else {
-    std::vector<std::thread> pool;
-    std::vector<std::exception_ptr> errors(threads);
     const int chunk = (out.frames + threads - 1) / threads;
-    for (int t = 0; t < threads; ++t) {
-      pool.emplace_back([&, t] {
-        try {
-          work(t * chunk, std::min(out.frames, (t + 1) * chunk));
-        } catch (...) {
-          errors[t] = std::current_exception();
-        }
-      });
-    }
-    for (auto& th : pool) th.join();
-    for (auto& e : errors)
-      if (e) std::rethrow_exception(e);
+    parallel_tasks(threads, threads, [&](int t, int) { work(t * chunk, std::min(out.frames, (t + 1) * chunk)); });
   }
   return out;
 }

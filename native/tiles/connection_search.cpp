@@ -5,9 +5,9 @@
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <thread>
 
 #include "common/error.h"
+#include "common/parallel.h"
 #include "tiles/parallel_chunks.h"
 #include "tiles/tile_geometry.h"
 
@@ -554,32 +554,21 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
   const FrameExitBits exit_similar(portals.exits, index, similar, db.frame_count(), params.threads);
   const JumpTable jumps(similar, take_end, params);
 
-  int threads = params.threads > 0 ? params.threads : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::clamp(threads, 1, 64);
   std::vector<std::vector<FoundConnection>> per_entry(static_cast<size_t>(entry_limit));
-  std::vector<SearchStats> per_thread(static_cast<size_t>(threads));
-  std::atomic<int> next{0};
+  ThreadPool pool(std::min(thread_count(params.threads), std::max(1, entry_limit)));
+  // One Walker per worker (its buffers are reused over the entries it takes).
+  std::vector<std::unique_ptr<Walker>> walkers(static_cast<size_t>(pool.threads()));
   std::atomic<bool> stop{false};
-  auto work = [&](int t) {
-    Walker w(path, similar, portals, params, index, exit_similar, jumps, take_end);
-    for (int e; !stop && (e = next.fetch_add(1)) < entry_limit;) w.search_entry(e, per_entry[e]);
-    per_thread[t] = w.stats;
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
-  // The calling thread works too and reports (progress is only called here).
-  {
-    Walker w(path, similar, portals, params, index, exit_similar, jumps, take_end);
-    for (int e; !stop && (e = next.fetch_add(1)) < entry_limit;) {
-      w.search_entry(e, per_entry[e]);
-      if ((e & 15) == 0) {
-        report_progress(progress, "connections", std::min(1.0, static_cast<double>(e) / std::max(1, entry_limit)));
-        if (progress && progress->cancelled()) stop = true;
-      }
+  pool.run(entry_limit, [&](int e, int worker) {
+    if (stop) return;
+    std::unique_ptr<Walker>& w = walkers[static_cast<size_t>(worker)];
+    if (!w) w = std::make_unique<Walker>(path, similar, portals, params, index, exit_similar, jumps, take_end);
+    w->search_entry(e, per_entry[static_cast<size_t>(e)]);
+    if (worker == 0 && (e & 15) == 0) {  // progress is only called on the calling thread
+      report_progress(progress, "connections", std::min(1.0, static_cast<double>(e) / std::max(1, entry_limit)));
+      if (progress && progress->cancelled()) stop = true;
     }
-    per_thread[0] = w.stats;
-  }
-  for (auto& th : pool) th.join();
+  });
   check_cancelled(progress);
   size_t total = 0;
   for (const auto& list : per_entry) total += list.size();
@@ -591,11 +580,12 @@ std::vector<FoundConnection> search_connections(const GroundPath& path, const Da
   }
   if (stats) {
     *stats = {};
-    for (const auto& s : per_thread) {
-      stats->start_frames += s.start_frames;
-      stats->steps += s.steps;
-      stats->exit_tests += s.exit_tests;
-      stats->candidates += s.candidates;
+    for (const auto& w : walkers) {
+      if (!w) continue;
+      stats->start_frames += w->stats.start_frames;
+      stats->steps += w->stats.steps;
+      stats->exit_tests += w->stats.exit_tests;
+      stats->candidates += w->stats.candidates;
     }
   }
   return all;
