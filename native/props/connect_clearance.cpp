@@ -7,6 +7,29 @@
 
 namespace mp::props {
 
+namespace {
+
+// Whether a frame's joint rectangle [lo_x, hi_x] x [lo_y, hi_y] (about the
+// pelvis ground point, in the body's own frame), placed at (X, Y) and turned
+// by (c, s) = (cos, sin) of its heading, misses box b grown by g, seen from
+// the box: then no joint of the frame can be inside it.
+bool rectangle_misses(const PlacedBox& b, double X, double Y, double c, double s, double lo_x, double lo_y,
+                      double hi_x, double hi_y, double g) {
+  double lo_u = 1e300, hi_u = -1e300, lo_v = 1e300, hi_v = -1e300;
+  for (int corner = 0; corner < 4; ++corner) {
+    const double px = corner & 1 ? hi_x : lo_x, py = corner & 2 ? hi_y : lo_y;
+    const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
+    const double u = b.c * wx + b.s * wy, v = -b.s * wx + b.c * wy;
+    lo_u = std::min(lo_u, u);
+    hi_u = std::max(hi_u, u);
+    lo_v = std::min(lo_v, v);
+    hi_v = std::max(hi_v, v);
+  }
+  return hi_u <= b.box.min_x - g || lo_u >= b.box.max_x + g || hi_v <= b.box.min_y - g || lo_v >= b.box.max_y + g;
+}
+
+}  // namespace
+
 double PlacedBox::footprint_distance(double X, double Y) const {
   const double dx = X - x, dy = Y - y;
   const double u = c * dx + s * dy, v = -s * dx + c * dy;
@@ -83,19 +106,9 @@ bool JointClearance::clear(int f, double X, double Y, double yaw, const AtHeight
       s = std::sin(yaw);
       turned = true;
     }
-    double lo_u = 1e300, hi_u = -1e300, lo_v = 1e300, hi_v = -1e300;
-    for (int corner = 0; corner < 4; ++corner) {
-      const double px = corner & 1 ? at.hi_x : at.lo_x, py = corner & 2 ? at.hi_y : at.lo_y;
-      const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
-      const double u = b.c * wx + b.s * wy, v = -b.s * wx + b.c * wy;
-      lo_u = std::min(lo_u, u);
-      hi_u = std::max(hi_u, u);
-      lo_v = std::min(lo_v, v);
-      hi_v = std::max(hi_v, v);
-    }
+    if (rectangle_misses(b, X, Y, c, s, at.lo_x, at.lo_y, at.hi_x, at.hi_y, g)) continue;
     const double x0 = b.box.min_x - g, x1 = b.box.max_x + g, y0 = b.box.min_y - g, y1 = b.box.max_y + g;
     const double z0 = b.box.min_z - g, z1 = b.box.max_z + g;
-    if (hi_u <= x0 || lo_u >= x1 || hi_v <= y0 || lo_v >= y1) continue;
     for (std::int32_t k = 0; k < at.count; ++k) {
       const int j = joint_list[at.first + k];
       const double pz = p[3 * j + 2];
@@ -148,19 +161,9 @@ double JointClearance::depth_impl(int f, double X, double Y, double yaw, bool st
     }
     // The frame's joint bounds (a rectangle about the pelvis ground point),
     // placed and seen from the box: no overlap, no joint inside.
-    double lo_u = 1e300, hi_u = -1e300, lo_v = 1e300, hi_v = -1e300;
-    for (int corner = 0; corner < 4; ++corner) {
-      const double px = fb[corner & 1 ? 3 : 0], py = fb[corner & 2 ? 4 : 1];
-      const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
-      const double u = b.c * wx + b.s * wy, v = -b.s * wx + b.c * wy;
-      lo_u = std::min(lo_u, u);
-      hi_u = std::max(hi_u, u);
-      lo_v = std::min(lo_v, v);
-      hi_v = std::max(hi_v, v);
-    }
+    if (rectangle_misses(b, X, Y, c, s, fb[0], fb[1], fb[3], fb[4], g)) continue;
     const double x0 = b.box.min_x - g, x1 = b.box.max_x + g, y0 = b.box.min_y - g, y1 = b.box.max_y + g;
     const double z0 = b.box.min_z - g, z1 = b.box.max_z + g;
-    if (hi_u <= x0 || lo_u >= x1 || hi_v <= y0 || lo_v >= y1) continue;
     for (int j : table_->low_first) {
       const double bar = stop_at_first ? 0.0 : worst;  // a joint must beat this to matter
       const double pz = p[3 * j + 2];

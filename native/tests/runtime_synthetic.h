@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "library/layout.h"
 #include "library/patch.h"
 #include "stick_figure.h"
 
@@ -116,6 +117,36 @@ inline mp::Library synthetic_library(float size = 1.6f, bool pops = true) {
     }
   p.complete_masks = 0xFFFE;  // every entry has a U-turn, so every non-empty mask is complete
   lib.patches.push_back(p);
+  return lib;
+}
+
+// A w x h layout of walkable cells of the default tile.
+inline mp::Layout walkable_grid(int w, int h) {
+  mp::Layout l;
+  l.width = w;
+  l.height = h;
+  l.cells.assign(static_cast<size_t>(w) * static_cast<size_t>(h), mp::Cell{mp::CellType::Walkable, 0});
+  return l;
+}
+
+// The synthetic tile with `extra` more entries, each a copy of entry 0 (a
+// tile built from a lot of capture has thousands); with_connections also
+// copies entry 0's connections for each.
+inline mp::Library many_entry_library(int extra, bool with_connections) {
+  mp::Library lib = synthetic_library();
+  mp::Patch& p = lib.patches[0];
+  const size_t conns = p.connections.size();
+  for (int k = 0; k < extra; ++k) {
+    const auto e = static_cast<std::int32_t>(p.entries.size());
+    p.entries.push_back(p.entries[0]);
+    if (!with_connections) continue;
+    for (size_t q = 0; q < conns; ++q)
+      if (p.connections[q].entry == 0) {
+        mp::Connection cn = p.connections[q];
+        cn.entry = e;
+        p.connections.push_back(cn);
+      }
+  }
   return lib;
 }
 

@@ -16,36 +16,15 @@
 
 using namespace mp;
 
-namespace {
-
-Layout walkable_grid(int w, int h) {
-  Layout l;
-  l.width = w;
-  l.height = h;
-  l.cells.assign(static_cast<size_t>(w) * static_cast<size_t>(h), Cell{CellType::Walkable, 0});
-  return l;
-}
-
-// The synthetic tile with `extra` more entries (copies of entry 0), like a
-// tile library built from a lot of capture.
-Library many_entry_library(int extra) {
-  Library lib = mp_test::synthetic_library();
-  Patch& p = lib.patches[0];
-  for (int k = 0; k < extra; ++k) p.entries.push_back(p.entries[0]);
-  return lib;
-}
-
-}  // namespace
-
 TEST(state_count_is_bounded_before_allocation) {
   // 600 x 600 cells x 4,012 entries = 1.44e9 states > 1e9: the same class as
   // 1,200 x 1,200 x 1,880 (2.7e9 > 2^31), at a size that fails in a moment.
-  const Library lib = many_entry_library(4000);
-  CHECK_THROWS(World(lib, walkable_grid(600, 600)), "= 1444320000 planning states; the limit is 1000000000");
+  const Library lib = mp_test::many_entry_library(4000, false);
+  CHECK_THROWS(World(lib, mp_test::walkable_grid(600, 600)), "= 1444320000 planning states; the limit is 1000000000");
   // Below the limit the count passes (the tables are then counted in bytes:
   // test_runtime_safety_rows.cpp).
   CHECK(static_cast<std::int64_t>(400) * 400 * 4012 < limits::kMaxWorldStates);
-  check_state_count(lib, walkable_grid(400, 400));
+  check_state_count(lib, mp_test::walkable_grid(400, 400));
 }
 
 TEST(grid_size_is_bounded_in_64_bits) {
@@ -63,7 +42,7 @@ TEST(grid_size_is_bounded_in_64_bits) {
 
 TEST(layout_origin_is_bounded) {  // fuzz_layout: -5e279 m made the float32 output infinite
   const Library lib = mp_test::synthetic_library();
-  Layout l = walkable_grid(3, 4);
+  Layout l = mp_test::walkable_grid(3, 4);
   l.origin_y = -5.106379642992916e+279;
   CHECK_THROWS(World(lib, l), "must be finite and within 100000 m");
   l.origin_y = 2e5;
@@ -76,6 +55,6 @@ TEST(character_count_is_bounded) {
   const Library lib = mp_test::synthetic_library();
   CrowdParams p;
   p.characters = static_cast<int>(limits::kMaxCharacters) + 1;
-  CHECK_THROWS(Crowd(lib, walkable_grid(3, 3), p), "characters must be from 1 to 1000000");
+  CHECK_THROWS(Crowd(lib, mp_test::walkable_grid(3, 3), p), "characters must be from 1 to 1000000");
 }
 

@@ -114,42 +114,15 @@ void check_like_brute(const World& w) {
   CHECK(w.safe_state_count() == b.all);
 }
 
-Layout grid(int w, int h) {
-  Layout l;
-  l.width = w;
-  l.height = h;
-  l.cells.assign(static_cast<size_t>(w) * static_cast<size_t>(h), Cell{CellType::Walkable, 0});
-  return l;
-}
-
-// The synthetic tile with `extra` more entries, each a copy of entry 0
-// with its connections (a tile built from a lot of capture has thousands).
-Library many_entry_library(int extra) {
-  Library lib = mp_test::synthetic_library();
-  Patch& p = lib.patches[0];
-  const size_t conns = p.connections.size();
-  for (int k = 0; k < extra; ++k) {
-    const auto e = static_cast<std::int32_t>(p.entries.size());
-    p.entries.push_back(p.entries[0]);
-    for (size_t q = 0; q < conns; ++q)
-      if (p.connections[q].entry == 0) {
-        Connection cn = p.connections[q];
-        cn.entry = e;
-        p.connections.push_back(cn);
-      }
-  }
-  return lib;
-}
-
 }  // namespace
 
 TEST(rows_match_brute_on_uniform_and_holed_grids) {
   const Library lib = mp_test::synthetic_library();
-  World plain(lib, grid(13, 9));
+  World plain(lib, mp_test::walkable_grid(13, 9));
   check_like_brute(plain);
   // Interior cells share rows: far fewer distinct rows than cells.
   CHECK(plain.safety().safe_row_count() < 13 * 9 / 2);
-  Layout l = grid(17, 15);
+  Layout l = mp_test::walkable_grid(17, 15);
   std::uint32_t h = 7;
   for (int c = 0; c < l.width * l.height; ++c) {
     h = h * 1664525u + 1013904223u;
@@ -163,15 +136,15 @@ TEST(rows_match_brute_on_uniform_and_holed_grids) {
 }
 
 TEST(rows_match_brute_with_many_entries_and_a_prop) {
-  const Library many = many_entry_library(5);
-  Layout fl = grid(11, 7);
+  const Library many = mp_test::many_entry_library(5, true);
+  Layout fl = mp_test::walkable_grid(11, 7);
   for (int j = 1; j < 6; ++j) fl.cells[static_cast<size_t>(fl.index(4, j))].type = CellType::Forbidden;
   fl.cells[static_cast<size_t>(fl.index(8, 3))].type = CellType::Empty;
   World w(many, fl);
   check_like_brute(w);
   int seat, row;
   Library lib = mp_test::props_library(&seat, &row);
-  Layout L = grid(6, 5);
+  Layout L = mp_test::walkable_grid(6, 5);
   PropInstance p;
   p.name = "chair";
   p.patch = seat;
@@ -190,8 +163,8 @@ TEST(uniform_grid_stores_few_rows) {
   // A uniform grid's rows repeat: the count of distinct rows does not grow
   // with the grid (borders and corners only), and the tables cost a few
   // bytes per cell, not per state.
-  const Library lib = many_entry_library(40);  // 52 entries
-  World small(lib, grid(20, 20)), large(lib, grid(90, 90));
+  const Library lib = mp_test::many_entry_library(40, true);  // 52 entries
+  World small(lib, mp_test::walkable_grid(20, 20)), large(lib, mp_test::walkable_grid(90, 90));
   check_like_brute(small);
   CHECK(large.safety().safe_row_count() == small.safety().safe_row_count());
   CHECK(large.safety().dist_row_count() == small.safety().dist_row_count());
@@ -203,8 +176,8 @@ TEST(uniform_grid_stores_few_rows) {
 TEST(layout_over_the_old_state_limit_plans) {
   // 120 x 120 cells x 4,012 entries = 57.8 M states: refused by the old
   // 50,000,000-state limit, planned now (its tables are a few MB).
-  const Library lib = many_entry_library(4000);
-  World w(lib, grid(120, 120));
+  const Library lib = mp_test::many_entry_library(4000, true);
+  World w(lib, mp_test::walkable_grid(120, 120));
   CHECK(w.tile_state_count() == 120 * 120 * 4012);
   CHECK(w.table_bytes() < 20'000'000);
   CrowdParams params;
@@ -231,13 +204,13 @@ TEST(goal_field_counts_against_the_byte_limit) {
   // 250 x 250 x 4,012 = 250.75 M states: the tables fit, a goal's flow
   // field (4 bytes per state) would pass kMaxWorldTableBytes: refused,
   // nothing changes.
-  const Library lib = many_entry_library(4000);
-  World w(lib, grid(250, 250));
+  const Library lib = mp_test::many_entry_library(4000, true);
+  World w(lib, mp_test::walkable_grid(250, 250));
   CHECK(static_cast<std::int64_t>(w.state_count()) * 4 > limits::kMaxWorldTableBytes);
   CHECK_THROWS(w.set_goal(w.layout().index(10, 10)), "the goal's flow field");
   CHECK(w.goal() == -1);
   CHECK(w.dist_goal(0) == World::kFar);
-  World small(lib, grid(12, 12));
+  World small(lib, mp_test::walkable_grid(12, 12));
   small.set_goal(small.layout().index(5, 5));
   CHECK(small.dist_goal(small.state(small.layout().index(5, 5), 0)) == 0);
 }
