@@ -5,7 +5,8 @@
 //    for the foot lock's per-leg forward kinematics and IK output;
 //  * Quats4: four quaternions, one per lane (a register per component),
 //    for pose synthesis' offsets applied four joints at a time
-//    (runtime/offset_blend.h).
+//    (runtime/offset_blend.h), and (with Vecs4, four vectors) for the foot
+//    lock's IK on four legs at once.
 // Each lane does the same multiplications and additions in the same order
 // as quatf.h (a - b as a + (-b), which IEEE arithmetic makes the same; add,
 // multiply, divide and square root are exactly rounded whatever the vector
@@ -32,6 +33,7 @@ using Lanes = __m128;
 inline Lanes lanes(Q4 q) { return _mm_setr_ps(q.w, q.x, q.y, q.z); }
 inline Lanes lanes(V3 v) { return _mm_setr_ps(v.x, v.y, v.z, 0.0f); }
 inline Lanes load_lanes(const float* p) { return _mm_loadu_ps(p); }  // four floats: a Q4, or (x, y, z, 0)
+inline void store_lanes(Lanes a, float* p) { _mm_storeu_ps(p, a); }
 inline Q4 to_q4(Lanes a) {
   Q4 q;
   _mm_storeu_ps(&q.w, a);
@@ -92,6 +94,9 @@ struct Lanes {
 inline Lanes lanes(Q4 q) { return {{q.w, q.x, q.y, q.z}}; }
 inline Lanes lanes(V3 v) { return {{v.x, v.y, v.z, 0.0f}}; }
 inline Lanes load_lanes(const float* p) { return {{p[0], p[1], p[2], p[3]}}; }
+inline void store_lanes(Lanes a, float* p) {
+  for (int i = 0; i < 4; ++i) p[i] = a.f[i];
+}
 inline Lanes add(Lanes a, Lanes b) { return {{a.f[0] + b.f[0], a.f[1] + b.f[1], a.f[2] + b.f[2], a.f[3] + b.f[3]}}; }
 inline Q4 to_q4(Lanes a) { return {a.f[0], a.f[1], a.f[2], a.f[3]}; }
 inline V3 to_v3(Lanes a) { return {a.f[0], a.f[1], a.f[2]}; }
@@ -189,6 +194,52 @@ inline Quats4 normalized(const Quats4& q) {
 inline Quats4 in_hemisphere(const Quats4& q, const Quats4& toward) {
   const __m128 flip = _mm_and_ps(_mm_cmplt_ps(dot(q, toward), _mm_setzero_ps()), _mm_set1_ps(-0.0f));
   return {_mm_xor_ps(q.w, flip), _mm_xor_ps(q.x, flip), _mm_xor_ps(q.y, flip), _mm_xor_ps(q.z, flip)};
+}
+
+inline Quats4 conj(const Quats4& q) {
+  const __m128 sign = _mm_set1_ps(-0.0f);
+  return {q.w, _mm_xor_ps(q.x, sign), _mm_xor_ps(q.y, sign), _mm_xor_ps(q.z, sign)};
+}
+
+// Four vectors, one per lane (a register per component), for the foot
+// lock's IK on four legs at once (motion/two_bone_ik_lanes.h).
+struct Vecs4 {
+  __m128 x, y, z;
+};
+
+// Four rows (x, y, z, _) as columns.
+inline Vecs4 load_vecs4(const float* p0, const float* p1, const float* p2, const float* p3) {
+  const Quats4 r = load_quats4(p0, p1, p2, p3);
+  return {r.w, r.x, r.y};
+}
+inline Vecs4 add(const Vecs4& a, const Vecs4& b) {
+  return {_mm_add_ps(a.x, b.x), _mm_add_ps(a.y, b.y), _mm_add_ps(a.z, b.z)};
+}
+inline Vecs4 sub(const Vecs4& a, const Vecs4& b) {
+  return {_mm_sub_ps(a.x, b.x), _mm_sub_ps(a.y, b.y), _mm_sub_ps(a.z, b.z)};
+}
+inline Vecs4 scale(const Vecs4& a, __m128 s) { return {_mm_mul_ps(a.x, s), _mm_mul_ps(a.y, s), _mm_mul_ps(a.z, s)}; }
+// a x b per lane: the same three differences as the Lanes form.
+inline Vecs4 cross(const Vecs4& a, const Vecs4& b) {
+  return {_mm_sub_ps(_mm_mul_ps(a.y, b.z), _mm_mul_ps(a.z, b.y)), _mm_sub_ps(_mm_mul_ps(a.z, b.x), _mm_mul_ps(a.x, b.z)),
+          _mm_sub_ps(_mm_mul_ps(a.x, b.y), _mm_mul_ps(a.y, b.x))};
+}
+
+// rotate(q, v) of quatf.h per lane: t = 2 (u x v), (v + w t) + u x t.
+inline Vecs4 rotate(const Quats4& q, const Vecs4& v) {
+  const Vecs4 u{q.x, q.y, q.z};
+  const Vecs4 t = scale(cross(u, v), _mm_set1_ps(2.0f));
+  return add(add(v, scale(t, q.w)), cross(u, t));
+}
+
+// Lanes 0..2 of each of four rows (x, y, z, _) back to four V3.
+inline void store_vecs4(const Vecs4& v, V3* p0, V3* p1, V3* p2, V3* p3) {
+  Quats4 r{v.x, v.y, v.z, _mm_setzero_ps()};
+  _MM_TRANSPOSE4_PS(r.w, r.x, r.y, r.z);
+  store_v3(r.w, p0);
+  store_v3(r.x, p1);
+  store_v3(r.y, p2);
+  store_v3(r.z, p3);
 }
 
 #endif

@@ -81,6 +81,75 @@ inline bool hinge_two_bone_ik_lanes(Lanes root, Lanes mid, Lanes end, Lanes goal
   return true;
 }
 
+namespace ik_detail {
+
+// Eigen's x + (y + z) of a 3-vector's products, per lane.
+inline __m128 dot3(const Vecs4& a, const Vecs4& b) {
+  return _mm_add_ps(_mm_mul_ps(a.x, b.x), _mm_add_ps(_mm_mul_ps(a.y, b.y), _mm_mul_ps(a.z, b.z)));
+}
+inline __m128 select(__m128 mask, __m128 yes, __m128 no) {
+  return _mm_or_ps(_mm_and_ps(mask, yes), _mm_andnot_ps(mask, no));
+}
+inline __m128 splat(float f) { return _mm_set1_ps(f); }
+
+}  // namespace ik_detail
+
+// hinge_two_bone_ik_t<float> on four legs at once, one per lane, each lane
+// the scalar operations in their order (std::clamp, std::max(0, x) and
+// std::copysign as masks, which give the same bits). Returns the mask of
+// the lanes solved (bit i: lane i); the others, where the scalar form
+// refuses or its swing is nearly opposite (Eigen's own perpendicular, left
+// to the one-leg form), have their outputs unset.
+inline int hinge_two_bone_ik_quads(const Vecs4& root, const Vecs4& mid, const Vecs4& end, const Vecs4& goal,
+                                   const Vecs4& axis, Quats4* d_upper, Quats4* d_knee) {
+  using namespace ik_detail;
+  const Vecs4 u = sub(root, mid), v = sub(end, mid);
+  const __m128 a2 = dot3(u, u), b2 = dot3(v, v), a = _mm_sqrt_ps(a2), b = _mm_sqrt_ps(b2);
+  // ok: the lanes not refused so far (the scalar `x < limit` fails as `not less than` passes, NaN included).
+  __m128 ok = _mm_and_ps(_mm_cmpnlt_ps(a, splat(float(1e-9))), _mm_cmpnlt_ps(b, splat(float(1e-9))));
+  const __m128 sum = _mm_add_ps(a, b);
+  const __m128 lo = _mm_add_ps(_mm_andnot_ps(splat(-0.0f), _mm_sub_ps(a, b)), _mm_mul_ps(splat(float(1e-6)), sum));
+  const __m128 hi = _mm_mul_ps(sum, splat(1.0f - float(1e-6)));
+  const Vecs4 to = sub(goal, root);
+  const __m128 tt = dot3(to, to), dist = _mm_sqrt_ps(tt);
+  const __m128 d = select(_mm_cmplt_ps(dist, lo), lo, select(_mm_cmplt_ps(hi, dist), hi, dist));  // std::clamp
+  const Vecs4 vp = scale(axis, dot3(axis, v)), vq = sub(v, vp), vr = cross(axis, vq);
+  const __m128 A = dot3(u, vp), B = dot3(u, vq), C = dot3(u, vr);
+  const __m128 rho = _mm_sqrt_ps(_mm_add_ps(_mm_mul_ps(B, B), _mm_mul_ps(C, C)));
+  ok = _mm_and_ps(ok, _mm_cmpnlt_ps(rho, _mm_mul_ps(_mm_mul_ps(splat(float(1e-6)), a), b)));
+  const __m128 c =
+      _mm_div_ps(_mm_sub_ps(_mm_mul_ps(splat(0.5f), _mm_sub_ps(_mm_add_ps(a2, b2), _mm_mul_ps(d, d))), A), rho);
+  ok = _mm_and_ps(ok, _mm_and_ps(_mm_cmpnlt_ps(c, splat(-1.0f)), _mm_cmpngt_ps(c, splat(1.0f))));
+  const __m128 s = _mm_sqrt_ps(_mm_sub_ps(splat(1.0f), _mm_mul_ps(c, c)));
+  const __m128 cp = _mm_div_ps(B, rho), sp = _mm_div_ps(C, rho);
+  const __m128 cos1 = _mm_sub_ps(_mm_mul_ps(cp, c), _mm_mul_ps(sp, s)), sin1 = _mm_add_ps(_mm_mul_ps(sp, c), _mm_mul_ps(cp, s));
+  const __m128 cos2 = _mm_add_ps(_mm_mul_ps(cp, c), _mm_mul_ps(sp, s)), sin2 = _mm_sub_ps(_mm_mul_ps(sp, c), _mm_mul_ps(cp, s));
+  const __m128 bp = dot3(axis, cross(u, vp)), bq = dot3(axis, cross(u, vq)), br = dot3(axis, cross(u, vr));
+  const __m128 zero = _mm_setzero_ps();
+  const __m128 pos1 = _mm_cmpgt_ps(_mm_add_ps(_mm_add_ps(bp, _mm_mul_ps(cos1, bq)), _mm_mul_ps(sin1, br)), zero);
+  const __m128 pos2 = _mm_cmpgt_ps(_mm_add_ps(_mm_add_ps(bp, _mm_mul_ps(cos2, bq)), _mm_mul_ps(sin2, br)), zero);
+  const __m128 first = select(_mm_xor_ps(pos1, pos2), pos1, _mm_cmpge_ps(cos1, cos2));
+  const __m128 co = select(first, cos1, cos2), si = select(first, sin1, sin2);
+  // std::max(0, x) is x where 0 < x, else 0: maxps(x, 0) returns its second operand unless x > 0.
+  const __m128 hc = _mm_sqrt_ps(_mm_max_ps(_mm_mul_ps(splat(0.5f), _mm_add_ps(splat(1.0f), co)), zero));
+  const __m128 hs_abs = _mm_sqrt_ps(_mm_max_ps(_mm_mul_ps(splat(0.5f), _mm_sub_ps(splat(1.0f), co)), zero));
+  const __m128 hs = _mm_or_ps(_mm_andnot_ps(splat(-0.0f), hs_abs), _mm_and_ps(splat(-0.0f), si));  // std::copysign
+  *d_knee = Quats4{hc, _mm_mul_ps(axis.x, hs), _mm_mul_ps(axis.y, hs), _mm_mul_ps(axis.z, hs)};
+  const Vecs4 from = sub(add(add(add(mid, vp), scale(vq, co)), scale(vr, si)), root);
+  const __m128 ff = dot3(from, from);
+  const __m128 swings = _mm_and_ps(_mm_cmpgt_ps(ff, splat(float(1e-24))), _mm_cmpgt_ps(tt, splat(float(1e-24))));
+  const __m128 n = _mm_sqrt_ps(_mm_mul_ps(ff, tt)), w = _mm_add_ps(n, dot3(from, to));
+  const __m128 apart = _mm_cmpgt_ps(w, _mm_mul_ps(splat(float(1e-6)), n));
+  ok = _mm_andnot_ps(_mm_andnot_ps(apart, swings), ok);  // nearly opposite: the one-leg form's
+  // Eigen's normalized(): (xx + zz) + (yy + ww), then a division per coefficient.
+  const Vecs4 x = cross(from, to);
+  const __m128 norm = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(x.x, x.x), _mm_mul_ps(x.z, x.z)),
+                                             _mm_add_ps(_mm_mul_ps(x.y, x.y), _mm_mul_ps(w, w))));
+  *d_upper = Quats4{select(swings, _mm_div_ps(w, norm), splat(1.0f)), _mm_and_ps(swings, _mm_div_ps(x.x, norm)),
+                    _mm_and_ps(swings, _mm_div_ps(x.y, norm)), _mm_and_ps(swings, _mm_div_ps(x.z, norm))};
+  return _mm_movemask_ps(ok);
+}
+
 #endif
 
 }  // namespace mp::rt

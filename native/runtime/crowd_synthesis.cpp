@@ -85,15 +85,46 @@ struct PoseSynthesis::Blend {
   std::vector<LegLock> legs;            // foot lock per leg
 };
 
-// Per-thread buffers of one frame.
+namespace {
+
+// Frames synthesised before their feet are locked (lock_later): a bound on the scratch held for them.
+constexpr int kLockBlock = 32;
+
+}  // namespace
+
+// Per-thread buffers of one frame (and of the frames kept for the lock).
 struct PoseSynthesis::Scratch {
   explicit Scratch(int J)
       : src(static_cast<size_t>(J) * 4), nxt(static_cast<size_t>(J) * 4), own_out(static_cast<size_t>(J) * 4),
-        pos(static_cast<size_t>(J)), world(static_cast<size_t>(J)) {}
+        pos(static_cast<size_t>(J)), world(static_cast<size_t>(J)), kept_frames(kLockBlock),
+        kept_prev(static_cast<size_t>(kLockBlock) * static_cast<size_t>(J) * 4) {
+    for (int i = 0; i < 4; ++i) {
+      pos4[i].resize(static_cast<size_t>(J));
+      world4[i].resize(static_cast<size_t>(J));
+    }
+  }
   std::vector<float> src, nxt, own_out;
   float* out = nullptr;  // J x 4: the frame's row of the caller's array, or own_out when there is none
   std::vector<V3> pos;
   std::vector<Q4> world;
+  // lock_later: the feet are locked a block of frames after they were
+  // synthesised (nothing reads the caller's rows before run() ends: no
+  // statistics of the locked pose), their legs' FK four frames at once and
+  // their IK four legs at once.
+  bool lock_later = false;
+  struct KeptFrame {
+    std::int32_t frame;  // library frame played
+    V3 root;             // joint 0's world position
+    float* row;          // the output row (the unlocked pose until locked)
+    bool has_prev;       // the previous output frame's pose is kept (PrevPose)
+    V3 prev_pelvis;
+  };
+  std::vector<KeptFrame> kept_frames;
+  std::vector<float> kept_prev;  // per kept frame J x 4: the previous frame's unlocked pose (PoseSynthesis::prev_slots_)
+  int kept = 0;
+  std::vector<V3> pos4[4];
+  std::vector<Q4> world4[4];
+  LegSolves solves;
 };
 
 void SynthesisStats::merge(const SynthesisStats& o) {
@@ -127,6 +158,10 @@ PoseSynthesis::PoseSynthesis(const Library& lib, const MeasureParams& measure_pa
     joints_.push_back(j);
     if (!on_chain_[static_cast<size_t>(j)]) blended_.push_back(j);
   }
+  prev_slots_.push_back(0);
+  for (const std::vector<int>& way : lock_.pelvis_to_ankle)
+    for (int j : way)
+      if (std::find(prev_slots_.begin(), prev_slots_.end(), j) == prev_slots_.end()) prev_slots_.push_back(j);
   // Blend states are allocated when a character is first synthesised (a
   // crowd posing a subset holds them for that subset only).
   blend_.resize(static_cast<size_t>(characters));
@@ -359,6 +394,45 @@ inline void PoseSynthesis::lock_output(Blend& b, Scratch& s, int frame, const V3
   if (changed && measure_) world_positions(setup_, root, s.out, s.pos.data(), s.world.data());
 }
 
+inline void PoseSynthesis::keep_for_lock(const Blend& b, Scratch& s, int frame, const V3& root) const {
+  // b.prev2: the previous output frame's unlocked pose (remember() ran); what lock_feet's PrevPose reads of it.
+  Scratch::KeptFrame& kf = s.kept_frames[static_cast<size_t>(s.kept)];
+  kf = {frame, root, s.out, b.out_count >= 2, rt::load_v(b.prev2_pos)};
+  float* const prev = &s.kept_prev[static_cast<size_t>(s.kept) * static_cast<size_t>(J_) * 4];
+  for (int j : prev_slots_) std::copy_n(b.prev2 + 4 * j, 4, prev + 4 * j);
+  ++s.kept;
+}
+
+void PoseSynthesis::lock_kept(Blend& b, Scratch& s, SynthesisStats& stats) const {
+  const int n = s.kept;
+  s.kept = 0;
+  for (int i0 = 0; i0 < n; i0 += 4) {
+    const int m = std::min(4, n - i0);
+    bool any = false;  // the legs' state changes only where some leg needs the lock
+    for (int i = 0; i < m && !any; ++i) any = feet_need_lock(lock_, b.legs, s.kept_frames[static_cast<size_t>(i0 + i)].frame);
+    if (!any) continue;
+    const float* rows[4];
+    V3 roots[4];
+    V3* pos[4];
+    Q4* world[4];
+    for (int l = 0; l < 4; ++l) {
+      const Scratch::KeptFrame& kf = s.kept_frames[static_cast<size_t>(i0 + std::min(l, m - 1))];  // short: the last again
+      rows[l] = kf.row;
+      roots[l] = kf.root;
+      pos[l] = s.pos4[l].data();
+      world[l] = s.world4[l].data();
+    }
+    leg_positions4(lock_, setup_, rows, roots, pos, world);
+    for (int l = 0; l < m; ++l) {
+      const Scratch::KeptFrame& kf = s.kept_frames[static_cast<size_t>(i0 + l)];
+      if (!feet_need_lock(lock_, b.legs, kf.frame)) continue;
+      const float* prev_rot = &s.kept_prev[static_cast<size_t>(i0 + l) * static_cast<size_t>(J_) * 4];
+      const PrevPose prev{kf.has_prev ? prev_rot : nullptr, kf.prev_pelvis};
+      stats.locked_leg_frames += lock_feet(lock_, setup_, b.legs, kf.frame, pos[l], world[l], kf.row, prev, &s.solves);
+    }
+  }
+}
+
 void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment>& win, int k, int out_row,
                                   std::int64_t t0, int frames, float* rot_out, float* root_out, SynthesisStats& stats,
                                   Scratch& s) {
@@ -411,12 +485,16 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
     // The blending state is the unlocked pose (locking is a layer on top), so
     // locking off plays exactly as before.
     remember(b, s, pelvis_rot, pelvis_pos, rs.frame);
-    if (lock_.enabled) lock_output(b, s, rs.frame, root, measure_, stats);
+    if (lock_.enabled && s.lock_later)
+      keep_for_lock(b, s, rs.frame, root);
+    else if (lock_.enabled)
+      lock_output(b, s, rs.frame, root, measure_, stats);
 
     if (root_out) rt::store_v(root, root_out + row * 3);
     // Frames played in bridges and prop patches are measured apart as well
     // (the meter's pending acceleration lands in the frame after, either way).
     if (measure_) b.meter.push(s.pos.data(), measured_junction, true, stats.all, apart, &stats.kind[slot]);
+    if (s.kept == kLockBlock || (s.kept && f + 1 == frames)) lock_kept(b, s, stats);
   }
   played_[static_cast<size_t>(k)] = b.prev_frame;
 }
@@ -425,10 +503,12 @@ void PoseSynthesis::run(const World& w, const std::vector<std::vector<CrowdSegme
                         int r0, int r1, std::int64_t t0, int frames, float* rotations, float* roots,
                         SynthesisStats& stats) {
   Scratch s(J_);
+  s.lock_later = lock_.enabled && rotations && !measure_;
   for (int r = r0; r < r1; ++r) {
     const int k = ks ? ks[r] : r;
     run_character(w, window[static_cast<size_t>(k)], k, r, t0, frames, rotations, roots, stats, s);
   }
+  s.solves.flush();
 }
 
 }  // namespace mp

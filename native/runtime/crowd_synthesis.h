@@ -86,6 +86,10 @@ class PoseSynthesis {
                      float* rotations, float* roots, SynthesisStats& stats, Scratch& s);
   // The planted feet of s.out held (s.pos / s.world: its unlocked FK; redone when a leg moved).
   void lock_output(Blend& b, Scratch& s, int frame, const rt::V3& root, bool have_fk, SynthesisStats& stats) const;
+  // Keeps this frame for lock_kept (Scratch::lock_later): where it is, and the previous frame's unlocked pose.
+  void keep_for_lock(const Blend& b, Scratch& s, int frame, const rt::V3& root) const;
+  // The kept frames' planted feet held, in order (the same as lock_output frame by frame).
+  void lock_kept(Blend& b, Scratch& s, SynthesisStats& stats) const;
   std::unique_ptr<Blend> make_blend() const;
   void remember(Blend& b, const Scratch& s, const rt::Q4& pelvis_rot, const rt::V3& pelvis_pos, int frame) const;
   float floor_root_turn(Blend& b, const SampleSpan& sp, int i, bool discontinuous) const;
@@ -102,6 +106,7 @@ class PoseSynthesis {
   std::vector<std::uint8_t> on_chain_;
   std::vector<std::int32_t> blended_;          // the joints not on the chain: they take the offsets
   std::vector<std::int32_t> joints_;           // 0 .. J - 1
+  std::vector<std::int32_t> prev_slots_;       // slot 0 and the legs below the pelvis: what a lock reads of the previous pose
   std::vector<std::unique_ptr<Blend>> blend_;  // per character, null while not posed
   std::vector<std::int32_t> played_;            // per character: library frame at the last output frame
 };

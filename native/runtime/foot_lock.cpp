@@ -17,7 +17,6 @@ namespace {
 
 using Vec3f = Eigen::Vector3f;
 using Quatf = Eigen::Quaternionf;
-inline Vec3f to_e(V3 v) { return {v.x, v.y, v.z}; }
 inline Q4 to_f(const Quatf& q) { return {q.w(), q.x(), q.y(), q.z()}; }
 inline V3 cross(V3 a, V3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
 
@@ -303,6 +302,49 @@ void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, const std::ve
   }
 }
 
+void leg_positions4(const FootLockSetup& fl, const MeasureSetup& m, const float* const* rotations, const V3* root,
+                    V3* const* pos, Q4* const* world) {
+#ifdef MP_QUATF_SSE
+  // fk_chain's arithmetic, a frame per lane; the legs part where the trunk
+  // ends, so each leg goes on from the trunk's last transform.
+  using rt::Quats4;
+  using rt::Vecs4;
+  (void)m;
+  auto local = [&](size_t j) {
+    return rt::load_quats4(rotations[0] + 4 * j, rotations[1] + 4 * j, rotations[2] + 4 * j, rotations[3] + 4 * j);
+  };
+  auto chain = [&](const std::vector<int>& joints, size_t first, size_t rotated, Quats4& rot, Vecs4& at) {
+    for (size_t i = first; i < joints.size(); ++i) {
+      const size_t u = static_cast<size_t>(joints[i]);
+      const float* o = &fl.offsets4[4 * u];
+      at = rt::add(at, rt::rotate(rot, Vecs4{_mm_set1_ps(o[0]), _mm_set1_ps(o[1]), _mm_set1_ps(o[2])}));
+      rt::store_vecs4(at, &pos[0][u], &pos[1][u], &pos[2][u], &pos[3][u]);
+      if (i < rotated) {
+        rot = rt::mul(rot, local(u));
+        rt::store_quats4(rot, &world[0][u].w, &world[1][u].w, &world[2][u].w, &world[3][u].w);
+      }
+    }
+  };
+  Quats4 rot = local(0);
+  Vecs4 at{_mm_setr_ps(root[0].x, root[1].x, root[2].x, root[3].x), _mm_setr_ps(root[0].y, root[1].y, root[2].y, root[3].y),
+           _mm_setr_ps(root[0].z, root[1].z, root[2].z, root[3].z)};
+  rt::store_quats4(rot, &world[0][0].w, &world[1][0].w, &world[2][0].w, &world[3][0].w);
+  rt::store_vecs4(at, &pos[0][0], &pos[1][0], &pos[2][0], &pos[3][0]);
+  chain(fl.trunk, 1, fl.trunk.size(), rot, at);
+  for (size_t l = 0; l < fl.legs.size(); ++l) {
+    Quats4 leg_rot = rot;
+    Vecs4 leg_at = at;
+    const std::vector<int>& way = fl.leg_joints[l];
+    chain(way, 0, fl.legs[l].toe < 0 ? way.size() : way.size() - 1, leg_rot, leg_at);
+  }
+#else
+  LegLock fading;
+  fading.weight = 1;  // active: every leg's FK
+  const std::vector<LegLock> all(fl.legs.size(), fading);
+  for (int i = 0; i < 4; ++i) leg_positions(fl, m, all, -1, root[i], rotations[i], pos[i], world[i]);
+#endif
+}
+
 bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int frame) {
   const std::uint8_t* plants = fl.plants(frame);
   for (size_t l = 0; l < fl.legs.size(); ++l)
@@ -317,13 +359,14 @@ namespace {
 // current plane is noise and would turn the knee sideways), in closed form;
 // where no turn about the hinge reaches, first about it, then once more in
 // the plane that gave.
-void leg_ik(V3 hip, V3 knee, V3 ankle, V3 target, rt::Lanes hinge, rt::Lanes* swing, rt::Lanes* bend) {
+void leg_ik(const LegSolve& s, rt::Lanes* swing, rt::Lanes* bend) {
 #ifdef MP_QUATF_SSE
-  if (rt::hinge_two_bone_ik_lanes(rt::lanes(hip), rt::lanes(knee), rt::lanes(ankle), rt::lanes(target), hinge, swing,
-                                  bend))
+  if (rt::hinge_two_bone_ik_lanes(rt::load_lanes(s.hip), rt::load_lanes(s.knee), rt::load_lanes(s.ankle),
+                                  rt::load_lanes(s.goal), rt::load_lanes(s.hinge), swing, bend))
     return;
 #endif
-  const Vec3f h = to_e(hip), k = to_e(knee), a = to_e(ankle), t = to_e(target), axis = to_e(rt::to_v3(hinge));
+  auto e = [](const float* v) { return Vec3f(v[0], v[1], v[2]); };
+  const Vec3f h = e(s.hip), k = e(s.knee), a = e(s.ankle), t = e(s.goal), axis = e(s.hinge);
   Quatf du, dk;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
   if (!hinge_two_bone_ik_t<float>(h, k, a, t, axis, &du, &dk)) {
     Quatf du1, dl1, du2, dl2;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
@@ -337,25 +380,86 @@ void leg_ik(V3 hip, V3 knee, V3 ankle, V3 target, rt::Lanes hinge, rt::Lanes* sw
   *bend = rt::lanes(to_f(dk));
 }
 
-// The leg's IK towards `goal`: hip and knee turned, the ankle's world
-// rotation kept but for `turn` about the vertical (the foot's held heading).
-void solve_leg(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* world, V3 goal, Q4 turn,
-               float* rotations) {
-  using rt::Lanes;
+// The leg's IK towards `goal`, set up: what it reads, copied (LegSolve).
+LegSolve leg_solve(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* world, V3 goal, Q4 turn,
+                   float* rotations) {
   const size_t h = static_cast<size_t>(g.hip), k = static_cast<size_t>(g.knee), a = static_cast<size_t>(g.ankle);
-  Lanes swing, bend;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
-  leg_ik(pos[h], pos[k], pos[a], soft_goal(g, pos[h], pos[a], goal),
-         rt::rotate(rt::load_lanes(&world[h].w), rt::lanes(g.hinge)), &swing, &bend);
+  LegSolve s;
+  auto vec = [](V3 v, float* dst) { dst[0] = v.x, dst[1] = v.y, dst[2] = v.z, dst[3] = 0; };
+  vec(pos[h], s.hip);
+  vec(pos[k], s.knee);
+  vec(pos[a], s.ankle);
+  vec(soft_goal(g, pos[h], pos[a], goal), s.goal);
+  rt::store_lanes(rt::rotate(rt::load_lanes(&world[h].w), rt::lanes(g.hinge)), s.hinge);
   const int parent = m.parents[h];
-  const Lanes rp = parent >= 0 ? rt::load_lanes(&world[static_cast<size_t>(parent)].w) : rt::lanes(Q4{1, 0, 0, 0});
-  const Lanes wh = rt::load_lanes(&world[h].w), bent = rt::mul(bend, rt::load_lanes(&world[k].w));
+  rt::store_q(parent >= 0 ? world[static_cast<size_t>(parent)] : Q4{1, 0, 0, 0}, s.parent);
+  rt::store_q(world[h], s.thigh);
+  rt::store_q(world[k], s.shin);
+  rt::store_q(world[a], s.foot);
+  rt::store_q(turn, s.turn);
+  s.out[0] = rotations + 4 * h;
+  s.out[1] = rotations + 4 * k;
+  s.out[2] = rotations + 4 * a;
+  return s;
+}
+
+// Solves one leg: hip and knee turned, the ankle's world rotation kept but
+// for the turn about the vertical (the foot's held heading).
+void solve_leg(const LegSolve& s) {
+  using rt::Lanes;
+  Lanes swing, bend;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
+  leg_ik(s, &swing, &bend);
+  const Lanes rp = rt::load_lanes(s.parent), wh = rt::load_lanes(s.thigh), bent = rt::mul(bend, rt::load_lanes(s.shin));
   const Lanes shin = rt::mul(swing, bent);  // the shin's new world rotation
   const Lanes local[3] = {rt::normalized(rt::mul(rt::conj(rp), rt::mul(swing, wh))),
                           rt::normalized(rt::mul(rt::conj(wh), bent)),
-                          rt::normalized(rt::mul(rt::conj(shin), rt::mul(rt::lanes(turn), rt::load_lanes(&world[a].w))))};
-  const size_t joints[3] = {h, k, a};
-  for (int i = 0; i < 3; ++i) rt::store_near(local[i], rotations + 4 * joints[i]);  // on the unlocked side
+                          rt::normalized(rt::mul(rt::conj(shin), rt::mul(rt::load_lanes(s.turn), rt::load_lanes(s.foot))))};
+  for (int i = 0; i < 3; ++i) rt::store_near(local[i], s.out[i]);  // on the unlocked side
 }
+
+#ifdef MP_QUATF_SSE
+using Row = float (LegSolve::*)[4];
+inline rt::Vecs4 load_vecs(const LegSolve* const* s, Row row) {
+  return rt::load_vecs4(s[0]->*row, s[1]->*row, s[2]->*row, s[3]->*row);
+}
+inline rt::Quats4 load_quats(const LegSolve* const* s, Row row) {
+  return rt::load_quats4(s[0]->*row, s[1]->*row, s[2]->*row, s[3]->*row);
+}
+
+// Four legs at once, one per lane: solve_leg's arithmetic in the four-lane
+// forms (the same bits). A lane the four-leg IK leaves (refused, or a swing
+// nearly opposite) takes the one-leg IK's swing and bend.
+void solve_four(const LegSolve* const* s) {
+  using rt::Quats4;
+  Quats4 swing, bend;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
+  const int solved = rt::hinge_two_bone_ik_quads(load_vecs(s, &LegSolve::hip), load_vecs(s, &LegSolve::knee),
+                                                 load_vecs(s, &LegSolve::ankle), load_vecs(s, &LegSolve::goal),
+                                                 load_vecs(s, &LegSolve::hinge), &swing, &bend);
+  if (solved != 0xF) {
+    alignas(16) float sw[4][4], be[4][4];
+    rt::store_quats4(swing, sw[0], sw[1], sw[2], sw[3]);
+    rt::store_quats4(bend, be[0], be[1], be[2], be[3]);
+    for (int i = 0; i < 4; ++i)
+      if (!(solved >> i & 1)) {
+        rt::Lanes a, b;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
+        leg_ik(*s[i], &a, &b);
+        rt::store_lanes(a, sw[i]);
+        rt::store_lanes(b, be[i]);
+      }
+    swing = rt::load_quats4(sw[0], sw[1], sw[2], sw[3]);
+    bend = rt::load_quats4(be[0], be[1], be[2], be[3]);
+  }
+  const Quats4 rp = load_quats(s, &LegSolve::parent), wh = load_quats(s, &LegSolve::thigh);
+  const Quats4 bent = rt::mul(bend, load_quats(s, &LegSolve::shin)), shin = rt::mul(swing, bent);
+  const Quats4 local[3] = {
+      rt::normalized(rt::mul(rt::conj(rp), rt::mul(swing, wh))), rt::normalized(rt::mul(rt::conj(wh), bent)),
+      rt::normalized(rt::mul(rt::conj(shin), rt::mul(load_quats(s, &LegSolve::turn), load_quats(s, &LegSolve::foot))))};
+  for (int i = 0; i < 3; ++i) {
+    float* const p[4] = {s[0]->out[i], s[1]->out[i], s[2]->out[i], s[3]->out[i]};
+    rt::store_quats4(rt::in_hemisphere(local[i], rt::load_quats4(p[0], p[1], p[2], p[3])), p[0], p[1], p[2], p[3]);
+  }
+}
+#endif
 
 // A part of a yaw quaternion's turn (w of it, normalised lerp from no turn).
 inline Q4 part_turn(float qw, float qz, float w) {
@@ -446,7 +550,7 @@ inline bool too_fast_to_lock(const FootLockSetup& fl, const MeasureSetup& m, siz
 }  // namespace
 
 int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLock>& st, int frame, const V3* pos,
-              const Q4* world, float* rotations, const PrevPose& prev) {
+              const Q4* world, float* rotations, const PrevPose& prev, LegSolves* later) {
   int changed = 0;
   const std::uint8_t* plants = fl.plants(frame);
   for (size_t l = 0; l < fl.legs.size(); ++l) {
@@ -482,10 +586,33 @@ int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLoc
     if (s.weight <= 0) continue;
     if (!have_goal) goal = leg_goal(s, f, s.weight);
     if (rt::dot(goal.ankle - f.ankle, goal.ankle - f.ankle) < 1e-8f && std::abs(goal.turn.z) < 5e-5f) continue;
-    solve_leg(g, m, pos, world, goal.ankle, goal.turn, rotations);
+    const LegSolve solve = leg_solve(g, m, pos, world, goal.ankle, goal.turn, rotations);
+    if (later)
+      later->add(solve);
+    else
+      solve_leg(solve);
     ++changed;
   }
   return changed;
+}
+
+void LegSolves::add(const LegSolve& s) {
+  held_[count_++] = s;
+  if (count_ == 4) flush();
+}
+
+void LegSolves::flush() {
+#ifdef MP_QUATF_SSE
+  if (count_ > 1) {
+    // Missing lanes repeat the first leg: the same result written twice.
+    const LegSolve* four[4] = {&held_[0], &held_[count_ > 1 ? 1 : 0], &held_[count_ > 2 ? 2 : 0], &held_[count_ > 3 ? 3 : 0]};
+    solve_four(four);
+    count_ = 0;
+    return;
+  }
+#endif
+  for (int i = 0; i < count_; ++i) solve_leg(held_[i]);
+  count_ = 0;
 }
 
 }  // namespace mp

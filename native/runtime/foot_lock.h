@@ -92,6 +92,12 @@ struct LegLock {
 void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, const std::vector<LegLock>& st, int frame,
                    rt::V3 root_pos, const float* rotations, rt::V3* pos, rt::Q4* world);
 
+// leg_positions of four frames at once (frame i: rotations[i], root[i],
+// into pos[i] and world[i]), for every leg (the trunk's and legs' joints
+// written, the rest untouched). The same bits as leg_positions.
+void leg_positions4(const FootLockSetup& fl, const MeasureSetup& m, const float* const* rotations, const rt::V3* root,
+                    rt::V3* const* pos, rt::Q4* const* world);
+
 // True when some leg of this frame needs the IK (a contact or a fading release).
 bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int frame);
 
@@ -106,11 +112,33 @@ struct PrevPose {
   rt::V3 pelvis;
 };
 
+// One leg's IK for lock_feet, everything it reads copied in (rows of four
+// floats: vectors as (x, y, z, 0), rotations as (w, x, y, z)), so legs of
+// any frames and characters can be solved together.
+struct LegSolve {
+  float hip[4], knee[4], ankle[4], goal[4], hinge[4];  // world positions, the goal, the knee's hinge (world)
+  float parent[4], thigh[4], shin[4], foot[4], turn[4];  // world rotations of the hip's parent, hip, knee, ankle; the foot's turn
+  float* out[3];  // where the hip's, knee's and ankle's new local rotations go
+};
+
+// Leg solves held back to run four at a time (one leg per SSE lane: the same
+// bits as one at a time). The rotations they write must not be read (nor the
+// pose they belong to be reused) before flush(); four held are solved at once.
+class LegSolves {
+ public:
+  void add(const LegSolve& s);
+  void flush();
+
+ private:
+  LegSolve held_[4];
+  int count_ = 0;
+};
+
 // Locks the feet of one output frame in place: `pos` and `world` are the
 // world positions and rotations of `rotations` (J x 4, joint 0 world, the
-// unlocked pose); the legs' local rotations are rewritten. Returns the
-// number of legs changed.
+// unlocked pose); the legs' local rotations are rewritten (now, or by
+// `later` when given: see LegSolves). Returns the number of legs changed.
 int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLock>& st, int frame, const rt::V3* pos,
-              const rt::Q4* world, float* rotations, const PrevPose& prev = PrevPose{});
+              const rt::Q4* world, float* rotations, const PrevPose& prev = PrevPose{}, LegSolves* later = nullptr);
 
 }  // namespace mp

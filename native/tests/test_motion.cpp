@@ -515,4 +515,53 @@ TEST(hinge_ik_lanes_match_the_eigen_form_bit_for_bit) {
   CHECK(solved > 10000);
   CHECK(refused > 100);
 }
+
+// The four-leg form (one leg per lane) must give the same bits per lane, on
+// the same legs four at a time, and leave exactly the lanes the Eigen form
+// refuses (plus, at most, a swing nearly opposite: none in these legs).
+TEST(hinge_ik_quads_match_the_eigen_form_bit_for_bit) {
+  std::mt19937 rng(29);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  using V = Eigen::Vector3f;
+  int solved = 0, refused = 0;
+  for (int i = 0; i < 5000; ++i) {
+    float rows[5][4][4] = {};  // hip, knee, ankle, goal, axis of four legs
+    Eigen::Quaternionf du[4], dk[4];
+    bool want[4];
+    for (int l = 0; l < 4; ++l) {
+      const int c = 4 * i + l;
+      const float scale = c % 3 == 0 ? 0.01f : c % 3 == 1 ? 1.0f : 40.0f;
+      const V hip = scale * V(u(rng), u(rng), 1 + u(rng));
+      const V knee = hip + scale * V(0.1f * u(rng), 0.1f * u(rng), -0.45f + 0.05f * u(rng));
+      const V ankle = knee + scale * V(0.3f * u(rng), 0.3f * u(rng), -0.4f + 0.05f * u(rng));
+      const V goal = ankle + scale * (c % 4 == 0 ? 1.0f : 0.1f) * V(u(rng), u(rng), u(rng));
+      V axis = (hip - knee).cross(ankle - knee);
+      if (axis.norm() < 1e-12f) axis = V::UnitX();
+      axis = (axis.normalized() + (c % 5 == 0 ? 2.0f : 0.1f) * V(u(rng), u(rng), u(rng))).normalized();
+      want[l] = hinge_two_bone_ik_t<float>(hip, knee, ankle, goal, axis, &du[l], &dk[l]);
+      const V* v[5] = {&hip, &knee, &ankle, &goal, &axis};
+      for (int r = 0; r < 5; ++r)
+        for (int e = 0; e < 3; ++e) rows[r][l][e] = (*v[r])[e];
+    }
+    auto vecs = [&](int r) { return rt::load_vecs4(rows[r][0], rows[r][1], rows[r][2], rows[r][3]); };
+    rt::Quats4 swing, bend;
+    const int got = rt::hinge_two_bone_ik_quads(vecs(0), vecs(1), vecs(2), vecs(3), vecs(4), &swing, &bend);
+    float s[4][4], b[4][4];
+    rt::store_quats4(swing, s[0], s[1], s[2], s[3]);
+    rt::store_quats4(bend, b[0], b[1], b[2], b[3]);
+    for (int l = 0; l < 4; ++l) {
+      CHECK(((got >> l) & 1) == (want[l] ? 1 : 0));
+      if (!want[l] || !((got >> l) & 1)) {
+        ++refused;
+        continue;
+      }
+      ++solved;
+      const float s0[4] = {du[l].w(), du[l].x(), du[l].y(), du[l].z()}, b0[4] = {dk[l].w(), dk[l].x(), dk[l].y(), dk[l].z()};
+      CHECK(std::memcmp(s[l], s0, sizeof s0) == 0);
+      CHECK(std::memcmp(b[l], b0, sizeof b0) == 0);
+    }
+  }
+  CHECK(solved > 10000);
+  CHECK(refused > 100);
+}
 #endif
