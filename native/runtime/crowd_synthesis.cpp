@@ -94,10 +94,12 @@ constexpr int kLockBlock = 32;
 
 // Per-thread buffers of one frame (and of the frames kept for the lock).
 struct PoseSynthesis::Scratch {
-  explicit Scratch(int J)
+  Scratch(int J, bool lock_later_)
       : src(static_cast<size_t>(J) * 4), nxt(static_cast<size_t>(J) * 4), own_out(static_cast<size_t>(J) * 4),
-        pos(static_cast<size_t>(J)), world(static_cast<size_t>(J)), kept_frames(kLockBlock),
-        kept_prev(static_cast<size_t>(kLockBlock) * static_cast<size_t>(J) * 4) {
+        pos(static_cast<size_t>(J)), world(static_cast<size_t>(J)), lock_later(lock_later_) {
+    if (!lock_later) return;
+    kept_frames.resize(kLockBlock);
+    kept_prev.resize(static_cast<size_t>(kLockBlock) * static_cast<size_t>(J) * 4);
     for (int i = 0; i < 4; ++i) {
       pos4[i].resize(static_cast<size_t>(J));
       world4[i].resize(static_cast<size_t>(J));
@@ -111,7 +113,7 @@ struct PoseSynthesis::Scratch {
   // synthesised (nothing reads the caller's rows before run() ends: no
   // statistics of the locked pose), their legs' FK four frames at once and
   // their IK four legs at once.
-  bool lock_later = false;
+  bool lock_later;
   struct KeptFrame {
     std::int32_t frame;  // library frame played
     V3 root;             // joint 0's world position
@@ -502,8 +504,7 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
 void PoseSynthesis::run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, const std::int32_t* ks,
                         int r0, int r1, std::int64_t t0, int frames, float* rotations, float* roots,
                         SynthesisStats& stats) {
-  Scratch s(J_);
-  s.lock_later = lock_.enabled && rotations && !measure_;
+  Scratch s(J_, lock_.enabled && rotations && !measure_);
   for (int r = r0; r < r1; ++r) {
     const int k = ks ? ks[r] : r;
     run_character(w, window[static_cast<size_t>(k)], k, r, t0, frames, rotations, roots, stats, s);
