@@ -477,24 +477,41 @@ TEST(quatf_columns_match_the_plain_forms_bit_for_bit) {
 #endif
 
 #ifdef MP_QUATF_SSE
+// A leg for the IK tests (case i of a sequence): all sizes and bends, goals
+// near and out of reach, hinges along the knee's own axis or tilted far off it.
+namespace {
+
+struct IkCase {
+  Eigen::Vector3f hip, knee, ankle, goal, axis;
+};
+
+IkCase random_ik_case(std::mt19937& rng, int i) {
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  using V = Eigen::Vector3f;
+  const float scale = i % 3 == 0 ? 0.01f : i % 3 == 1 ? 1.0f : 40.0f;
+  const V hip = scale * V(u(rng), u(rng), 1 + u(rng));
+  const V knee = hip + scale * V(0.1f * u(rng), 0.1f * u(rng), -0.45f + 0.05f * u(rng));
+  const V ankle = knee + scale * V(0.3f * u(rng), 0.3f * u(rng), -0.4f + 0.05f * u(rng));
+  const V goal = ankle + scale * (i % 4 == 0 ? 1.0f : 0.1f) * V(u(rng), u(rng), u(rng));
+  V axis = (hip - knee).cross(ankle - knee);
+  if (axis.norm() < 1e-12f) axis = V::UnitX();
+  axis = (axis.normalized() + (i % 5 == 0 ? 2.0f : 0.1f) * V(u(rng), u(rng), u(rng))).normalized();
+  return {hip, knee, ankle, goal, axis};
+}
+
+}  // namespace
+
 // The foot lock's four-lane hinge IK must give hinge_two_bone_ik_t<float>
 // bit for bit (the lock's output is claimed unchanged by it): legs of all
 // sizes and bends, goals near and out of reach, hinges along the knee's own
 // axis or tilted far off it (where both must refuse: the fallback's case).
 TEST(hinge_ik_lanes_match_the_eigen_form_bit_for_bit) {
   std::mt19937 rng(23);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
   using V = Eigen::Vector3f;
   int solved = 0, refused = 0;
   for (int i = 0; i < 20000; ++i) {
-    const float scale = i % 3 == 0 ? 0.01f : i % 3 == 1 ? 1.0f : 40.0f;
-    const V hip = scale * V(u(rng), u(rng), 1 + u(rng));
-    const V knee = hip + scale * V(0.1f * u(rng), 0.1f * u(rng), -0.45f + 0.05f * u(rng));
-    const V ankle = knee + scale * V(0.3f * u(rng), 0.3f * u(rng), -0.4f + 0.05f * u(rng));
-    const V goal = ankle + scale * (i % 4 == 0 ? 1.0f : 0.1f) * V(u(rng), u(rng), u(rng));
-    V axis = (hip - knee).cross(ankle - knee);
-    if (axis.norm() < 1e-12f) axis = V::UnitX();
-    axis = (axis.normalized() + (i % 5 == 0 ? 2.0f : 0.1f) * V(u(rng), u(rng), u(rng))).normalized();
+    const IkCase leg = random_ik_case(rng, i);
+    const V &hip = leg.hip, &knee = leg.knee, &ankle = leg.ankle, &goal = leg.goal, &axis = leg.axis;
     Eigen::Quaternionf du, dk;
     const bool want = hinge_two_bone_ik_t<float>(hip, knee, ankle, goal, axis, &du, &dk);
     auto lanes = [](const V& v) { return rt::lanes(rt::V3{v.x(), v.y(), v.z()}); };
@@ -517,11 +534,11 @@ TEST(hinge_ik_lanes_match_the_eigen_form_bit_for_bit) {
 }
 
 // The four-leg form (one leg per lane) must give the same bits per lane, on
-// the same legs four at a time, and leave exactly the lanes the Eigen form
-// refuses (plus, at most, a swing nearly opposite: none in these legs).
+// such legs four at a time, and leave exactly the lanes the Eigen form
+// refuses (a swing nearly opposite, also left to the one-leg form, does not
+// occur in these legs).
 TEST(hinge_ik_quads_match_the_eigen_form_bit_for_bit) {
   std::mt19937 rng(29);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
   using V = Eigen::Vector3f;
   int solved = 0, refused = 0;
   for (int i = 0; i < 5000; ++i) {
@@ -529,17 +546,9 @@ TEST(hinge_ik_quads_match_the_eigen_form_bit_for_bit) {
     Eigen::Quaternionf du[4], dk[4];
     bool want[4];
     for (int l = 0; l < 4; ++l) {
-      const int c = 4 * i + l;
-      const float scale = c % 3 == 0 ? 0.01f : c % 3 == 1 ? 1.0f : 40.0f;
-      const V hip = scale * V(u(rng), u(rng), 1 + u(rng));
-      const V knee = hip + scale * V(0.1f * u(rng), 0.1f * u(rng), -0.45f + 0.05f * u(rng));
-      const V ankle = knee + scale * V(0.3f * u(rng), 0.3f * u(rng), -0.4f + 0.05f * u(rng));
-      const V goal = ankle + scale * (c % 4 == 0 ? 1.0f : 0.1f) * V(u(rng), u(rng), u(rng));
-      V axis = (hip - knee).cross(ankle - knee);
-      if (axis.norm() < 1e-12f) axis = V::UnitX();
-      axis = (axis.normalized() + (c % 5 == 0 ? 2.0f : 0.1f) * V(u(rng), u(rng), u(rng))).normalized();
-      want[l] = hinge_two_bone_ik_t<float>(hip, knee, ankle, goal, axis, &du[l], &dk[l]);
-      const V* v[5] = {&hip, &knee, &ankle, &goal, &axis};
+      const IkCase leg = random_ik_case(rng, 4 * i + l);
+      want[l] = hinge_two_bone_ik_t<float>(leg.hip, leg.knee, leg.ankle, leg.goal, leg.axis, &du[l], &dk[l]);
+      const V* v[5] = {&leg.hip, &leg.knee, &leg.ankle, &leg.goal, &leg.axis};
       for (int r = 0; r < 5; ++r)
         for (int e = 0; e < 3; ++e) rows[r][l][e] = (*v[r])[e];
     }
