@@ -477,24 +477,41 @@ TEST(quatf_columns_match_the_plain_forms_bit_for_bit) {
 #endif
 
 #ifdef MP_QUATF_SSE
+// A leg for the IK tests (case i of a sequence): all sizes and bends, goals
+// near and out of reach, hinges along the knee's own axis or tilted far off it.
+namespace {
+
+struct IkCase {
+  Eigen::Vector3f hip, knee, ankle, goal, axis;
+};
+
+IkCase random_ik_case(std::mt19937& rng, int i) {
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  using V = Eigen::Vector3f;
+  const float scale = i % 3 == 0 ? 0.01f : i % 3 == 1 ? 1.0f : 40.0f;
+  const V hip = scale * V(u(rng), u(rng), 1 + u(rng));
+  const V knee = hip + scale * V(0.1f * u(rng), 0.1f * u(rng), -0.45f + 0.05f * u(rng));
+  const V ankle = knee + scale * V(0.3f * u(rng), 0.3f * u(rng), -0.4f + 0.05f * u(rng));
+  const V goal = ankle + scale * (i % 4 == 0 ? 1.0f : 0.1f) * V(u(rng), u(rng), u(rng));
+  V axis = (hip - knee).cross(ankle - knee);
+  if (axis.norm() < 1e-12f) axis = V::UnitX();
+  axis = (axis.normalized() + (i % 5 == 0 ? 2.0f : 0.1f) * V(u(rng), u(rng), u(rng))).normalized();
+  return {hip, knee, ankle, goal, axis};
+}
+
+}  // namespace
+
 // The foot lock's four-lane hinge IK must give hinge_two_bone_ik_t<float>
 // bit for bit (the lock's output is claimed unchanged by it): legs of all
 // sizes and bends, goals near and out of reach, hinges along the knee's own
 // axis or tilted far off it (where both must refuse: the fallback's case).
 TEST(hinge_ik_lanes_match_the_eigen_form_bit_for_bit) {
   std::mt19937 rng(23);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
   using V = Eigen::Vector3f;
   int solved = 0, refused = 0;
   for (int i = 0; i < 20000; ++i) {
-    const float scale = i % 3 == 0 ? 0.01f : i % 3 == 1 ? 1.0f : 40.0f;
-    const V hip = scale * V(u(rng), u(rng), 1 + u(rng));
-    const V knee = hip + scale * V(0.1f * u(rng), 0.1f * u(rng), -0.45f + 0.05f * u(rng));
-    const V ankle = knee + scale * V(0.3f * u(rng), 0.3f * u(rng), -0.4f + 0.05f * u(rng));
-    const V goal = ankle + scale * (i % 4 == 0 ? 1.0f : 0.1f) * V(u(rng), u(rng), u(rng));
-    V axis = (hip - knee).cross(ankle - knee);
-    if (axis.norm() < 1e-12f) axis = V::UnitX();
-    axis = (axis.normalized() + (i % 5 == 0 ? 2.0f : 0.1f) * V(u(rng), u(rng), u(rng))).normalized();
+    const IkCase leg = random_ik_case(rng, i);
+    const V &hip = leg.hip, &knee = leg.knee, &ankle = leg.ankle, &goal = leg.goal, &axis = leg.axis;
     Eigen::Quaternionf du, dk;
     const bool want = hinge_two_bone_ik_t<float>(hip, knee, ankle, goal, axis, &du, &dk);
     auto lanes = [](const V& v) { return rt::lanes(rt::V3{v.x(), v.y(), v.z()}); };
@@ -511,6 +528,47 @@ TEST(hinge_ik_lanes_match_the_eigen_form_bit_for_bit) {
     const rt::Q4 s0{du.w(), du.x(), du.y(), du.z()}, b0{dk.w(), dk.x(), dk.y(), dk.z()};
     CHECK(std::memcmp(&s, &s0, sizeof s) == 0);
     CHECK(std::memcmp(&b, &b0, sizeof b) == 0);
+  }
+  CHECK(solved > 10000);
+  CHECK(refused > 100);
+}
+
+// The four-leg form (one leg per lane) must give the same bits per lane, on
+// such legs four at a time, and leave exactly the lanes the Eigen form
+// refuses (a swing nearly opposite, also left to the one-leg form, does not
+// occur in these legs).
+TEST(hinge_ik_quads_match_the_eigen_form_bit_for_bit) {
+  std::mt19937 rng(29);
+  using V = Eigen::Vector3f;
+  int solved = 0, refused = 0;
+  for (int i = 0; i < 5000; ++i) {
+    float rows[5][4][4] = {};  // hip, knee, ankle, goal, axis of four legs
+    Eigen::Quaternionf du[4], dk[4];
+    bool want[4];
+    for (int l = 0; l < 4; ++l) {
+      const IkCase leg = random_ik_case(rng, 4 * i + l);
+      want[l] = hinge_two_bone_ik_t<float>(leg.hip, leg.knee, leg.ankle, leg.goal, leg.axis, &du[l], &dk[l]);
+      const V* v[5] = {&leg.hip, &leg.knee, &leg.ankle, &leg.goal, &leg.axis};
+      for (int r = 0; r < 5; ++r)
+        for (int e = 0; e < 3; ++e) rows[r][l][e] = (*v[r])[e];
+    }
+    auto vecs = [&](int r) { return rt::load_vecs4(rows[r][0], rows[r][1], rows[r][2], rows[r][3]); };
+    rt::Quats4 swing, bend;
+    const int got = rt::hinge_two_bone_ik_quads(vecs(0), vecs(1), vecs(2), vecs(3), vecs(4), &swing, &bend);
+    float s[4][4], b[4][4];
+    rt::store_quats4(swing, s[0], s[1], s[2], s[3]);
+    rt::store_quats4(bend, b[0], b[1], b[2], b[3]);
+    for (int l = 0; l < 4; ++l) {
+      CHECK(((got >> l) & 1) == (want[l] ? 1 : 0));
+      if (!want[l] || !((got >> l) & 1)) {
+        ++refused;
+        continue;
+      }
+      ++solved;
+      const float s0[4] = {du[l].w(), du[l].x(), du[l].y(), du[l].z()}, b0[4] = {dk[l].w(), dk[l].x(), dk[l].y(), dk[l].z()};
+      CHECK(std::memcmp(s[l], s0, sizeof s0) == 0);
+      CHECK(std::memcmp(b[l], b0, sizeof b0) == 0);
+    }
   }
   CHECK(solved > 10000);
   CHECK(refused > 100);
