@@ -183,17 +183,24 @@ double ratio(double a, double b) { return b > 0 ? a / b : 0.0; }
 
 // Step, acceleration and foot sliding per segment kind (tile, bridge,
 // patch), as output and before foot locking (null while locking is off).
+// Step and acceleration are over the source's p99.9; bridges and prop
+// patches join the walk to the prop takes, so theirs are over the larger of
+// the two sources' (measure.h joined_source; source_*_p999 say which).
 py::dict kind_stats(const mp::Crowd& c, const mp::MotionStats& src) {
   const mp::CrowdStats& s = c.stats();
-  auto one = [&](const mp::MotionStats& o) {
+  const mp::JoinedSource tiles = mp::joined_source(src, src);
+  const mp::JoinedSource props = mp::joined_source(src, c.prop_source_stats());
+  auto one = [&](const mp::MotionStats& o, const mp::JoinedSource& ref) {
     py::dict k;
     k["junction_step"] = histogram_dict(o.step);
     k["junction_accel"] = histogram_dict(o.accel);
     k["foot_sliding"] = histogram_dict(o.slide);
     k["contact_frames"] = o.contact_frames;
     k["frames"] = o.frames;
-    k["junction_step_p999_ratio"] = ratio(o.step.percentile(0.999), src.step.percentile(0.999));
-    k["junction_accel_p999_ratio"] = ratio(o.accel.percentile(0.999), src.accel.percentile(0.999));
+    k["source_step_p999"] = ref.step_p999;
+    k["source_accel_p999"] = ref.accel_p999;
+    k["junction_step_p999_ratio"] = ratio(o.step.percentile(0.999), ref.step_p999);
+    k["junction_accel_p999_ratio"] = ratio(o.accel.percentile(0.999), ref.accel_p999);
     k["foot_sliding_ratio"] = ratio(o.slide.mean(), src.slide.mean());
     return k;
   };
@@ -201,14 +208,15 @@ py::dict kind_stats(const mp::Crowd& c, const mp::MotionStats& src) {
   py::dict out;
   const char* names[mp::kMotionKinds] = {"tiles", "bridges", "patches", "transitions"};
   for (int i = 0; i < mp::kMotionKinds; ++i) {
+    const mp::JoinedSource& ref = i == mp::kBridgeKind || i == mp::kPatchKind ? props : tiles;
     py::dict k;
-    k["output"] = one(s.output_kind[i]);
-    k["unlocked"] = locking ? py::object(one(s.unlocked_kind[i])) : py::object(py::none());
+    k["output"] = one(s.output_kind[i], ref);
+    k["unlocked"] = locking ? py::object(one(s.unlocked_kind[i], ref)) : py::object(py::none());
     out[names[i]] = k;
   }
   py::dict all;
-  all["output"] = one(s.output);
-  all["unlocked"] = locking ? py::object(one(s.unlocked)) : py::object(py::none());
+  all["output"] = one(s.output, tiles);
+  all["unlocked"] = locking ? py::object(one(s.unlocked, tiles)) : py::object(py::none());
   out["all"] = all;
   return out;
 }

@@ -23,6 +23,16 @@ constexpr int kSpawnAnywhere = -1;
 std::string cell_name(const Layout& l, int c) {
   return "(" + std::to_string(c % l.width) + ", " + std::to_string(c / l.width) + ")";
 }
+
+// The patches the world's props are made of (every part of every slot), ascending, once each.
+std::vector<int> prop_patches(const World& w) {
+  std::vector<int> out;
+  for (int s = 0; s < w.slot_count(); ++s)
+    for (const PlacedPart& part : w.props().slot(s).links.parts) out.push_back(part.patch);
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
 }  // namespace
 
 Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params, PropConnector connect)
@@ -59,7 +69,10 @@ Crowd::Crowd(const Library& lib, const Layout& layout, const CrowdParams& params
   stats_.props.assign(static_cast<size_t>(world_.prop_count()), PropUseStats{});
   synth_ = std::make_unique<PoseSynthesis>(lib, params.measure_params, params.characters, params.blend_halflife,
                                            params.measure, params.foot_lock);
-  if (params.measure) source_ = measure_source(lib, synth_->setup());
+  if (params.measure) {
+    source_ = measure_source(lib, synth_->setup());
+    prop_source_ = measure_source(lib, synth_->setup(), prop_patches(world_));
+  }
   if (params.segment_turns) make_turns();
   spawn();
 }

@@ -66,6 +66,10 @@ class Crowd {
   const CrowdParams& params() const { return params_; }
   const CrowdStats& stats() const { return stats_; }
   const MotionStats& source_stats() const { return source_; }
+  // The prop takes the layout's props play (their patch connections,
+  // measured as source_stats is; empty without props): with source_stats
+  // the yardstick of prop junctions (measure.h joined_source).
+  const MotionStats& prop_source_stats() const { return prop_source_; }
   const MeasureSetup& measure_setup() const { return synth_->setup(); }
   const FootLockSetup& synthesis_foot_lock() const { return synth_->foot_lock(); }
   void reset_stats();
@@ -254,7 +258,7 @@ class Crowd {
   std::unique_ptr<ThreadPool> pool_;                   // null until a step needs threads (pool())
   std::unique_ptr<PoseSynthesis> synth_;
   CrowdStats stats_;
-  MotionStats source_;
+  MotionStats source_, prop_source_;
   int default_patch_ = -1;
   PropConnector connect_;
   std::vector<std::int32_t> inside_;       // per layout prop

@@ -341,7 +341,7 @@ inline void PoseSynthesis::remember(Blend& b, const Scratch& s, const Q4& pelvis
 namespace {
 
 // Statistics slot of a segment kind: tile, bridge (in or out), prop patch.
-inline int kind_slot(SegKind k) { return k == SegKind::Tile ? 0 : k == SegKind::Patch ? 2 : 1; }
+inline int kind_slot(SegKind k) { return k == SegKind::Tile ? kTileKind : k == SegKind::Patch ? kPatchKind : kBridgeKind; }
 inline bool is_transition(const Library& lib, const Move& m) {
   return m.kind == SegKind::Tile && lib.patches[static_cast<size_t>(m.patch)].kind == PatchKind::Transition;
 }

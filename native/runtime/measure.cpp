@@ -163,19 +163,29 @@ void Meter::push(const V3* p, bool junction, bool junctions_only, MotionStats& s
 }
 
 MotionStats measure_source(const Library& lib, const MeasureSetup& m, int max_connections) {
+  std::vector<int> all(lib.patches.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  return measure_source(lib, m, all, max_connections);
+}
+
+MotionStats measure_source(const Library& lib, const MeasureSetup& m, const std::vector<int>& patches,
+                           int max_connections) {
   MotionStats s;
   const LibraryMotion& mo = lib.motion;
   const int J = mo.skeleton.size();
   if (J == 0) return s;
+  for (int i : patches)
+    require(i >= 0 && static_cast<size_t>(i) < lib.patches.size(), "measure_source: patch index out of range");
   int total = 0;
-  for (const Patch& p : lib.patches) total += static_cast<int>(p.connections.size());
+  for (int i : patches) total += static_cast<int>(lib.patches[static_cast<size_t>(i)].connections.size());
   const int stride = std::max(1, total / std::max(1, max_connections));
   Meter meter(&m);
   std::vector<V3> pos(static_cast<size_t>(J));
   std::vector<float> rot(static_cast<size_t>(J) * 4);
   std::vector<Q4> scratch(static_cast<size_t>(J));
   int seen = 0;
-  for (const Patch& p : lib.patches)
+  for (int pi : patches) {
+    const Patch& p = lib.patches[static_cast<size_t>(pi)];
     for (const Connection& cn : p.connections) {
       if (seen++ % stride) continue;
       meter.reset();
@@ -193,7 +203,13 @@ MotionStats measure_source(const Library& lib, const MeasureSetup& m, int max_co
         prev = rs.frame;
       }
     }
+  }
   return s;
+}
+
+JoinedSource joined_source(const MotionStats& a, const MotionStats& b) {
+  return {std::max(a.step.percentile(0.999), b.step.percentile(0.999)),
+          std::max(a.accel.percentile(0.999), b.accel.percentile(0.999))};
 }
 
 }  // namespace mp

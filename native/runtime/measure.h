@@ -75,7 +75,7 @@ struct MotionStats {
 // bridges in and out, 2 prop patch connections, 3 connections of transition
 // tiles (frames also counted in 0: a transition tile is a floor tile).
 constexpr int kMotionKinds = 4;
-constexpr int kTransitionKind = 3;
+constexpr int kTileKind = 0, kBridgeKind = 1, kPatchKind = 2, kTransitionKind = 3;
 
 // A stream of frames of one character: keeps the two previous frames.
 class Meter {
@@ -104,5 +104,19 @@ class Meter {
 // tile frame), measured across consecutive capture frames only. At most
 // `max_connections` connections, evenly spread over the library.
 MotionStats measure_source(const Library& lib, const MeasureSetup& m, int max_connections = 3000);
+// The same over the connections of `patches` only (indices into lib.patches,
+// each at most once; e.g. the prop takes a layout's props play).
+MotionStats measure_source(const Library& lib, const MeasureSetup& m, const std::vector<int>& patches,
+                           int max_connections = 3000);
+
+// The yardstick of junctions that join two motions (a bridge's walk and the
+// prop take it meets): per measure the larger p99.9 of the two sources. At a
+// junction the output continues the arriving motion (crowd_synthesis.cpp),
+// so its step there is that motion's own, and a run-up arriving at a bridge
+// shows the take's speed, not a pop (docs/runtime.md, Statistics).
+struct JoinedSource {
+  double step_p999 = 0, accel_p999 = 0;
+};
+JoinedSource joined_source(const MotionStats& a, const MotionStats& b);
 
 }  // namespace mp

@@ -14,20 +14,26 @@ joins x2.44, bridges x1.59, as written, 600 characters x 120 s). It is now
 matched through the offset (blend_window.h offset_rate_for_turn)."""
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 import motionpatch as mp
+from pose_oracle import body_joints, connection_steps, world_positions  # NumPy oracle
 from props_fixtures import props_library, real_tile  # noqa: F401  (fixtures)
 
 PLACEMENTS = [(6.4, 6.4, 0.3), (19.2, 6.4, -1.2), (6.4, 16.0, 2.0), (19.2, 16.0, -2.6)]
+PROPS = ["sit_box", "climb_box", "hurdle", "hurdles"]  # seat, box, obstacle, row (1 middle)
+
+
+def prop_crowd(lib, name, characters=300, **params):
+    layout = mp.Layout.grid(16, 14)
+    for i, (x, y, yaw) in enumerate(PLACEMENTS):
+        layout.add_prop(f"{name} {i}", name, x, y, yaw, periods=1 if name == "hurdles" else 0)
+    return mp.Crowd(lib, layout, characters=characters, seed=1, measure=True, **params)
 
 
 def kinds(lib, name, characters=300, seconds=60, **params):
-    layout = mp.Layout.grid(16, 14)
-    for i, (x, y, yaw) in enumerate(PLACEMENTS):
-        layout.add_prop(f"{name} {i}", name, x, y, yaw)
-    crowd = mp.Crowd(lib, layout, characters=characters, seed=1, measure=True, **params)
-    stats = crowd.simulate(seconds, poses=False).stats
+    stats = prop_crowd(lib, name, characters, **params).simulate(seconds, poses=False).stats
     assert stats["dead_ends"] == 0
     return stats["motion"]["kinds"]
 
@@ -69,3 +75,75 @@ def test_hurdle_junctions_match_velocity_through_large_offsets(props_library):
             print(f"hurdle {kind} {version}: {m['junction_accel']['count']} junction frames, accel p99.9 "
                   f"x{m['junction_accel_p999_ratio']:.2f}")
             assert m["junction_accel_p999_ratio"] <= 1.5, (kind, version, m["junction_accel_p999_ratio"])
+
+
+def prop_patch_indices(lib, name):
+    """The patches of prop `name` (a row: its ends and middle, `name.*`)."""
+    return [k for k in range(lib.patch_count) if lib.patch(k).name == name or lib.patch(k).name.startswith(name + ".")]
+
+
+def prop_junction_steps(crowd, seconds):
+    """NumPy forward kinematics of the output as written, frame by frame: per
+    junction into a bridge or a prop patch (the segment kind or patch
+    changes, or the played frame jumps) its pose step (largest change of a
+    body joint relative to the pelvis, as the runtime measures it) and
+    whether the motion arriving there is the prop take (a patch connection)."""
+    core, lib = crowd._core, crowd.library
+    C, J = crowd.characters, crowd.joints
+    parents, offsets = np.asarray(crowd.parents), np.asarray(crowd.offsets, np.float64)
+    body, pelvis = body_joints(lib), lib.motion.skeleton.pelvis
+    rot, root = np.empty((C, 1, J, 4), np.float32), np.empty((C, 1, 3), np.float32)
+    steps, from_take = [], []
+    prev = None
+    for _ in range(int(round(seconds * crowd.fps))):
+        core.step(1, rot, root)
+        pos = world_positions(rot[:, 0], root[:, 0], parents, offsets)
+        now = ((pos - pos[:, pelvis:pelvis + 1])[:, body], core.segment_kinds().copy(), core.character_patches().copy(),
+               core.played_frames().copy())
+        if prev is not None:
+            rel, kind, patch, played = now
+            junction = (kind != 0) & ((kind != prev[1]) | (patch != prev[2]) | (played != prev[3] + 1))
+            step = np.linalg.norm(rel - prev[0], axis=-1).max(-1)
+            steps.append(step[junction])
+            from_take.append(prev[1][junction] == 2)  # segment_kinds: 0 tile, 1 bridge in, 2 patch, 3 bridge out
+        prev = now
+    return np.concatenate(steps), np.concatenate(from_take)
+
+
+@pytest.mark.parametrize("name", PROPS)
+def test_prop_junction_steps_within_the_motions_they_join(props_library, name):
+    """Issue #19's pose step goal for prop frames (p99.9 <= x1.5 of the
+    source's), the source of a prop frame being the prop take. At a junction
+    the output continues the arriving motion (the offset starts at the
+    previous output extrapolated), so a junction leaving the take carries the
+    take's own step: the hurdle's run-out reaches 0.15-0.17 m a frame at
+    its exits, where the walk's p99.9 is 0.107 and the take's own 0.197; that
+    was the old x1.58 of the walk. Oracle: NumPy forward kinematics of the
+    output and of the library's connections. Junctions arriving from the
+    walk (tiles, bridges) are held to the walk's p99.9, those arriving from
+    the take to the larger of the two, and the runtime's `kinds` ratios
+    (over measure.h joined_source) to the goal, with their reference checked
+    against the oracle's."""
+    lib = props_library[0]
+    walk = np.percentile(connection_steps(lib, [k for k in range(lib.patch_count) if lib.patch(k).kind == "tile"],
+                                          every=20), 99.9)
+    take = np.percentile(connection_steps(lib, prop_patch_indices(lib, name)), 99.9)
+    joined = max(walk, take)
+    crowd = prop_crowd(lib, name)
+    steps, from_take = prop_junction_steps(crowd, 60)
+    assert from_take.sum() >= 5 and (~from_take).sum() >= 10, f"{name}: too few junctions to measure"
+    from_walk_p999 = np.percentile(steps[~from_take], 99.9)
+    from_take_p999 = np.percentile(steps[from_take], 99.9)
+    print(f"{name}: walk p99.9 {walk:.4f}, take {take:.4f}; {len(steps)} junctions: from the walk "
+          f"{from_walk_p999:.4f} (x{from_walk_p999 / walk:.2f} of the walk), from the take {from_take_p999:.4f} "
+          f"(x{from_take_p999 / joined:.2f} of the larger, x{from_take_p999 / walk:.2f} of the walk)")
+    assert from_walk_p999 <= 1.5 * walk, (name, from_walk_p999, walk)
+    assert from_take_p999 <= 1.5 * joined, (name, from_take_p999, joined)
+    k = crowd.stats["motion"]["kinds"]
+    assert crowd.stats["dead_ends"] == 0
+    for kind in ("bridges", "patches"):
+        m = k[kind]["output"]
+        assert m["source_step_p999"] == pytest.approx(joined, rel=0.05), (name, kind, m["source_step_p999"], joined)
+        assert m["junction_step_p999_ratio"] <= 1.5, (name, kind, m["junction_step_p999_ratio"])
+        assert m["junction_accel_p999_ratio"] <= 1.5, (name, kind, m["junction_accel_p999_ratio"])
+    assert k["tiles"]["output"]["source_step_p999"] == pytest.approx(walk, rel=0.05)  # tiles: the walk alone
