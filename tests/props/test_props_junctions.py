@@ -11,7 +11,15 @@ The hurdle (#19): its patch joins meet offsets of 90 degrees at the knee
 (the SFU run-up against a walk frame); the velocity offset, taken as the raw
 difference of the turns (w_old - w_new), left a velocity jump there (patch
 joins x2.44, bridges x1.59, as written, 600 characters x 120 s). It is now
-matched through the offset (blend_window.h offset_rate_for_turn)."""
+matched through the offset (blend_window.h offset_rate_for_turn).
+
+The yardstick (#19: "<= x1.5 the source's for prop frames", the source of a
+prop frame being the prop take): bridges and prop patches join the walk to
+the take, and a junction's output continues the motion arriving there, so
+their `kinds` ratios are over the larger of the two sources' p99.9
+(measure.h joined_source). The hurdle's bridge pose step was x1.58 of the
+walk's alone: the take's own run-out leaving its exits (NumPy: the junction
+step is the arriving step, median ratio 1.00), x0.85 of the take's."""
 from __future__ import annotations
 
 import numpy as np
@@ -64,17 +72,23 @@ def test_hurdle_bridge_locking_adds_no_pops(props_library):
 
 
 def test_hurdle_junctions_match_velocity_through_large_offsets(props_library):
-    """The hurdle's prop junctions within x1.5 of the source, as written and
-    before locking (the old velocity offset: patch joins x2.44, bridges x1.59;
-    with 300 characters x 60 s the worst join is not met, hence the longer run)."""
+    """The hurdle's prop junctions within x1.5 of the walk's p99.9
+    acceleration, as written and before locking (the old velocity offset:
+    patch joins x2.44, bridges x1.59; with 300 characters x 60 s the worst
+    join is not met, hence the longer run). Held to the walk (the tiles'
+    source), not to the larger of the walk and the take the `kinds` ratios
+    use: the blend's budget is the walk's (blend_window.h), and the take's
+    own p99.9 (x2.3 of the walk's) would hide the old velocity jump."""
     k = kinds(props_library[0], "hurdle", characters=600, seconds=120)
+    walk = k["tiles"]["output"]["source_accel_p999"]
     for kind in ("bridges", "patches"):
         for version in ("output", "unlocked"):
             m = k[kind][version]
             assert m["junction_accel"]["count"] >= 30, f"hurdle: too few {kind} junctions to measure"
+            ratio = m["junction_accel"]["p999"] / walk
             print(f"hurdle {kind} {version}: {m['junction_accel']['count']} junction frames, accel p99.9 "
-                  f"x{m['junction_accel_p999_ratio']:.2f}")
-            assert m["junction_accel_p999_ratio"] <= 1.5, (kind, version, m["junction_accel_p999_ratio"])
+                  f"x{ratio:.2f} of the walk")
+            assert ratio <= 1.5, (kind, version, ratio)
 
 
 def prop_patch_indices(lib, name):
