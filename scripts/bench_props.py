@@ -80,10 +80,27 @@ PROPS = [("seat (sit_box)", "sit_box", 0), ("box (climb_box)", "climb_box", 0),
          ("obstacle (hurdle)", "hurdle", 0), ("row, 2 middles", "hurdles.lower", 2)]
 
 
+def links_digest(d: dict, h) -> None:
+    """Feed everything connect_prop returned (arrays, report) into hash h:
+    two builds agree on a placement bit for bit when their digests do."""
+    import json
+    import numpy as np
+    for key in sorted(d):
+        h.update(key.encode())
+        v = d[key]
+        if isinstance(v, np.ndarray):
+            h.update(str((v.dtype, v.shape)).encode())
+            h.update(np.ascontiguousarray(v).tobytes())
+        else:
+            h.update(json.dumps(v, sort_keys=True, default=repr).encode())
+
+
 def time_connect(lib, placements: int) -> dict:
     """label -> per-placement CPU times [s] (connect_prop runs on the calling
     thread), wall times and counts of connect_prop at the defaults, on the
-    same random placements for any build (seeded)."""
+    same random placements for any build (seeded), and a digest of every
+    output (links_digest) over the placements."""
+    import hashlib
     import numpy as np
     from motionpatch import _core
     names = [p.name for p in lib.patches]
@@ -98,6 +115,7 @@ def time_connect(lib, placements: int) -> dict:
     for label, name, periods in PROPS:
         k = names.index(name)
         row = {"times": [], "wall": [], "in": [], "out": [], "blocked": [], "widened": 0, "unjoined": 0}
+        digest = hashlib.sha256()
         for _ in range(placements):
             yaw = rng.uniform(-np.pi, np.pi)
             x, y = rng.uniform(4.5, 8.3), rng.uniform(4.5, 8.3)
@@ -113,6 +131,8 @@ def time_connect(lib, placements: int) -> dict:
             rep = d["report"]
             row["widened"] += int(rep["into"]["widen_steps"] > 0 or rep["out"]["widen_steps"] > 0)
             row["unjoined"] += int(bool(rep["problem"]))
+            links_digest(d, digest)
+        row["digest"] = digest.hexdigest()
         out[label] = row
     return out
 
@@ -179,17 +199,21 @@ def bench_connect(path: str | None = None, placements: int = 40, baseline: str |
     print(f"\nconnect_prop on the real merged library: tile {len(tile.entries)} entries, {len(tile.connections)} "
           f"connections, {len(tile.samples)} samples; first call (builds the tile index) {1000 * got['first']:.0f} ms")
     head = "prop | placements | median CPU ms | max CPU ms | median wall ms | bridges in (median) | " \
-           "bridges out (median) | blocked (median) | widened | not joined"
-    print(head + (" | baseline median CPU ms | baseline max CPU ms | speed-up (median) | speed-up (max)" if base else ""))
+           "bridges out (median) | blocked (median) | widened | not joined | digest"
+    print(head + (" | baseline median CPU ms | baseline max CPU ms | speed-up (median) | speed-up (max) | "
+                  "outputs as baseline's" if base else ""))
     for label, _, _ in PROPS:
         r = got[label]
         med, top = 1000 * np.median(r["times"]), 1000 * max(r["times"])
         line = (f"{label} | {placements} | {med:.1f} | {top:.1f} | {1000 * np.median(r['wall']):.1f} | "
                 f"{int(np.median(r['in']))} | "
-                f"{int(np.median(r['out']))} | {int(np.median(r['blocked']))} | {r['widened']} | {r['unjoined']}")
+                f"{int(np.median(r['out']))} | {int(np.median(r['blocked']))} | {r['widened']} | {r['unjoined']} | "
+                f"{r['digest'][:12]}")
         if base:
             bm, bt = 1000 * np.median(base[label]["times"]), 1000 * max(base[label]["times"])
-            line += f" | {bm:.1f} | {bt:.1f} | {bm / med:.2f}x | {bt / top:.2f}x"
+            same = {None: "?", True: "identical", False: "DIFFERENT"}[
+                base[label]["digest"] == r["digest"] if "digest" in base[label] else None]
+            line += f" | {bm:.1f} | {bt:.1f} | {bm / med:.2f}x | {bt / top:.2f}x | {same}"
         print(line)
 
 
