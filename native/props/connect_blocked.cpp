@@ -30,27 +30,23 @@ std::vector<char> cells_near_solids(const Floor& floor, const PlacedProp& prop, 
   return near;
 }
 
-// Per frame, filled on first use: its joints at the boxes' heights
-// (JointClearance::at_heights), the only ones the joint pass tests.
+// Per frame: its joints at the boxes' heights (JointClearance::at_heights,
+// kept in the caller's ConnectCache), the only ones the joint pass tests.
 struct HeightMemo {
-  std::vector<JointClearance::AtHeights> frames;
-  std::vector<std::int32_t> joints;
-  const JointClearance::AtHeights& get(const JointClearance& body, int f) {
-    JointClearance::AtHeights& at = frames[static_cast<size_t>(f)];
-    if (at.reach < 0) at = body.at_heights(f, joints);
-    return at;
-  }
+  const JointsAtHeights& table;
+  const JointClearance::AtHeights& get(int f) const { return table.frames[static_cast<size_t>(f)]; }
+  const std::int32_t* joints() const { return table.joints.data(); }
   // How far from the pelvis ground point the joint pass looks for frame f:
   // its whole reach, or less, the reach of its joints at the boxes'
   // heights (the legs', for a low box). (+1e-9 m: rounding; the test stays
   // a bound, never tighter than the joints allow.)
-  double reach(const JointClearance& body, int f) { return std::min(body.reach(f), get(body, f).reach + 1e-9); }
+  double reach(const JointClearance& body, int f) const { return std::min(body.reach(f), get(f).reach + 1e-9); }
 };
 
 // The farthest the joint pass looks over the frames a tile plays: no
 // sample of the tile farther than this (+ joint_clearance) from a solid can
 // touch it. Low boxes meet only the legs, which reach far less than the arms.
-double tile_reach(const Patch& tile, const TileIndex& ix, const JointClearance& body, int F, HeightMemo& memo) {
+double tile_reach(const Patch& tile, const TileIndex& ix, const JointClearance& body, int F, const HeightMemo& memo) {
   double reach = 0;
   for (std::int32_t f : ix.frames()) {
     if (f >= F) fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(f) + " outside the library motion");
@@ -69,9 +65,10 @@ struct CellPass {
   double ox, oy, clearance, clear2, grown, tile_joint_reach;
   int F;
   std::vector<char>& hit;
-  HeightMemo& memo;
+  const HeightMemo& memo;
 
-  void run(const PlacedSolid& sol, int pass) const {
+  // Solid `si` of the prop (its box is body's box si).
+  void run(const PlacedSolid& sol, size_t si, int pass) const {
     constexpr double half = 0.5 * TileIndex::kBin;
     const double grow = pass == 0 ? clearance : tile_joint_reach;
     Bounds b;
@@ -90,8 +87,17 @@ struct CellPass {
           return;
         }
       }
-      if (pass == 1 && all_blocked(bin)) return;
-      for (std::int32_t i = 0; i < bin.count; ++i) test_sample(sol, bin, i, pass);
+      if (pass == 0) {
+        for (std::int32_t i = 0; i < bin.count; ++i) test_pelvis(sol, bin, i);
+        return;
+      }
+      if (all_blocked(bin)) return;
+      // No point of the bin is nearer the footprint than this (its centre's
+      // distance less its half diagonal; -1e-9 m: rounding): a sample whose
+      // frame cannot reach that far is skipped before its distance is taken.
+      const double cx = ox + bin.x0 + half, cy = oy + bin.y0 + half;
+      const double nearest = bin.border ? -1.0 : std::sqrt(sol.distance2(cx, cy)) - half * std::sqrt(2.0) - 1e-9;
+      for (std::int32_t i = 0; i < bin.count; ++i) test_joints(sol, si, bin, i, nearest);
     });
   }
 
@@ -101,32 +107,36 @@ struct CellPass {
     return true;
   }
 
-  void test_sample(const PlacedSolid& sol, const TileIndex::Bin& bin, std::int32_t i, int pass) const {
+  void test_pelvis(const PlacedSolid& sol, const TileIndex::Bin& bin, std::int32_t i) const {
+    char& h = hit[static_cast<size_t>(bin.recs[i].conn)];
+    if (!h && sol.distance2(ox + bin.xy[2 * i], oy + bin.xy[2 * i + 1]) <= clear2) h = 1;
+  }
+
+  void test_joints(const PlacedSolid& sol, size_t si, const TileIndex::Bin& bin, std::int32_t i, double nearest) const {
     const TileIndex::Rec& rec = bin.recs[i];
     char& h = hit[static_cast<size_t>(rec.conn)];
     if (h) return;
-    const double X = ox + bin.xy[2 * i], Y = oy + bin.xy[2 * i + 1];
-    const double d2 = sol.distance2(X, Y);
-    if (pass == 0) {
-      if (d2 <= clear2) h = 1;
-      return;
-    }
-    if (d2 > tile_joint_reach * tile_joint_reach) return;
-    if (rec.frame < 0 || rec.frame >= F)  // (the message only built on failure: this runs per sample)
-      fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(rec.frame) + " outside the library motion");
     // Only joints at the boxes' heights can be inside one: their reach
     // bounds where the body can touch, so most samples near a low solid
-    // skip the joint test.
-    const double rr = memo.reach(body, rec.frame) + grown;
+    // skip the joint test. (A frame outside the motion is an error when
+    // its sample lies within the tile's joint reach, checked below.)
+    const bool known = rec.frame >= 0 && rec.frame < F;
+    const double rr = known ? memo.reach(body, rec.frame) + grown : tile_joint_reach;
+    if (nearest > rr) return;
+    const double X = ox + bin.xy[2 * i], Y = oy + bin.xy[2 * i + 1];
+    const double d2 = sol.distance2(X, Y);
+    if (d2 > tile_joint_reach * tile_joint_reach) return;
+    if (!known)  // (the message only built on failure: this runs per sample)
+      fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(rec.frame) + " outside the library motion");
     if (d2 > rr * rr) return;
-    if (!body.clear(rec.frame, X, Y, rec.yaw, memo.get(body, rec.frame), memo.joints.data())) h = 1;
+    if (!body.clear_of_box(si, rec.frame, X, Y, rec.yaw, memo.get(rec.frame), memo.joints())) h = 1;
   }
 };
 
 }  // namespace
 
 void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointClearance& body,
-                            const ConnectParams& params, PropLinks& out) {
+                            const JointsAtHeights& heights, const ConnectParams& params, PropLinks& out) {
   const int F = floor.lib().motion.frame_count();
   // A tile sample farther from a footprint than its frame's joint reach +
   // joint_clearance cannot touch it. (A joint inside a box grown by
@@ -136,7 +146,10 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
   const double reach_all = std::max(params.clearance, body.max_reach() + grown);
   const std::vector<char> near = cells_near_solids(floor, prop, reach_all);
   std::vector<char> hit;
-  HeightMemo memo{std::vector<JointClearance::AtHeights>(static_cast<size_t>(F)), {}};
+  require(heights.table == &body.table() && heights.low_z == body.low_z() && heights.high_z == body.high_z() &&
+              heights.frames.size() == static_cast<size_t>(F),
+          "connect: joints at heights made for another table or boxes");
+  const HeightMemo memo{heights};
   // Per tile (cells share tiles): the joint pass's reach over its frames.
   std::vector<std::pair<const TileIndex*, double>> reach_of;
   // Cell by cell in index order, so the output comes sorted.
@@ -161,7 +174,7 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
                       memo};
     for (int pass = 0; pass < 2; ++pass) {
       if (pass == 1 && body.empty()) break;
-      for (const PlacedSolid& sol : prop.solids) cp.run(sol, pass);
+      for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, pass);
     }
     for (size_t k = 0; k < hit.size(); ++k)
       if (hit[k]) {

@@ -83,20 +83,41 @@ std::shared_ptr<const FramePositions> ConnectCache::frame_positions(const Librar
   if (!motion_ || !(motion_key_ == key)) {
     motion_ = std::make_shared<const FramePositions>(compute_frame_positions(motion));
     motion_key_ = key;
+    heights_.clear();  // made for the table replaced
   }
   return motion_;
+}
+
+std::shared_ptr<const JointsAtHeights> ConnectCache::joints_at_heights(const JointClearance& body) {
+  const FramePositions* table = &body.table();
+  for (size_t i = 0; i < heights_.size(); ++i) {
+    const JointsAtHeights& h = *heights_[i];
+    if (h.table == table && h.low_z == body.low_z() && h.high_z == body.high_z()) {
+      std::rotate(heights_.begin(), heights_.begin() + static_cast<long>(i), heights_.begin() + static_cast<long>(i) + 1);
+      return heights_.front();
+    }
+  }
+  auto built = std::make_shared<const JointsAtHeights>(mp::props::joints_at_heights(body));
+  // Kept only for the cached table (a body on another table, e.g. a test's, is
+  // answered but not remembered: its address could be reused).
+  if (table != motion_.get()) return built;
+  heights_.insert(heights_.begin(), built);
+  if (heights_.size() > kHeightEntries) heights_.resize(kHeightEntries);
+  return built;
 }
 
 void ConnectCache::clear() {
   tiles_.clear();
   motion_.reset();
   motion_key_ = MotionKey{};
+  heights_.clear();
 }
 
 size_t ConnectCache::bytes() const {
   size_t n = 0;
   for (const auto& t : tiles_) n += t.second->bytes();
   if (motion_) n += motion_->bytes();
+  for (const auto& h : heights_) n += h->bytes();
   return n;
 }
 

@@ -3,7 +3,10 @@
 // (like a navigation query object): the spatial index of each floor tile's
 // samples (props/connect_index.h: building it reads and sorts every sample,
 // ~0.4 s for the Bandai walk tile) and the joint positions of every library
-// frame (props/frame_positions.h, ~20 ms). Nothing is process-wide: a caller
+// frame (props/frame_positions.h, ~20 ms), and per height range of the
+// props placed, each frame's joints at those heights (connect_clearance.h
+// JointsAtHeights: the blocked pass reads them for every tile sample near
+// the prop). Nothing is process-wide: a caller
 // that connects props repeatedly (a World, the layout editor, a benchmark)
 // holds one ConnectCache and passes it to every call; a call without one
 // builds what it needs and forgets it.
@@ -19,6 +22,7 @@
 #include <vector>
 
 #include "library/patch.h"
+#include "props/connect_clearance.h"
 #include "props/connect_index.h"
 #include "props/frame_positions.h"
 
@@ -34,6 +38,13 @@ class ConnectCache {
   std::shared_ptr<const TileIndex> tile_index(const Patch& tile);
   // The joint-position table of `motion` (one motion kept).
   std::shared_ptr<const FramePositions> frame_positions(const LibraryMotion& motion);
+  // Height ranges kept (one per kind of prop a layout places; a few MB each
+  // for the Bandai walk library): the least recently used is dropped beyond this.
+  static constexpr size_t kHeightEntries = 4;
+  // Every frame's joints at `body`'s box heights (connect_clearance.h),
+  // built on first use for its table (the one frame_positions returned
+  // last) and height range; the same prop placed again reuses them.
+  std::shared_ptr<const JointsAtHeights> joints_at_heights(const JointClearance& body);
   // Forget everything (after editing a tile or motion in place).
   void clear();
   // Memory held by the cached tile indexes and frame table [bytes].
@@ -61,6 +72,7 @@ class ConnectCache {
   std::vector<std::pair<TileKey, std::shared_ptr<const TileIndex>>> tiles_;  // most recent first
   MotionKey motion_key_;
   std::shared_ptr<const FramePositions> motion_;
+  std::vector<std::shared_ptr<const JointsAtHeights>> heights_;  // of motion_'s table, most recent first
 };
 
 }  // namespace mp::props

@@ -9,6 +9,8 @@ namespace mp::props {
 
 namespace {
 
+constexpr double kPi = 3.14159265358979323846;
+
 // Whether a frame's joint rectangle [lo_x, hi_x] x [lo_y, hi_y] (about the
 // pelvis ground point, in the body's own frame), placed at (X, Y) and turned
 // by (c, s) = (cos, sin) of its heading, misses box b grown by g, seen from
@@ -49,6 +51,13 @@ JointClearance::JointClearance(std::shared_ptr<const FramePositions> table, std:
   for (const PlacedBox& b : boxes_) {
     low_z_ = std::min(low_z_, b.box.min_z - margin_);
     high_z_ = std::max(high_z_, b.box.max_z + margin_);
+  }
+  turn_cos_.resize(kTurnSteps + 1);
+  turn_sin_.resize(kTurnSteps + 1);
+  for (int k = 0; k <= kTurnSteps; ++k) {
+    const double a = -kPi + k * (2 * kPi / kTurnSteps);
+    turn_cos_[static_cast<size_t>(k)] = std::cos(a);
+    turn_sin_[static_cast<size_t>(k)] = std::sin(a);
   }
 }
 
@@ -93,9 +102,8 @@ JointClearance::AtHeights JointClearance::at_heights(int f, std::vector<std::int
 bool JointClearance::clear(int f, double X, double Y, double yaw, const AtHeights& at,
                            const std::int32_t* joint_list) const {
   if (at.count == 0) return true;
-  const double g = margin_;
   // (+1e-9 m: rounding; the bound stays looser than the joints allow.)
-  const double reach = at.reach + 1e-9 + g * std::sqrt(2.0);
+  const double reach = at.reach + 1e-9 + margin_ * std::sqrt(2.0);
   const float* p = table_->frame(f);
   double c = 0, s = 0;
   bool turned = false;
@@ -106,24 +114,85 @@ bool JointClearance::clear(int f, double X, double Y, double yaw, const AtHeight
       s = std::sin(yaw);
       turned = true;
     }
-    if (rectangle_misses(b, X, Y, c, s, at.lo_x, at.lo_y, at.hi_x, at.hi_y, g)) continue;
-    const double x0 = b.box.min_x - g, x1 = b.box.max_x + g, y0 = b.box.min_y - g, y1 = b.box.max_y + g;
-    const double z0 = b.box.min_z - g, z1 = b.box.max_z + g;
-    for (std::int32_t k = 0; k < at.count; ++k) {
-      const int j = joint_list[at.first + k];
-      const double pz = p[3 * j + 2];
-      const double dz = std::min(pz - z0, z1 - pz);
-      if (dz <= 0) continue;
-      const double px = p[3 * j], py = p[3 * j + 1];
-      const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
-      const double u = b.c * wx + b.s * wy;
-      const double du = std::min(u - x0, x1 - u);
-      if (du <= 0) continue;
-      const double v = -b.s * wx + b.c * wy;
-      if (std::min({du, std::min(v - y0, y1 - v), dz}) > 0) return false;
-    }
+    if (!box_clear(b, p, X, Y, c, s, at, joint_list)) return false;
   }
   return true;
+}
+
+bool JointClearance::box_clear(const PlacedBox& b, const float* p, double X, double Y, double c, double s,
+                               const AtHeights& at, const std::int32_t* joint_list) const {
+  const double g = margin_;
+  if (rectangle_misses(b, X, Y, c, s, at.lo_x, at.lo_y, at.hi_x, at.hi_y, g)) return true;
+  const double x0 = b.box.min_x - g, x1 = b.box.max_x + g, y0 = b.box.min_y - g, y1 = b.box.max_y + g;
+  const double z0 = b.box.min_z - g, z1 = b.box.max_z + g;
+  for (std::int32_t k = 0; k < at.count; ++k) {
+    const int j = joint_list[at.first + k];
+    const double pz = p[3 * j + 2];
+    const double dz = std::min(pz - z0, z1 - pz);
+    if (dz <= 0) continue;
+    const double px = p[3 * j], py = p[3 * j + 1];
+    const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
+    const double u = b.c * wx + b.s * wy;
+    const double du = std::min(u - x0, x1 - u);
+    if (du <= 0) continue;
+    const double v = -b.s * wx + b.c * wy;
+    if (std::min({du, std::min(v - y0, y1 - v), dz}) > 0) return false;
+  }
+  return true;
+}
+
+// clear(...at...)'s arithmetic for one box.
+bool JointClearance::box_clear_exact(const PlacedBox& b, int f, double X, double Y, double yaw, const AtHeights& at,
+                                     const std::int32_t* joint_list) const {
+  const double reach = at.reach + 1e-9 + margin_ * std::sqrt(2.0);
+  if (b.footprint_distance(X, Y) > reach) return true;
+  return box_clear(b, table_->frame(f), X, Y, std::cos(yaw), std::sin(yaw), at, joint_list);
+}
+
+// A joint at distance r from the pelvis ground point, turned by the table's
+// heading instead of the true one (at most half a step apart), moves at
+// most r x the half step; the widened tests below never clear a frame the
+// exact ones would block, and what they cannot clear is tested exactly, so
+// the answer is clear()'s.
+bool JointClearance::clear_of_box(size_t bi, int f, double X, double Y, double yaw, const AtHeights& at,
+                                  const std::int32_t* joint_list) const {
+  if (at.count == 0) return true;
+  const PlacedBox& b = boxes_[bi];
+  const double t = (yaw + kPi) * (kTurnSteps / (2 * kPi));
+  if (!(t >= 0 && t <= kTurnSteps)) return box_clear_exact(b, f, X, Y, yaw, at, joint_list);
+  const auto k = static_cast<size_t>(t + 0.5);
+  const double c = turn_cos_[k], s = turn_sin_[k];
+  constexpr double kHalfStep = kPi / kTurnSteps * (1 + 1e-6);
+  const double slack = (at.reach + 1e-6) * kHalfStep + 1e-7;  // per joint
+  const double g = margin_;
+  // The rectangle's corners lie up to sqrt(2) x the reach from the pelvis.
+  if (rectangle_misses(b, X, Y, c, s, at.lo_x, at.lo_y, at.hi_x, at.hi_y, g + std::sqrt(2.0) * slack)) return true;
+  const float* p = table_->frame(f);
+  const double x0 = b.box.min_x - g, x1 = b.box.max_x + g, y0 = b.box.min_y - g, y1 = b.box.max_y + g;
+  const double z0 = b.box.min_z - g, z1 = b.box.max_z + g;
+  for (std::int32_t n = 0; n < at.count; ++n) {
+    const int j = joint_list[at.first + n];
+    const double pz = p[3 * j + 2];
+    if (std::min(pz - z0, z1 - pz) <= 0) continue;  // as box_clear: no turn involved
+    const double px = p[3 * j], py = p[3 * j + 1];
+    const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
+    const double u = b.c * wx + b.s * wy;
+    if (std::min(u - x0, x1 - u) + slack <= 0) continue;
+    const double v = -b.s * wx + b.c * wy;
+    if (std::min(v - y0, y1 - v) + slack <= 0) continue;
+    return box_clear_exact(b, f, X, Y, yaw, at, joint_list);  // this joint may be inside: decide exactly
+  }
+  return true;
+}
+
+JointsAtHeights joints_at_heights(const JointClearance& body) {
+  JointsAtHeights out;
+  out.table = &body.table();
+  out.low_z = body.low_z();
+  out.high_z = body.high_z();
+  out.frames.resize(static_cast<size_t>(body.table().frames));
+  for (int f = 0; f < body.table().frames; ++f) out.frames[static_cast<size_t>(f)] = body.at_heights(f, out.joints);
+  return out;
 }
 
 bool JointClearance::clear(int f, double X, double Y, double yaw) const {

@@ -61,14 +61,48 @@ class JointClearance {
   // Same answer as clear(f, X, Y, yaw), testing only the joints of `at`
   // (at_heights(f) with the list it filled).
   bool clear(int f, double X, double Y, double yaw, const AtHeights& at, const std::int32_t* joint_list) const;
+  // The same answer for box `b` alone (clear(...at...) is every box's), for
+  // a placement whose pelvis ground point the caller found within the
+  // joints' reach of that box; mostly without trigonometry: the heading's
+  // cosine and sine are read from a table (kTurnSteps per turn), every test
+  // widened by the most that rounding the heading moves a joint (its
+  // distance from the pelvis x the half step, + 1e-7 m), and only a frame
+  // that the widened tests cannot clear is tested as clear() tests it.
+  static constexpr int kTurnSteps = 4096;
+  bool clear_of_box(size_t b, int f, double X, double Y, double yaw, const AtHeights& at,
+                    const std::int32_t* joint_list) const;
+  // The boxes' heights grown by the margin [m] (what at_heights picks by)
+  // and the table the frames come from: with them, the at_heights of every
+  // frame can be kept for the next placement (JointsAtHeights).
+  double low_z() const { return low_z_; }
+  double high_z() const { return high_z_; }
+  const FramePositions& table() const { return *table_; }
 
  private:
   double depth_impl(int f, double X, double Y, double yaw, bool stop_at_first) const;
+  // clear(...at...)'s test of one box at heading (c, s), after its reach test.
+  bool box_clear(const PlacedBox& b, const float* p, double X, double Y, double c, double s, const AtHeights& at,
+                 const std::int32_t* joint_list) const;
+  bool box_clear_exact(const PlacedBox& b, int f, double X, double Y, double yaw, const AtHeights& at,
+                       const std::int32_t* joint_list) const;
   std::shared_ptr<const FramePositions> table_;
   std::vector<PlacedBox> boxes_;
   double margin_ = 0;
   double max_reach_ = 0;
   double low_z_ = 0, high_z_ = 0;  // the boxes' heights grown by the margin [m]
+  std::vector<double> turn_cos_, turn_sin_;  // at -pi + k * 2 pi / kTurnSteps, k = 0..kTurnSteps
 };
+
+// at_heights of every frame of a table for one height range (the blocked
+// pass reads them per tile sample): they depend on nothing else, so a
+// ConnectCache keeps them for the next placement of a prop of those heights.
+struct JointsAtHeights {
+  const FramePositions* table = nullptr;
+  double low_z = 0, high_z = 0;  // JointClearance::low_z(), high_z() they were made for
+  std::vector<JointClearance::AtHeights> frames;
+  std::vector<std::int32_t> joints;
+  size_t bytes() const { return frames.size() * sizeof(JointClearance::AtHeights) + joints.size() * 4; }
+};
+JointsAtHeights joints_at_heights(const JointClearance& body);
 
 }  // namespace mp::props

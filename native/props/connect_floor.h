@@ -95,9 +95,10 @@ PlacedProp place_in_world(const Floor& floor, const std::vector<PlacedPart>& par
 
 // Phase 1: the floor tile connections the prop blocks (pelvis path within
 // `clearance` of a footprint, or a joint within `joint_clearance` of a box),
-// appended to out.blocked_cell / blocked_conn sorted by cell.
+// appended to out.blocked_cell / blocked_conn sorted by cell. `heights`:
+// joints_at_heights(body) (a ConnectCache's).
 void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointClearance& body,
-                            const ConnectParams& params, PropLinks& out);
+                            const JointsAtHeights& heights, const ConnectParams& params, PropLinks& out);
 
 // Phase 2: bridges into and out of the prop, widening each direction's
 // thresholds within the stated bounds until one is found; fills out.bridges

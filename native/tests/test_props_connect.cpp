@@ -861,3 +861,75 @@ TEST(joints_at_box_heights_answer_as_the_whole_body) {
     CHECK(cleared > 100);
   }
 }
+
+// The blocked pass's per-box test (connect_clearance.h clear_of_box: the
+// heading's cosine and sine from a table, the tests widened by what that
+// rounding can move a joint, exact trigonometry when undecided) answers as
+// clear() for every box set, both on random poses and with a joint placed
+// 1e-6 .. 1e-3 m inside and outside a box face, where the table's heading
+// alone (up to ~4e-4 m off at 1 m reach) would answer wrongly.
+TEST(table_heading_answers_as_exact_trigonometry) {
+  const auto table = std::make_shared<const pp::FramePositions>(pp::compute_frame_positions(gait_motion()));
+  auto box = [](double x, double y, double yaw, Patch::Solid s) {
+    pp::PlacedBox b;
+    b.x = x;
+    b.y = y;
+    b.c = std::cos(yaw);
+    b.s = std::sin(yaw);
+    b.box = s;
+    return b;
+  };
+  const Patch::Solid low{0, 0, 0, 0.3f, 0.2f, 0.25f}, high{0, 0, 0.9f, 0.4f, 0.3f, 1.4f};
+  const Patch::Solid thin{0, 0, 0.1f, 0.05f, 0.6f, 0.5f};
+  const std::vector<std::vector<pp::PlacedBox>> sets = {
+      {box(0.1, -0.1, 0.3, low)}, {box(-0.2, 0.1, -1.1, high)}, {box(0.0, 0.2, 2.0, low), box(0.2, -0.3, 0.7, thin)}};
+  unsigned seed = 777;
+  auto uniform = [&seed](double lo, double hi) {
+    seed = seed * 1664525u + 1013904223u;
+    return lo + (hi - lo) * static_cast<double>(seed >> 8) / static_cast<double>(1u << 24);
+  };
+  const double g = 0.02;
+  const double offsets[] = {1e-6, 1e-5, 1e-4, 3e-4, 1e-3};
+  for (const auto& boxes : sets) {
+    const pp::JointClearance body(table, boxes, g);
+    const pp::JointsAtHeights all = pp::joints_at_heights(body);
+    CHECK(all.frames.size() == static_cast<size_t>(table->frames));
+    int blocked = 0, cleared = 0;
+    auto check_pose = [&](int f, double X, double Y, double yaw) {
+      const pp::JointClearance::AtHeights& at = all.frames[static_cast<size_t>(f)];
+      bool every = true;
+      for (size_t b = 0; b < boxes.size(); ++b) every = body.clear_of_box(b, f, X, Y, yaw, at, all.joints.data()) && every;
+      const bool whole = body.clear(f, X, Y, yaw);
+      CHECK(every == whole);
+      (whole ? cleared : blocked) += 1;
+    };
+    for (int f = 0; f < table->frames; ++f) {
+      const pp::JointClearance::AtHeights& at = all.frames[static_cast<size_t>(f)];
+      for (int k = 0; k < 50; ++k)  // random poses
+        check_pose(f, uniform(-0.8, 0.8), uniform(-0.8, 0.8), static_cast<float>(uniform(-kPi, kPi)));
+      if (at.count == 0) continue;
+      // A joint at the boxes' heights put just inside or outside a side face.
+      for (int k = 0; k < 40; ++k) {
+        const int j = all.joints[static_cast<size_t>(at.first) +
+                                 static_cast<size_t>(uniform(0, at.count - 1e-9))];
+        const pp::PlacedBox& b = boxes[static_cast<size_t>(uniform(0, static_cast<double>(boxes.size()) - 1e-9))];
+        const float* p = table->frame(f) + 3 * j;
+        if (p[2] <= b.box.min_z - g || p[2] >= b.box.max_z + g) continue;
+        const double yaw = static_cast<float>(uniform(-kPi, kPi));  // tile headings are floats
+        const double e = offsets[k % 5] * (k % 2 ? 1 : -1);  // > 0 outside
+        const int face = static_cast<int>(uniform(0, 4 - 1e-9));
+        const double x0 = b.box.min_x - g, x1 = b.box.max_x + g, y0 = b.box.min_y - g, y1 = b.box.max_y + g;
+        double u = uniform(x0 + 0.01, x1 - 0.01), v = uniform(y0 + 0.01, y1 - 0.01);
+        if (face == 0) u = x0 - e;
+        if (face == 1) u = x1 + e;
+        if (face == 2) v = y0 - e;
+        if (face == 3) v = y1 + e;
+        const double tx = b.x + b.c * u - b.s * v, ty = b.y + b.s * u + b.c * v;
+        const double c = std::cos(yaw), s = std::sin(yaw);
+        check_pose(f, tx - (c * p[0] - s * p[1]), ty - (s * p[0] + c * p[1]), yaw);
+      }
+    }
+    CHECK(blocked > 100);  // both answers met often: the check can fail
+    CHECK(cleared > 100);
+  }
+}
