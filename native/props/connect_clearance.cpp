@@ -52,6 +52,7 @@ JointClearance::JointClearance(std::shared_ptr<const FramePositions> table, std:
     low_z_ = std::min(low_z_, b.box.min_z - margin_);
     high_z_ = std::max(high_z_, b.box.max_z + margin_);
   }
+  for (const PlacedBox& b : boxes_) box_yaw_.push_back(std::atan2(b.s, b.c));
   turn_cos_.resize(kTurnSteps + 1);
   turn_sin_.resize(kTurnSteps + 1);
   for (int k = 0; k <= kTurnSteps; ++k) {
@@ -150,35 +151,46 @@ bool JointClearance::box_clear_exact(const PlacedBox& b, int f, double X, double
 }
 
 // A joint at distance r from the pelvis ground point, turned by the table's
-// heading instead of the true one (at most half a step apart), moves at
-// most r x the half step; the widened tests below never clear a frame the
-// exact ones would block, and what they cannot clear is tested exactly, so
-// the answer is clear()'s.
+// heading relative to the box instead of the true one (at most half a step
+// apart), moves at most r x the half step; the widened tests below never
+// clear a frame the exact ones would block, and what they cannot clear is
+// tested exactly, so the answer is clear()'s.
 bool JointClearance::clear_of_box(size_t bi, int f, double X, double Y, double yaw, const AtHeights& at,
                                   const std::int32_t* joint_list) const {
   if (at.count == 0) return true;
   const PlacedBox& b = boxes_[bi];
-  const double t = (yaw + kPi) * (kTurnSteps / (2 * kPi));
+  double turn = yaw - box_yaw_[bi];  // the body's heading in the box frame
+  if (turn <= -kPi) turn += 2 * kPi;
+  if (turn > kPi) turn -= 2 * kPi;
+  const double t = (turn + kPi) * (kTurnSteps / (2 * kPi));
   if (!(t >= 0 && t <= kTurnSteps)) return box_clear_exact(b, f, X, Y, yaw, at, joint_list);
   const auto k = static_cast<size_t>(t + 0.5);
   const double c = turn_cos_[k], s = turn_sin_[k];
   constexpr double kHalfStep = kPi / kTurnSteps * (1 + 1e-6);
   const double slack = (at.reach + 1e-6) * kHalfStep + 1e-7;  // per joint
   const double g = margin_;
-  // The rectangle's corners lie up to sqrt(2) x the reach from the pelvis.
-  if (rectangle_misses(b, X, Y, c, s, at.lo_x, at.lo_y, at.hi_x, at.hi_y, g + std::sqrt(2.0) * slack)) return true;
-  const float* p = table_->frame(f);
   const double x0 = b.box.min_x - g, x1 = b.box.max_x + g, y0 = b.box.min_y - g, y1 = b.box.max_y + g;
+  // The pelvis ground point in the box frame, then the joints' rectangle
+  // turned into it: its bounds there (its corners lie up to sqrt(2) x the
+  // reach from the pelvis, so they move up to sqrt(2) x the slack).
+  const double wx = X - b.x, wy = Y - b.y;
+  const double u0 = b.c * wx + b.s * wy, v0 = -b.s * wx + b.c * wy;
+  const double mx = 0.5 * (static_cast<double>(at.lo_x) + at.hi_x), my = 0.5 * (static_cast<double>(at.lo_y) + at.hi_y);
+  const double ex = 0.5 * (static_cast<double>(at.hi_x) - at.lo_x), ey = 0.5 * (static_cast<double>(at.hi_y) - at.lo_y);
+  const double uc = u0 + c * mx - s * my, vc = v0 + s * mx + c * my;
+  const double hu = std::abs(c) * ex + std::abs(s) * ey, hv = std::abs(s) * ex + std::abs(c) * ey;
+  const double gr = std::sqrt(2.0) * slack;
+  if (uc + hu <= x0 - gr || uc - hu >= x1 + gr || vc + hv <= y0 - gr || vc - hv >= y1 + gr) return true;
+  const float* p = table_->frame(f);
   const double z0 = b.box.min_z - g, z1 = b.box.max_z + g;
   for (std::int32_t n = 0; n < at.count; ++n) {
     const int j = joint_list[at.first + n];
     const double pz = p[3 * j + 2];
     if (std::min(pz - z0, z1 - pz) <= 0) continue;  // as box_clear: no turn involved
     const double px = p[3 * j], py = p[3 * j + 1];
-    const double wx = X + c * px - s * py - b.x, wy = Y + s * px + c * py - b.y;
-    const double u = b.c * wx + b.s * wy;
+    const double u = u0 + c * px - s * py;
     if (std::min(u - x0, x1 - u) + slack <= 0) continue;
-    const double v = -b.s * wx + b.c * wy;
+    const double v = v0 + s * px + c * py;
     if (std::min(v - y0, y1 - v) + slack <= 0) continue;
     return box_clear_exact(b, f, X, Y, yaw, at, joint_list);  // this joint may be inside: decide exactly
   }

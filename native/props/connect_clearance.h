@@ -63,8 +63,9 @@ class JointClearance {
   bool clear(int f, double X, double Y, double yaw, const AtHeights& at, const std::int32_t* joint_list) const;
   // The same answer for box `b` alone (clear(...at...) is every box's), for
   // a placement whose pelvis ground point the caller found within the
-  // joints' reach of that box; mostly without trigonometry: the heading's
-  // cosine and sine are read from a table (kTurnSteps per turn), every test
+  // joints' reach of that box; mostly without trigonometry: the cosine and
+  // sine of the heading relative to the box are read from a table
+  // (kTurnSteps per turn), every test
   // widened by the most that rounding the heading moves a joint (its
   // distance from the pelvis x the half step, + 1e-7 m), and only a frame
   // that the widened tests cannot clear is tested as clear() tests it.
@@ -90,6 +91,7 @@ class JointClearance {
   double margin_ = 0;
   double max_reach_ = 0;
   double low_z_ = 0, high_z_ = 0;  // the boxes' heights grown by the margin [m]
+  std::vector<double> box_yaw_;              // per box: atan2(s, c)
   std::vector<double> turn_cos_, turn_sin_;  // at -pi + k * 2 pi / kTurnSteps, k = 0..kTurnSteps
 };
 
