@@ -28,7 +28,8 @@
 // A function of its inputs (fast enough to run on every move:
 // docs/props.md gives the measured times). What is worth keeping between
 // calls (each floor tile's spatial index, the library motion's joint
-// positions) lives in a ConnectCache the caller owns and passes in
+// positions, each frame's joints at a prop's box heights) lives in a
+// ConnectCache the caller owns and passes in
 // (props/connect_cache.h); nothing is process-wide.
 #include <vector>
 
