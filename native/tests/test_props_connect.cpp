@@ -402,6 +402,33 @@ void check_links(const Library& lib, const Layout& layout, const PropLinks& L, c
   CHECK(want == got);
 }
 
+// Box sets for the clearance shortcuts' tests: low (legs only), high (arms
+// only) and two boxes at once, at several headings.
+std::vector<std::vector<pp::PlacedBox>> clearance_box_sets() {
+  auto box = [](double x, double y, double yaw, Patch::Solid s) {
+    pp::PlacedBox b;
+    b.x = x;
+    b.y = y;
+    b.c = std::cos(yaw);
+    b.s = std::sin(yaw);
+    b.box = s;
+    return b;
+  };
+  const Patch::Solid low{0, 0, 0, 0.3f, 0.2f, 0.25f}, high{0, 0, 0.9f, 0.4f, 0.3f, 1.4f};
+  const Patch::Solid thin{0, 0, 0.1f, 0.05f, 0.6f, 0.5f};
+  return {{box(0.1, -0.1, 0.3, low)}, {box(-0.2, 0.1, -1.1, high)}, {box(0.0, 0.2, 2.0, low), box(0.2, -0.3, 0.7, thin)}};
+}
+
+// Uniform draws in [lo, hi) from a fixed linear congruential stream, so the
+// random poses are the same on every platform.
+struct UniformDraws {
+  unsigned seed;
+  double operator()(double lo, double hi) {
+    seed = seed * 1664525u + 1013904223u;
+    return lo + (hi - lo) * static_cast<double>(seed >> 8) / static_cast<double>(1u << 24);
+  }
+};
+
 }  // namespace
 
 TEST(single_prop_bridges_land_on_the_portals) {
@@ -825,24 +852,8 @@ TEST(bridges_search_the_library_motion) {
 // once, and its reach is reach_at_box_heights'.
 TEST(joints_at_box_heights_answer_as_the_whole_body) {
   const auto table = std::make_shared<const pp::FramePositions>(pp::compute_frame_positions(gait_motion()));
-  auto box = [](double x, double y, double yaw, Patch::Solid s) {
-    pp::PlacedBox b;
-    b.x = x;
-    b.y = y;
-    b.c = std::cos(yaw);
-    b.s = std::sin(yaw);
-    b.box = s;
-    return b;
-  };
-  const Patch::Solid low{0, 0, 0, 0.3f, 0.2f, 0.25f}, high{0, 0, 0.9f, 0.4f, 0.3f, 1.4f};
-  const Patch::Solid thin{0, 0, 0.1f, 0.05f, 0.6f, 0.5f};
-  const std::vector<std::vector<pp::PlacedBox>> sets = {
-      {box(0.1, -0.1, 0.3, low)}, {box(-0.2, 0.1, -1.1, high)}, {box(0.0, 0.2, 2.0, low), box(0.2, -0.3, 0.7, thin)}};
-  unsigned seed = 12345;
-  auto uniform = [&seed](double lo, double hi) {
-    seed = seed * 1664525u + 1013904223u;
-    return lo + (hi - lo) * static_cast<double>(seed >> 8) / static_cast<double>(1u << 24);
-  };
+  const std::vector<std::vector<pp::PlacedBox>> sets = clearance_box_sets();
+  UniformDraws uniform{12345u};
   for (const auto& boxes : sets) {
     const pp::JointClearance body(table, boxes, 0.02);
     std::vector<std::int32_t> joints;
@@ -870,24 +881,8 @@ TEST(joints_at_box_heights_answer_as_the_whole_body) {
 // alone (up to ~4e-4 m off at 1 m reach) would answer wrongly.
 TEST(table_heading_answers_as_exact_trigonometry) {
   const auto table = std::make_shared<const pp::FramePositions>(pp::compute_frame_positions(gait_motion()));
-  auto box = [](double x, double y, double yaw, Patch::Solid s) {
-    pp::PlacedBox b;
-    b.x = x;
-    b.y = y;
-    b.c = std::cos(yaw);
-    b.s = std::sin(yaw);
-    b.box = s;
-    return b;
-  };
-  const Patch::Solid low{0, 0, 0, 0.3f, 0.2f, 0.25f}, high{0, 0, 0.9f, 0.4f, 0.3f, 1.4f};
-  const Patch::Solid thin{0, 0, 0.1f, 0.05f, 0.6f, 0.5f};
-  const std::vector<std::vector<pp::PlacedBox>> sets = {
-      {box(0.1, -0.1, 0.3, low)}, {box(-0.2, 0.1, -1.1, high)}, {box(0.0, 0.2, 2.0, low), box(0.2, -0.3, 0.7, thin)}};
-  unsigned seed = 777;
-  auto uniform = [&seed](double lo, double hi) {
-    seed = seed * 1664525u + 1013904223u;
-    return lo + (hi - lo) * static_cast<double>(seed >> 8) / static_cast<double>(1u << 24);
-  };
+  const std::vector<std::vector<pp::PlacedBox>> sets = clearance_box_sets();
+  UniformDraws uniform{777u};
   const double g = 0.02;
   const double offsets[] = {1e-6, 1e-5, 1e-4, 3e-4, 1e-3};
   for (const auto& boxes : sets) {
