@@ -27,25 +27,30 @@ py::array_t<T> to_array(const std::vector<T>& v) {
   return a;
 }
 
-// The turns at every turn point of the listed connections of `patch`, as
-// parallel arrays (in the order listed, then by turn point); `reference`:
-// by the test-only reference search (SegmentTurns::at_reference).
+// The turns at every turn point of the listed connections of `patch` on
+// the tile sides in `sides` (a mask of 1 << side), as parallel arrays (in
+// the order listed, then by turn point); `reference`: by the test-only
+// reference search (SegmentTurns::at_reference). `first_sides`: each point
+// is asked for those sides first (the search keeps them and searches only
+// the rest when asked for `sides`).
 py::dict turn_table(mp::SegmentTurns& t, const mp::Library& lib, int patch, const std::vector<int>& conns,
-                    bool reference) {
+                    bool reference, int sides, int first_sides) {
   std::vector<std::int32_t> from, at, to, to_sample;
   std::vector<float> dist;
   const mp::Patch& p = lib.patches[static_cast<size_t>(patch)];
   for (int c : conns) {
     if (c < 0 || static_cast<size_t>(c) >= p.connections.size())
       throw mp::Error("segment_turn_table: connection " + std::to_string(c) + " is not in patch '" + p.name + "'");
-    for (int i = 0; i < p.connections[static_cast<size_t>(c)].sample_count; ++i)
-      for (const mp::SegmentTurn& x : reference ? t.at_reference(patch, c, i) : t.at(patch, c, i)) {
+    for (int i = 0; i < p.connections[static_cast<size_t>(c)].sample_count; ++i) {
+      if (first_sides && !reference) t.at(patch, c, i, first_sides);
+      for (const mp::SegmentTurn& x : reference ? t.at_reference(patch, c, i, sides) : t.at(patch, c, i, sides)) {
         from.push_back(c);
         at.push_back(x.at);
         to.push_back(x.to_conn);
         to_sample.push_back(x.to_sample);
         dist.push_back(x.distance);
       }
+    }
   }
   py::dict d;
   d["from_conn"] = to_array(from);
@@ -91,13 +96,15 @@ MP_BINDINGS_ORDERED(segment_turns, 64) {
       .def_readwrite("velocity_weight", &mp::SegmentTurnParams::velocity_weight)
       .def_readwrite("root_velocity_weight", &mp::SegmentTurnParams::root_velocity_weight);
   m.def("segment_turn_table", [](const mp::Library& lib, int patch, const std::vector<int>& conns,
-                                 const mp::SegmentTurnParams& params, bool reference) {
+                                 const mp::SegmentTurnParams& params, bool reference, int sides, int first_sides) {
     mp::SegmentTurns t(lib, {patch}, params);
-    return turn_table(t, lib, patch, conns, reference);
+    return turn_table(t, lib, patch, conns, reference, sides, first_sides);
   }, py::arg("library"), py::arg("patch"), py::arg("connections"), py::arg("params") = mp::SegmentTurnParams{},
-        py::arg("reference") = false,
-        "Turns inside the listed connections of floor patch `patch`: dict of arrays from_conn, at, to_conn, "
-        "to_sample, distance. reference=True: by the search without per-frame terms (test reference).");
+        py::arg("reference") = false, py::arg("sides") = mp::kAllTurnSides, py::arg("first_sides") = 0,
+        "Turns inside the listed connections of floor patch `patch` leaving through the tile sides in `sides` "
+        "(mask of 1 << side, default all): dict of arrays from_conn, at, to_conn, to_sample, distance. "
+        "reference=True: by the search without per-frame terms, all sides at once (test reference). first_sides: "
+        "each point is first asked for those sides only (the search keeps them, then searches the rest).");
   m.def("segment_turn_distance", [](const mp::Library& lib, int patch, int a, int i, int b, int j,
                                     const mp::SegmentTurnParams& params) {
     return mp::SegmentTurns(lib, {}, params).distance(patch, a, i, b, j);

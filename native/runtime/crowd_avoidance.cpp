@@ -129,6 +129,50 @@ void Avoidance::segment_box(const World& w, const Move& m, const SampleSpan& sp,
   box[3] += 1e-4;
 }
 
+void Avoidance::cells_near(const World& w, int home, double x0, double y0, double x1, double y1, int& i0, int& j0,
+                           int& i1, int& j1) const {
+  const Layout& L = w.layout();
+  const double cs = w.cell_size();
+  auto cell_i = [&](double x) {
+    const double f = std::floor((x - L.origin_x) / cs);
+    return static_cast<int>(std::max(-1.0, std::min(f, static_cast<double>(L.width))));
+  };
+  auto cell_j = [&](double y) {
+    const double f = std::floor((y - L.origin_y) / cs);
+    return static_cast<int>(std::max(-1.0, std::min(f, static_cast<double>(L.height))));
+  };
+  const int ci = home % L.width, cj = home / L.width;
+  i0 = std::max(0, std::min(ci, cell_i(x0)) - 1);
+  i1 = std::min(L.width - 1, std::max(ci, cell_i(x1)) + 1);
+  j0 = std::max(0, std::min(cj, cell_j(y0)) - 1);
+  j1 = std::min(L.height - 1, std::max(cj, cell_j(y1)) + 1);
+}
+
+bool Avoidance::someone_within(const World& w, int k, int cell, double x, double y, std::int64_t t, double reach) const {
+  if (!(reach > 0)) return false;
+  int i0, j0, i1, j1;
+  cells_near(w, cell, x - reach, y - reach, x + reach, y + reach, i0, j0, i1, j1);
+  auto near = [&](std::int32_t o) {
+    if (o == k) return false;
+    const Placed& oc = chars_[static_cast<size_t>(o)];
+    // Frame t is the first one conflicts() compares for a move played from t
+    // on (its frames start at max(t, the other's start), end H frames past
+    // the other's end).
+    if (!oc.placed || t < oc.seg.start || t >= oc.seg.start + oc.span.count + horizon_) return false;
+    double ox, oy;
+    Track{oc.span, oc.seg.start}.at(t, ox, oy);
+    return (ox - x) * (ox - x) + (oy - y) * (oy - y) < reach * reach;
+  };
+  const Layout& L = w.layout();
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i)
+      for (const CellEntry& e : cell_chars_[static_cast<size_t>(L.index(i, j))])
+        if (near(e.k)) return true;
+  for (std::int32_t o : prop_chars_)
+    if (near(o)) return true;
+  return false;
+}
+
 bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, double* min_d, bool committed_only,
                           std::int64_t from, double give_up, CellRect* read) const {
   const double r = radius_, r2 = r * r;
@@ -145,18 +189,8 @@ bool Avoidance::conflicts(const World& w, int k, const Move& m, std::int64_t t, 
   // under this move's box grown by the radius, and one ring more. Bridges
   // and prop patches can reach further than one cell from the cell they are
   // listed in: those (few) characters are checked wherever they are listed.
-  const double cs = w.cell_size();
-  auto cell_i = [&](double x) {
-    const double f = std::floor((x - L.origin_x) / cs);
-    return static_cast<int>(std::max(-1.0, std::min(f, static_cast<double>(L.width))));
-  };
-  auto cell_j = [&](double y) {
-    const double f = std::floor((y - L.origin_y) / cs);
-    return static_cast<int>(std::max(-1.0, std::min(f, static_cast<double>(L.height))));
-  };
-  const int ci = m.cell % L.width, cj = m.cell / L.width;
-  const int i0 = std::max(0, std::min(ci, cell_i(mb[0] - r)) - 1), i1 = std::min(L.width - 1, std::max(ci, cell_i(mb[2] + r)) + 1);
-  const int j0 = std::max(0, std::min(cj, cell_j(mb[1] - r)) - 1), j1 = std::min(L.height - 1, std::max(cj, cell_j(mb[3] + r)) + 1);
+  int i0, j0, i1, j1;
+  cells_near(w, m.cell, mb[0] - r, mb[1] - r, mb[2] + r, mb[3] + r, i0, j0, i1, j1);
   // The box test below rejects an entry apart from mb grown by r, computed
   // as here: an entry apart from the union of these is apart from each.
   if (read) read->add(i0, j0, i1, j1, mb[0] - r, mb[1] - r, mb[2] + r, mb[3] + r);

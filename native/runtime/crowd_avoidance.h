@@ -72,6 +72,16 @@ class Avoidance {
                  std::int64_t from = std::numeric_limits<std::int64_t>::min(),
                  double give_up = -std::numeric_limits<double>::infinity(), CellRect* read = nullptr) const;
 
+  // Is somebody other than k (a segment listed in the cells under (x, y)
+  // grown by reach, one ring more, or on a prop) at frame t within reach
+  // [m] of (x, y), at frame t of its committed frames or their
+  // extrapolation? Frame t is the first one conflicts() compares for a move
+  // played from t on (from = t), and it looks at those cells for any move
+  // whose box holds a point within `radius - reach` of (x, y); so then every
+  // tile move standing within radius - reach of (x, y) at frame t conflicts
+  // (crowd_turns.cpp: a turn's B stands within the position tolerance of A).
+  bool someone_within(const World& w, int k, int cell, double x, double y, std::int64_t t, double reach) const;
+
   // Ground point of character k at frame t (its segment's sample, clamped to
   // the segment's frames), from the span cached when it was placed.
   void ground_at(int k, std::int64_t t, double& x, double& y) const {
@@ -108,6 +118,11 @@ class Avoidance {
     double box[4] = {0, 0, 0, 0};
   };
   void segment_box(const World& w, const Move& m, const SampleSpan& sp, double* box) const;
+  // The cell lists conflicts() reads for a move listed in cell `home` whose
+  // box grown by the radius is [x0, x1] x [y0, y1]: the cells under it and
+  // home, one ring more (grid indices, clamped).
+  void cells_near(const World& w, int home, double x0, double y0, double x1, double y1, int& i0, int& j0, int& i1,
+                  int& j1) const;
 
   double radius_;
   int stride_, horizon_;

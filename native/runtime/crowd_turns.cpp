@@ -37,6 +37,30 @@ bool in_table(const World& w, int c, int conn) {
   return false;
 }
 
+// The sides of the tile through which a turn from A can pass try_turn's
+// filter: those with an exit other than A's that cell a.cell's table plays
+// (some connection of the table ends there, so a B through it may be in the
+// table) and whose destination `useful` accepts. The destination of a tile
+// connection is its exit's (the neighbour across the exit's side, the exit's
+// partner entry), so one connection per exit tells. A turn through any other
+// side is dropped by the filter whatever it is: those sides need no search.
+template <class Useful>
+int useful_turn_sides(const World& w, const Move& a, Useful useful) {
+  const TileTable& t = w.table(a.cell);
+  const Patch& p = w.patch(a.cell);
+  const int own_exit = p.connections[static_cast<size_t>(a.conn)].exit;
+  int sides = 0;
+  for (int x = 0; x + 1 < static_cast<int>(t.in_begin.size()) && sides != kAllTurnSides; ++x) {
+    const int bit = segment_turn_side_bit(static_cast<int>(p.exits[static_cast<size_t>(x)].side));
+    if (x == own_exit || (sides & bit) || t.in_begin[static_cast<size_t>(x)] == t.in_begin[static_cast<size_t>(x) + 1])
+      continue;
+    Move m = a;
+    m.conn = t.in_conn[static_cast<size_t>(t.in_begin[static_cast<size_t>(x)])];
+    if (useful(w.destination(m))) sides |= bit;
+  }
+  return sides;
+}
+
 }  // namespace
 
 void Crowd::make_turns() {
@@ -89,13 +113,29 @@ bool Crowd::try_turn(int k, std::int64_t t) {
     Move move;
     std::int32_t sample;
   };
+  // Where a turn could lead somewhere better (or as good, A's rest
+  // conflicting): the filter below, by exit; only those sides are searched.
+  auto acceptable = [&](std::int64_t vb) { return vb != kNoWay && (vb < va || (vb == va && a_conflict)); };
+  const int sides = w.has_table(a.cell) ? useful_turn_sides(w, a, [&](int to) { return acceptable(value(to)); }) : 0;
+  if (sides == 0) return false;
+  // Where only a free turn would do (A may go where it leads) and somebody
+  // stands so near A now that every turn's B, which stands within the
+  // position tolerance of A, already comes within the radius at this frame:
+  // every candidate below would conflict, so none is searched.
+  if (avoid && va != kNoWay) {
+    const SampleSpan sp = w.span(a);
+    double ax, ay;  // A's ground point now, as conflicts() places a tile move's samples
+    sp.world(sp.samples[t - ch.seg.start], ax, ay);
+    const double reach = params_.avoidance_radius - turns_->params().position_tolerance - 1e-6;
+    if (avoidance_.someone_within(w, k, a.cell, ax, ay, t, reach)) return false;
+  }
   std::vector<Candidate> cands;
-  for (const SegmentTurn& tn : turns_->at(a.patch, a.conn, static_cast<int>(t - ch.seg.start))) {
+  for (const SegmentTurn& tn : turns_->at(a.patch, a.conn, static_cast<int>(t - ch.seg.start), sides)) {
     Move m = a;
     m.conn = tn.to_conn;
     if (!in_table(w, a.cell, m.conn)) continue;
     const std::int64_t vb = value(w.destination(m));
-    if (vb == kNoWay || vb > va || (vb == va && !a_conflict)) continue;
+    if (!acceptable(vb)) continue;
     cands.push_back({vb, tn.distance, m, tn.to_sample});
   }
   std::stable_sort(cands.begin(), cands.end(), [](const Candidate& x, const Candidate& y) {

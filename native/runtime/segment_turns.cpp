@@ -48,6 +48,12 @@ std::int64_t bucket_key(std::int64_t ix, std::int64_t iy, std::int64_t ih) {
   return (ix * 4099 + iy) * 4099 + ih;
 }
 
+// Nearest first; exact ties by connection, then sample.
+bool nearer_turn(const SegmentTurn& x, const SegmentTurn& y) {
+  return x.distance != y.distance ? x.distance < y.distance
+                                  : x.to_conn != y.to_conn ? x.to_conn < y.to_conn : x.to_sample < y.to_sample;
+}
+
 // Distance [cells] from a point at fraction f of its cell to the cell k cells away (0 for its own).
 double cell_gap(double f, int k) { return k > 0 ? k - f : k < 0 ? -k - 1 + f : 0.0; }
 
@@ -161,13 +167,24 @@ bool SegmentTurns::is_turn_point(int patch, int conn, int i) const {
   return i >= params_.stride && i % params_.stride == 0 && i + params_.min_tail < cn.sample_count;
 }
 
-const std::vector<SegmentTurn>& SegmentTurns::at(int patch, int conn, int i) {
-  static const std::vector<SegmentTurn> kNone;
-  if (!is_turn_point(patch, conn, i)) return kNone;
+SegmentTurnList SegmentTurns::at(int patch, int conn, int i, int sides) {
+  sides &= kAllTurnSides;
+  if (!is_turn_point(patch, conn, i) || sides == 0) return {};
   const std::int64_t key = (static_cast<std::int64_t>(patch) << 44) | (static_cast<std::int64_t>(conn) << 20) | i;
-  auto it = found_.find(key);
-  if (it == found_.end()) it = found_.emplace(key, search(patch, conn, i, true)).first;
-  return it->second;
+  Found& f = found_[key];
+  if (sides & ~f.searched) search(patch, conn, i, true, sides, f);
+  return list_of(f, sides);
+}
+
+SegmentTurnList SegmentTurns::list_of(const Found& f, int sides) {
+  SegmentTurnList out;  // (at most four: kept in order as they are added)
+  for (int side = 0; side < 4; ++side) {
+    if (!((f.have & sides) & segment_turn_side_bit(side))) continue;
+    int q = out.count++;
+    for (; q > 0 && nearer_turn(f.best[side], out.turns[q - 1]); --q) out.turns[q] = out.turns[q - 1];
+    out.turns[q] = f.best[side];
+  }
+  return out;
 }
 
 std::int64_t SegmentTurns::bucket_of(const Buckets& g, const RootSample& s, int dx, int dy, int dh) const {
@@ -278,18 +295,20 @@ void SegmentTurns::bucket_patch(int patch) {
       ground_velocity(s, s + 1, vx, vy);
       const std::int32_t frame = s[1].frame == s->frame + 1 ? s->frame : -1;
       const size_t q = static_cast<size_t>(cursor[static_cast<size_t>(id[t++])]++);
-      b.place[q] = Place{s->x, s->y, s->yaw, cn.exit};
-      b.target[q] = Target{static_cast<float>(vx), static_cast<float>(vy), static_cast<std::int32_t>(c), j, side, frame};
+      b.place[q] = Place{s->x, s->y, s->yaw, cn.exit * 4 + side};
+      b.target[q] = Target{static_cast<float>(vx), static_cast<float>(vy), static_cast<std::int32_t>(c), j, frame};
     }
   }
 }
 
-std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i, bool keep_terms) {
+void SegmentTurns::search(int patch, int conn, int i, bool keep_terms, int sides, Found& f) {
   const Patch& p = lib_->patches[static_cast<size_t>(patch)];
   const Buckets& bk = buckets_[static_cast<size_t>(patch)];
   const double pt = params_.position_tolerance, ht = params_.heading_tolerance, limit2 = params_.threshold * params_.threshold;
   const Connection& ca = p.connections[static_cast<size_t>(conn)];
   const RootSample* sa = &p.samples[static_cast<size_t>(ca.first_sample + i)];
+  const int want = sides & ~f.searched & kAllTurnSides;
+  f.searched = static_cast<std::uint8_t>(f.searched | want);
   float va[3];
   velocity_of(sa, va);
   std::vector<float> scratch_a, scratch_b;
@@ -297,15 +316,12 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i, bool k
   const BoundQuery bq = keep_terms ? bound_query(fa) : BoundQuery{};
   const int n = static_cast<int>(joints_.size());
   const double nu = params_.velocity_weight, mu = params_.root_velocity_weight;
-  auto nearer = [](const SegmentTurn& x, const SegmentTurn& y) {
-    return x.distance != y.distance ? x.distance < y.distance
-                                    : x.to_conn != y.to_conn ? x.to_conn < y.to_conn : x.to_sample < y.to_sample;
-  };
   // The nearest per side of the tile the turn leaves through (B's exit
   // side; on A's own side another exit than A's): a turn is for going
-  // somewhere else, and the nearest poses all lead through A's side.
-  SegmentTurn best[4];
-  bool have[4] = {false, false, false, false};
+  // somewhere else, and the nearest poses all lead through A's side. Each
+  // side's nearest depends on that side's targets only (its bound tightens
+  // on its own best), so sides searched apart find what one search would.
+  SegmentTurn* best = f.best;
   std::int64_t keys[kMaxBucketsNear];
   const int bucket_count = buckets_near(bk, *sa, keys);  // own bucket first: near poses tighten the bound early
   for (int kb = 0; kb < bucket_count; ++kb) {
@@ -313,14 +329,16 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i, bool k
     if (it == bk.range.end()) continue;
     for (std::int32_t q = it->second.first; q < it->second.second; ++q) {
       const Place& pl = bk.place[static_cast<size_t>(q)];
-      if (pl.exit == ca.exit) continue;  // the same way out: nothing to turn for
+      const int side = pl.exit_side & 3;
+      // The same way out (nothing to turn for), or a side not asked for.
+      if ((pl.exit_side >> 2) == ca.exit || !(want & segment_turn_side_bit(side))) continue;
       const double ex = pl.x - sa->x, ey = pl.y - sa->y;
       if (ex * ex + ey * ey >= pt * pt || std::abs(wrap_angle(pl.yaw - sa->yaw)) >= ht) continue;
       const Target& tg = bk.target[static_cast<size_t>(q)];
       const std::int32_t b = tg.conn, j = tg.sample;
-      const int side = tg.side;
+      const bool have = f.have & segment_turn_side_bit(side);
       double lim = limit2;
-      if (have[side]) {  // (the hair of slack keeps exact ties for `nearer`)
+      if (have) {  // (the hair of slack keeps exact ties for `nearer_turn`)
         const double own = best[side].distance;
         lim = std::min(lim, own * own * (1 + 1e-6));
       }
@@ -335,18 +353,13 @@ std::vector<SegmentTurn> SegmentTurns::search(int patch, int conn, int i, bool k
       }
       if (d2 >= lim || d2 >= limit2) continue;
       const SegmentTurn cand{i, b, j, static_cast<float>(std::sqrt(d2))};
-      if (!have[side] || nearer(cand, best[side])) {
+      if (!have || nearer_turn(cand, best[side])) {
         best[side] = cand;
-        have[side] = true;
+        f.have = static_cast<std::uint8_t>(f.have | segment_turn_side_bit(side));
       }
     }
   }
   forget_terms();
-  std::vector<SegmentTurn> out;
-  for (int side = 0; side < 4; ++side)
-    if (have[side]) out.push_back(best[side]);
-  std::sort(out.begin(), out.end(), nearer);
-  return out;
 }
 
 SegmentTurns::BoundQuery SegmentTurns::bound_query(const FrameFeatures<float>& fa) {
@@ -419,9 +432,11 @@ void SegmentTurns::forget_terms() {
   terms_.clear();
 }
 
-std::vector<SegmentTurn> SegmentTurns::at_reference(int patch, int conn, int i) {
+SegmentTurnList SegmentTurns::at_reference(int patch, int conn, int i, int sides) {
   if (!is_turn_point(patch, conn, i)) return {};
-  return search(patch, conn, i, false);
+  Found f;
+  search(patch, conn, i, false, kAllTurnSides, f);
+  return list_of(f, sides);
 }
 
 }  // namespace mp

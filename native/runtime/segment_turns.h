@@ -58,6 +58,18 @@ struct SegmentTurn {
   float distance = 0;         // transition distance [weighted rad]
 };
 
+// The turns at one turn point, nearest first: at most one per side of the tile.
+struct SegmentTurnList {
+  int count = 0;
+  SegmentTurn turns[4];
+  const SegmentTurn* begin() const { return turns; }
+  const SegmentTurn* end() const { return turns + count; }
+};
+
+// Bit of a tile side (Side & 3) in a mask of sides a turn may leave through.
+constexpr int segment_turn_side_bit(int side) { return 1 << (side & 3); }
+constexpr int kAllTurnSides = 15;
+
 class SegmentTurns {
  public:
   // Turn search over the floor patches listed (library patch indices);
@@ -68,15 +80,20 @@ class SegmentTurns {
   // i = stride, 2 stride, ... with min_tail samples of A after it.
   bool is_turn_point(int patch, int conn, int i) const;
   // The turns at turn point i of that connection, nearest first: per side
-  // of the tile, the nearest pose among the connections leaving through it
-  // (through another exit than A's). Searched on first use and
-  // kept, so a crowd pays only for the turn points its characters reach;
-  // the answer does not depend on when it is asked. Empty for other points.
-  const std::vector<SegmentTurn>& at(int patch, int conn, int i);
+  // of the tile in `sides` (segment_turn_side_bit), the nearest pose among
+  // the connections leaving through it (through another exit than A's).
+  // Each side is searched the first time it is asked for and kept, so a
+  // crowd pays only for the turn points, and the sides of them, its
+  // characters need; the nearest pose per side does not depend on the
+  // other sides, so the answer does not depend on when or with which
+  // sides it is asked. Empty for other points.
+  SegmentTurnList at(int patch, int conn, int i, int sides = kAllTurnSides);
   // Test-only reference: the turns at that point by the search without the
   // per-frame terms (every distance computed afresh by frame_distance2, not
-  // kept); at() must return exactly these.
-  std::vector<SegmentTurn> at_reference(int patch, int conn, int i);
+  // kept), all sides at once, then those in `sides`; at() must return
+  // exactly these.
+  SegmentTurnList at_reference(int patch, int conn, int i, int sides = kAllTurnSides);
+  // Turn points searched (for at least one side).
   std::int64_t points_searched() const { return static_cast<std::int64_t>(found_.size()); }
   const SegmentTurnParams& params() const { return params_; }
 
@@ -89,14 +106,18 @@ class SegmentTurns {
   // Per tabled patch: every target sample (connection, index) bucketed by
   // ground point and heading.
   struct Place {  // what the scan reads for every target (16 bytes: the scan streams these)
-    float x, y, yaw;    // ground point, heading
-    std::int32_t exit;  // its connection's exit (turns lead out through another than A's)
+    float x, y, yaw;         // ground point, heading
+    std::int32_t exit_side;  // its connection's exit * 4 + the exit's side & 3 (turns lead out through
+                             // another exit than A's; the nearest is kept per side)
   };
   struct Target {  // the rest of a sample a turn may lead to, read only for those within the tolerances
     float vx, vy;  // velocity in the heading frame [m/s]
     std::int32_t conn, sample;
-    std::int32_t side;   // its exit's side & 3 (the nearest turn is kept per side)
     std::int32_t frame;  // the library frame played, -1 when the next played frame is not frame + 1
+  };
+  struct Found {  // one turn point's turns: per side, searched or not, and the nearest found
+    std::uint8_t searched = 0, have = 0;  // side masks
+    SegmentTurn best[4];
   };
   struct Buckets {
     int split = 1;                 // buckets are 1 / split of a tolerance wide (position and heading)
@@ -106,8 +127,10 @@ class SegmentTurns {
     std::unordered_map<std::int64_t, std::pair<std::int32_t, std::int32_t>> range;  // bucket -> [begin, end) of both
   };
   void bucket_patch(int patch);
-  // The search; keep_terms = false computes every distance afresh (the reference).
-  std::vector<SegmentTurn> search(int patch, int conn, int i, bool keep_terms);
+  // The search of the sides in `sides` not yet in f.searched, into f;
+  // keep_terms = false computes every distance afresh (the reference).
+  void search(int patch, int conn, int i, bool keep_terms, int sides, Found& f);
+  static SegmentTurnList list_of(const Found& f, int sides);  // f's turns on `sides`, nearest first
   // D^2 from features fa to the sample playing library frame f (its next
   // played frame f + 1) with ground velocity vb, stopping past lim2 as
   // frame_distance2 does, from the terms kept for f in this search.
@@ -147,7 +170,7 @@ class SegmentTurns {
   std::vector<float> rate_;       // per library frame, per weighted joint: rotation rate to frame + 1 [rad/s]
   FrameDistanceBound bound_;      // over rot_ and rate_: the cheap test before a frame's terms
   std::vector<Buckets> buckets_;  // per library patch (empty for patches not tabled)
-  std::unordered_map<std::int64_t, std::vector<SegmentTurn>> found_;  // (patch, conn, i) -> its turns
+  std::unordered_map<std::int64_t, Found> found_;  // (patch, conn, i) -> its turns
   // One search's per-frame terms (reused from search to search: no allocation once grown).
   std::vector<std::int32_t> term_slot_;   // per library frame: its slot, -1 when none kept
   std::vector<std::int32_t> term_frame_;  // per slot: the frame

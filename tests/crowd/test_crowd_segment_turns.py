@@ -177,6 +177,27 @@ def test_turns_are_exactly_the_reference_searchs(sample_tile, params):
         assert np.array_equal(fast[key], ref[key]), key
 
 
+@pytest.mark.parametrize("first, then", [(0b0101, 15), (0b0010, 0b1010), (0b1000, 0b0111)])
+def test_turns_searched_side_by_side_are_the_reference_searchs(sample_tile, first, then):
+    """A crowd asks only for the sides a turn could usefully leave through; each side's nearest pose is searched
+    apart and kept. Asked for some sides, then others, the lists are the reference's (all sides at once) on
+    those sides, to the bit."""
+    conns = sorted(int(c) for c in np.random.default_rng(7).choice(len(sample_tile.patch(0).connections), 40,
+                                                                   replace=False))
+    p = _core.SegmentTurnParams()
+    for k, v in {"position_tolerance": 0.15, "heading_tolerance": 0.3, "threshold": 0.3, "stride": 2,
+                 "min_tail": 4}.items():
+        setattr(p, k, v)
+    ref = _core.segment_turn_table(sample_tile, 0, conns, p, reference=True)
+    exit_side = np.asarray(sample_tile.patch(0).exits["side"]) & 3
+    conn_exit = np.asarray(sample_tile.patch(0).connections["exit"])
+    on_then = ((1 << exit_side[conn_exit[ref["to_conn"]]]) & then) != 0
+    split = _core.segment_turn_table(sample_tile, 0, conns, p, sides=then, first_sides=first)
+    assert on_then.sum() > 50 and (then == 15 or (~on_then).sum() > 0)  # the mask kept turns (and dropped some)
+    for key in ("from_conn", "at", "to_conn", "to_sample", "distance"):
+        assert np.array_equal(split[key], ref[key][on_then]), key
+
+
 def test_turn_distance_is_the_similarity_frame_distance(sample_tile):
     # The runtime's weights are the similarity search's default joint weights ...
     oracle = Oracle(sample_tile)
