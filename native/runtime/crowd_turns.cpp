@@ -40,25 +40,44 @@ bool in_table(const World& w, int c, int conn) {
 // The sides of the tile through which a turn from A can pass try_turn's
 // filter: those with an exit other than A's that cell a.cell's table plays
 // (some connection of the table ends there, so a B through it may be in the
-// table) and whose destination `useful` accepts. The destination of a tile
-// connection is its exit's (the neighbour across the exit's side, the exit's
-// partner entry), so one connection per exit tells. A turn through any other
-// side is dropped by the filter whatever it is: those sides need no search.
-template <class Useful>
-int useful_turn_sides(const World& w, const Move& a, Useful useful) {
+// table) whose destination's value `acceptable` accepts; per such side in
+// best[side] the smallest such value (a turn through it leads nowhere
+// better). The destination of a tile connection is its exit's (the
+// neighbour across the exit's side, the exit's partner entry), so one
+// connection per exit tells. A turn through any other side is dropped by
+// the filter whatever it is: those sides need no search.
+template <class Value, class Acceptable>
+int useful_turn_sides(const World& w, const Move& a, Value value, Acceptable acceptable, std::int64_t* best) {
   const TileTable& t = w.table(a.cell);
   const Patch& p = w.patch(a.cell);
   const int own_exit = p.connections[static_cast<size_t>(a.conn)].exit;
   int sides = 0;
-  for (int x = 0; x + 1 < static_cast<int>(t.in_begin.size()) && sides != kAllTurnSides; ++x) {
-    const int bit = segment_turn_side_bit(static_cast<int>(p.exits[static_cast<size_t>(x)].side));
-    if (x == own_exit || (sides & bit) || t.in_begin[static_cast<size_t>(x)] == t.in_begin[static_cast<size_t>(x) + 1])
-      continue;
+  for (int x = 0; x + 1 < static_cast<int>(t.in_begin.size()); ++x) {
+    if (x == own_exit || t.in_begin[static_cast<size_t>(x)] == t.in_begin[static_cast<size_t>(x) + 1]) continue;
     Move m = a;
     m.conn = t.in_conn[static_cast<size_t>(t.in_begin[static_cast<size_t>(x)])];
-    if (useful(w.destination(m))) sides |= bit;
+    const std::int64_t v = value(w.destination(m));
+    if (!acceptable(v)) continue;
+    const int side = static_cast<int>(p.exits[static_cast<size_t>(x)].side) & 3;
+    if (!(sides & segment_turn_side_bit(side)) || v < best[side]) best[side] = v;
+    sides |= segment_turn_side_bit(side);
   }
   return sides;
+}
+
+// The unsearched sides (of `sides`, not in `searched`) with the smallest
+// best value, and that value in *v (kNoWay when none are left).
+int next_turn_sides(int sides, int searched, const std::int64_t* best, std::int64_t* v) {
+  *v = kNoWay;
+  int group = 0;
+  for (int side = 0; side < 4; ++side) {
+    const int bit = segment_turn_side_bit(side);
+    if (!(sides & bit) || (searched & bit) || best[side] > *v) continue;
+    if (best[side] < *v) group = 0;
+    *v = best[side];
+    group |= bit;
+  }
+  return group;
 }
 
 }  // namespace
@@ -116,7 +135,8 @@ bool Crowd::try_turn(int k, std::int64_t t) {
   // Where a turn could lead somewhere better (or as good, A's rest
   // conflicting): the filter below, by exit; only those sides are searched.
   auto acceptable = [&](std::int64_t vb) { return vb != kNoWay && (vb < va || (vb == va && a_conflict)); };
-  const int sides = w.has_table(a.cell) ? useful_turn_sides(w, a, [&](int to) { return acceptable(value(to)); }) : 0;
+  std::int64_t side_best[4] = {kNoWay, kNoWay, kNoWay, kNoWay};
+  const int sides = w.has_table(a.cell) ? useful_turn_sides(w, a, value, acceptable, side_best) : 0;
   if (sides == 0) return false;
   // Where only a free turn would do (A may go where it leads) and somebody
   // stands so near A now that every turn's B, which stands within the
@@ -129,18 +149,6 @@ bool Crowd::try_turn(int k, std::int64_t t) {
     const double reach = params_.avoidance_radius - turns_->params().position_tolerance - 1e-6;
     if (avoidance_.someone_within(w, k, a.cell, ax, ay, t, reach)) return false;
   }
-  std::vector<Candidate> cands;
-  for (const SegmentTurn& tn : turns_->at(a.patch, a.conn, static_cast<int>(t - ch.seg.start), sides)) {
-    Move m = a;
-    m.conn = tn.to_conn;
-    if (!in_table(w, a.cell, m.conn)) continue;
-    const std::int64_t vb = value(w.destination(m));
-    if (!acceptable(vb)) continue;
-    cands.push_back({vb, tn.distance, m, tn.to_sample});
-  }
-  std::stable_sort(cands.begin(), cands.end(), [](const Candidate& x, const Candidate& y) {
-    return x.value != y.value ? x.value < y.value : x.distance < y.distance;
-  });
   auto take = [&](const Candidate& c) {
     Segment s;
     s.move = c.move;
@@ -151,8 +159,40 @@ bool Crowd::try_turn(int k, std::int64_t t) {
     if (posing_ && (posed_.empty() || posed_[static_cast<size_t>(k)])) window_[static_cast<size_t>(k)].push_back(s);
     return true;
   };
-  for (const Candidate& c : cands)
-    if (!avoid || !avoidance_.conflicts(w, k, c.move, t - c.sample, nullptr, false, t)) return take(c);
+  // The best destination first, then the nearest pose (then connection and
+  // sample, the turn list's order), and the first whose rest is free. The
+  // sides are searched in order of the best value they could give: a
+  // candidate below every unsearched side's best comes before anything
+  // those sides hold, so it is tried (and taken if free) before they are
+  // searched; the order tried is the one all sides at once would give.
+  const int at = static_cast<int>(t - ch.seg.start);
+  std::vector<Candidate> cands;
+  size_t tried = 0;
+  int searched = 0;
+  while (searched != sides) {
+    std::int64_t group_value;
+    const int group = next_turn_sides(sides, searched, side_best, &group_value);
+    searched |= group;
+    for (const SegmentTurn& tn : turns_->at(a.patch, a.conn, at, group)) {
+      Move m = a;
+      m.conn = tn.to_conn;
+      if (!in_table(w, a.cell, m.conn)) continue;
+      const std::int64_t vb = value(w.destination(m));
+      if (!acceptable(vb)) continue;
+      cands.push_back({vb, tn.distance, m, tn.to_sample});
+    }
+    // (Those tried so far all come before anything found since.)
+    std::sort(cands.begin() + static_cast<std::ptrdiff_t>(tried), cands.end(), [](const Candidate& x, const Candidate& y) {
+      return x.value != y.value ? x.value < y.value
+             : x.distance != y.distance ? x.distance < y.distance
+             : x.move.conn != y.move.conn ? x.move.conn < y.move.conn : x.sample < y.sample;
+    });
+    std::int64_t below = kNoWay;  // what the sides still unsearched could give at best
+    next_turn_sides(sides, searched, side_best, &below);
+    for (; tried < cands.size() && cands[tried].value < below; ++tried)
+      if (!avoid || !avoidance_.conflicts(w, k, cands[tried].move, t - cands[tried].sample, nullptr, false, t))
+        return take(cands[tried]);
+  }
   // Every turn meets somebody. When A leads where it may not go (a cell just
   // painted forbidden, or no way to safety), the forbidden cell outranks a
   // near miss, as in planning when nobody is free: among the turns to the
