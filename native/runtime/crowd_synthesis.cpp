@@ -94,10 +94,11 @@ constexpr int kLockBlock = 32;
 
 // Per-thread buffers of one frame (and of the frames kept for the lock).
 struct PoseSynthesis::Scratch {
-  Scratch(int J, bool lock_later_)
+  Scratch(int J, size_t legs, bool lock_later_)
       : src(static_cast<size_t>(J) * 4), nxt(static_cast<size_t>(J) * 4), own_out(static_cast<size_t>(J) * 4),
         pos(static_cast<size_t>(J)), world(static_cast<size_t>(J)), lock_later(lock_later_) {
     if (!lock_later) return;
+    legs_needed.resize(legs);
     kept_frames.resize(kLockBlock);
     kept_prev.resize(static_cast<size_t>(kLockBlock) * static_cast<size_t>(J) * 4);
     for (int i = 0; i < 4; ++i) {
@@ -126,6 +127,7 @@ struct PoseSynthesis::Scratch {
   int kept = 0;
   std::vector<V3> pos4[4];
   std::vector<Q4> world4[4];
+  std::vector<std::uint8_t> legs_needed;  // per leg: its FK needed in the four frames locked together
   LegSolves solves;
 };
 
@@ -410,9 +412,10 @@ void PoseSynthesis::lock_kept(Blend& b, Scratch& s, SynthesisStats& stats) const
   s.kept = 0;
   for (int i0 = 0; i0 < n; i0 += 4) {
     const int m = std::min(4, n - i0);
-    bool any = false;  // the legs' state changes only where some leg needs the lock
-    for (int i = 0; i < m && !any; ++i) any = feet_need_lock(lock_, b.legs, s.kept_frames[static_cast<size_t>(i0 + i)].frame);
-    if (!any) continue;
+    int frames[4];
+    for (int i = 0; i < m; ++i) frames[i] = s.kept_frames[static_cast<size_t>(i0 + i)].frame;
+    // The legs' state changes only where some leg needs the lock; the FK only of legs that may.
+    if (!legs_needed(lock_, b.legs, frames, m, s.legs_needed.data())) continue;
     const float* rows[4];
     V3 roots[4];
     V3* pos[4];
@@ -424,7 +427,7 @@ void PoseSynthesis::lock_kept(Blend& b, Scratch& s, SynthesisStats& stats) const
       pos[l] = s.pos4[l].data();
       world[l] = s.world4[l].data();
     }
-    leg_positions4(lock_, setup_, rows, roots, pos, world);
+    leg_positions4(lock_, setup_, rows, roots, pos, world, s.legs_needed.data());
     for (int l = 0; l < m; ++l) {
       const Scratch::KeptFrame& kf = s.kept_frames[static_cast<size_t>(i0 + l)];
       if (!feet_need_lock(lock_, b.legs, kf.frame)) continue;
@@ -504,7 +507,7 @@ void PoseSynthesis::run_character(const World& w, const std::vector<CrowdSegment
 void PoseSynthesis::run(const World& w, const std::vector<std::vector<CrowdSegment>>& window, const std::int32_t* ks,
                         int r0, int r1, std::int64_t t0, int frames, float* rotations, float* roots,
                         SynthesisStats& stats) {
-  Scratch s(J_, lock_.enabled && rotations && !measure_);
+  Scratch s(J_, lock_.legs.size(), lock_.enabled && rotations && !measure_);
   for (int r = r0; r < r1; ++r) {
     const int k = ks ? ks[r] : r;
     run_character(w, window[static_cast<size_t>(k)], k, r, t0, frames, rotations, roots, stats, s);

@@ -223,7 +223,13 @@ inline Q4 heading_turn(float fx, float fy, float hx, float hy, float w) {
 constexpr float kSoftReach = 0.985f;
 
 V3 soft_goal(const Leg& g, V3 hip, V3 free, V3 goal) {
-  const float d = rt::length(goal - hip), d_free = rt::length(free - hip), start = kSoftReach * g.length;
+  const float d2 = rt::dot(goal - hip, goal - hip), free2 = rt::dot(free - hip, free - hip);
+  const float start = kSoftReach * g.length;
+  // Mostly the goal is no farther than the free ankle: decided from the
+  // squares (sqrt is monotonic, so d2 <= free2 gives d <= d_free), the
+  // roots only past that.
+  if (d2 <= free2) return goal;
+  const float d = std::sqrt(d2), d_free = std::sqrt(free2);
   if (d <= d_free || d <= start || d <= 0) return goal;
   const float span = (1 - kSoftReach) * g.length;
   const float soft = start + span * (1 - std::exp(-(d - start) / span));
@@ -303,7 +309,7 @@ void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, const std::ve
 }
 
 void leg_positions4(const FootLockSetup& fl, const MeasureSetup& m, const float* const* rotations, const V3* root,
-                    V3* const* pos, Q4* const* world) {
+                    V3* const* pos, Q4* const* world, const std::uint8_t* needed) {
 #ifdef MP_QUATF_SSE
   // fk_chain's arithmetic, a frame per lane; the legs part where the trunk
   // ends, so each leg goes on from the trunk's last transform.
@@ -332,12 +338,14 @@ void leg_positions4(const FootLockSetup& fl, const MeasureSetup& m, const float*
   rt::store_vecs4(at, &pos[0][0], &pos[1][0], &pos[2][0], &pos[3][0]);
   chain(fl.trunk, 1, fl.trunk.size(), rot, at);
   for (size_t l = 0; l < fl.legs.size(); ++l) {
+    if (needed && !needed[l]) continue;
     Quats4 leg_rot = rot;
     Vecs4 leg_at = at;
     const std::vector<int>& way = fl.leg_joints[l];
     chain(way, 0, fl.legs[l].toe < 0 ? way.size() : way.size() - 1, leg_rot, leg_at);
   }
 #else
+  (void)needed;
   LegLock fading;
   fading.weight = 1;  // active: every leg's FK
   const std::vector<LegLock> all(fl.legs.size(), fading);
@@ -350,6 +358,18 @@ bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int
   for (size_t l = 0; l < fl.legs.size(); ++l)
     if (st[l].active(plants && plants[l])) return true;
   return false;
+}
+
+bool legs_needed(const FootLockSetup& fl, const std::vector<LegLock>& st, const int* frames, int n,
+                 std::uint8_t* needed) {
+  bool any = false;
+  for (size_t l = 0; l < fl.legs.size(); ++l) {
+    bool need = st[l].active(false);
+    for (int i = 0; i < n && !need; ++i) need = fl.plant(frames[i], l) != 0;
+    needed[l] = need;
+    any = any || need;
+  }
+  return any;
 }
 
 namespace {
@@ -380,11 +400,10 @@ void leg_ik(const LegSolve& s, rt::Lanes* swing, rt::Lanes* bend) {
   *bend = rt::lanes(to_f(dk));
 }
 
-// The leg's IK towards `goal`, set up: what it reads, copied (LegSolve).
-LegSolve leg_solve(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* world, V3 goal, Q4 turn,
-                   float* rotations) {
+// The leg's IK towards `goal`, set up in `s`: what it reads, copied (LegSolve).
+void leg_solve(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* world, V3 goal, Q4 turn, float* rotations,
+               LegSolve& s) {
   const size_t h = static_cast<size_t>(g.hip), k = static_cast<size_t>(g.knee), a = static_cast<size_t>(g.ankle);
-  LegSolve s;
   auto vec = [](V3 v, float* dst) { dst[0] = v.x, dst[1] = v.y, dst[2] = v.z, dst[3] = 0; };
   vec(pos[h], s.hip);
   vec(pos[k], s.knee);
@@ -400,7 +419,6 @@ LegSolve leg_solve(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4*
   s.out[0] = rotations + 4 * h;
   s.out[1] = rotations + 4 * k;
   s.out[2] = rotations + 4 * a;
-  return s;
 }
 
 // Solves one leg: hip and knee turned, the ankle's world rotation kept but
@@ -586,26 +604,28 @@ int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLoc
     if (s.weight <= 0) continue;
     if (!have_goal) goal = leg_goal(s, f, s.weight);
     if (rt::dot(goal.ankle - f.ankle, goal.ankle - f.ankle) < 1e-8f && std::abs(goal.turn.z) < 5e-5f) continue;
-    const LegSolve solve = leg_solve(g, m, pos, world, goal.ankle, goal.turn, rotations);
-    if (later)
-      later->add(solve);
-    else
+    if (later) {
+      leg_solve(g, m, pos, world, goal.ankle, goal.turn, rotations, later->next());
+      later->push();
+    } else {
+      LegSolve solve;
+      leg_solve(g, m, pos, world, goal.ankle, goal.turn, rotations, solve);
       solve_leg(solve);
+    }
     ++changed;
   }
   return changed;
 }
 
-void LegSolves::add(const LegSolve& s) {
-  held_[count_++] = s;
-  if (count_ == 4) flush();
+void LegSolves::push() {
+  if (++count_ == 4) flush();
 }
 
 void LegSolves::flush() {
 #ifdef MP_QUATF_SSE
   if (count_ > 1) {
     // Missing lanes repeat the first leg: the same result written twice.
-    const LegSolve* four[4] = {&held_[0], &held_[count_ > 1 ? 1 : 0], &held_[count_ > 2 ? 2 : 0], &held_[count_ > 3 ? 3 : 0]};
+    const LegSolve* four[4] = {&held_[0], &held_[1], &held_[count_ > 2 ? 2 : 0], &held_[count_ > 3 ? 3 : 0]};
     solve_four(four);
     count_ = 0;
     return;

@@ -93,13 +93,21 @@ void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, const std::ve
                    rt::V3 root_pos, const float* rotations, rt::V3* pos, rt::Q4* world);
 
 // leg_positions of four frames at once (frame i: rotations[i], root[i],
-// into pos[i] and world[i]), for every leg (the trunk's and legs' joints
-// written, the rest untouched). The same bits as leg_positions.
+// into pos[i] and world[i]), for the legs with `needed` set (legs.size()
+// flags, nullptr: every leg; the trunk's and those legs' joints written, the
+// rest untouched). The same bits as leg_positions.
 void leg_positions4(const FootLockSetup& fl, const MeasureSetup& m, const float* const* rotations, const rt::V3* root,
-                    rt::V3* const* pos, rt::Q4* const* world);
+                    rt::V3* const* pos, rt::Q4* const* world, const std::uint8_t* needed = nullptr);
 
 // True when some leg of this frame needs the IK (a contact or a fading release).
 bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int frame);
+
+// The legs that lock_feet may touch in some of n consecutive frames from the
+// state `st` before the first (planted in one of them, or held or fading
+// now: a leg none of that becomes active only by a contact): `needed` gets
+// legs.size() flags. Returns whether any leg is needed.
+bool legs_needed(const FootLockSetup& fl, const std::vector<LegLock>& st, const int* frames, int n,
+                 std::uint8_t* needed);
 
 // The previous output frame's unlocked pose from the pelvis down (the
 // synthesis' blending state): `rotations` J x 4 local but slot 0 = the
@@ -124,9 +132,11 @@ struct LegSolve {
 // Leg solves held back to run four at a time (one leg per SSE lane: the same
 // bits as one at a time). The rotations they write must not be read (nor the
 // pose they belong to be reused) before flush(); four held are solved at once.
+// A solve is filled in place (next(), then push(): no copy per leg).
 class LegSolves {
  public:
-  void add(const LegSolve& s);
+  LegSolve& next() { return held_[count_]; }
+  void push();
   void flush();
 
  private:
