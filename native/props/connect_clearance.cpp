@@ -30,6 +30,26 @@ bool rectangle_misses(const PlacedBox& b, double X, double Y, double c, double s
   return hi_u <= b.box.min_x - g || lo_u >= b.box.max_x + g || hi_v <= b.box.min_y - g || lo_v >= b.box.max_y + g;
 }
 
+// cos and sin at -pi + k * 2 pi / kTurnSteps, k = 0..kTurnSteps: the same
+// for every placement, so made once (an immutable table, built on first
+// use; C++11 makes that thread-safe) instead of per JointClearance.
+struct TurnTable {
+  static constexpr int kSteps = JointClearance::kTurnSteps;
+  double cos[kSteps + 1], sin[kSteps + 1];
+  TurnTable() {
+    for (int k = 0; k <= kSteps; ++k) {
+      const double a = -kPi + k * (2 * kPi / kSteps);
+      cos[k] = std::cos(a);
+      sin[k] = std::sin(a);
+    }
+  }
+};
+
+const TurnTable& turn_table() {
+  static const TurnTable table;
+  return table;
+}
+
 }  // namespace
 
 double PlacedBox::footprint_distance(double X, double Y) const {
@@ -53,13 +73,6 @@ JointClearance::JointClearance(std::shared_ptr<const FramePositions> table, std:
     high_z_ = std::max(high_z_, b.box.max_z + margin_);
   }
   for (const PlacedBox& b : boxes_) box_yaw_.push_back(std::atan2(b.s, b.c));
-  turn_cos_.resize(kTurnSteps + 1);
-  turn_sin_.resize(kTurnSteps + 1);
-  for (int k = 0; k <= kTurnSteps; ++k) {
-    const double a = -kPi + k * (2 * kPi / kTurnSteps);
-    turn_cos_[static_cast<size_t>(k)] = std::cos(a);
-    turn_sin_[static_cast<size_t>(k)] = std::sin(a);
-  }
 }
 
 double JointClearance::reach_at_box_heights(int f) const {
@@ -165,7 +178,8 @@ bool JointClearance::clear_of_box(size_t bi, int f, double X, double Y, double y
   const double t = (turn + kPi) * (kTurnSteps / (2 * kPi));
   if (!(t >= 0 && t <= kTurnSteps)) return box_clear_exact(b, f, X, Y, yaw, at, joint_list);
   const auto k = static_cast<size_t>(t + 0.5);
-  const double c = turn_cos_[k], s = turn_sin_[k];
+  const TurnTable& turns = turn_table();
+  const double c = turns.cos[k], s = turns.sin[k];
   constexpr double kHalfStep = kPi / kTurnSteps * (1 + 1e-6);
   const double slack = (at.reach + 1e-6) * kHalfStep + 1e-7;  // per joint
   const double g = margin_;

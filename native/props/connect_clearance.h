@@ -65,7 +65,7 @@ class JointClearance {
   // a placement whose pelvis ground point the caller found within the
   // joints' reach of that box; mostly without trigonometry: the cosine and
   // sine of the heading relative to the box are read from a table
-  // (kTurnSteps per turn), every test
+  // (kTurnSteps per turn, one immutable table for every placement), every test
   // widened by the most that rounding the heading moves a joint (its
   // distance from the pelvis x the half step, + 1e-7 m), and only a frame
   // that the widened tests cannot clear is tested as clear() tests it.
@@ -91,8 +91,7 @@ class JointClearance {
   double margin_ = 0;
   double max_reach_ = 0;
   double low_z_ = 0, high_z_ = 0;  // the boxes' heights grown by the margin [m]
-  std::vector<double> box_yaw_;              // per box: atan2(s, c)
-  std::vector<double> turn_cos_, turn_sin_;  // at -pi + k * 2 pi / kTurnSteps, k = 0..kTurnSteps
+  std::vector<double> box_yaw_;  // per box: atan2(s, c)
 };
 
 // at_heights of every frame of a table for one height range (the blocked
