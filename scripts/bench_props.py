@@ -114,16 +114,17 @@ def time_connect(lib, placements: int) -> dict:
     rng = np.random.default_rng(3)
     for label, name, periods in PROPS:
         k = names.index(name)
-        row = {"times": [], "wall": [], "in": [], "out": [], "blocked": [], "widened": 0, "unjoined": 0}
+        row = {"times": [], "cpu": [], "wall": [], "in": [], "out": [], "blocked": [], "widened": 0, "unjoined": 0}
         digest = hashlib.sha256()
         for _ in range(placements):
             yaw = rng.uniform(-np.pi, np.pi)
             x, y = rng.uniform(4.5, 8.3), rng.uniform(4.5, 8.3)
             if periods:  # keep the row on the floor
                 x, y = 6.4 - 3.0 * np.cos(yaw), 6.4 - 3.0 * np.sin(yaw)
-            t, c = time.perf_counter(), time.thread_time()
+            t, c, p = time.perf_counter(), time.thread_time(), time.process_time()
             d = _core.props.connect_prop(lib, types, tiles, (0.0, 0.0), (name, k, x, y, yaw, periods), **params)
             row["times"].append(time.thread_time() - c)  # CPU time: steadier than wall time on a shared machine
+            row["cpu"].append(time.process_time() - p)  # every thread's (the joint pass runs on several)
             row["wall"].append(time.perf_counter() - t)
             row["in"].append(int(d["bridge_into"].sum()))
             row["out"].append(int((~d["bridge_into"]).sum()))
@@ -198,14 +199,17 @@ def bench_connect(path: str | None = None, placements: int = 40, baseline: str |
     tile = lib.patch(0)
     print(f"\nconnect_prop on the real merged library: tile {len(tile.entries)} entries, {len(tile.connections)} "
           f"connections, {len(tile.samples)} samples; first call (builds the tile index) {1000 * got['first']:.0f} ms")
-    head = "prop | placements | median CPU ms | max CPU ms | median wall ms | bridges in (median) | " \
+    head = "prop | placements | median CPU ms | max CPU ms | all threads median / max CPU ms | median wall ms | " \
+           "bridges in (median) | " \
            "bridges out (median) | blocked (median) | widened | not joined | digest"
     print(head + (" | baseline median CPU ms | baseline max CPU ms | speed-up (median) | speed-up (max) | "
-                  "outputs as baseline's" if base else ""))
+                  "speed-up all threads (median / max) | outputs as baseline's" if base else ""))
     for label, _, _ in PROPS:
         r = got[label]
         med, top = 1000 * np.median(r["times"]), 1000 * max(r["times"])
-        line = (f"{label} | {placements} | {med:.1f} | {top:.1f} | {1000 * np.median(r['wall']):.1f} | "
+        cpu = r.get("cpu", r["times"])
+        line = (f"{label} | {placements} | {med:.1f} | {top:.1f} | {1000 * np.median(cpu):.1f} / {1000 * max(cpu):.1f} | "
+                f"{1000 * np.median(r['wall']):.1f} | "
                 f"{int(np.median(r['in']))} | "
                 f"{int(np.median(r['out']))} | {int(np.median(r['blocked']))} | {r['widened']} | {r['unjoined']} | "
                 f"{r['digest'][:12]}")
@@ -213,7 +217,9 @@ def bench_connect(path: str | None = None, placements: int = 40, baseline: str |
             bm, bt = 1000 * np.median(base[label]["times"]), 1000 * max(base[label]["times"])
             same = {None: "?", True: "identical", False: "DIFFERENT"}[
                 base[label]["digest"] == r["digest"] if "digest" in base[label] else None]
-            line += f" | {bm:.1f} | {bt:.1f} | {bm / med:.2f}x | {bt / top:.2f}x | {same}"
+            bc = base[label].get("cpu", base[label]["times"])
+            line += (f" | {bm:.1f} | {bt:.1f} | {bm / med:.2f}x | {bt / top:.2f}x | "
+                     f"{np.median(bc) / np.median(cpu):.2f}x / {max(bc) / max(cpu):.2f}x | {same}")
         print(line)
 
 

@@ -375,7 +375,7 @@ void bind_prop_connect(py::module_& m_props) {
      "x, y, yaw[, periods[, capacity[, use_probability]]]). Parameters as keywords (max_position_edit, "
      "position_edit_per_metre, max_heading_edit, heading_edit_per_metre, pose_metric (rotations | positions), "
      "pose_threshold, joint_weights, clearance, joint_clearance, min_length, widen_steps, widen_pose_factor, "
-     "widen_edit_factor, max_bridges_per_portal, motion_search_below, motion_candidates, motion_search_length) and cache (a ConnectCache kept between calls; default: a new one). Returns a dict of NumPy arrays: part_patch (P), part_pose (P x 3: x, y, "
+     "widen_edit_factor, max_bridges_per_portal, motion_search_below, motion_candidates, motion_search_length, threads) and cache (a ConnectCache kept between calls; default: a new one). Returns a dict of NumPy arrays: part_patch (P), part_pose (P x 3: x, y, "
      "yaw of each part's patch frame origin), bridge_* (B: into, cell, tile_conn, tile_entry, part, portal, edit B x 3, "
      "pose_distance, via B x 4: jump, via_cell, via_conn, via_first (jump -1: one cut), jump_pose_distance, "
      "offsets B + 1 into the samples), sample_frame (N), sample_pose (N x 3 world x, y, yaw), "

@@ -36,7 +36,7 @@ inline props::ConnectParams connect_params_from(const pybind11::dict& options) {
         .field("widen_edit_factor", &C::widen_edit_factor)
         .field("max_bridges_per_portal", &C::max_bridges_per_portal)
         .field("motion_search_below", &C::motion_search_below).field("motion_candidates", &C::motion_candidates)
-        .field("motion_search_length", &C::motion_search_length);
+        .field("motion_search_length", &C::motion_search_length).field("threads", &C::threads);
     return q;
   }();
   const C p = params.read(options);

@@ -33,6 +33,7 @@ void validate_connect_params(const ConnectParams& p) {
               p.widen_edit_factor >= 1,
           "connect: widen_pose_factor and widen_edit_factor must be finite and >= 1");
   require(p.max_bridges_per_portal >= 0, "connect: max_bridges_per_portal must be >= 0");
+  require(p.threads >= 0, "connect: threads must be >= 0 (0 = every hardware thread)");
   require(p.motion_search_below >= 0, "connect: motion_search_below must be >= 0");
   require(p.motion_candidates >= 1 && p.motion_candidates <= 1000,
           "connect: motion_candidates must be in [1, 1000], got " + std::to_string(p.motion_candidates));

@@ -112,6 +112,10 @@ struct ConnectParams {
   // Keep at most this many bridges per patch portal (cheapest first);
   // 0 = all (one per (cell, tile entry or tile exit) pair). [>= 0]
   int max_bridges_per_portal = 0;
+  // Threads of the blocked pass's joint tests (common/parallel.h
+  // thread_count: 0 = every hardware thread); the links are the same for
+  // any count. [>= 0]
+  int threads = 0;
 };
 
 // Throws mp::Error naming the instance when it is bad: patch index not a

@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "common/error.h"
+#include "common/parallel.h"
 #include "props/connect_floor.h"
 
 namespace mp::props {
@@ -55,9 +56,14 @@ double tile_reach(const Patch& tile, const TileIndex& ix, const JointClearance& 
   return reach;
 }
 
+// The joint pass of one cell is cut into this many tasks, its rows of bins
+// dealt out in turn (row r to task r mod kRowGroups), so the threads share
+// a cell wherever in it the solid lies.
+constexpr int kRowGroups = 4;
+
 // One cell against one solid: pass 0 tests the pelvis path (cheap, blocks
 // most), pass 1 the joints of the connections still open that pass within
-// joint reach. Marks hit[connection].
+// joint reach (of the rows `row % rows == row_group`). Marks hit[connection].
 struct CellPass {
   const TileIndex& ix;
   const Patch& tile;
@@ -68,7 +74,7 @@ struct CellPass {
   const HeightMemo& memo;
 
   // Solid `si` of the prop (its box is body's box si).
-  void run(const PlacedSolid& sol, size_t si, int pass) const {
+  void run(const PlacedSolid& sol, size_t si, int pass, int rows = 1, int row_group = 0) const {
     constexpr double half = 0.5 * TileIndex::kBin;
     const double grow = pass == 0 ? clearance : tile_joint_reach;
     Bounds b;
@@ -78,6 +84,7 @@ struct CellPass {
     // inside suffice) -> every sample blocks; wholly outside (centre farther
     // than the growth + half diagonal) -> none; else test each sample.
     ix.for_each_bin(b.lx - ox, b.ly - oy, b.hx - ox, b.hy - oy, [&](const TileIndex::Bin& bin) {
+      if (bin.row % rows != row_group) return;
       if (!bin.border) {
         const double cx = ox + bin.x0 + half, cy = oy + bin.y0 + half;
         if (sol.distance2(cx, cy) > far * far) return;
@@ -135,6 +142,21 @@ struct CellPass {
 
 }  // namespace
 
+// The cells near the prop, each with its tile, its joint reach and the
+// connections blocked so far.
+struct CellWork {
+  int cell;
+  const Patch* tile;
+  const TileIndex* ix;
+  double joint_reach;
+  std::vector<char> hit;
+};
+
+// Pass 0 (the pelvis path) of every cell on the calling thread; pass 1 (the
+// joints) as kRowGroups tasks per cell on params.threads threads, each on
+// its own copy of the cell's pass-0 hits. A connection is blocked when any
+// pass blocks it, whichever task finds it first, so the union of the tasks'
+// hits is the one-thread answer, for any thread count.
 void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointClearance& body,
                             const JointsAtHeights& heights, const ConnectParams& params, PropLinks& out) {
   const int F = floor.lib().motion.frame_count();
@@ -145,43 +167,59 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
   const double grown = params.joint_clearance * std::sqrt(2.0);
   const double reach_all = std::max(params.clearance, body.max_reach() + grown);
   const std::vector<char> near = cells_near_solids(floor, prop, reach_all);
-  std::vector<char> hit;
   require(heights.table == &body.table() && heights.low_z == body.low_z() && heights.high_z == body.high_z() &&
               heights.frames.size() == static_cast<size_t>(F),
           "connect: joints at heights made for another table or boxes");
   const HeightMemo memo{heights};
+  auto pass_of = [&](const CellWork& w, std::vector<char>& hit) {
+    return CellPass{*w.ix,
+                    *w.tile,
+                    body,
+                    floor.cell_x(w.cell),
+                    floor.cell_y(w.cell),
+                    params.clearance,
+                    params.clearance * params.clearance,
+                    grown,
+                    w.joint_reach,
+                    F,
+                    hit,
+                    memo};
+  };
   // Per tile (cells share tiles): the joint pass's reach over its frames.
   std::vector<std::pair<const TileIndex*, double>> reach_of;
   // Cell by cell in index order, so the output comes sorted.
+  std::vector<CellWork> work;
   for (int cell = 0; cell < static_cast<int>(near.size()); ++cell) {
     if (!near[static_cast<size_t>(cell)] || !floor.present(cell)) continue;
     const Patch& tile = floor.tile(cell);
     const TileIndex& ix = floor.index(cell);
-    hit.assign(tile.connections.size(), 0);
     auto known = std::find_if(reach_of.begin(), reach_of.end(), [&](const auto& r) { return r.first == &ix; });
     if (known == reach_of.end()) known = reach_of.insert(reach_of.end(), {&ix, tile_reach(tile, ix, body, F, memo)});
-    const CellPass cp{ix,
-                      tile,
-                      body,
-                      floor.cell_x(cell),
-                      floor.cell_y(cell),
-                      params.clearance,
-                      params.clearance * params.clearance,
-                      grown,
-                      known->second + grown,
-                      F,
-                      hit,
-                      memo};
-    for (int pass = 0; pass < 2; ++pass) {
-      if (pass == 1 && body.empty()) break;
-      for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, pass);
-    }
-    for (size_t k = 0; k < hit.size(); ++k)
-      if (hit[k]) {
-        out.blocked_cell.push_back(cell);
+    work.push_back({cell, &tile, &ix, known->second + grown, std::vector<char>(tile.connections.size(), 0)});
+    CellWork& w = work.back();
+    const CellPass cp = pass_of(w, w.hit);
+    for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, 0);
+  }
+  if (!body.empty() && !work.empty()) {
+    const int tasks = static_cast<int>(work.size()) * kRowGroups;
+    std::vector<std::vector<std::int32_t>> found(static_cast<size_t>(tasks));
+    parallel_tasks(thread_count(params.threads), tasks, [&](int task, int) {
+      const CellWork& w = work[static_cast<size_t>(task / kRowGroups)];
+      std::vector<char> hit = w.hit;
+      const CellPass cp = pass_of(w, hit);
+      for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, 1, kRowGroups, task % kRowGroups);
+      for (size_t k = 0; k < hit.size(); ++k)
+        if (hit[k] && !w.hit[k]) found[static_cast<size_t>(task)].push_back(static_cast<std::int32_t>(k));
+    });
+    for (int task = 0; task < tasks; ++task)
+      for (std::int32_t k : found[static_cast<size_t>(task)]) work[static_cast<size_t>(task / kRowGroups)].hit[static_cast<size_t>(k)] = 1;
+  }
+  for (const CellWork& w : work)
+    for (size_t k = 0; k < w.hit.size(); ++k)
+      if (w.hit[k]) {
+        out.blocked_cell.push_back(w.cell);
         out.blocked_conn.push_back(static_cast<std::int32_t>(k));
       }
-  }
 }
 
 }  // namespace mp::props

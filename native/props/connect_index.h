@@ -81,6 +81,7 @@ class TileIndex {
   // and records, and the distinct connections with a sample in it.
   struct Bin {
     double x0, y0;
+    int row;  // its row of bins (y), 0 at the grid's low edge
     bool border;
     const float* xy;  // 2 per record
     const Rec* recs;
@@ -96,7 +97,7 @@ class TileIndex {
       for (int u = b0; u <= b1; ++u) {
         const size_t b = static_cast<size_t>(v) * static_cast<size_t>(n_) + static_cast<size_t>(u);
         if (begin_[b] == begin_[b + 1]) continue;
-        f(Bin{u * kBin - kMargin, v * kBin - kMargin, u == 0 || v == 0 || u == n_ - 1 || v == n_ - 1,
+        f(Bin{u * kBin - kMargin, v * kBin - kMargin, v, u == 0 || v == 0 || u == n_ - 1 || v == n_ - 1,
               xy_.data() + 2 * static_cast<size_t>(begin_[b]), recs_.data() + begin_[b], begin_[b + 1] - begin_[b],
               conns_.data() + conn_begin_[b], conn_begin_[b + 1] - conn_begin_[b]});
       }

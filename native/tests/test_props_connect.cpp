@@ -538,6 +538,47 @@ TEST(many_placements_keep_every_property) {
   CHECK(bridges > 20);
 }
 
+// The joint pass runs as tasks on params.threads threads: the links are
+// the same for any count (and check_links above holds them to a brute force).
+TEST(any_thread_count_gives_the_same_links) {
+  const Library lib = test_library();
+  Layout layout = test_layout(5, 4);
+  layout.origin_x = -1.0;
+  layout.origin_y = 0.5;
+  std::uint32_t h = 7;
+  auto rnd = [&]() {
+    h = h * 1664525u + 1013904223u;
+    return static_cast<double>(h >> 8) / static_cast<double>(1u << 24);
+  };
+  size_t blocked = 0;
+  for (int t = 0; t < 12; ++t) {
+    PropInstance inst;
+    inst.name = "p" + std::to_string(t);
+    inst.patch = t % 3 == 0 ? 2 : 1;
+    inst.periods = t % 3 == 0 ? 1 + t % 3 : 0;
+    inst.x = 1.0 + rnd() * 3.0;
+    inst.y = 1.5 + rnd() * 2.0;
+    inst.yaw = (rnd() - 0.5) * 6.0;
+    std::vector<PropLinks> got;
+    for (int threads : {1, 2, 3}) {
+      pp::ConnectParams prm;
+      prm.threads = threads;
+      try {
+        got.push_back(pp::connect_prop(lib, layout, inst, prm));
+      } catch (const Error& e) {
+        CHECK(std::string(e.what()).find("off the floor") != std::string::npos);
+      }
+    }
+    if (got.size() != 3) continue;
+    blocked += got[0].blocked_conn.size();
+    for (size_t k = 1; k < got.size(); ++k) {
+      CHECK(got[k].blocked_cell == got[0].blocked_cell && got[k].blocked_conn == got[0].blocked_conn);
+      CHECK(got[k].bridges.size() == got[0].bridges.size());
+    }
+  }
+  CHECK(blocked > 0);
+}
+
 TEST(rows_place_parts_and_connect_only_outer_faces) {
   const Library lib = test_library();
   const Layout layout = test_layout(6, 3);
