@@ -140,8 +140,6 @@ struct CellPass {
   }
 };
 
-}  // namespace
-
 // The cells near the prop, each with its tile, its joint reach and the
 // connections blocked so far.
 struct CellWork {
@@ -151,6 +149,30 @@ struct CellWork {
   double joint_reach;
   std::vector<char> hit;
 };
+
+// Pass 1 of every cell as kRowGroups tasks per cell on `threads` threads,
+// each on its own copy of its cell's hits; the hits they add are merged
+// after (a union: the same for any thread count).
+template <class PassOf>
+void joint_pass(std::vector<CellWork>& work, const PlacedProp& prop, int threads, const PassOf& pass_of) {
+  if (work.empty()) return;
+  const int tasks = static_cast<int>(work.size()) * kRowGroups;
+  std::vector<std::vector<std::int32_t>> found(static_cast<size_t>(tasks));
+  parallel_tasks(threads, tasks, [&](int task, int) {
+    const CellWork& w = work[static_cast<size_t>(task / kRowGroups)];
+    std::vector<char> hit = w.hit;
+    const CellPass cp = pass_of(w, hit);
+    for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, 1, kRowGroups, task % kRowGroups);
+    for (size_t k = 0; k < hit.size(); ++k)
+      if (hit[k] && !w.hit[k]) found[static_cast<size_t>(task)].push_back(static_cast<std::int32_t>(k));
+  });
+  for (int task = 0; task < tasks; ++task) {
+    std::vector<char>& hit = work[static_cast<size_t>(task / kRowGroups)].hit;
+    for (std::int32_t k : found[static_cast<size_t>(task)]) hit[static_cast<size_t>(k)] = 1;
+  }
+}
+
+}  // namespace
 
 // Pass 0 (the pelvis path) of every cell on the calling thread; pass 1 (the
 // joints) as kRowGroups tasks per cell on params.threads threads, each on
@@ -200,20 +222,7 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
     const CellPass cp = pass_of(w, w.hit);
     for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, 0);
   }
-  if (!body.empty() && !work.empty()) {
-    const int tasks = static_cast<int>(work.size()) * kRowGroups;
-    std::vector<std::vector<std::int32_t>> found(static_cast<size_t>(tasks));
-    parallel_tasks(thread_count(params.threads), tasks, [&](int task, int) {
-      const CellWork& w = work[static_cast<size_t>(task / kRowGroups)];
-      std::vector<char> hit = w.hit;
-      const CellPass cp = pass_of(w, hit);
-      for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, 1, kRowGroups, task % kRowGroups);
-      for (size_t k = 0; k < hit.size(); ++k)
-        if (hit[k] && !w.hit[k]) found[static_cast<size_t>(task)].push_back(static_cast<std::int32_t>(k));
-    });
-    for (int task = 0; task < tasks; ++task)
-      for (std::int32_t k : found[static_cast<size_t>(task)]) work[static_cast<size_t>(task / kRowGroups)].hit[static_cast<size_t>(k)] = 1;
-  }
+  if (!body.empty()) joint_pass(work, prop, thread_count(params.threads), pass_of);
   for (const CellWork& w : work)
     for (size_t k = 0; k < w.hit.size(); ++k)
       if (w.hit[k]) {

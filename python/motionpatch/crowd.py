@@ -483,7 +483,7 @@ def parse_connect_options(items) -> dict:
             continue
         try:
             out[key] = int(value) if key in ("max_bridges_per_portal", "widen_steps", "motion_search_below",
-                                                "motion_candidates") else float(value)
+                                                "motion_candidates", "threads") else float(value)
         except ValueError:
             raise MotionPatchError(f"--connect {key}: {value!r} is not a number") from None
     return out
