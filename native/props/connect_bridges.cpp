@@ -134,7 +134,7 @@ class BridgeSearch {
     if (jump_memo_.empty()) jump_memo_.assign(static_cast<size_t>(F_), -1.0);
     double& m = jump_memo_[static_cast<size_t>(frame)];
     if (m < 0) {
-      m = jump_.to_target(frame);
+      m = jump_.to_target_below(frame, cur_.pose_threshold);  // only a distance below it is used
       jump_touched_.push_back(frame);
     }
     return m;
@@ -394,7 +394,7 @@ void BridgeSearch::motion_portal(const WorldPortal& q, int pi, bool into, std::v
   pose_.prepare(q.pose_frame);
   std::vector<std::pair<double, std::int32_t>> close;
   for (std::int32_t f : ix.frames()) {
-    const double d = pose_.to_target(f);
+    const double d = pose_.to_target_below(f, cur_.pose_threshold);
     if (d < cur_.pose_threshold) close.emplace_back(d, f);
   }
   const size_t K = std::min(close.size(), static_cast<size_t>(cur_.motion_candidates));

@@ -49,23 +49,30 @@ void PoseDistance::prepare(int target) {
   }
 }
 
-double PoseDistance::to_target(int a) const {
+// The sum runs in the same order with or without a limit, so a distance
+// below the limit is to_target's bit for bit. The stop is taken only when
+// the partial sum exceeds the limit's square by a relative 1e-9 (far above
+// rounding), so a stopped frame's full distance is >= the limit too.
+double PoseDistance::distance(int a, double limit) const {
   if (a == target_) return 0;
+  const double scale = positions_ ? weight_sum_ : 1.0;  // d = sqrt(d2 / scale)
+  const double stop2 = limit < 0 ? HUGE_VAL : limit * limit * scale * (1 + 1e-9);
+  double d2 = 0;
   if (positions_) {
     const float* pa = table_->frame(a);
-    double d2 = 0;
     for (size_t k = 0; k < joints_.size(); ++k) {
       const size_t j = static_cast<size_t>(joints_[k]);
       const Vec3 d(pa[3 * j] - pt_[j].x(), pa[3 * j + 1] - pt_[j].y(), pa[3 * j + 2] - pt_[j].z());
       d2 += weights_[k] * d.squaredNorm();
+      if (d2 > stop2) return limit;
     }
     return std::sqrt(d2 / weight_sum_);
   }
-  double d2 = 0;
   for (size_t k = 0; k < joints_.size(); ++k) {
     const Quat r = rotation(a, joints_[k]).conjugate() * rt_[k];
     const double angle = 2.0 * std::atan2(r.vec().norm(), std::abs(r.w()));
     d2 += weights_[k] * angle * angle;
+    if (d2 > stop2) return limit;
   }
   return std::sqrt(d2);
 }

@@ -25,9 +25,15 @@ class PoseDistance {
   // The frame the next to_target distances are measured to.
   void prepare(int target);
   // Distance of frame a to the prepared frame.
-  double to_target(int a) const;
+  double to_target(int a) const { return distance(a, -1); }
+  // The same, bit for bit, when it is below `limit`; otherwise a value >=
+  // `limit` (the limit itself when the sum over joints stopped once its
+  // part so far passed the limit: no term is negative). For callers that only keep frames below a
+  // threshold: most frames far from the target stop after a few joints.
+  double to_target_below(int a, double limit) const { return distance(a, limit); }
 
  private:
+  double distance(int a, double limit) const;  // limit < 0: none
   Quat local(int f, int j) const;
   Quat rotation(int f, int j) const;
   const LibraryMotion* m_;

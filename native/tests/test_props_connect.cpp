@@ -24,6 +24,7 @@
 #include "props/connect_clearance.h"
 #include "props/connect_report.h"
 #include "props/frame_positions.h"
+#include "props/pose_distance.h"
 #include "stick_figure.h"
 
 using namespace mp;
@@ -968,4 +969,37 @@ TEST(table_heading_answers_as_exact_trigonometry) {
     CHECK(blocked > 100);  // both answers met often: the check can fail
     CHECK(cleared > 100);
   }
+}
+
+// The bridge search's bounded pose distance (pose_distance.h
+// to_target_below): every distance below the limit is to_target's bit for
+// bit, every other one answers a value >= the limit (the limit when the sum
+// stopped early, else the distance), in both metrics and
+// at limits around the distances themselves.
+TEST(bounded_pose_distance_answers_as_the_full_one) {
+  const LibraryMotion m = gait_motion();
+  const pp::FramePositions table = pp::compute_frame_positions(m);
+  const int F = m.frame_count();
+  int below = 0, above = 0;
+  for (auto metric : {pp::ConnectParams::PoseMetric::Positions, pp::ConnectParams::PoseMetric::Rotations}) {
+    pp::PoseDistance pose(m, table, {}, metric);
+    for (int t = 0; t < F; t += 7) {
+      pose.prepare(t);
+      for (int a = 0; a < F; ++a) {
+        const double d = pose.to_target(a);
+        for (double limit : {d * 0.5, d * (1 - 1e-12), d, d * (1 + 1e-12), d * 2 + 1e-3}) {
+          if (!(limit > 0)) continue;
+          const double b = pose.to_target_below(a, limit);
+          if (d < limit) {
+            CHECK(b == d);
+            ++below;
+          } else {
+            CHECK(b >= limit && d >= limit && (b == limit || b == d));
+            ++above;
+          }
+        }
+      }
+    }
+  }
+  CHECK(below > 100 && above > 100);
 }
