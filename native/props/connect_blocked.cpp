@@ -1,7 +1,9 @@
 // connect_prop's first phase (connect_floor.h block_tile_connections): the
 // floor tile connections a placed prop blocks.
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <memory>
 #include <string>
 #include <utility>
 
@@ -56,6 +58,22 @@ double tile_reach(const Patch& tile, const TileIndex& ix, const JointClearance& 
   return reach;
 }
 
+// Per connection of one cell: blocked yet? Shared by the tasks of its joint
+// pass (relaxed atomics: a flag only ever goes from 0 to 1, and the set of
+// connections blocked at the end is the same whichever task sets a flag or
+// sees it set first; a task that sees it skips that connection's samples).
+class Hits {
+ public:
+  explicit Hits(size_t n) : n_(n), flags_(new std::atomic<char>[n]()) {}
+  size_t size() const { return n_; }
+  bool operator[](size_t k) const { return flags_[k].load(std::memory_order_relaxed) != 0; }
+  void set(size_t k) const { flags_[k].store(1, std::memory_order_relaxed); }
+
+ private:
+  size_t n_;
+  std::unique_ptr<std::atomic<char>[]> flags_;
+};
+
 // The joint pass of one cell is cut into this many tasks, its rows of bins
 // dealt out in turn (row r to task r mod kRowGroups), so the threads share
 // a cell wherever in it the solid lies.
@@ -70,7 +88,7 @@ struct CellPass {
   const JointClearance& body;
   double ox, oy, clearance, clear2, grown, tile_joint_reach;
   int F;
-  std::vector<char>& hit;
+  const Hits& hit;
   const HeightMemo& memo;
 
   // Solid `si` of the prop (its box is body's box si).
@@ -90,7 +108,7 @@ struct CellPass {
         if (sol.distance2(cx, cy) > far * far) return;
         if (pass == 0 && sol.distance2(cx - half, cy - half) <= clear2 && sol.distance2(cx + half, cy - half) <= clear2 &&
             sol.distance2(cx - half, cy + half) <= clear2 && sol.distance2(cx + half, cy + half) <= clear2) {
-          for (std::int32_t i = 0; i < bin.conn_count; ++i) hit[static_cast<size_t>(bin.conns[i])] = 1;
+          for (std::int32_t i = 0; i < bin.conn_count; ++i) hit.set(static_cast<size_t>(bin.conns[i]));
           return;
         }
       }
@@ -115,14 +133,14 @@ struct CellPass {
   }
 
   void test_pelvis(const PlacedSolid& sol, const TileIndex::Bin& bin, std::int32_t i) const {
-    char& h = hit[static_cast<size_t>(bin.recs[i].conn)];
-    if (!h && sol.distance2(ox + bin.xy[2 * i], oy + bin.xy[2 * i + 1]) <= clear2) h = 1;
+    const auto k = static_cast<size_t>(bin.recs[i].conn);
+    if (!hit[k] && sol.distance2(ox + bin.xy[2 * i], oy + bin.xy[2 * i + 1]) <= clear2) hit.set(k);
   }
 
   void test_joints(const PlacedSolid& sol, size_t si, const TileIndex::Bin& bin, std::int32_t i, double nearest) const {
     const TileIndex::Rec& rec = bin.recs[i];
-    char& h = hit[static_cast<size_t>(rec.conn)];
-    if (h) return;
+    const auto k = static_cast<size_t>(rec.conn);
+    if (hit[k]) return;
     // Only joints at the boxes' heights can be inside one: their reach
     // bounds where the body can touch, so most samples near a low solid
     // skip the joint test. (A frame outside the motion is an error when
@@ -136,7 +154,7 @@ struct CellPass {
     if (!known)  // (the message only built on failure: this runs per sample)
       fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(rec.frame) + " outside the library motion");
     if (d2 > rr * rr) return;
-    if (!body.clear_of_box(si, rec.frame, X, Y, rec.yaw, memo.get(rec.frame), memo.joints())) h = 1;
+    if (!body.clear_of_box(si, rec.frame, X, Y, rec.yaw, memo.get(rec.frame), memo.joints())) hit.set(k);
   }
 };
 
@@ -147,38 +165,26 @@ struct CellWork {
   const Patch* tile;
   const TileIndex* ix;
   double joint_reach;
-  std::vector<char> hit;
+  Hits hit;
 };
 
 // Pass 1 of every cell as kRowGroups tasks per cell on `threads` threads,
-// each on its own copy of its cell's hits; the hits they add are merged
-// after (a union: the same for any thread count).
+// the tasks of a cell sharing its hits.
 template <class PassOf>
-void joint_pass(std::vector<CellWork>& work, const PlacedProp& prop, int threads, const PassOf& pass_of) {
+void joint_pass(const std::vector<CellWork>& work, const PlacedProp& prop, int threads, const PassOf& pass_of) {
   if (work.empty()) return;
-  const int tasks = static_cast<int>(work.size()) * kRowGroups;
-  std::vector<std::vector<std::int32_t>> found(static_cast<size_t>(tasks));
-  parallel_tasks(threads, tasks, [&](int task, int) {
-    const CellWork& w = work[static_cast<size_t>(task / kRowGroups)];
-    std::vector<char> hit = w.hit;
-    const CellPass cp = pass_of(w, hit);
+  parallel_tasks(threads, static_cast<int>(work.size()) * kRowGroups, [&](int task, int) {
+    const CellPass cp = pass_of(work[static_cast<size_t>(task / kRowGroups)]);
     for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, 1, kRowGroups, task % kRowGroups);
-    for (size_t k = 0; k < hit.size(); ++k)
-      if (hit[k] && !w.hit[k]) found[static_cast<size_t>(task)].push_back(static_cast<std::int32_t>(k));
   });
-  for (int task = 0; task < tasks; ++task) {
-    std::vector<char>& hit = work[static_cast<size_t>(task / kRowGroups)].hit;
-    for (std::int32_t k : found[static_cast<size_t>(task)]) hit[static_cast<size_t>(k)] = 1;
-  }
 }
 
 }  // namespace
 
 // Pass 0 (the pelvis path) of every cell on the calling thread; pass 1 (the
-// joints) as kRowGroups tasks per cell on params.threads threads, each on
-// its own copy of the cell's pass-0 hits. A connection is blocked when any
-// pass blocks it, whichever task finds it first, so the union of the tasks'
-// hits is the one-thread answer, for any thread count.
+// joints) as kRowGroups tasks per cell on params.threads threads. A
+// connection is blocked when any pass blocks it, whichever task finds it
+// first, so the answer is the one-thread answer, for any thread count.
 void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointClearance& body,
                             const JointsAtHeights& heights, const ConnectParams& params, PropLinks& out) {
   const int F = floor.lib().motion.frame_count();
@@ -193,7 +199,7 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
               heights.frames.size() == static_cast<size_t>(F),
           "connect: joints at heights made for another table or boxes");
   const HeightMemo memo{heights};
-  auto pass_of = [&](const CellWork& w, std::vector<char>& hit) {
+  auto pass_of = [&](const CellWork& w) {
     return CellPass{*w.ix,
                     *w.tile,
                     body,
@@ -204,7 +210,7 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
                     grown,
                     w.joint_reach,
                     F,
-                    hit,
+                    w.hit,
                     memo};
   };
   // Per tile (cells share tiles): the joint pass's reach over its frames.
@@ -217,9 +223,8 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
     const TileIndex& ix = floor.index(cell);
     auto known = std::find_if(reach_of.begin(), reach_of.end(), [&](const auto& r) { return r.first == &ix; });
     if (known == reach_of.end()) known = reach_of.insert(reach_of.end(), {&ix, tile_reach(tile, ix, body, F, memo)});
-    work.push_back({cell, &tile, &ix, known->second + grown, std::vector<char>(tile.connections.size(), 0)});
-    CellWork& w = work.back();
-    const CellPass cp = pass_of(w, w.hit);
+    work.push_back({cell, &tile, &ix, known->second + grown, Hits(tile.connections.size())});
+    const CellPass cp = pass_of(work.back());
     for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, 0);
   }
   if (!body.empty()) joint_pass(work, prop, thread_count(params.threads), pass_of);
