@@ -189,7 +189,10 @@ def bench_connect(path: str | None = None, placements: int = 40, baseline: str |
     floor, any yaw) of the seat, box, hurdle and a row of 2 middles: median
     and max, after the first call (which builds the tile's index, cached).
     With `baseline` (another build's package folder) the same placements are
-    timed with it first, in a subprocess, and the table gives the ratio."""
+    timed with it first, in a subprocess, and the table gives the ratio.
+    CPU ms are the calling thread's (connect_prop's joint pass also runs on
+    other threads, ConnectParams::threads) and every thread's; the measured
+    tables are in docs/props.md (Speed)."""
     import numpy as np
     lib = connect_library(path)
     if baseline and not path:
