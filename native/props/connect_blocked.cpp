@@ -1,11 +1,14 @@
 // connect_prop's first phase (connect_floor.h block_tile_connections): the
 // floor tile connections a placed prop blocks.
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <memory>
 #include <string>
 #include <utility>
 
 #include "common/error.h"
+#include "common/parallel.h"
 #include "props/connect_floor.h"
 
 namespace mp::props {
@@ -55,20 +58,41 @@ double tile_reach(const Patch& tile, const TileIndex& ix, const JointClearance& 
   return reach;
 }
 
+// Per connection of one cell: blocked yet? Shared by the tasks of its joint
+// pass (relaxed atomics: a flag only ever goes from 0 to 1, and the set of
+// connections blocked at the end is the same whichever task sets a flag or
+// sees it set first; a task that sees it skips that connection's samples).
+class Hits {
+ public:
+  explicit Hits(size_t n) : n_(n), flags_(new std::atomic<char>[n]()) {}
+  size_t size() const { return n_; }
+  bool operator[](size_t k) const { return flags_[k].load(std::memory_order_relaxed) != 0; }
+  void set(size_t k) const { flags_[k].store(1, std::memory_order_relaxed); }
+
+ private:
+  size_t n_;
+  std::unique_ptr<std::atomic<char>[]> flags_;
+};
+
+// The joint pass of one cell is cut into this many tasks, its rows of bins
+// dealt out in turn (row r to task r mod kRowGroups), so the threads share
+// a cell wherever in it the solid lies.
+constexpr int kRowGroups = 4;
+
 // One cell against one solid: pass 0 tests the pelvis path (cheap, blocks
 // most), pass 1 the joints of the connections still open that pass within
-// joint reach. Marks hit[connection].
+// joint reach (of the rows `row % rows == row_group`). Marks hit[connection].
 struct CellPass {
   const TileIndex& ix;
   const Patch& tile;
   const JointClearance& body;
   double ox, oy, clearance, clear2, grown, tile_joint_reach;
   int F;
-  std::vector<char>& hit;
+  const Hits& hit;
   const HeightMemo& memo;
 
   // Solid `si` of the prop (its box is body's box si).
-  void run(const PlacedSolid& sol, size_t si, int pass) const {
+  void run(const PlacedSolid& sol, size_t si, int pass, int rows = 1, int row_group = 0) const {
     constexpr double half = 0.5 * TileIndex::kBin;
     const double grow = pass == 0 ? clearance : tile_joint_reach;
     Bounds b;
@@ -78,12 +102,13 @@ struct CellPass {
     // inside suffice) -> every sample blocks; wholly outside (centre farther
     // than the growth + half diagonal) -> none; else test each sample.
     ix.for_each_bin(b.lx - ox, b.ly - oy, b.hx - ox, b.hy - oy, [&](const TileIndex::Bin& bin) {
+      if (bin.row % rows != row_group) return;
       if (!bin.border) {
         const double cx = ox + bin.x0 + half, cy = oy + bin.y0 + half;
         if (sol.distance2(cx, cy) > far * far) return;
         if (pass == 0 && sol.distance2(cx - half, cy - half) <= clear2 && sol.distance2(cx + half, cy - half) <= clear2 &&
             sol.distance2(cx - half, cy + half) <= clear2 && sol.distance2(cx + half, cy + half) <= clear2) {
-          for (std::int32_t i = 0; i < bin.conn_count; ++i) hit[static_cast<size_t>(bin.conns[i])] = 1;
+          for (std::int32_t i = 0; i < bin.conn_count; ++i) hit.set(static_cast<size_t>(bin.conns[i]));
           return;
         }
       }
@@ -108,14 +133,14 @@ struct CellPass {
   }
 
   void test_pelvis(const PlacedSolid& sol, const TileIndex::Bin& bin, std::int32_t i) const {
-    char& h = hit[static_cast<size_t>(bin.recs[i].conn)];
-    if (!h && sol.distance2(ox + bin.xy[2 * i], oy + bin.xy[2 * i + 1]) <= clear2) h = 1;
+    const auto k = static_cast<size_t>(bin.recs[i].conn);
+    if (!hit[k] && sol.distance2(ox + bin.xy[2 * i], oy + bin.xy[2 * i + 1]) <= clear2) hit.set(k);
   }
 
   void test_joints(const PlacedSolid& sol, size_t si, const TileIndex::Bin& bin, std::int32_t i, double nearest) const {
     const TileIndex::Rec& rec = bin.recs[i];
-    char& h = hit[static_cast<size_t>(rec.conn)];
-    if (h) return;
+    const auto k = static_cast<size_t>(rec.conn);
+    if (hit[k]) return;
     // Only joints at the boxes' heights can be inside one: their reach
     // bounds where the body can touch, so most samples near a low solid
     // skip the joint test. (A frame outside the motion is an error when
@@ -129,12 +154,37 @@ struct CellPass {
     if (!known)  // (the message only built on failure: this runs per sample)
       fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(rec.frame) + " outside the library motion");
     if (d2 > rr * rr) return;
-    if (!body.clear_of_box(si, rec.frame, X, Y, rec.yaw, memo.get(rec.frame), memo.joints())) h = 1;
+    if (!body.clear_of_box(si, rec.frame, X, Y, rec.yaw, memo.get(rec.frame), memo.joints())) hit.set(k);
   }
 };
 
+// The cells near the prop, each with its tile, its joint reach and the
+// connections blocked so far.
+struct CellWork {
+  int cell;
+  const Patch* tile;
+  const TileIndex* ix;
+  double joint_reach;
+  Hits hit;
+};
+
+// Pass 1 of every cell as kRowGroups tasks per cell on `threads` threads,
+// the tasks of a cell sharing its hits.
+template <class PassOf>
+void joint_pass(const std::vector<CellWork>& work, const PlacedProp& prop, int threads, const PassOf& pass_of) {
+  if (work.empty()) return;
+  parallel_tasks(threads, static_cast<int>(work.size()) * kRowGroups, [&](int task, int) {
+    const CellPass cp = pass_of(work[static_cast<size_t>(task / kRowGroups)]);
+    for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, 1, kRowGroups, task % kRowGroups);
+  });
+}
+
 }  // namespace
 
+// Pass 0 (the pelvis path) of every cell on the calling thread; pass 1 (the
+// joints) as kRowGroups tasks per cell on params.threads threads. A
+// connection is blocked when any pass blocks it, whichever task finds it
+// first, so the answer is the one-thread answer, for any thread count.
 void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointClearance& body,
                             const JointsAtHeights& heights, const ConnectParams& params, PropLinks& out) {
   const int F = floor.lib().motion.frame_count();
@@ -145,43 +195,45 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
   const double grown = params.joint_clearance * std::sqrt(2.0);
   const double reach_all = std::max(params.clearance, body.max_reach() + grown);
   const std::vector<char> near = cells_near_solids(floor, prop, reach_all);
-  std::vector<char> hit;
   require(heights.table == &body.table() && heights.low_z == body.low_z() && heights.high_z == body.high_z() &&
               heights.frames.size() == static_cast<size_t>(F),
           "connect: joints at heights made for another table or boxes");
   const HeightMemo memo{heights};
+  auto pass_of = [&](const CellWork& w) {
+    return CellPass{*w.ix,
+                    *w.tile,
+                    body,
+                    floor.cell_x(w.cell),
+                    floor.cell_y(w.cell),
+                    params.clearance,
+                    params.clearance * params.clearance,
+                    grown,
+                    w.joint_reach,
+                    F,
+                    w.hit,
+                    memo};
+  };
   // Per tile (cells share tiles): the joint pass's reach over its frames.
   std::vector<std::pair<const TileIndex*, double>> reach_of;
   // Cell by cell in index order, so the output comes sorted.
+  std::vector<CellWork> work;
   for (int cell = 0; cell < static_cast<int>(near.size()); ++cell) {
     if (!near[static_cast<size_t>(cell)] || !floor.present(cell)) continue;
     const Patch& tile = floor.tile(cell);
     const TileIndex& ix = floor.index(cell);
-    hit.assign(tile.connections.size(), 0);
     auto known = std::find_if(reach_of.begin(), reach_of.end(), [&](const auto& r) { return r.first == &ix; });
     if (known == reach_of.end()) known = reach_of.insert(reach_of.end(), {&ix, tile_reach(tile, ix, body, F, memo)});
-    const CellPass cp{ix,
-                      tile,
-                      body,
-                      floor.cell_x(cell),
-                      floor.cell_y(cell),
-                      params.clearance,
-                      params.clearance * params.clearance,
-                      grown,
-                      known->second + grown,
-                      F,
-                      hit,
-                      memo};
-    for (int pass = 0; pass < 2; ++pass) {
-      if (pass == 1 && body.empty()) break;
-      for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, pass);
-    }
-    for (size_t k = 0; k < hit.size(); ++k)
-      if (hit[k]) {
-        out.blocked_cell.push_back(cell);
+    work.push_back({cell, &tile, &ix, known->second + grown, Hits(tile.connections.size())});
+    const CellPass cp = pass_of(work.back());
+    for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, 0);
+  }
+  if (!body.empty()) joint_pass(work, prop, thread_count(params.threads), pass_of);
+  for (const CellWork& w : work)
+    for (size_t k = 0; k < w.hit.size(); ++k)
+      if (w.hit[k]) {
+        out.blocked_cell.push_back(w.cell);
         out.blocked_conn.push_back(static_cast<std::int32_t>(k));
       }
-  }
 }
 
 }  // namespace mp::props
