@@ -10,6 +10,8 @@ leave it). Prints a table; no asserts.
 """
 from __future__ import annotations
 
+import motionpatch
+
 import argparse
 import os
 import sys
@@ -36,7 +38,7 @@ def main() -> int:
 
     mocap = motionpatch.shared_mocap_dir()
     folder = mocap / "bandai_namco" / "dataset-2" / "walk"
-    files = sorted(folder.glob("*.bvh"))[:args.characters]
+    files = motionpatch.take_files(folder, "*.bvh")[:args.characters]
     dbs = [motionpatch.load_bvh(files[c % len(files)], scale=0.01) for c in range(args.characters)]
     crowd = fx.crowd_from_takes(dbs, args.frames, spacing=1.0)
     motion, sk = crowd["motion"], crowd["skeleton"]

@@ -26,6 +26,8 @@ folder (about a minute).
 """
 from __future__ import annotations
 
+import motionpatch
+
 import argparse
 import json
 import math
@@ -69,7 +71,7 @@ def build_library(out: Path) -> None:
     import motionpatch
     base = motionpatch.mocap_dir_or_sample()[0] / "bandai_namco" / "dataset-2"
     files = [str(p) for folder in ("walk", "walk-turn-left", "walk-turn-right")
-             for p in sorted((base / folder).glob("*_normal_*.bvh"))[:20]]
+             for p in motionpatch.take_files(base / folder, "*_normal_*.bvh")[:20]]
     lib = motionpatch.build_tile(files, size=1.6, scale=0.01, name="walk", motion_type="walk")
     lib.save(str(out))
 

@@ -47,7 +47,7 @@ def cpu_seconds() -> float:
 
 def take_paths() -> list[str]:
     base = motionpatch.shared_mocap_dir() / "bandai_namco" / "dataset-2"
-    groups = [sorted(str(p) for p in (base / folder).glob("*.bvh")) for folder in FOLDERS]
+    groups = [[str(p) for p in motionpatch.take_files(base / folder, "*.bvh")] for folder in FOLDERS]
     if not all(groups):
         sys.exit(f"bench_similarity: no Bandai walk takes under {base} (set MOTIONPATCH_MOCAP to the full set)")
     order = []

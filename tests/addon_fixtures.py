@@ -6,6 +6,8 @@ every test starts from an empty factory scene.
 """
 from __future__ import annotations
 
+import motionpatch
+
 import atexit
 import os
 import sys
@@ -64,7 +66,7 @@ def bandai_walk_files(mocap_dir, takes: int = BANDAI_TAKES) -> list:
     base = Path(mocap_dir) / "bandai_namco" / "dataset-2"
     files = []
     for folder in ("walk", "walk-turn-left", "walk-turn-right"):
-        files += sorted((base / folder).glob("*_normal_*.bvh"))[:takes]
+        files += motionpatch.take_files(base / folder, "*_normal_*.bvh")[:takes]
     if len(files) < 3 * takes:
         pytest.skip("Bandai Namco takes missing")
     return files

@@ -33,7 +33,7 @@ def tile_files() -> list[str]:
     base = mocap_root() / "bandai_namco" / "dataset-2"
     files = []
     for folder in ("walk", "walk-turn-left", "walk-turn-right"):
-        found = sorted(str(p) for p in (base / folder).glob("*_normal_*.bvh"))[:TAKES_PER_FOLDER]
+        found = [str(p) for p in motionpatch.take_files(base / folder, "*_normal_*.bvh")][:TAKES_PER_FOLDER]
         if not found:
             pytest.skip(f"no Bandai Namco {folder} takes")
         files += found  # the embedded sample has 15 per folder

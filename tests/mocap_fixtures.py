@@ -11,7 +11,15 @@ import pytest
 import motionpatch
 
 
-class SampleDir(type(Path())):
+class MocapDir(type(Path())):
+    """A mocap folder: joining a take's relative path `x.bvh` gives the file
+    the folder holds, `x.bvh.gz` when only that exists (motionpatch.take_path)."""
+
+    def __truediv__(self, key):
+        return type(self)(motionpatch.take_path(self, key))
+
+
+class SampleDir(MocapDir):
     """The embedded sample standing in for the full set: joining a name the
     sample does not have skips the test (instead of failing on a missing file)."""
 
@@ -19,7 +27,7 @@ class SampleDir(type(Path())):
         child = super().__truediv__(key)
         if not child.exists():
             pytest.skip(f"not in the embedded sample: {child.relative_to(motionpatch.sample_mocap_dir())}")
-        return SampleDir(child)
+        return child
 
 
 def mocap_source() -> tuple[Path, str] | None:
@@ -31,9 +39,10 @@ def mocap_source() -> tuple[Path, str] | None:
 
 
 def mocap_root() -> Path:
-    """The full set, else the sample (as a SampleDir); skips the test when neither exists."""
+    """The full set (as a MocapDir), else the sample (as a SampleDir); skips
+    the test when neither exists."""
     found = mocap_source()
     if found is None:
         pytest.skip("no mocap: neither the full set nor the embedded sample was found")
     folder, kind = found
-    return folder if kind == "full" else SampleDir(folder)
+    return MocapDir(folder) if kind == "full" else SampleDir(folder)

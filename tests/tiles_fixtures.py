@@ -24,7 +24,7 @@ def subset_paths(mocap_dir: Path, per_folder: int = TAKES_PER_FOLDER) -> list[st
     base = Path(mocap_dir) / "bandai_namco" / "dataset-2"
     out = []
     for folder in FOLDERS:
-        out += sorted(str(p) for p in (base / folder).glob("*_normal_*.bvh"))[:per_folder]
+        out += [str(p) for p in motionpatch.take_files(base / folder, "*_normal_*.bvh")][:per_folder]
     return out
 
 

@@ -33,7 +33,7 @@ def walk_lane_library():
     if "lib" not in _cache:
         sample = Path(mp.sample_mocap_dir())
         walk = mp.build_tile(subset_paths(sample), 1.6)
-        straight = sorted(str(p) for p in (sample / "bandai_namco" / "dataset-2" / "walk").glob("*_normal_*.bvh"))
+        straight = [str(p) for p in mp.take_files(sample / "bandai_namco" / "dataset-2" / "walk", "*_normal_*.bvh")]
         lane = mp.build_tile(straight, 1.6, name="lane", motion_type="lane", allow_unusable=True)
         _cache["lib"] = build_transition(merge_into(walk, lane), "walk", "lane")
     return _cache["lib"]

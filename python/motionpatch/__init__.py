@@ -17,6 +17,7 @@ from ._core import (  # noqa: F401  (re-exported API)
 from .mocap import (  # noqa: F401
     load_bvh, find_bvh_files, guess_units, read_takes, shared_mocap_dir, sample_mocap_dir, mocap_dir_or_sample,
 )
+from .mocap_paths import take_files, take_path  # noqa: F401  (a take as x.bvh, plain or .bvh.gz)
 from ._core import (  # noqa: F401  (similarity and patch library: simlib)
     CONNECTION_DTYPE,
     LIBRARY_FORMAT_VERSION,
@@ -99,6 +100,8 @@ __all__ = [
     "shared_mocap_dir",
     "sample_mocap_dir",
     "mocap_dir_or_sample",
+    "take_files",
+    "take_path",
     "CONNECTION_DTYPE",
     "LIBRARY_FORMAT_VERSION",
     "PORTAL_DTYPE",

@@ -13,22 +13,15 @@ import gzip
 import os
 import zlib
 
-from . import _core
+from . import _core, mocap_paths
 
 #: The most text one compressed BVH file may decompress to (the one limit;
 #: a larger take is refused before it is held in memory).
 MAX_BVH_TEXT_BYTES = 1 << 30
 _CHUNK = 1 << 20
-SUFFIX = ".bvh.gz"
-
-
-def is_compressed(path) -> bool:
-    return os.fspath(path).lower().endswith(SUFFIX)
-
-
-def is_bvh_name(name: str) -> bool:
-    """A file name a BVH folder search picks up: `.bvh` or `.bvh.gz`."""
-    return name.lower().endswith(".bvh") or is_compressed(name)
+SUFFIX = mocap_paths.COMPRESSED_SUFFIX
+is_compressed = mocap_paths.is_compressed_name
+is_bvh_name = mocap_paths.is_bvh_name
 
 
 def read_text(path, limit: int | None = None) -> str:

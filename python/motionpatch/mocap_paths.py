@@ -8,6 +8,11 @@ Order, never relative to the current directory:
 1. ``$MOTIONPATCH_MOCAP`` when set (it is then the only full-set candidate);
 2. ``../shared/mocap`` beside the repository root;
 3. the embedded sample ``data/sample/`` of the repository.
+A take is addressed by its relative path ``x.bvh`` in every folder: where
+only the gzip-compressed ``x.bvh.gz`` exists (the embedded sample stores its
+takes so; any user folder may), take_path finds that, and take_files lists a
+folder's takes of either kind (one place for both, so callers never glob
+``*.bvh`` themselves).
 The repository root is the source checkout this file lives in (a dev build's
 package links back into it), or, for an installed package, the checkout it
 was built from when that still exists (recorded at build time in
@@ -24,6 +29,44 @@ MOCAP_ENV = "MOTIONPATCH_MOCAP"
 #: The embedded sample, relative to the repository root.
 SAMPLE_DIR = Path("data") / "sample"
 _RECORDED_ROOT = Path(__file__).resolve().parent / "_source_root.txt"
+#: A BVH file name ends so; COMPRESSED_SUFFIX is the same take gzip-compressed.
+BVH_SUFFIX = ".bvh"
+COMPRESSED_SUFFIX = BVH_SUFFIX + ".gz"
+
+
+def is_compressed_name(name) -> bool:
+    return os.fspath(name).lower().endswith(COMPRESSED_SUFFIX)
+
+
+def is_bvh_name(name) -> bool:
+    """A file name a BVH folder search picks up: `.bvh` or `.bvh.gz`."""
+    return os.fspath(name).lower().endswith(BVH_SUFFIX) or is_compressed_name(name)
+
+
+def take_path(folder, relative) -> Path:
+    """folder / relative, a take addressed as `x.bvh`: that file when it
+    exists, else `x.bvh.gz` when only the compressed take exists; the plain
+    path when neither does (callers check, and say which file is missing)."""
+    path = Path(folder) / relative
+    if path.name.lower().endswith(BVH_SUFFIX) and not path.exists():
+        packed = path.with_name(path.name + ".gz")
+        if packed.is_file():
+            return packed
+    return path
+
+
+def take_files(folder, pattern: str = "*.bvh") -> list[Path]:
+    """The takes directly in `folder` whose name without a trailing `.gz`
+    matches `pattern` (a glob ending in `.bvh`), plain or compressed, sorted
+    by that name; a take held both ways is listed once, as the plain file."""
+    if not pattern.lower().endswith(BVH_SUFFIX):
+        raise ValueError(f"take pattern {pattern!r} must end in {BVH_SUFFIX}")
+    folder = Path(folder)
+    found = {}
+    for path in sorted(folder.glob(pattern + ".gz")) + sorted(folder.glob(pattern)):
+        if path.is_file():
+            found[path.name[:-3] if is_compressed_name(path.name) else path.name] = path
+    return [found[name] for name in sorted(found)]
 
 
 def _is_repository(path: Path) -> bool:

@@ -1,6 +1,8 @@
 """The add-on's BVH import matches Blender's own importer (io_anim_bvh)."""
 from __future__ import annotations
 
+import motionpatch
+
 import numpy as np
 import pytest
 
@@ -93,7 +95,7 @@ def test_import_while_the_user_edits_a_mesh(blank, mocap_dir):
 
 def test_motion_type_guess(blank, mocap_dir):
     folder = mocap_dir / "bandai_namco/dataset-1"
-    files = sorted(folder.glob("dataset-1_*_normal_001.bvh"))[:3]
+    files = motionpatch.take_files(folder, "dataset-1_*_normal_001.bvh")[:3]
     for f in files:
         bpy.ops.motion_patches.import_bvh(filepath=str(f))
     got = {x.name: x.motion_type for x in blank.scene.motion_patches.sources}

@@ -51,7 +51,7 @@ def walk_takes():
     root = mocap_root() / "bandai_namco" / "dataset-2"
     picked = []
     for sub in WALK_FOLDERS:
-        files = sorted((root / sub).glob("*.bvh"))
+        files = mp.take_files(root / sub, "*.bvh")
         picked += files[::max(1, len(files) // TAKES_PER_FOLDER)][:TAKES_PER_FOLDER]
     return picked
 

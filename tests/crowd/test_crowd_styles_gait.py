@@ -24,7 +24,7 @@ TOLERANCE = 0.15  # relative, output vs source, per style and statistic
 
 def style_takes(mocap_dir: Path, style: str) -> list[str]:
     base = Path(mocap_dir) / "bandai_namco" / "dataset-2"
-    return [str(p) for f in FOLDERS for p in sorted((base / f).glob(f"*_{style}_*.bvh"))]
+    return [str(p) for f in FOLDERS for p in mp.take_files(base / f, f"*_{style}_*.bvh")]
 
 
 def qmul(a, b):

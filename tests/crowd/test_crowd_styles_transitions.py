@@ -26,7 +26,7 @@ def lane_b():
     """Walk, lane, walk>lane and a second lane style 'lane-b' (other takes, another grid: other portals)."""
     if "lib" not in _cache:
         sample = Path(mp.sample_mocap_dir()) / "bandai_namco" / "dataset-2" / "walk"
-        straight = sorted(str(p) for p in sample.glob("*_normal_*.bvh"))
+        straight = [str(p) for p in mp.take_files(sample, "*_normal_*.bvh")]
         tile = mp.build_tile(straight[::2] + straight[1::4], 1.6, name="lane-b", motion_type="lane",
                              allow_unusable=True, grid_offsets=3)
         _cache["lib"] = merge_into(walk_lane_library()[0], tile)

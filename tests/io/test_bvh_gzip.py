@@ -174,7 +174,7 @@ def test_build_tile_command_takes_gz_folders(tmp_path, mocap_dir, capsys):
     plain takes (same entries and connections)."""
     walk = mocap_dir / "bandai_namco" / "dataset-2"
     for sub in ("walk", "walk-turn-left", "walk-turn-right"):
-        for src in sorted((walk / sub).glob("*_normal_*.bvh"))[:15]:
+        for src in mp.take_files(walk / sub, "*_normal_*.bvh")[:15]:
             for kind, data, name in (("plain", src.read_bytes(), src.name),
                                      ("gz", gzip.compress(src.read_bytes()), src.name + ".gz")):
                 (tmp_path / kind / sub).mkdir(parents=True, exist_ok=True)

@@ -41,7 +41,7 @@ def test_sample_files_match_their_checksums():
 @pytest.fixture(scope="module")
 def sample_tile():
     files = [str(p) for sub in ("walk", "walk-turn-left", "walk-turn-right")
-             for p in sorted((WALK / sub).glob("*_normal_*.bvh"))]
+             for p in mp.take_files(WALK / sub, "*_normal_*.bvh")]
     return mp.build_tile(mp.load_bvh(files, scale=0.01), size=1.6, threads=2)
 
 
@@ -71,7 +71,7 @@ def test_sample_builds_a_run_lane_joined_to_the_walk(sample_tile):
     (what the main job's running lane plays)."""
     from motionpatch.props import merge_into
     from motionpatch.transitions import build_transition
-    runs = [str(p) for p in sorted((WALK / "run").glob("*_normal_*.bvh"))]
+    runs = [str(p) for p in mp.take_files(WALK / "run", "*_normal_*.bvh")]
     assert len(runs) >= 8
     run = mp.build_tile(mp.load_bvh(runs, scale=0.01), size=1.6, name="run", motion_type="run",
                         allow_unusable=True)

@@ -189,7 +189,7 @@ def test_api_equals_cli_and_to_target(tile_library, tmp_path):
     cli_lib = motionpatch.load_library(str(copy))
     assert len(cli_lib.patch(1).connections) == len(made.library.patch(1).connections)
     tile = motionpatch.load_library(str(tile_library))
-    bandai = sorted((mocap_root() / "bandai_namco" / "dataset-2" / "walk").glob("*_normal_*.bvh"))[0]
+    bandai = motionpatch.take_files(mocap_root() / "bandai_namco" / "dataset-2" / "walk", "*_normal_*.bvh")[0]
     to = props.build_patch_into([str(box_file)], "box", [box], tile, to=str(bandai))
     assert to.retargeted["target"] == str(bandai)
     assert to.library.motion.joint_names == tile.motion.joint_names

@@ -22,7 +22,7 @@ CMU = "cmu_motionbuilder_fairmotion/01_01.bvh"
 
 def walk_files() -> list[str]:
     """The sample's normal walk and turn takes (enough for an omni tile)."""
-    return [str(p) for f in ("walk", "walk-turn-left", "walk-turn-right") for p in sorted((SAMPLE / f).glob("*_normal_*.bvh"))]
+    return [str(p) for f in ("walk", "walk-turn-left", "walk-turn-right") for p in mp.take_files(SAMPLE / f, "*_normal_*.bvh")]
 
 
 def frame_time_of(path: str) -> float:

@@ -85,7 +85,7 @@ def test_lane_pruning_matches_networkx_and_keeps_both_axes():
 
 
 def run_takes(mocap_dir: Path) -> list[str]:
-    files = sorted(str(p) for p in (mocap_dir / "bandai_namco" / "dataset-2" / "run").glob("*.bvh"))
+    files = [str(p) for p in mp.take_files(mocap_dir / "bandai_namco" / "dataset-2" / "run", "*.bvh")]
     if len(files) < 100:
         pytest.skip("the Bandai Namco run takes of the full set are missing")
     return files

@@ -220,7 +220,7 @@ def test_mixed_sources_that_contribute_nothing_are_warned(mocap_dir, tmp_path, c
     that keeps no entry is named with a reason."""
     bandai = mocap_dir / "bandai_namco" / "dataset-2"
     files = [str(p) for sub in ("walk", "walk-turn-left", "walk-turn-right")
-             for p in sorted((bandai / sub).glob("*_normal_*.bvh"))]
+             for p in mp.take_files(bandai / sub, "*_normal_*.bvh")]
     foreign = [mocap_dir / "cmu_3dsmax_bvh11" / "131_01.bvh",
                mocap_dir / "pymo_sample" / "AV_8Walk_Meredith_HVHA_Rep1.bvh"]
     if len(files) < 90 or not all(f.is_file() for f in foreign):

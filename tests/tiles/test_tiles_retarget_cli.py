@@ -14,7 +14,7 @@ def test_build_tile_to_target_records_skeleton_and_mapping(tmp_path, capsys):
     target = mocap / "cmu_motionbuilder_creativeinquiry" / "05_20-mb.bvh"
     if not walk.is_dir() or not target.is_file():
         pytest.skip("shared mocap not available")
-    files = sorted(walk.glob("dataset-2_walk_normal_00[1-3].bvh"))
+    files = mp.take_files(walk, "dataset-2_walk_normal_00[1-3].bvh")
     out = tmp_path / "rt.mpl"
     # Three straight walks make no usable tile: build-tile fails (nothing
     # written) but its JSON report still records the target and the mapping.
@@ -36,7 +36,7 @@ def test_map_without_a_retarget_is_an_error(tmp_path, capsys):
     if not walk.is_dir():
         pytest.skip("shared mocap not available")
     out = tmp_path / "x.mpl"
-    f = sorted(walk.glob("*.bvh"))[0]
+    f = mp.take_files(walk, "*.bvh")[0]
     assert main(["build-tile", str(f), "--map", "m.json", "--out", str(out), "--quiet"]) == 1
     err = capsys.readouterr().err
     assert "mapping needs a retarget" in err and "--to" in err

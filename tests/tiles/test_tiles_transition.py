@@ -33,7 +33,7 @@ STEP = {0: (0, -1), 1: (1, 0), 2: (0, 1), 3: (-1, 0)}
 
 
 def run_takes(mocap_dir: Path) -> list[str]:
-    files = sorted(str(p) for p in (Path(mocap_dir) / "bandai_namco" / "dataset-2" / "run").glob("*.bvh"))
+    files = [str(p) for p in mp.take_files(Path(mocap_dir) / "bandai_namco" / "dataset-2" / "run", "*.bvh")]
     if len(files) < 100 or len(subset_paths(mocap_dir)) < 45:
         pytest.skip("the Bandai Namco walk and run takes of the full set are missing")
     return files

@@ -27,8 +27,8 @@ CMU = "cmu_motionbuilder_fairmotion/01_01.bvh"
 def takes(mocap_dir: Path):
     """The sample's normal walk and turn takes (enough for an omni tile) and the full set's normal runs."""
     base = Path(mp.sample_mocap_dir()) / "bandai_namco" / "dataset-2"
-    walks = [str(p) for f in WALK_FOLDERS for p in sorted((base / f).glob("*_normal_*.bvh"))]
-    runs = sorted(str(p) for p in (Path(mocap_dir) / "bandai_namco/dataset-2/run").glob("*_normal_*.bvh"))
+    walks = [str(p) for f in WALK_FOLDERS for p in mp.take_files(base / f, "*_normal_*.bvh")]
+    runs = [str(p) for p in mp.take_files(Path(mocap_dir) / "bandai_namco/dataset-2/run", "*_normal_*.bvh")]
     if len(runs) < 40 or not (Path(mocap_dir) / CMU).exists():
         pytest.skip("needs the full set's Bandai Namco normal run takes and CMU 01_01")
     return walks, runs
