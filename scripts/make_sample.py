@@ -1,29 +1,32 @@
 #!/usr/bin/env python3
 """Regenerate the embedded mocap sample (data/sample/) from the full shared set.
 
-    python scripts/make_sample.py [--mocap DIR] [--out data/sample]
+    python scripts/make_sample.py [--mocap DIR] [--out data/sample] [--measure-styles]
 
 The sample keeps the shared folder's layout (same relative paths), so code
-and tests address a take the same way in both. It is small enough to live in
+and tests address a take the same way in both (`x.bvh`; every take here is
+stored gzip-compressed as `x.bvh.gz`, which motionpatch.take_path finds for
+`x.bvh` and every loader reads like `.bvh`). It is small enough to live in
 the repository (< 10 MB) and holds what the main job needs: enough Bandai
 Namco walk and turn takes for a complete omni walk tile, ten run takes
-for a run lane (joined to the walk by transition tiles), one climbing take
+for a run lane (joined to the walk by transition tiles), the 'feminine' and
+'masculine' walk and turn takes of the style tiles, one climbing take
 and two obstacle takes for the prop patches, and 6 s of a CMU take on
 the common 31-joint CMU skeleton (a retargeting target). To fit, takes are changed in two
 documented ways (data/sample/README.md): MOTION values are rounded to 3
 decimals (1e-3 degrees, 1e-3 file units), and the CMU climbing take is cut
 to its first 16 s and thinned from 60 to 30 fps. The HIERARCHY is untouched.
-Standard library only, except `--styles`.
+The gzip stream is deterministic (no file name, mtime 0, level 9, fixed
+header), so the same full set gives the same bytes and SHA256SUMS.
+Standard library only, except `--measure-styles`.
 
-`--styles` also stores the 'feminine' and 'masculine' walk and turn takes the
-style tiles need, gzip-compressed (.bvh.gz, read like .bvh everywhere): per
-style the first N takes of each folder by name, N the smallest that builds a
-complete walk tile at default settings (found by building tiles, so it needs
-the motionpatch package importable) plus STYLE_MARGIN spare. With the plain
-takes above the sample then exceeds its limit (measured: feminine needs 20
-per folder, masculine 9; with the margin 99 takes, 4.3 MB compressed, 14.0
-MB in all against the 10 MB limit), so it is not part of the default sample:
-the command says so, writes nothing and exits 1.
+Style takes: per style the first N takes of each folder by name, N the
+smallest that builds a complete walk tile at default settings plus
+STYLE_MARGIN spare. N is found by building tiles, which needs the motionpatch
+package, so the measured N is kept in STYLE_FEWEST; `--measure-styles`
+measures it again (and uses the measured N, saying when it differs from
+STYLE_FEWEST). The sample holds the N + STYLE_MARGIN takes, so the rule can
+be checked on the sample itself (tests/packaging/test_sample_data.py).
 """
 from __future__ import annotations
 
@@ -32,9 +35,12 @@ import gzip
 import hashlib
 import os
 import sys
+import zlib
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "python" / "motionpatch"))
+import mocap_paths  # noqa: E402  (standard library only: take_files lists plain and .bvh.gz takes)
 BANDAI = "bandai_namco/dataset-2"
 BANDAI_FOLDERS = ("walk", "walk-turn-left", "walk-turn-right")
 BANDAI_TAKES = 15  # per folder: the first 13 already give a complete tile (2 spare)
@@ -49,7 +55,11 @@ PROP_TAKES = (
 )
 LIMIT_BYTES = 10_000_000
 STYLES = ("feminine", "masculine")
+# Per style the fewest takes per folder that build a complete walk tile at
+# default settings (measured with --measure-styles on the full set).
+STYLE_FEWEST = {"feminine": 20, "masculine": 9}
 STYLE_MARGIN = 2  # spare takes per folder beyond the fewest that give a complete tile
+GZIP_LEVEL = 9
 
 
 def value_text(token: str) -> str:
@@ -84,51 +94,89 @@ def sample_plan(mocap: Path):
     """(relative path, first, count, step) for every take of the sample."""
     plan = []
     for folder in BANDAI_FOLDERS:
-        found = sorted((mocap / BANDAI / folder).glob("*_normal_*.bvh"))[:BANDAI_TAKES]
+        found = style_takes(mocap, folder, "normal")[:BANDAI_TAKES]
         if len(found) < BANDAI_TAKES:
             raise SystemExit(f"{mocap / BANDAI / folder}: {len(found)} 'normal' takes, need {BANDAI_TAKES}")
         plan += [(f.relative_to(mocap).as_posix(), 0, None, 1) for f in found]
-    runs = sorted((mocap / BANDAI / RUN_FOLDER).glob("*_normal_*.bvh"))[:RUN_TAKES]
+    runs = style_takes(mocap, RUN_FOLDER, "normal")[:RUN_TAKES]
     if len(runs) < RUN_TAKES:
         raise SystemExit(f"{mocap / BANDAI / RUN_FOLDER}: {len(runs)} 'normal' takes, need {RUN_TAKES}")
     plan += [(f.relative_to(mocap).as_posix(), 0, None, 1) for f in runs]
     return plan + list(PROP_TAKES)
 
 
+def style_takes(mocap: Path, folder: str, style: str) -> list:
+    """The takes of `style` in a Bandai dataset-2 folder (plain or .bvh.gz), sorted by name."""
+    return mocap_paths.take_files(mocap / BANDAI / folder, f"*_{style}_*.bvh")
+
+
 def first_takes(mocap: Path, style: str, n: int) -> list:
     """The first n takes of `style` in each Bandai walk/turn folder, sorted by name."""
-    return [f for folder in BANDAI_FOLDERS for f in sorted((mocap / BANDAI / folder).glob(f"*_{style}_*.bvh"))[:n]]
+    return [f for folder in BANDAI_FOLDERS for f in style_takes(mocap, folder, style)[:n]]
 
 
-def fewest_for_a_complete_tile(mocap: Path, style: str) -> int:
-    """The smallest n whose first_takes build a complete walk tile (default
-    settings, 1.6 m, units guessed), by building tiles for n = 1, 2, ..."""
+def builds_a_complete_tile(mocap: Path, style: str, n: int) -> bool:
+    """Whether the first n takes per folder of `style` build a walk tile
+    some layout can use (default settings, 1.6 m, units guessed)."""
     import motionpatch
     from motionpatch.tile_report import kinds_problem
 
-    most = min(len(list((mocap / BANDAI / f).glob(f"*_{style}_*.bvh"))) for f in BANDAI_FOLDERS)
+    lib = motionpatch.build_tile([str(f) for f in first_takes(mocap, style, n)], size=1.6, allow_unusable=True)
+    return kinds_problem(lib) is None
+
+
+def fewest_for_a_complete_tile(mocap: Path, style: str) -> int:
+    """The smallest n for which builds_a_complete_tile, trying n = 1, 2, ..."""
+    most = min(len(style_takes(mocap, f, style)) for f in BANDAI_FOLDERS)
     for n in range(1, most + 1):
-        lib = motionpatch.build_tile([str(f) for f in first_takes(mocap, style, n)], size=1.6, allow_unusable=True)
-        if kinds_problem(lib) is None:
+        if builds_a_complete_tile(mocap, style, n):
             return n
     raise SystemExit(f"make_sample: the {most} '{style}' takes per folder give no complete walk tile")
 
 
-def style_plan(mocap: Path) -> list:
-    """(relative path, n per folder, fewest) of every style take --styles stores."""
+def style_plan(mocap: Path, measure: bool) -> list:
+    """Relative paths of every style take the sample stores: per style the
+    first fewest + STYLE_MARGIN of each folder (fewest measured again when
+    `measure`, else STYLE_FEWEST)."""
     plan = []
     for style in STYLES:
-        fewest = fewest_for_a_complete_tile(mocap, style)
-        for f in first_takes(mocap, style, fewest + STYLE_MARGIN):
-            plan.append(f.relative_to(mocap).as_posix())
+        fewest = STYLE_FEWEST[style]
+        if measure:
+            measured = fewest_for_a_complete_tile(mocap, style)
+            if measured != fewest:
+                print(f"make_sample: '{style}': measured {measured} takes per folder, STYLE_FEWEST says {fewest}; "
+                      "using the measured number (update STYLE_FEWEST and data/sample/README.md)")
+            fewest = measured
+        found = first_takes(mocap, style, fewest + STYLE_MARGIN)
+        if len(found) < len(BANDAI_FOLDERS) * (fewest + STYLE_MARGIN):
+            raise SystemExit(f"{mocap / BANDAI}: fewer than {fewest + STYLE_MARGIN} '{style}' takes in a folder")
+        plan += [f.relative_to(mocap).as_posix() for f in found]
         print(f"make_sample: '{style}': {fewest} takes per folder give a complete tile; storing "
               f"{fewest + STYLE_MARGIN} per folder")
     return plan
 
 
+def deterministic_gzip(data: bytes) -> bytes:
+    """gzip of `data` whose bytes depend on `data` alone (with one zlib): a
+    fixed header (no file name, mtime 0, 'maximum compression' flag, OS
+    unknown), raw deflate at GZIP_LEVEL, CRC-32 and length."""
+    header = b"\x1f\x8b\x08\x00" + b"\x00\x00\x00\x00" + b"\x02\xff"
+    deflate = zlib.compressobj(GZIP_LEVEL, zlib.DEFLATED, -zlib.MAX_WBITS)
+    body = deflate.compress(data) + deflate.flush()
+    trailer = (zlib.crc32(data) & 0xFFFFFFFF).to_bytes(4, "little") + (len(data) & 0xFFFFFFFF).to_bytes(4, "little")
+    return header + body + trailer
+
+
 def licence_bytes(out: Path) -> int:
     """Bytes of the sample's files that are not takes (licences, README)."""
     return sum(p.stat().st_size for p in out.rglob("*.md") if p.is_file())
+
+
+def stale_takes(out: Path, made: dict) -> list:
+    """Take files in `out` the new sample does not hold (e.g. a take stored
+    plain before it was stored compressed)."""
+    return sorted(p for p in out.rglob("*") if mocap_paths.is_bvh_name(p.name) and p.is_file()
+                  and p.relative_to(out).as_posix() not in made)
 
 
 def write_whole(path: Path, data: bytes) -> None:
@@ -145,17 +193,17 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mocap", type=Path, default=REPO.parent / "shared" / "mocap", help="full shared set")
     ap.add_argument("--out", type=Path, default=REPO / "data" / "sample")
-    ap.add_argument("--styles", action="store_true",
-                    help="also store the walking styles' takes as .bvh.gz (needs motionpatch; see above)")
+    ap.add_argument("--measure-styles", action="store_true",
+                    help="find each style's fewest takes again by building tiles (needs motionpatch; see above)")
     args = ap.parse_args(argv)
-    plan = [(rel, rel, first, count, step) for rel, first, count, step in sample_plan(args.mocap)]
-    if args.styles:  # mtime 0: the same takes give the same bytes
-        plan += [(rel, rel + ".gz", 0, None, 1) for rel in style_plan(args.mocap)]
+    plan = sample_plan(args.mocap) + [(rel, 0, None, 1) for rel in style_plan(args.mocap, args.measure_styles)]
     made = {}
-    for rel, stored, first, count, step in plan:
-        src = (args.mocap / rel).read_bytes()
-        data = reduced_bvh(src.decode("ascii"), first, count, step, rel).encode("ascii")
-        made[stored] = gzip.compress(data, compresslevel=9, mtime=0) if stored.endswith(".gz") else data
+    for rel, first, count, step in plan:
+        path = mocap_paths.take_path(args.mocap, rel)
+        src = path.read_bytes()
+        if mocap_paths.is_compressed_name(path.name):
+            src, rel = gzip.decompress(src), rel[:-3]
+        made[rel + ".gz"] = deterministic_gzip(reduced_bvh(src.decode("ascii"), first, count, step, rel).encode("ascii"))
     sums = "".join(f"{hashlib.sha256(d).hexdigest()}  {rel}\n" for rel, d in made.items()).encode()
     total = sum(map(len, made.values())) + len(sums) + licence_bytes(args.out)
     print(f"make_sample: {len(made)} takes, {total / 1e6:.2f} MB with the licences and README in {args.out}")
@@ -165,6 +213,9 @@ def main(argv=None) -> int:
     for rel, data in made.items():
         write_whole(args.out / rel, data)
     write_whole(args.out / "SHA256SUMS", sums)  # `sha256sum -c SHA256SUMS`
+    for stale in stale_takes(args.out, made):
+        stale.unlink()
+        print(f"make_sample: removed {stale.relative_to(args.out).as_posix()} (not in the sample any more)")
     return 0
 
 

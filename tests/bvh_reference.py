@@ -4,6 +4,7 @@ share no code with the C++ core (no quaternions at all in the FK), so a test
 comparing the two can fail."""
 from __future__ import annotations
 
+import gzip
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -75,8 +76,21 @@ def parse_bvh_text(text: str) -> RefBvh:
     return RefBvh(joints, frame_time, values)
 
 
+def take_text(path: str | Path) -> str:
+    """A take's BVH text: the file, or decompressed (stdlib gzip) for `.bvh.gz`."""
+    path = Path(path)
+    data = gzip.decompress(path.read_bytes()) if path.name.lower().endswith(".gz") else path.read_bytes()
+    return data.decode()
+
+
+def plain_name(path: str | Path) -> str:
+    """A take's file name as plain BVH (`x.bvh` for `x.bvh.gz`)."""
+    name = Path(path).name
+    return name[:-3] if name.lower().endswith(".bvh.gz") else name
+
+
 def read_bvh(path: str | Path) -> RefBvh:
-    return parse_bvh_text(Path(path).read_text())
+    return parse_bvh_text(take_text(path))
 
 
 def axis_matrix(axis: str, degrees: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 import motionpatch
+from bvh_reference import take_text
 
 TAKES = [
     "bandai_namco/dataset-2/walk/dataset-2_walk_normal_001.bvh",
@@ -19,7 +20,7 @@ TAKES = [
 
 def truncated_bvh_text(path: Path, frames: int, start: int = 0) -> str:
     """The BVH file with only motion lines start .. start+frames-1."""
-    lines = Path(path).read_text().splitlines()
+    lines = take_text(path).splitlines()
     m = next(i for i, line in enumerate(lines) if line.strip() == "MOTION")
     body = [line for line in lines[m + 3:] if line.strip()]
     keep = body[start:start + frames]

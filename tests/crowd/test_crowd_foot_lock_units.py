@@ -20,7 +20,7 @@ import motionpatch as mp
 from crowd_fixtures import WALK_FOLDERS
 from mocap_fixtures import mocap_root
 from motionpatch.crowd_playback import simulate_played
-from bvh_reference import quat_rotate  # NumPy oracle
+from bvh_reference import plain_name, quat_rotate, take_text  # NumPy oracle
 from test_crowd_foot_lock import contact_runs, world_positions
 
 # File units per centimetre of the variants, and the metres per file unit the guesser must find.
@@ -76,8 +76,8 @@ def variants(tmp_path_factory):
         folder = tmp_path_factory.mktemp(f"walk_{name}")
         paths = []
         for p in takes:
-            dest = folder / p.name
-            dest.write_text(rescaled_bvh(p.read_text(), factor))
+            dest = folder / plain_name(p)
+            dest.write_text(rescaled_bvh(take_text(p), factor))
             paths.append(str(dest))
         lib = mp.build_tile(paths, threads=2)  # units guessed per file: the default
         out[name] = dict(lib=lib, guesses=[mp.guess_units(p) for p in paths], runs=crowd_figures(lib))

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import gzip
 import json
-import shutil
 
 import numpy as np
 import pytest
@@ -14,6 +13,7 @@ import pytest
 import motionpatch as mp
 from motionpatch import bvh_gzip, cli
 
+from bvh_reference import plain_name, take_text
 from io_fixtures import write_z_up
 
 BANDAI = "bandai_namco/dataset-2/walk/dataset-2_walk_normal_001.bvh"
@@ -24,12 +24,13 @@ SFU = "sfu_motionviewer/HopOverObstacle001.bvh"  # inches, root OFFSET 0
 
 
 def gzipped(src, folder):
-    """A gzip copy of `src` in `folder` (`NAME.bvh.gz`), and the plain copy beside it."""
+    """A gzip copy of take `src` (plain or compressed) in `folder`
+    (`NAME.bvh.gz`), and the plain copy beside it (`NAME.bvh`)."""
     folder.mkdir(parents=True, exist_ok=True)
-    plain = folder / src.name
-    shutil.copyfile(src, plain)
-    packed = folder / (src.name + ".gz")
-    packed.write_bytes(gzip.compress(src.read_bytes(), mtime=0))
+    plain = folder / plain_name(src)
+    plain.write_text(take_text(src))
+    packed = folder / (plain.name + ".gz")
+    packed.write_bytes(gzip.compress(plain.read_bytes(), mtime=0))
     return plain, packed
 
 
@@ -113,7 +114,7 @@ def test_folders_find_gz_takes(tmp_path, mocap_dir):
     _, packed = gzipped(mocap_dir / BANDAI, tmp_path / "takes")
     (tmp_path / "takes" / "notes.gz").write_bytes(gzip.compress(b"not a take"))
     found = mp.find_bvh_files(tmp_path / "takes")
-    assert found == sorted([str(tmp_path / "takes" / (mocap_dir / BANDAI).name), str(packed)])
+    assert found == sorted([str(tmp_path / "takes" / plain_name(mocap_dir / BANDAI)), str(packed)])
 
 
 def corrupt(path, how):
@@ -175,8 +176,9 @@ def test_build_tile_command_takes_gz_folders(tmp_path, mocap_dir, capsys):
     walk = mocap_dir / "bandai_namco" / "dataset-2"
     for sub in ("walk", "walk-turn-left", "walk-turn-right"):
         for src in mp.take_files(walk / sub, "*_normal_*.bvh")[:15]:
-            for kind, data, name in (("plain", src.read_bytes(), src.name),
-                                     ("gz", gzip.compress(src.read_bytes()), src.name + ".gz")):
+            text = take_text(src).encode()
+            for kind, data, name in (("plain", text, plain_name(src)),
+                                     ("gz", gzip.compress(text), plain_name(src) + ".gz")):
                 (tmp_path / kind / sub).mkdir(parents=True, exist_ok=True)
                 (tmp_path / kind / sub / name).write_bytes(data)
     for kind in ("plain", "gz"):

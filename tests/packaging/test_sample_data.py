@@ -54,7 +54,7 @@ def test_sample_builds_a_complete_omni_walk_tile(sample_tile):
 @pytest.mark.parametrize("take, kind", [("cmu_iclone_dragonforged/001_14.bvh", "box"),
                                         ("sfu_motionviewer/HopOverObstacle001.bvh", "obstacle")])
 def test_sample_builds_prop_patches(sample_tile, tmp_path, take, kind):
-    path = str(SAMPLE / take)
+    path = str(mp.take_path(SAMPLE, take))
     box = props.suggest_box(props.load_prop_takes(path), 0, kind).box
     tile_path = tmp_path / "tile.mpl"
     sample_tile.save(str(tile_path))
