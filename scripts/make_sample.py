@@ -21,12 +21,14 @@ header), so the same full set gives the same bytes and SHA256SUMS.
 Standard library only, except `--measure-styles`.
 
 Style takes: per style the first N takes of each folder by name, N the
-smallest that builds a complete walk tile at default settings plus
-STYLE_MARGIN spare. N is found by building tiles, which needs the motionpatch
-package, so the measured N is kept in STYLE_FEWEST; `--measure-styles`
-measures it again (and uses the measured N, saying when it differs from
-STYLE_FEWEST). The sample holds the N + STYLE_MARGIN takes, so the rule can
-be checked on the sample itself (tests/packaging/test_sample_data.py).
+smallest that builds what the main job builds from them at default
+settings (a complete walk tile, and the walk<->run transition tiles to the
+run lane of the sample's run takes), plus STYLE_MARGIN spare. N is found by
+building tiles, which needs the motionpatch package, so the measured N is
+kept in STYLE_FEWEST; `--measure-styles` measures it again (and uses the
+measured N, saying when it differs from STYLE_FEWEST). The sample holds the
+N + STYLE_MARGIN takes, so the rule can be checked on the sample itself
+(tests/packaging/test_make_sample.py).
 """
 from __future__ import annotations
 
@@ -55,9 +57,11 @@ PROP_TAKES = (
 )
 LIMIT_BYTES = 10_000_000
 STYLES = ("feminine", "masculine")
-# Per style the fewest takes per folder that build a complete walk tile at
-# default settings (measured with --measure-styles on the full set).
-STYLE_FEWEST = {"feminine": 20, "masculine": 9}
+# Per style the fewest takes per folder that build what the main job builds
+# from them at default settings: a complete walk tile (feminine 20,
+# masculine 9) and its walk<->run transitions (masculine then needs 12),
+# measured with --measure-styles on the full set.
+STYLE_FEWEST = {"feminine": 20, "masculine": 12}
 STYLE_MARGIN = 2  # spare takes per folder beyond the fewest that give a complete tile
 GZIP_LEVEL = 9
 
@@ -115,23 +119,39 @@ def first_takes(mocap: Path, style: str, n: int) -> list:
     return [f for folder in BANDAI_FOLDERS for f in style_takes(mocap, folder, style)[:n]]
 
 
-def builds_a_complete_tile(mocap: Path, style: str, n: int) -> bool:
-    """Whether the first n takes per folder of `style` build a walk tile
-    some layout can use (default settings, 1.6 m, units guessed)."""
+def serves_the_main_job(mocap: Path, style: str, n: int) -> bool:
+    """Whether the first n takes per folder of `style` build what the main
+    job builds from them (default settings, 1.6 m, units guessed): a walk
+    tile some layout can use, and the walk<->run transition tiles between
+    it and the run lane tile of the sample's run takes."""
     import motionpatch
+    from motionpatch.props import merge_into
     from motionpatch.tile_report import kinds_problem
+    from motionpatch.tiles import build_tile_into
+    from motionpatch.transitions import build_transition
 
-    lib = motionpatch.build_tile([str(f) for f in first_takes(mocap, style, n)], size=1.6, allow_unusable=True)
-    return kinds_problem(lib) is None
+    name = f"walk-{style}"
+    lib = motionpatch.build_tile([str(f) for f in first_takes(mocap, style, n)], size=1.6, name=name,
+                                 motion_type="walk", allow_unusable=True)
+    if kinds_problem(lib) is not None:
+        return False
+    runs = [str(f) for f in style_takes(mocap, RUN_FOLDER, "normal")[:RUN_TAKES]]
+    merged, run = build_tile_into(runs, lib, name="run", motion_type="run", allow_unusable=True)
+    try:
+        build_transition(merge_into(lib, run) if merged is lib else merged, name, "run")
+    except motionpatch.MotionPatchError:
+        return False
+    return True
 
 
-def fewest_for_a_complete_tile(mocap: Path, style: str) -> int:
-    """The smallest n for which builds_a_complete_tile, trying n = 1, 2, ..."""
+def fewest_for_the_main_job(mocap: Path, style: str) -> int:
+    """The smallest n that serves_the_main_job, trying n = 1, 2, ..."""
     most = min(len(style_takes(mocap, f, style)) for f in BANDAI_FOLDERS)
     for n in range(1, most + 1):
-        if builds_a_complete_tile(mocap, style, n):
+        if serves_the_main_job(mocap, style, n):
             return n
-    raise SystemExit(f"make_sample: the {most} '{style}' takes per folder give no complete walk tile")
+    raise SystemExit(f"make_sample: the {most} '{style}' takes per folder give no complete walk tile "
+                     "joined to the run lane")
 
 
 def style_plan(mocap: Path, measure: bool) -> list:
@@ -142,7 +162,7 @@ def style_plan(mocap: Path, measure: bool) -> list:
     for style in STYLES:
         fewest = STYLE_FEWEST[style]
         if measure:
-            measured = fewest_for_a_complete_tile(mocap, style)
+            measured = fewest_for_the_main_job(mocap, style)
             if measured != fewest:
                 print(f"make_sample: '{style}': measured {measured} takes per folder, STYLE_FEWEST says {fewest}; "
                       "using the measured number (update STYLE_FEWEST and data/sample/README.md)")
@@ -151,7 +171,7 @@ def style_plan(mocap: Path, measure: bool) -> list:
         if len(found) < len(BANDAI_FOLDERS) * (fewest + STYLE_MARGIN):
             raise SystemExit(f"{mocap / BANDAI}: fewer than {fewest + STYLE_MARGIN} '{style}' takes in a folder")
         plan += [f.relative_to(mocap).as_posix() for f in found]
-        print(f"make_sample: '{style}': {fewest} takes per folder give a complete tile; storing "
+        print(f"make_sample: '{style}': {fewest} takes per folder give a complete tile and its transitions; storing "
               f"{fewest + STYLE_MARGIN} per folder")
     return plan
 

@@ -74,15 +74,16 @@ def test_every_sample_take_is_compressed():
 
 
 @pytest.mark.parametrize("style", ["feminine", "masculine"])
-def test_the_sample_holds_the_fewest_style_takes_for_a_complete_tile_and_spares(style):
+def test_the_sample_holds_the_fewest_style_takes_for_the_main_job_and_spares(style):
     """make_sample's style rule, checked on the sample itself: per folder it
     holds STYLE_FEWEST + STYLE_MARGIN takes of the style; the first
-    STYLE_FEWEST build a complete walk tile at default settings, one fewer
-    do not (so the recorded number is the rule's, not just enough)."""
+    STYLE_FEWEST build a complete walk tile and its walk<->run transitions at
+    default settings, one fewer do not (so the recorded number is the
+    rule's, not just enough)."""
     pytest.importorskip("motionpatch")
     module = make_sample()
     fewest = module.STYLE_FEWEST[style]
     for folder in module.BANDAI_FOLDERS:
         assert len(module.style_takes(SAMPLE, folder, style)) == fewest + module.STYLE_MARGIN, folder
-    assert module.builds_a_complete_tile(SAMPLE, style, fewest)
-    assert not module.builds_a_complete_tile(SAMPLE, style, fewest - 1)
+    assert module.serves_the_main_job(SAMPLE, style, fewest)
+    assert not module.serves_the_main_job(SAMPLE, style, fewest - 1)
