@@ -49,7 +49,7 @@ def paths_for(style: str) -> list[str]:
     pattern = "*.bvh" if style == "all" else f"*_{style}_*.bvh"
     out = []
     for folder in FOLDERS:
-        out += sorted(str(p) for p in (base / folder).glob(pattern))
+        out += [str(p) for p in motionpatch.take_files(base / folder, pattern)]
     return out
 
 

@@ -25,7 +25,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLE = ROOT / "data" / "sample"
 STORED = ROOT / "tests" / "data" / "frozen_behaviour.json"
-BOX_TAKE = SAMPLE / "cmu_iclone_dragonforged" / "001_14.bvh"
+BOX_TAKE = "cmu_iclone_dragonforged/001_14.bvh"  # in SAMPLE (motionpatch.take_path finds its .bvh.gz)
+WALK_FOLDERS = ("walk", "walk-turn-left", "walk-turn-right")
 
 
 def cli(*args: str) -> str:
@@ -96,8 +97,11 @@ def write_layout(path: Path, props: list) -> None:
 
 
 def fingerprints(work: Path) -> dict:
-    walks = [str(SAMPLE / "bandai_namco" / "dataset-2" / d)
-             for d in ("walk", "walk-turn-left", "walk-turn-right")]
+    import motionpatch
+    # the 'normal' takes: the sample's walk folders also hold the style takes
+    walks = [str(p) for d in WALK_FOLDERS
+             for p in motionpatch.take_files(SAMPLE / "bandai_namco" / "dataset-2" / d, "*_normal_*.bvh")]
+    box_take = motionpatch.take_path(SAMPLE, BOX_TAKE)
     tile = work / "tile.mpl"
     cli("build-tile", *walks, "--out", str(tile), "--quiet")
     layout = work / "layout.json"
@@ -107,9 +111,9 @@ def fingerprints(work: Path) -> dict:
 
     props_lib = work / "props.mpl"
     props_lib.write_bytes(tile.read_bytes())
-    said = cli("build-patch", str(BOX_TAKE), "--kind", "box", "--suggest")
+    said = cli("build-patch", str(box_take), "--kind", "box", "--suggest")
     options = next(line for line in said.splitlines() if line.strip().startswith("options:")).split()[1:]
-    cli("build-patch", str(BOX_TAKE), "--kind", "box", *options, "--name", "climb_box", "--out", str(props_lib))
+    cli("build-patch", str(box_take), "--kind", "box", *options, "--name", "climb_box", "--out", str(props_lib))
     write_layout(layout, [{"name": "climb", "patch": "climb_box", "x": 4.8, "y": 4.8, "yaw": 0.0}])
     out["prop_library"] = library_digest(props_lib)
     out["prop_crowd"], out["prop_crowd_unlocked"] = crowd_digests(props_lib, layout, work)

@@ -6,6 +6,7 @@ leaves it)."""
 from __future__ import annotations
 
 import math
+import tempfile
 
 import numpy as np
 
@@ -94,7 +95,8 @@ def _leg(head):
 def cmu_rig(context, mocap_dir, path=CMU_MB, scale=CMU_SCALE):
     """The CMU MotionBuilder skeleton (or another BVH's) as Blender's own importer builds it."""
     before = set(bpy.data.objects)
-    assert bpy.ops.import_anim.bvh(filepath=str(mocap_dir / path), global_scale=scale) == {'FINISHED'}
+    plain = plain_copy(mocap_dir / path, tempfile.mkdtemp(prefix="cmu_rig_"))  # Blender reads plain BVH only
+    assert bpy.ops.import_anim.bvh(filepath=str(plain), global_scale=scale) == {'FINISHED'}
     return next(o for o in bpy.data.objects if o.type == 'ARMATURE' and o not in before)
 
 

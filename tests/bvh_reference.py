@@ -89,6 +89,19 @@ def plain_name(path: str | Path) -> str:
     return name[:-3] if name.lower().endswith(".bvh.gz") else name
 
 
+def plain_copy(path: str | Path, folder: str | Path) -> Path:
+    """The take as a plain BVH file, for readers of plain files only
+    (Blender's importer): `path` itself, or for `.bvh.gz` its text written
+    to `folder` under its plain name."""
+    path = Path(path)
+    if plain_name(path) == path.name:
+        return path
+    out = Path(folder) / plain_name(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(take_text(path))
+    return out
+
+
 def read_bvh(path: str | Path) -> RefBvh:
     return parse_bvh_text(take_text(path))
 

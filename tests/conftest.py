@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 import motionpatch
+from bvh_reference import plain_copy
 from mocap_fixtures import mocap_root, mocap_source
 
 TESTS_DIR = Path(__file__).resolve().parent
@@ -115,7 +116,9 @@ class BlenderOracle:
         with names (list), frames (array), heads (frames x bones x 3), seconds."""
         self.calls += 1
         out = self.tmp / f"oracle_{self.calls}.npz"
-        spec = [{"path": str(p), "frames": None if f is None else [int(x) for x in f]} for p, f in jobs]
+        plain = self.tmp / f"plain_{self.calls}"  # Blender's importer reads plain BVH files only
+        spec = [{"path": str(plain_copy(p, plain)), "frames": None if f is None else [int(x) for x in f]}
+                for p, f in jobs]
         env = dict(os.environ)
         proc = subprocess.run(
             [sys.executable, str(TESTS_DIR / "blender_bvh_oracle.py"), str(out)],

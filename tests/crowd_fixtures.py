@@ -131,7 +131,7 @@ def walk_tile_library(tmp_path_factory):
     cached = os.environ.get("MOTIONPATCH_CROWD_TEST_LIBRARY")
     if cached and Path(cached).is_file():
         return mp.load_library(cached)
-    files = [str(p) for sub in WALK_FOLDERS for p in mp.take_files(root / sub, "*.bvh")]
+    files = [str(p) for sub in WALK_FOLDERS for p in mp.take_files(root / sub, "*_normal_*.bvh")]
     db = mp.load_bvh(files, scale=0.01)
     lib = mp.build_tile(db, threads=2)
     tile = lib.patch(0)

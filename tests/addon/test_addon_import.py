@@ -1,12 +1,15 @@
 """The add-on's BVH import matches Blender's own importer (io_anim_bvh)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import motionpatch
 
 import numpy as np
 import pytest
 
 from addon_fixtures import addon, blank, bone_heads, bpy  # noqa: F401
+from bvh_reference import plain_copy, plain_name
 
 # io_anim_bvh never closes the file it reads (a ResourceWarning at collection).
 pytestmark = [pytest.mark.filterwarnings("ignore::ResourceWarning"),
@@ -20,8 +23,8 @@ FILES = [
 ]
 
 
-def _reference(path, scale):
-    bpy.ops.import_anim.bvh(filepath=str(path), global_scale=scale)
+def _reference(path, scale, folder):
+    bpy.ops.import_anim.bvh(filepath=str(plain_copy(path, folder)), global_scale=scale)
     ref = bpy.context.view_layer.objects.active
     for idb in (ref, ref.data, ref.animation_data.action):
         idb.name = idb.name + "_blender"
@@ -30,10 +33,11 @@ def _reference(path, scale):
 
 @pytest.mark.parametrize("rel", FILES)
 @pytest.mark.parametrize("rotate_mode", ["NATIVE", "QUATERNION"])
-def test_import_matches_blender_importer(blank, mocap_dir, rel, rotate_mode):
+def test_import_matches_blender_importer(blank, mocap_dir, rel, rotate_mode, tmp_path):
     path = mocap_dir / rel
     scale = 0.01 if "bandai" in rel else 1.0
-    ref = _reference(path, scale)
+    ref = _reference(path, scale, tmp_path)
+    stem = Path(plain_name(path)).stem  # the take's name, also for x.bvh.gz
     s = blank.scene.motion_patches
     s.import_guess_units = False  # the given Scale wins
     s.import_scale = scale
@@ -41,8 +45,8 @@ def test_import_matches_blender_importer(blank, mocap_dir, rel, rotate_mode):
     assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}
     src = s.sources[-1]
     ob = src.armature
-    assert ob.name == path.stem and ob.data.name == path.stem
-    assert ob.animation_data.action.name == path.stem
+    assert ob.name == stem and ob.data.name == stem
+    assert ob.animation_data.action.name == stem
     assert [b.name for b in ob.data.bones] == [b.name for b in ref.data.bones]
     assert np.allclose(np.array(ob.matrix_world), np.array(ref.matrix_world))
     size = max(b.head_local.length for b in ref.data.bones)
@@ -153,13 +157,13 @@ def _pelvis_height(context, ob, frames) -> float:
 
 
 @pytest.mark.parametrize("rel,unit", GUESSED)
-def test_default_import_applies_the_guessed_units(blank, mocap_dir, rel, unit, capfd):
+def test_default_import_applies_the_guessed_units(blank, mocap_dir, rel, unit, capfd, tmp_path):
     """Default settings: the core's guess is applied, so a take in inches or
     CMU units stands a human height in metres (pelvis 0.8-1.1 m) and matches
     Blender's importer at the unit its source documents; the report says
     the scale. (The old import used Scale 1.0: pelvis at 17-35 m.)"""
     path = mocap_dir / rel
-    ref = _reference(path, unit)
+    ref = _reference(path, unit, tmp_path)
     s = blank.scene.motion_patches
     assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}  # default settings
     src = s.sources[-1]

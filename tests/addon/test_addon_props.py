@@ -75,7 +75,7 @@ def test_box_object_is_the_take_box(box_scene):
     other = import_take(context, mocap_file(BOX_TAKE), 0.01, 'replace')
     box2 = suggest(context, other, 'box')
     assert take_box(context, box2) == pytest.approx(got, abs=1e-4)
-    raw = motionpatch._core.read_bvh(str(mocap_file(BOX_TAKE)))
+    raw = motionpatch.load_bvh(mocap_file(BOX_TAKE))
     offset = np.asarray(raw.skeleton.offsets)[0] * 0.01
     assert box.location.z - box2.location.z == pytest.approx(offset[1], abs=1e-3)  # file Y up = Blender Z
 

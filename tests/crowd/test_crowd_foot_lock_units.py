@@ -51,7 +51,7 @@ def walk_takes():
     root = mocap_root() / "bandai_namco" / "dataset-2"
     picked = []
     for sub in WALK_FOLDERS:
-        files = mp.take_files(root / sub, "*.bvh")
+        files = mp.take_files(root / sub, "*_normal_*.bvh")
         picked += files[::max(1, len(files) // TAKES_PER_FOLDER)][:TAKES_PER_FOLDER]
     return picked
 

@@ -20,7 +20,7 @@ WIDE = {"position_tolerance": 0.15, "heading_tolerance": 0.3, "threshold": 0.3, 
 
 @pytest.fixture(scope="module")
 def sample_tile_file(tmp_path_factory):
-    files = [str(p) for sub in ("walk", "walk-turn-left", "walk-turn-right") for p in mp.take_files(SAMPLE / sub, "*.bvh")]
+    files = [str(p) for sub in ("walk", "walk-turn-left", "walk-turn-right") for p in mp.take_files(SAMPLE / sub, "*_normal_*.bvh")]
     path = tmp_path_factory.mktemp("turn_settings") / "walk.mpl"
     mp.build_tile(mp.load_bvh(files, scale=0.01), threads=2).save(str(path))
     return path

@@ -24,7 +24,7 @@ STRIDE, MIN_TAIL, POS_TOL, HEAD_TOL, THRESHOLD, NU, MU = 4, 8, 0.05, 0.1, 0.15, 
 @pytest.fixture(scope="module")
 def sample_tile():
     # The embedded sample's walks (the repository's own data, so the tile is small and the same everywhere).
-    files = [str(p) for sub in ("walk", "walk-turn-left", "walk-turn-right") for p in mp.take_files(SAMPLE / sub, "*.bvh")]
+    files = [str(p) for sub in ("walk", "walk-turn-left", "walk-turn-right") for p in mp.take_files(SAMPLE / sub, "*_normal_*.bvh")]
     return mp.build_tile(mp.load_bvh(files, scale=0.01), threads=2)
 
 

@@ -3,8 +3,8 @@ per Bandai Namco style (normal, feminine, masculine: walk and turn takes of
 that style, default parameters), a crowd plays them by weight, and per style
 the output's gait (mean pelvis ground speed, step length between
 consecutive foot plants; NumPy forward kinematics written here) keeps the
-source takes' ordering and stays near the source's value. Needs the full
-mocap set (the embedded sample holds one style)."""
+source takes' ordering and stays near the source's value. Runs on the
+full mocap set and on the embedded sample (fewer takes per style)."""
 from __future__ import annotations
 
 import json
@@ -84,8 +84,9 @@ def joint(names, *candidates):
 @pytest.fixture(scope="module")
 def styled(mocap_dir, tmp_path_factory):
     """(library, per style the database of its takes as the library holds them)."""
-    if any(len(style_takes(mocap_dir, s)) < 60 for s in STYLES):
-        pytest.skip("needs the full Bandai Namco dataset-2 walk and turn takes of every style")
+    base = Path(mocap_dir) / "bandai_namco" / "dataset-2"
+    if not all(mp.take_files(base / f, f"*_{s}_*.bvh") for s in STYLES for f in FOLDERS):
+        pytest.skip("needs Bandai Namco dataset-2 walk and turn takes of every style")
     lib = None
     for style in STYLES:
         files = style_takes(mocap_dir, style)

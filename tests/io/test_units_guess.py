@@ -201,7 +201,7 @@ def test_build_tile_mixes_skeletons_units_and_rates(tmp_path, mocap_dir, cmu_wal
     assert len(report["retarget"]["sources"]) == 1
     lib = mp.build_tile([str(bandai), str(cmu_file)], grid_offsets=1, symmetry=False, allow_unusable=True)
     assert lib.motion.fps == pytest.approx(30.0, rel=1e-4)
-    assert lib.motion.joint_names == _core.read_bvh(str(bandai)).joint_names
+    assert lib.motion.joint_names == mp.load_bvh(bandai).joint_names
 
 
 def test_build_tile_table_prints_units(tmp_path, mocap_dir, capsys):

@@ -44,7 +44,7 @@ def walk_tile():
     here = os.getcwd()
     os.chdir(ROOT)
     try:
-        files = [str(p) for sub in ("walk", "walk-turn-left", "walk-turn-right") for p in mp.take_files(WALKS / sub, "*.bvh")]
+        files = [str(p) for sub in ("walk", "walk-turn-left", "walk-turn-right") for p in mp.take_files(WALKS / sub, "*_normal_*.bvh")]
         db = mp.load_bvh(files, scale=0.01)
         return mp.build_tile(db, threads=2, max_connections_per_side=2)
     finally:

@@ -217,8 +217,7 @@ def test_bad_input_leaves_library_unchanged(tile_library, tmp_path, case):
         args += [box_arg(good), "--map", bad]
     else:
         # Takes already on the library's skeleton (the tile's own Bandai walk) with a mapping.
-        bandai = sorted((mocap_root() / "bandai_namco" / "dataset-2" / "walk")
-                        .glob("*_normal_*.bvh"))[0]
+        bandai = motionpatch.take_files(mocap_root() / "bandai_namco" / "dataset-2" / "walk", "*_normal_*.bvh")[0]
         args[1] = bandai
         bad = tmp_path / "map.json"
         bad.write_text(json.dumps({"format": "motionpatch-retarget-mapping", "version": 1,

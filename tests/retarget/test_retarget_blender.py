@@ -12,6 +12,7 @@ import pytest
 
 import motionpatch
 from motionpatch import retargeting as rt
+from bvh_reference import plain_copy
 from retarget_fixtures import BANDAI_WALK, DAZ_05_20, MB_01_01
 
 ORACLE = Path(__file__).resolve().parents[1] / "retarget_blender_oracle.py"
@@ -21,7 +22,7 @@ def run_blender(tmp_path, bvh, frames, quats=None, locs=None):
     pytest.importorskip("bpy")
     inp, out = tmp_path / "in.npz", tmp_path / "out.npz"
     extra = {} if quats is None else {"quats": quats, "locs": locs}
-    np.savez(inp, path=str(bvh), frames=np.asarray(frames), **extra)
+    np.savez(inp, path=str(plain_copy(bvh, tmp_path / "plain")), frames=np.asarray(frames), **extra)
     proc = subprocess.run([sys.executable, str(ORACLE), str(inp), str(out)], capture_output=True, text=True,
                           timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]

@@ -35,7 +35,7 @@ def walk_database():
     os.chdir(ROOT)  # relative take names, as the reference was built
     try:
         files = [str(p) for sub in ("walk", "walk-turn-left", "walk-turn-right")
-                 for p in mp.take_files(WALKS / sub, "*.bvh")]
+                 for p in mp.take_files(WALKS / sub, "*_normal_*.bvh")]
         return mp.load_bvh(files, scale=0.01)
     finally:
         os.chdir(here)

@@ -20,7 +20,7 @@ FOLDERS = ("walk", "walk-turn-left", "walk-turn-right")
 
 def sample_walks() -> list[str]:
     root = Path(mp.sample_mocap_dir()) / "bandai_namco" / "dataset-2"
-    files = [str(p) for sub in FOLDERS for p in mp.take_files(root / sub, "*.bvh")]
+    files = [str(p) for sub in FOLDERS for p in mp.take_files(root / sub, "*_normal_*.bvh")]
     if not files:
         pytest.skip("the embedded sample's walk takes are missing")
     return files

@@ -21,10 +21,10 @@ DEAD_ENDS = (1, 2, 4, 8)  # one open side: S, E, N, W
 
 def takes(mocap_dir: Path, style: str) -> list[str]:
     base = Path(mocap_dir) / "bandai_namco" / "dataset-2"
-    files = [str(p) for f in FOLDERS for p in mp.take_files(base / f, f"*_{style}_*.bvh")]
-    if len(files) < 60:
-        pytest.skip(f"needs the full Bandai Namco dataset-2 {style} walk and turn takes")
-    return files
+    per_folder = [mp.take_files(base / f, f"*_{style}_*.bvh") for f in FOLDERS]
+    if not all(per_folder):  # the full set and the embedded sample have them
+        pytest.skip(f"needs Bandai Namco dataset-2 {style} walk and turn takes")
+    return [str(p) for found in per_folder for p in found]
 
 
 def test_style_tiles_build_with_the_turn_rule_into_one_library(mocap_dir, tmp_path, capsys):
@@ -57,7 +57,7 @@ def test_style_tiles_build_with_the_turn_rule_into_one_library(mocap_dir, tmp_pa
 def test_bad_style_name_is_refused(tmp_path, capsys):
     out = tmp_path / "x.mpl"
     sample = Path(mp.sample_mocap_dir()) / "bandai_namco" / "dataset-2" / "walk"
-    files = [str(p) for p in mp.take_files(sample, "*.bvh")][:2]
+    files = [str(p) for p in mp.take_files(sample, "*_normal_*.bvh")][:2]
     assert main(["build-tile", *files, "--name", "walk", "--style", "a=b", "--out", str(out), "--quiet"]) == 1
     assert "--style 'a=b'" in capsys.readouterr().err
     assert not out.exists()
