@@ -24,12 +24,15 @@ in the same library (Build Library), painted as a lane at the front of the
 floor (`--no-run-lane` leaves it out); the 'feminine' and 'masculine' walk
 and turn takes make style tiles and the Walking styles rows mix them (those
 styles walk round the props, the normal walk uses them; `--no-styles`
-leaves them out). What the mocap cannot feed (the embedded
-sample has no styled takes) is left out and said in the log.
+leaves them out). The embedded sample holds both, gzip-compressed; what a
+mocap folder cannot feed is left out and said in the log. Per style the
+log gives the crowd's gait (pelvis ground speed, step length; characters
+posed again in a replay, runners left out) beside the source takes', and
+the job fails when the styles' gaits do not differ.
 
 Mocap: the full set ($MOTIONPATCH_MOCAP, else ../shared/mocap beside the
 repository) when present, else the repository's embedded sample
-(data/sample/: a complete walk tile and both props, fewer takes); the output
+(data/sample/: the walk, style and run tiles and both props from fewer takes); the output
 says which. `--check-data` only reports that choice (no bpy, no motionpatch
 needed) and exits 2 with what to do when neither exists.
 
@@ -59,8 +62,9 @@ def parse(argv):
     ap.add_argument("--check-data", action="store_true",
                     help="say which mocap the shot would use and stop (exit 2 when none is found)")
     ap.add_argument("--takes", type=int, default=20,
-                    help="Bandai dataset-2 'normal' takes per folder (walk, turn left, turn right) [>= 1]; "
-                         "at most what the mocap has (the embedded sample has 15)")
+                    help="Bandai dataset-2 takes per folder and style (walk, turn left, turn right; also "
+                         "the run takes) [>= 1]; at most what the mocap has (the embedded sample has 15 "
+                         "'normal', 22 'feminine', 11 'masculine' and 10 runs)")
     ap.add_argument("--library", type=Path, help="use this library instead of building one")
     ap.add_argument("--grid", type=int, nargs=2, default=(18, 18), metavar=("X", "Y"), help="cells")
     ap.add_argument("--characters", type=int, default=300,
@@ -74,12 +78,12 @@ def parse(argv):
     ap.add_argument("--samples", type=int, default=16, help="Cycles samples")
     ap.add_argument("--no-props", dest="props", action="store_false", help="no props on the floor")
     ap.add_argument("--no-run-lane", dest="run_lane", action="store_false",
-                    help="no running lane (it needs Bandai run takes: the full mocap set)")
+                    help="no running lane (it needs Bandai 'normal' run takes)")
     ap.add_argument("--lane-share", type=float, default=0.2,
                     help="share of the crowd that starts on the running lane's run cells (Crowd panel > Start on "
                          "tile type 'run', Share) [0..1; default 0.2]; the others wander from anywhere")
     ap.add_argument("--no-styles", dest="styles", action="store_false",
-                    help="only the 'normal' walking style (others need the full mocap set; they walk round "
+                    help="only the 'normal' walking style (the 'feminine' and 'masculine' styles walk round "
                          "the props, which the normal walk uses)")
     args = ap.parse_args(argv)
     if args.out is None and not args.check_data:
@@ -151,7 +155,14 @@ RUN_FOLDER = "run"
 
 def takes_of(folder, style):
     """Bandai takes of `style` in `folder`, plain (.bvh) or gzip (.bvh.gz), by name."""
-    return sorted(p for pattern in (f"*_{style}_*.bvh", f"*_{style}_*.bvh.gz") for p in folder.glob(pattern))
+    from motionpatch import take_files
+    return take_files(folder, f"*_{style}_*.bvh")
+
+
+def take_file(mocap, take):
+    """A take by its relative path `x.bvh` (or `x.bvh.gz`, as the embedded sample stores it)."""
+    from motionpatch import take_path
+    return take_path(mocap, take)
 
 
 def style_files(mocap, takes):
@@ -174,12 +185,11 @@ def say_missing_locomotion(args, mocap, styles, runs):
     base = mocap / "bandai_namco" / "dataset-2"
     if args.run_lane and not runs:
         step(f"running lane left out: no Bandai 'normal' run takes in {base / RUN_FOLDER} "
-             "(the embedded sample has none; the full mocap set has them)")
+             "(the embedded sample and the full mocap set have them)")
     for style in STYLES if args.styles else ():
         if style not in styles:
             step(f"walking style '{style}' left out: no '{style}' walk and turn takes in each of "
-                 f"{', '.join(FOLDERS)} under {base} (the embedded sample holds 'normal' only; "
-                 "the full mocap set has them)")
+                 f"{', '.join(FOLDERS)} under {base} (the embedded sample and the full mocap set have them)")
 
 
 def source_counts(settings) -> dict:
@@ -226,7 +236,7 @@ def import_prop_takes(bpy, scene, mocap):
     bpy.context.view_layer.active_layer_collection = layer
     boxes = []
     for name, kind, take, unit, _, _ in PROPS:
-        path = mocap / take
+        path = take_file(mocap, take)
         if not path.is_file():
             raise RuntimeError(f"prop take {path} is missing (--no-props leaves the props out)")
         s.import_scale = unit
@@ -300,7 +310,7 @@ def character_rig(bpy, scene, mocap, take, girth):
         run(bpy, bpy.ops.motion_patches.library_rig)
         rig = bpy.context.view_layer.objects.active
     else:
-        path = mocap / take
+        path = take_file(mocap, take)
         if not path.is_file():
             raise RuntimeError(f"character take {path} is missing (the character set's second skeleton)")
         run(bpy, bpy.ops.motion_patches.import_bvh, filepath=str(path))
@@ -372,21 +382,40 @@ def variety_text(v) -> str:
     return f"{sk}; {v['colours']} clothing colours"
 
 
+#: Characters per walking style posed in the replay for the gait statistics.
+GAIT_CHARACTERS = 16
+
+
+def gait_rows(styles, count=GAIT_CHARACTERS) -> list:
+    """The first `count` characters of each style (indices, sorted)."""
+    import numpy as np
+    return sorted(int(k) for i in np.unique(styles) for k in np.flatnonzero(styles == i)[:count])
+
+
 def replay_crowd(bpy, scene, lane):
     """The baked crowd stepped again, once, for what the job reports: a dict
     with "stats" (the crowd's statistics: uses per prop, characters per
     style), "runners" (characters on the running lane's run cells at some
     frame; 0 without a lane), "busiest" (the scene frame with the most of them
-    on it) and "style_moves" ({style: cell changes its characters made})."""
+    on it), "style_moves" ({style: cell changes its characters made}),
+    "gait" ({style: gait_stats.summary of the GAIT_CHARACTERS first
+    characters of the style that never ran on the lane}) and "library"."""
     import numpy as np
+    from motionpatch import gait_stats
     library, crowd = baked_crowd(bpy, scene)
     n = scene.motion_patches.characters
     ran = np.zeros(n, bool)
     moves = np.zeros(n, np.int64)
     best = (0, scene.frame_end)
     cells = crowd.character_cells()
+    styles = crowd.character_styles()
+    posed = gait_rows(styles)
+    joints = gait_stats.foot_joints(library.motion.skeleton)
+    tracks = [[] for _ in joints]
     for t in range(int(round(scene.motion_patches.duration * library.motion.fps))):
-        crowd.step(1, poses=False)
+        result = crowd.step(1, poses_for=posed)
+        for track, j in zip(tracks, joints):
+            track.append(result.joint_positions(j))
         now_cells = crowd.character_cells()
         moves += np.any(now_cells != cells, axis=1)
         cells = now_cells
@@ -395,10 +424,55 @@ def replay_crowd(bpy, scene, lane):
             now = (cells[:, 1] == row) & (cells[:, 0] > first) & (cells[:, 0] < last)
             ran |= now
             best = max(best, (int(now.sum()), scene.frame_start + t + 1))
-    styles = crowd.character_styles()
+    pelvis, left, right = (np.concatenate(track, axis=1) for track in tracks)
+    names = crowd.style_names or ["default"]
+    gait = {name: gait_stats.result_gait(pelvis, left, right, library.motion.fps,
+                                         [r for r, k in enumerate(posed) if styles[k] == i and not ran[k]])
+            for i, name in enumerate(names)}
     style_moves = {name: int(moves[styles == i].sum()) for i, name in enumerate(crowd.style_names)}
     return {"stats": crowd.stats, "runners": int(ran.sum()), "busiest": min(best[1], scene.frame_end),
-            "style_moves": style_moves}
+            "style_moves": style_moves, "gait": gait, "library": library}
+
+
+def source_gait(library, style_takes) -> dict:
+    """{style: gait_stats.summary} of each style's source takes (units guessed, as the build reads them)."""
+    import motionpatch
+    from motionpatch import gait_stats
+    joints = gait_stats.foot_joints(library.motion.skeleton)
+    return {style: gait_stats.takes_gait([db for db, _ in motionpatch.read_takes([str(f) for f in files])], joints)
+            for style, files in style_takes.items()}
+
+
+def gait_text(g) -> str:
+    return f"{g['speed']:.3f} m/s, step {g['step']:.3f} m ({g['steps']} steps)"
+
+
+#: Styles whose output speeds and step lengths all lie within this share of
+#: each other do not look mixed.
+GAIT_SAME = 0.01
+
+
+def gait_lines(out, source) -> list:
+    """Lines for the log: per style the output's gait (walking characters
+    posed in the replay) and its source takes', and whether each
+    statistic orders the styles as the source does. RuntimeError when the
+    styles' output gaits do not differ (the crowd would not look mixed)."""
+    lines = [f"gait of style '{style}': crowd {gait_text(out[style])}; source takes {gait_text(source[style])}"
+             for style in source]
+    for stat, what in (("speed", "pelvis speed"), ("step", "step length")):
+        order_out = sorted(source, key=lambda st: out[st][stat])
+        order_src = sorted(source, key=lambda st: source[st][stat])
+        lines.append(f"{what} order: crowd {' < '.join(order_out)}; source {' < '.join(order_src)}"
+                     + ("" if order_out == order_src else " (differs)"))
+    missing = [st for st in source if not (out[st]["steps"] and out[st]["speed"] > 0)]
+    if missing:
+        raise RuntimeError(f"no walking steps of style(s) {', '.join(missing)} in the replay's posed characters")
+    spread = {stat: max(out[st][stat] for st in source) / min(out[st][stat] for st in source) - 1
+              for stat in ("speed", "step")}
+    if not any(value > GAIT_SAME for value in spread.values()):
+        raise RuntimeError(f"the walking styles' gaits do not differ in the crowd (spread {spread}); "
+                           "the mix would not show")
+    return lines
 
 
 def check_styles(replay, styles_asked) -> list:
@@ -579,6 +653,7 @@ def shoot(args, mocap, where, outputs):
     styles = style_files(mocap, args.takes) if args.styles else {}
     runs = run_files(mocap, args.takes) if args.run_lane else []
     say_missing_locomotion(args, mocap, styles, runs)
+    normal_files = list(files)
     files += [f for group in styles.values() for f in group] + runs
     sources = bpy.data.collections.new("Mocap sources")
     scene.collection.children.link(sources)
@@ -650,6 +725,9 @@ def shoot(args, mocap, where, outputs):
     asked = [r.style for r in s.style_weights if r.weight > 0]
     for line in check_styles(replay, asked):
         step(f"walking style {line}")
+    if styles:
+        for line in gait_lines(replay["gait"], source_gait(replay["library"], {"default": normal_files, **styles})):
+            step(line)
 
     frame = args.frame or scene.frame_end
     if lane:
