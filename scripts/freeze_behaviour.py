@@ -44,8 +44,8 @@ def without_timings(value):
             return without_timings(json.loads(value))
         except json.JSONDecodeError:
             pass
-    if isinstance(value, str):
-        return value.replace(str(ROOT), "<repository>")  # the clone's folder is not behaviour
+    if isinstance(value, str):  # the clone's folder is not behaviour, nor whether a take is stored gzip-compressed
+        return value.replace(str(ROOT), "<repository>").replace(".bvh.gz", ".bvh")
     if isinstance(value, dict):
         return {k: without_timings(v) for k, v in value.items() if k != "seconds"}
     if isinstance(value, list):
@@ -59,7 +59,7 @@ def library_digest(path: Path) -> str:
     import motionpatch
     lib = motionpatch.load_library(str(path))
     m = lib.motion
-    sources = [Path(s).name for s in m.sources]  # the clone's folder is not behaviour
+    sources = [without_timings(Path(s).name) for s in m.sources]  # the clone's folder is not behaviour
     h = hashlib.sha256(json.dumps([without_timings(lib.build_info), m.joint_names, list(m.parents), m.fps, sources],
                                   sort_keys=True).encode())
     for array in (m.skeleton.offsets, m.rotations, m.root_offsets):

@@ -64,7 +64,7 @@ def parse(argv):
     ap.add_argument("--takes", type=int, default=20,
                     help="Bandai dataset-2 takes per folder and style (walk, turn left, turn right; also "
                          "the run takes) [>= 1]; at most what the mocap has (the embedded sample has 15 "
-                         "'normal', 22 'feminine', 11 'masculine' and 10 runs)")
+                         "'normal', 22 'feminine', 14 'masculine' and 10 runs)")
     ap.add_argument("--library", type=Path, help="use this library instead of building one")
     ap.add_argument("--grid", type=int, nargs=2, default=(18, 18), metavar=("X", "Y"), help="cells")
     ap.add_argument("--characters", type=int, default=300,

@@ -235,12 +235,10 @@ def test_import_gzip_bvh_plays_as_the_plain_file(blank, mocap_dir, tmp_path):
     plain: named without '.bvh.gz', the same bones and poses; a truncated one
     is an error naming it that changes nothing."""
     import gzip
-    src = mocap_dir / FILES[2]
-    plain = tmp_path / src.name
-    plain.write_bytes(src.read_bytes())
-    packed = tmp_path / "gz" / (src.name + ".gz")
+    plain = plain_copy(mocap_dir / FILES[2], tmp_path)  # the sample stores it compressed already
+    packed = tmp_path / "gz" / (plain.name + ".gz")
     packed.parent.mkdir()
-    packed.write_bytes(gzip.compress(src.read_bytes()))
+    packed.write_bytes(gzip.compress(plain.read_bytes()))
     for path in (plain, packed):
         assert bpy.ops.motion_patches.import_bvh(filepath=str(path)) == {'FINISHED'}
     a, b = (x.armature for x in blank.scene.motion_patches.sources)

@@ -39,7 +39,7 @@ def test_a_sample_over_the_limit_writes_nothing(tmp_path, mocap_dir, capsys):
     out = tmp_path / "sample"  # licences and README only: a written take would show
     shutil.copytree(SAMPLE, out, ignore=shutil.ignore_patterns("*.bvh", "*.bvh.gz", "SHA256SUMS"))
     before = tree(out)
-    module.LIMIT_BYTES = 7_000_000  # below the sample's own size (7.3 MB)
+    module.LIMIT_BYTES = 7_000_000  # below the sample's own size (7.7 MB)
     assert module.main(["--mocap", str(mocap_dir), "--out", str(out)]) == 1
     assert "over the 7 MB limit; nothing written" in capsys.readouterr().err
     assert tree(out) == before
