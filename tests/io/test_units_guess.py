@@ -74,7 +74,7 @@ def test_every_family_gets_its_documented_unit(mocap_dir, rel, truth, mode):
 
 
 def test_leg_length_evidence_matches_numpy(mocap_dir):
-    db = _core.read_bvh(str(mocap_dir / CMU))
+    db = mp.load_bvh(mocap_dir / CMU)
     g = _core.guess_units(db)
     leg = [e for e in g["evidence"] if e["measure"] == "leg length"][0]
     left = leg_oracle(db, "LeftUpLeg", "LeftLeg", "LeftFoot")
@@ -209,7 +209,7 @@ def test_build_tile_table_prints_units(tmp_path, mocap_dir, capsys):
     out = tmp_path / "t.mpl"
     assert main(["build-tile", str(bandai), "--out", str(out), "--quiet", "--grid-offsets", "1",
                  "--no-symmetry"]) == 1  # one take: no usable tile, but the report is printed
-    assert "units of dataset-2_walk_normal_002.bvh: 0.01 m per unit (cm)" in capsys.readouterr().out
+    assert f"units of {bandai.name}: 0.01 m per unit (cm)" in capsys.readouterr().out  # the file as given
 
 
 def test_retarget_fps_resamples_the_output(tmp_path, mocap_dir, capsys):
@@ -251,4 +251,4 @@ def test_build_patch_report_shows_units(mocap_dir, capsys, tmp_path):
     box = props.suggest_box(props.load_prop_takes(hop), 0, "obstacle").box
     out = tmp_path / "hop.mpl"
     assert main(["build-patch", str(hop), "--kind", "obstacle", f"--box={box.format()}", "--out", str(out)]) == 0
-    assert "units of HopOverObstacle001.bvh: 0.0254 m per unit (inch)" in capsys.readouterr().out
+    assert f"units of {hop.name}: 0.0254 m per unit (inch)" in capsys.readouterr().out  # the file as given
