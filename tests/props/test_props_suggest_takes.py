@@ -17,7 +17,7 @@ import pytest
 import motionpatch as mp
 from motionpatch import props
 from addon_props_fixtures import mocap_file
-from bvh_reference import forward_kinematics, read_bvh
+from bvh_reference import forward_kinematics, read_bvh, take_text
 
 # (take, kind): the CMU playground and SFU obstacle takes of docs/props.md.
 TAKES = [("cmu_iclone_dragonforged/001_14.bvh", "box"), ("cmu_iclone_dragonforged/001_08.bvh", "box"),
@@ -76,7 +76,7 @@ class Case:
             file = str(path)
         elif variant == "mirrored":
             file = str(tmp / "mirrored.bvh")
-            Path(file).write_text(mirrored_text(Path(path).read_text()))
+            Path(file).write_text(mirrored_text(take_text(path)))
         else:
             file = str(tmp / f"{variant}.bvh")
             db = turned(source, *TURN) if variant == "turned" else source.resample(120.0) if variant == "120fps" \

@@ -15,6 +15,7 @@ from motionpatch import _core
 from motionpatch.cli import main
 from motionpatch.tile_report import kinds_problem, playable_layout, source_warnings
 
+from bvh_reference import plain_name, take_text
 from crowd_fixtures import synthetic_library  # noqa: F401  (fixture module of the crowd tests)
 from tiles_fixtures import real_tile, straight_walk_database  # noqa: F401  (session fixture)
 
@@ -30,7 +31,7 @@ def straight_takes(mocap_dir: Path) -> list[str]:
 
 
 def header_frames(path: str) -> int:
-    text = Path(path).read_text()
+    text = take_text(path)
     return int(re.search(r"Frames:\s*(\d+)", text).group(1))
 
 
@@ -69,7 +70,7 @@ def test_straight_only_json_has_per_source_rows(mocap_dir, tmp_path, capsys):
     printed = json.loads(capsys.readouterr().out)
     assert printed["ok"] is False and "turn" in printed["error"]
     rows = printed["sources"]
-    assert [Path(r["source"]).name for r in rows] == STRAIGHT_RUNS
+    assert [plain_name(r["source"]) for r in rows] == STRAIGHT_RUNS
     # Bandai takes are 30 fps: the build plays them unresampled.
     assert [r["frames"] for r in rows] == [header_frames(f) for f in files]
     counts = printed["report"]["counts"]
