@@ -12,6 +12,7 @@ import numpy as np
 
 import motionpatch
 from addon_fixtures import bpy
+from bvh_reference import plain_copy
 from retarget_fixtures import MIXAMO  # noqa: F401  (the rig's bones, bpy-free)
 
 BANDAI = ["bandai_namco/dataset-2/walk/dataset-2_walk_normal_001.bvh",
