@@ -6,8 +6,6 @@ every test starts from an empty factory scene.
 """
 from __future__ import annotations
 
-import motionpatch
-
 import atexit
 import os
 import sys
@@ -63,6 +61,7 @@ BANDAI_TAKES = 20
 
 def bandai_walk_files(mocap_dir, takes: int = BANDAI_TAKES) -> list:
     """The first `takes` normal-style walk, turn-left and turn-right Bandai takes (skips without them)."""
+    import motionpatch  # here: a Blender without the package imports this module too (test_addon_native)
     base = Path(mocap_dir) / "bandai_namco" / "dataset-2"
     files = []
     for folder in ("walk", "walk-turn-left", "walk-turn-right"):
