@@ -61,10 +61,11 @@ BANDAI_TAKES = 20
 
 def bandai_walk_files(mocap_dir, takes: int = BANDAI_TAKES) -> list:
     """The first `takes` normal-style walk, turn-left and turn-right Bandai takes (skips without them)."""
+    import motionpatch  # here: a Blender without the package imports this module too (test_addon_native)
     base = Path(mocap_dir) / "bandai_namco" / "dataset-2"
     files = []
     for folder in ("walk", "walk-turn-left", "walk-turn-right"):
-        files += sorted((base / folder).glob("*_normal_*.bvh"))[:takes]
+        files += motionpatch.take_files(base / folder, "*_normal_*.bvh")[:takes]
     if len(files) < 3 * takes:
         pytest.skip("Bandai Namco takes missing")
     return files

@@ -189,7 +189,7 @@ def test_api_equals_cli_and_to_target(tile_library, tmp_path):
     cli_lib = motionpatch.load_library(str(copy))
     assert len(cli_lib.patch(1).connections) == len(made.library.patch(1).connections)
     tile = motionpatch.load_library(str(tile_library))
-    bandai = sorted((mocap_root() / "bandai_namco" / "dataset-2" / "walk").glob("*_normal_*.bvh"))[0]
+    bandai = motionpatch.take_files(mocap_root() / "bandai_namco" / "dataset-2" / "walk", "*_normal_*.bvh")[0]
     to = props.build_patch_into([str(box_file)], "box", [box], tile, to=str(bandai))
     assert to.retargeted["target"] == str(bandai)
     assert to.library.motion.joint_names == tile.motion.joint_names
@@ -217,8 +217,7 @@ def test_bad_input_leaves_library_unchanged(tile_library, tmp_path, case):
         args += [box_arg(good), "--map", bad]
     else:
         # Takes already on the library's skeleton (the tile's own Bandai walk) with a mapping.
-        bandai = sorted((mocap_root() / "bandai_namco" / "dataset-2" / "walk")
-                        .glob("*_normal_*.bvh"))[0]
+        bandai = motionpatch.take_files(mocap_root() / "bandai_namco" / "dataset-2" / "walk", "*_normal_*.bvh")[0]
         args[1] = bandai
         bad = tmp_path / "map.json"
         bad.write_text(json.dumps({"format": "motionpatch-retarget-mapping", "version": 1,
