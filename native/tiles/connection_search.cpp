@@ -331,7 +331,11 @@ class Walker {
         jumps_(jumps), take_end_(take_end),
         best_(portals.exits.size(), -1), best_cost_(portals.exits.size(), kNone),
         per_position_(1 / std::max(p.max_position_edit, 1e-9)), per_heading_(1 / std::max(p.max_heading_edit, 1e-9)) {
+    per_position2_ = per_position_ * per_position_;
     max_frames_ = std::max(1, static_cast<int>(std::lround(p.max_duration * p.fps)));
+    xs_.resize(static_cast<size_t>(max_frames_));
+    ys_.resize(static_cast<size_t>(max_frames_));
+    ss_.resize(static_cast<size_t>(max_frames_));
   }
 
   // All connections of entry e (cheapest per exit), appended to `out`.
@@ -370,17 +374,26 @@ class Walker {
 
  private:
   void walk(int start, double theta, double tx, double ty, double s, int jumps) {
-    const size_t mark = xs_.size();
+    const int mark = played_;
     runs_.push_back({start, 0, theta, tx, ty});
     const double c = std::cos(theta), sn = std::sin(theta);
     const int end = take_end_[start];
-    const double size = p_.size;
-    // Locals the compiler need not reload after each push_back (which may
-    // alias them as far as it knows); the last played position is xs_.back().
+    // Locals the compiler need not reload after each store of a played
+    // frame (a double store may alias the parameters as far as it knows);
+    // the played frames fill preallocated arrays (at most max_frames_), so
+    // a step stores without a capacity check.
+    const double size = p_.size, max_reach = p_.max_position_edit, reach_per_metre = p_.position_edit_per_metre;
+    const double min_length = p_.min_length;
+    const bool may_jump = jumps < p_.max_jumps;
+    const int jump_window = p_.jump_window, max_frames = max_frames_;
     const double* px = path_.x.data();
     const double* py = path_.y.data();
-    bool played = !xs_.empty();
-    double last_x = played ? xs_.back() : 0, last_y = played ? ys_.back() : 0;
+    double* xs = xs_.data();
+    double* ys = ys_.data();
+    double* ss = ss_.data();
+    int n = played_;
+    bool played = n > 0;
+    double last_x = played ? xs[n - 1] : 0, last_y = played ? ys[n - 1] : 0;
     std::int64_t steps = 0;
     for (int k = start; k < end; ++k) {
       ++steps;
@@ -390,20 +403,25 @@ class Walker {
         const double ex = qx - last_x, ey = qy - last_y;
         s += std::sqrt(ex * ex + ey * ey);
       }
-      const double reach = std::min(p_.max_position_edit, p_.position_edit_per_metre * s);
+      const double reach = std::min(max_reach, reach_per_metre * s);
       const double out = outside_distance(qx, qy, size);  // boundary_distance, sharing the sqrt
       const double to_boundary = out > 0 ? out : std::min({qx, size - qx, qy, size - qy});
-      if (played && s >= p_.min_length && to_boundary <= reach) test_exits(k, qx, qy, theta, s, reach);
+      if (played && s >= min_length && to_boundary <= reach) {
+        played_ = n;  // the frames edited_path_inside reads
+        test_exits(k, qx, qy, theta, s, reach);
+      }
       if (out > reach + 1e-9) break;
-      if (static_cast<int>(xs_.size()) >= max_frames_) break;
-      xs_.push_back(qx);
-      ys_.push_back(qy);
-      ss_.push_back(s);
+      if (n >= max_frames) break;
+      xs[n] = qx;
+      ys[n] = qy;
+      ss[n] = s;
+      ++n;
       played = true;
       last_x = qx;
       last_y = qy;
       ++runs_.back().count;
-      if (jumps < p_.max_jumps && end - k <= p_.jump_window) {
+      if (may_jump && end - k <= jump_window) {
+        played_ = n;
         const std::vector<int>& targets = jumps_.targets(k);
         for (const int j : targets) {
           const double t2 = theta + path_.yaw[k] - path_.yaw[j];
@@ -415,9 +433,7 @@ class Walker {
     }
     stats.steps += steps;
     runs_.pop_back();
-    xs_.resize(mark);
-    ys_.resize(mark);
-    ss_.resize(mark);
+    played_ = mark;
   }
 
   // Frame k reaches the boundary near (qx, qy): try the exits around it.
@@ -439,7 +455,7 @@ class Walker {
       // tests at once, one rarely taken branch: about 2 % of the visited
       // exits pass, and three branches mispredicted often.
       const bool near = (d2 <= reach2) & (std::abs(dyaw) <= yaw_reach);
-      if (near & (best_cost_[slot] > cost_lower_bound(d2, dyaw, jump_cost))) offer(slot, k, s, dx, dy, dyaw);
+      if (near & may_be_cheaper(best_cost_[slot], d2, dyaw, jump_cost)) offer(slot, k, s, dx, dy, dyaw);
     };
     index_.near_slots(perimeter_coordinate(qx, qy, p_.size), 1.5 * reach + 1e-9, yaw, yaw_reach, qx, qy, reach,
                       [&](int b) { return exit_similar_.bin_row(b, k); }, stats.exit_tests, visit);
@@ -480,17 +496,22 @@ class Walker {
            0.5 * static_cast<double>(runs_.size() - 1);
   }
 
-  // At most edit_cost(hypot(dx, dy), dyaw) for d2 = dx * dx + dy * dy: the
-  // same terms with sqrt for hypot and reciprocals for the divisions, each
-  // within a few units in the last place of its exact counterpart; the sum
-  // of these non-negative terms is lowered by far more than their error.
-  double cost_lower_bound(double d2, double dyaw, double jump_cost) const {
-    return (std::sqrt(d2) * per_position_ + std::abs(dyaw) * per_heading_ + jump_cost) * (1 - 1e-12);
+  // False only when edit_cost(hypot(dx, dy), dyaw) >= `kept` for d2 = dx *
+  // dx + dy * dy, so offer (which compares the exact cost) would refuse the
+  // run anyway: the position term against what `kept` leaves of the
+  // others, compared squared, so no square root (its latency was most of a
+  // visit). Reciprocals for the divisions and the squares are each within a
+  // few units in the last place of their exact counterparts; `kept` is
+  // raised by far more than their error (a true run is never refused, a
+  // few hopeless ones reach offer). kNone leaves an infinite room: true.
+  bool may_be_cheaper(double kept, double d2, double dyaw, double jump_cost) const {
+    const double room = kept * (1 + 1e-9) - (std::abs(dyaw) * per_heading_ + jump_cost);
+    return (room > 0) & (d2 * per_position2_ < room * room);
   }
 
   bool edited_path_inside(double dx, double dy, double s) const {
     const double lo = -p_.inside_tolerance, hi = p_.size + p_.inside_tolerance;
-    for (size_t i = 1; i < xs_.size(); ++i) {
+    for (int i = 1; i < played_; ++i) {
       const double u = s > 0 ? ss_[i] / s : 0.0;
       const double x = xs_[i] + dx * u, y = ys_[i] + dy * u;
       if (x < lo || x > hi || y < lo || y > hi) return false;
@@ -509,10 +530,12 @@ class Walker {
   static constexpr double kNone = std::numeric_limits<double>::infinity();
   std::vector<int> best_;          // exit slot -> index in found_, -1
   std::vector<double> best_cost_;  // exit slot -> cost of found_[best_[slot]], kNone
-  double per_position_, per_heading_;  // 1 / the edit tolerances (cost_lower_bound)
+  double per_position_, per_heading_;  // 1 / the edit tolerances (may_be_cheaper)
+  double per_position2_ = 0;           // per_position_ squared
   std::vector<FoundConnection> found_;
   std::vector<PlacedRun> runs_;
-  std::vector<double> xs_, ys_, ss_;  // played frames: placed position, arc length
+  std::vector<double> xs_, ys_, ss_;  // played frames: placed position, arc length (max_frames_ each)
+  int played_ = 0;                    // frames played so far (of the run being walked)
   std::vector<int> starts_, scratch_;
   int entry_ = -1, max_frames_ = 1;
 };
