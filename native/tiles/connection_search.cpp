@@ -97,7 +97,7 @@ class ExitIndex {
       const int wrap_end = start_[cell0 + wrapped];
       if (begin == end && first == wrap_end) continue;
       const auto bits = bin_bits(b);
-      bits.prefetch_later((begin - first) / 64);
+      bits.prefetch_later(static_cast<int>(static_cast<unsigned>(begin - first) / 64));
       if (box_beyond(boxes_[b], qx, qy, reach)) {
         tested += count_set_bits(bits, begin - first, end - first) + count_set_bits(bits, 0, wrap_end - first);
         continue;
@@ -141,16 +141,20 @@ class ExitIndex {
     return gx * gx + gy * gy > reach * reach;
   }
 
+  // The bit ranges below are [begin, end) of a row, 0 <= begin: unsigned
+  // arithmetic (shifts, not signed divisions), the words of an empty range
+  // not read, and the first and last word's masks made once (most ranges
+  // lie in one word).
   template <class Bits>
   static std::int64_t count_set_bits(const Bits& bits, int begin, int end) {
-    std::int64_t n = 0;
-    for (int w = begin / 64; w * 64 < end; ++w) {
-      std::uint64_t word = bits[w];
-      if (w == begin / 64) word &= ~std::uint64_t{0} << (begin % 64);
-      if ((w + 1) * 64 > end) word &= ~std::uint64_t{0} >> (64 - end % 64);
-      n += popcount64(word);
-    }
-    return n;
+    if (begin >= end) return 0;
+    const unsigned first = static_cast<unsigned>(begin) / 64, last = static_cast<unsigned>(end - 1) / 64;
+    const std::uint64_t head = ~std::uint64_t{0} << (static_cast<unsigned>(begin) % 64);
+    const std::uint64_t tail = ~std::uint64_t{0} >> (63 - static_cast<unsigned>(end - 1) % 64);
+    if (first == last) return popcount64(bits[static_cast<int>(first)] & head & tail);
+    std::int64_t n = popcount64(bits[static_cast<int>(first)] & head);
+    for (unsigned w = first + 1; w < last; ++w) n += popcount64(bits[static_cast<int>(w)]);
+    return n + popcount64(bits[static_cast<int>(last)] & tail);
   }
 
   // Set bits of a word, without the C library call __builtin_popcountll
@@ -166,14 +170,16 @@ class ExitIndex {
   // a time; returns how many.
   template <class Bits, class F>
   static std::int64_t for_each_set_bit(const Bits& bits, int begin, int end, F&& f) {
+    if (begin >= end) return 0;
+    const unsigned first = static_cast<unsigned>(begin) / 64, last = static_cast<unsigned>(end - 1) / 64;
+    const std::uint64_t tail = ~std::uint64_t{0} >> (63 - static_cast<unsigned>(end - 1) % 64);
+    std::uint64_t word = bits[static_cast<int>(first)] & (~std::uint64_t{0} << (static_cast<unsigned>(begin) % 64));
     std::int64_t n = 0;
-    for (int w = begin / 64; w * 64 < end; ++w) {
-      std::uint64_t word = bits[w];
-      if (w == begin / 64) word &= ~std::uint64_t{0} << (begin % 64);
-      if ((w + 1) * 64 > end) word &= ~std::uint64_t{0} >> (64 - end % 64);
-      for (; word; word &= word - 1, ++n) f(w * 64 + __builtin_ctzll(word));
+    for (unsigned w = first;; word = bits[static_cast<int>(++w)]) {
+      if (w == last) word &= tail;
+      for (; word; word &= word - 1, ++n) f(static_cast<int>(w * 64) + __builtin_ctzll(word));
+      if (w == last) return n;
     }
-    return n;
   }
   int heading_bin(double yaw) const {
     const double a = wrap_angle(yaw) + M_PI;  // [0, 2 pi]
