@@ -25,6 +25,19 @@ first with the motionpatch package in PKG (another build's
 build-dev/NAME/pkg) in a subprocess, so old and new are measured in one run.
 
     scripts/bench_tiles.py [--styles normal all] [--size 1.6] [--threads 0] [--compare PKG]
+
+Measured (93 normal takes, 2 threads; docs/tiles.md, "Cheaper exit tests,
+counted" and "Serial share of a build"):
+
+| | main 9dc8ffe | tileconnect |
+|---|---|---|
+| total wall s (quiet machine, the lead's run) | 2.66 (load 0.16, sim 0.38, build 2.27, save 0.22; cpu 4.28) | not timeable (load 14-23) |
+| search instructions, 15 takes (callgrind) | 426.6 M | 387.5 M (-9.2 %) |
+| search CPU s, 93 takes, 1 thread (alternated, loaded) | 2.58-2.75 | 2.54-2.74 |
+| serial share of the build's instructions (callgrind, 1 thread) | | 13.7 % |
+
+Goal 2 s: not met (the instruction savings did not show as CPU time on
+the loaded machine; the serial share bounds a 2-core build from below).
 """
 from __future__ import annotations
 
