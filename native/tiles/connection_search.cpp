@@ -339,9 +339,7 @@ class Walker {
         per_position_(1 / std::max(p.max_position_edit, 1e-9)), per_heading_(1 / std::max(p.max_heading_edit, 1e-9)) {
     per_position2_ = per_position_ * per_position_;
     max_frames_ = std::max(1, static_cast<int>(std::lround(p.max_duration * p.fps)));
-    xs_.resize(static_cast<size_t>(max_frames_));
-    ys_.resize(static_cast<size_t>(max_frames_));
-    ss_.resize(static_cast<size_t>(max_frames_));
+    grow_played(std::min(max_frames_, 256));
   }
 
   // All connections of entry e (cheapest per exit), appended to `out`.
@@ -386,8 +384,9 @@ class Walker {
     const int end = take_end_[start];
     // Locals the compiler need not reload after each store of a played
     // frame (a double store may alias the parameters as far as it knows);
-    // the played frames fill preallocated arrays (at most max_frames_), so
-    // a step stores without a capacity check.
+    // the played frames fill arrays grown by doubling (up to max_frames_,
+    // which max_duration does not bound), so a step stores after one
+    // compare instead of three push_backs.
     const double size = p_.size, max_reach = p_.max_position_edit, reach_per_metre = p_.position_edit_per_metre;
     const double min_length = p_.min_length;
     const bool may_jump = jumps < p_.max_jumps;
@@ -418,6 +417,10 @@ class Walker {
       }
       if (out > reach + 1e-9) break;
       if (n >= max_frames) break;
+      if (n == played_capacity_) {
+        grow_played(std::min(max_frames, 2 * n));
+        xs = xs_.data(), ys = ys_.data(), ss = ss_.data();
+      }
       xs[n] = qx;
       ys[n] = qy;
       ss[n] = s;
@@ -435,11 +438,19 @@ class Walker {
           // Frame j placed where frame k is; play on from j + 1.
           walk(j + 1, t2, qx - (c2 * px[j] - s2 * py[j]), qy - (s2 * px[j] + c2 * py[j]), s, jumps + 1);
         }
+        xs = xs_.data(), ys = ys_.data(), ss = ss_.data();  // the jumped walks may have grown them
       }
     }
     stats.steps += steps;
     runs_.pop_back();
     played_ = mark;
+  }
+
+  void grow_played(int capacity) {
+    played_capacity_ = capacity;
+    xs_.resize(static_cast<size_t>(capacity));
+    ys_.resize(static_cast<size_t>(capacity));
+    ss_.resize(static_cast<size_t>(capacity));
   }
 
   // Frame k reaches the boundary near (qx, qy): try the exits around it.
@@ -542,6 +553,7 @@ class Walker {
   std::vector<PlacedRun> runs_;
   std::vector<double> xs_, ys_, ss_;  // played frames: placed position, arc length (max_frames_ each)
   int played_ = 0;                    // frames played so far (of the run being walked)
+  int played_capacity_ = 0;           // the arrays' size
   std::vector<int> starts_, scratch_;
   int entry_ = -1, max_frames_ = 1;
 };
