@@ -34,6 +34,8 @@ counted" and "Serial share of a build"):
 | total wall s (quiet machine, the lead's run) | 2.66 (load 0.16, sim 0.38, build 2.27, save 0.22; cpu 4.28) | not timeable (load 14-23) |
 | search instructions, 15 takes (callgrind) | 426.6 M | 387.5 M (-9.2 %) |
 | search CPU s, 93 takes, 1 thread (alternated, loaded) | 2.58-2.75 | 2.54-2.74 |
+| search CPU s, 93 takes, 1 thread (alternated, load 1.5) | 2.33, 2.28 | 2.25, 2.26 |
+| build_tile wall / CPU s, 2 threads (bench_tile_build, load 1.7) | 1.98-2.57 / 3.50-3.83 | 1.94-2.23 / 3.34-3.44 |
 | serial share of the build's instructions (callgrind, 1 thread) | | 13.7 % |
 
 Goal 2 s: not met (the instruction savings did not show as CPU time on
