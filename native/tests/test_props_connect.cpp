@@ -430,6 +430,14 @@ struct UniformDraws {
   }
 };
 
+// 5 x 4 cells with the origin off zero, where the many-placement tests put props.
+Layout shifted_layout() {
+  Layout layout = test_layout(5, 4);
+  layout.origin_x = -1.0;
+  layout.origin_y = 0.5;
+  return layout;
+}
+
 }  // namespace
 
 TEST(single_prop_bridges_land_on_the_portals) {
@@ -507,14 +515,9 @@ TEST(caller_owned_cache_changes_nothing_but_time) {
 
 TEST(many_placements_keep_every_property) {
   const Library lib = test_library();
-  Layout layout = test_layout(5, 4);
-  layout.origin_x = -1.0;
-  layout.origin_y = 0.5;
-  std::uint32_t h = 99;
-  auto rnd = [&]() {
-    h = h * 1664525u + 1013904223u;
-    return static_cast<double>(h >> 8) / static_cast<double>(1u << 24);
-  };
+  const Layout layout = shifted_layout();
+  UniformDraws uniform{99u};
+  auto rnd = [&]() { return uniform(0.0, 1.0); };
   pp::ConnectParams prm;
   prm.clearance = 0.05;
   int bridges = 0;
@@ -543,14 +546,9 @@ TEST(many_placements_keep_every_property) {
 // the same for any count (and check_links above holds them to a brute force).
 TEST(any_thread_count_gives_the_same_links) {
   const Library lib = test_library();
-  Layout layout = test_layout(5, 4);
-  layout.origin_x = -1.0;
-  layout.origin_y = 0.5;
-  std::uint32_t h = 7;
-  auto rnd = [&]() {
-    h = h * 1664525u + 1013904223u;
-    return static_cast<double>(h >> 8) / static_cast<double>(1u << 24);
-  };
+  const Layout layout = shifted_layout();
+  UniformDraws uniform{7u};
+  auto rnd = [&]() { return uniform(0.0, 1.0); };
   size_t blocked = 0;
   for (int t = 0; t < 12; ++t) {
     PropInstance inst;
