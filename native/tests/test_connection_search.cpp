@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "check.h"
+#include "common/error.h"
 #include "io/bvh_files.h"
 #include "tiles/build_tile.h"
 #include "tiles/connection_search.h"
@@ -195,13 +196,13 @@ bool same_connection(const FoundConnection& a, const FoundConnection& b) {
   return a.length == b.length && a.dx == b.dx && a.dy == b.dy && a.dyaw == b.dyaw && a.cost == b.cost;
 }
 
+// The sample's first 12 normal walk takes (plain copies made by CMake,
+// native/tests/CMakeLists.txt): few enough for a brute-force search.
 Database sample_walks() {
   std::vector<std::string> files;
-  const std::string root = std::string(MP_SOURCE_DIR) + "/data/sample/bandai_namco/dataset-2/";
-  for (const char* sub : {"walk", "walk-turn-left", "walk-turn-right"})
-    for (const auto& f : std::filesystem::directory_iterator(root + sub)) files.push_back(f.path().string());
+  for (const auto& f : std::filesystem::directory_iterator(MP_PLAIN_SAMPLE_DIR)) files.push_back(f.path().string());
   std::sort(files.begin(), files.end());
-  files.resize(std::min<size_t>(files.size(), 12));  // a brute-force search must stay quick
+  require(files.size() == 12, std::string(MP_PLAIN_SAMPLE_DIR) + ": expected the 12 takes CMake copies there");
   LoadOptions load;
   load.bvh.scale = 0.01;
   load.target_fps = 30.0;
