@@ -77,10 +77,12 @@ def parse_bvh_text(text: str) -> RefBvh:
 
 
 def take_text(path: str | Path) -> str:
-    """A take's BVH text: the file, or decompressed (stdlib gzip) for `.bvh.gz`."""
+    """A take's BVH text: the file, or decompressed (stdlib gzip) for `.bvh.gz`,
+    with line ends read as Path.read_text reads them ("\r\n" and "\r" become
+    "\n"), so helpers that edit lines see the same text for either form."""
     path = Path(path)
     data = gzip.decompress(path.read_bytes()) if path.name.lower().endswith(".gz") else path.read_bytes()
-    return data.decode()
+    return data.decode().replace("\r\n", "\n").replace("\r", "\n")
 
 
 def plain_name(path: str | Path) -> str:

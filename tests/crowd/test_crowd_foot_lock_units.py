@@ -40,7 +40,7 @@ def rescaled_bvh(text: str, factor: float) -> str:
         elif words[:1] == ["CHANNELS"]:
             channels += [w.lower().endswith("position") for w in words[2:2 + int(words[1])]]
         out.append(line)
-    lines = motion.strip("\n").splitlines()
+    lines = motion.strip().splitlines()
     frames = lines[2:]  # after "Frames:" and "Frame Time:"
     scale = np.where(channels, factor, 1.0)
     body = [" ".join(f"{v:.9g}" for v in np.asarray(f.split(), float) * scale) for f in frames]

@@ -36,7 +36,7 @@ def mirrored_text(text: str) -> str:
     for m in re.finditer(r"CHANNELS\s+\d+((?:\s+[XYZ](?:position|rotation))+)", head):
         flip += [c in ("Xposition", "Yrotation", "Zrotation") for c in m.group(1).split()]
     head = re.sub(r"OFFSET\s+(\S+)", lambda m: f"OFFSET {-float(m.group(1)):.6f}", head)
-    lines = motion.strip("\n").split("\n")
+    lines = motion.strip().splitlines()
     out = lines[:2]
     sign = np.where(flip, -1.0, 1.0)
     for line in lines[2:]:

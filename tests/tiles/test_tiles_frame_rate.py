@@ -16,6 +16,8 @@ from motionpatch.library_takes import load_library_takes
 from motionpatch.props import merge_into
 from motionpatch.tiles import build_tile_into
 
+from bvh_reference import take_text  # plain or .bvh.gz
+
 SAMPLE = Path(mp.sample_mocap_dir()) / "bandai_namco" / "dataset-2"
 CMU = "cmu_motionbuilder_fairmotion/01_01.bvh"
 
@@ -26,7 +28,7 @@ def walk_files() -> list[str]:
 
 
 def frame_time_of(path: str) -> float:
-    for line in Path(path).read_text().splitlines():
+    for line in take_text(path).splitlines():
         if line.strip().startswith("Frame Time:"):
             return float(line.split(":")[1])
     raise AssertionError(f"{path}: no Frame Time line")
@@ -34,7 +36,7 @@ def frame_time_of(path: str) -> float:
 
 def with_frame_time(src: str, dst: Path, frame_time: str) -> str:
     """A copy of the BVH `src` whose Frame Time line says `frame_time`."""
-    lines = Path(src).read_text().splitlines(keepends=True)
+    lines = take_text(src).splitlines(keepends=True)
     dst.write_text("".join(f"Frame Time:\t{frame_time}\n" if ln.strip().startswith("Frame Time:") else ln
                            for ln in lines))
     return str(dst)
