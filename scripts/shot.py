@@ -426,7 +426,8 @@ def replay_crowd(bpy, scene, lane):
             best = max(best, (int(now.sum()), scene.frame_start + t + 1))
     pelvis, left, right = (np.concatenate(track, axis=1) for track in tracks)
     names = crowd.style_names or ["default"]
-    gait = {name: gait_stats.result_gait(pelvis, left, right, library.motion.fps,
+    leg = gait_stats.leg_length(library.motion.skeleton)
+    gait = {name: gait_stats.result_gait(pelvis, left, right, library.motion.fps, leg,
                                          [r for r, k in enumerate(posed) if styles[k] == i and not ran[k]])
             for i, name in enumerate(names)}
     style_moves = {name: int(moves[styles == i].sum()) for i, name in enumerate(crowd.style_names)}
@@ -438,8 +439,7 @@ def source_gait(library, style_takes) -> dict:
     """{style: gait_stats.summary} of each style's source takes (units guessed, as the build reads them)."""
     import motionpatch
     from motionpatch import gait_stats
-    joints = gait_stats.foot_joints(library.motion.skeleton)
-    return {style: gait_stats.takes_gait([db for db, _ in motionpatch.read_takes([str(f) for f in files])], joints)
+    return {style: gait_stats.takes_gait([db for db, _ in motionpatch.read_takes([str(f) for f in files])])
             for style, files in style_takes.items()}
 
 
