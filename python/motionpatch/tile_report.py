@@ -56,6 +56,12 @@ def playable_layout(complete_masks: list[int], max_side: int = 3) -> Optional[li
     return None
 
 
+def serves_a_layout(library, patch: int = 0) -> bool:
+    """True when some finite layout of this tile alone has a complete kind in every cell."""
+    masks = _complete_masks(library, patch)
+    return bool(masks) and playable_layout(masks) is not None
+
+
 def kinds_words(library, patch: int = 0) -> str:
     """The complete tile kinds in words ('omni (all four sides open), ...')."""
     masks = _complete_masks(library, patch)
@@ -135,9 +141,9 @@ def kinds_problem(library, patch: int = 0) -> Optional[str]:
     """None when the tile serves some layout; else why not, in words, with
     what to capture. build-tile fails with this message."""
     t = library.patch(patch)
-    masks = _complete_masks(library, patch)
-    if masks and playable_layout(masks) is not None:
+    if serves_a_layout(library, patch):
         return None
+    masks = _complete_masks(library, patch)
     report = _report(library)
     counts, turns = report.get("counts", {}), report.get("turns", {})
     head = f"tile '{t.name}': "

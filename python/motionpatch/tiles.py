@@ -232,12 +232,16 @@ def format_table(library: _core.Library, patch: int = 0) -> str:
             f"connected component {c.get('removed_by_scc')} ({c.get('pruning_rounds')} rounds)",
             f"jumps inside connections {c.get('jumps')}; mean connection {s['mean_connection_seconds']:.2f} s",
         ]
-    from .tile_report import family_words
+    from .tile_report import family_words, serves_a_layout
 
     family = family_words(library, patch)
     if family:
         lines.append("tile family: " + family)
     lines.append("complete kinds: " + (", ".join(s["complete_kinds"]) or "none"))
+    if s["complete_kinds"] and not serves_a_layout(library, patch):
+        # e.g. straight lanes: complete inside a layout, but a layout's edge cells need dead ends, corners or T's
+        lines.append("no layout of this tile alone: its edge cells need a kind it lacks; lay it out as a lane "
+                     "that another tile type ends (motionpatch build-transition)")
     if s["incomplete_kinds"]:
         lines.append("incomplete kinds: " + ", ".join(s["incomplete_kinds"]))
     if r.get("units"):

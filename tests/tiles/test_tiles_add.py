@@ -46,6 +46,8 @@ def test_added_tile_keeps_the_existing_tile_and_frames(two_tiles):
     merged = _core.load_library(str(path))
     assert path.read_bytes() != before
     assert [merged.patch(i).name for i in range(merged.patch_count)] == ["walk", "stroll"]
+    report = mp.tiles.format_table(merged, 1)
+    assert "complete kinds: omni" in report and "no layout of this tile alone" not in report  # serves layouts
     old, new = alone.patch(0), merged.patch(0)
     for field in ("entries", "exits", "connections", "samples"):
         assert np.array_equal(getattr(old, field), getattr(new, field)), field

@@ -129,6 +129,9 @@ def test_run_lanes_are_reported_in_words_and_not_written_alone(mocap_dir, tmp_pa
     assert not out.exists()
     assert "tile family:" in captured.out and "straight lanes" in captured.out
     assert "straight-on rule" in captured.out
+    # the complete kinds (omni among them: lanes in every direction) are
+    # followed by why they serve no layout alone
+    assert "complete kinds: omni" in captured.out and "no layout of this tile alone" in captured.out
 
 
 def test_omni_family_refuses_lanes(mocap_dir, run_tile):
