@@ -96,15 +96,11 @@ constexpr int kLockBlock = 32;
 struct PoseSynthesis::Scratch {
   Scratch(int J, size_t legs, bool lock_later_)
       : src(static_cast<size_t>(J) * 4), nxt(static_cast<size_t>(J) * 4), own_out(static_cast<size_t>(J) * 4),
-        pos(static_cast<size_t>(J)), world(static_cast<size_t>(J)), lock_later(lock_later_) {
+        pos(static_cast<size_t>(J)), world(static_cast<size_t>(J)), lock_later(lock_later_),
+        lock4(lock_later_ ? J : 0, lock_later_ ? legs : 0) {
     if (!lock_later) return;
-    legs_needed.resize(legs);
     kept_frames.resize(kLockBlock);
     kept_prev.resize(static_cast<size_t>(kLockBlock) * static_cast<size_t>(J) * 4);
-    for (int i = 0; i < 4; ++i) {
-      pos4[i].resize(static_cast<size_t>(J));
-      world4[i].resize(static_cast<size_t>(J));
-    }
   }
   std::vector<float> src, nxt, own_out;
   float* out = nullptr;  // J x 4: the frame's row of the caller's array, or own_out when there is none
@@ -112,8 +108,7 @@ struct PoseSynthesis::Scratch {
   std::vector<Q4> world;
   // lock_later: the feet are locked a block of frames after they were
   // synthesised (nothing reads the caller's rows before run() ends: no
-  // statistics of the locked pose), their legs' FK four frames at once and
-  // their IK four legs at once.
+  // statistics of the locked pose), four frames at once (lock_feet4).
   bool lock_later;
   struct KeptFrame {
     std::int32_t frame;  // library frame played
@@ -125,10 +120,7 @@ struct PoseSynthesis::Scratch {
   std::vector<KeptFrame> kept_frames;
   std::vector<float> kept_prev;  // per kept frame J x 4: the previous frame's unlocked pose (PoseSynthesis::prev_slots_)
   int kept = 0;
-  std::vector<V3> pos4[4];
-  std::vector<Q4> world4[4];
-  std::vector<std::uint8_t> legs_needed;  // per leg: its FK needed in the four frames locked together
-  LegSolves solves;
+  LockScratch lock4;
 };
 
 void SynthesisStats::merge(const SynthesisStats& o) {
@@ -413,28 +405,18 @@ void PoseSynthesis::lock_kept(Blend& b, Scratch& s, SynthesisStats& stats) const
   for (int i0 = 0; i0 < n; i0 += 4) {
     const int m = std::min(4, n - i0);
     int frames[4];
-    for (int i = 0; i < m; ++i) frames[i] = s.kept_frames[static_cast<size_t>(i0 + i)].frame;
-    // The legs' state changes only where some leg needs the lock; the FK only of legs that may.
-    if (!legs_needed(lock_, b.legs, frames, m, s.legs_needed.data())) continue;
-    const float* rows[4];
+    float* rows[4];
     V3 roots[4];
-    V3* pos[4];
-    Q4* world[4];
-    for (int l = 0; l < 4; ++l) {
-      const Scratch::KeptFrame& kf = s.kept_frames[static_cast<size_t>(i0 + std::min(l, m - 1))];  // short: the last again
-      rows[l] = kf.row;
-      roots[l] = kf.root;
-      pos[l] = s.pos4[l].data();
-      world[l] = s.world4[l].data();
+    PrevPose prev[4];
+    for (int i = 0; i < m; ++i) {
+      const Scratch::KeptFrame& kf = s.kept_frames[static_cast<size_t>(i0 + i)];
+      frames[i] = kf.frame;
+      rows[i] = kf.row;
+      roots[i] = kf.root;
+      const float* prev_rot = &s.kept_prev[static_cast<size_t>(i0 + i) * static_cast<size_t>(J_) * 4];
+      prev[i] = PrevPose{kf.has_prev ? prev_rot : nullptr, kf.prev_pelvis};
     }
-    leg_positions4(lock_, setup_, rows, roots, pos, world, s.legs_needed.data());
-    for (int l = 0; l < m; ++l) {
-      const Scratch::KeptFrame& kf = s.kept_frames[static_cast<size_t>(i0 + l)];
-      if (!feet_need_lock(lock_, b.legs, kf.frame)) continue;
-      const float* prev_rot = &s.kept_prev[static_cast<size_t>(i0 + l) * static_cast<size_t>(J_) * 4];
-      const PrevPose prev{kf.has_prev ? prev_rot : nullptr, kf.prev_pelvis};
-      stats.locked_leg_frames += lock_feet(lock_, setup_, b.legs, kf.frame, pos[l], world[l], kf.row, prev, &s.solves);
-    }
+    stats.locked_leg_frames += lock_feet4(lock_, setup_, b.legs, frames, m, rows, roots, prev, s.lock4);
   }
 }
 
@@ -512,7 +494,6 @@ void PoseSynthesis::run(const World& w, const std::vector<std::vector<CrowdSegme
     const int k = ks ? ks[r] : r;
     run_character(w, window[static_cast<size_t>(k)], k, r, t0, frames, rotations, roots, stats, s);
   }
-  s.solves.flush();
 }
 
 }  // namespace mp

@@ -186,11 +186,11 @@ struct FreeFoot {
   bool heading = false;
 };
 
-inline FreeFoot free_foot(const Leg& g, const V3* pos) {
+inline FreeFoot free_foot(V3 ankle, bool has_toe, V3 toe) {
   FreeFoot f;
-  f.ankle = pos[static_cast<size_t>(g.ankle)];
-  if (g.toe < 0) return f;
-  f.toe_offset = pos[static_cast<size_t>(g.toe)] - f.ankle;
+  f.ankle = ankle;
+  if (!has_toe) return f;
+  f.toe_offset = toe - f.ankle;
   const float h2 = f.toe_offset.x * f.toe_offset.x + f.toe_offset.y * f.toe_offset.y;
   if (h2 <= 0 || h2 < 1e-6f * rt::dot(f.toe_offset, f.toe_offset)) return f;
   const float r = 1 / std::sqrt(h2);
@@ -198,6 +198,11 @@ inline FreeFoot free_foot(const Leg& g, const V3* pos) {
   f.fy = f.toe_offset.y * r;
   f.heading = true;
   return f;
+}
+
+inline FreeFoot free_foot(const Leg& g, const V3* pos) {
+  const V3 ankle = pos[static_cast<size_t>(g.ankle)];
+  return free_foot(ankle, g.toe >= 0, g.toe >= 0 ? pos[static_cast<size_t>(g.toe)] : ankle);
 }
 
 // The turn about the vertical taking heading (fx, fy) to (hx, hy) (both
@@ -308,51 +313,6 @@ void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, const std::ve
   }
 }
 
-void leg_positions4(const FootLockSetup& fl, const MeasureSetup& m, const float* const* rotations, const V3* root,
-                    V3* const* pos, Q4* const* world, const std::uint8_t* needed) {
-#ifdef MP_QUATF_SSE
-  // fk_chain's arithmetic, a frame per lane; the legs part where the trunk
-  // ends, so each leg goes on from the trunk's last transform.
-  using rt::Quats4;
-  using rt::Vecs4;
-  (void)m;
-  auto local = [&](size_t j) {
-    return rt::load_quats4(rotations[0] + 4 * j, rotations[1] + 4 * j, rotations[2] + 4 * j, rotations[3] + 4 * j);
-  };
-  auto chain = [&](const std::vector<int>& joints, size_t first, size_t rotated, Quats4& rot, Vecs4& at) {
-    for (size_t i = first; i < joints.size(); ++i) {
-      const size_t u = static_cast<size_t>(joints[i]);
-      const float* o = &fl.offsets4[4 * u];
-      at = rt::add(at, rt::rotate(rot, Vecs4{_mm_set1_ps(o[0]), _mm_set1_ps(o[1]), _mm_set1_ps(o[2])}));
-      rt::store_vecs4(at, &pos[0][u], &pos[1][u], &pos[2][u], &pos[3][u]);
-      if (i < rotated) {
-        rot = rt::mul(rot, local(u));
-        rt::store_quats4(rot, &world[0][u].w, &world[1][u].w, &world[2][u].w, &world[3][u].w);
-      }
-    }
-  };
-  Quats4 rot = local(0);
-  Vecs4 at{_mm_setr_ps(root[0].x, root[1].x, root[2].x, root[3].x), _mm_setr_ps(root[0].y, root[1].y, root[2].y, root[3].y),
-           _mm_setr_ps(root[0].z, root[1].z, root[2].z, root[3].z)};
-  rt::store_quats4(rot, &world[0][0].w, &world[1][0].w, &world[2][0].w, &world[3][0].w);
-  rt::store_vecs4(at, &pos[0][0], &pos[1][0], &pos[2][0], &pos[3][0]);
-  chain(fl.trunk, 1, fl.trunk.size(), rot, at);
-  for (size_t l = 0; l < fl.legs.size(); ++l) {
-    if (needed && !needed[l]) continue;
-    Quats4 leg_rot = rot;
-    Vecs4 leg_at = at;
-    const std::vector<int>& way = fl.leg_joints[l];
-    chain(way, 0, fl.legs[l].toe < 0 ? way.size() : way.size() - 1, leg_rot, leg_at);
-  }
-#else
-  (void)needed;
-  LegLock fading;
-  fading.weight = 1;  // active: every leg's FK
-  const std::vector<LegLock> all(fl.legs.size(), fading);
-  for (int i = 0; i < 4; ++i) leg_positions(fl, m, all, -1, root[i], rotations[i], pos[i], world[i]);
-#endif
-}
-
 bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int frame) {
   const std::uint8_t* plants = fl.plants(frame);
   for (size_t l = 0; l < fl.legs.size(); ++l)
@@ -360,19 +320,15 @@ bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int
   return false;
 }
 
-bool legs_needed(const FootLockSetup& fl, const std::vector<LegLock>& st, const int* frames, int n,
-                 std::uint8_t* needed) {
-  bool any = false;
-  for (size_t l = 0; l < fl.legs.size(); ++l) {
-    bool need = st[l].active(false);
-    for (int i = 0; i < n && !need; ++i) need = fl.plant(frames[i], l) != 0;
-    needed[l] = need;
-    any = any || need;
-  }
-  return any;
-}
-
 namespace {
+
+// What one leg's IK reads (rows of four floats: vectors as (x, y, z, 0),
+// rotations as (w, x, y, z)).
+struct LegSolve {
+  float hip[4], knee[4], ankle[4], goal[4], hinge[4];  // world positions, the goal, the knee's hinge (world)
+  float parent[4], thigh[4], shin[4], foot[4], turn[4];  // world rotations of the hip's parent, hip, knee, ankle; the foot's turn
+  float* out[3];  // where the hip's, knee's and ankle's new local rotations go
+};
 
 // The hinge IK's world pre-rotations (swing: the thigh's, bend: the knee's
 // about its hinge): about the leg's own knee hinge (a near-straight leg's
@@ -400,7 +356,7 @@ void leg_ik(const LegSolve& s, rt::Lanes* swing, rt::Lanes* bend) {
   *bend = rt::lanes(to_f(dk));
 }
 
-// The leg's IK towards `goal`, set up in `s`: what it reads, copied (LegSolve).
+// The leg's IK towards `goal` (drawn in already), set up in `s`.
 void leg_solve(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* world, V3 goal, Q4 turn, float* rotations,
                LegSolve& s) {
   const size_t h = static_cast<size_t>(g.hip), k = static_cast<size_t>(g.knee), a = static_cast<size_t>(g.ankle);
@@ -408,7 +364,7 @@ void leg_solve(const Leg& g, const MeasureSetup& m, const V3* pos, const Q4* wor
   vec(pos[h], s.hip);
   vec(pos[k], s.knee);
   vec(pos[a], s.ankle);
-  vec(soft_goal(g, pos[h], pos[a], goal), s.goal);
+  vec(goal, s.goal);
   rt::store_lanes(rt::rotate(rt::load_lanes(&world[h].w), rt::lanes(g.hinge)), s.hinge);
   const int parent = m.parents[h];
   rt::store_q(parent >= 0 ? world[static_cast<size_t>(parent)] : Q4{1, 0, 0, 0}, s.parent);
@@ -434,50 +390,6 @@ void solve_leg(const LegSolve& s) {
                           rt::normalized(rt::mul(rt::conj(shin), rt::mul(rt::load_lanes(s.turn), rt::load_lanes(s.foot))))};
   for (int i = 0; i < 3; ++i) rt::store_near(local[i], s.out[i]);  // on the unlocked side
 }
-
-#ifdef MP_QUATF_SSE
-using Row = float (LegSolve::*)[4];
-inline rt::Vecs4 load_vecs(const LegSolve* const* s, Row row) {
-  return rt::load_vecs4(s[0]->*row, s[1]->*row, s[2]->*row, s[3]->*row);
-}
-inline rt::Quats4 load_quats(const LegSolve* const* s, Row row) {
-  return rt::load_quats4(s[0]->*row, s[1]->*row, s[2]->*row, s[3]->*row);
-}
-
-// Four legs at once, one per lane: solve_leg's arithmetic in the four-lane
-// forms (the same bits). A lane the four-leg IK leaves (refused, or a swing
-// nearly opposite) takes the one-leg IK's swing and bend.
-void solve_four(const LegSolve* const* s) {
-  using rt::Quats4;
-  Quats4 swing, bend;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
-  const int solved = rt::hinge_two_bone_ik_quads(load_vecs(s, &LegSolve::hip), load_vecs(s, &LegSolve::knee),
-                                                 load_vecs(s, &LegSolve::ankle), load_vecs(s, &LegSolve::goal),
-                                                 load_vecs(s, &LegSolve::hinge), &swing, &bend);
-  if (solved != 0xF) {
-    alignas(16) float sw[4][4], be[4][4];
-    rt::store_quats4(swing, sw[0], sw[1], sw[2], sw[3]);
-    rt::store_quats4(bend, be[0], be[1], be[2], be[3]);
-    for (int i = 0; i < 4; ++i)
-      if (!(solved >> i & 1)) {
-        rt::Lanes a, b;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
-        leg_ik(*s[i], &a, &b);
-        rt::store_lanes(a, sw[i]);
-        rt::store_lanes(b, be[i]);
-      }
-    swing = rt::load_quats4(sw[0], sw[1], sw[2], sw[3]);
-    bend = rt::load_quats4(be[0], be[1], be[2], be[3]);
-  }
-  const Quats4 rp = load_quats(s, &LegSolve::parent), wh = load_quats(s, &LegSolve::thigh);
-  const Quats4 bent = rt::mul(bend, load_quats(s, &LegSolve::shin)), shin = rt::mul(swing, bent);
-  const Quats4 local[3] = {
-      rt::normalized(rt::mul(rt::conj(rp), rt::mul(swing, wh))), rt::normalized(rt::mul(rt::conj(wh), bent)),
-      rt::normalized(rt::mul(rt::conj(shin), rt::mul(load_quats(s, &LegSolve::turn), load_quats(s, &LegSolve::foot))))};
-  for (int i = 0; i < 3; ++i) {
-    float* const p[4] = {s[0]->out[i], s[1]->out[i], s[2]->out[i], s[3]->out[i]};
-    rt::store_quats4(rt::in_hemisphere(local[i], rt::load_quats4(p[0], p[1], p[2], p[3])), p[0], p[1], p[2], p[3]);
-  }
-}
-#endif
 
 // A part of a yaw quaternion's turn (w of it, normalised lerp from no turn).
 inline Q4 part_turn(float qw, float qz, float w) {
@@ -565,10 +477,61 @@ inline bool too_fast_to_lock(const FootLockSetup& fl, const MeasureSetup& m, siz
   return rt::length(f.ankle - prev_ankle(m, fl.pelvis_to_ankle[leg], prev)) > fl.start_step * fl.legs[leg].length;
 }
 
+// One leg through one output frame whose FK is done (f: the free foot,
+// hip: the hip's position; plant: the played frame's contact; the leg
+// active): the lock's state moved on. True where the IK moves the leg, to
+// `goal` (the ankle drawn in softly, the foot's turn).
+bool next_goal(const FootLockSetup& fl, const MeasureSetup& m, size_t l, LegLock& s, std::uint8_t plant,
+               const FreeFoot& f, V3 hip, const PrevPose& prev, LegGoal& goal) {
+  const Leg& g = fl.legs[l];
+  bool have_goal = false;  // the held goal, computed once
+  if (s.held) {
+    goal = leg_goal(s, f, 1);
+    have_goal = true;
+    const V3 free_point = s.kind == FootLockSetup::kToe ? f.ankle + f.toe_offset : f.ankle;
+    if (!plant || rt::length(s.lock - free_point) > fl.max_drift * g.length || out_of_reach(g, s, f, hip, goal.ankle)) {
+      release(fl, g, s, f, goal, plant != 0);
+      have_goal = false;
+    } else if (plant != s.kind) {
+      lock_where_shown(s, f, plant);  // heel off (ankle -> toe) or heel down (toe -> ankle): the other point held
+      have_goal = false;
+    }
+  } else if (plant == FootLockSetup::kAnkle && !s.wait && !too_fast_to_lock(fl, m, l, f, prev)) {
+    // Locks start with the heel down (a toe is held only on from there: a
+    // toe low at the end of a swing is still landing), where the foot is
+    // shown, a fading release included.
+    lock_where_shown(s, f, plant);
+    s.held = 1;
+    s.weight = 1;
+  }
+  if (!s.held) s.weight = std::max(0.0f, s.weight - s.release_step);
+  if (s.weight <= 0) return false;
+  if (!have_goal) goal = leg_goal(s, f, s.weight);
+  if (rt::dot(goal.ankle - f.ankle, goal.ankle - f.ankle) < 1e-8f && std::abs(goal.turn.z) < 5e-5f) return false;
+  goal.ankle = soft_goal(g, hip, f.ankle, goal.ankle);
+  return true;
+}
+
+// The legs that the lock may touch in some of n consecutive frames from the
+// state `st` before the first (planted in one of them, or held or fading
+// now: a leg none of that becomes active only by a contact): `needed` gets
+// legs.size() flags. Returns whether any leg is needed.
+bool legs_needed(const FootLockSetup& fl, const std::vector<LegLock>& st, const int* frames, int n,
+                 std::uint8_t* needed) {
+  bool any = false;
+  for (size_t l = 0; l < fl.legs.size(); ++l) {
+    bool need = st[l].active(false);
+    for (int i = 0; i < n && !need; ++i) need = fl.plant(frames[i], l) != 0;
+    needed[l] = need;
+    any = any || need;
+  }
+  return any;
+}
+
 }  // namespace
 
 int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLock>& st, int frame, const V3* pos,
-              const Q4* world, float* rotations, const PrevPose& prev, LegSolves* later) {
+              const Q4* world, float* rotations, const PrevPose& prev) {
   int changed = 0;
   const std::uint8_t* plants = fl.plants(frame);
   for (size_t l = 0; l < fl.legs.size(); ++l) {
@@ -577,62 +540,229 @@ int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLoc
     const std::uint8_t plant = plants ? plants[l] : 0;
     if (!plant) s.wait = 0;
     if (!s.active(plant != 0)) continue;  // nothing held, nothing fading
-    const FreeFoot f = free_foot(g, pos);
-    LegGoal goal{};
-    bool have_goal = false;  // the held goal, computed once
-    if (s.held) {
-      goal = leg_goal(s, f, 1);
-      have_goal = true;
-      const V3 free_point = s.kind == FootLockSetup::kToe ? f.ankle + f.toe_offset : f.ankle;
-      if (!plant || rt::length(s.lock - free_point) > fl.max_drift * g.length ||
-          out_of_reach(g, s, f, pos[static_cast<size_t>(g.hip)], goal.ankle)) {
-        release(fl, g, s, f, goal, plant != 0);
-        have_goal = false;
-      } else if (plant != s.kind) {
-        lock_where_shown(s, f, plant);  // heel off (ankle -> toe) or heel down (toe -> ankle): the other point held
-        have_goal = false;
-      }
-    } else if (plant == FootLockSetup::kAnkle && !s.wait && !too_fast_to_lock(fl, m, l, f, prev)) {
-      // Locks start with the heel down (a toe is held only on from there: a
-      // toe low at the end of a swing is still landing), where the foot is
-      // shown, a fading release included.
-      lock_where_shown(s, f, plant);
-      s.held = 1;
-      s.weight = 1;
-    }
-    if (!s.held) s.weight = std::max(0.0f, s.weight - s.release_step);
-    if (s.weight <= 0) continue;
-    if (!have_goal) goal = leg_goal(s, f, s.weight);
-    if (rt::dot(goal.ankle - f.ankle, goal.ankle - f.ankle) < 1e-8f && std::abs(goal.turn.z) < 5e-5f) continue;
-    if (later) {
-      leg_solve(g, m, pos, world, goal.ankle, goal.turn, rotations, later->next());
-      later->push();
-    } else {
-      LegSolve solve;
-      leg_solve(g, m, pos, world, goal.ankle, goal.turn, rotations, solve);
-      solve_leg(solve);
-    }
+    LegGoal goal;
+    if (!next_goal(fl, m, l, s, plant, free_foot(g, pos), pos[static_cast<size_t>(g.hip)], prev, goal)) continue;
+    LegSolve solve;
+    leg_solve(g, m, pos, world, goal.ankle, goal.turn, rotations, solve);
+    solve_leg(solve);
     ++changed;
   }
   return changed;
 }
 
-void LegSolves::push() {
-  if (++count_ == 4) flush();
+LockScratch::LockScratch(int joints, size_t legs_) : legs(legs_), needed(legs_) {
+#ifdef MP_QUATF_SSE
+  (void)joints;
+#else
+  pos.resize(static_cast<size_t>(joints));
+  world.resize(static_cast<size_t>(joints));
+#endif
 }
 
-void LegSolves::flush() {
 #ifdef MP_QUATF_SSE
-  if (count_ > 1) {
-    // Missing lanes repeat the first leg: the same result written twice.
-    const LegSolve* four[4] = {&held_[0], &held_[1], &held_[count_ > 2 ? 2 : 0], &held_[count_ > 3 ? 3 : 0]};
-    solve_four(four);
-    count_ = 0;
-    return;
-  }
-#endif
-  for (int i = 0; i < count_; ++i) solve_leg(held_[i]);
-  count_ = 0;
+
+namespace {
+
+using rt::Quats4;
+using rt::Vecs4;
+
+inline void put(const Vecs4& v, float (*rows)[4]) {
+  _mm_store_ps(rows[0], v.x);
+  _mm_store_ps(rows[1], v.y);
+  _mm_store_ps(rows[2], v.z);
 }
+inline void put(const Quats4& q, float (*rows)[4]) {
+  _mm_store_ps(rows[0], q.w);
+  _mm_store_ps(rows[1], q.x);
+  _mm_store_ps(rows[2], q.y);
+  _mm_store_ps(rows[3], q.z);
+}
+inline Vecs4 vecs(const float (*rows)[4]) { return {_mm_load_ps(rows[0]), _mm_load_ps(rows[1]), _mm_load_ps(rows[2])}; }
+inline Quats4 quats(const float (*rows)[4]) {
+  return {_mm_load_ps(rows[0]), _mm_load_ps(rows[1]), _mm_load_ps(rows[2]), _mm_load_ps(rows[3])};
+}
+inline V3 lane(const float (*rows)[4], int i) { return {rows[0][i], rows[1][i], rows[2][i]}; }
+inline void set_lane(float (*rows)[4], int i, V3 v) {
+  rows[0][i] = v.x;
+  rows[1][i] = v.y;
+  rows[2][i] = v.z;
+}
+
+// leg_positions of four frames (fk_chain's arithmetic, a frame per lane) for
+// the legs with `needed` set, what the lock reads of each kept in its
+// LegLanes; the legs part where the trunk ends, so each goes on from the
+// trunk's last transform.
+void leg_lanes(const FootLockSetup& fl, const float* const* rotations, const V3* root, const std::uint8_t* needed,
+               LegLanes* lanes) {
+  auto local = [&](size_t j) {
+    return rt::load_quats4(rotations[0] + 4 * j, rotations[1] + 4 * j, rotations[2] + 4 * j, rotations[3] + 4 * j);
+  };
+  // Leg l's joint u at `at`, its parent's world rotation `parent`, its own `world` (not for a toe).
+  auto keep = [&](size_t l, int u, const Quats4& parent, const Quats4& world, const Vecs4& at) {
+    const Leg& g = fl.legs[l];
+    LegLanes& o = lanes[l];
+    if (u == g.hip) {
+      put(parent, o.parent);
+      put(world, o.thigh);
+      put(at, o.hip);
+    } else if (u == g.knee) {
+      put(world, o.shin);
+      put(at, o.knee);
+    } else if (u == g.ankle) {
+      put(world, o.foot);
+      put(at, o.ankle);
+    } else if (u == g.toe) {
+      put(at, o.toe);
+    }
+  };
+  // Joints first.. of a chain, the first `rotated` of them turned; kept for leg `only` (or every needed leg: -1).
+  auto chain = [&](const std::vector<int>& joints, size_t first, size_t rotated, Quats4& rot, Vecs4& at, long only) {
+    for (size_t i = first; i < joints.size(); ++i) {
+      const size_t u = static_cast<size_t>(joints[i]);
+      const float* o = &fl.offsets4[4 * u];
+      at = rt::add(at, rt::rotate(rot, Vecs4{_mm_set1_ps(o[0]), _mm_set1_ps(o[1]), _mm_set1_ps(o[2])}));
+      const Quats4 parent = rot;
+      if (i < rotated) rot = rt::mul(rot, local(u));
+      for (size_t l = 0; l < fl.legs.size(); ++l)
+        if (only < 0 ? needed[l] != 0 : l == static_cast<size_t>(only)) keep(l, joints[i], parent, rot, at);
+    }
+  };
+  Quats4 rot = local(0);
+  Vecs4 at{_mm_setr_ps(root[0].x, root[1].x, root[2].x, root[3].x), _mm_setr_ps(root[0].y, root[1].y, root[2].y, root[3].y),
+           _mm_setr_ps(root[0].z, root[1].z, root[2].z, root[3].z)};
+  chain(fl.trunk, 1, fl.trunk.size(), rot, at, -1);
+  for (size_t l = 0; l < fl.legs.size(); ++l) {
+    if (!needed[l]) continue;
+    Quats4 leg_rot = rot;
+    Vecs4 leg_at = at;
+    const std::vector<int>& way = fl.leg_joints[l];
+    chain(way, 0, fl.legs[l].toe < 0 ? way.size() : way.size() - 1, leg_rot, leg_at, static_cast<long>(l));
+  }
+}
+
+inline Quats4 select(__m128 mask, const Quats4& yes, const Quats4& no) {
+  auto pick = [mask](__m128 a, __m128 b) { return _mm_or_ps(_mm_and_ps(mask, a), _mm_andnot_ps(mask, b)); };
+  return {pick(yes.w, no.w), pick(yes.x, no.x), pick(yes.y, no.y), pick(yes.z, no.z)};
+}
+
+// Leg l's IK and output rotations in the frames of o.solve, the four frames
+// at once (solve_leg's arithmetic per lane: the same bits; the other lanes'
+// rows are written back unchanged). A lane the four-lane IK leaves (refused,
+// or a swing nearly opposite) takes the one-leg IK's swing and bend.
+void solve_lanes(const FootLockSetup& fl, size_t l, const LegLanes& o, float* const* rows) {
+  const Leg& g = fl.legs[l];
+  const Vecs4 hip = vecs(o.hip), knee = vecs(o.knee), ankle = vecs(o.ankle), goal = vecs(o.goal);
+  const Quats4 thigh = quats(o.thigh);
+  const Vecs4 hinge = rt::rotate(thigh, Vecs4{_mm_set1_ps(g.hinge.x), _mm_set1_ps(g.hinge.y), _mm_set1_ps(g.hinge.z)});
+  Quats4 swing, bend;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
+  const int solved = rt::hinge_two_bone_ik_quads(hip, knee, ankle, goal, hinge, &swing, &bend);
+  if (o.solve & ~solved) {
+    alignas(16) float sw[4][4], be[4][4], axis[3][4];
+    rt::store_quats4(swing, sw[0], sw[1], sw[2], sw[3]);
+    rt::store_quats4(bend, be[0], be[1], be[2], be[3]);
+    put(hinge, axis);
+    for (int i = 0; i < 4; ++i)
+      if (o.solve & ~solved & (1 << i)) {
+        LegSolve s;
+        auto row = [i](const float (*src)[4], float* dst) { dst[0] = src[0][i], dst[1] = src[1][i], dst[2] = src[2][i], dst[3] = 0; };
+        row(o.hip, s.hip);
+        row(o.knee, s.knee);
+        row(o.ankle, s.ankle);
+        row(o.goal, s.goal);
+        row(axis, s.hinge);
+        rt::Lanes a, b;  // NOLINT(cppcoreguidelines-init-variables): set by the IK
+        leg_ik(s, &a, &b);
+        rt::store_lanes(a, sw[i]);
+        rt::store_lanes(b, be[i]);
+      }
+    swing = rt::load_quats4(sw[0], sw[1], sw[2], sw[3]);
+    bend = rt::load_quats4(be[0], be[1], be[2], be[3]);
+  }
+  const __m128 zero = _mm_setzero_ps();
+  const Quats4 rp = quats(o.parent), turn{_mm_load_ps(o.turn_w), zero, zero, _mm_load_ps(o.turn_z)};
+  const Quats4 bent = rt::mul(bend, quats(o.shin)), shin = rt::mul(swing, bent);
+  const Quats4 local[3] = {rt::normalized(rt::mul(rt::conj(rp), rt::mul(swing, thigh))),
+                           rt::normalized(rt::mul(rt::conj(thigh), bent)),
+                           rt::normalized(rt::mul(rt::conj(shin), rt::mul(turn, quats(o.foot))))};
+  const __m128i bits = _mm_setr_epi32(1, 2, 4, 8);
+  const __m128 moved = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(_mm_set1_epi32(o.solve), bits), bits));
+  const int joints[3] = {g.hip, g.knee, g.ankle};
+  for (int i = 0; i < 3; ++i) {
+    const size_t j = 4 * static_cast<size_t>(joints[i]);
+    float* const p[4] = {rows[0] + j, rows[1] + j, rows[2] + j, rows[3] + j};
+    const Quats4 old = rt::load_quats4(p[0], p[1], p[2], p[3]);
+    const Quats4 now = rt::in_hemisphere(local[i], old);  // on the unlocked side
+    rt::store_quats4(o.solve == 0xF ? now : select(moved, now, old), p[0], p[1], p[2], p[3]);
+  }
+}
+
+}  // namespace
+
+int lock_feet4(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLock>& st, const int* frames, int n,
+               float* const* rows, const V3* roots, const PrevPose* prev, LockScratch& scratch) {
+  // The legs' state changes only where some leg needs the lock; the FK only of legs that may.
+  if (!legs_needed(fl, st, frames, n, scratch.needed.data())) return 0;
+  float* rows4[4];
+  V3 roots4[4];
+  for (int i = 0; i < 4; ++i) {  // short: the last frame again
+    rows4[i] = rows[std::min(i, n - 1)];
+    roots4[i] = roots[std::min(i, n - 1)];
+  }
+  const float* const* lanes_of = rows4;
+  leg_lanes(fl, lanes_of, roots4, scratch.needed.data(), scratch.legs.data());
+  const size_t L = fl.legs.size();
+  for (LegLanes& o : scratch.legs) o.solve = 0;
+  for (int i = 0; i < n; ++i) {
+    if (!feet_need_lock(fl, st, frames[i])) continue;
+    const std::uint8_t* plants = fl.plants(frames[i]);
+    for (size_t l = 0; l < L; ++l) {
+      const Leg& g = fl.legs[l];
+      LegLock& s = st[l];
+      const std::uint8_t plant = plants ? plants[l] : 0;
+      if (!plant) s.wait = 0;
+      if (!s.active(plant != 0)) continue;  // nothing held, nothing fading
+      LegLanes& o = scratch.legs[l];
+      const V3 ankle = lane(o.ankle, i);
+      LegGoal goal;
+      if (!next_goal(fl, m, l, s, plant, free_foot(ankle, g.toe >= 0, g.toe >= 0 ? lane(o.toe, i) : ankle),
+                     lane(o.hip, i), prev[i], goal))
+        continue;
+      set_lane(o.goal, i, goal.ankle);
+      o.turn_w[i] = goal.turn.w;
+      o.turn_z[i] = goal.turn.z;
+      o.solve |= 1 << i;
+    }
+  }
+  int changed = 0;
+  for (size_t l = 0; l < L; ++l) {
+    LegLanes& o = scratch.legs[l];
+    if (!o.solve) continue;
+    for (int i = 0; i < 4; ++i) changed += o.solve >> i & 1;
+    for (int i = n; i < 4; ++i) {  // the repeated frame is written the same way again
+      set_lane(o.goal, i, lane(o.goal, n - 1));
+      o.turn_w[i] = o.turn_w[n - 1];
+      o.turn_z[i] = o.turn_z[n - 1];
+      if (o.solve >> (n - 1) & 1) o.solve |= 1 << i;
+    }
+    solve_lanes(fl, l, o, rows4);
+  }
+  return changed;
+}
+
+#else
+
+int lock_feet4(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLock>& st, const int* frames, int n,
+               float* const* rows, const V3* roots, const PrevPose* prev, LockScratch& scratch) {
+  if (!legs_needed(fl, st, frames, n, scratch.needed.data())) return 0;
+  int changed = 0;
+  for (int i = 0; i < n; ++i) {
+    if (!feet_need_lock(fl, st, frames[i])) continue;
+    leg_positions(fl, m, st, frames[i], roots[i], rows[i], scratch.pos.data(), scratch.world.data());
+    changed += lock_feet(fl, m, st, frames[i], scratch.pos.data(), scratch.world.data(), rows[i], prev[i]);
+  }
+  return changed;
+}
+
+#endif
 
 }  // namespace mp

@@ -92,22 +92,8 @@ struct LegLock {
 void leg_positions(const FootLockSetup& fl, const MeasureSetup& m, const std::vector<LegLock>& st, int frame,
                    rt::V3 root_pos, const float* rotations, rt::V3* pos, rt::Q4* world);
 
-// leg_positions of four frames at once (frame i: rotations[i], root[i],
-// into pos[i] and world[i]), for the legs with `needed` set (legs.size()
-// flags, nullptr: every leg; the trunk's and those legs' joints written, the
-// rest untouched). The same bits as leg_positions.
-void leg_positions4(const FootLockSetup& fl, const MeasureSetup& m, const float* const* rotations, const rt::V3* root,
-                    rt::V3* const* pos, rt::Q4* const* world, const std::uint8_t* needed = nullptr);
-
 // True when some leg of this frame needs the IK (a contact or a fading release).
 bool feet_need_lock(const FootLockSetup& fl, const std::vector<LegLock>& st, int frame);
-
-// The legs that lock_feet may touch in some of n consecutive frames from the
-// state `st` before the first (planted in one of them, or held or fading
-// now: a leg none of that becomes active only by a contact): `needed` gets
-// legs.size() flags. Returns whether any leg is needed.
-bool legs_needed(const FootLockSetup& fl, const std::vector<LegLock>& st, const int* frames, int n,
-                 std::uint8_t* needed);
 
 // The previous output frame's unlocked pose from the pelvis down (the
 // synthesis' blending state): `rotations` J x 4 local but slot 0 = the
@@ -120,35 +106,41 @@ struct PrevPose {
   rt::V3 pelvis;
 };
 
-// One leg's IK for lock_feet, everything it reads copied in (rows of four
-// floats: vectors as (x, y, z, 0), rotations as (w, x, y, z)), so legs of
-// any frames and characters can be solved together.
-struct LegSolve {
-  float hip[4], knee[4], ankle[4], goal[4], hinge[4];  // world positions, the goal, the knee's hinge (world)
-  float parent[4], thigh[4], shin[4], foot[4], turn[4];  // world rotations of the hip's parent, hip, knee, ankle; the foot's turn
-  float* out[3];  // where the hip's, knee's and ankle's new local rotations go
-};
-
-// Leg solves held back to run four at a time (one leg per SSE lane: the same
-// bits as one at a time). The rotations they write must not be read (nor the
-// pose they belong to be reused) before flush(); four held are solved at once.
-// A solve is filled in place (next(), then push(): no copy per leg).
-class LegSolves {
- public:
-  LegSolve& next() { return held_[count_]; }
-  void push();
-  void flush();
-
- private:
-  LegSolve held_[4];
-  int count_ = 0;
-};
-
 // Locks the feet of one output frame in place: `pos` and `world` are the
 // world positions and rotations of `rotations` (J x 4, joint 0 world, the
-// unlocked pose); the legs' local rotations are rewritten (now, or by
-// `later` when given: see LegSolves). Returns the number of legs changed.
+// unlocked pose); the legs' local rotations are rewritten. Returns the
+// number of legs changed.
 int lock_feet(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLock>& st, int frame, const rt::V3* pos,
-              const rt::Q4* world, float* rotations, const PrevPose& prev = PrevPose{}, LegSolves* later = nullptr);
+              const rt::Q4* world, float* rotations, const PrevPose& prev = PrevPose{});
+
+// One leg in four consecutive frames of a character, a frame per lane (rows
+// of four floats, one per frame: columns, so the four-lane forms read them
+// without transposes): its joints' world transforms from the FK, then the
+// lock's goal and the frames whose IK it moves.
+struct LegLanes {
+  alignas(16) float hip[3][4], knee[3][4], ankle[3][4], toe[3][4];    // world positions x, y, z
+  alignas(16) float parent[4][4], thigh[4][4], shin[4][4], foot[4][4];  // world rotations w, x, y, z of the hip's parent, hip, knee, ankle
+  alignas(16) float goal[3][4], turn_w[4], turn_z[4];  // the ankle's goal and the foot's turn about the vertical
+  int solve = 0;  // bit i: frame i's leg is moved
+};
+
+// What lock_feet4 works in, per thread (the lanes of each leg; without SSE,
+// one frame's FK).
+struct LockScratch {
+  LockScratch(int joints, size_t legs);
+  std::vector<LegLanes> legs;
+  std::vector<std::uint8_t> needed;
+  std::vector<rt::V3> pos;
+  std::vector<rt::Q4> world;
+};
+
+// lock_feet of n (1..4) consecutive output frames of one character at once
+// (frame i: library frame frames[i], its row rows[i], joint 0 at roots[i],
+// prev[i]): the legs' FK a frame per lane, the lock's state frame by frame,
+// then each leg's IK and output rotations of the four frames at once. The
+// same bits as lock_feet frame by frame (leg_positions first, skipping the
+// frames where feet_need_lock is false). Returns the number of legs changed.
+int lock_feet4(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLock>& st, const int* frames, int n,
+               float* const* rows, const rt::V3* roots, const PrevPose* prev, LockScratch& scratch);
 
 }  // namespace mp
