@@ -615,28 +615,32 @@ void leg_lanes(const FootLockSetup& fl, const float* const* rotations, const V3*
       put(at, o.toe);
     }
   };
-  // Joints first.. of a chain, the first `rotated` of them turned; kept for leg `only` (or every needed leg: -1).
-  auto chain = [&](const std::vector<int>& joints, size_t first, size_t rotated, Quats4& rot, Vecs4& at, long only) {
+  // Joints first.. of a chain, the first `rotated` of them turned; `kept` (leg l) keeps what it reads of each.
+  auto chain = [&](const std::vector<int>& joints, size_t first, size_t rotated, Quats4& rot, Vecs4& at, auto kept) {
     for (size_t i = first; i < joints.size(); ++i) {
       const size_t u = static_cast<size_t>(joints[i]);
       const float* o = &fl.offsets4[4 * u];
       at = rt::add(at, rt::rotate(rot, Vecs4{_mm_set1_ps(o[0]), _mm_set1_ps(o[1]), _mm_set1_ps(o[2])}));
       const Quats4 parent = rot;
       if (i < rotated) rot = rt::mul(rot, local(u));
-      for (size_t l = 0; l < fl.legs.size(); ++l)
-        if (only < 0 ? needed[l] != 0 : l == static_cast<size_t>(only)) keep(l, joints[i], parent, rot, at);
+      kept(joints[i], parent, rot, at);
     }
   };
   Quats4 rot = local(0);
   Vecs4 at{_mm_setr_ps(root[0].x, root[1].x, root[2].x, root[3].x), _mm_setr_ps(root[0].y, root[1].y, root[2].y, root[3].y),
            _mm_setr_ps(root[0].z, root[1].z, root[2].z, root[3].z)};
-  chain(fl.trunk, 1, fl.trunk.size(), rot, at, -1);
+  // The trunk's joints are every leg's (one leg: the whole of it).
+  chain(fl.trunk, 1, fl.trunk.size(), rot, at, [&](int u, const Quats4& parent, const Quats4& world, const Vecs4& p) {
+    for (size_t l = 0; l < fl.legs.size(); ++l)
+      if (needed[l]) keep(l, u, parent, world, p);
+  });
   for (size_t l = 0; l < fl.legs.size(); ++l) {
     if (!needed[l]) continue;
     Quats4 leg_rot = rot;
     Vecs4 leg_at = at;
     const std::vector<int>& way = fl.leg_joints[l];
-    chain(way, 0, fl.legs[l].toe < 0 ? way.size() : way.size() - 1, leg_rot, leg_at, static_cast<long>(l));
+    chain(way, 0, fl.legs[l].toe < 0 ? way.size() : way.size() - 1, leg_rot, leg_at,
+          [&](int u, const Quats4& parent, const Quats4& world, const Vecs4& p) { keep(l, u, parent, world, p); });
   }
 }
 
@@ -713,8 +717,10 @@ int lock_feet4(const FootLockSetup& fl, const MeasureSetup& m, std::vector<LegLo
   const size_t L = fl.legs.size();
   for (LegLanes& o : scratch.legs) o.solve = 0;
   for (int i = 0; i < n; ++i) {
-    if (!feet_need_lock(fl, st, frames[i])) continue;
     const std::uint8_t* plants = fl.plants(frames[i]);
+    bool any = false;  // feet_need_lock
+    for (size_t l = 0; l < L && !any; ++l) any = st[l].active(plants && plants[l]);
+    if (!any) continue;
     for (size_t l = 0; l < L; ++l) {
       const Leg& g = fl.legs[l];
       LegLock& s = st[l];
