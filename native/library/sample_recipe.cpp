@@ -1,10 +1,12 @@
 #include "library/sample_recipe.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
 #include "common/angles.h"
 #include "common/limits.h"
+#include "common/parallel.h"
 #include "library/patch.h"
 #include "library/root_placement.h"
 
@@ -64,6 +66,10 @@ bool finite_recipe(const SampleRecipe& r) {
   return std::isfinite(r.length) && r.length >= 0 && std::isfinite(r.dx) && std::isfinite(r.dy) &&
          std::isfinite(r.dyaw);
 }
+
+// Connections per chunk of the writer's check, at least: below that a
+// thread costs more to start than it saves.
+constexpr size_t kRecipesPerChunk = 2048;
 
 GroundView library_ground(const LibraryMotion& m) {
   return {m.ground.data(), m.ground.data() + 1, m.ground.data() + 2, 3};
@@ -132,10 +138,32 @@ bool recipes_remake_samples(const Patch& p, const LibraryMotion& m) {
   for (const double v : m.ground)
     if (!std::isfinite(v)) return false;
   if (p.recipes.empty() || !recipe_problem(p, m).empty()) return false;
-  const std::vector<RootSample> remade = remake_samples(p, m);
-  // Bitwise (sizeof RootSample is four 4-byte fields, no padding).
-  return remade.size() == p.samples.size() &&
-         std::memcmp(remade.data(), p.samples.data(), remade.size() * sizeof(RootSample)) == 0;
+  // recipe_problem checked that connection i's samples follow i - 1's, as
+  // many as its runs play: connection i's are p.samples[first_sample, +count).
+  size_t total = 0;
+  for (const SampleRun& run : p.recipe_runs) total += static_cast<size_t>(run.frame_count);
+  if (total != p.samples.size()) return false;
+  // Each connection is checked on its own (the file writer's check, serial
+  // in a build otherwise), in contiguous chunks on all cores; a chunk
+  // replays one recipe at a time into its own buffer, so nothing the size
+  // of the samples is allocated.
+  const size_t n = p.recipes.size();
+  const int chunks = std::min(thread_count(0), static_cast<int>(std::min<size_t>(n / kRecipesPerChunk + 1, kMaxThreads)));
+  std::vector<char> same(static_cast<size_t>(chunks), 1);
+  parallel_chunks(n, chunks, [&](int chunk, size_t begin, size_t end) {
+    std::vector<RootSample> remade;
+    for (size_t i = begin; i < end; ++i) {
+      remade.clear();
+      play_recipe(p.recipes[i], p.recipe_runs.data(), library_ground(m), remade);
+      // Bitwise (sizeof RootSample is four 4-byte fields, no padding).
+      const RootSample* stored = p.samples.data() + p.connections[i].first_sample;
+      if (std::memcmp(remade.data(), stored, remade.size() * sizeof(RootSample)) != 0) {
+        same[static_cast<size_t>(chunk)] = 0;
+        return;
+      }
+    }
+  });
+  return std::find(same.begin(), same.end(), 0) == same.end();
 }
 
 }  // namespace mp
