@@ -1,6 +1,8 @@
 // Unit tests of the tile builder's small parts: tile geometry, Tarjan,
 // crossings of a synthetic path, symmetric copies, pruning rules.
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "check.h"
 #include "tiles/portals.h"
@@ -29,6 +31,64 @@ TEST(tarjan_finds_two_cycles_and_a_tail) {
   CHECK(c[0] == c[1] && c[1] == c[2]);
   CHECK(c[3] == c[4] && c[3] != c[0]);
   CHECK(c[5] != c[0] && c[5] != c[3]);
+}
+
+namespace {
+
+// reach[u][v]: v can be reached from u (u itself included), by repeated
+// relaxation over the edge list: the brute-force oracle for Tarjan.
+std::vector<std::vector<char>> reachability(int n, const std::vector<std::int64_t>& offsets,
+                                            const std::vector<int>& targets) {
+  std::vector<std::vector<char>> reach(n, std::vector<char>(n, 0));
+  for (int u = 0; u < n; ++u) reach[u][u] = 1;
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (int u = 0; u < n; ++u)
+      for (int v = 0; v < n; ++v)
+        if (reach[u][v])
+          for (std::int64_t e = offsets[v]; e < offsets[v + 1]; ++e)
+            if (!reach[u][targets[e]]) {
+              reach[u][targets[e]] = 1;
+              grew = true;
+            }
+  }
+  return reach;
+}
+
+}  // namespace
+
+TEST(tarjan_matches_mutual_reachability_on_random_graphs) {
+  // Sparse to dense graphs with self loops and repeated edges: same
+  // component exactly when each node reaches the other, ids numbered
+  // 0..count-1, and every edge goes to a component completed no later
+  // (reverse topological order of the condensation).
+  std::mt19937 rng(16);
+  for (int trial = 0; trial < 300; ++trial) {
+    const int n = 1 + trial % 40;
+    const double density = (trial % 7 + 1) / (3.0 * n);
+    std::bernoulli_distribution edge(std::min(1.0, density));
+    std::vector<std::int64_t> offsets{0};
+    std::vector<int> targets;
+    for (int u = 0; u < n; ++u) {
+      for (int v = 0; v < n; ++v)
+        for (int copies = edge(rng) + (trial % 5 == 0 && edge(rng)); copies > 0; --copies) targets.push_back(v);
+      offsets.push_back(static_cast<std::int64_t>(targets.size()));
+    }
+    int count = 0;
+    const std::vector<int> c = strong_components(offsets, targets, &count);
+    const auto reach = reachability(n, offsets, targets);
+    std::vector<char> used(count, 0);
+    for (int u = 0; u < n; ++u) {
+      CHECK(c[u] >= 0 && c[u] < count);
+      used[c[u]] = 1;
+      for (int v = 0; v < n; ++v) CHECK((c[u] == c[v]) == (reach[u][v] && reach[v][u]));
+      for (std::int64_t e = offsets[u]; e < offsets[u + 1]; ++e) CHECK(c[u] >= c[targets[e]]);
+    }
+    CHECK(std::find(used.begin(), used.end(), 0) == used.end());
+  }
+  const std::vector<std::int64_t> one_node{0, 1};
+  const std::vector<int> edge_out{1};
+  CHECK_THROWS(strong_components(one_node, edge_out), "out of range");
 }
 
 TEST(crossings_of_a_straight_path) {

@@ -1,5 +1,6 @@
 #include "tiles/connection_table.h"
 
+#include <algorithm>
 #include <string>
 #include <utility>
 
@@ -18,8 +19,10 @@ ConnectionTable::ConnectionTable(std::vector<FoundConnection> base, int copies, 
     exit_[k] = base_[k].exit;
   }
   if (copies == 1) return;
-  for (const FoundConnection& f : base_)
-    require(f.entry < base_count, "connection table: entry is already a copy");
+  // One check for all (require per connection would build its message
+  // string each time: a heap block per connection).
+  require(std::all_of(base_.begin(), base_.end(), [base_count](const FoundConnection& f) { return f.entry < base_count; }),
+          "connection table: entry is already a copy");
   for (int r = 1; r < copies; ++r) {
     for (size_t k = 0; k < n; ++k) {
       const size_t c = static_cast<size_t>(r) * n + k;

@@ -1,56 +1,78 @@
 #include "tiles/strong_components.h"
 
 #include <algorithm>
+#include <climits>
 
 #include "common/error.h"
 
 namespace mp {
 
+namespace {
+
+// A node's key: unvisited, its Tarjan index while it is on the stack, or
+// done (its component is complete). One load per edge tells the three
+// apart, and a done node's key leaves low unchanged under min, which is
+// Tarjan's "only nodes on the stack lower low".
+constexpr int kUnvisited = -1;
+constexpr int kDone = INT_MAX;
+
+}  // namespace
+
 std::vector<int> strong_components(const std::vector<std::int64_t>& offsets, const std::vector<int>& targets,
                                    int* component_count) {
   require(!offsets.empty(), "strong components: offsets must have node_count + 1 entries");
   const int n = static_cast<int>(offsets.size()) - 1;
-  std::vector<int> index(n, -1), low(n, 0), component(n, -1), stack;
-  std::vector<char> on_stack(n, 0);
+  // Every edge is read once below; checking them first keeps the loop tight.
+  require(std::all_of(targets.begin(), targets.end(), [n](int w) { return w >= 0 && w < n; }),
+          "strong components: edge target out of range");
+  std::vector<int> key(n, kUnvisited), low(n, 0), component(n, -1), stack;
   // Call stack of the depth-first search: node and position in its successor list.
   std::vector<std::pair<int, std::int64_t>> frames;
   int counter = 0, components = 0;
+  auto visit = [&](int w) {
+    key[w] = low[w] = counter++;
+    stack.push_back(w);
+    frames.push_back({w, offsets[w]});
+  };
   for (int root = 0; root < n; ++root) {
-    if (index[root] >= 0) continue;
-    frames.push_back({root, offsets[root]});
-    index[root] = low[root] = counter++;
-    stack.push_back(root);
-    on_stack[root] = 1;
+    if (key[root] != kUnvisited) continue;
+    visit(root);
     while (!frames.empty()) {
-      auto& [v, pos] = frames.back();
-      if (pos < offsets[v + 1]) {
+      // Scan v's successors up to the first unvisited one (most are visited
+      // in the dense graphs pruning makes), keeping low in a register.
+      const int v = frames.back().first;
+      std::int64_t pos = frames.back().second;
+      const std::int64_t end = offsets[v + 1];
+      int low_v = low[v], next = kUnvisited;
+      while (pos < end) {
         const int w = targets[pos++];
-        require(w >= 0 && w < n, "strong components: edge target out of range");
-        if (index[w] < 0) {
-          index[w] = low[w] = counter++;
-          stack.push_back(w);
-          on_stack[w] = 1;
-          frames.push_back({w, offsets[w]});  // invalidates v/pos; loop re-reads
-        } else if (on_stack[w]) {
-          low[v] = std::min(low[v], index[w]);
+        const int k = key[w];
+        if (k == kUnvisited) {
+          next = w;
+          break;
         }
+        low_v = std::min(low_v, k);
+      }
+      low[v] = low_v;
+      frames.back().second = pos;
+      if (next != kUnvisited) {
+        visit(next);  // invalidates frames.back(); the loop re-reads it
         continue;
       }
-      const int done = v;
       frames.pop_back();
-      if (low[done] == index[done]) {
+      if (low_v == key[v]) {
         int w;
         do {
           w = stack.back();
           stack.pop_back();
-          on_stack[w] = 0;
+          key[w] = kDone;
           component[w] = components;
-        } while (w != done);
+        } while (w != v);
         ++components;
       }
       if (!frames.empty()) {
         const int parent = frames.back().first;
-        low[parent] = std::min(low[parent], low[done]);
+        low[parent] = std::min(low[parent], low_v);
       }
     }
   }
