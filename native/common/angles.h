@@ -15,7 +15,9 @@ namespace mp {
 inline double wrap_angle(double a) {
   if (a > -M_PI && a <= M_PI) return a;
   if (a > M_PI && a <= 3.0 * M_PI) return a - 2.0 * M_PI;
-  if (a > -3.0 * M_PI && a <= -M_PI) return a + 2.0 * M_PI;
+  // Negated so that -2 pi gives -0, as std::remainder does (a zero
+  // remainder has the sign of a; -2 pi + 2 pi would be +0).
+  if (a > -3.0 * M_PI && a <= -M_PI) return -(-a - 2.0 * M_PI);
   a = std::remainder(a, 2.0 * M_PI);
   return a <= -M_PI ? a + 2.0 * M_PI : a;
 }

@@ -85,6 +85,9 @@ TEST(wrap_angle_matches_remainder_at_the_edges) {
   CHECK(wrap_angle(-M_PI) == M_PI);
   CHECK(wrap_angle(3.0 * M_PI) == M_PI);
   CHECK(wrap_angle(-3.0 * M_PI) == M_PI);
+  // A zero remainder keeps the sign of the angle: -2 pi wraps to -0.
+  CHECK(wrap_angle(-2.0 * M_PI) == 0.0 && std::signbit(wrap_angle(-2.0 * M_PI)));
+  CHECK(wrap_angle(2.0 * M_PI) == 0.0 && !std::signbit(wrap_angle(2.0 * M_PI)));
 }
 
 TEST(wrap_angle_matches_remainder_on_random_angles) {
