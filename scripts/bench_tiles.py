@@ -40,6 +40,10 @@ counted" and "Serial share of a build"):
 
 Goal 2 s: not met (the instruction savings did not show as CPU time on
 the loaded machine; the serial share bounds a 2-core build from below).
+tilewall (docs/tiles.md, "Serial remainders"): save calling thread's CPU
+0.20-0.24 -> 0.10-0.13 s, pruning wall about halved, 15 takes' callgrind
+-3.1 % (serial part 35.0 -> 30.9 %); same counts and file; 2 s still
+probably not met (not timeable at load 13-14).
 """
 from __future__ import annotations
 
