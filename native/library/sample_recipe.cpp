@@ -157,7 +157,7 @@ bool recipes_remake_samples(const Patch& p, const LibraryMotion& m) {
       play_recipe(p.recipes[i], p.recipe_runs.data(), library_ground(m), remade);
       // Bitwise (sizeof RootSample is four 4-byte fields, no padding).
       const RootSample* stored = p.samples.data() + p.connections[i].first_sample;
-      if (std::memcmp(remade.data(), stored, remade.size() * sizeof(RootSample)) != 0) {
+      if (!remade.empty() && std::memcmp(remade.data(), stored, remade.size() * sizeof(RootSample)) != 0) {
         same[static_cast<size_t>(chunk)] = 0;
         return;
       }
