@@ -92,12 +92,18 @@ std::vector<Chunk> split_lines(const char* begin, const char* end, int parts) {
   return chunks;
 }
 
-// What to do with each value of a frame line, precomputed from the channels.
+// What to do with each value of a frame line, precomputed from the
+// channels. A value v is stored as v * multiplier + addend, one formula for
+// every slot (no branch on the channel kind or the position rule): the
+// addend -0.0 is the exact identity, x + -0.0 being x bit for bit (also for
+// x = -0.0, which + 0.0 would turn into +0.0), so the results are those of
+// v * scale, OFFSET + v * scale and v * degrees-to-radians.
 struct FramePlan {
   struct Slot {
     std::int32_t target;  // index into the frame's translations (position) or angles (rotation)
     bool position;
-    double base;          // added to a position value (OFFSET under the Add rule, else 0)
+    double multiplier;    // scale (position) or degrees to radians (rotation)
+    double addend;        // OFFSET of a position under the Add rule, else -0.0 (x + -0.0 is x, bit for bit)
   };
   std::vector<Slot> slots;
   std::vector<double> rest_translations;  // joints x 3: OFFSETs
@@ -125,10 +131,12 @@ FramePlan make_plan(const Skeleton& skel, const std::vector<ChannelSlot>& slots,
     if (slot.position) {
       const int a = channel_axis(s.channel);
       slot.target = s.joint * 3 + a;
-      slot.base = opt.position_mode == PositionMode::Add ? skel.joints[s.joint].offset[a] : 0.0;
+      slot.multiplier = opt.scale;
+      slot.addend = opt.position_mode == PositionMode::Add ? skel.joints[s.joint].offset[a] : -0.0;
     } else {
       slot.target = s.joint * 3 + seen[s.joint]++;
-      slot.base = 0.0;
+      slot.multiplier = M_PI / 180.0;
+      slot.addend = -0.0;
     }
     plan.slots.push_back(slot);
   }
@@ -138,36 +146,33 @@ FramePlan make_plan(const Skeleton& skel, const std::vector<ChannelSlot>& slots,
 // The values of the frame line at p, stored by the plan: positions into
 // `trans` (already the rest translations), rotations into `angles`
 // (radians). Returns an empty string or the error; on success p is at the
-// line's '\n' (or text_end).
+// line's '\n' (or text_end). kNewlineEnd: text_end[-1] is '\n', so every
+// scan of the line stops at a byte before text_end and none needs to
+// compare with it (io/decimal.h).
+template <bool kNewlineEnd>
 std::string scan_frame_line(const char*& p, const char* text_end, int f, long line, const Skeleton& skel,
-                            const FramePlan& plan, const BvhOptions& opt, const std::string& source, double* trans,
-                            double* angles) {
+                            const FramePlan& plan, const std::string& source, double* trans, double* angles) {
   const size_t expected = plan.slots.size();
-  const double scale = opt.scale, to_radians = M_PI / 180.0;
-  const bool add = opt.position_mode == PositionMode::Add;
+  double* const outputs[2] = {angles, trans};
   size_t k = 0;
   for (;;) {
-    while (p < text_end && is_space(*p)) ++p;
-    if (p >= text_end || *p == '\n') break;
+    while ((kNewlineEnd || p < text_end) && is_space(*p)) ++p;
+    if ((!kNewlineEnd && p >= text_end) || *p == '\n') break;
     const char* token = p;
     double v;
-    if (!scan_decimal(p, text_end, v)) {
+    if (!scan_decimal<kNewlineEnd>(p, text_end, v)) {
       return located(source, line,
                      "frame " + std::to_string(f) + ": expected a finite number, found '" +
                          printable(std::string_view(token, static_cast<size_t>(p - token))) + "'");
     }
     if (k < expected) {
       const FramePlan::Slot& slot = plan.slots[k];
-      if (slot.position) {
-        const double t = add ? slot.base + v * scale : v * scale;  // (no 0 + -0 = +0)
-        if (!std::isfinite(t)) {
-          return located(source, line, "frame " + std::to_string(f) + ": position of joint '" +
-                                           skel.joints[slot.target / 3].name + "' overflows");
-        }
-        trans[slot.target] = t;
-      } else {
-        angles[slot.target] = v * to_radians;
+      const double t = v * slot.multiplier + slot.addend;
+      if (!std::isfinite(t)) {  // (only a scaled position can overflow)
+        return located(source, line, "frame " + std::to_string(f) + ": position of joint '" +
+                                         skel.joints[slot.target / 3].name + "' overflows");
       }
+      outputs[slot.position][slot.target] = t;
     }
     ++k;
   }
@@ -196,25 +201,25 @@ void store_rotations(const FramePlan& plan, const std::vector<double>& angles, s
 }
 
 // Parses the chunk's frame lines in order; returns "" or the first error.
-std::string parse_chunk(const Chunk& c, const FramePlan& plan, const BvhOptions& opt, const std::string& source,
-                        Database& db) {
+std::string parse_chunk(const Chunk& c, const FramePlan& plan, const std::string& source, Database& db) {
   const Skeleton& skel = db.skeleton;
   std::vector<double> angles(static_cast<size_t>(skel.size()) * 3, 0.0), sines(angles.size()), cosines(angles.size());
   int f = static_cast<int>(c.first_frame);
   long line = c.first_line;
+  const bool newline_end = c.end > c.begin && c.end[-1] == '\n';  // (every chunk but perhaps the last)
   for (const char* p = c.begin; p < c.end; ++line) {
     while (p < c.end && is_space(*p)) ++p;
     if (p < c.end && *p != '\n') {  // a frame line (locate_frame_lines counted it)
       double* trans = db.translation(f, 0);
       std::copy(plan.rest_translations.begin(), plan.rest_translations.end(), trans);
-      std::string error = scan_frame_line(p, c.end, f, line, skel, plan, opt, source, trans, angles.data());
+      std::string error = newline_end ? scan_frame_line<true>(p, c.end, f, line, skel, plan, source, trans, angles.data())
+                                      : scan_frame_line<false>(p, c.end, f, line, skel, plan, source, trans, angles.data());
       if (!error.empty()) return error;
       store_rotations(plan, angles, sines, cosines, db.rotation(f, 0));
       ++f;
     }
     if (p >= c.end) break;
     ++p;  // past the '\n'
-
   }
   return {};
 }
@@ -275,7 +280,7 @@ void parse_frame_lines(const std::vector<Chunk>& chunks, const std::vector<Chann
                        const std::string& source, Database& db, int threads) {
   const FramePlan plan = make_plan(db.skeleton, slots, opt);
   std::vector<std::string> errors(chunks.size());
-  run_items(threads, chunks.size(), [&](std::size_t i) { errors[i] = parse_chunk(chunks[i], plan, opt, source, db); });
+  run_items(threads, chunks.size(), [&](std::size_t i) { errors[i] = parse_chunk(chunks[i], plan, source, db); });
   for (const std::string& e : errors) {
     if (!e.empty()) fail(e);  // chunks are in file order: the first error is the earliest line
   }

@@ -29,20 +29,30 @@ inline bool ends_token(const char* p, const char* end) {
 
 inline bool is_digit(char c) { return static_cast<unsigned>(c - '0') < 10u; }
 
+// m (<= 2^53) as a double, exactly: through the signed conversion, one
+// instruction on x86-64 (the unsigned one takes four without AVX-512).
+inline double exact_double(std::uint64_t m) { return static_cast<double>(static_cast<std::int64_t>(m)); }
+
 constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
                              1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
 
-// A run of digits at p into m (wrapping past 19 digits: the caller counts).
-// Byte by byte: on real files the lengths repeat from number to number, so
-// the branches are predicted and the loop runs ahead of the loads (faster,
-// measured, than eight-byte SWAR or SSE masks, whose next token waits for
-// the masks of this one).
-inline void digit_run(const char*& p, const char* end, std::uint64_t& m, std::int64_t& count) {
-  while (p < end && is_digit(*p)) {
-    m = m * 10 + static_cast<unsigned>(*p - '0');
+// A run of digits from p into m (wrapping past 19 digits: the caller
+// counts); returns its end. Byte by byte: on real files the lengths repeat
+// from number to number, so the branches are predicted and the loop runs
+// ahead of the loads (faster, measured, than eight-byte SWAR or SSE masks,
+// whose next token waits for the masks of this one). The pointer and the
+// digits are locals, so the loop keeps them in registers (through the
+// caller's `const char*&` it stored p on every digit) and the count is
+// the pointer difference.
+template <bool kNewlineEnd>
+inline const char* digit_run(const char* p, const char* end, std::uint64_t& m) {
+  std::uint64_t v = m;
+  while ((kNewlineEnd || p < end) && is_digit(*p)) {
+    v = v * 10 + static_cast<unsigned>(*p - '0');
     ++p;
-    ++count;
   }
+  m = v;
+  return p;
 }
 
 // The exponent after 'e'/'E' (p past the letter); false without digits.
@@ -86,7 +96,7 @@ inline bool scan_decimal_rest(const char* b, const char*& p, const char* end, bo
   if (plain && ends_token(p, end) && digits <= 19 && m <= (std::uint64_t{1} << 53)) {
     const std::int64_t e = exp10 - fraction;
     if (e >= -22 && e <= 22) {
-      const double mf = static_cast<double>(m);
+      const double mf = exact_double(m);
       const double v = e < 0 ? mf / kPow10[-e] : mf * kPow10[e];
       value = negative ? -v : v;
       return true;
@@ -102,24 +112,34 @@ inline bool scan_decimal_rest(const char* b, const char*& p, const char* end, bo
 // token's end (whitespace, '\n' or `end`). True iff the token is a number:
 // an optional '+' (not followed by '-'), then what std::from_chars reads
 // completely, finite; `value` is then exactly from_chars's result.
+// kNewlineEnd: the caller knows end[-1] is '\n' (a line-aligned chunk), so
+// a scan from p < end always stops at a byte before end (at that '\n' at
+// the latest) and the digit loops skip their compare with end.
+// The one division stays here, per number: dividing a line's numbers two
+// at a time with SSE2 after scanning them all measured 3-5 % slower (the
+// division is not on the chain from one number to the next, so the
+// processor already overlaps it with the next numbers' digits).
+template <bool kNewlineEnd = false>
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
 inline bool scan_decimal(const char*& p, const char* end, double& value) {
   using namespace decimal_detail;
   const char* b = p;
-  const bool negative = p < end && *p == '-';
+  const bool negative = (kNewlineEnd || p < end) && *p == '-';
   if (negative) ++p;
   std::uint64_t m = 0;
-  std::int64_t digits = 0, fraction = 0;
-  digit_run(p, end, m, digits);
-  if (p < end && *p == '.') {
-    ++p;
-    digit_run(p, end, m, fraction);
+  const char* q = digit_run<kNewlineEnd>(p, end, m);
+  std::int64_t digits = q - p, fraction = 0;
+  if ((kNewlineEnd || q < end) && *q == '.') {
+    const char* f = q + 1;
+    q = digit_run<kNewlineEnd>(f, end, m);
+    fraction = q - f;
     digits += fraction;
   }
+  p = q;
   if (digits > 0 && digits <= 15 && ends_token(p, end)) {  // the usual case: m < 10^15, fraction <= 15
-    const double v = static_cast<double>(m) / kPow10[fraction];
+    const double v = exact_double(m) / kPow10[fraction];
     value = negative ? -v : v;
     return true;
   }
