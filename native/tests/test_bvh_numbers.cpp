@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "bvh_two_joints.h"
 #include "check.h"
 #include "common/file_io.h"
 #include "io/bvh.h"
@@ -172,11 +173,11 @@ TEST(scan_stops_at_whitespace_and_reports_the_token_end) {
   CHECK(scan_decimal(p, end, v) && v == 9.0 && p == end);
 }
 
-// Every value of the MOTION section, read with from_chars, against the
-// database parse_bvh made (scale 1, positions replacing OFFSETs).
-void check_file_against_from_chars(const std::string& path, long& values, int& mismatches, double& worst_libm) {
-  const std::string text = read_file(path);
-  const Database db = read_bvh(path);
+// Every value of the MOTION section of `text` (named `path` in reports),
+// read with from_chars, against the database parse_bvh made of it (scale 1,
+// positions replacing OFFSETs).
+void check_text_against_from_chars(const std::string& text, const Database& db, const std::string& path, long& values,
+                                   int& mismatches, double& worst_libm) {
   const Skeleton& skel = db.skeleton;
   size_t at = text.find('\n', text.find("Frame Time:"));
   std::vector<double> angles(static_cast<size_t>(skel.size()) * 3);
@@ -216,6 +217,54 @@ void check_file_against_from_chars(const std::string& path, long& values, int& m
                                                 " rotation differs");
     }
   }
+}
+
+void check_file_against_from_chars(const std::string& path, long& values, int& mismatches, double& worst_libm) {
+  check_text_against_from_chars(read_file(path), read_bvh(path), path, values, mismatches, worst_libm);
+}
+
+// A valid number of any shape the reader meets: no sign, '-' or '+'; 0 to
+// 20 digits before the dot and 0 to 20 after it (or no dot), at least one
+// digit; now and then an exponent. Lengths of all kinds side by side on a
+// line: short ones on the fast path, long ones and far exponents on
+// from_chars's, so a line's batched divisions mix both kinds of parts.
+std::string any_decimal(std::mt19937_64& rng) {
+  static const char* signs[] = {"", "-", "+"};
+  std::string w = signs[rng() % 3];
+  const int whole = static_cast<int>(rng() % 21), fraction = rng() % 5 == 0 ? -1 : static_cast<int>(rng() % 21);
+  std::string digits = random_digits(rng, whole);
+  if (fraction >= 0) digits += "." + random_digits(rng, fraction);
+  if (whole == 0 && fraction <= 0) digits = random_digits(rng, 1 + static_cast<int>(rng() % 3));
+  w += digits;
+  if (rng() % 8 == 0) w += (rng() % 2 ? "e-" : "E") + std::to_string(rng() % 40);
+  return w;
+}
+
+TEST(generated_frame_lines_match_from_chars_value_for_value) {
+  // 9 channels a line (kTwoJointHierarchy), 20,000 lines: the default
+  // 64 KB chunks on several threads, with signed zeros, the shortest and
+  // the longest spellings and random ones mixed in every line.
+  std::mt19937_64 rng(18);
+  static const char* fixed[] = {"-0", "+0", "0", "-0.0", "-0.000000", "0.", "-.0", "7", "-9",
+                                "999999999999999", "-0.999999999999999", "9999999999999999", "123456789012345678",
+                                "1234567890.1234567890", "-2.18715e-15", "4.9e-324", "1e22", "-1e23"};
+  const int frames = 20000;
+  std::string text = mp_test::kTwoJointHierarchy + "Frames: " + std::to_string(frames) + "\nFrame Time: 0.01\n";
+  static const char* gaps[] = {" ", " ", "\t", "  "};
+  size_t next_fixed = 0;
+  for (int f = 0; f < frames; ++f) {
+    for (int c = 0; c < 9; ++c) {
+      if (c > 0) text += gaps[rng() % 4];
+      text += rng() % 4 == 0 ? fixed[next_fixed++ % (sizeof fixed / sizeof *fixed)] : any_decimal(rng);
+    }
+    text += f % 3 == 0 ? "\r\n" : "\n";
+  }
+  long values = 0;
+  int mismatches = 0;
+  double worst_libm = 0.0;  // (huge angles: libm is no oracle here, euler_quat is the rule)
+  check_text_against_from_chars(text, parse_bvh(text, "generated"), "generated", values, mismatches, worst_libm);
+  CHECK(values == 9L * frames);
+  CHECK(mismatches == 0);
 }
 
 TEST(every_shared_mocap_value_matches_from_chars) {
