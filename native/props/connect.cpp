@@ -139,7 +139,7 @@ PropLinks connect_prop(const Library& lib, const Layout& layout, const PropInsta
   const PlacedProp prop = place_in_world(floor, out.parts, row, who);
   const std::shared_ptr<const FramePositions> table = cache.frame_positions(lib.motion);
   const JointClearance body(table, prop.boxes, params.joint_clearance);
-  block_tile_connections(floor, prop, body, *cache.joints_at_heights(body), params, out);
+  block_tile_connections(floor, prop, body, cache.joints_at_heights(body), params, out);
   find_bridges(floor, prop, body, *table, params, who, out);
   return out;
 }

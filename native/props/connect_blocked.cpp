@@ -39,21 +39,17 @@ struct HeightMemo {
   const JointsAtHeights& table;
   const JointClearance::AtHeights& get(int f) const { return table.frames[static_cast<size_t>(f)]; }
   const std::int32_t* joints() const { return table.joints.data(); }
-  // How far from the pelvis ground point the joint pass looks for frame f:
-  // its whole reach, or less, the reach of its joints at the boxes'
-  // heights (the legs', for a low box). (+1e-9 m: rounding; the test stays
-  // a bound, never tighter than the joints allow.)
-  double reach(const JointClearance& body, int f) const { return std::min(body.reach(f), get(f).reach + 1e-9); }
+  double reach(int f) const { return table.search_reach(f); }
 };
 
 // The farthest the joint pass looks over the frames a tile plays: no
 // sample of the tile farther than this (+ joint_clearance) from a solid can
 // touch it. Low boxes meet only the legs, which reach far less than the arms.
-double tile_reach(const Patch& tile, const TileIndex& ix, const JointClearance& body, int F, const HeightMemo& memo) {
+double tile_reach(const Patch& tile, const TileIndex& ix, int F, const HeightMemo& memo) {
   double reach = 0;
   for (std::int32_t f : ix.frames()) {
     if (f >= F) fail("connect: tile '" + tile.name + "' sample frame " + std::to_string(f) + " outside the library motion");
-    if (f >= 0) reach = std::max(reach, memo.reach(body, f));
+    if (f >= 0) reach = std::max(reach, memo.reach(f));
   }
   return reach;
 }
@@ -84,6 +80,7 @@ constexpr int kRowGroups = 4;
 // joint reach (of the rows `row % rows == row_group`). Marks hit[connection].
 struct CellPass {
   const TileIndex& ix;
+  ReachClasses* reach;  // null when there is no joint pass (no boxes)
   const Patch& tile;
   const JointClearance& body;
   double ox, oy, clearance, clear2, grown, tile_joint_reach;
@@ -91,28 +88,43 @@ struct CellPass {
   const Hits& hit;
   const HeightMemo& memo;
 
-  // Solid `si` of the prop (its box is body's box si).
-  void run(const PlacedSolid& sol, size_t si, int pass, int rows = 1, int row_group = 0) const {
-    constexpr double half = 0.5 * TileIndex::kBin;
-    const double grow = pass == 0 ? clearance : tile_joint_reach;
+  static constexpr double kHalf = 0.5 * TileIndex::kBin;
+
+  // f(bin) for every bin (of the rows `row % rows == row_group`) that can
+  // hold a sample within `grow` of the solid: a border bin, or one whose
+  // centre lies within the growth + its half diagonal.
+  template <class F>
+  void for_each_bin_near(const PlacedSolid& sol, double grow, int rows, int row_group, F&& f) const {
     Bounds b;
     sol.bounds(grow, b.lx, b.ly, b.hx, b.hy);
-    const double far = grow + half * std::sqrt(2.0);
+    const double far = grow + kHalf * std::sqrt(2.0);
+    ix.for_each_bin(b.lx - ox, b.ly - oy, b.hx - ox, b.hy - oy, [&](const TileIndex::Bin& bin) {
+      if (bin.row % rows != row_group) return;
+      if (!bin.border && sol.distance2(ox + bin.x0 + kHalf, oy + bin.y0 + kHalf) > far * far) return;
+      f(bin);
+    });
+  }
+
+  // Pass 1 reads the reach classes of the bins near the solid: classes
+  // those not classed yet (on the calling thread, before the tasks read them).
+  void prepare_joint_bins(const PlacedSolid& sol) const {
+    for_each_bin_near(sol, tile_joint_reach, 1, 0, [&](const TileIndex::Bin& bin) { reach->prepare(bin); });
+  }
+
+  // Solid `si` of the prop (its box is body's box si).
+  void run(const PlacedSolid& sol, size_t si, int pass, int rows = 1, int row_group = 0) const {
+    constexpr double half = kHalf;
     // Per bin: wholly inside the grown solid (convex, so its four corners
     // inside suffice) -> every sample blocks; wholly outside (centre farther
     // than the growth + half diagonal) -> none; else test each sample.
-    ix.for_each_bin(b.lx - ox, b.ly - oy, b.hx - ox, b.hy - oy, [&](const TileIndex::Bin& bin) {
-      if (bin.row % rows != row_group) return;
-      if (!bin.border) {
-        const double cx = ox + bin.x0 + half, cy = oy + bin.y0 + half;
-        if (sol.distance2(cx, cy) > far * far) return;
-        if (pass == 0 && sol.distance2(cx - half, cy - half) <= clear2 && sol.distance2(cx + half, cy - half) <= clear2 &&
+    for_each_bin_near(sol, pass == 0 ? clearance : tile_joint_reach, rows, row_group, [&](const TileIndex::Bin& bin) {
+      const double cx = ox + bin.x0 + half, cy = oy + bin.y0 + half;
+      if (pass == 0) {
+        if (!bin.border && sol.distance2(cx - half, cy - half) <= clear2 && sol.distance2(cx + half, cy - half) <= clear2 &&
             sol.distance2(cx - half, cy + half) <= clear2 && sol.distance2(cx + half, cy + half) <= clear2) {
           for (std::int32_t i = 0; i < bin.conn_count; ++i) hit.set(static_cast<size_t>(bin.conns[i]));
           return;
         }
-      }
-      if (pass == 0) {
         for (std::int32_t i = 0; i < bin.count; ++i) test_pelvis(sol, bin, i);
         return;
       }
@@ -120,9 +132,14 @@ struct CellPass {
       // No point of the bin is nearer the footprint than this (its centre's
       // distance less its half diagonal; -1e-9 m: rounding): a sample whose
       // frame cannot reach that far is skipped before its distance is taken.
-      const double cx = ox + bin.x0 + half, cy = oy + bin.y0 + half;
       const double nearest = bin.border ? -1.0 : std::sqrt(sol.distance2(cx, cy)) - half * std::sqrt(2.0) - 1e-9;
-      for (std::int32_t i = 0; i < bin.count; ++i) test_joints(sol, si, bin, i, nearest);
+      // A record of a class below `need` would fail its own reach test in
+      // test_joints: only the class byte is read for it.
+      const int need = ReachClasses::first_reaching(nearest, grown);
+      if (reach->top(bin) < need) return;
+      const std::uint8_t* classes = reach->of(bin);
+      for (std::int32_t i = 0; i < bin.count; ++i)
+        if (classes[i] >= need) test_joints(sol, si, bin, i, nearest);
     });
   }
 
@@ -146,7 +163,7 @@ struct CellPass {
     // skip the joint test. (A frame outside the motion is an error when
     // its sample lies within the tile's joint reach, checked below.)
     const bool known = rec.frame >= 0 && rec.frame < F;
-    const double rr = known ? memo.reach(body, rec.frame) + grown : tile_joint_reach;
+    const double rr = known ? memo.reach(rec.frame) + grown : tile_joint_reach;
     if (nearest > rr) return;
     const double X = ox + bin.xy[2 * i], Y = oy + bin.xy[2 * i + 1];
     const double d2 = sol.distance2(X, Y);
@@ -164,6 +181,7 @@ struct CellWork {
   int cell;
   const Patch* tile;
   const TileIndex* ix;
+  ReachClasses* reach;
   double joint_reach;
   Hits hit;
 };
@@ -186,7 +204,9 @@ void joint_pass(const std::vector<CellWork>& work, const PlacedProp& prop, int t
 // connection is blocked when any pass blocks it, whichever task finds it
 // first, so the answer is the one-thread answer, for any thread count.
 void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointClearance& body,
-                            const JointsAtHeights& heights, const ConnectParams& params, PropLinks& out) {
+                            const std::shared_ptr<const JointsAtHeights>& heights_of, const ConnectParams& params,
+                            PropLinks& out) {
+  const JointsAtHeights& heights = *heights_of;
   const int F = floor.lib().motion.frame_count();
   // A tile sample farther from a footprint than its frame's joint reach +
   // joint_clearance cannot touch it. (A joint inside a box grown by
@@ -201,6 +221,7 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
   const HeightMemo memo{heights};
   auto pass_of = [&](const CellWork& w) {
     return CellPass{*w.ix,
+                    w.reach,
                     *w.tile,
                     body,
                     floor.cell_x(w.cell),
@@ -222,10 +243,15 @@ void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointCle
     const Patch& tile = floor.tile(cell);
     const TileIndex& ix = floor.index(cell);
     auto known = std::find_if(reach_of.begin(), reach_of.end(), [&](const auto& r) { return r.first == &ix; });
-    if (known == reach_of.end()) known = reach_of.insert(reach_of.end(), {&ix, tile_reach(tile, ix, body, F, memo)});
-    work.push_back({cell, &tile, &ix, known->second + grown, Hits(tile.connections.size())});
+    if (known == reach_of.end()) known = reach_of.insert(reach_of.end(), {&ix, tile_reach(tile, ix, F, memo)});
+    ReachClasses* reach = body.empty() ? nullptr : &floor.reach_classes(cell, heights_of);
+    work.push_back({cell, &tile, &ix, reach, known->second + grown,
+                    Hits(tile.connections.size())});
     const CellPass cp = pass_of(work.back());
-    for (size_t si = 0; si < prop.solids.size(); ++si) cp.run(prop.solids[si], si, 0);
+    for (size_t si = 0; si < prop.solids.size(); ++si) {
+      cp.run(prop.solids[si], si, 0);
+      if (reach) cp.prepare_joint_bins(prop.solids[si]);
+    }
   }
   if (!body.empty()) joint_pass(work, prop, thread_count(params.threads), pass_of);
   for (const CellWork& w : work)

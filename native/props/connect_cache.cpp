@@ -106,11 +106,28 @@ std::shared_ptr<const JointsAtHeights> ConnectCache::joints_at_heights(const Joi
   return built;
 }
 
+std::shared_ptr<ReachClasses> ConnectCache::reach_classes(const std::shared_ptr<const TileIndex>& ix,
+                                                           const std::shared_ptr<const JointsAtHeights>& heights) {
+  reach_.erase(std::remove_if(reach_.begin(), reach_.end(),
+                               [](const ReachEntry& e) { return e.ix.expired() || e.heights.expired(); }),
+                reach_.end());
+  for (size_t i = 0; i < reach_.size(); ++i)
+    if (reach_[i].ix.lock() == ix && reach_[i].heights.lock() == heights) {
+      std::rotate(reach_.begin(), reach_.begin() + static_cast<long>(i), reach_.begin() + static_cast<long>(i) + 1);
+      return reach_.front().classes;
+    }
+  auto built = std::make_shared<ReachClasses>(*ix, *heights);
+  reach_.insert(reach_.begin(), {ix, heights, built});
+  if (reach_.size() > kReachEntries) reach_.resize(kReachEntries);
+  return built;
+}
+
 void ConnectCache::clear() {
   tiles_.clear();
   motion_.reset();
   motion_key_ = MotionKey{};
   heights_.clear();
+  reach_.clear();
 }
 
 size_t ConnectCache::bytes() const {
@@ -118,6 +135,7 @@ size_t ConnectCache::bytes() const {
   for (const auto& t : tiles_) n += t.second->bytes();
   if (motion_) n += motion_->bytes();
   for (const auto& h : heights_) n += h->bytes();
+  for (const auto& o : reach_) n += o.classes->bytes();
   return n;
 }
 

@@ -6,7 +6,10 @@
 // frame (props/frame_positions.h, ~20 ms), and per height range of the
 // props placed, each frame's joints at those heights (connect_clearance.h
 // JointsAtHeights: the blocked pass reads them for every tile sample near
-// the prop). Nothing is process-wide: a caller
+// the prop) and, per tile and height range, the reach class of each index
+// record at those heights (reach_classes.h: the blocked pass reads only the
+// records that can reach the prop). Nothing is
+// process-wide: a caller
 // that connects props repeatedly (a World, the layout editor, a benchmark)
 // holds one ConnectCache and passes it to every call; a call without one
 // builds what it needs and forgets it.
@@ -25,6 +28,7 @@
 #include "props/connect_clearance.h"
 #include "props/connect_index.h"
 #include "props/frame_positions.h"
+#include "props/reach_classes.h"
 
 namespace mp::props {
 
@@ -45,6 +49,14 @@ class ConnectCache {
   // built on first use for its table (the one frame_positions returned
   // last) and height range; the same prop placed again reuses them.
   std::shared_ptr<const JointsAtHeights> joints_at_heights(const JointClearance& body);
+  // Reach classes kept (one per tile and height range; ~3 MB each for the
+  // Bandai walk tile): the least recently used is dropped beyond this.
+  static constexpr size_t kReachEntries = 4;
+  // The reach classes of `ix`'s records for `heights` (both from this
+  // cache), made on first use, its bins classed as placements need them
+  // (ReachClasses::prepare); an entry is dropped with its index or heights.
+  std::shared_ptr<ReachClasses> reach_classes(const std::shared_ptr<const TileIndex>& ix,
+                                                const std::shared_ptr<const JointsAtHeights>& heights);
   // Forget everything (after editing a tile or motion in place).
   void clear();
   // Memory held by the cached tile indexes and frame table [bytes].
@@ -73,6 +85,15 @@ class ConnectCache {
   MotionKey motion_key_;
   std::shared_ptr<const FramePositions> motion_;
   std::vector<std::shared_ptr<const JointsAtHeights>> heights_;  // of motion_'s table, most recent first
+  struct ReachEntry {
+    // Not owned (classes must not keep a dropped index alive): an entry
+    // whose index or heights are gone is dropped, so an address reused by
+    // a new one is never mistaken for it.
+    std::weak_ptr<const TileIndex> ix;
+    std::weak_ptr<const JointsAtHeights> heights;
+    std::shared_ptr<ReachClasses> classes;
+  };
+  std::vector<ReachEntry> reach_;  // most recent first
 };
 
 }  // namespace mp::props

@@ -5,6 +5,7 @@
 // LibraryMotion frame comes from the joint-position table
 // (frame_positions.h); the solids are every part's solid_boxes()
 // (library/patch.h), each a box in its part's patch frame.
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -102,6 +103,14 @@ struct JointsAtHeights {
   double low_z = 0, high_z = 0;  // JointClearance::low_z(), high_z() they were made for
   std::vector<JointClearance::AtHeights> frames;
   std::vector<std::int32_t> joints;
+  // How far from its pelvis ground point the blocked pass looks for frame f:
+  // its whole reach, or less, the reach of its joints at the boxes' heights
+  // (the legs', for a low box). (+1e-9 m: rounding; the test stays a bound,
+  // never tighter than the joints allow.)
+  double search_reach(int f) const {
+    const double whole = table->reach[static_cast<size_t>(f)];
+    return std::min(whole, frames[static_cast<size_t>(f)].reach + 1e-9);
+  }
   size_t bytes() const { return frames.size() * sizeof(JointClearance::AtHeights) + joints.size() * 4; }
 };
 JointsAtHeights joints_at_heights(const JointClearance& body);

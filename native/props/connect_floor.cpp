@@ -78,6 +78,16 @@ const TileIndex& Floor::index(int c) {
   return *it->second;
 }
 
+ReachClasses& Floor::reach_classes(int c, const std::shared_ptr<const JointsAtHeights>& heights) {
+  const int patch = layout_->cells[static_cast<size_t>(c)].patch;
+  auto it = reach_.find(patch);
+  if (it == reach_.end()) {
+    index(c);
+    it = reach_.emplace(patch, cache_->reach_classes(indexes_.at(patch), heights)).first;
+  }
+  return *it->second;
+}
+
 const std::vector<char>& Floor::usable(int c) {
   const int patch = layout_->cells[static_cast<size_t>(c)].patch;
   const auto key = std::make_pair(patch, masks_[static_cast<size_t>(c)]);

@@ -5,6 +5,7 @@
 // in the world (solids, boxes, outer portals). Internal to the props room:
 // connect.h is its door.
 #include <map>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -17,6 +18,7 @@
 #include "props/connect_clearance.h"
 #include "props/connect_index.h"
 #include "props/pose_distance.h"
+#include "props/reach_classes.h"
 
 namespace mp::props {
 
@@ -74,6 +76,8 @@ class Floor {
   const Patch& tile(int c) const;
   // The index of the tile of cell c (looked up once per call per tile).
   const TileIndex& index(int c);
+  // The reach classes of that index for `heights` (a ConnectCache's), likewise.
+  ReachClasses& reach_classes(int c, const std::shared_ptr<const JointsAtHeights>& heights);
   // Per connection of cell c's tile: may it play there (World's rule)?
   const std::vector<char>& usable(int c);
   // Column and row range of the cells within g of the rectangle [lx, hx] x [ly, hy].
@@ -86,6 +90,7 @@ class Floor {
   double size_ = 0;
   std::vector<int> masks_;
   std::map<int, std::shared_ptr<const TileIndex>> indexes_;
+  std::map<int, std::shared_ptr<ReachClasses>> reach_;  // for the heights of this call
   std::map<std::pair<int, int>, std::vector<char>> usable_;
 };
 
@@ -98,7 +103,8 @@ PlacedProp place_in_world(const Floor& floor, const std::vector<PlacedPart>& par
 // appended to out.blocked_cell / blocked_conn sorted by cell. `heights`:
 // joints_at_heights(body) (a ConnectCache's).
 void block_tile_connections(Floor& floor, const PlacedProp& prop, const JointClearance& body,
-                            const JointsAtHeights& heights, const ConnectParams& params, PropLinks& out);
+                            const std::shared_ptr<const JointsAtHeights>& heights, const ConnectParams& params,
+                            PropLinks& out);
 
 // Phase 2: bridges into and out of the prop, widening each direction's
 // thresholds within the stated bounds until one is found; fills out.bridges

@@ -81,10 +81,12 @@ class TileIndex {
   // and records, and the distinct connections with a sample in it.
   struct Bin {
     double x0, y0;
-    int row;  // its row of bins (y), 0 at the grid's low edge
+    std::int32_t index;  // its place among the index's bins (bin_begin)
+    int row;             // its row of bins (y), 0 at the grid's low edge
     bool border;
     const float* xy;  // 2 per record
     const Rec* recs;
+    std::int32_t first;  // index of its first record among all the index's
     std::int32_t count;
     const std::int32_t* conns;
     std::int32_t conn_count;
@@ -97,11 +99,16 @@ class TileIndex {
       for (int u = b0; u <= b1; ++u) {
         const size_t b = static_cast<size_t>(v) * static_cast<size_t>(n_) + static_cast<size_t>(u);
         if (begin_[b] == begin_[b + 1]) continue;
-        f(Bin{u * kBin - kMargin, v * kBin - kMargin, v, u == 0 || v == 0 || u == n_ - 1 || v == n_ - 1,
-              xy_.data() + 2 * static_cast<size_t>(begin_[b]), recs_.data() + begin_[b], begin_[b + 1] - begin_[b],
+        f(Bin{u * kBin - kMargin, v * kBin - kMargin, static_cast<std::int32_t>(b), v, u == 0 || v == 0 || u == n_ - 1 || v == n_ - 1,
+              xy_.data() + 2 * static_cast<size_t>(begin_[b]), recs_.data() + begin_[b], begin_[b], begin_[b + 1] - begin_[b],
               conns_.data() + conn_begin_[b], conn_begin_[b + 1] - conn_begin_[b]});
       }
   }
+  // Every bin's records, bin by bin: bin b holds [bin_begin(b), bin_begin(b + 1)).
+  size_t bin_count() const { return begin_.size() - 1; }
+  std::int32_t bin_begin(size_t b) const { return begin_[b]; }
+  const Rec& record(size_t i) const { return recs_[i]; }
+  size_t record_count() const { return recs_.size(); }
   // The distinct LibraryMotion frames the tile's samples play, ascending.
   const std::vector<std::int32_t>& frames() const { return frames_; }
   // f(rec) for every record playing LibraryMotion frame `frame`, in

@@ -22,9 +22,11 @@
 #include "props/connect.h"
 #include "props/connect_cache.h"
 #include "props/connect_clearance.h"
+#include "props/connect_index.h"
 #include "props/connect_report.h"
 #include "props/frame_positions.h"
 #include "props/pose_distance.h"
+#include "props/reach_classes.h"
 #include "stick_figure.h"
 
 using namespace mp;
@@ -910,6 +912,66 @@ TEST(joints_at_box_heights_answer_as_the_whole_body) {
     }
     CHECK(blocked > 100);  // both answers met often: the check can fail
     CHECK(cleared > 100);
+  }
+}
+
+// The blocked pass reads a record's joints only when its reach class
+// (reach_classes.h) can reach the solid from its bin: every record of a
+// prepared bin gets the smallest class whose bound is at least its search
+// reach (its frame's joints at the boxes' heights; a larger class would
+// only test more, a smaller one skip a record that can touch), the bin's
+// top is the largest, and first_reaching is the first class the pass's own
+// reach test (nearest > reach + grown) would not skip. Bins not prepared
+// are left alone.
+TEST(reach_classes_bound_every_record_of_a_bin) {
+  const auto table = std::make_shared<const pp::FramePositions>(pp::compute_frame_positions(gait_motion()));
+  const pp::TileIndex ix(straight_tile());
+  using RC = pp::ReachClasses;
+  for (const auto& boxes : clearance_box_sets()) {
+    const pp::JointClearance body(table, boxes, 0.02);
+    const pp::JointsAtHeights heights = pp::joints_at_heights(body);
+    RC reach(ix, heights);
+    int bins = 0, records = 0, skipped = 0;
+    std::set<int> distinct;
+    ix.for_each_bin(-1.0, -1.0, 3.0, 3.0, [&](const pp::TileIndex::Bin& bin) {
+      if (bin.row % 2) {  // every other row stays unprepared
+        CHECK(!reach.prepared(bin));
+        ++skipped;
+        return;
+      }
+      reach.prepare(bin);
+      reach.prepare(bin);  // twice: the same
+      CHECK(reach.prepared(bin));
+      ++bins;
+      const std::uint8_t* c = reach.of(bin);
+      int top = 0;
+      for (std::int32_t i = 0; i < bin.count; ++i) {
+        const double r = heights.search_reach(bin.recs[i].frame);
+        CHECK(RC::bound(c[i]) >= r);
+        CHECK(c[i] == 0 || RC::bound(c[i] - 1) < r);
+        CHECK(c[i] < RC::kUnbounded);
+        top = std::max(top, static_cast<int>(c[i]));
+        distinct.insert(c[i]);
+        ++records;
+      }
+      CHECK(reach.top(bin) == top);
+    });
+    CHECK(bins > 10 && skipped > 10 && records > 100);
+    CHECK(distinct.size() >= 2);  // frames of several reaches: not trivially one class
+  }
+  CHECK(RC::class_of(0.0) == 0 && RC::class_of(-1.0) == 0);
+  CHECK(RC::class_of(0.3) == 30 && RC::bound(30) >= 0.3 && RC::bound(29) < 0.3);
+  CHECK(RC::class_of(1e9) == RC::kUnbounded && RC::class_of(std::nan("")) == RC::kUnbounded);
+  CHECK(RC::bound(RC::kUnbounded) > 1e300);
+  // first_reaching against the pass's own test, around class boundaries.
+  UniformDraws uniform{4242u};
+  for (int k = 0; k < 20000; ++k) {
+    const double grown = uniform(0.0, 0.05);
+    const double nearest = k % 2 ? uniform(-0.1, 2.7) : (k % 300) * RC::kStep + grown + uniform(-1e-12, 1e-12);
+    const int need = RC::first_reaching(nearest, grown);
+    CHECK(need >= 0 && need <= RC::kUnbounded);
+    if (need > 0) CHECK(RC::bound(need - 1) + grown < nearest);  // skipped: the pass would skip it
+    CHECK(!(RC::bound(need) + grown < nearest));                 // read
   }
 }
 
